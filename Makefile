@@ -1,0 +1,42 @@
+# The two commands of the README: `make demo` (main job on built-in data) and `make test` (every test).
+# Both install what they need first (scripts/install-deps.sh is idempotent).
+PYTHON ?= python3
+JOBS ?= $(shell nproc)
+export CMAKE_BUILD_PARALLEL_LEVEL ?= $(JOBS)
+CPP_BUILD := build/cpp
+DEMO_OUT ?= out/demo
+
+.PHONY: deps install demo test test-cpp test-python dev bench clean
+
+deps:
+	bash scripts/install-deps.sh
+
+# Non-isolated pip build: the build deps come from install-deps, and build/{wheel_tag} stays cached.
+install: deps
+	$(PYTHON) -m pip install --no-build-isolation --no-deps -q .
+
+demo: install
+	holoscene demo --out $(DEMO_OUT)
+
+# C++ library as an embedded consumer builds it (shared), with the gtest suite.
+test-cpp: deps
+	cmake -S . -B $(CPP_BUILD) -G Ninja -DHOLOSCENE_BUILD_TESTS=ON
+	cmake --build $(CPP_BUILD)
+	ctest --test-dir $(CPP_BUILD) --output-on-failure
+
+test-python: install
+	HOLOSCENE_CPP_BUILD_DIR=$(abspath $(CPP_BUILD)) $(PYTHON) -m pytest tests/python -q
+
+test: test-cpp test-python
+
+# Development: build the extension straight into python/holoscene, then `PYTHONPATH=python pytest`.
+dev: deps
+	cmake -S . -B build/dev -G Ninja -DHOLOSCENE_BUILD_PYTHON=ON -DHOLOSCENE_INPLACE=ON \
+	  -DBUILD_SHARED_LIBS=OFF -DHOLOSCENE_BUILD_TESTS=ON
+	cmake --build build/dev
+
+bench: install
+	$(PYTHON) benchmarks/run_all.py
+
+clean:
+	rm -rf build out python/holoscene/_core*.so

@@ -1,0 +1,12 @@
+#pragma once
+// One init_<module>() per binding file; module.cpp calls them all.
+#include <pybind11/pybind11.h>
+
+namespace holoscene::bindings {
+void init_core(pybind11::module_& m);
+void init_stereo(pybind11::module_& m);
+void init_grid(pybind11::module_& m);
+void init_registration(pybind11::module_& m);
+void init_sim(pybind11::module_& m);
+void init_detect(pybind11::module_& m);
+}  // namespace holoscene::bindings

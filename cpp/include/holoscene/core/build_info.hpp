@@ -1,0 +1,24 @@
+#pragma once
+/// @file build_info.hpp
+/// Versions of the libraries the core was built against, each proven by a tiny real call.
+
+#include <string>
+#include <vector>
+
+namespace holoscene {
+
+/// One linked dependency: its name, version, and the result of a small call into it.
+struct DependencyInfo {
+  std::string name;     ///< "Eigen", "OpenCV", "OctoMap", "PCL", "AprilTag", "OpenMP"
+  std::string version;  ///< version string reported by the library's headers
+  bool call_ok;         ///< true when the probe call returned the expected value
+  std::string detail;   ///< what the probe call computed
+};
+
+/// holoscene's own version ("MAJOR.MINOR.PATCH").
+std::string version();
+
+/// Runs one small real call into each dependency and reports the outcome.
+std::vector<DependencyInfo> probe_dependencies();
+
+}  // namespace holoscene

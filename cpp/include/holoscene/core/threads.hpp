@@ -1,0 +1,16 @@
+#pragma once
+/// @file threads.hpp
+/// Process-wide thread count used by every parallel holoscene kernel (and OpenCV calls inside them).
+
+namespace holoscene {
+
+/// Sets the number of threads for holoscene kernels. n <= 0 means "all hardware threads".
+void set_num_threads(int n);
+
+/// Returns the number of threads holoscene kernels will use (at least 1).
+int get_num_threads();
+
+/// Number of hardware threads of this machine (at least 1).
+int hardware_threads();
+
+}  // namespace holoscene

@@ -1,0 +1,29 @@
+#include "holoscene/core/threads.hpp"
+
+#include <atomic>
+#include <thread>
+
+#include <opencv2/core.hpp>
+
+namespace holoscene {
+namespace {
+std::atomic<int> g_threads{0};  // 0 = not set yet: all hardware threads
+}
+
+int hardware_threads() {
+  const unsigned n = std::thread::hardware_concurrency();
+  return n == 0 ? 1 : static_cast<int>(n);
+}
+
+void set_num_threads(int n) {
+  const int resolved = n <= 0 ? hardware_threads() : n;
+  g_threads.store(resolved);
+  cv::setNumThreads(resolved);
+}
+
+int get_num_threads() {
+  const int n = g_threads.load();
+  return n <= 0 ? hardware_threads() : n;
+}
+
+}  // namespace holoscene

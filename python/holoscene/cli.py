@@ -1,0 +1,37 @@
+"""The ``holoscene`` command. Each subcommand is one module in ``holoscene.commands`` that defines
+``register(subparsers)``; the command module parses flags and calls a pipeline."""
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+
+from . import __version__, commands
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="holoscene", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"holoscene {__version__}")
+    parser.add_argument("--threads", type=int, default=0, help="C++ threads (0: all cores)")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda i: i.name):
+        importlib.import_module(f"{commands.__name__}.{info.name}").register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    from . import set_num_threads
+
+    set_num_threads(args.threads)
+    try:
+        return int(args.func(args) or 0)
+    except (ValueError, OSError) as exc:
+        print(f"holoscene {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

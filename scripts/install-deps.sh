@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# Installs everything holoscene needs on a fresh Debian 12 machine. Idempotent: re-running is cheap.
+set -euo pipefail
+
+APT_PACKAGES=(
+  build-essential cmake ninja-build pkg-config git
+  libeigen3-dev libopencv-dev liboctomap-dev libpcl-dev libapriltag-dev libgtest-dev
+)
+PIP_PACKAGES=(
+  "pybind11>=2.12" "scikit-build-core>=0.10" numpy opencv-python-headless
+  pytest scikit-image pyoctomap small_gicp pyyaml
+)
+
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+
+missing=()
+for pkg in "${APT_PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || missing+=("$pkg")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "[install-deps] apt-get install: ${missing[*]}"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+else
+  echo "[install-deps] Debian packages already installed"
+fi
+
+PY=${PYTHON:-python3}
+if ! "$PY" - "${PIP_PACKAGES[@]}" <<'PYEOF'
+import sys
+from importlib import metadata
+import re
+names = [re.split(r"[<>=!~]", p)[0] for p in sys.argv[1:]]
+missing = []
+for n in names:
+    try:
+        metadata.version(n)
+    except metadata.PackageNotFoundError:
+        missing.append(n)
+sys.exit(1 if missing else 0)
+PYEOF
+then
+  echo "[install-deps] pip install: ${PIP_PACKAGES[*]}"
+  "$PY" -m pip install -q "${PIP_PACKAGES[@]}"
+else
+  echo "[install-deps] Python packages already installed"
+fi

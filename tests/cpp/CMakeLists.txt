@@ -1,0 +1,14 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One gtest executable per test_<module>.cpp file.
+file(GLOB HOLOSCENE_CPP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+foreach(test_source ${HOLOSCENE_CPP_TESTS})
+  get_filename_component(test_name ${test_source} NAME_WE)
+  add_executable(${test_name} ${test_source})
+  target_link_libraries(${test_name} PRIVATE holoscene::core GTest::gtest_main)
+  # Tests may reach into internal headers (cpp/src) to check kernels against naive references.
+  target_include_directories(${test_name} PRIVATE ${PROJECT_SOURCE_DIR}/cpp/src)
+  target_compile_definitions(${test_name} PRIVATE HOLOSCENE_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
+  gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60)
+endforeach()
