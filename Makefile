@@ -13,7 +13,7 @@ deps:
 
 # Non-isolated pip build: the build deps come from install-deps, and build/{wheel_tag} stays cached.
 install: deps
-	$(PYTHON) -m pip install --no-build-isolation --no-deps -q .
+	$(PYTHON) -m pip install --no-build-isolation -q .
 
 demo: install
 	holoscene demo --out $(DEMO_OUT)
