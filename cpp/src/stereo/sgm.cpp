@@ -1,0 +1,168 @@
+// Semi-Global Matching pipeline (public API in holoscene/stereo/sgm.hpp).
+#include "holoscene/stereo/sgm.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <memory>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+#include "holoscene/core/threads.hpp"
+#include "sgm_kernels.hpp"
+
+namespace holoscene::stereo {
+
+namespace {
+
+[[noreturn]] void bad(const std::string& msg) { throw std::invalid_argument(msg); }
+
+std::string mat_desc(const cv::Mat& m) {
+  std::ostringstream s;
+  s << m.rows << "x" << m.cols << " with " << m.channels() << " channel(s) of depth " << m.depth();
+  return s.str();
+}
+
+cv::Mat to_grey(const cv::Mat& m, const char* name) {
+  if (m.empty()) bad(std::string(name) + " must not be empty");
+  if (m.depth() != CV_8U) bad(std::string(name) + " must be 8-bit (CV_8U), got " + mat_desc(m));
+  if (m.channels() == 1) return m.isContinuous() ? m : m.clone();
+  if (m.channels() == 3) {
+    cv::Mat g;
+    cv::cvtColor(m, g, cv::COLOR_RGB2GRAY);
+    return g;
+  }
+  bad(std::string(name) + " must have 1 or 3 channels, got " + mat_desc(m));
+}
+
+}  // namespace
+
+void SGMParams::validate(int width) const {
+  auto num = [](auto v) {
+    std::ostringstream s;
+    s << v;
+    return s.str();
+  };
+  if (max_disparity <= 0) bad("max_disparity must be positive, got " + num(max_disparity));
+  if (width > 0 && max_disparity > width)
+    bad("max_disparity must be at most the image width " + num(width) + ", got " + num(max_disparity));
+  if (min_disparity >= max_disparity)
+    bad("min_disparity must be smaller than max_disparity " + num(max_disparity) + ", got " + num(min_disparity));
+  if (long(max_disparity) - long(min_disparity) > 32768)
+    bad("max_disparity - min_disparity must be at most 32768, got " +
+        num(long(max_disparity) - long(min_disparity)));
+  if (paths != 4 && paths != 8) bad("paths must be 4 or 8, got " + num(paths));
+  if (p1 < 1) bad("p1 must be at least 1, got " + num(p1));
+  if (p2 <= p1) bad("p2 must be larger than p1 " + num(p1) + ", got " + num(p2));
+  if (p2 > 4000) bad("p2 must be at most 4000, got " + num(p2));
+  if (!(p2_gamma == p2_gamma)) bad("p2_gamma must not be NaN");
+  if (census_width < 1 || census_width % 2 == 0 || census_width > 15)
+    bad("census_width must be odd and in [1, 15], got " + num(census_width));
+  if (census_height < 1 || census_height % 2 == 0 || census_height > 15)
+    bad("census_height must be odd and in [1, 15], got " + num(census_height));
+  if (census_width * census_height - 1 > 64 || census_width * census_height < 2)
+    bad("census_width * census_height - 1 must be in [1, 64], got " + num(census_width) + " x " +
+        num(census_height));
+  if (uniqueness < 0 || uniqueness > 99) bad("uniqueness must be in [0, 99] (percent), got " + num(uniqueness));
+  if (median != 0 && median != 1 && median != 3 && median != 5) bad("median must be 0, 3 or 5, got " + num(median));
+  if (speckle_size < 0) bad("speckle_size must be >= 0, got " + num(speckle_size));
+  if (!(speckle_range >= 0.f)) bad("speckle_range must be >= 0, got " + num(speckle_range));
+}
+
+cv::Mat compute_disparity(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& params) {
+  if (left_in.empty()) bad("left must not be empty");
+  if (right_in.empty()) bad("right must not be empty");
+  if (left_in.size() != right_in.size() || left_in.channels() != right_in.channels())
+    bad("left and right must have the same size and channels, got " + mat_desc(left_in) + " and " +
+        mat_desc(right_in));
+  const cv::Mat left = to_grey(left_in, "left"), right = to_grey(right_in, "right");
+  const int W = left.cols, H = left.rows;
+  params.validate(W);
+  const int D = params.max_disparity - params.min_disparity;
+  const size_t npix = size_t(W) * H;
+
+  std::vector<uint64_t> cl(npix), cr(npix);
+  detail::census(left.ptr<uint8_t>(), W, H, params.census_width, params.census_height, cl.data());
+  detail::census(right.ptr<uint8_t>(), W, H, params.census_width, params.census_height, cr.data());
+  std::unique_ptr<uint8_t[]> cost(new uint8_t[npix * D]);
+  detail::hamming_cost(cl.data(), cr.data(), W, H, params.min_disparity, D, cost.get());
+  cl = {};
+  cr = {};
+
+  const detail::Penalties pen = detail::make_penalties(params.p1, params.p2, params.p2_gamma);
+  const unsigned mask = params.paths == 8 ? detail::kMask8 : detail::kMask4;
+  detail::WtaParams wp;
+  wp.dmin = params.min_disparity;
+  wp.uniqueness = params.uniqueness;
+  wp.lr_max_diff = params.lr_max_diff;
+  wp.subpixel = params.subpixel;
+
+  cv::Mat disp(H, W, CV_32F);
+  std::unique_ptr<int16_t[]> S(new int16_t[npix * D]);
+  const size_t rs = size_t(W) * D;
+  const uint8_t* img = left.ptr<uint8_t>();
+  detail::PassState fwd(cost.get(), img, W, H, D, pen, +1, mask & 0xFu);
+  detail::PassState bwd(cost.get(), img, W, H, D, pen, -1, (mask >> 4) & 0xFu);
+  std::vector<int32_t> work0(2 * size_t(W)), work1(2 * size_t(W));
+  auto wta = [&](int y, int32_t* work) { detail::wta_row(S.get() + y * rs, W, D, wp, disp.ptr<float>(y), work); };
+
+  // Two independent passes. With two threads: phase 1, the forward pass stores the top half while the
+  // backward pass stores the bottom half; phase 2, each pass adds its half of the other pass's rows and
+  // runs the winner-take-all on them, so S is written once and read once.
+  const int threads = std::min(2, holoscene::get_num_threads());
+  const int mid = H / 2;
+  auto serial = [&] {
+    for (int y = 0; y < H; ++y) detail::pass_row(fwd, y, S.get() + y * rs, false);
+    for (int y = H - 1; y >= 0; --y) {
+      detail::pass_row(bwd, y, S.get() + y * rs, true);
+      wta(y, work0.data());
+    }
+  };
+  if (threads < 2 || H < 2) {
+    serial();
+  } else {
+#pragma omp parallel num_threads(2)
+    {
+      const int tid = omp_get_thread_num();
+      if (omp_get_num_threads() < 2) {
+        serial();
+      } else {
+        if (tid == 0)
+          for (int y = 0; y < mid; ++y) detail::pass_row(fwd, y, S.get() + y * rs, false);
+        else if (tid == 1)
+          for (int y = H - 1; y >= mid; --y) detail::pass_row(bwd, y, S.get() + y * rs, false);
+#pragma omp barrier
+        if (tid == 0)
+          for (int y = mid; y < H; ++y) {
+            detail::pass_row(fwd, y, S.get() + y * rs, true);
+            wta(y, work0.data());
+          }
+        else if (tid == 1)
+          for (int y = mid - 1; y >= 0; --y) {
+            detail::pass_row(bwd, y, S.get() + y * rs, true);
+            wta(y, work1.data());
+          }
+      }
+    }
+  }
+  S.reset();
+  cost.reset();
+
+  float* d = disp.ptr<float>();
+  if (params.median >= 3) detail::median_valid(d, W, H, params.median, nullptr);
+  detail::filter_speckles(d, W, H, params.speckle_size, params.speckle_range);
+  if (params.fill) detail::fill_holes(d, W, H, float(params.min_disparity));
+  return disp;
+}
+
+SGM::SGM(const SGMParams& params) : params_(params) { params_.validate(0); }
+
+cv::Mat SGM::compute(const cv::Mat& left, const cv::Mat& right) const {
+  return compute_disparity(left, right, params_);
+}
+
+}  // namespace holoscene::stereo

@@ -1,0 +1,102 @@
+#pragma once
+// Internal kernels of Semi-Global Matching (tested one by one in tests/cpp/test_stereo.cpp).
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace holoscene::stereo::detail {
+
+/// Census transform with a win_w x win_h window (odd sizes, border replicated). The i-th neighbour in raster
+/// order (centre excluded) sets bit (n - 1 - i), n = win_w * win_h - 1, when it is darker than the centre.
+void census(const uint8_t* img, int width, int height, int win_w, int win_h, uint64_t* out);
+
+/// Hamming matching cost: cost[(y * W + x) * D + k] = popcount(cl(x, y) ^ cr(clamp(x - (dmin + k)), y)).
+void hamming_cost(const uint64_t* cl, const uint64_t* cr, int width, int height, int dmin, int ndisp,
+                  uint8_t* cost);
+
+/// Path penalties. P2 used at pixel p along path r: p2_table[|I(p) - I(p - r)|].
+struct Penalties {
+  int16_t p1 = 7;
+  int16_t p2_table[256];
+};
+Penalties make_penalties(int p1, int p2, float p2_gamma);
+
+/// Path directions r = (dx, dy) (the predecessor of p is p - r). 0..3 run top-down (forward pass),
+/// 4..7 bottom-up (backward pass).
+constexpr int kDirDx[8] = {1, 1, 0, -1, -1, -1, 0, 1};
+constexpr int kDirDy[8] = {0, 1, 1, 1, 0, -1, -1, -1};
+/// Direction masks of the 8- and 4-path variants.
+constexpr unsigned kMask8 = 0xFFu;
+constexpr unsigned kMask4 = (1u << 0) | (1u << 2) | (1u << 4) | (1u << 6);
+
+/// Sentinel stored beyond both ends of every path-cost vector.
+constexpr int16_t kBig = 0x3FFF;
+
+/// Aggregated cost S = sum over the directions in dir_mask of L_r (int16, layout like the cost volume).
+/// Single-threaded reference entry point of the optimised kernels (the same code compute uses).
+std::vector<int16_t> aggregate(const uint8_t* cost, const uint8_t* img, int width, int height, int ndisp,
+                               const Penalties& pen, unsigned dir_mask);
+
+/// State of one aggregation pass (4 directions sharing a scan order): sign +1 = top-down, left to right;
+/// -1 = bottom-up, right to left. Local direction bits: 0 horizontal (s, 0), 1 diagonal (s, s),
+/// 2 vertical (0, s), 3 anti-diagonal (-s, s).
+struct PassState {
+  const uint8_t* cost;
+  const uint8_t* img;
+  int W, H, D, Ds, sign;
+  unsigned mask;
+  Penalties pen;
+  std::vector<int16_t> rowbuf[3][2];  // [diag, vert, anti][prev/cur] : W * Ds
+  std::vector<int16_t> rowmin[3][2];  // W
+  std::vector<int16_t> hbuf[2];       // Ds
+  std::vector<int16_t> acc;
+  int cur = 0;
+  bool started = false;
+
+  PassState(const uint8_t* cost_, const uint8_t* img_, int W_, int H_, int D_, const Penalties& pen_, int sign_,
+            unsigned mask_)
+      : cost(cost_), img(img_), W(W_), H(H_), D(D_), Ds(D_ + 2), sign(sign_), mask(mask_), pen(pen_) {
+    for (int k = 0; k < 3; ++k)
+      if (mask & (2u << k))
+        for (int b = 0; b < 2; ++b) {
+          rowbuf[k][b].assign(std::size_t(W) * Ds, kBig);
+          rowmin[k][b].assign(W, 0);
+        }
+    for (int b = 0; b < 2; ++b) hbuf[b].assign(Ds, kBig);
+    acc.assign(D, 0);
+  }
+};
+
+/// Aggregates row y (rows must come in the pass's order) into srow (W * D): srow = sum (add = false) or
+/// srow += sum (add = true) of the pass's directions.
+void pass_row(PassState& st, int y, int16_t* srow, bool add);
+
+/// Winner-take-all parameters.
+struct WtaParams {
+  int dmin = 0;
+  int uniqueness = 0;   // percent, 0 = off
+  int lr_max_diff = -1; // < 0: off
+  bool subpixel = true;
+};
+
+/// Winner-take-all over one row of aggregated costs S (W * D): writes W disparities (NaN = invalid).
+/// work must hold at least W int32.
+void wta_row(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int32_t* work);
+
+/// Parabola through (-1, c0), (0, c1), (1, c2): offset of its minimum, in [-0.5, 0.5] when c1 is the
+/// smallest of the three (0 if the parabola is degenerate).
+float parabola_offset(int c0, int c1, int c2);
+
+/// Invalidates (NaN) 4-connected regions smaller than max_size pixels whose neighbours differ by <= max_diff.
+void filter_speckles(float* disp, int width, int height, int max_size, float max_diff);
+
+/// NaN-aware median (ksize 3 or 5) over the valid pixels of the window; applied only where apply(x, y)
+/// (mask, may be null = everywhere) and the pixel is valid.
+void median_valid(float* disp, int width, int height, int ksize, const uint8_t* mask);
+
+/// Fills every NaN pixel (second-lowest of the nearest valid disparities along 8 directions), then
+/// smooths the filled pixels with a median. Pixels stay NaN only if the whole image is invalid; then they
+/// take fallback.
+void fill_holes(float* disp, int width, int height, float fallback);
+
+}  // namespace holoscene::stereo::detail
