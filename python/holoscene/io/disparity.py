@@ -22,6 +22,7 @@ import numpy as np
 from .atomic import atomic_write_bytes
 
 __all__ = [
+    "disparity_format",
     "read_disparity",
     "write_disparity",
     "read_pfm",
@@ -38,7 +39,8 @@ _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 _PFM_HEADER = re.compile(rb"\A(P[fF])\s+(\d+)\s+(\d+)\s+(\S+)\s")
 
 
-def _format_of(path: str | os.PathLike) -> str:
+def disparity_format(path: str | os.PathLike) -> str:
+    """``"pfm"`` or ``"png"`` from the extension of ``path``; ValueError naming the path otherwise."""
     ext = Path(path).suffix.lower()
     if ext == ".pfm":
         return "pfm"
@@ -52,13 +54,13 @@ def _format_of(path: str | os.PathLike) -> str:
 
 def read_disparity(path: str | os.PathLike) -> np.ndarray:
     """Read a disparity map (``.pfm`` or KITTI ``.png``) as float32 (H, W) with NaN = invalid."""
-    fmt = _format_of(path)
+    fmt = disparity_format(path)
     return read_pfm(path) if fmt == "pfm" else read_kitti_png(path)
 
 
 def write_disparity(path: str | os.PathLike, disparity: np.ndarray) -> None:
     """Write ``disparity`` (float (H, W), NaN = invalid) atomically, format chosen by the extension."""
-    fmt = _format_of(path)
+    fmt = disparity_format(path)
     if fmt == "pfm":
         write_pfm(path, disparity)
     else:
