@@ -177,7 +177,7 @@ class GroundConfig:
     #: Hough angle resolution (rad).
     theta_resolution: float = math.pi / 1800.0
     #: Number of Hough candidates scored.
-    max_candidates: int = 64
+    max_candidates: int = 256
     #: Half-width (px) of the band around a candidate line whose cells support it.
     band: float = 2.0
     #: Weight of the pixels clearly below (farther than) a candidate line in its score.
@@ -185,7 +185,8 @@ class GroundConfig:
     #: Accepted slope range (px of disparity per row).
     min_slope: float = 1e-3
     max_slope: float = 10.0
-    #: A candidate's strong supporting cells must span at least this many px of disparity (None: max(4, D/10));
+    #: A candidate's strong supporting cells (and the refined line's inliers) must span at least this many px of
+    #: disparity (None: max(4, 2 * band + 1, D / 10));
     #: this rejects the near-vertical lines of obstacles and far background.
     min_disparity_span: float | None = None
     #: A ground line needs supporting cells in at least this many rows.
@@ -269,9 +270,20 @@ def estimate_ground(
 
     import cv2
 
+    # Lines with positive slope have theta in (pi/2, pi) (slope = -tan(theta)). A line too steep in the image
+    # (slope < min_span / H) cannot span min_span px of disparity inside it: those near-vertical lines belong
+    # to obstacles and far background and would crowd the candidate list, so they are not searched.
+    min_span = (cfg.min_disparity_span if cfg.min_disparity_span is not None
+                else max(4.0, 2.0 * cfg.band + 1.0, 0.1 * (n_bins - 1)))
+    slope_lo = max(cfg.min_slope, min_span / h)
+    if slope_lo > cfg.max_slope:
+        raise ValueError(
+            f"no ground line: {h} rows cannot hold a ground line spanning {min_span:g} px of disparity with slope "
+            f"<= max_slope={cfg.max_slope}"
+        )
     lines = cv2.HoughLinesWithAccumulator(
         binary, 1.0, cfg.theta_resolution, int(threshold),
-        min_theta=math.pi / 2 + cfg.theta_resolution, max_theta=math.pi - cfg.theta_resolution,
+        min_theta=math.pi - math.atan(cfg.max_slope), max_theta=math.pi - math.atan(slope_lo),
     )
     if lines is None or len(lines) == 0:
         raise ValueError(
@@ -282,25 +294,31 @@ def estimate_ground(
     rows = np.arange(h, dtype=np.float64)
     bin_centres = np.arange(n_bins, dtype=np.float64)[None, :]
 
-    min_span = cfg.min_disparity_span if cfg.min_disparity_span is not None else max(4.0, 0.1 * (n_bins - 1))
+    # Score every candidate with prefix sums over the disparity axis (O(H) per line): support = pixels in the
+    # band, violation = pixels clearly below (farther than) the line; strong rows measure the line's span.
+    cum = np.zeros((h, n_bins + 1), np.int64)
+    np.cumsum(counts, axis=1, out=cum[:, 1:])
+    strong_cum = np.zeros((h, n_bins + 1), np.int64)
+    np.cumsum(counts >= min_cell, axis=1, out=strong_cum[:, 1:])
+    row_idx = np.arange(h)
     best = None
     for rho, theta, votes in lines[: cfg.max_candidates]:
         slope = -math.tan(theta)
         if not (cfg.min_slope <= slope <= cfg.max_slope):
             continue
         intercept = rho / math.cos(theta)
-        pred = (slope * rows + intercept)[:, None]
-        in_range = (pred[:, 0] >= 0) & (pred[:, 0] <= n_bins - 1)
-        near = np.abs(bin_centres - pred) <= cfg.band + 0.5
-        support = int(counts[in_range][near[in_range]].sum())
-        strong_rows = np.flatnonzero(in_range & (near & (counts >= min_cell)).any(axis=1))
+        pred = slope * rows + intercept
+        in_range = (pred >= 0) & (pred <= n_bins - 1)
+        lo = np.clip(np.ceil(pred - cfg.band - 0.5), 0, n_bins).astype(np.int64)
+        hi = np.clip(np.floor(pred + cfg.band + 0.5) + 1, 0, n_bins).astype(np.int64)
+        support = int(np.where(in_range, cum[row_idx, hi] - cum[row_idx, lo], 0).sum())
+        strong_rows = np.flatnonzero(in_range & (strong_cum[row_idx, hi] > strong_cum[row_idx, lo]))
         if strong_rows.size < cfg.min_support_rows:
             continue
         span = slope * float(strong_rows[-1] - strong_rows[0])
         if span < min_span:
             continue
-        below = bin_centres < pred - (cfg.band + 0.5)
-        violation = int(counts[in_range][below[in_range]].sum())
+        violation = int(np.where(in_range, cum[row_idx, lo], 0).sum())
         score = support - cfg.violation_weight * violation
         if best is None or score > best[0]:
             best = (score, slope, intercept, int(votes))
@@ -345,8 +363,18 @@ def estimate_ground(
         (slope, intercept), *_ = np.linalg.lstsq(a * sw[:, None], m * sw, rcond=None)
         slope, intercept = float(slope), float(intercept)
         band = float(np.clip(3.0 * sigma, cfg.min_band, cfg.band))
-    if not (slope > 0 and math.isfinite(slope) and math.isfinite(intercept)):
-        raise ValueError(f"no ground line: the refined line has slope {slope}, not a ground plane (needs > 0)")
+        inlier_rows = vv[wts > 0]
+    if not (math.isfinite(slope) and math.isfinite(intercept) and cfg.min_slope <= slope <= cfg.max_slope):
+        raise ValueError(
+            f"no ground line: the refined line has slope {slope:.4g} px per row, outside "
+            f"[{cfg.min_slope}, {cfg.max_slope}] (a ground plane has disparity growing toward the bottom rows)"
+        )
+    span = slope * float(inlier_rows.max() - inlier_rows.min())
+    if span < min_span:
+        raise ValueError(
+            f"no ground line: the refined line's inliers span {span:.2f} px of disparity, less than {min_span:g} "
+            "(a near-constant disparity is a fronto-parallel surface, not the ground)"
+        )
 
     horizon = -(intercept + doffs) / slope
     below_rows = (rows >= horizon)[:, None]
