@@ -19,7 +19,8 @@ cv::Mat wrap_image(const py::array& a) {
   return cv::Mat(h, w, type, const_cast<void*>(a.data()));
 }
 
-py::array_t<float> sgm_compute(const py::array& left, const py::array& right, const stereo::SGMParams& params) {
+template <class Fn>
+py::array_t<float> checked_compute(const py::array& left, const py::array& right, Fn&& fn) {
   require_image_u8(left, "left");
   require_image_u8(right, "right");
   if (left.ndim() != right.ndim() || left.shape(0) != right.shape(0) || left.shape(1) != right.shape(1) ||
@@ -32,7 +33,7 @@ py::array_t<float> sgm_compute(const py::array& left, const py::array& right, co
   cv::Mat disp;
   {
     py::gil_scoped_release release;
-    disp = stereo::compute_disparity(l, r, params);
+    disp = fn(l, r);
   }
   py::array_t<float> out({disp.rows, disp.cols});
   std::memcpy(out.mutable_data(), disp.ptr<float>(), sizeof(float) * size_t(disp.rows) * disp.cols);
@@ -62,7 +63,22 @@ void init_stereo(py::module_& m) {
       .def_readwrite("fill", &stereo::SGMParams::fill)
       .def("validate", &stereo::SGMParams::validate, py::arg("width") = 0,
            "Raise ValueError if a parameter is out of range (width <= 0 skips the image-size checks).");
-  sub.def("sgm_compute", &sgm_compute, py::arg("left"), py::arg("right"), py::arg("params"),
+  py::class_<stereo::SGM>(sub, "SGM", "Semi-Global Matching matcher (keeps its buffers between calls).")
+      .def(py::init<const stereo::SGMParams&>(), py::arg("params"))
+      .def_property_readonly("params", &stereo::SGM::params)
+      .def(
+          "compute",
+          [](const stereo::SGM& self, const py::array& left, const py::array& right) {
+            return checked_compute(left, right, [&](const cv::Mat& l, const cv::Mat& r) { return self.compute(l, r); });
+          },
+          py::arg("left"), py::arg("right"),
+          "Disparity (float32 (H, W), NaN = invalid) of left against right, (H, W) or (H, W, 3) uint8 images.");
+  sub.def(
+      "sgm_compute",
+      [](const py::array& left, const py::array& right, const stereo::SGMParams& params) {
+        return checked_compute(left, right,
+                               [&](const cv::Mat& l, const cv::Mat& r) { return stereo::compute_disparity(l, r, params); });
+      }, py::arg("left"), py::arg("right"), py::arg("params"),
           "Disparity (float32 (H, W), NaN = invalid) of left against right, (H, W) or (H, W, 3) uint8 images.");
 }
 

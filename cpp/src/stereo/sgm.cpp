@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <memory>
+#include <mutex>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -73,7 +74,26 @@ void SGMParams::validate(int width) const {
   if (!(speckle_range >= 0.f)) bad("speckle_range must be >= 0, got " + num(speckle_range));
 }
 
-cv::Mat compute_disparity(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& params) {
+/// Buffers of one computation, kept by an SGM object so repeated calls do not fault in fresh pages.
+struct SGM::Workspace {
+  std::vector<uint64_t> cl, cr;
+  std::vector<uint8_t> cost;
+  std::vector<int16_t> S;
+};
+
+namespace {
+
+template <class T>
+T* sized(std::vector<T>& v, size_t n) {
+  if (v.size() < n) {
+    v.clear();
+    v.shrink_to_fit();
+    v.resize(n);
+  }
+  return v.data();
+}
+
+cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& params, SGM::Workspace& ws) {
   if (left_in.empty()) bad("left must not be empty");
   if (right_in.empty()) bad("right must not be empty");
   if (left_in.size() != right_in.size() || left_in.channels() != right_in.channels())
@@ -85,13 +105,12 @@ cv::Mat compute_disparity(const cv::Mat& left_in, const cv::Mat& right_in, const
   const int D = params.max_disparity - params.min_disparity;
   const size_t npix = size_t(W) * H;
 
-  std::vector<uint64_t> cl(npix), cr(npix);
-  detail::census(left.ptr<uint8_t>(), W, H, params.census_width, params.census_height, cl.data());
-  detail::census(right.ptr<uint8_t>(), W, H, params.census_width, params.census_height, cr.data());
-  std::unique_ptr<uint8_t[]> cost(new uint8_t[npix * D]);
-  detail::hamming_cost(cl.data(), cr.data(), W, H, params.min_disparity, D, cost.get());
-  cl = {};
-  cr = {};
+  uint64_t* cl = sized(ws.cl, npix);
+  uint64_t* cr = sized(ws.cr, npix);
+  detail::census(left.ptr<uint8_t>(), W, H, params.census_width, params.census_height, cl);
+  detail::census(right.ptr<uint8_t>(), W, H, params.census_width, params.census_height, cr);
+  uint8_t* cost = sized(ws.cost, npix * D);
+  detail::hamming_cost(cl, cr, W, H, params.min_disparity, D, cost);
 
   const detail::Penalties pen = detail::make_penalties(params.p1, params.p2, params.p2_gamma);
   const unsigned mask = params.paths == 8 ? detail::kMask8 : detail::kMask4;
@@ -102,13 +121,13 @@ cv::Mat compute_disparity(const cv::Mat& left_in, const cv::Mat& right_in, const
   wp.subpixel = params.subpixel;
 
   cv::Mat disp(H, W, CV_32F);
-  std::unique_ptr<int16_t[]> S(new int16_t[npix * D]);
+  int16_t* S = sized(ws.S, npix * D);
   const size_t rs = size_t(W) * D;
   const uint8_t* img = left.ptr<uint8_t>();
-  detail::PassState fwd(cost.get(), img, W, H, D, pen, +1, mask & 0xFu);
-  detail::PassState bwd(cost.get(), img, W, H, D, pen, -1, (mask >> 4) & 0xFu);
-  std::vector<int32_t> work0(2 * size_t(W)), work1(2 * size_t(W));
-  auto wta = [&](int y, int32_t* work) { detail::wta_row(S.get() + y * rs, W, D, wp, disp.ptr<float>(y), work); };
+  detail::PassState fwd(cost, img, W, H, D, pen, +1, mask & 0xFu);
+  detail::PassState bwd(cost, img, W, H, D, pen, -1, (mask >> 4) & 0xFu);
+  std::vector<int16_t> work0(3 * size_t(W)), work1(3 * size_t(W));
+  auto wta = [&](int y, int16_t* work) { detail::wta_row(S + y * rs, W, D, wp, disp.ptr<float>(y), work); };
 
   // Two independent passes. With two threads: phase 1, the forward pass stores the top half while the
   // backward pass stores the bottom half; phase 2, each pass adds its half of the other pass's rows and
@@ -116,9 +135,9 @@ cv::Mat compute_disparity(const cv::Mat& left_in, const cv::Mat& right_in, const
   const int threads = std::min(2, holoscene::get_num_threads());
   const int mid = H / 2;
   auto serial = [&] {
-    for (int y = 0; y < H; ++y) detail::pass_row(fwd, y, S.get() + y * rs, false);
+    for (int y = 0; y < H; ++y) detail::pass_row(fwd, y, S + y * rs, false);
     for (int y = H - 1; y >= 0; --y) {
-      detail::pass_row(bwd, y, S.get() + y * rs, true);
+      detail::pass_row(bwd, y, S + y * rs, true);
       wta(y, work0.data());
     }
   };
@@ -132,26 +151,23 @@ cv::Mat compute_disparity(const cv::Mat& left_in, const cv::Mat& right_in, const
         serial();
       } else {
         if (tid == 0)
-          for (int y = 0; y < mid; ++y) detail::pass_row(fwd, y, S.get() + y * rs, false);
+          for (int y = 0; y < mid; ++y) detail::pass_row(fwd, y, S + y * rs, false);
         else if (tid == 1)
-          for (int y = H - 1; y >= mid; --y) detail::pass_row(bwd, y, S.get() + y * rs, false);
+          for (int y = H - 1; y >= mid; --y) detail::pass_row(bwd, y, S + y * rs, false);
 #pragma omp barrier
         if (tid == 0)
           for (int y = mid; y < H; ++y) {
-            detail::pass_row(fwd, y, S.get() + y * rs, true);
+            detail::pass_row(fwd, y, S + y * rs, true);
             wta(y, work0.data());
           }
         else if (tid == 1)
           for (int y = mid - 1; y >= 0; --y) {
-            detail::pass_row(bwd, y, S.get() + y * rs, true);
+            detail::pass_row(bwd, y, S + y * rs, true);
             wta(y, work1.data());
           }
       }
     }
   }
-  S.reset();
-  cost.reset();
-
   float* d = disp.ptr<float>();
   if (params.median >= 3) detail::median_valid(d, W, H, params.median, nullptr);
   detail::filter_speckles(d, W, H, params.speckle_size, params.speckle_range);
@@ -159,10 +175,20 @@ cv::Mat compute_disparity(const cv::Mat& left_in, const cv::Mat& right_in, const
   return disp;
 }
 
-SGM::SGM(const SGMParams& params) : params_(params) { params_.validate(0); }
+}  // namespace
+
+cv::Mat compute_disparity(const cv::Mat& left, const cv::Mat& right, const SGMParams& params) {
+  SGM::Workspace ws;
+  return run(left, right, params, ws);
+}
+
+SGM::SGM(const SGMParams& params) : params_(params), ws_(std::make_unique<Workspace>()) { params_.validate(0); }
+
+SGM::~SGM() = default;
 
 cv::Mat SGM::compute(const cv::Mat& left, const cv::Mat& right) const {
-  return compute_disparity(left, right, params_);
+  std::lock_guard<std::mutex> lock(mutex_);
+  return run(left, right, params_, *ws_);
 }
 
 }  // namespace holoscene::stereo

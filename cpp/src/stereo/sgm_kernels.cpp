@@ -11,10 +11,12 @@
 #include <limits>
 #include <memory>
 
+#include <immintrin.h>
+
 #include "../core/parallel.hpp"
 
 #define HOLOSCENE_CLONES \
-  __attribute__((target_clones("arch=icelake-server", "arch=x86-64-v3", "arch=x86-64-v2", "default")))
+  __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "arch=x86-64-v2", "default")))
 #define HOLOSCENE_INLINE inline __attribute__((always_inline))
 
 namespace holoscene::stereo::detail {
@@ -60,14 +62,34 @@ void census(const uint8_t* img, int width, int height, int win_w, int win_h, uin
 
 // ------------------------------------------------------------------------------------------------
 // Hamming cost
-HOLOSCENE_CLONES
-void hamming_row(const uint64_t* cl, const uint64_t* rev, int width, int ndisp, uint8_t* cost) {
+HOLOSCENE_INLINE void hamming_row_impl(const uint64_t* __restrict cl, const uint64_t* __restrict rev, int width,
+                                      int ndisp, uint8_t* __restrict cost) {
   for (int x = 0; x < width; ++x) {
     const uint64_t c = cl[x];
     const uint64_t* r = rev + (width - 1 - x);
     uint8_t* o = cost + size_t(x) * ndisp;
     for (int k = 0; k < ndisp; ++k) o[k] = uint8_t(__builtin_popcountll(c ^ r[k]));
   }
+}
+
+// Vector popcount (AVX-512 VPOPCNTQ) variant, chosen at run time when the CPU has it.
+__attribute__((target("avx512f,avx512bw,avx512vl,avx512vpopcntdq,popcnt,avx2,bmi2"))) void hamming_row_vpopcnt(
+    const uint64_t* cl, const uint64_t* rev, int width, int ndisp, uint8_t* cost) {
+  hamming_row_impl(cl, rev, width, ndisp, cost);
+}
+
+HOLOSCENE_CLONES
+void hamming_row_generic(const uint64_t* cl, const uint64_t* rev, int width, int ndisp, uint8_t* cost) {
+  hamming_row_impl(cl, rev, width, ndisp, cost);
+}
+
+void hamming_row(const uint64_t* cl, const uint64_t* rev, int width, int ndisp, uint8_t* cost) {
+  static const bool vpop = __builtin_cpu_supports("avx512vpopcntdq") && __builtin_cpu_supports("avx512bw") &&
+                           __builtin_cpu_supports("avx512vl");
+  if (vpop)
+    hamming_row_vpopcnt(cl, rev, width, ndisp, cost);
+  else
+    hamming_row_generic(cl, rev, width, ndisp, cost);
 }
 
 void hamming_cost(const uint64_t* cl, const uint64_t* cr, int width, int height, int dmin, int ndisp,
@@ -106,6 +128,7 @@ namespace {
 
 
 // L_r(p, d) = C(p, d) + min(L(q, d), L(q, d +- 1) + P1, min_k L(q, k) + P2) - min_k L(q, k), q = p - r.
+template <bool kAdd>
 HOLOSCENE_INLINE int16_t path_update(const int16_t* __restrict lp, int16_t mn_prev, const uint8_t* __restrict c,
                                      int nd, int16_t p1, int16_t p2, int16_t* __restrict lo,
                                      int16_t* __restrict acc) {
@@ -116,19 +139,20 @@ HOLOSCENE_INLINE int16_t path_update(const int16_t* __restrict lp, int16_t mn_pr
     int16_t v = std::min(std::min(lp[d], nb), base);
     v = int16_t(v + int16_t(c[d]) - mn_prev);
     lo[d] = v;
-    acc[d] = int16_t(acc[d] + v);
+    acc[d] = kAdd ? int16_t(acc[d] + v) : v;
     mn = std::min(mn, v);
   }
   return mn;
 }
 
+template <bool kAdd>
 HOLOSCENE_INLINE int16_t path_start(const uint8_t* __restrict c, int nd, int16_t* __restrict lo,
                                     int16_t* __restrict acc) {
   int16_t mn = SHRT_MAX;
   for (int d = 0; d < nd; ++d) {
     const int16_t v = c[d];
     lo[d] = v;
-    acc[d] = int16_t(acc[d] + v);
+    acc[d] = kAdd ? int16_t(acc[d] + v) : v;
     mn = std::min(mn, v);
   }
   return mn;
@@ -136,8 +160,11 @@ HOLOSCENE_INLINE int16_t path_start(const uint8_t* __restrict c, int nd, int16_t
 
 }  // namespace
 
-HOLOSCENE_CLONES
-void pass_row(PassState& st, int y, int16_t* srow, bool add) {
+namespace {
+
+// One row of a pass; kAdd: the first direction also adds to srow (else it overwrites srow).
+template <bool kAdd>
+HOLOSCENE_INLINE void pass_row_impl(PassState& st, int y, int16_t* srow) {
   const int W = st.W, D = st.D, Ds = st.Ds, s = st.sign;
   const unsigned mask = st.mask;
   const bool first = !st.started;
@@ -147,7 +174,6 @@ void pass_row(PassState& st, int y, int16_t* srow, bool add) {
   const uint8_t* iprev = first ? nullptr : st.img + size_t(y - s) * W;
   const int16_t p1 = st.pen.p1;
   const int16_t* p2t = st.pen.p2_table;
-  int16_t* acc = st.acc.data();
   int hb = 0;
   int16_t hmin = 0;
   // predecessor column offsets of the row directions (diag, vert, anti)
@@ -155,37 +181,53 @@ void pass_row(PassState& st, int y, int16_t* srow, bool add) {
   for (int i = 0; i < W; ++i) {
     const int x = s > 0 ? i : W - 1 - i;
     const uint8_t* c = st.cost + (size_t(y) * W + x) * D;
+    int16_t* acc = srow + size_t(x) * D;
     const int ip = irow[x];
-    std::memset(acc, 0, sizeof(int16_t) * D);
+    bool add = kAdd;
     if (mask & 1u) {
       int16_t* lo = st.hbuf[hb ^ 1].data() + 1;
       if (i == 0) {
-        hmin = path_start(c, D, lo, acc);
+        hmin = add ? path_start<true>(c, D, lo, acc) : path_start<false>(c, D, lo, acc);
       } else {
         const int g = std::abs(ip - int(irow[x - s]));
-        hmin = path_update(st.hbuf[hb].data() + 1, hmin, c, D, p1, p2t[g], lo, acc);
+        const int16_t* lp = st.hbuf[hb].data() + 1;
+        hmin = add ? path_update<true>(lp, hmin, c, D, p1, p2t[g], lo, acc)
+                   : path_update<false>(lp, hmin, c, D, p1, p2t[g], lo, acc);
       }
       hb ^= 1;
+      add = true;
     }
     for (int k = 0; k < 3; ++k) {
       if (!(mask & (2u << k))) continue;
       int16_t* lo = st.rowbuf[k][cb].data() + size_t(x) * Ds + 1;
       const int xq = x + qoff[k];
+      int16_t mn;
       if (first || xq < 0 || xq >= W) {
-        st.rowmin[k][cb][x] = path_start(c, D, lo, acc);
+        mn = add ? path_start<true>(c, D, lo, acc) : path_start<false>(c, D, lo, acc);
       } else {
         const int g = std::abs(ip - int(iprev[xq]));
-        st.rowmin[k][cb][x] = path_update(st.rowbuf[k][pb].data() + size_t(xq) * Ds + 1, st.rowmin[k][pb][xq], c,
-                                          D, p1, p2t[g], lo, acc);
+        const int16_t* lp = st.rowbuf[k][pb].data() + size_t(xq) * Ds + 1;
+        const int16_t mp = st.rowmin[k][pb][xq];
+        mn = add ? path_update<true>(lp, mp, c, D, p1, p2t[g], lo, acc)
+                 : path_update<false>(lp, mp, c, D, p1, p2t[g], lo, acc);
       }
+      st.rowmin[k][cb][x] = mn;
+      add = true;
     }
-    int16_t* o = srow + size_t(x) * D;
-    if (add)
-      for (int d = 0; d < D; ++d) o[d] = int16_t(o[d] + acc[d]);
-    else
-      for (int d = 0; d < D; ++d) o[d] = acc[d];
+    if (!add)
+      for (int d = 0; d < D; ++d) acc[d] = 0;
   }
   st.cur ^= 1;
+}
+
+}  // namespace
+
+HOLOSCENE_CLONES
+void pass_row(PassState& st, int y, int16_t* srow, bool add) {
+  if (add)
+    pass_row_impl<true>(st, y, srow);
+  else
+    pass_row_impl<false>(st, y, srow);
 }
 
 std::vector<int16_t> aggregate(const uint8_t* cost, const uint8_t* img, int width, int height, int ndisp,
@@ -207,46 +249,152 @@ float parabola_offset(int c0, int c1, int c2) {
   return float(c0 - c2) / float(2 * denom);
 }
 
-HOLOSCENE_CLONES
-void wta_row(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int32_t* work) {
-  const int W = width, D = ndisp, dmin = p.dmin;
-  int32_t* key_rev = work;      // right-image best (cost << 16 | k), index W - 1 - xr
-  int32_t* best = work + W;     // left best k, -1 = invalid
-  for (int i = 0; i < W; ++i) key_rev[i] = INT32_MAX;
+// Both variants compute exactly the same result; wta_row picks the AVX2 one when the CPU has it.
+// Per pixel: best k = first index of the smallest S; uniqueness against the smallest S more than 1 away;
+// the right image's best k for pixel xr = x - dmin - k (first k on ties) for the left-right check.
+namespace {
+
+HOLOSCENE_INLINE void wta_finish(const int16_t* S, int W, int D, const WtaParams& p, const int16_t* best,
+                                 const int16_t* ir, float* disp) {
   const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (int x = 0; x < W; ++x) {
+    const int b = best[x];
+    if (b < 0) {
+      disp[x] = nan;
+      continue;
+    }
+    const int16_t* s = S + size_t(x) * D;
+    float off = 0.f;
+    if (p.subpixel && b > 0 && b < D - 1) off = parabola_offset(s[b - 1], s[b], s[b + 1]);
+    disp[x] = float(p.dmin + b) + off;
+    if (p.lr_max_diff >= 0) {
+      const int xr = x - p.dmin - b;
+      if (xr >= 0 && xr < W && std::abs(int(ir[W - 1 - xr]) - b) > p.lr_max_diff) disp[x] = nan;
+    }
+  }
+}
+
+}  // namespace
+
+void wta_row_scalar(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int16_t* work) {
+  const int W = width, D = ndisp, dmin = p.dmin;
+  int16_t* mr = work;          // right-image smallest S, index W - 1 - xr
+  int16_t* ir = work + W;      // its k
+  int16_t* best = work + 2 * W;
+  for (int i = 0; i < W; ++i) mr[i] = SHRT_MAX, ir[i] = 0;
   for (int x = 0; x < W; ++x) {
     const int16_t* s = S + size_t(x) * D;
     int16_t mn = SHRT_MAX;
-    for (int d = 0; d < D; ++d) mn = std::min(mn, s[d]);
     int b = 0;
-    while (s[b] != mn) ++b;
+    for (int d = 0; d < D; ++d)
+      if (s[d] < mn) mn = s[d], b = d;
     if (p.lr_max_diff >= 0) {
       const int kmin = std::max(0, x - dmin - (W - 1)), kmax = std::min(D - 1, x - dmin);
-      int32_t* kr = key_rev + (W - 1 - x + dmin);
-      for (int k = kmin; k <= kmax; ++k) kr[k] = std::min(kr[k], (int32_t(s[k]) << 16) | k);
+      const int o = W - 1 - x + dmin;
+      for (int k = kmin; k <= kmax; ++k)
+        if (s[k] < mr[o + k]) mr[o + k] = s[k], ir[o + k] = int16_t(k);
     }
     bool ok = true;
     if (p.uniqueness > 0) {
       int16_t m2 = SHRT_MAX;
-      for (int d = 0; d < b - 1; ++d) m2 = std::min(m2, s[d]);
-      for (int d = b + 2; d < D; ++d) m2 = std::min(m2, s[d]);
+      for (int d = 0; d < D; ++d)
+        if (std::abs(d - b) > 1) m2 = std::min(m2, s[d]);
       if (int(m2) * (100 - p.uniqueness) < int(mn) * 100) ok = false;
     }
-    best[x] = ok ? b : -1;
-    float off = 0.f;
-    if (p.subpixel && b > 0 && b < D - 1) off = parabola_offset(s[b - 1], s[b], s[b + 1]);
-    disp[x] = ok ? float(dmin + b) + off : nan;
+    best[x] = int16_t(ok ? b : -1);
   }
-  if (p.lr_max_diff >= 0) {
-    for (int x = 0; x < W; ++x) {
-      const int b = best[x];
-      if (b < 0) continue;
-      const int xr = x - dmin - b;
-      if (xr < 0 || xr >= W) continue;
-      const int kr = key_rev[W - 1 - xr] & 0xFFFF;
-      if (std::abs(kr - b) > p.lr_max_diff) disp[x] = nan;
+  wta_finish(S, W, D, p, best, ir, disp);
+}
+
+__attribute__((target("avx2,bmi,bmi2,popcnt"))) void wta_row_avx2(const int16_t* S, int width, int ndisp,
+                                                                    const WtaParams& p, float* disp,
+                                                                    int16_t* work) {
+  const int W = width, D = ndisp, dmin = p.dmin, Dv = D & ~15;
+  int16_t* mr = work;
+  int16_t* ir = work + W;
+  int16_t* best = work + 2 * W;
+  for (int i = 0; i < W; ++i) mr[i] = SHRT_MAX, ir[i] = 0;
+  const __m256i big = _mm256_set1_epi16(SHRT_MAX);
+  const __m256i iota = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  const __m256i sixteen = _mm256_set1_epi16(16);
+  for (int x = 0; x < W; ++x) {
+    const int16_t* s = S + size_t(x) * D;
+    // smallest S
+    __m256i m = big;
+    for (int d = 0; d < Dv; d += 16) m = _mm256_min_epi16(m, _mm256_loadu_si256((const __m256i*)(s + d)));
+    __m128i h = _mm_min_epi16(_mm256_castsi256_si128(m), _mm256_extracti128_si256(m, 1));
+    h = _mm_min_epi16(h, _mm_shuffle_epi32(h, 0x4E));
+    h = _mm_min_epi16(h, _mm_shuffle_epi32(h, 0xB1));
+    h = _mm_min_epi16(h, _mm_srli_epi32(h, 16));
+    int16_t mn = int16_t(_mm_cvtsi128_si32(h));
+    for (int d = Dv; d < D; ++d) mn = std::min(mn, s[d]);
+    // its first index
+    int b = -1;
+    const __m256i mv = _mm256_set1_epi16(mn);
+    for (int d = 0; d < Dv; d += 16) {
+      const unsigned msk =
+          unsigned(_mm256_movemask_epi8(_mm256_cmpeq_epi16(_mm256_loadu_si256((const __m256i*)(s + d)), mv)));
+      if (msk) {
+        b = d + int(__builtin_ctz(msk)) / 2;
+        break;
+      }
     }
+    if (b < 0) {
+      b = Dv;
+      while (s[b] != mn) ++b;
+    }
+    if (p.lr_max_diff >= 0) {
+      const int kmin = std::max(0, x - dmin - (W - 1)), kmax = std::min(D - 1, x - dmin);
+      const int o = W - 1 - x + dmin;
+      int k = kmin;
+      __m256i kv = _mm256_add_epi16(iota, _mm256_set1_epi16(int16_t(kmin)));
+      for (; k + 16 <= kmax + 1; k += 16) {
+        const __m256i sv = _mm256_loadu_si256((const __m256i*)(s + k));
+        const __m256i rv = _mm256_loadu_si256((const __m256i*)(mr + o + k));
+        const __m256i iv = _mm256_loadu_si256((const __m256i*)(ir + o + k));
+        const __m256i lt = _mm256_cmpgt_epi16(rv, sv);
+        _mm256_storeu_si256((__m256i*)(mr + o + k), _mm256_min_epi16(rv, sv));
+        _mm256_storeu_si256((__m256i*)(ir + o + k), _mm256_blendv_epi8(iv, kv, lt));
+        kv = _mm256_add_epi16(kv, sixteen);
+      }
+      for (; k <= kmax; ++k)
+        if (s[k] < mr[o + k]) mr[o + k] = s[k], ir[o + k] = int16_t(k);
+    }
+    bool ok = true;
+    if (p.uniqueness > 0) {
+      const __m256i lo = _mm256_set1_epi16(int16_t(b - 2)), hi = _mm256_set1_epi16(int16_t(b + 2));
+      __m256i dv;
+      int16_t m2 = SHRT_MAX;
+      {
+        __m256i acc = big;
+        dv = iota;
+        for (int d = 0; d < Dv; d += 16) {
+          const __m256i v = _mm256_loadu_si256((const __m256i*)(s + d));
+          const __m256i near = _mm256_and_si256(_mm256_cmpgt_epi16(dv, lo), _mm256_cmpgt_epi16(hi, dv));
+          acc = _mm256_min_epi16(acc, _mm256_blendv_epi8(v, big, near));
+          dv = _mm256_add_epi16(dv, sixteen);
+        }
+        __m128i g = _mm_min_epi16(_mm256_castsi256_si128(acc), _mm256_extracti128_si256(acc, 1));
+        g = _mm_min_epi16(g, _mm_shuffle_epi32(g, 0x4E));
+        g = _mm_min_epi16(g, _mm_shuffle_epi32(g, 0xB1));
+        g = _mm_min_epi16(g, _mm_srli_epi32(g, 16));
+        m2 = int16_t(_mm_cvtsi128_si32(g));
+      }
+      for (int d = Dv; d < D; ++d)
+        if (std::abs(d - b) > 1) m2 = std::min(m2, s[d]);
+      if (int(m2) * (100 - p.uniqueness) < int(mn) * 100) ok = false;
+    }
+    best[x] = int16_t(ok ? b : -1);
   }
+  wta_finish(S, W, D, p, best, ir, disp);
+}
+
+void wta_row(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int16_t* work) {
+  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("bmi");
+  if (avx2)
+    wta_row_avx2(S, width, ndisp, p, disp, work);
+  else
+    wta_row_scalar(S, width, ndisp, p, disp, work);
 }
 
 // ------------------------------------------------------------------------------------------------
@@ -284,15 +432,56 @@ void filter_speckles(float* disp, int width, int height, int max_size, float max
   }
 }
 
+namespace {
+
+HOLOSCENE_INLINE void sort2(float& a, float& b) {
+  const float t = std::min(a, b);
+  b = std::max(a, b);
+  a = t;
+}
+
+// Median of 9 (Devillard's opt_med9 exchange network) for the 3x3 windows of row y, x in [1, W - 1);
+// any = 1 where the window holds a NaN (its result is then meaningless).
+HOLOSCENE_CLONES
+void median9_row(const float* r0, const float* r1, const float* r2, int width, float* med, uint8_t* any) {
+  for (int x = 1; x + 1 < width; ++x) {
+    float p0 = r0[x - 1], p1 = r0[x], p2 = r0[x + 1], p3 = r1[x - 1], p4 = r1[x], p5 = r1[x + 1], p6 = r2[x - 1],
+          p7 = r2[x], p8 = r2[x + 1];
+    const bool nan = (p0 != p0) | (p1 != p1) | (p2 != p2) | (p3 != p3) | (p4 != p4) | (p5 != p5) | (p6 != p6) |
+                     (p7 != p7) | (p8 != p8);
+    sort2(p1, p2); sort2(p4, p5); sort2(p7, p8); sort2(p0, p1); sort2(p3, p4); sort2(p6, p7);
+    sort2(p1, p2); sort2(p4, p5); sort2(p7, p8); sort2(p0, p3); sort2(p5, p8); sort2(p4, p7);
+    sort2(p3, p6); sort2(p1, p4); sort2(p2, p5); sort2(p4, p7); sort2(p4, p2); sort2(p6, p4);
+    sort2(p4, p2);
+    med[x] = p4;
+    any[x] = nan;
+  }
+}
+
+}  // namespace
+
 void median_valid(float* disp, int width, int height, int ksize, const uint8_t* mask) {
   if (ksize <= 1) return;
   const int r = ksize / 2;
   std::vector<float> out(disp, disp + size_t(width) * height);
   holoscene::detail::parallel_for(0, height, [&](int y) {
+    std::vector<float> med;
+    std::vector<uint8_t> any;
+    const bool fast = ksize == 3 && y > 0 && y + 1 < height && width >= 3;
+    if (fast) {
+      med.resize(width);
+      any.assign(width, 1);
+      median9_row(disp + size_t(y - 1) * width, disp + size_t(y) * width, disp + size_t(y + 1) * width, width,
+                  med.data(), any.data());
+    }
     float v[25];
     for (int x = 0; x < width; ++x) {
       const size_t p = size_t(y) * width + x;
       if (std::isnan(disp[p]) || (mask && !mask[p])) continue;
+      if (fast && !any[x]) {
+        out[p] = med[x];
+        continue;
+      }
       int n = 0;
       for (int yy = std::max(0, y - r); yy <= std::min(height - 1, y + r); ++yy)
         for (int xx = std::max(0, x - r); xx <= std::min(width - 1, x + r); ++xx) {

@@ -80,8 +80,10 @@ struct WtaParams {
 };
 
 /// Winner-take-all over one row of aggregated costs S (W * D): writes W disparities (NaN = invalid).
-/// work must hold at least W int32.
-void wta_row(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int32_t* work);
+/// work must hold at least 3 * W int16. Dispatches to the AVX2 or the scalar variant (identical results).
+void wta_row(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int16_t* work);
+/// Scalar reference variant of wta_row.
+void wta_row_scalar(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int16_t* work);
 
 /// Parabola through (-1, c0), (0, c1), (1, c2): offset of its minimum, in [-0.5, 0.5] when c1 is the
 /// smallest of the three (0 if the parabola is degenerate).

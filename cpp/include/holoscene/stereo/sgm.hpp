@@ -4,6 +4,9 @@
 /// 4- or 8-path aggregation with intensity-adaptive P2, winner-take-all, parabola subpixel refinement,
 /// left-right consistency and uniqueness checks, speckle removal, median filter and optional hole filling.
 
+#include <memory>
+#include <mutex>
+
 #include <opencv2/core.hpp>
 
 namespace holoscene::stereo {
@@ -57,18 +60,27 @@ struct SGMParams {
 /// Runs on holoscene::get_num_threads() threads. Throws std::invalid_argument on bad input.
 cv::Mat compute_disparity(const cv::Mat& left, const cv::Mat& right, const SGMParams& params);
 
-/// Semi-Global Matching stereo matcher holding its parameters.
+/// Semi-Global Matching stereo matcher holding its parameters and its working buffers (reused between
+/// calls of one image size, which saves page faults on video). compute() is thread-safe (serialised).
 class SGM {
  public:
   /// Creates a matcher; throws std::invalid_argument if the parameters are invalid.
   explicit SGM(const SGMParams& params = SGMParams());
+  ~SGM();
+  SGM(const SGM&) = delete;
+  SGM& operator=(const SGM&) = delete;
   /// The parameters in use.
   const SGMParams& params() const { return params_; }
   /// Disparity of `left` against `right`; see compute_disparity().
   cv::Mat compute(const cv::Mat& left, const cv::Mat& right) const;
 
+  /// Working buffers (internal).
+  struct Workspace;
+
  private:
   SGMParams params_;
+  std::unique_ptr<Workspace> ws_;
+  mutable std::mutex mutex_;
 };
 
 }  // namespace holoscene::stereo
