@@ -1,0 +1,317 @@
+// Tests of the Semi-Global Matching kernels against naive scalar references.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <climits>
+#include <cmath>
+#include <random>
+#include <stdexcept>
+#include <vector>
+
+#include "holoscene/core/threads.hpp"
+#include "holoscene/stereo/sgm.hpp"
+#include "stereo/sgm_kernels.hpp"
+
+using namespace holoscene::stereo;
+using namespace holoscene::stereo::detail;
+
+namespace {
+
+std::vector<uint8_t> random_image(int w, int h, unsigned seed, int levels = 256) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> u(0, levels - 1);
+  std::vector<uint8_t> img(size_t(w) * h);
+  for (auto& v : img) v = uint8_t(u(rng) * (255 / std::max(1, levels - 1)));
+  return img;
+}
+
+std::vector<uint64_t> naive_census(const std::vector<uint8_t>& img, int w, int h, int ww, int wh) {
+  std::vector<uint64_t> out(size_t(w) * h);
+  auto at = [&](int x, int y) { return img[size_t(std::clamp(y, 0, h - 1)) * w + std::clamp(x, 0, w - 1)]; };
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      uint64_t bits = 0;
+      for (int j = -wh / 2; j <= wh / 2; ++j)
+        for (int i = -ww / 2; i <= ww / 2; ++i) {
+          if (i == 0 && j == 0) continue;
+          bits = (bits << 1) | (at(x + i, y + j) < at(x, y) ? 1u : 0u);
+        }
+      out[size_t(y) * w + x] = bits;
+    }
+  return out;
+}
+
+// Naive path aggregation of one direction r = (dx, dy), int arithmetic, straight from the SGM recursion.
+std::vector<int> naive_path(const std::vector<uint8_t>& cost, const std::vector<uint8_t>& img, int w, int h, int nd,
+                            const Penalties& pen, int dx, int dy) {
+  std::vector<int> L(size_t(w) * h * nd, 0);
+  std::vector<int> ys(h), xs(w);
+  for (int i = 0; i < h; ++i) ys[i] = dy >= 0 ? i : h - 1 - i;
+  for (int i = 0; i < w; ++i) xs[i] = dx >= 0 ? i : w - 1 - i;
+  for (int y : ys)
+    for (int x : xs) {
+      const size_t p = (size_t(y) * w + x) * nd;
+      const int qx = x - dx, qy = y - dy;
+      if (qx < 0 || qx >= w || qy < 0 || qy >= h) {
+        for (int d = 0; d < nd; ++d) L[p + d] = cost[p + d];
+        continue;
+      }
+      const size_t q = (size_t(qy) * w + qx) * nd;
+      int mq = INT_MAX;
+      for (int d = 0; d < nd; ++d) mq = std::min(mq, L[q + d]);
+      const int p2 = pen.p2_table[std::abs(int(img[size_t(y) * w + x]) - int(img[size_t(qy) * w + qx]))];
+      for (int d = 0; d < nd; ++d) {
+        int best = L[q + d];
+        if (d > 0) best = std::min(best, L[q + d - 1] + pen.p1);
+        if (d + 1 < nd) best = std::min(best, L[q + d + 1] + pen.p1);
+        best = std::min(best, mq + p2);
+        L[p + d] = cost[p + d] + best - mq;
+      }
+    }
+  return L;
+}
+
+struct Case {
+  int w, h, nd;
+};
+
+}  // namespace
+
+TEST(StereoCensus, MatchesNaiveReference) {
+  const Case cases[] = {{31, 17, 0}, {7, 5, 0}, {1, 1, 0}, {64, 9, 0}};
+  const int wins[][2] = {{9, 7}, {5, 5}, {3, 3}, {7, 9}, {1, 3}};
+  unsigned seed = 1;
+  for (const auto& c : cases)
+    for (const auto& win : wins) {
+      const auto img = random_image(c.w, c.h, seed++, 8);  // few levels: many ties
+      std::vector<uint64_t> got(size_t(c.w) * c.h);
+      census(img.data(), c.w, c.h, win[0], win[1], got.data());
+      EXPECT_EQ(got, naive_census(img, c.w, c.h, win[0], win[1])) << c.w << "x" << c.h << " win " << win[0] << "x"
+                                                                 << win[1];
+    }
+}
+
+TEST(StereoCost, HammingMatchesNaive) {
+  const int w = 29, h = 6;
+  std::mt19937_64 rng(7);
+  std::vector<uint64_t> cl(size_t(w) * h), cr(size_t(w) * h);
+  for (auto& v : cl) v = rng() >> 1;
+  for (auto& v : cr) v = rng() >> 1;
+  const int ranges[][2] = {{0, 16}, {-5, 8}, {3, 37}, {-20, -3}, {0, 1}};
+  for (const auto& r : ranges) {
+    const int dmin = r[0], nd = r[1] - r[0];
+    std::vector<uint8_t> got(size_t(w) * h * nd);
+    hamming_cost(cl.data(), cr.data(), w, h, dmin, nd, got.data());
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        for (int k = 0; k < nd; ++k) {
+          const int xr = std::clamp(x - (dmin + k), 0, w - 1);
+          const int want = __builtin_popcountll(cl[size_t(y) * w + x] ^ cr[size_t(y) * w + xr]);
+          ASSERT_EQ(int(got[(size_t(y) * w + x) * nd + k]), want) << x << "," << y << " k=" << k << " dmin=" << dmin;
+        }
+  }
+}
+
+TEST(StereoAggregation, EveryDirectionMatchesNaive) {
+  const Case cases[] = {{23, 17, 13}, {16, 5, 16}, {9, 11, 37}, {1, 7, 5}, {8, 1, 3}, {12, 10, 1}};
+  unsigned seed = 11;
+  for (const auto& c : cases) {
+    std::mt19937 rng(seed++);
+    std::uniform_int_distribution<int> uc(0, 63);
+    std::vector<uint8_t> cost(size_t(c.w) * c.h * c.nd);
+    for (auto& v : cost) v = uint8_t(uc(rng));
+    const auto img = random_image(c.w, c.h, seed++);
+    for (float gamma : {0.f, 20.f}) {
+      const Penalties pen = make_penalties(9, 130, gamma);
+      std::vector<std::vector<int>> naive(8);
+      for (int r = 0; r < 8; ++r) {
+        naive[r] = naive_path(cost, img, c.w, c.h, c.nd, pen, kDirDx[r], kDirDy[r]);
+        const auto got = aggregate(cost.data(), img.data(), c.w, c.h, c.nd, pen, 1u << r);
+        ASSERT_EQ(got.size(), naive[r].size());
+        for (size_t i = 0; i < got.size(); ++i)
+          ASSERT_EQ(int(got[i]), naive[r][i]) << "direction " << r << " case " << c.w << "x" << c.h << "x" << c.nd
+                                              << " at " << i;
+      }
+      for (unsigned mask : {kMask4, kMask8}) {
+        const auto got = aggregate(cost.data(), img.data(), c.w, c.h, c.nd, pen, mask);
+        for (size_t i = 0; i < got.size(); ++i) {
+          int want = 0;
+          for (int r = 0; r < 8; ++r)
+            if (mask & (1u << r)) want += naive[r][i];
+          ASSERT_EQ(int(got[i]), want) << "mask " << mask << " at " << i;
+        }
+      }
+    }
+  }
+}
+
+TEST(StereoAggregation, AdaptiveP2Table) {
+  const Penalties pen = make_penalties(8, 120, 10.f);
+  EXPECT_EQ(pen.p2_table[0], 120);
+  EXPECT_EQ(pen.p2_table[10], 60);
+  EXPECT_EQ(pen.p2_table[255], 9);  // never below p1 + 1
+  const Penalties flat = make_penalties(8, 120, 0.f);
+  for (int g = 0; g < 256; ++g) EXPECT_EQ(flat.p2_table[g], 120);
+}
+
+TEST(StereoSubpixel, ParabolaMatchesAnalyticMinimum) {
+  for (double d0 : {-0.5, -0.37, -0.1, 0.0, 0.25, 0.49}) {
+    const double a = 40.0, c = 100.0;
+    auto f = [&](double t) { return a * (t - d0) * (t - d0) + c; };
+    // Integer costs: scale so rounding is exact (a * (t - d0)^2 sampled at t = -1, 0, 1 with d0 on a 1/100 grid).
+    const int c0 = int(std::lround(f(-1) * 10000)), c1 = int(std::lround(f(0) * 10000)),
+              c2 = int(std::lround(f(1) * 10000));
+    EXPECT_NEAR(parabola_offset(c0, c1, c2), d0, 1e-5) << d0;
+  }
+  EXPECT_EQ(parabola_offset(5, 5, 5), 0.f);  // flat: no refinement
+}
+
+TEST(StereoWta, LeftRightCheckOnConstructedCase) {
+  const int W = 12, D = 5;
+  std::vector<int16_t> S(size_t(W) * D, 50);
+  for (int x = 0; x < W; ++x) S[size_t(x) * D + 1] = 0;  // everybody: k = 1 (consistent)
+  // x = 8 prefers k = 4: its right pixel xr = 4 prefers k = 1 (from x = 5): inconsistent by 3.
+  S[8 * D + 1] = 50;
+  S[8 * D + 4] = 0;
+  WtaParams p;
+  p.dmin = 0;
+  p.subpixel = false;
+  p.lr_max_diff = 1;
+  std::vector<float> disp(W);
+  std::vector<int16_t> work(3 * W);
+  for (int impl = 0; impl < 2; ++impl) {
+    (impl ? wta_row_scalar : wta_row)(S.data(), W, D, p, disp.data(), work.data());
+    for (int x = 0; x < W; ++x) {
+      if (x == 8)
+        EXPECT_TRUE(std::isnan(disp[x])) << impl;
+      else
+        EXPECT_EQ(disp[x], 1.f) << x << " impl " << impl;
+    }
+  }
+  p.lr_max_diff = 3;  // tolerance 3: consistent
+  wta_row(S.data(), W, D, p, disp.data(), work.data());
+  EXPECT_EQ(disp[8], 4.f);
+  p.lr_max_diff = -1;  // check off
+  wta_row(S.data(), W, D, p, disp.data(), work.data());
+  EXPECT_EQ(disp[8], 4.f);
+  // Offset range: dmin = 10 shifts the output and the right pixel; x = 8 has no right pixel (8 - 14 < 0).
+  p.dmin = 10;
+  p.lr_max_diff = 1;
+  wta_row(S.data(), W, D, p, disp.data(), work.data());
+  EXPECT_EQ(disp[8], 14.f);
+}
+
+TEST(StereoWta, UniquenessRejectsAmbiguousMinimum) {
+  const int W = 1, D = 8;
+  std::vector<int16_t> S = {100, 100, 20, 21, 100, 100, 22, 100};
+  WtaParams p;
+  p.subpixel = false;
+  std::vector<float> disp(W);
+  std::vector<int16_t> work(3 * W);
+  p.uniqueness = 5;  // 22 * 0.95 = 20.9 > 20 -> unique (the 21 next to the best does not count)
+  wta_row(S.data(), W, D, p, disp.data(), work.data());
+  EXPECT_EQ(disp[0], 2.f);
+  p.uniqueness = 15;  // 22 * 0.85 = 18.7 < 20 -> ambiguous
+  wta_row(S.data(), W, D, p, disp.data(), work.data());
+  EXPECT_TRUE(std::isnan(disp[0]));
+}
+
+TEST(StereoWta, VectorAndScalarVariantsAgree) {
+  std::mt19937 rng(3);
+  for (int D : {1, 2, 3, 13, 16, 17, 40, 64, 100}) {
+    const int W = 57;
+    std::uniform_int_distribution<int> u(0, 300);
+    std::vector<int16_t> S(size_t(W) * D);
+    for (auto& v : S) v = int16_t(u(rng));
+    for (int dmin : {-7, 0, 5}) {
+      WtaParams p;
+      p.dmin = dmin;
+      p.uniqueness = 3;
+      p.lr_max_diff = 1;
+      std::vector<float> a(W), b(W);
+      std::vector<int16_t> work(3 * W);
+      wta_row(S.data(), W, D, p, a.data(), work.data());
+      wta_row_scalar(S.data(), W, D, p, b.data(), work.data());
+      for (int x = 0; x < W; ++x) {
+        if (std::isnan(b[x]))
+          EXPECT_TRUE(std::isnan(a[x])) << D << " " << x;
+        else
+          EXPECT_EQ(a[x], b[x]) << D << " " << x;
+      }
+    }
+  }
+}
+
+TEST(StereoPost, SpecklesRemovedAndLargeRegionsKept) {
+  const int W = 20, H = 10;
+  std::vector<float> d(size_t(W) * H, 10.f);
+  for (int y = 2; y < 4; ++y)
+    for (int x = 2; x < 4; ++x) d[size_t(y) * W + x] = 30.f;  // 4-pixel speckle
+  filter_speckles(d.data(), W, H, 5, 1.f);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const bool speckle = y >= 2 && y < 4 && x >= 2 && x < 4;
+      EXPECT_EQ(std::isnan(d[size_t(y) * W + x]), speckle) << x << "," << y;
+    }
+}
+
+TEST(StereoPost, FillHolesIsDenseAndTakesBackground) {
+  const int W = 30, H = 9;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::vector<float> d(size_t(W) * H);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) d[size_t(y) * W + x] = x < 15 ? 40.f : 10.f;  // foreground left, background right
+  for (int y = 0; y < H; ++y)
+    for (int x = 13; x < 18; ++x) d[size_t(y) * W + x] = nan;  // occlusion hole at the boundary
+  fill_holes(d.data(), W, H, 0.f);
+  for (float v : d) EXPECT_FALSE(std::isnan(v));
+  for (int y = 0; y < H; ++y)
+    for (int x = 13; x < 18; ++x) EXPECT_EQ(d[size_t(y) * W + x], 10.f) << x << "," << y;
+  std::vector<float> all(16, nan);
+  fill_holes(all.data(), 4, 4, -3.f);
+  for (float v : all) EXPECT_EQ(v, -3.f);
+}
+
+TEST(StereoSGM, RecoversConstantShiftAndRejectsBadInput) {
+  const int W = 96, H = 40, shift = 7;
+  const auto tex = random_image(W + 32, H, 5);
+  cv::Mat left(H, W, CV_8UC1), right(H, W, CV_8UC1);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      left.at<uint8_t>(y, x) = tex[size_t(y) * (W + 32) + x + 16];
+      right.at<uint8_t>(y, x) = tex[size_t(y) * (W + 32) + x + 16 + shift];  // right(x) = left(x + shift)
+    }
+  SGMParams p;
+  p.min_disparity = -3;
+  p.max_disparity = 20;
+  for (int threads : {1, 2}) {
+    holoscene::set_num_threads(threads);
+    for (int paths : {4, 8}) {
+      p.paths = paths;
+      const cv::Mat d = compute_disparity(left, right, p);
+      ASSERT_EQ(d.type(), CV_32FC1);
+      int good = 0, valid = 0;
+      for (int y = 0; y < H; ++y)
+        for (int x = 20; x < W; ++x) {
+          const float v = d.at<float>(y, x);
+          if (std::isnan(v)) continue;
+          ++valid;
+          good += std::fabs(v - shift) <= 0.5f;
+        }
+      EXPECT_GT(valid, 0.9 * H * (W - 20));
+      EXPECT_GT(good, 0.99 * valid);
+    }
+  }
+  holoscene::set_num_threads(0);
+  SGMParams bad = p;
+  bad.paths = 6;
+  EXPECT_THROW(compute_disparity(left, right, bad), std::invalid_argument);
+  bad = p;
+  bad.max_disparity = W + 1;
+  EXPECT_THROW(compute_disparity(left, right, bad), std::invalid_argument);
+  bad = p;
+  bad.p2 = bad.p1;
+  EXPECT_THROW(SGM{bad}, std::invalid_argument);
+  EXPECT_THROW(compute_disparity(left, cv::Mat(H, W - 1, CV_8UC1, cv::Scalar(0)), p), std::invalid_argument);
+  EXPECT_THROW(compute_disparity(cv::Mat(H, W, CV_16UC1), cv::Mat(H, W, CV_16UC1), p), std::invalid_argument);
+}
