@@ -130,3 +130,30 @@ def test_demo_rejects_a_file_as_out_dir(tmp_path):
     f.write_text("x")
     with pytest.raises(OSError, match="not a directory"):
         run_stereo_demo(f)
+
+
+def test_viz_images():
+    from holoscene.viz import colorize_disparity, error_map, label_overlay, v_disparity_image
+    from holoscene.viz.colormap import ERROR_BINS
+
+    d = np.array([[np.nan, 0.0, 10.0]], np.float32)
+    rgb = colorize_disparity(d, 0, 10)
+    assert rgb.shape == (1, 3, 3) and rgb.dtype == np.uint8 and (rgb[0, 0] == 0).all()
+    assert rgb[0, 1, 2] > rgb[0, 1, 0] and rgb[0, 2, 0] > rgb[0, 2, 2]  # far blue, near red
+    gt = np.array([[5.0, 0.2, np.nan]], np.float32)
+    em = error_map(d, gt)
+    assert tuple(em[0, 0]) == (255, 255, 255)  # ground truth but no estimate
+    assert tuple(em[0, 1]) == ERROR_BINS[0][2] and (em[0, 2] == 0).all()
+    with pytest.raises(ValueError, match="same shape"):
+        error_map(d, gt[:, :2])
+    hist = np.zeros((50, 20), np.int64)
+    img = v_disparity_image(hist, line=(0.2, 2.0), column_scale=3)
+    assert img.shape == (50, 60, 3)
+    red = (img[:, :, 0] > 100) & (img[:, :, 1] < 100)
+    for v in (0, 25, 49):  # the line passes through column (d + 0.5) * scale at row v
+        cols = np.flatnonzero(red[v])
+        assert cols.size and abs(cols.mean() - (0.2 * v + 2.0 + 0.5) * 3) <= 1.5
+    assert v_disparity_image(hist, line=(0.2, 500.0)).sum() == 0  # line outside the image: nothing drawn
+    labels = np.array([[0, 1, 2]], np.uint8)
+    over = label_overlay(np.full((1, 3, 3), 100, np.uint8), labels)
+    assert (over[0, 0] == 100).all() and over[0, 1, 1] > 100 and over[0, 2, 0] > 100

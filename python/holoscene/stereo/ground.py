@@ -23,6 +23,7 @@ supporting cells. It raises ValueError, naming why, when there is no such line; 
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,7 +61,7 @@ def _bins(disp: np.ndarray, max_disparity: int | None) -> tuple[np.ndarray, np.n
     if max_disparity is None:
         max_disparity = int(math.ceil(float(disp[finite].max()))) if finite.any() else 0
         max_disparity = max(max_disparity, 0)
-    elif isinstance(max_disparity, bool) or int(max_disparity) != max_disparity or max_disparity < 0:
+    elif not _is_real(max_disparity) or int(max_disparity) != max_disparity or max_disparity < 0:
         raise ValueError(f"max_disparity must be a non-negative integer, got {max_disparity!r}")
     n_bins = int(max_disparity) + 1
     b = np.full(disp.shape, -1, dtype=np.int64)
@@ -133,7 +134,7 @@ class GroundEstimate:
         farther than the road (physically impossible for a flat road: a matching error). Valid pixels above the
         horizon are obstacles."""
         disp = _check_disparity(disparity)
-        if not (isinstance(tolerance, (int, float)) and math.isfinite(tolerance) and tolerance >= 0):
+        if not (_is_real(tolerance) and tolerance >= 0):
             raise ValueError(f"tolerance must be a finite number >= 0, got {tolerance!r}")
         h = disp.shape[0]
         rows = np.arange(h, dtype=np.float64)
@@ -199,6 +200,10 @@ class GroundConfig:
     min_band: float = 0.75
 
 
+def _is_real(value) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(float(value))
+
+
 def _tukey(r: np.ndarray, c: float) -> np.ndarray:
     u = r / c
     w = (1.0 - u * u) ** 2
@@ -242,13 +247,13 @@ def estimate_ground(
         raise ValueError(f"focal and baseline must be given together, got focal={focal!r}, baseline={baseline!r}")
     if focal is not None:
         for name, val in (("focal", focal), ("baseline", baseline)):
-            if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
+            if not (_is_real(val) and val > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {val!r}")
         if cy is None:
             cy = (h - 1) / 2.0
-        if not (isinstance(cy, (int, float)) and math.isfinite(cy)):
+        if not _is_real(cy):
             raise ValueError(f"cy must be a finite number, got {cy!r}")
-    if not (isinstance(doffs, (int, float)) and math.isfinite(doffs)):
+    if not _is_real(doffs):
         raise ValueError(f"doffs must be a finite number, got {doffs!r}")
 
     finite = np.isfinite(disp)
