@@ -1,26 +1,181 @@
-"""Semi-Global Matching (placeholder while the C++ kernel lands; API is final)."""
+"""Semi-Global Matching stereo disparity (C++ kernel in ``holoscene._core.stereo``).
+
+Pipeline: census transform (``census_width`` x ``census_height``) -> Hamming matching cost -> aggregation along
+4 or 8 paths with penalties P1 and a P2 adapted to the intensity gradient -> winner-take-all -> parabola subpixel
+refinement -> uniqueness and left-right consistency checks -> median -> speckle removal -> optional hole filling.
+
+Disparities searched: ``min_disparity <= d < max_disparity``; a left pixel ``(x, y)`` with disparity ``d``
+matches the right pixel ``(x - d, y)``. The result is float32 (H, W) with NaN where the disparity is invalid.
+"""
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+from .. import _core
+
+__all__ = ["SGMConfig", "SGM"]
 
 
 @dataclass
 class SGMConfig:
-    """Parameters of :class:`SGM`."""
+    """Parameters of :class:`SGM` (dumpable with :meth:`to_dict`, loadable with :meth:`from_dict`).
+
+    Attributes:
+        max_disparity: one past the largest disparity searched (positive, at most the image width).
+        min_disparity: smallest disparity searched (any int below ``max_disparity``, may be negative).
+        paths: aggregation paths, 4 (horizontal + vertical) or 8 (plus diagonals).
+        p1: penalty of a +-1 disparity change along a path (``1 <= p1 < p2``).
+        p2: penalty of a larger jump (``p1 < p2 <= 4000``), adapted: ``max(p1 + 1, p2 * g / (g + |dI|))``.
+        p2_gamma: ``g`` of the P2 adaptation to the intensity step ``|dI|``; ``<= 0`` disables it.
+        census_width: census window width (odd); ``census_width * census_height - 1 <= 64``.
+        census_height: census window height (odd).
+        uniqueness: margin in percent (0..99) by which the best cost must beat every cost more than one
+            disparity away; 0 disables the check.
+        lr_max_diff: left-right consistency tolerance in pixels; negative disables the check.
+        subpixel: parabola subpixel refinement.
+        median: median filter of the valid disparities: 0 (off), 3 or 5.
+        speckle_size: connected regions smaller than this (pixels) are invalidated; 0 disables.
+        speckle_range: largest disparity step between neighbours of one region.
+        fill: fill every invalid pixel (background of the nearest valid disparities along 8 directions,
+            then a median), so that the output is dense.
+    """
 
     max_disparity: int = 128
     min_disparity: int = 0
     paths: int = 8
+    p1: int = 7
+    p2: int = 100
+    p2_gamma: float = 20.0
+    census_width: int = 9
+    census_height: int = 7
+    uniqueness: int = 5
+    lr_max_diff: int = 1
+    subpixel: bool = True
+    median: int = 3
+    speckle_size: int = 100
+    speckle_range: float = 1.0
     fill: bool = False
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.type in ("int", int):
+                if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+                    raise ValueError(f"{f.name} must be an int, got {value!r}")
+                setattr(self, f.name, int(value))
+            elif f.type in ("float", float):
+                if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+                    raise ValueError(f"{f.name} must be a number, got {value!r}")
+                if not np.isfinite(value):
+                    raise ValueError(f"{f.name} must be finite, got {value!r}")
+                setattr(self, f.name, float(value))
+            elif f.type in ("bool", bool):
+                if not isinstance(value, (bool, np.bool_)):
+                    raise ValueError(f"{f.name} must be a bool, got {value!r}")
+                setattr(self, f.name, bool(value))
+        # Range checks live in C++ (one source of truth); the image-width check happens in compute().
+        self._params().validate(0)
+
+    def _params(self) -> Any:
+        p = _core.stereo.SGMParams()
+        for f in dataclasses.fields(self):
+            setattr(p, f.name, getattr(self, f.name))
+        return p
+
+    def to_dict(self) -> dict:
+        """Plain dict of the parameters (YAML/JSON serialisable)."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "SGMConfig":
+        """Config from a dict; unknown keys raise ValueError."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise ValueError(f"unknown SGMConfig keys: {unknown}")
+        return cls(**dict(data))
 
 
 class SGM:
-    """Semi-Global Matching stereo: ``SGM(...).compute(left, right) -> float32 (H, W), NaN = invalid``."""
+    """Semi-Global Matching stereo matcher.
 
-    def __init__(self, max_disparity: int = 128, min_disparity: int = 0, paths: int = 8, fill: bool = False) -> None:
-        self.config = SGMConfig(max_disparity, min_disparity, paths, fill)
+    ``SGM(max_disparity=128, min_disparity=0, paths=8, ...)`` takes the fields of :class:`SGMConfig` as keyword
+    arguments (or use :meth:`from_config`). :meth:`compute` runs on ``holoscene.set_num_threads`` threads with
+    the GIL released; the matcher keeps its buffers between calls of one image size.
+    """
 
-    def compute(self, left, right):
-        from .. import _core
+    def __init__(
+        self,
+        max_disparity: int = 128,
+        min_disparity: int = 0,
+        paths: int = 8,
+        *,
+        p1: int = 7,
+        p2: int = 100,
+        p2_gamma: float = 20.0,
+        census_width: int = 9,
+        census_height: int = 7,
+        uniqueness: int = 5,
+        lr_max_diff: int = 1,
+        subpixel: bool = True,
+        median: int = 3,
+        speckle_size: int = 100,
+        speckle_range: float = 1.0,
+        fill: bool = False,
+    ) -> None:
+        self._config = SGMConfig(
+            max_disparity=max_disparity,
+            min_disparity=min_disparity,
+            paths=paths,
+            p1=p1,
+            p2=p2,
+            p2_gamma=p2_gamma,
+            census_width=census_width,
+            census_height=census_height,
+            uniqueness=uniqueness,
+            lr_max_diff=lr_max_diff,
+            subpixel=subpixel,
+            median=median,
+            speckle_size=speckle_size,
+            speckle_range=speckle_range,
+            fill=fill,
+        )
+        self._impl = _core.stereo.SGM(self._config._params())
 
-        return _core.stereo.sgm_compute(left, right, self.config)
+    @classmethod
+    def from_config(cls, config: SGMConfig) -> "SGM":
+        """Matcher with the parameters of ``config``."""
+        if not isinstance(config, SGMConfig):
+            raise ValueError(f"config must be an SGMConfig, got {type(config).__name__}")
+        return cls(**config.to_dict())
+
+    @property
+    def config(self) -> SGMConfig:
+        """A copy of the parameters in use."""
+        return dataclasses.replace(self._config)
+
+    def compute(self, left: np.ndarray, right: np.ndarray) -> np.ndarray:
+        """Disparity of ``left`` against ``right``.
+
+        Args:
+            left: (H, W) grey or (H, W, 3) RGB uint8 C-contiguous image of the left camera (rectified).
+            right: image of the right camera, same shape and dtype.
+
+        Returns:
+            float32 (H, W) disparity, NaN where invalid (dense when ``fill=True``).
+
+        Raises:
+            ValueError: wrong dtype, shape, contiguity, sizes that disagree, or a disparity range that does
+                not fit the image.
+        """
+        for name, img in (("left", left), ("right", right)):
+            if not isinstance(img, np.ndarray):
+                raise ValueError(f"{name} must be a numpy.ndarray, got {type(img).__name__}")
+        return self._impl.compute(left, right)
+
+    def __repr__(self) -> str:
+        return f"SGM({self._config!r})"
