@@ -125,7 +125,7 @@ def format_metrics_table(metrics: dict) -> str:
         f"[{metrics['min_disparity']}, {metrics['max_disparity']}), {metrics['paths']} paths, "
         f"{metrics['threads']} thread(s), median of {metrics['repeats']} run(s)",
         "",
-        "| method | time [ms] | density [%] | bad-2.0 valid [%] | bad-2.0 dense [%] | MAE valid [px] |",
+        "| method | time [ms] | density on GT [%] | bad-2.0 valid [%] | bad-2.0 dense [%] | MAE valid [px] |",
         "|---|---:|---:|---:|---:|---:|",
     ]
     for key in ("holoscene", "opencv"):
