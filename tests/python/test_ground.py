@@ -234,3 +234,19 @@ def test_short_road_below_a_large_background_is_still_found():
                                       background=31.5, seed=5, obstacles=False, noise=0.0)
     g = estimate_ground(disp, focal=700.0, baseline=0.16, cy=250.0, doffs=30.0)
     assert abs(math.degrees(g.pitch) - 4.0) < 0.2 and abs(g.height - 1.2) / 1.2 < 0.02
+
+
+def test_config_validation_and_use():
+    from holoscene.stereo.ground import GroundConfig
+
+    for kwargs, name in [({"band": 0.0}, "band"), ({"cell_fraction": 1.5}, "cell_fraction"),
+                         ({"min_slope": 2.0, "max_slope": 1.0}, "min_slope"), ({"max_candidates": 0}, "max_candidates"),
+                         ({"max_disparity": -3}, "max_disparity")]:
+        with pytest.raises(ValueError, match=f"GroundConfig.{name}"):
+            GroundConfig(**kwargs)
+    disp, _, _, _, _ = render_road(pitch_deg=3.0, seed=13)
+    # a slope window that excludes the true slope (~0.092 px per row) finds no ground
+    with pytest.raises(ValueError, match="no ground line"):
+        estimate_ground(disp, config=GroundConfig(min_slope=0.2, max_slope=1.0))
+    g = estimate_ground(disp, config=GroundConfig(max_disparity=40))
+    assert g.slope == pytest.approx(0.12 / 1.3 * math.cos(math.radians(3.0)), rel=0.01)

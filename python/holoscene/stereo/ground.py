@@ -199,6 +199,36 @@ class GroundConfig:
     #: Smallest band (px) of the refit.
     min_band: float = 0.75
 
+    def __post_init__(self) -> None:
+        def bad(name: str, want: str) -> ValueError:
+            return ValueError(f"GroundConfig.{name} must be {want}, got {getattr(self, name)!r}")
+
+        if self.max_disparity is not None and not (
+            _is_real(self.max_disparity) and int(self.max_disparity) == self.max_disparity and self.max_disparity >= 1
+        ):
+            raise bad("max_disparity", "None or an integer >= 1")
+        if not (_is_real(self.cell_fraction) and 0.0 <= self.cell_fraction <= 1.0):
+            raise bad("cell_fraction", "in [0, 1]")
+        for name in ("min_cell_count", "hough_threshold"):
+            val = getattr(self, name)
+            if val is not None and not (_is_real(val) and int(val) == val and val >= 1):
+                raise bad(name, "None or an integer >= 1")
+        for name in ("theta_resolution", "band", "min_band", "min_slope", "max_slope"):
+            if not (_is_real(getattr(self, name)) and getattr(self, name) > 0):
+                raise bad(name, "a finite number > 0")
+        if self.min_slope >= self.max_slope:
+            raise bad("min_slope", f"< max_slope={self.max_slope}")
+        if not (_is_real(self.violation_weight) and self.violation_weight >= 0):
+            raise bad("violation_weight", "a finite number >= 0")
+        if self.min_disparity_span is not None and not (
+            _is_real(self.min_disparity_span) and self.min_disparity_span >= 0
+        ):
+            raise bad("min_disparity_span", "None or a finite number >= 0")
+        for name, lo in (("max_candidates", 1), ("min_support_rows", 2), ("refine_iterations", 1)):
+            val = getattr(self, name)
+            if not (_is_real(val) and int(val) == val and val >= lo):
+                raise bad(name, f"an integer >= {lo}")
+
 
 def _is_real(value) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(float(value))
