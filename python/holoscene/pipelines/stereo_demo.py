@@ -143,6 +143,7 @@ def format_metrics_table(metrics: dict) -> str:
             f"Ground line (indoor scene: this is the floor plane) from holoscene's disparity: "
             f"d = {g['slope']:.4f} * v {g['intercept']:+.2f}, horizon row {g['horizon_row']:.1f}, "
             f"{g['votes']} Hough votes, {100.0 * g['inlier_fraction']:.1f} % of the pixels below the horizon on it"
+            + (f" ({1000.0 * g['time_s']:.0f} ms)" if "time_s" in g else "")
         )
         if g.get("pitch") is not None:
             lines.append(
@@ -255,8 +256,9 @@ def run_stereo_demo(
 
         ground = None
         try:
+            t0 = time.perf_counter()
             ground = estimate_ground(disp, pair.focal, pair.baseline, pair.cy, doffs=pair.doffs)
-            metrics["ground"] = _ground_dict(ground)
+            metrics["ground"] = {**_ground_dict(ground), "time_s": time.perf_counter() - t0}
         except ValueError as exc:
             metrics["ground"] = None
             metrics["ground_error"] = str(exc)
