@@ -1,0 +1,568 @@
+// Semi-Global Matching kernels: census, Hamming cost, path aggregation, winner-take-all, post-processing.
+// Inner loops run over the disparity axis (contiguous) so GCC vectorises them; the hot functions are
+// compiled in several ISA variants (target_clones) and dispatched at load time.
+#include "sgm_kernels.hpp"
+
+#include <algorithm>
+#include <climits>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+#include <memory>
+
+#include <immintrin.h>
+
+#include "../core/parallel.hpp"
+
+#define HOLOSCENE_CLONES \
+  __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "arch=x86-64-v2", "default")))
+#define HOLOSCENE_INLINE inline __attribute__((always_inline))
+
+namespace holoscene::stereo::detail {
+
+// ------------------------------------------------------------------------------------------------
+// Census
+HOLOSCENE_CLONES
+void census_row(const uint8_t* const* rows, int width, int win_w, int win_h, uint64_t* out) {
+  // rows[j] points to row (y - win_h/2 + j) of the image padded by win_w/2 columns on both sides.
+  const int rw = win_w / 2, rh = win_h / 2;
+  const uint8_t* centre = rows[rh] + rw;
+  for (int x = 0; x < width; ++x) out[x] = 0;
+  for (int j = 0; j < win_h; ++j) {
+    for (int i = 0; i < win_w; ++i) {
+      if (j == rh && i == rw) continue;
+      const uint8_t* nb = rows[j] + i;
+      for (int x = 0; x < width; ++x) out[x] = (out[x] << 1) | uint64_t(nb[x] < centre[x]);
+    }
+  }
+}
+
+void census(const uint8_t* img, int width, int height, int win_w, int win_h, uint64_t* out) {
+  const int rw = win_w / 2, rh = win_h / 2;
+  const int pw = width + 2 * rw;
+  // Rows padded horizontally (replicated border); vertical border by clamping the row index.
+  std::vector<uint8_t> padded(size_t(height) * pw);
+  for (int y = 0; y < height; ++y) {
+    uint8_t* p = padded.data() + size_t(y) * pw;
+    const uint8_t* s = img + size_t(y) * width;
+    std::memset(p, s[0], rw);
+    std::memcpy(p + rw, s, width);
+    std::memset(p + rw + width, s[width - 1], rw);
+  }
+  holoscene::detail::parallel_for(0, height, [&](int y) {
+    const uint8_t* rows[64];
+    for (int j = 0; j < win_h; ++j) {
+      const int yy = std::clamp(y - rh + j, 0, height - 1);
+      rows[j] = padded.data() + size_t(yy) * pw;
+    }
+    census_row(rows, width, win_w, win_h, out + size_t(y) * width);
+  }, 8);
+}
+
+// ------------------------------------------------------------------------------------------------
+// Hamming cost
+HOLOSCENE_INLINE void hamming_row_impl(const uint64_t* __restrict cl, const uint64_t* __restrict rev, int width,
+                                      int ndisp, uint8_t* __restrict cost) {
+  for (int x = 0; x < width; ++x) {
+    const uint64_t c = cl[x];
+    const uint64_t* r = rev + (width - 1 - x);
+    uint8_t* o = cost + size_t(x) * ndisp;
+    for (int k = 0; k < ndisp; ++k) o[k] = uint8_t(__builtin_popcountll(c ^ r[k]));
+  }
+}
+
+// Vector popcount (AVX-512 VPOPCNTQ) variant, chosen at run time when the CPU has it.
+__attribute__((target("avx512f,avx512bw,avx512vl,avx512vpopcntdq,popcnt,avx2,bmi2"))) void hamming_row_vpopcnt(
+    const uint64_t* cl, const uint64_t* rev, int width, int ndisp, uint8_t* cost) {
+  hamming_row_impl(cl, rev, width, ndisp, cost);
+}
+
+HOLOSCENE_CLONES
+void hamming_row_generic(const uint64_t* cl, const uint64_t* rev, int width, int ndisp, uint8_t* cost) {
+  hamming_row_impl(cl, rev, width, ndisp, cost);
+}
+
+void hamming_row(const uint64_t* cl, const uint64_t* rev, int width, int ndisp, uint8_t* cost) {
+  static const bool vpop = __builtin_cpu_supports("avx512vpopcntdq") && __builtin_cpu_supports("avx512bw") &&
+                           __builtin_cpu_supports("avx512vl");
+  if (vpop)
+    hamming_row_vpopcnt(cl, rev, width, ndisp, cost);
+  else
+    hamming_row_generic(cl, rev, width, ndisp, cost);
+}
+
+void hamming_cost(const uint64_t* cl, const uint64_t* cr, int width, int height, int dmin, int ndisp,
+                  uint8_t* cost) {
+  holoscene::detail::parallel_for(0, height, [&](int y) {
+    // rev[t] = cr(clamp(W - 1 - dmin - t)), so the right pixel of (x, k) is rev[W - 1 - x + k].
+    std::vector<uint64_t> rev(size_t(width) + ndisp);
+    const uint64_t* r = cr + size_t(y) * width;
+    for (int t = 0; t < width + ndisp - 1; ++t) {
+      const long j = long(width) - 1 - dmin - t;
+      rev[t] = r[std::clamp<long>(j, 0, width - 1)];
+    }
+    hamming_row(cl + size_t(y) * width, rev.data(), width, ndisp, cost + size_t(y) * width * ndisp);
+  }, 4);
+}
+
+// ------------------------------------------------------------------------------------------------
+// Penalties
+Penalties make_penalties(int p1, int p2, float p2_gamma) {
+  Penalties pen;
+  pen.p1 = int16_t(p1);
+  for (int g = 0; g < 256; ++g) {
+    int v = p2;
+    if (p2_gamma > 0.f) {
+      v = int(std::lround(double(p2) * p2_gamma / (double(p2_gamma) + g)));
+      v = std::max(v, p1 + 1);
+    }
+    pen.p2_table[g] = int16_t(v);
+  }
+  return pen;
+}
+
+// ------------------------------------------------------------------------------------------------
+// Path aggregation
+namespace {
+
+
+// L_r(p, d) = C(p, d) + min(L(q, d), L(q, d +- 1) + P1, min_k L(q, k) + P2) - min_k L(q, k), q = p - r.
+template <bool kAdd>
+HOLOSCENE_INLINE int16_t path_update(const int16_t* __restrict lp, int16_t mn_prev, const uint8_t* __restrict c,
+                                     int nd, int16_t p1, int16_t p2, int16_t* __restrict lo,
+                                     int16_t* __restrict acc) {
+  const int16_t base = int16_t(mn_prev + p2);
+  int16_t mn = SHRT_MAX;
+  for (int d = 0; d < nd; ++d) {
+    int16_t nb = int16_t(std::min(lp[d - 1], lp[d + 1]) + p1);
+    int16_t v = std::min(std::min(lp[d], nb), base);
+    v = int16_t(v + int16_t(c[d]) - mn_prev);
+    lo[d] = v;
+    acc[d] = kAdd ? int16_t(acc[d] + v) : v;
+    mn = std::min(mn, v);
+  }
+  return mn;
+}
+
+template <bool kAdd>
+HOLOSCENE_INLINE int16_t path_start(const uint8_t* __restrict c, int nd, int16_t* __restrict lo,
+                                    int16_t* __restrict acc) {
+  int16_t mn = SHRT_MAX;
+  for (int d = 0; d < nd; ++d) {
+    const int16_t v = c[d];
+    lo[d] = v;
+    acc[d] = kAdd ? int16_t(acc[d] + v) : v;
+    mn = std::min(mn, v);
+  }
+  return mn;
+}
+
+}  // namespace
+
+namespace {
+
+// One row of a pass; kAdd: the first direction also adds to srow (else it overwrites srow).
+template <bool kAdd>
+HOLOSCENE_INLINE void pass_row_impl(PassState& st, int y, int16_t* srow) {
+  const int W = st.W, D = st.D, Ds = st.Ds, s = st.sign;
+  const unsigned mask = st.mask;
+  const bool first = !st.started;
+  st.started = true;
+  const int pb = st.cur ^ 1, cb = st.cur;  // previous-row / current-row buffer index
+  const uint8_t* irow = st.img + size_t(y) * W;
+  const uint8_t* iprev = first ? nullptr : st.img + size_t(y - s) * W;
+  const int16_t p1 = st.pen.p1;
+  const int16_t* p2t = st.pen.p2_table;
+  int hb = 0;
+  int16_t hmin = 0;
+  // predecessor column offsets of the row directions (diag, vert, anti)
+  const int qoff[3] = {-s, 0, s};
+  for (int i = 0; i < W; ++i) {
+    const int x = s > 0 ? i : W - 1 - i;
+    const uint8_t* c = st.cost + (size_t(y) * W + x) * D;
+    int16_t* acc = srow + size_t(x) * D;
+    const int ip = irow[x];
+    bool add = kAdd;
+    if (mask & 1u) {
+      int16_t* lo = st.hbuf[hb ^ 1].data() + 1;
+      if (i == 0) {
+        hmin = add ? path_start<true>(c, D, lo, acc) : path_start<false>(c, D, lo, acc);
+      } else {
+        const int g = std::abs(ip - int(irow[x - s]));
+        const int16_t* lp = st.hbuf[hb].data() + 1;
+        hmin = add ? path_update<true>(lp, hmin, c, D, p1, p2t[g], lo, acc)
+                   : path_update<false>(lp, hmin, c, D, p1, p2t[g], lo, acc);
+      }
+      hb ^= 1;
+      add = true;
+    }
+    for (int k = 0; k < 3; ++k) {
+      if (!(mask & (2u << k))) continue;
+      int16_t* lo = st.rowbuf[k][cb].data() + size_t(x) * Ds + 1;
+      const int xq = x + qoff[k];
+      int16_t mn;
+      if (first || xq < 0 || xq >= W) {
+        mn = add ? path_start<true>(c, D, lo, acc) : path_start<false>(c, D, lo, acc);
+      } else {
+        const int g = std::abs(ip - int(iprev[xq]));
+        const int16_t* lp = st.rowbuf[k][pb].data() + size_t(xq) * Ds + 1;
+        const int16_t mp = st.rowmin[k][pb][xq];
+        mn = add ? path_update<true>(lp, mp, c, D, p1, p2t[g], lo, acc)
+                 : path_update<false>(lp, mp, c, D, p1, p2t[g], lo, acc);
+      }
+      st.rowmin[k][cb][x] = mn;
+      add = true;
+    }
+    if (!add)
+      for (int d = 0; d < D; ++d) acc[d] = 0;
+  }
+  st.cur ^= 1;
+}
+
+}  // namespace
+
+HOLOSCENE_CLONES
+void pass_row(PassState& st, int y, int16_t* srow, bool add) {
+  if (add)
+    pass_row_impl<true>(st, y, srow);
+  else
+    pass_row_impl<false>(st, y, srow);
+}
+
+std::vector<int16_t> aggregate(const uint8_t* cost, const uint8_t* img, int width, int height, int ndisp,
+                               const Penalties& pen, unsigned dir_mask) {
+  std::vector<int16_t> S(size_t(width) * height * ndisp, 0);
+  PassState fwd(cost, img, width, height, ndisp, pen, +1, dir_mask & 0xFu);
+  PassState bwd(cost, img, width, height, ndisp, pen, -1, (dir_mask >> 4) & 0xFu);
+  const size_t rs = size_t(width) * ndisp;
+  for (int y = 0; y < height; ++y) pass_row(fwd, y, S.data() + y * rs, false);
+  for (int y = height - 1; y >= 0; --y) pass_row(bwd, y, S.data() + y * rs, true);
+  return S;
+}
+
+// ------------------------------------------------------------------------------------------------
+// Winner-take-all
+float parabola_offset(int c0, int c1, int c2) {
+  const int denom = c0 + c2 - 2 * c1;
+  if (denom <= 0) return 0.f;
+  return float(c0 - c2) / float(2 * denom);
+}
+
+// Both variants compute exactly the same result; wta_row picks the AVX2 one when the CPU has it.
+// Per pixel: best k = first index of the smallest S; uniqueness against the smallest S more than 1 away;
+// the right image's best k for pixel xr = x - dmin - k (first k on ties) for the left-right check.
+namespace {
+
+HOLOSCENE_INLINE void wta_finish(const int16_t* S, int W, int D, const WtaParams& p, const int16_t* best,
+                                 const int16_t* ir, float* disp) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (int x = 0; x < W; ++x) {
+    const int b = best[x];
+    if (b < 0) {
+      disp[x] = nan;
+      continue;
+    }
+    const int16_t* s = S + size_t(x) * D;
+    float off = 0.f;
+    if (p.subpixel && b > 0 && b < D - 1) off = parabola_offset(s[b - 1], s[b], s[b + 1]);
+    disp[x] = float(p.dmin + b) + off;
+    if (p.lr_max_diff >= 0) {
+      const int xr = x - p.dmin - b;
+      if (xr >= 0 && xr < W && std::abs(int(ir[W - 1 - xr]) - b) > p.lr_max_diff) disp[x] = nan;
+    }
+  }
+}
+
+}  // namespace
+
+void wta_row_scalar(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int16_t* work) {
+  const int W = width, D = ndisp, dmin = p.dmin;
+  int16_t* mr = work;          // right-image smallest S, index W - 1 - xr
+  int16_t* ir = work + W;      // its k
+  int16_t* best = work + 2 * W;
+  for (int i = 0; i < W; ++i) mr[i] = SHRT_MAX, ir[i] = 0;
+  for (int x = 0; x < W; ++x) {
+    const int16_t* s = S + size_t(x) * D;
+    int16_t mn = SHRT_MAX;
+    int b = 0;
+    for (int d = 0; d < D; ++d)
+      if (s[d] < mn) mn = s[d], b = d;
+    if (p.lr_max_diff >= 0) {
+      const int kmin = std::max(0, x - dmin - (W - 1)), kmax = std::min(D - 1, x - dmin);
+      const int o = W - 1 - x + dmin;
+      for (int k = kmin; k <= kmax; ++k)
+        if (s[k] < mr[o + k]) mr[o + k] = s[k], ir[o + k] = int16_t(k);
+    }
+    bool ok = true;
+    if (p.uniqueness > 0) {
+      int16_t m2 = SHRT_MAX;
+      for (int d = 0; d < D; ++d)
+        if (std::abs(d - b) > 1) m2 = std::min(m2, s[d]);
+      if (int(m2) * (100 - p.uniqueness) < int(mn) * 100) ok = false;
+    }
+    best[x] = int16_t(ok ? b : -1);
+  }
+  wta_finish(S, W, D, p, best, ir, disp);
+}
+
+__attribute__((target("avx2,bmi,bmi2,popcnt"))) void wta_row_avx2(const int16_t* S, int width, int ndisp,
+                                                                    const WtaParams& p, float* disp,
+                                                                    int16_t* work) {
+  const int W = width, D = ndisp, dmin = p.dmin, Dv = D & ~15;
+  int16_t* mr = work;
+  int16_t* ir = work + W;
+  int16_t* best = work + 2 * W;
+  for (int i = 0; i < W; ++i) mr[i] = SHRT_MAX, ir[i] = 0;
+  const __m256i big = _mm256_set1_epi16(SHRT_MAX);
+  const __m256i iota = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  const __m256i sixteen = _mm256_set1_epi16(16);
+  for (int x = 0; x < W; ++x) {
+    const int16_t* s = S + size_t(x) * D;
+    // smallest S
+    __m256i m = big;
+    for (int d = 0; d < Dv; d += 16) m = _mm256_min_epi16(m, _mm256_loadu_si256((const __m256i*)(s + d)));
+    __m128i h = _mm_min_epi16(_mm256_castsi256_si128(m), _mm256_extracti128_si256(m, 1));
+    h = _mm_min_epi16(h, _mm_shuffle_epi32(h, 0x4E));
+    h = _mm_min_epi16(h, _mm_shuffle_epi32(h, 0xB1));
+    h = _mm_min_epi16(h, _mm_srli_epi32(h, 16));
+    int16_t mn = int16_t(_mm_cvtsi128_si32(h));
+    for (int d = Dv; d < D; ++d) mn = std::min(mn, s[d]);
+    // its first index
+    int b = -1;
+    const __m256i mv = _mm256_set1_epi16(mn);
+    for (int d = 0; d < Dv; d += 16) {
+      const unsigned msk =
+          unsigned(_mm256_movemask_epi8(_mm256_cmpeq_epi16(_mm256_loadu_si256((const __m256i*)(s + d)), mv)));
+      if (msk) {
+        b = d + int(__builtin_ctz(msk)) / 2;
+        break;
+      }
+    }
+    if (b < 0) {
+      b = Dv;
+      while (s[b] != mn) ++b;
+    }
+    if (p.lr_max_diff >= 0) {
+      const int kmin = std::max(0, x - dmin - (W - 1)), kmax = std::min(D - 1, x - dmin);
+      const int o = W - 1 - x + dmin;
+      int k = kmin;
+      __m256i kv = _mm256_add_epi16(iota, _mm256_set1_epi16(int16_t(kmin)));
+      for (; k + 16 <= kmax + 1; k += 16) {
+        const __m256i sv = _mm256_loadu_si256((const __m256i*)(s + k));
+        const __m256i rv = _mm256_loadu_si256((const __m256i*)(mr + o + k));
+        const __m256i iv = _mm256_loadu_si256((const __m256i*)(ir + o + k));
+        const __m256i lt = _mm256_cmpgt_epi16(rv, sv);
+        _mm256_storeu_si256((__m256i*)(mr + o + k), _mm256_min_epi16(rv, sv));
+        _mm256_storeu_si256((__m256i*)(ir + o + k), _mm256_blendv_epi8(iv, kv, lt));
+        kv = _mm256_add_epi16(kv, sixteen);
+      }
+      for (; k <= kmax; ++k)
+        if (s[k] < mr[o + k]) mr[o + k] = s[k], ir[o + k] = int16_t(k);
+    }
+    bool ok = true;
+    if (p.uniqueness > 0) {
+      const __m256i lo = _mm256_set1_epi16(int16_t(b - 2)), hi = _mm256_set1_epi16(int16_t(b + 2));
+      __m256i dv;
+      int16_t m2 = SHRT_MAX;
+      {
+        __m256i acc = big;
+        dv = iota;
+        for (int d = 0; d < Dv; d += 16) {
+          const __m256i v = _mm256_loadu_si256((const __m256i*)(s + d));
+          const __m256i near = _mm256_and_si256(_mm256_cmpgt_epi16(dv, lo), _mm256_cmpgt_epi16(hi, dv));
+          acc = _mm256_min_epi16(acc, _mm256_blendv_epi8(v, big, near));
+          dv = _mm256_add_epi16(dv, sixteen);
+        }
+        __m128i g = _mm_min_epi16(_mm256_castsi256_si128(acc), _mm256_extracti128_si256(acc, 1));
+        g = _mm_min_epi16(g, _mm_shuffle_epi32(g, 0x4E));
+        g = _mm_min_epi16(g, _mm_shuffle_epi32(g, 0xB1));
+        g = _mm_min_epi16(g, _mm_srli_epi32(g, 16));
+        m2 = int16_t(_mm_cvtsi128_si32(g));
+      }
+      for (int d = Dv; d < D; ++d)
+        if (std::abs(d - b) > 1) m2 = std::min(m2, s[d]);
+      if (int(m2) * (100 - p.uniqueness) < int(mn) * 100) ok = false;
+    }
+    best[x] = int16_t(ok ? b : -1);
+  }
+  wta_finish(S, W, D, p, best, ir, disp);
+}
+
+void wta_row(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int16_t* work) {
+  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("bmi");
+  if (avx2)
+    wta_row_avx2(S, width, ndisp, p, disp, work);
+  else
+    wta_row_scalar(S, width, ndisp, p, disp, work);
+}
+
+// ------------------------------------------------------------------------------------------------
+// Post-processing
+void filter_speckles(float* disp, int width, int height, int max_size, float max_diff) {
+  if (max_size <= 0) return;
+  const size_t n = size_t(width) * height;
+  std::vector<uint8_t> seen(n, 0);
+  std::vector<int32_t> region;
+  std::vector<int32_t> stack;
+  for (size_t p0 = 0; p0 < n; ++p0) {
+    if (seen[p0] || std::isnan(disp[p0])) continue;
+    region.clear();
+    stack.clear();
+    stack.push_back(int32_t(p0));
+    seen[p0] = 1;
+    while (!stack.empty()) {
+      const int32_t p = stack.back();
+      stack.pop_back();
+      region.push_back(p);
+      const int x = p % width, y = p / width;
+      const float dp = disp[p];
+      const int32_t nbs[4] = {x > 0 ? p - 1 : -1, x + 1 < width ? p + 1 : -1, y > 0 ? p - width : -1,
+                              y + 1 < height ? p + width : -1};
+      for (int32_t q : nbs) {
+        if (q < 0 || seen[q]) continue;
+        const float dq = disp[q];
+        if (std::isnan(dq) || std::fabs(dq - dp) > max_diff) continue;
+        seen[q] = 1;
+        stack.push_back(q);
+      }
+    }
+    if (int(region.size()) < max_size)
+      for (int32_t p : region) disp[p] = std::numeric_limits<float>::quiet_NaN();
+  }
+}
+
+namespace {
+
+HOLOSCENE_INLINE void sort2(float& a, float& b) {
+  const float t = std::min(a, b);
+  b = std::max(a, b);
+  a = t;
+}
+
+// Median of 9 (Devillard's opt_med9 exchange network) for the 3x3 windows of row y, x in [1, W - 1);
+// any = 1 where the window holds a NaN (its result is then meaningless).
+HOLOSCENE_CLONES
+void median9_row(const float* r0, const float* r1, const float* r2, int width, float* med, uint8_t* any) {
+  for (int x = 1; x + 1 < width; ++x) {
+    float p0 = r0[x - 1], p1 = r0[x], p2 = r0[x + 1], p3 = r1[x - 1], p4 = r1[x], p5 = r1[x + 1], p6 = r2[x - 1],
+          p7 = r2[x], p8 = r2[x + 1];
+    const bool nan = (p0 != p0) | (p1 != p1) | (p2 != p2) | (p3 != p3) | (p4 != p4) | (p5 != p5) | (p6 != p6) |
+                     (p7 != p7) | (p8 != p8);
+    sort2(p1, p2); sort2(p4, p5); sort2(p7, p8); sort2(p0, p1); sort2(p3, p4); sort2(p6, p7);
+    sort2(p1, p2); sort2(p4, p5); sort2(p7, p8); sort2(p0, p3); sort2(p5, p8); sort2(p4, p7);
+    sort2(p3, p6); sort2(p1, p4); sort2(p2, p5); sort2(p4, p7); sort2(p4, p2); sort2(p6, p4);
+    sort2(p4, p2);
+    med[x] = p4;
+    any[x] = nan;
+  }
+}
+
+}  // namespace
+
+void median_valid(float* disp, int width, int height, int ksize, const uint8_t* mask) {
+  if (ksize <= 1) return;
+  const int r = ksize / 2;
+  std::vector<float> out(disp, disp + size_t(width) * height);
+  holoscene::detail::parallel_for(0, height, [&](int y) {
+    std::vector<float> med;
+    std::vector<uint8_t> any;
+    const bool fast = ksize == 3 && y > 0 && y + 1 < height && width >= 3;
+    if (fast) {
+      med.resize(width);
+      any.assign(width, 1);
+      median9_row(disp + size_t(y - 1) * width, disp + size_t(y) * width, disp + size_t(y + 1) * width, width,
+                  med.data(), any.data());
+    }
+    float v[25];
+    for (int x = 0; x < width; ++x) {
+      const size_t p = size_t(y) * width + x;
+      if (std::isnan(disp[p]) || (mask && !mask[p])) continue;
+      if (fast && !any[x]) {
+        out[p] = med[x];
+        continue;
+      }
+      int n = 0;
+      for (int yy = std::max(0, y - r); yy <= std::min(height - 1, y + r); ++yy)
+        for (int xx = std::max(0, x - r); xx <= std::min(width - 1, x + r); ++xx) {
+          const float d = disp[size_t(yy) * width + xx];
+          if (!std::isnan(d)) v[n++] = d;
+        }
+      std::nth_element(v, v + n / 2, v + n);
+      out[p] = v[n / 2];
+    }
+  }, 8);
+  std::copy(out.begin(), out.end(), disp);
+}
+
+void fill_holes(float* disp, int width, int height, float fallback) {
+  const size_t n = size_t(width) * height;
+  std::vector<uint8_t> hole(n);
+  size_t holes = 0;
+  for (size_t p = 0; p < n; ++p) holes += (hole[p] = std::isnan(disp[p]) ? 1 : 0);
+  if (holes == 0) return;
+  if (holes == n) {
+    std::fill(disp, disp + n, fallback);
+    return;
+  }
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  // near[r](p) = nearest valid disparity from p going against direction r (p, p - r, p - 2r, ...).
+  std::vector<float> near(8 * n);
+  holoscene::detail::parallel_for(0, 8, [&](int r) {
+    const int dx = kDirDx[r], dy = kDirDy[r];
+    float* nr = near.data() + size_t(r) * n;
+    for (int j = 0; j < height; ++j) {
+      const int y = dy >= 0 ? j : height - 1 - j;
+      for (int i = 0; i < width; ++i) {
+        const int x = dx >= 0 ? i : width - 1 - i;
+        const size_t p = size_t(y) * width + x;
+        if (!hole[p]) {
+          nr[p] = disp[p];
+          continue;
+        }
+        const int xq = x - dx, yq = y - dy;
+        nr[p] = (xq < 0 || xq >= width || yq < 0 || yq >= height) ? nan : nr[size_t(yq) * width + xq];
+      }
+    }
+  });
+  holoscene::detail::parallel_for(0, height, [&](int y) {
+    for (int x = 0; x < width; ++x) {
+      const size_t p = size_t(y) * width + x;
+      if (!hole[p]) continue;
+      float v[8];
+      int m = 0;
+      for (int r = 0; r < 8; ++r) {
+        const float d = near[size_t(r) * n + p];
+        if (!std::isnan(d)) v[m++] = d;
+      }
+      if (m == 0) continue;  // cannot happen when one pixel is valid? (it can: see second sweep)
+      std::sort(v, v + m);
+      disp[p] = v[m >= 2 ? 1 : 0];
+    }
+  }, 8);
+  // Pixels that see no valid pixel along any of the 8 directions: repeat from the filled image.
+  for (int sweep = 0; sweep < 4; ++sweep) {
+    bool left = false;
+    for (size_t p = 0; p < n && !left; ++p) left = std::isnan(disp[p]);
+    if (!left) break;
+    for (int y = 0; y < height; ++y)
+      for (int x = 0; x < width; ++x) {
+        const size_t p = size_t(y) * width + x;
+        if (!std::isnan(disp[p])) continue;
+        for (int r = 0; r < 8; ++r) {
+          const int xq = x - kDirDx[r], yq = y - kDirDy[r];
+          if (xq < 0 || xq >= width || yq < 0 || yq >= height) continue;
+          const float d = disp[size_t(yq) * width + xq];
+          if (!std::isnan(d)) {
+            disp[p] = d;
+            break;
+          }
+        }
+      }
+  }
+  for (size_t p = 0; p < n; ++p)
+    if (std::isnan(disp[p])) disp[p] = fallback;
+  median_valid(disp, width, height, 5, hole.data());
+}
+
+}  // namespace holoscene::stereo::detail
