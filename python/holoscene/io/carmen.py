@@ -1,0 +1,263 @@
+"""CARMEN laser logs: reader and writer.
+
+Supported lines (others, e.g. ODOM, RAWLASER, ROBOTLASER, are skipped and counted in
+``CarmenLog.skipped``)::
+
+    # comment
+    PARAM name value [host timestamp]
+    FLASER n r1 .. rn x y theta odom_x odom_y odom_theta ipc_timestamp host logger_timestamp
+
+``x y theta`` is the pose of the laser in the world (CARMEN logs store the laser pose, i.e. the odometry
+pose moved forward by ``robot_frontlaser_offset``), ``odom_*`` the robot odometry pose.
+
+Beam angles: the ``n`` beams are spread evenly over the field of view, from ``-fov/2`` (right) to ``+fov/2``
+(left), both ends included. The field of view is 180 deg unless a PARAM gives it
+(``robot_front_laser_fov`` / ``laser_front_laser_fov`` in degrees; or ``laser_front_laser_resolution``
+in degrees per beam, fov = resolution * (n - 1)).
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .atomic import atomic_write
+
+__all__ = ["LaserScan", "CarmenLog", "read_carmen", "write_carmen", "beam_angles", "fov_from_params"]
+
+_FOV_PARAMS = ("robot_front_laser_fov", "laser_front_laser_fov", "robot_frontlaser_fov", "laser_frontlaser_fov")
+_RES_PARAMS = ("laser_front_laser_resolution", "robot_front_laser_resolution", "laser_frontlaser_resolution")
+_MAXRANGE_PARAMS = ("robot_front_laser_max", "laser_front_laser_max", "robot_frontlaser_max", "laser_frontlaser_max")
+
+
+@dataclass
+class LaserScan:
+    """One FLASER reading."""
+
+    ranges: np.ndarray  #: float64 (N,), metres
+    angles: np.ndarray  #: float64 (N,), radians in the laser frame (x forward, y left)
+    laser_pose: tuple[float, float, float]  #: (x, y, theta) of the laser in the world
+    odom_pose: tuple[float, float, float]  #: (x, y, theta) of the robot odometry
+    timestamp: float  #: ipc timestamp, seconds
+    line_number: int  #: 1-based line in the log
+    host: str = "nohost"
+    logger_timestamp: float | None = None
+
+
+@dataclass
+class CarmenLog:
+    """Content of a CARMEN log."""
+
+    params: dict[str, str] = field(default_factory=dict)
+    scans: list[LaserScan] = field(default_factory=list)
+    comments: list[str] = field(default_factory=list)
+    skipped: int = 0  #: lines of other message types that were not parsed
+
+    @property
+    def max_range(self) -> float | None:
+        """Maximum laser range from the PARAM lines, if given."""
+        for key in _MAXRANGE_PARAMS:
+            if key in self.params:
+                try:
+                    return float(self.params[key])
+                except ValueError:
+                    return None
+        return None
+
+    @property
+    def laser_offset(self) -> float:
+        """Forward offset of the front laser from the robot centre (``robot_frontlaser_offset``), 0 if absent."""
+        for key in ("robot_frontlaser_offset", "robot_front_laser_offset"):
+            if key in self.params:
+                try:
+                    return float(self.params[key])
+                except ValueError:
+                    return 0.0
+        return 0.0
+
+
+def fov_from_params(params: dict[str, str], n: int) -> float:
+    """Field of view in radians for a scan of ``n`` beams given the log's PARAMs (default 180 deg)."""
+    for key in _FOV_PARAMS:
+        if key in params:
+            try:
+                return math.radians(float(params[key]))
+            except ValueError:
+                raise ValueError(f"PARAM {key} must be a number of degrees, got {params[key]!r}") from None
+    for key in _RES_PARAMS:
+        if key in params:
+            try:
+                res = float(params[key])
+            except ValueError:
+                raise ValueError(f"PARAM {key} must be a number of degrees, got {params[key]!r}") from None
+            return math.radians(res * (n - 1))
+    return math.pi
+
+
+def beam_angles(n: int, fov: float = math.pi) -> np.ndarray:
+    """Angles of ``n`` beams evenly spread from ``-fov/2`` (right) to ``+fov/2`` (left), float64 (n,)."""
+    if n <= 0:
+        raise ValueError(f"n must be positive, got {n}")
+    if n == 1:
+        return np.zeros(1)
+    return np.linspace(-fov / 2.0, fov / 2.0, n)
+
+
+def _floats(tokens: list[str], what: str, lineno: int) -> list[float]:
+    out = []
+    for i, tok in enumerate(tokens):
+        try:
+            v = float(tok)
+        except ValueError:
+            raise ValueError(f"line {lineno}: {what} #{i + 1} is not a number: {tok!r}") from None
+        if not math.isfinite(v):
+            raise ValueError(f"line {lineno}: {what} #{i + 1} is not finite: {tok!r}")
+        out.append(v)
+    return out
+
+
+def read_carmen(path: str | os.PathLike) -> CarmenLog:
+    """Read a CARMEN log (FLASER, PARAM and ``#`` lines).
+
+    Raises OSError if the file cannot be read and ValueError (with the 1-based line number) for a malformed
+    PARAM or FLASER line.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise OSError(f"path: CARMEN log {str(p)!r} does not exist or is not a file")
+    log = CarmenLog()
+    pending: list[tuple[int, list[float], list[str]]] = []  # (lineno, ranges, tail) until params are all read
+    with open(p, "r", encoding="utf-8", errors="replace") as fh:
+        for lineno, raw in enumerate(fh, start=1):
+            line = raw.strip()
+            if not line:
+                continue
+            if line.startswith("#"):
+                log.comments.append(line[1:].strip())
+                continue
+            tokens = line.split()
+            kind = tokens[0]
+            if kind == "PARAM":
+                if len(tokens) < 3:
+                    raise ValueError(f"line {lineno}: PARAM needs a name and a value, got {line!r}")
+                log.params[tokens[1]] = tokens[2]
+                continue
+            if kind != "FLASER":
+                log.skipped += 1
+                continue
+            if len(tokens) < 2:
+                raise ValueError(f"line {lineno}: FLASER without a beam count")
+            try:
+                n = int(tokens[1])
+            except ValueError:
+                raise ValueError(f"line {lineno}: FLASER beam count is not an integer: {tokens[1]!r}") from None
+            if n <= 0:
+                raise ValueError(f"line {lineno}: FLASER beam count must be positive, got {n}")
+            expected = 2 + n + 6 + 3
+            if len(tokens) < expected - 2:  # host and logger timestamp may be missing in old logs
+                raise ValueError(
+                    f"line {lineno}: FLASER with {n} beams needs {expected} fields "
+                    f"(FLASER n r1..rn x y theta odom_x odom_y odom_theta t host t), got {len(tokens)}")
+            if len(tokens) > expected:
+                raise ValueError(
+                    f"line {lineno}: FLASER with {n} beams needs {expected} fields, got {len(tokens)} "
+                    f"(beam count does not match the readings?)")
+            ranges = _floats(tokens[2:2 + n], "range", lineno)
+            if any(r < 0 for r in ranges):
+                i = next(i for i, r in enumerate(ranges) if r < 0)
+                raise ValueError(f"line {lineno}: range #{i + 1} is negative: {ranges[i]}")
+            pose = _floats(tokens[2 + n:2 + n + 6], "pose field", lineno)
+            ts = _floats(tokens[2 + n + 6:2 + n + 7], "timestamp", lineno)
+            host = tokens[2 + n + 7] if len(tokens) > 2 + n + 7 else "nohost"
+            lts = None
+            if len(tokens) > 2 + n + 8:
+                lts = _floats(tokens[2 + n + 8:2 + n + 9], "logger timestamp", lineno)[0]
+            pending.append((lineno, ranges, pose + ts + [host, lts]))
+    fov_cache: dict[int, np.ndarray] = {}
+    for lineno, ranges, tail in pending:
+        n = len(ranges)
+        if n not in fov_cache:
+            fov_cache[n] = beam_angles(n, fov_from_params(log.params, n))
+        log.scans.append(LaserScan(
+            ranges=np.asarray(ranges, dtype=np.float64),
+            angles=fov_cache[n].copy(),
+            laser_pose=(tail[0], tail[1], tail[2]),
+            odom_pose=(tail[3], tail[4], tail[5]),
+            timestamp=tail[6],
+            line_number=lineno,
+            host=tail[7],
+            logger_timestamp=tail[8],
+        ))
+    return log
+
+
+def _fmt(v: float) -> str:
+    return f"{v:.6f}"
+
+
+def write_carmen(path: str | os.PathLike, log: CarmenLog | None = None, *,
+                 scans: list[LaserScan] | None = None, params: dict[str, str] | None = None,
+                 comments: list[str] | None = None) -> None:
+    """Write a CARMEN log (atomically): comments, then PARAM lines, then one FLASER line per scan.
+
+    Either pass a ``CarmenLog`` or ``scans``/``params``/``comments``. The beam angles of each scan must be
+    the evenly spread CARMEN angles for the field of view written in the params (a ``robot_front_laser_fov``
+    PARAM is added when the scans do not span 180 deg), otherwise ValueError.
+    """
+    if log is not None:
+        scans = log.scans if scans is None else scans
+        params = log.params if params is None else params
+        comments = log.comments if comments is None else comments
+    scans = list(scans or [])
+    params = dict(params or {})
+    comments = list(comments or [])
+    # Field of view: check every scan has evenly spread angles symmetric around 0 and a common fov.
+    fov = None
+    for i, s in enumerate(scans):
+        r = np.asarray(s.ranges, dtype=np.float64)
+        a = np.asarray(s.angles, dtype=np.float64)
+        if r.ndim != 1 or a.shape != r.shape or r.size == 0:
+            raise ValueError(f"scans[{i}]: ranges and angles must be non-empty 1-D arrays of one length, "
+                             f"got {r.shape} and {a.shape}")
+        if not np.all(np.isfinite(r)) or np.any(r < 0):
+            raise ValueError(f"scans[{i}].ranges must be finite and non-negative")
+        f = float(a[-1] - a[0]) if a.size > 1 else math.pi
+        if a.size > 1 and not np.allclose(a, beam_angles(a.size, f), atol=1e-6):
+            raise ValueError(f"scans[{i}].angles are not evenly spread around 0 as CARMEN FLASER requires")
+        if fov is None:
+            fov = f
+        elif abs(f - fov) > 1e-6:
+            raise ValueError(f"scans[{i}] spans {math.degrees(f):.4f} deg, scans[0] spans {math.degrees(fov):.4f}; "
+                             "one FLASER log has one field of view")
+    if fov is not None and scans:
+        n0 = len(scans[0].ranges)
+        if abs(fov_from_params(params, n0) - fov) > 1e-6:
+            for key in _FOV_PARAMS + _RES_PARAMS:
+                params.pop(key, None)
+            if abs(fov - math.pi) > 1e-9:
+                params["robot_front_laser_fov"] = repr(math.degrees(fov))
+    with atomic_write(path, "w") as fh:
+        for c in comments:
+            for part in str(c).splitlines() or [""]:
+                fh.write(f"# {part}\n")
+        for k, v in params.items():
+            k, v = str(k), str(v)
+            if not k or any(ch.isspace() for ch in k) or not v or any(ch.isspace() for ch in v):
+                raise ValueError(f"params: name and value must be non-empty without spaces, got {k!r}: {v!r}")
+            fh.write(f"PARAM {k} {v} nohost 0\n")
+        for s in scans:
+            r = np.asarray(s.ranges, dtype=np.float64)
+            lp = [float(v) for v in s.laser_pose]
+            op = [float(v) for v in s.odom_pose]
+            if len(lp) != 3 or len(op) != 3:
+                raise ValueError("laser_pose and odom_pose must be (x, y, theta)")
+            host = s.host or "nohost"
+            lts = s.timestamp if s.logger_timestamp is None else s.logger_timestamp
+            fields = ["FLASER", str(r.size)]
+            fields += [f"{v:.3f}" if v == round(v, 3) else f"{v:.6f}" for v in r.tolist()]
+            fields += [_fmt(v) for v in lp + op]
+            fields += [_fmt(float(s.timestamp)), host, _fmt(float(lts))]
+            fh.write(" ".join(fields) + "\n")
