@@ -1,0 +1,388 @@
+#include "holoscene/registration/icp2d.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+#include "../core/parallel.hpp"
+
+namespace holoscene::registration {
+
+namespace {
+
+std::string num(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+/// Smallest-eigenvalue eigenvector of a symmetric 2x2 matrix [a b; b c] and the eigenvalues (lmin, lmax).
+void eig2(double a, double b, double c, Eigen::Vector2d* vmin, double* lmin, double* lmax) {
+  const double tr = a + c, det = a * c - b * b;
+  const double disc = std::sqrt(std::max(0.0, tr * tr / 4.0 - det));
+  *lmin = tr / 2.0 - disc;
+  *lmax = tr / 2.0 + disc;
+  // (A - lmax I) v = 0 gives the eigenvector of lmax; the normal is orthogonal to it.
+  Eigen::Vector2d vmax;
+  if (std::abs(b) > 1e-300) {
+    vmax = Eigen::Vector2d(b, *lmax - a);
+  } else {
+    vmax = a >= c ? Eigen::Vector2d(1, 0) : Eigen::Vector2d(0, 1);
+  }
+  const double n = vmax.norm();
+  vmax = n > 0 ? Eigen::Vector2d(vmax / n) : Eigen::Vector2d(1, 0);
+  *vmin = Eigen::Vector2d(-vmax.y(), vmax.x());
+}
+
+void validate_config(const ICP2DConfig& c) {
+  if (!(c.max_correspondence_distance > 0.0) || !std::isfinite(c.max_correspondence_distance))
+    throw std::invalid_argument("max_correspondence_distance must be a positive finite number, got " +
+                                num(c.max_correspondence_distance));
+  if (!(c.trim_fraction > 0.0 && c.trim_fraction <= 1.0))
+    throw std::invalid_argument("trim_fraction must be in (0, 1], got " + num(c.trim_fraction));
+  if (c.max_iterations < 1)
+    throw std::invalid_argument("max_iterations must be >= 1, got " + std::to_string(c.max_iterations));
+  if (!(c.tolerance_translation > 0.0) || !(c.tolerance_rotation > 0.0))
+    throw std::invalid_argument("tolerance_translation and tolerance_rotation must be > 0, got " +
+                                num(c.tolerance_translation) + " and " + num(c.tolerance_rotation));
+  if (!(c.min_inlier_ratio >= 0.0 && c.min_inlier_ratio <= 1.0))
+    throw std::invalid_argument("min_inlier_ratio must be in [0, 1], got " + num(c.min_inlier_ratio));
+  if (c.min_inliers < 0) throw std::invalid_argument("min_inliers must be >= 0, got " + std::to_string(c.min_inliers));
+  if (std::isnan(c.max_rmse)) throw std::invalid_argument("max_rmse must not be NaN");
+  if (!(c.min_degeneracy >= 0.0 && c.min_degeneracy <= 1.0))
+    throw std::invalid_argument("min_degeneracy must be in [0, 1], got " + num(c.min_degeneracy));
+}
+
+struct Pair {
+  double d2;
+  std::uint32_t src;
+  std::uint32_t tgt;
+};
+
+/// Gated nearest-neighbour correspondences of the transformed source, then trimmed to the best fraction.
+void correspondences(const std::vector<double>& moved, const ICP2DTarget& target, bool need_normals,
+                     double max_d2, double trim, std::vector<Pair>* pairs, std::vector<std::int64_t>* scratch_j,
+                     std::vector<double>* scratch_d2) {
+  const int n = static_cast<int>(moved.size() / 2);
+  scratch_j->resize(n);
+  scratch_d2->resize(n);
+  auto body = [&](int i) {
+    double d2;
+    const std::int64_t j = target.tree().nearest(Eigen::Vector2d(moved[2 * i], moved[2 * i + 1]), &d2, max_d2);
+    (*scratch_j)[i] = (j >= 0 && (!need_normals || target.normal_valid(static_cast<std::size_t>(j)))) ? j : -1;
+    (*scratch_d2)[i] = d2;
+  };
+  if (n >= 4096) {
+    holoscene::detail::parallel_for(0, n, body, 256);
+  } else {
+    for (int i = 0; i < n; ++i) body(i);
+  }
+  pairs->clear();
+  for (int i = 0; i < n; ++i)
+    if ((*scratch_j)[i] >= 0)
+      pairs->push_back(Pair{(*scratch_d2)[i], static_cast<std::uint32_t>(i), static_cast<std::uint32_t>((*scratch_j)[i])});
+  if (trim < 1.0 && !pairs->empty()) {
+    const std::size_t keep = std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(trim * pairs->size())));
+    if (keep < pairs->size()) {
+      std::nth_element(pairs->begin(), pairs->begin() + keep, pairs->end(),
+                       [](const Pair& a, const Pair& b) { return a.d2 < b.d2; });
+      pairs->resize(keep);
+    }
+  }
+}
+
+void transform(const double* xy, std::size_t n, const Eigen::Matrix3d& T, std::vector<double>* out) {
+  out->resize(2 * n);
+  const double r00 = T(0, 0), r01 = T(0, 1), r10 = T(1, 0), r11 = T(1, 1), tx = T(0, 2), ty = T(1, 2);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = xy[2 * i], y = xy[2 * i + 1];
+    (*out)[2 * i] = r00 * x + r01 * y + tx;
+    (*out)[2 * i + 1] = r10 * x + r11 * y + ty;
+  }
+}
+
+/// Re-orthonormalise the rotation block (keeps T exactly rigid after many compositions).
+void normalise(Eigen::Matrix3d* T) {
+  const double th = std::atan2((*T)(1, 0), (*T)(0, 0));
+  const double c = std::cos(th), s = std::sin(th);
+  (*T)(0, 0) = c;
+  (*T)(0, 1) = -s;
+  (*T)(1, 0) = s;
+  (*T)(1, 1) = c;
+  (*T)(2, 0) = 0;
+  (*T)(2, 1) = 0;
+  (*T)(2, 2) = 1;
+}
+
+}  // namespace
+
+Eigen::Matrix3d se2(double x, double y, double theta) {
+  Eigen::Matrix3d T = Eigen::Matrix3d::Identity();
+  const double c = std::cos(theta), s = std::sin(theta);
+  T(0, 0) = c;
+  T(0, 1) = -s;
+  T(1, 0) = s;
+  T(1, 1) = c;
+  T(0, 2) = x;
+  T(1, 2) = y;
+  return T;
+}
+
+void check_se2(const Eigen::Matrix3d& T, const char* name, double tol) {
+  if (!T.allFinite()) throw std::invalid_argument(std::string(name) + " must be finite, got NaN/inf entries");
+  const Eigen::Matrix2d R = T.topLeftCorner<2, 2>();
+  const double orth = (R.transpose() * R - Eigen::Matrix2d::Identity()).cwiseAbs().maxCoeff();
+  const double det = R.determinant();
+  const double last = std::max({std::abs(T(2, 0)), std::abs(T(2, 1)), std::abs(T(2, 2) - 1.0)});
+  if (orth > tol || std::abs(det - 1.0) > tol || last > tol) {
+    std::ostringstream s;
+    s << name << " must be a rigid SE(2) transform (orthonormal rotation with det +1, last row 0 0 1), got "
+      << "R^T R - I max " << orth << ", det " << det << ", last row [" << T(2, 0) << " " << T(2, 1) << " " << T(2, 2)
+      << "]";
+    throw std::invalid_argument(s.str());
+  }
+}
+
+namespace {
+const double* checked_target(const double* xy, std::size_t n) {
+  if (n == 0) throw std::invalid_argument("target must not be empty");
+  for (std::size_t i = 0; i < 2 * n; ++i)
+    if (!std::isfinite(xy[i]))
+      throw std::invalid_argument("target must be finite, got a non-finite coordinate at row " + std::to_string(i / 2));
+  return xy;
+}
+}  // namespace
+
+ICP2DTarget::ICP2DTarget(const double* xy, std::size_t n, int normal_neighbors) : tree_(checked_target(xy, n), n) {
+  if (n == 0) throw std::invalid_argument("target must not be empty");
+  if (normal_neighbors < 0 || normal_neighbors == 1 || normal_neighbors == 2)
+    throw std::invalid_argument("normal_neighbors must be 0 (no normals) or >= 3, got " +
+                                std::to_string(normal_neighbors));
+  if (normal_neighbors == 0) return;
+  normals_.assign(2 * n, 0.0);
+  normal_ok_.assign(n, 0);
+  const int k = normal_neighbors;
+  auto body = [&](int i) {
+    std::int64_t idx[64];
+    double d2[64];
+    const int kk = std::min(k, 64);
+    const Eigen::Vector2d q(xy[2 * i], xy[2 * i + 1]);
+    const int found = tree_.knn(q, kk, idx, d2);
+    if (found < 3) return;
+    double mx = 0, my = 0;
+    for (int j = 0; j < found; ++j) {
+      mx += xy[2 * idx[j]];
+      my += xy[2 * idx[j] + 1];
+    }
+    mx /= found;
+    my /= found;
+    double a = 0, b = 0, c = 0;
+    for (int j = 0; j < found; ++j) {
+      const double dx = xy[2 * idx[j]] - mx, dy = xy[2 * idx[j] + 1] - my;
+      a += dx * dx;
+      b += dx * dy;
+      c += dy * dy;
+    }
+    Eigen::Vector2d nrm;
+    double lmin, lmax;
+    eig2(a, b, c, &nrm, &lmin, &lmax);
+    normals_[2 * i] = nrm.x();
+    normals_[2 * i + 1] = nrm.y();
+    // Usable when the neighbourhood is elongated (a line), not a blob.
+    normal_ok_[i] = (lmax > 0.0 && lmin <= 0.25 * lmax) ? 1 : 0;
+  };
+  holoscene::detail::parallel_for(0, static_cast<int>(n), body, 512);
+}
+
+ICP2DResult icp2d(const double* source_xy, std::size_t n, const ICP2DTarget& target, const Eigen::Matrix3d& T_init,
+                  const ICP2DConfig& config) {
+  validate_config(config);
+  check_se2(T_init, "T_init");
+  if (n == 0) throw std::invalid_argument("source must not be empty");
+  for (std::size_t i = 0; i < 2 * n; ++i)
+    if (!std::isfinite(source_xy[i]))
+      throw std::invalid_argument("source must be finite, got a non-finite coordinate at row " + std::to_string(i / 2));
+  const bool p2l = config.method == ICPMethod::PointToLine;
+  if (p2l && !target.has_normals())
+    throw std::invalid_argument("point_to_line needs a target with normals (normal_neighbors >= 3)");
+
+  const double max_d2 = config.max_correspondence_distance * config.max_correspondence_distance;
+  const double max_rmse = config.max_rmse < 0 ? 0.4 * config.max_correspondence_distance : config.max_rmse;
+  const std::size_t min_pairs = p2l ? 3 : 2;
+
+  ICP2DResult res;
+  Eigen::Matrix3d T = T_init;
+  normalise(&T);
+  std::vector<double> moved;
+  std::vector<Pair> pairs;
+  std::vector<std::int64_t> sj;
+  std::vector<double> sd2;
+  bool small_update = false;
+  std::string fail;
+
+  for (int it = 1; it <= config.max_iterations; ++it) {
+    transform(source_xy, n, T, &moved);
+    correspondences(moved, target, p2l, max_d2, config.trim_fraction, &pairs, &sj, &sd2);
+    if (pairs.size() < min_pairs) {
+      fail = "too few correspondences within max_correspondence_distance (" + std::to_string(pairs.size()) + ")";
+      break;
+    }
+    // Centre at the matched source centroid for conditioning.
+    double cx = 0, cy = 0;
+    for (const Pair& p : pairs) {
+      cx += moved[2 * p.src];
+      cy += moved[2 * p.src + 1];
+    }
+    cx /= pairs.size();
+    cy /= pairs.size();
+    double dx, dy, dth;
+    if (!p2l) {
+      double qx = 0, qy = 0;
+      for (const Pair& p : pairs) {
+        const Eigen::Vector2d q = target.tree().point(p.tgt);
+        qx += q.x();
+        qy += q.y();
+      }
+      qx /= pairs.size();
+      qy /= pairs.size();
+      double sc = 0, ss = 0;  // sum p.q and p x q (centred)
+      for (const Pair& p : pairs) {
+        const double px = moved[2 * p.src] - cx, py = moved[2 * p.src + 1] - cy;
+        const Eigen::Vector2d q = target.tree().point(p.tgt);
+        const double ux = q.x() - qx, uy = q.y() - qy;
+        sc += px * ux + py * uy;
+        ss += px * uy - py * ux;
+      }
+      dth = std::atan2(ss, sc);
+      // p'' = R (p' - c) + q_mean  =>  in centred frame: translation q_mean - c
+      dx = qx - cx;
+      dy = qy - cy;
+    } else {
+      Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d g = Eigen::Vector3d::Zero();
+      for (const Pair& p : pairs) {
+        const double px = moved[2 * p.src] - cx, py = moved[2 * p.src + 1] - cy;
+        const Eigen::Vector2d q = target.tree().point(p.tgt);
+        const Eigen::Vector2d nq = target.normal(p.tgt);
+        const double r = nq.x() * (moved[2 * p.src] - q.x()) + nq.y() * (moved[2 * p.src + 1] - q.y());
+        const Eigen::Vector3d J(nq.x(), nq.y(), nq.x() * -py + nq.y() * px);
+        H.noalias() += J * J.transpose();
+        g.noalias() += J * r;
+      }
+      H.diagonal().array() += 1e-9 * H.trace() + 1e-12;
+      const Eigen::Vector3d delta = -H.ldlt().solve(g);
+      if (!delta.allFinite()) {
+        fail = "singular normal equations";
+        break;
+      }
+      dx = delta.x();
+      dy = delta.y();
+      dth = delta.z();
+    }
+    // Increment in the centred frame: p'' = R(dth) (p' - c) + c + d  => world increment.
+    const Eigen::Matrix3d D = se2(cx, cy, 0) * se2(dx, dy, dth) * se2(-cx, -cy, 0);
+    T = D * T;
+    normalise(&T);
+    res.iterations = it;
+    // Translation of the increment measured at the centroid (independent of the world origin).
+    const double step_t_c = std::hypot(dx, dy);
+    if (step_t_c < config.tolerance_translation && std::abs(dth) < config.tolerance_rotation) {
+      small_update = true;
+      break;
+    }
+  }
+
+  res.T_target_source = T;
+  // Final statistics at the returned pose (not at the previous iterate).
+  transform(source_xy, n, T, &moved);
+  correspondences(moved, target, p2l, max_d2, config.trim_fraction, &pairs, &sj, &sd2);
+  res.num_inliers = static_cast<int>(pairs.size());
+  res.inlier_ratio = static_cast<double>(pairs.size()) / static_cast<double>(n);
+  double sse = 0;
+  if (!pairs.empty()) {
+    double cx = 0, cy = 0;
+    for (const Pair& p : pairs) {
+      cx += moved[2 * p.src];
+      cy += moved[2 * p.src + 1];
+    }
+    cx /= pairs.size();
+    cy /= pairs.size();
+    double rr = 0;
+    for (const Pair& p : pairs) {
+      const double px = moved[2 * p.src] - cx, py = moved[2 * p.src + 1] - cy;
+      rr += px * px + py * py;
+    }
+    const double L = std::sqrt(std::max(rr / pairs.size(), 1e-12));
+    Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+    for (const Pair& p : pairs) {
+      const double px = moved[2 * p.src] - cx, py = moved[2 * p.src + 1] - cy;
+      const Eigen::Vector2d q = target.tree().point(p.tgt);
+      if (p2l) {
+        const Eigen::Vector2d nq = target.normal(p.tgt);
+        const double r = nq.x() * (moved[2 * p.src] - q.x()) + nq.y() * (moved[2 * p.src + 1] - q.y());
+        sse += r * r;
+      } else {
+        sse += p.d2;
+      }
+      if (target.has_normals() && target.normal_valid(p.tgt)) {
+        const Eigen::Vector2d nq = target.normal(p.tgt);
+        const Eigen::Vector3d J(nq.x(), nq.y(), (nq.x() * -py + nq.y() * px) / L);
+        H.noalias() += J * J.transpose();
+      }
+    }
+    res.rmse = std::sqrt(sse / pairs.size());
+    if (target.has_normals() && H.trace() > 0) {
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(H);
+      const Eigen::Vector3d ev = es.eigenvalues();
+      res.degeneracy = ev.maxCoeff() > 0 ? std::max(0.0, ev.minCoeff()) / ev.maxCoeff() : 0.0;
+    } else {
+      res.degeneracy = 1.0;  // not measurable without normals (point-to-point on a bare target)
+    }
+  } else {
+    res.rmse = std::numeric_limits<double>::infinity();
+    res.degeneracy = 0.0;
+  }
+
+  const std::size_t need = std::max<std::size_t>(static_cast<std::size_t>(config.min_inliers), min_pairs);
+  if (!fail.empty()) {
+    res.status = fail;
+  } else if (!small_update) {
+    res.status = "did not converge in " + std::to_string(config.max_iterations) + " iterations";
+  } else if (static_cast<std::size_t>(res.num_inliers) < need) {
+    res.status = "too few inliers (" + std::to_string(res.num_inliers) + " < " + std::to_string(need) + ")";
+  } else if (res.inlier_ratio < config.min_inlier_ratio) {
+    res.status = "inlier ratio " + num(res.inlier_ratio) + " below min_inlier_ratio " + num(config.min_inlier_ratio);
+  } else if (!(res.rmse <= max_rmse)) {
+    res.status = "rmse " + num(res.rmse) + " above max_rmse " + num(max_rmse);
+  } else if (p2l && config.min_degeneracy > 0 && res.degeneracy < config.min_degeneracy) {
+    res.status = "degenerate geometry (eigenvalue ratio " + num(res.degeneracy) + " < min_degeneracy " +
+                 num(config.min_degeneracy) + ")";
+  } else {
+    res.status = "converged";
+    res.converged = true;
+  }
+  return res;
+}
+
+ICP2DResult icp2d(const std::vector<Eigen::Vector2d>& source, const std::vector<Eigen::Vector2d>& target,
+                  const Eigen::Matrix3d& T_init, const ICP2DConfig& config) {
+  std::vector<double> s(2 * source.size()), t(2 * target.size());
+  for (std::size_t i = 0; i < source.size(); ++i) {
+    s[2 * i] = source[i].x();
+    s[2 * i + 1] = source[i].y();
+  }
+  for (std::size_t i = 0; i < target.size(); ++i) {
+    t[2 * i] = target[i].x();
+    t[2 * i + 1] = target[i].y();
+  }
+  if (target.empty()) throw std::invalid_argument("target must not be empty");
+  ICP2DTarget tgt(t.data(), target.size(), config.method == ICPMethod::PointToLine ? 8 : 0);
+  return icp2d(s.data(), source.size(), tgt, T_init, config);
+}
+
+}  // namespace holoscene::registration

@@ -1,0 +1,189 @@
+// Tests of the registration module: kd-tree against brute force, ICP against known SE(2) transforms.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <stdexcept>
+#include <vector>
+
+#include <Eigen/LU>
+
+#include "holoscene/registration/icp2d.hpp"
+#include "holoscene/registration/kdtree2d.hpp"
+
+using namespace holoscene::registration;
+
+namespace {
+
+std::vector<Eigen::Vector2d> random_points(int n, std::mt19937& rng, double lo = -10, double hi = 10) {
+  std::uniform_real_distribution<double> u(lo, hi);
+  std::vector<Eigen::Vector2d> p(n);
+  for (auto& v : p) v = Eigen::Vector2d(u(rng), u(rng));
+  return p;
+}
+
+// A 10 x 6 m room outline with a box inside, sampled every `step` metres, plus noise.
+std::vector<Eigen::Vector2d> room(double step, double noise, std::mt19937& rng) {
+  std::normal_distribution<double> g(0.0, noise);
+  std::vector<Eigen::Vector2d> pts;
+  auto seg = [&](Eigen::Vector2d a, Eigen::Vector2d b) {
+    const int k = static_cast<int>((b - a).norm() / step);
+    for (int i = 0; i < k; ++i) {
+      const Eigen::Vector2d p = a + (b - a) * (static_cast<double>(i) / k);
+      pts.emplace_back(p.x() + g(rng), p.y() + g(rng));
+    }
+  };
+  seg({-5, -3}, {5, -3});
+  seg({5, -3}, {5, 3});
+  seg({5, 3}, {-5, 3});
+  seg({-5, 3}, {-5, -3});
+  seg({1, -1}, {2, -1});
+  seg({2, -1}, {2, 0.5});
+  seg({2, 0.5}, {1, 0.5});
+  seg({1, 0.5}, {1, -1});
+  seg({-3, 1}, {-2.2, 1.8});
+  return pts;
+}
+
+std::vector<Eigen::Vector2d> transform_points(const Eigen::Matrix3d& T, const std::vector<Eigen::Vector2d>& p) {
+  std::vector<Eigen::Vector2d> out;
+  for (const auto& v : p) out.push_back(T.topLeftCorner<2, 2>() * v + T.topRightCorner<2, 1>());
+  return out;
+}
+
+double angle_of(const Eigen::Matrix3d& T) { return std::atan2(T(1, 0), T(0, 0)); }
+
+}  // namespace
+
+TEST(KdTree2D, NearestMatchesBruteForce) {
+  std::mt19937 rng(1);
+  for (int n : {1, 2, 7, 100, 2000}) {
+    auto pts = random_points(n, rng);
+    KdTree2D tree(pts, 4);
+    ASSERT_EQ(tree.size(), static_cast<std::size_t>(n));
+    for (const auto& q : random_points(300, rng, -12, 12)) {
+      double best = 1e300;
+      int bi = -1;
+      for (int i = 0; i < n; ++i) {
+        const double d = (pts[i] - q).squaredNorm();
+        if (d < best) best = d, bi = i;
+      }
+      double d2;
+      const auto j = tree.nearest(q, &d2);
+      ASSERT_GE(j, 0);
+      EXPECT_DOUBLE_EQ(d2, best);
+      EXPECT_DOUBLE_EQ((pts[j] - q).squaredNorm(), (pts[bi] - q).squaredNorm());
+      // Gated query: found iff the brute-force nearest is inside the gate.
+      const double gate = 0.25;
+      const auto jg = tree.nearest(q, &d2, gate);
+      EXPECT_EQ(jg >= 0, best < gate);
+    }
+  }
+}
+
+TEST(KdTree2D, KnnMatchesBruteForce) {
+  std::mt19937 rng(2);
+  auto pts = random_points(500, rng);
+  // duplicates must not break the tree
+  for (int i = 0; i < 20; ++i) pts.push_back(pts[i]);
+  KdTree2D tree(pts);
+  for (const auto& q : random_points(100, rng)) {
+    std::vector<double> d(pts.size());
+    for (std::size_t i = 0; i < pts.size(); ++i) d[i] = (pts[i] - q).squaredNorm();
+    std::sort(d.begin(), d.end());
+    std::int64_t idx[9];
+    double dd[9];
+    ASSERT_EQ(tree.knn(q, 9, idx, dd), 9);
+    for (int j = 0; j < 9; ++j) {
+      EXPECT_DOUBLE_EQ(dd[j], d[j]);
+      EXPECT_DOUBLE_EQ((pts[idx[j]] - q).squaredNorm(), d[j]);
+    }
+  }
+}
+
+TEST(KdTree2D, RejectsNonFinite) {
+  std::vector<Eigen::Vector2d> pts = {{0, 0}, {1, NAN}};
+  EXPECT_THROW(KdTree2D tree(pts), std::invalid_argument);
+}
+
+class ICPMethods : public ::testing::TestWithParam<ICPMethod> {};
+
+TEST_P(ICPMethods, RecoversKnownTransformWithNoiseAndPartialOverlap) {
+  std::mt19937 rng(3);
+  const auto target = room(0.02, 0.005, rng);
+  const Eigen::Matrix3d T_true = se2(0.3, -0.2, 0.12);  // T_target_source
+  // source = the room seen from the moved pose, dropping a part (partial overlap) and adding clutter.
+  auto src_full = transform_points(T_true.inverse(), room(0.02, 0.005, rng));
+  std::vector<Eigen::Vector2d> source;
+  for (const auto& p : src_full)
+    if (p.x() < 3.0) source.push_back(p);  // the far wall segment is out of view
+  std::uniform_real_distribution<double> u(-4, 4);
+  for (int i = 0; i < 60; ++i) source.emplace_back(u(rng), u(rng) * 0.6);  // clutter not in the target
+  ICP2DConfig c;
+  c.method = GetParam();
+  c.max_correspondence_distance = 1.0;
+  c.trim_fraction = 0.9;
+  c.max_iterations = 100;
+  c.tolerance_translation = 1e-6;
+  c.tolerance_rotation = 1e-6;
+  auto r = icp2d(source, target, Eigen::Matrix3d::Identity(), c);
+  EXPECT_TRUE(r.converged) << r.status;
+  EXPECT_NEAR(r.T_target_source(0, 2), 0.3, 0.01);
+  EXPECT_NEAR(r.T_target_source(1, 2), -0.2, 0.01);
+  EXPECT_NEAR(angle_of(r.T_target_source), 0.12, 0.003);
+  EXPECT_GT(r.inlier_ratio, 0.5);
+  EXPECT_LT(r.rmse, 0.05);
+}
+
+INSTANTIATE_TEST_SUITE_P(Both, ICPMethods, ::testing::Values(ICPMethod::PointToPoint, ICPMethod::PointToLine));
+
+TEST(ICP2D, NoOverlapIsNotConverged) {
+  std::mt19937 rng(4);
+  const auto target = room(0.05, 0.0, rng);
+  const auto source = transform_points(se2(100, 50, 0.3), room(0.05, 0.0, rng));
+  for (auto m : {ICPMethod::PointToPoint, ICPMethod::PointToLine}) {
+    ICP2DConfig c;
+    c.method = m;
+    auto r = icp2d(source, target, Eigen::Matrix3d::Identity(), c);
+    EXPECT_FALSE(r.converged);
+    EXPECT_EQ(r.num_inliers, 0);
+    EXPECT_FALSE(r.status.empty());
+  }
+}
+
+TEST(ICP2D, TooFewPointsIsNotConverged) {
+  std::mt19937 rng(5);
+  const auto target = room(0.05, 0.0, rng);
+  std::vector<Eigen::Vector2d> source = {{-5, 0}, {0, 3}, {5, 1}, {0, -3}};
+  ICP2DConfig c;
+  auto r = icp2d(source, target, Eigen::Matrix3d::Identity(), c);
+  EXPECT_FALSE(r.converged);
+  EXPECT_LT(r.num_inliers, c.min_inliers);
+}
+
+TEST(ICP2D, StraightWallIsDegenerateForPointToLine) {
+  std::vector<Eigen::Vector2d> wall;
+  for (int i = 0; i < 300; ++i) wall.emplace_back(-3.0 + 0.02 * i, 2.0);
+  const auto source = transform_points(se2(0.2, 0.05, 0.0).inverse(), wall);
+  ICP2DConfig c;
+  c.method = ICPMethod::PointToLine;
+  auto r = icp2d(source, wall, Eigen::Matrix3d::Identity(), c);
+  EXPECT_FALSE(r.converged) << r.status;
+  EXPECT_LT(r.degeneracy, c.min_degeneracy);
+}
+
+TEST(ICP2D, ValidatesInputs) {
+  std::mt19937 rng(6);
+  const auto target = room(0.05, 0.0, rng);
+  ICP2DConfig c;
+  Eigen::Matrix3d bad = Eigen::Matrix3d::Identity();
+  bad(0, 0) = 2.0;  // a scaling, not rigid
+  EXPECT_THROW(icp2d(target, target, bad, c), std::invalid_argument);
+  c.trim_fraction = 0.0;
+  EXPECT_THROW(icp2d(target, target, Eigen::Matrix3d::Identity(), c), std::invalid_argument);
+  c = ICP2DConfig();
+  std::vector<Eigen::Vector2d> nan_src = {{0, NAN}};
+  EXPECT_THROW(icp2d(nan_src, target, Eigen::Matrix3d::Identity(), c), std::invalid_argument);
+  EXPECT_THROW(icp2d(std::vector<Eigen::Vector2d>{}, target, Eigen::Matrix3d::Identity(), c), std::invalid_argument);
+}
