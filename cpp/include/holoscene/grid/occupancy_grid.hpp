@@ -1,0 +1,144 @@
+#pragma once
+/// @file occupancy_grid.hpp
+/// 2D log-odds occupancy grid with exact (Amanatides-Woo) beam traversal and a vehicle-centred
+/// rolling mode that never accumulates resampling blur.
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <cstdint>
+#include <vector>
+
+namespace holoscene::grid {
+
+/// Inverse sensor model of a range sensor, in probabilities (OctoMap's defaults).
+struct SensorModel {
+  double prob_hit = 0.7;          ///< occupancy probability applied to the cell of a return
+  double prob_miss = 0.4;         ///< occupancy probability applied to every cell a beam crosses before its return
+  double clamp_min = 0.12;        ///< lower clamping bound of a cell's probability
+  double clamp_max = 0.97;        ///< upper clamping bound of a cell's probability
+  bool clear_no_return = false;   ///< beams with range >= max_range clear free space up to max_range
+  double min_range = 0.0;         ///< beams shorter than this are ignored (0: keep every beam)
+
+  /// Throws std::invalid_argument unless 0 < clamp_min < prob_miss < 0.5 < prob_hit < clamp_max < 1 etc.
+  void validate() const;
+};
+
+/// log(p / (1 - p)).
+double logit(double p);
+
+/// One cell index: column ix (x) and row iy (y).
+struct CellIndex {
+  int ix;  ///< column (x direction)
+  int iy;  ///< row (y direction)
+};
+
+/// Cells crossed by the segment a -> b in a grid of `width` x `height` unit cells whose lower-left
+/// corner is (0, 0) (coordinates in cell units). Every cell the segment passes through with positive
+/// length is listed exactly once, in order from a to b; the part of the segment outside the grid is
+/// clipped away. `end_inside` is set to true when b lies inside the grid (the last cell then contains b).
+void traverse_segment(const Eigen::Vector2d& a, const Eigen::Vector2d& b, int width, int height,
+                      std::vector<CellIndex>& cells, bool* end_inside = nullptr);
+
+/// A 2D log-odds occupancy grid. Cells are float32 log-odds, row-major (height rows, width columns);
+/// row 0 is at the origin's y, column 0 at the origin's x. Unobserved cells hold 0 (p = 0.5).
+///
+/// Rolling mode: after the first move() the map is kept in a larger world-aligned buffer (the frame of
+/// the grid at the first move) that is shifted by whole cells only; the public (vehicle-frame) grid is
+/// resampled from it with nearest-neighbour lookup through the accumulated transform, so repeated
+/// small moves never blur or drift the map.
+class OccupancyGrid {
+ public:
+  /// Grid of resolution metres per cell covering width_m x height_m, lower-left corner at `origin`.
+  OccupancyGrid(double resolution, double width_m, double height_m, const Eigen::Vector2d& origin,
+                const SensorModel& model = SensorModel());
+
+  double resolution() const { return resolution_; }  ///< metres per cell
+  int width() const { return view_.width; }          ///< number of columns (x)
+  int height() const { return view_.height; }        ///< number of rows (y)
+  Eigen::Vector2d origin() const { return origin_; } ///< world position of the lower-left corner
+  const SensorModel& model() const { return model_; } ///< the inverse sensor model
+
+  /// Log-odds cells (height x width, row-major). The pointer stays valid for the grid's lifetime.
+  const float* log_odds_data() const { return view_.L.data(); }
+  /// 1 for cells that received at least one update (height x width, row-major); stable pointer.
+  const uint8_t* observed_data() const { return view_.obs.data(); }
+
+  /// Inserts one scan. T_world_sensor is a rigid 3x3 SE(2) matrix; beam i has range ranges[i] at angle
+  /// angles[i] in the sensor frame. Free cells up to the return, occupied at the return (if range <
+  /// max_range), nothing behind it. Each cell is updated at most once per scan, hits before misses.
+  void insert_scan(const double* ranges, const double* angles, std::size_t n, const Eigen::Matrix3d& T_world_sensor,
+                   double max_range);
+  /// Same with a rigid 4x4 homogeneous pose: beams lie in the sensor's x-y plane and are projected
+  /// onto the world x-y plane.
+  void insert_scan(const double* ranges, const double* angles, std::size_t n, const Eigen::Matrix4d& T_world_sensor,
+                   double max_range);
+  /// Hit-only update of the cells containing the given world points (x, y interleaved, n points);
+  /// each cell once.
+  void insert_points(const double* xy, std::size_t n);
+
+  /// Adds a log-odds increment per cell (height x width), with clamping; non-finite or zero entries
+  /// are skipped. Counts one update per changed cell.
+  void add_log_odds(const float* delta);
+  /// Replaces the cells: log-odds (no clamping) and observed flags, each height x width.
+  void assign(const float* log_odds, const uint8_t* observed);
+
+  /// Vehicle-centred rolling step: the vehicle moved so that old-frame points p map to T_new_old p.
+  void move(const Eigen::Matrix3d& T_new_old);
+
+  /// Total number of cell updates applied since construction.
+  std::uint64_t update_count() const { return update_count_; }
+
+  /// Clears every cell (log-odds 0, unobserved); geometry and rolling state are kept.
+  void clear();
+
+  /// Testing hook: sets the per-scan stamp counter (to exercise its wrap-around).
+  void set_scan_stamp_for_testing(std::uint32_t stamp);
+
+ private:
+  struct Buffer {
+    int width = 0, height = 0;
+    Eigen::Vector2d origin{0, 0};  // lower-left corner in the buffer's frame
+    std::vector<float> L;
+    std::vector<uint8_t> obs;
+    std::vector<std::uint32_t> stamp;
+    void allocate(int w, int h);
+  };
+
+  void insert_affine(const double* ranges, const double* angles, std::size_t n, const Eigen::Matrix2d& A,
+                     const Eigen::Vector2d& t, double max_range);
+  Buffer& target() { return rolling_ ? anchor_ : view_; }
+  void next_stamp();
+  void refresh_view();
+  void recentre_anchor();
+
+  double resolution_;
+  Eigen::Vector2d origin_;
+  SensorModel model_;
+  float l_hit_, l_miss_, l_min_, l_max_;
+  Buffer view_;    // the public grid (its memory is never reallocated)
+  Buffer anchor_;  // world-aligned buffer used once rolling
+  bool rolling_ = false;
+  Eigen::Matrix3d T_anchor_grid_ = Eigen::Matrix3d::Identity();
+  std::uint32_t stamp_ = 0;
+  std::uint64_t update_count_ = 0;
+  std::vector<CellIndex> ray_;
+  std::vector<std::int64_t> hits_, frees_;
+};
+
+/// Throws std::invalid_argument unless T is a rigid 3x3 SE(2) matrix (orthonormal rotation, det +1,
+/// last row 0 0 1); `name` is used in the message.
+void require_rigid(const Eigen::Matrix3d& T, const char* name);
+/// Same for a 4x4 homogeneous SE(3) matrix.
+void require_rigid(const Eigen::Matrix4d& T, const char* name);
+
+}  // namespace holoscene::grid
+
+namespace holoscene::grid {
+
+/// Region growing on a height map (height x width, row-major, NaN = no data): starting from the cells
+/// where seeds != 0 (and the height is known), a 4-neighbour joins the region when its height differs
+/// from the joining cell's by less than max_step. Writes 1 into `out` for region cells, 0 elsewhere.
+void grow_region(const float* heights, const uint8_t* seeds, int width, int height, double max_step, uint8_t* out);
+
+}  // namespace holoscene::grid

@@ -1,0 +1,72 @@
+#pragma once
+/// @file octomap3d.hpp
+/// 3D probabilistic occupancy map backed by OctoMap's OcTree (hidden behind a pimpl).
+
+#include <Eigen/Core>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace holoscene::grid {
+
+/// OctoMap sensor model and thresholds (OctoMap's defaults).
+struct OctoMapConfig {
+  double prob_hit = 0.7;               ///< occupancy probability of a hit
+  double prob_miss = 0.4;              ///< occupancy probability of a miss
+  double clamp_min = 0.1192;           ///< lower clamping threshold (OctoMap default)
+  double clamp_max = 0.971;            ///< upper clamping threshold (OctoMap default)
+  double occupancy_threshold = 0.5;    ///< a node is occupied above this probability
+};
+
+/// A 3D occupancy octree (OctoMap). Movable, not copyable.
+class OctoMap3D {
+ public:
+  /// Empty map with the given leaf size in metres.
+  explicit OctoMap3D(double resolution, const OctoMapConfig& config = OctoMapConfig());
+  ~OctoMap3D();
+  OctoMap3D(OctoMap3D&&) noexcept;
+  OctoMap3D& operator=(OctoMap3D&&) noexcept;
+  OctoMap3D(const OctoMap3D&) = delete;
+  OctoMap3D& operator=(const OctoMap3D&) = delete;
+
+  /// Reads a binary `.bt` file (OcTree::readBinary). Throws std::runtime_error naming the path on failure.
+  static OctoMap3D load(const std::string& path);
+
+  /// Inserts a point cloud (n points, xyz interleaved) seen from sensor_origin: free along every ray,
+  /// occupied at the end points; rays longer than max_range (if > 0) are truncated and only clear space.
+  /// Each voxel is updated once per cloud, hits over misses (OcTree::insertPointCloud).
+  void insert_cloud(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin, double max_range);
+
+  /// Inserts one ray (free up to the end, occupied at the end).
+  void insert_ray(const Eigen::Vector3d& origin, const Eigen::Vector3d& end, double max_range);
+
+  /// Occupancy probability of the voxel containing each point (n points, xyz); NaN where unknown.
+  std::vector<double> occupancy(const double* xyz, std::size_t n) const;
+
+  /// Centres of the occupied leaves, expanded to the finest resolution (n x 3, row-major).
+  std::vector<double> occupied_centers() const;
+  /// Centres (finest resolution) of the free leaves (n x 3, row-major).
+  std::vector<double> free_centers() const;
+
+  /// Axis-aligned bounds of the known space: (min, max); zeros for an empty map.
+  std::pair<Eigen::Vector3d, Eigen::Vector3d> bounds() const;
+
+  double resolution() const;                  ///< leaf size in metres
+  std::size_t size() const;                   ///< number of nodes of the tree
+  std::size_t num_leaves() const;             ///< number of leaf nodes
+  double occupancy_threshold() const;         ///< probability above which a voxel counts as occupied
+  OctoMapConfig config() const;               ///< the sensor model in use
+
+  /// Writes a binary `.bt` file (OcTree::writeBinary, octovis-compatible; pruned). Throws
+  /// std::runtime_error naming the path on failure.
+  void write(const std::string& path);
+  /// Replaces this map by the contents of a `.bt` file. Throws std::runtime_error on failure.
+  void read(const std::string& path);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace holoscene::grid

@@ -1,0 +1,463 @@
+#include "holoscene/grid/occupancy_grid.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+#include "../core/parallel.hpp"
+
+namespace holoscene::grid {
+
+namespace {
+
+std::string num(double v) {
+  std::ostringstream s;
+  s.precision(10);
+  s << v;
+  return s.str();
+}
+
+void require_positive_finite(double v, const char* name) {
+  if (!std::isfinite(v) || v <= 0) throw std::invalid_argument(std::string(name) + " must be finite and > 0, got " + num(v));
+}
+
+void require_prob(double p, const char* name) {
+  if (!(p > 0 && p < 1)) throw std::invalid_argument(std::string(name) + " must be in (0, 1), got " + num(p));
+}
+
+}  // namespace
+
+double logit(double p) { return std::log(p / (1.0 - p)); }
+
+void SensorModel::validate() const {
+  require_prob(prob_hit, "prob_hit");
+  require_prob(prob_miss, "prob_miss");
+  require_prob(clamp_min, "clamp_min");
+  require_prob(clamp_max, "clamp_max");
+  if (!(prob_hit > 0.5)) throw std::invalid_argument("prob_hit must be > 0.5, got " + num(prob_hit));
+  if (!(prob_miss < 0.5)) throw std::invalid_argument("prob_miss must be < 0.5, got " + num(prob_miss));
+  if (!(clamp_min < 0.5 && clamp_max > 0.5))
+    throw std::invalid_argument("clamp_min must be < 0.5 < clamp_max, got clamp_min=" + num(clamp_min) +
+                                " clamp_max=" + num(clamp_max));
+  if (!std::isfinite(min_range) || min_range < 0)
+    throw std::invalid_argument("min_range must be finite and >= 0, got " + num(min_range));
+}
+
+void require_rigid(const Eigen::Matrix3d& T, const char* name) {
+  if (!T.allFinite()) throw std::invalid_argument(std::string(name) + " must be finite");
+  const Eigen::Matrix2d R = T.topLeftCorner<2, 2>();
+  const double ortho = (R.transpose() * R - Eigen::Matrix2d::Identity()).cwiseAbs().maxCoeff();
+  if (std::abs(T(2, 0)) > 1e-9 || std::abs(T(2, 1)) > 1e-9 || std::abs(T(2, 2) - 1) > 1e-9)
+    throw std::invalid_argument(std::string(name) + " must be a rigid SE(2) matrix with last row [0, 0, 1], got [" +
+                                num(T(2, 0)) + ", " + num(T(2, 1)) + ", " + num(T(2, 2)) + "]");
+  if (ortho > 1e-6 || R.determinant() < 0)
+    throw std::invalid_argument(std::string(name) + " must be rigid: its 2x2 rotation is not orthonormal with det +1 (max |R^T R - I| = " +
+                                num(ortho) + ", det = " + num(R.determinant()) + ")");
+}
+
+void require_rigid(const Eigen::Matrix4d& T, const char* name) {
+  if (!T.allFinite()) throw std::invalid_argument(std::string(name) + " must be finite");
+  const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
+  const double ortho = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  if ((T.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 1e-9)
+    throw std::invalid_argument(std::string(name) + " must be a rigid SE(3) matrix with last row [0, 0, 0, 1]");
+  if (ortho > 1e-6 || R.determinant() < 0)
+    throw std::invalid_argument(std::string(name) + " must be rigid: its 3x3 rotation is not orthonormal with det +1 (max |R^T R - I| = " +
+                                num(ortho) + ", det = " + num(R.determinant()) + ")");
+}
+
+// ---- exact traversal ------------------------------------------------------------------------------
+
+void traverse_segment(const Eigen::Vector2d& a, const Eigen::Vector2d& b, int width, int height,
+                      std::vector<CellIndex>& cells, bool* end_inside) {
+  cells.clear();
+  const bool b_in = b.x() >= 0 && b.x() < width && b.y() >= 0 && b.y() < height;
+  if (end_inside) *end_inside = b_in;
+  const Eigen::Vector2d d = b - a;
+  if (d.x() == 0 && d.y() == 0) {
+    if (b_in) cells.push_back({int(std::floor(b.x())), int(std::floor(b.y()))});
+    return;
+  }
+  // Liang-Barsky clip to [0, width] x [0, height].
+  double t0 = 0, t1 = 1;
+  const double lo[2] = {0, 0}, hi[2] = {double(width), double(height)};
+  for (int k = 0; k < 2; ++k) {
+    if (d[k] == 0) {
+      if (a[k] < lo[k] || a[k] >= hi[k]) return;
+      continue;
+    }
+    double ta = (lo[k] - a[k]) / d[k], tb = (hi[k] - a[k]) / d[k];
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+  }
+  if (!(t0 < t1)) return;
+  const Eigen::Vector2d p0 = a + t0 * d, p1 = (t1 == 1.0) ? b : Eigen::Vector2d(a + t1 * d);
+  auto start_index = [](double p, double dk, int n) {
+    int i = dk < 0 ? int(std::ceil(p)) - 1 : int(std::floor(p));
+    return std::clamp(i, 0, n - 1);
+  };
+  auto end_index = [](double p, double dk, int n) {
+    int i = dk > 0 ? int(std::ceil(p)) - 1 : int(std::floor(p));
+    return std::clamp(i, 0, n - 1);
+  };
+  int ix = start_index(p0.x(), d.x(), width), iy = start_index(p0.y(), d.y(), height);
+  const int ex = end_index(p1.x(), d.x(), width), ey = end_index(p1.y(), d.y(), height);
+  const int sx = d.x() > 0 ? 1 : -1, sy = d.y() > 0 ? 1 : -1;
+  int nx = d.x() == 0 ? 0 : std::max(0, (ex - ix) * sx);
+  int ny = d.y() == 0 ? 0 : std::max(0, (ey - iy) * sy);
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  // Parameters measured from a (same scale as t0/t1).
+  double tmx = d.x() == 0 ? inf : (d.x() > 0 ? (ix + 1 - a.x()) / d.x() : (ix - a.x()) / d.x());
+  double tmy = d.y() == 0 ? inf : (d.y() > 0 ? (iy + 1 - a.y()) / d.y() : (iy - a.y()) / d.y());
+  const double tdx = d.x() == 0 ? inf : 1.0 / std::abs(d.x());
+  const double tdy = d.y() == 0 ? inf : 1.0 / std::abs(d.y());
+  cells.reserve(std::size_t(nx + ny + 1));
+  cells.push_back({ix, iy});
+  while (nx > 0 || ny > 0) {
+    if (ny == 0 || (nx > 0 && tmx < tmy)) {
+      ix += sx;
+      tmx += tdx;
+      --nx;
+    } else {
+      iy += sy;
+      tmy += tdy;
+      --ny;
+    }
+    cells.push_back({ix, iy});
+  }
+}
+
+// ---- grid -----------------------------------------------------------------------------------------
+
+void OccupancyGrid::Buffer::allocate(int w, int h) {
+  width = w;
+  height = h;
+  const std::size_t n = std::size_t(w) * std::size_t(h);
+  L.assign(n, 0.f);
+  obs.assign(n, 0);
+  stamp.assign(n, 0);
+}
+
+OccupancyGrid::OccupancyGrid(double resolution, double width_m, double height_m, const Eigen::Vector2d& origin,
+                             const SensorModel& model)
+    : resolution_(resolution), origin_(origin), model_(model) {
+  require_positive_finite(resolution, "resolution");
+  require_positive_finite(width_m, "width_m");
+  require_positive_finite(height_m, "height_m");
+  if (!origin.allFinite()) throw std::invalid_argument("origin must be finite, got (" + num(origin.x()) + ", " + num(origin.y()) + ")");
+  model_.validate();
+  const double wc = std::ceil(width_m / resolution - 1e-9), hc = std::ceil(height_m / resolution - 1e-9);
+  if (wc * hc > 2.0e9 || wc > 1e6 || hc > 1e6)
+    throw std::invalid_argument("grid too large: " + num(wc) + " x " + num(hc) + " cells (width_m / resolution, height_m / resolution)");
+  view_.allocate(int(std::max(1.0, wc)), int(std::max(1.0, hc)));
+  view_.origin = origin_;
+  l_hit_ = float(logit(model_.prob_hit));
+  l_miss_ = float(logit(model_.prob_miss));
+  l_min_ = float(logit(model_.clamp_min));
+  l_max_ = float(logit(model_.clamp_max));
+}
+
+void OccupancyGrid::set_scan_stamp_for_testing(std::uint32_t stamp) { stamp_ = stamp; }
+
+void OccupancyGrid::next_stamp() {
+  // Two marks per scan: stamp_ (hit) and stamp_ + 1 (free). On wrap-around every stored mark is reset,
+  // so an old mark can never be mistaken for one of this scan (which would silently drop an update).
+  if (stamp_ >= std::numeric_limits<std::uint32_t>::max() - 3) {
+    std::fill(view_.stamp.begin(), view_.stamp.end(), 0u);
+    std::fill(anchor_.stamp.begin(), anchor_.stamp.end(), 0u);
+    stamp_ = 0;
+  }
+  stamp_ += 2;
+}
+
+void OccupancyGrid::insert_scan(const double* ranges, const double* angles, std::size_t n,
+                                const Eigen::Matrix3d& T_world_sensor, double max_range) {
+  require_rigid(T_world_sensor, "T_world_sensor");
+  insert_affine(ranges, angles, n, T_world_sensor.topLeftCorner<2, 2>(), T_world_sensor.block<2, 1>(0, 2), max_range);
+}
+
+void OccupancyGrid::insert_scan(const double* ranges, const double* angles, std::size_t n,
+                                const Eigen::Matrix4d& T_world_sensor, double max_range) {
+  require_rigid(T_world_sensor, "T_world_sensor");
+  insert_affine(ranges, angles, n, T_world_sensor.topLeftCorner<2, 2>(), T_world_sensor.block<2, 1>(0, 3), max_range);
+}
+
+void OccupancyGrid::insert_affine(const double* ranges, const double* angles, std::size_t n, const Eigen::Matrix2d& A_in,
+                                  const Eigen::Vector2d& t_in, double max_range) {
+  require_positive_finite(max_range, "max_range");
+  for (std::size_t i = 0; i < n; ++i) {
+    if (std::isnan(ranges[i]) || ranges[i] < 0)
+      throw std::invalid_argument("ranges must be >= 0 and not NaN (+inf means no return), got ranges[" + std::to_string(i) +
+                                  "] = " + num(ranges[i]));
+    if (!std::isfinite(angles[i]))
+      throw std::invalid_argument("angles must be finite, got angles[" + std::to_string(i) + "] = " + num(angles[i]));
+  }
+  // Pose in the frame of the buffer that is updated.
+  Eigen::Matrix2d A = A_in;
+  Eigen::Vector2d t = t_in;
+  if (rolling_) {
+    const Eigen::Matrix2d R = T_anchor_grid_.topLeftCorner<2, 2>();
+    A = R * A_in;
+    t = R * t_in + T_anchor_grid_.block<2, 1>(0, 2);
+  }
+  Buffer& B = target();
+  next_stamp();
+  const std::uint32_t hit = stamp_, free = stamp_ + 1;
+  const double inv = 1.0 / resolution_;
+  const Eigen::Vector2d a = (t - B.origin) * inv;
+  hits_.clear();
+  frees_.clear();
+  auto end_point = [&](std::size_t i, double r) {
+    const Eigen::Vector2d dir(std::cos(angles[i]), std::sin(angles[i]));
+    return Eigen::Vector2d(a + (A * dir) * (r * inv));
+  };
+  // Pass 1: returns (hits take priority over misses of the same scan).
+  for (std::size_t i = 0; i < n; ++i) {
+    const double r = ranges[i];
+    if (r < model_.min_range || r >= max_range) continue;
+    const Eigen::Vector2d e = end_point(i, r);
+    if (!(e.x() >= 0 && e.x() < B.width && e.y() >= 0 && e.y() < B.height)) continue;
+    const std::int64_t idx = std::int64_t(std::floor(e.y())) * B.width + std::int64_t(std::floor(e.x()));
+    if (B.stamp[idx] != hit) {
+      B.stamp[idx] = hit;
+      hits_.push_back(idx);
+    }
+  }
+  // Pass 2: free space along every beam, each cell once.
+  for (std::size_t i = 0; i < n; ++i) {
+    double r = ranges[i];
+    if (r < model_.min_range) continue;
+    if (r >= max_range) {
+      if (!model_.clear_no_return) continue;
+      r = max_range;
+    }
+    traverse_segment(a, end_point(i, r), B.width, B.height, ray_);
+    for (const CellIndex& c : ray_) {
+      const std::int64_t idx = std::int64_t(c.iy) * B.width + c.ix;
+      const std::uint32_t s = B.stamp[idx];
+      if (s != hit && s != free) {
+        B.stamp[idx] = free;
+        frees_.push_back(idx);
+      }
+    }
+  }
+  for (std::int64_t idx : hits_) {
+    B.L[idx] = std::min(B.L[idx] + l_hit_, l_max_);
+    B.obs[idx] = 1;
+  }
+  for (std::int64_t idx : frees_) {
+    B.L[idx] = std::max(B.L[idx] + l_miss_, l_min_);
+    B.obs[idx] = 1;
+  }
+  update_count_ += hits_.size() + frees_.size();
+  if (rolling_) refresh_view();
+}
+
+void OccupancyGrid::insert_points(const double* xy, std::size_t n) {
+  for (std::size_t i = 0; i < 2 * n; ++i)
+    if (!std::isfinite(xy[i])) throw std::invalid_argument("points must be finite, got a non-finite value in row " + std::to_string(i / 2));
+  Buffer& B = target();
+  next_stamp();
+  const std::uint32_t hit = stamp_;
+  const Eigen::Matrix2d R = T_anchor_grid_.topLeftCorner<2, 2>();
+  const Eigen::Vector2d tt = T_anchor_grid_.block<2, 1>(0, 2);
+  std::uint64_t count = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    Eigen::Vector2d p(xy[2 * i], xy[2 * i + 1]);
+    if (rolling_) p = R * p + tt;
+    const Eigen::Vector2d c = (p - B.origin) / resolution_;
+    if (!(c.x() >= 0 && c.x() < B.width && c.y() >= 0 && c.y() < B.height)) continue;
+    const std::int64_t idx = std::int64_t(std::floor(c.y())) * B.width + std::int64_t(std::floor(c.x()));
+    if (B.stamp[idx] == hit) continue;
+    B.stamp[idx] = hit;
+    B.L[idx] = std::min(B.L[idx] + l_hit_, l_max_);
+    B.obs[idx] = 1;
+    ++count;
+  }
+  update_count_ += count;
+  if (rolling_) refresh_view();
+}
+
+void OccupancyGrid::add_log_odds(const float* delta) {
+  const int W = view_.width, H = view_.height;
+  std::uint64_t count = 0;
+  if (!rolling_) {
+    for (std::size_t i = 0, n = std::size_t(W) * H; i < n; ++i) {
+      const float d = delta[i];
+      if (!std::isfinite(d) || d == 0.f) continue;
+      view_.L[i] = std::clamp(view_.L[i] + d, l_min_, l_max_);
+      view_.obs[i] = 1;
+      ++count;
+    }
+  } else {
+    next_stamp();
+    const std::uint32_t mark = stamp_;
+    const Eigen::Matrix2d R = T_anchor_grid_.topLeftCorner<2, 2>();
+    const Eigen::Vector2d tt = T_anchor_grid_.block<2, 1>(0, 2);
+    Buffer& B = anchor_;
+    for (int iy = 0; iy < H; ++iy)
+      for (int ix = 0; ix < W; ++ix) {
+        const float d = delta[std::size_t(iy) * W + ix];
+        if (!std::isfinite(d) || d == 0.f) continue;
+        const Eigen::Vector2d p = R * (origin_ + resolution_ * Eigen::Vector2d(ix + 0.5, iy + 0.5)) + tt;
+        const Eigen::Vector2d c = (p - B.origin) / resolution_;
+        if (!(c.x() >= 0 && c.x() < B.width && c.y() >= 0 && c.y() < B.height)) continue;
+        const std::int64_t idx = std::int64_t(std::floor(c.y())) * B.width + std::int64_t(std::floor(c.x()));
+        if (B.stamp[idx] == mark) continue;
+        B.stamp[idx] = mark;
+        B.L[idx] = std::clamp(B.L[idx] + d, l_min_, l_max_);
+        B.obs[idx] = 1;
+        ++count;
+      }
+    refresh_view();
+  }
+  update_count_ += count;
+}
+
+void OccupancyGrid::assign(const float* log_odds, const uint8_t* observed) {
+  const std::size_t n = view_.L.size();
+  for (std::size_t i = 0; i < n; ++i)
+    if (std::isnan(log_odds[i])) throw std::invalid_argument("log_odds must not contain NaN (index " + std::to_string(i) + ")");
+  std::copy(log_odds, log_odds + n, view_.L.begin());
+  for (std::size_t i = 0; i < n; ++i) view_.obs[i] = observed[i] ? 1 : 0;
+  rolling_ = false;
+  T_anchor_grid_.setIdentity();
+  anchor_ = Buffer();
+}
+
+void OccupancyGrid::clear() {
+  std::fill(view_.L.begin(), view_.L.end(), 0.f);
+  std::fill(view_.obs.begin(), view_.obs.end(), 0);
+  std::fill(anchor_.L.begin(), anchor_.L.end(), 0.f);
+  std::fill(anchor_.obs.begin(), anchor_.obs.end(), 0);
+}
+
+void OccupancyGrid::move(const Eigen::Matrix3d& T_new_old) {
+  require_rigid(T_new_old, "T_new_old");
+  if (!rolling_) {
+    // The anchor frame is the grid frame at the first move; the buffer holds the grid at any rotation.
+    const int W = view_.width, H = view_.height;
+    const int diag = int(std::ceil(std::hypot(double(W), double(H))));
+    const int margin = std::max(8, diag / 4);
+    const int S = diag + 2 * margin;
+    anchor_.allocate(S, S);
+    const int offx = (W - S) / 2, offy = (H - S) / 2;  // anchor cell (0, 0) = grid cell (offx, offy)
+    anchor_.origin = origin_ + resolution_ * Eigen::Vector2d(offx, offy);
+    for (int iy = 0; iy < H; ++iy)
+      for (int ix = 0; ix < W; ++ix) {
+        const std::size_t src = std::size_t(iy) * W + ix;
+        const std::size_t dst = std::size_t(iy - offy) * S + (ix - offx);
+        anchor_.L[dst] = view_.L[src];
+        anchor_.obs[dst] = view_.obs[src];
+      }
+    rolling_ = true;
+    T_anchor_grid_.setIdentity();
+  }
+  // Rigid inverse of T_new_old.
+  Eigen::Matrix3d T_old_new = Eigen::Matrix3d::Identity();
+  const Eigen::Matrix2d R = T_new_old.topLeftCorner<2, 2>();
+  T_old_new.topLeftCorner<2, 2>() = R.transpose();
+  T_old_new.block<2, 1>(0, 2) = -R.transpose() * T_new_old.block<2, 1>(0, 2);
+  T_anchor_grid_ = T_anchor_grid_ * T_old_new;
+  // Re-orthonormalise the accumulated rotation (keeps thousands of composed moves rigid).
+  const double th = std::atan2(T_anchor_grid_(1, 0), T_anchor_grid_(0, 0));
+  T_anchor_grid_(0, 0) = std::cos(th);
+  T_anchor_grid_(0, 1) = -std::sin(th);
+  T_anchor_grid_(1, 0) = std::sin(th);
+  T_anchor_grid_(1, 1) = std::cos(th);
+  recentre_anchor();
+  refresh_view();
+}
+
+void OccupancyGrid::recentre_anchor() {
+  const int W = view_.width, H = view_.height, S = anchor_.width;
+  const Eigen::Matrix2d R = T_anchor_grid_.topLeftCorner<2, 2>();
+  const Eigen::Vector2d tt = T_anchor_grid_.block<2, 1>(0, 2);
+  bool inside = true;
+  for (int k = 0; k < 4; ++k) {
+    const Eigen::Vector2d corner = origin_ + resolution_ * Eigen::Vector2d((k & 1) ? W : 0, (k & 2) ? H : 0);
+    const Eigen::Vector2d c = (R * corner + tt - anchor_.origin) / resolution_;
+    if (c.x() < 1 || c.y() < 1 || c.x() > S - 1 || c.y() > S - 1) inside = false;
+  }
+  if (inside) return;
+  const Eigen::Vector2d centre = origin_ + 0.5 * resolution_ * Eigen::Vector2d(W, H);
+  const Eigen::Vector2d cc = (R * centre + tt - anchor_.origin) / resolution_;
+  const int kx = int(std::lround(cc.x() - 0.5 * S)), ky = int(std::lround(cc.y() - 0.5 * S));
+  Buffer nb;
+  nb.allocate(S, S);
+  nb.origin = anchor_.origin + resolution_ * Eigen::Vector2d(kx, ky);
+  for (int iy = 0; iy < S; ++iy) {
+    const int sy = iy + ky;
+    if (sy < 0 || sy >= S) continue;
+    for (int ix = 0; ix < S; ++ix) {
+      const int sx = ix + kx;
+      if (sx < 0 || sx >= S) continue;
+      nb.L[std::size_t(iy) * S + ix] = anchor_.L[std::size_t(sy) * S + sx];
+      nb.obs[std::size_t(iy) * S + ix] = anchor_.obs[std::size_t(sy) * S + sx];
+    }
+  }
+  anchor_ = std::move(nb);
+}
+
+void OccupancyGrid::refresh_view() {
+  const int W = view_.width, H = view_.height, S = anchor_.width;
+  const Eigen::Matrix2d R = T_anchor_grid_.topLeftCorner<2, 2>();
+  const Eigen::Vector2d tt = T_anchor_grid_.block<2, 1>(0, 2);
+  const double inv = 1.0 / resolution_;
+  // Anchor cell coordinates of grid cell centres: c(ix, iy) = c00 + ix * step_x + iy * step_y.
+  const Eigen::Vector2d c00 = (R * (origin_ + 0.5 * resolution_ * Eigen::Vector2d(1, 1)) + tt - anchor_.origin) * inv;
+  const Eigen::Vector2d step_x = R.col(0), step_y = R.col(1);
+  holoscene::detail::parallel_for(0, H, [&](int iy) {
+    float* Lrow = view_.L.data() + std::size_t(iy) * W;
+    uint8_t* Orow = view_.obs.data() + std::size_t(iy) * W;
+    for (int ix = 0; ix < W; ++ix) {
+      const Eigen::Vector2d c = c00 + double(ix) * step_x + double(iy) * step_y;
+      const double fx = std::floor(c.x()), fy = std::floor(c.y());
+      if (fx >= 0 && fx < S && fy >= 0 && fy < S) {
+        const std::size_t idx = std::size_t(fy) * S + std::size_t(fx);
+        Lrow[ix] = anchor_.L[idx];
+        Orow[ix] = anchor_.obs[idx];
+      } else {
+        Lrow[ix] = 0.f;
+        Orow[ix] = 0;
+      }
+    }
+  }, 16);
+}
+
+}  // namespace holoscene::grid
+
+namespace holoscene::grid {
+
+void grow_region(const float* heights, const uint8_t* seeds, int width, int height, double max_step, uint8_t* out) {
+  if (width <= 0 || height <= 0) throw std::invalid_argument("heights must not be empty");
+  if (!(max_step > 0) || !std::isfinite(max_step)) throw std::invalid_argument("max_step must be finite and > 0, got " + num(max_step));
+  const std::size_t n = std::size_t(width) * height;
+  std::fill(out, out + n, uint8_t(0));
+  std::vector<std::int64_t> queue;
+  for (std::size_t i = 0; i < n; ++i)
+    if (seeds[i] && std::isfinite(heights[i])) {
+      out[i] = 1;
+      queue.push_back(std::int64_t(i));
+    }
+  for (std::size_t head = 0; head < queue.size(); ++head) {
+    const std::int64_t i = queue[head];
+    const int x = int(i % width), y = int(i / width);
+    const float h = heights[i];
+    const std::int64_t nb[4] = {x > 0 ? i - 1 : -1, x + 1 < width ? i + 1 : -1, y > 0 ? i - width : -1,
+                                y + 1 < height ? i + width : -1};
+    for (std::int64_t j : nb) {
+      if (j < 0 || out[j]) continue;
+      const float hj = heights[j];
+      if (!std::isfinite(hj) || !(std::abs(double(hj) - double(h)) < max_step)) continue;
+      out[j] = 1;
+      queue.push_back(j);
+    }
+  }
+}
+
+}  // namespace holoscene::grid

@@ -1,0 +1,186 @@
+#include "holoscene/grid/octomap3d.hpp"
+
+#include <octomap/OcTree.h>
+#include <octomap/octomap.h>
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+namespace holoscene::grid {
+
+namespace {
+std::string num(double v) {
+  std::ostringstream s;
+  s.precision(10);
+  s << v;
+  return s.str();
+}
+
+void apply_config(octomap::OcTree& t, const OctoMapConfig& c) {
+  t.setProbHit(c.prob_hit);
+  t.setProbMiss(c.prob_miss);
+  t.setClampingThresMin(c.clamp_min);
+  t.setClampingThresMax(c.clamp_max);
+  t.setOccupancyThres(c.occupancy_threshold);
+}
+
+void validate(const OctoMapConfig& c) {
+  auto prob = [](double p, const char* name) {
+    if (!(p > 0 && p < 1)) throw std::invalid_argument(std::string(name) + " must be in (0, 1), got " + num(p));
+  };
+  prob(c.prob_hit, "prob_hit");
+  prob(c.prob_miss, "prob_miss");
+  prob(c.clamp_min, "clamp_min");
+  prob(c.clamp_max, "clamp_max");
+  prob(c.occupancy_threshold, "occupancy_threshold");
+  if (!(c.prob_hit > 0.5)) throw std::invalid_argument("prob_hit must be > 0.5, got " + num(c.prob_hit));
+  if (!(c.prob_miss < 0.5)) throw std::invalid_argument("prob_miss must be < 0.5, got " + num(c.prob_miss));
+  if (!(c.clamp_min < c.clamp_max))
+    throw std::invalid_argument("clamp_min must be < clamp_max, got " + num(c.clamp_min) + " and " + num(c.clamp_max));
+}
+
+template <class Pred>
+std::vector<double> centers_where(const octomap::OcTree& tree, Pred pred) {
+  std::vector<double> out;
+  const double res = tree.getResolution();
+  const unsigned max_depth = tree.getTreeDepth();
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    if (!pred(*it)) continue;
+    const unsigned depth = it.getDepth();
+    if (depth == max_depth) {
+      const octomap::point3d c = it.getCoordinate();
+      out.insert(out.end(), {double(c.x()), double(c.y()), double(c.z())});
+      continue;
+    }
+    // A pruned leaf covers 2^(max_depth - depth) finest voxels per axis: list them all.
+    const int n = 1 << (max_depth - depth);
+    const double size = it.getSize();
+    const octomap::point3d c = it.getCoordinate();
+    const double x0 = c.x() - size / 2 + res / 2, y0 = c.y() - size / 2 + res / 2, z0 = c.z() - size / 2 + res / 2;
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j)
+        for (int k = 0; k < n; ++k) out.insert(out.end(), {x0 + i * res, y0 + j * res, z0 + k * res});
+  }
+  return out;
+}
+}  // namespace
+
+struct OctoMap3D::Impl {
+  std::unique_ptr<octomap::OcTree> tree;
+  OctoMapConfig config;
+};
+
+OctoMap3D::OctoMap3D(double resolution, const OctoMapConfig& config) : impl_(std::make_unique<Impl>()) {
+  if (!std::isfinite(resolution) || resolution <= 0)
+    throw std::invalid_argument("resolution must be finite and > 0, got " + num(resolution));
+  validate(config);
+  impl_->config = config;
+  impl_->tree = std::make_unique<octomap::OcTree>(resolution);
+  apply_config(*impl_->tree, config);
+}
+
+OctoMap3D::~OctoMap3D() = default;
+OctoMap3D::OctoMap3D(OctoMap3D&&) noexcept = default;
+OctoMap3D& OctoMap3D::operator=(OctoMap3D&&) noexcept = default;
+
+OctoMap3D OctoMap3D::load(const std::string& path) {
+  OctoMap3D m(0.1);
+  m.read(path);
+  return m;
+}
+
+void OctoMap3D::read(const std::string& path) {
+  {
+    std::ifstream probe(path, std::ios::binary);
+    if (!probe) throw std::runtime_error("cannot open OctoMap file '" + path + "' for reading");
+    std::string first;
+    std::getline(probe, first);
+    if (first.rfind("# Octomap OcTree binary file", 0) != 0)
+      throw std::runtime_error("'" + path + "' is not a binary OctoMap (.bt) file (bad header)");
+  }
+  auto tree = std::make_unique<octomap::OcTree>(0.1);
+  std::ifstream in(path, std::ios::binary);
+  if (!tree->readBinary(in) || in.bad())
+    throw std::runtime_error("failed to read binary OctoMap file '" + path + "' (truncated or corrupt)");
+  OctoMapConfig c = impl_->config;
+  c.prob_hit = tree->getProbHit();
+  c.prob_miss = tree->getProbMiss();
+  c.clamp_min = tree->getClampingThresMin();
+  c.clamp_max = tree->getClampingThresMax();
+  c.occupancy_threshold = tree->getOccupancyThres();
+  impl_->tree = std::move(tree);
+  impl_->config = c;
+}
+
+void OctoMap3D::write(const std::string& path) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) throw std::runtime_error("cannot open '" + path + "' for writing");
+  if (!impl_->tree->writeBinary(out)) throw std::runtime_error("failed to write OctoMap to '" + path + "'");
+  out.flush();
+  if (!out) throw std::runtime_error("failed to write OctoMap to '" + path + "' (I/O error)");
+}
+
+void OctoMap3D::insert_cloud(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin, double max_range) {
+  if (!sensor_origin.allFinite()) throw std::invalid_argument("sensor_origin must be finite");
+  if (std::isnan(max_range)) throw std::invalid_argument("max_range must not be NaN");
+  octomap::Pointcloud cloud;
+  cloud.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = xyz[3 * i], y = xyz[3 * i + 1], z = xyz[3 * i + 2];
+    if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z))
+      throw std::invalid_argument("points must be finite, got a non-finite value in row " + std::to_string(i));
+    cloud.push_back(float(x), float(y), float(z));
+  }
+  const double mr = (max_range > 0 && std::isfinite(max_range)) ? max_range : -1.0;
+  impl_->tree->insertPointCloud(cloud, octomap::point3d(sensor_origin.x(), sensor_origin.y(), sensor_origin.z()), mr);
+}
+
+void OctoMap3D::insert_ray(const Eigen::Vector3d& origin, const Eigen::Vector3d& end, double max_range) {
+  if (!origin.allFinite() || !end.allFinite()) throw std::invalid_argument("origin and end must be finite");
+  const double mr = (max_range > 0 && std::isfinite(max_range)) ? max_range : -1.0;
+  impl_->tree->insertRay(octomap::point3d(origin.x(), origin.y(), origin.z()), octomap::point3d(end.x(), end.y(), end.z()), mr);
+}
+
+std::vector<double> OctoMap3D::occupancy(const double* xyz, std::size_t n) const {
+  std::vector<double> out(n, std::numeric_limits<double>::quiet_NaN());
+  const auto& tree = *impl_->tree;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = xyz[3 * i], y = xyz[3 * i + 1], z = xyz[3 * i + 2];
+    if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) continue;
+    octomap::OcTreeKey key;
+    if (!tree.coordToKeyChecked(octomap::point3d(x, y, z), key)) continue;
+    const octomap::OcTreeNode* node = tree.search(key);
+    if (node) out[i] = node->getOccupancy();
+  }
+  return out;
+}
+
+std::vector<double> OctoMap3D::occupied_centers() const {
+  const auto& tree = *impl_->tree;
+  return centers_where(tree, [&](const octomap::OcTreeNode& nd) { return tree.isNodeOccupied(nd); });
+}
+
+std::vector<double> OctoMap3D::free_centers() const {
+  const auto& tree = *impl_->tree;
+  return centers_where(tree, [&](const octomap::OcTreeNode& nd) { return !tree.isNodeOccupied(nd); });
+}
+
+std::pair<Eigen::Vector3d, Eigen::Vector3d> OctoMap3D::bounds() const {
+  const auto& tree = *impl_->tree;
+  if (tree.size() == 0) return {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+  double x0, y0, z0, x1, y1, z1;
+  tree.getMetricMin(x0, y0, z0);
+  tree.getMetricMax(x1, y1, z1);
+  return {Eigen::Vector3d(x0, y0, z0), Eigen::Vector3d(x1, y1, z1)};
+}
+
+double OctoMap3D::resolution() const { return impl_->tree->getResolution(); }
+std::size_t OctoMap3D::size() const { return impl_->tree->size(); }
+std::size_t OctoMap3D::num_leaves() const { return impl_->tree->getNumLeafNodes(); }
+double OctoMap3D::occupancy_threshold() const { return impl_->tree->getOccupancyThres(); }
+OctoMapConfig OctoMap3D::config() const { return impl_->config; }
+
+}  // namespace holoscene::grid

@@ -1,0 +1,255 @@
+"""2D log-odds occupancy grid (C++ hot path) with a vehicle-centred rolling mode."""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Sequence
+
+import numpy as np
+
+from .. import _core
+
+__all__ = ["SensorModel", "OccupancyGrid", "logit", "probability"]
+
+
+def logit(p):
+    """Log-odds ``log(p / (1 - p))`` (scalar or array)."""
+    p = np.asarray(p, dtype=np.float64)
+    out = np.log(p / (1.0 - p))
+    return float(out) if out.ndim == 0 else out
+
+
+def probability(log_odds):
+    """Probability ``1 / (1 + exp(-l))`` from log-odds (scalar or array)."""
+    lo = np.asarray(log_odds, dtype=np.float64)
+    out = 1.0 / (1.0 + np.exp(-lo))
+    return float(out) if out.ndim == 0 else out
+
+
+def _number(value, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a number, got {type(value).__name__}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be finite, got {v}")
+    return v
+
+
+def _positive(value, name: str) -> float:
+    v = _number(value, name)
+    if v <= 0:
+        raise ValueError(f"{name} must be > 0, got {v}")
+    return v
+
+
+@dataclass
+class SensorModel:
+    """Inverse sensor model of a range sensor (OctoMap's defaults).
+
+    A return updates its cell with ``logit(prob_hit)``, every cell the beam crosses before it with
+    ``logit(prob_miss)``; cells are clamped to ``[logit(clamp_min), logit(clamp_max)]``. Beams with
+    ``range >= max_range`` (or ``inf``) are no-returns: they clear free space up to ``max_range`` only
+    when ``clear_no_return`` is set. Beams shorter than ``min_range`` are ignored.
+    """
+
+    prob_hit: float = 0.7
+    prob_miss: float = 0.4
+    clamp_min: float = 0.12
+    clamp_max: float = 0.97
+    clear_no_return: bool = False
+    min_range: float = 0.0
+
+    def validate(self) -> None:
+        """Raise ValueError naming the offending field."""
+        for name in ("prob_hit", "prob_miss", "clamp_min", "clamp_max"):
+            v = _number(getattr(self, name), name)
+            if not 0.0 < v < 1.0:
+                raise ValueError(f"{name} must be in (0, 1), got {v}")
+        if self.prob_hit <= 0.5:
+            raise ValueError(f"prob_hit must be > 0.5, got {self.prob_hit}")
+        if self.prob_miss >= 0.5:
+            raise ValueError(f"prob_miss must be < 0.5, got {self.prob_miss}")
+        if not self.clamp_min < 0.5 < self.clamp_max:
+            raise ValueError(f"clamp_min must be < 0.5 < clamp_max, got {self.clamp_min} and {self.clamp_max}")
+        if _number(self.min_range, "min_range") < 0:
+            raise ValueError(f"min_range must be >= 0, got {self.min_range}")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "SensorModel":
+        return cls(**d)
+
+    def _to_core(self):
+        self.validate()
+        m = _core.grid.SensorModel()
+        for k, v in asdict(self).items():
+            setattr(m, k, v)
+        return m
+
+
+class OccupancyGrid:
+    """A 2D log-odds occupancy grid.
+
+    ``resolution`` metres per cell covering ``width_m`` x ``height_m``; ``origin`` is the world position
+    of the grid's lower-left corner. Arrays are ``(H, W)``: row index = y (row 0 at ``origin[1]``),
+    column index = x. Unobserved cells have log-odds 0 (probability 0.5).
+
+    Rolling mode: :meth:`move` re-expresses the map in a new vehicle frame. Internally the map lives in a
+    world-aligned buffer shifted by whole cells; the grid is looked up from it through the accumulated
+    transform (nearest cell), so many small moves never blur or drift the map.
+    """
+
+    def __init__(self, resolution: float, width_m: float, height_m: float,
+                 origin: Sequence[float] = (0.0, 0.0), model: SensorModel | None = None):
+        resolution = _positive(resolution, "resolution")
+        width_m = _positive(width_m, "width_m")
+        height_m = _positive(height_m, "height_m")
+        o = np.asarray(origin, dtype=np.float64)
+        if o.shape != (2,) or not np.all(np.isfinite(o)):
+            raise ValueError(f"origin must be 2 finite numbers (x0, y0), got {origin!r}")
+        self._model = model if model is not None else SensorModel()
+        if not isinstance(self._model, SensorModel):
+            raise ValueError(f"model must be a SensorModel, got {type(model).__name__}")
+        self._g = _core.grid.OccupancyGrid(resolution, width_m, height_m, o, self._model._to_core())
+        self._width_m, self._height_m = width_m, height_m
+
+    # ---- geometry --------------------------------------------------------------------------------
+    @property
+    def resolution(self) -> float:
+        return self._g.resolution
+
+    @property
+    def width(self) -> int:
+        """Number of columns (x)."""
+        return self._g.width
+
+    @property
+    def height(self) -> int:
+        """Number of rows (y)."""
+        return self._g.height
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(H, W)."""
+        return (self._g.height, self._g.width)
+
+    @property
+    def origin(self) -> tuple[float, float]:
+        o = self._g.origin
+        return (float(o[0]), float(o[1]))
+
+    @property
+    def model(self) -> SensorModel:
+        return self._model
+
+    @property
+    def update_count(self) -> int:
+        """Total number of cell updates applied since construction."""
+        return int(self._g.update_count)
+
+    def same_geometry(self, other: "OccupancyGrid", tol: float = 1e-9) -> bool:
+        """True when both grids have the same shape, resolution and origin."""
+        return (self.shape == other.shape and abs(self.resolution - other.resolution) <= tol
+                and np.allclose(self.origin, other.origin, atol=tol * max(1.0, self.resolution), rtol=0))
+
+    def geometry_str(self) -> str:
+        return f"shape {self.shape}, resolution {self.resolution:g}, origin {self.origin}"
+
+    def like(self, model: SensorModel | None = None) -> "OccupancyGrid":
+        """An empty grid with the same geometry (and model unless given)."""
+        return OccupancyGrid(self.resolution, self.width * self.resolution, self.height * self.resolution,
+                             self.origin, model if model is not None else self._model)
+
+    def world_to_cell(self, points) -> np.ndarray:
+        """World (x, y) -> integer cell (ix, iy), shape (..., 2); cells outside the grid are not clipped."""
+        p = np.asarray(points, dtype=np.float64)
+        if p.shape[-1:] != (2,):
+            raise ValueError(f"points must have shape (2,) or (N, 2), got {p.shape}")
+        return np.floor((p - np.asarray(self.origin)) / self.resolution).astype(np.int64)
+
+    def cell_to_world(self, cells) -> np.ndarray:
+        """Cell (ix, iy) -> world (x, y) of the cell centre, shape (..., 2)."""
+        c = np.asarray(cells, dtype=np.float64)
+        if c.shape[-1:] != (2,):
+            raise ValueError(f"cells must have shape (2,) or (N, 2), got {c.shape}")
+        return np.asarray(self.origin) + (c + 0.5) * self.resolution
+
+    def contains_cell(self, cells) -> np.ndarray:
+        """Boolean: is cell (ix, iy) inside the grid."""
+        c = np.asarray(cells)
+        return (c[..., 0] >= 0) & (c[..., 0] < self.width) & (c[..., 1] >= 0) & (c[..., 1] < self.height)
+
+    # ---- updates ---------------------------------------------------------------------------------
+    def insert_scan(self, ranges, angles, T_world_sensor, max_range: float) -> None:
+        """Insert one range scan. ``T_world_sensor``: rigid 3x3 SE(2) or 4x4 SE(3) (beams in the sensor's
+        x-y plane, projected onto the world x-y plane). Each cell gets at most one update per scan; hits
+        take priority over misses. ``range >= max_range`` or ``inf``: no return."""
+        max_range = _positive(max_range, "max_range")
+        self._g.insert_scan(ranges, angles, T_world_sensor, max_range)
+
+    def insert_points(self, points) -> None:
+        """Hit-only update of the cells containing the world points (N, 2); each cell once."""
+        self._g.insert_points(np.asarray(points, dtype=np.float64))
+
+    def add_log_odds(self, delta) -> None:
+        """Add a per-cell log-odds increment (H, W) with clamping; NaN or 0 entries are skipped."""
+        self._g.add_log_odds(delta)
+
+    def move(self, T_new_old) -> None:
+        """Rolling step: the vehicle moved; old-frame points p are at ``T_new_old @ p`` in the new frame."""
+        self._g.move(np.asarray(T_new_old, dtype=np.float64))
+
+    def clear(self) -> None:
+        self._g.clear()
+
+    # ---- read-out --------------------------------------------------------------------------------
+    def log_odds(self) -> np.ndarray:
+        """(H, W) float32 log-odds: a read-only view (no copy) that keeps the grid alive."""
+        return self._g.log_odds()
+
+    def probabilities(self) -> np.ndarray:
+        """(H, W) float32 occupancy probabilities (0.5 where unobserved)."""
+        L = self._g.log_odds()
+        return (1.0 / (1.0 + np.exp(-L))).astype(np.float32)
+
+    def observed_mask(self) -> np.ndarray:
+        """(H, W) bool: the cell received at least one update."""
+        return self._g.observed().astype(bool)
+
+    def occupied_mask(self, threshold: float = 0.5) -> np.ndarray:
+        """(H, W) bool: observed and probability > threshold."""
+        t = _number(threshold, "threshold")
+        if not 0 < t < 1:
+            raise ValueError(f"threshold must be in (0, 1), got {t}")
+        return self.observed_mask() & (self._g.log_odds() > logit(t))
+
+    def free_mask(self, threshold: float = 0.5) -> np.ndarray:
+        """(H, W) bool: observed and probability < threshold."""
+        t = _number(threshold, "threshold")
+        if not 0 < t < 1:
+            raise ValueError(f"threshold must be in (0, 1), got {t}")
+        return self.observed_mask() & (self._g.log_odds() < logit(t))
+
+    def copy(self) -> "OccupancyGrid":
+        """A non-rolling copy with the same geometry and cells."""
+        return OccupancyGrid.from_log_odds(self, np.array(self.log_odds()), self.observed_mask())
+
+    @classmethod
+    def from_log_odds(cls, like: "OccupancyGrid", log_odds, observed=None,
+                      model: SensorModel | None = None) -> "OccupancyGrid":
+        """A grid with ``like``'s geometry holding the given log-odds (no clamping); ``observed`` defaults
+        to ``log_odds != 0``."""
+        L = np.ascontiguousarray(log_odds, dtype=np.float32)
+        if L.shape != like.shape:
+            raise ValueError(f"log_odds must have shape {like.shape}, got {L.shape}")
+        obs = (L != 0) if observed is None else np.asarray(observed)
+        if obs.shape != like.shape:
+            raise ValueError(f"observed must have shape {like.shape}, got {obs.shape}")
+        g = like.like(model)
+        g._g.assign(L, np.ascontiguousarray(obs, dtype=np.uint8))
+        return g
+
+    def __repr__(self) -> str:
+        return f"OccupancyGrid({self.geometry_str()}, updates={self.update_count})"

@@ -1,0 +1,138 @@
+"""3D occupancy with OctoMap (Debian liboctomap through the C++ core); `.bt` files octovis can open."""
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .. import _core
+from .occupancy import _number, _positive
+
+__all__ = ["OctoMapConfig", "OctoMap3D"]
+
+
+@dataclass
+class OctoMapConfig:
+    """OctoMap's sensor model (its defaults) and occupancy threshold."""
+
+    prob_hit: float = 0.7
+    prob_miss: float = 0.4
+    clamp_min: float = 0.1192
+    clamp_max: float = 0.971
+    occupancy_threshold: float = 0.5
+
+    def _to_core(self):
+        c = _core.grid.OctoMapConfig()
+        for k, v in asdict(self).items():
+            setattr(c, k, _number(v, k))
+        return c
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _points3(points, name: str) -> np.ndarray:
+    p = np.ascontiguousarray(points, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(f"{name} must have shape (N, 3), got {p.shape}")
+    return p
+
+
+class OctoMap3D:
+    """A 3D probabilistic occupancy octree (OctoMap OcTree)."""
+
+    def __init__(self, resolution: float, config: OctoMapConfig | None = None):
+        resolution = _positive(resolution, "resolution")
+        self._config = config if config is not None else OctoMapConfig()
+        self._m = _core.grid.OctoMap3D(resolution, self._config._to_core())
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "OctoMap3D":
+        """Read a binary `.bt` file (OSError if it cannot be read)."""
+        obj = cls.__new__(cls)
+        obj._m = _core.grid.OctoMap3D.load(os.fspath(path))
+        c = obj._m.config
+        obj._config = OctoMapConfig(c.prob_hit, c.prob_miss, c.clamp_min, c.clamp_max, c.occupancy_threshold)
+        return obj
+
+    def read(self, path: str | os.PathLike) -> None:
+        """Replace this map by a `.bt` file's contents (OSError if it cannot be read)."""
+        self._m.read(os.fspath(path))
+
+    def write(self, path: str | os.PathLike) -> None:
+        """Write a binary `.bt` file atomically (OcTree::writeBinary; octovis-compatible)."""
+        target = Path(path)
+        if not target.parent.exists():
+            raise OSError(f"path: directory {str(target.parent)!r} does not exist")
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+        os.close(fd)
+        try:
+            self._m.write(tmp)
+            os.replace(tmp, target)
+        except BaseException:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+            raise
+
+    def insert_cloud(self, points, sensor_origin, max_range: float = -1.0) -> None:
+        """Insert a point cloud (N, 3) seen from ``sensor_origin``: free along the rays, occupied at the
+        end points; rays longer than ``max_range`` (> 0) only clear space up to it."""
+        self._m.insert_cloud(_points3(points, "points"), np.asarray(sensor_origin, dtype=np.float64),
+                             float(max_range))
+
+    def insert_ray(self, origin, end, max_range: float = -1.0) -> None:
+        self._m.insert_ray(np.asarray(origin, dtype=np.float64), np.asarray(end, dtype=np.float64), float(max_range))
+
+    def occupancy(self, points) -> np.ndarray:
+        """Occupancy probability of the voxel at each point (N,), NaN where unknown."""
+        return self._m.occupancy(_points3(points, "points"))
+
+    def is_occupied(self, points) -> np.ndarray:
+        """(N,) bool: known and above the occupancy threshold."""
+        p = self.occupancy(points)
+        return np.nan_to_num(p, nan=0.0) > self._m.occupancy_threshold
+
+    def is_free(self, points) -> np.ndarray:
+        """(N,) bool: known and at or below the occupancy threshold."""
+        p = self.occupancy(points)
+        return np.isfinite(p) & (p <= self._m.occupancy_threshold)
+
+    def occupied_centers(self) -> np.ndarray:
+        """(M, 3) centres of the occupied voxels (finest resolution)."""
+        return self._m.occupied_centers()
+
+    def free_centers(self) -> np.ndarray:
+        """(M, 3) centres of the free voxels (finest resolution)."""
+        return self._m.free_centers()
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(min, max) corners of the known space."""
+        lo, hi = self._m.bounds()
+        return np.asarray(lo), np.asarray(hi)
+
+    @property
+    def resolution(self) -> float:
+        return self._m.resolution
+
+    @property
+    def size(self) -> int:
+        """Number of tree nodes."""
+        return int(self._m.size)
+
+    @property
+    def num_leaves(self) -> int:
+        return int(self._m.num_leaves)
+
+    @property
+    def config(self) -> OctoMapConfig:
+        return self._config
+
+    def __len__(self) -> int:
+        return self.size
+
+    def __repr__(self) -> str:
+        return f"OctoMap3D(resolution={self.resolution:g}, nodes={self.size}, leaves={self.num_leaves})"
