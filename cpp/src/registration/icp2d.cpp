@@ -196,7 +196,11 @@ ICP2DTarget::ICP2DTarget(const double* xy, std::size_t n, int normal_neighbors) 
     // Usable when the neighbourhood is elongated (a line), not a blob.
     normal_ok_[i] = (lmax > 0.0 && lmin <= 0.25 * lmax) ? 1 : 0;
   };
-  holoscene::detail::parallel_for(0, static_cast<int>(n), body, 512);
+  if (n >= 16384) {
+    holoscene::detail::parallel_for(0, static_cast<int>(n), body, 1024);
+  } else {
+    for (int i = 0; i < static_cast<int>(n); ++i) body(i);
+  }
 }
 
 ICP2DResult icp2d(const double* source_xy, std::size_t n, const ICP2DTarget& target, const Eigen::Matrix3d& T_init,
