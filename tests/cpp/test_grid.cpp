@@ -1,0 +1,225 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <random>
+#include <set>
+
+#include "holoscene/grid/occupancy_grid.hpp"
+#include "holoscene/grid/octomap3d.hpp"
+
+using holoscene::grid::CellIndex;
+using holoscene::grid::OccupancyGrid;
+using holoscene::grid::OctoMap3D;
+using holoscene::grid::SensorModel;
+
+namespace {
+
+// Length of the part of segment a->b inside the box [x0, x0+1] x [y0, y0+1] (Liang-Barsky).
+double length_in_box(const Eigen::Vector2d& a, const Eigen::Vector2d& b, double x0, double y0) {
+  const Eigen::Vector2d d = b - a;
+  double t0 = 0, t1 = 1;
+  const double lo[2] = {x0, y0}, hi[2] = {x0 + 1, y0 + 1};
+  for (int k = 0; k < 2; ++k) {
+    if (d[k] == 0) {
+      if (a[k] < lo[k] || a[k] > hi[k]) return 0;
+      continue;
+    }
+    double ta = (lo[k] - a[k]) / d[k], tb = (hi[k] - a[k]) / d[k];
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+  }
+  return t1 > t0 ? (t1 - t0) * d.norm() : 0;
+}
+
+}  // namespace
+
+TEST(GridTraversal, MatchesBruteForceOnRandomBeams) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> ux(-5, 45), uy(-5, 35);
+  const int W = 40, H = 30;
+  std::vector<CellIndex> cells;
+  int checked = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    const Eigen::Vector2d a(ux(rng), uy(rng)), b(ux(rng), uy(rng));
+    holoscene::grid::traverse_segment(a, b, W, H, cells);
+    std::set<std::pair<int, int>> got;
+    for (const auto& c : cells) {
+      ASSERT_TRUE(c.ix >= 0 && c.ix < W && c.iy >= 0 && c.iy < H);
+      EXPECT_TRUE(got.insert({c.ix, c.iy}).second) << "cell listed twice in trial " << trial;
+    }
+    // Consecutive cells are 4-neighbours (no gaps).
+    for (std::size_t i = 1; i < cells.size(); ++i)
+      EXPECT_EQ(std::abs(cells[i].ix - cells[i - 1].ix) + std::abs(cells[i].iy - cells[i - 1].iy), 1);
+    for (int iy = 0; iy < H; ++iy)
+      for (int ix = 0; ix < W; ++ix) {
+        const double len = length_in_box(a, b, ix, iy);
+        const bool listed = got.count({ix, iy}) > 0;
+        if (len > 1e-7) EXPECT_TRUE(listed) << "missed cell " << ix << "," << iy << " trial " << trial;
+        if (listed) EXPECT_GT(len, -1e-12) << "spurious cell " << ix << "," << iy;
+        if (listed && len <= 1e-9) ADD_FAILURE() << "cell with no crossing " << ix << "," << iy << " trial " << trial;
+      }
+    ++checked;
+  }
+  EXPECT_EQ(checked, 3000);
+}
+
+TEST(GridTraversal, AxisAlignedAndDegenerate) {
+  std::vector<CellIndex> cells;
+  holoscene::grid::traverse_segment({0.5, 0.5}, {4.5, 0.5}, 10, 10, cells);
+  ASSERT_EQ(cells.size(), 5u);
+  for (int i = 0; i < 5; ++i) EXPECT_EQ(cells[i].ix, i);
+  holoscene::grid::traverse_segment({3.5, 7.5}, {3.5, 2.2}, 10, 10, cells);
+  ASSERT_EQ(cells.size(), 6u);
+  EXPECT_EQ(cells.front().iy, 7);
+  EXPECT_EQ(cells.back().iy, 2);
+  holoscene::grid::traverse_segment({-3, -3}, {-1, -2}, 10, 10, cells);  // outside
+  EXPECT_TRUE(cells.empty());
+  holoscene::grid::traverse_segment({2.5, 2.5}, {2.5, 2.5}, 10, 10, cells);  // zero length
+  ASSERT_EQ(cells.size(), 1u);
+}
+
+TEST(Grid, LogOddsArithmeticAndClamping) {
+  SensorModel m;
+  OccupancyGrid g(1.0, 10, 1, Eigen::Vector2d(0, 0), m);
+  const double r = 5.5, a = 0;
+  const float lh = float(std::log(0.7 / 0.3)), lm = float(std::log(0.4 / 0.6));
+  Eigen::Matrix3d T = Eigen::Matrix3d::Identity();
+  T(0, 2) = 0.5;
+  T(1, 2) = 0.5;
+  g.insert_scan(&r, &a, 1, T, 100.0);
+  const float* L = g.log_odds_data();
+  for (int i = 0; i < 6; ++i) EXPECT_FLOAT_EQ(L[i], lm) << i;
+  EXPECT_FLOAT_EQ(L[6], lh);
+  for (int i = 7; i < 10; ++i) EXPECT_EQ(L[i], 0.f);
+  for (int k = 0; k < 20; ++k) g.insert_scan(&r, &a, 1, T, 100.0);
+  EXPECT_FLOAT_EQ(L[6], float(std::log(0.97 / 0.03)));
+  EXPECT_FLOAT_EQ(L[0], float(std::log(0.12 / 0.88)));
+  EXPECT_EQ(g.update_count(), 21u * 7u);
+}
+
+TEST(Grid, OneUpdatePerCellPerScanAndHitsWin) {
+  OccupancyGrid g(1.0, 20, 20, Eigen::Vector2d(0, 0));
+  // Two beams along the same line: one returns at cell 5, one passes through it to cell 9.
+  const double ranges[3] = {5.2, 9.2, 9.2}, angles[3] = {0, 0, 0};  // returns in cells 5 and 9
+  Eigen::Matrix3d T = Eigen::Matrix3d::Identity();
+  T(0, 2) = 0.5;
+  T(1, 2) = 10.5;
+  g.insert_scan(ranges, angles, 3, T, 100.0);
+  const float* row = g.log_odds_data() + 10 * 20;
+  const float lh = float(std::log(0.7 / 0.3)), lm = float(std::log(0.4 / 0.6));
+  EXPECT_FLOAT_EQ(row[5], lh);  // hit wins over the other beams' misses
+  EXPECT_FLOAT_EQ(row[9], lh);
+  for (int i : {0, 1, 2, 3, 4, 6, 7, 8}) EXPECT_FLOAT_EQ(row[i], lm) << i;  // one miss only
+  for (int i = 10; i < 20; ++i) EXPECT_EQ(row[i], 0.f) << i;                // unknown behind
+  EXPECT_EQ(g.update_count(), 10u);
+}
+
+TEST(Grid, StampWrapAroundDropsNoUpdate) {
+  OccupancyGrid g(1.0, 20, 20, Eigen::Vector2d(0, 0));
+  const double r = 7.2, a = 0;  // 7 free cells + 1 hit
+  Eigen::Matrix3d T = Eigen::Matrix3d::Identity();
+  T(0, 2) = 0.5;
+  T(1, 2) = 3.5;
+  g.insert_scan(&r, &a, 1, T, 100.0);
+  g.set_scan_stamp_for_testing(0xFFFFFFFFu - 5);
+  std::uint64_t before = g.update_count();
+  for (int k = 0; k < 6; ++k) {
+    g.insert_scan(&r, &a, 1, T, 100.0);
+    EXPECT_EQ(g.update_count() - before, 8u) << "scan " << k;
+    before = g.update_count();
+  }
+}
+
+TEST(Grid, RollingMoveHasNoDrift) {
+  OccupancyGrid one(0.1, 8, 6, Eigen::Vector2d(-4, -3)), many(0.1, 8, 6, Eigen::Vector2d(-4, -3));
+  std::vector<double> r(181), a(181);
+  for (int i = 0; i < 181; ++i) {
+    a[i] = -M_PI / 2 + M_PI * i / 180;
+    r[i] = 2.0 + 0.7 * std::sin(3 * a[i]);
+  }
+  const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
+  one.insert_scan(r.data(), a.data(), r.size(), I, 30);
+  many.insert_scan(r.data(), a.data(), r.size(), I, 30);
+  // Total: rotate 0.3 rad and translate (0.537, -0.213); split into 100 equal steps.
+  const double th = 0.3, tx = 0.537, ty = -0.213;
+  auto se2 = [](double t, double x, double y) {
+    Eigen::Matrix3d M = Eigen::Matrix3d::Identity();
+    M << std::cos(t), -std::sin(t), x, std::sin(t), std::cos(t), y, 0, 0, 1;
+    return M;
+  };
+  const Eigen::Matrix3d total = se2(th, tx, ty);
+  one.move(total);
+  // step^100 = total for a constant-twist step.
+  Eigen::Matrix3d step = se2(th / 100, 0, 0);
+  {
+    // Solve step translation: total = step^100 -> use the SE(2) exponential.
+    const double w = th, s = std::sin(w), c = std::cos(w);
+    Eigen::Matrix2d V;
+    V << s / w, -(1 - c) / w, (1 - c) / w, s / w;
+    const Eigen::Vector2d rho = V.inverse() * Eigen::Vector2d(tx, ty);
+    const double ws = w / 100, ss = std::sin(ws), cs = std::cos(ws);
+    Eigen::Matrix2d Vs;
+    Vs << ss / ws, -(1 - cs) / ws, (1 - cs) / ws, ss / ws;
+    const Eigen::Vector2d ts = Vs * (rho / 100);
+    step = se2(ws, ts.x(), ts.y());
+  }
+  Eigen::Matrix3d acc = Eigen::Matrix3d::Identity();
+  for (int k = 0; k < 100; ++k) {
+    many.move(step);
+    acc = step * acc;
+  }
+  ASSERT_LT((acc - total).cwiseAbs().maxCoeff(), 1e-9);
+  int diff = 0, occupied = 0;
+  for (int i = 0; i < one.width() * one.height(); ++i) {
+    if (one.log_odds_data()[i] != many.log_odds_data()[i]) ++diff;
+    if (one.log_odds_data()[i] > 0) ++occupied;
+  }
+  EXPECT_GT(occupied, 20);
+  EXPECT_LE(diff, 2) << "cells differ between one move and 100 small moves";
+}
+
+TEST(Grid, RejectsBadInput) {
+  EXPECT_THROW(OccupancyGrid(0.0, 1, 1, Eigen::Vector2d(0, 0)), std::invalid_argument);
+  EXPECT_THROW(OccupancyGrid(0.1, -1, 1, Eigen::Vector2d(0, 0)), std::invalid_argument);
+  OccupancyGrid g(0.1, 1, 1, Eigen::Vector2d(0, 0));
+  const double bad = std::nan(""), a = 0;
+  EXPECT_THROW(g.insert_scan(&bad, &a, 1, Eigen::Matrix3d::Identity().eval(), 10), std::invalid_argument);
+  Eigen::Matrix3d S = Eigen::Matrix3d::Identity();
+  S(0, 0) = 2;
+  const double r = 1;
+  EXPECT_THROW(g.insert_scan(&r, &a, 1, S, 10), std::invalid_argument);
+}
+
+TEST(Grid, GrowRegionStopsAtCurb) {
+  const int W = 10, H = 4;
+  std::vector<float> h(W * H, 0.f);
+  for (int y = 0; y < H; ++y)
+    for (int x = 6; x < W; ++x) h[y * W + x] = 0.15f;  // curb at x = 6
+  std::vector<uint8_t> seeds(W * H, 0), out(W * H);
+  seeds[0] = 1;
+  holoscene::grid::grow_region(h.data(), seeds.data(), W, H, 0.05, out.data());
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) EXPECT_EQ(out[y * W + x], x < 6 ? 1 : 0) << x << "," << y;
+}
+
+TEST(OctoMap, RoundTripThroughBinaryFile) {
+  OctoMap3D m(0.1);
+  std::vector<double> pts;
+  for (int i = 0; i < 50; ++i) pts.insert(pts.end(), {2.0, -1.0 + 0.04 * i, 0.35});
+  m.insert_cloud(pts.data(), 50, Eigen::Vector3d(0, 0, 0.35), 10.0);
+  const std::string path = std::string(::testing::TempDir()) + "/holoscene_grid_roundtrip.bt";
+  m.write(path);
+  OctoMap3D back = OctoMap3D::load(path);
+  EXPECT_EQ(back.num_leaves(), m.num_leaves());
+  EXPECT_DOUBLE_EQ(back.resolution(), 0.1);
+  const auto occ_a = m.occupancy(pts.data(), 50), occ_b = back.occupancy(pts.data(), 50);
+  for (int i = 0; i < 50; ++i) {
+    EXPECT_GT(occ_a[i], 0.5);
+    EXPECT_NEAR(occ_a[i], occ_b[i], 1e-6);
+  }
+  std::remove(path.c_str());
+  EXPECT_THROW(OctoMap3D::load(path), std::runtime_error);
+}
