@@ -1,0 +1,188 @@
+"""ROS map_server maps: P5 PGM image + YAML (trinary mode), plus PNG.
+
+Pixel values: 254 free, 0 occupied, 205 unknown. Image row 0 is the top of the map (max y); ``origin`` is the
+world pose [x, y, yaw] of the lower-left pixel's corner. With ``negate: 0`` map_server reads occupancy
+p = (255 - pixel) / 255; p > occupied_thresh is occupied, p < free_thresh is free, anything else unknown.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .atomic import atomic_write, atomic_write_bytes
+
+__all__ = ["FREE", "OCCUPIED", "UNKNOWN", "MapServerMap", "probabilities_to_trinary", "write_map_server",
+           "read_map_server", "read_pgm", "encode_pgm"]
+
+FREE, OCCUPIED, UNKNOWN = 254, 0, 205
+
+
+@dataclass
+class MapServerMap:
+    """A map_server map as read back: ``image`` (H, W) uint8 with row 0 = top, and the YAML fields."""
+
+    image: np.ndarray
+    resolution: float
+    origin: tuple[float, float, float]
+    negate: int
+    occupied_thresh: float
+    free_thresh: float
+    mode: str
+    image_path: Path
+
+    def occupancy(self) -> np.ndarray:
+        """(H, W) int8 in grid orientation (row 0 = lowest y): 1 occupied, 0 free, -1 unknown, thresholded
+        the way map_server does."""
+        px = self.image.astype(np.float64)
+        p = px / 255.0 if self.negate else (255.0 - px) / 255.0
+        out = np.full(self.image.shape, -1, dtype=np.int8)
+        out[p > self.occupied_thresh] = 1
+        out[p < self.free_thresh] = 0
+        return out[::-1].copy()
+
+
+def probabilities_to_trinary(prob, occupied_thresh: float = 0.65, free_thresh: float = 0.196,
+                             observed=None) -> np.ndarray:
+    """(H, W) occupancy probabilities in grid orientation (row 0 = lowest y) -> map_server image (H, W) uint8
+    with row 0 = top: p > occupied_thresh -> 0, p < free_thresh -> 254, else (or NaN, or not ``observed``) 205."""
+    p = np.asarray(prob, dtype=np.float64)
+    if p.ndim != 2 or p.size == 0:
+        raise ValueError(f"prob must be a non-empty (H, W) array, got shape {p.shape}")
+    if not 0.0 <= free_thresh < occupied_thresh <= 1.0:
+        raise ValueError(f"need 0 <= free_thresh < occupied_thresh <= 1, got {free_thresh} and {occupied_thresh}")
+    img = np.full(p.shape, UNKNOWN, dtype=np.uint8)
+    with np.errstate(invalid="ignore"):
+        occ = p > occupied_thresh
+        free = p < free_thresh
+    if observed is not None:
+        obs = np.asarray(observed, dtype=bool)
+        if obs.shape != p.shape:
+            raise ValueError(f"observed must have shape {p.shape}, got {obs.shape}")
+        occ &= obs
+        free &= obs
+    img[occ] = OCCUPIED
+    img[free] = FREE
+    return np.ascontiguousarray(img[::-1])
+
+
+def encode_pgm(image: np.ndarray) -> bytes:
+    """Binary P5 PGM bytes of an (H, W) uint8 image."""
+    img = np.ascontiguousarray(np.asarray(image))
+    if img.dtype != np.uint8 or img.ndim != 2:
+        raise ValueError(f"image must be (H, W) uint8, got {img.dtype} {img.shape}")
+    h, w = img.shape
+    return f"P5\n# CREATOR: holoscene\n{w} {h}\n255\n".encode("ascii") + img.tobytes()
+
+
+def read_pgm(path: str | os.PathLike) -> np.ndarray:
+    """Read a binary P5 PGM with maxval <= 255 (comments allowed) as (H, W) uint8."""
+    p = Path(path)
+    if not p.is_file():
+        raise OSError(f"path: PGM {str(p)!r} does not exist")
+    data = p.read_bytes()
+    tokens: list[bytes] = []
+    i = 0
+    while len(tokens) < 4:
+        while i < len(data) and data[i:i + 1].isspace():
+            i += 1
+        if i < len(data) and data[i:i + 1] == b"#":
+            while i < len(data) and data[i:i + 1] not in (b"\n", b"\r"):
+                i += 1
+            continue
+        j = i
+        while j < len(data) and not data[j:j + 1].isspace():
+            j += 1
+        if j == i:
+            raise ValueError(f"{p}: truncated PGM header")
+        tokens.append(data[i:j])
+        i = j
+    i += 1  # the single whitespace after maxval
+    if tokens[0] != b"P5":
+        raise ValueError(f"{p}: not a binary PGM (magic {tokens[0]!r}, expected b'P5')")
+    try:
+        w, h, maxval = int(tokens[1]), int(tokens[2]), int(tokens[3])
+    except ValueError:
+        raise ValueError(f"{p}: malformed PGM header {tokens!r}") from None
+    if maxval > 255 or maxval <= 0:
+        raise ValueError(f"{p}: maxval must be in 1..255, got {maxval}")
+    if len(data) - i < w * h:
+        raise ValueError(f"{p}: expected {w * h} pixel bytes, got {len(data) - i}")
+    return np.frombuffer(data, dtype=np.uint8, count=w * h, offset=i).reshape(h, w).copy()
+
+
+def write_map_server(out_dir: str | os.PathLike, prob, resolution: float, origin, *, name: str = "map",
+                     occupied_thresh: float = 0.65, free_thresh: float = 0.196, observed=None,
+                     png: bool = True) -> dict[str, Path]:
+    """Write ``<name>.pgm``, ``<name>.yaml`` (and ``<name>.png``) into ``out_dir`` atomically.
+
+    ``prob``: (H, W) occupancy probabilities, row 0 at ``origin``'s y (grid orientation); ``origin``: (x0, y0)
+    world position of the grid's lower-left corner. Returns the paths written.
+    """
+    d = Path(out_dir)
+    if not d.is_dir():
+        raise OSError(f"out_dir: {str(d)!r} is not a directory")
+    if not (float(resolution) > 0):
+        raise ValueError(f"resolution must be > 0, got {resolution}")
+    o = np.asarray(origin, dtype=np.float64).reshape(-1)
+    if o.size not in (2, 3) or not np.all(np.isfinite(o)):
+        raise ValueError(f"origin must be (x0, y0) or (x0, y0, yaw), got {origin!r}")
+    yaw = float(o[2]) if o.size == 3 else 0.0
+    img = probabilities_to_trinary(prob, occupied_thresh, free_thresh, observed)
+    paths = {"pgm": d / f"{name}.pgm", "yaml": d / f"{name}.yaml"}
+    atomic_write_bytes(paths["pgm"], encode_pgm(img))
+    if png:
+        import cv2
+
+        ok, buf = cv2.imencode(".png", img)
+        if not ok:
+            raise OSError("could not encode the PNG map")
+        paths["png"] = d / f"{name}.png"
+        atomic_write_bytes(paths["png"], buf.tobytes())
+    yaml_text = (
+        f"image: {name}.pgm\n"
+        f"resolution: {float(resolution):.6f}\n"
+        f"origin: [{float(o[0]):.6f}, {float(o[1]):.6f}, {yaw:.6f}]\n"
+        f"negate: 0\n"
+        f"occupied_thresh: {occupied_thresh}\n"
+        f"free_thresh: {free_thresh}\n"
+        f"mode: trinary\n"
+    )
+    with atomic_write(paths["yaml"], "w") as fh:
+        fh.write(yaml_text)
+    return paths
+
+
+def read_map_server(yaml_path: str | os.PathLike) -> MapServerMap:
+    """Read a map_server YAML and its image (PGM, or PNG through OpenCV)."""
+    import yaml
+
+    p = Path(yaml_path)
+    if not p.is_file():
+        raise OSError(f"yaml_path: {str(p)!r} does not exist")
+    meta = yaml.safe_load(p.read_text())
+    if not isinstance(meta, dict):
+        raise ValueError(f"{p}: not a YAML mapping")
+    for key in ("image", "resolution", "origin"):
+        if key not in meta:
+            raise ValueError(f"{p}: missing field {key!r}")
+    img_path = Path(meta["image"])
+    if not img_path.is_absolute():
+        img_path = p.parent / img_path
+    if img_path.suffix.lower() == ".pgm":
+        image = read_pgm(img_path)
+    else:
+        import cv2
+
+        image = cv2.imread(str(img_path), cv2.IMREAD_GRAYSCALE)
+        if image is None:
+            raise OSError(f"cannot read map image {str(img_path)!r}")
+    origin = tuple(float(v) for v in meta["origin"])
+    if len(origin) != 3:
+        raise ValueError(f"{p}: origin must be [x, y, yaw], got {meta['origin']!r}")
+    return MapServerMap(image=image, resolution=float(meta["resolution"]), origin=origin,
+                        negate=int(meta.get("negate", 0)), occupied_thresh=float(meta.get("occupied_thresh", 0.65)),
+                        free_thresh=float(meta.get("free_thresh", 0.196)), mode=str(meta.get("mode", "trinary")),
+                        image_path=img_path)

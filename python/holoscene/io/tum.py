@@ -1,0 +1,107 @@
+"""TUM trajectory files: one pose per line, ``t x y z qx qy qz qw`` (Hamilton quaternion, scalar last)."""
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .atomic import atomic_write
+
+__all__ = ["write_tum", "read_tum", "quaternion_from_matrix", "matrix_from_quaternion", "poses_to_se3"]
+
+
+def quaternion_from_matrix(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion (qx, qy, qz, qw) of a 3x3 rotation matrix (qw >= 0)."""
+    R = np.asarray(R, dtype=np.float64)
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    if tr > 0:
+        s = math.sqrt(tr + 1.0) * 2
+        q = [(R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, 0.25 * s]
+    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
+        s = math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2]) * 2
+        q = [0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s, (R[2, 1] - R[1, 2]) / s]
+    elif R[1, 1] > R[2, 2]:
+        s = math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2]) * 2
+        q = [(R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s, (R[0, 2] - R[2, 0]) / s]
+    else:
+        s = math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1]) * 2
+        q = [(R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s, (R[1, 0] - R[0, 1]) / s]
+    q = np.asarray(q)
+    q /= np.linalg.norm(q)
+    return -q if q[3] < 0 else q
+
+
+def matrix_from_quaternion(q) -> np.ndarray:
+    """3x3 rotation matrix of a quaternion (qx, qy, qz, qw) (normalised first)."""
+    x, y, z, w = np.asarray(q, dtype=np.float64) / np.linalg.norm(q)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def poses_to_se3(poses) -> np.ndarray:
+    """(N, 4, 4) from (N, 3) (x, y, theta), (N, 3, 3) SE(2) or (N, 4, 4) SE(3) poses."""
+    P = np.asarray(poses, dtype=np.float64)
+    if P.ndim == 2 and P.shape[1] == 3:
+        out = np.tile(np.eye(4), (len(P), 1, 1))
+        c, s = np.cos(P[:, 2]), np.sin(P[:, 2])
+        out[:, 0, 0], out[:, 0, 1], out[:, 1, 0], out[:, 1, 1] = c, -s, s, c
+        out[:, 0, 3], out[:, 1, 3] = P[:, 0], P[:, 1]
+        return out
+    if P.ndim == 3 and P.shape[1:] == (3, 3):
+        out = np.tile(np.eye(4), (len(P), 1, 1))
+        out[:, :2, :2] = P[:, :2, :2]
+        out[:, :2, 3] = P[:, :2, 2]
+        return out
+    if P.ndim == 3 and P.shape[1:] == (4, 4):
+        return P.copy()
+    raise ValueError(f"poses must have shape (N, 3), (N, 3, 3) or (N, 4, 4), got {P.shape}")
+
+
+def write_tum(path: str | os.PathLike, timestamps, poses) -> None:
+    """Write a TUM trajectory atomically. ``poses``: (N, 3) (x, y, theta), (N, 3, 3) or (N, 4, 4)."""
+    t = np.asarray(timestamps, dtype=np.float64).reshape(-1)
+    T = poses_to_se3(poses)
+    if len(t) != len(T):
+        raise ValueError(f"timestamps and poses must have the same length, got {len(t)} and {len(T)}")
+    if not np.all(np.isfinite(t)) or not np.all(np.isfinite(T)):
+        raise ValueError("timestamps and poses must be finite")
+    with atomic_write(path, "w") as fh:
+        for ti, Ti in zip(t, T):
+            q = quaternion_from_matrix(Ti[:3, :3])
+            x, y, z = Ti[:3, 3]
+            fh.write(f"{ti:.6f} {x:.9f} {y:.9f} {z:.9f} {q[0]:.9f} {q[1]:.9f} {q[2]:.9f} {q[3]:.9f}\n")
+
+
+def read_tum(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
+    """Read a TUM trajectory: (timestamps (N,), poses (N, 4, 4)). ``#`` lines and blank lines are skipped.
+    Raises OSError if missing, ValueError (with the line number) on a malformed line."""
+    p = Path(path)
+    if not p.is_file():
+        raise OSError(f"path: TUM trajectory {str(p)!r} does not exist or is not a file")
+    ts, Ts = [], []
+    with open(p, "r", encoding="utf-8") as fh:
+        for lineno, line in enumerate(fh, start=1):
+            s = line.strip()
+            if not s or s.startswith("#"):
+                continue
+            parts = s.split()
+            if len(parts) != 8:
+                raise ValueError(f"line {lineno}: TUM pose needs 8 fields (t x y z qx qy qz qw), got {len(parts)}")
+            try:
+                v = [float(x) for x in parts]
+            except ValueError:
+                raise ValueError(f"line {lineno}: TUM pose fields must be numbers, got {s!r}") from None
+            q = np.asarray(v[4:])
+            if not np.all(np.isfinite(v)) or np.linalg.norm(q) < 1e-9:
+                raise ValueError(f"line {lineno}: non-finite values or a zero quaternion")
+            T = np.eye(4)
+            T[:3, :3] = matrix_from_quaternion(q)
+            T[:3, 3] = v[1:4]
+            ts.append(v[0])
+            Ts.append(T)
+    return np.asarray(ts), np.asarray(Ts).reshape(-1, 4, 4)

@@ -1,0 +1,1 @@
+"""Pipelines: wire the stages (sensors -> registration/stereo -> grids/detections -> context) end to end."""

@@ -1,0 +1,156 @@
+"""Laser odometry + occupancy mapping of a CARMEN log.
+
+Every scan is registered by ICP (scan-to-map over recent keyframes by default, initial guess from the
+odometry increment), then inserted into an occupancy grid at its ICP pose. Outputs: ``trajectory.tum``
+(robot base poses: the laser pose moved back by ``PARAM robot_frontlaser_offset``), ``map.pgm`` +
+``map.yaml`` (ROS map_server, trinary) and ``map.png``.
+"""
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..grid import OccupancyGrid, SensorModel
+from ..io.atomic import atomic_write
+from ..io.carmen import CarmenLog, read_carmen
+from ..io.mapserver import write_map_server
+from ..io.tum import write_tum
+from ..registration import ICPConfig, LaserOdometry, LaserOdometryConfig, scan_to_points, se2
+
+__all__ = ["LaserMapConfig", "LaserMapResult", "run_laser_map", "DEFAULT_MAX_RANGE"]
+
+DEFAULT_MAX_RANGE = 80.0  #: used when neither the config nor the log's PARAMs give a maximum range
+
+
+@dataclass
+class LaserMapConfig:
+    """Settings of :func:`run_laser_map` (the CLI flags mirror them)."""
+
+    resolution: float = 0.05  #: grid cell size (m)
+    max_range: float | None = None  #: readings >= this are no-returns; None: the log's PARAM, else 80 m
+    method: str = "point_to_line"  #: ICP metric: point_to_line or point_to_point
+    mode: str = "scan_to_map"  #: scan_to_map or scan_to_scan
+    max_correspondence_distance: float = 0.5  #: ICP gate (m)
+    trim_fraction: float = 0.9  #: ICP trimming
+    use_odometry: bool = True  #: initial guess from the odometry increments (else constant velocity)
+    margin: float = 1.0  #: grid margin around the trajectory and all hits (m)
+    odometry: LaserOdometryConfig = field(default_factory=LaserOdometryConfig)
+    sensor_model: SensorModel = field(default_factory=SensorModel)
+
+    def validate(self) -> None:
+        if not (isinstance(self.resolution, (int, float)) and self.resolution > 0):
+            raise ValueError(f"resolution must be > 0, got {self.resolution!r}")
+        if self.max_range is not None and not self.max_range > 0:
+            raise ValueError(f"max_range must be > 0, got {self.max_range!r}")
+        if self.method not in ("point_to_line", "point_to_point"):
+            raise ValueError(f"method must be 'point_to_line' or 'point_to_point', got {self.method!r}")
+        if self.mode not in ("scan_to_map", "scan_to_scan"):
+            raise ValueError(f"mode must be 'scan_to_map' or 'scan_to_scan', got {self.mode!r}")
+        if not self.max_correspondence_distance > 0:
+            raise ValueError(f"max_correspondence_distance must be > 0, got {self.max_correspondence_distance!r}")
+        if not self.margin >= 0:
+            raise ValueError(f"margin must be >= 0, got {self.margin!r}")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class LaserMapResult:
+    """What :func:`run_laser_map` produced."""
+
+    timestamps: np.ndarray  #: (N,)
+    T_world_laser: np.ndarray  #: (N, 3, 3) ICP poses of the laser
+    T_world_base: np.ndarray  #: (N, 3, 3) robot base poses (written to trajectory.tum)
+    T_world_laser_odometry: np.ndarray  #: (N, 3, 3) the log's laser poses (odometry)
+    used_icp: np.ndarray  #: (N,) bool, False where the prediction was kept
+    grid: OccupancyGrid
+    paths: dict[str, Path]
+    ms_per_scan: float  #: odometry + grid insertion, wall time per scan
+    ms_odometry: float
+    ms_mapping: float
+
+
+def _progress(iterable, total: int, desc: str, enabled: bool):
+    if not enabled:
+        return iterable
+    from tqdm import tqdm
+
+    return tqdm(iterable, total=total, desc=desc, unit="scan", file=sys.stderr, leave=False)
+
+
+def run_laser_map(log: str | os.PathLike | CarmenLog, out_dir: str | os.PathLike | None,
+                  config: LaserMapConfig | None = None, progress: bool = True) -> LaserMapResult:
+    """Laser odometry + mapping of a CARMEN log; writes the outputs into ``out_dir`` (created if missing;
+    None writes nothing)."""
+    cfg = config or LaserMapConfig()
+    cfg.validate()
+    carmen = log if isinstance(log, CarmenLog) else read_carmen(log)
+    scans = carmen.scans
+    if not scans:
+        raise ValueError("log: the CARMEN log has no FLASER scans")
+    max_range = cfg.max_range if cfg.max_range is not None else (carmen.max_range or DEFAULT_MAX_RANGE)
+    odo_cfg = LaserOdometryConfig(**{**asdict(cfg.odometry), "icp": cfg.odometry.icp})
+    odo_cfg.icp = ICPConfig(**{**asdict(cfg.odometry.icp), "method": cfg.method,
+                               "max_correspondence_distance": cfg.max_correspondence_distance,
+                               "trim_fraction": cfg.trim_fraction})
+    odo_cfg.mode = cfg.mode
+    odo_cfg.max_range = max_range
+    odometry = LaserOdometry(odo_cfg)
+
+    # 1. laser odometry
+    t0 = time.perf_counter()
+    for s in _progress(scans, len(scans), "laser odometry", progress):
+        odom = s.laser_pose if cfg.use_odometry else None
+        if not cfg.use_odometry and not odometry.steps:
+            odom = s.laser_pose  # anchor the first scan in the log's frame
+        odometry.update(s.ranges, s.angles, odom=odom, timestamp=s.timestamp)
+    t1 = time.perf_counter()
+    T_laser = odometry.poses
+
+    # 2. grid sized to the trajectory and every hit, then insertion at the ICP poses
+    pts_world = [T_laser[0][:2, 2][None]]
+    for s, T in zip(scans, T_laser):
+        p = scan_to_points(s.ranges, s.angles, max_range, cfg.sensor_model.min_range)
+        pts_world.append(p @ T[:2, :2].T + T[:2, 2])
+        pts_world.append(T[:2, 2][None])
+    allp = np.concatenate(pts_world)
+    lo = np.floor((allp.min(axis=0) - cfg.margin) / cfg.resolution) * cfg.resolution
+    hi = np.ceil((allp.max(axis=0) + cfg.margin) / cfg.resolution) * cfg.resolution
+    grid = OccupancyGrid(cfg.resolution, float(hi[0] - lo[0]), float(hi[1] - lo[1]), origin=(float(lo[0]), float(lo[1])),
+                         model=cfg.sensor_model)
+    t2 = time.perf_counter()
+    for s, T in _progress(zip(scans, T_laser), len(scans), "mapping", progress):
+        grid.insert_scan(s.ranges, s.angles, T, max_range)
+    t3 = time.perf_counter()
+
+    T_laser_base = se2(carmen.laser_offset, 0.0, 0.0)  # base -> laser
+    T_base = np.array([T @ np.linalg.inv(T_laser_base) for T in T_laser])
+    ts = np.array([s.timestamp for s in scans])
+    paths: dict[str, Path] = {}
+    if out_dir is not None:
+        d = Path(out_dir)
+        d.mkdir(parents=True, exist_ok=True)
+        paths["trajectory"] = d / "trajectory.tum"
+        write_tum(paths["trajectory"], ts, T_base)
+        paths.update(write_map_server(d, grid.probabilities(), cfg.resolution, (lo[0], lo[1], 0.0),
+                                      observed=grid.observed_mask()))
+        import yaml
+
+        with atomic_write(d / "laser_map_config.yaml", "w") as fh:
+            yaml.safe_dump({**cfg.to_dict(), "max_range_used": float(max_range),
+                            "laser_offset": carmen.laser_offset}, fh, sort_keys=False)
+        paths["config"] = d / "laser_map_config.yaml"
+    n = len(scans)
+    return LaserMapResult(
+        timestamps=ts, T_world_laser=T_laser, T_world_base=T_base,
+        T_world_laser_odometry=np.array([se2(*s.laser_pose) for s in scans]),
+        used_icp=np.array([st.used_icp for st in odometry.steps]), grid=grid, paths=paths,
+        ms_per_scan=1000.0 * ((t1 - t0) + (t3 - t2)) / n, ms_odometry=1000.0 * (t1 - t0) / n,
+        ms_mapping=1000.0 * (t3 - t2) / n)
