@@ -4,6 +4,7 @@
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
+#include <limits>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -65,17 +66,31 @@ struct Pair {
 };
 
 /// Gated nearest-neighbour correspondences of the transformed source, then trimmed to the best fraction.
+/// `nn` keeps each source point's raw nearest neighbour between calls (-1: none): its distance at the new pose
+/// bounds the search (warm start), which prunes most of the tree and still returns the exact nearest neighbour.
 void correspondences(const std::vector<double>& moved, const ICP2DTarget& target, bool need_normals,
-                     double max_d2, double trim, std::vector<Pair>* pairs, std::vector<std::int64_t>* scratch_j,
-                     std::vector<double>* scratch_d2) {
+                     double max_d2, double trim, std::vector<Pair>* pairs, std::vector<std::int64_t>* nn,
+                     std::vector<double>* nn_d2) {
   const int n = static_cast<int>(moved.size() / 2);
-  scratch_j->resize(n);
-  scratch_d2->resize(n);
+  if (nn->size() != static_cast<std::size_t>(n)) nn->assign(n, -1);
+  nn_d2->resize(n);
+  const KdTree2D& tree = target.tree();
   auto body = [&](int i) {
+    const Eigen::Vector2d q(moved[2 * i], moved[2 * i + 1]);
+    const std::int64_t prev = (*nn)[i];
+    double bound = max_d2, d2p = std::numeric_limits<double>::infinity();
+    if (prev >= 0) {
+      d2p = (tree.point(static_cast<std::size_t>(prev)) - q).squaredNorm();
+      if (d2p < bound) bound = d2p;
+    }
     double d2;
-    const std::int64_t j = target.tree().nearest(Eigen::Vector2d(moved[2 * i], moved[2 * i + 1]), &d2, max_d2);
-    (*scratch_j)[i] = (j >= 0 && (!need_normals || target.normal_valid(static_cast<std::size_t>(j)))) ? j : -1;
-    (*scratch_d2)[i] = d2;
+    std::int64_t j = tree.nearest(q, &d2, bound);
+    if (j < 0 && prev >= 0 && d2p < max_d2) {
+      j = prev;  // nothing strictly closer than the previous match: it is still the nearest
+      d2 = d2p;
+    }
+    (*nn)[i] = j >= 0 ? j : prev;
+    (*nn_d2)[i] = j >= 0 ? d2 : std::numeric_limits<double>::infinity();
   };
   if (n >= 4096) {
     holoscene::detail::parallel_for(0, n, body, 256);
@@ -83,9 +98,12 @@ void correspondences(const std::vector<double>& moved, const ICP2DTarget& target
     for (int i = 0; i < n; ++i) body(i);
   }
   pairs->clear();
-  for (int i = 0; i < n; ++i)
-    if ((*scratch_j)[i] >= 0)
-      pairs->push_back(Pair{(*scratch_d2)[i], static_cast<std::uint32_t>(i), static_cast<std::uint32_t>((*scratch_j)[i])});
+  for (int i = 0; i < n; ++i) {
+    const std::int64_t j = (*nn)[i];
+    if (j < 0 || !((*nn_d2)[i] < max_d2)) continue;
+    if (need_normals && !target.normal_valid(static_cast<std::size_t>(j))) continue;
+    pairs->push_back(Pair{(*nn_d2)[i], static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(j)});
+  }
   if (trim < 1.0 && !pairs->empty()) {
     const std::size_t keep = std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(trim * pairs->size())));
     if (keep < pairs->size()) {
@@ -302,9 +320,21 @@ ICP2DResult icp2d(const double* source_xy, std::size_t n, const ICP2DTarget& tar
   }
 
   res.T_target_source = T;
-  // Final statistics at the returned pose (not at the previous iterate).
+  // Final statistics at the returned pose (not at the previous iterate). After a converged (tiny) update the
+  // last pairs are re-measured at the final pose and re-gated; otherwise a fresh correspondence search is done.
   transform(source_xy, n, T, &moved);
-  correspondences(moved, target, p2l, max_d2, config.trim_fraction, &pairs, &sj, &sd2);
+  if (small_update) {
+    std::size_t w = 0;
+    for (const Pair& p : pairs) {
+      const Eigen::Vector2d q = target.tree().point(p.tgt);
+      const double ex = moved[2 * p.src] - q.x(), ey = moved[2 * p.src + 1] - q.y();
+      const double d2 = ex * ex + ey * ey;
+      if (d2 < max_d2) pairs[w++] = Pair{d2, p.src, p.tgt};
+    }
+    pairs.resize(w);
+  } else {
+    correspondences(moved, target, p2l, max_d2, config.trim_fraction, &pairs, &sj, &sd2);
+  }
   res.num_inliers = static_cast<int>(pairs.size());
   res.inlier_ratio = static_cast<double>(pairs.size()) / static_cast<double>(n);
   double sse = 0;
@@ -353,19 +383,20 @@ ICP2DResult icp2d(const double* source_xy, std::size_t n, const ICP2DTarget& tar
   }
 
   const std::size_t need = std::max<std::size_t>(static_cast<std::size_t>(config.min_inliers), min_pairs);
+  // Structural reasons first (they explain a failure to settle), then convergence, then the fit quality.
   if (!fail.empty()) {
     res.status = fail;
-  } else if (!small_update) {
-    res.status = "did not converge in " + std::to_string(config.max_iterations) + " iterations";
   } else if (static_cast<std::size_t>(res.num_inliers) < need) {
     res.status = "too few inliers (" + std::to_string(res.num_inliers) + " < " + std::to_string(need) + ")";
   } else if (res.inlier_ratio < config.min_inlier_ratio) {
     res.status = "inlier ratio " + num(res.inlier_ratio) + " below min_inlier_ratio " + num(config.min_inlier_ratio);
-  } else if (!(res.rmse <= max_rmse)) {
-    res.status = "rmse " + num(res.rmse) + " above max_rmse " + num(max_rmse);
   } else if (p2l && config.min_degeneracy > 0 && res.degeneracy < config.min_degeneracy) {
     res.status = "degenerate geometry (eigenvalue ratio " + num(res.degeneracy) + " < min_degeneracy " +
                  num(config.min_degeneracy) + ")";
+  } else if (!small_update) {
+    res.status = "did not converge in " + std::to_string(config.max_iterations) + " iterations";
+  } else if (!(res.rmse <= max_rmse)) {
+    res.status = "rmse " + num(res.rmse) + " above max_rmse " + num(max_rmse);
   } else {
     res.status = "converged";
     res.converged = true;

@@ -28,7 +28,7 @@ def se2_params(T: np.ndarray) -> tuple[float, float, float]:
     return float(T[0, 2]), float(T[1, 2]), math.atan2(T[1, 0], T[0, 0])
 
 
-def _as_points(a, name: str) -> np.ndarray:
+def _as_points(a, name: str, check_finite: bool = True) -> np.ndarray:
     try:
         arr = np.asarray(a, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -37,24 +37,30 @@ def _as_points(a, name: str) -> np.ndarray:
         raise ValueError(f"{name} must have shape (N, 2), got {arr.shape}")
     if arr.shape[0] == 0:
         raise ValueError(f"{name} must not be empty, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if check_finite and not np.isfinite(arr).all():
         bad = int(np.flatnonzero(~np.all(np.isfinite(arr), axis=1))[0])
         raise ValueError(f"{name} must be finite, got NaN/inf at row {bad}")
-    return np.ascontiguousarray(arr)
+    return arr if arr.flags.c_contiguous else np.ascontiguousarray(arr)
 
 
 def _as_se2(T, name: str) -> np.ndarray:
+    """Shape check here; the C++ side checks finiteness and rigidity (ValueError naming ``name``)."""
     arr = np.asarray(T, dtype=np.float64)
     if arr.shape != (3, 3):
         raise ValueError(f"{name} must be a 3x3 SE(2) matrix, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    return arr if arr.flags.c_contiguous else np.ascontiguousarray(arr)
+
+
+def _check_rigid(arr: np.ndarray, name: str) -> np.ndarray:
+    if not np.isfinite(arr).all():
         raise ValueError(f"{name} must be finite, got NaN/inf entries")
     R = arr[:2, :2]
-    if (np.abs(R.T @ R - np.eye(2)).max() > 1e-6 or abs(np.linalg.det(R) - 1.0) > 1e-6
-            or np.abs(arr[2] - [0.0, 0.0, 1.0]).max() > 1e-9):
+    det = R[0, 0] * R[1, 1] - R[0, 1] * R[1, 0]
+    if (np.abs(R.T @ R - np.eye(2)).max() > 1e-6 or abs(det - 1.0) > 1e-6
+            or np.abs(arr[2] - [0.0, 0.0, 1.0]).max() > 1e-6):
         raise ValueError(f"{name} must be a rigid SE(2) transform (orthonormal rotation, det +1, last row 0 0 1), "
                          f"got {arr.tolist()}")
-    return np.ascontiguousarray(arr)
+    return arr
 
 
 class KdTree2D:
@@ -189,17 +195,20 @@ def icp2d(source, target: TargetLike, T_init=None, method: str = "point_to_line"
     c = config
     if c.method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {c.method!r}")
-    src = _as_points(source, "source")
+    src = _as_points(source, "source", check_finite=False)  # C++ reports the first non-finite row
     if isinstance(target, ICPTarget):
-        tgt = target
-        if c.method == "point_to_line" and not tgt.has_normals:
+        core_target = target._target
+        if c.method == "point_to_line" and not target.has_normals:
             raise ValueError("target: point_to_line needs an ICPTarget built with normal_neighbors >= 3")
     else:
-        tgt = ICPTarget(target, c.normal_neighbors if c.method == "point_to_line" else 0)
+        k = c.normal_neighbors if c.method == "point_to_line" else 0
+        if k != 0 and k < 3:
+            raise ValueError(f"normal_neighbors must be 0 (no normals) or >= 3, got {k}")
+        core_target = _reg.ICPTarget(_as_points(target, "target"), int(k))
     T0 = np.eye(3) if T_init is None else _as_se2(T_init, "T_init")
     if isinstance(c.max_iterations, bool) or int(c.max_iterations) != c.max_iterations:
         raise ValueError(f"max_iterations must be an int, got {c.max_iterations!r}")
-    out = _reg.icp2d(src, tgt._target, T0, c.method, float(c.max_correspondence_distance), float(c.trim_fraction),
+    out = _reg.icp2d(src, core_target, T0, c.method, float(c.max_correspondence_distance), float(c.trim_fraction),
                      int(c.max_iterations), float(c.tolerance_translation), float(c.tolerance_rotation),
                      float(c.min_inlier_ratio), int(c.min_inliers), -1.0 if c.max_rmse is None else float(c.max_rmse),
                      float(c.min_degeneracy))

@@ -8,7 +8,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from .icp import ICPConfig, ICPResult, ICPTarget, _as_se2, icp2d, se2, se2_params
+from .icp import ICPConfig, ICPResult, ICPTarget, _as_se2, _check_rigid, icp2d, se2, se2_params
 
 __all__ = ["scan_to_points", "voxel_downsample", "ScanMatcher", "LaserOdometryConfig", "OdometryStep",
            "LaserOdometry"]
@@ -51,7 +51,7 @@ def _pose_matrix(pose, name: str) -> np.ndarray:
     arr = np.asarray(pose, dtype=np.float64)
     if arr.shape == (3,):
         return se2(*arr.tolist())
-    return _as_se2(arr, name)
+    return _check_rigid(_as_se2(arr, name), name)
 
 
 class ScanMatcher:
