@@ -157,24 +157,19 @@ def read_carmen(path: str | os.PathLike) -> CarmenLog:
             if n <= 0:
                 raise ValueError(f"line {lineno}: FLASER beam count must be positive, got {n}")
             expected = 2 + n + 6 + 3
-            if len(tokens) < expected - 2:  # host and logger timestamp may be missing in old logs
+            if len(tokens) != expected:
+                hint = " (beam count does not match the readings?)" if len(tokens) > expected else ""
                 raise ValueError(
                     f"line {lineno}: FLASER with {n} beams needs {expected} fields "
-                    f"(FLASER n r1..rn x y theta odom_x odom_y odom_theta t host t), got {len(tokens)}")
-            if len(tokens) > expected:
-                raise ValueError(
-                    f"line {lineno}: FLASER with {n} beams needs {expected} fields, got {len(tokens)} "
-                    f"(beam count does not match the readings?)")
+                    f"(FLASER n r1..rn x y theta odom_x odom_y odom_theta t host t), got {len(tokens)}{hint}")
             ranges = _floats(tokens[2:2 + n], "range", lineno)
             if any(r < 0 for r in ranges):
                 i = next(i for i, r in enumerate(ranges) if r < 0)
                 raise ValueError(f"line {lineno}: range #{i + 1} is negative: {ranges[i]}")
             pose = _floats(tokens[2 + n:2 + n + 6], "pose field", lineno)
             ts = _floats(tokens[2 + n + 6:2 + n + 7], "timestamp", lineno)
-            host = tokens[2 + n + 7] if len(tokens) > 2 + n + 7 else "nohost"
-            lts = None
-            if len(tokens) > 2 + n + 8:
-                lts = _floats(tokens[2 + n + 8:2 + n + 9], "logger timestamp", lineno)[0]
+            host = tokens[2 + n + 7]
+            lts = _floats(tokens[2 + n + 8:2 + n + 9], "logger timestamp", lineno)[0]
             pending.append((lineno, ranges, pose + ts + [host, lts]))
     fov_cache: dict[int, np.ndarray] = {}
     for lineno, ranges, tail in pending:
