@@ -71,64 +71,84 @@ void require_rigid(const Eigen::Matrix4d& T, const char* name) {
 
 // ---- exact traversal ------------------------------------------------------------------------------
 
-void traverse_segment(const Eigen::Vector2d& a, const Eigen::Vector2d& b, int width, int height,
-                      std::vector<CellIndex>& cells, bool* end_inside) {
-  cells.clear();
-  const bool b_in = b.x() >= 0 && b.x() < width && b.y() >= 0 && b.y() < height;
-  if (end_inside) *end_inside = b_in;
-  const Eigen::Vector2d d = b - a;
-  if (d.x() == 0 && d.y() == 0) {
-    if (b_in) cells.push_back({int(std::floor(b.x())), int(std::floor(b.y()))});
+namespace {
+
+// Exact grid traversal (Amanatides-Woo) of segment a -> b in cell units, clipped to [0, W] x [0, H]:
+// calls visit(ix, iy, flat index) for every cell the segment crosses with positive length, in order.
+// The step choice is branch-free (diagonal beams would otherwise mispredict on every other cell).
+template <class Visit>
+inline void walk_segment(double ax, double ay, double bx, double by, int width, int height, Visit&& visit) {
+  const double dx = bx - ax, dy = by - ay;
+  if (dx == 0 && dy == 0) {
+    if (bx >= 0 && bx < width && by >= 0 && by < height) {
+      const int ix = int(bx), iy = int(by);
+      visit(ix, iy, std::int64_t(iy) * width + ix);
+    }
     return;
   }
   // Liang-Barsky clip to [0, width] x [0, height].
   double t0 = 0, t1 = 1;
-  const double lo[2] = {0, 0}, hi[2] = {double(width), double(height)};
-  for (int k = 0; k < 2; ++k) {
-    if (d[k] == 0) {
-      if (a[k] < lo[k] || a[k] >= hi[k]) return;
-      continue;
-    }
-    double ta = (lo[k] - a[k]) / d[k], tb = (hi[k] - a[k]) / d[k];
+  if (dx == 0) {
+    if (ax < 0 || ax >= width) return;
+  } else {
+    double ta = -ax / dx, tb = (width - ax) / dx;
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+  }
+  if (dy == 0) {
+    if (ay < 0 || ay >= height) return;
+  } else {
+    double ta = -ay / dy, tb = (height - ay) / dy;
     if (ta > tb) std::swap(ta, tb);
     t0 = std::max(t0, ta);
     t1 = std::min(t1, tb);
   }
   if (!(t0 < t1)) return;
-  const Eigen::Vector2d p0 = a + t0 * d, p1 = (t1 == 1.0) ? b : Eigen::Vector2d(a + t1 * d);
+  const double p0x = ax + t0 * dx, p0y = ay + t0 * dy;
+  const double p1x = t1 == 1.0 ? bx : ax + t1 * dx, p1y = t1 == 1.0 ? by : ay + t1 * dy;
   auto start_index = [](double p, double dk, int n) {
-    int i = dk < 0 ? int(std::ceil(p)) - 1 : int(std::floor(p));
+    const int i = dk < 0 ? int(std::ceil(p)) - 1 : int(std::floor(p));
     return std::clamp(i, 0, n - 1);
   };
   auto end_index = [](double p, double dk, int n) {
-    int i = dk > 0 ? int(std::ceil(p)) - 1 : int(std::floor(p));
+    const int i = dk > 0 ? int(std::ceil(p)) - 1 : int(std::floor(p));
     return std::clamp(i, 0, n - 1);
   };
-  int ix = start_index(p0.x(), d.x(), width), iy = start_index(p0.y(), d.y(), height);
-  const int ex = end_index(p1.x(), d.x(), width), ey = end_index(p1.y(), d.y(), height);
-  const int sx = d.x() > 0 ? 1 : -1, sy = d.y() > 0 ? 1 : -1;
-  int nx = d.x() == 0 ? 0 : std::max(0, (ex - ix) * sx);
-  int ny = d.y() == 0 ? 0 : std::max(0, (ey - iy) * sy);
+  int ix = start_index(p0x, dx, width), iy = start_index(p0y, dy, height);
+  const int ex = end_index(p1x, dx, width), ey = end_index(p1y, dy, height);
+  const int sx = dx > 0 ? 1 : -1, sy = dy > 0 ? 1 : -1;
+  int nx = dx == 0 ? 0 : std::max(0, (ex - ix) * sx);
+  int ny = dy == 0 ? 0 : std::max(0, (ey - iy) * sy);
   constexpr double inf = std::numeric_limits<double>::infinity();
-  // Parameters measured from a (same scale as t0/t1).
-  double tmx = d.x() == 0 ? inf : (d.x() > 0 ? (ix + 1 - a.x()) / d.x() : (ix - a.x()) / d.x());
-  double tmy = d.y() == 0 ? inf : (d.y() > 0 ? (iy + 1 - a.y()) / d.y() : (iy - a.y()) / d.y());
-  const double tdx = d.x() == 0 ? inf : 1.0 / std::abs(d.x());
-  const double tdy = d.y() == 0 ? inf : 1.0 / std::abs(d.y());
-  cells.reserve(std::size_t(nx + ny + 1));
-  cells.push_back({ix, iy});
-  while (nx > 0 || ny > 0) {
-    if (ny == 0 || (nx > 0 && tmx < tmy)) {
-      ix += sx;
-      tmx += tdx;
-      --nx;
-    } else {
-      iy += sy;
-      tmy += tdy;
-      --ny;
-    }
-    cells.push_back({ix, iy});
+  double tmx = dx == 0 ? inf : (dx > 0 ? (ix + 1 - ax) / dx : (ix - ax) / dx);
+  double tmy = dy == 0 ? inf : (dy > 0 ? (iy + 1 - ay) / dy : (iy - ay) / dy);
+  const double tdx = dx == 0 ? inf : 1.0 / std::abs(dx);
+  const double tdy = dy == 0 ? inf : 1.0 / std::abs(dy);
+  std::int64_t idx = std::int64_t(iy) * width + ix;
+  const std::int64_t stepx = sx, stepy = std::int64_t(sy) * width;
+  visit(ix, iy, idx);
+  for (int k = nx + ny; k > 0; --k) {
+    const bool take_x = (ny == 0) | ((nx > 0) & (tmx < tmy));
+    idx += take_x ? stepx : stepy;
+    ix += take_x ? sx : 0;
+    iy += take_x ? 0 : sy;
+    tmx += take_x ? tdx : 0.0;
+    tmy += take_x ? 0.0 : tdy;
+    nx -= int(take_x);
+    ny -= int(!take_x);
+    visit(ix, iy, idx);
   }
+}
+
+}  // namespace
+
+void traverse_segment(const Eigen::Vector2d& a, const Eigen::Vector2d& b, int width, int height,
+                      std::vector<CellIndex>& cells, bool* end_inside) {
+  cells.clear();
+  if (end_inside) *end_inside = b.x() >= 0 && b.x() < width && b.y() >= 0 && b.y() < height;
+  walk_segment(a.x(), a.y(), b.x(), b.y(), width, height,
+               [&](int ix, int iy, std::int64_t) { cells.push_back({ix, iy}); });
 }
 
 // ---- grid -----------------------------------------------------------------------------------------
@@ -209,51 +229,48 @@ void OccupancyGrid::insert_affine(const double* ranges, const double* angles, st
   const std::uint32_t hit = stamp_, free = stamp_ + 1;
   const double inv = 1.0 / resolution_;
   const Eigen::Vector2d a = (t - B.origin) * inv;
-  hits_.clear();
-  frees_.clear();
-  auto end_point = [&](std::size_t i, double r) {
-    const Eigen::Vector2d dir(std::cos(angles[i]), std::sin(angles[i]));
-    return Eigen::Vector2d(a + (A * dir) * (r * inv));
-  };
-  // Pass 1: returns (hits take priority over misses of the same scan).
+  // Beam end points in cell units (no-return beams: at max_range), computed once.
+  ends_.resize(2 * n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double r = std::min(ranges[i], max_range) * inv;
+    const double c = std::cos(angles[i]) * r, sn = std::sin(angles[i]) * r;
+    ends_[2 * i] = a.x() + A(0, 0) * c + A(0, 1) * sn;
+    ends_[2 * i + 1] = a.y() + A(1, 0) * c + A(1, 1) * sn;
+  }
+  float* L = B.L.data();
+  uint8_t* O = B.obs.data();
+  std::uint32_t* S = B.stamp.data();
+  std::uint64_t count = 0;
+  // Pass 1: returns (hits take priority over misses of the same scan: they are marked first).
   for (std::size_t i = 0; i < n; ++i) {
     const double r = ranges[i];
     if (r < model_.min_range || r >= max_range) continue;
-    const Eigen::Vector2d e = end_point(i, r);
-    if (!(e.x() >= 0 && e.x() < B.width && e.y() >= 0 && e.y() < B.height)) continue;
-    const std::int64_t idx = std::int64_t(std::floor(e.y())) * B.width + std::int64_t(std::floor(e.x()));
-    if (B.stamp[idx] != hit) {
-      B.stamp[idx] = hit;
-      hits_.push_back(idx);
+    const double ex = ends_[2 * i], ey = ends_[2 * i + 1];
+    if (!(ex >= 0 && ex < B.width && ey >= 0 && ey < B.height)) continue;
+    const std::int64_t idx = std::int64_t(ey) * B.width + std::int64_t(ex);
+    if (S[idx] != hit) {
+      S[idx] = hit;
+      L[idx] = std::min(L[idx] + l_hit_, l_max_);
+      O[idx] = 1;
+      ++count;
     }
   }
-  // Pass 2: free space along every beam, each cell once.
+  // Pass 2: free space along every beam; a cell marked in this scan (hit or free) has stamp >= hit.
+  const float lm = l_miss_, lmin = l_min_;
   for (std::size_t i = 0; i < n; ++i) {
-    double r = ranges[i];
+    const double r = ranges[i];
     if (r < model_.min_range) continue;
-    if (r >= max_range) {
-      if (!model_.clear_no_return) continue;
-      r = max_range;
-    }
-    traverse_segment(a, end_point(i, r), B.width, B.height, ray_);
-    for (const CellIndex& c : ray_) {
-      const std::int64_t idx = std::int64_t(c.iy) * B.width + c.ix;
-      const std::uint32_t s = B.stamp[idx];
-      if (s != hit && s != free) {
-        B.stamp[idx] = free;
-        frees_.push_back(idx);
+    if (r >= max_range && !model_.clear_no_return) continue;
+    walk_segment(a.x(), a.y(), ends_[2 * i], ends_[2 * i + 1], B.width, B.height, [&](int, int, std::int64_t idx) {
+      if (S[idx] < hit) {
+        S[idx] = free;
+        L[idx] = std::max(L[idx] + lm, lmin);
+        O[idx] = 1;
+        ++count;
       }
-    }
+    });
   }
-  for (std::int64_t idx : hits_) {
-    B.L[idx] = std::min(B.L[idx] + l_hit_, l_max_);
-    B.obs[idx] = 1;
-  }
-  for (std::int64_t idx : frees_) {
-    B.L[idx] = std::max(B.L[idx] + l_miss_, l_min_);
-    B.obs[idx] = 1;
-  }
-  update_count_ += hits_.size() + frees_.size();
+  update_count_ += count;
   if (rolling_) refresh_view();
 }
 

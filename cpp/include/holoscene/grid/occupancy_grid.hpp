@@ -122,8 +122,7 @@ class OccupancyGrid {
   Eigen::Matrix3d T_anchor_grid_ = Eigen::Matrix3d::Identity();
   std::uint32_t stamp_ = 0;
   std::uint64_t update_count_ = 0;
-  std::vector<CellIndex> ray_;
-  std::vector<std::int64_t> hits_, frees_;
+  std::vector<double> ends_;  // per-scan scratch: beam end points
 };
 
 /// Throws std::invalid_argument unless T is a rigid 3x3 SE(2) matrix (orthonormal rotation, det +1,

@@ -1,0 +1,188 @@
+#!/usr/bin/env python3
+"""holoscene 2D occupancy grid vs OctoMap on the real Malaga SICK log (37 scans x 361 beams).
+
+The same scans, the same poses (odometry composed with the laser offset), 5 cm cells, the same max range
+and sensor model go into
+  * holoscene.grid.OccupancyGrid.insert_scan (C++, exact 2D traversal, per-scan dedupe),
+  * OctoMap through pyoctomap (PyPI): OcTree.insertPointCloud of the scan as a planar 3D cloud (z = 2.5 cm),
+  * OctoMap through holoscene.grid.OctoMap3D (Debian liboctomap, the same insertPointCloud call).
+Both peers and holoscene run single-threaded (OMP_NUM_THREADS=1, holoscene.set_num_threads(1)).
+Reported: ms per scan (median of several full passes), the speed ratio, and the agreement of the
+occupied/free classification on the cells observed by both maps (pyoctomap's tree is written to .bt and
+read back through holoscene.grid.OctoMap3D for a vectorised query: this also checks .bt compatibility).
+
+    python3 benchmarks/grid_vs_octomap.py [--log PATH] [--resolution 0.05] [--repeats 5]
+"""
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import datetime  # noqa: E402
+import math  # noqa: E402
+import statistics  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "python"))
+
+import holoscene  # noqa: E402
+from holoscene.grid import OccupancyGrid, OctoMap3D, OctoMapConfig, SensorModel  # noqa: E402
+
+DEFAULT_LOG = ROOT / ".." / "shared" / "data" / "laser" / "malaga_localization_demo.carmen.log"
+
+
+def load_scans(path: Path):
+    """(ranges, angles, T_world_laser 3x3, max_range) per FLASER scan."""
+    try:
+        from holoscene.io.carmen import read_carmen
+    except ImportError:  # fallback: minimal FLASER parser
+        read_carmen = None
+    scans = []
+    if read_carmen is not None:
+        log = read_carmen(path)
+        offset = log.laser_offset
+        max_range = log.max_range or 80.0
+        for s in log.scans:
+            x, y, th = s.odom_pose
+            lx, ly = x + offset * math.cos(th), y + offset * math.sin(th)
+            T = np.array([[math.cos(th), -math.sin(th), lx], [math.sin(th), math.cos(th), ly], [0, 0, 1.0]])
+            scans.append((np.asarray(s.ranges, float), np.asarray(s.angles, float), T))
+        return scans, float(max_range), "holoscene.io.carmen"
+    offset, max_range = 0.0, 80.0
+    for line in open(path):
+        t = line.split()
+        if not t:
+            continue
+        if t[0] == "PARAM" and t[1] == "robot_frontlaser_offset":
+            offset = float(t[2])
+        if t[0] == "PARAM" and t[1] == "robot_front_laser_max":
+            max_range = float(t[2])
+        if t[0] == "FLASER":
+            n = int(t[1])
+            r = np.array(t[2:2 + n], float)
+            ox, oy, oth = (float(v) for v in t[5 + n:8 + n])
+            T = np.array([[math.cos(oth), -math.sin(oth), ox + offset * math.cos(oth)],
+                          [math.sin(oth), math.cos(oth), oy + offset * math.sin(oth)], [0, 0, 1.0]])
+            scans.append((r, np.linspace(-math.pi / 2, math.pi / 2, n), T))
+    return scans, max_range, "minimal FLASER parser"
+
+
+def clouds_for_octomap(scans, max_range, z):
+    out = []
+    for r, a, T in scans:
+        keep = r < max_range  # no-return readings are not inserted (clear_no_return=False)
+        xy = T[:2, 2] + (np.c_[r[keep] * np.cos(a[keep]), r[keep] * np.sin(a[keep])] @ T[:2, :2].T)
+        out.append((np.ascontiguousarray(np.c_[xy, np.full(len(xy), z)]), np.array([T[0, 2], T[1, 2], z])))
+    return out
+
+
+def grid_geometry(scans, max_range, res):
+    pts = [T[:2, 2] for _, _, T in scans]
+    for r, a, T in scans:
+        keep = r < max_range
+        pts.extend(T[:2, 2] + (np.c_[r[keep] * np.cos(a[keep]), r[keep] * np.sin(a[keep])] @ T[:2, :2].T))
+    pts = np.array(pts)
+    lo = np.floor((pts.min(0) - 1.0) / res) * res
+    hi = np.ceil((pts.max(0) + 1.0) / res) * res
+    return lo, hi - lo
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--log", type=Path, default=DEFAULT_LOG)
+    ap.add_argument("--resolution", type=float, default=0.05)
+    ap.add_argument("--repeats", type=int, default=5)
+    args = ap.parse_args(argv)
+    res = args.resolution
+    holoscene.set_num_threads(1)
+
+    scans, max_range, reader = load_scans(args.log)
+    origin, size = grid_geometry(scans, max_range, res)
+    z = res / 2
+    clouds = clouds_for_octomap(scans, max_range, z)
+    model = SensorModel(prob_hit=0.7, prob_miss=0.4, clamp_min=0.1192, clamp_max=0.971)
+    n_beams = sum(len(r) for r, _, _ in scans)
+    print(f"log: {args.log.name} ({reader}): {len(scans)} scans, {n_beams} beams, max range {max_range:g} m, "
+          f"grid {size[0]:.1f} x {size[1]:.1f} m at {res * 100:g} cm")
+
+    # holoscene
+    times = []
+    for _ in range(args.repeats):
+        g = OccupancyGrid(res, size[0], size[1], origin=tuple(origin), model=model)
+        t0 = time.perf_counter()
+        for r, a, T in scans:
+            g.insert_scan(r, a, T, max_range)
+        times.append((time.perf_counter() - t0) / len(scans) * 1e3)
+    hs_ms = statistics.median(times)
+
+    # OctoMap via pyoctomap
+    py_ms = float("nan")
+    tree = None
+    try:
+        import pyoctomap
+        py_times = []
+        for _ in range(max(1, args.repeats // 2 + 1)):
+            tree = pyoctomap.OcTree(res)
+            tree.setProbHit(0.7)
+            tree.setProbMiss(0.4)
+            t0 = time.perf_counter()
+            for pts, org in clouds:
+                tree.insertPointCloud(pts, org, max_range)
+            py_times.append((time.perf_counter() - t0) / len(scans) * 1e3)
+        py_ms = statistics.median(py_times)
+    except ImportError:
+        print("pyoctomap not importable: skipped")
+
+    # OctoMap via holoscene's wrapper of Debian liboctomap
+    deb_times = []
+    for _ in range(max(1, args.repeats // 2 + 1)):
+        om = OctoMap3D(res, OctoMapConfig())
+        t0 = time.perf_counter()
+        for pts, org in clouds:
+            om.insert_cloud(pts, org, max_range)
+        deb_times.append((time.perf_counter() - t0) / len(scans) * 1e3)
+    deb_ms = statistics.median(deb_times)
+
+    # Agreement on cells observed by both.
+    obs = g.observed_mask()
+    iy, ix = np.nonzero(obs)
+    centres = np.c_[g.cell_to_world(np.c_[ix, iy]), np.full(len(ix), z)]
+    hs_occ = g.log_odds()[iy, ix] > 0
+
+    def agreement(octomap3d: OctoMap3D):
+        p = octomap3d.occupancy(centres)
+        both = np.isfinite(p)
+        agree = (p[both] > 0.5) == hs_occ[both]
+        return both.sum(), agree.mean(), octomap3d.num_leaves
+
+    rows = []
+    if tree is not None:
+        with tempfile.TemporaryDirectory() as d:
+            bt = os.path.join(d, "pyoctomap.bt")
+            tree.writeBinary(bt)
+            n_both, agree_py, _ = agreement(OctoMap3D.load(bt))
+        rows.append(("OctoMap (pyoctomap, PyPI)", py_ms, n_both, agree_py))
+    n_both_d, agree_d, _ = agreement(om)
+    rows.append(("OctoMap (Debian liboctomap via OctoMap3D)", deb_ms, n_both_d, agree_d))
+
+    print(f"\nholoscene OccupancyGrid.insert_scan: {hs_ms:8.3f} ms/scan  "
+          f"({obs.sum()} cells observed, {g.update_count} cell updates)")
+    print(f"{'peer':44s} {'ms/scan':>9s} {'ratio':>8s} {'cells both observed':>20s} {'agreement':>10s}")
+    for name, ms, n_both, agree in rows:
+        print(f"{name:44s} {ms:9.3f} {ms / hs_ms:7.1f}x {n_both:20d} {agree * 100:9.2f}%")
+    print(f"\nthreads: 1 (OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS')}, holoscene.set_num_threads(1)); "
+          f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M UTC}")
+    ok = all(a >= 0.95 for _, _, _, a in rows)
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
