@@ -105,14 +105,9 @@ void OctoMap3D::read(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!tree->readBinary(in) || in.bad())
     throw std::runtime_error("failed to read binary OctoMap file '" + path + "' (truncated or corrupt)");
-  OctoMapConfig c = impl_->config;
-  c.prob_hit = tree->getProbHit();
-  c.prob_miss = tree->getProbMiss();
-  c.clamp_min = tree->getClampingThresMin();
-  c.clamp_max = tree->getClampingThresMax();
-  c.occupancy_threshold = tree->getOccupancyThres();
+  // A .bt file stores the tree only (no sensor model): this map's model applies to the loaded tree.
+  apply_config(*tree, impl_->config);
   impl_->tree = std::move(tree);
-  impl_->config = c;
 }
 
 void OctoMap3D::write(const std::string& path) {

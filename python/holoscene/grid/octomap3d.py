@@ -51,16 +51,16 @@ class OctoMap3D:
         self._m = _core.grid.OctoMap3D(resolution, self._config._to_core())
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> "OctoMap3D":
-        """Read a binary `.bt` file (OSError if it cannot be read)."""
-        obj = cls.__new__(cls)
-        obj._m = _core.grid.OctoMap3D.load(os.fspath(path))
-        c = obj._m.config
-        obj._config = OctoMapConfig(c.prob_hit, c.prob_miss, c.clamp_min, c.clamp_max, c.occupancy_threshold)
+    def load(cls, path: str | os.PathLike, config: OctoMapConfig | None = None) -> "OctoMap3D":
+        """Read a binary `.bt` file (OSError if it cannot be read). A `.bt` file stores no sensor model: the
+        map gets ``config`` (default: OctoMap's defaults)."""
+        obj = cls(0.1, config)
+        obj.read(path)
         return obj
 
     def read(self, path: str | os.PathLike) -> None:
-        """Replace this map by a `.bt` file's contents (OSError if it cannot be read)."""
+        """Replace this map's tree by a `.bt` file's contents, keeping this map's sensor model (OSError if
+        it cannot be read)."""
         self._m.read(os.fspath(path))
 
     def write(self, path: str | os.PathLike) -> None:

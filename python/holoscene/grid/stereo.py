@@ -66,9 +66,10 @@ class StereoCamera:
 class StereoGridConfig:
     """Stereo inverse sensor model. An obstacle measurement at depth z spreads its occupancy over the
     cells along its viewing ray with a Gaussian of std sigma_z = z^2 / (f b) * sigma_disparity (projected
-    onto the ground); a cell's probability is 0.5 + (prob_occupied - 0.5) * (Gaussian mass in the cell),
-    the largest over the frame's measurements (one update per cell per frame). Road pixels mark their
-    cell free with prob_free. Disparities below min_disparity are ignored."""
+    onto the ground): a cell's probability is 0.5 + (prob_occupied - 0.5) * g, g = exp(-d^2 / (2 sigma^2))
+    with d the distance from the measurement to the cell's extent along the ray (g = 1 in the cell of the
+    measurement), the largest g over the frame's measurements (one update per cell per frame). Road pixels
+    mark their cell free with prob_free (weighted by 1 - g). Disparities below min_disparity are ignored."""
 
     sigma_disparity: float = 0.5
     prob_occupied: float = 0.75
@@ -117,15 +118,6 @@ def points_from_disparity(disparity, camera: StereoCamera, min_disparity: float 
     pts[:, 1] = -X
     pts[:, 2] = camera.height - Y * c - Z * s
     return pts, Z, v, u
-
-
-def _phi(x):
-    """Standard normal CDF, vectorised (Abramowitz-Stegun 7.1.26 erf, |error| < 1.5e-7)."""
-    z = np.abs(x) / math.sqrt(2.0)
-    t = 1.0 / (1.0 + 0.3275911 * z)
-    poly = t * (0.254829592 + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429))))
-    erf = 1.0 - poly * np.exp(-z * z)
-    return 0.5 * (1.0 + np.sign(x) * erf)
 
 
 def _geometry(like, resolution, width_m, height_m, origin, camera):
@@ -216,12 +208,18 @@ def stereo_grid(disparity, labels, camera: StereoCamera, *, like: OccupancyGrid 
             offs = np.arange(-kmax, kmax + 1, dtype=np.float64) * step
             s = rho[sel, None] + offs[None, :]                       # distance along the ray
             within = (np.abs(offs)[None, :] <= half[sel, None] * step) & (s > 0)
-            sg = sigma[sel, None]
-            mass = _phi((s + res / 2 - rho[sel, None]) / sg) - _phi((s - res / 2 - rho[sel, None]) / sg)
             x = cam[0] + ux[sel, None] * s
             y = cam[1] + uy[sel, None] * s
             fi, ok = flat(x, y)
             ok &= within
+            # Gaussian of the measurement at its largest over the cell's extent along the ray (the cell
+            # that contains the measurement gets 1 whatever the depth; the width grows with sigma).
+            ccx = ox + (np.floor((x - ox) / res) + 0.5) * res
+            ccy = oy + (np.floor((y - oy) / res) + 0.5) * res
+            t_c = (ccx - cam[0]) * ux[sel, None] + (ccy - cam[1]) * uy[sel, None]
+            h = 0.5 * res * (np.abs(ux[sel]) + np.abs(uy[sel]))[:, None]
+            gap = np.maximum(np.abs(t_c - rho[sel, None]) - h, 0.0) / sigma[sel, None]
+            mass = np.exp(-0.5 * gap * gap)
             np.maximum.at(occ_w, fi[ok], mass[ok])
             start = stop
 

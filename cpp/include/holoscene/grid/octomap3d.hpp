@@ -30,7 +30,8 @@ class OctoMap3D {
   OctoMap3D(const OctoMap3D&) = delete;
   OctoMap3D& operator=(const OctoMap3D&) = delete;
 
-  /// Reads a binary `.bt` file (OcTree::readBinary). Throws std::runtime_error naming the path on failure.
+  /// Reads a binary `.bt` file (OcTree::readBinary) with the default sensor model (a .bt file stores no
+  /// sensor model). Throws std::runtime_error naming the path on failure.
   static OctoMap3D load(const std::string& path);
 
   /// Inserts a point cloud (n points, xyz interleaved) seen from sensor_origin: free along every ray,
@@ -61,7 +62,8 @@ class OctoMap3D {
   /// Writes a binary `.bt` file (OcTree::writeBinary, octovis-compatible; pruned). Throws
   /// std::runtime_error naming the path on failure.
   void write(const std::string& path);
-  /// Replaces this map by the contents of a `.bt` file. Throws std::runtime_error on failure.
+  /// Replaces this map's tree by the contents of a `.bt` file, keeping this map's sensor model.
+  /// Throws std::runtime_error on failure.
   void read(const std::string& path);
 
  private:
