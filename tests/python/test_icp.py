@@ -241,3 +241,50 @@ def test_laser_odometry_beats_noisy_odometry(mode, method):
     r_icp = max(err(P, T)[1] for P, T in zip(poses, truth))
     assert e_icp < 0.1 and r_icp < math.radians(2.0), (e_icp, math.degrees(r_icp))
     assert e_icp < 0.5 * e_odo
+
+
+def test_scan_matcher_on_ranges():
+    from holoscene.registration import ScanMatcher
+
+    T_a, T_b = se2(-1.0, 0.5, 0.2), se2(-0.7, 0.6, 0.3)
+    rng = np.random.default_rng(21)
+    ra, aa = raycast(T_a, noise=0.01, rng=rng)
+    rb, ab = raycast(T_b, noise=0.01, rng=rng)
+    res = ScanMatcher(ICPConfig(method="point_to_line"), max_range=30.0).match(rb, ab, ra, aa)
+    assert res.converged
+    dt, dr = err(res.T_target_source, np.linalg.inv(T_a) @ T_b)
+    assert dt < 0.02 and dr < math.radians(0.5)
+    with pytest.raises(ValueError, match="valid returns"):
+        ScanMatcher(max_range=30.0).match(np.full(361, 30.0), ab, ra, aa)
+
+
+def test_concurrent_calls_on_a_shared_target_match_serial_results():
+    # The GIL is released inside icp2d; queries on one prepared target must be thread-safe.
+    from concurrent.futures import ThreadPoolExecutor
+
+    target = ICPTarget(points_at(se2(0, 0, 0), seed=22))
+    sources = [points_at(se2(0.05 * k, -0.03 * k, 0.02 * k), seed=30 + k) for k in range(8)]
+    serial = [icp2d(s, target).T_target_source for s in sources]
+    with ThreadPoolExecutor(4) as ex:
+        parallel = list(ex.map(lambda s: icp2d(s, target).T_target_source, sources))
+    for a, b in zip(serial, parallel):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("method", ["point_to_point", "point_to_line"])
+def test_threaded_kernel_matches_single_thread(method):
+    import holoscene
+
+    target = points_at(se2(0, 0, 0), seed=40, n=20000)  # large enough for the parallel paths
+    source = points_at(se2(0.2, 0.1, 0.05), seed=41, n=6000)
+    before = holoscene.get_num_threads()
+    try:
+        holoscene.set_num_threads(1)
+        a = icp2d(source, target, method=method)
+        holoscene.set_num_threads(2)
+        b = icp2d(source, target, method=method)
+    finally:
+        holoscene.set_num_threads(before)
+    assert a.converged and b.converged
+    np.testing.assert_array_equal(a.T_target_source, b.T_target_source)
+    assert a.iterations == b.iterations and a.num_inliers == b.num_inliers
