@@ -95,6 +95,8 @@ def test_prepared_target_gives_the_same_result():
     b = icp2d(source, ICPTarget(target, normal_neighbors=8), method="point_to_line")
     np.testing.assert_allclose(a.T_target_source, b.T_target_source, atol=1e-12)
     assert a.iterations == b.iterations and a.num_inliers == b.num_inliers
+    dt, dr = err(a.T_target_source, se2(0.2, 0.1, 0.05))
+    assert dt < 0.01 and dr < math.radians(0.3)
 
 
 @pytest.mark.parametrize("method", ["point_to_point", "point_to_line"])
@@ -275,16 +277,19 @@ def test_concurrent_calls_on_a_shared_target_match_serial_results():
 def test_threaded_kernel_matches_single_thread(method):
     import holoscene
 
-    target = points_at(se2(0, 0, 0), seed=40, n=20000)  # large enough for the parallel paths
-    source = points_at(se2(0.2, 0.1, 0.05), seed=41, n=6000)
+    # large enough for the parallel paths; low noise so that 8-neighbour normals of the dense scan are line-like
+    target = points_at(se2(0, 0, 0), seed=40, n=20000, noise=0.001)
+    source = points_at(se2(0.2, 0.1, 0.05), seed=41, n=6000, noise=0.001)
     before = holoscene.get_num_threads()
     try:
         holoscene.set_num_threads(1)
-        a = icp2d(source, target, method=method)
+        a = icp2d(source, target, method=method, max_iterations=200)
         holoscene.set_num_threads(2)
-        b = icp2d(source, target, method=method)
+        b = icp2d(source, target, method=method, max_iterations=200)
     finally:
         holoscene.set_num_threads(before)
     assert a.converged and b.converged
     np.testing.assert_array_equal(a.T_target_source, b.T_target_source)
     assert a.iterations == b.iterations and a.num_inliers == b.num_inliers
+    dt, dr = err(a.T_target_source, se2(0.2, 0.1, 0.05))
+    assert dt < 0.01 and dr < math.radians(0.3)
