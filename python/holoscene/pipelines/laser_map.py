@@ -114,12 +114,17 @@ def run_laser_map(log: str | os.PathLike | CarmenLog, out_dir: str | os.PathLike
     t1 = time.perf_counter()
     T_laser = odometry.poses
 
-    # 2. grid sized to the trajectory and every hit, then insertion at the ICP poses
+    # 2. grid sized to the trajectory and every hit (no-returns do not touch the grid unless the sensor model
+    #    clears them, then the grid also spans max_range around the trajectory), then insertion at the ICP poses
     pts_world = [T_laser[0][:2, 2][None]]
     for s, T in zip(scans, T_laser):
         p = scan_to_points(s.ranges, s.angles, max_range, cfg.sensor_model.min_range)
         pts_world.append(p @ T[:2, :2].T + T[:2, 2])
         pts_world.append(T[:2, 2][None])
+    if cfg.sensor_model.clear_no_return:  # no-returns clear free space out to max_range: fit all of it
+        reach = min(float(max_range), 200.0)
+        for T in T_laser:
+            pts_world.append(T[:2, 2] + np.array([[-reach, -reach], [reach, reach]]))
     allp = np.concatenate(pts_world)
     lo = np.floor((allp.min(axis=0) - cfg.margin) / cfg.resolution) * cfg.resolution
     hi = np.ceil((allp.max(axis=0) + cfg.margin) / cfg.resolution) * cfg.resolution
