@@ -6,7 +6,9 @@ and sensor model go into
   * holoscene.grid.OccupancyGrid.insert_scan (C++, exact 2D traversal, per-scan dedupe),
   * OctoMap through pyoctomap (PyPI): OcTree.insertPointCloud of the scan as a planar 3D cloud (z = 2.5 cm),
   * OctoMap through holoscene.grid.OctoMap3D (Debian liboctomap, the same insertPointCloud call).
-Both peers and holoscene run single-threaded (OMP_NUM_THREADS=1, holoscene.set_num_threads(1)).
+Neither OctoMap build has threaded insertion (no OpenMP in either library), so the headline ratio is at
+1 thread for both (OMP_NUM_THREADS=1, holoscene.set_num_threads(1)); holoscene is also timed on all hardware
+threads (deterministic banded insertion, checked bit-identical to the serial grid).
 Reported: ms per scan (median of several full passes), the speed ratio, and the agreement of the
 occupied/free classification on the cells observed by both maps (pyoctomap's tree is written to .bt and
 read back through holoscene.grid.OctoMap3D for a vectorised query: this also checks .bt compatibility).
@@ -113,15 +115,25 @@ def main(argv=None) -> int:
     print(f"log: {args.log.name} ({reader}): {len(scans)} scans, {n_beams} beams, max range {max_range:g} m, "
           f"grid {size[0]:.1f} x {size[1]:.1f} m at {res * 100:g} cm")
 
-    # holoscene
-    times = []
-    for _ in range(args.repeats):
-        g = OccupancyGrid(res, size[0], size[1], origin=tuple(origin), model=model)
-        t0 = time.perf_counter()
-        for r, a, T in scans:
-            g.insert_scan(r, a, T, max_range)
-        times.append((time.perf_counter() - t0) / len(scans) * 1e3)
-    hs_ms = statistics.median(times)
+    # holoscene (1 thread = OctoMap's thread count; OctoMap's insertPointCloud is serial in both builds)
+    def run_holoscene(threads: int):
+        holoscene.set_num_threads(threads)
+        times = []
+        for _ in range(args.repeats):
+            grid = OccupancyGrid(res, size[0], size[1], origin=tuple(origin), model=model)
+            t0 = time.perf_counter()
+            for r, a, T in scans:
+                grid.insert_scan(r, a, T, max_range)
+            times.append((time.perf_counter() - t0) / len(scans) * 1e3)
+        holoscene.set_num_threads(1)
+        return statistics.median(times), grid
+
+    hs_ms, g = run_holoscene(1)
+    mt = holoscene.hardware_threads()
+    hs_mt_ms, g_mt = run_holoscene(mt) if mt > 1 else (float("nan"), g)
+    if mt > 1 and not np.array_equal(g_mt.log_odds(), g.log_odds()):
+        print("ERROR: multi-threaded grid differs from the single-threaded one")
+        return 1
 
     # OctoMap via pyoctomap
     py_ms = float("nan")
@@ -173,12 +185,16 @@ def main(argv=None) -> int:
     n_both_d, agree_d, _ = agreement(om)
     rows.append(("OctoMap (Debian liboctomap via OctoMap3D)", deb_ms, n_both_d, agree_d))
 
-    print(f"\nholoscene OccupancyGrid.insert_scan: {hs_ms:8.3f} ms/scan  "
+    print(f"\nholoscene OccupancyGrid.insert_scan, 1 thread: {hs_ms:8.3f} ms/scan  "
           f"({obs.sum()} cells observed, {g.update_count} cell updates)")
-    print(f"{'peer':44s} {'ms/scan':>9s} {'ratio':>8s} {'cells both observed':>20s} {'agreement':>10s}")
+    if mt > 1:
+        print(f"holoscene OccupancyGrid.insert_scan, {mt} threads: {hs_mt_ms:8.3f} ms/scan (bit-identical grid)")
+    print(f"{'peer (1 thread)':44s} {'ms/scan':>9s} {'ratio':>8s} {f'ratio {mt}T':>9s} {'cells both observed':>20s} "
+          f"{'agreement':>10s}")
     for name, ms, n_both, agree in rows:
-        print(f"{name:44s} {ms:9.3f} {ms / hs_ms:7.1f}x {n_both:20d} {agree * 100:9.2f}%")
-    print(f"\nthreads: 1 (OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS')}, holoscene.set_num_threads(1)); "
+        print(f"{name:44s} {ms:9.3f} {ms / hs_ms:7.1f}x {ms / hs_mt_ms:8.1f}x {n_both:20d} {agree * 100:9.2f}%")
+    print(f"\nratio = OctoMap ms / holoscene 1-thread ms (same thread count); ratio {mt}T = against holoscene on "
+          f"{mt} threads (OctoMap has no threaded insertion). OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS')}; "
           f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M UTC}")
     ok = all(a >= 0.95 for _, _, _, a in rows)
     return 0 if ok else 1

@@ -284,3 +284,29 @@ def test_bad_scans():
     with pytest.raises(ValueError, match="T_new_old must be rigid"):
         g.move(np.diag([1.0, 1.1, 1.0]))
     assert g.update_count == 0  # nothing half-applied
+
+
+def test_threaded_insertion_is_identical_to_serial():
+    import holoscene
+    rng = np.random.default_rng(9)
+    before = holoscene.get_num_threads()
+    grids = {}
+    try:
+        for threads in (1, 2, 3):
+            holoscene.set_num_threads(threads)
+            g = OccupancyGrid(0.05, 20, 15, origin=(-10, -7.5), model=SensorModel(clear_no_return=True))
+            rs = np.random.default_rng(9)
+            for k in range(30):
+                heading = rs.uniform(-math.pi, math.pi)
+                sensor = rs.uniform([-12, -9], [12, 9])  # sometimes outside the grid
+                a = np.linspace(-math.pi / 2, math.pi / 2, 361)
+                r = rs.uniform(0.2, 12, a.size)
+                r[rs.random(a.size) < 0.05] = np.inf
+                g.insert_scan(r, a, se2(heading, *sensor), 10.0)
+            grids[threads] = (np.array(g.log_odds()), g.update_count)
+    finally:
+        holoscene.set_num_threads(before)
+    del rng
+    for t in (2, 3):
+        np.testing.assert_array_equal(grids[t][0], grids[1][0])
+        assert grids[t][1] == grids[1][1]

@@ -74,21 +74,25 @@ void require_rigid(const Eigen::Matrix4d& T, const char* name) {
 namespace {
 
 // Exact grid traversal (Amanatides-Woo) of segment a -> b in cell units, clipped to [0, W] x [0, H]:
-// calls visit(ix, iy, flat index) for every cell the segment crosses with positive length, in order.
+// calls visit(ix, iy, iy * stride + ix) for every cell the segment crosses with positive length, in order.
 // The step choice is branch-free (diagonal beams would otherwise mispredict on every other cell).
 template <class Visit>
-inline void walk_segment(double ax, double ay, double bx, double by, int width, int height, Visit&& visit) {
+inline void walk_segment(double ax, double ay, double bx, double by, int width, int height, std::int64_t stride,
+                         Visit&& visit) {
   const double dx = bx - ax, dy = by - ay;
   if (dx == 0 && dy == 0) {
     if (bx >= 0 && bx < width && by >= 0 && by < height) {
       const int ix = int(bx), iy = int(by);
-      visit(ix, iy, std::int64_t(iy) * width + ix);
+      visit(ix, iy, std::int64_t(iy) * stride + ix);
     }
     return;
   }
-  // Liang-Barsky clip to [0, width] x [0, height].
+  // Liang-Barsky clip to [0, width] x [0, height] (skipped when both ends are inside: most beams).
   double t0 = 0, t1 = 1;
-  if (dx == 0) {
+  const bool inside = ax >= 0 && ax < width && ay >= 0 && ay < height && bx >= 0 && bx < width && by >= 0 &&
+                      by < height;
+  if (inside) {
+  } else if (dx == 0) {
     if (ax < 0 || ax >= width) return;
   } else {
     double ta = -ax / dx, tb = (width - ax) / dx;
@@ -96,7 +100,8 @@ inline void walk_segment(double ax, double ay, double bx, double by, int width, 
     t0 = std::max(t0, ta);
     t1 = std::min(t1, tb);
   }
-  if (dy == 0) {
+  if (inside) {
+  } else if (dy == 0) {
     if (ay < 0 || ay >= height) return;
   } else {
     double ta = -ay / dy, tb = (height - ay) / dy;
@@ -125,8 +130,8 @@ inline void walk_segment(double ax, double ay, double bx, double by, int width, 
   double tmy = dy == 0 ? inf : (dy > 0 ? (iy + 1 - ay) / dy : (iy - ay) / dy);
   const double tdx = dx == 0 ? inf : 1.0 / std::abs(dx);
   const double tdy = dy == 0 ? inf : 1.0 / std::abs(dy);
-  std::int64_t idx = std::int64_t(iy) * width + ix;
-  const std::int64_t stepx = sx, stepy = std::int64_t(sy) * width;
+  std::int64_t idx = std::int64_t(iy) * stride + ix;
+  const std::int64_t stepx = sx, stepy = std::int64_t(sy) * stride;
   visit(ix, iy, idx);
   for (int k = nx + ny; k > 0; --k) {
     const bool take_x = (ny == 0) | ((nx > 0) & (tmx < tmy));
@@ -147,7 +152,7 @@ void traverse_segment(const Eigen::Vector2d& a, const Eigen::Vector2d& b, int wi
                       std::vector<CellIndex>& cells, bool* end_inside) {
   cells.clear();
   if (end_inside) *end_inside = b.x() >= 0 && b.x() < width && b.y() >= 0 && b.y() < height;
-  walk_segment(a.x(), a.y(), b.x(), b.y(), width, height,
+  walk_segment(a.x(), a.y(), b.x(), b.y(), width, height, width,
                [&](int ix, int iy, std::int64_t) { cells.push_back({ix, iy}); });
 }
 
@@ -230,10 +235,19 @@ void OccupancyGrid::insert_affine(const double* ranges, const double* angles, st
   const double inv = 1.0 / resolution_;
   const Eigen::Vector2d a = (t - B.origin) * inv;
   // Beam end points in cell units (no-return beams: at max_range), computed once.
+  // A laser's beam angles rarely change between scans: their cosines and sines are cached.
+  if (cached_angles_.size() != n || !std::equal(angles, angles + n, cached_angles_.begin())) {
+    cached_angles_.assign(angles, angles + n);
+    cached_cos_sin_.resize(2 * n);
+    for (std::size_t i = 0; i < n; ++i) {
+      cached_cos_sin_[2 * i] = std::cos(angles[i]);
+      cached_cos_sin_[2 * i + 1] = std::sin(angles[i]);
+    }
+  }
   ends_.resize(2 * n);
   for (std::size_t i = 0; i < n; ++i) {
     const double r = std::min(ranges[i], max_range) * inv;
-    const double c = std::cos(angles[i]) * r, sn = std::sin(angles[i]) * r;
+    const double c = cached_cos_sin_[2 * i] * r, sn = cached_cos_sin_[2 * i + 1] * r;
     ends_[2 * i] = a.x() + A(0, 0) * c + A(0, 1) * sn;
     ends_[2 * i + 1] = a.y() + A(1, 0) * c + A(1, 1) * sn;
   }
@@ -256,19 +270,53 @@ void OccupancyGrid::insert_affine(const double* ranges, const double* angles, st
     }
   }
   // Pass 2: free space along every beam; a cell marked in this scan (hit or free) has stamp >= hit.
+  // With several threads the grid is cut into bands at the sensor (rows or columns, whichever splits
+  // the beams' length more evenly); each thread walks every beam clipped to its own band, so no cell
+  // is shared and the result is identical to the serial one (each cell gets one update per scan).
   const float lm = l_miss_, lmin = l_min_;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double r = ranges[i];
-    if (r < model_.min_range) continue;
-    if (r >= max_range && !model_.clear_no_return) continue;
-    walk_segment(a.x(), a.y(), ends_[2 * i], ends_[2 * i + 1], B.width, B.height, [&](int, int, std::int64_t idx) {
-      if (S[idx] < hit) {
-        S[idx] = free;
-        L[idx] = std::max(L[idx] + lm, lmin);
-        O[idx] = 1;
-        ++count;
-      }
+  auto walk_band = [&](int c0, int c1, int r0, int r1) {
+    std::uint64_t local = 0;
+    if (c1 <= c0 || r1 <= r0) return local;
+    const std::int64_t off = std::int64_t(r0) * B.width + c0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double r = ranges[i];
+      if (r < model_.min_range) continue;
+      if (r >= max_range && !model_.clear_no_return) continue;
+      walk_segment(a.x() - c0, a.y() - r0, ends_[2 * i] - c0, ends_[2 * i + 1] - r0, c1 - c0, r1 - r0, B.width,
+                   [&](int, int, std::int64_t li) {
+                     const std::int64_t idx = li + off;
+                     if (S[idx] < hit) {
+                       S[idx] = free;
+                       L[idx] = std::max(L[idx] + lm, lmin);
+                       O[idx] = 1;
+                       ++local;
+                     }
+                   });
+    }
+    return local;
+  };
+  const int threads = holoscene::get_num_threads();
+  if (threads <= 1 || n < 64) {
+    count += walk_band(0, B.width, 0, B.height);
+  } else {
+    // Beam length on each side of the sensor, per axis.
+    double lx[2] = {0, 0}, ly[2] = {0, 0};
+    for (std::size_t i = 0; i < n; ++i) {
+      const double ddx = ends_[2 * i] - a.x(), ddy = ends_[2 * i + 1] - a.y();
+      const double len = std::abs(ddx) + std::abs(ddy);
+      lx[ddx >= 0] += len;
+      ly[ddy >= 0] += len;
+    }
+    const bool split_rows = std::abs(ly[0] - ly[1]) <= std::abs(lx[0] - lx[1]);
+    const int cut = split_rows ? std::clamp(int(std::floor(a.y())), 0, B.height) : std::clamp(int(std::floor(a.x())), 0, B.width);
+    std::uint64_t part[2] = {0, 0};
+    holoscene::detail::parallel_for(0, 2, [&](int k) {
+      if (split_rows)
+        part[k] = k == 0 ? walk_band(0, B.width, 0, cut) : walk_band(0, B.width, cut, B.height);
+      else
+        part[k] = k == 0 ? walk_band(0, cut, 0, B.height) : walk_band(cut, B.width, 0, B.height);
     });
+    count += part[0] + part[1];
   }
   update_count_ += count;
   if (rolling_) refresh_view();

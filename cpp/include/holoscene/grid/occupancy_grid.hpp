@@ -123,6 +123,7 @@ class OccupancyGrid {
   std::uint32_t stamp_ = 0;
   std::uint64_t update_count_ = 0;
   std::vector<double> ends_;  // per-scan scratch: beam end points
+  std::vector<double> cached_angles_, cached_cos_sin_;  // cos/sin of the last scan's beam angles
 };
 
 /// Throws std::invalid_argument unless T is a rigid 3x3 SE(2) matrix (orthonormal rotation, det +1,
