@@ -254,37 +254,44 @@ ICP2DResult icp2d(const double* source_xy, std::size_t n, const ICP2DTarget& tar
       fail = "too few correspondences within max_correspondence_distance (" + std::to_string(pairs.size()) + ")";
       break;
     }
-    // Centre at the matched source centroid for conditioning.
-    double cx = 0, cy = 0;
-    for (const Pair& p : pairs) {
-      cx += moved[2 * p.src];
-      cy += moved[2 * p.src + 1];
-    }
-    cx /= pairs.size();
-    cy /= pairs.size();
+    double cx = 0, cy = 0;  // matched source centroid (the increment is solved about it, for conditioning)
     double dx, dy, dth;
+    const double inv_n = 1.0 / static_cast<double>(pairs.size());
     if (!p2l) {
-      double qx = 0, qy = 0;
+      // One pass of sums relative to a reference point near the data (no cancellation), then the centred
+      // cross-covariance: S = sum p q^T - N p_mean q_mean^T.
+      const double rx = moved[2 * pairs[0].src], ry = moved[2 * pairs[0].src + 1];
+      double spx = 0, spy = 0, sqx = 0, sqy = 0, sxx = 0, sxy = 0, syx = 0, syy = 0;
       for (const Pair& p : pairs) {
+        const double px = moved[2 * p.src] - rx, py = moved[2 * p.src + 1] - ry;
         const Eigen::Vector2d q = target.tree().point(p.tgt);
-        qx += q.x();
-        qy += q.y();
+        const double qx = q.x() - rx, qy = q.y() - ry;
+        spx += px;
+        spy += py;
+        sqx += qx;
+        sqy += qy;
+        sxx += px * qx;
+        sxy += px * qy;
+        syx += py * qx;
+        syy += py * qy;
       }
-      qx /= pairs.size();
-      qy /= pairs.size();
-      double sc = 0, ss = 0;  // sum p.q and p x q (centred)
-      for (const Pair& p : pairs) {
-        const double px = moved[2 * p.src] - cx, py = moved[2 * p.src + 1] - cy;
-        const Eigen::Vector2d q = target.tree().point(p.tgt);
-        const double ux = q.x() - qx, uy = q.y() - qy;
-        sc += px * ux + py * uy;
-        ss += px * uy - py * ux;
-      }
+      const double mpx = spx * inv_n, mpy = spy * inv_n, mqx = sqx * inv_n, mqy = sqy * inv_n;
+      const double n_ = static_cast<double>(pairs.size());
+      const double sc = (sxx - n_ * mpx * mqx) + (syy - n_ * mpy * mqy);  // sum p.q (centred)
+      const double ss = (sxy - n_ * mpx * mqy) - (syx - n_ * mpy * mqx);  // sum p x q (centred)
       dth = std::atan2(ss, sc);
-      // p'' = R (p' - c) + q_mean  =>  in centred frame: translation q_mean - c
-      dx = qx - cx;
-      dy = qy - cy;
+      cx = rx + mpx;
+      cy = ry + mpy;
+      // p'' = R (p' - c) + q_mean  =>  in the centred frame: translation q_mean - c
+      dx = mqx - mpx;
+      dy = mqy - mpy;
     } else {
+      for (const Pair& p : pairs) {
+        cx += moved[2 * p.src];
+        cy += moved[2 * p.src + 1];
+      }
+      cx *= inv_n;
+      cy *= inv_n;
       Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
       Eigen::Vector3d g = Eigen::Vector3d::Zero();
       for (const Pair& p : pairs) {
