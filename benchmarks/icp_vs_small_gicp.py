@@ -32,6 +32,15 @@ from holoscene.registration import icp2d, scan_to_points, se2, se2_params  # noq
 DEFAULT_LOG = ROOT.parent / "shared" / "data" / "laser" / "malaga_localization_demo.carmen.log"
 
 
+def _sg_version() -> str:
+    try:
+        import importlib.metadata as md
+
+        return md.version("small_gicp")
+    except Exception:  # noqa: BLE001
+        return "?"
+
+
 def small_gicp_pair(sg, src3, tgt3, T0_4, max_corr, max_iter, eps_t, eps_r):
     target = sg.PointCloud(tgt3)
     tree = sg.KdTree(target, num_threads=1)
@@ -129,7 +138,7 @@ def main() -> int:
     lm_map = statistics.median(r.ms_mapping for r in lm)
 
     n = len(pairs)
-    print(f"# icp2d vs small_gicp {sg.__version__ if hasattr(sg, '__version__') else ''} — {Path(args.log).name}, "
+    print(f"# icp2d vs small_gicp {_sg_version()} — {Path(args.log).name}, "
           f"{n} scan pairs, ~{int(np.mean([len(p) for p in pts]))} points/scan, 1 thread, median of {args.repeats}")
     print(f"{'':32s} {'ms/pair (median)':>17s} {'ms/pair (mean)':>15s} {'converged':>10s}")
     print(f"{'holoscene icp2d point_to_point':32s} {ms_h:17.3f} {mean(th):15.3f} {sum(r.converged for r in rh):6d}/{n}")
