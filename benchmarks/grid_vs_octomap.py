@@ -8,7 +8,8 @@ and sensor model go into
   * OctoMap through holoscene.grid.OctoMap3D (Debian liboctomap, the same insertPointCloud call).
 Neither OctoMap build has threaded insertion (no OpenMP in either library), so the headline ratio is at
 1 thread for both (OMP_NUM_THREADS=1, holoscene.set_num_threads(1)); holoscene is also timed on all hardware
-threads (deterministic banded insertion, checked bit-identical to the serial grid).
+threads with the banded path forced on (deterministic, checked bit-identical to the serial grid; by default
+a scan this small stays serial).
 Reported: ms per scan (median of several full passes), the speed ratio, and the agreement of the
 occupied/free classification on the cells observed by both maps (pyoctomap's tree is written to .bt and
 read back through holoscene.grid.OctoMap3D for a vectorised query: this also checks .bt compatibility).
@@ -121,6 +122,8 @@ def main(argv=None) -> int:
         times = []
         for _ in range(args.repeats):
             grid = OccupancyGrid(res, size[0], size[1], origin=tuple(origin), model=model)
+            if threads > 1:
+                grid.set_parallel_min_cells(0)  # force the banded path (default: serial below 1e6 cells)
             t0 = time.perf_counter()
             for r, a, T in scans:
                 grid.insert_scan(r, a, T, max_range)
@@ -188,7 +191,8 @@ def main(argv=None) -> int:
     print(f"\nholoscene OccupancyGrid.insert_scan, 1 thread: {hs_ms:8.3f} ms/scan  "
           f"({obs.sum()} cells observed, {g.update_count} cell updates)")
     if mt > 1:
-        print(f"holoscene OccupancyGrid.insert_scan, {mt} threads: {hs_mt_ms:8.3f} ms/scan (bit-identical grid)")
+        print(f"holoscene OccupancyGrid.insert_scan, {mt} threads (banded, forced): {hs_mt_ms:8.3f} ms/scan "
+              f"(bit-identical grid)")
     print(f"{'peer (1 thread)':44s} {'ms/scan':>9s} {'ratio':>8s} {f'ratio {mt}T':>9s} {'cells both observed':>20s} "
           f"{'agreement':>10s}")
     for name, ms, n_both, agree in rows:

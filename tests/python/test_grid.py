@@ -295,6 +295,7 @@ def test_threaded_insertion_is_identical_to_serial():
         for threads in (1, 2, 3):
             holoscene.set_num_threads(threads)
             g = OccupancyGrid(0.05, 20, 15, origin=(-10, -7.5), model=SensorModel(clear_no_return=True))
+            g.set_parallel_min_cells(0)  # force the banded multi-threaded path
             rs = np.random.default_rng(9)
             for k in range(30):
                 heading = rs.uniform(-math.pi, math.pi)

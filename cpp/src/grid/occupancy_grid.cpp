@@ -9,6 +9,10 @@
 
 #include "../core/parallel.hpp"
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace holoscene::grid {
 
 namespace {
@@ -74,18 +78,19 @@ void require_rigid(const Eigen::Matrix4d& T, const char* name) {
 namespace {
 
 // Exact grid traversal (Amanatides-Woo) of segment a -> b in cell units, clipped to [0, W] x [0, H]:
-// calls visit(ix, iy, iy * stride + ix) for every cell the segment crosses with positive length, in order.
-// The step choice is branch-free (diagonal beams would otherwise mispredict on every other cell).
+// calls visit(iy * stride + ix) for every cell the segment crosses with positive length, in order.
+// The step choice is branch-free (diagonal beams would otherwise mispredict on every other cell). The
+// visitor is taken and returned by value so that its state stays in registers.
 template <class Visit>
-inline void walk_segment(double ax, double ay, double bx, double by, int width, int height, std::int64_t stride,
-                         Visit&& visit) {
+inline Visit walk_segment(double ax, double ay, double bx, double by, int width, int height, std::int64_t stride,
+                          Visit visit) {
   const double dx = bx - ax, dy = by - ay;
   if (dx == 0 && dy == 0) {
     if (bx >= 0 && bx < width && by >= 0 && by < height) {
       const int ix = int(bx), iy = int(by);
-      visit(ix, iy, std::int64_t(iy) * stride + ix);
+      visit(std::int64_t(iy) * stride + ix);
     }
-    return;
+    return visit;
   }
   // Liang-Barsky clip to [0, width] x [0, height] (skipped when both ends are inside: most beams).
   double t0 = 0, t1 = 1;
@@ -93,7 +98,7 @@ inline void walk_segment(double ax, double ay, double bx, double by, int width, 
                       by < height;
   if (inside) {
   } else if (dx == 0) {
-    if (ax < 0 || ax >= width) return;
+    if (ax < 0 || ax >= width) return visit;
   } else {
     double ta = -ax / dx, tb = (width - ax) / dx;
     if (ta > tb) std::swap(ta, tb);
@@ -102,14 +107,14 @@ inline void walk_segment(double ax, double ay, double bx, double by, int width, 
   }
   if (inside) {
   } else if (dy == 0) {
-    if (ay < 0 || ay >= height) return;
+    if (ay < 0 || ay >= height) return visit;
   } else {
     double ta = -ay / dy, tb = (height - ay) / dy;
     if (ta > tb) std::swap(ta, tb);
     t0 = std::max(t0, ta);
     t1 = std::min(t1, tb);
   }
-  if (!(t0 < t1)) return;
+  if (!(t0 < t1)) return visit;
   const double p0x = ax + t0 * dx, p0y = ay + t0 * dy;
   const double p1x = t1 == 1.0 ? bx : ax + t1 * dx, p1y = t1 == 1.0 ? by : ay + t1 * dy;
   auto start_index = [](double p, double dk, int n) {
@@ -132,18 +137,40 @@ inline void walk_segment(double ax, double ay, double bx, double by, int width, 
   const double tdy = dy == 0 ? inf : 1.0 / std::abs(dy);
   std::int64_t idx = std::int64_t(iy) * stride + ix;
   const std::int64_t stepx = sx, stepy = std::int64_t(sy) * stride;
-  visit(ix, iy, idx);
-  for (int k = nx + ny; k > 0; --k) {
-    const bool take_x = (ny == 0) | ((nx > 0) & (tmx < tmy));
-    idx += take_x ? stepx : stepy;
-    ix += take_x ? sx : 0;
-    iy += take_x ? 0 : sy;
-    tmx += take_x ? tdx : 0.0;
-    tmy += take_x ? 0.0 : tdy;
-    nx -= int(take_x);
-    ny -= int(!take_x);
-    visit(ix, iy, idx);
+  visit(idx);
+  // While both axes have boundaries left, pick the nearer one without a branch.
+#if defined(__SSE2__)
+  __m128d vtmx = _mm_set_sd(tmx), vtmy = _mm_set_sd(tmy);
+  const __m128d vtdx = _mm_set_sd(tdx), vtdy = _mm_set_sd(tdy);
+  while (nx > 0 && ny > 0) {
+    const __m128d m = _mm_cmplt_sd(vtmx, vtmy);  // all ones: the x boundary comes first
+    const int tx = _mm_movemask_pd(m) & 1;
+    const std::int64_t mask = -std::int64_t(tx);
+    idx += (stepx & mask) | (stepy & ~mask);
+    vtmx = _mm_add_sd(vtmx, _mm_and_pd(m, vtdx));
+    vtmy = _mm_add_sd(vtmy, _mm_andnot_pd(m, vtdy));
+    nx -= tx;
+    ny -= 1 - tx;
+    visit(idx);
   }
+#else
+  while (nx > 0 && ny > 0) {
+    const bool tx = tmx < tmy;
+    idx += tx ? stepx : stepy;
+    tmx += tx ? tdx : 0.0;
+    tmy += tx ? 0.0 : tdy;
+    nx -= int(tx);
+    ny -= int(!tx);
+    visit(idx);
+  }
+#endif
+  // The rest runs along one axis.
+  const std::int64_t st = nx > 0 ? stepx : stepy;
+  for (int k = nx + ny; k > 0; --k) {
+    idx += st;
+    visit(idx);
+  }
+  return visit;
 }
 
 }  // namespace
@@ -152,8 +179,12 @@ void traverse_segment(const Eigen::Vector2d& a, const Eigen::Vector2d& b, int wi
                       std::vector<CellIndex>& cells, bool* end_inside) {
   cells.clear();
   if (end_inside) *end_inside = b.x() >= 0 && b.x() < width && b.y() >= 0 && b.y() < height;
-  walk_segment(a.x(), a.y(), b.x(), b.y(), width, height, width,
-               [&](int ix, int iy, std::int64_t) { cells.push_back({ix, iy}); });
+  struct Push {
+    std::vector<CellIndex>* out;
+    int width;
+    void operator()(std::int64_t idx) { out->push_back({int(idx % width), int(idx / width)}); }
+  };
+  walk_segment(a.x(), a.y(), b.x(), b.y(), width, height, width, Push{&cells, width});
 }
 
 // ---- grid -----------------------------------------------------------------------------------------
@@ -187,6 +218,8 @@ OccupancyGrid::OccupancyGrid(double resolution, double width_m, double height_m,
 }
 
 void OccupancyGrid::set_scan_stamp_for_testing(std::uint32_t stamp) { stamp_ = stamp; }
+
+void OccupancyGrid::set_parallel_min_cells(std::uint64_t cells) { parallel_min_cells_ = cells; }
 
 void OccupancyGrid::next_stamp() {
   // Two marks per scan: stamp_ (hit) and stamp_ + 1 (free). On wrap-around every stored mark is reset,
@@ -274,39 +307,51 @@ void OccupancyGrid::insert_affine(const double* ranges, const double* angles, st
   // the beams' length more evenly); each thread walks every beam clipped to its own band, so no cell
   // is shared and the result is identical to the serial one (each cell gets one update per scan).
   const float lm = l_miss_, lmin = l_min_;
-  auto walk_band = [&](int c0, int c1, int r0, int r1) {
-    std::uint64_t local = 0;
-    if (c1 <= c0 || r1 <= r0) return local;
-    const std::int64_t off = std::int64_t(r0) * B.width + c0;
+  struct FreeVisit {
+    float* L;
+    uint8_t* O;
+    std::uint32_t* S;
+    std::int64_t off;
+    std::uint32_t hit, free;
+    float lm, lmin;
+    std::uint64_t count;
+    void operator()(std::int64_t li) {
+      const std::int64_t idx = li + off;
+      if (S[idx] < hit) {
+        S[idx] = free;
+        L[idx] = std::max(L[idx] + lm, lmin);
+        O[idx] = 1;
+        ++count;
+      }
+    }
+  };
+  auto walk_band = [&](int c0, int c1, int r0, int r1) -> std::uint64_t {
+    if (c1 <= c0 || r1 <= r0) return 0;
+    FreeVisit v{L, O, S, std::int64_t(r0) * B.width + c0, hit, free, lm, lmin, 0};
+    const double ax = a.x() - c0, ay = a.y() - r0;
     for (std::size_t i = 0; i < n; ++i) {
       const double r = ranges[i];
       if (r < model_.min_range) continue;
       if (r >= max_range && !model_.clear_no_return) continue;
-      walk_segment(a.x() - c0, a.y() - r0, ends_[2 * i] - c0, ends_[2 * i + 1] - r0, c1 - c0, r1 - r0, B.width,
-                   [&](int, int, std::int64_t li) {
-                     const std::int64_t idx = li + off;
-                     if (S[idx] < hit) {
-                       S[idx] = free;
-                       L[idx] = std::max(L[idx] + lm, lmin);
-                       O[idx] = 1;
-                       ++local;
-                     }
-                   });
+      v = walk_segment(ax, ay, ends_[2 * i] - c0, ends_[2 * i + 1] - r0, c1 - c0, r1 - r0, B.width, v);
     }
-    return local;
+    return v.count;
   };
   const int threads = holoscene::get_num_threads();
-  if (threads <= 1 || n < 64) {
-    count += walk_band(0, B.width, 0, B.height);
-  } else {
-    // Beam length on each side of the sensor, per axis.
-    double lx[2] = {0, 0}, ly[2] = {0, 0};
+  // Beam length (~ cells visited) on each side of the sensor, per axis.
+  double lx[2] = {0, 0}, ly[2] = {0, 0};
+  if (threads > 1)
     for (std::size_t i = 0; i < n; ++i) {
       const double ddx = ends_[2 * i] - a.x(), ddy = ends_[2 * i + 1] - a.y();
       const double len = std::abs(ddx) + std::abs(ddy);
       lx[ddx >= 0] += len;
       ly[ddy >= 0] += len;
     }
+  // Threads only pay off for big scans (a 361-beam laser scan is ~0.1 ms of work: a parallel region
+  // costs more than it saves on a busy machine).
+  if (threads <= 1 || lx[0] + lx[1] < double(parallel_min_cells_)) {
+    count += walk_band(0, B.width, 0, B.height);
+  } else {
     const bool split_rows = std::abs(ly[0] - ly[1]) <= std::abs(lx[0] - lx[1]);
     const int cut = split_rows ? std::clamp(int(std::floor(a.y())), 0, B.height) : std::clamp(int(std::floor(a.x())), 0, B.width);
     std::uint64_t part[2] = {0, 0};

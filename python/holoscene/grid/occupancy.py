@@ -202,7 +202,15 @@ class OccupancyGrid:
         self._g.move(np.asarray(T_new_old, dtype=np.float64))
 
     def clear(self) -> None:
+        """Forget every cell (geometry and rolling state are kept)."""
         self._g.clear()
+
+    def set_parallel_min_cells(self, cells: int) -> None:
+        """Scans crossing at least ``cells`` cells (estimated) are inserted on ``holoscene.get_num_threads()``
+        threads, bit-identical to serial insertion (default 1,000,000: a usual laser scan stays serial)."""
+        if isinstance(cells, bool) or not isinstance(cells, (int, np.integer)) or cells < 0:
+            raise ValueError(f"cells must be an int >= 0, got {cells!r}")
+        self._g.set_parallel_min_cells(int(cells))
 
     # ---- read-out --------------------------------------------------------------------------------
     def log_odds(self) -> np.ndarray:

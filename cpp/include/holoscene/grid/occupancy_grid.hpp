@@ -92,6 +92,11 @@ class OccupancyGrid {
   /// Clears every cell (log-odds 0, unobserved); geometry and rolling state are kept.
   void clear();
 
+  /// Scans whose beams cross at least this many cells (estimated) are inserted on several threads
+  /// (holoscene::set_num_threads), in bands cut at the sensor; the result is bit-identical to the
+  /// serial insertion. Default 1,000,000.
+  void set_parallel_min_cells(std::uint64_t cells);
+
   /// Testing hook: sets the per-scan stamp counter (to exercise its wrap-around).
   void set_scan_stamp_for_testing(std::uint32_t stamp);
 
@@ -122,6 +127,7 @@ class OccupancyGrid {
   Eigen::Matrix3d T_anchor_grid_ = Eigen::Matrix3d::Identity();
   std::uint32_t stamp_ = 0;
   std::uint64_t update_count_ = 0;
+  std::uint64_t parallel_min_cells_ = 1000000;
   std::vector<double> ends_;  // per-scan scratch: beam end points
   std::vector<double> cached_angles_, cached_cos_sin_;  // cos/sin of the last scan's beam angles
 };
