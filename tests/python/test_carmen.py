@@ -124,3 +124,18 @@ def test_writer_rejects_uneven_angles(tmp_path):
     with pytest.raises(ValueError, match="evenly spread"):
         write_carmen(tmp_path / "x.log", scans=[s])
     assert not (tmp_path / "x.log").exists()
+
+
+def test_full_turn_field_of_view_has_distinct_beams():
+    a = beam_angles(360, 2 * math.pi)
+    assert len(np.unique(np.round(np.mod(a, 2 * math.pi), 9))) == 360
+    np.testing.assert_allclose(np.diff(a), math.radians(1.0))
+
+
+def test_full_turn_round_trip(tmp_path):
+    s = LaserScan(ranges=np.linspace(1, 2, 360), angles=beam_angles(360, 2 * math.pi), laser_pose=(0, 0, 0),
+                  odom_pose=(0, 0, 0), timestamp=1.0, line_number=0)
+    write_carmen(tmp_path / "turn.log", scans=[s])
+    back = read_carmen(tmp_path / "turn.log")
+    assert float(back.params["robot_front_laser_fov"]) == pytest.approx(360.0)
+    np.testing.assert_allclose(back.scans[0].angles, s.angles, atol=1e-9)

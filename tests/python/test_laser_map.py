@@ -142,3 +142,15 @@ def test_laser_map_errors(tmp_path, capsys):
     empty.write_text("# nothing\n")
     rc = main(["laser-map", str(empty), "--out", str(tmp_path / "o"), "--no-progress"])
     assert rc == 2 and "no FLASER" in capsys.readouterr().err
+
+
+def test_config_round_trips_through_yaml():
+    from holoscene.pipelines.laser_map import LaserMapConfig
+
+    cfg = LaserMapConfig(resolution=0.1, method="point_to_point", max_range=30.0)
+    cfg.odometry.keyframe_distance = 0.5
+    cfg.odometry.icp.min_inliers = 25
+    back = LaserMapConfig.from_dict(yaml.safe_load(yaml.safe_dump(cfg.to_dict())))
+    assert back == cfg
+    with pytest.raises(ValueError, match="unknown"):
+        LaserMapConfig.from_dict({"resolutoin": 0.1})

@@ -98,11 +98,14 @@ def fov_from_params(params: dict[str, str], n: int) -> float:
 
 
 def beam_angles(n: int, fov: float = math.pi) -> np.ndarray:
-    """Angles of ``n`` beams evenly spread from ``-fov/2`` (right) to ``+fov/2`` (left), float64 (n,)."""
+    """Angles of ``n`` beams evenly spread from ``-fov/2`` (right) to ``+fov/2`` (left), both included, float64 (n,).
+    A 360 deg field of view gives ``n`` distinct beams ``-pi + k * 2 pi / n``."""
     if n <= 0:
         raise ValueError(f"n must be positive, got {n}")
     if n == 1:
         return np.zeros(1)
+    if fov >= 2.0 * math.pi - 1e-9:  # a full turn: n distinct beams, the last one a step short of the first
+        return -math.pi + fov / n * np.arange(n)
     return np.linspace(-fov / 2.0, fov / 2.0, n)
 
 
@@ -220,6 +223,8 @@ def write_carmen(path: str | os.PathLike, log: CarmenLog | None = None, *,
         if not np.all(np.isfinite(r)) or np.any(r < 0):
             raise ValueError(f"scans[{i}].ranges must be finite and non-negative")
         f = float(a[-1] - a[0]) if a.size > 1 else math.pi
+        if a.size > 1 and abs(f * a.size / (a.size - 1) - 2 * math.pi) < 1e-6:
+            f = 2 * math.pi  # a full turn (n distinct beams)
         if a.size > 1 and not np.allclose(a, beam_angles(a.size, f), atol=1e-6):
             raise ValueError(f"scans[{i}].angles are not evenly spread around 0 as CARMEN FLASER requires")
         if fov is None:

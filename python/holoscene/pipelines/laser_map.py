@@ -60,6 +60,18 @@ class LaserMapConfig:
     def to_dict(self) -> dict:
         return asdict(self)
 
+    @classmethod
+    def from_dict(cls, d: dict) -> "LaserMapConfig":
+        d = dict(d)
+        unknown = set(d) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"unknown LaserMapConfig fields: {sorted(unknown)}")
+        if isinstance(d.get("odometry"), dict):
+            d["odometry"] = LaserOdometryConfig.from_dict(d["odometry"])
+        if isinstance(d.get("sensor_model"), dict):
+            d["sensor_model"] = SensorModel.from_dict(d["sensor_model"])
+        return cls(**d)
+
 
 @dataclass
 class LaserMapResult:

@@ -136,6 +136,13 @@ class ICPConfig:
     def to_dict(self) -> dict:
         return asdict(self)
 
+    @classmethod
+    def from_dict(cls, d: dict) -> "ICPConfig":
+        unknown = set(d) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"unknown ICPConfig fields: {sorted(unknown)}")
+        return cls(**d)
+
 
 @dataclass
 class ICPResult:

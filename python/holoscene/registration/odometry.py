@@ -89,6 +89,16 @@ class LaserOdometryConfig:
     def to_dict(self) -> dict:
         return asdict(self)
 
+    @classmethod
+    def from_dict(cls, d: dict) -> "LaserOdometryConfig":
+        d = dict(d)
+        unknown = set(d) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"unknown LaserOdometryConfig fields: {sorted(unknown)}")
+        if isinstance(d.get("icp"), dict):
+            d["icp"] = ICPConfig.from_dict(d["icp"])
+        return cls(**d)
+
 
 @dataclass
 class OdometryStep:
