@@ -178,8 +178,8 @@ const double* checked_target(const double* xy, std::size_t n) {
 
 ICP2DTarget::ICP2DTarget(const double* xy, std::size_t n, int normal_neighbors) : tree_(checked_target(xy, n), n) {
   if (n == 0) throw std::invalid_argument("target must not be empty");
-  if (normal_neighbors < 0 || normal_neighbors == 1 || normal_neighbors == 2)
-    throw std::invalid_argument("normal_neighbors must be 0 (no normals) or >= 3, got " +
+  if (normal_neighbors < 0 || normal_neighbors == 1 || normal_neighbors == 2 || normal_neighbors > 64)
+    throw std::invalid_argument("normal_neighbors must be 0 (no normals) or in 3..64, got " +
                                 std::to_string(normal_neighbors));
   if (normal_neighbors == 0) return;
   normals_.assign(2 * n, 0.0);
@@ -312,6 +312,14 @@ ICP2DResult icp2d(const double* source_xy, std::size_t n, const ICP2DTarget& tar
       dx = delta.x();
       dy = delta.y();
       dth = delta.z();
+      // Trust region: a Gauss-Newton step longer than the correspondence gate (or a large turn) comes from a
+      // nearly singular system (e.g. sliding along a wall); shorten it instead of jumping away.
+      const double step = std::hypot(dx, dy);
+      const double scale = std::min({1.0, config.max_correspondence_distance / std::max(step, 1e-300),
+                                     0.5 / std::max(std::abs(dth), 1e-300)});
+      dx *= scale;
+      dy *= scale;
+      dth *= scale;
     }
     // Increment in the centred frame: p'' = R(dth) (p' - c) + c + d  => world increment.
     const Eigen::Matrix3d D = se2(cx, cy, 0) * se2(dx, dy, dth) * se2(-cx, -cy, 0);

@@ -96,8 +96,8 @@ class ICPTarget:
 
     def __init__(self, points, normal_neighbors: int = 8) -> None:
         self.points = _as_points(points, "target")
-        if normal_neighbors != 0 and normal_neighbors < 3:
-            raise ValueError(f"normal_neighbors must be 0 (no normals) or >= 3, got {normal_neighbors}")
+        if normal_neighbors != 0 and not 3 <= normal_neighbors <= 64:
+            raise ValueError(f"normal_neighbors must be 0 (no normals) or in 3..64, got {normal_neighbors}")
         self.normal_neighbors = int(normal_neighbors)
         self._target = _reg.ICPTarget(self.points, self.normal_neighbors)
 
@@ -209,8 +209,8 @@ def icp2d(source, target: TargetLike, T_init=None, method: str = "point_to_line"
             raise ValueError("target: point_to_line needs an ICPTarget built with normal_neighbors >= 3")
     else:
         k = c.normal_neighbors if c.method == "point_to_line" else 0
-        if k != 0 and k < 3:
-            raise ValueError(f"normal_neighbors must be 0 (no normals) or >= 3, got {k}")
+        if k != 0 and not 3 <= k <= 64:
+            raise ValueError(f"normal_neighbors must be 0 (no normals) or in 3..64, got {k}")
         core_target = _reg.ICPTarget(_as_points(target, "target"), int(k))
     T0 = np.eye(3) if T_init is None else _as_se2(T_init, "T_init")
     if isinstance(c.max_iterations, bool) or int(c.max_iterations) != c.max_iterations:

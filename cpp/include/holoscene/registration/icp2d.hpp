@@ -52,7 +52,7 @@ class ICP2DTarget {
  public:
   /// Builds the target over `n` points (x0 y0 x1 y1 ...). `normal_neighbors` > 0 also estimates a normal per
   /// point from its k nearest neighbours (needed by point-to-line); 0 skips normals.
-  /// Throws std::invalid_argument on non-finite points or normal_neighbors in 1..2.
+  /// Throws std::invalid_argument on non-finite points or normal_neighbors not in {0} U [3, 64].
   ICP2DTarget(const double* xy, std::size_t n, int normal_neighbors = 8);
 
   /// Number of target points.
