@@ -6,11 +6,11 @@ and sensor model go into
   * holoscene.grid.OccupancyGrid.insert_scan (C++, exact 2D traversal, per-scan dedupe),
   * OctoMap through pyoctomap (PyPI): OcTree.insertPointCloud of the scan as a planar 3D cloud (z = 2.5 cm),
   * OctoMap through holoscene.grid.OctoMap3D (Debian liboctomap, the same insertPointCloud call).
-Neither OctoMap build has threaded insertion (no OpenMP in either library), so the headline ratio is at
-1 thread for both (OMP_NUM_THREADS=1, holoscene.set_num_threads(1)); holoscene is also timed on all hardware
-threads with the banded path forced on (deterministic, checked bit-identical to the serial grid; by default
-a scan this small stays serial).
-Reported: ms per scan (median of several full passes), the speed ratio, and the agreement of the
+Neither OctoMap build has threaded insertion (no OpenMP in either library), and a 361-beam scan is far
+below holoscene's threading threshold, so everything runs on 1 thread (OMP_NUM_THREADS=1,
+holoscene.set_num_threads(1)). The three run interleaved, round by round, so load spikes on a shared
+machine hit them alike.
+Reported: ms per scan (median and min over the rounds), the speed ratios, and the agreement of the
 occupied/free classification on the cells observed by both maps (pyoctomap's tree is written to .bt and
 read back through holoscene.grid.OctoMap3D for a vectorised query: this also checks .bt compatibility).
 
@@ -116,55 +116,37 @@ def main(argv=None) -> int:
     print(f"log: {args.log.name} ({reader}): {len(scans)} scans, {n_beams} beams, max range {max_range:g} m, "
           f"grid {size[0]:.1f} x {size[1]:.1f} m at {res * 100:g} cm")
 
-    # holoscene (1 thread = OctoMap's thread count; OctoMap's insertPointCloud is serial in both builds)
-    def run_holoscene(threads: int):
-        holoscene.set_num_threads(threads)
-        times = []
-        for _ in range(args.repeats):
-            grid = OccupancyGrid(res, size[0], size[1], origin=tuple(origin), model=model)
-            if threads > 1:
-                grid.set_parallel_min_cells(0)  # force the banded path (default: serial below 1e6 cells)
-            t0 = time.perf_counter()
-            for r, a, T in scans:
-                grid.insert_scan(r, a, T, max_range)
-            times.append((time.perf_counter() - t0) / len(scans) * 1e3)
-        holoscene.set_num_threads(1)
-        return statistics.median(times), grid
-
-    hs_ms, g = run_holoscene(1)
-    mt = holoscene.hardware_threads()
-    hs_mt_ms, g_mt = run_holoscene(mt) if mt > 1 else (float("nan"), g)
-    if mt > 1 and not np.array_equal(g_mt.log_odds(), g.log_odds()):
-        print("ERROR: multi-threaded grid differs from the single-threaded one")
-        return 1
-
-    # OctoMap via pyoctomap
-    py_ms = float("nan")
-    tree = None
+    # Interleaved rounds: in each round holoscene, pyoctomap and the Debian OctoMap each insert the whole log
+    # once, so load spikes on this shared machine hit all three alike; median (and min) over the rounds.
+    # 1 thread for all: OctoMap's insertPointCloud is serial in both builds.
     try:
         import pyoctomap
-        py_times = []
-        for _ in range(max(1, args.repeats // 2 + 1)):
+    except ImportError:
+        pyoctomap = None
+        print("pyoctomap not importable: skipped")
+    t_hs, t_py, t_deb = [], [], []
+    g = tree = om = None
+    for _ in range(args.repeats):
+        g = OccupancyGrid(res, size[0], size[1], origin=tuple(origin), model=model)
+        t0 = time.perf_counter()
+        for r, a, T in scans:
+            g.insert_scan(r, a, T, max_range)
+        t_hs.append((time.perf_counter() - t0) / len(scans) * 1e3)
+        if pyoctomap is not None:
             tree = pyoctomap.OcTree(res)
             tree.setProbHit(0.7)
             tree.setProbMiss(0.4)
             t0 = time.perf_counter()
             for pts, org in clouds:
                 tree.insertPointCloud(pts, org, max_range)
-            py_times.append((time.perf_counter() - t0) / len(scans) * 1e3)
-        py_ms = statistics.median(py_times)
-    except ImportError:
-        print("pyoctomap not importable: skipped")
-
-    # OctoMap via holoscene's wrapper of Debian liboctomap
-    deb_times = []
-    for _ in range(max(1, args.repeats // 2 + 1)):
+            t_py.append((time.perf_counter() - t0) / len(scans) * 1e3)
         om = OctoMap3D(res, OctoMapConfig())
         t0 = time.perf_counter()
         for pts, org in clouds:
             om.insert_cloud(pts, org, max_range)
-        deb_times.append((time.perf_counter() - t0) / len(scans) * 1e3)
-    deb_ms = statistics.median(deb_times)
+        t_deb.append((time.perf_counter() - t0) / len(scans) * 1e3)
+    med = statistics.median
+    hs_ms, hs_min = med(t_hs), min(t_hs)
 
     # Agreement on cells observed by both.
     obs = g.observed_mask()
@@ -184,23 +166,22 @@ def main(argv=None) -> int:
             bt = os.path.join(d, "pyoctomap.bt")
             tree.writeBinary(bt)
             n_both, agree_py, _ = agreement(OctoMap3D.load(bt))
-        rows.append(("OctoMap (pyoctomap, PyPI)", py_ms, n_both, agree_py))
+        rows.append(("OctoMap (pyoctomap, PyPI)", med(t_py), min(t_py), n_both, agree_py))
     n_both_d, agree_d, _ = agreement(om)
-    rows.append(("OctoMap (Debian liboctomap via OctoMap3D)", deb_ms, n_both_d, agree_d))
+    rows.append(("OctoMap (Debian liboctomap via OctoMap3D)", med(t_deb), min(t_deb), n_both_d, agree_d))
 
-    print(f"\nholoscene OccupancyGrid.insert_scan, 1 thread: {hs_ms:8.3f} ms/scan  "
-          f"({obs.sum()} cells observed, {g.update_count} cell updates)")
-    if mt > 1:
-        print(f"holoscene OccupancyGrid.insert_scan, {mt} threads (banded, forced): {hs_mt_ms:8.3f} ms/scan "
-              f"(bit-identical grid)")
-    print(f"{'peer (1 thread)':44s} {'ms/scan':>9s} {'ratio':>8s} {f'ratio {mt}T':>9s} {'cells both observed':>20s} "
-          f"{'agreement':>10s}")
-    for name, ms, n_both, agree in rows:
-        print(f"{name:44s} {ms:9.3f} {ms / hs_ms:7.1f}x {ms / hs_mt_ms:8.1f}x {n_both:20d} {agree * 100:9.2f}%")
-    print(f"\nratio = OctoMap ms / holoscene 1-thread ms (same thread count); ratio {mt}T = against holoscene on "
-          f"{mt} threads (OctoMap has no threaded insertion). OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS')}; "
+    print(f"\n{'1 thread, ms per scan':44s} {'median':>8s} {'min':>8s} {'ratio med':>10s} {'ratio min':>10s} "
+          f"{'cells both obs.':>16s} {'agreement':>10s}")
+    print(f"{'holoscene OccupancyGrid.insert_scan':44s} {hs_ms:8.3f} {hs_min:8.3f} {'':>10s} {'':>10s} "
+          f"{int(obs.sum()):16d} {'':>10s}")
+    for name, ms, ms_min, n_both, agree in rows:
+        print(f"{name:44s} {ms:8.3f} {ms_min:8.3f} {ms / hs_ms:9.1f}x {ms_min / hs_min:9.1f}x {n_both:16d} "
+              f"{agree * 100:9.2f}%")
+    print(f"\n{args.repeats} interleaved rounds; ratio = OctoMap time / holoscene time; agreement = same occupied/free "
+          f"class on the cells both maps observed; {g.update_count} holoscene cell updates; "
+          f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS')}, holoscene threads {holoscene.get_num_threads()}; "
           f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M UTC}")
-    ok = all(a >= 0.95 for _, _, _, a in rows)
+    ok = all(a >= 0.95 for *_, a in rows)
     return 0 if ok else 1
 
 

@@ -9,10 +9,6 @@
 
 #include "../core/parallel.hpp"
 
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
-
 namespace holoscene::grid {
 
 namespace {
@@ -79,8 +75,7 @@ namespace {
 
 // Exact grid traversal (Amanatides-Woo) of segment a -> b in cell units, clipped to [0, W] x [0, H]:
 // calls visit(iy * stride + ix) for every cell the segment crosses with positive length, in order.
-// The step choice is branch-free (diagonal beams would otherwise mispredict on every other cell). The
-// visitor is taken and returned by value so that its state stays in registers.
+// The visitor is taken and returned by value so that its state stays in registers.
 template <class Visit>
 inline Visit walk_segment(double ax, double ay, double bx, double by, int width, int height, std::int64_t stride,
                           Visit visit) {
@@ -138,36 +133,15 @@ inline Visit walk_segment(double ax, double ay, double bx, double by, int width,
   std::int64_t idx = std::int64_t(iy) * stride + ix;
   const std::int64_t stepx = sx, stepy = std::int64_t(sy) * stride;
   visit(idx);
-  // While both axes have boundaries left, pick the nearer one without a branch.
-#if defined(__SSE2__)
-  __m128d vtmx = _mm_set_sd(tmx), vtmy = _mm_set_sd(tmy);
-  const __m128d vtdx = _mm_set_sd(tdx), vtdy = _mm_set_sd(tdy);
-  while (nx > 0 && ny > 0) {
-    const __m128d m = _mm_cmplt_sd(vtmx, vtmy);  // all ones: the x boundary comes first
-    const int tx = _mm_movemask_pd(m) & 1;
-    const std::int64_t mask = -std::int64_t(tx);
-    idx += (stepx & mask) | (stepy & ~mask);
-    vtmx = _mm_add_sd(vtmx, _mm_and_pd(m, vtdx));
-    vtmy = _mm_add_sd(vtmy, _mm_andnot_pd(m, vtdy));
-    nx -= tx;
-    ny -= 1 - tx;
-    visit(idx);
-  }
-#else
-  while (nx > 0 && ny > 0) {
-    const bool tx = tmx < tmy;
-    idx += tx ? stepx : stepy;
-    tmx += tx ? tdx : 0.0;
-    tmy += tx ? 0.0 : tdy;
-    nx -= int(tx);
-    ny -= int(!tx);
-    visit(idx);
-  }
-#endif
-  // The rest runs along one axis.
-  const std::int64_t st = nx > 0 ? stepx : stepy;
-  for (int k = nx + ny; k > 0; --k) {
-    idx += st;
+  // Step to the nearer boundary. The x/y pattern of a line is quasi-periodic: a plain branch predicts
+  // well here and measured faster than an SSE2 select.
+  while (nx > 0 || ny > 0) {
+    const bool take_x = (ny == 0) | ((nx > 0) & (tmx < tmy));
+    idx += take_x ? stepx : stepy;
+    tmx += take_x ? tdx : 0.0;
+    tmy += take_x ? 0.0 : tdy;
+    nx -= int(take_x);
+    ny -= int(!take_x);
     visit(idx);
   }
   return visit;
