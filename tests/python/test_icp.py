@@ -293,3 +293,46 @@ def test_threaded_kernel_matches_single_thread(method):
     assert a.iterations == b.iterations and a.num_inliers == b.num_inliers
     dt, dr = err(a.T_target_source, se2(0.2, 0.1, 0.05))
     assert dt < 0.01 and dr < math.radians(0.3)
+
+
+def test_laser_odometry_survives_empty_scans_and_restarts_after_failures():
+    rng = np.random.default_rng(50)
+    lo = LaserOdometry(LaserOdometryConfig(max_range=30.0, reset_after_failures=2))
+    T = se2(-3.0, 0.0, 0.0)
+    r, a = raycast(T, noise=0.01, rng=rng)
+    lo.update(r, a, odom=T)
+    # a scan with no returns at all: the prediction is kept, nothing breaks
+    step = lo.update(np.full_like(r, 30.0), a, odom=T @ se2(0.1, 0, 0))
+    assert not step.used_icp and step.icp is None and step.num_points == 0
+    np.testing.assert_allclose(step.T_world_laser, T @ se2(0.1, 0, 0))
+    # the world changes completely (another room): ICP fails, then the map restarts and ICP works again
+    other = np.array([[-20, -20, 20, -20], [20, -20, 20, 20], [20, 20, -20, 20], [-20, 20, -20, -20],
+                      [0, -20, 0, -5], [5, 10, 12, 14]], dtype=np.float64)
+    used = []
+    truth = T @ se2(0.1, 0, 0)
+    for k in range(6):
+        truth = truth @ se2(0.15, 0.0, 0.02)
+        r, a = raycast(truth, noise=0.01, rng=rng, segments=other)
+        used.append(lo.update(r, a, odom=truth).used_icp)
+    assert not used[0]  # the old map does not match the new world
+    assert all(used[3:])  # after the restart (2 failures) the new map is tracked
+
+
+def test_trimming_limit_cycle_is_recognised_as_settled():
+    # A sequence where trimmed point-to-line ICP used to flip between two poses 0.2 mm apart forever.
+    rng = np.random.default_rng(50)
+    lo = LaserOdometry(LaserOdometryConfig(max_range=30.0, reset_after_failures=1))
+    T = se2(-3.0, 0.0, 0.0)
+    r, a = raycast(T, noise=0.01, rng=rng)
+    lo.update(r, a, odom=T)
+    lo.update(np.full_like(r, 30.0), a, odom=T @ se2(0.1, 0, 0))
+    other = np.array([[-20, -20, 20, -20], [20, -20, 20, 20], [20, 20, -20, 20], [-20, 20, -20, -20],
+                      [0, -20, 0, -5], [5, 10, 12, 14]], dtype=np.float64)
+    truth = T @ se2(0.1, 0, 0)
+    steps = []
+    for k in range(8):
+        truth = truth @ se2(0.15, 0.0, 0.02)
+        r, a = raycast(truth, noise=0.01, rng=rng, segments=other)
+        steps.append(lo.update(r, a, odom=truth))
+    assert all(s.used_icp for s in steps[1:]), [s.icp.status for s in steps]
+    assert all(s.icp.iterations < 50 for s in steps[1:])

@@ -1,6 +1,7 @@
 #include "holoscene/registration/icp2d.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/LU>
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
@@ -246,6 +247,7 @@ ICP2DResult icp2d(const double* source_xy, std::size_t n, const ICP2DTarget& tar
   std::vector<double> sd2;
   bool small_update = false;
   std::string fail;
+  Eigen::Matrix3d T_last = T, T_before_last = T;  // poses before the last two updates (limit-cycle check)
 
   for (int it = 1; it <= config.max_iterations; ++it) {
     transform(source_xy, n, T, &moved);
@@ -323,6 +325,8 @@ ICP2DResult icp2d(const double* source_xy, std::size_t n, const ICP2DTarget& tar
     }
     // Increment in the centred frame: p'' = R(dth) (p' - c) + c + d  => world increment.
     const Eigen::Matrix3d D = se2(cx, cy, 0) * se2(dx, dy, dth) * se2(-cx, -cy, 0);
+    T_before_last = T_last;
+    T_last = T;
     T = D * T;
     normalise(&T);
     res.iterations = it;
@@ -331,6 +335,19 @@ ICP2DResult icp2d(const double* source_xy, std::size_t n, const ICP2DTarget& tar
     if (step_t_c < config.tolerance_translation && std::abs(dth) < config.tolerance_rotation) {
       small_update = true;
       break;
+    }
+    // Limit cycle: the correspondence set flips between two states (typically through trimming) and the pose
+    // returns to where it was two iterations ago. If the cycle is small (<= 100 tolerances) the estimate is
+    // settled to within the cycle: stop there; a larger cycle runs on and ends as "did not converge".
+    if (it >= 2) {
+      const Eigen::Matrix3d B = T_before_last.inverse() * T;
+      const bool back = B.topRightCorner<2, 1>().norm() < config.tolerance_translation &&
+                        std::abs(std::atan2(B(1, 0), B(0, 0))) < config.tolerance_rotation;
+      if (back && step_t_c <= 100.0 * config.tolerance_translation &&
+          std::abs(dth) <= 100.0 * config.tolerance_rotation) {
+        small_update = true;
+        break;
+      }
     }
   }
 

@@ -85,6 +85,8 @@ class LaserOdometryConfig:
     map_voxel: float = 0.05  #: voxel (m) of the local map's downsampling
     max_correction_translation: float = 1.0  #: an ICP result farther than this (m) from the prediction ...
     max_correction_rotation: float = 0.5  #: ... or rotated more (rad) is rejected (prediction kept)
+    reset_after_failures: int = 3  #: after this many ICP failures in a row the local map restarts from the
+    #: current scan at its predicted pose (0: never)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -127,7 +129,8 @@ class LaserOdometry:
     estimate moved by the odometry increment (``odom``: (x, y, theta) or 3x3 odometry pose of the laser) or, without
     odometry, by the last estimated motion. The first scan is placed at ``odom`` (or ``T_world_start``, identity).
     When ICP does not converge, or its correction of the prediction is implausibly large, the prediction is kept
-    and the step says so (``used_icp=False``).
+    and the step says so (``used_icp=False``); after ``reset_after_failures`` failures in a row the local map is
+    restarted from the current scan.
     """
 
     def __init__(self, config: LaserOdometryConfig | None = None, T_world_start=None) -> None:
@@ -144,6 +147,7 @@ class LaserOdometry:
         self._T_prev_last: np.ndarray | None = None
         self._odom_last: np.ndarray | None = None
         self._T_kf: np.ndarray | None = None
+        self._failures = 0
         self.steps: list[OdometryStep] = []
 
     @property
@@ -199,7 +203,15 @@ class LaserOdometry:
                 if math.hypot(dx, dy) <= c.max_correction_translation and abs(dth) <= c.max_correction_rotation:
                     T = result.T_target_source
                     used = True
-        keyframe = len(pts) >= 3 and (self._target is None or (used and self._is_keyframe(T)))
+        if used:
+            self._failures = 0
+        elif result is not None:  # ICP was tried and failed or was rejected
+            self._failures += 1
+        restart = (c.reset_after_failures > 0 and self._failures >= c.reset_after_failures and len(pts) >= 3)
+        keyframe = len(pts) >= 3 and (self._target is None or restart or (used and self._is_keyframe(T)))
+        if restart:
+            self._keyframes.clear()  # the old map no longer matches: start a new one here
+            self._failures = 0
         if keyframe:
             self._keyframes.append(_transform(T, pts))
             self._T_kf = T
