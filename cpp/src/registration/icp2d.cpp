@@ -1,7 +1,6 @@
 #include "holoscene/registration/icp2d.hpp"
 
 #include <Eigen/Cholesky>
-#include <Eigen/LU>
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
@@ -340,9 +339,12 @@ ICP2DResult icp2d(const double* source_xy, std::size_t n, const ICP2DTarget& tar
     // returns to where it was two iterations ago. If the cycle is small (<= 100 tolerances) the estimate is
     // settled to within the cycle: stop there; a larger cycle runs on and ends as "did not converge".
     if (it >= 2) {
-      const Eigen::Matrix3d B = T_before_last.inverse() * T;
-      const bool back = B.topRightCorner<2, 1>().norm() < config.tolerance_translation &&
-                        std::abs(std::atan2(B(1, 0), B(0, 0))) < config.tolerance_rotation;
+      // B = T_before_last^-1 T without a general inverse: R_b^T (t - t_b), angle difference.
+      const Eigen::Matrix2d Rb = T_before_last.topLeftCorner<2, 2>();
+      const Eigen::Vector2d bt = Rb.transpose() * (T.topRightCorner<2, 1>() - T_before_last.topRightCorner<2, 1>());
+      const Eigen::Matrix2d BR = Rb.transpose() * T.topLeftCorner<2, 2>();
+      const bool back = bt.norm() < config.tolerance_translation &&
+                        std::abs(std::atan2(BR(1, 0), BR(0, 0))) < config.tolerance_rotation;
       if (back && step_t_c <= 100.0 * config.tolerance_translation &&
           std::abs(dth) <= 100.0 * config.tolerance_rotation) {
         small_update = true;
