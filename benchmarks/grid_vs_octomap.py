@@ -124,9 +124,19 @@ def main(argv=None) -> int:
     except ImportError:
         pyoctomap = None
         print("pyoctomap not importable: skipped")
-    t_hs, t_py, t_deb = [], [], []
+    t_hs, t_batch, t_py, t_deb = [], [], [], []
     g = tree = om = None
+    same_n = len({len(r) for r, _, _ in scans}) == 1
+    if same_n:
+        R_all = np.stack([r for r, _, _ in scans])
+        A_all = np.stack([a for _, a, _ in scans])
+        T_all = np.stack([T for _, _, T in scans])
     for _ in range(args.repeats):
+        if same_n:
+            gb = OccupancyGrid(res, size[0], size[1], origin=tuple(origin), model=model)
+            t0 = time.perf_counter()
+            gb.insert_scans(R_all, A_all, T_all, max_range)
+            t_batch.append((time.perf_counter() - t0) / len(scans) * 1e3)
         g = OccupancyGrid(res, size[0], size[1], origin=tuple(origin), model=model)
         t0 = time.perf_counter()
         for r, a, T in scans:
@@ -147,6 +157,9 @@ def main(argv=None) -> int:
         t_deb.append((time.perf_counter() - t0) / len(scans) * 1e3)
     med = statistics.median
     hs_ms, hs_min = med(t_hs), min(t_hs)
+    if same_n and not np.array_equal(gb.log_odds(), g.log_odds()):
+        print("ERROR: batch insertion differs from scan-by-scan insertion")
+        return 1
 
     # Agreement on cells observed by both.
     obs = g.observed_mask()
@@ -174,10 +187,16 @@ def main(argv=None) -> int:
           f"{'cells both obs.':>16s} {'agreement':>10s}")
     print(f"{'holoscene OccupancyGrid.insert_scan':44s} {hs_ms:8.3f} {hs_min:8.3f} {'':>10s} {'':>10s} "
           f"{int(obs.sum()):16d} {'':>10s}")
+    if t_batch:
+        print(f"{'holoscene OccupancyGrid.insert_scans (batch)':44s} {med(t_batch):8.3f} {min(t_batch):8.3f} "
+              f"{'':>10s} {'':>10s} {int(obs.sum()):16d} {'':>10s}")
     for name, ms, ms_min, n_both, agree in rows:
         print(f"{name:44s} {ms:8.3f} {ms_min:8.3f} {ms / hs_ms:9.1f}x {ms_min / hs_min:9.1f}x {n_both:16d} "
               f"{agree * 100:9.2f}%")
-    print(f"\n{args.repeats} interleaved rounds; ratio = OctoMap time / holoscene time; agreement = same occupied/free "
+    if t_batch:
+        print(f"batch ratios: pyoctomap {med(t_py) / med(t_batch) if t_py else float('nan'):.1f}x (median), "
+              f"Debian OctoMap {med(t_deb) / med(t_batch):.1f}x (median)")
+    print(f"\n{args.repeats} interleaved rounds; ratio = OctoMap time / holoscene insert_scan time; agreement = same occupied/free "
           f"class on the cells both maps observed; {g.update_count} holoscene cell updates; "
           f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS')}, holoscene threads {holoscene.get_num_threads()}; "
           f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M UTC}")

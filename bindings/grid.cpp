@@ -127,6 +127,26 @@ void init_grid(py::module_& m) {
         return grid_view(g, g.observed_data(), self);
       }, "Read-only (H, W) uint8 view: 1 where a cell was updated at least once.")
       .def("insert_scan", &insert_scan, py::arg("ranges"), py::arg("angles"), py::arg("T_world_sensor"), py::arg("max_range"))
+      .def("insert_scans", [](OccupancyGrid& g, const py::handle& ranges_obj, const py::handle& angles_obj,
+                              const py::handle& T_obj, double max_range) {
+        DArray ranges = as_matrix(ranges_obj, "ranges");
+        if (ranges.ndim() != 2) throw py::value_error("ranges must have shape (S, N), got " + shape_str(ranges));
+        const py::ssize_t S = ranges.shape(0), N = ranges.shape(1);
+        DArray angles = as_matrix(angles_obj, "angles");
+        const bool per_scan = angles.ndim() == 2;
+        if (!((angles.ndim() == 1 && angles.shape(0) == N) || (per_scan && angles.shape(0) == S && angles.shape(1) == N)))
+          throw py::value_error("angles must have shape (" + std::to_string(N) + ",) or (" + std::to_string(S) + ", " +
+                                std::to_string(N) + ") to match ranges " + shape_str(ranges) + ", got " + shape_str(angles));
+        DArray T = as_matrix(T_obj, "T_world_sensor");
+        if (T.ndim() != 3 || T.shape(0) != S || T.shape(1) != 3 || T.shape(2) != 3)
+          throw py::value_error("T_world_sensor must have shape (" + std::to_string(S) + ", 3, 3), got " + shape_str(T));
+        std::vector<Eigen::Matrix3d> poses(static_cast<std::size_t>(S));
+        for (py::ssize_t s = 0; s < S; ++s)
+          for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 3; ++c) poses[std::size_t(s)](r, c) = T.at(s, r, c);
+        py::gil_scoped_release nogil;
+        g.insert_scans(ranges.data(), angles.data(), std::size_t(S), std::size_t(N), per_scan, poses.data(), max_range);
+      }, py::arg("ranges"), py::arg("angles"), py::arg("T_world_sensor"), py::arg("max_range"))
       .def("insert_points", [](OccupancyGrid& g, const py::handle& pts) {
         DArray p = as_points(pts, "points", 2);
         py::gil_scoped_release nogil;

@@ -311,3 +311,33 @@ def test_threaded_insertion_is_identical_to_serial():
     for t in (2, 3):
         np.testing.assert_array_equal(grids[t][0], grids[1][0])
         assert grids[t][1] == grids[1][1]
+
+
+def test_batch_insertion_equals_scan_by_scan():
+    rng = np.random.default_rng(21)
+    S, N = 12, 181
+    a = np.linspace(-math.pi / 2, math.pi / 2, N)
+    r = rng.uniform(0.3, 9, (S, N))
+    r[rng.random((S, N)) < 0.03] = np.inf
+    T = np.stack([se2(rng.uniform(-3, 3), *rng.uniform(-4, 4, 2)) for _ in range(S)])
+    one, batch = OccupancyGrid(0.05, 20, 20, (-10, -10)), OccupancyGrid(0.05, 20, 20, (-10, -10))
+    for k in range(S):
+        one.insert_scan(r[k], a, T[k], 8.0)
+    batch.insert_scans(r, a, T, 8.0)
+    np.testing.assert_array_equal(one.log_odds(), batch.log_odds())
+    assert one.update_count == batch.update_count
+    per_scan = OccupancyGrid(0.05, 20, 20, (-10, -10))
+    per_scan.insert_scans(r, np.tile(a, (S, 1)), T, 8.0)
+    np.testing.assert_array_equal(per_scan.log_odds(), one.log_odds())
+    bad = r.copy()
+    bad[7, 3] = np.nan
+    fresh = OccupancyGrid(0.05, 20, 20, (-10, -10))
+    with pytest.raises(ValueError, match=r"ranges\[7, 3\]"):
+        fresh.insert_scans(bad, a, T, 8.0)
+    T_bad = T.copy()
+    T_bad[5, 0, 0] = 1.5
+    with pytest.raises(ValueError, match=r"T_world_sensor\[5\] must be rigid"):
+        fresh.insert_scans(r, a, T_bad, 8.0)
+    with pytest.raises(ValueError, match="angles must have shape"):
+        fresh.insert_scans(r, a[:-1], T, 8.0)
+    assert fresh.update_count == 0

@@ -218,16 +218,34 @@ void OccupancyGrid::insert_scan(const double* ranges, const double* angles, std:
   insert_affine(ranges, angles, n, T_world_sensor.topLeftCorner<2, 2>(), T_world_sensor.block<2, 1>(0, 3), max_range);
 }
 
-void OccupancyGrid::insert_affine(const double* ranges, const double* angles, std::size_t n, const Eigen::Matrix2d& A_in,
-                                  const Eigen::Vector2d& t_in, double max_range) {
+void OccupancyGrid::validate_beams(const double* ranges, const double* angles, std::size_t n, double max_range,
+                                   const std::string& where) {
   require_positive_finite(max_range, "max_range");
   for (std::size_t i = 0; i < n; ++i) {
     if (std::isnan(ranges[i]) || ranges[i] < 0)
-      throw std::invalid_argument("ranges must be >= 0 and not NaN (+inf means no return), got ranges[" + std::to_string(i) +
-                                  "] = " + num(ranges[i]));
+      throw std::invalid_argument("ranges must be >= 0 and not NaN (+inf means no return), got ranges[" + where +
+                                  std::to_string(i) + "] = " + num(ranges[i]));
     if (!std::isfinite(angles[i]))
-      throw std::invalid_argument("angles must be finite, got angles[" + std::to_string(i) + "] = " + num(angles[i]));
+      throw std::invalid_argument("angles must be finite, got angles[" + where + std::to_string(i) + "] = " + num(angles[i]));
   }
+}
+
+void OccupancyGrid::insert_scans(const double* ranges, const double* angles, std::size_t n_scans, std::size_t n_beams,
+                                 bool angles_per_scan, const Eigen::Matrix3d* T_world_sensor, double max_range) {
+  // Validate everything first: a bad scan in the batch leaves the grid untouched.
+  for (std::size_t s = 0; s < n_scans; ++s) {
+    require_rigid(T_world_sensor[s], ("T_world_sensor[" + std::to_string(s) + "]").c_str());
+    validate_beams(ranges + s * n_beams, angles + (angles_per_scan ? s * n_beams : 0), n_beams, max_range,
+                   std::to_string(s) + ", ");
+  }
+  for (std::size_t s = 0; s < n_scans; ++s)
+    insert_affine(ranges + s * n_beams, angles + (angles_per_scan ? s * n_beams : 0), n_beams,
+                  T_world_sensor[s].topLeftCorner<2, 2>(), T_world_sensor[s].block<2, 1>(0, 2), max_range);
+}
+
+void OccupancyGrid::insert_affine(const double* ranges, const double* angles, std::size_t n, const Eigen::Matrix2d& A_in,
+                                  const Eigen::Vector2d& t_in, double max_range) {
+  validate_beams(ranges, angles, n, max_range, "");
   // Pose in the frame of the buffer that is updated.
   Eigen::Matrix2d A = A_in;
   Eigen::Vector2d t = t_in;

@@ -189,6 +189,12 @@ class OccupancyGrid:
         max_range = _positive(max_range, "max_range")
         self._g.insert_scan(ranges, angles, T_world_sensor, max_range)
 
+    def insert_scans(self, ranges, angles, T_world_sensor, max_range: float) -> None:
+        """Insert a batch of scans in one call: ``ranges`` (S, N), ``angles`` (N,) or (S, N), ``T_world_sensor``
+        (S, 3, 3). Same result as S calls of :meth:`insert_scan`; all scans are validated first."""
+        max_range = _positive(max_range, "max_range")
+        self._g.insert_scans(ranges, angles, T_world_sensor, max_range)
+
     def insert_points(self, points) -> None:
         """Hit-only update of the cells containing the world points (N, 2); each cell once."""
         self._g.insert_points(np.asarray(points, dtype=np.float64))

@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 namespace holoscene::grid {
@@ -73,6 +74,11 @@ class OccupancyGrid {
   /// onto the world x-y plane.
   void insert_scan(const double* ranges, const double* angles, std::size_t n, const Eigen::Matrix4d& T_world_sensor,
                    double max_range);
+  /// Inserts n_scans scans of n_beams beams each (ranges row-major n_scans x n_beams; angles n_beams, or
+  /// n_scans x n_beams when angles_per_scan), in order, with one rigid 3x3 pose per scan. Everything is
+  /// validated before the first scan is applied.
+  void insert_scans(const double* ranges, const double* angles, std::size_t n_scans, std::size_t n_beams,
+                    bool angles_per_scan, const Eigen::Matrix3d* T_world_sensor, double max_range);
   /// Hit-only update of the cells containing the given world points (x, y interleaved, n points);
   /// each cell once.
   void insert_points(const double* xy, std::size_t n);
@@ -110,6 +116,8 @@ class OccupancyGrid {
     void allocate(int w, int h);
   };
 
+  static void validate_beams(const double* ranges, const double* angles, std::size_t n, double max_range,
+                             const std::string& where);
   void insert_affine(const double* ranges, const double* angles, std::size_t n, const Eigen::Matrix2d& A,
                      const Eigen::Vector2d& t, double max_range);
   Buffer& target() { return rolling_ ? anchor_ : view_; }
