@@ -154,3 +154,56 @@ def test_config_round_trips_through_yaml():
     assert back == cfg
     with pytest.raises(ValueError, match="unknown"):
         LaserMapConfig.from_dict({"resolutoin": 0.1})
+
+
+def _raycast(x, y, th, segments, n=361, max_range=40.0, noise=0.0, rng=None):
+    angles = np.linspace(-math.pi / 2, math.pi / 2, n)
+    d = np.stack([np.cos(angles + th), np.sin(angles + th)], axis=1)
+    a, e = segments[:, :2], segments[:, 2:] - segments[:, :2]
+    den = d[:, None, 0] * -e[None, :, 1] + d[:, None, 1] * e[None, :, 0]
+    w = a[None] - np.array([x, y])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (w[..., 0] * -e[None, :, 1] + w[..., 1] * e[None, :, 0]) / den
+        u = (d[:, None, 0] * w[..., 1] - d[:, None, 1] * w[..., 0]) / den
+    ok = (np.abs(den) > 1e-12) & (t > 0) & (u >= 0) & (u <= 1)
+    t = np.where(ok, t, np.inf).min(axis=1)
+    if noise:
+        t = t + rng.normal(0, noise, t.shape)
+    return np.where(np.isfinite(t) & (t < max_range), t, max_range + 10.0), angles
+
+
+def test_laser_map_recovers_a_simulated_trajectory(tmp_path):
+    """Simulated robot (laser 0.5 m ahead) in a corridor with rooms, drifting odometry, CARMEN log written by
+    write_carmen; the laser-map trajectory must follow the ground truth much better than the odometry."""
+    from holoscene.io.carmen import CarmenLog, LaserScan, write_carmen
+
+    walls = np.array([[-2, -2, 30, -2], [-2, 2, 12, 2], [14, 2, 30, 2], [12, 2, 12, 6], [14, 2, 14, 6],
+                      [12, 6, 14, 6], [-2, -2, -2, 2], [30, -2, 30, 2], [5, -2, 5, -1.2], [20, 2, 20, 1.3],
+                      [8, 0.5, 8.4, 0.9], [24, -1, 24.6, -0.6]], dtype=np.float64)
+    rng = np.random.default_rng(3)
+    offset = 0.5
+    truth, odo = [se2(0.0, 0.0, 0.0)], [se2(0.0, 0.0, 0.0)]
+    for k in range(60):  # weaving along the corridor: heading 0.15 sin(k / 8)
+        step = se2(0.35, 0.0, 0.15 * (math.sin((k + 1) / 8) - math.sin(k / 8)))
+        truth.append(truth[-1] @ step)
+        x, y, th = se2_params(step)
+        odo.append(odo[-1] @ se2(x * 1.03 + rng.normal(0, 0.01), y + rng.normal(0, 0.01), th + 0.008))
+    L = se2(offset, 0, 0)
+    scans = []
+    for k, (Tt, To) in enumerate(zip(truth, odo)):
+        lt = Tt @ L
+        r, a = _raycast(*se2_params(lt), walls, noise=0.01, rng=rng)
+        scans.append(LaserScan(ranges=r, angles=a, laser_pose=se2_params(To @ L), odom_pose=se2_params(To),
+                               timestamp=100.0 + 0.1 * k, line_number=0))
+    log_path = tmp_path / "sim.log"
+    write_carmen(log_path, CarmenLog(params={"robot_frontlaser_offset": str(offset), "robot_front_laser_max": "40"},
+                                     scans=scans))
+    out = tmp_path / "out"
+    assert main(["--threads", "1", "laser-map", str(log_path), "--out", str(out), "--no-progress"]) == 0
+    ts, T = read_tum(out / "trajectory.tum")
+    assert len(ts) == len(truth)
+    est = np.array([se2(T4[0, 3], T4[1, 3], math.atan2(T4[1, 0], T4[0, 0])) for T4 in T])
+    e_est = max(math.hypot(*se2_params(np.linalg.inv(a) @ b)[:2]) for a, b in zip(truth, est))
+    e_odo = max(math.hypot(*se2_params(np.linalg.inv(a) @ b)[:2]) for a, b in zip(truth, odo))
+    assert e_est < 0.15, e_est
+    assert e_est < 0.3 * e_odo, (e_est, e_odo)
