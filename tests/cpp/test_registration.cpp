@@ -187,3 +187,65 @@ TEST(ICP2D, ValidatesInputs) {
   EXPECT_THROW(icp2d(nan_src, target, Eigen::Matrix3d::Identity(), c), std::invalid_argument);
   EXPECT_THROW(icp2d(std::vector<Eigen::Vector2d>{}, target, Eigen::Matrix3d::Identity(), c), std::invalid_argument);
 }
+
+// ---- real data: the Malaga CARMEN log -------------------------------------------------------------
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace {
+
+struct Scan {
+  std::vector<Eigen::Vector2d> points;
+  Eigen::Matrix3d T_world_laser;
+};
+
+std::vector<Scan> load_malaga() {
+  std::ifstream in(std::string(HOLOSCENE_SHARED_DATA) + "/laser/malaga_localization_demo.carmen.log");
+  std::vector<Scan> scans;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("FLASER", 0) != 0) continue;
+    std::istringstream s(line);
+    std::string tag;
+    int n;
+    s >> tag >> n;
+    std::vector<double> r(n);
+    for (double& v : r) s >> v;
+    double x, y, th;
+    s >> x >> y >> th;
+    Scan scan;
+    for (int i = 0; i < n; ++i) {
+      const double a = -M_PI / 2 + M_PI * i / (n - 1);
+      if (r[i] > 0.05 && r[i] < 80.0) scan.points.emplace_back(r[i] * std::cos(a), r[i] * std::sin(a));
+    }
+    scan.T_world_laser = se2(x, y, th);
+    scans.push_back(std::move(scan));
+  }
+  return scans;
+}
+
+}  // namespace
+
+TEST(ICP2DRealLog, ScanToScanOnMalagaStaysNearOdometryAndMethodsAgree) {
+  const auto scans = load_malaga();
+  if (scans.empty()) GTEST_SKIP() << "shared data missing";
+  ASSERT_EQ(scans.size(), 37u);
+  for (std::size_t i = 1; i < scans.size(); ++i) {
+    const Eigen::Matrix3d T_odom = scans[i - 1].T_world_laser.inverse() * scans[i].T_world_laser;
+    ICP2DConfig c;
+    c.method = ICPMethod::PointToLine;
+    const auto a = icp2d(scans[i].points, scans[i - 1].points, T_odom, c);
+    c.method = ICPMethod::PointToPoint;
+    const auto b = icp2d(scans[i].points, scans[i - 1].points, T_odom, c);
+    ASSERT_TRUE(a.converged) << i << " " << a.status;
+    ASSERT_TRUE(b.converged) << i << " " << b.status;
+    const Eigen::Matrix3d D = T_odom.inverse() * a.T_target_source;
+    EXPECT_LT((D.topRightCorner<2, 1>().norm()), 0.35) << i;
+    EXPECT_LT(std::abs(angle_of(D)), 4.0 * M_PI / 180) << i;
+    const Eigen::Matrix3d E = a.T_target_source.inverse() * b.T_target_source;
+    EXPECT_LT((E.topRightCorner<2, 1>().norm()), 0.06) << i;
+    EXPECT_LT(std::abs(angle_of(E)), 1.0 * M_PI / 180) << i;
+    EXPECT_GT(a.inlier_ratio, 0.6) << i;
+  }
+}

@@ -205,5 +205,5 @@ def test_laser_map_recovers_a_simulated_trajectory(tmp_path):
     est = np.array([se2(T4[0, 3], T4[1, 3], math.atan2(T4[1, 0], T4[0, 0])) for T4 in T])
     e_est = max(math.hypot(*se2_params(np.linalg.inv(a) @ b)[:2]) for a, b in zip(truth, est))
     e_odo = max(math.hypot(*se2_params(np.linalg.inv(a) @ b)[:2]) for a, b in zip(truth, odo))
-    assert e_est < 0.15, e_est
+    assert e_est < 0.05, e_est
     assert e_est < 0.3 * e_odo, (e_est, e_odo)
