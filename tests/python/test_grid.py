@@ -288,7 +288,6 @@ def test_bad_scans():
 
 def test_threaded_insertion_is_identical_to_serial():
     import holoscene
-    rng = np.random.default_rng(9)
     before = holoscene.get_num_threads()
     grids = {}
     try:
@@ -307,7 +306,6 @@ def test_threaded_insertion_is_identical_to_serial():
             grids[threads] = (np.array(g.log_odds()), g.update_count)
     finally:
         holoscene.set_num_threads(before)
-    del rng
     for t in (2, 3):
         np.testing.assert_array_equal(grids[t][0], grids[1][0])
         assert grids[t][1] == grids[1][1]
