@@ -30,7 +30,8 @@ DEFAULT_MAX_RANGE = 80.0  #: used when neither the config nor the log's PARAMs g
 
 @dataclass
 class LaserMapConfig:
-    """Settings of :func:`run_laser_map` (the CLI flags mirror them)."""
+    """Settings of :func:`run_laser_map` (the CLI flags mirror them). ``method``, ``mode``,
+    ``max_correspondence_distance`` and ``trim_fraction`` override the same settings in ``odometry``."""
 
     resolution: float = 0.05  #: grid cell size (m)
     max_range: float | None = None  #: readings >= this are no-returns; None: the log's PARAM, else 80 m

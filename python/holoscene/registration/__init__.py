@@ -12,7 +12,7 @@ typed public API::
 from __future__ import annotations
 
 from .icp import ICPConfig, ICPResult, ICPTarget, KdTree2D, icp2d, se2, se2_params
-from .odometry import LaserOdometry, LaserOdometryConfig, OdometryStep, ScanMatcher, scan_to_points
+from .odometry import LaserOdometry, LaserOdometryConfig, OdometryStep, ScanMatcher, scan_to_points, voxel_downsample
 
 __all__ = [
     "ICPConfig",
@@ -23,6 +23,7 @@ __all__ = [
     "se2",
     "se2_params",
     "scan_to_points",
+    "voxel_downsample",
     "LaserOdometry",
     "LaserOdometryConfig",
     "OdometryStep",

@@ -190,6 +190,11 @@ def icp2d(source, target: TargetLike, T_init=None, method: str = "point_to_line"
 
     Raises ValueError for bad shapes, NaN, a non-rigid ``T_init`` or invalid settings (naming the argument).
     Hopeless inputs (no overlap, too few points, degenerate geometry) give ``converged=False``.
+
+    Point-to-line needs target neighbourhoods that look like lines: the ``normal_neighbors`` nearest points must
+    span clearly more than the range noise. Downsample very dense, noisy targets first (e.g.
+    :func:`holoscene.registration.voxel_downsample`), otherwise few normals are usable and the result is
+    (rightly) not converged. The GIL is released during the C++ call.
     """
     if config is None:
         if tolerance is not None:
