@@ -339,3 +339,16 @@ def test_batch_insertion_equals_scan_by_scan():
     with pytest.raises(ValueError, match="angles must have shape"):
         fresh.insert_scans(r, a[:-1], T, 8.0)
     assert fresh.update_count == 0
+
+
+def test_map_server_image_convention():
+    g = OccupancyGrid(1.0, 4, 3, origin=(0, 0))
+    L = np.zeros((3, 4), np.float32)
+    L[0, 0] = logit(0.9)   # bottom-left occupied
+    L[2, 3] = logit(0.1)   # top-right free
+    L[1, 1] = logit(0.5 + 1e-3)
+    g = OccupancyGrid.from_log_odds(g, L, observed=L != 0)
+    img = g.to_map_image()
+    assert img.dtype == np.uint8 and img.shape == (3, 4)
+    assert img[2, 0] == 0 and img[0, 3] == 254       # row 0 = top of the map
+    assert img[1, 1] == 205 and (img == 205).sum() == 10

@@ -246,6 +246,21 @@ class OccupancyGrid:
             raise ValueError(f"threshold must be in (0, 1), got {t}")
         return self.observed_mask() & (self._g.log_odds() < logit(t))
 
+    def to_map_image(self, occupied_thresh: float = 0.65, free_thresh: float = 0.196) -> np.ndarray:
+        """(H, W) uint8 image in the ROS map_server convention (``negate: 0``): occupied (p > occupied_thresh)
+        0, free (p < free_thresh) 254, otherwise/unknown 205; row 0 is the top of the map (largest y), as
+        map_server images are stored. The YAML's ``origin`` is this grid's ``origin``."""
+        o = _number(occupied_thresh, "occupied_thresh")
+        f = _number(free_thresh, "free_thresh")
+        if not 0 < f < o < 1:
+            raise ValueError(f"need 0 < free_thresh < occupied_thresh < 1, got {f} and {o}")
+        p = self.probabilities()
+        obs = self.observed_mask()
+        img = np.full(self.shape, 205, np.uint8)
+        img[obs & (p > o)] = 0
+        img[obs & (p < f)] = 254
+        return np.ascontiguousarray(img[::-1])
+
     def copy(self) -> "OccupancyGrid":
         """A non-rolling copy with the same geometry and cells."""
         return OccupancyGrid.from_log_odds(self, np.array(self.log_odds()), self.observed_mask())
