@@ -21,6 +21,7 @@ from __future__ import annotations
 import os
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # idle OpenBLAS threads spin and steal a core
 
 import argparse  # noqa: E402
 import datetime  # noqa: E402
