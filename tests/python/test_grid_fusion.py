@@ -73,3 +73,15 @@ def test_fuse_requires_same_geometry():
     c = OccupancyGrid(0.5, 40.0, 40.0, origin=(-19.0, -20.0))
     with pytest.raises(ValueError, match="share geometry"):
         fuse(a, c)
+
+
+def test_configs_round_trip_through_dicts():
+    import yaml
+
+    from holoscene.grid import OctoMapConfig, SensorModel, StereoGridConfig
+    for obj in (SensorModel(prob_hit=0.8), CAM, StereoGridConfig(sigma_disparity=0.3),
+                FusionConfig(stereo_max_range=12.0), OctoMapConfig(clamp_max=0.95)):
+        d = yaml.safe_load(yaml.safe_dump(obj.to_dict()))
+        assert type(obj).from_dict(d) == obj
+    with pytest.raises(ValueError, match="unknown FusionConfig keys"):
+        FusionConfig.from_dict({"range": 3})

@@ -33,6 +33,14 @@ class FusionConfig:
     def to_dict(self) -> dict:
         return asdict(self)
 
+    @classmethod
+    def from_dict(cls, d: dict) -> "FusionConfig":
+        """Inverse of :meth:`to_dict` (e.g. a YAML mapping); unknown keys raise ValueError."""
+        unknown = set(d) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"unknown FusionConfig keys: {sorted(unknown)}")
+        return cls(**d)
+
 
 def fuse_probabilities(p_laser, p_stereo):
     """Naive Bayes with independent sensors: p = pL pS / (pL pS + (1 - pL)(1 - pS))."""

@@ -79,6 +79,10 @@ class SensorModel:
 
     @classmethod
     def from_dict(cls, d: dict) -> "SensorModel":
+        """Inverse of :meth:`to_dict` (e.g. a YAML mapping); unknown keys raise ValueError."""
+        unknown = set(d) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"unknown SensorModel keys: {sorted(unknown)}")
         return cls(**d)
 
     def _to_core(self):

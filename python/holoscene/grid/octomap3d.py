@@ -34,6 +34,14 @@ class OctoMapConfig:
     def to_dict(self) -> dict:
         return asdict(self)
 
+    @classmethod
+    def from_dict(cls, d: dict) -> "OctoMapConfig":
+        """Inverse of :meth:`to_dict` (e.g. a YAML mapping); unknown keys raise ValueError."""
+        unknown = set(d) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"unknown OctoMapConfig keys: {sorted(unknown)}")
+        return cls(**d)
+
 
 def _points3(points, name: str) -> np.ndarray:
     p = np.ascontiguousarray(points, dtype=np.float64)

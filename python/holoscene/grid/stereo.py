@@ -61,6 +61,14 @@ class StereoCamera:
     def to_dict(self) -> dict:
         return asdict(self)
 
+    @classmethod
+    def from_dict(cls, d: dict) -> "StereoCamera":
+        """Inverse of :meth:`to_dict` (e.g. a YAML mapping); unknown keys raise ValueError."""
+        unknown = set(d) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"unknown StereoCamera keys: {sorted(unknown)}")
+        return cls(**d)
+
 
 @dataclass
 class StereoGridConfig:
@@ -90,6 +98,14 @@ class StereoGridConfig:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "StereoGridConfig":
+        """Inverse of :meth:`to_dict` (e.g. a YAML mapping); unknown keys raise ValueError."""
+        unknown = set(d) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"unknown StereoGridConfig keys: {sorted(unknown)}")
+        return cls(**d)
 
 
 def _check_disparity(disparity) -> np.ndarray:
