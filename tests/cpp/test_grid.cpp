@@ -41,7 +41,7 @@ TEST(GridTraversal, MatchesBruteForceOnRandomBeams) {
   std::uniform_real_distribution<double> ux(-5, 45), uy(-5, 35);
   const int W = 40, H = 30;
   std::vector<CellIndex> cells;
-  int checked = 0;
+  int crossing = 0;  // trials whose segment crosses the grid (the test must exercise real traversals)
   for (int trial = 0; trial < 3000; ++trial) {
     const Eigen::Vector2d a(ux(rng), uy(rng)), b(ux(rng), uy(rng));
     holoscene::grid::traverse_segment(a, b, W, H, cells);
@@ -58,12 +58,11 @@ TEST(GridTraversal, MatchesBruteForceOnRandomBeams) {
         const double len = length_in_box(a, b, ix, iy);
         const bool listed = got.count({ix, iy}) > 0;
         if (len > 1e-7) EXPECT_TRUE(listed) << "missed cell " << ix << "," << iy << " trial " << trial;
-        if (listed) EXPECT_GT(len, -1e-12) << "spurious cell " << ix << "," << iy;
-        if (listed && len <= 1e-9) ADD_FAILURE() << "cell with no crossing " << ix << "," << iy << " trial " << trial;
+        if (listed && len <= 1e-9) ADD_FAILURE() << "spurious cell (no crossing) " << ix << "," << iy << " trial " << trial;
       }
-    ++checked;
+    if (!cells.empty()) ++crossing;
   }
-  EXPECT_EQ(checked, 3000);
+  EXPECT_GT(crossing, 1500);
 }
 
 TEST(GridTraversal, AxisAlignedAndDegenerate) {
