@@ -1,4 +1,5 @@
-"""Pipelines wiring holoscene's stages end to end; the CLI commands call these."""
+"""Pipelines wire the stages (sensors -> stereo/registration -> grids/detections -> context) end to end;
+the CLI commands call these."""
 from .stereo_demo import run_stereo_demo
 
 __all__ = ["run_stereo_demo"]
