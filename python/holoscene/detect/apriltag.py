@@ -1,0 +1,118 @@
+"""AprilTag fiducials through Debian's libapriltag (C++ core, ``holoscene._core.detect``).
+
+``apriltag_bitmap`` returns the real family bitmap of a tag (one pixel per cell, white border included);
+``AprilTagDetector`` wraps ``apriltag_detector_detect`` and returns typed detections.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from .. import _core
+
+__all__ = [
+    "AprilTagDetection",
+    "AprilTagDetectorConfig",
+    "AprilTagDetector",
+    "apriltag_bitmap",
+    "apriltag_families",
+    "apriltag_family_size",
+    "tag_black_border_cells",
+]
+
+
+def apriltag_families() -> list[str]:
+    """Names of the families libapriltag provides (``tag36h11``, ``tag25h9``, ``tag16h5``, ...)."""
+    return list(_core.detect.apriltag_families())
+
+
+def apriltag_family_size(family: str = "tag36h11") -> int:
+    """Number of codes (valid ids) of ``family``."""
+    return int(_core.detect.apriltag_family_size(str(family)))
+
+
+def apriltag_bitmap(family: str = "tag36h11", tag_id: int = 0) -> np.ndarray:
+    """Bitmap of ``tag_id`` of ``family`` as an (S, S) uint8 image, one pixel per bit cell, 0 = black,
+    255 = white, including the one-cell white border (tag36h11: S = 10; the black square spans cells 1..8).
+    Row 0 is the top of the tag as printed. Raises ValueError for an unknown family or id."""
+    if isinstance(tag_id, bool) or not isinstance(tag_id, (int, np.integer)):
+        raise ValueError(f"tag_id must be an int, got {type(tag_id).__name__}")
+    return np.asarray(_core.detect.apriltag_bitmap(str(family), int(tag_id)))
+
+
+def tag_black_border_cells(family: str = "tag36h11") -> tuple[int, int]:
+    """(first, last + 1) cell index of the black square inside the bitmap (tag36h11: (1, 9))."""
+    bmp = apriltag_bitmap(family, 0)
+    s = bmp.shape[0]
+    # The white border is the outer ring for the classic families; find the first dark row from the top.
+    dark_rows = np.nonzero((bmp < 128).any(axis=1))[0]
+    if len(dark_rows) == 0:
+        return 0, s
+    return int(dark_rows[0]), int(dark_rows[-1]) + 1
+
+
+@dataclass
+class AprilTagDetection:
+    """One detected tag. ``corners`` (4, 2) are pixel (x, y) of the ideal tag corners (-1, 1), (1, 1),
+    (1, -1), (-1, -1) (for an upright tag: bottom-left, bottom-right, top-right, top-left)."""
+
+    family: str
+    id: int
+    hamming: int
+    decision_margin: float
+    center: np.ndarray
+    corners: np.ndarray
+    homography: np.ndarray = field(repr=False)
+
+    def to_dict(self) -> dict:
+        """JSON-friendly dict (lists instead of arrays)."""
+        d = asdict(self)
+        for k in ("center", "corners", "homography"):
+            d[k] = np.asarray(d[k]).tolist()
+        return d
+
+
+@dataclass
+class AprilTagDetectorConfig:
+    """Parameters of libapriltag's detector."""
+
+    family: str = "tag36h11"
+    max_hamming: int = 1          # bit errors the decoder may correct (0..2)
+    nthreads: int = 1             # libapriltag worker threads
+    quad_decimate: float = 1.0    # quad detection on a decimated image (>= 1)
+    quad_sigma: float = 0.0       # Gaussian blur in pixels before segmentation
+    refine_edges: bool = True
+    decode_sharpening: float = 0.25
+
+
+class AprilTagDetector:
+    """AprilTag detector (libapriltag). ``AprilTagDetector("tag36h11")`` or with keyword parameters of
+    :class:`AprilTagDetectorConfig`; ``detect(grey)`` takes an (H, W) uint8 C-contiguous image (an (H, W, 3)
+    RGB image is converted to grey first) and releases the GIL while detecting."""
+
+    def __init__(self, family: str = "tag36h11", config: AprilTagDetectorConfig | None = None, **kwargs) -> None:
+        if config is None:
+            config = AprilTagDetectorConfig(family=family, **kwargs)
+        elif kwargs:
+            raise ValueError("pass either config or keyword parameters, not both")
+        self.config = config
+        c = _core.detect.AprilTagDetectorConfig()
+        for k, v in asdict(config).items():
+            setattr(c, k, v)
+        self._det = _core.detect.AprilTagDetector(c)
+
+    def detect(self, image: np.ndarray) -> list[AprilTagDetection]:
+        """Detect tags; raises ValueError unless ``image`` is uint8 (H, W) (or (H, W, 3) RGB), C-contiguous."""
+        if not isinstance(image, np.ndarray):
+            raise ValueError(f"image must be a numpy array, got {type(image).__name__}")
+        if image.ndim == 3 and image.shape[2] == 3 and image.dtype == np.uint8:
+            w = np.array([0.299, 0.587, 0.114])
+            image = np.ascontiguousarray(np.clip(image @ w + 0.5, 0, 255).astype(np.uint8))
+        out = []
+        for d in self._det.detect(image):
+            out.append(AprilTagDetection(family=d["family"], id=int(d["id"]), hamming=int(d["hamming"]),
+                                         decision_margin=float(d["decision_margin"]),
+                                         center=np.asarray(d["center"]), corners=np.asarray(d["corners"]),
+                                         homography=np.asarray(d["homography"])))
+        return out

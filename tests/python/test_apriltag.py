@@ -1,0 +1,71 @@
+"""AprilTag bitmaps and detector (libapriltag) against a cv2-warped rendering of the real bitmap."""
+import cv2
+import numpy as np
+import pytest
+
+from holoscene.detect import AprilTagDetector, apriltag_bitmap, apriltag_families, apriltag_family_size
+
+
+def test_bitmap_shape_border_and_uniqueness():
+    assert "tag36h11" in apriltag_families()
+    assert apriltag_family_size("tag36h11") == 587
+    b = apriltag_bitmap("tag36h11", 3)
+    assert b.shape == (10, 10) and b.dtype == np.uint8
+    ring = np.concatenate([b[0], b[-1], b[:, 0], b[:, -1]])
+    assert np.all(ring == 255)
+    inner = np.concatenate([b[1, 1:9], b[8, 1:9], b[1:9, 1], b[1:9, 8]])
+    assert np.all(inner == 0)
+    bitmaps = {apriltag_bitmap("tag36h11", i).tobytes() for i in range(50)}
+    assert len(bitmaps) == 50
+    assert apriltag_bitmap("tag16h5", 0).shape == (8, 8)
+
+
+def test_bitmap_rejects_bad_arguments():
+    with pytest.raises(ValueError, match="family"):
+        apriltag_bitmap("tag99h9", 0)
+    with pytest.raises(ValueError, match="tag_id"):
+        apriltag_bitmap("tag36h11", 10_000)
+    with pytest.raises(ValueError, match="tag_id"):
+        apriltag_bitmap("tag36h11", 1.5)
+
+
+@pytest.mark.parametrize("tag_id,angle", [(0, 0.0), (17, 25.0), (586, -60.0)])
+def test_detector_finds_warped_tag(tag_id, angle):
+    s = 14
+    big = cv2.resize(apriltag_bitmap("tag36h11", tag_id), None, fx=s, fy=s, interpolation=cv2.INTER_NEAREST)
+    n = big.shape[0]
+    # Source square -> a rotated, perspective-distorted quad in a 480x640 image.
+    src = np.array([[0, 0], [n, 0], [n, n], [0, n]], np.float32) - 0.5
+    a = np.deg2rad(angle)
+    R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    dst = (src - n / 2) @ R.T * np.array([1.0, 0.8]) + np.array([320, 240])
+    dst[1] += [10, -8]  # perspective
+    H = cv2.getPerspectiveTransform(src, dst.astype(np.float32))
+    img = np.full((480, 640), 90, np.uint8)
+    cv2.warpPerspective(big, H, (640, 480), dst=img, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_TRANSPARENT)
+    dets = AprilTagDetector("tag36h11").detect(img)
+    assert len(dets) == 1
+    d = dets[0]
+    assert d.id == tag_id and d.hamming == 0 and d.family == "tag36h11"
+    lo, hi = s - 0.5, 9 * s - 0.5
+    ideal = np.array([[lo, hi], [hi, hi], [hi, lo], [lo, lo]], np.float64)  # BL, BR, TR, TL of the tag
+    expected = cv2.perspectiveTransform(ideal[None], H)[0]
+    assert d.corners.shape == (4, 2)
+    np.testing.assert_allclose(d.corners, expected, atol=1.0)
+    np.testing.assert_allclose(d.center, cv2.perspectiveTransform(np.array([[[(lo + hi) / 2] * 2]]), H)[0, 0],
+                               atol=1.0)
+
+
+def test_detector_validates_input():
+    det = AprilTagDetector()
+    assert det.detect(np.full((100, 100), 255, np.uint8)) == []
+    with pytest.raises(ValueError, match="dtype"):
+        det.detect(np.zeros((100, 100), np.float32))
+    with pytest.raises(ValueError, match="contiguous"):
+        det.detect(np.zeros((100, 200), np.uint8)[:, ::2])
+    with pytest.raises(ValueError, match="shape"):
+        det.detect(np.zeros((100, 100, 4), np.uint8))
+    with pytest.raises(ValueError):
+        AprilTagDetector("nope")
+    with pytest.raises(ValueError, match="max_hamming"):
+        AprilTagDetector(max_hamming=7)
