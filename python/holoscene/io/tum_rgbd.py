@@ -1,0 +1,366 @@
+"""TUM RGB-D dataset layout: writer and reader.
+
+Layout (https://cvg.cit.tum.de/data/datasets/rgbd-dataset/file_formats)::
+
+    DIR/rgb/<t>.png          8-bit colour PNG
+    DIR/depth/<t>.png        16-bit PNG, depth in metres x ``depth_factor`` (5000), 0 = no measurement
+    DIR/rgb.txt              "timestamp filename" lines, '#' comments
+    DIR/depth.txt            "timestamp filename"
+    DIR/groundtruth.txt      "timestamp tx ty tz qx qy qz qw": T_world_cam (camera optical frame, OpenCV axes)
+    DIR/intrinsics.json      {"fx", "fy", "cx", "cy", "width", "height", "depth_factor"} (holoscene addition)
+
+Timestamps are seconds written with 6 decimals; the ``<t>`` in file names is the same string.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from .atomic import atomic_write, atomic_write_bytes
+
+__all__ = [
+    "Intrinsics",
+    "TumFrame",
+    "TumRgbdSequence",
+    "TumRgbdWriter",
+    "read_tum_rgbd",
+    "read_file_list",
+    "read_trajectory",
+    "write_trajectory",
+    "encode_depth",
+    "decode_depth",
+    "load_depth",
+    "load_rgb",
+    "matrix_to_tum",
+    "tum_to_matrix",
+    "format_timestamp",
+]
+
+DEPTH_FACTOR = 5000.0
+
+
+@dataclass
+class Intrinsics:
+    """Pinhole intrinsics + image size + depth PNG scale (TUM: 5000 = 0.2 mm per unit)."""
+
+    fx: float = 525.0
+    fy: float = 525.0
+    cx: float = 319.5
+    cy: float = 239.5
+    width: int = 640
+    height: int = 480
+    depth_factor: float = DEPTH_FACTOR
+
+    def __post_init__(self) -> None:
+        for k in ("fx", "fy", "depth_factor"):
+            v = float(getattr(self, k))
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"intrinsics.{k} must be finite and > 0, got {getattr(self, k)!r}")
+        for k in ("width", "height"):
+            v = getattr(self, k)
+            if isinstance(v, bool) or int(v) != v or int(v) <= 0:
+                raise ValueError(f"intrinsics.{k} must be a positive int, got {v!r}")
+            setattr(self, k, int(v))
+
+    @property
+    def K(self) -> np.ndarray:
+        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Intrinsics":
+        missing = {"fx", "fy", "cx", "cy", "width", "height"} - set(d)
+        if missing:
+            raise ValueError(f"intrinsics are missing {sorted(missing)}")
+        return cls(**{k: d[k] for k in ("fx", "fy", "cx", "cy", "width", "height")},
+                   depth_factor=d.get("depth_factor", DEPTH_FACTOR))
+
+
+def format_timestamp(t: float) -> str:
+    """TUM timestamp text (6 decimals)."""
+    if not math.isfinite(t):
+        raise ValueError(f"timestamp must be finite, got {t}")
+    return f"{t:.6f}"
+
+
+# ---- poses ---------------------------------------------------------------------------------------
+def _rot_to_quat(R: np.ndarray) -> np.ndarray:
+    """Rotation matrix -> unit quaternion (x, y, z, w) with w >= 0."""
+    m = R
+    tr = m[0, 0] + m[1, 1] + m[2, 2]
+    if tr > 0:
+        s = math.sqrt(tr + 1.0) * 2
+        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
+        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
+    elif m[1, 1] > m[2, 2]:
+        s = math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
+        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
+    else:
+        s = math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
+        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
+    q = np.asarray(q)
+    q /= np.linalg.norm(q)
+    return -q if q[3] < 0 else q
+
+
+def _quat_to_rot(q: np.ndarray) -> np.ndarray:
+    x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def matrix_to_tum(T: np.ndarray) -> np.ndarray:
+    """4x4 rigid transform -> (tx, ty, tz, qx, qy, qz, qw)."""
+    T = np.asarray(T, dtype=float)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise ValueError(f"pose must be a finite (4, 4) matrix, got shape {T.shape}")
+    return np.concatenate([T[:3, 3], _rot_to_quat(T[:3, :3])])
+
+
+def tum_to_matrix(v) -> np.ndarray:
+    """(tx, ty, tz, qx, qy, qz, qw) -> 4x4."""
+    v = np.asarray(v, dtype=float)
+    if v.shape != (7,) or not np.all(np.isfinite(v)) or np.linalg.norm(v[3:]) < 1e-12:
+        raise ValueError(f"TUM pose must be 7 finite numbers with a non-zero quaternion, got {v.tolist()}")
+    T = np.eye(4)
+    T[:3, :3] = _quat_to_rot(v[3:])
+    T[:3, 3] = v[:3]
+    return T
+
+
+def write_trajectory(path: str | os.PathLike, stamps, poses, comment: str = "ground truth T_world_cam") -> None:
+    """Write "t tx ty tz qx qy qz qw" lines atomically."""
+    stamps = list(stamps)
+    poses = list(poses)
+    if len(stamps) != len(poses):
+        raise ValueError(f"stamps and poses must have the same length, got {len(stamps)} and {len(poses)}")
+    lines = [f"# {comment}", "# timestamp tx ty tz qx qy qz qw"]
+    for t, T in zip(stamps, poses):
+        v = matrix_to_tum(T)
+        lines.append(format_timestamp(t) + " " + " ".join(f"{x:.9f}" for x in v))
+    with atomic_write(path, "w") as fh:
+        fh.write("\n".join(lines) + "\n")
+
+
+def read_trajectory(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
+    """Read a TUM trajectory: (stamps (N,), poses (N, 4, 4))."""
+    stamps, poses = [], []
+    with open(path, encoding="utf-8") as fh:
+        for n, line in enumerate(fh, 1):
+            line = line.strip()
+            if not line or line.startswith("#"):
+                continue
+            parts = line.replace(",", " ").split()
+            if len(parts) != 8:
+                raise ValueError(f"{path}:{n}: expected 8 fields 't tx ty tz qx qy qz qw', got {len(parts)}")
+            try:
+                vals = [float(p) for p in parts]
+            except ValueError:
+                raise ValueError(f"{path}:{n}: non-numeric field in {line!r}") from None
+            stamps.append(vals[0])
+            poses.append(tum_to_matrix(vals[1:]))
+    return np.asarray(stamps), np.asarray(poses).reshape(-1, 4, 4)
+
+
+def read_file_list(path: str | os.PathLike) -> list[tuple[float, str]]:
+    """Read rgb.txt / depth.txt: list of (timestamp, relative filename)."""
+    out = []
+    with open(path, encoding="utf-8") as fh:
+        for n, line in enumerate(fh, 1):
+            line = line.strip()
+            if not line or line.startswith("#"):
+                continue
+            parts = line.split()
+            if len(parts) < 2:
+                raise ValueError(f"{path}:{n}: expected 'timestamp filename', got {line!r}")
+            try:
+                out.append((float(parts[0]), parts[1]))
+            except ValueError:
+                raise ValueError(f"{path}:{n}: bad timestamp {parts[0]!r}") from None
+    return out
+
+
+# ---- images --------------------------------------------------------------------------------------
+def encode_depth(depth_m: np.ndarray, depth_factor: float = DEPTH_FACTOR) -> np.ndarray:
+    """float depth in metres (NaN/inf/<=0 invalid) -> uint16 units of 1/depth_factor m (0 = invalid; values
+    beyond the uint16 range become 0)."""
+    d = np.asarray(depth_m, dtype=np.float64)
+    if d.ndim != 2:
+        raise ValueError(f"depth must have shape (H, W), got {d.shape}")
+    v = np.where(np.isfinite(d) & (d > 0), np.rint(d * depth_factor), 0.0)
+    v[v > 65535] = 0
+    return v.astype(np.uint16)
+
+
+def decode_depth(raw: np.ndarray, depth_factor: float = DEPTH_FACTOR) -> np.ndarray:
+    """uint16 depth PNG -> float32 metres, NaN where the PNG holds 0."""
+    raw = np.asarray(raw)
+    if raw.dtype != np.uint16 or raw.ndim != 2:
+        raise ValueError(f"depth image must be (H, W) uint16, got {raw.shape} {raw.dtype}")
+    d = raw.astype(np.float32) / np.float32(depth_factor)
+    d[raw == 0] = np.nan
+    return d
+
+
+def load_depth(path: str | os.PathLike, depth_factor: float = DEPTH_FACTOR) -> np.ndarray:
+    """Read a 16-bit depth PNG as float32 metres (NaN = invalid)."""
+    raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if raw is None:
+        raise OSError(f"cannot read depth image {str(path)!r}")
+    return decode_depth(raw, depth_factor)
+
+
+def load_rgb(path: str | os.PathLike) -> np.ndarray:
+    """Read a colour PNG as (H, W, 3) uint8 RGB."""
+    bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if bgr is None:
+        raise OSError(f"cannot read image {str(path)!r}")
+    return np.ascontiguousarray(bgr[:, :, ::-1])
+
+
+def _png(img: np.ndarray) -> bytes:
+    ok, buf = cv2.imencode(".png", img)
+    if not ok:
+        raise OSError("PNG encoding failed")
+    return buf.tobytes()
+
+
+# ---- writer --------------------------------------------------------------------------------------
+class TumRgbdWriter:
+    """Writes a sequence frame by frame; ``close()`` (or the context manager) writes the index files.
+
+    >>> with TumRgbdWriter(out, Intrinsics()) as w:
+    ...     w.add_frame(t, rgb, depth_m, T_world_cam)
+    """
+
+    def __init__(self, directory: str | os.PathLike, intrinsics: Intrinsics) -> None:
+        self.dir = Path(directory)
+        self.intrinsics = intrinsics
+        (self.dir / "rgb").mkdir(parents=True, exist_ok=True)
+        (self.dir / "depth").mkdir(parents=True, exist_ok=True)
+        self.stamps: list[float] = []
+        self.poses: list[np.ndarray] = []
+        self._names: list[str] = []
+
+    def add_frame(self, t: float, rgb: np.ndarray, depth_m: np.ndarray, T_world_cam: np.ndarray | None) -> str:
+        """Write rgb/<t>.png and depth/<t>.png; returns the timestamp string."""
+        h, w = self.intrinsics.height, self.intrinsics.width
+        rgb = np.asarray(rgb)
+        if rgb.shape != (h, w, 3) or rgb.dtype != np.uint8:
+            raise ValueError(f"rgb must be ({h}, {w}, 3) uint8, got {rgb.shape} {rgb.dtype}")
+        if np.asarray(depth_m).shape != (h, w):
+            raise ValueError(f"depth must be ({h}, {w}), got {np.asarray(depth_m).shape}")
+        if self.stamps and t <= self.stamps[-1]:
+            raise ValueError(f"timestamps must increase, got {t} after {self.stamps[-1]}")
+        name = format_timestamp(t)
+        atomic_write_bytes(self.dir / "rgb" / f"{name}.png", _png(np.ascontiguousarray(rgb[:, :, ::-1])))
+        atomic_write_bytes(self.dir / "depth" / f"{name}.png",
+                           _png(encode_depth(depth_m, self.intrinsics.depth_factor)))
+        self.stamps.append(float(t))
+        self._names.append(name)
+        if T_world_cam is not None:
+            self.poses.append(np.asarray(T_world_cam, dtype=float))
+        return name
+
+    def close(self) -> None:
+        """Write rgb.txt, depth.txt, groundtruth.txt (if poses were given) and intrinsics.json."""
+        for kind, title in (("rgb", "color images"), ("depth", "depth maps")):
+            lines = [f"# {title}", "# file: 'holoscene'", "# timestamp filename"]
+            lines += [f"{n} {kind}/{n}.png" for n in self._names]
+            with atomic_write(self.dir / f"{kind}.txt", "w") as fh:
+                fh.write("\n".join(lines) + "\n")
+        if self.poses:
+            if len(self.poses) != len(self.stamps):
+                raise ValueError(f"poses were given for {len(self.poses)} of {len(self.stamps)} frames")
+            write_trajectory(self.dir / "groundtruth.txt", self.stamps, self.poses)
+        with atomic_write(self.dir / "intrinsics.json", "w") as fh:
+            json.dump(self.intrinsics.to_dict(), fh, indent=1)
+
+    def __enter__(self) -> "TumRgbdWriter":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.close()
+
+
+# ---- reader --------------------------------------------------------------------------------------
+@dataclass
+class TumFrame:
+    """One associated RGB-D frame (rgb and depth timestamps within ``max_dt``), with its pose if known."""
+
+    timestamp: float
+    rgb_path: Path
+    depth_path: Path
+    depth_timestamp: float
+    T_world_cam: np.ndarray | None = None
+
+
+@dataclass
+class TumRgbdSequence:
+    """A read TUM RGB-D directory."""
+
+    directory: Path
+    intrinsics: Intrinsics
+    frames: list[TumFrame] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    def rgb(self, i: int) -> np.ndarray:
+        return load_rgb(self.frames[i].rgb_path)
+
+    def depth(self, i: int) -> np.ndarray:
+        """Depth of frame i in metres (float32, NaN = invalid)."""
+        return load_depth(self.frames[i].depth_path, self.intrinsics.depth_factor)
+
+
+def _nearest(stamps: np.ndarray, t: float) -> int:
+    i = int(np.searchsorted(stamps, t))
+    cands = [j for j in (i - 1, i) if 0 <= j < len(stamps)]
+    return min(cands, key=lambda j: abs(stamps[j] - t))
+
+
+def read_tum_rgbd(directory: str | os.PathLike, max_dt: float = 0.02,
+                  intrinsics: Intrinsics | None = None) -> TumRgbdSequence:
+    """Read a TUM RGB-D directory, associating each rgb frame with the nearest depth frame (and pose) within
+    ``max_dt`` seconds. Intrinsics come from intrinsics.json, else ``intrinsics`` (default: TUM's 525 model)."""
+    d = Path(directory)
+    for f in ("rgb.txt", "depth.txt"):
+        if not (d / f).is_file():
+            raise OSError(f"{str(d)!r} is not a TUM RGB-D directory: {f} is missing")
+    if (d / "intrinsics.json").is_file():
+        with open(d / "intrinsics.json", encoding="utf-8") as fh:
+            intr = Intrinsics.from_dict(json.load(fh))
+    else:
+        intr = intrinsics or Intrinsics()
+    rgb = read_file_list(d / "rgb.txt")
+    depth = read_file_list(d / "depth.txt")
+    if not depth:
+        raise ValueError(f"{d / 'depth.txt'} lists no frames")
+    dstamps = np.array([t for t, _ in depth])
+    gt_stamps, gt_poses = (read_trajectory(d / "groundtruth.txt") if (d / "groundtruth.txt").is_file()
+                           else (np.zeros(0), np.zeros((0, 4, 4))))
+    seq = TumRgbdSequence(d, intr)
+    for t, name in rgb:
+        j = _nearest(dstamps, t)
+        if abs(dstamps[j] - t) > max_dt:
+            continue
+        pose = None
+        if len(gt_stamps):
+            k = _nearest(gt_stamps, t)
+            if abs(gt_stamps[k] - t) <= max_dt:
+                pose = gt_poses[k]
+        seq.frames.append(TumFrame(t, d / name, d / depth[j][1], float(dstamps[j]), pose))
+    return seq
