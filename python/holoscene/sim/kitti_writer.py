@@ -1,0 +1,150 @@
+"""Writers for the simulated sequences, in the ecosystem's layouts (all outputs atomic).
+
+* KITTI stereo: ``image_2/NNNNNN.png`` (left), ``image_3/NNNNNN.png`` (right), ``disp_gt/NNNNNN.png``
+  (16-bit PNG, disparity * 256, 0 = invalid), ``calib.txt`` (``P2:``/``P3:`` 3x4 rows, plus ``baseline:``
+  and ``focal:`` lines).
+* CARMEN laser log: ``PARAM`` lines, ``ODOM`` and ``FLASER`` messages
+  (``FLASER n r1..rn x y theta odom_x odom_y odom_theta ipc_timestamp ipc_hostname logger_timestamp``).
+* TUM trajectories: ``t x y z qx qy qz qw``.
+* Per-frame labels: JSON.
+"""
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import cv2
+import numpy as np
+
+from ..io.atomic import atomic_write, atomic_write_bytes
+
+__all__ = ["write_png", "write_kitti_disparity", "read_kitti_disparity", "write_calib", "write_tum",
+           "CarmenWriter", "write_json", "rotation_to_quaternion"]
+
+
+def write_png(path: str | os.PathLike, image: np.ndarray) -> None:
+    """Write an RGB (H, W, 3) or grey (H, W) uint8 image (or uint16 grey) as PNG, atomically."""
+    img = np.asarray(image)
+    if img.ndim == 3:
+        if img.shape[2] != 3:
+            raise ValueError(f"image must have shape (H, W) or (H, W, 3), got {img.shape}")
+        img = cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
+    ok, buf = cv2.imencode(".png", img, [cv2.IMWRITE_PNG_COMPRESSION, 1])
+    if not ok:
+        raise OSError(f"could not encode PNG for {path}")
+    atomic_write_bytes(path, buf.tobytes())
+
+
+def write_kitti_disparity(path: str | os.PathLike, disparity: np.ndarray) -> None:
+    """KITTI disparity PNG: uint16 round(d * 256), 0 = invalid. NaN, d <= 0 and d >= 256 are invalid."""
+    d = np.asarray(disparity, dtype=np.float64)
+    if d.ndim != 2:
+        raise ValueError(f"disparity must have shape (H, W), got {d.shape}")
+    valid = np.isfinite(d) & (d > 0) & (d < 65535.0 / 256.0)
+    out = np.zeros(d.shape, np.uint16)
+    out[valid] = np.clip(np.round(d[valid] * 256.0), 1, 65535).astype(np.uint16)
+    write_png(path, out)
+
+
+def read_kitti_disparity(path: str | os.PathLike) -> np.ndarray:
+    """Read a KITTI disparity PNG as float32 with NaN = invalid."""
+    raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if raw is None or raw.dtype != np.uint16 or raw.ndim != 2:
+        raise OSError(f"path: {str(path)!r} is not a 16-bit grey KITTI disparity PNG")
+    out = raw.astype(np.float32) / 256.0
+    out[raw == 0] = np.nan
+    return out
+
+
+def _row(values: Iterable[float]) -> str:
+    return " ".join(f"{v:.12e}" for v in values)
+
+
+def write_calib(path: str | os.PathLike, K: np.ndarray, baseline: float, extra: dict | None = None) -> None:
+    """KITTI-style calib.txt of a rectified pair whose reference frame is the LEFT camera (cam 2):
+    ``P2 = K [I | 0]``, ``P3 = K [I | (-baseline, 0, 0)]``, then ``baseline:`` (m) and ``focal:`` (px)
+    lines, and one ``key: values`` line per entry of ``extra`` (lists flattened)."""
+    K = np.asarray(K, np.float64)
+    P2 = np.c_[K, np.zeros(3)]
+    P3 = np.c_[K, K @ np.array([-baseline, 0.0, 0.0])]
+    lines = [f"P2: {_row(P2.ravel())}", f"P3: {_row(P3.ravel())}", f"baseline: {baseline:.12e}",
+             f"focal: {K[0, 0]:.12e}"]
+    for key, val in (extra or {}).items():
+        lines.append(f"{key}: {_row(np.ravel(val))}")
+    atomic_write_bytes(path, ("\n".join(lines) + "\n").encode())
+
+
+def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion (qx, qy, qz, qw), qw >= 0, of a rotation matrix."""
+    R = np.asarray(R, np.float64)
+    tr = np.trace(R)
+    if tr > 0:
+        s = 2.0 * np.sqrt(tr + 1.0)
+        q = np.array([(R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, 0.25 * s])
+    else:
+        i = int(np.argmax(np.diag(R)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
+        q = np.zeros(4)
+        q[i] = 0.25 * s
+        q[j] = (R[j, i] + R[i, j]) / s
+        q[k] = (R[k, i] + R[i, k]) / s
+        q[3] = (R[k, j] - R[j, k]) / s
+    q /= np.linalg.norm(q)
+    return -q if q[3] < 0 else q
+
+
+def write_tum(path: str | os.PathLike, stamps: Sequence[float], poses: Sequence[np.ndarray],
+              header: str | None = None) -> None:
+    """TUM trajectory (``t x y z qx qy qz qw`` per line) of 4x4 poses."""
+    lines = [f"# {h}" for h in (header or "").splitlines()] + ["# timestamp tx ty tz qx qy qz qw"]
+    for t, T in zip(stamps, poses):
+        q = rotation_to_quaternion(np.asarray(T)[:3, :3])
+        p = np.asarray(T)[:3, 3]
+        lines.append(f"{t:.6f} {p[0]:.9f} {p[1]:.9f} {p[2]:.9f} {q[0]:.9f} {q[1]:.9f} {q[2]:.9f} {q[3]:.9f}")
+    atomic_write_bytes(path, ("\n".join(lines) + "\n").encode())
+
+
+class CarmenWriter:
+    """Accumulates a CARMEN log and writes it atomically on :meth:`save`.
+
+    Readings are written with 3 decimals (mm); a no-return is written as ``max_range + 1`` so that readers
+    using either ``r >= max`` or ``r > max`` treat it as no-return."""
+
+    def __init__(self, comments: Sequence[str] = (), params: dict[str, object] | None = None,
+                 host: str = "holoscene-sim") -> None:
+        self.host = host
+        self._lines = [f"# {c}" for c in comments]
+        for k, v in (params or {}).items():
+            self._lines.append(f"PARAM {k} {v} {host} 0")
+
+    def odom(self, x: float, y: float, theta: float, tv: float, rv: float, accel: float, t: float) -> None:
+        """``ODOM x y theta tv rv accel ipc_timestamp ipc_hostname logger_timestamp``."""
+        self._lines.append(f"ODOM {x:.6f} {y:.6f} {theta:.6f} {tv:.6f} {rv:.6f} {accel:.6f} {t:.6f} {self.host} "
+                           f"{t:.6f}")
+
+    def flaser(self, ranges: np.ndarray, laser_pose: Sequence[float], odom_pose: Sequence[float], t: float) -> None:
+        """``FLASER n r1..rn x y theta odom_x odom_y odom_theta ipc_timestamp ipc_hostname logger_timestamp``."""
+        r = " ".join(f"{v:.3f}" for v in np.asarray(ranges, np.float64))
+        x, y, th = laser_pose
+        ox, oy, oth = odom_pose
+        self._lines.append(f"FLASER {len(ranges)} {r} {x:.6f} {y:.6f} {th:.6f} {ox:.6f} {oy:.6f} {oth:.6f} "
+                           f"{t:.6f} {self.host} {t:.6f}")
+
+    def save(self, path: str | os.PathLike) -> None:
+        atomic_write_bytes(path, ("\n".join(self._lines) + "\n").encode())
+
+
+def write_json(path: str | os.PathLike, obj) -> None:
+    """Deterministic pretty JSON (sorted keys), atomically."""
+    with atomic_write(path, "w") as fh:
+        json.dump(obj, fh, indent=1, sort_keys=True)
+        fh.write("\n")
+
+
+def ensure_dir(path: str | os.PathLike) -> Path:
+    p = Path(path)
+    p.mkdir(parents=True, exist_ok=True)
+    return p
