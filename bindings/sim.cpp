@@ -89,6 +89,22 @@ void init_sim(py::module_& m) {
           s.cast_rays(o, d, n, max_range, dist.data(), ids.data());
         }
         return py::make_tuple(to_array(std::move(dist), {n}), to_array(std::move(ids), {n}));
+      }, py::arg("origins"), py::arg("directions"), py::arg("max_range"))
+      .def("cast_occlusion", [](Scene& s, const py::array& origins, const py::array& directions, double max_range) {
+        require_points(origins, "origins", 3);
+        require_points(directions, "directions", 3);
+        if (origins.shape(0) != directions.shape(0))
+          throw py::value_error("origins and directions must have the same length, got " +
+                                std::to_string(origins.shape(0)) + " and " + std::to_string(directions.shape(0)));
+        const int n = static_cast<int>(origins.shape(0));
+        std::vector<uint8_t> occ(n);
+        const double* o = static_cast<const double*>(origins.data());
+        const double* d = static_cast<const double*>(directions.data());
+        {
+          py::gil_scoped_release release;
+          s.cast_occlusion(o, d, n, max_range, occ.data());
+        }
+        return to_array(std::move(occ), {n}).attr("astype")("bool");
       }, py::arg("origins"), py::arg("directions"), py::arg("max_range"));
 }
 

@@ -279,6 +279,36 @@ TEST(RayCast, CastRaysMatchesIntersect) {
   for (int i = 0; i < n; ++i) EXPECT_EQ(ids[i], -1);
 }
 
+TEST(RayCast, OcclusionAgreesWithClosestHit) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> U(-10, 10);
+  Scene s;
+  for (int i = 0; i < 100; ++i) s.add_sphere(Vector3d(U(rng), U(rng), U(rng)), 0.8, 0);
+  s.add_plane(Vector3d(0, 0, -12), Vector3d(0, 0, 1), 1);
+  s.build();
+  std::normal_distribution<double> N(0, 1);
+  std::vector<double> o, d;
+  const int n = 3000;
+  for (int i = 0; i < n; ++i) {
+    o.insert(o.end(), {U(rng), U(rng), U(rng)});
+    d.insert(d.end(), {N(rng), N(rng), N(rng)});
+  }
+  std::vector<double> dist(n);
+  std::vector<int32_t> ids(n);
+  std::vector<uint8_t> occ(n);
+  for (double range : {3.0, 1e6}) {
+    s.cast_rays(o.data(), d.data(), n, range, dist.data(), ids.data());
+    s.cast_occlusion(o.data(), d.data(), n, range, occ.data());
+    int hits = 0;
+    for (int i = 0; i < n; ++i) {
+      ASSERT_EQ(occ[i] != 0, ids[i] >= 0) << "ray " << i << " range " << range;
+      hits += occ[i];
+    }
+    EXPECT_GT(hits, 100);
+    EXPECT_LT(hits, n);
+  }
+}
+
 TEST(RayCast, RejectsBadInput) {
   Scene s;
   Matrix4d scaled = Matrix4d::Identity();

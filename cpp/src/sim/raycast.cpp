@@ -215,18 +215,91 @@ void Scene::build_recursive(int node, int begin, int end, std::vector<Eigen::Vec
     nodes_[node].hi[a] = std::nextafter(static_cast<float>(hi[a]), std::numeric_limits<float>::infinity());
   }
   const int n = end - begin;
-  Eigen::Vector3d ext = chi - clo;
-  int axis = 0;
-  if (ext[1] > ext[axis]) axis = 1;
-  if (ext[2] > ext[axis]) axis = 2;
-  if (n <= kLeafSize || ext[axis] <= 0.0) {
+  const Eigen::Vector3d ext = chi - clo;
+  if (n <= 2 || ext.maxCoeff() <= 0.0) {
     nodes_[node].left_or_first = begin;
     nodes_[node].count = n;
     return;
   }
-  const int mid = begin + n / 2;
-  std::nth_element(items_.begin() + begin, items_.begin() + mid, items_.begin() + end,
-                   [&](int a, int b) { return centroids[a][axis] < centroids[b][axis]; });
+  // Binned surface-area heuristic over the three axes.
+  constexpr int kBins = 16;
+  auto area = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    const Eigen::Vector3d e = (b - a).cwiseMax(0.0);
+    return e.x() * e.y() + e.y() * e.z() + e.z() * e.x();
+  };
+  double best_cost = std::numeric_limits<double>::infinity();
+  int best_axis = -1, best_split = -1;
+  for (int axis = 0; axis < 3; ++axis) {
+    if (ext[axis] <= 0.0) continue;
+    Eigen::Vector3d blo[kBins], bhi[kBins];
+    int bcount[kBins] = {0};
+    for (int b = 0; b < kBins; ++b) {
+      blo[b] = Eigen::Vector3d::Constant(kInf);
+      bhi[b] = Eigen::Vector3d::Constant(-kInf);
+    }
+    const double scale = kBins / ext[axis];
+    for (int i = begin; i < end; ++i) {
+      const int id = items_[i];
+      const int b = std::min(kBins - 1, static_cast<int>((centroids[id][axis] - clo[axis]) * scale));
+      ++bcount[b];
+      blo[b] = blo[b].cwiseMin(los[id]);
+      bhi[b] = bhi[b].cwiseMax(his[id]);
+    }
+    double right_area[kBins];
+    int right_count[kBins];
+    Eigen::Vector3d rlo = Eigen::Vector3d::Constant(kInf), rhi = Eigen::Vector3d::Constant(-kInf);
+    int rc = 0;
+    for (int b = kBins - 1; b > 0; --b) {
+      rlo = rlo.cwiseMin(blo[b]);
+      rhi = rhi.cwiseMax(bhi[b]);
+      rc += bcount[b];
+      right_area[b] = rc ? area(rlo, rhi) : 0.0;
+      right_count[b] = rc;
+    }
+    Eigen::Vector3d llo = Eigen::Vector3d::Constant(kInf), lhi = Eigen::Vector3d::Constant(-kInf);
+    int lc = 0;
+    for (int b = 0; b < kBins - 1; ++b) {
+      llo = llo.cwiseMin(blo[b]);
+      lhi = lhi.cwiseMax(bhi[b]);
+      lc += bcount[b];
+      if (lc == 0 || right_count[b + 1] == 0) continue;
+      const double cost = lc * area(llo, lhi) + right_count[b + 1] * right_area[b + 1];
+      if (cost < best_cost) {
+        best_cost = cost;
+        best_axis = axis;
+        best_split = b + 1;
+      }
+    }
+  }
+  const double leaf_cost = n * area(lo, hi);
+  int mid;
+  if (best_axis < 0) {
+    if (n <= kLeafSize) {
+      nodes_[node].left_or_first = begin;
+      nodes_[node].count = n;
+      return;
+    }
+    int axis = 0;
+    if (ext[1] > ext[axis]) axis = 1;
+    if (ext[2] > ext[axis]) axis = 2;
+    mid = begin + n / 2;
+    std::nth_element(items_.begin() + begin, items_.begin() + mid, items_.begin() + end,
+                     [&](int a, int b) { return centroids[a][axis] < centroids[b][axis]; });
+  } else {
+    // Traversal cost ~1 box test per child vs one primitive test per item: stop when splitting does not pay.
+    if (n <= kLeafSize && best_cost + 0.5 * area(lo, hi) >= leaf_cost) {
+      nodes_[node].left_or_first = begin;
+      nodes_[node].count = n;
+      return;
+    }
+    const double scale = kBins / ext[best_axis];
+    auto it = std::partition(items_.begin() + begin, items_.begin() + end, [&](int id) {
+      const int b = std::min(kBins - 1, static_cast<int>((centroids[id][best_axis] - clo[best_axis]) * scale));
+      return b < best_split;
+    });
+    mid = static_cast<int>(it - items_.begin());
+    if (mid == begin || mid == end) mid = begin + n / 2;
+  }
   const int left = static_cast<int>(nodes_.size());
   nodes_.push_back(Node{});
   nodes_.push_back(Node{});
@@ -352,8 +425,9 @@ bool Scene::intersect_prim(int id, const Eigen::Vector3d& ow, const Eigen::Vecto
   return false;
 }
 
-bool Scene::intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double t_min, double t_max,
-                      RayHit& hit) const {
+template <bool AnyHit>
+bool Scene::traverse(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double t_min, double t_max,
+                     RayHit& hit) const {
   if (!built_) throw std::invalid_argument("scene: call build() before intersect() after adding primitives");
   double best = t_max;
   int best_id = -1;
@@ -366,9 +440,10 @@ bool Scene::intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& dire
       best_id = id;
       best_n = n;
       best_local = local;
+      if (AnyHit) break;
     }
   }
-  if (!nodes_.empty()) {
+  if (!nodes_.empty() && !(AnyHit && best_id >= 0)) {
     Eigen::Vector3d inv_d;
     for (int a = 0; a < 3; ++a) inv_d[a] = 1.0 / direction[a];
     int stack[64];
@@ -387,6 +462,10 @@ bool Scene::intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& dire
             best_id = id;
             best_n = n;
             best_local = local;
+            if (AnyHit) {
+              sp = 0;
+              break;
+            }
           }
         }
         continue;
@@ -423,6 +502,17 @@ bool Scene::intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& dire
   if (nw.dot(direction) > 0.0) nw = -nw;
   hit.normal_world = nw;
   return true;
+}
+
+bool Scene::intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double t_min, double t_max,
+                      RayHit& hit) const {
+  return traverse<false>(origin, direction, t_min, t_max, hit);
+}
+
+bool Scene::occluded(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double t_min,
+                     double t_max) const {
+  RayHit hit;
+  return traverse<true>(origin, direction, t_min, t_max, hit);
 }
 
 CameraHits Scene::cast_camera(const Eigen::Matrix3d& K, const Eigen::Matrix4d& T_world_cam, int width, int height) {
@@ -502,6 +592,28 @@ void Scene::cast_rays(const double* origins, const double* directions, int n, do
           distance[i] = kInf;
           prim_id[i] = -1;
         }
+      },
+      64);
+}
+
+void Scene::cast_occlusion(const double* origins, const double* directions, int n, double max_range,
+                           uint8_t* occluded_out) {
+  if (n < 0) throw std::invalid_argument("n must be >= 0, got " + std::to_string(n));
+  if (!(max_range > 0.0)) throw std::invalid_argument("max_range must be > 0, got " + fmt(max_range));
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Map<const Eigen::Vector3d> o(origins + 3 * i), d(directions + 3 * i);
+    if (!o.allFinite()) throw std::invalid_argument("origins row " + std::to_string(i) + " is not finite");
+    const double len = d.norm();
+    if (!std::isfinite(len) || len < 1e-12)
+      throw std::invalid_argument("directions row " + std::to_string(i) + " must be finite and non-zero, got norm " +
+                                  fmt(len));
+  }
+  if (!built_) build();
+  detail::parallel_for(
+      0, n,
+      [&](int i) {
+        const Eigen::Map<const Eigen::Vector3d> o(origins + 3 * i), d(directions + 3 * i);
+        occluded_out[i] = occluded(o, d.normalized(), 0.0, max_range) ? 1 : 0;
       },
       64);
 }

@@ -183,6 +183,17 @@ class Scene:
         """Cast N rays; returns ``(distance (N,) float64, prim_id (N,) int32)``, +inf / -1 when nothing is
         hit within ``max_range``. Directions are normalised (zero ones raise ValueError). ``origins`` may
         be a single (3,) point shared by all rays."""
+        o, d = self._rays(origins, directions)
+        return self._scene.cast_rays(o, d, _scalar(max_range, "max_range"))
+
+    def occluded(self, origins, directions, max_range: float) -> np.ndarray:
+        """Any-hit query (shadow rays): (N,) bool, True where the ray hits something within ``max_range``.
+        Same argument rules as :meth:`cast_rays`; faster because traversal stops at the first hit."""
+        o, d = self._rays(origins, directions)
+        return self._scene.cast_occlusion(o, d, _scalar(max_range, "max_range"))
+
+    @staticmethod
+    def _rays(origins, directions) -> tuple[np.ndarray, np.ndarray]:
         d = np.ascontiguousarray(np.asarray(directions, dtype=np.float64))
         if d.ndim != 2 or d.shape[1] != 3:
             raise ValueError(f"directions must have shape (N, 3), got {d.shape}")
@@ -192,4 +203,4 @@ class Scene:
         o = np.ascontiguousarray(o)
         if o.ndim != 2 or o.shape[1] != 3:
             raise ValueError(f"origins must have shape (N, 3) or (3,), got {o.shape}")
-        return self._scene.cast_rays(o, d, _scalar(max_range, "max_range"))
+        return o, d

@@ -38,10 +38,12 @@ def _mix(h: np.ndarray) -> np.ndarray:
 def value_noise3(p: np.ndarray, seed: int = 0) -> np.ndarray:
     """Smooth 3D value noise in [0, 1) at points ``p`` (N, 3) (lattice spacing 1): hashed lattice values,
     trilinear interpolation with smoothstep weights."""
-    p = np.asarray(p, dtype=np.float64)
+    p = np.asarray(p)
+    if p.dtype != np.float32 and p.dtype != np.float64:
+        p = p.astype(np.float64)
     fl = np.floor(p)
-    f = (p - fl).astype(np.float32)
-    i = fl.astype(np.int64).astype(np.uint32)  # wraps modulo 2^32: fine for a hash
+    f = (p - fl).astype(np.float32, copy=False)
+    i = fl.astype(np.int32).view(np.uint32)
     w = f * f * (np.float32(3.0) - np.float32(2.0) * f)  # smoothstep
     hx0 = i[:, 0] * _M1
     hx1 = hx0 + _M1
@@ -70,7 +72,8 @@ def fbm3(p: np.ndarray, seed: int = 0, base_scale: float = 1.0, octaves: int = 4
     ``base_scale`` is the wavelength (m) of the coarsest octave; each octave halves it. ``footprint`` (N,)
     is the pixel size (m) on the surface: octaves whose wavelength is below ~2-4 pixels are faded out (a
     cheap anti-aliasing; they are not evaluated where fully faded)."""
-    p = np.asarray(p, dtype=np.float64)
+    # float32 is exact enough here: coordinates stay well below 2^16 lattice cells for street-sized worlds.
+    p = np.asarray(p, dtype=np.float32)
     total = np.zeros(len(p), np.float32)
     energy = 0.0
     amp = 1.0
@@ -78,15 +81,15 @@ def fbm3(p: np.ndarray, seed: int = 0, base_scale: float = 1.0, octaves: int = 4
     for o in range(octaves):
         energy += amp * amp
         if footprint is None:
-            total += np.float32(amp) * (value_noise3(p / wavelength + 17.31 * o, seed + 101 * o) - np.float32(0.5))
+            total += np.float32(amp) * (value_noise3(p * np.float32(1.0 / wavelength) + np.float32(17.31 * o), seed + 101 * o) - np.float32(0.5))
         else:
-            k = np.clip(wavelength / np.maximum(footprint, 1e-9) / 2.0 - 1.0, 0.0, 1.0).astype(np.float32)
+            k = np.clip(np.float32(wavelength / 2.0) / footprint - np.float32(1.0), 0.0, 1.0)
             idx = np.nonzero(k > 0)[0]
             if len(idx) == len(p):
-                n = value_noise3(p / wavelength + 17.31 * o, seed + 101 * o)
+                n = value_noise3(p * np.float32(1.0 / wavelength) + np.float32(17.31 * o), seed + 101 * o)
                 total += np.float32(amp) * (n - np.float32(0.5)) * k
             elif len(idx):
-                n = value_noise3(p[idx] / wavelength + 17.31 * o, seed + 101 * o)
+                n = value_noise3(p[idx] * np.float32(1.0 / wavelength) + np.float32(17.31 * o), seed + 101 * o)
                 total[idx] += np.float32(amp) * (n - np.float32(0.5)) * k[idx]
         amp *= gain
         wavelength /= 2.0
@@ -156,11 +159,13 @@ def default_sun() -> np.ndarray:
 
 
 def camera_ray_dirs(K: np.ndarray, T_world_cam: np.ndarray, width: int, height: int) -> np.ndarray:
-    """Unit world ray directions (H, W, 3) of every pixel centre."""
-    u, v = np.meshgrid(np.arange(width, dtype=np.float64), np.arange(height, dtype=np.float64))
-    pix = np.stack([u, v, np.ones_like(u)], axis=-1)
-    d = pix @ np.linalg.inv(K).T @ np.asarray(T_world_cam)[:3, :3].T
-    return d / np.linalg.norm(d, axis=-1, keepdims=True)
+    """Unit world ray directions (H, W, 3) of every pixel centre (float32)."""
+    M = (np.asarray(T_world_cam, np.float64)[:3, :3] @ np.linalg.inv(np.asarray(K, np.float64))).astype(np.float32)
+    u = np.arange(width, dtype=np.float32)
+    v = np.arange(height, dtype=np.float32)
+    d = (u[None, :, None] * M[:, 0] + v[:, None, None] * M[:, 1]) + M[:, 2]
+    d /= np.sqrt(np.einsum("hwc,hwc->hw", d, d))[..., None]
+    return d
 
 
 def sky_colors(dirs: np.ndarray, up: np.ndarray = np.array([0.0, 0.0, 1.0])) -> np.ndarray:
@@ -197,7 +202,9 @@ def shade(hits: Hits, materials: Mapping[int, Material], K: np.ndarray, T_world_
         normal = hits.normal.reshape(-1, 3)[hit_idx].astype(np.float64)
         f = 0.5 * (K[0, 0] + K[1, 1])
         cos = np.abs(np.einsum("ij,ij->i", normal, dirs[hit_idx]))
-        footprint = hits.distance.ravel()[hit_idx].astype(np.float64) / f / np.sqrt(np.maximum(cos, 0.05))
+        footprint = (hits.distance.ravel()[hit_idx] / np.float32(f) /
+                     np.sqrt(np.maximum(cos, 0.05)).astype(np.float32)).astype(np.float32)
+        np.maximum(footprint, np.float32(1e-9), out=footprint)
         alb = np.empty((len(mat), 3), np.float32)
         order = np.argsort(mat, kind="stable")
         mids, starts = np.unique(mat[order], return_index=True)
@@ -217,8 +224,8 @@ def shade(hits: Hits, materials: Mapping[int, Material], K: np.ndarray, T_world_
             lit_idx = np.flatnonzero(lam > 0)
             if len(lit_idx):
                 origins = world[lit_idx] + normal[lit_idx] * 1e-3
-                dist, _ = scene.cast_rays(origins, np.broadcast_to(sun, origins.shape).copy(), 1e3)
-                lam[lit_idx[np.isfinite(dist)]] = 0.0
+                shadowed = scene.occluded(origins, np.broadcast_to(sun, origins.shape), 1e3)
+                lam[lit_idx[shadowed]] = 0.0
         # Hemispheric ambient (sky above, ground below) + direct sun.
         amb = ambient * (0.8 + 0.2 * (normal @ np.asarray(up, np.float64)))
         light = (amb + (1.0 - ambient) * lam).astype(np.float32)

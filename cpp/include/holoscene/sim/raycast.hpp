@@ -87,6 +87,10 @@ class Scene {
   bool intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double t_min, double t_max,
                  RayHit& hit) const;
 
+  /// True if the ray hits anything with t in (t_min, t_max] (any-hit query: stops at the first hit found;
+  /// for shadow rays). Requires a built scene.
+  bool occluded(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double t_min, double t_max) const;
+
   /// Renders a pinhole camera (OpenCV frame) of intrinsics K at pose T_world_cam, width x height
   /// pixels, in parallel over rows.
   CameraHits cast_camera(const Eigen::Matrix3d& K, const Eigen::Matrix4d& T_world_cam, int width, int height);
@@ -97,7 +101,13 @@ class Scene {
   void cast_rays(const double* origins, const double* directions, int n, double max_range, double* distance,
                  int32_t* prim_id);
 
+  /// Any-hit version of cast_rays: occluded[i] = 1 if ray i hits something within max_range, else 0.
+  void cast_occlusion(const double* origins, const double* directions, int n, double max_range, uint8_t* occluded);
+
  private:
+  template <bool AnyHit>
+  bool traverse(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double t_min, double t_max,
+                RayHit& hit) const;
   struct Node {
     float lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};  // bounds
     int left_or_first = 0;  // inner: index of the left child (right = left + 1); leaf: first item
