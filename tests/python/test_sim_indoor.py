@@ -1,0 +1,290 @@
+"""Simulated indoor world: grammar data, geometry of the GT relations, noise-free depth on the GT surfaces,
+determinism, AprilTags found by the real detector, TUM RGB-D output readable."""
+import hashlib
+import json
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from holoscene.detect import AprilTagDetector
+from holoscene.io.tum_rgbd import read_file_list, read_trajectory, read_tum_rgbd
+from holoscene.scenegraph import SceneGraph
+from holoscene.sim.indoor import IndoorConfig, generate_indoor, generate_indoor_sequence
+from holoscene.sim.indoor_grammar import CATEGORIES, SCENE_GRAMMAR, SCENE_TYPES, normalise_scene_type
+from holoscene.sim.indoor_render import DepthNoise, build_render_world
+from holoscene.sim.indoor_world import build_world
+
+ROOMS = ["office", "conference_room"]
+
+
+@pytest.fixture(scope="module")
+def clean_seq(tmp_path_factory):
+    """A short noise-free-depth sequence (RGB keeps its pixel noise)."""
+    out = tmp_path_factory.mktemp("indoor_clean")
+    cfg = IndoorConfig(rooms=ROOMS, frames=10, seed=3, depth_noise=DepthNoise(enabled=False))
+    summary = generate_indoor_sequence(out, cfg, progress=False)
+    return out, cfg, summary
+
+
+# ---- grammar ---------------------------------------------------------------------------------------
+def test_grammar_is_consistent_data():
+    assert set(SCENE_GRAMMAR) == set(SCENE_TYPES) and len(SCENE_TYPES) == 7
+    for scene, g in SCENE_GRAMMAR.items():
+        for cat, rule in g["furniture"].items():
+            assert CATEGORIES[cat]["kind"] == "furniture"
+            assert 0 <= rule["p"] <= 1 and 1 <= rule["count"][0] <= rule["count"][1]
+        for sup, objs in g["objects"].items():
+            assert sup in g["furniture"], (scene, sup)
+            for cat, rule in objs.items():
+                assert CATEGORIES[cat]["kind"] == "small" and 0 <= rule["p"] <= 1
+    assert normalise_scene_type("Conference room") == "conference_room"
+    with pytest.raises(ValueError, match="scene type"):
+        normalise_scene_type("garage")
+
+
+def test_furniture_frequencies_follow_grammar():
+    # P(category present in a room) estimated over many sampled worlds is close to the grammar's p
+    # (placement failures can only lower it).
+    counts, n = {}, 40
+    for seed in range(n):
+        w = build_world(["bedroom"], seed)
+        for cat in {o.category for o in w.objects}:
+            counts[cat] = counts.get(cat, 0) + 1
+    for cat, rule in SCENE_GRAMMAR["bedroom"]["furniture"].items():
+        freq = counts.get(cat, 0) / n
+        assert freq <= rule["p"] + 0.15, (cat, freq)
+        assert freq >= rule["p"] - 0.3, (cat, freq)
+    assert not set(counts) - set(SCENE_GRAMMAR["bedroom"]["furniture"]) - set(CATEGORIES)
+
+
+# ---- world geometry ---------------------------------------------------------------------------------
+def _footprint_poly(box):
+    return np.asarray(box.footprint())
+
+
+def _inside_poly(pts, poly):
+    # Convex polygon (counter-clockwise) containment.
+    inside = np.ones(len(pts), bool)
+    for i in range(4):
+        a, b = poly[i], poly[(i + 1) % 4]
+        cross = (b[0] - a[0]) * (pts[:, 1] - a[1]) - (b[1] - a[1]) * (pts[:, 0] - a[0])
+        inside &= cross >= -1e-9
+    return inside
+
+
+@pytest.mark.parametrize("rooms,seed", [(ROOMS, 0), (ROOMS, 1), (["bedroom", "living_room", "kitchen"], 2),
+                                        (["bathroom", "dining_room"], 5)])
+def test_every_support_relation_is_geometrically_true(rooms, seed):
+    g = SceneGraph.from_json(build_world(rooms, seed).to_scene_graph().to_json())
+    supports = [r for r in g.relations if r.type == "support"]
+    assert supports
+    rng = np.random.default_rng(0)
+    for r in supports:
+        top, sup = g.objects[r.source], g.objects[r.target]
+        surfaces = sup.attributes["support_surfaces_z"]
+        gaps = [abs(top.box.bottom - z) for z in surfaces]
+        assert min(gaps) <= 0.01, (r, top.box.bottom, surfaces)
+        z = surfaces[int(np.argmin(gaps))]
+        assert sup.box.bottom - 1e-6 <= z <= sup.box.top + 1e-6
+        if r.target and not any(p.type == "parent" and p.source == r.source for p in g.relations):
+            assert abs(top.box.bottom - sup.box.top) <= 0.01  # plain "on": on the top face
+        # Footprint overlap: the supported footprint lies over the supporter's footprint.
+        fp, fs = _footprint_poly(top.box), _footprint_poly(sup.box)
+        w = rng.random((200, 4))
+        w /= w.sum(1, keepdims=True)
+        pts = w @ fp
+        assert _inside_poly(pts, fs).mean() > 0.99, r
+    # Parent relations come with a support on a board inside the container.
+    for r in (r for r in g.relations if r.type == "parent"):
+        assert any(s.source == r.source and s.target == r.target for s in supports)
+
+
+@pytest.mark.parametrize("seed", [0, 4])
+def test_furniture_does_not_collide_and_stays_in_rooms(seed):
+    w = build_world(["living_room", "office", "kitchen"], seed)
+    floor = [o for o in w.objects if o.supporter is None]
+    for i, a in enumerate(floor):
+        room = next(r for r in w.rooms if r.id == a.room)
+        c = a.footprint().corners()
+        assert c[:, 0].min() >= room.x0 - 1e-6 and c[:, 0].max() <= room.x1 + 1e-6
+        assert c[:, 1].min() >= room.y0 - 1e-6 and c[:, 1].max() <= room.y1 + 1e-6
+        assert abs(a.box().bottom) < 1e-9
+        for b in floor[i + 1:]:
+            assert not a.footprint().overlaps(b.footprint()), (a.id, a.category, b.id, b.category)
+
+
+def test_world_is_deterministic():
+    a = build_world(ROOMS, 9).to_scene_graph().to_json()
+    b = build_world(ROOMS, 9).to_scene_graph().to_json()
+    c = build_world(ROOMS, 10).to_scene_graph().to_json()
+    assert a == b and a != c
+
+
+# ---- rendered data ----------------------------------------------------------------------------------
+def _surface_distance(prim, p):
+    """Unsigned distance of world points p (N, 3) to the surface of a primitive (independent of the caster)."""
+    T = prim["T_world_prim"]
+    loc = (p - T[:3, 3]) @ T[:3, :3]
+    kind, par = prim["type"], prim["params"]
+    if kind == 0:  # box
+        q = np.abs(loc) - par / 2
+        outside = np.linalg.norm(np.maximum(q, 0), axis=1)
+        return np.abs(outside + np.minimum(q.max(1), 0))
+    if kind == 1:  # cylinder, base at z = 0
+        r, h = par[0], par[1]
+        d = np.column_stack([np.hypot(loc[:, 0], loc[:, 1]) - r, np.abs(loc[:, 2] - h / 2) - h / 2])
+        return np.abs(np.minimum(d.max(1), 0) + np.linalg.norm(np.maximum(d, 0), axis=1))
+    if kind == 2:  # sphere
+        return np.abs(np.linalg.norm(p - T[:3, 3], axis=1) - par[0])
+    if kind == 4:  # quad
+        out = np.maximum(np.abs(loc[:, :2]) - par[:2] / 2, 0)
+        return np.hypot(np.abs(loc[:, 2]), np.linalg.norm(out, axis=1))
+    raise AssertionError(kind)
+
+
+def test_backprojected_gt_depth_lies_on_gt_surfaces(clean_seq):
+    out, cfg, _ = clean_seq
+    seq = read_tum_rgbd(out)
+    assert len(seq) == cfg.frames
+    g = SceneGraph.load(out / "gt_graph.json")
+    by_instance = {o.attributes["instance"]: o for o in g.objects.values()}
+    rw = build_render_world(build_world(cfg.rooms, cfg.seed))
+    K = seq.intrinsics.K
+    H, W = seq.intrinsics.height, seq.intrinsics.width
+    uu, vv = np.meshgrid(np.arange(W), np.arange(H))
+    checked_objects = set()
+    for i in (0, 4, 9):
+        T = seq.frames[i].T_world_cam
+        depth = seq.depth(i)
+        hits = rw.scene.cast_camera(K, T, W, H)
+        inst = cv2.imread(str(out / "gt" / "instances" / (seq.frames[i].rgb_path.stem + ".png")), cv2.IMREAD_UNCHANGED)
+        valid = np.isfinite(depth)
+        assert valid.mean() > 0.99
+        z = depth[valid].astype(np.float64)
+        rays = np.column_stack([uu[valid], vv[valid], np.ones(valid.sum())]) @ np.linalg.inv(K).T
+        pw = (rays * z[:, None]) @ T[:3, :3].T + T[:3, 3]
+        prim = hits.prim_id[valid]
+        dist = np.empty(len(pw))
+        for pid in np.unique(prim):
+            sel = prim == pid
+            dist[sel] = _surface_distance(rw.scene.primitive(int(pid)), pw[sel])
+        # Depth PNG quantisation is 0.2 mm; everything must be on the hit primitive's surface within 1 mm.
+        assert np.quantile(dist, 0.999) < 1e-3 and dist.max() < 3e-3, dist.max()
+        # Object pixels lie inside their GT box (inflated by 1 mm).
+        ins = inst[valid]
+        for k in np.unique(ins[ins > 0]):
+            obj = by_instance[int(k)]
+            sel = ins == k
+            c, s = math.cos(obj.box.yaw), math.sin(obj.box.yaw)
+            R = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+            loc = (pw[sel] - obj.box.center) @ R
+            assert np.all(np.abs(loc) <= np.asarray(obj.box.size) / 2 + 1e-3), obj.id
+            checked_objects.add(obj.id)
+    assert len(checked_objects) >= 5
+
+
+def test_same_seed_same_bytes(tmp_path):
+    cfg = IndoorConfig(rooms=["office", "kitchen"], frames=3, seed=11, width=160, height=120, fx=131.25, fy=131.25,
+                       cx=79.5, cy=59.5)
+    digests = []
+    for name, seed in (("a", 11), ("b", 11), ("c", 12)):
+        generate_indoor_sequence(tmp_path / name, replace(cfg, seed=seed), progress=False)
+        files = sorted(p for p in (tmp_path / name).rglob("*") if p.is_file())
+        digests.append({str(p.relative_to(tmp_path / name)): hashlib.sha256(p.read_bytes()).hexdigest()
+                        for p in files})
+    assert digests[0] == digests[1]
+    assert len(digests[0]) >= 3 * 6 + 8
+    rgb_a = {k: v for k, v in digests[0].items() if k.startswith("rgb/")}
+    rgb_c = {k: v for k, v in digests[2].items() if k.startswith("rgb/")}
+    assert set(rgb_a.values()) != set(rgb_c.values())
+
+
+def test_apriltags_detected_in_rendered_frames_with_right_id(clean_seq):
+    out, cfg, _ = clean_seq
+    seq = read_tum_rgbd(out)
+    tags = {t["tag_id"]: t for t in json.loads((out / "gt" / "apriltags.json").read_text())}
+    det = AprilTagDetector("tag36h11")
+    K = seq.intrinsics.K
+    matched = 0
+    for i in range(len(seq)):
+        T = seq.frames[i].T_world_cam
+        grey = cv2.cvtColor(seq.rgb(i), cv2.COLOR_RGB2GRAY)
+        for d in det.detect(grey):
+            assert d.id in tags, d.id  # no made-up ids
+            cw = np.asarray(tags[d.id]["corners_world"])
+            pc = (cw - T[:3, 3]) @ T[:3, :3]
+            assert np.all(pc[:, 2] > 0)
+            uv = (pc @ K.T)[:, :2] / pc[:, 2:3]
+            np.testing.assert_allclose(d.corners, uv, atol=4.0)
+            matched += 1
+    assert matched >= 3
+
+
+def test_tum_files_and_ground_truth_files(clean_seq):
+    out, cfg, summary = clean_seq
+    intr = json.loads((out / "intrinsics.json").read_text())
+    assert intr == {"fx": 525.0, "fy": 525.0, "cx": 319.5, "cy": 239.5, "width": 640, "height": 480,
+                    "depth_factor": 5000.0}
+    rgb, depth = read_file_list(out / "rgb.txt"), read_file_list(out / "depth.txt")
+    assert len(rgb) == len(depth) == cfg.frames
+    for (t, name), (t2, name2) in zip(rgb, depth):
+        assert t == t2 and name == f"rgb/{t:.6f}.png" and name2 == f"depth/{t:.6f}.png"
+        assert (out / name).is_file() and (out / name2).is_file()
+    lines = [l for l in (out / "groundtruth.txt").read_text().splitlines() if not l.startswith("#")]
+    assert len(lines) == cfg.frames and all(len(l.split()) == 8 for l in lines)
+    stamps, poses = read_trajectory(out / "groundtruth.txt")
+    assert np.all(np.diff(stamps) > 0)
+    for T in poses:
+        np.testing.assert_allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-9)
+    raw = cv2.imread(str(out / depth[0][1]), cv2.IMREAD_UNCHANGED)
+    assert raw.dtype == np.uint16 and raw.shape == (480, 640)
+    # Depth factor 5000: the raw value / 5000 is the ray-cast depth (noise-free sequence).
+    rw = build_render_world(build_world(cfg.rooms, cfg.seed))
+    hits = rw.scene.cast_camera(np.array([[525, 0, 319.5], [0, 525, 239.5], [0, 0, 1.0]]), poses[0], 640, 480)
+    ok = raw > 0
+    np.testing.assert_allclose(raw[ok] / 5000.0, hits.depth[ok], atol=1.01e-4)
+    # Frames: the camera is inside the frame's room; detections carry no GT fields.
+    g = SceneGraph.load(out / "gt_graph.json")
+    frames = json.loads((out / "gt" / "frames.json").read_text())
+    assert len(frames) == cfg.frames
+    for f, T in zip(frames, poses):
+        room = g.rooms[f["room"]]
+        c, s = np.asarray(room.box.center), np.asarray(room.box.size)
+        assert np.all(np.abs(T[:2, 3] - c[:2]) <= s[:2] / 2 + 0.2)
+        assert set(f["visible"]) <= set(g.objects)
+        dets = json.loads((out / "detections" / f"{f['timestamp']}.json").read_text())
+        for d in dets:
+            assert set(d) == {"category", "score", "box"}
+        ev = json.loads((out / "gt" / "detections_eval" / f"{f['timestamp']}.json").read_text())
+        assert len(ev["detections"]) == len(dets)
+    assert {f["room"] for f in frames} == set(g.rooms)  # the camera visits every room
+
+
+def test_noisy_depth_statistics(tmp_path):
+    cfg = IndoorConfig(rooms=["office"], frames=2, seed=1)
+    generate_indoor_sequence(tmp_path, cfg, progress=False)
+    seq = read_tum_rgbd(tmp_path)
+    rw = build_render_world(build_world(cfg.rooms, cfg.seed))
+    d = seq.depth(1)
+    hits = rw.scene.cast_camera(seq.intrinsics.K, seq.frames[1].T_world_cam, 640, 480)
+    ok = np.isfinite(d)
+    assert 0.85 < ok.mean() < 0.999  # some invalid pixels (edges, grazing, dropouts)
+    z = hits.depth[ok].astype(np.float64)
+    err = d[ok] - z
+    near = (z > 1.5) & (z < 2.5)
+    # Axial noise sigma 1.425e-3 z^2 (+ disparity quantisation): ~6-9 mm at 2 m, unbiased.
+    assert 0.004 < np.std(err[near]) < 0.02
+    assert abs(np.mean(err[near])) < 0.003
+
+
+def test_generate_indoor_signature_and_validation(tmp_path):
+    with pytest.raises(ValueError, match="scene type"):
+        generate_indoor(tmp_path / "x", ["garage"], 2, 0, progress=False)
+    with pytest.raises(ValueError, match="frames"):
+        generate_indoor(tmp_path / "x", ["office"], 0, 0, progress=False)
+    s = generate_indoor(tmp_path / "y", ["Office"], 2, 0, progress=False)
+    assert s["frames"] == 2 and s["rooms"] == ["office"] and (tmp_path / "y" / "gt_graph.json").is_file()
