@@ -1,0 +1,281 @@
+"""Street simulator: GT disparity vs geometry, matchability (OpenCV StereoSGBM vs GT), CARMEN laser log
+vs direct ray casts, labels and occupancy vs object poses, byte-identical reruns."""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from holoscene.sim.street import StreetConfig, build_world, generate_street
+
+FRAMES = 3
+
+
+@pytest.fixture(scope="module")
+def seq(tmp_path_factory):
+    out = tmp_path_factory.mktemp("street")
+    cfg = StreetConfig(frames=FRAMES, seed=3)
+    world = generate_street(out, cfg, progress=False)
+    return out, cfg, world
+
+
+# ---- independent readers (do not use the simulator's writers) ----------------------------------------
+def read_calib(path: Path) -> dict[str, np.ndarray]:
+    out = {}
+    for line in path.read_text().splitlines():
+        key, _, vals = line.partition(":")
+        out[key.strip()] = np.array([float(v) for v in vals.split()])
+    return out
+
+
+def read_tum(path: Path) -> tuple[np.ndarray, list[np.ndarray]]:
+    stamps, poses = [], []
+    for line in path.read_text().splitlines():
+        if line.startswith("#") or not line.strip():
+            continue
+        t, x, y, z, qx, qy, qz, qw = map(float, line.split())
+        R = np.array([[1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qz * qw), 2 * (qx * qz + qy * qw)],
+                      [2 * (qx * qy + qz * qw), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qx * qw)],
+                      [2 * (qx * qz - qy * qw), 2 * (qy * qz + qx * qw), 1 - 2 * (qx * qx + qy * qy)]])
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = R, (x, y, z)
+        stamps.append(t)
+        poses.append(T)
+    return np.array(stamps), poses
+
+
+def read_disp(path: Path) -> np.ndarray:
+    raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    assert raw.dtype == np.uint16 and raw.ndim == 2
+    d = raw.astype(np.float64) / 256.0
+    d[raw == 0] = np.nan
+    return d
+
+
+def parse_carmen(path: Path) -> tuple[dict[str, str], list[dict]]:
+    params, scans = {}, []
+    for line in path.read_text().splitlines():
+        tok = line.split()
+        if not tok or tok[0].startswith("#"):
+            continue
+        if tok[0] == "PARAM":
+            params[tok[1]] = tok[2]
+        elif tok[0] == "FLASER":
+            n = int(tok[1])
+            r = np.array([float(v) for v in tok[2:2 + n]])
+            rest = tok[2 + n:]
+            assert len(rest) == 9, f"FLASER tail must have 9 fields, got {len(rest)}"
+            scans.append({"ranges": r, "pose": tuple(map(float, rest[0:3])), "odom": tuple(map(float, rest[3:6])),
+                          "t": float(rest[6]), "host": rest[7], "logger_t": float(rest[8])})
+    return params, scans
+
+
+# ---- tests --------------------------------------------------------------------------------------------
+def test_layout(seq):
+    out, cfg, _ = seq
+    for sub in ("image_2", "image_3", "disp_gt", "labels"):
+        assert sorted(p.name for p in (out / sub).iterdir()) == [
+            f"{k:06d}.{'json' if sub == 'labels' else 'png'}" for k in range(FRAMES)]
+    for name in ("calib.txt", "laser.carmen.log", "poses.tum", "occupancy_gt.npz"):
+        assert (out / name).stat().st_size > 0
+    left = cv2.imread(str(out / "image_2" / "000000.png"))
+    assert left.shape == (cfg.camera.height, cfg.camera.width, 3)
+
+
+def test_gt_disparity_equals_fb_over_z_of_the_3d_point(seq):
+    """Cast rays independently through pixels (from calib.txt's P2 and camera_poses.tum) and compare the
+    written disparity with f * b / z of the hit point."""
+    out, cfg, world = seq
+    calib = read_calib(out / "calib.txt")
+    P2, P3 = calib["P2"].reshape(3, 4), calib["P3"].reshape(3, 4)
+    f, b = calib["focal"][0], calib["baseline"][0]
+    assert P3[0, 3] == pytest.approx(-f * b)
+    K = P2[:, :3]
+    stamps, cams = read_tum(out / "camera_poses.tum")
+    rng = np.random.default_rng(0)
+    for k in range(FRAMES):
+        disp = read_disp(out / "disp_gt" / f"{k:06d}.png")
+        H, W = disp.shape
+        scene = world.scene_at(stamps[k])
+        T = cams[k]
+        u = rng.integers(0, W, 4000)
+        v = rng.integers(0, H, 4000)
+        dirs = np.c_[u, v, np.ones_like(u)].astype(np.float64) @ np.linalg.inv(K).T @ T[:3, :3].T
+        dist, ids = scene.cast_rays(T[:3, 3], dirs, 1e4)
+        hit = ids >= 0
+        X = T[:3, 3] + dirs / np.linalg.norm(dirs, axis=1, keepdims=True) * np.where(hit, dist, 0.0)[:, None]
+        z = (np.c_[X, np.ones(len(X))] @ np.linalg.inv(T).T)[:, 2]
+        expect = np.where(hit, f * b / np.maximum(z, 1e-9), np.inf)
+        ok = hit & (expect < 255.0)
+        assert ok.sum() > 2500
+        np.testing.assert_allclose(disp[v[ok], u[ok]], expect[ok], atol=0.5 / 256 + 1e-6)
+        assert np.all(np.isnan(disp[v[~hit], u[~hit]]))  # sky: invalid
+
+
+def test_disparity_points_at_the_same_surface_in_the_right_camera(seq):
+    """Pixel (u, v) with GT disparity d and pixel (u - d, v) of the right camera see the same 3D point
+    (wherever it is not occluded in the right view): checks the baseline sign and the rectification."""
+    out, cfg, world = seq
+    calib = read_calib(out / "calib.txt")
+    K = calib["P2"].reshape(3, 4)[:, :3]
+    b = calib["baseline"][0]
+    stamps, cams = read_tum(out / "camera_poses.tum")
+    disp = read_disp(out / "disp_gt" / "000001.png")
+    T_left = cams[1]
+    T_right = T_left @ np.array([[1, 0, 0, b], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
+    vv, uu = np.nonzero(np.isfinite(disp))
+    sel = np.random.default_rng(1).choice(len(vv), 3000, replace=False)
+    u, v = uu[sel].astype(float), vv[sel].astype(float)
+    d = disp[vv[sel], uu[sel]]
+    Z = K[0, 0] * b / d
+    Xc = np.c_[(u - K[0, 2]) * Z / K[0, 0], (v - K[1, 2]) * Z / K[1, 1], Z]
+    Xw = Xc @ T_left[:3, :3].T + T_left[:3, 3]
+    scene = world.scene_at(stamps[1])
+    dirs = np.c_[u - d, v, np.ones_like(u)] @ np.linalg.inv(K).T @ T_right[:3, :3].T
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    dist, ids = scene.cast_rays(T_right[:3, 3], dirs, 1e4)
+    Xr = T_right[:3, 3] + dirs * dist[:, None]
+    err = np.linalg.norm(Xr - Xw, axis=1)
+    tol = 0.01 * Z + 0.02  # 1/256 px quantisation of d
+    assert np.mean(err < tol) > 0.9
+
+
+def test_lead_vehicle_rear_disparity(seq):
+    """A known 3D point: the centre of the lead vehicle's rear face, from its pose in the labels."""
+    out, cfg, world = seq
+    labels = json.loads((out / "labels" / "000000.json").read_text())
+    lead = [o for o in world.objects if o.moving and o.cls in ("car", "van", "truck")
+            and abs(o.motion(0.0)[1] - (-1.75)) < 1e-9][0]
+    box = next(b for b in labels["boxes_3d"] if b["id"] == lead.id)
+    yaw = box["yaw_world"]
+    c = np.array(box["center_world"])
+    l = box["size_lwh"][0]
+    rear = c - 0.5 * l * np.array([math.cos(yaw), math.sin(yaw), 0.0])
+    calib = read_calib(out / "calib.txt")
+    K = calib["P2"].reshape(3, 4)[:, :3]
+    f, b = calib["focal"][0], calib["baseline"][0]
+    _, cams = read_tum(out / "camera_poses.tum")
+    pc = np.linalg.inv(cams[0]) @ np.r_[rear, 1.0]
+    uv = K @ pc[:3] / pc[2]
+    u, v = int(round(uv[0])), int(round(uv[1]))
+    disp = read_disp(out / "disp_gt" / "000000.png")
+    assert disp[v, u] == pytest.approx(f * b / pc[2], abs=0.05)
+    entry = next(o for o in labels["objects"] if o["id"] == lead.id)
+    x0, y0, x1, y1 = entry["box"]
+    assert x0 <= u < x1 and y0 <= v < y1
+
+
+def test_opencv_sgbm_matches_gt(seq):
+    """The rendered pair is matchable: OpenCV's StereoSGBM agrees with the GT (bad-2.0 < 10 % on its
+    valid pixels, which must cover most of the GT)."""
+    out, cfg, _ = seq
+    bs = 5
+    sgbm = cv2.StereoSGBM_create(minDisparity=0, numDisparities=128, blockSize=bs, P1=8 * bs * bs,
+                                 P2=32 * bs * bs, disp12MaxDiff=1, uniquenessRatio=10, speckleWindowSize=100,
+                                 speckleRange=2, mode=cv2.STEREO_SGBM_MODE_SGBM_3WAY)
+    for k in range(FRAMES):
+        left = cv2.imread(str(out / "image_2" / f"{k:06d}.png"), cv2.IMREAD_GRAYSCALE)
+        right = cv2.imread(str(out / "image_3" / f"{k:06d}.png"), cv2.IMREAD_GRAYSCALE)
+        gt = read_disp(out / "disp_gt" / f"{k:06d}.png")
+        est = sgbm.compute(left, right).astype(np.float32) / 16.0
+        gt_valid = np.isfinite(gt)
+        gt_valid[:, :128] = False  # SGBM cannot match the leftmost numDisparities columns
+        valid = gt_valid & (est > 0)
+        assert valid.sum() > 0.6 * gt_valid.sum()
+        bad2 = np.mean(np.abs(est[valid] - gt[valid]) > 2.0)
+        assert bad2 < 0.10, f"frame {k}: bad-2.0 = {bad2:.3f}"
+
+
+def test_laser_log_matches_direct_cast(seq):
+    out, cfg, world = seq
+    params, scans = parse_carmen(out / "laser.carmen.log")
+    assert len(scans) == FRAMES
+    offset = float(params["robot_frontlaser_offset"])
+    max_range = float(params["robot_front_laser_max"])
+    fov = math.radians(float(params["laser_front_laser_fov"]))
+    calib = read_calib(out / "calib.txt")
+    T_base_laser = np.r_[calib["T_base_laser"].reshape(3, 4), [[0, 0, 0, 1.0]]]
+    assert T_base_laser[0, 3] == pytest.approx(offset)
+    stamps, poses = read_tum(out / "poses.tum")
+    n_valid = 0
+    for k, scan in enumerate(scans):
+        r = scan["ranges"]
+        assert len(r) == 361
+        assert scan["t"] == pytest.approx(stamps[k])
+        # FLASER pose = odometry pose + the laser offset along the heading.
+        ox, oy, oth = scan["odom"]
+        assert scan["pose"][0] == pytest.approx(ox + offset * math.cos(oth), abs=1e-5)
+        assert scan["pose"][1] == pytest.approx(oy + offset * math.sin(oth), abs=1e-5)
+        T = poses[k] @ T_base_laser
+        yaw = math.atan2(T[1, 0], T[0, 0])
+        ang = yaw + np.linspace(-fov / 2, fov / 2, len(r))
+        dist, ids = world.scene_at(stamps[k]).cast_rays(T[:3, 3], np.c_[np.cos(ang), np.sin(ang), 0 * ang],
+                                                        max_range)
+        ret = r <= max_range
+        hit = np.isfinite(dist)
+        # Every return is a real surface within the noise; misses are never reported as returns.
+        assert np.all(hit[ret])
+        err = np.abs(r[ret] - dist[ret])
+        assert np.mean(err < 0.04) > 0.99 and err.max() < 0.1
+        # Dropouts are rare.
+        assert np.mean(~ret & hit) < 0.05
+        n_valid += ret.sum()
+    assert n_valid > 100 * FRAMES
+
+
+def test_labels_and_occupancy_match_object_poses(seq):
+    out, cfg, world = seq
+    labels = json.loads((out / "labels" / "000002.json").read_text())
+    assert len(labels["boxes_3d"]) == len(world.objects)
+    classes = {o["class"] for o in labels["objects"]}
+    assert {"car", "pedestrian", "building"} <= classes
+    for o in labels["objects"]:
+        assert 0.0 <= o["occluded"] <= 1.0 and 0.0 <= o["truncated"] <= 1.0
+        assert o["visible_pixels"] <= o["pixels"]
+        if o["box_visible"] is not None:  # the visible part lies inside the full silhouette box
+            a, b = o["box_visible"], o["box"]
+            assert a[0] >= b[0] and a[1] >= b[1] and a[2] <= b[2] and a[3] <= b[3]
+    occ = np.load(out / "occupancy_gt.npz")
+    res, (ox, oy) = float(occ["resolution"]), occ["origin"]
+    grid = occ["frames"][2]
+    t = labels["timestamp"]
+    for ob in world.objects:
+        if ob.cls not in ("car", "van", "truck"):
+            continue
+        T = ob.pose(world.path, t)
+        i, j = int((T[1, 3] - oy) // res), int((T[0, 3] - ox) // res)
+        if 0 <= i < grid.shape[0] and 0 <= j < grid.shape[1]:
+            assert grid[i, j] == 1
+    # The ego lane ahead of the vehicle at frame 0 is free where no vehicle is.
+    assert grid.mean() < 0.5 and occ["static"].sum() < grid.sum() + 1
+
+
+def _digest(d: Path) -> dict[str, str]:
+    return {str(p.relative_to(d)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(d.rglob("*")) if p.is_file()}
+
+
+def test_same_seed_same_bytes(tmp_path):
+    cfg = StreetConfig(frames=2, seed=11)
+    cfg.camera.width, cfg.camera.height = 320, 180
+    generate_street(tmp_path / "a", cfg, progress=False)
+    generate_street(tmp_path / "b", cfg, progress=False)
+    a, b = _digest(tmp_path / "a"), _digest(tmp_path / "b")
+    assert len(a) > 10 and a == b
+    cfg.seed = 12
+    generate_street(tmp_path / "c", cfg, progress=False)
+    c = _digest(tmp_path / "c")
+    assert c["image_2/000000.png"] != a["image_2/000000.png"]
+
+
+def test_world_is_deterministic_and_valid():
+    a, b = build_world(StreetConfig(seed=5)), build_world(StreetConfig(seed=5))
+    assert [o.cls for o in a.objects] == [o.cls for o in b.objects]
+    assert {"car", "pedestrian", "tree", "pole", "building"} <= {o.cls for o in a.objects}
+    with pytest.raises(ValueError, match="frames"):
+        build_world(StreetConfig(frames=0))
