@@ -90,7 +90,7 @@ class RenderedWorld:
         m = tex == code["wood"]
         if m.any():
             u = L[..., 0][m] + L[..., 1][m] * 0.3
-            f[m] = 0.92 + 0.08 * np.sin(90.0 * u + 4.0 * np.sin(11.0 * (L[..., 2][m] + L[..., 1][m])))
+            f[m] = 0.95 + 0.05 * np.sin(160.0 * u + 3.0 * np.sin(9.0 * (L[..., 2][m] + L[..., 1][m])))
         m = tex == code["floor"]
         if m.any():
             plank = np.floor(P[..., 1][m] / 0.18)

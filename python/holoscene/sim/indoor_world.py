@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..scenegraph.graph import Box3D, ObjectNode, Relation, RoomNode, SceneGraph
-from .indoor_grammar import CATEGORIES, SCENE_GRAMMAR, normalise_scene_type
+from .indoor_grammar import CATEGORIES, SCENE_GRAMMAR, WOOD, normalise_scene_type
 
 __all__ = ["Part", "Surface", "WorldObject", "Room", "Tag", "IndoorWorld", "build_world", "TAG_FAMILY",
            "WALL_HEIGHT", "WALL_THICKNESS"]
@@ -28,6 +28,7 @@ WALL_HEIGHT = 2.8
 WALL_THICKNESS = 0.1
 DOOR_WIDTH = 0.9
 DOOR_HEIGHT = 2.05
+WOOD_COLORS = {tuple(c) for c in WOOD}
 TAG_OFFSET = 0.0005  # tag quads float 0.5 mm in front of their face (inside the 1 mm GT tolerance)
 
 
@@ -210,12 +211,13 @@ def _shade(color, f: float) -> tuple[int, int, int]:
     return tuple(int(np.clip(round(c * f), 0, 255)) for c in color)
 
 
-def build_model(category: str, size: np.ndarray, color, rng: np.random.Generator, standing: bool = False):
+def build_model(category: str, size: np.ndarray, color, rng: np.random.Generator, standing: bool = False,
+                wooden: bool = False):
     """Parts, support surfaces and AprilTag slots of one object (object frame). Tag slot =
     (center, outward normal, up, side length)."""
     w, d, h = (float(v) for v in size)
     model = CATEGORIES[category]["model"]
-    wood = "wood" if color in [tuple(c) for c in CATEGORIES["table"]["colors"][:5]] else "plain"
+    wood = "wood" if wooden else "plain"
     parts: list[Part] = []
     surfaces: list[Surface] = []
     slots: list[tuple] = []
@@ -517,10 +519,9 @@ class _Builder:
         spec = CATEGORIES[category]
         if size is None:
             size = np.array([self.rng.uniform(*r) for r in spec["size"]])
-        color = tuple(spec["colors"][int(self.rng.integers(len(spec["colors"])))])
-        color = _shade(color, self.rng.uniform(0.92, 1.08))
-        parts, surfaces, slots = build_model(category, size, tuple(spec["colors"][0]) if False else color, self.rng,
-                                             standing)
+        palette = tuple(spec["colors"][int(self.rng.integers(len(spec["colors"])))])
+        color = _shade(palette, self.rng.uniform(0.92, 1.08))
+        parts, surfaces, slots = build_model(category, size, color, self.rng, standing, palette in WOOD_COLORS)
         obj = WorldObject(len(self.objects), category, room.id, float(yaw), np.asarray(position, float), parts,
                           color, surfaces, supporter, inside)
         obj.attributes["slots"] = slots
