@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["SCENE_TYPES", "SCENE_GRAMMAR", "CATEGORIES", "FURNITURE", "SMALL_OBJECTS", "normalise_scene_type",
+__all__ = ["SCENE_TYPES", "SCENE_ALIASES", "SCENE_GRAMMAR", "CATEGORIES", "FURNITURE", "SMALL_OBJECTS", "normalise_scene_type",
            "supporter_categories"]
 
 SCENE_TYPES = ("bedroom", "living_room", "kitchen", "office", "bathroom", "dining_room", "conference_room")
@@ -168,9 +168,14 @@ SCENE_GRAMMAR: dict[str, dict[str, Any]] = {
 }
 
 
+SCENE_ALIASES = {"conference": "conference_room", "meeting_room": "conference_room", "living": "living_room",
+                 "lounge": "living_room", "dining": "dining_room", "bath": "bathroom", "study": "office"}
+
+
 def normalise_scene_type(name: str) -> str:
-    """'Conference room' / 'conference-room' / 'conference_room' -> 'conference_room'; ValueError if unknown."""
+    """'Conference room' / 'conference-room' / 'conference' -> 'conference_room'; ValueError if unknown."""
     key = str(name).strip().lower().replace(" ", "_").replace("-", "_")
+    key = SCENE_ALIASES.get(key, key)
     if key not in SCENE_GRAMMAR:
         raise ValueError(f"scene type must be one of {list(SCENE_TYPES)}, got {name!r}")
     return key

@@ -4,11 +4,13 @@ depth with a Kinect-like noise model, instance masks and per-object 2D ground tr
 truncation)."""
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import get_num_threads, set_num_threads
 from ..detect.apriltag import apriltag_bitmap
 from .indoor_world import TAG_FAMILY, IndoorWorld, Part
 from .render import Scene
@@ -53,6 +55,18 @@ def look_at(position, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
     return T
 
 
+@contextlib.contextmanager
+def _single_thread():
+    """Run small casts on one thread: an OpenMP parallel region costs ~10 ms of wake-up on a loaded machine,
+    far more than casting a few thousand rays."""
+    n = get_num_threads()
+    set_num_threads(1)
+    try:
+        yield
+    finally:
+        set_num_threads(n)
+
+
 def _hash01(a: np.ndarray, b: np.ndarray, c: np.ndarray | int = 0) -> np.ndarray:
     h = (a.astype(np.int64) * 73856093) ^ (b.astype(np.int64) * 19349663) ^ (np.asarray(c, np.int64) * 83492791)
     h = (h ^ (h >> 13)) * 1274126177
@@ -83,8 +97,11 @@ class RenderedWorld:
         mat = np.where(valid, hits.material, 0)
         base = self.colors[mat].copy()
         tex = self.texture[mat]
-        P = np.nan_to_num(hits.point)
-        L = np.nan_to_num(hits.local)
+        if valid.all():
+            P, L = hits.point, hits.local
+        else:
+            P = np.where(valid[..., None], hits.point, 0.0)
+            L = np.where(valid[..., None], hits.local, 0.0)
         f = np.ones(mat.shape, np.float32)
         code = {n: i for i, n in enumerate(TEXTURES)}
         m = tex == code["wood"]
@@ -115,7 +132,7 @@ class RenderedWorld:
             f[m] = 0.92 + 0.08 * np.sin(300 * L[..., 0][m]) * np.sin(300 * (L[..., 1][m] + L[..., 2][m]))
         m = tex == code["foliage"]
         if m.any():
-            q = np.floor(np.nan_to_num(hits.local[..., :3][m]) / 0.02)
+            q = np.floor(L[m] / 0.02)
             f[m] = 0.6 + 0.6 * _hash01(q[:, 0], q[:, 1], q[:, 2])
         m = tex == code["screen"]
         if m.any():
@@ -157,7 +174,7 @@ class RenderedWorld:
         valid = np.isfinite(z)
         if not noise.enabled:
             return np.where(valid, z, np.nan).astype(np.float32)
-        ray = np.nan_to_num(hits.point) - T_world_cam[:3, 3]
+        ray = np.where(valid[..., None], hits.point, 0.0) - T_world_cam[:3, 3]
         ray /= np.linalg.norm(ray, axis=-1, keepdims=True) + 1e-12
         cos = np.abs(np.sum(ray * hits.normal, axis=-1))
         zz = np.where(valid, z, 0.0)
@@ -218,7 +235,8 @@ class RenderedWorld:
             gu, gv = np.meshgrid(np.arange(u0, u1 + 1, step), np.arange(v0, v1 + 1, step))
             gu, gv = gu.ravel(), gv.ravel()
             d = np.column_stack([gu, gv, np.ones_like(gu)]) @ Kinv.T @ R.T
-            dist, _ = self.object_scenes[int(oid)].cast_rays(t, d, 50.0)
+            with _single_thread():
+                dist, _ = self.object_scenes[int(oid)].cast_rays(t, d, 50.0)
             self_hit = np.isfinite(dist)
             inside = (gu >= 0) & (gu < W) & (gv >= 0) & (gv < H)
             n_self, n_in = int(self_hit.sum()), int((self_hit & inside).sum())

@@ -18,7 +18,11 @@ Output layout of :func:`generate_street` (``DIR``):
 * ``labels/NNNNNN.json``: every object's 3D box (world) and, for objects in view, class, 2D box
   (full silhouette and visible part), truncation and occlusion fraction, 3D box in the camera frame
   (KITTI location/rotation_y);
-* ``occupancy_gt.npz``: 2D GT occupancy grids from the object footprints (see :func:`occupancy_grid`);
+* ``occupancy_gt.npz``: 2D GT occupancy grids from the object footprints (see :func:`occupancy_grid`):
+  ``static`` (H, W) uint8 (objects that never move, at t = 0), ``frames`` (N, H, W) uint8 (everything at
+  each frame time), ``resolution`` (m), ``origin`` (x, y of the corner of cell (0, 0); row i covers
+  y in [oy + i res, oy + (i+1) res), column j covers x likewise), ``timestamps``;
+  ``occupancy_gt.pgm`` + ``occupancy_gt.yaml``: the static grid for ROS map_server;
 * ``sim_config.json``: the configuration used.
 
 The vehicle frame ("base") is on the ground below the rear axle: x forward, y left, z up. The camera
@@ -36,8 +40,8 @@ from typing import Callable
 import numpy as np
 
 from . import street_world as W
-from .kitti_writer import (CarmenWriter, ensure_dir, write_calib, write_json, write_kitti_disparity, write_png,
-                           write_tum)
+from .kitti_writer import (CarmenWriter, ensure_dir, write_calib, write_json, write_kitti_disparity,
+                           write_map_server, write_png, write_tum)
 from .render import Scene
 from .textures import shade
 from ..io.atomic import atomic_write_bytes
@@ -442,16 +446,19 @@ def frame_labels(world: StreetWorld, t: float, k: int, hits_obj: np.ndarray, K: 
         clip_area = max(min(bb[2], Wd - 0.5) - max(bb[0], -0.5), 0) * max(min(bb[3], H - 0.5) - max(bb[1], -0.5), 0)
         truncation = float(np.clip(1.0 - clip_area / full_area, 0.0, 1.0))
         # Render the object alone inside its bbox to know its full silhouette.
-        alone_scene = world.scene_at(t, only=ob.id)
-        uu, vv = np.meshgrid(np.arange(x0, x1 + 1, dtype=np.float64), np.arange(y0, y1 + 1, dtype=np.float64))
-        dirs = np.stack([uu.ravel(), vv.ravel(), np.ones(uu.size)], axis=1) @ Kinv.T @ T_world_cam[:3, :3].T
-        dist, _ = alone_scene.cast_rays(c, dirs, 1e4)
-        alone = np.isfinite(dist).reshape(uu.shape)
+        # Pixels where the object is visible belong to its silhouette; cast only the others.
+        vis = hits_obj[y0:y1 + 1, x0:x1 + 1] == ob.id
+        n_vis = int(vis.sum())
+        alone = vis.copy()
+        vy, vx = np.nonzero(~vis)
+        if len(vy):
+            alone_scene = world.scene_at(t, only=ob.id)
+            pix = np.stack([vx + x0, vy + y0, np.ones(len(vx))], axis=1).astype(np.float64)
+            dirs = pix @ (T_world_cam[:3, :3] @ Kinv).T
+            alone[vy, vx] = alone_scene.occluded(c, dirs, 1e4)
         n_alone = int(alone.sum())
         if n_alone == 0:
             continue
-        vis = hits_obj[y0:y1 + 1, x0:x1 + 1] == ob.id
-        n_vis = int(vis.sum())
         ys, xs = np.nonzero(alone)
         box = [x0 + int(xs.min()), y0 + int(ys.min()), x0 + int(xs.max()) + 1, y0 + int(ys.max()) + 1]
         box_vis = None
@@ -589,11 +596,12 @@ def generate_street(out_dir: str | Path, config: StreetConfig | None = None, pro
     # GT occupancy over the street's extent.
     res = cfg.occupancy_resolution
     pts = np.array([world.path.point(s, d)[:2] for s in np.linspace(*world.s_range, 64)
-                    for d in (-W.YARD_OUT - 6, W.YARD_OUT + 6)])
+                    for d in (-W.YARD_OUT - 14, W.YARD_OUT + 14)])
     origin = (math.floor(pts[:, 0].min() / res) * res, math.floor(pts[:, 1].min() / res) * res)
     shape = (int(math.ceil((pts[:, 1].max() - origin[1]) / res)), int(math.ceil((pts[:, 0].max() - origin[0]) / res)))
     static = occupancy_grid(world, 0.0, res, origin, shape, moving=False)
     frames = np.stack([occupancy_grid(world, t, res, origin, shape) for t in stamps])
+    write_map_server(out / "occupancy_gt", static, res, origin)
     save_npz_deterministic(out / "occupancy_gt.npz", static=static, frames=frames, resolution=np.float64(res),
                            origin=np.asarray(origin, np.float64), timestamps=np.asarray(stamps, np.float64))
     return world

@@ -147,7 +147,7 @@ def albedo(material: Material, local: np.ndarray, world: np.ndarray, footprint: 
     mod = 1.0 + 2.0 * material.contrast * (g - 0.5)
     rgb = base * mod[:, None]
     if material.tint > 0:
-        t = fbm3(local, material.seed + 7, material.scale * 2.0, 2, footprint=footprint)
+        t = fbm3(local, material.seed + 7, material.scale * 2.0, 1, footprint=footprint)
         rgb = rgb * (1.0 + material.tint * (np.stack([t, 1.0 - t, t * 0.5 + 0.25], axis=1) - 0.5))
     return np.clip(rgb, 0.0, 1.0)
 
