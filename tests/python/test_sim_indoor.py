@@ -42,6 +42,7 @@ def test_grammar_is_consistent_data():
             for cat, rule in objs.items():
                 assert CATEGORIES[cat]["kind"] == "small" and 0 <= rule["p"] <= 1
     assert normalise_scene_type("Conference room") == "conference_room"
+    assert normalise_scene_type("conference") == "conference_room"
     with pytest.raises(ValueError, match="scene type"):
         normalise_scene_type("garage")
 
