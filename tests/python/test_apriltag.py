@@ -69,3 +69,23 @@ def test_detector_validates_input():
         AprilTagDetector("nope")
     with pytest.raises(ValueError, match="max_hamming"):
         AprilTagDetector(max_hamming=7)
+
+
+def test_bitmaps_decode_to_the_same_ids_with_opencv_aruco():
+    """Independent peer: OpenCV's own AprilTag 36h11 dictionary reads our bitmaps as the same ids, and both
+    detectors agree on the four corners (as a set; the two libraries start the corner list differently)."""
+    aruco = cv2.aruco
+    peer = aruco.ArucoDetector(aruco.getPredefinedDictionary(aruco.DICT_APRILTAG_36h11), aruco.DetectorParameters())
+    ours = AprilTagDetector("tag36h11")
+    for tag_id in (0, 5, 123, 400, 586):
+        img = np.full((360, 360), 255, np.uint8)
+        img[80:280, 80:280] = cv2.resize(apriltag_bitmap("tag36h11", tag_id), (200, 200),
+                                         interpolation=cv2.INTER_NEAREST)
+        corners, ids, _ = peer.detectMarkers(img)
+        assert ids is not None and ids.ravel().tolist() == [tag_id]
+        d = ours.detect(img)
+        assert [x.id for x in d] == [tag_id]
+        a = np.sort(np.round(d[0].corners).astype(int).view("i8,i8").ravel())
+        b = np.sort(np.round(corners[0][0]).astype(int).view("i8,i8").ravel())
+        diff = np.abs(np.array(a.tolist()) - np.array(b.tolist()))
+        assert diff.max() <= 1
