@@ -91,8 +91,9 @@ class RenderedWorld:
 
     # ---- RGB ------------------------------------------------------------------------------------------
     def shade(self, hits, T_world_cam: np.ndarray, rng: np.random.Generator | None = None,
-              pixel_noise: float = 2.0) -> np.ndarray:
-        """(H, W, 3) uint8 RGB: textured base colour x (ambient + Lambert from the room's ceiling light)."""
+              pixel_noise: float = 2.0, shadows: bool = True) -> np.ndarray:
+        """(H, W, 3) uint8 RGB: textured base colour x (ambient + Lambert from the room's ceiling light, with
+        cast shadows traced to that light when ``shadows``)."""
         valid = hits.prim_id >= 0
         mat = np.where(valid, hits.material, 0)
         base = self.colors[mat].copy()
@@ -129,7 +130,7 @@ class RenderedWorld:
             f[m] = 0.96 + 0.04 * np.sin(2.3 * P[..., 0][m] + 1.7 * P[..., 1][m]) * np.sin(1.9 * P[..., 2][m])
         m = tex == code["fabric"]
         if m.any():
-            f[m] = 0.92 + 0.08 * np.sin(300 * L[..., 0][m]) * np.sin(300 * (L[..., 1][m] + L[..., 2][m]))
+            f[m] = 0.96 + 0.04 * np.sin(250 * L[..., 0][m]) * np.sin(250 * (L[..., 1][m] + L[..., 2][m]))
         m = tex == code["foliage"]
         if m.any():
             q = np.floor(L[m] / 0.02)
@@ -158,7 +159,19 @@ class RenderedWorld:
         room_idx = np.searchsorted(x_edges, P[..., 0])
         Lp = lights[room_idx] - P
         dist = np.linalg.norm(Lp, axis=-1) + 1e-9
-        cos = np.abs(np.sum(hits.normal * Lp, axis=-1)) / dist
+        cos = np.clip(np.sum(hits.normal * Lp, axis=-1) / dist, 0.0, None)  # normals face the camera
+        if shadows:
+            # Cast from each room light towards its lit points: shadowed where something is hit first.
+            lit = valid & (cos > 0)
+            for k in range(len(lights)):
+                sel = lit & (room_idx == k)
+                if not sel.any():
+                    continue
+                dirs = -Lp[sel]
+                hit_d, _ = self.scene.cast_rays(lights[k], dirs, 100.0)
+                shadowed = hit_d < dist[sel] - 2e-3
+                cos[np.flatnonzero(sel.ravel())[shadowed] // cos.shape[1],
+                    np.flatnonzero(sel.ravel())[shadowed] % cos.shape[1]] *= 0.15
         light = 0.42 + 0.7 * cos / (1.0 + 0.06 * dist ** 2)
         img = base * light[..., None]
         if rng is not None and pixel_noise > 0:
