@@ -329,6 +329,8 @@ class SceneGraph:
     def add_relation(self, rel: Relation) -> Relation:
         self._check_relation(rel)
         self.relations.append(rel)
+        self._pair_index[(rel.type, frozenset((rel.source, rel.target)))] = rel
+        self._pair_index_n = len(self.relations)
         return rel
 
     def _check_relation(self, rel: Relation) -> None:
@@ -341,13 +343,25 @@ class SceneGraph:
             raise ValueError(f"parent {rel.source!r}->{rel.target!r}: source must be an object")
         if rel.type == "adjacency" and ((rel.source in self.rooms) != (rel.target in self.rooms)):
             raise ValueError(f"adjacency {rel.source!r}->{rel.target!r}: must join two objects or two rooms")
-        for e in self.relations:
-            if e.type == rel.type and {e.source, e.target} == {rel.source, rel.target}:
-                if e.source == rel.source or rel.type == "adjacency":
-                    raise ValueError(f"duplicate {rel.type} relation {rel.source!r}->{rel.target!r}")
-                if rel.type in ("support", "parent"):
-                    raise ValueError(f"{rel.type} {rel.source!r}->{rel.target!r} contradicts the existing "
-                                     f"{e.source!r}->{e.target!r}")
+        index = self._index()
+        e = index.get((rel.type, frozenset((rel.source, rel.target))))
+        if e is not None:
+            if e.source == rel.source or rel.type == "adjacency":
+                raise ValueError(f"duplicate {rel.type} relation {rel.source!r}->{rel.target!r}")
+            raise ValueError(f"{rel.type} {rel.source!r}->{rel.target!r} contradicts the existing "
+                             f"{e.source!r}->{e.target!r}")
+
+    def _index(self) -> dict:
+        """(type, {source, target}) -> relation; rebuilt when ``relations`` was changed directly."""
+        idx = getattr(self, "_pair_index", None)
+        if idx is None or getattr(self, "_pair_index_n", -1) != len(self.relations) or (
+                self.relations and idx.get((self.relations[-1].type, frozenset(
+                    (self.relations[-1].source, self.relations[-1].target)))) is not self.relations[-1]):
+            idx = {}
+            for e in self.relations:
+                idx.setdefault((e.type, frozenset((e.source, e.target))), e)
+            self._pair_index, self._pair_index_n = idx, len(self.relations)
+        return idx
 
     # ---- queries --------------------------------------------------------------------------------
     def relations_of(self, node_id: str, type: str | None = None, outgoing: bool = True) -> list[Relation]:
