@@ -156,7 +156,8 @@ class RenderedWorld:
         # Lighting: ceiling light of the room the point is in.
         lights = self.room_lights()
         x_edges = np.array([r.x1 for r in self.world.rooms[:-1]])
-        room_idx = np.searchsorted(x_edges, P[..., 0])
+        # Room of each point, decided 1 cm off the surface towards the camera (wall faces lie on room edges).
+        room_idx = np.searchsorted(x_edges, P[..., 0] + 0.01 * hits.normal[..., 0])
         Lp = lights[room_idx] - P
         dist = np.linalg.norm(Lp, axis=-1) + 1e-9
         cos = np.clip(np.sum(hits.normal * Lp, axis=-1) / dist, 0.0, None)  # normals face the camera
@@ -169,7 +170,7 @@ class RenderedWorld:
                     continue
                 dirs = -Lp[sel]
                 hit_d, _ = self.scene.cast_rays(lights[k], dirs, 100.0)
-                shadowed = hit_d < dist[sel] - 2e-3
+                shadowed = hit_d < dist[sel] - 0.01  # 1 cm: no acne on faces grazing or touching a wall
                 cos[np.flatnonzero(sel.ravel())[shadowed] // cos.shape[1],
                     np.flatnonzero(sel.ravel())[shadowed] % cos.shape[1]] *= 0.15
         light = 0.42 + 0.7 * cos / (1.0 + 0.06 * dist ** 2)
