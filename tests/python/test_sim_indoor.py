@@ -62,6 +62,23 @@ def test_furniture_frequencies_follow_grammar():
     assert not set(counts) - set(SCENE_GRAMMAR["bedroom"]["furniture"]) - set(CATEGORIES)
 
 
+def test_small_object_frequencies_per_supporter_follow_grammar():
+    # P(small category present on one supporter) over many office desks ~ the grammar's p.
+    present, n_desks = {}, 0
+    for seed in range(30):
+        w = build_world(["office"], seed)
+        for desk in (o for o in w.objects if o.category == "desk"):
+            n_desks += 1
+            for cat in {o.category for o in w.objects if o.supporter == desk.id}:
+                present[cat] = present.get(cat, 0) + 1
+    assert n_desks >= 30
+    rules = SCENE_GRAMMAR["office"]["objects"]["desk"]
+    assert set(present) <= set(rules)
+    for cat, rule in rules.items():
+        freq = present.get(cat, 0) / n_desks
+        assert rule["p"] - 0.3 <= freq <= rule["p"] + 0.15, (cat, freq, rule["p"])
+
+
 # ---- world geometry ---------------------------------------------------------------------------------
 def _footprint_poly(box):
     return np.asarray(box.footprint())
