@@ -130,3 +130,28 @@ def test_validation():
         GTBox(0, "cup", (0, 0, 5, 5), occlusion=2)
     with pytest.raises(ValueError, match="implausible_mask"):
         SimulatedDetector().detect([], (640, 480), implausible_mask=np.zeros((10, 10), bool))
+
+
+def test_labels_of_both_worlds():
+    from holoscene.sim.detector import gt_boxes_from_labels
+
+    indoor = [{"gt_id": "obj_3", "category": "cup", "box": [10, 20, 30, 50], "occlusion": 0.2, "truncation": 0.0,
+               "visible_pixels": 300}]
+    street = {"frame": 0, "image_size": [1242, 375], "objects": [
+        {"id": 4, "class": "car", "box": [100, 150, 300, 260], "box_visible": [150, 150, 300, 260],
+         "truncated": 0.1, "occluded": 0.4},
+        {"id": 5, "class": "building", "box": [0, 0, 400, 200], "box_visible": [0, 0, 400, 200],
+         "truncated": 0.5, "occluded": 0.0},
+        {"id": 6, "class": "pedestrian", "box": [500, 160, 520, 220], "box_visible": None,
+         "truncated": 0.0, "occluded": 1.0}]}
+    g = gt_boxes_from_labels(indoor)
+    assert [(b.gt_id, b.category, b.box, b.occlusion) for b in g] == [("obj_3", "cup", (10, 20, 30, 50), 0.2)]
+    s = gt_boxes_from_labels(street, categories=["car", "van", "truck", "pedestrian"])
+    assert [(b.gt_id, b.category) for b in s] == [(4, "car"), (6, "pedestrian")]
+    assert s[0].box == (150, 150, 300, 260) and s[0].truncation == pytest.approx(0.1)
+    assert gt_boxes_from_labels(street, visible_box=False)[0].box == (100, 150, 300, 260)
+    r = SimulatedDetector(DetectorConfig(seed=0)).detect(s, (1242, 375))
+    assert 6 in [m["gt_id"] for m in r.missed]  # fully occluded (1.0 > max_occlusion): always missed
+    assert all(rec["gt_id"] != 6 for rec in r.records)
+    with pytest.raises(ValueError):
+        gt_boxes_from_labels(42)

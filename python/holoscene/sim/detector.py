@@ -37,6 +37,7 @@ __all__ = [
     "SimulatedDetector",
     "DEFAULT_CONFUSIONS",
     "DEFAULT_IMPLAUSIBLE_BANDS",
+    "gt_boxes_from_labels",
 ]
 
 #: Similar classes a detector confuses (symmetric use: each key lists what it may be mistaken for).
@@ -195,6 +196,38 @@ class DetectionResult:
     def evaluation(self) -> dict:
         """The evaluation record (kept out of the detector output)."""
         return {"detections": self.records, "missed": self.missed}
+
+
+def gt_boxes_from_labels(labels: Any, categories: Sequence[str] | None = None, visible_box: bool = True,
+                         min_size: float = 2.0) -> list[GTBox]:
+    """2D ground truth of one frame from either simulator's label file content:
+
+    * indoor ``gt/boxes2d/<t>.json``: list of {gt_id, category, box, occlusion, truncation};
+    * street ``labels/NNNNNN.json``: {"objects": [{id, class, box, box_visible, occluded, truncated}]}
+      (``visible_box``: use the visible-part box, as a detector sees it, else the full silhouette box).
+
+    ``categories`` keeps only those classes (e.g. the street's car/van/truck/pedestrian); degenerate boxes
+    (side < ``min_size`` px) are dropped."""
+    rows = labels.get("objects", []) if isinstance(labels, dict) else labels
+    if not isinstance(rows, list):
+        raise ValueError(f"labels must be a list of boxes or a dict with 'objects', got {type(labels).__name__}")
+    keep = set(categories) if categories is not None else None
+    out = []
+    for r in rows:
+        if not isinstance(r, dict):
+            raise ValueError(f"label rows must be objects, got {r!r}")
+        cat = r.get("category", r.get("class"))
+        if cat is None or (keep is not None and cat not in keep):
+            continue
+        if "category" in r:
+            box, occ, trunc, gid = r.get("box"), r.get("occlusion", 0.0), r.get("truncation", 0.0), r.get("gt_id")
+        else:
+            box = (r.get("box_visible") or r.get("box")) if visible_box else r.get("box")
+            occ, trunc, gid = r.get("occluded", 0.0), r.get("truncated", 0.0), r.get("id")
+        if box is None or box[2] - box[0] < min_size or box[3] - box[1] < min_size:
+            continue
+        out.append(GTBox(gid, str(cat), tuple(box), float(occ), float(trunc)))
+    return out
 
 
 def _clip_box(b: np.ndarray, w: int, h: int) -> np.ndarray:
