@@ -279,3 +279,17 @@ def test_world_is_deterministic_and_valid():
     assert {"car", "pedestrian", "tree", "pole", "building"} <= {o.cls for o in a.objects}
     with pytest.raises(ValueError, match="frames"):
         build_world(StreetConfig(frames=0))
+
+
+def test_cli_sim_street(tmp_path, capsys):
+    from holoscene.cli import main
+
+    out = tmp_path / "cli"
+    rc = main(["sim", "street", "--frames", "2", "--seed", "4", "--width", "160", "--height", "96",
+               "--out", str(out), "--no-progress"])
+    assert rc == 0
+    assert cv2.imread(str(out / "image_3" / "000001.png")).shape == (96, 160, 3)
+    assert len(read_tum(out / "poses.tum")[0]) == 2
+    cfg = json.loads((out / "sim_config.json").read_text())
+    assert cfg["seed"] == 4 and cfg["camera"]["width"] == 160
+    assert main(["sim", "street", "--frames", "0", "--out", str(tmp_path / "bad"), "--no-progress"]) == 2
