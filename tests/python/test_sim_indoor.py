@@ -306,3 +306,14 @@ def test_generate_indoor_signature_and_validation(tmp_path):
         generate_indoor(tmp_path / "x", ["office"], 0, 0, progress=False)
     s = generate_indoor(tmp_path / "y", ["Office"], 2, 0, progress=False)
     assert s["frames"] == 2 and s["rooms"] == ["office"] and (tmp_path / "y" / "gt_graph.json").is_file()
+
+
+def test_config_round_trip_through_written_config_json(clean_seq, tmp_path):
+    out, cfg, _ = clean_seq
+    back = IndoorConfig.from_file(out / "config.json")
+    assert back == cfg
+    (tmp_path / "c.yaml").write_text("rooms: [kitchen]\nframes: 5\ndepth_noise: {enabled: false}\n")
+    c = IndoorConfig.from_file(tmp_path / "c.yaml")
+    assert c.rooms == ["kitchen"] and c.frames == 5 and not c.depth_noise.enabled
+    with pytest.raises(ValueError, match="unknown IndoorConfig"):
+        IndoorConfig.from_dict({"roms": ["office"]})

@@ -153,6 +153,14 @@ class DetectorConfig:
     default_implausible_band: tuple[float, float] | None = (0.0, 0.2)  # classes without their own band
 
     def __post_init__(self) -> None:
+        # JSON/YAML round trips turn tuples into lists: normalise.
+        for k in ("fp_size_px", "tp_score_beta", "fp_score_beta"):
+            setattr(self, k, tuple(float(v) for v in getattr(self, k)))
+        if self.default_implausible_band is not None:
+            self.default_implausible_band = tuple(float(v) for v in self.default_implausible_band)
+        self.implausible_bands = {k: tuple(float(x) for x in v) for k, v in self.implausible_bands.items()}
+        self.confusions = {k: list(v) for k, v in self.confusions.items()}
+        self.categories = list(self.categories)
         for k in ("miss_base", "miss_occlusion", "max_occlusion", "miss_truncation", "miss_small",
                   "duplicate_rate", "confusion_rate", "fp_context_fraction", "occlusion_score_drop"):
             v = getattr(self, k)

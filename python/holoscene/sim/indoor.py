@@ -86,6 +86,37 @@ class IndoorConfig:
     def to_dict(self) -> dict:
         return asdict(self)
 
+    @classmethod
+    def from_dict(cls, d: dict) -> "IndoorConfig":
+        """Build from a (possibly partial) dict; unknown keys raise ValueError."""
+        if not isinstance(d, dict):
+            raise ValueError(f"indoor config must be a mapping, got {type(d).__name__}")
+        known = set(cls.__dataclass_fields__)
+        unknown = set(d) - known
+        if unknown:
+            raise ValueError(f"unknown IndoorConfig fields {sorted(unknown)}; known: {sorted(known)}")
+        d = dict(d)
+        for k in ("depth_noise", "detector"):
+            if isinstance(d.get(k), dict):
+                sub = {"depth_noise": DepthNoise, "detector": DetectorConfig}[k]
+                bad = set(d[k]) - set(sub.__dataclass_fields__)
+                if bad:
+                    raise ValueError(f"unknown {k} fields {sorted(bad)}")
+                d[k] = sub(**d[k])
+        return cls(**d)
+
+    @classmethod
+    def from_file(cls, path: str | os.PathLike) -> "IndoorConfig":
+        """Read a YAML or JSON file with IndoorConfig fields (e.g. a written ``config.json``)."""
+        text = Path(path).read_text(encoding="utf-8")
+        if str(path).endswith((".yaml", ".yml")):
+            import yaml
+
+            data = yaml.safe_load(text) or {}
+        else:
+            data = json.loads(text)
+        return cls.from_dict(data)
+
 
 # ---- camera trajectory ----------------------------------------------------------------------------
 def _smooth(a: np.ndarray, sigma: float) -> np.ndarray:
