@@ -4,7 +4,6 @@ import hashlib
 import json
 import math
 from dataclasses import replace
-from pathlib import Path
 
 import cv2
 import numpy as np

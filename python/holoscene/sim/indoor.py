@@ -28,7 +28,7 @@ import cv2
 import numpy as np
 
 from ..io.atomic import atomic_write, atomic_write_bytes
-from ..io.tum_rgbd import Intrinsics, TumRgbdWriter, format_timestamp
+from ..io.tum_rgbd import Intrinsics, TumRgbdWriter
 from .detector import DetectorConfig, GTBox, SimulatedDetector
 from .indoor_grammar import normalise_scene_type
 from .indoor_render import DepthNoise, RenderedWorld, build_render_world, look_at
