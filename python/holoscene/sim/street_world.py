@@ -33,7 +33,7 @@ YARD_OUT = 16.0
 EGO_D = -LANE_W / 2
 
 # ---- materials --------------------------------------------------------------------------------------
-ASPHALT, PAINT, CURB, SIDEWALK, GRASS, TRUNK, LEAVES, POLE, WINDOW, DOOR, TIRE, GLASS = range(12)
+ASPHALT, PAINT, CURB, SIDEWALK, GRASS, TRUNK, LEAVES, POLE, WINDOW, DOOR, TIRE, GLASS, CARGO = range(13)
 FACADE0 = 20       # FACADE0 .. FACADE0 + len(FACADE_COLORS) - 1
 PAINT0 = 40        # vehicle paints
 CLOTH0 = 60        # clothing
@@ -65,6 +65,7 @@ def street_materials() -> dict[int, Material]:
         DOOR: Material((0.35, 0.22, 0.12), "noise", scale=0.6, contrast=0.5, seed=20),
         TIRE: Material((0.10, 0.10, 0.10), "noise", scale=0.2, contrast=0.5, seed=21),
         GLASS: Material((0.12, 0.15, 0.20), "noise", scale=0.6, contrast=0.55, tint=0.2, seed=22),
+        CARGO: Material((0.82, 0.80, 0.74), "noise", scale=1.2, contrast=0.5, tint=0.1, octaves=8, seed=23),
     }
     for i, c in enumerate(FACADE_COLORS):
         m[FACADE0 + i] = Material(c, "noise", scale=3.0, contrast=0.5, tint=0.1, octaves=9, seed=30 + i)
@@ -228,7 +229,7 @@ def make_truck(rng: np.random.Generator, paint: int) -> tuple[tuple, list[Part]]
         _box(l / 2 - cab_l / 2, 0, 0.55, cab_l, w, cab_h - 0.55, paint),
         Part("quad", pose(R_QUAD_FACING_X, (l / 2 + 0.02, 0, 0.55 + (cab_h - 0.55) * 0.72)),
              (w * 0.85, (cab_h - 0.55) * 0.38), GLASS),
-        _box(-l / 2 + cargo_l / 2, 0, 0.65, cargo_l, w, h - 0.65, FACADE0 + 2),
+        _box(-l / 2 + cargo_l / 2, 0, 0.65, cargo_l, w, h - 0.65, CARGO),
         _box(0, 0, 0.45, l * 0.95, w * 0.6, 0.2, TIRE),  # chassis
     ]
     parts += _wheels([l / 2 - 1.1, -l / 2 + 1.2, -l / 2 + 2.4], w, 0.5, 0.3)

@@ -110,7 +110,8 @@ class Material:
     ``scale``: wavelength (m) of the coarsest noise octave; ``contrast``: modulation depth (0..1);
     ``tint``: per-channel colour variation depth; ``seed``: texture seed; ``space``: "local" (texture
     coordinates in the primitive frame: it moves with the object) or "world" (seamless across adjacent
-    primitives, for static scenery such as sidewalks built from many boxes)."""
+    primitives, for static scenery such as sidewalks built from many boxes); ``gain``: amplitude ratio of
+    successive octaves (None: 0.7 for "noise", 0.82 for "grain"; higher = more fine detail)."""
 
     color: tuple[float, float, float] = (0.5, 0.5, 0.5)
     pattern: str = "noise"
@@ -120,6 +121,7 @@ class Material:
     octaves: int = 5
     seed: int = 0
     space: str = "local"
+    gain: float | None = None
     texture: TextureFn | None = field(default=None, repr=False, compare=False)
 
 
@@ -143,7 +145,8 @@ def albedo(material: Material, local: np.ndarray, world: np.ndarray, footprint: 
     if material.pattern not in ("noise", "grain"):
         raise ValueError(f"material.pattern must be noise, flat, grain or custom, got {material.pattern!r}")
     g = fbm3(local, material.seed, material.scale, material.octaves,
-             gain=0.5 if material.pattern == "noise" else 0.8, footprint=footprint)
+             gain=material.gain if material.gain is not None else (0.7 if material.pattern == "noise" else 0.82),
+             footprint=footprint)
     mod = 1.0 + 2.0 * material.contrast * (g - 0.5)
     rgb = base * mod[:, None]
     if material.tint > 0:
