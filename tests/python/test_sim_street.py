@@ -263,8 +263,15 @@ def _digest(d: Path) -> dict[str, str]:
 def test_same_seed_same_bytes(tmp_path):
     cfg = StreetConfig(frames=2, seed=11)
     cfg.camera.width, cfg.camera.height = 320, 180
+    import holoscene
+
     generate_street(tmp_path / "a", cfg, progress=False)
-    generate_street(tmp_path / "b", cfg, progress=False)
+    n_threads = holoscene.get_num_threads()
+    try:
+        holoscene.set_num_threads(1)  # the thread count must not change a byte either
+        generate_street(tmp_path / "b", cfg, progress=False)
+    finally:
+        holoscene.set_num_threads(n_threads)
     a, b = _digest(tmp_path / "a"), _digest(tmp_path / "b")
     assert len(a) > 10 and a == b
     cfg.seed = 12
@@ -293,3 +300,18 @@ def test_cli_sim_street(tmp_path, capsys):
     cfg = json.loads((out / "sim_config.json").read_text())
     assert cfg["seed"] == 4 and cfg["camera"]["width"] == 160
     assert main(["sim", "street", "--frames", "0", "--out", str(tmp_path / "bad"), "--no-progress"]) == 2
+    # A YAML config round trip through the CLI.
+    import yaml
+
+    from holoscene.sim.street import StreetConfig
+
+    conf = StreetConfig(frames=1, seed=9)
+    conf.camera.width, conf.camera.height = 96, 64
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(conf.to_dict()))
+    assert main(["sim", "street", "--config", str(tmp_path / "c.yaml"), "--out",
+                 str(tmp_path / "y"), "--no-progress"]) == 0
+    assert cv2.imread(str(tmp_path / "y" / "image_2" / "000000.png")).shape == (64, 96, 3)
+    assert StreetConfig.from_dict(json.loads((tmp_path / "y" / "sim_config.json").read_text())) == conf
+    (tmp_path / "bad.yaml").write_text("no_such_field: 1\n")
+    assert main(["sim", "street", "--config", str(tmp_path / "bad.yaml"), "--out", str(tmp_path / "z"),
+                 "--no-progress"]) == 2

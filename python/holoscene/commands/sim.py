@@ -17,7 +17,7 @@ def register(sub) -> None:
 
     s = worlds.add_parser("street", help="urban street: stereo, laser, odometry, labels, GT occupancy")
     s.add_argument("--frames", type=int, default=None, help="number of frames (default: 40)")
-    s.add_argument("--seed", type=int, default=0, help="random seed (same seed, same bytes)")
+    s.add_argument("--seed", type=int, default=None, help="random seed (default 0; same seed, same bytes)")
     s.add_argument("--out", required=True, help="output directory")
     s.add_argument("--width", type=int, default=None, help="image width (default 640)")
     s.add_argument("--height", type=int, default=None, help="image height (default 360)")
@@ -37,7 +37,7 @@ def register(sub) -> None:
 
 
 def _load_config(path: str | None):
-    from ..sim.street import LaserConfig, StereoRig, StreetConfig
+    from ..sim.street import StreetConfig
 
     if path is None:
         return StreetConfig()
@@ -51,22 +51,15 @@ def _load_config(path: str | None):
         data = yaml.safe_load(text) or {}
     else:
         data = json.loads(text)
-    if not isinstance(data, dict):
-        raise ValueError(f"config: {path!r} must hold a mapping of StreetConfig fields")
-    data = dict(data)
-    camera = StereoRig(**data.pop("camera", {}))
-    laser = LaserConfig(**data.pop("laser", {}))
-    try:
-        return StreetConfig(camera=camera, laser=laser, **data)
-    except TypeError as exc:
-        raise ValueError(f"config: {exc}") from None
+    return StreetConfig.from_dict(data)
 
 
 def run_street(args: argparse.Namespace) -> int:
     from ..sim.street import generate_street
 
     cfg = _load_config(args.config)
-    cfg.seed = args.seed
+    if args.seed is not None:
+        cfg.seed = args.seed
     if args.frames is not None:
         cfg.frames = args.frames
     if args.width is not None:

@@ -125,7 +125,21 @@ class StreetConfig:
     occupancy_resolution: float = 0.2
 
     def to_dict(self) -> dict:
+        """Plain dict (JSON/YAML-dumpable) of every field, nested configs included."""
         return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "StreetConfig":
+        """Inverse of :meth:`to_dict`; unknown keys raise ValueError."""
+        if not isinstance(data, dict):
+            raise ValueError(f"config must be a mapping of StreetConfig fields, got {type(data).__name__}")
+        data = dict(data)
+        try:
+            camera = StereoRig(**(data.pop("camera", None) or {}))
+            laser = LaserConfig(**(data.pop("laser", None) or {}))
+            return cls(camera=camera, laser=laser, **data)
+        except TypeError as exc:
+            raise ValueError(f"config: {exc}") from None
 
     def validate(self) -> None:
         if self.frames < 1:
