@@ -37,7 +37,25 @@ py::dict detection_to_dict(const holoscene::detect::AprilTagDetection& d) {
   for (int a = 0; a < 3; ++a)
     for (int b = 0; b < 3; ++b) H.mutable_at(a, b) = d.homography(a, b);
   r["homography"] = H;
+  if (d.has_pose) {
+    py::array_t<double> T({4, 4});
+    for (int a = 0; a < 4; ++a)
+      for (int b = 0; b < 4; ++b) T.mutable_at(a, b) = d.T_cam_tag(a, b);
+    r["T_cam_tag"] = T;
+    r["pose_error"] = d.pose_error;
+  }
   return r;
+}
+
+// Validated copy of an (H, W) uint8 array into a Mat we own (taken with the GIL held).
+cv::Mat grey_copy(const py::array& image) {
+  require_dtype<uint8_t>(image, "image");
+  require_ndim(image, "image", {2}, "(H, W) (grey)");
+  require_nonempty(image, "image");
+  require_c_contiguous(image, "image");
+  cv::Mat grey(static_cast<int>(image.shape(0)), static_cast<int>(image.shape(1)), CV_8UC1);
+  std::memcpy(grey.data, image.data(), static_cast<size_t>(image.shape(0) * image.shape(1)));
+  return grey;
 }
 
 }  // namespace
@@ -66,14 +84,7 @@ void init_detect(py::module_& m) {
   py::class_<AprilTagDetector>(sub, "AprilTagDetector")
       .def(py::init<const AprilTagDetectorConfig&>(), py::arg("config"))
       .def("detect", [](const AprilTagDetector& self, py::array image) {
-        require_dtype<uint8_t>(image, "image");
-        require_ndim(image, "image", {2}, "(H, W) (grey)");
-        require_nonempty(image, "image");
-        require_c_contiguous(image, "image");
-        // Copy into a Mat we own while holding the GIL, then detect without it.
-        cv::Mat grey(static_cast<int>(image.shape(0)), static_cast<int>(image.shape(1)), CV_8UC1);
-        const auto* src = static_cast<const uint8_t*>(image.data());
-        std::memcpy(grey.data, src, static_cast<size_t>(image.shape(0) * image.shape(1)));
+        cv::Mat grey = grey_copy(image);
         std::vector<AprilTagDetection> dets;
         {
           py::gil_scoped_release release;
@@ -82,7 +93,21 @@ void init_detect(py::module_& m) {
         py::list out;
         for (const auto& d : dets) out.append(detection_to_dict(d));
         return out;
-      }, py::arg("image"), "Detect tags in an (H, W) uint8 grey image; list of dicts.");
+      }, py::arg("image"), "Detect tags in an (H, W) uint8 grey image; list of dicts.")
+      .def("detect_with_pose", [](const AprilTagDetector& self, py::array image, double tag_size, double fx,
+                                  double fy, double cx, double cy) {
+        cv::Mat grey = grey_copy(image);
+        AprilTagPoseParams p{tag_size, fx, fy, cx, cy};
+        std::vector<AprilTagDetection> dets;
+        {
+          py::gil_scoped_release release;
+          dets = self.detect(grey, p);
+        }
+        py::list out;
+        for (const auto& d : dets) out.append(detection_to_dict(d));
+        return out;
+      }, py::arg("image"), py::arg("tag_size"), py::arg("fx"), py::arg("fy"), py::arg("cx"), py::arg("cy"),
+      "Detect tags and estimate their poses (T_cam_tag, pose_error) for a black-square side tag_size (m).");
 }
 
 }  // namespace holoscene::bindings

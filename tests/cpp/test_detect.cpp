@@ -1,7 +1,10 @@
 // AprilTag wrapper: a real family bitmap warped into an image is detected with its id and corners.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <opencv2/imgproc.hpp>
+
+#include <cmath>
 
 #include "holoscene/detect/apriltag.hpp"
 
@@ -77,6 +80,43 @@ TEST(AprilTagDetector, DetectsWarpedTagWithIdAndCorners) {
   cv::Point2d c = apply(H, 0.5 * (lo + hi), 0.5 * (lo + hi));
   EXPECT_NEAR(dets[0].center.x(), c.x, 1.0);
   EXPECT_NEAR(dets[0].center.y(), c.y, 1.0);
+}
+
+TEST(AprilTagDetector, PoseOfARenderedTagMatchesTheTruth) {
+  using holoscene::detect::AprilTagPoseParams;
+  // Tag frame: x right, y down, z into the tag; printed bitmap side 0.2 m -> black square 0.16 m.
+  const double fx = 525, cx = 319.5, cy = 239.5, side = 0.2;
+  const double a = 25.0 * M_PI / 180.0;
+  Eigen::Matrix3d R = (Eigen::AngleAxisd(a, Eigen::Vector3d::UnitY()) *
+                       Eigen::AngleAxisd(-0.3, Eigen::Vector3d::UnitX())).toRotationMatrix();
+  Eigen::Vector3d t(0.12, -0.05, 1.1);
+  const int s = 20, n = 10 * s;  // source image: 20 px per cell
+  // Source pixel (u, v) -> tag plane (x, y): pixel edges at -0.5 and n - 0.5.
+  Eigen::Matrix3d A;
+  A << side / n, 0, (0.5 * side / n) - side / 2, 0, side / n, (0.5 * side / n) - side / 2, 0, 0, 1;
+  Eigen::Matrix3d P;
+  P.col(0) = R.col(0);
+  P.col(1) = R.col(1);
+  P.col(2) = t;
+  Eigen::Matrix3d K;
+  K << fx, 0, cx, 0, fx, cy, 0, 0, 1;
+  Eigen::Matrix3d He = K * P * A;
+  cv::Matx33d H;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) H(i, j) = He(i, j);
+  cv::Mat img = render(99, s, H);
+  AprilTagDetector det;
+  auto d = det.detect(img, AprilTagPoseParams{0.8 * side, fx, fx, cx, cy});
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_EQ(d[0].id, 99);
+  ASSERT_TRUE(d[0].has_pose);
+  EXPECT_LT((d[0].T_cam_tag.block<3, 1>(0, 3) - t).norm(), 0.01);
+  Eigen::Matrix3d dR = d[0].T_cam_tag.block<3, 3>(0, 0).transpose() * R;
+  EXPECT_LT(std::acos(std::min(1.0, (dR.trace() - 1) / 2)) * 180 / M_PI, 2.0);
+  // Without pose parameters no pose is reported; bad parameters throw.
+  EXPECT_FALSE(det.detect(img)[0].has_pose);
+  EXPECT_THROW(det.detect(img, AprilTagPoseParams{0.0, fx, fx, cx, cy}), std::invalid_argument);
+  EXPECT_THROW(det.detect(img, AprilTagPoseParams{0.1, -1, fx, cx, cy}), std::invalid_argument);
 }
 
 TEST(AprilTagDetector, NothingInBlankImageAndRejectsBadInput) {

@@ -69,6 +69,13 @@ def test_detector_validates_input():
         AprilTagDetector("nope")
     with pytest.raises(ValueError, match="max_hamming"):
         AprilTagDetector(max_hamming=7)
+    img = np.full((100, 100), 255, np.uint8)
+    with pytest.raises(ValueError, match="both"):
+        det.detect(img, tag_size=0.1)
+    with pytest.raises(ValueError, match="K"):
+        det.detect(img, tag_size=0.1, K=np.eye(2))
+    with pytest.raises(ValueError, match="tag_size"):
+        det.detect(img, tag_size=-1.0, K=np.eye(3))
 
 
 def test_bitmaps_decode_to_the_same_ids_with_opencv_aruco():

@@ -227,6 +227,7 @@ def test_apriltags_detected_in_rendered_frames_with_right_id(clean_seq):
     det = AprilTagDetector("tag36h11")
     K = seq.intrinsics.K
     matched = 0
+    rot_errors = []
     for i in range(len(seq)):
         T = seq.frames[i].T_world_cam
         grey = cv2.cvtColor(seq.rgb(i), cv2.COLOR_RGB2GRAY)
@@ -238,7 +239,18 @@ def test_apriltags_detected_in_rendered_frames_with_right_id(clean_seq):
             uv = (pc @ K.T)[:, :2] / pc[:, 2:3]
             np.testing.assert_allclose(d.corners, uv, atol=4.0)
             matched += 1
+            # Pose from libapriltag (tag_size 1 m, translation scales with the true black-square side).
+            p = det.detect(grey, tag_size=1.0, K=K)
+            pd = next(x for x in p if x.id == d.id)
+            T_cam_tag = np.linalg.inv(T) @ np.asarray(tags[d.id]["T_world_tag"])
+            t_est = pd.T_cam_tag[:3, 3] * 0.8 * tags[d.id]["size"]
+            dist = np.linalg.norm(T_cam_tag[:3, 3])
+            assert np.linalg.norm(t_est - T_cam_tag[:3, 3]) < 0.03 * dist
+            dR = pd.T_cam_tag[:3, :3].T @ T_cam_tag[:3, :3]
+            rot_errors.append(np.degrees(np.arccos(np.clip((np.trace(dR) - 1) / 2, -1, 1))))
     assert matched >= 3
+    # Planar tags have a rare two-fold pose ambiguity: most estimates must be within 5 degrees.
+    assert np.mean(np.asarray(rot_errors) < 5.0) >= 0.8, rot_errors
 
 
 def test_tum_files_and_ground_truth_files(clean_seq):

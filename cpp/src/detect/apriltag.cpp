@@ -1,6 +1,7 @@
 #include "holoscene/detect/apriltag.hpp"
 
 #include <apriltag/apriltag.h>
+#include <apriltag/apriltag_pose.h>
 #include <apriltag/tag16h5.h>
 #include <apriltag/tag25h9.h>
 #include <apriltag/tag36h10.h>
@@ -11,6 +12,7 @@
 #include <apriltag/tagStandard41h12.h>
 #include <apriltag/tagStandard52h13.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <mutex>
@@ -123,6 +125,22 @@ AprilTagDetector::~AprilTagDetector() = default;
 const AprilTagDetectorConfig& AprilTagDetector::config() const { return impl_->config; }
 
 std::vector<AprilTagDetection> AprilTagDetector::detect(const cv::Mat& grey) const {
+  return detect_impl(grey, nullptr);
+}
+
+std::vector<AprilTagDetection> AprilTagDetector::detect(const cv::Mat& grey, const AprilTagPoseParams& pose) const {
+  const double v[5] = {pose.tag_size, pose.fx, pose.fy, pose.cx, pose.cy};
+  for (double x : v)
+    if (!std::isfinite(x)) throw std::invalid_argument("pose parameters (tag_size, fx, fy, cx, cy) must be finite");
+  if (!(pose.tag_size > 0)) throw std::invalid_argument("tag_size must be > 0, got " + std::to_string(pose.tag_size));
+  if (!(pose.fx > 0) || !(pose.fy > 0))
+    throw std::invalid_argument("fx and fy must be > 0, got " + std::to_string(pose.fx) + " and " +
+                                std::to_string(pose.fy));
+  return detect_impl(grey, &pose);
+}
+
+std::vector<AprilTagDetection> AprilTagDetector::detect_impl(const cv::Mat& grey,
+                                                             const AprilTagPoseParams* pose) const {
   if (grey.empty()) throw std::invalid_argument("image must not be empty");
   if (grey.type() != CV_8UC1)
     throw std::invalid_argument("image must be 8-bit single-channel (CV_8UC1), got type " + std::to_string(grey.type()) +
@@ -153,6 +171,21 @@ std::vector<AprilTagDetection> AprilTagDetector::detect(const cv::Mat& grey) con
     }
     for (int a = 0; a < 3; ++a)
       for (int b = 0; b < 3; ++b) r.homography(a, b) = MATD_EL(d->H, a, b);
+    if (pose) {
+      apriltag_detection_info_t info{d, pose->tag_size, pose->fx, pose->fy, pose->cx, pose->cy};
+      apriltag_pose_t est{nullptr, nullptr};
+      r.pose_error = estimate_tag_pose(&info, &est);
+      if (est.R && est.t) {
+        for (int a = 0; a < 3; ++a) {
+          for (int b = 0; b < 3; ++b) r.T_cam_tag(a, b) = MATD_EL(est.R, a, b);
+          r.T_cam_tag(a, 3) = MATD_EL(est.t, a, 0);
+        }
+        r.has_pose = r.T_cam_tag.allFinite();
+      }
+      // matd_destroy lives in libapriltag-utils (not linked); a matd_t is one calloc block (flexible array).
+      std::free(est.R);
+      std::free(est.t);
+    }
     out.push_back(std::move(r));
   }
   apriltag_detections_destroy(dets);

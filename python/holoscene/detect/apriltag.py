@@ -64,12 +64,15 @@ class AprilTagDetection:
     center: np.ndarray
     corners: np.ndarray
     homography: np.ndarray = field(repr=False)
+    T_cam_tag: np.ndarray | None = None   # tag pose (x right, y down, z into the tag) when a size/K was given
+    pose_error: float | None = None
 
     def to_dict(self) -> dict:
         """JSON-friendly dict (lists instead of arrays)."""
         d = asdict(self)
-        for k in ("center", "corners", "homography"):
-            d[k] = np.asarray(d[k]).tolist()
+        for k in ("center", "corners", "homography", "T_cam_tag"):
+            if d[k] is not None:
+                d[k] = np.asarray(d[k]).tolist()
         return d
 
 
@@ -102,17 +105,33 @@ class AprilTagDetector:
             setattr(c, k, v)
         self._det = _core.detect.AprilTagDetector(c)
 
-    def detect(self, image: np.ndarray) -> list[AprilTagDetection]:
-        """Detect tags; raises ValueError unless ``image`` is uint8 (H, W) (or (H, W, 3) RGB), C-contiguous."""
+    def detect(self, image: np.ndarray, tag_size: float | None = None,
+               K: np.ndarray | None = None) -> list[AprilTagDetection]:
+        """Detect tags; raises ValueError unless ``image`` is uint8 (H, W) (or (H, W, 3) RGB), C-contiguous.
+
+        With ``tag_size`` (side of the black square in metres; tag36h11: 8/10 of the printed bitmap) and ``K``
+        (3x3 intrinsics), each detection also carries ``T_cam_tag`` (libapriltag's estimate_tag_pose; camera
+        frame as OpenCV, tag frame x right, y down, z into the tag) and ``pose_error``."""
+        if (tag_size is None) != (K is None):
+            raise ValueError("pose estimation needs both tag_size and K (or neither)")
         if not isinstance(image, np.ndarray):
             raise ValueError(f"image must be a numpy array, got {type(image).__name__}")
         if image.ndim == 3 and image.shape[2] == 3 and image.dtype == np.uint8:
             w = np.array([0.299, 0.587, 0.114])
             image = np.ascontiguousarray(np.clip(image @ w + 0.5, 0, 255).astype(np.uint8))
+        if tag_size is None:
+            raw = self._det.detect(image)
+        else:
+            K = np.asarray(K, dtype=np.float64)
+            if K.shape != (3, 3) or not np.all(np.isfinite(K)):
+                raise ValueError(f"K must be a finite (3, 3) matrix, got shape {K.shape}")
+            raw = self._det.detect_with_pose(image, float(tag_size), K[0, 0], K[1, 1], K[0, 2], K[1, 2])
         out = []
-        for d in self._det.detect(image):
+        for d in raw:
             out.append(AprilTagDetection(family=d["family"], id=int(d["id"]), hamming=int(d["hamming"]),
                                          decision_margin=float(d["decision_margin"]),
                                          center=np.asarray(d["center"]), corners=np.asarray(d["corners"]),
-                                         homography=np.asarray(d["homography"])))
+                                         homography=np.asarray(d["homography"]),
+                                         T_cam_tag=np.asarray(d["T_cam_tag"]) if "T_cam_tag" in d else None,
+                                         pose_error=float(d["pose_error"]) if "pose_error" in d else None))
         return out

@@ -36,6 +36,21 @@ struct AprilTagDetection {
   /// top-right, top-left (counter-clockwise as seen in the image).
   Eigen::Matrix<double, 4, 2, Eigen::RowMajor> corners;
   Eigen::Matrix3d homography;  ///< maps ideal tag coordinates [-1, 1]^2 (homogeneous) to pixels
+  /// True when detect() was given a tag size and intrinsics and the pose below is filled.
+  bool has_pose = false;
+  /// Tag pose in the camera frame (OpenCV camera: x right, y down, z forward). Tag frame: origin at the tag
+  /// centre, x to the tag's right, y down the tag, z into the tag (away from a viewer in front of it).
+  Eigen::Matrix4d T_cam_tag = Eigen::Matrix4d::Identity();
+  double pose_error = 0.0;  ///< object-space error of libapriltag's estimate_tag_pose
+};
+
+/// Pinhole intrinsics and physical tag size for tag pose estimation.
+struct AprilTagPoseParams {
+  double tag_size = 0.0;  ///< side of the black square in metres (tag36h11: 8/10 of the printed bitmap side)
+  double fx = 0.0;        ///< focal length x (pixels)
+  double fy = 0.0;        ///< focal length y (pixels)
+  double cx = 0.0;        ///< principal point x (pixels)
+  double cy = 0.0;        ///< principal point y (pixels)
 };
 
 /// Detector parameters (the fields of libapriltag's apriltag_detector_t).
@@ -62,10 +77,15 @@ class AprilTagDetector {
   /// Detects tags in an 8-bit single-channel image (CV_8UC1, non-empty). Throws std::invalid_argument otherwise.
   std::vector<AprilTagDetection> detect(const cv::Mat& grey) const;
 
+  /// As detect(), and estimates each tag's pose with libapriltag's estimate_tag_pose (homography + orthogonal
+  /// iteration). Throws std::invalid_argument unless tag_size, fx, fy > 0 and all parameters are finite.
+  std::vector<AprilTagDetection> detect(const cv::Mat& grey, const AprilTagPoseParams& pose) const;
+
   /// The configuration this detector was built with.
   const AprilTagDetectorConfig& config() const;
 
  private:
+  std::vector<AprilTagDetection> detect_impl(const cv::Mat& grey, const AprilTagPoseParams* pose) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
