@@ -315,3 +315,40 @@ def test_cli_sim_street(tmp_path, capsys):
     (tmp_path / "bad.yaml").write_text("no_such_field: 1\n")
     assert main(["sim", "street", "--config", str(tmp_path / "bad.yaml"), "--out", str(tmp_path / "z"),
                  "--no-progress"]) == 2
+
+
+def test_corner_rig_robotlaser1_matches_direct_cast(tmp_path):
+    """Optional rig of four corner scanners (ROBOTLASER1): ranges agree with casts from the mount poses,
+    and enabling it does not change the front log."""
+    cfg = StreetConfig(frames=2, seed=2)
+    cfg.camera.width, cfg.camera.height = 96, 64
+    base = tmp_path / "front"
+    generate_street(base, cfg, progress=False)
+    cfg.laser.corner_rig = True
+    out = tmp_path / "corners"
+    world = generate_street(out, cfg, progress=False)
+    assert (out / "laser.carmen.log").read_bytes() == (base / "laser.carmen.log").read_bytes()
+    msgs = [ln.split() for ln in (out / "laser_corners.carmen.log").read_text().splitlines()
+            if ln.startswith("ROBOTLASER1")]
+    assert len(msgs) == 4 * 2
+    stamps, poses = read_tum(out / "poses.tum")
+    for i, tok in enumerate(msgs):
+        k, corner = divmod(i, 4)
+        start, fov, res, max_range = map(float, tok[2:6])
+        n = int(tok[8])
+        r = np.array(list(map(float, tok[9:9 + n])))
+        assert int(tok[9 + n]) == 0  # no remissions
+        tail = tok[10 + n:]
+        assert len(tail) == 14
+        assert float(tail[11]) == pytest.approx(stamps[k])
+        cx, cy, cyaw = cfg.laser.corners[corner]
+        T = poses[k] @ np.array([[math.cos(math.radians(cyaw)), -math.sin(math.radians(cyaw)), 0, cx],
+                                 [math.sin(math.radians(cyaw)), math.cos(math.radians(cyaw)), 0, cy],
+                                 [0, 0, 1, cfg.laser.height], [0, 0, 0, 1]])
+        yaw = math.atan2(T[1, 0], T[0, 0])
+        ang = yaw + start + res * np.arange(n)
+        assert start + res * (n - 1) == pytest.approx(start + fov, abs=1e-6)
+        dist, _ = world.scene_at(stamps[k]).cast_rays(T[:3, 3], np.c_[np.cos(ang), np.sin(ang), 0 * ang], max_range)
+        ret = r <= max_range
+        assert ret.sum() > 20
+        assert np.all(np.isfinite(dist[ret])) and np.mean(np.abs(r[ret] - dist[ret]) < 0.04) > 0.98

@@ -133,6 +133,21 @@ class CarmenWriter:
         self._lines.append(f"FLASER {len(ranges)} {r} {x:.6f} {y:.6f} {th:.6f} {ox:.6f} {oy:.6f} {oth:.6f} "
                            f"{t:.6f} {self.host} {t:.6f}")
 
+    def robotlaser1(self, ranges: np.ndarray, start_angle: float, fov: float, resolution: float, max_range: float,
+                    accuracy: float, laser_pose: Sequence[float], robot_pose: Sequence[float], tv: float, rv: float,
+                    t: float, laser_type: int = 0) -> None:
+        """``ROBOTLASER1 laser_type start_angle field_of_view angular_resolution maximum_range accuracy
+        remission_mode num_readings r1..rn num_remissions laser_x laser_y laser_theta robot_x robot_y
+        robot_theta laser_tv laser_rv forward_safety_dist side_safety_dist turn_axis ipc_timestamp
+        ipc_hostname logger_timestamp`` (angles in radians, no remissions)."""
+        r = " ".join(f"{v:.3f}" for v in np.asarray(ranges, np.float64))
+        lx, ly, lth = laser_pose
+        rx, ry, rth = robot_pose
+        self._lines.append(
+            f"ROBOTLASER1 {laser_type} {start_angle:.9f} {fov:.9f} {resolution:.9f} {max_range:g} {accuracy:g} 0 "
+            f"{len(ranges)} {r} 0 {lx:.6f} {ly:.6f} {lth:.6f} {rx:.6f} {ry:.6f} {rth:.6f} {tv:.6f} {rv:.6f} "
+            f"0.0 0.0 1000000.0 {t:.6f} {self.host} {t:.6f}")
+
     def save(self, path: str | os.PathLike) -> None:
         atomic_write_bytes(path, ("\n".join(self._lines) + "\n").encode())
 

@@ -12,12 +12,21 @@ Output layout of :func:`generate_street` (``DIR``):
   max range), ``ODOM`` and ``FLASER`` messages (one front scanner, beams right to left, no-return written
   as max_range + 1). FLASER's ``x y theta`` is the laser pose from the odometry (odometry pose shifted by
   the laser offset, as CARMEN does), ``odom_x odom_y odom_theta`` the noisy wheel odometry of the vehicle;
+* ``laser_corners.carmen.log`` (only with ``LaserConfig.corner_rig``): four corner scanners as
+  ROBOTLASER1 messages (start angle / fov / resolution in radians, laser pose from the odometry);
 * ``poses.tum``: GT vehicle poses T_world_base (TUM); ``camera_poses.tum``: GT left-camera poses
   (OpenCV camera frame); ``odometry.tum``: wheel odometry (noisy);
 * ``times.txt``: one timestamp (s) per frame;
-* ``labels/NNNNNN.json``: every object's 3D box (world) and, for objects in view, class, 2D box
-  (full silhouette and visible part), truncation and occlusion fraction, 3D box in the camera frame
-  (KITTI location/rotation_y);
+* ``labels/NNNNNN.json``: ``{"frame", "timestamp", "image_size": [W, H], "objects": [...],
+  "boxes_3d": [...]}``. ``boxes_3d`` lists every object of the world: ``id``, ``class``, ``center_world``
+  (box centre), ``size_lwh``, ``yaw_world``, ``moving``. ``objects`` lists the objects in view of the left
+  camera: ``id``, ``class`` (also as ``category``, the key of detection files): car, van, truck,
+  pedestrian, tree, pole, building; ``box`` = [x0, y0, x1, y1] (pixel edges, x1/y1 exclusive) of the
+  object's full silhouette inside the image (rendered alone), ``box_visible`` the same for its visible
+  pixels (null if fully occluded), ``pixels`` / ``visible_pixels``, ``occluded`` = 1 - visible/pixels,
+  ``occlusion_level`` (0: < 5 %, 1: < 50 %, 2: more), ``truncated`` (fraction of the projected 3D box
+  outside the image), KITTI-style ``location_cam`` (bottom centre, camera frame), ``dimensions_hwl``,
+  ``rotation_y``, and ``distance`` (m, camera to box centre);
 * ``occupancy_gt.npz``: 2D GT occupancy grids from the object footprints (see :func:`occupancy_grid`):
   ``static`` (H, W) uint8 (objects that never move, at t = 0), ``frames`` (N, H, W) uint8 (everything at
   each frame time), ``resolution`` (m), ``origin`` (x, y of the corner of cell (0, 0); row i covers
@@ -87,7 +96,10 @@ class StereoRig:
 
 @dataclass
 class LaserConfig:
-    """One horizontal scanner at (x, 0, height) in the vehicle frame; beams from -fov/2 (right) to +fov/2."""
+    """The front scanner (``laser.carmen.log``): horizontal, at (x, 0, height) in the vehicle frame, beams
+    from -fov/2 (right) to +fov/2 (left). With ``corner_rig``, four more scanners of ``corner_fov_deg`` at
+    the vehicle corners ``corners`` = ((x, y, yaw_deg), ...) are written as ROBOTLASER1 messages to
+    ``laser_corners.carmen.log`` (same height, resolution, range, noise)."""
 
     fov_deg: float = 180.0
     resolution_deg: float = 0.5
@@ -96,10 +108,14 @@ class LaserConfig:
     max_range: float = 50.0
     range_noise: float = 0.01
     dropout: float = 0.01
+    corner_rig: bool = False
+    corner_fov_deg: float = 90.0
+    corners: tuple = ((3.6, 0.9, 45.0), (3.6, -0.9, -45.0), (-0.9, 0.9, 135.0), (-0.9, -0.9, -135.0))
 
-    def angles(self) -> np.ndarray:
-        n = int(round(self.fov_deg / self.resolution_deg)) + 1
-        return np.radians(np.linspace(-self.fov_deg / 2, self.fov_deg / 2, n))
+    def angles(self, fov_deg: float | None = None) -> np.ndarray:
+        fov = self.fov_deg if fov_deg is None else fov_deg
+        n = int(round(fov / self.resolution_deg)) + 1
+        return np.radians(np.linspace(-fov / 2, fov / 2, n))
 
 
 @dataclass
@@ -483,7 +499,7 @@ def frame_labels(world: StreetWorld, t: float, k: int, hits_obj: np.ndarray, K: 
         bottom_cam = T_cam_world[:3, :3] @ T[:3, 3] + T_cam_world[:3, 3]
         heading_cam = T_cam_world[:3, :3] @ T[:3, 0]
         in_view.append({
-            "id": ob.id, "class": ob.cls, "box": box, "box_visible": box_vis,
+            "id": ob.id, "class": ob.cls, "category": ob.cls, "box": box, "box_visible": box_vis,
             "truncated": _r(truncation, 4), "occluded": _r(occ, 4),
             "occlusion_level": 0 if occ < 0.05 else (1 if occ < 0.5 else 2),
             "pixels": n_alone, "visible_pixels": n_vis,
@@ -495,6 +511,17 @@ def frame_labels(world: StreetWorld, t: float, k: int, hits_obj: np.ndarray, K: 
 
 
 # ---- the sequence ---------------------------------------------------------------------------------------
+def _scan(scene: Scene, T_world_laser: np.ndarray, angles: np.ndarray, las: LaserConfig,
+          rng: np.random.Generator) -> np.ndarray:
+    """One horizontal scan: exact ranges + Gaussian noise; misses and dropouts -> max_range + 1."""
+    yaw = _yaw(T_world_laser)
+    dirs = np.stack([np.cos(yaw + angles), np.sin(yaw + angles), np.zeros_like(angles)], axis=1)
+    exact, _ = scene.cast_rays(T_world_laser[:3, 3], dirs, las.max_range)
+    ranges = exact + las.range_noise * rng.standard_normal(len(angles))
+    drop = (rng.uniform(size=len(angles)) < las.dropout) | ~np.isfinite(exact) | (ranges > las.max_range)
+    return np.where(drop, las.max_range + 1.0, np.maximum(ranges, 0.0))
+
+
 def _yaw(T: np.ndarray) -> float:
     return math.atan2(T[1, 0], T[0, 0])
 
@@ -535,6 +562,20 @@ def generate_street(out_dir: str | Path, config: StreetConfig | None = None, pro
         params={"robot_frontlaser_offset": f"{las.x:g}", "robot_front_laser_max": f"{las.max_range:g}",
                 "laser_front_laser_fov": f"{las.fov_deg:g}", "laser_front_laser_resolution": f"{las.resolution_deg:g}"})
 
+    corner_log = None
+    corner_angles = las.angles(las.corner_fov_deg)
+    rng_corner = np.random.default_rng([cfg.seed, 2])
+    if las.corner_rig:
+        corner_log = CarmenWriter(
+            comments=[f"holoscene street simulator, seed {cfg.seed}: {len(las.corners)} corner scanners, "
+                      f"{len(corner_angles)} readings over {las.corner_fov_deg:g} deg each, {las.height:g} m high",
+                      "ROBOTLASER1, one message per scanner and frame, in the order of corners (x, y, yaw_deg) = "
+                      + "; ".join(f"({x:g}, {y:g}, {a:g})" for x, y, a in las.corners),
+                      "laser_pose = odometry pose composed with the scanner mount; robot_pose = wheel odometry",
+                      f"readings > {las.max_range:g} m are no-return"],
+            params={"robot_rearlaser_offset": "0", "laser_corner_laser_fov": f"{las.corner_fov_deg:g}",
+                    "laser_corner_laser_resolution": f"{las.resolution_deg:g}",
+                    "laser_corner_laser_max": f"{las.max_range:g}"})
     stamps, gt_poses, cam_poses, odom_poses = [], [], [], []
     odom = None
     prev_gt = None
@@ -578,18 +619,21 @@ def generate_street(out_dir: str | Path, config: StreetConfig | None = None, pro
         write_kitti_disparity(out / "disp_gt" / name, disp)
 
         # Laser: cast, then noise and dropouts.
-        T_wlas = T_wb @ T_base_laser
-        yaw_l = _yaw(T_wlas)
-        dirs = np.stack([np.cos(yaw_l + angles), np.sin(yaw_l + angles), np.zeros_like(angles)], axis=1)
-        rng_l, _ = scene.cast_rays(T_wlas[:3, 3], dirs, las.max_range)
-        ranges = rng_l + las.range_noise * rng.standard_normal(len(angles))
-        drop = (rng.uniform(size=len(angles)) < las.dropout) | ~np.isfinite(rng_l) | (ranges > las.max_range)
-        ranges = np.where(drop, las.max_range + 1.0, np.maximum(ranges, 0.0))
+        ranges = _scan(scene, T_wb @ T_base_laser, angles, las, rng)
         oyaw = _yaw(odom)
         lx = odom[0, 3] + las.x * math.cos(oyaw)
         ly = odom[1, 3] + las.x * math.sin(oyaw)
         carmen.odom(odom[0, 3], odom[1, 3], _wrap(oyaw), tv, rv, 0.0, t)
         carmen.flaser(ranges, (lx, ly, _wrap(oyaw)), (odom[0, 3], odom[1, 3], _wrap(oyaw)), t)
+        if corner_log is not None:
+            for cx, cy, cyaw in las.corners:
+                T_bc = W.pose_xy_yaw(cx, cy, math.radians(cyaw), las.height)
+                r_c = _scan(scene, T_wb @ T_bc, corner_angles, las, rng_corner)
+                T_oc = odom @ T_bc
+                corner_log.robotlaser1(r_c, corner_angles[0], math.radians(las.corner_fov_deg),
+                                       math.radians(las.resolution_deg), las.max_range, las.range_noise,
+                                       (T_oc[0, 3], T_oc[1, 3], _wrap(_yaw(T_oc))),
+                                       (odom[0, 3], odom[1, 3], _wrap(oyaw)), tv, rv, t)
 
         labels = frame_labels(world, t, k, hl.object_id, K, T_wl)
         write_json(out / "labels" / f"{k:06d}.json", labels)
@@ -602,6 +646,8 @@ def generate_street(out_dir: str | Path, config: StreetConfig | None = None, pro
                          "T_world_base": T_wb, "labels": labels})
 
     carmen.save(out / "laser.carmen.log")
+    if corner_log is not None:
+        corner_log.save(out / "laser_corners.carmen.log")
     write_tum(out / "poses.tum", stamps, gt_poses, "GT vehicle poses T_world_base (rear axle, on the ground)")
     write_tum(out / "camera_poses.tum", stamps, cam_poses, "GT left camera poses T_world_cam2 (OpenCV frame)")
     write_tum(out / "odometry.tum", stamps, odom_poses, "wheel odometry of the vehicle (noisy)")
