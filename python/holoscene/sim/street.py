@@ -112,6 +112,12 @@ class LaserConfig:
     corner_fov_deg: float = 90.0
     corners: tuple = ((3.6, 0.9, 45.0), (3.6, -0.9, -45.0), (-0.9, 0.9, 135.0), (-0.9, -0.9, -135.0))
 
+    def __post_init__(self) -> None:
+        corners = tuple(tuple(float(v) for v in c) for c in self.corners)
+        if any(len(c) != 3 for c in corners):
+            raise ValueError(f"laser corners must be (x, y, yaw_deg) triples, got {self.corners!r}")
+        self.corners = corners
+
     def angles(self, fov_deg: float | None = None) -> np.ndarray:
         fov = self.fov_deg if fov_deg is None else fov_deg
         n = int(round(fov / self.resolution_deg)) + 1
