@@ -328,3 +328,28 @@ def test_config_round_trip_through_written_config_json(clean_seq, tmp_path):
     assert c.rooms == ["kitchen"] and c.frames == 5 and not c.depth_noise.enabled
     with pytest.raises(ValueError, match="unknown IndoorConfig"):
         IndoorConfig.from_dict({"roms": ["office"]})
+
+
+@pytest.mark.parametrize("seed", [0, 5])
+def test_camera_trajectory_is_smooth_and_in_free_space(seed):
+    from holoscene.sim.indoor import camera_trajectory
+
+    w = build_world(ROOMS, seed)
+    pos, poses = camera_trajectory(w, 60, np.random.default_rng([seed, 1]))
+    step = np.linalg.norm(np.diff(pos, axis=0), axis=1)
+    assert step.max() < 0.5 and step.max() < 1.2 * np.median(step)  # about constant speed
+    z = poses[:, :3, 2]
+    turn = np.degrees(np.arccos(np.clip(np.sum(z[1:] * z[:-1], axis=1), -1, 1)))
+    assert turn.max() < 30.0
+    for T in poses:  # proper rotations, camera upright (image y points down-ish)
+        np.testing.assert_allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-9)
+        assert T[2, 1] < 0
+    floor = [o for o in w.objects if o.supporter is None]
+    for p in pos:
+        assert 1.2 < p[2] < 1.5
+        for o in floor:
+            fp = o.footprint()
+            c, s = math.cos(fp.yaw), math.sin(fp.yaw)
+            lx = c * (p[0] - fp.cx) + s * (p[1] - fp.cy)
+            ly = -s * (p[0] - fp.cx) + c * (p[1] - fp.cy)
+            assert not (abs(lx) < fp.sx / 2 and abs(ly) < fp.sy / 2), (o.category, p)

@@ -17,6 +17,7 @@ Output directory::
 """
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -170,10 +171,20 @@ def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generato
                     best, best_s = p, s
             focus = np.array([tc[0], tc[1], min(tgt.box().top, 1.1)])
             chosen.append((best, focus))
-        # Visit in angular order around the room centre for a loop-like tour.
-        ang = [math.atan2(p[1] - room.center[1], p[0] - room.center[0]) for p, _ in chosen]
-        chosen = [chosen[j] for j in np.argsort(ang)]
-        waypoints += chosen
+        # Visit order: the shortest tour from where the camera enters (previous doorway) to the next doorway.
+        entry = waypoints[-1][0] if waypoints else None
+        exit_ = None
+        if i + 1 < len(world.rooms):
+            d_next = next(d for d in world.doors if d["rooms"] == [room.id, world.rooms[i + 1].id])
+            exit_ = np.array([d_next["x"] - 0.7, 0.5 * (d_next["y"][0] + d_next["y"][1])])
+        best_order, best_len = None, math.inf
+        for order in itertools.permutations(range(len(chosen))):
+            seq = ([entry] if entry is not None else []) + [chosen[j][0] for j in order] + (
+                [exit_] if exit_ is not None else [])
+            length = sum(float(np.linalg.norm(a - b)) for a, b in zip(seq[:-1], seq[1:]))
+            if length < best_len - 1e-9:
+                best_order, best_len = order, length
+        waypoints += [chosen[j] for j in best_order]
         if i + 1 < len(world.rooms):
             door = next(d for d in world.doors if d["rooms"] == [room.id, world.rooms[i + 1].id])
             yc = 0.5 * (door["y"][0] + door["y"][1])
@@ -189,7 +200,7 @@ def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generato
         pts += seg + [b]
         focus_at.append(len(pts) - 1)
     pts = np.asarray(pts)
-    pts = _smooth(pts, 2.0)
+    pts = _smooth(pts, 3.0)
     pts[0], pts[-1] = waypoints[0][0], waypoints[-1][0]
     seg_len = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(seg_len)])
@@ -203,7 +214,7 @@ def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generato
     yaw = np.unwrap(np.arctan2(dy, dx))
     z = height + 0.02 * np.sin(np.linspace(0, 6 * math.pi, n_frames))
     pitch = np.arctan2(foc[:, 2] - z, np.hypot(dx, dy) + 1e-6)
-    sig = max(1.0, n_frames / 40.0)
+    sig = max(1.0, n_frames / 25.0)
     yaw, pitch = _smooth(yaw, sig), np.clip(_smooth(pitch, sig), -0.6, 0.1)
     positions = np.column_stack([xy, z])
     poses = np.stack([look_at(p, p + np.array([math.cos(a) * math.cos(b), math.sin(a) * math.cos(b), math.sin(b)]))
