@@ -309,6 +309,19 @@ TEST(RayCast, OcclusionAgreesWithClosestHit) {
   }
 }
 
+TEST(RayCast, DegenerateCentroidsAndEmptyScene) {
+  // All primitives share one centroid: the BVH cannot split them and must still find the closest hit.
+  Scene s;
+  for (int i = 1; i <= 40; ++i) s.add_sphere(Vector3d(0, 0, 10), 0.1 * i, i);
+  RayHit h = cast(s, Vector3d(0, 0, 0), Vector3d(0, 0, 1));
+  ASSERT_EQ(h.prim_id, 39);  // the largest sphere (radius 4) is hit first
+  EXPECT_NEAR(h.t, 6.0, 1e-12);
+  Scene empty;
+  EXPECT_EQ(cast(empty, Vector3d(0, 0, 0), Vector3d(1, 0, 0)).prim_id, -1);
+  auto hits = empty.cast_camera(Matrix3d::Identity(), Matrix4d::Identity(), 4, 3);
+  for (int id : hits.prim_id) EXPECT_EQ(id, -1);
+}
+
 TEST(RayCast, RejectsBadInput) {
   Scene s;
   Matrix4d scaled = Matrix4d::Identity();
