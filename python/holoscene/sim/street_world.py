@@ -243,7 +243,7 @@ def make_pedestrian(rng: np.random.Generator, speed: float) -> tuple[tuple, Call
     pants = CLOTH0 + int(rng.integers(len(CLOTH_COLORS)))
     skin = SKIN0 + int(rng.integers(len(SKIN_COLORS)))
     phase0 = rng.uniform(0, 2 * math.pi)
-    leg_h, torso_h = 0.47 * H, 0.30 * H
+    leg_h, torso_h = 0.47 * H, 0.35 * H
     step = 0.7 * k
 
     def parts(t: float) -> list[Part]:
@@ -255,6 +255,7 @@ def make_pedestrian(rng: np.random.Generator, speed: float) -> tuple[tuple, Call
             _box(0, 0, leg_h, 0.24 * k, 0.40 * k, torso_h, shirt),
             Part("cylinder", pose(None, (-swing * 0.6, 0.25 * k, leg_h + 0.02)), (0.045 * k, torso_h * 0.95), shirt),
             Part("cylinder", pose(None, (swing * 0.6, -0.25 * k, leg_h + 0.02)), (0.045 * k, torso_h * 0.95), shirt),
+            Part("cylinder", pose(None, (0, 0, leg_h + torso_h - 0.01)), (0.05 * k, 0.08 * H), skin),  # neck
             Part("sphere", pose(None, (0, 0, H - 0.115 * k)), (0.115 * k,), skin),
         ]
 
