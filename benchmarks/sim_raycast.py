@@ -113,7 +113,7 @@ def main() -> None:
             holoscene.set_num_threads(th)
             res[th] = median_time(lambda: sc.cast_camera(K, T, W, H), args.repeats)
         h = sc.cast_camera(K, T, W, H)
-        reps = max(1, args.repeats // 2) if n >= 300 else args.repeats
+        reps = 1 if n >= 1000 else (max(1, args.repeats // 2) if n >= 300 else args.repeats)
         t_np = median_time(lambda: numpy_cast(prims, T[:3, 3], dirs), reps)
         best, ids = numpy_cast(prims, T[:3, 3], dirs)
         same = np.mean(ids == h.prim_id.ravel())
