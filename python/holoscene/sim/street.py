@@ -585,72 +585,90 @@ def generate_street(out_dir: str | Path, config: StreetConfig | None = None, pro
     stamps, gt_poses, cam_poses, odom_poses = [], [], [], []
     odom = None
     prev_gt = None
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .. import get_num_threads
+
+    pool = ThreadPoolExecutor(1) if get_num_threads() > 1 else None
     iterator = range(cfg.frames)
     if progress:
         from tqdm import tqdm
 
         iterator = tqdm(iterator, desc="sim street", unit="frame")
-    for k in iterator:
-        t = world.time(k)
-        T_wb = world.ego_pose(t)
-        # Wheel odometry: GT increments with noise, integrated.
-        if odom is None:
-            odom = T_wb.copy()
-            tv = rv = 0.0
-        else:
-            inc = np.linalg.inv(prev_gt) @ T_wb
-            dist = float(np.hypot(inc[0, 3], inc[1, 3]))
-            dth = _yaw(inc)
-            n_t = 1.0 + cfg.odom_noise_trans * rng.standard_normal()
-            dth_n = dth + cfg.odom_noise_rot * dist * rng.standard_normal()
-            inc_n = W.pose_xy_yaw(inc[0, 3] * n_t, inc[1, 3] * n_t, dth_n)
-            odom = odom @ inc_n
-            tv, rv = dist * n_t * cfg.fps, dth_n * cfg.fps
-        prev_gt = T_wb
-        scene = world.scene_at(t)
-        T_wl = T_wb @ rig.T_base_left()
-        T_wr = T_wb @ rig.T_base_right()
-        hl = scene.cast_camera(K, T_wl, rig.width, rig.height)
-        hr = scene.cast_camera(K, T_wr, rig.width, rig.height)
-        left = shade(hl, mats, K, T_wl, scene=scene if cfg.shadows else None, noise_sigma=cfg.image_noise,
-                     seed=cfg.seed * 100003 + 2 * k)
-        right = shade(hr, mats, K, T_wr, scene=scene if cfg.shadows else None, noise_sigma=cfg.image_noise,
-                      seed=cfg.seed * 100003 + 2 * k + 1)
-        disp = np.full(hl.depth.shape, np.nan, np.float32)
-        valid = hl.valid
-        disp[valid] = (f * b / hl.depth[valid].astype(np.float64)).astype(np.float32)
-        name = f"{k:06d}.png"
-        write_png(out / "image_2" / name, left)
-        write_png(out / "image_3" / name, right)
-        write_kitti_disparity(out / "disp_gt" / name, disp)
+    try:
+        for k in iterator:
+            t = world.time(k)
+            T_wb = world.ego_pose(t)
+            # Wheel odometry: GT increments with noise, integrated.
+            if odom is None:
+                odom = T_wb.copy()
+                tv = rv = 0.0
+            else:
+                inc = np.linalg.inv(prev_gt) @ T_wb
+                dist = float(np.hypot(inc[0, 3], inc[1, 3]))
+                dth = _yaw(inc)
+                n_t = 1.0 + cfg.odom_noise_trans * rng.standard_normal()
+                dth_n = dth + cfg.odom_noise_rot * dist * rng.standard_normal()
+                inc_n = W.pose_xy_yaw(inc[0, 3] * n_t, inc[1, 3] * n_t, dth_n)
+                odom = odom @ inc_n
+                tv, rv = dist * n_t * cfg.fps, dth_n * cfg.fps
+            prev_gt = T_wb
+            scene = world.scene_at(t)
+            T_wl = T_wb @ rig.T_base_left()
+            T_wr = T_wb @ rig.T_base_right()
+            scene.build()  # before the two views render concurrently (casting a built scene is thread-safe)
 
-        # Laser: cast, then noise and dropouts.
-        ranges = _scan(scene, T_wb @ T_base_laser, angles, las, rng)
-        oyaw = _yaw(odom)
-        lx = odom[0, 3] + las.x * math.cos(oyaw)
-        ly = odom[1, 3] + las.x * math.sin(oyaw)
-        carmen.odom(odom[0, 3], odom[1, 3], _wrap(oyaw), tv, rv, 0.0, t)
-        carmen.flaser(ranges, (lx, ly, _wrap(oyaw)), (odom[0, 3], odom[1, 3], _wrap(oyaw)), t)
-        if corner_log is not None:
-            for cx, cy, cyaw in las.corners:
-                T_bc = W.pose_xy_yaw(cx, cy, math.radians(cyaw), las.height)
-                r_c = _scan(scene, T_wb @ T_bc, corner_angles, las, rng_corner)
-                T_oc = odom @ T_bc
-                corner_log.robotlaser1(r_c, corner_angles[0], math.radians(las.corner_fov_deg),
-                                       math.radians(las.resolution_deg), las.max_range, las.range_noise,
-                                       (T_oc[0, 3], T_oc[1, 3], _wrap(_yaw(T_oc))),
-                                       (odom[0, 3], odom[1, 3], _wrap(oyaw)), tv, rv, t)
+            def view(T_wc: np.ndarray, image_seed: int):
+                h = scene.cast_camera(K, T_wc, rig.width, rig.height)
+                return h, shade(h, mats, K, T_wc, scene=scene if cfg.shadows else None, noise_sigma=cfg.image_noise,
+                                seed=image_seed)
 
-        labels = frame_labels(world, t, k, hl.object_id, K, T_wl)
-        write_json(out / "labels" / f"{k:06d}.json", labels)
-        stamps.append(t)
-        gt_poses.append(T_wb)
-        cam_poses.append(T_wl)
-        odom_poses.append(odom.copy())
-        if callback is not None:
-            callback(k, {"left": left, "right": right, "disparity": disp, "hits_left": hl, "ranges": ranges,
-                         "T_world_base": T_wb, "labels": labels})
+            seeds = (cfg.seed * 100003 + 2 * k, cfg.seed * 100003 + 2 * k + 1)
+            if pool is not None:  # numpy and the caster release the GIL: the two views overlap
+                fut = pool.submit(view, T_wr, seeds[1])
+                hl, left = view(T_wl, seeds[0])
+                hr, right = fut.result()
+            else:
+                hl, left = view(T_wl, seeds[0])
+                hr, right = view(T_wr, seeds[1])
+            disp = np.full(hl.depth.shape, np.nan, np.float32)
+            valid = hl.valid
+            disp[valid] = (f * b / hl.depth[valid].astype(np.float64)).astype(np.float32)
+            name = f"{k:06d}.png"
+            write_png(out / "image_2" / name, left)
+            write_png(out / "image_3" / name, right)
+            write_kitti_disparity(out / "disp_gt" / name, disp)
 
+            # Laser: cast, then noise and dropouts.
+            ranges = _scan(scene, T_wb @ T_base_laser, angles, las, rng)
+            oyaw = _yaw(odom)
+            lx = odom[0, 3] + las.x * math.cos(oyaw)
+            ly = odom[1, 3] + las.x * math.sin(oyaw)
+            carmen.odom(odom[0, 3], odom[1, 3], _wrap(oyaw), tv, rv, 0.0, t)
+            carmen.flaser(ranges, (lx, ly, _wrap(oyaw)), (odom[0, 3], odom[1, 3], _wrap(oyaw)), t)
+            if corner_log is not None:
+                for cx, cy, cyaw in las.corners:
+                    T_bc = W.pose_xy_yaw(cx, cy, math.radians(cyaw), las.height)
+                    r_c = _scan(scene, T_wb @ T_bc, corner_angles, las, rng_corner)
+                    T_oc = odom @ T_bc
+                    corner_log.robotlaser1(r_c, corner_angles[0], math.radians(las.corner_fov_deg),
+                                           math.radians(las.resolution_deg), las.max_range, las.range_noise,
+                                           (T_oc[0, 3], T_oc[1, 3], _wrap(_yaw(T_oc))),
+                                           (odom[0, 3], odom[1, 3], _wrap(oyaw)), tv, rv, t)
+
+            labels = frame_labels(world, t, k, hl.object_id, K, T_wl)
+            write_json(out / "labels" / f"{k:06d}.json", labels)
+            stamps.append(t)
+            gt_poses.append(T_wb)
+            cam_poses.append(T_wl)
+            odom_poses.append(odom.copy())
+            if callback is not None:
+                callback(k, {"left": left, "right": right, "disparity": disp, "hits_left": hl, "ranges": ranges,
+                             "T_world_base": T_wb, "labels": labels})
+
+    finally:
+        if pool is not None:
+            pool.shutdown()
     carmen.save(out / "laser.carmen.log")
     if corner_log is not None:
         corner_log.save(out / "laser_corners.carmen.log")

@@ -80,16 +80,17 @@ def fbm3(p: np.ndarray, seed: int = 0, base_scale: float = 1.0, octaves: int = 4
     wavelength = float(base_scale)
     for o in range(octaves):
         energy += amp * amp
+        inv, shift, oseed = np.float32(1.0 / wavelength), np.float32(17.31 * o), seed + 101 * o
         if footprint is None:
-            total += np.float32(amp) * (value_noise3(p * np.float32(1.0 / wavelength) + np.float32(17.31 * o), seed + 101 * o) - np.float32(0.5))
+            total += np.float32(amp) * (value_noise3(p * inv + shift, oseed) - np.float32(0.5))
         else:
             k = np.clip(np.float32(wavelength / 2.0) / footprint - np.float32(1.0), 0.0, 1.0)
             idx = np.nonzero(k > 0)[0]
             if len(idx) == len(p):
-                n = value_noise3(p * np.float32(1.0 / wavelength) + np.float32(17.31 * o), seed + 101 * o)
+                n = value_noise3(p * inv + shift, oseed)
                 total += np.float32(amp) * (n - np.float32(0.5)) * k
             elif len(idx):
-                n = value_noise3(p[idx] * np.float32(1.0 / wavelength) + np.float32(17.31 * o), seed + 101 * o)
+                n = value_noise3(p[idx] * inv + shift, oseed)
                 total[idx] += np.float32(amp) * (n - np.float32(0.5)) * k[idx]
         amp *= gain
         wavelength /= 2.0
