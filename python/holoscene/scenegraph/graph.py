@@ -486,9 +486,9 @@ class SceneGraph:
         for o in self.objects.values():
             G.add_node(o.id, kind="object", category=o.category, room=o.room, center=o.box.center,
                        size=o.box.size, yaw=o.box.yaw, color=o.color, score=o.score, attributes=o.attributes)
-        for e in self.relations:
-            G.add_edge(e.source, e.target, key=e.type, type=e.type, specific=e.specific, score=e.score,
-                       **e.attributes)
+        G.add_edges_from((e.source, e.target, e.type,
+                          {**e.attributes, "type": e.type, "specific": e.specific, "score": e.score})
+                         for e in self.relations)
         return G
 
     def __len__(self) -> int:
