@@ -352,3 +352,33 @@ def test_corner_rig_robotlaser1_matches_direct_cast(tmp_path):
         ret = r <= max_range
         assert ret.sum() > 20
         assert np.all(np.isfinite(dist[ret])) and np.mean(np.abs(r[ret] - dist[ret]) < 0.04) > 0.98
+
+
+def test_kitti_3d_fields_enclose_the_2d_silhouette(seq):
+    """Rebuild each object's 3D box from the KITTI-style fields (location_cam = bottom centre,
+    dimensions_hwl, rotation_y) with the KITTI corner convention, project it with P2: the 2D silhouette box
+    lies inside the projection."""
+    out, cfg, _ = seq
+    P2 = read_calib(out / "calib.txt")["P2"].reshape(3, 4)
+    labels = json.loads((out / "labels" / "000001.json").read_text())
+    checked = 0
+    for o in labels["objects"]:
+        h, w, l = o["dimensions_hwl"]
+        ry = o["rotation_y"]
+        R = np.array([[math.cos(ry), 0, math.sin(ry)], [0, 1, 0], [-math.sin(ry), 0, math.cos(ry)]])
+        x = np.array([1, 1, -1, -1, 1, 1, -1, -1]) * l / 2
+        y = np.array([0, 0, 0, 0, -h, -h, -h, -h])
+        z = np.array([1, -1, -1, 1, 1, -1, -1, 1]) * w / 2
+        corners = R @ np.vstack([x, y, z]) + np.array(o["location_cam"])[:, None]
+        if corners[2].min() < 0.5:
+            continue
+        uvw = P2 @ np.vstack([corners, np.ones(8)])
+        u, v = uvw[0] / uvw[2], uvw[1] / uvw[2]
+        x0, y0, x1, y1 = o["box"]
+        assert x0 >= u.min() - 1.5 and x1 <= u.max() + 1.5, o
+        assert y0 >= v.min() - 1.5 and y1 <= v.max() + 1.5, o
+        # and the silhouette fills a good part of it (the box is tight, not arbitrary)
+        if o["truncated"] == 0 and o["class"] in ("car", "van", "truck"):
+            assert (x1 - x0) * (y1 - y0) > 0.3 * (u.max() - u.min()) * (v.max() - v.min())
+        checked += 1
+    assert checked > 10
