@@ -18,7 +18,7 @@ from typing import Iterable, Sequence
 import cv2
 import numpy as np
 
-from ..io.atomic import atomic_write, atomic_write_bytes
+from ..io.atomic import atomic_write_bytes
 
 __all__ = ["write_png", "write_kitti_disparity", "read_kitti_disparity", "write_calib", "write_tum",
            "CarmenWriter", "write_json", "rotation_to_quaternion", "write_map_server"]
@@ -154,9 +154,7 @@ class CarmenWriter:
 
 def write_json(path: str | os.PathLike, obj) -> None:
     """Deterministic JSON (sorted keys, one line), atomically."""
-    with atomic_write(path, "w") as fh:
-        json.dump(obj, fh, sort_keys=True, separators=(",", ":"))
-        fh.write("\n")
+    atomic_write_bytes(path, (json.dumps(obj, sort_keys=True, separators=(",", ":")) + "\n").encode())
 
 
 def write_map_server(stem: str | os.PathLike, occupied: np.ndarray, resolution: float,
