@@ -12,7 +12,7 @@ import argparse
 
 def register(sub) -> None:
     p = sub.add_parser("sim", help="render simulated sequences (street, indoor) with ground truth",
-                       description=__doc__.splitlines()[0])
+                       description="Render simulated sequences with exact ground truth.")
     worlds = p.add_subparsers(dest="world", metavar="WORLD", required=True)
 
     s = worlds.add_parser("street", help="urban street: stereo, laser, odometry, labels, GT occupancy")
@@ -23,6 +23,10 @@ def register(sub) -> None:
     s.add_argument("--height", type=int, default=None, help="image height (default 360)")
     s.add_argument("--fps", type=float, default=None, help="frame rate (default 10)")
     s.add_argument("--speed", type=float, default=None, help="ego speed in m/s (default 8)")
+    s.add_argument("--baseline", type=float, default=None, help="stereo baseline in m (default 0.46)")
+    s.add_argument("--corner-rig", action="store_true",
+                   help="also simulate four corner scanners (laser_corners.carmen.log, ROBOTLASER1)")
+    s.add_argument("--no-shadows", action="store_true", help="no cast shadows (faster)")
     s.add_argument("--config", default=None, help="YAML/JSON file with StreetConfig fields (flags override it)")
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
     s.set_defaults(func=run_street)
@@ -70,6 +74,12 @@ def run_street(args: argparse.Namespace) -> int:
         cfg.fps = args.fps
     if args.speed is not None:
         cfg.ego_speed = args.speed
+    if args.baseline is not None:
+        cfg.camera.baseline = args.baseline
+    if args.corner_rig:
+        cfg.laser.corner_rig = True
+    if args.no_shadows:
+        cfg.shadows = False
     world = generate_street(args.out, cfg, progress=not args.no_progress)
     print(f"sim street: {cfg.frames} frames, {len(world.objects)} objects -> {args.out}")
     return 0
