@@ -251,8 +251,17 @@ def test_labels_and_occupancy_match_object_poses(seq):
         i, j = int((T[1, 3] - oy) // res), int((T[0, 3] - ox) // res)
         if 0 <= i < grid.shape[0] and 0 <= j < grid.shape[1]:
             assert grid[i, j] == 1
-    # The ego lane ahead of the vehicle at frame 0 is free where no vehicle is.
-    assert grid.mean() < 0.5 and occ["static"].sum() < grid.sum() + 1
+    # Static obstacles are in every frame's grid; the ego lane between the ego vehicle and the lead
+    # vehicle is free.
+    assert np.all(grid >= occ["static"]) and grid.mean() < 0.5
+    lead = min((o for o in world.objects if o.moving and abs(o.motion(t)[1] + 1.75) < 1e-9),
+               key=lambda o: o.motion(t)[0])
+    s_ego = world.ego_s0 + cfg.ego_speed * t
+    s_lead = lead.motion(t)[0] - lead.size[0] / 2
+    assert s_lead - s_ego > 5
+    for s in np.linspace(s_ego + 1.0, s_lead - 1.0, 20):
+        x, y, _ = world.path.point(s, -1.75)
+        assert grid[int((y - oy) // res), int((x - ox) // res)] == 0
 
 
 def _digest(d: Path) -> dict[str, str]:
