@@ -593,7 +593,7 @@ void Scene::cast_rays(const double* origins, const double* directions, int n, do
           prim_id[i] = -1;
         }
       },
-      64);
+      64, /*serial_below=*/4096);
 }
 
 void Scene::cast_occlusion(const double* origins, const double* directions, int n, double max_range,
@@ -615,7 +615,7 @@ void Scene::cast_occlusion(const double* origins, const double* directions, int 
         const Eigen::Map<const Eigen::Vector3d> o(origins + 3 * i), d(directions + 3 * i);
         occluded_out[i] = occluded(o, d.normalized(), 0.0, max_range) ? 1 : 0;
       },
-      64);
+      64, /*serial_below=*/4096);
 }
 
 }  // namespace holoscene::sim

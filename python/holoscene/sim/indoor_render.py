@@ -4,13 +4,11 @@ depth with a Kinect-like noise model, instance masks and per-object 2D ground tr
 truncation)."""
 from __future__ import annotations
 
-import contextlib
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import get_num_threads, set_num_threads
 from ..detect.apriltag import apriltag_bitmap
 from .indoor_world import TAG_FAMILY, IndoorWorld, Part
 from .render import Scene
@@ -53,18 +51,6 @@ def look_at(position, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
     T[:3, :3] = np.column_stack([x, y, z])
     T[:3, 3] = p
     return T
-
-
-@contextlib.contextmanager
-def _single_thread():
-    """Run small casts on one thread: an OpenMP parallel region costs ~10 ms of wake-up on a loaded machine,
-    far more than casting a few thousand rays."""
-    n = get_num_threads()
-    set_num_threads(1)
-    try:
-        yield
-    finally:
-        set_num_threads(n)
 
 
 def _hash01(a: np.ndarray, b: np.ndarray, c: np.ndarray | int = 0) -> np.ndarray:
@@ -249,8 +235,7 @@ class RenderedWorld:
             gu, gv = np.meshgrid(np.arange(u0, u1 + 1, step), np.arange(v0, v1 + 1, step))
             gu, gv = gu.ravel(), gv.ravel()
             d = np.column_stack([gu, gv, np.ones_like(gu)]) @ Kinv.T @ R.T
-            with _single_thread():
-                dist, _ = self.object_scenes[int(oid)].cast_rays(t, d, 50.0)
+            dist, _ = self.object_scenes[int(oid)].cast_rays(t, d, 50.0)
             self_hit = np.isfinite(dist)
             inside = (gu >= 0) & (gu < W) & (gv >= 0) & (gv < H)
             n_self, n_in = int(self_hit.sum()), int((self_hit & inside).sum())
