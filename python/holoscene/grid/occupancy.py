@@ -8,6 +8,7 @@ from typing import Sequence
 import numpy as np
 
 from .. import _core
+from ..io.mapserver import probabilities_to_trinary
 
 __all__ = ["SensorModel", "OccupancyGrid", "logit", "probability"]
 
@@ -258,12 +259,7 @@ class OccupancyGrid:
         f = _number(free_thresh, "free_thresh")
         if not 0 < f < o < 1:
             raise ValueError(f"need 0 < free_thresh < occupied_thresh < 1, got {f} and {o}")
-        p = self.probabilities()
-        obs = self.observed_mask()
-        img = np.full(self.shape, 205, np.uint8)
-        img[obs & (p > o)] = 0
-        img[obs & (p < f)] = 254
-        return np.ascontiguousarray(img[::-1])
+        return probabilities_to_trinary(self.probabilities(), o, f, self.observed_mask())
 
     def copy(self) -> "OccupancyGrid":
         """A non-rolling copy with the same geometry and cells."""

@@ -21,7 +21,7 @@ import numpy as np
 from ..io.atomic import atomic_write_bytes
 
 __all__ = ["write_png", "write_kitti_disparity", "read_kitti_disparity", "write_calib", "write_tum",
-           "CarmenWriter", "write_json", "rotation_to_quaternion", "write_map_server"]
+           "CarmenWriter", "write_json", "rotation_to_quaternion"]
 
 
 def write_png(path: str | os.PathLike, image: np.ndarray) -> None:
@@ -155,24 +155,6 @@ class CarmenWriter:
 def write_json(path: str | os.PathLike, obj) -> None:
     """Deterministic JSON (sorted keys, one line), atomically."""
     atomic_write_bytes(path, (json.dumps(obj, sort_keys=True, separators=(",", ":")) + "\n").encode())
-
-
-def write_map_server(stem: str | os.PathLike, occupied: np.ndarray, resolution: float,
-                     origin: tuple[float, float]) -> None:
-    """ROS map_server pair ``stem.pgm`` + ``stem.yaml`` of a 0/1 grid whose row i covers
-    y in [oy + i res, oy + (i+1) res) (the PGM is flipped so its first row is the largest y, as map_server
-    expects; occupied = 0 black, free = 254)."""
-    occ = np.asarray(occupied)
-    if occ.ndim != 2:
-        raise ValueError(f"occupied must have shape (H, W), got {occ.shape}")
-    img = np.where(occ[::-1] > 0, 0, 254).astype(np.uint8)
-    header = f"P5\n{img.shape[1]} {img.shape[0]}\n255\n".encode()
-    stem = Path(stem)
-    atomic_write_bytes(stem.with_suffix(".pgm"), header + img.tobytes())
-    yaml_text = (f"image: {stem.with_suffix('.pgm').name}\nresolution: {resolution:.6f}\n"
-                 f"origin: [{origin[0]:.6f}, {origin[1]:.6f}, 0.0]\nnegate: 0\noccupied_thresh: 0.65\n"
-                 f"free_thresh: 0.196\n")
-    atomic_write_bytes(stem.with_suffix(".yaml"), yaml_text.encode())
 
 
 def ensure_dir(path: str | os.PathLike) -> Path:

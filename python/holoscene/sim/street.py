@@ -49,11 +49,12 @@ from typing import Callable
 import numpy as np
 
 from . import street_world as W
-from .kitti_writer import (CarmenWriter, ensure_dir, write_calib, write_json, write_kitti_disparity,
-                           write_map_server, write_png, write_tum)
+from .kitti_writer import (CarmenWriter, ensure_dir, write_calib, write_json, write_kitti_disparity, write_png,
+                           write_tum)
 from .render import Scene
 from .textures import shade
 from ..io.atomic import atomic_write_bytes
+from ..io.mapserver import write_map_server
 
 __all__ = ["StreetConfig", "StreetWorld", "StereoRig", "LaserConfig", "generate_street", "build_world",
            "occupancy_grid"]
@@ -685,7 +686,7 @@ def generate_street(out_dir: str | Path, config: StreetConfig | None = None, pro
     shape = (int(math.ceil((pts[:, 1].max() - origin[1]) / res)), int(math.ceil((pts[:, 0].max() - origin[0]) / res)))
     static = occupancy_grid(world, 0.0, res, origin, shape, moving=False)
     frames = np.stack([occupancy_grid(world, t, res, origin, shape) for t in stamps])
-    write_map_server(out / "occupancy_gt", static, res, origin)
+    write_map_server(out, static.astype(np.float64), res, origin, name="occupancy_gt", png=False)
     save_npz_deterministic(out / "occupancy_gt.npz", static=static, frames=frames, resolution=np.float64(res),
                            origin=np.asarray(origin, np.float64), timestamps=np.asarray(stamps, np.float64))
     return world
