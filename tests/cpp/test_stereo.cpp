@@ -5,6 +5,7 @@
 #include <climits>
 #include <cmath>
 #include <random>
+#include <utility>
 #include <stdexcept>
 #include <vector>
 
@@ -121,19 +122,22 @@ TEST(StereoAggregation, EveryDirectionMatchesNaive) {
     std::vector<uint8_t> cost(size_t(c.w) * c.h * c.nd);
     for (auto& v : cost) v = uint8_t(uc(rng));
     const auto img = random_image(c.w, c.h, seed++);
-    for (float gamma : {0.f, 20.f}) {
-      const Penalties pen = make_penalties(9, 130, gamma);
+    // p2 = 130: path costs fit in uint8 (9 + 130 + 63 <= 255); p2 = 300: the int16 variant.
+    for (const auto& pg : {std::pair<int, float>{130, 0.f}, {130, 20.f}, {300, 0.f}, {300, 30.f}}) {
+      const Penalties pen = make_penalties(9, pg.first, pg.second);
+      const PassState probe(cost.data(), img.data(), c.w, c.h, c.nd, pen, 1, 0xFu, 63);
+      EXPECT_EQ(probe.narrow, pg.first == 130);
       std::vector<std::vector<int>> naive(8);
       for (int r = 0; r < 8; ++r) {
         naive[r] = naive_path(cost, img, c.w, c.h, c.nd, pen, kDirDx[r], kDirDy[r]);
-        const auto got = aggregate(cost.data(), img.data(), c.w, c.h, c.nd, pen, 1u << r);
+        const auto got = aggregate(cost.data(), img.data(), c.w, c.h, c.nd, pen, 1u << r, 63);
         ASSERT_EQ(got.size(), naive[r].size());
         for (size_t i = 0; i < got.size(); ++i)
           ASSERT_EQ(int(got[i]), naive[r][i]) << "direction " << r << " case " << c.w << "x" << c.h << "x" << c.nd
                                               << " at " << i;
       }
       for (unsigned mask : {kMask4, kMask8}) {
-        const auto got = aggregate(cost.data(), img.data(), c.w, c.h, c.nd, pen, mask);
+        const auto got = aggregate(cost.data(), img.data(), c.w, c.h, c.nd, pen, mask, 63);
         for (size_t i = 0; i < got.size(); ++i) {
           int want = 0;
           for (int r = 0; r < 8; ++r)

@@ -124,8 +124,9 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   int16_t* S = sized(ws.S, npix * D);
   const size_t rs = size_t(W) * D;
   const uint8_t* img = left.ptr<uint8_t>();
-  detail::PassState fwd(cost, img, W, H, D, pen, +1, mask & 0xFu);
-  detail::PassState bwd(cost, img, W, H, D, pen, -1, (mask >> 4) & 0xFu);
+  const int max_cost = params.census_width * params.census_height - 1;
+  detail::PassState fwd(cost, img, W, H, D, pen, +1, mask & 0xFu, max_cost);
+  detail::PassState bwd(cost, img, W, H, D, pen, -1, (mask >> 4) & 0xFu, max_cost);
   std::vector<int16_t> work0(3 * size_t(W)), work1(3 * size_t(W));
   auto wta = [&](int y, int16_t* work) { detail::wta_row(S + y * rs, W, D, wp, disp.ptr<float>(y), work); };
 

@@ -128,42 +128,52 @@ namespace {
 
 
 // L_r(p, d) = C(p, d) + min(L(q, d), L(q, d +- 1) + P1, min_k L(q, k) + P2) - min_k L(q, k), q = p - r.
-template <bool kAdd>
-HOLOSCENE_INLINE int16_t path_update(const int16_t* __restrict lp, int16_t mn_prev, const uint8_t* __restrict c,
-                                     int nd, int16_t p1, int16_t p2, int16_t* __restrict lo,
-                                     int16_t* __restrict acc) {
-  const int16_t base = int16_t(mn_prev + p2);
-  int16_t mn = SHRT_MAX;
+// T = int16_t, or uint8_t when every value fits (PassState::narrow): then mn_prev + p2 is clamped to 255,
+// which changes nothing since every real path cost is <= 255 - p1.
+template <class T, bool kAdd>
+HOLOSCENE_INLINE int path_update(const T* __restrict lp, int mn_prev, const uint8_t* __restrict c, int nd, int p1,
+                                 int p2, T* __restrict lo, int16_t* __restrict acc) {
+  const T base = T(std::min(mn_prev + p2, int(std::numeric_limits<T>::max())));
+  const T tp1 = T(p1), tmn = T(mn_prev);
+  T mn = std::numeric_limits<T>::max();
   for (int d = 0; d < nd; ++d) {
-    int16_t nb = int16_t(std::min(lp[d - 1], lp[d + 1]) + p1);
-    int16_t v = std::min(std::min(lp[d], nb), base);
-    v = int16_t(v + int16_t(c[d]) - mn_prev);
+    const T nb = T(std::min(lp[d - 1], lp[d + 1]) + tp1);
+    T v = std::min(std::min(lp[d], nb), base);
+    v = T(v - tmn + T(c[d]));
     lo[d] = v;
-    acc[d] = kAdd ? int16_t(acc[d] + v) : v;
+    acc[d] = kAdd ? int16_t(acc[d] + v) : int16_t(v);
     mn = std::min(mn, v);
   }
   return mn;
 }
 
-template <bool kAdd>
-HOLOSCENE_INLINE int16_t path_start(const uint8_t* __restrict c, int nd, int16_t* __restrict lo,
-                                    int16_t* __restrict acc) {
-  int16_t mn = SHRT_MAX;
+template <class T, bool kAdd>
+HOLOSCENE_INLINE int path_start(const uint8_t* __restrict c, int nd, T* __restrict lo, int16_t* __restrict acc) {
+  T mn = std::numeric_limits<T>::max();
   for (int d = 0; d < nd; ++d) {
-    const int16_t v = c[d];
+    const T v = T(c[d]);
     lo[d] = v;
-    acc[d] = kAdd ? int16_t(acc[d] + v) : v;
+    acc[d] = kAdd ? int16_t(acc[d] + v) : int16_t(v);
     mn = std::min(mn, v);
   }
   return mn;
 }
 
-}  // namespace
-
-namespace {
+template <class T>
+HOLOSCENE_INLINE T* row_buffer(PassState& st, int k, int b);
+template <>
+HOLOSCENE_INLINE int16_t* row_buffer<int16_t>(PassState& st, int k, int b) { return st.rowbuf[k][b].data(); }
+template <>
+HOLOSCENE_INLINE uint8_t* row_buffer<uint8_t>(PassState& st, int k, int b) { return st.rowbuf8[k][b].data(); }
+template <class T>
+HOLOSCENE_INLINE T* h_buffer(PassState& st, int b);
+template <>
+HOLOSCENE_INLINE int16_t* h_buffer<int16_t>(PassState& st, int b) { return st.hbuf[b].data(); }
+template <>
+HOLOSCENE_INLINE uint8_t* h_buffer<uint8_t>(PassState& st, int b) { return st.hbuf8[b].data(); }
 
 // One row of a pass; kAdd: the first direction also adds to srow (else it overwrites srow).
-template <bool kAdd>
+template <class T, bool kAdd>
 HOLOSCENE_INLINE void pass_row_impl(PassState& st, int y, int16_t* srow) {
   const int W = st.W, D = st.D, Ds = st.Ds, s = st.sign;
   const unsigned mask = st.mask;
@@ -172,12 +182,16 @@ HOLOSCENE_INLINE void pass_row_impl(PassState& st, int y, int16_t* srow) {
   const int pb = st.cur ^ 1, cb = st.cur;  // previous-row / current-row buffer index
   const uint8_t* irow = st.img + size_t(y) * W;
   const uint8_t* iprev = first ? nullptr : st.img + size_t(y - s) * W;
-  const int16_t p1 = st.pen.p1;
+  const int p1 = st.pen.p1;
   const int16_t* p2t = st.pen.p2_table;
   int hb = 0;
-  int16_t hmin = 0;
+  int hmin = 0;
   // predecessor column offsets of the row directions (diag, vert, anti)
   const int qoff[3] = {-s, 0, s};
+  T* rb_prev[3] = {nullptr, nullptr, nullptr};
+  T* rb_cur[3] = {nullptr, nullptr, nullptr};
+  for (int k = 0; k < 3; ++k)
+    if (mask & (2u << k)) rb_prev[k] = row_buffer<T>(st, k, pb), rb_cur[k] = row_buffer<T>(st, k, cb);
   for (int i = 0; i < W; ++i) {
     const int x = s > 0 ? i : W - 1 - i;
     const uint8_t* c = st.cost + (size_t(y) * W + x) * D;
@@ -185,33 +199,33 @@ HOLOSCENE_INLINE void pass_row_impl(PassState& st, int y, int16_t* srow) {
     const int ip = irow[x];
     bool add = kAdd;
     if (mask & 1u) {
-      int16_t* lo = st.hbuf[hb ^ 1].data() + 1;
+      T* lo = h_buffer<T>(st, hb ^ 1) + 1;
       if (i == 0) {
-        hmin = add ? path_start<true>(c, D, lo, acc) : path_start<false>(c, D, lo, acc);
+        hmin = add ? path_start<T, true>(c, D, lo, acc) : path_start<T, false>(c, D, lo, acc);
       } else {
         const int g = std::abs(ip - int(irow[x - s]));
-        const int16_t* lp = st.hbuf[hb].data() + 1;
-        hmin = add ? path_update<true>(lp, hmin, c, D, p1, p2t[g], lo, acc)
-                   : path_update<false>(lp, hmin, c, D, p1, p2t[g], lo, acc);
+        const T* lp = h_buffer<T>(st, hb) + 1;
+        hmin = add ? path_update<T, true>(lp, hmin, c, D, p1, p2t[g], lo, acc)
+                   : path_update<T, false>(lp, hmin, c, D, p1, p2t[g], lo, acc);
       }
       hb ^= 1;
       add = true;
     }
     for (int k = 0; k < 3; ++k) {
       if (!(mask & (2u << k))) continue;
-      int16_t* lo = st.rowbuf[k][cb].data() + size_t(x) * Ds + 1;
+      T* lo = rb_cur[k] + size_t(x) * Ds + 1;
       const int xq = x + qoff[k];
-      int16_t mn;
+      int mn;
       if (first || xq < 0 || xq >= W) {
-        mn = add ? path_start<true>(c, D, lo, acc) : path_start<false>(c, D, lo, acc);
+        mn = add ? path_start<T, true>(c, D, lo, acc) : path_start<T, false>(c, D, lo, acc);
       } else {
         const int g = std::abs(ip - int(iprev[xq]));
-        const int16_t* lp = st.rowbuf[k][pb].data() + size_t(xq) * Ds + 1;
-        const int16_t mp = st.rowmin[k][pb][xq];
-        mn = add ? path_update<true>(lp, mp, c, D, p1, p2t[g], lo, acc)
-                 : path_update<false>(lp, mp, c, D, p1, p2t[g], lo, acc);
+        const T* lp = rb_prev[k] + size_t(xq) * Ds + 1;
+        const int mp = st.rowmin[k][pb][xq];
+        mn = add ? path_update<T, true>(lp, mp, c, D, p1, p2t[g], lo, acc)
+                 : path_update<T, false>(lp, mp, c, D, p1, p2t[g], lo, acc);
       }
-      st.rowmin[k][cb][x] = mn;
+      st.rowmin[k][cb][x] = int16_t(mn);
       add = true;
     }
     if (!add)
@@ -220,21 +234,167 @@ HOLOSCENE_INLINE void pass_row_impl(PassState& st, int y, int16_t* srow) {
   st.cur ^= 1;
 }
 
+// All directions of the pass (kDirs: local bits, 0xF = 8-path mode, 0x5 = 4-path mode) in one loop over d,
+// so S is loaded and stored once per pixel. A path that starts at p uses an all-zero predecessor with
+// minimum 0, which gives exactly L = C.
+template <class T, bool kAdd, unsigned kDirs>
+HOLOSCENE_INLINE void pass_row_fused(PassState& st, int y, int16_t* srow, T* zeros) {
+  constexpr bool kH = kDirs & 1u, kA = kDirs & 2u, kV = kDirs & 4u, kB = kDirs & 8u;
+  const int W = st.W, D = st.D, Ds = st.Ds, s = st.sign;
+  const bool first = !st.started;
+  st.started = true;
+  const int pb = st.cur ^ 1, cb = st.cur;
+  const uint8_t* irow = st.img + size_t(y) * W;
+  const uint8_t* iprev = first ? irow : st.img + size_t(y - s) * W;
+  const T tp1 = T(st.pen.p1);
+  const int16_t* p2t = st.pen.p2_table;
+  constexpr int kMax = std::numeric_limits<T>::max();
+  T* zp = zeros + 1;
+  T *pA = nullptr, *cA = nullptr, *pV = nullptr, *cV = nullptr, *pB = nullptr, *cB = nullptr;
+  int16_t *mA = nullptr, *nA = nullptr, *mV = nullptr, *nV = nullptr, *mB = nullptr, *nB = nullptr;
+  if (kA) pA = row_buffer<T>(st, 0, pb), cA = row_buffer<T>(st, 0, cb), mA = st.rowmin[0][pb].data(), nA = st.rowmin[0][cb].data();
+  if (kV) pV = row_buffer<T>(st, 1, pb), cV = row_buffer<T>(st, 1, cb), mV = st.rowmin[1][pb].data(), nV = st.rowmin[1][cb].data();
+  if (kB) pB = row_buffer<T>(st, 2, pb), cB = row_buffer<T>(st, 2, cb), mB = st.rowmin[2][pb].data(), nB = st.rowmin[2][cb].data();
+  int hb = 0;
+  int hmin = 0;
+  for (int i = 0; i < W; ++i) {
+    const int x = s > 0 ? i : W - 1 - i;
+    const uint8_t* __restrict c = st.cost + (size_t(y) * W + x) * D;
+    int16_t* __restrict acc = srow + size_t(x) * D;
+    const int ip = irow[x];
+    // predecessors
+    const T* __restrict lH = zp;
+    T* __restrict oH = zp;
+    int mnH = 0, bH = kMax;
+    if (kH) {
+      oH = h_buffer<T>(st, hb ^ 1) + 1;
+      if (i > 0) {
+        lH = h_buffer<T>(st, hb) + 1;
+        mnH = hmin;
+        bH = std::min(mnH + p2t[std::abs(ip - int(irow[x - s]))], kMax);
+      }
+    }
+    const T* __restrict lA = zp;
+    const T* __restrict lV = zp;
+    const T* __restrict lB = zp;
+    T* __restrict oA = zp;
+    T* __restrict oV = zp;
+    T* __restrict oB = zp;
+    int mnA = 0, mnV = 0, mnB = 0, bA = kMax, bV = kMax, bB = kMax;
+    if (kA) {
+      oA = cA + size_t(x) * Ds + 1;
+      const int xq = x - s;
+      if (!first && xq >= 0 && xq < W) {
+        lA = pA + size_t(xq) * Ds + 1;
+        mnA = mA[xq];
+        bA = std::min(mnA + p2t[std::abs(ip - int(iprev[xq]))], kMax);
+      }
+    }
+    if (kV) {
+      oV = cV + size_t(x) * Ds + 1;
+      if (!first) {
+        lV = pV + size_t(x) * Ds + 1;
+        mnV = mV[x];
+        bV = std::min(mnV + p2t[std::abs(ip - int(iprev[x]))], kMax);
+      }
+    }
+    if (kB) {
+      oB = cB + size_t(x) * Ds + 1;
+      const int xq = x + s;
+      if (!first && xq >= 0 && xq < W) {
+        lB = pB + size_t(xq) * Ds + 1;
+        mnB = mB[xq];
+        bB = std::min(mnB + p2t[std::abs(ip - int(iprev[xq]))], kMax);
+      }
+    }
+    const T tmH = T(mnH), tmA = T(mnA), tmV = T(mnV), tmB = T(mnB);
+    const T tbH = T(bH), tbA = T(bA), tbV = T(bV), tbB = T(bB);
+    T minH = T(kMax), minA = T(kMax), minV = T(kMax), minB = T(kMax);
+#pragma GCC ivdep
+    for (int d = 0; d < D; ++d) {
+      const T cd = T(c[d]);
+      int16_t a = kAdd ? acc[d] : int16_t(0);
+      if (kH) {
+        T v = std::min(std::min(lH[d], T(std::min(lH[d - 1], lH[d + 1]) + tp1)), tbH);
+        v = T(v - tmH + cd);
+        oH[d] = v;
+        a = int16_t(a + v);
+        minH = std::min(minH, v);
+      }
+      if (kA) {
+        T v = std::min(std::min(lA[d], T(std::min(lA[d - 1], lA[d + 1]) + tp1)), tbA);
+        v = T(v - tmA + cd);
+        oA[d] = v;
+        a = int16_t(a + v);
+        minA = std::min(minA, v);
+      }
+      if (kV) {
+        T v = std::min(std::min(lV[d], T(std::min(lV[d - 1], lV[d + 1]) + tp1)), tbV);
+        v = T(v - tmV + cd);
+        oV[d] = v;
+        a = int16_t(a + v);
+        minV = std::min(minV, v);
+      }
+      if (kB) {
+        T v = std::min(std::min(lB[d], T(std::min(lB[d - 1], lB[d + 1]) + tp1)), tbB);
+        v = T(v - tmB + cd);
+        oB[d] = v;
+        a = int16_t(a + v);
+        minB = std::min(minB, v);
+      }
+      acc[d] = a;
+    }
+    if (kH) hmin = minH, hb ^= 1;
+    if (kA) nA[x] = minA;
+    if (kV) nV[x] = minV;
+    if (kB) nB[x] = minB;
+  }
+  st.cur ^= 1;
+}
+
+template <class T>
+HOLOSCENE_INLINE void pass_row_dispatch(PassState& st, int y, int16_t* srow, bool add, T* zeros) {
+  if (st.mask == 0xFu) {
+    if (add)
+      pass_row_fused<T, true, 0xFu>(st, y, srow, zeros);
+    else
+      pass_row_fused<T, false, 0xFu>(st, y, srow, zeros);
+  } else if (st.mask == 0x5u) {
+    if (add)
+      pass_row_fused<T, true, 0x5u>(st, y, srow, zeros);
+    else
+      pass_row_fused<T, false, 0x5u>(st, y, srow, zeros);
+  } else if (add) {
+    pass_row_impl<T, true>(st, y, srow);
+  } else {
+    pass_row_impl<T, false>(st, y, srow);
+  }
+}
+
 }  // namespace
 
 HOLOSCENE_CLONES
+void pass_row_wide(PassState& st, int y, int16_t* srow, bool add) {
+  pass_row_dispatch<int16_t>(st, y, srow, add, st.zeros.data());
+}
+
+HOLOSCENE_CLONES
+void pass_row_narrow(PassState& st, int y, int16_t* srow, bool add) {
+  pass_row_dispatch<uint8_t>(st, y, srow, add, st.zeros8.data());
+}
+
 void pass_row(PassState& st, int y, int16_t* srow, bool add) {
-  if (add)
-    pass_row_impl<true>(st, y, srow);
+  if (st.narrow)
+    pass_row_narrow(st, y, srow, add);
   else
-    pass_row_impl<false>(st, y, srow);
+    pass_row_wide(st, y, srow, add);
 }
 
 std::vector<int16_t> aggregate(const uint8_t* cost, const uint8_t* img, int width, int height, int ndisp,
-                               const Penalties& pen, unsigned dir_mask) {
+                               const Penalties& pen, unsigned dir_mask, int max_cost) {
   std::vector<int16_t> S(size_t(width) * height * ndisp, 0);
-  PassState fwd(cost, img, width, height, ndisp, pen, +1, dir_mask & 0xFu);
-  PassState bwd(cost, img, width, height, ndisp, pen, -1, (dir_mask >> 4) & 0xFu);
+  PassState fwd(cost, img, width, height, ndisp, pen, +1, dir_mask & 0xFu, max_cost);
+  PassState bwd(cost, img, width, height, ndisp, pen, -1, (dir_mask >> 4) & 0xFu, max_cost);
   const size_t rs = size_t(width) * ndisp;
   for (int y = 0; y < height; ++y) pass_row(fwd, y, S.data() + y * rs, false);
   for (int y = height - 1; y >= 0; --y) pass_row(bwd, y, S.data() + y * rs, true);

@@ -34,36 +34,56 @@ constexpr int16_t kBig = 0x3FFF;
 
 /// Aggregated cost S = sum over the directions in dir_mask of L_r (int16, layout like the cost volume).
 /// Single-threaded reference entry point of the optimised kernels (the same code compute uses).
+/// max_cost: largest value in the cost volume (decides whether path costs fit in 8 bits).
 std::vector<int16_t> aggregate(const uint8_t* cost, const uint8_t* img, int width, int height, int ndisp,
-                               const Penalties& pen, unsigned dir_mask);
+                               const Penalties& pen, unsigned dir_mask, int max_cost = 64);
 
 /// State of one aggregation pass (4 directions sharing a scan order): sign +1 = top-down, left to right;
 /// -1 = bottom-up, right to left. Local direction bits: 0 horizontal (s, 0), 1 diagonal (s, s),
 /// 2 vertical (0, s), 3 anti-diagonal (-s, s).
+/// Path costs are bounded by max_cost + max P2, so when p1 + max P2 + max_cost <= 255 they are kept in
+/// uint8 (twice the SIMD width, exact: no intermediate exceeds 255), else in int16.
 struct PassState {
   const uint8_t* cost;
   const uint8_t* img;
   int W, H, D, Ds, sign;
   unsigned mask;
   Penalties pen;
-  std::vector<int16_t> rowbuf[3][2];  // [diag, vert, anti][prev/cur] : W * Ds
+  bool narrow;                        // uint8 path costs
+  std::vector<int16_t> rowbuf[3][2];  // [diag, vert, anti][prev/cur] : W * Ds (int16 variant)
+  std::vector<uint8_t> rowbuf8[3][2]; // same, uint8 variant
   std::vector<int16_t> rowmin[3][2];  // W
   std::vector<int16_t> hbuf[2];       // Ds
-  std::vector<int16_t> acc;
+  std::vector<uint8_t> hbuf8[2];      // Ds
+  std::vector<int16_t> zeros;         // Ds zeros: predecessor of a path's first pixel
+  std::vector<uint8_t> zeros8;
   int cur = 0;
   bool started = false;
 
   PassState(const uint8_t* cost_, const uint8_t* img_, int W_, int H_, int D_, const Penalties& pen_, int sign_,
-            unsigned mask_)
+            unsigned mask_, int max_cost)
       : cost(cost_), img(img_), W(W_), H(H_), D(D_), Ds(D_ + 2), sign(sign_), mask(mask_), pen(pen_) {
+    int p2max = 0;
+    for (int g = 0; g < 256; ++g) p2max = p2max > pen.p2_table[g] ? p2max : pen.p2_table[g];
+    narrow = pen.p1 + p2max + max_cost <= 255;
+    const uint8_t big8 = uint8_t(255 - pen.p1);  // >= every real path cost, and big8 + p1 <= 255
     for (int k = 0; k < 3; ++k)
       if (mask & (2u << k))
         for (int b = 0; b < 2; ++b) {
-          rowbuf[k][b].assign(std::size_t(W) * Ds, kBig);
+          if (narrow)
+            rowbuf8[k][b].assign(std::size_t(W) * Ds, big8);
+          else
+            rowbuf[k][b].assign(std::size_t(W) * Ds, kBig);
           rowmin[k][b].assign(W, 0);
         }
-    for (int b = 0; b < 2; ++b) hbuf[b].assign(Ds, kBig);
-    acc.assign(D, 0);
+    zeros.assign(Ds, 0);
+    zeros8.assign(Ds, 0);
+    for (int b = 0; b < 2; ++b) {
+      if (narrow)
+        hbuf8[b].assign(Ds, big8);
+      else
+        hbuf[b].assign(Ds, kBig);
+    }
   }
 };
 
