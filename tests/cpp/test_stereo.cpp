@@ -259,6 +259,36 @@ TEST(StereoPost, SpecklesRemovedAndLargeRegionsKept) {
     }
 }
 
+TEST(StereoPost, MedianOfValidPixelsMatchesNaive) {
+  const int W = 37, H = 21;
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<float> u(0.f, 50.f);
+  std::bernoulli_distribution hole(0.35);
+  for (int ksize : {3, 5}) {
+    std::vector<float> d(size_t(W) * H);
+    for (auto& v : d) v = hole(rng) ? std::numeric_limits<float>::quiet_NaN() : std::round(u(rng) * 4) / 4;
+    std::vector<float> want = d;
+    const int r = ksize / 2;
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        if (std::isnan(d[size_t(y) * W + x])) continue;
+        std::vector<float> v;
+        for (int yy = std::max(0, y - r); yy <= std::min(H - 1, y + r); ++yy)
+          for (int xx = std::max(0, x - r); xx <= std::min(W - 1, x + r); ++xx)
+            if (!std::isnan(d[size_t(yy) * W + xx])) v.push_back(d[size_t(yy) * W + xx]);
+        std::sort(v.begin(), v.end());
+        want[size_t(y) * W + x] = v[v.size() / 2];
+      }
+    median_valid(d.data(), W, H, ksize, nullptr);
+    for (size_t i = 0; i < d.size(); ++i) {
+      if (std::isnan(want[i]))
+        EXPECT_TRUE(std::isnan(d[i])) << i;
+      else
+        EXPECT_EQ(d[i], want[i]) << "ksize " << ksize << " at " << i;
+    }
+  }
+}
+
 TEST(StereoPost, FillHolesIsDenseAndTakesBackground) {
   const int W = 30, H = 9;
   const float nan = std::numeric_limits<float>::quiet_NaN();

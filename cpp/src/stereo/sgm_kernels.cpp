@@ -26,14 +26,32 @@ namespace holoscene::stereo::detail {
 HOLOSCENE_CLONES
 void census_row(const uint8_t* const* rows, int width, int win_w, int win_h, uint64_t* out) {
   // rows[j] points to row (y - win_h/2 + j) of the image padded by win_w/2 columns on both sides.
+  // Neighbour i (raster order, centre skipped) sets bit n - 1 - i; the bits are built 8 at a time in byte
+  // lanes (bit position 8 * byte + b <-> neighbour n - 1 - 8 * byte - b), then widened into the words.
   const int rw = win_w / 2, rh = win_h / 2;
   const uint8_t* centre = rows[rh] + rw;
-  for (int x = 0; x < width; ++x) out[x] = 0;
-  for (int j = 0; j < win_h; ++j) {
-    for (int i = 0; i < win_w; ++i) {
-      if (j == rh && i == rw) continue;
-      const uint8_t* nb = rows[j] + i;
-      for (int x = 0; x < width; ++x) out[x] = (out[x] << 1) | uint64_t(nb[x] < centre[x]);
+  const uint8_t* nbs[64];
+  int n = 0;
+  for (int j = 0; j < win_h; ++j)
+    for (int i = 0; i < win_w; ++i)
+      if (!(j == rh && i == rw)) nbs[n++] = rows[j] + i;
+  uint8_t plane[1024];
+  for (int x0 = 0; x0 < width; x0 += 1024) {
+    const int len = std::min(1024, width - x0);
+    uint64_t* o = out + x0;
+    const uint8_t* cc = centre + x0;
+    for (int x = 0; x < len; ++x) o[x] = 0;
+    for (int byte = 0; byte * 8 < n; ++byte) {
+      for (int x = 0; x < len; ++x) plane[x] = 0;
+      for (int b = 0; b < 8; ++b) {
+        const int i = n - 1 - 8 * byte - b;
+        if (i < 0) break;
+        const uint8_t* nb = nbs[i] + x0;
+        const uint8_t bit = uint8_t(1u << b);
+        for (int x = 0; x < len; ++x) plane[x] = uint8_t(plane[x] | (nb[x] < cc[x] ? bit : 0));
+      }
+      const int shift = 8 * byte;
+      for (int x = 0; x < len; ++x) o[x] |= uint64_t(plane[x]) << shift;
     }
   }
 }
@@ -600,21 +618,26 @@ HOLOSCENE_INLINE void sort2(float& a, float& b) {
   a = t;
 }
 
-// Median of 9 (Devillard's opt_med9 exchange network) for the 3x3 windows of row y, x in [1, W - 1);
-// any = 1 where the window holds a NaN (its result is then meaningless).
+// Median of the valid values of each 3x3 window of row y, x in [1, W - 1) (Devillard's opt_med9 exchange
+// network). The k NaNs of a window become ceil(k / 2) times +inf and floor(k / 2) times -inf, so the median of
+// the 9 is exactly the element n / 2 of the n = 9 - k valid values sorted (the centre must be valid).
 HOLOSCENE_CLONES
-void median9_row(const float* r0, const float* r1, const float* r2, int width, float* med, uint8_t* any) {
+void median9_row(const float* r0, const float* r1, const float* r2, int width, float* med) {
+  const float inf = std::numeric_limits<float>::infinity();
   for (int x = 1; x + 1 < width; ++x) {
-    float p0 = r0[x - 1], p1 = r0[x], p2 = r0[x + 1], p3 = r1[x - 1], p4 = r1[x], p5 = r1[x + 1], p6 = r2[x - 1],
-          p7 = r2[x], p8 = r2[x + 1];
-    const bool nan = (p0 != p0) | (p1 != p1) | (p2 != p2) | (p3 != p3) | (p4 != p4) | (p5 != p5) | (p6 != p6) |
-                     (p7 != p7) | (p8 != p8);
+    float p[9] = {r0[x - 1], r0[x], r0[x + 1], r1[x - 1], r1[x], r1[x + 1], r2[x - 1], r2[x], r2[x + 1]};
+    bool odd = false;
+    for (int j = 0; j < 9; ++j) {
+      const bool nan = p[j] != p[j];
+      p[j] = nan ? (odd ? -inf : inf) : p[j];
+      odd = odd != nan;
+    }
+    float p0 = p[0], p1 = p[1], p2 = p[2], p3 = p[3], p4 = p[4], p5 = p[5], p6 = p[6], p7 = p[7], p8 = p[8];
     sort2(p1, p2); sort2(p4, p5); sort2(p7, p8); sort2(p0, p1); sort2(p3, p4); sort2(p6, p7);
     sort2(p1, p2); sort2(p4, p5); sort2(p7, p8); sort2(p0, p3); sort2(p5, p8); sort2(p4, p7);
     sort2(p3, p6); sort2(p1, p4); sort2(p2, p5); sort2(p4, p7); sort2(p4, p2); sort2(p6, p4);
     sort2(p4, p2);
     med[x] = p4;
-    any[x] = nan;
   }
 }
 
@@ -626,19 +649,17 @@ void median_valid(float* disp, int width, int height, int ksize, const uint8_t* 
   std::vector<float> out(disp, disp + size_t(width) * height);
   holoscene::detail::parallel_for(0, height, [&](int y) {
     std::vector<float> med;
-    std::vector<uint8_t> any;
     const bool fast = ksize == 3 && y > 0 && y + 1 < height && width >= 3;
     if (fast) {
       med.resize(width);
-      any.assign(width, 1);
       median9_row(disp + size_t(y - 1) * width, disp + size_t(y) * width, disp + size_t(y + 1) * width, width,
-                  med.data(), any.data());
+                  med.data());
     }
     float v[25];
     for (int x = 0; x < width; ++x) {
       const size_t p = size_t(y) * width + x;
       if (std::isnan(disp[p]) || (mask && !mask[p])) continue;
-      if (fast && !any[x]) {
+      if (fast && x > 0 && x + 1 < width) {
         out[p] = med[x];
         continue;
       }
