@@ -77,7 +77,6 @@ void SGMParams::validate(int width) const {
 /// Buffers of one computation, kept by an SGM object so repeated calls do not fault in fresh pages.
 struct SGM::Workspace {
   std::vector<uint64_t> cl, cr;
-  std::vector<uint8_t> cost;
   std::vector<int16_t> S;
 };
 
@@ -109,8 +108,6 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   uint64_t* cr = sized(ws.cr, npix);
   detail::census(left.ptr<uint8_t>(), W, H, params.census_width, params.census_height, cl);
   detail::census(right.ptr<uint8_t>(), W, H, params.census_width, params.census_height, cr);
-  uint8_t* cost = sized(ws.cost, npix * D);
-  detail::hamming_cost(cl, cr, W, H, params.min_disparity, D, cost);
 
   const detail::Penalties pen = detail::make_penalties(params.p1, params.p2, params.p2_gamma);
   const unsigned mask = params.paths == 8 ? detail::kMask8 : detail::kMask4;
@@ -121,26 +118,36 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   wp.subpixel = params.subpixel;
 
   cv::Mat disp(H, W, CV_32F);
+  // S holds one pass's sums until the other pass reaches the row; the matching costs are recomputed per
+  // row from the census images (in cache) instead of being stored: the volume traffic is the bottleneck.
   int16_t* S = sized(ws.S, npix * D);
   const size_t rs = size_t(W) * D;
   const uint8_t* img = left.ptr<uint8_t>();
   const int max_cost = params.census_width * params.census_height - 1;
-  detail::PassState fwd(cost, img, W, H, D, pen, +1, mask & 0xFu, max_cost);
-  detail::PassState bwd(cost, img, W, H, D, pen, -1, (mask >> 4) & 0xFu, max_cost);
+  const int dmin = params.min_disparity;
+  detail::PassState fwd = detail::make_census_pass(cl, cr, dmin, img, W, H, D, pen, +1, mask & 0xFu, max_cost);
+  detail::PassState bwd = detail::make_census_pass(cl, cr, dmin, img, W, H, D, pen, -1, (mask >> 4) & 0xFu, max_cost);
   std::vector<int16_t> work0(3 * size_t(W)), work1(3 * size_t(W));
-  auto wta = [&](int y, int16_t* work) { detail::wta_row(S + y * rs, W, D, wp, disp.ptr<float>(y), work); };
+  std::vector<int16_t> row0(rs), row1(rs);
+  // first visit of a row: sums into a cached row, streamed to S; second visit: S + sums -> WTA
+  auto store = [&](detail::PassState& st, int y, int16_t* row) {
+    detail::pass_row(st, y, nullptr, row);
+    detail::stream_copy(row, S + y * rs, rs);
+  };
+  auto finish = [&](detail::PassState& st, int y, int16_t* row, int16_t* work) {
+    detail::pass_row(st, y, S + y * rs, row);
+    detail::wta_row(row, W, D, wp, disp.ptr<float>(y), work);
+  };
 
   // Two independent passes. With two threads: phase 1, the forward pass stores the top half while the
-  // backward pass stores the bottom half; phase 2, each pass adds its half of the other pass's rows and
+  // backward pass stores the bottom half; phase 2, each pass adds its sums to the other pass's rows and
   // runs the winner-take-all on them, so S is written once and read once.
   const int threads = std::min(2, holoscene::get_num_threads());
   const int mid = H / 2;
   auto serial = [&] {
-    for (int y = 0; y < H; ++y) detail::pass_row(fwd, y, S + y * rs, false);
-    for (int y = H - 1; y >= 0; --y) {
-      detail::pass_row(bwd, y, S + y * rs, true);
-      wta(y, work0.data());
-    }
+    for (int y = 0; y < H; ++y) store(fwd, y, row0.data());
+    detail::stream_fence();
+    for (int y = H - 1; y >= 0; --y) finish(bwd, y, row0.data(), work0.data());
   };
   if (threads < 2 || H < 2) {
     serial();
@@ -149,26 +156,22 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
     {
       const int tid = omp_get_thread_num();
       if (omp_get_num_threads() < 2) {
-        serial();
+        if (tid == 0) serial();
       } else {
         if (tid == 0)
-          for (int y = 0; y < mid; ++y) detail::pass_row(fwd, y, S + y * rs, false);
-        else if (tid == 1)
-          for (int y = H - 1; y >= mid; --y) detail::pass_row(bwd, y, S + y * rs, false);
+          for (int y = 0; y < mid; ++y) store(fwd, y, row0.data());
+        else
+          for (int y = H - 1; y >= mid; --y) store(bwd, y, row1.data());
+        detail::stream_fence();
 #pragma omp barrier
         if (tid == 0)
-          for (int y = mid; y < H; ++y) {
-            detail::pass_row(fwd, y, S + y * rs, true);
-            wta(y, work0.data());
-          }
-        else if (tid == 1)
-          for (int y = mid - 1; y >= 0; --y) {
-            detail::pass_row(bwd, y, S + y * rs, true);
-            wta(y, work1.data());
-          }
+          for (int y = mid; y < H; ++y) finish(fwd, y, row0.data(), work0.data());
+        else
+          for (int y = mid - 1; y >= 0; --y) finish(bwd, y, row1.data(), work1.data());
       }
     }
   }
+
   float* d = disp.ptr<float>();
   if (params.median >= 3) detail::median_valid(d, W, H, params.median, nullptr);
   detail::filter_speckles(d, W, H, params.speckle_size, params.speckle_range);

@@ -192,7 +192,7 @@ HOLOSCENE_INLINE uint8_t* h_buffer<uint8_t>(PassState& st, int b) { return st.hb
 
 // One row of a pass; kAdd: the first direction also adds to srow (else it overwrites srow).
 template <class T, bool kAdd>
-HOLOSCENE_INLINE void pass_row_impl(PassState& st, int y, int16_t* srow) {
+HOLOSCENE_INLINE void pass_row_impl(PassState& st, int y, const uint8_t* crow, int16_t* srow) {
   const int W = st.W, D = st.D, Ds = st.Ds, s = st.sign;
   const unsigned mask = st.mask;
   const bool first = !st.started;
@@ -212,7 +212,7 @@ HOLOSCENE_INLINE void pass_row_impl(PassState& st, int y, int16_t* srow) {
     if (mask & (2u << k)) rb_prev[k] = row_buffer<T>(st, k, pb), rb_cur[k] = row_buffer<T>(st, k, cb);
   for (int i = 0; i < W; ++i) {
     const int x = s > 0 ? i : W - 1 - i;
-    const uint8_t* c = st.cost + (size_t(y) * W + x) * D;
+    const uint8_t* c = crow + size_t(x) * D;
     int16_t* acc = srow + size_t(x) * D;
     const int ip = irow[x];
     bool add = kAdd;
@@ -256,7 +256,8 @@ HOLOSCENE_INLINE void pass_row_impl(PassState& st, int y, int16_t* srow) {
 // so S is loaded and stored once per pixel. A path that starts at p uses an all-zero predecessor with
 // minimum 0, which gives exactly L = C.
 template <class T, bool kAdd, unsigned kDirs>
-HOLOSCENE_INLINE void pass_row_fused(PassState& st, int y, int16_t* srow, T* zeros) {
+HOLOSCENE_INLINE void pass_row_fused(PassState& st, int y, const uint8_t* crow, const int16_t* sin,
+                                    int16_t* srow, T* zeros) {
   constexpr bool kH = kDirs & 1u, kA = kDirs & 2u, kV = kDirs & 4u, kB = kDirs & 8u;
   const int W = st.W, D = st.D, Ds = st.Ds, s = st.sign;
   const bool first = !st.started;
@@ -277,8 +278,9 @@ HOLOSCENE_INLINE void pass_row_fused(PassState& st, int y, int16_t* srow, T* zer
   int hmin = 0;
   for (int i = 0; i < W; ++i) {
     const int x = s > 0 ? i : W - 1 - i;
-    const uint8_t* __restrict c = st.cost + (size_t(y) * W + x) * D;
-    int16_t* __restrict acc = srow + size_t(x) * D;
+    const uint8_t* __restrict c = crow + size_t(x) * D;
+    const int16_t* prev = kAdd ? sin + size_t(x) * D : nullptr;  // may alias acc (in place)
+    int16_t* acc = srow + size_t(x) * D;
     const int ip = irow[x];
     // predecessors
     const T* __restrict lH = zp;
@@ -331,7 +333,7 @@ HOLOSCENE_INLINE void pass_row_fused(PassState& st, int y, int16_t* srow, T* zer
 #pragma GCC ivdep
     for (int d = 0; d < D; ++d) {
       const T cd = T(c[d]);
-      int16_t a = kAdd ? acc[d] : int16_t(0);
+      int16_t a = kAdd ? prev[d] : int16_t(0);
       if (kH) {
         T v = std::min(std::min(lH[d], T(std::min(lH[d - 1], lH[d + 1]) + tp1)), tbH);
         v = T(v - tmH + cd);
@@ -371,42 +373,72 @@ HOLOSCENE_INLINE void pass_row_fused(PassState& st, int y, int16_t* srow, T* zer
 }
 
 template <class T>
-HOLOSCENE_INLINE void pass_row_dispatch(PassState& st, int y, int16_t* srow, bool add, T* zeros) {
+HOLOSCENE_INLINE void pass_row_dispatch(PassState& st, int y, const uint8_t* crow, const int16_t* sin,
+                                        int16_t* sout, T* zeros) {
   if (st.mask == 0xFu) {
-    if (add)
-      pass_row_fused<T, true, 0xFu>(st, y, srow, zeros);
+    if (sin)
+      pass_row_fused<T, true, 0xFu>(st, y, crow, sin, sout, zeros);
     else
-      pass_row_fused<T, false, 0xFu>(st, y, srow, zeros);
+      pass_row_fused<T, false, 0xFu>(st, y, crow, sin, sout, zeros);
   } else if (st.mask == 0x5u) {
-    if (add)
-      pass_row_fused<T, true, 0x5u>(st, y, srow, zeros);
+    if (sin)
+      pass_row_fused<T, true, 0x5u>(st, y, crow, sin, sout, zeros);
     else
-      pass_row_fused<T, false, 0x5u>(st, y, srow, zeros);
-  } else if (add) {
-    pass_row_impl<T, true>(st, y, srow);
+      pass_row_fused<T, false, 0x5u>(st, y, crow, sin, sout, zeros);
+  } else if (sin) {
+    if (sin != sout) std::memcpy(sout, sin, sizeof(int16_t) * size_t(st.W) * st.D);
+    pass_row_impl<T, true>(st, y, crow, sout);
   } else {
-    pass_row_impl<T, false>(st, y, srow);
+    pass_row_impl<T, false>(st, y, crow, sout);
   }
 }
 
 }  // namespace
 
 HOLOSCENE_CLONES
-void pass_row_wide(PassState& st, int y, int16_t* srow, bool add) {
-  pass_row_dispatch<int16_t>(st, y, srow, add, st.zeros.data());
+void pass_row_wide(PassState& st, int y, const uint8_t* crow, const int16_t* sin, int16_t* sout) {
+  pass_row_dispatch<int16_t>(st, y, crow, sin, sout, st.zeros.data());
 }
 
 HOLOSCENE_CLONES
-void pass_row_narrow(PassState& st, int y, int16_t* srow, bool add) {
-  pass_row_dispatch<uint8_t>(st, y, srow, add, st.zeros8.data());
+void pass_row_narrow(PassState& st, int y, const uint8_t* crow, const int16_t* sin, int16_t* sout) {
+  pass_row_dispatch<uint8_t>(st, y, crow, sin, sout, st.zeros8.data());
 }
 
-void pass_row(PassState& st, int y, int16_t* srow, bool add) {
+void pass_row(PassState& st, int y, const int16_t* sin, int16_t* sout) {
+  const uint8_t* crow;
+  if (st.cost) {
+    crow = st.cost + size_t(y) * st.W * st.D;
+  } else {
+    // Matching costs of row y from the census images, computed here so they stay in cache.
+    const int W = st.W, D = st.D;
+    const uint64_t* r = st.census_right + size_t(y) * W;
+    uint64_t* rev = st.rev.data();
+    for (int t = 0; t < W + D - 1; ++t) {
+      const long j = long(W) - 1 - st.dmin - t;
+      rev[t] = r[std::clamp<long>(j, 0, W - 1)];
+    }
+    hamming_row(st.census_left + size_t(y) * W, rev, W, D, st.costrow.data());
+    crow = st.costrow.data();
+  }
   if (st.narrow)
-    pass_row_narrow(st, y, srow, add);
+    pass_row_narrow(st, y, crow, sin, sout);
   else
-    pass_row_wide(st, y, srow, add);
+    pass_row_wide(st, y, crow, sin, sout);
 }
+
+void stream_copy(const int16_t* src, int16_t* dst, size_t n) {
+  size_t i = 0;
+  while (i < n && (reinterpret_cast<uintptr_t>(dst + i) & 15u)) {
+    dst[i] = src[i];
+    ++i;
+  }
+  for (; i + 8 <= n; i += 8)
+    _mm_stream_si128(reinterpret_cast<__m128i*>(dst + i), _mm_loadu_si128(reinterpret_cast<const __m128i*>(src + i)));
+  for (; i < n; ++i) dst[i] = src[i];
+}
+
+void stream_fence() { _mm_sfence(); }
 
 std::vector<int16_t> aggregate(const uint8_t* cost, const uint8_t* img, int width, int height, int ndisp,
                                const Penalties& pen, unsigned dir_mask, int max_cost) {
@@ -414,8 +446,8 @@ std::vector<int16_t> aggregate(const uint8_t* cost, const uint8_t* img, int widt
   PassState fwd(cost, img, width, height, ndisp, pen, +1, dir_mask & 0xFu, max_cost);
   PassState bwd(cost, img, width, height, ndisp, pen, -1, (dir_mask >> 4) & 0xFu, max_cost);
   const size_t rs = size_t(width) * ndisp;
-  for (int y = 0; y < height; ++y) pass_row(fwd, y, S.data() + y * rs, false);
-  for (int y = height - 1; y >= 0; --y) pass_row(bwd, y, S.data() + y * rs, true);
+  for (int y = 0; y < height; ++y) pass_row(fwd, y, nullptr, S.data() + y * rs);
+  for (int y = height - 1; y >= 0; --y) pass_row(bwd, y, S.data() + y * rs, S.data() + y * rs);
   return S;
 }
 

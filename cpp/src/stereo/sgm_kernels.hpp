@@ -44,7 +44,12 @@ std::vector<int16_t> aggregate(const uint8_t* cost, const uint8_t* img, int widt
 /// Path costs are bounded by max_cost + max P2, so when p1 + max P2 + max_cost <= 255 they are kept in
 /// uint8 (twice the SIMD width, exact: no intermediate exceeds 255), else in int16.
 struct PassState {
-  const uint8_t* cost;
+  const uint8_t* cost;                 // cost volume, or null: costs from the census images row by row
+  const uint64_t* census_left = nullptr;
+  const uint64_t* census_right = nullptr;
+  int dmin = 0;
+  std::vector<uint64_t> rev;           // W + D (census mode)
+  std::vector<uint8_t> costrow;        // W * D (census mode)
   const uint8_t* img;
   int W, H, D, Ds, sign;
   unsigned mask;
@@ -87,9 +92,29 @@ struct PassState {
   }
 };
 
-/// Aggregates row y (rows must come in the pass's order) into srow (W * D): srow = sum (add = false) or
-/// srow += sum (add = true) of the pass's directions.
-void pass_row(PassState& st, int y, int16_t* srow, bool add);
+/// Census mode: costs of each row are computed from the census images when the row is aggregated.
+inline PassState make_census_pass(const uint64_t* cl, const uint64_t* cr, int dmin, const uint8_t* img, int W,
+                                  int H, int D, const Penalties& pen, int sign, unsigned mask, int max_cost) {
+  PassState st(nullptr, img, W, H, D, pen, sign, mask, max_cost);
+  st.census_left = cl;
+  st.census_right = cr;
+  st.dmin = dmin;
+  st.rev.assign(std::size_t(W) + D, 0);
+  st.costrow.assign(std::size_t(W) * D, 0);
+  return st;
+}
+
+/// Aggregates row y (rows must come in the pass's order): sout = sum of the pass's directions, plus sin
+/// when sin is not null (sin may equal sout). Both W * D.
+void pass_row(PassState& st, int y, const int16_t* sin, int16_t* sout);
+
+/// Copies n int16 to dst with non-temporal stores (no read-for-ownership of the big volume).
+void stream_copy(const int16_t* src, int16_t* dst, std::size_t n);
+/// Orders the non-temporal stores before what follows (call before another thread reads them).
+void stream_fence();
+
+/// Hamming costs of one row: cost[x * D + k] = popcount(cl[x] ^ rev[W - 1 - x + k]).
+void hamming_row(const uint64_t* cl, const uint64_t* rev, int width, int ndisp, uint8_t* cost);
 
 /// Winner-take-all parameters.
 struct WtaParams {
