@@ -719,36 +719,82 @@ void fill_holes(float* disp, int width, int height, float fallback) {
     return;
   }
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  // near[r](p) = nearest valid disparity from p going against direction r (p, p - r, p - 2r, ...).
-  std::vector<float> near(8 * n);
-  holoscene::detail::parallel_for(0, 8, [&](int r) {
-    const int dx = kDirDx[r], dy = kDirDy[r];
-    float* nr = near.data() + size_t(r) * n;
+  // For every hole p and direction r: near_r(p) = nearest valid disparity at p - r, p - 2r, ... Only the holes
+  // store their 8 values; the scans carry one row of state per direction (top-down for dy >= 0 and the
+  // horizontal ones, bottom-up for dy < 0).
+  std::vector<int32_t> row_start(size_t(height) + 1, 0);
+  for (int y = 0; y < height; ++y) {
+    int c = 0;
+    for (int x = 0; x < width; ++x) c += hole[size_t(y) * width + x];
+    row_start[y + 1] = row_start[y] + c;
+  }
+  std::vector<float> near(size_t(holes) * 8, nan);
+  auto scan = [&](bool down) {
+    // directions handled: down -> 0 (from the left), 4 (from the right), 1, 2, 3 (from the row above);
+    // up -> 5, 6, 7 (from the row below)
+    const int dirs_down[3] = {1, 2, 3}, dirs_up[3] = {5, 6, 7};
+    const int* dirs = down ? dirs_down : dirs_up;
+    std::vector<float> state[3][2];
+    for (int k = 0; k < 3; ++k)
+      for (int b = 0; b < 2; ++b) state[k][b].assign(width, nan);
+    int cur = 0;
     for (int j = 0; j < height; ++j) {
-      const int y = dy >= 0 ? j : height - 1 - j;
-      for (int i = 0; i < width; ++i) {
-        const int x = dx >= 0 ? i : width - 1 - i;
-        const size_t p = size_t(y) * width + x;
-        if (!hole[p]) {
-          nr[p] = disp[p];
-          continue;
+      const int y = down ? j : height - 1 - j;
+      const float* drow = disp + size_t(y) * width;
+      const uint8_t* hrow = hole.data() + size_t(y) * width;
+      float* nrow = near.data() + size_t(row_start[y]) * 8;
+      for (int k = 0; k < 3; ++k) {
+        const int dx = kDirDx[dirs[k]];
+        const float* prev = state[k][cur ^ 1].data();
+        float* st = state[k][cur].data();
+        int h = 0;
+        for (int x = 0; x < width; ++x) {
+          const int xq = x - dx;
+          const float from = (j == 0 || xq < 0 || xq >= width) ? nan : prev[xq];
+          if (hrow[x]) {
+            nrow[size_t(h++) * 8 + dirs[k]] = from;
+            st[x] = from;
+          } else {
+            st[x] = drow[x];
+          }
         }
-        const int xq = x - dx, yq = y - dy;
-        nr[p] = (xq < 0 || xq >= width || yq < 0 || yq >= height) ? nan : nr[size_t(yq) * width + xq];
       }
+      if (down) {
+        float last = nan;
+        int h = 0;
+        for (int x = 0; x < width; ++x) {
+          if (hrow[x])
+            nrow[size_t(h++) * 8 + 0] = last;
+          else
+            last = drow[x];
+        }
+        last = nan;
+        h = row_start[y + 1] - row_start[y];
+        for (int x = width - 1; x >= 0; --x) {
+          if (hrow[x])
+            nrow[size_t(--h) * 8 + 4] = last;
+          else
+            last = drow[x];
+        }
+      }
+      cur ^= 1;
     }
-  });
+  };
+  holoscene::detail::parallel_for(0, 2, [&](int i) { scan(i == 0); });
   holoscene::detail::parallel_for(0, height, [&](int y) {
+    const float* nrow = near.data() + size_t(row_start[y]) * 8;
+    int h = 0;
     for (int x = 0; x < width; ++x) {
       const size_t p = size_t(y) * width + x;
       if (!hole[p]) continue;
       float v[8];
       int m = 0;
       for (int r = 0; r < 8; ++r) {
-        const float d = near[size_t(r) * n + p];
+        const float d = nrow[size_t(h) * 8 + r];
         if (!std::isnan(d)) v[m++] = d;
       }
-      if (m == 0) continue;  // cannot happen when one pixel is valid? (it can: see second sweep)
+      ++h;
+      if (m == 0) continue;  // no valid pixel along the 8 directions: second sweep below
       std::sort(v, v + m);
       disp[p] = v[m >= 2 ? 1 : 0];
     }
@@ -775,7 +821,7 @@ void fill_holes(float* disp, int width, int height, float fallback) {
   }
   for (size_t p = 0; p < n; ++p)
     if (std::isnan(disp[p])) disp[p] = fallback;
-  median_valid(disp, width, height, 5, hole.data());
+  median_valid(disp, width, height, 3, hole.data());
 }
 
 }  // namespace holoscene::stereo::detail
