@@ -234,13 +234,19 @@ TEST(StereoWta, VectorAndScalarVariantsAgree) {
       p.lr_max_diff = 1;
       std::vector<float> a(W), b(W);
       std::vector<int16_t> work(3 * W);
-      wta_row(S.data(), W, D, p, a.data(), work.data());
       wta_row_scalar(S.data(), W, D, p, b.data(), work.data());
-      for (int x = 0; x < W; ++x) {
-        if (std::isnan(b[x]))
-          EXPECT_TRUE(std::isnan(a[x])) << D << " " << x;
-        else
-          EXPECT_EQ(a[x], b[x]) << D << " " << x;
+      std::vector<void (*)(const int16_t*, int, int, const WtaParams&, float*, int16_t*)> variants = {&wta_row};
+      if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("bmi")) variants.push_back(&wta_row_avx2);
+      if (__builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl"))
+        variants.push_back(&wta_row_avx512);
+      for (size_t v = 0; v < variants.size(); ++v) {
+        variants[v](S.data(), W, D, p, a.data(), work.data());
+        for (int x = 0; x < W; ++x) {
+          if (std::isnan(b[x]))
+            EXPECT_TRUE(std::isnan(a[x])) << "variant " << v << " D " << D << " x " << x;
+          else
+            EXPECT_EQ(a[x], b[x]) << "variant " << v << " D " << D << " x " << x;
+        }
       }
     }
   }

@@ -11,6 +11,8 @@
 #include <limits>
 #include <memory>
 
+// GCC 12 warns about its own AVX-512 intrinsic headers (false positive, GCC bug 105593).
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <immintrin.h>
 
 #include "../core/parallel.hpp"
@@ -255,6 +257,8 @@ HOLOSCENE_INLINE void pass_row_impl(PassState& st, int y, const uint8_t* crow, i
 // All directions of the pass (kDirs: local bits, 0xF = 8-path mode, 0x5 = 4-path mode) in one loop over d,
 // so S is loaded and stored once per pixel. A path that starts at p uses an all-zero predecessor with
 // minimum 0, which gives exactly L = C.
+constexpr int kPrefetchPixels = 12;
+
 template <class T, bool kAdd, unsigned kDirs>
 HOLOSCENE_INLINE void pass_row_fused(PassState& st, int y, const uint8_t* crow, const int16_t* sin,
                                     int16_t* srow, T* zeros) {
@@ -281,6 +285,14 @@ HOLOSCENE_INLINE void pass_row_fused(PassState& st, int y, const uint8_t* crow, 
     const uint8_t* __restrict c = crow + size_t(x) * D;
     const int16_t* prev = kAdd ? sin + size_t(x) * D : nullptr;  // may alias acc (in place)
     int16_t* acc = srow + size_t(x) * D;
+    if (kAdd) {
+      // the other pass's sums come from DRAM: prefetch them a few pixels ahead in scan order
+      const int xp = x + s * kPrefetchPixels;
+      if (xp >= 0 && xp < W) {
+        const char* pf = reinterpret_cast<const char*>(sin + size_t(xp) * D);
+        for (int b = 0; b < 2 * D; b += 64) __builtin_prefetch(pf + b, 0, 0);
+      }
+    }
     const int ip = irow[x];
     // predecessors
     const T* __restrict lH = zp;
@@ -599,9 +611,82 @@ __attribute__((target("avx2,bmi,bmi2,popcnt"))) void wta_row_avx2(const int16_t*
   wta_finish(S, W, D, p, best, ir, disp);
 }
 
+#define HOLOSCENE_AVX512 __attribute__((target("avx512f,avx512bw,avx512vl,avx2,bmi,bmi2,popcnt")))
+
+HOLOSCENE_AVX512 static inline int16_t hmin_epi16_512(__m512i m) {
+  __m256i h = _mm256_min_epi16(_mm512_castsi512_si256(m), _mm512_extracti64x4_epi64(m, 1));
+  __m128i g = _mm_min_epi16(_mm256_castsi256_si128(h), _mm256_extracti128_si256(h, 1));
+  g = _mm_min_epi16(g, _mm_shuffle_epi32(g, 0x4E));
+  g = _mm_min_epi16(g, _mm_shuffle_epi32(g, 0xB1));
+  g = _mm_min_epi16(g, _mm_srli_epi32(g, 16));
+  return int16_t(_mm_cvtsi128_si32(g));
+}
+
+HOLOSCENE_AVX512 void wta_row_avx512(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp,
+                                     int16_t* work) {
+  const int W = width, D = ndisp, dmin = p.dmin;
+  int16_t* mr = work;
+  int16_t* ir = work + W;
+  int16_t* best = work + 2 * W;
+  for (int i = 0; i < W; ++i) mr[i] = SHRT_MAX, ir[i] = 0;
+  const __m512i big = _mm512_set1_epi16(SHRT_MAX);
+  const __m512i iota = _mm512_set_epi16(31, 30, 29, 28, 27, 26, 25, 24, 23, 22, 21, 20, 19, 18, 17, 16, 15, 14, 13,
+                                        12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0);
+  const __m512i step = _mm512_set1_epi16(32);
+  auto lanes = [](int n) -> __mmask32 { return n >= 32 ? __mmask32(0xFFFFFFFFu) : __mmask32((1u << n) - 1u); };
+  for (int x = 0; x < W; ++x) {
+    const int16_t* s = S + size_t(x) * D;
+    __m512i m = big;
+    for (int d = 0; d < D; d += 32) m = _mm512_min_epi16(m, _mm512_mask_loadu_epi16(big, lanes(D - d), s + d));
+    const int16_t mn = hmin_epi16_512(m);
+    const __m512i mv = _mm512_set1_epi16(mn);
+    int b = 0;
+    for (int d = 0; d < D; d += 32) {
+      const __mmask32 eq = _mm512_mask_cmpeq_epi16_mask(lanes(D - d), _mm512_mask_loadu_epi16(big, lanes(D - d), s + d), mv);
+      if (eq) {
+        b = d + int(__builtin_ctz(unsigned(eq)));
+        break;
+      }
+    }
+    if (p.lr_max_diff >= 0) {
+      const int kmin = std::max(0, x - dmin - (W - 1)), kmax = std::min(D - 1, x - dmin);
+      const int o = W - 1 - x + dmin;
+      __m512i kv = _mm512_add_epi16(iota, _mm512_set1_epi16(int16_t(kmin)));
+      for (int k = kmin; k <= kmax; k += 32) {
+        const __mmask32 lm = lanes(kmax + 1 - k);
+        const __m512i sv = _mm512_maskz_loadu_epi16(lm, s + k);
+        const __m512i rv = _mm512_maskz_loadu_epi16(lm, mr + o + k);
+        const __mmask32 lt = _mm512_mask_cmpgt_epi16_mask(lm, rv, sv);
+        _mm512_mask_storeu_epi16(mr + o + k, lt, sv);
+        _mm512_mask_storeu_epi16(ir + o + k, lt, kv);
+        kv = _mm512_add_epi16(kv, step);
+      }
+    }
+    bool ok = true;
+    if (p.uniqueness > 0) {
+      const __m512i lo = _mm512_set1_epi16(int16_t(b - 2)), hi = _mm512_set1_epi16(int16_t(b + 2));
+      __m512i acc = big, dv = iota;
+      for (int d = 0; d < D; d += 32) {
+        const __m512i v = _mm512_mask_loadu_epi16(big, lanes(D - d), s + d);
+        const __mmask32 near = _mm512_cmpgt_epi16_mask(dv, lo) & _mm512_cmpgt_epi16_mask(hi, dv);
+        acc = _mm512_mask_min_epi16(acc, __mmask32(~near), acc, v);
+        dv = _mm512_add_epi16(dv, step);
+      }
+      const int16_t m2 = hmin_epi16_512(acc);
+      if (int(m2) * (100 - p.uniqueness) < int(mn) * 100) ok = false;
+    }
+    best[x] = int16_t(ok ? b : -1);
+  }
+  wta_finish(S, W, D, p, best, ir, disp);
+}
+
 void wta_row(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int16_t* work) {
+  static const bool avx512 = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+                             __builtin_cpu_supports("avx512vl");
   static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("bmi");
-  if (avx2)
+  if (avx512)
+    wta_row_avx512(S, width, ndisp, p, disp, work);
+  else if (avx2)
     wta_row_avx2(S, width, ndisp, p, disp, work);
   else
     wta_row_scalar(S, width, ndisp, p, disp, work);

@@ -127,6 +127,9 @@ struct WtaParams {
 /// Winner-take-all over one row of aggregated costs S (W * D): writes W disparities (NaN = invalid).
 /// work must hold at least 3 * W int16. Dispatches to the AVX2 or the scalar variant (identical results).
 void wta_row(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int16_t* work);
+/// AVX2 and AVX-512 variants of wta_row (callable only on CPUs that have the instructions).
+void wta_row_avx2(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int16_t* work);
+void wta_row_avx512(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int16_t* work);
 /// Scalar reference variant of wta_row.
 void wta_row_scalar(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int16_t* work);
 
