@@ -106,8 +106,6 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
 
   uint64_t* cl = sized(ws.cl, npix);
   uint64_t* cr = sized(ws.cr, npix);
-  detail::census(left.ptr<uint8_t>(), W, H, params.census_width, params.census_height, cl);
-  detail::census(right.ptr<uint8_t>(), W, H, params.census_width, params.census_height, cr);
 
   const detail::Penalties pen = detail::make_penalties(params.p1, params.p2, params.p2_gamma);
   const unsigned mask = params.paths == 8 ? detail::kMask8 : detail::kMask4;
@@ -139,15 +137,34 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
     detail::wta_row(row, W, D, wp, disp.ptr<float>(y), work);
   };
 
-  // Two independent passes. With two threads: phase 1, the forward pass stores the top half while the
-  // backward pass stores the bottom half; phase 2, each pass adds its sums to the other pass's rows and
-  // runs the winner-take-all on them, so S is written once and read once.
+  const uint8_t* rimg = right.ptr<uint8_t>();
+  auto census_rows = [&](int y0, int y1) {
+    detail::census_rows(img, W, H, params.census_width, params.census_height, y0, y1, cl);
+    detail::census_rows(rimg, W, H, params.census_width, params.census_height, y0, y1, cr);
+  };
+  float* d = disp.ptr<float>();
+  std::vector<float> med(params.median >= 3 ? npix : 0);
+  auto median_rows = [&](int y0, int y1) {
+    if (params.median >= 3) detail::median_rows(d, med.data(), W, H, params.median, nullptr, y0, y1);
+  };
+  auto median_back = [&](int y0, int y1) {
+    if (params.median >= 3) std::copy(med.begin() + size_t(y0) * W, med.begin() + size_t(y1) * W, d + size_t(y0) * W);
+  };
+
+  // Everything up to the speckle filter runs in one parallel region of (at most) two threads, so that a
+  // loaded machine has few thread wake-ups to schedule. Phase 1: thread 0 computes the census of the top
+  // half and runs the forward pass over it (storing its sums in S); thread 1 does the same for the bottom
+  // half with the backward pass. Phase 2: each pass continues into the other half, adds the stored sums
+  // and runs the winner-take-all, so S is written once and read once. Phase 3: median of each half.
   const int threads = std::min(2, holoscene::get_num_threads());
   const int mid = H / 2;
   auto serial = [&] {
+    census_rows(0, H);
     for (int y = 0; y < H; ++y) store(fwd, y, row0.data());
     detail::stream_fence();
     for (int y = H - 1; y >= 0; --y) finish(bwd, y, row0.data(), work0.data());
+    median_rows(0, H);
+    median_back(0, H);
   };
   if (threads < 2 || H < 2) {
     serial();
@@ -158,22 +175,33 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
       if (omp_get_num_threads() < 2) {
         if (tid == 0) serial();
       } else {
-        if (tid == 0)
+        if (tid == 0) {
+          census_rows(0, mid);
           for (int y = 0; y < mid; ++y) store(fwd, y, row0.data());
-        else
+        } else {
+          census_rows(mid, H);
           for (int y = H - 1; y >= mid; --y) store(bwd, y, row1.data());
+        }
         detail::stream_fence();
 #pragma omp barrier
         if (tid == 0)
           for (int y = mid; y < H; ++y) finish(fwd, y, row0.data(), work0.data());
         else
           for (int y = mid - 1; y >= 0; --y) finish(bwd, y, row1.data(), work1.data());
+#pragma omp barrier
+        if (tid == 0)
+          median_rows(0, mid);
+        else
+          median_rows(mid, H);
+#pragma omp barrier
+        if (tid == 0)
+          median_back(0, mid);
+        else
+          median_back(mid, H);
       }
     }
   }
 
-  float* d = disp.ptr<float>();
-  if (params.median >= 3) detail::median_valid(d, W, H, params.median, nullptr);
   detail::filter_speckles(d, W, H, params.speckle_size, params.speckle_range);
   if (params.fill) detail::fill_holes(d, W, H, float(params.min_disparity));
   return disp;

@@ -58,26 +58,30 @@ void census_row(const uint8_t* const* rows, int width, int win_w, int win_h, uin
   }
 }
 
-void census(const uint8_t* img, int width, int height, int win_w, int win_h, uint64_t* out) {
+void census_rows(const uint8_t* img, int width, int height, int win_w, int win_h, int y0, int y1, uint64_t* out) {
   const int rw = win_w / 2, rh = win_h / 2;
   const int pw = width + 2 * rw;
-  // Rows padded horizontally (replicated border); vertical border by clamping the row index.
-  std::vector<uint8_t> padded(size_t(height) * pw);
-  for (int y = 0; y < height; ++y) {
-    uint8_t* p = padded.data() + size_t(y) * pw;
-    const uint8_t* s = img + size_t(y) * width;
-    std::memset(p, s[0], rw);
-    std::memcpy(p + rw, s, width);
-    std::memset(p + rw + width, s[width - 1], rw);
-  }
-  holoscene::detail::parallel_for(0, height, [&](int y) {
-    const uint8_t* rows[64];
+  // The window's rows padded horizontally (replicated border); vertical border by clamping the row index.
+  std::vector<uint8_t> padded(size_t(win_h) * pw);
+  const uint8_t* rows[16];
+  for (int y = y0; y < y1; ++y) {
     for (int j = 0; j < win_h; ++j) {
-      const int yy = std::clamp(y - rh + j, 0, height - 1);
-      rows[j] = padded.data() + size_t(yy) * pw;
+      const uint8_t* src = img + size_t(std::clamp(y - rh + j, 0, height - 1)) * width;
+      uint8_t* p = padded.data() + size_t(j) * pw;
+      std::memset(p, src[0], rw);
+      std::memcpy(p + rw, src, width);
+      std::memset(p + rw + width, src[width - 1], rw);
+      rows[j] = p;
     }
     census_row(rows, width, win_w, win_h, out + size_t(y) * width);
-  }, 8);
+  }
+}
+
+void census(const uint8_t* img, int width, int height, int win_w, int win_h, uint64_t* out) {
+  const int chunk = 16;
+  holoscene::detail::parallel_for(0, (height + chunk - 1) / chunk, [&](int c) {
+    census_rows(img, width, height, win_w, win_h, c * chunk, std::min(height, (c + 1) * chunk), out);
+  });
 }
 
 // ------------------------------------------------------------------------------------------------
@@ -760,21 +764,19 @@ void median9_row(const float* r0, const float* r1, const float* r2, int width, f
 
 }  // namespace
 
-void median_valid(float* disp, int width, int height, int ksize, const uint8_t* mask) {
-  if (ksize <= 1) return;
+void median_rows(const float* disp, float* out, int width, int height, int ksize, const uint8_t* mask, int y0,
+                 int y1) {
   const int r = ksize / 2;
-  std::vector<float> out(disp, disp + size_t(width) * height);
-  holoscene::detail::parallel_for(0, height, [&](int y) {
-    std::vector<float> med;
+  std::vector<float> med(width);
+  for (int y = y0; y < y1; ++y) {
     const bool fast = ksize == 3 && y > 0 && y + 1 < height && width >= 3;
-    if (fast) {
-      med.resize(width);
+    if (fast)
       median9_row(disp + size_t(y - 1) * width, disp + size_t(y) * width, disp + size_t(y + 1) * width, width,
                   med.data());
-    }
     float v[25];
     for (int x = 0; x < width; ++x) {
       const size_t p = size_t(y) * width + x;
+      out[p] = disp[p];
       if (std::isnan(disp[p]) || (mask && !mask[p])) continue;
       if (fast && x > 0 && x + 1 < width) {
         out[p] = med[x];
@@ -789,7 +791,16 @@ void median_valid(float* disp, int width, int height, int ksize, const uint8_t* 
       std::nth_element(v, v + n / 2, v + n);
       out[p] = v[n / 2];
     }
-  }, 8);
+  }
+}
+
+void median_valid(float* disp, int width, int height, int ksize, const uint8_t* mask) {
+  if (ksize <= 1) return;
+  std::vector<float> out(size_t(width) * height);
+  const int chunk = 16;
+  holoscene::detail::parallel_for(0, (height + chunk - 1) / chunk, [&](int c) {
+    median_rows(disp, out.data(), width, height, ksize, mask, c * chunk, std::min(height, (c + 1) * chunk));
+  });
   std::copy(out.begin(), out.end(), disp);
 }
 

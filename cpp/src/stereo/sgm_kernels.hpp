@@ -10,6 +10,9 @@ namespace holoscene::stereo::detail {
 /// order (centre excluded) sets bit (n - 1 - i), n = win_w * win_h - 1, when it is darker than the centre.
 void census(const uint8_t* img, int width, int height, int win_w, int win_h, uint64_t* out);
 
+/// census() restricted to the output rows [y0, y1) (single-threaded).
+void census_rows(const uint8_t* img, int width, int height, int win_w, int win_h, int y0, int y1, uint64_t* out);
+
 /// Hamming matching cost: cost[(y * W + x) * D + k] = popcount(cl(x, y) ^ cr(clamp(x - (dmin + k)), y)).
 void hamming_cost(const uint64_t* cl, const uint64_t* cr, int width, int height, int dmin, int ndisp,
                   uint8_t* cost);
@@ -143,6 +146,10 @@ void filter_speckles(float* disp, int width, int height, int max_size, float max
 /// NaN-aware median (ksize 3 or 5) over the valid pixels of the window; applied only where apply(x, y)
 /// (mask, may be null = everywhere) and the pixel is valid.
 void median_valid(float* disp, int width, int height, int ksize, const uint8_t* mask);
+
+/// median_valid() of the rows [y0, y1), reading disp and writing out (single-threaded, out != disp).
+void median_rows(const float* disp, float* out, int width, int height, int ksize, const uint8_t* mask, int y0,
+                 int y1);
 
 /// Fills every NaN pixel (second-lowest of the nearest valid disparities along 8 directions), then
 /// smooths the filled pixels with a median. Pixels stay NaN only if the whole image is invalid; then they
