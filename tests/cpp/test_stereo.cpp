@@ -265,6 +265,30 @@ TEST(StereoPost, SpecklesRemovedAndLargeRegionsKept) {
     }
 }
 
+TEST(StereoPost, SpeckleLabelsSplitIntoBandsMatchWholeImage) {
+  const int W = 53, H = 41;
+  std::mt19937 rng(23);
+  std::uniform_int_distribution<int> u(0, 3);
+  std::bernoulli_distribution hole(0.2);
+  for (int trial = 0; trial < 5; ++trial) {
+    std::vector<float> d(size_t(W) * H);
+    for (auto& v : d) v = hole(rng) ? std::numeric_limits<float>::quiet_NaN() : float(u(rng));
+    std::vector<float> whole = d, split = d;
+    filter_speckles(whole.data(), W, H, 12, 1.f);
+    SpeckleLabels sl(split.data(), W, H, 1.f);
+    const int cuts[] = {0, 7, 20, 21, H};
+    for (int i = 0; i + 1 < 5; ++i) sl.label_rows(cuts[i], cuts[i + 1]);
+    for (int i = 1; i + 1 < 5; ++i) sl.merge_seam(cuts[i]);
+    sl.apply_rows(0, H, 12);
+    int removed = 0;
+    for (size_t i = 0; i < d.size(); ++i) {
+      ASSERT_EQ(std::isnan(whole[i]), std::isnan(split[i])) << i;
+      removed += std::isnan(whole[i]) && !std::isnan(d[i]);
+    }
+    EXPECT_GT(removed, 0);
+  }
+}
+
 TEST(StereoPost, MedianOfValidPixelsMatchesNaive) {
   const int W = 37, H = 21;
   std::mt19937 rng(17);

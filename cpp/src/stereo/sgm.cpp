@@ -150,6 +150,9 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   auto median_back = [&](int y0, int y1) {
     if (params.median >= 3) std::copy(med.begin() + size_t(y0) * W, med.begin() + size_t(y1) * W, d + size_t(y0) * W);
   };
+  const bool speckles = params.speckle_size > 0;
+  std::unique_ptr<detail::SpeckleLabels> sl;
+  if (speckles) sl = std::make_unique<detail::SpeckleLabels>(d, W, H, params.speckle_range);
 
   // Everything up to the speckle filter runs in one parallel region of (at most) two threads, so that a
   // loaded machine has few thread wake-ups to schedule. Phase 1: thread 0 computes the census of the top
@@ -165,6 +168,10 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
     for (int y = H - 1; y >= 0; --y) finish(bwd, y, row0.data(), work0.data());
     median_rows(0, H);
     median_back(0, H);
+    if (speckles) {
+      sl->label_rows(0, H);
+      sl->apply_rows(0, H, params.speckle_size);
+    }
   };
   if (threads < 2 || H < 2) {
     serial();
@@ -198,11 +205,19 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
           median_back(0, mid);
         else
           median_back(mid, H);
+        if (speckles) {
+          // Speckles: label each half, join the components across the seam, invalidate the small ones.
+#pragma omp barrier
+          sl->label_rows(tid == 0 ? 0 : mid, tid == 0 ? mid : H);
+#pragma omp barrier
+          if (tid == 0) sl->merge_seam(mid);
+#pragma omp barrier
+          sl->apply_rows(tid == 0 ? 0 : mid, tid == 0 ? mid : H, params.speckle_size);
+        }
       }
     }
   }
 
-  detail::filter_speckles(d, W, H, params.speckle_size, params.speckle_range);
   if (params.fill) detail::fill_holes(d, W, H, float(params.min_disparity));
   return disp;
 }

@@ -698,37 +698,73 @@ void wta_row(const int16_t* S, int width, int ndisp, const WtaParams& p, float* 
 
 // ------------------------------------------------------------------------------------------------
 // Post-processing
-void filter_speckles(float* disp, int width, int height, int max_size, float max_diff) {
-  if (max_size <= 0) return;
+SpeckleLabels::SpeckleLabels(float* disp_, int width_, int height_, float max_diff_)
+    : disp(disp_), width(width_), height(height_), max_diff(max_diff_) {
   const size_t n = size_t(width) * height;
-  std::vector<uint8_t> seen(n, 0);
-  std::vector<int32_t> region;
+  label.reset(new int32_t[n]);
+  size.reset(new int32_t[n]);
+  parent.reset(new int32_t[n]);
+}
+
+void SpeckleLabels::label_rows(int y0, int y1) {
+  const size_t b = size_t(y0) * width, e = size_t(y1) * width;
+  std::fill(label.get() + b, label.get() + e, -1);
   std::vector<int32_t> stack;
-  for (size_t p0 = 0; p0 < n; ++p0) {
-    if (seen[p0] || std::isnan(disp[p0])) continue;
-    region.clear();
+  for (size_t p0 = b; p0 < e; ++p0) {
+    if (label[p0] >= 0 || std::isnan(disp[p0])) continue;
+    const int32_t id = int32_t(p0);
+    int32_t count = 0;
     stack.clear();
-    stack.push_back(int32_t(p0));
-    seen[p0] = 1;
+    stack.push_back(id);
+    label[p0] = id;
     while (!stack.empty()) {
       const int32_t p = stack.back();
       stack.pop_back();
-      region.push_back(p);
+      ++count;
       const int x = p % width, y = p / width;
       const float dp = disp[p];
-      const int32_t nbs[4] = {x > 0 ? p - 1 : -1, x + 1 < width ? p + 1 : -1, y > 0 ? p - width : -1,
-                              y + 1 < height ? p + width : -1};
+      const int32_t nbs[4] = {x > 0 ? p - 1 : -1, x + 1 < width ? p + 1 : -1, y > y0 ? p - width : -1,
+                              y + 1 < y1 ? p + width : -1};
       for (int32_t q : nbs) {
-        if (q < 0 || seen[q]) continue;
+        if (q < 0 || label[q] >= 0) continue;
         const float dq = disp[q];
         if (std::isnan(dq) || std::fabs(dq - dp) > max_diff) continue;
-        seen[q] = 1;
+        label[q] = id;
         stack.push_back(q);
       }
     }
-    if (int(region.size()) < max_size)
-      for (int32_t p : region) disp[p] = std::numeric_limits<float>::quiet_NaN();
+    size[id] = count;
+    parent[id] = id;
   }
+}
+
+int32_t SpeckleLabels::root(int32_t id) const {
+  while (parent[id] != id) id = parent[id];
+  return id;
+}
+
+void SpeckleLabels::merge_seam(int y) {
+  if (y <= 0 || y >= height) return;
+  for (int x = 0; x < width; ++x) {
+    const size_t p = size_t(y - 1) * width + x, q = p + width;
+    if (label[p] < 0 || label[q] < 0 || std::fabs(disp[p] - disp[q]) > max_diff) continue;
+    const int32_t a = root(label[p]), c = root(label[q]);
+    if (a == c) continue;
+    parent[c] = a;
+    size[a] += size[c];
+  }
+}
+
+void SpeckleLabels::apply_rows(int y0, int y1, int max_size) const {
+  for (size_t p = size_t(y0) * width; p < size_t(y1) * width; ++p)
+    if (label[p] >= 0 && size[root(label[p])] < max_size) disp[p] = std::numeric_limits<float>::quiet_NaN();
+}
+
+void filter_speckles(float* disp, int width, int height, int max_size, float max_diff) {
+  if (max_size <= 0) return;
+  SpeckleLabels sl(disp, width, height, max_diff);
+  sl.label_rows(0, height);
+  sl.apply_rows(0, height, max_size);
 }
 
 namespace {

@@ -2,6 +2,7 @@
 // Internal kernels of Semi-Global Matching (tested one by one in tests/cpp/test_stereo.cpp).
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 namespace holoscene::stereo::detail {
@@ -139,6 +140,20 @@ void wta_row_scalar(const int16_t* S, int width, int ndisp, const WtaParams& p, 
 /// Parabola through (-1, c0), (0, c1), (1, c2): offset of its minimum, in [-0.5, 0.5] when c1 is the
 /// smallest of the three (0 if the parabola is degenerate).
 float parabola_offset(int c0, int c1, int c2);
+
+/// Connected-component labelling behind filter_speckles, splittable into row bands labelled in parallel:
+/// label_rows on disjoint bands, then merge_seam at every band boundary (serial), then apply_rows.
+struct SpeckleLabels {
+  float* disp;
+  int width, height;
+  float max_diff;
+  std::unique_ptr<int32_t[]> label, size, parent;  // label: component id (its first pixel) or -1
+  SpeckleLabels(float* disp, int width, int height, float max_diff);
+  void label_rows(int y0, int y1);
+  void merge_seam(int y);  // joins the components of rows y - 1 and y
+  int32_t root(int32_t id) const;
+  void apply_rows(int y0, int y1, int max_size) const;
+};
 
 /// Invalidates (NaN) 4-connected regions smaller than max_size pixels whose neighbours differ by <= max_diff.
 void filter_speckles(float* disp, int width, int height, int max_size, float max_diff);
