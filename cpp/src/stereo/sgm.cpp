@@ -1,9 +1,10 @@
 // Semi-Global Matching pipeline (public API in holoscene/stereo/sgm.hpp).
 #include "holoscene/stereo/sgm.hpp"
 
-#include <omp.h>
-
 #include <algorithm>
+#include <condition_variable>
+#include <exception>
+#include <thread>
 #include <memory>
 #include <mutex>
 #include <sstream>
@@ -19,6 +20,39 @@
 namespace holoscene::stereo {
 
 namespace {
+
+/// Barrier for n (1 or 2) threads that blocks instead of spinning; abandon() releases the waiters for good
+/// (used when the other thread failed).
+class Barrier {
+ public:
+  explicit Barrier(int n) : n_(n) {}
+  void wait() {
+    if (n_ <= 1) return;
+    std::unique_lock<std::mutex> lock(m_);
+    if (abandoned_) return;
+    const unsigned gen = gen_;
+    if (++count_ == n_) {
+      count_ = 0;
+      ++gen_;
+      cv_.notify_all();
+    } else {
+      cv_.wait(lock, [&] { return gen_ != gen || abandoned_; });
+    }
+  }
+  void abandon() {
+    std::lock_guard<std::mutex> lock(m_);
+    abandoned_ = true;
+    cv_.notify_all();
+  }
+
+ private:
+  int n_;
+  int count_ = 0;
+  unsigned gen_ = 0;
+  bool abandoned_ = false;
+  std::mutex m_;
+  std::condition_variable cv_;
+};
 
 [[noreturn]] void bad(const std::string& msg) { throw std::invalid_argument(msg); }
 
@@ -154,71 +188,99 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   std::unique_ptr<detail::SpeckleLabels> sl;
   if (speckles) sl = std::make_unique<detail::SpeckleLabels>(d, W, H, params.speckle_range);
 
-  // Everything up to the speckle filter runs in one parallel region of (at most) two threads, so that a
-  // loaded machine has few thread wake-ups to schedule. Phase 1: thread 0 computes the census of the top
-  // half and runs the forward pass over it (storing its sums in S); thread 1 does the same for the bottom
-  // half with the backward pass. Phase 2: each pass continues into the other half, adds the stored sums
-  // and runs the winner-take-all, so S is written once and read once. Phase 3: median of each half.
-  const int threads = std::min(2, holoscene::get_num_threads());
-  const int mid = H / 2;
-  auto serial = [&] {
-    census_rows(0, H);
-    for (int y = 0; y < H; ++y) store(fwd, y, row0.data());
+  std::unique_ptr<detail::FillState> fs;
+  if (params.fill) fs = std::make_unique<detail::FillState>(d, W, H, float(params.min_disparity));
+
+  // The whole pipeline runs as two workers with a blocking barrier: worker 0 owns the top half, worker 1
+  // the bottom half. Phase 1: census of its half and one pass over it (forward pass for the top, backward
+  // for the bottom), sums stored in S. Phase 2: each pass continues into the other half, adds the stored
+  // sums and runs the winner-take-all, so S is written once and read once. Then median, speckle labelling
+  // (bands joined at the seam) and filling, stage by stage. A blocking barrier (not OpenMP's spinning one)
+  // keeps a loaded machine from burning the waiting thread's time; with one thread the stages run in order.
+  const int nworkers = (holoscene::get_num_threads() >= 2 && H >= 2) ? 2 : 1;
+  const int mid = nworkers == 2 ? H / 2 : H;
+  Barrier barrier(nworkers);
+  auto worker = [&](int tid) {
+    const int y0 = tid == 0 ? 0 : mid, y1 = tid == 0 ? mid : H;
+    int16_t* row = tid == 0 ? row0.data() : row1.data();
+    int16_t* work = tid == 0 ? work0.data() : work1.data();
+    census_rows(y0, y1);
+    if (tid == 0)
+      for (int y = 0; y < mid; ++y) store(fwd, y, row);
+    else
+      for (int y = H - 1; y >= mid; --y) store(bwd, y, row);
     detail::stream_fence();
-    for (int y = H - 1; y >= 0; --y) finish(bwd, y, row0.data(), work0.data());
-    median_rows(0, H);
-    median_back(0, H);
+    barrier.wait();
+    if (nworkers == 1) {
+      for (int y = H - 1; y >= 0; --y) finish(bwd, y, row, work);
+    } else if (tid == 0) {
+      for (int y = mid; y < H; ++y) finish(fwd, y, row, work);
+    } else {
+      for (int y = mid - 1; y >= 0; --y) finish(bwd, y, row, work);
+    }
+    barrier.wait();
+    if (nworkers == 1) {
+      median_rows(0, H);
+      median_back(0, H);
+    } else {
+      median_rows(y0, y1);
+      barrier.wait();
+      median_back(y0, y1);
+    }
     if (speckles) {
-      sl->label_rows(0, H);
-      sl->apply_rows(0, H, params.speckle_size);
+      barrier.wait();
+      sl->label_rows(tid == 0 ? 0 : mid, tid == 0 ? (nworkers == 1 ? H : mid) : H);
+      barrier.wait();
+      if (tid == 0 && nworkers == 2) sl->merge_seam(mid);
+      barrier.wait();
+      sl->apply_rows(y0, nworkers == 1 ? H : y1, params.speckle_size);
+    }
+    if (fs) {
+      const int f0 = y0, f1 = nworkers == 1 ? H : y1;
+      barrier.wait();
+      fs->mark_rows(f0, f1);
+      barrier.wait();
+      if (tid == 0) fs->prepare();
+      barrier.wait();
+      if (!fs->active()) return;
+      if (nworkers == 1) {
+        fs->scan(true);
+        fs->scan(false);
+      } else {
+        fs->scan(tid == 0);
+      }
+      barrier.wait();
+      fs->combine_rows(f0, f1);
+      barrier.wait();
+      if (tid == 0) fs->sweep();
+      barrier.wait();
+      fs->median_rows_filled(f0, f1);
+      barrier.wait();
+      fs->copy_back_rows(f0, f1);
     }
   };
-  if (threads < 2 || H < 2) {
-    serial();
+  if (nworkers == 1) {
+    worker(0);
   } else {
-#pragma omp parallel num_threads(2)
-    {
-      const int tid = omp_get_thread_num();
-      if (omp_get_num_threads() < 2) {
-        if (tid == 0) serial();
-      } else {
-        if (tid == 0) {
-          census_rows(0, mid);
-          for (int y = 0; y < mid; ++y) store(fwd, y, row0.data());
-        } else {
-          census_rows(mid, H);
-          for (int y = H - 1; y >= mid; --y) store(bwd, y, row1.data());
-        }
-        detail::stream_fence();
-#pragma omp barrier
-        if (tid == 0)
-          for (int y = mid; y < H; ++y) finish(fwd, y, row0.data(), work0.data());
-        else
-          for (int y = mid - 1; y >= 0; --y) finish(bwd, y, row1.data(), work1.data());
-#pragma omp barrier
-        if (tid == 0)
-          median_rows(0, mid);
-        else
-          median_rows(mid, H);
-#pragma omp barrier
-        if (tid == 0)
-          median_back(0, mid);
-        else
-          median_back(mid, H);
-        if (speckles) {
-          // Speckles: label each half, join the components across the seam, invalidate the small ones.
-#pragma omp barrier
-          sl->label_rows(tid == 0 ? 0 : mid, tid == 0 ? mid : H);
-#pragma omp barrier
-          if (tid == 0) sl->merge_seam(mid);
-#pragma omp barrier
-          sl->apply_rows(tid == 0 ? 0 : mid, tid == 0 ? mid : H, params.speckle_size);
-        }
+    std::exception_ptr err;
+    std::thread helper([&] {
+      try {
+        worker(1);
+      } catch (...) {
+        err = std::current_exception();
+        barrier.abandon();
       }
+    });
+    try {
+      worker(0);
+    } catch (...) {
+      barrier.abandon();
+      helper.join();
+      throw;
     }
+    helper.join();
+    if (err) std::rethrow_exception(err);
   }
-
-  if (params.fill) detail::fill_holes(d, W, H, float(params.min_disparity));
   return disp;
 }
 

@@ -840,80 +840,91 @@ void median_valid(float* disp, int width, int height, int ksize, const uint8_t* 
   std::copy(out.begin(), out.end(), disp);
 }
 
-void fill_holes(float* disp, int width, int height, float fallback) {
-  const size_t n = size_t(width) * height;
-  std::vector<uint8_t> hole(n);
-  size_t holes = 0;
-  for (size_t p = 0; p < n; ++p) holes += (hole[p] = std::isnan(disp[p]) ? 1 : 0);
-  if (holes == 0) return;
-  if (holes == n) {
-    std::fill(disp, disp + n, fallback);
-    return;
-  }
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  // For every hole p and direction r: near_r(p) = nearest valid disparity at p - r, p - 2r, ... Only the holes
-  // store their 8 values; the scans carry one row of state per direction (top-down for dy >= 0 and the
-  // horizontal ones, bottom-up for dy < 0).
-  std::vector<int32_t> row_start(size_t(height) + 1, 0);
-  for (int y = 0; y < height; ++y) {
+// Hole filling in stages so that two threads can share it (see FillState in the header).
+FillState::FillState(float* disp_, int width_, int height_, float fallback_)
+    : disp(disp_), width(width_), height(height_), fallback(fallback_), hole(size_t(width_) * height_),
+      row_start(size_t(height_) + 1, 0), out(size_t(width_) * height_) {}
+
+void FillState::mark_rows(int y0, int y1) {
+  for (int y = y0; y < y1; ++y) {
     int c = 0;
-    for (int x = 0; x < width; ++x) c += hole[size_t(y) * width + x];
-    row_start[y + 1] = row_start[y] + c;
-  }
-  std::vector<float> near(size_t(holes) * 8, nan);
-  auto scan = [&](bool down) {
-    // directions handled: down -> 0 (from the left), 4 (from the right), 1, 2, 3 (from the row above);
-    // up -> 5, 6, 7 (from the row below)
-    const int dirs_down[3] = {1, 2, 3}, dirs_up[3] = {5, 6, 7};
-    const int* dirs = down ? dirs_down : dirs_up;
-    std::vector<float> state[3][2];
-    for (int k = 0; k < 3; ++k)
-      for (int b = 0; b < 2; ++b) state[k][b].assign(width, nan);
-    int cur = 0;
-    for (int j = 0; j < height; ++j) {
-      const int y = down ? j : height - 1 - j;
-      const float* drow = disp + size_t(y) * width;
-      const uint8_t* hrow = hole.data() + size_t(y) * width;
-      float* nrow = near.data() + size_t(row_start[y]) * 8;
-      for (int k = 0; k < 3; ++k) {
-        const int dx = kDirDx[dirs[k]];
-        const float* prev = state[k][cur ^ 1].data();
-        float* st = state[k][cur].data();
-        int h = 0;
-        for (int x = 0; x < width; ++x) {
-          const int xq = x - dx;
-          const float from = (j == 0 || xq < 0 || xq >= width) ? nan : prev[xq];
-          if (hrow[x]) {
-            nrow[size_t(h++) * 8 + dirs[k]] = from;
-            st[x] = from;
-          } else {
-            st[x] = drow[x];
-          }
-        }
-      }
-      if (down) {
-        float last = nan;
-        int h = 0;
-        for (int x = 0; x < width; ++x) {
-          if (hrow[x])
-            nrow[size_t(h++) * 8 + 0] = last;
-          else
-            last = drow[x];
-        }
-        last = nan;
-        h = row_start[y + 1] - row_start[y];
-        for (int x = width - 1; x >= 0; --x) {
-          if (hrow[x])
-            nrow[size_t(--h) * 8 + 4] = last;
-          else
-            last = drow[x];
-        }
-      }
-      cur ^= 1;
+    for (int x = 0; x < width; ++x) {
+      const size_t p = size_t(y) * width + x;
+      const uint8_t h = std::isnan(disp[p]) ? 1 : 0;
+      hole[p] = h;
+      c += h;
     }
-  };
-  holoscene::detail::parallel_for(0, 2, [&](int i) { scan(i == 0); });
-  holoscene::detail::parallel_for(0, height, [&](int y) {
+    row_start[y + 1] = c;  // count, turned into offsets by prepare()
+  }
+}
+
+void FillState::prepare() {
+  row_start[0] = 0;
+  for (int y = 0; y < height; ++y) row_start[y + 1] += row_start[y];
+  holes = size_t(row_start[height]);
+  const size_t n = size_t(width) * height;
+  if (holes == n) std::fill(disp, disp + n, fallback);
+  if (holes > 0 && holes < n) near.assign(holes * 8, std::numeric_limits<float>::quiet_NaN());
+}
+
+bool FillState::active() const { return holes > 0 && holes < size_t(width) * height; }
+
+// For every hole p and direction r: near_r(p) = nearest valid disparity at p - r, p - 2r, ... Only the holes
+// store their 8 values; the scans carry one row of state per direction: down = top-down for directions
+// 1, 2, 3 (from the row above) plus the horizontal 0 and 4; up = bottom-up for 5, 6, 7.
+void FillState::scan(bool down) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const int dirs_down[3] = {1, 2, 3}, dirs_up[3] = {5, 6, 7};
+  const int* dirs = down ? dirs_down : dirs_up;
+  std::vector<float> state[3][2];
+  for (int k = 0; k < 3; ++k)
+    for (int b = 0; b < 2; ++b) state[k][b].assign(width, nan);
+  int cur = 0;
+  for (int j = 0; j < height; ++j) {
+    const int y = down ? j : height - 1 - j;
+    const float* drow = disp + size_t(y) * width;
+    const uint8_t* hrow = hole.data() + size_t(y) * width;
+    float* nrow = near.data() + size_t(row_start[y]) * 8;
+    for (int k = 0; k < 3; ++k) {
+      const int dx = kDirDx[dirs[k]];
+      const float* prev = state[k][cur ^ 1].data();
+      float* st = state[k][cur].data();
+      int h = 0;
+      for (int x = 0; x < width; ++x) {
+        const int xq = x - dx;
+        const float from = (j == 0 || xq < 0 || xq >= width) ? nan : prev[xq];
+        if (hrow[x]) {
+          nrow[size_t(h++) * 8 + dirs[k]] = from;
+          st[x] = from;
+        } else {
+          st[x] = drow[x];
+        }
+      }
+    }
+    if (down) {
+      float last = nan;
+      int h = 0;
+      for (int x = 0; x < width; ++x) {
+        if (hrow[x])
+          nrow[size_t(h++) * 8 + 0] = last;
+        else
+          last = drow[x];
+      }
+      last = nan;
+      h = row_start[y + 1] - row_start[y];
+      for (int x = width - 1; x >= 0; --x) {
+        if (hrow[x])
+          nrow[size_t(--h) * 8 + 4] = last;
+        else
+          last = drow[x];
+      }
+    }
+    cur ^= 1;
+  }
+}
+
+void FillState::combine_rows(int y0, int y1) {
+  for (int y = y0; y < y1; ++y) {
     const float* nrow = near.data() + size_t(row_start[y]) * 8;
     int h = 0;
     for (int x = 0; x < width; ++x) {
@@ -926,13 +937,17 @@ void fill_holes(float* disp, int width, int height, float fallback) {
         if (!std::isnan(d)) v[m++] = d;
       }
       ++h;
-      if (m == 0) continue;  // no valid pixel along the 8 directions: second sweep below
+      if (m == 0) continue;  // no valid pixel along the 8 directions: sweep() below
       std::sort(v, v + m);
-      disp[p] = v[m >= 2 ? 1 : 0];
+      disp[p] = v[m >= 2 ? 1 : 0];  // second lowest: background, robust to one outlier
     }
-  }, 8);
-  // Pixels that see no valid pixel along any of the 8 directions: repeat from the filled image.
-  for (int sweep = 0; sweep < 4; ++sweep) {
+  }
+}
+
+void FillState::sweep() {
+  const size_t n = size_t(width) * height;
+  // Pixels that see no valid pixel along any of the 8 directions: grow from the filled neighbours.
+  for (int it = 0; it < 4; ++it) {
     bool left = false;
     for (size_t p = 0; p < n && !left; ++p) left = std::isnan(disp[p]);
     if (!left) break;
@@ -953,7 +968,27 @@ void fill_holes(float* disp, int width, int height, float fallback) {
   }
   for (size_t p = 0; p < n; ++p)
     if (std::isnan(disp[p])) disp[p] = fallback;
-  median_valid(disp, width, height, 3, hole.data());
+}
+
+void FillState::median_rows_filled(int y0, int y1) {
+  median_rows(disp, out.data(), width, height, 3, hole.data(), y0, y1);
+}
+
+void FillState::copy_back_rows(int y0, int y1) {
+  std::copy(out.begin() + size_t(y0) * width, out.begin() + size_t(y1) * width, disp + size_t(y0) * width);
+}
+
+void fill_holes(float* disp, int width, int height, float fallback) {
+  FillState fs(disp, width, height, fallback);
+  fs.mark_rows(0, height);
+  fs.prepare();
+  if (!fs.active()) return;
+  fs.scan(true);
+  fs.scan(false);
+  fs.combine_rows(0, height);
+  fs.sweep();
+  fs.median_rows_filled(0, height);
+  fs.copy_back_rows(0, height);
 }
 
 }  // namespace holoscene::stereo::detail

@@ -166,6 +166,29 @@ void median_valid(float* disp, int width, int height, int ksize, const uint8_t* 
 void median_rows(const float* disp, float* out, int width, int height, int ksize, const uint8_t* mask, int y0,
                  int y1);
 
+/// Stages of fill_holes, for two threads: mark_rows (bands) | prepare (one thread) | scan(true) and
+/// scan(false) (one each) | combine_rows (bands) | sweep (one thread) | median_rows_filled (bands) |
+/// copy_back_rows (bands); '|' = barrier. Skip everything after prepare() when !active().
+struct FillState {
+  float* disp;
+  int width, height;
+  float fallback;
+  std::vector<uint8_t> hole;
+  std::vector<int32_t> row_start;  // index of each row's first hole
+  std::vector<float> near;         // 8 per hole
+  std::vector<float> out;
+  std::size_t holes = 0;
+  FillState(float* disp, int width, int height, float fallback);
+  void mark_rows(int y0, int y1);
+  void prepare();
+  bool active() const;
+  void scan(bool down);
+  void combine_rows(int y0, int y1);
+  void sweep();
+  void median_rows_filled(int y0, int y1);
+  void copy_back_rows(int y0, int y1);
+};
+
 /// Fills every NaN pixel (second-lowest of the nearest valid disparities along 8 directions), then
 /// smooths the filled pixels with a median. Pixels stay NaN only if the whole image is invalid; then they
 /// take fallback.
