@@ -2,6 +2,7 @@
 #include "holoscene/stereo/sgm.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <condition_variable>
 #include <exception>
 #include <thread>
@@ -12,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include <emmintrin.h>
+
 #include <opencv2/imgproc.hpp>
 
 #include "holoscene/core/threads.hpp"
@@ -21,35 +24,43 @@ namespace holoscene::stereo {
 
 namespace {
 
-/// Barrier for n (1 or 2) threads that blocks instead of spinning; abandon() releases the waiters for good
-/// (used when the other thread failed).
+/// Barrier for n (1 or 2) threads: spins for a few microseconds, then blocks (a loaded machine must not
+/// burn the waiting thread's time); abandon() releases the waiters for good (the other thread failed).
 class Barrier {
  public:
   explicit Barrier(int n) : n_(n) {}
   void wait() {
     if (n_ <= 1) return;
-    std::unique_lock<std::mutex> lock(m_);
-    if (abandoned_) return;
-    const unsigned gen = gen_;
-    if (++count_ == n_) {
-      count_ = 0;
-      ++gen_;
+    const unsigned gen = gen_.load(std::memory_order_acquire);
+    if (arrived_.fetch_add(1, std::memory_order_acq_rel) + 1 == n_) {
+      arrived_.store(0, std::memory_order_relaxed);
+      {
+        std::lock_guard<std::mutex> lock(m_);
+        gen_.fetch_add(1, std::memory_order_release);
+      }
       cv_.notify_all();
-    } else {
-      cv_.wait(lock, [&] { return gen_ != gen || abandoned_; });
+      return;
     }
+    for (int i = 0; i < 4000; ++i) {
+      if (gen_.load(std::memory_order_acquire) != gen || abandoned_.load()) return;
+      _mm_pause();
+    }
+    std::unique_lock<std::mutex> lock(m_);
+    cv_.wait(lock, [&] { return gen_.load(std::memory_order_acquire) != gen || abandoned_.load(); });
   }
   void abandon() {
-    std::lock_guard<std::mutex> lock(m_);
-    abandoned_ = true;
+    {
+      std::lock_guard<std::mutex> lock(m_);
+      abandoned_ = true;
+    }
     cv_.notify_all();
   }
 
  private:
   int n_;
-  int count_ = 0;
-  unsigned gen_ = 0;
-  bool abandoned_ = false;
+  std::atomic<int> arrived_{0};
+  std::atomic<unsigned> gen_{0};
+  std::atomic<bool> abandoned_{false};
   std::mutex m_;
   std::condition_variable cv_;
 };
@@ -149,7 +160,7 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   wp.lr_max_diff = params.lr_max_diff;
   wp.subpixel = params.subpixel;
 
-  cv::Mat disp(H, W, CV_32F);
+  cv::Mat wta_out(H, W, CV_32F);
   // S holds one pass's sums until the other pass reaches the row; the matching costs are recomputed per
   // row from the census images (in cache) instead of being stored: the volume traffic is the bottleneck.
   int16_t* S = sized(ws.S, npix * D);
@@ -168,7 +179,7 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   };
   auto finish = [&](detail::PassState& st, int y, int16_t* row, int16_t* work) {
     detail::pass_row(st, y, S + y * rs, row);
-    detail::wta_row(row, W, D, wp, disp.ptr<float>(y), work);
+    detail::wta_row(row, W, D, wp, wta_out.ptr<float>(y), work);
   };
 
   const uint8_t* rimg = right.ptr<uint8_t>();
@@ -176,20 +187,24 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
     detail::census_rows(img, W, H, params.census_width, params.census_height, y0, y1, cl);
     detail::census_rows(rimg, W, H, params.census_width, params.census_height, y0, y1, cr);
   };
-  float* d = disp.ptr<float>();
-  std::vector<float> med(params.median >= 3 ? npix : 0);
+  // WTA -> wta_out; median -> post (in place of nothing: a second image); speckles in place on post;
+  // filling: holes of post filled in place, then a median of the filled pixels -> filled.
+  const bool median = params.median >= 3;
+  cv::Mat post = median ? cv::Mat(H, W, CV_32F) : wta_out;
+  float* d = post.ptr<float>();
   auto median_rows = [&](int y0, int y1) {
-    if (params.median >= 3) detail::median_rows(d, med.data(), W, H, params.median, nullptr, y0, y1);
-  };
-  auto median_back = [&](int y0, int y1) {
-    if (params.median >= 3) std::copy(med.begin() + size_t(y0) * W, med.begin() + size_t(y1) * W, d + size_t(y0) * W);
+    if (median) detail::median_rows(wta_out.ptr<float>(), d, W, H, params.median, nullptr, y0, y1);
   };
   const bool speckles = params.speckle_size > 0;
   std::unique_ptr<detail::SpeckleLabels> sl;
   if (speckles) sl = std::make_unique<detail::SpeckleLabels>(d, W, H, params.speckle_range);
-
+  cv::Mat filled;
   std::unique_ptr<detail::FillState> fs;
-  if (params.fill) fs = std::make_unique<detail::FillState>(d, W, H, float(params.min_disparity));
+  if (params.fill) {
+    filled.create(H, W, CV_32F);
+    fs = std::make_unique<detail::FillState>(d, W, H, float(params.min_disparity));
+    fs->dst = filled.ptr<float>();
+  }
 
   // The whole pipeline runs as two workers with a blocking barrier: worker 0 owns the top half, worker 1
   // the bottom half. Phase 1: census of its half and one pass over it (forward pass for the top, backward
@@ -219,26 +234,17 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
       for (int y = mid - 1; y >= 0; --y) finish(bwd, y, row, work);
     }
     barrier.wait();
-    if (nworkers == 1) {
-      median_rows(0, H);
-      median_back(0, H);
-    } else {
-      median_rows(y0, y1);
-      barrier.wait();
-      median_back(y0, y1);
-    }
+    const int b0 = y0, b1 = nworkers == 1 ? H : y1;  // this worker's band
+    median_rows(b0, b1);
     if (speckles) {
-      barrier.wait();
-      sl->label_rows(tid == 0 ? 0 : mid, tid == 0 ? (nworkers == 1 ? H : mid) : H);
+      sl->label_rows(b0, b1);  // reads only the band, which this worker just wrote
       barrier.wait();
       if (tid == 0 && nworkers == 2) sl->merge_seam(mid);
       barrier.wait();
-      sl->apply_rows(y0, nworkers == 1 ? H : y1, params.speckle_size);
+      sl->apply_rows(b0, b1, params.speckle_size);
     }
     if (fs) {
-      const int f0 = y0, f1 = nworkers == 1 ? H : y1;
-      barrier.wait();
-      fs->mark_rows(f0, f1);
+      fs->mark_rows(b0, b1);
       barrier.wait();
       if (tid == 0) fs->prepare();
       barrier.wait();
@@ -250,13 +256,13 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
         fs->scan(tid == 0);
       }
       barrier.wait();
-      fs->combine_rows(f0, f1);
+      fs->combine_rows(b0, b1);
       barrier.wait();
-      if (tid == 0) fs->sweep();
-      barrier.wait();
-      fs->median_rows_filled(f0, f1);
-      barrier.wait();
-      fs->copy_back_rows(f0, f1);
+      if (fs->unreached.load()) {
+        if (tid == 0) fs->sweep();
+        barrier.wait();
+      }
+      fs->median_rows_filled(b0, b1);
     }
   };
   if (nworkers == 1) {
@@ -281,7 +287,8 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
     helper.join();
     if (err) std::rethrow_exception(err);
   }
-  return disp;
+  if (fs && fs->active()) return filled;
+  return post;
 }
 
 }  // namespace

@@ -843,7 +843,7 @@ void median_valid(float* disp, int width, int height, int ksize, const uint8_t* 
 // Hole filling in stages so that two threads can share it (see FillState in the header).
 FillState::FillState(float* disp_, int width_, int height_, float fallback_)
     : disp(disp_), width(width_), height(height_), fallback(fallback_), hole(size_t(width_) * height_),
-      row_start(size_t(height_) + 1, 0), out(size_t(width_) * height_) {}
+      row_start(size_t(height_) + 1, 0) {}
 
 void FillState::mark_rows(int y0, int y1) {
   for (int y = y0; y < y1; ++y) {
@@ -937,7 +937,10 @@ void FillState::combine_rows(int y0, int y1) {
         if (!std::isnan(d)) v[m++] = d;
       }
       ++h;
-      if (m == 0) continue;  // no valid pixel along the 8 directions: sweep() below
+      if (m == 0) {  // no valid pixel along the 8 directions: sweep() below
+        unreached.store(true);
+        continue;
+      }
       std::sort(v, v + m);
       disp[p] = v[m >= 2 ? 1 : 0];  // second lowest: background, robust to one outlier
     }
@@ -971,7 +974,7 @@ void FillState::sweep() {
 }
 
 void FillState::median_rows_filled(int y0, int y1) {
-  median_rows(disp, out.data(), width, height, 3, hole.data(), y0, y1);
+  median_rows(disp, dst ? dst : out.data(), width, height, 3, hole.data(), y0, y1);
 }
 
 void FillState::copy_back_rows(int y0, int y1) {
@@ -980,13 +983,14 @@ void FillState::copy_back_rows(int y0, int y1) {
 
 void fill_holes(float* disp, int width, int height, float fallback) {
   FillState fs(disp, width, height, fallback);
+  fs.out.resize(size_t(width) * height);
   fs.mark_rows(0, height);
   fs.prepare();
   if (!fs.active()) return;
   fs.scan(true);
   fs.scan(false);
   fs.combine_rows(0, height);
-  fs.sweep();
+  if (fs.unreached.load()) fs.sweep();
   fs.median_rows_filled(0, height);
   fs.copy_back_rows(0, height);
 }

@@ -1,6 +1,7 @@
 #pragma once
 // Internal kernels of Semi-Global Matching (tested one by one in tests/cpp/test_stereo.cpp).
 #include <cstddef>
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -167,8 +168,8 @@ void median_rows(const float* disp, float* out, int width, int height, int ksize
                  int y1);
 
 /// Stages of fill_holes, for two threads: mark_rows (bands) | prepare (one thread) | scan(true) and
-/// scan(false) (one each) | combine_rows (bands) | sweep (one thread) | median_rows_filled (bands) |
-/// copy_back_rows (bands); '|' = barrier. Skip everything after prepare() when !active().
+/// scan(false) (one each) | combine_rows (bands) | sweep (one thread, only if unreached) |
+/// median_rows_filled (bands, into dst) ; '|' = barrier. Skip everything after prepare() when !active().
 struct FillState {
   float* disp;
   int width, height;
@@ -176,7 +177,9 @@ struct FillState {
   std::vector<uint8_t> hole;
   std::vector<int32_t> row_start;  // index of each row's first hole
   std::vector<float> near;         // 8 per hole
-  std::vector<float> out;
+  std::vector<float> out;          // median result when dst is null (fill_holes copies it back)
+  float* dst = nullptr;            // median result (all pixels), if set
+  std::atomic<bool> unreached{false};  // some hole saw no valid pixel along the 8 directions
   std::size_t holes = 0;
   FillState(float* disp, int width, int height, float fallback);
   void mark_rows(int y0, int y1);
