@@ -707,34 +707,47 @@ SpeckleLabels::SpeckleLabels(float* disp_, int width_, int height_, float max_di
 }
 
 void SpeckleLabels::label_rows(int y0, int y1) {
-  const size_t b = size_t(y0) * width, e = size_t(y1) * width;
-  std::fill(label.get() + b, label.get() + e, -1);
-  std::vector<int32_t> stack;
-  for (size_t p0 = b; p0 < e; ++p0) {
-    if (label[p0] >= 0 || std::isnan(disp[p0])) continue;
-    const int32_t id = int32_t(p0);
-    int32_t count = 0;
-    stack.clear();
-    stack.push_back(id);
-    label[p0] = id;
-    while (!stack.empty()) {
-      const int32_t p = stack.back();
-      stack.pop_back();
-      ++count;
-      const int x = p % width, y = p / width;
-      const float dp = disp[p];
-      const int32_t nbs[4] = {x > 0 ? p - 1 : -1, x + 1 < width ? p + 1 : -1, y > y0 ? p - width : -1,
-                              y + 1 < y1 ? p + width : -1};
-      for (int32_t q : nbs) {
-        if (q < 0 || label[q] >= 0) continue;
-        const float dq = disp[q];
-        if (std::isnan(dq) || std::fabs(dq - dp) > max_diff) continue;
-        label[q] = id;
-        stack.push_back(q);
-      }
+  // Union-find over the pixels of the band (root = smallest index of the component), then flattened so
+  // that label[p] is its root, then the component sizes.
+  const int32_t b = y0 * width, e = y1 * width;
+  int32_t* par = parent.get();
+  auto find = [par](int32_t p) {
+    while (par[p] != p) {
+      par[p] = par[par[p]];
+      p = par[p];
     }
-    size[id] = count;
-    parent[id] = id;
+    return p;
+  };
+  auto unite = [&](int32_t p, int32_t q) {
+    const int32_t a = find(p), c = find(q);
+    if (a < c)
+      par[c] = a;
+    else if (c < a)
+      par[a] = c;
+  };
+  for (int y = y0; y < y1; ++y) {
+    const int32_t r = y * width;
+    const float* dr = disp + r;
+    for (int x = 0; x < width; ++x) {
+      const int32_t p = r + x;
+      const float dp = dr[x];
+      if (std::isnan(dp)) {
+        label[p] = -1;
+        continue;
+      }
+      par[p] = p;
+      label[p] = p;
+      if (x > 0 && label[p - 1] >= 0 && std::fabs(dr[x - 1] - dp) <= max_diff) unite(p, p - 1);
+      if (y > y0 && label[p - width] >= 0 && std::fabs(disp[p - width] - dp) <= max_diff) unite(p, p - width);
+    }
+  }
+  for (int32_t p = b; p < e; ++p)
+    if (label[p] >= 0) size[p] = 0;
+  for (int32_t p = b; p < e; ++p) {
+    if (label[p] < 0) continue;
+    const int32_t rt = find(p);
+    label[p] = rt;
+    ++size[rt];
   }
 }
 

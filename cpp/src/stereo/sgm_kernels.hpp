@@ -148,7 +148,7 @@ struct SpeckleLabels {
   float* disp;
   int width, height;
   float max_diff;
-  std::unique_ptr<int32_t[]> label, size, parent;  // label: component id (its first pixel) or -1
+  std::unique_ptr<int32_t[]> label, size, parent;  // label: component root (smallest pixel index) or -1
   SpeckleLabels(float* disp, int width, int height, float max_diff);
   void label_rows(int y0, int y1);
   void merge_seam(int y);  // joins the components of rows y - 1 and y
