@@ -151,7 +151,8 @@ def test_slanted_and_piecewise_disparity_recovered():
     mask[4:-4, 32:-4] = True
     density, bad = bad_rate(out, gt, mask)
     assert density > 0.95 and bad < 0.02, (density, bad)
-    assert np.nanmean(np.abs(out[mask] - gt[mask])) < 0.35  # subpixel refinement does better than integers
+    # subpixel refinement: mean error well below that of integer disparities (0.25 on this plane)
+    assert np.nanmean(np.abs(out[mask] - gt[mask])) < 0.18
 
     # piecewise: a fronto-parallel square (d = 24) in front of a background (d = 8)
     t_bg, t_fg = texture(h, w + 64, 11), texture(h, w + 64, 12)

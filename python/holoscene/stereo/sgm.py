@@ -47,9 +47,9 @@ class SGMConfig:
     max_disparity: int = 128
     min_disparity: int = 0
     paths: int = 8
-    p1: int = 7
-    p2: int = 100
-    p2_gamma: float = 20.0
+    p1: int = 12
+    p2: int = 90
+    p2_gamma: float = 10.0
     census_width: int = 9
     census_height: int = 7
     uniqueness: int = 5
@@ -114,9 +114,9 @@ class SGM:
         min_disparity: int = 0,
         paths: int = 8,
         *,
-        p1: int = 7,
-        p2: int = 100,
-        p2_gamma: float = 20.0,
+        p1: int = 12,
+        p2: int = 90,
+        p2_gamma: float = 10.0,
         census_width: int = 9,
         census_height: int = 7,
         uniqueness: int = 5,

@@ -21,12 +21,12 @@ struct SGMParams {
   /// Number of aggregation paths: 4 (horizontal + vertical) or 8 (plus the diagonals).
   int paths = 8;
   /// Penalty for a disparity change of +-1 between neighbours along a path (1 <= p1 < p2).
-  int p1 = 7;
+  int p1 = 12;
   /// Penalty for a larger disparity jump (p1 < p2 <= 4000); adapted to the intensity gradient, see p2_gamma.
-  int p2 = 100;
+  int p2 = 90;
   /// Gradient adaptation of P2: P2' = max(p1 + 1, round(p2 * g / (g + |I(p) - I(p - r)|))), g = p2_gamma.
   /// p2_gamma <= 0 disables the adaptation (P2' = p2).
-  float p2_gamma = 20.f;
+  float p2_gamma = 10.f;
   /// Census window width (odd, >= 1); census_width * census_height - 1 <= 64.
   int census_width = 9;
   /// Census window height (odd, >= 1).
