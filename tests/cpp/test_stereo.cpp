@@ -114,7 +114,7 @@ TEST(StereoCost, HammingMatchesNaive) {
 }
 
 TEST(StereoAggregation, EveryDirectionMatchesNaive) {
-  const Case cases[] = {{23, 17, 13}, {16, 5, 16}, {9, 11, 37}, {1, 7, 5}, {8, 1, 3}, {12, 10, 1}};
+  const Case cases[] = {{23, 17, 13}, {16, 5, 16}, {9, 11, 37}, {1, 7, 5}, {8, 1, 3}, {12, 10, 1}, {7, 6, 64}, {6, 5, 100}};
   unsigned seed = 11;
   for (const auto& c : cases) {
     std::mt19937 rng(seed++);
@@ -136,15 +136,17 @@ TEST(StereoAggregation, EveryDirectionMatchesNaive) {
           ASSERT_EQ(int(got[i]), naive[r][i]) << "direction " << r << " case " << c.w << "x" << c.h << "x" << c.nd
                                               << " at " << i;
       }
-      for (unsigned mask : {kMask4, kMask8}) {
-        const auto got = aggregate(cost.data(), img.data(), c.w, c.h, c.nd, pen, mask, 63);
-        for (size_t i = 0; i < got.size(); ++i) {
-          int want = 0;
-          for (int r = 0; r < 8; ++r)
-            if (mask & (1u << r)) want += naive[r][i];
-          ASSERT_EQ(int(got[i]), want) << "mask " << mask << " at " << i;
+      // 4- and 8-path modes: fused kernels (AVX-512 when the CPU has it, and the portable one)
+      for (unsigned mask : {kMask4, kMask8})
+        for (bool avx512 : {true, false}) {
+          const auto got = aggregate(cost.data(), img.data(), c.w, c.h, c.nd, pen, mask, 63, avx512);
+          for (size_t i = 0; i < got.size(); ++i) {
+            int want = 0;
+            for (int r = 0; r < 8; ++r)
+              if (mask & (1u << r)) want += naive[r][i];
+            ASSERT_EQ(int(got[i]), want) << "mask " << mask << " avx512 " << avx512 << " at " << i;
+          }
         }
-      }
     }
   }
 }

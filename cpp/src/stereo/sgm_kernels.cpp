@@ -421,6 +421,198 @@ void pass_row_narrow(PassState& st, int y, const uint8_t* crow, const int16_t* s
   pass_row_dispatch<uint8_t>(st, y, crow, sin, sout, st.zeros8.data());
 }
 
+// ------------------------------------------------------------------------------------------------
+// Hand-written AVX-512BW variant of pass_row_fused for uint8 path costs: same arithmetic, but the four
+// per-pixel minimum reductions (a third of the auto-vectorised loop's time) are done jointly.
+#define HOLOSCENE_AVX512_AGG __attribute__((target("avx512f,avx512bw,avx512vl,avx2,bmi,bmi2,popcnt")))
+
+namespace {
+
+HOLOSCENE_AVX512_AGG inline __mmask64 lanes64(int n) {
+  return n >= 64 ? ~__mmask64(0) : ((__mmask64(1) << n) - 1);
+}
+
+// Minima of the 64 u8 lanes of a, b, c, d -> out[0..3].
+HOLOSCENE_AVX512_AGG inline void hmin4_epu8(__m512i a, __m512i b, __m512i c, __m512i d, int* out) {
+  const __m256i a2 = _mm256_min_epu8(_mm512_castsi512_si256(a), _mm512_extracti64x4_epi64(a, 1));
+  const __m256i b2 = _mm256_min_epu8(_mm512_castsi512_si256(b), _mm512_extracti64x4_epi64(b, 1));
+  const __m256i c2 = _mm256_min_epu8(_mm512_castsi512_si256(c), _mm512_extracti64x4_epi64(c, 1));
+  const __m256i d2 = _mm256_min_epu8(_mm512_castsi512_si256(d), _mm512_extracti64x4_epi64(d, 1));
+  // ab: low 128 = a's halves, high 128 = b's halves (min), likewise cd
+  const __m256i ab = _mm256_min_epu8(_mm256_permute2x128_si256(a2, b2, 0x20), _mm256_permute2x128_si256(a2, b2, 0x31));
+  const __m256i cd = _mm256_min_epu8(_mm256_permute2x128_si256(c2, d2, 0x20), _mm256_permute2x128_si256(c2, d2, 0x31));
+  // per 128-bit lane: [a or b (8 bytes) | c or d (8 bytes)]
+  __m256i x = _mm256_min_epu8(_mm256_unpacklo_epi64(ab, cd), _mm256_unpackhi_epi64(ab, cd));
+  x = _mm256_min_epu8(x, _mm256_srli_epi64(x, 32));
+  x = _mm256_min_epu8(x, _mm256_srli_epi64(x, 16));
+  x = _mm256_min_epu8(x, _mm256_srli_epi64(x, 8));
+  const __m128i lo = _mm256_castsi256_si128(x), hi = _mm256_extracti128_si256(x, 1);
+  out[0] = _mm_extract_epi8(lo, 0);
+  out[2] = _mm_extract_epi8(lo, 8);
+  out[1] = _mm_extract_epi8(hi, 0);
+  out[3] = _mm_extract_epi8(hi, 8);
+}
+
+// One direction on one 64-lane chunk: returns the new path costs (masked-out lanes: 0xFF).
+HOLOSCENE_AVX512_AGG inline __m512i path_chunk(const uint8_t* l, uint8_t* o, __mmask64 m, __m512i cd, __m512i p1v,
+                                               __m512i basev, __m512i mnv) {
+  const __m512i l0 = _mm512_maskz_loadu_epi8(m, l);
+  const __m512i lm = _mm512_maskz_loadu_epi8(m, l - 1);
+  const __m512i lp = _mm512_maskz_loadu_epi8(m, l + 1);
+  const __m512i nb = _mm512_add_epi8(_mm512_min_epu8(lm, lp), p1v);
+  __m512i v = _mm512_min_epu8(_mm512_min_epu8(l0, nb), basev);
+  v = _mm512_add_epi8(_mm512_sub_epi8(v, mnv), cd);
+  _mm512_mask_storeu_epi8(o, m, v);
+  return v;
+}
+
+template <bool kAdd, bool kDiag>
+HOLOSCENE_AVX512_AGG void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_t* crow, const int16_t* sin,
+                                                  int16_t* srow) {
+  const int W = st.W, D = st.D, Ds = st.Ds, s = st.sign;
+  const bool first = !st.started;
+  st.started = true;
+  const int pb = st.cur ^ 1, cb = st.cur;
+  const uint8_t* irow = st.img + size_t(y) * W;
+  const uint8_t* iprev = first ? irow : st.img + size_t(y - s) * W;
+  const int16_t* p2t = st.pen.p2_table;
+  const __m512i p1v = _mm512_set1_epi8(char(st.pen.p1));
+  const __m512i ff = _mm512_set1_epi8(char(0xFF));
+  uint8_t* zp = st.zeros8.data() + 1;
+  uint8_t *pA = nullptr, *cA = nullptr, *pB = nullptr, *cB = nullptr;
+  int16_t *mA = nullptr, *nA = nullptr, *mB = nullptr, *nB = nullptr;
+  uint8_t* pV = st.rowbuf8[1][pb].data();
+  uint8_t* cV = st.rowbuf8[1][cb].data();
+  int16_t* mV = st.rowmin[1][pb].data();
+  int16_t* nV = st.rowmin[1][cb].data();
+  if (kDiag) {
+    pA = st.rowbuf8[0][pb].data(), cA = st.rowbuf8[0][cb].data();
+    mA = st.rowmin[0][pb].data(), nA = st.rowmin[0][cb].data();
+    pB = st.rowbuf8[2][pb].data(), cB = st.rowbuf8[2][cb].data();
+    mB = st.rowmin[2][pb].data(), nB = st.rowmin[2][cb].data();
+  }
+  int hb = 0, hmin = 0;
+  for (int i = 0; i < W; ++i) {
+    const int x = s > 0 ? i : W - 1 - i;
+    const uint8_t* c = crow + size_t(x) * D;
+    const int16_t* prev = kAdd ? sin + size_t(x) * D : nullptr;
+    int16_t* acc = srow + size_t(x) * D;
+    if (kAdd) {
+      const int xp = x + s * kPrefetchPixels;
+      if (xp >= 0 && xp < W) {
+        const char* pf = reinterpret_cast<const char*>(sin + size_t(xp) * D);
+        for (int b = 0; b < 2 * D; b += 64) _mm_prefetch(pf + b, _MM_HINT_NTA);
+      }
+    }
+    const int ip = irow[x];
+    // horizontal
+    uint8_t* oH = st.hbuf8[hb ^ 1].data() + 1;
+    const uint8_t* lH = zp;
+    int mnH = 0, bH = 255;
+    if (i > 0) {
+      lH = st.hbuf8[hb].data() + 1;
+      mnH = hmin;
+      bH = std::min(mnH + p2t[std::abs(ip - int(irow[x - s]))], 255);
+    }
+    // vertical
+    uint8_t* oV = cV + size_t(x) * Ds + 1;
+    const uint8_t* lV = zp;
+    int mnV = 0, bV = 255;
+    if (!first) {
+      lV = pV + size_t(x) * Ds + 1;
+      mnV = mV[x];
+      bV = std::min(mnV + p2t[std::abs(ip - int(iprev[x]))], 255);
+    }
+    // diagonals
+    uint8_t *oA = zp, *oB = zp;
+    const uint8_t *lA = zp, *lB = zp;
+    int mnA = 0, bA = 255, mnB = 0, bB = 255;
+    if (kDiag) {
+      oA = cA + size_t(x) * Ds + 1;
+      oB = cB + size_t(x) * Ds + 1;
+      const int xa = x - s, xb = x + s;
+      if (!first && xa >= 0 && xa < W) {
+        lA = pA + size_t(xa) * Ds + 1;
+        mnA = mA[xa];
+        bA = std::min(mnA + p2t[std::abs(ip - int(iprev[xa]))], 255);
+      }
+      if (!first && xb >= 0 && xb < W) {
+        lB = pB + size_t(xb) * Ds + 1;
+        mnB = mB[xb];
+        bB = std::min(mnB + p2t[std::abs(ip - int(iprev[xb]))], 255);
+      }
+    }
+    const __m512i bHv = _mm512_set1_epi8(char(bH)), mHv = _mm512_set1_epi8(char(mnH));
+    const __m512i bVv = _mm512_set1_epi8(char(bV)), mVv = _mm512_set1_epi8(char(mnV));
+    const __m512i bAv = _mm512_set1_epi8(char(bA)), mAv = _mm512_set1_epi8(char(mnA));
+    const __m512i bBv = _mm512_set1_epi8(char(bB)), mBv = _mm512_set1_epi8(char(mnB));
+    __m512i minH = ff, minV = ff, minA = ff, minB = ff;
+    for (int d = 0; d < D; d += 64) {
+      const __mmask64 m = lanes64(D - d);
+      const __m512i cd = _mm512_maskz_loadu_epi8(m, c + d);
+      const __m512i vH = path_chunk(lH + d, oH + d, m, cd, p1v, bHv, mHv);
+      const __m512i vV = path_chunk(lV + d, oV + d, m, cd, p1v, bVv, mVv);
+      minH = _mm512_mask_min_epu8(minH, m, minH, vH);
+      minV = _mm512_mask_min_epu8(minV, m, minV, vV);
+      // widen and sum into int16
+      __m512i s0 = _mm512_add_epi16(_mm512_cvtepu8_epi16(_mm512_castsi512_si256(vH)),
+                                    _mm512_cvtepu8_epi16(_mm512_castsi512_si256(vV)));
+      __m512i s1 = _mm512_add_epi16(_mm512_cvtepu8_epi16(_mm512_extracti64x4_epi64(vH, 1)),
+                                    _mm512_cvtepu8_epi16(_mm512_extracti64x4_epi64(vV, 1)));
+      if (kDiag) {
+        const __m512i vA = path_chunk(lA + d, oA + d, m, cd, p1v, bAv, mAv);
+        const __m512i vB = path_chunk(lB + d, oB + d, m, cd, p1v, bBv, mBv);
+        minA = _mm512_mask_min_epu8(minA, m, minA, vA);
+        minB = _mm512_mask_min_epu8(minB, m, minB, vB);
+        s0 = _mm512_add_epi16(s0, _mm512_add_epi16(_mm512_cvtepu8_epi16(_mm512_castsi512_si256(vA)),
+                                                   _mm512_cvtepu8_epi16(_mm512_castsi512_si256(vB))));
+        s1 = _mm512_add_epi16(s1, _mm512_add_epi16(_mm512_cvtepu8_epi16(_mm512_extracti64x4_epi64(vA, 1)),
+                                                   _mm512_cvtepu8_epi16(_mm512_extracti64x4_epi64(vB, 1))));
+      }
+      const int n = std::min(64, D - d);
+      const __mmask32 m0 = n >= 32 ? ~__mmask32(0) : __mmask32((1u << n) - 1u);
+      const __mmask32 m1 = n >= 64 ? ~__mmask32(0) : (n <= 32 ? __mmask32(0) : __mmask32((1u << (n - 32)) - 1u));
+      if (kAdd) {
+        s0 = _mm512_add_epi16(s0, _mm512_maskz_loadu_epi16(m0, prev + d));
+        s1 = _mm512_add_epi16(s1, _mm512_maskz_loadu_epi16(m1, prev + d + 32));
+      }
+      _mm512_mask_storeu_epi16(acc + d, m0, s0);
+      _mm512_mask_storeu_epi16(acc + d + 32, m1, s1);
+    }
+    int mins[4];
+    hmin4_epu8(minH, minV, minA, minB, mins);
+    hmin = mins[0];
+    hb ^= 1;
+    nV[x] = int16_t(mins[1]);
+    if (kDiag) {
+      nA[x] = int16_t(mins[2]);
+      nB[x] = int16_t(mins[3]);
+    }
+  }
+  st.cur ^= 1;
+}
+
+}  // namespace
+
+bool pass_row_u8_avx512(PassState& st, int y, const uint8_t* crow, const int16_t* sin, int16_t* sout) {
+  static const bool ok = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+                         __builtin_cpu_supports("avx512vl");
+  if (!ok || !st.narrow || st.disable_avx512 || (st.mask != 0xFu && st.mask != 0x5u)) return false;
+  const bool diag = st.mask == 0xFu;
+  if (sin) {
+    if (diag)
+      pass_row_u8_avx512_impl<true, true>(st, y, crow, sin, sout);
+    else
+      pass_row_u8_avx512_impl<true, false>(st, y, crow, sin, sout);
+  } else {
+    if (diag)
+      pass_row_u8_avx512_impl<false, true>(st, y, crow, sin, sout);
+    else
+      pass_row_u8_avx512_impl<false, false>(st, y, crow, sin, sout);
+  }
+  return true;
+}
+
 void pass_row(PassState& st, int y, const int16_t* sin, int16_t* sout) {
   const uint8_t* crow;
   if (st.cost) {
@@ -437,6 +629,7 @@ void pass_row(PassState& st, int y, const int16_t* sin, int16_t* sout) {
     hamming_row(st.census_left + size_t(y) * W, rev, W, D, st.costrow.data());
     crow = st.costrow.data();
   }
+  if (pass_row_u8_avx512(st, y, crow, sin, sout)) return;
   if (st.narrow)
     pass_row_narrow(st, y, crow, sin, sout);
   else
@@ -457,10 +650,11 @@ void stream_copy(const int16_t* src, int16_t* dst, size_t n) {
 void stream_fence() { _mm_sfence(); }
 
 std::vector<int16_t> aggregate(const uint8_t* cost, const uint8_t* img, int width, int height, int ndisp,
-                               const Penalties& pen, unsigned dir_mask, int max_cost) {
+                               const Penalties& pen, unsigned dir_mask, int max_cost, bool allow_avx512) {
   std::vector<int16_t> S(size_t(width) * height * ndisp, 0);
   PassState fwd(cost, img, width, height, ndisp, pen, +1, dir_mask & 0xFu, max_cost);
   PassState bwd(cost, img, width, height, ndisp, pen, -1, (dir_mask >> 4) & 0xFu, max_cost);
+  fwd.disable_avx512 = bwd.disable_avx512 = !allow_avx512;
   const size_t rs = size_t(width) * ndisp;
   for (int y = 0; y < height; ++y) pass_row(fwd, y, nullptr, S.data() + y * rs);
   for (int y = height - 1; y >= 0; --y) pass_row(bwd, y, S.data() + y * rs, S.data() + y * rs);

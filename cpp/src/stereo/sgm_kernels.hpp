@@ -41,7 +41,8 @@ constexpr int16_t kBig = 0x3FFF;
 /// Single-threaded reference entry point of the optimised kernels (the same code compute uses).
 /// max_cost: largest value in the cost volume (decides whether path costs fit in 8 bits).
 std::vector<int16_t> aggregate(const uint8_t* cost, const uint8_t* img, int width, int height, int ndisp,
-                               const Penalties& pen, unsigned dir_mask, int max_cost = 64);
+                               const Penalties& pen, unsigned dir_mask, int max_cost = 64,
+                               bool allow_avx512 = true);
 
 /// State of one aggregation pass (4 directions sharing a scan order): sign +1 = top-down, left to right;
 /// -1 = bottom-up, right to left. Local direction bits: 0 horizontal (s, 0), 1 diagonal (s, s),
@@ -69,6 +70,7 @@ struct PassState {
   std::vector<uint8_t> zeros8;
   int cur = 0;
   bool started = false;
+  bool disable_avx512 = false;        // tests: force the auto-vectorised kernel
 
   PassState(const uint8_t* cost_, const uint8_t* img_, int W_, int H_, int D_, const Penalties& pen_, int sign_,
             unsigned mask_, int max_cost)
@@ -112,6 +114,10 @@ inline PassState make_census_pass(const uint64_t* cl, const uint64_t* cr, int dm
 /// Aggregates row y (rows must come in the pass's order): sout = sum of the pass's directions, plus sin
 /// when sin is not null (sin may equal sout). Both W * D.
 void pass_row(PassState& st, int y, const int16_t* sin, int16_t* sout);
+
+/// AVX-512BW kernel for uint8 path costs in the 8- and 4-path modes; returns false (nothing done) when it
+/// does not apply (CPU, variant, mask or disable_avx512), then pass_row uses the portable kernel.
+bool pass_row_u8_avx512(PassState& st, int y, const uint8_t* crow, const int16_t* sin, int16_t* sout);
 
 /// Copies n int16 to dst with non-temporal stores (no read-for-ownership of the big volume).
 void stream_copy(const int16_t* src, int16_t* dst, std::size_t n);
