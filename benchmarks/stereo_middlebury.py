@@ -66,7 +66,7 @@ def opencv_matcher(mode: int, block: int, dmin: int, ndisp: int):
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--threads", type=int, default=holoscene.hardware_threads(), help="threads for both libraries")
-    ap.add_argument("--runs", type=int, default=7, help="timed runs per method (median reported), >= 5")
+    ap.add_argument("--runs", type=int, default=15, help="timed runs per method (median reported), >= 5")
     ap.add_argument("--write", default=None, help="write the results as Markdown to this file")
     args = ap.parse_args()
     if args.runs < 1:
@@ -119,21 +119,23 @@ def main() -> int:
     for k in methods:
         t = float(np.median(times[k]))
         density, bad, dense_bad = evaluate(results[k], gt)
-        rows.append((k, t * 1e3, t / t_ref, density, bad, dense_bad, float(np.median(cpu[k])) * 1e3))
+        rows.append((k, t * 1e3, t / t_ref, density, bad, dense_bad, float(np.median(cpu[k])) * 1e3,
+                     min(times[k]) * 1e3, min(times[k]) / min(times[ref])))
     ocv_best_dense = min(r[5] for r in rows if r[0].startswith("OpenCV"))
     ocv_hh_bad = next(r[4] for r in rows if "HH" in r[0])
 
-    header = ("| method | wall ms (median of %d) | wall / OpenCV SGBM_3WAY | CPU ms (all threads) | density "
-              "| bad-2.0 (valid) | dense bad-2.0 |" % args.runs)
-    lines = [header, "|---|---:|---:|---:|---:|---:|---:|"]
-    for k, tms, ratio, density, bad, dense_bad, cms in rows:
-        lines.append(f"| {k} | {tms:.1f} | {ratio:.2f} | {cms:.1f} | {density:.3f} | {bad:.4f} | {dense_bad:.4f} |")
+    header = ("| method | wall ms (median of %d) | median / SGBM_3WAY | wall ms (min) | min / SGBM_3WAY "
+              "| CPU ms (median, all threads) | density | bad-2.0 (valid) | dense bad-2.0 |" % args.runs)
+    lines = [header, "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for k, tms, ratio, density, bad, dense_bad, cms, tmin, rmin in rows:
+        lines.append(f"| {k} | {tms:.1f} | {ratio:.2f} | {tmin:.1f} | {rmin:.2f} | {cms:.1f} | {density:.3f} "
+                     f"| {bad:.4f} | {dense_bad:.4f} |")
     table = "\n".join(lines)
     print(table)
     h8 = next(r for r in rows if r[0] == "holoscene SGM 8 paths")
     h8f = next(r for r in rows if r[0] == "holoscene SGM 8 paths + fill")
     summary = [
-        f"- 8 paths time / SGBM_3WAY: {h8[2]:.2f} (target <= 1.0, aim 0.7)",
+        f"- 8 paths time / SGBM_3WAY: median {h8[2]:.2f}, min {h8[8]:.2f} (target <= 1.0, aim 0.7)",
         f"- dense bad-2.0, 8 paths + fill / OpenCV best mode: {h8f[5]:.4f} / {ocv_best_dense:.4f} = "
         f"{h8f[5] / ocv_best_dense:.2f} (target <= 0.6)",
         f"- bad-2.0 on valid pixels, 8 paths / OpenCV HH: {h8[4]:.4f} / {ocv_hh_bad:.4f} (target: not worse)",
