@@ -104,8 +104,10 @@ class SGM:
     """Semi-Global Matching stereo matcher.
 
     ``SGM(max_disparity=128, min_disparity=0, paths=8, ...)`` takes the fields of :class:`SGMConfig` as keyword
-    arguments (or use :meth:`from_config`). :meth:`compute` runs on ``holoscene.set_num_threads`` threads with
-    the GIL released; the matcher keeps its buffers between calls of one image size.
+    arguments (or use :meth:`from_config`). :meth:`compute` releases the GIL and runs on
+    ``min(2, holoscene.get_num_threads())`` threads (the forward and backward aggregation passes are SGM's two
+    independent tasks); the result does not depend on the thread count. The matcher keeps its buffers between
+    calls of one image size; calls on one matcher from several threads are serialised.
     """
 
     def __init__(

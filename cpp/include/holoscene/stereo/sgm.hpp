@@ -57,7 +57,9 @@ struct SGMParams {
 
 /// Computes the disparity of `left` against `right` (both CV_8UC1 or both CV_8UC3 (RGB order), same size).
 /// Returns a CV_32FC1 image of the size of `left`; invalid pixels are NaN.
-/// Runs on holoscene::get_num_threads() threads. Throws std::invalid_argument on bad input.
+/// Runs on min(2, holoscene::get_num_threads()) threads: the forward and the backward aggregation pass are the
+/// two independent tasks of SGM (census, median, speckles and filling are split between the same two workers);
+/// results do not depend on the thread count. Throws std::invalid_argument on bad input.
 cv::Mat compute_disparity(const cv::Mat& left, const cv::Mat& right, const SGMParams& params);
 
 /// Semi-Global Matching stereo matcher holding its parameters and its working buffers (reused between
