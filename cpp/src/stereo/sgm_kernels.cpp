@@ -663,11 +663,6 @@ std::vector<int16_t> aggregate(const uint8_t* cost, const uint8_t* img, int widt
 
 // ------------------------------------------------------------------------------------------------
 // Winner-take-all
-float parabola_offset(int c0, int c1, int c2) {
-  const int denom = c0 + c2 - 2 * c1;
-  if (denom <= 0) return 0.f;
-  return float(c0 - c2) / float(2 * denom);
-}
 
 // Both variants compute exactly the same result; wta_row picks the AVX2 one when the CPU has it.
 // Per pixel: best k = first index of the smallest S; uniqueness against the smallest S more than 1 away;
@@ -929,9 +924,9 @@ void SpeckleLabels::label_rows(int y0, int y1) {
         label[p] = -1;
         continue;
       }
-      par[p] = p;
       label[p] = p;
-      if (x > 0 && label[p - 1] >= 0 && std::fabs(dr[x - 1] - dp) <= max_diff) unite(p, p - 1);
+      // joined to the left neighbour: share its parent (no find needed), else a new root
+      par[p] = (x > 0 && label[p - 1] >= 0 && std::fabs(dr[x - 1] - dp) <= max_diff) ? par[p - 1] : p;
       if (y > y0 && label[p - width] >= 0 && std::fabs(disp[p - width] - dp) <= max_diff) unite(p, p - width);
     }
   }

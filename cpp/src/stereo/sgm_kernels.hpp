@@ -146,7 +146,11 @@ void wta_row_scalar(const int16_t* S, int width, int ndisp, const WtaParams& p, 
 
 /// Parabola through (-1, c0), (0, c1), (1, c2): offset of its minimum, in [-0.5, 0.5] when c1 is the
 /// smallest of the three (0 if the parabola is degenerate).
-float parabola_offset(int c0, int c1, int c2);
+inline float parabola_offset(int c0, int c1, int c2) {
+  const int denom = c0 + c2 - 2 * c1;
+  if (denom <= 0) return 0.f;
+  return float(c0 - c2) / float(2 * denom);
+}
 
 /// Connected-component labelling behind filter_speckles, splittable into row bands labelled in parallel:
 /// label_rows on disjoint bands, then merge_seam at every band boundary (serial), then apply_rows.
