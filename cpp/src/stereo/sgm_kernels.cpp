@@ -806,13 +806,11 @@ __attribute__((target("avx2,bmi,bmi2,popcnt"))) void wta_row_avx2(const int16_t*
 
 #define HOLOSCENE_AVX512 __attribute__((target("avx512f,avx512bw,avx512vl,avx2,bmi,bmi2,popcnt")))
 
+// Minimum of 32 non-negative int16 lanes (PHMINPOSUW on the last 8).
 HOLOSCENE_AVX512 static inline int16_t hmin_epi16_512(__m512i m) {
   __m256i h = _mm256_min_epi16(_mm512_castsi512_si256(m), _mm512_extracti64x4_epi64(m, 1));
-  __m128i g = _mm_min_epi16(_mm256_castsi256_si128(h), _mm256_extracti128_si256(h, 1));
-  g = _mm_min_epi16(g, _mm_shuffle_epi32(g, 0x4E));
-  g = _mm_min_epi16(g, _mm_shuffle_epi32(g, 0xB1));
-  g = _mm_min_epi16(g, _mm_srli_epi32(g, 16));
-  return int16_t(_mm_cvtsi128_si32(g));
+  const __m128i g = _mm_min_epi16(_mm256_castsi256_si128(h), _mm256_extracti128_si256(h, 1));
+  return int16_t(_mm_cvtsi128_si32(_mm_minpos_epu16(g)) & 0xFFFF);
 }
 
 HOLOSCENE_AVX512 void wta_row_avx512(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp,
@@ -856,17 +854,19 @@ HOLOSCENE_AVX512 void wta_row_avx512(const int16_t* S, int width, int ndisp, con
       }
     }
     bool ok = true;
-    if (p.uniqueness > 0) {
+    if (p.uniqueness > 0 && mn > 0) {
+      // some S[d] with |d - b| > 1 and S[d] * (100 - u) < mn * 100, i.e. S[d] <= thr:
+      const int thr = (int(mn) * 100 - 1) / (100 - p.uniqueness);
       const __m512i lo = _mm512_set1_epi16(int16_t(b - 2)), hi = _mm512_set1_epi16(int16_t(b + 2));
-      __m512i acc = big, dv = iota;
-      for (int d = 0; d < D; d += 32) {
-        const __m512i v = _mm512_mask_loadu_epi16(big, lanes(D - d), s + d);
+      const __m512i tv = _mm512_set1_epi16(int16_t(std::min(thr, 32767)));
+      __m512i dv = iota;
+      for (int d = 0; d < D && ok; d += 32) {
+        const __mmask32 lm = lanes(D - d);
+        const __m512i v = _mm512_maskz_loadu_epi16(lm, s + d);
         const __mmask32 near = _mm512_cmpgt_epi16_mask(dv, lo) & _mm512_cmpgt_epi16_mask(hi, dv);
-        acc = _mm512_mask_min_epi16(acc, __mmask32(~near), acc, v);
+        if (_mm512_mask_cmple_epi16_mask(lm & __mmask32(~near), v, tv)) ok = false;
         dv = _mm512_add_epi16(dv, step);
       }
-      const int16_t m2 = hmin_epi16_512(acc);
-      if (int(m2) * (100 - p.uniqueness) < int(mn) * 100) ok = false;
     }
     best[x] = int16_t(ok ? b : -1);
   }
