@@ -5,6 +5,7 @@
 #include <climits>
 #include <cmath>
 #include <random>
+#include <utility>
 #include <stdexcept>
 #include <vector>
 
@@ -113,7 +114,7 @@ TEST(StereoCost, HammingMatchesNaive) {
 }
 
 TEST(StereoAggregation, EveryDirectionMatchesNaive) {
-  const Case cases[] = {{23, 17, 13}, {16, 5, 16}, {9, 11, 37}, {1, 7, 5}, {8, 1, 3}, {12, 10, 1}};
+  const Case cases[] = {{23, 17, 13}, {16, 5, 16}, {9, 11, 37}, {1, 7, 5}, {8, 1, 3}, {12, 10, 1}, {7, 6, 64}, {6, 5, 100}};
   unsigned seed = 11;
   for (const auto& c : cases) {
     std::mt19937 rng(seed++);
@@ -121,26 +122,31 @@ TEST(StereoAggregation, EveryDirectionMatchesNaive) {
     std::vector<uint8_t> cost(size_t(c.w) * c.h * c.nd);
     for (auto& v : cost) v = uint8_t(uc(rng));
     const auto img = random_image(c.w, c.h, seed++);
-    for (float gamma : {0.f, 20.f}) {
-      const Penalties pen = make_penalties(9, 130, gamma);
+    // p2 = 130: path costs fit in uint8 (9 + 130 + 63 <= 255); p2 = 300: the int16 variant.
+    for (const auto& pg : {std::pair<int, float>{130, 0.f}, {130, 20.f}, {300, 0.f}, {300, 30.f}}) {
+      const Penalties pen = make_penalties(9, pg.first, pg.second);
+      const PassState probe(cost.data(), img.data(), c.w, c.h, c.nd, pen, 1, 0xFu, 63);
+      EXPECT_EQ(probe.narrow, pg.first == 130);
       std::vector<std::vector<int>> naive(8);
       for (int r = 0; r < 8; ++r) {
         naive[r] = naive_path(cost, img, c.w, c.h, c.nd, pen, kDirDx[r], kDirDy[r]);
-        const auto got = aggregate(cost.data(), img.data(), c.w, c.h, c.nd, pen, 1u << r);
+        const auto got = aggregate(cost.data(), img.data(), c.w, c.h, c.nd, pen, 1u << r, 63);
         ASSERT_EQ(got.size(), naive[r].size());
         for (size_t i = 0; i < got.size(); ++i)
           ASSERT_EQ(int(got[i]), naive[r][i]) << "direction " << r << " case " << c.w << "x" << c.h << "x" << c.nd
                                               << " at " << i;
       }
-      for (unsigned mask : {kMask4, kMask8}) {
-        const auto got = aggregate(cost.data(), img.data(), c.w, c.h, c.nd, pen, mask);
-        for (size_t i = 0; i < got.size(); ++i) {
-          int want = 0;
-          for (int r = 0; r < 8; ++r)
-            if (mask & (1u << r)) want += naive[r][i];
-          ASSERT_EQ(int(got[i]), want) << "mask " << mask << " at " << i;
+      // 4- and 8-path modes: fused kernels (AVX-512 when the CPU has it, and the portable one)
+      for (unsigned mask : {kMask4, kMask8})
+        for (bool avx512 : {true, false}) {
+          const auto got = aggregate(cost.data(), img.data(), c.w, c.h, c.nd, pen, mask, 63, avx512);
+          for (size_t i = 0; i < got.size(); ++i) {
+            int want = 0;
+            for (int r = 0; r < 8; ++r)
+              if (mask & (1u << r)) want += naive[r][i];
+            ASSERT_EQ(int(got[i]), want) << "mask " << mask << " avx512 " << avx512 << " at " << i;
+          }
         }
-      }
     }
   }
 }
@@ -230,13 +236,19 @@ TEST(StereoWta, VectorAndScalarVariantsAgree) {
       p.lr_max_diff = 1;
       std::vector<float> a(W), b(W);
       std::vector<int16_t> work(3 * W);
-      wta_row(S.data(), W, D, p, a.data(), work.data());
       wta_row_scalar(S.data(), W, D, p, b.data(), work.data());
-      for (int x = 0; x < W; ++x) {
-        if (std::isnan(b[x]))
-          EXPECT_TRUE(std::isnan(a[x])) << D << " " << x;
-        else
-          EXPECT_EQ(a[x], b[x]) << D << " " << x;
+      std::vector<void (*)(const int16_t*, int, int, const WtaParams&, float*, int16_t*)> variants = {&wta_row};
+      if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("bmi")) variants.push_back(&wta_row_avx2);
+      if (__builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl"))
+        variants.push_back(&wta_row_avx512);
+      for (size_t v = 0; v < variants.size(); ++v) {
+        variants[v](S.data(), W, D, p, a.data(), work.data());
+        for (int x = 0; x < W; ++x) {
+          if (std::isnan(b[x]))
+            EXPECT_TRUE(std::isnan(a[x])) << "variant " << v << " D " << D << " x " << x;
+          else
+            EXPECT_EQ(a[x], b[x]) << "variant " << v << " D " << D << " x " << x;
+        }
       }
     }
   }
@@ -253,6 +265,60 @@ TEST(StereoPost, SpecklesRemovedAndLargeRegionsKept) {
       const bool speckle = y >= 2 && y < 4 && x >= 2 && x < 4;
       EXPECT_EQ(std::isnan(d[size_t(y) * W + x]), speckle) << x << "," << y;
     }
+}
+
+TEST(StereoPost, SpeckleLabelsSplitIntoBandsMatchWholeImage) {
+  const int W = 53, H = 41;
+  std::mt19937 rng(23);
+  std::uniform_int_distribution<int> u(0, 3);
+  std::bernoulli_distribution hole(0.2);
+  for (int trial = 0; trial < 5; ++trial) {
+    std::vector<float> d(size_t(W) * H);
+    for (auto& v : d) v = hole(rng) ? std::numeric_limits<float>::quiet_NaN() : float(u(rng));
+    std::vector<float> whole = d, split = d;
+    filter_speckles(whole.data(), W, H, 12, 1.f);
+    SpeckleLabels sl(split.data(), W, H, 1.f);
+    const int cuts[] = {0, 7, 20, 21, H};
+    for (int i = 0; i + 1 < 5; ++i) sl.label_rows(cuts[i], cuts[i + 1]);
+    for (int i = 1; i + 1 < 5; ++i) sl.merge_seam(cuts[i]);
+    sl.apply_rows(0, H, 12);
+    int removed = 0;
+    for (size_t i = 0; i < d.size(); ++i) {
+      ASSERT_EQ(std::isnan(whole[i]), std::isnan(split[i])) << i;
+      removed += std::isnan(whole[i]) && !std::isnan(d[i]);
+    }
+    EXPECT_GT(removed, 0);
+  }
+}
+
+TEST(StereoPost, MedianOfValidPixelsMatchesNaive) {
+  const int W = 37, H = 21;
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<float> u(0.f, 50.f);
+  std::bernoulli_distribution hole(0.35);
+  for (int ksize : {3, 5}) {
+    std::vector<float> d(size_t(W) * H);
+    for (auto& v : d) v = hole(rng) ? std::numeric_limits<float>::quiet_NaN() : std::round(u(rng) * 4) / 4;
+    std::vector<float> want = d;
+    const int r = ksize / 2;
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        if (std::isnan(d[size_t(y) * W + x])) continue;
+        std::vector<float> v;
+        for (int yy = std::max(0, y - r); yy <= std::min(H - 1, y + r); ++yy)
+          for (int xx = std::max(0, x - r); xx <= std::min(W - 1, x + r); ++xx)
+            if (!std::isnan(d[size_t(yy) * W + xx])) v.push_back(d[size_t(yy) * W + xx]);
+        std::sort(v.begin(), v.end());
+        want[size_t(y) * W + x] = v[v.size() / 2];
+      }
+    median_valid(d.data(), W, H, ksize, nullptr);
+    for (size_t i = 0; i < d.size(); ++i) {
+      if (std::isnan(want[i]))
+        EXPECT_TRUE(std::isnan(d[i])) << i;
+      else
+        EXPECT_EQ(d[i], want[i]) << "ksize " << ksize << " at " << i;
+    }
+  }
 }
 
 TEST(StereoPost, FillHolesIsDenseAndTakesBackground) {

@@ -1,15 +1,19 @@
 // Semi-Global Matching pipeline (public API in holoscene/stereo/sgm.hpp).
 #include "holoscene/stereo/sgm.hpp"
 
-#include <omp.h>
-
 #include <algorithm>
+#include <atomic>
+#include <condition_variable>
+#include <exception>
+#include <thread>
 #include <memory>
 #include <mutex>
 #include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include <emmintrin.h>
 
 #include <opencv2/imgproc.hpp>
 
@@ -19,6 +23,47 @@
 namespace holoscene::stereo {
 
 namespace {
+
+/// Barrier for n (1 or 2) threads: spins for a few microseconds, then blocks (a loaded machine must not
+/// burn the waiting thread's time); abandon() releases the waiters for good (the other thread failed).
+class Barrier {
+ public:
+  explicit Barrier(int n) : n_(n) {}
+  void wait() {
+    if (n_ <= 1) return;
+    const unsigned gen = gen_.load(std::memory_order_acquire);
+    if (arrived_.fetch_add(1, std::memory_order_acq_rel) + 1 == n_) {
+      arrived_.store(0, std::memory_order_relaxed);
+      {
+        std::lock_guard<std::mutex> lock(m_);
+        gen_.fetch_add(1, std::memory_order_release);
+      }
+      cv_.notify_all();
+      return;
+    }
+    for (int i = 0; i < 4000; ++i) {
+      if (gen_.load(std::memory_order_acquire) != gen || abandoned_.load()) return;
+      _mm_pause();
+    }
+    std::unique_lock<std::mutex> lock(m_);
+    cv_.wait(lock, [&] { return gen_.load(std::memory_order_acquire) != gen || abandoned_.load(); });
+  }
+  void abandon() {
+    {
+      std::lock_guard<std::mutex> lock(m_);
+      abandoned_ = true;
+    }
+    cv_.notify_all();
+  }
+
+ private:
+  int n_;
+  std::atomic<int> arrived_{0};
+  std::atomic<unsigned> gen_{0};
+  std::atomic<bool> abandoned_{false};
+  std::mutex m_;
+  std::condition_variable cv_;
+};
 
 [[noreturn]] void bad(const std::string& msg) { throw std::invalid_argument(msg); }
 
@@ -77,7 +122,6 @@ void SGMParams::validate(int width) const {
 /// Buffers of one computation, kept by an SGM object so repeated calls do not fault in fresh pages.
 struct SGM::Workspace {
   std::vector<uint64_t> cl, cr;
-  std::vector<uint8_t> cost;
   std::vector<int16_t> S;
 };
 
@@ -107,10 +151,6 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
 
   uint64_t* cl = sized(ws.cl, npix);
   uint64_t* cr = sized(ws.cr, npix);
-  detail::census(left.ptr<uint8_t>(), W, H, params.census_width, params.census_height, cl);
-  detail::census(right.ptr<uint8_t>(), W, H, params.census_width, params.census_height, cr);
-  uint8_t* cost = sized(ws.cost, npix * D);
-  detail::hamming_cost(cl, cr, W, H, params.min_disparity, D, cost);
 
   const detail::Penalties pen = detail::make_penalties(params.p1, params.p2, params.p2_gamma);
   const unsigned mask = params.paths == 8 ? detail::kMask8 : detail::kMask4;
@@ -120,59 +160,135 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   wp.lr_max_diff = params.lr_max_diff;
   wp.subpixel = params.subpixel;
 
-  cv::Mat disp(H, W, CV_32F);
+  cv::Mat wta_out(H, W, CV_32F);
+  // S holds one pass's sums until the other pass reaches the row; the matching costs are recomputed per
+  // row from the census images (in cache) instead of being stored: the volume traffic is the bottleneck.
   int16_t* S = sized(ws.S, npix * D);
   const size_t rs = size_t(W) * D;
   const uint8_t* img = left.ptr<uint8_t>();
-  detail::PassState fwd(cost, img, W, H, D, pen, +1, mask & 0xFu);
-  detail::PassState bwd(cost, img, W, H, D, pen, -1, (mask >> 4) & 0xFu);
+  const int max_cost = params.census_width * params.census_height - 1;
+  const int dmin = params.min_disparity;
+  detail::PassState fwd = detail::make_census_pass(cl, cr, dmin, img, W, H, D, pen, +1, mask & 0xFu, max_cost);
+  detail::PassState bwd = detail::make_census_pass(cl, cr, dmin, img, W, H, D, pen, -1, (mask >> 4) & 0xFu, max_cost);
   std::vector<int16_t> work0(3 * size_t(W)), work1(3 * size_t(W));
-  auto wta = [&](int y, int16_t* work) { detail::wta_row(S + y * rs, W, D, wp, disp.ptr<float>(y), work); };
+  std::vector<int16_t> row0(rs), row1(rs);
+  // first visit of a row: sums into a cached row, streamed to S; second visit: S + sums -> WTA
+  auto store = [&](detail::PassState& st, int y, int16_t* row) {
+    detail::pass_row(st, y, nullptr, row);
+    detail::stream_copy(row, S + y * rs, rs);
+  };
+  auto finish = [&](detail::PassState& st, int y, int16_t* row, int16_t* work) {
+    detail::pass_row(st, y, S + y * rs, row);
+    detail::wta_row(row, W, D, wp, wta_out.ptr<float>(y), work);
+  };
 
-  // Two independent passes. With two threads: phase 1, the forward pass stores the top half while the
-  // backward pass stores the bottom half; phase 2, each pass adds its half of the other pass's rows and
-  // runs the winner-take-all on them, so S is written once and read once.
-  const int threads = std::min(2, holoscene::get_num_threads());
-  const int mid = H / 2;
-  auto serial = [&] {
-    for (int y = 0; y < H; ++y) detail::pass_row(fwd, y, S + y * rs, false);
-    for (int y = H - 1; y >= 0; --y) {
-      detail::pass_row(bwd, y, S + y * rs, true);
-      wta(y, work0.data());
+  const uint8_t* rimg = right.ptr<uint8_t>();
+  auto census_rows = [&](int y0, int y1) {
+    detail::census_rows(img, W, H, params.census_width, params.census_height, y0, y1, cl);
+    detail::census_rows(rimg, W, H, params.census_width, params.census_height, y0, y1, cr);
+  };
+  // WTA -> wta_out; median -> post (in place of nothing: a second image); speckles in place on post;
+  // filling: holes of post filled in place, then a median of the filled pixels -> filled.
+  const bool median = params.median >= 3;
+  cv::Mat post = median ? cv::Mat(H, W, CV_32F) : wta_out;
+  float* d = post.ptr<float>();
+  auto median_rows = [&](int y0, int y1) {
+    if (median) detail::median_rows(wta_out.ptr<float>(), d, W, H, params.median, nullptr, y0, y1);
+  };
+  const bool speckles = params.speckle_size > 0;
+  std::unique_ptr<detail::SpeckleLabels> sl;
+  if (speckles) sl = std::make_unique<detail::SpeckleLabels>(d, W, H, params.speckle_range);
+  cv::Mat filled;
+  std::unique_ptr<detail::FillState> fs;
+  if (params.fill) {
+    filled.create(H, W, CV_32F);
+    fs = std::make_unique<detail::FillState>(d, W, H, float(params.min_disparity));
+    fs->dst = filled.ptr<float>();
+  }
+
+  // The whole pipeline runs as two workers with a blocking barrier: worker 0 owns the top half, worker 1
+  // the bottom half. Phase 1: census of its half and one pass over it (forward pass for the top, backward
+  // for the bottom), sums stored in S. Phase 2: each pass continues into the other half, adds the stored
+  // sums and runs the winner-take-all, so S is written once and read once. Then median, speckle labelling
+  // (bands joined at the seam) and filling, stage by stage. A blocking barrier (not OpenMP's spinning one)
+  // keeps a loaded machine from burning the waiting thread's time; with one thread the stages run in order.
+  const int nworkers = (holoscene::get_num_threads() >= 2 && H >= 2) ? 2 : 1;
+  const int mid = nworkers == 2 ? H / 2 : H;
+  Barrier barrier(nworkers);
+  auto worker = [&](int tid) {
+    const int y0 = tid == 0 ? 0 : mid, y1 = tid == 0 ? mid : H;
+    int16_t* row = tid == 0 ? row0.data() : row1.data();
+    int16_t* work = tid == 0 ? work0.data() : work1.data();
+    census_rows(y0, y1);
+    if (tid == 0)
+      for (int y = 0; y < mid; ++y) store(fwd, y, row);
+    else
+      for (int y = H - 1; y >= mid; --y) store(bwd, y, row);
+    detail::stream_fence();
+    barrier.wait();
+    if (nworkers == 1) {
+      for (int y = H - 1; y >= 0; --y) finish(bwd, y, row, work);
+    } else if (tid == 0) {
+      for (int y = mid; y < H; ++y) finish(fwd, y, row, work);
+    } else {
+      for (int y = mid - 1; y >= 0; --y) finish(bwd, y, row, work);
+    }
+    barrier.wait();
+    const int b0 = y0, b1 = nworkers == 1 ? H : y1;  // this worker's band
+    median_rows(b0, b1);
+    if (speckles) {
+      sl->label_rows(b0, b1);  // reads only the band, which this worker just wrote
+      barrier.wait();
+      if (tid == 0 && nworkers == 2) sl->merge_seam(mid);
+      barrier.wait();
+      sl->apply_rows(b0, b1, params.speckle_size);
+    }
+    if (fs) {
+      fs->mark_rows(b0, b1);
+      barrier.wait();
+      if (tid == 0) fs->prepare();
+      barrier.wait();
+      if (!fs->active()) return;
+      if (nworkers == 1) {
+        fs->scan(true);
+        fs->scan(false);
+      } else {
+        fs->scan(tid == 0);
+      }
+      barrier.wait();
+      fs->combine_rows(b0, b1);
+      barrier.wait();
+      if (fs->unreached.load()) {
+        if (tid == 0) fs->sweep();
+        barrier.wait();
+      }
+      fs->median_rows_filled(b0, b1);
     }
   };
-  if (threads < 2 || H < 2) {
-    serial();
+  if (nworkers == 1) {
+    worker(0);
   } else {
-#pragma omp parallel num_threads(2)
-    {
-      const int tid = omp_get_thread_num();
-      if (omp_get_num_threads() < 2) {
-        serial();
-      } else {
-        if (tid == 0)
-          for (int y = 0; y < mid; ++y) detail::pass_row(fwd, y, S + y * rs, false);
-        else if (tid == 1)
-          for (int y = H - 1; y >= mid; --y) detail::pass_row(bwd, y, S + y * rs, false);
-#pragma omp barrier
-        if (tid == 0)
-          for (int y = mid; y < H; ++y) {
-            detail::pass_row(fwd, y, S + y * rs, true);
-            wta(y, work0.data());
-          }
-        else if (tid == 1)
-          for (int y = mid - 1; y >= 0; --y) {
-            detail::pass_row(bwd, y, S + y * rs, true);
-            wta(y, work1.data());
-          }
+    std::exception_ptr err;
+    std::thread helper([&] {
+      try {
+        worker(1);
+      } catch (...) {
+        err = std::current_exception();
+        barrier.abandon();
       }
+    });
+    try {
+      worker(0);
+    } catch (...) {
+      barrier.abandon();
+      helper.join();
+      throw;
     }
+    helper.join();
+    if (err) std::rethrow_exception(err);
   }
-  float* d = disp.ptr<float>();
-  if (params.median >= 3) detail::median_valid(d, W, H, params.median, nullptr);
-  detail::filter_speckles(d, W, H, params.speckle_size, params.speckle_range);
-  if (params.fill) detail::fill_holes(d, W, H, float(params.min_disparity));
-  return disp;
+  if (fs && fs->active()) return filled;
+  return post;
 }
 
 }  // namespace

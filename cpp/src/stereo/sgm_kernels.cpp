@@ -11,6 +11,8 @@
 #include <limits>
 #include <memory>
 
+// GCC 12 warns about its own AVX-512 intrinsic headers (false positive, GCC bug 105593).
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <immintrin.h>
 
 #include "../core/parallel.hpp"
@@ -26,38 +28,60 @@ namespace holoscene::stereo::detail {
 HOLOSCENE_CLONES
 void census_row(const uint8_t* const* rows, int width, int win_w, int win_h, uint64_t* out) {
   // rows[j] points to row (y - win_h/2 + j) of the image padded by win_w/2 columns on both sides.
+  // Neighbour i (raster order, centre skipped) sets bit n - 1 - i; the bits are built 8 at a time in byte
+  // lanes (bit position 8 * byte + b <-> neighbour n - 1 - 8 * byte - b), then widened into the words.
   const int rw = win_w / 2, rh = win_h / 2;
   const uint8_t* centre = rows[rh] + rw;
-  for (int x = 0; x < width; ++x) out[x] = 0;
-  for (int j = 0; j < win_h; ++j) {
-    for (int i = 0; i < win_w; ++i) {
-      if (j == rh && i == rw) continue;
-      const uint8_t* nb = rows[j] + i;
-      for (int x = 0; x < width; ++x) out[x] = (out[x] << 1) | uint64_t(nb[x] < centre[x]);
+  const uint8_t* nbs[64];
+  int n = 0;
+  for (int j = 0; j < win_h; ++j)
+    for (int i = 0; i < win_w; ++i)
+      if (!(j == rh && i == rw)) nbs[n++] = rows[j] + i;
+  uint8_t plane[1024];
+  for (int x0 = 0; x0 < width; x0 += 1024) {
+    const int len = std::min(1024, width - x0);
+    uint64_t* o = out + x0;
+    const uint8_t* cc = centre + x0;
+    for (int x = 0; x < len; ++x) o[x] = 0;
+    for (int byte = 0; byte * 8 < n; ++byte) {
+      for (int x = 0; x < len; ++x) plane[x] = 0;
+      for (int b = 0; b < 8; ++b) {
+        const int i = n - 1 - 8 * byte - b;
+        if (i < 0) break;
+        const uint8_t* nb = nbs[i] + x0;
+        const uint8_t bit = uint8_t(1u << b);
+        for (int x = 0; x < len; ++x) plane[x] = uint8_t(plane[x] | (nb[x] < cc[x] ? bit : 0));
+      }
+      const int shift = 8 * byte;
+      for (int x = 0; x < len; ++x) o[x] |= uint64_t(plane[x]) << shift;
     }
   }
 }
 
-void census(const uint8_t* img, int width, int height, int win_w, int win_h, uint64_t* out) {
+void census_rows(const uint8_t* img, int width, int height, int win_w, int win_h, int y0, int y1, uint64_t* out) {
   const int rw = win_w / 2, rh = win_h / 2;
   const int pw = width + 2 * rw;
-  // Rows padded horizontally (replicated border); vertical border by clamping the row index.
-  std::vector<uint8_t> padded(size_t(height) * pw);
-  for (int y = 0; y < height; ++y) {
-    uint8_t* p = padded.data() + size_t(y) * pw;
-    const uint8_t* s = img + size_t(y) * width;
-    std::memset(p, s[0], rw);
-    std::memcpy(p + rw, s, width);
-    std::memset(p + rw + width, s[width - 1], rw);
-  }
-  holoscene::detail::parallel_for(0, height, [&](int y) {
-    const uint8_t* rows[64];
+  // The window's rows padded horizontally (replicated border); vertical border by clamping the row index.
+  std::vector<uint8_t> padded(size_t(win_h) * pw);
+  const uint8_t* rows[16];
+  for (int y = y0; y < y1; ++y) {
     for (int j = 0; j < win_h; ++j) {
-      const int yy = std::clamp(y - rh + j, 0, height - 1);
-      rows[j] = padded.data() + size_t(yy) * pw;
+      const uint8_t* src = img + size_t(std::clamp(y - rh + j, 0, height - 1)) * width;
+      uint8_t* p = padded.data() + size_t(j) * pw;
+      std::memset(p, src[0], rw);
+      std::memcpy(p + rw, src, width);
+      std::memset(p + rw + width, src[width - 1], rw);
+      rows[j] = p;
     }
     census_row(rows, width, win_w, win_h, out + size_t(y) * width);
-  }, 8);
+  }
+}
+
+void census(const uint8_t* img, int width, int height, int win_w, int win_h, uint64_t* out) {
+  const int chunk = 16;
+  holoscene::detail::parallel_for(0, (height + chunk - 1) / chunk, [&](int c) {
+    census_rows(img, width, height, win_w, win_h, c * chunk, std::min(height, (c + 1) * chunk), out);
+  });
 }
 
 // ------------------------------------------------------------------------------------------------
@@ -128,43 +152,53 @@ namespace {
 
 
 // L_r(p, d) = C(p, d) + min(L(q, d), L(q, d +- 1) + P1, min_k L(q, k) + P2) - min_k L(q, k), q = p - r.
-template <bool kAdd>
-HOLOSCENE_INLINE int16_t path_update(const int16_t* __restrict lp, int16_t mn_prev, const uint8_t* __restrict c,
-                                     int nd, int16_t p1, int16_t p2, int16_t* __restrict lo,
-                                     int16_t* __restrict acc) {
-  const int16_t base = int16_t(mn_prev + p2);
-  int16_t mn = SHRT_MAX;
+// T = int16_t, or uint8_t when every value fits (PassState::narrow): then mn_prev + p2 is clamped to 255,
+// which changes nothing since every real path cost is <= 255 - p1.
+template <class T, bool kAdd>
+HOLOSCENE_INLINE int path_update(const T* __restrict lp, int mn_prev, const uint8_t* __restrict c, int nd, int p1,
+                                 int p2, T* __restrict lo, int16_t* __restrict acc) {
+  const T base = T(std::min(mn_prev + p2, int(std::numeric_limits<T>::max())));
+  const T tp1 = T(p1), tmn = T(mn_prev);
+  T mn = std::numeric_limits<T>::max();
   for (int d = 0; d < nd; ++d) {
-    int16_t nb = int16_t(std::min(lp[d - 1], lp[d + 1]) + p1);
-    int16_t v = std::min(std::min(lp[d], nb), base);
-    v = int16_t(v + int16_t(c[d]) - mn_prev);
+    const T nb = T(std::min(lp[d - 1], lp[d + 1]) + tp1);
+    T v = std::min(std::min(lp[d], nb), base);
+    v = T(v - tmn + T(c[d]));
     lo[d] = v;
-    acc[d] = kAdd ? int16_t(acc[d] + v) : v;
+    acc[d] = kAdd ? int16_t(acc[d] + v) : int16_t(v);
     mn = std::min(mn, v);
   }
   return mn;
 }
 
-template <bool kAdd>
-HOLOSCENE_INLINE int16_t path_start(const uint8_t* __restrict c, int nd, int16_t* __restrict lo,
-                                    int16_t* __restrict acc) {
-  int16_t mn = SHRT_MAX;
+template <class T, bool kAdd>
+HOLOSCENE_INLINE int path_start(const uint8_t* __restrict c, int nd, T* __restrict lo, int16_t* __restrict acc) {
+  T mn = std::numeric_limits<T>::max();
   for (int d = 0; d < nd; ++d) {
-    const int16_t v = c[d];
+    const T v = T(c[d]);
     lo[d] = v;
-    acc[d] = kAdd ? int16_t(acc[d] + v) : v;
+    acc[d] = kAdd ? int16_t(acc[d] + v) : int16_t(v);
     mn = std::min(mn, v);
   }
   return mn;
 }
 
-}  // namespace
-
-namespace {
+template <class T>
+HOLOSCENE_INLINE T* row_buffer(PassState& st, int k, int b);
+template <>
+HOLOSCENE_INLINE int16_t* row_buffer<int16_t>(PassState& st, int k, int b) { return st.rowbuf[k][b].data(); }
+template <>
+HOLOSCENE_INLINE uint8_t* row_buffer<uint8_t>(PassState& st, int k, int b) { return st.rowbuf8[k][b].data(); }
+template <class T>
+HOLOSCENE_INLINE T* h_buffer(PassState& st, int b);
+template <>
+HOLOSCENE_INLINE int16_t* h_buffer<int16_t>(PassState& st, int b) { return st.hbuf[b].data(); }
+template <>
+HOLOSCENE_INLINE uint8_t* h_buffer<uint8_t>(PassState& st, int b) { return st.hbuf8[b].data(); }
 
 // One row of a pass; kAdd: the first direction also adds to srow (else it overwrites srow).
-template <bool kAdd>
-HOLOSCENE_INLINE void pass_row_impl(PassState& st, int y, int16_t* srow) {
+template <class T, bool kAdd>
+HOLOSCENE_INLINE void pass_row_impl(PassState& st, int y, const uint8_t* crow, int16_t* srow) {
   const int W = st.W, D = st.D, Ds = st.Ds, s = st.sign;
   const unsigned mask = st.mask;
   const bool first = !st.started;
@@ -172,46 +206,50 @@ HOLOSCENE_INLINE void pass_row_impl(PassState& st, int y, int16_t* srow) {
   const int pb = st.cur ^ 1, cb = st.cur;  // previous-row / current-row buffer index
   const uint8_t* irow = st.img + size_t(y) * W;
   const uint8_t* iprev = first ? nullptr : st.img + size_t(y - s) * W;
-  const int16_t p1 = st.pen.p1;
+  const int p1 = st.pen.p1;
   const int16_t* p2t = st.pen.p2_table;
   int hb = 0;
-  int16_t hmin = 0;
+  int hmin = 0;
   // predecessor column offsets of the row directions (diag, vert, anti)
   const int qoff[3] = {-s, 0, s};
+  T* rb_prev[3] = {nullptr, nullptr, nullptr};
+  T* rb_cur[3] = {nullptr, nullptr, nullptr};
+  for (int k = 0; k < 3; ++k)
+    if (mask & (2u << k)) rb_prev[k] = row_buffer<T>(st, k, pb), rb_cur[k] = row_buffer<T>(st, k, cb);
   for (int i = 0; i < W; ++i) {
     const int x = s > 0 ? i : W - 1 - i;
-    const uint8_t* c = st.cost + (size_t(y) * W + x) * D;
+    const uint8_t* c = crow + size_t(x) * D;
     int16_t* acc = srow + size_t(x) * D;
     const int ip = irow[x];
     bool add = kAdd;
     if (mask & 1u) {
-      int16_t* lo = st.hbuf[hb ^ 1].data() + 1;
+      T* lo = h_buffer<T>(st, hb ^ 1) + 1;
       if (i == 0) {
-        hmin = add ? path_start<true>(c, D, lo, acc) : path_start<false>(c, D, lo, acc);
+        hmin = add ? path_start<T, true>(c, D, lo, acc) : path_start<T, false>(c, D, lo, acc);
       } else {
         const int g = std::abs(ip - int(irow[x - s]));
-        const int16_t* lp = st.hbuf[hb].data() + 1;
-        hmin = add ? path_update<true>(lp, hmin, c, D, p1, p2t[g], lo, acc)
-                   : path_update<false>(lp, hmin, c, D, p1, p2t[g], lo, acc);
+        const T* lp = h_buffer<T>(st, hb) + 1;
+        hmin = add ? path_update<T, true>(lp, hmin, c, D, p1, p2t[g], lo, acc)
+                   : path_update<T, false>(lp, hmin, c, D, p1, p2t[g], lo, acc);
       }
       hb ^= 1;
       add = true;
     }
     for (int k = 0; k < 3; ++k) {
       if (!(mask & (2u << k))) continue;
-      int16_t* lo = st.rowbuf[k][cb].data() + size_t(x) * Ds + 1;
+      T* lo = rb_cur[k] + size_t(x) * Ds + 1;
       const int xq = x + qoff[k];
-      int16_t mn;
+      int mn;
       if (first || xq < 0 || xq >= W) {
-        mn = add ? path_start<true>(c, D, lo, acc) : path_start<false>(c, D, lo, acc);
+        mn = add ? path_start<T, true>(c, D, lo, acc) : path_start<T, false>(c, D, lo, acc);
       } else {
         const int g = std::abs(ip - int(iprev[xq]));
-        const int16_t* lp = st.rowbuf[k][pb].data() + size_t(xq) * Ds + 1;
-        const int16_t mp = st.rowmin[k][pb][xq];
-        mn = add ? path_update<true>(lp, mp, c, D, p1, p2t[g], lo, acc)
-                 : path_update<false>(lp, mp, c, D, p1, p2t[g], lo, acc);
+        const T* lp = rb_prev[k] + size_t(xq) * Ds + 1;
+        const int mp = st.rowmin[k][pb][xq];
+        mn = add ? path_update<T, true>(lp, mp, c, D, p1, p2t[g], lo, acc)
+                 : path_update<T, false>(lp, mp, c, D, p1, p2t[g], lo, acc);
       }
-      st.rowmin[k][cb][x] = mn;
+      st.rowmin[k][cb][x] = int16_t(mn);
       add = true;
     }
     if (!add)
@@ -220,34 +258,411 @@ HOLOSCENE_INLINE void pass_row_impl(PassState& st, int y, int16_t* srow) {
   st.cur ^= 1;
 }
 
+// All directions of the pass (kDirs: local bits, 0xF = 8-path mode, 0x5 = 4-path mode) in one loop over d,
+// so S is loaded and stored once per pixel. A path that starts at p uses an all-zero predecessor with
+// minimum 0, which gives exactly L = C.
+constexpr int kPrefetchPixels = 12;
+
+template <class T, bool kAdd, unsigned kDirs>
+HOLOSCENE_INLINE void pass_row_fused(PassState& st, int y, const uint8_t* crow, const int16_t* sin,
+                                    int16_t* srow, T* zeros) {
+  constexpr bool kH = kDirs & 1u, kA = kDirs & 2u, kV = kDirs & 4u, kB = kDirs & 8u;
+  const int W = st.W, D = st.D, Ds = st.Ds, s = st.sign;
+  const bool first = !st.started;
+  st.started = true;
+  const int pb = st.cur ^ 1, cb = st.cur;
+  const uint8_t* irow = st.img + size_t(y) * W;
+  const uint8_t* iprev = first ? irow : st.img + size_t(y - s) * W;
+  const T tp1 = T(st.pen.p1);
+  const int16_t* p2t = st.pen.p2_table;
+  constexpr int kMax = std::numeric_limits<T>::max();
+  T* zp = zeros + 1;
+  T *pA = nullptr, *cA = nullptr, *pV = nullptr, *cV = nullptr, *pB = nullptr, *cB = nullptr;
+  int16_t *mA = nullptr, *nA = nullptr, *mV = nullptr, *nV = nullptr, *mB = nullptr, *nB = nullptr;
+  if (kA) pA = row_buffer<T>(st, 0, pb), cA = row_buffer<T>(st, 0, cb), mA = st.rowmin[0][pb].data(), nA = st.rowmin[0][cb].data();
+  if (kV) pV = row_buffer<T>(st, 1, pb), cV = row_buffer<T>(st, 1, cb), mV = st.rowmin[1][pb].data(), nV = st.rowmin[1][cb].data();
+  if (kB) pB = row_buffer<T>(st, 2, pb), cB = row_buffer<T>(st, 2, cb), mB = st.rowmin[2][pb].data(), nB = st.rowmin[2][cb].data();
+  int hb = 0;
+  int hmin = 0;
+  for (int i = 0; i < W; ++i) {
+    const int x = s > 0 ? i : W - 1 - i;
+    const uint8_t* __restrict c = crow + size_t(x) * D;
+    const int16_t* prev = kAdd ? sin + size_t(x) * D : nullptr;  // may alias acc (in place)
+    int16_t* acc = srow + size_t(x) * D;
+    if (kAdd) {
+      // the other pass's sums come from DRAM: prefetch them a few pixels ahead in scan order
+      const int xp = x + s * kPrefetchPixels;
+      if (xp >= 0 && xp < W) {
+        const char* pf = reinterpret_cast<const char*>(sin + size_t(xp) * D);
+        for (int b = 0; b < 2 * D; b += 64) __builtin_prefetch(pf + b, 0, 0);
+      }
+    }
+    const int ip = irow[x];
+    // predecessors
+    const T* __restrict lH = zp;
+    T* __restrict oH = zp;
+    int mnH = 0, bH = kMax;
+    if (kH) {
+      oH = h_buffer<T>(st, hb ^ 1) + 1;
+      if (i > 0) {
+        lH = h_buffer<T>(st, hb) + 1;
+        mnH = hmin;
+        bH = std::min(mnH + p2t[std::abs(ip - int(irow[x - s]))], kMax);
+      }
+    }
+    const T* __restrict lA = zp;
+    const T* __restrict lV = zp;
+    const T* __restrict lB = zp;
+    T* __restrict oA = zp;
+    T* __restrict oV = zp;
+    T* __restrict oB = zp;
+    int mnA = 0, mnV = 0, mnB = 0, bA = kMax, bV = kMax, bB = kMax;
+    if (kA) {
+      oA = cA + size_t(x) * Ds + 1;
+      const int xq = x - s;
+      if (!first && xq >= 0 && xq < W) {
+        lA = pA + size_t(xq) * Ds + 1;
+        mnA = mA[xq];
+        bA = std::min(mnA + p2t[std::abs(ip - int(iprev[xq]))], kMax);
+      }
+    }
+    if (kV) {
+      oV = cV + size_t(x) * Ds + 1;
+      if (!first) {
+        lV = pV + size_t(x) * Ds + 1;
+        mnV = mV[x];
+        bV = std::min(mnV + p2t[std::abs(ip - int(iprev[x]))], kMax);
+      }
+    }
+    if (kB) {
+      oB = cB + size_t(x) * Ds + 1;
+      const int xq = x + s;
+      if (!first && xq >= 0 && xq < W) {
+        lB = pB + size_t(xq) * Ds + 1;
+        mnB = mB[xq];
+        bB = std::min(mnB + p2t[std::abs(ip - int(iprev[xq]))], kMax);
+      }
+    }
+    const T tmH = T(mnH), tmA = T(mnA), tmV = T(mnV), tmB = T(mnB);
+    const T tbH = T(bH), tbA = T(bA), tbV = T(bV), tbB = T(bB);
+    T minH = T(kMax), minA = T(kMax), minV = T(kMax), minB = T(kMax);
+#pragma GCC ivdep
+    for (int d = 0; d < D; ++d) {
+      const T cd = T(c[d]);
+      int16_t a = kAdd ? prev[d] : int16_t(0);
+      if (kH) {
+        T v = std::min(std::min(lH[d], T(std::min(lH[d - 1], lH[d + 1]) + tp1)), tbH);
+        v = T(v - tmH + cd);
+        oH[d] = v;
+        a = int16_t(a + v);
+        minH = std::min(minH, v);
+      }
+      if (kA) {
+        T v = std::min(std::min(lA[d], T(std::min(lA[d - 1], lA[d + 1]) + tp1)), tbA);
+        v = T(v - tmA + cd);
+        oA[d] = v;
+        a = int16_t(a + v);
+        minA = std::min(minA, v);
+      }
+      if (kV) {
+        T v = std::min(std::min(lV[d], T(std::min(lV[d - 1], lV[d + 1]) + tp1)), tbV);
+        v = T(v - tmV + cd);
+        oV[d] = v;
+        a = int16_t(a + v);
+        minV = std::min(minV, v);
+      }
+      if (kB) {
+        T v = std::min(std::min(lB[d], T(std::min(lB[d - 1], lB[d + 1]) + tp1)), tbB);
+        v = T(v - tmB + cd);
+        oB[d] = v;
+        a = int16_t(a + v);
+        minB = std::min(minB, v);
+      }
+      acc[d] = a;
+    }
+    if (kH) hmin = minH, hb ^= 1;
+    if (kA) nA[x] = minA;
+    if (kV) nV[x] = minV;
+    if (kB) nB[x] = minB;
+  }
+  st.cur ^= 1;
+}
+
+template <class T>
+HOLOSCENE_INLINE void pass_row_dispatch(PassState& st, int y, const uint8_t* crow, const int16_t* sin,
+                                        int16_t* sout, T* zeros) {
+  if (st.mask == 0xFu) {
+    if (sin)
+      pass_row_fused<T, true, 0xFu>(st, y, crow, sin, sout, zeros);
+    else
+      pass_row_fused<T, false, 0xFu>(st, y, crow, sin, sout, zeros);
+  } else if (st.mask == 0x5u) {
+    if (sin)
+      pass_row_fused<T, true, 0x5u>(st, y, crow, sin, sout, zeros);
+    else
+      pass_row_fused<T, false, 0x5u>(st, y, crow, sin, sout, zeros);
+  } else if (sin) {
+    if (sin != sout) std::memcpy(sout, sin, sizeof(int16_t) * size_t(st.W) * st.D);
+    pass_row_impl<T, true>(st, y, crow, sout);
+  } else {
+    pass_row_impl<T, false>(st, y, crow, sout);
+  }
+}
+
 }  // namespace
 
 HOLOSCENE_CLONES
-void pass_row(PassState& st, int y, int16_t* srow, bool add) {
-  if (add)
-    pass_row_impl<true>(st, y, srow);
-  else
-    pass_row_impl<false>(st, y, srow);
+void pass_row_wide(PassState& st, int y, const uint8_t* crow, const int16_t* sin, int16_t* sout) {
+  pass_row_dispatch<int16_t>(st, y, crow, sin, sout, st.zeros.data());
 }
 
+HOLOSCENE_CLONES
+void pass_row_narrow(PassState& st, int y, const uint8_t* crow, const int16_t* sin, int16_t* sout) {
+  pass_row_dispatch<uint8_t>(st, y, crow, sin, sout, st.zeros8.data());
+}
+
+// ------------------------------------------------------------------------------------------------
+// Hand-written AVX-512BW variant of pass_row_fused for uint8 path costs: same arithmetic, but the four
+// per-pixel minimum reductions (a third of the auto-vectorised loop's time) are done jointly.
+#define HOLOSCENE_AVX512_AGG __attribute__((target("avx512f,avx512bw,avx512vl,avx2,bmi,bmi2,popcnt")))
+
+namespace {
+
+HOLOSCENE_AVX512_AGG inline __mmask64 lanes64(int n) {
+  return n >= 64 ? ~__mmask64(0) : ((__mmask64(1) << n) - 1);
+}
+
+// Minima of the 64 u8 lanes of a, b, c, d -> out[0..3].
+HOLOSCENE_AVX512_AGG inline void hmin4_epu8(__m512i a, __m512i b, __m512i c, __m512i d, int* out) {
+  const __m256i a2 = _mm256_min_epu8(_mm512_castsi512_si256(a), _mm512_extracti64x4_epi64(a, 1));
+  const __m256i b2 = _mm256_min_epu8(_mm512_castsi512_si256(b), _mm512_extracti64x4_epi64(b, 1));
+  const __m256i c2 = _mm256_min_epu8(_mm512_castsi512_si256(c), _mm512_extracti64x4_epi64(c, 1));
+  const __m256i d2 = _mm256_min_epu8(_mm512_castsi512_si256(d), _mm512_extracti64x4_epi64(d, 1));
+  // ab: low 128 = a's halves, high 128 = b's halves (min), likewise cd
+  const __m256i ab = _mm256_min_epu8(_mm256_permute2x128_si256(a2, b2, 0x20), _mm256_permute2x128_si256(a2, b2, 0x31));
+  const __m256i cd = _mm256_min_epu8(_mm256_permute2x128_si256(c2, d2, 0x20), _mm256_permute2x128_si256(c2, d2, 0x31));
+  // per 128-bit lane: [a or b (8 bytes) | c or d (8 bytes)]
+  __m256i x = _mm256_min_epu8(_mm256_unpacklo_epi64(ab, cd), _mm256_unpackhi_epi64(ab, cd));
+  x = _mm256_min_epu8(x, _mm256_srli_epi64(x, 32));
+  x = _mm256_min_epu8(x, _mm256_srli_epi64(x, 16));
+  x = _mm256_min_epu8(x, _mm256_srli_epi64(x, 8));
+  const __m128i lo = _mm256_castsi256_si128(x), hi = _mm256_extracti128_si256(x, 1);
+  out[0] = _mm_extract_epi8(lo, 0);
+  out[2] = _mm_extract_epi8(lo, 8);
+  out[1] = _mm_extract_epi8(hi, 0);
+  out[3] = _mm_extract_epi8(hi, 8);
+}
+
+// One direction on one 64-lane chunk: returns the new path costs (masked-out lanes: 0xFF).
+HOLOSCENE_AVX512_AGG inline __m512i path_chunk(const uint8_t* l, uint8_t* o, __mmask64 m, __m512i cd, __m512i p1v,
+                                               __m512i basev, __m512i mnv) {
+  const __m512i l0 = _mm512_maskz_loadu_epi8(m, l);
+  const __m512i lm = _mm512_maskz_loadu_epi8(m, l - 1);
+  const __m512i lp = _mm512_maskz_loadu_epi8(m, l + 1);
+  const __m512i nb = _mm512_add_epi8(_mm512_min_epu8(lm, lp), p1v);
+  __m512i v = _mm512_min_epu8(_mm512_min_epu8(l0, nb), basev);
+  v = _mm512_add_epi8(_mm512_sub_epi8(v, mnv), cd);
+  _mm512_mask_storeu_epi8(o, m, v);
+  return v;
+}
+
+template <bool kAdd, bool kDiag>
+HOLOSCENE_AVX512_AGG void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_t* crow, const int16_t* sin,
+                                                  int16_t* srow) {
+  const int W = st.W, D = st.D, Ds = st.Ds, s = st.sign;
+  const bool first = !st.started;
+  st.started = true;
+  const int pb = st.cur ^ 1, cb = st.cur;
+  const uint8_t* irow = st.img + size_t(y) * W;
+  const uint8_t* iprev = first ? irow : st.img + size_t(y - s) * W;
+  const int16_t* p2t = st.pen.p2_table;
+  const __m512i p1v = _mm512_set1_epi8(char(st.pen.p1));
+  const __m512i ff = _mm512_set1_epi8(char(0xFF));
+  uint8_t* zp = st.zeros8.data() + 1;
+  uint8_t *pA = nullptr, *cA = nullptr, *pB = nullptr, *cB = nullptr;
+  int16_t *mA = nullptr, *nA = nullptr, *mB = nullptr, *nB = nullptr;
+  uint8_t* pV = st.rowbuf8[1][pb].data();
+  uint8_t* cV = st.rowbuf8[1][cb].data();
+  int16_t* mV = st.rowmin[1][pb].data();
+  int16_t* nV = st.rowmin[1][cb].data();
+  if (kDiag) {
+    pA = st.rowbuf8[0][pb].data(), cA = st.rowbuf8[0][cb].data();
+    mA = st.rowmin[0][pb].data(), nA = st.rowmin[0][cb].data();
+    pB = st.rowbuf8[2][pb].data(), cB = st.rowbuf8[2][cb].data();
+    mB = st.rowmin[2][pb].data(), nB = st.rowmin[2][cb].data();
+  }
+  int hb = 0, hmin = 0;
+  for (int i = 0; i < W; ++i) {
+    const int x = s > 0 ? i : W - 1 - i;
+    const uint8_t* c = crow + size_t(x) * D;
+    const int16_t* prev = kAdd ? sin + size_t(x) * D : nullptr;
+    int16_t* acc = srow + size_t(x) * D;
+    if (kAdd) {
+      const int xp = x + s * kPrefetchPixels;
+      if (xp >= 0 && xp < W) {
+        const char* pf = reinterpret_cast<const char*>(sin + size_t(xp) * D);
+        for (int b = 0; b < 2 * D; b += 64) _mm_prefetch(pf + b, _MM_HINT_NTA);
+      }
+    }
+    const int ip = irow[x];
+    // horizontal
+    uint8_t* oH = st.hbuf8[hb ^ 1].data() + 1;
+    const uint8_t* lH = zp;
+    int mnH = 0, bH = 255;
+    if (i > 0) {
+      lH = st.hbuf8[hb].data() + 1;
+      mnH = hmin;
+      bH = std::min(mnH + p2t[std::abs(ip - int(irow[x - s]))], 255);
+    }
+    // vertical
+    uint8_t* oV = cV + size_t(x) * Ds + 1;
+    const uint8_t* lV = zp;
+    int mnV = 0, bV = 255;
+    if (!first) {
+      lV = pV + size_t(x) * Ds + 1;
+      mnV = mV[x];
+      bV = std::min(mnV + p2t[std::abs(ip - int(iprev[x]))], 255);
+    }
+    // diagonals
+    uint8_t *oA = zp, *oB = zp;
+    const uint8_t *lA = zp, *lB = zp;
+    int mnA = 0, bA = 255, mnB = 0, bB = 255;
+    if (kDiag) {
+      oA = cA + size_t(x) * Ds + 1;
+      oB = cB + size_t(x) * Ds + 1;
+      const int xa = x - s, xb = x + s;
+      if (!first && xa >= 0 && xa < W) {
+        lA = pA + size_t(xa) * Ds + 1;
+        mnA = mA[xa];
+        bA = std::min(mnA + p2t[std::abs(ip - int(iprev[xa]))], 255);
+      }
+      if (!first && xb >= 0 && xb < W) {
+        lB = pB + size_t(xb) * Ds + 1;
+        mnB = mB[xb];
+        bB = std::min(mnB + p2t[std::abs(ip - int(iprev[xb]))], 255);
+      }
+    }
+    const __m512i bHv = _mm512_set1_epi8(char(bH)), mHv = _mm512_set1_epi8(char(mnH));
+    const __m512i bVv = _mm512_set1_epi8(char(bV)), mVv = _mm512_set1_epi8(char(mnV));
+    const __m512i bAv = _mm512_set1_epi8(char(bA)), mAv = _mm512_set1_epi8(char(mnA));
+    const __m512i bBv = _mm512_set1_epi8(char(bB)), mBv = _mm512_set1_epi8(char(mnB));
+    __m512i minH = ff, minV = ff, minA = ff, minB = ff;
+    for (int d = 0; d < D; d += 64) {
+      const __mmask64 m = lanes64(D - d);
+      const __m512i cd = _mm512_maskz_loadu_epi8(m, c + d);
+      const __m512i vH = path_chunk(lH + d, oH + d, m, cd, p1v, bHv, mHv);
+      const __m512i vV = path_chunk(lV + d, oV + d, m, cd, p1v, bVv, mVv);
+      minH = _mm512_mask_min_epu8(minH, m, minH, vH);
+      minV = _mm512_mask_min_epu8(minV, m, minV, vV);
+      // widen and sum into int16
+      __m512i s0 = _mm512_add_epi16(_mm512_cvtepu8_epi16(_mm512_castsi512_si256(vH)),
+                                    _mm512_cvtepu8_epi16(_mm512_castsi512_si256(vV)));
+      __m512i s1 = _mm512_add_epi16(_mm512_cvtepu8_epi16(_mm512_extracti64x4_epi64(vH, 1)),
+                                    _mm512_cvtepu8_epi16(_mm512_extracti64x4_epi64(vV, 1)));
+      if (kDiag) {
+        const __m512i vA = path_chunk(lA + d, oA + d, m, cd, p1v, bAv, mAv);
+        const __m512i vB = path_chunk(lB + d, oB + d, m, cd, p1v, bBv, mBv);
+        minA = _mm512_mask_min_epu8(minA, m, minA, vA);
+        minB = _mm512_mask_min_epu8(minB, m, minB, vB);
+        s0 = _mm512_add_epi16(s0, _mm512_add_epi16(_mm512_cvtepu8_epi16(_mm512_castsi512_si256(vA)),
+                                                   _mm512_cvtepu8_epi16(_mm512_castsi512_si256(vB))));
+        s1 = _mm512_add_epi16(s1, _mm512_add_epi16(_mm512_cvtepu8_epi16(_mm512_extracti64x4_epi64(vA, 1)),
+                                                   _mm512_cvtepu8_epi16(_mm512_extracti64x4_epi64(vB, 1))));
+      }
+      const int n = std::min(64, D - d);
+      const __mmask32 m0 = n >= 32 ? ~__mmask32(0) : __mmask32((1u << n) - 1u);
+      const __mmask32 m1 = n >= 64 ? ~__mmask32(0) : (n <= 32 ? __mmask32(0) : __mmask32((1u << (n - 32)) - 1u));
+      if (kAdd) {
+        s0 = _mm512_add_epi16(s0, _mm512_maskz_loadu_epi16(m0, prev + d));
+        s1 = _mm512_add_epi16(s1, _mm512_maskz_loadu_epi16(m1, prev + d + 32));
+      }
+      _mm512_mask_storeu_epi16(acc + d, m0, s0);
+      _mm512_mask_storeu_epi16(acc + d + 32, m1, s1);
+    }
+    int mins[4];
+    hmin4_epu8(minH, minV, minA, minB, mins);
+    hmin = mins[0];
+    hb ^= 1;
+    nV[x] = int16_t(mins[1]);
+    if (kDiag) {
+      nA[x] = int16_t(mins[2]);
+      nB[x] = int16_t(mins[3]);
+    }
+  }
+  st.cur ^= 1;
+}
+
+}  // namespace
+
+bool pass_row_u8_avx512(PassState& st, int y, const uint8_t* crow, const int16_t* sin, int16_t* sout) {
+  static const bool ok = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+                         __builtin_cpu_supports("avx512vl");
+  if (!ok || !st.narrow || st.disable_avx512 || (st.mask != 0xFu && st.mask != 0x5u)) return false;
+  const bool diag = st.mask == 0xFu;
+  if (sin) {
+    if (diag)
+      pass_row_u8_avx512_impl<true, true>(st, y, crow, sin, sout);
+    else
+      pass_row_u8_avx512_impl<true, false>(st, y, crow, sin, sout);
+  } else {
+    if (diag)
+      pass_row_u8_avx512_impl<false, true>(st, y, crow, sin, sout);
+    else
+      pass_row_u8_avx512_impl<false, false>(st, y, crow, sin, sout);
+  }
+  return true;
+}
+
+void pass_row(PassState& st, int y, const int16_t* sin, int16_t* sout) {
+  const uint8_t* crow;
+  if (st.cost) {
+    crow = st.cost + size_t(y) * st.W * st.D;
+  } else {
+    // Matching costs of row y from the census images, computed here so they stay in cache.
+    const int W = st.W, D = st.D;
+    const uint64_t* r = st.census_right + size_t(y) * W;
+    uint64_t* rev = st.rev.data();
+    for (int t = 0; t < W + D - 1; ++t) {
+      const long j = long(W) - 1 - st.dmin - t;
+      rev[t] = r[std::clamp<long>(j, 0, W - 1)];
+    }
+    hamming_row(st.census_left + size_t(y) * W, rev, W, D, st.costrow.data());
+    crow = st.costrow.data();
+  }
+  if (pass_row_u8_avx512(st, y, crow, sin, sout)) return;
+  if (st.narrow)
+    pass_row_narrow(st, y, crow, sin, sout);
+  else
+    pass_row_wide(st, y, crow, sin, sout);
+}
+
+void stream_copy(const int16_t* src, int16_t* dst, size_t n) {
+  size_t i = 0;
+  while (i < n && (reinterpret_cast<uintptr_t>(dst + i) & 15u)) {
+    dst[i] = src[i];
+    ++i;
+  }
+  for (; i + 8 <= n; i += 8)
+    _mm_stream_si128(reinterpret_cast<__m128i*>(dst + i), _mm_loadu_si128(reinterpret_cast<const __m128i*>(src + i)));
+  for (; i < n; ++i) dst[i] = src[i];
+}
+
+void stream_fence() { _mm_sfence(); }
+
 std::vector<int16_t> aggregate(const uint8_t* cost, const uint8_t* img, int width, int height, int ndisp,
-                               const Penalties& pen, unsigned dir_mask) {
+                               const Penalties& pen, unsigned dir_mask, int max_cost, bool allow_avx512) {
   std::vector<int16_t> S(size_t(width) * height * ndisp, 0);
-  PassState fwd(cost, img, width, height, ndisp, pen, +1, dir_mask & 0xFu);
-  PassState bwd(cost, img, width, height, ndisp, pen, -1, (dir_mask >> 4) & 0xFu);
+  PassState fwd(cost, img, width, height, ndisp, pen, +1, dir_mask & 0xFu, max_cost);
+  PassState bwd(cost, img, width, height, ndisp, pen, -1, (dir_mask >> 4) & 0xFu, max_cost);
+  fwd.disable_avx512 = bwd.disable_avx512 = !allow_avx512;
   const size_t rs = size_t(width) * ndisp;
-  for (int y = 0; y < height; ++y) pass_row(fwd, y, S.data() + y * rs, false);
-  for (int y = height - 1; y >= 0; --y) pass_row(bwd, y, S.data() + y * rs, true);
+  for (int y = 0; y < height; ++y) pass_row(fwd, y, nullptr, S.data() + y * rs);
+  for (int y = height - 1; y >= 0; --y) pass_row(bwd, y, S.data() + y * rs, S.data() + y * rs);
   return S;
 }
 
 // ------------------------------------------------------------------------------------------------
 // Winner-take-all
-float parabola_offset(int c0, int c1, int c2) {
-  const int denom = c0 + c2 - 2 * c1;
-  if (denom <= 0) return 0.f;
-  return float(c0 - c2) / float(2 * denom);
-}
 
 // Both variants compute exactly the same result; wta_row picks the AVX2 one when the CPU has it.
 // Per pixel: best k = first index of the smallest S; uniqueness against the smallest S more than 1 away;
@@ -389,9 +804,82 @@ __attribute__((target("avx2,bmi,bmi2,popcnt"))) void wta_row_avx2(const int16_t*
   wta_finish(S, W, D, p, best, ir, disp);
 }
 
+#define HOLOSCENE_AVX512 __attribute__((target("avx512f,avx512bw,avx512vl,avx2,bmi,bmi2,popcnt")))
+
+// Minimum of 32 non-negative int16 lanes (PHMINPOSUW on the last 8).
+HOLOSCENE_AVX512 static inline int16_t hmin_epi16_512(__m512i m) {
+  __m256i h = _mm256_min_epi16(_mm512_castsi512_si256(m), _mm512_extracti64x4_epi64(m, 1));
+  const __m128i g = _mm_min_epi16(_mm256_castsi256_si128(h), _mm256_extracti128_si256(h, 1));
+  return int16_t(_mm_cvtsi128_si32(_mm_minpos_epu16(g)) & 0xFFFF);
+}
+
+HOLOSCENE_AVX512 void wta_row_avx512(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp,
+                                     int16_t* work) {
+  const int W = width, D = ndisp, dmin = p.dmin;
+  int16_t* mr = work;
+  int16_t* ir = work + W;
+  int16_t* best = work + 2 * W;
+  for (int i = 0; i < W; ++i) mr[i] = SHRT_MAX, ir[i] = 0;
+  const __m512i big = _mm512_set1_epi16(SHRT_MAX);
+  const __m512i iota = _mm512_set_epi16(31, 30, 29, 28, 27, 26, 25, 24, 23, 22, 21, 20, 19, 18, 17, 16, 15, 14, 13,
+                                        12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0);
+  const __m512i step = _mm512_set1_epi16(32);
+  auto lanes = [](int n) -> __mmask32 { return n >= 32 ? __mmask32(0xFFFFFFFFu) : __mmask32((1u << n) - 1u); };
+  for (int x = 0; x < W; ++x) {
+    const int16_t* s = S + size_t(x) * D;
+    __m512i m = big;
+    for (int d = 0; d < D; d += 32) m = _mm512_min_epi16(m, _mm512_mask_loadu_epi16(big, lanes(D - d), s + d));
+    const int16_t mn = hmin_epi16_512(m);
+    const __m512i mv = _mm512_set1_epi16(mn);
+    int b = 0;
+    for (int d = 0; d < D; d += 32) {
+      const __mmask32 eq = _mm512_mask_cmpeq_epi16_mask(lanes(D - d), _mm512_mask_loadu_epi16(big, lanes(D - d), s + d), mv);
+      if (eq) {
+        b = d + int(__builtin_ctz(unsigned(eq)));
+        break;
+      }
+    }
+    if (p.lr_max_diff >= 0) {
+      const int kmin = std::max(0, x - dmin - (W - 1)), kmax = std::min(D - 1, x - dmin);
+      const int o = W - 1 - x + dmin;
+      __m512i kv = _mm512_add_epi16(iota, _mm512_set1_epi16(int16_t(kmin)));
+      for (int k = kmin; k <= kmax; k += 32) {
+        const __mmask32 lm = lanes(kmax + 1 - k);
+        const __m512i sv = _mm512_maskz_loadu_epi16(lm, s + k);
+        const __m512i rv = _mm512_maskz_loadu_epi16(lm, mr + o + k);
+        const __mmask32 lt = _mm512_mask_cmpgt_epi16_mask(lm, rv, sv);
+        _mm512_mask_storeu_epi16(mr + o + k, lt, sv);
+        _mm512_mask_storeu_epi16(ir + o + k, lt, kv);
+        kv = _mm512_add_epi16(kv, step);
+      }
+    }
+    bool ok = true;
+    if (p.uniqueness > 0 && mn > 0) {
+      // some S[d] with |d - b| > 1 and S[d] * (100 - u) < mn * 100, i.e. S[d] <= thr:
+      const int thr = (int(mn) * 100 - 1) / (100 - p.uniqueness);
+      const __m512i lo = _mm512_set1_epi16(int16_t(b - 2)), hi = _mm512_set1_epi16(int16_t(b + 2));
+      const __m512i tv = _mm512_set1_epi16(int16_t(std::min(thr, 32767)));
+      __m512i dv = iota;
+      for (int d = 0; d < D && ok; d += 32) {
+        const __mmask32 lm = lanes(D - d);
+        const __m512i v = _mm512_maskz_loadu_epi16(lm, s + d);
+        const __mmask32 near = _mm512_cmpgt_epi16_mask(dv, lo) & _mm512_cmpgt_epi16_mask(hi, dv);
+        if (_mm512_mask_cmple_epi16_mask(lm & __mmask32(~near), v, tv)) ok = false;
+        dv = _mm512_add_epi16(dv, step);
+      }
+    }
+    best[x] = int16_t(ok ? b : -1);
+  }
+  wta_finish(S, W, D, p, best, ir, disp);
+}
+
 void wta_row(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int16_t* work) {
+  static const bool avx512 = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+                             __builtin_cpu_supports("avx512vl");
   static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("bmi");
-  if (avx2)
+  if (avx512)
+    wta_row_avx512(S, width, ndisp, p, disp, work);
+  else if (avx2)
     wta_row_avx2(S, width, ndisp, p, disp, work);
   else
     wta_row_scalar(S, width, ndisp, p, disp, work);
@@ -399,37 +887,86 @@ void wta_row(const int16_t* S, int width, int ndisp, const WtaParams& p, float* 
 
 // ------------------------------------------------------------------------------------------------
 // Post-processing
+SpeckleLabels::SpeckleLabels(float* disp_, int width_, int height_, float max_diff_)
+    : disp(disp_), width(width_), height(height_), max_diff(max_diff_) {
+  const size_t n = size_t(width) * height;
+  label.reset(new int32_t[n]);
+  size.reset(new int32_t[n]);
+  parent.reset(new int32_t[n]);
+}
+
+void SpeckleLabels::label_rows(int y0, int y1) {
+  // Union-find over the pixels of the band (root = smallest index of the component), then flattened so
+  // that label[p] is its root, then the component sizes.
+  const int32_t b = y0 * width, e = y1 * width;
+  int32_t* par = parent.get();
+  auto find = [par](int32_t p) {
+    while (par[p] != p) {
+      par[p] = par[par[p]];
+      p = par[p];
+    }
+    return p;
+  };
+  auto unite = [&](int32_t p, int32_t q) {
+    const int32_t a = find(p), c = find(q);
+    if (a < c)
+      par[c] = a;
+    else if (c < a)
+      par[a] = c;
+  };
+  for (int y = y0; y < y1; ++y) {
+    const int32_t r = y * width;
+    const float* dr = disp + r;
+    for (int x = 0; x < width; ++x) {
+      const int32_t p = r + x;
+      const float dp = dr[x];
+      if (std::isnan(dp)) {
+        label[p] = -1;
+        continue;
+      }
+      label[p] = p;
+      // joined to the left neighbour: share its parent (no find needed), else a new root
+      par[p] = (x > 0 && label[p - 1] >= 0 && std::fabs(dr[x - 1] - dp) <= max_diff) ? par[p - 1] : p;
+      if (y > y0 && label[p - width] >= 0 && std::fabs(disp[p - width] - dp) <= max_diff) unite(p, p - width);
+    }
+  }
+  for (int32_t p = b; p < e; ++p)
+    if (label[p] >= 0) size[p] = 0;
+  for (int32_t p = b; p < e; ++p) {
+    if (label[p] < 0) continue;
+    const int32_t rt = find(p);
+    label[p] = rt;
+    ++size[rt];
+  }
+}
+
+int32_t SpeckleLabels::root(int32_t id) const {
+  while (parent[id] != id) id = parent[id];
+  return id;
+}
+
+void SpeckleLabels::merge_seam(int y) {
+  if (y <= 0 || y >= height) return;
+  for (int x = 0; x < width; ++x) {
+    const size_t p = size_t(y - 1) * width + x, q = p + width;
+    if (label[p] < 0 || label[q] < 0 || std::fabs(disp[p] - disp[q]) > max_diff) continue;
+    const int32_t a = root(label[p]), c = root(label[q]);
+    if (a == c) continue;
+    parent[c] = a;
+    size[a] += size[c];
+  }
+}
+
+void SpeckleLabels::apply_rows(int y0, int y1, int max_size) const {
+  for (size_t p = size_t(y0) * width; p < size_t(y1) * width; ++p)
+    if (label[p] >= 0 && size[root(label[p])] < max_size) disp[p] = std::numeric_limits<float>::quiet_NaN();
+}
+
 void filter_speckles(float* disp, int width, int height, int max_size, float max_diff) {
   if (max_size <= 0) return;
-  const size_t n = size_t(width) * height;
-  std::vector<uint8_t> seen(n, 0);
-  std::vector<int32_t> region;
-  std::vector<int32_t> stack;
-  for (size_t p0 = 0; p0 < n; ++p0) {
-    if (seen[p0] || std::isnan(disp[p0])) continue;
-    region.clear();
-    stack.clear();
-    stack.push_back(int32_t(p0));
-    seen[p0] = 1;
-    while (!stack.empty()) {
-      const int32_t p = stack.back();
-      stack.pop_back();
-      region.push_back(p);
-      const int x = p % width, y = p / width;
-      const float dp = disp[p];
-      const int32_t nbs[4] = {x > 0 ? p - 1 : -1, x + 1 < width ? p + 1 : -1, y > 0 ? p - width : -1,
-                              y + 1 < height ? p + width : -1};
-      for (int32_t q : nbs) {
-        if (q < 0 || seen[q]) continue;
-        const float dq = disp[q];
-        if (std::isnan(dq) || std::fabs(dq - dp) > max_diff) continue;
-        seen[q] = 1;
-        stack.push_back(q);
-      }
-    }
-    if (int(region.size()) < max_size)
-      for (int32_t p : region) disp[p] = std::numeric_limits<float>::quiet_NaN();
-  }
+  SpeckleLabels sl(disp, width, height, max_diff);
+  sl.label_rows(0, height);
+  sl.apply_rows(0, height, max_size);
 }
 
 namespace {
@@ -440,45 +977,46 @@ HOLOSCENE_INLINE void sort2(float& a, float& b) {
   a = t;
 }
 
-// Median of 9 (Devillard's opt_med9 exchange network) for the 3x3 windows of row y, x in [1, W - 1);
-// any = 1 where the window holds a NaN (its result is then meaningless).
+// Median of the valid values of each 3x3 window of row y, x in [1, W - 1) (Devillard's opt_med9 exchange
+// network). The k NaNs of a window become ceil(k / 2) times +inf and floor(k / 2) times -inf, so the median of
+// the 9 is exactly the element n / 2 of the n = 9 - k valid values sorted (the centre must be valid).
 HOLOSCENE_CLONES
-void median9_row(const float* r0, const float* r1, const float* r2, int width, float* med, uint8_t* any) {
+void median9_row(const float* r0, const float* r1, const float* r2, int width, float* med) {
+  const float inf = std::numeric_limits<float>::infinity();
   for (int x = 1; x + 1 < width; ++x) {
-    float p0 = r0[x - 1], p1 = r0[x], p2 = r0[x + 1], p3 = r1[x - 1], p4 = r1[x], p5 = r1[x + 1], p6 = r2[x - 1],
-          p7 = r2[x], p8 = r2[x + 1];
-    const bool nan = (p0 != p0) | (p1 != p1) | (p2 != p2) | (p3 != p3) | (p4 != p4) | (p5 != p5) | (p6 != p6) |
-                     (p7 != p7) | (p8 != p8);
+    float p[9] = {r0[x - 1], r0[x], r0[x + 1], r1[x - 1], r1[x], r1[x + 1], r2[x - 1], r2[x], r2[x + 1]};
+    bool odd = false;
+    for (int j = 0; j < 9; ++j) {
+      const bool nan = p[j] != p[j];
+      p[j] = nan ? (odd ? -inf : inf) : p[j];
+      odd = odd != nan;
+    }
+    float p0 = p[0], p1 = p[1], p2 = p[2], p3 = p[3], p4 = p[4], p5 = p[5], p6 = p[6], p7 = p[7], p8 = p[8];
     sort2(p1, p2); sort2(p4, p5); sort2(p7, p8); sort2(p0, p1); sort2(p3, p4); sort2(p6, p7);
     sort2(p1, p2); sort2(p4, p5); sort2(p7, p8); sort2(p0, p3); sort2(p5, p8); sort2(p4, p7);
     sort2(p3, p6); sort2(p1, p4); sort2(p2, p5); sort2(p4, p7); sort2(p4, p2); sort2(p6, p4);
     sort2(p4, p2);
     med[x] = p4;
-    any[x] = nan;
   }
 }
 
 }  // namespace
 
-void median_valid(float* disp, int width, int height, int ksize, const uint8_t* mask) {
-  if (ksize <= 1) return;
+void median_rows(const float* disp, float* out, int width, int height, int ksize, const uint8_t* mask, int y0,
+                 int y1) {
   const int r = ksize / 2;
-  std::vector<float> out(disp, disp + size_t(width) * height);
-  holoscene::detail::parallel_for(0, height, [&](int y) {
-    std::vector<float> med;
-    std::vector<uint8_t> any;
+  std::vector<float> med(width);
+  for (int y = y0; y < y1; ++y) {
     const bool fast = ksize == 3 && y > 0 && y + 1 < height && width >= 3;
-    if (fast) {
-      med.resize(width);
-      any.assign(width, 1);
+    if (fast)
       median9_row(disp + size_t(y - 1) * width, disp + size_t(y) * width, disp + size_t(y + 1) * width, width,
-                  med.data(), any.data());
-    }
+                  med.data());
     float v[25];
     for (int x = 0; x < width; ++x) {
       const size_t p = size_t(y) * width + x;
+      out[p] = disp[p];
       if (std::isnan(disp[p]) || (mask && !mask[p])) continue;
-      if (fast && !any[x]) {
+      if (fast && x > 0 && x + 1 < width) {
         out[p] = med[x];
         continue;
       }
@@ -491,57 +1029,130 @@ void median_valid(float* disp, int width, int height, int ksize, const uint8_t* 
       std::nth_element(v, v + n / 2, v + n);
       out[p] = v[n / 2];
     }
-  }, 8);
+  }
+}
+
+void median_valid(float* disp, int width, int height, int ksize, const uint8_t* mask) {
+  if (ksize <= 1) return;
+  std::vector<float> out(size_t(width) * height);
+  const int chunk = 16;
+  holoscene::detail::parallel_for(0, (height + chunk - 1) / chunk, [&](int c) {
+    median_rows(disp, out.data(), width, height, ksize, mask, c * chunk, std::min(height, (c + 1) * chunk));
+  });
   std::copy(out.begin(), out.end(), disp);
 }
 
-void fill_holes(float* disp, int width, int height, float fallback) {
-  const size_t n = size_t(width) * height;
-  std::vector<uint8_t> hole(n);
-  size_t holes = 0;
-  for (size_t p = 0; p < n; ++p) holes += (hole[p] = std::isnan(disp[p]) ? 1 : 0);
-  if (holes == 0) return;
-  if (holes == n) {
-    std::fill(disp, disp + n, fallback);
-    return;
+// Hole filling in stages so that two threads can share it (see FillState in the header).
+FillState::FillState(float* disp_, int width_, int height_, float fallback_)
+    : disp(disp_), width(width_), height(height_), fallback(fallback_), hole(size_t(width_) * height_),
+      row_start(size_t(height_) + 1, 0) {}
+
+void FillState::mark_rows(int y0, int y1) {
+  for (int y = y0; y < y1; ++y) {
+    int c = 0;
+    for (int x = 0; x < width; ++x) {
+      const size_t p = size_t(y) * width + x;
+      const uint8_t h = std::isnan(disp[p]) ? 1 : 0;
+      hole[p] = h;
+      c += h;
+    }
+    row_start[y + 1] = c;  // count, turned into offsets by prepare()
   }
+}
+
+void FillState::prepare() {
+  row_start[0] = 0;
+  for (int y = 0; y < height; ++y) row_start[y + 1] += row_start[y];
+  holes = size_t(row_start[height]);
+  const size_t n = size_t(width) * height;
+  if (holes == n) std::fill(disp, disp + n, fallback);
+  if (holes > 0 && holes < n) near.assign(holes * 8, std::numeric_limits<float>::quiet_NaN());
+}
+
+bool FillState::active() const { return holes > 0 && holes < size_t(width) * height; }
+
+// For every hole p and direction r: near_r(p) = nearest valid disparity at p - r, p - 2r, ... Only the holes
+// store their 8 values; the scans carry one row of state per direction: down = top-down for directions
+// 1, 2, 3 (from the row above) plus the horizontal 0 and 4; up = bottom-up for 5, 6, 7.
+void FillState::scan(bool down) {
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  // near[r](p) = nearest valid disparity from p going against direction r (p, p - r, p - 2r, ...).
-  std::vector<float> near(8 * n);
-  holoscene::detail::parallel_for(0, 8, [&](int r) {
-    const int dx = kDirDx[r], dy = kDirDy[r];
-    float* nr = near.data() + size_t(r) * n;
-    for (int j = 0; j < height; ++j) {
-      const int y = dy >= 0 ? j : height - 1 - j;
-      for (int i = 0; i < width; ++i) {
-        const int x = dx >= 0 ? i : width - 1 - i;
-        const size_t p = size_t(y) * width + x;
-        if (!hole[p]) {
-          nr[p] = disp[p];
-          continue;
+  const int dirs_down[3] = {1, 2, 3}, dirs_up[3] = {5, 6, 7};
+  const int* dirs = down ? dirs_down : dirs_up;
+  std::vector<float> state[3][2];
+  for (int k = 0; k < 3; ++k)
+    for (int b = 0; b < 2; ++b) state[k][b].assign(width, nan);
+  int cur = 0;
+  for (int j = 0; j < height; ++j) {
+    const int y = down ? j : height - 1 - j;
+    const float* drow = disp + size_t(y) * width;
+    const uint8_t* hrow = hole.data() + size_t(y) * width;
+    float* nrow = near.data() + size_t(row_start[y]) * 8;
+    for (int k = 0; k < 3; ++k) {
+      const int dx = kDirDx[dirs[k]];
+      const float* prev = state[k][cur ^ 1].data();
+      float* st = state[k][cur].data();
+      int h = 0;
+      for (int x = 0; x < width; ++x) {
+        const int xq = x - dx;
+        const float from = (j == 0 || xq < 0 || xq >= width) ? nan : prev[xq];
+        if (hrow[x]) {
+          nrow[size_t(h++) * 8 + dirs[k]] = from;
+          st[x] = from;
+        } else {
+          st[x] = drow[x];
         }
-        const int xq = x - dx, yq = y - dy;
-        nr[p] = (xq < 0 || xq >= width || yq < 0 || yq >= height) ? nan : nr[size_t(yq) * width + xq];
       }
     }
-  });
-  holoscene::detail::parallel_for(0, height, [&](int y) {
+    if (down) {
+      float last = nan;
+      int h = 0;
+      for (int x = 0; x < width; ++x) {
+        if (hrow[x])
+          nrow[size_t(h++) * 8 + 0] = last;
+        else
+          last = drow[x];
+      }
+      last = nan;
+      h = row_start[y + 1] - row_start[y];
+      for (int x = width - 1; x >= 0; --x) {
+        if (hrow[x])
+          nrow[size_t(--h) * 8 + 4] = last;
+        else
+          last = drow[x];
+      }
+    }
+    cur ^= 1;
+  }
+}
+
+void FillState::combine_rows(int y0, int y1) {
+  for (int y = y0; y < y1; ++y) {
+    const float* nrow = near.data() + size_t(row_start[y]) * 8;
+    int h = 0;
     for (int x = 0; x < width; ++x) {
       const size_t p = size_t(y) * width + x;
       if (!hole[p]) continue;
       float v[8];
       int m = 0;
       for (int r = 0; r < 8; ++r) {
-        const float d = near[size_t(r) * n + p];
+        const float d = nrow[size_t(h) * 8 + r];
         if (!std::isnan(d)) v[m++] = d;
       }
-      if (m == 0) continue;  // cannot happen when one pixel is valid? (it can: see second sweep)
+      ++h;
+      if (m == 0) {  // no valid pixel along the 8 directions: sweep() below
+        unreached.store(true);
+        continue;
+      }
       std::sort(v, v + m);
-      disp[p] = v[m >= 2 ? 1 : 0];
+      disp[p] = v[m >= 2 ? 1 : 0];  // second lowest: background, robust to one outlier
     }
-  }, 8);
-  // Pixels that see no valid pixel along any of the 8 directions: repeat from the filled image.
-  for (int sweep = 0; sweep < 4; ++sweep) {
+  }
+}
+
+void FillState::sweep() {
+  const size_t n = size_t(width) * height;
+  // Pixels that see no valid pixel along any of the 8 directions: grow from the filled neighbours.
+  for (int it = 0; it < 4; ++it) {
     bool left = false;
     for (size_t p = 0; p < n && !left; ++p) left = std::isnan(disp[p]);
     if (!left) break;
@@ -562,7 +1173,28 @@ void fill_holes(float* disp, int width, int height, float fallback) {
   }
   for (size_t p = 0; p < n; ++p)
     if (std::isnan(disp[p])) disp[p] = fallback;
-  median_valid(disp, width, height, 5, hole.data());
+}
+
+void FillState::median_rows_filled(int y0, int y1) {
+  median_rows(disp, dst ? dst : out.data(), width, height, 3, hole.data(), y0, y1);
+}
+
+void FillState::copy_back_rows(int y0, int y1) {
+  std::copy(out.begin() + size_t(y0) * width, out.begin() + size_t(y1) * width, disp + size_t(y0) * width);
+}
+
+void fill_holes(float* disp, int width, int height, float fallback) {
+  FillState fs(disp, width, height, fallback);
+  fs.out.resize(size_t(width) * height);
+  fs.mark_rows(0, height);
+  fs.prepare();
+  if (!fs.active()) return;
+  fs.scan(true);
+  fs.scan(false);
+  fs.combine_rows(0, height);
+  if (fs.unreached.load()) fs.sweep();
+  fs.median_rows_filled(0, height);
+  fs.copy_back_rows(0, height);
 }
 
 }  // namespace holoscene::stereo::detail

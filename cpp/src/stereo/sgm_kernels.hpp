@@ -1,7 +1,9 @@
 #pragma once
 // Internal kernels of Semi-Global Matching (tested one by one in tests/cpp/test_stereo.cpp).
 #include <cstddef>
+#include <atomic>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 namespace holoscene::stereo::detail {
@@ -9,6 +11,9 @@ namespace holoscene::stereo::detail {
 /// Census transform with a win_w x win_h window (odd sizes, border replicated). The i-th neighbour in raster
 /// order (centre excluded) sets bit (n - 1 - i), n = win_w * win_h - 1, when it is darker than the centre.
 void census(const uint8_t* img, int width, int height, int win_w, int win_h, uint64_t* out);
+
+/// census() restricted to the output rows [y0, y1) (single-threaded).
+void census_rows(const uint8_t* img, int width, int height, int win_w, int win_h, int y0, int y1, uint64_t* out);
 
 /// Hamming matching cost: cost[(y * W + x) * D + k] = popcount(cl(x, y) ^ cr(clamp(x - (dmin + k)), y)).
 void hamming_cost(const uint64_t* cl, const uint64_t* cr, int width, int height, int dmin, int ndisp,
@@ -34,42 +39,93 @@ constexpr int16_t kBig = 0x3FFF;
 
 /// Aggregated cost S = sum over the directions in dir_mask of L_r (int16, layout like the cost volume).
 /// Single-threaded reference entry point of the optimised kernels (the same code compute uses).
+/// max_cost: largest value in the cost volume (decides whether path costs fit in 8 bits).
 std::vector<int16_t> aggregate(const uint8_t* cost, const uint8_t* img, int width, int height, int ndisp,
-                               const Penalties& pen, unsigned dir_mask);
+                               const Penalties& pen, unsigned dir_mask, int max_cost = 64,
+                               bool allow_avx512 = true);
 
 /// State of one aggregation pass (4 directions sharing a scan order): sign +1 = top-down, left to right;
 /// -1 = bottom-up, right to left. Local direction bits: 0 horizontal (s, 0), 1 diagonal (s, s),
 /// 2 vertical (0, s), 3 anti-diagonal (-s, s).
+/// Path costs are bounded by max_cost + max P2, so when p1 + max P2 + max_cost <= 255 they are kept in
+/// uint8 (twice the SIMD width, exact: no intermediate exceeds 255), else in int16.
 struct PassState {
-  const uint8_t* cost;
+  const uint8_t* cost;                 // cost volume, or null: costs from the census images row by row
+  const uint64_t* census_left = nullptr;
+  const uint64_t* census_right = nullptr;
+  int dmin = 0;
+  std::vector<uint64_t> rev;           // W + D (census mode)
+  std::vector<uint8_t> costrow;        // W * D (census mode)
   const uint8_t* img;
   int W, H, D, Ds, sign;
   unsigned mask;
   Penalties pen;
-  std::vector<int16_t> rowbuf[3][2];  // [diag, vert, anti][prev/cur] : W * Ds
+  bool narrow;                        // uint8 path costs
+  std::vector<int16_t> rowbuf[3][2];  // [diag, vert, anti][prev/cur] : W * Ds (int16 variant)
+  std::vector<uint8_t> rowbuf8[3][2]; // same, uint8 variant
   std::vector<int16_t> rowmin[3][2];  // W
   std::vector<int16_t> hbuf[2];       // Ds
-  std::vector<int16_t> acc;
+  std::vector<uint8_t> hbuf8[2];      // Ds
+  std::vector<int16_t> zeros;         // Ds zeros: predecessor of a path's first pixel
+  std::vector<uint8_t> zeros8;
   int cur = 0;
   bool started = false;
+  bool disable_avx512 = false;        // tests: force the auto-vectorised kernel
 
   PassState(const uint8_t* cost_, const uint8_t* img_, int W_, int H_, int D_, const Penalties& pen_, int sign_,
-            unsigned mask_)
+            unsigned mask_, int max_cost)
       : cost(cost_), img(img_), W(W_), H(H_), D(D_), Ds(D_ + 2), sign(sign_), mask(mask_), pen(pen_) {
+    int p2max = 0;
+    for (int g = 0; g < 256; ++g) p2max = p2max > pen.p2_table[g] ? p2max : pen.p2_table[g];
+    narrow = pen.p1 + p2max + max_cost <= 255;
+    const uint8_t big8 = uint8_t(255 - pen.p1);  // >= every real path cost, and big8 + p1 <= 255
     for (int k = 0; k < 3; ++k)
       if (mask & (2u << k))
         for (int b = 0; b < 2; ++b) {
-          rowbuf[k][b].assign(std::size_t(W) * Ds, kBig);
+          if (narrow)
+            rowbuf8[k][b].assign(std::size_t(W) * Ds, big8);
+          else
+            rowbuf[k][b].assign(std::size_t(W) * Ds, kBig);
           rowmin[k][b].assign(W, 0);
         }
-    for (int b = 0; b < 2; ++b) hbuf[b].assign(Ds, kBig);
-    acc.assign(D, 0);
+    zeros.assign(Ds, 0);
+    zeros8.assign(Ds, 0);
+    for (int b = 0; b < 2; ++b) {
+      if (narrow)
+        hbuf8[b].assign(Ds, big8);
+      else
+        hbuf[b].assign(Ds, kBig);
+    }
   }
 };
 
-/// Aggregates row y (rows must come in the pass's order) into srow (W * D): srow = sum (add = false) or
-/// srow += sum (add = true) of the pass's directions.
-void pass_row(PassState& st, int y, int16_t* srow, bool add);
+/// Census mode: costs of each row are computed from the census images when the row is aggregated.
+inline PassState make_census_pass(const uint64_t* cl, const uint64_t* cr, int dmin, const uint8_t* img, int W,
+                                  int H, int D, const Penalties& pen, int sign, unsigned mask, int max_cost) {
+  PassState st(nullptr, img, W, H, D, pen, sign, mask, max_cost);
+  st.census_left = cl;
+  st.census_right = cr;
+  st.dmin = dmin;
+  st.rev.assign(std::size_t(W) + D, 0);
+  st.costrow.assign(std::size_t(W) * D, 0);
+  return st;
+}
+
+/// Aggregates row y (rows must come in the pass's order): sout = sum of the pass's directions, plus sin
+/// when sin is not null (sin may equal sout). Both W * D.
+void pass_row(PassState& st, int y, const int16_t* sin, int16_t* sout);
+
+/// AVX-512BW kernel for uint8 path costs in the 8- and 4-path modes; returns false (nothing done) when it
+/// does not apply (CPU, variant, mask or disable_avx512), then pass_row uses the portable kernel.
+bool pass_row_u8_avx512(PassState& st, int y, const uint8_t* crow, const int16_t* sin, int16_t* sout);
+
+/// Copies n int16 to dst with non-temporal stores (no read-for-ownership of the big volume).
+void stream_copy(const int16_t* src, int16_t* dst, std::size_t n);
+/// Orders the non-temporal stores before what follows (call before another thread reads them).
+void stream_fence();
+
+/// Hamming costs of one row: cost[x * D + k] = popcount(cl[x] ^ rev[W - 1 - x + k]).
+void hamming_row(const uint64_t* cl, const uint64_t* rev, int width, int ndisp, uint8_t* cost);
 
 /// Winner-take-all parameters.
 struct WtaParams {
@@ -82,12 +138,33 @@ struct WtaParams {
 /// Winner-take-all over one row of aggregated costs S (W * D): writes W disparities (NaN = invalid).
 /// work must hold at least 3 * W int16. Dispatches to the AVX2 or the scalar variant (identical results).
 void wta_row(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int16_t* work);
+/// AVX2 and AVX-512 variants of wta_row (callable only on CPUs that have the instructions).
+void wta_row_avx2(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int16_t* work);
+void wta_row_avx512(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int16_t* work);
 /// Scalar reference variant of wta_row.
 void wta_row_scalar(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int16_t* work);
 
 /// Parabola through (-1, c0), (0, c1), (1, c2): offset of its minimum, in [-0.5, 0.5] when c1 is the
 /// smallest of the three (0 if the parabola is degenerate).
-float parabola_offset(int c0, int c1, int c2);
+inline float parabola_offset(int c0, int c1, int c2) {
+  const int denom = c0 + c2 - 2 * c1;
+  if (denom <= 0) return 0.f;
+  return float(c0 - c2) / float(2 * denom);
+}
+
+/// Connected-component labelling behind filter_speckles, splittable into row bands labelled in parallel:
+/// label_rows on disjoint bands, then merge_seam at every band boundary (serial), then apply_rows.
+struct SpeckleLabels {
+  float* disp;
+  int width, height;
+  float max_diff;
+  std::unique_ptr<int32_t[]> label, size, parent;  // label: component root (smallest pixel index) or -1
+  SpeckleLabels(float* disp, int width, int height, float max_diff);
+  void label_rows(int y0, int y1);
+  void merge_seam(int y);  // joins the components of rows y - 1 and y
+  int32_t root(int32_t id) const;
+  void apply_rows(int y0, int y1, int max_size) const;
+};
 
 /// Invalidates (NaN) 4-connected regions smaller than max_size pixels whose neighbours differ by <= max_diff.
 void filter_speckles(float* disp, int width, int height, int max_size, float max_diff);
@@ -95,6 +172,35 @@ void filter_speckles(float* disp, int width, int height, int max_size, float max
 /// NaN-aware median (ksize 3 or 5) over the valid pixels of the window; applied only where apply(x, y)
 /// (mask, may be null = everywhere) and the pixel is valid.
 void median_valid(float* disp, int width, int height, int ksize, const uint8_t* mask);
+
+/// median_valid() of the rows [y0, y1), reading disp and writing out (single-threaded, out != disp).
+void median_rows(const float* disp, float* out, int width, int height, int ksize, const uint8_t* mask, int y0,
+                 int y1);
+
+/// Stages of fill_holes, for two threads: mark_rows (bands) | prepare (one thread) | scan(true) and
+/// scan(false) (one each) | combine_rows (bands) | sweep (one thread, only if unreached) |
+/// median_rows_filled (bands, into dst) ; '|' = barrier. Skip everything after prepare() when !active().
+struct FillState {
+  float* disp;
+  int width, height;
+  float fallback;
+  std::vector<uint8_t> hole;
+  std::vector<int32_t> row_start;  // index of each row's first hole
+  std::vector<float> near;         // 8 per hole
+  std::vector<float> out;          // median result when dst is null (fill_holes copies it back)
+  float* dst = nullptr;            // median result (all pixels), if set
+  std::atomic<bool> unreached{false};  // some hole saw no valid pixel along the 8 directions
+  std::size_t holes = 0;
+  FillState(float* disp, int width, int height, float fallback);
+  void mark_rows(int y0, int y1);
+  void prepare();
+  bool active() const;
+  void scan(bool down);
+  void combine_rows(int y0, int y1);
+  void sweep();
+  void median_rows_filled(int y0, int y1);
+  void copy_back_rows(int y0, int y1);
+};
 
 /// Fills every NaN pixel (second-lowest of the nearest valid disparities along 8 directions), then
 /// smooths the filled pixels with a median. Pixels stay NaN only if the whole image is invalid; then they

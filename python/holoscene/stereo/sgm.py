@@ -47,9 +47,9 @@ class SGMConfig:
     max_disparity: int = 128
     min_disparity: int = 0
     paths: int = 8
-    p1: int = 7
-    p2: int = 100
-    p2_gamma: float = 20.0
+    p1: int = 12
+    p2: int = 90
+    p2_gamma: float = 10.0
     census_width: int = 9
     census_height: int = 7
     uniqueness: int = 5
@@ -104,8 +104,10 @@ class SGM:
     """Semi-Global Matching stereo matcher.
 
     ``SGM(max_disparity=128, min_disparity=0, paths=8, ...)`` takes the fields of :class:`SGMConfig` as keyword
-    arguments (or use :meth:`from_config`). :meth:`compute` runs on ``holoscene.set_num_threads`` threads with
-    the GIL released; the matcher keeps its buffers between calls of one image size.
+    arguments (or use :meth:`from_config`). :meth:`compute` releases the GIL and runs on
+    ``min(2, holoscene.get_num_threads())`` threads (the forward and backward aggregation passes are SGM's two
+    independent tasks); the result does not depend on the thread count. The matcher keeps its buffers between
+    calls of one image size; calls on one matcher from several threads are serialised.
     """
 
     def __init__(
@@ -114,9 +116,9 @@ class SGM:
         min_disparity: int = 0,
         paths: int = 8,
         *,
-        p1: int = 7,
-        p2: int = 100,
-        p2_gamma: float = 20.0,
+        p1: int = 12,
+        p2: int = 90,
+        p2_gamma: float = 10.0,
         census_width: int = 9,
         census_height: int = 7,
         uniqueness: int = 5,

@@ -21,12 +21,12 @@ struct SGMParams {
   /// Number of aggregation paths: 4 (horizontal + vertical) or 8 (plus the diagonals).
   int paths = 8;
   /// Penalty for a disparity change of +-1 between neighbours along a path (1 <= p1 < p2).
-  int p1 = 7;
+  int p1 = 12;
   /// Penalty for a larger disparity jump (p1 < p2 <= 4000); adapted to the intensity gradient, see p2_gamma.
-  int p2 = 100;
+  int p2 = 90;
   /// Gradient adaptation of P2: P2' = max(p1 + 1, round(p2 * g / (g + |I(p) - I(p - r)|))), g = p2_gamma.
   /// p2_gamma <= 0 disables the adaptation (P2' = p2).
-  float p2_gamma = 20.f;
+  float p2_gamma = 10.f;
   /// Census window width (odd, >= 1); census_width * census_height - 1 <= 64.
   int census_width = 9;
   /// Census window height (odd, >= 1).
@@ -57,7 +57,9 @@ struct SGMParams {
 
 /// Computes the disparity of `left` against `right` (both CV_8UC1 or both CV_8UC3 (RGB order), same size).
 /// Returns a CV_32FC1 image of the size of `left`; invalid pixels are NaN.
-/// Runs on holoscene::get_num_threads() threads. Throws std::invalid_argument on bad input.
+/// Runs on min(2, holoscene::get_num_threads()) threads: the forward and the backward aggregation pass are the
+/// two independent tasks of SGM (census, median, speckles and filling are split between the same two workers);
+/// results do not depend on the thread count. Throws std::invalid_argument on bad input.
 cv::Mat compute_disparity(const cv::Mat& left, const cv::Mat& right, const SGMParams& params);
 
 /// Semi-Global Matching stereo matcher holding its parameters and its working buffers (reused between
