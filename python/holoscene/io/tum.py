@@ -1,4 +1,9 @@
-"""TUM trajectory files: one pose per line, ``t x y z qx qy qz qw`` (Hamilton quaternion, scalar last)."""
+"""TUM trajectory files: one pose per line, ``t x y z qx qy qz qw`` (Hamilton quaternion, scalar last).
+
+This module is holoscene's one place for pose <-> TUM conversion and quaternion maths; the TUM RGB-D
+layout (:mod:`holoscene.io.tum_rgbd`) and the simulators write and read their trajectories through it.
+Timestamps are written with 6 decimals, positions and quaternions with 9.
+"""
 from __future__ import annotations
 
 import math
@@ -9,7 +14,11 @@ import numpy as np
 
 from .atomic import atomic_write
 
-__all__ = ["write_tum", "read_tum", "quaternion_from_matrix", "matrix_from_quaternion", "poses_to_se3"]
+__all__ = ["write_tum", "read_tum", "quaternion_from_matrix", "matrix_from_quaternion", "poses_to_se3",
+           "matrix_to_tum", "tum_to_matrix", "format_timestamp", "format_tum_line", "TUM_COLUMNS"]
+
+#: The column comment line TUM tools write above the poses.
+TUM_COLUMNS = "timestamp tx ty tz qx qy qz qw"
 
 
 def quaternion_from_matrix(R: np.ndarray) -> np.ndarray:
@@ -43,6 +52,37 @@ def matrix_from_quaternion(q) -> np.ndarray:
     ])
 
 
+def matrix_to_tum(T: np.ndarray) -> np.ndarray:
+    """4x4 rigid transform -> (tx, ty, tz, qx, qy, qz, qw)."""
+    T = np.asarray(T, dtype=float)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise ValueError(f"pose must be a finite (4, 4) matrix, got shape {T.shape}")
+    return np.concatenate([T[:3, 3], quaternion_from_matrix(T[:3, :3])])
+
+
+def tum_to_matrix(v) -> np.ndarray:
+    """(tx, ty, tz, qx, qy, qz, qw) -> 4x4 (the quaternion is normalised)."""
+    v = np.asarray(v, dtype=float)
+    if v.shape != (7,) or not np.all(np.isfinite(v)) or np.linalg.norm(v[3:]) < 1e-9:
+        raise ValueError(f"TUM pose must be 7 finite numbers with a non-zero quaternion, got {v.tolist()}")
+    T = np.eye(4)
+    T[:3, :3] = matrix_from_quaternion(v[3:])
+    T[:3, 3] = v[:3]
+    return T
+
+
+def format_timestamp(t: float) -> str:
+    """TUM timestamp text (6 decimals)."""
+    if not math.isfinite(t):
+        raise ValueError(f"timestamp must be finite, got {t}")
+    return f"{t:.6f}"
+
+
+def format_tum_line(t: float, T: np.ndarray) -> str:
+    """One TUM line ``t x y z qx qy qz qw`` (no newline) of the 4x4 pose ``T`` at time ``t``."""
+    return format_timestamp(t) + " " + " ".join(f"{x:.9f}" for x in matrix_to_tum(T))
+
+
 def poses_to_se3(poses) -> np.ndarray:
     """(N, 4, 4) from (N, 3) (x, y, theta), (N, 3, 3) SE(2) or (N, 4, 4) SE(3) poses."""
     P = np.asarray(poses, dtype=np.float64)
@@ -62,24 +102,30 @@ def poses_to_se3(poses) -> np.ndarray:
     raise ValueError(f"poses must have shape (N, 3), (N, 3, 3) or (N, 4, 4), got {P.shape}")
 
 
-def write_tum(path: str | os.PathLike, timestamps, poses) -> None:
-    """Write a TUM trajectory atomically. ``poses``: (N, 3) (x, y, theta), (N, 3, 3) or (N, 4, 4)."""
+def write_tum(path: str | os.PathLike, timestamps, poses, header: str | None = None) -> None:
+    """Write a TUM trajectory atomically. ``poses``: (N, 3) (x, y, theta), (N, 3, 3) or (N, 4, 4).
+
+    ``header``: comment text written as ``#`` lines (one per line of the text) followed by the column line
+    ``# timestamp tx ty tz qx qy qz qw``; None (default) writes the pose lines only."""
     t = np.asarray(timestamps, dtype=np.float64).reshape(-1)
-    T = poses_to_se3(poses)
+    T = np.zeros((0, 4, 4)) if len(t) == 0 and np.size(poses) == 0 else poses_to_se3(poses)
     if len(t) != len(T):
         raise ValueError(f"timestamps and poses must have the same length, got {len(t)} and {len(T)}")
     if not np.all(np.isfinite(t)) or not np.all(np.isfinite(T)):
         raise ValueError("timestamps and poses must be finite")
     with atomic_write(path, "w") as fh:
+        if header is not None:
+            for line in header.splitlines():
+                fh.write(f"# {line}\n")
+            fh.write(f"# {TUM_COLUMNS}\n")
         for ti, Ti in zip(t, T):
-            q = quaternion_from_matrix(Ti[:3, :3])
-            x, y, z = Ti[:3, 3]
-            fh.write(f"{ti:.6f} {x:.9f} {y:.9f} {z:.9f} {q[0]:.9f} {q[1]:.9f} {q[2]:.9f} {q[3]:.9f}\n")
+            fh.write(format_tum_line(ti, Ti) + "\n")
 
 
 def read_tum(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
-    """Read a TUM trajectory: (timestamps (N,), poses (N, 4, 4)). ``#`` lines and blank lines are skipped.
-    Raises OSError if missing, ValueError (with the line number) on a malformed line."""
+    """Read a TUM trajectory: (timestamps (N,), poses (N, 4, 4)). ``#`` lines and blank lines are skipped;
+    fields may be separated by spaces, tabs or commas (as the TUM tools accept).
+    Raises OSError if missing, ValueError (with the path and line number) on a malformed line."""
     p = Path(path)
     if not p.is_file():
         raise OSError(f"path: TUM trajectory {str(p)!r} does not exist or is not a file")
@@ -89,19 +135,20 @@ def read_tum(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
             s = line.strip()
             if not s or s.startswith("#"):
                 continue
-            parts = s.split()
+            parts = s.replace(",", " ").split()
             if len(parts) != 8:
-                raise ValueError(f"line {lineno}: TUM pose needs 8 fields (t x y z qx qy qz qw), got {len(parts)}")
+                raise ValueError(f"{p}: line {lineno}: TUM pose needs 8 fields (t x y z qx qy qz qw), "
+                                 f"got {len(parts)}")
             try:
                 v = [float(x) for x in parts]
             except ValueError:
-                raise ValueError(f"line {lineno}: TUM pose fields must be numbers, got {s!r}") from None
-            q = np.asarray(v[4:])
-            if not np.all(np.isfinite(v)) or np.linalg.norm(q) < 1e-9:
-                raise ValueError(f"line {lineno}: non-finite values or a zero quaternion")
-            T = np.eye(4)
-            T[:3, :3] = matrix_from_quaternion(q)
-            T[:3, 3] = v[1:4]
+                raise ValueError(f"{p}: line {lineno}: TUM pose fields must be numbers, got {s!r}") from None
+            if not math.isfinite(v[0]):
+                raise ValueError(f"{p}: line {lineno}: non-finite timestamp")
+            try:
+                T = tum_to_matrix(v[1:])
+            except ValueError:
+                raise ValueError(f"{p}: line {lineno}: non-finite values or a zero quaternion") from None
             ts.append(v[0])
             Ts.append(T)
     return np.asarray(ts), np.asarray(Ts).reshape(-1, 4, 4)

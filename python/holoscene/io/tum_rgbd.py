@@ -23,6 +23,7 @@ import cv2
 import numpy as np
 
 from .atomic import atomic_write, atomic_write_bytes
+from .tum import format_timestamp, matrix_to_tum, read_tum, tum_to_matrix, write_tum
 
 __all__ = [
     "Intrinsics",
@@ -84,93 +85,15 @@ class Intrinsics:
                    depth_factor=d.get("depth_factor", DEPTH_FACTOR))
 
 
-def format_timestamp(t: float) -> str:
-    """TUM timestamp text (6 decimals)."""
-    if not math.isfinite(t):
-        raise ValueError(f"timestamp must be finite, got {t}")
-    return f"{t:.6f}"
-
-
-# ---- poses ---------------------------------------------------------------------------------------
-def _rot_to_quat(R: np.ndarray) -> np.ndarray:
-    """Rotation matrix -> unit quaternion (x, y, z, w) with w >= 0."""
-    m = R
-    tr = m[0, 0] + m[1, 1] + m[2, 2]
-    if tr > 0:
-        s = math.sqrt(tr + 1.0) * 2
-        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
-        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
-    elif m[1, 1] > m[2, 2]:
-        s = math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
-        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
-    else:
-        s = math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
-        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
-    q = np.asarray(q)
-    q /= np.linalg.norm(q)
-    return -q if q[3] < 0 else q
-
-
-def _quat_to_rot(q: np.ndarray) -> np.ndarray:
-    x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
-def matrix_to_tum(T: np.ndarray) -> np.ndarray:
-    """4x4 rigid transform -> (tx, ty, tz, qx, qy, qz, qw)."""
-    T = np.asarray(T, dtype=float)
-    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-        raise ValueError(f"pose must be a finite (4, 4) matrix, got shape {T.shape}")
-    return np.concatenate([T[:3, 3], _rot_to_quat(T[:3, :3])])
-
-
-def tum_to_matrix(v) -> np.ndarray:
-    """(tx, ty, tz, qx, qy, qz, qw) -> 4x4."""
-    v = np.asarray(v, dtype=float)
-    if v.shape != (7,) or not np.all(np.isfinite(v)) or np.linalg.norm(v[3:]) < 1e-12:
-        raise ValueError(f"TUM pose must be 7 finite numbers with a non-zero quaternion, got {v.tolist()}")
-    T = np.eye(4)
-    T[:3, :3] = _quat_to_rot(v[3:])
-    T[:3, 3] = v[:3]
-    return T
-
-
+# ---- poses (TUM lines and quaternions: holoscene.io.tum) -------------------------------------------
 def write_trajectory(path: str | os.PathLike, stamps, poses, comment: str = "ground truth T_world_cam") -> None:
-    """Write "t tx ty tz qx qy qz qw" lines atomically."""
-    stamps = list(stamps)
-    poses = list(poses)
-    if len(stamps) != len(poses):
-        raise ValueError(f"stamps and poses must have the same length, got {len(stamps)} and {len(poses)}")
-    lines = [f"# {comment}", "# timestamp tx ty tz qx qy qz qw"]
-    for t, T in zip(stamps, poses):
-        v = matrix_to_tum(T)
-        lines.append(format_timestamp(t) + " " + " ".join(f"{x:.9f}" for x in v))
-    with atomic_write(path, "w") as fh:
-        fh.write("\n".join(lines) + "\n")
+    """Write "t tx ty tz qx qy qz qw" lines atomically, after ``# comment`` and the column line."""
+    write_tum(path, list(stamps), list(poses), header=comment)
 
 
 def read_trajectory(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
     """Read a TUM trajectory: (stamps (N,), poses (N, 4, 4))."""
-    stamps, poses = [], []
-    with open(path, encoding="utf-8") as fh:
-        for n, line in enumerate(fh, 1):
-            line = line.strip()
-            if not line or line.startswith("#"):
-                continue
-            parts = line.replace(",", " ").split()
-            if len(parts) != 8:
-                raise ValueError(f"{path}:{n}: expected 8 fields 't tx ty tz qx qy qz qw', got {len(parts)}")
-            try:
-                vals = [float(p) for p in parts]
-            except ValueError:
-                raise ValueError(f"{path}:{n}: non-numeric field in {line!r}") from None
-            stamps.append(vals[0])
-            poses.append(tum_to_matrix(vals[1:]))
-    return np.asarray(stamps), np.asarray(poses).reshape(-1, 4, 4)
+    return read_tum(path)
 
 
 def read_file_list(path: str | os.PathLike) -> list[tuple[float, str]]:

@@ -5,7 +5,7 @@
   and ``focal:`` lines).
 * CARMEN laser log: ``PARAM`` lines, ``ODOM`` and ``FLASER`` messages
   (``FLASER n r1..rn x y theta odom_x odom_y odom_theta ipc_timestamp ipc_hostname logger_timestamp``).
-* TUM trajectories: ``t x y z qx qy qz qw``.
+* TUM trajectories: :func:`holoscene.io.tum.write_tum`.
 * Per-frame labels: JSON.
 """
 from __future__ import annotations
@@ -20,8 +20,8 @@ import numpy as np
 
 from ..io.atomic import atomic_write_bytes
 
-__all__ = ["write_png", "write_kitti_disparity", "read_kitti_disparity", "write_calib", "write_tum",
-           "CarmenWriter", "write_json", "rotation_to_quaternion"]
+__all__ = ["write_png", "write_kitti_disparity", "read_kitti_disparity", "write_calib", "CarmenWriter",
+           "write_json"]
 
 
 def write_png(path: str | os.PathLike, image: np.ndarray) -> None:
@@ -73,37 +73,6 @@ def write_calib(path: str | os.PathLike, K: np.ndarray, baseline: float, extra: 
              f"focal: {K[0, 0]:.12e}"]
     for key, val in (extra or {}).items():
         lines.append(f"{key}: {_row(np.ravel(val))}")
-    atomic_write_bytes(path, ("\n".join(lines) + "\n").encode())
-
-
-def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion (qx, qy, qz, qw), qw >= 0, of a rotation matrix."""
-    R = np.asarray(R, np.float64)
-    tr = np.trace(R)
-    if tr > 0:
-        s = 2.0 * np.sqrt(tr + 1.0)
-        q = np.array([(R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, 0.25 * s])
-    else:
-        i = int(np.argmax(np.diag(R)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
-        q = np.zeros(4)
-        q[i] = 0.25 * s
-        q[j] = (R[j, i] + R[i, j]) / s
-        q[k] = (R[k, i] + R[i, k]) / s
-        q[3] = (R[k, j] - R[j, k]) / s
-    q /= np.linalg.norm(q)
-    return -q if q[3] < 0 else q
-
-
-def write_tum(path: str | os.PathLike, stamps: Sequence[float], poses: Sequence[np.ndarray],
-              header: str | None = None) -> None:
-    """TUM trajectory (``t x y z qx qy qz qw`` per line) of 4x4 poses."""
-    lines = [f"# {h}" for h in (header or "").splitlines()] + ["# timestamp tx ty tz qx qy qz qw"]
-    for t, T in zip(stamps, poses):
-        q = rotation_to_quaternion(np.asarray(T)[:3, :3])
-        p = np.asarray(T)[:3, 3]
-        lines.append(f"{t:.6f} {p[0]:.9f} {p[1]:.9f} {p[2]:.9f} {q[0]:.9f} {q[1]:.9f} {q[2]:.9f} {q[3]:.9f}")
     atomic_write_bytes(path, ("\n".join(lines) + "\n").encode())
 
 

@@ -49,12 +49,12 @@ from typing import Callable
 import numpy as np
 
 from . import street_world as W
-from .kitti_writer import (CarmenWriter, ensure_dir, write_calib, write_json, write_kitti_disparity, write_png,
-                           write_tum)
+from .kitti_writer import CarmenWriter, ensure_dir, write_calib, write_json, write_kitti_disparity, write_png
 from .render import Scene
 from .textures import shade
 from ..io.atomic import atomic_write_bytes
 from ..io.mapserver import write_map_server
+from ..io.tum import write_tum
 
 __all__ = ["StreetConfig", "StreetWorld", "StereoRig", "LaserConfig", "generate_street", "build_world",
            "occupancy_grid"]
