@@ -139,3 +139,34 @@ def test_full_turn_round_trip(tmp_path):
     back = read_carmen(tmp_path / "turn.log")
     assert float(back.params["robot_front_laser_fov"]) == pytest.approx(360.0)
     np.testing.assert_allclose(back.scans[0].angles, s.angles, atol=1e-9)
+
+
+def test_streaming_writer_interleaves_odom_and_robotlaser1(tmp_path):
+    """CarmenWriter (used by the street simulator): FLASER lines read back exactly as written, ODOM and
+    ROBOTLASER1 messages are kept in call order and skipped by the reader."""
+    from holoscene.io.carmen import CarmenWriter
+
+    rng = np.random.default_rng(3)
+    w = CarmenWriter(comments=["stream"], params={"laser_front_laser_fov": "180"}, host="sim", range_decimals=3)
+    written = []
+    for i in range(4):
+        r = rng.uniform(0.5, 30, 361)
+        w.odom(i * 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.1 * i)
+        w.flaser(r, (i + 0.5, 0.0, 0.0), (i * 1.0, 0.0, 0.0), 0.1 * i)
+        w.robotlaser1(r[:91], -math.pi / 4, math.pi / 2, math.radians(1), 50.0, 0.01, (0, 0, 0), (0, 0, 0),
+                      1.0, 0.0, 0.1 * i)
+        written.append(r)
+    with pytest.raises(ValueError, match="ranges"):
+        w.flaser([1.0, np.nan], (0, 0, 0), (0, 0, 0), 1.0)
+    with pytest.raises(ValueError, match="laser_pose"):
+        w.flaser([1.0, 2.0], (0, 0), (0, 0, 0), 1.0)
+    p = tmp_path / "s.log"
+    w.save(p)
+    kinds = [ln.split()[0] for ln in p.read_text().splitlines()]
+    assert kinds[:2] == ["#", "PARAM"] and kinds[2:] == ["ODOM", "FLASER", "ROBOTLASER1"] * 4
+    back = read_carmen(p)
+    assert back.skipped == 8 and len(back.scans) == 4 and back.comments == ["stream"]
+    for r, s in zip(written, back.scans):
+        np.testing.assert_allclose(s.ranges, np.round(r, 3), atol=5e-10)  # written in mm
+        np.testing.assert_allclose(s.angles, beam_angles(361, math.pi), atol=1e-12)
+        assert s.host == "sim"

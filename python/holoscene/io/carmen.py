@@ -1,7 +1,8 @@
 """CARMEN laser logs: reader and writer.
 
-Supported lines (others, e.g. ODOM, RAWLASER, ROBOTLASER, are skipped and counted in
-``CarmenLog.skipped``)::
+The reader parses these lines (others, e.g. ODOM, RAWLASER, ROBOTLASER1, are skipped and counted in
+``CarmenLog.skipped``); :func:`write_carmen` writes them, and :class:`CarmenWriter` also ODOM and
+ROBOTLASER1 messages, in any order::
 
     # comment
     PARAM name value [host timestamp]
@@ -24,9 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_write
+from .atomic import atomic_write_bytes
 
-__all__ = ["LaserScan", "CarmenLog", "read_carmen", "write_carmen", "beam_angles", "fov_from_params"]
+__all__ = ["LaserScan", "CarmenLog", "CarmenWriter", "read_carmen", "write_carmen", "beam_angles", "fov_from_params"]
 
 _FOV_PARAMS = ("robot_front_laser_fov", "laser_front_laser_fov", "robot_frontlaser_fov", "laser_frontlaser_fov")
 _RES_PARAMS = ("laser_front_laser_resolution", "robot_front_laser_resolution", "laser_frontlaser_resolution")
@@ -196,6 +197,99 @@ def _fmt(v: float) -> str:
     return f"{v:.6f}"
 
 
+def _pose3(pose, name: str) -> list[float]:
+    p = [float(v) for v in pose]
+    if len(p) != 3:
+        raise ValueError(f"{name} must be (x, y, theta), got {len(p)} values")
+    return p
+
+
+class CarmenWriter:
+    """Builds a CARMEN log message by message and writes it atomically on :meth:`save`.
+
+    ``comments`` become ``#`` lines and ``params`` ``PARAM name value host 0`` lines, in that order; then
+    :meth:`flaser`, :meth:`odom` and :meth:`robotlaser1` append messages in call order. ``host`` is the
+    ipc hostname written on every line. ``range_decimals``: readings are written with that many decimals;
+    None (default) writes a reading that is a whole number of millimetres with 3 decimals, others with 6.
+    """
+
+    def __init__(self, comments=(), params: dict | None = None, host: str = "nohost",
+                 range_decimals: int | None = None) -> None:
+        if not host or any(ch.isspace() for ch in host):
+            raise ValueError(f"host must be non-empty without spaces, got {host!r}")
+        self.host = host
+        self.range_decimals = range_decimals
+        self._lines: list[str] = []
+        for c in comments:
+            self.comment(c)
+        for k, v in (params or {}).items():
+            self.param(k, v)
+
+    def comment(self, text) -> None:
+        """``# text`` (one line per line of the text)."""
+        for part in str(text).splitlines() or [""]:
+            self._lines.append(f"# {part}")
+
+    def param(self, name, value) -> None:
+        """``PARAM name value host 0``."""
+        k, v = str(name), str(value)
+        if not k or any(ch.isspace() for ch in k) or not v or any(ch.isspace() for ch in v):
+            raise ValueError(f"params: name and value must be non-empty without spaces, got {k!r}: {v!r}")
+        self._lines.append(f"PARAM {k} {v} {self.host} 0")
+
+    def _ranges(self, ranges) -> tuple[int, str]:
+        r = np.asarray(ranges, dtype=np.float64)
+        if r.ndim != 1 or r.size == 0:
+            raise ValueError(f"ranges must be a non-empty 1-D array, got shape {r.shape}")
+        if not np.all(np.isfinite(r)) or np.any(r < 0):
+            raise ValueError("ranges must be finite and non-negative")
+        if self.range_decimals is None:
+            text = " ".join(f"{v:.3f}" if v == round(v, 3) else f"{v:.6f}" for v in r.tolist())
+        else:
+            text = " ".join(f"{v:.{self.range_decimals}f}" for v in r.tolist())
+        return r.size, text
+
+    def flaser(self, ranges, laser_pose, odom_pose, timestamp: float, host: str | None = None,
+               logger_timestamp: float | None = None) -> None:
+        """``FLASER n r1..rn x y theta odom_x odom_y odom_theta ipc_timestamp ipc_hostname logger_timestamp``
+        (``host`` defaults to the writer's, ``logger_timestamp`` to ``timestamp``)."""
+        n, r = self._ranges(ranges)
+        lp = _pose3(laser_pose, "laser_pose")
+        op = _pose3(odom_pose, "odom_pose")
+        lts = timestamp if logger_timestamp is None else logger_timestamp
+        fields = ["FLASER", str(n), r] + [_fmt(v) for v in lp + op]
+        fields += [_fmt(float(timestamp)), host or self.host, _fmt(float(lts))]
+        self._lines.append(" ".join(fields))
+
+    def odom(self, x: float, y: float, theta: float, tv: float, rv: float, accel: float, t: float) -> None:
+        """``ODOM x y theta tv rv accel ipc_timestamp ipc_hostname logger_timestamp``."""
+        self._lines.append(f"ODOM {x:.6f} {y:.6f} {theta:.6f} {tv:.6f} {rv:.6f} {accel:.6f} {t:.6f} {self.host} "
+                           f"{t:.6f}")
+
+    def robotlaser1(self, ranges, start_angle: float, fov: float, resolution: float, max_range: float,
+                    accuracy: float, laser_pose, robot_pose, tv: float, rv: float, t: float,
+                    laser_type: int = 0) -> None:
+        """``ROBOTLASER1 laser_type start_angle field_of_view angular_resolution maximum_range accuracy
+        remission_mode num_readings r1..rn num_remissions laser_x laser_y laser_theta robot_x robot_y
+        robot_theta laser_tv laser_rv forward_safety_dist side_safety_dist turn_axis ipc_timestamp
+        ipc_hostname logger_timestamp`` (angles in radians, no remissions)."""
+        n, r = self._ranges(ranges)
+        lx, ly, lth = _pose3(laser_pose, "laser_pose")
+        rx, ry, rth = _pose3(robot_pose, "robot_pose")
+        self._lines.append(
+            f"ROBOTLASER1 {laser_type} {start_angle:.9f} {fov:.9f} {resolution:.9f} {max_range:g} {accuracy:g} 0 "
+            f"{n} {r} 0 {lx:.6f} {ly:.6f} {lth:.6f} {rx:.6f} {ry:.6f} {rth:.6f} {tv:.6f} {rv:.6f} "
+            f"0.0 0.0 1000000.0 {t:.6f} {self.host} {t:.6f}")
+
+    def text(self) -> str:
+        """The log so far."""
+        return "".join(line + "\n" for line in self._lines)
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Write the log atomically."""
+        atomic_write_bytes(path, self.text().encode("utf-8"))
+
+
 def write_carmen(path: str | os.PathLike, log: CarmenLog | None = None, *,
                  scans: list[LaserScan] | None = None, params: dict[str, str] | None = None,
                  comments: list[str] | None = None) -> None:
@@ -203,7 +297,8 @@ def write_carmen(path: str | os.PathLike, log: CarmenLog | None = None, *,
 
     Either pass a ``CarmenLog`` or ``scans``/``params``/``comments``. The beam angles of each scan must be
     the evenly spread CARMEN angles for the field of view written in the params (a ``robot_front_laser_fov``
-    PARAM is added when the scans do not span 180 deg), otherwise ValueError.
+    PARAM is added when the scans do not span 180 deg), otherwise ValueError. For ODOM / ROBOTLASER1
+    messages or message-by-message writing use :class:`CarmenWriter`.
     """
     if log is not None:
         scans = log.scans if scans is None else scans
@@ -239,25 +334,7 @@ def write_carmen(path: str | os.PathLike, log: CarmenLog | None = None, *,
                 params.pop(key, None)
             if abs(fov - math.pi) > 1e-9:
                 params["robot_front_laser_fov"] = repr(math.degrees(fov))
-    with atomic_write(path, "w") as fh:
-        for c in comments:
-            for part in str(c).splitlines() or [""]:
-                fh.write(f"# {part}\n")
-        for k, v in params.items():
-            k, v = str(k), str(v)
-            if not k or any(ch.isspace() for ch in k) or not v or any(ch.isspace() for ch in v):
-                raise ValueError(f"params: name and value must be non-empty without spaces, got {k!r}: {v!r}")
-            fh.write(f"PARAM {k} {v} nohost 0\n")
-        for s in scans:
-            r = np.asarray(s.ranges, dtype=np.float64)
-            lp = [float(v) for v in s.laser_pose]
-            op = [float(v) for v in s.odom_pose]
-            if len(lp) != 3 or len(op) != 3:
-                raise ValueError("laser_pose and odom_pose must be (x, y, theta)")
-            host = s.host or "nohost"
-            lts = s.timestamp if s.logger_timestamp is None else s.logger_timestamp
-            fields = ["FLASER", str(r.size)]
-            fields += [f"{v:.3f}" if v == round(v, 3) else f"{v:.6f}" for v in r.tolist()]
-            fields += [_fmt(v) for v in lp + op]
-            fields += [_fmt(float(s.timestamp)), host, _fmt(float(lts))]
-            fh.write(" ".join(fields) + "\n")
+    w = CarmenWriter(comments, params)
+    for s in scans:
+        w.flaser(s.ranges, s.laser_pose, s.odom_pose, s.timestamp, host=s.host, logger_timestamp=s.logger_timestamp)
+    w.save(path)

@@ -3,8 +3,7 @@
 * KITTI stereo: ``image_2/NNNNNN.png`` (left), ``image_3/NNNNNN.png`` (right), ``disp_gt/NNNNNN.png``
   (16-bit PNG, disparity * 256, 0 = invalid), ``calib.txt`` (``P2:``/``P3:`` 3x4 rows, plus ``baseline:``
   and ``focal:`` lines).
-* CARMEN laser log: ``PARAM`` lines, ``ODOM`` and ``FLASER`` messages
-  (``FLASER n r1..rn x y theta odom_x odom_y odom_theta ipc_timestamp ipc_hostname logger_timestamp``).
+* CARMEN laser logs: :class:`holoscene.io.carmen.CarmenWriter`.
 * TUM trajectories: :func:`holoscene.io.tum.write_tum`.
 * Per-frame labels: JSON.
 """
@@ -13,15 +12,14 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Iterable
 
 import cv2
 import numpy as np
 
 from ..io.atomic import atomic_write_bytes
 
-__all__ = ["write_png", "write_kitti_disparity", "read_kitti_disparity", "write_calib", "CarmenWriter",
-           "write_json"]
+__all__ = ["write_png", "write_kitti_disparity", "read_kitti_disparity", "write_calib", "write_json"]
 
 
 def write_png(path: str | os.PathLike, image: np.ndarray) -> None:
@@ -74,51 +72,6 @@ def write_calib(path: str | os.PathLike, K: np.ndarray, baseline: float, extra: 
     for key, val in (extra or {}).items():
         lines.append(f"{key}: {_row(np.ravel(val))}")
     atomic_write_bytes(path, ("\n".join(lines) + "\n").encode())
-
-
-class CarmenWriter:
-    """Accumulates a CARMEN log and writes it atomically on :meth:`save`.
-
-    Readings are written with 3 decimals (mm); a no-return is written as ``max_range + 1`` so that readers
-    using either ``r >= max`` or ``r > max`` treat it as no-return."""
-
-    def __init__(self, comments: Sequence[str] = (), params: dict[str, object] | None = None,
-                 host: str = "holoscene-sim") -> None:
-        self.host = host
-        self._lines = [f"# {c}" for c in comments]
-        for k, v in (params or {}).items():
-            self._lines.append(f"PARAM {k} {v} {host} 0")
-
-    def odom(self, x: float, y: float, theta: float, tv: float, rv: float, accel: float, t: float) -> None:
-        """``ODOM x y theta tv rv accel ipc_timestamp ipc_hostname logger_timestamp``."""
-        self._lines.append(f"ODOM {x:.6f} {y:.6f} {theta:.6f} {tv:.6f} {rv:.6f} {accel:.6f} {t:.6f} {self.host} "
-                           f"{t:.6f}")
-
-    def flaser(self, ranges: np.ndarray, laser_pose: Sequence[float], odom_pose: Sequence[float], t: float) -> None:
-        """``FLASER n r1..rn x y theta odom_x odom_y odom_theta ipc_timestamp ipc_hostname logger_timestamp``."""
-        r = " ".join(f"{v:.3f}" for v in np.asarray(ranges, np.float64))
-        x, y, th = laser_pose
-        ox, oy, oth = odom_pose
-        self._lines.append(f"FLASER {len(ranges)} {r} {x:.6f} {y:.6f} {th:.6f} {ox:.6f} {oy:.6f} {oth:.6f} "
-                           f"{t:.6f} {self.host} {t:.6f}")
-
-    def robotlaser1(self, ranges: np.ndarray, start_angle: float, fov: float, resolution: float, max_range: float,
-                    accuracy: float, laser_pose: Sequence[float], robot_pose: Sequence[float], tv: float, rv: float,
-                    t: float, laser_type: int = 0) -> None:
-        """``ROBOTLASER1 laser_type start_angle field_of_view angular_resolution maximum_range accuracy
-        remission_mode num_readings r1..rn num_remissions laser_x laser_y laser_theta robot_x robot_y
-        robot_theta laser_tv laser_rv forward_safety_dist side_safety_dist turn_axis ipc_timestamp
-        ipc_hostname logger_timestamp`` (angles in radians, no remissions)."""
-        r = " ".join(f"{v:.3f}" for v in np.asarray(ranges, np.float64))
-        lx, ly, lth = laser_pose
-        rx, ry, rth = robot_pose
-        self._lines.append(
-            f"ROBOTLASER1 {laser_type} {start_angle:.9f} {fov:.9f} {resolution:.9f} {max_range:g} {accuracy:g} 0 "
-            f"{len(ranges)} {r} 0 {lx:.6f} {ly:.6f} {lth:.6f} {rx:.6f} {ry:.6f} {rth:.6f} {tv:.6f} {rv:.6f} "
-            f"0.0 0.0 1000000.0 {t:.6f} {self.host} {t:.6f}")
-
-    def save(self, path: str | os.PathLike) -> None:
-        atomic_write_bytes(path, ("\n".join(self._lines) + "\n").encode())
 
 
 def write_json(path: str | os.PathLike, obj) -> None:

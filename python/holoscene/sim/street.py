@@ -49,15 +49,20 @@ from typing import Callable
 import numpy as np
 
 from . import street_world as W
-from .kitti_writer import CarmenWriter, ensure_dir, write_calib, write_json, write_kitti_disparity, write_png
+from .kitti_writer import ensure_dir, write_calib, write_json, write_kitti_disparity, write_png
 from .render import Scene
 from .textures import shade
 from ..io.atomic import atomic_write_bytes
+from ..io.carmen import CarmenWriter
 from ..io.mapserver import write_map_server
 from ..io.tum import write_tum
 
 __all__ = ["StreetConfig", "StreetWorld", "StereoRig", "LaserConfig", "generate_street", "build_world",
            "occupancy_grid"]
+
+# CARMEN logs: ipc hostname of every message; readings in mm (no-return = max_range + 1, so that readers using
+# either r >= max or r > max treat it as no-return).
+_CARMEN_HOST = "holoscene-sim"
 
 # Camera axes in the vehicle frame: cam x = -y, cam y = -z, cam z = +x.
 R_BASE_CAM = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
@@ -567,7 +572,8 @@ def generate_street(out_dir: str | Path, config: StreetConfig | None = None, pro
                   f"are no-return",
                   "FLASER x y theta = laser pose from odometry; odom_x odom_y odom_theta = wheel odometry"],
         params={"robot_frontlaser_offset": f"{las.x:g}", "robot_front_laser_max": f"{las.max_range:g}",
-                "laser_front_laser_fov": f"{las.fov_deg:g}", "laser_front_laser_resolution": f"{las.resolution_deg:g}"})
+                "laser_front_laser_fov": f"{las.fov_deg:g}", "laser_front_laser_resolution": f"{las.resolution_deg:g}"},
+        host=_CARMEN_HOST, range_decimals=3)
 
     corner_log = None
     corner_angles = las.angles(las.corner_fov_deg)
@@ -582,7 +588,8 @@ def generate_street(out_dir: str | Path, config: StreetConfig | None = None, pro
                       f"readings > {las.max_range:g} m are no-return"],
             params={"robot_rearlaser_offset": "0", "laser_corner_laser_fov": f"{las.corner_fov_deg:g}",
                     "laser_corner_laser_resolution": f"{las.resolution_deg:g}",
-                    "laser_corner_laser_max": f"{las.max_range:g}"})
+                    "laser_corner_laser_max": f"{las.max_range:g}"},
+            host=_CARMEN_HOST, range_decimals=3)
     stamps, gt_poses, cam_poses, odom_poses = [], [], [], []
     odom = None
     prev_gt = None
