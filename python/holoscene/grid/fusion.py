@@ -6,7 +6,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .occupancy import OccupancyGrid, _number, _positive
+from .._validation import number as _number, positive as _positive, reject_unknown_fields
+from .occupancy import OccupancyGrid
 from .stereo import StereoCamera
 
 __all__ = ["FusionConfig", "reliability_mask", "fuse", "fuse_probabilities"]
@@ -36,9 +37,7 @@ class FusionConfig:
     @classmethod
     def from_dict(cls, d: dict) -> "FusionConfig":
         """Inverse of :meth:`to_dict` (e.g. a YAML mapping); unknown keys raise ValueError."""
-        unknown = set(d) - set(cls.__dataclass_fields__)
-        if unknown:
-            raise ValueError(f"unknown FusionConfig keys: {sorted(unknown)}")
+        reject_unknown_fields(cls, d, "keys")
         return cls(**d)
 
 

@@ -1,13 +1,13 @@
 """2D log-odds occupancy grid (C++ hot path) with a vehicle-centred rolling mode."""
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 from typing import Sequence
 
 import numpy as np
 
 from .. import _core
+from .._validation import number as _number, positive as _positive, reject_unknown_fields
 from ..io.mapserver import probabilities_to_trinary
 
 __all__ = ["SensorModel", "OccupancyGrid", "logit", "probability"]
@@ -25,22 +25,6 @@ def probability(log_odds):
     lo = np.asarray(log_odds, dtype=np.float64)
     out = 1.0 / (1.0 + np.exp(-lo))
     return float(out) if out.ndim == 0 else out
-
-
-def _number(value, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{name} must be a number, got {type(value).__name__}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {v}")
-    return v
-
-
-def _positive(value, name: str) -> float:
-    v = _number(value, name)
-    if v <= 0:
-        raise ValueError(f"{name} must be > 0, got {v}")
-    return v
 
 
 @dataclass
@@ -81,9 +65,7 @@ class SensorModel:
     @classmethod
     def from_dict(cls, d: dict) -> "SensorModel":
         """Inverse of :meth:`to_dict` (e.g. a YAML mapping); unknown keys raise ValueError."""
-        unknown = set(d) - set(cls.__dataclass_fields__)
-        if unknown:
-            raise ValueError(f"unknown SensorModel keys: {sorted(unknown)}")
+        reject_unknown_fields(cls, d, "keys")
         return cls(**d)
 
     def _to_core(self):

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import _core
+from .._validation import number as _number, positive as _positive, reject_unknown_fields
 from .occupancy import _number, _positive
 
 __all__ = ["OctoMapConfig", "OctoMap3D"]
@@ -37,9 +38,7 @@ class OctoMapConfig:
     @classmethod
     def from_dict(cls, d: dict) -> "OctoMapConfig":
         """Inverse of :meth:`to_dict` (e.g. a YAML mapping); unknown keys raise ValueError."""
-        unknown = set(d) - set(cls.__dataclass_fields__)
-        if unknown:
-            raise ValueError(f"unknown OctoMapConfig keys: {sorted(unknown)}")
+        reject_unknown_fields(cls, d, "keys")
         return cls(**d)
 
 

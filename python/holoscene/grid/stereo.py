@@ -8,7 +8,8 @@ from typing import Sequence
 import numpy as np
 
 from .. import _core
-from .occupancy import OccupancyGrid, SensorModel, _number, _positive, logit
+from .._validation import number as _number, positive as _positive, reject_unknown_fields
+from .occupancy import OccupancyGrid, SensorModel, logit
 
 __all__ = ["StereoCamera", "StereoGridConfig", "points_from_disparity", "stereo_grid",
            "elevation_map", "grow_road", "road_from_points", "LABEL_UNKNOWN", "LABEL_ROAD", "LABEL_OBSTACLE"]
@@ -64,9 +65,7 @@ class StereoCamera:
     @classmethod
     def from_dict(cls, d: dict) -> "StereoCamera":
         """Inverse of :meth:`to_dict` (e.g. a YAML mapping); unknown keys raise ValueError."""
-        unknown = set(d) - set(cls.__dataclass_fields__)
-        if unknown:
-            raise ValueError(f"unknown StereoCamera keys: {sorted(unknown)}")
+        reject_unknown_fields(cls, d, "keys")
         return cls(**d)
 
 
@@ -102,9 +101,7 @@ class StereoGridConfig:
     @classmethod
     def from_dict(cls, d: dict) -> "StereoGridConfig":
         """Inverse of :meth:`to_dict` (e.g. a YAML mapping); unknown keys raise ValueError."""
-        unknown = set(d) - set(cls.__dataclass_fields__)
-        if unknown:
-            raise ValueError(f"unknown StereoGridConfig keys: {sorted(unknown)}")
+        reject_unknown_fields(cls, d, "keys")
         return cls(**d)
 
 

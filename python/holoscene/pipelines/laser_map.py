@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._validation import reject_unknown_fields
 from ..grid import OccupancyGrid, SensorModel
 from ..io.atomic import atomic_write
 from ..io.carmen import CarmenLog, read_carmen
@@ -64,9 +65,7 @@ class LaserMapConfig:
     @classmethod
     def from_dict(cls, d: dict) -> "LaserMapConfig":
         d = dict(d)
-        unknown = set(d) - set(cls.__dataclass_fields__)
-        if unknown:
-            raise ValueError(f"unknown LaserMapConfig fields: {sorted(unknown)}")
+        reject_unknown_fields(cls, d)
         if isinstance(d.get("odometry"), dict):
             d["odometry"] = LaserOdometryConfig.from_dict(d["odometry"])
         if isinstance(d.get("sensor_model"), dict):

@@ -8,6 +8,7 @@ from typing import Union
 import numpy as np
 
 from .. import _core
+from .._validation import reject_unknown_fields
 
 _reg = _core.registration
 
@@ -138,9 +139,7 @@ class ICPConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> "ICPConfig":
-        unknown = set(d) - set(cls.__dataclass_fields__)
-        if unknown:
-            raise ValueError(f"unknown ICPConfig fields: {sorted(unknown)}")
+        reject_unknown_fields(cls, d)
         return cls(**d)
 
 

@@ -8,6 +8,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from .._validation import reject_unknown_fields
 from .icp import ICPConfig, ICPResult, ICPTarget, _as_se2, _check_rigid, icp2d, se2, se2_params
 
 __all__ = ["scan_to_points", "voxel_downsample", "ScanMatcher", "LaserOdometryConfig", "OdometryStep",
@@ -94,9 +95,7 @@ class LaserOdometryConfig:
     @classmethod
     def from_dict(cls, d: dict) -> "LaserOdometryConfig":
         d = dict(d)
-        unknown = set(d) - set(cls.__dataclass_fields__)
-        if unknown:
-            raise ValueError(f"unknown LaserOdometryConfig fields: {sorted(unknown)}")
+        reject_unknown_fields(cls, d)
         if isinstance(d.get("icp"), dict):
             d["icp"] = ICPConfig.from_dict(d["icp"])
         return cls(**d)

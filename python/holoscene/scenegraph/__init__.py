@@ -1,5 +1,5 @@
 """Structured 3D scene graphs (system B, levels 2-4): data model and JSON format (``graph``)."""
-from .graph import (
+from .graph import (  # noqa: F401  (re-exported: __all__ below)
     FORMAT,
     RELATION_TYPES,
     RELATION_WORDS,
@@ -12,17 +12,4 @@ from .graph import (
     SceneGraph,
     relation_type_of,
 )
-
-__all__ = [
-    "FORMAT",
-    "VERSION",
-    "RELATION_TYPES",
-    "RELATION_WORDS",
-    "SCENE_TYPES",
-    "relation_type_of",
-    "Box3D",
-    "ObjectNode",
-    "RoomNode",
-    "Relation",
-    "SceneGraph",
-]
+from .graph import __all__ as __all__  # the package exports exactly graph's public names

@@ -104,6 +104,17 @@ def _check_attributes(attrs: Any, name: str) -> dict:
     return dict(attrs)
 
 
+def _check_record(d: Any, kind: str, required: Iterable[str], named: bool = True) -> None:
+    """``d`` must be a JSON object holding the ``required`` keys; the error names the ``kind`` (and, if
+    ``named``, the record's id)."""
+    if not isinstance(d, dict):
+        raise ValueError(f"{kind} must be a JSON object, got {d!r}")
+    missing = set(required) - set(d)
+    if missing:
+        who = f"{kind} {d.get('id', '?')!r}" if named else kind
+        raise ValueError(f"{who} is missing {sorted(missing)}")
+
+
 @dataclass(frozen=True)
 class Box3D:
     """Oriented 3D box: ``center`` (x, y, z), ``size`` (sx, sy, sz) > 0 along the box axes, ``yaw`` about z."""
@@ -198,11 +209,7 @@ class ObjectNode:
 
     @classmethod
     def from_dict(cls, d: Any) -> "ObjectNode":
-        if not isinstance(d, dict):
-            raise ValueError(f"object must be a JSON object, got {d!r}")
-        missing = {"id", "category", "box"} - set(d)
-        if missing:
-            raise ValueError(f"object {d.get('id', '?')!r} is missing {sorted(missing)}")
+        _check_record(d, "object", ("id", "category", "box"))
         return cls(id=d["id"], category=d["category"], box=Box3D.from_dict(d["box"]), room=d.get("room"),
                    color=d.get("color"), attributes=d.get("attributes") or {}, score=d.get("score"))
 
@@ -230,11 +237,7 @@ class RoomNode:
 
     @classmethod
     def from_dict(cls, d: Any) -> "RoomNode":
-        if not isinstance(d, dict):
-            raise ValueError(f"room must be a JSON object, got {d!r}")
-        missing = {"id", "scene_type"} - set(d)
-        if missing:
-            raise ValueError(f"room {d.get('id', '?')!r} is missing {sorted(missing)}")
+        _check_record(d, "room", ("id", "scene_type"))
         box = d.get("box")
         return cls(id=d["id"], scene_type=d["scene_type"], box=Box3D.from_dict(box) if box is not None else None,
                    attributes=d.get("attributes") or {})
@@ -279,11 +282,7 @@ class Relation:
 
     @classmethod
     def from_dict(cls, d: Any) -> "Relation":
-        if not isinstance(d, dict):
-            raise ValueError(f"relation must be a JSON object, got {d!r}")
-        missing = {"source", "target", "type"} - set(d)
-        if missing:
-            raise ValueError(f"relation is missing {sorted(missing)}")
+        _check_record(d, "relation", ("source", "target", "type"), named=False)
         return cls(source=d["source"], target=d["target"], type=d["type"], specific=d.get("specific"),
                    score=d.get("score"), attributes=d.get("attributes") or {})
 

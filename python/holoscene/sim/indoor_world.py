@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..scenegraph.graph import Box3D, ObjectNode, Relation, RoomNode, SceneGraph
+from .geometry import pose, rot_z
 from .indoor_grammar import CATEGORIES, SCENE_GRAMMAR, WOOD, normalise_scene_type
 
 __all__ = ["Part", "Surface", "WorldObject", "Room", "Tag", "IndoorWorld", "build_world", "TAG_FAMILY",
@@ -29,19 +30,6 @@ DOOR_WIDTH = 0.9
 DOOR_HEIGHT = 2.05
 WOOD_COLORS = {tuple(c) for c in WOOD}
 TAG_OFFSET = 0.0005  # tag quads float 0.5 mm in front of their face (inside the 1 mm GT tolerance)
-
-
-def rot_z(yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def pose(R: np.ndarray | None = None, t=(0.0, 0.0, 0.0)) -> np.ndarray:
-    T = np.eye(4)
-    if R is not None:
-        T[:3, :3] = R
-    T[:3, 3] = t
-    return T
 
 
 @dataclass

@@ -20,6 +20,7 @@ from typing import Callable
 
 import numpy as np
 
+from .geometry import pose, pose_xy_yaw, rot_z
 from .textures import Material
 
 # ---- cross-section ---------------------------------------------------------------------------------
@@ -79,23 +80,6 @@ def street_materials() -> dict[int, Material]:
 
 
 # ---- geometry helpers -------------------------------------------------------------------------------
-def rot_z(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def pose(R: np.ndarray | None = None, t=(0.0, 0.0, 0.0)) -> np.ndarray:
-    T = np.eye(4)
-    if R is not None:
-        T[:3, :3] = R
-    T[:3, 3] = t
-    return T
-
-
-def pose_xy_yaw(x: float, y: float, yaw: float, z: float = 0.0) -> np.ndarray:
-    return pose(rot_z(yaw), (x, y, z))
-
-
 # Part frames for cylinders whose axis lies along the object's y (wheels) and quads facing +/-x or +y.
 R_AXIS_Y = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])     # local z -> object +y
 R_QUAD_FACING_Y = np.array([[-1.0, 0, 0], [0, 0, 1.0], [0, 1.0, 0]])  # quad x -> -x, y -> z, normal -> +y

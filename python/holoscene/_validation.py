@@ -1,0 +1,38 @@
+"""Argument checks shared by the Python layer (private; every module below the CLI may import it).
+
+Each check returns the validated value or raises ValueError naming the argument and what was received.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping
+
+import numpy as np
+
+__all__ = ["number", "positive", "reject_unknown_fields"]
+
+
+def number(value: Any, name: str) -> float:
+    """``value`` as a finite float; a bool, a non-number (str, None, array...) or NaN/inf raises."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a number, got {type(value).__name__}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be finite, got {v}")
+    return v
+
+
+def positive(value: Any, name: str) -> float:
+    """:func:`number` that is also > 0."""
+    v = number(value, name)
+    if v <= 0:
+        raise ValueError(f"{name} must be > 0, got {v}")
+    return v
+
+
+def reject_unknown_fields(cls: type, data: Mapping, what: str = "fields") -> None:
+    """Raise ``ValueError("unknown <cls> <what>: [...]")`` if ``data`` has keys that are not fields of the
+    dataclass ``cls`` (the check of every config's ``from_dict``)."""
+    unknown = set(data) - set(cls.__dataclass_fields__)
+    if unknown:
+        raise ValueError(f"unknown {cls.__name__} {what}: {sorted(unknown)}")

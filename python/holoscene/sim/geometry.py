@@ -1,0 +1,28 @@
+"""Rigid-transform helpers shared by the simulated worlds (4x4 homogeneous poses, z up)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["rot_z", "pose", "pose_xy_yaw"]
+
+
+def rot_z(yaw: float) -> np.ndarray:
+    """3x3 rotation by ``yaw`` radians about +z."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def pose(R: np.ndarray | None = None, t=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """4x4 pose from a rotation (None: identity) and a translation."""
+    T = np.eye(4)
+    if R is not None:
+        T[:3, :3] = R
+    T[:3, 3] = t
+    return T
+
+
+def pose_xy_yaw(x: float, y: float, yaw: float, z: float = 0.0) -> np.ndarray:
+    """4x4 pose at (x, y, z) rotated by ``yaw`` about +z."""
+    return pose(rot_z(yaw), (x, y, z))
