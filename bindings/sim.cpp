@@ -23,6 +23,16 @@ py::array_t<T> to_array(std::vector<T>&& v, std::vector<py::ssize_t> shape) {
   return py::array_t<T>(shape, owner->data(), cap);
 }
 
+// (N, 3) float64 origins and directions of one length N; returns N.
+int require_rays(const py::array& origins, const py::array& directions) {
+  require_points(origins, "origins", 3);
+  require_points(directions, "directions", 3);
+  if (origins.shape(0) != directions.shape(0))
+    throw py::value_error("origins and directions must have the same length, got " +
+                          std::to_string(origins.shape(0)) + " and " + std::to_string(directions.shape(0)));
+  return static_cast<int>(origins.shape(0));
+}
+
 }  // namespace
 
 // Bindings of the sim module (cpp/include/holoscene/sim/) are registered here.
@@ -74,12 +84,7 @@ void init_sim(py::module_& m) {
         return d;
       }, py::arg("K"), py::arg("T_world_cam"), py::arg("width"), py::arg("height"))
       .def("cast_rays", [](Scene& s, const py::array& origins, const py::array& directions, double max_range) {
-        require_points(origins, "origins", 3);
-        require_points(directions, "directions", 3);
-        if (origins.shape(0) != directions.shape(0))
-          throw py::value_error("origins and directions must have the same length, got " +
-                                std::to_string(origins.shape(0)) + " and " + std::to_string(directions.shape(0)));
-        const int n = static_cast<int>(origins.shape(0));
+        const int n = require_rays(origins, directions);
         std::vector<double> dist(n);
         std::vector<int32_t> ids(n);
         const double* o = static_cast<const double*>(origins.data());
@@ -91,12 +96,7 @@ void init_sim(py::module_& m) {
         return py::make_tuple(to_array(std::move(dist), {n}), to_array(std::move(ids), {n}));
       }, py::arg("origins"), py::arg("directions"), py::arg("max_range"))
       .def("cast_occlusion", [](Scene& s, const py::array& origins, const py::array& directions, double max_range) {
-        require_points(origins, "origins", 3);
-        require_points(directions, "directions", 3);
-        if (origins.shape(0) != directions.shape(0))
-          throw py::value_error("origins and directions must have the same length, got " +
-                                std::to_string(origins.shape(0)) + " and " + std::to_string(directions.shape(0)));
-        const int n = static_cast<int>(origins.shape(0));
+        const int n = require_rays(origins, directions);
         std::vector<uint8_t> occ(n);
         const double* o = static_cast<const double*>(origins.data());
         const double* d = static_cast<const double*>(directions.data());

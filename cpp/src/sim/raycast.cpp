@@ -28,6 +28,20 @@ void require_finite_positive(double v, const char* name) {
     throw std::invalid_argument(std::string(name) + " must be finite and > 0, got " + fmt(v));
 }
 
+// Arguments of cast_rays / cast_occlusion: n >= 0, max_range > 0, finite origins, finite non-zero directions.
+void require_rays(const double* origins, const double* directions, int n, double max_range) {
+  if (n < 0) throw std::invalid_argument("n must be >= 0, got " + std::to_string(n));
+  if (!(max_range > 0.0)) throw std::invalid_argument("max_range must be > 0, got " + fmt(max_range));
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Map<const Eigen::Vector3d> o(origins + 3 * i), d(directions + 3 * i);
+    if (!o.allFinite()) throw std::invalid_argument("origins row " + std::to_string(i) + " is not finite");
+    const double len = d.norm();
+    if (!std::isfinite(len) || len < 1e-12)
+      throw std::invalid_argument("directions row " + std::to_string(i) + " must be finite and non-zero, got norm " +
+                                  fmt(len));
+  }
+}
+
 void require_rigid(const Eigen::Matrix4d& T, const char* name) {
   if (!T.allFinite()) throw std::invalid_argument(std::string(name) + " must be finite, got NaN/inf entries");
   const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
@@ -569,16 +583,7 @@ CameraHits Scene::cast_camera(const Eigen::Matrix3d& K, const Eigen::Matrix4d& T
 
 void Scene::cast_rays(const double* origins, const double* directions, int n, double max_range, double* distance,
                       int32_t* prim_id) {
-  if (n < 0) throw std::invalid_argument("n must be >= 0, got " + std::to_string(n));
-  if (!(max_range > 0.0)) throw std::invalid_argument("max_range must be > 0, got " + fmt(max_range));
-  for (int i = 0; i < n; ++i) {
-    const Eigen::Map<const Eigen::Vector3d> o(origins + 3 * i), d(directions + 3 * i);
-    if (!o.allFinite()) throw std::invalid_argument("origins row " + std::to_string(i) + " is not finite");
-    const double len = d.norm();
-    if (!std::isfinite(len) || len < 1e-12)
-      throw std::invalid_argument("directions row " + std::to_string(i) + " must be finite and non-zero, got norm " +
-                                  fmt(len));
-  }
+  require_rays(origins, directions, n, max_range);
   if (!built_) build();
   detail::parallel_for(
       0, n,
@@ -598,16 +603,7 @@ void Scene::cast_rays(const double* origins, const double* directions, int n, do
 
 void Scene::cast_occlusion(const double* origins, const double* directions, int n, double max_range,
                            uint8_t* occluded_out) {
-  if (n < 0) throw std::invalid_argument("n must be >= 0, got " + std::to_string(n));
-  if (!(max_range > 0.0)) throw std::invalid_argument("max_range must be > 0, got " + fmt(max_range));
-  for (int i = 0; i < n; ++i) {
-    const Eigen::Map<const Eigen::Vector3d> o(origins + 3 * i), d(directions + 3 * i);
-    if (!o.allFinite()) throw std::invalid_argument("origins row " + std::to_string(i) + " is not finite");
-    const double len = d.norm();
-    if (!std::isfinite(len) || len < 1e-12)
-      throw std::invalid_argument("directions row " + std::to_string(i) + " must be finite and non-zero, got norm " +
-                                  fmt(len));
-  }
+  require_rays(origins, directions, n, max_range);
   if (!built_) build();
   detail::parallel_for(
       0, n,
