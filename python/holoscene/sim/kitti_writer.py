@@ -18,6 +18,8 @@ import cv2
 import numpy as np
 
 from ..io.atomic import atomic_write_bytes
+from ..io.disparity import KITTI_MAX_DISPARITY
+from ..io.disparity import read_kitti_png as read_kitti_disparity  # noqa: F401  (the one KITTI PNG reader)
 
 __all__ = ["write_png", "write_kitti_disparity", "read_kitti_disparity", "write_calib", "write_json"]
 
@@ -36,24 +38,16 @@ def write_png(path: str | os.PathLike, image: np.ndarray) -> None:
 
 
 def write_kitti_disparity(path: str | os.PathLike, disparity: np.ndarray) -> None:
-    """KITTI disparity PNG: uint16 round(d * 256), 0 = invalid. NaN, d <= 0 and d >= 256 are invalid."""
+    """KITTI disparity PNG: uint16 round(d * 256), 0 = invalid. NaN, d <= 0 and d >= 65535/256 are invalid
+    (unlike :func:`holoscene.io.disparity.write_kitti_png`, which raises on out-of-range values; and PNG
+    compression level 1, fast, for the simulator)."""
     d = np.asarray(disparity, dtype=np.float64)
     if d.ndim != 2:
         raise ValueError(f"disparity must have shape (H, W), got {d.shape}")
-    valid = np.isfinite(d) & (d > 0) & (d < 65535.0 / 256.0)
+    valid = np.isfinite(d) & (d > 0) & (d < KITTI_MAX_DISPARITY)
     out = np.zeros(d.shape, np.uint16)
     out[valid] = np.clip(np.round(d[valid] * 256.0), 1, 65535).astype(np.uint16)
     write_png(path, out)
-
-
-def read_kitti_disparity(path: str | os.PathLike) -> np.ndarray:
-    """Read a KITTI disparity PNG as float32 with NaN = invalid."""
-    raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if raw is None or raw.dtype != np.uint16 or raw.ndim != 2:
-        raise OSError(f"path: {str(path)!r} is not a 16-bit grey KITTI disparity PNG")
-    out = raw.astype(np.float32) / 256.0
-    out[raw == 0] = np.nan
-    return out
 
 
 def _row(values: Iterable[float]) -> str:
