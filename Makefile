@@ -4,6 +4,7 @@ PYTHON ?= python3
 JOBS ?= $(shell nproc)
 export CMAKE_BUILD_PARALLEL_LEVEL ?= $(JOBS)
 CPP_BUILD := build/cpp
+export PIP_BREAK_SYSTEM_PACKAGES := 1
 DEMO_OUT ?= out/demo
 
 .PHONY: deps install demo test test-cpp test-python dev bench clean

@@ -8,11 +8,23 @@ APT_PACKAGES=(
 )
 PIP_PACKAGES=(
   "pybind11>=2.12" "scikit-build-core>=0.10" numpy opencv-python-headless
-  tqdm pytest scikit-image pyoctomap small_gicp pyyaml build
+  tqdm pytest scikit-image pyoctomap small_gicp pyyaml build networkx
 )
 
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+PY=${PYTHON:-python3}
+
+# Debian's own python3 needs its headers and pip from apt; a pyenv/venv interpreter brings both.
+if ! command -v "$PY" >/dev/null 2>&1; then
+  APT_PACKAGES+=(python3 python3-dev python3-pip)
+else
+  "$PY" -c 'import sysconfig, os, sys; sys.exit(not os.path.exists(os.path.join(sysconfig.get_paths()["include"], "Python.h")))' \
+    || APT_PACKAGES+=(python3-dev)
+  "$PY" -m pip --version >/dev/null 2>&1 || APT_PACKAGES+=(python3-pip)
+fi
+# Debian marks its python3 "externally managed" (PEP 668); holoscene installs into it on purpose.
+export PIP_BREAK_SYSTEM_PACKAGES=1
 
 missing=()
 for pkg in "${APT_PACKAGES[@]}"; do
@@ -26,7 +38,6 @@ else
   echo "[install-deps] Debian packages already installed"
 fi
 
-PY=${PYTHON:-python3}
 if ! "$PY" - "${PIP_PACKAGES[@]}" <<'PYEOF'
 import sys
 from importlib import metadata
