@@ -11,7 +11,6 @@ import numpy as np
 
 from .. import _core
 from .._validation import number as _number, positive as _positive, reject_unknown_fields
-from .occupancy import _number, _positive
 
 __all__ = ["OctoMapConfig", "OctoMap3D"]
 

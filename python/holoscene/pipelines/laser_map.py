@@ -7,7 +7,6 @@ odometry increment), then inserted into an occupancy grid at its ICP pose. Outpu
 """
 from __future__ import annotations
 
-import math
 import os
 import sys
 import time
