@@ -135,15 +135,22 @@ inline Visit walk_segment(double ax, double ay, double bx, double by, int width,
   visit(idx);
   // Step to the nearer boundary. The x/y pattern of a line is quasi-periodic: a plain branch predicts
   // well here and measured faster than an SSE2 select.
-  while (nx > 0 || ny > 0) {
-    const bool take_x = (ny == 0) | ((nx > 0) & (tmx < tmy));
-    idx += take_x ? stepx : stepy;
-    tmx += take_x ? tdx : 0.0;
-    tmy += take_x ? 0.0 : tdy;
-    nx -= int(take_x);
-    ny -= int(!take_x);
+  // While both axes have crossings left, take the nearer one; then the rest of the remaining axis
+  // (the same sequence as deciding (ny == 0) | (nx > 0 && tmx < tmy) at every step, fewer instructions).
+  while (nx > 0 && ny > 0) {
+    if (tmx < tmy) {
+      idx += stepx;
+      tmx += tdx;
+      --nx;
+    } else {
+      idx += stepy;
+      tmy += tdy;
+      --ny;
+    }
     visit(idx);
   }
+  for (; nx > 0; --nx) visit(idx += stepx);
+  for (; ny > 0; --ny) visit(idx += stepy);
   return visit;
 }
 
@@ -307,6 +314,8 @@ void OccupancyGrid::insert_affine(const double* ranges, const double* angles, st
     std::uint32_t hit, free;
     float lm, lmin;
     std::uint64_t count;
+    // A branch, not a masked select: a branch-free visitor (masked stores of S, L, O on every visit)
+    // measured slower than this plain test.
     void operator()(std::int64_t li) {
       const std::int64_t idx = li + off;
       if (S[idx] < hit) {
