@@ -137,18 +137,20 @@ inline Visit walk_segment(double ax, double ay, double bx, double by, int width,
   // well here and measured faster than an SSE2 select.
   // While both axes have crossings left, take the nearer one; then the rest of the remaining axis
   // (the same sequence as deciding (ny == 0) | (nx > 0 && tmx < tmy) at every step, fewer instructions).
-  while (nx > 0 && ny > 0) {
-    if (tmx < tmy) {
-      idx += stepx;
-      tmx += tdx;
-      --nx;
-    } else {
-      idx += stepy;
-      tmy += tdy;
-      --ny;
+  if (nx > 0 && ny > 0)
+    for (;;) {
+      if (tmx < tmy) {
+        idx += stepx;
+        tmx += tdx;
+        visit(idx);
+        if (--nx == 0) break;
+      } else {
+        idx += stepy;
+        tmy += tdy;
+        visit(idx);
+        if (--ny == 0) break;
+      }
     }
-    visit(idx);
-  }
   for (; nx > 0; --nx) visit(idx += stepx);
   for (; ny > 0; --ny) visit(idx += stepy);
   return visit;
@@ -307,17 +309,15 @@ void OccupancyGrid::insert_affine(const double* ranges, const double* angles, st
   // is shared and the result is identical to the serial one (each cell gets one update per scan).
   const float lm = l_miss_, lmin = l_min_;
   struct FreeVisit {
-    float* L;
+    float* L;  // all three already offset to the band's first cell
     uint8_t* O;
     std::uint32_t* S;
-    std::int64_t off;
     std::uint32_t hit, free;
     float lm, lmin;
     std::uint64_t count;
     // A branch, not a masked select: a branch-free visitor (masked stores of S, L, O on every visit)
     // measured slower than this plain test.
-    void operator()(std::int64_t li) {
-      const std::int64_t idx = li + off;
+    void operator()(std::int64_t idx) {
       if (S[idx] < hit) {
         S[idx] = free;
         L[idx] = std::max(L[idx] + lm, lmin);
@@ -328,7 +328,8 @@ void OccupancyGrid::insert_affine(const double* ranges, const double* angles, st
   };
   auto walk_band = [&](int c0, int c1, int r0, int r1) -> std::uint64_t {
     if (c1 <= c0 || r1 <= r0) return 0;
-    FreeVisit v{L, O, S, std::int64_t(r0) * B.width + c0, hit, free, lm, lmin, 0};
+    const std::int64_t off = std::int64_t(r0) * B.width + c0;
+    FreeVisit v{L + off, O + off, S + off, hit, free, lm, lmin, 0};
     const double ax = a.x() - c0, ay = a.y() - r0;
     for (std::size_t i = 0; i < n; ++i) {
       const double r = ranges[i];
