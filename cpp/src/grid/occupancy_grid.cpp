@@ -112,12 +112,22 @@ inline Visit walk_segment(double ax, double ay, double bx, double by, int width,
   if (!(t0 < t1)) return visit;
   const double p0x = ax + t0 * dx, p0y = ay + t0 * dy;
   const double p1x = t1 == 1.0 ? bx : ax + t1 * dx, p1y = t1 == 1.0 ? by : ay + t1 * dy;
-  auto start_index = [](double p, double dk, int n) {
-    const int i = dk < 0 ? int(std::ceil(p)) - 1 : int(std::floor(p));
+  // int(std::floor(p)) and int(std::ceil(p)) without the libm calls (the x86-64 baseline has no
+  // roundsd): p is a clipped end point, in [0, n], so the truncation cannot overflow.
+  auto ifloor = [](double p) {
+    const int i = int(p);
+    return i - int(double(i) > p);
+  };
+  auto iceil = [](double p) {
+    const int i = int(p);
+    return i + int(double(i) < p);
+  };
+  auto start_index = [&](double p, double dk, int n) {
+    const int i = dk < 0 ? iceil(p) - 1 : ifloor(p);
     return std::clamp(i, 0, n - 1);
   };
-  auto end_index = [](double p, double dk, int n) {
-    const int i = dk > 0 ? int(std::ceil(p)) - 1 : int(std::floor(p));
+  auto end_index = [&](double p, double dk, int n) {
+    const int i = dk > 0 ? iceil(p) - 1 : ifloor(p);
     return std::clamp(i, 0, n - 1);
   };
   int ix = start_index(p0x, dx, width), iy = start_index(p0y, dy, height);
