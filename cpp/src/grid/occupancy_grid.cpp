@@ -113,7 +113,8 @@ inline Visit walk_segment(double ax, double ay, double bx, double by, int width,
   const double p0x = ax + t0 * dx, p0y = ay + t0 * dy;
   const double p1x = t1 == 1.0 ? bx : ax + t1 * dx, p1y = t1 == 1.0 ? by : ay + t1 * dy;
   // int(std::floor(p)) and int(std::ceil(p)) without the libm calls (the x86-64 baseline has no
-  // roundsd): p is a clipped end point, in [0, n], so the truncation cannot overflow.
+  // roundsd). p is a clipped end point, in [0, n] up to rounding; it is first bounded to [-1, n + 1]
+  // (which changes no clamped index) so that the truncation cannot overflow for extreme inputs.
   auto ifloor = [](double p) {
     const int i = int(p);
     return i - int(double(i) > p);
@@ -122,11 +123,14 @@ inline Visit walk_segment(double ax, double ay, double bx, double by, int width,
     const int i = int(p);
     return i + int(double(i) < p);
   };
+  auto bound = [](double p, int n) { return std::min(std::max(p, -1.0), double(n) + 1.0); };
   auto start_index = [&](double p, double dk, int n) {
+    p = bound(p, n);
     const int i = dk < 0 ? iceil(p) - 1 : ifloor(p);
     return std::clamp(i, 0, n - 1);
   };
   auto end_index = [&](double p, double dk, int n) {
+    p = bound(p, n);
     const int i = dk > 0 ? iceil(p) - 1 : ifloor(p);
     return std::clamp(i, 0, n - 1);
   };
