@@ -112,12 +112,26 @@ inline Visit walk_segment(double ax, double ay, double bx, double by, int width,
   if (!(t0 < t1)) return visit;
   const double p0x = ax + t0 * dx, p0y = ay + t0 * dy;
   const double p1x = t1 == 1.0 ? bx : ax + t1 * dx, p1y = t1 == 1.0 ? by : ay + t1 * dy;
-  auto start_index = [](double p, double dk, int n) {
-    const int i = dk < 0 ? int(std::ceil(p)) - 1 : int(std::floor(p));
+  // int(std::floor(p)) and int(std::ceil(p)) without the libm calls (the x86-64 baseline has no
+  // roundsd). p is a clipped end point, in [0, n] up to rounding; it is first bounded to [-1, n + 1]
+  // (which changes no clamped index) so that the truncation cannot overflow for extreme inputs.
+  auto ifloor = [](double p) {
+    const int i = int(p);
+    return i - int(double(i) > p);
+  };
+  auto iceil = [](double p) {
+    const int i = int(p);
+    return i + int(double(i) < p);
+  };
+  auto bound = [](double p, int n) { return std::min(std::max(p, -1.0), double(n) + 1.0); };
+  auto start_index = [&](double p, double dk, int n) {
+    p = bound(p, n);
+    const int i = dk < 0 ? iceil(p) - 1 : ifloor(p);
     return std::clamp(i, 0, n - 1);
   };
-  auto end_index = [](double p, double dk, int n) {
-    const int i = dk > 0 ? int(std::ceil(p)) - 1 : int(std::floor(p));
+  auto end_index = [&](double p, double dk, int n) {
+    p = bound(p, n);
+    const int i = dk > 0 ? iceil(p) - 1 : ifloor(p);
     return std::clamp(i, 0, n - 1);
   };
   int ix = start_index(p0x, dx, width), iy = start_index(p0y, dy, height);
@@ -135,15 +149,24 @@ inline Visit walk_segment(double ax, double ay, double bx, double by, int width,
   visit(idx);
   // Step to the nearer boundary. The x/y pattern of a line is quasi-periodic: a plain branch predicts
   // well here and measured faster than an SSE2 select.
-  while (nx > 0 || ny > 0) {
-    const bool take_x = (ny == 0) | ((nx > 0) & (tmx < tmy));
-    idx += take_x ? stepx : stepy;
-    tmx += take_x ? tdx : 0.0;
-    tmy += take_x ? 0.0 : tdy;
-    nx -= int(take_x);
-    ny -= int(!take_x);
-    visit(idx);
-  }
+  // While both axes have crossings left, take the nearer one; then the rest of the remaining axis
+  // (the same sequence as deciding (ny == 0) | (nx > 0 && tmx < tmy) at every step, fewer instructions).
+  if (nx > 0 && ny > 0)
+    for (;;) {
+      if (tmx < tmy) {
+        idx += stepx;
+        tmx += tdx;
+        visit(idx);
+        if (--nx == 0) break;
+      } else {
+        idx += stepy;
+        tmy += tdy;
+        visit(idx);
+        if (--ny == 0) break;
+      }
+    }
+  for (; nx > 0; --nx) visit(idx += stepx);
+  for (; ny > 0; --ny) visit(idx += stepy);
   return visit;
 }
 
@@ -300,15 +323,15 @@ void OccupancyGrid::insert_affine(const double* ranges, const double* angles, st
   // is shared and the result is identical to the serial one (each cell gets one update per scan).
   const float lm = l_miss_, lmin = l_min_;
   struct FreeVisit {
-    float* L;
+    float* L;  // all three already offset to the band's first cell
     uint8_t* O;
     std::uint32_t* S;
-    std::int64_t off;
     std::uint32_t hit, free;
     float lm, lmin;
     std::uint64_t count;
-    void operator()(std::int64_t li) {
-      const std::int64_t idx = li + off;
+    // A branch, not a masked select: a branch-free visitor (masked stores of S, L, O on every visit)
+    // measured slower than this plain test.
+    void operator()(std::int64_t idx) {
       if (S[idx] < hit) {
         S[idx] = free;
         L[idx] = std::max(L[idx] + lm, lmin);
@@ -319,7 +342,8 @@ void OccupancyGrid::insert_affine(const double* ranges, const double* angles, st
   };
   auto walk_band = [&](int c0, int c1, int r0, int r1) -> std::uint64_t {
     if (c1 <= c0 || r1 <= r0) return 0;
-    FreeVisit v{L, O, S, std::int64_t(r0) * B.width + c0, hit, free, lm, lmin, 0};
+    const std::int64_t off = std::int64_t(r0) * B.width + c0;
+    FreeVisit v{L + off, O + off, S + off, hit, free, lm, lmin, 0};
     const double ax = a.x() - c0, ay = a.y() - r0;
     for (std::size_t i = 0; i < n; ++i) {
       const double r = ranges[i];
