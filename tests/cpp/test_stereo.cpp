@@ -151,6 +151,52 @@ TEST(StereoAggregation, EveryDirectionMatchesNaive) {
   }
 }
 
+// The forward pass written with non-temporal stores straight into an aligned volume equals the naive sums
+// of its directions (where the streaming kernel applies: AVX-512 CPU, uint8 path costs, D % 32 == 0).
+TEST(StereoAggregation, StreamedForwardPassMatchesNaive) {
+  const Case cases[] = {{23, 9, 32}, {11, 7, 64}, {5, 4, 96}, {40, 3, 64}};
+  unsigned seed = 101;
+  for (const auto& c : cases) {
+    std::mt19937 rng(seed++);
+    std::uniform_int_distribution<int> uc(0, 63);
+    std::vector<uint8_t> cost(size_t(c.w) * c.h * c.nd);
+    for (auto& v : cost) v = uint8_t(uc(rng));
+    const auto img = random_image(c.w, c.h, seed++);
+    const Penalties pen = make_penalties(9, 130, 20.f);
+    for (unsigned mask : {kMask4 & 0xFu, kMask8 & 0xFu}) {
+      PassState st(cost.data(), img.data(), c.w, c.h, c.nd, pen, 1, mask, 63);
+      const size_t rs = size_t(c.w) * c.nd;
+      std::vector<int16_t> buf(rs * c.h + 32, -1), row(rs);
+      int16_t* S = buf.data() + ((64 - (reinterpret_cast<uintptr_t>(buf.data()) & 63u)) & 63u) / 2;
+      bool streamed = true;
+      for (int y = 0; y < c.h; ++y) {
+        const bool ok = pass_row_stream(st, y, S + y * rs);
+        if (y == 0) streamed = ok;
+        ASSERT_EQ(ok, streamed) << "row " << y;
+        if (!ok) {
+          pass_row(st, y, nullptr, row.data());
+          stream_copy(row.data(), S + y * rs, rs);
+        }
+      }
+      stream_fence();
+      if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl"))
+        EXPECT_TRUE(streamed);
+      // misaligned destination: never streamed
+      PassState st2(cost.data(), img.data(), c.w, c.h, c.nd, pen, 1, mask, 63);
+      EXPECT_FALSE(pass_row_stream(st2, 0, S + 1));
+      std::vector<int> want(rs * c.h, 0);
+      for (int r = 0; r < 4; ++r) {
+        if (!(mask & (1u << r))) continue;
+        const auto n = naive_path(cost, img, c.w, c.h, c.nd, pen, kDirDx[r], kDirDy[r]);
+        for (size_t i = 0; i < want.size(); ++i) want[i] += n[i];
+      }
+      for (size_t i = 0; i < want.size(); ++i)
+        ASSERT_EQ(int(S[i]), want[i]) << "case " << c.w << "x" << c.h << "x" << c.nd << " mask " << mask
+                                      << " streamed " << streamed << " at " << i;
+    }
+  }
+}
+
 TEST(StereoAggregation, AdaptiveP2Table) {
   const Penalties pen = make_penalties(8, 120, 10.f);
   EXPECT_EQ(pen.p2_table[0], 120);

@@ -163,7 +163,9 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   cv::Mat wta_out(H, W, CV_32F);
   // S holds one pass's sums until the other pass reaches the row; the matching costs are recomputed per
   // row from the census images (in cache) instead of being stored: the volume traffic is the bottleneck.
-  int16_t* S = sized(ws.S, npix * D);
+  // 64-byte aligned, so that rows of whole cache lines can be written with non-temporal stores
+  int16_t* S = sized(ws.S, npix * D + 32);
+  S += ((64 - (reinterpret_cast<uintptr_t>(S) & 63u)) & 63u) / sizeof(int16_t);
   const size_t rs = size_t(W) * D;
   const uint8_t* img = left.ptr<uint8_t>();
   const int max_cost = params.census_width * params.census_height - 1;
@@ -174,6 +176,7 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   std::vector<int16_t> row0(rs), row1(rs);
   // first visit of a row: sums into a cached row, streamed to S; second visit: S + sums -> WTA
   auto store = [&](detail::PassState& st, int y, int16_t* row) {
+    if (detail::pass_row_stream(st, y, S + y * rs)) return;
     detail::pass_row(st, y, nullptr, row);
     detail::stream_copy(row, S + y * rs, rs);
   };

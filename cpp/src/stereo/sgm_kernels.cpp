@@ -466,7 +466,9 @@ HOLOSCENE_AVX512_AGG inline __m512i path_chunk(const uint8_t* l, uint8_t* o, __m
   return v;
 }
 
-template <bool kAdd, bool kDiag>
+// kStream (only with !kAdd): srow is 64-byte aligned and D % 32 == 0, so every int16 chunk of the sums is a
+// whole cache line, written with non-temporal stores (straight to the volume, no read-for-ownership).
+template <bool kAdd, bool kDiag, bool kStream = false>
 HOLOSCENE_AVX512_AGG void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_t* crow, const int16_t* sin,
                                                   int16_t* srow) {
   const int W = st.W, D = st.D, Ds = st.Ds, s = st.sign;
@@ -576,8 +578,14 @@ HOLOSCENE_AVX512_AGG void pass_row_u8_avx512_impl(PassState& st, int y, const ui
         s0 = _mm512_add_epi16(s0, _mm512_maskz_loadu_epi16(m0, prev + d));
         s1 = _mm512_add_epi16(s1, _mm512_maskz_loadu_epi16(m1, prev + d + 32));
       }
-      _mm512_mask_storeu_epi16(acc + d, m0, s0);
-      _mm512_mask_storeu_epi16(acc + d + 32, m1, s1);
+      if (kStream) {
+        // D % 32 == 0: each mask is all or nothing
+        if (m0) _mm512_stream_si512(reinterpret_cast<__m512i*>(acc + d), s0);
+        if (m1) _mm512_stream_si512(reinterpret_cast<__m512i*>(acc + d + 32), s1);
+      } else {
+        _mm512_mask_storeu_epi16(acc + d, m0, s0);
+        _mm512_mask_storeu_epi16(acc + d + 32, m1, s1);
+      }
     }
     int mins[4];
     hmin4_epu8(minH, minV, minA, minB, mins);
@@ -613,7 +621,15 @@ bool pass_row_u8_avx512(PassState& st, int y, const uint8_t* crow, const int16_t
   return true;
 }
 
-void pass_row(PassState& st, int y, const int16_t* sin, int16_t* sout) {
+namespace {
+
+bool avx512_pass_applies(const PassState& st) {
+  static const bool ok = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+                         __builtin_cpu_supports("avx512vl");
+  return ok && st.narrow && !st.disable_avx512 && (st.mask == 0xFu || st.mask == 0x5u);
+}
+
+const uint8_t* row_costs(PassState& st, int y) {
   const uint8_t* crow;
   if (st.cost) {
     crow = st.cost + size_t(y) * st.W * st.D;
@@ -629,6 +645,23 @@ void pass_row(PassState& st, int y, const int16_t* sin, int16_t* sout) {
     hamming_row(st.census_left + size_t(y) * W, rev, W, D, st.costrow.data());
     crow = st.costrow.data();
   }
+  return crow;
+}
+
+}  // namespace
+
+bool pass_row_stream(PassState& st, int y, int16_t* dst) {
+  if (!avx512_pass_applies(st) || st.D % 32 != 0 || (reinterpret_cast<uintptr_t>(dst) & 63u)) return false;
+  const uint8_t* crow = row_costs(st, y);
+  if (st.mask == 0xFu)
+    pass_row_u8_avx512_impl<false, true, true>(st, y, crow, nullptr, dst);
+  else
+    pass_row_u8_avx512_impl<false, false, true>(st, y, crow, nullptr, dst);
+  return true;
+}
+
+void pass_row(PassState& st, int y, const int16_t* sin, int16_t* sout) {
+  const uint8_t* crow = row_costs(st, y);
   if (pass_row_u8_avx512(st, y, crow, sin, sout)) return;
   if (st.narrow)
     pass_row_narrow(st, y, crow, sin, sout);
