@@ -98,7 +98,7 @@ TEST(StereoCost, HammingMatchesNaive) {
   std::vector<uint64_t> cl(size_t(w) * h), cr(size_t(w) * h);
   for (auto& v : cl) v = rng() >> 1;
   for (auto& v : cr) v = rng() >> 1;
-  // nd % 64 == 0: the packed VPOPCNTQ kernel (on CPUs that have it)
+  // includes 64 and 128 disparities (the sizes the benchmark and the defaults use)
   const int ranges[][2] = {{0, 16}, {-5, 8}, {3, 37}, {-20, -3}, {0, 1}, {0, 64}, {-10, 118}, {5, 69}, {-64, 0}};
   for (const auto& r : ranges) {
     const int dmin = r[0], nd = r[1] - r[0];

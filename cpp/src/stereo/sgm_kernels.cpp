@@ -468,10 +468,17 @@ HOLOSCENE_AVX512_AGG inline __m512i path_chunk(const uint8_t* l, uint8_t* o, __m
 
 // kStream (only with !kAdd): srow is 64-byte aligned and D % 32 == 0, so every int16 chunk of the sums is a
 // whole cache line, written with non-temporal stores (straight to the volume, no read-for-ownership).
-template <bool kAdd, bool kDiag, bool kStream = false>
+// kRegH (D <= 64): the horizontal path's previous vector stays in a register, its d -+ 1 neighbours made by
+// lane shifts (sentinels as in the buffer: 0 at a path's start, big8 after), instead of reloading at +-1
+// byte the vector just stored (a store-forwarding stall on the row's serial dependency chain).
+template <bool kAdd, bool kDiag, bool kStream = false, bool kRegH = false>
 HOLOSCENE_AVX512_AGG void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_t* crow, const int16_t* sin,
                                                   int16_t* srow) {
   const int W = st.W, D = st.D, Ds = st.Ds, s = st.sign;
+  const __m512i big8v = _mm512_set1_epi8(char(255 - st.pen.p1));  // PassState's big8
+  const __m512i idx_up = _mm512_set_epi64(5, 4, 3, 2, 1, 0, 15, 14);
+  const __m512i idx_dn = _mm512_set_epi64(9, 8, 7, 6, 5, 4, 3, 2);
+  __m512i hprev = _mm512_setzero_si512(), hfill = _mm512_setzero_si512();
   const bool first = !st.started;
   st.started = true;
   const int pb = st.cur ^ 1, cb = st.cur;
@@ -552,7 +559,19 @@ HOLOSCENE_AVX512_AGG void pass_row_u8_avx512_impl(PassState& st, int y, const ui
     for (int d = 0; d < D; d += 64) {
       const __mmask64 m = lanes64(D - d);
       const __m512i cd = _mm512_maskz_loadu_epi8(m, c + d);
-      const __m512i vH = path_chunk(lH + d, oH + d, m, cd, p1v, bHv, mHv);
+      __m512i vH;
+      if (kRegH) {
+        // up[d] = prev[d - 1], dn[d] = prev[d + 1]; beyond the ends: hfill / the big8 lanes >= D of hprev
+        const __m512i up = _mm512_alignr_epi8(hprev, _mm512_permutex2var_epi64(hprev, idx_up, hfill), 15);
+        const __m512i dn = _mm512_alignr_epi8(_mm512_permutex2var_epi64(hprev, idx_dn, hfill), hprev, 1);
+        const __m512i nb = _mm512_add_epi8(_mm512_min_epu8(up, dn), p1v);
+        vH = _mm512_min_epu8(_mm512_min_epu8(hprev, nb), bHv);
+        vH = _mm512_add_epi8(_mm512_sub_epi8(vH, mHv), cd);
+        hprev = _mm512_mask_mov_epi8(big8v, m, vH);
+        hfill = big8v;
+      } else {
+        vH = path_chunk(lH + d, oH + d, m, cd, p1v, bHv, mHv);
+      }
       const __m512i vV = path_chunk(lV + d, oV + d, m, cd, p1v, bVv, mVv);
       minH = _mm512_mask_min_epu8(minH, m, minH, vH);
       minV = _mm512_mask_min_epu8(minV, m, minV, vV);
@@ -607,16 +626,21 @@ bool pass_row_u8_avx512(PassState& st, int y, const uint8_t* crow, const int16_t
                          __builtin_cpu_supports("avx512vl");
   if (!ok || !st.narrow || st.disable_avx512 || (st.mask != 0xFu && st.mask != 0x5u)) return false;
   const bool diag = st.mask == 0xFu;
+  const bool reg = st.D <= 64;
   if (sin) {
     if (diag)
-      pass_row_u8_avx512_impl<true, true>(st, y, crow, sin, sout);
+      reg ? pass_row_u8_avx512_impl<true, true, false, true>(st, y, crow, sin, sout)
+          : pass_row_u8_avx512_impl<true, true>(st, y, crow, sin, sout);
     else
-      pass_row_u8_avx512_impl<true, false>(st, y, crow, sin, sout);
+      reg ? pass_row_u8_avx512_impl<true, false, false, true>(st, y, crow, sin, sout)
+          : pass_row_u8_avx512_impl<true, false>(st, y, crow, sin, sout);
   } else {
     if (diag)
-      pass_row_u8_avx512_impl<false, true>(st, y, crow, sin, sout);
+      reg ? pass_row_u8_avx512_impl<false, true, false, true>(st, y, crow, sin, sout)
+          : pass_row_u8_avx512_impl<false, true>(st, y, crow, sin, sout);
     else
-      pass_row_u8_avx512_impl<false, false>(st, y, crow, sin, sout);
+      reg ? pass_row_u8_avx512_impl<false, false, false, true>(st, y, crow, sin, sout)
+          : pass_row_u8_avx512_impl<false, false>(st, y, crow, sin, sout);
   }
   return true;
 }
@@ -653,10 +677,13 @@ const uint8_t* row_costs(PassState& st, int y) {
 bool pass_row_stream(PassState& st, int y, int16_t* dst) {
   if (!avx512_pass_applies(st) || st.D % 32 != 0 || (reinterpret_cast<uintptr_t>(dst) & 63u)) return false;
   const uint8_t* crow = row_costs(st, y);
+  const bool reg = st.D <= 64;
   if (st.mask == 0xFu)
-    pass_row_u8_avx512_impl<false, true, true>(st, y, crow, nullptr, dst);
+    reg ? pass_row_u8_avx512_impl<false, true, true, true>(st, y, crow, nullptr, dst)
+        : pass_row_u8_avx512_impl<false, true, true>(st, y, crow, nullptr, dst);
   else
-    pass_row_u8_avx512_impl<false, false, true>(st, y, crow, nullptr, dst);
+    reg ? pass_row_u8_avx512_impl<false, false, true, true>(st, y, crow, nullptr, dst)
+        : pass_row_u8_avx512_impl<false, false, true>(st, y, crow, nullptr, dst);
   return true;
 }
 
