@@ -885,6 +885,48 @@ HOLOSCENE_AVX512 void wta_row_avx512(const int16_t* S, int width, int ndisp, con
                                         12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0);
   const __m512i step = _mm512_set1_epi16(32);
   auto lanes = [](int n) -> __mmask32 { return n >= 32 ? __mmask32(0xFFFFFFFFu) : __mmask32((1u << n) - 1u); };
+  if (D <= 64) {
+    // the same decisions without data-dependent branches: both halves of the vector compared at once
+    const __mmask32 L0 = lanes(D), L1 = D > 32 ? lanes(D - 32) : __mmask32(0);
+    const __m512i iota32 = _mm512_add_epi16(iota, step);
+    for (int x = 0; x < W; ++x) {
+      const int16_t* s = S + size_t(x) * D;
+      const __m512i v0 = _mm512_mask_loadu_epi16(big, L0, s);
+      const __m512i v1 = _mm512_mask_loadu_epi16(big, L1, s + 32);
+      const int16_t mn = hmin_epi16_512(_mm512_min_epi16(v0, v1));
+      const __m512i mv = _mm512_set1_epi16(mn);
+      const uint64_t eq = uint64_t(_mm512_mask_cmpeq_epi16_mask(L0, v0, mv)) |
+                          (uint64_t(_mm512_mask_cmpeq_epi16_mask(L1, v1, mv)) << 32);
+      const int b = eq ? int(__builtin_ctzll(eq)) : 0;
+      if (p.lr_max_diff >= 0) {
+        const int kmin = std::max(0, x - dmin - (W - 1)), kmax = std::min(D - 1, x - dmin);
+        const int o = W - 1 - x + dmin;
+        __m512i kv = _mm512_add_epi16(iota, _mm512_set1_epi16(int16_t(kmin)));
+        for (int k = kmin; k <= kmax; k += 32) {
+          const __mmask32 lm = lanes(kmax + 1 - k);
+          const __m512i sv = _mm512_maskz_loadu_epi16(lm, s + k);
+          const __m512i rv = _mm512_maskz_loadu_epi16(lm, mr + o + k);
+          const __mmask32 lt = _mm512_mask_cmpgt_epi16_mask(lm, rv, sv);
+          _mm512_mask_storeu_epi16(mr + o + k, lt, sv);
+          _mm512_mask_storeu_epi16(ir + o + k, lt, kv);
+          kv = _mm512_add_epi16(kv, step);
+        }
+      }
+      bool ok = true;
+      if (p.uniqueness > 0 && mn > 0) {
+        const int thr = (int(mn) * 100 - 1) / (100 - p.uniqueness);
+        const __m512i lo = _mm512_set1_epi16(int16_t(b - 2)), hi = _mm512_set1_epi16(int16_t(b + 2));
+        const __m512i tv = _mm512_set1_epi16(int16_t(std::min(thr, 32767)));
+        const __mmask32 near0 = _mm512_cmpgt_epi16_mask(iota, lo) & _mm512_cmpgt_epi16_mask(hi, iota);
+        const __mmask32 near1 = _mm512_cmpgt_epi16_mask(iota32, lo) & _mm512_cmpgt_epi16_mask(hi, iota32);
+        ok = (_mm512_mask_cmple_epi16_mask(L0 & __mmask32(~near0), v0, tv) |
+              _mm512_mask_cmple_epi16_mask(L1 & __mmask32(~near1), v1, tv)) == 0;
+      }
+      best[x] = int16_t(ok ? b : -1);
+    }
+    wta_finish(S, W, D, p, best, ir, disp);
+    return;
+  }
   for (int x = 0; x < W; ++x) {
     const int16_t* s = S + size_t(x) * D;
     __m512i m = big;
