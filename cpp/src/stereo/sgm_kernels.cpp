@@ -466,10 +466,19 @@ HOLOSCENE_AVX512_AGG inline __m512i path_chunk(const uint8_t* l, uint8_t* o, __m
   return v;
 }
 
-template <bool kAdd, bool kDiag>
+// kStream (only with !kAdd): srow is 64-byte aligned and D % 32 == 0, so every int16 chunk of the sums is a
+// whole cache line, written with non-temporal stores (straight to the volume, no read-for-ownership).
+// kRegH (D <= 64): the horizontal path's previous vector stays in a register, its d -+ 1 neighbours made by
+// lane shifts (sentinels as in the buffer: 0 at a path's start, big8 after), instead of reloading at +-1
+// byte the vector just stored (a store-forwarding stall on the row's serial dependency chain).
+template <bool kAdd, bool kDiag, bool kStream = false, bool kRegH = false>
 HOLOSCENE_AVX512_AGG void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_t* crow, const int16_t* sin,
                                                   int16_t* srow) {
   const int W = st.W, D = st.D, Ds = st.Ds, s = st.sign;
+  const __m512i big8v = _mm512_set1_epi8(char(255 - st.pen.p1));  // PassState's big8
+  const __m512i idx_up = _mm512_set_epi64(5, 4, 3, 2, 1, 0, 15, 14);
+  const __m512i idx_dn = _mm512_set_epi64(9, 8, 7, 6, 5, 4, 3, 2);
+  __m512i hprev = _mm512_setzero_si512(), hfill = _mm512_setzero_si512();
   const bool first = !st.started;
   st.started = true;
   const int pb = st.cur ^ 1, cb = st.cur;
@@ -550,7 +559,19 @@ HOLOSCENE_AVX512_AGG void pass_row_u8_avx512_impl(PassState& st, int y, const ui
     for (int d = 0; d < D; d += 64) {
       const __mmask64 m = lanes64(D - d);
       const __m512i cd = _mm512_maskz_loadu_epi8(m, c + d);
-      const __m512i vH = path_chunk(lH + d, oH + d, m, cd, p1v, bHv, mHv);
+      __m512i vH;
+      if (kRegH) {
+        // up[d] = prev[d - 1], dn[d] = prev[d + 1]; beyond the ends: hfill / the big8 lanes >= D of hprev
+        const __m512i up = _mm512_alignr_epi8(hprev, _mm512_permutex2var_epi64(hprev, idx_up, hfill), 15);
+        const __m512i dn = _mm512_alignr_epi8(_mm512_permutex2var_epi64(hprev, idx_dn, hfill), hprev, 1);
+        const __m512i nb = _mm512_add_epi8(_mm512_min_epu8(up, dn), p1v);
+        vH = _mm512_min_epu8(_mm512_min_epu8(hprev, nb), bHv);
+        vH = _mm512_add_epi8(_mm512_sub_epi8(vH, mHv), cd);
+        hprev = _mm512_mask_mov_epi8(big8v, m, vH);
+        hfill = big8v;
+      } else {
+        vH = path_chunk(lH + d, oH + d, m, cd, p1v, bHv, mHv);
+      }
       const __m512i vV = path_chunk(lV + d, oV + d, m, cd, p1v, bVv, mVv);
       minH = _mm512_mask_min_epu8(minH, m, minH, vH);
       minV = _mm512_mask_min_epu8(minV, m, minV, vV);
@@ -576,8 +597,14 @@ HOLOSCENE_AVX512_AGG void pass_row_u8_avx512_impl(PassState& st, int y, const ui
         s0 = _mm512_add_epi16(s0, _mm512_maskz_loadu_epi16(m0, prev + d));
         s1 = _mm512_add_epi16(s1, _mm512_maskz_loadu_epi16(m1, prev + d + 32));
       }
-      _mm512_mask_storeu_epi16(acc + d, m0, s0);
-      _mm512_mask_storeu_epi16(acc + d + 32, m1, s1);
+      if (kStream) {
+        // D % 32 == 0: each mask is all or nothing
+        if (m0) _mm512_stream_si512(reinterpret_cast<__m512i*>(acc + d), s0);
+        if (m1) _mm512_stream_si512(reinterpret_cast<__m512i*>(acc + d + 32), s1);
+      } else {
+        _mm512_mask_storeu_epi16(acc + d, m0, s0);
+        _mm512_mask_storeu_epi16(acc + d + 32, m1, s1);
+      }
     }
     int mins[4];
     hmin4_epu8(minH, minV, minA, minB, mins);
@@ -599,21 +626,34 @@ bool pass_row_u8_avx512(PassState& st, int y, const uint8_t* crow, const int16_t
                          __builtin_cpu_supports("avx512vl");
   if (!ok || !st.narrow || st.disable_avx512 || (st.mask != 0xFu && st.mask != 0x5u)) return false;
   const bool diag = st.mask == 0xFu;
+  const bool reg = st.D <= 64;
   if (sin) {
     if (diag)
-      pass_row_u8_avx512_impl<true, true>(st, y, crow, sin, sout);
+      reg ? pass_row_u8_avx512_impl<true, true, false, true>(st, y, crow, sin, sout)
+          : pass_row_u8_avx512_impl<true, true>(st, y, crow, sin, sout);
     else
-      pass_row_u8_avx512_impl<true, false>(st, y, crow, sin, sout);
+      reg ? pass_row_u8_avx512_impl<true, false, false, true>(st, y, crow, sin, sout)
+          : pass_row_u8_avx512_impl<true, false>(st, y, crow, sin, sout);
   } else {
     if (diag)
-      pass_row_u8_avx512_impl<false, true>(st, y, crow, sin, sout);
+      reg ? pass_row_u8_avx512_impl<false, true, false, true>(st, y, crow, sin, sout)
+          : pass_row_u8_avx512_impl<false, true>(st, y, crow, sin, sout);
     else
-      pass_row_u8_avx512_impl<false, false>(st, y, crow, sin, sout);
+      reg ? pass_row_u8_avx512_impl<false, false, false, true>(st, y, crow, sin, sout)
+          : pass_row_u8_avx512_impl<false, false>(st, y, crow, sin, sout);
   }
   return true;
 }
 
-void pass_row(PassState& st, int y, const int16_t* sin, int16_t* sout) {
+namespace {
+
+bool avx512_pass_applies(const PassState& st) {
+  static const bool ok = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+                         __builtin_cpu_supports("avx512vl");
+  return ok && st.narrow && !st.disable_avx512 && (st.mask == 0xFu || st.mask == 0x5u);
+}
+
+const uint8_t* row_costs(PassState& st, int y) {
   const uint8_t* crow;
   if (st.cost) {
     crow = st.cost + size_t(y) * st.W * st.D;
@@ -629,6 +669,26 @@ void pass_row(PassState& st, int y, const int16_t* sin, int16_t* sout) {
     hamming_row(st.census_left + size_t(y) * W, rev, W, D, st.costrow.data());
     crow = st.costrow.data();
   }
+  return crow;
+}
+
+}  // namespace
+
+bool pass_row_stream(PassState& st, int y, int16_t* dst) {
+  if (!avx512_pass_applies(st) || st.D % 32 != 0 || (reinterpret_cast<uintptr_t>(dst) & 63u)) return false;
+  const uint8_t* crow = row_costs(st, y);
+  const bool reg = st.D <= 64;
+  if (st.mask == 0xFu)
+    reg ? pass_row_u8_avx512_impl<false, true, true, true>(st, y, crow, nullptr, dst)
+        : pass_row_u8_avx512_impl<false, true, true>(st, y, crow, nullptr, dst);
+  else
+    reg ? pass_row_u8_avx512_impl<false, false, true, true>(st, y, crow, nullptr, dst)
+        : pass_row_u8_avx512_impl<false, false, true>(st, y, crow, nullptr, dst);
+  return true;
+}
+
+void pass_row(PassState& st, int y, const int16_t* sin, int16_t* sout) {
+  const uint8_t* crow = row_costs(st, y);
   if (pass_row_u8_avx512(st, y, crow, sin, sout)) return;
   if (st.narrow)
     pass_row_narrow(st, y, crow, sin, sout);
@@ -825,6 +885,48 @@ HOLOSCENE_AVX512 void wta_row_avx512(const int16_t* S, int width, int ndisp, con
                                         12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0);
   const __m512i step = _mm512_set1_epi16(32);
   auto lanes = [](int n) -> __mmask32 { return n >= 32 ? __mmask32(0xFFFFFFFFu) : __mmask32((1u << n) - 1u); };
+  if (D <= 64) {
+    // the same decisions without data-dependent branches: both halves of the vector compared at once
+    const __mmask32 L0 = lanes(D), L1 = D > 32 ? lanes(D - 32) : __mmask32(0);
+    const __m512i iota32 = _mm512_add_epi16(iota, step);
+    for (int x = 0; x < W; ++x) {
+      const int16_t* s = S + size_t(x) * D;
+      const __m512i v0 = _mm512_mask_loadu_epi16(big, L0, s);
+      const __m512i v1 = _mm512_mask_loadu_epi16(big, L1, s + 32);
+      const int16_t mn = hmin_epi16_512(_mm512_min_epi16(v0, v1));
+      const __m512i mv = _mm512_set1_epi16(mn);
+      const uint64_t eq = uint64_t(_mm512_mask_cmpeq_epi16_mask(L0, v0, mv)) |
+                          (uint64_t(_mm512_mask_cmpeq_epi16_mask(L1, v1, mv)) << 32);
+      const int b = eq ? int(__builtin_ctzll(eq)) : 0;
+      if (p.lr_max_diff >= 0) {
+        const int kmin = std::max(0, x - dmin - (W - 1)), kmax = std::min(D - 1, x - dmin);
+        const int o = W - 1 - x + dmin;
+        __m512i kv = _mm512_add_epi16(iota, _mm512_set1_epi16(int16_t(kmin)));
+        for (int k = kmin; k <= kmax; k += 32) {
+          const __mmask32 lm = lanes(kmax + 1 - k);
+          const __m512i sv = _mm512_maskz_loadu_epi16(lm, s + k);
+          const __m512i rv = _mm512_maskz_loadu_epi16(lm, mr + o + k);
+          const __mmask32 lt = _mm512_mask_cmpgt_epi16_mask(lm, rv, sv);
+          _mm512_mask_storeu_epi16(mr + o + k, lt, sv);
+          _mm512_mask_storeu_epi16(ir + o + k, lt, kv);
+          kv = _mm512_add_epi16(kv, step);
+        }
+      }
+      bool ok = true;
+      if (p.uniqueness > 0 && mn > 0) {
+        const int thr = (int(mn) * 100 - 1) / (100 - p.uniqueness);
+        const __m512i lo = _mm512_set1_epi16(int16_t(b - 2)), hi = _mm512_set1_epi16(int16_t(b + 2));
+        const __m512i tv = _mm512_set1_epi16(int16_t(std::min(thr, 32767)));
+        const __mmask32 near0 = _mm512_cmpgt_epi16_mask(iota, lo) & _mm512_cmpgt_epi16_mask(hi, iota);
+        const __mmask32 near1 = _mm512_cmpgt_epi16_mask(iota32, lo) & _mm512_cmpgt_epi16_mask(hi, iota32);
+        ok = (_mm512_mask_cmple_epi16_mask(L0 & __mmask32(~near0), v0, tv) |
+              _mm512_mask_cmple_epi16_mask(L1 & __mmask32(~near1), v1, tv)) == 0;
+      }
+      best[x] = int16_t(ok ? b : -1);
+    }
+    wta_finish(S, W, D, p, best, ir, disp);
+    return;
+  }
   for (int x = 0; x < W; ++x) {
     const int16_t* s = S + size_t(x) * D;
     __m512i m = big;
