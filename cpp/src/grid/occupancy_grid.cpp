@@ -9,16 +9,13 @@
 
 #include "../core/parallel.hpp"
 
+#include "../core/format.hpp"
+
 namespace holoscene::grid {
 
 namespace {
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(10);
-  s << v;
-  return s.str();
-}
+std::string num(double v) { return holoscene::detail::format_number(v); }
 
 void require_positive_finite(double v, const char* name) {
   if (!std::isfinite(v) || v <= 0) throw std::invalid_argument(std::string(name) + " must be finite and > 0, got " + num(v));

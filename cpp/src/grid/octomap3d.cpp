@@ -9,15 +9,12 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "../core/format.hpp"
+
 namespace holoscene::grid {
 
 namespace {
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(10);
-  s << v;
-  return s.str();
-}
+std::string num(double v) { return holoscene::detail::format_number(v); }
 
 void apply_config(octomap::OcTree& t, const OctoMapConfig& c) {
   t.setProbHit(c.prob_hit);
