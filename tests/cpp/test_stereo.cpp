@@ -301,6 +301,57 @@ TEST(StereoWta, VectorAndScalarVariantsAgree) {
   }
 }
 
+// The second pass fused with the winner-take-all (pass_row_wta, where it applies: AVX-512 CPU, uint8 path
+// costs, D <= 64) gives the disparities of pass_row followed by wta_row_scalar, in both scan directions and
+// for every bookkeeping option (ties included: small costs make many equal sums).
+TEST(StereoWta, FusedWithSecondPassMatchesSeparate) {
+  struct WCase { int w, h, nd, dmin, cmax; };
+  const WCase cases[] = {{37, 6, 64, 0, 63}, {29, 5, 50, -7, 5}, {41, 4, 16, 3, 2}, {19, 5, 33, -20, 63},
+                         {50, 3, 7, 0, 1}, {64, 4, 64, -63, 40}};
+  unsigned seed = 301;
+  const bool avx512 = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+                      __builtin_cpu_supports("avx512vl");
+  for (const auto& c : cases) {
+    std::mt19937 rng(seed++);
+    std::uniform_int_distribution<int> uc(0, c.cmax);
+    std::vector<uint8_t> cost(size_t(c.w) * c.h * c.nd);
+    for (auto& v : cost) v = uint8_t(uc(rng));
+    const auto img = random_image(c.w, c.h, seed++);
+    const Penalties pen = make_penalties(9, 130, 20.f);
+    const size_t rs = size_t(c.w) * c.nd;
+    for (unsigned mask : {kMask4 & 0xFu, kMask8 & 0xFu})
+      for (int sign : {1, -1})
+        for (int opt = 0; opt < 4; ++opt) {
+          WtaParams p;
+          p.dmin = c.dmin;
+          p.uniqueness = opt == 1 ? 0 : (opt == 3 ? 30 : 5);
+          p.lr_max_diff = opt == 2 ? -1 : (opt == 3 ? 0 : 1);
+          p.subpixel = opt != 1;
+          std::vector<int16_t> sin(rs * c.h);
+          std::uniform_int_distribution<int> us(0, 3 * c.cmax + 3);
+          for (auto& v : sin) v = int16_t(us(rng));
+          PassState a(cost.data(), img.data(), c.w, c.h, c.nd, pen, sign, mask, 63);
+          PassState b(cost.data(), img.data(), c.w, c.h, c.nd, pen, sign, mask, 63);
+          std::vector<int16_t> row(rs), work(3 * (size_t(c.w) + kWtaPad) + kWtaPad, 7), work2(3 * size_t(c.w));
+          std::vector<float> got(c.w), want(c.w);
+          for (int j = 0; j < c.h; ++j) {
+            const int y = sign > 0 ? j : c.h - 1 - j;
+            const bool fused = pass_row_wta(a, y, sin.data() + y * rs, p, got.data(), work.data());
+            ASSERT_EQ(fused, avx512 && c.nd <= 64);
+            if (!fused) return;
+            pass_row(b, y, sin.data() + y * rs, row.data());
+            wta_row_scalar(row.data(), c.w, c.nd, p, want.data(), work2.data());
+            for (int x = 0; x < c.w; ++x) {
+              if (std::isnan(want[x]))
+                ASSERT_TRUE(std::isnan(got[x])) << "D " << c.nd << " sign " << sign << " opt " << opt << " x " << x;
+              else
+                ASSERT_EQ(got[x], want[x]) << "D " << c.nd << " sign " << sign << " opt " << opt << " x " << x;
+            }
+          }
+        }
+  }
+}
+
 TEST(StereoPost, SpecklesRemovedAndLargeRegionsKept) {
   const int W = 20, H = 10;
   std::vector<float> d(size_t(W) * H, 10.f);

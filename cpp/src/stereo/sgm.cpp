@@ -172,7 +172,8 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   const int dmin = params.min_disparity;
   detail::PassState fwd = detail::make_census_pass(cl, cr, dmin, img, W, H, D, pen, +1, mask & 0xFu, max_cost);
   detail::PassState bwd = detail::make_census_pass(cl, cr, dmin, img, W, H, D, pen, -1, (mask >> 4) & 0xFu, max_cost);
-  std::vector<int16_t> work0(3 * size_t(W)), work1(3 * size_t(W));
+  const size_t nwork = 3 * (size_t(W) + detail::kWtaPad) + detail::kWtaPad;  // wta_row and pass_row_wta
+  std::vector<int16_t> work0(nwork), work1(nwork);
   std::vector<int16_t> row0(rs), row1(rs);
   // first visit of a row: sums into a cached row, streamed to S; second visit: S + sums -> WTA
   auto store = [&](detail::PassState& st, int y, int16_t* row) {
@@ -181,6 +182,7 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
     detail::stream_copy(row, S + y * rs, rs);
   };
   auto finish = [&](detail::PassState& st, int y, int16_t* row, int16_t* work) {
+    if (detail::pass_row_wta(st, y, S + y * rs, wp, wta_out.ptr<float>(y), work)) return;
     detail::pass_row(st, y, S + y * rs, row);
     detail::wta_row(row, W, D, wp, wta_out.ptr<float>(y), work);
   };

@@ -471,10 +471,31 @@ HOLOSCENE_AVX512_AGG inline __m512i path_chunk(const uint8_t* l, uint8_t* o, __m
 // kRegH (D <= 64): the horizontal path's previous vector stays in a register, its d -+ 1 neighbours made by
 // lane shifts (sentinels as in the buffer: 0 at a path's start, big8 after), instead of reloading at +-1
 // byte the vector just stored (a store-forwarding stall on the row's serial dependency chain).
-template <bool kAdd, bool kDiag, bool kStream = false, bool kRegH = false>
+// kWta (only with kAdd and kRegH, D <= 64): the winner-take-all of wta_row_avx512 is done on the sums still in
+// registers (srow is not written): disp gets the row's disparities, work (see pass_row_wta) the left-right
+// bookkeeping, which follows the scan order (first minimal k on ties either way).
+template <bool kAdd, bool kDiag, bool kStream = false, bool kRegH = false, bool kWta = false>
 HOLOSCENE_AVX512_AGG void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_t* crow, const int16_t* sin,
-                                                  int16_t* srow) {
+                                                  int16_t* srow, const WtaParams* wp = nullptr,
+                                                  float* disp = nullptr, int16_t* work = nullptr) {
+  static_assert(!kWta || (kAdd && kRegH && !kStream), "kWta needs kAdd and kRegH");
   const int W = st.W, D = st.D, Ds = st.Ds, s = st.sign;
+  // winner-take-all state (kWta)
+  const float wnan = std::numeric_limits<float>::quiet_NaN();
+  const __m512i wbig = _mm512_set1_epi16(SHRT_MAX);
+  const __m512i wiota = _mm512_set_epi16(31, 30, 29, 28, 27, 26, 25, 24, 23, 22, 21, 20, 19, 18, 17, 16, 15, 14,
+                                         13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0);
+  const __m512i wiota32 = _mm512_add_epi16(wiota, _mm512_set1_epi16(32));
+  int16_t *mr = nullptr, *ir = nullptr, *best = nullptr;
+  int wdmin = 0, wuniq = 0, wlr = -1;
+  bool wsub = false;
+  if (kWta) {
+    mr = work + kWtaPad;
+    ir = mr + W + kWtaPad;
+    best = ir + W + kWtaPad;
+    for (int i = 0; i < W; ++i) mr[i] = SHRT_MAX, ir[i] = 0;
+    wdmin = wp->dmin, wuniq = wp->uniqueness, wlr = wp->lr_max_diff, wsub = wp->subpixel;
+  }
   const __m512i big8v = _mm512_set1_epi8(char(255 - st.pen.p1));  // PassState's big8
   const __m512i idx_up = _mm512_set_epi64(5, 4, 3, 2, 1, 0, 15, 14);
   const __m512i idx_dn = _mm512_set_epi64(9, 8, 7, 6, 5, 4, 3, 2);
@@ -597,7 +618,64 @@ HOLOSCENE_AVX512_AGG void pass_row_u8_avx512_impl(PassState& st, int y, const ui
         s0 = _mm512_add_epi16(s0, _mm512_maskz_loadu_epi16(m0, prev + d));
         s1 = _mm512_add_epi16(s1, _mm512_maskz_loadu_epi16(m1, prev + d + 32));
       }
-      if (kStream) {
+      if (kWta) {
+        // as wta_row_avx512 (D <= 64), lanes >= D set to SHRT_MAX
+        const __m512i v0 = _mm512_mask_mov_epi16(wbig, m0, s0);
+        const __m512i v1 = _mm512_mask_mov_epi16(wbig, m1, s1);
+        const __m512i mm = _mm512_min_epi16(v0, v1);
+        const __m256i h = _mm256_min_epi16(_mm512_castsi512_si256(mm), _mm512_extracti64x4_epi64(mm, 1));
+        const __m128i g = _mm_min_epi16(_mm256_castsi256_si128(h), _mm256_extracti128_si256(h, 1));
+        const int16_t mn = int16_t(_mm_cvtsi128_si32(_mm_minpos_epu16(g)) & 0xFFFF);
+        const __m512i mv = _mm512_set1_epi16(mn);
+        const uint64_t eq = uint64_t(_mm512_mask_cmpeq_epi16_mask(m0, v0, mv)) |
+                            (uint64_t(_mm512_mask_cmpeq_epi16_mask(m1, v1, mv)) << 32);
+        const int b = eq ? int(__builtin_ctzll(eq)) : 0;
+        if (wlr >= 0) {
+          const int kmin = std::max(0, x - wdmin - (W - 1)), kmax = std::min(D - 1, x - wdmin);
+          if (kmin <= kmax) {
+            const int o = W - 1 - x + wdmin;  // >= -63: lanes below kmin are masked off
+            const uint64_t rng = (kmax >= 63 ? ~uint64_t(0) : ((uint64_t(1) << (kmax + 1)) - 1)) &
+                                 ~((uint64_t(1) << kmin) - 1);
+            const __mmask32 r0 = __mmask32(rng), r1 = __mmask32(rng >> 32);
+            const __m512i rv0 = _mm512_maskz_loadu_epi16(r0, mr + o);
+            const __m512i rv1 = _mm512_maskz_loadu_epi16(r1, mr + o + 32);
+            // scan left to right: first k wins ties (S < mr); right to left: the last one seen (S <= mr)
+            const __mmask32 u0 = s > 0 ? _mm512_mask_cmpgt_epi16_mask(r0, rv0, v0)
+                                       : _mm512_mask_cmpge_epi16_mask(r0, rv0, v0);
+            const __mmask32 u1 = s > 0 ? _mm512_mask_cmpgt_epi16_mask(r1, rv1, v1)
+                                       : _mm512_mask_cmpge_epi16_mask(r1, rv1, v1);
+            _mm512_mask_storeu_epi16(mr + o, u0, v0);
+            _mm512_mask_storeu_epi16(mr + o + 32, u1, v1);
+            _mm512_mask_storeu_epi16(ir + o, u0, wiota);
+            _mm512_mask_storeu_epi16(ir + o + 32, u1, wiota32);
+          }
+        }
+        bool ok = true;
+        if (wuniq > 0 && mn > 0) {
+          const int thr = (int(mn) * 100 - 1) / (100 - wuniq);
+          const __m512i lo = _mm512_set1_epi16(int16_t(b - 2)), hi = _mm512_set1_epi16(int16_t(b + 2));
+          const __m512i tv = _mm512_set1_epi16(int16_t(std::min(thr, 32767)));
+          const __mmask32 near0 = _mm512_cmpgt_epi16_mask(wiota, lo) & _mm512_cmpgt_epi16_mask(hi, wiota);
+          const __mmask32 near1 = _mm512_cmpgt_epi16_mask(wiota32, lo) & _mm512_cmpgt_epi16_mask(hi, wiota32);
+          ok = (_mm512_mask_cmple_epi16_mask(m0 & __mmask32(~near0), v0, tv) |
+                _mm512_mask_cmple_epi16_mask(m1 & __mmask32(~near1), v1, tv)) == 0;
+        }
+        if (ok) {
+          float off = 0.f;
+          if (wsub && b > 0 && b < D - 1) {
+            // S[b - 1], S[b], S[b + 1] picked from the two vectors
+            const __m512i idx = _mm512_add_epi16(_mm512_set1_epi16(int16_t(b - 1)), wiota);
+            const __m128i t = _mm512_castsi512_si128(_mm512_permutex2var_epi16(v0, idx, v1));
+            off = parabola_offset(int16_t(_mm_extract_epi16(t, 0)), int16_t(_mm_extract_epi16(t, 1)),
+                                  int16_t(_mm_extract_epi16(t, 2)));
+          }
+          disp[x] = float(wdmin + b) + off;
+          best[x] = int16_t(b);
+        } else {
+          disp[x] = wnan;
+          best[x] = -1;
+        }
+      } else if (kStream) {
         // D % 32 == 0: each mask is all or nothing
         if (m0) _mm512_stream_si512(reinterpret_cast<__m512i*>(acc + d), s0);
         if (m1) _mm512_stream_si512(reinterpret_cast<__m512i*>(acc + d + 32), s1);
@@ -617,6 +695,13 @@ HOLOSCENE_AVX512_AGG void pass_row_u8_avx512_impl(PassState& st, int y, const ui
     }
   }
   st.cur ^= 1;
+  if (kWta && wlr >= 0)
+    for (int x = 0; x < W; ++x) {
+      const int b = best[x];
+      if (b < 0) continue;
+      const int xr = x - wdmin - b;
+      if (xr >= 0 && xr < W && std::abs(int(ir[W - 1 - xr]) - b) > wlr) disp[x] = wnan;
+    }
 }
 
 }  // namespace
@@ -684,6 +769,18 @@ bool pass_row_stream(PassState& st, int y, int16_t* dst) {
   else
     reg ? pass_row_u8_avx512_impl<false, false, true, true>(st, y, crow, nullptr, dst)
         : pass_row_u8_avx512_impl<false, false, true>(st, y, crow, nullptr, dst);
+  return true;
+}
+
+bool pass_row_wta(PassState& st, int y, const int16_t* sin, const WtaParams& p, float* disp, int16_t* work) {
+  static const bool wta512 = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+                             __builtin_cpu_supports("avx512vl");
+  if (!wta512 || !avx512_pass_applies(st) || st.D > 64) return false;
+  const uint8_t* crow = row_costs(st, y);
+  if (st.mask == 0xFu)
+    pass_row_u8_avx512_impl<true, true, false, true, true>(st, y, crow, sin, nullptr, &p, disp, work);
+  else
+    pass_row_u8_avx512_impl<true, false, false, true, true>(st, y, crow, sin, nullptr, &p, disp, work);
   return true;
 }
 
@@ -998,10 +1095,13 @@ SpeckleLabels::SpeckleLabels(float* disp_, int width_, int height_, float max_di
 }
 
 void SpeckleLabels::label_rows(int y0, int y1) {
-  // Union-find over the pixels of the band (root = smallest index of the component), then flattened so
-  // that label[p] is its root, then the component sizes.
-  const int32_t b = y0 * width, e = y1 * width;
+  // Run-based union-find: a run is a maximal horizontal stretch of valid pixels joined to their left
+  // neighbours; its id is the index of its first pixel (unique across bands), label[p] = its run's id.
+  // Runs are united through the vertical joins (consecutive joins between the same two runs done once),
+  // root = smallest id of the component; then parent[run] = root and size[root] = component size.
   int32_t* par = parent.get();
+  int32_t* lab = label.get();
+  int32_t* sz = size.get();
   auto find = [par](int32_t p) {
     while (par[p] != p) {
       par[p] = par[par[p]];
@@ -1009,36 +1109,54 @@ void SpeckleLabels::label_rows(int y0, int y1) {
     }
     return p;
   };
-  auto unite = [&](int32_t p, int32_t q) {
-    const int32_t a = find(p), c = find(q);
-    if (a < c)
-      par[c] = a;
-    else if (c < a)
-      par[a] = c;
-  };
+  std::vector<int32_t> runs;
+  runs.reserve(size_t(y1 - y0) * 16);
+  const float md = max_diff;
   for (int y = y0; y < y1; ++y) {
     const int32_t r = y * width;
     const float* dr = disp + r;
+    int32_t* lr = lab + r;
+    // runs of the row
+    int32_t cur = -1, cnt = 0;
+    bool pv = false;  // previous pixel valid
+    float dl = 0.f;
     for (int x = 0; x < width; ++x) {
-      const int32_t p = r + x;
       const float dp = dr[x];
-      if (std::isnan(dp)) {
-        label[p] = -1;
-        continue;
+      const bool valid = dp == dp;
+      if (valid && !(pv && std::fabs(dl - dp) <= md)) {  // a run starts
+        if (cur >= 0) sz[cur] = cnt;
+        cur = r + x;
+        par[cur] = cur;
+        runs.push_back(cur);
+        cnt = 0;
       }
-      label[p] = p;
-      // joined to the left neighbour: share its parent (no find needed), else a new root
-      par[p] = (x > 0 && label[p - 1] >= 0 && std::fabs(dr[x - 1] - dp) <= max_diff) ? par[p - 1] : p;
-      if (y > y0 && label[p - width] >= 0 && std::fabs(disp[p - width] - dp) <= max_diff) unite(p, p - width);
+      cnt += valid;
+      lr[x] = valid ? cur : -1;
+      pv = valid;
+      dl = dp;
+    }
+    if (cur >= 0) sz[cur] = cnt;
+    if (y == y0) continue;
+    // vertical joins with the row above
+    const float* du = dr - width;
+    const int32_t* lu = lr - width;
+    int32_t pa = -1, pb = -1;
+    for (int x = 0; x < width; ++x) {
+      const int32_t a = lr[x], c = lu[x];
+      if (a < 0 || c < 0 || (a == pa && c == pb) || !(std::fabs(du[x] - dr[x]) <= md)) continue;
+      pa = a, pb = c;
+      const int32_t ra = find(a), rc = find(c);
+      if (ra < rc)
+        par[rc] = ra;
+      else if (rc < ra)
+        par[ra] = rc;
     }
   }
-  for (int32_t p = b; p < e; ++p)
-    if (label[p] >= 0) size[p] = 0;
-  for (int32_t p = b; p < e; ++p) {
-    if (label[p] < 0) continue;
-    const int32_t rt = find(p);
-    label[p] = rt;
-    ++size[rt];
+  // runs in increasing id order: a root precedes the runs that point to it
+  for (const int32_t id : runs) {
+    const int32_t rt = find(id);
+    par[id] = rt;
+    if (rt != id) sz[rt] += sz[id];
   }
 }
 
@@ -1060,8 +1178,14 @@ void SpeckleLabels::merge_seam(int y) {
 }
 
 void SpeckleLabels::apply_rows(int y0, int y1, int max_size) const {
-  for (size_t p = size_t(y0) * width; p < size_t(y1) * width; ++p)
-    if (label[p] >= 0 && size[root(label[p])] < max_size) disp[p] = std::numeric_limits<float>::quiet_NaN();
+  int32_t last = -1;
+  bool kill = false;
+  for (size_t p = size_t(y0) * width; p < size_t(y1) * width; ++p) {
+    const int32_t l = label[p];
+    if (l < 0) continue;
+    if (l != last) last = l, kill = size[root(l)] < max_size;
+    if (kill) disp[p] = std::numeric_limits<float>::quiet_NaN();
+  }
 }
 
 void filter_speckles(float* disp, int width, int height, int max_size, float max_diff) {

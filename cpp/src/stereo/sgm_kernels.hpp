@@ -130,6 +130,15 @@ void stream_copy(const int16_t* src, int16_t* dst, std::size_t n);
 /// Orders the non-temporal stores before what follows (call before another thread reads them).
 void stream_fence();
 
+/// Winner-take-all parameters.
+struct WtaParams;
+/// Padding (int16) around each of the three work arrays of pass_row_wta.
+constexpr int kWtaPad = 64;
+/// pass_row(st, y, sin, row) then wta_row(row, ...) fused: the sums are consumed in registers (no row
+/// written); same disparities as wta_row. work: at least 3 * (W + kWtaPad) + kWtaPad int16. Returns false,
+/// doing nothing, when the AVX-512 uint8 kernel does not apply or D > 64.
+bool pass_row_wta(PassState& st, int y, const int16_t* sin, const WtaParams& p, float* disp, int16_t* work);
+
 /// Hamming costs of one row: cost[x * D + k] = popcount(cl[x] ^ rev[W - 1 - x + k]).
 void hamming_row(const uint64_t* cl, const uint64_t* rev, int width, int ndisp, uint8_t* cost);
 
@@ -164,7 +173,7 @@ struct SpeckleLabels {
   float* disp;
   int width, height;
   float max_diff;
-  std::unique_ptr<int32_t[]> label, size, parent;  // label: component root (smallest pixel index) or -1
+  std::unique_ptr<int32_t[]> label, size, parent;  // label: run id (index of the run's first pixel) or -1
   SpeckleLabels(float* disp, int width, int height, float max_diff);
   void label_rows(int y0, int y1);
   void merge_seam(int y);  // joins the components of rows y - 1 and y
