@@ -123,6 +123,8 @@ void SGMParams::validate(int width) const {
 struct SGM::Workspace {
   std::vector<uint64_t> cl, cr;
   std::vector<int16_t> S;
+  std::vector<int32_t> speckle;  // SpeckleLabels storage
+  cv::Mat wta;                   // winner-take-all output when it is not the result (median on)
 };
 
 namespace {
@@ -160,7 +162,15 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   wp.lr_max_diff = params.lr_max_diff;
   wp.subpixel = params.subpixel;
 
-  cv::Mat wta_out(H, W, CV_32F);
+  // the WTA output is an intermediate when the median follows: kept in the workspace (no fresh pages)
+  const bool median = params.median >= 3;
+  cv::Mat wta_out;
+  if (median) {
+    ws.wta.create(H, W, CV_32F);
+    wta_out = ws.wta;
+  } else {
+    wta_out.create(H, W, CV_32F);
+  }
   // S holds one pass's sums until the other pass reaches the row; the matching costs are recomputed per
   // row from the census images (in cache) instead of being stored: the volume traffic is the bottleneck.
   // 64-byte aligned, so that rows of whole cache lines can be written with non-temporal stores
@@ -194,7 +204,6 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   };
   // WTA -> wta_out; median -> post (in place of nothing: a second image); speckles in place on post;
   // filling: holes of post filled in place, then a median of the filled pixels -> filled.
-  const bool median = params.median >= 3;
   cv::Mat post = median ? cv::Mat(H, W, CV_32F) : wta_out;
   float* d = post.ptr<float>();
   auto median_rows = [&](int y0, int y1) {
@@ -202,7 +211,8 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   };
   const bool speckles = params.speckle_size > 0;
   std::unique_ptr<detail::SpeckleLabels> sl;
-  if (speckles) sl = std::make_unique<detail::SpeckleLabels>(d, W, H, params.speckle_range);
+  if (speckles)
+    sl = std::make_unique<detail::SpeckleLabels>(d, W, H, params.speckle_range, sized(ws.speckle, 3 * npix));
   cv::Mat filled;
   std::unique_ptr<detail::FillState> fs;
   if (params.fill) {

@@ -1086,12 +1086,16 @@ void wta_row(const int16_t* S, int width, int ndisp, const WtaParams& p, float* 
 
 // ------------------------------------------------------------------------------------------------
 // Post-processing
-SpeckleLabels::SpeckleLabels(float* disp_, int width_, int height_, float max_diff_)
+SpeckleLabels::SpeckleLabels(float* disp_, int width_, int height_, float max_diff_, int32_t* storage)
     : disp(disp_), width(width_), height(height_), max_diff(max_diff_) {
   const size_t n = size_t(width) * height;
-  label.reset(new int32_t[n]);
-  size.reset(new int32_t[n]);
-  parent.reset(new int32_t[n]);
+  if (!storage) {
+    own.reset(new int32_t[3 * n]);
+    storage = own.get();
+  }
+  label = storage;
+  size = storage + n;
+  parent = storage + 2 * n;
 }
 
 void SpeckleLabels::label_rows(int y0, int y1) {
@@ -1099,9 +1103,9 @@ void SpeckleLabels::label_rows(int y0, int y1) {
   // neighbours; its id is the index of its first pixel (unique across bands), label[p] = its run's id.
   // Runs are united through the vertical joins (consecutive joins between the same two runs done once),
   // root = smallest id of the component; then parent[run] = root and size[root] = component size.
-  int32_t* par = parent.get();
-  int32_t* lab = label.get();
-  int32_t* sz = size.get();
+  int32_t* par = parent;
+  int32_t* lab = label;
+  int32_t* sz = size;
   auto find = [par](int32_t p) {
     while (par[p] != p) {
       par[p] = par[par[p]];

@@ -173,8 +173,10 @@ struct SpeckleLabels {
   float* disp;
   int width, height;
   float max_diff;
-  std::unique_ptr<int32_t[]> label, size, parent;  // label: run id (index of the run's first pixel) or -1
-  SpeckleLabels(float* disp, int width, int height, float max_diff);
+  std::unique_ptr<int32_t[]> own;
+  int32_t *label, *size, *parent;  // label: run id (index of the run's first pixel) or -1
+  /// storage: 3 * width * height int32 kept by the caller (reused across calls), or null: allocated here.
+  SpeckleLabels(float* disp, int width, int height, float max_diff, int32_t* storage = nullptr);
   void label_rows(int y0, int y1);
   void merge_seam(int y);  // joins the components of rows y - 1 and y
   int32_t root(int32_t id) const;
