@@ -35,9 +35,11 @@ py::array_t<float> checked_compute(const py::array& left, const py::array& right
     py::gil_scoped_release release;
     disp = fn(l, r);
   }
-  py::array_t<float> out({disp.rows, disp.cols});
-  std::memcpy(out.mutable_data(), disp.ptr<float>(), sizeof(float) * size_t(disp.rows) * disp.cols);
-  return out;
+  // the array takes over the (continuous, freshly allocated) result instead of copying it
+  if (!disp.isContinuous() || disp.type() != CV_32F) disp = disp.clone();
+  auto* owner = new cv::Mat(std::move(disp));
+  py::capsule keep(owner, [](void* p) { delete static_cast<cv::Mat*>(p); });
+  return py::array_t<float>({owner->rows, owner->cols}, owner->ptr<float>(), keep);
 }
 
 }  // namespace

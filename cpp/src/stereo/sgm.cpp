@@ -125,6 +125,8 @@ struct SGM::Workspace {
   std::vector<int16_t> S;
   std::vector<int32_t> speckle;  // SpeckleLabels storage
   cv::Mat wta;                   // winner-take-all output when it is not the result (median on)
+  std::unique_ptr<detail::PassState> fwd, bwd;
+  std::vector<int16_t> row0, row1, work0, work1;
 };
 
 namespace {
@@ -180,11 +182,19 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   const uint8_t* img = left.ptr<uint8_t>();
   const int max_cost = params.census_width * params.census_height - 1;
   const int dmin = params.min_disparity;
-  detail::PassState fwd = detail::make_census_pass(cl, cr, dmin, img, W, H, D, pen, +1, mask & 0xFu, max_cost);
-  detail::PassState bwd = detail::make_census_pass(cl, cr, dmin, img, W, H, D, pen, -1, (mask >> 4) & 0xFu, max_cost);
+  // pass states and row buffers kept in the workspace: freeing them per call made glibc trim the heap, so
+  // that every call faulted fresh pages in again
+  if (!ws.fwd) ws.fwd = std::make_unique<detail::PassState>(nullptr, img, W, H, D, pen, +1, 0u, max_cost);
+  if (!ws.bwd) ws.bwd = std::make_unique<detail::PassState>(nullptr, img, W, H, D, pen, -1, 0u, max_cost);
+  detail::PassState& fwd = *ws.fwd;
+  detail::PassState& bwd = *ws.bwd;
+  detail::reset_census_pass(fwd, cl, cr, dmin, img, W, H, D, pen, +1, mask & 0xFu, max_cost);
+  detail::reset_census_pass(bwd, cl, cr, dmin, img, W, H, D, pen, -1, (mask >> 4) & 0xFu, max_cost);
   const size_t nwork = 3 * (size_t(W) + detail::kWtaPad) + detail::kWtaPad;  // wta_row and pass_row_wta
-  std::vector<int16_t> work0(nwork), work1(nwork);
-  std::vector<int16_t> row0(rs), row1(rs);
+  int16_t* work0 = sized(ws.work0, nwork);
+  int16_t* work1 = sized(ws.work1, nwork);
+  int16_t* row0 = sized(ws.row0, rs);  // only where the fused kernels do not apply
+  int16_t* row1 = sized(ws.row1, rs);
   // first visit of a row: sums into a cached row, streamed to S; second visit: S + sums -> WTA
   auto store = [&](detail::PassState& st, int y, int16_t* row) {
     if (detail::pass_row_stream(st, y, S + y * rs)) return;
@@ -232,8 +242,8 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   Barrier barrier(nworkers);
   auto worker = [&](int tid) {
     const int y0 = tid == 0 ? 0 : mid, y1 = tid == 0 ? mid : H;
-    int16_t* row = tid == 0 ? row0.data() : row1.data();
-    int16_t* work = tid == 0 ? work0.data() : work1.data();
+    int16_t* row = tid == 0 ? row0 : row1;
+    int16_t* work = tid == 0 ? work0 : work1;
     census_rows(y0, y1);
     if (tid == 0)
       for (int y = 0; y < mid; ++y) store(fwd, y, row);

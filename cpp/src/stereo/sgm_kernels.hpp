@@ -73,8 +73,18 @@ struct PassState {
   bool disable_avx512 = false;        // tests: force the auto-vectorised kernel
 
   PassState(const uint8_t* cost_, const uint8_t* img_, int W_, int H_, int D_, const Penalties& pen_, int sign_,
-            unsigned mask_, int max_cost)
-      : cost(cost_), img(img_), W(W_), H(H_), D(D_), Ds(D_ + 2), sign(sign_), mask(mask_), pen(pen_) {
+            unsigned mask_, int max_cost) {
+    reset(cost_, img_, W_, H_, D_, pen_, sign_, mask_, max_cost);
+  }
+  /// Re-initialises the state as the constructor does, keeping the buffers' memory (no fresh pages).
+  void reset(const uint8_t* cost_, const uint8_t* img_, int W_, int H_, int D_, const Penalties& pen_, int sign_,
+             unsigned mask_, int max_cost) {
+    cost = cost_, img = img_, W = W_, H = H_, D = D_, Ds = D_ + 2, sign = sign_, mask = mask_, pen = pen_;
+    census_left = census_right = nullptr;
+    dmin = 0;
+    cur = 0;
+    started = false;
+    disable_avx512 = false;
     int p2max = 0;
     for (int g = 0; g < 256; ++g) p2max = p2max > pen.p2_table[g] ? p2max : pen.p2_table[g];
     narrow = pen.p1 + p2max + max_cost <= 255;
@@ -100,6 +110,16 @@ struct PassState {
 };
 
 /// Census mode: costs of each row are computed from the census images when the row is aggregated.
+inline void reset_census_pass(PassState& st, const uint64_t* cl, const uint64_t* cr, int dmin, const uint8_t* img,
+                              int W, int H, int D, const Penalties& pen, int sign, unsigned mask, int max_cost) {
+  st.reset(nullptr, img, W, H, D, pen, sign, mask, max_cost);
+  st.census_left = cl;
+  st.census_right = cr;
+  st.dmin = dmin;
+  st.rev.assign(std::size_t(W) + D, 0);
+  st.costrow.assign(std::size_t(W) * D, 0);
+}
+
 inline PassState make_census_pass(const uint64_t* cl, const uint64_t* cr, int dmin, const uint8_t* img, int W,
                                   int H, int D, const Penalties& pen, int sign, unsigned mask, int max_cost) {
   PassState st(nullptr, img, W, H, D, pen, sign, mask, max_cost);
