@@ -123,6 +123,10 @@ void SGMParams::validate(int width) const {
 struct SGM::Workspace {
   std::vector<uint64_t> cl, cr;
   std::vector<int16_t> S;
+  std::vector<int32_t> speckle;  // SpeckleLabels storage
+  cv::Mat wta;                   // winner-take-all output when it is not the result (median on)
+  std::unique_ptr<detail::PassState> fwd, bwd;
+  std::vector<int16_t> row0, row1, work0, work1;
 };
 
 namespace {
@@ -160,7 +164,15 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   wp.lr_max_diff = params.lr_max_diff;
   wp.subpixel = params.subpixel;
 
-  cv::Mat wta_out(H, W, CV_32F);
+  // the WTA output is an intermediate when the median follows: kept in the workspace (no fresh pages)
+  const bool median = params.median >= 3;
+  cv::Mat wta_out;
+  if (median) {
+    ws.wta.create(H, W, CV_32F);
+    wta_out = ws.wta;
+  } else {
+    wta_out.create(H, W, CV_32F);
+  }
   // S holds one pass's sums until the other pass reaches the row; the matching costs are recomputed per
   // row from the census images (in cache) instead of being stored: the volume traffic is the bottleneck.
   // 64-byte aligned, so that rows of whole cache lines can be written with non-temporal stores
@@ -170,10 +182,19 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   const uint8_t* img = left.ptr<uint8_t>();
   const int max_cost = params.census_width * params.census_height - 1;
   const int dmin = params.min_disparity;
-  detail::PassState fwd = detail::make_census_pass(cl, cr, dmin, img, W, H, D, pen, +1, mask & 0xFu, max_cost);
-  detail::PassState bwd = detail::make_census_pass(cl, cr, dmin, img, W, H, D, pen, -1, (mask >> 4) & 0xFu, max_cost);
-  std::vector<int16_t> work0(3 * size_t(W)), work1(3 * size_t(W));
-  std::vector<int16_t> row0(rs), row1(rs);
+  // pass states and row buffers kept in the workspace: freeing them per call made glibc trim the heap, so
+  // that every call faulted fresh pages in again
+  if (!ws.fwd) ws.fwd = std::make_unique<detail::PassState>(nullptr, img, W, H, D, pen, +1, 0u, max_cost);
+  if (!ws.bwd) ws.bwd = std::make_unique<detail::PassState>(nullptr, img, W, H, D, pen, -1, 0u, max_cost);
+  detail::PassState& fwd = *ws.fwd;
+  detail::PassState& bwd = *ws.bwd;
+  detail::reset_census_pass(fwd, cl, cr, dmin, img, W, H, D, pen, +1, mask & 0xFu, max_cost);
+  detail::reset_census_pass(bwd, cl, cr, dmin, img, W, H, D, pen, -1, (mask >> 4) & 0xFu, max_cost);
+  const size_t nwork = 3 * (size_t(W) + detail::kWtaPad) + detail::kWtaPad;  // wta_row and pass_row_wta
+  int16_t* work0 = sized(ws.work0, nwork);
+  int16_t* work1 = sized(ws.work1, nwork);
+  int16_t* row0 = sized(ws.row0, rs);  // only where the fused kernels do not apply
+  int16_t* row1 = sized(ws.row1, rs);
   // first visit of a row: sums into a cached row, streamed to S; second visit: S + sums -> WTA
   auto store = [&](detail::PassState& st, int y, int16_t* row) {
     if (detail::pass_row_stream(st, y, S + y * rs)) return;
@@ -181,6 +202,7 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
     detail::stream_copy(row, S + y * rs, rs);
   };
   auto finish = [&](detail::PassState& st, int y, int16_t* row, int16_t* work) {
+    if (detail::pass_row_wta(st, y, S + y * rs, wp, wta_out.ptr<float>(y), work)) return;
     detail::pass_row(st, y, S + y * rs, row);
     detail::wta_row(row, W, D, wp, wta_out.ptr<float>(y), work);
   };
@@ -192,7 +214,6 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   };
   // WTA -> wta_out; median -> post (in place of nothing: a second image); speckles in place on post;
   // filling: holes of post filled in place, then a median of the filled pixels -> filled.
-  const bool median = params.median >= 3;
   cv::Mat post = median ? cv::Mat(H, W, CV_32F) : wta_out;
   float* d = post.ptr<float>();
   auto median_rows = [&](int y0, int y1) {
@@ -200,7 +221,8 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   };
   const bool speckles = params.speckle_size > 0;
   std::unique_ptr<detail::SpeckleLabels> sl;
-  if (speckles) sl = std::make_unique<detail::SpeckleLabels>(d, W, H, params.speckle_range);
+  if (speckles)
+    sl = std::make_unique<detail::SpeckleLabels>(d, W, H, params.speckle_range, sized(ws.speckle, 3 * npix));
   cv::Mat filled;
   std::unique_ptr<detail::FillState> fs;
   if (params.fill) {
@@ -220,8 +242,8 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   Barrier barrier(nworkers);
   auto worker = [&](int tid) {
     const int y0 = tid == 0 ? 0 : mid, y1 = tid == 0 ? mid : H;
-    int16_t* row = tid == 0 ? row0.data() : row1.data();
-    int16_t* work = tid == 0 ? work0.data() : work1.data();
+    int16_t* row = tid == 0 ? row0 : row1;
+    int16_t* work = tid == 0 ? work0 : work1;
     census_rows(y0, y1);
     if (tid == 0)
       for (int y = 0; y < mid; ++y) store(fwd, y, row);

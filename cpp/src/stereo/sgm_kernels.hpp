@@ -73,8 +73,18 @@ struct PassState {
   bool disable_avx512 = false;        // tests: force the auto-vectorised kernel
 
   PassState(const uint8_t* cost_, const uint8_t* img_, int W_, int H_, int D_, const Penalties& pen_, int sign_,
-            unsigned mask_, int max_cost)
-      : cost(cost_), img(img_), W(W_), H(H_), D(D_), Ds(D_ + 2), sign(sign_), mask(mask_), pen(pen_) {
+            unsigned mask_, int max_cost) {
+    reset(cost_, img_, W_, H_, D_, pen_, sign_, mask_, max_cost);
+  }
+  /// Re-initialises the state as the constructor does, keeping the buffers' memory (no fresh pages).
+  void reset(const uint8_t* cost_, const uint8_t* img_, int W_, int H_, int D_, const Penalties& pen_, int sign_,
+             unsigned mask_, int max_cost) {
+    cost = cost_, img = img_, W = W_, H = H_, D = D_, Ds = D_ + 2, sign = sign_, mask = mask_, pen = pen_;
+    census_left = census_right = nullptr;
+    dmin = 0;
+    cur = 0;
+    started = false;
+    disable_avx512 = false;
     int p2max = 0;
     for (int g = 0; g < 256; ++g) p2max = p2max > pen.p2_table[g] ? p2max : pen.p2_table[g];
     narrow = pen.p1 + p2max + max_cost <= 255;
@@ -100,6 +110,16 @@ struct PassState {
 };
 
 /// Census mode: costs of each row are computed from the census images when the row is aggregated.
+inline void reset_census_pass(PassState& st, const uint64_t* cl, const uint64_t* cr, int dmin, const uint8_t* img,
+                              int W, int H, int D, const Penalties& pen, int sign, unsigned mask, int max_cost) {
+  st.reset(nullptr, img, W, H, D, pen, sign, mask, max_cost);
+  st.census_left = cl;
+  st.census_right = cr;
+  st.dmin = dmin;
+  st.rev.assign(std::size_t(W) + D, 0);
+  st.costrow.assign(std::size_t(W) * D, 0);
+}
+
 inline PassState make_census_pass(const uint64_t* cl, const uint64_t* cr, int dmin, const uint8_t* img, int W,
                                   int H, int D, const Penalties& pen, int sign, unsigned mask, int max_cost) {
   PassState st(nullptr, img, W, H, D, pen, sign, mask, max_cost);
@@ -129,6 +149,15 @@ bool pass_row_stream(PassState& st, int y, int16_t* dst);
 void stream_copy(const int16_t* src, int16_t* dst, std::size_t n);
 /// Orders the non-temporal stores before what follows (call before another thread reads them).
 void stream_fence();
+
+/// Winner-take-all parameters.
+struct WtaParams;
+/// Padding (int16) around each of the three work arrays of pass_row_wta.
+constexpr int kWtaPad = 64;
+/// pass_row(st, y, sin, row) then wta_row(row, ...) fused: the sums are consumed in registers (no row
+/// written); same disparities as wta_row. work: at least 3 * (W + kWtaPad) + kWtaPad int16. Returns false,
+/// doing nothing, when the AVX-512 uint8 kernel does not apply or D > 64.
+bool pass_row_wta(PassState& st, int y, const int16_t* sin, const WtaParams& p, float* disp, int16_t* work);
 
 /// Hamming costs of one row: cost[x * D + k] = popcount(cl[x] ^ rev[W - 1 - x + k]).
 void hamming_row(const uint64_t* cl, const uint64_t* rev, int width, int ndisp, uint8_t* cost);
@@ -164,8 +193,10 @@ struct SpeckleLabels {
   float* disp;
   int width, height;
   float max_diff;
-  std::unique_ptr<int32_t[]> label, size, parent;  // label: component root (smallest pixel index) or -1
-  SpeckleLabels(float* disp, int width, int height, float max_diff);
+  std::unique_ptr<int32_t[]> own;
+  int32_t *label, *size, *parent;  // label: run id (index of the run's first pixel) or -1
+  /// storage: 3 * width * height int32 kept by the caller (reused across calls), or null: allocated here.
+  SpeckleLabels(float* disp, int width, int height, float max_diff, int32_t* storage = nullptr);
   void label_rows(int y0, int y1);
   void merge_seam(int y);  // joins the components of rows y - 1 and y
   int32_t root(int32_t id) const;
