@@ -86,7 +86,8 @@ std::int64_t KdTree2D::nearest(const Eigen::Vector2d& q, double* out_distance_sq
     return -1;
   }
   const double qx = q.x(), qy = q.y();
-  // Explicit stack of (node, squared distance lower bound to the splitting plane).
+  // Explicit stack of (node, squared distance lower bound to the splitting plane). Median splits keep the
+  // depth <= 32 for uint32 point counts, and at most one far sibling per level is pending, so 128 never fills.
   struct Item {
     std::int32_t node;
     double bound;
