@@ -178,7 +178,6 @@ void init_grid(py::module_& m) {
         g.move(M);
       }, py::arg("T_new_old"))
       .def("clear", &OccupancyGrid::clear)
-      .def("_set_scan_stamp_for_testing", &OccupancyGrid::set_scan_stamp_for_testing)
       .def("set_parallel_min_cells", &OccupancyGrid::set_parallel_min_cells, py::arg("cells"));
 
   sub.def("grow_region", [](py::array_t<float, py::array::c_style | py::array::forcecast> h,

@@ -116,19 +116,32 @@ TEST(Grid, OneUpdatePerCellPerScanAndHitsWin) {
   EXPECT_EQ(g.update_count(), 10u);
 }
 
-TEST(Grid, StampWrapAroundDropsNoUpdate) {
-  OccupancyGrid g(1.0, 20, 20, Eigen::Vector2d(0, 0));
-  const double r = 7.2, a = 0;  // 7 free cells + 1 hit
+TEST(Grid, EveryScanGetsAllItsUpdates) {
+  // 21 x 19 = 399 cells: the last 64-cell chunk of the per-scan marks is partial, and the beam ends in it.
+  OccupancyGrid g(1.0, 21, 19, Eigen::Vector2d(0, 0));
+  const double r = 20.2, a = 0;  // row 18: 20 free cells + 1 hit (cell 398, the last one)
   Eigen::Matrix3d T = Eigen::Matrix3d::Identity();
   T(0, 2) = 0.5;
-  T(1, 2) = 3.5;
-  g.insert_scan(&r, &a, 1, T, 100.0);
-  g.set_scan_stamp_for_testing(0xFFFFFFFFu - 5);
-  std::uint64_t before = g.update_count();
-  for (int k = 0; k < 6; ++k) {
+  T(1, 2) = 18.5;
+  const float lh = float(std::log(0.7 / 0.3)), lm = float(std::log(0.4 / 0.6));
+  const float lmax = float(std::log(0.97 / 0.03)), lmin = float(std::log(0.12 / 0.88));
+  float hit = 0, miss = 0;
+  for (int k = 0; k < 8; ++k) {
+    std::uint64_t before = g.update_count();
     g.insert_scan(&r, &a, 1, T, 100.0);
-    EXPECT_EQ(g.update_count() - before, 8u) << "scan " << k;
+    EXPECT_EQ(g.update_count() - before, 21u) << "scan " << k;
+    hit = std::min(hit + lh, lmax);
+    miss = std::max(miss + lm, lmin);
+    const float* row = g.log_odds_data() + 18 * 21;
+    EXPECT_EQ(row[20], hit) << "scan " << k;
+    for (int i = 0; i < 20; ++i) ASSERT_EQ(row[i], miss) << "scan " << k << " cell " << i;
+    for (int i = 21; i < 18 * 21; ++i) ASSERT_EQ(g.log_odds_data()[i], 0.f) << "scan " << k << " cell " << i;
+    // A hit-only update in between (row 0, one new cell each time) must leave no mark behind.
+    const double p[2] = {0.5 + k, 0.5};
     before = g.update_count();
+    g.insert_points(p, 1);
+    EXPECT_EQ(g.update_count() - before, 1u);
+    EXPECT_EQ(g.log_odds_data()[k], lh);
   }
 }
 

@@ -94,17 +94,25 @@ def test_hits_take_priority_and_one_update_per_cell_per_scan():
     assert len(hit_cells) == int((L > 0).sum())
 
 
-def test_update_count_never_drops_updates_across_stamp_wrap():
+def test_update_count_never_drops_updates_across_scans():
+    # 20 x 20 = 400 cells: not a multiple of the 64-cell chunks of the per-scan marks.
     g = OccupancyGrid(0.5, 10, 10, origin=(-5, -5))
     angles = np.linspace(-math.pi, math.pi, 90, endpoint=False)
     ranges = np.full(90, 3.1)
     g.insert_scan(ranges, angles, np.eye(3), 20.0)
     per_scan = g.update_count
-    g._g._set_scan_stamp_for_testing(2**32 - 8)
-    for k in range(10):
+    first = g.log_odds().copy()
+    hit, free = first > 0, first < 0
+    for k in range(12):
         before = g.update_count
         g.insert_scan(ranges, angles, np.eye(3), 20.0)
         assert g.update_count - before == per_scan, k
+        before = g.update_count
+        g.insert_points([[4.9, 4.9 - 0.5 * k]])  # the last column, away from the scan's cells
+        assert g.update_count - before == 1, k
+    L = g.log_odds()
+    assert np.all(L[hit] == np.float32(logit(0.97)))  # 13 hits: clamped at the top
+    assert np.all(L[free] == np.float32(logit(0.12)))  # 13 misses: clamped at the bottom
 
 
 def test_no_return_beams_clear_only_when_configured():

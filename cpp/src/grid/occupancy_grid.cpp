@@ -1,19 +1,28 @@
 #include "holoscene/grid/occupancy_grid.hpp"
 
 #include <algorithm>
+#include <cstring>
 #include <cmath>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <string>
 
+#include "../core/format.hpp"
 #include "../core/parallel.hpp"
 
-#include "../core/format.hpp"
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace holoscene::grid {
 
 namespace {
+
+// Cell marks of one scan (Buffer::mark) and the chunking of their dirty flags.
+constexpr uint8_t kFree = 1, kHit = 2;
+constexpr int kChunkShift = 6;
+constexpr std::size_t kChunk = std::size_t(1) << kChunkShift;
 
 std::string num(double v) { return holoscene::detail::format_number(v); }
 
@@ -189,7 +198,8 @@ void OccupancyGrid::Buffer::allocate(int w, int h) {
   const std::size_t n = std::size_t(w) * std::size_t(h);
   L.assign(n, 0.f);
   obs.assign(n, 0);
-  stamp.assign(n, 0);
+  mark.assign(n, 0);
+  dirty.assign((n >> kChunkShift) + 1, 0);
 }
 
 OccupancyGrid::OccupancyGrid(double resolution, double width_m, double height_m, const Eigen::Vector2d& origin,
@@ -211,19 +221,88 @@ OccupancyGrid::OccupancyGrid(double resolution, double width_m, double height_m,
   l_max_ = float(logit(model_.clamp_max));
 }
 
-void OccupancyGrid::set_scan_stamp_for_testing(std::uint32_t stamp) { stamp_ = stamp; }
-
 void OccupancyGrid::set_parallel_min_cells(std::uint64_t cells) { parallel_min_cells_ = cells; }
 
-void OccupancyGrid::next_stamp() {
-  // Two marks per scan: stamp_ (hit) and stamp_ + 1 (free). On wrap-around every stored mark is reset,
-  // so an old mark can never be mistaken for one of this scan (which would silently drop an update).
-  if (stamp_ >= std::numeric_limits<std::uint32_t>::max() - 3) {
-    std::fill(view_.stamp.begin(), view_.stamp.end(), 0u);
-    std::fill(anchor_.stamp.begin(), anchor_.stamp.end(), 0u);
-    stamp_ = 0;
+std::uint64_t OccupancyGrid::apply_marks(Buffer& B) {
+  // Each marked cell gets its one update of the scan, in memory order; marks and dirty flags go back
+  // to zero. SSE2 (the x86-64 baseline) updates 4 cells per instruction with the same float operations
+  // as the scalar path (an add, then a min or max), so both give bit-identical log-odds.
+  const std::size_t n = B.mark.size(), nchunk = B.dirty.size();
+  float* L = B.L.data();
+  uint8_t* O = B.obs.data();
+  uint8_t* M = B.mark.data();
+  uint8_t* D = B.dirty.data();
+  const float lh = l_hit_, lmax = l_max_, lm = l_miss_, lmin = l_min_;
+  std::uint64_t count = 0;
+  auto scalar = [&](std::size_t b, std::size_t e) {
+    for (std::size_t j = b; j < e; ++j) {
+      if (M[j] == kHit)
+        L[j] = std::min(L[j] + lh, lmax);
+      else if (M[j] == kFree)
+        L[j] = std::max(L[j] + lm, lmin);
+      else
+        continue;
+      O[j] = 1;
+      M[j] = 0;
+      ++count;
+    }
+  };
+#if defined(__SSE2__)
+  const __m128 vlh = _mm_set1_ps(lh), vlmax = _mm_set1_ps(lmax), vlm = _mm_set1_ps(lm), vlmin = _mm_set1_ps(lmin);
+  const __m128i zero = _mm_setzero_si128(), one8 = _mm_set1_epi8(1);
+  const __m128i free32 = _mm_set1_epi32(kFree), hit32 = _mm_set1_epi32(kHit);
+  __m128i counted = zero;  // per-lane sums of marked cells (_mm_sad_epu8)
+#endif
+  for (std::size_t c = 0; c < nchunk; ++c) {
+    if (!D[c]) continue;
+    D[c] = 0;
+    const std::size_t b = c << kChunkShift, e = std::min(n, b + kChunk);
+#if defined(__SSE2__)
+    if (e - b < kChunk) {
+      scalar(b, e);
+      continue;
+    }
+    for (std::size_t bb = b; bb < e; bb += 16) {
+      const __m128i m = _mm_loadu_si128(reinterpret_cast<const __m128i*>(M + bb));
+      const __m128i marked = _mm_min_epu8(m, one8);  // 1 where the cell has a mark
+      if (_mm_movemask_epi8(_mm_cmpeq_epi8(marked, zero)) == 0xFFFF) continue;
+      counted = _mm_add_epi64(counted, _mm_sad_epu8(marked, zero));
+      __m128i* op = reinterpret_cast<__m128i*>(O + bb);
+      _mm_storeu_si128(op, _mm_or_si128(_mm_loadu_si128(op), marked));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(M + bb), zero);
+      const __m128i lo = _mm_unpacklo_epi8(m, zero), hi = _mm_unpackhi_epi8(m, zero);
+      const __m128i q[4] = {_mm_unpacklo_epi16(lo, zero), _mm_unpackhi_epi16(lo, zero), _mm_unpacklo_epi16(hi, zero),
+                            _mm_unpackhi_epi16(hi, zero)};
+      for (int k = 0; k < 4; ++k) {
+        float* p = L + bb + 4 * k;
+        const __m128 l = _mm_loadu_ps(p);
+        const __m128 is_hit = _mm_castsi128_ps(_mm_cmpeq_epi32(q[k], hit32));
+        const __m128 is_free = _mm_castsi128_ps(_mm_cmpeq_epi32(q[k], free32));
+        const __m128 l_hit = _mm_min_ps(_mm_add_ps(l, vlh), vlmax);
+        const __m128 l_free = _mm_max_ps(_mm_add_ps(l, vlm), vlmin);
+        const __m128 kept = _mm_andnot_ps(_mm_or_ps(is_hit, is_free), l);
+        _mm_storeu_ps(p, _mm_or_ps(kept, _mm_or_ps(_mm_and_ps(is_hit, l_hit), _mm_and_ps(is_free, l_free))));
+      }
+    }
+#else
+    scalar(b, e);
+#endif
   }
-  stamp_ += 2;
+#if defined(__SSE2__)
+  std::uint64_t lanes[2];
+  std::memcpy(lanes, &counted, sizeof lanes);
+  count += lanes[0] + lanes[1];
+#endif
+  return count;
+}
+
+void OccupancyGrid::clear_marks(Buffer& B) {
+  for (std::size_t c = 0; c < B.dirty.size(); ++c) {
+    if (!B.dirty[c]) continue;
+    B.dirty[c] = 0;
+    const std::size_t b = c << kChunkShift, e = std::min(B.mark.size(), b + kChunk);
+    std::fill(B.mark.begin() + std::ptrdiff_t(b), B.mark.begin() + std::ptrdiff_t(e), uint8_t(0));
+  }
 }
 
 void OccupancyGrid::insert_scan(const double* ranges, const double* angles, std::size_t n,
@@ -275,8 +354,6 @@ void OccupancyGrid::insert_affine(const double* ranges, const double* angles, st
     t = R * t_in + T_anchor_grid_.block<2, 1>(0, 2);
   }
   Buffer& B = target();
-  next_stamp();
-  const std::uint32_t hit = stamp_, free = stamp_ + 1;
   const double inv = 1.0 / resolution_;
   const Eigen::Vector2d a = (t - B.origin) * inv;
   // Beam end points in cell units (no-return beams: at max_range), computed once.
@@ -296,51 +373,29 @@ void OccupancyGrid::insert_affine(const double* ranges, const double* angles, st
     ends_[2 * i] = a.x() + A(0, 0) * c + A(0, 1) * sn;
     ends_[2 * i + 1] = a.y() + A(1, 0) * c + A(1, 1) * sn;
   }
-  float* L = B.L.data();
-  uint8_t* O = B.obs.data();
-  std::uint32_t* S = B.stamp.data();
-  std::uint64_t count = 0;
-  // Pass 1: returns (hits take priority over misses of the same scan: they are marked first).
-  for (std::size_t i = 0; i < n; ++i) {
-    const double r = ranges[i];
-    if (r < model_.min_range || r >= max_range) continue;
-    const double ex = ends_[2 * i], ey = ends_[2 * i + 1];
-    if (!(ex >= 0 && ex < B.width && ey >= 0 && ey < B.height)) continue;
-    const std::int64_t idx = std::int64_t(ey) * B.width + std::int64_t(ex);
-    if (S[idx] != hit) {
-      S[idx] = hit;
-      L[idx] = std::min(L[idx] + l_hit_, l_max_);
-      O[idx] = 1;
-      ++count;
-    }
-  }
-  // Pass 2: free space along every beam; a cell marked in this scan (hit or free) has stamp >= hit.
+  // Mark first, update after: the walk only stores a mark per cell it crosses (no load, no branch on
+  // what earlier beams did), and apply_marks() then gives every marked cell its one update. Beams
+  // 0.5 deg apart share most cells near the sensor (~2.6 visits per updated cell on the Malaga log),
+  // so a walk that had to test each cell before updating it paid a mispredicted branch for much of
+  // that sharing.
+  // Free space first; the returns are marked after it so that a hit overrides a miss of the same scan.
   // With several threads the grid is cut into bands at the sensor (rows or columns, whichever splits
   // the beams' length more evenly); each thread walks every beam clipped to its own band, so no cell
-  // is shared and the result is identical to the serial one (each cell gets one update per scan).
-  const float lm = l_miss_, lmin = l_min_;
+  // is shared, and the second band keeps its own dirty flags (a 64-cell chunk can straddle the cut).
+  uint8_t* M = B.mark.data();
   struct FreeVisit {
-    float* L;  // all three already offset to the band's first cell
-    uint8_t* O;
-    std::uint32_t* S;
-    std::uint32_t hit, free;
-    float lm, lmin;
-    std::uint64_t count;
-    // A branch, not a masked select: a branch-free visitor (masked stores of S, L, O on every visit)
-    // measured slower than this plain test.
+    uint8_t* M;   // offset to the band's first cell
+    uint8_t* D;   // dirty flags of the whole buffer
+    std::int64_t off;  // index of the band's first cell
     void operator()(std::int64_t idx) {
-      if (S[idx] < hit) {
-        S[idx] = free;
-        L[idx] = std::max(L[idx] + lm, lmin);
-        O[idx] = 1;
-        ++count;
-      }
+      M[idx] = kFree;
+      D[(idx + off) >> kChunkShift] = 1;
     }
   };
-  auto walk_band = [&](int c0, int c1, int r0, int r1) -> std::uint64_t {
-    if (c1 <= c0 || r1 <= r0) return 0;
+  auto walk_band = [&](int c0, int c1, int r0, int r1, uint8_t* D) {
+    if (c1 <= c0 || r1 <= r0) return;
     const std::int64_t off = std::int64_t(r0) * B.width + c0;
-    FreeVisit v{L + off, O + off, S + off, hit, free, lm, lmin, 0};
+    FreeVisit v{M + off, D, off};
     const double ax = a.x() - c0, ay = a.y() - r0;
     for (std::size_t i = 0; i < n; ++i) {
       const double r = ranges[i];
@@ -348,7 +403,6 @@ void OccupancyGrid::insert_affine(const double* ranges, const double* angles, st
       if (r >= max_range && !model_.clear_no_return) continue;
       v = walk_segment(ax, ay, ends_[2 * i] - c0, ends_[2 * i + 1] - r0, c1 - c0, r1 - r0, B.width, v);
     }
-    return v.count;
   };
   const int threads = holoscene::get_num_threads();
   // Beam length (~ cells visited) on each side of the sensor, per axis.
@@ -363,20 +417,30 @@ void OccupancyGrid::insert_affine(const double* ranges, const double* angles, st
   // Threads only pay off for big scans (a 361-beam laser scan is ~0.1 ms of work: a parallel region
   // costs more than it saves on a busy machine).
   if (threads <= 1 || lx[0] + lx[1] < double(parallel_min_cells_)) {
-    count += walk_band(0, B.width, 0, B.height);
+    walk_band(0, B.width, 0, B.height, B.dirty.data());
   } else {
     const bool split_rows = std::abs(ly[0] - ly[1]) <= std::abs(lx[0] - lx[1]);
     const int cut = split_rows ? std::clamp(int(std::floor(a.y())), 0, B.height) : std::clamp(int(std::floor(a.x())), 0, B.width);
-    std::uint64_t part[2] = {0, 0};
+    band_dirty_.assign(B.dirty.size(), 0);
     holoscene::detail::parallel_for(0, 2, [&](int k) {
+      uint8_t* D = k == 0 ? B.dirty.data() : band_dirty_.data();
       if (split_rows)
-        part[k] = k == 0 ? walk_band(0, B.width, 0, cut) : walk_band(0, B.width, cut, B.height);
+        k == 0 ? walk_band(0, B.width, 0, cut, D) : walk_band(0, B.width, cut, B.height, D);
       else
-        part[k] = k == 0 ? walk_band(0, cut, 0, B.height) : walk_band(cut, B.width, 0, B.height);
+        k == 0 ? walk_band(0, cut, 0, B.height, D) : walk_band(cut, B.width, 0, B.height, D);
     });
-    count += part[0] + part[1];
+    for (std::size_t c = 0; c < band_dirty_.size(); ++c) B.dirty[c] |= band_dirty_[c];
   }
-  update_count_ += count;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double r = ranges[i];
+    if (r < model_.min_range || r >= max_range) continue;
+    const double ex = ends_[2 * i], ey = ends_[2 * i + 1];
+    if (!(ex >= 0 && ex < B.width && ey >= 0 && ey < B.height)) continue;
+    const std::int64_t idx = std::int64_t(ey) * B.width + std::int64_t(ex);
+    M[idx] = kHit;
+    B.dirty[std::size_t(idx) >> kChunkShift] = 1;
+  }
+  update_count_ += apply_marks(B);
   if (rolling_) refresh_view();
 }
 
@@ -384,24 +448,18 @@ void OccupancyGrid::insert_points(const double* xy, std::size_t n) {
   for (std::size_t i = 0; i < 2 * n; ++i)
     if (!std::isfinite(xy[i])) throw std::invalid_argument("points must be finite, got a non-finite value in row " + std::to_string(i / 2));
   Buffer& B = target();
-  next_stamp();
-  const std::uint32_t hit = stamp_;
   const Eigen::Matrix2d R = T_anchor_grid_.topLeftCorner<2, 2>();
   const Eigen::Vector2d tt = T_anchor_grid_.block<2, 1>(0, 2);
-  std::uint64_t count = 0;
   for (std::size_t i = 0; i < n; ++i) {
     Eigen::Vector2d p(xy[2 * i], xy[2 * i + 1]);
     if (rolling_) p = R * p + tt;
     const Eigen::Vector2d c = (p - B.origin) / resolution_;
     if (!(c.x() >= 0 && c.x() < B.width && c.y() >= 0 && c.y() < B.height)) continue;
     const std::int64_t idx = std::int64_t(std::floor(c.y())) * B.width + std::int64_t(std::floor(c.x()));
-    if (B.stamp[idx] == hit) continue;
-    B.stamp[idx] = hit;
-    B.L[idx] = std::min(B.L[idx] + l_hit_, l_max_);
-    B.obs[idx] = 1;
-    ++count;
+    B.mark[idx] = kHit;
+    B.dirty[std::size_t(idx) >> kChunkShift] = 1;
   }
-  update_count_ += count;
+  update_count_ += apply_marks(B);
   if (rolling_) refresh_view();
 }
 
@@ -417,8 +475,6 @@ void OccupancyGrid::add_log_odds(const float* delta) {
       ++count;
     }
   } else {
-    next_stamp();
-    const std::uint32_t mark = stamp_;
     const Eigen::Matrix2d R = T_anchor_grid_.topLeftCorner<2, 2>();
     const Eigen::Vector2d tt = T_anchor_grid_.block<2, 1>(0, 2);
     Buffer& B = anchor_;
@@ -430,12 +486,14 @@ void OccupancyGrid::add_log_odds(const float* delta) {
         const Eigen::Vector2d c = (p - B.origin) / resolution_;
         if (!(c.x() >= 0 && c.x() < B.width && c.y() >= 0 && c.y() < B.height)) continue;
         const std::int64_t idx = std::int64_t(std::floor(c.y())) * B.width + std::int64_t(std::floor(c.x()));
-        if (B.stamp[idx] == mark) continue;
-        B.stamp[idx] = mark;
+        if (B.mark[idx]) continue;  // several grid cells can fall into one anchor cell: the first one wins
+        B.mark[idx] = 1;
+        B.dirty[std::size_t(idx) >> kChunkShift] = 1;
         B.L[idx] = std::clamp(B.L[idx] + d, l_min_, l_max_);
         B.obs[idx] = 1;
         ++count;
       }
+    clear_marks(B);
     refresh_view();
   }
   update_count_ += count;

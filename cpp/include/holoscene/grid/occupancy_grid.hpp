@@ -103,16 +103,16 @@ class OccupancyGrid {
   /// serial insertion. Default 1,000,000.
   void set_parallel_min_cells(std::uint64_t cells);
 
-  /// Testing hook: sets the per-scan stamp counter (to exercise its wrap-around).
-  void set_scan_stamp_for_testing(std::uint32_t stamp);
-
  private:
   struct Buffer {
     int width = 0, height = 0;
     Eigen::Vector2d origin{0, 0};  // lower-left corner in the buffer's frame
     std::vector<float> L;
     std::vector<uint8_t> obs;
-    std::vector<std::uint32_t> stamp;
+    // Per-scan scratch, all zero between calls: the update a cell gets in this scan (kFree or kHit),
+    // and one dirty flag per 64-cell chunk of `mark` so that applying the marks skips untouched memory.
+    std::vector<uint8_t> mark;
+    std::vector<uint8_t> dirty;
     void allocate(int w, int h);
   };
 
@@ -121,7 +121,8 @@ class OccupancyGrid {
   void insert_affine(const double* ranges, const double* angles, std::size_t n, const Eigen::Matrix2d& A,
                      const Eigen::Vector2d& t, double max_range);
   Buffer& target() { return rolling_ ? anchor_ : view_; }
-  void next_stamp();
+  std::uint64_t apply_marks(Buffer& B);
+  void clear_marks(Buffer& B);
   void refresh_view();
   void recentre_anchor();
 
@@ -133,10 +134,10 @@ class OccupancyGrid {
   Buffer anchor_;  // world-aligned buffer used once rolling
   bool rolling_ = false;
   Eigen::Matrix3d T_anchor_grid_ = Eigen::Matrix3d::Identity();
-  std::uint32_t stamp_ = 0;
   std::uint64_t update_count_ = 0;
   std::uint64_t parallel_min_cells_ = 1000000;
   std::vector<double> ends_;  // per-scan scratch: beam end points
+  std::vector<uint8_t> band_dirty_;  // dirty flags of the second band when inserting on two threads
   std::vector<double> cached_angles_, cached_cos_sin_;  // cos/sin of the last scan's beam angles
 };
 
