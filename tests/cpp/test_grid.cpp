@@ -65,6 +65,57 @@ TEST(GridTraversal, MatchesBruteForceOnRandomBeams) {
   EXPECT_GT(crossing, 1500);
 }
 
+TEST(GridTraversal, InsertScanMarksExactlyTheCrossedCells) {
+  // insert_scan marks cells with its own (branch-free) kernel, not traverse_segment: check it against
+  // the brute force too. Free cells = crossed with positive length by some beam; hit cells override.
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> U(0, 1);
+  const int W = 37, H = 29;  // 1073 cells: not a multiple of the 64-cell mark chunks
+  int checked = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    SensorModel m;
+    m.clear_no_return = trial % 2 == 1;
+    OccupancyGrid g(1.0, W, H, Eigen::Vector2d(0, 0), m);
+    const Eigen::Vector2d o(-6 + 49 * U(rng), -6 + 41 * U(rng));  // inside and outside the grid
+    const double th = 2 * M_PI * U(rng), max_range = 30;
+    Eigen::Matrix3d T;
+    T << std::cos(th), -std::sin(th), o.x(), std::sin(th), std::cos(th), o.y(), 0, 0, 1;
+    const int n = 1 + int(60 * U(rng));
+    std::vector<double> r(n), a(n);
+    for (int i = 0; i < n; ++i) {
+      a[i] = -M_PI + 2 * M_PI * U(rng);
+      r[i] = U(rng) < 0.1 ? INFINITY : 25 * U(rng);
+    }
+    g.insert_scan(r.data(), a.data(), n, T, max_range);
+    std::vector<double> longest(W * H, 0.0);
+    std::vector<char> hit(W * H, 0);
+    for (int i = 0; i < n; ++i) {
+      if (r[i] >= max_range && !m.clear_no_return) continue;
+      const Eigen::Vector2d b = o + std::min(r[i], max_range) * Eigen::Vector2d(std::cos(th + a[i]), std::sin(th + a[i]));
+      if (r[i] < max_range && b.x() >= 0 && b.x() < W && b.y() >= 0 && b.y() < H) hit[int(b.y()) * W + int(b.x())] = 1;
+      for (int iy = 0; iy < H; ++iy)
+        for (int ix = 0; ix < W; ++ix)
+          longest[iy * W + ix] = std::max(longest[iy * W + ix], length_in_box(o, b, ix, iy));
+    }
+    const float lh = float(std::log(0.7 / 0.3)), lm = float(std::log(0.4 / 0.6));
+    std::uint64_t expected_updates = 0;
+    for (int k = 0; k < W * H; ++k) {
+      const bool observed = g.observed_data()[k] != 0;
+      if (hit[k]) {
+        EXPECT_EQ(g.log_odds_data()[k], lh) << "hit cell " << k << " trial " << trial;
+      } else if (longest[k] > 1e-7) {
+        EXPECT_EQ(g.log_odds_data()[k], lm) << "missed free cell " << k << " trial " << trial;
+      } else if (longest[k] <= 1e-9) {
+        EXPECT_FALSE(observed) << "spurious cell " << k << " trial " << trial;
+      }
+      expected_updates += observed;
+      checked += observed;
+    }
+    EXPECT_EQ(g.update_count(), expected_updates) << "trial " << trial;
+  }
+  EXPECT_GT(checked, 5000);
+}
+
 TEST(GridTraversal, AxisAlignedAndDegenerate) {
   std::vector<CellIndex> cells;
   holoscene::grid::traverse_segment({0.5, 0.5}, {4.5, 0.5}, 10, 10, cells);
