@@ -27,6 +27,9 @@ option(HOLOSCENE_BUILD_TESTS "Build the gtest suite" ${_tests_default})
 option(HOLOSCENE_INPLACE "Put the extension into python/holoscene (development builds)" OFF)
 option(HOLOSCENE_NATIVE "Compile for this machine's CPU (-march=native)" OFF)
 option(BUILD_SHARED_LIBS "Build holoscene::core as a shared library" ${_shared_default})
+# Non-x86 CPUs get the portable kernels only; this option builds that configuration on x86 so that
+# `make test` can check it (HOLOSCENE_PORTABLE leaves out every x86 intrinsic and run-time dispatch).
+option(HOLOSCENE_PORTABLE "Leave out the x86 SIMD kernels, as on other CPUs (to test that build)" OFF)
 
 # ---- dependencies (all from Debian) ------------------------------------------------------------
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -65,6 +68,9 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   if(HOLOSCENE_NATIVE)
     target_compile_options(holoscene_core PRIVATE -march=native)
   endif()
+endif()
+if(HOLOSCENE_PORTABLE)
+  target_compile_definitions(holoscene_core PRIVATE HOLOSCENE_PORTABLE)
 endif()
 
 # ---- Python extension ----------------------------------------------------------------------------

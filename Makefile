@@ -7,7 +7,7 @@ CPP_BUILD := build/cpp
 export PIP_BREAK_SYSTEM_PACKAGES := 1
 DEMO_OUT ?= out/demo
 
-.PHONY: deps install demo test test-cpp test-python dev bench clean
+.PHONY: deps install demo test test-cpp test-cpp-portable test-python dev bench clean
 
 deps:
 	bash scripts/install-deps.sh
@@ -25,10 +25,16 @@ test-cpp: deps
 	cmake --build $(CPP_BUILD)
 	ctest --test-dir $(CPP_BUILD) --output-on-failure
 
+# The same tests on the portable kernels (no x86 intrinsics), the build a non-x86 embedded target gets.
+test-cpp-portable: deps
+	cmake -S . -B build/cpp-portable -G Ninja -DHOLOSCENE_BUILD_TESTS=ON -DHOLOSCENE_PORTABLE=ON
+	cmake --build build/cpp-portable
+	ctest --test-dir build/cpp-portable --output-on-failure
+
 test-python: install
 	HOLOSCENE_CPP_BUILD_DIR=$(abspath $(CPP_BUILD)) $(PYTHON) -m pytest tests/python -q
 
-test: test-cpp test-python
+test: test-cpp test-cpp-portable test-python
 
 # Development: build the extension straight into python/holoscene, then `PYTHONPATH=python pytest`.
 dev: deps

@@ -10,5 +10,8 @@ foreach(test_source ${HOLOSCENE_CPP_TESTS})
   # Tests may reach into internal headers (cpp/src) to check kernels against naive references.
   target_include_directories(${test_name} PRIVATE ${PROJECT_SOURCE_DIR}/cpp/src)
   target_compile_definitions(${test_name} PRIVATE HOLOSCENE_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
+  if(HOLOSCENE_PORTABLE)
+    target_compile_definitions(${test_name} PRIVATE HOLOSCENE_PORTABLE)
+  endif()
   gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60)
 endforeach()

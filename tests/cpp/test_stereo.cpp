@@ -180,8 +180,7 @@ TEST(StereoAggregation, StreamedForwardPassMatchesNaive) {
         }
       }
       stream_fence();
-      if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl"))
-        EXPECT_TRUE(streamed);
+      if (cpu_has_avx512()) EXPECT_TRUE(streamed);
       // misaligned destination: never streamed
       PassState st2(cost.data(), img.data(), c.w, c.h, c.nd, pen, 1, mask, 63);
       EXPECT_FALSE(pass_row_stream(st2, 0, S + 1));
@@ -285,9 +284,10 @@ TEST(StereoWta, VectorAndScalarVariantsAgree) {
       std::vector<int16_t> work(3 * W);
       wta_row_scalar(S.data(), W, D, p, b.data(), work.data());
       std::vector<void (*)(const int16_t*, int, int, const WtaParams&, float*, int16_t*)> variants = {&wta_row};
-      if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("bmi")) variants.push_back(&wta_row_avx2);
-      if (__builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl"))
-        variants.push_back(&wta_row_avx512);
+#if HOLOSCENE_X86_KERNELS
+      if (cpu_has_avx2()) variants.push_back(&wta_row_avx2);
+      if (cpu_has_avx512()) variants.push_back(&wta_row_avx512);
+#endif
       for (size_t v = 0; v < variants.size(); ++v) {
         variants[v](S.data(), W, D, p, a.data(), work.data());
         for (int x = 0; x < W; ++x) {
@@ -309,8 +309,7 @@ TEST(StereoWta, FusedWithSecondPassMatchesSeparate) {
   const WCase cases[] = {{37, 6, 64, 0, 63}, {29, 5, 50, -7, 5}, {41, 4, 16, 3, 2}, {19, 5, 33, -20, 63},
                          {50, 3, 7, 0, 1}, {64, 4, 64, -63, 40}};
   unsigned seed = 301;
-  const bool avx512 = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
-                      __builtin_cpu_supports("avx512vl");
+  const bool avx512 = cpu_has_avx512();
   for (const auto& c : cases) {
     std::mt19937 rng(seed++);
     std::uniform_int_distribution<int> uc(0, c.cmax);

@@ -12,7 +12,7 @@
 #include "../core/parallel.hpp"
 #include "segment_traversal.hpp"
 
-#if defined(__SSE2__)
+#if defined(__SSE2__) && !defined(HOLOSCENE_PORTABLE)
 #include <emmintrin.h>
 #endif
 
@@ -148,7 +148,7 @@ std::uint64_t OccupancyGrid::apply_marks(Buffer& B) {
       ++count;
     }
   };
-#if defined(__SSE2__)
+#if defined(__SSE2__) && !defined(HOLOSCENE_PORTABLE)
   const __m128 vlh = _mm_set1_ps(lh), vlmax = _mm_set1_ps(lmax), vlm = _mm_set1_ps(lm), vlmin = _mm_set1_ps(lmin);
   const __m128i zero = _mm_setzero_si128(), one8 = _mm_set1_epi8(1);
   const __m128i free32 = _mm_set1_epi32(kFree), hit32 = _mm_set1_epi32(kHit);
@@ -159,7 +159,7 @@ std::uint64_t OccupancyGrid::apply_marks(Buffer& B) {
     D[c] = 0;
     const std::size_t b = c << kChunkShift, e = std::min(n, b + kChunk);
     if (b >= n) continue;  // the spare flag after the last chunk
-#if defined(__SSE2__)
+#if defined(__SSE2__) && !defined(HOLOSCENE_PORTABLE)
     if (e - b < kChunk) {
       scalar(b, e);
       continue;
@@ -190,7 +190,7 @@ std::uint64_t OccupancyGrid::apply_marks(Buffer& B) {
     scalar(b, e);
 #endif
   }
-#if defined(__SSE2__)
+#if defined(__SSE2__) && !defined(HOLOSCENE_PORTABLE)
   std::uint64_t lanes[2];
   std::memcpy(lanes, &counted, sizeof lanes);
   count += lanes[0] + lanes[1];

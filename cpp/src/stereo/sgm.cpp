@@ -13,7 +13,6 @@
 #include <string>
 #include <vector>
 
-#include <emmintrin.h>
 
 #include <opencv2/imgproc.hpp>
 
@@ -26,6 +25,15 @@ namespace {
 
 /// Barrier for n (1 or 2) threads: spins for a few microseconds, then blocks (a loaded machine must not
 /// burn the waiting thread's time); abandon() releases the waiters for good (the other thread failed).
+// Spin-wait hint: PAUSE on x86, YIELD on ARM.
+inline void cpu_relax() {
+#if defined(__x86_64__) || defined(__i386__)
+  __builtin_ia32_pause();
+#elif defined(__aarch64__) || defined(__arm__)
+  __asm__ __volatile__("yield");
+#endif
+}
+
 class Barrier {
  public:
   explicit Barrier(int n) : n_(n) {}
@@ -43,7 +51,7 @@ class Barrier {
     }
     for (int i = 0; i < 4000; ++i) {
       if (gen_.load(std::memory_order_acquire) != gen || abandoned_.load()) return;
-      _mm_pause();
+      cpu_relax();
     }
     std::unique_lock<std::mutex> lock(m_);
     cv_.wait(lock, [&] { return gen_.load(std::memory_order_acquire) != gen || abandoned_.load(); });

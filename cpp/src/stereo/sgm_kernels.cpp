@@ -11,17 +11,37 @@
 #include <limits>
 #include <memory>
 
-// GCC 12 warns about its own AVX-512 intrinsic headers (false positive, GCC bug 105593).
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#include <immintrin.h>
+#include <atomic>
 
 #include "../core/parallel.hpp"
 
+#if HOLOSCENE_X86_KERNELS
+// GCC 12 warns about its own AVX-512 intrinsic headers (false positive, GCC bug 105593).
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#include <immintrin.h>
 #define HOLOSCENE_CLONES \
   __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "arch=x86-64-v2", "default")))
+#else
+#define HOLOSCENE_CLONES
+#endif
 #define HOLOSCENE_INLINE inline __attribute__((always_inline))
 
 namespace holoscene::stereo::detail {
+
+#if HOLOSCENE_X86_KERNELS
+bool cpu_has_avx2() {
+  static const bool ok = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("bmi");
+  return ok;
+}
+bool cpu_has_avx512() {
+  static const bool ok = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+                         __builtin_cpu_supports("avx512vl");
+  return ok;
+}
+#else
+bool cpu_has_avx2() { return false; }
+bool cpu_has_avx512() { return false; }
+#endif
 
 // ------------------------------------------------------------------------------------------------
 // Census
@@ -96,11 +116,13 @@ HOLOSCENE_INLINE void hamming_row_impl(const uint64_t* __restrict cl, const uint
   }
 }
 
+#if HOLOSCENE_X86_KERNELS
 // Vector popcount (AVX-512 VPOPCNTQ) variant, chosen at run time when the CPU has it.
 __attribute__((target("avx512f,avx512bw,avx512vl,avx512vpopcntdq,popcnt,avx2,bmi2"))) void hamming_row_vpopcnt(
     const uint64_t* cl, const uint64_t* rev, int width, int ndisp, uint8_t* cost) {
   hamming_row_impl(cl, rev, width, ndisp, cost);
 }
+#endif
 
 HOLOSCENE_CLONES
 void hamming_row_generic(const uint64_t* cl, const uint64_t* rev, int width, int ndisp, uint8_t* cost) {
@@ -108,12 +130,11 @@ void hamming_row_generic(const uint64_t* cl, const uint64_t* rev, int width, int
 }
 
 void hamming_row(const uint64_t* cl, const uint64_t* rev, int width, int ndisp, uint8_t* cost) {
-  static const bool vpop = __builtin_cpu_supports("avx512vpopcntdq") && __builtin_cpu_supports("avx512bw") &&
-                           __builtin_cpu_supports("avx512vl");
-  if (vpop)
-    hamming_row_vpopcnt(cl, rev, width, ndisp, cost);
-  else
-    hamming_row_generic(cl, rev, width, ndisp, cost);
+#if HOLOSCENE_X86_KERNELS
+  static const bool vpop = __builtin_cpu_supports("avx512vpopcntdq") && cpu_has_avx512();
+  if (vpop) return hamming_row_vpopcnt(cl, rev, width, ndisp, cost);
+#endif
+  hamming_row_generic(cl, rev, width, ndisp, cost);
 }
 
 void hamming_cost(const uint64_t* cl, const uint64_t* cr, int width, int height, int dmin, int ndisp,
@@ -422,6 +443,7 @@ void pass_row_narrow(PassState& st, int y, const uint8_t* crow, const int16_t* s
 }
 
 // ------------------------------------------------------------------------------------------------
+#if HOLOSCENE_X86_KERNELS
 // Hand-written AVX-512BW variant of pass_row_fused for uint8 path costs: same arithmetic, but the four
 // per-pixel minimum reductions (a third of the auto-vectorised loop's time) are done jointly.
 #define HOLOSCENE_AVX512_AGG __attribute__((target("avx512f,avx512bw,avx512vl,avx2,bmi,bmi2,popcnt")))
@@ -707,9 +729,7 @@ HOLOSCENE_AVX512_AGG void pass_row_u8_avx512_impl(PassState& st, int y, const ui
 }  // namespace
 
 bool pass_row_u8_avx512(PassState& st, int y, const uint8_t* crow, const int16_t* sin, int16_t* sout) {
-  static const bool ok = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
-                         __builtin_cpu_supports("avx512vl");
-  if (!ok || !st.narrow || st.disable_avx512 || (st.mask != 0xFu && st.mask != 0x5u)) return false;
+  if (!cpu_has_avx512() || !st.narrow || st.disable_avx512 || (st.mask != 0xFu && st.mask != 0x5u)) return false;
   const bool diag = st.mask == 0xFu;
   const bool reg = st.D <= 64;
   if (sin) {
@@ -729,14 +749,17 @@ bool pass_row_u8_avx512(PassState& st, int y, const uint8_t* crow, const int16_t
   }
   return true;
 }
+#else
+bool pass_row_u8_avx512(PassState&, int, const uint8_t*, const int16_t*, int16_t*) { return false; }
+#endif
 
 namespace {
 
+#if HOLOSCENE_X86_KERNELS
 bool avx512_pass_applies(const PassState& st) {
-  static const bool ok = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
-                         __builtin_cpu_supports("avx512vl");
-  return ok && st.narrow && !st.disable_avx512 && (st.mask == 0xFu || st.mask == 0x5u);
+  return cpu_has_avx512() && st.narrow && !st.disable_avx512 && (st.mask == 0xFu || st.mask == 0x5u);
 }
+#endif
 
 const uint8_t* row_costs(PassState& st, int y) {
   const uint8_t* crow;
@@ -760,6 +783,7 @@ const uint8_t* row_costs(PassState& st, int y) {
 }  // namespace
 
 bool pass_row_stream(PassState& st, int y, int16_t* dst) {
+#if HOLOSCENE_X86_KERNELS
   if (!avx512_pass_applies(st) || st.D % 32 != 0 || (reinterpret_cast<uintptr_t>(dst) & 63u)) return false;
   const uint8_t* crow = row_costs(st, y);
   const bool reg = st.D <= 64;
@@ -770,18 +794,25 @@ bool pass_row_stream(PassState& st, int y, int16_t* dst) {
     reg ? pass_row_u8_avx512_impl<false, false, true, true>(st, y, crow, nullptr, dst)
         : pass_row_u8_avx512_impl<false, false, true>(st, y, crow, nullptr, dst);
   return true;
+#else
+  (void)st, (void)y, (void)dst;
+  return false;
+#endif
 }
 
 bool pass_row_wta(PassState& st, int y, const int16_t* sin, const WtaParams& p, float* disp, int16_t* work) {
-  static const bool wta512 = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
-                             __builtin_cpu_supports("avx512vl");
-  if (!wta512 || !avx512_pass_applies(st) || st.D > 64) return false;
+#if HOLOSCENE_X86_KERNELS
+  if (!avx512_pass_applies(st) || st.D > 64) return false;
   const uint8_t* crow = row_costs(st, y);
   if (st.mask == 0xFu)
     pass_row_u8_avx512_impl<true, true, false, true, true>(st, y, crow, sin, nullptr, &p, disp, work);
   else
     pass_row_u8_avx512_impl<true, false, false, true, true>(st, y, crow, sin, nullptr, &p, disp, work);
   return true;
+#else
+  (void)st, (void)y, (void)sin, (void)p, (void)disp, (void)work;
+  return false;
+#endif
 }
 
 void pass_row(PassState& st, int y, const int16_t* sin, int16_t* sout) {
@@ -794,6 +825,9 @@ void pass_row(PassState& st, int y, const int16_t* sin, int16_t* sout) {
 }
 
 void stream_copy(const int16_t* src, int16_t* dst, size_t n) {
+#if !HOLOSCENE_X86_KERNELS
+  std::memcpy(dst, src, n * sizeof(int16_t));
+#else
   size_t i = 0;
   while (i < n && (reinterpret_cast<uintptr_t>(dst + i) & 15u)) {
     dst[i] = src[i];
@@ -802,9 +836,14 @@ void stream_copy(const int16_t* src, int16_t* dst, size_t n) {
   for (; i + 8 <= n; i += 8)
     _mm_stream_si128(reinterpret_cast<__m128i*>(dst + i), _mm_loadu_si128(reinterpret_cast<const __m128i*>(src + i)));
   for (; i < n; ++i) dst[i] = src[i];
+#endif
 }
 
+#if HOLOSCENE_X86_KERNELS
 void stream_fence() { _mm_sfence(); }
+#else
+void stream_fence() { std::atomic_thread_fence(std::memory_order_seq_cst); }
+#endif
 
 std::vector<int16_t> aggregate(const uint8_t* cost, const uint8_t* img, int width, int height, int ndisp,
                                const Penalties& pen, unsigned dir_mask, int max_cost, bool allow_avx512) {
@@ -878,6 +917,7 @@ void wta_row_scalar(const int16_t* S, int width, int ndisp, const WtaParams& p, 
   wta_finish(S, W, D, p, best, ir, disp);
 }
 
+#if HOLOSCENE_X86_KERNELS
 __attribute__((target("avx2,bmi,bmi2,popcnt"))) void wta_row_avx2(const int16_t* S, int width, int ndisp,
                                                                     const WtaParams& p, float* disp,
                                                                     int16_t* work) {
@@ -1072,16 +1112,14 @@ HOLOSCENE_AVX512 void wta_row_avx512(const int16_t* S, int width, int ndisp, con
   wta_finish(S, W, D, p, best, ir, disp);
 }
 
+#endif  // HOLOSCENE_X86_KERNELS
+
 void wta_row(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int16_t* work) {
-  static const bool avx512 = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
-                             __builtin_cpu_supports("avx512vl");
-  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("bmi");
-  if (avx512)
-    wta_row_avx512(S, width, ndisp, p, disp, work);
-  else if (avx2)
-    wta_row_avx2(S, width, ndisp, p, disp, work);
-  else
-    wta_row_scalar(S, width, ndisp, p, disp, work);
+#if HOLOSCENE_X86_KERNELS
+  if (cpu_has_avx512()) return wta_row_avx512(S, width, ndisp, p, disp, work);
+  if (cpu_has_avx2()) return wta_row_avx2(S, width, ndisp, p, disp, work);
+#endif
+  wta_row_scalar(S, width, ndisp, p, disp, work);
 }
 
 // ------------------------------------------------------------------------------------------------

@@ -6,7 +6,21 @@
 #include <memory>
 #include <vector>
 
+// x86 builds carry SSE2, AVX2 and AVX-512 kernels picked at run time. Other CPUs use the portable
+// (auto-vectorised) kernels only, and so does a HOLOSCENE_PORTABLE build, which tests that configuration
+// on x86 (make test builds and runs the C++ tests that way too).
+#if (defined(__x86_64__) || defined(__i386__)) && !defined(HOLOSCENE_PORTABLE)
+#define HOLOSCENE_X86_KERNELS 1
+#else
+#define HOLOSCENE_X86_KERNELS 0
+#endif
+
 namespace holoscene::stereo::detail {
+
+/// Whether this CPU runs the AVX2 (+BMI) and the AVX-512 (F, BW, VL) kernels; always false in a build
+/// without the x86 kernels.
+bool cpu_has_avx2();
+bool cpu_has_avx512();
 
 /// Census transform with a win_w x win_h window (odd sizes, border replicated). The i-th neighbour in raster
 /// order (centre excluded) sets bit (n - 1 - i), n = win_w * win_h - 1, when it is darker than the centre.
@@ -173,9 +187,11 @@ struct WtaParams {
 /// Winner-take-all over one row of aggregated costs S (W * D): writes W disparities (NaN = invalid).
 /// work must hold at least 3 * W int16. Dispatches to the AVX2 or the scalar variant (identical results).
 void wta_row(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int16_t* work);
+#if HOLOSCENE_X86_KERNELS
 /// AVX2 and AVX-512 variants of wta_row (callable only on CPUs that have the instructions).
 void wta_row_avx2(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int16_t* work);
 void wta_row_avx512(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int16_t* work);
+#endif
 /// Scalar reference variant of wta_row.
 void wta_row_scalar(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp, int16_t* work);
 
