@@ -29,7 +29,9 @@ DArray as_vector(const py::handle& obj, const char* name) {
   py::array a = py::array::ensure(obj);
   if (!a) throw py::value_error(std::string(name) + " must be array-like");
   if (a.ndim() != 1) throw py::value_error(std::string(name) + " must have shape (N,), got " + shape_str(a));
-  return DArray::ensure(a);
+  DArray d = DArray::ensure(a);
+  if (!d) throw py::value_error(std::string(name) + " must be numeric, got dtype " + dtype_str(a));
+  return d;
 }
 
 /// Returns a (rows, cols) float64 array with rows x cols taken from the accepted list.
@@ -37,7 +39,7 @@ DArray as_matrix(const py::handle& obj, const char* name) {
   py::array a = py::array::ensure(obj);
   if (!a) throw py::value_error(std::string(name) + " must be array-like");
   DArray d = DArray::ensure(a);
-  if (!d) throw py::value_error(std::string(name) + " must be numeric");
+  if (!d) throw py::value_error(std::string(name) + " must be numeric, got dtype " + dtype_str(a));
   return d;
 }
 

@@ -265,16 +265,49 @@ def test_agrees_with_octomap_on_a_planar_scan():
     (dict(resolution=0.1, width_m=0, height_m=1), "width_m"),
     (dict(resolution=0.1, width_m=1, height_m=-2), "height_m"),
     (dict(resolution=0.1, width_m=1, height_m=1, origin=(0, float("nan"))), "origin"),
-    (dict(resolution=0.1, width_m=1, height_m=1, model=SensorModel(prob_hit=0.4)), "prob_hit"),
-    (dict(resolution=0.1, width_m=1, height_m=1, model=SensorModel(clamp_max=0.5)), "clamp"),
 ])
 def test_bad_construction(kwargs, match):
     with pytest.raises(ValueError, match=match):
         OccupancyGrid(**kwargs)
 
 
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(prob_hit=0.4), "prob_hit"),
+    (dict(prob_miss=0.6), "prob_miss"),
+    (dict(clamp_max=0.5), "clamp"),
+    (dict(clamp_min=0.0), "clamp_min"),
+    (dict(min_range=-1.0), "min_range"),
+    (dict(prob_hit="x"), "prob_hit"),
+])
+def test_bad_sensor_model_fails_at_construction(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        SensorModel(**kwargs)
+    model = SensorModel()
+    for k, v in kwargs.items():  # a valid model made invalid afterwards is caught when it is used
+        setattr(model, k, v)
+    with pytest.raises(ValueError, match=match):
+        OccupancyGrid(0.1, 1, 1, origin=(0, 0), model=model)
+
+
+def test_world_to_cell_rejects_non_finite_points():
+    g = OccupancyGrid(0.1, 5, 5)
+    for bad in ([np.nan, 1.0], [[0.0, 0.0], [np.inf, 0.0]], [[None, 1.0]]):
+        with pytest.raises(ValueError, match="points must be finite"):
+            g.world_to_cell(bad)
+    assert g.world_to_cell([0.25, 0.31]).tolist() == [2, 3]
+
+
 def test_bad_scans():
     g = OccupancyGrid(0.1, 5, 5)
+    for bad in (["a"], [None], [[1.0]]):  # non-numeric or wrongly shaped input: an error, never a crash
+        with pytest.raises(ValueError, match="ranges must"):
+            g.insert_scan(bad, [0.0], np.eye(3), 10)
+        with pytest.raises(ValueError, match="angles must"):
+            g.insert_scan([1.0], bad, np.eye(3), 10)
+    with pytest.raises(ValueError, match="T_world_sensor must be numeric"):
+        g.insert_scan([1.0], [0.0], [["a"] * 3] * 3, 10)
+    with pytest.raises(ValueError, match="ranges must be numeric"):
+        g.insert_scans([["a"]], [0.0], np.eye(3)[None], 10)
     with pytest.raises(ValueError, match="ranges and angles must have the same length, got 3 and 2"):
         g.insert_scan([1, 2, 3], [0, 1], np.eye(3), 10)
     with pytest.raises(ValueError, match=r"ranges\[1\]"):

@@ -44,6 +44,9 @@ class SensorModel:
     clear_no_return: bool = False
     min_range: float = 0.0
 
+    def __post_init__(self) -> None:
+        self.validate()  # a bad model fails where it is written, not at its first use
+
     def validate(self) -> None:
         """Raise ValueError naming the offending field."""
         for name in ("prob_hit", "prob_miss", "clamp_min", "clamp_max"):
@@ -154,6 +157,8 @@ class OccupancyGrid:
         p = np.asarray(points, dtype=np.float64)
         if p.shape[-1:] != (2,):
             raise ValueError(f"points must have shape (2,) or (N, 2), got {p.shape}")
+        if not np.isfinite(p).all():  # NaN or inf has no cell (and would cast to a garbage index)
+            raise ValueError("points must be finite")
         return np.floor((p - np.asarray(self.origin)) / self.resolution).astype(np.int64)
 
     def cell_to_world(self, cells) -> np.ndarray:
