@@ -53,6 +53,9 @@ def test_read_tum_reports_line_numbers(tmp_path):
     p.write_text("# header\n1 0 0 0 0 0 0 1\n2 0 0 0 0 0 1\n")
     with pytest.raises(ValueError, match="line 3"):
         read_tum(p)
+    p.write_bytes(b"1 0 0 0 0 0 0 1\n\x00\xff\xfe binary\n")  # binary garbage: still a line error
+    with pytest.raises(ValueError, match="line 2"):
+        read_tum(p)
 
 
 def _map_sharpness(points_per_scan, poses):

@@ -130,7 +130,8 @@ def read_tum(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
     if not p.is_file():
         raise OSError(f"path: TUM trajectory {str(p)!r} does not exist or is not a file")
     ts, Ts = [], []
-    with open(p, "r", encoding="utf-8") as fh:
+    # errors="replace": a binary file gives a malformed-line error with its line number, not a decode error.
+    with open(p, "r", encoding="utf-8", errors="replace") as fh:
         for lineno, line in enumerate(fh, start=1):
             s = line.strip()
             if not s or s.startswith("#"):

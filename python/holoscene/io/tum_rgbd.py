@@ -99,7 +99,7 @@ def read_trajectory(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
 def read_file_list(path: str | os.PathLike) -> list[tuple[float, str]]:
     """Read rgb.txt / depth.txt: list of (timestamp, relative filename)."""
     out = []
-    with open(path, encoding="utf-8") as fh:
+    with open(path, encoding="utf-8", errors="replace") as fh:
         for n, line in enumerate(fh, 1):
             line = line.strip()
             if not line or line.startswith("#"):
@@ -264,8 +264,11 @@ def read_tum_rgbd(directory: str | os.PathLike, max_dt: float = 0.02,
         if not (d / f).is_file():
             raise OSError(f"{str(d)!r} is not a TUM RGB-D directory: {f} is missing")
     if (d / "intrinsics.json").is_file():
-        with open(d / "intrinsics.json", encoding="utf-8") as fh:
-            intr = Intrinsics.from_dict(json.load(fh))
+        try:
+            with open(d / "intrinsics.json", encoding="utf-8") as fh:
+                intr = Intrinsics.from_dict(json.load(fh))
+        except (UnicodeDecodeError, json.JSONDecodeError) as e:
+            raise ValueError(f"{d / 'intrinsics.json'}: not valid JSON ({e})") from None
     else:
         intr = intrinsics or Intrinsics()
     rgb = read_file_list(d / "rgb.txt")
