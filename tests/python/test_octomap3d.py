@@ -36,7 +36,7 @@ def test_max_range_truncates_rays():
     assert np.isnan(m.occupancy([[5.05, 0.05, 0.05]]))[0]
 
 
-def test_bt_round_trip(tmp_path):
+def test_bt_round_trip(tmp_path, capfd):
     m = OctoMap3D(0.05, OctoMapConfig(prob_hit=0.8, prob_miss=0.35))
     rng = np.random.default_rng(0)
     for k in range(3):
@@ -52,6 +52,7 @@ def test_bt_round_trip(tmp_path):
     other = OctoMap3D(0.2)
     other.read(path)
     assert other.num_leaves == m.num_leaves
+    assert capfd.readouterr().err == ""  # OctoMap's "Reading binary octree type OcTree" stays quiet
 
 
 def test_bt_opens_in_pyoctomap(tmp_path):

@@ -3,8 +3,13 @@
 #include <octomap/OcTree.h>
 #include <octomap/octomap.h>
 
+#include <unistd.h>
+
+#include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
+#include <iostream>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -14,6 +19,44 @@
 namespace holoscene::grid {
 
 namespace {
+
+// Runs f() with file descriptor 2 pointing at a temporary file (OctoMap prints with both std::cerr and
+// fprintf(stderr)); returns f()'s result and puts what was printed into `log`. Runs f() unchanged if no
+// temporary file can be made.
+template <class F>
+bool with_stderr_captured(F&& f, std::string& log) {
+  std::fflush(stderr);
+  std::cerr.flush();
+  std::FILE* tmp = std::tmpfile();
+  const int saved = tmp ? ::dup(2) : -1;
+  if (saved < 0 || ::dup2(::fileno(tmp), 2) < 0) {
+    if (saved >= 0) ::close(saved);
+    if (tmp) std::fclose(tmp);
+    return f();
+  }
+  bool result = false;
+  auto restore = [&] {
+    std::fflush(stderr);
+    std::cerr.flush();
+    ::dup2(saved, 2);
+    ::close(saved);
+  };
+  try {
+    result = f();
+  } catch (...) {
+    restore();
+    std::fclose(tmp);
+    throw;
+  }
+  restore();
+  std::rewind(tmp);
+  char buf[512];
+  std::size_t got;
+  while ((got = std::fread(buf, 1, sizeof buf, tmp)) > 0 && log.size() < 4096) log.append(buf, got);
+  std::fclose(tmp);
+  return result;
+}
+
 std::string num(double v) { return holoscene::detail::format_number(v); }
 
 void apply_config(octomap::OcTree& t, const OctoMapConfig& c) {
@@ -100,8 +143,16 @@ void OctoMap3D::read(const std::string& path) {
   }
   auto tree = std::make_unique<octomap::OcTree>(0.1);
   std::ifstream in(path, std::ios::binary);
-  if (!tree->readBinary(in) || in.bad())
-    throw std::runtime_error("failed to read binary OctoMap file '" + path + "' (truncated or corrupt)");
+  // OctoMap reports on stderr while it reads ("Reading binary octree type OcTree", " done.", its errors):
+  // that goes to a temporary file instead of the caller's stderr, and into the error message if the
+  // read fails.
+  std::string octomap_log;
+  const bool ok = with_stderr_captured([&] { return tree->readBinary(in) && !in.bad(); }, octomap_log);
+  if (!ok) {
+    while (!octomap_log.empty() && std::isspace(static_cast<unsigned char>(octomap_log.back()))) octomap_log.pop_back();
+    throw std::runtime_error("failed to read binary OctoMap file '" + path + "' (truncated or corrupt)" +
+                             (octomap_log.empty() ? std::string() : ": OctoMap says: " + octomap_log));
+  }
   // A .bt file stores the tree only (no sensor model): this map's model applies to the loaded tree.
   apply_config(*tree, impl_->config);
   impl_->tree = std::move(tree);
@@ -110,7 +161,10 @@ void OctoMap3D::read(const std::string& path) {
 void OctoMap3D::write(const std::string& path) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) throw std::runtime_error("cannot open '" + path + "' for writing");
-  if (!impl_->tree->writeBinary(out)) throw std::runtime_error("failed to write OctoMap to '" + path + "'");
+  std::string octomap_log;  // OctoMap prints " done." after writing: keep it off the caller's stderr
+  if (!with_stderr_captured([&] { return impl_->tree->writeBinary(out); }, octomap_log))
+    throw std::runtime_error("failed to write OctoMap to '" + path + "'" +
+                             (octomap_log.empty() ? std::string() : ": OctoMap says: " + octomap_log));
   out.flush();
   if (!out) throw std::runtime_error("failed to write OctoMap to '" + path + "' (I/O error)");
 }
