@@ -196,6 +196,41 @@ TEST(Grid, EveryScanGetsAllItsUpdates) {
   }
 }
 
+TEST(Grid, RollingInsertUpdatesTheSameCellsAsAFullResample) {
+  // In rolling mode an insertion only copies the grid cells that show a changed buffer cell: after
+  // every insertion the grid must equal a complete resample of the buffer.
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> U(0, 1);
+  for (int trial = 0; trial < 6; ++trial) {
+    OccupancyGrid g(0.1 + 0.1 * trial, 12, 9 + trial, Eigen::Vector2d(-6, -4));
+    const int W = g.width(), H = g.height();
+    for (int s = 0; s < 12; ++s) {
+      const double th = 0.4 * (U(rng) - 0.5);
+      Eigen::Matrix3d M;
+      M << std::cos(th), -std::sin(th), U(rng) - 0.5, std::sin(th), std::cos(th), U(rng) - 0.5, 0, 0, 1;
+      g.move(M);
+      const int n = 30 + int(300 * U(rng));
+      std::vector<double> r(n), a(n);
+      for (int i = 0; i < n; ++i) {
+        a[i] = -M_PI + 2 * M_PI * U(rng);
+        r[i] = 8 * U(rng);
+      }
+      g.insert_scan(r.data(), a.data(), n, Eigen::Matrix3d(Eigen::Matrix3d::Identity()), 30.0);
+      if (s % 3 == 0) {
+        const double p[4] = {4 * U(rng) - 2, 4 * U(rng) - 2, 4 * U(rng) - 2, 4 * U(rng) - 2};
+        g.insert_points(p, 2);
+      }
+      const std::vector<float> L(g.log_odds_data(), g.log_odds_data() + W * H);
+      const std::vector<uint8_t> O(g.observed_data(), g.observed_data() + W * H);
+      g.resample_view_for_testing();
+      for (int k = 0; k < W * H; ++k) {
+        ASSERT_EQ(L[k], g.log_odds_data()[k]) << "trial " << trial << " scan " << s << " cell " << k;
+        ASSERT_EQ(O[k], g.observed_data()[k]) << "trial " << trial << " scan " << s << " cell " << k;
+      }
+    }
+  }
+}
+
 TEST(Grid, RollingMoveHasNoDrift) {
   OccupancyGrid one(0.1, 8, 6, Eigen::Vector2d(-4, -3)), many(0.1, 8, 6, Eigen::Vector2d(-4, -3));
   std::vector<double> r(181), a(181);

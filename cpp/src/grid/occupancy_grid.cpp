@@ -124,7 +124,7 @@ OccupancyGrid::OccupancyGrid(double resolution, double width_m, double height_m,
 
 void OccupancyGrid::set_parallel_min_cells(std::uint64_t cells) { parallel_min_cells_ = cells; }
 
-std::uint64_t OccupancyGrid::apply_marks(Buffer& B) {
+std::uint64_t OccupancyGrid::apply_marks(Buffer& B, std::vector<std::size_t>* changed) {
   // Each marked cell gets its one update of the scan, in memory order; marks and dirty flags go back
   // to zero. SSE2 (the x86-64 baseline) updates 4 cells per instruction with the same float operations
   // as the scalar path (an add, then a min or max), so both give bit-identical log-odds.
@@ -146,6 +146,7 @@ std::uint64_t OccupancyGrid::apply_marks(Buffer& B) {
       O[j] = 1;
       M[j] = 0;
       ++count;
+      if (changed) changed->push_back(j);
     }
   };
 #if defined(__SSE2__) && !defined(HOLOSCENE_PORTABLE)
@@ -167,7 +168,10 @@ std::uint64_t OccupancyGrid::apply_marks(Buffer& B) {
     for (std::size_t bb = b; bb < e; bb += 16) {
       const __m128i m = _mm_loadu_si128(reinterpret_cast<const __m128i*>(M + bb));
       const __m128i marked = _mm_min_epu8(m, one8);  // 1 where the cell has a mark
-      if (_mm_movemask_epi8(_mm_cmpeq_epi8(marked, zero)) == 0xFFFF) continue;
+      const unsigned unmarked = unsigned(_mm_movemask_epi8(_mm_cmpeq_epi8(marked, zero)));
+      if (unmarked == 0xFFFF) continue;
+      if (changed)
+        for (unsigned bits = ~unmarked & 0xFFFFu; bits; bits &= bits - 1) changed->push_back(bb + unsigned(__builtin_ctz(bits)));
       counted = _mm_add_epi64(counted, _mm_sad_epu8(marked, zero));
       __m128i* op = reinterpret_cast<__m128i*>(O + bb);
       _mm_storeu_si128(op, _mm_or_si128(_mm_loadu_si128(op), marked));
@@ -332,8 +336,8 @@ void OccupancyGrid::insert_affine(const double* ranges, const double* angles, st
     M[idx] = kHit;
     B.dirty[std::size_t(idx) >> kChunkShift] = 1;
   }
-  update_count_ += apply_marks(B);
-  if (rolling_) refresh_view();
+  update_count_ += apply_marks(B, rolling_ ? &changed_ : nullptr);
+  if (rolling_) refresh_view_cells();
 }
 
 void OccupancyGrid::insert_points(const double* xy, std::size_t n) {
@@ -351,8 +355,8 @@ void OccupancyGrid::insert_points(const double* xy, std::size_t n) {
     B.mark[idx] = kHit;
     B.dirty[std::size_t(idx) >> kChunkShift] = 1;
   }
-  update_count_ += apply_marks(B);
-  if (rolling_) refresh_view();
+  update_count_ += apply_marks(B, rolling_ ? &changed_ : nullptr);
+  if (rolling_) refresh_view_cells();
 }
 
 void OccupancyGrid::add_log_odds(const float* delta) {
@@ -476,30 +480,90 @@ void OccupancyGrid::recentre_anchor() {
   anchor_ = std::move(nb);
 }
 
-void OccupancyGrid::refresh_view() {
-  const int W = view_.width, H = view_.height, S = anchor_.width;
+OccupancyGrid::ViewMap OccupancyGrid::view_map() const {
   const Eigen::Matrix2d R = T_anchor_grid_.topLeftCorner<2, 2>();
   const Eigen::Vector2d tt = T_anchor_grid_.block<2, 1>(0, 2);
-  const double inv = 1.0 / resolution_;
-  // Anchor cell coordinates of grid cell centres: c(ix, iy) = c00 + ix * step_x + iy * step_y.
-  const Eigen::Vector2d c00 = (R * (origin_ + 0.5 * resolution_ * Eigen::Vector2d(1, 1)) + tt - anchor_.origin) * inv;
-  const Eigen::Vector2d step_x = R.col(0), step_y = R.col(1);
+  ViewMap m;
+  m.c00 = (R * (origin_ + 0.5 * resolution_ * Eigen::Vector2d(1, 1)) + tt - anchor_.origin) * (1.0 / resolution_);
+  m.step_x = R.col(0);
+  m.step_y = R.col(1);
+  return m;
+}
+
+// The anchor cell that grid cell (ix, iy) shows (nearest neighbour of its centre), or -1 outside the
+// anchor. refresh_view and refresh_view_cells both go through here, so they always agree.
+inline std::int64_t OccupancyGrid::anchor_index(const ViewMap& m, int ix, int iy) const {
+  const Eigen::Vector2d c = m.c00 + double(ix) * m.step_x + double(iy) * m.step_y;
+  const int S = anchor_.width;
+  // floor() without the libm call of the x86-64 baseline; |c| is bounded by the anchor size here
+  // (the anchor is recentred to keep the view inside it), the range test keeps the casts defined.
+  if (!(c.x() >= 0 && c.x() < S && c.y() >= 0 && c.y() < S)) return -1;
+  return std::int64_t(int(c.y())) * S + int(c.x());
+}
+
+void OccupancyGrid::refresh_view() {
+  const int W = view_.width, H = view_.height;
+  const ViewMap m = view_map();
   holoscene::detail::parallel_for(0, H, [&](int iy) {
     float* Lrow = view_.L.data() + std::size_t(iy) * W;
     uint8_t* Orow = view_.obs.data() + std::size_t(iy) * W;
     for (int ix = 0; ix < W; ++ix) {
-      const Eigen::Vector2d c = c00 + double(ix) * step_x + double(iy) * step_y;
-      const double fx = std::floor(c.x()), fy = std::floor(c.y());
-      if (fx >= 0 && fx < S && fy >= 0 && fy < S) {
-        const std::size_t idx = std::size_t(fy) * S + std::size_t(fx);
-        Lrow[ix] = anchor_.L[idx];
-        Orow[ix] = anchor_.obs[idx];
-      } else {
-        Lrow[ix] = 0.f;
-        Orow[ix] = 0;
-      }
+      const std::int64_t idx = anchor_index(m, ix, iy);
+      Lrow[ix] = idx >= 0 ? anchor_.L[std::size_t(idx)] : 0.f;
+      Orow[ix] = idx >= 0 ? anchor_.obs[std::size_t(idx)] : 0;
     }
   }, 16);
+}
+
+void OccupancyGrid::refresh_view_cells() {
+  // Only the grid cells that show a changed anchor cell are copied. The grid cells whose centre falls
+  // into anchor cell (ax, ay) lie in the rotated image of that unit square, in grid coordinates
+  // v = R^T (c - c00) = v(ax, ay) + (the square's corner offsets); anchor_index decides exactly.
+  const int W = view_.width, H = view_.height, S = anchor_.width;
+  if (changed_.size() * 8 > std::size_t(W) * H) {  // a large part of the grid changed: resample all of it
+    refresh_view();
+    changed_.clear();
+    return;
+  }
+  const ViewMap m = view_map();
+  const Eigen::Vector2d ex(m.step_x.x(), m.step_y.x()), ey(m.step_x.y(), m.step_y.y());  // R^T e1, R^T e2
+  const Eigen::Vector2d v00 = -(m.c00.x() * ex + m.c00.y() * ey);
+  Eigen::Vector2d lo(0, 0), hi(0, 0);  // bounding box of the square's image relative to its corner (ax, ay)
+  for (const Eigen::Vector2d& corner : {ex, ey, Eigen::Vector2d(ex + ey)}) {
+    lo = lo.cwiseMin(corner);
+    hi = hi.cwiseMax(corner);
+  }
+  lo.array() -= 1e-6;  // a margin against rounding
+  hi.array() += 1e-6;
+  // Grid cell centres sit at integer v: candidates are ceil(v + lo) .. floor(v + hi), clipped to the grid
+  // (v is bounded first so that the casts are defined).
+  auto first = [](double v, int n) {
+    v = std::min(std::max(v, -1.0), double(n));
+    const int i = int(v) + (double(int(v)) < v);  // ceil
+    return std::max(0, i);
+  };
+  auto last = [](double v, int n) {
+    v = std::min(std::max(v, -1.0), double(n));
+    const int i = int(v) - (double(int(v)) > v);  // floor
+    return std::min(n - 1, i);
+  };
+  std::size_t row = 0, row_start = 0;  // changed_ is in memory order: rows advance monotonically
+  for (const std::size_t idx : changed_) {
+    while (idx >= row_start + std::size_t(S)) {
+      ++row;
+      row_start += std::size_t(S);
+    }
+    const Eigen::Vector2d v = v00 + double(idx - row_start) * ex + double(row) * ey;
+    const int x0 = first(v.x() + lo.x(), W), x1 = last(v.x() + hi.x(), W);
+    const int y0 = first(v.y() + lo.y(), H), y1 = last(v.y() + hi.y(), H);
+    for (int iy = y0; iy <= y1; ++iy)
+      for (int ix = x0; ix <= x1; ++ix)
+        if (anchor_index(m, ix, iy) == std::int64_t(idx)) {
+          view_.L[std::size_t(iy) * W + ix] = anchor_.L[idx];
+          view_.obs[std::size_t(iy) * W + ix] = anchor_.obs[idx];
+        }
+  }
+  changed_.clear();
 }
 
 }  // namespace holoscene::grid

@@ -103,6 +103,12 @@ class OccupancyGrid {
   /// serial insertion. Default 1,000,000.
   void set_parallel_min_cells(std::uint64_t cells);
 
+  /// Testing hook: resamples the whole rolling-mode grid from its world-aligned buffer (insertions
+  /// only update the grid cells they changed; the result must be the same).
+  void resample_view_for_testing() {
+    if (rolling_) refresh_view();
+  }
+
  private:
   struct Buffer {
     int width = 0, height = 0;
@@ -121,9 +127,16 @@ class OccupancyGrid {
   void insert_affine(const double* ranges, const double* angles, std::size_t n, const Eigen::Matrix2d& A,
                      const Eigen::Vector2d& t, double max_range);
   Buffer& target() { return rolling_ ? anchor_ : view_; }
-  std::uint64_t apply_marks(Buffer& B);
+  std::uint64_t apply_marks(Buffer& B, std::vector<std::size_t>* changed = nullptr);
   void clear_marks(Buffer& B);
-  void refresh_view();
+  // Rolling mode: how grid (view) cells map to anchor cells under the current transform.
+  struct ViewMap {
+    Eigen::Vector2d c00, step_x, step_y;  // anchor cell coordinates of grid cell centre (ix, iy): c00 + ix sx + iy sy
+  };
+  ViewMap view_map() const;
+  std::int64_t anchor_index(const ViewMap& m, int ix, int iy) const;
+  void refresh_view();        // resamples every grid cell from the anchor
+  void refresh_view_cells();  // only the grid cells showing an anchor cell listed in changed_
   void recentre_anchor();
 
   double resolution_;
@@ -137,6 +150,7 @@ class OccupancyGrid {
   std::uint64_t update_count_ = 0;
   std::uint64_t parallel_min_cells_ = 1000000;
   std::vector<double> ends_;  // per-scan scratch: beam end points
+  std::vector<std::size_t> changed_;  // rolling mode: anchor cells changed by the last insertion
   std::vector<uint8_t> band_dirty_;  // dirty flags of the second band when inserting on two threads
   std::vector<double> cached_angles_, cached_cos_sin_;  // cos/sin of the last scan's beam angles
 };
