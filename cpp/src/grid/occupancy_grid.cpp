@@ -103,6 +103,11 @@ void OccupancyGrid::Buffer::allocate(int w, int h) {
   dirty.assign(((n + kChunk - 1) >> kChunkShift) + 1, 0);
 }
 
+void OccupancyGrid::Buffer::set_mark(std::size_t idx, uint8_t value) {
+  mark[idx] = value;
+  dirty[idx >> kChunkShift] = 1;
+}
+
 OccupancyGrid::OccupancyGrid(double resolution, double width_m, double height_m, const Eigen::Vector2d& origin,
                              const SensorModel& model)
     : resolution_(resolution), origin_(origin), model_(model) {
@@ -332,12 +337,17 @@ void OccupancyGrid::insert_affine(const double* ranges, const double* angles, st
     if (r < model_.min_range || r >= max_range) continue;
     const double ex = ends_[2 * i], ey = ends_[2 * i + 1];
     if (!(ex >= 0 && ex < B.width && ey >= 0 && ey < B.height)) continue;
-    const std::int64_t idx = std::int64_t(ey) * B.width + std::int64_t(ex);
-    M[idx] = kHit;
-    B.dirty[std::size_t(idx) >> kChunkShift] = 1;
+    B.set_mark(std::size_t(ey) * std::size_t(B.width) + std::size_t(ex), kHit);
   }
+  apply_scan_marks(B);
+}
+
+void OccupancyGrid::apply_scan_marks(Buffer& B) {
   update_count_ += apply_marks(B, rolling_ ? &changed_ : nullptr);
-  if (rolling_) refresh_view_cells();
+  if (rolling_) {
+    refresh_view_cells(changed_);
+    changed_.clear();
+  }
 }
 
 void OccupancyGrid::insert_points(const double* xy, std::size_t n) {
@@ -351,12 +361,9 @@ void OccupancyGrid::insert_points(const double* xy, std::size_t n) {
     if (rolling_) p = R * p + tt;
     const Eigen::Vector2d c = (p - B.origin) / resolution_;
     if (!(c.x() >= 0 && c.x() < B.width && c.y() >= 0 && c.y() < B.height)) continue;
-    const std::int64_t idx = std::int64_t(std::floor(c.y())) * B.width + std::int64_t(std::floor(c.x()));
-    B.mark[idx] = kHit;
-    B.dirty[std::size_t(idx) >> kChunkShift] = 1;
+    B.set_mark(std::size_t(c.y()) * std::size_t(B.width) + std::size_t(c.x()), kHit);  // c >= 0: truncation = floor
   }
-  update_count_ += apply_marks(B, rolling_ ? &changed_ : nullptr);
-  if (rolling_) refresh_view_cells();
+  apply_scan_marks(B);
 }
 
 void OccupancyGrid::add_log_odds(const float* delta) {
@@ -383,8 +390,7 @@ void OccupancyGrid::add_log_odds(const float* delta) {
         if (!(c.x() >= 0 && c.x() < B.width && c.y() >= 0 && c.y() < B.height)) continue;
         const std::int64_t idx = std::int64_t(std::floor(c.y())) * B.width + std::int64_t(std::floor(c.x()));
         if (B.mark[idx]) continue;  // several grid cells can fall into one anchor cell: the first one wins
-        B.mark[idx] = 1;
-        B.dirty[std::size_t(idx) >> kChunkShift] = 1;
+        B.set_mark(std::size_t(idx), 1);
         B.L[idx] = std::clamp(B.L[idx] + d, l_min_, l_max_);
         B.obs[idx] = 1;
         ++count;
@@ -515,14 +521,13 @@ void OccupancyGrid::refresh_view() {
   }, 16);
 }
 
-void OccupancyGrid::refresh_view_cells() {
+void OccupancyGrid::refresh_view_cells(const std::vector<std::size_t>& changed) {
   // Only the grid cells that show a changed anchor cell are copied. The grid cells whose centre falls
   // into anchor cell (ax, ay) lie in the rotated image of that unit square, in grid coordinates
   // v = R^T (c - c00) = v(ax, ay) + (the square's corner offsets); anchor_index decides exactly.
   const int W = view_.width, H = view_.height, S = anchor_.width;
-  if (changed_.size() * 8 > std::size_t(W) * H) {  // a large part of the grid changed: resample all of it
+  if (changed.size() * 8 > std::size_t(W) * H) {  // a large part of the grid changed: resample all of it
     refresh_view();
-    changed_.clear();
     return;
   }
   const ViewMap m = view_map();
@@ -547,8 +552,8 @@ void OccupancyGrid::refresh_view_cells() {
     const int i = int(v) - (double(int(v)) > v);  // floor
     return std::min(n - 1, i);
   };
-  std::size_t row = 0, row_start = 0;  // changed_ is in memory order: rows advance monotonically
-  for (const std::size_t idx : changed_) {
+  std::size_t row = 0, row_start = 0;  // changed is in memory order: rows advance monotonically
+  for (const std::size_t idx : changed) {
     while (idx >= row_start + std::size_t(S)) {
       ++row;
       row_start += std::size_t(S);
@@ -563,7 +568,6 @@ void OccupancyGrid::refresh_view_cells() {
           view_.obs[std::size_t(iy) * W + ix] = anchor_.obs[idx];
         }
   }
-  changed_.clear();
 }
 
 }  // namespace holoscene::grid

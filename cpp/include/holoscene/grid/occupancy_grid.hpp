@@ -120,6 +120,7 @@ class OccupancyGrid {
     std::vector<uint8_t> mark;
     std::vector<uint8_t> dirty;
     void allocate(int w, int h);
+    void set_mark(std::size_t idx, uint8_t value);  // mark[idx] = value, and flag its chunk dirty
   };
 
   static void validate_beams(const double* ranges, const double* angles, std::size_t n, double max_range,
@@ -128,6 +129,7 @@ class OccupancyGrid {
                      const Eigen::Vector2d& t, double max_range);
   Buffer& target() { return rolling_ ? anchor_ : view_; }
   std::uint64_t apply_marks(Buffer& B, std::vector<std::size_t>* changed = nullptr);
+  void apply_scan_marks(Buffer& B);  // apply_marks, counted, and (rolling mode) the grid cells refreshed
   void clear_marks(Buffer& B);
   // Rolling mode: how grid (view) cells map to anchor cells under the current transform.
   struct ViewMap {
@@ -136,7 +138,7 @@ class OccupancyGrid {
   ViewMap view_map() const;
   std::int64_t anchor_index(const ViewMap& m, int ix, int iy) const;
   void refresh_view();        // resamples every grid cell from the anchor
-  void refresh_view_cells();  // only the grid cells showing an anchor cell listed in changed_
+  void refresh_view_cells(const std::vector<std::size_t>& changed);  // only the grid cells showing these anchor cells
   void recentre_anchor();
 
   double resolution_;
@@ -150,7 +152,7 @@ class OccupancyGrid {
   std::uint64_t update_count_ = 0;
   std::uint64_t parallel_min_cells_ = 1000000;
   std::vector<double> ends_;  // per-scan scratch: beam end points
-  std::vector<std::size_t> changed_;  // rolling mode: anchor cells changed by the last insertion
+  std::vector<std::size_t> changed_;  // rolling mode: anchor cells changed by an insertion (scratch)
   std::vector<uint8_t> band_dirty_;  // dirty flags of the second band when inserting on two threads
   std::vector<double> cached_angles_, cached_cos_sin_;  // cos/sin of the last scan's beam angles
 };
