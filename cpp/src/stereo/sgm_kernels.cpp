@@ -175,6 +175,15 @@ namespace {
 // L_r(p, d) = C(p, d) + min(L(q, d), L(q, d +- 1) + P1, min_k L(q, k) + P2) - min_k L(q, k), q = p - r.
 // T = int16_t, or uint8_t when every value fits (PassState::narrow): then mn_prev + p2 is clamped to 255,
 // which changes nothing since every real path cost is <= 255 - p1.
+// The recurrence for one disparity d: l = L(q, .) (l[-1] and l[D] are sentinels), base = min_k L(q, k) + P2
+// (clamped), mn_prev = min_k L(q, k), cd = C(p, d).
+template <class T>
+HOLOSCENE_INLINE T path_cost(const T* __restrict l, int d, T tp1, T base, T mn_prev, T cd) {
+  const T nb = T(std::min(l[d - 1], l[d + 1]) + tp1);
+  const T v = std::min(std::min(l[d], nb), base);
+  return T(v - mn_prev + cd);
+}
+
 template <class T, bool kAdd>
 HOLOSCENE_INLINE int path_update(const T* __restrict lp, int mn_prev, const uint8_t* __restrict c, int nd, int p1,
                                  int p2, T* __restrict lo, int16_t* __restrict acc) {
@@ -182,9 +191,7 @@ HOLOSCENE_INLINE int path_update(const T* __restrict lp, int mn_prev, const uint
   const T tp1 = T(p1), tmn = T(mn_prev);
   T mn = std::numeric_limits<T>::max();
   for (int d = 0; d < nd; ++d) {
-    const T nb = T(std::min(lp[d - 1], lp[d + 1]) + tp1);
-    T v = std::min(std::min(lp[d], nb), base);
-    v = T(v - tmn + T(c[d]));
+    const T v = path_cost(lp, d, tp1, base, tmn, T(c[d]));
     lo[d] = v;
     acc[d] = kAdd ? int16_t(acc[d] + v) : int16_t(v);
     mn = std::min(mn, v);
@@ -372,29 +379,25 @@ HOLOSCENE_INLINE void pass_row_fused(PassState& st, int y, const uint8_t* crow, 
       const T cd = T(c[d]);
       int16_t a = kAdd ? prev[d] : int16_t(0);
       if (kH) {
-        T v = std::min(std::min(lH[d], T(std::min(lH[d - 1], lH[d + 1]) + tp1)), tbH);
-        v = T(v - tmH + cd);
+        const T v = path_cost(lH, d, tp1, tbH, tmH, cd);
         oH[d] = v;
         a = int16_t(a + v);
         minH = std::min(minH, v);
       }
       if (kA) {
-        T v = std::min(std::min(lA[d], T(std::min(lA[d - 1], lA[d + 1]) + tp1)), tbA);
-        v = T(v - tmA + cd);
+        const T v = path_cost(lA, d, tp1, tbA, tmA, cd);
         oA[d] = v;
         a = int16_t(a + v);
         minA = std::min(minA, v);
       }
       if (kV) {
-        T v = std::min(std::min(lV[d], T(std::min(lV[d - 1], lV[d + 1]) + tp1)), tbV);
-        v = T(v - tmV + cd);
+        const T v = path_cost(lV, d, tp1, tbV, tmV, cd);
         oV[d] = v;
         a = int16_t(a + v);
         minV = std::min(minV, v);
       }
       if (kB) {
-        T v = std::min(std::min(lB[d], T(std::min(lB[d - 1], lB[d + 1]) + tp1)), tbB);
-        v = T(v - tmB + cd);
+        const T v = path_cost(lB, d, tp1, tbB, tmB, cd);
         oB[d] = v;
         a = int16_t(a + v);
         minB = std::min(minB, v);
