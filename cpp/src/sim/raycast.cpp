@@ -91,35 +91,22 @@ int Scene::push(Primitive p) {
 int Scene::add_box(const Eigen::Matrix4d& T_world_box, const Eigen::Vector3d& size, int material) {
   require_rigid(T_world_box, "T_world_box");
   for (int a = 0; a < 3; ++a) require_finite_positive(size[a], "size");
-  Primitive p;
-  p.type = PrimitiveType::Box;
-  p.T_world_prim = T_world_box;
-  p.params = size;
-  p.material = material;
-  return push(p);
+  return push({PrimitiveType::Box, T_world_box, size, material});
 }
 
 int Scene::add_cylinder(const Eigen::Matrix4d& T_world_prim, double radius, double height, int material) {
   require_rigid(T_world_prim, "T_world_prim");
   require_finite_positive(radius, "radius");
   require_finite_positive(height, "height");
-  Primitive p;
-  p.type = PrimitiveType::Cylinder;
-  p.T_world_prim = T_world_prim;
-  p.params = Eigen::Vector3d(radius, height, 0.0);
-  p.material = material;
-  return push(p);
+  return push({PrimitiveType::Cylinder, T_world_prim, Eigen::Vector3d(radius, height, 0.0), material});
 }
 
 int Scene::add_sphere(const Eigen::Vector3d& center, double radius, int material) {
   if (!center.allFinite()) throw std::invalid_argument("center must be finite, got NaN/inf entries");
   require_finite_positive(radius, "radius");
-  Primitive p;
-  p.type = PrimitiveType::Sphere;
-  p.T_world_prim.topRightCorner<3, 1>() = center;
-  p.params = Eigen::Vector3d(radius, 0.0, 0.0);
-  p.material = material;
-  return push(p);
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  T.topRightCorner<3, 1>() = center;
+  return push({PrimitiveType::Sphere, T, Eigen::Vector3d(radius, 0.0, 0.0), material});
 }
 
 int Scene::add_plane(const Eigen::Vector3d& point, const Eigen::Vector3d& normal, int material) {
@@ -131,26 +118,19 @@ int Scene::add_plane(const Eigen::Vector3d& point, const Eigen::Vector3d& normal
   Eigen::Vector3d a = std::abs(n.x()) > 0.9 ? Eigen::Vector3d(0, 1, 0) : Eigen::Vector3d(1, 0, 0);
   const Eigen::Vector3d u = (a - n * n.dot(a)).normalized();
   const Eigen::Vector3d v = n.cross(u);
-  Primitive p;
-  p.type = PrimitiveType::Plane;
-  p.T_world_prim.block<3, 1>(0, 0) = u;
-  p.T_world_prim.block<3, 1>(0, 1) = v;
-  p.T_world_prim.block<3, 1>(0, 2) = n;
-  p.T_world_prim.topRightCorner<3, 1>() = point;
-  p.material = material;
-  return push(p);
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  T.block<3, 1>(0, 0) = u;
+  T.block<3, 1>(0, 1) = v;
+  T.block<3, 1>(0, 2) = n;
+  T.topRightCorner<3, 1>() = point;
+  return push({PrimitiveType::Plane, T, Eigen::Vector3d::Zero(), material});
 }
 
 int Scene::add_quad(const Eigen::Matrix4d& T_world_quad, double width, double height, int material) {
   require_rigid(T_world_quad, "T_world_quad");
   require_finite_positive(width, "width");
   require_finite_positive(height, "height");
-  Primitive p;
-  p.type = PrimitiveType::Quad;
-  p.T_world_prim = T_world_quad;
-  p.params = Eigen::Vector3d(width, height, 0.0);
-  p.material = material;
-  return push(p);
+  return push({PrimitiveType::Quad, T_world_quad, Eigen::Vector3d(width, height, 0.0), material});
 }
 
 const Primitive& Scene::primitive(int id) const {
