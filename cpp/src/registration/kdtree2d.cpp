@@ -130,6 +130,9 @@ int KdTree2D::knn(const Eigen::Vector2d& q, int k, std::int64_t* out_index, doub
   if (k <= 0 || nodes_.empty()) return 0;
   const double qx = q.x(), qy = q.y();
   int count = 0;
+  // The traversal repeats nearest()'s on purpose: one template shared by both (bounds and leaf scans as
+  // lambdas) made nearest() ~10 % slower (icp2d 0.295 -> 0.326 ms per Malaga pair), as its best distance no
+  // longer stayed in a register.
   // out arrays kept sorted ascending; the bound is the k-th distance once full.
   auto bound = [&]() { return count < k ? max_distance_sq : out_distance_sq[count - 1]; };
   struct Item {
