@@ -24,22 +24,19 @@ using holoscene::grid::SensorModel;
 
 using DArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
-/// A 1-D float64 array (any numeric input is converted).
-DArray as_vector(const py::handle& obj, const char* name) {
+/// A C-contiguous float64 array of any shape (any numeric input is converted).
+DArray as_matrix(const py::handle& obj, const char* name) {
   py::array a = py::array::ensure(obj);
   if (!a) throw py::value_error(std::string(name) + " must be array-like");
-  if (a.ndim() != 1) throw py::value_error(std::string(name) + " must have shape (N,), got " + shape_str(a));
-  DArray d = DArray::ensure(a);
+  DArray d = DArray::ensure(a);  // null (no exception) when the dtype cannot be converted
   if (!d) throw py::value_error(std::string(name) + " must be numeric, got dtype " + dtype_str(a));
   return d;
 }
 
-/// Returns a (rows, cols) float64 array with rows x cols taken from the accepted list.
-DArray as_matrix(const py::handle& obj, const char* name) {
-  py::array a = py::array::ensure(obj);
-  if (!a) throw py::value_error(std::string(name) + " must be array-like");
-  DArray d = DArray::ensure(a);
-  if (!d) throw py::value_error(std::string(name) + " must be numeric, got dtype " + dtype_str(a));
+/// A 1-D float64 array.
+DArray as_vector(const py::handle& obj, const char* name) {
+  DArray d = as_matrix(obj, name);
+  if (d.ndim() != 1) throw py::value_error(std::string(name) + " must have shape (N,), got " + shape_str(d));
   return d;
 }
 
