@@ -20,42 +20,55 @@ namespace holoscene::grid {
 
 namespace {
 
-// Runs f() with file descriptor 2 pointing at a temporary file (OctoMap prints with both std::cerr and
-// fprintf(stderr)); returns f()'s result and puts what was printed into `log`. Runs f() unchanged if no
-// temporary file can be made.
-template <class F>
-bool with_stderr_captured(F&& f, std::string& log) {
-  std::fflush(stderr);
-  std::cerr.flush();
-  std::FILE* tmp = std::tmpfile();
-  const int saved = tmp ? ::dup(2) : -1;
-  if (saved < 0 || ::dup2(::fileno(tmp), 2) < 0) {
-    if (saved >= 0) ::close(saved);
-    if (tmp) std::fclose(tmp);
-    return f();
+// OctoMap reports on stderr (std::cerr and fprintf) while it reads or writes a .bt file: "Reading binary
+// octree type OcTree", " done.", and its errors. While this guard lives, file descriptor 2 points at a
+// temporary file; said() returns what was printed, as " : OctoMap says: ..." for an error message
+// (empty if nothing). If no temporary file can be made, nothing is redirected.
+class StderrCapture {
+ public:
+  StderrCapture() {
+    flush();
+    tmp_ = std::tmpfile();
+    if (tmp_) saved_ = ::dup(2);
+    if (saved_ >= 0 && ::dup2(::fileno(tmp_), 2) < 0) {
+      ::close(saved_);
+      saved_ = -1;
+    }
   }
-  bool result = false;
-  auto restore = [&] {
+  ~StderrCapture() {
+    restore();
+    if (tmp_) std::fclose(tmp_);
+  }
+  StderrCapture(const StderrCapture&) = delete;
+  StderrCapture& operator=(const StderrCapture&) = delete;
+
+  std::string said() {
+    restore();
+    std::string text;
+    if (!tmp_) return text;
+    std::rewind(tmp_);
+    char buf[512];
+    std::size_t got;
+    while (text.size() < 4096 && (got = std::fread(buf, 1, sizeof buf, tmp_)) > 0) text.append(buf, got);
+    while (!text.empty() && std::isspace(static_cast<unsigned char>(text.back()))) text.pop_back();
+    return text.empty() ? text : ": OctoMap says: " + text;
+  }
+
+ private:
+  static void flush() {
     std::fflush(stderr);
     std::cerr.flush();
-    ::dup2(saved, 2);
-    ::close(saved);
-  };
-  try {
-    result = f();
-  } catch (...) {
-    restore();
-    std::fclose(tmp);
-    throw;
   }
-  restore();
-  std::rewind(tmp);
-  char buf[512];
-  std::size_t got;
-  while ((got = std::fread(buf, 1, sizeof buf, tmp)) > 0 && log.size() < 4096) log.append(buf, got);
-  std::fclose(tmp);
-  return result;
-}
+  void restore() {
+    if (saved_ < 0) return;
+    flush();
+    ::dup2(saved_, 2);
+    ::close(saved_);
+    saved_ = -1;
+  }
+  std::FILE* tmp_ = nullptr;
+  int saved_ = -1;
+};
 
 std::string num(double v) { return holoscene::detail::format_number(v); }
 
@@ -143,16 +156,10 @@ void OctoMap3D::read(const std::string& path) {
   }
   auto tree = std::make_unique<octomap::OcTree>(0.1);
   std::ifstream in(path, std::ios::binary);
-  // OctoMap reports on stderr while it reads ("Reading binary octree type OcTree", " done.", its errors):
-  // that goes to a temporary file instead of the caller's stderr, and into the error message if the
-  // read fails.
-  std::string octomap_log;
-  const bool ok = with_stderr_captured([&] { return tree->readBinary(in) && !in.bad(); }, octomap_log);
-  if (!ok) {
-    while (!octomap_log.empty() && std::isspace(static_cast<unsigned char>(octomap_log.back()))) octomap_log.pop_back();
+  StderrCapture octomap_output;
+  if (!tree->readBinary(in) || in.bad())
     throw std::runtime_error("failed to read binary OctoMap file '" + path + "' (truncated or corrupt)" +
-                             (octomap_log.empty() ? std::string() : ": OctoMap says: " + octomap_log));
-  }
+                             octomap_output.said());
   // A .bt file stores the tree only (no sensor model): this map's model applies to the loaded tree.
   apply_config(*tree, impl_->config);
   impl_->tree = std::move(tree);
@@ -161,10 +168,9 @@ void OctoMap3D::read(const std::string& path) {
 void OctoMap3D::write(const std::string& path) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) throw std::runtime_error("cannot open '" + path + "' for writing");
-  std::string octomap_log;  // OctoMap prints " done." after writing: keep it off the caller's stderr
-  if (!with_stderr_captured([&] { return impl_->tree->writeBinary(out); }, octomap_log))
-    throw std::runtime_error("failed to write OctoMap to '" + path + "'" +
-                             (octomap_log.empty() ? std::string() : ": OctoMap says: " + octomap_log));
+  StderrCapture octomap_output;
+  if (!impl_->tree->writeBinary(out))
+    throw std::runtime_error("failed to write OctoMap to '" + path + "'" + octomap_output.said());
   out.flush();
   if (!out) throw std::runtime_error("failed to write OctoMap to '" + path + "' (I/O error)");
 }
