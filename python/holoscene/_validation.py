@@ -9,7 +9,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-__all__ = ["number", "positive", "reject_unknown_fields"]
+__all__ = ["disparity_map", "number", "positive", "reject_unknown_fields"]
 
 
 def number(value: Any, name: str) -> float:
@@ -20,6 +20,18 @@ def number(value: Any, name: str) -> float:
     if not math.isfinite(v):
         raise ValueError(f"{name} must be finite, got {v}")
     return v
+
+
+def disparity_map(value: Any, name: str = "disparity") -> np.ndarray:
+    """A non-empty (H, W) real-valued array as float32 (no copy when it already is); NaN/inf = invalid."""
+    arr = np.asarray(value)
+    if arr.dtype == np.bool_ or arr.dtype.kind not in "fiu":
+        raise ValueError(f"{name} must be a real-valued array, got dtype {arr.dtype}")
+    if arr.ndim != 2:
+        raise ValueError(f"{name} must have shape (H, W), got {arr.shape}")
+    if arr.size == 0:
+        raise ValueError(f"{name} must not be empty, got shape {arr.shape}")
+    return arr.astype(np.float32, copy=False)
 
 
 def positive(value: Any, name: str) -> float:

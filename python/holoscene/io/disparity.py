@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._validation import disparity_map
 from .atomic import atomic_write_bytes
 
 __all__ = [
@@ -65,17 +66,6 @@ def write_disparity(path: str | os.PathLike, disparity: np.ndarray) -> None:
         write_pfm(path, disparity)
     else:
         write_kitti_png(path, disparity)
-
-
-def _as_disparity(disparity, name: str = "disparity") -> np.ndarray:
-    arr = np.asarray(disparity)
-    if arr.dtype.kind not in "fiu" or arr.dtype == np.bool_:
-        raise ValueError(f"{name} must be a real-valued array, got dtype {arr.dtype}")
-    if arr.ndim != 2:
-        raise ValueError(f"{name} must have shape (H, W), got {arr.shape}")
-    if arr.size == 0:
-        raise ValueError(f"{name} must not be empty, got shape {arr.shape}")
-    return arr.astype(np.float32, copy=False)
 
 
 def _read_bytes(path: str | os.PathLike) -> bytes:
@@ -126,7 +116,7 @@ def read_pfm(path: str | os.PathLike) -> np.ndarray:
 
 def write_pfm(path: str | os.PathLike, disparity: np.ndarray, little_endian: bool = True) -> None:
     """Write a single-channel Middlebury PFM atomically; invalid (NaN/inf) pixels are stored as ``inf``."""
-    arr = _as_disparity(disparity)
+    arr = disparity_map(disparity)
     arr = np.where(np.isfinite(arr), arr, np.float32(np.inf)).astype(np.float32)
     h, w = arr.shape
     dtype = np.dtype("<f4") if little_endian else np.dtype(">f4")
@@ -160,7 +150,7 @@ def write_kitti_png(path: str | os.PathLike, disparity: np.ndarray) -> None:
     """Write a KITTI 16-bit disparity PNG atomically (NaN/inf -> 0 = invalid)."""
     import cv2
 
-    arr = _as_disparity(disparity)
+    arr = disparity_map(disparity)
     valid = np.isfinite(arr)
     if valid.any():
         lo, hi = float(arr[valid].min()), float(arr[valid].max())

@@ -28,6 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._validation import disparity_map
+
 __all__ = [
     "GroundConfig",
     "GroundEstimate",
@@ -44,17 +46,6 @@ UNKNOWN, ROAD, OBSTACLE = 0, 1, 2
 
 
 # ------------------------------------------------------------------------------------------ histograms
-def _check_disparity(disparity, name: str = "disparity") -> np.ndarray:
-    arr = np.asarray(disparity)
-    if arr.dtype == np.bool_ or arr.dtype.kind not in "fiu":
-        raise ValueError(f"{name} must be a real-valued array, got dtype {arr.dtype}")
-    if arr.ndim != 2:
-        raise ValueError(f"{name} must have shape (H, W), got {arr.shape}")
-    if arr.size == 0:
-        raise ValueError(f"{name} must not be empty, got shape {arr.shape}")
-    return arr.astype(np.float32, copy=False)
-
-
 def _bins(disp: np.ndarray, max_disparity: int | None) -> tuple[np.ndarray, np.ndarray, int]:
     """Integer bin (nearest integer) of every pixel, the mask of pixels inside [0, max_disparity], and D."""
     finite = np.isfinite(disp)
@@ -75,7 +66,7 @@ def v_disparity(disparity: np.ndarray, max_disparity: int | None = None) -> np.n
 
     NaN/inf pixels and disparities outside ``[-0.5, max_disparity + 0.5)`` are ignored; ``D = max_disparity + 1``
     (default: the largest valid disparity, rounded up)."""
-    disp = _check_disparity(disparity)
+    disp = disparity_map(disparity)
     counts, _ = _v_disparity_sums(disp, max_disparity)
     return counts
 
@@ -94,7 +85,7 @@ def u_disparity(disparity: np.ndarray, max_disparity: int | None = None) -> np.n
     """u-disparity histogram, int64 (D, W): cell (d, u) counts the pixels of column u whose disparity rounds to d.
 
     Same binning and invalid-pixel rules as :func:`v_disparity`."""
-    disp = _check_disparity(disparity)
+    disp = disparity_map(disparity)
     h, w = disp.shape
     b, inside, n_bins = _bins(disp, max_disparity)
     cols = np.broadcast_to(np.arange(w, dtype=np.int64)[None, :], disp.shape)
@@ -133,7 +124,7 @@ class GroundEstimate:
         ``d > d_road(v) + tolerance`` (closer than the road seen in that row), and unknown when it is clearly
         farther than the road (physically impossible for a flat road: a matching error). Valid pixels above the
         horizon are obstacles."""
-        disp = _check_disparity(disparity)
+        disp = disparity_map(disparity)
         if not (_is_real(tolerance) and tolerance >= 0):
             raise ValueError(f"tolerance must be a finite number >= 0, got {tolerance!r}")
         h = disp.shape[0]
@@ -154,7 +145,7 @@ class GroundEstimate:
         self, disparity: np.ndarray, tolerance: float = 1.0, max_disparity: int | None = None
     ) -> np.ndarray:
         """u-disparity (D, W) of the obstacle pixels only (label 2 of :meth:`label_pixels`)."""
-        disp = _check_disparity(disparity)
+        disp = disparity_map(disparity)
         labels = self.label_pixels(disp, tolerance)
         if max_disparity is None:
             finite = np.isfinite(disp)
@@ -271,7 +262,7 @@ def estimate_ground(
     to the image centre ``(H - 1) / 2``; ``doffs`` is the principal-point offset between the two cameras, e.g.
     Middlebury's, 0 for standard rectification). Raises ValueError when no ground line can be found."""
     cfg = config or GroundConfig()
-    disp = _check_disparity(disparity)
+    disp = disparity_map(disparity)
     h, w = disp.shape
     if (focal is None) != (baseline is None):
         raise ValueError(f"focal and baseline must be given together, got focal={focal!r}, baseline={baseline!r}")
