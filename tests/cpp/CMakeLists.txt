@@ -9,7 +9,7 @@ foreach(test_source ${HOLOSCENE_CPP_TESTS})
   target_link_libraries(${test_name} PRIVATE holoscene::core GTest::gtest_main)
   # Tests may reach into internal headers (cpp/src) to check kernels against naive references.
   target_include_directories(${test_name} PRIVATE ${PROJECT_SOURCE_DIR}/cpp/src)
-  target_compile_definitions(${test_name} PRIVATE HOLOSCENE_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
+  target_compile_definitions(${test_name} PRIVATE HOLOSCENE_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data")
   if(HOLOSCENE_PORTABLE)
     target_compile_definitions(${test_name} PRIVATE HOLOSCENE_PORTABLE)
   endif()

@@ -201,7 +201,7 @@ struct Scan {
 };
 
 std::vector<Scan> load_malaga() {
-  std::ifstream in(std::string(HOLOSCENE_SHARED_DATA) + "/laser/malaga_localization_demo.carmen.log");
+  std::ifstream in(std::string(HOLOSCENE_TEST_DATA) + "/malaga_localization_demo.carmen.log");
   std::vector<Scan> scans;
   std::string line;
   while (std::getline(in, line)) {
@@ -229,7 +229,7 @@ std::vector<Scan> load_malaga() {
 
 TEST(ICP2DRealLog, ScanToScanOnMalagaStaysNearOdometryAndMethodsAgree) {
   const auto scans = load_malaga();
-  if (scans.empty()) GTEST_SKIP() << "shared data missing";
+  ASSERT_FALSE(scans.empty()) << "tests/data/malaga_localization_demo.carmen.log missing";
   ASSERT_EQ(scans.size(), 37u);
   for (std::size_t i = 1; i < scans.size(); ++i) {
     const Eigen::Matrix3d T_odom = scans[i - 1].T_world_laser.inverse() * scans[i].T_world_laser;

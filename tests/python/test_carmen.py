@@ -9,7 +9,7 @@ import pytest
 
 from holoscene.io.carmen import CarmenLog, LaserScan, beam_angles, read_carmen, write_carmen
 
-REAL = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "laser" / "malaga_localization_demo.carmen.log"
+REAL = Path(__file__).resolve().parents[1] / "data" / "malaga_localization_demo.carmen.log"
 
 
 def flaser(ranges, pose=(1.0, 2.0, 0.5), odom=(0.5, 1.5, 0.5), t=10.0):
@@ -18,7 +18,6 @@ def flaser(ranges, pose=(1.0, 2.0, 0.5), odom=(0.5, 1.5, 0.5), t=10.0):
             f"{t} nohost {t}\n")
 
 
-@pytest.mark.skipif(not REAL.exists(), reason="shared data missing")
 def test_real_log():
     log = read_carmen(REAL)
     assert len(log.scans) == 37

@@ -14,8 +14,7 @@ from holoscene.io.mapserver import read_map_server
 from holoscene.io.tum import quaternion_from_matrix, read_tum, write_tum
 from holoscene.registration import KdTree2D, scan_to_points, se2, se2_params
 
-REAL = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "laser" / "malaga_localization_demo.carmen.log"
-needs_real = pytest.mark.skipif(not REAL.exists(), reason="shared data missing")
+REAL = Path(__file__).resolve().parents[1] / "data" / "malaga_localization_demo.carmen.log"
 
 
 def test_tum_writer_round_trip(tmp_path):
@@ -68,7 +67,6 @@ def _map_sharpness(points_per_scan, poses):
     return float(np.mean(d))
 
 
-@needs_real
 def test_laser_map_command_on_the_real_log(tmp_path, capsys):
     out = tmp_path / "out"
     rc = main(["--threads", "1", "laser-map", str(REAL), "--resolution", "0.05", "--out", str(out), "--no-progress"])
