@@ -152,7 +152,7 @@ def main() -> int:
           f" rotation median {np.median(dr_deg):.4f} deg, max {dr_deg.max():.4f} deg")
     print(f"pairs agreeing within 2 cm / 0.5 deg: {agree.sum()}/{n} = {100 * agree.mean():.1f} %")
     print(f"holoscene point_to_line vs point_to_point: translation median {np.median(dl):.2f} cm, max {max(dl):.2f} cm")
-    print(f"laser-map pipeline ({LaserMapConfig().method}, {LaserMapConfig().mode}, 0.05 m grid): {lm_ms:.2f} ms per scan "
+    print(f"laser-map pipeline ({LaserMapConfig().odometry.icp.method}, {LaserMapConfig().odometry.mode}, 0.05 m grid): {lm_ms:.2f} ms per scan "
           f"(odometry {lm_odo:.2f}, mapping {lm_map:.2f})")
     print(f"date {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M UTC}, python {platform.python_version()}, "
           f"{platform.machine()}, {holoscene.hardware_threads()} hw threads")

@@ -106,7 +106,8 @@ void init_grid(py::module_& m) {
       .def_readwrite("clamp_min", &SensorModel::clamp_min)
       .def_readwrite("clamp_max", &SensorModel::clamp_max)
       .def_readwrite("clear_no_return", &SensorModel::clear_no_return)
-      .def_readwrite("min_range", &SensorModel::min_range);
+      .def_readwrite("min_range", &SensorModel::min_range)
+      .def("validate", &SensorModel::validate, "Raise ValueError naming the field unless the model is valid.");
 
   py::class_<OccupancyGrid>(sub, "OccupancyGrid")
       .def(py::init([](double resolution, double width_m, double height_m, const Eigen::Vector2d& origin,

@@ -145,24 +145,28 @@ void init_registration(py::module_& m) {
         return out;
       }, "Whether each point's neighbourhood is line-like enough for a normal (N,) bool.");
 
+  // Python's ICPConfig dataclass fills this struct field by field (same names; method as a string).
+  py::class_<ICP2DConfig>(sub, "ICP2DConfig")
+      .def(py::init<>())
+      .def_property("method",
+          [](const ICP2DConfig& c) { return std::string(c.method == ICPMethod::PointToPoint ? "point_to_point" : "point_to_line"); },
+          [](ICP2DConfig& c, const std::string& m) { c.method = parse_method(m); })
+      .def_readwrite("max_correspondence_distance", &ICP2DConfig::max_correspondence_distance)
+      .def_readwrite("trim_fraction", &ICP2DConfig::trim_fraction)
+      .def_readwrite("max_iterations", &ICP2DConfig::max_iterations)
+      .def_readwrite("tolerance_translation", &ICP2DConfig::tolerance_translation)
+      .def_readwrite("tolerance_rotation", &ICP2DConfig::tolerance_rotation)
+      .def_readwrite("min_inlier_ratio", &ICP2DConfig::min_inlier_ratio)
+      .def_readwrite("min_inliers", &ICP2DConfig::min_inliers)
+      .def_readwrite("max_rmse", &ICP2DConfig::max_rmse)
+      .def_readwrite("min_degeneracy", &ICP2DConfig::min_degeneracy)
+      .def("validate", &ICP2DConfig::validate, "Raise ValueError naming the first field out of its range.");
+
   sub.def(
       "icp2d",
-      [](const py::array& source, const ICP2DTarget& target, const py::array& T_init, const std::string& method,
-         double max_correspondence_distance, double trim_fraction, int max_iterations, double tolerance_translation,
-         double tolerance_rotation, double min_inlier_ratio, int min_inliers, double max_rmse, double min_degeneracy) {
+      [](const py::array& source, const ICP2DTarget& target, const py::array& T_init, const ICP2DConfig& c) {
         require_points(source, "source", 2);
         require_nonempty(source, "source");
-        ICP2DConfig c;
-        c.method = parse_method(method);
-        c.max_correspondence_distance = max_correspondence_distance;
-        c.trim_fraction = trim_fraction;
-        c.max_iterations = max_iterations;
-        c.tolerance_translation = tolerance_translation;
-        c.tolerance_rotation = tolerance_rotation;
-        c.min_inlier_ratio = min_inlier_ratio;
-        c.min_inliers = min_inliers;
-        c.max_rmse = max_rmse;
-        c.min_degeneracy = min_degeneracy;
         const Eigen::Matrix3d T = to_matrix3(T_init, "T_init");
         const double* sp = static_cast<const double*>(source.data());
         const std::size_t n = static_cast<std::size_t>(source.shape(0));
@@ -182,10 +186,8 @@ void init_registration(py::module_& m) {
         d["status"] = r.status;
         return d;
       },
-      py::arg("source"), py::arg("target"), py::arg("T_init"), py::arg("method"), py::arg("max_correspondence_distance"),
-      py::arg("trim_fraction"), py::arg("max_iterations"), py::arg("tolerance_translation"),
-      py::arg("tolerance_rotation"), py::arg("min_inlier_ratio"), py::arg("min_inliers"), py::arg("max_rmse"),
-      py::arg("min_degeneracy"), "2D ICP of source (N, 2) onto a prepared ICPTarget; returns a dict of results.");
+      py::arg("source"), py::arg("target"), py::arg("T_init"), py::arg("config"),
+      "2D ICP of source (N, 2) onto a prepared ICPTarget; returns a dict of results.");
 }
 
 }  // namespace holoscene::bindings

@@ -1,5 +1,6 @@
 """The ``holoscene`` command. Each subcommand is one module in ``holoscene.commands`` that defines
-``register(subparsers)``; the command module parses flags and calls a pipeline."""
+``register(subparsers)``; the command module writes its flags into the pipeline's config object
+(``commands/_options.py``) and calls the pipeline."""
 from __future__ import annotations
 
 import argparse
@@ -14,8 +15,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="holoscene", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"holoscene {__version__}")
     parser.add_argument("--threads", type=int, default=0, help="C++ threads (0: all cores)")
+    parser.add_argument("--debug", action="store_true", help="show a traceback on errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda i: i.name):
+        if info.name.startswith("_"):
+            continue
         importlib.import_module(f"{commands.__name__}.{info.name}").register(sub)
     return parser
 
@@ -28,7 +32,9 @@ def main(argv: list[str] | None = None) -> int:
     set_num_threads(args.threads)
     try:
         return int(args.func(args) or 0)
-    except (ValueError, OSError) as exc:
+    except (ValueError, OSError) as exc:  # bad input or config: one line, exit 2 (traceback with --debug)
+        if args.debug:
+            raise
         print(f"holoscene {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

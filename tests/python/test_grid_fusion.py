@@ -83,5 +83,5 @@ def test_configs_round_trip_through_dicts():
                 FusionConfig(stereo_max_range=12.0), OctoMapConfig(clamp_max=0.95)):
         d = yaml.safe_load(yaml.safe_dump(obj.to_dict()))
         assert type(obj).from_dict(d) == obj
-    with pytest.raises(ValueError, match="unknown FusionConfig keys"):
+    with pytest.raises(ValueError, match="range: unknown key"):
         FusionConfig.from_dict({"range": 3})

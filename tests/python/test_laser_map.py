@@ -148,7 +148,7 @@ def test_laser_map_errors(tmp_path, capsys):
 def test_config_round_trips_through_yaml():
     from holoscene.pipelines.laser_map import LaserMapConfig
 
-    cfg = LaserMapConfig(resolution=0.1, method="point_to_point", max_range=30.0)
+    cfg = LaserMapConfig(resolution=0.1, max_range=30.0).updated({"odometry.icp.method": "point_to_point"})
     cfg.odometry.keyframe_distance = 0.5
     cfg.odometry.icp.min_inliers = 25
     back = LaserMapConfig.from_dict(yaml.safe_load(yaml.safe_dump(cfg.to_dict())))

@@ -73,7 +73,7 @@ def test_defaults_and_config_roundtrip():
     assert m2.config == SGMConfig(max_disparity=64, min_disparity=-8, paths=4, p1=5, p2=90, fill=True)
     assert SGM.from_config(m2.config).config == m2.config
     assert SGMConfig.from_dict(m2.config.to_dict()) == m2.config
-    with pytest.raises(ValueError, match="unknown SGMConfig keys"):
+    with pytest.raises(ValueError, match="max_disp: unknown key"):
         SGMConfig.from_dict({"max_disp": 3})
 
 
@@ -84,7 +84,7 @@ def test_defaults_and_config_roundtrip():
         (dict(max_disparity=-5, min_disparity=-10), "max_disparity must be positive, got -5"),
         (dict(max_disparity=32, min_disparity=32), "min_disparity must be smaller than max_disparity 32, got 32"),
         (dict(paths=6), "paths must be 4 or 8, got 6"),
-        (dict(paths=8.0), "paths must be an int, got 8.0"),
+        (dict(paths=8.0), "paths: expected an integer, got 8.0"),
         (dict(p1=0), "p1 must be at least 1, got 0"),
         (dict(p1=10, p2=10), "p2 must be larger than p1 10, got 10"),
         (dict(p2=5000), "p2 must be at most 4000, got 5000"),
@@ -93,8 +93,8 @@ def test_defaults_and_config_roundtrip():
         (dict(uniqueness=100), r"uniqueness must be in \[0, 99\]"),
         (dict(median=4), "median must be 0, 3 or 5, got 4"),
         (dict(speckle_size=-1), "speckle_size must be >= 0, got -1"),
-        (dict(p2_gamma=float("nan")), "p2_gamma must be finite"),
-        (dict(fill=1), "fill must be a bool, got 1"),
+        (dict(p2_gamma=float("nan")), "p2_gamma: must be finite, got nan"),
+        (dict(fill=1), "fill: expected true or false, got 1"),
     ],
 )
 def test_bad_parameters(kwargs, message):

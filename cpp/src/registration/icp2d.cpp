@@ -40,25 +40,6 @@ void eig2(double a, double b, double c, Eigen::Vector2d* vmin, double* lmin, dou
   *vmin = Eigen::Vector2d(-vmax.y(), vmax.x());
 }
 
-void validate_config(const ICP2DConfig& c) {
-  if (!(c.max_correspondence_distance > 0.0) || !std::isfinite(c.max_correspondence_distance))
-    throw std::invalid_argument("max_correspondence_distance must be a positive finite number, got " +
-                                num(c.max_correspondence_distance));
-  if (!(c.trim_fraction > 0.0 && c.trim_fraction <= 1.0))
-    throw std::invalid_argument("trim_fraction must be in (0, 1], got " + num(c.trim_fraction));
-  if (c.max_iterations < 1)
-    throw std::invalid_argument("max_iterations must be >= 1, got " + std::to_string(c.max_iterations));
-  if (!(c.tolerance_translation > 0.0) || !(c.tolerance_rotation > 0.0))
-    throw std::invalid_argument("tolerance_translation and tolerance_rotation must be > 0, got " +
-                                num(c.tolerance_translation) + " and " + num(c.tolerance_rotation));
-  if (!(c.min_inlier_ratio >= 0.0 && c.min_inlier_ratio <= 1.0))
-    throw std::invalid_argument("min_inlier_ratio must be in [0, 1], got " + num(c.min_inlier_ratio));
-  if (c.min_inliers < 0) throw std::invalid_argument("min_inliers must be >= 0, got " + std::to_string(c.min_inliers));
-  if (std::isnan(c.max_rmse)) throw std::invalid_argument("max_rmse must not be NaN");
-  if (!(c.min_degeneracy >= 0.0 && c.min_degeneracy <= 1.0))
-    throw std::invalid_argument("min_degeneracy must be in [0, 1], got " + num(c.min_degeneracy));
-}
-
 struct Pair {
   double d2;
   std::uint32_t src;
@@ -176,6 +157,26 @@ const double* checked_target(const double* xy, std::size_t n) {
 }
 }  // namespace
 
+void ICP2DConfig::validate() const {
+  const ICP2DConfig& c = *this;
+  if (!(c.max_correspondence_distance > 0.0) || !std::isfinite(c.max_correspondence_distance))
+    throw std::invalid_argument("max_correspondence_distance must be a positive finite number, got " +
+                                num(c.max_correspondence_distance));
+  if (!(c.trim_fraction > 0.0 && c.trim_fraction <= 1.0))
+    throw std::invalid_argument("trim_fraction must be in (0, 1], got " + num(c.trim_fraction));
+  if (c.max_iterations < 1)
+    throw std::invalid_argument("max_iterations must be >= 1, got " + std::to_string(c.max_iterations));
+  if (!(c.tolerance_translation > 0.0) || !(c.tolerance_rotation > 0.0))
+    throw std::invalid_argument("tolerance_translation and tolerance_rotation must be > 0, got " +
+                                num(c.tolerance_translation) + " and " + num(c.tolerance_rotation));
+  if (!(c.min_inlier_ratio >= 0.0 && c.min_inlier_ratio <= 1.0))
+    throw std::invalid_argument("min_inlier_ratio must be in [0, 1], got " + num(c.min_inlier_ratio));
+  if (c.min_inliers < 0) throw std::invalid_argument("min_inliers must be >= 0, got " + std::to_string(c.min_inliers));
+  if (std::isnan(c.max_rmse)) throw std::invalid_argument("max_rmse must not be NaN");
+  if (!(c.min_degeneracy >= 0.0 && c.min_degeneracy <= 1.0))
+    throw std::invalid_argument("min_degeneracy must be in [0, 1], got " + num(c.min_degeneracy));
+}
+
 ICP2DTarget::ICP2DTarget(const double* xy, std::size_t n, int normal_neighbors) : tree_(checked_target(xy, n), n) {
   if (n == 0) throw std::invalid_argument("target must not be empty");
   if (normal_neighbors < 0 || normal_neighbors == 1 || normal_neighbors == 2 || normal_neighbors > 64)
@@ -223,7 +224,7 @@ ICP2DTarget::ICP2DTarget(const double* xy, std::size_t n, int normal_neighbors) 
 
 ICP2DResult icp2d(const double* source_xy, std::size_t n, const ICP2DTarget& target, const Eigen::Matrix3d& T_init,
                   const ICP2DConfig& config) {
-  validate_config(config);
+  config.validate();
   check_se2(T_init, "T_init");
   if (n == 0) throw std::invalid_argument("source must not be empty");
   for (std::size_t i = 0; i < 2 * n; ++i)

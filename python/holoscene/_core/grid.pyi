@@ -10,6 +10,10 @@ class SensorModel:
     clear_no_return: bool
     def __init__(self) -> None:
         ...
+    def validate(self) -> None:
+        """
+        Raise ValueError naming the field unless the model is valid.
+        """
     @property
     def clamp_max(self) -> float:
         ...

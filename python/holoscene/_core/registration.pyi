@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['ICPTarget', 'KdTree2D', 'icp2d']
+__all__: list[str] = ['ICP2DConfig', 'ICPTarget', 'KdTree2D', 'icp2d']
 class KdTree2D:
     """
     Static 2D kd-tree over (N, 2) float64 points.
@@ -41,7 +41,69 @@ class ICPTarget:
     @property
     def has_normals(self) -> bool:
         ...
-def icp2d(source: numpy.ndarray, target: ICPTarget, T_init: numpy.ndarray, method: str, max_correspondence_distance: typing.SupportsFloat | typing.SupportsIndex, trim_fraction: typing.SupportsFloat | typing.SupportsIndex, max_iterations: typing.SupportsInt | typing.SupportsIndex, tolerance_translation: typing.SupportsFloat | typing.SupportsIndex, tolerance_rotation: typing.SupportsFloat | typing.SupportsIndex, min_inlier_ratio: typing.SupportsFloat | typing.SupportsIndex, min_inliers: typing.SupportsInt | typing.SupportsIndex, max_rmse: typing.SupportsFloat | typing.SupportsIndex, min_degeneracy: typing.SupportsFloat | typing.SupportsIndex) -> dict:
+class ICP2DConfig:
+    method: str
+    def __init__(self) -> None:
+        ...
+    def validate(self) -> None:
+        """
+        Raise ValueError naming the first field out of its range.
+        """
+    @property
+    def max_correspondence_distance(self) -> float:
+        ...
+    @max_correspondence_distance.setter
+    def max_correspondence_distance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def max_iterations(self) -> int:
+        ...
+    @max_iterations.setter
+    def max_iterations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def max_rmse(self) -> float:
+        ...
+    @max_rmse.setter
+    def max_rmse(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def min_degeneracy(self) -> float:
+        ...
+    @min_degeneracy.setter
+    def min_degeneracy(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def min_inlier_ratio(self) -> float:
+        ...
+    @min_inlier_ratio.setter
+    def min_inlier_ratio(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def min_inliers(self) -> int:
+        ...
+    @min_inliers.setter
+    def min_inliers(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def tolerance_rotation(self) -> float:
+        ...
+    @tolerance_rotation.setter
+    def tolerance_rotation(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def tolerance_translation(self) -> float:
+        ...
+    @tolerance_translation.setter
+    def tolerance_translation(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def trim_fraction(self) -> float:
+        ...
+    @trim_fraction.setter
+    def trim_fraction(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+def icp2d(source: numpy.ndarray, target: ICPTarget, T_init: numpy.ndarray, config: ICP2DConfig) -> dict:
     """
     2D ICP of source (N, 2) onto a prepared ICPTarget; returns a dict of results.
     """

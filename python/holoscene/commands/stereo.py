@@ -3,7 +3,28 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 from pathlib import Path
+
+from ..config import Config, ConfigError, option
+from ..stereo.sgm import SGMConfig
+from ._options import ConfigOptions
+
+
+@dataclass
+class StereoCommandConfig(Config):
+    """Settings of ``holoscene stereo``: the matcher and the optional ground fit."""
+
+    sgm: SGMConfig = field(default_factory=SGMConfig)
+    ground: bool = option(False, doc="fit and print the ground line (v-disparity)")
+    focal: float | None = option(None, gt=0, doc="focal length in px (for the ground's pitch and height)")
+    baseline: float | None = option(None, gt=0, doc="baseline in m (for the ground's pitch and height)")
+    cy: float | None = option(None, doc="principal point row in px (null: image centre)")
+    doffs: float = option(0.0, doc="principal point x offset right - left in px (Middlebury doffs)")
+
+    def check(self) -> None:
+        if (self.focal is None) != (self.baseline is None):
+            raise ConfigError("baseline", "focal and baseline must be given together (both or neither)")
 
 
 def register(sub) -> None:
@@ -14,20 +35,20 @@ def register(sub) -> None:
     )
     p.add_argument("left", help="left image (any format OpenCV reads)")
     p.add_argument("right", help="right image")
-    p.add_argument("--max-disp", type=int, required=True, metavar="N",
-                   help="one past the largest disparity searched")
-    p.add_argument("--min-disp", type=int, default=0, metavar="M", help="smallest disparity searched (default 0)")
-    p.add_argument("--paths", type=int, choices=(4, 8), default=8, help="aggregation paths (default 8)")
-    p.add_argument("--fill", action="store_true", help="fill invalid pixels (dense output)")
     p.add_argument("--out", required=True, metavar="FILE",
-                   help="output disparity: .pfm (Middlebury) or .png (KITTI 16-bit)")
-    p.add_argument("--ground", action="store_true", help="fit and print the ground line (v-disparity)")
-    p.add_argument("--focal", type=float, help="focal length in px (for --ground pitch and height)")
-    p.add_argument("--baseline", type=float, help="baseline in m (for --ground pitch and height)")
-    p.add_argument("--cy", type=float, help="principal point row in px (default: image centre)")
-    p.add_argument("--doffs", type=float, default=0.0,
-                   help="principal point x offset right - left in px (Middlebury doffs; default 0)")
-    p.set_defaults(func=run)
+                   help="output disparity: .pfm (Middlebury) or .png (KITTI 16-bit); the config used is "
+                        "written beside it as FILE's stem + .config.yaml")
+    opts = ConfigOptions(p, StereoCommandConfig, "stereo")
+    opts.add("--max-disp", "sgm.max_disparity", "one past the largest disparity searched", metavar="N")
+    opts.add("--min-disp", "sgm.min_disparity", "smallest disparity searched", metavar="M")
+    opts.add("--paths", "sgm.paths", "aggregation paths (4 or 8)")
+    opts.add("--fill", "sgm.fill", "fill invalid pixels (dense output)")
+    opts.add("--ground", "ground", "fit and print the ground line (v-disparity)")
+    opts.add("--focal", "focal", "focal length in px (for --ground pitch and height)")
+    opts.add("--baseline", "baseline", "baseline in m (for --ground pitch and height)")
+    opts.add("--cy", "cy", "principal point row in px", default_text="image centre")
+    opts.add("--doffs", "doffs", "principal point x offset right - left in px (Middlebury doffs)")
+    p.set_defaults(func=run, options=opts)
 
 
 def _read_image(path: str):
@@ -47,23 +68,23 @@ def run(args) -> int:
     from ..stereo import SGM
     from ..stereo.ground import estimate_ground
 
+    cfg = args.options.config(args)
     disparity_format(args.out)  # unknown extension: fail before the work
-    if (args.focal is None) != (args.baseline is None):
-        raise ValueError("--focal and --baseline must be given together")
-    if not Path(args.out).resolve().parent.is_dir():
-        raise OSError(f"--out: directory {str(Path(args.out).parent)!r} does not exist")
+    out = Path(args.out)
+    if not out.resolve().parent.is_dir():
+        raise OSError(f"--out: directory {str(out.parent)!r} does not exist")
     left = _read_image(args.left)
     right = _read_image(args.right)
     if left.shape != right.shape:
         raise ValueError(f"left and right must have the same size, got {left.shape} ({args.left}) and "
                          f"{right.shape} ({args.right})")
-    sgm = SGM(max_disparity=args.max_disp, min_disparity=args.min_disp, paths=args.paths, fill=args.fill)
-    disp = sgm.compute(left, right)
-    write_disparity(args.out, disp)
+    disp = SGM.from_config(cfg.sgm).compute(left, right)
+    write_disparity(out, disp)
+    cfg.dump(out.with_name(out.stem + ".config.yaml"))
     valid = float((disp == disp).mean())
     print(f"wrote {args.out}: {disp.shape[1]}x{disp.shape[0]} disparity, {100.0 * valid:.1f} % valid")
-    if args.ground:
-        g = estimate_ground(disp, args.focal, args.baseline, args.cy, doffs=args.doffs)
+    if cfg.ground:
+        g = estimate_ground(disp, cfg.focal, cfg.baseline, cfg.cy, doffs=cfg.doffs)
         print(f"ground line: d = {g.slope:.5f} * v {g.intercept:+.3f} (horizon row {g.horizon_row:.1f}, "
               f"{g.votes} Hough votes, {100.0 * g.inlier_fraction:.1f} % inliers)")
         if g.pitch is not None:

@@ -10,6 +10,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from .. import _core
+from ..config import Config, option
 
 __all__ = [
     "AprilTagDetection",
@@ -77,14 +78,14 @@ class AprilTagDetection:
 
 
 @dataclass
-class AprilTagDetectorConfig:
-    """Parameters of libapriltag's detector."""
+class AprilTagDetectorConfig(Config):
+    """Parameters of libapriltag's detector (the C++ core checks their ranges when the detector is built)."""
 
     family: str = "tag36h11"
-    max_hamming: int = 1          # bit errors the decoder may correct (0..2)
-    nthreads: int = 1             # libapriltag worker threads
-    quad_decimate: float = 1.0    # quad detection on a decimated image (>= 1)
-    quad_sigma: float = 0.0       # Gaussian blur in pixels before segmentation
+    max_hamming: int = option(1, doc="bit errors the decoder may correct (0..2)")
+    nthreads: int = option(1, doc="libapriltag worker threads")
+    quad_decimate: float = option(1.0, doc="quad detection on a decimated image (>= 1)")
+    quad_sigma: float = option(0.0, doc="Gaussian blur in pixels before segmentation")
     refine_edges: bool = True
     decode_sharpening: float = 0.25
 
@@ -99,9 +100,11 @@ class AprilTagDetector:
             config = AprilTagDetectorConfig(family=family, **kwargs)
         elif kwargs:
             raise ValueError("pass either config or keyword parameters, not both")
-        self.config = config
+        if not isinstance(config, AprilTagDetectorConfig):
+            raise ValueError(f"config must be an AprilTagDetectorConfig, got {type(config).__name__}")
+        self.config = config.validate()
         c = _core.detect.AprilTagDetectorConfig()
-        for k, v in asdict(config).items():
+        for k, v in config.to_dict().items():
             setattr(c, k, v)
         self._det = _core.detect.AprilTagDetector(c)
 

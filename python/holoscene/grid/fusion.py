@@ -2,11 +2,11 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import number as _number, positive as _positive, reject_unknown_fields
+from ..config import Config, option
 from .occupancy import OccupancyGrid
 from .stereo import StereoCamera
 
@@ -14,31 +14,16 @@ __all__ = ["FusionConfig", "reliability_mask", "fuse", "fuse_probabilities"]
 
 
 @dataclass
-class FusionConfig:
+class FusionConfig(Config):
     """Where the stereo grid is trusted: within ``stereo_max_range`` metres of the vehicle and inside the
     camera's field of view shrunk by ``azimuth_margin`` radians at each edge. Without a camera the field
     of view is +-``max_azimuth``. ``T_grid_vehicle`` (3x3) places the vehicle in the grid frame
     (identity: the grids are in the vehicle frame)."""
 
-    stereo_max_range: float = 15.0
-    azimuth_margin: float = math.radians(5.0)
-    max_azimuth: float = math.radians(35.0)
-    T_grid_vehicle: tuple | None = None
-
-    def validate(self) -> None:
-        _positive(self.stereo_max_range, "stereo_max_range")
-        if _number(self.azimuth_margin, "azimuth_margin") < 0:
-            raise ValueError(f"azimuth_margin must be >= 0, got {self.azimuth_margin}")
-        _positive(self.max_azimuth, "max_azimuth")
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "FusionConfig":
-        """Inverse of :meth:`to_dict` (e.g. a YAML mapping); unknown keys raise ValueError."""
-        reject_unknown_fields(cls, d, "keys")
-        return cls(**d)
+    stereo_max_range: float = option(15.0, gt=0)
+    azimuth_margin: float = option(math.radians(5.0), ge=0)
+    max_azimuth: float = option(math.radians(35.0), gt=0)
+    T_grid_vehicle: tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]] | None = None
 
 
 def fuse_probabilities(p_laser, p_stereo):
@@ -61,8 +46,6 @@ def reliability_mask(grid: OccupancyGrid, camera: StereoCamera | None = None,
         right, left = -cfg.max_azimuth + cfg.azimuth_margin, cfg.max_azimuth - cfg.azimuth_margin
         cam_xy = np.zeros(2)
     T = np.eye(3) if cfg.T_grid_vehicle is None else np.asarray(cfg.T_grid_vehicle, dtype=np.float64)
-    if T.shape != (3, 3):
-        raise ValueError(f"T_grid_vehicle must have shape (3, 3), got {T.shape}")
     ix, iy = np.meshgrid(np.arange(grid.width), np.arange(grid.height))
     c = grid.cell_to_world(np.stack([ix, iy], axis=-1))
     # Cell centres in the vehicle frame.

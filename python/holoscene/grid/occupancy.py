@@ -1,13 +1,14 @@
 """2D log-odds occupancy grid (C++ hot path) with a vehicle-centred rolling mode."""
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
 from .. import _core
-from .._validation import number as _number, positive as _positive, reject_unknown_fields
+from .._validation import number as _number
+from ..config import Config
 from ..io.mapserver import probabilities_to_trinary
 
 __all__ = ["SensorModel", "OccupancyGrid", "logit", "probability"]
@@ -27,55 +28,36 @@ def probability(log_odds):
     return float(out) if out.ndim == 0 else out
 
 
+_CORE_MODEL = _core.grid.SensorModel()  # the C++ struct owns the defaults and the rules
+
+
 @dataclass
-class SensorModel:
-    """Inverse sensor model of a range sensor (OctoMap's defaults).
+class SensorModel(Config):
+    """Inverse sensor model of a range sensor (OctoMap's defaults, shared with :class:`OctoMapConfig`).
 
     A return updates its cell with ``logit(prob_hit)``, every cell the beam crosses before it with
     ``logit(prob_miss)``; cells are clamped to ``[logit(clamp_min), logit(clamp_max)]``. Beams with
     ``range >= max_range`` (or ``inf``) are no-returns: they clear free space up to ``max_range`` only
-    when ``clear_no_return`` is set. Beams shorter than ``min_range`` are ignored.
+    when ``clear_no_return`` is set. Beams shorter than ``min_range`` are ignored. The rules
+    (``0 < clamp_min < prob_miss < 0.5 < prob_hit < clamp_max < 1``, ``min_range >= 0``) are checked by the
+    C++ core when the model is built.
     """
 
-    prob_hit: float = 0.7
-    prob_miss: float = 0.4
-    clamp_min: float = 0.12
-    clamp_max: float = 0.97
-    clear_no_return: bool = False
-    min_range: float = 0.0
+    prob_hit: float = _CORE_MODEL.prob_hit
+    prob_miss: float = _CORE_MODEL.prob_miss
+    clamp_min: float = _CORE_MODEL.clamp_min
+    clamp_max: float = _CORE_MODEL.clamp_max
+    clear_no_return: bool = _CORE_MODEL.clear_no_return
+    min_range: float = _CORE_MODEL.min_range
 
-    def __post_init__(self) -> None:
-        self.validate()  # a bad model fails where it is written, not at its first use
-
-    def validate(self) -> None:
-        """Raise ValueError naming the offending field."""
-        for name in ("prob_hit", "prob_miss", "clamp_min", "clamp_max"):
-            v = _number(getattr(self, name), name)
-            if not 0.0 < v < 1.0:
-                raise ValueError(f"{name} must be in (0, 1), got {v}")
-        if self.prob_hit <= 0.5:
-            raise ValueError(f"prob_hit must be > 0.5, got {self.prob_hit}")
-        if self.prob_miss >= 0.5:
-            raise ValueError(f"prob_miss must be < 0.5, got {self.prob_miss}")
-        if not self.clamp_min < 0.5 < self.clamp_max:
-            raise ValueError(f"clamp_min must be < 0.5 < clamp_max, got {self.clamp_min} and {self.clamp_max}")
-        if _number(self.min_range, "min_range") < 0:
-            raise ValueError(f"min_range must be >= 0, got {self.min_range}")
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "SensorModel":
-        """Inverse of :meth:`to_dict` (e.g. a YAML mapping); unknown keys raise ValueError."""
-        reject_unknown_fields(cls, d, "keys")
-        return cls(**d)
+    def check(self) -> None:
+        self._to_core()
 
     def _to_core(self):
-        self.validate()
         m = _core.grid.SensorModel()
-        for k, v in asdict(self).items():
+        for k, v in self.to_dict().items():
             setattr(m, k, v)
+        m.validate()
         return m
 
 
@@ -93,16 +75,16 @@ class OccupancyGrid:
 
     def __init__(self, resolution: float, width_m: float, height_m: float,
                  origin: Sequence[float] = (0.0, 0.0), model: SensorModel | None = None):
-        resolution = _positive(resolution, "resolution")
-        width_m = _positive(width_m, "width_m")
-        height_m = _positive(height_m, "height_m")
+        resolution = _number(resolution, "resolution")
+        width_m = _number(width_m, "width_m")
+        height_m = _number(height_m, "height_m")
         o = np.asarray(origin, dtype=np.float64)
         if o.shape != (2,) or not np.all(np.isfinite(o)):
             raise ValueError(f"origin must be 2 finite numbers (x0, y0), got {origin!r}")
         self._model = model if model is not None else SensorModel()
         if not isinstance(self._model, SensorModel):
             raise ValueError(f"model must be a SensorModel, got {type(model).__name__}")
-        self._g = _core.grid.OccupancyGrid(resolution, width_m, height_m, o, self._model._to_core())
+        self._g = _core.grid.OccupancyGrid(resolution, width_m, height_m, o, self._model.validate()._to_core())
         self._width_m, self._height_m = width_m, height_m
 
     # ---- geometry --------------------------------------------------------------------------------
@@ -178,13 +160,13 @@ class OccupancyGrid:
         """Insert one range scan. ``T_world_sensor``: rigid 3x3 SE(2) or 4x4 SE(3) (beams in the sensor's
         x-y plane, projected onto the world x-y plane). Each cell gets at most one update per scan; hits
         take priority over misses. ``range >= max_range`` or ``inf``: no return."""
-        max_range = _positive(max_range, "max_range")
+        max_range = _number(max_range, "max_range")
         self._g.insert_scan(ranges, angles, T_world_sensor, max_range)
 
     def insert_scans(self, ranges, angles, T_world_sensor, max_range: float) -> None:
         """Insert a batch of scans in one call: ``ranges`` (S, N), ``angles`` (N,) or (S, N), ``T_world_sensor``
         (S, 3, 3). Same result as S calls of :meth:`insert_scan`; all scans are validated first."""
-        max_range = _positive(max_range, "max_range")
+        max_range = _number(max_range, "max_range")
         self._g.insert_scans(ranges, angles, T_world_sensor, max_range)
 
     def insert_points(self, points) -> None:

@@ -4,41 +4,42 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .. import _core
-from .._validation import number as _number, positive as _positive, reject_unknown_fields
+from .._validation import number as _number
+from ..config import Config
 
 __all__ = ["OctoMapConfig", "OctoMap3D"]
 
 
-@dataclass
-class OctoMapConfig:
-    """OctoMap's sensor model (its defaults) and occupancy threshold."""
+_CORE_CONFIG = _core.grid.OctoMapConfig()  # the C++ struct owns the defaults and the rules
 
-    prob_hit: float = 0.7
-    prob_miss: float = 0.4
-    clamp_min: float = 0.1192
-    clamp_max: float = 0.971
-    occupancy_threshold: float = 0.5
+
+@dataclass
+class OctoMapConfig(Config):
+    """OctoMap's sensor model (the same defaults as the 2D grid's :class:`~holoscene.grid.SensorModel`) and
+    occupancy threshold; the C++ core checks the rules when the config is built."""
+
+    prob_hit: float = _CORE_CONFIG.prob_hit
+    prob_miss: float = _CORE_CONFIG.prob_miss
+    clamp_min: float = _CORE_CONFIG.clamp_min
+    clamp_max: float = _CORE_CONFIG.clamp_max
+    occupancy_threshold: float = _CORE_CONFIG.occupancy_threshold
+
+    def check(self) -> None:
+        self._to_core()
 
     def _to_core(self):
         c = _core.grid.OctoMapConfig()
-        for k, v in asdict(self).items():
-            setattr(c, k, _number(v, k))
+        for k, v in self.to_dict().items():
+            setattr(c, k, v)
+        if hasattr(c, "validate"):
+            c.validate()
         return c
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "OctoMapConfig":
-        """Inverse of :meth:`to_dict` (e.g. a YAML mapping); unknown keys raise ValueError."""
-        reject_unknown_fields(cls, d, "keys")
-        return cls(**d)
 
 
 def _points3(points, name: str) -> np.ndarray:
@@ -52,9 +53,9 @@ class OctoMap3D:
     """A 3D probabilistic occupancy octree (OctoMap OcTree)."""
 
     def __init__(self, resolution: float, config: OctoMapConfig | None = None):
-        resolution = _positive(resolution, "resolution")
+        resolution = _number(resolution, "resolution")
         self._config = config if config is not None else OctoMapConfig()
-        self._m = _core.grid.OctoMap3D(resolution, self._config._to_core())
+        self._m = _core.grid.OctoMap3D(resolution, self._config.validate()._to_core())
 
     @classmethod
     def load(cls, path: str | os.PathLike, config: OctoMapConfig | None = None) -> "OctoMap3D":

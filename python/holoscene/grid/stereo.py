@@ -2,23 +2,26 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
 from .. import _core
-from .._validation import number as _number, positive as _positive, reject_unknown_fields
+from .._validation import positive as _positive
+from ..config import Config, option
+from ..stereo.ground import OBSTACLE, ROAD, UNKNOWN
 from .occupancy import OccupancyGrid, SensorModel, logit
 
 __all__ = ["StereoCamera", "StereoGridConfig", "points_from_disparity", "stereo_grid",
            "elevation_map", "grow_road", "road_from_points", "LABEL_UNKNOWN", "LABEL_ROAD", "LABEL_OBSTACLE"]
 
-LABEL_UNKNOWN, LABEL_ROAD, LABEL_OBSTACLE = 0, 1, 2
+# Pixel labels of the ground estimate (owned by holoscene.stereo.ground), under the names grid code uses.
+LABEL_UNKNOWN, LABEL_ROAD, LABEL_OBSTACLE = UNKNOWN, ROAD, OBSTACLE
 
 
 @dataclass
-class StereoCamera:
+class StereoCamera(Config):
     """Rectified stereo camera on a vehicle (x forward, y left, z up; the road is z = 0).
 
     focal [px], baseline [m], principal point (cx, cy) [px], camera height above the road [m],
@@ -27,27 +30,15 @@ class StereoCamera:
     vehicle origin.
     """
 
-    focal: float
-    baseline: float
+    focal: float = option(gt=0)
+    baseline: float = option(gt=0)
     cx: float
     cy: float
     height: float
     pitch: float = 0.0
-    max_range: float = 40.0
-    image_width: int | None = None
+    max_range: float = option(40.0, gt=0)
+    image_width: int | None = option(None, gt=0)
     x_offset: float = 0.0
-
-    def validate(self) -> None:
-        _positive(self.focal, "focal")
-        _positive(self.baseline, "baseline")
-        _number(self.cx, "cx")
-        _number(self.cy, "cy")
-        _number(self.height, "height")
-        _number(self.pitch, "pitch")
-        _positive(self.max_range, "max_range")
-        _number(self.x_offset, "x_offset")
-        if self.image_width is not None and int(self.image_width) <= 0:
-            raise ValueError(f"image_width must be > 0, got {self.image_width}")
 
     def azimuth_limits(self) -> tuple[float, float]:
         """(right, left) azimuths of the image edges in the vehicle frame [rad] (right negative)."""
@@ -59,18 +50,9 @@ class StereoCamera:
         z = np.asarray(z, dtype=np.float64)
         return z * z / (self.focal * self.baseline) * sigma_disparity
 
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "StereoCamera":
-        """Inverse of :meth:`to_dict` (e.g. a YAML mapping); unknown keys raise ValueError."""
-        reject_unknown_fields(cls, d, "keys")
-        return cls(**d)
-
 
 @dataclass
-class StereoGridConfig:
+class StereoGridConfig(Config):
     """Stereo inverse sensor model. An obstacle measurement at depth z spreads its occupancy over the
     cells along its viewing ray with a Gaussian of std sigma_z = z^2 / (f b) * sigma_disparity (projected
     onto the ground): a cell's probability is 0.5 + (prob_occupied - 0.5) * g, g = exp(-d^2 / (2 sigma^2))
@@ -78,31 +60,12 @@ class StereoGridConfig:
     measurement), the largest g over the frame's measurements (one update per cell per frame). Road pixels
     mark their cell free with prob_free (weighted by 1 - g). Disparities below min_disparity are ignored."""
 
-    sigma_disparity: float = 0.5
-    prob_occupied: float = 0.75
-    prob_free: float = 0.35
-    min_disparity: float = 0.5
-    n_sigma: float = 3.0
-    max_obstacle_height: float = 3.0   # points higher above the road are ignored (bridges, trees)
-
-    def validate(self) -> None:
-        _positive(self.sigma_disparity, "sigma_disparity")
-        if not 0.5 < _number(self.prob_occupied, "prob_occupied") < 1:
-            raise ValueError(f"prob_occupied must be in (0.5, 1), got {self.prob_occupied}")
-        if not 0 < _number(self.prob_free, "prob_free") < 0.5:
-            raise ValueError(f"prob_free must be in (0, 0.5), got {self.prob_free}")
-        _positive(self.min_disparity, "min_disparity")
-        _positive(self.n_sigma, "n_sigma")
-        _positive(self.max_obstacle_height, "max_obstacle_height")
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "StereoGridConfig":
-        """Inverse of :meth:`to_dict` (e.g. a YAML mapping); unknown keys raise ValueError."""
-        reject_unknown_fields(cls, d, "keys")
-        return cls(**d)
+    sigma_disparity: float = option(0.5, gt=0)
+    prob_occupied: float = option(0.75, gt=0.5, lt=1)
+    prob_free: float = option(0.35, gt=0, lt=0.5)
+    min_disparity: float = option(0.5, gt=0)
+    n_sigma: float = option(3.0, gt=0)
+    max_obstacle_height: float = option(3.0, gt=0, doc="points higher above the road are ignored (bridges, trees)")
 
 
 def _check_disparity(disparity) -> np.ndarray:

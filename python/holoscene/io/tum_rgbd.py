@@ -22,6 +22,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from ..config import Config, option
 from .atomic import atomic_write, atomic_write_bytes
 from .tum import format_timestamp, matrix_to_tum, read_tum, tum_to_matrix, write_tum
 
@@ -47,42 +48,32 @@ DEPTH_FACTOR = 5000.0
 
 
 @dataclass
-class Intrinsics:
-    """Pinhole intrinsics + image size + depth PNG scale (TUM: 5000 = 0.2 mm per unit)."""
+class Intrinsics(Config):
+    """Pinhole intrinsics + image size + depth PNG scale (TUM: 5000 = 0.2 mm per unit); ``intrinsics.json``
+    holds these keys (``depth_factor`` optional)."""
 
-    fx: float = 525.0
-    fy: float = 525.0
+    fx: float = option(525.0, gt=0)
+    fy: float = option(525.0, gt=0)
     cx: float = 319.5
     cy: float = 239.5
-    width: int = 640
-    height: int = 480
-    depth_factor: float = DEPTH_FACTOR
-
-    def __post_init__(self) -> None:
-        for k in ("fx", "fy", "depth_factor"):
-            v = float(getattr(self, k))
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"intrinsics.{k} must be finite and > 0, got {getattr(self, k)!r}")
-        for k in ("width", "height"):
-            v = getattr(self, k)
-            if isinstance(v, bool) or int(v) != v or int(v) <= 0:
-                raise ValueError(f"intrinsics.{k} must be a positive int, got {v!r}")
-            setattr(self, k, int(v))
+    width: int = option(640, gt=0)
+    height: int = option(480, gt=0)
+    depth_factor: float = option(DEPTH_FACTOR, gt=0)
 
     @property
     def K(self) -> np.ndarray:
         return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
 
-    def to_dict(self) -> dict:
-        return asdict(self)
-
     @classmethod
-    def from_dict(cls, d: dict) -> "Intrinsics":
-        missing = {"fx", "fy", "cx", "cy", "width", "height"} - set(d)
+    def read(cls, path: str | os.PathLike) -> "Intrinsics":
+        """``intrinsics.json``: every key but ``depth_factor`` is required (a file that leaves one out is
+        wrong, not default)."""
+        intr = cls.load(path)
+        with open(path, encoding="utf-8") as fh:
+            missing = {"fx", "fy", "cx", "cy", "width", "height"} - set(json.load(fh))
         if missing:
-            raise ValueError(f"intrinsics are missing {sorted(missing)}")
-        return cls(**{k: d[k] for k in ("fx", "fy", "cx", "cy", "width", "height")},
-                   depth_factor=d.get("depth_factor", DEPTH_FACTOR))
+            raise ValueError(f"{path}: intrinsics are missing {sorted(missing)}")
+        return intr
 
 
 # ---- poses (TUM lines and quaternions: holoscene.io.tum) -------------------------------------------
@@ -264,11 +255,7 @@ def read_tum_rgbd(directory: str | os.PathLike, max_dt: float = 0.02,
         if not (d / f).is_file():
             raise OSError(f"{str(d)!r} is not a TUM RGB-D directory: {f} is missing")
     if (d / "intrinsics.json").is_file():
-        try:
-            with open(d / "intrinsics.json", encoding="utf-8") as fh:
-                intr = Intrinsics.from_dict(json.load(fh))
-        except (UnicodeDecodeError, json.JSONDecodeError) as e:
-            raise ValueError(f"{d / 'intrinsics.json'}: not valid JSON ({e})") from None
+        intr = Intrinsics.read(d / "intrinsics.json")
     else:
         intr = intrinsics or Intrinsics()
     rgb = read_file_list(d / "rgb.txt")

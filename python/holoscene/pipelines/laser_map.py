@@ -10,18 +10,17 @@ from __future__ import annotations
 import os
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .._validation import reject_unknown_fields
+from ..config import Config, option
 from ..grid import OccupancyGrid, SensorModel
-from ..io.atomic import atomic_write
 from ..io.carmen import CarmenLog, read_carmen
 from ..io.mapserver import write_map_server
 from ..io.tum import write_tum
-from ..registration import ICPConfig, LaserOdometry, LaserOdometryConfig, scan_to_points, se2
+from ..registration import LaserOdometry, LaserOdometryConfig, scan_to_points, se2
 
 __all__ = ["LaserMapConfig", "LaserMapResult", "run_laser_map", "DEFAULT_MAX_RANGE"]
 
@@ -29,47 +28,16 @@ DEFAULT_MAX_RANGE = 80.0  #: used when neither the config nor the log's PARAMs g
 
 
 @dataclass
-class LaserMapConfig:
-    """Settings of :func:`run_laser_map` (the CLI flags mirror them). ``method``, ``mode``,
-    ``max_correspondence_distance`` and ``trim_fraction`` override the same settings in ``odometry``."""
+class LaserMapConfig(Config):
+    """Settings of :func:`run_laser_map` (the CLI flags write into them). The ICP settings (metric, gate,
+    trimming) and the odometry mode live in ``odometry``; ``odometry.max_range`` is set from ``max_range``."""
 
-    resolution: float = 0.05  #: grid cell size (m)
-    max_range: float | None = None  #: readings >= this are no-returns; None: the log's PARAM, else 80 m
-    method: str = "point_to_line"  #: ICP metric: point_to_line or point_to_point
-    mode: str = "scan_to_map"  #: scan_to_map or scan_to_scan
-    max_correspondence_distance: float = 0.5  #: ICP gate (m)
-    trim_fraction: float = 0.9  #: ICP trimming
-    use_odometry: bool = True  #: initial guess from the odometry increments (else constant velocity)
-    margin: float = 1.0  #: grid margin around the trajectory and all hits (m)
+    resolution: float = option(0.05, gt=0, doc="grid cell size (m)")
+    max_range: float | None = option(None, gt=0, doc="readings >= this are no-returns; null: the log's PARAM, else 80 m")
+    use_odometry: bool = option(True, doc="initial guess from the odometry increments (else constant velocity)")
+    margin: float = option(1.0, ge=0, doc="grid margin around the trajectory and all hits (m)")
     odometry: LaserOdometryConfig = field(default_factory=LaserOdometryConfig)
     sensor_model: SensorModel = field(default_factory=SensorModel)
-
-    def validate(self) -> None:
-        if not (isinstance(self.resolution, (int, float)) and self.resolution > 0):
-            raise ValueError(f"resolution must be > 0, got {self.resolution!r}")
-        if self.max_range is not None and not self.max_range > 0:
-            raise ValueError(f"max_range must be > 0, got {self.max_range!r}")
-        if self.method not in ("point_to_line", "point_to_point"):
-            raise ValueError(f"method must be 'point_to_line' or 'point_to_point', got {self.method!r}")
-        if self.mode not in ("scan_to_map", "scan_to_scan"):
-            raise ValueError(f"mode must be 'scan_to_map' or 'scan_to_scan', got {self.mode!r}")
-        if not self.max_correspondence_distance > 0:
-            raise ValueError(f"max_correspondence_distance must be > 0, got {self.max_correspondence_distance!r}")
-        if not self.margin >= 0:
-            raise ValueError(f"margin must be >= 0, got {self.margin!r}")
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "LaserMapConfig":
-        d = dict(d)
-        reject_unknown_fields(cls, d)
-        if isinstance(d.get("odometry"), dict):
-            d["odometry"] = LaserOdometryConfig.from_dict(d["odometry"])
-        if isinstance(d.get("sensor_model"), dict):
-            d["sensor_model"] = SensorModel.from_dict(d["sensor_model"])
-        return cls(**d)
 
 
 @dataclass
@@ -100,19 +68,16 @@ def run_laser_map(log: str | os.PathLike | CarmenLog, out_dir: str | os.PathLike
                   config: LaserMapConfig | None = None, progress: bool = True) -> LaserMapResult:
     """Laser odometry + mapping of a CARMEN log; writes the outputs into ``out_dir`` (created if missing;
     None writes nothing)."""
-    cfg = config or LaserMapConfig()
-    cfg.validate()
+    if config is not None and not isinstance(config, LaserMapConfig):
+        raise ValueError(f"config must be a LaserMapConfig, got {type(config).__name__}")
+    cfg = (config or LaserMapConfig()).validate()
     carmen = log if isinstance(log, CarmenLog) else read_carmen(log)
     scans = carmen.scans
     if not scans:
         raise ValueError("log: the CARMEN log has no FLASER scans")
     max_range = cfg.max_range if cfg.max_range is not None else (carmen.max_range or DEFAULT_MAX_RANGE)
-    odo_cfg = LaserOdometryConfig(**{**asdict(cfg.odometry), "icp": cfg.odometry.icp})
-    odo_cfg.icp = ICPConfig(**{**asdict(cfg.odometry.icp), "method": cfg.method,
-                               "max_correspondence_distance": cfg.max_correspondence_distance,
-                               "trim_fraction": cfg.trim_fraction})
-    odo_cfg.mode = cfg.mode
-    odo_cfg.max_range = max_range
+    cfg = cfg.updated({"max_range": float(max_range), "odometry.max_range": float(max_range)})  # as used
+    odo_cfg = cfg.odometry
     odometry = LaserOdometry(odo_cfg)
 
     # 1. laser odometry
@@ -157,12 +122,7 @@ def run_laser_map(log: str | os.PathLike | CarmenLog, out_dir: str | os.PathLike
         write_tum(paths["trajectory"], ts, T_base)
         paths.update(write_map_server(d, grid.probabilities(), cfg.resolution, (lo[0], lo[1], 0.0),
                                       observed=grid.observed_mask()))
-        import yaml
-
-        with atomic_write(d / "laser_map_config.yaml", "w") as fh:
-            yaml.safe_dump({**cfg.to_dict(), "max_range_used": float(max_range),
-                            "laser_offset": carmen.laser_offset}, fh, sort_keys=False)
-        paths["config"] = d / "laser_map_config.yaml"
+        paths["config"] = cfg.dump(d / "laser_map_config.yaml")
     n = len(scans)
     return LaserMapResult(
         timestamps=ts, T_world_laser=T_laser, T_world_base=T_base,

@@ -9,7 +9,7 @@ ships in scikit-image, compared side by side with OpenCV's StereoSGBM at the sam
 * ``v_disparity.png`` the v-disparity image with the fitted ground (floor) line in red,
 * ``labels.png`` road (floor, green) / obstacle (red) labels over the left image,
 * ``disparity.pfm`` holoscene's disparity as Middlebury PFM,
-* ``metrics.md`` and ``metrics.json`` the metrics table,
+* ``metrics.md`` and ``metrics.json`` the metrics table, ``demo_config.yaml`` the config used,
 
 and returns the metrics as a dict (other pipelines call it and extend the dict).
 
@@ -24,12 +24,15 @@ import json
 import math
 import os
 import time
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Literal
 
 import numpy as np
 
-__all__ = ["run_stereo_demo", "disparity_metrics", "fill_background", "opencv_sgbm", "format_metrics_table"]
+from ..config import Config, option
+
+__all__ = ["StereoDemoConfig", "run_stereo_demo", "disparity_metrics", "fill_background", "opencv_sgbm", "format_metrics_table"]
 
 
 def fill_background(disparity: np.ndarray) -> np.ndarray:
@@ -170,18 +173,21 @@ def format_metrics_table(metrics: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run_stereo_demo(
-    out_dir: str | os.PathLike,
-    *,
-    threads: int | None = None,
-    paths: int = 8,
-    repeats: int = 3,
-    label_tolerance: float = 1.0,
-    progress: bool = False,
-) -> dict:
+@dataclass
+class StereoDemoConfig(Config):
+    """Settings of :func:`run_stereo_demo` (``holoscene demo``)."""
+
+    paths: Literal[4, 8] = option(8, doc="SGM aggregation paths (OpenCV: 8 = MODE_HH, 4 = MODE_SGBM)")
+    repeats: int = option(3, ge=1, doc="timed runs per method; the median is reported")
+    label_tolerance: float = option(1.0, gt=0, doc="road/obstacle labelling: disparity tolerance (px) of the ground line")
+
+
+def run_stereo_demo(out_dir: str | os.PathLike, config: StereoDemoConfig | None = None, *,
+                    threads: int | None = None, progress: bool = False, **settings: Any) -> dict:
     """Run the stereo demo, write its files into ``out_dir`` (created if missing) and return the metrics.
 
-    ``threads``: thread count for both holoscene and OpenCV (None: holoscene's current setting)."""
+    ``config`` (or any of its fields as keywords, overriding it); ``threads``: thread count for both holoscene
+    and OpenCV (None: holoscene's current setting). The config used is written to ``demo_config.yaml``."""
     import cv2
 
     import holoscene
@@ -192,10 +198,8 @@ def run_stereo_demo(
     from holoscene.stereo.ground import OBSTACLE, ROAD, UNKNOWN, estimate_ground, v_disparity
     from holoscene.viz import colorize_disparity, error_map, label_overlay, save_image, v_disparity_image
 
-    if paths not in (4, 8):
-        raise ValueError(f"paths must be 4 or 8, got {paths!r}")
-    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
-        raise ValueError(f"repeats must be an int >= 1, got {repeats!r}")
+    cfg = (config or StereoDemoConfig()).updated(settings)
+    paths, repeats, label_tolerance = cfg.paths, cfg.repeats, cfg.label_tolerance
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise OSError(f"out_dir: {str(out)!r} exists and is not a directory")
@@ -291,6 +295,7 @@ def run_stereo_demo(
         write_pfm(out / "disparity.pfm", disp)
         table = format_metrics_table(metrics)
         atomic_write_bytes(out / "metrics.md", table.encode("utf-8"))
+        cfg.dump(out / "demo_config.yaml")
         atomic_write_bytes(out / "metrics.json", (json.dumps(_finite(metrics), indent=2, allow_nan=False) + "\n").encode("utf-8"))
         step("write")
         metrics["table"] = table

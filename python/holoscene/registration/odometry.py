@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 
-from .._validation import reject_unknown_fields
-from .icp import ICPConfig, ICPResult, ICPTarget, _as_se2, _check_rigid, icp2d, se2, se2_params
+from ..config import Config, option
+from .icp import ICPConfig, ICPResult, ICPTarget, icp2d
+from .se2 import as_se2, check_rigid, se2, se2_params
 
 __all__ = ["scan_to_points", "voxel_downsample", "ScanMatcher", "LaserOdometryConfig", "OdometryStep",
            "LaserOdometry"]
@@ -52,7 +54,7 @@ def _pose_matrix(pose, name: str) -> np.ndarray:
     arr = np.asarray(pose, dtype=np.float64)
     if arr.shape == (3,):
         return se2(*arr.tolist())
-    return _check_rigid(_as_se2(arr, name), name)
+    return check_rigid(as_se2(arr, name), name)
 
 
 class ScanMatcher:
@@ -73,32 +75,23 @@ class ScanMatcher:
 
 
 @dataclass
-class LaserOdometryConfig:
+class LaserOdometryConfig(Config):
     """Settings of :class:`LaserOdometry`."""
 
     icp: ICPConfig = field(default_factory=ICPConfig)
-    mode: str = "scan_to_map"  #: "scan_to_map" (local map of recent keyframes) or "scan_to_scan" (last keyframe)
-    max_range: float | None = None  #: readings >= max_range are no-returns (dropped)
-    min_range: float = 0.05  #: readings <= min_range are dropped
-    local_map_keyframes: int = 10  #: keyframes kept in the local map (scan_to_map)
-    keyframe_distance: float = 0.25  #: new keyframe after moving this far (m) ...
-    keyframe_angle: float = math.radians(10.0)  #: ... or turning this much (rad) since the last one
-    map_voxel: float = 0.05  #: voxel (m) of the local map's downsampling
-    max_correction_translation: float = 1.0  #: an ICP result farther than this (m) from the prediction ...
-    max_correction_rotation: float = 0.5  #: ... or rotated more (rad) is rejected (prediction kept)
-    reset_after_failures: int = 3  #: after this many ICP failures in a row the local map restarts from the
-    #: current scan at its predicted pose (0: never)
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "LaserOdometryConfig":
-        d = dict(d)
-        reject_unknown_fields(cls, d)
-        if isinstance(d.get("icp"), dict):
-            d["icp"] = ICPConfig.from_dict(d["icp"])
-        return cls(**d)
+    mode: Literal["scan_to_map", "scan_to_scan"] = option(
+        "scan_to_map", doc="scan_to_map (local map of recent keyframes) or scan_to_scan (last keyframe)")
+    max_range: float | None = option(None, gt=0, allow_inf=True, doc="readings >= max_range are no-returns (dropped)")
+    min_range: float = option(0.05, ge=0, doc="readings <= min_range are dropped")
+    local_map_keyframes: int = option(10, ge=1, doc="keyframes kept in the local map (scan_to_map)")
+    keyframe_distance: float = option(0.25, ge=0, doc="new keyframe after moving this far (m) ...")
+    keyframe_angle: float = option(math.radians(10.0), ge=0, doc="... or turning this much (rad) since the last one")
+    map_voxel: float = option(0.05, ge=0, doc="voxel (m) of the local map's downsampling (0: none)")
+    max_correction_translation: float = option(
+        1.0, gt=0, doc="an ICP result farther than this (m) from the prediction ...")
+    max_correction_rotation: float = option(0.5, gt=0, doc="... or rotated more (rad) is rejected (prediction kept)")
+    reset_after_failures: int = option(3, ge=0, doc="after this many ICP failures in a row the local map restarts "
+                                                    "from the current scan at its predicted pose (0: never)")
 
 
 @dataclass
@@ -133,12 +126,9 @@ class LaserOdometry:
     """
 
     def __init__(self, config: LaserOdometryConfig | None = None, T_world_start=None) -> None:
-        self.config = config or LaserOdometryConfig()
-        c = self.config
-        if c.mode not in ("scan_to_map", "scan_to_scan"):
-            raise ValueError(f"mode must be 'scan_to_map' or 'scan_to_scan', got {c.mode!r}")
-        if c.local_map_keyframes < 1:
-            raise ValueError(f"local_map_keyframes must be >= 1, got {c.local_map_keyframes}")
+        if config is not None and not isinstance(config, LaserOdometryConfig):
+            raise ValueError(f"config must be a LaserOdometryConfig, got {type(config).__name__}")
+        self.config = c = (config or LaserOdometryConfig()).validate()
         self._T_start = None if T_world_start is None else _pose_matrix(T_world_start, "T_world_start")
         self._keyframes: deque[np.ndarray] = deque(maxlen=1 if c.mode == "scan_to_scan" else c.local_map_keyframes)
         self._target: ICPTarget | None = None

@@ -10,19 +10,21 @@ matches the right pixel ``(x - d, y)``. The result is float32 (H, W) with NaN wh
 from __future__ import annotations
 
 import dataclasses
+import inspect
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
 from .. import _core
+from ..config import Config
 
 __all__ = ["SGMConfig", "SGM"]
 
 
 @dataclass
-class SGMConfig:
-    """Parameters of :class:`SGM` (dumpable with :meth:`to_dict`, loadable with :meth:`from_dict`).
+class SGMConfig(Config):
+    """Parameters of :class:`SGM` (a :class:`~holoscene.config.Config`: YAML/JSON load and dump).
 
     Attributes:
         max_disparity: one past the largest disparity searched (positive, at most the image width).
@@ -60,92 +62,29 @@ class SGMConfig:
     speckle_range: float = 1.0
     fill: bool = False
 
-    def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if f.type in ("int", int):
-                if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-                    raise ValueError(f"{f.name} must be an int, got {value!r}")
-                setattr(self, f.name, int(value))
-            elif f.type in ("float", float):
-                if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
-                    raise ValueError(f"{f.name} must be a number, got {value!r}")
-                if not np.isfinite(value):
-                    raise ValueError(f"{f.name} must be finite, got {value!r}")
-                setattr(self, f.name, float(value))
-            elif f.type in ("bool", bool):
-                if not isinstance(value, (bool, np.bool_)):
-                    raise ValueError(f"{f.name} must be a bool, got {value!r}")
-                setattr(self, f.name, bool(value))
-        # Range checks live in C++ (one source of truth); the image-width check happens in compute().
+    def check(self) -> None:
+        # Range rules live in C++ (one owner); the image-width check happens in compute().
         self._params().validate(0)
 
     def _params(self) -> Any:
         p = _core.stereo.SGMParams()
-        for f in dataclasses.fields(self):
-            setattr(p, f.name, getattr(self, f.name))
+        for k, v in self.to_dict().items():
+            setattr(p, k, v)
         return p
-
-    def to_dict(self) -> dict:
-        """Plain dict of the parameters (YAML/JSON serialisable)."""
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> "SGMConfig":
-        """Config from a dict; unknown keys raise ValueError."""
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - names)
-        if unknown:
-            raise ValueError(f"unknown SGMConfig keys: {unknown}")
-        return cls(**dict(data))
 
 
 class SGM:
     """Semi-Global Matching stereo matcher.
 
-    ``SGM(max_disparity=128, min_disparity=0, paths=8, ...)`` takes the fields of :class:`SGMConfig` as keyword
-    arguments (or use :meth:`from_config`). :meth:`compute` releases the GIL and runs on
+    ``SGM(max_disparity=128, min_disparity=0, paths=8, ...)`` takes the fields of :class:`SGMConfig`, in its
+    order or by keyword (or use :meth:`from_config`). :meth:`compute` releases the GIL and runs on
     ``min(2, holoscene.get_num_threads())`` threads (the forward and backward aggregation passes are SGM's two
     independent tasks); the result does not depend on the thread count. The matcher keeps its buffers between
     calls of one image size; calls on one matcher from several threads are serialised.
     """
 
-    def __init__(
-        self,
-        max_disparity: int = 128,
-        min_disparity: int = 0,
-        paths: int = 8,
-        *,
-        p1: int = 12,
-        p2: int = 90,
-        p2_gamma: float = 10.0,
-        census_width: int = 9,
-        census_height: int = 7,
-        uniqueness: int = 5,
-        lr_max_diff: int = 1,
-        subpixel: bool = True,
-        median: int = 3,
-        speckle_size: int = 100,
-        speckle_range: float = 1.0,
-        fill: bool = False,
-    ) -> None:
-        self._config = SGMConfig(
-            max_disparity=max_disparity,
-            min_disparity=min_disparity,
-            paths=paths,
-            p1=p1,
-            p2=p2,
-            p2_gamma=p2_gamma,
-            census_width=census_width,
-            census_height=census_height,
-            uniqueness=uniqueness,
-            lr_max_diff=lr_max_diff,
-            subpixel=subpixel,
-            median=median,
-            speckle_size=speckle_size,
-            speckle_range=speckle_range,
-            fill=fill,
-        )
+    def __init__(self, *args: Any, **fields: Any) -> None:
+        self._config = SGMConfig(*args, **fields)
         self._impl = _core.stereo.SGM(self._config._params())
 
     @classmethod
@@ -153,7 +92,7 @@ class SGM:
         """Matcher with the parameters of ``config``."""
         if not isinstance(config, SGMConfig):
             raise ValueError(f"config must be an SGMConfig, got {type(config).__name__}")
-        return cls(**config.to_dict())
+        return cls(**config.to_dict())  # a copy: later changes to ``config`` do not reach the matcher
 
     @property
     def config(self) -> SGMConfig:
@@ -181,3 +120,9 @@ class SGM:
 
     def __repr__(self) -> str:
         return f"SGM({self._config!r})"
+
+
+# help(SGM) shows the config's fields and defaults (the one list of them is SGMConfig).
+SGM.__init__.__signature__ = inspect.Signature(  # type: ignore[attr-defined]
+    [inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD),
+     *inspect.signature(SGMConfig).parameters.values()])

@@ -33,6 +33,9 @@ struct ICP2DConfig {
   double max_rmse = -1.0;                     ///< converged needs rmse <= this; < 0: 0.4 * max_correspondence_distance
   double min_degeneracy = 1e-2;               ///< point-to-line: converged needs the normalised Hessian's
                                               ///< smallest/largest eigenvalue ratio >= this (0 disables)
+
+  /// Throws std::invalid_argument naming the first field out of its range (the one owner of these rules).
+  void validate() const;
 };
 
 /// Outcome of one ICP run.
