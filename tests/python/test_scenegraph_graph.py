@@ -1,9 +1,14 @@
 """Scene graph data model: JSON round trip, validation errors, networkx conversion."""
 import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+import holoscene.scenegraph as sg
 from holoscene.scenegraph import (Box3D, ObjectNode, Relation, RoomNode, SceneGraph, relation_type_of)
 
 
@@ -106,3 +111,121 @@ def test_to_networkx():
     assert G.has_edge("cup_0", "desk_0", key="support")
     assert G.edges["cup_0", "desk_0", "support"]["specific"] == "on"
     assert G.number_of_nodes() == 5 and G.number_of_edges() == 3
+
+
+@pytest.mark.parametrize("mutate,message", [
+    (lambda d: d.update(version=2), "version: 2 is not supported (this reader reads version 1)"),
+    (lambda d: d.update(version=True), "version: True is not supported (this reader reads version 1)"),
+    (lambda d: d.pop("version"), "version: None is not supported (this reader reads version 1)"),
+    (lambda d: d.update(format="x"), "format: expected 'holoscene.scene_graph', got 'x'"),
+    (lambda d: d["objects"][2]["box"].update(size=[1, 1]), "objects[2].box.size: expected 3 numbers, got 2"),
+    (lambda d: d["objects"][1]["box"].update(center="up"), "objects[1].box.center: expected 3 numbers, got 'up'"),
+    (lambda d: d["objects"][0]["box"].update(yaw=None), "objects[0].box.yaw: expected a number, got None"),
+    (lambda d: d["objects"][0]["box"].pop("size"), "objects[0].box: missing ['size']"),
+    (lambda d: d["objects"][1].pop("category"), "objects[1]: missing ['category']"),
+    (lambda d: d["objects"][1].update(score=2), "objects[1].score: expected a number in [0, 1], got 2.0"),
+    (lambda d: d["objects"][0].update(room="room_9"), "objects[0].room: 'room_9' is not a room of the graph"),
+    (lambda d: d["objects"].append(dict(d["objects"][0])), "objects[3].id: duplicate node id 'desk_0'"),
+    (lambda d: d["rooms"][0]["box"].update(size=[4, 4, 0]), "rooms[0].box.size: must be positive, got [4.0, 4.0, 0.0]"),
+    (lambda d: d["rooms"][1].update(attributes=[1]), "rooms[1].attributes: expected a dict with string keys, got list"),
+    (lambda d: d.update(attributes="x"), "attributes: expected a dict with string keys, got str"),
+    (lambda d: d["relations"][1].update(target="ghost"), "relations[1].target: 'ghost' is not a node"),
+    (lambda d: d["relations"][0].update(target="cup_0"), "relations[0].target: 'cup_0' is the same as the source"),
+    (lambda d: d["relations"].append(7), "relations[3]: expected a JSON object, got 7"),
+    (lambda d: d["relations"].append({"source": "desk_0", "target": "cup_0", "type": "support"}),
+     "relations[3]: support 'desk_0'->'cup_0' contradicts the existing 'cup_0'->'desk_0'"),
+])
+def test_error_names_the_key_path(mutate, message):
+    doc = office_graph().to_dict()
+    mutate(doc)
+    with pytest.raises(ValueError) as info:
+        sg.graph_from_dict(doc)
+    assert str(info.value) == message
+
+
+def test_version_is_checked_before_the_records():
+    doc = office_graph().to_dict()
+    doc["version"] = 2
+    doc["objects"][0]["box"] = "broken"
+    with pytest.raises(ValueError, match=r"^version: 2 is not supported"):
+        SceneGraph.from_json(json.dumps(doc))
+
+
+def test_support_cycle_error_names_relations():
+    doc = office_graph().to_dict()
+    doc["relations"] += [{"source": "desk_0", "target": "chair_0", "type": "support"},
+                         {"source": "chair_0", "target": "cup_0", "type": "support"}]
+    with pytest.raises(ValueError, match=r"^relations: support relations form a cycle: "):
+        sg.graph_from_dict(doc)
+
+
+def test_direct_construction_errors_name_the_record_and_field():
+    with pytest.raises(ValueError, match=r"^object 'a': box\.size: must be positive"):
+        ObjectNode("a", "cup", ((0, 0, 0), (1, -1, 1)))
+    with pytest.raises(ValueError, match=r"^object 'a': box: missing \['size'\]"):
+        ObjectNode("a", "cup", {"center": [0, 0, 0]})
+    with pytest.raises(ValueError, match=r"^box\.center: expected 3 numbers, got 2$"):
+        Box3D((0, 0), (1, 1, 1))
+    assert ObjectNode("a", "cup", {"center": [0, 0, 0], "size": [1, 2, 3]}).box == Box3D((0, 0, 0), (1, 2, 3))
+
+
+def test_functions_and_methods_are_one_conversion(tmp_path):
+    g = office_graph()
+    assert sg.graph_to_dict(g) == g.to_dict() and sg.graph_to_json(g) == g.to_json()
+    assert sg.graph_from_json(g.to_json()) == g and sg.graph_from_dict(g.to_dict()) == g
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    sg.write_scene_graph(a, g)
+    g.save(b)
+    assert a.read_bytes() == b.read_bytes() == g.to_json().encode()
+    assert sg.read_scene_graph(a) == g
+
+
+def test_write_validates_first_and_keeps_the_old_file(tmp_path):
+    p = tmp_path / "g.json"
+    sg.write_scene_graph(p, office_graph())
+    before = p.read_bytes()
+    bad = office_graph()
+    bad.relations.append(Relation("desk_0", "cup_0", "support"))  # bypasses add_relation checks
+    with pytest.raises(ValueError, match="contradicts"):
+        sg.write_scene_graph(p, bad)
+    assert p.read_bytes() == before
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["g.json"]
+
+
+def test_networkx_round_trip():
+    pytest.importorskip("networkx")
+    g = office_graph()
+    G = sg.to_networkx(g)
+    assert G.nodes["room_0"]["size"] == (4.0, 4.0, 2.8) and G.nodes["room_1"]["center"] is None
+    g2 = sg.from_networkx(G)
+    assert list(g2.rooms.values()) == list(g.rooms.values())
+    assert list(g2.objects.values()) == list(g.objects.values())
+    assert g2.attributes == g.attributes
+    key = lambda r: (r.source, r.target, r.type)  # noqa: E731
+    assert sorted(g2.relations, key=key) == sorted(g.relations, key=key)
+    G.add_node("stray")
+    with pytest.raises(ValueError, match="'stray': kind"):
+        sg.from_networkx(G)
+
+
+def test_package_exports_and_old_module():
+    old = {"FORMAT", "VERSION", "RELATION_TYPES", "RELATION_WORDS", "SCENE_TYPES", "relation_type_of", "Box3D",
+           "ObjectNode", "RoomNode", "Relation", "SceneGraph"}
+    assert old <= set(sg.__all__) and all(hasattr(sg, n) for n in sg.__all__)
+    from holoscene.scenegraph import graph
+    assert set(graph.__all__) == old and all(getattr(graph, n) is getattr(sg, n) for n in old)
+    assert sg.SCENE_TYPES == ("bedroom", "living_room", "kitchen", "office", "bathroom", "dining_room",
+                              "conference_room")
+
+
+def test_sim_scene_types_match_the_model():
+    """sim.indoor_grammar still has its own copy of SCENE_TYPES; it must not drift from the model's."""
+    from holoscene.sim.indoor_grammar import SCENE_TYPES
+    assert SCENE_TYPES == sg.SCENE_TYPES
+
+
+def test_import_does_not_load_networkx():
+    code = "import sys, holoscene.scenegraph; print('networkx' in sys.modules)"
+    env = dict(os.environ, PYTHONPATH=str(Path(sg.__file__).parents[2]))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+    assert out.stdout.strip() == "False"
