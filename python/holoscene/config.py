@@ -102,7 +102,10 @@ def _coerce(value: Any, tp: Any, key: str, allow_inf: bool = False) -> Any:
         raise ConfigError(key, f"must be one of {', '.join(map(repr, args))}, got {value!r}")
     if isinstance(tp, type) and issubclass(tp, Config):
         if isinstance(value, tp):
-            return value
+            try:
+                return value.validate()
+            except ConfigError as exc:
+                raise exc.within(key) from None
         return tp.from_dict(value, _prefix=key)
     if tp is bool:
         if isinstance(value, (bool, np.bool_)):
@@ -185,11 +188,11 @@ class Config:
             self.check()
         except ConfigError:
             raise
-        except ValueError as exc:  # a rule owned by the C++ core: its message starts with the field name
+        except ValueError as exc:  # a rule owned by the C++ core: "<field> must ..." names the field
             text = str(exc)
-            name = text.split(" ", 1)[0]
-            if name in {f.name for f, _ in _schema(type(self))}:
-                raise ConfigError(name, text[len(name):].strip()) from None
+            m = re.match(r"(\w+) (must .*)", text, re.S)
+            if m and m.group(1) in {f.name for f, _ in _schema(type(self))}:
+                raise ConfigError(m.group(1), m.group(2)) from None
             raise ConfigError("", text) from None
         return self
 

@@ -137,4 +137,4 @@ def test_bad_arguments(pair, tmp_path, capsys):
     rc, _, err = _run(["stereo", lp, rp, "--max-disp", 48, "--out", tmp_path / "nodir" / "d.pfm"], capsys)
     assert rc == 2 and "does not exist" in err
     rc, _, err = _run(["stereo", lp, rp, "--max-disp", 0, "--out", tmp_path / "d.pfm"], capsys)
-    assert rc == 2 and "max_disparity" in err
+    assert rc == 2 and "--max-disp: must be positive" in err
