@@ -389,7 +389,9 @@ def test_map_server_image_convention():
     L[2, 3] = logit(0.1)   # top-right free
     L[1, 1] = logit(0.5 + 1e-3)
     g = OccupancyGrid.from_log_odds(g, L, observed=L != 0)
-    img = g.to_map_image()
+    from holoscene.io.mapserver import map_image
+
+    img = map_image(g.trinary())
     assert img.dtype == np.uint8 and img.shape == (3, 4)
     assert img[2, 0] == 0 and img[0, 3] == 254       # row 0 = top of the map
     assert img[1, 1] == 205 and (img == 205).sum() == 10

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import yaml
 
-from holoscene.io.mapserver import (FREE, OCCUPIED, UNKNOWN, probabilities_to_trinary, read_map_server, read_pgm,
-                                    write_map_server)
+from holoscene.grid import probabilities_to_trinary
+from holoscene.io.mapserver import FREE, OCCUPIED, UNKNOWN, map_image, read_map_server, read_pgm, write_map_server
 
 
 def parse_pgm(data: bytes):
@@ -30,11 +30,13 @@ def parse_pgm(data: bytes):
 
 def test_trinary_thresholds():
     p = np.array([[0.1, 0.5, 0.9], [0.195, 0.66, np.nan]])
-    img = probabilities_to_trinary(p)
+    cells = probabilities_to_trinary(p)
+    np.testing.assert_array_equal(cells, [[0, -1, 1], [0, 1, -1]])  # grid orientation, NaN unknown
+    img = map_image(cells)
     # row 0 of the image is the last grid row (top = max y)
     np.testing.assert_array_equal(img, [[FREE, OCCUPIED, UNKNOWN], [FREE, UNKNOWN, OCCUPIED]])
     obs = np.array([[True, True, False], [True, True, True]])
-    np.testing.assert_array_equal(probabilities_to_trinary(p, observed=obs)[1], [FREE, UNKNOWN, UNKNOWN])
+    np.testing.assert_array_equal(map_image(probabilities_to_trinary(p, observed=obs))[1], [FREE, UNKNOWN, UNKNOWN])
 
 
 def test_write_and_read_back(tmp_path):
@@ -42,7 +44,7 @@ def test_write_and_read_back(tmp_path):
     prob = np.full((H, W), 0.5)
     prob[5:10, :] = 0.05  # free band near the bottom (low y)
     prob[30, 10:20] = 0.95  # occupied wall near the top
-    paths = write_map_server(tmp_path, prob, 0.05, (-1.5, 2.0))
+    paths = write_map_server(tmp_path, probabilities_to_trinary(prob), 0.05, (-1.5, 2.0))
     assert set(paths) == {"pgm", "yaml", "png"}
     magic, w, h, maxval, px = parse_pgm(paths["pgm"].read_bytes())
     assert (magic, w, h, maxval) == (b"P5", W, H, 255)
@@ -82,9 +84,11 @@ def test_read_pgm_with_comment_and_errors(tmp_path):
 
 
 def test_bad_arguments(tmp_path):
-    with pytest.raises(ValueError, match="prob must be"):
-        write_map_server(tmp_path, np.zeros(5), 0.05, (0, 0))
+    with pytest.raises(ValueError, match="cells must be"):
+        write_map_server(tmp_path, np.zeros(5, np.int8), 0.05, (0, 0))
+    with pytest.raises(ValueError, match="cells must be"):
+        write_map_server(tmp_path, np.full((2, 2), 0.5), 0.05, (0, 0))  # probabilities: classify them first
     with pytest.raises(ValueError, match="resolution"):
-        write_map_server(tmp_path, np.zeros((2, 2)), 0.0, (0, 0))
+        write_map_server(tmp_path, np.zeros((2, 2), np.int8), 0.0, (0, 0))
     with pytest.raises(OSError, match="out_dir"):
-        write_map_server(tmp_path / "nope", np.zeros((2, 2)), 0.05, (0, 0))
+        write_map_server(tmp_path / "nope", np.zeros((2, 2), np.int8), 0.05, (0, 0))

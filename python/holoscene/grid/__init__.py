@@ -5,10 +5,12 @@
   :func:`elevation_map` / :func:`grow_road` -- the simplified DEM road propagation.
 - :func:`fuse` -- naive-Bayes fusion of laser and stereo grids where the stereo grid is reliable.
 - :class:`OctoMap3D` -- 3D occupancy (OctoMap), `.bt` read/write.
+- :func:`probabilities_to_trinary` -- occupied / free / unknown cells for map writers and evaluation.
 """
 from .fusion import FusionConfig, fuse, fuse_probabilities, reliability_mask
 from .occupancy import OccupancyGrid, SensorModel, logit, probability
 from .octomap3d import OctoMap3D, OctoMapConfig
+from .trinary import probabilities_to_trinary
 from .stereo import (LABEL_OBSTACLE, LABEL_ROAD, LABEL_UNKNOWN, StereoCamera, StereoGridConfig, elevation_map,
                      grow_road, points_from_disparity, road_from_points, stereo_grid)
 
@@ -17,5 +19,5 @@ __all__ = [
     "StereoCamera", "StereoGridConfig", "stereo_grid", "points_from_disparity",
     "elevation_map", "grow_road", "road_from_points", "LABEL_UNKNOWN", "LABEL_ROAD", "LABEL_OBSTACLE",
     "FusionConfig", "fuse", "fuse_probabilities", "reliability_mask",
-    "OctoMap3D", "OctoMapConfig",
+    "OctoMap3D", "OctoMapConfig", "probabilities_to_trinary",
 ]

@@ -9,7 +9,7 @@ import numpy as np
 from .. import _core
 from .._validation import number as _number
 from ..config import Config
-from ..io.mapserver import probabilities_to_trinary
+from .trinary import probabilities_to_trinary
 
 __all__ = ["SensorModel", "OccupancyGrid", "logit", "probability"]
 
@@ -220,14 +220,11 @@ class OccupancyGrid:
             raise ValueError(f"threshold must be in (0, 1), got {t}")
         return self.observed_mask() & (self._g.log_odds() < logit(t))
 
-    def to_map_image(self, occupied_thresh: float = 0.65, free_thresh: float = 0.196) -> np.ndarray:
-        """(H, W) uint8 image in the ROS map_server convention (``negate: 0``): occupied (p > occupied_thresh)
-        0, free (p < free_thresh) 254, otherwise/unknown 205; row 0 is the top of the map (largest y), as
-        map_server images are stored. The YAML's ``origin`` is this grid's ``origin``."""
+    def trinary(self, occupied_thresh: float = 0.65, free_thresh: float = 0.196) -> np.ndarray:
+        """(H, W) int8 cells in grid orientation: 1 occupied (p > occupied_thresh), 0 free (p < free_thresh),
+        -1 otherwise or never observed (see :func:`holoscene.grid.probabilities_to_trinary`)."""
         o = _number(occupied_thresh, "occupied_thresh")
         f = _number(free_thresh, "free_thresh")
-        if not 0 < f < o < 1:
-            raise ValueError(f"need 0 < free_thresh < occupied_thresh < 1, got {f} and {o}")
         return probabilities_to_trinary(self.probabilities(), o, f, self.observed_mask())
 
     def copy(self) -> "OccupancyGrid":

@@ -14,10 +14,10 @@ import numpy as np
 
 from .atomic import atomic_write, atomic_write_bytes
 
-__all__ = ["FREE", "OCCUPIED", "UNKNOWN", "MapServerMap", "probabilities_to_trinary", "write_map_server",
+__all__ = ["FREE", "OCCUPIED", "UNKNOWN", "MapServerMap", "map_image", "write_map_server",
            "read_map_server", "read_pgm", "encode_pgm"]
 
-FREE, OCCUPIED, UNKNOWN = 254, 0, 205
+FREE, OCCUPIED, UNKNOWN = 254, 0, 205  #: map_server pixel values (negate: 0)
 
 
 @dataclass
@@ -44,27 +44,15 @@ class MapServerMap:
         return out[::-1].copy()
 
 
-def probabilities_to_trinary(prob, occupied_thresh: float = 0.65, free_thresh: float = 0.196,
-                             observed=None) -> np.ndarray:
-    """(H, W) occupancy probabilities in grid orientation (row 0 = lowest y) -> map_server image (H, W) uint8
-    with row 0 = top: p > occupied_thresh -> 0, p < free_thresh -> 254, else (or NaN, or not ``observed``) 205."""
-    p = np.asarray(prob, dtype=np.float64)
-    if p.ndim != 2 or p.size == 0:
-        raise ValueError(f"prob must be a non-empty (H, W) array, got shape {p.shape}")
-    if not 0.0 <= free_thresh < occupied_thresh <= 1.0:
-        raise ValueError(f"need 0 <= free_thresh < occupied_thresh <= 1, got {free_thresh} and {occupied_thresh}")
-    img = np.full(p.shape, UNKNOWN, dtype=np.uint8)
-    with np.errstate(invalid="ignore"):
-        occ = p > occupied_thresh
-        free = p < free_thresh
-    if observed is not None:
-        obs = np.asarray(observed, dtype=bool)
-        if obs.shape != p.shape:
-            raise ValueError(f"observed must have shape {p.shape}, got {obs.shape}")
-        occ &= obs
-        free &= obs
-    img[occ] = OCCUPIED
-    img[free] = FREE
+def map_image(cells) -> np.ndarray:
+    """Trinary cells (H, W) in grid orientation (row 0 = lowest y; 1 occupied, 0 free, -1 unknown, as
+    :func:`holoscene.grid.probabilities_to_trinary` gives) -> map_server image (H, W) uint8 with row 0 = top."""
+    c = np.asarray(cells)
+    if c.ndim != 2 or c.size == 0 or c.dtype.kind not in "iu":
+        raise ValueError(f"cells must be a non-empty (H, W) integer array of 1/0/-1, got {c.dtype} {c.shape}")
+    img = np.full(c.shape, UNKNOWN, dtype=np.uint8)
+    img[c == 1] = OCCUPIED
+    img[c == 0] = FREE
     return np.ascontiguousarray(img[::-1])
 
 
@@ -113,13 +101,13 @@ def read_pgm(path: str | os.PathLike) -> np.ndarray:
     return np.frombuffer(data, dtype=np.uint8, count=w * h, offset=i).reshape(h, w).copy()
 
 
-def write_map_server(out_dir: str | os.PathLike, prob, resolution: float, origin, *, name: str = "map",
-                     occupied_thresh: float = 0.65, free_thresh: float = 0.196, observed=None,
-                     png: bool = True) -> dict[str, Path]:
+def write_map_server(out_dir: str | os.PathLike, cells, resolution: float, origin, *, name: str = "map",
+                     occupied_thresh: float = 0.65, free_thresh: float = 0.196, png: bool = True) -> dict[str, Path]:
     """Write ``<name>.pgm``, ``<name>.yaml`` (and ``<name>.png``) into ``out_dir`` atomically.
 
-    ``prob``: (H, W) occupancy probabilities, row 0 at ``origin``'s y (grid orientation); ``origin``: (x0, y0)
-    world position of the grid's lower-left corner. Returns the paths written.
+    ``cells``: (H, W) trinary grid (1 occupied, 0 free, -1 unknown; e.g. ``OccupancyGrid.trinary()``), row 0
+    at ``origin``'s y (grid orientation); ``origin``: (x0, y0) world position of the grid's lower-left corner;
+    the thresholds are written into the YAML for map_server's reader. Returns the paths written.
     """
     d = Path(out_dir)
     if not d.is_dir():
@@ -130,7 +118,7 @@ def write_map_server(out_dir: str | os.PathLike, prob, resolution: float, origin
     if o.size not in (2, 3) or not np.all(np.isfinite(o)):
         raise ValueError(f"origin must be (x0, y0) or (x0, y0, yaw), got {origin!r}")
     yaw = float(o[2]) if o.size == 3 else 0.0
-    img = probabilities_to_trinary(prob, occupied_thresh, free_thresh, observed)
+    img = map_image(cells)
     paths = {"pgm": d / f"{name}.pgm", "yaml": d / f"{name}.yaml"}
     atomic_write_bytes(paths["pgm"], encode_pgm(img))
     if png:

@@ -120,8 +120,7 @@ def run_laser_map(log: str | os.PathLike | CarmenLog, out_dir: str | os.PathLike
         d.mkdir(parents=True, exist_ok=True)
         paths["trajectory"] = d / "trajectory.tum"
         write_tum(paths["trajectory"], ts, T_base)
-        paths.update(write_map_server(d, grid.probabilities(), cfg.resolution, (lo[0], lo[1], 0.0),
-                                      observed=grid.observed_mask()))
+        paths.update(write_map_server(d, grid.trinary(), cfg.resolution, (lo[0], lo[1], 0.0)))
         paths["config"] = cfg.dump(d / "laser_map_config.yaml")
     n = len(scans)
     return LaserMapResult(
