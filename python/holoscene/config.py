@@ -32,7 +32,7 @@ import types
 import typing
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Literal, Mapping, TypeVar, Union
+from typing import Any, Callable, Literal, Mapping, TypeVar, Union
 
 import numpy as np
 
@@ -169,6 +169,30 @@ def _schema(cls: type) -> tuple[tuple[dataclasses.Field, Any], ...]:
     return tuple((f, hints[f.name]) for f in dataclasses.fields(cls) if f.init)
 
 
+def _fast(tp: Any, allow_inf: bool) -> Callable[[Any, str], Any]:
+    """A converter that returns values already of the exact type at once (configs are validated on every
+    construction, some in hot loops) and leaves everything else to :func:`_coerce`."""
+    if tp is float:
+        def conv(v: Any, key: str) -> Any:
+            if type(v) is float and (v - v == 0.0 or (allow_inf and v == v)):
+                return v
+            return _coerce(v, tp, key, allow_inf)
+        return conv
+    if tp in (int, bool, str):
+        return lambda v, key: v if type(v) is tp else _coerce(v, tp, key, allow_inf)
+    if typing.get_origin(tp) is Literal:
+        choices = {(type(c), c) for c in typing.get_args(tp)}
+        return lambda v, key: v if (type(v), v) in choices else _coerce(v, tp, key, allow_inf)
+    return lambda v, key: _coerce(v, tp, key, allow_inf)
+
+
+@lru_cache(maxsize=None)
+def _validators(cls: type) -> tuple[tuple[str, Callable[[Any, str], Any], Mapping[str, float]], ...]:
+    """(name, converter, bounds) of every field of ``cls``."""
+    return tuple((f.name, _fast(tp, f.metadata.get("allow_inf", False)), f.metadata.get("bounds", {}))
+                 for f, tp in _schema(cls))
+
+
 class Config:
     """Base of every holoscene config dataclass (see the module docstring)."""
 
@@ -180,10 +204,11 @@ class Config:
 
     def validate(self: C) -> C:
         """Coerce every field to its annotated type, check its bounds, then :meth:`check`; returns self."""
-        for f, tp in _schema(type(self)):
-            value = _coerce(getattr(self, f.name), tp, f.name, f.metadata.get("allow_inf", False))
-            _check_bounds(value, f.metadata.get("bounds", {}), f.name)
-            object.__setattr__(self, f.name, value)
+        for name, conv, bounds in _validators(type(self)):
+            value = conv(getattr(self, name), name)
+            if bounds:
+                _check_bounds(value, bounds, name)
+            object.__setattr__(self, name, value)
         try:
             self.check()
         except ConfigError:

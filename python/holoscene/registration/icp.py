@@ -1,10 +1,11 @@
 """2D ICP: typed wrapper over the C++ kernel."""
 from __future__ import annotations
 
+import dataclasses
 import math
 import typing
 from dataclasses import dataclass, field
-from typing import Literal, Union
+from typing import Any, Literal, Union
 
 import numpy as np
 
@@ -95,12 +96,23 @@ class ICPConfig(Config):
         self._to_core()
 
     def _to_core(self):
-        c = _reg.ICP2DConfig()
-        for k, v in self.to_dict().items():
-            if k != "normal_neighbors":
-                setattr(c, k, -1.0 if v is None else v)
-        c.validate()
-        return c
+        """The C++ struct of these values (validated there), shared by configs with equal values: icp2d runs
+        once per scan and builds its config each time."""
+        key = tuple(getattr(self, n) for n in _CORE_FIELDS)
+        core = _CORE_CACHE.get(key)
+        if core is None:
+            core = _reg.ICP2DConfig()
+            for k, v in zip(_CORE_FIELDS, key):
+                setattr(core, k, -1.0 if v is None else v)
+            core.validate()
+            if len(_CORE_CACHE) < 256:
+                _CORE_CACHE[key] = core
+        return core
+
+
+_FIELDS = tuple(f.name for f in dataclasses.fields(ICPConfig))
+_CORE_FIELDS = tuple(n for n in _FIELDS if n != "normal_neighbors")
+_CORE_CACHE: dict[tuple, Any] = {}
 
 
 @dataclass
@@ -160,7 +172,12 @@ def icp2d(source, target: TargetLike, T_init=None, method: str | None = None, *,
     if tolerance is not None:
         settings["tolerance_translation"] = settings["tolerance_rotation"] = tolerance
     if settings:
-        c = c.updated(settings)
+        unknown = sorted(set(settings) - set(_FIELDS))
+        if unknown:
+            raise ValueError(f"icp2d got unknown settings {unknown}; ICPConfig has {', '.join(_FIELDS)}")
+        c = dataclasses.replace(c, **settings)  # validated as it is built
+    else:
+        c.validate()  # its fields may have changed since it was built
     src = _as_points(source, "source", check_finite=False)  # C++ reports the first non-finite row
     if isinstance(target, ICPTarget):
         core_target = target._target
@@ -170,7 +187,7 @@ def icp2d(source, target: TargetLike, T_init=None, method: str | None = None, *,
         k = c.normal_neighbors if c.method == "point_to_line" else 0
         core_target = _reg.ICPTarget(_as_points(target, "target"), int(k))
     T0 = np.eye(3) if T_init is None else _as_se2(T_init, "T_init")
-    out = _reg.icp2d(src, core_target, T0, c.validate()._to_core())  # fields may have changed since it was built
+    out = _reg.icp2d(src, core_target, T0, c._to_core())
     return ICPResult(T_target_source=np.asarray(out["T_target_source"]), iterations=int(out["iterations"]),
                      inlier_ratio=float(out["inlier_ratio"]), rmse=float(out["rmse"]),
                      converged=bool(out["converged"]), num_inliers=int(out["num_inliers"]),
