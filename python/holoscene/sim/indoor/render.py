@@ -9,9 +9,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..detect.apriltag import apriltag_bitmap
-from .indoor_world import TAG_FAMILY, IndoorWorld, Part
-from .render import Scene
+from ...detect.apriltag import apriltag_bitmap
+from .world import TAG_FAMILY, IndoorWorld, Part
+from ..render import Scene
 
 __all__ = ["DepthNoise", "RenderedWorld", "build_render_world", "look_at"]
 

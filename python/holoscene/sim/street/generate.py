@@ -48,14 +48,14 @@ from typing import Callable
 
 import numpy as np
 
-from . import street_world as W
-from .kitti_writer import ensure_dir, write_calib, write_json, write_kitti_disparity, write_png
-from .render import Scene
-from .textures import shade
-from ..io.atomic import atomic_write_bytes
-from ..io.carmen import CarmenWriter
-from ..io.mapserver import write_map_server
-from ..io.tum import write_tum
+from . import models as W
+from .writer import ensure_dir, write_calib, write_json, write_kitti_disparity, write_png
+from ..render import Scene
+from ..textures import shade
+from ...io.atomic import atomic_write_bytes
+from ...io.carmen import CarmenWriter
+from ...io.mapserver import write_map_server
+from ...io.tum import write_tum
 
 __all__ = ["StreetConfig", "StreetWorld", "StereoRig", "LaserConfig", "generate_street", "build_world",
            "occupancy_grid"]
@@ -595,7 +595,7 @@ def generate_street(out_dir: str | Path, config: StreetConfig | None = None, pro
     prev_gt = None
     from concurrent.futures import ThreadPoolExecutor
 
-    from .. import get_num_threads
+    from ... import get_num_threads
 
     pool = ThreadPoolExecutor(1) if get_num_threads() > 1 else None
     iterator = range(cfg.frames)

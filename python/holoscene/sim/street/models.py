@@ -20,8 +20,8 @@ from typing import Callable
 
 import numpy as np
 
-from .geometry import pose, pose_xy_yaw, rot_z
-from .textures import Material
+from ..geometry import pose, pose_xy_yaw, rot_z
+from ..textures import Material
 
 # ---- cross-section ---------------------------------------------------------------------------------
 LANE_W = 3.5

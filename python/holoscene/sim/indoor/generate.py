@@ -28,12 +28,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..io.atomic import atomic_write, atomic_write_bytes
-from ..io.tum_rgbd import Intrinsics, TumRgbdWriter
-from .detector import DetectorConfig, GTBox, SimulatedDetector
-from .indoor_grammar import normalise_scene_type
-from .indoor_render import DepthNoise, RenderedWorld, build_render_world, look_at
-from .indoor_world import (IndoorWorld, TAG_FAMILY, build_world, clearance_map, grid_path, occupancy_grid)
+from ...io.atomic import atomic_write, atomic_write_bytes
+from ...io.tum_rgbd import Intrinsics, TumRgbdWriter
+from ..detector import DetectorConfig, GTBox, SimulatedDetector
+from .grammar import normalise_scene_type
+from .render import DepthNoise, RenderedWorld, build_render_world, look_at
+from .world import (IndoorWorld, TAG_FAMILY, build_world, clearance_map, grid_path, occupancy_grid)
 
 __all__ = ["IndoorConfig", "generate_indoor", "generate_indoor_sequence", "camera_trajectory",
            "DEFAULT_ROOMS"]
@@ -249,7 +249,7 @@ def generate_indoor_sequence(out_dir: str | os.PathLike, config: IndoorConfig, p
                                                    + 7919 * config.seed}))
     tag_detector = None
     if config.detect_apriltags:
-        from ..detect.apriltag import AprilTagDetector
+        from ...detect.apriltag import AprilTagDetector
 
         tag_detector = AprilTagDetector(TAG_FAMILY)
     frames_gt = []

@@ -17,9 +17,9 @@ from typing import Iterable
 import cv2
 import numpy as np
 
-from ..io.atomic import atomic_write_bytes
-from ..io.disparity import KITTI_MAX_DISPARITY
-from ..io.disparity import read_kitti_png as read_kitti_disparity  # noqa: F401  (the one KITTI PNG reader)
+from ...io.atomic import atomic_write_bytes
+from ...io.disparity import KITTI_MAX_DISPARITY
+from ...io.disparity import read_kitti_png as read_kitti_disparity  # noqa: F401  (the one KITTI PNG reader)
 
 __all__ = ["write_png", "write_kitti_disparity", "read_kitti_disparity", "write_calib", "write_json"]
 

@@ -16,9 +16,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..scenegraph.graph import Box3D, ObjectNode, Relation, RoomNode, SceneGraph
-from .geometry import pose, rot_z
-from .indoor_grammar import CATEGORIES, SCENE_GRAMMAR, WOOD, normalise_scene_type
+from ...scenegraph.graph import Box3D, ObjectNode, Relation, RoomNode, SceneGraph
+from ..geometry import pose, rot_z
+from .grammar import CATEGORIES, SCENE_GRAMMAR, WOOD, normalise_scene_type
 
 __all__ = ["Part", "Surface", "WorldObject", "Room", "Tag", "IndoorWorld", "build_world", "TAG_FAMILY",
            "WALL_HEIGHT", "WALL_THICKNESS"]
