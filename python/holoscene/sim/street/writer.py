@@ -1,11 +1,13 @@
-"""Writers for the simulated sequences, in the ecosystem's layouts (all outputs atomic).
+"""Writers of the street sequence's files, in the ecosystem's layouts (all outputs atomic).
 
 * KITTI stereo: ``image_2/NNNNNN.png`` (left), ``image_3/NNNNNN.png`` (right), ``disp_gt/NNNNNN.png``
   (16-bit PNG, disparity * 256, 0 = invalid), ``calib.txt`` (``P2:``/``P3:`` 3x4 rows, plus ``baseline:``
   and ``focal:`` lines).
-* CARMEN laser logs: :class:`holoscene.io.carmen.CarmenWriter`.
+* CARMEN laser logs: :class:`holoscene.io.carmen.CarmenWriter`, set up (header comments, PARAMs) by
+  :func:`front_laser_log` / :func:`corner_laser_log`.
 * TUM trajectories: :func:`holoscene.io.tum.write_tum`.
-* Per-frame labels: JSON.
+* Per-frame labels: JSON; the configuration: ``sim_config.json``.
+* GT occupancy: ``occupancy_gt.npz`` (deterministic zip) + ``occupancy_gt.pgm`` / ``.yaml`` (ROS map_server).
 """
 from __future__ import annotations
 
@@ -18,10 +20,17 @@ import cv2
 import numpy as np
 
 from ...io.atomic import atomic_write_bytes
+from ...io.carmen import CarmenWriter
 from ...io.disparity import KITTI_MAX_DISPARITY
 from ...io.disparity import read_kitti_png as read_kitti_disparity  # noqa: F401  (the one KITTI PNG reader)
+from ...io.mapserver import write_map_server
 
-__all__ = ["write_png", "write_kitti_disparity", "read_kitti_disparity", "write_calib", "write_json"]
+__all__ = ["write_png", "write_kitti_disparity", "read_kitti_disparity", "write_calib", "write_json",
+           "write_sim_config", "front_laser_log", "corner_laser_log", "write_occupancy_gt", "save_npz_deterministic"]
+
+# CARMEN logs: ipc hostname of every message; readings in mm (no-return = max_range + 1, so that readers using
+# either r >= max or r > max treat it as no-return).
+_CARMEN_HOST = "holoscene-sim"
 
 
 def write_png(path: str | os.PathLike, image: np.ndarray) -> None:
@@ -77,3 +86,66 @@ def ensure_dir(path: str | os.PathLike) -> Path:
     p = Path(path)
     p.mkdir(parents=True, exist_ok=True)
     return p
+
+
+def write_sim_config(path: str | os.PathLike, config: dict) -> None:
+    """``sim_config.json``: the configuration dict, indented, keys sorted."""
+    atomic_write_bytes(path, (json.dumps(config, indent=1, sort_keys=True) + "\n").encode())
+
+
+def front_laser_log(cfg, n_readings: int) -> CarmenWriter:
+    """The CARMEN writer of ``laser.carmen.log`` (front scanner, FLASER + ODOM) for a StreetConfig."""
+    las = cfg.laser
+    return CarmenWriter(
+        comments=[f"holoscene street simulator, seed {cfg.seed}, {cfg.frames} frames at {cfg.fps} Hz",
+                  f"one front scanner: {n_readings} readings over {las.fov_deg:g} deg (right to left), "
+                  f"{las.x:g} m ahead of the rear axle, {las.height:g} m high; readings > {las.max_range:g} m "
+                  f"are no-return",
+                  "FLASER x y theta = laser pose from odometry; odom_x odom_y odom_theta = wheel odometry"],
+        params={"robot_frontlaser_offset": f"{las.x:g}", "robot_front_laser_max": f"{las.max_range:g}",
+                "laser_front_laser_fov": f"{las.fov_deg:g}", "laser_front_laser_resolution": f"{las.resolution_deg:g}"},
+        host=_CARMEN_HOST, range_decimals=3)
+
+
+def corner_laser_log(cfg, n_readings: int) -> CarmenWriter:
+    """The CARMEN writer of ``laser_corners.carmen.log`` (corner scanners, ROBOTLASER1) for a StreetConfig."""
+    las = cfg.laser
+    return CarmenWriter(
+        comments=[f"holoscene street simulator, seed {cfg.seed}: {len(las.corners)} corner scanners, "
+                  f"{n_readings} readings over {las.corner_fov_deg:g} deg each, {las.height:g} m high",
+                  "ROBOTLASER1, one message per scanner and frame, in the order of corners (x, y, yaw_deg) = "
+                  + "; ".join(f"({x:g}, {y:g}, {a:g})" for x, y, a in las.corners),
+                  "laser_pose = odometry pose composed with the scanner mount; robot_pose = wheel odometry",
+                  f"readings > {las.max_range:g} m are no-return"],
+        params={"robot_rearlaser_offset": "0", "laser_corner_laser_fov": f"{las.corner_fov_deg:g}",
+                "laser_corner_laser_resolution": f"{las.resolution_deg:g}",
+                "laser_corner_laser_max": f"{las.max_range:g}"},
+        host=_CARMEN_HOST, range_decimals=3)
+
+
+def write_occupancy_gt(out_dir: str | os.PathLike, occupancy: dict, stamps) -> None:
+    """``occupancy_gt.npz`` (static, frames, resolution, origin, timestamps) and the static grid as
+    ``occupancy_gt.pgm`` + ``occupancy_gt.yaml``; ``occupancy`` as from
+    :func:`holoscene.sim.street.labels.occupancy_gt`."""
+    out = Path(out_dir)
+    static, res, origin = occupancy["static"], occupancy["resolution"], occupancy["origin"]
+    write_map_server(out, static.astype(np.float64), res, origin, name="occupancy_gt", png=False)
+    save_npz_deterministic(out / "occupancy_gt.npz", static=static, frames=occupancy["frames"],
+                           resolution=np.float64(res), origin=np.asarray(origin, np.float64),
+                           timestamps=np.asarray(stamps, np.float64))
+
+
+def save_npz_deterministic(path: str | Path, **arrays: np.ndarray) -> None:
+    """Like numpy.savez_compressed, but byte-identical for identical arrays (fixed zip timestamps)."""
+    import io as _io
+    import zipfile
+
+    buf = _io.BytesIO()
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for name, arr in arrays.items():
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            member = _io.BytesIO()
+            np.lib.format.write_array(member, np.asanyarray(arr), allow_pickle=False)
+            zf.writestr(info, member.getvalue())
+    atomic_write_bytes(path, buf.getvalue())
