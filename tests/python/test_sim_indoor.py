@@ -12,10 +12,9 @@ import pytest
 from holoscene.detect import AprilTagDetector
 from holoscene.io.tum_rgbd import read_file_list, read_trajectory, read_tum_rgbd
 from holoscene.scenegraph import SceneGraph
-from holoscene.sim.indoor import IndoorConfig, generate_indoor, generate_indoor_sequence
+from holoscene.sim.indoor import DepthNoise, IndoorConfig, build_world, generate_indoor, generate_indoor_sequence
 from holoscene.sim.indoor.grammar import CATEGORIES, SCENE_GRAMMAR, SCENE_TYPES, normalise_scene_type
-from holoscene.sim.indoor.render import DepthNoise, build_render_world
-from holoscene.sim.indoor.world import build_world
+from holoscene.sim.indoor.render import build_render_world
 
 ROOMS = ["office", "conference_room"]
 

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-__all__ = ["rot_z", "pose", "pose_xy_yaw"]
+__all__ = ["rot_z", "pose", "pose_xy_yaw", "look_at"]
 
 
 def rot_z(yaw: float) -> np.ndarray:
@@ -26,3 +26,19 @@ def pose(R: np.ndarray | None = None, t=(0.0, 0.0, 0.0)) -> np.ndarray:
 def pose_xy_yaw(x: float, y: float, yaw: float, z: float = 0.0) -> np.ndarray:
     """4x4 pose at (x, y, z) rotated by ``yaw`` about +z."""
     return pose(rot_z(yaw), (x, y, z))
+
+
+def look_at(position, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """T_world_cam (OpenCV camera: x right, y down, z forward) at ``position`` looking at ``target``."""
+    p, t = np.asarray(position, float), np.asarray(target, float)
+    z = t - p
+    z /= np.linalg.norm(z)
+    x = np.cross(z, np.asarray(up, float))
+    if np.linalg.norm(x) < 1e-9:
+        x = np.array([1.0, 0.0, 0.0])
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([x, y, z])
+    T[:3, 3] = p
+    return T

@@ -30,7 +30,7 @@ BRIGHT = [(200, 40, 40), (40, 110, 200), (230, 200, 40), (40, 160, 90), (240, 24
 BLACK = [(25, 25, 28), (40, 40, 45)]
 GLASS = [(60, 140, 90), (140, 90, 40), (70, 110, 170)]
 
-# size: ((wmin, wmax), (dmin, dmax), (hmin, hmax)); model: builder in indoor_world; wall: back to a wall;
+# size: ((wmin, wmax), (dmin, dmax), (hmin, hmax)); model: builder in models.build_model; wall: back to a wall;
 # tag: carries an AprilTag; container: objects inside get parent relations; surface: can carry objects.
 CATEGORIES: dict[str, dict[str, Any]] = {
     # ---- furniture -------------------------------------------------------------------------------

@@ -10,48 +10,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...detect.apriltag import apriltag_bitmap
-from .world import TAG_FAMILY, IndoorWorld, Part
 from ..render import Scene
+from .config import DepthNoise
+from .models import Part
+from .world import TAG_FAMILY, IndoorWorld
 
-__all__ = ["DepthNoise", "RenderedWorld", "build_render_world", "look_at"]
+__all__ = ["RenderedWorld", "build_render_world"]
 
 TEXTURES = ("plain", "wood", "floor", "tiles", "carpet", "wall", "screen", "fabric", "foliage", "tag")
-
-
-@dataclass
-class DepthNoise:
-    """Kinect-like depth model: axial noise sigma = ``sigma_coeff`` z^2, disparity quantisation
-    (``baseline`` x fx / z rounded to ``disparity_step`` pixels), invalid pixels beyond [min_range, max_range],
-    at grazing incidence (cos < ``min_cos_incidence``), on depth edges (with probability ``edge_dropout``) and at
-    random (``dropout``). ``enabled = False``: exact depth (misses invalid only)."""
-
-    enabled: bool = True
-    sigma_coeff: float = 1.425e-3
-    baseline: float = 0.075
-    disparity_step: float = 0.125
-    min_range: float = 0.4
-    max_range: float = 8.0
-    min_cos_incidence: float = 0.2
-    edge_threshold: float = 0.04     # relative depth jump to a 4-neighbour that makes an edge
-    edge_dropout: float = 0.7
-    dropout: float = 0.003
-
-
-def look_at(position, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
-    """T_world_cam (OpenCV camera: x right, y down, z forward) at ``position`` looking at ``target``."""
-    p, t = np.asarray(position, float), np.asarray(target, float)
-    z = t - p
-    z /= np.linalg.norm(z)
-    x = np.cross(z, np.asarray(up, float))
-    if np.linalg.norm(x) < 1e-9:
-        x = np.array([1.0, 0.0, 0.0])
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    T = np.eye(4)
-    T[:3, :3] = np.column_stack([x, y, z])
-    T[:3, 3] = p
-    return T
-
 
 def _hash01(a: np.ndarray, b: np.ndarray, c: np.ndarray | int = 0) -> np.ndarray:
     h = (a.astype(np.int64) * 73856093) ^ (b.astype(np.int64) * 19349663) ^ (np.asarray(c, np.int64) * 83492791)

@@ -1,4 +1,4 @@
-"""Procedural multi-room indoor world sampled from :mod:`holoscene.sim.indoor_grammar`.
+"""Procedural multi-room indoor world sampled from :mod:`holoscene.sim.indoor.grammar`.
 
 World frame: metres, z up, floor at z = 0. Rooms are laid out in a row along +x, consecutive rooms share a wall
 with a doorway (an open door leaf carries an AprilTag on each face). Every object has a local frame at the
@@ -10,7 +10,6 @@ Deterministic: the same (scene types, seed) gives the same world.
 """
 from __future__ import annotations
 
-import heapq
 import math
 from dataclasses import dataclass, field
 
@@ -19,9 +18,10 @@ import numpy as np
 from ...scenegraph.graph import Box3D, ObjectNode, Relation, RoomNode, SceneGraph
 from ..geometry import pose, rot_z
 from .grammar import CATEGORIES, SCENE_GRAMMAR, WOOD, normalise_scene_type
+from .models import Part, Surface, _box, _shade, build_model, tag_pose
 
-__all__ = ["Part", "Surface", "WorldObject", "Room", "Tag", "IndoorWorld", "build_world", "TAG_FAMILY",
-           "WALL_HEIGHT", "WALL_THICKNESS"]
+__all__ = ["WorldObject", "Room", "Tag", "IndoorWorld", "build_world", "TAG_FAMILY", "WALL_HEIGHT",
+           "WALL_THICKNESS"]
 
 TAG_FAMILY = "tag36h11"
 WALL_HEIGHT = 2.8
@@ -29,50 +29,6 @@ WALL_THICKNESS = 0.1
 DOOR_WIDTH = 0.9
 DOOR_HEIGHT = 2.05
 WOOD_COLORS = {tuple(c) for c in WOOD}
-TAG_OFFSET = 0.0005  # tag quads float 0.5 mm in front of their face (inside the 1 mm GT tolerance)
-
-
-@dataclass
-class Part:
-    """One analytic primitive of an object, in the object frame. ``shape`` box (params = size, centred),
-    cylinder (params = (radius, height), base at local z = 0), sphere (params = (radius,), centred) or quad
-    (params = (width, height), in the local z = 0 plane); ``texture`` plain / wood / tag / screen / fabric."""
-
-    shape: str
-    T: np.ndarray
-    params: tuple
-    color: tuple[int, int, int]
-    texture: str = "plain"
-    tag_id: int | None = None
-
-    def local_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        if self.shape == "box":
-            h = np.abs(self.T[:3, :3]) @ (0.5 * np.asarray(self.params))
-            return self.T[:3, 3] - h, self.T[:3, 3] + h
-        if self.shape == "cylinder":
-            r, ht = self.params
-            ax = self.T[:3, 2]
-            a, b = self.T[:3, 3], self.T[:3, 3] + ht * ax
-            ext = r * np.sqrt(np.clip(1 - ax ** 2, 0, 1))
-            return np.minimum(a, b) - ext, np.maximum(a, b) + ext
-        if self.shape == "sphere":
-            r = self.params[0]
-            return self.T[:3, 3] - r, self.T[:3, 3] + r
-        w, h = self.params
-        half = np.abs(self.T[:3, 0]) * w / 2 + np.abs(self.T[:3, 1]) * h / 2
-        return self.T[:3, 3] - half, self.T[:3, 3] + half
-
-
-@dataclass
-class Surface:
-    """A horizontal support surface of an object (local frame): top at ``z``, rectangle ``rect`` =
-    (x0, x1, y0, y1), free height ``clearance``; ``inside`` for boards inside a container."""
-
-    z: float
-    rect: tuple[float, float, float, float]
-    clearance: float = 1.0
-    inside: bool = False
-    reserved: list = field(default_factory=list)  # local (x0, x1, y0, y1) rectangles kept free (tags)
 
 
 @dataclass
@@ -185,161 +141,7 @@ class OBB2:
         return True
 
 
-# ---- object models --------------------------------------------------------------------------------
-def _box(size, center, color, texture="plain") -> Part:
-    return Part("box", pose(None, center), tuple(float(v) for v in size), tuple(color), texture)
 
-
-def _cyl(r, h, base, color, texture="plain") -> Part:
-    return Part("cylinder", pose(None, base), (float(r), float(h)), tuple(color), texture)
-
-
-def _shade(color, f: float) -> tuple[int, int, int]:
-    return tuple(int(np.clip(round(c * f), 0, 255)) for c in color)
-
-
-def build_model(category: str, size: np.ndarray, color, rng: np.random.Generator, standing: bool = False,
-                wooden: bool = False):
-    """Parts, support surfaces and AprilTag slots of one object (object frame). Tag slot =
-    (center, outward normal, up, side length)."""
-    w, d, h = (float(v) for v in size)
-    model = CATEGORIES[category]["model"]
-    wood = "wood" if wooden else "plain"
-    parts: list[Part] = []
-    surfaces: list[Surface] = []
-    slots: list[tuple] = []
-    dark = _shade(color, 0.6)
-    if model == "block":
-        parts.append(_box((w, d, h), (0, 0, h / 2), color, wood))
-        if category == "counter":
-            parts[-1] = _box((w, d - 0.02, h - 0.04), (0, 0.01, (h - 0.04) / 2), color, wood)
-            parts.append(_box((w, d, 0.04), (0, 0, h - 0.02), _shade(color, 0.8)))
-        surfaces.append(Surface(h, (-w / 2 + 0.03, w / 2 - 0.03, -d / 2 + 0.03, d / 2 - 0.03)))
-        front = -d / 2 + (0.01 if category == "counter" else 0.0)
-        ts = min(0.2, 0.7 * h, 0.7 * w)
-        slots.append(((0.0, front, min(0.6 * h, h - 0.6 * ts - 0.05)), (0, -1, 0), (0, 0, 1), ts))
-    elif model == "desk":
-        t = 0.03
-        parts.append(_box((w, d, t), (0, 0, h - t / 2), color, wood))
-        parts.append(_box((0.4, d - 0.04, h - t), (w / 2 - 0.22, 0, (h - t) / 2), color, wood))  # drawer pedestal
-        parts.append(_box((0.03, d - 0.04, h - t), (-w / 2 + 0.035, 0, (h - t) / 2), color, wood))
-        parts.append(_box((w - 0.5, 0.02, 0.35), (-0.2, d / 2 - 0.04, h - t - 0.175), dark))
-        surfaces.append(Surface(h, (-w / 2 + 0.03, w / 2 - 0.03, -d / 2 + 0.03, d / 2 - 0.03)))
-        slots.append(((w / 2 - 0.22, -(d - 0.04) / 2, 0.42), (0, -1, 0), (0, 0, 1), 0.2))
-    elif model == "table":
-        t, leg = 0.04, 0.05
-        parts.append(_box((w, d, t), (0, 0, h - t / 2), color, wood))
-        for sx in (-1, 1):
-            for sy in (-1, 1):
-                parts.append(_box((leg, leg, h - t), (sx * (w / 2 - 0.06), sy * (d / 2 - 0.06), (h - t) / 2), dark))
-        ts = 0.2
-        tc = (-w / 2 + 0.04 + ts / 2, -d / 2 + 0.04 + ts / 2)
-        surf = Surface(h, (-w / 2 + 0.03, w / 2 - 0.03, -d / 2 + 0.03, d / 2 - 0.03))
-        surf.reserved.append((tc[0] - ts / 2 - 0.02, tc[0] + ts / 2 + 0.02, tc[1] - ts / 2 - 0.02, tc[1] + ts / 2 + 0.02))
-        surfaces.append(surf)
-        slots.append(((tc[0], tc[1], h), (0, 0, 1), (0, 1, 0), ts))
-    elif model == "chair":
-        seat = 0.46
-        parts.append(_box((w, d, 0.05), (0, 0, seat - 0.025), color, "fabric"))
-        for sx in (-1, 1):
-            for sy in (-1, 1):
-                parts.append(_box((0.035, 0.035, seat - 0.05), (sx * (w / 2 - 0.03), sy * (d / 2 - 0.03),
-                                                                (seat - 0.05) / 2), dark))
-        parts.append(_box((w, 0.04, h - seat), (0, d / 2 - 0.02, seat + (h - seat) / 2), color, "fabric"))
-    elif model in ("cabinet", "shelf"):
-        t = 0.02
-        plinth = 0.1 if model == "cabinet" else 0.26
-        parts.append(_box((t, d, h), (-w / 2 + t / 2, 0, h / 2), color, wood))
-        parts.append(_box((t, d, h), (w / 2 - t / 2, 0, h / 2), color, wood))
-        parts.append(_box((w - 2 * t, t, h - plinth), (0, d / 2 - t / 2, plinth + (h - plinth) / 2), dark))
-        parts.append(_box((w - 2 * t, d, t), (0, 0, h - t / 2), color, wood))
-        parts.append(_box((w - 2 * t, d - t, plinth), (0, -t / 2, plinth / 2), color, wood))  # plinth / bottom
-        inner = (-w / 2 + t + 0.01, w / 2 - t - 0.01, -d / 2 + 0.02, d / 2 - t - 0.01)
-        if model == "cabinet":
-            mid = plinth + (h - plinth - t) / 2
-            parts.append(_box((w - 2 * t, d - t, t), (0, -t / 2, mid), color, wood))
-            # Left half closed by a door; objects go in the open right half.
-            parts.append(_box((w / 2 - t, t, h - plinth - t), (-w / 4, -d / 2 - t / 2, plinth + (h - plinth - t) / 2),
-                              _shade(color, 0.9), wood))
-            half = (t + 0.01, w / 2 - t - 0.01, inner[2], inner[3])
-            surfaces.append(Surface(plinth, half, mid - t / 2 - plinth, inside=True))
-            surfaces.append(Surface(mid + t / 2, half, h - t - mid - t / 2, inside=True))
-            surfaces.append(Surface(h, (-w / 2 + 0.03, w / 2 - 0.03, -d / 2 + 0.03, d / 2 - 0.03)))
-            slots.append(((-w / 4, -d / 2 - t, plinth + 0.55 * (h - plinth)), (0, -1, 0), (0, 0, 1),
-                          min(0.2, w / 2 - 0.1)))
-        else:
-            n_boards = int(rng.integers(3, 5))
-            z_levels = np.linspace(plinth, h - t, n_boards + 1)
-            for zb in z_levels[1:-1]:
-                parts.append(_box((w - 2 * t, d - t, t), (0, -t / 2, zb), color, wood))
-            for i in range(n_boards):
-                z_lo = plinth if i == 0 else z_levels[i] + t / 2
-                z_hi = z_levels[i + 1] - t / 2
-                surfaces.append(Surface(z_lo, inner, z_hi - z_lo, inside=True))
-            slots.append(((0.0, -d / 2 - 0.0, plinth / 2), (0, -1, 0), (0, 0, 1), min(0.2, plinth - 0.04)))
-    elif model == "bed":
-        base = 0.3
-        parts.append(_box((w, d, base), (0, 0, base / 2), dark, "plain"))
-        parts.append(_box((w - 0.04, d - 0.1, h - base), (0, -0.03, base + (h - base) / 2), color, "fabric"))
-        parts.append(_box((w, 0.06, 1.0), (0, d / 2 - 0.03, 0.5), _shade(color, 0.7)))
-        parts.append(_box((0.5, 0.35, 0.12), (-w / 4, d / 2 - 0.3, h + 0.06), (240, 240, 240), "fabric"))
-        slots.append(((0.0, -d / 2, base / 2), (0, -1, 0), (0, 0, 1), 0.2))
-    elif model == "sofa":
-        seat = 0.42
-        parts.append(_box((w - 0.36, d - 0.2, seat), (0, -0.1, seat / 2), color, "fabric"))
-        parts.append(_box((w, 0.2, h), (0, d / 2 - 0.1, h / 2), _shade(color, 0.85), "fabric"))
-        for sx in (-1, 1):
-            parts.append(_box((0.18, d - 0.2, 0.6), (sx * (w / 2 - 0.09), -0.1, 0.3), _shade(color, 0.9), "fabric"))
-        slots.append(((0.0, -d / 2, seat / 2), (0, -1, 0), (0, 0, 1), 0.2))
-    elif model == "toilet":
-        parts.append(_box((w * 0.8, d - 0.2, 0.4), (0, -0.1, 0.2), color))
-        parts.append(_box((w, 0.2, h), (0, d / 2 - 0.1, h / 2), color))
-    # ---- small objects ----
-    elif model == "cylinder":
-        parts.append(_cyl(w / 2, h, (0, 0, 0), color))
-    elif model == "bottle":
-        parts.append(_cyl(w / 2, 0.7 * h, (0, 0, 0), color))
-        parts.append(_cyl(w / 5, 0.3 * h, (0, 0, 0.7 * h), color))
-    elif model == "box":
-        parts.append(_box((w, d, h), (0, 0, h / 2), color))
-    elif model == "book":
-        if standing:  # on a shelf: spine to the front; thickness along x
-            parts.append(_box((h, w, d), (0, 0, d / 2), color))
-        else:
-            parts.append(_box((w, d, h), (0, 0, h / 2), color))
-    elif model == "laptop":
-        parts.append(_box((w, d, 0.02), (0, 0, 0.01), color))
-        parts.append(_box((w, 0.01, h - 0.02), (0, d / 2 - 0.005, 0.02 + (h - 0.02) / 2), color, "screen"))
-    elif model == "monitor":
-        parts.append(_box((min(0.25, w), d, 0.02), (0, 0, 0.01), color))
-        parts.append(_box((0.05, 0.04, 0.14), (0, d / 4, 0.09), color))
-        parts.append(_box((w, 0.04, h - 0.14), (0, d / 2 - 0.06, 0.14 + (h - 0.14) / 2), color, "screen"))
-    elif model == "lamp":
-        parts.append(_cyl(w / 3, 0.03, (0, 0, 0), _shade(color, 0.5)))
-        parts.append(_cyl(0.012, 0.7 * h, (0, 0, 0.03), _shade(color, 0.5)))
-        parts.append(_cyl(w / 2, 0.3 * h, (0, 0, 0.7 * h), color))
-    elif model == "plant":
-        pot_h = 0.35 * h
-        r = min(w / 2, (h - pot_h) / 2 + 0.02)
-        parts.append(_cyl(w / 3, pot_h, (0, 0, 0), (170, 90, 60)))
-        parts.append(Part("sphere", pose(None, (0, 0, h - r)), (float(r),), tuple(color), "foliage"))
-    else:
-        raise ValueError(f"unknown model {model!r} for {category!r}")
-    return parts, surfaces, slots
-
-
-def tag_pose(T_world_obj: np.ndarray, center, normal, up) -> np.ndarray:
-    """Quad frame of a tag on a face: x = tag right (as seen by a viewer in front), y = tag down, z = -normal;
-    offset TAG_OFFSET along the normal."""
-    n = np.asarray(normal, float)
-    u = np.asarray(up, float)
-    r = np.cross(u, n)
-    R_local = np.column_stack([r, -u, -n])
-    c = np.asarray(center, float) + TAG_OFFSET * n
-    return T_world_obj @ pose(R_local, c)
-
-
-# ---- the world ------------------------------------------------------------------------------------
 @dataclass
 class IndoorWorld:
     rooms: list[Room]
@@ -688,70 +490,3 @@ def build_world(scene_types: list[str], seed: int) -> IndoorWorld:
     w = IndoorWorld(b.rooms, b.objects, b.structure, b.tags, b.doors, int(seed))
     w.compute_relations()
     return w
-
-
-# ---- free space / paths (used by the camera trajectory) --------------------------------------------
-def occupancy_grid(world: IndoorWorld, resolution: float = 0.1, inflate: float = 0.35):
-    """2D free-space grid over the building: returns (free bool (ny, nx), origin (x, y), resolution).
-    Walls are obstacles except in doorways; furniture footprints are inflated by ``inflate``."""
-    x0 = min(r.x0 for r in world.rooms) - WALL_THICKNESS
-    x1 = max(r.x1 for r in world.rooms) + WALL_THICKNESS
-    y0 = min(r.y0 for r in world.rooms) - WALL_THICKNESS
-    y1 = max(r.y1 for r in world.rooms) + WALL_THICKNESS
-    nx, ny = int(math.ceil((x1 - x0) / resolution)), int(math.ceil((y1 - y0) / resolution))
-    xs = x0 + (np.arange(nx) + 0.5) * resolution
-    ys = y0 + (np.arange(ny) + 0.5) * resolution
-    X, Y = np.meshgrid(xs, ys)
-    free = np.zeros((ny, nx), bool)
-    for r in world.rooms:
-        free |= (X >= r.x0 + inflate) & (X <= r.x1 - inflate) & (Y >= r.y0 + inflate) & (Y <= r.y1 - inflate)
-    for d in world.doors:
-        ya, yb = d["y"]
-        free |= (np.abs(X - d["x"]) <= WALL_THICKNESS / 2 + inflate + 0.05) & (Y >= ya + 0.3) & (Y <= yb - 0.3)
-    for o in world.objects:
-        if o.supporter is not None:
-            continue
-        fp = o.footprint(inflate if o.category != "door" else 0.15)
-        c, s = math.cos(fp.yaw), math.sin(fp.yaw)
-        dx, dy = X - fp.cx, Y - fp.cy
-        lx, ly = c * dx + s * dy, -s * dx + c * dy
-        free &= ~((np.abs(lx) <= fp.sx / 2) & (np.abs(ly) <= fp.sy / 2))
-    return free, np.array([x0, y0]), resolution
-
-
-def grid_path(free: np.ndarray, start: tuple[int, int], goal: tuple[int, int], clearance: np.ndarray) -> list:
-    """Dijkstra on the 8-connected grid (cells (row, col)), cost favouring clearance; [] if unreachable."""
-    ny, nx = free.shape
-    dist = {start: 0.0}
-    prev: dict = {}
-    heap = [(0.0, start)]
-    steps = [(-1, 0, 1.0), (1, 0, 1.0), (0, -1, 1.0), (0, 1, 1.0), (-1, -1, 1.414), (-1, 1, 1.414), (1, -1, 1.414),
-             (1, 1, 1.414)]
-    while heap:
-        dcur, cur = heapq.heappop(heap)
-        if cur == goal:
-            break
-        if dcur > dist.get(cur, math.inf):
-            continue
-        for dr, dc, w in steps:
-            nr, nc = cur[0] + dr, cur[1] + dc
-            if not (0 <= nr < ny and 0 <= nc < nx) or not free[nr, nc]:
-                continue
-            nd = dcur + w * (1.0 + 2.0 / (1.0 + clearance[nr, nc]))
-            if nd < dist.get((nr, nc), math.inf):
-                dist[(nr, nc)] = nd
-                prev[(nr, nc)] = cur
-                heapq.heappush(heap, (nd, (nr, nc)))
-    if goal not in dist:
-        return []
-    path = [goal]
-    while path[-1] != start:
-        path.append(prev[path[-1]])
-    return path[::-1]
-
-
-def clearance_map(free: np.ndarray) -> np.ndarray:
-    """Chamfer distance (cells) from each free cell to the nearest obstacle."""
-    import cv2
-
-    return cv2.distanceTransform(free.astype(np.uint8), cv2.DIST_L2, 3).astype(np.float64)

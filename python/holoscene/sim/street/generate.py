@@ -51,7 +51,8 @@ from ..textures import shade
 from .config import LaserConfig, StreetConfig
 from .labels import frame_labels, occupancy_gt
 from .world import StreetWorld, build_world
-from .writer import (corner_laser_log, ensure_dir, front_laser_log, write_calib, write_json, write_kitti_disparity,
+from ..sequence import frame_range, prepare_output
+from .writer import (corner_laser_log, front_laser_log, write_calib, write_json, write_kitti_disparity,
                      write_occupancy_gt, write_png, write_sim_config)
 from ...io.atomic import atomic_write_bytes
 from ...io.tum import write_tum
@@ -85,9 +86,7 @@ def generate_street(out_dir: str | Path, config: StreetConfig | None = None, pro
     hits) after each frame is written."""
     cfg = config or StreetConfig()
     cfg.validate()
-    out = ensure_dir(out_dir)
-    for sub in ("image_2", "image_3", "disp_gt", "labels"):
-        ensure_dir(out / sub)
+    out = prepare_output(out_dir, ("image_2", "image_3", "disp_gt", "labels"))
     world = build_world(cfg)
     rig, las = cfg.camera, cfg.laser
     K = rig.K()
@@ -113,13 +112,8 @@ def generate_street(out_dir: str | Path, config: StreetConfig | None = None, pro
     from ... import get_num_threads
 
     pool = ThreadPoolExecutor(1) if get_num_threads() > 1 else None
-    iterator = range(cfg.frames)
-    if progress:
-        from tqdm import tqdm
-
-        iterator = tqdm(iterator, desc="sim street", unit="frame")
     try:
-        for k in iterator:
+        for k in frame_range(cfg.frames, "sim street", progress):
             t = world.time(k)
             T_wb = world.ego_pose(t)
             # Wheel odometry: GT increments with noise, integrated.

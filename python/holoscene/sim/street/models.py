@@ -1,5 +1,5 @@
 """Procedural urban street world: road geometry, materials and object compositions (boxes, cylinders,
-spheres, quads). Used by :mod:`holoscene.sim.street`, which renders the sensors.
+spheres, quads). Used by :mod:`holoscene.sim.street.world`, which composes the street from them.
 
 World frame: x forward along the initial road direction, y left, z up, metres. The road centre line is a
 straight segment followed by a circular arc (signed radius: > 0 turns left). A point of the street is

@@ -11,7 +11,6 @@
 """
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 from typing import Iterable
@@ -24,6 +23,7 @@ from ...io.carmen import CarmenWriter
 from ...io.disparity import KITTI_MAX_DISPARITY
 from ...io.disparity import read_kitti_png as read_kitti_disparity  # noqa: F401  (the one KITTI PNG reader)
 from ...io.mapserver import write_map_server
+from ..sequence import write_json  # the labels' JSON: one line, keys sorted
 
 __all__ = ["write_png", "write_kitti_disparity", "read_kitti_disparity", "write_calib", "write_json",
            "write_sim_config", "front_laser_log", "corner_laser_log", "write_occupancy_gt", "save_npz_deterministic"]
@@ -77,20 +77,9 @@ def write_calib(path: str | os.PathLike, K: np.ndarray, baseline: float, extra: 
     atomic_write_bytes(path, ("\n".join(lines) + "\n").encode())
 
 
-def write_json(path: str | os.PathLike, obj) -> None:
-    """Deterministic JSON (sorted keys, one line), atomically."""
-    atomic_write_bytes(path, (json.dumps(obj, sort_keys=True, separators=(",", ":")) + "\n").encode())
-
-
-def ensure_dir(path: str | os.PathLike) -> Path:
-    p = Path(path)
-    p.mkdir(parents=True, exist_ok=True)
-    return p
-
-
 def write_sim_config(path: str | os.PathLike, config: dict) -> None:
     """``sim_config.json``: the configuration dict, indented, keys sorted."""
-    atomic_write_bytes(path, (json.dumps(config, indent=1, sort_keys=True) + "\n").encode())
+    write_json(path, config, indent=1)
 
 
 def front_laser_log(cfg, n_readings: int) -> CarmenWriter:

@@ -1,0 +1,184 @@
+"""The camera path of an indoor sequence: a 2D free-space grid over the building, grid paths between
+viewpoints, and the smooth trajectory through all rooms (:func:`camera_trajectory`)."""
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+
+import numpy as np
+
+from ..geometry import look_at
+from .world import WALL_THICKNESS, IndoorWorld
+
+__all__ = ["camera_trajectory", "occupancy_grid", "grid_path", "clearance_map"]
+
+
+def _smooth(a: np.ndarray, sigma: float) -> np.ndarray:
+    if sigma <= 0 or len(a) < 3:
+        return a
+    r = int(3 * sigma)
+    k = np.exp(-0.5 * (np.arange(-r, r + 1) / sigma) ** 2)
+    k /= k.sum()
+    pad = np.concatenate([np.repeat(a[:1], r, 0), a, np.repeat(a[-1:], r, 0)])
+    if a.ndim == 1:
+        return np.convolve(pad, k, mode="valid")
+    return np.stack([np.convolve(pad[:, j], k, mode="valid") for j in range(a.shape[1])], axis=1)
+
+
+def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generator, height: float = 1.35,
+                      views_per_room: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """Smooth camera path through all rooms (room by room, through the doorways), looking at furniture.
+    Returns (positions (N, 3), T_world_cam (N, 4, 4)) with N = n_frames, equally spaced along the path."""
+    free, origin, res = occupancy_grid(world)
+    clear = clearance_map(free)
+    ny, nx = free.shape
+
+    def cell(p):
+        return (int(np.clip((p[1] - origin[1]) / res, 0, ny - 1)), int(np.clip((p[0] - origin[0]) / res, 0, nx - 1)))
+
+    def centre(c):
+        return origin + (np.array([c[1], c[0]]) + 0.5) * res
+
+    furniture = [o for o in world.objects if o.supporter is None and o.category != "door"]
+    waypoints: list[tuple[np.ndarray, np.ndarray]] = []  # (xy, focus xyz)
+    for i, room in enumerate(world.rooms):
+        objs = [o for o in furniture if o.room == room.id] or furniture
+        cells = [(r, c) for r, c in zip(*np.nonzero(free & (clear >= 3)))
+                 if room.contains(*centre((r, c)), margin=-0.5)]
+        if not cells:
+            cells = [(r, c) for r, c in zip(*np.nonzero(free)) if room.contains(*centre((r, c)))]
+        if not cells:
+            cells = [cell(room.center)]
+        chosen: list = []
+        targets = sorted(objs, key=lambda o: -(o.box().size[0] * o.box().size[1]))
+        for k in range(views_per_room):
+            tgt = targets[k % len(targets)]
+            tc = tgt.box().center
+            best, best_s = None, -math.inf
+            for j in rng.choice(len(cells), size=min(len(cells), 60), replace=False):
+                p = centre(cells[j])
+                d = float(np.linalg.norm(p - tc[:2]))
+                spread = min([np.linalg.norm(p - q) for q, _ in chosen] + [3.0])
+                s = -abs(d - 2.3) + 0.5 * spread + 0.05 * clear[cells[j]]
+                if s > best_s:
+                    best, best_s = p, s
+            focus = np.array([tc[0], tc[1], min(tgt.box().top, 1.1)])
+            chosen.append((best, focus))
+        # Visit order: the shortest tour from where the camera enters (previous doorway) to the next doorway.
+        entry = waypoints[-1][0] if waypoints else None
+        exit_ = None
+        if i + 1 < len(world.rooms):
+            d_next = next(d for d in world.doors if d["rooms"] == [room.id, world.rooms[i + 1].id])
+            exit_ = np.array([d_next["x"] - 0.7, 0.5 * (d_next["y"][0] + d_next["y"][1])])
+        best_order, best_len = None, math.inf
+        for order in itertools.permutations(range(len(chosen))):
+            seq = ([entry] if entry is not None else []) + [chosen[j][0] for j in order] + (
+                [exit_] if exit_ is not None else [])
+            length = sum(float(np.linalg.norm(a - b)) for a, b in zip(seq[:-1], seq[1:]))
+            if length < best_len - 1e-9:
+                best_order, best_len = order, length
+        waypoints += [chosen[j] for j in best_order]
+        if i + 1 < len(world.rooms):
+            door = next(d for d in world.doors if d["rooms"] == [room.id, world.rooms[i + 1].id])
+            yc = 0.5 * (door["y"][0] + door["y"][1])
+            nxt = world.rooms[i + 1]
+            ahead = np.array([nxt.x0 + 0.6 * (nxt.x1 - nxt.x0), 0.5 * (nxt.y0 + nxt.y1), 0.9])
+            waypoints.append((np.array([door["x"] - 0.7, yc]), np.array([door["x"] + 2.0, yc, 1.1])))
+            waypoints.append((np.array([door["x"] + 0.7, yc]), ahead))
+    # Connect the waypoints with grid paths.
+    pts, focus_at = [waypoints[0][0]], [0]
+    for (a, _), (b, _) in zip(waypoints[:-1], waypoints[1:]):
+        path = grid_path(free, cell(a), cell(b), clear) if free[cell(a)] and free[cell(b)] else []
+        seg = [centre(c) for c in path[1:-1]] if path else []
+        pts += seg + [b]
+        focus_at.append(len(pts) - 1)
+    pts = np.asarray(pts)
+    pts = _smooth(pts, 3.0)
+    pts[0], pts[-1] = waypoints[0][0], waypoints[-1][0]
+    seg_len = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg_len)])
+    total = s[-1] if s[-1] > 0 else 1.0
+    s_frames = np.linspace(0.0, total, n_frames)
+    xy = np.column_stack([np.interp(s_frames, s, pts[:, 0]), np.interp(s_frames, s, pts[:, 1])])
+    s_way = s[focus_at]
+    foc = np.stack([np.interp(s_frames, s_way, [f[j] for _, f in waypoints]) for j in range(3)], axis=1)
+    # Yaw/pitch to the focus, smoothed.
+    dx, dy = foc[:, 0] - xy[:, 0], foc[:, 1] - xy[:, 1]
+    yaw = np.unwrap(np.arctan2(dy, dx))
+    z = height + 0.02 * np.sin(np.linspace(0, 6 * math.pi, n_frames))
+    pitch = np.arctan2(foc[:, 2] - z, np.hypot(dx, dy) + 1e-6)
+    sig = max(1.0, n_frames / 25.0)
+    yaw, pitch = _smooth(yaw, sig), np.clip(_smooth(pitch, sig), -0.6, 0.1)
+    positions = np.column_stack([xy, z])
+    poses = np.stack([look_at(p, p + np.array([math.cos(a) * math.cos(b), math.sin(a) * math.cos(b), math.sin(b)]))
+                      for p, a, b in zip(positions, yaw, pitch)])
+    return positions, poses
+
+
+
+# ---- free space / paths (used by the camera trajectory) --------------------------------------------
+def occupancy_grid(world: IndoorWorld, resolution: float = 0.1, inflate: float = 0.35):
+    """2D free-space grid over the building: returns (free bool (ny, nx), origin (x, y), resolution).
+    Walls are obstacles except in doorways; furniture footprints are inflated by ``inflate``."""
+    x0 = min(r.x0 for r in world.rooms) - WALL_THICKNESS
+    x1 = max(r.x1 for r in world.rooms) + WALL_THICKNESS
+    y0 = min(r.y0 for r in world.rooms) - WALL_THICKNESS
+    y1 = max(r.y1 for r in world.rooms) + WALL_THICKNESS
+    nx, ny = int(math.ceil((x1 - x0) / resolution)), int(math.ceil((y1 - y0) / resolution))
+    xs = x0 + (np.arange(nx) + 0.5) * resolution
+    ys = y0 + (np.arange(ny) + 0.5) * resolution
+    X, Y = np.meshgrid(xs, ys)
+    free = np.zeros((ny, nx), bool)
+    for r in world.rooms:
+        free |= (X >= r.x0 + inflate) & (X <= r.x1 - inflate) & (Y >= r.y0 + inflate) & (Y <= r.y1 - inflate)
+    for d in world.doors:
+        ya, yb = d["y"]
+        free |= (np.abs(X - d["x"]) <= WALL_THICKNESS / 2 + inflate + 0.05) & (Y >= ya + 0.3) & (Y <= yb - 0.3)
+    for o in world.objects:
+        if o.supporter is not None:
+            continue
+        fp = o.footprint(inflate if o.category != "door" else 0.15)
+        c, s = math.cos(fp.yaw), math.sin(fp.yaw)
+        dx, dy = X - fp.cx, Y - fp.cy
+        lx, ly = c * dx + s * dy, -s * dx + c * dy
+        free &= ~((np.abs(lx) <= fp.sx / 2) & (np.abs(ly) <= fp.sy / 2))
+    return free, np.array([x0, y0]), resolution
+
+
+def grid_path(free: np.ndarray, start: tuple[int, int], goal: tuple[int, int], clearance: np.ndarray) -> list:
+    """Dijkstra on the 8-connected grid (cells (row, col)), cost favouring clearance; [] if unreachable."""
+    ny, nx = free.shape
+    dist = {start: 0.0}
+    prev: dict = {}
+    heap = [(0.0, start)]
+    steps = [(-1, 0, 1.0), (1, 0, 1.0), (0, -1, 1.0), (0, 1, 1.0), (-1, -1, 1.414), (-1, 1, 1.414), (1, -1, 1.414),
+             (1, 1, 1.414)]
+    while heap:
+        dcur, cur = heapq.heappop(heap)
+        if cur == goal:
+            break
+        if dcur > dist.get(cur, math.inf):
+            continue
+        for dr, dc, w in steps:
+            nr, nc = cur[0] + dr, cur[1] + dc
+            if not (0 <= nr < ny and 0 <= nc < nx) or not free[nr, nc]:
+                continue
+            nd = dcur + w * (1.0 + 2.0 / (1.0 + clearance[nr, nc]))
+            if nd < dist.get((nr, nc), math.inf):
+                dist[(nr, nc)] = nd
+                prev[(nr, nc)] = cur
+                heapq.heappush(heap, (nd, (nr, nc)))
+    if goal not in dist:
+        return []
+    path = [goal]
+    while path[-1] != start:
+        path.append(prev[path[-1]])
+    return path[::-1]
+
+
+def clearance_map(free: np.ndarray) -> np.ndarray:
+    """Chamfer distance (cells) from each free cell to the nearest obstacle."""
+    import cv2
+
+    return cv2.distanceTransform(free.astype(np.uint8), cv2.DIST_L2, 3).astype(np.float64)
