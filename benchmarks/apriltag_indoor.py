@@ -1,13 +1,15 @@
 """AprilTag benchmark on rendered indoor RGB-D frames: holoscene.detect.AprilTagDetector (libapriltag)
 vs OpenCV's ArUco detector with its AprilTag 36h11 dictionary, same frames, same thread count (1), plus the
-cost of generating the indoor sequence itself.
+cost of generating the indoor sequence itself (ground truth only: the simulator runs no detector) and of
+the AprilTag pipeline (holoscene.pipelines.indoor_tags) over it.
 
     python3 benchmarks/apriltag_indoor.py [--frames 60] [--seed 0] [--repeats 3]
 
 Ground truth: each tag's four black-square corners projected with the GT camera pose; a tag counts as
 visible when its four corners are in the image, it faces the camera, its centre pixel shows the tag's object
-(instance mask) and its projected side is at least 12 px. Reported: recall over visible tags, detections
-with a wrong id, corner RMSE (px) of correct detections, median detection time per frame."""
+(instance mask) and its projected side is at least 12 px (holoscene.pipelines.indoor_tags.visible_tags).
+Reported: recall over visible tags, detections with a wrong id, corner RMSE (px) of correct detections, median
+detection time per frame."""
 from __future__ import annotations
 
 import argparse
@@ -22,28 +24,8 @@ import numpy as np
 import holoscene
 from holoscene.detect import AprilTagDetector
 from holoscene.io.tum_rgbd import read_tum_rgbd
+from holoscene.pipelines.indoor_tags import load_tags_gt, run_indoor_tags, visible_tags
 from holoscene.sim.indoor import generate_indoor
-
-
-def visible_tags(tags, T, K, inst, instance_of, W, H):
-    out = {}
-    for t in tags:
-        cw = np.asarray(t["corners_world"])
-        pc = (cw - T[:3, 3]) @ T[:3, :3]
-        if np.any(pc[:, 2] <= 0.1):
-            continue
-        uv = (pc @ K.T)[:, :2] / pc[:, 2:3]
-        if uv.min() < 2 or uv[:, 0].max() > W - 3 or uv[:, 1].max() > H - 3:
-            continue
-        n_world = np.asarray(t["T_world_tag"])[:3, 2] * -1.0  # quad z points into the face
-        if np.dot(n_world, T[:3, 3] - cw.mean(0)) <= 0:
-            continue
-        side = np.mean(np.linalg.norm(np.diff(np.vstack([uv, uv[:1]]), axis=0), axis=1))
-        c = np.round(uv.mean(0)).astype(int)
-        if side < 12 or inst[c[1], c[0]] != instance_of[t["object_id"]]:
-            continue
-        out[t["tag_id"]] = uv
-    return out
 
 
 def corner_error(found, gt):
@@ -65,8 +47,11 @@ def main() -> None:
         t0 = time.perf_counter()
         summary = generate_indoor(out, ["office", "conference_room"], args.frames, args.seed, progress=False)
         gen_s = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        pipeline = run_indoor_tags(out)  # holoscene.pipelines.indoor_tags: detection + its own evaluation
+        pipe_s = time.perf_counter() - t0
         seq = read_tum_rgbd(out)
-        tags = json.loads((out / "gt" / "apriltags.json").read_text())
+        tags = load_tags_gt(out)
         graph = json.loads((out / "gt_graph.json").read_text())
         instance_of = {o["id"]: o["attributes"]["instance"] for o in graph["objects"]}
         K, W, H = seq.intrinsics.K, seq.intrinsics.width, seq.intrinsics.height
@@ -75,7 +60,7 @@ def main() -> None:
             grey = cv2.cvtColor(seq.rgb(i), cv2.COLOR_RGB2GRAY)
             inst = cv2.imread(str(out / "gt" / "instances" / (seq.frames[i].rgb_path.stem + ".png")),
                               cv2.IMREAD_UNCHANGED)
-            frames.append((grey, visible_tags(tags, seq.frames[i].T_world_cam, K, inst, instance_of, W, H)))
+            frames.append((grey, visible_tags(tags, seq.frames[i].T_world_cam, K, W, H, inst, instance_of)))
 
     ours = AprilTagDetector("tag36h11", nthreads=1)
     ours_d2 = AprilTagDetector("tag36h11", nthreads=1, quad_decimate=2.0)
@@ -122,6 +107,10 @@ def main() -> None:
                      float(np.mean(errs)) if errs else float("nan"), 1e3 * float(np.median(times))))
     print(f"indoor sequence: {summary['frames']} frames 640x480, {summary['apriltags']} tags in the world, "
           f"{n_visible} visible tag instances; generated in {gen_s:.1f} s (2 threads)")
+    ev = pipeline.evaluation
+    print(f"holoscene.pipelines.indoor_tags over the sequence: {ev['found']}/{ev['visible']} visible tags found "
+          f"(recall {ev['recall']}), {ev['wrong_ids']} wrong ids, {pipeline.n_detections} detections, "
+          f"{pipe_s:.1f} s including PNG reading")
     print(f"{'detector':40s} {'recall':>8s} {'wrong id':>9s} {'corner err med/mean px':>23s} {'ms/frame':>9s}")
     for name, hits, wrong, med, mean, ms in rows:
         print(f"{name:40s} {hits / max(n_visible, 1):8.3f} {wrong:9d} {med:11.2f} / {mean:5.2f}     {ms:9.1f}")

@@ -96,3 +96,34 @@ def test_bitmaps_decode_to_the_same_ids_with_opencv_aruco():
         b = np.sort(np.round(corners[0][0]).astype(int).view("i8,i8").ravel())
         diff = np.abs(np.array(a.tolist()) - np.array(b.tolist()))
         assert diff.max() <= 1
+
+
+def test_indoor_tags_pipeline_on_a_tum_sequence_without_ground_truth(tmp_path):
+    """holoscene.pipelines.indoor_tags on a plain TUM RGB-D directory (no gt/): one tags/<t>.json per frame
+    with the detections, object_id null, no evaluation."""
+    import json
+
+    from holoscene.io.tum_rgbd import Intrinsics, TumRgbdWriter
+    from holoscene.pipelines import run_indoor_tags
+
+    big = cv2.resize(apriltag_bitmap("tag36h11", 42), None, fx=12, fy=12, interpolation=cv2.INTER_NEAREST)
+    seq = tmp_path / "seq"
+    with TumRgbdWriter(seq, Intrinsics(width=320, height=240)) as w:
+        for k, x0 in enumerate((40, 150)):
+            grey = np.full((240, 320), 120, np.uint8)
+            grey[60:180, x0:x0 + 120] = big
+            w.add_frame(10.0 + k, np.repeat(grey[:, :, None], 3, axis=2), np.ones((240, 320), np.float32), None)
+        w.add_frame(12.0, np.full((240, 320, 3), 120, np.uint8), np.ones((240, 320), np.float32), None)
+    res = run_indoor_tags(seq, tmp_path / "out")
+    assert res.family == "tag36h11" and res.evaluation is None
+    assert res.timestamps == ["10.000000", "11.000000", "12.000000"]
+    assert [[d.id for d in f] for f in res.detections] == [[42], [42], []]
+    for name, x0 in zip(res.timestamps, (40, 150)):
+        (rec,) = json.loads((tmp_path / "out" / "tags" / f"{name}.json").read_text())
+        assert rec["id"] == 42 and rec["object_id"] is None and rec["hamming"] == 0
+        np.testing.assert_allclose(rec["center"], [x0 + 59.5, 119.5], atol=1.0)
+        assert len(rec["corners"]) == 4
+    assert json.loads((tmp_path / "out" / "tags" / "12.000000.json").read_text()) == []
+    summary = json.loads((tmp_path / "out" / "tags" / "summary.json").read_text())
+    assert summary == {"family": "tag36h11", "frames": 3, "detections": 2, "evaluation": None}
+    assert not (seq / "tags").exists()  # out_dir given: nothing written into the sequence

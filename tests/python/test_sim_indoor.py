@@ -1,5 +1,5 @@
 """Simulated indoor world: grammar data, geometry of the GT relations, noise-free depth on the GT surfaces,
-determinism, AprilTags found by the real detector, TUM RGB-D output readable."""
+determinism, AprilTags found by the real detector (holoscene.pipelines.indoor_tags), TUM RGB-D output readable."""
 import hashlib
 import json
 import math
@@ -11,6 +11,7 @@ import pytest
 
 from holoscene.detect import AprilTagDetector
 from holoscene.io.tum_rgbd import read_file_list, read_trajectory, read_tum_rgbd
+from holoscene.pipelines.indoor_tags import run_indoor_tags
 from holoscene.scenegraph import SceneGraph
 from holoscene.sim.indoor import DepthNoise, IndoorConfig, build_world, generate_indoor, generate_indoor_sequence
 from holoscene.sim.indoor.grammar import CATEGORIES, SCENE_GRAMMAR, SCENE_TYPES, normalise_scene_type
@@ -219,26 +220,36 @@ def test_same_seed_same_bytes(tmp_path):
     assert set(rgb_a.values()) != set(rgb_c.values())
 
 
-def test_apriltags_detected_in_rendered_frames_with_right_id(clean_seq):
+def test_apriltags_detected_in_rendered_frames_with_right_id(clean_seq, tmp_path):
+    # The simulator writes no detections; the AprilTag pipeline runs the real detector on its frames.
     out, cfg, _ = clean_seq
+    assert not (out / "tags").exists()
+    frames_gt = json.loads((out / "gt" / "frames.json").read_text())
+    assert all("apriltags" not in f for f in frames_gt)
+    res = run_indoor_tags(out, tmp_path)
     seq = read_tum_rgbd(out)
     tags = {t["tag_id"]: t for t in json.loads((out / "gt" / "apriltags.json").read_text())}
+    assert res.family == "tag36h11" and res.timestamps == [f["timestamp"] for f in frames_gt]
     det = AprilTagDetector("tag36h11")
     K = seq.intrinsics.K
     matched = 0
     rot_errors = []
-    for i in range(len(seq)):
+    for i, name in enumerate(res.timestamps):
         T = seq.frames[i].T_world_cam
-        grey = cv2.cvtColor(seq.rgb(i), cv2.COLOR_RGB2GRAY)
-        for d in det.detect(grey):
+        written = json.loads((tmp_path / "tags" / f"{name}.json").read_text())
+        assert [w["id"] for w in written] == [d.id for d in res.detections[i]]
+        for d, w in zip(res.detections[i], written):
             assert d.id in tags, d.id  # no made-up ids
+            assert w["object_id"] == tags[d.id]["object_id"]
             cw = np.asarray(tags[d.id]["corners_world"])
             pc = (cw - T[:3, 3]) @ T[:3, :3]
             assert np.all(pc[:, 2] > 0)
             uv = (pc @ K.T)[:, :2] / pc[:, 2:3]
             np.testing.assert_allclose(d.corners, uv, atol=4.0)
+            np.testing.assert_allclose(w["corners"], d.corners, atol=0.006)
             matched += 1
             # Pose from libapriltag (tag_size 1 m, translation scales with the true black-square side).
+            grey = cv2.cvtColor(seq.rgb(i), cv2.COLOR_RGB2GRAY)
             p = det.detect(grey, tag_size=1.0, K=K)
             pd = next(x for x in p if x.id == d.id)
             T_cam_tag = np.linalg.inv(T) @ np.asarray(tags[d.id]["T_world_tag"])
@@ -250,6 +261,13 @@ def test_apriltags_detected_in_rendered_frames_with_right_id(clean_seq):
     assert matched >= 3
     # Planar tags have a rare two-fold pose ambiguity: most estimates must be within 5 degrees.
     assert np.mean(np.asarray(rot_errors) < 5.0) >= 0.8, rot_errors
+    # The pipeline's own evaluation against gt/apriltags.json agrees.
+    ev = res.evaluation
+    summary = json.loads((tmp_path / "tags" / "summary.json").read_text())
+    assert summary["evaluation"] == ev and summary["detections"] == matched == res.n_detections
+    assert ev["wrong_ids"] == 0 and ev["found"] >= 3 and ev["found"] <= ev["visible"]
+    assert ev["recall"] >= 0.5 and ev["corner_error_px"]["max"] < 4.0
+    assert len(ev["frames"]) == cfg.frames
 
 
 def test_tum_files_and_ground_truth_files(clean_seq):

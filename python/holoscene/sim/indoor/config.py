@@ -54,7 +54,6 @@ class IndoorConfig:
     pixel_noise: float = 2.0         # RGB sensor noise sigma (grey levels)
     depth_noise: DepthNoise = field(default_factory=DepthNoise)
     detector: DetectorConfig = field(default_factory=DetectorConfig)
-    detect_apriltags: bool = True    # run the real AprilTag detector on each frame (gt/frames.json)
     write_instances: bool = True
 
     def __post_init__(self) -> None:

@@ -8,12 +8,15 @@ Output directory::
     rgb/<t>.png depth/<t>.png rgb.txt depth.txt groundtruth.txt intrinsics.json   (TUM RGB-D, factor 5000)
     gt_graph.json                 global scene graph (holoscene.scene_graph v1)
     detections/<t>.json           simulated detector output: [{category, score, box [x0, y0, x1, y1]}]
-    gt/frames.json                per frame: timestamp, room, visible object ids, detected AprilTags
+    gt/frames.json                per frame: index, timestamp, room, scene type, visible object ids
     gt/boxes2d/<t>.json           2D ground truth per frame (gt_id, category, box, occlusion, truncation)
     gt/detections_eval/<t>.json   which detection came from which GT object (evaluation only)
     gt/instances/<t>.png          uint16 instance image: object instance (attributes.instance) or 0
     gt/apriltags.json             tag id -> object, family, size, world corners
     config.json                   the IndoorConfig used
+
+Only ground truth and simulated sensors are written here; the real AprilTag detector runs on the written
+sequence in :mod:`holoscene.pipelines.indoor_tags` (``tags/<t>.json``, evaluated against ``gt/apriltags.json``).
 """
 from __future__ import annotations
 
@@ -21,7 +24,6 @@ import os
 import time
 from dataclasses import asdict
 
-import cv2
 import numpy as np
 
 from ..detector import DetectorConfig, GTBox, SimulatedDetector
@@ -30,7 +32,7 @@ from .config import DEFAULT_ROOMS, IndoorConfig
 from .labels import apriltags_gt, frame_record, instance_image
 from .render import RenderedWorld, build_render_world
 from .trajectory import camera_trajectory
-from .world import TAG_FAMILY, build_world
+from .world import build_world
 from .writer import IndoorSequenceWriter
 
 __all__ = ["generate_indoor", "generate_indoor_sequence"]
@@ -50,11 +52,6 @@ def generate_indoor_sequence(out_dir: str | os.PathLike, config: IndoorConfig, p
     dt = max(step / config.speed, 1.0 / 30.0)
     detector = SimulatedDetector(DetectorConfig(**{**asdict(config.detector), "seed": config.detector.seed
                                                    + 7919 * config.seed}))
-    tag_detector = None
-    if config.detect_apriltags:
-        from ...detect.apriltag import AprilTagDetector
-
-        tag_detector = AprilTagDetector(TAG_FAMILY)
     frames_gt = []
     n_det = 0
     with IndoorSequenceWriter(out_dir, config.intrinsics) as writer:
@@ -76,22 +73,14 @@ def generate_indoor_sequence(out_dir: str | os.PathLike, config: IndoorConfig, p
             writer.write_detections(name, res)
             if config.write_instances:
                 writer.write_instances(name, instance_image(hits.object_id))
-            rec = frame_record(i, name, world.room_at(T[0, 3], T[1, 3]), gt2d)
-            if tag_detector is not None:
-                grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
-                rec["apriltags"] = [{"id": d.id, "center": [round(float(v), 2) for v in d.center],
-                                     "object_id": world.tags[d.id].object_id if d.id < len(world.tags) else None}
-                                    for d in tag_detector.detect(grey)]
-            frames_gt.append(rec)
+            frames_gt.append(frame_record(i, name, world.room_at(T[0, 3], T[1, 3]), gt2d))
         writer.write_frames(frames_gt)
         writer.write_apriltags(apriltags_gt(world))
         writer.write_config(config.to_dict())
     seconds = time.perf_counter() - t_start
     return {"out_dir": str(writer.dir), "frames": config.frames, "rooms": [r.scene_type for r in world.rooms],
             "objects": len(world.objects), "relations": len(graph.relations), "apriltags": len(world.tags),
-            "detections": n_det,
-            "apriltag_detections": sum(len(f.get("apriltags", [])) for f in frames_gt),
-            "seed": config.seed, "seconds": round(seconds, 2)}
+            "detections": n_det, "seed": config.seed, "seconds": round(seconds, 2)}
 
 
 def generate_indoor(out_dir: str | os.PathLike, rooms: list[str], frames: int, seed: int,
