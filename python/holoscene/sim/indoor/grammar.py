@@ -17,10 +17,10 @@ from __future__ import annotations
 
 from typing import Any
 
+from ...scenegraph import SCENE_TYPES  # the scene-graph model owns the scene types
+
 __all__ = ["SCENE_TYPES", "SCENE_ALIASES", "SCENE_GRAMMAR", "CATEGORIES", "FURNITURE", "SMALL_OBJECTS", "normalise_scene_type",
            "supporter_categories"]
-
-SCENE_TYPES = ("bedroom", "living_room", "kitchen", "office", "bathroom", "dining_room", "conference_room")
 
 WOOD = [(150, 111, 74), (181, 140, 96), (112, 78, 51), (196, 164, 122), (92, 64, 45)]
 WHITE = [(235, 235, 230), (220, 222, 225), (245, 243, 236)]

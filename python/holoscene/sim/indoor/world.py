@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...scenegraph.graph import Box3D, ObjectNode, Relation, RoomNode, SceneGraph
+from ...scenegraph import Box3D, ObjectNode, Relation, RoomNode, SceneGraph
 from ..geometry import pose, rot_z
 from .grammar import CATEGORIES, SCENE_GRAMMAR, WOOD, normalise_scene_type
 from .models import Part, Surface, _box, _shade, build_model, tag_pose
