@@ -17,10 +17,10 @@ from __future__ import annotations
 
 from typing import Any
 
+from ...scenegraph import SCENE_TYPES  # the scene-graph model owns the scene types
+
 __all__ = ["SCENE_TYPES", "SCENE_ALIASES", "SCENE_GRAMMAR", "CATEGORIES", "FURNITURE", "SMALL_OBJECTS", "normalise_scene_type",
            "supporter_categories"]
-
-SCENE_TYPES = ("bedroom", "living_room", "kitchen", "office", "bathroom", "dining_room", "conference_room")
 
 WOOD = [(150, 111, 74), (181, 140, 96), (112, 78, 51), (196, 164, 122), (92, 64, 45)]
 WHITE = [(235, 235, 230), (220, 222, 225), (245, 243, 236)]
@@ -30,7 +30,7 @@ BRIGHT = [(200, 40, 40), (40, 110, 200), (230, 200, 40), (40, 160, 90), (240, 24
 BLACK = [(25, 25, 28), (40, 40, 45)]
 GLASS = [(60, 140, 90), (140, 90, 40), (70, 110, 170)]
 
-# size: ((wmin, wmax), (dmin, dmax), (hmin, hmax)); model: builder in indoor_world; wall: back to a wall;
+# size: ((wmin, wmax), (dmin, dmax), (hmin, hmax)); model: builder in models.build_model; wall: back to a wall;
 # tag: carries an AprilTag; container: objects inside get parent relations; surface: can carry objects.
 CATEGORIES: dict[str, dict[str, Any]] = {
     # ---- furniture -------------------------------------------------------------------------------
