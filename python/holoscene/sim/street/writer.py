@@ -118,7 +118,7 @@ def write_occupancy_gt(out_dir: str | os.PathLike, occupancy: dict, stamps) -> N
     :func:`holoscene.sim.street.labels.occupancy_gt`."""
     out = Path(out_dir)
     static, res, origin = occupancy["static"], occupancy["resolution"], occupancy["origin"]
-    write_map_server(out, static.astype(np.float64), res, origin, name="occupancy_gt", png=False)
+    write_map_server(out, static.astype(np.int8), res, origin, name="occupancy_gt", png=False)  # 1 occupied, 0 free
     save_npz_deterministic(out / "occupancy_gt.npz", static=static, frames=occupancy["frames"],
                            resolution=np.float64(res), origin=np.asarray(origin, np.float64),
                            timestamps=np.asarray(stamps, np.float64))
