@@ -5,11 +5,11 @@ Each check returns the validated value or raises ValueError naming the argument 
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
-__all__ = ["disparity_map", "number", "positive", "reject_unknown_fields"]
+__all__ = ["disparity_map", "number", "positive"]
 
 
 def number(value: Any, name: str) -> float:
@@ -40,11 +40,3 @@ def positive(value: Any, name: str) -> float:
     if v <= 0:
         raise ValueError(f"{name} must be > 0, got {v}")
     return v
-
-
-def reject_unknown_fields(cls: type, data: Mapping, what: str = "fields") -> None:
-    """Raise ``ValueError("unknown <cls> <what>: [...]")`` if ``data`` has keys that are not fields of the
-    dataclass ``cls`` (the check of every config's ``from_dict``)."""
-    unknown = set(data) - set(cls.__dataclass_fields__)
-    if unknown:
-        raise ValueError(f"unknown {cls.__name__} {what}: {sorted(unknown)}")

@@ -126,6 +126,11 @@ def _coerce(value: Any, tp: Any, key: str, allow_inf: bool = False) -> Any:
         if isinstance(value, str):
             return value
         raise ConfigError(key, f"expected a string, got {value!r}")
+    if origin is dict:
+        if not isinstance(value, Mapping):
+            raise ConfigError(key, f"expected a mapping, got {value!r}")
+        kt, vt = typing.get_args(tp) or (Any, Any)
+        return {_coerce(k, kt, key, allow_inf): _coerce(v, vt, f"{key}.{k}", allow_inf) for k, v in value.items()}
     if origin in (tuple, list):
         if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, (list, tuple, np.ndarray)):
             raise ConfigError(key, f"expected a list ({_type_name(tp)}), got {value!r}")
@@ -152,9 +157,10 @@ def _type_name(tp: Any) -> str:
 def _check_bounds(value: Any, bounds: Mapping[str, float], key: str) -> None:
     if value is None or not bounds:
         return
-    numbers = value if isinstance(value, (tuple, list)) else [value]
+    numbers = (list(value.values()) if isinstance(value, dict)
+               else value if isinstance(value, (tuple, list)) else [value])
     for v in numbers:
-        if isinstance(v, tuple):  # tuples of tuples: bounds apply to the leaves
+        if isinstance(v, (tuple, list)):  # nested sequences: bounds apply to the leaves
             _check_bounds(v, bounds, key)
             continue
         if isinstance(v, (int, float)) and not isinstance(v, bool):
@@ -254,6 +260,8 @@ class Config:
                 return v.to_dict()
             if isinstance(v, (list, tuple)):
                 return [plain(x) for x in v]
+            if isinstance(v, dict):
+                return {k: plain(x) for k, x in v.items()}
             return v
         return {f.name: plain(getattr(self, f.name)) for f, _ in _schema(type(self))}
 

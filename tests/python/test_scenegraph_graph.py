@@ -208,20 +208,19 @@ def test_networkx_round_trip():
         sg.from_networkx(G)
 
 
-def test_package_exports_and_old_module():
+def test_package_exports():
     old = {"FORMAT", "VERSION", "RELATION_TYPES", "RELATION_WORDS", "SCENE_TYPES", "relation_type_of", "Box3D",
            "ObjectNode", "RoomNode", "Relation", "SceneGraph"}
     assert old <= set(sg.__all__) and all(hasattr(sg, n) for n in sg.__all__)
-    from holoscene.scenegraph import graph
-    assert set(graph.__all__) == old and all(getattr(graph, n) is getattr(sg, n) for n in old)
     assert sg.SCENE_TYPES == ("bedroom", "living_room", "kitchen", "office", "bathroom", "dining_room",
                               "conference_room")
 
 
-def test_sim_scene_types_match_the_model():
-    """sim.indoor_grammar still has its own copy of SCENE_TYPES; it must not drift from the model's."""
-    from holoscene.sim.indoor_grammar import SCENE_TYPES
-    assert SCENE_TYPES == sg.SCENE_TYPES
+def test_sim_grammar_uses_the_model_scene_types():
+    """The scene-graph model owns SCENE_TYPES; the simulator's grammar has a production for each of them."""
+    from holoscene.sim.indoor import grammar
+    assert grammar.SCENE_TYPES is sg.SCENE_TYPES
+    assert set(grammar.SCENE_GRAMMAR) == set(sg.SCENE_TYPES)
 
 
 def test_import_does_not_load_networkx():

@@ -338,12 +338,12 @@ def test_generate_indoor_signature_and_validation(tmp_path):
 
 def test_config_round_trip_through_written_config_json(clean_seq, tmp_path):
     out, cfg, _ = clean_seq
-    back = IndoorConfig.from_file(out / "config.json")
+    back = IndoorConfig.load(out / "config.json")
     assert back == cfg
     (tmp_path / "c.yaml").write_text("rooms: [kitchen]\nframes: 5\ndepth_noise: {enabled: false}\n")
-    c = IndoorConfig.from_file(tmp_path / "c.yaml")
+    c = IndoorConfig.load(tmp_path / "c.yaml")
     assert c.rooms == ["kitchen"] and c.frames == 5 and not c.depth_noise.enabled
-    with pytest.raises(ValueError, match="unknown IndoorConfig"):
+    with pytest.raises(ValueError, match="roms: unknown key .*did you mean rooms"):
         IndoorConfig.from_dict({"roms": ["office"]})
 
 

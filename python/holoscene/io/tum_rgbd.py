@@ -14,9 +14,8 @@ Timestamps are seconds written with 6 decimals; the ``<t>`` in file names is the
 from __future__ import annotations
 
 import json
-import math
 import os
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2

@@ -24,10 +24,12 @@ Error model (all rates in :class:`DetectorConfig`, seeded per frame so frames ar
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 import numpy as np
+
+from ..config import Config, ConfigError, option
 
 __all__ = [
     "GTBox",
@@ -122,67 +124,41 @@ class Detection:
 
 
 @dataclass
-class DetectorConfig:
+class DetectorConfig(Config):
     """Error model of :class:`SimulatedDetector` (see the module docstring)."""
 
     seed: int = 0
-    miss_base: float = 0.05
-    miss_occlusion: float = 0.9
-    occlusion_power: float = 1.5
-    max_occlusion: float = 0.9
-    miss_truncation: float = 0.5
-    miss_small: float = 0.6
-    small_size_px: float = 32.0
-    min_box_px: float = 4.0
-    jitter: float = 0.04
-    duplicate_rate: float = 0.05
-    duplicate_shift: float = 0.15
-    confusion_rate: float = 0.08
-    fp_fraction: float = 0.15
-    fp_per_image: float = 0.0
-    fp_context_fraction: float = 0.5
-    fp_size_px: tuple[float, float] = (16.0, 160.0)
-    tp_score_beta: tuple[float, float] = (6.0, 2.0)
-    fp_score_beta: tuple[float, float] = (2.5, 3.5)
-    occlusion_score_drop: float = 0.3
-    categories: list[str] = field(default_factory=list)   # classes for FPs (default: the frame's GT classes)
+    miss_base: float = option(0.05, ge=0, le=1)
+    miss_occlusion: float = option(0.9, ge=0, le=1)
+    occlusion_power: float = option(1.5, gt=0)
+    max_occlusion: float = option(0.9, ge=0, le=1)
+    miss_truncation: float = option(0.5, ge=0, le=1)
+    miss_small: float = option(0.6, ge=0, le=1)
+    small_size_px: float = option(32.0, gt=0)
+    min_box_px: float = option(4.0, ge=0)
+    jitter: float = option(0.04, ge=0)
+    duplicate_rate: float = option(0.05, ge=0, le=1)
+    duplicate_shift: float = option(0.15, ge=0)
+    confusion_rate: float = option(0.08, ge=0, le=1)
+    fp_fraction: float = option(0.15, ge=0, lt=1)
+    fp_per_image: float = option(0.0, ge=0)
+    fp_context_fraction: float = option(0.5, ge=0, le=1)
+    fp_size_px: tuple[float, float] = option((16.0, 160.0), gt=0, doc="(min, max) side of a false positive")
+    tp_score_beta: tuple[float, float] = option((6.0, 2.0), gt=0)
+    fp_score_beta: tuple[float, float] = option((2.5, 3.5), gt=0)
+    occlusion_score_drop: float = option(0.3, ge=0, le=1)
+    categories: list[str] = option(default_factory=list, doc="classes for FPs (default: the frame's GT classes)")
     confusions: dict[str, list[str]] = field(default_factory=lambda: {k: list(v) for k, v in
                                                                      DEFAULT_CONFUSIONS.items()})
     implausible_bands: dict[str, tuple[float, float]] = field(default_factory=lambda: dict(
         DEFAULT_IMPLAUSIBLE_BANDS))
-    default_implausible_band: tuple[float, float] | None = (0.0, 0.2)  # classes without their own band
+    default_implausible_band: tuple[float, float] | None = option(
+        (0.0, 0.2), doc="band of the classes without their own")
 
-    def __post_init__(self) -> None:
-        # JSON/YAML round trips turn tuples into lists: normalise.
-        for k in ("fp_size_px", "tp_score_beta", "fp_score_beta"):
-            setattr(self, k, tuple(float(v) for v in getattr(self, k)))
-        if self.default_implausible_band is not None:
-            self.default_implausible_band = tuple(float(v) for v in self.default_implausible_band)
-        self.implausible_bands = {k: tuple(float(x) for x in v) for k, v in self.implausible_bands.items()}
-        self.confusions = {k: list(v) for k, v in self.confusions.items()}
-        self.categories = list(self.categories)
-        for k in ("miss_base", "miss_occlusion", "max_occlusion", "miss_truncation", "miss_small",
-                  "duplicate_rate", "confusion_rate", "fp_context_fraction", "occlusion_score_drop"):
-            v = getattr(self, k)
-            if not 0.0 <= float(v) <= 1.0:
-                raise ValueError(f"DetectorConfig.{k} must be in [0, 1], got {v}")
-        if not 0.0 <= self.fp_fraction < 1.0:
-            raise ValueError(f"DetectorConfig.fp_fraction must be in [0, 1), got {self.fp_fraction}")
-        for k in ("jitter", "fp_per_image", "duplicate_shift", "min_box_px"):
-            if float(getattr(self, k)) < 0:
-                raise ValueError(f"DetectorConfig.{k} must be >= 0, got {getattr(self, k)}")
-        if self.small_size_px <= 0 or self.occlusion_power <= 0:
-            raise ValueError("DetectorConfig.small_size_px and occlusion_power must be > 0")
-        for k in ("tp_score_beta", "fp_score_beta"):
-            a, b = getattr(self, k)
-            if a <= 0 or b <= 0:
-                raise ValueError(f"DetectorConfig.{k} must be two positive numbers, got {(a, b)}")
+    def check(self) -> None:
         lo, hi = self.fp_size_px
-        if not 0 < lo <= hi:
-            raise ValueError(f"DetectorConfig.fp_size_px must satisfy 0 < min <= max, got {self.fp_size_px}")
-
-    def to_dict(self) -> dict:
-        return asdict(self)
+        if not lo <= hi:
+            raise ConfigError("fp_size_px", f"must satisfy min <= max, got {list(self.fp_size_px)}")
 
 
 @dataclass

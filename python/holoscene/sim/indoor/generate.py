@@ -22,11 +22,11 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import asdict
+import dataclasses
 
 import numpy as np
 
-from ..detector import DetectorConfig, GTBox, SimulatedDetector
+from ..detector import GTBox, SimulatedDetector
 from ..sequence import frame_range
 from .config import DEFAULT_ROOMS, IndoorConfig
 from .labels import apriltags_gt, frame_record, instance_image
@@ -50,8 +50,7 @@ def generate_indoor_sequence(out_dir: str | os.PathLike, config: IndoorConfig, p
                                          config.views_per_room)
     step = float(np.linalg.norm(np.diff(positions[:, :2], axis=0), axis=1).mean()) if config.frames > 1 else 0.0
     dt = max(step / config.speed, 1.0 / 30.0)
-    detector = SimulatedDetector(DetectorConfig(**{**asdict(config.detector), "seed": config.detector.seed
-                                                   + 7919 * config.seed}))
+    detector = SimulatedDetector(dataclasses.replace(config.detector, seed=config.detector.seed + 7919 * config.seed))
     frames_gt = []
     n_det = 0
     with IndoorSequenceWriter(out_dir, config.intrinsics) as writer:
@@ -89,6 +88,5 @@ def generate_indoor(out_dir: str | os.PathLike, rooms: list[str], frames: int, s
     ``out_dir`` (TUM RGB-D layout + ground truth + simulated detections; see the module docstring). ``config``
     (optional) overrides everything else except rooms, frames and seed. Returns a summary dict."""
     base = config or IndoorConfig()
-    cfg = IndoorConfig(**{**asdict(base), "rooms": list(rooms) if rooms else list(DEFAULT_ROOMS),
-                          "frames": frames, "seed": seed})
+    cfg = dataclasses.replace(base, rooms=list(rooms) if rooms else list(DEFAULT_ROOMS), frames=frames, seed=seed)
     return generate_indoor_sequence(out_dir, cfg, progress=progress)

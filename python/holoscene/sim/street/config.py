@@ -2,9 +2,10 @@
 (:class:`StreetConfig`, dumped to ``sim_config.json``)."""
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
+
+from ...config import Config, ConfigError, option
 
 import numpy as np
 
@@ -15,15 +16,15 @@ R_BASE_CAM = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
 
 
 @dataclass
-class StereoRig:
+class StereoRig(Config):
     """Rectified stereo pair. ``focal`` None = 0.58 * width (KITTI-like 81 deg horizontal field of view);
     the principal point is the image centre. The left camera sits at (x, +baseline/2, height) in the
     vehicle frame, the right one baseline metres to its right."""
 
-    width: int = 640
-    height: int = 360
-    focal: float | None = None
-    baseline: float = 0.46
+    width: int = option(640, ge=16)
+    height: int = option(360, ge=16)
+    focal: float | None = option(None, gt=0)
+    baseline: float = option(0.46, gt=0)
     x: float = 1.6
     mount_height: float = 1.3
     pitch_deg: float = 0.0
@@ -47,28 +48,24 @@ class StereoRig:
 
 
 @dataclass
-class LaserConfig:
+class LaserConfig(Config):
     """The front scanner (``laser.carmen.log``): horizontal, at (x, 0, height) in the vehicle frame, beams
     from -fov/2 (right) to +fov/2 (left). With ``corner_rig``, four more scanners of ``corner_fov_deg`` at
     the vehicle corners ``corners`` = ((x, y, yaw_deg), ...) are written as ROBOTLASER1 messages to
     ``laser_corners.carmen.log`` (same height, resolution, range, noise)."""
 
-    fov_deg: float = 180.0
-    resolution_deg: float = 0.5
+    fov_deg: float = option(180.0, gt=0, le=360)
+    resolution_deg: float = option(0.5, gt=0)
     x: float = 3.6
     height: float = 0.5
-    max_range: float = 50.0
-    range_noise: float = 0.01
-    dropout: float = 0.01
+    max_range: float = option(50.0, gt=0)
+    range_noise: float = option(0.01, ge=0)
+    dropout: float = option(0.01, ge=0, le=1)
     corner_rig: bool = False
     corner_fov_deg: float = 90.0
-    corners: tuple = ((3.6, 0.9, 45.0), (3.6, -0.9, -45.0), (-0.9, 0.9, 135.0), (-0.9, -0.9, -135.0))
-
-    def __post_init__(self) -> None:
-        corners = tuple(tuple(float(v) for v in c) for c in self.corners)
-        if any(len(c) != 3 for c in corners):
-            raise ValueError(f"laser corners must be (x, y, yaw_deg) triples, got {self.corners!r}")
-        self.corners = corners
+    corners: tuple[tuple[float, float, float], ...] = option(
+        ((3.6, 0.9, 45.0), (3.6, -0.9, -45.0), (-0.9, 0.9, 135.0), (-0.9, -0.9, -135.0)),
+        doc="corner scanners as (x, y, yaw_deg) in the vehicle frame")
 
     def angles(self, fov_deg: float | None = None) -> np.ndarray:
         fov = self.fov_deg if fov_deg is None else fov_deg
@@ -77,53 +74,28 @@ class LaserConfig:
 
 
 @dataclass
-class StreetConfig:
-    """Street sequence configuration (CLI flags mirror ``frames``, ``seed``, ``width``, ``height``)."""
+class StreetConfig(Config):
+    """Street sequence configuration (written to ``sim_config.json``; ``holoscene sim street`` flags write
+    into it)."""
 
-    frames: int = 40
+    frames: int = option(40, ge=1)
     seed: int = 0
-    fps: float = 10.0
+    fps: float = option(10.0, gt=0)
     ego_speed: float = 8.0
     straight: float = 15.0
     curve_radius: float = 90.0
     camera: StereoRig = field(default_factory=StereoRig)
     laser: LaserConfig = field(default_factory=LaserConfig)
-    odom_noise_trans: float = 0.02   # relative std of each step's translation
-    odom_noise_rot: float = 0.002    # rad of heading noise per metre travelled
-    image_noise: float = 1.5         # grey-level std of sensor noise
+    odom_noise_trans: float = option(0.02, ge=0, doc="relative std of each step's translation")
+    odom_noise_rot: float = option(0.002, ge=0, doc="rad of heading noise per metre travelled")
+    image_noise: float = option(1.5, ge=0, doc="grey-level std of sensor noise")
     shadows: bool = True
-    n_parked_fill: float = 0.65      # probability that a parking slot is used
-    n_pedestrians: int = 10
-    n_oncoming: int = 3
-    n_lead: int = 1
-    occupancy_resolution: float = 0.2
+    n_parked_fill: float = option(0.65, ge=0, le=1, doc="probability that a parking slot is used")
+    n_pedestrians: int = option(10, ge=0)
+    n_oncoming: int = option(3, ge=0)
+    n_lead: int = option(1, ge=0)
+    occupancy_resolution: float = option(0.2, gt=0)
 
-    def to_dict(self) -> dict:
-        """Plain dict (JSON/YAML-dumpable) of every field, nested configs included."""
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_dict(cls, data: dict) -> "StreetConfig":
-        """Inverse of :meth:`to_dict`; unknown keys raise ValueError."""
-        if not isinstance(data, dict):
-            raise ValueError(f"config must be a mapping of StreetConfig fields, got {type(data).__name__}")
-        data = dict(data)
-        try:
-            camera = StereoRig(**(data.pop("camera", None) or {}))
-            laser = LaserConfig(**(data.pop("laser", None) or {}))
-            return cls(camera=camera, laser=laser, **data)
-        except TypeError as exc:
-            raise ValueError(f"config: {exc}") from None
-
-    def validate(self) -> None:
-        if self.frames < 1:
-            raise ValueError(f"frames must be >= 1, got {self.frames}")
-        if self.camera.width < 16 or self.camera.height < 16:
-            raise ValueError(f"camera width and height must be >= 16, got {self.camera.width}x{self.camera.height}")
-        if self.camera.baseline <= 0:
-            raise ValueError(f"camera baseline must be > 0, got {self.camera.baseline}")
-        if self.fps <= 0:
-            raise ValueError(f"fps must be > 0, got {self.fps}")
+    def check(self) -> None:
         if abs(self.curve_radius) < 20:
-            raise ValueError(f"curve_radius must be >= 20 m in magnitude, got {self.curve_radius}")
-
+            raise ConfigError("curve_radius", f"must be >= 20 m in magnitude, got {self.curve_radius}")
