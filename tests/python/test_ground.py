@@ -242,7 +242,7 @@ def test_config_validation_and_use():
     for kwargs, name in [({"band": 0.0}, "band"), ({"cell_fraction": 1.5}, "cell_fraction"),
                          ({"min_slope": 2.0, "max_slope": 1.0}, "min_slope"), ({"max_candidates": 0}, "max_candidates"),
                          ({"max_disparity": -3}, "max_disparity")]:
-        with pytest.raises(ValueError, match=f"GroundConfig.{name}"):
+        with pytest.raises(ValueError, match=f"^{name}: must be"):
             GroundConfig(**kwargs)
     disp, _, _, _, _ = render_road(pitch_deg=3.0, seed=13)
     # a slope window that excludes the true slope (~0.092 px per row) finds no ground

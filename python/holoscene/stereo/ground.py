@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import disparity_map
+from ..config import Config, ConfigError, option
 
 __all__ = [
     "GroundConfig",
@@ -155,70 +156,44 @@ class GroundEstimate:
 
 
 @dataclass
-class GroundConfig:
+class GroundConfig(Config):
     """Parameters of :func:`estimate_ground`."""
 
     #: Largest disparity binned in the v-disparity image (None: the largest valid disparity).
-    max_disparity: int | None = None
+    max_disparity: int | None = option(None, ge=1)
     #: A v-disparity cell enters the Hough image when it holds at least this fraction of its row's maximum ...
-    cell_fraction: float = 0.25
+    cell_fraction: float = option(0.25, ge=0, le=1)
     #: ... and at least this many pixels (None: max(3, W / 100)).
-    min_cell_count: int | None = None
+    min_cell_count: int | None = option(None, ge=1)
     #: Minimum Hough votes of a candidate line (None: max(10, H / 20)).
-    hough_threshold: int | None = None
+    hough_threshold: int | None = option(None, ge=1)
     #: Hough angle resolution (rad).
-    theta_resolution: float = math.pi / 1800.0
+    theta_resolution: float = option(math.pi / 1800.0, gt=0)
     #: Number of Hough candidates scored.
-    max_candidates: int = 256
+    max_candidates: int = option(256, ge=1)
     #: Half-width (px) of the band around a candidate line whose cells support it.
-    band: float = 2.0
+    band: float = option(2.0, gt=0)
     #: Weight of the pixels clearly below (farther than) a candidate line in its score.
-    violation_weight: float = 2.0
+    violation_weight: float = option(2.0, ge=0)
     #: Accepted slope range (px of disparity per row).
-    min_slope: float = 1e-3
-    max_slope: float = 10.0
+    min_slope: float = option(1e-3, gt=0)
+    max_slope: float = option(10.0, gt=0)
     #: A candidate's strong supporting cells (and the refined line's inliers) must span at least this many px of
     #: disparity (None: max(4, 2 * band + 1, D / 10));
     #: this rejects the near-vertical lines of obstacles and far background.
-    min_disparity_span: float | None = None
+    min_disparity_span: float | None = option(None, ge=0)
     #: A ground line needs supporting cells in at least this many rows.
-    min_support_rows: int = 10
+    min_support_rows: int = option(10, ge=2)
     #: Refit only on pixels whose vertical disparity profile matches the road's slope (rejects obstacle bases).
     slope_filter: bool = True
     #: Iterations of the robust (Tukey) refit.
-    refine_iterations: int = 6
+    refine_iterations: int = option(6, ge=1)
     #: Smallest band (px) of the refit.
-    min_band: float = 0.75
+    min_band: float = option(0.75, gt=0)
 
-    def __post_init__(self) -> None:
-        def bad(name: str, want: str) -> ValueError:
-            return ValueError(f"GroundConfig.{name} must be {want}, got {getattr(self, name)!r}")
-
-        if self.max_disparity is not None and not (
-            _is_real(self.max_disparity) and int(self.max_disparity) == self.max_disparity and self.max_disparity >= 1
-        ):
-            raise bad("max_disparity", "None or an integer >= 1")
-        if not (_is_real(self.cell_fraction) and 0.0 <= self.cell_fraction <= 1.0):
-            raise bad("cell_fraction", "in [0, 1]")
-        for name in ("min_cell_count", "hough_threshold"):
-            val = getattr(self, name)
-            if val is not None and not (_is_real(val) and int(val) == val and val >= 1):
-                raise bad(name, "None or an integer >= 1")
-        for name in ("theta_resolution", "band", "min_band", "min_slope", "max_slope"):
-            if not (_is_real(getattr(self, name)) and getattr(self, name) > 0):
-                raise bad(name, "a finite number > 0")
+    def check(self) -> None:
         if self.min_slope >= self.max_slope:
-            raise bad("min_slope", f"< max_slope={self.max_slope}")
-        if not (_is_real(self.violation_weight) and self.violation_weight >= 0):
-            raise bad("violation_weight", "a finite number >= 0")
-        if self.min_disparity_span is not None and not (
-            _is_real(self.min_disparity_span) and self.min_disparity_span >= 0
-        ):
-            raise bad("min_disparity_span", "None or a finite number >= 0")
-        for name, lo in (("max_candidates", 1), ("min_support_rows", 2), ("refine_iterations", 1)):
-            val = getattr(self, name)
-            if not (_is_real(val) and int(val) == val and val >= lo):
-                raise bad(name, f"an integer >= {lo}")
+            raise ConfigError("min_slope", f"must be < max_slope={self.max_slope}, got {self.min_slope}")
 
 
 def _is_real(value) -> bool:
