@@ -145,6 +145,12 @@ inline PassState make_census_pass(const uint64_t* cl, const uint64_t* cr, int dm
   return st;
 }
 
+/// Matching costs of row y (W * D): the cost volume's row, or computed from the census images into st.costrow.
+const uint8_t* row_costs(PassState& st, int y);
+
+/// How many pixels ahead (in scan order) the aggregation kernels prefetch the other pass's sums.
+constexpr int kPrefetchPixels = 12;
+
 /// Aggregates row y (rows must come in the pass's order): sout = sum of the pass's directions, plus sin
 /// when sin is not null (sin may equal sout). Both W * D.
 void pass_row(PassState& st, int y, const int16_t* sin, int16_t* sout);
