@@ -2,20 +2,19 @@
 #include "holoscene/stereo/sgm.hpp"
 
 #include <algorithm>
-#include <atomic>
-#include <condition_variable>
 #include <exception>
-#include <thread>
 #include <memory>
 #include <mutex>
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
-
 
 #include <opencv2/imgproc.hpp>
 
+#include "../core/barrier.hpp"
+#include "../core/format.hpp"
 #include "holoscene/core/threads.hpp"
 #include "sgm_kernels.hpp"
 
@@ -23,57 +22,18 @@ namespace holoscene::stereo {
 
 namespace {
 
-/// Barrier for n (1 or 2) threads: spins for a few microseconds, then blocks (a loaded machine must not
-/// burn the waiting thread's time); abandon() releases the waiters for good (the other thread failed).
-// Spin-wait hint: PAUSE on x86, YIELD on ARM.
-inline void cpu_relax() {
-#if defined(__x86_64__) || defined(__i386__)
-  __builtin_ia32_pause();
-#elif defined(__aarch64__) || defined(__arm__)
-  __asm__ __volatile__("yield");
-#endif
-}
-
-class Barrier {
- public:
-  explicit Barrier(int n) : n_(n) {}
-  void wait() {
-    if (n_ <= 1) return;
-    const unsigned gen = gen_.load(std::memory_order_acquire);
-    if (arrived_.fetch_add(1, std::memory_order_acq_rel) + 1 == n_) {
-      arrived_.store(0, std::memory_order_relaxed);
-      {
-        std::lock_guard<std::mutex> lock(m_);
-        gen_.fetch_add(1, std::memory_order_release);
-      }
-      cv_.notify_all();
-      return;
-    }
-    for (int i = 0; i < 4000; ++i) {
-      if (gen_.load(std::memory_order_acquire) != gen || abandoned_.load()) return;
-      cpu_relax();
-    }
-    std::unique_lock<std::mutex> lock(m_);
-    cv_.wait(lock, [&] { return gen_.load(std::memory_order_acquire) != gen || abandoned_.load(); });
-  }
-  void abandon() {
-    {
-      std::lock_guard<std::mutex> lock(m_);
-      abandoned_ = true;
-    }
-    cv_.notify_all();
-  }
-
- private:
-  int n_;
-  std::atomic<int> arrived_{0};
-  std::atomic<unsigned> gen_{0};
-  std::atomic<bool> abandoned_{false};
-  std::mutex m_;
-  std::condition_variable cv_;
-};
-
 [[noreturn]] void bad(const std::string& msg) { throw std::invalid_argument(msg); }
+
+using holoscene::detail::format_number;
+
+/// "(rows, cols)" or "(rows, cols, channels)": the shape of the numpy array the Python caller passed.
+std::string mat_shape(const cv::Mat& m) {
+  std::ostringstream s;
+  s << "(" << m.rows << ", " << m.cols;
+  if (m.channels() > 1) s << ", " << m.channels();
+  s << ")";
+  return s.str();
+}
 
 std::string mat_desc(const cv::Mat& m) {
   std::ostringstream s;
@@ -93,38 +53,42 @@ cv::Mat to_grey(const cv::Mat& m, const char* name) {
   bad(std::string(name) + " must have 1 or 3 channels, got " + mat_desc(m));
 }
 
+/// The one parameter check that needs the image (the others run once, in SGMParams::validate(0)).
+void validate_width(const SGMParams& p, int width) {
+  if (width > 0 && p.max_disparity > width)
+    bad("max_disparity must be at most the image width " + format_number(width) + ", got " +
+        format_number(p.max_disparity));
+}
+
 }  // namespace
 
 void SGMParams::validate(int width) const {
-  auto num = [](auto v) {
-    std::ostringstream s;
-    s << v;
-    return s.str();
-  };
-  if (max_disparity <= 0) bad("max_disparity must be positive, got " + num(max_disparity));
-  if (width > 0 && max_disparity > width)
-    bad("max_disparity must be at most the image width " + num(width) + ", got " + num(max_disparity));
+  if (max_disparity <= 0) bad("max_disparity must be positive, got " + format_number(max_disparity));
+  validate_width(*this, width);
   if (min_disparity >= max_disparity)
-    bad("min_disparity must be smaller than max_disparity " + num(max_disparity) + ", got " + num(min_disparity));
+    bad("min_disparity must be smaller than max_disparity " + format_number(max_disparity) + ", got " +
+        format_number(min_disparity));
   if (long(max_disparity) - long(min_disparity) > 32768)
     bad("max_disparity - min_disparity must be at most 32768, got " +
-        num(long(max_disparity) - long(min_disparity)));
-  if (paths != 4 && paths != 8) bad("paths must be 4 or 8, got " + num(paths));
-  if (p1 < 1) bad("p1 must be at least 1, got " + num(p1));
-  if (p2 <= p1) bad("p2 must be larger than p1 " + num(p1) + ", got " + num(p2));
-  if (p2 > 4000) bad("p2 must be at most 4000, got " + num(p2));
+        format_number(long(max_disparity) - long(min_disparity)));
+  if (paths != 4 && paths != 8) bad("paths must be 4 or 8, got " + format_number(paths));
+  if (p1 < 1) bad("p1 must be at least 1, got " + format_number(p1));
+  if (p2 <= p1) bad("p2 must be larger than p1 " + format_number(p1) + ", got " + format_number(p2));
+  if (p2 > 4000) bad("p2 must be at most 4000, got " + format_number(p2));
   if (!(p2_gamma == p2_gamma)) bad("p2_gamma must not be NaN");
   if (census_width < 1 || census_width % 2 == 0 || census_width > 15)
-    bad("census_width must be odd and in [1, 15], got " + num(census_width));
+    bad("census_width must be odd and in [1, 15], got " + format_number(census_width));
   if (census_height < 1 || census_height % 2 == 0 || census_height > 15)
-    bad("census_height must be odd and in [1, 15], got " + num(census_height));
+    bad("census_height must be odd and in [1, 15], got " + format_number(census_height));
   if (census_width * census_height - 1 > 64 || census_width * census_height < 2)
-    bad("census_width * census_height - 1 must be in [1, 64], got " + num(census_width) + " x " +
-        num(census_height));
-  if (uniqueness < 0 || uniqueness > 99) bad("uniqueness must be in [0, 99] (percent), got " + num(uniqueness));
-  if (median != 0 && median != 1 && median != 3 && median != 5) bad("median must be 0, 3 or 5, got " + num(median));
-  if (speckle_size < 0) bad("speckle_size must be >= 0, got " + num(speckle_size));
-  if (!(speckle_range >= 0.f)) bad("speckle_range must be >= 0, got " + num(speckle_range));
+    bad("census_width * census_height - 1 must be in [1, 64], got " + format_number(census_width) + " x " +
+        format_number(census_height));
+  if (uniqueness < 0 || uniqueness > 99)
+    bad("uniqueness must be in [0, 99] (percent), got " + format_number(uniqueness));
+  if (median != 0 && median != 1 && median != 3 && median != 5)
+    bad("median must be 0, 3 or 5, got " + format_number(median));
+  if (speckle_size < 0) bad("speckle_size must be >= 0, got " + format_number(speckle_size));
+  if (!(speckle_range >= 0.f)) bad("speckle_range must be >= 0, got " + format_number(speckle_range, 7));
 }
 
 /// Buffers of one computation, kept by an SGM object so repeated calls do not fault in fresh pages.
@@ -153,11 +117,10 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   if (left_in.empty()) bad("left must not be empty");
   if (right_in.empty()) bad("right must not be empty");
   if (left_in.size() != right_in.size() || left_in.channels() != right_in.channels())
-    bad("left and right must have the same size and channels, got " + mat_desc(left_in) + " and " +
-        mat_desc(right_in));
+    bad("left and right must have the same shape, got " + mat_shape(left_in) + " and " + mat_shape(right_in));
   const cv::Mat left = to_grey(left_in, "left"), right = to_grey(right_in, "right");
   const int W = left.cols, H = left.rows;
-  params.validate(W);
+  validate_width(params, W);  // the rest was checked once (SGM's constructor, compute_disparity)
   const int D = params.max_disparity - params.min_disparity;
   const size_t npix = size_t(W) * H;
 
@@ -247,7 +210,7 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   // keeps a loaded machine from burning the waiting thread's time; with one thread the stages run in order.
   const int nworkers = (holoscene::get_num_threads() >= 2 && H >= 2) ? 2 : 1;
   const int mid = nworkers == 2 ? H / 2 : H;
-  Barrier barrier(nworkers);
+  holoscene::detail::Barrier barrier(nworkers);
   auto worker = [&](int tid) {
     const int y0 = tid == 0 ? 0 : mid, y1 = tid == 0 ? mid : H;
     int16_t* row = tid == 0 ? row0 : row1;
@@ -327,6 +290,7 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
 }  // namespace
 
 cv::Mat compute_disparity(const cv::Mat& left, const cv::Mat& right, const SGMParams& params) {
+  params.validate(0);
   SGM::Workspace ws;
   return run(left, right, params, ws);
 }
