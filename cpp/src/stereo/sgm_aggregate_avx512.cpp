@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "sgm_simd.hpp"
+#include "sgm_wta_avx512.hpp"
 
 namespace holoscene::stereo::detail {
 
@@ -71,8 +72,7 @@ HOLOSCENE_AVX512 void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_
   // winner-take-all state (kWta)
   const float wnan = std::numeric_limits<float>::quiet_NaN();
   const __m512i wbig = _mm512_set1_epi16(SHRT_MAX);
-  const __m512i wiota = _mm512_set_epi16(31, 30, 29, 28, 27, 26, 25, 24, 23, 22, 21, 20, 19, 18, 17, 16, 15, 14,
-                                         13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0);
+  const __m512i wiota = wta_iota();
   const __m512i wiota32 = _mm512_add_epi16(wiota, _mm512_set1_epi16(32));
   int16_t *mr = nullptr, *ir = nullptr, *best = nullptr;
   int wdmin = 0, wuniq = 0, wlr = -1;
@@ -210,15 +210,10 @@ HOLOSCENE_AVX512 void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_
         // as wta_row_avx512 (D <= 64), lanes >= D set to SHRT_MAX
         const __m512i v0 = _mm512_mask_mov_epi16(wbig, m0, s0);
         const __m512i v1 = _mm512_mask_mov_epi16(wbig, m1, s1);
-        const __m512i mm = _mm512_min_epi16(v0, v1);
-        const __m256i h = _mm256_min_epi16(_mm512_castsi512_si256(mm), _mm512_extracti64x4_epi64(mm, 1));
-        const __m128i g = _mm_min_epi16(_mm256_castsi256_si128(h), _mm256_extracti128_si256(h, 1));
-        const int16_t mn = int16_t(_mm_cvtsi128_si32(_mm_minpos_epu16(g)) & 0xFFFF);
-        const __m512i mv = _mm512_set1_epi16(mn);
-        const uint64_t eq = uint64_t(_mm512_mask_cmpeq_epi16_mask(m0, v0, mv)) |
-                            (uint64_t(_mm512_mask_cmpeq_epi16_mask(m1, v1, mv)) << 32);
-        const int b = eq ? int(__builtin_ctzll(eq)) : 0;
+        int16_t mn;
+        const int b = wta_best64(v0, v1, m0, m1, &mn);
         if (wlr >= 0) {
+          // wta_lr_update on the sums in registers, with the tie rule of the scan direction
           const int kmin = std::max(0, x - wdmin - (W - 1)), kmax = std::min(D - 1, x - wdmin);
           if (kmin <= kmax) {
             const int o = W - 1 - x + wdmin;  // >= -63: lanes below kmin are masked off
@@ -238,16 +233,7 @@ HOLOSCENE_AVX512 void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_
             _mm512_mask_storeu_epi16(ir + o + 32, u1, wiota32);
           }
         }
-        bool ok = true;
-        if (wuniq > 0 && mn > 0) {
-          const int thr = (int(mn) * 100 - 1) / (100 - wuniq);
-          const __m512i lo = _mm512_set1_epi16(int16_t(b - 2)), hi = _mm512_set1_epi16(int16_t(b + 2));
-          const __m512i tv = _mm512_set1_epi16(int16_t(std::min(thr, 32767)));
-          const __mmask32 near0 = _mm512_cmpgt_epi16_mask(wiota, lo) & _mm512_cmpgt_epi16_mask(hi, wiota);
-          const __mmask32 near1 = _mm512_cmpgt_epi16_mask(wiota32, lo) & _mm512_cmpgt_epi16_mask(hi, wiota32);
-          ok = (_mm512_mask_cmple_epi16_mask(m0 & __mmask32(~near0), v0, tv) |
-                _mm512_mask_cmple_epi16_mask(m1 & __mmask32(~near1), v1, tv)) == 0;
-        }
+        const bool ok = !(wuniq > 0 && mn > 0) || wta_unique64(v0, v1, m0, m1, mn, b, wuniq, wiota, wiota32);
         if (ok) {
           float off = 0.f;
           if (wsub && b > 0 && b < D - 1) {

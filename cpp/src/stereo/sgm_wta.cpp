@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "sgm_simd.hpp"
+#include "sgm_wta_avx512.hpp"
 
 namespace holoscene::stereo::detail {
 
@@ -151,13 +152,6 @@ HOLOSCENE_AVX2 void wta_row_avx2(const int16_t* S, int width, int ndisp, const W
   wta_finish(S, W, D, p, best, ir, disp);
 }
 
-// Minimum of 32 non-negative int16 lanes (PHMINPOSUW on the last 8).
-HOLOSCENE_AVX512 static inline int16_t hmin_epi16_512(__m512i m) {
-  __m256i h = _mm256_min_epi16(_mm512_castsi512_si256(m), _mm512_extracti64x4_epi64(m, 1));
-  const __m128i g = _mm_min_epi16(_mm256_castsi256_si128(h), _mm256_extracti128_si256(h, 1));
-  return int16_t(_mm_cvtsi128_si32(_mm_minpos_epu16(g)) & 0xFFFF);
-}
-
 HOLOSCENE_AVX512 void wta_row_avx512(const int16_t* S, int width, int ndisp, const WtaParams& p, float* disp,
                                      int16_t* work) {
   const int W = width, D = ndisp, dmin = p.dmin;
@@ -166,47 +160,23 @@ HOLOSCENE_AVX512 void wta_row_avx512(const int16_t* S, int width, int ndisp, con
   int16_t* best = work + 2 * W;
   for (int i = 0; i < W; ++i) mr[i] = SHRT_MAX, ir[i] = 0;
   const __m512i big = _mm512_set1_epi16(SHRT_MAX);
-  const __m512i iota = _mm512_set_epi16(31, 30, 29, 28, 27, 26, 25, 24, 23, 22, 21, 20, 19, 18, 17, 16, 15, 14, 13,
-                                        12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0);
+  const __m512i iota = wta_iota();
   const __m512i step = _mm512_set1_epi16(32);
-  auto lanes = [](int n) -> __mmask32 { return n >= 32 ? __mmask32(0xFFFFFFFFu) : __mmask32((1u << n) - 1u); };
   if (D <= 64) {
     // the same decisions without data-dependent branches: both halves of the vector compared at once
-    const __mmask32 L0 = lanes(D), L1 = D > 32 ? lanes(D - 32) : __mmask32(0);
+    const __mmask32 L0 = lanes32(D), L1 = D > 32 ? lanes32(D - 32) : __mmask32(0);
     const __m512i iota32 = _mm512_add_epi16(iota, step);
     for (int x = 0; x < W; ++x) {
       const int16_t* s = S + size_t(x) * D;
       const __m512i v0 = _mm512_mask_loadu_epi16(big, L0, s);
       const __m512i v1 = _mm512_mask_loadu_epi16(big, L1, s + 32);
-      const int16_t mn = hmin_epi16_512(_mm512_min_epi16(v0, v1));
-      const __m512i mv = _mm512_set1_epi16(mn);
-      const uint64_t eq = uint64_t(_mm512_mask_cmpeq_epi16_mask(L0, v0, mv)) |
-                          (uint64_t(_mm512_mask_cmpeq_epi16_mask(L1, v1, mv)) << 32);
-      const int b = eq ? int(__builtin_ctzll(eq)) : 0;
+      int16_t mn;
+      const int b = wta_best64(v0, v1, L0, L1, &mn);
       if (p.lr_max_diff >= 0) {
         const int kmin = std::max(0, x - dmin - (W - 1)), kmax = std::min(D - 1, x - dmin);
-        const int o = W - 1 - x + dmin;
-        __m512i kv = _mm512_add_epi16(iota, _mm512_set1_epi16(int16_t(kmin)));
-        for (int k = kmin; k <= kmax; k += 32) {
-          const __mmask32 lm = lanes(kmax + 1 - k);
-          const __m512i sv = _mm512_maskz_loadu_epi16(lm, s + k);
-          const __m512i rv = _mm512_maskz_loadu_epi16(lm, mr + o + k);
-          const __mmask32 lt = _mm512_mask_cmpgt_epi16_mask(lm, rv, sv);
-          _mm512_mask_storeu_epi16(mr + o + k, lt, sv);
-          _mm512_mask_storeu_epi16(ir + o + k, lt, kv);
-          kv = _mm512_add_epi16(kv, step);
-        }
+        wta_lr_update(s, mr, ir, W - 1 - x + dmin, kmin, kmax, iota);
       }
-      bool ok = true;
-      if (p.uniqueness > 0 && mn > 0) {
-        const int thr = (int(mn) * 100 - 1) / (100 - p.uniqueness);
-        const __m512i lo = _mm512_set1_epi16(int16_t(b - 2)), hi = _mm512_set1_epi16(int16_t(b + 2));
-        const __m512i tv = _mm512_set1_epi16(int16_t(std::min(thr, 32767)));
-        const __mmask32 near0 = _mm512_cmpgt_epi16_mask(iota, lo) & _mm512_cmpgt_epi16_mask(hi, iota);
-        const __mmask32 near1 = _mm512_cmpgt_epi16_mask(iota32, lo) & _mm512_cmpgt_epi16_mask(hi, iota32);
-        ok = (_mm512_mask_cmple_epi16_mask(L0 & __mmask32(~near0), v0, tv) |
-              _mm512_mask_cmple_epi16_mask(L1 & __mmask32(~near1), v1, tv)) == 0;
-      }
+      const bool ok = !(p.uniqueness > 0 && mn > 0) || wta_unique64(v0, v1, L0, L1, mn, b, p.uniqueness, iota, iota32);
       best[x] = int16_t(ok ? b : -1);
     }
     wta_finish(S, W, D, p, best, ir, disp);
@@ -215,12 +185,13 @@ HOLOSCENE_AVX512 void wta_row_avx512(const int16_t* S, int width, int ndisp, con
   for (int x = 0; x < W; ++x) {
     const int16_t* s = S + size_t(x) * D;
     __m512i m = big;
-    for (int d = 0; d < D; d += 32) m = _mm512_min_epi16(m, _mm512_mask_loadu_epi16(big, lanes(D - d), s + d));
+    for (int d = 0; d < D; d += 32) m = _mm512_min_epi16(m, _mm512_mask_loadu_epi16(big, lanes32(D - d), s + d));
     const int16_t mn = hmin_epi16_512(m);
     const __m512i mv = _mm512_set1_epi16(mn);
     int b = 0;
     for (int d = 0; d < D; d += 32) {
-      const __mmask32 eq = _mm512_mask_cmpeq_epi16_mask(lanes(D - d), _mm512_mask_loadu_epi16(big, lanes(D - d), s + d), mv);
+      const __mmask32 lm = lanes32(D - d);
+      const __mmask32 eq = _mm512_mask_cmpeq_epi16_mask(lm, _mm512_mask_loadu_epi16(big, lm, s + d), mv);
       if (eq) {
         b = d + int(__builtin_ctz(unsigned(eq)));
         break;
@@ -228,27 +199,18 @@ HOLOSCENE_AVX512 void wta_row_avx512(const int16_t* S, int width, int ndisp, con
     }
     if (p.lr_max_diff >= 0) {
       const int kmin = std::max(0, x - dmin - (W - 1)), kmax = std::min(D - 1, x - dmin);
-      const int o = W - 1 - x + dmin;
-      __m512i kv = _mm512_add_epi16(iota, _mm512_set1_epi16(int16_t(kmin)));
-      for (int k = kmin; k <= kmax; k += 32) {
-        const __mmask32 lm = lanes(kmax + 1 - k);
-        const __m512i sv = _mm512_maskz_loadu_epi16(lm, s + k);
-        const __m512i rv = _mm512_maskz_loadu_epi16(lm, mr + o + k);
-        const __mmask32 lt = _mm512_mask_cmpgt_epi16_mask(lm, rv, sv);
-        _mm512_mask_storeu_epi16(mr + o + k, lt, sv);
-        _mm512_mask_storeu_epi16(ir + o + k, lt, kv);
-        kv = _mm512_add_epi16(kv, step);
-      }
+      wta_lr_update(s, mr, ir, W - 1 - x + dmin, kmin, kmax, iota);
     }
     bool ok = true;
     if (p.uniqueness > 0 && mn > 0) {
-      // some S[d] with |d - b| > 1 and S[d] * (100 - u) < mn * 100, i.e. S[d] <= thr:
+      // some S[d] with |d - b| > 1 and S[d] * (100 - u) < mn * 100, i.e. S[d] <= thr (as wta_unique64, over
+      // any number of vectors, stopping at the first hit)
       const int thr = (int(mn) * 100 - 1) / (100 - p.uniqueness);
       const __m512i lo = _mm512_set1_epi16(int16_t(b - 2)), hi = _mm512_set1_epi16(int16_t(b + 2));
       const __m512i tv = _mm512_set1_epi16(int16_t(std::min(thr, 32767)));
       __m512i dv = iota;
       for (int d = 0; d < D && ok; d += 32) {
-        const __mmask32 lm = lanes(D - d);
+        const __mmask32 lm = lanes32(D - d);
         const __m512i v = _mm512_maskz_loadu_epi16(lm, s + d);
         const __mmask32 near = _mm512_cmpgt_epi16_mask(dv, lo) & _mm512_cmpgt_epi16_mask(hi, dv);
         if (_mm512_mask_cmple_epi16_mask(lm & __mmask32(~near), v, tv)) ok = false;
