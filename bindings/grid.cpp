@@ -7,6 +7,7 @@
 #include <string>
 
 #include "array_checks.hpp"
+#include "holoscene/grid/grow_region.hpp"
 #include "holoscene/grid/occupancy_grid.hpp"
 #include "holoscene/grid/octomap3d.hpp"
 #include "modules.hpp"

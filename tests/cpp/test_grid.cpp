@@ -6,6 +6,7 @@
 #include <random>
 #include <set>
 
+#include "holoscene/grid/grow_region.hpp"
 #include "holoscene/grid/occupancy_grid.hpp"
 #include "holoscene/grid/octomap3d.hpp"
 

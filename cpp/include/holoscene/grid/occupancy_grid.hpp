@@ -164,12 +164,3 @@ void require_rigid(const Eigen::Matrix3d& T, const char* name);
 void require_rigid(const Eigen::Matrix4d& T, const char* name);
 
 }  // namespace holoscene::grid
-
-namespace holoscene::grid {
-
-/// Region growing on a height map (height x width, row-major, NaN = no data): starting from the cells
-/// where seeds != 0 (and the height is known), a 4-neighbour joins the region when its height differs
-/// from the joining cell's by less than max_step. Writes 1 into `out` for region cells, 0 elsewhere.
-void grow_region(const float* heights, const uint8_t* seeds, int width, int height, double max_step, uint8_t* out);
-
-}  // namespace holoscene::grid
