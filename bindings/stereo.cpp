@@ -1,7 +1,11 @@
 // Bindings of the stereo module (cpp/include/holoscene/stereo/): holoscene._core.stereo.
 #include <pybind11/numpy.h>
+#include <pybind11/stl.h>
 
 #include <limits>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "array_checks.hpp"
 #include "holoscene/stereo/sgm.hpp"
@@ -13,6 +17,15 @@ namespace holoscene::bindings {
 
 namespace {
 
+/// An (H, W) or (H, W, 3) uint8 C-contiguous array, which wrap_image can view (may be empty).
+void require_image_view_u8(const py::array& a, const char* name) {
+  require_dtype<uint8_t>(a, name);
+  require_ndim(a, name, {2, 3}, "(H, W) or (H, W, 3)");
+  if (a.ndim() == 3 && a.shape(2) != 3)
+    throw py::value_error(std::string(name) + " must have shape (H, W) or (H, W, 3), got " + shape_str(a));
+  require_c_contiguous(a, name);
+}
+
 cv::Mat wrap_image(const py::array& a) {
   const int h = int(a.shape(0)), w = int(a.shape(1));
   const int type = a.ndim() == 3 ? CV_8UC3 : CV_8UC1;
@@ -21,12 +34,10 @@ cv::Mat wrap_image(const py::array& a) {
 
 template <class Fn>
 py::array_t<float> checked_compute(const py::array& left, const py::array& right, Fn&& fn) {
-  require_image_u8(left, "left");
-  require_image_u8(right, "right");
-  if (left.ndim() != right.ndim() || left.shape(0) != right.shape(0) || left.shape(1) != right.shape(1) ||
-      (left.ndim() == 3 && left.shape(2) != right.shape(2)))
-    throw py::value_error("left and right must have the same shape, got " + shape_str(left) + " and " +
-                          shape_str(right));
+  // What only a numpy array can get wrong (dtype, ndim, a third axis other than 3, strides, int overflow) is
+  // checked here; emptiness and equal shapes are checked once, by the core (same messages).
+  require_image_view_u8(left, "left");
+  require_image_view_u8(right, "right");
   if (left.shape(0) > std::numeric_limits<int>::max() / 2 || left.shape(1) > std::numeric_limits<int>::max() / 2)
     throw py::value_error("left is too large, got shape " + shape_str(left));
   const cv::Mat l = wrap_image(left), r = wrap_image(right);
@@ -46,25 +57,25 @@ py::array_t<float> checked_compute(const py::array& left, const py::array& right
 
 void init_stereo(py::module_& m) {
   auto sub = m.def_submodule("stereo", "Level-0 stereo kernels (Semi-Global Matching).");
-  py::class_<stereo::SGMParams>(sub, "SGMParams", "Parameters of Semi-Global Matching (see holoscene/stereo/sgm.hpp).")
-      .def(py::init<>())
-      .def_readwrite("min_disparity", &stereo::SGMParams::min_disparity)
-      .def_readwrite("max_disparity", &stereo::SGMParams::max_disparity)
-      .def_readwrite("paths", &stereo::SGMParams::paths)
-      .def_readwrite("p1", &stereo::SGMParams::p1)
-      .def_readwrite("p2", &stereo::SGMParams::p2)
-      .def_readwrite("p2_gamma", &stereo::SGMParams::p2_gamma)
-      .def_readwrite("census_width", &stereo::SGMParams::census_width)
-      .def_readwrite("census_height", &stereo::SGMParams::census_height)
-      .def_readwrite("uniqueness", &stereo::SGMParams::uniqueness)
-      .def_readwrite("lr_max_diff", &stereo::SGMParams::lr_max_diff)
-      .def_readwrite("subpixel", &stereo::SGMParams::subpixel)
-      .def_readwrite("median", &stereo::SGMParams::median)
-      .def_readwrite("speckle_size", &stereo::SGMParams::speckle_size)
-      .def_readwrite("speckle_range", &stereo::SGMParams::speckle_range)
-      .def_readwrite("fill", &stereo::SGMParams::fill)
-      .def("validate", &stereo::SGMParams::validate, py::arg("width") = 0,
-           "Raise ValueError if a parameter is out of range (width <= 0 skips the image-size checks).");
+  py::class_<stereo::SGMParams> params(sub, "SGMParams",
+                                       "Parameters of Semi-Global Matching (see holoscene/stereo/sgm.hpp).");
+  params.def(py::init<>());
+#define HOLOSCENE_BIND_FIELD(type, name, value) params.def_readwrite(#name, &stereo::SGMParams::name);
+  HOLOSCENE_SGM_PARAM_FIELDS(HOLOSCENE_BIND_FIELD)
+#undef HOLOSCENE_BIND_FIELD
+  params.def_static(
+      "fields",
+      [] {
+        const stereo::SGMParams defaults;
+        std::vector<std::pair<std::string, py::object>> f;
+#define HOLOSCENE_FIELD_DEFAULT(type, name, value) f.emplace_back(#name, py::cast(defaults.name));
+        HOLOSCENE_SGM_PARAM_FIELDS(HOLOSCENE_FIELD_DEFAULT)
+#undef HOLOSCENE_FIELD_DEFAULT
+        return f;
+      },
+      "The C++ fields in declaration order as (name, default) pairs (the Python SGMConfig is checked against it).");
+  params.def("validate", &stereo::SGMParams::validate, py::arg("width") = 0,
+             "Raise ValueError if a parameter is out of range (width <= 0 skips the image-size checks).");
   py::class_<stereo::SGM>(sub, "SGM", "Semi-Global Matching matcher (keeps its buffers between calls).")
       .def(py::init<const stereo::SGMParams&>(), py::arg("params"))
       .def_property_readonly("params", &stereo::SGM::params)

@@ -12,6 +12,11 @@ class SGMParams:
     """
     fill: bool
     subpixel: bool
+    @staticmethod
+    def fields() -> list[tuple[str, typing.Any]]:
+        """
+        The C++ fields in declaration order as (name, default) pairs (the Python SGMConfig is checked against it).
+        """
     def __init__(self) -> None:
         ...
     def validate(self, width: typing.SupportsInt | typing.SupportsIndex = 0) -> None:
