@@ -95,6 +95,17 @@ py::array_t<double> to_points(std::vector<double>&& v) {
   return out;
 }
 
+/// Runs f, turning the core's std::runtime_error (file I/O) into OSError.
+template <class F>
+auto as_os_error(F&& f) -> decltype(f()) {
+  try {
+    return f();
+  } catch (const std::runtime_error& e) {
+    PyErr_SetString(PyExc_OSError, e.what());
+    throw py::error_already_set();
+  }
+}
+
 }  // namespace
 
 void init_grid(py::module_& m) {
@@ -208,31 +219,19 @@ void init_grid(py::module_& m) {
 
   py::class_<OctoMap3D>(sub, "OctoMap3D")
       .def(py::init<double, const OctoMapConfig&>(), py::arg("resolution"), py::arg("config"))
-      .def_static("load", [](const std::string& path) {
-        try {
-          return OctoMap3D::load(path);
-        } catch (const std::runtime_error& e) {
-          PyErr_SetString(PyExc_OSError, e.what());
-          throw py::error_already_set();
-        }
-      }, py::arg("path"))
+      .def_static("load", [](const std::string& path) { return as_os_error([&] { return OctoMap3D::load(path); }); },
+                  py::arg("path"))
       .def("read", [](OctoMap3D& o, const std::string& path) {
-        try {
+        as_os_error([&] {
           py::gil_scoped_release nogil;
           o.read(path);
-        } catch (const std::runtime_error& e) {
-          PyErr_SetString(PyExc_OSError, e.what());
-          throw py::error_already_set();
-        }
+        });
       }, py::arg("path"))
       .def("write", [](OctoMap3D& o, const std::string& path) {
-        try {
+        as_os_error([&] {
           py::gil_scoped_release nogil;
           o.write(path);
-        } catch (const std::runtime_error& e) {
-          PyErr_SetString(PyExc_OSError, e.what());
-          throw py::error_already_set();
-        }
+        });
       }, py::arg("path"))
       .def("insert_cloud", [](OctoMap3D& o, const py::handle& pts, const py::handle& origin, double max_range) {
         DArray p = as_points(pts, "points", 3);

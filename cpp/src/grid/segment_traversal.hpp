@@ -37,22 +37,16 @@ inline bool clip_segment(double ax, double ay, double bx, double by, int width, 
   if (dx == 0 && dy == 0) {
     if (!inside) return false;
   } else if (!inside) {
-    if (dx == 0) {
-      if (ax < 0 || ax >= width) return false;
-    } else {
-      double ta = -ax / dx, tb = (width - ax) / dx;
+    // one slab [0, size) per axis: a (start) + t d (direction)
+    auto clip_axis = [&t0, &t1](double a, double d, int size) {
+      if (d == 0) return a >= 0 && a < size;
+      double ta = -a / d, tb = (size - a) / d;
       if (ta > tb) std::swap(ta, tb);
       t0 = std::max(t0, ta);
       t1 = std::min(t1, tb);
-    }
-    if (dy == 0) {
-      if (ay < 0 || ay >= height) return false;
-    } else {
-      double ta = -ay / dy, tb = (height - ay) / dy;
-      if (ta > tb) std::swap(ta, tb);
-      t0 = std::max(t0, ta);
-      t1 = std::min(t1, tb);
-    }
+      return true;
+    };
+    if (!clip_axis(ax, dx, width) || !clip_axis(ay, dy, height)) return false;
     if (!(t0 < t1)) return false;
   }
   c.p0x = ax + t0 * dx;

@@ -6,21 +6,17 @@
 #include <algorithm>
 #include <limits>
 #include <cmath>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 
+#include "../core/format.hpp"
 #include "../core/parallel.hpp"
 
 namespace holoscene::registration {
 
 namespace {
 
-std::string num(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
+using holoscene::detail::format_number;
 
 /// Smallest-eigenvalue eigenvector of a symmetric 2x2 matrix [a b; b c] and the eigenvalues (lmin, lmax).
 void eig2(double a, double b, double c, Eigen::Vector2d* vmin, double* lmin, double* lmax) {
@@ -43,20 +39,20 @@ void eig2(double a, double b, double c, Eigen::Vector2d* vmin, double* lmin, dou
 void validate_config(const ICP2DConfig& c) {
   if (!(c.max_correspondence_distance > 0.0) || !std::isfinite(c.max_correspondence_distance))
     throw std::invalid_argument("max_correspondence_distance must be a positive finite number, got " +
-                                num(c.max_correspondence_distance));
+                                format_number(c.max_correspondence_distance));
   if (!(c.trim_fraction > 0.0 && c.trim_fraction <= 1.0))
-    throw std::invalid_argument("trim_fraction must be in (0, 1], got " + num(c.trim_fraction));
+    throw std::invalid_argument("trim_fraction must be in (0, 1], got " + format_number(c.trim_fraction));
   if (c.max_iterations < 1)
     throw std::invalid_argument("max_iterations must be >= 1, got " + std::to_string(c.max_iterations));
   if (!(c.tolerance_translation > 0.0) || !(c.tolerance_rotation > 0.0))
     throw std::invalid_argument("tolerance_translation and tolerance_rotation must be > 0, got " +
-                                num(c.tolerance_translation) + " and " + num(c.tolerance_rotation));
+                                format_number(c.tolerance_translation) + " and " + format_number(c.tolerance_rotation));
   if (!(c.min_inlier_ratio >= 0.0 && c.min_inlier_ratio <= 1.0))
-    throw std::invalid_argument("min_inlier_ratio must be in [0, 1], got " + num(c.min_inlier_ratio));
+    throw std::invalid_argument("min_inlier_ratio must be in [0, 1], got " + format_number(c.min_inlier_ratio));
   if (c.min_inliers < 0) throw std::invalid_argument("min_inliers must be >= 0, got " + std::to_string(c.min_inliers));
   if (std::isnan(c.max_rmse)) throw std::invalid_argument("max_rmse must not be NaN");
   if (!(c.min_degeneracy >= 0.0 && c.min_degeneracy <= 1.0))
-    throw std::invalid_argument("min_degeneracy must be in [0, 1], got " + num(c.min_degeneracy));
+    throw std::invalid_argument("min_degeneracy must be in [0, 1], got " + format_number(c.min_degeneracy));
 }
 
 struct Pair {
@@ -158,11 +154,11 @@ void check_se2(const Eigen::Matrix3d& T, const char* name, double tol) {
   const double det = R.determinant();
   const double last = std::max({std::abs(T(2, 0)), std::abs(T(2, 1)), std::abs(T(2, 2) - 1.0)});
   if (orth > tol || std::abs(det - 1.0) > tol || last > tol) {
-    std::ostringstream s;
-    s << name << " must be a rigid SE(2) transform (orthonormal rotation with det +1, last row 0 0 1), got "
-      << "R^T R - I max " << orth << ", det " << det << ", last row [" << T(2, 0) << " " << T(2, 1) << " " << T(2, 2)
-      << "]";
-    throw std::invalid_argument(s.str());
+    throw std::invalid_argument(std::string(name) +
+                                " must be a rigid SE(2) transform (orthonormal rotation with det +1, last row 0 0 1), "
+                                "got R^T R - I max " + format_number(orth) + ", det " + format_number(det) +
+                                ", last row [" + format_number(T(2, 0)) + " " + format_number(T(2, 1)) + " " +
+                                format_number(T(2, 2)) + "]");
   }
 }
 
@@ -423,14 +419,14 @@ ICP2DResult icp2d(const double* source_xy, std::size_t n, const ICP2DTarget& tar
   } else if (static_cast<std::size_t>(res.num_inliers) < need) {
     res.status = "too few inliers (" + std::to_string(res.num_inliers) + " < " + std::to_string(need) + ")";
   } else if (res.inlier_ratio < config.min_inlier_ratio) {
-    res.status = "inlier ratio " + num(res.inlier_ratio) + " below min_inlier_ratio " + num(config.min_inlier_ratio);
+    res.status = "inlier ratio " + format_number(res.inlier_ratio) + " below min_inlier_ratio " + format_number(config.min_inlier_ratio);
   } else if (p2l && config.min_degeneracy > 0 && res.degeneracy < config.min_degeneracy) {
-    res.status = "degenerate geometry (eigenvalue ratio " + num(res.degeneracy) + " < min_degeneracy " +
-                 num(config.min_degeneracy) + ")";
+    res.status = "degenerate geometry (eigenvalue ratio " + format_number(res.degeneracy) + " < min_degeneracy " +
+                 format_number(config.min_degeneracy) + ")";
   } else if (!small_update) {
     res.status = "did not converge in " + std::to_string(config.max_iterations) + " iterations";
   } else if (!(res.rmse <= max_rmse)) {
-    res.status = "rmse " + num(res.rmse) + " above max_rmse " + num(max_rmse);
+    res.status = "rmse " + format_number(res.rmse) + " above max_rmse " + format_number(max_rmse);
   } else {
     res.status = "converged";
     res.converged = true;

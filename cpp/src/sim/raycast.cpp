@@ -4,10 +4,10 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 
+#include "../core/format.hpp"
 #include "../core/parallel.hpp"
 
 namespace holoscene::sim {
@@ -17,29 +17,39 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kLeafSize = 4;
 
-std::string fmt(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
+using holoscene::detail::format_number;
 
 void require_finite_positive(double v, const char* name) {
   if (!std::isfinite(v) || v <= 0.0)
-    throw std::invalid_argument(std::string(name) + " must be finite and > 0, got " + fmt(v));
+    throw std::invalid_argument(std::string(name) + " must be finite and > 0, got " + format_number(v));
 }
 
 // Arguments of cast_rays / cast_occlusion: n >= 0, max_range > 0, finite origins, finite non-zero directions.
 void require_rays(const double* origins, const double* directions, int n, double max_range) {
   if (n < 0) throw std::invalid_argument("n must be >= 0, got " + std::to_string(n));
-  if (!(max_range > 0.0)) throw std::invalid_argument("max_range must be > 0, got " + fmt(max_range));
+  if (!(max_range > 0.0)) throw std::invalid_argument("max_range must be > 0, got " + format_number(max_range));
   for (int i = 0; i < n; ++i) {
     const Eigen::Map<const Eigen::Vector3d> o(origins + 3 * i), d(directions + 3 * i);
     if (!o.allFinite()) throw std::invalid_argument("origins row " + std::to_string(i) + " is not finite");
     const double len = d.norm();
     if (!std::isfinite(len) || len < 1e-12)
       throw std::invalid_argument("directions row " + std::to_string(i) + " must be finite and non-zero, got norm " +
-                                  fmt(len));
+                                  format_number(len));
   }
+}
+
+// body(i, origin, unit direction) for every ray of cast_rays / cast_occlusion, in parallel (chunks of 64 rays;
+// fewer than 4096 rays run on the calling thread).
+template <class Body>
+void for_each_ray(const double* origins, const double* directions, int n, Body&& body) {
+  detail::parallel_for(
+      0, n,
+      [&](int i) {
+        const Eigen::Vector3d o = Eigen::Map<const Eigen::Vector3d>(origins + 3 * i);
+        const Eigen::Vector3d d = Eigen::Map<const Eigen::Vector3d>(directions + 3 * i).normalized();
+        body(i, o, d);
+      },
+      64, /*serial_below=*/4096);
 }
 
 void require_rigid(const Eigen::Matrix4d& T, const char* name) {
@@ -49,7 +59,7 @@ void require_rigid(const Eigen::Matrix4d& T, const char* name) {
   if (err > 1e-6 || R.determinant() < 0.0)
     throw std::invalid_argument(std::string(name) +
                                 " must be a rigid transform (orthonormal rotation, det +1), got R^T R - I max error " +
-                                fmt(err) + " and det " + fmt(R.determinant()));
+                                format_number(err) + " and det " + format_number(R.determinant()));
   const Eigen::RowVector4d last = T.row(3);
   if ((last - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 1e-9)
     throw std::invalid_argument(std::string(name) + " must have last row (0, 0, 0, 1)");
@@ -113,7 +123,7 @@ int Scene::add_plane(const Eigen::Vector3d& point, const Eigen::Vector3d& normal
   if (!point.allFinite()) throw std::invalid_argument("point must be finite, got NaN/inf entries");
   const double len = normal.norm();
   if (!std::isfinite(len) || len < 1e-12)
-    throw std::invalid_argument("normal must be a finite non-zero vector, got norm " + fmt(len));
+    throw std::invalid_argument("normal must be a finite non-zero vector, got norm " + format_number(len));
   const Eigen::Vector3d n = normal / len;
   Eigen::Vector3d a = std::abs(n.x()) > 0.9 ? Eigen::Vector3d(0, 1, 0) : Eigen::Vector3d(1, 0, 0);
   const Eigen::Vector3d u = (a - n * n.dot(a)).normalized();
@@ -565,33 +575,25 @@ void Scene::cast_rays(const double* origins, const double* directions, int n, do
                       int32_t* prim_id) {
   require_rays(origins, directions, n, max_range);
   if (!built_) build();
-  detail::parallel_for(
-      0, n,
-      [&](int i) {
-        const Eigen::Map<const Eigen::Vector3d> o(origins + 3 * i), d(directions + 3 * i);
-        RayHit hit;
-        if (intersect(o, d.normalized(), 0.0, max_range, hit)) {
-          distance[i] = hit.t;
-          prim_id[i] = hit.prim_id;
-        } else {
-          distance[i] = kInf;
-          prim_id[i] = -1;
-        }
-      },
-      64, /*serial_below=*/4096);
+  for_each_ray(origins, directions, n, [&](int i, const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
+    RayHit hit;
+    if (intersect(o, d, 0.0, max_range, hit)) {
+      distance[i] = hit.t;
+      prim_id[i] = hit.prim_id;
+    } else {
+      distance[i] = kInf;
+      prim_id[i] = -1;
+    }
+  });
 }
 
 void Scene::cast_occlusion(const double* origins, const double* directions, int n, double max_range,
                            uint8_t* occluded_out) {
   require_rays(origins, directions, n, max_range);
   if (!built_) build();
-  detail::parallel_for(
-      0, n,
-      [&](int i) {
-        const Eigen::Map<const Eigen::Vector3d> o(origins + 3 * i), d(directions + 3 * i);
-        occluded_out[i] = occluded(o, d.normalized(), 0.0, max_range) ? 1 : 0;
-      },
-      64, /*serial_below=*/4096);
+  for_each_ray(origins, directions, n, [&](int i, const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
+    occluded_out[i] = occluded(o, d, 0.0, max_range) ? 1 : 0;
+  });
 }
 
 }  // namespace holoscene::sim

@@ -231,6 +231,8 @@ HOLOSCENE_INLINE void pass_row_fused(PassState& st, int y, const uint8_t* crow, 
     const T tmH = T(mnH), tmA = T(mnA), tmV = T(mnV), tmB = T(mnB);
     const T tbH = T(bH), tbA = T(bA), tbV = T(bV), tbB = T(bB);
     T minH = T(kMax), minA = T(kMax), minV = T(kMax), minB = T(kMax);
+    // The four directions are written out on purpose: one loop body GCC vectorises with every path's state
+    // in registers (no per-direction helper or array of states).
 #pragma GCC ivdep
     for (int d = 0; d < D; ++d) {
       const T cd = T(c[d]);
