@@ -1,3 +1,5 @@
+// Ray-cast scene (public API in holoscene/sim/raycast.hpp). One concept, the Scene class (primitives, their
+// BVH, ray/primitive intersection, ray and camera casting), hence one file of about 600 lines.
 #include "holoscene/sim/raycast.hpp"
 
 #include <Eigen/Dense>

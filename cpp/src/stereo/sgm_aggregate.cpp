@@ -311,13 +311,8 @@ const uint8_t* row_costs(PassState& st, int y) {
   } else {
     // Matching costs of row y from the census images, computed here so they stay in cache.
     const int W = st.W, D = st.D;
-    const uint64_t* r = st.census_right + size_t(y) * W;
-    uint64_t* rev = st.rev.data();
-    for (int t = 0; t < W + D - 1; ++t) {
-      const long j = long(W) - 1 - st.dmin - t;
-      rev[t] = r[std::clamp<long>(j, 0, W - 1)];
-    }
-    hamming_row(st.census_left + size_t(y) * W, rev, W, D, st.costrow.data());
+    hamming_cost_row(st.census_left + size_t(y) * W, st.census_right + size_t(y) * W, W, st.dmin, D, st.rev.data(),
+                     st.costrow.data());
     crow = st.costrow.data();
   }
   return crow;

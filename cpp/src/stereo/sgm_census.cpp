@@ -101,17 +101,22 @@ void hamming_row(const uint64_t* cl, const uint64_t* rev, int width, int ndisp, 
   hamming_row_generic(cl, rev, width, ndisp, cost);
 }
 
+void hamming_cost_row(const uint64_t* cl, const uint64_t* cr, int width, int dmin, int ndisp, uint64_t* rev,
+                      uint8_t* cost) {
+  // rev[t] = cr(clamp(W - 1 - dmin - t)), so the right pixel of (x, k) is rev[W - 1 - x + k].
+  for (int t = 0; t < width + ndisp - 1; ++t) {
+    const long j = long(width) - 1 - dmin - t;
+    rev[t] = cr[std::clamp<long>(j, 0, width - 1)];
+  }
+  hamming_row(cl, rev, width, ndisp, cost);
+}
+
 void hamming_cost(const uint64_t* cl, const uint64_t* cr, int width, int height, int dmin, int ndisp,
                   uint8_t* cost) {
   holoscene::detail::parallel_for(0, height, [&](int y) {
-    // rev[t] = cr(clamp(W - 1 - dmin - t)), so the right pixel of (x, k) is rev[W - 1 - x + k].
     std::vector<uint64_t> rev(size_t(width) + ndisp);
-    const uint64_t* r = cr + size_t(y) * width;
-    for (int t = 0; t < width + ndisp - 1; ++t) {
-      const long j = long(width) - 1 - dmin - t;
-      rev[t] = r[std::clamp<long>(j, 0, width - 1)];
-    }
-    hamming_row(cl + size_t(y) * width, rev.data(), width, ndisp, cost + size_t(y) * width * ndisp);
+    hamming_cost_row(cl + size_t(y) * width, cr + size_t(y) * width, width, dmin, ndisp, rev.data(),
+                     cost + size_t(y) * width * ndisp);
   }, 4);
 }
 }  // namespace holoscene::stereo::detail

@@ -1,5 +1,9 @@
 #pragma once
-// Internal kernels of Semi-Global Matching (tested one by one in tests/cpp/test_stereo.cpp).
+// Internal kernels of Semi-Global Matching (tested one by one in tests/cpp/test_stereo.cpp), one file each:
+// sgm_cpu.cpp (CPU features), sgm_census.cpp (census, Hamming cost), sgm_aggregate.cpp (penalties, portable
+// path aggregation and its dispatch), sgm_aggregate_avx512.cpp (AVX-512BW aggregation, fused with the WTA),
+// sgm_wta.cpp (winner-take-all, uniqueness, left-right), sgm_postprocess.cpp (speckles, median, filling).
+// ISA attributes: sgm_simd.hpp; AVX-512 WTA steps shared by two files: sgm_wta_avx512.hpp.
 #include <cstddef>
 #include <atomic>
 #include <cstdint>
@@ -181,6 +185,9 @@ bool pass_row_wta(PassState& st, int y, const int16_t* sin, const WtaParams& p, 
 
 /// Hamming costs of one row: cost[x * D + k] = popcount(cl[x] ^ rev[W - 1 - x + k]).
 void hamming_row(const uint64_t* cl, const uint64_t* rev, int width, int ndisp, uint8_t* cost);
+/// hamming_cost() of one row (cl, cr: that row of the census images); rev: width + ndisp scratch words.
+void hamming_cost_row(const uint64_t* cl, const uint64_t* cr, int width, int dmin, int ndisp, uint64_t* rev,
+                      uint8_t* cost);
 
 /// Winner-take-all parameters.
 struct WtaParams {
