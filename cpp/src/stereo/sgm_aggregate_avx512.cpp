@@ -278,27 +278,29 @@ HOLOSCENE_AVX512 void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_
     }
 }
 
-/// The kernel for the pass's variant: kRegH (horizontal path in a register) when D <= 64.
-template <bool kAdd, bool kDiag, bool kStream>
-HOLOSCENE_AVX512 inline void pass_row_u8_avx512_any(PassState& st, int y, const uint8_t* crow, const int16_t* sin,
-                                                    int16_t* sout) {
-  if (st.D <= 64)
-    pass_row_u8_avx512_impl<kAdd, kDiag, kStream, true>(st, y, crow, sin, sout);
-  else
-    pass_row_u8_avx512_impl<kAdd, kDiag, kStream>(st, y, crow, sin, sout);
-}
-
 }  // namespace
 
+// The dispatches below are written out on purpose: a shared template choosing kRegH made GCC inline both kernel
+// variants into one function (other code, no measurable gain), so the measured code stays as it is.
 bool pass_row_u8_avx512(PassState& st, int y, const uint8_t* crow, const int16_t* sin, int16_t* sout) {
   if (!cpu_has_avx512() || !st.narrow || st.disable_avx512 || (st.mask != 0xFu && st.mask != 0x5u)) return false;
   const bool diag = st.mask == 0xFu;
-  if (sin)
-    diag ? pass_row_u8_avx512_any<true, true, false>(st, y, crow, sin, sout)
-         : pass_row_u8_avx512_any<true, false, false>(st, y, crow, sin, sout);
-  else
-    diag ? pass_row_u8_avx512_any<false, true, false>(st, y, crow, sin, sout)
-         : pass_row_u8_avx512_any<false, false, false>(st, y, crow, sin, sout);
+  const bool reg = st.D <= 64;
+  if (sin) {
+    if (diag)
+      reg ? pass_row_u8_avx512_impl<true, true, false, true>(st, y, crow, sin, sout)
+          : pass_row_u8_avx512_impl<true, true>(st, y, crow, sin, sout);
+    else
+      reg ? pass_row_u8_avx512_impl<true, false, false, true>(st, y, crow, sin, sout)
+          : pass_row_u8_avx512_impl<true, false>(st, y, crow, sin, sout);
+  } else {
+    if (diag)
+      reg ? pass_row_u8_avx512_impl<false, true, false, true>(st, y, crow, sin, sout)
+          : pass_row_u8_avx512_impl<false, true>(st, y, crow, sin, sout);
+    else
+      reg ? pass_row_u8_avx512_impl<false, false, false, true>(st, y, crow, sin, sout)
+          : pass_row_u8_avx512_impl<false, false>(st, y, crow, sin, sout);
+  }
   return true;
 }
 #else
@@ -319,10 +321,13 @@ bool pass_row_stream(PassState& st, int y, int16_t* dst) {
 #if HOLOSCENE_X86_KERNELS
   if (!avx512_pass_applies(st) || st.D % 32 != 0 || (reinterpret_cast<uintptr_t>(dst) & 63u)) return false;
   const uint8_t* crow = row_costs(st, y);
+  const bool reg = st.D <= 64;
   if (st.mask == 0xFu)
-    pass_row_u8_avx512_any<false, true, true>(st, y, crow, nullptr, dst);
+    reg ? pass_row_u8_avx512_impl<false, true, true, true>(st, y, crow, nullptr, dst)
+        : pass_row_u8_avx512_impl<false, true, true>(st, y, crow, nullptr, dst);
   else
-    pass_row_u8_avx512_any<false, false, true>(st, y, crow, nullptr, dst);
+    reg ? pass_row_u8_avx512_impl<false, false, true, true>(st, y, crow, nullptr, dst)
+        : pass_row_u8_avx512_impl<false, false, true>(st, y, crow, nullptr, dst);
   return true;
 #else
   (void)st, (void)y, (void)dst;
