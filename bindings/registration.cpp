@@ -8,6 +8,7 @@
 #include <memory>
 #include <string>
 
+#include "../cpp/src/core/format.hpp"
 #include "array_checks.hpp"
 #include "holoscene/registration/icp2d.hpp"
 #include "holoscene/registration/kdtree2d.hpp"
@@ -61,7 +62,8 @@ void init_registration(py::module_& m) {
           "nearest",
           [](const KdTree2D& t, const py::array& queries, double max_distance) {
             require_points(queries, "queries", 2);
-            if (!(max_distance > 0)) throw py::value_error("max_distance must be > 0, got " + std::to_string(max_distance));
+            if (!(max_distance > 0))
+              throw py::value_error("max_distance must be > 0, got " + holoscene::detail::format_number(max_distance));
             const py::ssize_t q = queries.shape(0);
             py::array_t<std::int64_t> idx(q);
             py::array_t<double> dist(q);

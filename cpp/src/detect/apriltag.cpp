@@ -18,7 +18,11 @@
 #include <mutex>
 #include <stdexcept>
 
+#include "../core/format.hpp"
+
 namespace holoscene::detect {
+
+using holoscene::detail::format_number;
 
 namespace {
 
@@ -100,11 +104,11 @@ struct AprilTagDetector::Impl {
       throw std::invalid_argument("max_hamming must be in [0, 2], got " + std::to_string(c.max_hamming));
     if (c.nthreads < 1) throw std::invalid_argument("nthreads must be >= 1, got " + std::to_string(c.nthreads));
     if (!(c.quad_decimate >= 1.0f))
-      throw std::invalid_argument("quad_decimate must be >= 1, got " + std::to_string(c.quad_decimate));
+      throw std::invalid_argument("quad_decimate must be >= 1, got " + format_number(c.quad_decimate, 7));
     if (!(c.quad_sigma >= 0.0f))
-      throw std::invalid_argument("quad_sigma must be >= 0, got " + std::to_string(c.quad_sigma));
+      throw std::invalid_argument("quad_sigma must be >= 0, got " + format_number(c.quad_sigma, 7));
     if (!(c.decode_sharpening >= 0.0))
-      throw std::invalid_argument("decode_sharpening must be >= 0, got " + std::to_string(c.decode_sharpening));
+      throw std::invalid_argument("decode_sharpening must be >= 0, got " + format_number(c.decode_sharpening));
     td = apriltag_detector_create();
     if (!td) throw std::runtime_error("apriltag_detector_create failed");
     apriltag_detector_add_family_bits(td, family.fam, c.max_hamming);
@@ -132,10 +136,10 @@ std::vector<AprilTagDetection> AprilTagDetector::detect(const cv::Mat& grey, con
   const double v[5] = {pose.tag_size, pose.fx, pose.fy, pose.cx, pose.cy};
   for (double x : v)
     if (!std::isfinite(x)) throw std::invalid_argument("pose parameters (tag_size, fx, fy, cx, cy) must be finite");
-  if (!(pose.tag_size > 0)) throw std::invalid_argument("tag_size must be > 0, got " + std::to_string(pose.tag_size));
+  if (!(pose.tag_size > 0)) throw std::invalid_argument("tag_size must be > 0, got " + format_number(pose.tag_size));
   if (!(pose.fx > 0) || !(pose.fy > 0))
-    throw std::invalid_argument("fx and fy must be > 0, got " + std::to_string(pose.fx) + " and " +
-                                std::to_string(pose.fy));
+    throw std::invalid_argument("fx and fy must be > 0, got " + format_number(pose.fx) + " and " +
+                                format_number(pose.fy));
   return detect_impl(grey, &pose);
 }
 
