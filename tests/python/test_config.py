@@ -112,6 +112,9 @@ def test_rules_owned_by_the_core_arrive_with_their_key(tmp_path):
 
 def test_python_configs_mirror_the_core_structs():
     """SGMConfig and SensorModel list the C++ fields with the C++ defaults (the struct owns them)."""
+    sgm_fields = _core.stereo.SGMParams.fields()  # the X-macro list (Python orders max before min disparity)
+    assert sorted(f.name for f in dataclasses.fields(SGMConfig)) == sorted(name for name, _ in sgm_fields)
+    assert all(getattr(SGMConfig(), name) == default for name, default in sgm_fields)
     for py_cls, core in ((SGMConfig, _core.stereo.SGMParams()), (SensorModel, _core.grid.SensorModel())):
         core_fields = {n for n in dir(core) if not n.startswith("_") and not callable(getattr(core, n))}
         assert {f.name for f in dataclasses.fields(py_cls)} == core_fields
