@@ -216,7 +216,8 @@ void init_grid(py::module_& m) {
       .def_readwrite("prob_miss", &OctoMapConfig::prob_miss)
       .def_readwrite("clamp_min", &OctoMapConfig::clamp_min)
       .def_readwrite("clamp_max", &OctoMapConfig::clamp_max)
-      .def_readwrite("occupancy_threshold", &OctoMapConfig::occupancy_threshold);
+      .def_readwrite("occupancy_threshold", &OctoMapConfig::occupancy_threshold)
+      .def("validate", &OctoMapConfig::validate, "Raise ValueError naming the field unless the config is valid.");
 
   py::class_<OctoMap3D>(sub, "OctoMap3D")
       .def(py::init<double, const OctoMapConfig&>(), py::arg("resolution"), py::arg("config"))

@@ -132,6 +132,20 @@ TEST(GridTraversal, AxisAlignedAndDegenerate) {
   ASSERT_EQ(cells.size(), 1u);
 }
 
+TEST(Grid, DefaultSensorModelIsOctoMaps) {
+  const SensorModel m;
+  const holoscene::grid::OctoMapConfig c;
+  EXPECT_NEAR(std::log(m.clamp_max / (1 - m.clamp_max)), 3.5, 0.02);
+  EXPECT_NEAR(std::log(m.clamp_min / (1 - m.clamp_min)), -2.0, 0.02);
+  EXPECT_EQ(m.clamp_min, c.clamp_min);
+  EXPECT_EQ(m.clamp_max, c.clamp_max);
+  EXPECT_EQ(m.prob_hit, c.prob_hit);
+  EXPECT_EQ(m.prob_miss, c.prob_miss);
+  holoscene::grid::OctoMapConfig bad;
+  bad.clamp_min = 0.6;
+  EXPECT_THROW(bad.validate(), std::invalid_argument);
+}
+
 TEST(Grid, LogOddsArithmeticAndClamping) {
   SensorModel m;
   OccupancyGrid g(1.0, 10, 1, Eigen::Vector2d(0, 0), m);
@@ -146,8 +160,8 @@ TEST(Grid, LogOddsArithmeticAndClamping) {
   EXPECT_FLOAT_EQ(L[6], lh);
   for (int i = 7; i < 10; ++i) EXPECT_EQ(L[i], 0.f);
   for (int k = 0; k < 20; ++k) g.insert_scan(&r, &a, 1, T, 100.0);
-  EXPECT_FLOAT_EQ(L[6], float(std::log(0.97 / 0.03)));
-  EXPECT_FLOAT_EQ(L[0], float(std::log(0.12 / 0.88)));
+  EXPECT_FLOAT_EQ(L[6], float(std::log(m.clamp_max / (1 - m.clamp_max))));
+  EXPECT_FLOAT_EQ(L[0], float(std::log(m.clamp_min / (1 - m.clamp_min))));
   EXPECT_EQ(g.update_count(), 21u * 7u);
 }
 
@@ -176,7 +190,8 @@ TEST(Grid, EveryScanGetsAllItsUpdates) {
   T(0, 2) = 0.5;
   T(1, 2) = 18.5;
   const float lh = float(std::log(0.7 / 0.3)), lm = float(std::log(0.4 / 0.6));
-  const float lmax = float(std::log(0.97 / 0.03)), lmin = float(std::log(0.12 / 0.88));
+  const SensorModel m;  // OctoMap's clamping: log-odds about 3.5 and -2
+  const float lmax = float(std::log(m.clamp_max / (1 - m.clamp_max))), lmin = float(std::log(m.clamp_min / (1 - m.clamp_min)));
   float hit = 0, miss = 0;
   for (int k = 0; k < 8; ++k) {
     std::uint64_t before = g.update_count();

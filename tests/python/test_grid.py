@@ -111,8 +111,9 @@ def test_update_count_never_drops_updates_across_scans():
         g.insert_points([[4.9, 4.9 - 0.5 * k]])  # the last column, away from the scan's cells
         assert g.update_count - before == 1, k
     L = g.log_odds()
-    assert np.all(L[hit] == np.float32(logit(0.97)))  # 13 hits: clamped at the top
-    assert np.all(L[free] == np.float32(logit(0.12)))  # 13 misses: clamped at the bottom
+    m = SensorModel()
+    assert np.all(L[hit] == np.float32(logit(m.clamp_max)))  # 13 hits: clamped at the top
+    assert np.all(L[free] == np.float32(logit(m.clamp_min)))  # 13 misses: clamped at the bottom
 
 
 def test_no_return_beams_clear_only_when_configured():

@@ -40,15 +40,7 @@ void require_prob(double p, const char* name) {
 double logit(double p) { return std::log(p / (1.0 - p)); }
 
 void SensorModel::validate() const {
-  require_prob(prob_hit, "prob_hit");
-  require_prob(prob_miss, "prob_miss");
-  require_prob(clamp_min, "clamp_min");
-  require_prob(clamp_max, "clamp_max");
-  if (!(prob_hit > 0.5)) throw std::invalid_argument("prob_hit must be > 0.5, got " + num(prob_hit));
-  if (!(prob_miss < 0.5)) throw std::invalid_argument("prob_miss must be < 0.5, got " + num(prob_miss));
-  if (!(clamp_min < 0.5 && clamp_max > 0.5))
-    throw std::invalid_argument("clamp_min must be < 0.5 < clamp_max, got clamp_min=" + num(clamp_min) +
-                                " clamp_max=" + num(clamp_max));
+  SensorProbabilities::validate();
   if (!std::isfinite(min_range) || min_range < 0)
     throw std::invalid_argument("min_range must be finite and >= 0, got " + num(min_range));
 }

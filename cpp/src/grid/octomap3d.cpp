@@ -80,20 +80,6 @@ void apply_config(octomap::OcTree& t, const OctoMapConfig& c) {
   t.setOccupancyThres(c.occupancy_threshold);
 }
 
-void validate(const OctoMapConfig& c) {
-  auto prob = [](double p, const char* name) {
-    if (!(p > 0 && p < 1)) throw std::invalid_argument(std::string(name) + " must be in (0, 1), got " + num(p));
-  };
-  prob(c.prob_hit, "prob_hit");
-  prob(c.prob_miss, "prob_miss");
-  prob(c.clamp_min, "clamp_min");
-  prob(c.clamp_max, "clamp_max");
-  prob(c.occupancy_threshold, "occupancy_threshold");
-  if (!(c.prob_hit > 0.5)) throw std::invalid_argument("prob_hit must be > 0.5, got " + num(c.prob_hit));
-  if (!(c.prob_miss < 0.5)) throw std::invalid_argument("prob_miss must be < 0.5, got " + num(c.prob_miss));
-  if (!(c.clamp_min < c.clamp_max))
-    throw std::invalid_argument("clamp_min must be < clamp_max, got " + num(c.clamp_min) + " and " + num(c.clamp_max));
-}
 
 template <class Pred>
 std::vector<double> centers_where(const octomap::OcTree& tree, Pred pred) {
@@ -129,7 +115,7 @@ struct OctoMap3D::Impl {
 OctoMap3D::OctoMap3D(double resolution, const OctoMapConfig& config) : impl_(std::make_unique<Impl>()) {
   if (!std::isfinite(resolution) || resolution <= 0)
     throw std::invalid_argument("resolution must be finite and > 0, got " + num(resolution));
-  validate(config);
+  config.validate();
   impl_->config = config;
   impl_->tree = std::make_unique<octomap::OcTree>(resolution);
   apply_config(*impl_->tree, config);
@@ -234,5 +220,11 @@ std::size_t OctoMap3D::size() const { return impl_->tree->size(); }
 std::size_t OctoMap3D::num_leaves() const { return impl_->tree->getNumLeafNodes(); }
 double OctoMap3D::occupancy_threshold() const { return impl_->tree->getOccupancyThres(); }
 OctoMapConfig OctoMap3D::config() const { return impl_->config; }
+
+void OctoMapConfig::validate() const {
+  SensorProbabilities::validate();
+  if (!(occupancy_threshold > 0 && occupancy_threshold < 1))
+    throw std::invalid_argument("occupancy_threshold must be in (0, 1), got " + num(occupancy_threshold));
+}
 
 }  // namespace holoscene::grid

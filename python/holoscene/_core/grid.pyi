@@ -89,6 +89,10 @@ class OccupancyGrid:
 class OctoMapConfig:
     def __init__(self) -> None:
         ...
+    def validate(self) -> None:
+        """
+        Raise ValueError naming the field unless the config is valid.
+        """
     @property
     def clamp_max(self) -> float:
         ...

@@ -2,13 +2,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Any, ClassVar, Sequence
 
 import numpy as np
 
 from .. import _core
 from .._validation import number as _number
-from ..config import Config
+from .sensor_model import SensorProbabilities
 from .trinary import probabilities_to_trinary
 
 __all__ = ["SensorModel", "OccupancyGrid", "logit", "probability"]
@@ -28,37 +28,22 @@ def probability(log_odds):
     return float(out) if out.ndim == 0 else out
 
 
-_CORE_MODEL = _core.grid.SensorModel()  # the C++ struct owns the defaults and the rules
-
-
 @dataclass
-class SensorModel(Config):
-    """Inverse sensor model of a range sensor (OctoMap's defaults, shared with :class:`OctoMapConfig`).
+class SensorModel(SensorProbabilities):
+    """Inverse sensor model of a range sensor: the probabilities shared with :class:`OctoMapConfig` (OctoMap's
+    defaults) and what only the 2D grid uses.
 
     A return updates its cell with ``logit(prob_hit)``, every cell the beam crosses before it with
     ``logit(prob_miss)``; cells are clamped to ``[logit(clamp_min), logit(clamp_max)]``. Beams with
     ``range >= max_range`` (or ``inf``) are no-returns: they clear free space up to ``max_range`` only
-    when ``clear_no_return`` is set. Beams shorter than ``min_range`` are ignored. The rules
-    (``0 < clamp_min < prob_miss < 0.5 < prob_hit < clamp_max < 1``, ``min_range >= 0``) are checked by the
-    C++ core when the model is built.
+    when ``clear_no_return`` is set. Beams shorter than ``min_range`` (>= 0) are ignored. The C++ core checks
+    the rules when the model is built.
     """
 
-    prob_hit: float = _CORE_MODEL.prob_hit
-    prob_miss: float = _CORE_MODEL.prob_miss
-    clamp_min: float = _CORE_MODEL.clamp_min
-    clamp_max: float = _CORE_MODEL.clamp_max
-    clear_no_return: bool = _CORE_MODEL.clear_no_return
-    min_range: float = _CORE_MODEL.min_range
+    _CORE: ClassVar[Any] = _core.grid.SensorModel
 
-    def check(self) -> None:
-        self._to_core()
-
-    def _to_core(self):
-        m = _core.grid.SensorModel()
-        for k, v in self.to_dict().items():
-            setattr(m, k, v)
-        m.validate()
-        return m
+    clear_no_return: bool = False
+    min_range: float = 0.0
 
 
 class OccupancyGrid:

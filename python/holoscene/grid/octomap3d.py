@@ -6,40 +6,26 @@ import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, ClassVar
 
 import numpy as np
 
 from .. import _core
 from .._validation import number as _number
-from ..config import Config
+from .sensor_model import SensorProbabilities
 
 __all__ = ["OctoMapConfig", "OctoMap3D"]
 
 
-_CORE_CONFIG = _core.grid.OctoMapConfig()  # the C++ struct owns the defaults and the rules
-
-
 @dataclass
-class OctoMapConfig(Config):
-    """OctoMap's sensor model (the same defaults as the 2D grid's :class:`~holoscene.grid.SensorModel`) and
-    occupancy threshold; the C++ core checks the rules when the config is built."""
+class OctoMapConfig(SensorProbabilities):
+    """OctoMap's sensor model (the probabilities and defaults the 2D grid's
+    :class:`~holoscene.grid.SensorModel` uses too) and occupancy threshold; the C++ core checks the rules
+    when the config is built."""
 
-    prob_hit: float = _CORE_CONFIG.prob_hit
-    prob_miss: float = _CORE_CONFIG.prob_miss
-    clamp_min: float = _CORE_CONFIG.clamp_min
-    clamp_max: float = _CORE_CONFIG.clamp_max
-    occupancy_threshold: float = _CORE_CONFIG.occupancy_threshold
+    _CORE: ClassVar[Any] = _core.grid.OctoMapConfig
 
-    def check(self) -> None:
-        self._to_core()
-
-    def _to_core(self):
-        c = _core.grid.OctoMapConfig()
-        for k, v in self.to_dict().items():
-            setattr(c, k, v)
-        if hasattr(c, "validate"):
-            c.validate()
-        return c
+    occupancy_threshold: float = 0.5
 
 
 def _points3(points, name: str) -> np.ndarray:

@@ -10,18 +10,17 @@
 #include <string>
 #include <vector>
 
+#include "holoscene/grid/sensor_model.hpp"
+
 namespace holoscene::grid {
 
-/// Inverse sensor model of a range sensor, in probabilities (OctoMap's defaults).
-struct SensorModel {
-  double prob_hit = 0.7;          ///< occupancy probability applied to the cell of a return
-  double prob_miss = 0.4;         ///< occupancy probability applied to every cell a beam crosses before its return
-  double clamp_min = 0.12;        ///< lower clamping bound of a cell's probability
-  double clamp_max = 0.97;        ///< upper clamping bound of a cell's probability
+/// Inverse sensor model of a range sensor: the shared probabilities (OctoMap's defaults) plus what only the 2D
+/// grid uses.
+struct SensorModel : SensorProbabilities {
   bool clear_no_return = false;   ///< beams with range >= max_range clear free space up to max_range
   double min_range = 0.0;         ///< beams shorter than this are ignored (0: keep every beam)
 
-  /// Throws std::invalid_argument unless 0 < clamp_min < prob_miss < 0.5 < prob_hit < clamp_max < 1 etc.
+  /// Throws std::invalid_argument naming the field (SensorProbabilities::validate, and min_range finite >= 0).
   void validate() const;
 };
 

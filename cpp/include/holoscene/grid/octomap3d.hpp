@@ -8,15 +8,16 @@
 #include <string>
 #include <vector>
 
+#include "holoscene/grid/sensor_model.hpp"
+
 namespace holoscene::grid {
 
-/// OctoMap sensor model and thresholds (OctoMap's defaults).
-struct OctoMapConfig {
-  double prob_hit = 0.7;               ///< occupancy probability of a hit
-  double prob_miss = 0.4;              ///< occupancy probability of a miss
-  double clamp_min = 0.1192;           ///< lower clamping threshold (OctoMap default)
-  double clamp_max = 0.971;            ///< upper clamping threshold (OctoMap default)
+/// OctoMap's sensor model (the probabilities the 2D grid uses too) and occupancy threshold.
+struct OctoMapConfig : SensorProbabilities {
   double occupancy_threshold = 0.5;    ///< a node is occupied above this probability
+
+  /// Throws std::invalid_argument naming the field (SensorProbabilities::validate, occupancy_threshold in (0, 1)).
+  void validate() const;
 };
 
 /// A 3D occupancy octree (OctoMap). Movable, not copyable.
