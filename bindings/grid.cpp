@@ -22,6 +22,7 @@ using holoscene::grid::OccupancyGrid;
 using holoscene::grid::OctoMap3D;
 using holoscene::grid::OctoMapConfig;
 using holoscene::grid::SensorModel;
+using holoscene::grid::SensorProbabilities;
 
 using DArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
@@ -111,12 +112,17 @@ auto as_os_error(F&& f) -> decltype(f()) {
 void init_grid(py::module_& m) {
   auto sub = m.def_submodule("grid", "Occupancy grids (2D log-odds, OctoMap 3D)");
 
-  py::class_<SensorModel>(sub, "SensorModel")
+  // The probabilities both sensor models share, bound once as their base class.
+  py::class_<SensorProbabilities>(sub, "SensorProbabilities")
       .def(py::init<>())
-      .def_readwrite("prob_hit", &SensorModel::prob_hit)
-      .def_readwrite("prob_miss", &SensorModel::prob_miss)
-      .def_readwrite("clamp_min", &SensorModel::clamp_min)
-      .def_readwrite("clamp_max", &SensorModel::clamp_max)
+      .def_readwrite("prob_hit", &SensorProbabilities::prob_hit)
+      .def_readwrite("prob_miss", &SensorProbabilities::prob_miss)
+      .def_readwrite("clamp_min", &SensorProbabilities::clamp_min)
+      .def_readwrite("clamp_max", &SensorProbabilities::clamp_max)
+      .def("validate", &SensorProbabilities::validate, "Raise ValueError naming the field unless the values are valid.");
+
+  py::class_<SensorModel, SensorProbabilities>(sub, "SensorModel")
+      .def(py::init<>())
       .def_readwrite("clear_no_return", &SensorModel::clear_no_return)
       .def_readwrite("min_range", &SensorModel::min_range)
       .def("validate", &SensorModel::validate, "Raise ValueError naming the field unless the model is valid.");
@@ -210,12 +216,8 @@ void init_grid(py::module_& m) {
     return out;
   }, py::arg("heights"), py::arg("seeds"), py::arg("max_step"));
 
-  py::class_<OctoMapConfig>(sub, "OctoMapConfig")
+  py::class_<OctoMapConfig, SensorProbabilities>(sub, "OctoMapConfig")
       .def(py::init<>())
-      .def_readwrite("prob_hit", &OctoMapConfig::prob_hit)
-      .def_readwrite("prob_miss", &OctoMapConfig::prob_miss)
-      .def_readwrite("clamp_min", &OctoMapConfig::clamp_min)
-      .def_readwrite("clamp_max", &OctoMapConfig::clamp_max)
       .def_readwrite("occupancy_threshold", &OctoMapConfig::occupancy_threshold)
       .def("validate", &OctoMapConfig::validate, "Raise ValueError naming the field unless the config is valid.");
 

@@ -5,14 +5,13 @@ from __future__ import annotations
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['OccupancyGrid', 'OctoMap3D', 'OctoMapConfig', 'SensorModel', 'grow_region']
-class SensorModel:
-    clear_no_return: bool
+__all__: list[str] = ['OccupancyGrid', 'OctoMap3D', 'OctoMapConfig', 'SensorModel', 'SensorProbabilities', 'grow_region']
+class SensorProbabilities:
     def __init__(self) -> None:
         ...
     def validate(self) -> None:
         """
-        Raise ValueError naming the field unless the model is valid.
+        Raise ValueError naming the field unless the values are valid.
         """
     @property
     def clamp_max(self) -> float:
@@ -27,12 +26,6 @@ class SensorModel:
     def clamp_min(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
-    def min_range(self) -> float:
-        ...
-    @min_range.setter
-    def min_range(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
-        ...
-    @property
     def prob_hit(self) -> float:
         ...
     @prob_hit.setter
@@ -43,6 +36,20 @@ class SensorModel:
         ...
     @prob_miss.setter
     def prob_miss(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class SensorModel(SensorProbabilities):
+    clear_no_return: bool
+    def __init__(self) -> None:
+        ...
+    def validate(self) -> None:
+        """
+        Raise ValueError naming the field unless the model is valid.
+        """
+    @property
+    def min_range(self) -> float:
+        ...
+    @min_range.setter
+    def min_range(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
 class OccupancyGrid:
     def __init__(self, resolution: typing.SupportsFloat | typing.SupportsIndex, width_m: typing.SupportsFloat | typing.SupportsIndex, height_m: typing.SupportsFloat | typing.SupportsIndex, origin: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[2, 1]"], model: SensorModel) -> None:
@@ -86,7 +93,7 @@ class OccupancyGrid:
     @property
     def width(self) -> int:
         ...
-class OctoMapConfig:
+class OctoMapConfig(SensorProbabilities):
     def __init__(self) -> None:
         ...
     def validate(self) -> None:
@@ -94,34 +101,10 @@ class OctoMapConfig:
         Raise ValueError naming the field unless the config is valid.
         """
     @property
-    def clamp_max(self) -> float:
-        ...
-    @clamp_max.setter
-    def clamp_max(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
-        ...
-    @property
-    def clamp_min(self) -> float:
-        ...
-    @clamp_min.setter
-    def clamp_min(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
-        ...
-    @property
     def occupancy_threshold(self) -> float:
         ...
     @occupancy_threshold.setter
     def occupancy_threshold(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
-        ...
-    @property
-    def prob_hit(self) -> float:
-        ...
-    @prob_hit.setter
-    def prob_hit(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
-        ...
-    @property
-    def prob_miss(self) -> float:
-        ...
-    @prob_miss.setter
-    def prob_miss(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
 class OctoMap3D:
     @staticmethod
