@@ -189,6 +189,10 @@ def _fast(tp: Any, allow_inf: bool) -> Callable[[Any, str], Any]:
     if typing.get_origin(tp) is Literal:
         choices = {(type(c), c) for c in typing.get_args(tp)}
         return lambda v, key: v if (type(v), v) in choices else _coerce(v, tp, key, allow_inf)
+    args = typing.get_args(tp)
+    if typing.get_origin(tp) in _UNIONS and len(args) == 2 and _NONE_TYPE in args:  # X | None
+        inner = _fast(args[0] if args[1] is _NONE_TYPE else args[1], allow_inf)
+        return lambda v, key: None if v is None else inner(v, key)
     return lambda v, key: _coerce(v, tp, key, allow_inf)
 
 
@@ -211,10 +215,12 @@ class Config:
     def validate(self: C) -> C:
         """Coerce every field to its annotated type, check its bounds, then :meth:`check`; returns self."""
         for name, conv, bounds in _validators(type(self)):
-            value = conv(getattr(self, name), name)
+            old = getattr(self, name)
+            value = conv(old, name)
             if bounds:
                 _check_bounds(value, bounds, name)
-            object.__setattr__(self, name, value)
+            if value is not old:
+                object.__setattr__(self, name, value)
         try:
             self.check()
         except ConfigError:

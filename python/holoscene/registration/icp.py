@@ -98,11 +98,12 @@ class ICPConfig(Config):
     def _to_core(self):
         """The C++ struct of these values (validated there), shared by configs with equal values: icp2d runs
         once per scan and builds its config each time."""
-        key = tuple(getattr(self, n) for n in _CORE_FIELDS)
+        key = tuple(self.__dict__.values())  # the field values (a dataclass keeps nothing else there)
         core = _CORE_CACHE.get(key)
         if core is None:
             core = _reg.ICP2DConfig()
-            for k, v in zip(_CORE_FIELDS, key):
+            for k in _CORE_FIELDS:
+                v = getattr(self, k)
                 setattr(core, k, -1.0 if v is None else v)
             core.validate()
             if len(_CORE_CACHE) < 256:
@@ -166,18 +167,19 @@ def icp2d(source, target: TargetLike, T_init=None, method: str | None = None, *,
     """
     if config is not None and not isinstance(config, ICPConfig):
         raise ValueError(f"config must be an ICPConfig, got {type(config).__name__}")
-    c = config if config is not None else ICPConfig()
     if method is not None:
         settings["method"] = method
     if tolerance is not None:
         settings["tolerance_translation"] = settings["tolerance_rotation"] = tolerance
-    if settings:
-        unknown = sorted(set(settings) - set(_FIELDS))
-        if unknown:
-            raise ValueError(f"icp2d got unknown settings {unknown}; ICPConfig has {', '.join(_FIELDS)}")
-        c = dataclasses.replace(c, **settings)  # validated as it is built
+    unknown = [k for k in settings if k not in _FIELDS]
+    if unknown:
+        raise ValueError(f"icp2d got unknown settings {unknown}; ICPConfig has {', '.join(_FIELDS)}")
+    if config is None:
+        c = ICPConfig(**settings)  # validated as it is built
+    elif settings:
+        c = dataclasses.replace(config, **settings)
     else:
-        c.validate()  # its fields may have changed since it was built
+        c = config.validate()  # its fields may have changed since it was built
     src = _as_points(source, "source", check_finite=False)  # C++ reports the first non-finite row
     if isinstance(target, ICPTarget):
         core_target = target._target
