@@ -127,3 +127,27 @@ def test_indoor_tags_pipeline_on_a_tum_sequence_without_ground_truth(tmp_path):
     summary = json.loads((tmp_path / "out" / "tags" / "summary.json").read_text())
     assert summary == {"family": "tag36h11", "frames": 3, "detections": 2, "evaluation": None}
     assert not (seq / "tags").exists()  # out_dir given: nothing written into the sequence
+
+
+def test_tags_command_writes_detections_and_the_config_used(tmp_path, capsys):
+    """``holoscene tags SEQ`` on a simulated sequence: detections per frame, recall against the GT, the
+    detector config next to the outputs (and it loads back); a bad config value exits 2 naming the key."""
+    import json
+
+    from holoscene.cli import main
+    from holoscene.detect.apriltag import AprilTagDetectorConfig
+
+    seq = tmp_path / "seq"
+    assert main(["sim", "indoor", "--frames", "4", "--seed", "3", "--out", str(seq), "--no-progress"]) == 0
+    capsys.readouterr()
+    assert main(["tags", str(seq), "--out", str(tmp_path / "o"), "--max-hamming", "0"]) == 0
+    out = capsys.readouterr().out
+    summary = json.loads((tmp_path / "o" / "tags" / "summary.json").read_text())
+    assert summary["frames"] == 4 and summary["evaluation"] is not None
+    assert f"recall {summary['evaluation']['recall']:.3f}" in out
+    used = AprilTagDetectorConfig.load(tmp_path / "o" / "tags" / "detector_config.yaml")
+    assert used == AprilTagDetectorConfig(max_hamming=0)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("quad_decimate: fast\n")
+    assert main(["tags", str(seq), "--config", str(bad)]) == 2
+    assert "bad.yaml: quad_decimate: expected a number, got 'fast'" in capsys.readouterr().err
