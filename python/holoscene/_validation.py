@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["disparity_map", "number", "positive"]
+__all__ = ["disparity_map", "number"]
 
 
 def number(value: Any, name: str) -> float:
@@ -32,11 +32,3 @@ def disparity_map(value: Any, name: str = "disparity") -> np.ndarray:
     if arr.size == 0:
         raise ValueError(f"{name} must not be empty, got shape {arr.shape}")
     return arr.astype(np.float32, copy=False)
-
-
-def positive(value: Any, name: str) -> float:
-    """:func:`number` that is also > 0."""
-    v = number(value, name)
-    if v <= 0:
-        raise ValueError(f"{name} must be > 0, got {v}")
-    return v

@@ -8,7 +8,7 @@ from typing import Sequence
 import numpy as np
 
 from .. import _core
-from .._validation import positive as _positive
+from .._validation import number as _number
 from ..config import Config, option
 from ..stereo.ground import OBSTACLE, ROAD, UNKNOWN
 from .occupancy import OccupancyGrid, SensorModel, logit
@@ -257,7 +257,7 @@ def grow_road(dem, seeds, max_step: float = 0.05) -> np.ndarray:
         s = s.astype(np.int64)
         ok = (s[:, 0] >= 0) & (s[:, 0] < h.shape[1]) & (s[:, 1] >= 0) & (s[:, 1] < h.shape[0])
         mask[s[ok, 1], s[ok, 0]] = True
-    max_step = _positive(max_step, "max_step")
+    max_step = _number(max_step, "max_step")  # the range rule is the C++ kernel's
     return _core.grid.grow_region(h, np.ascontiguousarray(mask, dtype=np.uint8), max_step).astype(bool)
 
 
