@@ -25,14 +25,10 @@ using detail::kHit;
 
 namespace {
 
-std::string num(double v) { return holoscene::detail::format_number(v); }
+using holoscene::detail::format_number;
 
 void require_positive_finite(double v, const char* name) {
-  if (!std::isfinite(v) || v <= 0) throw std::invalid_argument(std::string(name) + " must be finite and > 0, got " + num(v));
-}
-
-void require_prob(double p, const char* name) {
-  if (!(p > 0 && p < 1)) throw std::invalid_argument(std::string(name) + " must be in (0, 1), got " + num(p));
+  if (!std::isfinite(v) || v <= 0) throw std::invalid_argument(std::string(name) + " must be finite and > 0, got " + format_number(v));
 }
 
 }  // namespace
@@ -42,7 +38,7 @@ double logit(double p) { return std::log(p / (1.0 - p)); }
 void SensorModel::validate() const {
   SensorProbabilities::validate();
   if (!std::isfinite(min_range) || min_range < 0)
-    throw std::invalid_argument("min_range must be finite and >= 0, got " + num(min_range));
+    throw std::invalid_argument("min_range must be finite and >= 0, got " + format_number(min_range));
 }
 
 void require_rigid(const Eigen::Matrix3d& T, const char* name) {
@@ -51,10 +47,10 @@ void require_rigid(const Eigen::Matrix3d& T, const char* name) {
   const double ortho = (R.transpose() * R - Eigen::Matrix2d::Identity()).cwiseAbs().maxCoeff();
   if (std::abs(T(2, 0)) > 1e-9 || std::abs(T(2, 1)) > 1e-9 || std::abs(T(2, 2) - 1) > 1e-9)
     throw std::invalid_argument(std::string(name) + " must be a rigid SE(2) matrix with last row [0, 0, 1], got [" +
-                                num(T(2, 0)) + ", " + num(T(2, 1)) + ", " + num(T(2, 2)) + "]");
+                                format_number(T(2, 0)) + ", " + format_number(T(2, 1)) + ", " + format_number(T(2, 2)) + "]");
   if (ortho > 1e-6 || R.determinant() < 0)
     throw std::invalid_argument(std::string(name) + " must be rigid: its 2x2 rotation is not orthonormal with det +1 (max |R^T R - I| = " +
-                                num(ortho) + ", det = " + num(R.determinant()) + ")");
+                                format_number(ortho) + ", det = " + format_number(R.determinant()) + ")");
 }
 
 void require_rigid(const Eigen::Matrix4d& T, const char* name) {
@@ -65,7 +61,7 @@ void require_rigid(const Eigen::Matrix4d& T, const char* name) {
     throw std::invalid_argument(std::string(name) + " must be a rigid SE(3) matrix with last row [0, 0, 0, 1]");
   if (ortho > 1e-6 || R.determinant() < 0)
     throw std::invalid_argument(std::string(name) + " must be rigid: its 3x3 rotation is not orthonormal with det +1 (max |R^T R - I| = " +
-                                num(ortho) + ", det = " + num(R.determinant()) + ")");
+                                format_number(ortho) + ", det = " + format_number(R.determinant()) + ")");
 }
 
 // ---- exact traversal ------------------------------------------------------------------------------
@@ -106,11 +102,11 @@ OccupancyGrid::OccupancyGrid(double resolution, double width_m, double height_m,
   require_positive_finite(resolution, "resolution");
   require_positive_finite(width_m, "width_m");
   require_positive_finite(height_m, "height_m");
-  if (!origin.allFinite()) throw std::invalid_argument("origin must be finite, got (" + num(origin.x()) + ", " + num(origin.y()) + ")");
+  if (!origin.allFinite()) throw std::invalid_argument("origin must be finite, got (" + format_number(origin.x()) + ", " + format_number(origin.y()) + ")");
   model_.validate();
   const double wc = std::ceil(width_m / resolution - 1e-9), hc = std::ceil(height_m / resolution - 1e-9);
   if (wc * hc > 2.0e9 || wc > 1e6 || hc > 1e6)
-    throw std::invalid_argument("grid too large: " + num(wc) + " x " + num(hc) + " cells (width_m / resolution, height_m / resolution)");
+    throw std::invalid_argument("grid too large: " + format_number(wc) + " x " + format_number(hc) + " cells (width_m / resolution, height_m / resolution)");
   view_.allocate(int(std::max(1.0, wc)), int(std::max(1.0, hc)));
   view_.origin = origin_;
   l_hit_ = float(logit(model_.prob_hit));
@@ -226,9 +222,9 @@ void OccupancyGrid::validate_beams(const double* ranges, const double* angles, s
   for (std::size_t i = 0; i < n; ++i) {
     if (std::isnan(ranges[i]) || ranges[i] < 0)
       throw std::invalid_argument("ranges must be >= 0 and not NaN (+inf means no return), got ranges[" + where +
-                                  std::to_string(i) + "] = " + num(ranges[i]));
+                                  std::to_string(i) + "] = " + format_number(ranges[i]));
     if (!std::isfinite(angles[i]))
-      throw std::invalid_argument("angles must be finite, got angles[" + where + std::to_string(i) + "] = " + num(angles[i]));
+      throw std::invalid_argument("angles must be finite, got angles[" + where + std::to_string(i) + "] = " + format_number(angles[i]));
   }
 }
 

@@ -70,7 +70,7 @@ class StderrCapture {
   int saved_ = -1;
 };
 
-std::string num(double v) { return holoscene::detail::format_number(v); }
+using holoscene::detail::format_number;
 
 void apply_config(octomap::OcTree& t, const OctoMapConfig& c) {
   t.setProbHit(c.prob_hit);
@@ -114,7 +114,7 @@ struct OctoMap3D::Impl {
 
 OctoMap3D::OctoMap3D(double resolution, const OctoMapConfig& config) : impl_(std::make_unique<Impl>()) {
   if (!std::isfinite(resolution) || resolution <= 0)
-    throw std::invalid_argument("resolution must be finite and > 0, got " + num(resolution));
+    throw std::invalid_argument("resolution must be finite and > 0, got " + format_number(resolution));
   config.validate();
   impl_->config = config;
   impl_->tree = std::make_unique<octomap::OcTree>(resolution);
@@ -224,7 +224,7 @@ OctoMapConfig OctoMap3D::config() const { return impl_->config; }
 void OctoMapConfig::validate() const {
   SensorProbabilities::validate();
   if (!(occupancy_threshold > 0 && occupancy_threshold < 1))
-    throw std::invalid_argument("occupancy_threshold must be in (0, 1), got " + num(occupancy_threshold));
+    throw std::invalid_argument("occupancy_threshold must be in (0, 1), got " + format_number(occupancy_threshold));
 }
 
 }  // namespace holoscene::grid
