@@ -1,5 +1,6 @@
-"""Detection (level 1): AprilTag fiducials (libapriltag). Learned/simulated object detectors produce the
-DESIGN's per-frame detection JSON (category, score, box [x0, y0, x1, y1])."""
+"""Detection (level 1): one :class:`Detection` type and its per-frame JSON for every detector; AprilTag
+fiducials (libapriltag)."""
+from .detection import Detection, detections_from_json, detections_to_json, read_detections, write_detections
 from .apriltag import (
     AprilTagDetection,
     AprilTagDetector,
@@ -11,6 +12,11 @@ from .apriltag import (
 )
 
 __all__ = [
+    "Detection",
+    "read_detections",
+    "write_detections",
+    "detections_to_json",
+    "detections_from_json",
     "AprilTagDetection",
     "AprilTagDetector",
     "AprilTagDetectorConfig",

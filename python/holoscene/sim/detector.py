@@ -30,6 +30,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..config import Config, ConfigError, option
+from ..detect.detection import Detection
 
 __all__ = [
     "GTBox",
@@ -108,19 +109,6 @@ class GTBox:
             if not 0.0 <= v <= 1.0:
                 raise ValueError(f"GT {self.gt_id!r}: {k} must be in [0, 1], got {v}")
             setattr(self, k, v)
-
-
-@dataclass
-class Detection:
-    """One detection (the DESIGN's per-frame JSON record)."""
-
-    category: str
-    score: float
-    box: tuple[float, float, float, float]
-
-    def to_dict(self) -> dict:
-        return {"category": self.category, "score": round(float(self.score), 6),
-                "box": [round(float(v), 3) for v in self.box]}
 
 
 @dataclass

@@ -8,6 +8,7 @@ import os
 import cv2
 import numpy as np
 
+from ...detect.detection import write_detections
 from ...io.atomic import atomic_write_bytes
 from ...io.tum_rgbd import Intrinsics, TumRgbdWriter
 from ...scenegraph import SceneGraph
@@ -35,7 +36,7 @@ class IndoorSequenceWriter(TumRgbdWriter):
 
     def write_detections(self, name: str, result: DetectionResult) -> None:
         """``detections/<t>.json`` (detector output) and ``gt/detections_eval/<t>.json`` (its evaluation)."""
-        _write_json(self.dir / "detections" / f"{name}.json", result.to_json())
+        write_detections(self.dir / "detections" / f"{name}.json", result.detections)
         _write_json(self.dir / "gt" / "detections_eval" / f"{name}.json", result.evaluation())
 
     def write_instances(self, name: str, instances: np.ndarray) -> None:
