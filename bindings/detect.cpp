@@ -66,6 +66,8 @@ void init_detect(py::module_& m) {
 
   sub.def("apriltag_families", &apriltag_families, "Names of the AprilTag families libapriltag provides.");
   sub.def("apriltag_family_size", &apriltag_family_size, py::arg("family"), "Number of codes of a family.");
+  sub.def("apriltag_quad_cells", &holoscene::detect::apriltag_quad_cells, py::arg("family"),
+          "(first, last + 1) bitmap cell of the quad the detector finds (its side is the pose's tag_size).");
   sub.def("apriltag_bitmap", [](const std::string& family, int tag_id) {
     return mat_to_array(apriltag_bitmap(family, tag_id));
   }, py::arg("family"), py::arg("tag_id"),

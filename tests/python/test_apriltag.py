@@ -3,7 +3,8 @@ import cv2
 import numpy as np
 import pytest
 
-from holoscene.detect import AprilTagDetector, apriltag_bitmap, apriltag_families, apriltag_family_size
+from holoscene.detect import (AprilTagDetector, apriltag_bitmap, apriltag_families, apriltag_family_size,
+                              tag_quad_cells)
 
 
 def test_bitmap_shape_border_and_uniqueness():
@@ -151,3 +152,37 @@ def test_tags_command_writes_detections_and_the_config_used(tmp_path, capsys):
     bad.write_text("quad_decimate: fast\n")
     assert main(["tags", str(seq), "--config", str(bad)]) == 2
     assert "bad.yaml: quad_decimate: expected a number, got 'fast'" in capsys.readouterr().err
+
+
+def _rot(rx: float, ry: float, rz: float) -> np.ndarray:
+    R, _ = cv2.Rodrigues(np.array([rx, ry, rz], np.float64))
+    return R
+
+
+@pytest.mark.parametrize("family", ["tag36h11", "tagStandard41h12"])
+@pytest.mark.parametrize("angles, max_rot_deg", [((0.35, -0.25, 0.6), 2.0), ((-0.5, 0.4, -1.2), 2.0),
+                                                 ((0.0, 0.0, 0.0), 8.0)])
+def test_pose_of_a_rendered_tag_at_2m(family, angles, max_rot_deg):
+    """Issue 9's target: the tag pose within 2 cm / 2 deg at 2 m (tag 0.2 m, 525 px focal length) for a tag
+    seen at an angle. Facing the camera squarely the tilt is ill-conditioned (0.2 px of corner error is ~4 deg
+    of tilt at 52 px): there the translation still holds 2 cm and the rotation a looser bound."""
+    from holoscene.sim.tags import render_tag_image
+
+    K = np.array([[525.0, 0, 319.5], [0, 525.0, 239.5], [0, 0, 1]])
+    T = np.eye(4)
+    T[:3, :3] = _rot(*angles)
+    T[:3, 3] = [0.15, -0.1, 2.0]
+    img = render_tag_image(family, 5, 0.2, T, K)
+    dets = AprilTagDetector(family).detect(img, tag_size=0.2, K=K)
+    assert [d.id for d in dets] == [5]
+    est = dets[0].T_cam_tag
+    t_err = np.linalg.norm(est[:3, 3] - T[:3, 3])
+    r_err = np.degrees(np.linalg.norm(cv2.Rodrigues(est[:3, :3].T @ T[:3, :3])[0]))
+    assert t_err < 0.02 and r_err < max_rot_deg, (t_err, r_err)
+
+
+def test_quad_cells_match_the_families_geometry():
+    assert tag_quad_cells("tag36h11") == (1, 9)
+    assert tag_quad_cells("tagStandard41h12") == (2, 7)
+    with pytest.raises(ValueError, match="family"):
+        tag_quad_cells("tag99h9")

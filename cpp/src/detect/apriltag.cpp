@@ -93,6 +93,12 @@ cv::Mat apriltag_bitmap(const std::string& family, int tag_id) {
   return out;
 }
 
+std::pair<int, int> apriltag_quad_cells(const std::string& family) {
+  FamilyHandle h(family);
+  const int total = h.fam->total_width, border = h.fam->width_at_border;
+  return {(total - border) / 2, (total + border) / 2};
+}
+
 struct AprilTagDetector::Impl {
   AprilTagDetectorConfig config;
   FamilyHandle family;

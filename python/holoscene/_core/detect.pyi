@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AprilTagDetector', 'AprilTagDetectorConfig', 'apriltag_bitmap', 'apriltag_families', 'apriltag_family_size']
+__all__: list[str] = ['AprilTagDetector', 'AprilTagDetectorConfig', 'apriltag_bitmap', 'apriltag_families', 'apriltag_family_size', 'apriltag_quad_cells']
 class AprilTagDetectorConfig:
     family: str
     refine_edges: bool
@@ -63,4 +63,8 @@ def apriltag_families() -> list[str]:
 def apriltag_family_size(family: str) -> int:
     """
     Number of codes of a family.
+    """
+def apriltag_quad_cells(family: str) -> tuple[int, int]:
+    """
+    (first, last + 1) bitmap cell of the quad the detector finds (its side is the pose's tag_size).
     """

@@ -8,7 +8,7 @@ from .apriltag import (
     apriltag_bitmap,
     apriltag_families,
     apriltag_family_size,
-    tag_black_border_cells,
+    tag_quad_cells,
 )
 
 __all__ = [
@@ -23,5 +23,5 @@ __all__ = [
     "apriltag_bitmap",
     "apriltag_families",
     "apriltag_family_size",
-    "tag_black_border_cells",
+    "tag_quad_cells",
 ]

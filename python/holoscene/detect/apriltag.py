@@ -19,7 +19,7 @@ __all__ = [
     "apriltag_bitmap",
     "apriltag_families",
     "apriltag_family_size",
-    "tag_black_border_cells",
+    "tag_quad_cells",
 ]
 
 
@@ -42,15 +42,12 @@ def apriltag_bitmap(family: str = "tag36h11", tag_id: int = 0) -> np.ndarray:
     return np.asarray(_core.detect.apriltag_bitmap(str(family), int(tag_id)))
 
 
-def tag_black_border_cells(family: str = "tag36h11") -> tuple[int, int]:
-    """(first, last + 1) cell index of the black square inside the bitmap (tag36h11: (1, 9))."""
-    bmp = apriltag_bitmap(family, 0)
-    s = bmp.shape[0]
-    # The white border is the outer ring for the classic families; find the first dark row from the top.
-    dark_rows = np.nonzero((bmp < 128).any(axis=1))[0]
-    if len(dark_rows) == 0:
-        return 0, s
-    return int(dark_rows[0]), int(dark_rows[-1]) + 1
+def tag_quad_cells(family: str = "tag36h11") -> tuple[int, int]:
+    """(first, last + 1) cell index, in :func:`apriltag_bitmap`, of the quad the detector finds: its corners
+    are a detection's ``corners`` and its side is the ``tag_size`` of the pose (tag36h11: the black square,
+    (1, 9); tagStandard41h12: (2, 7), inside the outer data ring). Raises ValueError for an unknown family."""
+    first, last = _core.detect.apriltag_quad_cells(str(family))
+    return int(first), int(last)
 
 
 @dataclass
@@ -112,7 +109,8 @@ class AprilTagDetector:
                K: np.ndarray | None = None) -> list[AprilTagDetection]:
         """Detect tags; raises ValueError unless ``image`` is uint8 (H, W) (or (H, W, 3) RGB), C-contiguous.
 
-        With ``tag_size`` (side of the black square in metres; tag36h11: 8/10 of the printed bitmap) and ``K``
+        With ``tag_size`` (side of the detected quad in metres, see :func:`tag_quad_cells`; tag36h11: the black
+        square, 8/10 of the printed bitmap) and ``K``
         (3x3 intrinsics), each detection also carries ``T_cam_tag`` (libapriltag's estimate_tag_pose; camera
         frame as OpenCV, tag frame x right, y down, z into the tag) and ``pose_error``."""
         if (tag_size is None) != (K is None):

@@ -8,6 +8,7 @@
 
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace holoscene::detect {
@@ -23,6 +24,12 @@ int apriltag_family_size(const std::string& family);
 /// renders it. Row 0 is the top of the tag as printed. Throws std::invalid_argument for an unknown family
 /// or an id outside [0, apriltag_family_size(family)).
 cv::Mat apriltag_bitmap(const std::string& family, int tag_id);
+
+/// (first, last + 1) bitmap cell of the quad the detector finds in `family` (libapriltag's width_at_border
+/// cells, centred): its corners are the detection's corners and its side is the `tag_size` of the pose
+/// (tag36h11: the black square, cells 1..8 of 10; tagStandard41h12: cells 2..6 of 9). Throws
+/// std::invalid_argument for an unknown family.
+std::pair<int, int> apriltag_quad_cells(const std::string& family);
 
 /// One detected tag.
 struct AprilTagDetection {
