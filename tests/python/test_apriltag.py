@@ -186,3 +186,33 @@ def test_quad_cells_match_the_families_geometry():
     assert tag_quad_cells("tagStandard41h12") == (2, 7)
     with pytest.raises(ValueError, match="family"):
         tag_quad_cells("tag99h9")
+
+
+def test_detect_command_on_a_tag_image(tmp_path, capsys):
+    """``holoscene detect IMG --detector apriltag``: JSON of the common Detection type (tag id, pose), an
+    overlay PNG and the config beside it; bad arguments exit 2 naming them."""
+    from holoscene.cli import main
+    from holoscene.detect import read_detections
+    from holoscene.sim.tags import render_tag_image
+
+    K = np.array([[525.0, 0, 319.5], [0, 525.0, 239.5], [0, 0, 1]])
+    T = np.eye(4)
+    T[:3, :3] = _rot(0.4, -0.3, 0.2)
+    T[:3, 3] = [0.1, 0.05, 2.0]
+    img = tmp_path / "tag.png"
+    cv2.imwrite(str(img), render_tag_image("tag36h11", 9, 0.2, T, K))
+    out = tmp_path / "det.json"
+    assert main(["detect", str(img), "--detector", "apriltag", "--out", str(out), "--tag-size", "0.2",
+                 "--focal", "525"]) == 0
+    (d,) = read_detections(out)
+    assert d.category == "apriltag" and d.tag_id == 9 and d.source == "apriltag" and 0.5 < d.score <= 1.0
+    assert np.linalg.norm(d.T_camera_tag[:3, 3] - T[:3, 3]) < 0.02
+    assert cv2.imread(str(tmp_path / "det.png")).shape == (480, 640, 3)
+    assert (tmp_path / "det.config.yaml").is_file()
+    capsys.readouterr()
+    assert main(["detect", str(img), "--out", str(tmp_path / "x.json"), "--tag-size", "0.2"]) == 2
+    assert "tag_size" in capsys.readouterr().err
+    assert main(["detect", str(tmp_path / "nope.png"), "--out", str(tmp_path / "x.json")]) == 2
+    assert "cannot read image" in capsys.readouterr().err
+    assert main(["detect", str(img), "--out", str(tmp_path / "x.txt")]) == 2
+    assert "out must be a .json" in capsys.readouterr().err

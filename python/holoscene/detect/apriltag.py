@@ -11,6 +11,7 @@ import numpy as np
 
 from .. import _core
 from ..config import Config, option
+from .detection import Detection
 
 __all__ = [
     "AprilTagDetection",
@@ -64,6 +65,15 @@ class AprilTagDetection:
     homography: np.ndarray = field(repr=False)
     T_cam_tag: np.ndarray | None = None   # tag pose (x right, y down, z into the tag) when a size/K was given
     pose_error: float | None = None
+
+    def to_detection(self, category: str = "apriltag") -> Detection:
+        """As the common :class:`~holoscene.detect.Detection`: the corners' bounding box, ``tag_id``,
+        ``T_camera_tag`` when the pose was estimated, source "apriltag", and a score from libapriltag's decision
+        margin m (the mean contrast of the decoded bits): m / (m + 25), 0.5 at 25 and 0.8 at 100."""
+        lo, hi = self.corners.min(axis=0), self.corners.max(axis=0)
+        m = max(float(self.decision_margin), 0.0)
+        return Detection(category, m / (m + 25.0), (lo[0], lo[1], hi[0], hi[1]), source="apriltag",
+                         tag_id=self.id, T_camera_tag=self.T_cam_tag)
 
     def to_dict(self) -> dict:
         """JSON-friendly dict (lists instead of arrays)."""

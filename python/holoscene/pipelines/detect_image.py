@@ -1,0 +1,103 @@
+"""Detection on one image (``holoscene detect``): the chosen detector's :class:`~holoscene.detect.Detection`
+list written as the per-frame JSON, and an overlay PNG beside it.
+
+Detectors: ``apriltag`` (libapriltag; with ``tag_size`` and a focal length also the tag pose). The config
+says which detector runs and holds each detector's settings, so one YAML file can describe a run.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from ..config import Config, ConfigError, option
+from ..detect.apriltag import AprilTagDetector, AprilTagDetectorConfig
+from ..detect.detection import Detection, write_detections
+
+__all__ = ["DetectImageConfig", "DetectImageResult", "run_detect_image", "read_image_rgb", "DETECTORS"]
+
+DETECTORS = ("apriltag",)
+
+
+@dataclass
+class DetectImageConfig(Config):
+    """Settings of :func:`run_detect_image`."""
+
+    detector: Literal["apriltag"] = option("apriltag", doc="which detector runs")
+    focal: float | None = option(None, gt=0, doc="focal length in px (tag poses)")
+    cx: float | None = option(None, doc="principal point x in px (null: image centre)")
+    cy: float | None = option(None, doc="principal point y in px (null: image centre)")
+    tag_size: float | None = option(None, gt=0, doc="side of the tags' detected quad in m (tag poses)")
+    apriltag: AprilTagDetectorConfig = field(default_factory=AprilTagDetectorConfig)
+
+    def check(self) -> None:
+        if (self.tag_size is None) != (self.focal is None) and self.detector == "apriltag":
+            raise ConfigError("tag_size", "tag poses need both tag_size and focal (or neither)")
+
+
+@dataclass
+class DetectImageResult:
+    detections: list[Detection]
+    json_path: Path | None
+    overlay_path: Path | None
+
+
+def read_image_rgb(path: str | os.PathLike) -> np.ndarray:
+    """(H, W, 3) RGB uint8 image of any format OpenCV reads; OSError naming the path otherwise."""
+    import cv2
+
+    p = Path(path)
+    if not p.is_file():
+        raise OSError(f"cannot read image {str(p)!r}: no such file")
+    bgr = cv2.imread(str(p), cv2.IMREAD_COLOR)
+    if bgr is None:
+        raise OSError(f"cannot read image {str(p)!r}: not an image OpenCV can decode")
+    return np.ascontiguousarray(bgr[:, :, ::-1])
+
+
+def _intrinsics(cfg: DetectImageConfig, shape: tuple[int, ...]) -> np.ndarray:
+    h, w = shape[:2]
+    cx = cfg.cx if cfg.cx is not None else (w - 1) / 2.0
+    cy = cfg.cy if cfg.cy is not None else (h - 1) / 2.0
+    return np.array([[cfg.focal, 0.0, cx], [0.0, cfg.focal, cy], [0.0, 0.0, 1.0]])
+
+
+def detect_image(image: np.ndarray, config: DetectImageConfig | None = None) -> list[Detection]:
+    """The configured detector on one RGB (or grey) uint8 image."""
+    cfg = (config or DetectImageConfig()).validate()
+    if cfg.detector == "apriltag":
+        det = AprilTagDetector(config=cfg.apriltag)
+        if cfg.tag_size is not None:
+            found = det.detect(image, tag_size=cfg.tag_size, K=_intrinsics(cfg, image.shape))
+        else:
+            found = det.detect(image)
+        return [t.to_detection() for t in found]
+    raise ValueError(f"detector must be one of {DETECTORS}, got {cfg.detector!r}")  # unreachable: Literal
+
+
+def run_detect_image(image_path: str | os.PathLike, out: str | os.PathLike | None,
+                     config: DetectImageConfig | None = None, overlay: bool = True) -> DetectImageResult:
+    """Detect on ``image_path``; write ``out`` (the detections JSON), ``<out stem>.png`` (overlay) and
+    ``<out stem>.config.yaml`` (the config used) unless ``out`` is None."""
+    cfg = (config or DetectImageConfig()).validate()
+    out_path = Path(out) if out is not None else None
+    if out_path is not None:
+        if out_path.suffix.lower() != ".json":
+            raise ValueError(f"out must be a .json file, got {str(out_path)!r}")
+        if not out_path.resolve().parent.is_dir():
+            raise OSError(f"out: directory {str(out_path.parent)!r} does not exist")
+    image = read_image_rgb(image_path)
+    dets = detect_image(image, cfg)
+    overlay_path = None
+    if out_path is not None:
+        write_detections(out_path, dets)
+        cfg.dump(out_path.with_name(out_path.stem + ".config.yaml"))
+        if overlay:
+            from ..viz import draw_detections, save_image
+
+            overlay_path = out_path.with_suffix(".png")
+            save_image(overlay_path, draw_detections(image, dets))
+    return DetectImageResult(dets, out_path, overlay_path)
