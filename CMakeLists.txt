@@ -33,7 +33,7 @@ option(HOLOSCENE_PORTABLE "Leave out the x86 SIMD kernels, as on other CPUs (to 
 
 # ---- dependencies (all from Debian) ------------------------------------------------------------
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d features2d objdetect ml)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d features2d objdetect ml dnn)
 find_package(octomap REQUIRED)
 find_package(apriltag REQUIRED)
 find_package(PCL 1.10 REQUIRED COMPONENTS common kdtree search filters)
