@@ -1,5 +1,5 @@
 """Detection (level 1): one :class:`Detection` type and its per-frame JSON for every detector; AprilTag
-fiducials (libapriltag)."""
+fiducials (libapriltag); YOLOv5/YOLOv8 ONNX models through OpenCV DNN."""
 from .detection import Detection, detections_from_json, detections_to_json, read_detections, write_detections
 from .apriltag import (
     AprilTagDetection,
@@ -10,6 +10,7 @@ from .apriltag import (
     apriltag_family_size,
     tag_black_border_cells,
 )
+from .onnx import ONNXDetector, ONNXDetectorConfig, decode_yolo, letterbox, read_class_names
 
 __all__ = [
     "Detection",
@@ -24,4 +25,9 @@ __all__ = [
     "apriltag_families",
     "apriltag_family_size",
     "tag_black_border_cells",
+    "ONNXDetector",
+    "ONNXDetectorConfig",
+    "decode_yolo",
+    "letterbox",
+    "read_class_names",
 ]
