@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AprilTagDetector', 'AprilTagDetectorConfig', 'apriltag_bitmap', 'apriltag_families', 'apriltag_family_size']
+__all__: list[str] = ['AprilTagDetector', 'AprilTagDetectorConfig', 'Letterbox', 'ONNXDetector', 'ONNXDetectorConfig', 'apply_letterbox', 'apriltag_bitmap', 'apriltag_families', 'apriltag_family_size', 'decode_yolo', 'make_letterbox', 'yolo_output_info']
 class AprilTagDetectorConfig:
     family: str
     refine_edges: bool
@@ -52,6 +52,85 @@ class AprilTagDetector:
         """
         Detect tags and estimate their poses (T_cam_tag, pose_error) for a black-square side tag_size (m).
         """
+class Letterbox:
+    """
+    Geometry of a letterbox (aspect kept, centred, pad 114).
+    """
+    @property
+    def input_size(self) -> int:
+        ...
+    @property
+    def pad_x(self) -> int:
+        ...
+    @property
+    def pad_y(self) -> int:
+        ...
+    @property
+    def resized_height(self) -> int:
+        ...
+    @property
+    def resized_width(self) -> int:
+        ...
+    @property
+    def scale(self) -> float:
+        ...
+    @property
+    def src_height(self) -> int:
+        ...
+    @property
+    def src_width(self) -> int:
+        ...
+class ONNXDetectorConfig:
+    layout: str
+    def __init__(self) -> None:
+        ...
+    def validate(self) -> None:
+        ...
+    @property
+    def conf(self) -> float:
+        ...
+    @conf.setter
+    def conf(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def input_size(self) -> int:
+        ...
+    @input_size.setter
+    def input_size(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def iou(self) -> float:
+        ...
+    @iou.setter
+    def iou(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class ONNXDetector:
+    def __init__(self, model_path: str, config: ONNXDetectorConfig) -> None:
+        ...
+    def detect(self, image: numpy.ndarray) -> list:
+        """
+        Detect in an (H, W, 3) RGB or (H, W) grey uint8 image: list of (class_id, score, box).
+        """
+    def forward(self, image: numpy.ndarray) -> tuple[numpy.typing.NDArray[numpy.float32], Letterbox]:
+        """
+        (raw output, letterbox) of one forward pass.
+        """
+    @property
+    def layout(self) -> str:
+        ...
+    @property
+    def model_path(self) -> str:
+        ...
+    @property
+    def num_candidates(self) -> int:
+        ...
+    @property
+    def num_classes(self) -> int:
+        ...
+def apply_letterbox(image: numpy.ndarray, letterbox: Letterbox) -> numpy.typing.NDArray[numpy.uint8]:
+    """
+    The letterboxed (S, S, 3) uint8 image.
+    """
 def apriltag_bitmap(family: str, tag_id: typing.SupportsInt | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.uint8]:
     """
     Tag bitmap (S, S) uint8, one pixel per cell, including the white border (0 black, 255 white).
@@ -63,4 +142,16 @@ def apriltag_families() -> list[str]:
 def apriltag_family_size(family: str) -> int:
     """
     Number of codes of a family.
+    """
+def decode_yolo(output: numpy.ndarray, letterbox: Letterbox, conf: typing.SupportsFloat | typing.SupportsIndex, iou: typing.SupportsFloat | typing.SupportsIndex, layout: str) -> list:
+    """
+    Decode a raw (1, A, B) float32 detector output: list of (class_id, score, (x0, y0, x1, y1)).
+    """
+def make_letterbox(src_width: typing.SupportsInt | typing.SupportsIndex, src_height: typing.SupportsInt | typing.SupportsIndex, input_size: typing.SupportsInt | typing.SupportsIndex) -> Letterbox:
+    """
+    Letterbox of a src_width x src_height image into an input_size square.
+    """
+def yolo_output_info(output: numpy.ndarray, layout: str) -> tuple[str, int, int]:
+    """
+    (layout, num_candidates, num_classes) of a detector output.
     """
