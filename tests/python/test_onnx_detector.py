@@ -282,3 +282,19 @@ def test_config_ranges_and_load(tmp_path):
     assert ONNXDetectorConfig.load(p) == ONNXDetectorConfig(input_size=320, conf=0.5, layout="v8")
     with pytest.raises(ValueError, match="config must be an ONNXDetectorConfig"):
         ONNXDetector("x.onnx", CLASSES, config={"input_size": 64})
+
+
+def test_config_mirrors_the_core_struct():
+    """ONNXDetectorConfig lists the C++ fields with the C++ defaults (the struct owns them)."""
+    import dataclasses
+
+    from holoscene import _core
+
+    core = _core.detect.ONNXDetectorConfig()
+    core_fields = {n for n in dir(core) if not n.startswith("_") and not callable(getattr(core, n))}
+    assert {f.name for f in dataclasses.fields(ONNXDetectorConfig)} == core_fields
+    py = ONNXDetectorConfig()
+    for name in core_fields:
+        value = getattr(py, name)
+        expected = getattr(core, name)
+        assert (np.float32(value) == np.float32(expected)) if isinstance(value, float) else value == expected, name
