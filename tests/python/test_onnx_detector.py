@@ -26,9 +26,10 @@ from holoscene.detect import (  # noqa: E402
 S = 64  # network input side in these tests (the letterbox scale of a 200 x 100 image is 0.32)
 
 
-def make_model(path, output: np.ndarray, input_size: int = S):
+def make_model(path, output: np.ndarray, input_size: int = S, fixed_input: bool = False):
     """An ONNX model with input images [1, 3, S, S] whose output is exactly ``output`` (float32, each axis
-    after the first no longer than S)."""
+    after the first no longer than S). ``fixed_input``: the graph first reshapes its input to [1, 3, S, S],
+    so it runs at no other input size."""
     out = np.asarray(output, np.float32)
     ends = [1] + [1] * (4 - out.ndim) + list(out.shape[1:])  # the slice [1, 1, A, B] of the input
     assert all(e <= input_size for e in ends[1:]) and len(ends) == 4
@@ -37,7 +38,13 @@ def make_model(path, output: np.ndarray, input_size: int = S):
             numpy_helper.from_array(np.array(0.0, np.float32), "zero"),
             numpy_helper.from_array(np.array(out.shape, np.int64), "shape"),
             numpy_helper.from_array(out, "C")]
-    nodes = [helper.make_node("Slice", ["images", "starts", "ends"], ["s"]),
+    first = "images"
+    nodes = []
+    if fixed_input:
+        init.append(numpy_helper.from_array(np.array([1, 3, input_size, input_size], np.int64), "fixed"))
+        nodes.append(helper.make_node("Reshape", ["images", "fixed"], ["images_fixed"]))
+        first = "images_fixed"
+    nodes += [helper.make_node("Slice", [first, "starts", "ends"], ["s"]),
              helper.make_node("Mul", ["s", "zero"], ["z"]),
              helper.make_node("Reshape", ["z", "shape"], ["zr"]),
              helper.make_node("Add", ["zr", "C"], ["output"])]
@@ -298,3 +305,20 @@ def test_config_mirrors_the_core_struct():
         value = getattr(py, name)
         expected = getattr(core, name)
         assert (np.float32(value) == np.float32(expected)) if isinstance(value, float) else value == expected, name
+
+
+def test_model_that_does_not_run_at_input_size(tmp_path):
+    path = make_model(tmp_path / "fixed.onnx", V5_OUT, fixed_input=True)
+    assert ONNXDetector(path, CLASSES, ONNXDetectorConfig(input_size=S)).layout == "v5"
+    with pytest.raises(ValueError, match="fixed.onnx' cannot run at input_size 96"):
+        ONNXDetector(path, CLASSES, ONNXDetectorConfig(input_size=96))
+
+
+def test_one_detector_shared_between_threads(v5_model):
+    from concurrent.futures import ThreadPoolExecutor
+
+    det = ONNXDetector(v5_model, CLASSES, ONNXDetectorConfig(input_size=S))
+    expected = det.detect(wide_image())
+    with ThreadPoolExecutor(4) as pool:
+        results = list(pool.map(lambda v: det.detect(wide_image(v)), range(0, 256, 16)))
+    assert all(r == expected for r in results)
