@@ -5,11 +5,7 @@ from __future__ import annotations
 import numpy
 import numpy.typing
 import typing
-<<<<<<< HEAD
-__all__: list[str] = ['AprilTagDetector', 'AprilTagDetectorConfig', 'apriltag_bitmap', 'apriltag_families', 'apriltag_family_size', 'apriltag_quad_cells']
-=======
-__all__: list[str] = ['AprilTagDetector', 'AprilTagDetectorConfig', 'Letterbox', 'ONNXDetector', 'ONNXDetectorConfig', 'apply_letterbox', 'apriltag_bitmap', 'apriltag_families', 'apriltag_family_size', 'decode_yolo', 'make_letterbox', 'yolo_output_info']
->>>>>>> det-onnx
+__all__: list[str] = ['AprilTagDetector', 'AprilTagDetectorConfig', 'Letterbox', 'ONNXDetector', 'ONNXDetectorConfig', 'apply_letterbox', 'apriltag_bitmap', 'apriltag_families', 'apriltag_family_size', 'apriltag_quad_cells', 'decode_yolo', 'make_letterbox', 'yolo_output_info']
 class AprilTagDetectorConfig:
     family: str
     refine_edges: bool
@@ -147,11 +143,10 @@ def apriltag_family_size(family: str) -> int:
     """
     Number of codes of a family.
     """
-<<<<<<< HEAD
 def apriltag_quad_cells(family: str) -> tuple[int, int]:
     """
     (first, last + 1) bitmap cell of the quad the detector finds (its side is the pose's tag_size).
-=======
+    """
 def decode_yolo(output: numpy.ndarray, letterbox: Letterbox, conf: typing.SupportsFloat | typing.SupportsIndex, iou: typing.SupportsFloat | typing.SupportsIndex, layout: str) -> list:
     """
     Decode a raw (1, A, B) float32 detector output: list of (class_id, score, (x0, y0, x1, y1)).
@@ -163,5 +158,4 @@ def make_letterbox(src_width: typing.SupportsInt | typing.SupportsIndex, src_hei
 def yolo_output_info(output: numpy.ndarray, layout: str) -> tuple[str, int, int]:
     """
     (layout, num_candidates, num_classes) of a detector output.
->>>>>>> det-onnx
     """
