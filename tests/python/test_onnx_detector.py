@@ -322,3 +322,29 @@ def test_one_detector_shared_between_threads(v5_model):
     with ThreadPoolExecutor(4) as pool:
         results = list(pool.map(lambda v: det.detect(wide_image(v)), range(0, 256, 16)))
     assert all(r == expected for r in results)
+
+
+def test_detect_command_with_an_onnx_model(tmp_path, capsys):
+    """``holoscene detect IMG --detector onnx --model M --classes C``: the decoded box in the JSON, mapped back
+    to the image; a missing --model exits 2 naming it."""
+    import cv2
+
+    from holoscene.cli import main
+    from holoscene.detect import read_detections
+
+    out = np.zeros((1, 8, 5 + 2), np.float32)  # YOLOv5: 8 candidates, 2 classes; one real box
+    out[0, 0] = [32, 32, 16, 8, 0.9, 0.0, 1.0]  # class 1 ("cat"), score 0.9 x 1.0
+    model = make_model(tmp_path / "m.onnx", out)
+    (tmp_path / "names.txt").write_text("dog\ncat\n")
+    img = tmp_path / "img.png"
+    cv2.imwrite(str(img), np.full((64, 128, 3), 50, np.uint8))  # wide: letterbox scale 0.5, pad 16 rows
+    dst = tmp_path / "det.json"
+    assert main(["detect", str(img), "--detector", "onnx", "--model", model, "--classes",
+                 str(tmp_path / "names.txt"), "--input-size", "64", "--out", str(dst)]) == 0
+    (d,) = read_detections(dst)
+    assert d.category == "cat" and d.source == "onnx" and d.score == pytest.approx(0.9, abs=1e-6)
+    # network box centre (32, 32), 16 x 8 -> image: x (32 - 0) / 0.5 = 64, y (32 - 16) / 0.5 = 32, 32 x 16
+    np.testing.assert_allclose(d.box, [48, 24, 80, 40], atol=1e-3)
+    capsys.readouterr()
+    assert main(["detect", str(img), "--detector", "onnx", "--out", str(tmp_path / "x.json")]) == 2
+    assert "model" in capsys.readouterr().err

@@ -1,4 +1,4 @@
-"""``holoscene detect IMAGE --detector apriltag --out det.json``: detections on one image as the per-frame JSON,
+"""``holoscene detect IMAGE --detector apriltag|onnx --out det.json``: detections on one image as the per-frame JSON,
 with an overlay PNG and the config used beside it."""
 from __future__ import annotations
 
@@ -20,6 +20,10 @@ def register(sub) -> None:
     opts.add("--cy", "cy", "principal point y in px", default_text="image centre")
     opts.add("--tag-size", "tag_size", "side of the tags' detected quad in m (tag poses with --focal)")
     opts.add("--family", "apriltag.family", "AprilTag family")
+    opts.add("--model", "model", "ONNX model file (YOLOv5 or YOLOv8 layout)", metavar="M.onnx")
+    opts.add("--classes", "classes", "class names, one per line", metavar="names.txt")
+    opts.add("--input-size", "onnx.input_size", "network input size (square, letterboxed)")
+    opts.add("--conf", "onnx.conf", "score threshold")
     p.set_defaults(func=run, options=opts)
 
 

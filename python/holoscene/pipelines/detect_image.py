@@ -1,8 +1,9 @@
 """Detection on one image (``holoscene detect``): the chosen detector's :class:`~holoscene.detect.Detection`
 list written as the per-frame JSON, and an overlay PNG beside it.
 
-Detectors: ``apriltag`` (libapriltag; with ``tag_size`` and a focal length also the tag pose). The config
-says which detector runs and holds each detector's settings, so one YAML file can describe a run.
+Detectors: ``apriltag`` (libapriltag; with ``tag_size`` and a focal length also the tag pose), ``onnx`` (a
+YOLOv5/YOLOv8 ONNX model the user gives, with its class names). The config says which detector runs and
+holds each detector's settings, so one YAML file can describe a run.
 """
 from __future__ import annotations
 
@@ -15,27 +16,33 @@ import numpy as np
 
 from ..config import Config, ConfigError, option
 from ..detect.apriltag import AprilTagDetector, AprilTagDetectorConfig
+from ..detect.onnx import ONNXDetector, ONNXDetectorConfig
 from ..detect.detection import Detection, write_detections
 
 __all__ = ["DetectImageConfig", "DetectImageResult", "run_detect_image", "read_image_rgb", "DETECTORS"]
 
-DETECTORS = ("apriltag",)
+DETECTORS = ("apriltag", "onnx")
 
 
 @dataclass
 class DetectImageConfig(Config):
     """Settings of :func:`run_detect_image`."""
 
-    detector: Literal["apriltag"] = option("apriltag", doc="which detector runs")
+    detector: Literal["apriltag", "onnx"] = option("apriltag", doc="which detector runs")
+    model: str | None = option(None, doc="ONNX model file (detector onnx)")
+    classes: str | None = option(None, doc="class names file, one per line (detector onnx)")
     focal: float | None = option(None, gt=0, doc="focal length in px (tag poses)")
     cx: float | None = option(None, doc="principal point x in px (null: image centre)")
     cy: float | None = option(None, doc="principal point y in px (null: image centre)")
     tag_size: float | None = option(None, gt=0, doc="side of the tags' detected quad in m (tag poses)")
     apriltag: AprilTagDetectorConfig = field(default_factory=AprilTagDetectorConfig)
+    onnx: ONNXDetectorConfig = field(default_factory=ONNXDetectorConfig)
 
     def check(self) -> None:
         if (self.tag_size is None) != (self.focal is None) and self.detector == "apriltag":
             raise ConfigError("tag_size", "tag poses need both tag_size and focal (or neither)")
+        if self.detector == "onnx" and (self.model is None or self.classes is None):
+            raise ConfigError("model", "the onnx detector needs a model file and a class names file")
 
 
 @dataclass
@@ -75,6 +82,8 @@ def detect_image(image: np.ndarray, config: DetectImageConfig | None = None) -> 
         else:
             found = det.detect(image)
         return [t.to_detection() for t in found]
+    if cfg.detector == "onnx":
+        return ONNXDetector(cfg.model, classes=cfg.classes, config=cfg.onnx).detect(image)
     raise ValueError(f"detector must be one of {DETECTORS}, got {cfg.detector!r}")  # unreachable: Literal
 
 
