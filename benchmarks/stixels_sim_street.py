@@ -109,10 +109,11 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=3)
     ap.add_argument("--max-depth", type=float, default=30.0)
     ap.add_argument("--max-disp", type=int, default=64)
+    ap.add_argument("--pedestrians", type=int, default=30, help="StreetConfig.n_pedestrians")
     ap.add_argument("--out", type=str, default=None, help="keep the generated sequence here")
     args = ap.parse_args()
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="holoscene-stixels-"))
-    cfg = StreetConfig(frames=args.frames, seed=args.seed)
+    cfg = StreetConfig(frames=args.frames, seed=args.seed, n_pedestrians=args.pedestrians)
     if not (out / "labels").is_dir():
         generate_street(out, cfg, progress=False)
     calib = {k.rstrip(":"): v for k, *v in (line.split() for line in (out / "calib.txt").read_text().splitlines())}
@@ -134,7 +135,7 @@ def main() -> int:
             r["road"] = int(sel.sum())
             r["road_fp"] = int((sel & st_near.valid).sum())
             totals[name].append(r)
-    print(f"street simulator, {args.frames} frames 640x360 (seed {args.seed}), objects within {args.max_depth:g} m, "
+    print(f"street simulator, {args.frames} frames 640x360 (seed {args.seed}, {args.pedestrians} pedestrians), objects within {args.max_depth:g} m, "
           f"stixel width 5 px, 1 thread of numpy")
     print("| disparity | covered GT columns with a matching stixel | road-only columns with a stixel | "
           "pedestrians with a hypothesis IoU >= 0.5 | vehicles with a hypothesis IoU >= 0.5 | "

@@ -20,11 +20,12 @@ disparity ``d``. Per band:
    disparity) matches when ``|d - d_o| <= max(tau_m, rho_m d_o)`` (``match_tolerance``,
    ``match_tolerance_rel``); a row matches when at least ``ceil(row_fraction * n_cols)`` of its band's columns
    do.
-4. **Standing on the road**: the lowest matching row ``v_low`` must lie between ``max_clearance`` metres above
-   the road contact row ``v_road(d_o)`` and 2 rows below it (the underbody of a car leaves a gap; an
-   overhanging tree crown does not stand on the road), otherwise the candidate is rejected.
-5. **Top row**: scanning upward from ``v_low``, the stixel ends before the first run of ``max_gap``
-   consecutive non-matching rows; ``top_row`` is the highest matching row below that run.
+4. **Runs**: matching rows separated by fewer than ``max_gap`` non-matching rows form one run (scanning
+   upward, a run ends at the first ``max_gap`` consecutive non-matching rows).
+5. **Standing on the road**: a run stands on the road when its lowest row lies between ``max_clearance``
+   metres above the road contact row ``v_road(d_o)`` and 2 rows below it (the underbody of a car leaves a
+   gap; an overhanging tree crown does not stand on the road). The tallest such run is the stixel:
+   ``top_row`` its highest row, ``v_low`` its lowest; without one the candidate is rejected.
 6. **Result**: ``disparity`` = median of the matching pixels in rows ``[top_row, v_low]``;
    ``depth = f b / (disparity + d_offs)``; ``base_row = clip(round(v_road(disparity)), top_row, H - 1)``
    (the free-space boundary: the lowest image row of the obstacle, where it meets the road);
@@ -91,8 +92,10 @@ class StixelConfig(Config):
 class Stixels:
     """Per-band stixels of one disparity map (arrays of length ``n_bands``; invalid bands: ``valid`` False,
     rows -1, floats NaN). Columns ``[u0, u1)`` are the band, ``[col0, col1)`` the columns the obstacle fills;
-    ``base_row`` is the road contact row (free-space boundary), ``bottom_row`` the lowest matching pixel's row
-    (above ``base_row`` by the obstacle's ground clearance, e.g. under a car body), ``top_row`` the highest."""
+    ``base_row`` is the road contact row (free-space boundary), ``top_row`` the highest matching row,
+    ``bottom_row`` the lowest row of the obstacle's silhouette: ``base_row`` when its lowest matching pixel
+    reaches the rows where it is hidden in the road's ground tolerance (it touches the road: feet, wheels),
+    else that lowest matching row (it hangs above the road: a car body between its wheels)."""
 
     stixel_width: int
     image_shape: tuple[int, int]
@@ -207,7 +210,6 @@ def stixels(disparity: np.ndarray, ground: GroundEstimate, focal: float, baselin
     pitch = math.atan((cy - ground.horizon_row) / focal)
     bcos = baseline * math.cos(pitch)  # metres per (row x px of disparity): height = bcos * rows / (d + doffs)
 
-    # (H, nb, sw) view of the columns, the last band padded with NaN.
     u0 = np.arange(nb, dtype=np.int32) * sw
     u1 = np.minimum(u0 + sw, w).astype(np.int32)
     ncols = (u1 - u0).astype(np.float64)
@@ -218,22 +220,18 @@ def stixels(disparity: np.ndarray, ground: GroundEstimate, focal: float, baselin
     tol_g = np.maximum(np.float32(cfg.ground_tolerance), np.float32(cfg.ground_tolerance_rel) * road)
     with np.errstate(invalid="ignore"):
         obst = disp > road + tol_g  # NaN compares False
-    # Only obstacle pixels can match an obstacle (the road at its base has the same disparity).
-    d3 = np.full((h, nb * sw), np.nan, np.float32)
-    d3[:, :w] = np.where(obst, disp, np.float32(np.nan))
-    d3 = d3.reshape(h, nb, sw)
-    finite_max = np.nanmax(np.where(obst, disp, np.nan)) if obst.any() else np.nan
     empty = _empty(nb, sw, (h, w), u0, u1, ground, focal, baseline, cx, cy, pitch, doffs)
-    if not np.isfinite(finite_max):
+    flat = obst.ravel()
+    dv = disp.ravel()[flat]
+    if dv.size == 0:
         return empty
-    n_bins = int(math.floor(finite_max + 0.5)) + 3
-    vv, uu = np.nonzero(obst)
-    dv = disp[vv, uu]
-    bins = np.rint(dv).astype(np.int64)
-    keep = bins >= 0
-    idx = (uu[keep] // sw) * n_bins + bins[keep]
+    bins = (dv + np.float32(0.5)).astype(np.int64)  # obstacle disparities are > 0 below the horizon
+    bins[dv < 0] = 0
+    n_bins = int(bins.max()) + 3
+    band_of_col = (np.arange(w) // sw).astype(np.int64)
+    idx = np.broadcast_to(band_of_col * n_bins, (h, w)).ravel()[flat] + bins
     cnt = np.bincount(idx, minlength=nb * n_bins).reshape(nb, n_bins).astype(np.float64)
-    sm = np.bincount(idx, weights=dv[keep].astype(np.float64), minlength=nb * n_bins).reshape(nb, n_bins)
+    sm = np.bincount(idx, weights=dv, minlength=nb * n_bins).reshape(nb, n_bins)
     cnt3 = cnt.copy()
     cnt3[:, 1:] += cnt[:, :-1]
     cnt3[:, :-1] += cnt[:, 1:]
@@ -246,6 +244,21 @@ def stixels(disparity: np.ndarray, ground: GroundEstimate, focal: float, baselin
     allowed = (cnt > 0) & (cnt3 >= need)
     if cfg.max_depth is not None:
         allowed &= (bin_d + doffs >= focal * baseline / cfg.max_depth - 0.5)[None, :]
+    if not allowed.any():
+        return empty
+
+    # (sw, H, nb): column j of every band, obstacle pixels only (the road at an obstacle's foot has the same
+    # disparity as the obstacle, so it must not match), the last band padded with NaN.
+    d3 = np.full((h, nb * sw), np.nan, np.float32)
+    np.copyto(d3[:, :w], disp, where=obst)
+    d3 = np.ascontiguousarray(d3.reshape(h, nb, sw).transpose(2, 0, 1))
+
+    def matches(bands: np.ndarray, dk: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(sw, H, k) pixels within the match tolerance of dk, and their disparities."""
+        sub = d3 if bands.size == nb else d3[:, :, bands]
+        tol = np.maximum(cfg.match_tolerance, cfg.match_tolerance_rel * dk).astype(np.float32)
+        with np.errstate(invalid="ignore"):
+            return np.abs(sub - dk.astype(np.float32)) <= tol, sub
 
     need_rows = np.maximum(1, np.ceil(cfg.row_fraction * ncols - 1e-9)).astype(np.int64)
     g = cfg.max_gap
@@ -258,33 +271,30 @@ def stixels(disparity: np.ndarray, ground: GroundEstimate, focal: float, baselin
         todo = np.flatnonzero(~done & allowed.any(axis=1))
         if todo.size == 0:
             break
-        al = allowed[todo]
-        kbin = n_bins - 1 - np.argmax(al[:, ::-1], axis=1)
+        kbin = n_bins - 1 - np.argmax(allowed[todo, ::-1], axis=1)
         dk = sm3[todo, kbin] / cnt3[todo, kbin]
         # 3. matching rows
-        sub = d3[:, todo, :]
-        tol = np.maximum(cfg.match_tolerance, cfg.match_tolerance_rel * dk).astype(np.float32)
-        with np.errstate(invalid="ignore"):
-            match = np.abs(sub - dk.astype(np.float32)[None, :, None]) <= tol[None, :, None]
-        M = match.sum(axis=2) >= need_rows[todo][None, :]
-        # 4. lowest matching row within the clearance window above the contact row
+        match, _ = matches(todo, dk)
+        M = match.sum(axis=0, dtype=np.int16) >= need_rows[todo]
+        # 4-5. runs of matching rows (gaps of fewer than g rows closed); the tallest run whose lowest row lies
+        # within the clearance window above the contact row stands on the road.
         vc = (dk - c) / a
         clr = cfg.max_clearance * (dk + doffs) / bcos
-        win = (rows_i >= vc - clr - 0.5) & (rows_i <= vc + 2.5)
-        cand = M & win
-        ok = cand.any(axis=0)
-        vlow = h - 1 - np.argmax(cand[::-1], axis=0)
-        # 5. top: above the first run of g non-matching rows, scanning up from vlow (rows above 0 count as
-        # non-matching). allbad[v + 1] = rows v-g+1 .. v all non-matching, for v = -1 .. H-1.
-        bad = np.concatenate([np.ones((g, todo.size), np.int64), (~M).astype(np.int64)])
-        cb = np.concatenate([np.zeros((1, todo.size), np.int64), np.cumsum(bad, axis=0)])
-        allbad = (cb[g:] - cb[:-g]) == g  # index p = v + g ... shape (H + 1, k): row v = p - 1
-        vs = np.arange(-1, h)[:, None]
-        stop_ok = allbad & (vs <= vlow[None, :])
-        vstop = h - 1 - np.argmax(stop_ok[::-1], axis=0)  # largest v with a full mismatch run (>= -1 exists)
-        above = M & (rows_i > vstop[None, :]) & (rows_i <= vlow[None, :])
-        vtop = np.argmax(above, axis=0)
-        ok &= above.any(axis=0)
+        q, r = np.nonzero(M.T)  # by band, then row
+        ok = np.zeros(todo.size, bool)
+        vlow = np.zeros(todo.size, np.int64)
+        vtop = np.zeros(todo.size, np.int64)
+        if q.size:
+            new = np.ones(q.size, bool)
+            new[1:] = (q[1:] != q[:-1]) | (r[1:] - r[:-1] > g)
+            starts = np.flatnonzero(new)
+            ends = np.append(starts[1:] - 1, q.size - 1)
+            rq, rtop, rbot = q[starts], r[starts], r[ends]
+            elig = (rbot >= vc[rq] - clr[rq] - 0.5) & (rbot <= vc[rq] + 2.5)
+            qe, first = np.unique(rq[elig], return_index=True)  # runs are ordered by top row: first = tallest
+            ok[qe] = True
+            vtop[qe] = rtop[elig][first]
+            vlow[qe] = rbot[elig][first]
         height = bcos * (vc - vtop + 0.5) / (dk + doffs)
         ok &= height >= cfg.min_height
         acc = todo[ok]
@@ -300,17 +310,14 @@ def stixels(disparity: np.ndarray, ground: GroundEstimate, focal: float, baselin
     if k.size == 0:
         return empty
     # 6. median disparity of the matching pixels of rows [top, low], the columns they fill
-    sub = d3[:, k, :]
-    tol = np.maximum(cfg.match_tolerance, cfg.match_tolerance_rel * d_o[k]).astype(np.float32)
-    with np.errstate(invalid="ignore"):
-        member = np.abs(sub - d_o[k].astype(np.float32)[None, :, None]) <= tol[None, :, None]
-    member &= (rows_i[:, :, None] >= top[k][None, :, None]) & (rows_i[:, :, None] <= low[k][None, :, None])
-    vals = np.where(member, sub, np.float32(np.inf)).transpose(1, 0, 2).reshape(k.size, -1)
+    member, sub = matches(k, d_o[k])
+    member &= (rows_i >= top[k]) & (rows_i <= low[k])
+    vals = np.where(member, sub, np.float32(np.inf)).transpose(2, 0, 1).reshape(k.size, -1)
     vals.sort(axis=1)
-    n = member.sum(axis=(0, 2))
+    colcnt = member.sum(axis=1, dtype=np.int32).T  # (k, sw)
+    n = colcnt.sum(axis=1)
     j = np.arange(k.size)
     med = 0.5 * (vals[j, (n - 1) // 2].astype(np.float64) + vals[j, n // 2])
-    colcnt = member.sum(axis=0)  # (k, sw)
     colok = colcnt >= np.maximum(1, 0.25 * colcnt.max(axis=1, keepdims=True))
     first = np.argmax(colok, axis=1)
     last = sw - 1 - np.argmax(colok[:, ::-1], axis=1)
@@ -324,8 +331,11 @@ def stixels(disparity: np.ndarray, ground: GroundEstimate, focal: float, baselin
     vc = (med - c) / a
     base = np.full(nb, -1, np.int32)
     base[k] = np.clip(np.floor(vc + 0.5), top[k], h - 1)
+    # an obstacle that reaches down to the rows where its disparity is within the ground tolerance of the road
+    # (labelled road there) touches the road: its silhouette ends at the base row; otherwise it hangs above it
+    hidden = np.maximum(cfg.ground_tolerance, cfg.ground_tolerance_rel * med) / a
     bottom = np.full(nb, -1, np.int32)
-    bottom[k] = low[k]
+    bottom[k] = np.where(low[k] >= vc - hidden - 1.5, np.maximum(base[k], low[k]), low[k])
     topr = np.full(nb, -1, np.int32)
     topr[k] = top[k]
     dis = np.full(nb, np.nan, np.float32)
