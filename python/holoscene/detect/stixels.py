@@ -54,7 +54,7 @@ from ..stereo.ground import GroundEstimate
 from .detection import Detection
 
 __all__ = ["StixelConfig", "Stixels", "stixels", "ObstacleConfig", "Obstacle", "ObstacleList", "obstacles",
-           "HYPOTHESIS_SIZES", "NOMINAL_WIDTH"]
+           "HYPOTHESIS_SIZES", "NOMINAL_WIDTH", "MIN_ASPECT"]
 
 #: Metric size ranges ``((min_height, max_height), (min_width, max_width))`` (m) of the hypothesis kinds.
 HYPOTHESIS_SIZES: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {
@@ -63,6 +63,8 @@ HYPOTHESIS_SIZES: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {
 }
 #: Window width (m) of the hypotheses cut out of blobs wider than the kind's range.
 NOMINAL_WIDTH: dict[str, float] = {"pedestrian": 0.6, "vehicle": 1.8}
+#: Smallest width / height of a hypothesis box (narrower boxes are widened around their centre).
+MIN_ASPECT: dict[str, float] = {"pedestrian": 0.3, "vehicle": 0.0}
 
 
 @dataclass
@@ -429,13 +431,18 @@ class ObstacleList(list):
 
     def hypotheses(self, kind: Literal["pedestrian", "vehicle"], *, aspect: float | None = None) -> np.ndarray:
         """Candidate boxes (N, 4) float64 ``[x0, y0, x1, y1]`` (x1/y1 exclusive) where an upright obstacle of
-        ``kind``'s size (:data:`HYPOTHESIS_SIZES`) stands on the ground: each blob whose height and width are in
-        range, and, in wider blobs, from each stixel the window of consecutive stixels that first reaches the
-        kind's nominal width (:data:`NOMINAL_WIDTH`) if it stays in the width range and its tallest stixel is in
-        the height range. A box spans from its stixels' top row to the row
-        below their base (the road contact); its image height is the metric height at that depth
-        (``height (d + d_offs) / (b cos(theta))``). ``aspect`` (width / height, e.g. 0.5 for a 64 x 128 HOG
-        window) re-cuts each box around its centre column with that aspect; None keeps the measured width.
+        ``kind``'s size (:data:`HYPOTHESIS_SIZES`) stands on the ground, for a classifier to score:
+
+        * each blob whose height is in the range and whose width is in the range (the lower bound less one
+          band's metric width, as the bands quantise the width);
+        * in blobs wider than the range, from each stixel the window of consecutive stixels that first reaches
+          the kind's nominal width (:data:`NOMINAL_WIDTH`), if it stays in the width range and its tallest
+          stixel is in the height range.
+
+        A box spans the window's columns and rows (top row to silhouette bottom, on the road); its image height
+        is the metric height at that depth, ``height (d + d_offs) / (b cos(theta))``. Boxes narrower than
+        :data:`MIN_ASPECT` times their height are widened around their centre to that aspect; ``aspect``
+        (width / height, e.g. 0.5 for a 64 x 128 HOG window) instead re-cuts every box to exactly that aspect.
         Boxes are clipped to the image; duplicates are removed."""
         if kind not in HYPOTHESIS_SIZES:
             raise ValueError(f"kind must be one of {', '.join(map(repr, HYPOTHESIS_SIZES))}, got {kind!r}")
@@ -446,37 +453,52 @@ class ObstacleList(list):
         (hmin, hmax), (wmin, wmax) = HYPOTHESIS_SIZES[kind]
         nominal = NOMINAL_WIDTH[kind]
         st = self.stixels
-        boxes: list[tuple[float, float, float, float]] = []
-
-        def fits(o: Obstacle) -> bool:
-            return hmin <= o.height <= hmax and wmin <= o.width <= wmax
-
+        boxes: list[np.ndarray] = []
         for o in self:
-            if fits(o):
-                boxes.append(o.box)
+            slack = (st.stixel_width * o.depth / st.focal) if st is not None else 0.0
+            if hmin <= o.height <= hmax and wmin - slack <= o.width <= wmax:
+                boxes.append(np.asarray(o.box, np.float64)[None])
             elif o.width > wmax and st is not None and len(o.bands) > 1:
-                b = np.asarray(o.bands)
-                for i in range(len(b)):  # from each stixel, the window that first reaches the nominal width
-                    for j in range(i + 1, len(b) + 1):
-                        win = _blob(st, b[i:j], score=0.0)
-                        if win.width > wmax:
-                            break
-                        if win.width >= nominal:
-                            if fits(win):
-                                boxes.append(win.box)
-                            break
-        if not boxes:
+                boxes.append(_windows(st, np.asarray(o.bands), (hmin, hmax), (wmin, wmax), nominal))
+        out = np.concatenate(boxes) if boxes else np.zeros((0, 4), np.float64)
+        if out.size == 0:
             return np.zeros((0, 4), np.float64)
-        out = np.unique(np.asarray(boxes, np.float64), axis=0)
-        if aspect is not None:
-            cxs = 0.5 * (out[:, 0] + out[:, 2])
-            half = 0.5 * aspect * (out[:, 3] - out[:, 1])
-            out[:, 0], out[:, 2] = cxs - half, cxs + half
+        out = np.unique(out, axis=0)
+        cxs = 0.5 * (out[:, 0] + out[:, 2])
+        hgt = out[:, 3] - out[:, 1]
+        half = 0.5 * (aspect * hgt if aspect is not None else np.maximum(out[:, 2] - out[:, 0], MIN_ASPECT[kind] * hgt))
+        out[:, 0], out[:, 2] = cxs - half, cxs + half
         if st is not None:
             hh, ww = st.image_shape
             out[:, [0, 2]] = np.clip(out[:, [0, 2]], 0, ww)
             out[:, [1, 3]] = np.clip(out[:, [1, 3]], 0, hh)
         return out
+
+
+def _windows(st: Stixels, b: np.ndarray, hr: tuple[float, float], wr: tuple[float, float], nominal: float
+             ) -> np.ndarray:
+    """Boxes of the windows b[i..j] (j the first index whose lateral extent reaches ``nominal``) that fit."""
+    z = st.depth[b].astype(np.float64)
+    xl = (st.col0[b] - 0.5 - st.cx) * z / st.focal
+    xr = (st.col1[b] - 0.5 - st.cx) * z / st.focal
+    n = b.size
+    width = xr[None, :] - xl[:, None]  # (i, j): window b[i..j]
+    upper = np.triu(np.ones((n, n), bool))
+    reach = upper & (width >= nominal)
+    has = reach.any(axis=1)
+    i = np.flatnonzero(has)
+    j = np.argmax(reach[i], axis=1)
+    if i.size == 0:
+        return np.zeros((0, 4), np.float64)
+    hgt = st.height[b].astype(np.float64)
+    top, bot = st.top_row[b], st.bottom_row[b]
+    out = []
+    for ii, jj in zip(i, j):  # short loop: one window per stixel of a wide blob
+        wdt = width[ii, jj]
+        hm = hgt[ii:jj + 1].max()
+        if wr[0] <= wdt <= wr[1] and hr[0] <= hm <= hr[1]:
+            out.append((st.col0[b[ii]], top[ii:jj + 1].min(), st.col1[b[jj]], bot[ii:jj + 1].max() + 1))
+    return np.asarray(out, np.float64).reshape(-1, 4)
 
 
 def obstacles(stixels: Stixels, config: ObstacleConfig | None = None) -> ObstacleList:
