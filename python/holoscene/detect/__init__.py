@@ -1,6 +1,16 @@
-"""Detection (level 1): one :class:`Detection` type and its per-frame JSON for every detector; AprilTag
-fiducials (libapriltag)."""
+"""Detection (level 1): one :class:`Detection` type and its per-frame JSON for every detector; stixels and
+obstacle hypotheses from disparity + ground; AprilTag fiducials (libapriltag)."""
 from .detection import Detection, detections_from_json, detections_to_json, read_detections, write_detections
+from .stixels import (
+    HYPOTHESIS_SIZES,
+    Obstacle,
+    ObstacleConfig,
+    ObstacleList,
+    StixelConfig,
+    Stixels,
+    obstacles,
+    stixels,
+)
 from .apriltag import (
     AprilTagDetection,
     AprilTagDetector,
@@ -17,6 +27,14 @@ __all__ = [
     "write_detections",
     "detections_to_json",
     "detections_from_json",
+    "StixelConfig",
+    "Stixels",
+    "stixels",
+    "ObstacleConfig",
+    "Obstacle",
+    "ObstacleList",
+    "obstacles",
+    "HYPOTHESIS_SIZES",
     "AprilTagDetection",
     "AprilTagDetector",
     "AprilTagDetectorConfig",

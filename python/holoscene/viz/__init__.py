@@ -1,7 +1,8 @@
 """Visualisation of holoscene results as RGB images (HxWx3 uint8): disparity colour maps, error maps against
-ground truth, v-disparity plots with the fitted ground line, label overlays; ``save_image`` writes them."""
+ground truth, v-disparity plots with the fitted ground line, label overlays, stixels coloured by depth; ``save_image`` writes them."""
 from .colormap import colorize_disparity, error_map, label_overlay
 from .image import save_image
+from .stixels import stixel_overlay
 from .vdisparity import v_disparity_image
 
-__all__ = ["colorize_disparity", "error_map", "label_overlay", "save_image", "v_disparity_image"]
+__all__ = ["colorize_disparity", "error_map", "label_overlay", "save_image", "stixel_overlay", "v_disparity_image"]
