@@ -435,8 +435,8 @@ class ObstacleList(list):
 
         * each blob whose height is in the range and whose width is in the range (the lower bound less one
           band's metric width, as the bands quantise the width);
-        * in blobs wider than the range, from each stixel the window of consecutive stixels that first reaches
-          the kind's nominal width (:data:`NOMINAL_WIDTH`), if it stays in the width range and its tallest
+        * in blobs wider than the nominal width plus a band (e.g. two pedestrians side by side, or a van),
+          from each stixel the window of consecutive stixels that first reaches the kind's nominal width (:data:`NOMINAL_WIDTH`), if it stays in the width range and its tallest
           stixel is in the height range.
 
         A box spans the window's columns and rows (top row to silhouette bottom, on the road); its image height
@@ -458,7 +458,7 @@ class ObstacleList(list):
             slack = (st.stixel_width * o.depth / st.focal) if st is not None else 0.0
             if hmin <= o.height <= hmax and wmin - slack <= o.width <= wmax:
                 boxes.append(np.asarray(o.box, np.float64)[None])
-            elif o.width > wmax and st is not None and len(o.bands) > 1:
+            if o.width > nominal + slack and st is not None and len(o.bands) > 1:
                 boxes.append(_windows(st, np.asarray(o.bands), (hmin, hmax), (wmin, wmax), nominal))
         out = np.concatenate(boxes) if boxes else np.zeros((0, 4), np.float64)
         if out.size == 0:
