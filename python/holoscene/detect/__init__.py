@@ -1,6 +1,17 @@
-"""Detection (level 1): one :class:`Detection` type and its per-frame JSON for every detector; AprilTag
-fiducials (libapriltag); YOLOv5/YOLOv8 ONNX models through OpenCV DNN."""
+"""Detection (level 1): one :class:`Detection` type and its per-frame JSON for every detector; stixels and
+obstacle hypotheses from disparity + ground; AprilTag fiducials (libapriltag); YOLOv5/YOLOv8 ONNX models
+through OpenCV DNN."""
 from .detection import Detection, detections_from_json, detections_to_json, read_detections, write_detections
+from .stixels import (
+    HYPOTHESIS_SIZES,
+    Obstacle,
+    ObstacleConfig,
+    ObstacleList,
+    StixelConfig,
+    Stixels,
+    obstacles,
+    stixels,
+)
 from .apriltag import (
     AprilTagDetection,
     AprilTagDetector,
@@ -18,6 +29,14 @@ __all__ = [
     "write_detections",
     "detections_to_json",
     "detections_from_json",
+    "StixelConfig",
+    "Stixels",
+    "stixels",
+    "ObstacleConfig",
+    "Obstacle",
+    "ObstacleList",
+    "obstacles",
+    "HYPOTHESIS_SIZES",
     "AprilTagDetection",
     "AprilTagDetector",
     "AprilTagDetectorConfig",
