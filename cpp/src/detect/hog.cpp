@@ -25,7 +25,7 @@ constexpr int kContext = 8;  // context margin (pixels at window scale) around a
 // Where the person sits in the 64x128 window of the default people model. Measured with
 // benchmarks/hog_pedestrians.py --measure-geometry: the median over the best full-image detections of
 // rendered people 60-150 px tall (tight box / window), see benchmarks/RESULTS-detect.md.
-constexpr HOGWindowGeometry kGeometry{0.55, 0.75, 0.50};
+constexpr HOGWindowGeometry kGeometry{0.593, 0.737, 0.474};
 
 void require_image(const cv::Mat& image) {
   if (image.empty()) throw std::invalid_argument("image must not be empty");
@@ -245,6 +245,31 @@ std::vector<HOGDetection> HOGPedestrianDetector::detect_windows(const cv::Mat& i
   for (const auto& d : scored)
     if (d.svm_score >= impl_->config.hit_threshold) hits.push_back(d);
   return impl_->nms(std::move(hits));
+}
+
+std::vector<HOGDetection> hog_opencv_detect_multiscale(const cv::Mat& image, double upscale, double hit_threshold) {
+  require_image(image);
+  if (!(upscale > 0.0) || !std::isfinite(upscale))
+    throw std::invalid_argument("upscale must be > 0, got " + format_number(upscale));
+  cv::Mat big;
+  cv::resize(image, big, cv::Size(), upscale, upscale, upscale < 1.0 ? cv::INTER_AREA : cv::INTER_LINEAR);
+  cv::HOGDescriptor hog;
+  hog.setSVMDetector(cv::HOGDescriptor::getDefaultPeopleDetector());
+  std::vector<cv::Rect> rects;
+  std::vector<double> weights;
+  hog.detectMultiScale(big, rects, weights, hit_threshold, cv::Size(8, 8), cv::Size(), 1.05, 2.0, false);
+  std::vector<HOGDetection> out;
+  const double fx = static_cast<double>(image.cols) / big.cols, fy = static_cast<double>(image.rows) / big.rows;
+  for (size_t i = 0; i < rects.size(); ++i) {
+    HOGDetection d;
+    const cv::Rect& r = rects[i];
+    d.window = Eigen::Vector4d(r.x * fx, r.y * fy, (r.x + r.width) * fx, (r.y + r.height) * fy);
+    d.box = d.window;
+    d.svm_score = i < weights.size() ? weights[i] : 0.0;
+    d.score = 1.0 / (1.0 + std::exp(-d.svm_score));
+    out.push_back(d);
+  }
+  return out;
 }
 
 }  // namespace holoscene::detect

@@ -1,5 +1,5 @@
 """Detection (level 1): one :class:`Detection` type and its per-frame JSON for every detector; AprilTag
-fiducials (libapriltag)."""
+fiducials (libapriltag); pedestrians with OpenCV's HOG people detector (C++ core)."""
 from .detection import Detection, detections_from_json, detections_to_json, read_detections, write_detections
 from .apriltag import (
     AprilTagDetection,
@@ -10,6 +10,7 @@ from .apriltag import (
     apriltag_family_size,
     tag_black_border_cells,
 )
+from .hog import HOGConfig, HOGPedestrianDetector, HOGResult, hog_tight_box, hog_window_for_box, hog_window_geometry
 
 __all__ = [
     "Detection",
@@ -24,4 +25,10 @@ __all__ = [
     "apriltag_families",
     "apriltag_family_size",
     "tag_black_border_cells",
+    "HOGConfig",
+    "HOGPedestrianDetector",
+    "HOGResult",
+    "hog_window_geometry",
+    "hog_tight_box",
+    "hog_window_for_box",
 ]

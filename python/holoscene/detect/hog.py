@@ -1,0 +1,170 @@
+"""Pedestrians with OpenCV's HOG people detector (Dalal-Triggs HOG + the default INRIA linear SVM of OpenCV
+4.6 objdetect), run in the C++ core (``holoscene._core.detect``; the PyPI cv2 has no HOGDescriptor).
+
+Two modes, both returning :class:`~holoscene.detect.Detection` (category ``"pedestrian"``, source ``"hog"``):
+
+* :meth:`HOGPedestrianDetector.detect`: full-image multi-scale search. The image is upscaled by
+  ``upscale`` first: the model's 64x128 window holds a person about 96 px tall, so people 50-100 px tall are
+  found only in an enlarged image (the smallest person found is ``0.75 * 128 / upscale`` px).
+* :meth:`HOGPedestrianDetector.detect_windows`: the hypothesis mode. Each candidate box (a tight person box
+  in image pixels, e.g. from ground-plane stixels) is placed in a model window of the same height and centre,
+  resampled to 64x128 and scored; far cheaper than the full search.
+
+Boxes are tight around the person: the detection window shrunk by the margin of the default people model
+(:func:`hog_window_geometry`, measured on rendered people). ``score`` is the calibrated score
+``1 / (1 + exp(-(calibration_slope * svm + calibration_offset)))`` (Platt scaling of the SVM margin fitted on
+rendered people and textured road backgrounds, see ``benchmarks/RESULTS-detect.md``); the raw SVM margin is in
+:meth:`HOGPedestrianDetector.detect_arrays` / :meth:`HOGPedestrianDetector.score_windows`. Duplicates are
+removed by greedy non-maximum suppression on the tight boxes.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import _core
+from ..config import Config, ConfigError, option
+from .detection import Detection
+
+__all__ = ["HOGConfig", "HOGPedestrianDetector", "HOGResult", "hog_window_geometry", "hog_tight_box",
+           "hog_window_for_box"]
+
+_det = _core.detect
+
+
+@dataclass
+class HOGConfig(Config):
+    """Settings of :class:`HOGPedestrianDetector`. The C++ core owns the range rules (``HOGConfig::validate``)
+    and checks them when the config is built; the defaults equal the C++ struct's (a test checks it)."""
+
+    upscale: float = option(2.0, gt=0, doc="image upscale before the pyramid (smallest person: 96 / upscale px)")
+    scale_step: float = option(1.05, gt=1, doc="ratio between two pyramid levels")
+    stride: int = option(8, gt=0, doc="window stride in pyramid pixels (a multiple of 8)")
+    hit_threshold: float = option(0.5, doc="raw SVM score a window needs to be reported")
+    nms_iou: float = option(0.4, gt=0, le=1, doc="NMS drops a box overlapping a better one by more than this IoU")
+    min_height: float = option(50.0, gt=0, doc="smallest person height searched (tight box, px)")
+    max_height: float | None = option(None, gt=0, doc="largest person height searched (px; None: no limit)")
+    calibration_slope: float = option(3.58, gt=0, doc="Platt scaling: score = logistic(slope * svm + offset)")
+    calibration_offset: float = option(0.957, doc="Platt scaling offset")
+
+    def check(self) -> None:
+        if self.max_height is not None and self.max_height < self.min_height:
+            raise ConfigError("max_height", f"must be >= min_height ({self.min_height:g}), got {self.max_height:g}")
+        self._to_core()
+
+    def _to_core(self):
+        """The C++ struct of these values, validated there (its messages name the field)."""
+        core = _det.HOGConfig()
+        for k, v in self.__dict__.items():
+            setattr(core, k, 0.0 if (k == "max_height" and v is None) else v)
+        core.validate()
+        return core
+
+
+@dataclass
+class HOGResult:
+    """Arrays of scored windows: ``boxes`` (N, 4) tight person boxes, ``windows`` (N, 4) the model windows,
+    ``svm_scores`` (N,) raw SVM margins, ``scores`` (N,) calibrated scores in [0, 1]; pixels [x0, y0, x1, y1]."""
+
+    boxes: np.ndarray
+    windows: np.ndarray
+    svm_scores: np.ndarray
+    scores: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.scores)
+
+    def detections(self) -> list[Detection]:
+        return [Detection(category="pedestrian", score=float(s), box=tuple(float(v) for v in b), source="hog")
+                for b, s in zip(self.boxes, self.scores)]
+
+
+def hog_window_geometry() -> dict[str, float]:
+    """Where the person sits in the model's 64x128 window: ``width_fraction`` and ``height_fraction`` (tight
+    box / window) and ``center_y_fraction`` (tight box centre below the window top / window height)."""
+    return dict(_det.hog_window_geometry())
+
+
+def hog_tight_box(windows: np.ndarray) -> np.ndarray:
+    """Tight person boxes (N, 4) of model windows (N, 4)."""
+    return np.asarray(_det.hog_tight_box(_boxes(windows, "windows")))
+
+
+def hog_window_for_box(boxes: np.ndarray) -> np.ndarray:
+    """Model windows (N, 4) whose tight boxes have the heights and centres of ``boxes`` (N, 4)."""
+    return np.asarray(_det.hog_window_for_box(_boxes(boxes, "boxes")))
+
+
+def _image(image: np.ndarray) -> np.ndarray:
+    if not isinstance(image, np.ndarray):
+        raise ValueError(f"image must be a numpy array, got {type(image).__name__}")
+    if image.dtype != np.uint8:
+        raise ValueError(f"image must have dtype uint8, got {image.dtype}")
+    if not (image.ndim == 2 or (image.ndim == 3 and image.shape[2] == 3)):
+        raise ValueError(f"image must have shape (H, W) or (H, W, 3), got {image.shape}")
+    if image.size == 0:
+        raise ValueError(f"image must not be empty, got shape {image.shape}")
+    if not image.flags.c_contiguous:
+        raise ValueError("image must be C-contiguous (use numpy.ascontiguousarray)")
+    return image
+
+
+def _boxes(boxes: np.ndarray, name: str = "boxes") -> np.ndarray:
+    try:
+        b = np.asarray(boxes, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be an (N, 4) array of numbers [x0, y0, x1, y1], got {boxes!r}") from None
+    if b.ndim == 1 and b.size == 0:
+        b = b.reshape(0, 4)
+    if b.ndim != 2 or b.shape[1] != 4:
+        raise ValueError(f"{name} must have shape (N, 4) [x0, y0, x1, y1], got {b.shape}")
+    if not np.isfinite(b).all():
+        raise ValueError(f"{name} must be finite, got non-finite values in rows "
+                         f"{np.nonzero(~np.isfinite(b).all(axis=1))[0].tolist()}")
+    bad = np.nonzero((b[:, 2] <= b[:, 0]) | (b[:, 3] <= b[:, 1]))[0]
+    if len(bad):
+        raise ValueError(f"{name} must have x1 > x0 and y1 > y0, got {b[bad[0]].tolist()} in row {bad[0]}")
+    return np.ascontiguousarray(b)
+
+
+class HOGPedestrianDetector:
+    """HOG pedestrian detector. ``HOGPedestrianDetector()`` with the defaults, ``HOGPedestrianDetector(cfg)``
+    or keyword fields of :class:`HOGConfig`. Images are uint8 (H, W) grey or (H, W, 3) colour (any channel
+    order), C-contiguous. Calls release the GIL; the work is spread over ``holoscene.set_num_threads``."""
+
+    category = "pedestrian"
+    source = "hog"
+
+    def __init__(self, config: HOGConfig | None = None, **kwargs) -> None:
+        if config is None:
+            config = HOGConfig(**kwargs)
+        elif kwargs:
+            raise ValueError("pass either config or keyword parameters, not both")
+        if not isinstance(config, HOGConfig):
+            raise ValueError(f"config must be a HOGConfig, got {type(config).__name__}")
+        self.config = config.validate()
+        self._det = _det.HOGPedestrianDetector(config._to_core())
+
+    @staticmethod
+    def _result(d: dict) -> HOGResult:
+        return HOGResult(boxes=np.asarray(d["boxes"]), windows=np.asarray(d["windows"]),
+                         svm_scores=np.asarray(d["svm_scores"]), scores=np.asarray(d["scores"]))
+
+    def detect_arrays(self, image: np.ndarray) -> HOGResult:
+        """Full-image search as arrays (after the threshold and NMS, best first)."""
+        return self._result(self._det.detect(_image(image)))
+
+    def detect(self, image: np.ndarray) -> list[Detection]:
+        """Pedestrians in the whole image (multi-scale search), best first."""
+        return self.detect_arrays(image).detections()
+
+    def score_windows(self, image: np.ndarray, boxes: np.ndarray) -> HOGResult:
+        """Score every candidate box (N, 4) (tight person boxes, pixels): one row per box in input order,
+        no threshold, no NMS."""
+        return self._result(self._det.score_windows(_image(image), _boxes(boxes)))
+
+    def detect_windows(self, image: np.ndarray, boxes: np.ndarray) -> list[Detection]:
+        """Pedestrians among the candidate boxes (N, 4) (hypothesis mode): scored, thresholded, NMS, best
+        first. The returned boxes are the model's tight boxes of the same height and centre as the inputs."""
+        return self._result(self._det.detect_windows(_image(image), _boxes(boxes))).detections()
