@@ -98,6 +98,17 @@ void init_detect_hog(py::module_& detect) {
     return box_array(b);
   }, py::arg("boxes"), "Detection windows (N, 4) whose tight boxes have the heights and centres of boxes (N, 4).");
 
+  detect.def("hog_opencv_detect_multiscale", [](const py::array& image, double upscale, double hit_threshold) {
+    cv::Mat m = image_copy(image);
+    std::vector<HOGDetection> dets;
+    {
+      py::gil_scoped_release release;
+      dets = hog_opencv_detect_multiscale(m, upscale, hit_threshold);
+    }
+    return to_dict(dets);
+  }, py::arg("image"), py::arg("upscale") = 1.0, py::arg("hit_threshold") = 0.0,
+  "Reference: OpenCV's detectMultiScale (default people SVM, grouped windows) on the upscaled image.");
+
   py::class_<HOGConfig>(detect, "HOGConfig")
       .def(py::init<>())
       .def_readwrite("upscale", &HOGConfig::upscale)
