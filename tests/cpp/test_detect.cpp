@@ -1,4 +1,5 @@
 // AprilTag wrapper: a real family bitmap warped into an image is detected with its id and corners.
+// HOG pedestrians: a drawn person on a textured road is found with a tight box, the empty road gives nothing.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -6,7 +7,9 @@
 
 #include <cmath>
 
+#include "holoscene/core/threads.hpp"
 #include "holoscene/detect/apriltag.hpp"
+#include "holoscene/detect/hog.hpp"
 
 using holoscene::detect::AprilTagDetector;
 using holoscene::detect::AprilTagDetectorConfig;
@@ -132,4 +135,130 @@ TEST(AprilTagDetector, NothingInBlankImageAndRejectsBadInput) {
   bad = {};
   bad.max_hamming = 5;
   EXPECT_THROW(AprilTagDetector{bad}, std::invalid_argument);
+}
+
+// ---- HOG pedestrians ---------------------------------------------------------------------------------
+
+namespace {
+
+using holoscene::detect::HOGConfig;
+using holoscene::detect::HOGDetection;
+using holoscene::detect::HOGPedestrianDetector;
+using holoscene::detect::box_iou;
+
+// Textured grey road: smoothed Gaussian noise around 100 with a vertical gradient (seeded).
+cv::Mat road(int rows, int cols, uint64_t seed) {
+  cv::Mat noise(rows, cols, CV_32F);
+  cv::RNG rng(seed);
+  rng.fill(noise, cv::RNG::NORMAL, 0.0, 40.0);
+  cv::GaussianBlur(noise, noise, cv::Size(0, 0), 2.0);
+  cv::Mat img(rows, cols, CV_8UC1);
+  for (int y = 0; y < rows; ++y)
+    for (int x = 0; x < cols; ++x)
+      img.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(100.0 + noise.at<float>(y, x) + 20.0 * y / rows - 10.0);
+  return img;
+}
+
+// A standing person h pixels tall (head, torso, arms, legs) drawn dark onto `img` with its head top at
+// (cx, top); returns the tight box of the drawing [x0, y0, x1, y1].
+Eigen::Vector4d draw_person(cv::Mat& img, double cx, double top, double h) {
+  cv::Mat mask = cv::Mat::zeros(img.size(), CV_8UC1);
+  const int shift = 3, S = 1 << shift;
+  auto P = [&](double x, double y) { return cv::Point(int(std::lround((cx + x * h) * S)), int(std::lround((top + y * h) * S))); };
+  auto T = [&](double f) { return std::max(1, int(std::lround(f * h))); };
+  for (cv::Mat* dst : {&img, &mask}) {
+    const cv::Scalar c = dst == &img ? cv::Scalar(35) : cv::Scalar(255);
+    cv::line(*dst, P(-0.04, 0.50), P(-0.09, 0.965), c, T(0.075), cv::LINE_AA, shift);  // legs
+    cv::line(*dst, P(0.04, 0.50), P(0.09, 0.965), c, T(0.075), cv::LINE_AA, shift);
+    cv::line(*dst, P(-0.09, 0.975), P(-0.14, 0.98), c, T(0.04), cv::LINE_AA, shift);  // feet
+    cv::line(*dst, P(0.09, 0.975), P(0.14, 0.98), c, T(0.04), cv::LINE_AA, shift);
+    std::vector<cv::Point> torso{P(-0.12, 0.17), P(0.12, 0.17), P(0.10, 0.53), P(-0.10, 0.53)};
+    cv::fillPoly(*dst, std::vector<std::vector<cv::Point>>{torso}, c, cv::LINE_AA, shift);
+    cv::line(*dst, P(-0.12, 0.19), P(-0.16, 0.50), c, T(0.055), cv::LINE_AA, shift);  // arms
+    cv::line(*dst, P(0.12, 0.19), P(0.16, 0.50), c, T(0.055), cv::LINE_AA, shift);
+    cv::line(*dst, P(0.0, 0.10), P(0.0, 0.16), c, T(0.05), cv::LINE_AA, shift);  // neck, head
+    cv::ellipse(*dst, P(0.0, 0.068), cv::Size(int(0.055 * h * S), int(0.068 * h * S)), 0, 0, 360, c, -1,
+                cv::LINE_AA, shift);
+  }
+  cv::Rect r = cv::boundingRect(mask >= 128);
+  return {double(r.x), double(r.y), double(r.x + r.width), double(r.y + r.height)};
+}
+
+}  // namespace
+
+TEST(HOGPedestrian, FindsDrawnPeopleWithTightBoxes) {
+  HOGPedestrianDetector det;
+  for (double h : {60.0, 90.0, 130.0}) {
+    cv::Mat img = road(300, 480, 7);
+    const Eigen::Vector4d truth = draw_person(img, 200 + h, 250 - h, h);
+    cv::GaussianBlur(img, img, cv::Size(0, 0), 0.7);
+    std::vector<HOGDetection> dets = det.detect(img);
+    ASSERT_FALSE(dets.empty()) << "person of " << h << " px";
+    double best_tight = 0, raw_of_best = 0;
+    for (const auto& d : dets) {
+      EXPECT_GE(d.svm_score, det.config().hit_threshold);
+      EXPECT_GT(d.score, 0.0);
+      EXPECT_LE(d.score, 1.0);
+      if (box_iou(d.box, truth) > best_tight) {
+        best_tight = box_iou(d.box, truth);
+        raw_of_best = box_iou(d.window, truth);
+      }
+    }
+    EXPECT_GE(best_tight, 0.5) << "person of " << h << " px";
+    EXPECT_GT(best_tight, raw_of_best + 0.2);  // the tight box fits the person far better than the window
+  }
+}
+
+TEST(HOGPedestrian, EmptyRoadGivesNothingAndCandidatesOnThePersonScoreHighest) {
+  HOGPedestrianDetector det;
+  for (uint64_t seed : {1, 2, 3}) EXPECT_TRUE(det.detect(road(300, 480, seed)).empty()) << "seed " << seed;
+
+  cv::Mat img = road(300, 480, 9);
+  const Eigen::Vector4d truth = draw_person(img, 240, 120, 100);
+  cv::GaussianBlur(img, img, cv::Size(0, 0), 0.7);
+  std::vector<Eigen::Vector4d> boxes{truth};
+  for (double dx : {-180.0, -90.0, 90.0, 180.0}) boxes.push_back(truth + Eigen::Vector4d(dx, 0, dx, 0));
+  std::vector<HOGDetection> scored = det.score_windows(img, boxes);
+  ASSERT_EQ(scored.size(), boxes.size());
+  for (size_t i = 1; i < scored.size(); ++i) EXPECT_GT(scored[0].svm_score, scored[i].svm_score + 1.0);
+  std::vector<HOGDetection> hits = det.detect_windows(img, boxes);
+  ASSERT_EQ(hits.size(), 1u);
+  EXPECT_GE(box_iou(hits[0].box, truth), 0.5);
+
+  // The same results with one thread or two.
+  const int before = holoscene::get_num_threads();
+  holoscene::set_num_threads(1);
+  std::vector<HOGDetection> one = det.score_windows(img, boxes);
+  holoscene::set_num_threads(2);
+  std::vector<HOGDetection> two = det.score_windows(img, boxes);
+  holoscene::set_num_threads(before);
+  for (size_t i = 0; i < boxes.size(); ++i) EXPECT_EQ(one[i].svm_score, two[i].svm_score);
+}
+
+TEST(HOGPedestrian, GeometryNmsAndValidation) {
+  const Eigen::Vector4d win(10, 20, 74, 148);
+  const Eigen::Vector4d tight = holoscene::detect::hog_tight_box(win);
+  EXPECT_NEAR(tight[3] - tight[1], 128 * holoscene::detect::hog_window_geometry().height_fraction, 1e-9);
+  EXPECT_TRUE(holoscene::detect::hog_window_for_box(tight).isApprox(win, 1e-12));
+
+  std::vector<Eigen::Vector4d> boxes{{0, 0, 10, 10}, {1, 0, 11, 10}, {20, 0, 30, 10}, {0, 0, 10, 10}};
+  std::vector<double> scores{1.0, 2.0, 0.5, 2.0};
+  std::vector<int> kept = holoscene::detect::non_maximum_suppression(boxes, scores, 0.5);
+  EXPECT_EQ(kept, (std::vector<int>{1, 2}));  // 1 beats 3 on the tie (lower index), 3 and 0 overlap it
+
+  HOGConfig bad;
+  bad.stride = 12;
+  EXPECT_THROW(HOGPedestrianDetector{bad}, std::invalid_argument);
+  bad = {};
+  bad.scale_step = 1.0;
+  EXPECT_THROW(bad.validate(), std::invalid_argument);
+  bad = {};
+  bad.max_height = 10.0;
+  EXPECT_THROW(bad.validate(), std::invalid_argument);
+  HOGPedestrianDetector det;
+  EXPECT_THROW(det.detect(cv::Mat()), std::invalid_argument);
+  EXPECT_THROW(det.detect(cv::Mat(200, 100, CV_32F)), std::invalid_argument);
+  cv::Mat img = road(200, 200, 4);
+  EXPECT_THROW(det.score_windows(img, {{0, 0, std::nan(""), 10}}), std::invalid_argument);
+  EXPECT_THROW(det.score_windows(img, {{5, 0, 1, 10}}), std::invalid_argument);
 }
