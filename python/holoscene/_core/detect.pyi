@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AprilTagDetector', 'AprilTagDetectorConfig', 'apriltag_bitmap', 'apriltag_families', 'apriltag_family_size']
+__all__: list[str] = ['AprilTagDetector', 'AprilTagDetectorConfig', 'HOGConfig', 'HOGPedestrianDetector', 'apriltag_bitmap', 'apriltag_families', 'apriltag_family_size', 'hog_opencv_detect_multiscale', 'hog_tight_box', 'hog_window_for_box', 'hog_window_geometry']
 class AprilTagDetectorConfig:
     family: str
     refine_edges: bool
@@ -52,6 +52,82 @@ class AprilTagDetector:
         """
         Detect tags and estimate their poses (T_cam_tag, pose_error) for a black-square side tag_size (m).
         """
+class HOGConfig:
+    def __init__(self) -> None:
+        ...
+    def validate(self) -> None:
+        """
+        Raise ValueError naming the first field out of its range.
+        """
+    @property
+    def calibration_offset(self) -> float:
+        ...
+    @calibration_offset.setter
+    def calibration_offset(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def calibration_slope(self) -> float:
+        ...
+    @calibration_slope.setter
+    def calibration_slope(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def hit_threshold(self) -> float:
+        ...
+    @hit_threshold.setter
+    def hit_threshold(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def max_height(self) -> float:
+        ...
+    @max_height.setter
+    def max_height(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def min_height(self) -> float:
+        ...
+    @min_height.setter
+    def min_height(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def nms_iou(self) -> float:
+        ...
+    @nms_iou.setter
+    def nms_iou(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def scale_step(self) -> float:
+        ...
+    @scale_step.setter
+    def scale_step(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def stride(self) -> int:
+        ...
+    @stride.setter
+    def stride(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def upscale(self) -> float:
+        ...
+    @upscale.setter
+    def upscale(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class HOGPedestrianDetector:
+    def __init__(self, config: HOGConfig) -> None:
+        ...
+    def detect(self, image: numpy.ndarray) -> dict:
+        """
+        Full-image multi-scale search; dict of boxes (N, 4), windows (N, 4), svm_scores (N,), scores (N,).
+        """
+    def detect_windows(self, image: numpy.ndarray, boxes: numpy.ndarray) -> dict:
+        """
+        Score candidate boxes, then the hit threshold and NMS.
+        """
+    def score_windows(self, image: numpy.ndarray, boxes: numpy.ndarray) -> dict:
+        """
+        Score every candidate box (input order, no threshold, no NMS).
+        """
 def apriltag_bitmap(family: str, tag_id: typing.SupportsInt | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.uint8]:
     """
     Tag bitmap (S, S) uint8, one pixel per cell, including the white border (0 black, 255 white).
@@ -63,4 +139,20 @@ def apriltag_families() -> list[str]:
 def apriltag_family_size(family: str) -> int:
     """
     Number of codes of a family.
+    """
+def hog_opencv_detect_multiscale(image: numpy.ndarray, upscale: typing.SupportsFloat | typing.SupportsIndex = 1.0, hit_threshold: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> dict:
+    """
+    Reference: OpenCV's detectMultiScale (default people SVM, grouped windows) on the upscaled image.
+    """
+def hog_tight_box(windows: numpy.ndarray) -> numpy.typing.NDArray[numpy.float64]:
+    """
+    Tight person boxes (N, 4) of detection windows (N, 4).
+    """
+def hog_window_for_box(boxes: numpy.ndarray) -> numpy.typing.NDArray[numpy.float64]:
+    """
+    Detection windows (N, 4) whose tight boxes have the heights and centres of boxes (N, 4).
+    """
+def hog_window_geometry() -> dict:
+    """
+    Where the person sits in the 64x128 window of the default people model (fractions of the window).
     """
