@@ -114,6 +114,7 @@ void init_detect_hog(py::module_& detect) {
       .def_readwrite("upscale", &HOGConfig::upscale)
       .def_readwrite("scale_step", &HOGConfig::scale_step)
       .def_readwrite("stride", &HOGConfig::stride)
+      .def_readwrite("border", &HOGConfig::border)
       .def_readwrite("hit_threshold", &HOGConfig::hit_threshold)
       .def_readwrite("nms_iou", &HOGConfig::nms_iou)
       .def_readwrite("min_height", &HOGConfig::min_height)

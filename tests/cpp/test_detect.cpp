@@ -250,6 +250,9 @@ TEST(HOGPedestrian, GeometryNmsAndValidation) {
   bad.stride = 12;
   EXPECT_THROW(HOGPedestrianDetector{bad}, std::invalid_argument);
   bad = {};
+  bad.border = 4;
+  EXPECT_THROW(bad.validate(), std::invalid_argument);
+  bad = {};
   bad.scale_step = 1.0;
   EXPECT_THROW(bad.validate(), std::invalid_argument);
   bad = {};

@@ -47,6 +47,15 @@ def test_finds_rendered_person_with_tight_box(det, height):
     assert all(iou(d.box, truth) > 0 for d in dets)
 
 
+def test_person_touching_the_image_border_is_found(det):
+    # The feet touch the bottom row: the model window reaches below the image, inside the mirrored border.
+    img, boxes = render_people(H, W, [Person(cx=200.0, top=H - 121.0, height=120.0)], seed=8)
+    assert boxes[0][3] == H
+    dets = det.detect(img)
+    assert dets and iou(dets[0].box, boxes[0]) >= 0.5
+    assert HOGPedestrianDetector(border=0).detect(img) == []  # no window below the image without the border
+
+
 def test_grey_and_colour_input(det):
     img, truth = scene(100, seed=3)
     grey = np.ascontiguousarray((img.astype(np.float64) @ [0.299, 0.587, 0.114]).round().astype(np.uint8))
@@ -170,7 +179,7 @@ def test_config_defaults_and_fields_match_the_core():
     assert HOGConfig.from_dict(cfg.to_dict()) == cfg
 
 
-@pytest.mark.parametrize("kw, key", [({"stride": 12}, "stride"), ({"scale_step": 1.0}, "scale_step"),
+@pytest.mark.parametrize("kw, key", [({"stride": 12}, "stride"), ({"border": 4}, "border"), ({"scale_step": 1.0}, "scale_step"),
                                      ({"upscale": 0.0}, "upscale"), ({"nms_iou": 1.5}, "nms_iou"),
                                      ({"min_height": -1.0}, "min_height"), ({"max_height": 20.0}, "max_height"),
                                      ({"calibration_slope": 0.0}, "calibration_slope"),

@@ -87,6 +87,8 @@ void HOGConfig::validate() const {
     throw std::invalid_argument("scale_step must be > 1, got " + format_number(scale_step));
   if (stride <= 0 || stride % 8 != 0)
     throw std::invalid_argument("stride must be a positive multiple of 8, got " + std::to_string(stride));
+  if (border < 0 || border % 8 != 0)
+    throw std::invalid_argument("border must be a non-negative multiple of 8, got " + std::to_string(border));
   if (!std::isfinite(hit_threshold))
     throw std::invalid_argument("hit_threshold must be finite, got " + format_number(hit_threshold));
   if (!(nms_iou > 0.0 && nms_iou <= 1.0))
@@ -170,7 +172,7 @@ std::vector<HOGDetection> HOGPedestrianDetector::detect(const cv::Mat& image) co
   for (int k = 0;; ++k) {
     const double s = c.upscale / std::pow(c.scale_step, k);
     const int w = static_cast<int>(std::lround(image.cols * s)), h = static_cast<int>(std::lround(image.rows * s));
-    if (w < kWinW || h < kWinH) break;
+    if (w + 2 * c.border < kWinW || h + 2 * c.border < kWinH) break;
     const double person = kGeometry.height_fraction * kWinH / s;
     if (c.max_height > 0.0 && person > c.max_height) break;
     if (person >= c.min_height) scales.push_back(s);
@@ -183,7 +185,7 @@ std::vector<HOGDetection> HOGPedestrianDetector::detect(const cv::Mat& image) co
     cv::Mat level = Impl::rescale(image, size, s);
     std::vector<cv::Point> hits;
     std::vector<double> w;
-    impl_->hog.detect(level, hits, w, c.hit_threshold, cv::Size(c.stride, c.stride), cv::Size(0, 0));
+    impl_->hog.detect(level, hits, w, c.hit_threshold, cv::Size(c.stride, c.stride), cv::Size(c.border, c.border));
     // Map back with the level's exact per-axis factors (the rounded size differs slightly from s).
     const double fx = static_cast<double>(image.cols) / size.width, fy = static_cast<double>(image.rows) / size.height;
     for (size_t i = 0; i < hits.size(); ++i) {
@@ -215,9 +217,9 @@ std::vector<HOGDetection> HOGPedestrianDetector::score_windows(const cv::Mat& im
     const double m = kContext / s;  // the context margin in image pixels
     cv::Mat patch;
     if (s >= 1.0) {
-      // Enlarging: bilinear resampling placed exactly (border replicated outside the image).
+      // Enlarging: bilinear resampling placed exactly (mirrored outside the image, as detect() pads).
       const cv::Matx23d M(s, 0.0, -(win[0] - m) * s, 0.0, s, -(win[1] - m) * s);
-      cv::warpAffine(image, patch, M, patch_size, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+      cv::warpAffine(image, patch, M, patch_size, cv::INTER_LINEAR, cv::BORDER_REFLECT_101);
     } else {
       // Shrinking: area averaging of the window and margin cut at whole pixels (off by < 1 window pixel).
       const int x0 = static_cast<int>(std::lround(win[0] - m)), y0 = static_cast<int>(std::lround(win[1] - m));
@@ -227,7 +229,7 @@ std::vector<HOGDetection> HOGPedestrianDetector::score_windows(const cv::Mat& im
       const int cx1 = std::clamp(x1, cx0 + 1, image.cols), cy1 = std::clamp(y1, cy0 + 1, image.rows);
       cv::Mat crop;
       cv::copyMakeBorder(image(cv::Rect(cx0, cy0, cx1 - cx0, cy1 - cy0)), crop, std::max(0, cy0 - y0),
-                         std::max(0, y1 - cy1), std::max(0, cx0 - x0), std::max(0, x1 - cx1), cv::BORDER_REPLICATE);
+                         std::max(0, y1 - cy1), std::max(0, cx0 - x0), std::max(0, x1 - cx1), cv::BORDER_REFLECT_101);
       cv::resize(crop, patch, patch_size, 0, 0, cv::INTER_AREA);
     }
     std::vector<float> desc;

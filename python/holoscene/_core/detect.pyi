@@ -60,6 +60,12 @@ class HOGConfig:
         Raise ValueError naming the first field out of its range.
         """
     @property
+    def border(self) -> int:
+        ...
+    @border.setter
+    def border(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
     def calibration_offset(self) -> float:
         ...
     @calibration_offset.setter

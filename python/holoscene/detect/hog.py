@@ -41,12 +41,13 @@ class HOGConfig(Config):
     upscale: float = option(2.0, gt=0, doc="image upscale before the pyramid (smallest person: 96 / upscale px)")
     scale_step: float = option(1.05, gt=1, doc="ratio between two pyramid levels")
     stride: int = option(8, gt=0, doc="window stride in pyramid pixels (a multiple of 8)")
+    border: int = option(16, ge=0, doc="windows may reach this far beyond the image (pyramid px, a multiple of 8)")
     hit_threshold: float = option(0.5, doc="raw SVM score a window needs to be reported")
     nms_iou: float = option(0.4, gt=0, le=1, doc="NMS drops a box overlapping a better one by more than this IoU")
     min_height: float = option(50.0, gt=0, doc="smallest person height searched (tight box, px)")
     max_height: float | None = option(None, gt=0, doc="largest person height searched (px; None: no limit)")
-    calibration_slope: float = option(3.58, gt=0, doc="Platt scaling: score = logistic(slope * svm + offset)")
-    calibration_offset: float = option(0.957, doc="Platt scaling offset")
+    calibration_slope: float = option(3.39, gt=0, doc="Platt scaling: score = logistic(slope * svm + offset)")
+    calibration_offset: float = option(0.969, doc="Platt scaling offset")
 
     def check(self) -> None:
         if self.max_height is not None and self.max_height < self.min_height:

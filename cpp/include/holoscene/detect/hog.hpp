@@ -50,6 +50,9 @@ struct HOGConfig {
   double scale_step = 1.05;
   /// Window stride in pyramid pixels: a positive multiple of 8 (the HOG block stride).
   int stride = 8;
+  /// Windows may reach this many pyramid pixels beyond the image edges (OpenCV's padding; the image is
+  /// mirrored there), so a person whose feet or head touch the border is still found: a multiple of 8, >= 0.
+  int border = 16;
   /// Raw SVM score a window needs to be reported (detect, detect_windows).
   double hit_threshold = 0.5;
   /// NMS drops a box whose IoU (of tight boxes) with a higher-scoring one exceeds this. In (0, 1].
@@ -60,8 +63,8 @@ struct HOGConfig {
   double max_height = 0.0;
   /// Calibrated score = 1 / (1 + exp(-(calibration_slope * svm_score + calibration_offset))) (Platt scaling,
   /// fitted on rendered people and textured backgrounds). calibration_slope > 0.
-  double calibration_slope = 3.58;
-  double calibration_offset = 0.957;
+  double calibration_slope = 3.39;
+  double calibration_offset = 0.969;
   /// Throws std::invalid_argument naming the first field out of range.
   void validate() const;
 };
@@ -91,8 +94,8 @@ class HOGPedestrianDetector {
   std::vector<HOGDetection> detect(const cv::Mat& image) const;
 
   /// Scores every candidate box (tight person boxes in image pixels, e.g. from stixels): the window of
-  /// hog_window_for_box(box) is resampled to 64x128 (with an 8-pixel context margin; outside the image the
-  /// border is replicated) and scored by the SVM. One result per box, in input order, no threshold, no NMS.
+  /// hog_window_for_box(box) is resampled to 64x128 (with an 8-pixel context margin; outside the image it is
+  /// mirrored, as in detect()) and scored by the SVM. One result per box, in input order, no threshold, no NMS.
   /// Throws std::invalid_argument for a bad image or a box that is not finite with x1 > x0, y1 > y0.
   std::vector<HOGDetection> score_windows(const cv::Mat& image, const std::vector<Eigen::Vector4d>& boxes) const;
 
