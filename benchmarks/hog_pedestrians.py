@@ -149,6 +149,10 @@ def main() -> None:
         return 1000 * min(ts)
 
     t_full = best_time(lambda: det.detect(img))
+    holoscene.set_num_threads(2)
+    t_full2 = best_time(lambda: det.detect(img))
+    t_hyp2 = best_time(lambda: det.detect_windows(img, hyp))
+    holoscene.set_num_threads(args.threads)
     t_hyp = best_time(lambda: det.detect_windows(img, hyp))
     t_cv1 = best_time(lambda: _core.detect.hog_opencv_detect_multiscale(img, 1.0))
     t_cv2 = best_time(lambda: _core.detect.hog_opencv_detect_multiscale(img, det.config.upscale))
@@ -156,6 +160,7 @@ def main() -> None:
     print(f"  holoscene full image (upscale {det.config.upscale:g}): {t_full:8.1f} ms")
     print(f"  holoscene hypothesis mode, {len(hyp)} windows:  {t_hyp:8.2f} ms   (ratio full / hypothesis "
           f"{t_full / t_hyp:.0f}x)")
+    print(f"  (2 threads: full image {t_full2:.1f} ms, hypothesis mode {t_hyp2:.2f} ms)")
     print(f"  OpenCV detectMultiScale, no upscale:    {t_cv1:8.1f} ms")
     print(f"  OpenCV detectMultiScale, upscale {det.config.upscale:g}:    {t_cv2:8.1f} ms")
 
@@ -179,10 +184,11 @@ def main() -> None:
     heights = [t[3] - t[1] for _, t in data]
     print(f"\nIoU with the true box, {len(data)} rendered people {min(heights):.0f}-{max(heights):.0f} px tall "
           f"(best-overlapping output box; 0 = missed):")
-    print(f"  {'boxes':48s} {'mean':>6s} {'median':>6s} {'found (IoU>=0.5)':>17s}")
+    print(f"  {'boxes':48s} {'mean':>6s} {'median':>6s} {'IoU>=0.5':>9s} {'IoU>=0.3':>9s}")
     for key, v in rows.items():
         v = np.array(v)
-        print(f"  {key:48s} {v.mean():6.3f} {np.median(v):6.3f} {int((v >= 0.5).sum()):>8d}/{len(v)}")
+        print(f"  {key:48s} {v.mean():6.3f} {np.median(v):6.3f} {int((v >= 0.5).sum()):>6d}/{len(v)} "
+              f"{int((v >= 0.3).sum()):>6d}/{len(v)}")
     print(f"\nfalse positives on {len(empty)} empty road images: holoscene {fp}, "
           f"OpenCV detectMultiScale (upscale {det.config.upscale:g}, hit 0) {fp_cv}")
 

@@ -25,7 +25,7 @@ constexpr int kContext = 8;  // context margin (pixels at window scale) around a
 // Where the person sits in the 64x128 window of the default people model. Measured with
 // benchmarks/hog_pedestrians.py --measure-geometry: the median over the best full-image detections of
 // rendered people 60-150 px tall (tight box / window), see benchmarks/RESULTS-detect.md.
-constexpr HOGWindowGeometry kGeometry{0.593, 0.737, 0.474};
+constexpr HOGWindowGeometry kGeometry{0.593, 0.728, 0.473};
 
 void require_image(const cv::Mat& image) {
   if (image.empty()) throw std::invalid_argument("image must not be empty");

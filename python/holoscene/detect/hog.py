@@ -46,8 +46,8 @@ class HOGConfig(Config):
     nms_iou: float = option(0.4, gt=0, le=1, doc="NMS drops a box overlapping a better one by more than this IoU")
     min_height: float = option(50.0, gt=0, doc="smallest person height searched (tight box, px)")
     max_height: float | None = option(None, gt=0, doc="largest person height searched (px; None: no limit)")
-    calibration_slope: float = option(3.39, gt=0, doc="Platt scaling: score = logistic(slope * svm + offset)")
-    calibration_offset: float = option(0.969, doc="Platt scaling offset")
+    calibration_slope: float = option(3.45, gt=0, doc="Platt scaling: score = logistic(slope * svm + offset)")
+    calibration_offset: float = option(0.93, doc="Platt scaling offset")
 
     def check(self) -> None:
         if self.max_height is not None and self.max_height < self.min_height:

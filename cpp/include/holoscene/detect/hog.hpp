@@ -63,8 +63,8 @@ struct HOGConfig {
   double max_height = 0.0;
   /// Calibrated score = 1 / (1 + exp(-(calibration_slope * svm_score + calibration_offset))) (Platt scaling,
   /// fitted on rendered people and textured backgrounds). calibration_slope > 0.
-  double calibration_slope = 3.39;
-  double calibration_offset = 0.969;
+  double calibration_slope = 3.45;
+  double calibration_offset = 0.93;
   /// Throws std::invalid_argument naming the first field out of range.
   void validate() const;
 };
@@ -113,7 +113,8 @@ class HOGPedestrianDetector {
 /// Reference only (benchmarks, tests): OpenCV's own cv::HOGDescriptor::detectMultiScale with the default
 /// people SVM on the image upscaled by `upscale` (hit threshold 0 unless given, win stride 8, scale 1.05,
 /// groupRectangles with final threshold 2, as OpenCV's defaults), windows mapped back to image pixels.
-/// Returns the raw windows and their weights (the SVM score OpenCV reports). Not tightened, no NMS.
+/// Returns the raw windows (box = window: not tightened, no NMS) with the weights OpenCV reports as svm_score
+/// and score = 1 / (1 + exp(-weight)) (not calibrated).
 std::vector<HOGDetection> hog_opencv_detect_multiscale(const cv::Mat& image, double upscale = 1.0,
                                                        double hit_threshold = 0.0);
 
