@@ -172,7 +172,7 @@ std::vector<HOGDetection> HOGPedestrianDetector::detect(const cv::Mat& image) co
   for (int k = 0;; ++k) {
     const double s = c.upscale / std::pow(c.scale_step, k);
     const int w = static_cast<int>(std::lround(image.cols * s)), h = static_cast<int>(std::lround(image.rows * s));
-    if (w + 2 * c.border < kWinW || h + 2 * c.border < kWinH) break;
+    if (w < 1 || h < 1 || w + 2 * c.border < kWinW || h + 2 * c.border < kWinH) break;
     const double person = kGeometry.height_fraction * kWinH / s;
     if (c.max_height > 0.0 && person > c.max_height) break;
     if (person >= c.min_height) scales.push_back(s);
