@@ -10,4 +10,5 @@ void init_registration(pybind11::module_& m);
 void init_sim(pybind11::module_& m);
 void init_detect(pybind11::module_& m);
 void init_detect_onnx(pybind11::module_& detect);
+void init_detect_hog(pybind11::module_& detect);
 }  // namespace holoscene::bindings

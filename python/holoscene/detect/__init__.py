@@ -1,6 +1,6 @@
 """Detection (level 1): one :class:`Detection` type and its per-frame JSON for every detector; stixels and
-obstacle hypotheses from disparity + ground; AprilTag fiducials (libapriltag); YOLOv5/YOLOv8 ONNX models
-through OpenCV DNN."""
+obstacle hypotheses from disparity + ground; pedestrians with OpenCV's HOG people detector (C++ core);
+AprilTag fiducials (libapriltag); YOLOv5/YOLOv8 ONNX models through OpenCV DNN."""
 from .detection import Detection, detections_from_json, detections_to_json, read_detections, write_detections
 from .stixels import (
     HYPOTHESIS_SIZES,
@@ -22,6 +22,7 @@ from .apriltag import (
     tag_quad_cells,
 )
 from .onnx import ONNXDetector, ONNXDetectorConfig, decode_yolo, letterbox, read_class_names
+from .hog import HOGConfig, HOGPedestrianDetector, HOGResult, hog_tight_box, hog_window_for_box, hog_window_geometry
 
 __all__ = [
     "Detection",
@@ -49,4 +50,10 @@ __all__ = [
     "decode_yolo",
     "letterbox",
     "read_class_names",
+    "HOGConfig",
+    "HOGPedestrianDetector",
+    "HOGResult",
+    "hog_window_geometry",
+    "hog_tight_box",
+    "hog_window_for_box",
 ]
