@@ -391,3 +391,139 @@ def test_kitti_3d_fields_enclose_the_2d_silhouette(seq):
             assert (x1 - x0) * (y1 - y0) > 0.3 * (u.max() - u.min()) * (v.max() - v.min())
         checked += 1
     assert checked > 10
+
+
+# ---- pedestrians: articulated people --------------------------------------------------------------------
+def _pedestrians(world):
+    return [o for o in world.objects if o.cls == "pedestrian"]
+
+
+def test_pedestrians_are_built_from_limb_parts():
+    from holoscene.sim.street import models as W
+
+    heights, children, shirts, skins = [], 0, set(), set()
+    for seed in (3, 5, 7):
+        world = build_world(StreetConfig(seed=seed, n_pedestrians=20))
+        for ob in _pedestrians(world):
+            parts = ob.parts_at(0.7)
+            names = [p.name for p in parts]
+            # 23 body parts in a fixed order, then optional hair (and long hair)
+            assert names[:len(W.PEDESTRIAN_PARTS)] == list(W.PEDESTRIAN_PARTS)
+            assert len(W.PEDESTRIAN_PARTS) <= len(parts) <= len(W.PEDESTRIAN_PARTS) + 2
+            assert set(names[len(W.PEDESTRIAN_PARTS):]) <= {"hair", "long_hair"}
+            by = {p.name: p for p in parts}
+            assert by["head"].kind == "sphere"
+            for side in "lr":
+                for limb in ("upper_arm", "forearm", "thigh", "shin"):
+                    assert by[f"{side}_{limb}"].kind == "cylinder"
+            assert by["chest"].kind == "box" and by["l_foot"].kind == "box"
+            # the limbs hang at the sides: left parts at +y, right at -y
+            assert by["l_upper_arm"].T_obj_part[1, 3] > 0 > by["r_upper_arm"].T_obj_part[1, 3]
+            assert by["l_thigh"].T_obj_part[1, 3] > 0 > by["r_thigh"].T_obj_part[1, 3]
+            H = ob.attributes["height"]
+            assert ob.size[2] == pytest.approx(H)
+            assert (1.0 <= H <= 1.45) if ob.attributes["child"] else (1.5 <= H <= 1.95)
+            heights.append(H)
+            children += ob.attributes["child"]
+            shirts.add(by["chest"].material)
+            skins.add(by["head"].material)
+    assert children >= 2 and len(heights) - children >= 20
+    assert max(heights) - min(heights) > 0.5 and len(shirts) >= 6 and len(skins) >= 3
+
+
+def test_walking_pedestrian_limb_poses_change_with_the_gait_phase():
+    world = build_world(StreetConfig(seed=3, n_pedestrians=20))
+    walkers = [o for o in _pedestrians(world) if o.moving]
+    standing = [o for o in _pedestrians(world) if not o.moving]
+    assert walkers and standing
+
+    def knee_x(ob, t, side):
+        by = {p.name: p for p in ob.parts_at(t)}
+        return by[f"{side}_knee"].T_obj_part[0, 3], by[f"{side}_hand"].T_obj_part[0, 3]
+
+    for ob in walkers:
+        dt = 1.0 / world.config.fps
+        xs = [knee_x(ob, k * dt, "l")[0] for k in range(10)]
+        assert np.ptp(xs) > 0.05 * ob.attributes["height"]  # the legs swing from frame to frame
+        period = ob.attributes["stride"] / ob.attributes["speed"]  # one gait cycle per stride walked
+        assert 0.7 < period < 2.0
+        for t in (0.0, 0.33, 1.7):
+            a = ob.parts_at(t)
+            for p, q in zip(a, ob.parts_at(t + period)):
+                np.testing.assert_allclose(p.T_obj_part, q.T_obj_part, atol=1e-9)
+            # half a cycle later the left and right legs (and arms) have swapped
+            lk, lh = knee_x(ob, t, "l")
+            rk, rh = knee_x(ob, t + period / 2, "r")
+            assert lk == pytest.approx(rk, abs=1e-9) and lh == pytest.approx(rh, abs=1e-9)
+            # the arms swing against the legs of their side
+            lk, lh = knee_x(ob, t, "l")
+            rk, rh = knee_x(ob, t, "r")
+            if abs(lk - rk) > 0.05:
+                assert (lk - rk) * (lh - rh) < 0
+    for ob in standing:
+        for p, q in zip(ob.parts_at(0.0), ob.parts_at(2.5)):
+            np.testing.assert_array_equal(p.T_obj_part, q.T_obj_part)
+
+
+def test_pedestrian_3d_box_bounds_every_pose():
+    """Every part of every pedestrian at any time lies inside its 3D box (object frame: centred in x, y,
+    from the ground to the height) and the stance foot is on the ground."""
+    from holoscene.sim.street import models as W
+
+    world = build_world(StreetConfig(seed=4, n_pedestrians=25))
+    for ob in _pedestrians(world):
+        l, w, h = ob.size
+        assert 0.3 < l < 1.2 and 0.3 < w < 0.75
+        for t in np.linspace(0.0, 3.0, 37):
+            b = np.array([W._part_bounds(p) for p in ob.parts_at(t)])  # (P, 2, 3)
+            lo, hi = b[:, 0].min(0), b[:, 1].max(0)
+            assert lo[0] >= -l / 2 and hi[0] <= l / 2 and lo[1] >= -w / 2 and hi[1] <= w / 2
+            assert lo[2] == pytest.approx(0.0, abs=1e-9) and hi[2] <= h + 1e-9
+
+
+def test_pedestrian_label_boxes_are_their_rendered_pixels(seq):
+    """Re-render each frame: a pedestrian's box_visible / visible_pixels are the bbox / count of the pixels
+    of its instance id, its box the bbox of its pixels when rendered alone, and both lie inside the
+    projection of its 3D box."""
+    out, cfg, world = seq
+    K = read_calib(out / "calib.txt")["P2"].reshape(3, 4)[:, :3]
+    stamps, cams = read_tum(out / "camera_poses.tum")
+    W_, H_ = cfg.camera.width, cfg.camera.height
+    checked = 0
+    for k in range(FRAMES):
+        labels = json.loads((out / "labels" / f"{k:06d}.json").read_text())
+        ids = world.scene_at(stamps[k]).cast_camera(K, cams[k], W_, H_).object_id
+        for o in labels["objects"]:
+            if o["class"] != "pedestrian":
+                continue
+            ys, xs = np.nonzero(ids == o["id"])
+            assert len(xs) == o["visible_pixels"]
+            if len(xs):
+                assert o["box_visible"] == [xs.min(), ys.min(), xs.max() + 1, ys.max() + 1]
+            alone = world.scene_at(stamps[k], only=o["id"]).cast_camera(K, cams[k], W_, H_).object_id == o["id"]
+            ys, xs = np.nonzero(alone)
+            assert abs(len(xs) - o["pixels"]) <= max(2, 0.002 * o["pixels"])
+            assert np.abs(np.array(o["box"]) - [xs.min(), ys.min(), xs.max() + 1, ys.max() + 1]).max() <= 1
+            if o["occluded"] == 0:
+                assert o["box"] == o["box_visible"]
+            # the 3D box (KITTI fields) projects around every silhouette pixel
+            h, w, l = o["dimensions_hwl"]
+            ry = o["rotation_y"]
+            R = np.array([[math.cos(ry), 0, math.sin(ry)], [0, 1, 0], [-math.sin(ry), 0, math.cos(ry)]])
+            c = R @ np.vstack([np.array([1, 1, -1, -1, 1, 1, -1, -1]) * l / 2, [0, 0, 0, 0, -h, -h, -h, -h],
+                               np.array([1, -1, -1, 1, 1, -1, -1, 1]) * w / 2]) + np.array(o["location_cam"])[:, None]
+            uv = K @ c
+            u, v = uv[0] / uv[2], uv[1] / uv[2]
+            assert xs.min() >= u.min() - 1 and xs.max() <= u.max() + 1
+            assert ys.min() >= v.min() - 1 and ys.max() <= v.max() + 1
+            checked += 1
+    assert checked >= 3
+
+
+def test_pedestrians_are_deterministic_for_a_seed():
+    a, b = build_world(StreetConfig(seed=8)), build_world(StreetConfig(seed=8))
+    for pa, pb in zip(_pedestrians(a), _pedestrians(b)):
+        assert pa.size == pb.size and pa.attributes == pb.attributes
+        for p, q in zip(pa.parts_at(1.3), pb.parts_at(1.3)):
+            assert (p.kind, p.params, p.material, p.name) == (q.kind, q.params, q.material, q.name)
+            np.testing.assert_array_equal(p.T_obj_part, q.T_obj_part)

@@ -37,16 +37,26 @@ EGO_D = -LANE_W / 2
 ASPHALT, PAINT, CURB, SIDEWALK, GRASS, TRUNK, LEAVES, POLE, WINDOW, DOOR, TIRE, GLASS, CARGO = range(13)
 FACADE0 = 20       # FACADE0 .. FACADE0 + len(FACADE_COLORS) - 1
 PAINT0 = 40        # vehicle paints
-CLOTH0 = 60        # clothing
+SHIRT0 = 60        # tops:     SHIRT0 .. SHIRT0 + len(SHIRT_COLORS) - 1
+TROUSERS0 = 72     # trousers: TROUSERS0 .. TROUSERS0 + len(TROUSERS_COLORS) - 1
 SKIN0 = 80
+HAIR0 = 90
+SHOE0 = 96
 
 FACADE_COLORS = [(0.78, 0.70, 0.58), (0.62, 0.38, 0.30), (0.85, 0.83, 0.78), (0.55, 0.55, 0.58),
                  (0.80, 0.62, 0.42), (0.45, 0.50, 0.42)]
 VEHICLE_COLORS = [(0.75, 0.10, 0.10), (0.12, 0.22, 0.60), (0.90, 0.90, 0.88), (0.08, 0.08, 0.09),
                   (0.62, 0.63, 0.66), (0.85, 0.70, 0.10), (0.10, 0.40, 0.22), (0.45, 0.28, 0.15)]
-CLOTH_COLORS = [(0.15, 0.15, 0.35), (0.60, 0.10, 0.12), (0.20, 0.45, 0.20), (0.85, 0.80, 0.70),
-                (0.10, 0.10, 0.10), (0.80, 0.50, 0.10), (0.40, 0.40, 0.45), (0.55, 0.25, 0.50)]
-SKIN_COLORS = [(0.93, 0.76, 0.62), (0.78, 0.57, 0.42), (0.55, 0.38, 0.26), (0.36, 0.24, 0.16)]
+SHIRT_COLORS = [(0.88, 0.88, 0.85), (0.55, 0.68, 0.85), (0.12, 0.14, 0.30), (0.08, 0.08, 0.09),
+                (0.45, 0.45, 0.47), (0.65, 0.10, 0.12), (0.18, 0.38, 0.20), (0.80, 0.62, 0.18),
+                (0.42, 0.28, 0.18), (0.85, 0.55, 0.62), (0.85, 0.42, 0.12), (0.40, 0.22, 0.48)]
+TROUSERS_COLORS = [(0.16, 0.22, 0.40), (0.28, 0.36, 0.55), (0.07, 0.07, 0.08), (0.30, 0.30, 0.32),
+                   (0.70, 0.62, 0.45), (0.30, 0.22, 0.15), (0.12, 0.13, 0.22), (0.45, 0.42, 0.36)]
+SKIN_COLORS = [(0.95, 0.80, 0.68), (0.90, 0.72, 0.58), (0.78, 0.57, 0.42), (0.62, 0.44, 0.30),
+               (0.48, 0.32, 0.21), (0.34, 0.22, 0.14)]
+HAIR_COLORS = [(0.05, 0.04, 0.04), (0.20, 0.13, 0.08), (0.40, 0.26, 0.14), (0.78, 0.65, 0.40),
+               (0.62, 0.60, 0.58)]
+SHOE_COLORS = [(0.06, 0.06, 0.06), (0.30, 0.18, 0.10), (0.85, 0.85, 0.85)]
 
 
 def street_materials() -> dict[int, Material]:
@@ -72,10 +82,16 @@ def street_materials() -> dict[int, Material]:
         m[FACADE0 + i] = Material(c, "noise", scale=3.0, contrast=0.5, tint=0.1, octaves=9, seed=30 + i)
     for i, c in enumerate(VEHICLE_COLORS):
         m[PAINT0 + i] = Material(c, "noise", scale=1.5, contrast=0.45, tint=0.08, octaves=8, seed=50 + i)
-    for i, c in enumerate(CLOTH_COLORS):
-        m[CLOTH0 + i] = Material(c, "noise", scale=0.3, contrast=0.5, tint=0.1, seed=70 + i)
+    for i, c in enumerate(SHIRT_COLORS):
+        m[SHIRT0 + i] = Material(c, "noise", scale=0.3, contrast=0.35, tint=0.08, seed=200 + i)
+    for i, c in enumerate(TROUSERS_COLORS):
+        m[TROUSERS0 + i] = Material(c, "noise", scale=0.3, contrast=0.35, tint=0.06, seed=220 + i)
     for i, c in enumerate(SKIN_COLORS):
-        m[SKIN0 + i] = Material(c, "noise", scale=0.2, contrast=0.25, tint=0.05, seed=90 + i)
+        m[SKIN0 + i] = Material(c, "noise", scale=0.2, contrast=0.2, tint=0.04, seed=240 + i)
+    for i, c in enumerate(HAIR_COLORS):
+        m[HAIR0 + i] = Material(c, "noise", scale=0.1, contrast=0.4, tint=0.05, seed=250 + i)
+    for i, c in enumerate(SHOE_COLORS):
+        m[SHOE0 + i] = Material(c, "noise", scale=0.2, contrast=0.3, tint=0.0, seed=260 + i)
     return m
 
 
@@ -120,6 +136,7 @@ class Part:
     T_obj_part: np.ndarray     # 4x4 (sphere: only the translation is used)
     params: tuple              # box: (sx, sy, sz); cylinder: (r, h); sphere: (r,); quad: (w, h)
     material: int
+    name: str = ""             # optional role of the part (pedestrians: see PEDESTRIAN_PARTS)
 
 
 @dataclass
@@ -127,7 +144,7 @@ class SimObject:
     """An object of the street: parts in its own frame, 3D box (bottom-centre origin), motion.
 
     ``motion(t) -> (s, d, yaw_offset)`` places the object frame on the street at time t (yaw = road
-    heading + yaw_offset); ``parts_at(t)`` returns its parts (pedestrians swing their legs).
+    heading + yaw_offset); ``parts_at(t)`` returns its parts (pedestrians walk: legs and arms swing).
     ``obstacle`` is its footprint for the occupancy grid: ("rect", l, w) centred on the object or
     ("circle", r) (tree trunks, poles)."""
 
@@ -220,30 +237,238 @@ def make_truck(rng: np.random.Generator, paint: int) -> tuple[tuple, list[Part]]
     return (l, w, h), parts
 
 
-def make_pedestrian(rng: np.random.Generator, speed: float) -> tuple[tuple, Callable[[float], list[Part]]]:
-    H = rng.uniform(1.55, 1.95)
-    k = H / 1.75
-    shirt = CLOTH0 + int(rng.integers(len(CLOTH_COLORS)))
-    pants = CLOTH0 + int(rng.integers(len(CLOTH_COLORS)))
-    skin = SKIN0 + int(rng.integers(len(SKIN_COLORS)))
+# ---- pedestrians ------------------------------------------------------------------------------------
+#: Named parts of every pedestrian, in the order :func:`make_pedestrian` returns them (l_/r_: the
+#: pedestrian's own left (+y) / right (-y) side). ``hair`` and ``long_hair`` are optional (last).
+PEDESTRIAN_PARTS = ("head", "neck", "chest", "waist", "pelvis",
+                    "l_shoulder", "l_upper_arm", "l_elbow", "l_forearm", "l_hand",
+                    "r_shoulder", "r_upper_arm", "r_elbow", "r_forearm", "r_hand",
+                    "l_thigh", "l_knee", "l_shin", "l_foot", "r_thigh", "r_knee", "r_shin", "r_foot")
+
+
+HIP_FLEX_MEAN = math.radians(6.0)  # the thighs swing about a slightly flexed mean (about +24 / -12 deg)
+
+
+def _limb(p, d, r: float, length: float, mat: int, name: str) -> Part:
+    """Cylinder of radius r from point p along the unit direction d (object frame)."""
+    z = np.asarray(d, np.float64)
+    x = np.cross((0.0, 1.0, 0.0), z)
+    x /= np.linalg.norm(x)
+    return Part("cylinder", pose(np.column_stack([x, np.cross(z, x), z]), p), (r, length), mat, name)
+
+
+def _down(theta: float, side: float = 0.0, spread: float = 0.0) -> np.ndarray:
+    """Unit direction of a limb hanging down, swung forward (+x) by theta and outwards by ``spread``."""
+    c = math.cos(spread)
+    return np.array([math.sin(theta) * c, side * math.sin(spread), -math.cos(theta) * c])
+
+
+@dataclass
+class PedestrianBody:
+    """Body measurements (m) and clothes of one pedestrian; :meth:`parts` poses it at a gait phase."""
+
+    height: float              # standing height, top of the head (hair included)
+    child: bool
+    head_r: float
+    leg: float                 # hip joint to sole, standing
+    thigh: float
+    shin: float
+    ankle: float               # ankle joint above the sole
+    hip_y: float               # lateral offset of the hip joints
+    torso_w: float             # chest width (y)
+    torso_d: float             # chest depth (x)
+    shoulder_y: float          # lateral offset of the shoulder joints
+    upper_arm: float
+    forearm: float
+    r_thigh: float
+    r_shin: float
+    r_arm: float
+    r_forearm: float
+    foot_l: float
+    shirt: int
+    trousers: int
+    skin: int
+    hair: int | None           # None: bald
+    long_hair: bool
+    shoes: int
+    long_sleeves: bool
+    shorts: bool
+    hip_amp: float             # thigh swing amplitude (rad) while walking
+    arm_amp: float
+    stride: float              # distance (m) per gait cycle (two steps)
+    x_offset: float = 0.0      # body shift along x that centres the gait's extent on the object origin
+
+    def pose_angles(self, phase: float | None) -> dict[str, float]:
+        """Joint angles (rad, forward = +) at gait ``phase`` (None: standing). The left leg leads at
+        phase pi / 2; the arms swing against the legs of their side."""
+        if phase is None:
+            return {"l_hip": 0.05, "r_hip": -0.05, "l_knee": 0.04, "r_knee": 0.04, "l_shoulder": 0.04,
+                    "r_shoulder": -0.02, "l_elbow": 0.12, "r_elbow": 0.15}
+        out = {}
+        for side, ph in (("l", phase), ("r", phase + math.pi)):
+            # Thigh: sinusoid; knee: flexed in early swing (thigh moving forward from behind), almost straight
+            # at heel strike and in stance. Arm: counter-swing, elbow bent more when the arm is forward.
+            out[f"{side}_hip"] = HIP_FLEX_MEAN + self.hip_amp * math.sin(ph)
+            out[f"{side}_knee"] = 0.08 + 0.95 * max(0.0, math.cos(ph + 0.1)) ** 3
+            arm = -self.arm_amp * math.sin(ph)
+            out[f"{side}_shoulder"] = arm
+            out[f"{side}_elbow"] = 0.15 + 0.35 * max(0.0, arm / max(self.arm_amp, 1e-9))
+        return out
+
+    def parts(self, phase: float | None) -> list[Part]:
+        a = self.pose_angles(phase)
+        H = self.height
+        legs = {}
+        drop = 0.0
+        for side in ("l", "r"):
+            th1 = a[f"{side}_hip"]
+            th2 = th1 - a[f"{side}_knee"]
+            legs[side] = (th1, th2)
+            drop = max(drop, self.thigh * math.cos(th1) + self.shin * math.cos(th2) + self.ankle)
+        zh = drop  # hip joint height: the lower foot stands on the ground (the body bobs while walking)
+        dz = zh - self.leg  # vertical shift of the upper body from the standing pose
+        sh_z = self.leg + 0.29 * H + dz
+        trousers, top, skin = self.trousers, self.shirt, self.skin
+        head_c = np.array([0.0, 0.0, H - 1.19 * self.head_r + dz])
+        neck_z0 = sh_z - 0.03 * H
+        parts = [
+            Part("sphere", pose(None, head_c), (self.head_r,), skin, "head"),
+            Part("cylinder", pose(None, (0.0, 0.0, neck_z0)), (0.45 * self.head_r, head_c[2] - neck_z0), skin, "neck"),
+            Part("box", pose(None, (0.0, 0.0, sh_z - 0.075 * H)), (self.torso_d, self.torso_w, 0.15 * H), top, "chest"),
+            Part("box", pose(None, (0.0, 0.0, zh + 0.095 * H)), (0.92 * self.torso_d, 0.88 * self.torso_w, 0.11 * H),
+                 top, "waist"),
+            Part("box", pose(None, (0.0, 0.0, zh + 0.015 * H)),
+                 (0.9 * self.torso_d, 2 * (self.hip_y + self.r_thigh), 0.09 * H), trousers, "pelvis"),
+        ]
+        for side, s in (("l", 1.0), ("r", -1.0)):
+            S = np.array([0.0, s * self.shoulder_y, sh_z - 0.02 * H])
+            al = a[f"{side}_shoulder"]
+            d1 = _down(al, s, 0.06)
+            E = S + self.upper_arm * d1
+            d2 = _down(al + a[f"{side}_elbow"], s, 0.04)
+            W = E + self.forearm * d2
+            fore = top if self.long_sleeves else skin
+            parts += [
+                Part("sphere", pose(None, S + (0.0, -s * 0.35 * self.r_arm, 0.25 * self.r_arm)), (1.3 * self.r_arm,),
+                     top, f"{side}_shoulder"),
+                _limb(S, d1, self.r_arm, self.upper_arm, top, f"{side}_upper_arm"),
+                Part("sphere", pose(None, E), (0.92 * self.r_arm,), fore, f"{side}_elbow"),
+                _limb(E, d2, self.r_forearm, self.forearm, fore, f"{side}_forearm"),
+                Part("sphere", pose(None, W + 0.45 * self.r_forearm * 2 * d2), (1.15 * self.r_forearm,), skin,
+                     f"{side}_hand"),
+            ]
+        for side, s in (("l", 1.0), ("r", -1.0)):
+            th1, th2 = legs[side]
+            P = np.array([0.0, s * self.hip_y, zh])
+            d1, d2 = _down(th1), _down(th2)
+            Kn = P + self.thigh * d1
+            A = Kn + self.shin * d2
+            shin_mat = skin if self.shorts else trousers
+            fh = 1.25 * self.ankle
+            parts += [
+                _limb(P, d1, self.r_thigh, self.thigh, trousers, f"{side}_thigh"),
+                Part("sphere", pose(None, Kn), (0.95 * self.r_shin + 0.05 * self.r_thigh,), shin_mat, f"{side}_knee"),
+                _limb(Kn, d2, self.r_shin, self.shin, shin_mat, f"{side}_shin"),
+                Part("box", pose(None, (A[0] + 0.22 * self.foot_l, A[1], A[2] - self.ankle + fh / 2)),
+                     (self.foot_l, 2.2 * self.r_shin, fh), self.shoes, f"{side}_foot"),
+            ]
+        if self.hair is not None:
+            parts.append(Part("sphere", pose(None, head_c + (-0.25 * self.head_r, 0.0, 0.15 * self.head_r)),
+                              (1.03 * self.head_r,), self.hair, "hair"))
+            if self.long_hair:
+                hr = self.head_r
+                parts.append(Part("box", pose(None, head_c + (-0.62 * hr, 0.0, -0.55 * hr)), (0.6 * hr, 1.75 * hr, 1.7 * hr),
+                                  self.hair, "long_hair"))
+        if self.x_offset:
+            for p in parts:
+                p.T_obj_part[0, 3] += self.x_offset
+        return parts
+
+
+def _part_bounds(p: Part) -> tuple[np.ndarray, np.ndarray]:
+    """Conservative object-frame axis-aligned bounds of a part."""
+    T = p.T_obj_part
+    if p.kind == "sphere":
+        r = p.params[0]
+        return T[:3, 3] - r, T[:3, 3] + r
+    if p.kind == "cylinder":
+        r, h = p.params
+        ends = np.stack([T[:3, 3], T[:3, 3] + h * T[:3, 2]])
+        return ends.min(0) - r, ends.max(0) + r
+    if p.kind == "box":
+        half = np.abs(T[:3, :3]) @ (np.asarray(p.params) / 2)
+        return T[:3, 3] - half, T[:3, 3] + half
+    half = np.abs(T[:3, :2]) @ (np.asarray(p.params) / 2)  # quad
+    return T[:3, 3] - half, T[:3, 3] + half
+
+
+def fit_pedestrian_box(body: PedestrianBody, walking: bool, samples: int = 96) -> tuple[float, float, float]:
+    """Sets ``body.x_offset`` so that the extent of every part over the gait cycle (sampled, or the
+    standing pose) is centred on the object origin along x, and returns the (length, width, height) of
+    the box (centred on the origin in x and y, from z = 0) that bounds it with a 1 cm margin."""
+    phases = [2 * math.pi * i / samples for i in range(samples)] if walking else [None]
+    body.x_offset = 0.0
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    for ph in phases:
+        for p in body.parts(ph):
+            a, b = _part_bounds(p)
+            lo, hi = np.minimum(lo, a), np.maximum(hi, b)
+    body.x_offset = -0.5 * float(lo[0] + hi[0])
+    m = 0.01
+    return (float(hi[0] - lo[0]) + 2 * m, 2 * max(-lo[1], hi[1]) + 2 * m, max(float(hi[2]), body.height))
+
+
+def make_pedestrian_body(rng: np.random.Generator, speed: float) -> PedestrianBody:
+    """Random adult (1.50-1.95 m) or child (1.00-1.45 m, 15 %): proportions, build, clothes, gait."""
+    child = rng.uniform() < 0.15
+    H = rng.uniform(1.0, 1.45) if child else rng.uniform(1.5, 1.95)
+    young = max(0.0, (1.5 - H) / 0.5)  # 0 adult .. 1 small child: bigger head, shorter legs
+    build = rng.uniform(0.9, 1.12) if not child else rng.uniform(0.95, 1.05)
+    head_r = H * (0.058 + 0.022 * young)
+    leg = H * (0.53 - 0.04 * young)
+    ankle = 0.039 * H
+    thigh = 0.5 * (leg - ankle)
+    r_thigh = 0.043 * H * build
+    torso_w = 0.18 * H * build
+    r_arm = 0.03 * H * build
+    short = rng.uniform() < (0.3 if child else 0.15)
+    u = rng.uniform()
+    hair = None if (not child and u < 0.07) else HAIR0 + int(rng.integers(len(HAIR_COLORS) - (1 if child else 0)))
+    # Stride (two steps) grows with speed and height (about 0.84 H at 1.3 m/s); the thigh swing that
+    # makes it with straight legs, capped (knee, ankle and pelvis make the rest of a long step).
+    stride = H * (0.45 + 0.3 * min(abs(speed), 2.0)) if speed else 0.84 * H
+    hip_amp = min(math.asin(min(stride / (4.0 * (leg - ankle) * math.cos(HIP_FLEX_MEAN)), 1.0)), math.radians(22.0))
+    return PedestrianBody(
+        height=H, child=child, head_r=head_r, leg=leg, thigh=thigh, shin=leg - ankle - thigh, ankle=ankle,
+        hip_y=0.052 * H * build, torso_w=torso_w, torso_d=0.13 * H * build,
+        shoulder_y=torso_w / 2 + 0.9 * r_arm, upper_arm=0.186 * H, forearm=0.146 * H + 0.03 * H,
+        r_thigh=r_thigh, r_shin=0.033 * H * build, r_arm=r_arm, r_forearm=0.025 * H * build, foot_l=0.15 * H,
+        shirt=SHIRT0 + int(rng.integers(len(SHIRT_COLORS))),
+        trousers=TROUSERS0 + int(rng.integers(len(TROUSERS_COLORS))),
+        skin=SKIN0 + int(rng.integers(len(SKIN_COLORS))),
+        hair=hair, long_hair=hair is not None and rng.uniform() < 0.3,
+        shoes=SHOE0 + int(rng.integers(len(SHOE_COLORS))),
+        long_sleeves=rng.uniform() < 0.55, shorts=short,
+        hip_amp=hip_amp, arm_amp=0.75 * hip_amp, stride=stride)
+
+
+def make_pedestrian(rng: np.random.Generator, speed: float) -> tuple[tuple, Callable[[float], list[Part]], dict]:
+    """A person built from limb primitives (head, neck, chest, waist, pelvis, shoulders, upper arms,
+    elbows, forearms, hands, thighs, knees, shins, feet, optional hair): see :data:`PEDESTRIAN_PARTS`.
+
+    Walking pedestrians (``speed`` != 0) move their legs and arms with a gait phase that advances by 2 pi
+    per stride (distance ``speed * t`` over ``body.stride``), so the feet roughly do not slide; standing
+    ones keep a rest pose. Returns (size (l, w, h) bounding every pose, parts_at(t), attributes)."""
+    body = make_pedestrian_body(rng, speed)
     phase0 = rng.uniform(0, 2 * math.pi)
-    leg_h, torso_h = 0.47 * H, 0.35 * H
-    step = 0.7 * k
+    walking = speed != 0
+    rate = 2 * math.pi * abs(speed) / body.stride if walking else 0.0
 
     def parts(t: float) -> list[Part]:
-        ph = phase0 + 2 * math.pi * t * abs(speed) / max(2 * step, 1e-6)
-        swing = 0.13 * k * math.sin(ph) if speed != 0 else 0.0
-        return [
-            Part("cylinder", pose(None, (swing, 0.09 * k, 0)), (0.075 * k, leg_h), pants),
-            Part("cylinder", pose(None, (-swing, -0.09 * k, 0)), (0.075 * k, leg_h), pants),
-            _box(0, 0, leg_h, 0.24 * k, 0.40 * k, torso_h, shirt),
-            Part("cylinder", pose(None, (-swing * 0.6, 0.25 * k, leg_h + 0.02)), (0.045 * k, torso_h * 0.95), shirt),
-            Part("cylinder", pose(None, (swing * 0.6, -0.25 * k, leg_h + 0.02)), (0.045 * k, torso_h * 0.95), shirt),
-            Part("cylinder", pose(None, (0, 0, leg_h + torso_h - 0.01)), (0.05 * k, 0.08 * H), skin),  # neck
-            Part("sphere", pose(None, (0, 0, H - 0.115 * k)), (0.115 * k,), skin),
-        ]
+        return body.parts(phase0 + rate * t if walking else None)
 
-    return (0.5 * k, 0.6 * k, H), parts
+    attrs = {"height": body.height, "child": body.child, "stride": body.stride}
+    return fit_pedestrian_box(body, walking), parts, attrs
 
 
 def make_tree(rng: np.random.Generator) -> tuple[tuple, list[Part], float]:

@@ -64,6 +64,12 @@ def _add_part(sc: Scene, T_world_obj: np.ndarray, p: W.Part, object_id: int) -> 
 
 
 # ---- world generation ---------------------------------------------------------------------------------
+def _child_rng(rng: np.random.Generator) -> np.random.Generator:
+    """Independent generator seeded by one draw of ``rng`` (an object's appearance then never shifts the
+    draws of the rest of the world)."""
+    return np.random.default_rng(int(rng.integers(2**62)))
+
+
 def build_world(cfg: StreetConfig) -> StreetWorld:
     """Generate the street for ``cfg.seed`` (deterministic)."""
     cfg.validate()
@@ -202,17 +208,17 @@ def build_world(cfg: StreetConfig) -> StreetWorld:
         s0 = rng.uniform(ego_s0 + 3.0, s_hi - 10.0)
         direction = 1.0 if rng.uniform() < 0.5 else -1.0
         v = rng.uniform(0.9, 1.6) if rng.uniform() < 0.85 else 0.0
-        size, parts_at = W.make_pedestrian(rng, v)
+        size, parts_at, attrs = W.make_pedestrian(_child_rng(rng), v)
         yaw = 0.0 if direction > 0 else math.pi
         add("pedestrian", size, parts_at, (lambda t, s0=s0, d=d, v=v * direction, yaw=yaw: (s0 + v * t, d, yaw)),
-            moving=v > 0, speed=v)
+            moving=v > 0, speed=v, **attrs)
     for i in range(int(rng.integers(1, 3))):
         v = rng.uniform(1.1, 1.5)
         d0 = -(W.CURB_IN + rng.uniform(-1.0, 2.0))
         s0 = crosswalk_s + rng.uniform(-1.0, 1.0)
-        size, parts_at = W.make_pedestrian(rng, v)
+        size, parts_at, attrs = W.make_pedestrian(_child_rng(rng), v)
         add("pedestrian", size, parts_at, (lambda t, s0=s0, d0=d0, v=v: (s0, d0 + v * t, math.pi / 2)),
-            moving=True, speed=v)
+            moving=True, speed=v, **attrs)
 
     return StreetWorld(path, scenery, objects, ego_s0, cfg, (s_lo, s_hi), crosswalk_s)
 
