@@ -479,6 +479,14 @@ def test_pedestrian_3d_box_bounds_every_pose():
             lo, hi = b[:, 0].min(0), b[:, 1].max(0)
             assert lo[0] >= -l / 2 and hi[0] <= l / 2 and lo[1] >= -w / 2 and hi[1] <= w / 2
             assert lo[2] == pytest.approx(0.0, abs=1e-9) and hi[2] <= h + 1e-9
+        # it stands on the surface (its feet on the sidewalk, not sunk into it; on the road when crossing)
+        for t in (0.0, 1.0, 3.0):
+            _, d, yaw = ob.motion(t)
+            z = ob.pose(world.path, t)[2, 3]
+            if yaw != math.pi / 2:  # walking along (or standing on) the sidewalk
+                assert z == W.CURB_H
+            else:
+                assert z == (W.CURB_H if W.CURB_IN <= abs(d) <= W.WALK_OUT else 0.0)
 
 
 def test_pedestrian_label_boxes_are_their_rendered_pixels(seq):

@@ -146,7 +146,8 @@ class SimObject:
     ``motion(t) -> (s, d, yaw_offset)`` places the object frame on the street at time t (yaw = road
     heading + yaw_offset); ``parts_at(t)`` returns its parts (pedestrians walk: legs and arms swing).
     ``obstacle`` is its footprint for the occupancy grid: ("rect", l, w) centred on the object or
-    ("circle", r) (tree trunks, poles)."""
+    ("circle", r) (tree trunks, poles). ``on_surface`` objects (pedestrians) stand on the surface at their
+    lateral offset (see :func:`surface_height`): their feet are on the sidewalk, not sunk into it."""
 
     id: int
     cls: str
@@ -156,12 +157,24 @@ class SimObject:
     moving: bool = False
     obstacle: tuple = ("rect",)
     attributes: dict = field(default_factory=dict)
+    on_surface: bool = False                  # stands on the curb / sidewalk / yard (else at z = 0)
 
     def pose(self, path: RoadPath, t: float) -> np.ndarray:
         """T_world_obj at time t."""
         s, d, yaw_off = self.motion(t)
         x, y, th = path.point(s, d)
-        return pose_xy_yaw(x, y, th + yaw_off)
+        return pose_xy_yaw(x, y, th + yaw_off, surface_height(d) if self.on_surface else 0.0)
+
+
+def surface_height(d: float) -> float:
+    """Height of the street surface at lateral offset d: road and parking lanes 0, curb and sidewalk
+    CURB_H, grass yard 0.05, 0 beyond."""
+    a = abs(d)
+    if a < CURB_IN:
+        return 0.0
+    if a <= WALK_OUT:
+        return CURB_H
+    return 0.05 if a <= YARD_OUT else 0.0
 
 
 def _static(s: float, d: float, yaw: float = 0.0):

@@ -122,7 +122,7 @@ def build_world(cfg: StreetConfig) -> StreetWorld:
 
     def add(cls, size, parts_at, motion, moving=False, obstacle=("rect",), **attr) -> W.SimObject:
         ob = W.SimObject(len(objects), cls, tuple(float(v) for v in size), parts_at, motion, moving, obstacle,
-                         attr)
+                         attr, on_surface=cls == "pedestrian")
         objects.append(ob)
         return ob
 
