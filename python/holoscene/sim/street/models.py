@@ -10,7 +10,14 @@ Road cross-section (|d|, both sides): lanes 0..3.5 (ego drives in the right lane
 building facades from about 10.5.
 
 Object frame: x forward (vehicles, pedestrians) or along the road (buildings), y left, z up; origin at the
-bottom centre of the object's 3D box.
+bottom centre of the object's 3D box (pedestrians stand on the surface under them: the sidewalk top).
+
+Pedestrians (:func:`make_pedestrian`) are articulated people of 23-25 primitives (:data:`PEDESTRIAN_PARTS`:
+sphere head and hair, cylinder neck and limbs, box chest / waist / pelvis / feet, sphere joints and hands)
+with anthropometric proportions, a walking gait (thigh swing, knee flexion in early swing, counter-swinging
+arms, body bob so the stance foot stays on the ground) whose phase advances with the distance walked, and
+varied height (adults 1.50-1.95 m, children 1.00-1.45 m), build, shirt / trousers / shoe / hair colours,
+skin tone, sleeves and shorts. Their 3D box bounds every pose of the gait cycle.
 """
 from __future__ import annotations
 
