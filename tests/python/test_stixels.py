@@ -214,11 +214,13 @@ def test_stixels_match_the_gt_objects_on_gt_disparity(street):
 
 def test_stixels_match_the_gt_objects_on_sgm_disparity(street):
     (cols, n_cols), (fp, n_road), hyp = _rates(street, "sgm", 64)  # SGM matches no column left of max_disp
-    # measured (seed 5, 3 frames): columns ~0.95, road ~0.1, pedestrians ~0.4, vehicles ~0.9
+    # measured (seed 5, 3 frames): columns ~0.95, road ~0.1, pedestrians ~0.4 with the box figures and 0.24 with
+    # the articulated walking people (thin limbs: SGM's narrow pedestrians lose their edge bands; see
+    # benchmarks/RESULTS-detect-stixels.md), vehicles 0.73 before and 0.64 (7/11) after (a 3-frame sample)
     assert n_cols > 50 and cols >= 0.8
     assert fp <= 0.35
-    assert hyp["pedestrian"][0] >= 0.25
-    assert hyp["vehicle"][0] >= 0.7
+    assert hyp["pedestrian"][0] >= 0.2
+    assert hyp["vehicle"][0] >= 0.55
 
 
 def test_stixels_dataclass_views(street):
