@@ -220,3 +220,24 @@ def test_core_rejects_bad_boxes_too():
         core.score_windows(img, np.array([[5.0, 0.0, 1.0, 1.0]]))
     with pytest.raises(ValueError, match="boxes"):
         core.score_windows(img, np.zeros((2, 4), np.float32))
+
+
+def test_detect_around_finds_a_person_from_an_offset_hypothesis():
+    """A stereo hypothesis is rarely the exact window: detect_around searches its neighbourhood, so a box
+    shifted by 15 % of the height and 10 % too tall still yields the person, tight and alone."""
+    from holoscene.detect.evaluate import iou_matrix
+
+    img, boxes = render_people(360, 640, [Person(cx=300.0, top=150.0, height=110.0)], seed=21)
+    truth = np.asarray(boxes[0], np.float64)
+    h = truth[3] - truth[1]
+    off = truth + np.array([0.15 * h, -0.05 * h, 0.15 * h, 0.05 * h])
+    det = HOGPedestrianDetector()
+    exact = det.score_windows(img, off[None]).svm_scores[0]
+    found = det.detect_around(img, off[None])
+    assert len(found) >= 1
+    assert iou_matrix([found[0].box], [truth])[0, 0] >= 0.5
+    assert det.score_windows(img, np.asarray([found[0].box])).svm_scores[0] > exact
+    far = truth + np.array([200.0, 0, 200.0, 0])  # a hypothesis on empty road
+    assert all(iou_matrix([d.box], [truth])[0, 0] < 0.1 for d in det.detect_around(img, far[None]))
+    with pytest.raises(ValueError, match="scale_range"):
+        det.detect_around(img, off[None], scale_range=(1.1, 1.2))

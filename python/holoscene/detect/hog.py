@@ -81,6 +81,19 @@ class HOGResult:
                 for b, s in zip(self.boxes, self.scores)]
 
 
+def non_maximum_suppression(boxes: np.ndarray, scores: np.ndarray, iou: float) -> np.ndarray:
+    """Indices of the boxes kept by greedy NMS (best score first; a box overlapping a kept one by more than
+    ``iou`` is dropped)."""
+    from .evaluate import iou_matrix
+
+    order = np.argsort(-np.asarray(scores), kind="stable")
+    keep: list[int] = []
+    for i in order:
+        if not keep or iou_matrix(boxes[i:i + 1], boxes[keep]).max() <= iou:
+            keep.append(int(i))
+    return np.asarray(keep, dtype=np.int64)
+
+
 def hog_window_geometry() -> dict[str, float]:
     """Where the person sits in the model's 64x128 window: ``width_fraction`` and ``height_fraction`` (tight
     box / window) and ``center_y_fraction`` (tight box centre below the window top / window height)."""
@@ -146,6 +159,7 @@ class HOGPedestrianDetector:
             raise ValueError(f"config must be a HOGConfig, got {type(config).__name__}")
         self.config = config.validate()
         self._det = _det.HOGPedestrianDetector(config._to_core())
+        self._local: dict = {}  # detect_around's narrow-scale detectors, by scale range
 
     @staticmethod
     def _result(d: dict) -> HOGResult:
@@ -169,3 +183,61 @@ class HOGPedestrianDetector:
         """Pedestrians among the candidate boxes (N, 4) (hypothesis mode): scored, thresholded, NMS, best
         first. The returned boxes are the model's tight boxes of the same height and centre as the inputs."""
         return self._result(self._det.detect_windows(_image(image), _boxes(boxes))).detections()
+
+    def detect_around(self, image: np.ndarray, boxes: np.ndarray, *, margin: float = 0.35,
+                      scale_range: tuple[float, float] = (0.85, 1.2),
+                      hit_threshold: float | None = None) -> list[Detection]:
+        """Pedestrians near imprecise candidate boxes (N, 4), such as stereo hypotheses: HOG's score falls
+        steeply off the exact window (a box at IoU 0.95 with the person can score below threshold), so each
+        box's neighbourhood (``margin`` x its height left and right, 0.2 x above and below) is resampled so that
+        the box's height becomes the model's person height and searched over ``scale_range`` of it (the
+        config's stride and calibration; ``hit_threshold`` defaults to the config's: a stereo hypothesis is
+        itself evidence, so a lower one is reasonable here). Detections of all boxes, mapped back, NMS, best
+        first."""
+        img = _image(image)
+        cand = _boxes(boxes)
+        lo, hi = (float(v) for v in scale_range)
+        if not 0 < lo < 1 < hi or not 0 <= margin <= 2:
+            raise ValueError(f"need 0 < scale_range[0] < 1 < scale_range[1] and margin in [0, 2], got "
+                             f"{scale_range} and {margin}")
+        # Resample so the box is a little taller than the model's person (93 px of the 128 px window): the
+        # full-image mode sees small people upscaled too, and HOG scores a sharper-than-minimal person higher.
+        person = 1.15 * 128.0 * hog_window_geometry()["height_fraction"]
+        c = self.config
+        thr = c.hit_threshold if hit_threshold is None else float(hit_threshold)
+        local = self._local.get((lo, hi, thr))
+        if local is None:
+            local = self._local[(lo, hi, thr)] = _det.HOGPedestrianDetector(HOGConfig(
+                upscale=1.0, scale_step=c.scale_step, stride=c.stride, border=8, hit_threshold=thr,
+                nms_iou=c.nms_iou, min_height=person * lo, max_height=person * hi,
+                calibration_slope=c.calibration_slope, calibration_offset=c.calibration_offset)._to_core())
+        import cv2
+
+        H, W = img.shape[:2]
+        found_boxes, found_scores = [], []
+        searched: list[tuple[float, float, float, float, float]] = []  # region x0, x1, y0, y1 and box height
+        for x0, y0, x1, y1 in cand:
+            h = y1 - y0
+            cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+            # a box whose centre and scale an earlier search already covered adds nothing (wide obstacles give
+            # many overlapping windows)
+            if any(a + 0.5 * (x1 - x0) <= cx <= b - 0.5 * (x1 - x0) and c <= cy <= d and lo * hs <= h <= hi * hs
+                   for a, b, c, d, hs in searched):
+                continue
+            rx0, rx1 = int(max(0, x0 - margin * h)), int(min(W, np.ceil(x1 + margin * h)))
+            ry0, ry1 = int(max(0, y0 - 0.2 * h)), int(min(H, np.ceil(y1 + 0.2 * h)))
+            if rx1 - rx0 < 2 or ry1 - ry0 < 2 or h <= 0:
+                continue
+            searched.append((rx0, rx1, ry0 + 0.5 * h, ry1 - 0.5 * h, h))
+            s = person / h
+            crop = np.ascontiguousarray(cv2.resize(img[ry0:ry1, rx0:rx1], None, fx=s, fy=s,
+                                                   interpolation=cv2.INTER_LINEAR))
+            r = self._result(local.detect(crop))
+            if len(r):
+                found_boxes.append(r.boxes / s + [rx0, ry0, rx0, ry0])
+                found_scores.append(r.scores)
+        if not found_boxes:
+            return []
+        b, sc = np.concatenate(found_boxes), np.concatenate(found_scores)
+        keep = non_maximum_suppression(b, sc, self.config.nms_iou)
+        return HOGResult(boxes=b[keep], windows=b[keep], svm_scores=sc[keep], scores=sc[keep]).detections()

@@ -9,6 +9,7 @@ imports nothing above it (no grid, sim, ...):
 * TUM trajectories: :func:`read_tum`, :func:`write_tum`
 * ROS map_server maps: :func:`read_map_server`, :func:`write_map_server`
 * TUM RGB-D sequences: :func:`read_tum_rgbd`, :class:`TumRgbdWriter`
+* KITTI-style stereo calibration (``calib.txt``): :func:`read_stereo_calib`
 """
 from __future__ import annotations
 
@@ -25,6 +26,7 @@ _LAZY = {
     "MapServerMap": "mapserver", "read_map_server": "mapserver", "write_map_server": "mapserver",
     "Intrinsics": "tum_rgbd", "TumRgbdSequence": "tum_rgbd", "TumRgbdWriter": "tum_rgbd",
     "read_tum_rgbd": "tum_rgbd",
+    "StereoCalibration": "kitti", "read_stereo_calib": "kitti",
 }
 
 __all__ = ["atomic_write", "atomic_write_bytes", *_LAZY]

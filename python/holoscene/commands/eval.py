@@ -1,0 +1,40 @@
+"""``holoscene eval detect SEQ_DIR --json metrics.json``: pedestrian detection on a simulated street sequence,
+stereo hypotheses + HOG against the full-image HOG, AP at IoU 0.5 (VOC all-point) and time per frame."""
+from __future__ import annotations
+
+from ._options import ConfigOptions
+
+
+def register(sub) -> None:
+    from ..pipelines.eval_detect import EvalDetectConfig
+
+    p = sub.add_parser("eval", help="evaluate a stage against the simulator's ground truth",
+                       description="Evaluate a stage against the simulator's ground truth.")
+    what = p.add_subparsers(dest="what", metavar="STAGE", required=True)
+    d = what.add_parser("detect", help="pedestrian detection on a street sequence (AP, precision, recall, ms)",
+                        description=__doc__.splitlines()[0].replace("``", ""))
+    d.add_argument("sequence", metavar="SEQ_DIR", help="street sequence (holoscene sim street)")
+    d.add_argument("--json", default=None, metavar="FILE", help="write the metrics JSON here")
+    opts = ConfigOptions(d, EvalDetectConfig, "eval detect")
+    opts.add("--max-frames", "max_frames", "evaluate at most this many frames", default_text="all")
+    opts.add("--iou", "iou", "IoU of a correct detection")
+    d.add_argument("--no-progress", action="store_true", help="no progress bar")
+    d.set_defaults(func=run_detect, options=opts)
+
+
+def run_detect(args) -> int:
+    from ..pipelines.eval_detect import run_eval_detect
+
+    cfg = args.options.config(args)
+    m = run_eval_detect(args.sequence, args.json, cfg, progress=not args.no_progress)
+    for name, block in (("stereo hypotheses + HOG", m["classes"]), ("full-image HOG", m["sliding_window"])):
+        c = block["pedestrian"]
+        print(f"{name:<24} pedestrian AP {c['ap']:.3f}  precision {c['precision']:.3f}  recall {c['recall']:.3f}"
+              f"  ({c['num_gt']} GT, {c['num_detections']} detections)")
+    ms = m["ms_per_frame"]
+    print(f"ms per frame: hypotheses {ms['hypotheses']:.1f} (shared: SGM {ms['sgm']:.1f}, ground {ms['ground']:.1f}), "
+          f"sliding window "
+          f"{ms['sliding_window']:.1f}: {m['speedup']:.1f}x; {m['frames']} frames")
+    if args.json:
+        print(f"wrote {args.json}")
+    return 0

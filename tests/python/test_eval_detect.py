@@ -1,0 +1,40 @@
+"""``holoscene eval detect`` on a small pedestrian-rich street sequence: the metrics file, its consistency
+(both modes see the same GT), and clear errors (AP itself is tested in test_detect_evaluate.py)."""
+import json
+
+import pytest
+
+from holoscene.cli import main
+
+
+@pytest.fixture(scope="module")
+def street(tmp_path_factory):
+    out = tmp_path_factory.mktemp("eval") / "seq"
+    cfg = out.parent / "peds.yaml"
+    cfg.write_text("n_pedestrians: 40\nn_parked_fill: 0.3\n")
+    assert main(["sim", "street", "--config", str(cfg), "--frames", "3", "--seed", "11", "--out", str(out),
+                 "--no-progress"]) == 0
+    return out
+
+
+def test_eval_detect_writes_consistent_metrics(street, tmp_path, capsys):
+    dst = tmp_path / "m.json"
+    assert main(["eval", "detect", str(street), "--json", str(dst), "--no-progress"]) == 0
+    m = json.loads(dst.read_text())
+    assert m["frames"] == 3
+    for block in (m["classes"], m["sliding_window"]):
+        c = block["pedestrian"]
+        assert 0.0 <= c["ap"] <= 1.0 and 0.0 <= c["precision"] <= 1.0 and 0.0 <= c["recall"] <= 1.0
+        assert c["num_gt"] == m["classes"]["pedestrian"]["num_gt"] > 0
+    assert set(m["ms_per_frame"]) == {"sgm", "ground", "hypotheses", "sliding_window"}
+    assert all(v > 0 for v in m["ms_per_frame"].values())
+    assert m["config"]["threshold"] == 0.0
+    out = capsys.readouterr().out
+    assert "stereo hypotheses + HOG" in out and "full-image HOG" in out
+
+
+def test_eval_detect_bad_input(tmp_path, capsys):
+    assert main(["eval", "detect", str(tmp_path), "--no-progress"]) == 2
+    assert "calib" in capsys.readouterr().err
+    assert main(["eval", "detect", str(tmp_path), "--iou", "2", "--no-progress"]) == 2
+    assert "--iou: must be <= 1" in capsys.readouterr().err
