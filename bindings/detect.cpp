@@ -110,6 +110,7 @@ void init_detect(py::module_& m) {
         return out;
       }, py::arg("image"), py::arg("tag_size"), py::arg("fx"), py::arg("fy"), py::arg("cx"), py::arg("cy"),
       "Detect tags and estimate their poses (T_cam_tag, pose_error) for a black-square side tag_size (m).");
+  init_detect_bow(sub);
 }
 
 }  // namespace holoscene::bindings

@@ -9,4 +9,5 @@ void init_grid(pybind11::module_& m);
 void init_registration(pybind11::module_& m);
 void init_sim(pybind11::module_& m);
 void init_detect(pybind11::module_& m);
+void init_detect_bow(pybind11::module_& detect);  // called by init_detect
 }  // namespace holoscene::bindings

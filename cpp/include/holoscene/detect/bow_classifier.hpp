@@ -1,0 +1,107 @@
+#pragma once
+/// @file bow_classifier.hpp
+/// Bag-of-visual-words image-crop classifier (OpenCV features2d + ml): dense descriptors on a grid of a
+/// crop resized to a fixed square, a k-means vocabulary, a normalised word histogram and a two-class SVM.
+/// Used to verify vehicle hypotheses (holoscene.detect.vehicle). This header uses cv::Mat and the STL only.
+///
+/// Pipeline of one crop:
+///   1. grey (RGB input is converted with the ITU-R 601 weights), resized to crop_size x crop_size (INTER_AREA
+///      when shrinking, INTER_LINEAR when enlarging);
+///   2. keypoints on a regular grid: centres at patch_size/2 + k * grid_step (both axes) while the patch fits
+///      inside the crop, all of diameter patch_size and angle 0 (no rotation invariance: vehicles are
+///      upright), described by SIFT (128 floats) or ORB (256 bits, unpacked to 256 floats 0/1 so that the
+///      k-means L2 distance is the Hamming distance);
+///   3. each descriptor votes for its nearest visual word (L2); the histogram is divided by the number of
+///      descriptors (term frequencies, L1 = 1) and square-rooted (Hellinger map, unit L2 norm);
+///   4. a cv::ml::SVM (C_SVC; kernel rbf, linear or chi2) gives a signed decision value d, d > 0 = positive
+///      class (label 1); the score is the logistic sigmoid 1 / (1 + exp(-score_scale * d)), a monotone
+///      probability-like value in (0, 1) (not calibrated: 0.5 is the SVM's decision boundary).
+///
+/// Training is reproducible: cv::theRNG() of the calling thread is seeded with `seed` before the descriptor
+/// subsampling, the k-means++ initialisation and the SVM (trainAuto's fold split), and every step runs on
+/// the calling thread's RNG, so the same crops, labels and config give the same model bytes.
+
+#include <opencv2/core.hpp>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace cv::ml {
+class SVM;
+}
+
+namespace holoscene::detect {
+
+/// Parameters of a BowClassifier (validate() owns every range rule).
+struct BowConfig {
+  int vocabulary_size = 150;       ///< number of visual words (k of k-means), >= 2
+  std::string descriptor = "sift"; ///< "sift" (128 floats) or "orb" (256 bits)
+  int crop_size = 64;              ///< crops are resized to crop_size x crop_size pixels (16..512)
+  int grid_step = 8;               ///< distance of neighbouring grid keypoints in pixels (>= 1)
+  int patch_size = 16;             ///< keypoint diameter in pixels (>= 4, <= crop_size)
+  int max_kmeans_descriptors = 60000;  ///< k-means runs on at most this many descriptors (seeded subsample)
+  int kmeans_iterations = 50;      ///< k-means iterations (>= 1)
+  int kmeans_attempts = 1;         ///< k-means restarts, the most compact is kept (>= 1)
+  std::string svm_kernel = "rbf";  ///< "rbf", "linear" or "chi2"
+  double svm_c = 10.0;             ///< SVM C (> 0); ignored with svm_auto
+  double svm_gamma = 1.0;          ///< kernel gamma (> 0; rbf and chi2); ignored with svm_auto
+  bool svm_auto = false;           ///< choose C (and gamma) by 5-fold cross-validation (cv::ml::SVM::trainAuto)
+  double score_scale = 2.0;        ///< score = sigmoid(score_scale * decision value), > 0
+  std::uint64_t seed = 0;          ///< seed of cv::theRNG() for the whole training
+
+  /// Throws std::invalid_argument naming the field ("vocabulary_size must be >= 2, got 1").
+  void validate() const;
+};
+
+/// A trained bag-of-words classifier: vocabulary (vocabulary_size x descriptor length, CV_32F) + SVM.
+/// Const methods are safe to call from several threads at once.
+class BowClassifier {
+ public:
+  /// Train on `crops` (CV_8UC1 grey or CV_8UC3 RGB, any size >= 1x1) with `labels` (1 = positive, 0 =
+  /// negative; both classes present). Throws std::invalid_argument for empty inputs, mismatched counts,
+  /// bad labels or types, or a vocabulary larger than the number of descriptors.
+  static BowClassifier train(const std::vector<cv::Mat>& crops, const std::vector<int>& labels,
+                             const BowConfig& config);
+
+  /// Load a model written by save(). Throws std::runtime_error naming the path if the file cannot be
+  /// opened, and std::invalid_argument naming the path if its content is not a holoscene BoW model.
+  static BowClassifier load(const std::string& path);
+
+  /// Write vocabulary, SVM and config to one OpenCV FileStorage file (YAML for .yml/.yaml; matrices as
+  /// base64 blocks, so floats round-trip exactly). Writes to `path`.tmp and renames it over `path`.
+  /// Throws std::runtime_error naming the path when it cannot be written.
+  void save(const std::string& path) const;
+
+  /// Normalised word histogram (1 x vocabulary_size, CV_32F) of one crop.
+  cv::Mat histogram(const cv::Mat& crop) const;
+  /// Histograms of many crops, one row each (N x vocabulary_size, CV_32F).
+  cv::Mat histograms(const std::vector<cv::Mat>& crops) const;
+  /// Signed SVM decision value per crop (> 0: positive class).
+  std::vector<double> decision(const std::vector<cv::Mat>& crops) const;
+  /// sigmoid(score_scale * decision) per crop, in (0, 1).
+  std::vector<double> score(const std::vector<cv::Mat>& crops) const;
+  /// Scores of the boxes (x0, y0, x1, y1 in pixels, x1/y1 exclusive) of one image. Boxes are clipped to the
+  /// image; a box with no pixel inside throws std::invalid_argument naming its index.
+  std::vector<double> score_boxes(const cv::Mat& image, const std::vector<cv::Vec4d>& boxes) const;
+
+  const BowConfig& config() const { return config_; }
+  const cv::Mat& vocabulary() const { return vocabulary_; }
+  int vocabulary_size() const { return vocabulary_.rows; }
+  /// Number of SVM support vectors (1 for a linear SVM, whose vectors OpenCV compresses).
+  int support_vector_count() const;
+
+ private:
+  BowClassifier() = default;
+  cv::Mat descriptors(const cv::Mat& crop) const;
+  BowConfig config_;
+  cv::Mat vocabulary_;            // K x D, CV_32F
+  std::shared_ptr<cv::ml::SVM> svm_;
+};
+
+/// The crop an image box gives: the box clipped to the image (rounded outwards to whole pixels), as a view
+/// into `image`. Throws std::invalid_argument if nothing of the box is inside the image.
+cv::Mat crop_box(const cv::Mat& image, const cv::Vec4d& box);
+
+}  // namespace holoscene::detect
