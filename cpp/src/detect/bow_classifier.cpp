@@ -49,12 +49,16 @@ cv::Mat normalise_crop(const cv::Mat& crop, int size) {
   return out;
 }
 
+// Grid keypoints whose descriptor window is patch_size pixels wide. OpenCV's SIFT (calcSIFTDescriptor at
+// octave 0) makes each of its 4x4 cells 3 * (size / 2) pixels wide, so the window is 6 * size pixels and
+// size = patch_size / 6; ORB's sampling pattern spans patchSize pixels itself.
 std::vector<cv::KeyPoint> grid_keypoints(const BowConfig& c) {
   std::vector<cv::KeyPoint> kps;
   const float half = c.patch_size / 2.0f;
+  const float size = c.descriptor == "sift" ? c.patch_size / 6.0f : static_cast<float>(c.patch_size);
   for (float y = half; y + half <= c.crop_size + 1e-3f; y += c.grid_step)
     for (float x = half; x + half <= c.crop_size + 1e-3f; x += c.grid_step)
-      kps.emplace_back(cv::Point2f(x - 0.5f, y - 0.5f), static_cast<float>(c.patch_size), 0.0f);
+      kps.emplace_back(cv::Point2f(x - 0.5f, y - 0.5f), size, 0.0f);
   return kps;
 }
 
@@ -129,9 +133,12 @@ cv::Mat BowClassifier::descriptors(const cv::Mat& crop) const {
 
 cv::Mat BowClassifier::histogram(const cv::Mat& crop) const {
   check_crop(crop, "crop");
+  return words_histogram(descriptors(crop));
+}
+
+cv::Mat BowClassifier::words_histogram(const cv::Mat& desc) const {
   const int K = vocabulary_.rows;
   cv::Mat hist = cv::Mat::zeros(1, K, CV_32F);
-  cv::Mat desc = descriptors(crop);
   if (desc.empty()) return hist;
   // Nearest word of each descriptor (squared L2; ties go to the lower index).
   cv::Mat dist;
@@ -242,7 +249,9 @@ BowClassifier BowClassifier::train(const std::vector<cv::Mat>& crops, const std:
              config.kmeans_attempts, cv::KMEANS_PP_CENTERS, clf.vocabulary_);
   clf.vocabulary_.convertTo(clf.vocabulary_, CV_32F);
 
-  cv::Mat samples = clf.histograms(crops);
+  cv::Mat samples(static_cast<int>(crops.size()), config.vocabulary_size, CV_32F);
+  detail::parallel_for(0, static_cast<int>(crops.size()),
+                       [&](int i) { clf.words_histogram(per_crop[i]).copyTo(samples.row(i)); }, 8, 32);
   cv::Mat responses(static_cast<int>(labels.size()), 1, CV_32S);
   for (size_t i = 0; i < labels.size(); ++i) responses.at<int>(static_cast<int>(i)) = labels[i];
 

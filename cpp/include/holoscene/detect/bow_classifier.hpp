@@ -41,8 +41,8 @@ struct BowConfig {
   int crop_size = 64;              ///< crops are resized to crop_size x crop_size pixels (16..512)
   int grid_step = 8;               ///< distance of neighbouring grid keypoints in pixels (>= 1)
   int patch_size = 16;             ///< keypoint diameter in pixels (>= 4, <= crop_size)
-  int max_kmeans_descriptors = 60000;  ///< k-means runs on at most this many descriptors (seeded subsample)
-  int kmeans_iterations = 50;      ///< k-means iterations (>= 1)
+  int max_kmeans_descriptors = 20000;  ///< k-means runs on at most this many descriptors (seeded subsample)
+  int kmeans_iterations = 30;      ///< k-means iterations (>= 1)
   int kmeans_attempts = 1;         ///< k-means restarts, the most compact is kept (>= 1)
   std::string svm_kernel = "rbf";  ///< "rbf", "linear" or "chi2"
   double svm_c = 10.0;             ///< SVM C (> 0); ignored with svm_auto
@@ -95,6 +95,7 @@ class BowClassifier {
  private:
   BowClassifier() = default;
   cv::Mat descriptors(const cv::Mat& crop) const;
+  cv::Mat words_histogram(const cv::Mat& descriptors) const;
   BowConfig config_;
   cv::Mat vocabulary_;            // K x D, CV_32F
   std::shared_ptr<cv::ml::SVM> svm_;
