@@ -66,6 +66,7 @@ void init_detect_bow(py::module_& detect) {
       .def_readwrite("crop_size", &BowConfig::crop_size)
       .def_readwrite("grid_step", &BowConfig::grid_step)
       .def_readwrite("patch_size", &BowConfig::patch_size)
+      .def_readwrite("pyramid_levels", &BowConfig::pyramid_levels)
       .def_readwrite("max_kmeans_descriptors", &BowConfig::max_kmeans_descriptors)
       .def_readwrite("kmeans_iterations", &BowConfig::kmeans_iterations)
       .def_readwrite("kmeans_attempts", &BowConfig::kmeans_attempts)
@@ -103,10 +104,10 @@ void init_detect_bow(py::module_& detect) {
           py::gil_scoped_release release;
           h = self.histograms(mats);
         }
-        py::array_t<float> out({static_cast<py::ssize_t>(h.rows), static_cast<py::ssize_t>(self.vocabulary_size())});
+        py::array_t<float> out({static_cast<py::ssize_t>(h.rows), static_cast<py::ssize_t>(self.feature_size())});
         if (h.rows) std::memcpy(out.mutable_data(), h.data, h.total() * sizeof(float));
         return out;
-      }, py::arg("crops"), "(N, K) float32 normalised word histograms (releases the GIL).")
+      }, py::arg("crops"), "(N, feature_size) float32 normalised word histograms (releases the GIL).")
       .def("decision", [](const BowClassifier& self, const py::sequence& crops) {
         std::vector<cv::Mat> mats = crops_copy(crops);
         std::vector<double> d;
@@ -140,6 +141,7 @@ void init_detect_bow(py::module_& detect) {
       "(N,) scores of (N, 4) float64 boxes [x0, y0, x1, y1] of one uint8 image (releases the GIL).")
       .def_property_readonly("config", &BowClassifier::config)
       .def_property_readonly("vocabulary_size", &BowClassifier::vocabulary_size)
+      .def_property_readonly("feature_size", &BowClassifier::feature_size)
       .def_property_readonly("support_vector_count", &BowClassifier::support_vector_count)
       .def_property_readonly("vocabulary", [](const BowClassifier& self) {
         const cv::Mat& v = self.vocabulary();

@@ -78,6 +78,8 @@ void BowConfig::validate() const {
           "descriptor must be one of 'sift', 'orb', got '" + descriptor + "'");
   require(crop_size >= 16 && crop_size <= 512, "crop_size must be in [16, 512], got " + std::to_string(crop_size));
   require(grid_step >= 1, "grid_step must be >= 1, got " + std::to_string(grid_step));
+  require(pyramid_levels >= 1 && pyramid_levels <= 3,
+          "pyramid_levels must be in [1, 3], got " + std::to_string(pyramid_levels));
   require(patch_size >= 4, "patch_size must be >= 4, got " + std::to_string(patch_size));
   require(patch_size <= crop_size, "patch_size must be <= crop_size (" + std::to_string(crop_size) + "), got " +
                                        std::to_string(patch_size));
@@ -106,7 +108,7 @@ cv::Mat crop_box(const cv::Mat& image, const cv::Vec4d& box) {
   return image(cv::Rect(x0, y0, x1 - x0, y1 - y0));
 }
 
-cv::Mat BowClassifier::descriptors(const cv::Mat& crop) const {
+BowClassifier::Features BowClassifier::features(const cv::Mat& crop) const {
   cv::Mat img = normalise_crop(crop, config_.crop_size);
   std::vector<cv::KeyPoint> kps = grid_keypoints(config_);
   cv::Mat desc;
@@ -128,51 +130,97 @@ cv::Mat BowClassifier::descriptors(const cv::Mat& crop) const {
     }
   }
   if (desc.type() != CV_32F && !desc.empty()) desc.convertTo(desc, CV_32F);
-  return desc;
+  Features f;
+  f.desc = desc;
+  f.pts.reserve(kps.size());
+  for (const auto& kp : kps) f.pts.push_back(kp.pt);  // compute() keeps only the described keypoints
+  return f;
+}
+
+int BowClassifier::feature_size() const {
+  int cells = 0;
+  for (int l = 0; l < config_.pyramid_levels; ++l) cells += 1 << (2 * l);
+  return vocabulary_.rows * cells;
 }
 
 cv::Mat BowClassifier::histogram(const cv::Mat& crop) const {
   check_crop(crop, "crop");
-  return words_histogram(descriptors(crop));
+  return words_histogram(features(crop));
 }
 
-cv::Mat BowClassifier::words_histogram(const cv::Mat& desc) const {
+cv::Mat BowClassifier::words_histogram(const Features& f) const {
   const int K = vocabulary_.rows;
-  cv::Mat hist = cv::Mat::zeros(1, K, CV_32F);
-  if (desc.empty()) return hist;
+  const int L = config_.pyramid_levels;
+  cv::Mat hist = cv::Mat::zeros(1, feature_size(), CV_32F);
+  if (f.desc.empty()) return hist;
   // Nearest word of each descriptor (squared L2; ties go to the lower index).
   cv::Mat dist;
-  cv::batchDistance(desc, vocabulary_, dist, CV_32F, cv::noArray(), cv::NORM_L2SQR);
+  cv::batchDistance(f.desc, vocabulary_, dist, CV_32F, cv::noArray(), cv::NORM_L2SQR);
   float* h = hist.ptr<float>(0);
+  std::vector<int> count(hist.cols / K, 0);
   for (int r = 0; r < dist.rows; ++r) {
     const float* d = dist.ptr<float>(r);
-    h[std::min_element(d, d + K) - d] += 1.0f;
+    const int word = static_cast<int>(std::min_element(d, d + K) - d);
+    int base = 0;  // first cell of level l
+    for (int l = 0; l < L; ++l) {
+      const int n = 1 << l;
+      const int cx = std::min(n - 1, static_cast<int>((f.pts[r].x + 0.5f) * n / config_.crop_size));
+      const int cy = std::min(n - 1, static_cast<int>((f.pts[r].y + 0.5f) * n / config_.crop_size));
+      const int cell = base + cy * n + cx;
+      h[cell * K + word] += 1.0f;
+      ++count[cell];
+      base += n * n;
+    }
   }
-  const float n = static_cast<float>(desc.rows);
-  for (int k = 0; k < K; ++k) h[k] = std::sqrt(h[k] / n);
+  const float norm = 1.0f / std::sqrt(static_cast<float>(count.size()));
+  for (size_t cell = 0; cell < count.size(); ++cell) {
+    if (!count[cell]) continue;
+    const float n = static_cast<float>(count[cell]);
+    for (int k = 0; k < K; ++k) h[cell * K + k] = std::sqrt(h[cell * K + k] / n) * norm;
+  }
   return hist;
 }
 
 cv::Mat BowClassifier::histograms(const std::vector<cv::Mat>& crops) const {
   for (size_t i = 0; i < crops.size(); ++i) check_crop(crops[i], crop_name(i));
-  cv::Mat out(static_cast<int>(crops.size()), vocabulary_.rows, CV_32F);
+  cv::Mat out(static_cast<int>(crops.size()), feature_size(), CV_32F);
   detail::parallel_for(0, static_cast<int>(crops.size()), [&](int i) { histogram(crops[i]).copyTo(out.row(i)); },
                        8, 32);
   return out;
 }
 
+double BowClassifier::raw_decision(const float* x) const {
+  const int F = support_vectors_.cols;
+  const double gamma = config_.svm_gamma;
+  double sum = -rho_;
+  for (int i = 0; i < support_vectors_.rows; ++i) {
+    const float* v = support_vectors_.ptr<float>(i);
+    double k = 0.0;
+    if (config_.svm_kernel == "linear") {
+      for (int j = 0; j < F; ++j) k += static_cast<double>(v[j]) * x[j];
+    } else if (config_.svm_kernel == "rbf") {
+      for (int j = 0; j < F; ++j) {
+        const double d = static_cast<double>(v[j]) - x[j];
+        k += d * d;
+      }
+      k = std::exp(-gamma * k);
+    } else {  // chi2, as OpenCV: exp(-gamma * sum (x - y)^2 / (x + y)), 0/0 terms 0
+      for (int j = 0; j < F; ++j) {
+        const double a = v[j], b = x[j], s = a + b;
+        if (s > 0) k += (a - b) * (a - b) / s;
+      }
+      k = std::exp(-gamma * k);
+    }
+    sum += alpha_.at<double>(i) * k;
+  }
+  return sign_ * sum;
+}
+
 std::vector<double> BowClassifier::decision(const std::vector<cv::Mat>& crops) const {
   if (crops.empty()) return {};
   cv::Mat samples = histograms(crops);
-  cv::Mat labels, raw;
-  svm_->predict(samples, labels);
-  svm_->predict(samples, raw, cv::ml::StatModel::RAW_OUTPUT);
-  // The raw value's sign convention depends on OpenCV's class order; the predicted label fixes it.
   std::vector<double> out(crops.size());
-  for (int i = 0; i < samples.rows; ++i) {
-    const double d = std::abs(static_cast<double>(raw.at<float>(i)));
-    out[i] = labels.at<float>(i) > 0.5f ? d : -d;
-  }
+  for (int i = 0; i < samples.rows; ++i) out[i] = raw_decision(samples.ptr<float>(i));
   return out;
 }
 
@@ -196,7 +244,7 @@ std::vector<double> BowClassifier::score_boxes(const cv::Mat& image, const std::
   return score(crops);
 }
 
-int BowClassifier::support_vector_count() const { return svm_ ? svm_->getSupportVectors().rows : 0; }
+int BowClassifier::support_vector_count() const { return support_vectors_.rows; }
 
 BowClassifier BowClassifier::train(const std::vector<cv::Mat>& crops, const std::vector<int>& labels,
                                    const BowConfig& config) {
@@ -221,11 +269,13 @@ BowClassifier BowClassifier::train(const std::vector<cv::Mat>& crops, const std:
   clf.config_ = config;
 
   // Descriptors of every crop (parallel; each crop's descriptors do not depend on the thread count).
-  std::vector<cv::Mat> per_crop(crops.size());
-  detail::parallel_for(0, static_cast<int>(crops.size()), [&](int i) { per_crop[i] = clf.descriptors(crops[i]); },
+  std::vector<Features> per_crop(crops.size());
+  detail::parallel_for(0, static_cast<int>(crops.size()), [&](int i) { per_crop[i] = clf.features(crops[i]); },
                        8, 32);
+  std::vector<cv::Mat> descs;
+  for (const auto& f : per_crop) descs.push_back(f.desc);
   cv::Mat all;
-  cv::vconcat(per_crop, all);
+  cv::vconcat(descs, all);
   require(all.rows >= config.vocabulary_size,
           "vocabulary_size (" + std::to_string(config.vocabulary_size) + ") must not exceed the number of " +
               "descriptors of the crops (" + std::to_string(all.rows) + ")");
@@ -249,7 +299,7 @@ BowClassifier BowClassifier::train(const std::vector<cv::Mat>& crops, const std:
              config.kmeans_attempts, cv::KMEANS_PP_CENTERS, clf.vocabulary_);
   clf.vocabulary_.convertTo(clf.vocabulary_, CV_32F);
 
-  cv::Mat samples(static_cast<int>(crops.size()), config.vocabulary_size, CV_32F);
+  cv::Mat samples(static_cast<int>(crops.size()), clf.feature_size(), CV_32F);
   detail::parallel_for(0, static_cast<int>(crops.size()),
                        [&](int i) { clf.words_histogram(per_crop[i]).copyTo(samples.row(i)); }, 8, 32);
   cv::Mat responses(static_cast<int>(labels.size()), 1, CV_32S);
@@ -272,7 +322,23 @@ BowClassifier BowClassifier::train(const std::vector<cv::Mat>& crops, const std:
     ok = svm->train(data);
   }
   if (!ok || !svm->isTrained()) throw std::runtime_error("SVM training failed");
-  clf.svm_ = svm;
+  clf.support_vectors_ = svm->getSupportVectors();
+  cv::Mat alpha, svidx;
+  clf.rho_ = svm->getDecisionFunction(0, alpha, svidx);
+  alpha.convertTo(clf.alpha_, CV_64F);
+  clf.alpha_ = clf.alpha_.reshape(1, clf.alpha_.total() ? static_cast<int>(clf.alpha_.total()) : 0);
+  {  // the vectors of the (only) decision function, in the order of its weights
+    cv::Mat all_sv = clf.support_vectors_, sv(static_cast<int>(svidx.total()), all_sv.cols, CV_32F);
+    for (int i = 0; i < sv.rows; ++i) all_sv.row(svidx.at<int>(i)).copyTo(sv.row(i));
+    clf.support_vectors_ = sv;
+  }
+  // Fix the sign with OpenCV's own predictions on the training set: positive = label 1.
+  cv::Mat predicted;
+  svm->predict(samples, predicted);
+  int agree = 0;
+  for (int i = 0; i < samples.rows; ++i)
+    agree += (clf.raw_decision(samples.ptr<float>(i)) > 0) == (predicted.at<float>(i) > 0.5f);
+  if (2 * agree < samples.rows) clf.sign_ = -1.0;
   return clf;
 }
 
@@ -289,16 +355,15 @@ void BowClassifier::save(const std::string& path) const {
     fs << "format" << kFormat << "version" << kVersion;
     fs << "config" << "{";
     fs << "vocabulary_size" << c.vocabulary_size << "descriptor" << c.descriptor << "crop_size" << c.crop_size
-       << "grid_step" << c.grid_step << "patch_size" << c.patch_size << "max_kmeans_descriptors"
+       << "grid_step" << c.grid_step << "patch_size" << c.patch_size << "pyramid_levels" << c.pyramid_levels << "max_kmeans_descriptors"
        << c.max_kmeans_descriptors << "kmeans_iterations" << c.kmeans_iterations << "kmeans_attempts"
        << c.kmeans_attempts << "svm_kernel" << c.svm_kernel << "svm_c" << c.svm_c << "svm_gamma" << c.svm_gamma
        << "svm_auto" << static_cast<int>(c.svm_auto) << "score_scale" << c.score_scale
        << "seed" << std::to_string(c.seed);
     fs << "}";
     fs << "vocabulary" << vocabulary_;
-    fs << "svm" << "{";
-    svm_->write(fs);
-    fs << "}";
+    fs << "svm" << "{" << "rho" << rho_ << "sign" << sign_ << "alpha" << alpha_ << "support_vectors"
+       << support_vectors_ << "}";
     fs.release();
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
@@ -334,6 +399,7 @@ BowClassifier BowClassifier::load(const std::string& path) {
     c["crop_size"] >> k.crop_size;
     c["grid_step"] >> k.grid_step;
     c["patch_size"] >> k.patch_size;
+    c["pyramid_levels"] >> k.pyramid_levels;
     c["max_kmeans_descriptors"] >> k.max_kmeans_descriptors;
     c["kmeans_iterations"] >> k.kmeans_iterations;
     c["kmeans_attempts"] >> k.kmeans_attempts;
@@ -362,12 +428,18 @@ BowClassifier BowClassifier::load(const std::string& path) {
                                   std::to_string(dim) + " float32");
     cv::FileNode s = fs["svm"];
     if (!s.isMap()) throw std::invalid_argument(bad + "no svm");
-    cv::Ptr<cv::ml::SVM> svm = cv::ml::SVM::create();
-    svm->read(s);
-    if (!svm->isTrained() || svm->getVarCount() != k.vocabulary_size)
-      throw std::invalid_argument(bad + "the svm is not trained on " + std::to_string(k.vocabulary_size) +
-                                  "-word histograms");
-    clf.svm_ = svm;
+    s["rho"] >> clf.rho_;
+    s["sign"] >> clf.sign_;
+    s["alpha"] >> clf.alpha_;
+    s["support_vectors"] >> clf.support_vectors_;
+    const int F = clf.feature_size();
+    if (clf.support_vectors_.type() != CV_32F || clf.support_vectors_.cols != F || clf.support_vectors_.rows < 1)
+      throw std::invalid_argument(bad + "svm support_vectors must be n x " + std::to_string(F) + " float32");
+    if (clf.alpha_.type() != CV_64F || clf.alpha_.cols != 1 || clf.alpha_.rows != clf.support_vectors_.rows)
+      throw std::invalid_argument(bad + "svm alpha must be " + std::to_string(clf.support_vectors_.rows) +
+                                  " x 1 float64");
+    if (!(clf.sign_ == 1.0 || clf.sign_ == -1.0) || !std::isfinite(clf.rho_))
+      throw std::invalid_argument(bad + "svm sign must be +1 or -1 and rho finite");
   } catch (const cv::Exception& e) {
     throw std::invalid_argument(bad + e.msg);
   }

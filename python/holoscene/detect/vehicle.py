@@ -67,7 +67,8 @@ DEFAULT_MODEL_RECIPE = {"frames": 40, "seeds": (101, 102, 103)}
 VEHICLE_CLASSES = ("car", "van", "truck")
 NEGATIVE_CLASSES = ("pedestrian", "tree", "pole", "building")
 
-_CORE_FIELDS = ("vocabulary_size", "descriptor", "crop_size", "grid_step", "patch_size", "max_kmeans_descriptors",
+_CORE_FIELDS = ("vocabulary_size", "descriptor", "crop_size", "grid_step", "patch_size", "pyramid_levels",
+                "max_kmeans_descriptors",
                 "kmeans_iterations", "kmeans_attempts", "svm_kernel", "svm_c", "svm_gamma", "svm_auto",
                 "score_scale", "seed")
 
@@ -80,11 +81,12 @@ class VehicleClassifierConfig(Config):
     descriptor: Literal["sift", "orb"] = option("sift", doc="dense descriptor on the keypoint grid")
     crop_size: int = option(64, ge=16, le=512, doc="crops are resized to this square size (pixels)")
     grid_step: int = option(8, ge=1, doc="pixels between grid keypoints")
-    patch_size: int = option(16, ge=4, doc="keypoint diameter in pixels")
+    patch_size: int = option(16, ge=4, doc="descriptor window side in pixels")
+    pyramid_levels: int = option(2, ge=1, le=3, doc="spatial pyramid levels (level l: 2^l x 2^l cells)")
     max_kmeans_descriptors: int = option(20000, ge=2, doc="k-means runs on a seeded subsample of this size")
     kmeans_iterations: int = option(30, ge=1)
     kmeans_attempts: int = option(1, ge=1)
-    svm_kernel: Literal["rbf", "linear", "chi2"] = "rbf"
+    svm_kernel: Literal["linear", "rbf", "chi2"] = option("linear", doc="SVM kernel (linear: the model is one weight vector)")
     svm_c: float = option(10.0, gt=0, doc="SVM C (ignored with svm_auto)")
     svm_gamma: float = option(1.0, gt=0, doc="rbf/chi2 kernel gamma (ignored with svm_auto)")
     svm_auto: bool = option(False, doc="choose C and gamma by 5-fold cross-validation (slow)")
