@@ -40,7 +40,7 @@ from typing import Literal, Sequence
 import numpy as np
 
 from .. import _core
-from ..config import Config, ConfigError, option
+from ..config import Config, option
 from .detection import Detection
 
 __all__ = [
@@ -51,6 +51,7 @@ __all__ = [
     "VehicleCrops",
     "vehicle_crops",
     "train_vehicle_classifier",
+    "TrainResult",
     "DEFAULT_MODEL",
     "DEFAULT_MODEL_RECIPE",
     "VEHICLE_CLASSES",
@@ -396,6 +397,7 @@ class TrainResult:
 
     classifier: VehicleClassifier
     n_train: int
+    n_train_positives: int
     n_validation: int
     train_accuracy: float
     validation_accuracy: float
@@ -431,4 +433,4 @@ def train_vehicle_classifier(seq_dirs: Sequence[str | os.PathLike],
     seconds = time.perf_counter() - t0
     tr_acc, _, _ = _metrics(train.labels, clf.predict(train.crops))
     va = _metrics(held.labels, clf.predict(held.crops)) if len(held) else (math.nan,) * 3
-    return TrainResult(clf, len(train), len(held), tr_acc, *va, seconds)
+    return TrainResult(clf, len(train), int(train.labels.sum()), len(held), tr_acc, *va, seconds)

@@ -1,0 +1,59 @@
+"""``holoscene train``: train the learned stages on simulated data.
+
+* ``holoscene train vehicle-classifier DATA... --out model.yml``: the bag-of-visual-words vehicle verifier
+  (:mod:`holoscene.detect.vehicle`) on crops of simulated street sequences (``holoscene sim street``); prints
+  train/validation accuracy and writes the model and, beside it, ``<model stem>.config.yaml`` (the config used).
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ._options import ConfigOptions
+
+
+def register(sub) -> None:
+    from ..detect.vehicle import VehicleTrainConfig
+
+    p = sub.add_parser("train", help="train learned stages (vehicle-classifier) on simulated data",
+                       description="Train learned stages on simulated data.")
+    models = p.add_subparsers(dest="model", metavar="MODEL", required=True)
+
+    v = models.add_parser("vehicle-classifier", help="bag-of-visual-words vehicle verifier (SIFT/ORB + SVM)",
+                          description="Cuts vehicle / non-vehicle crops out of simulated street sequences, holds "
+                                      "out every validation_every-th frame, trains the classifier and writes "
+                                      "the model (OpenCV FileStorage YAML) and <stem>.config.yaml beside it.")
+    v.add_argument("data", nargs="+", metavar="DATA", help="simulated street sequence directories")
+    v.add_argument("--out", required=True, metavar="MODEL.yml", help="model file to write")
+    opts = ConfigOptions(v, VehicleTrainConfig, "train vehicle-classifier")
+    opts.add("--vocabulary-size", "classifier.vocabulary_size", "visual words")
+    opts.add("--descriptor", "classifier.descriptor", "dense descriptor")
+    opts.add("--crop-size", "classifier.crop_size", "crops are resized to this square size")
+    opts.add("--kernel", "classifier.svm_kernel", "SVM kernel")
+    opts.add("--svm-c", "classifier.svm_c", "SVM C")
+    opts.add("--svm-auto", "classifier.svm_auto", "choose C and gamma by 5-fold cross-validation")
+    opts.add("--seed", "classifier.seed", "training seed (same data and seed, same model bytes)")
+    opts.add("--frame-step", "data.frame_step", "use every n-th frame of each sequence")
+    opts.add("--validation-every", "validation_every", "hold out frames with index % n == n - 1")
+    v.set_defaults(func=run_vehicle, options=opts)
+
+
+def run_vehicle(args: argparse.Namespace) -> int:
+    from ..detect.vehicle import train_vehicle_classifier
+
+    cfg = args.options.config(args)
+    out = Path(args.out)
+    if out.parent and not out.parent.is_dir():
+        out.parent.mkdir(parents=True, exist_ok=True)
+    res = train_vehicle_classifier(args.data, cfg)
+    res.classifier.save(out)
+    cfg_path = out.with_name(out.stem + ".config.yaml")
+    cfg.dump(cfg_path)
+    n_pos = res.n_train_positives
+    print(f"train vehicle-classifier: {res.n_train} training crops ({n_pos} vehicles), "
+          f"{res.n_validation} validation crops, trained in {res.train_seconds:.1f} s")
+    print(f"train accuracy {res.train_accuracy:.3f}")
+    print(f"validation accuracy {res.validation_accuracy:.3f} precision {res.validation_precision:.3f} "
+          f"recall {res.validation_recall:.3f}")
+    print(f"wrote {out} ({out.stat().st_size // 1024} KB) and {cfg_path}")
+    return 0
