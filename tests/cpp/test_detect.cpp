@@ -5,8 +5,12 @@
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <random>
 
 #include "holoscene/detect/apriltag.hpp"
+#include "holoscene/detect/bow_classifier.hpp"
 
 using holoscene::detect::AprilTagDetector;
 using holoscene::detect::AprilTagDetectorConfig;
@@ -132,4 +136,117 @@ TEST(AprilTagDetector, NothingInBlankImageAndRejectsBadInput) {
   bad = {};
   bad.max_hamming = 5;
   EXPECT_THROW(AprilTagDetector{bad}, std::invalid_argument);
+}
+
+// ---- bag-of-visual-words classifier: separation, FileStorage round trip, bad inputs -----------------------------------------------------------------------
+namespace {
+
+// Two texture classes: positives = dark blobs on light background with a horizontal bar (a "vehicle"),
+// negatives = vertical stripes of random widths.
+std::vector<cv::Mat> bow_crops(std::vector<int>& labels, int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> u(0, 255), w(2, 9), sz(24, 60);
+  std::vector<cv::Mat> out;
+  for (int i = 0; i < n; ++i) {
+    const int s = sz(rng);
+    cv::Mat m(s, s + s / 2, CV_8UC1, cv::Scalar(200));
+    if (i % 2 == 0) {
+      cv::rectangle(m, cv::Rect(m.cols / 8, m.rows / 3, 3 * m.cols / 4, m.rows / 3), cv::Scalar(40), cv::FILLED);
+      cv::circle(m, cv::Point(m.cols / 4, 3 * m.rows / 4), m.rows / 8 + 1, cv::Scalar(10), cv::FILLED);
+      cv::circle(m, cv::Point(3 * m.cols / 4, 3 * m.rows / 4), m.rows / 8 + 1, cv::Scalar(10), cv::FILLED);
+      labels.push_back(1);
+    } else {
+      for (int x = 0; x < m.cols;) {
+        const int ww = w(rng);
+        cv::rectangle(m, cv::Rect(x, 0, ww, m.rows), cv::Scalar(u(rng)), cv::FILLED);
+        x += ww;
+      }
+      labels.push_back(0);
+    }
+    cv::Mat noise(m.size(), CV_8UC1);
+    cv::randn(noise, 0, 8);
+    cv::add(m, noise, m);
+    out.push_back(m);
+  }
+  return out;
+}
+
+holoscene::detect::BowConfig small_bow() {
+  holoscene::detect::BowConfig c;
+  c.vocabulary_size = 16;
+  c.kmeans_iterations = 10;
+  c.seed = 3;
+  return c;
+}
+
+std::string read_all(const std::string& p) {
+  std::ifstream f(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(f), {});
+}
+
+}  // namespace
+
+TEST(BowClassifier, TrainsSeparatesAndRoundTripsThroughFileStorage) {
+  using holoscene::detect::BowClassifier;
+  std::vector<int> labels;
+  auto crops = bow_crops(labels, 60, 1);
+  BowClassifier clf = BowClassifier::train(crops, labels, small_bow());
+  EXPECT_EQ(clf.vocabulary_size(), 16);
+  EXPECT_EQ(clf.feature_size(), 16 * 5);
+  std::vector<int> test_labels;
+  auto test = bow_crops(test_labels, 40, 2);
+  std::vector<double> d = clf.decision(test), s = clf.score(test);
+  int correct = 0;
+  for (size_t i = 0; i < test.size(); ++i) {
+    correct += (d[i] > 0) == (test_labels[i] == 1);
+    EXPECT_GT(s[i], 0.0);
+    EXPECT_LT(s[i], 1.0);
+  }
+  EXPECT_GE(correct, 38);
+
+  const std::string path = ::testing::TempDir() + "bow_roundtrip.yml";
+  clf.save(path);
+  BowClassifier back = BowClassifier::load(path);
+  EXPECT_EQ(back.config().seed, 3u);
+  EXPECT_EQ(back.vocabulary_size(), 16);
+  EXPECT_EQ(back.support_vector_count(), clf.support_vector_count());
+  EXPECT_EQ(back.decision(test), d);  // base64 matrices: bit-exact
+  const std::string path2 = ::testing::TempDir() + "bow_roundtrip2.yml";
+  back.save(path2);
+  EXPECT_EQ(read_all(path), read_all(path2));
+  // Training again gives the same model bytes.
+  const std::string path3 = ::testing::TempDir() + "bow_roundtrip3.yml";
+  BowClassifier::train(crops, labels, small_bow()).save(path3);
+  EXPECT_EQ(read_all(path), read_all(path3));
+  std::remove(path.c_str());
+  std::remove(path2.c_str());
+  std::remove(path3.c_str());
+}
+
+TEST(BowClassifier, RejectsBadInputsAndFiles) {
+  using holoscene::detect::BowClassifier;
+  std::vector<int> labels;
+  auto crops = bow_crops(labels, 10, 4);
+  EXPECT_THROW(BowClassifier::train({}, {}, small_bow()), std::invalid_argument);
+  EXPECT_THROW(BowClassifier::train(crops, std::vector<int>(9, 0), small_bow()), std::invalid_argument);
+  EXPECT_THROW(BowClassifier::train(crops, std::vector<int>(10, 1), small_bow()), std::invalid_argument);
+  auto bad = crops;
+  bad[3] = cv::Mat(10, 10, CV_32F, cv::Scalar(0));
+  EXPECT_THROW(BowClassifier::train(bad, labels, small_bow()), std::invalid_argument);
+  auto cfg = small_bow();
+  cfg.descriptor = "surf";
+  EXPECT_THROW(BowClassifier::train(crops, labels, cfg), std::invalid_argument);
+  EXPECT_THROW(BowClassifier::load(::testing::TempDir() + "does_not_exist.yml"), std::runtime_error);
+  const std::string junk = ::testing::TempDir() + "bow_junk.yml";
+  {
+    std::ofstream f(junk);
+    f << "%YAML:1.0\n---\nformat: nope\n";
+  }
+  try {
+    BowClassifier::load(junk);
+    FAIL() << "no exception";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("bow_junk.yml"), std::string::npos) << e.what();
+  }
+  std::remove(junk.c_str());
 }
