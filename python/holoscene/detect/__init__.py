@@ -1,5 +1,5 @@
 """Detection (level 1): one :class:`Detection` type and its per-frame JSON for every detector; AprilTag
-fiducials (libapriltag)."""
+fiducials (libapriltag); vehicle verification by a bag-of-visual-words classifier (:mod:`.vehicle`)."""
 from .detection import Detection, detections_from_json, detections_to_json, read_detections, write_detections
 from .apriltag import (
     AprilTagDetection,
@@ -10,6 +10,7 @@ from .apriltag import (
     apriltag_family_size,
     tag_quad_cells,
 )
+from .vehicle import VehicleClassifier, VehicleClassifierConfig, vehicle_crops
 
 __all__ = [
     "Detection",
@@ -24,4 +25,7 @@ __all__ = [
     "apriltag_families",
     "apriltag_family_size",
     "tag_quad_cells",
+    "VehicleClassifier",
+    "VehicleClassifierConfig",
+    "vehicle_crops",
 ]
