@@ -81,7 +81,7 @@ class VehicleClassifierConfig(Config):
     vocabulary_size: int = option(150, ge=2, doc="visual words (k of k-means)")
     descriptor: Literal["sift", "orb"] = option("sift", doc="dense descriptor on the keypoint grid")
     crop_size: int = option(64, ge=16, le=512, doc="crops are resized to this square size (pixels)")
-    grid_step: int = option(8, ge=1, doc="pixels between grid keypoints")
+    grid_step: int = option(4, ge=1, doc="pixels between grid keypoints")
     patch_size: int = option(16, ge=4, doc="descriptor window side in pixels")
     pyramid_levels: int = option(2, ge=1, le=3, doc="spatial pyramid levels (level l: 2^l x 2^l cells)")
     max_kmeans_descriptors: int = option(20000, ge=2, doc="k-means runs on a seeded subsample of this size")

@@ -39,7 +39,7 @@ struct BowConfig {
   int vocabulary_size = 150;       ///< number of visual words (k of k-means), >= 2
   std::string descriptor = "sift"; ///< "sift" (128 floats) or "orb" (256 bits)
   int crop_size = 64;              ///< crops are resized to crop_size x crop_size pixels (16..512)
-  int grid_step = 8;               ///< distance of neighbouring grid keypoints in pixels (>= 1)
+  int grid_step = 4;               ///< distance of neighbouring grid keypoints in pixels (>= 1)
   int patch_size = 16;             ///< descriptor window side in pixels (>= 4, <= crop_size)
   int pyramid_levels = 2;          ///< spatial pyramid: level l splits the crop into 2^l x 2^l cells (1..3)
   int max_kmeans_descriptors = 20000;  ///< k-means runs on at most this many descriptors (seeded subsample)

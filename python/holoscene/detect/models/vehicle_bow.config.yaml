@@ -10,7 +10,7 @@ classifier:
   vocabulary_size: 150
   descriptor: sift
   crop_size: 64
-  grid_step: 8
+  grid_step: 4
   patch_size: 16
   pyramid_levels: 2
   max_kmeans_descriptors: 20000
