@@ -347,7 +347,7 @@ void BowClassifier::save(const std::string& path) const {
   {
     cv::FileStorage fs;
     try {
-      fs.open(tmp, cv::FileStorage::WRITE | cv::FileStorage::BASE64);
+      fs.open(tmp, cv::FileStorage::WRITE | cv::FileStorage::BASE64 | cv::FileStorage::FORMAT_YAML);
     } catch (const cv::Exception&) {
     }
     if (!fs.isOpened()) throw std::runtime_error("cannot write BoW model '" + path + "'");

@@ -70,9 +70,9 @@ class BowClassifier {
   /// opened, and std::invalid_argument naming the path if its content is not a holoscene BoW model.
   static BowClassifier load(const std::string& path);
 
-  /// Write vocabulary, SVM decision function and config to one OpenCV FileStorage file (YAML for
-  /// .yml/.yaml; matrices as base64 blocks, so floats round-trip exactly). Writes to `path`.tmp and renames it over `path`.
-  /// Throws std::runtime_error naming the path when it cannot be written.
+  /// Write vocabulary, SVM decision function and config to one OpenCV FileStorage YAML file (whatever the
+  /// extension; matrices as base64 blocks, so floats round-trip exactly). Writes to `path`.tmp and renames
+  /// it over `path`. Throws std::runtime_error naming the path when it cannot be written.
   void save(const std::string& path) const;
 
   /// Normalised word histogram (1 x feature_size(), CV_32F) of one crop.
