@@ -1,9 +1,11 @@
 """Vehicle verification by a bag-of-visual-words classifier (C++ core: ``holoscene._core.detect.BowClassifier``).
 
 A crop (an image box) is made grey and resized to ``crop_size`` x ``crop_size``; dense descriptors (SIFT by
-default, or ORB) are computed on a regular grid of keypoints (``grid_step`` apart, diameter ``patch_size``,
-no orientation); each votes for its nearest visual word of a k-means vocabulary; the word histogram is
-normalised (term frequencies, then square-rooted: unit L2 norm) and fed to an SVM (C_SVC, rbf by default).
+default, or ORB) are computed on a regular grid of keypoints (``grid_step`` apart, windows of ``patch_size``
+pixels, no orientation); each votes for its nearest visual word of a k-means vocabulary in every cell of a
+spatial pyramid (``pyramid_levels`` = 2: the whole crop and its quadrants); each cell's histogram is
+normalised (term frequencies, then square-rooted), the concatenation has unit L2 norm, and an SVM (C_SVC,
+linear by default: one weight vector) classifies it.
 The score is ``sigmoid(score_scale * d)`` of the SVM's signed decision value ``d`` (> 0 = vehicle): monotone
 in ``d``, 0.5 on the decision boundary, not a calibrated probability. Training is seeded (``seed``: the same
 crops and config give the same model bytes).
