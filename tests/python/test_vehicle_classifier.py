@@ -233,7 +233,7 @@ def test_shipped_model_separates_vehicles_on_a_held_out_sequence(held_out_seq):
     assert test.labels.sum() >= 10
     s = clf.score_crops(test.crops)
     acc = float(((s >= 0.5) == (test.labels == 1)).mean())
-    # measured on seed 107, 8 frames: accuracy 0.971, AP 0.992 (139 crops, 30 vehicles)
+    # measured on seed 107, 8 frames: accuracy 0.993, AP 0.998 (139 crops, 30 vehicles)
     assert acc >= 0.9
     assert _ap(test.labels, s) >= 0.9
 

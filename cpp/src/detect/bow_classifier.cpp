@@ -70,6 +70,14 @@ int svm_kernel_type(const std::string& k) {
 
 double sigmoid(double x) { return 1.0 / (1.0 + std::exp(-x)); }
 
+// Seeds the calling thread's cv::theRNG() (as cv::RNG(seed) does: seed 0 becomes 0xffffffff, since a zero
+// state would only ever draw zeros) and restores the caller's generator when training ends.
+struct SeededTheRNG {
+  cv::RNG saved = cv::theRNG();
+  void seed(std::uint64_t s) { cv::theRNG() = cv::RNG(s); }
+  ~SeededTheRNG() { cv::theRNG() = saved; }
+};
+
 }  // namespace
 
 void BowConfig::validate() const {
@@ -264,7 +272,8 @@ BowClassifier BowClassifier::train(const std::vector<cv::Mat>& crops, const std:
               std::to_string(labels.size()));
   for (size_t i = 0; i < crops.size(); ++i) check_crop(crops[i], crop_name(i));
 
-  cv::theRNG().state = config.seed;
+  SeededTheRNG seeded;
+  seeded.seed(config.seed);
   BowClassifier clf;
   clf.config_ = config;
 
@@ -292,7 +301,7 @@ BowClassifier BowClassifier::train(const std::vector<cv::Mat>& crops, const std:
     sample.create(config.max_kmeans_descriptors, all.cols, CV_32F);
     for (int i = 0; i < config.max_kmeans_descriptors; ++i) all.row(idx[i]).copyTo(sample.row(i));
   }
-  cv::theRNG().state = config.seed;
+  seeded.seed(config.seed);
   cv::Mat best_labels;
   cv::kmeans(sample, config.vocabulary_size, best_labels,
              cv::TermCriteria(cv::TermCriteria::MAX_ITER | cv::TermCriteria::EPS, config.kmeans_iterations, 1e-4),
@@ -312,7 +321,7 @@ BowClassifier BowClassifier::train(const std::vector<cv::Mat>& crops, const std:
   svm->setGamma(config.svm_gamma);
   svm->setTermCriteria(cv::TermCriteria(cv::TermCriteria::MAX_ITER | cv::TermCriteria::EPS, 10000, 1e-6));
   auto data = cv::ml::TrainData::create(samples, cv::ml::ROW_SAMPLE, responses);
-  cv::theRNG().state = config.seed;
+  seeded.seed(config.seed);
   bool ok;
   if (config.svm_auto) {
     ok = svm->trainAuto(data, 5);

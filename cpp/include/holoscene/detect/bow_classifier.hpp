@@ -21,9 +21,10 @@
 ///      class (label 1); the score is the logistic sigmoid 1 / (1 + exp(-score_scale * d)), a monotone
 ///      probability-like value in (0, 1) (not calibrated: 0.5 is the SVM's decision boundary).
 ///
-/// Training is reproducible: cv::theRNG() of the calling thread is seeded with `seed` before the descriptor
-/// subsampling, the k-means++ initialisation and the SVM (trainAuto's fold split), and every step runs on
-/// the calling thread's RNG, so the same crops, labels and config give the same model bytes.
+/// Training is reproducible: cv::theRNG() of the calling thread is set to cv::RNG(seed) before the k-means++
+/// initialisation and before the SVM (trainAuto's fold split), and restored afterwards; the descriptor
+/// subsample for k-means draws from its own cv::RNG derived from `seed`. Every random step runs on the
+/// calling thread, so the same crops, labels and config give the same model bytes.
 
 #include <opencv2/core.hpp>
 
@@ -50,7 +51,7 @@ struct BowConfig {
   double svm_gamma = 1.0;          ///< kernel gamma (> 0; rbf and chi2); ignored with svm_auto
   bool svm_auto = false;           ///< choose C (and gamma) by 5-fold cross-validation (cv::ml::SVM::trainAuto)
   double score_scale = 2.0;        ///< score = sigmoid(score_scale * decision value), > 0
-  std::uint64_t seed = 0;          ///< seed of cv::theRNG() for the whole training
+  std::uint64_t seed = 0;          ///< training seed (cv::RNG(seed) for cv::theRNG() and the subsample)
 
   /// Throws std::invalid_argument naming the field ("vocabulary_size must be >= 2, got 1").
   void validate() const;
