@@ -112,6 +112,7 @@ void init_detect(py::module_& m) {
       "Detect tags and estimate their poses (T_cam_tag, pose_error) for a black-square side tag_size (m).");
   init_detect_onnx(sub);
   init_detect_hog(sub);
+  init_detect_bow(sub);
 }
 
 }  // namespace holoscene::bindings

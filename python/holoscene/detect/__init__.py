@@ -1,6 +1,7 @@
 """Detection (level 1): one :class:`Detection` type and its per-frame JSON for every detector; stixels and
 obstacle hypotheses from disparity + ground; pedestrians with OpenCV's HOG people detector (C++ core);
-AprilTag fiducials (libapriltag); YOLOv5/YOLOv8 ONNX models through OpenCV DNN."""
+vehicle verification by a bag-of-visual-words classifier (:mod:`.vehicle`); AprilTag fiducials
+(libapriltag); YOLOv5/YOLOv8 ONNX models through OpenCV DNN."""
 from .detection import Detection, detections_from_json, detections_to_json, read_detections, write_detections
 from .stixels import (
     HYPOTHESIS_SIZES,
@@ -23,6 +24,7 @@ from .apriltag import (
 )
 from .onnx import ONNXDetector, ONNXDetectorConfig, decode_yolo, letterbox, read_class_names
 from .hog import HOGConfig, HOGPedestrianDetector, HOGResult, hog_tight_box, hog_window_for_box, hog_window_geometry
+from .vehicle import VehicleClassifier, VehicleClassifierConfig, vehicle_crops
 
 __all__ = [
     "Detection",
@@ -56,4 +58,7 @@ __all__ = [
     "hog_window_geometry",
     "hog_tight_box",
     "hog_window_for_box",
+    "VehicleClassifier",
+    "VehicleClassifierConfig",
+    "vehicle_crops",
 ]
