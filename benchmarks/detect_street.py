@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Pedestrian detection on simulated streets: stereo hypotheses (SGM -> ground -> stixels -> HOG around the
-hypotheses) against HOG over the full image, both at the same raw threshold; AP at IoU 0.5 (VOC all-point)
+hypotheses) against HOG over the full image, both at the same raw threshold, and vehicle hypotheses verified by
+the shipped bag-of-visual-words model; AP at IoU 0.5 (VOC all-point)
 and ms per frame, in one run (``holoscene eval detect`` on each sequence).
 
     python3 benchmarks/detect_street.py [--seeds 11 12 13] [--frames 20] [--threads 2]
@@ -25,7 +26,8 @@ def main() -> None:
     holoscene.set_num_threads(args.threads)
     print(f"# street sequences with 40 pedestrians and parking fill 0.3, {args.frames} frames each, "
           f"{args.threads} threads")
-    print("seed | GT | AP hyp | AP full | recall hyp | recall full | ms hyp | ms full | speed-up | ms SGM | ms ground")
+    print("seed | ped GT | ped AP hyp | ped AP full | recall hyp | recall full | veh GT | veh AP | ms hyp | ms full | "
+          "speed-up | ms SGM | ms ground")
     with tempfile.TemporaryDirectory() as tmp:
         for seed in args.seeds:
             out = Path(tmp) / f"s{seed}"
@@ -33,7 +35,9 @@ def main() -> None:
                             progress=False)
             m = run_eval_detect(out)
             h, f, ms = m["classes"]["pedestrian"], m["sliding_window"]["pedestrian"], m["ms_per_frame"]
+            v = m["classes"]["vehicle"]
             print(f"{seed} | {h['num_gt']} | {h['ap']:.3f} | {f['ap']:.3f} | {h['recall']:.3f} | {f['recall']:.3f} | "
+                  f"{v['num_gt']} | {v['ap']:.3f} | "
                   f"{ms['hypotheses']:.1f} | {ms['sliding_window']:.1f} | {m['speedup']:.1f}x | {ms['sgm']:.1f} | "
                   f"{ms['ground']:.1f}")
 

@@ -26,6 +26,8 @@ def test_eval_detect_writes_consistent_metrics(street, tmp_path, capsys):
         c = block["pedestrian"]
         assert 0.0 <= c["ap"] <= 1.0 and 0.0 <= c["precision"] <= 1.0 and 0.0 <= c["recall"] <= 1.0
         assert c["num_gt"] == m["classes"]["pedestrian"]["num_gt"] > 0
+    v = m["classes"]["vehicle"]
+    assert v["num_gt"] > 0 and 0.0 <= v["ap"] <= 1.0
     assert set(m["ms_per_frame"]) == {"sgm", "ground", "hypotheses", "sliding_window"}
     assert all(v > 0 for v in m["ms_per_frame"].values())
     assert m["config"]["threshold"] == 0.0

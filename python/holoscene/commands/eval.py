@@ -31,6 +31,9 @@ def run_detect(args) -> int:
         c = block["pedestrian"]
         print(f"{name:<24} pedestrian AP {c['ap']:.3f}  precision {c['precision']:.3f}  recall {c['recall']:.3f}"
               f"  ({c['num_gt']} GT, {c['num_detections']} detections)")
+    v = m["classes"]["vehicle"]
+    print(f"{'vehicles (stereo + BoW)':<24} vehicle AP {v['ap']:.3f}  precision {v['precision']:.3f}  recall {v['recall']:.3f}"
+          f"  ({v['num_gt']} GT, {v['num_detections']} detections)")
     ms = m["ms_per_frame"]
     print(f"ms per frame: hypotheses {ms['hypotheses']:.1f} (shared: SGM {ms['sgm']:.1f}, ground {ms['ground']:.1f}), "
           f"sliding window "

@@ -1,20 +1,21 @@
 """Detection evaluation on a simulated street sequence (``holoscene eval detect SEQ_DIR``).
 
 Per frame: SGM disparity of the rectified pair -> v-disparity ground -> stixels -> obstacle blobs ->
-pedestrian hypotheses searched by HOG in their neighbourhood (:meth:`HOGPedestrianDetector.detect_around`),
-against the same HOG over
+pedestrian hypotheses searched by HOG in their neighbourhood (:meth:`HOGPedestrianDetector.detect_around`)
+and vehicle hypotheses verified by the bag-of-visual-words classifier (:meth:`VehicleClassifier.verify`,
+overlapping ones reduced by NMS); pedestrians also against the same HOG over
 the full image (the sliding-window baseline, :meth:`HOGPedestrianDetector.detect`). Ground truth: the
 simulator's ``labels/NNNNNN.json`` (visible-part boxes). A pedestrian GT box is *ignored* (neither a miss nor a
 false alarm when detected, see :mod:`holoscene.detect.evaluate`) when it is shorter than the detector's smallest
 person (``HOGConfig.min_height``), more than half occluded, or more than half outside the image. AP at IoU 0.5,
-VOC all-point. Times are wall-clock per frame: ``hypotheses`` = stixels + blobs + HOG around the windows;
+VOC all-point. Times are wall-clock per frame: ``hypotheses`` = stixels + blobs + HOG around the pedestrian windows + the vehicle classifier;
 ``sgm`` and ``ground`` (the v-disparity fit) are reported on their own, as the ADAS pipeline computes both for
 every frame anyway (the stereo grid and the road labels use them); ``sliding_window`` is the full-image HOG;
 ``speedup`` = sliding_window / hypotheses.
 
 The metrics JSON::
 
-    {"classes": {"pedestrian": {"ap", "precision", "recall", "num_gt", "num_detections"}},
+    {"classes": {"pedestrian": {"ap", "precision", "recall", "num_gt", "num_detections"}, "vehicle": {...}},
      "sliding_window": {"pedestrian": {...}},
      "ms_per_frame": {"sgm", "ground", "hypotheses", "sliding_window"}, "frames", "speedup", "config"}
 """
@@ -35,7 +36,9 @@ from ..config import Config, option
 from ..detect.detection import Detection
 from ..detect.evaluate import GroundTruthBox, evaluate_detections
 from ..detect.hog import HOGConfig, HOGPedestrianDetector
+from ..detect.hog import non_maximum_suppression
 from ..detect.stixels import ObstacleConfig, StixelConfig, obstacles, stixels
+from ..detect.vehicle import VehicleClassifier
 from ..io.atomic import atomic_write_bytes
 from ..io.kitti import read_stereo_calib
 from ..stereo import SGM, SGMConfig, estimate_ground
@@ -53,21 +56,30 @@ class EvalDetectConfig(Config):
     hog: HOGConfig = field(default_factory=HOGConfig)
     threshold: float = option(0.0, doc="raw HOG score a detection needs, in both modes (AP is compared at the "
                                        "same operating range)")
+    vehicle_model: str | None = option(None, doc="vehicle classifier model (null: the shipped default)")
+    vehicle_threshold: float = option(0.0, ge=0, le=1, doc="vehicle score a hypothesis needs (0 keeps all, "
+                                                           "ranked by score, for AP)")
     iou: float = option(0.5, gt=0, le=1, doc="IoU of a correct detection")
     max_occlusion: float = option(0.5, ge=0, le=1, doc="GT boxes more occluded than this are ignored")
     max_frames: int | None = option(None, ge=1, doc="evaluate at most this many frames (null: all)")
 
 
-def street_ground_truth(labels: dict, min_height: float, max_occlusion: float) -> list[GroundTruthBox]:
-    """Pedestrian GT boxes of one street label file (visible-part boxes), with the ignore flags above."""
+VEHICLE_CLASSES = ("car", "van", "truck")
+
+
+def street_ground_truth(labels: dict, min_height: float, max_occlusion: float,
+                        min_vehicle_height: float = 20.0) -> list[GroundTruthBox]:
+    """Pedestrian and vehicle (car, van, truck) GT boxes of one street label file (visible-part boxes), with
+    the ignore flags above (vehicles: shorter than ``min_vehicle_height`` px)."""
     out = []
     for o in labels.get("objects", []):
-        if o.get("class") != "pedestrian" or o.get("box_visible") is None:
+        cls = o.get("class")
+        if cls not in ("pedestrian", *VEHICLE_CLASSES) or o.get("box_visible") is None:
             continue
         x0, y0, x1, y1 = (float(v) for v in o["box_visible"])
-        ignore = (y1 - y0 < min_height or float(o.get("occluded", 0.0)) > max_occlusion
-                  or float(o.get("truncated", 0.0)) > 0.5)
-        out.append(GroundTruthBox("pedestrian", (x0, y0, x1, y1), ignore))
+        small = y1 - y0 < (min_height if cls == "pedestrian" else min_vehicle_height)
+        ignore = small or float(o.get("occluded", 0.0)) > max_occlusion or float(o.get("truncated", 0.0)) > 0.5
+        out.append(GroundTruthBox("pedestrian" if cls == "pedestrian" else "vehicle", (x0, y0, x1, y1), ignore))
     return out
 
 
@@ -87,6 +99,7 @@ def run_eval_detect(seq_dir: str | os.PathLike, json_path: str | os.PathLike | N
     names = _frames(seq, cfg.max_frames)
     sgm = SGM.from_config(cfg.sgm)
     hog = HOGPedestrianDetector(dataclasses.replace(cfg.hog, hit_threshold=cfg.threshold))
+    vehicles = VehicleClassifier.default() if cfg.vehicle_model is None else VehicleClassifier.load(cfg.vehicle_model)
     hyp_dets, sw_dets, gts = [], [], []
     t_sgm = t_ground = t_hyp = t_sw = 0.0
     it = names
@@ -116,9 +129,17 @@ def run_eval_detect(seq_dir: str | os.PathLike, json_path: str | os.PathLike | N
         tg = time.perf_counter()
         if ground is not None:
             st = stixels(disp, ground, calib.focal, calib.baseline, calib.cy, cfg.stixels, cx=calib.cx)
-            boxes = obstacles(st, cfg.obstacles).hypotheses("pedestrian")
+            blobs = obstacles(st, cfg.obstacles)
+            boxes = blobs.hypotheses("pedestrian")
             if len(boxes):
                 dets = hog.detect_around(rgb, boxes)
+            vboxes = blobs.hypotheses("vehicle")
+            if len(vboxes):
+                v = vehicles.verify(rgb, vboxes, threshold=cfg.vehicle_threshold)
+                if v:
+                    keep = non_maximum_suppression(np.array([d.box for d in v]), np.array([d.score for d in v]),
+                                                   0.5)
+                    dets = dets + [v[i] for i in keep]
         t2 = time.perf_counter()
         full = hog.detect(rgb)
         t3 = time.perf_counter()
@@ -131,11 +152,12 @@ def run_eval_detect(seq_dir: str | os.PathLike, json_path: str | os.PathLike | N
 
     n = len(names)
     hyp = evaluate_detections(hyp_dets, gts, "pedestrian", cfg.iou)
+    veh = evaluate_detections(hyp_dets, gts, "vehicle", cfg.iou)
     sw = evaluate_detections(sw_dets, gts, "pedestrian", cfg.iou)
     ms = {"sgm": round(1000 * t_sgm / n, 2), "ground": round(1000 * t_ground / n, 2),
           "hypotheses": round(1000 * t_hyp / n, 2),
           "sliding_window": round(1000 * t_sw / n, 2)}
-    metrics = {"sequence": str(seq), "frames": n, "classes": {"pedestrian": hyp.to_dict()},
+    metrics = {"sequence": str(seq), "frames": n, "classes": {"pedestrian": hyp.to_dict(), "vehicle": veh.to_dict()},
                "sliding_window": {"pedestrian": sw.to_dict()}, "ms_per_frame": ms,
                "speedup": round(t_sw / max(t_hyp, 1e-9), 2), "config": cfg.to_dict()}
     if json_path is not None:
