@@ -1,11 +1,12 @@
 #pragma once
 // Input validation shared by all binding files: every bad array becomes a ValueError that names
-// the argument and says what was received (dtype, shape, contiguity).
+// the argument and says what was received (dtype, shape, contiguity); file errors become OSError.
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
 #include <initializer_list>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 
 namespace holoscene::bindings {
@@ -19,6 +20,18 @@ inline std::string shape_str(const py::array& a) {
   if (a.ndim() == 1) s << ",";
   s << ")";
   return s.str();
+}
+
+/// Runs f, turning the core's std::runtime_error (file I/O: a missing, unreadable or unwritable file) into
+/// OSError; std::invalid_argument (a logic_error) still arrives as ValueError.
+template <class F>
+auto as_os_error(F&& f) -> decltype(f()) {
+  try {
+    return f();
+  } catch (const std::runtime_error& e) {
+    PyErr_SetString(PyExc_OSError, e.what());
+    throw py::error_already_set();
+  }
 }
 
 inline std::string dtype_str(const py::array& a) { return py::str(a.dtype()).cast<std::string>(); }

@@ -44,18 +44,6 @@ py::array_t<double> to_array(const std::vector<double>& v) {
   return out;
 }
 
-template <class F>
-auto as_os_error(F&& f) -> decltype(f()) {
-  try {
-    return f();
-  } catch (const std::invalid_argument&) {
-    throw;
-  } catch (const std::runtime_error& e) {
-    PyErr_SetString(PyExc_OSError, e.what());
-    throw py::error_already_set();
-  }
-}
-
 }  // namespace
 
 void init_detect_bow(py::module_& detect) {

@@ -16,19 +16,6 @@ namespace {
 
 using namespace holoscene::detect;
 
-/// Runs f, turning the core's std::runtime_error (file I/O) into OSError.
-template <class F>
-auto as_os_error(F&& f) -> decltype(f()) {
-  try {
-    return f();
-  } catch (const std::invalid_argument&) {
-    throw;
-  } catch (const std::runtime_error& e) {
-    PyErr_SetString(PyExc_OSError, e.what());
-    throw py::error_already_set();
-  }
-}
-
 // Validated copy of an (H, W) or (H, W, 3) uint8 array (taken with the GIL held).
 cv::Mat image_copy(const py::array& image) {
   require_image_u8(image, "image");

@@ -96,17 +96,6 @@ py::array_t<double> to_points(std::vector<double>&& v) {
   return out;
 }
 
-/// Runs f, turning the core's std::runtime_error (file I/O) into OSError.
-template <class F>
-auto as_os_error(F&& f) -> decltype(f()) {
-  try {
-    return f();
-  } catch (const std::runtime_error& e) {
-    PyErr_SetString(PyExc_OSError, e.what());
-    throw py::error_already_set();
-  }
-}
-
 }  // namespace
 
 void init_grid(py::module_& m) {

@@ -51,20 +51,9 @@ def register(sub) -> None:
     p.set_defaults(func=run, options=opts)
 
 
-def _read_image(path: str):
-    import cv2
-
-    p = Path(path)
-    if not p.is_file():
-        raise OSError(f"cannot read image {path!r}: no such file")
-    img = cv2.imread(str(p), cv2.IMREAD_GRAYSCALE)
-    if img is None:
-        raise OSError(f"cannot read image {path!r}: not an image OpenCV can decode")
-    return img
-
-
 def run(args) -> int:
     from ..io.disparity import disparity_format, write_disparity
+    from ..io.images import read_image
     from ..stereo import SGM
     from ..stereo.ground import estimate_ground
 
@@ -73,8 +62,8 @@ def run(args) -> int:
     out = Path(args.out)
     if not out.resolve().parent.is_dir():
         raise OSError(f"--out: directory {str(out.parent)!r} does not exist")
-    left = _read_image(args.left)
-    right = _read_image(args.right)
+    left = read_image(args.left, "grey")
+    right = read_image(args.right, "grey")
     if left.shape != right.shape:
         raise ValueError(f"left and right must have the same size, got {left.shape} ({args.left}) and "
                          f"{right.shape} ({args.right})")

@@ -27,6 +27,7 @@ _LAZY = {
     "Intrinsics": "tum_rgbd", "TumRgbdSequence": "tum_rgbd", "TumRgbdWriter": "tum_rgbd",
     "read_tum_rgbd": "tum_rgbd",
     "StereoCalibration": "kitti", "read_stereo_calib": "kitti",
+    "read_image": "images",
 }
 
 __all__ = ["atomic_write", "atomic_write_bytes", *_LAZY]

@@ -18,8 +18,9 @@ from ..config import Config, ConfigError, option
 from ..detect.apriltag import AprilTagDetector, AprilTagDetectorConfig
 from ..detect.onnx import ONNXDetector, ONNXDetectorConfig
 from ..detect.detection import Detection, write_detections
+from ..io.images import read_image
 
-__all__ = ["DetectImageConfig", "DetectImageResult", "run_detect_image", "read_image_rgb", "DETECTORS"]
+__all__ = ["DetectImageConfig", "DetectImageResult", "run_detect_image", "detect_image", "DETECTORS"]
 
 DETECTORS = ("apriltag", "onnx")
 
@@ -50,19 +51,6 @@ class DetectImageResult:
     detections: list[Detection]
     json_path: Path | None
     overlay_path: Path | None
-
-
-def read_image_rgb(path: str | os.PathLike) -> np.ndarray:
-    """(H, W, 3) RGB uint8 image of any format OpenCV reads; OSError naming the path otherwise."""
-    import cv2
-
-    p = Path(path)
-    if not p.is_file():
-        raise OSError(f"cannot read image {str(p)!r}: no such file")
-    bgr = cv2.imread(str(p), cv2.IMREAD_COLOR)
-    if bgr is None:
-        raise OSError(f"cannot read image {str(p)!r}: not an image OpenCV can decode")
-    return np.ascontiguousarray(bgr[:, :, ::-1])
 
 
 def _intrinsics(cfg: DetectImageConfig, shape: tuple[int, ...]) -> np.ndarray:
@@ -98,7 +86,7 @@ def run_detect_image(image_path: str | os.PathLike, out: str | os.PathLike | Non
             raise ValueError(f"out must be a .json file, got {str(out_path)!r}")
         if not out_path.resolve().parent.is_dir():
             raise OSError(f"out: directory {str(out_path.parent)!r} does not exist")
-    image = read_image_rgb(image_path)
+    image = read_image(image_path, "rgb")
     dets = detect_image(image, cfg)
     overlay_path = None
     if out_path is not None:
