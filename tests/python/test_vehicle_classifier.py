@@ -239,10 +239,13 @@ def test_shipped_model_separates_vehicles_on_a_held_out_sequence(held_out_seq):
 
 
 def test_shipped_model_goes_into_the_wheel():
-    """scikit-build-core copies every file of wheel.packages that git does not ignore."""
+    """scikit-build-core copies every file of wheel.packages that git does not ignore: the repository's model
+    files are not ignored, and the imported package (installed or in place) has them."""
     assert 'wheel.packages = ["python/holoscene"]' in (ROOT / "pyproject.toml").read_text()
-    for f in (DEFAULT_MODEL, DEFAULT_MODEL.with_name("vehicle_bow.config.yaml")):
-        assert f.is_file()
+    for name in ("vehicle_bow.yml", "vehicle_bow.config.yaml"):
+        assert DEFAULT_MODEL.with_name(name).is_file()  # where holoscene is imported from
+        repo_copy = ROOT / "python" / "holoscene" / "detect" / "models" / name
+        assert repo_copy.is_file()
         if (ROOT / ".git").exists():
-            r = subprocess.run(["git", "check-ignore", "-q", str(f)], cwd=ROOT)
-            assert r.returncode == 1, f"{f} is git-ignored"
+            r = subprocess.run(["git", "check-ignore", "-q", str(repo_copy)], cwd=ROOT)
+            assert r.returncode == 1, f"{repo_copy} is git-ignored"
