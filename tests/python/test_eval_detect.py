@@ -40,3 +40,31 @@ def test_eval_detect_bad_input(tmp_path, capsys):
     assert "calib" in capsys.readouterr().err
     assert main(["eval", "detect", str(tmp_path), "--iou", "2", "--no-progress"]) == 2
     assert "--iou: must be <= 1" in capsys.readouterr().err
+
+
+def test_detect_command_with_stereo_hypotheses(street, tmp_path, capsys):
+    """``holoscene detect --detector hog|vehicle --disparity D --focal F --baseline B`` on a street frame: the
+    detections are the common type and each sits on a GT object of its class (IoU >= 0.3)."""
+    from holoscene.detect import read_detections
+    from holoscene.detect.evaluate import iou_matrix
+    from holoscene.io.disparity import read_kitti_png, write_disparity
+    from holoscene.io.kitti import read_stereo_calib
+
+    calib = read_stereo_calib(street / "calib.txt")
+    labels = json.loads((street / "labels" / "000001.json").read_text())
+    disp = tmp_path / "d.pfm"
+    write_disparity(disp, read_kitti_png(street / "disp_gt" / "000001.png"))
+    found_any = False
+    for det, classes in (("hog", {"pedestrian"}), ("vehicle", {"car", "van", "truck"})):
+        out = tmp_path / f"{det}.json"
+        assert main(["detect", str(street / "image_2" / "000001.png"), "--detector", det, "--disparity", str(disp),
+                     "--focal", str(calib.focal), "--baseline", str(calib.baseline), "--out", str(out)]) == 0
+        gt = [o["box_visible"] for o in labels["objects"] if o["class"] in classes and o["box_visible"]]
+        for d in read_detections(out):
+            found_any = True
+            assert iou_matrix([d.box], gt).max() >= 0.3, (det, d)
+    assert found_any
+    capsys.readouterr()
+    assert main(["detect", str(street / "image_2" / "000001.png"), "--detector", "vehicle",
+                 "--out", str(tmp_path / "v.json")]) == 2
+    assert "disparity" in capsys.readouterr().err

@@ -1,4 +1,4 @@
-"""``holoscene detect IMAGE --detector apriltag|onnx --out det.json``: detections on one image as the per-frame JSON,
+"""``holoscene detect IMAGE --detector apriltag|onnx|hog|vehicle --out det.json``: detections on one image as the per-frame JSON,
 with an overlay PNG and the config used beside it."""
 from __future__ import annotations
 
@@ -24,6 +24,9 @@ def register(sub) -> None:
     opts.add("--classes", "classes", "class names, one per line", metavar="names.txt")
     opts.add("--input-size", "onnx.input_size", "network input size (square, letterboxed)")
     opts.add("--conf", "onnx.conf", "score threshold")
+    opts.add("--disparity", "disparity", "disparity map of the image (stereo hypotheses for hog / vehicle)",
+             metavar="D.pfm")
+    opts.add("--baseline", "baseline", "stereo baseline in m (with --disparity)")
     p.set_defaults(func=run, options=opts)
 
 

@@ -191,7 +191,7 @@ class HOGPedestrianDetector:
         steeply off the exact window (a box at IoU 0.95 with the person can score below threshold), so each
         box's neighbourhood (``margin`` x its height left and right, 0.2 x above and below) is resampled so that
         the box's height becomes the model's person height and searched over ``scale_range`` of it (the
-        config's stride and calibration; ``hit_threshold`` defaults to the config's: a stereo hypothesis is
+        config's stride, person sizes and calibration; ``hit_threshold`` defaults to the config's: a stereo hypothesis is
         itself evidence, so a lower one is reasonable here). Detections of all boxes, mapped back, NMS, best
         first."""
         img = _image(image)
@@ -218,6 +218,8 @@ class HOGPedestrianDetector:
         searched: list[tuple[float, float, float, float, float]] = []  # region x0, x1, y0, y1 and box height
         for x0, y0, x1, y1 in cand:
             h = y1 - y0
+            if h * hi < c.min_height or (c.max_height is not None and h * lo > c.max_height):
+                continue  # the config's person sizes hold here too (tiny boxes upsampled give false alarms)
             cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
             # a box whose centre and scale an earlier search already covered adds nothing (wide obstacles give
             # many overlapping windows)

@@ -2,7 +2,10 @@
 list written as the per-frame JSON, and an overlay PNG beside it.
 
 Detectors: ``apriltag`` (libapriltag; with ``tag_size`` and a focal length also the tag pose), ``onnx`` (a
-YOLOv5/YOLOv8 ONNX model the user gives, with its class names). The config says which detector runs and
+YOLOv5/YOLOv8 ONNX model the user gives, with its class names), ``hog`` (pedestrians: over the whole image, or,
+given the disparity map and the calibration, searched around the stereo hypotheses: ground -> stixels ->
+pedestrian-sized obstacles) and ``vehicle`` (the stereo vehicle hypotheses verified by the bag-of-visual-words
+classifier; needs the disparity). The config says which detector runs and
 holds each detector's settings, so one YAML file can describe a run.
 """
 from __future__ import annotations
@@ -16,20 +19,27 @@ import numpy as np
 
 from ..config import Config, ConfigError, option
 from ..detect.apriltag import AprilTagDetector, AprilTagDetectorConfig
+from ..detect.hog import HOGConfig, HOGPedestrianDetector, non_maximum_suppression
 from ..detect.onnx import ONNXDetector, ONNXDetectorConfig
+from ..detect.stixels import obstacles, stixels
+from ..detect.vehicle import VehicleClassifier
+from ..stereo import estimate_ground
 from ..detect.detection import Detection, write_detections
 from ..io.images import read_image
 
 __all__ = ["DetectImageConfig", "DetectImageResult", "run_detect_image", "detect_image", "DETECTORS"]
 
-DETECTORS = ("apriltag", "onnx")
+DETECTORS = ("apriltag", "onnx", "hog", "vehicle")
 
 
 @dataclass
 class DetectImageConfig(Config):
     """Settings of :func:`run_detect_image`."""
 
-    detector: Literal["apriltag", "onnx"] = option("apriltag", doc="which detector runs")
+    detector: Literal["apriltag", "onnx", "hog", "vehicle"] = option("apriltag", doc="which detector runs")
+    disparity: str | None = option(None, doc="disparity map of the image (.pfm / KITTI .png) for stereo hypotheses")
+    baseline: float | None = option(None, gt=0, doc="stereo baseline in m (with disparity)")
+    vehicle_model: str | None = option(None, doc="vehicle classifier model (null: the shipped default)")
     model: str | None = option(None, doc="ONNX model file (detector onnx)")
     classes: str | None = option(None, doc="class names file, one per line (detector onnx)")
     focal: float | None = option(None, gt=0, doc="focal length in px (tag poses)")
@@ -38,8 +48,13 @@ class DetectImageConfig(Config):
     tag_size: float | None = option(None, gt=0, doc="side of the tags' detected quad in m (tag poses)")
     apriltag: AprilTagDetectorConfig = field(default_factory=AprilTagDetectorConfig)
     onnx: ONNXDetectorConfig = field(default_factory=ONNXDetectorConfig)
+    hog: HOGConfig = field(default_factory=HOGConfig)
 
     def check(self) -> None:
+        if self.disparity is not None and (self.focal is None or self.baseline is None):
+            raise ConfigError("disparity", "stereo hypotheses need focal and baseline too")
+        if self.detector == "vehicle" and self.disparity is None:
+            raise ConfigError("disparity", "the vehicle detector verifies stereo hypotheses: give the disparity map")
         if (self.tag_size is None) != (self.focal is None) and self.detector == "apriltag":
             raise ConfigError("tag_size", "tag poses need both tag_size and focal (or neither)")
         if self.detector == "onnx" and (self.model is None or self.classes is None):
@@ -60,8 +75,19 @@ def _intrinsics(cfg: DetectImageConfig, shape: tuple[int, ...]) -> np.ndarray:
     return np.array([[cfg.focal, 0.0, cx], [0.0, cfg.focal, cy], [0.0, 0.0, 1.0]])
 
 
-def detect_image(image: np.ndarray, config: DetectImageConfig | None = None) -> list[Detection]:
-    """The configured detector on one RGB (or grey) uint8 image."""
+def _hypotheses(disparity: np.ndarray, cfg: DetectImageConfig, kind: str) -> np.ndarray:
+    """Stereo hypotheses of ``kind``: ground line of the disparity, stixels, obstacle blobs of that size."""
+    cy = cfg.cy if cfg.cy is not None else (disparity.shape[0] - 1) / 2.0
+    cx = cfg.cx if cfg.cx is not None else (disparity.shape[1] - 1) / 2.0
+    ground = estimate_ground(disparity, cfg.focal, cfg.baseline, cy)
+    st = stixels(disparity, ground, cfg.focal, cfg.baseline, cy, cx=cx)
+    return obstacles(st).hypotheses(kind)
+
+
+def detect_image(image: np.ndarray, config: DetectImageConfig | None = None,
+                 disparity: np.ndarray | None = None) -> list[Detection]:
+    """The configured detector on one RGB (or grey) uint8 image (``disparity``: its disparity map, for the
+    stereo hypotheses of ``hog`` and ``vehicle``)."""
     cfg = (config or DetectImageConfig()).validate()
     if cfg.detector == "apriltag":
         det = AprilTagDetector(config=cfg.apriltag)
@@ -72,6 +98,22 @@ def detect_image(image: np.ndarray, config: DetectImageConfig | None = None) -> 
         return [t.to_detection() for t in found]
     if cfg.detector == "onnx":
         return ONNXDetector(cfg.model, classes=cfg.classes, config=cfg.onnx).detect(image)
+    if cfg.detector == "hog":
+        hog = HOGPedestrianDetector(cfg.hog)
+        if disparity is None:
+            return hog.detect(image)
+        boxes = _hypotheses(disparity, cfg, "pedestrian")
+        return hog.detect_around(image, boxes) if len(boxes) else []
+    if cfg.detector == "vehicle":
+        if disparity is None:
+            raise ValueError("disparity: the vehicle detector verifies stereo hypotheses, give the disparity map")
+        clf = VehicleClassifier.default() if cfg.vehicle_model is None else VehicleClassifier.load(cfg.vehicle_model)
+        boxes = _hypotheses(disparity, cfg, "vehicle")
+        dets = clf.verify(image, boxes) if len(boxes) else []
+        if not dets:
+            return []
+        keep = non_maximum_suppression(np.array([d.box for d in dets]), np.array([d.score for d in dets]), 0.5)
+        return [dets[i] for i in keep]
     raise ValueError(f"detector must be one of {DETECTORS}, got {cfg.detector!r}")  # unreachable: Literal
 
 
@@ -87,7 +129,14 @@ def run_detect_image(image_path: str | os.PathLike, out: str | os.PathLike | Non
         if not out_path.resolve().parent.is_dir():
             raise OSError(f"out: directory {str(out_path.parent)!r} does not exist")
     image = read_image(image_path, "rgb")
-    dets = detect_image(image, cfg)
+    disparity = None
+    if cfg.disparity is not None:
+        from ..io.disparity import read_disparity
+
+        disparity = read_disparity(cfg.disparity)
+        if disparity.shape != image.shape[:2]:
+            raise ValueError(f"disparity must have the image's size {image.shape[:2]}, got {disparity.shape}")
+    dets = detect_image(image, cfg, disparity)
     overlay_path = None
     if out_path is not None:
         write_detections(out_path, dets)
