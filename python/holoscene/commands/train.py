@@ -53,7 +53,10 @@ def run_vehicle(args: argparse.Namespace) -> int:
     print(f"train vehicle-classifier: {res.n_train} training crops ({n_pos} vehicles), "
           f"{res.n_validation} validation crops, trained in {res.train_seconds:.1f} s")
     print(f"train accuracy {res.train_accuracy:.3f}")
-    print(f"validation accuracy {res.validation_accuracy:.3f} precision {res.validation_precision:.3f} "
-          f"recall {res.validation_recall:.3f}")
+    if res.n_validation == 0:
+        print("validation: no held-out crops (frames with index % 5 == 4 hold them: give at least 5 frames)")
+    else:
+        print(f"validation accuracy {res.validation_accuracy:.3f} precision {res.validation_precision:.3f} "
+              f"recall {res.validation_recall:.3f}")
     print(f"wrote {out} ({out.stat().st_size // 1024} KB) and {cfg_path}")
     return 0

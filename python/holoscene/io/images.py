@@ -19,7 +19,7 @@ def read_image(path: str | os.PathLike, mode: Literal["rgb", "grey"] = "rgb") ->
         raise ValueError(f"mode must be 'rgb' or 'grey', got {mode!r}")
     p = Path(path)
     if not p.is_file():
-        raise OSError(f"cannot read image {str(path)!r}: no such file")
+        raise OSError(f"cannot read image {str(path)!r}: {'a directory' if p.is_dir() else 'no such file'}")
     img = cv2.imread(str(p), cv2.IMREAD_GRAYSCALE if mode == "grey" else cv2.IMREAD_COLOR)
     if img is None:
         raise OSError(f"cannot read image {str(path)!r}: not an image OpenCV can decode")
