@@ -31,25 +31,16 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
 import cv2  # noqa: E402
 
 from holoscene.detect.stixels import StixelConfig, obstacles, stixels  # noqa: E402
+from holoscene.detect.stixels_eval import StixelMatch, match_stixels, road_only_bands  # noqa: E402
 from holoscene.io.disparity import read_disparity  # noqa: E402
 from holoscene.sim.street import StreetConfig, generate_street  # noqa: E402
 from holoscene.stereo import SGM, estimate_ground  # noqa: E402
 
-OBJECTS = ("car", "van", "truck", "pedestrian")
-VEHICLES = ("car", "van", "truck")
 
 
-def iou(a, b) -> float:
-    ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
-    iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
-    inter = ix * iy
-    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
-    return inter / union if union > 0 else 0.0
-
-
-def evaluate(disp, labels, focal, baseline, cy, cam_height, max_depth, min_col=0, sw=5):
-    """Counts of one frame: covered bands, their hits, road-only bands, their false stixels, pedestrians /
-    vehicles and their hits, and the two timings (ms)."""
+def evaluate(disp, labels, focal, baseline, cy, max_depth, min_col=0, sw=5):
+    """One frame: the GT match (holoscene.detect.stixels_eval), the stixels, the near stixels (max_depth) and
+    the two timings (ms)."""
     g = estimate_ground(disp, focal, baseline, cy)
     t0 = time.perf_counter()
     st = stixels(disp, g, focal, baseline, cy, StixelConfig(stixel_width=sw))
@@ -58,49 +49,7 @@ def evaluate(disp, labels, focal, baseline, cy, cam_height, max_depth, min_col=0
     hyp = {"pedestrian": obs.hypotheses("pedestrian"), "vehicle": obs.hypotheses("vehicle")}
     t2 = time.perf_counter()
     st_near = stixels(disp, g, focal, baseline, cy, StixelConfig(stixel_width=sw, max_depth=max_depth))
-    h, w = disp.shape
-    r = dict(cov=0, cov_hit=0, road=0, road_fp=0, ped=0, ped_hit=0, veh=0, veh_hit=0,
-             ms_stixels=1e3 * (t1 - t0), ms_hyp=1e3 * (t2 - t1), base_err=[], depth_err=[])
-    centres = st.u0 + 0.5 * (st.u1 - st.u0)
-    for o in labels["objects"]:
-        if o["class"] not in OBJECTS:
-            continue
-        z = o["location_cam"][2]
-        if z > max_depth or o["truncated"] > 0:
-            continue
-        x0, y0, x1, y1 = o["box"]
-        hh, ww_, ll = o["dimensions_hwl"]
-        if o["occluded"] < 0.05:
-            for k in np.flatnonzero((centres >= max(x0, min_col)) & (centres < x1)):
-                r["cov"] += 1
-                if not st.valid[k]:
-                    continue
-                tol_z = 0.1 * z + 0.5 + 0.5 * float(np.hypot(ww_, ll))
-                be = int(st.base_row[k]) + 1 - y1
-                r["base_err"].append(be)
-                r["depth_err"].append(float(st.depth[k]) - z)
-                if abs(be) <= max(3.0, 0.15 * (y1 - y0)) and abs(float(st.depth[k]) - z) <= tol_z:
-                    r["cov_hit"] += 1
-        if o["occluded"] < 0.2 and x0 >= min_col:
-            kind = "pedestrian" if o["class"] == "pedestrian" else "vehicle"
-            best = max((iou(o["box"], b) for b in hyp[kind]), default=0.0)
-            key = "ped" if kind == "pedestrian" else "veh"
-            r[key] += 1
-            r[key + "_hit"] += best >= 0.5
-    # road-only bands: no GT obstacle pixel nearer than max_depth
-    return r, st, st_near, g
-
-
-def road_only_bands(gt, focal, baseline, cy, cam_height, max_depth, sw=5):
-    h, w = gt.shape
-    v = np.arange(h, dtype=np.float64)[:, None]
-    road = baseline / cam_height * (v - cy)
-    with np.errstate(invalid="ignore"):
-        obst = (gt > road + 0.5) & (gt >= focal * baseline / max_depth)
-    nb = -(-w // sw)
-    pad = np.zeros((h, nb * sw), bool)
-    pad[:, :w] = obst
-    return ~pad.reshape(h, nb, sw).any(axis=(0, 2))
+    return match_stixels(st, labels, hyp, max_depth, min_col), st, st_near, (1e3 * (t1 - t0), 1e3 * (t2 - t1))
 
 
 def main() -> int:
@@ -129,12 +78,9 @@ def main() -> int:
         road_bands = road_only_bands(gt, focal, baseline, cy, cfg.camera.mount_height, args.max_depth)
         for (name, disp), min_col in zip(((n, d) for n, d in zip(totals, (gt, sgm.compute(left, right)))),
                                          (0, args.max_disp)):
-            r, st, st_near, _ = evaluate(disp, labels, focal, baseline, cy, cfg.camera.mount_height,
-                                         args.max_depth, min_col)
+            m, st, st_near, ms = evaluate(disp, labels, focal, baseline, cy, args.max_depth, min_col)
             sel = road_bands & (st.u0 >= min_col)
-            r["road"] = int(sel.sum())
-            r["road_fp"] = int((sel & st_near.valid).sum())
-            totals[name].append(r)
+            totals[name].append((m, int(sel.sum()), int((sel & st_near.valid).sum()), ms))
     print(f"street simulator, {args.frames} frames 640x360 (seed {args.seed}, {args.pedestrians} pedestrians), objects within {args.max_depth:g} m, "
           f"stixel width 5 px, 1 thread of numpy")
     print("| disparity | covered GT columns with a matching stixel | road-only columns with a stixel | "
@@ -142,19 +88,18 @@ def main() -> int:
           "median base error (px) | median depth error (m) | stixels ms/frame | obstacles + hypotheses ms/frame |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name, rs in totals.items():
-        s = {key: sum(r[key] for r in rs) for key in ("cov", "cov_hit", "road", "road_fp", "ped", "ped_hit", "veh",
-                                                       "veh_hit")}
-        be = np.concatenate([r["base_err"] for r in rs]) if rs else np.zeros(0)
-        de = np.concatenate([r["depth_err"] for r in rs]) if rs else np.zeros(0)
-        ms1 = np.median([r["ms_stixels"] for r in rs])
-        ms2 = np.median([r["ms_hyp"] for r in rs])
+        m = sum((r[0] for r in rs), StixelMatch())
+        road, road_fp = sum(r[1] for r in rs), sum(r[2] for r in rs)
+        be, de = np.abs(np.array(m.base_errors, float)), np.abs(np.array(m.depth_errors, float))
+        ms1, ms2 = np.median([r[3][0] for r in rs]), np.median([r[3][1] for r in rs])
 
         def frac(a, b):
-            return f"{s[a] / max(s[b], 1):.3f} ({s[a]}/{s[b]})"
+            return f"{a / max(b, 1):.3f} ({a}/{b})"
 
-        print(f"| {name} | {frac('cov_hit', 'cov')} | {frac('road_fp', 'road')} | {frac('ped_hit', 'ped')} | "
-              f"{frac('veh_hit', 'veh')} | {np.median(np.abs(be)) if be.size else float('nan'):.1f} | "
-              f"{np.median(np.abs(de)) if de.size else float('nan'):.2f} | {ms1:.1f} | {ms2:.1f} |")
+        (pg, pf), (vg, vf) = m.objects["pedestrian"], m.objects["vehicle"]
+        print(f"| {name} | {frac(m.correct, m.covered)} | {frac(road_fp, road)} | {frac(pf, pg)} | {frac(vf, vg)} | "
+              f"{np.median(be) if be.size else float('nan'):.1f} | {np.median(de) if de.size else float('nan'):.2f} | "
+              f"{ms1:.1f} | {ms2:.1f} |")
     return 0
 
 

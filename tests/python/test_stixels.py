@@ -16,6 +16,7 @@ from holoscene.detect.stixels import (
     obstacles,
     stixels,
 )
+from holoscene.detect.stixels_eval import StixelMatch, match_stixels, road_only_bands
 from holoscene.io.disparity import read_disparity
 from holoscene.sim.street import StreetConfig, generate_street
 from holoscene.stereo import SGM, estimate_ground
@@ -157,50 +158,23 @@ def street(tmp_path_factory):
     return frames
 
 
-def _iou(a, b):
-    ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
-    iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
-    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - ix * iy
-    return ix * iy / union
-
-
 def _rates(frames, which, min_col):
-    """Covered-column hit rate, road-only false-stixel rate, pedestrian and vehicle hypothesis rates."""
-    cov = hit = road = fp = 0
-    kinds = {"pedestrian": [0, 0], "vehicle": [0, 0]}
+    """Covered-column hit rate, road-only false-stixel rate, pedestrian and vehicle hypothesis rates
+    (definitions in holoscene.detect.stixels_eval)."""
+    total, road, fp = StixelMatch(), 0, 0
     for labels, gt, sgm in frames:
         disp = gt if which == "gt" else sgm
         g = estimate_ground(disp, F, B, CY)
         st = stixels(disp, g, F, B, CY)
         obs = obstacles(st)
-        hyp = {k: obs.hypotheses(k) for k in kinds}
-        centres = st.u0 + 0.5 * (st.u1 - st.u0)
-        for o in labels["objects"]:
-            if o["class"] not in ("car", "van", "truck", "pedestrian"):
-                continue
-            z = o["location_cam"][2]
-            if z > MAX_DEPTH or o["truncated"] > 0:
-                continue
-            x0, y0, x1, y1 = o["box"]
-            hh, ww, ll = o["dimensions_hwl"]
-            if o["occluded"] < 0.05:
-                for k in np.flatnonzero((centres >= max(x0, min_col)) & (centres < x1)):
-                    cov += 1
-                    hit += bool(st.valid[k] and abs(int(st.base_row[k]) + 1 - y1) <= max(3.0, 0.15 * (y1 - y0))
-                                and abs(float(st.depth[k]) - z) <= 0.1 * z + 0.5 + 0.5 * math.hypot(ww, ll))
-            if o["occluded"] < 0.2 and x0 >= min_col:
-                kind = "pedestrian" if o["class"] == "pedestrian" else "vehicle"
-                kinds[kind][0] += 1
-                kinds[kind][1] += max((_iou(o["box"], b) for b in hyp[kind]), default=0.0) >= 0.5
-        # bands with no GT obstacle pixel (above the true road line) nearer than MAX_DEPTH
-        v = np.arange(H, dtype=np.float64)[:, None]
-        with np.errstate(invalid="ignore"):
-            ob = (gt > B / CAM_H * (v - CY) + 0.5) & (gt >= F * B / MAX_DEPTH)
-        road_only = ~ob.reshape(H, -1, 5).any(axis=(0, 2)) & (st.u0 >= min_col)
+        total = total + match_stixels(st, labels, {k: obs.hypotheses(k) for k in ("pedestrian", "vehicle")},
+                                      MAX_DEPTH, min_col)
+        road_only = road_only_bands(gt, F, B, CY, CAM_H, MAX_DEPTH) & (st.u0 >= min_col)
         near = stixels(disp, g, F, B, CY, StixelConfig(max_depth=MAX_DEPTH))
         road += int(road_only.sum())
         fp += int((road_only & near.valid).sum())
-    return (hit / cov, cov), (fp / max(road, 1), road), {k: (v[1] / v[0], v[0]) for k, v in kinds.items()}
+    return ((total.correct / total.covered, total.covered), (fp / max(road, 1), road),
+            {k: (v[1] / v[0], v[0]) for k, v in total.objects.items()})
 
 
 def test_stixels_match_the_gt_objects_on_gt_disparity(street):
