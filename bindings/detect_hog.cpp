@@ -74,6 +74,22 @@ py::dict to_dict(const std::vector<HOGDetection>& dets) {
   return d;
 }
 
+/// Binding of a candidate-box method (score_windows / detect_windows): the arrays are converted with the GIL
+/// held, the method runs without it.
+template <class Method>
+auto on_windows(Method method) {
+  return [method](const HOGPedestrianDetector& self, const py::array& image, const py::array& boxes) {
+    cv::Mat m = image_copy(image);
+    std::vector<Eigen::Vector4d> b = boxes_from(boxes);
+    std::vector<HOGDetection> dets;
+    {
+      py::gil_scoped_release release;
+      dets = (self.*method)(m, b);
+    }
+    return to_dict(dets);
+  };
+}
+
 }  // namespace
 
 void init_detect_hog(py::module_& detect) {
@@ -135,26 +151,10 @@ void init_detect_hog(py::module_& detect) {
         return to_dict(dets);
       }, py::arg("image"),
       "Full-image multi-scale search; dict of boxes (N, 4), windows (N, 4), svm_scores (N,), scores (N,).")
-      .def("score_windows", [](const HOGPedestrianDetector& self, const py::array& image, const py::array& boxes) {
-        cv::Mat m = image_copy(image);
-        std::vector<Eigen::Vector4d> b = boxes_from(boxes);
-        std::vector<HOGDetection> dets;
-        {
-          py::gil_scoped_release release;
-          dets = self.score_windows(m, b);
-        }
-        return to_dict(dets);
-      }, py::arg("image"), py::arg("boxes"), "Score every candidate box (input order, no threshold, no NMS).")
-      .def("detect_windows", [](const HOGPedestrianDetector& self, const py::array& image, const py::array& boxes) {
-        cv::Mat m = image_copy(image);
-        std::vector<Eigen::Vector4d> b = boxes_from(boxes);
-        std::vector<HOGDetection> dets;
-        {
-          py::gil_scoped_release release;
-          dets = self.detect_windows(m, b);
-        }
-        return to_dict(dets);
-      }, py::arg("image"), py::arg("boxes"), "Score candidate boxes, then the hit threshold and NMS.");
+      .def("score_windows", on_windows(&HOGPedestrianDetector::score_windows), py::arg("image"), py::arg("boxes"),
+           "Score every candidate box (input order, no threshold, no NMS).")
+      .def("detect_windows", on_windows(&HOGPedestrianDetector::detect_windows), py::arg("image"), py::arg("boxes"),
+           "Score candidate boxes, then the hit threshold and NMS.");
 }
 
 }  // namespace holoscene::bindings
