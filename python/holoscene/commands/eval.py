@@ -20,6 +20,7 @@ def register(sub) -> None:
     opts.add("--iou", "iou", "IoU of a correct detection")
     d.add_argument("--no-progress", action="store_true", help="no progress bar")
     d.set_defaults(func=run_detect, options=opts)
+    _register_trajectory(what)
 
 
 def run_detect(args) -> int:
@@ -39,5 +40,45 @@ def run_detect(args) -> int:
           f"sliding window "
           f"{ms['sliding_window']:.1f}: {m['speedup']:.1f}x; {m['frames']} frames")
     if args.json:
+        print(f"wrote {args.json}")
+    return 0
+
+
+def _register_trajectory(what) -> None:
+    from ..evaluation.trajectory import ALIGNMENTS
+
+    t = what.add_parser("trajectory", help="ATE and RPE of a trajectory against a reference (agrees with evo)",
+                        description="ATE (RMSE, mean, median, max) and RPE of EST against REF (TUM, KITTI or "
+                                    "holoscene trajectory.tum files): poses associated by stamp within --max-dt, "
+                                    "EST aligned onto REF by Umeyama; the numbers equal evo_ape / evo_rpe.")
+    t.add_argument("reference", metavar="REF", help="reference trajectory (TUM or KITTI)")
+    t.add_argument("estimate", metavar="EST", help="estimated trajectory (TUM or KITTI)")
+    t.add_argument("--align", choices=ALIGNMENTS, default="se3",
+                   help="se3 (evo -a), sim3 (evo -a -s), se2 (xy plane, yaw only), none (default: se3)")
+    t.add_argument("--max-dt", type=float, default=0.01, help="stamp association tolerance in s (default: 0.01)")
+    t.add_argument("--delta", type=int, default=1, help="RPE pose pairs (i, i + delta) in frames (default: 1)")
+    t.add_argument("--json", default=None, metavar="M.json", help="write the metrics JSON here")
+    t.set_defaults(func=run_trajectory)
+
+
+def run_trajectory(args) -> int:
+    import json
+
+    from ..evaluation.trajectory import evaluate_trajectory, read_trajectory
+    from ..io.atomic import atomic_write_bytes
+
+    m = evaluate_trajectory(read_trajectory(args.reference), read_trajectory(args.estimate), args.align,
+                            args.max_dt, args.delta)
+    a = m.ate
+    print(f"{m.num_associated} associated poses ({m.num_ref} reference, {m.num_est} estimate), align {m.align}"
+          + (f", scale {m.scale:.6f}" if m.align == "sim3" else ""))
+    print(f"ATE [m]  rmse {a['rmse']:.6f}  mean {a['mean']:.6f}  median {a['median']:.6f}  max {a['max']:.6f}")
+    if m.rpe_translation:
+        r, q = m.rpe_translation, m.rpe_rotation_deg
+        print(f"RPE [m]  rmse {r['rmse']:.6f}  mean {r['mean']:.6f}  median {r['median']:.6f}  max {r['max']:.6f}"
+              f"  (delta {m.delta} frames)")
+        print(f"RPE [deg] rmse {q['rmse']:.6f}  mean {q['mean']:.6f}  median {q['median']:.6f}  max {q['max']:.6f}")
+    if args.json:
+        atomic_write_bytes(args.json, (json.dumps(m.to_dict(), indent=2) + "\n").encode("utf-8"))
         print(f"wrote {args.json}")
     return 0
