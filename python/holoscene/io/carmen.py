@@ -56,6 +56,9 @@ class CarmenLog:
     scans: list[LaserScan] = field(default_factory=list)
     comments: list[str] = field(default_factory=list)
     skipped: int = 0  #: lines of other message types that were not parsed
+    #: (x, y, theta) of the laser on the robot base when known from elsewhere (a bag's tf); None: the
+    #: ``robot_frontlaser_offset`` PARAM (straight ahead)
+    mounting: tuple[float, float, float] | None = None
 
     @property
     def max_range(self) -> float | None:
@@ -78,6 +81,13 @@ class CarmenLog:
                 except ValueError:
                     return 0.0
         return 0.0
+
+
+    def T_base_laser(self) -> np.ndarray:
+        """3x3 SE(2) pose of the laser on the robot base (``mounting``, else ``robot_frontlaser_offset``)."""
+        x, y, th = self.mounting if self.mounting is not None else (self.laser_offset, 0.0, 0.0)
+        c, s = math.cos(th), math.sin(th)
+        return np.array([[c, -s, x], [s, c, y], [0.0, 0.0, 1.0]])
 
 
 def fov_from_params(params: dict[str, str], n: int) -> float:

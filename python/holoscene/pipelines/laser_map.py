@@ -111,7 +111,7 @@ def run_laser_map(log: str | os.PathLike | CarmenLog, out_dir: str | os.PathLike
         grid.insert_scan(s.ranges, s.angles, T, max_range)
     t3 = time.perf_counter()
 
-    T_laser_base = se2(carmen.laser_offset, 0.0, 0.0)  # base -> laser
+    T_laser_base = carmen.T_base_laser()  # base -> laser
     T_base = np.array([T @ np.linalg.inv(T_laser_base) for T in T_laser])
     ts = np.array([s.timestamp for s in scans])
     paths: dict[str, Path] = {}
