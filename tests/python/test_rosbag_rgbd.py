@@ -1,0 +1,117 @@
+"""RGB-D bags: the frames read from a bag written from a `holoscene sim indoor` TUM folder equal the TUM
+reader's frames; holoscene convert BAG --to tum gives the folder back; topic choice and bad messages."""
+import numpy as np
+import pytest
+
+pytest.importorskip("rosbags", reason="ROS bag support needs rosbags (pip install 'holoscene[ros]')")
+
+from holoscene.cli import main  # noqa: E402
+from holoscene.io.rosbag import BagError, BagWriter  # noqa: E402
+from holoscene.io.rosbag.rgbd import open_rgbd, read_rgbd_bag  # noqa: E402
+from holoscene.io.tum_rgbd import read_tum_rgbd  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def tum(tmp_path_factory):
+    d = tmp_path_factory.mktemp("indoor")
+    assert main(["sim", "indoor", "--out", str(d / "seq"), "--frames", "5", "--seed", "7", "--no-progress"]) == 0
+    return read_tum_rgbd(d / "seq")
+
+
+def _write_bag(path, seq, fmt="ros2", depth_enc="32FC1", colour_enc="rgb8", extra=None, skip_pose=()):
+    intr = seq.intrinsics
+    with BagWriter(path, fmt) as w:
+        w.camera_info("/camera/color/camera_info", seq.frames[0].timestamp, intr.K, intr.width, intr.height)
+        for i, f in enumerate(seq.frames):
+            rgb = seq.rgb(i)
+            w.image("/camera/color/image_raw", f.timestamp, rgb if colour_enc == "rgb8" else rgb[:, :, ::-1],
+                    colour_enc, "camera_color_optical_frame")
+            d = seq.depth(i)
+            if depth_enc == "32FC1":
+                px = np.where(np.isnan(d), 0.0, d).astype(np.float32)
+            else:
+                px = np.where(np.isnan(d), 0, np.rint(d * 1000.0)).astype(np.uint16)
+            w.image("/camera/depth/image_raw", f.depth_timestamp, px, depth_enc, "camera_color_optical_frame")
+            if i not in skip_pose:
+                w.pose("/camera/pose", f.timestamp, f.T_world_cam)
+            if extra:
+                extra(w, f, rgb)
+    return path
+
+
+@pytest.mark.parametrize("fmt,colour", [("ros1", "rgb8"), ("ros2", "bgr8"), ("mcap", "rgb8")])
+def test_bag_frames_equal_the_tum_frames(tmp_path, tum, fmt, colour):
+    bag = _write_bag(tmp_path / ("b.bag" if fmt == "ros1" else "b"), tum, fmt, colour_enc=colour)
+    seq = open_rgbd(bag)
+    assert len(seq) == len(tum) == 5
+    assert seq.intrinsics.to_dict() == tum.intrinsics.to_dict()
+    assert seq.topics.rgb == "/camera/color/image_raw" and seq.topics.depth == "/camera/depth/image_raw"
+    for i, (a, b) in enumerate(zip(seq.frames, tum.frames)):
+        assert a.timestamp == b.timestamp and a.depth_timestamp == b.depth_timestamp
+        assert np.array_equal(seq.rgb(i), tum.rgb(i))
+        assert np.array_equal(seq.depth(i), tum.depth(i), equal_nan=True)
+        assert np.allclose(a.T_world_cam, b.T_world_cam, atol=1e-12)
+
+
+def test_16uc1_depth_in_millimetres(tmp_path, tum):
+    bag = _write_bag(tmp_path / "mm", tum, depth_enc="16UC1")
+    seq = read_rgbd_bag(bag)
+    d, ref = seq.depth(2), tum.depth(2)
+    assert np.array_equal(np.isnan(d), np.isnan(ref))
+    ok = ~np.isnan(ref)
+    assert np.abs(d[ok] - ref[ok]).max() <= 0.0005 + 1e-6  # rounded to whole millimetres
+
+
+def test_convert_to_tum_round_trip(tmp_path, tum):
+    bag = _write_bag(tmp_path / "b.mcap.d", tum, "mcap")
+    out = tmp_path / "tum_out"
+    assert main(["convert", str(bag), "--to", "tum", str(out), "--no-progress"]) == 0
+    back = read_tum_rgbd(out)
+    assert [f.timestamp for f in back.frames] == [f.timestamp for f in tum.frames]
+    assert [f.rgb_path.name for f in back.frames] == [f.rgb_path.name for f in tum.frames]  # detections keys
+    for i in range(len(tum)):
+        assert np.array_equal(back.rgb(i), tum.rgb(i))
+        assert np.array_equal(back.depth(i), tum.depth(i), equal_nan=True)
+        assert np.allclose(back.frames[i].T_world_cam, tum.frames[i].T_world_cam, atol=1e-8)
+    # a frame without a pose: the folder is written without groundtruth.txt
+    bag2 = _write_bag(tmp_path / "b2", tum, skip_pose=(4,))
+    assert main(["convert", str(bag2), "--to", "tum", str(tmp_path / "o2"), "--no-progress"]) == 0
+    assert not (tmp_path / "o2" / "groundtruth.txt").exists() and len(read_tum_rgbd(tmp_path / "o2")) == 5
+
+
+def test_topic_choice(tmp_path, tum):
+    def second_colour(w, f, rgb):
+        w.image("/camera/ir/image_raw", f.timestamp, rgb[:, :, 0], "mono8")
+
+    bag = _write_bag(tmp_path / "two", tum, extra=second_colour)
+    with pytest.raises(BagError, match=r"2 topics could be the colour images: /camera/color/image_raw, "
+                                       r"/camera/ir/image_raw; choose one with --rgb-topic"):
+        read_rgbd_bag(bag)
+    seq = read_rgbd_bag(bag, rgb_topic="/camera/color/image_raw")
+    assert len(seq) == 5 and seq.topics.camera_info == "/camera/color/camera_info"
+    assert main(["convert", str(bag), "--to", "tum", str(tmp_path / "o"), "--no-progress"]) == 2
+
+
+def test_bad_messages_name_the_topic(tmp_path, tum):
+    def bad_depth(w, f, rgb):
+        w.image("/camera/aligned_depth/image_raw", f.timestamp, np.zeros((10, 10), np.uint16), "16UC1")
+
+    bag = _write_bag(tmp_path / "bad", tum, extra=bad_depth)
+    with pytest.raises(BagError, match="/camera/aligned_depth/image_raw: depth at .* is 10x10"):
+        read_rgbd_bag(bag, depth_topic="/camera/aligned_depth/image_raw")
+    weird = tmp_path / "weird"
+    with BagWriter(weird, "ros2") as w:
+        w.camera_info("/ci", 1.0, np.eye(3) * [[500], [500], [1]], 4, 4)
+        w.image("/rgb", 1.0, np.zeros((4, 4, 2), np.uint8), "yuv422")
+        w.image("/depth", 1.0, np.zeros((4, 4), np.float32), "32FC1")
+    with pytest.raises(BagError, match=r"topic /rgb: image encoding 'yuv422' is not supported"):
+        read_rgbd_bag(weird, rgb_topic="/rgb")
+    short = tmp_path / "short"
+    with BagWriter(short, "ros2") as w:
+        w.camera_info("/ci", 1.0, np.eye(3) * [[500], [500], [1]], 4, 4)
+        T = w.T["sensor_msgs/msg/Image"]
+        w.write("/rgb", T(header=w.header(1.0, "c"), height=4, width=4, encoding="rgb8", is_bigendian=0, step=12,
+                          data=np.zeros(20, np.uint8)), 1.0)
+        w.image("/depth", 1.0, np.zeros((4, 4), np.float32), "32FC1")
+    with pytest.raises(BagError, match=r"topic /rgb: rgb8 image of 4x4 with step 12 needs 48 bytes .* got 20"):
+        read_rgbd_bag(short)
