@@ -70,18 +70,18 @@ def _run_graph(args, out: str) -> int:
     source = args.source or "holoscene"
     to = args.to or ("holoscene" if source == "spark-dsg" else None)
     if (source, to) == ("holoscene", "spark-dsg"):
-        from ..scenegraph.serialization import load_graph
+        from ..scenegraph.serialization import read_scene_graph
 
-        g = load_graph(args.input)
+        g = read_scene_graph(args.input)
         counts = sd.write_spark_dsg(g, out)
         print(f"wrote {out}: Spark-DSG graph, {counts['objects']} objects, {counts['rooms']} rooms, "
               f"{counts['edges']} edges")
         return 0
     if (source, to) == ("spark-dsg", "holoscene"):
-        from ..scenegraph.serialization import save_graph
+        from ..scenegraph.serialization import write_scene_graph
 
         g = sd.read_spark_dsg(args.input)
-        save_graph(g, out)
+        write_scene_graph(out, g)
         print(f"wrote {out}: holoscene scene graph, {len(g.objects)} objects, {len(g.rooms)} rooms")
         return 0
     raise ValueError(f"--to {to}: convert a bag --to tum, a holoscene graph --to spark-dsg, or a Spark-DSG file "

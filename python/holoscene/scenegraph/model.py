@@ -403,6 +403,19 @@ class SceneGraph:
 
         return graph_to_json(self, indent)
 
+    def to_spark_dsg(self):
+        """A ``spark_dsg.DynamicSceneGraph``: :func:`.spark_dsg.to_spark_dsg` (needs spark-dsg)."""
+        from .spark_dsg import to_spark_dsg
+
+        return to_spark_dsg(self)
+
+    @classmethod
+    def from_spark_dsg(cls, G: Any) -> "SceneGraph":
+        """From a ``spark_dsg.DynamicSceneGraph``: :func:`.spark_dsg.from_spark_dsg`."""
+        from .spark_dsg import from_spark_dsg
+
+        return from_spark_dsg(G, cls)
+
     @classmethod
     def from_dict(cls, doc: Any) -> "SceneGraph":
         """Parse and validate a document dict: :func:`.serialization.graph_from_dict`."""
