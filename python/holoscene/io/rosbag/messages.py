@@ -8,6 +8,7 @@ that disagrees with ``height x step``, is a BagError naming the topic.
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 
@@ -40,10 +41,14 @@ def image_array(msg, topic: str) -> tuple[np.ndarray, str]:
     if h <= 0 or w <= 0 or step < w * ch * item or data.size != h * step:
         raise BagError(f"topic {topic}: {enc} image of {w}x{h} with step {step} needs {h * step} bytes "
                        f"(step >= {w * ch * item}), got {data.size}")
-    rows = data.reshape(h, step)[:, :w * ch * item]
-    dt = np.dtype(dtype).newbyteorder(">" if msg.is_bigendian else "<")
-    px = np.ascontiguousarray(rows).view(dt).reshape((h, w, ch) if ch > 1 else (h, w))
-    return px.astype(dtype, copy=False) if dt.byteorder not in ("=", "|") else px, enc
+    rows = np.ascontiguousarray(data.reshape(h, step)[:, :w * ch * item])
+    shape = (h, w, ch) if ch > 1 else (h, w)
+    big = bool(msg.is_bigendian) and item > 1
+    if big != (sys.byteorder == "big") and item > 1:
+        px = rows.view(np.dtype(dtype).newbyteorder()).astype(dtype)  # swap to native
+    else:
+        px = rows.view(dtype)  # the canonical dtype object (the bindings compare dtypes by identity)
+    return px.reshape(shape), enc
 
 
 def _compressed(msg, topic: str, flags: int) -> np.ndarray:
