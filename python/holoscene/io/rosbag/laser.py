@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..carmen import CarmenLog, LaserScan
-from .messages import pose_matrix, transform_matrix
+from .messages import transform_matrix
 from .reader import Bag, BagError, header_stamp
 
 __all__ = ["SCAN", "ODOMETRY", "TF", "BagLaserLog", "read_laser_bag", "tf_tree", "lookup"]
@@ -78,6 +78,14 @@ def lookup(tree, target: str, source: str) -> np.ndarray | None:
     return np.linalg.inv(a[common]) @ b[common]
 
 
+def _quat_yaw(x: float, y: float, z: float, w: float) -> float:
+    """Yaw (rotation about z of the x axis) of a quaternion, normalised or not; NaN for a zero quaternion."""
+    n2 = x * x + y * y + z * z + w * w
+    if not n2 > 1e-18:
+        return math.nan
+    return math.atan2(2.0 * (w * z + x * y) / n2, 1.0 - 2.0 * (y * y + z * z) / n2)
+
+
 def _yaw(T: np.ndarray) -> float:
     return math.atan2(T[1, 0], T[0, 0])
 
@@ -113,11 +121,12 @@ def read_laser_bag(path: str | os.PathLike, scan_topic: str | None = None, odom_
             if topic == scan_topic:
                 scans_raw.append(msg)
             elif topic == odom_topic:
-                try:
-                    T = pose_matrix(msg.pose.pose)
-                except ValueError as exc:
-                    raise BagError(f"topic {odom_topic}: odometry message #{len(odom) + 1}: {exc}") from None
-                odom.append((header_stamp(msg), T[0, 3], T[1, 3], _yaw(T)))
+                p, q = msg.pose.pose.position, msg.pose.pose.orientation
+                yaw = _quat_yaw(q.x, q.y, q.z, q.w)
+                if not (math.isfinite(yaw) and math.isfinite(p.x) and math.isfinite(p.y)):
+                    raise BagError(f"topic {odom_topic}: odometry message #{len(odom) + 1} has a non-finite pose "
+                                   f"({p.x}, {p.y}; quaternion {q.x}, {q.y}, {q.z}, {q.w})")
+                odom.append((header_stamp(msg), p.x, p.y, yaw))
                 base_frame = base_frame or str(msg.child_frame_id).lstrip("/")
             else:
                 transforms.extend(msg.transforms)
@@ -140,25 +149,40 @@ def read_laser_bag(path: str | os.PathLike, scan_topic: str | None = None, odom_
         base = _interp_poses(o[:, 0], o[:, 1:], stamps)
     else:
         base = np.zeros((len(stamps), 3))
+    sizes = {len(m.ranges) for m in scans_raw}
+    if 0 in sizes:
+        k = next(i for i, m in enumerate(scans_raw) if len(m.ranges) == 0)
+        raise BagError(f"topic {scan_topic}: scan #{k + 1} has no ranges")
+    # REP 117 on all scans at once (one array per beam count): NaN, -inf and < range_min are invalid (the
+    # comparison is False), +inf and > range_max are no-returns
+    R = {n: np.array([m.ranges for m in scans_raw if len(m.ranges) == n], dtype=np.float64) for n in sizes}
+    row = {n: 0 for n in sizes}
+    angle_cache: dict[tuple[float, float, int], np.ndarray] = {}
+    for n, Rn in R.items():
+        lim = np.array([(m.range_min, m.range_max) for m in scans_raw if len(m.ranges) == n], dtype=np.float64)
+        far = Rn > lim[:, 1:2]
+        Rn[far] = np.inf
+        R[n] = (Rn, Rn >= lim[:, 0:1])
     for k, (msg, t) in enumerate(zip(scans_raw, stamps)):
-        r = np.asarray(msg.ranges, dtype=np.float64)
-        n = r.size
-        if n == 0:
-            raise BagError(f"topic {scan_topic}: scan #{k + 1} has no ranges")
-        inc, amin = float(msg.angle_increment), float(msg.angle_min)
-        if not (math.isfinite(inc) and math.isfinite(amin)) or (n > 1 and inc == 0):
-            raise BagError(f"topic {scan_topic}: scan #{k + 1} has angle_min {amin} and angle_increment {inc}")
-        angles = amin + inc * np.arange(n)
-        rmin, rmax = float(msg.range_min), float(msg.range_max)
-        with np.errstate(invalid="ignore"):
-            no_return = (r == np.inf) | (r > rmax)
-            invalid = np.isnan(r) | (r == -np.inf) | (r < rmin)
-        r = np.where(no_return, np.inf, r)
-        keep = ~invalid & ~(np.isinf(r) & ~no_return)
-        log.invalid_beams += int(n - keep.sum())
-        if not keep.any():
-            raise BagError(f"topic {scan_topic}: scan #{k + 1} at {t:.6f} has no valid reading")
+        n = len(msg.ranges)
+        Rn, valid_n = R[n]
+        r, valid = Rn[row[n]], valid_n[row[n]]
+        row[n] += 1
+        key = (float(msg.angle_min), float(msg.angle_increment), n)
+        angles = angle_cache.get(key)
+        if angles is None:
+            amin, inc = key[0], key[1]
+            if not (math.isfinite(inc) and math.isfinite(amin)) or (n > 1 and inc == 0):
+                raise BagError(f"topic {scan_topic}: scan #{k + 1} has angle_min {amin} and angle_increment {inc}")
+            angles = angle_cache[key] = amin + inc * np.arange(n)
+        if valid.all():
+            r, a = r.copy(), angles.copy()
+        else:
+            log.invalid_beams += int(n - np.count_nonzero(valid))
+            if not valid.any():
+                raise BagError(f"topic {scan_topic}: scan #{k + 1} at {t:.6f} has no valid reading")
+            r, a = r[valid], angles[valid]
         b = (float(base[k, 0]), float(base[k, 1]), float(base[k, 2]))
-        log.scans.append(LaserScan(ranges=r[keep], angles=angles[keep], laser_pose=_compose(b, log.mounting),
+        log.scans.append(LaserScan(ranges=r, angles=a, laser_pose=_compose(b, log.mounting),
                                    odom_pose=b, timestamp=float(t), line_number=k + 1, host="rosbag"))
     return log
