@@ -129,3 +129,22 @@ def test_bad_bags(tmp_path):
     (tmp_path / "junk.mcap").write_bytes(b"not an mcap file at all")
     r = main(["laser-map", str(tmp_path / "junk.mcap"), "--out", str(tmp_path / "o"), "--no-progress"])
     assert r == 2
+
+
+def test_bag_paths(tmp_path, capsys):
+    """A ROS 2 folder, its .db3 file and a bare .mcap file all open; other paths are not bags."""
+    from holoscene.io.rosbag import is_bag
+
+    folder, _ = _write_pair(tmp_path, "ros2")
+    db3 = next(folder.glob("*.db3"))
+    (tmp_path / "m").mkdir()
+    mcap_dir, _ = _write_pair(tmp_path / "m", "mcap")
+    mcap = next(mcap_dir.glob("*.mcap"))
+    bare = tmp_path / "bare.mcap"
+    bare.write_bytes(mcap.read_bytes())
+    for p in (folder, db3, bare):
+        assert is_bag(p)
+        log = read_laser_bag(p, progress=True)  # progress goes to stderr
+        assert len(log.scans) == 37
+    assert "reading scans" in capsys.readouterr().err
+    assert not is_bag(REAL) and not is_bag(tmp_path)

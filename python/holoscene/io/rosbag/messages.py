@@ -69,7 +69,7 @@ def colour_image(msg, msgtype: str, topic: str) -> np.ndarray:
         return np.ascontiguousarray(bgr[:, :, ::-1])
     px, enc = image_array(msg, topic)
     if enc in ("rgb8", "8UC3"):
-        return np.ascontiguousarray(px)
+        return np.array(px)  # a writable copy, not a view of the message's buffer
     if enc == "bgr8":
         return np.ascontiguousarray(px[:, :, ::-1])
     if enc in ("rgba8", "bgra8"):
@@ -90,7 +90,7 @@ def grey_image(msg, msgtype: str, topic: str) -> np.ndarray:
         return _compressed(msg, topic, cv2.IMREAD_GRAYSCALE)
     px, enc = image_array(msg, topic)
     if enc in ("mono8", "8UC1"):
-        return np.ascontiguousarray(px)
+        return np.array(px)
     if enc in ("16UC1", "mono16", "32FC1"):
         raise BagError(f"topic {topic}: encoding {enc!r} is depth, not a grey or colour image")
     rgb = colour_image(msg, msgtype, topic)

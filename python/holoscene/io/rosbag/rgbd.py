@@ -18,6 +18,7 @@ none), so a pipeline that reads one reads the other.
 """
 from __future__ import annotations
 
+import bisect
 import os
 from collections import deque
 from collections.abc import Iterator
@@ -124,37 +125,23 @@ def _pose_of(msg, msgtype: str) -> np.ndarray:
     return pose_matrix(msg.pose.pose)  # PoseWithCovarianceStamped, Odometry
 
 
-def _nearest(stamps: np.ndarray, t: float) -> int:
-    """Index of the stamp nearest to t (ties to the earlier one: the TUM reader's rule)."""
-    i = int(np.searchsorted(stamps, t))
+def _nearest(stamps, t: float) -> int:
+    """Index of the stamp nearest to t in sorted ``stamps`` (ties to the earlier one: the TUM reader's rule)."""
+    i = bisect.bisect_left(stamps, t)
     cands = [j for j in (i - 1, i) if 0 <= j < len(stamps)]
     return min(cands, key=lambda j: abs(stamps[j] - t))
 
 
-def _intrinsics_and_poses(bag: Bag, topics: RgbdTopics) -> tuple[Intrinsics, np.ndarray, np.ndarray]:
-    intr = None
+def _intrinsics(bag: Bag, topics: RgbdTopics) -> Intrinsics:
     for _, _, msg in bag.messages([topics.camera_info]):
         cam = camera_model(msg, topics.camera_info)
         K = cam.K if cam.K[0, 0] > 0 else cam.P[:, :3]
         try:
-            intr = Intrinsics(fx=float(K[0, 0]), fy=float(K[1, 1]), cx=float(K[0, 2]), cy=float(K[1, 2]),
+            return Intrinsics(fx=float(K[0, 0]), fy=float(K[1, 1]), cx=float(K[0, 2]), cy=float(K[1, 2]),
                               width=cam.width, height=cam.height)
         except ValueError as exc:
             raise BagError(f"topic {topics.camera_info}: {exc}") from None
-        break
-    if intr is None:
-        raise BagError(f"topic {topics.camera_info}: no CameraInfo message")
-    stamps, poses = [], []
-    if topics.pose:
-        msgtype = bag.topics[topics.pose]
-        for _, _, msg in bag.messages([topics.pose]):
-            try:
-                poses.append(_pose_of(msg, msgtype))
-            except ValueError as exc:
-                raise BagError(f"topic {topics.pose}: pose #{len(poses) + 1}: {exc}") from None
-            stamps.append(header_stamp(msg))
-    order = np.argsort(stamps, kind="stable")
-    return intr, np.asarray(stamps)[order], np.asarray(poses).reshape(-1, 4, 4)[order]
+    raise BagError(f"topic {topics.camera_info}: no CameraInfo message")
 
 
 def iter_rgbd_bag(path: str | os.PathLike, rgb_topic: str | None = None, depth_topic: str | None = None,
@@ -166,33 +153,38 @@ def iter_rgbd_bag(path: str | os.PathLike, rgb_topic: str | None = None, depth_t
         raise ValueError(f"max_dt must be >= 0, got {max_dt}")
     with Bag(path) as bag:
         topics = select_rgbd_topics(bag, rgb_topic, depth_topic, camera_info_topic, pose_topic)
-        intr, pose_t, poses = _intrinsics_and_poses(bag, topics)
+        intr = _intrinsics(bag, topics)
         if info is not None:
             info.update(intrinsics=intr, topics=topics)
         rgb_type = bag.topics[topics.rgb]
+        pose_type = bag.topics.get(topics.pose or "")
         size = (intr.height, intr.width)
-        pending: deque[tuple[float, np.ndarray]] = deque()  # colour frames waiting for a later depth
+        pending: deque[tuple[float, np.ndarray]] = deque()  # colour frames waiting for a later depth / pose
         depths: deque[tuple[float, np.ndarray]] = deque()
-        last_depth = -np.inf
+        pose_t: list[float] = []
+        poses: list[np.ndarray] = []
+        last = {"depth": -np.inf, "pose": -np.inf if topics.pose else np.inf}
 
         def pose_at(t: float) -> np.ndarray | None:
-            if not len(pose_t):
+            if not pose_t:
                 return None
             k = _nearest(pose_t, t)
             return poses[k] if abs(pose_t[k] - t) <= max_dt else None
 
         def resolve(final: bool) -> Iterator[BagRgbdFrame]:
-            while pending and (final or pending[0][0] + max_dt < last_depth):
+            while pending and (final or pending[0][0] + max_dt < min(last["depth"], last["pose"])):
                 t, rgb = pending.popleft()
-                ds = np.array([d for d, _ in depths])
-                if len(ds):
+                ds = [d for d, _ in depths]
+                if ds:
                     j = _nearest(ds, t)
                     if abs(ds[j] - t) <= max_dt:
                         yield BagRgbdFrame(t, float(ds[j]), pose_at(t), rgb, depths[j][1])
                 while depths and pending and depths[0][0] < pending[0][0] - max_dt:
                     depths.popleft()
 
-        for topic, _, msg in bag.messages([topics.rgb, topics.depth], progress, "reading RGB-D"):
+        # one pass over colour, depth and poses (a second pass would re-read every chunk of a ROS 1 bag)
+        read = [topics.rgb, topics.depth] + ([topics.pose] if topics.pose else [])
+        for topic, _, msg in bag.messages(read, progress, "reading RGB-D"):
             t = header_stamp(msg)
             if topic == topics.rgb:
                 img = colour_image(msg, rgb_type, topic)
@@ -202,13 +194,26 @@ def iter_rgbd_bag(path: str | os.PathLike, rgb_topic: str | None = None, depth_t
                 pending.append((t, img))
                 while depths and depths[0][0] < pending[0][0] - max_dt:
                     depths.popleft()
-            else:
+            elif topic == topics.depth:
                 d = depth_image(msg, IMAGE, topic)
                 if d.shape != size:
                     raise BagError(f"topic {topic}: depth at {t:.6f} is {d.shape[1]}x{d.shape[0]}, the colour "
                                    f"camera is {size[1]}x{size[0]} (depth must be registered to colour)")
                 depths.append((t, d))
-                last_depth = max(last_depth, t)
+                last["depth"] = max(last["depth"], t)
+            else:
+                try:
+                    T = _pose_of(msg, pose_type)
+                except ValueError as exc:
+                    raise BagError(f"topic {topic}: pose #{len(poses) + 1}: {exc}") from None
+                if pose_t and t < pose_t[-1]:  # keep them sorted for the nearest-stamp look-up
+                    k = bisect.bisect_right(pose_t, t)
+                    pose_t.insert(k, t)
+                    poses.insert(k, T)
+                else:
+                    pose_t.append(t)
+                    poses.append(T)
+                last["pose"] = max(last["pose"], t)
             yield from resolve(False)
         yield from resolve(True)
 
