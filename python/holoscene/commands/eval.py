@@ -45,7 +45,7 @@ def run_detect(args) -> int:
 
 
 def _register_trajectory(what) -> None:
-    from ..evaluation.trajectory import ALIGNMENTS
+    from ..evaluation.trajectory import TrajectoryEvalConfig
 
     t = what.add_parser("trajectory", help="ATE and RPE of a trajectory against a reference (agrees with evo)",
                         description="ATE (RMSE, mean, median, max) and RPE of EST against REF (TUM, KITTI or "
@@ -53,12 +53,12 @@ def _register_trajectory(what) -> None:
                                     "EST aligned onto REF by Umeyama; the numbers equal evo_ape / evo_rpe.")
     t.add_argument("reference", metavar="REF", help="reference trajectory (TUM or KITTI)")
     t.add_argument("estimate", metavar="EST", help="estimated trajectory (TUM or KITTI)")
-    t.add_argument("--align", choices=ALIGNMENTS, default="se3",
-                   help="se3 (evo -a), sim3 (evo -a -s), se2 (xy plane, yaw only), none (default: se3)")
-    t.add_argument("--max-dt", type=float, default=0.01, help="stamp association tolerance in s (default: 0.01)")
-    t.add_argument("--delta", type=int, default=1, help="RPE pose pairs (i, i + delta) in frames (default: 1)")
-    t.add_argument("--json", default=None, metavar="M.json", help="write the metrics JSON here")
-    t.set_defaults(func=run_trajectory)
+    t.add_argument("--json", default=None, metavar="M.json", help="write the metrics JSON (with the config) here")
+    opts = ConfigOptions(t, TrajectoryEvalConfig, "eval trajectory")
+    opts.add("--align", "align", "se3 (evo -a), sim3 (evo -a -s), se2 (xy plane, yaw only), none")
+    opts.add("--max-dt", "max_dt", "stamp association tolerance in s")
+    opts.add("--delta", "delta", "RPE pose pairs (i, i + delta) in frames")
+    t.set_defaults(func=run_trajectory, options=opts)
 
 
 def run_trajectory(args) -> int:
@@ -67,8 +67,9 @@ def run_trajectory(args) -> int:
     from ..evaluation.trajectory import evaluate_trajectory, read_trajectory
     from ..io.atomic import atomic_write_bytes
 
-    m = evaluate_trajectory(read_trajectory(args.reference), read_trajectory(args.estimate), args.align,
-                            args.max_dt, args.delta)
+    cfg = args.options.config(args)
+    m = evaluate_trajectory(read_trajectory(args.reference), read_trajectory(args.estimate), cfg.align,
+                            cfg.max_dt, cfg.delta)
     a = m.ate
     print(f"{m.num_associated} associated poses ({m.num_ref} reference, {m.num_est} estimate), align {m.align}"
           + (f", scale {m.scale:.6f}" if m.align == "sim3" else ""))

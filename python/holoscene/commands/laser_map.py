@@ -37,8 +37,6 @@ def run(args) -> int:
 
     cfg = args.options.config(args)
     log = _read_bag(args, cfg) if _is_bag(args.log) else args.log
-    if log is not args.log and not log.has_odometry:
-        cfg = cfg.updated({"use_odometry": False})
     res = run_laser_map(log, args.out, cfg, progress=not args.no_progress)
     n = len(res.timestamps)
     h, w = res.grid.shape

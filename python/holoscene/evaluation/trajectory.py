@@ -26,13 +26,23 @@ from typing import Literal
 
 import numpy as np
 
+from ..config import Config, option
 from ..io.tum import read_tum
 
-__all__ = ["Trajectory", "read_trajectory", "associate", "umeyama", "align_trajectory", "ate", "rpe",
+__all__ = ["TrajectoryEvalConfig", "Trajectory", "read_trajectory", "associate", "umeyama", "align_trajectory", "ate", "rpe",
            "evaluate_trajectory", "TrajectoryMetrics", "ALIGNMENTS"]
 
 Alignment = Literal["se2", "se3", "sim3", "none"]
 ALIGNMENTS: tuple[str, ...] = ("se2", "se3", "sim3", "none")
+
+
+@dataclass
+class TrajectoryEvalConfig(Config):
+    """Settings of ``holoscene eval trajectory`` (evo's defaults)."""
+
+    align: Literal["se2", "se3", "sim3", "none"] = option("se3", doc="se3 (evo -a), sim3 (evo -a -s), se2, none")
+    max_dt: float = option(0.01, ge=0, doc="stamp association tolerance (s)")
+    delta: int = option(1, ge=1, doc="RPE pose pairs (i, i + delta), in frames")
 
 
 @dataclass
@@ -278,7 +288,9 @@ class TrajectoryMetrics:
     rpe_rotation_deg: dict[str, float] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        return {"format": "holoscene.trajectory_metrics", "version": 1, "align": self.align, "max_dt": self.max_dt,
+        cfg = TrajectoryEvalConfig(self.align, self.max_dt, self.delta)  # type: ignore[arg-type]
+        return {"format": "holoscene.trajectory_metrics", "version": 1, "config": cfg.to_dict(),
+                "align": self.align, "max_dt": self.max_dt,
                 "delta_frames": self.delta, "poses": {"reference": self.num_ref, "estimate": self.num_est,
                                                       "associated": self.num_associated},
                 "scale": self.scale, "alignment": self.alignment.tolist(), "ate": self.ate,

@@ -64,14 +64,27 @@ def _progress(iterable, total: int, desc: str, enabled: bool):
     return tqdm(iterable, total=total, desc=desc, unit="scan", file=sys.stderr, leave=False)
 
 
+def _read_log(path, progress: bool) -> CarmenLog:
+    """A CARMEN log, or a ROS bag (LaserScan + Odometry + tf, topics chosen automatically)."""
+    from ..io.rosbag import is_bag
+
+    if is_bag(path):
+        from ..io.rosbag.laser import read_laser_bag
+
+        return read_laser_bag(path, progress=progress)
+    return read_carmen(path)
+
+
 def run_laser_map(log: str | os.PathLike | CarmenLog, out_dir: str | os.PathLike | None,
                   config: LaserMapConfig | None = None, progress: bool = True) -> LaserMapResult:
-    """Laser odometry + mapping of a CARMEN log; writes the outputs into ``out_dir`` (created if missing;
+    """Laser odometry + mapping of a CARMEN log (or a ROS bag, or an already read log); writes the outputs into ``out_dir`` (created if missing;
     None writes nothing)."""
     if config is not None and not isinstance(config, LaserMapConfig):
         raise ValueError(f"config must be a LaserMapConfig, got {type(config).__name__}")
     cfg = (config or LaserMapConfig()).validate()
-    carmen = log if isinstance(log, CarmenLog) else read_carmen(log)
+    carmen = log if isinstance(log, CarmenLog) else _read_log(log, progress)
+    if not getattr(carmen, "has_odometry", True):  # a bag without odometry: constant-velocity guess
+        cfg = cfg.updated({"use_odometry": False})
     scans = carmen.scans
     if not scans:
         raise ValueError("log: the CARMEN log has no FLASER scans")
