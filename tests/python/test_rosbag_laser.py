@@ -148,3 +148,13 @@ def test_bag_paths(tmp_path, capsys):
         assert len(log.scans) == 37
     assert "reading scans" in capsys.readouterr().err
     assert not is_bag(REAL) and not is_bag(tmp_path)
+
+
+def test_a_corrupt_message_names_its_topic(tmp_path):
+    bag = tmp_path / "c.bag"
+    with BagWriter(bag, "ros1") as w:
+        w.laser_scan("/scan", 1.0, np.ones(10, np.float32), -0.5, 0.1, 0.1, 30.0)
+        w.laser_scan("/scan", 2.0, np.ones(10, np.float32), -0.5, 0.1, 0.1, 30.0)
+        w._w.write(w._conn("/scan", "sensor_msgs/msg/LaserScan"), 3_000_000_000, b"\x01\x02\x03")  # torn payload
+    with pytest.raises(BagError, match=r"topic /scan: message #3 \(sensor_msgs/msg/LaserScan\) cannot be decoded"):
+        read_laser_bag(bag)
