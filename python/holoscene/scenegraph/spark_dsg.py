@@ -138,7 +138,6 @@ def from_spark_dsg(G: Any, cls: type[SceneGraph] = SceneGraph) -> SceneGraph:
     gm = _meta(G).get("holoscene", {})
     graph = cls(attributes=gm.get("attributes") or {})
     ids: dict[int, str] = {}
-    room_of: dict[int, str] = {}
     rooms = G.get_layer(sd.DsgLayers.ROOMS) if G.has_layer(sd.DsgLayers.ROOMS) else None
     objects = G.get_layer(sd.DsgLayers.OBJECTS) if G.has_layer(sd.DsgLayers.OBJECTS) else None
     for node in (rooms.nodes if rooms is not None else []):

@@ -168,6 +168,3 @@ def transform_matrix(tf) -> np.ndarray:
     T[:3, 3] = [tf.translation.x, tf.translation.y, tf.translation.z]
     return T
 
-
-def yaw_of(T: np.ndarray) -> float:
-    return math.atan2(T[1, 0], T[0, 0])

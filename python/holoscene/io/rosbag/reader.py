@@ -23,7 +23,6 @@ class BagError(ValueError):
 def require_rosbags():
     """The rosbags package, or ImportError saying how to install it."""
     try:
-        import rosbags  # noqa: F401
         from rosbags.highlevel import AnyReader
     except ImportError:
         raise ImportError("reading ROS bags needs the rosbags package: pip install 'holoscene[ros]' "
