@@ -7,7 +7,6 @@ that disagrees with ``height x step``, is a BagError naming the topic.
 """
 from __future__ import annotations
 
-import math
 import sys
 
 import numpy as np
@@ -167,4 +166,3 @@ def transform_matrix(tf) -> np.ndarray:
     T[:3, :3] = _quat(tf.rotation)
     T[:3, 3] = [tf.translation.x, tf.translation.y, tf.translation.z]
     return T
-
