@@ -1,5 +1,7 @@
 """RGB-D bags: the frames read from a bag written from a `holoscene sim indoor` TUM folder equal the TUM
 reader's frames; holoscene convert BAG --to tum gives the folder back; topic choice and bad messages."""
+import json
+
 import numpy as np
 import pytest
 
@@ -115,3 +117,21 @@ def test_bad_messages_name_the_topic(tmp_path, tum):
         w.image("/depth", 1.0, np.zeros((4, 4), np.float32), "32FC1")
     with pytest.raises(BagError, match=r"topic /rgb: rgb8 image of 4x4 with step 12 needs 48 bytes .* got 20"):
         read_rgbd_bag(short)
+
+
+def test_rgbd_pipeline_on_the_converted_bag_equals_the_tum_run(tmp_path, tum):
+    """An RGB-D pipeline (AprilTag detection, `holoscene tags`) run on `convert BAG --to tum` of the bag gives
+    the detections it gives on the original TUM folder, frame for frame."""
+    bag = _write_bag(tmp_path / "b", tum, "ros2")
+    conv = tmp_path / "conv"
+    assert main(["convert", str(bag), "--to", "tum", str(conv), "--no-progress"]) == 0
+    assert main(["tags", str(tum.directory), "--out", str(tmp_path / "t_tum")]) == 0
+    assert main(["tags", str(conv), "--out", str(tmp_path / "t_bag")]) == 0
+    a = sorted((tmp_path / "t_tum" / "tags").glob("[0-9]*.json"))
+    b = sorted((tmp_path / "t_bag" / "tags").glob("[0-9]*.json"))
+    assert [p.name for p in a] == [p.name for p in b] and len(a) == len(tum)
+    def dets(p):  # object_id comes from the simulator's gt/apriltags.json, which a bag does not carry
+        return [{k: v for k, v in d.items() if k != "object_id"} for d in json.loads(p.read_text())]
+
+    assert [dets(p) for p in a] == [dets(p) for p in b]
+    assert sum(len(dets(p)) for p in a) > 0  # tags were found: the comparison is not empty
