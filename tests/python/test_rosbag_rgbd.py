@@ -135,3 +135,14 @@ def test_rgbd_pipeline_on_the_converted_bag_equals_the_tum_run(tmp_path, tum):
 
     assert [dets(p) for p in a] == [dets(p) for p in b]
     assert sum(len(dets(p)) for p in a) > 0  # tags were found: the comparison is not empty
+
+
+def test_tum_folder_hook(tmp_path, tum):
+    from holoscene.io.rosbag.rgbd import tum_folder
+
+    assert tum_folder(tum.directory) == tum.directory  # a folder is used as it is
+    bag = _write_bag(tmp_path / "b", tum, "ros2")
+    folder = tum_folder(bag)
+    assert folder == tmp_path / "b.tum" and len(read_tum_rgbd(folder)) == len(tum)
+    stamp = (folder / "intrinsics.json").stat().st_mtime_ns
+    assert tum_folder(bag) == folder and (folder / "intrinsics.json").stat().st_mtime_ns == stamp  # reused

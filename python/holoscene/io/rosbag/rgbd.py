@@ -11,7 +11,9 @@ TUM RGB-D layout.
 * Pairing as the TUM reader pairs: each colour frame takes the depth (and the pose) whose header stamp is
   nearest within ``max_dt`` (0.02 s); colour frames without depth in reach are skipped.
 
-Integration hook: :func:`open_rgbd` returns a :class:`BagRgbdSequence` for a bag and a
+Integration hooks: :func:`tum_folder` turns a bag into a TUM RGB-D folder once (cached) and returns the folder
+for a folder, so a pipeline written for the TUM layout (paths, ``rgb_path.stem`` names, ``--detections DIR``
+keyed by the colour stamp) takes a bag with one line; :func:`open_rgbd` returns a :class:`BagRgbdSequence` for a bag and a
 :class:`~holoscene.io.tum_rgbd.TumRgbdSequence` for a TUM folder; both have ``intrinsics``, ``frames[i]``
 (``timestamp``, ``depth_timestamp``, ``T_world_cam``), ``len()``, ``rgb(i)`` and ``depth(i)`` (float32 m, NaN =
 none), so a pipeline that reads one reads the other.
@@ -33,7 +35,7 @@ from .messages import (CAMERA_INFO, COLOUR_ENCODINGS, COMPRESSED, DEPTH_ENCODING
 from .reader import Bag, BagError, header_stamp, is_bag
 
 __all__ = ["BagRgbdFrame", "BagRgbdSequence", "RgbdTopics", "select_rgbd_topics", "iter_rgbd_bag",
-           "read_rgbd_bag", "open_rgbd", "bag_to_tum", "POSE_TYPES"]
+           "read_rgbd_bag", "open_rgbd", "bag_to_tum", "tum_folder", "POSE_TYPES"]
 
 POSE_TYPES = ("geometry_msgs/msg/PoseStamped", "geometry_msgs/msg/PoseWithCovarianceStamped",
               "geometry_msgs/msg/TransformStamped", "nav_msgs/msg/Odometry")
@@ -270,3 +272,18 @@ def bag_to_tum(path: str | os.PathLike, out_dir: str | os.PathLike, progress: bo
     writer.close()
     return {"frames": frames, "with_pose": posed, "topics": info["topics"], "out": out,
             "groundtruth": posed == frames}
+
+
+def tum_folder(sequence: str | os.PathLike, work_dir: str | os.PathLike | None = None, progress: bool = False,
+               max_dt: float = 0.02, **topics) -> Path:
+    """``sequence`` itself when it is not a bag; for a bag, the TUM RGB-D folder :func:`bag_to_tum` writes into
+    ``work_dir`` (default: ``<bag>.tum`` beside the bag), reused when it is complete and newer than the bag."""
+    p = Path(sequence)
+    if not is_bag(p):
+        return p
+    out = Path(work_dir) if work_dir is not None else p.with_name(p.name + ".tum")
+    if (out / "rgb.txt").is_file() and (out / "intrinsics.json").is_file() and \
+            (out / "intrinsics.json").stat().st_mtime >= p.stat().st_mtime:
+        return out
+    bag_to_tum(p, out, progress=progress, max_dt=max_dt, **topics)
+    return out
