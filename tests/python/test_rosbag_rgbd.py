@@ -120,16 +120,19 @@ def test_bad_messages_name_the_topic(tmp_path, tum):
 
 
 def test_rgbd_pipeline_on_the_converted_bag_equals_the_tum_run(tmp_path, tum):
-    """An RGB-D pipeline (AprilTag detection, `holoscene tags`) run on `convert BAG --to tum` of the bag gives
-    the detections it gives on the original TUM folder, frame for frame."""
+    """An RGB-D pipeline (AprilTag detection, `holoscene tags`) run on the bag gives the detections it gives on
+    the original TUM folder, frame for frame; so does `convert BAG --to tum` of it."""
     bag = _write_bag(tmp_path / "b", tum, "ros2")
     conv = tmp_path / "conv"
     assert main(["convert", str(bag), "--to", "tum", str(conv), "--no-progress"]) == 0
     assert main(["tags", str(tum.directory), "--out", str(tmp_path / "t_tum")]) == 0
-    assert main(["tags", str(conv), "--out", str(tmp_path / "t_bag")]) == 0
+    assert main(["tags", str(bag), "--out", str(tmp_path / "t_bag")]) == 0  # converted to b.tum on the way
     a = sorted((tmp_path / "t_tum" / "tags").glob("[0-9]*.json"))
     b = sorted((tmp_path / "t_bag" / "tags").glob("[0-9]*.json"))
     assert [p.name for p in a] == [p.name for p in b] and len(a) == len(tum)
+    assert main(["tags", str(conv), "--out", str(tmp_path / "t_conv")]) == 0
+    c = sorted((tmp_path / "t_conv" / "tags").glob("[0-9]*.json"))
+    assert [p.read_text() for p in c] == [p.read_text() for p in b]
     def dets(p):  # object_id comes from the simulator's gt/apriltags.json, which a bag does not carry
         return [{k: v for k, v in d.items() if k != "object_id"} for d in json.loads(p.read_text())]
 

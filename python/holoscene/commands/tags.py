@@ -10,13 +10,17 @@ def register(sub) -> None:
 
     p = sub.add_parser("tags", help="AprilTag detection on a TUM RGB-D sequence (+ evaluation against GT)",
                        description=__doc__.splitlines()[0].replace("``", ""))
-    p.add_argument("sequence", metavar="SEQ_DIR", help="TUM RGB-D directory (rgb.txt, rgb/, ...)")
+    p.add_argument("sequence", metavar="SEQ_DIR", help="TUM RGB-D directory (rgb.txt, rgb/, ...), or an RGB-D ROS "
+                                                     "bag (converted once to BAG.tum beside it)")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="output directory (default: SEQ_DIR); the detector config used goes to DIR/tags/")
     opts = ConfigOptions(p, AprilTagDetectorConfig, "tags")
     opts.add("--family", "family", "tag family")
     opts.add("--max-hamming", "max_hamming", "bit errors the decoder may correct (0..2)")
     opts.add("--decimate", "quad_decimate", "quad detection on an image decimated by this factor")
+    for flag, what in (("--rgb-topic", "colour Image"), ("--depth-topic", "depth Image"),
+                       ("--camera-info-topic", "colour CameraInfo"), ("--pose-topic", "camera pose")):
+        p.add_argument(flag, default=None, metavar="TOPIC", help=f"bag: {what} topic (default: the only one)")
     p.set_defaults(func=run, options=opts)
 
 
@@ -24,9 +28,13 @@ def run(args) -> int:
     from ..detect.apriltag import AprilTagDetector
     from ..pipelines.indoor_tags import run_indoor_tags
 
+    from ..io.rosbag.rgbd import tum_folder
+
     cfg = args.options.config(args)
     detector = AprilTagDetector(config=cfg)
-    res = run_indoor_tags(args.sequence, args.out, detector=detector)
+    sequence = tum_folder(args.sequence, rgb_topic=args.rgb_topic, depth_topic=args.depth_topic,
+                          camera_info_topic=args.camera_info_topic, pose_topic=args.pose_topic)
+    res = run_indoor_tags(sequence, args.out, detector=detector)
     cfg.dump(res.out_dir / "tags" / "detector_config.yaml")
     print(f"{len(res.timestamps)} frames, {res.n_detections} detections ({res.family}) -> {res.out_dir / 'tags'}")
     if res.evaluation is not None:
