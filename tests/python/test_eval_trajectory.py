@@ -149,3 +149,41 @@ def test_cli_json_and_errors(tmp_path):
     bad = tmp_path / "bad.txt"
     bad.write_text("1 2 3\n")
     assert main(["eval", "trajectory", str(ref_p), str(bad)]) == 2
+
+
+@pytest.mark.parametrize("fmt", ["ros1", "ros2"])
+def test_bag_topics_equal_evo(tmp_path, fmt):
+    """Trajectories as bag topics (Odometry reference, PoseStamped estimate): equal to evo reading the same bag;
+    several pose topics need --ref-topic / --est-topic."""
+    pytest.importorskip("rosbags", reason="bags need rosbags")
+    pytest.importorskip("evo", reason="evo (pip install evo) is the peer of this test")
+    from evo import main_ape
+    from evo.core import metrics, sync
+    from evo.tools import file_interface
+    from rosbags.rosbag1 import Reader as R1
+    from rosbags.rosbag2 import Reader as R2
+
+    from holoscene.io.rosbag import BagWriter
+    from holoscene.cli import main
+
+    t, ref, te, est = _trajectories(21)
+    bag = tmp_path / ("t.bag" if fmt == "ros1" else "t")
+    with BagWriter(bag, fmt) as w:
+        for ti, T in zip(t, ref):
+            w.odometry("/ground_truth", ti, T, frame_id="map")
+        for ti, T in zip(te, est):
+            w.pose("/slam/pose", ti, T, frame_id="map")
+    with (R1 if fmt == "ros1" else R2)(bag) as reader:
+        r = file_interface.read_bag_trajectory(reader, "/ground_truth")
+        e = file_interface.read_bag_trajectory(reader, "/slam/pose")
+    r, e = sync.associate_trajectories(r, e, max_diff=0.01)
+    theirs = main_ape.ape(r, e, metrics.PoseRelation.translation_part, align=True, correct_scale=True).stats
+    ours = evaluate_trajectory(read_trajectory(bag, "/ground_truth"), read_trajectory(bag, "/slam/pose"), "sim3")
+    _close(ours.ate, theirs)
+    with pytest.raises(ValueError, match=r"2 topics could be the trajectory: /ground_truth, /slam/pose; choose "
+                                         r"one with --ref-topic"):
+        read_trajectory(bag, None, "--ref-topic")
+    out = tmp_path / "m.json"
+    assert main(["eval", "trajectory", str(bag), str(bag), "--ref-topic", "/ground_truth", "--est-topic",
+                 "/slam/pose", "--align", "sim3", "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["ate"]["rmse"] == pytest.approx(ours.ate["rmse"])

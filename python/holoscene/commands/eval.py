@@ -51,8 +51,11 @@ def _register_trajectory(what) -> None:
                         description="ATE (RMSE, mean, median, max) and RPE of EST against REF (TUM, KITTI or "
                                     "holoscene trajectory.tum files): poses associated by stamp within --max-dt, "
                                     "EST aligned onto REF by Umeyama; the numbers equal evo_ape / evo_rpe.")
-    t.add_argument("reference", metavar="REF", help="reference trajectory (TUM or KITTI)")
-    t.add_argument("estimate", metavar="EST", help="estimated trajectory (TUM or KITTI)")
+    t.add_argument("reference", metavar="REF", help="reference trajectory (TUM, KITTI, or a ROS bag)")
+    t.add_argument("estimate", metavar="EST", help="estimated trajectory (TUM, KITTI, or a ROS bag)")
+    t.add_argument("--ref-topic", default=None, metavar="TOPIC",
+                   help="REF is a bag: its pose topic (PoseStamped, Odometry, ...; default: the only one)")
+    t.add_argument("--est-topic", default=None, metavar="TOPIC", help="EST is a bag: its pose topic")
     t.add_argument("--json", default=None, metavar="M.json", help="write the metrics JSON (with the config) here")
     opts = ConfigOptions(t, TrajectoryEvalConfig, "eval trajectory")
     opts.add("--align", "align", "se3 (evo -a), sim3 (evo -a -s), se2 (xy plane, yaw only), none")
@@ -68,8 +71,9 @@ def run_trajectory(args) -> int:
     from ..io.atomic import atomic_write_bytes
 
     cfg = args.options.config(args)
-    m = evaluate_trajectory(read_trajectory(args.reference), read_trajectory(args.estimate), cfg.align,
-                            cfg.max_dt, cfg.delta)
+    ref = read_trajectory(args.reference, args.ref_topic, "--ref-topic")
+    est = read_trajectory(args.estimate, args.est_topic, "--est-topic")
+    m = evaluate_trajectory(ref, est, cfg.align, cfg.max_dt, cfg.delta)
     a = m.ate
     print(f"{m.num_associated} associated poses ({m.num_ref} reference, {m.num_est} estimate), align {m.align}"
           + (f", scale {m.scale:.6f}" if m.align == "sim3" else ""))

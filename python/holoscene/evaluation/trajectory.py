@@ -95,10 +95,21 @@ def _read_kitti(p: Path) -> np.ndarray:
     return np.asarray(poses).reshape(-1, 4, 4)
 
 
-def read_trajectory(path: str | os.PathLike) -> Trajectory:
+def read_trajectory(path: str | os.PathLike, topic: str | None = None, flag: str = "--topic") -> Trajectory:
     """Read a TUM (``t x y z qx qy qz qw``, also holoscene's ``trajectory.tum``) or KITTI (12 numbers per line,
-    no stamps) trajectory; the format is told by the number of fields on the first pose line.
+    no stamps) trajectory; the format is told by the number of fields on the first pose line. A ROS bag gives
+    the poses of ``topic`` (PoseStamped, PoseWithCovarianceStamped, TransformStamped or Odometry; default: the
+    only such topic, else an error naming ``flag``).
     OSError if unreadable, ValueError naming the file and line if malformed or empty."""
+    from ..io.rosbag import is_bag
+
+    if is_bag(path):
+        from ..io.rosbag.trajectory import read_bag_trajectory
+
+        stamps, poses = read_bag_trajectory(path, topic, flag)
+        return Trajectory(poses, stamps, f"{Path(path).name}:{topic or 'poses'}")
+    if topic is not None:
+        raise ValueError(f"{flag} {topic}: {str(path)!r} is a file, not a ROS bag; a topic applies to bags only")
     p = Path(path)
     if not p.is_file():
         raise OSError(f"trajectory {str(p)!r} does not exist or is not a file")

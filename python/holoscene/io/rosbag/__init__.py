@@ -4,6 +4,7 @@
 * :func:`read_laser_bag`: LaserScan + Odometry + tf -> a CarmenLog for ``holoscene laser-map``
 * :func:`read_stereo_bag`: two Image/CompressedImage topics + CameraInfo -> rectified pairs, focal, baseline
 * :func:`read_rgbd_bag`: colour + depth Image + CameraInfo (+ poses) -> frames like the TUM RGB-D reader's
+* :func:`read_bag_trajectory`: the stamped poses of a PoseStamped / Odometry / ... topic (``eval trajectory``)
 * :class:`BagWriter`: writes these messages (tests, benchmarks, conversions)
 
 Topics are picked automatically when exactly one fits; otherwise a :class:`BagError` (a ValueError) lists
@@ -17,7 +18,8 @@ from .reader import Bag, BagError, is_bag
 
 _LAZY = {"read_laser_bag": "laser", "BagLaserLog": "laser", "BagWriter": "writer",
          "read_stereo_bag": "stereo", "StereoBag": "stereo",
-         "read_rgbd_bag": "rgbd", "BagRgbdSequence": "rgbd", "BagRgbdFrame": "rgbd", "bag_to_tum": "rgbd"}
+         "read_rgbd_bag": "rgbd", "BagRgbdSequence": "rgbd", "BagRgbdFrame": "rgbd", "bag_to_tum": "rgbd",
+         "tum_folder": "rgbd", "open_rgbd": "rgbd", "read_bag_trajectory": "trajectory"}
 
 __all__ = ["Bag", "BagError", "is_bag", *_LAZY]
 

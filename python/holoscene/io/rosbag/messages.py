@@ -15,11 +15,14 @@ from .reader import BagError
 
 __all__ = ["IMAGE", "COMPRESSED", "CAMERA_INFO", "COLOUR_ENCODINGS", "DEPTH_ENCODINGS", "image_array",
            "colour_image", "grey_image", "depth_image", "CameraModel", "camera_model", "pose_matrix",
-           "transform_matrix"]
+           "transform_matrix", "POSE_TYPES", "pose_of"]
 
 IMAGE = "sensor_msgs/msg/Image"
 COMPRESSED = "sensor_msgs/msg/CompressedImage"
 CAMERA_INFO = "sensor_msgs/msg/CameraInfo"
+#: message types that carry a stamped pose (camera poses, trajectories)
+POSE_TYPES = ("geometry_msgs/msg/PoseStamped", "geometry_msgs/msg/PoseWithCovarianceStamped",
+              "geometry_msgs/msg/TransformStamped", "nav_msgs/msg/Odometry")
 COLOUR_ENCODINGS = ("rgb8", "bgr8", "rgba8", "bgra8", "mono8", "8UC1", "8UC3")
 DEPTH_ENCODINGS = ("16UC1", "mono16", "32FC1")
 _LAYOUT = {"rgb8": (np.uint8, 3), "bgr8": (np.uint8, 3), "8UC3": (np.uint8, 3), "rgba8": (np.uint8, 4),
@@ -166,3 +169,12 @@ def transform_matrix(tf) -> np.ndarray:
     T[:3, :3] = _quat(tf.rotation)
     T[:3, 3] = [tf.translation.x, tf.translation.y, tf.translation.z]
     return T
+
+
+def pose_of(msg, msgtype: str) -> np.ndarray:
+    """4x4 pose of a message of one of POSE_TYPES (ValueError for a zero or non-finite quaternion)."""
+    if msgtype == "geometry_msgs/msg/TransformStamped":
+        return transform_matrix(msg.transform)
+    if msgtype == "geometry_msgs/msg/PoseStamped":
+        return pose_matrix(msg.pose)
+    return pose_matrix(msg.pose.pose)  # PoseWithCovarianceStamped, Odometry

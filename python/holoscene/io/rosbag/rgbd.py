@@ -30,16 +30,12 @@ from pathlib import Path
 import numpy as np
 
 from ..tum_rgbd import Intrinsics
-from .messages import (CAMERA_INFO, COLOUR_ENCODINGS, COMPRESSED, DEPTH_ENCODINGS, IMAGE, camera_model,
-                       colour_image, depth_image, pose_matrix, transform_matrix)
+from .messages import (CAMERA_INFO, COLOUR_ENCODINGS, COMPRESSED, DEPTH_ENCODINGS, IMAGE, POSE_TYPES,
+                       camera_model, colour_image, depth_image, pose_of)
 from .reader import Bag, BagError, header_stamp, is_bag
 
 __all__ = ["BagRgbdFrame", "BagRgbdSequence", "RgbdTopics", "select_rgbd_topics", "iter_rgbd_bag",
            "read_rgbd_bag", "open_rgbd", "bag_to_tum", "tum_folder", "POSE_TYPES"]
-
-POSE_TYPES = ("geometry_msgs/msg/PoseStamped", "geometry_msgs/msg/PoseWithCovarianceStamped",
-              "geometry_msgs/msg/TransformStamped", "nav_msgs/msg/Odometry")
-
 
 @dataclass
 class BagRgbdFrame:
@@ -117,14 +113,6 @@ def select_rgbd_topics(bag: Bag, rgb_topic: str | None = None, depth_topic: str 
                       infos if camera_info_topic is None else None)
     pose = bag.select(POSE_TYPES, "--pose-topic", pose_topic, "the camera poses", required=False)
     return RgbdTopics(rgb, dep, info, pose)
-
-
-def _pose_of(msg, msgtype: str) -> np.ndarray:
-    if msgtype == "geometry_msgs/msg/TransformStamped":
-        return transform_matrix(msg.transform)
-    if msgtype == "geometry_msgs/msg/PoseStamped":
-        return pose_matrix(msg.pose)
-    return pose_matrix(msg.pose.pose)  # PoseWithCovarianceStamped, Odometry
 
 
 def _nearest(stamps, t: float) -> int:
@@ -205,7 +193,7 @@ def iter_rgbd_bag(path: str | os.PathLike, rgb_topic: str | None = None, depth_t
                 last["depth"] = max(last["depth"], t)
             else:
                 try:
-                    T = _pose_of(msg, pose_type)
+                    T = pose_of(msg, pose_type)
                 except ValueError as exc:
                     raise BagError(f"topic {topic}: pose #{len(poses) + 1}: {exc}") from None
                 if pose_t and t < pose_t[-1]:  # keep them sorted for the nearest-stamp look-up
