@@ -158,3 +158,10 @@ def test_a_corrupt_message_names_its_topic(tmp_path):
         w._w.write(w._conn("/scan", "sensor_msgs/msg/LaserScan"), 3_000_000_000, b"\x01\x02\x03")  # torn payload
     with pytest.raises(BagError, match=r"topic /scan: message #3 \(sensor_msgs/msg/LaserScan\) cannot be decoded"):
         read_laser_bag(bag)
+
+
+def test_package_exports():
+    import holoscene.io.rosbag as rosbag
+
+    for name in rosbag.__all__:  # every lazily exported name resolves
+        assert getattr(rosbag, name) is not None

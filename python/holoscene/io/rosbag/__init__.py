@@ -17,7 +17,7 @@ import importlib
 from .reader import Bag, BagError, is_bag
 
 _LAZY = {"read_laser_bag": "laser", "BagLaserLog": "laser", "BagWriter": "writer",
-         "read_stereo_bag": "stereo", "StereoBag": "stereo",
+         "read_stereo_bag": "stereo", "StereoPair": "stereo",
          "read_rgbd_bag": "rgbd", "BagRgbdSequence": "rgbd", "BagRgbdFrame": "rgbd", "bag_to_tum": "rgbd",
          "tum_folder": "rgbd", "open_rgbd": "rgbd", "read_bag_trajectory": "trajectory"}
 
