@@ -1,0 +1,94 @@
+"""``holoscene learn-priors``: S-AOG scene priors from labelled scenes, scene-graph files (one scene per room)
+and/or simulator worlds (the indoor simulator's ground truth, built without rendering)."""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from ..config import Config, ConfigError, option
+from ..scenegraph.model import SCENE_TYPES
+from ..scenegraph.priors import PriorsConfig, ScenePriors, learn_priors
+from ..scenegraph.scenes import SCENES_FORMAT, LabelledScene, read_scenes, scenes_from_graph, write_scenes
+from ..scenegraph.serialization import FORMAT as GRAPH_FORMAT, read_scene_graph
+
+__all__ = ["LearnPriorsConfig", "sim_world_rooms", "simulated_scenes", "read_any_scenes", "run_learn_priors"]
+
+
+@dataclass
+class LearnPriorsConfig(Config):
+    priors: PriorsConfig = option(default_factory=PriorsConfig, doc="how counts become probabilities")
+    sim_seeds: Optional[tuple[int, int]] = option(None, doc="simulator worlds of seeds [first, end) as extra scenes")
+    sim_rooms: int = option(3, ge=1, le=len(SCENE_TYPES), doc="rooms per simulator world (distinct scene types)")
+
+    def check(self) -> None:
+        if self.sim_seeds is not None and self.sim_seeds[1] <= self.sim_seeds[0]:
+            raise ConfigError("sim_seeds", f"end must be > first, got {list(self.sim_seeds)}")
+
+
+def sim_world_rooms(seed: int, rooms: int = 3) -> list[str]:
+    """Scene types of simulator world ``seed``: ``rooms`` distinct types drawn uniformly (seeded)."""
+    rng = np.random.default_rng([seed, 11])
+    return [SCENE_TYPES[i] for i in rng.choice(len(SCENE_TYPES), size=rooms, replace=False)]
+
+
+def simulated_scenes(seeds, rooms: int = 3) -> list[LabelledScene]:
+    """One labelled scene per room of the indoor simulator's world of each seed (its GT graph)."""
+    from ..sim.indoor import build_world  # test-data generator, imported only here
+
+    out = []
+    for seed in seeds:
+        graph = build_world(sim_world_rooms(int(seed), rooms), int(seed)).to_scene_graph()
+        out.extend(scenes_from_graph(graph, prefix=f"sim{int(seed)}/"))
+    return out
+
+
+def read_any_scenes(path: str | os.PathLike) -> list[LabelledScene]:
+    """Labelled scenes from a labelled-scenes file, a scene-graph file, or a directory holding
+    ``gt_graph.json`` (a simulated sequence)."""
+    p = Path(path)
+    if p.is_dir():
+        if not (p / "gt_graph.json").is_file():
+            raise OSError(f"{path}: a directory must hold gt_graph.json (a simulated sequence)")
+        p = p / "gt_graph.json"
+    try:
+        with open(p, encoding="utf-8") as f:
+            fmt = json.load(f).get("format")
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{p}: not JSON: {e}") from None
+    except AttributeError:
+        raise ValueError(f"{p}: expected a JSON object with a 'format'") from None
+    if fmt == SCENES_FORMAT:
+        return read_scenes(p)
+    if fmt == GRAPH_FORMAT:
+        return scenes_from_graph(read_scene_graph(p), prefix=f"{p}:")
+    raise ValueError(f"{p}: format {fmt!r} is neither {SCENES_FORMAT!r} nor {GRAPH_FORMAT!r}")
+
+
+def run_learn_priors(inputs: list[str], out: str | os.PathLike, config: LearnPriorsConfig | None = None,
+                     scenes_out: str | os.PathLike | None = None) -> ScenePriors:
+    """Learn priors from ``inputs`` (+ the configured simulator worlds), write them to ``out`` and the config
+    beside it (``<out stem>_config.yaml``); ``scenes_out`` also writes the labelled scenes used."""
+    cfg = (config or LearnPriorsConfig()).validate()
+    scenes: list[LabelledScene] = []
+    for path in inputs:
+        scenes.extend(read_any_scenes(path))
+    source: dict = {"inputs": [str(p) for p in inputs]}
+    if cfg.sim_seeds is not None:
+        scenes.extend(simulated_scenes(range(*cfg.sim_seeds), cfg.sim_rooms))
+        source.update(sim_seeds=list(cfg.sim_seeds), sim_rooms=cfg.sim_rooms)
+    if not scenes:
+        raise ValueError("scenes: no labelled scenes given (pass files or --sim-seeds)")
+    source["scenes"] = len(scenes)
+    priors = learn_priors(scenes, cfg.priors, source)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    priors.save(out)
+    cfg.dump(out.with_name(out.stem + "_config.yaml"))
+    if scenes_out is not None:
+        write_scenes(scenes_out, scenes, source)
+    return priors
