@@ -25,6 +25,9 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, metavar="priors.json", help="priors file to write")
     p.add_argument("--write-scenes", metavar="scenes.json", default=None,
                    help="also write the labelled scenes that were counted")
+    p.add_argument("--visual-genome", action="append", default=[], metavar="DIR",
+                   help="a directory in Visual Genome's layout (objects.json, relationships.json, optional "
+                        "attributes.json and scene_types.json); repeatable")
     opts = ConfigOptions(p, LearnPriorsConfig, "learn-priors")
     opts.add("--sim-seeds", "sim_seeds", "also count the simulator worlds of these seeds", parse=_seed_range,
              metavar="FIRST:END")
@@ -38,7 +41,11 @@ def run(args) -> int:
     from ..pipelines.learn_priors import run_learn_priors
 
     cfg = args.options.config(args)
-    priors = run_learn_priors(args.scenes, args.out, cfg, args.write_scenes)
+    priors = run_learn_priors(args.scenes, args.out, cfg, args.write_scenes, args.visual_genome)
     counts = ", ".join(f"{s} {n}" for s, n in priors.scene_counts.items())
+    for d, summary in priors.source.get("visual_genome", {}).items():
+        print(f"{d}: {summary['scenes']} scenes from {summary['images']} images "
+              f"({summary['images_without_scene_type']} without a scene type), {summary['relations']} relations "
+              f"({summary['predicates_unmapped']} predicates not in Table I)")
     print(f"{priors.n_scenes} scenes ({counts}), {len(priors.categories)} categories -> {args.out}")
     return 0

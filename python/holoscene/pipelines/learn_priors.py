@@ -15,8 +15,10 @@ from ..scenegraph.model import SCENE_TYPES
 from ..scenegraph.priors import PriorsConfig, ScenePriors, learn_priors
 from ..scenegraph.scenes import SCENES_FORMAT, LabelledScene, read_scenes, scenes_from_graph, write_scenes
 from ..scenegraph.serialization import FORMAT as GRAPH_FORMAT, read_scene_graph
+from ..scenegraph.visual_genome import import_visual_genome
 
-__all__ = ["LearnPriorsConfig", "sim_world_rooms", "simulated_scenes", "read_any_scenes", "run_learn_priors"]
+__all__ = ["LearnPriorsConfig", "sim_world_rooms", "simulated_scenes", "read_any_scenes", "read_visual_genome_dir",
+           "run_learn_priors"]
 
 
 @dataclass
@@ -69,20 +71,44 @@ def read_any_scenes(path: str | os.PathLike) -> list[LabelledScene]:
     raise ValueError(f"{p}: format {fmt!r} is neither {SCENES_FORMAT!r} nor {GRAPH_FORMAT!r}")
 
 
+def read_visual_genome_dir(directory: str | os.PathLike) -> tuple[list[LabelledScene], dict]:
+    """Scenes from a directory in Visual Genome's layout: ``objects.json`` and ``relationships.json``, optional
+    ``attributes.json`` and ``scene_types.json`` (image id -> scene type; else scene types are inferred)."""
+    d = Path(directory)
+    for name in ("objects.json", "relationships.json"):
+        if not (d / name).is_file():
+            raise OSError(f"--visual-genome {directory}: missing {name}")
+    types = None
+    if (d / "scene_types.json").is_file():
+        with open(d / "scene_types.json", encoding="utf-8") as f:
+            types = json.load(f)
+        if not isinstance(types, dict):
+            raise ValueError(f"{d / 'scene_types.json'}: expected an object image id -> scene type")
+    attrs = d / "attributes.json"
+    return import_visual_genome(d / "objects.json", d / "relationships.json", attrs if attrs.is_file() else None,
+                                types)
+
+
 def run_learn_priors(inputs: list[str], out: str | os.PathLike, config: LearnPriorsConfig | None = None,
-                     scenes_out: str | os.PathLike | None = None) -> ScenePriors:
-    """Learn priors from ``inputs`` (+ the configured simulator worlds), write them to ``out`` and the config
-    beside it (``<out stem>_config.yaml``); ``scenes_out`` also writes the labelled scenes used."""
+                     scenes_out: str | os.PathLike | None = None,
+                     visual_genome: list[str] = ()) -> ScenePriors:
+    """Learn priors from ``inputs`` and ``visual_genome`` directories (+ the configured simulator worlds), write
+    them to ``out`` and the config beside it (``<out stem>_config.yaml``); ``scenes_out`` also writes the
+    labelled scenes used."""
     cfg = (config or LearnPriorsConfig()).validate()
     scenes: list[LabelledScene] = []
     for path in inputs:
         scenes.extend(read_any_scenes(path))
     source: dict = {"inputs": [str(p) for p in inputs]}
+    for d in visual_genome:
+        vg, summary = read_visual_genome_dir(d)
+        scenes.extend(vg)
+        source.setdefault("visual_genome", {})[str(d)] = summary
     if cfg.sim_seeds is not None:
         scenes.extend(simulated_scenes(range(*cfg.sim_seeds), cfg.sim_rooms))
         source.update(sim_seeds=list(cfg.sim_seeds), sim_rooms=cfg.sim_rooms)
     if not scenes:
-        raise ValueError("scenes: no labelled scenes given (pass files or --sim-seeds)")
+        raise ValueError("scenes: no labelled scenes given (pass files, --visual-genome or --sim-seeds)")
     source["scenes"] = len(scenes)
     priors = learn_priors(scenes, cfg.priors, source)
     out = Path(out)

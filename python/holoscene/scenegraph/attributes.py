@@ -6,10 +6,24 @@ from __future__ import annotations
 import colorsys
 from typing import Sequence
 
-__all__ = ["COLOR_NAMES", "CATEGORY_SYNONYMS", "color_name", "canonical_category"]
+__all__ = ["COLOR_NAMES", "COLOR_SYNONYMS", "SIZE_WORDS", "CATEGORY_SYNONYMS", "REVERSED_WORDS", "color_name",
+           "canonical_category", "attribute_of_word"]
 
 #: Every value :func:`color_name` returns.
 COLOR_NAMES = ("black", "grey", "white", "brown", "red", "orange", "yellow", "green", "blue", "purple", "pink")
+
+#: Other colour words -> a :data:`COLOR_NAMES` value.
+COLOR_SYNONYMS = {"gray": "grey", "silver": "grey", "beige": "brown", "tan": "brown", "wooden": "brown",
+                  "gold": "yellow", "golden": "yellow", "navy": "blue", "violet": "purple", "maroon": "red"}
+
+#: Size words -> the ``size`` attribute value.
+SIZE_WORDS = {"small": "small", "little": "small", "tiny": "small", "large": "large", "big": "large",
+              "huge": "large", "medium": "medium"}
+
+#: Relation words whose sentence reads against the edge direction of their relation type: "A under B" is
+#: support(B -> A), "A has B" / "A with B" is parent(B -> A) (model.py: edges run from the supported object
+#: and from the part).
+REVERSED_WORDS = frozenset({"under", "has", "with"})
 
 #: Other words for a category -> the holoscene category word (the simulator's vocabulary where it has one).
 CATEGORY_SYNONYMS: dict[str, str] = {
@@ -30,6 +44,16 @@ def canonical_category(word: str) -> str:
     spaces as underscores."""
     key = " ".join(str(word).strip().lower().replace("_", " ").split())
     return CATEGORY_SYNONYMS.get(key, key).replace(" ", "_")
+
+
+def attribute_of_word(word: str) -> tuple[str, str] | None:
+    """("color", "red") for a colour word, ("size", "small") for a size word, else None."""
+    w = str(word).strip().lower()
+    if w in COLOR_NAMES or w in COLOR_SYNONYMS:
+        return "color", COLOR_SYNONYMS.get(w, w)
+    if w in SIZE_WORDS:
+        return "size", SIZE_WORDS[w]
+    return None
 
 
 def color_name(rgb: Sequence[float]) -> str:
