@@ -180,6 +180,12 @@ class ScenePriors:
         return self._cache[key]
 
     def _attr(self, scene: str | None, category: str | None, key: str) -> tuple[dict[str, int], int]:
+        ckey = ("attr_counts", scene, category, key)
+        if ckey not in self._cache:
+            self._cache[ckey] = self._attr_counts(scene, category, key)
+        return self._cache[ckey]
+
+    def _attr_counts(self, scene: str | None, category: str | None, key: str) -> tuple[dict[str, int], int]:
         scenes = SCENE_TYPES if scene is None else (scene,)
         counts: dict[str, int] = defaultdict(int)
         for s in scenes:
