@@ -11,7 +11,8 @@ Two inputs, both from the indoor simulator with world seeds disjoint from the de
    detections of one frame (``detections/<t>.json``: the simulator's detector with its misses, duplicates,
    confusions and false positives, some out of context) are the candidates; the frame's room type
    (``gt/frames.json``) is the truth. Also per room: the frames' detections of a room merged per GT object
-   (max score; the oracle merge stands in for the 3D extraction), false positives kept one by one.
+   (max score) in the room of that object (the oracle merge stands in for the 3D extraction; a frame also sees
+   objects of other rooms through doorways), false positives kept one by one in the camera's room.
 
 Scene type: MAP with the shipped default priors, MAP with priors learned on only 30 other worlds, the anchor
 rule of the Visual Genome importer (scene type with most anchor objects among candidates scored >= 0.5), and the
@@ -125,6 +126,9 @@ def bench_detector(args, methods) -> dict:
             d = Path(tmp) / f"seq{seed}"
             generate_indoor(d, sim_world_rooms(seed, 3), args.frames, seed, progress=False)
             frames = json.loads((d / "gt" / "frames.json").read_text())
+            graph = json.loads((d / "gt_graph.json").read_text())
+            room_of = {o["id"]: o["room"] for o in graph["objects"]}
+            room_type = {r["id"]: r["scene_type"] for r in graph["rooms"]}
             per_room: dict[str, dict] = defaultdict(lambda: {"merged": {}, "fakes": [], "type": None})
             for f in frames:
                 dets = json.loads((d / "detections" / f"{f['timestamp']}.json").read_text())
@@ -140,15 +144,15 @@ def bench_detector(args, methods) -> dict:
                     cls = "true" if rec["kind"] == "tp" else ("duplicate" if rec["kind"] == "duplicate" else "false")
                     kept[cls + "_n"] += 1
                     kept[cls + "_kept"] += i in keep
-                room = per_room[f["room"]]
-                room["type"] = f["scene_type"]
                 for o, rec in zip(objs, recs):
-                    if rec["kind"] in ("tp", "duplicate", "confusion"):
+                    if rec["kind"] in ("tp", "duplicate", "confusion"):  # in the room of its GT object
+                        merged = per_room[room_of[rec["gt_id"]]]["merged"]
                         key = (rec["gt_id"], o.category)
-                        room["merged"][key] = max(room["merged"].get(key, 0.0), o.score)
-                    else:
-                        room["fakes"].append(o)
-            for room in per_room.values():
+                        merged[key] = max(merged.get(key, 0.0), o.score)
+                    else:  # a false positive: in the camera's room
+                        per_room[f["room"]]["fakes"].append(o)
+            for room_id, room in per_room.items():
+                room["type"] = room_type[room_id]
                 objs = [CandidateObject(c, s) for (_, c), s in room["merged"].items()] + room["fakes"]
                 n_rooms += 1
                 for name, fn in methods.items():

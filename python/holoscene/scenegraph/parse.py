@@ -90,29 +90,33 @@ def _ranks(objects: Sequence[CandidateObject]) -> list[int]:
     return rank
 
 
-def _branches(objects, relations, rank, priors: "ScenePriors", s: str):
-    """(real, fake) weights of every object and relation under scene type ``s`` (eq. 3-5)."""
+def _branches(objects, relations, rank, priors: "ScenePriors", s: str, base_rate: float):
+    """(real, fake) weights of every object and relation under scene type ``s`` (eq. 3-5). The fake branch does
+    not depend on s: false detections and spurious geometric relations happen in any room."""
     obj = []
     for o, k in zip(objects, rank):
         d = _prob(o.score, "score")
         pi = priors.instance_probability(s, o.category, k)
-        obj.append((d * pi * priors.attribute_ratio(s, o.category, o.attributes), (1 - d) * (1 - pi)))
+        obj.append((d * pi * priors.attribute_ratio(s, o.category, o.attributes), (1 - d) * base_rate))
     rel = []
     for r in relations:
         p = _prob(r.probability, "probability")
         rho = priors.relation_probability(s, objects[r.subject].category, r.type, objects[r.object].category)
-        rel.append((p * rho, (1 - p) * (1 - rho)))
+        rel.append((p * rho, (1 - p) * base_rate))
     return obj, rel
 
 
 def map_parse_graph(objects: Sequence[CandidateObject], relations: Sequence[CandidateRelation],
                     priors: "ScenePriors", object_threshold: float = 0.05,
-                    relation_threshold: float = 0.05, *, scene_type: str | None = None) -> ParseResult:
+                    relation_threshold: float = 0.05, *, scene_type: str | None = None,
+                    base_rate: float = 0.5) -> ParseResult:
     """The MAP parse graph of one room's candidates under ``priors`` (eq. 1-6, docs/equations.md).
 
     Every scene type s is scored by P(s) x prod over objects and relations of (real + fake) branch weights
     (the detection likelihood marginalised over "the node exists" under the grammar prior of s); the best s
-    wins, and under it each node's posterior is real / (real + fake). Objects with a posterior >=
+    wins, and under it each node's posterior is real / (real + fake). Scores and relation probabilities are
+    read as calibrated for a prior of ``base_rate`` (0.5): a node whose grammar prior equals it keeps its
+    score as posterior. Objects with a posterior >=
     ``object_threshold`` are kept, relations with a posterior >= ``relation_threshold`` whose two objects are
     kept. ``scene_type`` fixes the scene type (e.g. known from a room's AprilTag); the posterior is then still
     reported. ValueError names the bad candidate field.
@@ -121,13 +125,15 @@ def map_parse_graph(objects: Sequence[CandidateObject], relations: Sequence[Cand
     for name, t in (("object_threshold", object_threshold), ("relation_threshold", relation_threshold)):
         if isinstance(t, bool) or not isinstance(t, (int, float)) or not 0.0 <= t <= 1.0:
             raise ValueError(f"{name}: expected a number in [0, 1], got {t!r}")
+    if isinstance(base_rate, bool) or not isinstance(base_rate, (int, float)) or not 0.0 < base_rate < 1.0:
+        raise ValueError(f"base_rate: expected a number in (0, 1), got {base_rate!r}")
     if scene_type is not None and scene_type not in SCENE_TYPES:
         raise ValueError(f"scene_type: expected one of {list(SCENE_TYPES)} or None, got {scene_type!r}")
     rank = _ranks(objects)
     prior = priors.scene_prior()
     log_post, weights = {}, {}
     for s in SCENE_TYPES:
-        obj, rel = _branches(objects, relations, rank, priors, s)
+        obj, rel = _branches(objects, relations, rank, priors, s, float(base_rate))
         weights[s] = (obj, rel)
         lp = math.log(prior[s]) if prior[s] > 0 else -math.inf
         log_post[s] = lp + sum(math.log(a + b) for a, b in obj + rel)

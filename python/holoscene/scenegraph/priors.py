@@ -276,8 +276,9 @@ class ScenePriors:
         for s, n in doc.get("scene_counts", {}).items():
             p.scene_counts[s] = _count(n, f"scene_counts.{s}")
         for s, d in doc.get("instance_counts", {}).items():
-            p.instance_counts[s] = {c: {_instances(k, f"instance_counts.{s}.{c}"): _count(n, f"instance_counts.{s}.{c}.{k}")
-                                        for k, n in h.items()} for c, h in d.items()}
+            w = f"instance_counts.{s}"
+            p.instance_counts[s] = {c: {_instances(k, f"{w}.{c}"): _count(n, f"{w}.{c}.{k}") for k, n in h.items()}
+                                    for c, h in d.items()}
         for name in ("attribute_counts", "relation_counts"):
             for s, d in doc.get(name, {}).items():
                 getattr(p, name)[s] = {c: {k: {v: _count(n, f"{name}.{s}.{c}.{k}.{v}") for v, n in vals.items()}

@@ -264,7 +264,8 @@ def _evaluate(graph: SceneGraph, query: Query, o: ObjectNode) -> tuple[list[str]
         if not nxt:
             have = sorted({f"{graph.objects[y].category} {y}" for x in frontier for y in _related(graph, x, link)
                            if y in graph.objects})
-            failed.append(f"not {link.word} a {term.describe()}" + (f" ({link.word}: {', '.join(have)})" if have else ""))
+            seen = f" ({link.word}: {', '.join(have)})" if have else ""
+            failed.append(f"not {link.word} a {term.describe()}{seen}")
             break
         chain.append(sorted(nxt)[0])
         frontier = nxt
