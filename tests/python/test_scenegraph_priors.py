@@ -127,6 +127,20 @@ def test_map_drops_implausible_low_score_objects_keeps_plausible_ones_and_picks_
     assert fixed.scene_type == "kitchen" and 3 in fixed.objects and 0 in fixed.objects
 
 
+def test_map_weak_detection_is_weak_evidence_for_the_rooms_that_expect_it():
+    """False detections happen in any room: a low score lowers the evidence, it never reverses it."""
+    p = rooms_priors()
+    base = [CandidateObject("nightstand", 0.6), CandidateObject("counter", 0.6)]
+    r0 = map_parse_graph(base, [], p)
+    ratios = []
+    for score in (0.2, 0.4, 0.8):
+        r = map_parse_graph(base + [CandidateObject("bed", score)], [], p)
+        ratios.append(r.scene_posterior["bedroom"] / r.scene_posterior["kitchen"])
+    assert r0.scene_posterior["bedroom"] / r0.scene_posterior["kitchen"] < ratios[0] < ratios[1] < ratios[2]
+    with pytest.raises(ValueError, match="base_rate"):
+        map_parse_graph(base, [], p, base_rate=1.0)
+
+
 def test_map_second_instance_of_a_single_object_category_is_less_plausible():
     p = rooms_priors()  # one bed per bedroom, always
     r = map_parse_graph([CandidateObject("bed", 0.9), CandidateObject("bed", 0.4), CandidateObject("nightstand", 0.9)],

@@ -2,6 +2,8 @@
 labelled scenes, scene graphs and/or simulator worlds."""
 from __future__ import annotations
 
+import argparse
+
 from ._options import ConfigOptions
 
 
@@ -10,7 +12,7 @@ def _seed_range(text: str) -> tuple[int, int]:
         a, b = text.split(":")
         return int(a), int(b)
     except ValueError:
-        raise ValueError(f"--sim-seeds: expected FIRST:END (end exclusive), got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected FIRST:END (end exclusive), got {text!r}") from None
 
 
 def register(sub) -> None:
