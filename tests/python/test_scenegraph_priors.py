@@ -62,6 +62,9 @@ def test_eq7_on_counted_toy_scenes():
     assert p.relation_probability("office", "cup", "support", "desk") == pytest.approx(1.0)
     assert p.relation_probability("office", "desk", "adjacency", "chair") == pytest.approx(1 / 4)
     assert p.relation_probability("office", "desk", "support", "cup") == pytest.approx(0.0)
+    # bare counts give zero probabilities; MAP still decides (a zero-prior scene type is never chosen)
+    r = map_parse_graph([CandidateObject("counter", 0.9), CandidateObject("desk", 0.2)], [], p)
+    assert r.scene_type == "kitchen" and r.scene_posterior["bedroom"] == 0.0 and r.objects == [0]
 
 
 def test_backoff_formula_with_smoothing():
@@ -300,6 +303,14 @@ def test_learn_priors_cli_from_sim_seeds_visual_genome_and_files(tmp_path, capsy
     assert main(["learn-priors", "--out", str(tmp_path / "none.json")]) == 2
     assert "no labelled scenes" in capsys.readouterr().err
     assert main(["learn-priors", "--sim-seeds", "7:5", "--out", str(tmp_path / "none.json")]) == 2
+    (tmp_path / "junk.json").write_text("{not json")
+    (tmp_path / "other.json").write_text(json.dumps({"format": "something.else", "version": 1}))
+    capsys.readouterr()
+    for bad, message in (("junk.json", "not JSON"), ("other.json", "format 'something.else'"),
+                         ("missing.json", "missing.json")):
+        assert main(["learn-priors", str(tmp_path / bad), "--out", str(tmp_path / "none.json")]) == 2
+        assert message in capsys.readouterr().err
+    assert not (tmp_path / "none.json").exists()
 
 
 def test_shipped_default_priors():
