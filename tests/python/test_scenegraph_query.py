@@ -44,7 +44,7 @@ def test_parser_phrasings():
     ("mouse on the kitchen", "a room follows 'in' or 'at'"),
     ("  ", "non-empty"),
     ("in the kitchen", "must follow an object"),
-    ("kitchen", "names no object"),
+    ("the red kitchen", "without attributes"),
 ])
 def test_parser_errors_are_clear(text, message):
     with pytest.raises(ValueError, match=message):
@@ -86,6 +86,10 @@ def test_resolution_on_a_hand_made_graph():
     assert any("not in a conference_room" in f for f in miss.nearest_misses[0].failed)
     none = query_graph(g, "the bed in the office")
     assert not none.found and none.nearest_misses == [] and "no bed in the graph" in none.message
+    room = query_graph(g, "go to the conference room")
+    assert [m.object.id for m in room.matches] == ["room_1"] and room.matches[0].to_dict()["kind"] == "room"
+    nowhere = query_graph(g, "the kitchen")
+    assert not nowhere.found and "no room 'kitchen'" in nowhere.message and "room_0 (office)" in nowhere.message
     floor = query_graph(g, "mouse on the desk in the conference room", max_misses=3)
     assert [m.object.id for m in floor.matches] == ["mouse_b"]
     floor_miss = resolve_query(g, parse_query("mouse next to the chair"))
@@ -123,6 +127,8 @@ def test_query_cli(tmp_path, capsys):
     assert main(["query", str(path), "the cup on the desk in the kitchen"]) == 1
     out = capsys.readouterr().out
     assert out.startswith("not found") and "cup_a" in out
+    assert main(["query", str(path), "go to the office"]) == 0
+    assert "room_0 office (no extent)" in capsys.readouterr().out
     assert main(["query", str(path), "the flurb"]) == 2
     assert "unknown word 'flurb'" in capsys.readouterr().err
     assert main(["query", str(tmp_path / "missing.json"), "cup"]) == 2

@@ -20,6 +20,9 @@ def register(sub) -> None:
 
 def _line(m, query, graph) -> str:
     o = m.object
+    if not hasattr(o, "category"):  # a room
+        where = "at ({:.2f}, {:.2f}, {:.2f}) m".format(*o.box.center) if o.box is not None else "(no extent)"
+        return f"  {o.id} {o.scene_type} {where}"
     x, y, z = o.box.center
     room = f" in {o.room} ({m.room_scene_type})" if o.room else ""
     chain = "".join(f"; {link.word} {graph.objects[y].category} {y}" for link, y in zip(query.links, m.chain))

@@ -1,7 +1,7 @@
 """Natural-language object queries on a scene graph: "the mouse on the desk in the conference room".
 
-A query is ``[attribute]* object (relation [attribute]* object)* [in|at [the] room]`` (articles and "find",
-"where is", "go to" ... are ignored): the head object, a chain of relations to further objects, and optionally a
+A query is ``[attribute]* object (relation [attribute]* object)* [in|at [the] room]``, or a room alone ("go to
+the kitchen": the room's box centre is the goal); articles and "find", "where is", "go to" ... are ignored: the head object, a chain of relations to further objects, and optionally a
 room (a scene type, "conference room", or a room id). Relation words are Table I's (``model.RELATION_WORDS``);
 "A on B" needs the edge support(A -> B), "A under B" / "A has B" / "A with B" the reversed edge, adjacency
 words need an adjacency edge either way. Attributes are colour words (matched against the object's ``color``
@@ -21,7 +21,7 @@ from typing import Iterable
 
 from .attributes import (CATEGORY_SYNONYMS, COLOR_NAMES, COLOR_SYNONYMS, REVERSED_WORDS, SIZE_WORDS,
                          attribute_of_word, canonical_category, color_name)
-from .model import RELATION_WORDS, SCENE_TYPES, ObjectNode, SceneGraph
+from .model import RELATION_WORDS, SCENE_TYPES, ObjectNode, RoomNode, SceneGraph
 
 __all__ = ["QueryTerm", "QueryLink", "Query", "QueryMatch", "QueryResult", "parse_query", "resolve_query",
            "query_graph"]
@@ -60,6 +60,8 @@ class Query:
     room: str | None = None  # a scene type or a room id
 
     def describe(self) -> str:
+        if not self.terms:
+            return str(self.room)
         parts = [self.terms[0].describe()]
         for link, term in zip(self.links, self.terms[1:]):
             parts += [link.word, term.describe()]
@@ -75,16 +77,21 @@ class Query:
 
 @dataclass
 class QueryMatch:
-    object: ObjectNode
+    object: ObjectNode | RoomNode  # a room for a query that names only a room ("go to the kitchen")
     chain: list[str]  # ids of the objects matched to terms[1:] (one witness each)
     room_scene_type: str | None
     failed: list[str] = field(default_factory=list)  # for a miss: the constraints it does not meet
 
     def to_dict(self) -> dict:
         o = self.object
-        return {"id": o.id, "category": o.category, "position": [round(v, 4) for v in o.box.center],
-                "size": [round(v, 4) for v in o.box.size], "room": o.room, "scene_type": self.room_scene_type,
-                "chain": self.chain, **({"failed": self.failed} if self.failed else {})}
+        box = o.box
+        pos = [round(v, 4) for v in box.center] if box is not None else None
+        size = [round(v, 4) for v in box.size] if box is not None else None
+        if isinstance(o, RoomNode):
+            return {"id": o.id, "kind": "room", "position": pos, "size": size, "scene_type": o.scene_type}
+        return {"id": o.id, "kind": "object", "category": o.category, "position": pos, "size": size,
+                "room": o.room, "scene_type": self.room_scene_type, "chain": self.chain,
+                **({"failed": self.failed} if self.failed else {})}
 
 
 @dataclass
@@ -193,8 +200,8 @@ def parse_query(text: str, categories: Iterable[str] = (), room_ids: Iterable[st
             if attrs or room is not None:
                 raise ValueError(f"query {text!r}: one room per query, without attributes")
             room, pending = value, None
-    if not terms:
-        raise ValueError(f"query {text!r}: names no object")
+    if not terms and room is None:
+        raise ValueError(f"query {text!r}: names no object and no room")
     if pending is not None or attrs:
         raise ValueError(f"query {text!r}: ends without the object its last words refer to")
     return Query(text, terms, links, room)
@@ -273,7 +280,14 @@ def _evaluate(graph: SceneGraph, query: Query, o: ObjectNode) -> tuple[list[str]
 
 
 def resolve_query(graph: SceneGraph, query: Query, max_misses: int = 3) -> QueryResult:
-    """Objects of ``graph`` that satisfy ``query``, or its nearest misses."""
+    """Objects of ``graph`` that satisfy ``query``, or its nearest misses; the rooms for a room-only query."""
+    if not query.terms:
+        rooms = [r for r in graph.rooms.values() if query.room in (r.id, r.scene_type)]
+        found = [QueryMatch(r, [], r.scene_type) for r in rooms]
+        present = ", ".join(f"{r.id} ({r.scene_type})" for r in graph.rooms.values()) or "none"
+        msg = (f"{len(found)} match(es) for {query.room!r}" if found else
+               f"not found: no room {query.room!r} in the graph (its rooms: {present})")
+        return QueryResult(query, found, [], msg)
     heads = [o for o in graph.objects.values() if canonical_category(o.category) == query.terms[0].category]
     matches, misses = [], []
     for o in heads:
