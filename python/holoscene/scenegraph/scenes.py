@@ -149,15 +149,14 @@ def write_scenes(path: str | os.PathLike, scenes: Iterable[LabelledScene], attri
 
 def scenes_from_graph(graph: SceneGraph, prefix: str = "") -> list[LabelledScene]:
     """One labelled scene per room of ``graph``: the room's objects (category, ``color`` attribute named from
-    the object's RGB, the object's string/number attributes other than bookkeeping) and the object-object
-    relations inside the room. Objects without a room and relations that leave the room are not used."""
+    the object's RGB, and the object's string attributes) and the object-object relations inside the room. Objects without a room and relations that leave the room are not used."""
     scenes = []
     for room in graph.rooms.values():
         members = [o for o in graph.objects.values() if o.room == room.id]
         index = {o.id: i for i, o in enumerate(members)}
         objects = []
         for o in members:
-            attrs = {k: v for k, v in o.attributes.items() if isinstance(v, str) and k not in ("id",)}
+            attrs = {k: v for k, v in o.attributes.items() if isinstance(v, str)}  # not ids, tag lists, heights
             if o.color is not None:
                 attrs["color"] = color_name(o.color)
             objects.append(LabelledObject(canonical_category(o.category), attrs))
