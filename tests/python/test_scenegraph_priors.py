@@ -163,6 +163,11 @@ def test_map_rejects_bad_candidates():
                         [CandidateRelation(0, 1, "touching", 0.5)], p)
     with pytest.raises(ValueError, match="scene_type"):
         map_parse_graph([], [], p, scene_type="garage")
+    import numpy as np  # scores and indices straight from numpy arrays are fine
+
+    r = map_parse_graph([CandidateObject("lamp", np.float32(0.6)), CandidateObject("nightstand", np.float64(0.9))],
+                        [CandidateRelation(np.int64(0), np.int64(1), "support", np.float32(0.9))], p)
+    assert r.scene_type == "bedroom" and r.relations == [0]
     empty = map_parse_graph([], [], p)  # no evidence: the scene prior
     assert empty.objects == [] and empty.scene_posterior == pytest.approx(p.scene_prior())
 

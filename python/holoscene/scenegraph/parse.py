@@ -8,6 +8,7 @@ type and the kept objects/relations of the maximum-a-posteriori parse graph, wit
 from __future__ import annotations
 
 import math
+import numbers
 from collections import defaultdict
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Sequence
@@ -53,8 +54,8 @@ _EPS = 1e-6
 
 
 def _prob(value: Any, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= float(value) <= 1.0:
-        raise ValueError(f"{where}: expected a probability in [0, 1], got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not 0.0 <= float(value) <= 1.0:
+        raise ValueError(f"{where}: expected a probability in [0, 1], got {value!r}")  # numpy scalars are Real
     return min(max(float(value), _EPS), 1.0 - _EPS)  # a certain detection stays decidable by the prior
 
 
@@ -69,7 +70,7 @@ def _check(objects: Sequence[CandidateObject], relations: Sequence[CandidateRela
     for i, r in enumerate(relations):
         for end in ("subject", "object"):
             v = getattr(r, end)
-            if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v < n:
+            if isinstance(v, bool) or not isinstance(v, numbers.Integral) or not 0 <= v < n:
                 raise ValueError(f"relations[{i}].{end}: expected an object index in 0..{n - 1}, got {v!r}")
         if r.subject == r.object:
             raise ValueError(f"relations[{i}]: subject and object are both {r.subject}")
@@ -91,7 +92,7 @@ def _ranks(objects: Sequence[CandidateObject]) -> list[int]:
 
 
 def _branches(objects, relations, rank, priors: "ScenePriors", s: str, base_rate: float):
-    """(real, fake) weights of every object and relation under scene type ``s`` (eq. 3-5). The fake branch does
+    """(real, fake) weights of every object and relation under scene type ``s``. The fake branch does
     not depend on s: false detections and spurious geometric relations happen in any room."""
     obj = []
     for o, k in zip(objects, rank):
@@ -116,16 +117,15 @@ def map_parse_graph(objects: Sequence[CandidateObject], relations: Sequence[Cand
     (the detection likelihood marginalised over "the node exists" under the grammar prior of s); the best s
     wins, and under it each node's posterior is real / (real + fake). Scores and relation probabilities are
     read as calibrated for a prior of ``base_rate`` (0.5): a node whose grammar prior equals it keeps its
-    score as posterior. Objects with a posterior >=
-    ``object_threshold`` are kept, relations with a posterior >= ``relation_threshold`` whose two objects are
-    kept. ``scene_type`` fixes the scene type (e.g. known from a room's AprilTag); the posterior is then still
+    score as posterior. Objects with a posterior >= ``object_threshold`` are kept, relations with a posterior
+    >= ``relation_threshold`` whose two objects are kept. ``scene_type`` fixes the scene type (e.g. known from a room's AprilTag); the posterior is then still
     reported. ValueError names the bad candidate field.
     """
     _check(objects, relations)
     for name, t in (("object_threshold", object_threshold), ("relation_threshold", relation_threshold)):
-        if isinstance(t, bool) or not isinstance(t, (int, float)) or not 0.0 <= t <= 1.0:
+        if isinstance(t, bool) or not isinstance(t, numbers.Real) or not 0.0 <= t <= 1.0:
             raise ValueError(f"{name}: expected a number in [0, 1], got {t!r}")
-    if isinstance(base_rate, bool) or not isinstance(base_rate, (int, float)) or not 0.0 < base_rate < 1.0:
+    if isinstance(base_rate, bool) or not isinstance(base_rate, numbers.Real) or not 0.0 < base_rate < 1.0:
         raise ValueError(f"base_rate: expected a number in (0, 1), got {base_rate!r}")
     if scene_type is not None and scene_type not in SCENE_TYPES:
         raise ValueError(f"scene_type: expected one of {list(SCENE_TYPES)} or None, got {scene_type!r}")
