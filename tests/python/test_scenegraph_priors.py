@@ -45,7 +45,7 @@ def test_eq7_branching_probabilities_are_normalised_counts():
 
 
 def test_eq7_on_counted_toy_scenes():
-    p = learn_priors(toy_scenes(), PriorsConfig(smoothing=0.0))
+    p = learn_priors(toy_scenes(), PriorsConfig(smoothing=0.0, min_instance_probability=0.0))
     prior = p.scene_prior()
     assert prior["office"] == pytest.approx(3 / 4) and prior["kitchen"] == pytest.approx(1 / 4)
     assert sum(prior.values()) == pytest.approx(1.0) and prior["bedroom"] == 0.0
@@ -55,6 +55,9 @@ def test_eq7_on_counted_toy_scenes():
     assert p.instance_probability("office", "desk", 1) == pytest.approx(1.0)
     assert p.instance_probability("office", "desk", 2) == pytest.approx(1 / 3)  # P(N >= 2 | N >= 1)
     assert p.instance_probability("office", "desk", 3) == pytest.approx(0.0)
+    floored = learn_priors(toy_scenes(), PriorsConfig(smoothing=0.0, min_instance_probability=0.02))
+    assert floored.instance_probability("office", "desk", 3) == 0.02  # more desks than ever seen: possible
+    assert floored.instance_probability("kitchen", "desk", 1) == 0.0  # the first one is not floored
     assert p.instance_probability("office", "cup", 1) == pytest.approx(2 / 3)
     # attribute Or-node: desks in offices are brown 3 times out of 4
     assert p.attribute_probability("office", "desk", "color", "brown") == pytest.approx(3 / 4)
@@ -150,6 +153,15 @@ def test_map_second_instance_of_a_single_object_category_is_less_plausible():
                         [], p)
     assert r.object_posterior[0] > 0.9 and r.object_posterior[1] < 0.05  # the weaker duplicate is the 2nd bed
     assert r.objects == [0, 2]
+
+
+def test_map_keeps_a_confident_instance_beyond_the_training_counts():
+    p = default_priors()  # simulated conference rooms have at most 6 chairs
+    assert p.count_distribution("conference_room", "chair").keys() <= {0, 1, 2, 3, 4, 5, 6}
+    chairs = [CandidateObject("chair", 0.95 - 0.01 * i) for i in range(6)]
+    r = map_parse_graph([CandidateObject("table", 0.9), *chairs, CandidateObject("chair", 0.9),
+                         CandidateObject("chair", 0.3)], [], p, scene_type="conference_room")
+    assert r.objects == [0, 1, 2, 3, 4, 5, 6, 7]  # the confident 7th chair stays, the weak 8th does not
 
 
 def test_map_rejects_bad_candidates():

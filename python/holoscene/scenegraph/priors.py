@@ -18,7 +18,8 @@ x / n is estimated as (x + alpha * g) / (n + alpha), where g is the same ratio o
 (X + alpha * u) / (N + alpha) with u = ``unseen_probability`` (0.5 by default). A category the priors never saw
 gets ``unseen_probability`` for its instances and relations and a neutral attribute ratio, so a real detector's
 vocabulary is neither dropped nor used as evidence for a scene type: with u = 0.5 its MAP posterior is its
-detection score.
+detection score. The prior of a 2nd, 3rd ... instance is floored at ``min_instance_probability`` (0.01): counts
+never seen in training (the 7th chair when rooms had at most 6) stay possible for a confident detection.
 """
 from __future__ import annotations
 
@@ -62,6 +63,9 @@ class PriorsConfig(Config):
     smoothing: float = option(1.0, ge=0.0, doc="pseudo-count alpha of the back-off to the all-scene-types ratio")
     unseen_probability: float = option(0.5, gt=0.0, lt=1.0,
                                        doc="prior of an object or relation of a category the priors never saw")
+    min_instance_probability: float = option(0.01, ge=0.0, lt=1.0,
+                                             doc="floor of the prior of a 2nd, 3rd ... object of a category: "
+                                                 "counts beyond the training scenes' stay possible")
 
 
 def _nested():
@@ -154,6 +158,12 @@ class ScenePriors:
             ge_km1 += self.scene_counts[s] if k == 1 else sum(n for j, n in h.items() if j >= k - 1)
         return ge_k, ge_km1
 
+    def _max_count(self, category: str) -> int:
+        key = ("max", category)
+        if key not in self._cache:
+            self._cache[key] = max((k for d in self.instance_counts.values() for k in d.get(category, {})), default=0)
+        return self._cache[key]
+
     def count_distribution(self, scene: str, category: str) -> dict[int, float]:
         """P(N_c = k | s) for k = 0..max seen (eq. 7 normalised counts; empty for a scene type never seen)."""
         h = dict(self.instance_counts[scene].get(category, {}))
@@ -165,18 +175,24 @@ class ScenePriors:
 
     def instance_probability(self, scene: str, category: str, k: int = 1) -> float:
         """Prior that the k-th object (k >= 1) of ``category`` exists in a room of type ``scene``:
-        P(N_c >= k | N_c >= k-1, s), backed off to all scene types, then to ``unseen_probability``."""
+        P(N_c >= k | N_c >= k-1, s), backed off to all scene types, then to ``unseen_probability``; for k >= 2 at
+        least ``min_instance_probability`` (a real room may hold more chairs than any training room); every k
+        beyond the largest count seen + 1 gets the value of that first unseen count."""
         if k < 1:
             raise ValueError(f"k: must be >= 1, got {k}")
         if not self.knows(category):
             return self.config.unseen_probability
+        top = self._max_count(category)
+        if k > top + 1:  # no scene had k-1 of them: no more plausible than the first count never seen
+            k = top + 1
         key = ("inst", scene, category, k)
         if key not in self._cache:
             u = self.config.unseen_probability
             x, n = self._at_least(None, category, k)
             g = self._backoff(x, n, u)
             x, n = self._at_least(scene, category, k)
-            self._cache[key] = self._backoff(x, n, g)
+            p = self._backoff(x, n, g)
+            self._cache[key] = max(p, self.config.min_instance_probability) if k >= 2 else p
         return self._cache[key]
 
     def _attr(self, scene: str | None, category: str | None, key: str) -> tuple[dict[str, int], int]:
