@@ -27,6 +27,7 @@ def test_parser_phrasings():
     assert parsed("go to the books inside the shelf in the living room") == (
         [("book", {}), ("shelf", {})], [("inside", "parent", False)], "living_room")
     assert parsed("the couch in the meeting room")[0] == [("sofa", {})]  # synonym; room alias
+    assert parsed("all the mice on my desk")[0] == [("mouse", {}), ("desk", {})]  # irregular plural
     assert parsed("phone on the book on the desk") == (
         [("phone", {}), ("book", {}), ("desk", {})], [("on", "support", False), ("on", "support", False)], None)
     assert parsed("cup under the lamp")[1] == [("under", "support", True)]

@@ -35,7 +35,7 @@ CATEGORY_SYNONYMS: dict[str, str] = {
     "bedside table": "nightstand", "dining table": "table", "coffee table": "coffee_table",
     "countertop": "counter", "kitchen counter": "counter", "tub": "bathtub", "bath tub": "bathtub",
     "armchair": "chair", "stool": "chair", "office chair": "chair", "dish": "plate", "keypad": "keyboard",
-    "desk lamp": "lamp", "table lamp": "lamp", "doorway": "door",
+    "desk lamp": "lamp", "table lamp": "lamp", "doorway": "door", "mice": "mouse",
 }
 
 

@@ -27,7 +27,7 @@ __all__ = ["QueryTerm", "QueryLink", "Query", "QueryMatch", "QueryResult", "pars
            "query_graph"]
 
 _FILLER = ("please", "find", "show", "me", "where", "is", "are", "the", "a", "an", "go", "to", "navigate",
-           "take", "locate", "get", "there", "any", "some")
+           "take", "locate", "get", "there", "any", "some", "all", "every", "each", "this", "that", "my")
 _FILLER_PHRASES = ("where is", "where are", "go to", "navigate to", "take me to", "show me", "find me",
                    "is there", "are there")
 _ROOM_ALIASES = {"meeting room": "conference_room", "conference": "conference_room", "lounge": "living_room",
