@@ -118,8 +118,8 @@ def map_parse_graph(objects: Sequence[CandidateObject], relations: Sequence[Cand
     wins, and under it each node's posterior is real / (real + fake). Scores and relation probabilities are
     read as calibrated for a prior of ``base_rate`` (0.5): a node whose grammar prior equals it keeps its
     score as posterior. Objects with a posterior >= ``object_threshold`` are kept, relations with a posterior
-    >= ``relation_threshold`` whose two objects are kept. ``scene_type`` fixes the scene type (e.g. known from a room's AprilTag); the posterior is then still
-    reported. ValueError names the bad candidate field.
+    >= ``relation_threshold`` whose two objects are kept. ``scene_type`` fixes the scene type (e.g. known from
+    a room's AprilTag); the posterior is then still reported. ValueError names the bad candidate field.
     """
     _check(objects, relations)
     for name, t in (("object_threshold", object_threshold), ("relation_threshold", relation_threshold)):

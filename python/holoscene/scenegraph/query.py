@@ -1,8 +1,9 @@
 """Natural-language object queries on a scene graph: "the mouse on the desk in the conference room".
 
-A query is ``[attribute]* object (relation [attribute]* object)* [in|at [the] room]``, or a room alone ("go to
-the kitchen": the room's box centre is the goal); articles and "find", "where is", "go to" ... are ignored: the head object, a chain of relations to further objects, and optionally a
-room (a scene type, "conference room", or a room id). Relation words are Table I's (``model.RELATION_WORDS``);
+A query is ``[attribute]* object (relation [attribute]* object)* [in|at [the] room]``: the head object, a chain
+of relations to further objects, and optionally a room (a scene type, "conference room", or a room id); or a
+room alone ("go to the kitchen": the room's box centre is the goal). Articles and "find", "where is", "go to"
+... are ignored. Relation words are Table I's (``model.RELATION_WORDS``);
 "A on B" needs the edge support(A -> B), "A under B" / "A has B" / "A with B" the reversed edge, adjacency
 words need an adjacency edge either way. Attributes are colour words (matched against the object's ``color``
 attribute or its RGB named by :func:`.attributes.color_name`) and size words (the ``size`` attribute, else the

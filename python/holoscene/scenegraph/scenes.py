@@ -149,7 +149,8 @@ def write_scenes(path: str | os.PathLike, scenes: Iterable[LabelledScene], attri
 
 def scenes_from_graph(graph: SceneGraph, prefix: str = "") -> list[LabelledScene]:
     """One labelled scene per room of ``graph``: the room's objects (category, ``color`` attribute named from
-    the object's RGB, and the object's string attributes) and the object-object relations inside the room. Objects without a room and relations that leave the room are not used."""
+    the object's RGB, and the object's string attributes) and the object-object relations inside the room.
+    Objects without a room and relations that leave the room are not used."""
     scenes = []
     for room in graph.rooms.values():
         members = [o for o in graph.objects.values() if o.room == room.id]
