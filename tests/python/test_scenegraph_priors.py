@@ -316,6 +316,14 @@ def test_learn_priors_cli_from_sim_seeds_visual_genome_and_files(tmp_path, capsy
     assert sim_only.n_scenes == 4
     assert main(["learn-priors", "--sim-seeds", "5:7", "--sim-rooms", "2", "--out", str(tmp_path / "b.json")]) == 0
     assert ScenePriors.load(tmp_path / "b.json").to_dict() == sim_only.to_dict()
+    from holoscene.sim.indoor import build_world
+
+    seq = tmp_path / "seq"  # a simulated sequence directory: its gt_graph.json, one scene per room
+    seq.mkdir()
+    build_world(["office", "kitchen"], 9).to_scene_graph().save(seq / "gt_graph.json")
+    assert main(["learn-priors", str(seq), "--out", str(tmp_path / "seq.json")]) == 0
+    from_seq = ScenePriors.load(tmp_path / "seq.json")
+    assert from_seq.n_scenes == 2 and from_seq.scene_counts["office"] == from_seq.scene_counts["kitchen"] == 1
     capsys.readouterr()
     assert main(["learn-priors", "--out", str(tmp_path / "none.json")]) == 2
     assert "no labelled scenes" in capsys.readouterr().err
