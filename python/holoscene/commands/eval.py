@@ -1,5 +1,6 @@
 """``holoscene eval detect SEQ_DIR --json metrics.json``: pedestrian detection on a simulated street sequence,
-stereo hypotheses + HOG against the full-image HOG, AP at IoU 0.5 (VOC all-point) and time per frame."""
+stereo hypotheses + HOG against the full-image HOG, AP at IoU 0.5 (VOC all-point) and time per frame.
+``holoscene eval context --train TRAIN_DIR --test TEST_DIR --json metrics.json``: the context model."""
 from __future__ import annotations
 
 from ._options import ConfigOptions
@@ -20,6 +21,43 @@ def register(sub) -> None:
     opts.add("--iou", "iou", "IoU of a correct detection")
     d.add_argument("--no-progress", action="store_true", help="no progress bar")
     d.set_defaults(func=run_detect, options=opts)
+    _register_context(what)
+
+
+def _register_context(what) -> None:
+    from ..pipelines.eval_context import EvalContextConfig
+
+    c = what.add_parser("context", help="context model: AP of raw vs rescored detections, trees, ms per frame",
+                        description="Train the context model on one street sequence, rescore the simulated "
+                                    "detector's detections of another, compare AP (IoU 0.5) per class.")
+    c.add_argument("--train", required=True, metavar="TRAIN_DIR", help="training street sequence")
+    c.add_argument("--test", required=True, metavar="TEST_DIR", help="test street sequence")
+    c.add_argument("--json", default=None, metavar="FILE", help="write the metrics JSON here")
+    opts = ConfigOptions(c, EvalContextConfig, "eval context")
+    opts.add("--max-frames", "max_frames", "evaluate at most this many test frames", default_text="all")
+    opts.add("--particles", "context.particles", "L: particles per belief")
+    opts.add("--detector-seed", "detector.seed", "seed of the simulated detector")
+    c.add_argument("--no-progress", action="store_true", help="no progress bar")
+    c.set_defaults(func=run_context, options=opts)
+
+
+def run_context(args) -> int:
+    from pathlib import Path
+
+    from ..pipelines.eval_context import run_eval_context
+
+    cfg = args.options.config(args)
+    m = run_eval_context(args.train, args.test, args.json, cfg, progress=not args.no_progress)
+    print(f"{'class':<12}{'AP raw':>8}{'alg41':>8}{'chow-liu':>10}")
+    for k in m["ap_raw"]:
+        print(f"{k:<12}{m['ap_raw'][k]:>8.3f}{m['ap_context'][k]:>8.3f}{m['tree']['chow_liu']['ap_context'][k]:>10.3f}")
+    print(f"mean AP gain: alg41 {m['mean_ap_gain']:+.2f} points, chow-liu {m['tree']['chow_liu']['mean_ap_gain']:+.2f}; "
+          f"{m['ms_per_frame']:.2f} ms per frame ({m['detections_per_frame']} detections); "
+          f"sampled vs exact score correlation {m['nbp_vs_exact']:.4f}; {m['frames']} frames")
+    if args.json:
+        cfg.dump(Path(args.json).with_name(Path(args.json).stem + ".config.yaml"))
+        print(f"wrote {args.json}")
+    return 0
 
 
 def run_detect(args) -> int:

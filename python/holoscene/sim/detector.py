@@ -85,6 +85,10 @@ DEFAULT_IMPLAUSIBLE_BANDS: dict[str, tuple[float, float]] = {
     "laptop": (0.0, 0.3), "book": (0.0, 0.25), "plate": (0.0, 0.3), "bowl": (0.0, 0.3), "phone": (0.0, 0.35),
     "monitor": (0.0, 0.2), "tv": (0.0, 0.2), "plant": (0.0, 0.2), "lamp": (0.0, 0.15),
     "chair": (0.0, 0.2), "sofa": (0.0, 0.2), "table": (0.0, 0.2), "desk": (0.0, 0.2), "bed": (0.0, 0.2),
+    # street scenery and background regions (labels ``regions``): sky low down, ground high up, buildings
+    # and trees (their centre) at the bottom of the image
+    "sky": (0.7, 1.0), "road": (0.0, 0.35), "sidewalk": (0.0, 0.35), "grass": (0.0, 0.3),
+    "building": (0.85, 1.0), "tree": (0.9, 1.0), "pole": (0.9, 1.0),
 }
 
 
@@ -171,7 +175,7 @@ class DetectionResult:
 
 
 def gt_boxes_from_labels(labels: Any, categories: Sequence[str] | None = None, visible_box: bool = True,
-                         min_size: float = 2.0) -> list[GTBox]:
+                         min_size: float = 2.0, regions: bool = False) -> list[GTBox]:
     """2D ground truth of one frame from either simulator's label file content:
 
     * indoor ``gt/boxes2d/<t>.json``: list of {gt_id, category, box, occlusion, truncation};
@@ -179,8 +183,12 @@ def gt_boxes_from_labels(labels: Any, categories: Sequence[str] | None = None, v
       (``visible_box``: use the visible-part box, as a detector sees it, else the full silhouette box).
 
     ``categories`` keeps only those classes (e.g. the street's car/van/truck/pedestrian); degenerate boxes
-    (side < ``min_size`` px) are dropped."""
+    (side < ``min_size`` px) are dropped. ``regions``: also the street's background regions (sky, road,
+    sidewalk, grass: ``labels["regions"]``, ids ``region<k>``), so the detector emits region detections."""
     rows = labels.get("objects", []) if isinstance(labels, dict) else labels
+    if regions and isinstance(labels, dict):
+        rows = list(rows) + [{"id": f"region{k}", "class": r["class"], "box": r["box"], "box_visible": r["box"]}
+                             for k, r in enumerate(labels.get("regions", []))]
     if not isinstance(rows, list):
         raise ValueError(f"labels must be a list of boxes or a dict with 'objects', got {type(labels).__name__}")
     keep = set(categories) if categories is not None else None
@@ -191,7 +199,7 @@ def gt_boxes_from_labels(labels: Any, categories: Sequence[str] | None = None, v
         cat = r.get("category", r.get("class"))
         if cat is None or (keep is not None and cat not in keep):
             continue
-        if "category" in r:
+        if "box_visible" not in r and "occluded" not in r:  # indoor rows (street rows carry "category" too)
             box, occ, trunc, gid = r.get("box"), r.get("occlusion", 0.0), r.get("truncation", 0.0), r.get("gt_id")
         else:
             box = (r.get("box_visible") or r.get("box")) if visible_box else r.get("box")

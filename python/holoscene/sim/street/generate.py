@@ -26,7 +26,9 @@ Output layout of :func:`generate_street` (``DIR``):
   pixels (null if fully occluded), ``pixels`` / ``visible_pixels``, ``occluded`` = 1 - visible/pixels,
   ``occlusion_level`` (0: < 5 %, 1: < 50 %, 2: more), ``truncated`` (fraction of the projected 3D box
   outside the image), KITTI-style ``location_cam`` (bottom centre, camera frame), ``dimensions_hwl``,
-  ``rotation_y``, and ``distance`` (m, camera to box centre);
+  ``rotation_y``, and ``distance`` (m, camera to box centre). ``regions`` lists the background regions
+  (:func:`holoscene.sim.street.labels.region_labels`): ``class`` sky / road / sidewalk / grass, ``box`` of
+  the visible extent of one connected component (>= 0.2 % of the image), ``pixels``;
 * ``occupancy_gt.npz``: 2D GT occupancy grids from the object footprints (see :func:`occupancy_grid`):
   ``static`` (H, W) uint8 (objects that never move, at t = 0), ``frames`` (N, H, W) uint8 (everything at
   each frame time), ``resolution`` (m), ``origin`` (x, y of the corner of cell (0, 0); row i covers
@@ -173,7 +175,7 @@ def generate_street(out_dir: str | Path, config: StreetConfig | None = None, pro
                                            (T_oc[0, 3], T_oc[1, 3], _wrap(_yaw(T_oc))),
                                            (odom[0, 3], odom[1, 3], _wrap(oyaw)), tv, rv, t)
 
-            labels = frame_labels(world, t, k, hl.object_id, K, T_wl)
+            labels = frame_labels(world, t, k, hl.object_id, K, T_wl, hl.material)
             write_json(out / "labels" / f"{k:06d}.json", labels)
             stamps.append(t)
             gt_poses.append(T_wb)

@@ -9,7 +9,7 @@ import numpy as np
 from . import models as W
 from .world import StreetWorld
 
-__all__ = ["frame_labels", "occupancy_grid", "occupancy_gt"]
+__all__ = ["frame_labels", "region_labels", "occupancy_grid", "occupancy_gt", "REGION_MATERIALS"]
 
 
 # ---- occupancy ---------------------------------------------------------------------------------------------
@@ -84,9 +84,42 @@ def _r(v, nd: int = 4):
     return round(float(v), nd)
 
 
+#: Region classes of the background (object id -1) by the material the camera ray hit; sky = no hit.
+REGION_MATERIALS: dict[str, tuple[int, ...]] = {
+    "road": (W.ASPHALT, W.PAINT), "sidewalk": (W.CURB, W.SIDEWALK), "grass": (W.GRASS,)}
+
+
+def region_labels(hits_obj: np.ndarray, hits_material: np.ndarray, min_fraction: float = 0.002) -> list[dict]:
+    """Region boxes of one frame: every 8-connected component of the sky (rays that hit nothing), road
+    (asphalt and its paint), sidewalk (curb and pavement) and grass (yard) pixels of the background
+    (object id -1) that covers at least ``min_fraction`` of the image, as ``{"class", "box", "pixels"}``
+    with ``box`` = [x0, y0, x1, y1] of its visible pixels (x1/y1 exclusive), sorted by class then box."""
+    import cv2
+
+    obj = np.asarray(hits_obj)
+    mat = np.asarray(hits_material)
+    if obj.shape != mat.shape or obj.ndim != 2:
+        raise ValueError(f"hits_obj and hits_material must be (H, W) of one shape, got {obj.shape} and {mat.shape}")
+    H, Wd = obj.shape
+    min_px = max(int(math.ceil(min_fraction * H * Wd)), 1)
+    background = obj == -1
+    masks = {"sky": mat == -1}
+    for cls, mats in REGION_MATERIALS.items():
+        masks[cls] = background & np.isin(mat, mats)
+    out = []
+    for cls in sorted(masks):
+        n, _, stats, _ = cv2.connectedComponentsWithStats(masks[cls].astype(np.uint8), connectivity=8)
+        for x, y, w, h, area in stats[1:]:
+            if area >= min_px:
+                out.append({"class": cls, "box": [int(x), int(y), int(x + w), int(y + h)], "pixels": int(area)})
+    out.sort(key=lambda r: (r["class"], r["box"]))
+    return out
+
+
 def frame_labels(world: StreetWorld, t: float, k: int, hits_obj: np.ndarray, K: np.ndarray,
-                 T_world_cam: np.ndarray) -> dict:
-    """Labels of frame k: 3D boxes of every object, and 2D boxes / truncation / occlusion of those in view.
+                 T_world_cam: np.ndarray, hits_material: np.ndarray | None = None) -> dict:
+    """Labels of frame k: 3D boxes of every object, and 2D boxes / truncation / occlusion of those in view;
+    with ``hits_material``, also the background regions (:func:`region_labels`) under ``"regions"``.
 
     occlusion = 1 - visible pixels / pixels of the object rendered alone; truncation = 1 - (area of the
     3D box's projected bbox inside the image) / (its full area)."""
@@ -146,7 +179,10 @@ def frame_labels(world: StreetWorld, t: float, k: int, hits_obj: np.ndarray, K: 
             "rotation_y": _r(math.atan2(-heading_cam[2], heading_cam[0]), 6),
             "distance": _r(float(np.linalg.norm(centre - c)), 3),
         })
-    return {"frame": k, "timestamp": round(t, 6), "image_size": [Wd, H], "objects": in_view, "boxes_3d": boxes3d}
+    out = {"frame": k, "timestamp": round(t, 6), "image_size": [Wd, H], "objects": in_view, "boxes_3d": boxes3d}
+    if hits_material is not None:
+        out["regions"] = region_labels(hits_obj, hits_material)
+    return out
 
 
 def occupancy_gt(world: StreetWorld, stamps, resolution: float) -> dict:

@@ -1,0 +1,296 @@
+#include "holoscene/context/mixture_product.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+#include <string>
+
+#include "../core/format.hpp"
+
+namespace holoscene::context {
+
+namespace {
+
+constexpr double kMinBandwidth = 1e-3;
+constexpr double kCutoffZ2 = 36.0;  // kernel terms beyond 6 sigma are below 1e-7 of the peak: skipped
+
+/// splitmix64: small, portable, seedable (same stream on every platform and standard library).
+struct Rng {
+  std::uint64_t s;
+  explicit Rng(std::uint64_t seed, std::uint64_t stream) : s(seed * 0x9E3779B97F4A7C15ull + stream * 0xD1B54A32D192ED03ull + 1) {}
+  std::uint64_t next() {
+    std::uint64_t z = (s += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+  double uniform() { return static_cast<double>(next() >> 11) * (1.0 / 9007199254740992.0); }
+  int below(int n) { return static_cast<int>(next() % static_cast<std::uint64_t>(n)); }
+};
+
+void check_weights(const Eigen::VectorXd& w, Eigen::Index n, const char* name, const char* states) {
+  if (w.size() != n)
+    throw std::invalid_argument(std::string(name) + " must have one weight per row of " + states + " (" +
+                                std::to_string(n) + "), got " + std::to_string(w.size()));
+  for (Eigen::Index i = 0; i < w.size(); ++i)
+    if (!(std::isfinite(w[i]) && w[i] >= 0))
+      throw std::invalid_argument(std::string(name) + " must be finite and >= 0, got " +
+                                  holoscene::detail::format_number(w[i]) + " at " + std::to_string(i));
+}
+
+void check_states(const States& x, const char* name) {
+  for (Eigen::Index i = 0; i < x.rows(); ++i)
+    for (int d = 0; d < kStateDim; ++d)
+      if (!std::isfinite(x(i, d)))
+        throw std::invalid_argument(std::string(name) + " must be finite, got " +
+                                    holoscene::detail::format_number(x(i, d)) + " at row " + std::to_string(i));
+}
+
+void check_options(const ProductOptions& opt) {
+  if (opt.particles < 1) throw std::invalid_argument("particles must be >= 1, got " + std::to_string(opt.particles));
+  if (opt.votes < 1) throw std::invalid_argument("votes must be >= 1, got " + std::to_string(opt.votes));
+  if (opt.proposals < 1) throw std::invalid_argument("proposals must be >= 1, got " + std::to_string(opt.proposals));
+  for (int d = 0; d < kStateDim; ++d)
+    if (!(std::isfinite(opt.sigma[d]) && opt.sigma[d] >= 0))
+      throw std::invalid_argument("sigma must be finite and >= 0, got " + holoscene::detail::format_number(opt.sigma[d]));
+}
+
+/// Kernel density of one particle's votes, ready for fast evaluation.
+struct VoteKernel {
+  const States* votes;
+  int k;
+  Vec4 inv_bw;
+  double norm;  // volume / (k prod(sqrt(2 pi) bw))
+  Eigen::Matrix<double, Eigen::Dynamic, 2 * kStateDim, Eigen::RowMajor> reach;  // per particle: lo, hi per dim
+
+  VoteKernel(const States& v, int votes_per, const Vec4& bw, double volume) : votes(&v), k(votes_per) {
+    inv_bw = bw.cwiseInverse();
+    double p = 1.0;
+    for (int d = 0; d < kStateDim; ++d) p *= std::sqrt(2.0 * M_PI) * bw[d];
+    norm = volume / (k * p);
+    const Eigen::Index n = v.rows() / k;
+    reach.resize(n, 2 * kStateDim);
+    const double r = std::sqrt(kCutoffZ2);
+    for (Eigen::Index i = 0; i < n; ++i)
+      for (int d = 0; d < kStateDim; ++d) {
+        double lo = v(i * k, d), hi = lo;
+        for (int m = 1; m < k; ++m) {
+          lo = std::min(lo, v(i * k + m, d));
+          hi = std::max(hi, v(i * k + m, d));
+        }
+        reach(i, d) = lo - r * bw[d];
+        reach(i, kStateDim + d) = hi + r * bw[d];
+      }
+  }
+
+  /// Likelihood ratio of `x` under particle i's votes.
+  double operator()(Eigen::Index i, const double* x) const {
+    for (int d = 0; d < kStateDim; ++d)
+      if (x[d] < reach(i, d) || x[d] > reach(i, kStateDim + d)) return 0.0;
+    double s = 0.0;
+    for (int m = 0; m < k; ++m) {
+      const double* v = votes->data() + (i * k + m) * kStateDim;
+      double z2 = 0.0;
+      for (int d = 0; d < kStateDim; ++d) {
+        const double z = (x[d] - v[d]) * inv_bw[d];
+        z2 += z * z;
+      }
+      if (z2 < kCutoffZ2) s += std::exp(-0.5 * z2);
+    }
+    return s * norm;
+  }
+};
+
+/// Systematic resampling of `n` weights to `count` indices.
+std::vector<int> systematic(const std::vector<double>& w, int count, Rng& rng) {
+  std::vector<int> out(static_cast<std::size_t>(count));
+  const double total = std::accumulate(w.begin(), w.end(), 0.0);
+  const double step = total / count;
+  double u = rng.uniform() * step, c = w.empty() ? 0.0 : w[0];
+  std::size_t j = 0;
+  for (int m = 0; m < count; ++m) {
+    while (c < u && j + 1 < w.size()) c += w[++j];
+    out[static_cast<std::size_t>(m)] = static_cast<int>(j);
+    u += step;
+  }
+  return out;
+}
+
+/// Index drawn from cumulative weights `cum` (last = total > 0).
+int draw(const std::vector<double>& cum, Rng& rng) {
+  const double u = rng.uniform() * cum.back();
+  return static_cast<int>(std::min<std::size_t>(std::upper_bound(cum.begin(), cum.end(), u) - cum.begin(), cum.size() - 1));
+}
+
+}  // namespace
+
+States sample_votes(const States& particles, const Vec4& lo, const Vec4& hi, int votes, std::uint64_t seed) {
+  if (votes < 1) throw std::invalid_argument("votes must be >= 1, got " + std::to_string(votes));
+  for (int d = 0; d < kStateDim; ++d)
+    if (!(std::isfinite(lo[d]) && std::isfinite(hi[d]) && lo[d] <= hi[d]))
+      throw std::invalid_argument("offset interval must be finite with lo <= hi, got [" +
+                                  holoscene::detail::format_number(lo[d]) + ", " +
+                                  holoscene::detail::format_number(hi[d]) + "] in dimension " + std::to_string(d));
+  Rng rng(seed, 11);
+  const Eigen::Index n = particles.rows();
+  States out(n * votes, kStateDim);
+  std::vector<int> perm(static_cast<std::size_t>(votes));
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (int d = 0; d < kStateDim; ++d) {
+      std::iota(perm.begin(), perm.end(), 0);
+      for (int m = votes - 1; m > 0; --m) std::swap(perm[m], perm[rng.below(m + 1)]);
+      const double width = (hi[d] - lo[d]) / votes;
+      for (int m = 0; m < votes; ++m)
+        out(i * votes + m, d) = particles(i, d) + lo[d] + (perm[m] + rng.uniform()) * width;
+    }
+  return out;
+}
+
+Vec4 vote_bandwidth(const Vec4& sigma, const Vec4& lo, const Vec4& hi, int votes) {
+  Vec4 bw;
+  for (int d = 0; d < kStateDim; ++d) {
+    const double stratum = (hi[d] - lo[d]) / std::max(votes, 1);
+    bw[d] = std::max(std::sqrt(sigma[d] * sigma[d] + stratum * stratum), kMinBandwidth);
+  }
+  return bw;
+}
+
+double vote_likelihood_ratio(const States& votes, int first, int count, const double* target, const Vec4& bw,
+                             double volume) {
+  double s = 0.0, p = 1.0;
+  for (int d = 0; d < kStateDim; ++d) p *= std::sqrt(2.0 * M_PI) * bw[d];
+  for (int m = first; m < first + count; ++m) {
+    double z2 = 0.0;
+    for (int d = 0; d < kStateDim; ++d) {
+      const double z = (target[d] - votes(m, d)) / bw[d];
+      z2 += z * z;
+    }
+    if (z2 < kCutoffZ2) s += std::exp(-0.5 * z2);
+  }
+  return count > 0 ? s * volume / (count * p) : 0.0;
+}
+
+ProductResult pair_product(const States& xa, const Eigen::VectorXd& wa, const States& xb, const Eigen::VectorXd& wb,
+                           const PairPotential& pot, const ProductOptions& opt) {
+  check_options(opt);
+  if (xa.rows() == 0 || xb.rows() == 0)
+    throw std::invalid_argument("pair_product needs particles on both sides, got " + std::to_string(xa.rows()) +
+                                " and " + std::to_string(xb.rows()));
+  check_states(xa, "xa");
+  check_states(xb, "xb");
+  check_weights(wa, xa.rows(), "wa", "xa");
+  check_weights(wb, xb.rows(), "wb", "xb");
+  if (!(pot.outlier >= 0 && pot.outlier <= 1))
+    throw std::invalid_argument("outlier must be in [0, 1], got " + holoscene::detail::format_number(pot.outlier));
+  if (!(pot.cooccurrence >= 0 && pot.cooccurrence <= 1))
+    throw std::invalid_argument("cooccurrence must be in [0, 1], got " + holoscene::detail::format_number(pot.cooccurrence));
+  const double phi = pot.cooccurrence, eps = pot.outlier;
+  const int k = opt.votes;
+  const States va = sample_votes(xa, pot.lo_ab, pot.hi_ab, k, opt.seed * 4 + 1);  // a's votes for b
+  const States vb = sample_votes(xb, pot.lo_ba, pot.hi_ba, k, opt.seed * 4 + 2);  // b's votes for a
+  const VoteKernel ka(va, k, vote_bandwidth(opt.sigma, pot.lo_ab, pot.hi_ab, k), pot.volume_b);
+  const VoteKernel kb(vb, k, vote_bandwidth(opt.sigma, pot.lo_ba, pot.hi_ba, k), pot.volume_a);
+  auto psi = [&](int i, int j) {
+    const double* a = xa.data() + static_cast<Eigen::Index>(i) * kStateDim;
+    const double* b = xb.data() + static_cast<Eigen::Index>(j) * kStateDim;
+    double p = ka(i, b);
+    if (p > 0) p *= kb(j, a);
+    if (p > 0) p *= kNumRelations * pot.relation_ab[static_cast<int>(relation_of_states(a, b))];
+    return phi * ((1.0 - eps) * p + eps) + (1.0 - phi);
+  };
+  Rng rng(opt.seed, 3);
+  std::vector<int> ia, ib;
+  std::vector<double> w;
+  const long long n_pairs = static_cast<long long>(xa.rows()) * xb.rows();
+  if (opt.exact || n_pairs <= opt.particles) {
+    ia.reserve(static_cast<std::size_t>(n_pairs));
+    ib.reserve(static_cast<std::size_t>(n_pairs));
+    w.reserve(static_cast<std::size_t>(n_pairs));
+    for (int i = 0; i < xa.rows(); ++i) {
+      if (wa[i] <= 0) continue;
+      for (int j = 0; j < xb.rows(); ++j) {
+        if (wb[j] <= 0) continue;
+        ia.push_back(i);
+        ib.push_back(j);
+        w.push_back(wa[i] * wb[j] * psi(i, j));
+      }
+    }
+  } else {
+    std::vector<double> ca(static_cast<std::size_t>(xa.rows())), cb(static_cast<std::size_t>(xb.rows()));
+    std::partial_sum(wa.data(), wa.data() + wa.size(), ca.begin());
+    std::partial_sum(wb.data(), wb.data() + wb.size(), cb.begin());
+    if (ca.back() > 0 && cb.back() > 0) {
+      const double scale = ca.back() * cb.back() / opt.proposals;  // keeps weights on the exact product's scale
+      for (int m = 0; m < opt.proposals; ++m) {
+        const int i = draw(ca, rng), j = draw(cb, rng);
+        ia.push_back(i);
+        ib.push_back(j);
+        w.push_back(scale * psi(i, j));
+      }
+    }
+  }
+  ProductResult r;
+  const double total = std::accumulate(w.begin(), w.end(), 0.0);
+  const double norm_ab = wa.sum() * wb.sum();
+  r.mass = norm_ab > 0 ? total / norm_ab : 0.0;
+  if (w.empty() || !(total > 0)) {
+    // Nothing carries weight (all-zero inputs): keep the first pairs, equal weights, so no NaN ever leaves.
+    const int n = static_cast<int>(std::min<long long>(n_pairs, opt.particles));
+    for (int m = 0; m < n; ++m) {
+      r.index_a.push_back(static_cast<int>(m % xa.rows()));
+      r.index_b.push_back(static_cast<int>((m / xa.rows()) % xb.rows()));
+      r.weight.push_back(1.0 / n);
+    }
+    r.best_a = r.index_a.front();
+    r.best_b = r.index_b.front();
+    return r;
+  }
+  const auto best = std::max_element(w.begin(), w.end()) - w.begin();
+  r.best_a = ia[static_cast<std::size_t>(best)];
+  r.best_b = ib[static_cast<std::size_t>(best)];
+  r.best_weight = w[static_cast<std::size_t>(best)] / total;
+  if (static_cast<int>(w.size()) <= opt.particles && (opt.exact || n_pairs <= opt.particles)) {
+    r.index_a = ia;
+    r.index_b = ib;
+    r.weight.resize(w.size());
+    for (std::size_t m = 0; m < w.size(); ++m) r.weight[m] = w[m] / total;
+    return r;
+  }
+  const std::vector<int> pick = systematic(w, opt.particles, rng);
+  for (int p : pick) {
+    r.index_a.push_back(ia[static_cast<std::size_t>(p)]);
+    r.index_b.push_back(ib[static_cast<std::size_t>(p)]);
+  }
+  r.weight.assign(pick.size(), 1.0 / static_cast<double>(pick.size()));
+  return r;
+}
+
+Eigen::VectorXd context_factor(const States& targets, const States& sources, const Eigen::VectorXd& ws,
+                               const PairPotential& pot, const ProductOptions& opt) {
+  check_options(opt);
+  check_states(targets, "targets");
+  check_states(sources, "sources");
+  check_weights(ws, sources.rows(), "ws", "sources");
+  const double phi = pot.cooccurrence;
+  Eigen::VectorXd f = Eigen::VectorXd::Constant(targets.rows(), 1.0);
+  const double total = ws.sum();
+  if (sources.rows() == 0 || !(total > 0) || targets.rows() == 0) return f;  // no evidence: neutral
+  const int k = opt.votes;
+  const States vs = sample_votes(sources, pot.lo_ba, pot.hi_ba, k, opt.seed * 4 + 3);  // sources vote for targets
+  const VoteKernel kern(vs, k, vote_bandwidth(opt.sigma, pot.lo_ba, pot.hi_ba, k), pot.volume_a);
+  for (Eigen::Index t = 0; t < targets.rows(); ++t) {
+    const double* x = targets.data() + t * kStateDim;
+    double s = 0.0;
+    for (Eigen::Index j = 0; j < sources.rows(); ++j) {
+      if (ws[j] <= 0) continue;
+      double p = kern(j, x);
+      if (p > 0) p *= kNumRelations * pot.relation_ab[static_cast<int>(relation_of_states(x, sources.data() + j * kStateDim))];
+      s += ws[j] * p;
+    }
+    f[t] = phi * ((1.0 - pot.outlier) * s / total + pot.outlier) + (1.0 - phi);
+  }
+  return f;
+}
+
+}  // namespace holoscene::context

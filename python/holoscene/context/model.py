@@ -1,0 +1,167 @@
+""":class:`ContextModel`: learn the context model from labelled scenes, save / load it (versioned JSON),
+and re-weight the detections of a frame by the particle NBP (:mod:`holoscene.context.nbp`).
+
+Model file::
+
+    {"format": "holoscene.context_model", "version": 1, "config": {...ContextConfig},
+     "image_size": [W, H] | null, "potentials": {...Potentials.to_dict()}, "tree": {...ContextTree.to_dict()}}
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable, Literal
+
+import numpy as np
+
+from ..config import Config, ConfigError, option
+from ..detect.detection import Detection
+from ..io.atomic import atomic_write_bytes
+from .nbp import NBPResult, run_nbp
+from .potentials import Potentials, learn_potentials, mutual_information
+from .relations import box_states
+from .scenes import LabelledScene
+from .tree import ContextTree, chow_liu_tree, learn_tree
+
+__all__ = ["ContextConfig", "ContextModel", "InferenceResult", "MODEL_FORMAT", "MODEL_VERSION"]
+
+MODEL_FORMAT = "holoscene.context_model"
+MODEL_VERSION = 1
+
+
+@dataclass
+class ContextConfig(Config):
+    """Learning and inference settings of :class:`ContextModel`."""
+
+    structure: Literal["alg41", "chow_liu"] = option("alg41", doc="tree structure: Algorithm 4.1 or Chow-Liu")
+    quantiles: tuple[float, float] = option((0.05, 0.95), ge=0, le=1,
+                                            doc="offset interval [a, b] = these quantiles of the learned offsets")
+    particles: int = option(100, ge=1, doc="L: particles kept per belief")
+    votes: int = option(8, ge=1, doc="k: positions a particle votes for the linked class")
+    sigma: tuple[float, float, float, float] = option((0.02, 0.02, 0.1, 0.1), ge=0,
+                                                      doc="leaf belief std of (cu, cv, log h, log b)")
+    exact: bool = option(False, doc="exact message products (all pairs) instead of importance sampling")
+    proposals: int = option(400, ge=1, doc="pairs drawn per sampled product")
+    outlier: float = option(0.05, ge=0, le=1, doc="eps: probability that a pair violates its learned relation")
+    context_weight: float = option(1.0, ge=0, doc="beta: exponent of the context likelihood ratio")
+    seed: int = 0
+
+    def check(self) -> None:
+        if not self.quantiles[0] < self.quantiles[1]:
+            raise ConfigError("quantiles", f"must satisfy lo < hi, got {list(self.quantiles)}")
+
+
+@dataclass
+class InferenceResult:
+    """Rescored detections (input order), the root configuration (class -> box of the most consistent
+    scene), the per-detection context likelihood ratios, and the categories the model does not know."""
+
+    detections: list[Detection]
+    configuration: dict[str, tuple[float, float, float, float]]
+    ratios: list[float]
+    unknown: list[str]
+
+    def __iter__(self):  # ``rescored, configuration = model.infer(dets)``
+        return iter((self.detections, self.configuration))
+
+
+class ContextModel:
+    """Learned tree-structured context model over object classes."""
+
+    def __init__(self, potentials: Potentials, tree: ContextTree, config: ContextConfig | None = None,
+                 image_size: tuple[int, int] | None = None) -> None:
+        self.potentials, self.tree = potentials, tree
+        self.config = (config or ContextConfig()).validate()
+        self.image_size = None if image_size is None else (int(image_size[0]), int(image_size[1]))
+        self._cache: dict = {}
+
+    @property
+    def classes(self) -> list[str]:
+        return list(self.potentials.classes)
+
+    @classmethod
+    def fit(cls, scenes: Iterable[LabelledScene], config: ContextConfig | None = None,
+            classes: list[str] | None = None) -> "ContextModel":
+        """Learn potentials and the tree from labelled scenes."""
+        cfg = (config or ContextConfig()).validate()
+        scenes = list(scenes)
+        P = learn_potentials(scenes, classes, tuple(cfg.quantiles))
+        if cfg.structure == "chow_liu":
+            tree = chow_liu_tree(mutual_information(P), P.classes)
+        else:
+            tree = learn_tree(P.cooccurrence, P.classes, link_tiebreak=P.information())
+        sizes = {tuple(s.image_size) for s in scenes}
+        return cls(P, tree, cfg, next(iter(sizes)) if len(sizes) == 1 else None)
+
+    # ---- persistence -------------------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        return {"format": MODEL_FORMAT, "version": MODEL_VERSION, "config": self.config.to_dict(),
+                "image_size": list(self.image_size) if self.image_size else None,
+                "potentials": self.potentials.to_dict(), "tree": self.tree.to_dict()}
+
+    def save(self, path: str | os.PathLike) -> Path:
+        atomic_write_bytes(path, (json.dumps(self.to_dict(), indent=1) + "\n").encode())
+        return Path(path)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "ContextModel":
+        p = Path(path)
+        try:
+            d = json.loads(p.read_text())
+        except OSError as exc:
+            raise OSError(f"cannot read context model {p}: {exc.strerror or exc}") from None
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"context model {p} is not valid JSON: {exc}") from None
+        if not isinstance(d, dict) or d.get("format") != MODEL_FORMAT:
+            raise ValueError(f"context model {p}: 'format' must be {MODEL_FORMAT!r}")
+        if d.get("version") != MODEL_VERSION:
+            raise ValueError(f"context model {p}: unsupported version {d.get('version')!r} (reads {MODEL_VERSION})")
+        try:
+            P = Potentials.from_dict(d["potentials"])
+            tree = ContextTree.from_dict(d["tree"])
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"context model {p}: missing or malformed field {exc}") from None
+        if sorted(tree.classes) != sorted(P.classes):
+            raise ValueError(f"context model {p}: tree classes {tree.classes} differ from potentials {P.classes}")
+        return cls(P, tree, ContextConfig.from_dict(d.get("config", {})), d.get("image_size"))
+
+    # ---- inference -------------------------------------------------------------------------------------
+    def infer(self, detections: Iterable[Detection], image_size: tuple[int, int] | None = None,
+              seed: int | None = None) -> InferenceResult:
+        """Re-weight one frame's detections (``image_size`` = (W, H); default: the training scenes' size)."""
+        dets = list(detections)
+        size = image_size or self.image_size
+        if size is None:
+            raise ValueError("image_size must be given: the model was trained on scenes of several sizes")
+        if not (size[0] > 0 and size[1] > 0):
+            raise ValueError(f"image_size must be (width, height) > 0, got {tuple(size)}")
+        cfg = self.config
+        known = set(self.potentials.classes)
+        unknown = sorted({d.category for d in dets if d.category not in known})
+        rows: dict[str, list[int]] = {}
+        for i, d in enumerate(dets):
+            if d.category in known:
+                rows.setdefault(d.category, []).append(i)
+        states = {c: box_states([dets[i].box for i in r], size) for c, r in rows.items()}
+        scores = {c: np.array([dets[i].score for i in r]) for c, r in rows.items()}
+        res: NBPResult = run_nbp(self.tree, self.potentials, states, scores, particles=cfg.particles,
+                                 votes=cfg.votes, sigma=cfg.sigma, exact=cfg.exact, proposals=cfg.proposals,
+                                 outlier=cfg.outlier, seed=cfg.seed if seed is None else seed, potential_cache=self._cache)
+        out = list(dets)
+        ratios = [1.0] * len(dets)
+        beta = cfg.context_weight
+        for c, r in rows.items():
+            lr = np.nan_to_num(res.ratio[c], nan=1.0, posinf=1e12) ** beta
+            for k, i in enumerate(r):
+                s = min(max(dets[i].score, 1e-6), 1.0 - 1e-6)
+                new = s * lr[k] / (s * lr[k] + 1.0 - s)
+                if not math.isfinite(new):
+                    new = dets[i].score
+                out[i] = dataclasses.replace(dets[i], score=float(min(max(new, 0.0), 1.0)))
+                ratios[i] = float(lr[k])
+        config = {c: tuple(float(v) for v in dets[rows[c][k]].box) for c, k in res.configuration.items()}
+        return InferenceResult(out, config, ratios, unknown)

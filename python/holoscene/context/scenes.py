@@ -1,0 +1,157 @@
+"""Labelled scenes: images with objects (category, box) for learning the context model's priors.
+
+File format (JSON, documented in docs/labelled_scenes.md)::
+
+    {"format": "holoscene.labelled_scenes", "version": 1,
+     "scenes": [{"id": "street21/000000", "image_size": [W, H],
+                 "objects": [{"category": "vehicle", "box": [x0, y0, x1, y1]}, ...]}, ...]}
+
+:func:`scenes_from_street` converts the street simulator's ``labels/`` (objects and background regions) with
+:data:`STREET_CLASS_MAP`.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+from ..io.atomic import atomic_write_bytes
+
+__all__ = ["SceneObject", "LabelledScene", "STREET_CLASS_MAP", "SCENES_FORMAT", "SCENES_VERSION", "load_scenes",
+           "write_scenes", "scenes_from_street", "read_scenes_or_street"]
+
+SCENES_FORMAT = "holoscene.labelled_scenes"
+SCENES_VERSION = 1
+
+#: Street simulator classes -> context classes (poles are not a context class and are dropped).
+STREET_CLASS_MAP: dict[str, str] = {
+    "car": "vehicle", "van": "vehicle", "truck": "vehicle", "bus": "vehicle", "pedestrian": "pedestrian",
+    "tree": "tree", "grass": "tree", "building": "building", "road": "road", "sidewalk": "sidewalk", "sky": "sky"}
+
+
+def _box(v: Any, where: str) -> tuple[float, float, float, float]:
+    if not isinstance(v, (list, tuple)) or len(v) != 4:
+        raise ValueError(f"{where}: box must be [x0, y0, x1, y1], got {v!r}")
+    try:
+        b = tuple(float(x) for x in v)
+    except (TypeError, ValueError):
+        raise ValueError(f"{where}: box must hold numbers, got {v!r}") from None
+    if not all(math.isfinite(x) for x in b) or b[2] <= b[0] or b[3] <= b[1]:
+        raise ValueError(f"{where}: box must be finite with x1 > x0 and y1 > y0, got {list(v)}")
+    return b  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
+class SceneObject:
+    """One labelled object: its class and its box [x0, y0, x1, y1] in pixels."""
+
+    category: str
+    box: tuple[float, float, float, float]
+
+
+@dataclass
+class LabelledScene:
+    """One labelled image."""
+
+    id: str
+    image_size: tuple[int, int]  # (width, height)
+    objects: list[SceneObject] = field(default_factory=list)
+
+    def categories(self) -> set[str]:
+        return {o.category for o in self.objects}
+
+    def to_dict(self) -> dict:
+        return {"id": self.id, "image_size": list(self.image_size),
+                "objects": [{"category": o.category, "box": [round(v, 3) for v in o.box]} for o in self.objects]}
+
+    @classmethod
+    def from_dict(cls, d: Any, where: str = "scene") -> "LabelledScene":
+        if not isinstance(d, Mapping):
+            raise ValueError(f"{where} must be an object, got {type(d).__name__}")
+        size = d.get("image_size")
+        if (not isinstance(size, (list, tuple)) or len(size) != 2
+                or not all(isinstance(v, (int, float)) and v > 0 for v in size)):
+            raise ValueError(f"{where}: image_size must be [width, height] > 0, got {size!r}")
+        objs = d.get("objects", [])
+        if not isinstance(objs, list):
+            raise ValueError(f"{where}: objects must be a list, got {type(objs).__name__}")
+        out = []
+        for i, o in enumerate(objs):
+            w = f"{where}.objects[{i}]"
+            if not isinstance(o, Mapping) or not isinstance(o.get("category"), str) or not o["category"]:
+                raise ValueError(f"{w}: must be an object with a non-empty 'category', got {o!r}")
+            out.append(SceneObject(o["category"], _box(o.get("box"), w)))
+        return cls(str(d.get("id", where)), (int(size[0]), int(size[1])), out)
+
+
+def write_scenes(path: str | os.PathLike, scenes: Iterable[LabelledScene]) -> Path:
+    """Write labelled scenes as JSON (atomic)."""
+    doc = {"format": SCENES_FORMAT, "version": SCENES_VERSION, "scenes": [s.to_dict() for s in scenes]}
+    atomic_write_bytes(path, (json.dumps(doc, separators=(",", ":")) + "\n").encode())
+    return Path(path)
+
+
+def load_scenes(path: str | os.PathLike) -> list[LabelledScene]:
+    """Read a labelled-scenes JSON file (format above)."""
+    p = Path(path)
+    try:
+        doc = json.loads(p.read_text())
+    except OSError as exc:
+        raise OSError(f"cannot read labelled scenes {p}: {exc.strerror or exc}") from None
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"labelled scenes {p} is not valid JSON: {exc}") from None
+    if not isinstance(doc, dict) or doc.get("format") != SCENES_FORMAT:
+        raise ValueError(f"labelled scenes {p}: 'format' must be {SCENES_FORMAT!r}, got "
+                         f"{doc.get('format') if isinstance(doc, dict) else type(doc).__name__!r}")
+    if doc.get("version") != SCENES_VERSION:
+        raise ValueError(f"labelled scenes {p}: unsupported version {doc.get('version')!r} "
+                         f"(this holoscene reads {SCENES_VERSION})")
+    rows = doc.get("scenes")
+    if not isinstance(rows, list):
+        raise ValueError(f"labelled scenes {p}: 'scenes' must be a list")
+    return [LabelledScene.from_dict(r, f"{p.name}: scenes[{i}]") for i, r in enumerate(rows)]
+
+
+def street_frame_objects(labels: Mapping, class_map: Mapping[str, str] | None = None,
+                         min_size: float = 2.0) -> list[SceneObject]:
+    """Context-class objects of one street ``labels/NNNNNN.json``: objects by their visible box (fully
+    occluded ones skipped) and the background regions, classes mapped by ``class_map``."""
+    cmap = STREET_CLASS_MAP if class_map is None else class_map
+    out = []
+    for r in list(labels.get("objects", [])) + list(labels.get("regions", [])):
+        cls = cmap.get(r.get("class", r.get("category")))
+        box = r.get("box_visible", r.get("box")) if "box_visible" in r else r.get("box")
+        if cls is None or box is None or box[2] - box[0] < min_size or box[3] - box[1] < min_size:
+            continue
+        out.append(SceneObject(cls, tuple(float(v) for v in box)))  # type: ignore[arg-type]
+    return out
+
+
+def scenes_from_street(seq_dir: str | os.PathLike, class_map: Mapping[str, str] | None = None,
+                       min_size: float = 2.0) -> list[LabelledScene]:
+    """Labelled scenes of a simulated street sequence (``holoscene sim street``), one per frame."""
+    d = Path(seq_dir)
+    files = sorted((d / "labels").glob("*.json"))
+    if not files:
+        raise OSError(f"seq_dir {d} has no labels/*.json (not a street sequence?)")
+    out = []
+    for f in files:
+        lab = json.loads(f.read_text())
+        if "regions" not in lab:
+            raise ValueError(f"{f}: no 'regions' (written by an older simulator); regenerate the sequence")
+        w, h = lab["image_size"]
+        out.append(LabelledScene(f"{d.name}/{f.stem}", (int(w), int(h)), street_frame_objects(lab, class_map, min_size)))
+    return out
+
+
+def read_scenes_or_street(source: str | os.PathLike) -> list[LabelledScene]:
+    """A labelled-scenes JSON file, or a street sequence directory."""
+    p = Path(source)
+    if p.is_dir():
+        return scenes_from_street(p)
+    if not p.exists():
+        raise OSError(f"scenes {p} does not exist (a labelled-scenes JSON or a street sequence directory)")
+    return load_scenes(p)

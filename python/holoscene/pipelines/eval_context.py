@@ -1,0 +1,169 @@
+"""Context-model evaluation (``holoscene eval context --train TRAIN_DIR --test TEST_DIR``).
+
+Train: the labelled scenes of the training street sequence (objects and background regions, mapped to the
+context classes by :data:`~holoscene.context.scenes.STREET_CLASS_MAP`), once with the Algorithm 4.1 tree and
+once with the Chow-Liu tree. Test: on every frame of the test sequence, the simulated detector
+(:class:`~holoscene.sim.detector.SimulatedDetector`, its error model unchanged, context-inconsistent false
+positives included) detects the simulator's classes (vehicles by their kind, pedestrians, trees, buildings,
+and the sky / road / sidewalk / grass regions); its categories are mapped to the context classes; the raw
+detections and the ones the model rescored are scored against the frame's ground truth (AP at IoU 0.5,
+VOC all-point; GT boxes with a side under :data:`IGNORE_SIDE_PX` or more occluded than the detector's
+max_occlusion are ignored). The same frames are run with
+the exact message products to measure how well the sampled products agree with them.
+
+The metrics JSON::
+
+    {"ap_raw": {class: ap}, "ap_context": {class: ap}, "mean_ap_gain": points (x100),
+     "tree": {"alg41": {"levels", "links", "ap_context", "mean_ap_gain"}, "chow_liu": {...}},
+     "ms_per_frame": t, "nbp_vs_exact": correlation of sampled vs exact rescored scores,
+     "nbp_vs_exact_detail": {...}, "frames", "detections", "unknown_categories", "config"}
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..config import Config, option
+from ..context import ContextConfig, ContextModel, scenes_from_street
+from ..context.scenes import STREET_CLASS_MAP, street_frame_objects
+from ..detect.detection import Detection
+from ..detect.evaluate import GroundTruthBox, evaluate_detections
+from ..io.atomic import atomic_write_bytes
+from ..sim.detector import DetectorConfig, GTBox, SimulatedDetector, gt_boxes_from_labels
+
+__all__ = ["EvalContextConfig", "run_eval_context", "simulated_frames", "IGNORE_SIDE_PX"]
+
+#: GT boxes whose shorter side is below this many pixels are "don't care" (neither a miss nor, when detected,
+#: a false alarm), as KITTI ignores objects under 25 px high in its moderate setting.
+IGNORE_SIDE_PX = 10.0
+
+
+@dataclass
+class EvalContextConfig(Config):
+    """Settings of :func:`run_eval_context`."""
+
+    context: ContextConfig = field(default_factory=ContextConfig)
+    detector: DetectorConfig = field(default_factory=DetectorConfig)
+    iou: float = option(0.5, gt=0, le=1, doc="IoU of a correct detection")
+    max_frames: int | None = option(None, ge=1, doc="evaluate at most this many test frames")
+    exact_frames: int = option(10, ge=0, doc="test frames also run with exact products (nbp_vs_exact)")
+
+
+def _frame_gt(labels: dict) -> list[GTBox]:
+    """The detector's input: visible boxes of the mapped object classes plus the regions, those with a
+    side of at least :data:`IGNORE_SIDE_PX` (a detector does not fire on a 2 px wide pedestrian, and a box
+    that small cannot reach IoU 0.5 under the detector's jitter, so it would only add false alarms)."""
+    return gt_boxes_from_labels(labels, categories=list(STREET_CLASS_MAP), min_size=IGNORE_SIDE_PX, regions=True)
+
+
+def _context_gt(labels: dict, detector: DetectorConfig, min_size: float) -> list[GroundTruthBox]:
+    """Context-class GT of one frame; boxes the detector cannot find (visible side below ``min_box_px``, or
+    more occluded than ``max_occlusion``) and objects below ``ignore_size`` px are flagged ignore."""
+    out = []
+    for r in labels.get("objects", []):
+        cls, box = STREET_CLASS_MAP.get(r["class"]), r.get("box_visible")
+        if cls is None or box is None or min(box[2] - box[0], box[3] - box[1]) < min_size:
+            continue
+        side = min(box[2] - box[0], box[3] - box[1])
+        hard = side < max(detector.min_box_px, IGNORE_SIDE_PX) or float(r.get("occluded", 0.0)) > detector.max_occlusion
+        out.append(GroundTruthBox(cls, tuple(float(v) for v in box), ignore=hard))
+    for r in labels.get("regions", []):
+        cls = STREET_CLASS_MAP.get(r["class"])
+        if cls is not None:
+            box = r["box"]
+            out.append(GroundTruthBox(cls, tuple(float(v) for v in box),
+                                      ignore=min(box[2] - box[0], box[3] - box[1]) < IGNORE_SIDE_PX))
+    return out
+
+
+def simulated_frames(seq_dir: str | os.PathLike, detector: DetectorConfig, max_frames: int | None = None,
+                     min_size: float = 2.0) -> list[tuple[list[Detection], list[GroundTruthBox], tuple[int, int]]]:
+    """Per test frame: simulated detections (context classes; unknown categories kept as they are), the
+    context-class ground truth, and the image size."""
+    files = sorted((Path(seq_dir) / "labels").glob("*.json"))
+    if not files:
+        raise OSError(f"test sequence {seq_dir} has no labels/*.json")
+    files = files[:max_frames] if max_frames else files
+    det = SimulatedDetector(detector)
+    out = []
+    for k, f in enumerate(files):
+        lab = json.loads(f.read_text())
+        if "regions" not in lab:
+            raise ValueError(f"{f}: no 'regions' (written by an older simulator); regenerate the sequence")
+        size = (int(lab["image_size"][0]), int(lab["image_size"][1]))
+        r = det.detect(_frame_gt(lab), size, frame_index=int(lab.get("frame", k)))
+        dets = [dataclasses.replace(d, category=STREET_CLASS_MAP.get(d.category, d.category)) for d in r.detections]
+        gt = _context_gt(lab, detector, min_size)
+        out.append((dets, gt, size))
+    return out
+
+
+def _aps(frames_dets, frames_gt, classes, iou) -> dict[str, float]:
+    return {c: round(evaluate_detections(frames_dets, frames_gt, c, iou).ap, 6) for c in classes}
+
+
+def _gain(raw: dict, ctx: dict) -> float:
+    return round(100.0 * float(np.mean([ctx[c] - raw[c] for c in raw])), 3)
+
+
+def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, json_path: str | os.PathLike | None,
+                     config: EvalContextConfig | None = None, progress: bool = True) -> dict:
+    cfg = (config or EvalContextConfig()).validate()
+    scenes = scenes_from_street(train_dir)
+    models = {kind: ContextModel.fit(scenes, dataclasses.replace(cfg.context, structure=kind))
+              for kind in ("alg41", "chow_liu")}
+    classes = models["alg41"].classes
+    frames = simulated_frames(test_dir, cfg.detector, cfg.max_frames)
+    raw = [f[0] for f in frames]
+    gts = [f[1] for f in frames]
+    ap_raw = _aps(raw, gts, classes, cfg.iou)
+    trees, rescored, times = {}, {}, []
+    unknown: set[str] = set()
+    for kind, model in models.items():
+        out = []
+        for k, (dets, _, size) in enumerate(frames):
+            t0 = time.perf_counter()
+            res = model.infer(dets, size, seed=cfg.context.seed + k)
+            if kind == "alg41":
+                times.append(time.perf_counter() - t0)
+            unknown.update(res.unknown)
+            out.append(res.detections)
+            if progress and sys.stderr.isatty():
+                print(f"\reval context [{kind}] {k + 1}/{len(frames)}", end="", file=sys.stderr)
+        rescored[kind] = out
+        ap = _aps(out, gts, classes, cfg.iou)
+        trees[kind] = {"levels": [[list(n) for n in lv] for lv in model.tree.levels],
+                       "links": [list(l) for l in model.tree.links], "ap_context": ap,
+                       "mean_ap_gain": _gain(ap_raw, ap)}
+    if progress and sys.stderr.isatty():
+        print(file=sys.stderr)
+    # Sampled vs exact products on the first frames.
+    exact = ContextModel(models["alg41"].potentials, models["alg41"].tree,
+                         dataclasses.replace(models["alg41"].config, exact=True), models["alg41"].image_size)
+    a, b = [], []
+    for k, (dets, _, size) in enumerate(frames[:cfg.exact_frames]):
+        a += [d.score for d in rescored["alg41"][k]]
+        b += [d.score for d in exact.infer(dets, size, seed=cfg.context.seed + k).detections]
+    a_, b_ = np.asarray(a), np.asarray(b)
+    corr = float(np.corrcoef(a_, b_)[0, 1]) if len(a_) > 1 and a_.std() > 0 and b_.std() > 0 else 1.0
+    metrics = {
+        "ap_raw": ap_raw, "ap_context": trees["alg41"]["ap_context"], "mean_ap_gain": trees["alg41"]["mean_ap_gain"],
+        "tree": trees, "ms_per_frame": round(1000.0 * float(np.mean(times)), 3) if times else 0.0,
+        "nbp_vs_exact": round(corr, 6),
+        "nbp_vs_exact_detail": {"frames": min(cfg.exact_frames, len(frames)), "detections": len(a),
+                                "score_correlation": round(corr, 6),
+                                "mean_abs_score_difference": round(float(np.mean(np.abs(a_ - b_))), 6) if a else 0.0},
+        "frames": len(frames), "detections": int(sum(len(d) for d in raw)),
+        "detections_per_frame": round(float(np.mean([len(d) for d in raw])), 2),
+        "unknown_categories": sorted(unknown), "train": str(train_dir), "test": str(test_dir),
+        "config": cfg.to_dict()}
+    if json_path:
+        atomic_write_bytes(json_path, (json.dumps(metrics, indent=1) + "\n").encode())
+    return metrics
