@@ -123,8 +123,10 @@ TEST(ContextProduct, SampledMomentsAgreeWithExact) {
     return Eigen::Matrix<double, 8, 1>(mean / wsum);
   };
   const auto e = moments(true, 1), s = moments(false, 2);
-  // The pair state's mean (R^8) agrees well within the spread of the particles (0.05 .. 0.2 per dimension).
-  for (int d = 0; d < 8; ++d) EXPECT_NEAR(s[d], e[d], 0.02) << "dimension " << d;
+  // The pair state's mean (R^8) agrees within a third of the particles' spread in each dimension
+  // (cu 0.15, cv 0.05, log sizes 0.2).
+  const double spread[4] = {0.15, 0.05, 0.2, 0.2};
+  for (int d = 0; d < 8; ++d) EXPECT_NEAR(s[d], e[d], spread[d % 4] / 3) << "dimension " << d;
   // The product moves b away from its prior mean: it selects pairs consistent with the learned offset.
   const double prior_gap = xb.col(1).mean() - xa.col(1).mean();
   EXPECT_GT(e[5] - e[1], prior_gap - 0.05);

@@ -1,7 +1,14 @@
 #include "holoscene/context/mixture_product.hpp"
 
+// The vote kernels compare floats inside their loops; without trapping math GCC turns the compares into
+// blends and vectorises the loops (4x on the message product). No code here relies on FP traps.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC optimize("no-trapping-math")
+#endif
+
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numeric>
 #include <stdexcept>
 #include <string>
@@ -56,28 +63,62 @@ void check_options(const ProductOptions& opt) {
       throw std::invalid_argument("sigma must be finite and >= 0, got " + holoscene::detail::format_number(opt.sigma[d]));
 }
 
-/// Kernel density of one particle's votes, ready for fast evaluation.
+/// exp(x) for x <= 0 in float to ~2e-7 relative (2^n by the exponent bits times a degree-6 Taylor series
+/// of e^f, |f| <= ln2 / 2), branch-free so the vote loop vectorises; std::exp dominated the product's time.
+inline float fast_exp_neg(float x) {
+  x = x < -80.0f ? -80.0f : x;
+  const float t = x * 1.44269504f;                          // log2(e)
+  const float r = (t - 0.5f) + 12582912.0f;                 // 1.5 * 2^23: the mantissa rounds t to an integer
+  std::int32_t ri;
+  std::memcpy(&ri, &r, sizeof ri);
+  const std::int32_t n = ri - 0x4B400000;
+  const float f = (t - (r - 12582912.0f)) * 0.693147181f;
+  const float p = 1.0f + f * (1.0f + f * (0.5f + f * (1.0f / 6 + f * (1.0f / 24 + f * (1.0f / 120 + f * (1.0f / 720))))));
+  const std::int32_t bits = (n + 127) << 23;
+  float scale;
+  std::memcpy(&scale, &bits, sizeof scale);
+  return p * scale;
+}
+
+/// Boxes [x0, y0, x1, y1] of states, computed once per product instead of once per pair.
+std::vector<double> state_boxes(const States& x) {
+  std::vector<double> b(static_cast<std::size_t>(x.rows()) * 4);
+  for (Eigen::Index i = 0; i < x.rows(); ++i) {
+    const double h = std::exp(x(i, 2)), w = std::exp(x(i, 3));
+    double* o = b.data() + 4 * i;
+    o[0] = x(i, 0) - 0.5 * w;
+    o[1] = x(i, 1) - 0.5 * h;
+    o[2] = x(i, 0) + 0.5 * w;
+    o[3] = x(i, 1) + 0.5 * h;
+  }
+  return b;
+}
+
+/// Kernel density of each particle's votes, ready for fast evaluation: votes stored per dimension
+/// (structure of arrays, float, padded to a multiple of 8) and pre-scaled by 1 / bandwidth.
 struct VoteKernel {
-  const States* votes;
-  int k;
+  int k, kp;  // votes, padded count
   Vec4 inv_bw;
   double norm;  // volume / (k prod(sqrt(2 pi) bw))
+  std::vector<float> scaled;  // [particle][dim][padded vote]; padding far away (never within the cutoff)
   Eigen::Matrix<double, Eigen::Dynamic, 2 * kStateDim, Eigen::RowMajor> reach;  // per particle: lo, hi per dim
 
-  VoteKernel(const States& v, int votes_per, const Vec4& bw, double volume) : votes(&v), k(votes_per) {
+  VoteKernel(const States& v, int votes_per, const Vec4& bw, double volume) : k(votes_per), kp((votes_per + 7) / 8 * 8) {
     inv_bw = bw.cwiseInverse();
     double p = 1.0;
     for (int d = 0; d < kStateDim; ++d) p *= std::sqrt(2.0 * M_PI) * bw[d];
     norm = volume / (k * p);
     const Eigen::Index n = v.rows() / k;
     reach.resize(n, 2 * kStateDim);
+    scaled.assign(static_cast<std::size_t>(n * kStateDim * kp), 1e18f);
     const double r = std::sqrt(kCutoffZ2);
     for (Eigen::Index i = 0; i < n; ++i)
       for (int d = 0; d < kStateDim; ++d) {
         double lo = v(i * k, d), hi = lo;
-        for (int m = 1; m < k; ++m) {
+        for (int m = 0; m < k; ++m) {
           lo = std::min(lo, v(i * k + m, d));
           hi = std::max(hi, v(i * k + m, d));
+          scaled[static_cast<std::size_t>((i * kStateDim + d) * kp + m)] = static_cast<float>(v(i * k + m, d) * inv_bw[d]);
         }
         reach(i, d) = lo - r * bw[d];
         reach(i, kStateDim + d) = hi + r * bw[d];
@@ -88,17 +129,21 @@ struct VoteKernel {
   double operator()(Eigen::Index i, const double* x) const {
     for (int d = 0; d < kStateDim; ++d)
       if (x[d] < reach(i, d) || x[d] > reach(i, kStateDim + d)) return 0.0;
-    double s = 0.0;
-    for (int m = 0; m < k; ++m) {
-      const double* v = votes->data() + (i * k + m) * kStateDim;
-      double z2 = 0.0;
-      for (int d = 0; d < kStateDim; ++d) {
-        const double z = (x[d] - v[d]) * inv_bw[d];
-        z2 += z * z;
+    const float x0 = static_cast<float>(x[0] * inv_bw[0]), x1 = static_cast<float>(x[1] * inv_bw[1]);
+    const float x2 = static_cast<float>(x[2] * inv_bw[2]), x3 = static_cast<float>(x[3] * inv_bw[3]);
+    const float* v0 = scaled.data() + static_cast<std::size_t>(i * kStateDim) * kp;
+    const float *v1 = v0 + kp, *v2 = v1 + kp, *v3 = v2 + kp;
+    float s = 0.0f;
+    float g[8];
+    for (int m0 = 0; m0 < kp; m0 += 8) {
+      for (int l = 0; l < 8; ++l) {  // a pure map over 8 votes: vectorises (no reduction, no branches)
+        const float a = x0 - v0[m0 + l], b = x1 - v1[m0 + l], c = x2 - v2[m0 + l], e = x3 - v3[m0 + l];
+        const float z2 = a * a + b * b + c * c + e * e;
+        g[l] = z2 < static_cast<float>(kCutoffZ2) ? fast_exp_neg(-0.5f * z2) : 0.0f;
       }
-      if (z2 < kCutoffZ2) s += std::exp(-0.5 * z2);
+      for (int l = 0; l < 8; ++l) s += g[l];
     }
-    return s * norm;
+    return static_cast<double>(s) * norm;
   }
 };
 
@@ -191,12 +236,15 @@ ProductResult pair_product(const States& xa, const Eigen::VectorXd& wa, const St
   const States vb = sample_votes(xb, pot.lo_ba, pot.hi_ba, k, opt.seed * 4 + 2);  // b's votes for a
   const VoteKernel ka(va, k, vote_bandwidth(opt.sigma, pot.lo_ab, pot.hi_ab, k), pot.volume_b);
   const VoteKernel kb(vb, k, vote_bandwidth(opt.sigma, pot.lo_ba, pot.hi_ba, k), pot.volume_a);
+  const std::vector<double> boxes_a = state_boxes(xa), boxes_b = state_boxes(xb);
   auto psi = [&](int i, int j) {
     const double* a = xa.data() + static_cast<Eigen::Index>(i) * kStateDim;
     const double* b = xb.data() + static_cast<Eigen::Index>(j) * kStateDim;
     double p = ka(i, b);
     if (p > 0) p *= kb(j, a);
-    if (p > 0) p *= kNumRelations * pot.relation_ab[static_cast<int>(relation_of_states(a, b))];
+    if (p > 0)
+      p *= kNumRelations *
+           pot.relation_ab[static_cast<int>(relation_of_boxes(boxes_a.data() + 4 * i, boxes_b.data() + 4 * j))];
     return phi * ((1.0 - eps) * p + eps) + (1.0 - phi);
   };
   Rng rng(opt.seed, 3);
@@ -279,13 +327,16 @@ Eigen::VectorXd context_factor(const States& targets, const States& sources, con
   const int k = opt.votes;
   const States vs = sample_votes(sources, pot.lo_ba, pot.hi_ba, k, opt.seed * 4 + 3);  // sources vote for targets
   const VoteKernel kern(vs, k, vote_bandwidth(opt.sigma, pot.lo_ba, pot.hi_ba, k), pot.volume_a);
+  const std::vector<double> boxes_t = state_boxes(targets), boxes_s = state_boxes(sources);
   for (Eigen::Index t = 0; t < targets.rows(); ++t) {
     const double* x = targets.data() + t * kStateDim;
     double s = 0.0;
     for (Eigen::Index j = 0; j < sources.rows(); ++j) {
       if (ws[j] <= 0) continue;
       double p = kern(j, x);
-      if (p > 0) p *= kNumRelations * pot.relation_ab[static_cast<int>(relation_of_states(x, sources.data() + j * kStateDim))];
+      if (p > 0)
+        p *= kNumRelations *
+             pot.relation_ab[static_cast<int>(relation_of_boxes(boxes_t.data() + 4 * t, boxes_s.data() + 4 * j))];
       s += ws[j] * p;
     }
     f[t] = phi * ((1.0 - pot.outlier) * s / total + pot.outlier) + (1.0 - phi);

@@ -54,6 +54,9 @@ def run_context(args) -> int:
     print(f"mean AP gain: alg41 {m['mean_ap_gain']:+.2f} points, chow-liu {m['tree']['chow_liu']['mean_ap_gain']:+.2f}; "
           f"{m['ms_per_frame']:.2f} ms per frame ({m['detections_per_frame']} detections); "
           f"sampled vs exact score correlation {m['nbp_vs_exact']:.4f}; {m['frames']} frames")
+    b = m["oracle_mean_ap_gain"]
+    print(f"oracle bounds: {b['without_context_false_positives']:+.2f} points without the context-inconsistent "
+          f"false positives, {b['without_any_false_positive_or_duplicate']:+.2f} without any false positive or duplicate")
     if args.json:
         cfg.dump(Path(args.json).with_name(Path(args.json).stem + ".config.yaml"))
         print(f"wrote {args.json}")

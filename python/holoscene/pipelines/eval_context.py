@@ -16,7 +16,8 @@ The metrics JSON::
     {"ap_raw": {class: ap}, "ap_context": {class: ap}, "mean_ap_gain": points (x100),
      "tree": {"alg41": {"levels", "links", "ap_context", "mean_ap_gain"}, "chow_liu": {...}},
      "ms_per_frame": t, "nbp_vs_exact": correlation of sampled vs exact rescored scores,
-     "nbp_vs_exact_detail": {...}, "frames", "detections", "unknown_categories", "config"}
+     "nbp_vs_exact_detail": {...}, "oracle_mean_ap_gain": {"without_context_false_positives",
+     "without_any_false_positive_or_duplicate"}, "frames", "detections", "unknown_categories", "config"}
 """
 from __future__ import annotations
 
@@ -84,9 +85,10 @@ def _context_gt(labels: dict, detector: DetectorConfig, min_size: float) -> list
 
 
 def simulated_frames(seq_dir: str | os.PathLike, detector: DetectorConfig, max_frames: int | None = None,
-                     min_size: float = 2.0) -> list[tuple[list[Detection], list[GroundTruthBox], tuple[int, int]]]:
+                     min_size: float = 2.0) -> list[tuple[list[Detection], list[GroundTruthBox], tuple[int, int], list[str]]]:
     """Per test frame: simulated detections (context classes; unknown categories kept as they are), the
-    context-class ground truth, and the image size."""
+    context-class ground truth, the image size, and the detector's record kind of each detection (tp,
+    duplicate, confusion, fp, fp_context: used only for the oracle bounds, never by the model)."""
     files = sorted((Path(seq_dir) / "labels").glob("*.json"))
     if not files:
         raise OSError(f"test sequence {seq_dir} has no labels/*.json")
@@ -101,7 +103,7 @@ def simulated_frames(seq_dir: str | os.PathLike, detector: DetectorConfig, max_f
         r = det.detect(_frame_gt(lab), size, frame_index=int(lab.get("frame", k)))
         dets = [dataclasses.replace(d, category=STREET_CLASS_MAP.get(d.category, d.category)) for d in r.detections]
         gt = _context_gt(lab, detector, min_size)
-        out.append((dets, gt, size))
+        out.append((dets, gt, size, [rec["kind"] for rec in r.records]))
     return out
 
 
@@ -128,7 +130,7 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
     unknown: set[str] = set()
     for kind, model in models.items():
         out = []
-        for k, (dets, _, size) in enumerate(frames):
+        for k, (dets, _, size, _) in enumerate(frames):
             t0 = time.perf_counter()
             res = model.infer(dets, size, seed=cfg.context.seed + k)
             if kind == "alg41":
@@ -148,11 +150,18 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
     exact = ContextModel(models["alg41"].potentials, models["alg41"].tree,
                          dataclasses.replace(models["alg41"].config, exact=True), models["alg41"].image_size)
     a, b = [], []
-    for k, (dets, _, size) in enumerate(frames[:cfg.exact_frames]):
+    for k, (dets, _, size, _) in enumerate(frames[:cfg.exact_frames]):
         a += [d.score for d in rescored["alg41"][k]]
         b += [d.score for d in exact.infer(dets, size, seed=cfg.context.seed + k).detections]
     a_, b_ = np.asarray(a), np.asarray(b)
     corr = float(np.corrcoef(a_, b_)[0, 1]) if len(a_) > 1 and a_.std() > 0 and b_.std() > 0 else 1.0
+    # What a perfect re-weighting could reach: drop the detector's context-inconsistent false positives,
+    # or all its false positives and duplicates (the detector's own records say which they are).
+    bounds = {}
+    for name, drop in (("without_context_false_positives", {"fp_context"}),
+                       ("without_any_false_positive_or_duplicate", {"fp_context", "fp", "duplicate"})):
+        kept = [[d for d, q in zip(f[0], f[3]) if q not in drop] for f in frames]
+        bounds[name] = _gain(ap_raw, _aps(kept, gts, classes, cfg.iou))
     metrics = {
         "ap_raw": ap_raw, "ap_context": trees["alg41"]["ap_context"], "mean_ap_gain": trees["alg41"]["mean_ap_gain"],
         "tree": trees, "ms_per_frame": round(1000.0 * float(np.mean(times)), 3) if times else 0.0,
@@ -160,7 +169,7 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
         "nbp_vs_exact_detail": {"frames": min(cfg.exact_frames, len(frames)), "detections": len(a),
                                 "score_correlation": round(corr, 6),
                                 "mean_abs_score_difference": round(float(np.mean(np.abs(a_ - b_))), 6) if a else 0.0},
-        "frames": len(frames), "detections": int(sum(len(d) for d in raw)),
+        "oracle_mean_ap_gain": bounds, "frames": len(frames), "detections": int(sum(len(d) for d in raw)),
         "detections_per_frame": round(float(np.mean([len(d) for d in raw])), 2),
         "unknown_categories": sorted(unknown), "train": str(train_dir), "test": str(test_dir),
         "config": cfg.to_dict()}
