@@ -69,7 +69,7 @@ void init_context(py::module_& m) {
   py::class_<PairPotential>(sub, "PairPotential", "What two linked classes a, b learned about each other.")
       .def(py::init([](const py::array& lo_ab, const py::array& hi_ab, const py::array& lo_ba, const py::array& hi_ba,
                        const py::array& relation_ab, double cooccurrence, double volume_a, double volume_b,
-                       double outlier) {
+                       double outlier, const py::object& box_lo, const py::object& box_hi) {
              PairPotential p;
              p.lo_ab = to_vec4(lo_ab, "lo_ab");
              p.hi_ab = to_vec4(hi_ab, "hi_ab");
@@ -88,13 +88,18 @@ void init_context(py::module_& m) {
              if (!(outlier >= 0 && outlier <= 1))
                throw py::value_error("outlier must be in [0, 1], got " + std::to_string(outlier));
              p.outlier = outlier;
+             if (!box_lo.is_none()) p.box_lo = to_vec4(box_lo.cast<py::array>(), "box_lo");
+             if (!box_hi.is_none()) p.box_hi = to_vec4(box_hi.cast<py::array>(), "box_hi");
+             for (int d = 0; d < context::kStateDim; ++d)
+               if (!(p.box_lo[d] < p.box_hi[d])) throw py::value_error("box_lo must be < box_hi in every dimension");
              p.cooccurrence = cooccurrence;
              p.volume_a = volume_a;
              p.volume_b = volume_b;
              return p;
            }),
            py::arg("lo_ab"), py::arg("hi_ab"), py::arg("lo_ba"), py::arg("hi_ba"), py::arg("relation_ab"),
-           py::arg("cooccurrence"), py::arg("volume_a"), py::arg("volume_b"), py::arg("outlier") = 0.0);
+           py::arg("cooccurrence"), py::arg("volume_a"), py::arg("volume_b"), py::arg("outlier") = 0.0,
+           py::arg("box_lo") = py::none(), py::arg("box_hi") = py::none());
 
   sub.def(
       "sample_votes",

@@ -35,6 +35,8 @@ PairPotential potential() {
   p.cooccurrence = 0.9;
   p.volume_a = p.volume_b = 0.5;
   p.outlier = 0.05;
+  p.box_lo << 0.0, 0.0, -4.0, -4.0;
+  p.box_hi << 1.0, 1.0, 0.0, 0.0;
   return p;
 }
 
@@ -81,8 +83,8 @@ TEST(ContextProduct, ExactMatchesNaiveDefinition) {
   double total = 0;
   for (int i = 0; i < 4; ++i)
     for (int j = 0; j < 5; ++j) {
-      const double la = vote_likelihood_ratio(va, i * opt.votes, opt.votes, xb.row(j).data(), bwa, pot.volume_b);
-      const double lb = vote_likelihood_ratio(vb, j * opt.votes, opt.votes, xa.row(i).data(), bwb, pot.volume_a);
+      const double la = vote_likelihood_ratio(va, i * opt.votes, opt.votes, xb.row(j).data(), bwa, pot.volume_b, pot.box_lo, pot.box_hi);
+      const double lb = vote_likelihood_ratio(vb, j * opt.votes, opt.votes, xa.row(i).data(), bwb, pot.volume_a, pot.box_lo, pot.box_hi);
       const double rel = pot.relation_ab[static_cast<int>(relation_of_states(xa.row(i).data(), xb.row(j).data()))];
       const double psi = (1 - pot.outlier) * la * lb * kNumRelations * rel + pot.outlier;
       const double w = wa[i] * wb[j] * (pot.cooccurrence * psi + 1 - pot.cooccurrence);

@@ -80,6 +80,21 @@ inline float fast_exp_neg(float x) {
   return p * scale;
 }
 
+/// Mass inside [lo, hi] of the kernel density of votes rows [first, first + count) (floored at 1e-6).
+double box_mass(const States& v, Eigen::Index first, int count, const Vec4& bw, const Vec4& lo, const Vec4& hi) {
+  double mass = 0.0;
+  for (Eigen::Index m = first; m < first + count; ++m) {
+    double p = 1.0;
+    for (int d = 0; d < kStateDim; ++d) {
+      const double a = std::isfinite(lo[d]) ? 0.5 * std::erfc(-(lo[d] - v(m, d)) / (bw[d] * M_SQRT2)) : 0.0;
+      const double b = std::isfinite(hi[d]) ? 0.5 * std::erfc(-(hi[d] - v(m, d)) / (bw[d] * M_SQRT2)) : 1.0;
+      p *= std::max(b - a, 0.0);
+    }
+    mass += p;
+  }
+  return std::max(count > 0 ? mass / count : 0.0, 1e-6);
+}
+
 /// Boxes [x0, y0, x1, y1] of states, computed once per product instead of once per pair.
 std::vector<double> state_boxes(const States& x) {
   std::vector<double> b(static_cast<std::size_t>(x.rows()) * 4);
@@ -103,7 +118,10 @@ struct VoteKernel {
   std::vector<float> scaled;  // [particle][dim][padded vote]; padding far away (never within the cutoff)
   Eigen::Matrix<double, Eigen::Dynamic, 2 * kStateDim, Eigen::RowMajor> reach;  // per particle: lo, hi per dim
 
-  VoteKernel(const States& v, int votes_per, const Vec4& bw, double volume) : k(votes_per), kp((votes_per + 7) / 8 * 8) {
+  std::vector<double> inv_mass;  // per particle: 1 / (mass of its kernel density inside the state box)
+
+  VoteKernel(const States& v, int votes_per, const Vec4& bw, double volume, const Vec4& box_lo, const Vec4& box_hi)
+      : k(votes_per), kp((votes_per + 7) / 8 * 8) {
     inv_bw = bw.cwiseInverse();
     double p = 1.0;
     for (int d = 0; d < kStateDim; ++d) p *= std::sqrt(2.0 * M_PI) * bw[d];
@@ -123,6 +141,8 @@ struct VoteKernel {
         reach(i, d) = lo - r * bw[d];
         reach(i, kStateDim + d) = hi + r * bw[d];
       }
+    inv_mass.resize(static_cast<std::size_t>(n));
+    for (Eigen::Index i = 0; i < n; ++i) inv_mass[static_cast<std::size_t>(i)] = 1.0 / box_mass(v, i * k, k, bw, box_lo, box_hi);
   }
 
   /// Likelihood ratio of `x` under particle i's votes.
@@ -143,7 +163,7 @@ struct VoteKernel {
       }
       for (int l = 0; l < 8; ++l) s += g[l];
     }
-    return static_cast<double>(s) * norm;
+    return static_cast<double>(s) * norm * inv_mass[static_cast<std::size_t>(i)];
   }
 };
 
@@ -193,16 +213,19 @@ States sample_votes(const States& particles, const Vec4& lo, const Vec4& hi, int
 }
 
 Vec4 vote_bandwidth(const Vec4& sigma, const Vec4& lo, const Vec4& hi, int votes) {
+  // Scott's rule for k samples of a uniform in kStateDim dimensions: std (hi - lo) / sqrt(12) times
+  // k^(-1 / (d + 4)), so k kernels cover the interval smoothly instead of leaving gaps between them.
+  const double scott = std::pow(static_cast<double>(std::max(votes, 1)), -1.0 / (kStateDim + 4));
   Vec4 bw;
   for (int d = 0; d < kStateDim; ++d) {
-    const double stratum = (hi[d] - lo[d]) / std::max(votes, 1);
-    bw[d] = std::max(std::sqrt(sigma[d] * sigma[d] + stratum * stratum), kMinBandwidth);
+    const double spread = (hi[d] - lo[d]) / std::sqrt(12.0) * scott;
+    bw[d] = std::max(std::sqrt(sigma[d] * sigma[d] + spread * spread), kMinBandwidth);
   }
   return bw;
 }
 
 double vote_likelihood_ratio(const States& votes, int first, int count, const double* target, const Vec4& bw,
-                             double volume) {
+                             double volume, const Vec4& box_lo, const Vec4& box_hi) {
   double s = 0.0, p = 1.0;
   for (int d = 0; d < kStateDim; ++d) p *= std::sqrt(2.0 * M_PI) * bw[d];
   for (int m = first; m < first + count; ++m) {
@@ -213,7 +236,7 @@ double vote_likelihood_ratio(const States& votes, int first, int count, const do
     }
     if (z2 < kCutoffZ2) s += std::exp(-0.5 * z2);
   }
-  return count > 0 ? s * volume / (count * p) : 0.0;
+  return count > 0 ? s * volume / (count * p) / box_mass(votes, first, count, bw, box_lo, box_hi) : 0.0;
 }
 
 ProductResult pair_product(const States& xa, const Eigen::VectorXd& wa, const States& xb, const Eigen::VectorXd& wb,
@@ -234,8 +257,10 @@ ProductResult pair_product(const States& xa, const Eigen::VectorXd& wa, const St
   const int k = opt.votes;
   const States va = sample_votes(xa, pot.lo_ab, pot.hi_ab, k, opt.seed * 4 + 1);  // a's votes for b
   const States vb = sample_votes(xb, pot.lo_ba, pot.hi_ba, k, opt.seed * 4 + 2);  // b's votes for a
-  const VoteKernel ka(va, k, vote_bandwidth(opt.sigma, pot.lo_ab, pot.hi_ab, k), pot.volume_b);
-  const VoteKernel kb(vb, k, vote_bandwidth(opt.sigma, pot.lo_ba, pot.hi_ba, k), pot.volume_a);
+  const VoteKernel ka(va, k, vote_bandwidth(opt.sigma, pot.lo_ab, pot.hi_ab, k), pot.volume_b, pot.box_lo,
+                      pot.box_hi);
+  const VoteKernel kb(vb, k, vote_bandwidth(opt.sigma, pot.lo_ba, pot.hi_ba, k), pot.volume_a, pot.box_lo,
+                      pot.box_hi);
   const std::vector<double> boxes_a = state_boxes(xa), boxes_b = state_boxes(xb);
   auto psi = [&](int i, int j) {
     const double* a = xa.data() + static_cast<Eigen::Index>(i) * kStateDim;
@@ -326,7 +351,8 @@ Eigen::VectorXd context_factor(const States& targets, const States& sources, con
   if (sources.rows() == 0 || !(total > 0) || targets.rows() == 0) return f;  // no evidence: neutral
   const int k = opt.votes;
   const States vs = sample_votes(sources, pot.lo_ba, pot.hi_ba, k, opt.seed * 4 + 3);  // sources vote for targets
-  const VoteKernel kern(vs, k, vote_bandwidth(opt.sigma, pot.lo_ba, pot.hi_ba, k), pot.volume_a);
+  const VoteKernel kern(vs, k, vote_bandwidth(opt.sigma, pot.lo_ba, pot.hi_ba, k), pot.volume_a, pot.box_lo,
+                        pot.box_hi);
   const std::vector<double> boxes_t = state_boxes(targets), boxes_s = state_boxes(sources);
   for (Eigen::Index t = 0; t < targets.rows(); ++t) {
     const double* x = targets.data() + t * kStateDim;

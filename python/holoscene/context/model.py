@@ -38,7 +38,7 @@ class ContextConfig(Config):
     """Learning and inference settings of :class:`ContextModel`."""
 
     structure: Literal["alg41", "chow_liu"] = option("alg41", doc="tree structure: Algorithm 4.1 or Chow-Liu")
-    quantiles: tuple[float, float] = option((0.05, 0.95), ge=0, le=1,
+    quantiles: tuple[float, float] = option((0.02, 0.98), ge=0, le=1,
                                             doc="offset interval [a, b] = these quantiles of the learned offsets")
     particles: int = option(100, ge=1, doc="L: particles kept per belief")
     votes: int = option(8, ge=1, doc="k: positions a particle votes for the linked class")
@@ -46,8 +46,8 @@ class ContextConfig(Config):
                                                       doc="leaf belief std of (cu, cv, log h, log b)")
     exact: bool = option(False, doc="exact message products (all pairs) instead of importance sampling")
     proposals: int = option(400, ge=1, doc="pairs drawn per sampled product")
-    outlier: float = option(0.05, ge=0, le=1, doc="eps: probability that a pair violates its learned relation")
-    context_weight: float = option(1.0, ge=0, doc="beta: exponent of the context likelihood ratio")
+    outlier: float = option(0.2, ge=0, le=1, doc="eps: probability that a pair violates its learned relation")
+    context_weight: float = option(0.5, ge=0, doc="beta: exponent of the context likelihood ratio")
     seed: int = 0
 
     def check(self) -> None:

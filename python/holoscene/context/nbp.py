@@ -56,7 +56,8 @@ def pair_potential(P: Potentials, a: str, b: str, outlier: float = 0.0):
     i, j = P.index(a), P.index(b)
     return _ctx.PairPotential(P.offset_lo[i, j].copy(), P.offset_hi[i, j].copy(), P.offset_lo[j, i].copy(),
                               P.offset_hi[j, i].copy(), P.relation[i, j].copy(), float(P.phi[i, j]),
-                              float(P.volume[i]), float(P.volume[j]), float(outlier))
+                              float(P.volume[i]), float(P.volume[j]), float(outlier), P.box_lo.copy(),
+                              P.box_hi.copy())
 
 
 def _leaf(scores: np.ndarray, L: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:

@@ -5,12 +5,13 @@
 * ``relation_counts[a, b, r]``: over every pair (an object of a, an object of b) of one scene, how often the
   relation of a's box to b's box is r (:data:`~holoscene.context.relations.RELATIONS`);
   ``relation[a, b] = (counts + 1) / (sum + 5)`` (Laplace-smoothed, sums to 1);
-* ``offset_lo/offset_hi[a, b]``: the interval [a, b] (``quantiles``, default 5 % and 95 %) of
+* ``offset_lo/offset_hi[a, b]``: the interval [a, b] (``quantiles``, default 2 % and 98 %) of
   state(b) - state(a) over the same pairs, per state dimension (cu, cv, log h, log b); the message from a
   samples b's position in it;
 * ``volume[c]``: the state-space volume where a false detection of c may land: the product over
   dimensions of the 1 %-99 % range of the states of all labelled boxes (the same for every class), so
-  1 / volume is the density of a box placed at random (the clutter hypothesis).
+  1 / volume is the density of a box placed at random (the clutter hypothesis); ``box_lo``/``box_hi``
+  are that range, to which the message densities are truncated.
 """
 from __future__ import annotations
 
@@ -40,6 +41,12 @@ class Potentials:
     offset_lo: np.ndarray        # (C, C, 4)
     offset_hi: np.ndarray        # (C, C, 4)
     volume: np.ndarray           # (C,)
+    box_lo: np.ndarray = None    # (4,) the state box where boxes occur (clutter is uniform on it)
+    box_hi: np.ndarray = None
+
+    def __post_init__(self) -> None:
+        if self.box_lo is None or self.box_hi is None:  # unbounded box of the right volume
+            self.box_lo, self.box_hi = np.full(4, -np.inf), np.full(4, np.inf)
 
     def index(self, c: str) -> int:
         return self.classes.index(c)
@@ -67,8 +74,10 @@ class Potentials:
         return {"classes": list(self.classes), "num_scenes": int(self.num_scenes),
                 "cooccurrence": self.cooccurrence.astype(int).tolist(),
                 "relation_counts": self.relation_counts.astype(int).tolist(), "relations": list(RELATIONS),
-                "offset_lo": np.round(self.offset_lo, 6).tolist(), "offset_hi": np.round(self.offset_hi, 6).tolist(),
-                "volume": np.round(self.volume, 9).tolist()}
+                "offset_lo": self.offset_lo.tolist(), "offset_hi": self.offset_hi.tolist(),
+                "volume": self.volume.tolist(),
+                "box_lo": [float(v) if np.isfinite(v) else None for v in self.box_lo],
+                "box_hi": [float(v) if np.isfinite(v) else None for v in self.box_hi]}
 
     @classmethod
     def from_dict(cls, d: dict) -> "Potentials":
@@ -76,7 +85,9 @@ class Potentials:
         p = cls(list(d["classes"]), int(d["num_scenes"]), np.asarray(d["cooccurrence"], np.int64).reshape(C, C),
                 np.asarray(d["relation_counts"], np.int64).reshape(C, C, len(RELATIONS)),
                 np.asarray(d["offset_lo"], np.float64).reshape(C, C, 4),
-                np.asarray(d["offset_hi"], np.float64).reshape(C, C, 4), np.asarray(d["volume"], np.float64).reshape(C))
+                np.asarray(d["offset_hi"], np.float64).reshape(C, C, 4), np.asarray(d["volume"], np.float64).reshape(C),
+                np.array([-np.inf if v is None else v for v in d.get("box_lo", [None] * 4)], np.float64),
+                np.array([np.inf if v is None else v for v in d.get("box_hi", [None] * 4)], np.float64))
         if not (np.isfinite(p.offset_lo).all() and np.isfinite(p.offset_hi).all() and (p.offset_lo <= p.offset_hi).all()
                 and (p.volume > 0).all()):
             raise ValueError("potentials: offsets must be finite with lo <= hi and volumes > 0")
@@ -84,7 +95,7 @@ class Potentials:
 
 
 def learn_potentials(scenes: list[LabelledScene], classes: list[str] | None = None,
-                     quantiles: tuple[float, float] = (0.05, 0.95)) -> Potentials:
+                     quantiles: tuple[float, float] = (0.02, 0.98)) -> Potentials:
     """Count co-occurrences, relations and offsets over ``scenes`` (classes: all that occur, sorted)."""
     if not scenes:
         raise ValueError("scenes must not be empty")
@@ -126,9 +137,10 @@ def learn_potentials(scenes: list[LabelledScene], classes: list[str] | None = No
         hi[i, j] = np.maximum(np.quantile(d, q_hi, axis=0), lo[i, j] + _MIN_WIDTH)
     # Clutter: a false detection is a box placed anywhere boxes of any class appear, so one volume for all.
     allx = np.concatenate([x for st in states for x in st])
-    span = np.quantile(allx, 0.99, axis=0) - np.quantile(allx, 0.01, axis=0)
-    vol = np.full(C, float(np.prod(np.maximum(span, 0.01))))
-    return Potentials(cls, len(scenes), M, R, lo, hi, vol)
+    box_lo = np.quantile(allx, 0.01, axis=0)
+    box_hi = np.maximum(np.quantile(allx, 0.99, axis=0), box_lo + 0.01)
+    vol = np.full(C, float(np.prod(box_hi - box_lo)))
+    return Potentials(cls, len(scenes), M, R, lo, hi, vol, box_lo, box_hi)
 
 
 def mutual_information(scenes_or_counts, classes: list[str] | None = None) -> np.ndarray:

@@ -9,6 +9,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "holoscene/context/relations.hpp"
@@ -30,6 +31,10 @@ struct PairPotential {
   double volume_a = 1.0;      ///< state-space volume where a box of a may be placed at random (clutter density 1 / volume)
   double volume_b = 1.0;
   double outlier = 0.0;       ///< epsilon: probability that a co-occurring pair violates the learned relation
+  /// The state box where boxes occur (the clutter density is uniform on it): the vote densities are
+  /// truncated to it and renormalised, so a relation as broad as clutter scores about 1, not less.
+  Vec4 box_lo = Vec4::Constant(-std::numeric_limits<double>::infinity());
+  Vec4 box_hi = Vec4::Constant(std::numeric_limits<double>::infinity());
 };
 
 /// Settings of one message product.
@@ -56,14 +61,17 @@ struct ProductResult {
 /// particle i's votes in rows i k .. i k + k - 1.
 States sample_votes(const States& particles, const Vec4& lo, const Vec4& hi, int votes, std::uint64_t seed);
 
-/// Standard deviation per dimension of the kernel around a vote: the leaf belief's sigma combined with the
-/// stratum width (hi - lo) / votes; floored at 1e-3 so degenerate inputs never divide by zero.
+/// Standard deviation per dimension of the kernel around a vote: the leaf belief's sigma combined with
+/// Scott's bandwidth for `votes` samples of the uniform on [lo, hi] in kStateDim dimensions,
+/// (hi - lo) / sqrt(12) * votes^(-1/(kStateDim + 4)); floored at 1e-3 so degenerate inputs never divide by 0.
 Vec4 vote_bandwidth(const Vec4& sigma, const Vec4& lo, const Vec4& hi, int votes);
 
 /// Likelihood ratio, against a uniform clutter density 1 / volume, of `target` under the kernel density of
-/// `votes` rows [first, first + count) with bandwidth `bw`.
+/// `votes` rows [first, first + count) with bandwidth `bw`, truncated to the box [box_lo, box_hi] (the
+/// density divided by its mass inside the box; infinite bounds: no truncation).
 double vote_likelihood_ratio(const States& votes, int first, int count, const double* target, const Vec4& bw,
-                             double volume);
+                             double volume, const Vec4& box_lo = Vec4::Constant(-std::numeric_limits<double>::infinity()),
+                             const Vec4& box_hi = Vec4::Constant(std::numeric_limits<double>::infinity()));
 
 /// Product of two children's messages (a's particles xa with weights wa, b's xb with wb) into pair
 /// particles. The weight of pair (i, j) is wa_i wb_j [phi ((1 - eps) psi_ij + eps) + (1 - phi)], with
