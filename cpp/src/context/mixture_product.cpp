@@ -116,7 +116,6 @@ struct VoteKernel {
   Vec4 inv_bw;
   double norm;  // volume / (k prod(sqrt(2 pi) bw))
   std::vector<float> scaled;  // [particle][dim][padded vote]; padding far away (never within the cutoff)
-  Eigen::Matrix<double, Eigen::Dynamic, 2 * kStateDim, Eigen::RowMajor> reach;  // per particle: lo, hi per dim
 
   std::vector<double> inv_mass;  // per particle: 1 / (mass of its kernel density inside the state box)
 
@@ -127,28 +126,20 @@ struct VoteKernel {
     for (int d = 0; d < kStateDim; ++d) p *= std::sqrt(2.0 * M_PI) * bw[d];
     norm = volume / (k * p);
     const Eigen::Index n = v.rows() / k;
-    reach.resize(n, 2 * kStateDim);
     scaled.assign(static_cast<std::size_t>(n * kStateDim * kp), 1e18f);
-    const double r = std::sqrt(kCutoffZ2);
     for (Eigen::Index i = 0; i < n; ++i)
       for (int d = 0; d < kStateDim; ++d) {
-        double lo = v(i * k, d), hi = lo;
         for (int m = 0; m < k; ++m) {
-          lo = std::min(lo, v(i * k + m, d));
-          hi = std::max(hi, v(i * k + m, d));
           scaled[static_cast<std::size_t>((i * kStateDim + d) * kp + m)] = static_cast<float>(v(i * k + m, d) * inv_bw[d]);
         }
-        reach(i, d) = lo - r * bw[d];
-        reach(i, kStateDim + d) = hi + r * bw[d];
       }
     inv_mass.resize(static_cast<std::size_t>(n));
     for (Eigen::Index i = 0; i < n; ++i) inv_mass[static_cast<std::size_t>(i)] = 1.0 / box_mass(v, i * k, k, bw, box_lo, box_hi);
   }
 
   /// Likelihood ratio of `x` under particle i's votes.
+  /// (No early rejection by the votes' bounding box: the vectorised kernel is cheaper than that branch.)
   double operator()(Eigen::Index i, const double* x) const {
-    for (int d = 0; d < kStateDim; ++d)
-      if (x[d] < reach(i, d) || x[d] > reach(i, kStateDim + d)) return 0.0;
     const float x0 = static_cast<float>(x[0] * inv_bw[0]), x1 = static_cast<float>(x[1] * inv_bw[1]);
     const float x2 = static_cast<float>(x[2] * inv_bw[2]), x3 = static_cast<float>(x[3] * inv_bw[3]);
     const float* v0 = scaled.data() + static_cast<std::size_t>(i * kStateDim) * kp;
