@@ -9,6 +9,7 @@ APT_PACKAGES=(
 PIP_PACKAGES=(
   "pybind11>=2.12" "scikit-build-core>=0.10" numpy opencv-python-headless
   tqdm pytest scikit-image pyoctomap small_gicp pyyaml build networkx pybind11-stubgen onnx
+  pgmpy  # test peer of the context model's Chow-Liu tree
 )
 
 SUDO=""

@@ -1,0 +1,91 @@
+"""The street simulator's region labels and the converter, and the context CLI: learn-context, rescore,
+eval context (metrics keys as the issue lists them)."""
+import json
+
+import numpy as np
+import pytest
+
+from holoscene.cli import main
+from holoscene.context import ContextModel, scenes_from_street
+from holoscene.sim.detector import SimulatedDetector, gt_boxes_from_labels
+from holoscene.sim.street.labels import region_labels
+
+SMALL = "frames: 3\ncamera:\n  width: 320\n  height: 180\n"
+
+
+@pytest.fixture(scope="module")
+def streets(tmp_path_factory):
+    root = tmp_path_factory.mktemp("ctx")
+    (root / "small.yaml").write_text(SMALL)
+    out = {}
+    for seed in (5, 6):
+        out[seed] = root / f"street{seed}"
+        assert main(["sim", "street", "--config", str(root / "small.yaml"), "--seed", str(seed), "--out",
+                     str(out[seed]), "--no-progress"]) == 0
+    return out
+
+
+def test_region_labels_on_a_hand_made_hit_map():
+    obj = np.full((10, 20), -1, np.int32)
+    mat = np.zeros((10, 20), np.int32)      # road (asphalt) everywhere
+    mat[:4] = -1                            # sky: the top four rows
+    mat[6:, :5] = 3                         # a sidewalk patch
+    obj[5:8, 10:14] = 7                     # an object in front of the road: not road
+    r = region_labels(obj, mat, min_fraction=0.01)
+    assert {"class": "sky", "box": [0, 0, 20, 4], "pixels": 80} in r
+    assert {"class": "sidewalk", "box": [0, 6, 5, 10], "pixels": 20} in r
+    road = [x for x in r if x["class"] == "road"]
+    assert road == [{"class": "road", "box": [0, 4, 20, 10], "pixels": 120 - 20 - 12}]
+
+
+def test_street_labels_regions_and_converter(streets):
+    lab = json.loads((streets[5] / "labels" / "000000.json").read_text())
+    classes = {r["class"] for r in lab["regions"]}
+    assert {"sky", "road"} <= classes
+    sky = next(r for r in lab["regions"] if r["class"] == "sky")
+    assert sky["box"][1] == 0                              # the sky touches the top of the image
+    scenes = scenes_from_street(streets[5])
+    assert len(scenes) == 3 and scenes[0].image_size == (320, 180)
+    assert {"sky", "road", "building", "vehicle"} <= scenes[0].categories()
+    assert "pole" not in scenes[0].categories() and "car" not in scenes[0].categories()
+    # The simulated detector emits region detections when given the regions.
+    gt = gt_boxes_from_labels(lab, regions=True)
+    dets = SimulatedDetector().detect(gt, (320, 180)).detections
+    assert {"sky", "road"} & {d.category for d in dets}
+
+
+def test_learn_context_and_rescore(streets, tmp_path, capsys):
+    model = tmp_path / "model.json"
+    assert main(["learn-context", str(streets[5]), "--out", str(model)]) == 0
+    assert (tmp_path / "model.config.yaml").exists()
+    m = ContextModel.load(model)
+    assert m.image_size == (320, 180) and {"sky", "road", "vehicle"} <= set(m.classes)
+    assert "level 0" in capsys.readouterr().out
+    det = tmp_path / "det.json"
+    det.write_text(json.dumps([{"category": "sky", "score": 0.9, "box": [0, 0, 320, 70]},
+                               {"category": "road", "score": 0.9, "box": [0, 95, 320, 180]},
+                               {"category": "vehicle", "score": 0.5, "box": [20, 5, 60, 30]},
+                               {"category": "zebra", "score": 0.4, "box": [10, 10, 20, 20]}]))
+    out = tmp_path / "det2.json"
+    assert main(["rescore", str(det), "--model", str(model), "--out", str(out)]) == 0
+    res = json.loads(out.read_text())
+    assert [d["category"] for d in res] == ["sky", "road", "vehicle", "zebra"]
+    assert res[3]["score"] == 0.4                          # unknown: passed through
+    assert res[2]["score"] < 0.5                           # a vehicle up in the sky
+    assert "zebra" in capsys.readouterr().out
+    assert main(["rescore", str(det), "--model", str(tmp_path / "none.json"), "--out", str(out)]) != 0
+
+
+def test_eval_context_metrics(streets, tmp_path, capsys):
+    dst = tmp_path / "metrics.json"
+    assert main(["eval", "context", "--train", str(streets[5]), "--test", str(streets[6]), "--json", str(dst),
+                 "--no-progress"]) == 0
+    m = json.loads(dst.read_text())
+    assert {"ap_raw", "ap_context", "mean_ap_gain", "tree", "ms_per_frame", "nbp_vs_exact"} <= set(m)
+    assert set(m["tree"]) == {"alg41", "chow_liu"} and set(m["ap_raw"]) == set(m["ap_context"])
+    assert all(0 <= v <= 1 for v in m["ap_raw"].values()) and all(0 <= v <= 1 for v in m["ap_context"].values())
+    gain = 100 * np.mean([m["ap_context"][c] - m["ap_raw"][c] for c in m["ap_raw"]])
+    assert m["mean_ap_gain"] == pytest.approx(gain, abs=1e-3)
+    assert m["ms_per_frame"] > 0 and -1 <= m["nbp_vs_exact"] <= 1
+    assert (tmp_path / "metrics.config.yaml").exists()
+    assert "mean AP gain" in capsys.readouterr().out
