@@ -8,7 +8,8 @@ from . import grid
 from . import registration
 from . import sim
 from . import detect
-__all__: list[str] = ['detect', 'get_num_threads', 'grid', 'hardware_threads', 'probe_dependencies', 'registration', 'set_num_threads', 'sim', 'stereo', 'version']
+from . import context
+__all__: list[str] = ['context', 'detect', 'get_num_threads', 'grid', 'hardware_threads', 'probe_dependencies', 'registration', 'set_num_threads', 'sim', 'stereo', 'version']
 def get_num_threads() -> int:
     """
     Thread count of holoscene's C++ kernels.
