@@ -95,6 +95,25 @@ double box_mass(const States& v, Eigen::Index first, int count, const Vec4& bw, 
   return std::max(count > 0 ? mass / count : 0.0, 1e-6);
 }
 
+// The kernels' hot loop, compiled twice on x86-64 GCC (AVX2 and the baseline) and picked at load time, so
+// the portable build still uses 8-wide vectors where the CPU has them.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__ELF__)
+#define HOLOSCENE_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define HOLOSCENE_CLONES
+#endif
+
+/// acc[t] += exp(-|target_t - vote|^2 / 2) for the targets within the cutoff (coordinates pre-scaled).
+HOLOSCENE_CLONES void accumulate_votes(float* __restrict acc, const float* __restrict p0, const float* __restrict p1,
+                                       const float* __restrict p2, const float* __restrict p3, int n, float a0,
+                                       float a1, float a2, float a3) {
+  for (int t = 0; t < n; ++t) {  // a map over the targets: vectorises
+    const float a = p0[t] - a0, b = p1[t] - a1, c = p2[t] - a2, e = p3[t] - a3;
+    const float z2 = a * a + b * b + c * c + e * e;
+    acc[t] += z2 < static_cast<float>(kCutoffZ2) ? fast_exp_neg(-0.5f * z2) : 0.0f;
+  }
+}
+
 /// Boxes [x0, y0, x1, y1] of states, computed once per product instead of once per pair.
 std::vector<double> state_boxes(const States& x) {
   std::vector<double> b(static_cast<std::size_t>(x.rows()) * 4);
@@ -135,6 +154,30 @@ struct VoteKernel {
       }
     inv_mass.resize(static_cast<std::size_t>(n));
     for (Eigen::Index i = 0; i < n; ++i) inv_mass[static_cast<std::size_t>(i)] = 1.0 / box_mass(v, i * k, k, bw, box_lo, box_hi);
+  }
+
+  /// LR of every target under every particle's votes: out[i * n_targets + t], vectorised over the targets
+  /// (the exact product and the top-down factors evaluate all pairs, so batching them pays).
+  void matrix(const States& targets, std::vector<float>& out) const {
+    const Eigen::Index nt = targets.rows(), n = static_cast<Eigen::Index>(inv_mass.size());
+    std::vector<float> t0(nt), t1(nt), t2(nt), t3(nt), acc(nt);
+    for (Eigen::Index t = 0; t < nt; ++t) {
+      t0[t] = static_cast<float>(targets(t, 0) * inv_bw[0]);
+      t1[t] = static_cast<float>(targets(t, 1) * inv_bw[1]);
+      t2[t] = static_cast<float>(targets(t, 2) * inv_bw[2]);
+      t3[t] = static_cast<float>(targets(t, 3) * inv_bw[3]);
+    }
+    out.resize(static_cast<std::size_t>(n * nt));
+    for (Eigen::Index i = 0; i < n; ++i) {
+      std::fill(acc.begin(), acc.end(), 0.0f);
+      const float* v0 = scaled.data() + static_cast<std::size_t>(i * kStateDim) * kp;
+      for (int m = 0; m < k; ++m) {
+        const float a0 = v0[m], a1 = v0[kp + m], a2 = v0[2 * kp + m], a3 = v0[3 * kp + m];
+        accumulate_votes(acc.data(), t0.data(), t1.data(), t2.data(), t3.data(), static_cast<int>(nt), a0, a1, a2, a3);
+      }
+      const float scale = static_cast<float>(norm * inv_mass[static_cast<std::size_t>(i)]);
+      for (Eigen::Index t = 0; t < nt; ++t) out[static_cast<std::size_t>(i * nt + t)] = acc[t] * scale;
+    }
   }
 
   /// Likelihood ratio of `x` under particle i's votes.
@@ -268,18 +311,35 @@ ProductResult pair_product(const States& xa, const Eigen::VectorXd& wa, const St
   std::vector<double> w;
   const long long n_pairs = static_cast<long long>(xa.rows()) * xb.rows();
   if (opt.exact || n_pairs <= opt.particles) {
-    ia.reserve(static_cast<std::size_t>(n_pairs));
-    ib.reserve(static_cast<std::size_t>(n_pairs));
-    w.reserve(static_cast<std::size_t>(n_pairs));
-    for (int i = 0; i < xa.rows(); ++i) {
+    // All pairs: both messages as matrices first (vectorised), then the consistency term per pair.
+    std::vector<float> la, lb;  // la[i * nb + j] = LR_{a->b}(xb_j | xa_i), lb[j * na + i] = LR_{b->a}(xa_i | xb_j)
+    ka.matrix(xb, la);
+    kb.matrix(xa, lb);
+    const Eigen::Index na = xa.rows(), nb = xb.rows();
+    std::vector<float> lbt(lb.size());  // lb transposed to [i][j]: the pair loop then reads both rows in order
+    for (Eigen::Index j = 0; j < nb; ++j)
+      for (Eigen::Index i = 0; i < na; ++i) lbt[static_cast<std::size_t>(i * nb + j)] = lb[static_cast<std::size_t>(j * na + i)];
+    ia.resize(static_cast<std::size_t>(n_pairs));
+    ib.resize(static_cast<std::size_t>(n_pairs));
+    w.resize(static_cast<std::size_t>(n_pairs));
+    std::size_t n = 0;
+    double rel[kNumRelations];
+    for (int r = 0; r < kNumRelations; ++r) rel[r] = kNumRelations * pot.relation_ab[static_cast<std::size_t>(r)];
+    for (int i = 0; i < na; ++i) {
       if (wa[i] <= 0) continue;
-      for (int j = 0; j < xb.rows(); ++j) {
+      const double* ba = boxes_a.data() + 4 * i;
+      for (int j = 0; j < nb; ++j) {
         if (wb[j] <= 0) continue;
-        ia.push_back(i);
-        ib.push_back(j);
-        w.push_back(wa[i] * wb[j] * psi(i, j));
+        double p = static_cast<double>(la[static_cast<std::size_t>(i * nb + j)]) * lbt[static_cast<std::size_t>(i * nb + j)];
+        p *= rel[static_cast<int>(relation_of_boxes(ba, boxes_b.data() + 4 * j))];
+        ia[n] = i;
+        ib[n] = j;
+        w[n++] = wa[i] * wb[j] * (phi * ((1.0 - eps) * p + eps) + (1.0 - phi));
       }
     }
+    ia.resize(n);
+    ib.resize(n);
+    w.resize(n);
   } else {
     std::vector<double> ca(static_cast<std::size_t>(xa.rows())), cb(static_cast<std::size_t>(xb.rows()));
     std::partial_sum(wa.data(), wa.data() + wa.size(), ca.begin());
@@ -345,12 +405,14 @@ Eigen::VectorXd context_factor(const States& targets, const States& sources, con
   const VoteKernel kern(vs, k, vote_bandwidth(opt.sigma, pot.lo_ba, pot.hi_ba, k), pot.volume_a, pot.box_lo,
                         pot.box_hi);
   const std::vector<double> boxes_t = state_boxes(targets), boxes_s = state_boxes(sources);
-  for (Eigen::Index t = 0; t < targets.rows(); ++t) {
-    const double* x = targets.data() + t * kStateDim;
+  std::vector<float> lr;  // lr[j * n_targets + t]
+  kern.matrix(targets, lr);
+  const Eigen::Index nt = targets.rows();
+  for (Eigen::Index t = 0; t < nt; ++t) {
     double s = 0.0;
     for (Eigen::Index j = 0; j < sources.rows(); ++j) {
       if (ws[j] <= 0) continue;
-      double p = kern(j, x);
+      double p = lr[static_cast<std::size_t>(j * nt + t)];
       if (p > 0)
         p *= kNumRelations *
              pot.relation_ab[static_cast<int>(relation_of_boxes(boxes_t.data() + 4 * t, boxes_s.data() + 4 * j))];
