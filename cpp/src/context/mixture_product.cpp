@@ -80,14 +80,24 @@ inline float fast_exp_neg(float x) {
   return p * scale;
 }
 
+/// Standard normal CDF to 1.5e-7 (Abramowitz & Stegun 7.1.26 for erf): std::erfc made up most of the
+/// cost of a sampled product (it runs for every vote and dimension).
+inline double normal_cdf(double z) {
+  const double x = std::fabs(z) * M_SQRT1_2;
+  const double t = 1.0 / (1.0 + 0.3275911 * x);
+  const double poly = t * (0.254829592 + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429))));
+  const double half_erfc = 0.5 * poly * std::exp(-x * x);  // 0.5 erfc(|z| / sqrt 2)
+  return z >= 0 ? 1.0 - half_erfc : half_erfc;
+}
+
 /// Mass inside [lo, hi] of the kernel density of votes rows [first, first + count) (floored at 1e-6).
 double box_mass(const States& v, Eigen::Index first, int count, const Vec4& bw, const Vec4& lo, const Vec4& hi) {
   double mass = 0.0;
   for (Eigen::Index m = first; m < first + count; ++m) {
     double p = 1.0;
     for (int d = 0; d < kStateDim; ++d) {
-      const double a = std::isfinite(lo[d]) ? 0.5 * std::erfc(-(lo[d] - v(m, d)) / (bw[d] * M_SQRT2)) : 0.0;
-      const double b = std::isfinite(hi[d]) ? 0.5 * std::erfc(-(hi[d] - v(m, d)) / (bw[d] * M_SQRT2)) : 1.0;
+      const double a = std::isfinite(lo[d]) ? normal_cdf((lo[d] - v(m, d)) / bw[d]) : 0.0;
+      const double b = std::isfinite(hi[d]) ? normal_cdf((hi[d] - v(m, d)) / bw[d]) : 1.0;
       p *= std::max(b - a, 0.0);
     }
     mass += p;
