@@ -16,7 +16,6 @@ Usage: PYTHONPATH=python python3 benchmarks/context_nbp.py --train SEQ21 --test 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import statistics

@@ -33,7 +33,7 @@ import numpy as np
 
 from ..config import Config, option
 from ..context import ContextConfig, ContextModel, scenes_from_street
-from ..context.scenes import STREET_CLASS_MAP, street_frame_objects
+from ..context.scenes import STREET_CLASS_MAP
 from ..detect.detection import Detection
 from ..detect.evaluate import GroundTruthBox, evaluate_detections
 from ..io.atomic import atomic_write_bytes
