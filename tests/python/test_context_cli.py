@@ -89,3 +89,28 @@ def test_eval_context_metrics(streets, tmp_path, capsys):
     assert m["ms_per_frame"] > 0 and -1 <= m["nbp_vs_exact"] <= 1
     assert (tmp_path / "metrics.config.yaml").exists()
     assert "mean AP gain" in capsys.readouterr().out
+
+
+def test_eval_context_on_given_detections(streets, tmp_path):
+    """Detections from files (as the real detectors would write them): here the test frames' GT boxes, so the
+    raw AP is 1 and rescoring may not lower it."""
+    det_dir = tmp_path / "dets"
+    det_dir.mkdir()
+    for f in sorted((streets[6] / "labels").glob("*.json")):
+        lab = json.loads(f.read_text())
+        rows = [{"category": r["class"], "score": 0.9, "box": r["box_visible"]} for r in lab["objects"]
+                if r["box_visible"] and min(r["box_visible"][2] - r["box_visible"][0],
+                                            r["box_visible"][3] - r["box_visible"][1]) >= 10]
+        rows += [{"category": r["class"], "score": 0.9, "box": r["box"]} for r in lab["regions"]]
+        (det_dir / f.name).write_text(json.dumps(rows))
+    dst = tmp_path / "m.json"
+    assert main(["eval", "context", "--train", str(streets[5]), "--test", str(streets[6]), "--detections",
+                 str(det_dir), "--json", str(dst), "--no-progress"]) == 0
+    m = json.loads(dst.read_text())
+    assert m["oracle_mean_ap_gain"] == {}
+    for c, ap in m["ap_raw"].items():
+        if ap > 0:
+            assert ap == pytest.approx(1.0) and m["ap_context"][c] >= ap - 0.05
+    (det_dir / "000001.json").unlink()
+    assert main(["eval", "context", "--train", str(streets[5]), "--test", str(streets[6]), "--detections",
+                 str(det_dir), "--no-progress"]) != 0

@@ -37,6 +37,8 @@ def _register_context(what) -> None:
     opts.add("--max-frames", "max_frames", "evaluate at most this many test frames", default_text="all")
     opts.add("--particles", "context.particles", "L: particles per belief")
     opts.add("--detector-seed", "detector.seed", "seed of the simulated detector")
+    opts.add("--detections", "detections", "per-frame detection JSON files to rescore instead (DIR/NNNNNN.json)",
+             metavar="DIR", default_text="the simulated detector")
     c.add_argument("--no-progress", action="store_true", help="no progress bar")
     c.set_defaults(func=run_context, options=opts)
 
@@ -55,8 +57,10 @@ def run_context(args) -> int:
           f"{m['ms_per_frame']:.2f} ms per frame ({m['detections_per_frame']} detections); "
           f"sampled vs exact score correlation {m['nbp_vs_exact']:.4f}; {m['frames']} frames")
     b = m["oracle_mean_ap_gain"]
-    print(f"oracle bounds: {b['without_context_false_positives']:+.2f} points without the context-inconsistent "
-          f"false positives, {b['without_any_false_positive_or_duplicate']:+.2f} without any false positive or duplicate")
+    if b:
+        print(f"oracle bounds: {b['without_context_false_positives']:+.2f} points without the context-inconsistent "
+              f"false positives, {b['without_any_false_positive_or_duplicate']:+.2f} without any false positive or "
+              "duplicate")
     if args.json:
         cfg.dump(Path(args.json).with_name(Path(args.json).stem + ".config.yaml"))
         print(f"wrote {args.json}")

@@ -1,4 +1,6 @@
 """Context-model evaluation (``holoscene eval context --train TRAIN_DIR --test TEST_DIR``).
+With ``detections`` (``--detections DIR``) the test detections are read from per-frame files instead (e.g.
+the real detectors' output), and the oracle bounds are left out.
 
 Train: the labelled scenes of the training street sequence (objects and background regions, mapped to the
 context classes by :data:`~holoscene.context.scenes.STREET_CLASS_MAP`), once with the Algorithm 4.1 tree and
@@ -34,7 +36,7 @@ import numpy as np
 from ..config import Config, option
 from ..context import ContextConfig, ContextModel, scenes_from_street
 from ..context.scenes import STREET_CLASS_MAP
-from ..detect.detection import Detection
+from ..detect.detection import Detection, read_detections
 from ..detect.evaluate import GroundTruthBox, evaluate_detections
 from ..io.atomic import atomic_write_bytes
 from ..sim.detector import DetectorConfig, GTBox, SimulatedDetector, gt_boxes_from_labels
@@ -55,6 +57,8 @@ class EvalContextConfig(Config):
     iou: float = option(0.5, gt=0, le=1, doc="IoU of a correct detection")
     max_frames: int | None = option(None, ge=1, doc="evaluate at most this many test frames")
     exact_frames: int = option(10, ge=0, doc="test frames also run with exact products (nbp_vs_exact)")
+    detections: str | None = option(None, doc="directory of per-frame detection JSON (NNNNNN.json, e.g. from the "
+                                              "real detectors) to rescore instead of the simulated detector's")
 
 
 def _frame_gt(labels: dict) -> list[GTBox]:
@@ -84,11 +88,16 @@ def _context_gt(labels: dict, detector: DetectorConfig, min_size: float) -> list
     return out
 
 
+Frame = tuple[list[Detection], list[GroundTruthBox], tuple[int, int], list[str] | None]
+
+
 def simulated_frames(seq_dir: str | os.PathLike, detector: DetectorConfig, max_frames: int | None = None,
-                     min_size: float = 2.0) -> list[tuple[list[Detection], list[GroundTruthBox], tuple[int, int], list[str]]]:
-    """Per test frame: simulated detections (context classes; unknown categories kept as they are), the
-    context-class ground truth, the image size, and the detector's record kind of each detection (tp,
-    duplicate, confusion, fp, fp_context: used only for the oracle bounds, never by the model)."""
+                     min_size: float = 2.0, detections_dir: str | os.PathLike | None = None) -> list[Frame]:
+    """Per test frame: detections (context classes; unknown categories kept as they are), the context-class
+    ground truth, the image size, and the simulated detector's record kind of each detection (tp,
+    duplicate, confusion, fp, fp_context: used only for the oracle bounds, never by the model).
+    ``detections_dir``: read the detections instead from ``DIR/NNNNNN.json`` (one per-frame detection file
+    per label file, e.g. from the real detectors; kinds are then None)."""
     files = sorted((Path(seq_dir) / "labels").glob("*.json"))
     if not files:
         raise OSError(f"test sequence {seq_dir} has no labels/*.json")
@@ -100,10 +109,13 @@ def simulated_frames(seq_dir: str | os.PathLike, detector: DetectorConfig, max_f
         if "regions" not in lab:
             raise ValueError(f"{f}: no 'regions' (written by an older simulator); regenerate the sequence")
         size = (int(lab["image_size"][0]), int(lab["image_size"][1]))
-        r = det.detect(_frame_gt(lab), size, frame_index=int(lab.get("frame", k)))
-        dets = [dataclasses.replace(d, category=STREET_CLASS_MAP.get(d.category, d.category)) for d in r.detections]
-        gt = _context_gt(lab, detector, min_size)
-        out.append((dets, gt, size, [rec["kind"] for rec in r.records]))
+        if detections_dir is not None:
+            raw, kinds = read_detections(Path(detections_dir) / f.name), None
+        else:
+            r = det.detect(_frame_gt(lab), size, frame_index=int(lab.get("frame", k)))
+            raw, kinds = r.detections, [rec["kind"] for rec in r.records]
+        dets = [dataclasses.replace(d, category=STREET_CLASS_MAP.get(d.category, d.category)) for d in raw]
+        out.append((dets, _context_gt(lab, detector, min_size), size, kinds))
     return out
 
 
@@ -122,7 +134,7 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
     models = {kind: ContextModel.fit(scenes, dataclasses.replace(cfg.context, structure=kind))
               for kind in ("alg41", "chow_liu")}
     classes = models["alg41"].classes
-    frames = simulated_frames(test_dir, cfg.detector, cfg.max_frames)
+    frames = simulated_frames(test_dir, cfg.detector, cfg.max_frames, detections_dir=cfg.detections)
     raw = [f[0] for f in frames]
     gts = [f[1] for f in frames]
     ap_raw = _aps(raw, gts, classes, cfg.iou)
@@ -158,10 +170,11 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
     # What a perfect re-weighting could reach: drop the detector's context-inconsistent false positives,
     # or all its false positives and duplicates (the detector's own records say which they are).
     bounds = {}
-    for name, drop in (("without_context_false_positives", {"fp_context"}),
-                       ("without_any_false_positive_or_duplicate", {"fp_context", "fp", "duplicate"})):
-        kept = [[d for d, q in zip(f[0], f[3]) if q not in drop] for f in frames]
-        bounds[name] = _gain(ap_raw, _aps(kept, gts, classes, cfg.iou))
+    if all(f[3] is not None for f in frames):
+        for name, drop in (("without_context_false_positives", {"fp_context"}),
+                           ("without_any_false_positive_or_duplicate", {"fp_context", "fp", "duplicate"})):
+            kept = [[d for d, q in zip(f[0], f[3]) if q not in drop] for f in frames]
+            bounds[name] = _gain(ap_raw, _aps(kept, gts, classes, cfg.iou))
     metrics = {
         "ap_raw": ap_raw, "ap_context": trees["alg41"]["ap_context"], "mean_ap_gain": trees["alg41"]["mean_ap_gain"],
         "tree": trees, "ms_per_frame": round(1000.0 * float(np.mean(times)), 3) if times else 0.0,
