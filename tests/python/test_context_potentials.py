@@ -94,3 +94,24 @@ def test_scenes_json_round_trip(tmp_path):
         load_scenes(tmp_path / "v7.json")
     with pytest.raises(OSError):
         load_scenes(tmp_path / "missing.json")
+
+
+def test_visual_genome_import(tmp_path):
+    from holoscene.context import scenes_from_visual_genome
+
+    objs = [{"image_id": 7, "objects": [{"object_id": 1, "x": 10, "y": 20, "w": 30, "h": 40, "names": ["Man"]},
+                                        {"object_id": 2, "x": 0, "y": 100, "w": 200, "h": 50, "names": ["road"]},
+                                        {"object_id": 3, "x": 5, "y": 5, "w": 0, "h": 9, "names": ["dot"]}]},
+            {"image_id": 8, "objects": [{"object_id": 4, "x": 1, "y": 2, "w": 3, "h": 4, "names": ["sky"]}]}]
+    (tmp_path / "objects.json").write_text(json.dumps(objs))
+    (tmp_path / "image_data.json").write_text(json.dumps([{"image_id": 7, "width": 800, "height": 600}]))
+    s = scenes_from_visual_genome(tmp_path / "objects.json", tmp_path / "image_data.json",
+                                  class_map={"man": "pedestrian", "road": "road"})
+    assert [x.id for x in s] == ["7", "8"] and s[0].image_size == (800, 600)
+    assert s[0].objects == [SceneObject("pedestrian", (10, 20, 40, 60)), SceneObject("road", (0, 100, 200, 150))]
+    assert s[1].objects == [] and s[1].image_size == (1, 1)
+    kept = scenes_from_visual_genome(tmp_path / "objects.json")
+    assert [o.category for o in kept[0].objects] == ["man", "road"] and kept[1].image_size == (4, 6)
+    (tmp_path / "bad.json").write_text(json.dumps({"objects": []}))
+    with pytest.raises(ValueError, match="must be a list"):
+        scenes_from_visual_genome(tmp_path / "bad.json")

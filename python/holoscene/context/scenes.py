@@ -7,7 +7,7 @@ File format (JSON, documented in docs/labelled_scenes.md)::
                  "objects": [{"category": "vehicle", "box": [x0, y0, x1, y1]}, ...]}, ...]}
 
 :func:`scenes_from_street` converts the street simulator's ``labels/`` (objects and background regions) with
-:data:`STREET_CLASS_MAP`.
+:data:`STREET_CLASS_MAP`; :func:`scenes_from_visual_genome` imports Visual Genome's ``objects.json``.
 """
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ from typing import Any, Iterable, Mapping
 from ..io.atomic import atomic_write_bytes
 
 __all__ = ["SceneObject", "LabelledScene", "STREET_CLASS_MAP", "SCENES_FORMAT", "SCENES_VERSION", "load_scenes",
-           "write_scenes", "scenes_from_street", "read_scenes_or_street"]
+           "write_scenes", "scenes_from_street", "scenes_from_visual_genome", "read_scenes_or_street"]
 
 SCENES_FORMAT = "holoscene.labelled_scenes"
 SCENES_VERSION = 1
@@ -144,6 +144,51 @@ def scenes_from_street(seq_dir: str | os.PathLike, class_map: Mapping[str, str] 
             raise ValueError(f"{f}: no 'regions' (written by an older simulator); regenerate the sequence")
         w, h = lab["image_size"]
         out.append(LabelledScene(f"{d.name}/{f.stem}", (int(w), int(h)), street_frame_objects(lab, class_map, min_size)))
+    return out
+
+
+def scenes_from_visual_genome(objects_path: str | os.PathLike, image_data_path: str | os.PathLike | None = None,
+                              class_map: Mapping[str, str] | None = None) -> list[LabelledScene]:
+    """Labelled scenes from Visual Genome's ``objects.json`` (a list of ``{"image_id", "objects": [{"x", "y",
+    "w", "h", "names": [...]}]}``). The category is the object's first name, lower-cased, then mapped by
+    ``class_map`` (names it lacks are dropped; None keeps every name). Image sizes come from
+    ``image_data.json`` (``[{"image_id", "width", "height"}]``) when given, else the extent of the image's
+    boxes stands in."""
+    def read(path):
+        p = Path(path)
+        try:
+            return json.loads(p.read_text())
+        except OSError as exc:
+            raise OSError(f"cannot read Visual Genome file {p}: {exc.strerror or exc}") from None
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"Visual Genome file {p} is not valid JSON: {exc}") from None
+
+    rows = read(objects_path)
+    if not isinstance(rows, list):
+        raise ValueError(f"{objects_path}: Visual Genome objects must be a list of images, got {type(rows).__name__}")
+    sizes = {}
+    if image_data_path is not None:
+        for r in read(image_data_path):
+            sizes[r["image_id"]] = (int(r["width"]), int(r["height"]))
+    out = []
+    for i, img in enumerate(rows):
+        if not isinstance(img, Mapping) or "objects" not in img:
+            raise ValueError(f"{objects_path}: image [{i}] must be an object with 'objects', got {img!r:.80}")
+        objs = []
+        for k, o in enumerate(img["objects"]):
+            names = o.get("names") or ([o["name"]] if "name" in o else [])
+            if not names:
+                continue
+            name = str(names[0]).strip().lower()
+            cls = name if class_map is None else class_map.get(name)
+            if cls is None or o.get("w", 0) <= 0 or o.get("h", 0) <= 0:
+                continue
+            box = _box([o["x"], o["y"], o["x"] + o["w"], o["y"] + o["h"]], f"{objects_path}: image [{i}] object [{k}]")
+            objs.append(SceneObject(cls, box))
+        iid = img.get("image_id", img.get("id", i))
+        size = sizes.get(iid) or (int(math.ceil(max([o.box[2] for o in objs], default=1))),
+                                  int(math.ceil(max([o.box[3] for o in objs], default=1))))
+        out.append(LabelledScene(str(iid), size, objs))
     return out
 
 
