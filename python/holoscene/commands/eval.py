@@ -53,7 +53,8 @@ def run_context(args) -> int:
     print(f"{'class':<12}{'AP raw':>8}{'alg41':>8}{'chow-liu':>10}")
     for k in m["ap_raw"]:
         print(f"{k:<12}{m['ap_raw'][k]:>8.3f}{m['ap_context'][k]:>8.3f}{m['tree']['chow_liu']['ap_context'][k]:>10.3f}")
-    print(f"mean AP gain: alg41 {m['mean_ap_gain']:+.2f} points, chow-liu {m['tree']['chow_liu']['mean_ap_gain']:+.2f}; "
+    cl = m["tree"]["chow_liu"]["mean_ap_gain"]
+    print(f"mean AP gain: alg41 {m['mean_ap_gain']:+.2f} points, chow-liu {cl:+.2f}; "
           f"{m['ms_per_frame']:.2f} ms per frame ({m['detections_per_frame']} detections); "
           f"sampled vs exact score correlation {m['nbp_vs_exact']:.4f}; {m['frames']} frames")
     b = m["oracle_mean_ap_gain"]

@@ -150,7 +150,8 @@ class ContextModel:
         scores = {c: np.array([dets[i].score for i in r]) for c, r in rows.items()}
         res: NBPResult = run_nbp(self.tree, self.potentials, states, scores, particles=cfg.particles,
                                  votes=cfg.votes, sigma=cfg.sigma, exact=cfg.exact, proposals=cfg.proposals,
-                                 outlier=cfg.outlier, seed=cfg.seed if seed is None else seed, potential_cache=self._cache)
+                                 outlier=cfg.outlier, seed=cfg.seed if seed is None else seed,
+                                 potential_cache=self._cache)
         out = list(dets)
         ratios = [1.0] * len(dets)
         beta = cfg.context_weight

@@ -7,10 +7,12 @@ components (resampled to L by weight when there are more). Bottom-up, every merg
 its children's messages into pair particles over the link classes (:func:`_core.context.pair_product`:
 each particle votes k positions of the other class from the learned offset interval, the pair's weight is
 the product of the two children's weights, of the two vote likelihoods and of the relation potential,
-mixed with the co-occurrence phi and the outlier rate eps), kept at L particles by resampling. A child with no detections passes its
-sibling's belief up unchanged. The root's most weighted pair is the most consistent configuration.
+mixed with the co-occurrence phi and the outlier rate eps), kept at L particles by resampling. A child with
+no detections passes its sibling's belief up unchanged. The root's most weighted pair is the most
+consistent configuration.
 Top-down, every detection of a class c is scored against the root belief of each class linked to c:
-f = phi ((1 - eps) E_root[LR(x_c | votes of the linked class)] + eps) + (1 - phi) (:func:`_core.context.context_factor`),
+f = phi ((1 - eps) E_root[LR(x_c | votes of the linked class)] + eps) + (1 - phi)
+(:func:`_core.context.context_factor`),
 the product of its factors is its context likelihood ratio LR, and its score s becomes
 s LR^beta / (s LR^beta + 1 - s) (posterior odds = prior odds x LR; LR = 1 leaves s unchanged).
 """

@@ -143,7 +143,8 @@ def scenes_from_street(seq_dir: str | os.PathLike, class_map: Mapping[str, str] 
         if "regions" not in lab:
             raise ValueError(f"{f}: no 'regions' (written by an older simulator); regenerate the sequence")
         w, h = lab["image_size"]
-        out.append(LabelledScene(f"{d.name}/{f.stem}", (int(w), int(h)), street_frame_objects(lab, class_map, min_size)))
+        objs = street_frame_objects(lab, class_map, min_size)
+        out.append(LabelledScene(f"{d.name}/{f.stem}", (int(w), int(h)), objs))
     return out
 
 

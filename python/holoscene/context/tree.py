@@ -49,7 +49,8 @@ class ContextTree:
         return [m[2] for m in self.merges]
 
     def to_dict(self) -> dict:
-        return {"kind": self.kind, "classes": list(self.classes), "levels": [[list(n) for n in lv] for lv in self.levels],
+        return {"kind": self.kind, "classes": list(self.classes),
+                "levels": [[list(n) for n in lv] for lv in self.levels],
                 "merges": [[list(a), list(b), list(l)] for a, b, l in self.merges]}
 
     @classmethod
