@@ -8,7 +8,7 @@ Model file::
 """
 from __future__ import annotations
 
-import dataclasses
+import copy
 import json
 import math
 import os
@@ -162,7 +162,9 @@ class ContextModel:
                 new = s * lr[k] / (s * lr[k] + 1.0 - s)
                 if not math.isfinite(new):
                     new = dets[i].score
-                out[i] = dataclasses.replace(dets[i], score=float(min(max(new, 0.0), 1.0)))
+                d = copy.copy(dets[i])  # a shallow copy: re-validating the box (dataclasses.replace) is not needed
+                d.score = float(min(max(new, 0.0), 1.0))
+                out[i] = d
                 ratios[i] = float(lr[k])
         config = {c: tuple(float(v) for v in dets[rows[c][k]].box) for c, k in res.configuration.items()}
         return InferenceResult(out, config, ratios, unknown)

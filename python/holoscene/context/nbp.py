@@ -62,6 +62,18 @@ def pair_potential(P: Potentials, a: str, b: str, outlier: float = 0.0):
                               P.box_hi.copy())
 
 
+def _merge_duplicates(b: Belief) -> Belief:
+    """The same mixture with identical particles (resampling repeats them) merged, their weights summed:
+    later products and factors then evaluate each distinct configuration once."""
+    keys = list(b.index)
+    rows = np.stack([b.index[c] for c in keys], axis=1)
+    uniq, inv = np.unique(rows, axis=0, return_inverse=True)
+    if len(uniq) == len(rows):
+        return b
+    w = np.bincount(inv.ravel(), weights=b.weight, minlength=len(uniq))
+    return Belief({c: uniq[:, k] for k, c in enumerate(keys)}, w)
+
+
 def _leaf(scores: np.ndarray, L: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     w = np.clip(np.asarray(scores, np.float64), 1e-6, None)
     w = w / w.sum()
@@ -113,7 +125,7 @@ def run_nbp(tree: ContextTree, P: Potentials, states: dict[str, np.ndarray], sco
         ia, ib = np.asarray(r["index_a"]), np.asarray(r["index_b"])
         idx = {c: v[ia] for c, v in ba.index.items()}
         idx.update({c: v[ib] for c, v in bb.index.items()})
-        beliefs[left + right] = Belief(idx, np.asarray(r["weight"]))
+        beliefs[left + right] = _merge_duplicates(Belief(idx, np.asarray(r["weight"])))
         ba_i, bb_i = r["best"]
         best_cfg = {c: int(v[ba_i]) for c, v in ba.index.items()}
         best_cfg.update({c: int(v[bb_i]) for c, v in bb.index.items()})
@@ -124,8 +136,11 @@ def run_nbp(tree: ContextTree, P: Potentials, states: dict[str, np.ndarray], sco
     if root is not None:
         for k, (a, b) in enumerate(links):
             for t, s in ((a, b), (b, a)):
-                src = np.ascontiguousarray(states[s][root.index[s]])
-                f = _ctx.context_factor(np.ascontiguousarray(states[t]), src, root.weight, pot(t, s), votes, sig,
+                # The root's marginal of s: its distinct detections with their summed weights.
+                ids, inv = np.unique(root.index[s], return_inverse=True)
+                ws = np.bincount(inv.ravel(), weights=root.weight, minlength=len(ids))
+                src = np.ascontiguousarray(states[s][ids])
+                f = _ctx.context_factor(np.ascontiguousarray(states[t]), src, ws, pot(t, s), votes, sig,
                                         int(seed) * 7919 + 2 * k + (t == b))
                 ratio[t] = ratio[t] * np.asarray(f)
     return NBPResult(ratio, best_cfg, root)
