@@ -10,6 +10,7 @@ PIP_PACKAGES=(
   "pybind11>=2.12" "scikit-build-core>=0.10" numpy opencv-python-headless
   tqdm pytest scikit-image pyoctomap small_gicp pyyaml build networkx pybind11-stubgen onnx
   rosbags spark-dsg evo
+  pgmpy  # test peer of the context model's Chow-Liu tree
 )
 
 SUDO=""
