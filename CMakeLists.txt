@@ -30,18 +30,30 @@ option(BUILD_SHARED_LIBS "Build holoscene::core as a shared library" ${_shared_d
 # Non-x86 CPUs get the portable kernels only; this option builds that configuration on x86 so that
 # `make test` can check it (HOLOSCENE_PORTABLE leaves out every x86 intrinsic and run-time dispatch).
 option(HOLOSCENE_PORTABLE "Leave out the x86 SIMD kernels, as on other CPUs (to test that build)" OFF)
+# PCL has no co-installable arm64 package on Debian, so the embedded (aarch64) build leaves it out;
+# the Python package needs it (docs/embedded.md lists what exists without it).
+option(HOLOSCENE_WITH_PCL "Build the point-cloud code that needs PCL" ON)
+if(HOLOSCENE_BUILD_PYTHON AND NOT HOLOSCENE_WITH_PCL)
+  message(FATAL_ERROR "HOLOSCENE_BUILD_PYTHON needs HOLOSCENE_WITH_PCL=ON (the Python package uses the point-cloud module)")
+endif()
 
 # ---- dependencies (all from Debian) ------------------------------------------------------------
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d features2d objdetect ml dnn)
 find_package(octomap REQUIRED)
 find_package(apriltag REQUIRED)
-find_package(PCL 1.10 REQUIRED COMPONENTS common kdtree search filters)
+if(HOLOSCENE_WITH_PCL)
+  find_package(PCL 1.10 REQUIRED COMPONENTS common kdtree search filters)
+endif()
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 
 # ---- the core library ----------------------------------------------------------------------------
 # One folder per module under cpp/src; every .cpp there belongs to the core.
 file(GLOB_RECURSE HOLOSCENE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/cpp/src/*.cpp)
+include(cmake/pcl_sources.cmake)  # HOLOSCENE_PCL_SOURCES, HOLOSCENE_PCL_MODULES, HOLOSCENE_COMPONENTS
+if(NOT HOLOSCENE_WITH_PCL AND HOLOSCENE_PCL_SOURCES)
+  list(REMOVE_ITEM HOLOSCENE_SOURCES ${HOLOSCENE_PCL_SOURCES})
+endif()
 add_library(holoscene_core ${HOLOSCENE_SOURCES})
 add_library(holoscene::core ALIAS holoscene_core)
 set_target_properties(holoscene_core PROPERTIES
@@ -61,9 +73,11 @@ target_link_libraries(holoscene_core
 target_include_directories(holoscene_core SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS} ${PCL_INCLUDE_DIRS})
 target_include_directories(holoscene_core SYSTEM PUBLIC $<BUILD_INTERFACE:${OpenCV_INCLUDE_DIRS}>)
 target_compile_definitions(holoscene_core PRIVATE ${PCL_DEFINITIONS}
-  HOLOSCENE_OCTOMAP_VERSION="${octomap_VERSION}")
+  HOLOSCENE_OCTOMAP_VERSION="${octomap_VERSION}" HOLOSCENE_WITH_PCL=$<BOOL:${HOLOSCENE_WITH_PCL}>)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  target_compile_options(holoscene_core PRIVATE -Wall -Wextra -Wno-unused-parameter
+  # -ffp-contract=off: GCC fuses a * b + c into FMA by default in C++ on CPUs that have it (aarch64,
+  # x86-64-v3 clones, -march=native), which changes rounding; off, every build gives bit-identical floats.
+  target_compile_options(holoscene_core PRIVATE -Wall -Wextra -Wno-unused-parameter -ffp-contract=off
     $<$<CONFIG:Release>:-O3>)
   if(HOLOSCENE_NATIVE)
     target_compile_options(holoscene_core PRIVATE -march=native)
@@ -107,7 +121,13 @@ if(NOT SKBUILD)
     ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
     RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
     INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-  install(DIRECTORY cpp/include/holoscene DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  set(_pcl_header_excludes)
+  if(NOT HOLOSCENE_WITH_PCL)
+    foreach(_mod ${HOLOSCENE_PCL_MODULES})
+      list(APPEND _pcl_header_excludes PATTERN ${_mod} EXCLUDE)
+    endforeach()
+  endif()
+  install(DIRECTORY cpp/include/holoscene DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} ${_pcl_header_excludes})
   install(EXPORT holosceneTargets NAMESPACE holoscene:: FILE holoscene-targets.cmake
     DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/holoscene)
   configure_package_config_file(cmake/holoscene-config.cmake.in

@@ -7,7 +7,7 @@ CPP_BUILD := build/cpp
 export PIP_BREAK_SYSTEM_PACKAGES := 1
 DEMO_OUT ?= out/demo
 
-.PHONY: deps install demo test test-cpp test-cpp-portable test-python dev bench clean
+.PHONY: deps install demo test test-cpp test-cpp-portable test-python dev bench clean test-cpp-aarch64 bench-aarch64
 
 deps:
 	bash scripts/install-deps.sh
@@ -47,3 +47,26 @@ bench: install
 
 clean:
 	rm -rf build out python/holoscene/_core*.so
+
+# The embedded target (docs/embedded.md): the core without PCL cross-built for aarch64, its gtest suite and
+# the consumer project (against the installed arm64 core) run under qemu-aarch64-static. Separate from
+# `make test`: it adds about 25 minutes on this 2-core machine (cold ccache), last green run in docs/embedded.md.
+AARCH64_BUILD := build/aarch64
+AARCH64_INSTALL := $(abspath build/aarch64-install)
+AARCH64_CMAKE := -G Ninja -DCMAKE_TOOLCHAIN_FILE=$(abspath cmake/toolchains/aarch64-linux-gnu.cmake)
+test-cpp-aarch64:
+	bash scripts/install-deps-aarch64.sh
+	cmake -S . -B $(AARCH64_BUILD) $(AARCH64_CMAKE) -DHOLOSCENE_WITH_PCL=OFF -DHOLOSCENE_BUILD_TESTS=ON \
+	  -DCMAKE_INSTALL_PREFIX=$(AARCH64_INSTALL)
+	cmake --build $(AARCH64_BUILD)
+	ctest --test-dir $(AARCH64_BUILD) --output-on-failure
+	cmake --install $(AARCH64_BUILD)
+	cmake -S tests/consumer -B build/aarch64-consumer $(AARCH64_CMAKE) -DCMAKE_PREFIX_PATH=$(AARCH64_INSTALL)
+	cmake --build build/aarch64-consumer
+	ctest --test-dir build/aarch64-consumer --output-on-failure
+
+# NEON against the portable scalar kernels under qemu (emulated timings, not hardware ones): BENCHMARKS.md.
+bench-aarch64: test-cpp-aarch64
+	cmake -S benchmarks/cpp -B build/aarch64-bench $(AARCH64_CMAKE)
+	cmake --build build/aarch64-bench
+	$(PYTHON) benchmarks/aarch64_kernels.py --build build/aarch64-bench

@@ -3,6 +3,11 @@ include(GoogleTest)
 
 # One gtest executable per test_<module>.cpp file.
 file(GLOB HOLOSCENE_CPP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+if(NOT HOLOSCENE_WITH_PCL)  # test_<module>*.cpp of a PCL module (cmake/pcl_sources.cmake) needs PCL
+  foreach(_mod ${HOLOSCENE_PCL_MODULES})
+    list(FILTER HOLOSCENE_CPP_TESTS EXCLUDE REGEX "/test_${_mod}[^/]*\\.cpp$")
+  endforeach()
+endif()
 foreach(test_source ${HOLOSCENE_CPP_TESTS})
   get_filename_component(test_name ${test_source} NAME_WE)
   add_executable(${test_name} ${test_source})

@@ -11,8 +11,10 @@ TEST(Core, EveryDependencyIsLinkedAndAnswers) {
     EXPECT_TRUE(d.call_ok) << d.name << ": " << d.detail;
     EXPECT_FALSE(d.version.empty()) << d.name;
   }
-  for (const char* wanted : {"Eigen", "OpenCV", "OctoMap", "PCL", "AprilTag"})
+  for (const char* wanted : {"Eigen", "OpenCV", "OctoMap", "AprilTag"})
     EXPECT_NE(std::find(names.begin(), names.end(), wanted), names.end()) << wanted;
+  // PCL is linked exactly when the build says so (HOLOSCENE_WITH_PCL).
+  EXPECT_EQ(std::find(names.begin(), names.end(), "PCL") != names.end(), holoscene::with_pcl());
 }
 
 TEST(Core, ThreadCountIsSettable) {

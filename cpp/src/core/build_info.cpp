@@ -13,8 +13,12 @@ extern "C" {
 
 namespace holoscene {
 
+#if HOLOSCENE_WITH_PCL
 // Defined in build_info_pcl.cpp so that PCL's heavy headers live in a single translation unit.
 DependencyInfo probe_pcl();
+#endif
+
+bool with_pcl() { return HOLOSCENE_WITH_PCL; }
 
 std::string version() { return "0.1.0"; }
 
@@ -60,7 +64,11 @@ DependencyInfo probe_openmp() {
 }  // namespace
 
 std::vector<DependencyInfo> probe_dependencies() {
+#if HOLOSCENE_WITH_PCL
   return {probe_eigen(), probe_opencv(), probe_octomap(), probe_pcl(), probe_apriltag(), probe_openmp()};
+#else
+  return {probe_eigen(), probe_opencv(), probe_octomap(), probe_apriltag(), probe_openmp()};
+#endif
 }
 
 }  // namespace holoscene

@@ -11,6 +11,7 @@
 #include "../core/format.hpp"
 #include "../core/parallel.hpp"
 #include "segment_traversal.hpp"
+#include "apply_marks_neon.hpp"
 
 #if defined(__SSE2__) && !defined(HOLOSCENE_PORTABLE)
 #include <emmintrin.h>
@@ -147,6 +148,8 @@ std::uint64_t OccupancyGrid::apply_marks(Buffer& B, std::vector<std::size_t>* ch
   const __m128i zero = _mm_setzero_si128(), one8 = _mm_set1_epi8(1);
   const __m128i free32 = _mm_set1_epi32(kFree), hit32 = _mm_set1_epi32(kHit);
   __m128i counted = zero;  // per-lane sums of marked cells (_mm_sad_epu8)
+#elif HOLOSCENE_NEON
+  const detail::MarkUpdateNeon neon(lh, lmax, lm, lmin);
 #endif
   for (std::size_t c = 0; c < nchunk; ++c) {
     if (!D[c]) continue;
@@ -183,6 +186,12 @@ std::uint64_t OccupancyGrid::apply_marks(Buffer& B, std::vector<std::size_t>* ch
         _mm_storeu_ps(p, _mm_or_ps(kept, _mm_or_ps(_mm_and_ps(is_hit, l_hit), _mm_and_ps(is_free, l_free))));
       }
     }
+#elif HOLOSCENE_NEON
+    if (e - b < kChunk) {
+      scalar(b, e);
+      continue;
+    }
+    for (std::size_t bb = b; bb < e; bb += 16) count += neon.step16(L, O, M, bb, changed);
 #else
     scalar(b, e);
 #endif

@@ -6,6 +6,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "leaf_scan_neon.hpp"
+
 namespace holoscene::registration {
 
 KdTree2D::KdTree2D(const double* xy, std::size_t n, int leaf_size) { build(xy, n, leaf_size); }
@@ -108,6 +110,9 @@ std::int64_t KdTree2D::nearest(const Eigen::Vector2d& q, double* out_distance_sq
       node = &nodes_[near];
     }
     const double* p = sorted_.data() + 2 * node->begin;
+#if HOLOSCENE_NEON
+    detail::scan_leaf_neon(p, node->begin, node->end, qx, qy, best_d2, best);
+#else
     for (std::uint32_t i = node->begin; i < node->end; ++i, p += 2) {
       const double dx = p[0] - qx, dy = p[1] - qy;
       const double d2 = dx * dx + dy * dy;
@@ -116,6 +121,7 @@ std::int64_t KdTree2D::nearest(const Eigen::Vector2d& q, double* out_distance_sq
         best = i;
       }
     }
+#endif
   }
   if (best < 0) {
     if (out_distance_sq) *out_distance_sq = std::numeric_limits<double>::infinity();

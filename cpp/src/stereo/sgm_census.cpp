@@ -6,6 +6,7 @@
 
 #include "../core/parallel.hpp"
 #include "sgm_simd.hpp"
+#include "sgm_neon.hpp"
 
 namespace holoscene::stereo::detail {
 
@@ -97,6 +98,9 @@ void hamming_row(const uint64_t* cl, const uint64_t* rev, int width, int ndisp, 
 #if HOLOSCENE_X86_KERNELS
   static const bool vpop = __builtin_cpu_supports("avx512vpopcntdq") && cpu_has_avx512();
   if (vpop) return hamming_row_vpopcnt(cl, rev, width, ndisp, cost);
+#endif
+#if HOLOSCENE_NEON
+  return hamming_row_neon(cl, rev, width, ndisp, cost);
 #endif
   hamming_row_generic(cl, rev, width, ndisp, cost);
 }
