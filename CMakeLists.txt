@@ -75,9 +75,14 @@ target_include_directories(holoscene_core SYSTEM PUBLIC $<BUILD_INTERFACE:${Open
 target_compile_definitions(holoscene_core PRIVATE ${PCL_DEFINITIONS}
   HOLOSCENE_OCTOMAP_VERSION="${octomap_VERSION}" HOLOSCENE_WITH_PCL=$<BOOL:${HOLOSCENE_WITH_PCL}>)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  # -ffp-contract=off: GCC fuses a * b + c into FMA by default in C++ on CPUs that have it (aarch64,
-  # x86-64-v3 clones, -march=native), which changes rounding; off, every build gives bit-identical floats.
-  target_compile_options(holoscene_core PRIVATE -Wall -Wextra -Wno-unused-parameter -ffp-contract=off
+  # Bit-identical floats on x86 and aarch64 (docs/embedded.md): GCC fuses a * b + c into FMA by default in
+  # C++ on CPUs that have it (aarch64, x86-64-v3 clones, -march=native), which changes rounding; and on
+  # aarch64 Eigen picks its FMA intrinsics from __ARM_FEATURE_FMA. The tests use the same options.
+  set(HOLOSCENE_FP_OPTIONS -ffp-contract=off)
+  if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
+    list(APPEND HOLOSCENE_FP_OPTIONS -U__ARM_FEATURE_FMA)
+  endif()
+  target_compile_options(holoscene_core PRIVATE -Wall -Wextra -Wno-unused-parameter ${HOLOSCENE_FP_OPTIONS}
     $<$<CONFIG:Release>:-O3>)
   if(HOLOSCENE_NATIVE)
     target_compile_options(holoscene_core PRIVATE -march=native)

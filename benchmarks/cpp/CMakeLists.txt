@@ -26,7 +26,8 @@ foreach(variant neon scalar)
   add_executable(bench_kernels_${variant} bench_kernels.cpp ${KERNEL_SOURCES})
   target_include_directories(bench_kernels_${variant} PRIVATE ${ROOT}/cpp/include ${ROOT}/cpp/src)
   target_link_libraries(bench_kernels_${variant} PRIVATE Eigen3::Eigen ${OpenCV_LIBS} OpenMP::OpenMP_CXX)
-  target_compile_options(bench_kernels_${variant} PRIVATE -O3 -ffp-contract=off)
+  target_compile_options(bench_kernels_${variant} PRIVATE -O3 -ffp-contract=off
+    $<$<STREQUAL:${CMAKE_SYSTEM_PROCESSOR},aarch64>:-U__ARM_FEATURE_FMA>)  # as the core (CMakeLists.txt)
   # fixed addresses (no PIE) so that the instruction counts of one run compare with another's
   target_link_options(bench_kernels_${variant} PRIVATE -no-pie)
   set_target_properties(bench_kernels_${variant} PROPERTIES POSITION_INDEPENDENT_CODE OFF)

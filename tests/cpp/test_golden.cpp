@@ -223,7 +223,10 @@ TEST(Golden, GridTraversalAndUpdate) {
   std::size_t observed = 0;
   for (std::size_t i = 0; i < cells; ++i) {
     ASSERT_TRUE(L[i] >= lo && L[i] <= hi) << i;
-    if (O[i]) ++observed, ASSERT_NE(L[i], 0.f) << i;
+    if (O[i]) {
+      ++observed;
+      ASSERT_NE(L[i], 0.f) << i;
+    }
   }
   EXPECT_GT(observed, cells / 10);
   Fnv h;
