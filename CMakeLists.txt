@@ -81,6 +81,8 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   set(HOLOSCENE_FP_OPTIONS -ffp-contract=off)
   if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
     list(APPEND HOLOSCENE_FP_OPTIONS -U__ARM_FEATURE_FMA)
+  elseif(HOLOSCENE_NATIVE)
+    list(APPEND HOLOSCENE_FP_OPTIONS -U__FMA__)  # Eigen's x86 FMA intrinsics, likewise
   endif()
   target_compile_options(holoscene_core PRIVATE -Wall -Wextra -Wno-unused-parameter ${HOLOSCENE_FP_OPTIONS}
     $<$<CONFIG:Release>:-O3>)

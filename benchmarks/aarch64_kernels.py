@@ -10,7 +10,8 @@ hardware timings: qemu translates each guest instruction, so the ratio mostly fo
 instructions, and NEON ops that qemu lowers to host SIMD weigh less than on silicon. The instructions per
 kernel call are counted exactly: qemu-user-static 7.2 has no plugin support (no insn plugin), so the count
 is the number of executed one-instruction blocks logged by `-singlestep -d exec,nochain` in a run with one
-call minus a run with the setup only. Also summarises GCC's vectorisation report (vectorize-*.txt).
+call minus a run with the setup only, on 4x smaller inputs (--small 1: the logging costs ~1 us per
+instruction). Also summarises GCC's vectorisation report (vectorize-*.txt).
 """
 from __future__ import annotations
 
@@ -43,7 +44,8 @@ def run_bench(exe: Path, *args: str) -> dict[str, float]:
 
 
 def count_insns(exe: Path, kernel: str, reps: int) -> int:
-    cmd = [*qemu(), "-singlestep", "-d", "exec,nochain", str(exe), "--only", kernel, "--reps", str(reps)]
+    cmd = [*qemu(), "-singlestep", "-d", "exec,nochain", str(exe), "--only", kernel, "--reps", str(reps),
+           "--small", "1"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     n = 0
     assert proc.stderr is not None
@@ -83,22 +85,23 @@ def main() -> int:
             for k, ns in run_bench(exes[v], "--reps", str(a.reps)).items():
                 times[v].setdefault(k, []).append(ns)
     kernels = list(times["neon"])
+    small = list(run_bench(exes["neon"], "--reps", "0", "--small", "1"))  # the same kernels on 4x smaller inputs
     insns: dict[str, dict[str, int]] = {"neon": {}, "scalar": {}}
     if not a.no_insns:
         for v in ("neon", "scalar"):
-            for k in kernels:
-                insns[v][k] = count_insns(exes[v], k, 1) - count_insns(exes[v], k, 0)
+            for k, ks in zip(kernels, small):
+                insns[v][k] = count_insns(exes[v], ks, 1) - count_insns(exes[v], ks, 0)
     lines = ["| kernel (one call, 1 thread) | NEON, emulated ms | scalar, emulated ms | scalar / NEON time |"
-             " NEON insns / call | scalar insns / call | scalar / NEON insns |",
-             "|---|---|---|---|---|---|---|"]
-    for k in kernels:
+             " input for the counts | NEON insns / call | scalar insns / call | scalar / NEON insns |",
+             "|---|---|---|---|---|---|---|---|"]
+    for k, ks in zip(kernels, small):
         tn, ts = statistics.median(times["neon"][k]) / 1e6, statistics.median(times["scalar"][k]) / 1e6
         row = f"| {k} | {tn:.2f} | {ts:.2f} | {ts / tn:.2f} |"
         if insns["neon"]:
             n_i, s_i = insns["neon"][k], insns["scalar"][k]
-            row += f" {n_i:,} | {s_i:,} | {s_i / n_i:.2f} |"
+            row += f" {ks} | {n_i:,} | {s_i:,} | {s_i / n_i:.2f} |"
         else:
-            row += " - | - | - |"
+            row += " - | - | - | - |"
         lines.append(row)
     rep = vector_report(a.build)
     if rep:
