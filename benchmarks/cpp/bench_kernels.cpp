@@ -107,7 +107,10 @@ int main(int argc, char** argv) {
   }
   const registration::KdTree2D tree(xy.data(), 2000);
   std::vector<Eigen::Vector2d> queries(small ? 500 : 2000);
-  for (auto& q : queries) q = Eigen::Vector2d(20.0 * g.unit(), 0.3 * g.unit());
+  for (auto& q : queries) {
+    q.x() = 20.0 * g.unit();  // two statements: argument evaluation order differs by ABI
+    q.y() = 0.3 * g.unit();
+  }
   run("kdtree_nearest_" + std::to_string(queries.size()), only, reps, [&] {
     std::uint64_t s = 0;
     double d2;

@@ -34,7 +34,7 @@ const std::map<std::string, std::uint64_t> kGolden = {
     {"aggregate4_wide", 0xe172df7e127e7706ull},
     {"disparity_sgm", 0xac2228c6abcf75d1ull},
     {"grid_log_odds", 0x41df92be52db2004ull},
-    {"kdtree_nearest", 0x38935b9ac10762dcull},
+    {"kdtree_nearest", 0xbfdaa2e8841f4f57ull},
 };
 
 struct Fnv {
@@ -252,7 +252,9 @@ TEST(Golden, KdTreeNearestNeighbours) {
   const KdTree2D tree(xy.data(), n);
   Fnv h;
   for (std::size_t q = 0; q < nq; ++q) {
-    const Eigen::Vector2d p(25.0 * g.unit() - 2.5, 25.0 * g.unit() - 2.5);
+    const double px = 25.0 * g.unit() - 2.5;  // two statements: argument evaluation order differs by ABI
+    const double py = 25.0 * g.unit() - 2.5;
+    const Eigen::Vector2d p(px, py);
     const double bound = q % 4 == 0 ? 0.25 : std::numeric_limits<double>::infinity();
     double d2 = 0;
     const std::int64_t j = tree.nearest(p, &d2, bound);
