@@ -48,11 +48,11 @@ fi
 # The -dev packages into $PREFIX, at the versions apt would install (the stamp records them).
 mapfile -t opencv_pkgs < <(apt-cache depends --recurse --no-recommends --no-suggests --no-conflicts \
   --no-breaks --no-replaces --no-enhances libopencv-dev:arm64 | grep -E '^libopencv' | sort -u)
-want=()
-for pkg in "${opencv_pkgs[@]}" "${UNPACK_PACKAGES[@]}"; do
-  pkg=${pkg%:arm64}
-  want+=("$pkg:arm64=$(apt-cache policy "$pkg:arm64" | awk '/Candidate:/ {print $2}')")
-done
+names=()
+for pkg in "${opencv_pkgs[@]}" "${UNPACK_PACKAGES[@]}"; do names+=("${pkg%:arm64}:arm64"); done
+# one apt-cache call for all (each call reads the whole cache): "name:arm64=version" per line
+mapfile -t want < <(apt-cache policy "${names[@]}" | awk '/^[^ ].*:$/ {p = substr($1, 1, length($1) - 1)}
+  /Candidate:/ {print p "=" $2}' | sort -u)
 stamp="$PREFIX/.packages"
 if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$(printf '%s\n' "${want[@]}")" ]; then
   echo "[install-deps-aarch64] arm64 -dev packages already unpacked in $PREFIX"
@@ -61,6 +61,7 @@ fi
 echo "[install-deps-aarch64] unpacking ${#want[@]} arm64 packages into $PREFIX"
 debs=$(mktemp -d)
 chmod 755 "$debs"  # apt-get download runs as _apt
+chown _apt "$debs" 2>/dev/null || true
 trap 'rm -rf "$debs"' EXIT
 (cd "$debs" && apt-get download -qq "${want[@]}")
 $SUDO rm -rf "$PREFIX"

@@ -64,7 +64,8 @@ int main() {
     }
     // rolling grid in the vehicle frame: move it by the inverse ego-motion, then insert the scan
     if (frame > 0) grid.move(T_prev_cur.inverse());
-    grid.insert_scan(ranges.data(), angles.data(), ranges.size(), Eigen::Matrix3d::Identity(), 30.0);
+    const Eigen::Matrix3d T_vehicle_laser = Eigen::Matrix3d::Identity();
+    grid.insert_scan(ranges.data(), angles.data(), ranges.size(), T_vehicle_laser, 30.0);
     std::printf("frame %d: disparity %.2f, ego dx %.3f m, grid updates %llu\n", frame, d, T_prev_cur(0, 2),
                 static_cast<unsigned long long>(grid.update_count()));
     failures += !(std::abs(d - 12.f) < 0.5f);
