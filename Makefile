@@ -50,7 +50,7 @@ clean:
 
 # The embedded target (docs/embedded.md): the core without PCL cross-built for aarch64, its gtest suite and
 # the consumer project (against the installed arm64 core) run under qemu-aarch64-static. Separate from
-# `make test`: it adds about 25 minutes on this 2-core machine (cold ccache), last green run in docs/embedded.md.
+# `make test`: it would add 8-13 minutes on this 2-core machine (docs/embedded.md: timings, last green run).
 AARCH64_BUILD := build/aarch64
 AARCH64_INSTALL := $(abspath build/aarch64-install)
 AARCH64_CMAKE := -G Ninja -DCMAKE_TOOLCHAIN_FILE=$(abspath cmake/toolchains/aarch64-linux-gnu.cmake)
@@ -59,7 +59,7 @@ test-cpp-aarch64:
 	cmake -S . -B $(AARCH64_BUILD) $(AARCH64_CMAKE) -DHOLOSCENE_WITH_PCL=OFF -DHOLOSCENE_BUILD_TESTS=ON \
 	  -DCMAKE_INSTALL_PREFIX=$(AARCH64_INSTALL)
 	cmake --build $(AARCH64_BUILD)
-	ctest --test-dir $(AARCH64_BUILD) --output-on-failure
+	ctest --test-dir $(AARCH64_BUILD) --output-on-failure -j $(JOBS)
 	cmake --install $(AARCH64_BUILD)
 	cmake -S tests/consumer -B build/aarch64-consumer $(AARCH64_CMAKE) -DCMAKE_PREFIX_PATH=$(AARCH64_INSTALL)
 	cmake --build build/aarch64-consumer

@@ -9,7 +9,8 @@ each, and reports per kernel the median emulated time of both and their ratio. E
 hardware timings: qemu translates each guest instruction, so the ratio mostly follows the number of guest
 instructions, and NEON ops that qemu lowers to host SIMD weigh less than on silicon. The instructions per
 kernel call are counted exactly: qemu-user-static 7.2 has no plugin support (no insn plugin), so the count
-is the number of executed one-instruction blocks logged by `-singlestep -d exec,nochain` in a run with one
+is the number of executed one-instruction blocks logged by `-singlestep -d exec,nochain` inside the
+benchmark's own .text (`-dfilter`; libc's memcpy/memset and libgomp are not counted) in a run with one
 call minus a run with the setup only, on 4x smaller inputs (--small 1: the logging costs ~1 us per
 instruction). Also summarises GCC's vectorisation report (vectorize-*.txt).
 """
@@ -43,9 +44,21 @@ def run_bench(exe: Path, *args: str) -> dict[str, float]:
     return res
 
 
+def text_range(exe: Path) -> str:
+    """The executable's .text as a qemu -dfilter range (the kernels are compiled into it, not in a library)."""
+    readelf = shutil.which("aarch64-linux-gnu-readelf") or "readelf"
+    out = subprocess.run([readelf, "-SW", str(exe)], check=True, capture_output=True, text=True).stdout
+    for line in out.splitlines():
+        f = line.replace("[ ", "[").split()
+        if len(f) > 5 and f[1] == ".text":
+            return f"0x{f[3]}+0x{f[5]}"
+    raise SystemExit(f"no .text section in {exe}")
+
+
 def count_insns(exe: Path, kernel: str, reps: int) -> int:
-    cmd = [*qemu(), "-singlestep", "-d", "exec,nochain", str(exe), "--only", kernel, "--reps", str(reps),
-           "--small", "1"]
+    """Guest instructions executed inside the executable's .text (libc's memcpy/memset are not counted)."""
+    cmd = [*qemu(), "-singlestep", "-d", "exec,nochain", "-dfilter", text_range(exe), str(exe),
+           "--only", kernel, "--reps", str(reps), "--small", "1"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     n = 0
     assert proc.stderr is not None
@@ -57,11 +70,14 @@ def count_insns(exe: Path, kernel: str, reps: int) -> int:
     return n
 
 
-def vector_report(build: Path) -> dict[str, int]:
+def vector_report(build: Path) -> dict[str, list[int]]:
+    """Per kernel file: the source lines of its own loops that GCC reports as vectorized."""
     res = {}
     for f in sorted(build.glob("vectorize-*.txt")):
-        text = f.read_text()
-        res[f.stem.removeprefix("vectorize-")] = len(re.findall(r"loop vectorized", text))
+        name = f.stem.removeprefix("vectorize-") + ".cpp"
+        lines = {int(m.group(1)) for m in re.finditer(rf"/{re.escape(name)}:(\d+):\d+: optimized: loop vectorized",
+                                                       f.read_text())}
+        res[name] = sorted(lines)
     return res
 
 
@@ -89,8 +105,9 @@ def main() -> int:
     insns: dict[str, dict[str, int]] = {"neon": {}, "scalar": {}}
     if not a.no_insns:
         for v in ("neon", "scalar"):
+            setup = count_insns(exes[v], "none", 0)  # the setup is the same whichever kernel runs
             for k, ks in zip(kernels, small):
-                insns[v][k] = count_insns(exes[v], ks, 1) - count_insns(exes[v], ks, 0)
+                insns[v][k] = count_insns(exes[v], ks, 1) - setup
     lines = ["| kernel (one call, 1 thread) | NEON, emulated ms | scalar, emulated ms | scalar / NEON time |"
              " input for the counts | NEON insns / call | scalar insns / call | scalar / NEON insns |",
              "|---|---|---|---|---|---|---|---|"]
@@ -106,8 +123,9 @@ def main() -> int:
     rep = vector_report(a.build)
     if rep:
         lines.append("")
-        lines.append("GCC vectorisation report of the NEON build (`-fopt-info-vec-optimized`, loops vectorized): " +
-                     ", ".join(f"{k}.cpp {n}" for k, n in rep.items()))
+        lines.append("GCC's vectorisation report of the NEON build (`-fopt-info-vec-optimized`), the kernel files' own "
+                     "loops vectorized (source lines): " +
+                     "; ".join(f"{k}: {', '.join(map(str, v)) or 'none'}" for k, v in rep.items()))
     text = "\n".join(lines)
     print(text)
     if a.out:
