@@ -79,10 +79,9 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   # C++ on CPUs that have it (aarch64, x86-64-v3 clones, -march=native), which changes rounding; and on
   # aarch64 Eigen picks its FMA intrinsics from __ARM_FEATURE_FMA. The tests use the same options.
   set(HOLOSCENE_FP_OPTIONS -ffp-contract=off)
+  # (HOLOSCENE_NATIVE on an FMA CPU keeps Eigen's FMA: Eigen refuses AVX-512 without it.)
   if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
     list(APPEND HOLOSCENE_FP_OPTIONS -U__ARM_FEATURE_FMA)
-  elseif(HOLOSCENE_NATIVE)
-    list(APPEND HOLOSCENE_FP_OPTIONS -U__FMA__)  # Eigen's x86 FMA intrinsics, likewise
   endif()
   target_compile_options(holoscene_core PRIVATE -Wall -Wextra -Wno-unused-parameter ${HOLOSCENE_FP_OPTIONS}
     $<$<CONFIG:Release>:-O3>)
