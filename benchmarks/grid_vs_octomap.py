@@ -34,13 +34,13 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+# holoscene is the installed package (make install / make demo); the data ships in tests/data.
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "python"))
 
 import holoscene  # noqa: E402
 from holoscene.grid import OccupancyGrid, OctoMap3D, OctoMapConfig, SensorModel  # noqa: E402
 
-DEFAULT_LOG = ROOT / ".." / "shared" / "data" / "laser" / "malaga_localization_demo.carmen.log"
+DEFAULT_LOG = ROOT / "tests" / "data" / "malaga_localization_demo.carmen.log"
 
 
 def load_scans(path: Path):

@@ -22,14 +22,14 @@ from pathlib import Path
 
 import numpy as np
 
+# holoscene is the installed package (make install / make demo); the data ships in tests/data.
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "python"))
 
 import holoscene  # noqa: E402
 from holoscene.io.carmen import read_carmen  # noqa: E402
 from holoscene.registration import icp2d, scan_to_points, se2, se2_params  # noqa: E402
 
-DEFAULT_LOG = ROOT.parent / "shared" / "data" / "laser" / "malaga_localization_demo.carmen.log"
+DEFAULT_LOG = ROOT / "tests" / "data" / "malaga_localization_demo.carmen.log"
 
 
 def _sg_version() -> str:

@@ -19,8 +19,6 @@ import time
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "python"))
-
 import cv2  # noqa: E402
 import skimage.data  # noqa: E402
 
