@@ -302,12 +302,14 @@ TEST(StereoWta, VectorAndScalarVariantsAgree) {
 }
 
 // The second pass fused with the winner-take-all (pass_row_wta, where it applies: AVX-512 CPU, uint8 path
-// costs, D <= 64) gives the disparities of pass_row followed by wta_row_scalar, in both scan directions and
-// for every bookkeeping option (ties included: small costs make many equal sums).
+// costs; sums in registers for D <= 64, from a pixel scratch above) gives the disparities of pass_row followed
+// by wta_row_scalar, in both scan directions and for every bookkeeping option (ties included: small costs make
+// many equal sums).
 TEST(StereoWta, FusedWithSecondPassMatchesSeparate) {
   struct WCase { int w, h, nd, dmin, cmax; };
   const WCase cases[] = {{37, 6, 64, 0, 63}, {29, 5, 50, -7, 5}, {41, 4, 16, 3, 2}, {19, 5, 33, -20, 63},
-                         {50, 3, 7, 0, 1}, {64, 4, 64, -63, 40}};
+                         {50, 3, 7, 0, 1}, {64, 4, 64, -63, 40}, {23, 4, 100, -7, 63}, {17, 3, 128, 5, 63},
+                         {13, 3, 256, -100, 20}, {11, 3, 65, 0, 2}, {40, 3, 200, 30, 63}, {9, 3, 97, -90, 1}};
   unsigned seed = 301;
   const bool avx512 = cpu_has_avx512();
   for (const auto& c : cases) {
@@ -331,12 +333,12 @@ TEST(StereoWta, FusedWithSecondPassMatchesSeparate) {
           for (auto& v : sin) v = int16_t(us(rng));
           PassState a(cost.data(), img.data(), c.w, c.h, c.nd, pen, sign, mask, 63);
           PassState b(cost.data(), img.data(), c.w, c.h, c.nd, pen, sign, mask, 63);
-          std::vector<int16_t> row(rs), work(3 * (size_t(c.w) + kWtaPad) + kWtaPad, 7), work2(3 * size_t(c.w));
+          std::vector<int16_t> row(rs), work(wta_work_size(c.w, c.nd), 7), work2(3 * size_t(c.w));
           std::vector<float> got(c.w), want(c.w);
           for (int j = 0; j < c.h; ++j) {
             const int y = sign > 0 ? j : c.h - 1 - j;
             const bool fused = pass_row_wta(a, y, sin.data() + y * rs, p, got.data(), work.data());
-            ASSERT_EQ(fused, avx512 && c.nd <= 64);
+            ASSERT_EQ(fused, avx512);
             if (!fused) return;
             pass_row(b, y, sin.data() + y * rs, row.data());
             wta_row_scalar(row.data(), c.w, c.nd, p, want.data(), work2.data());

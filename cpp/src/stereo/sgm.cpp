@@ -161,7 +161,7 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   detail::PassState& bwd = *ws.bwd;
   detail::reset_census_pass(fwd, cl, cr, dmin, img, W, H, D, pen, +1, mask & 0xFu, max_cost);
   detail::reset_census_pass(bwd, cl, cr, dmin, img, W, H, D, pen, -1, (mask >> 4) & 0xFu, max_cost);
-  const size_t nwork = 3 * (size_t(W) + detail::kWtaPad) + detail::kWtaPad;  // wta_row and pass_row_wta
+  const size_t nwork = detail::wta_work_size(W, D);  // wta_row and pass_row_wta
   int16_t* work0 = sized(ws.work0, nwork);
   int16_t* work1 = sized(ws.work1, nwork);
   int16_t* row0 = sized(ws.row0, rs);  // only where the fused kernels do not apply

@@ -42,6 +42,65 @@ HOLOSCENE_AVX512 inline void hmin4_epu8(__m512i a, __m512i b, __m512i c, __m512i
   out[3] = _mm_extract_epi8(hi, 8);
 }
 
+// The winner-take-all of one pixel x whose D sums are in px (lanes >= D not read), wmin = their minimum per
+// lane (SHRT_MAX beyond D): wta_row_avx512's decisions for any D, with the left-right bookkeeping following the
+// scan direction s (right to left: the last k seen wins ties, which is the first k of a left-to-right scan).
+HOLOSCENE_AVX512 inline void wta_pixel_any(const int16_t* px, int D, int W, int x, int s, __m512i wmin, int dmin,
+                                           int uniq, int lr, bool sub, int16_t* mr, int16_t* ir, float* disp,
+                                           int16_t* best) {
+  const __m512i big = _mm512_set1_epi16(SHRT_MAX);
+  const __m512i iota = wta_iota();
+  const __m512i step = _mm512_set1_epi16(32);
+  const int16_t mn = hmin_epi16_512(wmin);
+  const __m512i mv = _mm512_set1_epi16(mn);
+  int b = 0;
+  for (int d = 0; d < D; d += 32) {
+    const __mmask32 lm = lanes32(D - d);
+    const __mmask32 eq = _mm512_mask_cmpeq_epi16_mask(lm, _mm512_mask_loadu_epi16(big, lm, px + d), mv);
+    if (eq) {
+      b = d + int(__builtin_ctz(unsigned(eq)));
+      break;
+    }
+  }
+  if (lr >= 0) {
+    const int kmin = std::max(0, x - dmin - (W - 1)), kmax = std::min(D - 1, x - dmin);
+    const int o = W - 1 - x + dmin;
+    __m512i kv = _mm512_add_epi16(iota, _mm512_set1_epi16(int16_t(kmin)));
+    for (int k = kmin; k <= kmax; k += 32) {
+      const __mmask32 lm = lanes32(kmax + 1 - k);
+      const __m512i sv = _mm512_maskz_loadu_epi16(lm, px + k);
+      const __m512i rv = _mm512_maskz_loadu_epi16(lm, mr + o + k);
+      const __mmask32 u = s > 0 ? _mm512_mask_cmpgt_epi16_mask(lm, rv, sv) : _mm512_mask_cmpge_epi16_mask(lm, rv, sv);
+      _mm512_mask_storeu_epi16(mr + o + k, u, sv);
+      _mm512_mask_storeu_epi16(ir + o + k, u, kv);
+      kv = _mm512_add_epi16(kv, step);
+    }
+  }
+  bool ok = true;
+  if (uniq > 0 && mn > 0) {
+    const int thr = (int(mn) * 100 - 1) / (100 - uniq);
+    const __m512i lo = _mm512_set1_epi16(int16_t(b - 2)), hi = _mm512_set1_epi16(int16_t(b + 2));
+    const __m512i tv = _mm512_set1_epi16(int16_t(std::min(thr, 32767)));
+    __m512i dv = iota;
+    for (int d = 0; d < D && ok; d += 32) {
+      const __mmask32 lm = lanes32(D - d);
+      const __m512i v = _mm512_maskz_loadu_epi16(lm, px + d);
+      const __mmask32 near = _mm512_cmpgt_epi16_mask(dv, lo) & _mm512_cmpgt_epi16_mask(hi, dv);
+      if (_mm512_mask_cmple_epi16_mask(lm & __mmask32(~near), v, tv)) ok = false;
+      dv = _mm512_add_epi16(dv, step);
+    }
+  }
+  if (ok) {
+    float off = 0.f;
+    if (sub && b > 0 && b < D - 1) off = parabola_offset(px[b - 1], px[b], px[b + 1]);
+    disp[x] = float(dmin + b) + off;
+    best[x] = int16_t(b);
+  } else {
+    disp[x] = std::numeric_limits<float>::quiet_NaN();
+    best[x] = -1;
+  }
+}
+
 // One direction on one 64-lane chunk: returns the new path costs (masked-out lanes: 0xFF).
 HOLOSCENE_AVX512 inline __m512i path_chunk(const uint8_t* l, uint8_t* o, __mmask64 m, __m512i cd, __m512i p1v,
                                                __m512i basev, __m512i mnv) {
@@ -60,27 +119,30 @@ HOLOSCENE_AVX512 inline __m512i path_chunk(const uint8_t* l, uint8_t* o, __mmask
 // kRegH (D <= 64): the horizontal path's previous vector stays in a register, its d -+ 1 neighbours made by
 // lane shifts (sentinels as in the buffer: 0 at a path's start, big8 after), instead of reloading at +-1
 // byte the vector just stored (a store-forwarding stall on the row's serial dependency chain).
-// kWta (only with kAdd and kRegH, D <= 64): the winner-take-all of wta_row_avx512 is done on the sums still in
-// registers (srow is not written): disp gets the row's disparities, work (see pass_row_wta) the left-right
-// bookkeeping, which follows the scan order (first minimal k on ties either way).
+// kWta (only with kAdd): the winner-take-all of wta_row_avx512 is done on the pixel's sums (srow is not
+// written): disp gets the row's disparities, work (see pass_row_wta) the left-right bookkeeping, which follows
+// the scan order (first minimal k on ties either way). With kRegH (D <= 64) the sums stay in registers; else
+// (any D) they go to a one-pixel scratch in L1 (after the three work arrays) instead of a row of W * D sums.
 template <bool kAdd, bool kDiag, bool kStream = false, bool kRegH = false, bool kWta = false>
 HOLOSCENE_AVX512 void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_t* crow, const int16_t* sin,
                                                   int16_t* srow, const WtaParams* wp = nullptr,
                                                   float* disp = nullptr, int16_t* work = nullptr) {
-  static_assert(!kWta || (kAdd && kRegH && !kStream), "kWta needs kAdd and kRegH");
+  static_assert(!kWta || (kAdd && !kStream), "kWta needs kAdd");
   const int W = st.W, D = st.D, Ds = st.Ds, s = st.sign;
   // winner-take-all state (kWta)
   const float wnan = std::numeric_limits<float>::quiet_NaN();
   const __m512i wbig = _mm512_set1_epi16(SHRT_MAX);
   const __m512i wiota = wta_iota();
   const __m512i wiota32 = _mm512_add_epi16(wiota, _mm512_set1_epi16(32));
-  int16_t *mr = nullptr, *ir = nullptr, *best = nullptr;
+  int16_t *mr = nullptr, *ir = nullptr, *best = nullptr, *px = nullptr;
   int wdmin = 0, wuniq = 0, wlr = -1;
   bool wsub = false;
   if (kWta) {
     mr = work + kWtaPad;
     ir = mr + W + kWtaPad;
     best = ir + W + kWtaPad;
+    px = best + W + kWtaPad;
+    px += ((64 - (reinterpret_cast<uintptr_t>(px) & 63u)) & 63u) / sizeof(int16_t);
     for (int i = 0; i < W; ++i) mr[i] = SHRT_MAX, ir[i] = 0;
     wdmin = wp->dmin, wuniq = wp->uniqueness, wlr = wp->lr_max_diff, wsub = wp->subpixel;
   }
@@ -116,10 +178,17 @@ HOLOSCENE_AVX512 void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_
     const int16_t* prev = kAdd ? sin + size_t(x) * D : nullptr;
     int16_t* acc = srow + size_t(x) * D;
     if (kAdd) {
-      const int xp = x + s * kPrefetchPixels;
+      // D <= 64: a few pixels ahead into L1 (non-temporal); wider pixels: a fixed ~3 KB ahead into L2, since
+      // a pixel-count distance puts too many lines in flight at D = 256 (measured: NTA at 12 pixels was
+      // slower than no prefetch there, L2 at 3 KB ~20 % faster)
+      const bool wide = D > 64;
+      const int xp = x + s * (wide ? std::max(1, kPrefetchBytesWide / (2 * D)) : kPrefetchPixels);
       if (xp >= 0 && xp < W) {
         const char* pf = reinterpret_cast<const char*>(sin + size_t(xp) * D);
-        for (int b = 0; b < 2 * D; b += 64) _mm_prefetch(pf + b, _MM_HINT_NTA);
+        if (wide)
+          for (int b = 0; b < 2 * D; b += 64) _mm_prefetch(pf + b, _MM_HINT_T1);
+        else
+          for (int b = 0; b < 2 * D; b += 64) _mm_prefetch(pf + b, _MM_HINT_NTA);
       }
     }
     const int ip = irow[x];
@@ -165,6 +234,7 @@ HOLOSCENE_AVX512 void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_
     const __m512i bAv = _mm512_set1_epi8(char(bA)), mAv = _mm512_set1_epi8(char(mnA));
     const __m512i bBv = _mm512_set1_epi8(char(bB)), mBv = _mm512_set1_epi8(char(mnB));
     __m512i minH = ff, minV = ff, minA = ff, minB = ff;
+    __m512i wmin = wbig;
     for (int d = 0; d < D; d += 64) {
       const __mmask64 m = lanes64(D - d);
       const __m512i cd = _mm512_maskz_loadu_epi8(m, c + d);
@@ -206,7 +276,13 @@ HOLOSCENE_AVX512 void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_
         s0 = _mm512_add_epi16(s0, _mm512_maskz_loadu_epi16(m0, prev + d));
         s1 = _mm512_add_epi16(s1, _mm512_maskz_loadu_epi16(m1, prev + d + 32));
       }
-      if (kWta) {
+      if (kWta && !kRegH) {
+        // the pixel's sums to the scratch, their running minimum in a register
+        _mm512_mask_storeu_epi16(px + d, m0, s0);
+        _mm512_mask_storeu_epi16(px + d + 32, m1, s1);
+        wmin = _mm512_min_epi16(wmin, _mm512_min_epi16(_mm512_mask_mov_epi16(wbig, m0, s0),
+                                                       _mm512_mask_mov_epi16(wbig, m1, s1)));
+      } else if (kWta) {
         // as wta_row_avx512 (D <= 64), lanes >= D set to SHRT_MAX
         const __m512i v0 = _mm512_mask_mov_epi16(wbig, m0, s0);
         const __m512i v1 = _mm512_mask_mov_epi16(wbig, m1, s1);
@@ -258,6 +334,7 @@ HOLOSCENE_AVX512 void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_
         _mm512_mask_storeu_epi16(acc + d + 32, m1, s1);
       }
     }
+    if (kWta && !kRegH) wta_pixel_any(px, D, W, x, s, wmin, wdmin, wuniq, wlr, wsub, mr, ir, disp, best);
     int mins[4];
     hmin4_epu8(minH, minV, minA, minB, mins);
     hmin = mins[0];
@@ -337,12 +414,18 @@ bool pass_row_stream(PassState& st, int y, int16_t* dst) {
 
 bool pass_row_wta(PassState& st, int y, const int16_t* sin, const WtaParams& p, float* disp, int16_t* work) {
 #if HOLOSCENE_X86_KERNELS
-  if (!avx512_pass_applies(st) || st.D > 64) return false;
+  if (!avx512_pass_applies(st)) return false;
   const uint8_t* crow = row_costs(st, y);
-  if (st.mask == 0xFu)
-    pass_row_u8_avx512_impl<true, true, false, true, true>(st, y, crow, sin, nullptr, &p, disp, work);
-  else
-    pass_row_u8_avx512_impl<true, false, false, true, true>(st, y, crow, sin, nullptr, &p, disp, work);
+  if (st.D <= 64) {
+    if (st.mask == 0xFu)
+      pass_row_u8_avx512_impl<true, true, false, true, true>(st, y, crow, sin, nullptr, &p, disp, work);
+    else
+      pass_row_u8_avx512_impl<true, false, false, true, true>(st, y, crow, sin, nullptr, &p, disp, work);
+  } else if (st.mask == 0xFu) {
+    pass_row_u8_avx512_impl<true, true, false, false, true>(st, y, crow, sin, nullptr, &p, disp, work);
+  } else {
+    pass_row_u8_avx512_impl<true, false, false, false, true>(st, y, crow, sin, nullptr, &p, disp, work);
+  }
   return true;
 #else
   (void)st, (void)y, (void)sin, (void)p, (void)disp, (void)work;

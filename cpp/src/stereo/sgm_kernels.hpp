@@ -154,6 +154,8 @@ const uint8_t* row_costs(PassState& st, int y);
 
 /// How many pixels ahead (in scan order) the aggregation kernels prefetch the other pass's sums.
 constexpr int kPrefetchPixels = 12;
+/// For D > 64 the AVX-512 kernels prefetch a fixed distance ahead instead (bytes of the other pass's sums).
+constexpr int kPrefetchBytesWide = 3072;
 
 /// Aggregates row y (rows must come in the pass's order): sout = sum of the pass's directions, plus sin
 /// when sin is not null (sin may equal sout). Both W * D.
@@ -178,10 +180,14 @@ void stream_fence();
 struct WtaParams;
 /// Padding (int16) around each of the three work arrays of pass_row_wta.
 constexpr int kWtaPad = 64;
-/// pass_row(st, y, sin, row) then wta_row(row, ...) fused: the sums are consumed in registers (no row
-/// written); same disparities as wta_row. work: at least 3 * (W + kWtaPad) + kWtaPad int16. Returns false,
-/// doing nothing, when the AVX-512 uint8 kernel does not apply or D > 64.
+/// pass_row(st, y, sin, row) then wta_row(row, ...) fused: the sums are consumed per pixel (in registers for
+/// D <= 64, else from a one-pixel scratch; no row written); same disparities as wta_row, any D. work: at least
+/// wta_work_size(W, D) int16. Returns false, doing nothing, when the AVX-512 uint8 kernel does not apply.
 bool pass_row_wta(PassState& st, int y, const int16_t* sin, const WtaParams& p, float* disp, int16_t* work);
+/// int16 work space of pass_row_wta: three padded arrays of W, then a 64-byte aligned pixel scratch of D.
+inline std::size_t wta_work_size(int W, int D) {
+  return 4 * (std::size_t(W) + kWtaPad) + std::size_t(D) + 2 * kWtaPad;
+}
 
 /// Hamming costs of one row: cost[x * D + k] = popcount(cl[x] ^ rev[W - 1 - x + k]).
 void hamming_row(const uint64_t* cl, const uint64_t* rev, int width, int ndisp, uint8_t* cost);
