@@ -17,6 +17,7 @@
 #include "../core/format.hpp"
 #include "holoscene/core/threads.hpp"
 #include "sgm_kernels.hpp"
+#include "sgm_stages.hpp"
 
 namespace holoscene::stereo {
 
@@ -99,6 +100,11 @@ struct SGM::Workspace {
   cv::Mat wta;                   // winner-take-all output when it is not the result (median on)
   std::unique_ptr<detail::PassState> fwd, bwd;
   std::vector<int16_t> row0, row1, work0, work1;
+  // passes split by direction (4 or 8 threads): one state per stage, ring of row slots (sums, costs)
+  std::vector<std::unique_ptr<detail::PassState>> stage_state[2];
+  std::vector<int16_t> ring_sums[2];
+  std::vector<uint8_t> ring_costs[2];
+  std::vector<uint64_t> ring_rev[2];
 };
 
 namespace {
@@ -202,15 +208,79 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
     fs->dst = filled.ptr<float>();
   }
 
-  // The whole pipeline runs as two workers with a blocking barrier: worker 0 owns the top half, worker 1
-  // the bottom half. Phase 1: census of its half and one pass over it (forward pass for the top, backward
-  // for the bottom), sums stored in S. Phase 2: each pass continues into the other half, adds the stored
-  // sums and runs the winner-take-all, so S is written once and read once. Then median, speckle labelling
-  // (bands joined at the seam) and filling, stage by stage. A blocking barrier (not OpenMP's spinning one)
-  // keeps a loaded machine from burning the waiting thread's time; with one thread the stages run in order.
-  const int nworkers = (holoscene::get_num_threads() >= 2 && H >= 2) ? 2 : 1;
-  const int mid = nworkers == 2 ? H / 2 : H;
+  // Two workers (or one) with a blocking barrier: worker 0 owns the top half, worker 1 the bottom half.
+  // Phase 1: census of its half and one pass over it (forward pass for the top, backward for the bottom), sums
+  // stored in S. Phase 2: each pass continues into the other half, adds the stored sums and runs the
+  // winner-take-all, so S is written once and read once. Then median, speckle labelling (bands joined at the
+  // seam) and filling, stage by stage. A blocking barrier (not OpenMP's spinning one) keeps a loaded machine
+  // from burning the waiting thread's time; with one thread the stages run in order.
+  // With 4 or more threads each pass is also split by direction into `stages` stage threads (2, or 4 for 8
+  // paths and 8+ threads; sgm_stages.hpp), which follow each other row by row through a ring of row slots:
+  // 2 * stages aggregation workers; the post-processing stays on two of them.
+  const int threads = holoscene::get_num_threads();
+  const int stages = H < 2 ? 1 : (threads >= 8 && params.paths == 8) ? 4 : (threads >= 4 ? 2 : 1);
+  const int nworkers = stages > 1 ? 2 * stages : (threads >= 2 && H >= 2) ? 2 : 1;
+  const int npost = std::min(nworkers, 2);
+  const int mid = npost == 2 ? H / 2 : H;
   holoscene::detail::Barrier barrier(nworkers);
+  holoscene::detail::Barrier post_barrier(npost);
+
+  constexpr int kSlots = 3;
+  std::unique_ptr<detail::StageProgress> progress[2];
+  int16_t* ring_sums[2] = {nullptr, nullptr};
+  uint8_t* ring_costs[2] = {nullptr, nullptr};
+  if (stages > 1) {
+    for (int p = 0; p < 2; ++p) {
+      const unsigned pass_mask = p == 0 ? (mask & 0xFu) : ((mask >> 4) & 0xFu);
+      const std::vector<unsigned> masks = detail::stage_masks(pass_mask, stages);
+      if (int(masks.size()) != stages) bad("internal: no split of the SGM pass into the stages asked");
+      auto& states = ws.stage_state[p];
+      if (states.size() < size_t(stages)) states.resize(stages);
+      for (int j = 0; j < stages; ++j) {
+        if (!states[j]) states[j] = std::make_unique<detail::PassState>(nullptr, img, W, H, D, pen, 1, 0u, max_cost);
+        detail::reset_census_pass(*states[j], cl, cr, dmin, img, W, H, D, pen, p == 0 ? +1 : -1, masks[j], max_cost);
+      }
+      int16_t* r = sized(ws.ring_sums[p], kSlots * rs + 32);
+      ring_sums[p] = r + ((64 - (reinterpret_cast<uintptr_t>(r) & 63u)) & 63u) / sizeof(int16_t);
+      ring_costs[p] = sized(ws.ring_costs[p], kSlots * rs);
+      sized(ws.ring_rev[p], size_t(W) + D);
+      progress[p] = std::make_unique<detail::StageProgress>(stages, kSlots);
+    }
+  }
+
+  // post-processing of the band [b0, b1) by post worker tid of npost
+  auto post_rows = [&](int tid, int b0, int b1) {
+    median_rows(b0, b1);
+    if (speckles) {
+      sl->label_rows(b0, b1);  // reads only the band, which this worker just wrote
+      post_barrier.wait();
+      if (tid == 0 && npost == 2) sl->merge_seam(mid);
+      post_barrier.wait();
+      sl->apply_rows(b0, b1, params.speckle_size);
+    }
+    if (fs) {
+      fs->mark_rows(b0, b1);
+      post_barrier.wait();
+      if (tid == 0) fs->prepare();
+      post_barrier.wait();
+      if (!fs->active()) return;
+      if (npost == 1) {
+        fs->scan(true);
+        fs->scan(false);
+      } else {
+        fs->scan(tid == 0);
+      }
+      post_barrier.wait();
+      fs->combine_rows(b0, b1);
+      post_barrier.wait();
+      if (fs->unreached.load()) {
+        if (tid == 0) fs->sweep();
+        post_barrier.wait();
+      }
+      fs->median_rows_filled(b0, b1);
+    }
+  };
+
   auto worker = [&](int tid) {
     const int y0 = tid == 0 ? 0 : mid, y1 = tid == 0 ? mid : H;
     int16_t* row = tid == 0 ? row0 : row1;
@@ -230,57 +300,79 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
       for (int y = mid - 1; y >= 0; --y) finish(bwd, y, row, work);
     }
     barrier.wait();
-    const int b0 = y0, b1 = nworkers == 1 ? H : y1;  // this worker's band
-    median_rows(b0, b1);
-    if (speckles) {
-      sl->label_rows(b0, b1);  // reads only the band, which this worker just wrote
-      barrier.wait();
-      if (tid == 0 && nworkers == 2) sl->merge_seam(mid);
-      barrier.wait();
-      sl->apply_rows(b0, b1, params.speckle_size);
-    }
-    if (fs) {
-      fs->mark_rows(b0, b1);
-      barrier.wait();
-      if (tid == 0) fs->prepare();
-      barrier.wait();
-      if (!fs->active()) return;
-      if (nworkers == 1) {
-        fs->scan(true);
-        fs->scan(false);
-      } else {
-        fs->scan(tid == 0);
-      }
-      barrier.wait();
-      fs->combine_rows(b0, b1);
-      barrier.wait();
-      if (fs->unreached.load()) {
-        if (tid == 0) fs->sweep();
-        barrier.wait();
-      }
-      fs->median_rows_filled(b0, b1);
-    }
+    post_rows(tid, y0, nworkers == 1 ? H : y1);
   };
+
+  // split passes: worker w runs stage w % stages of pass w / stages (0 forward, 1 backward)
+  auto stage_worker = [&](int w) {
+    const int p = w / stages, j = w % stages;
+    census_rows(int(int64_t(H) * w / nworkers), int(int64_t(H) * (w + 1) / nworkers));
+    barrier.wait();
+    detail::PassState& st = *ws.stage_state[p][j];
+    const bool last = j == stages - 1;
+    int16_t* row = p == 0 ? row0 : row1;  // the last stage's, where the fused kernels do not apply
+    int16_t* work = p == 0 ? work0 : work1;
+    uint64_t* rev = ws.ring_rev[p].data();
+    auto step = [&](int n, bool second) {  // the pass's n-th row; second: phase 2 (S holds the other pass)
+      const int y = p == 0 ? n : H - 1 - n;
+      progress[p]->wait_turn(j, n);
+      int16_t* slot = ring_sums[p] + size_t(n % kSlots) * rs;
+      uint8_t* costs = ring_costs[p] + size_t(n % kSlots) * rs;
+      if (j == 0) detail::hamming_cost_row(cl + size_t(y) * W, cr + size_t(y) * W, W, dmin, D, rev, costs);
+      st.cost_row = costs;
+      const int16_t* in = j > 0 ? slot : (second ? S + y * rs : nullptr);
+      if (!last) {
+        detail::pass_row(st, y, in, slot);
+      } else if (!second) {
+        detail::pass_row(st, y, in, slot);
+        detail::stream_copy(slot, S + y * rs, rs);
+      } else if (!detail::pass_row_wta(st, y, in, wp, wta_out.ptr<float>(y), work)) {
+        detail::pass_row(st, y, in, row);
+        detail::wta_row(row, W, D, wp, wta_out.ptr<float>(y), work);
+      }
+      progress[p]->finish(j, n);
+    };
+    const int first_rows = p == 0 ? mid : H - mid;  // phase 1: the top half (forward), the bottom (backward)
+    for (int n = 0; n < first_rows; ++n) step(n, false);
+    detail::stream_fence();
+    barrier.wait();
+    for (int n = first_rows; n < H; ++n) step(n, true);
+    barrier.wait();
+    if (w < npost) post_rows(w, w == 0 ? 0 : mid, w == 0 ? mid : H);
+  };
+
+  auto run_worker = [&](int w) { stages > 1 ? stage_worker(w) : worker(w); };
   if (nworkers == 1) {
     worker(0);
   } else {
     std::exception_ptr err;
-    std::thread helper([&] {
-      try {
-        worker(1);
-      } catch (...) {
-        err = std::current_exception();
-        barrier.abandon();
-      }
-    });
-    try {
-      worker(0);
-    } catch (...) {
+    std::mutex err_mutex;
+    auto abandon = [&] {
       barrier.abandon();
-      helper.join();
+      post_barrier.abandon();
+      for (auto& pr : progress)
+        if (pr) pr->abandon();
+    };
+    std::vector<std::thread> helpers;
+    helpers.reserve(nworkers - 1);
+    for (int w = 1; w < nworkers; ++w)
+      helpers.emplace_back([&, w] {
+        try {
+          run_worker(w);
+        } catch (...) {
+          std::lock_guard<std::mutex> lock(err_mutex);
+          if (!err) err = std::current_exception();
+          abandon();
+        }
+      });
+    try {
+      run_worker(0);
+    } catch (...) {
+      abandon();
+      for (auto& t : helpers) t.join();
       throw;
     }
-    helper.join();
+    for (auto& t : helpers) t.join();
     if (err) std::rethrow_exception(err);
   }
   if (fs && fs->active()) return filled;

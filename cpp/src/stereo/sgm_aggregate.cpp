@@ -306,7 +306,9 @@ void pass_row_narrow(PassState& st, int y, const uint8_t* crow, const int16_t* s
 
 const uint8_t* row_costs(PassState& st, int y) {
   const uint8_t* crow;
-  if (st.cost) {
+  if (st.cost_row) {
+    crow = st.cost_row;
+  } else if (st.cost) {
     crow = st.cost + size_t(y) * st.W * st.D;
   } else {
     // Matching costs of row y from the census images, computed here so they stay in cache.

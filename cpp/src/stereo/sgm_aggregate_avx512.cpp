@@ -5,6 +5,7 @@
 #include <climits>
 #include <cstdlib>
 #include <limits>
+#include <type_traits>
 
 #include "sgm_simd.hpp"
 #include "sgm_wta_avx512.hpp"
@@ -123,11 +124,15 @@ HOLOSCENE_AVX512 inline __m512i path_chunk(const uint8_t* l, uint8_t* o, __mmask
 // written): disp gets the row's disparities, work (see pass_row_wta) the left-right bookkeeping, which follows
 // the scan order (first minimal k on ties either way). With kRegH (D <= 64) the sums stay in registers; else
 // (any D) they go to a one-pixel scratch in L1 (after the three work arrays) instead of a row of W * D sums.
-template <bool kAdd, bool kDiag, bool kStream = false, bool kRegH = false, bool kWta = false>
-HOLOSCENE_AVX512 void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_t* crow, const int16_t* sin,
+// kDirs: the pass's local direction bits present (1 horizontal, 2 diagonal, 4 vertical, 8 anti-diagonal): 0xF and
+// 0x5 are the 8- and 4-path modes; the other subsets are the stages of a pass split between threads (sgm.cpp).
+template <bool kAdd, unsigned kDirs, bool kStream = false, bool kRegH = false, bool kWta = false>
+HOLOSCENE_AVX512 __attribute__((noinline)) void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_t* crow, const int16_t* sin,
                                                   int16_t* srow, const WtaParams* wp = nullptr,
                                                   float* disp = nullptr, int16_t* work = nullptr) {
+  constexpr bool kH = kDirs & 1u, kA = kDirs & 2u, kV = kDirs & 4u, kB = kDirs & 8u;
   static_assert(!kWta || (kAdd && !kStream), "kWta needs kAdd");
+  static_assert(!kRegH || kH, "kRegH needs the horizontal direction");
   const int W = st.W, D = st.D, Ds = st.Ds, s = st.sign;
   // winner-take-all state (kWta)
   const float wnan = std::numeric_limits<float>::quiet_NaN();
@@ -161,13 +166,17 @@ HOLOSCENE_AVX512 void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_
   uint8_t* zp = st.zeros8.data() + 1;
   uint8_t *pA = nullptr, *cA = nullptr, *pB = nullptr, *cB = nullptr;
   int16_t *mA = nullptr, *nA = nullptr, *mB = nullptr, *nB = nullptr;
-  uint8_t* pV = st.rowbuf8[1][pb].data();
-  uint8_t* cV = st.rowbuf8[1][cb].data();
-  int16_t* mV = st.rowmin[1][pb].data();
-  int16_t* nV = st.rowmin[1][cb].data();
-  if (kDiag) {
+  uint8_t *pV = nullptr, *cV = nullptr;
+  int16_t *mV = nullptr, *nV = nullptr;
+  if (kV) {
+    pV = st.rowbuf8[1][pb].data(), cV = st.rowbuf8[1][cb].data();
+    mV = st.rowmin[1][pb].data(), nV = st.rowmin[1][cb].data();
+  }
+  if (kA) {
     pA = st.rowbuf8[0][pb].data(), cA = st.rowbuf8[0][cb].data();
     mA = st.rowmin[0][pb].data(), nA = st.rowmin[0][cb].data();
+  }
+  if (kB) {
     pB = st.rowbuf8[2][pb].data(), cB = st.rowbuf8[2][cb].data();
     mB = st.rowmin[2][pb].data(), nB = st.rowmin[2][cb].data();
   }
@@ -193,19 +202,21 @@ HOLOSCENE_AVX512 void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_
     }
     const int ip = irow[x];
     // horizontal
-    uint8_t* oH = st.hbuf8[hb ^ 1].data() + 1;
+    uint8_t* oH = zp;
     const uint8_t* lH = zp;
     int mnH = 0, bH = 255;
-    if (i > 0) {
+    if (kH) oH = st.hbuf8[hb ^ 1].data() + 1;
+    if (kH && i > 0) {
       lH = st.hbuf8[hb].data() + 1;
       mnH = hmin;
       bH = std::min(mnH + p2t[std::abs(ip - int(irow[x - s]))], 255);
     }
     // vertical
-    uint8_t* oV = cV + size_t(x) * Ds + 1;
+    uint8_t* oV = zp;
     const uint8_t* lV = zp;
     int mnV = 0, bV = 255;
-    if (!first) {
+    if (kV) oV = cV + size_t(x) * Ds + 1;
+    if (kV && !first) {
       lV = pV + size_t(x) * Ds + 1;
       mnV = mV[x];
       bV = std::min(mnV + p2t[std::abs(ip - int(iprev[x]))], 255);
@@ -214,16 +225,16 @@ HOLOSCENE_AVX512 void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_
     uint8_t *oA = zp, *oB = zp;
     const uint8_t *lA = zp, *lB = zp;
     int mnA = 0, bA = 255, mnB = 0, bB = 255;
-    if (kDiag) {
-      oA = cA + size_t(x) * Ds + 1;
-      oB = cB + size_t(x) * Ds + 1;
+    {
+      if (kA) oA = cA + size_t(x) * Ds + 1;
+      if (kB) oB = cB + size_t(x) * Ds + 1;
       const int xa = x - s, xb = x + s;
-      if (!first && xa >= 0 && xa < W) {
+      if (kA && !first && xa >= 0 && xa < W) {
         lA = pA + size_t(xa) * Ds + 1;
         mnA = mA[xa];
         bA = std::min(mnA + p2t[std::abs(ip - int(iprev[xa]))], 255);
       }
-      if (!first && xb >= 0 && xb < W) {
+      if (kB && !first && xb >= 0 && xb < W) {
         lB = pB + size_t(xb) * Ds + 1;
         mnB = mB[xb];
         bB = std::min(mnB + p2t[std::abs(ip - int(iprev[xb]))], 255);
@@ -238,8 +249,9 @@ HOLOSCENE_AVX512 void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_
     for (int d = 0; d < D; d += 64) {
       const __mmask64 m = lanes64(D - d);
       const __m512i cd = _mm512_maskz_loadu_epi8(m, c + d);
-      __m512i vH;
-      if (kRegH) {
+      __m512i vH = ff, vV = ff;
+      if (!kH) {
+      } else if (kRegH) {
         // up[d] = prev[d - 1], dn[d] = prev[d + 1]; beyond the ends: hfill / the big8 lanes >= D of hprev
         const __m512i up = _mm512_alignr_epi8(hprev, _mm512_permutex2var_epi64(hprev, idx_up, hfill), 15);
         const __m512i dn = _mm512_alignr_epi8(_mm512_permutex2var_epi64(hprev, idx_dn, hfill), hprev, 1);
@@ -251,23 +263,33 @@ HOLOSCENE_AVX512 void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_
       } else {
         vH = path_chunk(lH + d, oH + d, m, cd, p1v, bHv, mHv);
       }
-      const __m512i vV = path_chunk(lV + d, oV + d, m, cd, p1v, bVv, mVv);
-      minH = _mm512_mask_min_epu8(minH, m, minH, vH);
-      minV = _mm512_mask_min_epu8(minV, m, minV, vV);
-      // widen and sum into int16
-      __m512i s0 = _mm512_add_epi16(_mm512_cvtepu8_epi16(_mm512_castsi512_si256(vH)),
-                                    _mm512_cvtepu8_epi16(_mm512_castsi512_si256(vV)));
-      __m512i s1 = _mm512_add_epi16(_mm512_cvtepu8_epi16(_mm512_extracti64x4_epi64(vH, 1)),
-                                    _mm512_cvtepu8_epi16(_mm512_extracti64x4_epi64(vV, 1)));
-      if (kDiag) {
-        const __m512i vA = path_chunk(lA + d, oA + d, m, cd, p1v, bAv, mAv);
-        const __m512i vB = path_chunk(lB + d, oB + d, m, cd, p1v, bBv, mBv);
-        minA = _mm512_mask_min_epu8(minA, m, minA, vA);
-        minB = _mm512_mask_min_epu8(minB, m, minB, vB);
+      if (kV) vV = path_chunk(lV + d, oV + d, m, cd, p1v, bVv, mVv);
+      if (kH) minH = _mm512_mask_min_epu8(minH, m, minH, vH);
+      if (kV) minV = _mm512_mask_min_epu8(minV, m, minV, vV);
+      // widen and sum into int16 (pairs first, as the 8- and 4-path modes were measured)
+      __m512i s0 = _mm512_setzero_si512(), s1 = _mm512_setzero_si512();
+      if (kH && kV) {
+        s0 = _mm512_add_epi16(_mm512_cvtepu8_epi16(_mm512_castsi512_si256(vH)),
+                              _mm512_cvtepu8_epi16(_mm512_castsi512_si256(vV)));
+        s1 = _mm512_add_epi16(_mm512_cvtepu8_epi16(_mm512_extracti64x4_epi64(vH, 1)),
+                              _mm512_cvtepu8_epi16(_mm512_extracti64x4_epi64(vV, 1)));
+      } else if (kH || kV) {
+        const __m512i v = kH ? vH : vV;
+        s0 = _mm512_cvtepu8_epi16(_mm512_castsi512_si256(v));
+        s1 = _mm512_cvtepu8_epi16(_mm512_extracti64x4_epi64(v, 1));
+      }
+      __m512i vA = ff, vB = ff;
+      if (kA) vA = path_chunk(lA + d, oA + d, m, cd, p1v, bAv, mAv), minA = _mm512_mask_min_epu8(minA, m, minA, vA);
+      if (kB) vB = path_chunk(lB + d, oB + d, m, cd, p1v, bBv, mBv), minB = _mm512_mask_min_epu8(minB, m, minB, vB);
+      if (kA && kB) {
         s0 = _mm512_add_epi16(s0, _mm512_add_epi16(_mm512_cvtepu8_epi16(_mm512_castsi512_si256(vA)),
                                                    _mm512_cvtepu8_epi16(_mm512_castsi512_si256(vB))));
         s1 = _mm512_add_epi16(s1, _mm512_add_epi16(_mm512_cvtepu8_epi16(_mm512_extracti64x4_epi64(vA, 1)),
                                                    _mm512_cvtepu8_epi16(_mm512_extracti64x4_epi64(vB, 1))));
+      } else if (kA || kB) {
+        const __m512i v = kA ? vA : vB;
+        s0 = _mm512_add_epi16(s0, _mm512_cvtepu8_epi16(_mm512_castsi512_si256(v)));
+        s1 = _mm512_add_epi16(s1, _mm512_cvtepu8_epi16(_mm512_extracti64x4_epi64(v, 1)));
       }
       const int n = std::min(64, D - d);
       const __mmask32 m0 = n >= 32 ? ~__mmask32(0) : __mmask32((1u << n) - 1u);
@@ -337,13 +359,10 @@ HOLOSCENE_AVX512 void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_
     if (kWta && !kRegH) wta_pixel_any(px, D, W, x, s, wmin, wdmin, wuniq, wlr, wsub, mr, ir, disp, best);
     int mins[4];
     hmin4_epu8(minH, minV, minA, minB, mins);
-    hmin = mins[0];
-    hb ^= 1;
-    nV[x] = int16_t(mins[1]);
-    if (kDiag) {
-      nA[x] = int16_t(mins[2]);
-      nB[x] = int16_t(mins[3]);
-    }
+    if (kH) hmin = mins[0], hb ^= 1;
+    if (kV) nV[x] = int16_t(mins[1]);
+    if (kA) nA[x] = int16_t(mins[2]);
+    if (kB) nB[x] = int16_t(mins[3]);
   }
   st.cur ^= 1;
   if (kWta && wlr >= 0)
@@ -355,57 +374,71 @@ HOLOSCENE_AVX512 void pass_row_u8_avx512_impl(PassState& st, int y, const uint8_
     }
 }
 
+// Every kernel variant stays a function of its own (noinline on the kernel): GCC inlining two variants into one
+// dispatching function gave other, not faster code.
+template <unsigned kDirs>
+void dispatch_plain(PassState& st, int y, const uint8_t* crow, const int16_t* sin, int16_t* sout) {
+  constexpr bool kH = kDirs & 1u;
+  const bool reg = kH && st.D <= 64;
+  if (sin)
+    reg ? pass_row_u8_avx512_impl<true, kDirs, false, kH>(st, y, crow, sin, sout)
+        : pass_row_u8_avx512_impl<true, kDirs>(st, y, crow, sin, sout);
+  else
+    reg ? pass_row_u8_avx512_impl<false, kDirs, false, kH>(st, y, crow, sin, sout)
+        : pass_row_u8_avx512_impl<false, kDirs>(st, y, crow, sin, sout);
+}
+
+template <unsigned kDirs>
+void dispatch_stream(PassState& st, int y, const uint8_t* crow, int16_t* dst) {
+  constexpr bool kH = kDirs & 1u;
+  st.D <= 64 && kH ? pass_row_u8_avx512_impl<false, kDirs, true, kH>(st, y, crow, nullptr, dst)
+                   : pass_row_u8_avx512_impl<false, kDirs, true>(st, y, crow, nullptr, dst);
+}
+
+template <unsigned kDirs>
+void dispatch_wta(PassState& st, int y, const uint8_t* crow, const int16_t* sin, const WtaParams& p, float* disp,
+                  int16_t* work) {
+  constexpr bool kH = kDirs & 1u;
+  st.D <= 64 && kH ? pass_row_u8_avx512_impl<true, kDirs, false, kH, true>(st, y, crow, sin, nullptr, &p, disp, work)
+                   : pass_row_u8_avx512_impl<true, kDirs, false, false, true>(st, y, crow, sin, nullptr, &p, disp, work);
+}
+
+/// Calls f.template operator()<kDirs>() for the kernel's masks: the 8- and 4-path modes (0xF, 0x5) and the
+/// direction subsets of a pass split between threads (sgm.cpp). False for any other mask.
+template <class F>
+bool with_mask(unsigned mask, F&& f) {
+  switch (mask) {
+    case 0xFu: f(std::integral_constant<unsigned, 0xFu>()); return true;
+    case 0x5u: f(std::integral_constant<unsigned, 0x5u>()); return true;
+    case 0xAu: f(std::integral_constant<unsigned, 0xAu>()); return true;
+    case 0x1u: f(std::integral_constant<unsigned, 0x1u>()); return true;
+    case 0x2u: f(std::integral_constant<unsigned, 0x2u>()); return true;
+    case 0x4u: f(std::integral_constant<unsigned, 0x4u>()); return true;
+    case 0x8u: f(std::integral_constant<unsigned, 0x8u>()); return true;
+    default: return false;
+  }
+}
+
+bool avx512_pass_applies(const PassState& st) {
+  return cpu_has_avx512() && st.narrow && !st.disable_avx512 &&
+         with_mask(st.mask, [](auto) {});
+}
+
 }  // namespace
 
-// The dispatches below are written out on purpose: a shared template choosing kRegH made GCC inline both kernel
-// variants into one function (other code, no measurable gain), so the measured code stays as it is.
 bool pass_row_u8_avx512(PassState& st, int y, const uint8_t* crow, const int16_t* sin, int16_t* sout) {
-  if (!cpu_has_avx512() || !st.narrow || st.disable_avx512 || (st.mask != 0xFu && st.mask != 0x5u)) return false;
-  const bool diag = st.mask == 0xFu;
-  const bool reg = st.D <= 64;
-  if (sin) {
-    if (diag)
-      reg ? pass_row_u8_avx512_impl<true, true, false, true>(st, y, crow, sin, sout)
-          : pass_row_u8_avx512_impl<true, true>(st, y, crow, sin, sout);
-    else
-      reg ? pass_row_u8_avx512_impl<true, false, false, true>(st, y, crow, sin, sout)
-          : pass_row_u8_avx512_impl<true, false>(st, y, crow, sin, sout);
-  } else {
-    if (diag)
-      reg ? pass_row_u8_avx512_impl<false, true, false, true>(st, y, crow, sin, sout)
-          : pass_row_u8_avx512_impl<false, true>(st, y, crow, sin, sout);
-    else
-      reg ? pass_row_u8_avx512_impl<false, false, false, true>(st, y, crow, sin, sout)
-          : pass_row_u8_avx512_impl<false, false>(st, y, crow, sin, sout);
-  }
-  return true;
+  if (!avx512_pass_applies(st)) return false;
+  return with_mask(st.mask, [&](auto dirs) { dispatch_plain<decltype(dirs)::value>(st, y, crow, sin, sout); });
 }
 #else
 bool pass_row_u8_avx512(PassState&, int, const uint8_t*, const int16_t*, int16_t*) { return false; }
 #endif
 
-namespace {
-
-#if HOLOSCENE_X86_KERNELS
-bool avx512_pass_applies(const PassState& st) {
-  return cpu_has_avx512() && st.narrow && !st.disable_avx512 && (st.mask == 0xFu || st.mask == 0x5u);
-}
-#endif
-
-}  // namespace
-
 bool pass_row_stream(PassState& st, int y, int16_t* dst) {
 #if HOLOSCENE_X86_KERNELS
   if (!avx512_pass_applies(st) || st.D % 32 != 0 || (reinterpret_cast<uintptr_t>(dst) & 63u)) return false;
   const uint8_t* crow = row_costs(st, y);
-  const bool reg = st.D <= 64;
-  if (st.mask == 0xFu)
-    reg ? pass_row_u8_avx512_impl<false, true, true, true>(st, y, crow, nullptr, dst)
-        : pass_row_u8_avx512_impl<false, true, true>(st, y, crow, nullptr, dst);
-  else
-    reg ? pass_row_u8_avx512_impl<false, false, true, true>(st, y, crow, nullptr, dst)
-        : pass_row_u8_avx512_impl<false, false, true>(st, y, crow, nullptr, dst);
-  return true;
+  return with_mask(st.mask, [&](auto dirs) { dispatch_stream<decltype(dirs)::value>(st, y, crow, dst); });
 #else
   (void)st, (void)y, (void)dst;
   return false;
@@ -416,17 +449,7 @@ bool pass_row_wta(PassState& st, int y, const int16_t* sin, const WtaParams& p, 
 #if HOLOSCENE_X86_KERNELS
   if (!avx512_pass_applies(st)) return false;
   const uint8_t* crow = row_costs(st, y);
-  if (st.D <= 64) {
-    if (st.mask == 0xFu)
-      pass_row_u8_avx512_impl<true, true, false, true, true>(st, y, crow, sin, nullptr, &p, disp, work);
-    else
-      pass_row_u8_avx512_impl<true, false, false, true, true>(st, y, crow, sin, nullptr, &p, disp, work);
-  } else if (st.mask == 0xFu) {
-    pass_row_u8_avx512_impl<true, true, false, false, true>(st, y, crow, sin, nullptr, &p, disp, work);
-  } else {
-    pass_row_u8_avx512_impl<true, false, false, false, true>(st, y, crow, sin, nullptr, &p, disp, work);
-  }
-  return true;
+  return with_mask(st.mask, [&](auto dirs) { dispatch_wta<decltype(dirs)::value>(st, y, crow, sin, p, disp, work); });
 #else
   (void)st, (void)y, (void)sin, (void)p, (void)disp, (void)work;
   return false;

@@ -89,6 +89,7 @@ struct PassState {
   int cur = 0;
   bool started = false;
   bool disable_avx512 = false;        // tests: force the auto-vectorised kernel
+  const uint8_t* cost_row = nullptr;  // if set: the matching costs of the next row (a split pass shares them)
 
   PassState(const uint8_t* cost_, const uint8_t* img_, int W_, int H_, int D_, const Penalties& pen_, int sign_,
             unsigned mask_, int max_cost) {
@@ -103,6 +104,7 @@ struct PassState {
     cur = 0;
     started = false;
     disable_avx512 = false;
+    cost_row = nullptr;
     int p2max = 0;
     for (int g = 0; g < 256; ++g) p2max = p2max > pen.p2_table[g] ? p2max : pen.p2_table[g];
     narrow = pen.p1 + p2max + max_cost <= 255;
@@ -149,7 +151,8 @@ inline PassState make_census_pass(const uint64_t* cl, const uint64_t* cr, int dm
   return st;
 }
 
-/// Matching costs of row y (W * D): the cost volume's row, or computed from the census images into st.costrow.
+/// Matching costs of row y (W * D): st.cost_row if set, the cost volume's row, or computed from the census images
+/// into st.costrow.
 const uint8_t* row_costs(PassState& st, int y);
 
 /// How many pixels ahead (in scan order) the aggregation kernels prefetch the other pass's sums.
