@@ -480,3 +480,73 @@ TEST(StereoSGM, RecoversConstantShiftAndRejectsBadInput) {
   EXPECT_THROW(compute_disparity(left, cv::Mat(H, W - 1, CV_8UC1, cv::Scalar(0)), p), std::invalid_argument);
   EXPECT_THROW(compute_disparity(cv::Mat(H, W, CV_16UC1), cv::Mat(H, W, CV_16UC1), p), std::invalid_argument);
 }
+
+// The whole pipeline (fused AVX-512 kernels where the CPU has them, passes split between 2 * stages threads)
+// gives, for every thread count, exactly the disparities of the generic path: census, cost volume, portable
+// aggregation (aggregate with allow_avx512 = false) and the scalar winner-take-all, for wide and narrow
+// disparity ranges (min_disparity != 0 too), both path counts and both path-cost widths.
+TEST(StereoSGM, EveryThreadCountMatchesGenericPath) {
+  struct RCase { int w, h, dmin, dmax, paths, p2; };
+  const RCase cases[] = {{90, 13, 0, 64, 8, 90}, {130, 11, -13, 87, 8, 90}, {150, 9, 5, 133, 4, 90},
+                         {280, 7, 0, 256, 8, 90}, {120, 8, -40, 60, 8, 300}, {100, 12, 3, 40, 4, 300}};
+  unsigned seed = 701;
+  for (const auto& c : cases) {
+    const auto tex = random_image(c.w + 64, c.h, seed++);
+    cv::Mat left(c.h, c.w, CV_8UC1), right(c.h, c.w, CV_8UC1);
+    const auto noise = random_image(c.w, c.h, seed++, 4);
+    for (int y = 0; y < c.h; ++y)
+      for (int x = 0; x < c.w; ++x) {
+        left.at<uint8_t>(y, x) = tex[size_t(y) * (c.w + 64) + x + 32];
+        right.at<uint8_t>(y, x) = uint8_t(std::min(255, tex[size_t(y) * (c.w + 64) + x + 32 + 9] + noise[y * c.w + x] / 85));
+      }
+    SGMParams p;
+    p.min_disparity = c.dmin;
+    p.max_disparity = c.dmax;
+    p.paths = c.paths;
+    p.p2 = c.p2;
+    p.median = 0;
+    p.speckle_size = 0;
+    const int W = c.w, H = c.h, D = c.dmax - c.dmin;
+    // generic path
+    std::vector<uint64_t> cl(size_t(W) * H), cr(size_t(W) * H);
+    census(left.ptr<uint8_t>(), W, H, p.census_width, p.census_height, cl.data());
+    census(right.ptr<uint8_t>(), W, H, p.census_width, p.census_height, cr.data());
+    std::vector<uint8_t> cost(size_t(W) * H * D);
+    hamming_cost(cl.data(), cr.data(), W, H, c.dmin, D, cost.data());
+    const Penalties pen = make_penalties(p.p1, p.p2, p.p2_gamma);
+    const auto S = aggregate(cost.data(), left.ptr<uint8_t>(), W, H, D, pen, c.paths == 8 ? kMask8 : kMask4,
+                             p.census_width * p.census_height - 1, false);
+    WtaParams wp;
+    wp.dmin = p.min_disparity, wp.uniqueness = p.uniqueness, wp.lr_max_diff = p.lr_max_diff, wp.subpixel = p.subpixel;
+    std::vector<float> want(size_t(W) * H);
+    std::vector<int16_t> work(3 * size_t(W));
+    for (int y = 0; y < H; ++y) wta_row_scalar(S.data() + size_t(y) * W * D, W, D, wp, want.data() + y * W, work.data());
+    for (int threads : {1, 2, 3, 4, 8}) {
+      holoscene::set_num_threads(threads);
+      for (bool fill : {false, true}) {
+        p.fill = fill;
+        const cv::Mat d = SGM(p).compute(left, right);
+        if (fill) {
+          if (threads == 1) continue;
+          holoscene::set_num_threads(1);
+          const cv::Mat d1 = SGM(p).compute(left, right);
+          holoscene::set_num_threads(threads);
+          ASSERT_EQ(cv::norm(d, d1, cv::NORM_INF), 0.0) << "fill, threads " << threads;
+          continue;
+        }
+        int valid = 0;
+        for (int y = 0; y < H; ++y)
+          for (int x = 0; x < W; ++x) {
+            const float g = d.at<float>(y, x), w = want[size_t(y) * W + x];
+            valid += !std::isnan(w);
+            if (std::isnan(w))
+              ASSERT_TRUE(std::isnan(g)) << "threads " << threads << " D " << D << " at " << x << "," << y;
+            else
+              ASSERT_EQ(g, w) << "threads " << threads << " D " << D << " at " << x << "," << y;
+          }
+        EXPECT_GT(valid, W * H / 4) << "D " << D;  // a real test: most pixels valid
+      }
+    }
+  }
+  holoscene::set_num_threads(0);
+}
