@@ -14,7 +14,11 @@ Reported: ms per scan (median and min over the rounds), the speed ratios, and th
 occupied/free classification on the cells observed by both maps (pyoctomap's tree is written to .bt and
 read back through holoscene.grid.OctoMap3D for a vectorised query: this also checks .bt compatibility).
 
-    python3 benchmarks/grid_vs_octomap.py [--log PATH] [--resolution 0.05] [--repeats 5]
+    python3 benchmarks/grid_vs_octomap.py [--log PATH] [--resolution 0.05] [--repeats 5] [--beam-step K]
+        [--max-range M]
+
+--beam-step K keeps every K-th beam of each scan, --max-range M drops the returns at M m or beyond (both maps
+alike): the scaling table of BENCHMARKS.md (cost against beams per scan and range).
 """
 from __future__ import annotations
 
@@ -104,17 +108,26 @@ def main(argv=None) -> int:
     ap.add_argument("--log", type=Path, default=DEFAULT_LOG)
     ap.add_argument("--resolution", type=float, default=0.05)
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--beam-step", type=int, default=1, help="keep every K-th beam of each scan")
+    ap.add_argument("--max-range", type=float, default=None, help="drop returns at or beyond this range (m)")
     args = ap.parse_args(argv)
+    if args.beam_step < 1:
+        ap.error(f"--beam-step must be >= 1, got {args.beam_step}")
     res = args.resolution
     holoscene.set_num_threads(1)
 
     scans, max_range, reader = load_scans(args.log)
+    scans = [(r[::args.beam_step], a[::args.beam_step], T) for r, a, T in scans]
+    if args.max_range is not None:
+        max_range = min(max_range, args.max_range)
     origin, size = grid_geometry(scans, max_range, res)
     z = res / 2
     clouds = clouds_for_octomap(scans, max_range, z)
     model = SensorModel(prob_hit=0.7, prob_miss=0.4, clamp_min=0.1192, clamp_max=0.971)
     n_beams = sum(len(r) for r, _, _ in scans)
-    print(f"log: {args.log.name} ({reader}): {len(scans)} scans, {n_beams} beams, max range {max_range:g} m, "
+    mean_len = float(np.mean(np.concatenate([r[r < max_range] for r, _, _ in scans])))
+    print(f"log: {args.log.name} ({reader}): {len(scans)} scans, {n_beams} beams (step {args.beam_step}), "
+          f"max range {max_range:g} m (mean return {mean_len:.1f} m), "
           f"grid {size[0]:.1f} x {size[1]:.1f} m at {res * 100:g} cm")
 
     # Interleaved rounds: in each round holoscene, pyoctomap and the Debian OctoMap each insert the whole log

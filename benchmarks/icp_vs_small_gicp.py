@@ -7,7 +7,9 @@ ICP ('ICP' in small_gicp). Timing covers everything from the raw points to the r
 Reported: median ms per pair over several runs, the ratio, and the per-pair difference of the transforms.
 Also: holoscene point-to-line per pair, and the laser-map pipeline's ms per scan on the same log.
 
-    python3 benchmarks/icp_vs_small_gicp.py [--log LOG] [--repeats 7]
+    python3 benchmarks/icp_vs_small_gicp.py [--log LOG] [--repeats 7] [--beam-step K] [--no-laser-map]
+
+--beam-step K keeps every K-th beam of each scan (points per scan for the scaling table of BENCHMARKS.md).
 """
 from __future__ import annotations
 
@@ -69,14 +71,19 @@ def main() -> int:
     ap.add_argument("--max-iterations", type=int, default=100)
     ap.add_argument("--eps-translation", type=float, default=1e-4)
     ap.add_argument("--eps-rotation", type=float, default=1e-4)
+    ap.add_argument("--beam-step", type=int, default=1, help="keep every K-th beam of each scan")
+    ap.add_argument("--no-laser-map", action="store_true", help="skip the laser-map pipeline timing")
     args = ap.parse_args()
+    if args.beam_step < 1:
+        ap.error(f"--beam-step must be >= 1, got {args.beam_step}")
 
     import small_gicp as sg
 
     holoscene.set_num_threads(1)
     log = read_carmen(args.log)
     max_range = log.max_range or 80.0
-    pts = [scan_to_points(s.ranges, s.angles, max_range, 0.05) for s in log.scans]
+    k = args.beam_step
+    pts = [scan_to_points(np.asarray(s.ranges)[::k], np.asarray(s.angles)[::k], max_range, 0.05) for s in log.scans]
     pts3 = [np.ascontiguousarray(np.c_[p, np.zeros(len(p))]) for p in pts]
     L = [se2(*s.laser_pose) for s in log.scans]
     pairs = [(i - 1, i) for i in range(1, len(pts))]
@@ -132,10 +139,10 @@ def main() -> int:
     # laser-map pipeline on the same log
     from holoscene.pipelines.laser_map import LaserMapConfig, run_laser_map
 
-    lm = [run_laser_map(log, None, LaserMapConfig(), progress=False) for _ in range(3)]
-    lm_ms = statistics.median(r.ms_per_scan for r in lm)
-    lm_odo = statistics.median(r.ms_odometry for r in lm)
-    lm_map = statistics.median(r.ms_mapping for r in lm)
+    lm = [] if args.no_laser_map else [run_laser_map(log, None, LaserMapConfig(), progress=False) for _ in range(3)]
+    lm_ms = statistics.median(r.ms_per_scan for r in lm) if lm else float("nan")
+    lm_odo = statistics.median(r.ms_odometry for r in lm) if lm else float("nan")
+    lm_map = statistics.median(r.ms_mapping for r in lm) if lm else float("nan")
 
     n = len(pairs)
     print(f"# icp2d vs small_gicp {_sg_version()} — {Path(args.log).name}, "

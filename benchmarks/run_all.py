@@ -14,8 +14,8 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-BENCHMARKS = ["stereo_middlebury", "stereo_sim_street", "grid_vs_octomap", "icp_vs_small_gicp", "apriltag_indoor",
-              "sim_raycast"]
+BENCHMARKS = ["stereo_middlebury", "stereo_scaling", "stereo_sim_street", "grid_vs_octomap", "icp_vs_small_gicp",
+              "apriltag_indoor", "sim_raycast"]
 
 
 def main() -> int:
