@@ -77,10 +77,10 @@ class SGM:
     """Semi-Global Matching stereo matcher.
 
     ``SGM(max_disparity=128, min_disparity=0, paths=8, ...)`` takes the fields of :class:`SGMConfig`, in its
-    order or by keyword (or use :meth:`from_config`). :meth:`compute` releases the GIL and runs on
-    ``min(2, holoscene.get_num_threads())`` threads (the forward and backward aggregation passes are SGM's two
-    independent tasks); the result does not depend on the thread count. The matcher keeps its buffers between
-    calls of one image size; calls on one matcher from several threads are serialised.
+    order or by keyword (or use :meth:`from_config`). :meth:`compute` releases the GIL and runs on 1, 2, 4 or 8
+    of ``holoscene.get_num_threads()`` threads (the forward and backward passes, each split by direction from 4
+    threads on; docs/stereo_performance.md); the result does not depend on the thread count. The matcher keeps
+    its buffers between calls of one image size; calls on one matcher from several threads are serialised.
     """
 
     def __init__(self, *args: Any, **fields: Any) -> None:

@@ -66,9 +66,10 @@ struct SGMParams {
 
 /// Computes the disparity of `left` against `right` (both CV_8UC1 or both CV_8UC3 (RGB order), same size).
 /// Returns a CV_32FC1 image of the size of `left`; invalid pixels are NaN.
-/// Runs on min(2, holoscene::get_num_threads()) threads: the forward and the backward aggregation pass are the
-/// two independent tasks of SGM (census, median, speckles and filling are split between the same two workers);
-/// results do not depend on the thread count. Throws std::invalid_argument on bad input.
+/// Threads (holoscene::get_num_threads()): 1; 2 (the forward and the backward aggregation pass, SGM's two
+/// independent tasks); 4 (each pass split by direction into two stage threads); 8 paths and 8+ threads: 8
+/// (four stages per pass). Census is split between all workers; median, speckles and filling between two.
+/// Results do not depend on the thread count. Throws std::invalid_argument on bad input.
 cv::Mat compute_disparity(const cv::Mat& left, const cv::Mat& right, const SGMParams& params);
 
 /// Semi-Global Matching stereo matcher holding its parameters and its working buffers (reused between
