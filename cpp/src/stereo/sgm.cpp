@@ -324,8 +324,10 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
       if (!last) {
         detail::pass_row(st, y, in, slot);
       } else if (!second) {
-        detail::pass_row(st, y, in, slot);
-        detail::stream_copy(slot, S + y * rs, rs);
+        if (!detail::pass_row_stream(st, y, S + y * rs, in)) {
+          detail::pass_row(st, y, in, slot);
+          detail::stream_copy(slot, S + y * rs, rs);
+        }
       } else if (!detail::pass_row_wta(st, y, in, wp, wta_out.ptr<float>(y), work)) {
         detail::pass_row(st, y, in, row);
         detail::wta_row(row, W, D, wp, wta_out.ptr<float>(y), work);

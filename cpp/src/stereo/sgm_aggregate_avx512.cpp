@@ -115,7 +115,7 @@ HOLOSCENE_AVX512 inline __m512i path_chunk(const uint8_t* l, uint8_t* o, __mmask
   return v;
 }
 
-// kStream (only with !kAdd): srow is 64-byte aligned and D % 32 == 0, so every int16 chunk of the sums is a
+// kStream: srow is 64-byte aligned and D % 32 == 0, so every int16 chunk of the sums is a
 // whole cache line, written with non-temporal stores (straight to the volume, no read-for-ownership).
 // kRegH (D <= 64): the horizontal path's previous vector stays in a register, its d -+ 1 neighbours made by
 // lane shifts (sentinels as in the buffer: 0 at a path's start, big8 after), instead of reloading at +-1
@@ -389,10 +389,15 @@ void dispatch_plain(PassState& st, int y, const uint8_t* crow, const int16_t* si
 }
 
 template <unsigned kDirs>
-void dispatch_stream(PassState& st, int y, const uint8_t* crow, int16_t* dst) {
+void dispatch_stream(PassState& st, int y, const uint8_t* crow, const int16_t* sin, int16_t* dst) {
   constexpr bool kH = kDirs & 1u;
-  st.D <= 64 && kH ? pass_row_u8_avx512_impl<false, kDirs, true, kH>(st, y, crow, nullptr, dst)
-                   : pass_row_u8_avx512_impl<false, kDirs, true>(st, y, crow, nullptr, dst);
+  const bool reg = kH && st.D <= 64;
+  if (sin)  // the last stage of a split pass: adds the earlier stages' partial sums (a cached ring slot)
+    reg ? pass_row_u8_avx512_impl<true, kDirs, true, kH>(st, y, crow, sin, dst)
+        : pass_row_u8_avx512_impl<true, kDirs, true>(st, y, crow, sin, dst);
+  else
+    reg ? pass_row_u8_avx512_impl<false, kDirs, true, kH>(st, y, crow, nullptr, dst)
+        : pass_row_u8_avx512_impl<false, kDirs, true>(st, y, crow, nullptr, dst);
 }
 
 template <unsigned kDirs>
@@ -434,13 +439,13 @@ bool pass_row_u8_avx512(PassState& st, int y, const uint8_t* crow, const int16_t
 bool pass_row_u8_avx512(PassState&, int, const uint8_t*, const int16_t*, int16_t*) { return false; }
 #endif
 
-bool pass_row_stream(PassState& st, int y, int16_t* dst) {
+bool pass_row_stream(PassState& st, int y, int16_t* dst, const int16_t* sin) {
 #if HOLOSCENE_X86_KERNELS
   if (!avx512_pass_applies(st) || st.D % 32 != 0 || (reinterpret_cast<uintptr_t>(dst) & 63u)) return false;
   const uint8_t* crow = row_costs(st, y);
-  return with_mask(st.mask, [&](auto dirs) { dispatch_stream<decltype(dirs)::value>(st, y, crow, dst); });
+  return with_mask(st.mask, [&](auto dirs) { dispatch_stream<decltype(dirs)::value>(st, y, crow, sin, dst); });
 #else
-  (void)st, (void)y, (void)dst;
+  (void)st, (void)y, (void)dst, (void)sin;
   return false;
 #endif
 }

@@ -168,11 +168,11 @@ void pass_row(PassState& st, int y, const int16_t* sin, int16_t* sout);
 /// does not apply (CPU, variant, mask or disable_avx512), then pass_row uses the portable kernel.
 bool pass_row_u8_avx512(PassState& st, int y, const uint8_t* crow, const int16_t* sin, int16_t* sout);
 
-/// pass_row(st, y, nullptr, dst) written with non-temporal stores straight into dst (a row of the big
-/// volume, no cached copy). Returns false, doing nothing, when the AVX-512 uint8 kernel does not apply or
-/// dst is not 64-byte aligned or D % 32 != 0; then use pass_row into a cached row and stream_copy.
-/// Call stream_fence() before another thread reads dst.
-bool pass_row_stream(PassState& st, int y, int16_t* dst);
+/// pass_row(st, y, sin, dst) (sin: null or a cached row, not dst) written with non-temporal stores straight
+/// into dst (a row of the big volume, no cached copy). Returns false, doing nothing, when the AVX-512 uint8
+/// kernel does not apply or dst is not 64-byte aligned or D % 32 != 0; then use pass_row into a cached row and
+/// stream_copy. Call stream_fence() before another thread reads dst.
+bool pass_row_stream(PassState& st, int y, int16_t* dst, const int16_t* sin = nullptr);
 
 /// Copies n int16 to dst with non-temporal stores (no read-for-ownership of the big volume).
 void stream_copy(const int16_t* src, int16_t* dst, std::size_t n);

@@ -38,7 +38,7 @@ class StageProgress {
       if (stage == 0 && done_[last].load(std::memory_order_acquire) < n - slots_ + 1) return false;
       return true;
     };
-    for (int i = 0; i < 2000; ++i) {
+    for (int i = 0; i < 100; ++i) {  // ~5-10 us of PAUSE, then block (a row takes 50-500 us)
       if (ready()) return;
       holoscene::detail::cpu_relax();
     }
