@@ -103,16 +103,23 @@ def grid_geometry(scans, max_range, res):
     return lo, hi - lo
 
 
+clock = time.perf_counter  # --clock cpu: time.process_time
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--log", type=Path, default=DEFAULT_LOG)
     ap.add_argument("--resolution", type=float, default=0.05)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--beam-step", type=int, default=1, help="keep every K-th beam of each scan")
+    ap.add_argument("--clock", choices=("wall", "cpu"), default="wall",
+                    help="time with the wall clock or this process's CPU time (less sensitive to a loaded machine)")
     ap.add_argument("--max-range", type=float, default=None, help="drop returns at or beyond this range (m)")
     args = ap.parse_args(argv)
     if args.beam_step < 1:
         ap.error(f"--beam-step must be >= 1, got {args.beam_step}")
+    global clock
+    clock = time.process_time if args.clock == "cpu" else time.perf_counter
     res = args.resolution
     holoscene.set_num_threads(1)
 
@@ -148,27 +155,27 @@ def main(argv=None) -> int:
     for _ in range(args.repeats):
         if same_n:
             gb = OccupancyGrid(res, size[0], size[1], origin=tuple(origin), model=model)
-            t0 = time.perf_counter()
+            t0 = clock()
             gb.insert_scans(R_all, A_all, T_all, max_range)
-            t_batch.append((time.perf_counter() - t0) / len(scans) * 1e3)
+            t_batch.append((clock() - t0) / len(scans) * 1e3)
         g = OccupancyGrid(res, size[0], size[1], origin=tuple(origin), model=model)
-        t0 = time.perf_counter()
+        t0 = clock()
         for r, a, T in scans:
             g.insert_scan(r, a, T, max_range)
-        t_hs.append((time.perf_counter() - t0) / len(scans) * 1e3)
+        t_hs.append((clock() - t0) / len(scans) * 1e3)
         if pyoctomap is not None:
             tree = pyoctomap.OcTree(res)
             tree.setProbHit(0.7)
             tree.setProbMiss(0.4)
-            t0 = time.perf_counter()
+            t0 = clock()
             for pts, org in clouds:
                 tree.insertPointCloud(pts, org, max_range)
-            t_py.append((time.perf_counter() - t0) / len(scans) * 1e3)
+            t_py.append((clock() - t0) / len(scans) * 1e3)
         om = OctoMap3D(res, OctoMapConfig())
-        t0 = time.perf_counter()
+        t0 = clock()
         for pts, org in clouds:
             om.insert_cloud(pts, org, max_range)
-        t_deb.append((time.perf_counter() - t0) / len(scans) * 1e3)
+        t_deb.append((clock() - t0) / len(scans) * 1e3)
     med = statistics.median
     hs_ms, hs_min = med(t_hs), min(t_hs)
     if same_n and not np.array_equal(gb.log_odds(), g.log_odds()):
@@ -210,7 +217,7 @@ def main(argv=None) -> int:
     if t_batch:
         print(f"batch ratios: pyoctomap {med(t_py) / med(t_batch) if t_py else float('nan'):.1f}x (median), "
               f"Debian OctoMap {med(t_deb) / med(t_batch):.1f}x (median)")
-    print(f"\n{args.repeats} interleaved rounds; ratio = OctoMap time / holoscene insert_scan time; agreement = same occupied/free "
+    print(f"\n{args.repeats} interleaved rounds ({args.clock} clock); ratio = OctoMap time / holoscene insert_scan time; agreement = same occupied/free "
           f"class on the cells both maps observed; {g.update_count} holoscene cell updates; "
           f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS')}, holoscene threads {holoscene.get_num_threads()}; "
           f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M UTC}")

@@ -63,6 +63,9 @@ def to3(T4):
     return se2(T4[0, 3], T4[1, 3], math.atan2(T4[1, 0], T4[0, 0]))
 
 
+clock = time.perf_counter  # --clock cpu: time.process_time
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--log", default=str(DEFAULT_LOG))
@@ -72,10 +75,14 @@ def main() -> int:
     ap.add_argument("--eps-translation", type=float, default=1e-4)
     ap.add_argument("--eps-rotation", type=float, default=1e-4)
     ap.add_argument("--beam-step", type=int, default=1, help="keep every K-th beam of each scan")
+    ap.add_argument("--clock", choices=("wall", "cpu"), default="wall",
+                    help="time with the wall clock or this process's CPU time (less sensitive to a loaded machine)")
     ap.add_argument("--no-laser-map", action="store_true", help="skip the laser-map pipeline timing")
     args = ap.parse_args()
     if args.beam_step < 1:
         ap.error(f"--beam-step must be >= 1, got {args.beam_step}")
+    global clock
+    clock = time.process_time if args.clock == "cpu" else time.perf_counter
 
     import small_gicp as sg
 
@@ -95,9 +102,9 @@ def main() -> int:
     def run_holo(method):
         out, times = [], []
         for (t, s), T0 in zip(pairs, inits):
-            a = time.perf_counter()
+            a = clock()
             r = icp2d(pts[s], pts[t], T0, method=method, **kw)
-            times.append(time.perf_counter() - a)
+            times.append(clock() - a)
             out.append(r)
         return out, times
 
@@ -105,10 +112,10 @@ def main() -> int:
         out, times = [], []
         for (t, s), T0 in zip(pairs, inits):
             T04 = to4(T0)
-            a = time.perf_counter()
+            a = clock()
             r = small_gicp_pair(sg, pts3[s], pts3[t], T04, args.max_correspondence_distance, args.max_iterations,
                                 args.eps_translation, args.eps_rotation)
-            times.append(time.perf_counter() - a)
+            times.append(clock() - a)
             out.append(r)
         return out, times
 
@@ -146,7 +153,7 @@ def main() -> int:
 
     n = len(pairs)
     print(f"# icp2d vs small_gicp {_sg_version()} — {Path(args.log).name}, "
-          f"{n} scan pairs, ~{int(np.mean([len(p) for p in pts]))} points/scan, 1 thread, median of {args.repeats}")
+          f"{n} scan pairs, ~{int(np.mean([len(p) for p in pts]))} points/scan, 1 thread, median of {args.repeats}, {args.clock} clock")
     print(f"{'':32s} {'ms/pair (median)':>17s} {'ms/pair (mean)':>15s} {'converged':>10s}")
     print(f"{'holoscene icp2d point_to_point':32s} {ms_h:17.3f} {mean(th):15.3f} {sum(r.converged for r in rh):6d}/{n}")
     print(f"{'small_gicp ICP (point-to-point)':32s} {ms_s:17.3f} {mean(ts):15.3f} {sum(bool(r.converged) for r in rs):6d}/{n}")
