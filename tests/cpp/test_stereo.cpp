@@ -523,15 +523,24 @@ TEST(StereoSGM, EveryThreadCountMatchesGenericPath) {
     for (int y = 0; y < H; ++y) wta_row_scalar(S.data() + size_t(y) * W * D, W, D, wp, want.data() + y * W, work.data());
     for (int threads : {1, 2, 3, 4, 8}) {
       holoscene::set_num_threads(threads);
-      for (bool fill : {false, true}) {
-        p.fill = fill;
+      // post 0: the raw winner-take-all against the generic path; 1: median and speckles (bands per worker,
+      // seams merged) and 2: also filling, against the 1-thread result (NaN where it is NaN)
+      for (int post : {0, 1, 2}) {
+        p.median = post ? 3 : 0;
+        p.speckle_size = post ? 20 : 0;
+        p.fill = post == 2;
         const cv::Mat d = SGM(p).compute(left, right);
-        if (fill) {
+        if (post) {
           if (threads == 1) continue;
           holoscene::set_num_threads(1);
           const cv::Mat d1 = SGM(p).compute(left, right);
           holoscene::set_num_threads(threads);
-          ASSERT_EQ(cv::norm(d, d1, cv::NORM_INF), 0.0) << "fill, threads " << threads;
+          for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x) {
+              const float g = d.at<float>(y, x), w = d1.at<float>(y, x);
+              ASSERT_TRUE(std::isnan(g) == std::isnan(w) && (std::isnan(w) || g == w))
+                  << "post " << post << " threads " << threads << " D " << D << " at " << x << "," << y;
+            }
           continue;
         }
         int valid = 0;

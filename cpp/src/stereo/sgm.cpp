@@ -216,14 +216,13 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   // from burning the waiting thread's time; with one thread the stages run in order.
   // With 4 or more threads each pass is also split by direction into `stages` stage threads (2, or 4 for 8
   // paths and 8+ threads; sgm_stages.hpp), which follow each other row by row through a ring of row slots:
-  // 2 * stages aggregation workers; the post-processing stays on two of them.
+  // 2 * stages aggregation workers. Census, median, speckles and filling run in one row band per worker.
   const int threads = holoscene::get_num_threads();
   const int stages = H < 2 ? 1 : (threads >= 8 && params.paths == 8) ? 4 : (threads >= 4 ? 2 : 1);
   const int nworkers = stages > 1 ? 2 * stages : (threads >= 2 && H >= 2) ? 2 : 1;
-  const int npost = std::min(nworkers, 2);
-  const int mid = npost == 2 ? H / 2 : H;
+  const int mid = nworkers >= 2 ? H / 2 : H;  // the two passes' halves
+  auto band = [&](int k) { return int(int64_t(H) * k / nworkers); };  // worker k's rows: [band(k), band(k + 1))
   holoscene::detail::Barrier barrier(nworkers);
-  holoscene::detail::Barrier post_barrier(npost);
 
   constexpr int kSlots = 3;
   std::unique_ptr<detail::StageProgress> progress[2];
@@ -248,34 +247,38 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
     }
   }
 
-  // post-processing of the band [b0, b1) by post worker tid of npost
-  auto post_rows = [&](int tid, int b0, int b1) {
+  // post-processing of worker tid's band (after a barrier: every row of the WTA output is done); the fill's
+  // two scans run on workers 0 and 1
+  auto post_rows = [&](int tid) {
+    const int b0 = band(tid), b1 = band(tid + 1);
     median_rows(b0, b1);
     if (speckles) {
       sl->label_rows(b0, b1);  // reads only the band, which this worker just wrote
-      post_barrier.wait();
-      if (tid == 0 && npost == 2) sl->merge_seam(mid);
-      post_barrier.wait();
+      barrier.wait();
+      if (tid == 0)
+        for (int k = 1; k < nworkers; ++k)
+          if (band(k) > band(k - 1) && band(k) < H) sl->merge_seam(band(k));
+      barrier.wait();
       sl->apply_rows(b0, b1, params.speckle_size);
     }
     if (fs) {
       fs->mark_rows(b0, b1);
-      post_barrier.wait();
+      barrier.wait();
       if (tid == 0) fs->prepare();
-      post_barrier.wait();
+      barrier.wait();
       if (!fs->active()) return;
-      if (npost == 1) {
+      if (nworkers == 1) {
         fs->scan(true);
         fs->scan(false);
-      } else {
+      } else if (tid < 2) {
         fs->scan(tid == 0);
       }
-      post_barrier.wait();
+      barrier.wait();
       fs->combine_rows(b0, b1);
-      post_barrier.wait();
+      barrier.wait();
       if (fs->unreached.load()) {
         if (tid == 0) fs->sweep();
-        post_barrier.wait();
+        barrier.wait();
       }
       fs->median_rows_filled(b0, b1);
     }
@@ -300,13 +303,13 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
       for (int y = mid - 1; y >= 0; --y) finish(bwd, y, row, work);
     }
     barrier.wait();
-    post_rows(tid, y0, nworkers == 1 ? H : y1);
+    post_rows(tid);
   };
 
   // split passes: worker w runs stage w % stages of pass w / stages (0 forward, 1 backward)
   auto stage_worker = [&](int w) {
     const int p = w / stages, j = w % stages;
-    census_rows(int(int64_t(H) * w / nworkers), int(int64_t(H) * (w + 1) / nworkers));
+    census_rows(band(w), band(w + 1));
     barrier.wait();
     detail::PassState& st = *ws.stage_state[p][j];
     const bool last = j == stages - 1;
@@ -340,7 +343,7 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
     barrier.wait();
     for (int n = first_rows; n < H; ++n) step(n, true);
     barrier.wait();
-    if (w < npost) post_rows(w, w == 0 ? 0 : mid, w == 0 ? mid : H);
+    post_rows(w);
   };
 
   auto run_worker = [&](int w) { stages > 1 ? stage_worker(w) : worker(w); };
@@ -351,7 +354,6 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
     std::mutex err_mutex;
     auto abandon = [&] {
       barrier.abandon();
-      post_barrier.abandon();
       for (auto& pr : progress)
         if (pr) pr->abandon();
     };
