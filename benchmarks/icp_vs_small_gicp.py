@@ -7,7 +7,9 @@ ICP ('ICP' in small_gicp). Timing covers everything from the raw points to the r
 Reported: median ms per pair over several runs, the ratio, and the per-pair difference of the transforms.
 Also: holoscene point-to-line per pair, and the laser-map pipeline's ms per scan on the same log.
 
-    python3 benchmarks/icp_vs_small_gicp.py [--log LOG] [--repeats 7]
+    python3 benchmarks/icp_vs_small_gicp.py [--log LOG] [--repeats 7] [--beam-step K] [--no-laser-map]
+
+--beam-step K keeps every K-th beam of each scan (points per scan for the scaling table of BENCHMARKS.md).
 """
 from __future__ import annotations
 
@@ -22,14 +24,14 @@ from pathlib import Path
 
 import numpy as np
 
+# holoscene is the installed package (make install / make demo); the data ships in tests/data.
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "python"))
 
 import holoscene  # noqa: E402
 from holoscene.io.carmen import read_carmen  # noqa: E402
 from holoscene.registration import icp2d, scan_to_points, se2, se2_params  # noqa: E402
 
-DEFAULT_LOG = ROOT.parent / "shared" / "data" / "laser" / "malaga_localization_demo.carmen.log"
+DEFAULT_LOG = ROOT / "tests" / "data" / "malaga_localization_demo.carmen.log"
 
 
 def _sg_version() -> str:
@@ -61,6 +63,9 @@ def to3(T4):
     return se2(T4[0, 3], T4[1, 3], math.atan2(T4[1, 0], T4[0, 0]))
 
 
+clock = time.perf_counter  # --clock cpu: time.process_time
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--log", default=str(DEFAULT_LOG))
@@ -69,14 +74,23 @@ def main() -> int:
     ap.add_argument("--max-iterations", type=int, default=100)
     ap.add_argument("--eps-translation", type=float, default=1e-4)
     ap.add_argument("--eps-rotation", type=float, default=1e-4)
+    ap.add_argument("--beam-step", type=int, default=1, help="keep every K-th beam of each scan")
+    ap.add_argument("--clock", choices=("wall", "cpu"), default="wall",
+                    help="time with the wall clock or this process's CPU time (less sensitive to a loaded machine)")
+    ap.add_argument("--no-laser-map", action="store_true", help="skip the laser-map pipeline timing")
     args = ap.parse_args()
+    if args.beam_step < 1:
+        ap.error(f"--beam-step must be >= 1, got {args.beam_step}")
+    global clock
+    clock = time.process_time if args.clock == "cpu" else time.perf_counter
 
     import small_gicp as sg
 
     holoscene.set_num_threads(1)
     log = read_carmen(args.log)
     max_range = log.max_range or 80.0
-    pts = [scan_to_points(s.ranges, s.angles, max_range, 0.05) for s in log.scans]
+    k = args.beam_step
+    pts = [scan_to_points(np.asarray(s.ranges)[::k], np.asarray(s.angles)[::k], max_range, 0.05) for s in log.scans]
     pts3 = [np.ascontiguousarray(np.c_[p, np.zeros(len(p))]) for p in pts]
     L = [se2(*s.laser_pose) for s in log.scans]
     pairs = [(i - 1, i) for i in range(1, len(pts))]
@@ -88,9 +102,9 @@ def main() -> int:
     def run_holo(method):
         out, times = [], []
         for (t, s), T0 in zip(pairs, inits):
-            a = time.perf_counter()
+            a = clock()
             r = icp2d(pts[s], pts[t], T0, method=method, **kw)
-            times.append(time.perf_counter() - a)
+            times.append(clock() - a)
             out.append(r)
         return out, times
 
@@ -98,10 +112,10 @@ def main() -> int:
         out, times = [], []
         for (t, s), T0 in zip(pairs, inits):
             T04 = to4(T0)
-            a = time.perf_counter()
+            a = clock()
             r = small_gicp_pair(sg, pts3[s], pts3[t], T04, args.max_correspondence_distance, args.max_iterations,
                                 args.eps_translation, args.eps_rotation)
-            times.append(time.perf_counter() - a)
+            times.append(clock() - a)
             out.append(r)
         return out, times
 
@@ -132,14 +146,14 @@ def main() -> int:
     # laser-map pipeline on the same log
     from holoscene.pipelines.laser_map import LaserMapConfig, run_laser_map
 
-    lm = [run_laser_map(log, None, LaserMapConfig(), progress=False) for _ in range(3)]
-    lm_ms = statistics.median(r.ms_per_scan for r in lm)
-    lm_odo = statistics.median(r.ms_odometry for r in lm)
-    lm_map = statistics.median(r.ms_mapping for r in lm)
+    lm = [] if args.no_laser_map else [run_laser_map(log, None, LaserMapConfig(), progress=False) for _ in range(3)]
+    lm_ms = statistics.median(r.ms_per_scan for r in lm) if lm else float("nan")
+    lm_odo = statistics.median(r.ms_odometry for r in lm) if lm else float("nan")
+    lm_map = statistics.median(r.ms_mapping for r in lm) if lm else float("nan")
 
     n = len(pairs)
     print(f"# icp2d vs small_gicp {_sg_version()} — {Path(args.log).name}, "
-          f"{n} scan pairs, ~{int(np.mean([len(p) for p in pts]))} points/scan, 1 thread, median of {args.repeats}")
+          f"{n} scan pairs, ~{int(np.mean([len(p) for p in pts]))} points/scan, 1 thread, median of {args.repeats}, {args.clock} clock")
     print(f"{'':32s} {'ms/pair (median)':>17s} {'ms/pair (mean)':>15s} {'converged':>10s}")
     print(f"{'holoscene icp2d point_to_point':32s} {ms_h:17.3f} {mean(th):15.3f} {sum(r.converged for r in rh):6d}/{n}")
     print(f"{'small_gicp ICP (point-to-point)':32s} {ms_s:17.3f} {mean(ts):15.3f} {sum(bool(r.converged) for r in rs):6d}/{n}")

@@ -89,6 +89,7 @@ struct PassState {
   int cur = 0;
   bool started = false;
   bool disable_avx512 = false;        // tests: force the auto-vectorised kernel
+  const uint8_t* cost_row = nullptr;  // if set: the matching costs of the next row (a split pass shares them)
 
   PassState(const uint8_t* cost_, const uint8_t* img_, int W_, int H_, int D_, const Penalties& pen_, int sign_,
             unsigned mask_, int max_cost) {
@@ -103,6 +104,7 @@ struct PassState {
     cur = 0;
     started = false;
     disable_avx512 = false;
+    cost_row = nullptr;
     int p2max = 0;
     for (int g = 0; g < 256; ++g) p2max = p2max > pen.p2_table[g] ? p2max : pen.p2_table[g];
     narrow = pen.p1 + p2max + max_cost <= 255;
@@ -149,11 +151,14 @@ inline PassState make_census_pass(const uint64_t* cl, const uint64_t* cr, int dm
   return st;
 }
 
-/// Matching costs of row y (W * D): the cost volume's row, or computed from the census images into st.costrow.
+/// Matching costs of row y (W * D): st.cost_row if set, the cost volume's row, or computed from the census images
+/// into st.costrow.
 const uint8_t* row_costs(PassState& st, int y);
 
 /// How many pixels ahead (in scan order) the aggregation kernels prefetch the other pass's sums.
 constexpr int kPrefetchPixels = 12;
+/// For D > 64 the AVX-512 kernels prefetch a fixed distance ahead instead (bytes of the other pass's sums).
+constexpr int kPrefetchBytesWide = 3072;
 
 /// Aggregates row y (rows must come in the pass's order): sout = sum of the pass's directions, plus sin
 /// when sin is not null (sin may equal sout). Both W * D.
@@ -163,11 +168,11 @@ void pass_row(PassState& st, int y, const int16_t* sin, int16_t* sout);
 /// does not apply (CPU, variant, mask or disable_avx512), then pass_row uses the portable kernel.
 bool pass_row_u8_avx512(PassState& st, int y, const uint8_t* crow, const int16_t* sin, int16_t* sout);
 
-/// pass_row(st, y, nullptr, dst) written with non-temporal stores straight into dst (a row of the big
-/// volume, no cached copy). Returns false, doing nothing, when the AVX-512 uint8 kernel does not apply or
-/// dst is not 64-byte aligned or D % 32 != 0; then use pass_row into a cached row and stream_copy.
-/// Call stream_fence() before another thread reads dst.
-bool pass_row_stream(PassState& st, int y, int16_t* dst);
+/// pass_row(st, y, sin, dst) (sin: null or a cached row, not dst) written with non-temporal stores straight
+/// into dst (a row of the big volume, no cached copy). Returns false, doing nothing, when the AVX-512 uint8
+/// kernel does not apply or dst is not 64-byte aligned or D % 32 != 0; then use pass_row into a cached row and
+/// stream_copy. Call stream_fence() before another thread reads dst.
+bool pass_row_stream(PassState& st, int y, int16_t* dst, const int16_t* sin = nullptr);
 
 /// Copies n int16 to dst with non-temporal stores (no read-for-ownership of the big volume).
 void stream_copy(const int16_t* src, int16_t* dst, std::size_t n);
@@ -178,10 +183,14 @@ void stream_fence();
 struct WtaParams;
 /// Padding (int16) around each of the three work arrays of pass_row_wta.
 constexpr int kWtaPad = 64;
-/// pass_row(st, y, sin, row) then wta_row(row, ...) fused: the sums are consumed in registers (no row
-/// written); same disparities as wta_row. work: at least 3 * (W + kWtaPad) + kWtaPad int16. Returns false,
-/// doing nothing, when the AVX-512 uint8 kernel does not apply or D > 64.
+/// pass_row(st, y, sin, row) then wta_row(row, ...) fused: the sums are consumed per pixel (in registers for
+/// D <= 64, else from a one-pixel scratch; no row written); same disparities as wta_row, any D. work: at least
+/// wta_work_size(W, D) int16. Returns false, doing nothing, when the AVX-512 uint8 kernel does not apply.
 bool pass_row_wta(PassState& st, int y, const int16_t* sin, const WtaParams& p, float* disp, int16_t* work);
+/// int16 work space of pass_row_wta: three padded arrays of W, then a 64-byte aligned pixel scratch of D.
+inline std::size_t wta_work_size(int W, int D) {
+  return 4 * (std::size_t(W) + kWtaPad) + std::size_t(D) + 2 * kWtaPad;
+}
 
 /// Hamming costs of one row: cost[x * D + k] = popcount(cl[x] ^ rev[W - 1 - x + k]).
 void hamming_row(const uint64_t* cl, const uint64_t* rev, int width, int ndisp, uint8_t* cost);
