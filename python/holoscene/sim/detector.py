@@ -191,7 +191,7 @@ def gt_boxes_from_labels(labels: Any, categories: Sequence[str] | None = None, v
         cat = r.get("category", r.get("class"))
         if cat is None or (keep is not None and cat not in keep):
             continue
-        if "category" in r:
+        if "class" not in r:  # indoor rows; street rows carry "class" (and "category" as an alias of it)
             box, occ, trunc, gid = r.get("box"), r.get("occlusion", 0.0), r.get("truncation", 0.0), r.get("gt_id")
         else:
             box = (r.get("box_visible") or r.get("box")) if visible_box else r.get("box")

@@ -1,0 +1,71 @@
+"""Configuration of the multi-object tracker (:class:`TrackerConfig`) and of the lifting of image detections
+to the ground plane (:class:`LiftConfig`)."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from ..config import Config, ConfigError, option
+
+__all__ = ["TrackerConfig", "LiftConfig", "DEFAULT_CLASS_GROUPS", "DEFAULT_ACCEL_NOISE", "DEFAULT_INIT_SPEED"]
+
+#: Classes a detector confuses are tracked together (a car seen once as a van keeps its track).
+DEFAULT_CLASS_GROUPS: dict[str, str] = {"car": "vehicle", "van": "vehicle", "truck": "vehicle", "bus": "vehicle",
+                                        "pedestrian": "person", "cyclist": "person"}
+#: Per-class white-noise acceleration (m/s^2, one axis): how fast a class can change its velocity.
+DEFAULT_ACCEL_NOISE: dict[str, float] = {"pedestrian": 0.8, "cyclist": 1.5, "car": 1.5, "van": 1.5,
+                                         "truck": 1.0, "bus": 1.0}
+#: Per-class prior std of the speed of a new track (m/s, one axis).
+DEFAULT_INIT_SPEED: dict[str, float] = {"pedestrian": 1.5, "cyclist": 4.0, "car": 8.0, "van": 8.0,
+                                        "truck": 8.0, "bus": 8.0}
+
+
+@dataclass
+class LiftConfig(Config):
+    """How a 2D box becomes a ground-plane position with a covariance (:mod:`holoscene.track.lift`).
+
+    The depth comes from the disparity inside the box (a high quantile of the central columns, so the object in
+    front wins over the background seen around it) and from the ray through the box's bottom centre meeting the
+    ground plane; the two are fused by inverse variance when they agree, and the disparity wins when they do not
+    (a box whose bottom is hidden or cut by the image edge touches no ground)."""
+
+    disparity_std: float = option(0.5, gt=0, doc="std of the box's disparity (px)")
+    pixel_std: float = option(3.0, gt=0, doc="std of the box's bottom centre (px), for lateral and ground depth")
+    disparity_quantile: float = option(0.7, ge=0, le=1, doc="quantile of the box's disparities used as its depth")
+    min_disparity_pixels: int = option(6, ge=1, doc="valid disparities a box needs for a disparity depth")
+    min_disparity: float = option(1.0, gt=0, doc="disparities below this (px) are too far to use")
+    use_ground: bool = option(True, doc="also use the box bottom on the ground plane")
+    edge_margin: float = option(2.0, ge=0, doc="a box bottom this close to the image's lower edge touches no ground")
+    agreement_sigma: float = option(3.0, gt=0, doc="depths that differ by more sigmas than this are not fused")
+    max_depth: float = option(80.0, gt=0, doc="detections farther than this (m) are not tracked")
+
+
+@dataclass
+class TrackerConfig(Config):
+    """Kalman filter per track (constant velocity in the world ground plane), Mahalanobis gate + Hungarian
+    assignment, birth after ``birth_hits`` of ``birth_window`` frames, death after ``max_misses`` misses."""
+
+    gate_chi2: float = option(9.21, gt=0, doc="Mahalanobis gate (chi^2, 2 dof; 9.21 = 99 %)")
+    birth_hits: int = option(3, ge=1, doc="M: hits a new track needs to be confirmed ...")
+    birth_window: int = option(4, ge=1, doc="N: ... within its first N frames")
+    max_misses: int = option(6, ge=1, doc="K: a confirmed track is deleted after K frames without a detection")
+    min_score: float = option(0.0, ge=0, le=1, doc="detections scoring less are ignored")
+    score_alpha: float = option(0.3, gt=0, le=1, doc="weight of the new frame in the track score (misses count 0)")
+    tentative_penalty: float = option(2.0, ge=0, doc="cost added to pairs with a tentative track (confirmed first)")
+    birth_suppression_chi2: float = option(4.0, ge=0,
+                                           doc="no new track from a detection this close (chi^2) to a matched one")
+    report_misses: int = option(0, ge=0, doc="also report confirmed tracks coasting up to this many frames")
+    default_accel_noise: float = option(1.5, gt=0, doc="acceleration noise of classes not in accel_noise")
+    default_init_speed: float = option(5.0, gt=0, doc="initial speed std of classes not in init_speed")
+    accel_noise: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_ACCEL_NOISE))
+    init_speed: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_INIT_SPEED))
+    class_groups: dict[str, str] = field(default_factory=lambda: dict(DEFAULT_CLASS_GROUPS))
+    categories: list[str] = option(default_factory=lambda: ["car", "van", "truck", "pedestrian"],
+                                   doc="classes tracked (empty: all)")
+
+    def check(self) -> None:
+        if self.birth_hits > self.birth_window:
+            raise ConfigError("birth_hits", f"must be <= birth_window ({self.birth_window}), got {self.birth_hits}")
+        for name, table in (("accel_noise", self.accel_noise), ("init_speed", self.init_speed)):
+            for k, v in table.items():
+                if not v > 0:
+                    raise ConfigError(f"{name}.{k}", f"must be > 0, got {v}")

@@ -1,0 +1,301 @@
+"""Multi-object tracker on the world ground plane.
+
+Each track is a Kalman filter with state (x, y, vx, vy) in the world frame (constant velocity; white-noise
+acceleration of the track's class, :class:`~holoscene.track.config.TrackerConfig`). Every frame:
+
+1. predict all tracks to the frame's time (``dt`` from the previous frame; time going backwards is a ValueError);
+2. cost of track i and detection j: ``d2 + ln det S`` (the negative log-likelihood of the innovation, ``d2`` its
+   squared Mahalanobis distance, ``S = P_xy + R_j``), forbidden when ``d2 > gate_chi2`` or when their classes are
+   in different groups (``class_groups``: car/van/truck/bus track together); tentative tracks pay
+   ``tentative_penalty`` so that confirmed tracks are served first; Hungarian assignment
+   (``scipy.optimize.linear_sum_assignment``);
+3. matched tracks are updated; unmatched detections that are not duplicates of a matched track
+   (``d2 < birth_suppression_chi2``) start tentative tracks;
+4. a tentative track is confirmed with ``birth_hits`` hits within its first ``birth_window`` frames and deleted
+   when it can no longer reach them; a confirmed track is deleted after ``max_misses`` consecutive misses, so it
+   keeps its id through shorter occlusions (coasting on its prediction).
+
+All tracks live in structure-of-arrays form, so one frame is a handful of batched numpy operations whatever the
+number of objects (< 1 ms for 50, ``benchmarks/track_street.py``).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from .config import TrackerConfig
+from .lift import LiftedDetections
+
+__all__ = ["Track", "FrameTracks", "MultiObjectTracker"]
+
+_FORBIDDEN = 1e9
+
+
+@dataclass
+class Track:
+    """One track as reported for one frame (world frame, metres, seconds)."""
+
+    id: int
+    category: str
+    box: tuple[float, float, float, float]
+    position: tuple[float, float]
+    velocity: tuple[float, float]
+    covariance: list[list[float]]      # 4x4 over (x, y, vx, vy)
+    age: float                         # seconds since the first detection
+    hits: int
+    misses: int                        # frames since the last detection (0: detected in this frame)
+    score: float
+    detection: int = -1                # index of the frame's detection that updated it (-1: coasting)
+    anchor: tuple[float, float, float, float] | None = None  # world point of ``box``'s bottom centre and its
+    #                                                          depth (m) when it was measured
+
+    def to_dict(self) -> dict:
+        return {"id": self.id, "category": self.category, "box": [round(v, 2) for v in self.box],
+                "position": [round(v, 4) for v in self.position], "velocity": [round(v, 4) for v in self.velocity],
+                "covariance": [[round(v, 6) for v in row] for row in self.covariance], "age": round(self.age, 4),
+                "hits": self.hits, "misses": self.misses, "score": round(self.score, 4), "detection": self.detection,
+                "anchor": None if self.anchor is None else [round(v, 4) for v in self.anchor]}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Track":
+        try:
+            return cls(id=int(d["id"]), category=str(d["category"]), box=tuple(float(v) for v in d["box"]),
+                       position=tuple(float(v) for v in d["position"]),
+                       velocity=tuple(float(v) for v in d["velocity"]),
+                       covariance=[[float(v) for v in row] for row in d["covariance"]], age=float(d["age"]),
+                       hits=int(d["hits"]), misses=int(d["misses"]), score=float(d["score"]),
+                       detection=int(d.get("detection", -1)),
+                       anchor=None if d.get("anchor") is None else tuple(float(v) for v in d["anchor"]))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"track record {d!r}: {exc}") from None
+
+
+@dataclass
+class FrameTracks:
+    """The tracker's output for one frame: the reported (confirmed) tracks and, for every input detection, the
+    internal track it fed (``assignment[j]``: a track uid, -1 if it was skipped: no depth, filtered class or
+    score, or a duplicate of a matched track), plus that track's state after the update (``support``)."""
+
+    timestamp: float
+    tracks: list[Track]
+    assignment: np.ndarray
+    confirmed: np.ndarray             # per detection: its track is confirmed (after this frame)
+    hits: np.ndarray                  # per detection: its track's hits so far
+    uid_to_id: dict[int, int] = field(default_factory=dict)
+
+
+class MultiObjectTracker:
+    """Online tracker (module docstring). ``update(lifted, t)`` once per frame, in time order."""
+
+    def __init__(self, config: TrackerConfig | None = None) -> None:
+        self.config = (config or TrackerConfig()).validate()
+        c = self.config
+        self._groups: dict[str, int] = {}
+        self._keep = set(c.categories)
+        self.reset()
+        del c
+
+    def reset(self) -> None:
+        self.x = np.zeros((0, 4))
+        self.P = np.zeros((0, 4, 4))
+        self.uid = np.zeros(0, np.int64)
+        self.track_id = np.zeros(0, np.int64)        # public id, -1 until confirmed
+        self.group = np.zeros(0, np.int64)
+        self.q = np.zeros(0)                        # acceleration noise of the track's class
+        self.hits = np.zeros(0, np.int64)
+        self.misses = np.zeros(0, np.int64)
+        self.frames = np.zeros(0, np.int64)          # frames since birth (1 in the birth frame)
+        self.first_t = np.zeros(0)
+        self.score = np.zeros(0)
+        self.box = np.zeros((0, 4))
+        self.anchor = np.zeros((0, 4))
+        self.votes: list[dict[str, float]] = []
+        self.t: float | None = None
+        self._next_uid = 0
+        self._next_id = 1
+
+    # ---- helpers ---------------------------------------------------------------------------------------
+    def _group_of(self, category: str) -> int:
+        g = self.config.class_groups.get(category, category)
+        return self._groups.setdefault(g, len(self._groups))
+
+    def _accel(self, category: str) -> float:
+        return self.config.accel_noise.get(category, self.config.default_accel_noise)
+
+    def _speed0(self, category: str) -> float:
+        return self.config.init_speed.get(category, self.config.default_init_speed)
+
+    @property
+    def num_tracks(self) -> int:
+        return len(self.uid)
+
+    def _predict(self, dt: float) -> None:
+        if dt <= 0 or not len(self.x):
+            return
+        self.x[:, 0:2] += dt * self.x[:, 2:4]
+        P = self.P
+        # F P F^T for F = [[I, dt I], [0, I]], written out (cheaper than two batched matmuls)
+        Ppp, Ppv, Pvv = P[:, 0:2, 0:2], P[:, 0:2, 2:4], P[:, 2:4, 2:4]
+        new_pp = Ppp + dt * (Ppv + np.swapaxes(Ppv, 1, 2)) + dt * dt * Pvv
+        new_pv = Ppv + dt * Pvv
+        q2 = (self.q ** 2)[:, None, None] * np.eye(2)
+        P[:, 0:2, 0:2] = new_pp + q2 * (dt ** 4 / 4)
+        P[:, 0:2, 2:4] = new_pv + q2 * (dt ** 3 / 2)
+        P[:, 2:4, 0:2] = np.swapaxes(P[:, 0:2, 2:4], 1, 2)
+        P[:, 2:4, 2:4] = Pvv + q2 * dt * dt
+
+    # ---- one frame -------------------------------------------------------------------------------------
+    def update(self, lifted: LiftedDetections, timestamp: float) -> FrameTracks:
+        """Advance to ``timestamp`` (s, not earlier than the previous frame's) and fuse one frame's detections."""
+        c = self.config
+        t = float(timestamp)
+        if not math.isfinite(t):
+            raise ValueError(f"timestamp must be finite, got {timestamp}")
+        if self.t is not None and t < self.t:
+            raise ValueError(f"timestamp must not go backwards: got {t:.6f} s after {self.t:.6f} s "
+                             f"(call reset() to start a new sequence)")
+        dt = 0.0 if self.t is None else t - self.t
+        self.t = t
+        self._predict(dt)
+        self.frames += 1
+
+        dets = lifted.detections
+        m = len(dets)
+        use = lifted.valid.copy()
+        for j, d in enumerate(dets):
+            if use[j] and ((self._keep and d.category not in self._keep) or d.score < c.min_score):
+                use[j] = False
+        J = np.flatnonzero(use)
+        z = lifted.position[J]
+        R = lifted.covariance[J]
+        dgroup = np.array([self._group_of(dets[j].category) for j in J], np.int64)
+        n = self.num_tracks
+        assignment = np.full(m, -1, np.int64)
+        matched_t = np.zeros(0, np.int64)
+        matched_d = np.zeros(0, np.int64)
+        d2 = None
+        if n and len(J):
+            y = z[None, :, :] - self.x[:, None, 0:2]                       # (n, k, 2)
+            S = self.P[:, None, 0:2, 0:2] + R[None, :, :, :]               # (n, k, 2, 2)
+            a, b, dd = S[..., 0, 0], S[..., 0, 1], S[..., 1, 1]
+            det = a * dd - b * b
+            d2 = (dd * y[..., 0] ** 2 - 2 * b * y[..., 0] * y[..., 1] + a * y[..., 1] ** 2) / det
+            cost = d2 + np.log(det)
+            cost = cost + np.where(self.track_id < 0, c.tentative_penalty, 0.0)[:, None]
+            bad = (d2 > c.gate_chi2) | (self.group[:, None] != dgroup[None, :])
+            cost = np.where(bad, _FORBIDDEN, cost)
+            rows, cols = linear_sum_assignment(cost)
+            ok = cost[rows, cols] < _FORBIDDEN
+            matched_t, matched_d = rows[ok], cols[ok]
+        anc = np.c_[lifted.point if lifted.point is not None else np.full((m, 3), np.nan), lifted.depth]
+        if len(matched_t):
+            self._kalman_update(matched_t, z[matched_d], R[matched_d])
+            for ti, dj in zip(matched_t, matched_d):
+                det_ = dets[J[dj]]
+                self.box[ti] = det_.box
+                self.anchor[ti] = anc[J[dj]]
+                v = self.votes[ti]
+                v[det_.category] = v.get(det_.category, 0.0) + det_.score
+                assignment[J[dj]] = self.uid[ti]
+        hit = np.zeros(n, bool)
+        hit[matched_t] = True
+        self.hits[hit] += 1
+        self.misses[hit] = 0
+        self.misses[~hit] += 1
+        scores = np.zeros(n)
+        if len(matched_t):
+            scores[matched_t] = [dets[J[dj]].score for dj in matched_d]
+        self.score = (1 - c.score_alpha) * self.score + c.score_alpha * scores
+
+        # births from unmatched detections that do not duplicate a matched track
+        free = np.ones(len(J), bool)
+        free[matched_d] = False
+        if d2 is not None and len(matched_t) and c.birth_suppression_chi2 > 0:
+            near = (d2[matched_t] < c.birth_suppression_chi2).any(axis=0)
+            free &= ~near
+        born = np.flatnonzero(free)
+        if len(born):
+            self._birth(born, J, z, R, dets, t, anc)
+            assignment[J[born]] = self.uid[-len(born):]
+
+        # confirmation and death
+        tentative = self.track_id < 0
+        confirm = tentative & (self.hits >= c.birth_hits)
+        for i in np.flatnonzero(confirm):
+            self.track_id[i] = self._next_id
+            self._next_id += 1
+        doomed = (tentative & ~confirm & (self.hits + np.maximum(c.birth_window - self.frames, 0) < c.birth_hits)) \
+            | (~tentative & (self.misses >= c.max_misses))
+        uid_index = {int(u): i for i, u in enumerate(self.uid)}
+        conf_det = np.zeros(m, bool)
+        hits_det = np.zeros(m, np.int64)
+        for j in np.flatnonzero(assignment >= 0):
+            i = uid_index[int(assignment[j])]
+            conf_det[j] = self.track_id[i] >= 0
+            hits_det[j] = self.hits[i]
+        uid_to_id = {int(self.uid[i]): int(self.track_id[i]) for i in np.flatnonzero(self.track_id >= 0)}
+        det_of = {int(self.uid[i]): -1 for i in range(self.num_tracks)}
+        for j in np.flatnonzero(assignment >= 0):
+            det_of[int(assignment[j])] = int(j)
+        report = np.flatnonzero((self.track_id >= 0) & (self.misses <= c.report_misses) & ~doomed)
+        tracks = [self._report(i, t, det_of[int(self.uid[i])]) for i in report]
+        if doomed.any():
+            self._drop(~doomed)
+        return FrameTracks(t, tracks, assignment, conf_det, hits_det, uid_to_id)
+
+    def _kalman_update(self, ti: np.ndarray, z: np.ndarray, R: np.ndarray) -> None:
+        x, P = self.x[ti], self.P[ti]
+        S = P[:, 0:2, 0:2] + R
+        Sinv = np.linalg.inv(S)
+        K = P[:, :, 0:2] @ Sinv                                          # (k, 4, 2)
+        y = z - x[:, 0:2]
+        self.x[ti] = x + np.einsum("kij,kj->ki", K, y)
+        IKH = np.broadcast_to(np.eye(4), P.shape).copy()
+        IKH[:, :, 0:2] -= K
+        P_new = IKH @ P @ np.swapaxes(IKH, 1, 2) + K @ R @ np.swapaxes(K, 1, 2)   # Joseph form: stays PSD
+        self.P[ti] = 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
+
+    def _birth(self, born: np.ndarray, J: np.ndarray, z: np.ndarray, R: np.ndarray, dets, t: float,
+               anc: np.ndarray) -> None:
+        k = len(born)
+        x = np.zeros((k, 4))
+        x[:, 0:2] = z[born]
+        P = np.zeros((k, 4, 4))
+        P[:, 0:2, 0:2] = R[born]
+        cats = [dets[J[b]].category for b in born]
+        s0 = np.array([self._speed0(cat) for cat in cats])
+        P[:, 2, 2] = P[:, 3, 3] = s0 ** 2
+        self.x = np.concatenate([self.x, x])
+        self.P = np.concatenate([self.P, P])
+        self.uid = np.concatenate([self.uid, np.arange(self._next_uid, self._next_uid + k)])
+        self._next_uid += k
+        self.track_id = np.concatenate([self.track_id, np.full(k, -1, np.int64)])
+        self.group = np.concatenate([self.group, [self._group_of(cat) for cat in cats]]).astype(np.int64)
+        self.q = np.concatenate([self.q, [self._accel(cat) for cat in cats]])
+        self.hits = np.concatenate([self.hits, np.ones(k, np.int64)])
+        self.misses = np.concatenate([self.misses, np.zeros(k, np.int64)])
+        self.frames = np.concatenate([self.frames, np.ones(k, np.int64)])
+        self.first_t = np.concatenate([self.first_t, np.full(k, t)])
+        self.score = np.concatenate([self.score, [dets[J[b]].score for b in born]])
+        self.box = np.concatenate([self.box, [dets[J[b]].box for b in born]])
+        self.anchor = np.concatenate([self.anchor, anc[J[born]]])
+        self.votes.extend({dets[J[b]].category: dets[J[b]].score} for b in born)
+
+    def _drop(self, keep: np.ndarray) -> None:
+        for name in ("x", "P", "uid", "track_id", "group", "q", "hits", "misses", "frames", "first_t", "score",
+                     "box", "anchor"):
+            setattr(self, name, getattr(self, name)[keep])
+        self.votes = [v for v, k in zip(self.votes, keep) if k]
+
+    def _report(self, i: int, t: float, det: int) -> Track:
+        votes = self.votes[i]
+        cat = max(sorted(votes), key=lambda k: votes[k])
+        return Track(id=int(self.track_id[i]), category=cat, box=tuple(float(v) for v in self.box[i]),
+                     position=(float(self.x[i, 0]), float(self.x[i, 1])),
+                     velocity=(float(self.x[i, 2]), float(self.x[i, 3])), covariance=self.P[i].tolist(),
+                     age=t - float(self.first_t[i]), hits=int(self.hits[i]), misses=int(self.misses[i]),
+                     score=float(self.score[i]), detection=det,
+                     anchor=tuple(float(v) for v in self.anchor[i]) if np.isfinite(self.anchor[i]).all() else None)
