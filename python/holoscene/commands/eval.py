@@ -20,6 +20,7 @@ def register(sub) -> None:
     opts.add("--iou", "iou", "IoU of a correct detection")
     d.add_argument("--no-progress", action="store_true", help="no progress bar")
     d.set_defaults(func=run_detect, options=opts)
+    register_track(what)
 
 
 def run_detect(args) -> int:
@@ -38,6 +39,46 @@ def run_detect(args) -> int:
     print(f"ms per frame: hypotheses {ms['hypotheses']:.1f} (shared: SGM {ms['sgm']:.1f}, ground {ms['ground']:.1f}), "
           f"sliding window "
           f"{ms['sliding_window']:.1f}: {m['speedup']:.1f}x; {m['frames']} frames")
+    if args.json:
+        print(f"wrote {args.json}")
+    return 0
+
+
+# ---- eval track (issue 17) ---------------------------------------------------------------------------------
+def register_track(what) -> None:
+    """``holoscene eval track SEQ_DIR --json M.json``: the tracker and norfair on the same detections."""
+    from ..pipelines.eval_track import EvalTrackConfig
+
+    d = what.add_parser("track", help="multi-object tracking on a street sequence (MOTA, IDF1, HOTA vs norfair)",
+                        description="The tracker and the peer norfair fed the same detections, scored against "
+                                    "the simulator's GT tracks (CLEAR-MOT, IDF1, HOTA, velocity error).")
+    d.add_argument("sequence", metavar="SEQ_DIR", help="street sequence (holoscene sim street)")
+    d.add_argument("--json", default=None, metavar="FILE", help="write the metrics JSON here")
+    opts = ConfigOptions(d, EvalTrackConfig, "eval track")
+    opts.add("--depth", "track.depth", "depth of a box")
+    opts.add("--ego", "track.ego", "ego poses")
+    opts.add("--max-frames", "track.max_frames", "evaluate at most this many frames", default_text="all")
+    opts.add("--iou", "iou", "IoU of a correct track box")
+    opts.add("--no-peer", "peer", "do not run norfair")
+    d.add_argument("--no-progress", action="store_true", help="no progress bar")
+    d.set_defaults(func=run_track, options=opts)
+
+
+def run_track(args) -> int:
+    from ..pipelines.eval_track import run_eval_track
+
+    cfg = args.options.config(args)
+    m = run_eval_track(args.sequence, args.json, cfg, progress=not args.no_progress)
+    for name in ("holoscene", "norfair", "norfair_detected", "norfair_all"):
+        if name in m:
+            r = m[name]
+            print(f"{name:<17} MOTA {r['mota']:.3f}  MOTP {r['motp']:.3f}  IDF1 {r['idf1']:.3f}  HOTA {r['hota']:.3f}"
+                  f"  ID switches {r['id_switches']}")
+    v = m["velocity_error"]
+    if v["count"]:
+        print(f"velocity error (tracks older than {v['min_age']:g} s): mean {v['mean']:.3f} m/s, "
+              f"median {v['median']:.3f} m/s ({v['count']} track-frames)")
+    print("ms per frame: " + ", ".join(f"{k} {x:.3f}" for k, x in m["ms_per_frame"].items()) + f"; {m['frames']} frames")
     if args.json:
         print(f"wrote {args.json}")
     return 0

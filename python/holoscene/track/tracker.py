@@ -164,84 +164,84 @@ class MultiObjectTracker:
 
         dets = lifted.detections
         m = len(dets)
-        use = lifted.valid.copy()
-        for j, d in enumerate(dets):
-            if use[j] and ((self._keep and d.category not in self._keep) or d.score < c.min_score):
-                use[j] = False
+        cats = [d.category for d in dets]
+        dscore = np.fromiter((d.score for d in dets), np.float64, m)
+        dbox = np.array([d.box for d in dets], np.float64).reshape(m, 4)
+        use = lifted.valid & (dscore >= c.min_score)
+        if self._keep:
+            use &= np.fromiter((cat in self._keep for cat in cats), bool, m)
         J = np.flatnonzero(use)
         z = lifted.position[J]
         R = lifted.covariance[J]
-        dgroup = np.array([self._group_of(dets[j].category) for j in J], np.int64)
+        dgroup = np.fromiter((self._group_of(cats[j]) for j in J), np.int64, len(J))
         n = self.num_tracks
         assignment = np.full(m, -1, np.int64)
         matched_t = np.zeros(0, np.int64)
         matched_d = np.zeros(0, np.int64)
         d2 = None
         if n and len(J):
-            y = z[None, :, :] - self.x[:, None, 0:2]                       # (n, k, 2)
-            S = self.P[:, None, 0:2, 0:2] + R[None, :, :, :]               # (n, k, 2, 2)
-            a, b, dd = S[..., 0, 0], S[..., 0, 1], S[..., 1, 1]
+            # innovation y = z_j - x_i and its covariance S = P_i + R_j = [[a, b], [b, dd]], for all pairs
+            yx = z[None, :, 0] - self.x[:, None, 0]
+            yy = z[None, :, 1] - self.x[:, None, 1]
+            a = self.P[:, 0, 0][:, None] + R[None, :, 0, 0]
+            b = self.P[:, 0, 1][:, None] + R[None, :, 0, 1]
+            dd = self.P[:, 1, 1][:, None] + R[None, :, 1, 1]
             det = a * dd - b * b
-            d2 = (dd * y[..., 0] ** 2 - 2 * b * y[..., 0] * y[..., 1] + a * y[..., 1] ** 2) / det
+            d2 = (dd * yx * yx - 2 * b * yx * yy + a * yy * yy) / det
             cost = d2 + np.log(det)
-            cost = cost + np.where(self.track_id < 0, c.tentative_penalty, 0.0)[:, None]
-            bad = (d2 > c.gate_chi2) | (self.group[:, None] != dgroup[None, :])
-            cost = np.where(bad, _FORBIDDEN, cost)
+            cost += np.where(self.track_id < 0, c.tentative_penalty, 0.0)[:, None]
+            cost[(d2 > c.gate_chi2) | (self.group[:, None] != dgroup[None, :])] = _FORBIDDEN
             rows, cols = linear_sum_assignment(cost)
             ok = cost[rows, cols] < _FORBIDDEN
             matched_t, matched_d = rows[ok], cols[ok]
         anc = np.c_[lifted.point if lifted.point is not None else np.full((m, 3), np.nan), lifted.depth]
-        if len(matched_t):
-            self._kalman_update(matched_t, z[matched_d], R[matched_d])
-            for ti, dj in zip(matched_t, matched_d):
-                det_ = dets[J[dj]]
-                self.box[ti] = det_.box
-                self.anchor[ti] = anc[J[dj]]
-                v = self.votes[ti]
-                v[det_.category] = v.get(det_.category, 0.0) + det_.score
-                assignment[J[dj]] = self.uid[ti]
-        hit = np.zeros(n, bool)
-        hit[matched_t] = True
-        self.hits[hit] += 1
-        self.misses[hit] = 0
-        self.misses[~hit] += 1
         scores = np.zeros(n)
         if len(matched_t):
-            scores[matched_t] = [dets[J[dj]].score for dj in matched_d]
+            self._kalman_update(matched_t, z[matched_d], R[matched_d])
+            jm = J[matched_d]
+            self.box[matched_t] = dbox[jm]
+            self.anchor[matched_t] = anc[jm]
+            scores[matched_t] = dscore[jm]
+            for ti, j in zip(matched_t.tolist(), jm.tolist()):
+                v = self.votes[ti]
+                v[cats[j]] = v.get(cats[j], 0.0) + dscore[j]
+            assignment[jm] = self.uid[matched_t]
+        hit = np.zeros(n, bool)
+        hit[matched_t] = True
+        self.hits += hit
+        self.misses = np.where(hit, 0, self.misses + 1)
         self.score = (1 - c.score_alpha) * self.score + c.score_alpha * scores
 
         # births from unmatched detections that do not duplicate a matched track
         free = np.ones(len(J), bool)
         free[matched_d] = False
         if d2 is not None and len(matched_t) and c.birth_suppression_chi2 > 0:
-            near = (d2[matched_t] < c.birth_suppression_chi2).any(axis=0)
-            free &= ~near
+            free &= ~(d2[matched_t] < c.birth_suppression_chi2).any(axis=0)
         born = np.flatnonzero(free)
         if len(born):
-            self._birth(born, J, z, R, dets, t, anc)
+            self._birth(J[born], z[born], R[born], cats, dscore, dbox, anc, t)
             assignment[J[born]] = self.uid[-len(born):]
 
         # confirmation and death
         tentative = self.track_id < 0
-        confirm = tentative & (self.hits >= c.birth_hits)
-        for i in np.flatnonzero(confirm):
-            self.track_id[i] = self._next_id
-            self._next_id += 1
-        doomed = (tentative & ~confirm & (self.hits + np.maximum(c.birth_window - self.frames, 0) < c.birth_hits)) \
+        confirm = np.flatnonzero(tentative & (self.hits >= c.birth_hits))
+        self.track_id[confirm] = np.arange(self._next_id, self._next_id + len(confirm))
+        self._next_id += len(confirm)
+        doomed = (tentative & (self.track_id < 0)
+                  & (self.hits + np.maximum(c.birth_window - self.frames, 0) < c.birth_hits)) \
             | (~tentative & (self.misses >= c.max_misses))
-        uid_index = {int(u): i for i, u in enumerate(self.uid)}
+        used = np.flatnonzero(assignment >= 0)
+        idx = np.searchsorted(self.uid, assignment[used])       # uids are increasing
         conf_det = np.zeros(m, bool)
         hits_det = np.zeros(m, np.int64)
-        for j in np.flatnonzero(assignment >= 0):
-            i = uid_index[int(assignment[j])]
-            conf_det[j] = self.track_id[i] >= 0
-            hits_det[j] = self.hits[i]
-        uid_to_id = {int(self.uid[i]): int(self.track_id[i]) for i in np.flatnonzero(self.track_id >= 0)}
-        det_of = {int(self.uid[i]): -1 for i in range(self.num_tracks)}
-        for j in np.flatnonzero(assignment >= 0):
-            det_of[int(assignment[j])] = int(j)
-        report = np.flatnonzero((self.track_id >= 0) & (self.misses <= c.report_misses) & ~doomed)
-        tracks = [self._report(i, t, det_of[int(self.uid[i])]) for i in report]
+        conf_det[used] = self.track_id[idx] >= 0
+        hits_det[used] = self.hits[idx]
+        det_of = np.full(self.num_tracks, -1, np.int64)
+        det_of[idx] = used
+        conf = self.track_id >= 0
+        uid_to_id = dict(zip(self.uid[conf].tolist(), self.track_id[conf].tolist()))
+        report = np.flatnonzero(conf & (self.misses <= c.report_misses) & ~doomed)
+        tracks = self._report(report, t, det_of[report])
         if doomed.any():
             self._drop(~doomed)
         return FrameTracks(t, tracks, assignment, conf_det, hits_det, uid_to_id)
@@ -258,31 +258,31 @@ class MultiObjectTracker:
         P_new = IKH @ P @ np.swapaxes(IKH, 1, 2) + K @ R @ np.swapaxes(K, 1, 2)   # Joseph form: stays PSD
         self.P[ti] = 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
 
-    def _birth(self, born: np.ndarray, J: np.ndarray, z: np.ndarray, R: np.ndarray, dets, t: float,
-               anc: np.ndarray) -> None:
-        k = len(born)
+    def _birth(self, jb: np.ndarray, z: np.ndarray, R: np.ndarray, cats: list[str], dscore: np.ndarray,
+               dbox: np.ndarray, anc: np.ndarray, t: float) -> None:
+        k = len(jb)
         x = np.zeros((k, 4))
-        x[:, 0:2] = z[born]
+        x[:, 0:2] = z
         P = np.zeros((k, 4, 4))
-        P[:, 0:2, 0:2] = R[born]
-        cats = [dets[J[b]].category for b in born]
-        s0 = np.array([self._speed0(cat) for cat in cats])
+        P[:, 0:2, 0:2] = R
+        bc = [cats[j] for j in jb.tolist()]
+        s0 = np.array([self._speed0(cat) for cat in bc])
         P[:, 2, 2] = P[:, 3, 3] = s0 ** 2
         self.x = np.concatenate([self.x, x])
         self.P = np.concatenate([self.P, P])
         self.uid = np.concatenate([self.uid, np.arange(self._next_uid, self._next_uid + k)])
         self._next_uid += k
         self.track_id = np.concatenate([self.track_id, np.full(k, -1, np.int64)])
-        self.group = np.concatenate([self.group, [self._group_of(cat) for cat in cats]]).astype(np.int64)
-        self.q = np.concatenate([self.q, [self._accel(cat) for cat in cats]])
+        self.group = np.concatenate([self.group, [self._group_of(cat) for cat in bc]]).astype(np.int64)
+        self.q = np.concatenate([self.q, [self._accel(cat) for cat in bc]])
         self.hits = np.concatenate([self.hits, np.ones(k, np.int64)])
         self.misses = np.concatenate([self.misses, np.zeros(k, np.int64)])
         self.frames = np.concatenate([self.frames, np.ones(k, np.int64)])
         self.first_t = np.concatenate([self.first_t, np.full(k, t)])
-        self.score = np.concatenate([self.score, [dets[J[b]].score for b in born]])
-        self.box = np.concatenate([self.box, [dets[J[b]].box for b in born]])
-        self.anchor = np.concatenate([self.anchor, anc[J[born]]])
-        self.votes.extend({dets[J[b]].category: dets[J[b]].score} for b in born)
+        self.score = np.concatenate([self.score, dscore[jb]])
+        self.box = np.concatenate([self.box, dbox[jb]])
+        self.anchor = np.concatenate([self.anchor, anc[jb]])
+        self.votes.extend({cat: float(dscore[j])} for cat, j in zip(bc, jb.tolist()))
 
     def _drop(self, keep: np.ndarray) -> None:
         for name in ("x", "P", "uid", "track_id", "group", "q", "hits", "misses", "frames", "first_t", "score",
@@ -290,12 +290,20 @@ class MultiObjectTracker:
             setattr(self, name, getattr(self, name)[keep])
         self.votes = [v for v, k in zip(self.votes, keep) if k]
 
-    def _report(self, i: int, t: float, det: int) -> Track:
-        votes = self.votes[i]
-        cat = max(sorted(votes), key=lambda k: votes[k])
-        return Track(id=int(self.track_id[i]), category=cat, box=tuple(float(v) for v in self.box[i]),
-                     position=(float(self.x[i, 0]), float(self.x[i, 1])),
-                     velocity=(float(self.x[i, 2]), float(self.x[i, 3])), covariance=self.P[i].tolist(),
-                     age=t - float(self.first_t[i]), hits=int(self.hits[i]), misses=int(self.misses[i]),
-                     score=float(self.score[i]), detection=det,
-                     anchor=tuple(float(v) for v in self.anchor[i]) if np.isfinite(self.anchor[i]).all() else None)
+    def _report(self, idx: np.ndarray, t: float, det: np.ndarray) -> list[Track]:
+        if not len(idx):
+            return []
+        xs, Ps, boxes = self.x[idx].tolist(), self.P[idx].tolist(), self.box[idx].tolist()
+        anch = self.anchor[idx]
+        ok = np.isfinite(anch).all(1).tolist()
+        anch = anch.tolist()
+        ages = (t - self.first_t[idx]).tolist()
+        out = []
+        for k, i in enumerate(idx.tolist()):
+            votes = self.votes[i]
+            cat = max(sorted(votes), key=votes.__getitem__)
+            x = xs[k]
+            out.append(Track(int(self.track_id[i]), cat, tuple(boxes[k]), (x[0], x[1]), (x[2], x[3]), Ps[k], ages[k],
+                             int(self.hits[i]), int(self.misses[i]), float(self.score[i]), int(det[k]),
+                             tuple(anch[k]) if ok[k] else None))
+        return out
