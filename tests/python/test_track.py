@@ -212,3 +212,25 @@ def test_street_labels_feed_the_simulated_detector_with_visible_boxes():
            "box_visible": [150, 150, 300, 260], "truncated": 0.1, "occluded": 0.4}
     g = gt_boxes_from_labels({"objects": [row]})
     assert [(b.gt_id, b.box, b.occlusion) for b in g] == [(4, (150, 150, 300, 260), 0.4)]
+
+
+def test_track_support_keeps_a_continuing_track_and_drops_a_flicker():
+    from holoscene.track import track_support
+
+    rng = np.random.default_rng(13)
+    frames = []
+    for k in range(15):
+        pts = [np.array([5.0 + 0.5 * k, 0.0]) + rng.normal(0, 0.1, 2)]
+        if k == 8:
+            pts.append(np.array([30.0, 12.0]))                  # one-frame flicker
+        frames.append(frame(pts))
+    out = run(frames)
+    sup = track_support(out)
+    assert len(sup) == 15 and [len(s) for s in sup] == [len(f.assignment) for f in out]
+    real, flicker = sup[8]
+    assert real > 0.9 and flicker < 0.2
+    assert sup[0][0] > 0.9                                         # offline: backed by the later confirmation
+    online = track_support(out, offline=False)
+    assert online[0][0] < 0.2 and online[8][0] > 0.85 and online[8][1] < 0.2
+    with pytest.raises(ValueError, match="birth_hits"):
+        track_support(out, birth_hits=0)

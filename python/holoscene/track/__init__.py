@@ -4,7 +4,8 @@ for the context model (:func:`track_support`) and the tracking metrics (:mod:`ho
 from .config import LiftConfig, TrackerConfig
 from .io import read_tracks, write_tracks
 from .lift import CameraGeometry, LiftedDetections, lift_detections, read_camera_geometry
+from .support import track_support
 from .tracker import FrameTracks, MultiObjectTracker, Track
 
 __all__ = ["TrackerConfig", "LiftConfig", "MultiObjectTracker", "Track", "FrameTracks", "CameraGeometry",
-           "LiftedDetections", "lift_detections", "read_camera_geometry", "read_tracks", "write_tracks"]
+           "LiftedDetections", "lift_detections", "read_camera_geometry", "read_tracks", "write_tracks", "track_support"]
