@@ -13,11 +13,16 @@ object, the norm of the difference between its velocity and the object's (centra
 centres), both expressed in the current vehicle frame (so the slow heading drift of wheel odometry, which
 rotates the whole odometry frame, is not counted as an error of the tracker).
 
+Moving cells (DATMO): the share of the laser cells flagged as appeared that lie on a moving object's GT
+footprint (``occupancy_gt.npz``: the frame's grid minus the static one, dilated by two cells), and the share
+of moving-cell clusters associated with a track.
+
 The metrics JSON::
 
     {"holoscene": {"mota", "motp", "idf1", "hota", "id_switches", ...}, "norfair": {...},
      "norfair_detected": {...} (norfair reporting like holoscene: detected tracks, detection boxes),
      "velocity_error": {"mean", "median", "p90", "count", "min_age"}, "ms_per_frame": {"holoscene", "norfair"},
+     "datmo": {"precision", "flagged_cells", "clusters", "clusters_with_track"},
      "frames", "sequence", "config"}
 """
 from __future__ import annotations
@@ -158,6 +163,32 @@ def _velocity_error(run: TrackRun, gt: list[FrameBoxes], cfg: EvalTrackConfig) -
             "p90": round(float(np.quantile(e, 0.9)), 4), "count": int(len(e)), "min_age": cfg.velocity_min_age}
 
 
+def _datmo_metrics(run: TrackRun) -> dict | None:
+    """Flagged moving cells that lie on a moving object's GT footprint (dilated by two cells), and the share of
+    moving-cell clusters given to a track."""
+    from scipy import ndimage
+
+    p = run.sequence.dir / "occupancy_gt.npz"
+    if not run.datmo or not p.is_file():
+        return None
+    gt = np.load(p)
+    res, org = float(gt["resolution"]), np.asarray(gt["origin"], np.float64)
+    static = gt["static"].astype(bool)
+    g = run.moving_cells.static
+    on = flagged = clusters = tracked = 0
+    for k, f in enumerate(run.datmo):
+        moving = ndimage.binary_dilation(gt["frames"][k].astype(bool) & ~static, iterations=2)
+        rows, cols = np.nonzero(f.appeared)
+        ij = np.floor((g.cell_to_world(np.stack([cols, rows], 1)) - org) / res).astype(np.int64)
+        inside = (ij >= 0).all(1) & (ij[:, 0] < moving.shape[1]) & (ij[:, 1] < moving.shape[0])
+        on += int(moving[ij[inside, 1], ij[inside, 0]].sum())
+        flagged += len(rows)
+        clusters += sum(1 for c in f.clusters if c.appeared)
+        tracked += sum(1 for c in f.clusters if c.appeared and c.track_id >= 0)
+    return {"precision": round(on / flagged, 4) if flagged else None, "flagged_cells": flagged,
+            "clusters": clusters, "clusters_with_track": round(tracked / clusters, 4) if clusters else None}
+
+
 def _rounded(m: dict) -> dict:
     return {k: (round(float(v), 4) if isinstance(v, (float, np.floating)) and math.isfinite(v) else
                 (None if isinstance(v, (float, np.floating)) else v)) for k, v in m.items()}
@@ -177,7 +208,7 @@ def run_eval_track(seq_dir: str | os.PathLike, json_path: str | os.PathLike | No
                "holoscene": _rounded(tracking_metrics(gt, hyp, ign, cfg.iou)),
                "velocity_error": _velocity_error(run, gt, cfg),
                "ms_per_frame": {"holoscene": round(float(np.mean(run.ms_tracker)), 4)},
-               "detections_without_depth": run.invalid_depth}
+               "detections_without_depth": run.invalid_depth, "datmo": _datmo_metrics(run)}
     if cfg.peer:
         nf, ms = run_norfair(run, cfg)
         metrics["norfair"] = _rounded(tracking_metrics(gt, nf, ign, cfg.iou))

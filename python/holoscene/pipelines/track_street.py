@@ -6,7 +6,9 @@ Per frame: detections (the sequence's ``detections/NNNNNN.json`` if it has them,
 world ground plane with the ego pose (``ego``: wheel odometry ``odometry.tum``, laser ICP on
 ``laser.carmen.log``, or the GT ``poses.tum``) -> :class:`~holoscene.track.MultiObjectTracker`.
 Outputs in OUT: ``tracks/NNNNNN.json`` (:mod:`holoscene.track.io`), ``overlay/NNNNNN.png`` (ids and velocity
-arrows), ``detections/NNNNNN.json`` (the detections used) and ``track_config.yaml`` (the config used).
+arrows), ``detections/NNNNNN.json`` (the detections used), ``datmo/NNNNNN.json`` (the moving-cell clusters of the
+front laser and the track each belongs to, :mod:`holoscene.track.datmo`), ``static_map.pgm`` / ``.yaml`` / ``.png``
+(the laser map without the moving objects, ROS map_server) and ``track_config.yaml`` (the config used).
 """
 from __future__ import annotations
 
@@ -26,11 +28,13 @@ from ..config import Config, option
 from ..detect.detection import Detection, read_detections, write_detections
 from ..io.disparity import read_kitti_png
 from ..io.tum import read_tum
+from ..sim.sequence import write_json
 from ..sim.detector import DetectorConfig, SimulatedDetector, gt_boxes_from_labels
 from ..stereo import SGM, SGMConfig
 from ..track import (FrameTracks, LiftConfig, MultiObjectTracker, TrackerConfig, lift_detections,
                      read_camera_geometry, write_tracks)
 from ..track.lift import CameraGeometry
+from ..track.datmo import DatmoConfig, DatmoFrame, MovingCells
 from ..track.overlay import draw_tracks
 from ..track.project import predicted_box
 
@@ -55,6 +59,8 @@ class TrackStreetConfig(Config):
                                               "else the simulated detector on the labels)")
     max_frames: int | None = option(None, ge=1, doc="at most this many frames (null: all)")
     overlays: bool = option(True, doc="write overlay PNGs")
+    datmo: bool = option(True, doc="moving cells of the front laser's grid, associated with the tracks")
+    datmo_config: DatmoConfig = field(default_factory=lambda: DatmoConfig(width_m=240.0, height_m=240.0))
 
 
 class StreetSequence:
@@ -113,6 +119,26 @@ class StreetSequence:
             out[k] = T
         return out
 
+    def laser(self):
+        """The front laser log (read once) and the 3x3 pose of the laser on the vehicle."""
+        if getattr(self, "_laser", None) is None:
+            from ..io.carmen import read_carmen
+
+            log = read_carmen(self.dir / "laser.carmen.log")
+            if len(log.scans) < len(self.names):
+                raise ValueError(f"laser.carmen.log: {len(log.scans)} scans for {len(self.names)} frames")
+            T_bl = np.eye(3)
+            T_bl[0, 2] = log.laser_offset
+            self._laser = (log, T_bl)
+        return self._laser
+
+    def T_world_laser(self, k: int) -> np.ndarray:
+        _, T_bl = self.laser()
+        T = self.poses[k]
+        T2 = np.eye(3)
+        T2[:2, :2], T2[:2, 2] = T[:2, :2], T[:2, 3]
+        return T2 @ T_bl
+
     def labels(self, k: int) -> dict:
         p = self.dir / "labels" / f"{self.names[k]}.json"
         return json.loads(p.read_text(encoding="utf-8")) if p.is_file() else {}
@@ -152,6 +178,8 @@ class TrackRun:
     frames: list[FrameTracks]
     ms_tracker: list[float]
     invalid_depth: int
+    datmo: list[DatmoFrame] = field(default_factory=list)
+    moving_cells: MovingCells | None = None
 
 
 def _coasting_boxes(tracks: list, cam: CameraGeometry, T_world_base: np.ndarray) -> list:
@@ -174,7 +202,7 @@ def run_track_street(seq_dir: str | os.PathLike, out_dir: str | os.PathLike | No
     seq = StreetSequence(seq_dir, cfg)
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:
-        for sub in ("tracks", "detections") + (("overlay",) if cfg.overlays else ()):
+        for sub in ("tracks", "detections") + (("overlay",) if cfg.overlays else ()) + (("datmo",) if cfg.datmo else ()):
             (out / sub).mkdir(parents=True, exist_ok=True)
         cfg.dump(out / "track_config.yaml")
     tracker = MultiObjectTracker(cfg.tracker)
@@ -184,8 +212,17 @@ def run_track_street(seq_dir: str | os.PathLike, out_dir: str | os.PathLike | No
         from tqdm import tqdm
 
         it = tqdm(it, desc="track", unit="frame", file=sys.stderr)
-    all_dets, frames, ms = [], [], []
+    all_dets, frames, ms, datmo = [], [], [], []
     invalid = 0
+    cells = None
+    if cfg.datmo:
+        x0, y0 = seq.poses[0][0, 3], seq.poses[0][1, 3]
+        dc = cfg.datmo_config.updated({"origin": (float(x0 - cfg.datmo_config.width_m / 2),
+                                                  float(y0 - cfg.datmo_config.height_m / 2))})
+        cells = MovingCells(dc)
+        log, _ = seq.laser()
+        max_range = log.max_range or float(np.nanmax(np.where(np.isfinite(log.scans[0].ranges),
+                                                             log.scans[0].ranges, np.nan)))
     for k in it:
         dets = seq.detections(k)
         lifted = lift_detections(dets, seq.camera, seq.poses[k], seq.disparity(k) if dets else None, cfg.lift)
@@ -196,10 +233,18 @@ def run_track_street(seq_dir: str | os.PathLike, out_dir: str | os.PathLike | No
         ft.tracks = _coasting_boxes(ft.tracks, seq.camera, seq.poses[k])
         all_dets.append(dets)
         frames.append(ft)
+        if cells is not None:
+            sc = log.scans[k]
+            datmo.append(cells.update(sc.ranges, sc.angles, seq.T_world_laser(k), max_range, tracks=ft.tracks))
         if out is not None:
             name = seq.names[k]
             write_tracks(out / "tracks" / f"{name}.json", k, ft.timestamp, ft.tracks, frame_id)
             write_detections(out / "detections" / f"{name}.json", dets)
+            if cells is not None:
+                write_json(out / "datmo" / f"{name}.json",
+                           {"frame": k, "timestamp": round(float(seq.timestamps[k]), 6),
+                            "dynamic_cells": int(datmo[-1].dynamic.sum()),
+                            "clusters": [c.to_dict() for c in datmo[-1].clusters]})
             if cfg.overlays:
                 img = draw_tracks(seq.left(k), ft.tracks, seq.camera, seq.poses[k])
                 ok, buf = cv2.imencode(".png", img[:, :, ::-1])
@@ -208,4 +253,9 @@ def run_track_street(seq_dir: str | os.PathLike, out_dir: str | os.PathLike | No
                 from ..io.atomic import atomic_write_bytes
 
                 atomic_write_bytes(out / "overlay" / f"{name}.png", buf.tobytes())
-    return TrackRun(seq, all_dets, frames, ms, invalid)
+    if out is not None and cells is not None:
+        from ..io.mapserver import write_map_server
+
+        g = cells.static
+        write_map_server(out, g.trinary(), g.resolution, (g.origin[0], g.origin[1], 0.0), name="static_map")
+    return TrackRun(seq, all_dets, frames, ms, invalid, datmo, cells)

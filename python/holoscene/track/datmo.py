@@ -3,8 +3,10 @@
 Each scan is first rasterised on its own (a scratch grid with the same geometry as the map): the cells its
 returns hit and the cells its beams cross. Against the static map built from the previous scans:
 
-* **appeared**: hit now, but confidently free in the map (probability < ``free_threshold``): something moved in;
-* **vanished**: crossed now, but confidently occupied in the map (> ``occupied_threshold``): something moved away.
+* **appeared**: hit now, but confidently free in the map (probability < ``free_threshold``) in its whole 3x3
+  neighbourhood: something moved in;
+* **vanished**: crossed now, but confidently occupied in the map (> ``occupied_threshold``), with no return of
+  this scan in its 3x3 neighbourhood: something moved away.
 
 Both are flagged dynamic. The scan is then inserted into the static map with the returns on *appeared* cells
 removed (those beams become no-returns), so a moving object never paints itself into the map; vanished cells
@@ -96,8 +98,12 @@ class MovingCells:
         free_now = seen & (cur < 0)
         L = self.static.log_odds()
         known = self.static.observed_mask()
-        appeared = hit_now & known & (L < self._free)
-        vanished = free_now & known & (L > self._occ)
+        # the 3x3 neighbourhood must agree, so that a surface seen at a grazing angle (whose cells the beams both
+        # cross and hit) or shifted by a cell of pose error is not taken for motion: an appeared cell's whole
+        # neighbourhood was free, a vanished cell has no return of this scan next to it
+        nb = np.ones((3, 3), bool)
+        appeared = hit_now & ndimage.binary_erosion(known & (L < self._free), nb)
+        vanished = free_now & known & (L > self._occ) & ~ndimage.binary_dilation(hit_now, nb)
 
         # the static map gets the scan without the returns on appeared cells
         r = ranges.copy()
