@@ -184,8 +184,18 @@ def test_lift_uses_disparity_and_reports_no_depth():
     out = lift_detections([Detection("car", 0.9, box), sky], cam, T, disp)
     assert out.valid.tolist() == [True, False] and out.source[1] == "none"
     assert out.source[0] in ("fused", "disparity")
-    assert np.linalg.norm(out.position[0] - foot) < 0.3
+    assert np.linalg.norm(out.point[0, :2] - foot) < 0.3           # the visible surface's foot point ...
+    view = foot / np.linalg.norm(foot)                               # (camera near the origin, looking along x)
+    assert np.linalg.norm(out.position[0] - (foot + 1.2 * view)) < 0.3   # ... and the car's centre behind it
     assert out.depth[0] == pytest.approx(depth, rel=0.02)
+    # an occluder filling most of the box (nearer, larger disparity) does not pull the object forward
+    occluded = disp.copy()
+    occluded[y0:y1, x0:x0 + int(0.7 * (x1 - x0))] = cam.focal * cam.baseline / 8.0
+    occ = lift_detections([Detection("car", 0.9, box)], cam, T, occluded)
+    assert occ.depth[0] == pytest.approx(depth, rel=0.05)
+    # without a ground cue (cfg.use_ground off) the nearest surface wins: the occluder
+    far = lift_detections([Detection("car", 0.9, box)], cam, T, occluded, LiftConfig(use_ground=False))
+    assert far.depth[0] == pytest.approx(8.0, rel=0.05)
     with pytest.raises(ValueError, match="T_world_base"):
         lift_detections([sky], cam, np.eye(3))
 

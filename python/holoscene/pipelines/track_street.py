@@ -36,7 +36,7 @@ from ..track import (FrameTracks, LiftConfig, MultiObjectTracker, TrackerConfig,
 from ..track.lift import CameraGeometry
 from ..track.datmo import DatmoConfig, DatmoFrame, MovingCells
 from ..track.overlay import draw_tracks
-from ..track.project import predicted_box
+from ..track.project import BoxPredictor, predicted_box
 
 __all__ = ["TrackStreetConfig", "StreetSequence", "TrackRun", "run_track_street", "STREET_CLASSES"]
 
@@ -228,7 +228,7 @@ def run_track_street(seq_dir: str | os.PathLike, out_dir: str | os.PathLike | No
         lifted = lift_detections(dets, seq.camera, seq.poses[k], seq.disparity(k) if dets else None, cfg.lift)
         invalid += int((~lifted.valid).sum())
         t0 = time.perf_counter()
-        ft = tracker.update(lifted, float(seq.timestamps[k]))
+        ft = tracker.update(lifted, float(seq.timestamps[k]), BoxPredictor(seq.camera, seq.poses[k]))
         ms.append(1000.0 * (time.perf_counter() - t0))
         ft.tracks = _coasting_boxes(ft.tracks, seq.camera, seq.poses[k])
         all_dets.append(dets)

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 from ..config import Config, ConfigError, option
 
-__all__ = ["TrackerConfig", "LiftConfig", "DEFAULT_CLASS_GROUPS", "DEFAULT_ACCEL_NOISE", "DEFAULT_INIT_SPEED"]
+__all__ = ["TrackerConfig", "LiftConfig", "DEFAULT_CENTRE_OFFSET", "DEFAULT_CLASS_GROUPS", "DEFAULT_ACCEL_NOISE", "DEFAULT_INIT_SPEED"]
 
 #: Classes a detector confuses are tracked together (a car seen once as a van keeps its track).
 DEFAULT_CLASS_GROUPS: dict[str, str] = {"car": "vehicle", "van": "vehicle", "truck": "vehicle", "bus": "vehicle",
@@ -19,6 +19,12 @@ DEFAULT_INIT_SPEED: dict[str, float] = {"pedestrian": 1.5, "cyclist": 4.0, "car"
                                         "truck": 8.0, "bus": 8.0}
 
 
+#: Per class, how far (m) behind the visible surface the object's centre lies, on average over viewing angles
+#: (between half the width and half the length of the simulator's and KITTI's typical sizes).
+DEFAULT_CENTRE_OFFSET: dict[str, float] = {"car": 1.2, "van": 1.4, "truck": 1.8, "bus": 2.0, "pedestrian": 0.2,
+                                           "cyclist": 0.4}
+
+
 @dataclass
 class LiftConfig(Config):
     """How a 2D box becomes a ground-plane position with a covariance (:mod:`holoscene.track.lift`).
@@ -26,7 +32,9 @@ class LiftConfig(Config):
     The depth comes from the disparity inside the box (a high quantile of the central columns, so the object in
     front wins over the background seen around it) and from the ray through the box's bottom centre meeting the
     ground plane; the two are fused by inverse variance when they agree, and the disparity wins when they do not
-    (a box whose bottom is hidden or cut by the image edge touches no ground)."""
+    (a box whose bottom is hidden or cut by the image edge touches no ground). The tracked position is the
+    object's centre: the visible surface's foot point pushed ``centre_offset`` of its class along the viewing
+    direction (with half that offset as extra std along it, as the true offset depends on the viewing angle)."""
 
     disparity_std: float = option(0.5, gt=0, doc="std of the box's disparity (px)")
     pixel_std: float = option(3.0, gt=0, doc="std of the box's bottom centre (px), for lateral and ground depth")
@@ -37,6 +45,8 @@ class LiftConfig(Config):
     edge_margin: float = option(2.0, ge=0, doc="a box bottom this close to the image's lower edge touches no ground")
     agreement_sigma: float = option(3.0, gt=0, doc="depths that differ by more sigmas than this are not fused")
     max_depth: float = option(80.0, gt=0, doc="detections farther than this (m) are not tracked")
+    centre_offset: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_CENTRE_OFFSET))
+    default_centre_offset: float = option(0.5, ge=0, doc="centre offset (m) of classes not in centre_offset")
 
 
 @dataclass
@@ -53,6 +63,10 @@ class TrackerConfig(Config):
     tentative_penalty: float = option(2.0, ge=0, doc="cost added to pairs with a tentative track (confirmed first)")
     birth_suppression_chi2: float = option(4.0, ge=0,
                                            doc="no new track from a detection this close (chi^2) to a matched one")
+    box_weight: float = option(4.0, ge=0, doc="weight of 1 - IoU of the predicted and detected boxes in the cost "
+                                              "(when a box predictor is given)")
+    box_gate: float = option(0.1, ge=0, le=1, doc="pairs whose predicted and detected boxes overlap less are "
+                                                  "forbidden (when a box predictor is given)")
     report_misses: int = option(0, ge=0, doc="also report confirmed tracks coasting up to this many frames")
     default_accel_noise: float = option(1.5, gt=0, doc="acceleration noise of classes not in accel_noise")
     default_init_speed: float = option(5.0, gt=0, doc="initial speed std of classes not in init_speed")

@@ -2,16 +2,19 @@
 
 The depth of a box comes from two cues (:class:`~holoscene.track.config.LiftConfig`):
 
-* disparity: ``z = f b / d`` with ``d`` a high quantile of the valid disparities in the box's central half
-  (the object in front wins over background seen beside it; ground inside the box is never nearer than the
-  object's contact point), ``sigma_z = z^2 / (f b) * disparity_std``;
+* disparity: ``z = f b / d`` with ``d`` the median of the valid disparities in the box's central half that lie
+  near the disparity the ground cue predicts (the object's own pixels, not an occluder's nor the background's),
+  or, when there are too few of them or no ground cue, a high quantile of them all (the object in front wins
+  over the background seen beside it), ``sigma_z = z^2 / (f b) * disparity_std``;
 * ground plane: the ray through the box's bottom centre meets the road (z = 0 in the vehicle frame),
   ``sigma_z = |dz/dv| * pixel_std``; unusable when the bottom is at the image's lower edge or the ray points up.
 
 Agreeing cues are fused by inverse variance; otherwise the disparity one is kept (the bottom of an occluded
 box touches no ground). The point is the bottom centre at that depth, moved by ``T_world_base @ T_base_cam``
-into the world; its covariance is the first-order propagation of (sigma_u, sigma_z), so near objects weigh more
-than far ones in the tracker. A box with neither cue is kept with ``valid = False`` (the tracker skips it).
+into the world (``point``: the visible surface), then pushed along the viewing direction by its class's
+``centre_offset`` to the object's centre (``position``). The covariance is the first-order propagation of
+(sigma_u, sigma_z), so near objects weigh more than far ones in the tracker, plus (offset / 2)^2 along the view
+(the true offset depends on the viewing angle). A box with neither cue is kept with ``valid = False`` (the tracker skips it).
 """
 from __future__ import annotations
 
@@ -122,22 +125,17 @@ class LiftedDetections:
                                 ["given" if v else "none" for v in valid])
 
 
-def _disparity_depth(disp: np.ndarray, box, cam: CameraGeometry, cfg: LiftConfig) -> tuple[float, float]:
+def _box_disparities(disp: np.ndarray, box, cfg: LiftConfig) -> np.ndarray:
+    """Valid disparities of the box's central half (columns)."""
     H, W = disp.shape
     x0, y0, x1, y1 = box
     w = x1 - x0
     c0, c1 = int(max(math.floor(x0 + 0.25 * w), 0)), int(min(math.ceil(x1 - 0.25 * w), W))
     r0, r1 = int(max(math.floor(y0), 0)), int(min(math.ceil(y1), H))
     if c1 <= c0 or r1 <= r0:
-        return math.nan, math.nan
+        return np.zeros(0, np.float32)
     d = disp[r0:r1, c0:c1]
-    d = d[np.isfinite(d) & (d >= cfg.min_disparity)]
-    if d.size < cfg.min_disparity_pixels:
-        return math.nan, math.nan
-    dq = float(np.quantile(d, cfg.disparity_quantile))
-    fb = cam.focal * cam.baseline
-    z = fb / dq
-    return z, z * z / fb * cfg.disparity_std
+    return d[np.isfinite(d) & (d >= cfg.min_disparity)]
 
 
 def _ground_depth(u: float, v: float, cam: CameraGeometry, cfg: LiftConfig) -> tuple[float, float]:
@@ -166,6 +164,7 @@ def lift_detections(detections: list[Detection], cam: CameraGeometry, T_world_ba
     T_wc = T_wb @ cam.T_base_cam
     R_wc = T_wc[:3, :3]
     W, H = cam.image_size
+    fb = cam.focal * cam.baseline
     n = len(detections)
     pos = np.full((n, 2), np.nan)
     cov = np.full((n, 2, 2), np.nan)
@@ -176,10 +175,23 @@ def lift_detections(detections: list[Detection], cam: CameraGeometry, T_world_ba
         x0, y0, x1, y1 = det.box
         u, v = 0.5 * (x0 + x1) - 0.5, y1 - 0.5
         zd = sd = zg = sg = math.nan
-        if disparity is not None:
-            zd, sd = _disparity_depth(disparity, det.box, cam, cfg)
         if cfg.use_ground and y1 < H - cfg.edge_margin:
             zg, sg = _ground_depth(u, v, cam, cfg)
+        if disparity is not None:
+            d = _box_disparities(disparity, det.box, cfg)
+            if d.size >= cfg.min_disparity_pixels:
+                if math.isfinite(zg):
+                    # the object's own pixels are those near the disparity its contact point predicts; a nearer
+                    # occluder inside the box (the high quantile's choice) must not pull it forward
+                    dg = fb / zg
+                    tol = max(cfg.agreement_sigma * fb / (zg * zg) * sg, cfg.agreement_sigma * cfg.disparity_std)
+                    near = d[np.abs(d - dg) <= tol]
+                    if near.size >= cfg.min_disparity_pixels:
+                        d = near
+                        zd = fb / float(np.median(d))
+                if not math.isfinite(zd):
+                    zd = fb / float(np.quantile(d, cfg.disparity_quantile))
+                sd = zd * zd / fb * cfg.disparity_std
         if math.isfinite(zd) and math.isfinite(zg) and abs(zd - zg) <= cfg.agreement_sigma * math.hypot(sd, sg):
             wd, wg = 1.0 / sd ** 2, 1.0 / sg ** 2
             z, sz, src[i] = (wd * zd + wg * zg) / (wd + wg), math.sqrt(1.0 / (wd + wg)), "fused"
@@ -197,9 +209,12 @@ def lift_detections(detections: list[Detection], cam: CameraGeometry, T_world_ba
         c3 = sz * sz * np.outer(ray, ray) + (cfg.pixel_std * z) ** 2 * np.outer(k0, k0)
         cw = R_wc @ c3 @ R_wc.T
         p = T_wc[:3, :3] @ (z * ray) + T_wc[:3, 3]
-        pos[i] = p[:2]
+        off = cfg.centre_offset.get(det.category, cfg.default_centre_offset)
+        view = p[:2] - T_wc[:2, 3]
+        view /= max(float(np.linalg.norm(view)), 1e-9)
+        pos[i] = p[:2] + off * view
         pts[i] = p
-        cov[i] = cw[:2, :2] + np.eye(2) * 0.01   # 10 cm floor: the box's visible surface is not its centre
+        cov[i] = cw[:2, :2] + (0.5 * off) ** 2 * np.outer(view, view) + np.eye(2) * 0.01   # 10 cm floor
         depth[i] = z
     valid = np.isfinite(pos).all(1)
     return LiftedDetections(list(detections), pos, cov, depth, valid, src, pts)

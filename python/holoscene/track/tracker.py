@@ -49,8 +49,8 @@ class Track:
     misses: int                        # frames since the last detection (0: detected in this frame)
     score: float
     detection: int = -1                # index of the frame's detection that updated it (-1: coasting)
-    anchor: tuple[float, float, float, float] | None = None  # world point of ``box``'s bottom centre and its
-    #                                                          depth (m) when it was measured
+    anchor: tuple[float, ...] | None = None  # when ``box`` was measured: the world point of its bottom centre
+    #                                          (x, y, z), its depth (m) and the measured centre (x, y)
 
     def to_dict(self) -> dict:
         return {"id": self.id, "category": self.category, "box": [round(v, 2) for v in self.box],
@@ -111,7 +111,7 @@ class MultiObjectTracker:
         self.first_t = np.zeros(0)
         self.score = np.zeros(0)
         self.box = np.zeros((0, 4))
-        self.anchor = np.zeros((0, 4))
+        self.anchor = np.zeros((0, 6))
         self.votes: list[dict[str, float]] = []
         self.t: float | None = None
         self._next_uid = 0
@@ -148,8 +148,13 @@ class MultiObjectTracker:
         P[:, 2:4, 2:4] = Pvv + q2 * dt * dt
 
     # ---- one frame -------------------------------------------------------------------------------------
-    def update(self, lifted: LiftedDetections, timestamp: float) -> FrameTracks:
-        """Advance to ``timestamp`` (s, not earlier than the previous frame's) and fuse one frame's detections."""
+    def update(self, lifted: LiftedDetections, timestamp: float, box_predictor=None) -> FrameTracks:
+        """Advance to ``timestamp`` (s, not earlier than the previous frame's) and fuse one frame's detections.
+
+        ``box_predictor(position (n, 2), anchor (n, 6), box (n, 4)) -> (n, 4)`` (optional, e.g.
+        :class:`holoscene.track.project.BoxPredictor`): the tracks' boxes at their predicted positions in this
+        frame's image (NaN: unknown); pairs whose boxes overlap less than ``box_gate`` are then forbidden and
+        ``box_weight * (1 - IoU)`` is added to the cost, so the precise image overlap helps where depth is poor."""
         c = self.config
         t = float(timestamp)
         if not math.isfinite(t):
@@ -190,11 +195,22 @@ class MultiObjectTracker:
             d2 = (dd * yx * yx - 2 * b * yx * yy + a * yy * yy) / det
             cost = d2 + np.log(det)
             cost += np.where(self.track_id < 0, c.tentative_penalty, 0.0)[:, None]
-            cost[(d2 > c.gate_chi2) | (self.group[:, None] != dgroup[None, :])] = _FORBIDDEN
+            bad = (d2 > c.gate_chi2) | (self.group[:, None] != dgroup[None, :])
+            if box_predictor is not None and c.box_weight > 0:
+                from .metrics import iou_matrix
+
+                pb = np.asarray(box_predictor(self.x[:, 0:2], self.anchor, self.box), np.float64)
+                known = np.isfinite(pb).all(1)
+                if known.any():
+                    iou = iou_matrix(pb[known], dbox[J])
+                    cost[known] += c.box_weight * (1.0 - iou)
+                    bad[known] |= iou < c.box_gate
+            cost[bad] = _FORBIDDEN
             rows, cols = linear_sum_assignment(cost)
             ok = cost[rows, cols] < _FORBIDDEN
             matched_t, matched_d = rows[ok], cols[ok]
-        anc = np.c_[lifted.point if lifted.point is not None else np.full((m, 3), np.nan), lifted.depth]
+        anc = np.c_[lifted.point if lifted.point is not None else np.full((m, 3), np.nan), lifted.depth,
+                    lifted.position]
         scores = np.zeros(n)
         if len(matched_t):
             self._kalman_update(matched_t, z[matched_d], R[matched_d])
