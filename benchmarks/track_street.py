@@ -3,9 +3,9 @@
 1. Quality on street seeds not used in development: ``holoscene sim street`` sequences rendered here (seeds
    ``--seeds``), then ``holoscene.pipelines.eval_track.run_eval_track`` (MOTA, IDF1, HOTA, ID switches, velocity
    error of tracks older than 1 s; norfair fed the same detections).
-2. Speed: 50 objects moving on the ground plane with noisy detections (5 % missed), the time of
-   ``MultiObjectTracker.update`` per frame against norfair's ``Tracker.update`` (median of ``--repeats`` runs of
-   ``--frames`` frames, one thread).
+2. Speed: 50 cars moving on the ground plane in front of the street camera, their boxes projected with noise
+   (5 % missed) and lifted; the time of ``MultiObjectTracker.update`` per frame (image-overlap term included)
+   against norfair's ``Tracker.update`` on the same boxes (median of ``--repeats`` runs of 100 frames).
 
     PYTHONPATH=python python3 benchmarks/track_street.py --seeds 7,23,1234 --frames 60
 """
@@ -21,36 +21,58 @@ from pathlib import Path
 import numpy as np
 
 
+def _box(cam, T_cw, foot, height=1.5, width=1.8):
+    pts = []
+    for dy in (-width / 2, width / 2):
+        for z in (0.0, height):
+            p = T_cw[:3, :3] @ np.array([foot[0], foot[1] + dy, z]) + T_cw[:3, 3]
+            pts.append((cam.K @ (p / p[2]))[:2])
+    pts = np.array(pts) + 0.5
+    return (pts[:, 0].min(), pts[:, 1].min(), pts[:, 0].max(), pts[:, 1].max())
+
+
 def speed(n_objects: int, frames: int, repeats: int, seed: int = 0) -> dict:
+    """Tracker time per frame for ``n_objects`` cars in front of the street camera (their boxes projected,
+    lifted by the ground plane; 5 % missed, 0.3 px box noise), the image-overlap term included; norfair on
+    the same boxes with its IoU distance."""
     import norfair
 
     from holoscene.detect.detection import Detection
-    from holoscene.track import LiftedDetections, MultiObjectTracker
+    from holoscene.sim.street.config import StereoRig
+    from holoscene.track import CameraGeometry, MultiObjectTracker, lift_detections
+    from holoscene.track.project import BoxPredictor
 
+    rig = StereoRig()
+    cam = CameraGeometry(rig.K(), rig.baseline, rig.T_base_left(), (rig.width, rig.height))
+    T = np.eye(4)
+    T_cw = np.linalg.inv(T @ cam.T_base_cam)
     rng = np.random.default_rng(seed)
-    p0 = rng.uniform([0, -20], [100, 20], (n_objects, 2))
-    v = rng.normal(0, 2, (n_objects, 2))
+    p0 = np.c_[rng.uniform(10, 70, n_objects), rng.uniform(-12, 12, n_objects)]
+    v = rng.normal(0, 1.0, (n_objects, 2))
     frames_in = []
     for k in range(frames):
         p = p0 + 0.1 * k * v
         keep = rng.uniform(size=n_objects) > 0.05
-        z = p[keep] + rng.normal(0, 0.2, (int(keep.sum()), 2))
-        dets = [Detection("car", 0.9, (10.0 * i, 10.0, 10.0 * i + 8, 18.0)) for i in np.flatnonzero(keep)]
-        frames_in.append((LiftedDetections.from_positions(dets, z, np.eye(2) * 0.04), z))
-    ours, peer = [], []
+        dets = [Detection("car", 0.9, tuple(np.array(_box(cam, T_cw, p[i])) + rng.normal(0, 0.3, 4)))
+                for i in np.flatnonzero(keep)]
+        frames_in.append((lift_detections(dets, cam, T), dets))
+    ours, peer, cpu = [], [], []
     for _ in range(repeats):
         tr = MultiObjectTracker()
-        t0 = time.perf_counter()
+        pred = BoxPredictor(cam, T)
+        t0, c0 = time.perf_counter(), time.process_time()
         for k, (lifted, _) in enumerate(frames_in):
-            tr.update(lifted, 0.1 * k)
+            tr.update(lifted, 0.1 * k, pred)
         ours.append((time.perf_counter() - t0) / frames * 1000)
-        nf = norfair.Tracker(distance_function="euclidean", distance_threshold=1.0, hit_counter_max=6,
+        cpu.append((time.process_time() - c0) / frames * 1000)
+        nf = norfair.Tracker(distance_function="iou", distance_threshold=0.7, hit_counter_max=6,
                              initialization_delay=2)
         t0 = time.perf_counter()
-        for _, z in frames_in:
-            nf.update([norfair.Detection(zi[None, :]) for zi in z])
+        for _, dets in frames_in:
+            nf.update([norfair.Detection(np.array([[d.box[0], d.box[1]], [d.box[2], d.box[3]]])) for d in dets])
         peer.append((time.perf_counter() - t0) / frames * 1000)
-    return {"objects": n_objects, "ms_per_frame": round(float(np.median(ours)), 4),
+    return {"objects": n_objects, "tracks_last_frame": len(tr.update(frames_in[-1][0], 0.1 * frames, pred).tracks),
+            "ms_per_frame": round(float(np.median(ours)), 4), "cpu_ms_per_frame": round(float(np.median(cpu)), 4),
             "norfair_ms_per_frame": round(float(np.median(peer)), 4),
             "speedup": round(float(np.median(peer) / np.median(ours)), 2)}
 
@@ -73,8 +95,8 @@ def main() -> int:
     holoscene.set_num_threads(1)
     out = {"speed": speed(50, 100, args.repeats), "seeds": {}}
     s = out["speed"]
-    print(f"speed, 50 objects: holoscene {s['ms_per_frame']:.3f} ms/frame, norfair {s['norfair_ms_per_frame']:.3f} "
-          f"ms/frame ({s['speedup']:.1f}x)")
+    print(f"speed, 50 objects: holoscene {s['ms_per_frame']:.3f} ms/frame (CPU {s['cpu_ms_per_frame']:.3f} ms), "
+          f"norfair {s['norfair_ms_per_frame']:.3f} ms/frame ({s['speedup']:.1f}x)")
     with tempfile.TemporaryDirectory() as tmp:
         for seed in (int(v) for v in args.seeds.split(",")):
             seq = Path(tmp) / f"street_{seed}"
