@@ -9,6 +9,7 @@ APT_PACKAGES=(
 PIP_PACKAGES=(
   "pybind11>=2.12" "scikit-build-core>=0.10" numpy opencv-python-headless
   tqdm pytest scikit-image pyoctomap small_gicp pyyaml build networkx pybind11-stubgen onnx
+  scipy motmetrics filterpy rich
 )
 
 SUDO=""
@@ -57,3 +58,12 @@ then
 else
   echo "[install-deps] Python packages already installed"
 fi
+
+# Tracking peers (issue 17): norfair pins numpy<2 and trackeval wants opencv-python (which would shadow
+# opencv-python-headless); both work with what is installed, so they go in without their declared dependencies.
+for pkg in norfair==2.3.0 trackeval==1.3.0; do
+  if ! "$PY" -c "from importlib import metadata; metadata.version('${pkg%%==*}')" >/dev/null 2>&1; then
+    echo "[install-deps] pip install --no-deps $pkg"
+    "$PY" -m pip install -q --no-deps "$pkg"
+  fi
+done
