@@ -31,6 +31,9 @@ def test_track_writes_tracks_overlays_and_config(street, tmp_path, capsys):
         assert frame == k and ts == pytest.approx(stamps[k])
         for t in tracks:
             assert t.age >= 0 and t.hits >= 3 and len(t.covariance) == 4
+    for f in sorted((out / "detections").glob("*.json")):
+        sup = json.loads((out / "support" / f.name).read_text())
+        assert len(sup) == len(json.loads(f.read_text())) and all(0.0 <= v <= 1.0 for v in sup)
     from holoscene.pipelines.track_street import TrackStreetConfig
 
     assert TrackStreetConfig.load(out / "track_config.yaml").depth == "disp_gt"

@@ -8,7 +8,9 @@ world ground plane with the ego pose (``ego``: wheel odometry ``odometry.tum``, 
 Outputs in OUT: ``tracks/NNNNNN.json`` (:mod:`holoscene.track.io`), ``overlay/NNNNNN.png`` (ids and velocity
 arrows), ``detections/NNNNNN.json`` (the detections used), ``datmo/NNNNNN.json`` (the moving-cell clusters of the
 front laser and the track each belongs to, :mod:`holoscene.track.datmo`), ``static_map.pgm`` / ``.yaml`` / ``.png``
-(the laser map without the moving objects, ROS map_server) and ``track_config.yaml`` (the config used).
+(the laser map without the moving objects, ROS map_server), ``support/NNNNNN.json`` (the track support of each
+detection of ``detections/NNNNNN.json``, :func:`holoscene.track.track_support`, for the context model) and
+``track_config.yaml`` (the config used).
 """
 from __future__ import annotations
 
@@ -34,6 +36,7 @@ from ..stereo import SGM, SGMConfig
 from ..track import (FrameTracks, LiftConfig, MultiObjectTracker, TrackerConfig, lift_detections,
                      read_camera_geometry, write_tracks)
 from ..track.lift import CameraGeometry
+from ..track.support import track_support
 from ..track.datmo import DatmoConfig, DatmoFrame, MovingCells
 from ..track.overlay import draw_tracks
 from ..track.project import BoxPredictor, predicted_box
@@ -253,6 +256,10 @@ def run_track_street(seq_dir: str | os.PathLike, out_dir: str | os.PathLike | No
                 from ..io.atomic import atomic_write_bytes
 
                 atomic_write_bytes(out / "overlay" / f"{name}.png", buf.tobytes())
+    if out is not None:
+        (out / "support").mkdir(exist_ok=True)
+        for name, sup in zip(seq.names, track_support(frames, cfg.tracker.birth_hits)):
+            write_json(out / "support" / f"{name}.json", [round(float(v), 4) for v in sup])
     if out is not None and cells is not None:
         from ..io.mapserver import write_map_server
 
