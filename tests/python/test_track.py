@@ -244,3 +244,12 @@ def test_track_support_keeps_a_continuing_track_and_drops_a_flicker():
     assert online[0][0] < 0.2 and online[8][0] > 0.85 and online[8][1] < 0.2
     with pytest.raises(ValueError, match="birth_hits"):
         track_support(out, birth_hits=0)
+
+
+def test_fuse_support_is_neutral_at_one_half_and_monotone():
+    from holoscene.track.support import fuse_support
+
+    assert fuse_support(0.7, 0.5) == pytest.approx(0.7)
+    assert fuse_support(0.7, 0.17) < 0.7 < fuse_support(0.7, 0.9)
+    assert fuse_support(0.7, 0.9, weight=0.0) == pytest.approx(0.7)
+    assert 0.0 < fuse_support(0.0, 0.0) < fuse_support(1.0, 1.0) < 1.0

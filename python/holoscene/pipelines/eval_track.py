@@ -13,6 +13,9 @@ object, the norm of the difference between its velocity and the object's (centra
 centres), both expressed in the current vehicle frame (so the slow heading drift of wheel odometry, which
 rotates the whole odometry frame, is not counted as an error of the tracker).
 
+Track support (temporal context): the detection AP (IoU ``iou``, VOC, the same GT with the same ignore
+rules) of the raw detector scores and of the scores fused with each detection's offline track support.
+
 Moving cells (DATMO): the share of the laser cells flagged as appeared that lie on a moving object's GT
 footprint (``occupancy_gt.npz``: the frame's grid minus the static one, dilated by two cells), and the share
 of moving-cell clusters associated with a track.
@@ -23,6 +26,7 @@ The metrics JSON::
      "norfair_detected": {...} (norfair reporting like holoscene: detected tracks, detection boxes),
      "velocity_error": {"mean", "median", "p90", "count", "min_age"}, "ms_per_frame": {"holoscene", "norfair"},
      "datmo": {"precision", "flagged_cells", "clusters", "clusters_with_track"},
+     "track_support": {"vehicle": {"ap_raw", "ap_with_support", "num_gt"}, "pedestrian": {...}},
      "frames", "sequence", "config"}
 """
 from __future__ import annotations
@@ -40,6 +44,7 @@ from scipy.optimize import linear_sum_assignment
 from ..config import Config, option
 from ..io.atomic import atomic_write_bytes
 from ..track.metrics import FrameBoxes, iou_matrix, tracking_metrics
+from ..track.support import fuse_support, track_support
 from .track_street import STREET_CLASSES, TrackRun, TrackStreetConfig, run_track_street
 
 __all__ = ["EvalTrackConfig", "run_eval_track", "street_gt_tracks", "run_norfair"]
@@ -189,6 +194,31 @@ def _datmo_metrics(run: TrackRun) -> dict | None:
             "clusters": clusters, "clusters_with_track": round(tracked / clusters, 4) if clusters else None}
 
 
+def _support_ablation(run: TrackRun, cfg: EvalTrackConfig) -> dict:
+    """Detection AP (IoU ``iou``) of the frame detections with their raw scores and with the scores fused with
+    their track support (:func:`holoscene.track.support.fuse_support`), per class group."""
+    import dataclasses
+
+    from ..detect.evaluate import evaluate_detections
+    from .eval_detect import street_ground_truth
+
+    groups = {"car": "vehicle", "van": "vehicle", "truck": "vehicle", "pedestrian": "pedestrian"}
+    sup = track_support(run.frames, run.sequence.cfg.tracker.birth_hits)
+    raw, fused, gts = [], [], []
+    for k, (dets, s) in enumerate(zip(run.detections, sup)):
+        d = [dataclasses.replace(x, category=groups.get(x.category, x.category)) for x in dets]
+        raw.append(d)
+        fused.append([dataclasses.replace(x, score=fuse_support(x.score, v)) for x, v in zip(d, s)])
+        gts.append(street_ground_truth(run.sequence.labels(k), cfg.min_height, cfg.max_occlusion, cfg.min_height))
+    out = {}
+    for cls in ("vehicle", "pedestrian"):
+        a = evaluate_detections(raw, gts, cls, cfg.iou)
+        b = evaluate_detections(fused, gts, cls, cfg.iou)
+        if a.num_gt:
+            out[cls] = {"ap_raw": round(a.ap, 4), "ap_with_support": round(b.ap, 4), "num_gt": a.num_gt}
+    return out
+
+
 def _rounded(m: dict) -> dict:
     return {k: (round(float(v), 4) if isinstance(v, (float, np.floating)) and math.isfinite(v) else
                 (None if isinstance(v, (float, np.floating)) else v)) for k, v in m.items()}
@@ -208,7 +238,8 @@ def run_eval_track(seq_dir: str | os.PathLike, json_path: str | os.PathLike | No
                "holoscene": _rounded(tracking_metrics(gt, hyp, ign, cfg.iou)),
                "velocity_error": _velocity_error(run, gt, cfg),
                "ms_per_frame": {"holoscene": round(float(np.mean(run.ms_tracker)), 4)},
-               "detections_without_depth": run.invalid_depth, "datmo": _datmo_metrics(run)}
+               "detections_without_depth": run.invalid_depth, "datmo": _datmo_metrics(run),
+               "track_support": _support_ablation(run, cfg)}
     if cfg.peer:
         nf, ms = run_norfair(run, cfg)
         metrics["norfair"] = _rounded(tracking_metrics(gt, nf, ign, cfg.iou))

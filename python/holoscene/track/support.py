@@ -13,9 +13,10 @@
 the first detections of a real object are backed as soon as the object is confirmed later); ``offline=False``
 uses only the frames up to the detection (causal: a new real object starts as low as a flicker).
 
-Hook for the context model (``holoscene.context``, levels 2-4, may import this level-1 module): multiply or
-fuse each detection's score with its support before inference, e.g. ``score' = score * (2 * support) ** w`` or
-as an extra unary factor; the ablation "context with / without track support" runs the same sequences twice.
+Hook for the context model (``holoscene.context``, levels 2-4, may import this level-1 module): fuse each
+detection's score with its support before inference (:func:`fuse_support`, naive Bayes on the odds) or use
+the support as an extra unary factor; the ablation "context with / without track support" runs the same
+sequences twice. ``holoscene eval track`` reports the detection AP with raw and with fused scores.
 """
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ import numpy as np
 
 from .tracker import FrameTracks
 
-__all__ = ["track_support"]
+__all__ = ["track_support", "fuse_support"]
 
 
 def track_support(frames: list[FrameTracks], birth_hits: int = 3, offline: bool = True,
@@ -51,3 +52,12 @@ def track_support(frames: list[FrameTracks], birth_hits: int = 3, offline: bool 
             s[j] = n / (n + 1.0) if is_conf else 0.5 * min(n, birth_hits) / birth_hits
         out.append(s)
     return out
+
+
+def fuse_support(score: float, support: float, weight: float = 1.0) -> float:
+    """A detection score re-weighted by its track support as independent evidence (naive Bayes on the odds, as
+    the grid fusion does): ``odds' = odds(score) * odds(support) ** weight``; support 0.5 leaves it unchanged."""
+    s = min(max(float(score), 1e-6), 1.0 - 1e-6)
+    q = min(max(float(support), 1e-6), 1.0 - 1e-6)
+    o = s / (1.0 - s) * (q / (1.0 - q)) ** weight
+    return o / (1.0 + o)
