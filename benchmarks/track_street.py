@@ -110,7 +110,8 @@ def main() -> int:
                 print(f"seed {seed} {name:<17} MOTA {r['mota']:.3f} IDF1 {r['idf1']:.3f} HOTA {r['hota']:.3f} "
                       f"MOTP {r['motp']:.3f} IDsw {r['id_switches']}")
             v = m["velocity_error"]
-            print(f"seed {seed} velocity error (age > 1 s): mean {v['mean']} median {v['median']} m/s, n={v['count']}")
+            print(f"seed {seed} velocity error (age > 1 s): mean {v['mean']} median {v['median']} m/s, n={v['count']}; "
+                  f"within 30 m {v['within_30m']}; beyond {v['beyond_30m']}")
             print(f"seed {seed} DATMO {m['datmo']}; track support AP {m['track_support']}")
             sys.stdout.flush()
     keys = ("mota", "idf1", "hota", "motp")

@@ -11,7 +11,9 @@ boxes shorter than ``min_height`` px, more occluded than ``max_occlusion`` or mo
 Velocity error: for every track older than ``velocity_min_age`` seconds matched (IoU >= ``iou``) to a GT
 object, the norm of the difference between its velocity and the object's (central differences of the GT box
 centres), both expressed in the current vehicle frame (so the slow heading drift of wheel odometry, which
-rotates the whole odometry frame, is not counted as an error of the tracker).
+rotates the whole odometry frame, is not counted as an error of the tracker); also split at 30 m from the
+vehicle, as the stereo depth error grows with the square of the range (about 15 % at 60 m for the simulator's
+rig), and so does the bias of the first positions of a far track.
 
 Track support (temporal context): the detection AP (IoU ``iou``, VOC, the same GT with the same ignore
 rules) of the raw detector scores and of the scores fused with each detection's offline track support.
@@ -24,7 +26,7 @@ The metrics JSON::
 
     {"holoscene": {"mota", "motp", "idf1", "hota", "id_switches", ...}, "norfair": {...},
      "norfair_detected": {...} (norfair reporting like holoscene: detected tracks, detection boxes),
-     "velocity_error": {"mean", "median", "p90", "count", "min_age"}, "ms_per_frame": {"holoscene", "norfair"},
+     "velocity_error": {"mean", "median", "p90", "count", "min_age", "within_30m": {...}, "beyond_30m": {...}}, "ms_per_frame": {"holoscene", "holoscene_cpu", "norfair"},
      "datmo": {"precision", "flagged_cells", "clusters", "clusters_with_track"},
      "track_support": {"vehicle": {"ap_raw", "ap_with_support", "num_gt"}, "pedestrian": {...}},
      "frames", "sequence", "config"}
@@ -145,7 +147,7 @@ def _velocity_error(run: TrackRun, gt: list[FrameBoxes], cfg: EvalTrackConfig) -
 
     _, T_gt = read_tum(run.sequence.dir / "poses.tum")
     vel = _gt_velocities(run)
-    errs = []
+    errs, ranges = [], []
     for k, (ft, g) in enumerate(zip(run.frames, gt)):
         old = [t for t in ft.tracks if t.age > cfg.velocity_min_age]
         if not old or not len(g.ids):
@@ -161,11 +163,20 @@ def _velocity_error(run: TrackRun, gt: list[FrameBoxes], cfg: EvalTrackConfig) -
             v_est = R_est.T @ np.array(old[c].velocity)
             v_gt = R_gt.T @ vel[k][oid]
             errs.append(float(np.linalg.norm(v_est - v_gt)))
-    e = np.array(errs)
-    if not len(e):
-        return {"mean": None, "median": None, "p90": None, "count": 0, "min_age": cfg.velocity_min_age}
-    return {"mean": round(float(e.mean()), 4), "median": round(float(np.median(e)), 4),
-            "p90": round(float(np.quantile(e, 0.9)), 4), "count": int(len(e)), "min_age": cfg.velocity_min_age}
+            ranges.append(float(np.hypot(*(np.array(old[c].position) - run.sequence.poses[k][:2, 3]))))
+    e, r = np.array(errs), np.array(ranges)
+
+    def summary(x: np.ndarray) -> dict:
+        if not len(x):
+            return {"mean": None, "median": None, "p90": None, "count": 0}
+        return {"mean": round(float(x.mean()), 4), "median": round(float(np.median(x)), 4),
+                "p90": round(float(np.quantile(x, 0.9)), 4), "count": int(len(x))}
+
+    out = summary(e)
+    out["min_age"] = cfg.velocity_min_age
+    out["within_30m"] = summary(e[r < 30.0]) if len(e) else summary(e)
+    out["beyond_30m"] = summary(e[r >= 30.0]) if len(e) else summary(e)
+    return out
 
 
 def _datmo_metrics(run: TrackRun) -> dict | None:
@@ -237,7 +248,8 @@ def run_eval_track(seq_dir: str | os.PathLike, json_path: str | os.PathLike | No
     metrics = {"sequence": str(seq.dir), "frames": len(seq.names),
                "holoscene": _rounded(tracking_metrics(gt, hyp, ign, cfg.iou)),
                "velocity_error": _velocity_error(run, gt, cfg),
-               "ms_per_frame": {"holoscene": round(float(np.mean(run.ms_tracker)), 4)},
+               "ms_per_frame": {"holoscene": round(float(np.mean(run.ms_tracker)), 4),
+                                "holoscene_cpu": round(float(np.mean(run.cpu_ms_tracker)), 4)},
                "detections_without_depth": run.invalid_depth, "datmo": _datmo_metrics(run),
                "track_support": _support_ablation(run, cfg)}
     if cfg.peer:

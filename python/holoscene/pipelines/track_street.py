@@ -174,7 +174,7 @@ class StreetSequence:
 @dataclass
 class TrackRun:
     """What :func:`run_track_street` returns: per frame the detections and the tracker output, the ego poses,
-    and the tracker's own time per frame (ms, lifting and depth excluded)."""
+    and the tracker's own time per frame (ms, wall and CPU; lifting and depth excluded)."""
 
     sequence: StreetSequence
     detections: list[list[Detection]]
@@ -183,6 +183,7 @@ class TrackRun:
     invalid_depth: int
     datmo: list[DatmoFrame] = field(default_factory=list)
     moving_cells: MovingCells | None = None
+    cpu_ms_tracker: list[float] = field(default_factory=list)   # ms_tracker as CPU time of this process
 
 
 def _coasting_boxes(tracks: list, cam: CameraGeometry, T_world_base: np.ndarray) -> list:
@@ -215,7 +216,7 @@ def run_track_street(seq_dir: str | os.PathLike, out_dir: str | os.PathLike | No
         from tqdm import tqdm
 
         it = tqdm(it, desc="track", unit="frame", file=sys.stderr)
-    all_dets, frames, ms, datmo = [], [], [], []
+    all_dets, frames, ms, cpu, datmo = [], [], [], [], []
     invalid = 0
     cells = None
     if cfg.datmo:
@@ -230,9 +231,10 @@ def run_track_street(seq_dir: str | os.PathLike, out_dir: str | os.PathLike | No
         dets = seq.detections(k)
         lifted = lift_detections(dets, seq.camera, seq.poses[k], seq.disparity(k) if dets else None, cfg.lift)
         invalid += int((~lifted.valid).sum())
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         ft = tracker.update(lifted, float(seq.timestamps[k]), BoxPredictor(seq.camera, seq.poses[k]))
         ms.append(1000.0 * (time.perf_counter() - t0))
+        cpu.append(1000.0 * (time.process_time() - c0))
         ft.tracks = _coasting_boxes(ft.tracks, seq.camera, seq.poses[k])
         all_dets.append(dets)
         frames.append(ft)
@@ -265,4 +267,4 @@ def run_track_street(seq_dir: str | os.PathLike, out_dir: str | os.PathLike | No
 
         g = cells.static
         write_map_server(out, g.trinary(), g.resolution, (g.origin[0], g.origin[1], 0.0), name="static_map")
-    return TrackRun(seq, all_dets, frames, ms, invalid, datmo, cells)
+    return TrackRun(seq, all_dets, frames, ms, invalid, datmo, cells, cpu)
