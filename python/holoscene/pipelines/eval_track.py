@@ -97,16 +97,13 @@ def run_norfair(run: TrackRun, cfg: EvalTrackConfig) -> tuple[list[FrameBoxes], 
     tracker = norfair.Tracker(distance_function="iou", distance_threshold=cfg.norfair_distance_threshold,
                               hit_counter_max=tc.max_misses, initialization_delay=tc.birth_hits - 1)
     out, ms = [], []
-    prev_t = None
-    for dets, ts in zip(run.detections, run.sequence.timestamps):
+    for dets in run.detections:
         nd = [norfair.Detection(np.array([[d.box[0], d.box[1]], [d.box[2], d.box[3]]]), scores=np.array([d.score] * 2),
                                 label=tc.class_groups.get(d.category, d.category))
               for d in dets if (not keep or d.category in keep) and d.score >= tc.min_score]
         t0 = time.perf_counter()
-        period = 1 if prev_t is None else 1
-        objs = tracker.update(detections=nd, period=period)
+        objs = tracker.update(detections=nd)   # norfair counts frames, not seconds (the sequence is at a fixed rate)
         ms.append(1000.0 * (time.perf_counter() - t0))
-        prev_t = ts
         this = {id(d) for d in nd}
         ids, boxes = [], []
         for o in objs:

@@ -15,7 +15,6 @@ detection of ``detections/NNNNNN.json``, :func:`holoscene.track.track_support`, 
 from __future__ import annotations
 
 import json
-import math
 import os
 import sys
 import time

@@ -92,13 +92,12 @@ class MultiObjectTracker:
 
     def __init__(self, config: TrackerConfig | None = None) -> None:
         self.config = (config or TrackerConfig()).validate()
-        c = self.config
         self._groups: dict[str, int] = {}
-        self._keep = set(c.categories)
+        self._keep = set(self.config.categories)
         self.reset()
-        del c
 
     def reset(self) -> None:
+        """Forget every track (a new sequence starts; ids start again at 1)."""
         self.x = np.zeros((0, 4))
         self.P = np.zeros((0, 4, 4))
         self.uid = np.zeros(0, np.int64)
