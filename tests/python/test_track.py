@@ -77,7 +77,8 @@ def test_occlusion_of_three_frames_keeps_the_id():
         frames.append(frame([] if 12 <= k < 15 else [p + rng.normal(0, 0.1, 2)], "pedestrian", 0.15))
     out = run(frames)
     assert {t.id for f in out for t in f.tracks} == {1}
-    assert out[11].tracks and out[15].tracks and not out[13].tracks  # coasting tracks are not reported ...
+    assert [t.misses for t in out[12].tracks] == [1]                   # one coasting frame is reported ...
+    assert out[11].tracks and out[15].tracks and not out[13].tracks     # ... longer coasting is not ...
     cfg = TrackerConfig(report_misses=3)
     out = run(frames, cfg)
     assert [t.misses for t in out[13].tracks] == [2]                   # ... unless asked for

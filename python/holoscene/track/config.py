@@ -67,7 +67,8 @@ class TrackerConfig(Config):
                                               "(when a box predictor is given)")
     box_gate: float = option(0.1, ge=0, le=1, doc="pairs whose predicted and detected boxes overlap less are "
                                                   "forbidden (when a box predictor is given)")
-    report_misses: int = option(0, ge=0, doc="also report confirmed tracks coasting up to this many frames")
+    report_misses: int = option(1, ge=0, doc="also report confirmed tracks coasting up to this many frames "
+                                            "(with the box their prediction projects to, in the street pipeline)")
     default_accel_noise: float = option(1.5, gt=0, doc="acceleration noise of classes not in accel_noise")
     default_init_speed: float = option(5.0, gt=0, doc="initial speed std of classes not in init_speed")
     accel_noise: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_ACCEL_NOISE))
