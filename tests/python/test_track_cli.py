@@ -41,7 +41,9 @@ def test_track_writes_tracks_overlays_and_config(street, tmp_path, capsys):
 
 def test_eval_track_with_a_perfect_detector_tracks_almost_everything(street, tmp_path):
     cfg = tmp_path / "perfect.yaml"
-    cfg.write_text("track:\n  depth: disp_gt\n  ego: gt\n  detector:\n    miss_base: 0.0\n    miss_occlusion: 0.0\n"
+    # a perfect detector never misses a visible object: no coasting is reported (a coasting track is behind an
+    # occluder, where the visible-box GT has nothing)
+    cfg.write_text("track:\n  depth: disp_gt\n  ego: gt\n  tracker:\n    report_misses: 0\n  detector:\n    miss_base: 0.0\n    miss_occlusion: 0.0\n"
                    "    miss_small: 0.0\n    miss_truncation: 0.0\n    jitter: 0.0\n    duplicate_rate: 0.0\n"
                    "    confusion_rate: 0.0\n    fp_fraction: 0.0\n")
     dst = tmp_path / "m.json"
