@@ -8,12 +8,13 @@ acceleration of the track's class, :class:`~holoscene.track.config.TrackerConfig
    squared Mahalanobis distance, ``S = P_xy + R_j``), forbidden when ``d2 > gate_chi2`` or when their classes are
    in different groups (``class_groups``: car/van/truck/bus track together); tentative tracks pay
    ``tentative_penalty`` so that confirmed tracks are served first; Hungarian assignment
-   (``scipy.optimize.linear_sum_assignment``);
+   (``scipy.optimize.linear_sum_assignment``); with a box predictor, the image overlap of the track's predicted
+   box and the detection's box is gated and added to the cost too;
 3. matched tracks are updated; unmatched detections that are not duplicates of a matched track
    (``d2 < birth_suppression_chi2``) start tentative tracks;
 4. a tentative track is confirmed with ``birth_hits`` hits within its first ``birth_window`` frames and deleted
    when it can no longer reach them; a confirmed track is deleted after ``max_misses`` consecutive misses, so it
-   keeps its id through shorter occlusions (coasting on its prediction).
+   keeps its id through shorter occlusions (coasting on its prediction; reported for ``report_misses`` frames).
 
 All tracks live in structure-of-arrays form, so one frame is a handful of batched numpy operations whatever the
 number of objects (< 1 ms for 50, ``benchmarks/track_street.py``).
