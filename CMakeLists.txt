@@ -36,7 +36,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d features2d objdetect ml dnn)
 find_package(octomap REQUIRED)
 find_package(apriltag REQUIRED)
-find_package(PCL 1.10 REQUIRED COMPONENTS common kdtree search filters)
+find_package(PCL 1.10 REQUIRED COMPONENTS common kdtree search filters sample_consensus segmentation)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 
 # ---- the core library ----------------------------------------------------------------------------

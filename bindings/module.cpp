@@ -9,4 +9,5 @@ PYBIND11_MODULE(_core, m) {
   init_registration(m);
   init_sim(m);
   init_detect(m);
+  init_cloud(m);
 }

@@ -1,0 +1,45 @@
+#pragma once
+// 3D boxes of detected objects from registered RGB-D frames (system B: "3D boxes from depth").
+// PCL does the point-cloud work behind cpp/src/cloud; this header uses Eigen and cv::Mat only.
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include <vector>
+
+namespace holoscene::cloud {
+
+/// Settings of fit_object_boxes (all lengths in metres).
+struct ObjectBoxConfig {
+  int max_points = 1500;             ///< pixels inside a 2D box are strided so at most this many are back-projected
+  double min_depth = 0.1;            ///< valid depth range
+  double max_depth = 10.0;
+  int outlier_neighbours = 12;       ///< statistical outlier removal: k neighbours ...
+  double outlier_stddev = 2.0;       ///< ... and the std-dev multiplier of the mean-distance threshold
+  double cluster_tolerance = 0.04;   ///< Euclidean clustering distance (scaled up with depth noise, see .cpp)
+  int min_cluster_points = 8;        ///< smaller clusters are noise
+  double plane_band = 0.015;         ///< half thickness of the supporting horizontal plane that is removed
+  double min_plane_fraction = 0.15;  ///< a z-histogram peak holding this fraction of the points is a plane
+  double centre_fraction = 0.4;      ///< side of the central window of the 2D box, relative to the box
+};
+
+/// A gravity-aligned box fitted to one 2D detection (world frame, z up).
+struct ObjectBox {
+  bool valid = false;           ///< false: no usable depth inside the 2D box
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  Eigen::Vector3d size = Eigen::Vector3d::Zero();  ///< extents along the box's x, y (footprint rectangle) and z
+  double yaw = 0.0;             ///< rotation of the footprint rectangle about world z
+  Eigen::Vector3d mean_rgb = Eigen::Vector3d::Zero();  ///< mean colour of the kept points, 0..255
+  int points = 0;               ///< points in the kept cluster
+};
+
+/// Fits one box per 2D box [x0, y0, x1, y1] (pixels, x1/y1 exclusive): back-projects the depth inside it,
+/// removes a supporting horizontal plane under an object that stands on it, removes outliers (PCL statistical
+/// outlier removal), keeps the Euclidean cluster that best covers the box centre and fits an upright box
+/// (yaw from the minimum-area rectangle of the cluster's footprint). `depth` is CV_32F metres (NaN/0 = none),
+/// `rgb` CV_8UC3 of the same size (or empty: no colour), `K` the pinhole matrix, `T_world_cam` the camera
+/// pose in a world frame whose z is up. Boxes are fitted in parallel; throws std::invalid_argument on bad input.
+std::vector<ObjectBox> fit_object_boxes(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3d& K,
+                                        const Eigen::Matrix4d& T_world_cam,
+                                        const std::vector<Eigen::Vector4d>& boxes, const ObjectBoxConfig& config);
+
+}  // namespace holoscene::cloud

@@ -1,0 +1,295 @@
+// Everything of the cloud module that needs PCL, in one translation unit (PCL headers compile slowly):
+// object boxes from depth (statistical outlier removal + Euclidean clustering) and gravity from depth
+// (SAC segmentation of horizontal planes).
+#include <pcl/filters/statistical_outlier_removal.h>
+#include <pcl/point_types.h>
+#include <pcl/sample_consensus/method_types.h>
+#include <pcl/sample_consensus/model_types.h>
+#include <pcl/search/kdtree.h>
+#include <pcl/segmentation/extract_clusters.h>
+#include <pcl/segmentation/sac_segmentation.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <opencv2/imgproc.hpp>
+#include <random>
+#include <stdexcept>
+#include <string>
+
+#include "holoscene/cloud/gravity.hpp"
+#include "holoscene/cloud/object_box.hpp"
+
+namespace holoscene::cloud {
+
+namespace {
+
+void check_depth(const cv::Mat& depth, const Eigen::Matrix3d& K) {
+  if (depth.empty() || depth.type() != CV_32FC1)
+    throw std::invalid_argument("depth must be a non-empty (H, W) float32 image in metres");
+  if (!(K(0, 0) > 0) || !(K(1, 1) > 0) || !K.allFinite())
+    throw std::invalid_argument("K must be a finite pinhole matrix with fx, fy > 0");
+}
+
+struct BoxPoint {
+  Eigen::Vector3f p;  // world
+  int u, v;
+  float r, g, b;
+};
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return v[k];
+}
+
+// Pixels of box `j` that another detection covers: a smaller box lying mostly inside it (the monitor on a desk,
+// a book in a shelf) belongs to the other object, so it is left out of this one.
+bool covered_by_nested(const std::vector<Eigen::Vector4d>& boxes, std::size_t j, int u, int v) {
+  const Eigen::Vector4d& a = boxes[j];
+  const double area_a = (a[2] - a[0]) * (a[3] - a[1]);
+  for (std::size_t k = 0; k < boxes.size(); ++k) {
+    if (k == j) continue;
+    const Eigen::Vector4d& b = boxes[k];
+    if (u < b[0] || u >= b[2] || v < b[1] || v >= b[3]) continue;
+    const double area_b = (b[2] - b[0]) * (b[3] - b[1]);
+    if (area_b >= 0.5 * area_a) continue;
+    const double ix = std::max(0.0, std::min(a[2], b[2]) - std::max(a[0], b[0]));
+    const double iy = std::max(0.0, std::min(a[3], b[3]) - std::max(a[1], b[1]));
+    if (ix * iy >= 0.8 * area_b) return true;
+  }
+  return false;
+}
+
+ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3d& K, const Eigen::Matrix3f& R,
+                  const Eigen::Vector3f& t, const std::vector<Eigen::Vector4d>& boxes, std::size_t j,
+                  const ObjectBoxConfig& cfg) {
+  ObjectBox out;
+  const Eigen::Vector4d& bx = boxes[j];
+  const int x0 = std::max(0, static_cast<int>(std::floor(bx[0]))), y0 = std::max(0, static_cast<int>(std::floor(bx[1])));
+  const int x1 = std::min(depth.cols, static_cast<int>(std::ceil(bx[2]))), y1 = std::min(depth.rows, static_cast<int>(std::ceil(bx[3])));
+  if (x1 <= x0 || y1 <= y0) return out;
+  const double area = static_cast<double>(x1 - x0) * (y1 - y0);
+  const int stride = std::max(1, static_cast<int>(std::ceil(std::sqrt(area / std::max(1, cfg.max_points)))));
+  const double fx = K(0, 0), fy = K(1, 1), cx = K(0, 2), cy = K(1, 2);
+  const double cu = 0.5 * (bx[0] + bx[2]), cv_ = 0.5 * (bx[1] + bx[3]);
+  const double hw = 0.5 * cfg.centre_fraction * (bx[2] - bx[0]), hh = 0.5 * cfg.centre_fraction * (bx[3] - bx[1]);
+  std::vector<BoxPoint> pts;
+  pts.reserve(static_cast<std::size_t>(area / (stride * stride)) + 4);
+  std::vector<double> zc;
+  for (int v = y0; v < y1; v += stride) {
+    const float* drow = depth.ptr<float>(v);
+    for (int u = x0; u < x1; u += stride) {
+      const float z = drow[u];
+      if (!(z >= cfg.min_depth && z <= cfg.max_depth)) continue;
+      if (covered_by_nested(boxes, j, u, v)) continue;
+      const Eigen::Vector3f pc(static_cast<float>((u - cx) * z / fx), static_cast<float>((v - cy) * z / fy), z);
+      BoxPoint bp{R * pc + t, u, v, 0.f, 0.f, 0.f};
+      if (!rgb.empty()) {
+        const cv::Vec3b c = rgb.at<cv::Vec3b>(v, u);
+        bp.r = c[0], bp.g = c[1], bp.b = c[2];
+      }
+      pts.push_back(bp);
+    }
+  }
+  if (static_cast<int>(pts.size()) < cfg.min_cluster_points) return out;
+  auto central = [&](const BoxPoint& q) { return std::abs(q.u - cu) <= hw && std::abs(q.v - cv_) <= hh; };
+
+  // A supporting horizontal plane (desk top under a cup, the floor under a chair): the densest z band holding
+  // a good share of the points, with the box centre standing clearly above it. Removed with everything below.
+  double plane_z = std::numeric_limits<double>::quiet_NaN();
+  {
+    std::vector<double> z(pts.size());
+    for (std::size_t i = 0; i < pts.size(); ++i) z[i] = pts[i].p.z();
+    std::vector<double> zs = z;
+    std::sort(zs.begin(), zs.end());
+    std::size_t best = 0, best_lo = 0;
+    for (std::size_t lo = 0, hi = 0; lo < zs.size(); ++lo) {
+      while (hi < zs.size() && zs[hi] - zs[lo] <= 2 * cfg.plane_band) ++hi;
+      if (hi - lo > best) best = hi - lo, best_lo = lo;
+    }
+    if (best >= cfg.min_plane_fraction * zs.size()) {
+      const double zp = zs[best_lo + best / 2];
+      for (const auto& q : pts)
+        if (central(q)) zc.push_back(q.p.z());
+      if (!zc.empty() && percentile(zc, 0.5) > zp + 2 * cfg.plane_band) {
+        std::vector<BoxPoint> above;
+        for (const auto& q : pts)
+          if (q.p.z() > zp + cfg.plane_band) above.push_back(q);
+        if (static_cast<int>(above.size()) >= cfg.min_cluster_points) pts.swap(above), plane_z = zp;
+      }
+    }
+  }
+
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+  cloud->points.resize(pts.size());
+  for (std::size_t i = 0; i < pts.size(); ++i) cloud->points[i].getVector3fMap() = pts[i].p;
+  cloud->width = static_cast<std::uint32_t>(pts.size()), cloud->height = 1, cloud->is_dense = true;
+
+  std::vector<int> kept;
+  if (static_cast<int>(pts.size()) > cfg.outlier_neighbours + 1) {
+    pcl::StatisticalOutlierRemoval<pcl::PointXYZ> sor;
+    sor.setInputCloud(cloud);
+    sor.setMeanK(cfg.outlier_neighbours);
+    sor.setStddevMulThresh(cfg.outlier_stddev);
+    sor.filter(kept);
+  } else {
+    kept.resize(pts.size());
+    std::iota(kept.begin(), kept.end(), 0);
+  }
+  if (static_cast<int>(kept.size()) < cfg.min_cluster_points) return out;
+
+  // Tolerance: at least a few strided pixel spacings at the median depth, so one surface stays one cluster.
+  std::vector<double> depths;
+  depths.reserve(kept.size());
+  for (int i : kept) depths.push_back(depth.at<float>(pts[i].v, pts[i].u));
+  const double zmed = percentile(depths, 0.5);
+  const double tol = std::max(cfg.cluster_tolerance, 2.5 * stride * zmed / fx);
+  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>);
+  pcl::IndicesPtr kept_ptr(new pcl::Indices(kept.begin(), kept.end()));
+  tree->setInputCloud(cloud, kept_ptr);
+  std::vector<pcl::PointIndices> clusters;
+  pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
+  ec.setClusterTolerance(tol);
+  ec.setMinClusterSize(cfg.min_cluster_points);
+  ec.setMaxClusterSize(static_cast<int>(pts.size()) + 1);
+  ec.setSearchMethod(tree);
+  ec.setInputCloud(cloud);
+  ec.setIndices(kept_ptr);
+  ec.extract(clusters);
+  if (clusters.empty()) return out;
+
+  // Dominant cluster nearest the box centre: most points in the central window, then size.
+  double best_score = -1;
+  const pcl::PointIndices* chosen = nullptr;
+  for (const auto& c : clusters) {
+    int n_central = 0;
+    for (int i : c.indices) n_central += central(pts[i]) ? 1 : 0;
+    const double score = n_central + 0.05 * c.indices.size();
+    if (score > best_score) best_score = score, chosen = &c;
+  }
+  const auto& idx = chosen->indices;
+  std::vector<cv::Point2f> xy;
+  std::vector<double> zz;
+  xy.reserve(idx.size()), zz.reserve(idx.size());
+  Eigen::Vector3d rgb_sum = Eigen::Vector3d::Zero();
+  for (int i : idx) {
+    xy.emplace_back(pts[i].p.x(), pts[i].p.y());
+    zz.push_back(pts[i].p.z());
+    rgb_sum += Eigen::Vector3d(pts[i].r, pts[i].g, pts[i].b);
+  }
+  const cv::RotatedRect rect = cv::minAreaRect(xy);
+  double z_lo = percentile(zz, 0.02), z_hi = percentile(zz, 0.98);
+  if (std::isfinite(plane_z) && z_lo - plane_z < 4 * cfg.plane_band) z_lo = plane_z;  // it rests on the plane
+  const double min_side = 0.01;
+  out.valid = true;
+  out.center = Eigen::Vector3d(rect.center.x, rect.center.y, 0.5 * (z_lo + z_hi));
+  out.size = Eigen::Vector3d(std::max<double>(rect.size.width, min_side), std::max<double>(rect.size.height, min_side),
+                             std::max(z_hi - z_lo, min_side));
+  out.yaw = rect.angle * M_PI / 180.0;
+  out.mean_rgb = rgb.empty() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(rgb_sum / static_cast<double>(idx.size()));
+  out.points = static_cast<int>(idx.size());
+  return out;
+}
+
+}  // namespace
+
+std::vector<ObjectBox> fit_object_boxes(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3d& K,
+                                        const Eigen::Matrix4d& T_world_cam,
+                                        const std::vector<Eigen::Vector4d>& boxes, const ObjectBoxConfig& config) {
+  check_depth(depth, K);
+  if (!rgb.empty() && (rgb.type() != CV_8UC3 || rgb.size() != depth.size()))
+    throw std::invalid_argument("rgb must be an (H, W, 3) uint8 image of the depth image's size");
+  if (!T_world_cam.allFinite()) throw std::invalid_argument("T_world_cam must be finite");
+  if (config.max_points < 1 || config.min_cluster_points < 1 || !(config.cluster_tolerance > 0) ||
+      config.outlier_neighbours < 1 || !(config.plane_band > 0))
+    throw std::invalid_argument("ObjectBoxConfig: max_points, min_cluster_points, outlier_neighbours, "
+                                "cluster_tolerance and plane_band must be positive");
+  for (std::size_t j = 0; j < boxes.size(); ++j)
+    if (!boxes[j].allFinite() || boxes[j][2] < boxes[j][0] || boxes[j][3] < boxes[j][1])
+      throw std::invalid_argument("boxes[" + std::to_string(j) + "] must be finite [x0, y0, x1, y1] with x1 >= x0, y1 >= y0");
+  const Eigen::Matrix3f R = T_world_cam.topLeftCorner<3, 3>().cast<float>();
+  const Eigen::Vector3f t = T_world_cam.topRightCorner<3, 1>().cast<float>();
+  std::vector<ObjectBox> out(boxes.size());
+  const int n = static_cast<int>(boxes.size());
+#pragma omp parallel for schedule(dynamic)
+  for (int j = 0; j < n; ++j) out[j] = fit_one(depth, rgb, K, R, t, boxes, static_cast<std::size_t>(j), config);
+  return out;
+}
+
+GravityEstimate estimate_gravity(const cv::Mat& depth, const Eigen::Matrix3d& K, const Eigen::Vector3d& prior_up_cam,
+                                 const GravityConfig& cfg) {
+  check_depth(depth, K);
+  if (!prior_up_cam.allFinite() || prior_up_cam.norm() < 1e-9)
+    throw std::invalid_argument("prior_up_cam must be a finite non-zero vector");
+  if (cfg.max_points < 3 || cfg.max_planes < 1 || !(cfg.distance_threshold > 0) || cfg.iterations < 1)
+    throw std::invalid_argument("GravityConfig: max_points >= 3, max_planes >= 1, distance_threshold > 0, iterations >= 1");
+  const double fx = K(0, 0), fy = K(1, 1), cx = K(0, 2), cy = K(1, 2);
+  const int stride = std::max(1, static_cast<int>(std::ceil(std::sqrt(static_cast<double>(depth.total()) / cfg.max_points))));
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+  for (int v = 0; v < depth.rows; v += stride)
+    for (int u = 0; u < depth.cols; u += stride) {
+      const float z = depth.at<float>(v, u);
+      if (!(z >= cfg.min_depth && z <= cfg.max_depth)) continue;
+      cloud->points.emplace_back(static_cast<float>((u - cx) * z / fx), static_cast<float>((v - cy) * z / fy), z);
+    }
+  // The seed decides the order RANSAC draws from (PCL's own generator has a fixed seed).
+  std::mt19937 rng(static_cast<std::uint32_t>(cfg.seed));
+  std::shuffle(cloud->points.begin(), cloud->points.end(), rng);
+  cloud->width = static_cast<std::uint32_t>(cloud->points.size()), cloud->height = 1;
+  GravityEstimate est;
+  const std::size_t total = cloud->points.size();
+  if (total < 10) return est;
+  const Eigen::Vector3d prior = prior_up_cam.normalized();
+  pcl::SACSegmentation<pcl::PointXYZ> seg;
+  seg.setOptimizeCoefficients(true);
+  seg.setModelType(pcl::SACMODEL_PERPENDICULAR_PLANE);
+  seg.setMethodType(pcl::SAC_RANSAC);
+  seg.setAxis(prior.cast<float>());
+  seg.setEpsAngle(cfg.max_tilt_deg * M_PI / 180.0);
+  seg.setDistanceThreshold(cfg.distance_threshold);
+  seg.setMaxIterations(cfg.iterations);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  Eigen::Vector3d first = Eigen::Vector3d::Zero();
+  std::size_t used = 0;
+  double lowest = -std::numeric_limits<double>::infinity();
+  for (int k = 0; k < cfg.max_planes && cloud->points.size() >= 10; ++k) {
+    pcl::PointIndices inliers;
+    pcl::ModelCoefficients coef;
+    seg.setInputCloud(cloud);
+    seg.segment(inliers, coef);
+    if (inliers.indices.size() < cfg.min_inlier_fraction * total || coef.values.size() != 4) break;
+    Eigen::Vector3d n(coef.values[0], coef.values[1], coef.values[2]);
+    double d = coef.values[3];
+    const double norm = n.norm();
+    n /= norm, d /= norm;
+    if (n.dot(prior) < 0) n = -n, d = -d;
+    // Horizontal planes agree with each other; a slanted surface that passed the loose prior test does not.
+    if (k == 0) first = n;
+    if (n.dot(first) > std::cos(8.0 * M_PI / 180.0)) {
+      sum += static_cast<double>(inliers.indices.size()) * n;
+      used += inliers.indices.size();
+      ++est.planes;
+      lowest = std::max(lowest, d);  // camera height above the plane = d for an upward normal
+    }
+    // Remove the inliers and look for the next plane.
+    std::vector<char> drop(cloud->points.size(), 0);
+    for (int i : inliers.indices) drop[static_cast<std::size_t>(i)] = 1;
+    pcl::PointCloud<pcl::PointXYZ>::Ptr rest(new pcl::PointCloud<pcl::PointXYZ>);
+    for (std::size_t i = 0; i < cloud->points.size(); ++i)
+      if (!drop[i]) rest->points.push_back(cloud->points[i]);
+    rest->width = static_cast<std::uint32_t>(rest->points.size()), rest->height = 1;
+    cloud = rest;
+  }
+  if (used == 0) return est;
+  est.valid = true;
+  est.up_cam = sum.normalized();
+  est.floor_height = lowest;
+  est.inlier_fraction = static_cast<double>(used) / static_cast<double>(total);
+  return est;
+}
+
+}  // namespace holoscene::cloud

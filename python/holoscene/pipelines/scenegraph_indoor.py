@@ -1,0 +1,255 @@
+"""Structured 3D scene graph of an RGB-D sequence (system B end to end; ``holoscene scenegraph``).
+
+Per frame: RGB + depth (TUM layout, :mod:`holoscene.io.tum_rgbd`) + the frame's detections JSON
+(``detections/<t>.json`` or ``--detections DIR``) + the camera pose (``groundtruth.txt``; without it the first
+frame is the origin, gravity comes from its depth and later poses from RGB-D odometry) -> one upright world box
+per detection (:func:`holoscene.cloud.fit_object_boxes`). Then, for the three variants of the seed's ablation:
+
+* ``base``: every observation merged into objects (:func:`.extraction.extract_objects`), relations, graph;
+* ``base_map``: the same objects under the MAP parse graph (S-AOG priors);
+* ``full``: keyframe group filter (groups of N frames, fakes removed, MAP per group -> local scene graphs),
+  local graphs merged into the global graph by eq. 10-12, relations recomputed, MAP per room.
+
+Bad input (unreadable or missing frames, RGB/depth size mismatch, malformed detections, detections files of no
+frame, boxes with no depth) is skipped with a warning and counted in the summary.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import cv2
+import numpy as np
+
+from ..cloud import GravityConfig, ObjectBoxConfig, estimate_gravity, fit_object_boxes, gravity_pose
+from ..config import Config, option
+from ..detect.detection import read_detections
+from ..io.tum_rgbd import TumRgbdSequence, decode_depth, load_rgb, read_tum_rgbd
+from ..scenegraph.assemble import assemble_graph, parse_objects
+from ..scenegraph.extraction import ExtractedObject, ExtractionConfig, Observation, extract_objects
+from ..scenegraph.keyframes import KeyframeGroupFilter, KGFConfig
+from ..scenegraph.merge import GlobalGraphBuilder, MergeConfig
+from ..scenegraph.model import Box3D, SceneGraph
+from ..scenegraph.relations import RelationConfig
+
+__all__ = ["SceneGraphConfig", "SceneGraphRun", "run_scenegraph", "load_priors", "VARIANTS"]
+
+log = logging.getLogger("holoscene.scenegraph")
+
+VARIANTS = ("base", "base_map", "full")
+
+
+@dataclass
+class SceneGraphConfig(Config):
+    """Everything ``holoscene scenegraph`` does (written beside its output)."""
+
+    use_map: bool = option(True, doc="MAP parse graph under the S-AOG priors")
+    use_kgf: bool = option(True, doc="keyframe group filter + global merge (eq. 10-12)")
+    depth_unit: Literal["factor", "mm", "m"] = option(
+        "factor", doc="depth PNGs: uint16 / intrinsics depth_factor (TUM 5000), uint16 mm, or float32 metres")
+    min_score: float = option(0.0, ge=0, le=1, doc="detections below this score are ignored")
+    max_frames: int | None = option(None, ge=1, doc="process at most this many frames")
+    odometry: Literal["auto", "gt", "rgbd"] = option(
+        "auto", doc="poses: groundtruth.txt when present (auto), required (gt), or own RGB-D odometry (rgbd)")
+    boxes: ObjectBoxConfig = field(default_factory=ObjectBoxConfig)
+    extraction: ExtractionConfig = field(default_factory=ExtractionConfig)
+    relations: RelationConfig = field(default_factory=RelationConfig)
+    kgf: KGFConfig = field(default_factory=KGFConfig)
+    merge: MergeConfig = field(default_factory=MergeConfig)
+    gravity: GravityConfig = field(default_factory=GravityConfig)
+    object_threshold: float = option(0.05, ge=0, le=1, doc="MAP: objects below this posterior are dropped")
+    relation_threshold: float = option(0.05, ge=0, le=1, doc="MAP: relations below this posterior are dropped")
+
+
+@dataclass
+class SceneGraphRun:
+    """Graphs of the variants asked for, with the run's counts and timing."""
+
+    graphs: dict[str, SceneGraph]
+    frames: int
+    skipped: Counter
+    ms_per_frame: float  # boxes + extraction + KGF per frame (images already decoded; no detector)
+    ms_per_frame_total: float  # including reading the images
+    poses: np.ndarray  # (N, 4, 4) T_world_cam used
+    stamps: list[str]
+    pose_source: str
+    fakes_removed: int = 0
+
+    def summary(self) -> dict:
+        return {"frames": self.frames, "skipped": dict(self.skipped), "ms_per_frame": round(self.ms_per_frame, 2),
+                "ms_per_frame_total": round(self.ms_per_frame_total, 2), "pose_source": self.pose_source,
+                "fakes_removed": self.fakes_removed,
+                **{f"{k}_objects": len(g.objects) for k, g in self.graphs.items()},
+                **{f"{k}_relations": len(g.relations) for k, g in self.graphs.items()}}
+
+
+def load_priors(path: str | None):
+    """``ScenePriors`` from a file, or the shipped default priors."""
+    from ..scenegraph import priors as pr
+
+    return pr.ScenePriors.load(path) if path else pr.default_priors()
+
+
+def _read_depth(path: Path, unit: str, factor: float) -> np.ndarray:
+    raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if raw is None:
+        raise OSError(f"cannot read depth image {str(path)!r}")
+    if unit == "m":
+        if raw.dtype != np.float32 or raw.ndim != 2:
+            raise ValueError(f"{path}: depth_unit 'm' needs a float32 (H, W) image, got {raw.dtype} {raw.shape}")
+        d = raw.copy()
+        d[~(d > 0)] = np.nan
+        return d
+    return decode_depth(raw, 1000.0 if unit == "mm" else factor)
+
+
+def _warn(skipped: Counter, kind: str, msg: str) -> None:
+    skipped[kind] += 1
+    log.warning(msg)
+
+
+class _Odometry:
+    """Poses when the sequence has no ground truth: gravity-aligned first frame, then RGB-D odometry."""
+
+    def __init__(self, K: np.ndarray, cfg: SceneGraphConfig) -> None:
+        self.K, self.cfg = K, cfg
+        self.tracker = None
+        self.T0 = None
+
+    def pose(self, rgb: np.ndarray, depth: np.ndarray) -> np.ndarray:
+        if self.T0 is None:
+            self.T0 = gravity_pose(estimate_gravity(depth, self.K, config=self.cfg.gravity))
+            from ..registration.rgbd_odometry import RgbdOdometry
+
+            self.tracker = RgbdOdometry(self.K)
+        T_first_cam = self.tracker.track(rgb, depth)
+        return self.T0 @ T_first_cam
+
+
+def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None, *,
+                   detections_dir: str | Path | None = None, priors_path: str | None = None,
+                   variants: tuple[str, ...] | None = None, progress: bool = True, priors=None) -> SceneGraphRun:
+    """Build the scene graph(s) of a TUM RGB-D sequence; ``variants`` default to the one the config asks for
+    (``full``, ``base_map`` with ``use_kgf`` False, ``base`` with both off)."""
+    cfg = config or SceneGraphConfig()
+    if variants is None:
+        variants = ("full" if cfg.use_kgf else "base_map" if cfg.use_map else "base",)
+    for v in variants:
+        if v not in VARIANTS:
+            raise ValueError(f"variants: expected names from {list(VARIANTS)}, got {v!r}")
+    seq: TumRgbdSequence = read_tum_rgbd(sequence)
+    if not len(seq):
+        raise ValueError(f"{sequence}: no frame has both an RGB and a depth image")
+    intr = seq.intrinsics
+    K = intr.K
+    det_dir = Path(detections_dir) if detections_dir is not None else seq.directory / "detections"
+    if not det_dir.is_dir():
+        raise OSError(f"detections directory {str(det_dir)!r} does not exist")
+    frames = seq.frames[: cfg.max_frames] if cfg.max_frames else seq.frames
+    have_gt = all(f.T_world_cam is not None for f in frames)
+    if cfg.odometry == "gt" and not have_gt:
+        raise ValueError(f"{sequence}: odometry 'gt' needs groundtruth.txt poses for every frame")
+    use_gt = have_gt and cfg.odometry != "rgbd"
+    odo = None if use_gt else _Odometry(K, cfg)
+    need_priors = cfg.use_map or any(v != "base" for v in variants)
+    if priors is None and need_priors:
+        priors = load_priors(priors_path)
+    skipped: Counter = Counter()
+    names = {f.rgb_path.stem for f in frames}
+    for p in det_dir.glob("*.json"):
+        if p.stem not in names and p.stem not in {f.rgb_path.stem for f in seq.frames}:
+            _warn(skipped, "detections_of_no_frame", f"{p}: detections of no frame of the sequence, ignored")
+
+    all_obs: list[Observation] = []
+    poses, stamps = [], []
+    kgf_parsed: list[tuple[list[ExtractedObject], list[float | None]]] = []
+
+    def on_group(kept: list[ExtractedObject], group_frames) -> None:
+        parsed = parse_objects(kept, priors, cfg.use_map, cfg.relations, cfg.object_threshold, cfg.relation_threshold)
+        kgf_parsed.append((parsed.objects, parsed.posteriors))
+
+    kgf = KeyframeGroupFilter(K, (intr.width, intr.height), cfg.kgf, on_group) if "full" in variants else None
+    t_proc = t_all = 0.0
+    n_done = 0
+    it = range(len(frames))
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(it, desc="scenegraph", unit="frame")
+    for i in it:
+        fr = frames[i]
+        t0 = time.perf_counter()
+        try:
+            rgb = load_rgb(fr.rgb_path)
+            depth = _read_depth(fr.depth_path, cfg.depth_unit, intr.depth_factor)
+        except (OSError, ValueError) as e:
+            _warn(skipped, "unreadable_frame", f"frame {fr.rgb_path.stem}: {e}; skipped")
+            continue
+        if rgb.shape[:2] != depth.shape:
+            _warn(skipped, "size_mismatch", f"frame {fr.rgb_path.stem}: rgb {rgb.shape[:2]} and depth {depth.shape} "
+                                            "differ; skipped")
+            continue
+        if depth.shape != (intr.height, intr.width):
+            _warn(skipped, "size_mismatch", f"frame {fr.rgb_path.stem}: image {depth.shape} is not the intrinsics' "
+                                            f"({intr.height}, {intr.width}); skipped")
+            continue
+        det_path = det_dir / f"{fr.rgb_path.stem}.json"
+        dets = []
+        if det_path.is_file():
+            try:
+                dets = [d for d in read_detections(det_path) if d.score >= cfg.min_score]
+            except (OSError, ValueError) as e:
+                _warn(skipped, "bad_detections", f"{det_path}: {e}; no detections used")
+        else:
+            skipped["frames_without_detections"] += 1
+        t1 = time.perf_counter()
+        T = fr.T_world_cam if use_gt else odo.pose(rgb, depth)
+        boxes = fit_object_boxes(depth, rgb, K, T, np.array([d.box for d in dets]).reshape(-1, 4), cfg.boxes)
+        obs = []
+        for d, b in zip(dets, boxes):
+            if not b.valid:
+                _warn(skipped, "box_without_depth", f"frame {fr.rgb_path.stem}: {d.category} box {list(d.box)} "
+                                                    "has no usable depth; skipped")
+                continue
+            obs.append(Observation(n_done, d.category, d.score, Box3D(tuple(b.center), tuple(b.size), b.yaw),
+                                   tuple(b.mean_rgb), d.tag_id))
+        all_obs.extend(obs)
+        if kgf is not None:
+            kgf.add_frame(n_done, obs, T, depth)
+        poses.append(np.asarray(T, dtype=float))
+        stamps.append(fr.rgb_path.stem)
+        n_done += 1
+        t2 = time.perf_counter()
+        t_proc += t2 - t1
+        t_all += t2 - t0
+    if n_done == 0:
+        raise ValueError(f"{sequence}: no frame could be read ({dict(skipped)})")
+    if kgf is not None:
+        kgf.finish()
+    cams = np.array([T[:3, 3] for T in poses])
+    attrs = {"source": "holoscene.scenegraph", "frame": "world, z up", "frames": n_done,
+             "poses": "groundtruth" if use_gt else "rgbd_odometry"}
+    graphs: dict[str, SceneGraph] = {}
+    base_objs = None
+    if "base" in variants or "base_map" in variants:
+        base_objs = extract_objects(all_obs, cfg.extraction)
+    if "base" in variants:
+        graphs["base"] = assemble_graph(base_objs, cams, priors if need_priors else None, False, cfg.relations,
+                                        {**attrs, "variant": "base"})
+    if "base_map" in variants:
+        graphs["base_map"] = assemble_graph(base_objs, cams, priors, True, cfg.relations,
+                                            {**attrs, "variant": "base_map"})
+    if "full" in variants:
+        builder = GlobalGraphBuilder(cfg.merge)
+        for objs, post in kgf_parsed:
+            builder.add_local(objs, post)
+        post = [n.posterior for n in builder.nodes]
+        graphs["full"] = assemble_graph(builder.objects(), cams, priors, cfg.use_map, cfg.relations,
+                                        {**attrs, "variant": "full"}, post)
+    return SceneGraphRun(graphs, n_done, skipped, 1000 * t_proc / n_done, 1000 * t_all / n_done, np.array(poses),
+                         stamps, "groundtruth" if use_gt else "rgbd_odometry", kgf.removed if kgf else 0)

@@ -1,0 +1,131 @@
+"""From extracted objects to a :class:`SceneGraph`: relations, MAP parse per room, rooms and doors.
+
+:func:`parse_objects` recomputes the geometric relations of a set of objects and, with priors, keeps the
+objects and relations of the MAP parse graph (:func:`.parse.map_parse_graph`, thresholds 0.05) - the step the
+keyframe group filter runs on every group and the final graph runs per room. :func:`assemble_graph` adds rooms
+(:mod:`.rooms`), colour/size attributes and writes the nodes and edges of the schema.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..cloud.colors import color_name
+from .extraction import ExtractedObject
+from .model import SCENE_TYPES, ObjectNode, Relation, RoomNode, SceneGraph
+from .relations import GeometricRelation, RelationConfig, compute_relations
+from .rooms import split_rooms
+
+__all__ = ["ParsedObjects", "size_word", "parse_objects", "assemble_graph"]
+
+
+def size_word(size: Sequence[float]) -> str:
+    """Size attribute from the box volume: small (< 0.01 m^3), medium (< 0.25 m^3) or large."""
+    v = float(np.prod(size))
+    return "small" if v < 0.01 else "medium" if v < 0.25 else "large"
+
+
+def attributes_of(ob: ExtractedObject) -> dict[str, Any]:
+    attrs: dict[str, Any] = {"size": size_word(ob.box.size)}
+    if ob.color is not None:
+        attrs["color"] = color_name(ob.color)
+    return attrs
+
+
+@dataclass
+class ParsedObjects:
+    """Kept objects (their posteriors), the relations among them (indices into ``objects``), the scene type."""
+
+    objects: list[ExtractedObject]
+    posteriors: list[float | None]
+    relations: list[GeometricRelation]
+    scene_type: str | None = None
+    scene_posterior: dict[str, float] = field(default_factory=dict)
+
+
+def parse_objects(objects: Sequence[ExtractedObject], priors, use_map: bool = True,
+                  relation_config: RelationConfig | None = None, object_threshold: float = 0.05,
+                  relation_threshold: float = 0.05, rooms: Sequence[object] | None = None) -> ParsedObjects:
+    """Relations of ``objects``, then (``use_map`` and priors given) the MAP parse graph's objects and
+    relations. Without MAP every object and relation is kept; the scene type is still the priors' posterior
+    mode when priors are given."""
+    objs = list(objects)
+    rels = compute_relations([o.box for o in objs], relation_config, rooms)
+    if priors is None or not objs:
+        return ParsedObjects(objs, [None] * len(objs), rels)
+    from .parse import CandidateObject, CandidateRelation, map_parse_graph
+
+    cands = [CandidateObject(o.category, float(o.score), attributes_of(o)) for o in objs]
+    crels = [CandidateRelation(r.subject, r.object, r.type, float(r.probability)) for r in rels]
+    res = map_parse_graph(cands, crels, priors, object_threshold, relation_threshold)
+    if not use_map:
+        return ParsedObjects(objs, [None] * len(objs), rels, res.scene_type, dict(res.scene_posterior))
+    keep = sorted(res.objects)
+    new_index = {old: k for k, old in enumerate(keep)}
+    kept_rels = []
+    for ri in sorted(res.relations):
+        r = rels[ri]
+        if r.subject in new_index and r.object in new_index:
+            kept_rels.append(GeometricRelation(new_index[r.subject], new_index[r.object], r.type,
+                                               float(res.relation_posterior[ri]), r.specific))
+    return ParsedObjects([objs[i] for i in keep], [float(res.object_posterior[i]) for i in keep], kept_rels,
+                         res.scene_type, dict(res.scene_posterior))
+
+
+def assemble_graph(objects: Sequence[ExtractedObject], camera_positions: np.ndarray, priors, use_map: bool,
+                   relation_config: RelationConfig | None = None, attributes: dict | None = None,
+                   posteriors: Sequence[float | None] | None = None) -> SceneGraph:
+    """The global scene graph of ``objects``: rooms from doors and the camera path, then per room the
+    relations and (``use_map``) the MAP parse; ``posteriors`` (per object) become the scores where MAP does not
+    run."""
+    objs = list(objects)
+    layout = split_rooms([o.box for o in objs], [o.category for o in objs],
+                         [min(o.frames) if o.frames else 0 for o in objs], camera_positions)
+    g = SceneGraph(attributes=dict(attributes or {}))
+    room_ids = [f"room_{r}" for r in range(layout.n_rooms)]
+    kept: list[tuple[int, ExtractedObject, float | None]] = []  # (room, object, score)
+    room_rel: list[tuple[int, GeometricRelation]] = []
+    room_types: list[str] = []
+    offsets = []
+    for r in range(layout.n_rooms):
+        members = [i for i in range(len(objs)) if layout.object_room[i] == r]
+        parsed = parse_objects([objs[i] for i in members], priors, use_map, relation_config)
+        room_types.append(parsed.scene_type if parsed.scene_type in SCENE_TYPES else SCENE_TYPES[0])
+        offsets.append(len(kept))
+        post_in = [posteriors[i] if posteriors is not None else None for i in members]
+        member_of = {id(objs[i]): k for k, i in enumerate(members)}
+        for ob, p in zip(parsed.objects, parsed.posteriors):
+            score = p if p is not None else (post_in[member_of[id(ob)]] if post_in[member_of[id(ob)]] is not None
+                                             else ob.score)
+            kept.append((r, ob, score))
+        room_rel += [(r, rel) for rel in parsed.relations]
+        g.add_room(RoomNode(room_ids[r], room_types[-1], None,
+                            {"scene_posterior": {k: round(v, 4) for k, v in parsed.scene_posterior.items()}}
+                            if parsed.scene_posterior else {}))
+    ids = []
+    for k, (r, ob, score) in enumerate(kept):
+        oid = f"obj_{k}"
+        ids.append(oid)
+        attrs = attributes_of(ob)
+        attrs["frames"] = ob.n_frames
+        if ob.tag_ids:
+            attrs["apriltags"] = ob.tag_ids
+        g.add_object(ObjectNode(oid, ob.category, ob.box, room=room_ids[r], color=ob.color, attributes=attrs,
+                                score=None if score is None else float(min(max(score, 0.0), 1.0))))
+    for r, rel in room_rel:
+        a, b = ids[offsets[r] + rel.subject], ids[offsets[r] + rel.object]
+        try:
+            g.add_relation(Relation(a, b, rel.type, rel.specific, float(min(max(rel.probability, 0.0), 1.0))))
+        except ValueError:
+            continue  # a duplicate/contradicting pair: the first (more probable supporter) stays
+    door_obj = {id(ob): ids[k] for k, (_, ob, _) in enumerate(kept)}
+    for a, b, di in layout.doors:
+        try:
+            g.add_relation(Relation(room_ids[a], room_ids[b], "adjacency", "next to",
+                                    attributes={"door": door_obj.get(id(objs[di]))}))
+        except ValueError:
+            continue
+    g.validate()
+    return g

@@ -1,0 +1,121 @@
+"""Keyframe group filter (system B): groups of N frames, filtered, pushed into local scene graphs.
+
+Frames enter the *active group*. When it holds N frames (default 50) it is copied to the *optimal group* and
+filtered: the observations are merged into objects (:func:`.extraction.extract_objects`); an object is a fake
+detection, and dropped, when it is infrequent and discrete - detected in fewer than ``min_frames`` frames or in
+less than ``min_rate`` of the group's frames in which its centre is in view and not occluded (checked on each
+frame's pose and a subsampled depth image); the kept objects carry their averaged position and size. The
+filtered group is handed to ``on_group`` (which recomputes relations and attributes, runs MAP and pushes the
+local scene graph); the second half of the group (frames N/2+1 .. N) stays as the start of the next one, so
+consecutive groups overlap by N/2 frames. :meth:`finish` flushes the last, partial group.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from ..config import Config, option
+from .extraction import ExtractedObject, ExtractionConfig, Observation, extract_objects
+
+__all__ = ["KGFConfig", "FrameRecord", "KeyframeGroupFilter"]
+
+
+@dataclass
+class KGFConfig(Config):
+    """Settings of :class:`KeyframeGroupFilter`."""
+
+    group_size: int = option(50, ge=2, doc="N, frames per group")
+    min_frames: int = option(2, ge=1, doc="an object detected in fewer frames of a group is a fake ...")
+    min_rate: float = option(0.25, ge=0, le=1, doc="... or in less than this share of the frames that see it")
+    depth_step: int = option(4, ge=1, doc="subsampling of the depth kept per frame for the visibility check")
+    occlusion_margin: float = option(0.15, ge=0, doc="m in front of an object's near side that occludes it")
+    extraction: ExtractionConfig = field(default_factory=ExtractionConfig)
+
+
+@dataclass
+class FrameRecord:
+    """What the filter keeps of one frame."""
+
+    index: int
+    observations: list[Observation]
+    T_world_cam: np.ndarray
+    depth_small: np.ndarray | None  # subsampled depth (NaN = none), or None: every object counts as in view
+
+
+class KeyframeGroupFilter:
+    """See the module docstring. ``K`` and ``image_size`` (w, h) define the visibility check."""
+
+    def __init__(self, K: np.ndarray, image_size: tuple[int, int], config: KGFConfig | None = None,
+                 on_group: Callable[[list[ExtractedObject], list[FrameRecord]], None] | None = None) -> None:
+        self.cfg = config or KGFConfig()
+        self.K = np.asarray(K, dtype=float)
+        self.size = image_size
+        self.on_group = on_group
+        self.active: list[FrameRecord] = []
+        self.groups: list[list[ExtractedObject]] = []
+        self.removed = 0  # fake objects removed over all groups
+        self._fresh = 0  # frames in the active group not yet part of a flushed group
+
+    def add_frame(self, index: int, observations: list[Observation], T_world_cam: np.ndarray,
+                  depth: np.ndarray | None = None) -> list[ExtractedObject] | None:
+        """Add one frame; returns the filtered objects when this frame completed a group."""
+        s = self.cfg.depth_step
+        small = None if depth is None else np.ascontiguousarray(np.asarray(depth, dtype=np.float32)[::s, ::s])
+        self.active.append(FrameRecord(index, list(observations), np.asarray(T_world_cam, dtype=float), small))
+        self._fresh += 1
+        if len(self.active) >= self.cfg.group_size:
+            out = self._flush()
+            self.active = self.active[self.cfg.group_size // 2:]
+            self._fresh = 0
+            return out
+        return None
+
+    def finish(self) -> list[ExtractedObject] | None:
+        """Flush the last group if it holds frames no earlier group covered."""
+        if not self.active or self._fresh == 0:
+            return None
+        self._fresh = 0
+        return self._flush()
+
+    # ---- the optimal group ----------------------------------------------------------------------
+    def in_view(self, center: np.ndarray, near: float, rec: FrameRecord) -> bool:
+        """Is a point in the frame's view and not hidden behind nearer depth?"""
+        T_cam_world = np.linalg.inv(rec.T_world_cam)
+        p = T_cam_world[:3, :3] @ center + T_cam_world[:3, 3]
+        if p[2] <= 0.1:
+            return False
+        u, v = (self.K @ (p / p[2]))[:2]
+        w, h = self.size
+        if not (0 <= u < w and 0 <= v < h):
+            return False
+        if rec.depth_small is None:
+            return True
+        s = self.cfg.depth_step
+        d = rec.depth_small[min(int(v) // s, rec.depth_small.shape[0] - 1), min(int(u) // s, rec.depth_small.shape[1] - 1)]
+        return not (np.isfinite(d) and d > 0 and d < p[2] - near - self.cfg.occlusion_margin)
+
+    def filter_group(self, frames: list[FrameRecord]) -> list[ExtractedObject]:
+        """Merge a group's observations and drop the fake objects (module docstring)."""
+        objs = extract_objects((o for f in frames for o in f.observations), self.cfg.extraction)
+        kept = []
+        need = min(self.cfg.min_frames, len(frames))
+        for ob in objs:
+            c = np.asarray(ob.box.center)
+            near = 0.5 * float(np.linalg.norm(ob.box.size))
+            seen = set(ob.frames)
+            visible = sum(1 for f in frames if f.index in seen or self.in_view(c, near, f))
+            if ob.n_frames >= need and ob.n_frames >= self.cfg.min_rate * max(visible, 1):
+                kept.append(ob)
+            else:
+                self.removed += 1
+        return kept
+
+    def _flush(self) -> list[ExtractedObject]:
+        frames = list(self.active)
+        kept = self.filter_group(frames)
+        self.groups.append(kept)
+        if self.on_group is not None:
+            self.on_group(kept, frames)
+        return kept

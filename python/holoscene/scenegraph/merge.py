@@ -1,0 +1,112 @@
+"""Local scene graphs -> the global scene graph (system B, eq. 10-12; docs/equations.md).
+
+A node of a new local graph is merged into the global node with the highest
+
+    Score = beta * S_c + (1 - beta) * S_p                                 (eq. 10)
+    S_c   = 1 if the categories are equal, else 0                          (eq. 11)
+    S_p   = exp(-alpha * |c_1 - c_2|),  alpha = alpha_0 / mean diagonal    (eq. 12)
+
+(centres c, box diagonals of the two nodes: alpha grows as objects get smaller, so two cups must be much closer
+than two beds to be one), when that Score reaches the threshold (0.5); otherwise it becomes a new global node.
+beta = 0.2 by default, so a node of another category merges only when it is very close (a relabelled detection
+of one object), one of the same category within about half its diagonal.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..config import Config, option
+from .extraction import ExtractedObject, merge_observations
+
+__all__ = ["MergeConfig", "GlobalNode", "merge_score", "GlobalGraphBuilder"]
+
+
+@dataclass
+class MergeConfig(Config):
+    """Settings of eq. 10-12."""
+
+    beta: float = option(0.2, ge=0, le=1, doc="weight of the category similarity")
+    alpha0: float = option(2.0, gt=0, doc="alpha = alpha0 / mean box diagonal")
+    threshold: float = option(0.5, gt=0, le=1, doc="merge when the score reaches this")
+
+
+def merge_score(cat_a: str, center_a, diag_a: float, cat_b: str, center_b, diag_b: float,
+                config: MergeConfig | None = None) -> float:
+    """Eq. 10-12 for two nodes."""
+    cfg = config or MergeConfig()
+    s_c = 1.0 if cat_a == cat_b else 0.0
+    alpha = cfg.alpha0 / max(0.5 * (diag_a + diag_b), 1e-3)
+    d = float(np.linalg.norm(np.asarray(center_a, dtype=float) - np.asarray(center_b, dtype=float)))
+    s_p = math.exp(-alpha * d)
+    return cfg.beta * s_c + (1.0 - cfg.beta) * s_p
+
+
+@dataclass
+class GlobalNode:
+    """A global object: the local nodes merged into it and their category votes."""
+
+    members: list[ExtractedObject] = field(default_factory=list)
+    votes: dict[str, float] = field(default_factory=dict)
+    posterior: float | None = None  # MAP posterior of the last local node merged in (None without MAP)
+
+    @property
+    def category(self) -> str:
+        return max(self.votes.items(), key=lambda kv: (kv[1], kv[0]))[0]
+
+    def merged(self) -> ExtractedObject:
+        """All observations of the members of the winning category merged (position/size averaged)."""
+        cat = self.category
+        obs = [o for m in self.members if m.category == cat for o in m.observations]
+        ob = merge_observations(obs)
+        ob.score = max(m.score for m in self.members if m.category == cat)
+        return ob
+
+    def center(self) -> np.ndarray:
+        w = np.array([max(m.n_frames, 1) for m in self.members], dtype=float)
+        return (w[:, None] * np.array([m.box.center for m in self.members])).sum(0) / w.sum()
+
+    def diag(self) -> float:
+        return float(np.median([np.linalg.norm(m.box.size) for m in self.members]))
+
+
+class GlobalGraphBuilder:
+    """Accumulates local graphs' objects into global nodes by eq. 10-12."""
+
+    def __init__(self, config: MergeConfig | None = None) -> None:
+        self.cfg = config or MergeConfig()
+        self.nodes: list[GlobalNode] = []
+
+    def add_local(self, objects: list[ExtractedObject], posteriors: list[float] | None = None) -> list[int]:
+        """Merge one local graph's objects; returns the global node index of each."""
+        out = []
+        # Snapshot the global centres: nodes of one local graph are distinct objects, never merged together.
+        snapshot = [(n.category, n.center(), n.diag()) for n in self.nodes]
+        taken: set[int] = set()
+        for k, ob in enumerate(objects):
+            diag = float(np.linalg.norm(ob.box.size))
+            best, best_s = -1, -1.0
+            for g, (cat, c, dg) in enumerate(snapshot):
+                if g in taken:
+                    continue
+                s = merge_score(ob.category, ob.box.center, diag, cat, c, dg, self.cfg)
+                if s > best_s:
+                    best, best_s = g, s
+            if best >= 0 and best_s >= self.cfg.threshold:
+                node = self.nodes[best]
+                taken.add(best)
+            else:
+                node = GlobalNode()
+                self.nodes.append(node)
+                best = len(self.nodes) - 1
+            node.members.append(ob)
+            node.votes[ob.category] = node.votes.get(ob.category, 0.0) + ob.score * max(ob.n_frames, 1)
+            if posteriors is not None:
+                node.posterior = float(posteriors[k])
+            out.append(best)
+        return out
+
+    def objects(self) -> list[ExtractedObject]:
+        return [n.merged() for n in self.nodes]

@@ -1,0 +1,157 @@
+"""Geometric relations between upright 3D boxes (system B; docs/equations.md, "Scene graph relations").
+
+* **support** (eq. 8-9): P_S(o1 on o2) = P_xy * P_h. P_xy is the fraction of points sampled on o1's footprint
+  that fall inside o2's footprint; P_h = cos(pi h_e / (2 H_T)) for h_e < H_T (else 0), h_e = |bottom(o1) -
+  top(o2)| the gap between o1's lower surface and o2's top, H_T the supported object's height by default. An
+  object inside a container rests on one of its boards, not on its top: there the support probability is the
+  containment fraction (the board is part of the container; docs/scene_graph_schema.md).
+* **parent** (containment): the fraction of points sampled in o1's volume that lie inside o2's box.
+* **adjacency**: each object to its nearest object of the same level (both on the floor, or both carried by
+  some object), support/parent pairs excepted, within ``adjacency_max_gap``; the seed's "closest" rule.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from ..config import Config, option
+from .model import Box3D
+
+__all__ = ["RelationConfig", "GeometricRelation", "support_probability", "containment", "box_gap",
+           "compute_relations", "footprint_samples", "volume_samples"]
+
+_GRID = 9  # samples per axis on a footprint / in a volume (deterministic, no seed needed)
+
+
+@dataclass
+class RelationConfig(Config):
+    """Settings of :func:`compute_relations`."""
+
+    support_threshold: float = option(0.05, ge=0, le=1, doc="support candidates below this are dropped")
+    containment_threshold: float = option(0.5, gt=0, le=1, doc="volume fraction inside a container for parent")
+    h_t: float | None = option(None, gt=0, doc="H_T of eq. 9 in metres (default: the supported object's height)")
+    adjacency_max_gap: float = option(1.5, gt=0, doc="no adjacency beyond this gap between boxes (m)")
+    next_to_gap: float = option(0.5, gt=0, doc="adjacency word 'next to' below this gap, 'near' above")
+    floor_height: float = option(0.1, ge=0, doc="objects whose bottom is below this z stand on the floor")
+
+
+@dataclass
+class GeometricRelation:
+    """``subject <type> object`` (model.py directions) with its geometric probability."""
+
+    subject: int
+    object: int
+    type: str
+    probability: float
+    specific: str
+
+
+def _local(box: Box3D, pts_xy: np.ndarray) -> np.ndarray:
+    c, s = math.cos(box.yaw), math.sin(box.yaw)
+    d = pts_xy - np.asarray(box.center[:2])
+    return np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1)
+
+
+def footprint_samples(box: Box3D, n: int = _GRID) -> np.ndarray:
+    """(n*n, 2) world xy points on a regular grid over the box footprint (cell centres)."""
+    g = (np.arange(n) + 0.5) / n - 0.5
+    u, v = np.meshgrid(g * box.size[0], g * box.size[1])
+    c, s = math.cos(box.yaw), math.sin(box.yaw)
+    x, y = u.ravel(), v.ravel()
+    return np.stack([box.center[0] + c * x - s * y, box.center[1] + s * x + c * y], axis=1)
+
+
+def volume_samples(box: Box3D, n: int = _GRID) -> np.ndarray:
+    """(n^3, 3) world points on a regular grid inside the box."""
+    xy = footprint_samples(box, n)
+    g = (np.arange(n) + 0.5) / n - 0.5
+    z = box.center[2] + g * box.size[2]
+    return np.concatenate([np.repeat(xy, n, axis=0), np.tile(z, len(xy))[:, None]], axis=1)
+
+
+def _inside_xy(box: Box3D, pts_xy: np.ndarray) -> np.ndarray:
+    loc = _local(box, pts_xy)
+    return (np.abs(loc[:, 0]) <= 0.5 * box.size[0]) & (np.abs(loc[:, 1]) <= 0.5 * box.size[1])
+
+
+def containment(inner: Box3D, outer: Box3D) -> float:
+    """Fraction of ``inner``'s volume samples inside ``outer``."""
+    p = volume_samples(inner)
+    inz = np.abs(p[:, 2] - outer.center[2]) <= 0.5 * outer.size[2]
+    return float(np.mean(_inside_xy(outer, p[:, :2]) & inz))
+
+
+def support_probability(upper: Box3D, lower: Box3D, h_t: float | None = None) -> float:
+    """Eq. 8-9: P_S(upper on lower) = P_xy * P_h (see the module docstring)."""
+    p_xy = float(np.mean(_inside_xy(lower, footprint_samples(upper))))
+    if p_xy == 0.0:
+        return 0.0
+    H = float(h_t) if h_t is not None else upper.size[2]
+    h_e = abs(upper.bottom - lower.top)
+    p_h = math.cos(math.pi * h_e / (2.0 * H)) if h_e < H else 0.0
+    return p_xy * p_h
+
+
+def box_gap(a: Box3D, b: Box3D) -> float:
+    """Gap between two boxes' axis-aligned bounds (0 when they touch or overlap)."""
+    ca, cb = a.corners(), b.corners()
+    gap = np.clip(np.maximum(ca.min(0), cb.min(0)) - np.minimum(ca.max(0), cb.max(0)), 0, None)
+    return float(np.linalg.norm(gap))
+
+
+def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = None,
+                      rooms: Sequence[object] | None = None) -> list[GeometricRelation]:
+    """Support, parent and adjacency candidates among ``boxes`` (indices into it). Each object gets at most one
+    supporter (its most probable one) and at most one container; ``rooms`` (optional, one label per box) keeps
+    adjacency inside a room."""
+    cfg = config or RelationConfig()
+    n = len(boxes)
+    out: list[GeometricRelation] = []
+    supporter: dict[int, int] = {}
+    for i in range(n):
+        best, best_p, best_kind = -1, 0.0, "on"
+        for j in range(n):
+            if i == j:
+                continue
+            inside = containment(boxes[i], boxes[j])
+            if inside >= cfg.containment_threshold and boxes[j].size[2] > boxes[i].size[2]:
+                p, kind = inside, "inside"
+            elif boxes[i].center[2] > boxes[j].top - 0.5 * boxes[i].size[2]:
+                p, kind = support_probability(boxes[i], boxes[j], cfg.h_t), "on"
+            else:
+                continue
+            if p > best_p:
+                best, best_p, best_kind = j, p, kind
+        if best >= 0 and best_p >= cfg.support_threshold:
+            supporter[i] = best
+            out.append(GeometricRelation(i, best, "support", best_p, "on"))
+            if best_kind == "inside":
+                out.append(GeometricRelation(i, best, "parent", best_p, "inside"))
+    # Adjacency: nearest object of the same level; a pair once.
+    on_floor = [boxes[i].bottom < cfg.floor_height and i not in supporter for i in range(n)]
+    carried = [i in supporter for i in range(n)]
+    seen: set[frozenset] = set()
+    for i in range(n):
+        best, best_d = -1, math.inf
+        for j in range(n):
+            if i == j or supporter.get(i) == j or supporter.get(j) == i:
+                continue
+            if rooms is not None and rooms[i] != rooms[j]:
+                continue
+            if not ((on_floor[i] and on_floor[j]) or (carried[i] and carried[j])):
+                continue
+            d = box_gap(boxes[i], boxes[j])
+            if d < best_d:
+                best, best_d = j, d
+        if best < 0 or best_d > cfg.adjacency_max_gap:
+            continue
+        key = frozenset((i, best))
+        if key in seen:
+            continue
+        seen.add(key)
+        p = math.exp(-best_d / cfg.adjacency_max_gap)
+        out.append(GeometricRelation(i, best, "adjacency", p, "next to" if best_d < cfg.next_to_gap else "near"))
+    return out
