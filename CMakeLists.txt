@@ -60,6 +60,11 @@ target_link_libraries(holoscene_core
   PRIVATE OpenMP::OpenMP_CXX ${OCTOMAP_LIBRARIES} apriltag::apriltag ${PCL_LIBRARIES})
 target_include_directories(holoscene_core SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS} ${PCL_INCLUDE_DIRS})
 target_include_directories(holoscene_core SYSTEM PUBLIC $<BUILD_INTERFACE:${OpenCV_INCLUDE_DIRS}>)
+# RGB-D odometry (cpp/src/rgbd) uses OpenCV's contrib rgbd module when it is installed (libopencv-contrib-dev).
+if(TARGET opencv_rgbd)
+  target_link_libraries(holoscene_core PRIVATE opencv_rgbd)
+  target_compile_definitions(holoscene_core PRIVATE HOLOSCENE_WITH_OPENCV_RGBD)
+endif()
 target_compile_definitions(holoscene_core PRIVATE ${PCL_DEFINITIONS}
   HOLOSCENE_OCTOMAP_VERSION="${octomap_VERSION}")
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")

@@ -10,4 +10,5 @@ PYBIND11_MODULE(_core, m) {
   init_sim(m);
   init_detect(m);
   init_cloud(m);
+  init_rgbd(m);
 }

@@ -1,12 +1,11 @@
 // Everything of the cloud module that needs PCL, in one translation unit (PCL headers compile slowly):
-// object boxes from depth (statistical outlier removal + Euclidean clustering) and gravity from depth
+// object boxes from depth (statistical outlier removal + organized Euclidean clustering) and gravity from depth
 // (SAC segmentation of horizontal planes).
+#include <pcl/console/print.h>
 #include <pcl/filters/statistical_outlier_removal.h>
 #include <pcl/point_types.h>
 #include <pcl/sample_consensus/method_types.h>
 #include <pcl/sample_consensus/model_types.h>
-#include <pcl/search/kdtree.h>
-#include <pcl/segmentation/extract_clusters.h>
 #include <pcl/segmentation/sac_segmentation.h>
 
 #include <Eigen/Geometry>
@@ -142,24 +141,49 @@ ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3
   }
   if (static_cast<int>(kept.size()) < cfg.min_cluster_points) return out;
 
-  // Tolerance: at least a few strided pixel spacings at the median depth, so one surface stays one cluster.
-  std::vector<double> depths;
-  depths.reserve(kept.size());
-  for (int i : kept) depths.push_back(depth.at<float>(pts[i].v, pts[i].u));
-  const double zmed = percentile(depths, 0.5);
-  const double tol = std::max(cfg.cluster_tolerance, 2.5 * stride * zmed / fx);
-  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>);
-  pcl::IndicesPtr kept_ptr(new pcl::Indices(kept.begin(), kept.end()));
-  tree->setInputCloud(cloud, kept_ptr);
+  // Euclidean clustering over the strided pixel grid (organized neighbourhood, 8-connected): two neighbouring
+  // kept points join when they are closer than max(tolerance, relative x depth). The relative term grows with
+  // the stride, so a surface seen at a grazing angle (a desk top from standing height) stays one cluster while
+  // a depth jump to the background splits it.
+  const int gw = (x1 - x0 + stride - 1) / stride, gh = (y1 - y0 + stride - 1) / stride;
+  std::vector<int> grid(static_cast<std::size_t>(gw) * gh, -1);
+  for (int i : kept) grid[static_cast<std::size_t>((pts[i].v - y0) / stride) * gw + (pts[i].u - x0) / stride] = i;
+  std::vector<int> parent(pts.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int a) {
+    while (parent[a] != a) a = parent[a] = parent[parent[a]];
+    return a;
+  };
+  const double rel = cfg.cluster_relative * std::max(1.0, stride / 4.0);
+  for (int gy = 0; gy < gh; ++gy)
+    for (int gx = 0; gx < gw; ++gx) {
+      const int a = grid[static_cast<std::size_t>(gy) * gw + gx];
+      if (a < 0) continue;
+      const double za = depth.at<float>(pts[a].v, pts[a].u);
+      static const int nb[4][2] = {{1, 0}, {0, 1}, {1, 1}, {-1, 1}};
+      for (const auto& o : nb) {
+        const int nx = gx + o[0], ny = gy + o[1];
+        if (nx < 0 || nx >= gw || ny >= gh) continue;
+        const int b = grid[static_cast<std::size_t>(ny) * gw + nx];
+        if (b < 0) continue;
+        const double thr = std::max(cfg.cluster_tolerance, rel * za);
+        if ((pts[a].p - pts[b].p).squaredNorm() < thr * thr) parent[find(a)] = find(b);
+      }
+    }
   std::vector<pcl::PointIndices> clusters;
-  pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
-  ec.setClusterTolerance(tol);
-  ec.setMinClusterSize(cfg.min_cluster_points);
-  ec.setMaxClusterSize(static_cast<int>(pts.size()) + 1);
-  ec.setSearchMethod(tree);
-  ec.setInputCloud(cloud);
-  ec.setIndices(kept_ptr);
-  ec.extract(clusters);
+  {
+    std::vector<int> slot(pts.size(), -1);
+    for (int i : kept) {
+      const int r = find(i);
+      if (slot[r] < 0) slot[r] = static_cast<int>(clusters.size()), clusters.emplace_back();
+      clusters[slot[r]].indices.push_back(i);
+    }
+    clusters.erase(std::remove_if(clusters.begin(), clusters.end(),
+                                  [&](const pcl::PointIndices& c) {
+                                    return static_cast<int>(c.indices.size()) < cfg.min_cluster_points;
+                                  }),
+                   clusters.end());
+  }
   if (clusters.empty()) return out;
 
   // Dominant cluster nearest the box centre: most points in the central window, then size.
@@ -201,6 +225,7 @@ std::vector<ObjectBox> fit_object_boxes(const cv::Mat& depth, const cv::Mat& rgb
                                         const Eigen::Matrix4d& T_world_cam,
                                         const std::vector<Eigen::Vector4d>& boxes, const ObjectBoxConfig& config) {
   check_depth(depth, K);
+  pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
   if (!rgb.empty() && (rgb.type() != CV_8UC3 || rgb.size() != depth.size()))
     throw std::invalid_argument("rgb must be an (H, W, 3) uint8 image of the depth image's size");
   if (!T_world_cam.allFinite()) throw std::invalid_argument("T_world_cam must be finite");
@@ -223,6 +248,7 @@ std::vector<ObjectBox> fit_object_boxes(const cv::Mat& depth, const cv::Mat& rgb
 GravityEstimate estimate_gravity(const cv::Mat& depth, const Eigen::Matrix3d& K, const Eigen::Vector3d& prior_up_cam,
                                  const GravityConfig& cfg) {
   check_depth(depth, K);
+  pcl::console::setVerbosityLevel(pcl::console::L_ERROR);  // RANSAC's "collinear sample" notes are not errors
   if (!prior_up_cam.allFinite() || prior_up_cam.norm() < 1e-9)
     throw std::invalid_argument("prior_up_cam must be a finite non-zero vector");
   if (cfg.max_points < 3 || cfg.max_planes < 1 || !(cfg.distance_threshold > 0) || cfg.iterations < 1)

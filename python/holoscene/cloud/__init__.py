@@ -3,7 +3,6 @@
 * :func:`fit_object_boxes`: one upright world box per 2D detection box (back-projection, supporting-plane and
   outlier removal, Euclidean clustering, minimum-area footprint rectangle), with the mean colour.
 * :func:`estimate_gravity`: the up direction in the camera frame from the horizontal planes in a depth image.
-* :func:`color_name`: the nearest name of a mean RGB colour (the colour attribute of the scene graph).
 """
 from __future__ import annotations
 
@@ -12,22 +11,22 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import Config, option
-from .colors import COLOR_NAMES, color_name
 
 __all__ = ["ObjectBoxConfig", "GravityConfig", "FittedBox", "Gravity", "fit_object_boxes", "estimate_gravity",
-           "color_name", "COLOR_NAMES", "gravity_pose"]
+           "gravity_pose"]
 
 
 @dataclass
 class ObjectBoxConfig(Config):
     """Settings of :func:`fit_object_boxes` (lengths in metres; holoscene/cloud/object_box.hpp)."""
 
-    max_points: int = option(1500, ge=16, doc="pixels of a 2D box are strided to at most this many points")
+    max_points: int = option(2000, ge=16, doc="pixels of a 2D box are strided to at most this many points")
     min_depth: float = option(0.1, gt=0)
     max_depth: float = option(10.0, gt=0)
     outlier_neighbours: int = option(12, ge=1, doc="statistical outlier removal: neighbours")
-    outlier_stddev: float = option(2.0, gt=0, doc="statistical outlier removal: std-dev multiplier")
-    cluster_tolerance: float = option(0.04, gt=0, doc="Euclidean clustering distance (grown with depth)")
+    outlier_stddev: float = option(3.0, gt=0, doc="statistical outlier removal: std-dev multiplier")
+    cluster_tolerance: float = option(0.05, gt=0, doc="Euclidean clustering: neighbours closer than max(this, ...")
+    cluster_relative: float = option(0.08, gt=0, doc="... this x depth x max(1, stride / 4)) join")
     min_cluster_points: int = option(8, ge=1)
     plane_band: float = option(0.015, gt=0, doc="half thickness of a removed supporting plane")
     min_plane_fraction: float = option(0.15, gt=0, le=1, doc="share of the points that makes a z band a plane")

@@ -29,6 +29,7 @@ import numpy as np
 from ..cloud import GravityConfig, ObjectBoxConfig, estimate_gravity, fit_object_boxes, gravity_pose
 from ..config import Config, option
 from ..detect.detection import read_detections
+from ..rgbd import RgbdOdometry, RgbdOdometryConfig
 from ..io.tum_rgbd import TumRgbdSequence, decode_depth, load_rgb, read_tum_rgbd
 from ..scenegraph.assemble import assemble_graph, parse_objects
 from ..scenegraph.extraction import ExtractedObject, ExtractionConfig, Observation, extract_objects
@@ -54,7 +55,7 @@ class SceneGraphConfig(Config):
         "factor", doc="depth PNGs: uint16 / intrinsics depth_factor (TUM 5000), uint16 mm, or float32 metres")
     min_score: float = option(0.0, ge=0, le=1, doc="detections below this score are ignored")
     max_frames: int | None = option(None, ge=1, doc="process at most this many frames")
-    odometry: Literal["auto", "gt", "rgbd"] = option(
+    poses: Literal["auto", "gt", "rgbd"] = option(
         "auto", doc="poses: groundtruth.txt when present (auto), required (gt), or own RGB-D odometry (rgbd)")
     boxes: ObjectBoxConfig = field(default_factory=ObjectBoxConfig)
     extraction: ExtractionConfig = field(default_factory=ExtractionConfig)
@@ -62,6 +63,7 @@ class SceneGraphConfig(Config):
     kgf: KGFConfig = field(default_factory=KGFConfig)
     merge: MergeConfig = field(default_factory=MergeConfig)
     gravity: GravityConfig = field(default_factory=GravityConfig)
+    rgbd_odometry: RgbdOdometryConfig = field(default_factory=RgbdOdometryConfig)
     object_threshold: float = option(0.05, ge=0, le=1, doc="MAP: objects below this posterior are dropped")
     relation_threshold: float = option(0.05, ge=0, le=1, doc="MAP: relations below this posterior are dropped")
 
@@ -124,9 +126,7 @@ class _Odometry:
     def pose(self, rgb: np.ndarray, depth: np.ndarray) -> np.ndarray:
         if self.T0 is None:
             self.T0 = gravity_pose(estimate_gravity(depth, self.K, config=self.cfg.gravity))
-            from ..registration.rgbd_odometry import RgbdOdometry
-
-            self.tracker = RgbdOdometry(self.K)
+            self.tracker = RgbdOdometry(self.K, self.cfg.rgbd_odometry)
         T_first_cam = self.tracker.track(rgb, depth)
         return self.T0 @ T_first_cam
 
@@ -152,9 +152,9 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         raise OSError(f"detections directory {str(det_dir)!r} does not exist")
     frames = seq.frames[: cfg.max_frames] if cfg.max_frames else seq.frames
     have_gt = all(f.T_world_cam is not None for f in frames)
-    if cfg.odometry == "gt" and not have_gt:
-        raise ValueError(f"{sequence}: odometry 'gt' needs groundtruth.txt poses for every frame")
-    use_gt = have_gt and cfg.odometry != "rgbd"
+    if cfg.poses == "gt" and not have_gt:
+        raise ValueError(f"{sequence}: poses 'gt' needs groundtruth.txt poses for every frame")
+    use_gt = have_gt and cfg.poses != "rgbd"
     odo = None if use_gt else _Odometry(K, cfg)
     need_priors = cfg.use_map or any(v != "base" for v in variants)
     if priors is None and need_priors:

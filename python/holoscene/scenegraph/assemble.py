@@ -12,7 +12,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..cloud.colors import color_name
+from .attributes import color_name
 from .extraction import ExtractedObject
 from .model import SCENE_TYPES, ObjectNode, Relation, RoomNode, SceneGraph
 from .relations import GeometricRelation, RelationConfig, compute_relations
@@ -57,7 +57,8 @@ def parse_objects(objects: Sequence[ExtractedObject], priors, use_map: bool = Tr
         return ParsedObjects(objs, [None] * len(objs), rels)
     from .parse import CandidateObject, CandidateRelation, map_parse_graph
 
-    cands = [CandidateObject(o.category, float(o.score), attributes_of(o)) for o in objs]
+    cands = [CandidateObject(o.category, float(o.score), {k: v for k, v in attributes_of(o).items() if k == "color"})
+             for o in objs]
     crels = [CandidateRelation(r.subject, r.object, r.type, float(r.probability)) for r in rels]
     res = map_parse_graph(cands, crels, priors, object_threshold, relation_threshold)
     if not use_map:

@@ -10,12 +10,13 @@ namespace holoscene::cloud {
 
 /// Settings of fit_object_boxes (all lengths in metres).
 struct ObjectBoxConfig {
-  int max_points = 1500;             ///< pixels inside a 2D box are strided so at most this many are back-projected
+  int max_points = 2000;             ///< pixels inside a 2D box are strided so at most this many are back-projected
   double min_depth = 0.1;            ///< valid depth range
   double max_depth = 10.0;
   int outlier_neighbours = 12;       ///< statistical outlier removal: k neighbours ...
-  double outlier_stddev = 2.0;       ///< ... and the std-dev multiplier of the mean-distance threshold
-  double cluster_tolerance = 0.04;   ///< Euclidean clustering distance (scaled up with depth noise, see .cpp)
+  double outlier_stddev = 3.0;       ///< ... and the std-dev multiplier of the mean-distance threshold
+  double cluster_tolerance = 0.05;   ///< Euclidean clustering: neighbours closer than max(this, ...
+  double cluster_relative = 0.08;    ///< ... this x depth x max(1, stride / 4)) join one cluster
   int min_cluster_points = 8;        ///< smaller clusters are noise
   double plane_band = 0.015;         ///< half thickness of the supporting horizontal plane that is removed
   double min_plane_fraction = 0.15;  ///< a z-histogram peak holding this fraction of the points is a plane
@@ -34,7 +35,8 @@ struct ObjectBox {
 
 /// Fits one box per 2D box [x0, y0, x1, y1] (pixels, x1/y1 exclusive): back-projects the depth inside it,
 /// removes a supporting horizontal plane under an object that stands on it, removes outliers (PCL statistical
-/// outlier removal), keeps the Euclidean cluster that best covers the box centre and fits an upright box
+/// outlier removal), clusters the rest (Euclidean distance between neighbours on the pixel grid), keeps the
+/// cluster that best covers the box centre and fits an upright box
 /// (yaw from the minimum-area rectangle of the cluster's footprint). `depth` is CV_32F metres (NaN/0 = none),
 /// `rgb` CV_8UC3 of the same size (or empty: no colour), `K` the pinhole matrix, `T_world_cam` the camera
 /// pose in a world frame whose z is up. Boxes are fitted in parallel; throws std::invalid_argument on bad input.

@@ -1,0 +1,67 @@
+"""``holoscene eval scenegraph``: the seed's Table II ablation on a simulated indoor sequence.
+
+One pass over the frames builds the three graphs (base: extraction only; base_map: + MAP; full: + keyframe
+group filter and global merge) and compares each with the simulator's ``gt_graph.json``
+(:func:`holoscene.scenegraph.evaluate.evaluate_graph`, matching documented there). With ``gt_poses=False`` the
+poses come from holoscene's RGB-D odometry and the trajectory error (RMSE ATE after a rigid alignment) is
+reported against ``groundtruth.txt``.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..io.atomic import atomic_write_bytes
+from ..io.tum_rgbd import read_tum_rgbd
+from ..scenegraph.evaluate import evaluate_graph
+from ..scenegraph.model import SceneGraph
+from .scenegraph_indoor import VARIANTS, SceneGraphConfig, run_scenegraph
+
+__all__ = ["run_eval_scenegraph", "ate_rmse"]
+
+
+def ate_rmse(est: np.ndarray, gt: np.ndarray) -> float:
+    """RMSE of the absolute trajectory error after the best rigid alignment (Horn/Umeyama, no scale) of
+    estimated positions (N, 3) onto GT positions (N, 3)."""
+    est, gt = np.asarray(est, float), np.asarray(gt, float)
+    if est.shape != gt.shape or est.ndim != 2 or est.shape[1] != 3:
+        raise ValueError(f"est and gt must both be (N, 3), got {est.shape} and {gt.shape}")
+    me, mg = est.mean(0), gt.mean(0)
+    U, _, Vt = np.linalg.svd((gt - mg).T @ (est - me))
+    S = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])
+    R = U @ S @ Vt
+    err = gt - (est - me) @ R.T - mg
+    return float(np.sqrt(np.mean(np.sum(err ** 2, axis=1))))
+
+
+def run_eval_scenegraph(sequence: str | Path, json_path: str | Path | None = None,
+                        config: SceneGraphConfig | None = None, *, priors_path: str | None = None,
+                        gt_poses: bool = True, progress: bool = True) -> dict:
+    cfg = config or SceneGraphConfig()
+    seq_dir = Path(sequence)
+    gt_path = seq_dir / "gt_graph.json"
+    if not gt_path.is_file():
+        raise OSError(f"{str(seq_dir)!r} has no gt_graph.json (a holoscene sim indoor sequence is needed)")
+    gt = SceneGraph.load(gt_path)
+    if not gt_poses:
+        cfg = cfg.updated({"poses": "rgbd"})
+    res = run_scenegraph(seq_dir, cfg, priors_path=priors_path, variants=VARIANTS, progress=progress)
+    metrics: dict = {v: evaluate_graph(res.graphs[v], gt) for v in VARIANTS}
+    metrics["ms_per_frame"] = round(res.ms_per_frame, 2)
+    metrics["ms_per_frame_total"] = round(res.ms_per_frame_total, 2)
+    metrics["frames"] = res.frames
+    metrics["skipped"] = dict(res.skipped)
+    metrics["fakes_removed"] = res.fakes_removed
+    metrics["pose_source"] = res.pose_source
+    if not gt_poses:
+        seq = read_tum_rgbd(seq_dir)
+        gt_pos = {f.rgb_path.stem: f.T_world_cam[:3, 3] for f in seq.frames if f.T_world_cam is not None}
+        pairs = [(T[:3, 3], gt_pos[s]) for T, s in zip(res.poses, res.stamps) if s in gt_pos]
+        if pairs:
+            metrics["odometry_ate_rmse_m"] = round(ate_rmse(np.array([p[0] for p in pairs]),
+                                                            np.array([p[1] for p in pairs])), 4)
+    if json_path is not None:
+        atomic_write_bytes(json_path, (json.dumps(metrics, indent=1) + "\n").encode())
+    return metrics
