@@ -37,6 +37,7 @@ from ..scenegraph.keyframes import KeyframeGroupFilter, KGFConfig
 from ..scenegraph.merge import GlobalGraphBuilder, MergeConfig
 from ..scenegraph.model import Box3D, SceneGraph
 from ..scenegraph.relations import RelationConfig
+from ..scenegraph.rooms import RoomConfig, RoomTracker
 
 __all__ = ["SceneGraphConfig", "SceneGraphRun", "run_scenegraph", "load_priors", "VARIANTS"]
 
@@ -64,6 +65,8 @@ class SceneGraphConfig(Config):
     merge: MergeConfig = field(default_factory=MergeConfig)
     gravity: GravityConfig = field(default_factory=GravityConfig)
     rgbd_odometry: RgbdOdometryConfig = field(default_factory=RgbdOdometryConfig)
+    rooms: RoomConfig = field(default_factory=RoomConfig)
+    map_attributes: bool = option(False, doc="give MAP the observed colour names (see scenegraph.assemble)")
     object_threshold: float = option(0.05, ge=0, le=1, doc="MAP: objects below this posterior are dropped")
     relation_threshold: float = option(0.05, ge=0, le=1, doc="MAP: relations below this posterior are dropped")
 
@@ -108,6 +111,15 @@ def _read_depth(path: Path, unit: str, factor: float) -> np.ndarray:
         d[~(d > 0)] = np.nan
         return d
     return decode_depth(raw, 1000.0 if unit == "mm" else factor)
+
+
+def _scene_posterior(dets, priors) -> dict[str, float] | None:
+    """Scene-type posterior of one frame's detections (None without detections or priors)."""
+    if not dets or priors is None:
+        return None
+    from ..scenegraph.parse import CandidateObject, map_parse_graph
+
+    return map_parse_graph([CandidateObject(d.category, float(d.score)) for d in dets], [], priors).scene_posterior
 
 
 def _warn(skipped: Counter, kind: str, msg: str) -> None:
@@ -156,8 +168,7 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         raise ValueError(f"{sequence}: poses 'gt' needs groundtruth.txt poses for every frame")
     use_gt = have_gt and cfg.poses != "rgbd"
     odo = None if use_gt else _Odometry(K, cfg)
-    need_priors = cfg.use_map or any(v != "base" for v in variants)
-    if priors is None and need_priors:
+    if priors is None:
         priors = load_priors(priors_path)
     skipped: Counter = Counter()
     names = {f.rgb_path.stem for f in frames}
@@ -169,9 +180,21 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
     poses, stamps = [], []
     kgf_parsed: list[tuple[list[ExtractedObject], list[float | None]]] = []
 
+    rooms = RoomTracker(cfg.rooms)
+
     def on_group(kept: list[ExtractedObject], group_frames) -> None:
-        parsed = parse_objects(kept, priors, cfg.use_map, cfg.relations, cfg.object_threshold, cfg.relation_threshold)
-        kgf_parsed.append((parsed.objects, parsed.posteriors))
+        # MAP per room of the group (a group can straddle a doorway).
+        by_room: dict[int, list[ExtractedObject]] = {}
+        for ob in kept:
+            by_room.setdefault(rooms.room_of(ob.frames), []).append(ob)
+        objs, post = [], []
+        for r, members in by_room.items():
+            parsed = parse_objects(members, priors, cfg.use_map, cfg.relations, cfg.object_threshold,
+                                   cfg.relation_threshold, map_attributes=cfg.map_attributes,
+                                   scene_type=rooms.room_type[r] if rooms.room_type else None)
+            objs += parsed.objects
+            post += parsed.posteriors
+        kgf_parsed.append((objs, post))
 
     kgf = KeyframeGroupFilter(K, (intr.width, intr.height), cfg.kgf, on_group) if "full" in variants else None
     t_proc = t_all = 0.0
@@ -219,6 +242,7 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
             obs.append(Observation(n_done, d.category, d.score, Box3D(tuple(b.center), tuple(b.size), b.yaw),
                                    tuple(b.mean_rgb), d.tag_id))
         all_obs.extend(obs)
+        rooms.add_frame(_scene_posterior(dets, priors))
         if kgf is not None:
             kgf.add_frame(n_done, obs, T, depth)
         poses.append(np.asarray(T, dtype=float))
@@ -231,25 +255,32 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         raise ValueError(f"{sequence}: no frame could be read ({dict(skipped)})")
     if kgf is not None:
         kgf.finish()
-    cams = np.array([T[:3, 3] for T in poses])
     attrs = {"source": "holoscene.scenegraph", "frame": "world, z up", "frames": n_done,
              "poses": "groundtruth" if use_gt else "rgbd_odometry"}
     graphs: dict[str, SceneGraph] = {}
     base_objs = None
     if "base" in variants or "base_map" in variants:
         base_objs = extract_objects(all_obs, cfg.extraction)
+    common = dict(relation_config=cfg.relations, map_attributes=cfg.map_attributes,
+                  object_threshold=cfg.object_threshold, relation_threshold=cfg.relation_threshold)
+    if base_objs is not None:
+        base_rooms, base_types = rooms.final_rooms([o.frames for o in base_objs])
     if "base" in variants:
-        graphs["base"] = assemble_graph(base_objs, cams, priors if need_priors else None, False, cfg.relations,
-                                        {**attrs, "variant": "base"})
+        graphs["base"] = assemble_graph(base_objs, base_rooms, priors, False, attributes={**attrs, "variant": "base"},
+                                        room_types=base_types, **common)
     if "base_map" in variants:
-        graphs["base_map"] = assemble_graph(base_objs, cams, priors, True, cfg.relations,
-                                            {**attrs, "variant": "base_map"})
+        graphs["base_map"] = assemble_graph(base_objs, base_rooms, priors, True,
+                                            attributes={**attrs, "variant": "base_map"}, room_types=base_types,
+                                            **common)
     if "full" in variants:
         builder = GlobalGraphBuilder(cfg.merge)
         for objs, post in kgf_parsed:
             builder.add_local(objs, post)
         post = [n.posterior for n in builder.nodes]
-        graphs["full"] = assemble_graph(builder.objects(), cams, priors, cfg.use_map, cfg.relations,
-                                        {**attrs, "variant": "full"}, post)
+        full_objs = builder.objects()
+        full_rooms, full_types = rooms.final_rooms([o.frames for o in full_objs])
+        graphs["full"] = assemble_graph(full_objs, full_rooms, priors, cfg.use_map,
+                                        attributes={**attrs, "variant": "full"}, posteriors=post,
+                                        room_types=full_types, **common)
     return SceneGraphRun(graphs, n_done, skipped, 1000 * t_proc / n_done, 1000 * t_all / n_done, np.array(poses),
                          stamps, "groundtruth" if use_gt else "rgbd_odometry", kgf.removed if kgf else 0)

@@ -16,7 +16,6 @@ from .attributes import color_name
 from .extraction import ExtractedObject
 from .model import SCENE_TYPES, ObjectNode, Relation, RoomNode, SceneGraph
 from .relations import GeometricRelation, RelationConfig, compute_relations
-from .rooms import split_rooms
 
 __all__ = ["ParsedObjects", "size_word", "parse_objects", "assemble_graph"]
 
@@ -47,20 +46,24 @@ class ParsedObjects:
 
 def parse_objects(objects: Sequence[ExtractedObject], priors, use_map: bool = True,
                   relation_config: RelationConfig | None = None, object_threshold: float = 0.05,
-                  relation_threshold: float = 0.05, rooms: Sequence[object] | None = None) -> ParsedObjects:
+                  relation_threshold: float = 0.05, rooms: Sequence[object] | None = None,
+                  map_attributes: bool = False, scene_type: str | None = None) -> ParsedObjects:
     """Relations of ``objects``, then (``use_map`` and priors given) the MAP parse graph's objects and
     relations. Without MAP every object and relation is kept; the scene type is still the priors' posterior
-    mode when priors are given."""
+    mode when priors are given. ``map_attributes``: pass the observed colour to MAP (off by default: the mean
+    colour of a shaded surface is often not its albedo's name - a white shelf seen grey - and the attribute
+    likelihood then vetoes a real object). ``scene_type`` fixes the room's scene type (from the room tracker)."""
     objs = list(objects)
     rels = compute_relations([o.box for o in objs], relation_config, rooms)
     if priors is None or not objs:
         return ParsedObjects(objs, [None] * len(objs), rels)
     from .parse import CandidateObject, CandidateRelation, map_parse_graph
 
-    cands = [CandidateObject(o.category, float(o.score), {k: v for k, v in attributes_of(o).items() if k == "color"})
+    cands = [CandidateObject(o.category, float(o.score),
+                             {k: v for k, v in attributes_of(o).items() if k == "color"} if map_attributes else {})
              for o in objs]
     crels = [CandidateRelation(r.subject, r.object, r.type, float(r.probability)) for r in rels]
-    res = map_parse_graph(cands, crels, priors, object_threshold, relation_threshold)
+    res = map_parse_graph(cands, crels, priors, object_threshold, relation_threshold, scene_type=scene_type)
     if not use_map:
         return ParsedObjects(objs, [None] * len(objs), rels, res.scene_type, dict(res.scene_posterior))
     keep = sorted(res.objects)
@@ -75,34 +78,34 @@ def parse_objects(objects: Sequence[ExtractedObject], priors, use_map: bool = Tr
                          res.scene_type, dict(res.scene_posterior))
 
 
-def assemble_graph(objects: Sequence[ExtractedObject], camera_positions: np.ndarray, priors, use_map: bool,
+def assemble_graph(objects: Sequence[ExtractedObject], object_room: Sequence[int], priors, use_map: bool,
                    relation_config: RelationConfig | None = None, attributes: dict | None = None,
-                   posteriors: Sequence[float | None] | None = None) -> SceneGraph:
-    """The global scene graph of ``objects``: rooms from doors and the camera path, then per room the
-    relations and (``use_map``) the MAP parse; ``posteriors`` (per object) become the scores where MAP does not
-    run."""
+                   posteriors: Sequence[float | None] | None = None, map_attributes: bool = False,
+                   object_threshold: float = 0.05, relation_threshold: float = 0.05,
+                   room_types: Sequence[str] | None = None) -> SceneGraph:
+    """The scene graph of ``objects`` with ``object_room[i]`` the room index of object i: per room the
+    relations and (``use_map``) the MAP parse, whose scene type names the room; ``posteriors`` (per object)
+    become the scores where MAP does not run; ``room_types`` (per room) fix the scene types MAP uses."""
     objs = list(objects)
-    layout = split_rooms([o.box for o in objs], [o.category for o in objs],
-                         [min(o.frames) if o.frames else 0 for o in objs], camera_positions)
+    n_rooms = max(object_room, default=-1) + 1
     g = SceneGraph(attributes=dict(attributes or {}))
-    room_ids = [f"room_{r}" for r in range(layout.n_rooms)]
+    room_ids = [f"room_{r}" for r in range(n_rooms)]
     kept: list[tuple[int, ExtractedObject, float | None]] = []  # (room, object, score)
     room_rel: list[tuple[int, GeometricRelation]] = []
-    room_types: list[str] = []
     offsets = []
-    for r in range(layout.n_rooms):
-        members = [i for i in range(len(objs)) if layout.object_room[i] == r]
-        parsed = parse_objects([objs[i] for i in members], priors, use_map, relation_config)
-        room_types.append(parsed.scene_type if parsed.scene_type in SCENE_TYPES else SCENE_TYPES[0])
+    for r in range(n_rooms):
+        members = [i for i in range(len(objs)) if object_room[i] == r]
+        parsed = parse_objects([objs[i] for i in members], priors, use_map, relation_config, object_threshold,
+                               relation_threshold, map_attributes=map_attributes,
+                               scene_type=room_types[r] if room_types is not None else None)
         offsets.append(len(kept))
-        post_in = [posteriors[i] if posteriors is not None else None for i in members]
-        member_of = {id(objs[i]): k for k, i in enumerate(members)}
+        member_of = {id(objs[i]): i for i in members}
         for ob, p in zip(parsed.objects, parsed.posteriors):
-            score = p if p is not None else (post_in[member_of[id(ob)]] if post_in[member_of[id(ob)]] is not None
-                                             else ob.score)
-            kept.append((r, ob, score))
+            prior_score = posteriors[member_of[id(ob)]] if posteriors is not None else None
+            kept.append((r, ob, p if p is not None else prior_score if prior_score is not None else ob.score))
         room_rel += [(r, rel) for rel in parsed.relations]
-        g.add_room(RoomNode(room_ids[r], room_types[-1], None,
+        scene = parsed.scene_type if parsed.scene_type in SCENE_TYPES else SCENE_TYPES[0]
+        g.add_room(RoomNode(room_ids[r], scene, None,
                             {"scene_posterior": {k: round(v, 4) for k, v in parsed.scene_posterior.items()}}
                             if parsed.scene_posterior else {}))
     ids = []
@@ -121,12 +124,5 @@ def assemble_graph(objects: Sequence[ExtractedObject], camera_positions: np.ndar
             g.add_relation(Relation(a, b, rel.type, rel.specific, float(min(max(rel.probability, 0.0), 1.0))))
         except ValueError:
             continue  # a duplicate/contradicting pair: the first (more probable supporter) stays
-    door_obj = {id(ob): ids[k] for k, (_, ob, _) in enumerate(kept)}
-    for a, b, di in layout.doors:
-        try:
-            g.add_relation(Relation(room_ids[a], room_ids[b], "adjacency", "next to",
-                                    attributes={"door": door_obj.get(id(objs[di]))}))
-        except ValueError:
-            continue
     g.validate()
     return g

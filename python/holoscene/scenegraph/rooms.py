@@ -1,84 +1,86 @@
-"""Rooms as nodes (system B): the space cut by the detected doors, visited by the camera.
+"""Rooms as nodes (system B): the camera's path cut where the scene type changes.
 
-Each door object defines a wall plane through its box centre, normal to its thin horizontal side. A point's
-*cell* is its side of every door plane; each cell the camera trajectory visits is a room (numbered in order
-of the first visit). An object belongs to the room of its cell, or, when the camera never entered that cell
-(seen through a doorway from outside), to the room of the camera position nearest to it; a door to the room
-the camera was in when it first saw it. Two rooms are adjacent (an ``adjacency`` edge with ``door`` =
-the door's index) when one door separates their cells. Scene types come from the MAP parse of each room.
+Each frame's detections give a scene-type posterior under the S-AOG priors (:func:`.parse.map_parse_graph` on
+the frame's candidates). :class:`RoomTracker` filters these over time with a two-state-per-type hidden Markov
+model (stay with probability 1 - ``switch_probability``, else jump to another type), online (forward filter,
+so the keyframe group filter can use it while frames arrive); the camera enters a new room whenever the filtered
+scene type changes. An object belongs to the room it was observed in most often. Rooms of one scene type that
+share an object are one room (the camera came back). Two neighbouring rooms of the same type are not told apart
+(that needs the doors; docs/equations.md).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from collections import Counter
+from dataclasses import dataclass
 
 import numpy as np
 
-from .model import Box3D
+from ..config import Config, option
+from .model import SCENE_TYPES
 
-__all__ = ["RoomLayout", "split_rooms"]
+__all__ = ["RoomConfig", "RoomTracker"]
 
 
 @dataclass
-class RoomLayout:
-    """Room index of every object and the doors joining rooms."""
+class RoomConfig(Config):
+    """Settings of :class:`RoomTracker`."""
 
-    object_room: list[int]
-    n_rooms: int
-    doors: list[tuple[int, int, int]] = field(default_factory=list)  # (room a, room b, door object index)
-
-
-def _door_planes(boxes: list[Box3D], door_idx: list[int]) -> list[tuple[np.ndarray, np.ndarray]]:
-    planes = []
-    for i in door_idx:
-        b = boxes[i]
-        c, s = np.cos(b.yaw), np.sin(b.yaw)
-        # Normal along the box's thinner horizontal axis.
-        n = np.array([-s, c]) if b.size[1] < b.size[0] else np.array([c, s])
-        planes.append((np.asarray(b.center[:2]), n))
-    return planes
+    switch_probability: float = option(0.02, gt=0, lt=1, doc="per frame, of moving to a room of another type")
+    floor_probability: float = option(0.01, gt=0, lt=1, doc="per-frame scene posteriors are clipped below at this")
 
 
-def _cells(points_xy: np.ndarray, planes) -> list[tuple[int, ...]]:
-    if not planes:
-        return [()] * len(points_xy)
-    signs = np.stack([np.sign((points_xy - c) @ n) for c, n in planes], axis=1)
-    signs[signs == 0] = 1
-    return [tuple(int(v) for v in row) for row in signs]
+class RoomTracker:
+    """Online room segmentation (module docstring)."""
 
+    def __init__(self, config: RoomConfig | None = None) -> None:
+        self.cfg = config or RoomConfig()
+        self.belief = np.full(len(SCENE_TYPES), 1.0 / len(SCENE_TYPES))
+        self.frame_room: list[int] = []
+        self.room_type: list[str] = []
+        self._current = -1
 
-def split_rooms(boxes: list[Box3D], categories: list[str], first_frames: list[int],
-                camera_positions: np.ndarray, door_category: str = "door") -> RoomLayout:
-    """Rooms from doors and the camera path (module docstring). ``first_frames[i]`` is the index into
-    ``camera_positions`` (N, 3) of the frame that first saw object i."""
-    cams = np.asarray(camera_positions, dtype=float).reshape(-1, 3)
-    door_idx = [i for i, c in enumerate(categories) if c == door_category]
-    planes = _door_planes(boxes, door_idx)
-    cam_cells = _cells(cams[:, :2], planes) if len(cams) else []
-    order: dict[tuple, int] = {}
-    for c in cam_cells:
-        order.setdefault(c, len(order))
-    if not order:
-        order[()] = 0
-    cam_room = np.array([order[c] for c in cam_cells], dtype=int) if cam_cells else np.zeros(0, int)
-    centers = np.array([b.center[:2] for b in boxes]).reshape(-1, 2)
-    obj_cells = _cells(centers, planes)
-    rooms = []
-    for i, cell in enumerate(obj_cells):
-        if i in door_idx and len(cam_room):
-            rooms.append(int(cam_room[min(first_frames[i], len(cam_room) - 1)]))
-        elif cell in order:
-            rooms.append(order[cell])
-        elif len(cams):
-            rooms.append(int(cam_room[int(np.argmin(np.linalg.norm(cams[:, :2] - centers[i], axis=1)))]))
-        else:
-            rooms.append(0)
-    doors = []
-    for k, i in enumerate(door_idx):
-        if not planes:
-            break
-        base = obj_cells[i]
-        a = tuple(1 if j == k else v for j, v in enumerate(base))
-        b = tuple(-1 if j == k else v for j, v in enumerate(base))
-        if a in order and b in order and order[a] != order[b]:
-            doors.append((order[a], order[b], i))
-    return RoomLayout(rooms, len(order), doors)
+    def add_frame(self, scene_posterior: dict[str, float] | None) -> int:
+        """Add one frame's scene posterior (None: no detections, no evidence); returns the frame's room index."""
+        n = len(SCENE_TYPES)
+        s = self.cfg.switch_probability
+        pred = (1 - s) * self.belief + s * (1 - self.belief) / (n - 1)
+        if scene_posterior:
+            lik = np.array([max(float(scene_posterior.get(t, 0.0)), self.cfg.floor_probability) for t in SCENE_TYPES])
+            pred = pred * lik
+        self.belief = pred / pred.sum()
+        best = SCENE_TYPES[int(np.argmax(self.belief))]
+        if self._current < 0 or (scene_posterior and best != self.room_type[self._current]):
+            self.room_type.append(best)
+            self._current = len(self.room_type) - 1
+        self.frame_room.append(self._current)
+        return self._current
+
+    def room_of(self, frames: list[int]) -> int:
+        """Room most of ``frames`` (frame indices in arrival order) were in."""
+        rooms = Counter(self.frame_room[f] for f in frames if 0 <= f < len(self.frame_room))
+        return rooms.most_common(1)[0][0] if rooms else max(self._current, 0)
+
+    def final_rooms(self, object_frames: list[list[int]]) -> tuple[list[int], list[str]]:
+        """(room of each object, scene type of each room) after merging same-type rooms that share an object;
+        rooms are renumbered in order of first visit, rooms without objects dropped."""
+        n = max(len(self.room_type), 1)
+        parent = list(range(n))
+
+        def find(a: int) -> int:
+            while parent[a] != a:
+                a = parent[a] = parent[parent[a]]
+            return a
+
+        types = self.room_type or [SCENE_TYPES[0]]
+        for frames in object_frames:
+            seen = sorted({self.frame_room[f] for f in frames if 0 <= f < len(self.frame_room)})
+            for a in seen:
+                for b in seen:
+                    if a < b and types[a] == types[b]:
+                        parent[find(b)] = find(a)
+        raw = [find(self.room_of(fr)) for fr in object_frames]
+        order: dict[int, int] = {}
+        for r in sorted(set(raw)):
+            order[r] = len(order)
+        return [order[r] for r in raw], [types[r] for r in sorted(order)]
