@@ -24,7 +24,8 @@ class ObjectBoxConfig(Config):
     min_depth: float = option(0.1, gt=0)
     max_depth: float = option(10.0, gt=0)
     outlier_neighbours: int = option(12, ge=1, doc="statistical outlier removal: neighbours")
-    outlier_stddev: float = option(3.0, gt=0, doc="statistical outlier removal: std-dev multiplier")
+    outlier_stddev: float = option(8.0, gt=0, doc="statistical outlier removal: std-dev multiplier (loose: "
+                                  "a surface seen at a grazing angle is sparse, not noise)")
     cluster_tolerance: float = option(0.05, gt=0, doc="Euclidean clustering: neighbours closer than max(this, ...")
     cluster_relative: float = option(0.08, gt=0, doc="... this x depth x max(1, stride / 4)) join")
     min_cluster_points: int = option(8, ge=1)

@@ -32,7 +32,8 @@ from ..detect.detection import read_detections
 from ..rgbd import RgbdOdometry, RgbdOdometryConfig
 from ..io.tum_rgbd import TumRgbdSequence, decode_depth, load_rgb, read_tum_rgbd
 from ..scenegraph.assemble import assemble_graph, parse_objects
-from ..scenegraph.extraction import ExtractedObject, ExtractionConfig, Observation, extract_objects
+from ..scenegraph.extraction import (ExtractedObject, ExtractionConfig, Observation, extract_objects,
+                                     suppress_duplicates)
 from ..scenegraph.keyframes import KeyframeGroupFilter, KGFConfig
 from ..scenegraph.merge import GlobalGraphBuilder, MergeConfig
 from ..scenegraph.model import Box3D, SceneGraph
@@ -226,6 +227,7 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         if det_path.is_file():
             try:
                 dets = [d for d in read_detections(det_path) if d.score >= cfg.min_score]
+                dets = [dets[k] for k in suppress_duplicates(dets, cfg.extraction.duplicate_iou)]
             except (OSError, ValueError) as e:
                 _warn(skipped, "bad_detections", f"{det_path}: {e}; no detections used")
         else:
@@ -240,7 +242,7 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
                                                     "has no usable depth; skipped")
                 continue
             obs.append(Observation(n_done, d.category, d.score, Box3D(tuple(b.center), tuple(b.size), b.yaw),
-                                   tuple(b.mean_rgb), d.tag_id))
+                                   tuple(b.mean_rgb), d.tag_id, tuple(d.box)))
         all_obs.extend(obs)
         rooms.add_frame(_scene_posterior(dets, priors))
         if kgf is not None:

@@ -16,7 +16,8 @@ import numpy as np
 from ..config import Config, option
 from .model import Box3D
 
-__all__ = ["Observation", "ExtractedObject", "ExtractionConfig", "extract_objects", "same_object_distance"]
+__all__ = ["Observation", "ExtractedObject", "ExtractionConfig", "extract_objects", "same_object_distance",
+           "suppress_duplicates"]
 
 
 @dataclass
@@ -29,6 +30,7 @@ class Observation:
     box: Box3D
     color: tuple[float, float, float] | None = None
     tag_id: int | None = None
+    box2d: tuple[float, float, float, float] | None = None  # the detection's image box, if known
 
 
 @dataclass
@@ -52,8 +54,9 @@ class ExtractedObject:
 class ExtractionConfig(Config):
     """Settings of :func:`extract_objects`."""
 
-    merge_distance: float = option(0.25, gt=0, doc="merge centres closer than this (m) ...")
-    merge_size_fraction: float = option(0.5, gt=0, doc="... or closer than this fraction of the object's diagonal")
+    merge_distance: float = option(0.1, gt=0, doc="merge centres closer than this (m) ...")
+    merge_size_fraction: float = option(0.4, gt=0, doc="... or closer than this fraction of the object's diagonal")
+    duplicate_iou: float = option(0.5, gt=0, le=1, doc="per frame, boxes of one class overlapping this much are one")
 
 
 def same_object_distance(box: Box3D, cfg: ExtractionConfig) -> float:
@@ -88,17 +91,28 @@ def merge_observations(obs: Sequence[Observation]) -> ExtractedObject:
                            color, sorted({o.frame for o in obs}), list(obs), tags)
 
 
+def _apart(a, b) -> bool:
+    if a is None or b is None:
+        return False
+    return min(a[2], b[2]) <= max(a[0], b[0]) or min(a[3], b[3]) <= max(a[1], b[1])
+
+
 def extract_objects(observations: Iterable[Observation], config: ExtractionConfig | None = None) -> list[ExtractedObject]:
     """Merge observations of one category at a similar 3D position (greedy, in order; each observation joins the
-    nearest current object of its category within :func:`same_object_distance`)."""
+    nearest current object of its category within :func:`same_object_distance`, unless that object already
+    holds an observation of the same frame whose image box does not overlap this one's)."""
     cfg = config or ExtractionConfig()
     groups: list[list[Observation]] = []
     means: list[np.ndarray] = []
+    frames_of: list[set[int]] = []
     for o in observations:
         c = np.asarray(o.box.center)
         best, best_d = -1, math.inf
         for k, g in enumerate(groups):
             if g[0].category != o.category:
+                continue
+            # Two detections of one frame whose image boxes are apart are two objects.
+            if o.frame in frames_of[k] and any(p.frame == o.frame and _apart(p.box2d, o.box2d) for p in g):
                 continue
             d = float(np.linalg.norm(means[k] - c))
             if d < best_d and d <= max(same_object_distance(o.box, cfg), same_object_distance(g[0].box, cfg)):
@@ -106,7 +120,57 @@ def extract_objects(observations: Iterable[Observation], config: ExtractionConfi
         if best < 0:
             groups.append([o])
             means.append(c.copy())
+            frames_of.append({o.frame})
         else:
             groups[best].append(o)
             means[best] += (c - means[best]) / len(groups[best])
-    return [merge_observations(g) for g in groups]
+            frames_of[best].add(o.frame)
+    return _merge_pass([merge_observations(g) for g in groups], cfg)
+
+
+def _merge_pass(objs: list[ExtractedObject], cfg: ExtractionConfig) -> list[ExtractedObject]:
+    """Second pass: join the closest pair of one category within the merge distance (of the larger of the two)
+    until none is left, so an object whose first views were partial (a far-off centre) is not left split."""
+    objs = list(objs)
+    while True:
+        best, pair = math.inf, None
+        for a in range(len(objs)):
+            for b in range(a + 1, len(objs)):
+                A, B = objs[a], objs[b]
+                if A.category != B.category:
+                    continue
+                d = float(np.linalg.norm(np.subtract(A.box.center, B.box.center)))
+                if d > max(same_object_distance(A.box, cfg), same_object_distance(B.box, cfg)) or d >= best:
+                    continue
+                if any(p.frame == q.frame and _apart(p.box2d, q.box2d) for p in A.observations for q in B.observations):
+                    continue
+                best, pair = d, (a, b)
+        if pair is None:
+            return objs
+        a, b = pair
+        merged = merge_observations(objs[a].observations + objs[b].observations)
+        objs = [o for k, o in enumerate(objs) if k not in pair] + [merged]
+
+
+def suppress_duplicates(detections: Sequence, iou: float = 0.5) -> list[int]:
+    """Indices of one frame's detections kept after per-category non-maximum suppression at ``iou`` (the
+    per-frame duplicates of one object: two boxes of one class that overlap that much)."""
+    order = sorted(range(len(detections)), key=lambda i: -detections[i].score)
+    kept: list[int] = []
+    for i in order:
+        a = detections[i]
+        dup = False
+        for j in kept:
+            b = detections[j]
+            if b.category != a.category:
+                continue
+            ix = max(0.0, min(a.box[2], b.box[2]) - max(a.box[0], b.box[0]))
+            iy = max(0.0, min(a.box[3], b.box[3]) - max(a.box[1], b.box[1]))
+            inter = ix * iy
+            union = (a.box[2] - a.box[0]) * (a.box[3] - a.box[1]) + (b.box[2] - b.box[0]) * (b.box[3] - b.box[1]) - inter
+            if union > 0 and inter / union >= iou:
+                dup = True
+                break
+        if not dup:
+            kept.append(i)
+    return sorted(kept)

@@ -5,7 +5,8 @@
   top(o2)| the gap between o1's lower surface and o2's top, H_T the supported object's height by default. An
   object inside a container rests on one of its boards, not on its top: there the support probability is the
   containment fraction (the board is part of the container; docs/scene_graph_schema.md).
-* **parent** (containment): the fraction of points sampled in o1's volume that lie inside o2's box.
+* **parent** (containment): the fraction of points sampled in o1's volume that lie inside o2's box (at least
+  ``containment_threshold``, with o1's top below o2's top, so a thin object lying on a desk is not "in" it).
 * **adjacency**: each object to its nearest object of the same level (both on the floor, or both carried by
   some object), support/parent pairs excepted, within ``adjacency_max_gap``; the seed's "closest" rule.
 """
@@ -32,6 +33,7 @@ class RelationConfig(Config):
 
     support_threshold: float = option(0.05, ge=0, le=1, doc="support candidates below this are dropped")
     containment_threshold: float = option(0.5, gt=0, le=1, doc="volume fraction inside a container for parent")
+    inside_margin: float = option(0.03, ge=0, doc="a contained object's top is this far below the container's top")
     h_t: float | None = option(None, gt=0, doc="H_T of eq. 9 in metres (default: the supported object's height)")
     adjacency_max_gap: float = option(1.5, gt=0, doc="no adjacency beyond this gap between boxes (m)")
     next_to_gap: float = option(0.5, gt=0, doc="adjacency word 'next to' below this gap, 'near' above")
@@ -117,7 +119,9 @@ def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = No
             if i == j:
                 continue
             inside = containment(boxes[i], boxes[j])
-            if inside >= cfg.containment_threshold and boxes[j].size[2] > boxes[i].size[2]:
+            # Inside a container: mostly within its box and below its top (a keyboard on a desk pokes out).
+            if (inside >= cfg.containment_threshold and boxes[j].size[2] > boxes[i].size[2]
+                    and boxes[i].top < boxes[j].top - cfg.inside_margin):
                 p, kind = inside, "inside"
             elif boxes[i].center[2] > boxes[j].top - 0.5 * boxes[i].size[2]:
                 p, kind = support_probability(boxes[i], boxes[j], cfg.h_t), "on"

@@ -14,7 +14,7 @@ struct ObjectBoxConfig {
   double min_depth = 0.1;            ///< valid depth range
   double max_depth = 10.0;
   int outlier_neighbours = 12;       ///< statistical outlier removal: k neighbours ...
-  double outlier_stddev = 3.0;       ///< ... and the std-dev multiplier of the mean-distance threshold
+  double outlier_stddev = 8.0;       ///< ... and the std-dev multiplier (loose: a grazing surface is sparse, not noise)
   double cluster_tolerance = 0.05;   ///< Euclidean clustering: neighbours closer than max(this, ...
   double cluster_relative = 0.08;    ///< ... this x depth x max(1, stride / 4)) join one cluster
   int min_cluster_points = 8;        ///< smaller clusters are noise
