@@ -186,13 +186,19 @@ ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3
   }
   if (clusters.empty()) return out;
 
-  // Dominant cluster nearest the box centre: most points in the central window, then size.
+  // Dominant cluster nearest the box centre: many points, many of them in the central window, and near the
+  // camera (the object stands in front of what is seen around or through it: a wall under a desk).
   double best_score = -1;
   const pcl::PointIndices* chosen = nullptr;
   for (const auto& c : clusters) {
     int n_central = 0;
-    for (int i : c.indices) n_central += central(pts[i]) ? 1 : 0;
-    const double score = n_central + 0.05 * c.indices.size();
+    std::vector<double> zc_;
+    zc_.reserve(c.indices.size());
+    for (int i : c.indices) {
+      n_central += central(pts[i]) ? 1 : 0;
+      zc_.push_back(depth.at<float>(pts[i].v, pts[i].u));
+    }
+    const double score = (static_cast<double>(c.indices.size()) + 4.0 * n_central) / std::max(0.1, percentile(zc_, 0.5));
     if (score > best_score) best_score = score, chosen = &c;
   }
   const auto& idx = chosen->indices;

@@ -7,8 +7,10 @@
   containment fraction (the board is part of the container; docs/scene_graph_schema.md).
 * **parent** (containment): the fraction of points sampled in o1's volume that lie inside o2's box (at least
   ``containment_threshold``, with o1's top below o2's top, so a thin object lying on a desk is not "in" it).
-* **adjacency**: each object to its nearest object of the same level (both on the floor, or both carried by
-  some object), support/parent pairs excepted, within ``adjacency_max_gap``; the seed's "closest" rule.
+* **adjacency**: each object to its nearest object of the same level (both standing on the floor, or both
+  carried by something: a supporter was found or the bottom is above ``floor_height``), support/parent pairs
+  excepted, within ``adjacency_max_gap``; the seed's "closest" rule. Word: "next to" below ``next_to_gap``,
+  else "near".
 """
 from __future__ import annotations
 
@@ -123,7 +125,8 @@ def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = No
             if (inside >= cfg.containment_threshold and boxes[j].size[2] > boxes[i].size[2]
                     and boxes[i].top < boxes[j].top - cfg.inside_margin):
                 p, kind = inside, "inside"
-            elif boxes[i].center[2] > boxes[j].top - 0.5 * boxes[i].size[2]:
+            elif boxes[i].center[2] > boxes[j].top - 0.5 * boxes[i].size[2] and boxes[i].bottom >= boxes[j].center[2]:
+                # o1 rests on o2's top: its centre near or above that top, its bottom in o2's upper half.
                 p, kind = support_probability(boxes[i], boxes[j], cfg.h_t), "on"
             else:
                 continue
@@ -135,8 +138,8 @@ def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = No
             if best_kind == "inside":
                 out.append(GeometricRelation(i, best, "parent", best_p, "inside"))
     # Adjacency: nearest object of the same level; a pair once.
-    on_floor = [boxes[i].bottom < cfg.floor_height and i not in supporter for i in range(n)]
-    carried = [i in supporter for i in range(n)]
+    carried = [i in supporter or boxes[i].bottom >= cfg.floor_height for i in range(n)]
+    on_floor = [not c for c in carried]
     seen: set[frozenset] = set()
     for i in range(n):
         best, best_d = -1, math.inf

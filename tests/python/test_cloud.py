@@ -1,0 +1,108 @@
+"""holoscene.cloud on rendered simulator frames: gravity from a pitched camera, boxes against the GT boxes."""
+import math
+
+import numpy as np
+import pytest
+
+from holoscene.cloud import GravityConfig, estimate_gravity, fit_object_boxes, gravity_pose
+from holoscene.sim.indoor.config import DepthNoise
+from holoscene.sim.indoor.render import build_render_world
+from holoscene.sim.indoor.world import build_world
+
+K = np.array([[525.0, 0, 319.5], [0, 525.0, 239.5], [0, 0, 1]])
+
+
+@pytest.fixture(scope="module")
+def office():
+    world = build_world(["office"], 5)
+    return world, build_render_world(world)
+
+
+def camera(position, yaw, pitch_deg):
+    """T_world_cam of a camera at ``position`` looking along ``yaw`` (about z), pitched down by ``pitch_deg``."""
+    f = np.array([math.cos(yaw), math.sin(yaw), 0.0])
+    p = math.radians(pitch_deg)
+    z = math.cos(p) * f + np.array([0, 0, -math.sin(p)])
+    x = np.cross(z, [0, 0, 1.0])
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    T = np.eye(4)
+    T[:3, :3] = np.stack([x, y, z], axis=1)
+    T[:3, 3] = position
+    return T
+
+
+def render(rw, T, seed=0):
+    hits = rw.scene.cast_camera(K, T, 640, 480)
+    rng = np.random.default_rng(seed)
+    return hits, rw.shade(hits, T, rng), rw.sensor_depth(hits, T, K, DepthNoise(), rng)
+
+
+def desk_view(world):
+    desk = next(o for o in world.to_scene_graph().objects.values() if o.category == "desk")
+    c = np.asarray(desk.box.center)
+    room = world.room_at(c[0], c[1])
+    mid = np.array([(room.x0 + room.x1) / 2, (room.y0 + room.y1) / 2, 1.35])
+    return desk, mid, math.atan2(c[1] - mid[1], c[0] - mid[0])
+
+
+@pytest.mark.parametrize("pitch", [20.0, 35.0])
+def test_gravity_from_a_pitched_camera(office, pitch):
+    world, rw = office
+    _, mid, yaw = desk_view(world)
+    T = camera(mid, yaw, pitch)
+    _, _, depth = render(rw, T)
+    g = estimate_gravity(depth, K, config=GravityConfig(seed=1))
+    assert g.valid
+    truth = T[:3, :3].T @ np.array([0, 0, 1.0])
+    assert math.degrees(math.acos(min(1.0, float(g.up_cam @ truth)))) < 1.5
+    assert g.floor_height == pytest.approx(1.35, abs=0.05)
+    # The gravity pose puts the floor at z = 0 and keeps the camera's pitch.
+    Tg = gravity_pose(g)
+    assert Tg[2, 3] == pytest.approx(1.35, abs=0.05)
+    np.testing.assert_allclose(Tg[:3, :3].T @ [0, 0, 1], truth, atol=0.03)
+
+
+def test_gravity_is_seeded_and_checks_input(office):
+    world, rw = office
+    _, mid, yaw = desk_view(world)
+    _, _, depth = render(rw, camera(mid, yaw, 20))
+    a = estimate_gravity(depth, K, config=GravityConfig(seed=3))
+    b = estimate_gravity(depth, K, config=GravityConfig(seed=3))
+    assert np.array_equal(a.up_cam, b.up_cam)
+    with pytest.raises(ValueError, match="depth"):
+        estimate_gravity(depth.astype(np.float64)[None], K)
+    assert not estimate_gravity(np.full((48, 64), np.nan, np.float32), K).valid
+
+
+def test_boxes_match_the_simulator_boxes(office):
+    world, rw = office
+    desk, mid, yaw = desk_view(world)
+    T = camera(mid, yaw, 25)
+    hits, rgb, depth = render(rw, T)
+    gt2d = rw.ground_truth_2d(hits, T, K)
+    g = world.to_scene_graph()
+    boxes = [d["box"] for d in gt2d if d["occlusion"] < 0.3 and d["truncation"] < 0.1]
+    ids = [d["gt_id"] for d in gt2d if d["occlusion"] < 0.3 and d["truncation"] < 0.1]
+    assert "obj_1" in ids or desk.id in ids
+    fitted = fit_object_boxes(depth, rgb, K, T, np.array(boxes))
+    errs = []
+    for gid, fb in zip(ids, fitted):
+        assert fb.valid
+        gb = g.objects[gid].box
+        errs.append(np.linalg.norm(fb.center - gb.center) / max(np.linalg.norm(gb.size), 0.2))
+        # Upright boxes: the fitted top is at the GT top within noise.
+        assert fb.center[2] + fb.size[2] / 2 == pytest.approx(gb.top, abs=0.08), g.objects[gid].category
+    assert np.median(errs) < 0.25
+
+
+def test_box_inputs_are_checked():
+    d = np.ones((48, 64), np.float32)
+    with pytest.raises(ValueError, match="boxes"):
+        fit_object_boxes(d, None, K, np.eye(4), [[10, 10, 5, 5]])
+    with pytest.raises(ValueError, match="rgb"):
+        fit_object_boxes(d, np.zeros((10, 10, 3), np.uint8), K, np.eye(4), [[0, 0, 5, 5]])
+    with pytest.raises(ValueError, match="T_world_cam"):
+        fit_object_boxes(d, None, K, np.eye(3), [[0, 0, 5, 5]])
+    empty = fit_object_boxes(np.full((48, 64), np.nan, np.float32), None, K, np.eye(4), [[0, 0, 20, 20]])
+    assert not empty[0].valid

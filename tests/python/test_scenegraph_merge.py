@@ -1,0 +1,55 @@
+"""Eq. 10-12 merge of local scene graph nodes into the global graph, on hand-made nodes."""
+import math
+
+import pytest
+
+from holoscene.scenegraph import Box3D
+from holoscene.scenegraph.extraction import ExtractedObject, Observation
+from holoscene.scenegraph.merge import GlobalGraphBuilder, MergeConfig, merge_score
+
+
+def node(cat, center, size, frames=5, score=0.9):
+    box = Box3D(center, size)
+    obs = [Observation(f, cat, score, box) for f in range(frames)]
+    return ExtractedObject(cat, box, score, None, list(range(frames)), obs)
+
+
+def test_score_formula():
+    cfg = MergeConfig()
+    s = merge_score("cup", (0, 0, 0), 0.15, "cup", (0.03, 0, 0), 0.15, cfg)
+    assert s == pytest.approx(0.2 + 0.8 * math.exp(-2.0 / 0.15 * 0.03))
+    # Another category: only the position term counts.
+    assert merge_score("cup", (0, 0, 0), 0.15, "bowl", (0.03, 0, 0), 0.15, cfg) == pytest.approx(
+        0.8 * math.exp(-2.0 / 0.15 * 0.03))
+
+
+def test_alpha_grows_for_smaller_objects():
+    # The same 10 cm offset: two beds are one, two cups are not.
+    assert merge_score("bed", (0, 0, 0), 2.5, "bed", (0.1, 0, 0), 2.5) > 0.5
+    assert merge_score("cup", (0, 0, 0), 0.15, "cup", (0.1, 0, 0), 0.15) < 0.5
+
+
+def test_builder_merges_overlapping_groups_and_keeps_distinct_objects():
+    b = GlobalGraphBuilder(MergeConfig())
+    g1 = [node("desk", (1, 1, 0.37), (1.4, 0.7, 0.74)), node("cup", (1.2, 1.1, 0.8), (0.08, 0.08, 0.1))]
+    g2 = [node("desk", (1.05, 0.98, 0.37), (1.4, 0.7, 0.74)), node("cup", (1.21, 1.1, 0.8), (0.08, 0.08, 0.1)),
+          node("cup", (0.7, 1.0, 0.8), (0.08, 0.08, 0.1))]
+    assert b.add_local(g1) == [0, 1]
+    assert b.add_local(g2) == [0, 1, 2]
+    objs = b.objects()
+    assert [o.category for o in objs] == ["desk", "cup", "cup"]
+    assert objs[0].box.center[0] == pytest.approx(1.025)  # averaged over both groups' observations
+
+
+def test_builder_relabels_by_votes():
+    b = GlobalGraphBuilder()
+    b.add_local([node("cup", (0, 0, 0.8), (0.08, 0.08, 0.1), frames=10)])
+    b.add_local([node("bowl", (0.002, 0, 0.8), (0.08, 0.08, 0.1), frames=2)])  # a relabelled view, very close
+    assert len(b.nodes) == 1 and b.nodes[0].category == "cup"
+
+
+def test_nodes_of_one_local_graph_never_merge():
+    b = GlobalGraphBuilder()
+    b.add_local([node("book", (0, 0, 0.5), (0.03, 0.2, 0.24))])
+    idx = b.add_local([node("book", (0.0, 0.0, 0.5), (0.03, 0.2, 0.24)), node("book", (0.01, 0.0, 0.5), (0.03, 0.2, 0.24))])
+    assert idx[0] != idx[1]
