@@ -254,7 +254,7 @@ std::vector<ObjectBox> fit_object_boxes(const cv::Mat& depth, const cv::Mat& rgb
 GravityEstimate estimate_gravity(const cv::Mat& depth, const Eigen::Matrix3d& K, const Eigen::Vector3d& prior_up_cam,
                                  const GravityConfig& cfg) {
   check_depth(depth, K);
-  pcl::console::setVerbosityLevel(pcl::console::L_ERROR);  // RANSAC's "collinear sample" notes are not errors
+  pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);  // RANSAC's "collinear sample" notes are not errors
   if (!prior_up_cam.allFinite() || prior_up_cam.norm() < 1e-9)
     throw std::invalid_argument("prior_up_cam must be a finite non-zero vector");
   if (cfg.max_points < 3 || cfg.max_planes < 1 || !(cfg.distance_threshold > 0) || cfg.iterations < 1)

@@ -48,12 +48,12 @@ class GravityConfig(Config):
 
     max_points: int = option(6000, ge=16)
     min_depth: float = option(0.2, gt=0)
-    max_depth: float = option(8.0, gt=0)
-    distance_threshold: float = option(0.02, gt=0, doc="RANSAC inlier distance (m)")
+    max_depth: float = option(3.0, gt=0, doc="far depth is coarsely quantized (its steps fake slanted planes)")
+    distance_threshold: float = option(0.03, gt=0, doc="RANSAC inlier distance (m)")
     max_tilt_deg: float = option(45.0, gt=0, lt=90, doc="planes tilted more than this from the prior up are walls")
     max_planes: int = option(4, ge=1)
     min_inlier_fraction: float = option(0.05, gt=0, le=1)
-    iterations: int = option(200, ge=1)
+    iterations: int = option(500, ge=1)
     seed: int = 0
 
     def native(self):

@@ -27,7 +27,7 @@ def odometry_available() -> bool:
 class RgbdOdometryConfig(Config):
     """Settings of :class:`RgbdOdometry` (holoscene/rgbd/odometry.hpp)."""
 
-    method: Literal["rgbd", "icp", "rgbd_icp"] = option("rgbd", doc="photometric, depth ICP, or both")
+    method: Literal["icp", "rgbd", "rgbd_icp"] = option("icp", doc="depth ICP, photometric (weak on plain walls), or both")
     min_depth: float = option(0.3, gt=0)
     max_depth: float = option(6.0, gt=0)
     max_depth_diff: float = option(0.07, gt=0, doc="correspondence gate along z (m)")

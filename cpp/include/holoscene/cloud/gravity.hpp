@@ -10,12 +10,12 @@ namespace holoscene::cloud {
 struct GravityConfig {
   int max_points = 6000;           ///< the depth image is strided to about this many points
   double min_depth = 0.2;
-  double max_depth = 8.0;
-  double distance_threshold = 0.02;  ///< RANSAC inlier distance to a plane (m)
+  double max_depth = 3.0;          ///< far depth is coarsely quantized: its steps fake slanted planes
+  double distance_threshold = 0.03;  ///< RANSAC inlier distance to a plane (m)
   double max_tilt_deg = 45.0;      ///< planes whose normal is further than this from the prior up are walls
   int max_planes = 4;              ///< horizontal planes extracted (largest first)
   double min_inlier_fraction = 0.05;  ///< a plane smaller than this fraction of the points is ignored
-  int iterations = 200;            ///< RANSAC iterations per plane
+  int iterations = 500;            ///< RANSAC iterations per plane
   int seed = 0;                    ///< RANSAC seed (same seed, same answer)
 };
 

@@ -12,7 +12,7 @@ namespace holoscene::rgbd {
 
 /// Settings of RgbdOdometry (metres, degrees).
 struct RgbdOdometryConfig {
-  std::string method = "rgbd";        ///< "rgbd" (photometric), "icp" (depth only) or "rgbd_icp" (both)
+  std::string method = "icp";         ///< "icp" (depth only), "rgbd" (photometric) or "rgbd_icp" (both)
   double min_depth = 0.3;
   double max_depth = 6.0;
   double max_depth_diff = 0.07;       ///< correspondence gate along z
