@@ -77,6 +77,13 @@ def run_scenegraph_eval(args) -> int:
         o, r = m[v]["object"], m[v]["relation"]
         print(f"{v:<9} object P {o['precision']:.3f} R {o['recall']:.3f} F1 {o['f1']:.3f}   "
               f"relation P {r['precision']:.3f} R {r['recall']:.3f} F1 {r['f1']:.3f}")
+    if "observed" in m:
+        ob = m["observed"]
+        print(f"against the {ob['gt_objects']} of {ob['gt_objects_all']} GT objects the detector ever found:")
+        for v in ("base", "base_map", "full"):
+            o, r = ob[v]["object"], ob[v]["relation"]
+            print(f"{v:<9} object P {o['precision']:.3f} R {o['recall']:.3f} F1 {o['f1']:.3f}   "
+                  f"relation P {r['precision']:.3f} R {r['recall']:.3f} F1 {r['f1']:.3f}")
     line = f"{m['frames']} frames, {m['ms_per_frame']:.1f} ms per frame (excluding the detector)"
     if "odometry_ate_rmse_m" in m:
         line += f", odometry ATE RMSE {m['odometry_ate_rmse_m']:.3f} m"

@@ -5,6 +5,10 @@ group filter and global merge) and compares each with the simulator's ``gt_graph
 (:func:`holoscene.scenegraph.evaluate.evaluate_graph`, matching documented there). With ``gt_poses=False`` the
 poses come from holoscene's RGB-D odometry and the trajectory error (RMSE ATE after a rigid alignment) is
 reported against ``groundtruth.txt``.
+
+Besides the scores against the whole GT graph, ``observed`` scores against the GT objects that the detector
+found at least once in the processed frames (and the GT relations among them): the objects no stage after the
+detector can know of (doors without their AprilTags, books hidden in a shelf) are left out there.
 """
 from __future__ import annotations
 
@@ -20,6 +24,34 @@ from ..scenegraph.model import SceneGraph
 from .scenegraph_indoor import VARIANTS, SceneGraphConfig, run_scenegraph
 
 __all__ = ["run_eval_scenegraph", "ate_rmse"]
+
+
+def observed_objects(seq_dir: Path, stamps: list[str]) -> set[str] | None:
+    """GT ids of the objects the detector found at least once in the processed frames (the simulator's
+    ``gt/detections_eval/<t>.json``, true positives), or None without those files."""
+    d = seq_dir / "gt" / "detections_eval"
+    if not d.is_dir():
+        return None
+    seen: set[str] = set()
+    for s in stamps:
+        p = d / f"{s}.json"
+        if p.is_file():
+            for rec in json.loads(p.read_text()).get("detections", []):
+                if rec.get("kind") == "tp" and rec.get("gt_id"):
+                    seen.add(rec["gt_id"])
+    return seen
+
+
+def restrict_graph(g: SceneGraph, keep: set[str]) -> SceneGraph:
+    """``g`` with only the objects in ``keep`` (and the relations among them and the rooms)."""
+    out = SceneGraph(rooms=g.rooms.values(), attributes=g.attributes)
+    for o in g.objects.values():
+        if o.id in keep:
+            out.add_object(o)
+    for r in g.relations:
+        if all(n in out.objects or n in out.rooms for n in (r.source, r.target)):
+            out.add_relation(r)
+    return out
 
 
 def ate_rmse(est: np.ndarray, gt: np.ndarray) -> float:
@@ -49,6 +81,12 @@ def run_eval_scenegraph(sequence: str | Path, json_path: str | Path | None = Non
         cfg = cfg.updated({"poses": "rgbd"})
     res = run_scenegraph(seq_dir, cfg, priors_path=priors_path, variants=VARIANTS, progress=progress)
     metrics: dict = {v: evaluate_graph(res.graphs[v], gt) for v in VARIANTS}
+    seen = observed_objects(seq_dir, res.stamps)
+    if seen is not None:
+        gt_seen = restrict_graph(gt, seen)
+        metrics["observed"] = {v: evaluate_graph(res.graphs[v], gt_seen) for v in VARIANTS}
+        metrics["observed"]["gt_objects"] = len(gt_seen.objects)
+        metrics["observed"]["gt_objects_all"] = len(gt.objects)
     metrics["ms_per_frame"] = round(res.ms_per_frame, 2)
     metrics["ms_per_frame_total"] = round(res.ms_per_frame_total, 2)
     metrics["frames"] = res.frames
