@@ -5,6 +5,7 @@ set -euo pipefail
 APT_PACKAGES=(
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev libopencv-dev liboctomap-dev libpcl-dev libapriltag-dev libgtest-dev
+  libopencv-contrib-dev  # RGB-D odometry (cv::rgbd) for sequences without ground-truth poses
 )
 PIP_PACKAGES=(
   "pybind11>=2.12" "scikit-build-core>=0.10" numpy opencv-python-headless
