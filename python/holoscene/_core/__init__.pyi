@@ -8,7 +8,9 @@ from . import grid
 from . import registration
 from . import sim
 from . import detect
-__all__: list[str] = ['detect', 'get_num_threads', 'grid', 'hardware_threads', 'probe_dependencies', 'registration', 'set_num_threads', 'sim', 'stereo', 'version']
+from . import cloud
+from . import rgbd
+__all__: list[str] = ['cloud', 'detect', 'get_num_threads', 'grid', 'hardware_threads', 'probe_dependencies', 'registration', 'rgbd', 'set_num_threads', 'sim', 'stereo', 'version']
 def get_num_threads() -> int:
     """
     Thread count of holoscene's C++ kernels.
