@@ -198,7 +198,8 @@ ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3
       n_central += central(pts[i]) ? 1 : 0;
       zc_.push_back(depth.at<float>(pts[i].v, pts[i].u));
     }
-    const double score = (static_cast<double>(c.indices.size()) + 4.0 * n_central) / std::max(0.1, percentile(zc_, 0.5));
+    const double zm = std::max(0.1, percentile(zc_, 0.5));
+    const double score = (static_cast<double>(c.indices.size()) + 4.0 * n_central) / (zm * zm);
     if (score > best_score) best_score = score, chosen = &c;
   }
   const auto& idx = chosen->indices;

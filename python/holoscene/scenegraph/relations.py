@@ -114,7 +114,7 @@ def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = No
     cfg = config or RelationConfig()
     n = len(boxes)
     out: list[GeometricRelation] = []
-    supporter: dict[int, int] = {}
+    best_of: list[tuple[float, int, int, str]] = []  # (probability, object, supporter, kind)
     for i in range(n):
         best, best_p, best_kind = -1, 0.0, "on"
         for j in range(n):
@@ -133,10 +133,19 @@ def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = No
             if p > best_p:
                 best, best_p, best_kind = j, p, kind
         if best >= 0 and best_p >= cfg.support_threshold:
-            supporter[i] = best
-            out.append(GeometricRelation(i, best, "support", best_p, "on"))
-            if best_kind == "inside":
-                out.append(GeometricRelation(i, best, "parent", best_p, "inside"))
+            best_of.append((best_p, i, best, best_kind))
+    # Most probable first; an edge that would close a support cycle is left out (support chains end on the floor).
+    supporter: dict[int, int] = {}
+    for p, i, j, kind in sorted(best_of, key=lambda t: -t[0]):
+        k = j
+        while k in supporter and k != i:
+            k = supporter[k]
+        if k == i:
+            continue
+        supporter[i] = j
+        out.append(GeometricRelation(i, j, "support", p, "on"))
+        if kind == "inside":
+            out.append(GeometricRelation(i, j, "parent", p, "inside"))
     # Adjacency: nearest object of the same level; a pair once.
     carried = [i in supporter or boxes[i].bottom >= cfg.floor_height for i in range(n)]
     on_floor = [not c for c in carried]
