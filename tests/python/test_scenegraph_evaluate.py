@@ -1,0 +1,51 @@
+"""Scene graph scoring against a GT graph: one-to-one matching by category and centre distance, relation TPs."""
+import pytest
+
+from holoscene.scenegraph import Box3D, ObjectNode, Relation, RoomNode, SceneGraph
+from holoscene.scenegraph.evaluate import evaluate_graph, match_objects
+
+
+def graph(objs, rels=()):
+    g = SceneGraph(rooms=[RoomNode("room_0", "office")])
+    for oid, cat, c, s in objs:
+        g.add_object(ObjectNode(oid, cat, Box3D(c, s), room="room_0"))
+    for a, b, t in rels:
+        g.add_relation(Relation(a, b, t))
+    return g
+
+
+GT = graph([("desk", "desk", (1, 1, 0.37), (1.4, 0.7, 0.74)), ("cup1", "cup", (1.2, 1.1, 0.8), (0.08, 0.08, 0.1)),
+            ("cup2", "cup", (0.8, 1.0, 0.8), (0.08, 0.08, 0.1))],
+           [("cup1", "desk", "support"), ("cup2", "desk", "support"), ("cup1", "cup2", "adjacency")])
+
+
+def test_matching_is_one_to_one_by_category_within_the_gate():
+    pred = graph([("a", "cup", (1.21, 1.1, 0.8), (0.08, 0.08, 0.1)), ("b", "cup", (1.19, 1.12, 0.8), (0.08, 0.08, 0.1)),
+                  ("c", "bowl", (0.8, 1.0, 0.8), (0.08, 0.08, 0.1)), ("d", "desk", (1.3, 1.0, 0.37), (1.4, 0.7, 0.74))])
+    m = match_objects(pred, GT)
+    assert m["d"] == "desk"  # 0.3 m off, inside half the desk's diagonal
+    assert {m.get("a"), m.get("b")} == {"cup1", None}  # two predictions near one GT cup: one pairs
+    assert "c" not in m  # a bowl never matches a cup
+    far = graph([("x", "cup", (3.0, 1.0, 0.8), (0.08, 0.08, 0.1))])
+    assert match_objects(far, GT) == {}
+
+
+def test_scores():
+    pred = graph([("d", "desk", (1.02, 1.0, 0.37), (1.4, 0.7, 0.74)), ("a", "cup", (1.21, 1.1, 0.8), (0.08, 0.08, 0.1)),
+                  ("f", "cup", (3.0, 3.0, 0.8), (0.08, 0.08, 0.1))],
+                 [("a", "d", "support"), ("f", "d", "support"), ("d", "a", "adjacency")])
+    m = evaluate_graph(pred, GT)
+    assert m["object"]["tp"] == 2 and m["object"]["precision"] == pytest.approx(2 / 3, abs=1e-4)
+    assert m["object"]["recall"] == pytest.approx(2 / 3, abs=1e-4)
+    # cup->desk support is right, the unmatched cup's support is wrong, desk-cup adjacency is not in the GT.
+    assert m["relation"]["tp"] == 1 and m["relation"]["predicted"] == 3 and m["relation"]["gt"] == 3
+    assert m["relation"]["by_type"]["support"]["tp"] == 1
+    assert evaluate_graph(GT, GT)["relation"]["f1"] == 1.0 and evaluate_graph(GT, GT)["object"]["f1"] == 1.0
+
+
+def test_adjacency_direction_does_not_matter_support_direction_does():
+    flipped = graph([(o.id, o.category, o.box.center, o.box.size) for o in GT.objects.values()],
+                    [("cup2", "cup1", "adjacency"), ("desk", "cup1", "support")])
+    m = evaluate_graph(flipped, GT)
+    assert m["relation"]["by_type"]["adjacency"]["tp"] == 1
+    assert m["relation"]["by_type"]["support"]["tp"] == 0
