@@ -49,3 +49,25 @@ def test_adjacency_direction_does_not_matter_support_direction_does():
     m = evaluate_graph(flipped, GT)
     assert m["relation"]["by_type"]["adjacency"]["tp"] == 1
     assert m["relation"]["by_type"]["support"]["tp"] == 0
+
+
+def test_graph_in_another_frame_scores_after_trajectory_alignment():
+    import math
+
+    import numpy as np
+
+    from holoscene.pipelines.eval_scenegraph import align_graph, ate_rmse, rigid_alignment
+
+    yaw = 0.7
+    R = np.array([[math.cos(yaw), -math.sin(yaw), 0], [math.sin(yaw), math.cos(yaw), 0], [0, 0, 1.0]])
+    t = np.array([1.5, -2.0, 0.0])
+    traj_gt = np.array([[0, 0, 1.3], [1, 0, 1.3], [1, 1, 1.35], [2, 1.5, 1.3]], float)
+    traj_est = (traj_gt - t) @ R  # the same path in a frame turned by yaw and shifted
+    moved = align_graph(GT, R.T, -R.T @ t)  # GT expressed in the estimate's frame
+    assert evaluate_graph(moved, GT)["object"]["tp"] < 3
+    Ra, ta = rigid_alignment(traj_est, traj_gt)
+    assert ate_rmse(traj_est, traj_gt) == pytest.approx(0.0, abs=1e-9)
+    back = align_graph(moved, Ra, ta)
+    m = evaluate_graph(back, GT)
+    assert m["object"]["f1"] == 1.0 and m["relation"]["f1"] == 1.0
+    assert back.objects["desk"].box.yaw == pytest.approx(0.0, abs=1e-9)

@@ -4,7 +4,8 @@ One pass over the frames builds the three graphs (base: extraction only; base_ma
 group filter and global merge) and compares each with the simulator's ``gt_graph.json``
 (:func:`holoscene.scenegraph.evaluate.evaluate_graph`, matching documented there). With ``gt_poses=False`` the
 poses come from holoscene's RGB-D odometry and the trajectory error (RMSE ATE after a rigid alignment) is
-reported against ``groundtruth.txt``.
+reported against ``groundtruth.txt``; the graphs are then moved onto the GT world by the rigid alignment of
+the two trajectories before they are scored.
 
 Besides the scores against the whole GT graph, ``observed`` scores against the GT objects that the detector
 found at least once in the processed frames (and the GT relations among them): the objects no stage after the
@@ -12,6 +13,7 @@ detector can know of (doors without their AprilTags, books hidden in a shelf) ar
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -20,7 +22,7 @@ import numpy as np
 from ..io.atomic import atomic_write_bytes
 from ..io.tum_rgbd import read_tum_rgbd
 from ..scenegraph.evaluate import evaluate_graph
-from ..scenegraph.model import SceneGraph
+from ..scenegraph.model import Box3D, SceneGraph
 from .scenegraph_indoor import VARIANTS, SceneGraphConfig, run_scenegraph
 
 __all__ = ["run_eval_scenegraph", "ate_rmse"]
@@ -54,9 +56,8 @@ def restrict_graph(g: SceneGraph, keep: set[str]) -> SceneGraph:
     return out
 
 
-def ate_rmse(est: np.ndarray, gt: np.ndarray) -> float:
-    """RMSE of the absolute trajectory error after the best rigid alignment (Horn/Umeyama, no scale) of
-    estimated positions (N, 3) onto GT positions (N, 3)."""
+def rigid_alignment(est: np.ndarray, gt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(R, t) minimising sum |gt - (R est + t)|^2 (Horn/Umeyama, no scale) for (N, 3) positions."""
     est, gt = np.asarray(est, float), np.asarray(gt, float)
     if est.shape != gt.shape or est.ndim != 2 or est.shape[1] != 3:
         raise ValueError(f"est and gt must both be (N, 3), got {est.shape} and {gt.shape}")
@@ -64,8 +65,27 @@ def ate_rmse(est: np.ndarray, gt: np.ndarray) -> float:
     U, _, Vt = np.linalg.svd((gt - mg).T @ (est - me))
     S = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])
     R = U @ S @ Vt
-    err = gt - (est - me) @ R.T - mg
+    return R, mg - R @ me
+
+
+def ate_rmse(est: np.ndarray, gt: np.ndarray) -> float:
+    """RMSE of the absolute trajectory error after the best rigid alignment (Horn/Umeyama, no scale) of
+    estimated positions (N, 3) onto GT positions (N, 3)."""
+    R, t = rigid_alignment(est, gt)
+    err = np.asarray(gt, float) - (np.asarray(est, float) @ R.T + t)
     return float(np.sqrt(np.mean(np.sum(err ** 2, axis=1))))
+
+
+def align_graph(g: SceneGraph, R: np.ndarray, t: np.ndarray) -> SceneGraph:
+    """``g`` moved by the rigid (R, t) (both frames z up: boxes turn by R's yaw)."""
+    yaw = float(np.arctan2(R[1, 0], R[0, 0]))
+    out = SceneGraph(rooms=g.rooms.values(), attributes=g.attributes)
+    for o in g.objects.values():
+        c = R @ np.asarray(o.box.center) + t
+        out.add_object(dataclasses.replace(o, box=Box3D(tuple(c), o.box.size, o.box.yaw + yaw)))
+    for r in g.relations:
+        out.add_relation(r)
+    return out
 
 
 def run_eval_scenegraph(sequence: str | Path, json_path: str | Path | None = None,
@@ -80,11 +100,24 @@ def run_eval_scenegraph(sequence: str | Path, json_path: str | Path | None = Non
     if not gt_poses:
         cfg = cfg.updated({"poses": "rgbd"})
     res = run_scenegraph(seq_dir, cfg, priors_path=priors_path, variants=VARIANTS, progress=progress)
-    metrics: dict = {v: evaluate_graph(res.graphs[v], gt) for v in VARIANTS}
+    graphs = dict(res.graphs)
+    ate = None
+    if not gt_poses:
+        # The graph is in the odometry frame (first camera on the floor): move it onto the GT world by the
+        # rigid alignment of the trajectories before scoring.
+        seq = read_tum_rgbd(seq_dir)
+        gt_pos = {f.rgb_path.stem: f.T_world_cam[:3, 3] for f in seq.frames if f.T_world_cam is not None}
+        pairs = [(T[:3, 3], gt_pos[s]) for T, s in zip(res.poses, res.stamps) if s in gt_pos]
+        if len(pairs) >= 3:
+            est, ref = np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
+            ate = ate_rmse(est, ref)
+            R, t = rigid_alignment(est, ref)
+            graphs = {v: align_graph(g, R, t) for v, g in graphs.items()}
+    metrics: dict = {v: evaluate_graph(graphs[v], gt) for v in VARIANTS}
     seen = observed_objects(seq_dir, res.stamps)
     if seen is not None:
         gt_seen = restrict_graph(gt, seen)
-        metrics["observed"] = {v: evaluate_graph(res.graphs[v], gt_seen) for v in VARIANTS}
+        metrics["observed"] = {v: evaluate_graph(graphs[v], gt_seen) for v in VARIANTS}
         metrics["observed"]["gt_objects"] = len(gt_seen.objects)
         metrics["observed"]["gt_objects_all"] = len(gt.objects)
     metrics["ms_per_frame"] = round(res.ms_per_frame, 2)
@@ -93,13 +126,8 @@ def run_eval_scenegraph(sequence: str | Path, json_path: str | Path | None = Non
     metrics["skipped"] = dict(res.skipped)
     metrics["fakes_removed"] = res.fakes_removed
     metrics["pose_source"] = res.pose_source
-    if not gt_poses:
-        seq = read_tum_rgbd(seq_dir)
-        gt_pos = {f.rgb_path.stem: f.T_world_cam[:3, 3] for f in seq.frames if f.T_world_cam is not None}
-        pairs = [(T[:3, 3], gt_pos[s]) for T, s in zip(res.poses, res.stamps) if s in gt_pos]
-        if pairs:
-            metrics["odometry_ate_rmse_m"] = round(ate_rmse(np.array([p[0] for p in pairs]),
-                                                            np.array([p[1] for p in pairs])), 4)
+    if ate is not None:
+        metrics["odometry_ate_rmse_m"] = round(ate, 4)
     if json_path is not None:
         atomic_write_bytes(json_path, (json.dumps(metrics, indent=1) + "\n").encode())
     return metrics
