@@ -8,9 +8,10 @@ from . import grid
 from . import registration
 from . import sim
 from . import detect
+from . import context
 from . import cloud
 from . import rgbd
-__all__: list[str] = ['cloud', 'detect', 'get_num_threads', 'grid', 'hardware_threads', 'probe_dependencies', 'registration', 'rgbd', 'set_num_threads', 'sim', 'stereo', 'version']
+__all__: list[str] = ['cloud', 'context', 'detect', 'get_num_threads', 'grid', 'hardware_threads', 'probe_dependencies', 'registration', 'rgbd', 'set_num_threads', 'sim', 'stereo', 'version']
 def get_num_threads() -> int:
     """
     Thread count of holoscene's C++ kernels.
