@@ -1,4 +1,4 @@
-"""``holoscene detect IMAGE --detector apriltag|onnx|hog|vehicle --out det.json``: detections on one image as the per-frame JSON,
+"""``holoscene detect IMAGE --detector apriltag|onnx|hog|vehicle|regions --out det.json``: detections on one image as the per-frame JSON,
 with an overlay PNG and the config used beside it."""
 from __future__ import annotations
 
@@ -27,6 +27,8 @@ def register(sub) -> None:
     opts.add("--disparity", "disparity", "disparity map of the image (stereo hypotheses for hog / vehicle)",
              metavar="D.pfm")
     opts.add("--baseline", "baseline", "stereo baseline in m (with --disparity)")
+    opts.add("--region-model", "region_model", "scene-region classifier (.npz; detector regions)",
+             default_text="the shipped model")
     p.set_defaults(func=run, options=opts)
 
 

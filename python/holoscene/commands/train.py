@@ -3,6 +3,8 @@
 * ``holoscene train vehicle-classifier DATA... --out model.yml``: the bag-of-visual-words vehicle verifier
   (:mod:`holoscene.detect.vehicle`) on crops of simulated street sequences (``holoscene sim street``); prints
   train/validation accuracy and writes the model and, beside it, ``<model stem>.config.yaml`` (the config used).
+* ``holoscene train region-classifier --out model.npz [--seeds S ...]``: the scene-region classifier
+  (:mod:`holoscene.detect.regions`) on street frames it renders itself (per-pixel GT from the renderer).
 """
 from __future__ import annotations
 
@@ -36,6 +38,26 @@ def register(sub) -> None:
     opts.add("--frame-step", "data.frame_step", "use every n-th frame of each sequence")
     opts.add("--validation-every", "validation_every", "hold out frames with index % n == n - 1")
     v.set_defaults(func=run_vehicle, options=opts)
+    _register_regions(models)
+
+
+def _register_regions(models) -> None:
+    from ..detect.regions_train import RegionTrainConfig
+
+    r = models.add_parser("region-classifier", help="scene-region classifier (road, sidewalk, sky, building, tree)",
+                          description="Renders street frames of the given simulator seeds, labels every pixel from "
+                                      "the renderer's objects and materials, trains the per-cell perceptron and "
+                                      "writes the model (.npz) and <stem>.config.yaml beside it.")
+    r.add_argument("--out", required=True, metavar="MODEL.npz", help="model file to write")
+    opts = ConfigOptions(r, RegionTrainConfig, "train region-classifier")
+    opts.add("--seeds", "seeds", "street simulator seeds of the training frames")
+    opts.add("--frames", "frames", "frames rendered per seed")
+    opts.add("--frame-step", "frame_step", "use every n-th rendered frame")
+    opts.add("--cell", "cell", "cell size in px")
+    opts.add("--hidden", "hidden", "hidden units")
+    opts.add("--epochs", "epochs", "training epochs")
+    opts.add("--seed", "seed", "initialisation and shuffling seed")
+    r.set_defaults(func=run_regions, options=opts)
 
 
 def run_vehicle(args: argparse.Namespace) -> int:
@@ -58,5 +80,23 @@ def run_vehicle(args: argparse.Namespace) -> int:
     else:
         print(f"validation accuracy {res.validation_accuracy:.3f} precision {res.validation_precision:.3f} "
               f"recall {res.validation_recall:.3f}")
+    print(f"wrote {out} ({out.stat().st_size // 1024} KB) and {cfg_path}")
+    return 0
+
+
+def run_regions(args: argparse.Namespace) -> int:
+    from ..detect.regions_train import train_region_classifier
+
+    cfg = args.options.config(args)
+    out = Path(args.out)
+    if out.suffix.lower() != ".npz":
+        raise ValueError(f"out must be a .npz file, got {str(out)!r}")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    res = train_region_classifier(cfg)
+    res.classifier.save(out)
+    cfg_path = out.with_name(out.stem + ".config.yaml")
+    cfg.dump(cfg_path)
+    print(f"train region-classifier: {res.n_frames} frames, {res.n_cells} cells {res.class_cells}, "
+          f"trained in {res.train_seconds:.1f} s; train cell accuracy {res.train_cell_accuracy:.3f}")
     print(f"wrote {out} ({out.stat().st_size // 1024} KB) and {cfg_path}")
     return 0

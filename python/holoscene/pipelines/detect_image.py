@@ -5,7 +5,8 @@ Detectors: ``apriltag`` (libapriltag; with ``tag_size`` and a focal length also 
 YOLOv5/YOLOv8 ONNX model the user gives, with its class names), ``hog`` (pedestrians: over the whole image, or,
 given the disparity map and the calibration, searched around the stereo hypotheses: ground -> stixels ->
 pedestrian-sized obstacles) and ``vehicle`` (the stereo vehicle hypotheses verified by the bag-of-visual-words
-classifier; needs the disparity). The config says which detector runs and
+classifier; needs the disparity) and ``regions`` (scene regions road / sidewalk / sky / building / tree,
+:mod:`holoscene.detect.regions`; the disparity, if given, adds height cues). The config says which detector runs and
 holds each detector's settings, so one YAML file can describe a run.
 """
 from __future__ import annotations
@@ -29,17 +30,18 @@ from ..io.images import read_image
 
 __all__ = ["DetectImageConfig", "DetectImageResult", "run_detect_image", "detect_image", "DETECTORS"]
 
-DETECTORS = ("apriltag", "onnx", "hog", "vehicle")
+DETECTORS = ("apriltag", "onnx", "hog", "vehicle", "regions")
 
 
 @dataclass
 class DetectImageConfig(Config):
     """Settings of :func:`run_detect_image`."""
 
-    detector: Literal["apriltag", "onnx", "hog", "vehicle"] = option("apriltag", doc="which detector runs")
+    detector: Literal["apriltag", "onnx", "hog", "vehicle", "regions"] = option("apriltag", doc="which detector runs")
     disparity: str | None = option(None, doc="disparity map of the image (.pfm / KITTI .png) for stereo hypotheses")
     baseline: float | None = option(None, gt=0, doc="stereo baseline in m (with disparity)")
     vehicle_model: str | None = option(None, doc="vehicle classifier model (null: the shipped default)")
+    region_model: str | None = option(None, doc="scene-region classifier model (null: the shipped default)")
     model: str | None = option(None, doc="ONNX model file (detector onnx)")
     classes: str | None = option(None, doc="class names file, one per line (detector onnx)")
     focal: float | None = option(None, gt=0, doc="focal length in px (tag poses)")
@@ -51,7 +53,7 @@ class DetectImageConfig(Config):
     hog: HOGConfig = field(default_factory=HOGConfig)
 
     def check(self) -> None:
-        if self.disparity is not None and (self.focal is None or self.baseline is None):
+        if self.disparity is not None and self.detector != "regions" and (self.focal is None or self.baseline is None):
             raise ConfigError("disparity", "stereo hypotheses need focal and baseline too")
         if self.detector == "vehicle" and self.disparity is None:
             raise ConfigError("disparity", "the vehicle detector verifies stereo hypotheses: give the disparity map")
@@ -114,6 +116,11 @@ def detect_image(image: np.ndarray, config: DetectImageConfig | None = None,
             return []
         keep = non_maximum_suppression(np.array([d.box for d in dets]), np.array([d.score for d in dets]), 0.5)
         return [dets[i] for i in keep]
+    if cfg.detector == "regions":
+        from ..detect.regions import RegionDetector
+
+        reg = RegionDetector.load_default() if cfg.region_model is None else RegionDetector.load(cfg.region_model)
+        return reg.detect(image, disparity)
     raise ValueError(f"detector must be one of {DETECTORS}, got {cfg.detector!r}")  # unreachable: Literal
 
 
