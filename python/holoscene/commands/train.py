@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._options import ConfigOptions
+from ._options import ConfigOptions, comma_list
 
 
 def register(sub) -> None:
@@ -50,7 +50,8 @@ def _register_regions(models) -> None:
                                       "writes the model (.npz) and <stem>.config.yaml beside it.")
     r.add_argument("--out", required=True, metavar="MODEL.npz", help="model file to write")
     opts = ConfigOptions(r, RegionTrainConfig, "train region-classifier")
-    opts.add("--seeds", "seeds", "street simulator seeds of the training frames")
+    opts.add("--seeds", "seeds", "street simulator seeds of the training frames, comma-separated",
+             parse=lambda t: tuple(int(v) for v in comma_list(t)), default_text="11,...,22")
     opts.add("--frames", "frames", "frames rendered per seed")
     opts.add("--frame-step", "frame_step", "use every n-th rendered frame")
     opts.add("--cell", "cell", "cell size in px")

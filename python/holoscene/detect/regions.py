@@ -63,7 +63,9 @@ def cell_features(image, disparity=None, ground=None, cell: int = 16) -> np.ndar
     def pool(a):
         return cv2.resize(np.ascontiguousarray(a, np.float32), (nx, ny), interpolation=cv2.INTER_AREA)
 
-    lab = cv2.cvtColor(img.astype(np.float32) / 255.0, cv2.COLOR_RGB2Lab) / np.float32([100, 128, 128])
+    # Colour and texture on the image at half size when cells are >= 8 px (4x fewer pixels, same cells).
+    small = cv2.resize(img, (max(W // 2, 1), max(H // 2, 1)), interpolation=cv2.INTER_AREA) if cell >= 8 else img
+    lab = cv2.cvtColor(small.astype(np.float32) / 255.0, cv2.COLOR_RGB2Lab) / np.float32([100, 128, 128])
     mean = pool(lab)
     spread = np.sqrt(np.maximum(pool(lab * lab) - mean * mean, 0))
     grey = lab[:, :, 0]

@@ -31,9 +31,9 @@ _OBJECT_CLASS = {"building": LABELS.index("building"), "tree": LABELS.index("tre
 class RegionTrainConfig(Config):
     """``holoscene train region-classifier``: rendered training frames and the perceptron."""
 
-    seeds: tuple[int, ...] = option((11, 12, 13, 14, 15, 16), doc="street simulator seeds of the training frames")
+    seeds: tuple[int, ...] = option(tuple(range(11, 23)), doc="street simulator seeds of the training frames")
     frames: int = option(9, ge=1, doc="frames rendered per seed")
-    frame_step: int = option(3, ge=1, doc="use every n-th rendered frame")
+    frame_step: int = option(4, ge=1, doc="use every n-th rendered frame")
     cell: int = option(16, ge=4, doc="cell size (px)")
     hidden: int = option(64, ge=2, doc="hidden units")
     epochs: int = option(60, ge=1)

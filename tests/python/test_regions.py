@@ -1,0 +1,122 @@
+"""Scene regions (issue 9): the shipped classifier on held-out rendered street frames against the renderer's
+per-pixel GT, the GT map against the simulator's own region labels, training, CLI and bad input."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from holoscene.detect import Detection
+from holoscene.detect.regions import DEFAULT_MODEL, LABELS, REGION_CLASSES, RegionClassifier, RegionDetector, label_regions
+from holoscene.detect.regions_train import (RegionTrainConfig, evaluate_regions, render_region_frames,
+                                            train_region_classifier)
+
+HELD_OUT_SEEDS = (4243,)  # never used in training (the shipped model's seeds are 11..16)
+
+# Floors below what the shipped model measures on these frames (BENCHMARKS.md "Scene regions"), with margin.
+PIXEL_ACCURACY_FLOOR = 0.80
+AP_FLOORS = {"road": 0.5, "sky": 0.5, "building": 0.2, "tree": 0.1, "sidewalk": 0.1}
+
+
+@pytest.fixture(scope="module")
+def frames():
+    return render_region_frames(HELD_OUT_SEEDS, 5, 2)
+
+
+@pytest.fixture(scope="module")
+def detector():
+    return RegionDetector.load_default()
+
+
+def test_shipped_model_meets_floors_on_held_out_frames(frames, detector):
+    assert not set(HELD_OUT_SEEDS) & set(detector.classifier.meta["seeds"])
+    m = evaluate_regions(detector, frames, use_disparity=True)
+    assert m["pixel_accuracy"] >= PIXEL_ACCURACY_FLOOR, m
+    for cls, floor in AP_FLOORS.items():
+        assert m["classes"][cls]["ap"] >= floor, (cls, m["classes"][cls])
+    mono = evaluate_regions(detector, frames, use_disparity=False)
+    assert mono["pixel_accuracy"] >= PIXEL_ACCURACY_FLOOR - 0.1, mono
+
+
+def test_detections_are_scored_region_boxes(frames, detector):
+    fr = frames[0]
+    dets = detector.detect(fr.image, fr.disparity)
+    assert dets and all(isinstance(d, Detection) and d.category in REGION_CLASSES for d in dets)
+    assert all(0 < d.score <= 1 and d.source == "regions" for d in dets)
+    assert {"road", "sky"} <= {d.category for d in dets}
+    H, W = fr.labels.shape
+    sky = max((d for d in dets if d.category == "sky"), key=lambda d: d.width * d.height)
+    road = max((d for d in dets if d.category == "road"), key=lambda d: d.width * d.height)
+    assert sky.box[1] < road.box[1] and road.box[3] >= H - 2  # sky above, road reaching the bottom
+
+
+def test_gt_map_reproduces_simulator_region_labels(frames, tmp_path):
+    """The per-pixel GT behind the metrics agrees with the simulator's own region boxes (sky, road, sidewalk)."""
+    from holoscene.sim.street import generate_street
+    from holoscene.sim.street.config import StreetConfig
+
+    generate_street(tmp_path, StreetConfig(seed=HELD_OUT_SEEDS[0], frames=1), progress=False)
+    labels = json.loads((tmp_path / "labels" / "000000.json").read_text())
+    ours = label_regions(frames[0].labels)
+    for cls in ("sky", "road", "sidewalk"):
+        sim = sorted(tuple(r["box"]) for r in labels["regions"] if r["class"] == cls)
+        got = sorted(tuple(int(v) for v in d.box) for d in ours if d.category == cls)
+        assert got == sim, cls
+
+
+def test_training_learns_and_is_deterministic(frames):
+    cfg = RegionTrainConfig(epochs=8, hidden=16, seed=3)
+    a = train_region_classifier(cfg, frames[:1])
+    b = train_region_classifier(cfg, frames[:1])
+    np.testing.assert_array_equal(a.classifier.W1, b.classifier.W1)
+    majority = max(a.class_cells.values()) / a.n_cells
+    assert a.train_cell_accuracy > majority + 0.1
+
+
+def test_model_round_trip(tmp_path, detector):
+    p = tmp_path / "m.npz"
+    detector.classifier.save(p)
+    m = RegionClassifier.load(p)
+    X = np.random.default_rng(0).normal(size=(5, m.mu.shape[0])).astype(np.float32)
+    np.testing.assert_array_equal(m.predict_proba(X), detector.classifier.predict_proba(X))
+
+
+def test_bad_input(tmp_path, detector):
+    img = np.zeros((64, 80, 3), np.uint8)
+    with pytest.raises(ValueError, match="image must be a uint8"):
+        detector.detect(img.astype(np.float32))
+    with pytest.raises(ValueError, match="disparity must be"):
+        detector.detect(img, np.zeros((10, 10), np.float32))
+    with pytest.raises(OSError, match="model"):
+        RegionClassifier.load(tmp_path / "missing.npz")
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not a model")
+    with pytest.raises(ValueError, match="model"):
+        RegionClassifier.load(bad)
+    with pytest.raises(ValueError, match="features must be"):
+        detector.classifier.predict_proba(np.zeros((2, 3)))
+    assert len(LABELS) == len(REGION_CLASSES) + 1
+
+
+def test_cli_detect_regions(tmp_path, frames):
+    import cv2
+
+    img = tmp_path / "street.png"
+    cv2.imwrite(str(img), cv2.cvtColor(frames[0].image, cv2.COLOR_RGB2BGR))
+    out = tmp_path / "det.json"
+    r = subprocess.run([sys.executable, "-m", "holoscene", "detect", str(img), "--detector", "regions",
+                        "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    recs = json.loads(out.read_text())
+    assert recs and {d["category"] for d in recs} <= set(REGION_CLASSES)
+    assert (tmp_path / "det.png").is_file()
+
+
+def test_shipped_model_is_tracked():
+    assert DEFAULT_MODEL.is_file()
+    out = subprocess.run(["git", "ls-files", "--error-unmatch", DEFAULT_MODEL.name], cwd=DEFAULT_MODEL.parent,
+                         capture_output=True)
+    assert out.returncode == 0
