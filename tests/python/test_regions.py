@@ -14,7 +14,7 @@ from holoscene.detect.regions import DEFAULT_MODEL, LABELS, REGION_CLASSES, Regi
 from holoscene.detect.regions_train import (RegionTrainConfig, evaluate_regions, render_region_frames,
                                             train_region_classifier)
 
-HELD_OUT_SEEDS = (4243,)  # never used in training (the shipped model's seeds are 11..16)
+HELD_OUT_SEEDS = (4243,)  # never used in training (the shipped model's seeds are 11..22)
 
 # Floors below what the shipped model measures on these frames (BENCHMARKS.md "Scene regions"), with margin.
 PIXEL_ACCURACY_FLOOR = 0.80
@@ -58,7 +58,8 @@ def test_gt_map_reproduces_simulator_region_labels(frames, tmp_path):
     from holoscene.sim.street import generate_street
     from holoscene.sim.street.config import StreetConfig
 
-    generate_street(tmp_path, StreetConfig(seed=HELD_OUT_SEEDS[0], frames=1), progress=False)
+    # the fixture's frames 0, 2, 4 are rendered as 3 frames at 5 Hz (render_region_frames)
+    generate_street(tmp_path, StreetConfig(seed=HELD_OUT_SEEDS[0], frames=3, fps=5.0), progress=False)
     labels = json.loads((tmp_path / "labels" / "000000.json").read_text())
     ours = label_regions(frames[0].labels)
     for cls in ("sky", "road", "sidewalk"):

@@ -71,22 +71,25 @@ def gt_label_map(world, object_id: np.ndarray, material: np.ndarray) -> np.ndarr
 
 
 def render_region_frames(seeds, frames: int, frame_step: int = 1) -> list[RegionFrame]:
-    """Render ``frames`` street frames per seed (default street config) and keep every ``frame_step``-th,
-    with its GT disparity and GT class map."""
+    """Frames 0, ``frame_step``, 2 ``frame_step``, ... < ``frames`` of each seed's street (default street
+    config), with GT disparity and GT class map. Only those frames are rendered: the sequence is generated at
+    fps / frame_step, which gives the same world and the same instants (only the sensor noise differs)."""
     from ..sim.street import generate_street
     from ..sim.street.config import StreetConfig
 
+    if frames < 1 or frame_step < 1:
+        raise ValueError(f"frames and frame_step must be >= 1, got {frames} and {frame_step}")
+    n = len(range(0, frames, frame_step))
     out: list[RegionFrame] = []
     for seed in seeds:
         got: list = []
         with tempfile.TemporaryDirectory(prefix="holoscene-regions-") as tmp:
-            cfg = StreetConfig(seed=int(seed), frames=int(frames))
-            world = generate_street(tmp, cfg, progress=False,
-                                    callback=lambda k, f: got.append((k, f)) if k % frame_step == 0 else None)
+            cfg = StreetConfig(seed=int(seed), frames=n, fps=StreetConfig().fps / frame_step)
+            world = generate_street(tmp, cfg, progress=False, callback=lambda k, f: got.append((k, f)))
         for k, f in got:
             h = f["hits_left"]
             out.append(RegionFrame(f["left"], f["disparity"], gt_label_map(world, h.object_id, h.material),
-                                   f"seed{seed}/{k:06d}"))
+                                   f"seed{seed}/{k * frame_step:06d}"))
     return out
 
 

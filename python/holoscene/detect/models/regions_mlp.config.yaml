@@ -1,0 +1,22 @@
+seeds:
+- 11
+- 12
+- 13
+- 14
+- 15
+- 16
+- 17
+- 18
+- 19
+- 20
+- 21
+- 22
+frames: 9
+frame_step: 4
+cell: 16
+hidden: 64
+epochs: 60
+batch: 256
+learning_rate: 0.003
+weight_decay: 0.0001
+seed: 0
