@@ -1,5 +1,6 @@
 """Scene regions (holoscene.detect.regions) on held-out rendered street frames: per-class pixel IoU, region AP
-(IoU 0.5), pixel accuracy and ms/frame of the shipped model, with and without the GT disparity, against a
+(IoU 0.5), pixel accuracy and ms/frame of the shipped model with the GT disparity, with SGM's disparity of the
+rendered pair, and without disparity, against a
 geometric peer measured in the same run (road = pixels on the fitted v-disparity ground line, sky = invalid
 disparity above the horizon; the seed's rule for those two classes).
 
@@ -10,12 +11,14 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from dataclasses import replace
 
 import numpy as np
 
 from holoscene.detect.regions import LABELS, RegionDetector
 from holoscene.detect.regions_train import evaluate_regions, render_region_frames
 from holoscene.detect.regions import _try_ground
+from holoscene.stereo import SGM
 
 
 def geometric_peer(frames) -> dict:
@@ -47,6 +50,7 @@ def main() -> None:
     ap.add_argument("--seeds", default="501,502,503,504")
     ap.add_argument("--frames", type=int, default=9)
     ap.add_argument("--step", type=int, default=4)
+    ap.add_argument("--max-disp", type=int, default=128, help="SGM disparity range for the stereo_sgm run")
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
     seeds = [int(s) for s in a.seeds.split(",")]
@@ -54,8 +58,13 @@ def main() -> None:
     assert not set(seeds) & set(det.classifier.meta["seeds"]), "benchmark seeds must be held out"
     frames = render_region_frames(seeds, a.frames, a.step)
     det.detect(frames[0].image, frames[0].disparity)  # warm-up
+    sgm = SGM(max_disparity=a.max_disp)
+    t0 = time.perf_counter()
+    sgm_frames = [replace(fr, disparity=sgm.compute(fr.image, fr.right)) for fr in frames]
+    sgm_ms = 1000 * (time.perf_counter() - t0) / len(frames)
     out = {"frames": len(frames), "seeds": seeds,
            "stereo": evaluate_regions(det, frames, use_disparity=True),
+           "stereo_sgm": {**evaluate_regions(det, sgm_frames, use_disparity=True), "sgm_ms_per_frame": round(sgm_ms, 1)},
            "monocular": evaluate_regions(det, frames, use_disparity=False),
            "geometric_peer": geometric_peer(frames)}
     print(json.dumps(out, indent=1))

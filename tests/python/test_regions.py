@@ -16,9 +16,11 @@ from holoscene.detect.regions_train import (RegionTrainConfig, evaluate_regions,
 
 HELD_OUT_SEEDS = (4243,)  # never used in training (the shipped model's seeds are 11..22)
 
-# Floors below what the shipped model measures on these frames (BENCHMARKS.md "Scene regions"), with margin.
-PIXEL_ACCURACY_FLOOR = 0.80
-AP_FLOORS = {"road": 0.5, "sky": 0.5, "building": 0.2, "tree": 0.1, "sidewalk": 0.1}
+# Floors below what the shipped model measured on these 3 frames (pixel accuracy 0.955; IoU road 0.97, sky 0.91,
+# building 0.83, tree 0.79, sidewalk 0.61; AP road 1.0, sky 1.0, building 0.54, sidewalk 0.71, tree 0.32), with margin.
+PIXEL_ACCURACY_FLOOR = 0.90
+IOU_FLOORS = {"road": 0.9, "sky": 0.85, "building": 0.7, "tree": 0.65, "sidewalk": 0.45}
+AP_FLOORS = {"road": 0.8, "sky": 0.8, "building": 0.35, "tree": 0.15, "sidewalk": 0.4}
 
 
 @pytest.fixture(scope="module")
@@ -37,8 +39,9 @@ def test_shipped_model_meets_floors_on_held_out_frames(frames, detector):
     assert m["pixel_accuracy"] >= PIXEL_ACCURACY_FLOOR, m
     for cls, floor in AP_FLOORS.items():
         assert m["classes"][cls]["ap"] >= floor, (cls, m["classes"][cls])
+        assert m["classes"][cls]["iou"] >= IOU_FLOORS[cls], (cls, m["classes"][cls])
     mono = evaluate_regions(detector, frames, use_disparity=False)
-    assert mono["pixel_accuracy"] >= PIXEL_ACCURACY_FLOOR - 0.1, mono
+    assert mono["pixel_accuracy"] >= PIXEL_ACCURACY_FLOOR - 0.05, mono
 
 
 def test_detections_are_scored_region_boxes(frames, detector):

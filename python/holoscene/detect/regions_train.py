@@ -49,6 +49,7 @@ class RegionFrame:
     disparity: np.ndarray
     labels: np.ndarray  # (H, W) int32 indices into LABELS
     name: str = ""
+    right: np.ndarray | None = None  # the right camera's image (for stereo matching)
 
 
 def gt_label_map(world, object_id: np.ndarray, material: np.ndarray) -> np.ndarray:
@@ -89,7 +90,7 @@ def render_region_frames(seeds, frames: int, frame_step: int = 1) -> list[Region
         for k, f in got:
             h = f["hits_left"]
             out.append(RegionFrame(f["left"], f["disparity"], gt_label_map(world, h.object_id, h.material),
-                                   f"seed{seed}/{k * frame_step:06d}"))
+                                   f"seed{seed}/{k * frame_step:06d}", f["right"]))
     return out
 
 
