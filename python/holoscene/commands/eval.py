@@ -19,6 +19,7 @@ def register(sub) -> None:
     opts = ConfigOptions(d, EvalDetectConfig, "eval detect")
     opts.add("--max-frames", "max_frames", "evaluate at most this many frames", default_text="all")
     opts.add("--iou", "iou", "IoU of a correct detection")
+    opts.add("--regions", "regions", "also score the scene-region detector (road / sidewalk / sky region AP)")
     d.add_argument("--no-progress", action="store_true", help="no progress bar")
     d.set_defaults(func=run_detect, options=opts)
     _register_trajectory(what)
@@ -85,6 +86,9 @@ def run_detect(args) -> int:
     print(f"ms per frame: hypotheses {ms['hypotheses']:.1f} (shared: SGM {ms['sgm']:.1f}, ground {ms['ground']:.1f}), "
           f"sliding window "
           f"{ms['sliding_window']:.1f}: {m['speedup']:.1f}x; {m['frames']} frames")
+    for cls, c in m.get("regions", {}).items():
+        print(f"{'regions':<24} {cls} AP {c['ap']:.3f}  precision {c['precision']:.3f}  recall {c['recall']:.3f}"
+              f"  ({c['num_gt']} GT, {c['num_detections']} detections; {ms['regions']:.1f} ms per frame)")
     if args.json:
         print(f"wrote {args.json}")
     return 0

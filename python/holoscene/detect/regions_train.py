@@ -3,8 +3,9 @@ street frames: the renderer's per-pixel object ids and materials give the GT cla
 their class: building, tree; vehicles, pedestrians, poles -> ``other``; background by material: asphalt and
 paint -> road, curb and pavement -> sidewalk, grass -> tree, no hit -> sky).
 
-Training cells take the majority GT class of their pixels; each frame is used twice, with its GT disparity
-(and the ground line fitted to it) and without, so one model serves stereo and monocular input. The
+Training cells take the majority GT class of their pixels; each frame is used three times, with its GT
+disparity, with the SGM disparity of its rendered pair (each with the ground line fitted to it) and without
+disparity, so one model serves exact, matched and no disparity. The
 perceptron is trained by minibatch Adam on a cross-entropy loss; everything is seeded.
 """
 from __future__ import annotations
@@ -41,6 +42,7 @@ class RegionTrainConfig(Config):
     learning_rate: float = option(0.003, gt=0)
     weight_decay: float = option(1e-4, ge=0)
     seed: int = option(0, doc="initialisation and shuffling seed")
+    sgm_max_disparity: int = option(128, ge=16, doc="disparity range of the SGM run on each training pair")
 
 
 @dataclass
@@ -103,11 +105,17 @@ def _cell_targets(labels: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     return frac.argmax(axis=2).ravel()
 
 
-def _dataset(frames: list[RegionFrame], cell: int) -> tuple[np.ndarray, np.ndarray]:
+def _dataset(frames: list[RegionFrame], cell: int, sgm_max_disparity: int) -> tuple[np.ndarray, np.ndarray]:
+    from ..stereo import SGM
+
+    sgm = SGM(max_disparity=sgm_max_disparity)
     Xs, ys = [], []
     for fr in frames:
-        ground = _try_ground(fr.disparity)
-        for disp, gr in ((fr.disparity, ground), (None, None)):
+        versions = [fr.disparity, None]
+        if fr.right is not None:
+            versions.insert(1, sgm.compute(fr.image, fr.right))
+        for disp in versions:
+            gr = None if disp is None else _try_ground(disp)
             F = cell_features(fr.image, disp, gr, cell)
             Xs.append(F.reshape(-1, F.shape[2]))
             ys.append(_cell_targets(fr.labels, F.shape[:2]))
@@ -170,7 +178,7 @@ def train_region_classifier(config: RegionTrainConfig | None = None,
         frames = render_region_frames(cfg.seeds, cfg.frames, cfg.frame_step)
     if not frames:
         raise ValueError("frames: no training frames")
-    X, y = _dataset(frames, cfg.cell)
+    X, y = _dataset(frames, cfg.cell, cfg.sgm_max_disparity)
     t0 = time.perf_counter()
     clf = _train_mlp(X, y, cfg)
     secs = time.perf_counter() - t0

@@ -18,6 +18,9 @@ The metrics JSON::
     {"classes": {"pedestrian": {"ap", "precision", "recall", "num_gt", "num_detections"}, "vehicle": {...}},
      "sliding_window": {"pedestrian": {...}},
      "ms_per_frame": {"sgm", "ground", "hypotheses", "sliding_window"}, "frames", "speedup", "config"}
+
+With ``regions`` (``--regions``) also ``"regions": {"road" | "sidewalk" | "sky": {"ap", ...}}`` (the scene-region
+detector on the SGM disparity and its ground, against the labels' region boxes) and ``ms_per_frame.regions``.
 """
 from __future__ import annotations
 
@@ -62,6 +65,8 @@ class EvalDetectConfig(Config):
     iou: float = option(0.5, gt=0, le=1, doc="IoU of a correct detection")
     max_occlusion: float = option(0.5, ge=0, le=1, doc="GT boxes more occluded than this are ignored")
     max_frames: int | None = option(None, ge=1, doc="evaluate at most this many frames (null: all)")
+    regions: bool = option(False, doc="also score the scene-region detector (road / sidewalk / sky against the "
+                                      "labels' regions; see docs/regions.md)")
 
 
 VEHICLE_CLASSES = ("car", "van", "truck")
@@ -102,6 +107,11 @@ def run_eval_detect(seq_dir: str | os.PathLike, json_path: str | os.PathLike | N
     vehicles = VehicleClassifier.default() if cfg.vehicle_model is None else VehicleClassifier.load(cfg.vehicle_model)
     hyp_dets, sw_dets, gts = [], [], []
     t_sgm = t_ground = t_hyp = t_sw = 0.0
+    region_det, reg_dets, t_reg = None, [], 0.0
+    if cfg.regions:
+        from ..detect.regions import RegionDetector
+
+        region_det = RegionDetector.load_default()
     it = names
     if progress:
         from tqdm import tqdm
@@ -145,6 +155,10 @@ def run_eval_detect(seq_dir: str | os.PathLike, json_path: str | os.PathLike | N
         t3 = time.perf_counter()
         hyp_dets.append(dets)
         sw_dets.append(full)
+        if region_det is not None:
+            t4 = time.perf_counter()
+            reg_dets.append(region_det.detect(rgb, disp, ground))
+            t_reg += time.perf_counter() - t4
         t_sgm += t1 - t0
         t_ground += tg - t1
         t_hyp += t2 - tg
@@ -160,6 +174,22 @@ def run_eval_detect(seq_dir: str | os.PathLike, json_path: str | os.PathLike | N
     metrics = {"sequence": str(seq), "frames": n, "classes": {"pedestrian": hyp.to_dict(), "vehicle": veh.to_dict()},
                "sliding_window": {"pedestrian": sw.to_dict()}, "ms_per_frame": ms,
                "speedup": round(t_sw / max(t_hyp, 1e-9), 2), "config": cfg.to_dict()}
+    if region_det is not None:
+        metrics["regions"] = _region_metrics(seq, names, reg_dets, cfg.iou)
+        ms["regions"] = round(1000 * t_reg / n, 2)
     if json_path is not None:
         atomic_write_bytes(json_path, (json.dumps(metrics, indent=1) + "\n").encode("utf-8"))
     return metrics
+
+
+def _region_metrics(seq: Path, names: list[str], dets: list[list[Detection]], iou: float) -> dict:
+    """Region AP of road / sidewalk / sky against the labels' ``regions`` (the same connected-component boxes;
+    building and tree are scored on rendered per-pixel GT by benchmarks/regions_street.py, as the labels hold
+    them per object)."""
+    gts = []
+    for name in names:
+        lab = json.loads((seq / "labels" / f"{name}.json").read_text(encoding="utf-8"))
+        if "regions" not in lab:
+            raise ValueError(f"{str(seq)!r}: labels/{name}.json has no 'regions' (older simulator); regenerate it")
+        gts.append([GroundTruthBox(r["class"], tuple(r["box"])) for r in lab["regions"]])
+    return {c: evaluate_detections(dets, gts, c, iou).to_dict() for c in ("road", "sidewalk", "sky")}
