@@ -124,3 +124,17 @@ def test_shipped_model_is_tracked():
     out = subprocess.run(["git", "ls-files", "--error-unmatch", DEFAULT_MODEL.name], cwd=DEFAULT_MODEL.parent,
                          capture_output=True)
     assert out.returncode == 0
+
+
+def test_eval_detect_scores_regions(tmp_path):
+    from holoscene.pipelines.eval_detect import EvalDetectConfig, run_eval_detect
+    from holoscene.sim.street import generate_street
+    from holoscene.sim.street.config import StreetConfig
+
+    generate_street(tmp_path, StreetConfig(seed=HELD_OUT_SEEDS[0] + 1, frames=2), progress=False)
+    m = run_eval_detect(tmp_path, None, EvalDetectConfig(regions=True))
+    reg = m["regions"]
+    assert set(reg) == {"road", "sidewalk", "sky"} and reg["road"]["num_gt"] >= 2
+    assert reg["road"]["ap"] >= 0.8 and reg["sky"]["ap"] >= 0.5, reg
+    assert m["ms_per_frame"]["regions"] > 0
+    assert "regions" not in run_eval_detect(tmp_path, None, EvalDetectConfig(max_frames=1))

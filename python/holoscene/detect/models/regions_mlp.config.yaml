@@ -20,3 +20,4 @@ batch: 256
 learning_rate: 0.003
 weight_decay: 0.0001
 seed: 0
+sgm_max_disparity: 128
