@@ -16,8 +16,9 @@ from holoscene.detect.regions_train import (RegionTrainConfig, evaluate_regions,
 
 HELD_OUT_SEEDS = (4243,)  # never used in training (the shipped model's seeds are 11..22)
 
-# Floors below what the shipped model measured on these 3 frames (pixel accuracy 0.955; IoU road 0.97, sky 0.91,
-# building 0.83, tree 0.79, sidewalk 0.61; AP road 1.0, sky 1.0, building 0.54, sidewalk 0.71, tree 0.32), with margin.
+# Floors below what the shipped model measured on these 3 frames with GT disparity (pixel accuracy 0.951; IoU road
+# 0.97, sky 0.92, building 0.83, tree 0.80, sidewalk 0.61; AP road 1.0, sky 1.0, building 0.62, sidewalk 0.52, tree
+# 0.30; monocular pixel accuracy 0.950), with margin.
 PIXEL_ACCURACY_FLOOR = 0.90
 IOU_FLOORS = {"road": 0.9, "sky": 0.85, "building": 0.7, "tree": 0.65, "sidewalk": 0.45}
 AP_FLOORS = {"road": 0.8, "sky": 0.8, "building": 0.35, "tree": 0.15, "sidewalk": 0.4}
