@@ -25,6 +25,7 @@ from .apriltag import (
 from .onnx import ONNXDetector, ONNXDetectorConfig, decode_yolo, letterbox, read_class_names
 from .hog import HOGConfig, HOGPedestrianDetector, HOGResult, hog_tight_box, hog_window_for_box, hog_window_geometry
 from .vehicle import VehicleClassifier, VehicleClassifierConfig, vehicle_crops
+from .regions import REGION_CLASSES, RegionDetector
 
 __all__ = [
     "Detection",
@@ -61,4 +62,6 @@ __all__ = [
     "VehicleClassifier",
     "VehicleClassifierConfig",
     "vehicle_crops",
+    "RegionDetector",
+    "REGION_CLASSES",
 ]
