@@ -139,3 +139,19 @@ def test_eval_detect_scores_regions(tmp_path):
     assert reg["road"]["ap"] >= 0.8 and reg["sky"]["ap"] >= 0.5, reg
     assert m["ms_per_frame"]["regions"] > 0
     assert "regions" not in run_eval_detect(tmp_path, None, EvalDetectConfig(max_frames=1))
+
+
+def test_context_model_takes_region_detections(frames, detector, tmp_path):
+    """The context model, learned from street labels, knows every region class the detector reports."""
+    from holoscene.context.model import ContextModel
+    from holoscene.context.scenes import scenes_from_street
+    from holoscene.sim.street import generate_street
+    from holoscene.sim.street.config import StreetConfig
+
+    generate_street(tmp_path, StreetConfig(seed=HELD_OUT_SEEDS[0] + 2, frames=2), progress=False)
+    model = ContextModel.fit(scenes_from_street(tmp_path))
+    assert set(REGION_CLASSES) <= set(model.classes)
+    dets = detector.detect(frames[0].image, frames[0].disparity)
+    res = model.infer(dets, seed=0)
+    assert not res.unknown
+    assert len(res.detections) == len(dets) and {d.category for d in res.detections} == {d.category for d in dets}
