@@ -5,12 +5,14 @@ set -euo pipefail
 APT_PACKAGES=(
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev libopencv-dev liboctomap-dev libpcl-dev libapriltag-dev libgtest-dev
+  libopencv-contrib-dev  # RGB-D odometry (cv::rgbd) for sequences without ground-truth poses
 )
 PIP_PACKAGES=(
   "pybind11>=2.12" "scikit-build-core>=0.10" numpy opencv-python-headless
   tqdm pytest scikit-image pyoctomap small_gicp pyyaml build networkx pybind11-stubgen onnx
   rosbags spark-dsg evo
   pgmpy  # test peer of the context model's Chow-Liu tree
+  scipy motmetrics filterpy rich
 )
 
 SUDO=""
@@ -59,3 +61,12 @@ then
 else
   echo "[install-deps] Python packages already installed"
 fi
+
+# Tracking peers (issue 17): norfair pins numpy<2 and trackeval wants opencv-python (which would shadow
+# opencv-python-headless); both work with what is installed, so they go in without their declared dependencies.
+for pkg in norfair==2.3.0 trackeval==1.3.0; do
+  if ! "$PY" -c "from importlib import metadata; metadata.version('${pkg%%==*}')" >/dev/null 2>&1; then
+    echo "[install-deps] pip install --no-deps $pkg"
+    "$PY" -m pip install -q --no-deps "$pkg"
+  fi
+done
