@@ -149,3 +149,17 @@ def test_tum_folder_hook(tmp_path, tum):
     assert folder == tmp_path / "b.tum" and len(read_tum_rgbd(folder)) == len(tum)
     stamp = (folder / "intrinsics.json").stat().st_mtime_ns
     assert tum_folder(bag) == folder and (folder / "intrinsics.json").stat().st_mtime_ns == stamp  # reused
+
+
+def test_scenegraph_from_a_bag_equals_the_tum_run(tmp_path, tum):
+    """`holoscene scenegraph BAG` (32FC1 depth, poses from the pose topic, detections keyed by the colour stamp)
+    builds the same global graph as the run on the TUM folder the bag was written from."""
+    bag = _write_bag(tmp_path / "b", tum, "ros2")
+    det = str(tum.directory / "detections")
+    a, b = tmp_path / "tum.json", tmp_path / "bag.json"
+    assert main(["scenegraph", str(tum.directory), "--out", str(a), "--no-progress"]) == 0
+    assert main(["scenegraph", str(bag), "--detections", det, "--out", str(b), "--no-progress"]) == 0
+    ga, gb = json.loads(a.read_text()), json.loads(b.read_text())
+    assert len(ga["objects"]) > 0  # the comparison is not empty
+    for key in ("objects", "relations", "rooms"):
+        assert ga[key] == gb[key], key

@@ -16,11 +16,15 @@ def register(sub) -> None:
                                    "parse graph, keyframe group filter and the global scene graph (JSON, "
                                    "holoscene.scene_graph v1); writes GRAPH.json and GRAPH.config.yaml (the "
                                    "config used). Works on a single frame without groundtruth.txt.")
-    p.add_argument("sequence", metavar="SEQ_DIR", help="TUM RGB-D directory (rgb.txt, depth.txt, intrinsics.json)")
+    p.add_argument("sequence", metavar="SEQ_DIR", help="TUM RGB-D directory (rgb.txt, depth.txt, intrinsics.json) "
+                                                      "or a ROS bag (converted once to BAG.tum beside it)")
     p.add_argument("--out", required=True, metavar="GRAPH.json", help="output scene graph")
     p.add_argument("--detections", default=None, metavar="DIR", help="per-frame detections <t>.json "
                                                                          "(default: SEQ_DIR/detections)")
     p.add_argument("--priors", default=None, metavar="priors.json", help="S-AOG priors (default: the shipped ones)")
+    for flag, what in (("--rgb-topic", "colour Image"), ("--depth-topic", "depth Image"),
+                       ("--camera-info-topic", "colour CameraInfo"), ("--pose-topic", "camera pose")):
+        p.add_argument(flag, default=None, metavar="TOPIC", help=f"bag: {what} topic (default: the only one)")
     opts = ConfigOptions(p, SceneGraphConfig, "scenegraph")
     opts.add("--no-map", "use_map", "no MAP parse graph (keep every extracted object and relation)")
     opts.add("--no-kgf", "use_kgf", "no keyframe group filter (one global extraction)")
@@ -38,7 +42,13 @@ def run(args) -> int:
 
     logging.basicConfig(level=logging.WARNING, format="warning: %(message)s")
     cfg = args.options.config(args)
-    res = run_scenegraph(args.sequence, cfg, detections_dir=args.detections, priors_path=args.priors,
+    from ..io.rosbag.rgbd import tum_folder
+
+    # A bag becomes a TUM RGB-D folder once (reused while newer than the bag); a folder passes through.
+    sequence = tum_folder(args.sequence, progress=not args.no_progress, rgb_topic=args.rgb_topic,
+                          depth_topic=args.depth_topic, camera_info_topic=args.camera_info_topic,
+                          pose_topic=args.pose_topic)
+    res = run_scenegraph(sequence, cfg, detections_dir=args.detections, priors_path=args.priors,
                          progress=not args.no_progress)
     (variant, graph), = res.graphs.items()
     out = Path(args.out)
