@@ -1,6 +1,7 @@
 #include <pybind11/stl.h>
 
 #include "holoscene/core/build_info.hpp"
+#include "holoscene/core/memory.hpp"
 #include "holoscene/core/threads.hpp"
 #include "modules.hpp"
 
@@ -13,6 +14,11 @@ void init_core(py::module_& m) {
         "Set the thread count of holoscene's C++ kernels (n <= 0: all cores).");
   m.def("get_num_threads", &holoscene::get_num_threads, "Thread count of holoscene's C++ kernels.");
   m.def("hardware_threads", &holoscene::hardware_threads, "Number of hardware threads of this machine.");
+  m.def("set_memory_limit", &holoscene::set_memory_limit, py::arg("bytes"),
+        "Budget in bytes of one input-sized allocation (0: the default, HOLOSCENE_MEMORY_LIMIT or 4 GiB).");
+  m.def("memory_limit", &holoscene::memory_limit, "Budget in bytes of one input-sized allocation.");
+  m.def("parse_bytes", &holoscene::parse_bytes, py::arg("text"), py::arg("name"),
+        "Bytes of '4294967296', '512M', '16G' (ValueError naming `name` otherwise).");
   m.def("version", &holoscene::version, "Version of the C++ core.");
   m.def("probe_dependencies", [] {
     py::list out;

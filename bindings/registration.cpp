@@ -10,6 +10,7 @@
 
 #include "../cpp/src/core/format.hpp"
 #include "array_checks.hpp"
+#include "holoscene/core/memory.hpp"
 #include "holoscene/registration/icp2d.hpp"
 #include "holoscene/registration/kdtree2d.hpp"
 #include "modules.hpp"
@@ -94,6 +95,9 @@ void init_registration(py::module_& m) {
             require_points(queries, "queries", 2);
             if (k < 1) throw py::value_error("k must be >= 1, got " + std::to_string(k));
             const py::ssize_t q = queries.shape(0);
+            holoscene::check_memory("knn of " + std::to_string(q) + " queries x k = " + std::to_string(k) +
+                                        " (int64 index + float64 distance each)",
+                                    double(q) * double(k) * 16.0);
             py::array_t<std::int64_t> idx({q, static_cast<py::ssize_t>(k)});
             py::array_t<double> dist({q, static_cast<py::ssize_t>(k)});
             const double* qp = static_cast<const double*>(queries.data());

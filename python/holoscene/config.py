@@ -32,7 +32,7 @@ import types
 import typing
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Callable, Literal, Mapping, TypeVar, Union
+from typing import Any, Callable, Iterable, Literal, Mapping, TypeVar, Union
 
 import numpy as np
 
@@ -330,6 +330,18 @@ class Config:
         text = self.to_json() if p.suffix.lower() == ".json" else self.to_yaml()
         atomic_write_bytes(p, text.encode("utf-8"))
         return p
+
+
+def fill_core(struct: Any, values: Iterable[tuple[str, Any]]) -> Any:
+    """Set the fields of a C++ (pybind11) config struct; a value its C++ type cannot hold (an int beyond 32
+    bits: ``max_disparity = 20000000000``) is a :class:`ConfigError` naming the key, not pybind's TypeError."""
+    for key, value in values:
+        try:
+            setattr(struct, key, value)
+        except TypeError:
+            raise ConfigError(key, f"does not fit the C++ field (32-bit integer range is "
+                                   f"-2147483648..2147483647), got {_fmt(value)}") from None
+    return struct
 
 
 @lru_cache(maxsize=None)

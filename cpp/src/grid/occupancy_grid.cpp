@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "holoscene/core/memory.hpp"
 #include "../core/format.hpp"
 #include "../core/parallel.hpp"
 #include "segment_traversal.hpp"
@@ -64,6 +65,21 @@ void require_rigid(const Eigen::Matrix4d& T, const char* name) {
                                 format_number(ortho) + ", det = " + format_number(R.determinant()) + ")");
 }
 
+// Cell coordinates stay exact doubles far below 2^53; a translation of 1e307 overflowed (t - origin) / res to
+// infinity, and the walk then marked two border cells.
+void require_within_reach(const Eigen::Vector2d& t, const Eigen::Vector2d& origin, double resolution,
+                          double max_range, const std::string& name) {
+  constexpr double kMaxCells = 1e15;
+  const Eigen::Vector2d a = (t - origin) / resolution;
+  if (!(std::abs(a.x()) <= kMaxCells && std::abs(a.y()) <= kMaxCells))
+    throw std::invalid_argument(name + " translation (" + format_number(t.x()) + ", " + format_number(t.y()) +
+                                ") is more than 1e15 cells from the grid origin at resolution " +
+                                format_number(resolution));
+  if (!(max_range / resolution <= kMaxCells))
+    throw std::invalid_argument("max_range must be at most 1e15 cells (resolution " + format_number(resolution) +
+                                "), got " + format_number(max_range));
+}
+
 // ---- exact traversal ------------------------------------------------------------------------------
 
 void traverse_segment(const Eigen::Vector2d& a, const Eigen::Vector2d& b, int width, int height,
@@ -107,6 +123,10 @@ OccupancyGrid::OccupancyGrid(double resolution, double width_m, double height_m,
   const double wc = std::ceil(width_m / resolution - 1e-9), hc = std::ceil(height_m / resolution - 1e-9);
   if (wc * hc > 2.0e9 || wc > 1e6 || hc > 1e6)
     throw std::invalid_argument("grid too large: " + format_number(wc) + " x " + format_number(hc) + " cells (width_m / resolution, height_m / resolution)");
+  // log-odds (4) + observed (1) + mark (1) bytes per cell, checked before allocating (std::bad_alloc otherwise)
+  check_memory("OccupancyGrid of " + format_number(wc) + " x " + format_number(hc) +
+                   " cells (width_m / resolution x height_m / resolution)",
+               std::max(1.0, wc) * std::max(1.0, hc) * 6.0);
   view_.allocate(int(std::max(1.0, wc)), int(std::max(1.0, hc)));
   view_.origin = origin_;
   l_hit_ = float(logit(model_.prob_hit));
@@ -207,12 +227,14 @@ void OccupancyGrid::clear_marks(Buffer& B) {
 void OccupancyGrid::insert_scan(const double* ranges, const double* angles, std::size_t n,
                                 const Eigen::Matrix3d& T_world_sensor, double max_range) {
   require_rigid(T_world_sensor, "T_world_sensor");
+  require_within_reach(T_world_sensor.block<2, 1>(0, 2), origin_, resolution_, max_range, "T_world_sensor");
   insert_affine(ranges, angles, n, T_world_sensor.topLeftCorner<2, 2>(), T_world_sensor.block<2, 1>(0, 2), max_range);
 }
 
 void OccupancyGrid::insert_scan(const double* ranges, const double* angles, std::size_t n,
                                 const Eigen::Matrix4d& T_world_sensor, double max_range) {
   require_rigid(T_world_sensor, "T_world_sensor");
+  require_within_reach(T_world_sensor.block<2, 1>(0, 3), origin_, resolution_, max_range, "T_world_sensor");
   insert_affine(ranges, angles, n, T_world_sensor.topLeftCorner<2, 2>(), T_world_sensor.block<2, 1>(0, 3), max_range);
 }
 
@@ -233,6 +255,8 @@ void OccupancyGrid::insert_scans(const double* ranges, const double* angles, std
   // Validate everything first: a bad scan in the batch leaves the grid untouched.
   for (std::size_t s = 0; s < n_scans; ++s) {
     require_rigid(T_world_sensor[s], ("T_world_sensor[" + std::to_string(s) + "]").c_str());
+    require_within_reach(T_world_sensor[s].block<2, 1>(0, 2), origin_, resolution_, max_range,
+                         "T_world_sensor[" + std::to_string(s) + "]");
     validate_beams(ranges + s * n_beams, angles + (angles_per_scan ? s * n_beams : 0), n_beams, max_range,
                    std::to_string(s) + ", ");
   }
@@ -415,6 +439,8 @@ void OccupancyGrid::move(const Eigen::Matrix3d& T_new_old) {
     const int diag = int(std::ceil(std::hypot(double(W), double(H))));
     const int margin = std::max(8, diag / 4);
     const int S = diag + 2 * margin;
+    check_memory("rolling OccupancyGrid anchor buffer of " + format_number(S) + " x " + format_number(S) + " cells",
+                 double(S) * S * 6.0);
     anchor_.allocate(S, S);
     const int offx = (W - S) / 2, offy = (H - S) / 2;  // anchor cell (0, 0) = grid cell (offx, offy)
     anchor_.origin = origin_ + resolution_ * Eigen::Vector2d(offx, offy);

@@ -51,6 +51,10 @@ class StderrCapture {
     std::size_t got;
     while (text.size() < 4096 && (got = std::fread(buf, 1, sizeof buf, tmp_)) > 0) text.append(buf, got);
     while (!text.empty() && std::isspace(static_cast<unsigned char>(text.back()))) text.pop_back();
+    // OctoMap echoes header tokens of the file: a non-UTF-8 byte there made Python raise UnicodeDecodeError
+    // (without the path) instead of the OSError below
+    for (char& c : text)
+      if (static_cast<unsigned char>(c) >= 0x80 || (c < 0x20 && c != '\n' && c != '\t')) c = '?';
     return text.empty() ? text : ": OctoMap says: " + text;
   }
 

@@ -15,6 +15,7 @@
 
 #include "../core/barrier.hpp"
 #include "../core/format.hpp"
+#include "holoscene/core/memory.hpp"
 #include "holoscene/core/threads.hpp"
 #include "sgm_kernels.hpp"
 
@@ -85,7 +86,7 @@ void SGMParams::validate(int width) const {
         format_number(census_height));
   if (uniqueness < 0 || uniqueness > 99)
     bad("uniqueness must be in [0, 99] (percent), got " + format_number(uniqueness));
-  if (median != 0 && median != 1 && median != 3 && median != 5)
+  if (median != 0 && median != 3 && median != 5)
     bad("median must be 0, 3 or 5, got " + format_number(median));
   if (speckle_size < 0) bad("speckle_size must be >= 0, got " + format_number(speckle_size));
   if (!(speckle_range >= 0.f)) bad("speckle_range must be >= 0, got " + format_number(speckle_range, 7));
@@ -123,6 +124,10 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   validate_width(params, W);  // the rest was checked once (SGM's constructor, compute_disparity)
   const int D = params.max_disparity - params.min_disparity;
   const size_t npix = size_t(W) * H;
+  // the path sums S (2 bytes per pixel and disparity) + the census images: checked before allocating
+  check_memory("SGM of " + format_number(W) + " x " + format_number(H) + " pixels x " + format_number(D) +
+                   " disparities (max_disparity - min_disparity)",
+               double(npix) * D * 2.0 + double(npix) * 16.0);
 
   uint64_t* cl = sized(ws.cl, npix);
   uint64_t* cr = sized(ws.cr, npix);

@@ -68,12 +68,13 @@ def run(args) -> int:
         raise ValueError(f"left and right must have the same size, got {left.shape} ({args.left}) and "
                          f"{right.shape} ({args.right})")
     disp = SGM.from_config(cfg.sgm).compute(left, right)
+    # the ground fit runs before anything is written: a failure (no ground line) leaves no disparity file
+    g = estimate_ground(disp, cfg.focal, cfg.baseline, cfg.cy, doffs=cfg.doffs) if cfg.ground else None
     write_disparity(out, disp)
     cfg.dump(out.with_name(out.stem + ".config.yaml"))
     valid = float((disp == disp).mean())
     print(f"wrote {args.out}: {disp.shape[1]}x{disp.shape[0]} disparity, {100.0 * valid:.1f} % valid")
-    if cfg.ground:
-        g = estimate_ground(disp, cfg.focal, cfg.baseline, cfg.cy, doffs=cfg.doffs)
+    if g is not None:
         print(f"ground line: d = {g.slope:.5f} * v {g.intercept:+.3f} (horizon row {g.horizon_row:.1f}, "
               f"{g.votes} Hough votes, {100.0 * g.inlier_fraction:.1f} % inliers)")
         if g.pitch is not None:

@@ -10,7 +10,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from .. import _core
-from ..config import Config, option
+from ..config import Config, fill_core, option
 from .detection import Detection
 
 __all__ = [
@@ -110,9 +110,7 @@ class AprilTagDetector:
         if not isinstance(config, AprilTagDetectorConfig):
             raise ValueError(f"config must be an AprilTagDetectorConfig, got {type(config).__name__}")
         self.config = config.validate()
-        c = _core.detect.AprilTagDetectorConfig()
-        for k, v in config.to_dict().items():
-            setattr(c, k, v)
+        c = fill_core(_core.detect.AprilTagDetectorConfig(), config.to_dict().items())
         self._det = _core.detect.AprilTagDetector(c)
 
     def detect(self, image: np.ndarray, tag_size: float | None = None,

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import _core
-from ..config import Config, ConfigError, option
+from ..config import Config, ConfigError, fill_core, option
 from .detection import Detection
 
 __all__ = ["HOGConfig", "HOGPedestrianDetector", "HOGResult", "hog_window_geometry", "hog_tight_box",
@@ -56,9 +56,8 @@ class HOGConfig(Config):
 
     def _to_core(self):
         """The C++ struct of these values, validated there (its messages name the field)."""
-        core = _det.HOGConfig()
-        for k, v in self.__dict__.items():
-            setattr(core, k, 0.0 if (k == "max_height" and v is None) else v)
+        core = fill_core(_det.HOGConfig(), ((k, 0.0 if (k == "max_height" and v is None) else v)
+                                            for k, v in self.__dict__.items()))
         core.validate()
         return core
 

@@ -42,7 +42,7 @@ from typing import Literal, Sequence
 import numpy as np
 
 from .. import _core
-from ..config import Config, option
+from ..config import Config, fill_core, option
 from .detection import Detection
 
 __all__ = [
@@ -100,9 +100,7 @@ class VehicleClassifierConfig(Config):
         self._to_core()
 
     def _to_core(self):
-        core = _core.detect.BowConfig()
-        for k in _CORE_FIELDS:
-            setattr(core, k, getattr(self, k))
+        core = fill_core(_core.detect.BowConfig(), ((k, getattr(self, k)) for k in _CORE_FIELDS))
         core.validate()
         return core
 

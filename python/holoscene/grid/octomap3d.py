@@ -3,9 +3,7 @@ from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
@@ -58,14 +56,12 @@ class OctoMap3D:
 
     def write(self, path: str | os.PathLike) -> None:
         """Write a binary `.bt` file atomically (OcTree::writeBinary; octovis-compatible)."""
-        target = Path(path)
-        if not target.parent.exists():
-            raise OSError(f"path: directory {str(target.parent)!r} does not exist")
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-        os.close(fd)
+        from ..io.atomic import commit, temporary_path
+
+        tmp = temporary_path(path)  # named so that a later write removes it if this process dies
         try:
-            self._m.write(tmp)
-            os.replace(tmp, target)
+            self._m.write(os.fspath(tmp))
+            commit(tmp, path)
         except BaseException:
             with contextlib.suppress(FileNotFoundError):
                 os.unlink(tmp)

@@ -63,9 +63,12 @@ class CarmenLog:
         for key in _MAXRANGE_PARAMS:
             if key in self.params:
                 try:
-                    return float(self.params[key])
+                    v = float(self.params[key])
                 except ValueError:
-                    return None
+                    v = math.nan
+                if not (math.isfinite(v) and v > 0):  # 0 silently became the 80 m default
+                    raise ValueError(f"PARAM {key} must be a finite range > 0 (m), got {self.params[key]!r}")
+                return v
         return None
 
     @property
@@ -85,15 +88,21 @@ def fov_from_params(params: dict[str, str], n: int) -> float:
     for key in _FOV_PARAMS:
         if key in params:
             try:
-                return math.radians(float(params[key]))
+                fov = float(params[key])
             except ValueError:
-                raise ValueError(f"PARAM {key} must be a number of degrees, got {params[key]!r}") from None
+                fov = math.nan
+            if not (math.isfinite(fov) and 0 < fov <= 360):  # NaN gave NaN angles, an error far away
+                raise ValueError(f"PARAM {key} must be a number of degrees in (0, 360], got {params[key]!r}")
+            return math.radians(fov)
     for key in _RES_PARAMS:
         if key in params:
             try:
                 res = float(params[key])
             except ValueError:
-                raise ValueError(f"PARAM {key} must be a number of degrees, got {params[key]!r}") from None
+                res = math.nan
+            if not (math.isfinite(res) and res > 0 and res * (n - 1) <= 360):
+                raise ValueError(f"PARAM {key} must be a number of degrees > 0 (at most 360 over the scan), "
+                                 f"got {params[key]!r}")
             return math.radians(res * (n - 1))
     return math.pi
 
@@ -176,10 +185,16 @@ def read_carmen(path: str | os.PathLike) -> CarmenLog:
             lts = _floats(tokens[2 + n + 8:2 + n + 9], "logger timestamp", lineno)[0]
             pending.append((lineno, ranges, pose + ts + [host, lts]))
     fov_cache: dict[int, np.ndarray] = {}
+    try:
+        log.max_range  # noqa: B018 -- a bad PARAM is an error of this file, not of a later stage
+        for lineno, ranges, tail in pending:
+            n = len(ranges)
+            if n not in fov_cache:
+                fov_cache[n] = beam_angles(n, fov_from_params(log.params, n))
+    except ValueError as exc:
+        raise ValueError(f"{str(p)!r}: {exc}") from None
     for lineno, ranges, tail in pending:
         n = len(ranges)
-        if n not in fov_cache:
-            fov_cache[n] = beam_angles(n, fov_from_params(log.params, n))
         log.scans.append(LaserScan(
             ranges=np.asarray(ranges, dtype=np.float64),
             angles=fov_cache[n].copy(),
@@ -201,7 +216,22 @@ def _pose3(pose, name: str) -> list[float]:
     p = [float(v) for v in pose]
     if len(p) != 3:
         raise ValueError(f"{name} must be (x, y, theta), got {len(p)} values")
+    if not all(math.isfinite(v) for v in p):  # the reader rejects what this would write
+        raise ValueError(f"{name} must be finite, got {p}")
     return p
+
+
+def _stamp(t, name: str) -> float:
+    t = float(t)
+    if not math.isfinite(t):
+        raise ValueError(f"{name} must be finite, got {t}")
+    return t
+
+
+def _host(host, name: str = "host") -> str:
+    if not isinstance(host, str) or not host or any(ch.isspace() for ch in host):
+        raise ValueError(f"{name} must be a non-empty string without spaces, got {host!r}")
+    return host
 
 
 class CarmenWriter:
@@ -215,9 +245,7 @@ class CarmenWriter:
 
     def __init__(self, comments=(), params: dict | None = None, host: str = "nohost",
                  range_decimals: int | None = None) -> None:
-        if not host or any(ch.isspace() for ch in host):
-            raise ValueError(f"host must be non-empty without spaces, got {host!r}")
-        self.host = host
+        self.host = _host(host)
         self.range_decimals = range_decimals
         self._lines: list[str] = []
         for c in comments:
@@ -256,9 +284,10 @@ class CarmenWriter:
         n, r = self._ranges(ranges)
         lp = _pose3(laser_pose, "laser_pose")
         op = _pose3(odom_pose, "odom_pose")
-        lts = timestamp if logger_timestamp is None else logger_timestamp
+        ts = _stamp(timestamp, "timestamp")
+        lts = ts if logger_timestamp is None else _stamp(logger_timestamp, "logger_timestamp")
         fields = ["FLASER", str(n), r] + [_fmt(v) for v in lp + op]
-        fields += [_fmt(float(timestamp)), host or self.host, _fmt(float(lts))]
+        fields += [_fmt(ts), self.host if host is None else _host(host), _fmt(lts)]
         self._lines.append(" ".join(fields))
 
     def odom(self, x: float, y: float, theta: float, tv: float, rv: float, accel: float, t: float) -> None:

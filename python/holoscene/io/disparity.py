@@ -134,7 +134,20 @@ def read_kitti_png(path: str | os.PathLike) -> np.ndarray:
         raise OSError(f"{str(path)!r} is not a PNG file")
     if b"IEND" not in data[-64:]:
         raise OSError(f"{str(path)!r}: PNG has no IEND chunk (torn file)")
-    img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+    if len(data) >= 24 and data[12:16] == b"IHDR":  # budget of the decoded image, before OpenCV allocates it
+        from .. import get_memory_limit
+
+        w, h = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+        need = w * h * (2 + 4 + 1)  # uint16 image + float32 disparity + mask
+        if need > get_memory_limit():
+            raise ValueError(f"{str(path)!r}: PNG header claims {w} x {h} pixels, which would need {need} bytes, "
+                             f"over the memory limit of {get_memory_limit()} bytes (holoscene.set_memory_limit)")
+    try:
+        img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+    except cv2.error as exc:  # a header claiming more pixels than OpenCV allows, and other decoder errors
+        from .images import _cv_message
+
+        raise OSError(f"{str(path)!r}: cannot decode PNG: {_cv_message(exc)}") from None
     if img is None:
         raise OSError(f"{str(path)!r}: cannot decode PNG (corrupt file)")
     if img.dtype != np.uint16:

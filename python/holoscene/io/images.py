@@ -20,7 +20,16 @@ def read_image(path: str | os.PathLike, mode: Literal["rgb", "grey"] = "rgb") ->
     p = Path(path)
     if not p.is_file():
         raise OSError(f"cannot read image {str(path)!r}: {'a directory' if p.is_dir() else 'no such file'}")
-    img = cv2.imread(str(p), cv2.IMREAD_GRAYSCALE if mode == "grey" else cv2.IMREAD_COLOR)
+    try:
+        img = cv2.imread(str(p), cv2.IMREAD_GRAYSCALE if mode == "grey" else cv2.IMREAD_COLOR)
+    except cv2.error as exc:  # e.g. a header claiming more pixels than OpenCV allows
+        raise OSError(f"cannot read image {str(path)!r}: {_cv_message(exc)}") from None
     if img is None:
         raise OSError(f"cannot read image {str(path)!r}: not an image OpenCV can decode")
     return np.ascontiguousarray(img if mode == "grey" else img[:, :, ::-1])
+
+
+def _cv_message(exc: Exception) -> str:
+    """The one-line reason of a cv2.error (its text spans several lines with the source location)."""
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    return lines[-1].lstrip("> ").strip() if lines else "OpenCV could not decode it"

@@ -96,6 +96,8 @@ def read_pgm(path: str | os.PathLike) -> np.ndarray:
         raise ValueError(f"{p}: malformed PGM header {tokens!r}") from None
     if maxval > 255 or maxval <= 0:
         raise ValueError(f"{p}: maxval must be in 1..255, got {maxval}")
+    if w <= 0 or h <= 0:  # "-1 10" read as a 10 x 2 image, "0 0" as an empty map
+        raise ValueError(f"{p}: width and height must be positive, got {w} x {h}")
     if len(data) - i < w * h:
         raise ValueError(f"{p}: expected {w * h} pixel bytes, got {len(data) - i}")
     return np.frombuffer(data, dtype=np.uint8, count=w * h, offset=i).reshape(h, w).copy()
@@ -143,34 +145,75 @@ def write_map_server(out_dir: str | os.PathLike, cells, resolution: float, origi
     return paths
 
 
+def _field(meta: dict, key: str, p: Path, default=None, *, kind=float):
+    """One YAML field as ``kind`` (float: finite number; int; str), ValueError naming the file and the key."""
+    v = meta.get(key, default)
+    if kind is str:
+        if not isinstance(v, str) or not v.strip():
+            raise ValueError(f"{p}: {key} must be a non-empty string, got {v!r}")
+        return v
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ValueError(f"{p}: {key} must be a number, got {v!r}")
+    if kind is int:
+        if v != int(v):
+            raise ValueError(f"{p}: {key} must be an integer, got {v!r}")
+        return int(v)
+    v = float(v)
+    if not np.isfinite(v):
+        raise ValueError(f"{p}: {key} must be finite, got {v!r}")
+    return v
+
+
 def read_map_server(yaml_path: str | os.PathLike) -> MapServerMap:
-    """Read a map_server YAML and its image (PGM, or PNG through OpenCV)."""
+    """Read a map_server YAML and its image (PGM, or PNG through OpenCV). ValueError naming the file and
+    the field for anything map_server would not load (resolution <= 0, thresholds outside [0, 1] or
+    inverted, ``negate`` not 0/1, a malformed origin or image)."""
     import yaml
 
     p = Path(yaml_path)
     if not p.is_file():
         raise OSError(f"yaml_path: {str(p)!r} does not exist")
-    meta = yaml.safe_load(p.read_text())
+    try:
+        meta = yaml.safe_load(p.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{p}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        raise ValueError(f"{p}: not valid YAML{at}: {getattr(exc, 'problem', None) or exc}") from None
     if not isinstance(meta, dict):
         raise ValueError(f"{p}: not a YAML mapping")
     for key in ("image", "resolution", "origin"):
         if key not in meta:
             raise ValueError(f"{p}: missing field {key!r}")
-    img_path = Path(meta["image"])
+    image_name = _field(meta, "image", p, kind=str)
+    resolution = _field(meta, "resolution", p)
+    if resolution <= 0:
+        raise ValueError(f"{p}: resolution must be > 0, got {resolution!r}")
+    raw_origin = meta["origin"]
+    if (not isinstance(raw_origin, (list, tuple)) or len(raw_origin) != 3
+            or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) for v in raw_origin)):
+        raise ValueError(f"{p}: origin must be [x, y, yaw] of finite numbers, got {raw_origin!r}")
+    origin = tuple(float(v) for v in raw_origin)
+    negate = _field(meta, "negate", p, 0, kind=int)
+    if negate not in (0, 1):
+        raise ValueError(f"{p}: negate must be 0 or 1, got {negate!r}")
+    occupied = _field(meta, "occupied_thresh", p, 0.65)
+    free = _field(meta, "free_thresh", p, 0.196)
+    if not (0.0 <= free < occupied <= 1.0):
+        raise ValueError(f"{p}: thresholds must satisfy 0 <= free_thresh < occupied_thresh <= 1, got "
+                         f"free_thresh {free!r}, occupied_thresh {occupied!r}")
+    mode = _field(meta, "mode", p, "trinary", kind=str)
+    if mode not in ("trinary", "scale", "raw"):
+        raise ValueError(f"{p}: mode must be trinary, scale or raw, got {mode!r}")
+    img_path = Path(image_name)
     if not img_path.is_absolute():
         img_path = p.parent / img_path
     if img_path.suffix.lower() == ".pgm":
         image = read_pgm(img_path)
     else:
-        import cv2
+        from .images import read_image
 
-        image = cv2.imread(str(img_path), cv2.IMREAD_GRAYSCALE)
-        if image is None:
-            raise OSError(f"cannot read map image {str(img_path)!r}")
-    origin = tuple(float(v) for v in meta["origin"])
-    if len(origin) != 3:
-        raise ValueError(f"{p}: origin must be [x, y, yaw], got {meta['origin']!r}")
-    return MapServerMap(image=image, resolution=float(meta["resolution"]), origin=origin,
-                        negate=int(meta.get("negate", 0)), occupied_thresh=float(meta.get("occupied_thresh", 0.65)),
-                        free_thresh=float(meta.get("free_thresh", 0.196)), mode=str(meta.get("mode", "trinary")),
-                        image_path=img_path)
+        image = read_image(img_path, mode="grey")
+    return MapServerMap(image=image, resolution=resolution, origin=origin, negate=negate,
+                        occupied_thresh=occupied, free_thresh=free, mode=mode, image_path=img_path)

@@ -44,7 +44,9 @@ def quaternion_from_matrix(R: np.ndarray) -> np.ndarray:
 
 def matrix_from_quaternion(q) -> np.ndarray:
     """3x3 rotation matrix of a quaternion (qx, qy, qz, qw) (normalised first)."""
-    x, y, z, w = np.asarray(q, dtype=np.float64) / np.linalg.norm(q)
+    q = np.asarray(q, dtype=np.float64)
+    q = q / np.max(np.abs(q))  # scaled first: the norm of (1e200, 0, 0, 1e200) overflowed and read as identity
+    x, y, z, w = q / np.linalg.norm(q)
     return np.array([
         [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
@@ -57,13 +59,21 @@ def matrix_to_tum(T: np.ndarray) -> np.ndarray:
     T = np.asarray(T, dtype=float)
     if T.shape != (4, 4) or not np.all(np.isfinite(T)):
         raise ValueError(f"pose must be a finite (4, 4) matrix, got shape {T.shape}")
+    R = T[:3, :3]
+    err = float(np.max(np.abs(R.T @ R - np.eye(3))))
+    if err > 1e-6 or np.linalg.det(R) < 0 or np.max(np.abs(T[3] - [0, 0, 0, 1])) > 1e-9:
+        # a TUM line holds a rotation only: a non-rigid matrix was written as some other pose
+        raise ValueError(f"pose must be rigid (orthonormal rotation with det +1, last row 0 0 0 1), got "
+                         f"max |R^T R - I| = {err:.3g}, det = {np.linalg.det(R):.6g}, last row {T[3].tolist()}")
     return np.concatenate([T[:3, 3], quaternion_from_matrix(T[:3, :3])])
 
 
 def tum_to_matrix(v) -> np.ndarray:
     """(tx, ty, tz, qx, qy, qz, qw) -> 4x4 (the quaternion is normalised)."""
     v = np.asarray(v, dtype=float)
-    if v.shape != (7,) or not np.all(np.isfinite(v)) or np.linalg.norm(v[3:]) < 1e-9:
+    scale = float(np.max(np.abs(v[3:]))) if v.shape == (7,) else 0.0
+    if (v.shape != (7,) or not np.all(np.isfinite(v))
+            or scale * np.linalg.norm(v[3:] / (scale or 1.0)) < 1e-9):  # scaled: the norm of 1e200 overflowed
         raise ValueError(f"TUM pose must be 7 finite numbers with a non-zero quaternion, got {v.tolist()}")
     T = np.eye(4)
     T[:3, :3] = matrix_from_quaternion(v[3:])
@@ -93,6 +103,8 @@ def poses_to_se3(poses) -> np.ndarray:
         out[:, 0, 3], out[:, 1, 3] = P[:, 0], P[:, 1]
         return out
     if P.ndim == 3 and P.shape[1:] == (3, 3):
+        if len(P) and np.max(np.abs(P[:, 2] - [0, 0, 1])) > 1e-9:
+            raise ValueError("poses must be rigid SE(2) matrices with last row 0 0 1")
         out = np.tile(np.eye(4), (len(P), 1, 1))
         out[:, :2, :2] = P[:, :2, :2]
         out[:, :2, 3] = P[:, :2, 2]

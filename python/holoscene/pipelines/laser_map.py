@@ -15,8 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import get_memory_limit
 from ..config import Config, option
 from ..grid import OccupancyGrid, SensorModel
+from ..io.atomic import atomic_directory
 from ..io.carmen import CarmenLog, read_carmen
 from ..io.mapserver import write_map_server
 from ..io.tum import write_tum
@@ -25,6 +27,8 @@ from ..registration import LaserOdometry, LaserOdometryConfig, scan_to_points, s
 __all__ = ["LaserMapConfig", "LaserMapResult", "run_laser_map", "DEFAULT_MAX_RANGE"]
 
 DEFAULT_MAX_RANGE = 80.0  #: used when neither the config nor the log's PARAMs give a maximum range
+# log-odds float + observed flag + mark byte per cell (the C++ grid), + the trinary map and the PGM/PNG images
+_GRID_BYTES_PER_CELL = 6 + 1 + 2
 
 
 @dataclass
@@ -64,6 +68,26 @@ def _progress(iterable, total: int, desc: str, enabled: bool):
     return tqdm(iterable, total=total, desc=desc, unit="scan", file=sys.stderr, leave=False)
 
 
+def _check_grid_budget(points: list[np.ndarray], cfg: LaserMapConfig, what: str) -> tuple[np.ndarray, np.ndarray]:
+    """Corners (lo, hi) of the grid that holds ``points`` plus the margin; ValueError naming the extent,
+    ``resolution`` and the bytes needed when that grid is over the memory limit (checked before allocating)."""
+    allp = np.concatenate(points)
+    if not np.all(np.isfinite(allp)):
+        raise ValueError(f"log: {what} are not all finite")
+    lo = np.floor((allp.min(axis=0) - cfg.margin) / cfg.resolution) * cfg.resolution
+    hi = np.ceil((allp.max(axis=0) + cfg.margin) / cfg.resolution) * cfg.resolution
+    cells = np.maximum(1.0, np.ceil((hi - lo) / cfg.resolution - 1e-9))
+    need = float(cells[0] * cells[1] * _GRID_BYTES_PER_CELL)
+    if need > get_memory_limit():
+        raise ValueError(
+            f"resolution: a {hi[0] - lo[0]:.6g} m x {hi[1] - lo[1]:.6g} m map ({what} span x {lo[0]:.6g}..{hi[0]:.6g}, "
+            f"y {lo[1]:.6g}..{hi[1]:.6g}) at resolution {cfg.resolution:g} m is {int(cells[0])} x {int(cells[1])} "
+            f"cells and would need {need:.0f} bytes ({need / 2**30:.3g} GiB), over the memory limit of "
+            f"{get_memory_limit() / 2**30:.3g} GiB (a larger resolution, a log without corrupt poses, or "
+            f"--memory-limit / holoscene.set_memory_limit)")
+    return lo, hi
+
+
 def run_laser_map(log: str | os.PathLike | CarmenLog, out_dir: str | os.PathLike | None,
                   config: LaserMapConfig | None = None, progress: bool = True) -> LaserMapResult:
     """Laser odometry + mapping of a CARMEN log; writes the outputs into ``out_dir`` (created if missing;
@@ -75,9 +99,12 @@ def run_laser_map(log: str | os.PathLike | CarmenLog, out_dir: str | os.PathLike
     scans = carmen.scans
     if not scans:
         raise ValueError("log: the CARMEN log has no FLASER scans")
-    max_range = cfg.max_range if cfg.max_range is not None else (carmen.max_range or DEFAULT_MAX_RANGE)
+    max_range = cfg.max_range if cfg.max_range is not None else (carmen.max_range if carmen.max_range is not None else DEFAULT_MAX_RANGE)
     cfg = cfg.updated({"max_range": float(max_range), "odometry.max_range": float(max_range)})  # as used
     odo_cfg = cfg.odometry
+    # every argument and the output budget are checked before any work: the map extent of the log's own
+    # poses (a corrupt pose or a tiny resolution fails here, not after minutes of ICP)
+    _check_grid_budget([np.array(s.laser_pose[:2])[None] for s in scans], cfg, "the log's odometry poses")
     odometry = LaserOdometry(odo_cfg)
 
     # 1. laser odometry
@@ -101,9 +128,7 @@ def run_laser_map(log: str | os.PathLike | CarmenLog, out_dir: str | os.PathLike
         reach = min(float(max_range), 200.0)
         for T in T_laser:
             pts_world.append(T[:2, 2] + np.array([[-reach, -reach], [reach, reach]]))
-    allp = np.concatenate(pts_world)
-    lo = np.floor((allp.min(axis=0) - cfg.margin) / cfg.resolution) * cfg.resolution
-    hi = np.ceil((allp.max(axis=0) + cfg.margin) / cfg.resolution) * cfg.resolution
+    lo, hi = _check_grid_budget(pts_world, cfg, "the ICP trajectory and its hits")
     grid = OccupancyGrid(cfg.resolution, float(hi[0] - lo[0]), float(hi[1] - lo[1]), origin=(float(lo[0]), float(lo[1])),
                          model=cfg.sensor_model)
     t2 = time.perf_counter()
@@ -115,13 +140,16 @@ def run_laser_map(log: str | os.PathLike | CarmenLog, out_dir: str | os.PathLike
     T_base = np.array([T @ np.linalg.inv(T_laser_base) for T in T_laser])
     ts = np.array([s.timestamp for s in scans])
     paths: dict[str, Path] = {}
-    if out_dir is not None:
+    if out_dir is not None:  # all four files or none: written into a temporary folder, moved in at the end
         d = Path(out_dir)
-        d.mkdir(parents=True, exist_ok=True)
+        cells = grid.trinary()
+        with atomic_directory(d) as tmp:
+            write_tum(tmp / "trajectory.tum", ts, T_base)
+            written = write_map_server(tmp, cells, cfg.resolution, (lo[0], lo[1], 0.0))
+            cfg.dump(tmp / "laser_map_config.yaml")
         paths["trajectory"] = d / "trajectory.tum"
-        write_tum(paths["trajectory"], ts, T_base)
-        paths.update(write_map_server(d, grid.trinary(), cfg.resolution, (lo[0], lo[1], 0.0)))
-        paths["config"] = cfg.dump(d / "laser_map_config.yaml")
+        paths.update({k: d / p.name for k, p in written.items()})
+        paths["config"] = d / "laser_map_config.yaml"
     n = len(scans)
     return LaserMapResult(
         timestamps=ts, T_world_laser=T_laser, T_world_base=T_base,

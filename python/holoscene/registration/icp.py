@@ -11,7 +11,7 @@ import numpy as np
 
 from .. import _core
 from .se2 import as_points as _as_points, as_se2 as _as_se2, se2, se2_params
-from ..config import Config, ConfigError, option
+from ..config import Config, ConfigError, fill_core, option
 
 _reg = _core.registration
 
@@ -21,14 +21,22 @@ ICPMethod = Literal["point_to_line", "point_to_point"]
 METHODS = typing.get_args(ICPMethod)
 
 
+def _count(value, name: str) -> int:
+    """A positive int that fits the C++ int (larger ones reached pybind as a TypeError)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name} must be an int, got {type(value).__name__}")
+    if not 1 <= value <= 2**31 - 1:
+        raise ValueError(f"{name} must be in [1, 2147483647], got {value}")
+    return int(value)
+
+
 class KdTree2D:
     """Static 2D kd-tree (C++). ``nearest(queries)`` and ``knn(queries, k)`` return (indices, distances)."""
 
     def __init__(self, points, leaf_size: int = 8) -> None:
         self.points = _as_points(points, "points")
-        if leaf_size < 1:
-            raise ValueError(f"leaf_size must be >= 1, got {leaf_size}")
-        self._tree = _reg.KdTree2D(self.points, int(leaf_size))
+        leaf_size = _count(leaf_size, "leaf_size")
+        self._tree = _reg.KdTree2D(self.points, leaf_size)
 
     def __len__(self) -> int:
         return len(self._tree)
@@ -45,7 +53,7 @@ class KdTree2D:
         q = np.ascontiguousarray(np.asarray(queries, dtype=np.float64))
         if q.ndim != 2 or q.shape[1] != 2:
             raise ValueError(f"queries must have shape (M, 2), got {q.shape}")
-        return self._tree.knn(q, int(k))
+        return self._tree.knn(q, _count(k, "k"))  # the result size is checked against the memory limit
 
 
 class ICPTarget:
@@ -101,10 +109,8 @@ class ICPConfig(Config):
         key = tuple(self.__dict__.values())  # the field values (a dataclass keeps nothing else there)
         core = _CORE_CACHE.get(key)
         if core is None:
-            core = _reg.ICP2DConfig()
-            for k in _CORE_FIELDS:
-                v = getattr(self, k)
-                setattr(core, k, -1.0 if v is None else v)
+            core = fill_core(_reg.ICP2DConfig(), ((k, -1.0 if getattr(self, k) is None else getattr(self, k))
+                                                  for k in _CORE_FIELDS))
             core.validate()
             if len(_CORE_CACHE) < 256:
                 _CORE_CACHE[key] = core

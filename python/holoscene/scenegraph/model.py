@@ -375,20 +375,24 @@ class SceneGraph:
         for r in rels:
             if r.type == "support":
                 support.setdefault(r.source, []).append(r.target)
-        state: dict[str, int] = {}
-
-        def visit(n: str, path: list[str]) -> None:
-            state[n] = 1
-            for t in support.get(n, []):
-                if state.get(t) == 1:
-                    raise ValueError(f"support relations form a cycle: {' -> '.join(path + [n, t])}")
-                if t not in state:
-                    visit(t, path + [n])
-            state[n] = 2
-
-        for n in list(support):
-            if n not in state:
-                visit(n, [])
+        # Iterative depth-first search (a valid chain of 1200 objects hit the recursion limit).
+        state: dict[str, int] = {}  # 1: on the current path, 2: done
+        for start in list(support):
+            if start in state:
+                continue
+            path, stack = [start], [iter(support.get(start, []))]
+            state[start] = 1
+            while stack:
+                t = next(stack[-1], None)
+                if t is None:
+                    state[path.pop()] = 2
+                    stack.pop()
+                elif state.get(t) == 1:
+                    raise ValueError(f"support relations form a cycle: {' -> '.join(path + [t])}")
+                elif t not in state:
+                    state[t] = 1
+                    path.append(t)
+                    stack.append(iter(support.get(t, [])))
 
     # ---- conversions (thin: the one implementation of each is in .serialization / .networkx) ------
     def to_dict(self) -> dict:

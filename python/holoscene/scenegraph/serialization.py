@@ -178,10 +178,16 @@ def graph_from_json(text: str | bytes | dict, cls: type[SceneGraph] = SceneGraph
     """Parse JSON text (or an already-decoded dict)."""
     if isinstance(text, dict):
         return graph_from_dict(text, cls)
+    if not isinstance(text, (str, bytes, bytearray)):
+        raise ValueError(f"text must be JSON str or bytes (or a dict), got {type(text).__name__}")
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as e:
         raise ValueError(f"scene graph is not valid JSON: {e}") from None
+    except UnicodeDecodeError as e:
+        raise ValueError(f"scene graph is not UTF-8 JSON: {e.reason} at byte {e.start}") from None
+    except RecursionError:
+        raise ValueError("scene graph JSON is nested too deeply") from None
     return graph_from_dict(doc, cls)
 
 
@@ -197,6 +203,9 @@ def write_scene_graph(path: str | os.PathLike, graph: SceneGraph) -> None:
 
 def read_scene_graph(path: str | os.PathLike, cls: type[SceneGraph] = SceneGraph) -> SceneGraph:
     """Read a JSON scene graph; OSError if unreadable, ValueError if invalid."""
-    with open(path, encoding="utf-8") as fh:
-        text = fh.read()
+    try:
+        with open(path, encoding="utf-8") as fh:
+            text = fh.read()
+    except UnicodeDecodeError as e:
+        raise ValueError(f"{str(path)!r}: not UTF-8 text ({e.reason} at byte {e.start})") from None
     return graph_from_json(text, cls)

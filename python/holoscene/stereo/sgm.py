@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from .. import _core
-from ..config import Config
+from ..config import Config, fill_core
 
 __all__ = ["SGMConfig", "SGM"]
 
@@ -67,10 +67,7 @@ class SGMConfig(Config):
         self._params().validate(0)
 
     def _params(self) -> Any:
-        p = _core.stereo.SGMParams()
-        for k, v in self.to_dict().items():
-            setattr(p, k, v)
-        return p
+        return fill_core(_core.stereo.SGMParams(), self.to_dict().items())
 
 
 class SGM:

@@ -4,7 +4,11 @@
 
 namespace holoscene {
 
-/// Sets the number of threads for holoscene kernels. n <= 0 means "all hardware threads".
+/// Largest thread count set_num_threads accepts.
+constexpr int kMaxThreads = 1024;
+
+/// Sets the number of threads for holoscene kernels; 0 means "all hardware threads". Throws
+/// std::invalid_argument for n < 0 or n > kMaxThreads.
 void set_num_threads(int n);
 
 /// Returns the number of threads holoscene kernels will use (at least 1).

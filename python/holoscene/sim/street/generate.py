@@ -54,7 +54,7 @@ from .world import StreetWorld, build_world
 from ..sequence import frame_range, prepare_output
 from .writer import (corner_laser_log, front_laser_log, write_calib, write_json, write_kitti_disparity,
                      write_occupancy_gt, write_png, write_sim_config)
-from ...io.atomic import atomic_write_bytes
+from ...io.atomic import atomic_directory, atomic_write_bytes
 from ...io.tum import write_tum
 
 __all__ = ["generate_street"]
@@ -83,9 +83,18 @@ def generate_street(out_dir: str | Path, config: StreetConfig | None = None, pro
                     callback: Callable[[int, dict], None] | None = None) -> StreetWorld:
     """Render the street sequence described by ``config`` into ``out_dir`` (layout in the module doc).
     Returns the generated world. ``callback(k, frame)`` receives the in-memory frame (images, disparity,
-    hits) after each frame is written."""
+    hits) after each frame is rendered.
+
+    All or nothing: the files are written into a temporary folder beside ``out_dir`` and moved into it at
+    the end (a failure, a full disk or a kill leaves ``out_dir`` as it was)."""
     cfg = config or StreetConfig()
     cfg.validate()
+    with atomic_directory(out_dir) as tmp:
+        return _render_street(tmp, cfg, progress, callback)
+
+
+def _render_street(out_dir: Path, cfg: StreetConfig, progress: bool,
+                   callback: Callable[[int, dict], None] | None) -> StreetWorld:
     out = prepare_output(out_dir, ("image_2", "image_3", "disp_gt", "labels"))
     world = build_world(cfg)
     rig, las = cfg.camera, cfg.laser
