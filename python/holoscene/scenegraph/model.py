@@ -151,10 +151,9 @@ class Box3D:
         if min(size) <= 0:
             raise FieldError("size", f"must be positive, got {list(size)}", "box.")
         object.__setattr__(self, "size", size)
-        try:
-            yaw = float(self.yaw)
-        except (TypeError, ValueError):
-            raise FieldError("yaw", f"expected a number, got {self.yaw!r}", "box.") from None
+        if isinstance(self.yaw, bool) or not isinstance(self.yaw, (int, float, np.integer, np.floating)):
+            raise FieldError("yaw", f"expected a number, got {self.yaw!r}", "box.")  # not "1.5", null, [1]
+        yaw = float(self.yaw)
         if not math.isfinite(yaw):
             raise FieldError("yaw", f"must be finite, got {self.yaw!r}", "box.")
         object.__setattr__(self, "yaw", yaw)

@@ -1,0 +1,120 @@
+"""Issue 13 regressions: results are all or nothing. A killed writer's temporary is removed by the next
+write, multi-file results appear together (a failure half-way leaves nothing), arguments are checked before
+the work, and --fsync makes writes durable."""
+import errno
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from holoscene.io import atomic
+from holoscene.io.atomic import atomic_directory, atomic_write_bytes, remove_stale_temporaries
+
+ROOT = Path(__file__).resolve().parents[2]
+MALAGA = ROOT / "tests" / "data" / "malaga_localization_demo.carmen.log"
+
+
+def _dead_pid() -> int:
+    p = subprocess.Popen([sys.executable, "-c", "pass"])
+    p.wait()
+    return p.pid
+
+
+def test_kill_9_during_write_leaves_a_temporary_the_next_write_removes(tmp_path):
+    code = ("import os, sys; sys.path.insert(0, sys.argv[1]); from holoscene.io import atomic_write\n"
+            "with atomic_write(sys.argv[2]) as fh:\n"
+            "    fh.write(b'partial'); fh.flush(); os.kill(os.getpid(), 9)\n")
+    r = subprocess.run([sys.executable, "-c", code, str(ROOT / "python"), str(tmp_path / "out.bin")])
+    assert r.returncode == -9
+    stray = [p.name for p in tmp_path.iterdir()]
+    assert len(stray) == 1 and stray[0].endswith(".tmp")  # what a kill -9 leaves
+    atomic_write_bytes(tmp_path / "other.bin", b"x")  # any later write into the directory cleans up
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["other.bin"]
+
+
+def test_temporaries_of_live_writers_are_kept(tmp_path):
+    live = tmp_path / f".a.bin.{os.getpid()}.abc123.tmp"
+    dead = tmp_path / f".a.bin.{_dead_pid()}.abc123.tmp"
+    unrelated = tmp_path / ".notes.tmp"
+    for p in (live, dead, unrelated):
+        p.write_bytes(b"")
+    dead_dir = tmp_path / f".d.{_dead_pid()}.xyz.tmp"
+    dead_dir.mkdir()
+    removed = remove_stale_temporaries(tmp_path)
+    assert sorted(p.name for p in removed) == sorted([dead.name, dead_dir.name])
+    assert live.exists() and unrelated.exists() and not dead.exists()
+
+
+def test_fsync_option_syncs_file_and_directory(tmp_path, monkeypatch):
+    calls = []
+    real = os.fsync
+    monkeypatch.setattr(os, "fsync", lambda fd: (calls.append(fd), real(fd))[1])
+    atomic_write_bytes(tmp_path / "a.bin", b"1")
+    assert calls == []
+    atomic.set_fsync(True)
+    try:
+        atomic_write_bytes(tmp_path / "a.bin", b"2")
+    finally:
+        atomic.set_fsync(False)
+    assert len(calls) >= 2  # the file before the rename, its directory after
+    assert (tmp_path / "a.bin").read_bytes() == b"2"
+
+
+def test_atomic_directory_all_or_nothing(tmp_path):
+    out = tmp_path / "result"
+    with pytest.raises(OSError):
+        with atomic_directory(out) as d:
+            (d / "a.txt").write_text("a")
+            raise OSError(errno.ENOSPC, "No space left on device")
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+    with atomic_directory(out) as d:
+        (d / "a.txt").write_text("a")
+    out.joinpath("keep.txt").write_text("mine")
+    with atomic_directory(out) as d:  # into an existing directory: replaces its files, keeps the others
+        (d / "a.txt").write_text("b")
+    assert out.joinpath("a.txt").read_text() == "b" and out.joinpath("keep.txt").read_text() == "mine"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["result"]
+
+
+def test_laser_map_full_disk_leaves_no_partial_result(tmp_path, monkeypatch):
+    from holoscene.pipelines import laser_map
+
+    def full_disk(*a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(laser_map, "write_map_server", full_disk)  # fails after trajectory.tum was written
+    out = tmp_path / "out"
+    with pytest.raises(OSError, match="No space"):
+        laser_map.run_laser_map(MALAGA, out, progress=False)
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_sim_street_failure_half_way_leaves_no_files(tmp_path):
+    from holoscene.sim.street import StreetConfig, generate_street
+
+    def fail(k, frame):
+        if k == 1:
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+    out = tmp_path / "street"
+    with pytest.raises(OSError):
+        generate_street(out, StreetConfig(frames=3), progress=False, callback=fail)
+    assert not out.exists() and list(tmp_path.iterdir()) == []  # no sim_config.json / calib.txt left
+
+
+def test_stereo_ground_failure_leaves_no_disparity(tmp_path):
+    import cv2
+
+    from holoscene.cli import main
+
+    flat = np.full((60, 80), 128, np.uint8)  # textureless: no valid disparity, so no ground line
+    cv2.imwrite(str(tmp_path / "l.png"), flat)
+    cv2.imwrite(str(tmp_path / "r.png"), flat)
+    out = tmp_path / "d.pfm"
+    rc = main(["stereo", str(tmp_path / "l.png"), str(tmp_path / "r.png"), "--out", str(out), "--ground",
+               "--focal", "100", "--baseline", "0.1", "--max-disp", "16"])
+    assert rc == 2
+    assert not out.exists() and not (tmp_path / "d.config.yaml").exists()
