@@ -1,0 +1,90 @@
+// Issue 13 regressions in the C++ core: entry checks that used to let bad input through to a crash,
+// std::bad_alloc or a made-up result.
+#include <gtest/gtest.h>
+
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "holoscene/core/memory.hpp"
+#include "holoscene/core/threads.hpp"
+#include "holoscene/grid/occupancy_grid.hpp"
+#include "holoscene/stereo/sgm.hpp"
+
+namespace {
+
+template <class F>
+std::string message_of(F&& f) {
+  try {
+    f();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "";
+}
+
+struct RestoreLimit {
+  std::uint64_t before = holoscene::memory_limit();
+  ~RestoreLimit() { holoscene::set_memory_limit(before); }
+};
+
+}  // namespace
+
+TEST(Hardening, ThreadCountOutOfRangeThrows) {
+  const int before = holoscene::get_num_threads();
+  EXPECT_THROW(holoscene::set_num_threads(70000), std::invalid_argument);
+  EXPECT_THROW(holoscene::set_num_threads(-5), std::invalid_argument);
+  EXPECT_EQ(holoscene::get_num_threads(), before);  // a rejected count changes nothing
+  holoscene::set_num_threads(holoscene::kMaxThreads);
+  EXPECT_EQ(holoscene::get_num_threads(), holoscene::kMaxThreads);
+  holoscene::set_num_threads(before);
+}
+
+TEST(Hardening, ParseBytes) {
+  EXPECT_EQ(holoscene::parse_bytes("4096", "x"), 4096u);
+  EXPECT_EQ(holoscene::parse_bytes("16G", "x"), std::uint64_t(16) << 30);
+  EXPECT_EQ(holoscene::parse_bytes("1.5KiB", "x"), 1536u);
+  for (const char* bad : {"", "G", "-1", "12Q", "nan", "1e30", "5 M"})
+    EXPECT_THROW(holoscene::parse_bytes(bad, "x"), std::invalid_argument) << bad;
+}
+
+TEST(Hardening, GridOverBudgetThrowsBeforeAllocating) {
+  const std::string msg = message_of([] { holoscene::grid::OccupancyGrid(1.0, 44000, 44000, {0, 0}); });
+  EXPECT_NE(msg.find("44000 x 44000 cells"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("11616000000 bytes"), std::string::npos) << msg;
+  RestoreLimit restore;
+  holoscene::set_memory_limit(1 << 20);
+  EXPECT_THROW(holoscene::grid::OccupancyGrid(0.1, 100, 100, {0, 0}), std::invalid_argument);
+  holoscene::set_memory_limit(64 << 20);
+  EXPECT_NO_THROW(holoscene::grid::OccupancyGrid(0.1, 100, 100, {0, 0}));
+}
+
+TEST(Hardening, PoseFarOutsideTheGridIsRejected) {
+  holoscene::grid::OccupancyGrid g(0.1, 10, 10, {0, 0});
+  Eigen::Matrix3d T = Eigen::Matrix3d::Identity();
+  T(0, 2) = 1.8e307;  // (t - origin) / resolution overflowed to infinity and marked two border cells
+  const double r = 1.0, a = 0.0;
+  const std::string msg = message_of([&] { g.insert_scan(&r, &a, 1, T, 10.0); });
+  EXPECT_NE(msg.find("more than 1e15 cells"), std::string::npos) << msg;
+  EXPECT_EQ(g.update_count(), 0u);
+  T(0, 2) = 1.0;
+  EXPECT_THROW(g.insert_scan(&r, &a, 1, T, 1e300), std::invalid_argument);  // max_range / resolution
+}
+
+TEST(Hardening, SgmCostVolumeOverBudgetThrows) {
+  holoscene::stereo::SGMParams p;
+  p.min_disparity = -32000;
+  p.max_disparity = 128;
+  const cv::Mat img(1024, 1024, CV_8U, cv::Scalar(0));
+  const std::string msg = message_of([&] { holoscene::stereo::SGM(p).compute(img, img); });
+  EXPECT_NE(msg.find("32128 disparities"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("memory limit"), std::string::npos) << msg;
+}
+
+TEST(Hardening, SgmMedianOneIsRejected) {
+  holoscene::stereo::SGMParams p;
+  p.median = 1;
+  EXPECT_THROW(p.validate(0), std::invalid_argument);
+}
