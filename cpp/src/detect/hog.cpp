@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "holoscene/core/memory.hpp"
 #include "../core/format.hpp"
 #include "../core/parallel.hpp"
 
@@ -207,6 +208,15 @@ std::vector<HOGDetection> HOGPedestrianDetector::score_windows(const cv::Mat& im
       throw std::invalid_argument("boxes[" + std::to_string(i) + "] must be finite with x1 > x0 and y1 > y0, got [" +
                                   format_number(b[0]) + ", " + format_number(b[1]) + ", " + format_number(b[2]) +
                                   ", " + format_number(b[3]) + "]");
+    // A box of 1e15 px overflowed the int crop size (an OpenCV assertion); far-away boxes need a mirrored
+    // crop that spans the image and the box (and its context margin): budgeted before allocating.
+    if (b.cwiseAbs().maxCoeff() > 1e9)
+      throw std::invalid_argument("boxes[" + std::to_string(i) + "] must lie within 1e9 px of the image, got [" +
+                                  format_number(b[0]) + ", " + format_number(b[1]) + ", " + format_number(b[2]) +
+                                  ", " + format_number(b[3]) + "]");
+    const double span_x = std::max(b[2], double(image.cols)) - std::min(b[0], 0.0) + 0.5 * (b[2] - b[0]);
+    const double span_y = std::max(b[3], double(image.rows)) - std::min(b[1], 0.0) + 0.5 * (b[3] - b[1]);
+    check_memory("HOG crop of boxes[" + std::to_string(i) + "]", span_x * span_y * image.channels());
   }
   std::vector<HOGDetection> out(boxes.size());
   const std::vector<cv::Point> at{cv::Point(kContext, kContext)};

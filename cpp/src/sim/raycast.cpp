@@ -94,6 +94,20 @@ int Scene::push(Primitive p) {
   c.R_prim_world = R.transpose();
   c.t_prim_world = -(R.transpose() * p.T_world_prim.topRightCorner<3, 1>());
   prims_.push_back(p);
+  if (p.type != PrimitiveType::Plane) {
+    // The BVH keeps float bounds: a quad at x = 1e308 had infinite bounds and crashed build(). Every
+    // primitive must lie within kMaxCoordinate of the origin (sizes and positions were each finite).
+    constexpr double kMaxCoordinate = 1e12;
+    Eigen::Vector3d lo, hi;
+    bounds(static_cast<int>(prims_.size()) - 1, lo, hi);
+    if (!(lo.cwiseAbs().maxCoeff() <= kMaxCoordinate && hi.cwiseAbs().maxCoeff() <= kMaxCoordinate)) {
+      prims_.pop_back();
+      throw std::invalid_argument("primitive must lie within 1e12 m of the origin, got bounds (" +
+                                  format_number(lo.x()) + ", " + format_number(lo.y()) + ", " + format_number(lo.z()) +
+                                  ") .. (" + format_number(hi.x()) + ", " + format_number(hi.y()) + ", " +
+                                  format_number(hi.z()) + ")");
+    }
+  }
   cache_.push_back(c);
   if (p.type == PrimitiveType::Plane) planes_.push_back(static_cast<int>(prims_.size()) - 1);
   built_ = false;
@@ -123,6 +137,7 @@ int Scene::add_sphere(const Eigen::Vector3d& center, double radius, int material
 
 int Scene::add_plane(const Eigen::Vector3d& point, const Eigen::Vector3d& normal, int material) {
   if (!point.allFinite()) throw std::invalid_argument("point must be finite, got NaN/inf entries");
+  if (point.cwiseAbs().maxCoeff() > 1e12) throw std::invalid_argument("point must lie within 1e12 m of the origin");
   const double len = normal.norm();
   if (!std::isfinite(len) || len < 1e-12)
     throw std::invalid_argument("normal must be a finite non-zero vector, got norm " + format_number(len));

@@ -231,6 +231,8 @@ class HOGPedestrianDetector:
                 continue
             searched.append((rx0, rx1, ry0 + 0.5 * h, ry1 - 0.5 * h, h))
             s = person / h
+            if round((rx1 - rx0) * s) < 1 or round((ry1 - ry0) * s) < 1:
+                continue  # the region shrinks to nothing (cv2.resize raised on the empty size)
             crop = np.ascontiguousarray(cv2.resize(img[ry0:ry1, rx0:rx1], None, fx=s, fy=s,
                                                    interpolation=cv2.INTER_LINEAR))
             r = self._result(local.detect(crop))
