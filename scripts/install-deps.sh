@@ -8,7 +8,7 @@ APT_PACKAGES=(
 )
 PIP_PACKAGES=(
   "pybind11>=2.12" "scikit-build-core>=0.10" numpy opencv-python-headless
-  tqdm pytest scikit-image pyoctomap small_gicp pyyaml build networkx pybind11-stubgen onnx
+  tqdm pytest scikit-image pyoctomap small_gicp pyyaml build networkx pybind11-stubgen onnx hypothesis atheris
 )
 
 SUDO=""

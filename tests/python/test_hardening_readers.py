@@ -192,3 +192,11 @@ def test_write_tum_rejects_non_rigid(tmp_path, scale):
 def test_sgm_median_one_rejected():
     with pytest.raises(ValueError, match="median: must be 0, 3 or 5, got 1"):
         SGM(median=1)
+
+
+def test_pfm_of_one_row_with_invalid_pixels_reads(tmp_path):
+    from holoscene.io import write_disparity
+
+    d = np.array([[1.5, np.nan, 3.0]], np.float32)  # found by the property test: "destination is read-only"
+    write_disparity(tmp_path / "d.pfm", d)
+    np.testing.assert_array_equal(read_disparity(tmp_path / "d.pfm"), d)

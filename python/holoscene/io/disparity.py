@@ -109,8 +109,8 @@ def read_pfm(path: str | os.PathLike) -> np.ndarray:
         )
     dtype = np.dtype("<f4") if scale < 0 else np.dtype(">f4")
     img = np.frombuffer(payload, dtype=dtype).reshape(height, width)[::-1]
-    out = np.ascontiguousarray(img, dtype=np.float32)
-    out[~np.isfinite(out)] = np.nan
+    out = np.array(img, dtype=np.float32)  # a copy: a one-row view of the (read-only) file bytes needs no
+    out[~np.isfinite(out)] = np.nan        # conversion, and ascontiguousarray then returned the view itself
     return out
 
 
