@@ -47,3 +47,17 @@ bench: install
 
 clean:
 	rm -rf build out python/holoscene/_core*.so
+
+# ---- hardening (docs/robustness.md): coverage-guided fuzzing, sanitizers, soak ----
+FUZZ_SECONDS ?= 60
+.PHONY: fuzz test-sanitize soak
+
+fuzz: dev
+	$(PYTHON) fuzz/run.py --seconds $(FUZZ_SECONDS)
+
+# ASan + UBSan build (build/asan) of the core, the extension and the gtests; gtest + pytest run under it.
+test-sanitize: deps
+	bash scripts/test-sanitize.sh
+
+soak: dev
+	$(PYTHON) benchmarks/soak.py

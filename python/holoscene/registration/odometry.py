@@ -92,6 +92,8 @@ class LaserOdometryConfig(Config):
     max_correction_rotation: float = option(0.5, gt=0, doc="... or rotated more (rad) is rejected (prediction kept)")
     reset_after_failures: int = option(3, ge=0, doc="after this many ICP failures in a row the local map restarts "
                                                     "from the current scan at its predicted pose (0: never)")
+    history: int | None = option(None, ge=1, doc="steps kept in .steps (null: all, as a log run needs; a robot "
+                                                 "running for days bounds it: ~1 KB per scan otherwise)")
 
 
 @dataclass
@@ -137,11 +139,13 @@ class LaserOdometry:
         self._odom_last: np.ndarray | None = None
         self._T_kf: np.ndarray | None = None
         self._failures = 0
-        self.steps: list[OdometryStep] = []
+        self._count = 0
+        # every step, or the last ``history`` ones (memory stays flat on an endless stream; benchmarks/soak.py)
+        self.steps: list[OdometryStep] | deque[OdometryStep] = [] if c.history is None else deque(maxlen=c.history)
 
     @property
     def poses(self) -> np.ndarray:
-        """(K, 3, 3) laser poses of every scan so far."""
+        """(K, 3, 3) laser poses of every scan so far (of the last ``config.history`` ones if bounded)."""
         return np.array([s.T_world_laser for s in self.steps]).reshape(-1, 3, 3)
 
     def local_map(self) -> np.ndarray:
@@ -205,9 +209,10 @@ class LaserOdometry:
             self._keyframes.append(_transform(T, pts))
             self._T_kf = T
             self._rebuild_target()
-        step = OdometryStep(index=len(self.steps), T_world_laser=T, T_world_laser_predicted=T_pred, icp=result,
+        step = OdometryStep(index=self._count, T_world_laser=T, T_world_laser_predicted=T_pred, icp=result,
                             used_icp=used, keyframe=keyframe, num_points=len(pts), timestamp=timestamp)
         self.steps.append(step)
+        self._count += 1
         self._T_prev_last, self._T_last = self._T_last, T
         if T_odom is not None:
             self._odom_last = T_odom

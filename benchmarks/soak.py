@@ -1,0 +1,119 @@
+"""Soak: long runs of the streaming paths with resident memory sampled, to show it stays flat.
+
+    python3 benchmarks/soak.py [--scans 10000] [--frames 2000] [--out build/soak.json]
+
+* laser: the Malaga CARMEN log (tests/data) replayed forwards and backwards (consecutive scans stay
+  neighbours) to ``--scans`` scans through LaserOdometry (ICP scan-to-map) and an OccupancyGrid insertion
+  per scan, as a robot's mapping loop runs;
+* stereo: SGM + the v-disparity ground fit on the Middlebury Motorcycle pair (half size) and a smaller
+  street-sized pair in alternation, ``--frames`` frames through one matcher (buffers kept per image size).
+
+RSS is read from /proc/self/statm every ``--every`` iterations after a warm-up; the report gives the
+first and last samples, the maximum, and the least-squares growth per 1000 iterations. Growth that is
+not a bounded warm-up (a leak, or history kept without bound) shows up as a steady slope.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "python"))
+
+PAGE = os.sysconf("SC_PAGE_SIZE")
+
+
+def rss_mb() -> float:
+    with open("/proc/self/statm") as fh:
+        return int(fh.read().split()[1]) * PAGE / 2**20
+
+
+def summary(name: str, xs: list[int], mb: list[float], seconds: float) -> dict:
+    x, y = np.asarray(xs, float), np.asarray(mb, float)
+    slope = float(np.polyfit(x, y, 1)[0] * 1000) if len(x) > 2 else 0.0
+    half = len(y) // 2
+    return {"run": name, "iterations": int(xs[-1]), "seconds": round(seconds, 1),
+            "rss_first_mb": round(float(y[0]), 1), "rss_last_mb": round(float(y[-1]), 1),
+            "rss_max_mb": round(float(y.max()), 1),
+            "second_half_range_mb": round(float(y[half:].max() - y[half:].min()), 2),
+            "slope_mb_per_1000": round(slope, 3)}
+
+
+def laser_soak(n_scans: int, every: int, warmup: int, history: int | None = 1000) -> dict:
+    from holoscene.grid import OccupancyGrid
+    from holoscene.io import read_carmen
+    from holoscene.registration import LaserOdometry, LaserOdometryConfig
+
+    log = read_carmen(ROOT / "tests" / "data" / "malaga_localization_demo.carmen.log")
+    scans = log.scans
+    order = list(range(len(scans))) + list(range(len(scans) - 2, 0, -1))  # ping-pong: no pose jumps
+    # a bounded history, as a robot's endless loop sets it (the default keeps every step for the log's result)
+    odo = LaserOdometry(LaserOdometryConfig(max_range=log.max_range or 80.0, history=history))
+    grid = OccupancyGrid(0.05, 120, 120, origin=(-60, -60))
+    xs, mb = [], []
+    t0 = time.perf_counter()
+    for k in range(n_scans):
+        s = scans[order[k % len(order)]]
+        step = odo.update(s.ranges, s.angles, odom=s.laser_pose, timestamp=float(k))
+        T = step.T_world_laser
+        grid.insert_scan(s.ranges, s.angles, T, odo.config.max_range)
+        if k >= warmup and k % every == 0:
+            xs.append(k)
+            mb.append(rss_mb())
+    return summary(f"laser odometry + grid (history {history})", xs, mb, time.perf_counter() - t0)
+
+
+def stereo_soak(n_frames: int, every: int, warmup: int) -> dict:
+    import cv2
+
+    from holoscene.data import stereo_motorcycle
+    from holoscene.stereo import SGM
+    from holoscene.stereo.ground import estimate_ground
+
+    m = stereo_motorcycle()
+    left, right = (cv2.resize(np.ascontiguousarray(im), None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA)
+                   for im in (m.left, m.right))
+    small = [np.ascontiguousarray(im[40:200, 20:340]) for im in (left, right)]
+    sgm = SGM(max_disparity=64)
+    xs, mb = [], []
+    t0 = time.perf_counter()
+    for k in range(n_frames):
+        l, r = (left, right) if k % 2 == 0 else small
+        d = sgm.compute(l, r)
+        try:
+            estimate_ground(d)
+        except ValueError:
+            pass  # no ground line in this crop: the error path is soaked too
+        if k >= warmup and k % every == 0:
+            xs.append(k)
+            mb.append(rss_mb())
+    return summary("SGM + ground (two image sizes)", xs, mb, time.perf_counter() - t0)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scans", type=int, default=10000)
+    ap.add_argument("--frames", type=int, default=2000)
+    ap.add_argument("--every", type=int, default=100)
+    ap.add_argument("--warmup", type=int, default=200)
+    ap.add_argument("--out", default=str(ROOT / "build" / "soak.json"))
+    args = ap.parse_args()
+    results = [laser_soak(args.scans, args.every, args.warmup), stereo_soak(args.frames, args.every // 2, args.warmup)]
+    for r in results:
+        print(f"{r['run']:32s} {r['iterations']:6d} iterations in {r['seconds']:7.1f} s: RSS {r['rss_first_mb']:.1f} -> "
+              f"{r['rss_last_mb']:.1f} MB (max {r['rss_max_mb']:.1f}), second half range {r['second_half_range_mb']:.2f} MB, "
+              f"slope {r['slope_mb_per_1000']:+.3f} MB per 1000")
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps({"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+                                          "results": results}, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
