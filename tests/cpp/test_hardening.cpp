@@ -10,7 +10,9 @@
 
 #include "holoscene/core/memory.hpp"
 #include "holoscene/core/threads.hpp"
+#include "holoscene/detect/hog.hpp"
 #include "holoscene/grid/occupancy_grid.hpp"
+#include "holoscene/sim/raycast.hpp"
 #include "holoscene/stereo/sgm.hpp"
 
 namespace {
@@ -87,4 +89,26 @@ TEST(Hardening, SgmMedianOneIsRejected) {
   holoscene::stereo::SGMParams p;
   p.median = 1;
   EXPECT_THROW(p.validate(0), std::invalid_argument);
+}
+
+// Found by fuzz/fuzz_raycast.py: a quad at x = 1e308 had infinite float bounds and build() crashed.
+TEST(Hardening, RaycastPrimitiveFarAwayIsRejected) {
+  holoscene::sim::Scene scene;
+  scene.add_box(Eigen::Matrix4d::Identity(), Eigen::Vector3d(1, 1, 1), 0);
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  T(0, 3) = 1e308;
+  EXPECT_THROW(scene.add_quad(T, 3.5, 4.9, 5), std::invalid_argument);
+  EXPECT_THROW(scene.add_sphere(Eigen::Vector3d(0, 1e13, 0), 1.0, 0), std::invalid_argument);
+  EXPECT_THROW(scene.add_plane(Eigen::Vector3d(0, 0, 1e13), Eigen::Vector3d(0, 0, 1), 0), std::invalid_argument);
+  EXPECT_EQ(scene.size(), 1);
+  scene.build();
+}
+
+// Found by fuzz/fuzz_hog.py: a box 1e15 px tall overflowed the int crop size (an OpenCV assertion).
+TEST(Hardening, HogBoxFarOutsideTheImageIsRejected) {
+  holoscene::detect::HOGPedestrianDetector det;
+  const cv::Mat img(42, 6, CV_8UC3, cv::Scalar(0, 0, 0));
+  EXPECT_THROW(det.score_windows(img, {Eigen::Vector4d(59, 43.7, 77.2, 1e15)}), std::invalid_argument);
+  EXPECT_THROW(det.score_windows(img, {Eigen::Vector4d(-9e8, 0, -8.99e8, 1e6)}), std::invalid_argument);
+  EXPECT_EQ(det.score_windows(img, {Eigen::Vector4d(-50, 0, 5, 40)}).size(), 1u);
 }
