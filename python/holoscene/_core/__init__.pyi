@@ -8,7 +8,7 @@ from . import grid
 from . import registration
 from . import sim
 from . import detect
-__all__: list[str] = ['detect', 'get_num_threads', 'grid', 'hardware_threads', 'probe_dependencies', 'registration', 'set_num_threads', 'sim', 'stereo', 'version']
+__all__: list[str] = ['detect', 'get_num_threads', 'grid', 'hardware_threads', 'memory_limit', 'parse_bytes', 'probe_dependencies', 'registration', 'set_memory_limit', 'set_num_threads', 'sim', 'stereo', 'version']
 def get_num_threads() -> int:
     """
     Thread count of holoscene's C++ kernels.
@@ -17,9 +17,21 @@ def hardware_threads() -> int:
     """
     Number of hardware threads of this machine.
     """
+def memory_limit() -> int:
+    """
+    Budget in bytes of one input-sized allocation.
+    """
+def parse_bytes(text: str, name: str) -> int:
+    """
+    Bytes of '4294967296', '512M', '16G' (ValueError naming `name` otherwise).
+    """
 def probe_dependencies() -> list:
     """
     Run one small real call into each linked C++ dependency; list of dicts (name, version, call_ok, detail).
+    """
+def set_memory_limit(bytes: typing.SupportsInt | typing.SupportsIndex) -> None:
+    """
+    Budget in bytes of one input-sized allocation (0: the default, HOLOSCENE_MEMORY_LIMIT or 4 GiB).
     """
 def set_num_threads(n: typing.SupportsInt | typing.SupportsIndex) -> None:
     """
