@@ -11,7 +11,7 @@ namespace holoscene::bindings {
 
 void init_core(py::module_& m) {
   m.def("set_num_threads", &holoscene::set_num_threads, py::arg("n"),
-        "Set the thread count of holoscene's C++ kernels (n <= 0: all cores).");
+        "Set the thread count of holoscene's C++ kernels (0: all cores; n in [0, 1024]).");
   m.def("get_num_threads", &holoscene::get_num_threads, "Thread count of holoscene's C++ kernels.");
   m.def("hardware_threads", &holoscene::hardware_threads, "Number of hardware threads of this machine.");
   m.def("set_memory_limit", &holoscene::set_memory_limit, py::arg("bytes"),

@@ -200,3 +200,20 @@ def test_pfm_of_one_row_with_invalid_pixels_reads(tmp_path):
     d = np.array([[1.5, np.nan, 3.0]], np.float32)  # found by the property test: "destination is read-only"
     write_disparity(tmp_path / "d.pfm", d)
     np.testing.assert_array_equal(read_disparity(tmp_path / "d.pfm"), d)
+
+
+@pytest.mark.parametrize("reader", ["disparity", "image"])
+def test_png_chunk_claiming_4gb_is_rejected_before_opencv(tmp_path, reader):
+    from holoscene.io import read_image
+
+    p = tmp_path / "d.png"  # found by fuzz/fuzz_kitti_png.py: OpenCV took a minute and 4 GB on these 20 bytes
+    p.write_bytes(b"\x89PNG\r\n\x1a\n\xff\xff=\x00IEND\xaeD.")
+    with pytest.raises(OSError, match="d.png.*torn"):
+        read_disparity(p) if reader == "disparity" else read_image(p)
+
+
+def test_png_chunk_longer_than_the_file(tmp_path):
+    p = tmp_path / "d.png"
+    p.write_bytes(_png(4, 4)[:33] + b"\xff\xff=\x00IDAT" + b"\0" * 16)
+    with pytest.raises(OSError, match="chunk b'IDAT' at byte 33 claims 4294917376 bytes"):
+        read_disparity(p)

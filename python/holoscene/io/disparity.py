@@ -36,7 +36,6 @@ __all__ = [
 #: Largest disparity a KITTI 16-bit PNG can hold (65535 / 256).
 KITTI_MAX_DISPARITY = 65535.0 / 256.0
 
-_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 _PFM_HEADER = re.compile(rb"\A(P[fF])\s+(\d+)\s+(\d+)\s+(\S+)\s")
 
 
@@ -130,18 +129,15 @@ def read_kitti_png(path: str | os.PathLike) -> np.ndarray:
     import cv2
 
     data = _read_bytes(path)
-    if not data.startswith(_PNG_SIGNATURE):
-        raise OSError(f"{str(path)!r} is not a PNG file")
-    if b"IEND" not in data[-64:]:
-        raise OSError(f"{str(path)!r}: PNG has no IEND chunk (torn file)")
-    if len(data) >= 24 and data[12:16] == b"IHDR":  # budget of the decoded image, before OpenCV allocates it
-        from .. import get_memory_limit
+    from .images import check_png
 
-        w, h = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
-        need = w * h * (2 + 4 + 1)  # uint16 image + float32 disparity + mask
-        if need > get_memory_limit():
-            raise ValueError(f"{str(path)!r}: PNG header claims {w} x {h} pixels, which would need {need} bytes, "
-                             f"over the memory limit of {get_memory_limit()} bytes (holoscene.set_memory_limit)")
+    w, h = check_png(data, repr(str(path)))  # chunk structure first: OpenCV choked on bogus chunk lengths
+    need = w * h * (2 + 4 + 1)  # uint16 image + float32 disparity + mask, before OpenCV allocates them
+    from .. import get_memory_limit
+
+    if need > get_memory_limit():
+        raise ValueError(f"{str(path)!r}: PNG header claims {w} x {h} pixels, which would need {need} bytes, "
+                         f"over the memory limit of {get_memory_limit()} bytes (holoscene.set_memory_limit)")
     try:
         img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
     except cv2.error as exc:  # a header claiming more pixels than OpenCV allows, and other decoder errors
