@@ -5,7 +5,7 @@
 * laser: the Malaga CARMEN log (tests/data) replayed forwards and backwards (consecutive scans stay
   neighbours) to ``--scans`` scans through LaserOdometry (ICP scan-to-map) and an OccupancyGrid insertion
   per scan, as a robot's mapping loop runs;
-* stereo: SGM + the v-disparity ground fit on the Middlebury Motorcycle pair (half size) and a smaller
+* stereo: SGM + the v-disparity ground fit on the Middlebury Motorcycle pair (0.35 scale, 259 x 175) and a smaller
   street-sized pair in alternation, ``--frames`` frames through one matcher (buffers kept per image size).
 
 RSS is read from /proc/self/statm every ``--every`` iterations after a warm-up; the report gives the
@@ -77,10 +77,10 @@ def stereo_soak(n_frames: int, every: int, warmup: int) -> dict:
     from holoscene.stereo.ground import estimate_ground
 
     m = stereo_motorcycle()
-    left, right = (cv2.resize(np.ascontiguousarray(im), None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA)
+    left, right = (cv2.resize(np.ascontiguousarray(im), None, fx=0.35, fy=0.35, interpolation=cv2.INTER_AREA)
                    for im in (m.left, m.right))
-    small = [np.ascontiguousarray(im[40:200, 20:340]) for im in (left, right)]
-    sgm = SGM(max_disparity=64)
+    small = [np.ascontiguousarray(im[30:150, 10:230]) for im in (left, right)]
+    sgm = SGM(max_disparity=48)
     xs, mb = [], []
     t0 = time.perf_counter()
     for k in range(n_frames):
