@@ -118,3 +118,13 @@ def test_stereo_ground_failure_leaves_no_disparity(tmp_path):
                "--focal", "100", "--baseline", "0.1", "--max-disp", "16"])
     assert rc == 2
     assert not out.exists() and not (tmp_path / "d.config.yaml").exists()
+
+
+@pytest.mark.parametrize("flag,value", [("--fps", "nan"), ("--speed", "nan"), ("--fps", "1e-300"),
+                                        ("--speed", "1e308"), ("--fps", "inf")])
+def test_sim_street_bad_rate_or_speed_is_usage_error_before_any_output(tmp_path, flag, value):
+    from holoscene.cli import main
+
+    out = tmp_path / "street"  # --fps 1e-300 built a street 1e301 m long (a hang); nan left empty folders
+    assert main(["sim", "street", "--out", str(out), "--frames", "3", "--no-progress", flag, value]) == 2
+    assert list(tmp_path.iterdir()) == []

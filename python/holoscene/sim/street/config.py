@@ -73,6 +73,9 @@ class LaserConfig(Config):
         return np.radians(np.linspace(-fov / 2, fov / 2, n))
 
 
+MAX_TRAVEL = 20000.0  #: m: the longest drive a street world is built for
+
+
 @dataclass
 class StreetConfig(Config):
     """Street sequence configuration (written to ``sim_config.json``; ``holoscene sim street`` flags write
@@ -99,3 +102,9 @@ class StreetConfig(Config):
     def check(self) -> None:
         if abs(self.curve_radius) < 20:
             raise ConfigError("curve_radius", f"must be >= 20 m in magnitude, got {self.curve_radius}")
+        # the world is built along the whole drive: --fps 1e-300 asked for a street 1e301 m long (a hang)
+        travel = abs(self.ego_speed) * (self.frames - 1) / self.fps
+        if travel > MAX_TRAVEL:
+            raise ConfigError("ego_speed" if abs(self.ego_speed) > 100 else "fps", f"ego_speed x (frames - 1) / fps is a drive of {travel:.6g} m, more than the "
+                                     f"{MAX_TRAVEL:g} m a street world spans (fps {self.fps:g}, ego_speed "
+                                     f"{self.ego_speed:g} m/s, frames {self.frames})")
