@@ -38,5 +38,6 @@ export ASAN_OPTIONS="detect_leaks=0:abort_on_error=1:allow_user_segv_handler=1"
 export PYTHONMALLOC=malloc
 PYTHONPATH="$PKG" $PYTHON -c "import holoscene, os; assert os.path.dirname(holoscene.__file__).startswith('$ROOT/$PKG'), holoscene.__file__"
 # test_consumer and test_packaging build an uninstrumented consumer project / a wheel: packaging, not memory.
-PYTHONPATH="$PKG" $PYTHON -m pytest -q -p no:cacheprovider ${PYTEST_ARGS:-tests/python \
-  --ignore=tests/python/test_consumer.py --ignore=tests/python/test_packaging.py}
+DEFAULT_ARGS="tests/python --ignore=tests/python/test_consumer.py --ignore=tests/python/test_packaging.py"
+# shellcheck disable=SC2086
+PYTHONPATH="$PKG" $PYTHON -m pytest -q -p no:cacheprovider ${PYTEST_ARGS:-$DEFAULT_ARGS}
