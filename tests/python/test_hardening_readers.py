@@ -217,3 +217,17 @@ def test_png_chunk_longer_than_the_file(tmp_path):
     p.write_bytes(_png(4, 4)[:33] + b"\xff\xff=\x00IDAT" + b"\0" * 16)
     with pytest.raises(OSError, match="chunk b'IDAT' at byte 33 claims 4294917376 bytes"):
         read_disparity(p)
+
+
+def test_octomap_truncated_anywhere_in_the_data_is_oserror(tmp_path):
+    from holoscene.grid import OctoMap3D
+
+    m = OctoMap3D(0.1)  # found under ASan: a truncated file could load when uninitialised bytes looked valid
+    m.insert_cloud(np.random.default_rng(5).uniform(-2, 2, (200, 3)), np.zeros(3))
+    m.write(tmp_path / "ok.bt")
+    data = (tmp_path / "ok.bt").read_bytes()
+    start = data.index(b"data\n") + 5
+    for cut in range(start + 1, len(data), max(1, (len(data) - start) // 40)):
+        (tmp_path / "cut.bt").write_bytes(data[:cut])
+        with pytest.raises(OSError, match="truncated or corrupt"):
+            OctoMap3D.load(tmp_path / "cut.bt")

@@ -147,7 +147,9 @@ void OctoMap3D::read(const std::string& path) {
   auto tree = std::make_unique<octomap::OcTree>(0.1);
   std::ifstream in(path, std::ios::binary);
   StderrCapture octomap_output;
-  if (!tree->readBinary(in) || in.bad())
+  // fail(), not only bad(): a read past the end of a truncated file sets failbit, and OctoMap then went on
+  // with uninitialised child bytes (found under ASan, whose heap fill made such a file load "fine")
+  if (!tree->readBinary(in) || in.fail())
     throw std::runtime_error("failed to read binary OctoMap file '" + path + "' (truncated or corrupt)" +
                              octomap_output.said());
   // A .bt file stores the tree only (no sensor model): this map's model applies to the loaded tree.

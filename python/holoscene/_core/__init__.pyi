@@ -35,7 +35,7 @@ def set_memory_limit(bytes: typing.SupportsInt | typing.SupportsIndex) -> None:
     """
 def set_num_threads(n: typing.SupportsInt | typing.SupportsIndex) -> None:
     """
-    Set the thread count of holoscene's C++ kernels (n <= 0: all cores).
+    Set the thread count of holoscene's C++ kernels (0: all cores; n in [0, 1024]).
     """
 def version() -> str:
     """
