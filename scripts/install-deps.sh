@@ -8,7 +8,7 @@ APT_PACKAGES=(
 )
 PIP_PACKAGES=(
   "pybind11>=2.12" "scikit-build-core>=0.10" numpy opencv-python-headless
-  tqdm pytest scikit-image pyoctomap small_gicp pyyaml build networkx pybind11-stubgen onnx hypothesis atheris
+  tqdm pytest scikit-image pyoctomap small_gicp pyyaml build networkx pybind11-stubgen onnx hypothesis
 )
 
 SUDO=""
@@ -56,4 +56,10 @@ then
   "$PY" -m pip install -q "${PIP_PACKAGES[@]}"
 else
   echo "[install-deps] Python packages already installed"
+fi
+
+# atheris (fuzz harnesses, `make fuzz`, the fuzz smoke test) ships binary wheels for few platforms (Linux x86-64);
+# elsewhere it needs clang to build, so a failure here skips the fuzz smoke test instead of stopping.
+if ! "$PY" -c "import atheris" >/dev/null 2>&1; then
+  "$PY" -m pip install -q atheris || echo "[install-deps] atheris not installed: fuzz smoke test will be skipped"
 fi
