@@ -70,3 +70,17 @@ bench-aarch64: test-cpp-aarch64
 	cmake -S benchmarks/cpp -B build/aarch64-bench $(AARCH64_CMAKE)
 	cmake --build build/aarch64-bench
 	$(PYTHON) benchmarks/aarch64_kernels.py --build build/aarch64-bench
+
+# ---- hardening (docs/robustness.md): coverage-guided fuzzing, sanitizers, soak ----
+FUZZ_SECONDS ?= 60
+.PHONY: fuzz test-sanitize soak
+
+fuzz: dev
+	$(PYTHON) fuzz/run.py --seconds $(FUZZ_SECONDS)
+
+# ASan + UBSan build (build/asan) of the core, the extension and the gtests; gtest + pytest run under it.
+test-sanitize: deps
+	bash scripts/test-sanitize.sh
+
+soak: dev
+	$(PYTHON) benchmarks/soak.py

@@ -9,7 +9,7 @@ APT_PACKAGES=(
 )
 PIP_PACKAGES=(
   "pybind11>=2.12" "scikit-build-core>=0.10" numpy opencv-python-headless
-  tqdm pytest scikit-image pyoctomap small_gicp pyyaml build networkx pybind11-stubgen onnx
+  tqdm pytest scikit-image pyoctomap small_gicp pyyaml build networkx pybind11-stubgen onnx hypothesis
   rosbags spark-dsg evo
   pgmpy  # test peer of the context model's Chow-Liu tree
   scipy motmetrics filterpy rich
@@ -70,3 +70,9 @@ for pkg in norfair==2.3.0 trackeval==1.3.0; do
     "$PY" -m pip install -q --no-deps "$pkg"
   fi
 done
+
+# atheris (fuzz harnesses, `make fuzz`, the fuzz smoke test) ships binary wheels for few platforms (Linux x86-64);
+# elsewhere it needs clang to build, so a failure here skips the fuzz smoke test instead of stopping.
+if ! "$PY" -c "import atheris" >/dev/null 2>&1; then
+  "$PY" -m pip install -q atheris || echo "[install-deps] atheris not installed: fuzz smoke test will be skipped"
+fi

@@ -36,7 +36,6 @@ __all__ = [
 #: Largest disparity a KITTI 16-bit PNG can hold (65535 / 256).
 KITTI_MAX_DISPARITY = 65535.0 / 256.0
 
-_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 _PFM_HEADER = re.compile(rb"\A(P[fF])\s+(\d+)\s+(\d+)\s+(\S+)\s")
 
 
@@ -109,8 +108,8 @@ def read_pfm(path: str | os.PathLike) -> np.ndarray:
         )
     dtype = np.dtype("<f4") if scale < 0 else np.dtype(">f4")
     img = np.frombuffer(payload, dtype=dtype).reshape(height, width)[::-1]
-    out = np.ascontiguousarray(img, dtype=np.float32)
-    out[~np.isfinite(out)] = np.nan
+    out = np.array(img, dtype=np.float32)  # a copy: a one-row view of the (read-only) file bytes needs no
+    out[~np.isfinite(out)] = np.nan        # conversion, and ascontiguousarray then returned the view itself
     return out
 
 
@@ -130,11 +129,21 @@ def read_kitti_png(path: str | os.PathLike) -> np.ndarray:
     import cv2
 
     data = _read_bytes(path)
-    if not data.startswith(_PNG_SIGNATURE):
-        raise OSError(f"{str(path)!r} is not a PNG file")
-    if b"IEND" not in data[-64:]:
-        raise OSError(f"{str(path)!r}: PNG has no IEND chunk (torn file)")
-    img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+    from .images import check_png
+
+    w, h = check_png(data, repr(str(path)))  # chunk structure first: OpenCV choked on bogus chunk lengths
+    need = w * h * (2 + 4 + 1)  # uint16 image + float32 disparity + mask, before OpenCV allocates them
+    from .. import get_memory_limit
+
+    if need > get_memory_limit():
+        raise ValueError(f"{str(path)!r}: PNG header claims {w} x {h} pixels, which would need {need} bytes, "
+                         f"over the memory limit of {get_memory_limit()} bytes (holoscene.set_memory_limit)")
+    try:
+        img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+    except cv2.error as exc:  # a header claiming more pixels than OpenCV allows, and other decoder errors
+        from .images import _cv_message
+
+        raise OSError(f"{str(path)!r}: cannot decode PNG: {_cv_message(exc)}") from None
     if img is None:
         raise OSError(f"{str(path)!r}: cannot decode PNG (corrupt file)")
     if img.dtype != np.uint16:
