@@ -39,7 +39,7 @@ inline std::string dtype_str(const py::array& a) { return py::str(a.dtype()).cas
 /// Throws ValueError unless `a` has dtype T.
 template <class T>
 void require_dtype(const py::array& a, const char* name) {
-  if (!a.dtype().is(py::dtype::of<T>()))
+  if (!a.dtype().equal(py::dtype::of<T>()))  // equal, not identical: numpy may hold equal dtypes apart
     throw py::value_error(std::string(name) + " must have dtype " + py::str(py::dtype::of<T>()).cast<std::string>() +
                           ", got " + dtype_str(a));
 }

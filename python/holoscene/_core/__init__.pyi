@@ -8,7 +8,10 @@ from . import grid
 from . import registration
 from . import sim
 from . import detect
-__all__: list[str] = ['detect', 'get_num_threads', 'grid', 'hardware_threads', 'memory_limit', 'parse_bytes', 'probe_dependencies', 'registration', 'set_memory_limit', 'set_num_threads', 'sim', 'stereo', 'version']
+from . import context
+from . import cloud
+from . import rgbd
+__all__: list[str] = ['cloud', 'context', 'detect', 'get_num_threads', 'grid', 'hardware_threads', 'memory_limit', 'parse_bytes', 'probe_dependencies', 'registration', 'rgbd', 'set_memory_limit', 'set_num_threads', 'sim', 'stereo', 'version']
 def get_num_threads() -> int:
     """
     Thread count of holoscene's C++ kernels.
