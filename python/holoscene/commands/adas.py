@@ -1,0 +1,49 @@
+"""``holoscene adas SEQ_DIR --out OUT``: the ADAS pipeline on a street sequence (stereo, laser, fusion, detection,
+context re-weighting, free-space feedback); per-frame grids, detections and overlays, and summary.json."""
+from __future__ import annotations
+
+from ._options import ConfigOptions
+
+
+def register(sub) -> None:
+    from ..pipelines.adas import AdasConfig
+
+    p = sub.add_parser("adas", help="ADAS pipeline on a street sequence (grids, detections, context, timing)",
+                       description="Per frame: SGM -> ground -> stixels -> stereo grid; laser ICP -> laser grid; "
+                                   "fused grid (eq. 3.3); pedestrian (HOG) and vehicle (BoW) detection on the "
+                                   "stereo hypotheses plus the simulated detector's scene regions; context "
+                                   "re-weighting; detections standing in free fused cells are suppressed. Writes "
+                                   "OUT/frames/NNNNNN{.json,_grid.png,_overlay.png}, OUT/summary.json (per-stage "
+                                   "timing, metrics against the simulator's GT) and OUT/adas_config.yaml.")
+    p.add_argument("seq_dir", metavar="SEQ_DIR", help="street sequence directory (`holoscene sim street` layout)")
+    p.add_argument("--out", required=True, help="output directory (created if missing)")
+    opts = ConfigOptions(p, AdasConfig, "adas")
+    opts.add("--max-frames", "max_frames", "process at most this many frames", default_text="all")
+    opts.add("--max-disparity", "sgm.max_disparity", "SGM: one past the largest disparity searched")
+    opts.add("--resolution", "resolution", "grid cell size in metres")
+    opts.add("--context-model", "context_model", "context model JSON", default_text="the shipped model",
+             metavar="MODEL.json")
+    opts.add("--vehicle-model", "vehicle_model", "vehicle classifier model", default_text="the shipped model",
+             metavar="MODEL.yml")
+    opts.add("--suppression", "suppression", "factor on the score of a detection standing in free space")
+    opts.add("--seed", "seed", "seed of the context NBP and the simulated region detector")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run, options=opts)
+
+
+def run(args) -> int:
+    from ..pipelines.adas import run_adas
+
+    cfg = args.options.config(args)
+    s = run_adas(args.seq_dir, args.out, cfg, progress=not args.no_progress)
+    print(f"adas: {s['frames']} frames, {s['detections']} detections ({s['suppressed']} suppressed in free space), "
+          f"{s['ms_per_frame']:.1f} ms per frame -> {args.out}/summary.json")
+    top = sorted(s["timing"].items(), key=lambda kv: -kv[1]["ms_per_frame"])[:4]
+    print("  slowest stages: " + ", ".join(f"{k} {v['ms_per_frame']:.1f} ms ({100 * v['share']:.0f} %)" for k, v in top))
+    m = s["metrics"]
+    if "grid" in m:
+        print(f"  fused grid vs GT: agreement {m['grid']['agreement']}")
+    if m.get("detection", {}).get("mean_ap_raw") is not None:
+        d = m["detection"]
+        print(f"  mean AP raw {d['mean_ap_raw']:.3f} -> final {d['mean_ap_final']:.3f}")
+    return 0

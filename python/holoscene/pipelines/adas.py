@@ -1,0 +1,353 @@
+"""The ADAS pipeline (``holoscene adas SEQ_DIR --out OUT``) on a street sequence in the simulator's layout
+(KITTI-like ``image_2``/``image_3``/``calib.txt``, CARMEN ``laser.carmen.log``, ``times.txt``; ``labels/`` and
+``occupancy_gt.npz`` only for the scene regions and the evaluation).
+
+Per frame, in the vehicle frame (x forward, y left):
+
+1. SGM disparity of the left/right pair -> v-disparity ground line (:func:`~holoscene.stereo.estimate_ground`)
+   -> stixels and obstacle blobs (:mod:`holoscene.detect.stixels`) -> stereo occupancy grid from the
+   road/obstacle pixel labels (:func:`~holoscene.grid.stereo_grid`);
+2. the laser scan nearest in time -> ICP ego-motion (:class:`~holoscene.registration.LaserOdometry`) -> a
+   rolling, vehicle-centred laser grid (moved by the ICP increment, then the scan inserted);
+3. fused grid (:func:`~holoscene.grid.fuse`, eq. 3.3: stereo trusted only within its range and field of view);
+4. pedestrians: HOG searched around the stereo pedestrian hypotheses; vehicles: the shipped bag-of-words
+   classifier on the stereo vehicle hypotheses; scene regions (sky, road, sidewalk, tree, building): the
+   simulated detector (:class:`~holoscene.sim.detector.SimulatedDetector`) on the frame's labels, as
+   ``holoscene eval context`` uses it;
+5. context re-weighting by the learned tree model (:class:`~holoscene.context.ContextModel`; default: the
+   model shipped in ``holoscene/context/models/street_context.json``);
+6. feedback of the fused grid: an object detection (pedestrian, vehicle) whose ground contact point (bottom
+   centre of its box, put on the road by the ground line) falls in a *free* fused cell (observed, occupancy
+   probability below ``free_threshold``, also for every neighbour within ``free_radius`` cells) has its
+   re-weighted score multiplied by ``suppression`` (kept, flagged ``suppressed``: it stands in free space).
+
+Outputs in ``OUT``: ``frames/NNNNNN_grid.png`` (fused grid: white free, black occupied, grey unknown,
+vehicle at the left edge's centre, x to the right), ``frames/NNNNNN.json`` (detections with ``score_raw``,
+``score_context``, ``score`` (final) and ``suppressed``), ``frames/NNNNNN_overlay.png``, ``summary.json``
+(per-stage timing in ms per frame and share of the total, the evaluation against the simulator's ground
+truth when present) and ``adas_config.yaml`` (the config used).
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..config import Config, option
+from ..context.scenes import STREET_CLASS_MAP
+from ..detect.detection import Detection
+from ..detect.hog import HOGConfig
+from ..detect.stixels import ObstacleConfig, StixelConfig
+from ..grid import FusionConfig, SensorModel, StereoGridConfig
+from ..registration import LaserOdometryConfig
+from ..sim.detector import DetectorConfig
+from ..stereo import SGMConfig
+
+__all__ = ["AdasConfig", "run_adas", "DEFAULT_CONTEXT_MODEL", "STAGES", "OBJECT_CLASSES", "REGION_CLASSES"]
+
+#: the context model shipped with the package (see docs/adas.md for the command and seed that made it)
+DEFAULT_CONTEXT_MODEL = Path(__file__).resolve().parent.parent / "context" / "models" / "street_context.json"
+
+STAGES = ("sgm", "ground", "stixels", "stereo_grid", "icp", "laser_grid", "fusion", "pedestrians", "vehicles",
+          "regions", "context", "feedback", "output")
+OBJECT_CLASSES = ("pedestrian", "vehicle")  #: found by the real detectors; these get the free-space feedback
+REGION_CLASSES = ("tree", "building", "road", "sidewalk", "sky")  #: from the simulated detector
+
+
+@dataclass
+class AdasConfig(Config):
+    """Settings of :func:`run_adas` (the CLI flags write into them)."""
+
+    max_frames: int | None = option(None, ge=1, doc="process at most this many frames")
+    sgm: SGMConfig = field(default_factory=lambda: SGMConfig(max_disparity=128))
+    label_tolerance: float = option(1.0, gt=0, doc="road/obstacle pixel labels: disparity tolerance (px) of the ground line")
+    stixel: StixelConfig = field(default_factory=StixelConfig)
+    obstacle: ObstacleConfig = field(default_factory=ObstacleConfig)
+    resolution: float = option(0.2, gt=0, doc="grid cell size (m)")
+    ahead: float = option(40.0, gt=0, doc="grid extent ahead of the vehicle (m)")
+    behind: float = option(10.0, ge=0, doc="grid extent behind the vehicle (m)")
+    side: float = option(20.0, gt=0, doc="grid extent to each side (m)")
+    stereo_max_range: float = option(40.0, gt=0, doc="usable stereo depth (m)")
+    stereo_grid: StereoGridConfig = field(default_factory=StereoGridConfig)
+    fusion: FusionConfig = field(default_factory=FusionConfig)
+    odometry: LaserOdometryConfig = field(default_factory=LaserOdometryConfig)
+    sensor_model: SensorModel = field(default_factory=SensorModel)
+    hog: HOGConfig = field(default_factory=HOGConfig)
+    hog_threshold: float | None = option(None, doc="HOG hit threshold around stereo hypotheses (null: the hog config's)")
+    vehicle_model: str | None = option(None, doc="vehicle classifier model (null: the shipped default)")
+    vehicle_threshold: float = option(0.5, ge=0, le=1, doc="vehicle classifier score threshold")
+    regions: bool = option(True, doc="scene regions from the simulated detector on labels/ (needs the labels)")
+    detector: DetectorConfig = field(default_factory=DetectorConfig)
+    context_model: str | None = option(None, doc="context model JSON (null: the shipped default)")
+    context: bool = option(True, doc="re-weight the detections by the context model")
+    free_threshold: float = option(0.3, gt=0, lt=0.5, doc="a fused cell below this occupancy probability is free")
+    free_radius: int = option(1, ge=0, doc="the contact cell and its neighbours within this many cells must be free")
+    suppression: float = option(0.2, ge=0, le=1, doc="factor on the score of a detection standing in free space")
+    seed: int = option(0, doc="seed of the context NBP (frame k uses seed + k) and the simulated detector")
+    iou: float = option(0.5, gt=0, le=1, doc="evaluation: IoU of a correct detection")
+
+
+# ---- reading the sequence ------------------------------------------------------------------------------
+def _need(path: Path, what: str) -> Path:
+    if not path.exists():
+        raise OSError(f"seq_dir: {what} {str(path)!r} does not exist (is this a `holoscene sim street` sequence?)")
+    return path
+
+
+def _calib(seq: Path) -> dict:
+    from ..io.kitti import read_stereo_calib
+
+    path = _need(seq / "calib.txt", "calibration file")
+    c = read_stereo_calib(path)
+    x_cam = 0.0
+    for line in path.read_text().splitlines():
+        if line.startswith("T_base_cam2:"):
+            x_cam = float(line.split()[4])  # x of the left camera in the vehicle frame
+    return {"focal": c.focal, "cx": c.cx, "cy": c.cy, "baseline": c.baseline, "x_cam": x_cam}
+
+
+def _frames(seq: Path, max_frames: int | None) -> list[str]:
+    left = _need(seq / "image_2", "left image folder")
+    _need(seq / "image_3", "right image folder")
+    names = sorted(p.stem for p in left.glob("*.png"))
+    if not names:
+        raise OSError(f"seq_dir: {str(left)!r} holds no PNG images")
+    for n in names:
+        _need(seq / "image_3" / f"{n}.png", "right image")
+    return names[:max_frames] if max_frames else names
+
+
+def _times(seq: Path, n: int) -> np.ndarray:
+    p = seq / "times.txt"
+    if not p.exists():
+        return np.arange(n, dtype=np.float64)
+    t = np.loadtxt(p, ndmin=1)
+    if len(t) < n:
+        raise ValueError(f"seq_dir: times.txt has {len(t)} timestamps for {n} frames")
+    return t[:n]
+
+
+# ---- per-frame helpers ---------------------------------------------------------------------------------
+def _labels(seq: Path, name: str) -> dict | None:
+    p = seq / "labels" / f"{name}.json"
+    return json.loads(p.read_text()) if p.exists() else None
+
+
+def _contact_free(det: Detection, ground, cal: dict, grid, free: np.ndarray, radius: int) -> bool:
+    """Is the ground contact point of ``det`` (bottom centre, on the ground line) in free fused cells?"""
+    if ground is None:
+        return False
+    u, v = 0.5 * (det.box[0] + det.box[2]), det.box[3] - 0.5
+    d = float(ground.expected_disparity(v)) + ground.doffs
+    if not d > 0:
+        return False
+    z = cal["focal"] * cal["baseline"] / d
+    x, y = cal["x_cam"] + z, -(u - cal["cx"]) * z / cal["focal"]  # a flat road (the grid is 2D): pitch ignored
+    ix, iy = (int(math.floor(c)) for c in grid.world_to_cell(np.array([[x, y]]))[0])
+    H, W = free.shape
+    y0, y1, x0, x1 = iy - radius, iy + radius + 1, ix - radius, ix + radius + 1
+    if y0 < 0 or x0 < 0 or y1 > H or x1 > W:
+        return False
+    return bool(free[y0:y1, x0:x1].all())
+
+
+def _grid_image(p: np.ndarray, observed: np.ndarray) -> np.ndarray:
+    """Grey image of a vehicle-frame grid: x (forward) to the right, y (left) up; unknown = 128."""
+    img = np.where(observed, 255.0 * (1.0 - p), 128.0).astype(np.uint8)
+    return np.ascontiguousarray(img[::-1])
+
+
+def _region_detections(lab: dict | None, det, size, frame: int) -> list[Detection]:
+    from ..pipelines.eval_context import IGNORE_SIDE_PX
+    from ..sim.detector import gt_boxes_from_labels
+
+    if lab is None:
+        return []
+    cats = [k for k, v in STREET_CLASS_MAP.items() if v in REGION_CLASSES]
+    gt = gt_boxes_from_labels(lab, categories=cats, min_size=IGNORE_SIDE_PX, regions=True)
+    out = det.detect(gt, size, frame_index=frame).detections
+    return [dataclasses.replace(d, category=STREET_CLASS_MAP.get(d.category, d.category), source="sim")
+            for d in out]
+
+
+def _progress(n: int, enabled: bool):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=n, desc="adas", unit="frame", file=sys.stderr, leave=False)
+
+
+# ---- the pipeline --------------------------------------------------------------------------------------
+def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: AdasConfig | None = None,
+             progress: bool = True) -> dict:
+    """Run the ADAS pipeline on ``seq_dir``, write its outputs into ``out_dir`` (created if missing) and return
+    the summary (also written to ``summary.json``)."""
+    import cv2
+
+    from ..context import ContextModel
+    from ..detect.hog import HOGPedestrianDetector, non_maximum_suppression
+    from ..detect.stixels import obstacles, stixels
+    from ..detect.vehicle import VehicleClassifier
+    from ..grid import OccupancyGrid, StereoCamera, fuse, stereo_grid
+    from ..io.atomic import atomic_write_bytes
+    from ..io.carmen import read_carmen
+    from ..io.images import read_image
+    from ..registration import LaserOdometry
+    from ..sim.detector import SimulatedDetector
+    from ..stereo import SGM, estimate_ground
+    from ..viz import draw_detections, save_image
+
+    if config is not None and not isinstance(config, AdasConfig):
+        raise ValueError(f"config must be an AdasConfig, got {type(config).__name__}")
+    cfg = (config or AdasConfig()).validate()
+    seq = Path(seq_dir)
+    if not seq.is_dir():
+        raise OSError(f"seq_dir: {str(seq)!r} is not a directory")
+    cal = _calib(seq)
+    names = _frames(seq, cfg.max_frames)
+    stamps = _times(seq, len(names))
+    log = read_carmen(_need(seq / "laser.carmen.log", "CARMEN laser log"))
+    if not log.scans:
+        raise ValueError(f"seq_dir: {seq / 'laser.carmen.log'} has no FLASER scans")
+    scan_t = np.array([s.timestamp for s in log.scans])
+    max_range = float(log.max_range or 80.0)
+    T_base_laser = log.T_base_laser()
+    ctx_path = Path(cfg.context_model) if cfg.context_model else DEFAULT_CONTEXT_MODEL
+    model = ContextModel.load(ctx_path) if cfg.context else None
+    first = read_image(seq / "image_2" / f"{names[0]}.png", "rgb")
+    H_img, W_img = first.shape[:2]
+    sgm_cfg = cfg.sgm if cfg.sgm.max_disparity <= W_img else cfg.sgm.updated({"max_disparity": W_img // 2})
+    sgm = SGM.from_config(sgm_cfg)
+    hog = HOGPedestrianDetector(cfg.hog)
+    clf = VehicleClassifier.default() if cfg.vehicle_model is None else VehicleClassifier.load(cfg.vehicle_model)
+    sim_det = SimulatedDetector(cfg.detector.updated({"seed": cfg.detector.seed + cfg.seed}))
+    odo = LaserOdometry(cfg.odometry.updated({"max_range": max_range}))
+    laser = OccupancyGrid(cfg.resolution, cfg.ahead + cfg.behind, 2 * cfg.side, (-cfg.behind, -cfg.side),
+                          model=cfg.sensor_model)
+    fusion_cfg = cfg.fusion.updated({"stereo_max_range": min(cfg.fusion.stereo_max_range, cfg.stereo_max_range)})
+
+    out = Path(out_dir)
+    fdir = out / "frames"
+    fdir.mkdir(parents=True, exist_ok=True)
+    cfg.dump(out / "adas_config.yaml")
+    times = {s: 0.0 for s in STAGES}
+    T_prev_base = None
+    per_frame, eval_frames = [], []
+    bar = _progress(len(names), progress)
+    for k, name in enumerate(names):
+        clock = time.perf_counter()
+
+        def lap(stage: str) -> None:
+            nonlocal clock
+            now = time.perf_counter()
+            times[stage] += now - clock
+            clock = now
+
+        left = read_image(seq / "image_2" / f"{name}.png", "rgb")
+        right = read_image(seq / "image_3" / f"{name}.png", "rgb")
+        if left.shape != right.shape or left.shape[:2] != (H_img, W_img):
+            raise ValueError(f"seq_dir: frame {name}: left {left.shape} and right {right.shape} images must "
+                             f"have the first frame's size {(H_img, W_img)}")
+        lab = _labels(seq, name)
+        clock = time.perf_counter()  # reading the images is not a stage
+        disp = sgm.compute(np.ascontiguousarray(cv2.cvtColor(left, cv2.COLOR_RGB2GRAY)),
+                           np.ascontiguousarray(cv2.cvtColor(right, cv2.COLOR_RGB2GRAY)))
+        lap("sgm")
+        try:
+            ground = estimate_ground(disp, cal["focal"], cal["baseline"], cal["cy"])
+        except ValueError:
+            ground = None  # no road visible: this frame's grid is the laser's alone, no stereo hypotheses
+        lap("ground")
+        hyp_ped = hyp_veh = np.zeros((0, 4))
+        if ground is not None:
+            try:
+                blobs = obstacles(stixels(disp, ground, cal["focal"], cal["baseline"], cal["cy"], cfg.stixel,
+                                          cx=cal["cx"]), cfg.obstacle)
+                hyp_ped, hyp_veh = blobs.hypotheses("pedestrian"), blobs.hypotheses("vehicle")
+            except ValueError:
+                pass  # the ground line does not fit the stixel model here: no hypotheses this frame
+        lap("stixels")
+        camera = StereoCamera(focal=cal["focal"], baseline=cal["baseline"], cx=cal["cx"], cy=cal["cy"],
+                              height=float(ground.height) if ground is not None and ground.height else 1.3,
+                              pitch=float(ground.pitch or 0.0) if ground is not None else 0.0,
+                              max_range=cfg.stereo_max_range, image_width=W_img, x_offset=cal["x_cam"])
+        if ground is not None:
+            sgrid = stereo_grid(disp, ground.label_pixels(disp, cfg.label_tolerance), camera, like=laser,
+                                config=cfg.stereo_grid)
+        else:
+            sgrid = laser.like(SensorModel())
+        lap("stereo_grid")
+        scan = log.scans[int(np.argmin(np.abs(scan_t - stamps[k])))]
+        odo.update(scan.ranges, scan.angles, odom=scan.laser_pose, timestamp=scan.timestamp)
+        T_base = odo.poses[-1] @ np.linalg.inv(T_base_laser)
+        lap("icp")
+        if T_prev_base is not None:
+            laser.move(np.linalg.inv(T_base) @ T_prev_base)
+        laser.insert_scan(scan.ranges, scan.angles, T_base_laser, max_range)
+        T_prev_base = T_base
+        lap("laser_grid")
+        fused = fuse(laser, sgrid, camera, fusion_cfg)
+        p_fused, obs_fused = fused.probabilities(), fused.observed_mask()
+        lap("fusion")
+        peds = hog.detect_around(left, hyp_ped, hit_threshold=cfg.hog_threshold) if len(hyp_ped) else []
+        lap("pedestrians")
+        vehs = clf.verify(left, hyp_veh, cfg.vehicle_threshold) if len(hyp_veh) else []
+        if vehs:
+            keep = non_maximum_suppression(np.array([d.box for d in vehs]), np.array([d.score for d in vehs]), 0.5)
+            vehs = [vehs[i] for i in keep]
+        lap("vehicles")
+        regions = _region_detections(lab, sim_det, (W_img, H_img), int(lab.get("frame", k)) if lab else k) \
+            if cfg.regions else []
+        lap("regions")
+        raw = list(peds) + list(vehs) + regions
+        ctx = model.infer(raw, (W_img, H_img), seed=cfg.seed + k).detections if (model and raw) else raw
+        lap("context")
+        free = obs_fused & (p_fused < cfg.free_threshold)
+        records, final = [], []
+        for d_raw, d_ctx in zip(raw, ctx):
+            sup = d_raw.category in OBJECT_CLASSES and _contact_free(d_raw, ground, cal, fused, free, cfg.free_radius)
+            score = d_ctx.score * (cfg.suppression if sup else 1.0)
+            final.append(dataclasses.replace(d_ctx, score=score))
+            rec = d_raw.to_dict()
+            rec.update(score_raw=d_raw.score, score_context=d_ctx.score, score=score, suppressed=bool(sup))
+            records.append(rec)
+        lap("feedback")
+        atomic_write_bytes(fdir / f"{name}.json", (json.dumps(records, indent=1) + "\n").encode())
+        save_image(fdir / f"{name}_grid.png", _grid_image(p_fused, obs_fused))
+        save_image(fdir / f"{name}_overlay.png",
+                   draw_detections(left, [d for d in final if d.category in OBJECT_CLASSES]))
+        lap("output")
+        per_frame.append({"frame": name, "detections": len(raw), "suppressed": int(sum(r["suppressed"] for r in records)),
+                          "ground": ground is not None, "pedestrian_hypotheses": int(len(hyp_ped)),
+                          "vehicle_hypotheses": int(len(hyp_veh))})
+        eval_frames.append({"raw": raw, "final": final, "labels": lab, "p": p_fused, "observed": obs_fused,
+                            "res": fused.resolution, "origin": fused.origin})
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    n = len(names)
+    total = sum(times.values())
+    summary = {
+        "sequence": str(seq), "frames": n, "image_size": [W_img, H_img], "max_disparity": sgm_cfg.max_disparity,
+        "timing": {s: {"ms_per_frame": round(1000.0 * t / n, 3), "share": round(t / total, 4) if total else 0.0}
+                   for s, t in times.items()},
+        "ms_per_frame": round(1000.0 * total / n, 3),
+        "detections": int(sum(f["detections"] for f in per_frame)),
+        "suppressed": int(sum(f["suppressed"] for f in per_frame)),
+        "per_frame": per_frame,
+        "context_model": str(ctx_path) if cfg.context else None,
+    }
+    from .adas_eval import evaluate_adas
+
+    summary["metrics"] = evaluate_adas(seq, eval_frames, cfg.iou, cfg.free_threshold)
+    atomic_write_bytes(out / "summary.json", (json.dumps(summary, indent=1) + "\n").encode())
+    return summary
