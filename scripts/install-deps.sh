@@ -11,6 +11,7 @@ PIP_PACKAGES=(
   tqdm pytest scikit-image pyoctomap small_gicp pyyaml build networkx pybind11-stubgen onnx
   rosbags spark-dsg evo
   pgmpy  # test peer of the context model's Chow-Liu tree
+  "dask[distributed]"  # holoscene batch (extra "batch")
 )
 
 SUDO=""

@@ -1,0 +1,192 @@
+"""Batch runs of the ADAS pipeline over many sequences on Dask (``holoscene batch adas SEQ_DIRS... --out OUT``).
+
+Every sequence is one task (:func:`run_one`) that runs :func:`~holoscene.pipelines.adas.run_adas` into
+``OUT/<sequence name>/`` (names made unique by a ``-2``, ``-3`` ... suffix when two sequences share one). The
+tasks run on a ``dask.distributed`` cluster: a ``LocalCluster`` of ``workers`` single-threaded worker processes
+by default, or the existing cluster behind ``scheduler`` (an address such as ``tcp://127.0.0.1:8786``; its
+workers must be able to import holoscene and read/write the paths given). With ``serial=True`` the same tasks
+run in this process one after the other (the reference the batch results must equal, and the overhead
+baseline).
+
+A failing sequence does not stop the others: its row has ``status`` ``failed`` and the error (exception type
+and message; a worker that died is reported too). The rows of all sequences (input order) go to
+``OUT/batch.csv`` and ``OUT/batch.html`` (one table: status, frames, ms per frame, per-stage ms per frame,
+detections, suppressed, fused-grid agreement, mean AP raw / final, error), ``OUT/batch.json`` (rows + wall
+time), and the config used to ``OUT/batch_config.yaml``. Each task's outputs are the serial run's, byte for
+byte, except the timings in ``summary.json``.
+"""
+from __future__ import annotations
+
+import csv
+import html
+import io
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from .adas import STAGES, AdasConfig
+
+__all__ = ["BatchResult", "run_batch_adas", "run_one", "output_names", "COLUMNS"]
+
+COLUMNS = (["sequence", "status", "frames", "ms_per_frame"] + [f"ms_{s}" for s in STAGES]
+           + ["detections", "suppressed", "grid_agreement", "mean_ap_raw", "mean_ap_final", "out", "error"])
+
+
+@dataclass
+class BatchResult:
+    rows: list[dict]  #: one per sequence, input order (keys: :data:`COLUMNS`)
+    wall_s: float  #: wall time of all tasks (cluster start excluded)
+    paths: dict[str, Path]
+
+    @property
+    def failed(self) -> list[dict]:
+        return [r for r in self.rows if r["status"] != "ok"]
+
+
+def output_names(seq_dirs: list[str]) -> list[str]:
+    """Output folder per sequence: its directory name, made unique by -2, -3 ... in input order."""
+    seen: dict[str, int] = {}
+    out = []
+    for s in seq_dirs:
+        base = Path(os.fspath(s)).resolve().name or "sequence"
+        seen[base] = seen.get(base, 0) + 1
+        out.append(base if seen[base] == 1 else f"{base}-{seen[base]}")
+    return out
+
+
+def _row(seq: str, out: Path, summary: dict | None, error: str | None) -> dict:
+    row = {c: "" for c in COLUMNS}
+    row.update(sequence=str(seq), out=str(out), status="ok" if error is None else "failed", error=error or "")
+    if summary is not None:
+        m = summary.get("metrics", {})
+        row.update(frames=summary["frames"], ms_per_frame=summary["ms_per_frame"], detections=summary["detections"],
+                   suppressed=summary["suppressed"],
+                   grid_agreement=m.get("grid", {}).get("agreement", ""),
+                   mean_ap_raw=m.get("detection", {}).get("mean_ap_raw", ""),
+                   mean_ap_final=m.get("detection", {}).get("mean_ap_final", ""))
+        for s in STAGES:
+            row[f"ms_{s}"] = summary["timing"][s]["ms_per_frame"]
+    return row
+
+
+def run_one(seq_dir: str, out_dir: str, config: AdasConfig) -> dict:
+    """One task: the ADAS pipeline on ``seq_dir`` into ``out_dir``; any error becomes a failed row."""
+    from .adas import run_adas
+
+    try:
+        summary = run_adas(seq_dir, out_dir, config, progress=False)
+    except Exception as exc:  # noqa: BLE001  (a batch reports every failure and goes on)
+        return _row(seq_dir, Path(out_dir), None, f"{type(exc).__name__}: {exc}")
+    return _row(seq_dir, Path(out_dir), summary, None)
+
+
+def _client(scheduler: str | None, workers: int | None):
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise OSError("scheduler: the batch command needs dask.distributed: pip install 'holoscene[batch]' "
+                      "(or pip install 'dask[distributed]')") from None
+    import logging
+
+    if scheduler is not None:
+        try:
+            return Client(scheduler, timeout="20s"), None
+        except (OSError, TimeoutError) as exc:
+            raise OSError(f"scheduler: cannot connect to the Dask scheduler at {scheduler!r}: {exc}") from None
+    cluster = LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True, dashboard_address=None,
+                           silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def _progress(n: int, enabled: bool):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=n, desc="batch adas", unit="seq", file=sys.stderr, leave=False)
+
+
+def _write_tables(out: Path, rows: list[dict], wall_s: float, workers: str) -> dict[str, Path]:
+    from ..io.atomic import atomic_write_bytes
+
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
+    w.writeheader()
+    w.writerows(rows)
+    paths = {"csv": out / "batch.csv", "html": out / "batch.html", "json": out / "batch.json"}
+    atomic_write_bytes(paths["csv"], buf.getvalue().encode())
+    ok = sum(r["status"] == "ok" for r in rows)
+    head = "".join(f"<th>{html.escape(c)}</th>" for c in COLUMNS)
+    body = "".join("<tr class='{}'>".format(html.escape(r["status"]))
+                   + "".join(f"<td>{html.escape(str(r[c]))}</td>" for c in COLUMNS) + "</tr>\n" for r in rows)
+    page = ("<!DOCTYPE html><html><head><meta charset='utf-8'><title>holoscene batch adas</title><style>"
+            "body{font-family:sans-serif;margin:1em}table{border-collapse:collapse;font-size:13px}"
+            "td,th{border:1px solid #bbb;padding:3px 6px;text-align:right}td:first-child{text-align:left}"
+            "tr.failed{background:#fdd}th{background:#eee}</style></head><body>"
+            f"<h1>holoscene batch adas</h1><p>{ok} of {len(rows)} sequences ok, wall time {wall_s:.1f} s, "
+            f"{html.escape(workers)}.</p><table><tr>{head}</tr>\n{body}</table></body></html>\n")
+    atomic_write_bytes(paths["html"], page.encode())
+    atomic_write_bytes(paths["json"], (json.dumps({"rows": rows, "wall_s": round(wall_s, 3), "workers": workers},
+                                                  indent=1) + "\n").encode())
+    return paths
+
+
+def run_batch_adas(seq_dirs, out_dir: str | os.PathLike, config: AdasConfig | None = None, *,
+                   scheduler: str | None = None, workers: int | None = None, serial: bool = False,
+                   progress: bool = True) -> BatchResult:
+    """Run the ADAS pipeline on every sequence of ``seq_dirs`` (see the module docstring)."""
+    seqs = [os.fspath(s) for s in seq_dirs]
+    if not seqs:
+        raise ValueError("seq_dirs: give at least one sequence directory")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    if serial and scheduler is not None:
+        raise ValueError("scheduler: a serial run uses no scheduler")
+    if config is not None and not isinstance(config, AdasConfig):
+        raise ValueError(f"config must be an AdasConfig, got {type(config).__name__}")
+    cfg = (config or AdasConfig()).validate()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    cfg.dump(out / "batch_config.yaml")
+    outs = [str(out / n) for n in output_names(seqs)]
+    bar = _progress(len(seqs), progress)
+    rows: list[dict | None] = [None] * len(seqs)
+    if serial:
+        where = "serial (this process)"
+        t0 = time.perf_counter()
+        for i, (s, o) in enumerate(zip(seqs, outs)):
+            rows[i] = run_one(s, o, cfg)
+            if bar is not None:
+                bar.update(1)
+        wall = time.perf_counter() - t0
+    else:
+        client, cluster = _client(scheduler, workers)
+        try:
+            n_workers = len(client.scheduler_info().get("workers", {}))
+            where = f"Dask {'scheduler ' + scheduler if scheduler else 'LocalCluster'}, {n_workers} worker(s)"
+            from distributed import as_completed
+
+            t0 = time.perf_counter()
+            futures = {client.submit(run_one, s, o, cfg, key=f"adas-{i}-{Path(o).name}", pure=False): i
+                       for i, (s, o) in enumerate(zip(seqs, outs))}
+            for fut in as_completed(list(futures)):
+                i = futures[fut]
+                try:
+                    rows[i] = fut.result()
+                except Exception as exc:  # noqa: BLE001  (a worker died or the task could not run)
+                    rows[i] = _row(seqs[i], Path(outs[i]), None, f"{type(exc).__name__}: {exc}")
+                if bar is not None:
+                    bar.update(1)
+            wall = time.perf_counter() - t0
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    if bar is not None:
+        bar.close()
+    done = [r for r in rows if r is not None]
+    paths = _write_tables(out, done, wall, where)
+    return BatchResult(done, wall, paths)
