@@ -53,7 +53,7 @@ def _same_as_serial(out: Path, serial_out: Path, names=("street211", "street212"
             assert (a / f).read_bytes() == (b / f).read_bytes(), f
         sa, sb = (json.loads((d / "summary.json").read_text()) for d in (a, b))
         for s in (sa, sb):
-            s.pop("timing"), s.pop("ms_per_frame")
+            s.pop("timing"), s.pop("ms_per_frame"), s.pop("cpu_ms_per_frame")
         assert sa == sb
 
 

@@ -239,17 +239,19 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
     fdir.mkdir(parents=True, exist_ok=True)
     cfg.dump(out / "adas_config.yaml")
     times = {s: 0.0 for s in STAGES}
+    cpu = {s: 0.0 for s in STAGES}  # process CPU time (all threads) per stage
     T_prev_base = None
     per_frame, eval_frames = [], []
     bar = _progress(len(names), progress)
     for k, name in enumerate(names):
-        clock = time.perf_counter()
+        clock, cclock = time.perf_counter(), time.process_time()
 
         def lap(stage: str) -> None:
-            nonlocal clock
-            now = time.perf_counter()
+            nonlocal clock, cclock
+            now, cnow = time.perf_counter(), time.process_time()
             times[stage] += now - clock
-            clock = now
+            cpu[stage] += cnow - cclock
+            clock, cclock = now, cnow
 
         left = read_image(seq / "image_2" / f"{name}.png", "rgb")
         right = read_image(seq / "image_3" / f"{name}.png", "rgb")
@@ -257,7 +259,7 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
             raise ValueError(f"seq_dir: frame {name}: left {left.shape} and right {right.shape} images must "
                              f"have the first frame's size {(H_img, W_img)}")
         lab = _labels(seq, name)
-        clock = time.perf_counter()  # reading the images is not a stage
+        clock, cclock = time.perf_counter(), time.process_time()  # reading the images is not a stage
         disp = sgm.compute(np.ascontiguousarray(cv2.cvtColor(left, cv2.COLOR_RGB2GRAY)),
                            np.ascontiguousarray(cv2.cvtColor(right, cv2.COLOR_RGB2GRAY)))
         lap("sgm")
@@ -338,9 +340,10 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
     total = sum(times.values())
     summary = {
         "sequence": str(seq), "frames": n, "image_size": [W_img, H_img], "max_disparity": sgm_cfg.max_disparity,
-        "timing": {s: {"ms_per_frame": round(1000.0 * t / n, 3), "share": round(t / total, 4) if total else 0.0}
-                   for s, t in times.items()},
+        "timing": {s: {"ms_per_frame": round(1000.0 * t / n, 3), "share": round(t / total, 4) if total else 0.0,
+                       "cpu_ms_per_frame": round(1000.0 * cpu[s] / n, 3)} for s, t in times.items()},
         "ms_per_frame": round(1000.0 * total / n, 3),
+        "cpu_ms_per_frame": round(1000.0 * sum(cpu.values()) / n, 3),
         "detections": int(sum(f["detections"] for f in per_frame)),
         "suppressed": int(sum(f["suppressed"] for f in per_frame)),
         "per_frame": per_frame,

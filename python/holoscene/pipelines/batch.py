@@ -31,7 +31,7 @@ from .adas import STAGES, AdasConfig
 
 __all__ = ["BatchResult", "run_batch_adas", "run_one", "output_names", "COLUMNS"]
 
-COLUMNS = (["sequence", "status", "frames", "ms_per_frame"] + [f"ms_{s}" for s in STAGES]
+COLUMNS = (["sequence", "status", "frames", "ms_per_frame", "cpu_ms_per_frame"] + [f"ms_{s}" for s in STAGES]
            + ["detections", "suppressed", "grid_agreement", "mean_ap_raw", "mean_ap_final", "out", "error"])
 
 
@@ -62,7 +62,8 @@ def _row(seq: str, out: Path, summary: dict | None, error: str | None) -> dict:
     row.update(sequence=str(seq), out=str(out), status="ok" if error is None else "failed", error=error or "")
     if summary is not None:
         m = summary.get("metrics", {})
-        row.update(frames=summary["frames"], ms_per_frame=summary["ms_per_frame"], detections=summary["detections"],
+        row.update(frames=summary["frames"], ms_per_frame=summary["ms_per_frame"],
+                   cpu_ms_per_frame=summary["cpu_ms_per_frame"], detections=summary["detections"],
                    suppressed=summary["suppressed"],
                    grid_agreement=m.get("grid", {}).get("agreement", ""),
                    mean_ap_raw=m.get("detection", {}).get("mean_ap_raw", ""),
