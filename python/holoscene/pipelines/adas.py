@@ -76,6 +76,8 @@ class AdasConfig(Config):
     side: float = option(20.0, gt=0, doc="grid extent to each side (m)")
     stereo_max_range: float = option(40.0, gt=0, doc="usable stereo depth (m)")
     stereo_grid: StereoGridConfig = field(default_factory=StereoGridConfig)
+    stereo_grid_step: int = option(2, ge=1, doc="stereo grid from every n-th pixel of every n-th row (the map "
+                                               "decimated, intrinsics and disparities divided by n: same depths)")
     fusion: FusionConfig = field(default_factory=FusionConfig)
     odometry: LaserOdometryConfig = field(default_factory=LaserOdometryConfig)
     sensor_model: SensorModel = field(default_factory=SensorModel)
@@ -156,6 +158,22 @@ def _contact_free(det: Detection, ground, cal: dict, grid, free: np.ndarray, rad
     if y0 < 0 or x0 < 0 or y1 > H or x1 > W:
         return False
     return bool(free[y0:y1, x0:x1].all())
+
+
+def _decimated_stereo_grid(disp, labels, camera, like, config, step: int):
+    """:func:`~holoscene.grid.stereo_grid` on every ``step``-th pixel: pixel (v, u) of the decimated map is
+    (step v, step u) of the full one; with focal, cx, cy and the disparities divided by ``step`` every pixel keeps
+    its depth and ray (Z = f b / d), so the grid sees the same points, ``step``^2 times fewer of them."""
+    from ..grid import stereo_grid
+
+    if step == 1:
+        return stereo_grid(disp, labels, camera, like=like, config=config)
+    d = np.ascontiguousarray(disp[::step, ::step] / np.float32(step))
+    cam = camera.updated({"focal": camera.focal / step, "cx": camera.cx / step, "cy": camera.cy / step,
+                          "image_width": -(-camera.image_width // step) if camera.image_width else None})
+    cfg = config.updated({"min_disparity": config.min_disparity / step,
+                          "sigma_disparity": config.sigma_disparity / step})
+    return stereo_grid(d, np.ascontiguousarray(labels[::step, ::step]), cam, like=like, config=cfg)
 
 
 def _grid_image(p: np.ndarray, observed: np.ndarray) -> np.ndarray:
@@ -282,8 +300,8 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
                               pitch=float(ground.pitch or 0.0) if ground is not None else 0.0,
                               max_range=cfg.stereo_max_range, image_width=W_img, x_offset=cal["x_cam"])
         if ground is not None:
-            sgrid = stereo_grid(disp, ground.label_pixels(disp, cfg.label_tolerance), camera, like=laser,
-                                config=cfg.stereo_grid)
+            sgrid = _decimated_stereo_grid(disp, ground.label_pixels(disp, cfg.label_tolerance), camera, laser,
+                                           cfg.stereo_grid, cfg.stereo_grid_step)
         else:
             sgrid = laser.like(SensorModel())
         lap("stereo_grid")

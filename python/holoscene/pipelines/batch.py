@@ -29,7 +29,7 @@ from pathlib import Path
 
 from .adas import STAGES, AdasConfig
 
-__all__ = ["BatchResult", "run_batch_adas", "run_one", "output_names", "COLUMNS"]
+__all__ = ["BatchResult", "run_batch_adas", "run_one", "warm_worker", "output_names", "COLUMNS"]
 
 COLUMNS = (["sequence", "status", "frames", "ms_per_frame", "cpu_ms_per_frame"] + [f"ms_{s}" for s in STAGES]
            + ["detections", "suppressed", "grid_agreement", "mean_ap_raw", "mean_ap_final", "out", "error"])
@@ -82,6 +82,22 @@ def run_one(seq_dir: str, out_dir: str, config: AdasConfig) -> dict:
     except Exception as exc:  # noqa: BLE001  (a batch reports every failure and goes on)
         return _row(seq_dir, Path(out_dir), None, f"{type(exc).__name__}: {exc}")
     return _row(seq_dir, Path(out_dir), summary, None)
+
+
+def warm_worker(threads: int | None) -> int:
+    """Run once on every worker before the tasks: import the pipeline (a fresh worker process pays the imports
+    once, not inside the first task's time) and, on a LocalCluster of single-threaded workers, use one
+    holoscene / OpenCV thread per worker so that the processes do not oversubscribe the cores."""
+    import holoscene
+
+    from . import adas  # noqa: F401
+
+    if threads is not None:
+        import cv2
+
+        holoscene.set_num_threads(threads)
+        cv2.setNumThreads(threads)
+    return holoscene.get_num_threads()
 
 
 def _client(scheduler: str | None, workers: int | None):
@@ -166,6 +182,7 @@ def run_batch_adas(seq_dirs, out_dir: str | os.PathLike, config: AdasConfig | No
     else:
         client, cluster = _client(scheduler, workers)
         try:
+            client.run(warm_worker, None if scheduler else 1)
             n_workers = len(client.scheduler_info().get("workers", {}))
             where = f"Dask {'scheduler ' + scheduler if scheduler else 'LocalCluster'}, {n_workers} worker(s)"
             from distributed import as_completed
