@@ -6,10 +6,10 @@ the Dask runs against the serial loop in this process (same tasks, no Dask).
    disparities; wall ms per frame of each stage, its share, and process CPU ms per frame (all threads).
 2. Batch: 4 sequences (seeds 311-314, F2 frames each), serial loop / LocalCluster 1 worker / LocalCluster
    2 workers (single-threaded worker processes). Wall time of the tasks (cluster start-up excluded, given
-   separately), speed-up 1 -> 2 workers, overhead = Dask 1 worker / serial - 1, and the sum of the
+   separately; the workers are warmed up, i.e. have imported the pipeline, before), speed-up 1 -> 2 workers, overhead = Dask 1 worker / serial - 1, and the sum of the
    pipelines' own CPU time; every run's per-frame outputs are compared byte for byte with the serial run.
 
-Usage: PYTHONPATH=python python3 benchmarks/adas_batch.py [--frames 10] [--batch-frames 4] [--threads 2]
+Usage: PYTHONPATH=python python3 benchmarks/adas_batch.py [--frames 10] [--batch-frames 6] [--threads 2]
 """
 from __future__ import annotations
 
@@ -36,7 +36,7 @@ def _frames_equal(a: Path, b: Path) -> bool:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=10)
-    ap.add_argument("--batch-frames", type=int, default=4)
+    ap.add_argument("--batch-frames", type=int, default=6)
     ap.add_argument("--threads", type=int, default=2, help="holoscene threads in the stage run")
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="adas_bench_"))
@@ -60,7 +60,10 @@ def main() -> int:
         d = tmp / f"b{seed}"
         generate_street(d, StreetConfig(frames=args.batch_frames, seed=seed), progress=False)
         seqs.append(d)
+    import cv2
+
     holoscene.set_num_threads(1)  # the Dask workers are single-threaded processes: the serial loop is too
+    cv2.setNumThreads(1)
     cfg = AdasConfig()
     rows = []
     t0 = time.perf_counter()
