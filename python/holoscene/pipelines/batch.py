@@ -91,6 +91,9 @@ def warm_worker(threads: int | None) -> int:
     import holoscene
 
     from . import adas  # noqa: F401
+    from .. import context, detect, grid, registration, stereo, viz  # noqa: F401  (what run_adas imports)
+    from ..detect import hog, stixels, vehicle  # noqa: F401
+    from ..sim import detector  # noqa: F401
 
     if threads is not None:
         import cv2
