@@ -13,6 +13,7 @@ PIP_PACKAGES=(
   rosbags spark-dsg evo
   pgmpy  # test peer of the context model's Chow-Liu tree
   scipy motmetrics filterpy rich
+  "dask[distributed]"  # holoscene batch (extra "batch")
 )
 
 SUDO=""
