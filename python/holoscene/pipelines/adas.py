@@ -49,6 +49,8 @@ from ..grid import FusionConfig, SensorModel, StereoGridConfig
 from ..registration import LaserOdometryConfig
 from ..sim.detector import DetectorConfig
 from ..stereo import SGMConfig
+from ..track import LiftConfig, TrackerConfig
+from ..track.config import DEFAULT_ACCEL_NOISE, DEFAULT_CENTRE_OFFSET, DEFAULT_CLASS_GROUPS, DEFAULT_INIT_SPEED
 
 __all__ = ["AdasConfig", "run_adas", "DEFAULT_CONTEXT_MODEL", "STAGES", "OBJECT_CLASSES", "REGION_CLASSES"]
 
@@ -56,7 +58,7 @@ __all__ = ["AdasConfig", "run_adas", "DEFAULT_CONTEXT_MODEL", "STAGES", "OBJECT_
 DEFAULT_CONTEXT_MODEL = Path(__file__).resolve().parent.parent / "context" / "models" / "street_context.json"
 
 STAGES = ("sgm", "ground", "stixels", "stereo_grid", "icp", "laser_grid", "fusion", "pedestrians", "vehicles",
-          "regions", "context", "feedback", "output")
+          "regions", "context", "feedback", "lift", "track", "output")
 OBJECT_CLASSES = ("pedestrian", "vehicle")  #: found by the real detectors; these get the free-space feedback
 REGION_CLASSES = ("tree", "building", "road", "sidewalk", "sky")  #: from the simulated detector
 
@@ -94,6 +96,21 @@ class AdasConfig(Config):
     suppression: float = option(0.2, ge=0, le=1, doc="factor on the score of a detection standing in free space")
     seed: int = option(0, doc="seed of the context NBP (frame k uses seed + k) and the simulated detector")
     iou: float = option(0.5, gt=0, le=1, doc="evaluation: IoU of a correct detection")
+    track: bool = option(True, doc="track the pedestrians and vehicles (track ids, tracks/NNNNNN.json)")
+    tracker: TrackerConfig = field(default_factory=lambda: _adas_tracker_config())
+    lift: LiftConfig = field(default_factory=lambda: LiftConfig(
+        centre_offset={**DEFAULT_CENTRE_OFFSET, "vehicle": DEFAULT_CENTRE_OFFSET["car"]}))
+    track_support: bool = option(False, doc="fold the (causal) track support into the final score "
+                                            "(holoscene.track.fuse_support; off: the tracker only adds ids)")
+    track_support_weight: float = option(1.0, gt=0, doc="exponent of the support's odds in the fused score")
+
+
+def _adas_tracker_config() -> TrackerConfig:
+    """The street tracker's settings for the ADAS detectors' classes: their 'vehicle' moves like a car."""
+    return TrackerConfig(categories=list(OBJECT_CLASSES),
+                         class_groups={**DEFAULT_CLASS_GROUPS, "vehicle": "vehicle"},
+                         accel_noise={**DEFAULT_ACCEL_NOISE, "vehicle": DEFAULT_ACCEL_NOISE["car"]},
+                         init_speed={**DEFAULT_INIT_SPEED, "vehicle": DEFAULT_INIT_SPEED["car"]})
 
 
 # ---- reading the sequence ------------------------------------------------------------------------------
@@ -203,6 +220,13 @@ def _progress(n: int, enabled: bool):
     return tqdm(total=n, desc="adas", unit="frame", file=sys.stderr, leave=False)
 
 
+def _T_world_base(T_base: np.ndarray) -> np.ndarray:
+    """The 3x3 SE(2) vehicle pose of the laser ICP as the 4x4 pose the tracker's lifting takes (flat road)."""
+    T = np.eye(4)
+    T[:2, :2], T[:2, 3] = T_base[:2, :2], T_base[:2, 2]
+    return T
+
+
 # ---- the pipeline --------------------------------------------------------------------------------------
 def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: AdasConfig | None = None,
              progress: bool = True) -> dict:
@@ -221,7 +245,11 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
     from ..registration import LaserOdometry
     from ..sim.detector import SimulatedDetector
     from ..stereo import SGM, estimate_ground
+    from ..track import MultiObjectTracker, lift_detections, read_camera_geometry, track_support, write_tracks
+    from ..track.project import BoxPredictor
+    from ..track.support import fuse_support
     from ..viz import draw_detections, save_image
+    from .track_street import _coasting_boxes
 
     if config is not None and not isinstance(config, AdasConfig):
         raise ValueError(f"config must be an AdasConfig, got {type(config).__name__}")
@@ -256,6 +284,12 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
     fdir = out / "frames"
     fdir.mkdir(parents=True, exist_ok=True)
     cfg.dump(out / "adas_config.yaml")
+    tracker = MultiObjectTracker(cfg.tracker) if cfg.track else None
+    cam_geo = read_camera_geometry(seq) if cfg.track else None
+    tdir = out / "tracks"
+    if cfg.track:
+        tdir.mkdir(exist_ok=True)
+    track_ids: set[int] = set()
     times = {s: 0.0 for s in STAGES}
     cpu = {s: 0.0 for s in STAGES}  # process CPU time (all threads) per stage
     T_prev_base = None
@@ -340,10 +374,27 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
             rec.update(score_raw=d_raw.score, score_context=d_ctx.score, score=score, suppressed=bool(sup))
             records.append(rec)
         lap("feedback")
+        if tracker is not None:
+            T_wb = _T_world_base(T_base)
+            lifted = lift_detections(raw, cam_geo, T_wb, disp, cfg.lift)
+            lap("lift")
+            ft = tracker.update(lifted, float(stamps[k]), BoxPredictor(cam_geo, T_wb))
+            ft.tracks = _coasting_boxes(ft.tracks, cam_geo, T_wb)
+            support = track_support([ft], cfg.tracker.birth_hits, offline=False)[0]
+            for j, (u, rec) in enumerate(zip(ft.assignment.tolist(), records)):
+                rec["track_id"] = ft.uid_to_id.get(u) if u >= 0 else None
+                if cfg.track_support:
+                    rec["track_support"] = round(float(support[j]), 4)
+                    rec["score"] = fuse_support(rec["score"], support[j], cfg.track_support_weight)
+                    final[j] = dataclasses.replace(final[j], score=rec["score"])
+            track_ids.update(t.id for t in ft.tracks)
+            lap("track")
+            write_tracks(tdir / f"{name}.json", k, ft.timestamp, ft.tracks, "icp")
+        shown = [dataclasses.replace(d, tag_id=r.get("track_id")) for d, r in zip(final, records)
+                 if d.category in OBJECT_CLASSES]  # "#id" on the overlay: the detection's track
         atomic_write_bytes(fdir / f"{name}.json", (json.dumps(records, indent=1) + "\n").encode())
         save_image(fdir / f"{name}_grid.png", _grid_image(p_fused, obs_fused))
-        save_image(fdir / f"{name}_overlay.png",
-                   draw_detections(left, [d for d in final if d.category in OBJECT_CLASSES]))
+        save_image(fdir / f"{name}_overlay.png", draw_detections(left, shown))
         lap("output")
         per_frame.append({"frame": name, "detections": len(raw), "suppressed": int(sum(r["suppressed"] for r in records)),
                           "ground": ground is not None, "pedestrian_hypotheses": int(len(hyp_ped)),
@@ -366,6 +417,7 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
         "suppressed": int(sum(f["suppressed"] for f in per_frame)),
         "per_frame": per_frame,
         "context_model": str(ctx_path) if cfg.context else None,
+        "tracks": len(track_ids) if cfg.track else None,   # confirmed tracks over the sequence
     }
     from .adas_eval import evaluate_adas
 
