@@ -118,3 +118,85 @@ def test_cli_missing_files(seq, tmp_path, missing):
                         "--no-progress"], capture_output=True, text=True)
     assert r.returncode == 2
     assert "seq_dir" in r.stderr and missing in r.stderr
+
+
+# ---- tracking inside the pipeline ----------------------------------------------------------------------
+def _iou(a, b) -> float:
+    w = min(a[2], b[2]) - max(a[0], b[0])
+    h = min(a[3], b[3]) - max(a[1], b[1])
+    inter = max(w, 0.0) * max(h, 0.0)
+    return inter / ((a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter)
+
+
+_GT_CLASS = {"car": "vehicle", "van": "vehicle", "truck": "vehicle", "pedestrian": "pedestrian"}
+
+
+def test_track_ids_stable_for_gt_objects(seq, run):
+    """Detections matched (IoU >= 0.5) to the same simulator object carry one track id; the tracker confirms
+    after birth_hits frames, so the 4-frame sequence must show an id on >= 2 consecutive frames."""
+    out, s = run
+    ids_of_gt: dict = {}
+    for k in range(4):
+        recs = json.loads((out / "frames" / f"{k:06d}.json").read_text())
+        lab = json.loads((seq / "labels" / f"{k:06d}.json").read_text())
+        gts = [(o["id"], _GT_CLASS[o["class"]], o.get("box_visible") or o["box"]) for o in lab["objects"]
+               if o["class"] in _GT_CLASS]
+        frame_ids = []
+        for r in recs:
+            assert "track_id" in r
+            if r["category"] not in ("pedestrian", "vehicle"):
+                assert r["track_id"] is None  # regions are not tracked
+                continue
+            if r["track_id"] is None:
+                continue
+            frame_ids.append(r["track_id"])
+            best = max(gts, key=lambda g: _iou(r["box"], g[2]) if g[1] == r["category"] else -1.0, default=None)
+            if best is not None and best[1] == r["category"] and _iou(r["box"], best[2]) >= 0.5:
+                ids_of_gt.setdefault(best[0], []).append((k, r["track_id"]))
+        assert len(frame_ids) == len(set(frame_ids))  # one detection per track and frame
+    assert ids_of_gt, "no tracked detection matched a GT object"
+    assert s["tracks"] >= 1
+    for gid, seen in ids_of_gt.items():
+        assert len({tid for _, tid in seen}) == 1, f"GT object {gid} changed track id: {seen}"
+    frames = max((sorted(k for k, _ in seen) for seen in ids_of_gt.values()), key=len)
+    assert len(frames) >= 2 and all(b == a + 1 for a, b in zip(frames, frames[1:]))
+
+
+def test_tracks_json_matches_frame_records(run):
+    from holoscene.track import read_tracks
+
+    out, s = run
+    assert s["timing"]["track"]["ms_per_frame"] > 0 and s["timing"]["lift"]["ms_per_frame"] > 0
+    for k in range(4):
+        raw = json.loads((out / "tracks" / f"{k:06d}.json").read_text())
+        assert raw["format"] == "holoscene.tracks" and raw["version"] == 1 and raw["frame"] == k
+        assert raw["frame_id"] == "icp"
+        frame, _, tracks = read_tracks(out / "tracks" / f"{k:06d}.json")
+        assert frame == k
+        recs = json.loads((out / "frames" / f"{k:06d}.json").read_text())
+        by_det = {t.detection: t for t in tracks if t.detection >= 0}
+        for j, r in enumerate(recs):
+            if r["track_id"] is not None:
+                t = by_det[j]  # the track the detection updated is reported with its index
+                assert t.id == r["track_id"] and t.category == r["category"]
+                assert t.box == pytest.approx(r["box"], abs=0.01)
+                assert np.isfinite(t.position).all() and np.isfinite(t.velocity).all()
+                assert t.hits >= AdasConfig().tracker.birth_hits and t.misses == 0
+        for t in tracks:
+            assert t.detection < 0 or recs[t.detection]["track_id"] == t.id
+
+
+def test_track_support_fusion_and_switch_off(seq, tmp_path):
+    from holoscene.track.support import fuse_support
+
+    on = run_adas(seq, tmp_path / "on", AdasConfig(max_frames=3, track_support=True), progress=False)
+    recs = [r for k in range(3) for r in json.loads((tmp_path / "on" / "frames" / f"{k:06d}.json").read_text())]
+    assert on["detections"] == len(recs)
+    for r in recs:
+        base = r["score_context"] * (AdasConfig().suppression if r["suppressed"] else 1.0)
+        assert r["score"] == pytest.approx(fuse_support(base, r["track_support"]), abs=1e-4)  # support rounded
+        assert 0.0 <= r["track_support"] <= 1.0
+    assert any(r["track_support"] != 0.5 for r in recs)  # tracked detections get evidence either way
+    off = run_adas(seq, tmp_path / "off", AdasConfig(max_frames=1, track=False), progress=False)
+    assert off["tracks"] is None and not (tmp_path / "off" / "tracks").exists()
+    assert all("track_id" not in r for r in json.loads((tmp_path / "off" / "frames" / "000000.json").read_text()))
