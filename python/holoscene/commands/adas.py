@@ -1,5 +1,6 @@
 """``holoscene adas SEQ_DIR --out OUT``: the ADAS pipeline on a street sequence (stereo, laser, fusion, detection,
-context re-weighting, free-space feedback); per-frame grids, detections and overlays, and summary.json."""
+context re-weighting, free-space feedback, tracking); per-frame grids, detections with track ids, tracks and
+overlays, and summary.json."""
 from __future__ import annotations
 
 from ._options import ConfigOptions
@@ -12,8 +13,10 @@ def register(sub) -> None:
                        description="Per frame: SGM -> ground -> stixels -> stereo grid; laser ICP -> laser grid; "
                                    "fused grid (eq. 3.3); pedestrian (HOG) and vehicle (BoW) detection on the "
                                    "stereo hypotheses plus the simulated detector's scene regions; context "
-                                   "re-weighting; detections standing in free fused cells are suppressed. Writes "
-                                   "OUT/frames/NNNNNN{.json,_grid.png,_overlay.png}, OUT/summary.json (per-stage "
+                                   "re-weighting; detections standing in free fused cells are suppressed; pedestrians "
+                                   "and vehicles tracked in 3D (track_id per detection). Writes "
+                                   "OUT/frames/NNNNNN{.json,_grid.png,_overlay.png}, OUT/tracks/NNNNNN.json, "
+                                   "OUT/summary.json (per-stage "
                                    "timing, metrics against the simulator's GT) and OUT/adas_config.yaml.")
     p.add_argument("seq_dir", metavar="SEQ_DIR", help="street sequence directory (`holoscene sim street` layout)")
     p.add_argument("--out", required=True, help="output directory (created if missing)")
@@ -26,6 +29,8 @@ def register(sub) -> None:
     opts.add("--vehicle-model", "vehicle_model", "vehicle classifier model", default_text="the shipped model",
              metavar="MODEL.yml")
     opts.add("--suppression", "suppression", "factor on the score of a detection standing in free space")
+    opts.add("--no-track", "track", "do not track the pedestrians and vehicles (no track_id, no OUT/tracks/)")
+    opts.add("--track-support", "track_support", "fold the causal track support into the final score")
     opts.add("--seed", "seed", "seed of the context NBP and the simulated region detector")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run, options=opts)
@@ -40,6 +45,8 @@ def run(args) -> int:
           f"{s['ms_per_frame']:.1f} ms per frame -> {args.out}/summary.json")
     top = sorted(s["timing"].items(), key=lambda kv: -kv[1]["ms_per_frame"])[:4]
     print("  slowest stages: " + ", ".join(f"{k} {v['ms_per_frame']:.1f} ms ({100 * v['share']:.0f} %)" for k, v in top))
+    if s.get("tracks") is not None:
+        print(f"  {s['tracks']} confirmed tracks, tracker {s['timing']['track']['ms_per_frame']:.2f} ms per frame")
     m = s["metrics"]
     if "grid" in m:
         print(f"  fused grid vs GT: agreement {m['grid']['agreement']}")

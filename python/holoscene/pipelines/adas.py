@@ -20,10 +20,15 @@ Per frame, in the vehicle frame (x forward, y left):
    centre of its box, put on the road by the ground line) falls in a *free* fused cell (observed, occupancy
    probability below ``free_threshold``, also for every neighbour within ``free_radius`` cells) has its
    re-weighted score multiplied by ``suppression`` (kept, flagged ``suppressed``: it stands in free space).
+7. tracking (``track``): the pedestrian and vehicle detections (raw scores: the track evidence stays
+   independent of the context model) lifted to the world ground plane with this frame's SGM disparity and the
+   ICP vehicle pose (:func:`~holoscene.track.lift_detections`), then :class:`~holoscene.track.MultiObjectTracker`;
+   optionally (``track_support``) the causal track support fused into the final score.
 
 Outputs in ``OUT``: ``frames/NNNNNN_grid.png`` (fused grid: white free, black occupied, grey unknown,
 vehicle at the left edge's centre, x to the right), ``frames/NNNNNN.json`` (detections with ``score_raw``,
-``score_context``, ``score`` (final) and ``suppressed``), ``frames/NNNNNN_overlay.png``, ``summary.json``
+``score_context``, ``score`` (final), ``suppressed`` and ``track_id``: the confirmed track it updated, null when
+none), ``tracks/NNNNNN.json`` (:mod:`holoscene.track.io`), ``frames/NNNNNN_overlay.png`` (``#id``: the track), ``summary.json``
 (per-stage timing in ms per frame and share of the total, the evaluation against the simulator's ground
 truth when present) and ``adas_config.yaml`` (the config used).
 """
