@@ -1,0 +1,54 @@
+"""``holoscene indoor SEQ_DIR --out OUT``: RGB-D sequence -> scene graph, OctoMap, room summaries, query answers."""
+from __future__ import annotations
+
+import logging
+import sys
+
+from ._options import ConfigOptions
+
+
+def register(sub) -> None:
+    from ..pipelines.indoor import IndoorConfig
+
+    p = sub.add_parser("indoor", help="indoor pipeline: scene graph + OctoMap + rooms + queries of an RGB-D sequence",
+                       description="Runs the full scene-graph chain on a TUM RGB-D sequence (or a ROS bag) with its "
+                                   "detections (SEQ_DIR/detections by default; --tags adds AprilTags from the real "
+                                   "detector), builds an OctoMap from the depth frames and answers queries. Writes "
+                                   "OUT/graph.json, scene.bt, rooms.json, queries.json, summary.json (per-stage "
+                                   "timing) and indoor_config.yaml, all or nothing.")
+    p.add_argument("sequence", metavar="SEQ_DIR", help="TUM RGB-D directory (rgb.txt, depth.txt, intrinsics.json) "
+                                                      "or a ROS bag (converted once to BAG.tum beside it)")
+    p.add_argument("--out", required=True, metavar="OUT", help="output directory (created if missing)")
+    p.add_argument("--query", action="append", default=None, metavar="TEXT",
+                   help="a query to answer (repeatable; default: a few example queries built from the graph)")
+    p.add_argument("--detections", default=None, metavar="DIR", help="per-frame detections <t>.json "
+                                                                         "(default: SEQ_DIR/detections)")
+    p.add_argument("--priors", default=None, metavar="priors.json", help="S-AOG priors (default: the shipped ones)")
+    opts = ConfigOptions(p, IndoorConfig, "indoor")
+    opts.add("--max-frames", "scenegraph.max_frames", "process at most this many frames", default_text="all")
+    opts.add("--tags", "tags", "add AprilTag detections from the real detector")
+    opts.add("--poses", "scenegraph.poses", "camera poses: groundtruth.txt when present, required, or RGB-D odometry")
+    opts.add("--resolution", "octomap_resolution", "OctoMap voxel size in metres")
+    opts.add("--pixel-step", "pixel_step", "OctoMap: insert every N-th pixel of every N-th row")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run, options=opts)
+
+
+def run(args) -> int:
+    from ..io.rosbag.rgbd import tum_folder
+    from ..pipelines.indoor import run_indoor
+
+    logging.basicConfig(level=logging.WARNING, format="warning: %(message)s")
+    cfg = args.options.config(args)
+    sequence = tum_folder(args.sequence, progress=not args.no_progress)
+    res = run_indoor(sequence, args.out, cfg, queries=args.query, detections_dir=args.detections,
+                     priors_path=args.priors, progress=not args.no_progress)
+    s = res.summary
+    print(f"{s['frames']} frames ({s['pose_source']} poses): {len(res.graph.rooms)} rooms, "
+          f"{len(res.graph.objects)} objects, {len(res.graph.relations)} relations, "
+          f"{s['octomap']['occupied_voxels']} occupied voxels -> {args.out}")
+    print("timing: " + ", ".join(f"{k} {v:.2f} s" for k, v in s["timing_s"].items()))
+    for a in res.queries:
+        print(f"  {a['query']!r}: {a.get('message') or a.get('error')}")
+    sys.stdout.flush()
+    return 0
