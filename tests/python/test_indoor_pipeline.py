@@ -101,3 +101,20 @@ def test_bad_input(seq, tmp_path, capsys):
         run_indoor(seq, tmp_path / "o3", queries=[""], progress=False)
     with pytest.raises(ValueError, match="pixel_step"):
         IndoorConfig().updated({"pixel_step": 0}).validate()
+
+
+def test_tags_name_the_right_objects(seq, tmp_path):
+    """--tags: the real detector's tag ids end on the graph objects that carry those tags in the GT."""
+    from holoscene.scenegraph.evaluate import match_objects
+
+    out = tmp_path / "tags"
+    assert main(["indoor", str(seq), "--out", str(out), "--tags", "--no-progress"]) == 0
+    graph = SceneGraph.load(out / "graph.json")
+    gt = SceneGraph.load(seq / "gt_graph.json")
+    tag_object = {t["tag_id"]: t["object_id"] for t in json.loads((seq / "gt" / "apriltags.json").read_text())}
+    m = match_objects(graph, gt)
+    tagged = [(o.id, t) for o in graph.objects.values() for t in o.attributes.get("apriltags", [])]
+    assert json.loads((out / "summary.json").read_text())["apriltag_detections"] > 0
+    assert tagged
+    right = [m.get(oid) == tag_object[t] for oid, t in tagged]
+    assert np.mean(right) >= 0.75, (tagged, m)

@@ -2,9 +2,10 @@
 
 Stages (each timed in ``summary.json``):
 
-1. ``tags`` (only with ``tags=True``): the real AprilTag detector (:mod:`.indoor_tags`) on every frame; each tag
-   becomes a detection of category ``tag_category`` (score 1, the tag's pixel box, its ``tag_id``) appended to
-   the frame's detections (the sequence's own ``detections/`` by default: on a ``holoscene sim indoor``
+1. ``tags`` (only with ``tags=True``): the real AprilTag detector (:mod:`.indoor_tags`) on every frame; a tag
+   whose centre lies in a detection's box gives that detection (the smallest such) its ``tag_id`` (the tag
+   names the instance: extraction merges by it); a tag outside every box becomes a detection of category
+   ``tag_category`` (default door: score 1, the tag's own pixel box) added to the frame's detections (the sequence's own ``detections/`` by default: on a ``holoscene sim indoor``
    sequence, the simulated detector's).
 2. ``scenegraph``: the full chain of :func:`.scenegraph_indoor.run_scenegraph` (3D boxes from depth,
    extraction, MAP parse graph, keyframe group filter, global merge, rooms) -> the global graph.
@@ -51,7 +52,7 @@ class IndoorConfig(Config):
 
     scenegraph: SceneGraphConfig = field(default_factory=SceneGraphConfig)
     tags: bool = option(False, doc="add AprilTag detections from the real detector (libapriltag)")
-    tag_category: str = option("door", doc="category of the object an AprilTag marks")
+    tag_category: str = option("door", doc="category of a tagged object the detector missed")
     octomap_resolution: float = option(0.05, gt=0, doc="OctoMap voxel size (m)")
     pixel_step: int = option(8, ge=1, doc="OctoMap: insert every N-th pixel of every N-th row")
     max_range: float = option(4.0, gt=0, doc="OctoMap: depths beyond this (m) are not inserted")
@@ -89,8 +90,13 @@ def _tag_detections(seq_dir: Path, det_dir: Path, out_dir: Path, category: str) 
         for d in dets:
             c = np.asarray(d.corners, dtype=float)
             (u0, v0), (u1, v1) = c.min(axis=0), c.max(axis=0)
-            own.append(Detection(category, 1.0, (float(u0), float(v0), float(u1), float(v1)), source="apriltag",
-                                 tag_id=int(d.id)))
+            cu, cv = (u0 + u1) / 2, (v0 + v1) / 2
+            inside = [o for o in own if o.tag_id is None and o.box[0] <= cu <= o.box[2] and o.box[1] <= cv <= o.box[3]]
+            if inside:  # the tag names the instance of the (smallest) detection it is on
+                min(inside, key=lambda o: o.width * o.height).tag_id = int(d.id)
+            else:  # a tag on an object the detector missed (doors): an observation of tag_category
+                own.append(Detection(category, 1.0, (float(u0), float(v0), float(u1), float(v1)),
+                                     source="apriltag", tag_id=int(d.id)))
             n += 1
         write_detections(out_dir / f"{name}.json", own)
     return n
