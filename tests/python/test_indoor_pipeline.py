@@ -118,3 +118,17 @@ def test_tags_name_the_right_objects(seq, tmp_path):
     assert tagged
     right = [m.get(oid) == tag_object[t] for oid, t in tagged]
     assert np.mean(right) >= 0.75, (tagged, m)
+
+
+def test_tags_alone_without_detections(seq, tmp_path):
+    """A sequence without detections (e.g. a converted bag) runs on AprilTags alone; without --tags it errors."""
+    import shutil
+
+    bare = tmp_path / "bare"
+    shutil.copytree(seq, bare, ignore=shutil.ignore_patterns("detections"))
+    with pytest.raises(OSError, match="--tags"):
+        run_indoor(bare, tmp_path / "none", progress=False)
+    cfg = IndoorConfig().updated({"tags": True, "scenegraph.max_frames": 8})
+    res = run_indoor(bare, tmp_path / "out", cfg, progress=False)
+    assert res.summary["apriltag_detections"] > 0
+    assert res.graph.objects and all(o.attributes.get("apriltags") for o in res.graph.objects.values())

@@ -193,8 +193,8 @@ def run_indoor(sequence: str | os.PathLike, out_dir: str | os.PathLike | None, c
             if not isinstance(q, str) or not q.strip():
                 raise ValueError(f"--query: expected a non-empty phrase, got {q!r}")
     det_dir = Path(detections_dir) if detections_dir is not None else seq_dir / "detections"
-    if not det_dir.is_dir():
-        raise OSError(f"detections: directory {str(det_dir)!r} does not exist (give --detections DIR)")
+    if not det_dir.is_dir() and (detections_dir is not None or not cfg.tags):  # --tags alone needs none
+        raise OSError(f"detections: directory {str(det_dir)!r} does not exist (give --detections DIR or --tags)")
     timing: dict[str, float] = {}
     n_tags = None
     with tempfile.TemporaryDirectory(prefix="holoscene-indoor-") as scratch:
