@@ -132,3 +132,30 @@ def test_tags_alone_without_detections(seq, tmp_path):
     res = run_indoor(bare, tmp_path / "out", cfg, progress=False)
     assert res.summary["apriltag_detections"] > 0
     assert res.graph.objects and all(o.attributes.get("apriltags") for o in res.graph.objects.values())
+
+
+def test_bag_input_equals_the_tum_run(seq, run, tmp_path):
+    """`holoscene indoor BAG --detections DIR` (ROS 2 bag written from the TUM folder) gives the same graph."""
+    pytest.importorskip("rosbags", reason="ROS bag support needs rosbags (pip install 'holoscene[ros]')")
+    from holoscene.io.rosbag import BagWriter
+    from holoscene.io.tum_rgbd import read_tum_rgbd
+
+    tum = read_tum_rgbd(seq)
+    intr = tum.intrinsics
+    bag = tmp_path / "b"
+    with BagWriter(bag, "ros2") as w:
+        w.camera_info("/camera/color/camera_info", tum.frames[0].timestamp, intr.K, intr.width, intr.height)
+        for i, f in enumerate(tum.frames):
+            w.image("/camera/color/image_raw", f.timestamp, tum.rgb(i), "rgb8", "camera_color_optical_frame")
+            d = tum.depth(i)
+            w.image("/camera/depth/image_raw", f.depth_timestamp, np.where(np.isnan(d), 0.0, d).astype(np.float32),
+                    "32FC1", "camera_color_optical_frame")
+            w.pose("/camera/pose", f.timestamp, f.T_world_cam)
+    out = tmp_path / "out"
+    assert main(["indoor", str(bag), "--detections", str(seq / "detections"), "--out", str(out),
+                 "--no-progress"]) == 0
+    a, b = (json.loads((d / "graph.json").read_text()) for d in (run, out))
+    assert len(a["objects"]) > 0
+    for key in ("objects", "relations", "rooms"):
+        assert a[key] == b[key], key
+    assert json.loads((out / "queries.json").read_text()) == json.loads((run / "queries.json").read_text())

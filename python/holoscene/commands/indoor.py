@@ -24,6 +24,9 @@ def register(sub) -> None:
     p.add_argument("--detections", default=None, metavar="DIR", help="per-frame detections <t>.json "
                                                                          "(default: SEQ_DIR/detections)")
     p.add_argument("--priors", default=None, metavar="priors.json", help="S-AOG priors (default: the shipped ones)")
+    for flag, what in (("--rgb-topic", "colour Image"), ("--depth-topic", "depth Image"),
+                       ("--camera-info-topic", "colour CameraInfo"), ("--pose-topic", "camera pose")):
+        p.add_argument(flag, default=None, metavar="TOPIC", help=f"bag: {what} topic (default: the only one)")
     opts = ConfigOptions(p, IndoorConfig, "indoor")
     opts.add("--max-frames", "scenegraph.max_frames", "process at most this many frames", default_text="all")
     opts.add("--tags", "tags", "add AprilTag detections from the real detector")
@@ -40,7 +43,10 @@ def run(args) -> int:
 
     logging.basicConfig(level=logging.WARNING, format="warning: %(message)s")
     cfg = args.options.config(args)
-    sequence = tum_folder(args.sequence, progress=not args.no_progress)
+    # A bag becomes a TUM RGB-D folder once (reused while newer than the bag); a folder passes through.
+    sequence = tum_folder(args.sequence, progress=not args.no_progress, rgb_topic=args.rgb_topic,
+                          depth_topic=args.depth_topic, camera_info_topic=args.camera_info_topic,
+                          pose_topic=args.pose_topic)
     res = run_indoor(sequence, args.out, cfg, queries=args.query, detections_dir=args.detections,
                      priors_path=args.priors, progress=not args.no_progress)
     s = res.summary
