@@ -5,8 +5,9 @@ Stages (each timed in ``summary.json``):
 1. ``tags`` (only with ``tags=True``): the real AprilTag detector (:mod:`.indoor_tags`) on every frame; a tag
    whose centre lies in a detection's box gives that detection (the smallest such) its ``tag_id`` (the tag
    names the instance: extraction merges by it); a tag outside every box becomes a detection of category
-   ``tag_category`` (default door: score 1, the tag's own pixel box) added to the frame's detections (the sequence's own ``detections/`` by default: on a ``holoscene sim indoor``
-   sequence, the simulated detector's).
+   ``tag_category`` (default door: score 1, the tag's own pixel box) added to the frame's detections (the
+   sequence's own ``detections/`` by default: on a ``holoscene sim indoor`` sequence, the simulated
+   detector's; with ``tags`` a sequence without that folder runs on the tags alone).
 2. ``scenegraph``: the full chain of :func:`.scenegraph_indoor.run_scenegraph` (3D boxes from depth,
    extraction, MAP parse graph, keyframe group filter, global merge, rooms) -> the global graph.
 3. ``octomap``: an OctoMap (:class:`holoscene.grid.OctoMap3D`) from the depth frames at the poses the graph
