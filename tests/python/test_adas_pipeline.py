@@ -99,11 +99,13 @@ def test_feedback_suppresses_in_run(seq, tmp_path):
 
 
 def test_shipped_context_model_is_tracked():
+    """The model the package loads is the committed file (it ships in the wheel, also when installed)."""
     assert DEFAULT_CONTEXT_MODEL.is_file()
     root = Path(__file__).resolve().parents[2]
-    out = subprocess.run(["git", "ls-files", "--error-unmatch", str(DEFAULT_CONTEXT_MODEL.relative_to(root))],
-                         cwd=root, capture_output=True)
+    rel = Path("python/holoscene/context/models") / DEFAULT_CONTEXT_MODEL.name
+    out = subprocess.run(["git", "ls-files", "--error-unmatch", str(rel)], cwd=root, capture_output=True)
     assert out.returncode == 0, "the default context model must be committed (it ships in the wheel)"
+    assert (root / rel).read_bytes() == DEFAULT_CONTEXT_MODEL.read_bytes()
 
 
 @pytest.mark.parametrize("missing", ["calib.txt", "laser.carmen.log", "image_3"])

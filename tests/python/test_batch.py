@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 
+import holoscene
+
 pytest.importorskip("distributed")
 
 from holoscene.cli import main  # noqa: E402
@@ -93,7 +95,7 @@ def test_all_ok_exit_zero(seqs, tmp_path):
 def test_external_scheduler_and_worker(seqs, serial, tmp_path):
     """A scheduler and a worker started as separate `dask scheduler` / `dask worker` processes."""
     env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(Path(__file__).resolve().parents[2] / "python"),
+    env["PYTHONPATH"] = os.pathsep.join([str(Path(holoscene.__file__).resolve().parents[1]),  # the holoscene under test
                                          env.get("PYTHONPATH", "")])
     sfile = tmp_path / "scheduler.json"
     dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]

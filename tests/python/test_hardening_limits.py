@@ -14,7 +14,8 @@ from holoscene.registration import KdTree2D, icp2d
 from holoscene.stereo import SGM
 
 ROOT = Path(__file__).resolve().parents[2]
-ENV = {**os.environ, "PYTHONPATH": str(ROOT / "python")}
+# Subprocesses import the holoscene under test (the in-tree build, or the installed package in `make test`).
+ENV = {**os.environ, "PYTHONPATH": str(Path(holoscene.__file__).resolve().parents[1])}
 
 
 def _cli(*args, **kw):

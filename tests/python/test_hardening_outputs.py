@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import holoscene
 from holoscene.io import atomic
 from holoscene.io.atomic import atomic_directory, atomic_write_bytes, remove_stale_temporaries
 
@@ -27,7 +28,8 @@ def test_kill_9_during_write_leaves_a_temporary_the_next_write_removes(tmp_path)
     code = ("import os, sys; sys.path.insert(0, sys.argv[1]); from holoscene.io import atomic_write\n"
             "with atomic_write(sys.argv[2]) as fh:\n"
             "    fh.write(b'partial'); fh.flush(); os.kill(os.getpid(), 9)\n")
-    r = subprocess.run([sys.executable, "-c", code, str(ROOT / "python"), str(tmp_path / "out.bin")])
+    r = subprocess.run([sys.executable, "-c", code, str(Path(holoscene.__file__).resolve().parents[1]),
+                        str(tmp_path / "out.bin")])
     assert r.returncode == -9
     stray = [p.name for p in tmp_path.iterdir()]
     assert len(stray) == 1 and stray[0].endswith(".tmp")  # what a kill -9 leaves

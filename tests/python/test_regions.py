@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import subprocess
+from pathlib import Path
 import sys
 
 import numpy as np
@@ -121,10 +122,13 @@ def test_cli_detect_regions(tmp_path, frames):
 
 
 def test_shipped_model_is_tracked():
+    """The model the package loads is the committed file (it ships in the wheel, also when installed)."""
     assert DEFAULT_MODEL.is_file()
-    out = subprocess.run(["git", "ls-files", "--error-unmatch", DEFAULT_MODEL.name], cwd=DEFAULT_MODEL.parent,
-                         capture_output=True)
+    root = Path(__file__).resolve().parents[2]
+    rel = Path("python/holoscene/detect/models") / DEFAULT_MODEL.name
+    out = subprocess.run(["git", "ls-files", "--error-unmatch", str(rel)], cwd=root, capture_output=True)
     assert out.returncode == 0
+    assert (root / rel).read_bytes() == DEFAULT_MODEL.read_bytes()
 
 
 def test_eval_detect_scores_regions(tmp_path):
