@@ -95,7 +95,50 @@ def main() -> None:
         for i, n in enumerate(sizes):
             put(harness, f"random{i}.bin", rng.integers(0, 256, n, dtype=np.uint8).tobytes())
     put("vehicle", "model.bin", b"\x00" * 8 + b"%YAML:1.0\n---\nformat: holoscene.bow_classifier\nversion: 1\n")
+    later_formats(tmp, rng)
     shutil.rmtree(tmp, ignore_errors=True)
+
+
+def later_formats(tmp: Path, rng: np.random.Generator) -> None:
+    """Seeds of the formats and kernels that landed with the context, scene-graph and tracking modules."""
+    import holoscene.context as ctx
+    from holoscene.context.scenes import LabelledScene as StreetScene, SceneObject, write_scenes as write_street
+    from holoscene.scenegraph.priors import learn_priors
+    from holoscene.scenegraph.scenes import LabelledObject, LabelledRelation, LabelledScene, write_scenes
+    from holoscene.track.io import write_tracks
+    from holoscene.track.tracker import Track
+
+    model = json.loads((Path(ctx.__file__).parent / "models" / "street_context.json").read_text())
+    put("context_model", "street.json", json.dumps(model, separators=(",", ":")).encode())
+    street = [StreetScene("s0", (640, 480), [SceneObject("car", (10.0, 200.0, 120.0, 280.0)),
+                                             SceneObject("pedestrian", (300.0, 150.0, 330.0, 260.0))]),
+              StreetScene("s1", (640, 480), [])]
+    write_street(tmp / "street.json", street)
+    put("street_scenes", "valid.json", (tmp / "street.json").read_bytes())
+    indoor = [LabelledScene("k0", "kitchen", [LabelledObject("table"), LabelledObject("cup", {"colour": "red"})],
+                            [LabelledRelation(1, 0, "support", "on")]),
+              LabelledScene("o0", "office", [LabelledObject("desk"), LabelledObject("chair")])]
+    write_scenes(tmp / "indoor.json", indoor)
+    put("indoor_scenes", "valid.json", (tmp / "indoor.json").read_bytes())
+    learn_priors(indoor).save(tmp / "priors.json")
+    put("priors", "small.json", (tmp / "priors.json").read_bytes())
+    objs = [{"image_id": 1, "objects": [{"object_id": 10, "names": ["table"]},
+                                        {"object_id": 11, "names": ["cup"], "attributes": ["red"]},
+                                        {"object_id": 12, "name": "oven"}]}]
+    rels = [{"image_id": 1, "relationships": [{"predicate": "on", "subject": {"object_id": 11},
+                                               "object": {"object_id": 10}}]}]
+    attrs = [{"image_id": 1, "attributes": [{"object_id": 10, "names": ["table"], "attributes": ["wooden"]}]}]
+    put("visual_genome", "valid.json", b"\0\0".join(json.dumps(x).encode() for x in (objs, rels, attrs)))
+    for q in ("the red cup on the desk", "a chair near the table in r0", "mug", "the biggest monitor in the office"):
+        put("query", q.replace(" ", "_") + ".txt", q.encode())
+    tr = Track(3, "car", (10.0, 20.0, 60.0, 50.0), (12.5, -1.25), (3.0, 0.1),
+               np.eye(4).tolist(), 1.2, 5, 0, 0.8, 2, (12.5, -1.25, 0.0, 14.0, 12.4, -1.2))
+    write_tracks(tmp / "t.json", 7, 0.7, [tr])
+    put("tracks", "valid.json", (tmp / "t.json").read_bytes())
+    for harness, sizes in (("context_infer", (64, 400, 1500)), ("cloud_boxes", (64, 2000, 8000)),
+                           ("tracker", (64, 600, 2400))):
+        for i, n in enumerate(sizes):
+            put(harness, f"random{i}.bin", rng.integers(0, 256, n, dtype=np.uint8).tobytes())
 
 
 if __name__ == "__main__":
