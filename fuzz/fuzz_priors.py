@@ -12,7 +12,9 @@ def test_one_input(data: bytes) -> None:
                 v = p.instance_probability(scene, cat)
                 assert 0.0 <= v <= 1.0, v
                 p.count_distribution(scene, cat)
-                p.relation_probability(scene, cat, "support", cat)
+                for v in (p.relation_probability(scene, cat, "support", cat),
+                          p.attribute_probability(scene, cat, "colour", "red")):
+                    assert 0.0 <= v <= 1.0, v
         p.save(scratch("again.json"))
         assert ScenePriors.load(scratch("again.json")).to_dict() == p.to_dict()
 

@@ -73,8 +73,8 @@ class LabelledScene:
             raise ValueError(f"{where} must be an object, got {type(d).__name__}")
         size = d.get("image_size")
         if (not isinstance(size, (list, tuple)) or len(size) != 2
-                or not all(isinstance(v, (int, float)) and v > 0 for v in size)):
-            raise ValueError(f"{where}: image_size must be [width, height] > 0, got {size!r}")
+                or not all(isinstance(v, (int, float)) and 0 < v < 2**31 for v in size)):
+            raise ValueError(f"{where}: image_size must be [width, height] in (0, 2**31), got {size!r}")
         objs = d.get("objects", [])
         if not isinstance(objs, list):
             raise ValueError(f"{where}: objects must be a list, got {type(objs).__name__}")

@@ -68,6 +68,13 @@ class ContextTree:
         if len(self.merges) != len(self.classes) - 1:
             raise ValueError(f"tree: {len(self.classes)} classes need {len(self.classes) - 1} merges, "
                              f"got {len(self.merges)}")
+        live = {(c,) for c in self.classes}  # each merge joins two live nodes (inference pops them by key)
+        for i, (a, b, link) in enumerate(self.merges):
+            if a not in live or b not in live or a == b or link[0] not in a or link[1] not in b:
+                raise ValueError(f"tree: merges[{i}] must join two current nodes by a link from the left to the "
+                                 f"right one, got {list(a)}, {list(b)}, {list(link)}")
+            live -= {a, b}
+            live.add(a + b)
 
 
 def _matrix(M, classes) -> np.ndarray:

@@ -295,10 +295,22 @@ class ScenePriors:
             w = f"instance_counts.{s}"
             p.instance_counts[s] = {c: {_instances(k, f"{w}.{c}"): _count(n, f"{w}.{c}.{k}") for k, n in h.items()}
                                     for c, h in d.items()}
+            for c, h in p.instance_counts[s].items():  # more scenes holding c than scenes of s: probabilities > 1
+                if sum(h.values()) > p.scene_counts[s]:
+                    raise ValueError(f"{w}.{c}: counts {sum(h.values())} scenes, more than scene_counts.{s} "
+                                     f"= {p.scene_counts[s]}")
         for name in ("attribute_counts", "relation_counts"):
             for s, d in doc.get(name, {}).items():
                 getattr(p, name)[s] = {c: {k: {v: _count(n, f"{name}.{s}.{c}.{k}.{v}") for v, n in vals.items()}
                                            for k, vals in per.items()} for c, per in d.items()}
+        for s, per_subject in p.relation_counts.items():  # a (type, object) counted by more subjects than exist
+            for c, per_type in per_subject.items():
+                n = sum(k * m for k, m in p.instance_counts[s].get(c, {}).items())
+                for t, objs in per_type.items():
+                    for o, x in objs.items():
+                        if x > n:
+                            raise ValueError(f"relation_counts.{s}.{c}.{t}.{o}: {x} subjects, more than the {n} "
+                                             f"instances of {c!r} in instance_counts.{s}")
         return p
 
     def save(self, path: str | os.PathLike) -> None:

@@ -35,6 +35,9 @@ __all__ = ["Track", "FrameTracks", "MultiObjectTracker"]
 _FORBIDDEN = 1e9
 
 
+MAX_GAP = 1e9  #: seconds one update may advance (about 32 years)
+
+
 @dataclass
 class Track:
     """One track as reported for one frame (world frame, metres, seconds)."""
@@ -163,6 +166,9 @@ class MultiObjectTracker:
             raise ValueError(f"timestamp must not go backwards: got {t:.6f} s after {self.t:.6f} s "
                              f"(call reset() to start a new sequence)")
         dt = 0.0 if self.t is None else t - self.t
+        if not dt <= MAX_GAP:  # the prediction's dt**4 would overflow (inf: a NaN state); nothing survives a gap this long
+            raise ValueError(f"timestamp jumps by {dt:.6g} s after {self.t:.6f} s (at most {MAX_GAP:g} s within one "
+                             f"sequence; call reset() to start a new one)")
         self.t = t
         self._predict(dt)
         self.frames += 1
