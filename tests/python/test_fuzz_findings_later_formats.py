@@ -75,3 +75,14 @@ def test_tracker_timestamp_jump_that_overflows_the_prediction_is_valueerror():
         tr.update(lifted, 1e300)  # was OverflowError in dt ** 4
     r = tr.update(lifted, 0.2)  # the tracker state is untouched by the rejected frame
     assert all(np.isfinite(t.position).all() for t in r.tracks)
+
+
+@pytest.mark.parametrize("obj", [{"object_id": 1, "names": 2}, {"object_id": 1, "names": ["cup"], "attributes": 5},
+                                 {"object_id": [1], "names": ["cup"]}])
+def test_visual_genome_field_of_the_wrong_type_is_valueerror(tmp_path, obj):
+    from holoscene.scenegraph.visual_genome import import_visual_genome
+
+    (tmp_path / "o.json").write_text(json.dumps([{"image_id": 1, "objects": [obj]}]))
+    (tmp_path / "r.json").write_text(json.dumps([{"image_id": 1, "relationships": []}]))
+    with pytest.raises(ValueError, match="o.json"):  # were TypeError tracebacks
+        import_visual_genome(tmp_path / "o.json", tmp_path / "r.json")

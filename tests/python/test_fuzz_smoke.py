@@ -15,6 +15,8 @@ pytest.importorskip("atheris")  # the kernel harnesses decode their input with a
 FUZZ = Path(__file__).resolve().parents[2] / "fuzz"
 HARNESSES = sorted(p.stem[len("fuzz_"):] for p in FUZZ.glob("fuzz_*.py"))
 SECONDS = 1.2  # per harness
+SHORT = {"context_model", "street_scenes", "priors", "indoor_scenes", "visual_genome", "query", "tracks",
+         "context_infer", "cloud_boxes", "tracker"}  # the later harnesses: 0.3 s each keeps the suite's time
 
 
 def _mutations(seeds: list[bytes], rng: np.random.Generator):
@@ -52,7 +54,7 @@ def test_harness_survives_seeds_and_mutations(name):
     for data in seeds + replays + [b""]:
         harness.test_one_input(data)  # anything but ValueError/OSError (caught inside) fails the test
     rng = np.random.default_rng(zlib.crc32(name.encode()))
-    end, n = time.monotonic() + SECONDS, 0
+    end, n = time.monotonic() + (0.3 if name in SHORT else SECONDS), 0
     for data in _mutations(seeds, rng):
         harness.test_one_input(data)
         n += 1

@@ -68,7 +68,7 @@ def _name(obj: Any, where: str) -> str:
     if not isinstance(obj, dict):
         raise ValueError(f"{where}: expected an object, got {obj!r}")
     names = obj.get("names") or ([obj["name"]] if obj.get("name") else [])
-    if not names or not isinstance(names[0], str):
+    if not isinstance(names, list) or not names or not isinstance(names[0], str):
         raise ValueError(f"{where}: has no 'names' or 'name'")
     return names[0]
 
@@ -77,6 +77,14 @@ def import_visual_genome(objects_path: str | os.PathLike, relationships_path: st
                          attributes_path: str | os.PathLike | None = None,
                          scene_types: dict[Any, str] | None = None) -> tuple[list[LabelledScene], dict]:
     """Labelled scenes (one per image with a scene type) and a summary of what was used and skipped."""
+    try:
+        return _import(objects_path, relationships_path, attributes_path, scene_types)
+    except (TypeError, AttributeError, KeyError) as e:  # a field of the wrong JSON type (e.g. "attributes": 5)
+        files = ", ".join(str(p) for p in (objects_path, relationships_path, attributes_path) if p is not None)
+        raise ValueError(f"Visual Genome files {files}: malformed record ({type(e).__name__}: {e})") from None
+
+
+def _import(objects_path, relationships_path, attributes_path, scene_types) -> tuple[list[LabelledScene], dict]:
     stats: Counter = Counter()
     unmapped: Counter = Counter()
     types = {str(k): v for k, v in (scene_types or {}).items()}
