@@ -86,3 +86,11 @@ def test_visual_genome_field_of_the_wrong_type_is_valueerror(tmp_path, obj):
     (tmp_path / "r.json").write_text(json.dumps([{"image_id": 1, "relationships": []}]))
     with pytest.raises(ValueError, match="o.json"):  # were TypeError tracebacks
         import_visual_genome(tmp_path / "o.json", tmp_path / "r.json")
+
+
+def test_context_model_with_a_count_beyond_int64_is_valueerror(tmp_path):
+    d = json.loads(MODEL.read_text())
+    d["potentials"]["cooccurrence"][0][0] = 10**30  # was OverflowError from numpy
+    (tmp_path / "m.json").write_text(json.dumps(d))
+    with pytest.raises(ValueError, match="malformed field"):
+        ContextModel.load(tmp_path / "m.json")

@@ -123,7 +123,7 @@ class ContextModel:
         try:
             P = Potentials.from_dict(d["potentials"])
             tree = ContextTree.from_dict(d["tree"])
-        except (KeyError, TypeError) as exc:
+        except (KeyError, TypeError, AttributeError, OverflowError) as exc:  # OverflowError: a count > int64
             raise ValueError(f"context model {p}: missing or malformed field {exc}") from None
         if sorted(tree.classes) != sorted(P.classes):
             raise ValueError(f"context model {p}: tree classes {tree.classes} differ from potentials {P.classes}")
