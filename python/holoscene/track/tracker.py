@@ -166,7 +166,7 @@ class MultiObjectTracker:
             raise ValueError(f"timestamp must not go backwards: got {t:.6f} s after {self.t:.6f} s "
                              f"(call reset() to start a new sequence)")
         dt = 0.0 if self.t is None else t - self.t
-        if not dt <= MAX_GAP:  # the prediction's dt**4 would overflow (inf: a NaN state); nothing survives a gap this long
+        if not dt <= MAX_GAP:  # dt ** 4 of the prediction would overflow; no track survives such a gap anyway
             raise ValueError(f"timestamp jumps by {dt:.6g} s after {self.t:.6f} s (at most {MAX_GAP:g} s within one "
                              f"sequence; call reset() to start a new one)")
         self.t = t
