@@ -1,6 +1,8 @@
 """``holoscene convert``: ROS bag -> TUM RGB-D folder; holoscene scene graph JSON <-> Spark-DSG JSON."""
 from __future__ import annotations
 
+from ._rgbd_bag import add_topic_flags, topics
+
 
 def register(sub) -> None:
     p = sub.add_parser("convert", help="convert a ROS bag to a TUM RGB-D folder, or a scene graph to/from Spark-DSG",
@@ -15,9 +17,7 @@ def register(sub) -> None:
     p.add_argument("--from", dest="source", choices=("holoscene", "spark-dsg"), default=None,
                    help="input format of a scene graph (default: holoscene; spark-dsg converts back to holoscene)")
     p.add_argument("--out", default=None, help="output path (same as OUT)")
-    for flag, what in (("--rgb-topic", "colour Image/CompressedImage"), ("--depth-topic", "depth Image"),
-                       ("--camera-info-topic", "colour CameraInfo"), ("--pose-topic", "camera pose")):
-        p.add_argument(flag, default=None, metavar="TOPIC", help=f"bag: {what} topic (default: the only one)")
+    add_topic_flags(p)
     p.add_argument("--max-dt", type=float, default=0.02, help="bag: depth/pose to colour stamp tolerance in s")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
@@ -54,8 +54,7 @@ def run(args) -> int:
         from ..io.rosbag.rgbd import bag_to_tum
 
         s = bag_to_tum(args.input, out, progress=not args.no_progress, max_dt=args.max_dt,
-                       rgb_topic=args.rgb_topic, depth_topic=args.depth_topic,
-                       camera_info_topic=args.camera_info_topic, pose_topic=args.pose_topic)
+                       **topics(args))
         t = s["topics"]
         print(f"wrote {s['out']}: {s['frames']} RGB-D frames from {t.rgb} + {t.depth} ({t.camera_info}); "
               + (f"poses from {t.pose}" if s["groundtruth"] else

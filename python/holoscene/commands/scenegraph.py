@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 from ._options import ConfigOptions
+from ._rgbd_bag import add_topic_flags, sequence_folder
 
 
 def register(sub) -> None:
@@ -22,9 +23,7 @@ def register(sub) -> None:
     p.add_argument("--detections", default=None, metavar="DIR", help="per-frame detections <t>.json "
                                                                          "(default: SEQ_DIR/detections)")
     p.add_argument("--priors", default=None, metavar="priors.json", help="S-AOG priors (default: the shipped ones)")
-    for flag, what in (("--rgb-topic", "colour Image"), ("--depth-topic", "depth Image"),
-                       ("--camera-info-topic", "colour CameraInfo"), ("--pose-topic", "camera pose")):
-        p.add_argument(flag, default=None, metavar="TOPIC", help=f"bag: {what} topic (default: the only one)")
+    add_topic_flags(p)
     opts = ConfigOptions(p, SceneGraphConfig, "scenegraph")
     opts.add("--no-map", "use_map", "no MAP parse graph (keep every extracted object and relation)")
     opts.add("--no-kgf", "use_kgf", "no keyframe group filter (one global extraction)")
@@ -42,12 +41,7 @@ def run(args) -> int:
 
     logging.basicConfig(level=logging.WARNING, format="warning: %(message)s")
     cfg = args.options.config(args)
-    from ..io.rosbag.rgbd import tum_folder
-
-    # A bag becomes a TUM RGB-D folder once (reused while newer than the bag); a folder passes through.
-    sequence = tum_folder(args.sequence, progress=not args.no_progress, rgb_topic=args.rgb_topic,
-                          depth_topic=args.depth_topic, camera_info_topic=args.camera_info_topic,
-                          pose_topic=args.pose_topic)
+    sequence = sequence_folder(args, progress=not args.no_progress)
     res = run_scenegraph(sequence, cfg, detections_dir=args.detections, priors_path=args.priors,
                          progress=not args.no_progress)
     (variant, graph), = res.graphs.items()

@@ -3,6 +3,7 @@ against the simulator's ground truth when the sequence has it; writes ``tags/<t>
 from __future__ import annotations
 
 from ._options import ConfigOptions
+from ._rgbd_bag import add_topic_flags, sequence_folder
 
 
 def register(sub) -> None:
@@ -18,9 +19,7 @@ def register(sub) -> None:
     opts.add("--family", "family", "tag family")
     opts.add("--max-hamming", "max_hamming", "bit errors the decoder may correct (0..2)")
     opts.add("--decimate", "quad_decimate", "quad detection on an image decimated by this factor")
-    for flag, what in (("--rgb-topic", "colour Image"), ("--depth-topic", "depth Image"),
-                       ("--camera-info-topic", "colour CameraInfo"), ("--pose-topic", "camera pose")):
-        p.add_argument(flag, default=None, metavar="TOPIC", help=f"bag: {what} topic (default: the only one)")
+    add_topic_flags(p)
     p.set_defaults(func=run, options=opts)
 
 
@@ -28,12 +27,9 @@ def run(args) -> int:
     from ..detect.apriltag import AprilTagDetector
     from ..pipelines.indoor_tags import run_indoor_tags
 
-    from ..io.rosbag.rgbd import tum_folder
-
     cfg = args.options.config(args)
     detector = AprilTagDetector(config=cfg)
-    sequence = tum_folder(args.sequence, rgb_topic=args.rgb_topic, depth_topic=args.depth_topic,
-                          camera_info_topic=args.camera_info_topic, pose_topic=args.pose_topic)
+    sequence = sequence_folder(args)
     res = run_indoor_tags(sequence, args.out, detector=detector)
     cfg.dump(res.out_dir / "tags" / "detector_config.yaml")
     print(f"{len(res.timestamps)} frames, {res.n_detections} detections ({res.family}) -> {res.out_dir / 'tags'}")
