@@ -331,7 +331,7 @@ def test_learn_priors_cli_from_sim_seeds_visual_genome_and_files(tmp_path, capsy
     (tmp_path / "junk.json").write_text("{not json")
     (tmp_path / "other.json").write_text(json.dumps({"format": "something.else", "version": 1}))
     capsys.readouterr()
-    for bad, message in (("junk.json", "not JSON"), ("other.json", "format 'something.else'"),
+    for bad, message in (("junk.json", "not valid JSON"), ("other.json", "format 'something.else'"),
                          ("missing.json", "missing.json")):
         assert main(["learn-priors", str(tmp_path / bad), "--out", str(tmp_path / "none.json")]) == 2
         assert message in capsys.readouterr().err

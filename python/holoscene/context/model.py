@@ -21,6 +21,7 @@ import numpy as np
 from ..config import Config, ConfigError, option
 from ..detect.detection import Detection
 from ..io.atomic import atomic_write_bytes
+from ..io.jsonfile import read_json
 from .nbp import NBPResult, run_nbp
 from .potentials import Potentials, learn_potentials, mutual_information
 from .relations import box_states
@@ -110,12 +111,7 @@ class ContextModel:
     @classmethod
     def load(cls, path: str | os.PathLike) -> "ContextModel":
         p = Path(path)
-        try:
-            d = json.loads(p.read_text())
-        except OSError as exc:
-            raise OSError(f"cannot read context model {p}: {exc.strerror or exc}") from None
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"context model {p} is not valid JSON: {exc}") from None
+        d = read_json(p, "context model")
         if not isinstance(d, dict) or d.get("format") != MODEL_FORMAT:
             raise ValueError(f"context model {p}: 'format' must be {MODEL_FORMAT!r}")
         if d.get("version") != MODEL_VERSION:

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 from ..io.atomic import atomic_write_bytes
+from ..io.jsonfile import read_json
 
 __all__ = ["SceneObject", "LabelledScene", "STREET_CLASS_MAP", "SCENES_FORMAT", "SCENES_VERSION", "load_scenes",
            "write_scenes", "scenes_from_street", "scenes_from_visual_genome", "read_scenes_or_street"]
@@ -97,12 +98,7 @@ def write_scenes(path: str | os.PathLike, scenes: Iterable[LabelledScene]) -> Pa
 def load_scenes(path: str | os.PathLike) -> list[LabelledScene]:
     """Read a labelled-scenes JSON file (format above)."""
     p = Path(path)
-    try:
-        doc = json.loads(p.read_text())
-    except OSError as exc:
-        raise OSError(f"cannot read labelled scenes {p}: {exc.strerror or exc}") from None
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"labelled scenes {p} is not valid JSON: {exc}") from None
+    doc = read_json(p, "labelled scenes")
     if not isinstance(doc, dict) or doc.get("format") != SCENES_FORMAT:
         raise ValueError(f"labelled scenes {p}: 'format' must be {SCENES_FORMAT!r}, got "
                          f"{doc.get('format') if isinstance(doc, dict) else type(doc).__name__!r}")
@@ -156,13 +152,7 @@ def scenes_from_visual_genome(objects_path: str | os.PathLike, image_data_path: 
     ``image_data.json`` (``[{"image_id", "width", "height"}]``) when given, else the extent of the image's
     boxes stands in."""
     def read(path):
-        p = Path(path)
-        try:
-            return json.loads(p.read_text())
-        except OSError as exc:
-            raise OSError(f"cannot read Visual Genome file {p}: {exc.strerror or exc}") from None
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"Visual Genome file {p} is not valid JSON: {exc}") from None
+        return read_json(path, "Visual Genome file")
 
     rows = read(objects_path)
     if not isinstance(rows, list):

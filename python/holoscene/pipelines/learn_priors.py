@@ -11,6 +11,7 @@ from typing import Optional
 import numpy as np
 
 from ..config import Config, ConfigError, option
+from ..io.jsonfile import read_json
 from ..scenegraph.model import SCENE_TYPES
 from ..scenegraph.priors import PriorsConfig, ScenePriors, learn_priors
 from ..scenegraph.scenes import SCENES_FORMAT, LabelledScene, read_scenes, scenes_from_graph, write_scenes
@@ -57,13 +58,10 @@ def read_any_scenes(path: str | os.PathLike) -> list[LabelledScene]:
         if not (p / "gt_graph.json").is_file():
             raise OSError(f"{path}: a directory must hold gt_graph.json (a simulated sequence)")
         p = p / "gt_graph.json"
-    try:
-        with open(p, encoding="utf-8") as f:
-            fmt = json.load(f).get("format")
-    except json.JSONDecodeError as e:
-        raise ValueError(f"{p}: not JSON: {e}") from None
-    except AttributeError:
-        raise ValueError(f"{p}: expected a JSON object with a 'format'") from None
+    doc = read_json(p, "labelled scenes or scene graph")
+    if not isinstance(doc, dict):
+        raise ValueError(f"{p}: expected a JSON object with a 'format'")
+    fmt = doc.get("format")
     if fmt == SCENES_FORMAT:
         return read_scenes(p)
     if fmt == GRAPH_FORMAT:

@@ -33,6 +33,7 @@ from typing import Any, Iterable
 
 from ..config import Config, option
 from ..io.atomic import atomic_write
+from ..io.jsonfile import read_json
 from .model import RELATION_TYPES, SCENE_TYPES
 from .scenes import LabelledScene
 
@@ -322,11 +323,7 @@ class ScenePriors:
     @classmethod
     def load(cls, path: str | os.PathLike) -> "ScenePriors":
         """Priors from ``path`` (OSError if unreadable; ValueError naming the path and key if invalid)."""
-        try:
-            with open(path, encoding="utf-8") as f:
-                doc = json.load(f)
-        except json.JSONDecodeError as e:
-            raise ValueError(f"{path}: not JSON: {e}") from None
+        doc = read_json(path, "priors")
         try:
             return cls.from_dict(doc)
         except (ValueError, AttributeError, TypeError) as e:

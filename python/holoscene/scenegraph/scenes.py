@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from typing import Any, Iterable
 
 from ..io.atomic import atomic_write
+from ..io.jsonfile import read_json
 from .attributes import canonical_category, color_name
 from .model import RELATION_TYPES, SCENE_TYPES, SceneGraph, relation_type_of
 
@@ -128,11 +129,7 @@ def scenes_from_dict(doc: Any) -> list[LabelledScene]:
 
 def read_scenes(path: str | os.PathLike) -> list[LabelledScene]:
     """Labelled scenes from ``path`` (OSError if unreadable, ValueError naming the path if invalid)."""
-    try:
-        with open(path, encoding="utf-8") as f:
-            doc = json.load(f)
-    except json.JSONDecodeError as e:
-        raise ValueError(f"{path}: not JSON: {e}") from None
+    doc = read_json(path, "labelled scenes")
     try:
         return scenes_from_dict(doc)
     except ValueError as e:

@@ -14,11 +14,11 @@
 """
 from __future__ import annotations
 
-import json
 import os
 from collections import Counter
 from typing import Any
 
+from ..io.jsonfile import read_json
 from .attributes import REVERSED_WORDS, attribute_of_word, canonical_category
 from .model import RELATION_WORDS, SCENE_TYPES
 from .scenes import LabelledObject, LabelledRelation, LabelledScene
@@ -53,11 +53,7 @@ def infer_scene_type(names: list[str]) -> str | None:
 
 
 def _load_list(path: str | os.PathLike, key: str) -> list:
-    try:
-        with open(path, encoding="utf-8") as f:
-            doc = json.load(f)
-    except json.JSONDecodeError as e:
-        raise ValueError(f"{path}: not JSON: {e}") from None
+    doc = read_json(path, "Visual Genome file")
     if not isinstance(doc, list) or not all(isinstance(d, dict) and "image_id" in d and isinstance(d.get(key, []), list)
                                             for d in doc):
         raise ValueError(f"{path}: expected Visual Genome's layout, a list of {{'image_id', '{key}': [...]}}")

@@ -15,6 +15,7 @@ import os
 from pathlib import Path
 
 from ..io.atomic import atomic_write_bytes
+from ..io.jsonfile import read_json
 from .tracker import Track
 
 __all__ = ["FORMAT", "VERSION", "tracks_to_dict", "tracks_from_dict", "write_tracks", "read_tracks"]
@@ -53,12 +54,4 @@ def write_tracks(path: str | os.PathLike, frame: int, timestamp: float, tracks: 
 
 def read_tracks(path: str | os.PathLike) -> tuple[int, float, list[Track]]:
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise OSError(f"cannot read tracks {str(p)!r}: {getattr(exc, 'strerror', None) or exc}") from None
-    try:
-        d = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{p}: not valid JSON ({exc})") from None
-    return tracks_from_dict(d, str(p))
+    return tracks_from_dict(read_json(p, "tracks"), str(p))
