@@ -13,7 +13,7 @@ PIP_PACKAGES=(
   rosbags spark-dsg evo
   pgmpy  # test peer of the context model's Chow-Liu tree
   scipy motmetrics filterpy rich
-  "dask[distributed]"  # holoscene batch (extra "batch")
+  dask distributed  # holoscene batch (extra "batch": dask[distributed])
 )
 
 SUDO=""
@@ -47,7 +47,7 @@ if ! "$PY" - "${PIP_PACKAGES[@]}" <<'PYEOF'
 import sys
 from importlib import metadata
 import re
-names = [re.split(r"[<>=!~]", p)[0] for p in sys.argv[1:]]
+names = [re.split(r"[<>=!~[]", p)[0] for p in sys.argv[1:]]  # a name with extras checks its base package
 missing = []
 for n in names:
     try:
