@@ -11,6 +11,7 @@
 
 #include "holoscene/registration/icp2d.hpp"
 #include "holoscene/registration/kdtree2d.hpp"
+#include "holoscene/registration/nearest_grid2d.hpp"
 
 using namespace holoscene::registration;
 
@@ -100,6 +101,49 @@ TEST(KdTree2D, KnnMatchesBruteForce) {
       EXPECT_DOUBLE_EQ((pts[idx[j]] - q).squaredNorm(), d[j]);
     }
   }
+}
+
+// The ICP correspondence grid returns the brute-force nearest point strictly inside any bound, on uniform clouds,
+// on line-like scans (cells sized from the consecutive spacing), on a cloud whose bounding box forces the cell
+// budget, with duplicates, and for queries far outside the grid.
+TEST(NearestGrid2D, BoundedNearestMatchesBruteForce) {
+  std::mt19937 rng(3);
+  std::vector<std::vector<Eigen::Vector2d>> clouds;
+  for (int n : {1, 2, 7, 100, 2000}) clouds.push_back(random_points(n, rng));
+  clouds.push_back(room(0.02, 0.005, rng));
+  auto spread = random_points(50, rng, -0.5, 0.5);
+  spread.emplace_back(5000.0, -3000.0);  // one far point: the cell budget, not the spacing, sets the cell size
+  clouds.push_back(spread);
+  auto dup = random_points(30, rng);
+  for (int i = 0; i < 30; ++i) dup.push_back(dup[i]);
+  clouds.push_back(dup);
+  std::uniform_real_distribution<double> ub(1e-6, 4.0);
+  for (const auto& pts : clouds) {
+    std::vector<double> xy;
+    for (const auto& p : pts) xy.insert(xy.end(), {p.x(), p.y()});
+    NearestGrid2D grid(xy.data(), pts.size());
+    ASSERT_EQ(grid.size(), pts.size());
+    ASSERT_LE(static_cast<double>(grid.cell_size()), 1e9);
+    auto queries = random_points(300, rng, -12, 12);
+    queries.emplace_back(1e6, 1e6);
+    for (const auto& q : queries) {
+      const double bound = ub(rng) * ub(rng);
+      double best = bound;
+      for (const auto& p : pts) best = std::min(best, (p - q).squaredNorm());
+      double d2;
+      const auto j = grid.nearest(q.x(), q.y(), bound, &d2);
+      if (best < bound) {
+        ASSERT_GE(j, 0);
+        EXPECT_DOUBLE_EQ(d2, best);
+        EXPECT_DOUBLE_EQ((pts[j] - q).squaredNorm(), best);
+      } else {
+        EXPECT_EQ(j, -1);
+      }
+    }
+  }
+  const NearestGrid2D empty;
+  double d2;
+  EXPECT_EQ(empty.nearest(0, 0, 1.0, &d2), -1);
 }
 
 TEST(KdTree2D, RejectsNonFinite) {

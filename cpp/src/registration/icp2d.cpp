@@ -44,29 +44,33 @@ struct Pair {
 
 /// Gated nearest-neighbour correspondences of the transformed source, then trimmed to the best fraction.
 /// `nn` keeps each source point's raw nearest neighbour between calls (-1: none): its distance at the new pose
-/// bounds the search (warm start), which prunes most of the tree and still returns the exact nearest neighbour.
+/// bounds the search (warm start), so the grid scans one or two cells and still returns the exact nearest neighbour.
+/// (Skipping the search when a point moved less than half the gap to its second-nearest neighbour, exact by the
+/// triangle inequality, skipped ~54 % of the searches on the Malaga log but made icp2d ~35 % slower: the wider
+/// search radius that the gap needs costs more than the skips save.)
 void correspondences(const std::vector<double>& moved, const ICP2DTarget& target, bool need_normals,
-                     double max_d2, double trim, std::vector<Pair>* pairs, std::vector<std::int64_t>* nn,
+                     double max_d2, double trim, std::vector<Pair>* pairs, std::vector<std::int64_t>* nn_rows,
                      std::vector<double>* nn_d2) {
   const int n = static_cast<int>(moved.size() / 2);
-  if (nn->size() != static_cast<std::size_t>(n)) nn->assign(n, -1);
+  if (nn_rows->size() != static_cast<std::size_t>(n)) nn_rows->assign(n, -1);
   nn_d2->resize(n);
-  const KdTree2D& tree = target.tree();
+  std::vector<std::int64_t>& nn = *nn_rows;
+  const NearestGrid2D& grid = target.grid();
   auto body = [&](int i) {
-    const Eigen::Vector2d q(moved[2 * i], moved[2 * i + 1]);
-    const std::int64_t prev = (*nn)[i];
+    const double qx = moved[2 * i], qy = moved[2 * i + 1];
+    const std::int64_t prev = nn[i];
     double bound = max_d2, d2p = std::numeric_limits<double>::infinity();
     if (prev >= 0) {
-      d2p = (tree.point(static_cast<std::size_t>(prev)) - q).squaredNorm();
+      d2p = (target.point(static_cast<std::size_t>(prev)) - Eigen::Vector2d(qx, qy)).squaredNorm();
       if (d2p < bound) bound = d2p;
     }
     double d2;
-    std::int64_t j = tree.nearest(q, &d2, bound);
+    std::int64_t j = grid.nearest(qx, qy, bound, &d2);
     if (j < 0 && prev >= 0 && d2p < max_d2) {
       j = prev;  // nothing strictly closer than the previous match: it is still the nearest
       d2 = d2p;
     }
-    (*nn)[i] = j >= 0 ? j : prev;
+    nn[i] = j >= 0 ? j : prev;
     (*nn_d2)[i] = j >= 0 ? d2 : std::numeric_limits<double>::infinity();
   };
   if (n >= 4096) {
@@ -76,7 +80,7 @@ void correspondences(const std::vector<double>& moved, const ICP2DTarget& target
   }
   pairs->clear();
   for (int i = 0; i < n; ++i) {
-    const std::int64_t j = (*nn)[i];
+    const std::int64_t j = nn[i];
     if (j < 0 || !((*nn_d2)[i] < max_d2)) continue;
     if (need_normals && !target.normal_valid(static_cast<std::size_t>(j))) continue;
     pairs->push_back(Pair{(*nn_d2)[i], static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(j)});
@@ -173,12 +177,13 @@ void ICP2DConfig::validate() const {
     throw std::invalid_argument("min_degeneracy must be in [0, 1], got " + format_number(c.min_degeneracy));
 }
 
-ICP2DTarget::ICP2DTarget(const double* xy, std::size_t n, int normal_neighbors) : tree_(checked_target(xy, n), n) {
-  if (n == 0) throw std::invalid_argument("target must not be empty");
+ICP2DTarget::ICP2DTarget(const double* xy, std::size_t n, int normal_neighbors)
+    : points_(checked_target(xy, n), xy + 2 * n), grid_(xy, n) {
   if (normal_neighbors < 0 || normal_neighbors == 1 || normal_neighbors == 2 || normal_neighbors > 64)
     throw std::invalid_argument("normal_neighbors must be 0 (no normals) or in 3..64, got " +
                                 std::to_string(normal_neighbors));
   if (normal_neighbors == 0) return;
+  const KdTree2D& tree = this->tree();
   normals_.assign(2 * n, 0.0);
   normal_ok_.assign(n, 0);
   const int k = normal_neighbors;
@@ -187,7 +192,7 @@ ICP2DTarget::ICP2DTarget(const double* xy, std::size_t n, int normal_neighbors) 
     double d2[64];
     const int kk = std::min(k, 64);
     const Eigen::Vector2d q(xy[2 * i], xy[2 * i + 1]);
-    const int found = tree_.knn(q, kk, idx, d2);
+    const int found = tree.knn(q, kk, idx, d2);
     if (found < 3) return;
     double mx = 0, my = 0;
     for (int j = 0; j < found; ++j) {
@@ -216,6 +221,11 @@ ICP2DTarget::ICP2DTarget(const double* xy, std::size_t n, int normal_neighbors) 
   } else {
     for (int i = 0; i < static_cast<int>(n); ++i) body(i);
   }
+}
+
+const KdTree2D& ICP2DTarget::tree() const {
+  std::call_once(tree_->once, [this] { tree_->tree = std::make_unique<KdTree2D>(points_.data(), size()); });
+  return *tree_->tree;
 }
 
 ICP2DResult icp2d(const double* source_xy, std::size_t n, const ICP2DTarget& target, const Eigen::Matrix3d& T_init,
@@ -262,7 +272,7 @@ ICP2DResult icp2d(const double* source_xy, std::size_t n, const ICP2DTarget& tar
       double spx = 0, spy = 0, sqx = 0, sqy = 0, sxx = 0, sxy = 0, syx = 0, syy = 0;
       for (const Pair& p : pairs) {
         const double px = moved[2 * p.src] - rx, py = moved[2 * p.src + 1] - ry;
-        const Eigen::Vector2d q = target.tree().point(p.tgt);
+        const Eigen::Vector2d q = target.point(p.tgt);
         const double qx = q.x() - rx, qy = q.y() - ry;
         spx += px;
         spy += py;
@@ -294,7 +304,7 @@ ICP2DResult icp2d(const double* source_xy, std::size_t n, const ICP2DTarget& tar
       Eigen::Vector3d g = Eigen::Vector3d::Zero();
       for (const Pair& p : pairs) {
         const double px = moved[2 * p.src] - cx, py = moved[2 * p.src + 1] - cy;
-        const Eigen::Vector2d q = target.tree().point(p.tgt);
+        const Eigen::Vector2d q = target.point(p.tgt);
         const Eigen::Vector2d nq = target.normal(p.tgt);
         const double r = nq.x() * (moved[2 * p.src] - q.x()) + nq.y() * (moved[2 * p.src + 1] - q.y());
         const Eigen::Vector3d J(nq.x(), nq.y(), nq.x() * -py + nq.y() * px);
@@ -357,7 +367,7 @@ ICP2DResult icp2d(const double* source_xy, std::size_t n, const ICP2DTarget& tar
   if (small_update) {
     std::size_t w = 0;
     for (const Pair& p : pairs) {
-      const Eigen::Vector2d q = target.tree().point(p.tgt);
+      const Eigen::Vector2d q = target.point(p.tgt);
       const double ex = moved[2 * p.src] - q.x(), ey = moved[2 * p.src + 1] - q.y();
       const double d2 = ex * ex + ey * ey;
       if (d2 < max_d2) pairs[w++] = Pair{d2, p.src, p.tgt};
@@ -386,7 +396,7 @@ ICP2DResult icp2d(const double* source_xy, std::size_t n, const ICP2DTarget& tar
     Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
     for (const Pair& p : pairs) {
       const double px = moved[2 * p.src] - cx, py = moved[2 * p.src + 1] - cy;
-      const Eigen::Vector2d q = target.tree().point(p.tgt);
+      const Eigen::Vector2d q = target.point(p.tgt);
       if (p2l) {
         const Eigen::Vector2d nq = target.normal(p.tgt);
         const double r = nq.x() * (moved[2 * p.src] - q.x()) + nq.y() * (moved[2 * p.src + 1] - q.y());

@@ -7,10 +7,12 @@
 
 #include <cstddef>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
 #include "holoscene/registration/kdtree2d.hpp"
+#include "holoscene/registration/nearest_grid2d.hpp"
 
 namespace holoscene::registration {
 
@@ -50,7 +52,8 @@ struct ICP2DResult {
   std::string status;          ///< "converged" or why not
 };
 
-/// A prepared ICP target: kd-tree and (optionally) PCA normals, built once and reused for many sources.
+/// A prepared ICP target: kd-tree (normals), a uniform grid (correspondences) and (optionally) PCA normals, built
+/// once and reused for many sources.
 class ICP2DTarget {
  public:
   /// Builds the target over `n` points (x0 y0 x1 y1 ...). `normal_neighbors` > 0 also estimates a normal per
@@ -59,11 +62,16 @@ class ICP2DTarget {
   ICP2DTarget(const double* xy, std::size_t n, int normal_neighbors = 8);
 
   /// Number of target points.
-  std::size_t size() const { return tree_.size(); }
+  std::size_t size() const { return points_.size() / 2; }
+  /// Target point i.
+  Eigen::Vector2d point(std::size_t i) const { return Eigen::Vector2d(points_[2 * i], points_[2 * i + 1]); }
   /// True if normals were estimated.
   bool has_normals() const { return !normals_.empty(); }
-  /// The kd-tree over the target points.
-  const KdTree2D& tree() const { return tree_; }
+  /// The kd-tree over the target points. Built on first use (normals need it at construction; point-to-point ICP
+  /// never does, it searches the grid), thread-safe.
+  const KdTree2D& tree() const;
+  /// The grid that answers ICP's bounded nearest-neighbour queries.
+  const NearestGrid2D& grid() const { return grid_; }
   /// Unit normal of point i (undefined if !has_normals()).
   Eigen::Vector2d normal(std::size_t i) const { return Eigen::Vector2d(normals_[2 * i], normals_[2 * i + 1]); }
   /// Whether point i got a usable normal (its neighbours lie close to a line).
@@ -72,7 +80,13 @@ class ICP2DTarget {
   const std::vector<double>& normals() const { return normals_; }
 
  private:
-  KdTree2D tree_;
+  struct LazyTree {
+    std::once_flag once;
+    std::unique_ptr<KdTree2D> tree;
+  };
+  std::vector<double> points_;
+  std::shared_ptr<LazyTree> tree_ = std::make_shared<LazyTree>();  // shared by copies (same points)
+  NearestGrid2D grid_;
   std::vector<double> normals_;
   std::vector<unsigned char> normal_ok_;
 };

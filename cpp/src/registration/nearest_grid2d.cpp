@@ -1,0 +1,114 @@
+#include "holoscene/registration/nearest_grid2d.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace holoscene::registration {
+
+namespace {
+
+/// Median distance between consecutive input points, over at most 256 evenly strided pairs (0 if none).
+double consecutive_spacing(const double* xy, std::size_t n) {
+  if (n < 2) return 0.0;
+  const std::size_t pairs = n - 1, take = std::min<std::size_t>(pairs, 256), stride = pairs / take;
+  std::vector<double> d;
+  d.reserve(take);
+  for (std::size_t k = 0; k < take; ++k) {
+    const std::size_t i = k * stride;
+    const double v = std::hypot(xy[2 * i + 2] - xy[2 * i], xy[2 * i + 3] - xy[2 * i + 1]);
+    if (v > 0) d.push_back(v);
+  }
+  if (d.empty()) return 0.0;
+  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+  return d[d.size() / 2];
+}
+
+}  // namespace
+
+NearestGrid2D::NearestGrid2D(const double* xy, std::size_t n) {
+  if (n == 0) return;
+  if (n > 0xFFFFFFF0u) throw std::invalid_argument("too many points for NearestGrid2D: " + std::to_string(n));
+  double lo[2] = {xy[0], xy[1]}, hi[2] = {xy[0], xy[1]};
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int d = 0; d < 2; ++d) {
+      const double v = xy[2 * i + d];
+      if (!std::isfinite(v)) throw std::invalid_argument("points must be finite (row " + std::to_string(i) + ")");
+      lo[d] = std::min(lo[d], v);
+      hi[d] = std::max(hi[d], v);
+    }
+  }
+  const double w = hi[0] - lo[0], h = hi[1] - lo[1];
+  const double max_cells = 4.0 * static_cast<double>(n) + 4096.0;
+  // Smallest cell that keeps the count within budget (cells = (w / c + 1) (h / c + 1) <= max_cells).
+  const double a = max_cells - 1.0, b = w + h;
+  const double c_budget = (b + std::sqrt(b * b + 4.0 * a * w * h)) / (2.0 * a);
+  cell_ = std::max({3.0 * consecutive_spacing(xy, n), c_budget, 1e-9 * std::max({1.0, w, h})});
+  inv_cell_ = 1.0 / cell_;
+  x0_ = lo[0];
+  y0_ = lo[1];
+  nx_ = static_cast<int>(std::min(w * inv_cell_, max_cells)) + 1;
+  ny_ = static_cast<int>(std::min(h * inv_cell_, max_cells)) + 1;
+  while (static_cast<double>(nx_) * ny_ > 2.0 * max_cells) {  // guard against rounding at the budget edge
+    cell_ *= 1.5;
+    inv_cell_ = 1.0 / cell_;
+    nx_ = static_cast<int>(w * inv_cell_) + 1;
+    ny_ = static_cast<int>(h * inv_cell_) + 1;
+  }
+  auto cell_of = [&](double x, double y) {
+    const int ix = std::min(nx_ - 1, static_cast<int>((x - x0_) * inv_cell_));
+    const int iy = std::min(ny_ - 1, static_cast<int>((y - y0_) * inv_cell_));
+    return static_cast<std::size_t>(iy) * nx_ + ix;
+  };
+  const std::size_t cells = static_cast<std::size_t>(nx_) * ny_;
+  start_.assign(cells + 1, 0);
+  std::vector<std::uint32_t> cell(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    cell[i] = static_cast<std::uint32_t>(cell_of(xy[2 * i], xy[2 * i + 1]));
+    ++start_[cell[i] + 1];
+  }
+  for (std::size_t c = 0; c < cells; ++c) start_[c + 1] += start_[c];
+  std::vector<std::uint32_t> fill(start_.begin(), start_.end() - 1);
+  sorted_.resize(2 * n);
+  index_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {  // stable: input order within a cell
+    const std::uint32_t k = fill[cell[i]]++;
+    sorted_[2 * k] = xy[2 * i];
+    sorted_[2 * k + 1] = xy[2 * i + 1];
+    index_[k] = static_cast<std::uint32_t>(i);
+  }
+}
+
+std::int64_t NearestGrid2D::nearest(double qx, double qy, double bound_d2, double* out_d2) const {
+  *out_d2 = std::numeric_limits<double>::infinity();
+  if (index_.empty() || !(bound_d2 > 0)) return -1;
+  // Cells overlapped by the bound's square (padded so that rounding never leaves out a qualifying point).
+  const double r = std::sqrt(bound_d2) * (1.0 + 1e-9) + 1e-12;
+  const double fx0 = (qx - r - x0_) * inv_cell_, fx1 = (qx + r - x0_) * inv_cell_;
+  const double fy0 = (qy - r - y0_) * inv_cell_, fy1 = (qy + r - y0_) * inv_cell_;
+  if (fx1 < 0 || fy1 < 0 || fx0 >= nx_ || fy0 >= ny_) return -1;
+  const int ix0 = fx0 < 0 ? 0 : static_cast<int>(fx0), ix1 = fx1 >= nx_ ? nx_ - 1 : static_cast<int>(fx1);
+  const int iy0 = fy0 < 0 ? 0 : static_cast<int>(fy0), iy1 = fy1 >= ny_ ? ny_ - 1 : static_cast<int>(fy1);
+  double best_d2 = bound_d2;
+  std::int64_t best = -1;
+  for (int iy = iy0; iy <= iy1; ++iy) {
+    const std::size_t row = static_cast<std::size_t>(iy) * nx_;
+    // A row's cells [ix0, ix1] are contiguous in sorted_: one scan over all of them.
+    const std::uint32_t b = start_[row + ix0], e = start_[row + ix1 + 1];
+    const double* p = sorted_.data() + 2 * static_cast<std::size_t>(b);
+    for (std::uint32_t k = b; k < e; ++k, p += 2) {
+      const double dx = p[0] - qx, dy = p[1] - qy;
+      const double d2 = dx * dx + dy * dy;
+      if (d2 < best_d2) {
+        best_d2 = d2;
+        best = k;
+      }
+    }
+  }
+  if (best < 0) return -1;
+  *out_d2 = best_d2;
+  return index_[static_cast<std::size_t>(best)];
+}
+
+}  // namespace holoscene::registration
