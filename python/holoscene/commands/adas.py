@@ -1,9 +1,10 @@
-"""``holoscene adas SEQ_DIR --out OUT``: the ADAS pipeline on a street sequence (stereo, laser, fusion, detection,
+"""``holoscene adas SEQ_DIR|BAG --out OUT``: the ADAS pipeline on a street sequence or a ROS bag (stereo, laser, fusion, detection,
 context re-weighting, free-space feedback, tracking); per-frame grids, detections with track ids, tracks and
 overlays, and summary.json."""
 from __future__ import annotations
 
 from ._options import ConfigOptions
+from ._rgbd_bag import STREET_TOPICS, add_topic_flags, topics
 
 
 def register(sub) -> None:
@@ -12,13 +13,17 @@ def register(sub) -> None:
     p = sub.add_parser("adas", help="ADAS pipeline on a street sequence (grids, detections, context, timing)",
                        description="Per frame: SGM -> ground -> stixels -> stereo grid; laser ICP -> laser grid; "
                                    "fused grid (eq. 3.3); pedestrian (HOG) and vehicle (BoW) detection on the "
-                                   "stereo hypotheses plus the simulated detector's scene regions; context "
+                                   "stereo hypotheses plus scene regions (the simulated detector on labels/, else "
+                                   "the learned region classifier: --region-source); context "
                                    "re-weighting; detections standing in free fused cells are suppressed; pedestrians "
                                    "and vehicles tracked in 3D (track_id per detection). Writes "
                                    "OUT/frames/NNNNNN{.json,_grid.png,_overlay.png}, OUT/tracks/NNNNNN.json, "
                                    "OUT/summary.json (per-stage "
-                                   "timing, metrics against the simulator's GT) and OUT/adas_config.yaml.")
-    p.add_argument("seq_dir", metavar="SEQ_DIR", help="street sequence directory (`holoscene sim street` layout)")
+                                   "timing, metrics against the simulator's GT when present) and "
+                                   "OUT/adas_config.yaml. A ROS bag gives two image topics, the right "
+                                   "CameraInfo, LaserScan, optional Odometry and tf (docs/interop.md).")
+    p.add_argument("seq_dir", metavar="SEQ_DIR", help="street sequence directory (`holoscene sim street` layout), or "
+                                                      "a ROS bag (.bag, ROS 2 folder, .db3, .mcap)")
     p.add_argument("--out", required=True, help="output directory (created if missing)")
     opts = ConfigOptions(p, AdasConfig, "adas")
     opts.add("--max-frames", "max_frames", "process at most this many frames", default_text="all")
@@ -32,15 +37,29 @@ def register(sub) -> None:
     opts.add("--no-track", "track", "do not track the pedestrians and vehicles (no track_id, no OUT/tracks/)")
     opts.add("--track-support", "track_support", "fold the causal track support into the final score")
     opts.add("--seed", "seed", "seed of the context NBP and the simulated region detector")
+    opts.add("--region-source", "region_source", "scene regions: simulated detector on labels/, learned classifier, "
+             "or auto (labels when the sequence has them)")
+    opts.add("--region-model", "region_model", "region classifier (.npz; learned regions)",
+             default_text="the shipped model", metavar="MODEL.npz")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_topic_flags(p, STREET_TOPICS)
+    p.add_argument("--max-dt", type=float, default=0.0, help="bag: left/right stamp tolerance in s (default: 0)")
     p.set_defaults(func=run, options=opts)
 
 
 def run(args) -> int:
     from ..pipelines.adas import run_adas
 
+    from ..io.rosbag import is_bag
+
     cfg = args.options.config(args)
-    s = run_adas(args.seq_dir, args.out, cfg, progress=not args.no_progress)
+    bag = is_bag(args.seq_dir)
+    given = {k: v for k, v in topics(args, STREET_TOPICS).items() if v is not None}
+    if not bag and (given or args.max_dt):
+        raise ValueError(f"seq_dir: {args.seq_dir!r} is a folder: the bag options "
+                         f"({', '.join(sorted(given) or ['max_dt'])}) apply to bags only")
+    s = run_adas(args.seq_dir, args.out, cfg, progress=not args.no_progress,
+                 topics={**topics(args, STREET_TOPICS), "max_dt": args.max_dt} if bag else None)
     print(f"adas: {s['frames']} frames, {s['detections']} detections ({s['suppressed']} suppressed in free space), "
           f"{s['ms_per_frame']:.1f} ms per frame -> {args.out}/summary.json")
     top = sorted(s["timing"].items(), key=lambda kv: -kv[1]["ms_per_frame"])[:4]

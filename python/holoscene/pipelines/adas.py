@@ -1,6 +1,7 @@
 """The ADAS pipeline (``holoscene adas SEQ_DIR --out OUT``) on a street sequence in the simulator's layout
 (KITTI-like ``image_2``/``image_3``/``calib.txt``, CARMEN ``laser.carmen.log``, ``times.txt``; ``labels/`` and
-``occupancy_gt.npz`` only for the scene regions and the evaluation).
+``occupancy_gt.npz`` only for the simulated scene regions and the evaluation) or a ROS bag (stereo images,
+CameraInfo, LaserScan, optional Odometry and tf; :mod:`holoscene.io.street`).
 
 Per frame, in the vehicle frame (x forward, y left):
 
@@ -11,9 +12,11 @@ Per frame, in the vehicle frame (x forward, y left):
    rolling, vehicle-centred laser grid (moved by the ICP increment, then the scan inserted);
 3. fused grid (:func:`~holoscene.grid.fuse`, eq. 3.3: stereo trusted only within its range and field of view);
 4. pedestrians: HOG searched around the stereo pedestrian hypotheses; vehicles: the shipped bag-of-words
-   classifier on the stereo vehicle hypotheses; scene regions (sky, road, sidewalk, tree, building): the
-   simulated detector (:class:`~holoscene.sim.detector.SimulatedDetector`) on the frame's labels, as
-   ``holoscene eval context`` uses it;
+   classifier on the stereo vehicle hypotheses; scene regions (sky, road, sidewalk, tree, building), by
+   ``region_source``: ``labels``, the simulated detector (:class:`~holoscene.sim.detector.SimulatedDetector`) on
+   the frame's labels, as ``holoscene eval context`` uses it; ``learned``, the region classifier
+   (:class:`~holoscene.detect.regions.RegionDetector`, ``region_model``) on the left image, disparity and
+   ground line; ``auto`` (default): labels when the sequence has ``labels/``, else learned (a bag);
 5. context re-weighting by the learned tree model (:class:`~holoscene.context.ContextModel`; default: the
    model shipped in ``holoscene/context/models/street_context.json``);
 6. feedback of the fused grid: an object detection (pedestrian, vehicle) whose ground contact point (bottom
@@ -42,6 +45,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -92,7 +96,10 @@ class AdasConfig(Config):
     hog_threshold: float | None = option(None, doc="HOG hit threshold around stereo hypotheses (null: the hog config's)")
     vehicle_model: str | None = option(None, doc="vehicle classifier model (null: the shipped default)")
     vehicle_threshold: float = option(0.5, ge=0, le=1, doc="vehicle classifier score threshold")
-    regions: bool = option(True, doc="scene regions from the simulated detector on labels/ (needs the labels)")
+    regions: bool = option(True, doc="detect scene regions (road, sidewalk, sky, building, tree)")
+    region_source: Literal["auto", "labels", "learned"] = option(
+        "auto", doc="scene regions: simulated detector on labels/, learned classifier, or auto (labels if present)")
+    region_model: str | None = option(None, doc="region classifier model .npz (null: the shipped default)")
     detector: DetectorConfig = field(default_factory=DetectorConfig)
     context_model: str | None = option(None, doc="context model JSON (null: the shipped default)")
     context: bool = option(True, doc="re-weight the detections by the context model")
@@ -118,52 +125,7 @@ def _adas_tracker_config() -> TrackerConfig:
                          init_speed={**DEFAULT_INIT_SPEED, "vehicle": DEFAULT_INIT_SPEED["car"]})
 
 
-# ---- reading the sequence ------------------------------------------------------------------------------
-def _need(path: Path, what: str) -> Path:
-    if not path.exists():
-        raise OSError(f"seq_dir: {what} {str(path)!r} does not exist (is this a `holoscene sim street` sequence?)")
-    return path
-
-
-def _calib(seq: Path) -> dict:
-    from ..io.kitti import read_stereo_calib
-
-    path = _need(seq / "calib.txt", "calibration file")
-    c = read_stereo_calib(path)
-    x_cam = 0.0
-    for line in path.read_text().splitlines():
-        if line.startswith("T_base_cam2:"):
-            x_cam = float(line.split()[4])  # x of the left camera in the vehicle frame
-    return {"focal": c.focal, "cx": c.cx, "cy": c.cy, "baseline": c.baseline, "x_cam": x_cam}
-
-
-def _frames(seq: Path, max_frames: int | None) -> list[str]:
-    left = _need(seq / "image_2", "left image folder")
-    _need(seq / "image_3", "right image folder")
-    names = sorted(p.stem for p in left.glob("*.png"))
-    if not names:
-        raise OSError(f"seq_dir: {str(left)!r} holds no PNG images")
-    for n in names:
-        _need(seq / "image_3" / f"{n}.png", "right image")
-    return names[:max_frames] if max_frames else names
-
-
-def _times(seq: Path, n: int) -> np.ndarray:
-    p = seq / "times.txt"
-    if not p.exists():
-        return np.arange(n, dtype=np.float64)
-    t = np.loadtxt(p, ndmin=1)
-    if len(t) < n:
-        raise ValueError(f"seq_dir: times.txt has {len(t)} timestamps for {n} frames")
-    return t[:n]
-
-
 # ---- per-frame helpers ---------------------------------------------------------------------------------
-def _labels(seq: Path, name: str) -> dict | None:
-    p = seq / "labels" / f"{name}.json"
-    return json.loads(p.read_text()) if p.exists() else None
-
-
 def _contact_free(det: Detection, ground, cal: dict, grid, free: np.ndarray, radius: int) -> bool:
     """Is the ground contact point of ``det`` (bottom centre, on the ground line) in free fused cells?"""
     if ground is None:
@@ -217,6 +179,34 @@ def _region_detections(lab: dict | None, det, size, frame: int) -> list[Detectio
             for d in out]
 
 
+def _region_detector(cfg: AdasConfig, src):
+    """("labels", None): the simulated detector on labels/, or ("learned", the RegionDetector), by
+    ``region_source``."""
+    source = cfg.region_source
+    if source == "auto":
+        source = "labels" if src.has_labels() else "learned"
+    if source == "labels":
+        if not src.has_labels():
+            raise ValueError(f"region_source: 'labels' needs the simulator's labels/, {src.directory} has none "
+                             f"(use 'learned' or 'auto')")
+        return "labels", None
+    from ..detect.regions import RegionDetector
+
+    return "learned", (RegionDetector.load_default() if cfg.region_model is None else
+                       RegionDetector.load(cfg.region_model))
+
+
+def _camera_geometry(src):
+    """The tracker's left camera; ValueError when the sequence does not say where the camera sits."""
+    from ..track import CameraGeometry
+
+    if src.T_base_cam is None:
+        raise ValueError(f"seq_dir: {src.directory} does not give the left camera's pose on the vehicle (a "
+                         f"T_base_cam2 line in calib.txt; in a bag, tf from the base frame to the left image's "
+                         f"frame): tracking needs it to find the ground plane (run with --no-track)")
+    return CameraGeometry(src.K, src.calibration["baseline"], src.T_base_cam, src.image_size)
+
+
 def _progress(n: int, enabled: bool):
     if not enabled:
         return None
@@ -234,9 +224,10 @@ def _T_world_base(T_base: np.ndarray) -> np.ndarray:
 
 # ---- the pipeline --------------------------------------------------------------------------------------
 def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: AdasConfig | None = None,
-             progress: bool = True) -> dict:
-    """Run the ADAS pipeline on ``seq_dir``, write its outputs into ``out_dir`` (created if missing) and return
-    the summary (also written to ``summary.json``)."""
+             progress: bool = True, topics: dict | None = None) -> dict:
+    """Run the ADAS pipeline on ``seq_dir`` (a street folder or a ROS bag; ``topics``: the bag's topic choice,
+    keywords of :class:`~holoscene.io.rosbag.street.StreetBag`), write its outputs into ``out_dir`` (created if
+    missing) and return the summary (also written to ``summary.json``)."""
     import cv2
 
     from ..context import ContextModel
@@ -245,12 +236,11 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
     from ..detect.vehicle import VehicleClassifier
     from ..grid import OccupancyGrid, StereoCamera, fuse, stereo_grid
     from ..io.atomic import atomic_write_bytes
-    from ..io.carmen import read_carmen
-    from ..io.images import read_image
+    from ..io.street import open_street
     from ..registration import LaserOdometry
     from ..sim.detector import SimulatedDetector
     from ..stereo import SGM, estimate_ground
-    from ..track import MultiObjectTracker, lift_detections, read_camera_geometry, track_support, write_tracks
+    from ..track import MultiObjectTracker, lift_detections, track_support, write_tracks
     from ..track.project import BoxPredictor
     from ..track.support import fuse_support
     from ..viz import draw_detections, save_image
@@ -259,27 +249,21 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
     if config is not None and not isinstance(config, AdasConfig):
         raise ValueError(f"config must be an AdasConfig, got {type(config).__name__}")
     cfg = (config or AdasConfig()).validate()
-    seq = Path(seq_dir)
-    if not seq.is_dir():
-        raise OSError(f"seq_dir: {str(seq)!r} is not a directory")
-    cal = _calib(seq)
-    names = _frames(seq, cfg.max_frames)
-    stamps = _times(seq, len(names))
-    log = read_carmen(_need(seq / "laser.carmen.log", "CARMEN laser log"))
-    if not log.scans:
-        raise ValueError(f"seq_dir: {seq / 'laser.carmen.log'} has no FLASER scans")
+    src = open_street(seq_dir, progress=progress, **(topics or {}))
+    seq, cal, log = src.directory, src.calibration, src.laser
+    use_odom = getattr(log, "has_odometry", True)  # a bag without odometry: ICP's own motion prediction
     scan_t = np.array([s.timestamp for s in log.scans])
     max_range = float(log.max_range or 80.0)
     T_base_laser = log.T_base_laser()
     ctx_path = Path(cfg.context_model) if cfg.context_model else DEFAULT_CONTEXT_MODEL
     model = ContextModel.load(ctx_path) if cfg.context else None
-    first = read_image(seq / "image_2" / f"{names[0]}.png", "rgb")
-    H_img, W_img = first.shape[:2]
+    W_img, H_img = src.image_size
     sgm_cfg = cfg.sgm if cfg.sgm.max_disparity <= W_img else cfg.sgm.updated({"max_disparity": W_img // 2})
     sgm = SGM.from_config(sgm_cfg)
     hog = HOGPedestrianDetector(cfg.hog)
     clf = VehicleClassifier.default() if cfg.vehicle_model is None else VehicleClassifier.load(cfg.vehicle_model)
     sim_det = SimulatedDetector(cfg.detector.updated({"seed": cfg.detector.seed + cfg.seed}))
+    region_source, region_det = _region_detector(cfg, src) if cfg.regions else (None, None)
     odo = LaserOdometry(cfg.odometry.updated({"max_range": max_range}))
     laser = OccupancyGrid(cfg.resolution, cfg.ahead + cfg.behind, 2 * cfg.side, (-cfg.behind, -cfg.side),
                           model=cfg.sensor_model)
@@ -290,7 +274,7 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
     fdir.mkdir(parents=True, exist_ok=True)
     cfg.dump(out / "adas_config.yaml")
     tracker = MultiObjectTracker(cfg.tracker) if cfg.track else None
-    cam_geo = read_camera_geometry(seq) if cfg.track else None
+    cam_geo = _camera_geometry(src) if cfg.track else None
     tdir = out / "tracks"
     if cfg.track:
         tdir.mkdir(exist_ok=True)
@@ -299,8 +283,11 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
     cpu = {s: 0.0 for s in STAGES}  # process CPU time (all threads) per stage
     T_prev_base = None
     per_frame, eval_frames = [], []
-    bar = _progress(len(names), progress)
-    for k, name in enumerate(names):
+    n_max = min(len(src), cfg.max_frames) if cfg.max_frames else len(src)
+    bar = _progress(n_max, progress)
+    n = 0
+    for k, frame in enumerate(src.frames(cfg.max_frames)):
+        name, left, right, lab = frame.name, frame.left, frame.right, frame.labels
         clock, cclock = time.perf_counter(), time.process_time()
 
         def lap(stage: str) -> None:
@@ -310,12 +297,9 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
             cpu[stage] += cnow - cclock
             clock, cclock = now, cnow
 
-        left = read_image(seq / "image_2" / f"{name}.png", "rgb")
-        right = read_image(seq / "image_3" / f"{name}.png", "rgb")
         if left.shape != right.shape or left.shape[:2] != (H_img, W_img):
             raise ValueError(f"seq_dir: frame {name}: left {left.shape} and right {right.shape} images must "
                              f"have the first frame's size {(H_img, W_img)}")
-        lab = _labels(seq, name)
         clock, cclock = time.perf_counter(), time.process_time()  # reading the images is not a stage
         disp = sgm.compute(np.ascontiguousarray(cv2.cvtColor(left, cv2.COLOR_RGB2GRAY)),
                            np.ascontiguousarray(cv2.cvtColor(right, cv2.COLOR_RGB2GRAY)))
@@ -344,8 +328,8 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
         else:
             sgrid = laser.like(SensorModel())
         lap("stereo_grid")
-        scan = log.scans[int(np.argmin(np.abs(scan_t - stamps[k])))]
-        odo.update(scan.ranges, scan.angles, odom=scan.laser_pose, timestamp=scan.timestamp)
+        scan = log.scans[int(np.argmin(np.abs(scan_t - frame.timestamp)))]
+        odo.update(scan.ranges, scan.angles, odom=scan.laser_pose if use_odom else None, timestamp=scan.timestamp)
         T_base = odo.poses[-1] @ np.linalg.inv(T_base_laser)
         lap("icp")
         if T_prev_base is not None:
@@ -363,8 +347,12 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
             keep = non_maximum_suppression(np.array([d.box for d in vehs]), np.array([d.score for d in vehs]), 0.5)
             vehs = [vehs[i] for i in keep]
         lap("vehicles")
-        regions = _region_detections(lab, sim_det, (W_img, H_img), int(lab.get("frame", k)) if lab else k) \
-            if cfg.regions else []
+        if region_source is None:
+            regions = []
+        elif region_source == "labels":
+            regions = _region_detections(lab, sim_det, (W_img, H_img), int(lab.get("frame", k)) if lab else k)
+        else:
+            regions = region_det.detect(left, disp, ground)  # source "regions"
         lap("regions")
         raw = list(peds) + list(vehs) + regions
         ctx = model.infer(raw, (W_img, H_img), seed=cfg.seed + k).detections if (model and raw) else raw
@@ -383,7 +371,7 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
             T_wb = _T_world_base(T_base)
             lifted = lift_detections(raw, cam_geo, T_wb, disp, cfg.lift)
             lap("lift")
-            ft = tracker.update(lifted, float(stamps[k]), BoxPredictor(cam_geo, T_wb))
+            ft = tracker.update(lifted, frame.timestamp, BoxPredictor(cam_geo, T_wb))
             ft.tracks = _coasting_boxes(ft.tracks, cam_geo, T_wb)
             support = track_support([ft], cfg.tracker.birth_hits, offline=False)[0]
             for j, (u, rec) in enumerate(zip(ft.assignment.tolist(), records)):
@@ -406,11 +394,13 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
                           "vehicle_hypotheses": int(len(hyp_veh))})
         eval_frames.append({"raw": raw, "final": final, "labels": lab, "p": p_fused, "observed": obs_fused,
                             "res": fused.resolution, "origin": fused.origin})
+        n += 1
         if bar is not None:
             bar.update(1)
     if bar is not None:
         bar.close()
-    n = len(names)
+    if n == 0:
+        raise ValueError(f"seq_dir: {seq} gave no stereo pair")
     total = sum(times.values())
     summary = {
         "sequence": str(seq), "frames": n, "image_size": [W_img, H_img], "max_disparity": sgm_cfg.max_disparity,
@@ -426,6 +416,9 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
     }
     from .adas_eval import evaluate_adas
 
-    summary["metrics"] = evaluate_adas(seq, eval_frames, cfg.iou, cfg.free_threshold)
+    # a bag has no ground truth: no metrics
+    gt = src.ground_truth
+    summary["metrics"] = evaluate_adas(gt, eval_frames, cfg.iou, cfg.free_threshold) if gt is not None else {}
+    summary["region_source"] = region_source
     atomic_write_bytes(out / "summary.json", (json.dumps(summary, indent=1) + "\n").encode())
     return summary

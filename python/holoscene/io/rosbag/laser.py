@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -41,6 +41,7 @@ class BagLaserLog(CarmenLog):
     base_frame: str = ""
     invalid_beams: int = 0  #: NaN / -inf / below range_min readings left out
     mounting_from_tf: bool = False
+    tf: dict = field(default_factory=dict, repr=False)  #: the bag's tf tree (:func:`tf_tree`), for other sensors
 
 
 def tf_tree(transforms) -> dict[str, tuple[str, np.ndarray]]:
@@ -136,7 +137,8 @@ def read_laser_bag(path: str | os.PathLike, scan_topic: str | None = None, odom_
     first = scans_raw[0]
     log.scan_frame = str(first.header.frame_id).lstrip("/")
     log.base_frame = base_frame or "base_link"
-    T_bl = lookup(tf_tree(transforms), log.base_frame, log.scan_frame) if transforms else None
+    log.tf = tf_tree(transforms)
+    T_bl = lookup(log.tf, log.base_frame, log.scan_frame) if transforms else None
     log.mounting_from_tf = T_bl is not None
     log.mounting = (float(T_bl[0, 3]), float(T_bl[1, 3]), _yaw(T_bl)) if T_bl is not None else (0.0, 0.0, 0.0)
     range_max = float(first.range_max)

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kitti import StereoCalibration
-from .messages import CAMERA_INFO, COMPRESSED, DEPTH_ENCODINGS, IMAGE, camera_model, grey_image
+from .messages import CAMERA_INFO, COMPRESSED, DEPTH_ENCODINGS, IMAGE, camera_model, colour_image, grey_image
 from .reader import Bag, BagError, header_stamp
 
 __all__ = ["StereoTopics", "StereoPair", "select_stereo_topics", "read_stereo_bag", "stereo_calibration"]
@@ -36,7 +36,7 @@ class StereoTopics:
 @dataclass
 class StereoPair:
     timestamp: float  #: left header stamp
-    left: np.ndarray  #: (H, W) uint8
+    left: np.ndarray  #: (H, W) uint8 grey, or (H, W, 3) RGB when read with ``colour``
     right: np.ndarray
 
 
@@ -104,9 +104,13 @@ def stereo_calibration(bag: Bag, topic: str) -> StereoCalibration:
 
 def read_stereo_bag(path: str | os.PathLike, left_topic: str | None = None, right_topic: str | None = None,
                     camera_info_topic: str | None = None, max_dt: float = 0.0, progress: bool = False,
-                    info: dict | None = None) -> Iterator[StereoPair]:
-    """Stream the stereo pairs of a bag (see the module docs). ``info`` receives ``topics`` and ``calibration``
-    (None without a CameraInfo) before the first pair."""
+                    info: dict | None = None, colour: bool = False) -> Iterator[StereoPair]:
+    """Stream the stereo pairs of a bag (see the module docs): grey, or RGB with ``colour`` (as
+    ``cv2.imread(..., IMREAD_COLOR)`` reads a file, then BGR -> RGB). ``info`` receives ``topics`` and
+    ``calibration`` (None without a CameraInfo) before the first pair."""
+    if not max_dt >= 0:
+        raise ValueError(f"max_dt must be >= 0, got {max_dt}")
+    decode = colour_image if colour else grey_image
     with Bag(path) as bag:
         topics = select_stereo_topics(bag, left_topic, right_topic, camera_info_topic)
         calib = stereo_calibration(bag, topics.camera_info) if topics.camera_info else None
@@ -131,7 +135,7 @@ def read_stereo_bag(path: str | os.PathLike, left_topic: str | None = None, righ
 
         for topic, _, msg in bag.messages([topics.left, topics.right], progress, "reading stereo"):
             t = header_stamp(msg)
-            img = grey_image(msg, types[topic], topic)
+            img = decode(msg, types[topic], topic)
             if topic == topics.left:
                 lefts.append((t, img))
             else:
