@@ -23,13 +23,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..street import StreetFrame
+from ..street import StreetFolder, StreetFrame
 from .laser import lookup, read_laser_bag
 from .messages import colour_image
 from .reader import Bag, BagError
 from .stereo import read_stereo_bag, select_stereo_topics, stereo_calibration
 
-__all__ = ["StreetBag"]
+__all__ = ["StreetBag", "write_street_bag"]
 
 
 class StreetBag:
@@ -79,3 +79,59 @@ class StreetBag:
                 yield StreetFrame(f"{k:06d}", pair.timestamp, pair.left, pair.right, None)
         finally:
             pairs.close()  # closes the bag
+
+
+def _se2_4x4(x: float, y: float, th: float) -> np.ndarray:
+    T = np.eye(4)
+    c, s = np.cos(th), np.sin(th)
+    T[:2, :2], T[:2, 3] = [[c, -s], [s, c]], (x, y)
+    return T
+
+
+def write_street_bag(seq_dir: str | os.PathLike, path: str | os.PathLike, fmt: str = "ros2",
+                     compressed: bool = True, max_frames: int | None = None) -> dict:
+    """Write a street folder as a bag (tests, benchmarks): ``/stereo/{left,right}/image_rect`` (the PNG files as
+    ``CompressedImage``, or ``rgb8`` Images), their CameraInfo (the right one with ``P[0, 3] = -f B``), ``/scan``
+    (the CARMEN scans as float32 over the log's field of view), ``/odom`` (the odometry base poses),
+    ``/tf_static`` (``base_link`` -> ``camera_left`` = ``T_base_cam2``, ``base_link`` -> ``laser``: the log's
+    mounting). Returns the topics written."""
+    from ..carmen import fov_from_params
+    from ..images import read_image
+    from .writer import BagWriter
+
+    seq = StreetFolder(seq_dir)
+    cal, log = seq.calibration, seq.laser
+    W, H = seq.image_size
+    K = seq.K
+    P_right = np.hstack([K, [[-cal["focal"] * cal["baseline"]], [0.0], [0.0]]])
+    names = seq.names[:max_frames] if max_frames else seq.names
+    t0 = min(float(seq.stamps[0]), log.scans[0].timestamp)
+    rmax = float(log.max_range or 80.0)
+    topics = {"left": "/stereo/left/image_rect", "right": "/stereo/right/image_rect", "scan": "/scan",
+              "odom": "/odom"}
+    with BagWriter(path, fmt) as w:
+        if seq.T_base_cam is not None:
+            w.static_tf(t0, "base_link", "camera_left", seq.T_base_cam)
+        T_bl = np.eye(4)
+        T_bl[:2, :2], T_bl[:2, 3] = log.T_base_laser()[:2, :2], log.T_base_laser()[:2, 2]
+        w.static_tf(t0, "base_link", "laser", T_bl)
+        w.camera_info("/stereo/left/camera_info", t0, K, W, H, frame_id="camera_left")
+        w.camera_info("/stereo/right/camera_info", t0, K, W, H, P=P_right, frame_id="camera_right")
+        events = [(float(seq.stamps[k]), 0, k) for k in range(len(names))]
+        events += [(s.timestamp, 1, i) for i, s in enumerate(log.scans)]
+        for t, kind, i in sorted(events):  # bag order = time order, as a recorder writes
+            if kind == 0:
+                for side, topic, frame in (("image_2", topics["left"], "camera_left"),
+                                           ("image_3", topics["right"], "camera_right")):
+                    f = seq.directory / side / f"{names[i]}.png"
+                    if compressed:
+                        w.compressed_image(topic, t, f.read_bytes(), "png", frame_id=frame)
+                    else:
+                        w.image(topic, t, read_image(f, "rgb"), "rgb8", frame_id=frame)
+            else:
+                s = log.scans[i]
+                fov = fov_from_params(log.params, len(s.ranges))
+                w.laser_scan(topics["scan"], t, s.ranges.astype(np.float32), -fov / 2, fov / (len(s.ranges) - 1),
+                             0.0, rmax)
+                w.odometry(topics["odom"], t, _se2_4x4(*s.odom_pose))
+    return topics
