@@ -86,6 +86,40 @@ def test_mounting_from_tf_and_no_odometry(tmp_path):
     assert main(["laser-map", str(bag), "--out", str(tmp_path / "o"), "--no-progress"]) == 0
 
 
+def test_mounting_through_a_chain_of_static_transforms(tmp_path):
+    """base_link -> roof -> laser (and an unrelated camera branch) on /tf_static, some in one TFMessage: the
+    mounting is the composed chain, the odometry's child frame names the base, laser poses are odom o mounting."""
+    bag = tmp_path / "chain.bag"
+    roof, head = se2(1.2, 0.1, 0.2), se2(0.4, -0.3, -0.5)
+
+    def T4(M):
+        T = np.eye(4)
+        T[:2, :2], T[:2, 3] = M[:2, :2], M[:2, 2]
+        return T
+
+    T_roof = T4(roof)
+    T_roof[2, 3] = 1.5  # height drops out of the SE(2) mounting
+    with BagWriter(bag, "ros1") as w:
+        w.static_tf(0.0, "chassis", "roof", T_roof)
+        w.static_tf(0.0, "roof", "cam", T4(se2(0.1, 0.0, 0.0)))
+        w.static_tf(0.0, "roof", "laser_link", T4(head))
+        for k in range(3):
+            w.odometry("/odom", 1.0 + k, T4(se2(k, 0.5 * k, 0.1 * k)), child_frame_id="chassis")
+            w.laser_scan("/scan", 1.0 + k, np.ones(5, np.float32), -0.2, 0.1, 0.1, 30.0, frame_id="laser_link")
+    log = read_laser_bag(bag)
+    M = roof @ head
+    assert log.base_frame == "chassis" and log.scan_frame == "laser_link" and log.mounting_from_tf
+    assert log.mounting == pytest.approx((M[0, 2], M[1, 2], math.atan2(M[1, 0], M[0, 0])), abs=1e-9)
+    for k, s in enumerate(log.scans):
+        L = se2(k, 0.5 * k, 0.1 * k) @ M
+        assert s.laser_pose == pytest.approx((L[0, 2], L[1, 2], math.atan2(L[1, 0], L[0, 0])), abs=1e-9)
+    with BagWriter(tmp_path / "apart.bag", "ros1") as w:  # tf that does not reach the scan's frame: identity
+        w.static_tf(0.0, "base_link", "cam", T4(se2(0.1, 0.0, 0.0)))
+        w.laser_scan("/scan", 1.0, np.ones(5, np.float32), -0.2, 0.1, 0.1, 30.0, frame_id="laser")
+    apart = read_laser_bag(tmp_path / "apart.bag")
+    assert not apart.mounting_from_tf and apart.mounting == (0.0, 0.0, 0.0)
+
+
 def test_topic_auto_selection(tmp_path):
     bag, _ = _write_pair(tmp_path, "ros1", extra_scan_topic=True)
     with pytest.raises(BagError, match=r"2 topics could be laser scans: /scan, /scan_rear; choose one with "
