@@ -163,3 +163,62 @@ def test_scenegraph_from_a_bag_equals_the_tum_run(tmp_path, tum):
     assert len(ga["objects"]) > 0  # the comparison is not empty
     for key in ("objects", "relations", "rooms"):
         assert ga[key] == gb[key], key
+
+
+def _compressed_depth(d, enc, quant=100.0, depth_max=10.0):
+    """image_transport's compressedDepth encoder (PNG): header (int32 format 0 = INV_DEPTH, float32 A, B) + PNG
+    of millimetres (16UC1) or of the quantised inverse depth A / d + B (32FC1; 0 = none or beyond depth_max)."""
+    import struct
+
+    import cv2
+
+    a, b = quant * (quant + 1.0), 0.0
+    if enc == "16UC1":
+        q = np.where(np.isnan(d), 0, np.rint(d * 1000.0)).astype(np.uint16)
+    else:
+        b = 1.0 - a / depth_max
+        ok = np.isfinite(d) & (d < depth_max)
+        q = np.where(ok, np.float32(a) / np.where(ok, d, 1).astype(np.float32) + np.float32(b), 0).astype(np.uint16)
+    return struct.pack("<iff", 0, a, b) + cv2.imencode(".png", q)[1].tobytes(), np.float32(a), np.float32(b), q
+
+
+@pytest.mark.parametrize("enc", ["16UC1", "32FC1"])
+def test_compressed_depth(tmp_path, tum, enc):
+    """Colour as PNG CompressedImage and depth as compressedDepth: the format tells them apart; 16UC1 gives the
+    raw 16UC1 bag's depth exactly, 32FC1 image_transport's decoding A / (q - B) (float32), within a quantum."""
+    import cv2
+
+    intr = tum.intrinsics
+    qs = []
+    with BagWriter(tmp_path / "c", "ros2") as w:
+        w.camera_info("/cam/color/camera_info", tum.frames[0].timestamp, intr.K, intr.width, intr.height)
+        for i, f in enumerate(tum.frames):
+            w.compressed_image("/cam/color/image_raw/compressed", f.timestamp,
+                               cv2.imencode(".png", tum.rgb(i)[:, :, ::-1])[1].tobytes(), "png")
+            data, a, b, q = _compressed_depth(tum.depth(i), enc)
+            qs.append(q)
+            w.compressed_image("/cam/depth/image_raw/compressedDepth", f.depth_timestamp, data,
+                               f"{enc}; compressedDepth png")
+    seq = read_rgbd_bag(tmp_path / "c")
+    assert seq.topics.depth == "/cam/depth/image_raw/compressedDepth" and len(seq) == 5
+    if enc == "16UC1":
+        raw = read_rgbd_bag(_write_bag(tmp_path / "raw", tum, depth_enc="16UC1"))
+    for i in range(5):
+        assert np.array_equal(seq.rgb(i), tum.rgb(i))
+        d = seq.depth(i)
+        if enc == "16UC1":
+            assert np.array_equal(d, raw.depth(i), equal_nan=True)
+            continue
+        with np.errstate(divide="ignore"):
+            expect = np.where(qs[i] > 0, a / (qs[i].astype(np.float32) - b), np.nan).astype(np.float32)
+        assert np.array_equal(d, expect, equal_nan=True)
+        t, ok = tum.depth(i), qs[i] > 0
+        assert np.array_equal(ok, np.isfinite(t) & (t < 10.0))
+        assert np.all(np.abs(d[ok] - t[ok]) <= t[ok] ** 2 / float(a) * 1.01)  # one step of A / d
+    with BagWriter(tmp_path / "bad", "ros2") as w:
+        w.camera_info("/cam/color/camera_info", 1.0, intr.K, intr.width, intr.height)
+        w.compressed_image("/cam/color/image_raw/compressed", 1.0, cv2.imencode(".png", tum.rgb(0))[1].tobytes())
+        w.compressed_image("/cam/depth/compressedDepth", 1.0, b"\0" * 12 + b"not a png", "16UC1; compressedDepth png")
+    with pytest.raises(BagError, match=r"topic /cam/depth/compressedDepth: compressedDepth .* is not a 12-byte header "
+                                       r"and a 16-bit grey PNG"):
+        read_rgbd_bag(tmp_path / "bad")

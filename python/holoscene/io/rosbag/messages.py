@@ -1,8 +1,11 @@
 """ROS messages -> holoscene arrays: images (Image / CompressedImage), depth, CameraInfo, poses, transforms.
 
 Image encodings: ``rgb8``, ``bgr8``, ``rgba8``, ``bgra8``, ``mono8``/``8UC1`` (colour / grey, uint8) and, for
-depth, ``16UC1``/``mono16`` (millimetres, 0 = none) and ``32FC1`` (metres; 0, NaN, inf = none). Depth comes
-out as float32 metres with NaN = no measurement (holoscene's convention). Anything else, or a ``data`` size
+depth, ``16UC1``/``mono16`` (millimetres, 0 = none) and ``32FC1`` (metres; 0, NaN, inf = none), raw or as
+image_transport's ``compressedDepth`` CompressedImage (format ``"16UC1; compressedDepth png"``: a 12-byte header
+-- int32 compression format, float32 quantisation A and B -- then a 16-bit PNG: millimetres for 16UC1, for
+32FC1 quantised inverse depth, ``depth = A / (q - B)``, q = 0: none). Depth comes out as float32 metres with
+NaN = no measurement (holoscene's convention). Anything else, or a ``data`` size
 that disagrees with ``height x step``, is a BagError naming the topic.
 """
 from __future__ import annotations
@@ -15,7 +18,7 @@ from .reader import BagError
 
 __all__ = ["IMAGE", "COMPRESSED", "CAMERA_INFO", "COLOUR_ENCODINGS", "DEPTH_ENCODINGS", "image_array",
            "colour_image", "grey_image", "depth_image", "CameraModel", "camera_model", "pose_matrix",
-           "transform_matrix", "POSE_TYPES", "pose_of"]
+           "transform_matrix", "POSE_TYPES", "pose_of", "is_compressed_depth", "compressed_depth_encoding"]
 
 IMAGE = "sensor_msgs/msg/Image"
 COMPRESSED = "sensor_msgs/msg/CompressedImage"
@@ -99,10 +102,50 @@ def grey_image(msg, msgtype: str, topic: str) -> np.ndarray:
     return cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
 
 
+def is_compressed_depth(msg) -> bool:
+    """Is this CompressedImage image_transport's compressedDepth (format ``"<encoding>; compressedDepth ..."``)?"""
+    return "compresseddepth" in str(msg.format).lower()
+
+
+def compressed_depth_encoding(msg) -> str:
+    """The depth encoding a compressedDepth message holds (``16UC1`` / ``32FC1``: the format's first word)."""
+    return str(msg.format).split(";")[0].strip()
+
+
+def _compressed_depth(msg, topic: str) -> np.ndarray:
+    import cv2
+
+    fmt, enc = str(msg.format), compressed_depth_encoding(msg)
+    if "rvl" in fmt.lower():
+        raise BagError(f"topic {topic}: compressedDepth format {fmt!r}: RVL is not supported (only PNG)")
+    if enc not in ("16UC1", "mono16", "32FC1"):
+        raise BagError(f"topic {topic}: compressedDepth format {fmt!r}: encoding {enc!r} is not depth "
+                       f"(16UC1 or 32FC1)")
+    data = np.asarray(msg.data, dtype=np.uint8)
+    q = cv2.imdecode(data[12:], cv2.IMREAD_UNCHANGED) if data.size > 12 else None
+    if q is None or q.dtype != np.uint16 or q.ndim != 2:
+        raise BagError(f"topic {topic}: compressedDepth ({fmt!r}, {data.size} bytes) is not a 12-byte header and "
+                       f"a 16-bit grey PNG")
+    if enc != "32FC1":
+        d = q.astype(np.float32) * np.float32(0.001)
+        d[q == 0] = np.nan
+        return d
+    a, b = np.frombuffer(data[4:12].tobytes(), dtype="<f4").astype(np.float32)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d = a / (q.astype(np.float32) - b)  # float32, as image_transport decodes it
+    d[(q == 0) | ~np.isfinite(d) | (d <= 0)] = np.nan
+    return d
+
+
 def depth_image(msg, msgtype: str, topic: str) -> np.ndarray:
-    """float32 (H, W) metres, NaN = no measurement, of a 16UC1/mono16 (mm) or 32FC1 (m) Image."""
+    """float32 (H, W) metres, NaN = no measurement, of a 16UC1/mono16 (mm) or 32FC1 (m) Image, or of a
+    compressedDepth CompressedImage."""
+    if msgtype == COMPRESSED and is_compressed_depth(msg):
+        return _compressed_depth(msg, topic)
     if msgtype != IMAGE:
-        raise BagError(f"topic {topic}: depth must be a sensor_msgs/Image (16UC1 or 32FC1), got {msgtype}")
+        raise BagError(f"topic {topic}: depth must be a sensor_msgs/Image (16UC1 or 32FC1) or a compressedDepth "
+                       f"CompressedImage, got {msgtype}" + (f" with format {str(msg.format)!r}"
+                                                             if msgtype == COMPRESSED else ""))
     px, enc = image_array(msg, topic)
     if enc in ("16UC1", "mono16"):
         d = px.astype(np.float32) * np.float32(0.001)

@@ -2,8 +2,9 @@
 TUM RGB-D layout.
 
 * Colour: ``sensor_msgs/Image`` (rgb8, bgr8, rgba8, bgra8, mono8) or ``CompressedImage`` (``--rgb-topic``).
-  Depth: ``sensor_msgs/Image`` 16UC1 (mm) or 32FC1 (m) (``--depth-topic``). With several Image topics the
-  first message's encoding tells colour from depth.
+  Depth: ``sensor_msgs/Image`` 16UC1 (mm) or 32FC1 (m), or image_transport's ``compressedDepth``
+  CompressedImage (PNG) (``--depth-topic``). With several image topics the first message's encoding (a
+  CompressedImage: its format) tells colour from depth.
 * Intrinsics: the first ``CameraInfo`` (``--camera-info-topic``; with several, the one in the colour topic's
   namespace), K and size; ``depth_factor`` stays TUM's 5000 (the factor of the PNGs a conversion writes).
 * Poses (optional): ``geometry_msgs/PoseStamped``, ``PoseWithCovarianceStamped``, ``TransformStamped`` or
@@ -31,7 +32,8 @@ import numpy as np
 
 from ..tum_rgbd import Intrinsics
 from .messages import (CAMERA_INFO, COLOUR_ENCODINGS, COMPRESSED, DEPTH_ENCODINGS, IMAGE, POSE_TYPES,
-                       camera_model, colour_image, depth_image, pose_of)
+                       camera_model, colour_image, compressed_depth_encoding, depth_image, is_compressed_depth,
+                       pose_of)
 from .reader import Bag, BagError, header_stamp, is_bag
 
 __all__ = ["BagRgbdFrame", "BagRgbdSequence", "RgbdTopics", "select_rgbd_topics", "iter_rgbd_bag",
@@ -77,15 +79,16 @@ class BagRgbdSequence:
 
 
 def _first_encodings(bag: Bag, topics: list[str]) -> dict[str, str]:
-    """topic -> encoding of its first message ("compressed" for CompressedImage)."""
+    """topic -> encoding of its first message ("compressed" for a colour CompressedImage, the depth encoding
+    for a compressedDepth one)."""
     out: dict[str, str] = {}
-    for t in topics:
-        if bag.topics[t] == COMPRESSED:
-            out[t] = "compressed"
-    rest = [t for t in topics if t not in out]
-    if rest:
-        for topic, _, msg in bag.messages(rest):
-            out.setdefault(topic, str(msg.encoding))
+    if topics:
+        for topic, _, msg in bag.messages(topics):
+            if topic not in out:
+                if bag.topics[topic] != COMPRESSED:
+                    out[topic] = str(msg.encoding)
+                else:
+                    out[topic] = compressed_depth_encoding(msg) if is_compressed_depth(msg) else "compressed"
             if len(out) == len(topics):
                 break
     return out
@@ -102,9 +105,9 @@ def select_rgbd_topics(bag: Bag, rgb_topic: str | None = None, depth_topic: str 
     images = bag.of_types([IMAGE, COMPRESSED])
     enc = _first_encodings(bag, [t for t in images if t not in (rgb_topic, depth_topic)])
     colour = [t for t in images if enc.get(t) in COLOUR_ENCODINGS or enc.get(t) == "compressed"]
-    depth = [t for t in images if bag.topics[t] == IMAGE and enc.get(t) in DEPTH_ENCODINGS]
+    depth = [t for t in images if enc.get(t) in DEPTH_ENCODINGS]
     rgb = bag.select([IMAGE, COMPRESSED], "--rgb-topic", rgb_topic, "the colour images", colour)
-    dep = bag.select([IMAGE], "--depth-topic", depth_topic, "the depth images", depth)
+    dep = bag.select([IMAGE, COMPRESSED], "--depth-topic", depth_topic, "the depth images", depth)
     infos = bag.of_types([CAMERA_INFO])
     if camera_info_topic is None and len(infos) > 1:
         near = [t for t in infos if _namespace(t) == _namespace(rgb)]
@@ -146,7 +149,7 @@ def iter_rgbd_bag(path: str | os.PathLike, rgb_topic: str | None = None, depth_t
         intr = _intrinsics(bag, topics)
         if info is not None:
             info.update(intrinsics=intr, topics=topics)
-        rgb_type = bag.topics[topics.rgb]
+        rgb_type, depth_type = bag.topics[topics.rgb], bag.topics[topics.depth]
         pose_type = bag.topics.get(topics.pose or "")
         size = (intr.height, intr.width)
         pending: deque[tuple[float, np.ndarray]] = deque()  # colour frames waiting for a later depth / pose
@@ -185,7 +188,7 @@ def iter_rgbd_bag(path: str | os.PathLike, rgb_topic: str | None = None, depth_t
                 while depths and depths[0][0] < pending[0][0] - max_dt:
                     depths.popleft()
             elif topic == topics.depth:
-                d = depth_image(msg, IMAGE, topic)
+                d = depth_image(msg, depth_type, topic)
                 if d.shape != size:
                     raise BagError(f"topic {topic}: depth at {t:.6f} is {d.shape[1]}x{d.shape[0]}, the colour "
                                    f"camera is {size[1]}x{size[0]} (depth must be registered to colour)")

@@ -20,7 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kitti import StereoCalibration
-from .messages import CAMERA_INFO, COMPRESSED, DEPTH_ENCODINGS, IMAGE, camera_model, colour_image, grey_image
+from .messages import (CAMERA_INFO, COMPRESSED, DEPTH_ENCODINGS, IMAGE, camera_model, colour_image, grey_image,
+                       is_compressed_depth)
 from .reader import Bag, BagError, header_stamp
 
 __all__ = ["StereoTopics", "StereoPair", "select_stereo_topics", "read_stereo_bag", "stereo_calibration"]
@@ -41,18 +42,17 @@ class StereoPair:
 
 
 def _image_topics(bag: Bag) -> list[str]:
-    out = []
-    plain = [t for t in bag.of_types([IMAGE])]
-    enc: dict[str, str] = {}
-    if plain:
-        for topic, _, msg in bag.messages(plain):
-            enc.setdefault(topic, str(msg.encoding))
-            if len(enc) == len(plain):
+    """The Image / CompressedImage topics whose first message is not depth (a depth encoding, compressedDepth)."""
+    topics = bag.of_types([IMAGE, COMPRESSED])
+    depth: dict[str, bool] = {}
+    if topics:
+        for topic, _, msg in bag.messages(topics):
+            if topic not in depth:
+                depth[topic] = (is_compressed_depth(msg) if bag.topics[topic] == COMPRESSED
+                                else str(msg.encoding) in DEPTH_ENCODINGS)
+            if len(depth) == len(topics):
                 break
-    for t in bag.of_types([IMAGE, COMPRESSED]):
-        if enc.get(t) not in DEPTH_ENCODINGS:
-            out.append(t)
-    return out
+    return [t for t in topics if not depth.get(t, False)]
 
 
 def _namespace(topic: str) -> str:
