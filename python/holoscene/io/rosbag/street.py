@@ -38,9 +38,10 @@ class StreetBag:
     def __init__(self, path: str | os.PathLike, left_topic: str | None = None, right_topic: str | None = None,
                  camera_info_topic: str | None = None, scan_topic: str | None = None,
                  odom_topic: str | None = None, max_dt: float = 0.0, progress: bool = False) -> None:
+        """``progress``: a bar while the laser scans are read (before the first frame)."""
         self.directory = Path(path)
         self.ground_truth = None
-        self.max_dt, self.progress = max_dt, progress
+        self.max_dt = max_dt
         with Bag(path) as bag:
             self.topics = select_stereo_topics(bag, left_topic, right_topic, camera_info_topic)
             if self.topics.camera_info is None:
@@ -70,8 +71,9 @@ class StreetBag:
         return False
 
     def frames(self, max_frames: int | None = None) -> Iterator[StreetFrame]:
+        # no reading bar here: the consumer (the ADAS pipeline) shows its own per frame
         pairs = read_stereo_bag(self.directory, self.topics.left, self.topics.right, self.topics.camera_info,
-                                self.max_dt, self.progress, colour=True)
+                                self.max_dt, False, colour=True)
         try:
             for k, pair in enumerate(pairs):
                 if max_frames and k >= max_frames:
