@@ -10,6 +10,7 @@ imports nothing above it (no grid, sim, ...):
 * ROS map_server maps: :func:`read_map_server`, :func:`write_map_server`
 * TUM RGB-D sequences: :func:`read_tum_rgbd`, :class:`TumRgbdWriter`
 * KITTI-style stereo calibration (``calib.txt``): :func:`read_stereo_calib`
+* street sequences (the simulator's folder or a ROS bag) for the ADAS pipeline: :func:`open_street`
 """
 from __future__ import annotations
 
@@ -28,6 +29,7 @@ _LAZY = {
     "read_tum_rgbd": "tum_rgbd",
     "StereoCalibration": "kitti", "read_stereo_calib": "kitti",
     "read_image": "images",
+    "StreetFolder": "street", "StreetFrame": "street", "open_street": "street",
 }
 
 __all__ = ["atomic_write", "atomic_write_bytes", *_LAZY]

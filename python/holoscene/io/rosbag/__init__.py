@@ -3,6 +3,8 @@
 
 * :func:`read_laser_bag`: LaserScan + Odometry + tf -> a CarmenLog for ``holoscene laser-map``
 * :func:`read_stereo_bag`: two Image/CompressedImage topics + CameraInfo -> rectified pairs, focal, baseline
+* :class:`StreetBag`: stereo images + right CameraInfo + LaserScan (+ Odometry, tf) -> the street sequence
+  interface of :class:`holoscene.io.street.StreetFolder` (``holoscene adas BAG``); :func:`write_street_bag`
 * :func:`read_rgbd_bag`: colour + depth Image + CameraInfo (+ poses) -> frames like the TUM RGB-D reader's
 * :func:`read_bag_trajectory`: the stamped poses of a PoseStamped / Odometry / ... topic (``eval trajectory``)
 * :class:`BagWriter`: writes these messages (tests, benchmarks, conversions)
@@ -19,7 +21,8 @@ from .reader import Bag, BagError, is_bag
 _LAZY = {"read_laser_bag": "laser", "BagLaserLog": "laser", "BagWriter": "writer",
          "read_stereo_bag": "stereo", "StereoPair": "stereo",
          "read_rgbd_bag": "rgbd", "BagRgbdSequence": "rgbd", "BagRgbdFrame": "rgbd", "bag_to_tum": "rgbd",
-         "tum_folder": "rgbd", "open_rgbd": "rgbd", "read_bag_trajectory": "trajectory"}
+         "tum_folder": "rgbd", "open_rgbd": "rgbd", "read_bag_trajectory": "trajectory",
+         "StreetBag": "street", "write_street_bag": "street"}
 
 __all__ = ["Bag", "BagError", "is_bag", *_LAZY]
 
