@@ -92,8 +92,9 @@ class StreetFolder:
 
         for k, name in enumerate(self.names[:max_frames] if max_frames else self.names):
             lab = self.directory / "labels" / f"{name}.json"
-            yield StreetFrame(name, float(self.stamps[k]), read_image(self.directory / "image_2" / f"{name}.png", "rgb"),
-                              read_image(self.directory / "image_3" / f"{name}.png", "rgb"),
+            left = read_image(self.directory / "image_2" / f"{name}.png", "rgb")
+            right = read_image(self.directory / "image_3" / f"{name}.png", "rgb")
+            yield StreetFrame(name, float(self.stamps[k]), left, right,
                               json.loads(lab.read_text()) if lab.exists() else None)
 
     def has_labels(self) -> bool:
