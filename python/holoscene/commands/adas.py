@@ -1,6 +1,6 @@
 """``holoscene adas SEQ_DIR|BAG --out OUT``: the ADAS pipeline on a street sequence or a ROS bag (stereo, laser,
-fusion, detection, context re-weighting, free-space feedback, tracking); per-frame grids, detections with track ids, tracks and
-overlays, and summary.json."""
+fusion, detection, context re-weighting, free-space feedback, tracking); per-frame grids, detections with track
+ids, tracks and overlays, and summary.json."""
 from __future__ import annotations
 
 from ._options import ConfigOptions
