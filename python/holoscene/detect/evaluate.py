@@ -11,7 +11,7 @@ kept).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Iterable, Sequence
 
 import numpy as np
@@ -35,6 +35,9 @@ class ClassMetrics:
     recall: float
     num_gt: int
     num_detections: int
+    #: the ranked list's precision and recall after each detection (the curve AP integrates; plots)
+    precision_curve: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False, compare=False)
+    recall_curve: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False, compare=False)
 
     def to_dict(self) -> dict:
         return {"ap": round(self.ap, 6), "precision": round(self.precision, 6), "recall": round(self.recall, 6),
@@ -114,4 +117,4 @@ def evaluate_detections(detections: Sequence[Iterable[Detection]], ground_truth:
     ap = average_precision(precision, recall) if num_gt else 0.0
     return ClassMetrics(ap=ap, precision=float(precision[-1]) if len(precision) else 0.0,
                         recall=float(recall[-1]) if len(recall) else 0.0, num_gt=num_gt,
-                        num_detections=int(keep.sum()))
+                        num_detections=int(keep.sum()), precision_curve=precision, recall_curve=recall)
