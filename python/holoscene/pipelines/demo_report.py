@@ -192,7 +192,7 @@ def _queries(rep: HtmlReport, res: dict) -> list[dict]:
                       "'true objects' counts the matched objects that are paired with a ground-truth object of "
                       "their category.")
     sec.table(["query", "found", "matches", "true objects / matched objects", "answer"],
-              [[a["query"], a["found"], a["matches"], f"{a['true_objects']} / {a['objects']}", a["message"]]
+              [[a["query"], a["found"], a["matches"], f"{a['true_objects']} / {a['objects']}" if a["objects"] else None, a["message"]]
                for a in q], table_id="query-answers")
     return q
 

@@ -16,6 +16,7 @@ __all__ = ["scene_graph_figure", "pr_curves_figure", "error_map_figure", "error_
 #: how each relation type is drawn: colour, line style, arrow (support and parent are directed)
 EDGE_STYLE = {"support": ("#2f9e44", "solid", True), "parent": ("#9c36b5", "dashed", True),
               "adjacency": ("#f08c00", "dotted", False)}
+SPREAD = 0.5  #: metres: the spring length that separates stacked objects in the scene-graph drawing
 
 
 def _figure(w: float, h: float):
@@ -25,25 +26,24 @@ def _figure(w: float, h: float):
 
 
 def _graph_layout(graph, seed: int = 0) -> dict[str, np.ndarray]:
-    """Node positions in metres: objects start at their box centre seen from above, rooms at the centre of their
-    box (else of their objects); a short spring relaxation then pulls apart objects stacked on one spot."""
+    """Node positions in metres: objects start at their box centre seen from above and a short spring
+    relaxation (natural length ``SPREAD``) pulls apart objects stacked on one spot (a book on a desk) without
+    moving the layout far from the map; a room then sits at the mean of its objects (else its box centre)."""
     import networkx as nx
 
-    init: dict[str, np.ndarray] = {o.id: np.asarray(o.box.center[:2], float) for o in graph.objects.values()}
+    pos: dict[str, np.ndarray] = {o.id: np.asarray(o.box.center[:2], float) for o in graph.objects.values()}
+    if len(pos) > 1:
+        G = nx.Graph()
+        G.add_nodes_from(pos)
+        G.add_edges_from((r.source, r.target) for r in graph.relations if r.source in pos and r.target in pos)
+        pos = nx.spring_layout(G, pos=pos, k=SPREAD, iterations=12, seed=seed, scale=None, center=None)
     for r in graph.rooms.values():
-        mine = [init[o.id] for o in graph.objects.values() if o.room == r.id]
-        if r.box is not None:
-            init[r.id] = np.asarray(r.box.center[:2], float)
-        else:
-            init[r.id] = np.mean(mine, axis=0) if mine else np.zeros(2)
-    if not init:
-        return {}
-    G = nx.Graph()
-    G.add_nodes_from(init)
-    G.add_edges_from((r.source, r.target) for r in graph.relations if r.source in init and r.target in init)
-    span = float(np.ptp(np.array(list(init.values())), axis=0).max()) if len(init) > 1 else 1.0
-    return nx.spring_layout(G, pos=init, k=max(span, 1.0) / (2.0 * np.sqrt(len(init))), iterations=25,
-                            seed=seed, scale=None, center=None)
+        mine = [pos[o.id] for o in graph.objects.values() if o.room == r.id]
+        if mine:
+            pos[r.id] = np.mean(mine, axis=0)
+        elif r.box is not None:
+            pos[r.id] = np.asarray(r.box.center[:2], float)
+    return pos
 
 
 def _draw_graph(ax, graph, title: str) -> None:
@@ -57,7 +57,7 @@ def _draw_graph(ax, graph, title: str) -> None:
     cmap = colormaps["tab10"]
     room_colour = {r: cmap(i % 10) for i, r in enumerate(rooms)}
     member = [(o.id, o.room) for o in graph.objects.values() if o.room in pos]
-    nx.draw_networkx_edges(G, pos, edgelist=member, ax=ax, edge_color="#cccccc", width=0.8, arrows=False)
+    nx.draw_networkx_edges(G, pos, edgelist=member, ax=ax, edge_color="#dddddd", width=0.7, arrows=False)
     for kind, (colour, style, arrow) in EDGE_STYLE.items():
         edges = [(r.source, r.target) for r in graph.relations if r.type == kind and r.source in pos
                  and r.target in pos]
@@ -73,7 +73,8 @@ def _draw_graph(ax, graph, title: str) -> None:
         nx.draw_networkx_nodes(G, pos, nodelist=rooms, ax=ax, node_shape="s", node_size=700,
                                node_color=[room_colour[r] for r in rooms], edgecolors="black", linewidths=1.5)
     labels = {o.id: o.category.replace("_", " ") for o in objs}
-    nx.draw_networkx_labels(G, pos, labels, ax=ax, font_size=7, verticalalignment="bottom")
+    nx.draw_networkx_labels(G, pos, {k: f"{v}\n" for k, v in labels.items()}, ax=ax, font_size=8,
+                            verticalalignment="bottom")
     nx.draw_networkx_labels(G, pos, {r: graph.rooms[r].scene_type.replace("_", " ") for r in rooms}, ax=ax,
                             font_size=9, font_weight="bold", verticalalignment="top")
     ax.set_title(f"{title}: {len(graph.rooms)} rooms, {len(objs)} objects, {len(graph.relations)} relations",
