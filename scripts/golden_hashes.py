@@ -58,8 +58,9 @@ def collect(work: Path) -> dict:
         if kw == {"max_disparity": 64}:
             g = estimate_ground(disp, focal=3979.911, baseline=0.193, cy=250.0)
             out["ground/motorcycle"] = repr((g.slope, g.intercept, g.pitch, g.height, g.votes))
-    _cli("demo", "--out", str(work / "demo"), "--repeats", "1", "--no-progress")
-    _tree(work / "demo", "demo", out)
+    # the stereo part of the demo (its report embeds timings); keys as before the report existed
+    _cli("demo", "--out", str(work / "demo"), "--parts", "stereo", "--repeats", "1", "--quiet")
+    _tree(work / "demo" / "stereo", "demo", out)
     if MALAGA.exists():
         _cli("laser-map", str(MALAGA), "--out", str(work / "laser"), "--no-progress")
         _tree(work / "laser", "laser-map", out)

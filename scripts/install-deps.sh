@@ -14,6 +14,7 @@ PIP_PACKAGES=(
   pgmpy  # test peer of the context model's Chow-Liu tree
   scipy motmetrics filterpy rich
   dask distributed  # holoscene batch (extra "batch": dask[distributed])
+  matplotlib  # holoscene demo's report figures (networkx, above, lays out its scene graph)
 )
 
 SUDO=""

@@ -104,14 +104,18 @@ def test_fill_background_matches_a_naive_row_scan():
                 assert got[v, u] == min(cands)
 
 
-def test_cli_demo_prints_the_table(tmp_path, capsys):
-    rc = main(["--threads", "1", "demo", "--out", str(tmp_path / "cli"), "--repeats", "1"])
+def test_cli_demo_stereo_part_prints_the_table_and_the_report(tmp_path, capsys):
+    rc = main(["--threads", "1", "demo", "--out", str(tmp_path / "cli"), "--parts", "stereo", "--repeats", "1"])
     out, err = capsys.readouterr()
     assert rc == 0, err
     assert "| holoscene SGM (8 paths) |" in out and "bad-2.0 dense" in out and "1 thread(s)" in out
     assert "floor plane" in out and "pitch" in out
-    saved = json.loads((tmp_path / "cli" / "metrics.json").read_text())
+    assert out.strip().splitlines()[-1] == f"report: {tmp_path / 'cli' / 'report.html'}"
+    assert "[demo 1/2] stereo" in err and "[demo 2/2] report" in err
+    saved = json.loads((tmp_path / "cli" / "stereo" / "metrics.json").read_text())
     assert saved["threads"] == 1
+    html = (tmp_path / "cli" / "report.html").read_text()
+    assert 'id="stereo"' in html and 'id="street"' not in html and 'id="indoor"' not in html
 
 
 def test_cli_demo_without_scikit_image(monkeypatch, tmp_path, capsys):
@@ -121,7 +125,7 @@ def test_cli_demo_without_scikit_image(monkeypatch, tmp_path, capsys):
         raise ImportError("holoscene.data.stereo_motorcycle needs scikit-image (...): pip install scikit-image")
 
     monkeypatch.setattr(holoscene.data, "_skimage_data", missing)
-    rc = main(["demo", "--out", str(tmp_path / "x"), "--repeats", "1"])
+    rc = main(["demo", "--out", str(tmp_path / "x"), "--parts", "stereo", "--repeats", "1"])
     assert rc == 2 and "scikit-image" in capsys.readouterr().err
 
 
