@@ -23,6 +23,9 @@ def test_ap_of_a_ranked_list_by_hand():
     m = evaluate_detections(dets, gts, "x")
     assert m.ap == pytest.approx(5 / 9)
     assert m.recall == pytest.approx(2 / 3) and m.precision == pytest.approx(0.5) and m.num_gt == 3
+    # the curve after each ranked detection (what the demo report plots), by hand as above
+    assert m.recall_curve == pytest.approx([1 / 3, 1 / 3, 2 / 3, 2 / 3])
+    assert m.precision_curve == pytest.approx([1, 1 / 2, 2 / 3, 1 / 2])
     # other classes are not counted; a perfect list has AP 1
     assert evaluate_detections([[D(1.0, (0, 0, 10, 10), "y")]], [[G((0, 0, 10, 10))]], "x").ap == 0.0
     assert evaluate_detections([[D(0.5, (0, 0, 10, 10))]], [[G((1, 0, 10, 10))]], "x").ap == pytest.approx(1.0)
