@@ -19,7 +19,8 @@ from holoscene.scenegraph.evaluate import evaluate_graph
 from holoscene.scenegraph.model import SceneGraph
 
 SECTIONS = ["overview", "stereo", "street", "indoor", "queries", "timing", "config"]
-TABLES = ["overview-metrics", "stereo-metrics", "street-grid", "street-ap", "street-disparity", "indoor-graph",
+TABLES = ["overview-metrics", "stereo-metrics", "street-grid", "street-ap", "street-disparity", "street-tracking",
+          "indoor-graph",
           "indoor-rooms", "query-answers", "demo-wall"]
 REDUCED = {"street_frames": 3, "street_width": 320, "street_height": 180, "indoor_frames": 8,
            "indoor_width": 320, "indoor_height": 240, "stereo": {"repeats": 1}, "adas": {"sgm": {"max_disparity": 64}}}
@@ -141,6 +142,32 @@ def test_street_metrics_are_the_adas_pipelines_evaluation(demo):
     assert ap["mean"][:2] == [det["mean_ap_raw"], det["mean_ap_final"]]
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["street"]["detection"] == det and metrics["street"]["grid"] == grid
+
+
+def test_tracking_table_is_the_metrics_of_the_written_tracks(demo):
+    from holoscene.io.jsonfile import read_json
+    from holoscene.pipelines.eval_track import EvalTrackConfig, street_gt_tracks
+    from holoscene.track.io import read_tracks
+    from holoscene.track.metrics import FrameBoxes, tracking_metrics
+
+    out, _, page = demo
+    seq, adas = out / "street" / "sequence", out / "street" / "adas"
+    cfg = EvalTrackConfig()
+    gt, ignored, hyp = [], [], []
+    for p in sorted((adas / "tracks").glob("*.json")):
+        g, ig = street_gt_tracks(read_json(seq / "labels" / p.name, "labels"), cfg)
+        tracks = read_tracks(p)[2]
+        gt.append(g)
+        ignored.append(ig)
+        hyp.append(FrameBoxes(np.array([t.id for t in tracks], np.int64),
+                              np.array([t.box for t in tracks], float).reshape(-1, 4)))
+    assert len(hyp) == 3
+    ref = tracking_metrics(gt, ignored=ignored, hyp=hyp, iou=cfg.iou)
+    row = [v for _, v in page.tables["street-tracking"][1]]
+    keys = ("mota", "motp", "idf1", "hota", "id_switches", "num_misses", "num_false_positives", "num_objects")
+    for k, v in zip(keys, row):  # a rate without any match (NaN) is shown as a dash, without a value
+        assert (v is None and not np.isfinite(ref[k])) or v == pytest.approx(ref[k], abs=5e-5), k
+    assert ref["num_objects"] > 0 and ref["mota"] <= 1 and 0 <= ref["idf1"] <= 1
 
 
 def test_curves_recomputed_from_the_frames_give_the_pipelines_ap(demo):

@@ -27,7 +27,7 @@ def register(sub) -> None:
     opts.add("--indoor-frames", "indoor_frames", "frames of the simulated indoor sequence")
     opts.add("--indoor-width", "indoor_width", "indoor image width (intrinsics scale with it)")
     opts.add("--indoor-height", "indoor_height", "indoor image height")
-    opts.add("--seed", "street_seed", "seed of the street simulator")
+    opts.add("--street-seed", "street_seed", "seed of the street simulator")
     opts.add("--indoor-seed", "indoor_seed", "seed of the indoor simulator")
     opts.add("--paths", "stereo.paths", "SGM aggregation paths of the stereo demo")
     opts.add("--repeats", "stereo.repeats", "stereo demo: timed runs per method, the median is reported")
@@ -37,8 +37,11 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    import logging
+
     from ..pipelines.demo import run_demo
 
+    logging.basicConfig(level=logging.WARNING, format="warning: %(message)s")  # frames the pipelines skip
     cfg = args.options.config(args)
     try:
         metrics = run_demo(args.out, cfg, progress=not args.no_progress and sys.stderr.isatty(),

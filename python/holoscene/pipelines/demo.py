@@ -141,7 +141,7 @@ def _report(res: dict, st: _Stages, build_report) -> dict:
 def _street(cfg: DemoConfig, base: Path, st: _Stages, progress: bool) -> dict:
     from ..sim.street import generate_street
     from .adas import run_adas
-    from .demo_eval import street_detection_curves, street_disparity
+    from .demo_eval import street_detection_curves, street_disparity, street_tracking
 
     seq, adas_dir = base / "sequence", base / "adas"
     st.run("sim street", f"simulator: street sequence, {cfg.street_frames} frames of {cfg.street_width}x"
@@ -155,10 +155,11 @@ def _street(cfg: DemoConfig, base: Path, st: _Stages, progress: bool) -> dict:
         mid = names[len(names) // 2]
         disp, gt, dm = street_disparity(seq, mid, cfg.adas.sgm)
         curves = street_detection_curves(seq, adas_dir, names, cfg.adas.iou)
+        tracking = street_tracking(seq, adas_dir, names) if cfg.adas.track else None
         return {"disparity": disp, "disparity_gt": gt, "disparity_frame": mid, "disparity_metrics": dm,
-                "curves": curves}
+                "curves": curves, "tracking": tracking}
 
-    ev = st.run("street eval", "street evaluation: disparity against disp_gt, precision/recall curves", evaluate)
+    ev = st.run("street eval", "street evaluation: disparity against disp_gt, precision/recall curves, tracks", evaluate)
     return {"sequence": seq, "dir": adas_dir, "summary": summary, "frames": names, **ev}
 
 

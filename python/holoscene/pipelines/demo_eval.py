@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["street_disparity", "street_detection_curves", "indoor_graph_metrics", "query_truth"]
+__all__ = ["street_disparity", "street_detection_curves", "street_tracking", "indoor_graph_metrics", "query_truth"]
 
 
 def street_disparity(seq: Path, name: str, sgm_config) -> tuple[np.ndarray, np.ndarray, dict]:
@@ -57,6 +57,26 @@ def street_detection_curves(seq: Path, adas_dir: Path, names: list[str], iou: fl
         if any(g.category == c and not g.ignore for gg in gts for g in gg):
             out[c] = {"raw": evaluate_detections(raw, gts, c, iou), "final": evaluate_detections(final, gts, c, iou)}
     return out
+
+
+def street_tracking(seq: Path, adas_dir: Path, names: list[str]) -> dict:
+    """CLEAR-MOT, IDF1 and HOTA of the ADAS tracks (``adas_dir/tracks/NAME.json``, every track with its box, as
+    ``holoscene eval track`` scores the street tracker) against the simulator's GT tracks, with its GT rules."""
+    from ..io.jsonfile import read_json
+    from ..track.io import read_tracks
+    from ..track.metrics import FrameBoxes, tracking_metrics
+    from .eval_track import EvalTrackConfig, _rounded, street_gt_tracks
+
+    cfg = EvalTrackConfig()
+    gt, ignored, hyp = [], [], []
+    for n in names:
+        g, ig = street_gt_tracks(read_json(seq / "labels" / f"{n}.json", "street labels"), cfg)
+        tracks = read_tracks(adas_dir / "tracks" / f"{n}.json")[2]
+        gt.append(g)
+        ignored.append(ig)
+        hyp.append(FrameBoxes(np.array([t.id for t in tracks], np.int64),
+                              np.array([t.box for t in tracks], float).reshape(-1, 4)))
+    return _rounded(tracking_metrics(gt, hyp, ignored, cfg.iou))
 
 
 def indoor_graph_metrics(seq: Path, graph, stamps: list[str]) -> dict:

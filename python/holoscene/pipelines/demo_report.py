@@ -131,7 +131,15 @@ def _street(rep: HtmlReport, res: dict, cfg) -> dict:
                                      "final": (v["final"].recall_curve, v["final"].precision_curve, v["final"].ap)}
                                  for c, v in curves.items()}),
                "precision / recall curves per class (raw against final scores)", wide=True)
-    return {"frames": summ["frames"], "image_size": summ["image_size"], "grid": g, "detection": det,
+    tr = s["tracking"]
+    if tr is not None:
+        sec.heading("Tracking", "The pedestrian and vehicle tracks (tracks/*.json, boxes of coasting tracks "
+                    "predicted) against the simulator's GT tracks, scored as `holoscene eval track` does.")
+        sec.table(["MOTA", "MOTP", "IDF1", "HOTA", "ID switches", "misses", "false positives", "GT boxes"],
+                  [[tr.get(k) for k in ("mota", "motp", "idf1", "hota", "id_switches", "num_misses",
+                                        "num_false_positives", "num_objects")]],
+                  "CLEAR-MOT, IDF1, HOTA at IoU 0.5 (holoscene.track.metrics)", digits=3, table_id="street-tracking")
+    return {"tracking": tr, "frames": summ["frames"], "image_size": summ["image_size"], "grid": g, "detection": det,
             "disparity_frame": s["disparity_frame"], "disparity": dm, "tracks": summ.get("tracks"),
             "ms_per_frame": summ["ms_per_frame"], "detections": summ["detections"], "suppressed": summ["suppressed"]}
 
