@@ -220,3 +220,30 @@ def test_out_that_is_a_file_is_a_clear_error(tmp_path, capsys):
 def test_unknown_part_is_a_clear_error(tmp_path, capsys):
     assert main(["demo", "--out", str(tmp_path / "x"), "--parts", "stereo,fast"]) == 2
     assert "parts" in capsys.readouterr().err and not (tmp_path / "x").exists()
+
+
+def test_html_report_escapes_text_and_rejects_bad_blocks():
+    from holoscene.viz.report import HtmlReport
+
+    rep = HtmlReport("t <1>", "run `holoscene demo`")
+    sec = rep.section("a", "A & B", "<script>alert(1)</script>")
+    sec.table(["x", "y"], [[0.5, None], ["n", float("nan")]], table_id="tab")
+    img = np.zeros((4, 5, 3), np.uint8)
+    img[1, 2] = (255, 0, 0)
+    sec.figure(img, "tiny")
+    with pytest.raises(ValueError, match="already exists"):
+        rep.section("a", "again")
+    with pytest.raises(ValueError, match="2 columns"):
+        sec.table(["x", "y"], [[1]])
+    with pytest.raises(ValueError, match="not a PNG"):
+        sec.figure(b"GIF89a....", "not png")
+    with pytest.raises(ValueError, match="uint8"):
+        sec.figure(np.zeros((4, 4), np.float32), "float")
+    page = _Page()
+    text = rep.render()
+    page.feed(text)
+    assert "<script>" not in text and "<code>holoscene demo</code>" in text and page.sections == ["a"]
+    assert page.tables["tab"][1:] == [[("0.500", 0.5), ("\u2013", None)], [("n", None), ("\u2013", None)]]
+    data = base64.b64decode(page.images[0].split(",", 1)[1])
+    back = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)[:, :, ::-1]
+    assert np.array_equal(back, img)  # PNG is lossless: the embedded image is the array

@@ -248,7 +248,8 @@ def build_report(res: dict, wall: dict) -> tuple[str, dict]:
         st = metrics["street"]
         rows += [["street (ADAS)", "fused grid agreement with GT", st["grid"].get("agreement")],
                  ["street (ADAS)", "mean AP final", st["detection"].get("mean_ap_final")],
-                 ["street (ADAS)", "pipeline ms per frame", st["ms_per_frame"]]]
+                 ["street (ADAS)", "tracking IDF1", (st["tracking"] or {}).get("idf1")],
+                 ["street (ADAS)", "pipeline ms per frame (wall)", st["ms_per_frame"]]]
     if "indoor" in metrics:
         rows += [["indoor (scene graph)", "object F1 (all GT objects)", metrics["indoor"]["graph"]["all"]["object"]["f1"]],
                  ["indoor (scene graph)", "relation F1 (all GT objects)",

@@ -14,6 +14,7 @@ import base64
 import html
 import io
 import math
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -79,6 +80,11 @@ def format_cell(v: Any, digits: int = 3) -> str:
     return str(v)
 
 
+def _inline(text: str) -> str:
+    """Escaped text; `backticks` become <code> (commands and file names in the explanations)."""
+    return re.sub(r"`([^`]+)`", r"<code>\1</code>", html.escape(text))
+
+
 def _is_num(v: Any) -> bool:
     return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
 
@@ -102,12 +108,12 @@ class ReportSection:
         self._flush()
         self.blocks.append(f"<h3>{html.escape(text)}</h3>")
         if explanation:
-            self.blocks.append(f"<p>{html.escape(explanation)}</p>")
+            self.blocks.append(f"<p>{_inline(explanation)}</p>")
         return self
 
     def paragraph(self, text: str) -> "ReportSection":
         self._flush()
-        self.blocks.append(f"<p>{html.escape(text)}</p>")
+        self.blocks.append(f"<p>{_inline(text)}</p>")
         return self
 
     def figure(self, image: Any, caption: str, wide: bool = False) -> "ReportSection":
@@ -158,7 +164,7 @@ class ReportSection:
 
     def render(self) -> str:
         self._flush()
-        intro = f"<p>{html.escape(self.text)}</p>" if self.text else ""
+        intro = f"<p>{_inline(self.text)}</p>" if self.text else ""
         return (f'<section id="{html.escape(self.id, quote=True)}"><h2>{html.escape(self.title)}</h2>{intro}'
                 + "\n".join(self.blocks) + "</section>")
 
@@ -181,7 +187,7 @@ class HtmlReport:
         toc = "".join(f'<li><a href="#{html.escape(s.id, quote=True)}">{html.escape(s.title)}</a></li>'
                       for s in self.sections)
         body = "\n".join(s.render() for s in self.sections)
-        lead = f'<p class="lead">{html.escape(self.lead)}</p>' if self.lead else ""
+        lead = f'<p class="lead">{_inline(self.lead)}</p>' if self.lead else ""
         return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
                 f'<meta name="viewport" content="width=device-width, initial-scale=1">'
                 f"<title>{html.escape(self.title)}</title><style>{_CSS}</style></head><body><main>"
