@@ -159,7 +159,8 @@ def _street(cfg: DemoConfig, base: Path, st: _Stages, progress: bool) -> dict:
         return {"disparity": disp, "disparity_gt": gt, "disparity_frame": mid, "disparity_metrics": dm,
                 "curves": curves, "tracking": tracking}
 
-    ev = st.run("street eval", "street evaluation: disparity against disp_gt, precision/recall curves, tracks", evaluate)
+    ev = st.run("street eval", "street evaluation: disparity against disp_gt, precision/recall curves, tracks",
+                evaluate)
     return {"sequence": seq, "dir": adas_dir, "summary": summary, "frames": names, **ev}
 
 

@@ -196,12 +196,13 @@ def _queries(rep: HtmlReport, res: dict) -> list[dict]:
     q = res["indoor"]["queries"]
     sec = rep.section("queries", "Queries on the scene graph",
                       "Example queries built from the graph's own relations, categories and rooms "
-                      "(holoscene.pipelines.indoor.example_queries), answered by holoscene's query engine. "
+                      "(`holoscene.pipelines.indoor.example_queries`), answered by holoscene's query engine. "
                       "'true objects' counts the matched objects that are paired with a ground-truth object of "
                       "their category.")
     sec.table(["query", "found", "matches", "true objects / matched objects", "answer"],
-              [[a["query"], a["found"], a["matches"], f"{a['true_objects']} / {a['objects']}" if a["objects"] else None, a["message"]]
-               for a in q], table_id="query-answers")
+              [[a["query"], a["found"], a["matches"],
+                f"{a['true_objects']} / {a['objects']}" if a["objects"] else None, a["message"]] for a in q],
+              table_id="query-answers")
     return q
 
 
@@ -220,6 +221,25 @@ def _timing(rep: HtmlReport, res: dict, wall: dict) -> None:
         sec.figure(timing_figure(parts), "per-stage wall time", wide=True)
     sec.figure(timing_figure({"demo stages": dict(wall)}, unit="s"), "the demo's stages (wall time)", wide=True)
     sec.table(["stage", "wall time [s]"], [[k, v] for k, v in wall.items()], table_id="demo-wall", digits=2)
+
+
+def _overview_rows(metrics: dict) -> list[list]:
+    rows = []
+    if "stereo" in metrics:
+        rows.append(["stereo (Middlebury)", "bad-2 on estimated pixels [%]",
+                     100 * metrics["stereo"]["holoscene"]["bad2_valid"]])
+    if "street" in metrics:
+        st = metrics["street"]
+        rows += [["street (ADAS)", "fused grid agreement with GT", st["grid"].get("agreement")],
+                 ["street (ADAS)", "mean AP final", st["detection"].get("mean_ap_final")],
+                 ["street (ADAS)", "tracking IDF1", (st["tracking"] or {}).get("idf1")],
+                 ["street (ADAS)", "pipeline ms per frame (wall)", st["ms_per_frame"]]]
+    if "indoor" in metrics:
+        g = metrics["indoor"]["graph"]["all"]
+        rows += [["indoor (scene graph)", "object F1 (all GT objects)", g["object"]["f1"]],
+                 ["indoor (scene graph)", "relation F1 (all GT objects)", g["relation"]["f1"]],
+                 ["indoor (queries)", "queries answered", sum(q["found"] for q in metrics["queries"])]]
+    return rows
 
 
 def build_report(res: dict, wall: dict) -> tuple[str, dict]:
@@ -241,21 +261,7 @@ def build_report(res: dict, wall: dict) -> tuple[str, dict]:
         metrics["indoor"] = _indoor(rep, res, cfg)
         metrics["queries"] = _queries(rep, res)
     _timing(rep, res, wall)
-    rows = []
-    if "stereo" in metrics:
-        rows.append(["stereo (Middlebury)", "bad-2 on estimated pixels [%]", 100 * metrics["stereo"]["holoscene"]["bad2_valid"]])
-    if "street" in metrics:
-        st = metrics["street"]
-        rows += [["street (ADAS)", "fused grid agreement with GT", st["grid"].get("agreement")],
-                 ["street (ADAS)", "mean AP final", st["detection"].get("mean_ap_final")],
-                 ["street (ADAS)", "tracking IDF1", (st["tracking"] or {}).get("idf1")],
-                 ["street (ADAS)", "pipeline ms per frame (wall)", st["ms_per_frame"]]]
-    if "indoor" in metrics:
-        rows += [["indoor (scene graph)", "object F1 (all GT objects)", metrics["indoor"]["graph"]["all"]["object"]["f1"]],
-                 ["indoor (scene graph)", "relation F1 (all GT objects)",
-                  metrics["indoor"]["graph"]["all"]["relation"]["f1"]],
-                 ["indoor (queries)", "queries answered", sum(q["found"] for q in metrics["queries"])]]
-    ov.table(["part", "metric", "value"], rows, digits=3, table_id="overview-metrics")
+    ov.table(["part", "metric", "value"], _overview_rows(metrics), digits=3, table_id="overview-metrics")
     sec = rep.section("config", "Configuration and reproduction",
                       "The demo's configuration (also OUT/demo_config.yaml); `holoscene demo --config FILE.yaml` "
                       "runs it again, flags override the file.")
