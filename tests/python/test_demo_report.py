@@ -2,6 +2,7 @@
 every image is an embedded PNG that decodes, and its metric tables are the pipelines' real evaluation."""
 import base64
 import json
+import os
 import subprocess
 import sys
 from html.parser import HTMLParser
@@ -76,7 +77,7 @@ def demo(tmp_path_factory):
     cfg = base / "reduced.yaml"
     cfg.write_text(yaml.safe_dump(REDUCED))
     out = base / "out"
-    env = {"PYTHONPATH": str(Path(holoscene.__file__).resolve().parents[1]), "PATH": "/usr/bin:/bin"}
+    env = dict(os.environ, PYTHONPATH=str(Path(holoscene.__file__).resolve().parents[1]))
     proc = subprocess.run([sys.executable, "-m", "holoscene", "--threads", "2", "demo", "--out", str(out),
                            "--config", str(cfg), "--no-progress"], capture_output=True, text=True, env=env,
                           timeout=600)
