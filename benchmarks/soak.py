@@ -1,10 +1,11 @@
 """Soak: long runs of the streaming paths with resident memory sampled, to show it stays flat.
 
-    python3 benchmarks/soak.py [--scans 10000] [--frames 2000] [--out build/soak.json]
+    python3 benchmarks/soak.py [--scans 10000] [--frames 2000] [--track-frames 20000] [--out build/soak.json]
 
 * laser: the Malaga CARMEN log (tests/data) replayed forwards and backwards (consecutive scans stay
   neighbours) to ``--scans`` scans through LaserOdometry (ICP scan-to-map) and an OccupancyGrid insertion
   per scan, as a robot's mapping loop runs;
+* track: the multi-object tracker over ``--track-frames`` frames of targets that keep entering and leaving;
 * stereo: SGM + the v-disparity ground fit on the Middlebury Motorcycle pair (0.35 scale, 259 x 175) and a smaller
   street-sized pair in alternation, ``--frames`` frames through one matcher (buffers kept per image size).
 
@@ -96,15 +97,61 @@ def stereo_soak(n_frames: int, every: int, warmup: int) -> dict:
     return summary("SGM + ground (two image sizes)", xs, mb, time.perf_counter() - t0)
 
 
+def track_soak(n_frames: int, every: int, warmup: int) -> dict:
+    """The multi-object tracker over ``n_frames`` frames of a scene that never ends: 8 targets at a time on
+    random straight paths through a 60 x 30 m area, each replaced by a new one when it leaves (so tracks keep being
+    born and dying), noisy detections with misses and one-frame false positives."""
+    from holoscene.detect.detection import Detection
+    from holoscene.track import LiftedDetections, MultiObjectTracker
+
+    rng = np.random.default_rng(5)
+    dt = 0.1
+
+    def new_target():
+        p = np.array([rng.uniform(0, 60), rng.uniform(-15, 15)])
+        return p, rng.normal(0, 1.5, 2), rng.choice(["pedestrian", "car"])
+
+    targets = [new_target() for _ in range(8)]
+    tracker = MultiObjectTracker()
+    xs, mb = [], []
+    born = 0
+    t0 = time.perf_counter()
+    for k in range(n_frames):
+        pts, dets = [], []
+        for i, (p, v, c) in enumerate(targets):
+            p = p + v * dt
+            if not (0 <= p[0] <= 60 and -15 <= p[1] <= 15):
+                targets[i] = new_target()
+                born += 1
+                continue
+            targets[i] = (p, v, c)
+            if rng.random() < 0.9:  # 10 % misses
+                pts.append(p + rng.normal(0, 0.2, 2))
+                dets.append(Detection(c, 0.8, (0.0, 0.0, 10.0, 20.0)))
+        if rng.random() < 0.3:  # a one-frame false positive somewhere
+            pts.append(np.array([rng.uniform(0, 60), rng.uniform(-15, 15)]))
+            dets.append(Detection("pedestrian", 0.5, (0.0, 0.0, 10.0, 20.0)))
+        lifted = LiftedDetections.from_positions(dets, np.asarray(pts, float).reshape(-1, 2), np.eye(2) * 0.04)
+        tracker.update(lifted, k * dt)
+        if k >= warmup and k % every == 0:
+            xs.append(k)
+            mb.append(rss_mb())
+    out = summary("tracker (8 live targets, %d replaced)" % born, xs, mb, time.perf_counter() - t0)
+    out["live_tracks_at_end"] = tracker.num_tracks
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scans", type=int, default=10000)
     ap.add_argument("--frames", type=int, default=2000)
+    ap.add_argument("--track-frames", type=int, default=20000)
     ap.add_argument("--every", type=int, default=100)
     ap.add_argument("--warmup", type=int, default=200)
     ap.add_argument("--out", default=str(ROOT / "build" / "soak.json"))
     args = ap.parse_args()
-    results = [laser_soak(args.scans, args.every, args.warmup), stereo_soak(args.frames, args.every // 2, args.warmup)]
+    results = [laser_soak(args.scans, args.every, args.warmup), stereo_soak(args.frames, args.every // 2, args.warmup),
+               track_soak(args.track_frames, args.every, args.warmup)]
     for r in results:
         print(f"{r['run']:32s} {r['iterations']:6d} iterations in {r['seconds']:7.1f} s: RSS {r['rss_first_mb']:.1f} -> "
               f"{r['rss_last_mb']:.1f} MB (max {r['rss_max_mb']:.1f}), second half range {r['second_half_range_mb']:.2f} MB, "
