@@ -235,9 +235,11 @@ int main(int argc, char** argv) try {
   const int normal_neighbors = icp_cfg.method == hs::registration::ICPMethod::PointToLine ? int(number(need(root, "icp"), "normal_neighbors")) : 0;
   const hs::detect::HOGPedestrianDetector hog(hog_config(need(root, "hog")));
   const nbp::Model model = nbp::read_model(need(root, "context"));
-  cv::Mat grey_l, grey_r;
+  cv::Mat grey_l, grey_r, left_rgb;
   cv::cvtColor(left, grey_l, cv::COLOR_BGR2GRAY);  // imread gives BGR; the Python side converts RGB -> grey
   cv::cvtColor(right, grey_r, cv::COLOR_BGR2GRAY);
+  // HOG keeps the channel of the largest gradient, the first one on a tie: RGB, as holoscene reads images.
+  cv::cvtColor(left, left_rgb, cv::COLOR_BGR2RGB);
 
   const char* stages[] = {"sgm", "icp", "grid", "hog", "nbp"};
   std::map<std::string, Times> ms;
@@ -284,9 +286,9 @@ int main(int argc, char** argv) try {
 
     // 4. HOG on the pedestrian hypotheses: every box scored (no threshold), and the detections (threshold, NMS).
     t0 = Lap();
-    o.hog_detections = hog.detect_windows(left, hypotheses);
+    o.hog_detections = hog.detect_windows(left_rgb, hypotheses);
     record(ms["hog"], t0);
-    o.hog_scored = hog.score_windows(left, hypotheses);  // for the comparison only, not timed
+    o.hog_scored = hog.score_windows(left_rgb, hypotheses);  // for the comparison only, not timed
 
     // 5. Context: the pedestrians and the scene regions re-weighted by the NBP over the learned tree.
     t0 = Lap();
