@@ -2,7 +2,7 @@
 # `make test-sanitize`: the core, the extension and the gtest suite built with AddressSanitizer +
 # UndefinedBehaviorSanitizer (build/asan), then the gtest suite and the pytest suite run under them (Python
 # loads the instrumented extension with the ASan runtime preloaded). Any report fails the run.
-# PYTEST_ARGS narrows the pytest part (default: tests/python but the consumer/wheel packaging tests);
+# PYTEST_ARGS narrows the pytest part (default: tests/python but the consumer/example/wheel packaging tests);
 # SKIP_PYTEST=1 runs the gtests only.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -37,7 +37,7 @@ export LD_PRELOAD="$(g++ -print-file-name=libasan.so):$(g++ -print-file-name=lib
 export ASAN_OPTIONS="detect_leaks=0:abort_on_error=1:allow_user_segv_handler=1"
 export PYTHONMALLOC=malloc
 PYTHONPATH="$PKG" $PYTHON -c "import holoscene, os; assert os.path.dirname(holoscene.__file__).startswith('$ROOT/$PKG'), holoscene.__file__"
-# test_consumer and test_packaging build an uninstrumented consumer project / a wheel: packaging, not memory.
-DEFAULT_ARGS="tests/python --ignore=tests/python/test_consumer.py --ignore=tests/python/test_packaging.py"
+# test_consumer, test_example_cpp and test_packaging build uninstrumented C++ projects / a wheel: packaging, not memory.
+DEFAULT_ARGS="tests/python --ignore=tests/python/test_consumer.py --ignore=tests/python/test_example_cpp.py --ignore=tests/python/test_packaging.py"
 # shellcheck disable=SC2086
 PYTHONPATH="$PKG" $PYTHON -m pytest -q -p no:cacheprovider ${PYTEST_ARGS:-$DEFAULT_ARGS}
