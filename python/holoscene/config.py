@@ -315,11 +315,13 @@ class Config:
             raise exc.within(source=str(path)) from None
 
     def to_yaml(self) -> str:
+        """The fields as YAML text (what ``dump`` writes to a .yaml file)."""
         import yaml
 
         return yaml.safe_dump(self.to_dict(), sort_keys=False, default_flow_style=False)
 
     def to_json(self) -> str:
+        """The fields as indented JSON text."""
         return json.dumps(self.to_dict(), indent=2) + "\n"
 
     def dump(self, path: str | os.PathLike) -> Path:

@@ -34,6 +34,7 @@ class ObjectBoxConfig(Config):
     centre_fraction: float = option(0.4, gt=0, le=1, doc="central window of the 2D box (relative side)")
 
     def native(self):
+        """The C++ config struct of these values."""
         from .._core import cloud as _c
 
         c = _c.ObjectBoxConfig()
@@ -57,6 +58,7 @@ class GravityConfig(Config):
     seed: int = 0
 
     def native(self):
+        """The C++ config struct of these values."""
         from .._core import cloud as _c
 
         c = _c.GravityConfig()

@@ -82,6 +82,7 @@ class ContextModel:
 
     @property
     def classes(self) -> list[str]:
+        """The object classes of the model, in the potentials' order."""
         return list(self.potentials.classes)
 
     @classmethod
@@ -100,16 +101,19 @@ class ContextModel:
 
     # ---- persistence -------------------------------------------------------------------------------------
     def to_dict(self) -> dict:
+        """The model as the versioned JSON document (module docstring)."""
         return {"format": MODEL_FORMAT, "version": MODEL_VERSION, "config": self.config.to_dict(),
                 "image_size": list(self.image_size) if self.image_size else None,
                 "potentials": self.potentials.to_dict(), "tree": self.tree.to_dict()}
 
     def save(self, path: str | os.PathLike) -> Path:
+        """Write the model JSON to ``path`` (atomically); returns the path."""
         atomic_write_bytes(path, (json.dumps(self.to_dict(), indent=1) + "\n").encode())
         return Path(path)
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "ContextModel":
+        """Read a model JSON; ValueError naming the file for a wrong format, version or field."""
         p = Path(path)
         d = read_json(p, "context model")
         if not isinstance(d, dict) or d.get("format") != MODEL_FORMAT:

@@ -49,10 +49,12 @@ class Potentials:
             self.box_lo, self.box_hi = np.full(4, -np.inf), np.full(4, np.inf)
 
     def index(self, c: str) -> int:
+        """Index of class ``c`` on the arrays' axes."""
         return self.classes.index(c)
 
     @property
     def phi(self) -> np.ndarray:
+        """(C, C) normalised co-occurrence in [0, 1]: counts / sqrt(n_a n_b)."""
         d = np.sqrt(np.outer(np.diag(self.cooccurrence), np.diag(self.cooccurrence)).astype(np.float64))
         with np.errstate(invalid="ignore", divide="ignore"):
             p = np.where(d > 0, self.cooccurrence / np.where(d > 0, d, 1.0), 0.0)
@@ -60,6 +62,7 @@ class Potentials:
 
     @property
     def relation(self) -> np.ndarray:
+        """(C, C, 5) relation probabilities of a to b (counts + 1, normalised)."""
         c = self.relation_counts.astype(np.float64) + 1.0
         return c / c.sum(axis=2, keepdims=True)
 
@@ -71,6 +74,7 @@ class Potentials:
         return (kl + kl.T) / 2.0
 
     def to_dict(self) -> dict:
+        """The potentials as JSON-ready lists."""
         return {"classes": list(self.classes), "num_scenes": int(self.num_scenes),
                 "cooccurrence": self.cooccurrence.astype(int).tolist(),
                 "relation_counts": self.relation_counts.astype(int).tolist(), "relations": list(RELATIONS),
@@ -81,6 +85,7 @@ class Potentials:
 
     @classmethod
     def from_dict(cls, d: dict) -> "Potentials":
+        """Potentials from ``to_dict``'s form (shapes checked)."""
         C = len(d["classes"])
         p = cls(list(d["classes"]), int(d["num_scenes"]), np.asarray(d["cooccurrence"], np.int64).reshape(C, C),
                 np.asarray(d["relation_counts"], np.int64).reshape(C, C, len(RELATIONS)),

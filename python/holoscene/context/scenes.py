@@ -62,14 +62,17 @@ class LabelledScene:
     objects: list[SceneObject] = field(default_factory=list)
 
     def categories(self) -> set[str]:
+        """The categories present in the scene."""
         return {o.category for o in self.objects}
 
     def to_dict(self) -> dict:
+        """The scene as JSON-ready data (boxes rounded to 1e-3 px)."""
         return {"id": self.id, "image_size": list(self.image_size),
                 "objects": [{"category": o.category, "box": [round(v, 3) for v in o.box]} for o in self.objects]}
 
     @classmethod
     def from_dict(cls, d: Any, where: str = "scene") -> "LabelledScene":
+        """A scene from ``to_dict``'s form; ValueError naming ``where`` and the field."""
         if not isinstance(d, Mapping):
             raise ValueError(f"{where} must be an object, got {type(d).__name__}")
         size = d.get("image_size")

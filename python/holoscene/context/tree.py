@@ -42,25 +42,30 @@ class ContextTree:
 
     @property
     def root(self) -> Node:
+        """The root node (the tuple of every class)."""
         return self.levels[-1][0]
 
     @property
     def links(self) -> list[tuple[str, str]]:
+        """The link (a, b) of every merge, bottom-up."""
         return [m[2] for m in self.merges]
 
     def to_dict(self) -> dict:
+        """The tree as JSON-ready lists."""
         return {"kind": self.kind, "classes": list(self.classes),
                 "levels": [[list(n) for n in lv] for lv in self.levels],
                 "merges": [[list(a), list(b), list(l)] for a, b, l in self.merges]}
 
     @classmethod
     def from_dict(cls, d: dict) -> "ContextTree":
+        """A tree from ``to_dict``'s form, checked (:meth:`check`)."""
         t = cls(list(d["classes"]), [[tuple(n) for n in lv] for lv in d["levels"]],
                 [(tuple(a), tuple(b), (l[0], l[1])) for a, b, l in d["merges"]], str(d.get("kind", "alg41")))
         t.check()
         return t
 
     def check(self) -> None:
+        """ValueError unless the levels and merges form one valid hierarchy over the classes."""
         if not self.levels or [tuple(n) for n in self.levels[0]] != [(c,) for c in self.classes]:
             raise ValueError("tree: levels[0] must list the classes as 1-tuples")
         if len(self.levels[-1]) != 1 or sorted(self.levels[-1][0]) != sorted(self.classes):

@@ -70,10 +70,12 @@ class Detection:
 
     @property
     def width(self) -> float:
+        """Box width (x1 - x0, pixels)."""
         return self.box[2] - self.box[0]
 
     @property
     def height(self) -> float:
+        """Box height (y1 - y0, pixels)."""
         return self.box[3] - self.box[1]
 
     def to_dict(self) -> dict:
@@ -117,6 +119,7 @@ def detections_to_json(detections: Iterable[Detection]) -> str:
 
 
 def detections_from_json(text: str, source: str = "detections") -> list[Detection]:
+    """Detections from the JSON text of :func:`detections_to_json`; ValueError naming ``source``."""
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:

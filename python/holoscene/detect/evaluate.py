@@ -23,6 +23,7 @@ __all__ = ["GroundTruthBox", "ClassMetrics", "iou_matrix", "average_precision", 
 
 @dataclass
 class GroundTruthBox:
+    """One ground-truth box; ``ignore`` boxes neither count as misses nor make a detection false."""
     category: str
     box: tuple[float, float, float, float]
     ignore: bool = False
@@ -30,6 +31,7 @@ class GroundTruthBox:
 
 @dataclass
 class ClassMetrics:
+    """Average precision, precision and recall of one class at the IoU threshold."""
     ap: float
     precision: float
     recall: float
@@ -37,6 +39,7 @@ class ClassMetrics:
     num_detections: int
 
     def to_dict(self) -> dict:
+        """The metrics as JSON-ready numbers (rounded to 1e-6)."""
         return {"ap": round(self.ap, 6), "precision": round(self.precision, 6), "recall": round(self.recall, 6),
                 "num_gt": self.num_gt, "num_detections": self.num_detections}
 

@@ -76,6 +76,7 @@ class HOGResult:
         return len(self.scores)
 
     def detections(self) -> list[Detection]:
+        """The rows as :class:`Detection` (category pedestrian, source hog, calibrated score)."""
         return [Detection(category="pedestrian", score=float(s), box=tuple(float(v) for v in b), source="hog")
                 for b, s in zip(self.boxes, self.scores)]
 

@@ -162,6 +162,7 @@ class ONNXDetector:
 
     @property
     def num_classes(self) -> int:
+        """Number of classes the model outputs."""
         return int(self._det.num_classes)
 
     def detect(self, image: np.ndarray) -> list[Detection]:

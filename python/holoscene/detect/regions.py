@@ -140,6 +140,7 @@ class RegionClassifier:
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "RegionClassifier":
+        """Read a classifier file; OSError if missing, ValueError if malformed."""
         p = Path(path)
         if not p.is_file():
             raise OSError(f"model: region classifier file {str(p)!r} does not exist")
@@ -191,10 +192,12 @@ class RegionDetector:
 
     @classmethod
     def load_default(cls, **kw) -> "RegionDetector":
+        """The detector with the shipped region model."""
         return cls(RegionClassifier.load(DEFAULT_MODEL), **kw)
 
     @classmethod
     def load(cls, path: str | os.PathLike, **kw) -> "RegionDetector":
+        """The detector with the region model at ``path``."""
         return cls(RegionClassifier.load(path), **kw)
 
     def probabilities(self, image, disparity=None, ground=None) -> np.ndarray:

@@ -47,6 +47,7 @@ class RegionTrainConfig(Config):
 
 @dataclass
 class RegionFrame:
+    """One training frame: image, disparity, per-pixel label indices, name."""
     image: np.ndarray
     disparity: np.ndarray
     labels: np.ndarray  # (H, W) int32 indices into LABELS

@@ -124,6 +124,7 @@ class Stixels:
 
     @property
     def n_bands(self) -> int:
+        """Number of column bands."""
         return int(self.valid.size)
 
     def __len__(self) -> int:
@@ -398,6 +399,7 @@ class Obstacle:
         return math.hypot(self.lateral, self.depth)
 
     def to_detection(self, category: str = "obstacle", source: str = "stixels") -> Detection:
+        """The obstacle as a :class:`Detection` (score clipped to [0, 1], its depth kept)."""
         return Detection(category=category, score=float(np.clip(self.score, 0.0, 1.0)), box=self.box,
                          source=source, depth=self.depth)
 

@@ -147,12 +147,14 @@ class VehicleCrops:
         return len(self.crops)
 
     def subset(self, mask: np.ndarray) -> "VehicleCrops":
+        """The crops where ``mask`` is true."""
         idx = np.flatnonzero(np.asarray(mask))
         return VehicleCrops([self.crops[i] for i in idx], self.labels[idx], [self.classes[i] for i in idx],
                             self.frames[idx], self.boxes[idx], [self.sequences[i] for i in idx])
 
     @staticmethod
     def concat(parts: Sequence["VehicleCrops"]) -> "VehicleCrops":
+        """All crops of ``parts`` in one set, in order."""
         out = VehicleCrops()
         for p in parts:
             out.crops += p.crops
@@ -347,10 +349,12 @@ class VehicleClassifier:
 
     @property
     def vocabulary_size(self) -> int:
+        """Number of visual words."""
         return int(self._clf.vocabulary_size)
 
     @property
     def support_vector_count(self) -> int:
+        """Number of support vectors of the SVM."""
         return int(self._clf.support_vector_count)
 
     def histograms(self, crops) -> np.ndarray:

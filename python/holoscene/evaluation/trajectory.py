@@ -73,6 +73,7 @@ class Trajectory:
 
     @property
     def positions(self) -> np.ndarray:
+        """(N, 3) positions of the poses."""
         return self.poses[:, :3, 3]
 
 
@@ -299,6 +300,7 @@ class TrajectoryMetrics:
     rpe_rotation_deg: dict[str, float] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
+        """The metrics as the versioned JSON document."""
         cfg = TrajectoryEvalConfig(self.align, self.max_dt, self.delta)  # type: ignore[arg-type]
         return {"format": "holoscene.trajectory_metrics", "version": 1, "config": cfg.to_dict(),
                 "align": self.align, "max_dt": self.max_dt,

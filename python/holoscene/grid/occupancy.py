@@ -75,6 +75,7 @@ class OccupancyGrid:
     # ---- geometry --------------------------------------------------------------------------------
     @property
     def resolution(self) -> float:
+        """Cell size (m)."""
         return self._g.resolution
 
     @property
@@ -94,11 +95,13 @@ class OccupancyGrid:
 
     @property
     def origin(self) -> tuple[float, float]:
+        """World (x, y) of the lower-left corner."""
         o = self._g.origin
         return (float(o[0]), float(o[1]))
 
     @property
     def model(self) -> SensorModel:
+        """The inverse sensor model."""
         return self._model
 
     @property
@@ -112,6 +115,7 @@ class OccupancyGrid:
                 and np.allclose(self.origin, other.origin, atol=tol * max(1.0, self.resolution), rtol=0))
 
     def geometry_str(self) -> str:
+        """Shape, resolution and origin as text (for messages)."""
         return f"shape {self.shape}, resolution {self.resolution:g}, origin {self.origin}"
 
     def like(self, model: SensorModel | None = None) -> "OccupancyGrid":

@@ -74,6 +74,8 @@ class OctoMap3D:
                              float(max_range))
 
     def insert_ray(self, origin, end, max_range: float = -1.0) -> None:
+        """Insert one ray: free up to ``end``, occupied at ``end`` (``max_range`` as OctoMap's insertRay;
+        <= 0: no limit)."""
         self._m.insert_ray(np.asarray(origin, dtype=np.float64), np.asarray(end, dtype=np.float64), float(max_range))
 
     def occupancy(self, points) -> np.ndarray:
@@ -105,6 +107,7 @@ class OctoMap3D:
 
     @property
     def resolution(self) -> float:
+        """Leaf size (m)."""
         return self._m.resolution
 
     @property
@@ -114,10 +117,12 @@ class OctoMap3D:
 
     @property
     def num_leaves(self) -> int:
+        """Number of leaf nodes of the tree."""
         return int(self._m.num_leaves)
 
     @property
     def config(self) -> OctoMapConfig:
+        """The configuration of the map."""
         return self._config
 
     def __len__(self) -> int:

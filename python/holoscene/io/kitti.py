@@ -23,6 +23,7 @@ class StereoCalibration:
 
     @property
     def K(self) -> np.ndarray:
+        """3x3 intrinsic matrix of the left camera."""
         return np.array([[self.focal, 0.0, self.cx], [0.0, self.focal, self.cy], [0.0, 0.0, 1.0]])
 
 

@@ -61,6 +61,7 @@ class Intrinsics(Config):
 
     @property
     def K(self) -> np.ndarray:
+        """3x3 intrinsic matrix."""
         return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
 
     @classmethod
@@ -232,6 +233,7 @@ class TumRgbdSequence:
         return len(self.frames)
 
     def rgb(self, i: int) -> np.ndarray:
+        """Colour image of frame ``i`` (H, W, 3) uint8 RGB."""
         return load_rgb(self.frames[i].rgb_path)
 
     def depth(self, i: int) -> np.ndarray:

@@ -65,6 +65,7 @@ class DetectImageConfig(Config):
 
 @dataclass
 class DetectImageResult:
+    """The detections of one image and the paths of the JSON and overlay written (None: not written)."""
     detections: list[Detection]
     json_path: Path | None
     overlay_path: Path | None

@@ -129,6 +129,8 @@ def _gain(raw: dict, ctx: dict) -> float:
 
 def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, json_path: str | os.PathLike | None,
                      config: EvalContextConfig | None = None, progress: bool = True) -> dict:
+    """Learn both tree structures on ``train_dir``, rescore ``test_dir``; return the metrics (also written to
+    ``json_path`` when given)."""
     cfg = (config or EvalContextConfig()).validate()
     scenes = scenes_from_street(train_dir)
     models = {kind: ContextModel.fit(scenes, dataclasses.replace(cfg.context, structure=kind))

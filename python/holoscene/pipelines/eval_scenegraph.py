@@ -91,6 +91,8 @@ def align_graph(g: SceneGraph, R: np.ndarray, t: np.ndarray) -> SceneGraph:
 def run_eval_scenegraph(sequence: str | Path, json_path: str | Path | None = None,
                         config: SceneGraphConfig | None = None, *, priors_path: str | None = None,
                         gt_poses: bool = True, progress: bool = True) -> dict:
+    """Build the scene graph of ``sequence`` and score it against its ``gt_graph.json``; return the metrics (also
+    written to ``json_path`` when given)."""
     cfg = config or SceneGraphConfig()
     seq_dir = Path(sequence)
     gt_path = seq_dir / "gt_graph.json"

@@ -54,6 +54,7 @@ class IndoorTagsResult:
 
     @property
     def n_detections(self) -> int:
+        """Number of tag detections over all frames."""
         return sum(len(d) for d in self.detections)
 
 

@@ -24,6 +24,7 @@ __all__ = ["LearnPriorsConfig", "sim_world_rooms", "simulated_scenes", "read_any
 
 @dataclass
 class LearnPriorsConfig(Config):
+    """Settings of ``holoscene learn-priors``: how counts become priors, extra simulator scenes."""
     priors: PriorsConfig = option(default_factory=PriorsConfig, doc="how counts become probabilities")
     sim_seeds: Optional[tuple[int, int]] = option(None, doc="simulator worlds of seeds [first, end) as extra scenes")
     sim_rooms: int = option(3, ge=1, le=len(SCENE_TYPES), doc="rooms per simulator world (distinct scene types)")

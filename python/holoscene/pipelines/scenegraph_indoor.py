@@ -87,6 +87,7 @@ class SceneGraphRun:
     fakes_removed: int = 0
 
     def summary(self) -> dict:
+        """Frames, timing and graph sizes as JSON-ready data."""
         return {"frames": self.frames, "skipped": dict(self.skipped), "ms_per_frame": round(self.ms_per_frame, 2),
                 "ms_per_frame_total": round(self.ms_per_frame_total, 2), "pose_source": self.pose_source,
                 "fakes_removed": self.fakes_removed,

@@ -135,6 +135,7 @@ class StreetSequence:
         return self._laser
 
     def T_world_laser(self, k: int) -> np.ndarray:
+        """3x3 pose of the laser at frame ``k``."""
         _, T_bl = self.laser()
         T = self.poses[k]
         T2 = np.eye(3)
@@ -142,10 +143,12 @@ class StreetSequence:
         return T2 @ T_bl
 
     def labels(self, k: int) -> dict:
+        """The label file of frame ``k`` ({} when there is none)."""
         p = self.dir / "labels" / f"{self.names[k]}.json"
         return json.loads(p.read_text(encoding="utf-8")) if p.is_file() else {}
 
     def detections(self, k: int) -> list[Detection]:
+        """Detections of frame ``k``: from the detection folder, else the simulated detector on the labels."""
         if self.detection_dir is not None:
             p = self.detection_dir / f"{self.names[k]}.json"
             return read_detections(p) if p.is_file() else []
@@ -153,12 +156,14 @@ class StreetSequence:
         return self._detector.detect(gt, self.camera.image_size, int(self.names[k])).detections
 
     def left(self, k: int) -> np.ndarray:
+        """Left image of frame ``k`` (H, W, 3) uint8 RGB."""
         img = cv2.imread(str(self.dir / "image_2" / f"{self.names[k]}.png"), cv2.IMREAD_COLOR)
         if img is None:
             raise OSError(f"cannot read image_2/{self.names[k]}.png in {str(self.dir)!r}")
         return np.ascontiguousarray(img[:, :, ::-1])
 
     def disparity(self, k: int) -> np.ndarray | None:
+        """Disparity of frame ``k`` by the configured depth source (None: ground plane only)."""
         if self.cfg.depth == "ground":
             return None
         if self.cfg.depth == "disp_gt":

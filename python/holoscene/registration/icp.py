@@ -70,6 +70,7 @@ class ICPTarget:
 
     @property
     def has_normals(self) -> bool:
+        """True if normals were estimated (needed by point-to-line)."""
         return bool(self._target.has_normals)
 
     def normals(self) -> np.ndarray:

@@ -22,6 +22,7 @@ def se2_params(T: np.ndarray) -> tuple[float, float, float]:
 
 
 def as_points(a, name: str, check_finite: bool = True) -> np.ndarray:
+    """``a`` as a float64 (N, 2) array; ValueError naming ``name`` otherwise (or non-finite)."""
     try:
         arr = np.asarray(a, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -45,6 +46,7 @@ def as_se2(T, name: str) -> np.ndarray:
 
 
 def check_rigid(arr: np.ndarray, name: str) -> np.ndarray:
+    """``arr`` if it is a finite rigid 3x3 SE(2) matrix; ValueError naming ``name`` otherwise."""
     if not np.isfinite(arr).all():
         raise ValueError(f"{name} must be finite, got NaN/inf entries")
     R = arr[:2, :2]

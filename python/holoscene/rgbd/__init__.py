@@ -63,4 +63,5 @@ class RgbdOdometry:
 
     @property
     def keyframes(self) -> int:
+        """Number of keyframes so far."""
         return int(self._odo.keyframes)

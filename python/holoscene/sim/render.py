@@ -81,6 +81,7 @@ class Hits:
 
     @property
     def shape(self) -> tuple[int, int]:
+        """(H, W) of the rendered image."""
         return self.depth.shape  # type: ignore[return-value]
 
 

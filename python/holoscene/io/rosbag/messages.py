@@ -124,6 +124,7 @@ class CameraModel:
 
     @property
     def fx(self) -> float:
+        """Focal length in x (from P, else K)."""
         return float(self.P[0, 0] if self.P[0, 0] > 0 else self.K[0, 0])
 
     @property

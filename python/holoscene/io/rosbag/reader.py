@@ -76,6 +76,7 @@ class Bag:
             self.counts[c.topic] = self.counts.get(c.topic, 0) + int(c.msgcount)
 
     def close(self) -> None:
+        """Close the bag file."""
         self._reader.close()
 
     def __enter__(self) -> "Bag":
@@ -160,6 +161,7 @@ class Bag:
         return self._reader.messages(connections=conns)
 
     def deserialize(self, raw, msgtype: str):
+        """A raw message of type ``msgtype`` as a message object."""
         return self._reader.deserialize(raw, msgtype)
 
 

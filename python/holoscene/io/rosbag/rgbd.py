@@ -51,6 +51,7 @@ class BagRgbdFrame:
 
 @dataclass
 class RgbdTopics:
+    """The topics of an RGB-D bag: colour, depth, camera info and (optional) pose."""
     rgb: str
     depth: str
     camera_info: str
@@ -70,9 +71,11 @@ class BagRgbdSequence:
         return len(self.frames)
 
     def rgb(self, i: int) -> np.ndarray:
+        """Colour image of frame ``i`` (H, W, 3) uint8."""
         return self.frames[i].rgb
 
     def depth(self, i: int) -> np.ndarray:
+        """Depth image of frame ``i`` in metres (float32)."""
         return self.frames[i].depth
 
 

@@ -28,6 +28,7 @@ __all__ = ["StereoTopics", "StereoPair", "select_stereo_topics", "read_stereo_ba
 
 @dataclass
 class StereoTopics:
+    """The topics of a stereo bag: left, right and (optional) camera info."""
     left: str
     right: str
     camera_info: str | None
@@ -35,6 +36,7 @@ class StereoTopics:
 
 @dataclass
 class StereoPair:
+    """One time-matched stereo pair (grey images) with the left stamp."""
     timestamp: float  #: left header stamp
     left: np.ndarray  #: (H, W) uint8
     right: np.ndarray
@@ -62,6 +64,7 @@ def _namespace(topic: str) -> str:
 
 def select_stereo_topics(bag: Bag, left_topic: str | None = None, right_topic: str | None = None,
                          camera_info_topic: str | None = None) -> StereoTopics:
+    """The stereo topics of ``bag``: the given ones, else the only candidates; BagError when ambiguous."""
     images = _image_topics(bag)
     left = bag.select([IMAGE, COMPRESSED], "--left-topic", left_topic, "the left images",
                       [t for t in images if "left" in t.lower()] or images)
@@ -93,6 +96,7 @@ def select_stereo_topics(bag: Bag, left_topic: str | None = None, right_topic: s
 
 
 def stereo_calibration(bag: Bag, topic: str) -> StereoCalibration:
+    """The rectified stereo calibration from the first right camera_info on ``topic``."""
     for _, _, msg in bag.messages([topic]):
         cam = camera_model(msg, topic)
         if not cam.baseline > 0:

@@ -68,6 +68,7 @@ class BagWriter:
         self._w.write(self._conn(topic, msgtype), _ns(t), raw)
 
     def header(self, t: float, frame_id: str):
+        """A std_msgs Header at time ``t`` (seconds) in ``frame_id``."""
         ns = _ns(t)
         stamp = self.T["builtin_interfaces/msg/Time"](sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
         if self.ros1:
@@ -90,6 +91,7 @@ class BagWriter:
     # -- messages ---------------------------------------------------------------------------------
     def laser_scan(self, topic: str, t: float, ranges, angle_min: float, angle_increment: float,
                    range_min: float, range_max: float, frame_id: str = "laser") -> None:
+        """Write a sensor_msgs/LaserScan."""
         r = np.asarray(ranges, dtype=np.float32)
         msg = self.T["sensor_msgs/msg/LaserScan"](
             header=self.header(t, frame_id), angle_min=float(angle_min),
@@ -100,6 +102,7 @@ class BagWriter:
 
     def odometry(self, topic: str, t: float, T_odom_base: np.ndarray, frame_id: str = "odom",
                  child_frame_id: str = "base_link") -> None:
+        """Write a nav_msgs/Odometry of the 4x4 pose ``T_odom_base`` (zero twist)."""
         cov = np.zeros(36)
         pose = self.T["geometry_msgs/msg/PoseWithCovariance"](pose=self._pose(T_odom_base), covariance=cov)
         zero = self.T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)
@@ -109,11 +112,13 @@ class BagWriter:
                                                           child_frame_id=child_frame_id, pose=pose, twist=twist), t)
 
     def pose(self, topic: str, t: float, T_world_x: np.ndarray, frame_id: str = "world") -> None:
+        """Write a geometry_msgs/PoseStamped of the 4x4 pose ``T_world_x``."""
         self.write(topic, self.T["geometry_msgs/msg/PoseStamped"](header=self.header(t, frame_id),
                                                                   pose=self._pose(T_world_x)), t)
 
     def static_tf(self, t: float, parent: str, child: str, T_parent_child: np.ndarray,
                   topic: str = "/tf_static") -> None:
+        """Write one static transform parent -> child to ``topic``."""
         ts = self.T["geometry_msgs/msg/TransformStamped"](header=self.header(t, parent), child_frame_id=child,
                                                           transform=self._transform(T_parent_child))
         self.write(topic, self.T["tf2_msgs/msg/TFMessage"](transforms=[ts]), t)
@@ -129,12 +134,14 @@ class BagWriter:
 
     def compressed_image(self, topic: str, t: float, data: bytes, fmt: str = "png",
                          frame_id: str = "camera") -> None:
+        """Write a sensor_msgs/CompressedImage of encoded bytes ``data``."""
         msg = self.T["sensor_msgs/msg/CompressedImage"](header=self.header(t, frame_id), format=fmt,
                                                         data=np.frombuffer(data, np.uint8))
         self.write(topic, msg, t)
 
     def camera_info(self, topic: str, t: float, K: np.ndarray, width: int, height: int,
                     P: np.ndarray | None = None, frame_id: str = "camera") -> None:
+        """Write a sensor_msgs/CameraInfo (no distortion; P defaults to [K | 0])."""
         K = np.asarray(K, dtype=np.float64).reshape(3, 3)
         P = np.hstack([K, np.zeros((3, 1))]) if P is None else np.asarray(P, dtype=np.float64).reshape(3, 4)
         roi = self.T["sensor_msgs/msg/RegionOfInterest"](x_offset=0, y_offset=0, height=0, width=0, do_rectify=False)
@@ -147,6 +154,7 @@ class BagWriter:
         self.write(topic, msg, t)
 
     def close(self) -> None:
+        """Finish and close the bag."""
         self._w.close()
 
     def __enter__(self) -> "BagWriter":

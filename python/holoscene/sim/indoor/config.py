@@ -64,4 +64,5 @@ class IndoorConfig(Config):
 
     @property
     def intrinsics(self) -> Intrinsics:
+        """The camera intrinsics."""
         return Intrinsics(self.fx, self.fy, self.cx, self.cy, self.width, self.height)

@@ -29,6 +29,7 @@ class Part:
     tag_id: int | None = None
 
     def local_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Axis-aligned (min, max) corners of the part in its object's frame."""
         if self.shape == "box":
             h = np.abs(self.T[:3, :3]) @ (0.5 * np.asarray(self.params))
             return self.T[:3, 3] - h, self.T[:3, 3] + h

@@ -39,6 +39,7 @@ class RenderedWorld:
     tag_bitmaps: dict = field(default_factory=dict)
 
     def room_lights(self) -> np.ndarray:
+        """(R, 3) light positions: the centre of each room, 0.2 m below the ceiling."""
         return np.array([[(r.x0 + r.x1) / 2, (r.y0 + r.y1) / 2, r.height - 0.2] for r in self.world.rooms])
 
     # ---- RGB ------------------------------------------------------------------------------------------

@@ -33,6 +33,7 @@ WOOD_COLORS = {tuple(c) for c in WOOD}
 
 @dataclass
 class Room:
+    """An axis-aligned room [x0, x1] x [y0, y1] of a scene type."""
     id: str
     scene_type: str
     x0: float
@@ -42,13 +43,16 @@ class Room:
     height: float = WALL_HEIGHT
 
     def contains(self, x: float, y: float, margin: float = 0.0) -> bool:
+        """Whether (x, y) lies in the room grown by ``margin``."""
         return self.x0 - margin <= x <= self.x1 + margin and self.y0 - margin <= y <= self.y1 + margin
 
     @property
     def center(self) -> np.ndarray:
+        """Centre of the room's volume."""
         return np.array([(self.x0 + self.x1) / 2, (self.y0 + self.y1) / 2, self.height / 2])
 
     def box(self) -> Box3D:
+        """The room's volume as a Box3D."""
         return Box3D(self.center, (self.x1 - self.x0, self.y1 - self.y0, self.height), 0.0)
 
 
@@ -71,11 +75,13 @@ class Tag:
         return local @ self.T_world_tag[:3, :3].T + self.T_world_tag[:3, 3]
 
     def center_world(self) -> np.ndarray:
+        """Tag centre in the world frame."""
         return self.T_world_tag[:3, 3].copy()
 
 
 @dataclass
 class WorldObject:
+    """One object of the world: category, room, pose, parts and support relations."""
     index: int
     category: str
     room: str
@@ -91,23 +97,28 @@ class WorldObject:
 
     @property
     def id(self) -> str:
+        """Node id (``obj_<index>``)."""
         return f"obj_{self.index}"
 
     @property
     def T_world_obj(self) -> np.ndarray:
+        """4x4 pose of the object."""
         return pose(rot_z(self.yaw), self.position)
 
     def local_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Axis-aligned (min, max) corners in the object's frame."""
         los, his = zip(*(p.local_bounds() for p in self.parts if p.shape != "quad"))
         return np.min(los, axis=0), np.max(his, axis=0)
 
     def box(self) -> Box3D:
+        """The object's oriented 3D box in the world."""
         lo, hi = self.local_bounds()
         c_local = 0.5 * (lo + hi)
         center = self.T_world_obj[:3, :3] @ c_local + self.position
         return Box3D(center, hi - lo, self.yaw)
 
     def footprint(self, margin: float = 0.0) -> "OBB2":
+        """The oriented 2D footprint grown by ``margin``."""
         lo, hi = self.local_bounds()
         c = self.T_world_obj[:3, :3] @ (0.5 * (lo + hi)) + self.position
         return OBB2(c[0], c[1], hi[0] - lo[0] + 2 * margin, hi[1] - lo[1] + 2 * margin, self.yaw)
@@ -144,6 +155,7 @@ class OBB2:
 
 @dataclass
 class IndoorWorld:
+    """A generated apartment: rooms, objects, structure parts, tags."""
     rooms: list[Room]
     objects: list[WorldObject]
     structure: list[tuple[Part, str]]   # (part in world frame, room id) walls / floors / ceilings
@@ -153,13 +165,17 @@ class IndoorWorld:
     relations: list[Relation] = field(default_factory=list)
 
     def object(self, obj_id: str) -> WorldObject:
+        """The object of node id ``obj_id``."""
         return self.objects[int(obj_id.split("_")[1])]
 
     def room_at(self, x: float, y: float) -> Room:
+        """The room containing (x, y), else the nearest one."""
         best = min(self.rooms, key=lambda r: max(r.x0 - x, x - r.x1, 0) + max(r.y0 - y, y - r.y1, 0))
         return best
 
     def compute_relations(self) -> list[Relation]:
+        """The ground-truth relations: support (on, inside), nearest same-kind neighbours (next to, near) and
+        doors between rooms; also kept in ``relations``."""
         rels: list[Relation] = []
         for o in self.objects:
             if o.supporter is not None:
@@ -195,6 +211,7 @@ class IndoorWorld:
         return rels
 
     def to_scene_graph(self) -> SceneGraph:
+        """The world's ground-truth scene graph."""
         g = SceneGraph(attributes={"source": "holoscene.sim.indoor", "seed": self.seed, "frame": "world, z up",
                                    "apriltag_family": TAG_FAMILY})
         for r in self.rooms:

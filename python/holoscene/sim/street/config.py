@@ -30,10 +30,12 @@ class StereoRig(Config):
     pitch_deg: float = 0.0
 
     def K(self) -> np.ndarray:
+        """3x3 intrinsic matrix (both cameras)."""
         f = self.focal if self.focal is not None else 0.58 * self.width
         return np.array([[f, 0.0, (self.width - 1) / 2.0], [0.0, f, (self.height - 1) / 2.0], [0.0, 0.0, 1.0]])
 
     def T_base_left(self) -> np.ndarray:
+        """4x4 pose of the left camera in the vehicle frame."""
         p = math.radians(self.pitch_deg)  # positive = looking down
         R_pitch = np.array([[1.0, 0, 0], [0, math.cos(p), -math.sin(p)], [0, math.sin(p), math.cos(p)]])
         T = np.eye(4)
@@ -42,6 +44,7 @@ class StereoRig(Config):
         return T
 
     def T_base_right(self) -> np.ndarray:
+        """4x4 pose of the right camera in the vehicle frame."""
         T_left_right = np.eye(4)
         T_left_right[0, 3] = self.baseline
         return self.T_base_left() @ T_left_right
@@ -68,6 +71,7 @@ class LaserConfig(Config):
         doc="corner scanners as (x, y, yaw_deg) in the vehicle frame")
 
     def angles(self, fov_deg: float | None = None) -> np.ndarray:
+        """Beam angles (rad, right to left) over ``fov_deg`` (default: the scanner's)."""
         fov = self.fov_deg if fov_deg is None else fov_deg
         n = int(round(fov / self.resolution_deg)) + 1
         return np.radians(np.linspace(-fov / 2, fov / 2, n))

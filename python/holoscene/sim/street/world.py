@@ -27,6 +27,7 @@ class StreetWorld:
     crosswalk_s: float
 
     def time(self, k: int) -> float:
+        """Time (s) of frame ``k``."""
         return k / self.config.fps
 
     def ego_pose(self, t: float) -> np.ndarray:
