@@ -37,12 +37,14 @@ COLUMNS = (["sequence", "status", "frames", "ms_per_frame", "cpu_ms_per_frame"] 
 
 @dataclass
 class BatchResult:
+    """Outcome of a batch: one metrics row per sequence, the wall time and the table files written."""
     rows: list[dict]  #: one per sequence, input order (keys: :data:`COLUMNS`)
     wall_s: float  #: wall time of all tasks (cluster start excluded)
     paths: dict[str, Path]
 
     @property
     def failed(self) -> list[dict]:
+        """The rows of the sequences that did not finish (status other than ok)."""
         return [r for r in self.rows if r["status"] != "ok"]
 
 

@@ -62,6 +62,7 @@ class IndoorConfig(Config):
 
 @dataclass
 class IndoorResult:
+    """What the indoor pipeline built: the global scene graph, the OctoMap, room summaries, query answers."""
     graph: SceneGraph
     octomap: OctoMap3D
     rooms: list[dict]

@@ -21,11 +21,15 @@ __all__ = ["MatchConfig", "match_objects", "evaluate_graph", "prf"]
 
 @dataclass
 class MatchConfig:
+    """Gating of a predicted object to a GT one: centre distance at most max(min_gate, gate_fraction x the GT
+    box diagonal), in metres."""
     min_gate: float = 0.3
     gate_fraction: float = 0.5
 
 
 def prf(tp: int, n_pred: int, n_gt: int) -> dict:
+    """Precision, recall and F1 (rounded to 1e-4) of ``tp`` hits among ``n_pred`` predictions and ``n_gt`` GT
+    items."""
     p = tp / n_pred if n_pred else 0.0
     r = tp / n_gt if n_gt else 0.0
     f = 2 * p * r / (p + r) if p + r else 0.0

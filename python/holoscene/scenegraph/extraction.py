@@ -47,6 +47,7 @@ class ExtractedObject:
 
     @property
     def n_frames(self) -> int:
+        """Number of distinct frames the object was seen in."""
         return len(set(self.frames))
 
 

@@ -54,6 +54,7 @@ class GlobalNode:
 
     @property
     def category(self) -> str:
+        """The most voted category (ties: the larger name)."""
         return max(self.votes.items(), key=lambda kv: (kv[1], kv[0]))[0]
 
     def merged(self) -> ExtractedObject:
@@ -65,10 +66,12 @@ class GlobalNode:
         return ob
 
     def center(self) -> np.ndarray:
+        """Box centre of the members, weighted by their frame counts."""
         w = np.array([max(m.n_frames, 1) for m in self.members], dtype=float)
         return (w[:, None] * np.array([m.box.center for m in self.members])).sum(0) / w.sum()
 
     def diag(self) -> float:
+        """Median box diagonal of the members."""
         return float(np.median([np.linalg.norm(m.box.size) for m in self.members]))
 
 
@@ -109,4 +112,5 @@ class GlobalGraphBuilder:
         return out
 
     def objects(self) -> list[ExtractedObject]:
+        """The merged objects, one per global node."""
         return [n.merged() for n in self.nodes]

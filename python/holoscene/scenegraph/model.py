@@ -290,11 +290,13 @@ class SceneGraph:
             raise FieldError("id", f"duplicate node id {node_id!r}", f"{kind} ")
 
     def add_room(self, room: RoomNode) -> RoomNode:
+        """Add a room (FieldError for a duplicate id); returns it."""
         self._check_new_id(room.id, "room")
         self.rooms[room.id] = room
         return room
 
     def add_object(self, obj: ObjectNode) -> ObjectNode:
+        """Add an object (FieldError for a duplicate id or an unknown room); returns it."""
         self._check_new_id(obj.id, "object")
         if obj.room is not None and obj.room not in self.rooms:
             raise FieldError("room", f"{obj.room!r} is not a room of the graph", f"object {obj.id!r}: ")
@@ -302,6 +304,7 @@ class SceneGraph:
         return obj
 
     def add_relation(self, rel: Relation) -> Relation:
+        """Add a relation between existing nodes (checked); returns it."""
         self._check_relation(rel)
         self.relations.append(rel)
         self._pair_index[(rel.type, frozenset((rel.source, rel.target)))] = rel
@@ -350,6 +353,7 @@ class SceneGraph:
         return rs[0].target if rs else None
 
     def objects_in_room(self, room_id: str) -> list[ObjectNode]:
+        """The objects of room ``room_id``."""
         return [o for o in self.objects.values() if o.room == room_id]
 
     # ---- validation -----------------------------------------------------------------------------

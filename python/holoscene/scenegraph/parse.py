@@ -42,6 +42,7 @@ class CandidateRelation:
 
 @dataclass
 class ParseResult:
+    """The MAP parse: scene type and its posterior, the kept candidate objects and relations."""
     scene_type: str
     scene_posterior: dict[str, float]  # normalised posterior over the seven scene types
     objects: list[int]  # indices of kept candidate objects

@@ -121,6 +121,7 @@ class ScenePriors:
     # ---- vocabulary -----------------------------------------------------------------------------
     @property
     def n_scenes(self) -> int:
+        """Number of labelled scenes counted."""
         return sum(self.scene_counts.values())
 
     @property
@@ -129,6 +130,7 @@ class ScenePriors:
         return {c for d in self.instance_counts.values() for c in d}
 
     def knows(self, category: str) -> bool:
+        """Whether ``category`` occurs in the counted scenes."""
         return category in self._known()
 
     def _known(self) -> set[str]:
@@ -269,6 +271,7 @@ class ScenePriors:
 
     # ---- JSON -----------------------------------------------------------------------------------
     def to_dict(self) -> dict:
+        """The priors as the versioned JSON document."""
         return {"format": PRIORS_FORMAT, "version": PRIORS_VERSION, "config": self.config.to_dict(),
                 "source": self.source, "scene_counts": dict(self.scene_counts),
                 "instance_counts": {s: {c: {str(k): n for k, n in sorted(h.items())} for c, h in sorted(d.items())}
@@ -277,6 +280,7 @@ class ScenePriors:
 
     @classmethod
     def from_dict(cls, doc: Any) -> "ScenePriors":
+        """Priors from ``to_dict``'s form; ValueError naming the field."""
         if not isinstance(doc, dict):
             raise ValueError(f"document: expected an object, got {type(doc).__name__}")
         if doc.get("format") != PRIORS_FORMAT:

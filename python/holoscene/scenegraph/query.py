@@ -39,15 +39,18 @@ _ROOM_WORDS = ("in", "inside", "at", "inside of")
 
 @dataclass
 class QueryTerm:
+    """One object of a query: category and attribute words."""
     category: str
     attributes: dict[str, str] = field(default_factory=dict)
 
     def describe(self) -> str:
+        """The term as words (attributes, then the category)."""
         return " ".join([*self.attributes.values(), self.category])
 
 
 @dataclass
 class QueryLink:
+    """A relation word between two query terms, its relation type and direction."""
     word: str  # the specific word as written ("on", "next to")
     type: str  # its abstract relation type
     reversed: bool  # the edge runs from the right object to the left one
@@ -55,12 +58,14 @@ class QueryLink:
 
 @dataclass
 class Query:
+    """A parsed query: the head object first, the links between terms, an optional room."""
     text: str
     terms: list[QueryTerm]  # head object first
     links: list[QueryLink]  # links[i] joins terms[i] and terms[i + 1]
     room: str | None = None  # a scene type or a room id
 
     def describe(self) -> str:
+        """The parsed query as a phrase."""
         if not self.terms:
             return str(self.room)
         parts = [self.terms[0].describe()]
@@ -71,6 +76,7 @@ class Query:
         return " ".join(parts)
 
     def to_dict(self) -> dict:
+        """The parsed query as JSON-ready data."""
         return {"objects": [{"category": t.category, "attributes": t.attributes} for t in self.terms],
                 "relations": [{"word": l.word, "type": l.type, "reversed": l.reversed} for l in self.links],
                 "room": self.room}
@@ -78,12 +84,14 @@ class Query:
 
 @dataclass
 class QueryMatch:
+    """One answer: the matched node, the witnesses of the other terms, its room's type."""
     object: ObjectNode | RoomNode  # a room for a query that names only a room ("go to the kitchen")
     chain: list[str]  # ids of the objects matched to terms[1:] (one witness each)
     room_scene_type: str | None
     failed: list[str] = field(default_factory=list)  # for a miss: the constraints it does not meet
 
     def to_dict(self) -> dict:
+        """The match as JSON-ready data (box rounded to 1e-4)."""
         o = self.object
         box = o.box
         pos = [round(v, 4) for v in box.center] if box is not None else None
@@ -97,6 +105,7 @@ class QueryMatch:
 
 @dataclass
 class QueryResult:
+    """The answers to one query, the nearest misses when there is none, a message."""
     query: Query
     matches: list[QueryMatch]
     nearest_misses: list[QueryMatch]
@@ -104,9 +113,11 @@ class QueryResult:
 
     @property
     def found(self) -> bool:
+        """Whether the query matched anything."""
         return bool(self.matches)
 
     def to_dict(self) -> dict:
+        """The result as JSON-ready data."""
         return {"query": self.query.text, "parsed": self.query.to_dict(), "found": self.found,
                 "matches": [m.to_dict() for m in self.matches],
                 "nearest_misses": [m.to_dict() for m in self.nearest_misses], "message": self.message}

@@ -26,6 +26,7 @@ SCENES_VERSION = 1
 
 @dataclass
 class LabelledObject:
+    """One object of a labelled scene: category and attributes."""
     category: str
     attributes: dict[str, Any] = field(default_factory=dict)
 
@@ -43,6 +44,7 @@ class LabelledRelation:
 
 @dataclass
 class LabelledScene:
+    """A labelled scene: id, scene type, objects and relations between them."""
     id: str
     scene_type: str
     objects: list[LabelledObject] = field(default_factory=list)
@@ -72,6 +74,7 @@ class LabelledScene:
 
 
 def scenes_to_dict(scenes: Iterable[LabelledScene], attributes: dict | None = None) -> dict:
+    """Scenes as the labelled-scenes JSON document (docs/labelled_scenes.md)."""
     out = []
     for s in scenes:
         rels = []

@@ -70,16 +70,19 @@ def _record(d: Any, path: str, required: Iterable[str]) -> None:
 
 # ---- boxes and nodes --------------------------------------------------------------------------------
 def box_to_dict(box: Box3D) -> dict:
+    """The box as JSON-ready data (center, size, yaw)."""
     return {"center": list(box.center), "size": list(box.size), "yaw": box.yaw}
 
 
 def box_from_dict(d: Any, path: str = "box") -> Box3D:
+    """A box from its JSON form; errors name ``path``."""
     _record(d, path, ("center", "size"))
     with _at(path):
         return Box3D(d["center"], d["size"], d.get("yaw", 0.0))
 
 
 def object_to_dict(obj: ObjectNode) -> dict:
+    """The object node as JSON-ready data."""
     d: dict[str, Any] = {"id": obj.id, "category": obj.category, "room": obj.room, "box": box_to_dict(obj.box),
                          "color": list(obj.color) if obj.color is not None else None,
                          "attributes": obj.attributes}
@@ -89,6 +92,7 @@ def object_to_dict(obj: ObjectNode) -> dict:
 
 
 def object_from_dict(d: Any, path: str = "object") -> ObjectNode:
+    """An object node from its JSON form; errors name ``path``."""
     _record(d, path, ("id", "category", "box"))
     box = box_from_dict(d["box"], f"{path}.box")
     with _at(path):
@@ -97,11 +101,13 @@ def object_from_dict(d: Any, path: str = "object") -> ObjectNode:
 
 
 def room_to_dict(room: RoomNode) -> dict:
+    """The room node as JSON-ready data."""
     return {"id": room.id, "scene_type": room.scene_type,
             "box": box_to_dict(room.box) if room.box is not None else None, "attributes": room.attributes}
 
 
 def room_from_dict(d: Any, path: str = "room") -> RoomNode:
+    """A room node from its JSON form; errors name ``path``."""
     _record(d, path, ("id", "scene_type"))
     box = d.get("box")
     box = box_from_dict(box, f"{path}.box") if box is not None else None
@@ -110,6 +116,7 @@ def room_from_dict(d: Any, path: str = "room") -> RoomNode:
 
 
 def relation_to_dict(rel: Relation) -> dict:
+    """The relation as JSON-ready data."""
     d: dict[str, Any] = {"source": rel.source, "target": rel.target, "type": rel.type, "specific": rel.specific}
     if rel.score is not None:
         d["score"] = rel.score
@@ -119,6 +126,7 @@ def relation_to_dict(rel: Relation) -> dict:
 
 
 def relation_from_dict(d: Any, path: str = "relation") -> Relation:
+    """A relation from its JSON form; errors name ``path``."""
     _record(d, path, ("source", "target", "type"))
     with _at(path):
         return Relation(source=d["source"], target=d["target"], type=d["type"], specific=d.get("specific"),

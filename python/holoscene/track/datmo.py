@@ -53,6 +53,7 @@ class MovingCluster:
     track_id: int = -1
 
     def to_dict(self) -> dict:
+        """The cluster as JSON-ready data."""
         return {"centroid": [round(v, 3) for v in self.centroid], "cells": self.cells, "appeared": self.appeared,
                 "track_id": self.track_id}
 
@@ -67,6 +68,7 @@ class DatmoFrame:
 
     @property
     def dynamic(self) -> np.ndarray:
+        """Cells that appeared or vanished (bool grid)."""
         return self.appeared | self.vanished
 
 

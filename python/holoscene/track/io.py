@@ -25,6 +25,7 @@ VERSION = 1
 
 
 def tracks_to_dict(frame: int, timestamp: float, tracks: list[Track], frame_id: str = "world") -> dict:
+    """One frame's tracks as the versioned JSON document."""
     return {"format": FORMAT, "version": VERSION, "frame": int(frame), "timestamp": round(float(timestamp), 6),
             "frame_id": frame_id, "tracks": [t.to_dict() for t in tracks]}
 
@@ -46,6 +47,7 @@ def tracks_from_dict(d: dict, source: str = "tracks") -> tuple[int, float, list[
 
 def write_tracks(path: str | os.PathLike, frame: int, timestamp: float, tracks: list[Track],
                  frame_id: str = "world") -> Path:
+    """Write one frame's tracks as JSON (atomically); returns the path."""
     p = Path(path)
     text = json.dumps(tracks_to_dict(frame, timestamp, tracks, frame_id), sort_keys=True, indent=1)
     atomic_write_bytes(p, (text + "\n").encode("utf-8"))
@@ -53,5 +55,6 @@ def write_tracks(path: str | os.PathLike, frame: int, timestamp: float, tracks: 
 
 
 def read_tracks(path: str | os.PathLike) -> tuple[int, float, list[Track]]:
+    """Read a tracks file: (frame, timestamp, tracks); ValueError naming the file."""
     p = Path(path)
     return tracks_from_dict(read_json(p, "tracks"), str(p))

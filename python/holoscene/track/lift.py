@@ -54,6 +54,7 @@ class CameraGeometry:
 
     @property
     def focal(self) -> float:
+        """Focal length (px)."""
         return float(self.K[0, 0])
 
 

@@ -57,6 +57,7 @@ class Track:
     #                                          (x, y, z), its depth (m) and the measured centre (x, y)
 
     def to_dict(self) -> dict:
+        """The track as JSON-ready data (rounded)."""
         return {"id": self.id, "category": self.category, "box": [round(v, 2) for v in self.box],
                 "position": [round(v, 4) for v in self.position], "velocity": [round(v, 4) for v in self.velocity],
                 "covariance": [[round(v, 6) for v in row] for row in self.covariance], "age": round(self.age, 4),
@@ -65,6 +66,7 @@ class Track:
 
     @classmethod
     def from_dict(cls, d: dict) -> "Track":
+        """A track from ``to_dict``'s form; ValueError for a missing or bad field."""
         try:
             return cls(id=int(d["id"]), category=str(d["category"]), box=tuple(float(v) for v in d["box"]),
                        position=tuple(float(v) for v in d["position"]),
@@ -133,6 +135,7 @@ class MultiObjectTracker:
 
     @property
     def num_tracks(self) -> int:
+        """Number of live tracks."""
         return len(self.uid)
 
     def _predict(self, dt: float) -> None:
