@@ -40,6 +40,19 @@ def _scrub(text: str) -> str:
     return text.replace(str(ROOT / "python") + "/", "").replace(str(ROOT) + "/", "")
 
 
+def _repr(value) -> str:
+    """repr with sets sorted (their order changes with the hash seed) and nothing machine-specific."""
+    if isinstance(value, (set, frozenset)):
+        items = ", ".join(sorted(_repr(v) for v in value))
+        return f"{type(value).__name__}({{{items}}})" if items else f"{type(value).__name__}()"
+    if isinstance(value, (list, tuple)) and any(isinstance(v, (set, frozenset)) for v in value):
+        items = ", ".join(_repr(v) for v in value)
+        return f"[{items}]" if isinstance(value, list) else f"({items}{',' if len(value) == 1 else ''})"
+    if isinstance(value, dict) and any(isinstance(v, (set, frozenset)) for v in value.values()):
+        return "{" + ", ".join(f"{k!r}: {_repr(v)}" for k, v in value.items()) + "}"
+    return _scrub(repr(value))
+
+
 def own_doc(obj) -> str | None:
     """The docstring written for ``obj`` itself (not inherited, not the one dataclasses make up)."""
     doc = obj.__dict__.get("__doc__") if inspect.isclass(obj) else getattr(obj, "__doc__", None)
@@ -82,7 +95,7 @@ def _signature(obj) -> str:
         if p.annotation is not p.empty:
             text += f": {_annotation(p.annotation)}"
         if p.default is not p.empty:
-            text += f" = {p.default!r}" if p.annotation is not p.empty else f"={p.default!r}"
+            text += f" = {_repr(p.default)}" if p.annotation is not p.empty else f"={_repr(p.default)}"
         parts.append(text)
     ret = "" if sig.return_annotation is sig.empty else f" -> {_annotation(sig.return_annotation)}"
     return _scrub(f"({', '.join(parts)}){ret}")
@@ -104,10 +117,10 @@ def _fields_table(cls) -> list[str]:
     rows = ["| field | type | default | meaning |", "|---|---|---|---|"]
     for f in dataclasses.fields(cls):
         if f.default is not dataclasses.MISSING:
-            default = f"`{_scrub(repr(f.default))}`"
+            default = f"`{_repr(f.default)}`"
         elif f.default_factory is not dataclasses.MISSING:
             value = f.default_factory()
-            default = f"`{type(value).__name__}()`" if dataclasses.is_dataclass(value) else f"`{_scrub(repr(value))}`"
+            default = f"`{type(value).__name__}()`" if dataclasses.is_dataclass(value) else f"`{_repr(value)}`"
         else:
             default = "required"
         doc, default = (t.replace("|", "\\|") for t in (f.metadata.get("doc", ""), default))
@@ -124,10 +137,10 @@ def _entry(qual: str, obj) -> list[str]:
         lines += ["```python", f"class {name}{f'({bases})' if bases else ''}", "```", ""]
     elif inspect.isclass(obj):
         lines += ["```python", f"class {name}{_signature(obj)}", "```", ""]
-    elif callable(obj):
+    elif inspect.isroutine(obj):
         lines += ["```python", f"def {name}{_signature(obj)}", "```", ""]
     else:
-        text = _scrub(repr(obj))
+        text = _repr(obj)
         lines += [f"Constant: `{text if len(text) <= 100 else type(obj).__name__ + ' (' + str(len(obj)) + ' items)'}`", ""]
         return lines
     doc = own_doc(obj)
@@ -151,7 +164,8 @@ def _section(mod, seen: dict[int, str]) -> list[str]:
     for name in getattr(mod, "__all__", []):
         obj = getattr(mod, name)
         qual = f"{mod.__name__}.{name}"
-        shown = seen.get(id(obj)) if (inspect.isclass(obj) or inspect.isfunction(obj)) else None
+        scalar = isinstance(obj, (int, float, str, bool, type(None)))  # equal scalars may share one object
+        shown = None if scalar else seen.get(id(obj))
         if shown:
             lines += [f"### `{qual}`", "", f"The same object as [`{shown}`](#{_anchor(shown)}).", ""]
             continue
