@@ -48,7 +48,8 @@ static hs::stereo::SGMParams sgm_params(const cv::FileNode& n) {
 static hs::registration::ICP2DConfig icp_config(const cv::FileNode& n) {
   hs::registration::ICP2DConfig c;
   const std::string method = static_cast<std::string>(need(n, "method"));
-  c.method = method == "point_to_point" ? hs::registration::ICPMethod::PointToPoint : hs::registration::ICPMethod::PointToLine;
+  using hs::registration::ICPMethod;
+  c.method = method == "point_to_point" ? ICPMethod::PointToPoint : ICPMethod::PointToLine;
   c.max_correspondence_distance = number(n, "max_correspondence_distance");
   c.trim_fraction = number(n, "trim_fraction");
   c.max_iterations = static_cast<int>(number(n, "max_iterations"));
@@ -100,14 +101,17 @@ static Eigen::Matrix3d se2(const std::vector<double>& p) {
   T << std::cos(p[2]), -std::sin(p[2]), p[0], std::sin(p[2]), std::cos(p[2]), p[1], 0, 0, 1;
   return T;
 }
-static Eigen::Matrix3d orthonormal(const Eigen::Matrix3d& T) { return se2({T(0, 2), T(1, 2), std::atan2(T(1, 0), T(0, 0))}); }
+static Eigen::Matrix3d orthonormal(const Eigen::Matrix3d& T) {
+  return se2({T(0, 2), T(1, 2), std::atan2(T(1, 0), T(0, 0))});
+}
 
 // The first point of every voxel x voxel cell, in order (the local map's downsampling).
 static std::vector<double> voxel_downsample(const std::vector<double>& xy, double voxel) {
   std::unordered_set<long long> seen;
   std::vector<double> out;
   for (std::size_t i = 0; i < xy.size(); i += 2) {
-    const auto kx = static_cast<long long>(std::floor(xy[i] / voxel)), ky = static_cast<long long>(std::floor(xy[i + 1] / voxel));
+    const auto kx = static_cast<long long>(std::floor(xy[i] / voxel));
+    const auto ky = static_cast<long long>(std::floor(xy[i + 1] / voxel));
     if (seen.insert((kx << 32) ^ (ky & 0xFFFFFFFFLL)).second) out.insert(out.end(), {xy[i], xy[i + 1]});
   }
   return out;
@@ -142,49 +146,55 @@ struct Outputs {
 
 // --out: the arrays as .npy, everything else in result.json (numbers with 17 digits: exact doubles).
 static void write_results(const std::string& out, const Outputs& o) {
-  using frame_io::json_list;
-  using frame_io::json_number;
+  using frame_io::JsonObject, frame_io::json_array, frame_io::json_list, frame_io::json_number, frame_io::json_string;
   frame_io::write_npy(out + "/disparity.npy", o.disparity);
   frame_io::write_npy(out + "/grid_log_odds.npy", o.grid);
-  auto boxes = [](const std::vector<hs::detect::HOGDetection>& d) {
-    std::string s = "[";
-    for (const auto& x : d) s += (s.size() > 1 ? ", " : "") + json_list(x.box);
-    return s + "]";
+  const Eigen::Matrix3d& T = o.T_world_laser;  // written column by column (Eigen's storage order)
+  const std::string icp = JsonObject()
+                              .add("T_world_laser", json_list(std::vector<double>(T.data(), T.data() + 9)))
+                              .add("converged", o.icp.converged ? "true" : "false")
+                              .add("used", o.icp_used ? "true" : "false")
+                              .add("iterations", std::to_string(o.icp.iterations))
+                              .str();
+  auto hog = [&](const std::vector<hs::detect::HOGDetection>& d) {
+    return JsonObject()
+        .add("boxes", json_array(d, [](const auto& x) { return json_list(x.box); }))
+        .add("svm_scores", json_array(d, [](const auto& x) { return json_number(x.svm_score); }))
+        .add("scores", json_array(d, [](const auto& x) { return json_number(x.score); }))
+        .str();
   };
-  auto field = [](const std::vector<hs::detect::HOGDetection>& d, double hs::detect::HOGDetection::*m) {
-    std::vector<double> v;
-    for (const auto& x : d) v.push_back(x.*m);
-    return json_list(v);
-  };
-  std::string j = "{\n \"icp\": {\"T_world_laser\": " +
-                  json_list(std::vector<double>(o.T_world_laser.data(), o.T_world_laser.data() + 9)) +  // column-major
-                  ", \"converged\": " + (o.icp.converged ? "true" : "false") + ", \"used\": " + (o.icp_used ? "true" : "false") +
-                  ", \"iterations\": " + std::to_string(o.icp.iterations) + "},\n";
-  j += " \"hog\": {\"scored\": {\"boxes\": " + boxes(o.hog_scored) + ", \"svm_scores\": " +
-       field(o.hog_scored, &hs::detect::HOGDetection::svm_score) + ", \"scores\": " + field(o.hog_scored, &hs::detect::HOGDetection::score) +
-       "},\n  \"detections\": {\"boxes\": " + boxes(o.hog_detections) + ", \"scores\": " +
-       field(o.hog_detections, &hs::detect::HOGDetection::score) + "}},\n";
-  j += " \"context\": {\"detections\": [";
+  std::vector<std::string> dets;
   for (std::size_t i = 0; i < o.detections.size(); ++i)
-    j += std::string(i ? ",\n  " : "\n  ") + "{\"category\": \"" + o.detections[i].category + "\", \"box\": " +
-         json_list(o.detections[i].box) + ", \"score_raw\": " + json_number(o.detections[i].score) +
-         ", \"ratio\": " + json_number(o.context.ratio[i]) + ", \"score\": " + json_number(o.context.score[i]) + "}";
-  j += "],\n  \"configuration\": {";
-  for (const auto& [c, k] : o.context.configuration) j += (j.back() == '{' ? "\"" : ", \"") + c + "\": " + std::to_string(k);
-  j += "},\n  \"root\": ";
-  if (!o.context.has_root) {
-    j += "null";
-  } else {
+    dets.push_back(JsonObject()
+                       .add("category", json_string(o.detections[i].category))
+                       .add("box", json_list(o.detections[i].box))
+                       .add("score_raw", json_number(o.detections[i].score))
+                       .add("ratio", json_number(o.context.ratio[i]))
+                       .add("score", json_number(o.context.score[i]))
+                       .str());
+  JsonObject configuration;
+  for (const auto& [c, k] : o.context.configuration) configuration.add(c, std::to_string(k));
+  std::string root = "null";
+  if (o.context.has_root) {
     const nbp::Belief& b = o.context.root;
-    j += "{\"classes\": [";
-    for (std::size_t k = 0; k < b.classes.size(); ++k) j += (k ? ", \"" : "\"") + b.classes[k] + "\"";
-    j += "], \"index\": [";
-    for (std::size_t k = 0; k < b.index.size(); ++k) j += (k ? ", " : "") + json_list(b.index[k]);
-    j += "], \"weight\": " + json_list(b.weight) + "}";
+    root = JsonObject()
+               .add("classes", json_array(b.classes, json_string))
+               .add("index", json_array(b.index, [](const auto& idx) { return json_list(idx); }))
+               .add("weight", json_list(b.weight))
+               .str();
   }
-  j += "}\n}\n";
+  const std::string context = JsonObject()
+                                  .add("detections", json_array(dets, [](const std::string& d) { return "\n  " + d; }))
+                                  .add("configuration", configuration.str())
+                                  .add("root", root)
+                                  .str();
   std::ofstream f(out + "/result.json");
-  f << j;
+  f << JsonObject()
+           .add("icp", icp)
+           .add("hog", JsonObject().add("scored", hog(o.hog_scored)).add("detections", hog(o.hog_detections)).str())
+           .add("context", context)
+           .str()
+    << "\n";
   if (!f) throw std::runtime_error("cannot write " + out + "/result.json");
 }
 
@@ -206,8 +216,10 @@ int main(int argc, char** argv) try {
   hs::set_num_threads(threads);
 
   // ---- the frame: images, frame.json -------------------------------------------------------------------
-  const cv::Mat left = cv::imread(dir + "/left.png", cv::IMREAD_COLOR), right = cv::imread(dir + "/right.png", cv::IMREAD_COLOR);
-  if (left.empty() || right.empty()) throw std::invalid_argument("FRAME_DIR: cannot read left.png / right.png in " + dir);
+  const cv::Mat left = cv::imread(dir + "/left.png", cv::IMREAD_COLOR);
+  const cv::Mat right = cv::imread(dir + "/right.png", cv::IMREAD_COLOR);
+  if (left.empty() || right.empty())
+    throw std::invalid_argument("FRAME_DIR: cannot read left.png / right.png in " + dir);
   cv::FileStorage fs(dir + "/frame.json", cv::FileStorage::READ);
   if (!fs.isOpened()) throw std::invalid_argument("FRAME_DIR: cannot read frame.json in " + dir);
   const cv::FileNode root = fs.root(), laser = need(root, "laser"), grid_node = need(root, "grid");
@@ -232,7 +244,8 @@ int main(int argc, char** argv) try {
   // ---- built once, kept across frames (no per-frame allocation in SGM after the first frame) -------------
   const hs::stereo::SGM sgm(sgm_params(need(root, "sgm")));
   const hs::registration::ICP2DConfig icp_cfg = icp_config(need(root, "icp"));
-  const int normal_neighbors = icp_cfg.method == hs::registration::ICPMethod::PointToLine ? int(number(need(root, "icp"), "normal_neighbors")) : 0;
+  const bool point_to_line = icp_cfg.method == hs::registration::ICPMethod::PointToLine;
+  const int normal_neighbors = point_to_line ? int(number(need(root, "icp"), "normal_neighbors")) : 0;
   const hs::detect::HOGPedestrianDetector hog(hog_config(need(root, "hog")));
   const nbp::Model model = nbp::read_model(need(root, "context"));
   cv::Mat grey_l, grey_r, left_rgb;
@@ -249,11 +262,12 @@ int main(int argc, char** argv) try {
     // holoscene's LaserOdometry: the scan in the world frame, downsampled to voxels).
     std::vector<double> origin;
     frame_io::need(grid_node, "origin") >> origin;
-    hs::grid::OccupancyGrid grid(number(grid_node, "resolution"), number(grid_node, "width_m"), number(grid_node, "height_m"),
-                                 Eigen::Vector2d(origin.at(0), origin.at(1)), sensor_model(grid_node));
+    hs::grid::OccupancyGrid grid(number(grid_node, "resolution"), number(grid_node, "width_m"),
+                                 number(grid_node, "height_m"), Eigen::Vector2d(origin.at(0), origin.at(1)),
+                                 sensor_model(grid_node));
     grid.insert_scan(ranges_prev.data(), angles.data(), angles.size(), T_base_laser, max_range);
-    const std::vector<double> target_xy = voxel_downsample(scan_points(ranges_prev, angles, max_range, min_range, T_prev),
-                                                           number(laser, "voxel"));
+    const std::vector<double> prev_world = scan_points(ranges_prev, angles, max_range, min_range, T_prev);
+    const std::vector<double> target_xy = voxel_downsample(prev_world, number(laser, "voxel"));
     const hs::registration::ICP2DTarget target(target_xy.data(), target_xy.size() / 2, normal_neighbors);
 
     // 1. SGM disparity (CV_32F, NaN = invalid) of the grey pair.
@@ -278,7 +292,8 @@ int main(int argc, char** argv) try {
 
     // 3. Rolling vehicle-centred grid: moved by the ego-motion, then the scan inserted.
     t0 = Lap();
-    const Eigen::Matrix3d T_base_prev = T_prev * T_base_laser.inverse(), T_base = o.T_world_laser * T_base_laser.inverse();
+    const Eigen::Matrix3d T_base_prev = T_prev * T_base_laser.inverse();
+    const Eigen::Matrix3d T_base = o.T_world_laser * T_base_laser.inverse();
     grid.move(T_base.inverse() * T_base_prev);
     grid.insert_scan(ranges.data(), angles.data(), angles.size(), T_base_laser, max_range);
     record(ms["grid"], t0);
@@ -306,12 +321,13 @@ int main(int argc, char** argv) try {
   for (const char* s : stages) {
     const Times& t = ms[s];
     total += median(t.wall), total_cpu += median(t.cpu);
-    std::printf("  %-5s %9.3f %8.3f %10.3f\n", s, median(t.wall), *std::min_element(t.wall.begin(), t.wall.end()), median(t.cpu));
+    const double fastest = *std::min_element(t.wall.begin(), t.wall.end());
+    std::printf("  %-5s %9.3f %8.3f %10.3f\n", s, median(t.wall), fastest, median(t.cpu));
   }
   std::printf("  total %9.3f %8s %10.3f  per frame\n", total, "", total_cpu);
   std::printf("ICP: %s, %d iterations, laser at x %.3f y %.3f; HOG: %zu of %zu hypotheses are pedestrians\n",
-              o.icp.status.c_str(), o.icp.iterations, o.T_world_laser(0, 2), o.T_world_laser(1, 2), o.hog_detections.size(),
-              hypotheses.size());
+              o.icp.status.c_str(), o.icp.iterations, o.T_world_laser(0, 2), o.T_world_laser(1, 2),
+              o.hog_detections.size(), hypotheses.size());
   if (!out_dir.empty()) write_results(out_dir, o);
   return 0;
 } catch (const std::exception& e) {

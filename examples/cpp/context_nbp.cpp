@@ -139,15 +139,21 @@ Result infer(const Model& model, const std::vector<Detection>& dets, double widt
     for (std::size_t p = 0; p < idx.size(); ++p) x.row(Eigen::Index(p)) = states.at(c).row(idx[p]);
     return x;
   };
-  auto weights = [](const std::vector<double>& w) { return Eigen::Map<const Eigen::VectorXd>(w.data(), Eigen::Index(w.size())); };
+  auto weights = [](const std::vector<double>& w) {
+    return Eigen::Map<const Eigen::VectorXd>(w.data(), Eigen::Index(w.size()));
+  };
 
   // Leaves: one particle per detection, weighted by its score (normalised).
   std::map<std::vector<std::string>, Belief> beliefs;  // the live nodes that have detections
   for (const auto& [c, r] : rows) {
     if (static_cast<int>(r.size()) > model.options.particles)
-      throw std::invalid_argument("context: " + std::to_string(r.size()) + " " + c + " detections, more than particles");
+      throw std::invalid_argument("context: " + std::to_string(r.size()) + " " + c +
+                                  " detections, more than particles");
     Belief b{{c}, {{}}, {}};
-    for (std::size_t k = 0; k < r.size(); ++k) b.index[0].push_back(long(k)), b.weight.push_back(std::max(dets[r[k]].score, 1e-6));
+    for (std::size_t k = 0; k < r.size(); ++k) {
+      b.index[0].push_back(long(k));
+      b.weight.push_back(std::max(dets[r[k]].score, 1e-6));
+    }
     const double total = numpy_sum(b.weight);
     for (double& w : b.weight) w /= total;
     beliefs[{c}] = b;

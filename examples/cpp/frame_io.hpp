@@ -20,7 +20,9 @@ inline cv::FileNode need(const cv::FileNode& parent, const std::string& key) {
   return n;
 }
 
-inline double number(const cv::FileNode& parent, const std::string& key) { return static_cast<double>(need(parent, key)); }
+inline double number(const cv::FileNode& parent, const std::string& key) {
+  return static_cast<double>(need(parent, key));
+}
 
 inline std::vector<double> numbers(const cv::FileNode& parent, const std::string& key) {
   std::vector<double> v;
@@ -71,11 +73,33 @@ inline std::string json_number(double x) {
   return s.str();
 }
 
-template <class Seq>
-std::string json_list(const Seq& values) {
-  std::string s = "[";
-  for (const auto& v : values) s += (s.size() > 1 ? ", " : "") + json_number(static_cast<double>(v));
-  return s + "]";
+// A JSON string (the names written here hold no quotes or backslashes).
+inline std::string json_string(const std::string& s) { return "\"" + s + "\""; }
+
+// [to_json(item), ...]
+template <class Seq, class F>
+std::string json_array(const Seq& items, F to_json) {
+  std::string s;
+  for (const auto& x : items) s += (s.empty() ? "" : ", ") + to_json(x);
+  return "[" + s + "]";
 }
+
+template <class Seq>
+std::string json_list(const Seq& numbers) {
+  return json_array(numbers, [](const auto& v) { return json_number(static_cast<double>(v)); });
+}
+
+// A JSON object built field by field: JsonObject().add("key", json_text).str().
+class JsonObject {
+ public:
+  JsonObject& add(const std::string& key, const std::string& json) {
+    text_ += (text_.empty() ? "{" : ", ") + json_string(key) + ": " + json;
+    return *this;
+  }
+  std::string str() const { return text_.empty() ? "{}" : text_ + "}"; }
+
+ private:
+  std::string text_;
+};
 
 }  // namespace frame_io

@@ -70,6 +70,13 @@ def _regions(labels: dict, cfg: AdasConfig, size, k: int) -> list[dict]:
             for d in det.detect(gt, size, frame_index=int(labels.get("frame", k))).detections]
 
 
+def _ranges(ranges, max_range: float) -> list[float]:
+    """The readings with a non-finite one (JSON has no NaN or infinity) as max_range: a no-return for the grid
+    and the ICP alike."""
+    r = np.asarray(ranges, np.float64)
+    return np.where(np.isfinite(r), r, max_range).tolist()
+
+
 def _context(model: ContextModel, cfg: AdasConfig, k: int) -> dict:
     """The context model as arrays (the C++ example builds its PairPotentials from them)."""
     P, c = model.potentials, model.config
@@ -77,7 +84,8 @@ def _context(model: ContextModel, cfg: AdasConfig, k: int) -> dict:
         raise ValueError("context model: the state box must be finite to be written as JSON")
     return {"classes": list(P.classes), "cooccurrence": P.cooccurrence.astype(float).tolist(),
             "offset_lo": P.offset_lo.tolist(), "offset_hi": P.offset_hi.tolist(), "relation": P.relation.tolist(),
-            "phi": P.phi.tolist(), "volume": P.volume.tolist(), "box_lo": P.box_lo.tolist(), "box_hi": P.box_hi.tolist(),
+            "phi": P.phi.tolist(), "volume": P.volume.tolist(),
+            "box_lo": P.box_lo.tolist(), "box_hi": P.box_hi.tolist(),
             "merges": [{"left": list(a), "right": list(b), "link": list(l)} for a, b, l in model.tree.merges],
             "particles": c.particles, "votes": c.votes, "sigma": list(c.sigma), "exact": c.exact,
             "proposals": c.proposals, "outlier": c.outlier, "context_weight": c.context_weight,
@@ -108,13 +116,15 @@ def write_frame(out_dir: str | Path, seed: int = 0, width: int = 640, height: in
         hyp = _hypotheses(*grey, seq, cfg, labels)
     # One scan per frame here (the simulator writes them at the camera's times); frame k uses scan k.
     prev, cur = log.scans[frame - 1], log.scans[frame]
+    max_range = float(log.max_range or 80.0)
     odo, icp = cfg.odometry, cfg.odometry.icp
     sgm = cfg.sgm if cfg.sgm.max_disparity <= width else cfg.sgm.updated({"max_disparity": width // 2})
     doc = {
         "image_size": [width, height],
         "sgm": sgm.to_dict(),
-        "laser": {"angles": list(cur.angles), "ranges_prev": list(prev.ranges), "ranges": list(cur.ranges),
-                  "max_range": float(log.max_range or 80.0), "min_range": odo.min_range, "voxel": odo.map_voxel,
+        "laser": {"angles": list(cur.angles), "ranges_prev": _ranges(prev.ranges, max_range),
+                  "ranges": _ranges(cur.ranges, max_range), "max_range": max_range, "min_range": odo.min_range,
+                  "voxel": odo.map_voxel,
                   "T_base_laser": log.T_base_laser().ravel().tolist(),
                   "odom_prev": list(prev.laser_pose), "odom": list(cur.laser_pose),
                   "max_correction_translation": odo.max_correction_translation,
