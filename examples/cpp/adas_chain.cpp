@@ -206,11 +206,18 @@ int main(int argc, char** argv) try {
   const std::string dir = argv[1];
   std::string out_dir;
   int repeat = 5, threads = 2;
-  for (int i = 2; i + 1 < argc; i += 2) {
+  auto positive = [](const std::string& flag, const char* text) {
+    char* end = nullptr;
+    const long v = std::strtol(text, &end, 10);
+    if (*end != '\0' || v < 1 || v > 1000000) throw std::invalid_argument(flag + " must be a positive integer");
+    return static_cast<int>(v);
+  };
+  for (int i = 2; i < argc; i += 2) {
     const std::string flag = argv[i];
+    if (i + 1 == argc) throw std::invalid_argument(flag + " needs a value");
     if (flag == "--out") out_dir = argv[i + 1];
-    else if (flag == "--repeat") repeat = std::max(1, std::atoi(argv[i + 1]));
-    else if (flag == "--threads") threads = std::max(1, std::atoi(argv[i + 1]));
+    else if (flag == "--repeat") repeat = positive(flag, argv[i + 1]);
+    else if (flag == "--threads") threads = positive(flag, argv[i + 1]);
     else throw std::invalid_argument("unknown flag " + flag);
   }
   hs::set_num_threads(threads);
@@ -226,6 +233,7 @@ int main(int argc, char** argv) try {
   const std::vector<double> angles = frame_io::numbers(laser, "angles"), ranges = frame_io::numbers(laser, "ranges"),
                             ranges_prev = frame_io::numbers(laser, "ranges_prev");
   const double max_range = number(laser, "max_range"), min_range = number(laser, "min_range");
+  const double max_dt = number(laser, "max_correction_translation"), max_dr = number(laser, "max_correction_rotation");
   const Eigen::Matrix3d T_base_laser = frame_io::matrix3(laser, "T_base_laser");
   // LaserOdometry's poses: the previous scan at its odometry pose, the current one predicted by the increment.
   const std::vector<double> odom_prev = frame_io::numbers(laser, "odom_prev"), odom = frame_io::numbers(laser, "odom");
@@ -284,8 +292,7 @@ int main(int argc, char** argv) try {
     o.icp_used = false;
     if (o.icp.converged) {
       const Eigen::Matrix3d D = T_pred.inverse() * o.icp.T_target_source;
-      if (std::hypot(D(0, 2), D(1, 2)) <= number(laser, "max_correction_translation") &&
-          std::abs(std::atan2(D(1, 0), D(0, 0))) <= number(laser, "max_correction_rotation"))
+      if (std::hypot(D(0, 2), D(1, 2)) <= max_dt && std::abs(std::atan2(D(1, 0), D(0, 0))) <= max_dr)
         o.T_world_laser = o.icp.T_target_source, o.icp_used = true;
     }
     record(ms["icp"], t0);

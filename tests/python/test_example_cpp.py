@@ -137,6 +137,8 @@ def test_cpp_example_reports_bad_input(adas_chain, tmp_path):
     (tmp_path / "frame" / "frame.json").write_text(json.dumps(doc))
     proc = subprocess.run([adas_chain, tmp_path / "frame"], capture_output=True, text=True)
     assert proc.returncode == 1 and "'odom'" in proc.stderr, proc.stderr
+    proc = subprocess.run([adas_chain, tmp_path / "frame", "--repeat", "0"], capture_output=True, text=True)
+    assert proc.returncode == 1 and "--repeat" in proc.stderr, proc.stderr
 
 
 def test_make_frame_rejects_frame_zero(tmp_path):
