@@ -7,7 +7,7 @@ CPP_BUILD := build/cpp
 export PIP_BREAK_SYSTEM_PACKAGES := 1
 DEMO_OUT ?= out/demo
 
-.PHONY: deps install demo test test-cpp test-cpp-portable test-python dev bench clean test-cpp-aarch64 bench-aarch64
+.PHONY: deps install demo test test-cpp test-cpp-portable test-python dev bench clean test-cpp-aarch64 bench-aarch64 api-docs
 
 deps:
 	bash scripts/install-deps.sh
@@ -41,6 +41,10 @@ dev: deps
 	cmake -S . -B build/dev -G Ninja -DHOLOSCENE_BUILD_PYTHON=ON -DHOLOSCENE_INPLACE=ON \
 	  -DBUILD_SHARED_LIBS=OFF -DHOLOSCENE_BUILD_TESTS=ON
 	cmake --build build/dev
+
+# docs/api from the docstrings (tests/python/test_api_docs.py fails when it is out of date).
+api-docs:
+	PYTHONPATH=python $(PYTHON) scripts/gen-api-docs.py
 
 bench: install
 	$(PYTHON) benchmarks/run_all.py
