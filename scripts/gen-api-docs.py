@@ -136,7 +136,8 @@ def _entry(qual: str, obj) -> list[str]:
         bases = ", ".join(b.__name__ for b in obj.__bases__ if b is not object)
         lines += ["```python", f"class {name}{f'({bases})' if bases else ''}", "```", ""]
     elif inspect.isclass(obj):
-        lines += ["```python", f"class {name}{_signature(obj)}", "```", ""]
+        sig = _signature(obj).removesuffix(" -> None")  # the constructor's
+        lines += ["```python", f"class {name}{sig}", "```", ""]
     elif inspect.isroutine(obj):
         lines += ["```python", f"def {name}{_signature(obj)}", "```", ""]
     else:
