@@ -36,8 +36,12 @@ def _plain(text: str) -> str:
 
 def _scrub(text: str) -> str:
     """No memory addresses or absolute paths (the pages must not depend on the machine)."""
+    import holoscene  # wherever it is imported from: the checkout, site-packages (``make test``)
+
     text = re.sub(r" at 0x[0-9a-fA-F]+", "", text)
-    return text.replace(str(ROOT / "python") + "/", "").replace(str(ROOT) + "/", "")
+    for base in (Path(holoscene.__file__).resolve().parent.parent, ROOT / "python", ROOT):
+        text = text.replace(str(base) + "/", "")
+    return text
 
 
 def _repr(value) -> str:
