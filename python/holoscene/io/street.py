@@ -25,6 +25,7 @@ __all__ = ["StreetFrame", "StreetFolder", "open_street"]
 
 @dataclass
 class StreetFrame:
+    """One stereo frame of a street input: name, timestamp, the RGB pair and (folder only) the labels."""
     name: str  #: output name (``NNNNNN``: the image stem in a folder, the pair index in a bag)
     timestamp: float
     left: np.ndarray = field(repr=False)  #: (H, W, 3) uint8 RGB
@@ -88,6 +89,7 @@ class StreetFolder:
         return len(self.names)
 
     def frames(self, max_frames: int | None = None) -> Iterator[StreetFrame]:
+        """The frames in order (at most ``max_frames``), images read on demand."""
         from .images import read_image
 
         for k, name in enumerate(self.names[:max_frames] if max_frames else self.names):
@@ -98,6 +100,7 @@ class StreetFolder:
                               json.loads(lab.read_text()) if lab.exists() else None)
 
     def has_labels(self) -> bool:
+        """Whether the folder has the simulator's ``labels/``."""
         return (self.directory / "labels").is_dir()
 
 

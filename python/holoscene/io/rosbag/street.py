@@ -68,9 +68,11 @@ class StreetBag:
         return self._count
 
     def has_labels(self) -> bool:
+        """Always False: a bag holds no simulator labels."""
         return False
 
     def frames(self, max_frames: int | None = None) -> Iterator[StreetFrame]:
+        """The time-matched stereo pairs in order (at most ``max_frames``), read on demand."""
         # no reading bar here: the consumer (the ADAS pipeline) shows its own per frame
         pairs = read_stereo_bag(self.directory, self.topics.left, self.topics.right, self.topics.camera_info,
                                 self.max_dt, False, colour=True)
