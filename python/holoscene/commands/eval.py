@@ -184,18 +184,26 @@ def run_track(args) -> int:
 
 
 def register_scenegraph(what) -> None:
-    """``holoscene eval scenegraph SEQ_DIR --json metrics.json``: Table II ablation (base / base_map / full)."""
+    """``holoscene eval scenegraph SEQ_DIR --json metrics.json``: Table II ablation (base / base_map / full) and the
+    same with the context NBP (map_context / full_context)."""
     from ..pipelines.scenegraph_indoor import SceneGraphConfig
 
-    s = what.add_parser("scenegraph", help="scene graph ablation (base / base_map / full) on an indoor sequence",
+    s = what.add_parser("scenegraph", help="scene graph ablation (base / base_map / full, with and without the "
+                                           "context NBP) on an indoor sequence",
                         description="Builds the base, base+MAP and full (MAP + keyframe group filter) scene graphs "
                                     "of a simulated indoor sequence and scores objects and relations against its "
-                                    "gt_graph.json (precision, recall, F1), with ms per frame.")
+                                    "gt_graph.json (precision, recall, F1), with ms per frame. A second pass builds "
+                                    "map_context and full_context: base_map and full on the detections re-weighted "
+                                    "by the context NBP (the shipped indoor model or --context-model), so the "
+                                    "rows show what the context model adds to MAP alone.")
     s.add_argument("sequence", metavar="SEQ_DIR", help="indoor sequence (holoscene sim indoor)")
     s.add_argument("--json", default=None, metavar="FILE", help="write the metrics JSON here")
     s.add_argument("--priors", default=None, metavar="priors.json", help="S-AOG priors (default: the shipped ones)")
     s.add_argument("--no-gt-poses", action="store_true",
                    help="withhold groundtruth.txt: poses from RGB-D odometry, ATE reported")
+    s.add_argument("--no-context", action="store_true", help="skip the map_context / full_context pass")
+    s.add_argument("--context-model", default=None, metavar="MODEL.json",
+                   help="context model of holoscene learn-context (default: the shipped indoor model)")
     opts = ConfigOptions(s, SceneGraphConfig, "eval scenegraph")
     opts.add("--max-frames", "max_frames", "evaluate at most this many frames", default_text="all")
     opts.add("--group-size", "kgf.group_size", "keyframe group size N")
@@ -211,17 +219,19 @@ def run_scenegraph_eval(args) -> int:
     logging.basicConfig(level=logging.ERROR)
     cfg = args.options.config(args)
     m = run_eval_scenegraph(args.sequence, args.json, cfg, priors_path=args.priors, gt_poses=not args.no_gt_poses,
-                            progress=not args.no_progress)
-    for v in ("base", "base_map", "full"):
+                            progress=not args.no_progress, context=not args.no_context,
+                            context_model=args.context_model)
+    rows = [v for v in ("base", "base_map", "full", "map_context", "full_context") if v in m]
+    for v in rows:
         o, r = m[v]["object"], m[v]["relation"]
-        print(f"{v:<9} object P {o['precision']:.3f} R {o['recall']:.3f} F1 {o['f1']:.3f}   "
+        print(f"{v:<12} object P {o['precision']:.3f} R {o['recall']:.3f} F1 {o['f1']:.3f}   "
               f"relation P {r['precision']:.3f} R {r['recall']:.3f} F1 {r['f1']:.3f}")
     if "observed" in m:
         ob = m["observed"]
         print(f"against the {ob['gt_objects']} of {ob['gt_objects_all']} GT objects the detector ever found:")
-        for v in ("base", "base_map", "full"):
+        for v in rows:
             o, r = ob[v]["object"], ob[v]["relation"]
-            print(f"{v:<9} object P {o['precision']:.3f} R {o['recall']:.3f} F1 {o['f1']:.3f}   "
+            print(f"{v:<12} object P {o['precision']:.3f} R {o['recall']:.3f} F1 {o['f1']:.3f}   "
                   f"relation P {r['precision']:.3f} R {r['recall']:.3f} F1 {r['f1']:.3f}")
     line = f"{m['frames']} frames, {m['ms_per_frame']:.1f} ms per frame (excluding the detector)"
     if "odometry_ate_rmse_m" in m:

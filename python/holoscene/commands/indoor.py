@@ -13,8 +13,10 @@ def register(sub) -> None:
 
     p = sub.add_parser("indoor", help="indoor pipeline: scene graph + OctoMap + rooms + queries of an RGB-D sequence",
                        description="Runs the full scene-graph chain on a TUM RGB-D sequence (or a ROS bag) with its "
-                                   "detections (SEQ_DIR/detections by default; --tags adds AprilTags from the real "
-                                   "detector), builds an OctoMap from the depth frames and answers queries. Writes "
+                                   "detections (SEQ_DIR/detections by default; --model runs an ONNX YOLO detector on "
+                                   "every colour frame instead; --tags adds AprilTags from the real detector; "
+                                   "--context re-weights the detections by the context NBP), builds an OctoMap from "
+                                   "the depth frames and answers queries. Writes "
                                    "OUT/graph.json, scene.bt, rooms.json, queries.json, summary.json (per-stage "
                                    "timing) and indoor_config.yaml, all or nothing.")
     p.add_argument("sequence", metavar="SEQ_DIR", help="TUM RGB-D directory (rgb.txt, depth.txt, intrinsics.json) "
@@ -29,6 +31,17 @@ def register(sub) -> None:
     opts = ConfigOptions(p, IndoorConfig, "indoor")
     opts.add("--max-frames", "scenegraph.max_frames", "process at most this many frames", default_text="all")
     opts.add("--tags", "tags", "add AprilTag detections from the real detector")
+    opts.add("--model", "detector.model", "ONNX detector (YOLOv5/YOLOv8 layout) run on every colour frame instead of "
+             "SEQ_DIR/detections", metavar="M.onnx", default_text="none: the sequence's detections")
+    opts.add("--class-names", "detector.class_names", "the model's class names, one per line; mapped to the "
+             "scene-graph vocabulary (couch -> sofa, ...; detector.class_map in --config overrides)",
+             metavar="names.txt", default_text="the model's 'names' metadata")
+    opts.add("--score-threshold", "detector.onnx.conf", "--model: detections below this score are dropped")
+    opts.add("--input-size", "detector.onnx.input_size", "--model: network input side (square, letterboxed)")
+    opts.add("--context", "context", "re-weight the detections by the context NBP (tree model learned from indoor "
+             "labelled frames)")
+    opts.add("--context-model", "context_model", "context model of holoscene learn-context (with --context)", metavar="MODEL.json",
+             default_text="the shipped indoor_context.json")
     opts.add("--poses", "scenegraph.poses", "camera poses: groundtruth.txt when present, required, or RGB-D odometry")
     opts.add("--resolution", "octomap_resolution", "OctoMap voxel size in metres")
     opts.add("--pixel-step", "pixel_step", "OctoMap: insert every N-th pixel of every N-th row")

@@ -1,5 +1,6 @@
-"""``holoscene learn-context SCENES --out model.json``: learn the context model (potentials + tree) from
-labelled scenes (a labelled-scenes JSON or a simulated street directory); the config used is written beside."""
+"""``holoscene learn-context SCENES... --out model.json``: learn the context model (potentials + tree) from
+labelled scenes (labelled-scenes JSON files, simulated street or indoor directories: their scenes are pooled);
+the config used is written beside."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -12,7 +13,9 @@ def register(sub) -> None:
 
     p = sub.add_parser("learn-context", help="learn the context model from labelled scenes",
                        description=__doc__.splitlines()[0].replace("``", ""))
-    p.add_argument("scenes", metavar="SCENES", help="labelled-scenes JSON or street sequence directory")
+    p.add_argument("scenes", metavar="SCENES", nargs="+",
+                   help="labelled-scenes JSON, street sequence directory (labels/) or indoor sequence directory "
+                        "(gt/boxes2d/); several are pooled")
     p.add_argument("--out", required=True, metavar="MODEL.json", help="model file (MODEL.config.yaml beside it)")
     opts = ConfigOptions(p, ContextConfig, "learn-context")
     opts.add("--structure", "structure", "tree structure")
@@ -27,7 +30,7 @@ def run(args) -> int:
     from ..context.model import ContextModel
 
     cfg = args.options.config(args)
-    scenes = read_scenes_or_street(args.scenes)
+    scenes = [s for src in args.scenes for s in read_scenes_or_street(src)]
     model = ContextModel.fit(scenes, cfg)
     out = Path(args.out)
     model.save(out)

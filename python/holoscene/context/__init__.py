@@ -1,7 +1,7 @@
 """Context model (ADAS levels 2-4): a learned tree-structured model over object classes whose particle
 belief propagation re-weights every detection by how well it fits the scene.
 
-* :mod:`.scenes`: labelled scenes (JSON) and the street-simulator converter;
+* :mod:`.scenes`: labelled scenes (JSON) and the street / indoor simulator converters;
 * :mod:`.relations`, :mod:`.potentials`: box states, spatial relations, learned potentials;
 * :mod:`.tree`: Algorithm 4.1 (:func:`learn_tree`) and the Chow-Liu alternative;
 * :mod:`.nbp`: the particle NBP (message kernels in C++);
@@ -13,10 +13,10 @@ from .model import ContextConfig, ContextModel, InferenceResult
 from .potentials import Potentials, learn_potentials, mutual_information
 from .relations import RELATIONS, box_states, relations
 from .scenes import (STREET_CLASS_MAP, LabelledScene, SceneObject, load_scenes, read_scenes_or_street,
-                     scenes_from_street, scenes_from_visual_genome, write_scenes)
+                     scenes_from_indoor, scenes_from_street, scenes_from_visual_genome, write_scenes)
 from .tree import ContextTree, chow_liu_tree, learn_tree
 
 __all__ = ["ContextConfig", "ContextModel", "InferenceResult", "ContextTree", "learn_tree", "chow_liu_tree",
            "Potentials", "learn_potentials", "mutual_information", "RELATIONS", "box_states", "relations",
            "LabelledScene", "SceneObject", "STREET_CLASS_MAP", "load_scenes", "write_scenes", "scenes_from_street",
-           "scenes_from_visual_genome", "read_scenes_or_street"]
+           "scenes_from_indoor", "scenes_from_visual_genome", "read_scenes_or_street"]

@@ -7,7 +7,8 @@ File format (JSON, documented in docs/labelled_scenes.md)::
                  "objects": [{"category": "vehicle", "box": [x0, y0, x1, y1]}, ...]}, ...]}
 
 :func:`scenes_from_street` converts the street simulator's ``labels/`` (objects and background regions) with
-:data:`STREET_CLASS_MAP`; :func:`scenes_from_visual_genome` imports Visual Genome's ``objects.json``.
+:data:`STREET_CLASS_MAP`; :func:`scenes_from_indoor` the indoor simulator's ``gt/boxes2d/`` (the scene-graph
+vocabulary as it is); :func:`scenes_from_visual_genome` imports Visual Genome's ``objects.json``.
 """
 from __future__ import annotations
 
@@ -22,7 +23,8 @@ from ..io.atomic import atomic_write_bytes
 from ..io.jsonfile import read_json
 
 __all__ = ["SceneObject", "LabelledScene", "STREET_CLASS_MAP", "SCENES_FORMAT", "SCENES_VERSION", "load_scenes",
-           "write_scenes", "scenes_from_street", "scenes_from_visual_genome", "read_scenes_or_street"]
+           "write_scenes", "scenes_from_street", "scenes_from_indoor", "scenes_from_visual_genome",
+           "read_scenes_or_street"]
 
 SCENES_FORMAT = "holoscene.labelled_scenes"
 SCENES_VERSION = 1
@@ -144,6 +146,38 @@ def scenes_from_street(seq_dir: str | os.PathLike, class_map: Mapping[str, str] 
     return out
 
 
+def scenes_from_indoor(seq_dir: str | os.PathLike, min_size: float = 2.0,
+                       max_occlusion: float = 0.9) -> list[LabelledScene]:
+    """Labelled scenes of a simulated indoor sequence (``holoscene sim indoor``), one per frame: the visible
+    (modal) 2D box of every object in view from ``gt/boxes2d/<t>.json``, categories as the simulator names
+    them. Boxes with a side under ``min_size`` px or more occluded than ``max_occlusion`` (the simulated
+    detector never reports those) are left out; the image size is ``intrinsics.json``'s."""
+    d = Path(seq_dir)
+    files = sorted((d / "gt" / "boxes2d").glob("*.json"))
+    if not files:
+        raise OSError(f"seq_dir {d} has no gt/boxes2d/*.json (not an indoor sequence?)")
+    intr = read_json(d / "intrinsics.json", "intrinsics")
+    try:
+        size = (int(intr["width"]), int(intr["height"]))
+    except (KeyError, TypeError, ValueError):
+        raise ValueError(f"{d / 'intrinsics.json'}: needs integer 'width' and 'height'") from None
+    out = []
+    for f in files:
+        rows = read_json(f, "2D ground truth")
+        if not isinstance(rows, list):
+            raise ValueError(f"{f}: expected a list of boxes, got {type(rows).__name__}")
+        objs = []
+        for i, r in enumerate(rows):
+            if not isinstance(r, Mapping) or not isinstance(r.get("category"), str):
+                raise ValueError(f"{f}: [{i}] must be an object with a 'category', got {r!r:.80}")
+            b = _box(r.get("box"), f"{f}: [{i}]")
+            if b[2] - b[0] < min_size or b[3] - b[1] < min_size or float(r.get("occlusion", 0.0)) > max_occlusion:
+                continue
+            objs.append(SceneObject(r["category"], b))
+        out.append(LabelledScene(f"{d.name}/{f.stem}", size, objs))
+    return out
+
+
 def scenes_from_visual_genome(objects_path: str | os.PathLike, image_data_path: str | os.PathLike | None = None,
                               class_map: Mapping[str, str] | None = None) -> list[LabelledScene]:
     """Labelled scenes from Visual Genome's ``objects.json`` (a list of ``{"image_id", "objects": [{"x", "y",
@@ -184,10 +218,11 @@ def scenes_from_visual_genome(objects_path: str | os.PathLike, image_data_path: 
 
 
 def read_scenes_or_street(source: str | os.PathLike) -> list[LabelledScene]:
-    """A labelled-scenes JSON file, or a street sequence directory."""
+    """A labelled-scenes JSON file, a street sequence directory or an indoor one (it has ``gt/boxes2d/``)."""
     p = Path(source)
     if p.is_dir():
-        return scenes_from_street(p)
+        return scenes_from_indoor(p) if (p / "gt" / "boxes2d").is_dir() else scenes_from_street(p)
     if not p.exists():
-        raise OSError(f"scenes {p} does not exist (a labelled-scenes JSON or a street sequence directory)")
+        raise OSError(f"scenes {p} does not exist (a labelled-scenes JSON, a street or an indoor sequence "
+                      "directory)")
     return load_scenes(p)

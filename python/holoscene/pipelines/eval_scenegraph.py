@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +24,11 @@ from ..io.atomic import atomic_write_bytes
 from ..io.tum_rgbd import read_tum_rgbd
 from ..scenegraph.evaluate import evaluate_graph
 from ..scenegraph.model import Box3D, SceneGraph
+from .indoor_context import context_stage
 from .scenegraph_indoor import VARIANTS, SceneGraphConfig, run_scenegraph
+
+#: rows of the second pass on context-rescored detections: name -> the variant of run_scenegraph
+CONTEXT_VARIANTS = {"map_context": "base_map", "full_context": "full"}
 
 __all__ = ["run_eval_scenegraph", "ate_rmse"]
 
@@ -90,7 +95,8 @@ def align_graph(g: SceneGraph, R: np.ndarray, t: np.ndarray) -> SceneGraph:
 
 def run_eval_scenegraph(sequence: str | Path, json_path: str | Path | None = None,
                         config: SceneGraphConfig | None = None, *, priors_path: str | None = None,
-                        gt_poses: bool = True, progress: bool = True) -> dict:
+                        gt_poses: bool = True, progress: bool = True, context: bool = True,
+                        context_model: str | None = None, context_seed: int = 0) -> dict:
     cfg = config or SceneGraphConfig()
     seq_dir = Path(sequence)
     gt_path = seq_dir / "gt_graph.json"
@@ -101,6 +107,15 @@ def run_eval_scenegraph(sequence: str | Path, json_path: str | Path | None = Non
         cfg = cfg.updated({"poses": "rgbd"})
     res = run_scenegraph(seq_dir, cfg, priors_path=priors_path, variants=VARIANTS, progress=progress)
     graphs = dict(res.graphs)
+    ctx = None
+    if context:
+        with tempfile.TemporaryDirectory(prefix="holoscene-evalctx-") as scratch:
+            det_dir, seconds, ctx = context_stage(seq_dir, seq_dir / "detections", Path(scratch), context_model,
+                                                  context_seed, cfg.max_frames)
+            res_ctx = run_scenegraph(seq_dir, cfg, detections_dir=det_dir, priors_path=priors_path,
+                                     variants=tuple(CONTEXT_VARIANTS.values()), progress=progress)
+        graphs.update({k: res_ctx.graphs[v] for k, v in CONTEXT_VARIANTS.items()})
+    rows = VARIANTS + (tuple(CONTEXT_VARIANTS) if context else ())
     ate = None
     if not gt_poses:
         # The graph is in the odometry frame (first camera on the floor): move it onto the GT world by the
@@ -113,11 +128,11 @@ def run_eval_scenegraph(sequence: str | Path, json_path: str | Path | None = Non
             ate = ate_rmse(est, ref)
             R, t = rigid_alignment(est, ref)
             graphs = {v: align_graph(g, R, t) for v, g in graphs.items()}
-    metrics: dict = {v: evaluate_graph(graphs[v], gt) for v in VARIANTS}
+    metrics: dict = {v: evaluate_graph(graphs[v], gt) for v in rows}
     seen = observed_objects(seq_dir, res.stamps)
     if seen is not None:
         gt_seen = restrict_graph(gt, seen)
-        metrics["observed"] = {v: evaluate_graph(graphs[v], gt_seen) for v in VARIANTS}
+        metrics["observed"] = {v: evaluate_graph(graphs[v], gt_seen) for v in rows}
         metrics["observed"]["gt_objects"] = len(gt_seen.objects)
         metrics["observed"]["gt_objects_all"] = len(gt.objects)
     metrics["ms_per_frame"] = round(res.ms_per_frame, 2)
@@ -126,6 +141,8 @@ def run_eval_scenegraph(sequence: str | Path, json_path: str | Path | None = Non
     metrics["skipped"] = dict(res.skipped)
     metrics["fakes_removed"] = res.fakes_removed
     metrics["pose_source"] = res.pose_source
+    if ctx is not None:
+        metrics["context"] = ctx
     if ate is not None:
         metrics["odometry_ate_rmse_m"] = round(ate, 4)
     if json_path is not None:

@@ -2,12 +2,17 @@
 
 Stages (each timed in ``summary.json``):
 
+0. ``detector`` (only with ``detector.model``, ``--model M.onnx``): an ONNX YOLO detector on every colour frame
+   replaces the sequence's ``detections/`` (:mod:`.indoor_detector`).
 1. ``tags`` (only with ``tags=True``): the real AprilTag detector (:mod:`.indoor_tags`) on every frame; a tag
    whose centre lies in a detection's box gives that detection (the smallest such) its ``tag_id`` (the tag
    names the instance: extraction merges by it); a tag outside every box becomes a detection of category
    ``tag_category`` (default door: score 1, the tag's own pixel box) added to the frame's detections (the
    sequence's own ``detections/`` by default: on a ``holoscene sim indoor`` sequence, the simulated
    detector's; with ``tags`` a sequence without that folder runs on the tags alone).
+   ``context`` (only with ``context=True``): every frame's detections re-weighted by the ADAS context NBP
+   with a model learned from indoor labelled frames (:mod:`.indoor_context`; default the shipped
+   ``context/models/indoor_context.json``).
 2. ``scenegraph``: the full chain of :func:`.scenegraph_indoor.run_scenegraph` (3D boxes from depth,
    extraction, MAP parse graph, keyframe group filter, global merge, rooms) -> the global graph.
 3. ``octomap``: an OctoMap (:class:`holoscene.grid.OctoMap3D`) from the depth frames at the poses the graph
@@ -42,6 +47,8 @@ from ..io.atomic import atomic_directory
 from ..io.tum_rgbd import read_tum_rgbd
 from ..scenegraph.model import SceneGraph
 from ..scenegraph.query import query_graph
+from .indoor_context import context_stage
+from .indoor_detector import IndoorDetectorConfig, detector_stage
 from .scenegraph_indoor import SceneGraphConfig, _read_depth, run_scenegraph
 
 __all__ = ["IndoorConfig", "IndoorResult", "run_indoor", "example_queries", "room_summaries"]
@@ -58,6 +65,10 @@ class IndoorConfig(Config):
     pixel_step: int = option(8, ge=1, doc="OctoMap: insert every N-th pixel of every N-th row")
     max_range: float = option(4.0, gt=0, doc="OctoMap: depths beyond this (m) are not inserted")
     octomap: OctoMapConfig = field(default_factory=OctoMapConfig)
+    detector: IndoorDetectorConfig = field(default_factory=IndoorDetectorConfig)
+    context: bool = option(False, doc="re-weight the detections by the context NBP (pipelines/indoor_context.py)")
+    context_model: str | None = option(None, doc="context model JSON (null: the shipped indoor model)")
+    context_seed: int = option(0, doc="seed of the context NBP (frame k uses seed + k)")
 
 
 @dataclass
@@ -193,17 +204,26 @@ def run_indoor(sequence: str | os.PathLike, out_dir: str | os.PathLike | None, c
         for q in queries:
             if not isinstance(q, str) or not q.strip():
                 raise ValueError(f"--query: expected a non-empty phrase, got {q!r}")
+    if cfg.detector.model and detections_dir is not None:
+        raise ValueError("--model and --detections: give one detection source")
     det_dir = Path(detections_dir) if detections_dir is not None else seq_dir / "detections"
-    if not det_dir.is_dir() and (detections_dir is not None or not cfg.tags):  # --tags alone needs none
+    if not det_dir.is_dir() and (detections_dir is not None or not (cfg.tags or cfg.detector.model)):
         raise OSError(f"detections: directory {str(det_dir)!r} does not exist (give --detections DIR or --tags)")
     timing: dict[str, float] = {}
-    n_tags = None
+    n_tags = ctx = onnx = None
     with tempfile.TemporaryDirectory(prefix="holoscene-indoor-") as scratch:
+        if cfg.detector.model:
+            det_dir, timing["detector"], onnx = detector_stage(
+                seq_dir, Path(scratch), cfg.detector, cfg.scenegraph.max_frames,
+                lambda fs: _progress(fs, len(fs), "detector", progress))
         if cfg.tags:
             t0 = time.perf_counter()
             n_tags = _tag_detections(seq_dir, det_dir, Path(scratch), cfg.tag_category)
             det_dir = Path(scratch)
             timing["tags"] = time.perf_counter() - t0
+        if cfg.context:
+            det_dir, timing["context"], ctx = context_stage(seq_dir, det_dir, Path(scratch), cfg.context_model,
+                                                            cfg.context_seed, cfg.scenegraph.max_frames)
         t0 = time.perf_counter()
         res = run_scenegraph(seq_dir, cfg.scenegraph, detections_dir=det_dir, priors_path=priors_path,
                              progress=progress)
@@ -221,6 +241,7 @@ def run_indoor(sequence: str | os.PathLike, out_dir: str | os.PathLike | None, c
     timing["queries"] = time.perf_counter() - t0
     total = sum(timing.values())
     summary = {"sequence": str(seq_dir), "variant": variant, **res.summary(), "apriltag_detections": n_tags,
+               "detector": onnx, "context": ctx,
                "rooms": len(graph.rooms), "octomap": {"resolution": cfg.octomap_resolution,
                                                      "occupied_voxels": int(len(octo.occupied_centers())),
                                                      "pixel_step": cfg.pixel_step},
