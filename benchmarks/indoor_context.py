@@ -13,7 +13,8 @@ true ones as positives (1 = every true detection scored above every other one), 
 all detections and over the true detections and the false positives only (duplicates and confusions left out:
 they stand where an object of their class really is, so context cannot tell them), and the mean score change
 per kind. The shipped model (``context/models/indoor_context.json``) was learned on
-seeds 7001-7014 only.
+seeds 7001-7014 only. Both context updates are run: ``lower`` (the default, scores only lowered; chosen on the
+development sequences of seeds 5, 8001 and 8002) and ``both`` (the engine's two-sided update).
 """
 from __future__ import annotations
 
@@ -44,10 +45,10 @@ def ranking_ap(scores: np.ndarray, positive: np.ndarray) -> float:
     return float(prec[pos].sum() / max(pos.sum(), 1))
 
 
-def detection_stats(seq: Path, model: ContextModel) -> dict:
+def detection_stats(seq: Path, model: ContextModel, raise_scores: bool) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         t0, c0 = time.perf_counter(), time.process_time()
-        stats = rescore_sequence(seq, seq / "detections", Path(tmp), model)
+        stats = rescore_sequence(seq, seq / "detections", Path(tmp), model, raise_scores=raise_scores)
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         raw, new, kinds = [], [], []
         for f in sorted((seq / "detections").glob("*.json")):
@@ -82,31 +83,45 @@ def main() -> None:
         seq = Path(args.data) / f"test{seed}"
         if not (seq / "gt_graph.json").is_file():
             generate_indoor(seq, ROOMS[k % len(ROOMS)], args.frames, seed, progress=False)
-        m = run_eval_scenegraph(seq, None, progress=False, context_model=args.model)
-        d = detection_stats(seq, model)
-        results[seed] = {"metrics": m, "detections": d}
-        for scope, mm in (("all GT", m), ("observed GT", m["observed"])):
-            cells = [f"{mm[v]['object']['precision']:.3f} / {mm[v]['object']['recall']:.3f} / {mm[v]['object']['f1']:.3f}"
-                     for v in ("base_map", "map_context", "full", "full_context")]
-            rows.append(f"| {seed} | {scope} | " + " | ".join(cells) + " |")
-        ch = d["score_change"]
-        det_rows.append(f"| {seed} | {d['detections']} | {d['ranking_ap_raw']:.3f} -> {d['ranking_ap_context']:.3f} | "
-                        f"{d['ranking_ap_fp_raw']:.3f} -> {d['ranking_ap_fp_context']:.3f} | "
-                        + " | ".join(f"{ch[k][1]:+.3f} ({ch[k][0]})" if k in ch else "-"
-                                     for k in ("tp", "fp", "fp_context", "duplicate", "confusion"))
-                        + f" | {d['ms_per_frame_wall']:.1f} / {d['ms_per_frame_cpu']:.1f} |")
-        print(rows[-2], rows[-1], det_rows[-1], sep="\n", flush=True)
+        for raise_scores in (False, True):
+            m = run_eval_scenegraph(seq, None, progress=False, context_model=args.model, context_raise=raise_scores)
+            d = detection_stats(seq, model, raise_scores)
+            results[f"{seed}{'_raise' if raise_scores else ''}"] = {"metrics": m, "detections": d}
+            rows += _rows(seed, m, raise_scores)
+            det_rows.append(_det_row(seed, d, raise_scores))
+            print(*rows[-2:], det_rows[-1], sep="\n", flush=True)
     text = ["# Indoor context NBP (benchmarks/indoor_context.py)", "",
             f"`python3 benchmarks/indoor_context.py --seeds {args.seeds} --frames {args.frames}`; model {args.model}", "",
-            "Object precision / recall / F1 of the scene graph:", "",
-            "| seed | against | base_map | map_context | full | full_context |", "|---|---|---|---|---|---|", *rows, "",
+            "Object precision / recall / F1 of the scene graph (`context`: lower = scores only lowered, the "
+            "default; both = the engine's two-sided update, `--context-raise`):", "",
+            "| seed | against | context | base_map | map_context | full | full_context |", "|---|---|---|---|---|---|---|",
+            *rows, "",
             "Detections (simulator's truth): ranking AP raw -> context (all detections; true vs false positives "
             "only), mean score change per kind (count), context stage ms per frame wall / CPU:", "",
-            "| seed | detections | ranking AP, all | ranking AP, tp vs fp | tp | fp | fp_context | duplicate | confusion "
-            "| ms |", "|---|---|---|---|---|---|---|---|---|---|", *det_rows, ""]
+            "| seed | context | detections | ranking AP, all | ranking AP, tp vs fp | tp | fp | fp_context | duplicate "
+            "| confusion | ms |", "|---|---|---|---|---|---|---|---|---|---|---|", *det_rows, ""]
     Path(args.out).write_text("\n".join(text))
     Path(args.out).with_suffix(".json").write_text(json.dumps(results, indent=1, default=str) + "\n")
     print(f"wrote {args.out}")
+
+
+def _rows(seed: int, m: dict, raise_scores: bool) -> list[str]:
+    out = []
+    for scope, mm in (("all GT", m), ("observed GT", m["observed"])):
+        cells = [f"{mm[v]['object']['precision']:.3f} / {mm[v]['object']['recall']:.3f} / {mm[v]['object']['f1']:.3f}"
+                 for v in ("base_map", "map_context", "full", "full_context")]
+        out.append(f"| {seed} | {scope} | {'both' if raise_scores else 'lower'} | " + " | ".join(cells) + " |")
+    return out
+
+
+def _det_row(seed: int, d: dict, raise_scores: bool) -> str:
+    ch = d["score_change"]
+    return (f"| {seed} | {'both' if raise_scores else 'lower'} | {d['detections']} | "
+            f"{d['ranking_ap_raw']:.3f} -> {d['ranking_ap_context']:.3f} | "
+            f"{d['ranking_ap_fp_raw']:.3f} -> {d['ranking_ap_fp_context']:.3f} | "
+            + " | ".join(f"{ch[k][1]:+.3f} ({ch[k][0]})" if k in ch else "-"
+                         for k in ("tp", "fp", "fp_context", "duplicate", "confusion"))
+            + f" | {d['ms_per_frame_wall']:.1f} / {d['ms_per_frame_cpu']:.1f} |")
 
 
 if __name__ == "__main__":

@@ -83,23 +83,33 @@ def test_indoor_labelled_scenes_and_learn_context_pools_sequences(seq, tmp_path,
         scenes_from_indoor(tmp_path)
 
 
-def test_context_stage_lowers_false_detections_more_than_true_ones(seq, tmp_path):
-    """Shipped model on a sequence it was not learned from (seed 23 is outside the training seeds): the mean
-    score change of the simulator's true detections exceeds that of its false positives."""
+def _score_changes(seq, out, raise_scores):
     model = ContextModel.load(DEFAULT_INDOOR_CONTEXT_MODEL)
-    stats = rescore_sequence(seq, seq / "detections", tmp_path / "ctx", model)
+    stats = rescore_sequence(seq, seq / "detections", out, model, raise_scores=raise_scores)
     assert stats["frames"] == 12 and stats["rescored"] > 0
     change = {"tp": [], "fp": []}
     for f in sorted((seq / "detections").glob("*.json")):
-        raw, new = read_detections(f), read_detections(tmp_path / "ctx" / f.name)
+        raw, new = read_detections(f), read_detections(out / f.name)
         assert [(d.category, d.box) for d in raw] == [(d.category, d.box) for d in new]
         ev = json.loads((seq / "gt" / "detections_eval" / f.name).read_text())["detections"]
         for a, b, e in zip(raw, new, ev):
+            if not raise_scores:
+                assert b.score <= a.score
             kind = "tp" if e["kind"] == "tp" else "fp" if e["kind"] in ("fp", "fp_context") else None
             if kind:
                 change[kind].append(b.score - a.score)
     assert len(change["fp"]) >= 5
-    assert np.mean(change["tp"]) > np.mean(change["fp"]) + 0.05, {k: np.mean(v) for k, v in change.items()}
+    return {k: float(np.mean(v)) for k, v in change.items()}
+
+
+def test_context_stage_lowers_false_detections_more_than_true_ones(seq, tmp_path):
+    """Shipped model on a sequence it was not learned from (seed 23 is outside the training seeds), against the
+    simulator's record of which detection is true: the engine's two-sided update raises the true detections
+    well above the false positives; the default (scores only lowered) lowers the false positives more."""
+    both = _score_changes(seq, tmp_path / "both", True)
+    assert both["tp"] > both["fp"] + 0.05, both
+    lower = _score_changes(seq, tmp_path / "lower", False)
+    assert lower["fp"] < lower["tp"] - 0.015, lower
 
 
 def test_pipeline_with_context(seq, tmp_path):

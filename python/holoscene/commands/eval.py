@@ -204,6 +204,8 @@ def register_scenegraph(what) -> None:
     s.add_argument("--no-context", action="store_true", help="skip the map_context / full_context pass")
     s.add_argument("--context-model", default=None, metavar="MODEL.json",
                    help="context model of holoscene learn-context (default: the shipped indoor model)")
+    s.add_argument("--context-raise", action="store_true",
+                   help="let the context raise scores too (default: it only lowers them; docs/indoor.md)")
     opts = ConfigOptions(s, SceneGraphConfig, "eval scenegraph")
     opts.add("--max-frames", "max_frames", "evaluate at most this many frames", default_text="all")
     opts.add("--group-size", "kgf.group_size", "keyframe group size N")
@@ -220,7 +222,7 @@ def run_scenegraph_eval(args) -> int:
     cfg = args.options.config(args)
     m = run_eval_scenegraph(args.sequence, args.json, cfg, priors_path=args.priors, gt_poses=not args.no_gt_poses,
                             progress=not args.no_progress, context=not args.no_context,
-                            context_model=args.context_model)
+                            context_model=args.context_model, context_raise=args.context_raise)
     rows = [v for v in ("base", "base_map", "full", "map_context", "full_context") if v in m]
     for v in rows:
         o, r = m[v]["object"], m[v]["relation"]

@@ -40,6 +40,8 @@ def register(sub) -> None:
     opts.add("--input-size", "detector.onnx.input_size", "--model: network input side (square, letterboxed)")
     opts.add("--context", "context", "re-weight the detections by the context NBP (tree model learned from indoor "
              "labelled frames)")
+    opts.add("--context-raise", "context_raise", "with --context: let the context raise scores too (default: it "
+             "only lowers them, MAP's priors already count co-occurrence)")
     opts.add("--context-model", "context_model", "context model of holoscene learn-context (with --context)", metavar="MODEL.json",
              default_text="the shipped indoor_context.json")
     opts.add("--poses", "scenegraph.poses", "camera poses: groundtruth.txt when present, required, or RGB-D odometry")

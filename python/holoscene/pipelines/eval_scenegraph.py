@@ -96,7 +96,8 @@ def align_graph(g: SceneGraph, R: np.ndarray, t: np.ndarray) -> SceneGraph:
 def run_eval_scenegraph(sequence: str | Path, json_path: str | Path | None = None,
                         config: SceneGraphConfig | None = None, *, priors_path: str | None = None,
                         gt_poses: bool = True, progress: bool = True, context: bool = True,
-                        context_model: str | None = None, context_seed: int = 0) -> dict:
+                        context_model: str | None = None, context_seed: int = 0,
+                        context_raise: bool = False) -> dict:
     cfg = config or SceneGraphConfig()
     seq_dir = Path(sequence)
     gt_path = seq_dir / "gt_graph.json"
@@ -111,7 +112,7 @@ def run_eval_scenegraph(sequence: str | Path, json_path: str | Path | None = Non
     if context:
         with tempfile.TemporaryDirectory(prefix="holoscene-evalctx-") as scratch:
             det_dir, seconds, ctx = context_stage(seq_dir, seq_dir / "detections", Path(scratch), context_model,
-                                                  context_seed, cfg.max_frames)
+                                                  context_seed, cfg.max_frames, context_raise)
             res_ctx = run_scenegraph(seq_dir, cfg, detections_dir=det_dir, priors_path=priors_path,
                                      variants=tuple(CONTEXT_VARIANTS.values()), progress=progress)
         graphs.update({k: res_ctx.graphs[v] for k, v in CONTEXT_VARIANTS.items()})

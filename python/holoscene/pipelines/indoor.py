@@ -69,6 +69,7 @@ class IndoorConfig(Config):
     context: bool = option(False, doc="re-weight the detections by the context NBP (pipelines/indoor_context.py)")
     context_model: str | None = option(None, doc="context model JSON (null: the shipped indoor model)")
     context_seed: int = option(0, doc="seed of the context NBP (frame k uses seed + k)")
+    context_raise: bool = option(False, doc="let the context raise scores too (default: it only lowers them)")
 
 
 @dataclass
@@ -223,7 +224,8 @@ def run_indoor(sequence: str | os.PathLike, out_dir: str | os.PathLike | None, c
             timing["tags"] = time.perf_counter() - t0
         if cfg.context:
             det_dir, timing["context"], ctx = context_stage(seq_dir, det_dir, Path(scratch), cfg.context_model,
-                                                            cfg.context_seed, cfg.scenegraph.max_frames)
+                                                            cfg.context_seed, cfg.scenegraph.max_frames,
+                                                            cfg.context_raise)
         t0 = time.perf_counter()
         res = run_scenegraph(seq_dir, cfg.scenegraph, detections_dir=det_dir, priors_path=priors_path,
                              progress=progress)

@@ -8,6 +8,13 @@ frames (``gt/boxes2d``; ``holoscene learn-context INDOOR_DIR...``, the shipped m
 ``seed + k``, so a frame's result does not depend on which other frames are processed. The rescored
 detections are written as per-frame files into a scratch folder that the scene-graph stage then reads in
 place of the sequence's own: the scores the context changed feed extraction, MAP and the keyframe filter.
+
+By default the context may only lower a score: the MAP parse graph after it already weighs
+every object by the S-AOG co-occurrence priors, so the NBP's reward for a detection that fits the scene counts
+that evidence a second time, while its penalty for a detection at an implausible image position (a bed on the
+ceiling) is what MAP, which sees no image geometry, cannot know. On development sequences the two-sided update
+added confident duplicate objects (chairs round a table) to the graph; ``raise_scores`` (config
+``context_raise``) gives the engine's full update. BENCHMARKS.md has both.
 """
 from __future__ import annotations
 
@@ -36,9 +43,10 @@ def load_indoor_context_model(path: str | None) -> tuple[ContextModel, Path]:
 
 
 def rescore_sequence(sequence: str | Path, det_dir: str | Path, out_dir: str | Path, model: ContextModel,
-                     seed: int = 0, max_frames: int | None = None) -> dict:
+                     seed: int = 0, max_frames: int | None = None, raise_scores: bool = False) -> dict:
     """Write ``out_dir/<t>.json``: the detections ``det_dir/<t>.json`` of the sequence's frames re-weighted by
-    ``model`` (image size from the sequence's intrinsics). A detections file that cannot be read is copied
+    ``model`` (image size from the sequence's intrinsics; without ``raise_scores`` a score is only ever lowered,
+    see the module docstring). A detections file that cannot be read is copied
     unchanged (the scene-graph stage reports it). Returns the stage's counts for the summary."""
     seq = read_tum_rgbd(sequence)
     size = (seq.intrinsics.width, seq.intrinsics.height)
@@ -60,6 +68,9 @@ def rescore_sequence(sequence: str | Path, det_dir: str | Path, out_dir: str | P
             (out / src.name).write_bytes(src.read_bytes())
             continue
         res = model.infer(dets, size, seed=seed + k)
+        if not raise_scores:
+            for d, r in zip(dets, res.detections):
+                r.score = min(r.score, d.score)
         write_detections(out / src.name, res.detections)
         unknown.update(res.unknown)
         n_frames += 1
@@ -77,10 +88,10 @@ def rescore_sequence(sequence: str | Path, det_dir: str | Path, out_dir: str | P
 
 
 def context_stage(sequence: Path, det_dir: Path, scratch: Path, model_path: str | None, seed: int,
-                  max_frames: int | None) -> tuple[Path, float, dict]:
+                  max_frames: int | None, raise_scores: bool = False) -> tuple[Path, float, dict]:
     """The indoor pipeline's ``context`` stage: (folder of the rescored detections, seconds, summary)."""
     t0 = time.perf_counter()
     model, path = load_indoor_context_model(model_path)
     out = scratch / "context"
-    stats = rescore_sequence(sequence, det_dir, out, model, seed, max_frames)
-    return out, time.perf_counter() - t0, {"model": str(path), **stats}
+    stats = rescore_sequence(sequence, det_dir, out, model, seed, max_frames, raise_scores)
+    return out, time.perf_counter() - t0, {"model": str(path), "raise_scores": raise_scores, **stats}
