@@ -1,6 +1,6 @@
 """Does the context NBP improve the indoor scene graph over MAP alone? (issue 12, "one engine, beyond the seeds")
 
-    python3 benchmarks/indoor_context.py [--seeds 9101,9102,9103] [--frames 60] [--data DIR] [--model M.json]
+    python3 benchmarks/indoor_context.py [--seeds 9101,...,9105] [--frames 60] [--data DIR] [--model M.json]
 
 Per seed: ``holoscene sim indoor --rooms R --frames F --seed S`` (R cycles through ROOMS; generated into
 DIR/test<seed> when missing), then ``holoscene eval scenegraph`` with the context rows
@@ -70,9 +70,9 @@ def detection_stats(seq: Path, model: ContextModel, raise_scores: bool) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", default="9101,9102,9103")
+    ap.add_argument("--seeds", default="9101,9102,9103,9104,9105")
     ap.add_argument("--frames", type=int, default=60)
-    ap.add_argument("--data", default="/tmp/ictx")
+    ap.add_argument("--data", default="out/bench_indoor_context")
     ap.add_argument("--model", default=str(DEFAULT_INDOOR_CONTEXT_MODEL))
     ap.add_argument("--out", default=str(Path(__file__).with_name("RESULTS-indoor-context.md")))
     args = ap.parse_args()
@@ -91,10 +91,12 @@ def main() -> None:
             det_rows.append(_det_row(seed, d, raise_scores))
             print(*rows[-2:], det_rows[-1], sep="\n", flush=True)
     text = ["# Indoor context NBP (benchmarks/indoor_context.py)", "",
-            f"`python3 benchmarks/indoor_context.py --seeds {args.seeds} --frames {args.frames}`; model {args.model}", "",
+            f"`python3 benchmarks/indoor_context.py --seeds {args.seeds} --frames {args.frames}`; "
+            f"model {args.model}", "",
             "Object precision / recall / F1 of the scene graph (`context`: lower = scores only lowered, the "
             "default; both = the engine's two-sided update, `--context-raise`):", "",
-            "| seed | against | context | base_map | map_context | full | full_context |", "|---|---|---|---|---|---|---|",
+            "| seed | against | context | base_map | map_context | full | full_context |",
+            "|---|---|---|---|---|---|---|",
             *rows, "",
             "Detections (simulator's truth): ranking AP raw -> context (all detections; true vs false positives "
             "only), mean score change per kind (count), context stage ms per frame wall / CPU:", "",

@@ -56,7 +56,8 @@ def test_toy_scene_bed_on_the_ceiling_is_down_weighted():
     assert s_floor >= 0.6, res.ratios
     # A monitor under the desk (inside its lower part) against one standing on it.
     desk, chair = Detection("desk", 0.8, (150, 270, 470, 420)), Detection("chair", 0.7, (260, 330, 380, 478))
-    on_desk, under_desk = Detection("monitor", 0.5, (235, 172, 355, 266)), Detection("monitor", 0.5, (400, 380, 460, 418))
+    on_desk = Detection("monitor", 0.5, (235, 172, 355, 266))
+    under_desk = Detection("monitor", 0.5, (400, 380, 460, 418))
     res = model.infer([desk, chair, on_desk, under_desk], (W, H))
     assert res.detections[3].score < 0.5 < res.detections[2].score + 1e-9, res.ratios
     # Same toy frame, context model without the bed: it passes through unchanged and is reported.

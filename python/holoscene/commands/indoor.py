@@ -42,7 +42,8 @@ def register(sub) -> None:
              "labelled frames)")
     opts.add("--context-raise", "context_raise", "with --context: let the context raise scores too (default: it "
              "only lowers them, MAP's priors already count co-occurrence)")
-    opts.add("--context-model", "context_model", "context model of holoscene learn-context (with --context)", metavar="MODEL.json",
+    opts.add("--context-model", "context_model", "context model of holoscene learn-context (with --context)",
+             metavar="MODEL.json",
              default_text="the shipped indoor_context.json")
     opts.add("--poses", "scenegraph.poses", "camera poses: groundtruth.txt when present, required, or RGB-D odometry")
     opts.add("--resolution", "octomap_resolution", "OctoMap voxel size in metres")
