@@ -92,7 +92,7 @@ def main() -> None:
             print(*rows[-2:], det_rows[-1], sep="\n", flush=True)
     text = ["# Indoor context NBP (benchmarks/indoor_context.py)", "",
             f"`python3 benchmarks/indoor_context.py --seeds {args.seeds} --frames {args.frames}`; "
-            f"model {args.model}", "",
+            f"model {_shown(args.model)}", "",
             "Object precision / recall / F1 of the scene graph (`context`: lower = scores only lowered, the "
             "default; both = the engine's two-sided update, `--context-raise`):", "",
             "| seed | against | context | base_map | map_context | full | full_context |",
@@ -103,8 +103,15 @@ def main() -> None:
             "| seed | context | detections | ranking AP, all | ranking AP, tp vs fp | tp | fp | fp_context | duplicate "
             "| confusion | ms |", "|---|---|---|---|---|---|---|---|---|---|---|", *det_rows, ""]
     Path(args.out).write_text("\n".join(text))
-    Path(args.out).with_suffix(".json").write_text(json.dumps(results, indent=1, default=str) + "\n")
-    print(f"wrote {args.out}")
+    (Path(args.data) / "indoor_context_results.json").write_text(json.dumps(results, indent=1, default=str) + "\n")
+    print(f"wrote {args.out} and {Path(args.data) / 'indoor_context_results.json'}")
+
+
+def _shown(path: str) -> str:
+    """``path`` relative to the repository when it lies inside it."""
+    root = Path(__file__).resolve().parents[1]
+    p = Path(path).resolve()
+    return str(p.relative_to(root)) if p.is_relative_to(root) else str(p)
 
 
 def _rows(seed: int, m: dict, raise_scores: bool) -> list[str]:
