@@ -12,7 +12,6 @@ evaluation (:mod:`.demo_eval`), then ``report.html`` (:mod:`.demo_report`).
 from __future__ import annotations
 
 import os
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -95,10 +94,10 @@ def _stages(parts: list[str]) -> list[str]:
 
 
 def run_demo(out_dir: str | os.PathLike, config: DemoConfig | None = None, *, progress: bool = False,
-             log: TextIO | None = sys.stderr) -> dict:
+             log: TextIO | None = None) -> dict:
     """Run the demo into ``out_dir`` (created if missing); returns the metrics (also ``metrics.json``) with
     ``report`` = the report's path. ``progress``: the pipelines' own progress bars; ``log``: where the stage
-    lines go (None: nowhere)."""
+    lines go (None, the default for library use: nowhere; the CLI passes stderr)."""
     from ..io.atomic import atomic_write_bytes
     from .demo_eval import dump_json
     from .demo_report import build_report

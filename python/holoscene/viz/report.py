@@ -105,6 +105,7 @@ class ReportSection:
             self._figs = []
 
     def heading(self, text: str, explanation: str = "") -> "ReportSection":
+        """A sub-heading (h3) with an optional explanation paragraph under it."""
         self._flush()
         self.blocks.append(f"<h3>{html.escape(text)}</h3>")
         if explanation:
@@ -112,6 +113,7 @@ class ReportSection:
         return self
 
     def paragraph(self, text: str) -> "ReportSection":
+        """A paragraph of plain text (escaped)."""
         self._flush()
         self.blocks.append(f"<p>{_inline(text)}</p>")
         return self
@@ -158,11 +160,13 @@ class ReportSection:
         return self
 
     def preformatted(self, text: str) -> "ReportSection":
+        """A block of preformatted text (commands, config)."""
         self._flush()
         self.blocks.append(f"<pre>{html.escape(text)}</pre>")
         return self
 
     def render(self) -> str:
+        """The section as HTML (figures still pending in the row are flushed first)."""
         self._flush()
         intro = f"<p>{_inline(self.text)}</p>" if self.text else ""
         return (f'<section id="{html.escape(self.id, quote=True)}"><h2>{html.escape(self.title)}</h2>{intro}'
@@ -177,6 +181,7 @@ class HtmlReport:
         self.sections: list[ReportSection] = []
 
     def section(self, id: str, title: str, text: str = "") -> ReportSection:
+        """A new section with this id (unique in the report), title and intro text; returns it to fill."""
         if any(s.id == id for s in self.sections):
             raise ValueError(f"id: a section {id!r} already exists")
         sec = ReportSection(id, title, text)
@@ -184,6 +189,7 @@ class HtmlReport:
         return sec
 
     def render(self) -> str:
+        """The whole page: header, table of contents, every section, all images embedded."""
         toc = "".join(f'<li><a href="#{html.escape(s.id, quote=True)}">{html.escape(s.title)}</a></li>'
                       for s in self.sections)
         body = "\n".join(s.render() for s in self.sections)
