@@ -4,6 +4,7 @@ overlays, and summary.json."""
 from __future__ import annotations
 
 from ._options import ConfigOptions
+from ._rerun import add_rerun_flag, with_rerun
 
 
 def register(sub) -> None:
@@ -32,15 +33,20 @@ def register(sub) -> None:
     opts.add("--no-track", "track", "do not track the pedestrians and vehicles (no track_id, no OUT/tracks/)")
     opts.add("--track-support", "track_support", "fold the causal track support into the final score")
     opts.add("--seed", "seed", "seed of the context NBP and the simulated region detector")
+    add_rerun_flag(p, "the left image, detections, disparity, fused grid, vehicle pose and tracks")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run, options=opts)
 
 
 def run(args) -> int:
+    return with_rerun(args, "holoscene adas", lambda view: _run(args, view))
+
+
+def _run(args, view) -> int:
     from ..pipelines.adas import run_adas
 
     cfg = args.options.config(args)
-    s = run_adas(args.seq_dir, args.out, cfg, progress=not args.no_progress)
+    s = run_adas(args.seq_dir, args.out, cfg, progress=not args.no_progress, observer=view)
     print(f"adas: {s['frames']} frames, {s['detections']} detections ({s['suppressed']} suppressed in free space), "
           f"{s['ms_per_frame']:.1f} ms per frame -> {args.out}/summary.json")
     top = sorted(s["timing"].items(), key=lambda kv: -kv[1]["ms_per_frame"])[:4]

@@ -5,6 +5,7 @@ import logging
 import sys
 
 from ._options import ConfigOptions
+from ._rerun import add_rerun_flag, with_rerun
 from ._rgbd_bag import add_topic_flags, sequence_folder
 
 
@@ -32,18 +33,24 @@ def register(sub) -> None:
     opts.add("--poses", "scenegraph.poses", "camera poses: groundtruth.txt when present, required, or RGB-D odometry")
     opts.add("--resolution", "octomap_resolution", "OctoMap voxel size in metres")
     opts.add("--pixel-step", "pixel_step", "OctoMap: insert every N-th pixel of every N-th row")
+    add_rerun_flag(p, "the camera pose, RGB, depth and detections, then the scene graph's 3D boxes, rooms, "
+                      "relations and the OctoMap")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run, options=opts)
 
 
 def run(args) -> int:
+    return with_rerun(args, "holoscene indoor", lambda view: _run(args, view))
+
+
+def _run(args, view) -> int:
     from ..pipelines.indoor import run_indoor
 
     logging.basicConfig(level=logging.WARNING, format="warning: %(message)s")
     cfg = args.options.config(args)
     sequence = sequence_folder(args, progress=not args.no_progress)
     res = run_indoor(sequence, args.out, cfg, queries=args.query, detections_dir=args.detections,
-                     priors_path=args.priors, progress=not args.no_progress)
+                     priors_path=args.priors, progress=not args.no_progress, observer=view)
     s = res.summary
     print(f"{s['frames']} frames ({s['pose_source']} poses): {len(res.graph.rooms)} rooms, "
           f"{len(res.graph.objects)} objects, {len(res.graph.relations)} relations, "

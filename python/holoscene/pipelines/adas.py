@@ -234,9 +234,10 @@ def _T_world_base(T_base: np.ndarray) -> np.ndarray:
 
 # ---- the pipeline --------------------------------------------------------------------------------------
 def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: AdasConfig | None = None,
-             progress: bool = True) -> dict:
+             progress: bool = True, observer=None) -> dict:
     """Run the ADAS pipeline on ``seq_dir``, write its outputs into ``out_dir`` (created if missing) and return
-    the summary (also written to ``summary.json``)."""
+    the summary (also written to ``summary.json``). ``observer`` (e.g. :class:`holoscene.viz.rerun_log.RerunLog`)
+    gets every frame's results through ``observer.adas_frame`` (untimed)."""
     import cv2
 
     from ..context import ContextModel
@@ -401,6 +402,9 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
         save_image(fdir / f"{name}_grid.png", _grid_image(p_fused, obs_fused))
         save_image(fdir / f"{name}_overlay.png", draw_detections(left, shown))
         lap("output")
+        if observer is not None:
+            observer.adas_frame(k, float(stamps[k]), left, disp, _grid_image(p_fused, obs_fused), records,
+                                ft.tracks if tracker is not None else None, T_base)
         per_frame.append({"frame": name, "detections": len(raw), "suppressed": int(sum(r["suppressed"] for r in records)),
                           "ground": ground is not None, "pedestrian_hypotheses": int(len(hyp_ped)),
                           "vehicle_hypotheses": int(len(hyp_veh))})

@@ -180,9 +180,10 @@ def _dump(path: Path, obj) -> None:
 
 def run_indoor(sequence: str | os.PathLike, out_dir: str | os.PathLike | None, config: IndoorConfig | None = None,
                *, queries: list[str] | None = None, detections_dir: str | os.PathLike | None = None,
-               priors_path: str | None = None, progress: bool = True) -> IndoorResult:
+               priors_path: str | None = None, progress: bool = True, observer=None) -> IndoorResult:
     """Run the indoor pipeline on the TUM RGB-D folder ``sequence`` (layout of outputs in the module docstring;
-    ``out_dir`` None writes nothing)."""
+    ``out_dir`` None writes nothing). ``observer`` (e.g. :class:`holoscene.viz.rerun_log.RerunLog`) gets every
+    frame (``observer.indoor_frame``) and the final graph, rooms and OctoMap (``observer.scene_graph``)."""
     if config is not None and not isinstance(config, IndoorConfig):
         raise ValueError(f"config must be an IndoorConfig, got {type(config).__name__}")
     cfg = (config or IndoorConfig()).validate()
@@ -206,7 +207,7 @@ def run_indoor(sequence: str | os.PathLike, out_dir: str | os.PathLike | None, c
             timing["tags"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         res = run_scenegraph(seq_dir, cfg.scenegraph, detections_dir=det_dir, priors_path=priors_path,
-                             progress=progress)
+                             progress=progress, on_frame=observer.indoor_frame if observer is not None else None)
         timing["scenegraph"] = time.perf_counter() - t0
     (variant, graph), = res.graphs.items()
     t0 = time.perf_counter()
@@ -219,6 +220,8 @@ def run_indoor(sequence: str | os.PathLike, out_dir: str | os.PathLike | None, c
     texts = list(queries) if queries else example_queries(graph)
     answers = [_answer(graph, q) for q in texts]
     timing["queries"] = time.perf_counter() - t0
+    if observer is not None:
+        observer.scene_graph(graph, rooms, octo.occupied_centers())
     total = sum(timing.values())
     summary = {"sequence": str(seq_dir), "variant": variant, **res.summary(), "apriltag_detections": n_tags,
                "rooms": len(graph.rooms), "octomap": {"resolution": cfg.octomap_resolution,

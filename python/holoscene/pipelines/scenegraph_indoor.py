@@ -146,9 +146,11 @@ class _Odometry:
 
 def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None, *,
                    detections_dir: str | Path | None = None, priors_path: str | None = None,
-                   variants: tuple[str, ...] | None = None, progress: bool = True, priors=None) -> SceneGraphRun:
+                   variants: tuple[str, ...] | None = None, progress: bool = True, priors=None,
+                   on_frame=None) -> SceneGraphRun:
     """Build the scene graph(s) of a TUM RGB-D sequence; ``variants`` default to the one the config asks for
-    (``full``, ``base_map`` with ``use_kgf`` False, ``base`` with both off)."""
+    (``full``, ``base_map`` with ``use_kgf`` False, ``base`` with both off). ``on_frame(index, timestamp, rgb,
+    depth, K, T_world_cam, detections)`` is called for every processed frame (untimed; e.g. a live view)."""
     cfg = config or SceneGraphConfig()
     if variants is None:
         variants = ("full" if cfg.use_kgf else "base_map" if cfg.use_map else "base",)
@@ -253,6 +255,8 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         t2 = time.perf_counter()
         t_proc += t2 - t1
         t_all += t2 - t0
+        if on_frame is not None:
+            on_frame(n_done - 1, fr.timestamp, rgb, depth, K, T, dets)
     if n_done == 0:
         raise ValueError(f"{sequence}: no frame could be read ({dict(skipped)})")
     if kgf is not None:
