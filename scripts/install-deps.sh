@@ -14,6 +14,7 @@ PIP_PACKAGES=(
   pgmpy  # test peer of the context model's Chow-Liu tree
   scipy motmetrics filterpy rich
   dask distributed  # holoscene batch (extra "batch": dask[distributed])
+  rerun-sdk  # --rerun live view (extra "rerun")
 )
 
 SUDO=""
