@@ -4,22 +4,16 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import shutil
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
-
-import holoscene
 
 pytest.importorskip("distributed")
 
 from holoscene.cli import main  # noqa: E402
 from holoscene.pipelines.adas import AdasConfig  # noqa: E402
-from holoscene.pipelines.batch import run_batch_adas  # noqa: E402
+from holoscene.pipelines.batch import run_batch, run_batch_adas  # noqa: E402
 from holoscene.sim.street import StreetConfig, generate_street  # noqa: E402
 
 CFG = AdasConfig(max_frames=2)
@@ -92,41 +86,12 @@ def test_all_ok_exit_zero(seqs, tmp_path):
     assert rc == 0
 
 
-def test_external_scheduler_and_worker(seqs, serial, tmp_path):
+def test_external_scheduler_and_worker(seqs, serial, tmp_path, dask_processes):
     """A scheduler and a worker started as separate `dask scheduler` / `dask worker` processes."""
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(Path(holoscene.__file__).resolve().parents[1]),  # the holoscene under test
-                                         env.get("PYTHONPATH", "")])
-    sfile = tmp_path / "scheduler.json"
-    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
-    procs = [subprocess.Popen(dask + ["--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                                      "--scheduler-file", str(sfile)], env=env,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
-    try:
-        for _ in range(300):
-            if sfile.exists() and sfile.stat().st_size:
-                break
-            time.sleep(0.1)
-        address = json.loads(sfile.read_text())["address"]
-        procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads",
-                                       "1", "--nworkers", "1", "--no-dashboard"], env=env,
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
-        from distributed import Client
-
-        with Client(address, timeout="30s") as c:
-            c.wait_for_workers(1, timeout=60)
-        out = tmp_path / "b"
-        res = run_batch_adas(seqs, out, CFG, scheduler=address, progress=False)
-        _check_rows(res.rows, seqs)
-        _same_as_serial(out, serial[0])
-    finally:
-        for p in reversed(procs):
-            p.terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
+    out = tmp_path / "b"
+    res = run_batch_adas(seqs, out, CFG, scheduler=dask_processes, progress=False)
+    _check_rows(res.rows, seqs)
+    _same_as_serial(out, serial[0])
 
 
 def test_bad_arguments(seqs, tmp_path):
@@ -136,4 +101,7 @@ def test_bad_arguments(seqs, tmp_path):
         run_batch_adas([], tmp_path, CFG)
     with pytest.raises(OSError, match="scheduler"):
         run_batch_adas(seqs[:1], tmp_path, CFG, scheduler="tcp://127.0.0.1:1")
-    assert main(["batch", "indoor", "x"]) == 2
+    with pytest.raises(ValueError, match="pipeline"):
+        run_batch("stereo", seqs, tmp_path)
+    with pytest.raises(ValueError, match="IndoorConfig"):
+        run_batch("indoor", seqs, tmp_path, CFG)

@@ -42,7 +42,7 @@ from ..io.atomic import atomic_directory
 from ..io.tum_rgbd import read_tum_rgbd
 from ..scenegraph.model import SceneGraph
 from ..scenegraph.query import query_graph
-from .scenegraph_indoor import SceneGraphConfig, _read_depth, run_scenegraph
+from .scenegraph_indoor import SceneGraphConfig, SceneGraphRun, _read_depth, run_scenegraph
 
 __all__ = ["IndoorConfig", "IndoorResult", "run_indoor", "example_queries", "room_summaries"]
 
@@ -68,6 +68,7 @@ class IndoorResult:
     queries: list[dict]
     summary: dict
     out_dir: Path | None
+    run: SceneGraphRun | None = None  #: the scene-graph run behind ``graph`` (poses, stamps, pose source)
 
 
 def _progress(it, total: int, desc: str, enabled: bool):
@@ -240,4 +241,4 @@ def run_indoor(sequence: str | os.PathLike, out_dir: str | os.PathLike | None, c
             _dump(tmp / "queries.json", answers)
             _dump(tmp / "summary.json", summary)
             cfg.dump(tmp / "indoor_config.yaml")
-    return IndoorResult(graph, octo, rooms, answers, summary, out)
+    return IndoorResult(graph, octo, rooms, answers, summary, out, res)
