@@ -17,14 +17,13 @@ import argparse
 import json
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
 
 import holoscene  # noqa: E402
 from holoscene.pipelines.adas import STAGES, AdasConfig, run_adas  # noqa: E402
-from holoscene.pipelines.batch import run_batch_adas  # noqa: E402
+from batch_runs import compare_batch  # noqa: E402  (benchmarks/batch_runs.py)
 from holoscene.sim.street import StreetConfig, generate_street  # noqa: E402
 
 
@@ -60,29 +59,8 @@ def main() -> int:
         d = tmp / f"b{seed}"
         generate_street(d, StreetConfig(frames=args.batch_frames, seed=seed), progress=False)
         seqs.append(d)
-    import cv2
-
-    holoscene.set_num_threads(1)  # the Dask workers are single-threaded processes: the serial loop is too
-    cv2.setNumThreads(1)
-    cfg = AdasConfig()
-    rows = []
-    t0 = time.perf_counter()
-    ref = run_batch_adas(seqs, tmp / "serial", cfg, serial=True, progress=False)
-    rows.append(("serial loop (no Dask)", ref.wall_s, time.perf_counter() - t0, ref, tmp / "serial"))
-    for n in (1, 2):
-        t0 = time.perf_counter()
-        r = run_batch_adas(seqs, tmp / f"dask{n}", cfg, workers=n, progress=False)
-        rows.append((f"LocalCluster, {n} worker(s)", r.wall_s, time.perf_counter() - t0, r, tmp / f"dask{n}"))
     print(f"### Batch: 4 sequences x {args.batch_frames} frames (640x360), single-threaded workers\n")
-    print("| run | tasks wall [s] | incl. cluster start [s] | pipelines' CPU [s] | identical to serial |\n"
-          "|---|---:|---:|---:|---|")
-    for name, wall, total, r, out in rows:
-        cpu_s = sum(float(x["cpu_ms_per_frame"]) * int(x["frames"]) for x in r.rows if x["status"] == "ok") / 1000.0
-        same = all(_frames_equal(out / p.name, tmp / "serial" / p.name) for p in seqs)
-        print(f"| {name} | {wall:.2f} | {total:.2f} | {cpu_s:.2f} | {'yes' if same else 'NO'} |")
-    w_serial, w1, w2 = rows[0][1], rows[1][1], rows[2][1]
-    print(f"\nSpeed-up 1 -> 2 workers: {w1 / w2:.2f}x; overhead of Dask (1 worker) against the serial loop: "
-          f"{100 * (w1 / w_serial - 1):+.1f} %; 2 workers against the serial loop: {w_serial / w2:.2f}x")
+    compare_batch("adas", seqs, AdasConfig(), tmp, _frames_equal)
     return 0
 
 
