@@ -1,9 +1,11 @@
-"""Live view (``--rerun FILE.rrd``) of both pipelines: the recording is read back with the Rerun SDK's own RRD
-reader and compared with what the pipeline wrote to its output folder (detections, tracks, grids, graph.json,
-poses, OctoMap), frame by frame on the ``frame`` and ``time`` timelines."""
+"""Live view (``--rerun FILE.rrd``) of both pipelines: the recording passes the Rerun CLI's ``rrd verify`` (the
+viewer can load it), and read back with the Rerun SDK's own RRD reader it equals what the pipeline wrote to its
+output folder (detections, tracks, grids, graph.json, poses, OctoMap), frame by frame on the ``frame`` and
+``time`` timelines."""
 from __future__ import annotations
 
 import json
+import subprocess
 import sys
 
 import numpy as np
@@ -42,6 +44,13 @@ def _entities(path) -> dict[str, list[dict]]:
     return out
 
 
+def _viewer_loads(path) -> None:
+    """The Rerun CLI's own check that the viewer can load and interpret the file (`rerun rrd verify`)."""
+    p = subprocess.run([sys.executable, "-m", "rerun", "rrd", "verify", str(path)], capture_output=True, text=True,
+                       timeout=120)
+    assert p.returncode == 0 and "1 file verified without error" in p.stdout + p.stderr, p.stdout + p.stderr
+
+
 @pytest.fixture(scope="module")
 def street(tmp_path_factory):
     root = tmp_path_factory.mktemp("rr_street")
@@ -50,6 +59,7 @@ def street(tmp_path_factory):
         {"camera.width": 320, "camera.height": 180}), progress=False)
     rc = main(["adas", str(seq), "--out", str(root / "out"), "--rerun", str(root / "adas.rrd"), "--no-progress"])
     assert rc == 0
+    _viewer_loads(root / "adas.rrd")
     return seq, root / "out", _entities(root / "adas.rrd")
 
 
@@ -60,6 +70,7 @@ def indoor(tmp_path_factory):
     generate_indoor(seq, ["office"], INDOOR_FRAMES, seed=23, progress=False)
     rc = main(["indoor", str(seq), "--out", str(root / "out"), "--rerun", str(root / "indoor.rrd"), "--no-progress"])
     assert rc == 0
+    _viewer_loads(root / "indoor.rrd")
     return seq, root / "out", _entities(root / "indoor.rrd")
 
 
