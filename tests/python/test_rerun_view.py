@@ -49,6 +49,7 @@ def _viewer_loads(path) -> None:
     p = subprocess.run([sys.executable, "-m", "rerun", "rrd", "verify", str(path)], capture_output=True, text=True,
                        timeout=120)
     assert p.returncode == 0 and "1 file verified without error" in p.stdout + p.stderr, p.stdout + p.stderr
+    assert len(RrdReader(path).blueprints()) == 1  # the pipeline's viewer layout travels with the recording
 
 
 @pytest.fixture(scope="module")
@@ -158,6 +159,11 @@ def test_missing_rerun_sdk_exits_2(street, tmp_path, monkeypatch, capsys):
     assert rc == 2
     assert "pip install 'holoscene[rerun]'" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_bad_layout(tmp_path):
+    with pytest.raises(ValueError, match="layout"):
+        RerunLog(tmp_path / "x.rrd", layout="stereo")
 
 
 def test_bad_rerun_path(street, tmp_path, capsys):

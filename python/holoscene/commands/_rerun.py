@@ -11,7 +11,7 @@ def add_rerun_flag(parser, what: str) -> None:
                              "pip install 'holoscene[rerun]'")
 
 
-def with_rerun(args, application_id: str, body) -> int:
+def with_rerun(args, pipeline: str, body) -> int:
     """``body(observer)`` with a :class:`~holoscene.viz.rerun_log.RerunLog` on ``args.rerun`` (None without the
     flag); the recording is closed (flushed) however ``body`` ends. Without rerun-sdk: the install hint, exit 2."""
     if args.rerun is None:
@@ -19,7 +19,7 @@ def with_rerun(args, application_id: str, body) -> int:
     from ..viz.rerun_log import RerunLog
 
     try:
-        view = RerunLog(args.rerun, application_id)
+        view = RerunLog(args.rerun, f"holoscene {pipeline}", layout=pipeline)
     except ImportError as exc:
         print(f"holoscene {args.command}: error: {exc}", file=sys.stderr)
         return 2

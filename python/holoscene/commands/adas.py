@@ -39,7 +39,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    return with_rerun(args, "holoscene adas", lambda view: _run(args, view))
+    return with_rerun(args, "adas", lambda view: _run(args, view))
 
 
 def _run(args, view) -> int:

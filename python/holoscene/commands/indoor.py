@@ -40,7 +40,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    return with_rerun(args, "holoscene indoor", lambda view: _run(args, view))
+    return with_rerun(args, "indoor", lambda view: _run(args, view))
 
 
 def _run(args, view) -> int:

@@ -43,6 +43,32 @@ def import_rerun():
     return rerun
 
 
+def _adas_layout():
+    """Left image + detections and disparity on the left, fused grid and the 3D world (vehicle, tracks) on the
+    right (without it the viewer stacks the three images into one view)."""
+    import rerun.blueprint as rrb
+
+    return rrb.Blueprint(rrb.Horizontal(
+        rrb.Vertical(rrb.Spatial2DView(origin="camera/image", name="left image + detections"),
+                     rrb.Spatial2DView(origin="camera/disparity", name="disparity")),
+        rrb.Vertical(rrb.Spatial2DView(origin="grid/fused", name="fused grid"),
+                     rrb.Spatial3DView(origin="world", name="vehicle + tracks"))))
+
+
+def _indoor_layout():
+    """The 3D world (camera, depth, boxes, graph, OctoMap) beside the camera image and the graph view."""
+    import rerun.blueprint as rrb
+
+    return rrb.Blueprint(rrb.Horizontal(
+        rrb.Spatial3DView(origin="world", name="scene"),
+        rrb.Vertical(rrb.Spatial2DView(origin="world/camera/image", name="camera + detections",
+                                       contents=["$origin/**", "- $origin/depth"]),  # depth: in the 3D view
+                     rrb.GraphView(origin="graph", name="scene graph")), column_shares=[3, 2]))
+
+
+_LAYOUTS = {"adas": _adas_layout, "indoor": _indoor_layout}
+
+
 def _colors(categories) -> list[tuple[int, int, int]]:
     from .detections import category_color
 
@@ -50,17 +76,20 @@ def _colors(categories) -> list[tuple[int, int, int]]:
 
 
 class RerunLog:
-    """One recording written to ``path`` (module docstring); use as a context manager or call :meth:`close`."""
+    """One recording written to ``path`` (module docstring); use as a context manager or call :meth:`close`.
+    ``layout`` (``adas`` or ``indoor``) stores the viewer layout of that pipeline with the recording."""
 
-    def __init__(self, path: str | os.PathLike, application_id: str = "holoscene") -> None:
+    def __init__(self, path: str | os.PathLike, application_id: str = "holoscene", layout: str | None = None) -> None:
         self.rr = import_rerun()
+        if layout not in (None, *_LAYOUTS):
+            raise ValueError(f"layout: expected one of {list(_LAYOUTS)} or None, got {layout!r}")
         self.path = Path(path)
         if self.path.suffix != ".rrd":
             raise ValueError(f"--rerun: expected a FILE.rrd path, got {str(self.path)!r}")
         if not self.path.parent.is_dir():
             raise OSError(f"--rerun: folder {str(self.path.parent)!r} of {str(self.path)!r} does not exist")
         self.rec = self.rr.RecordingStream(application_id)
-        self.rec.save(str(self.path))
+        self.rec.save(str(self.path), default_blueprint=_LAYOUTS[layout]() if layout else None)
         self.rec.log("world", self.rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         self._pinhole = False
 
@@ -142,7 +171,8 @@ class RerunLog:
         self.rec.log("world/graph/relations", rr.LineStrips3D([[pos[r.source], pos[r.target]] for r in rels],
                                                               labels=[r.specific or r.type for r in rels]))
         if occupied is not None:
-            self.rec.log("world/octomap", rr.Points3D(np.asarray(occupied, dtype=float).reshape(-1, 3), radii=0.02))
+            self.rec.log("world/octomap", rr.Points3D(np.asarray(occupied, dtype=float).reshape(-1, 3), radii=0.01,
+                                                      colors=[(150, 150, 150)]))  # grey, thin: the boxes stay visible
         edges = [(r.source, r.target) for r in rels] + [(o.id, o.room) for o in objs if o.room in pos]
         self.rec.log("graph", rr.GraphNodes(ids, labels=[f"{i} {names[i]}" for i in ids]),
                      rr.GraphEdges(edges, graph_type="directed"))
