@@ -60,8 +60,9 @@ def _row(seq: str, out: Path, summary: dict | None, metrics: dict, cpu_s: float,
         row.update(frames=n, ms_per_frame=round(1000.0 * summary["total_s"] / n, 3),
                    cpu_ms_per_frame=round(1000.0 * cpu_s / n, 3), ms_scenegraph=by_stage["scenegraph"],
                    ms_octomap=by_stage["octomap"], objects=summary[f"{summary['variant']}_objects"],
-                   rooms=summary["rooms"], relations=summary[f"{summary['variant']}_relations"], occupied_voxels=summary["octomap"]["occupied_voxels"],
-                   queries_found=summary["queries_found"], **metrics)
+                   rooms=summary["rooms"], relations=summary[f"{summary['variant']}_relations"],
+                   occupied_voxels=summary["octomap"]["occupied_voxels"], queries_found=summary["queries_found"],
+                   **metrics)
     return row
 
 
