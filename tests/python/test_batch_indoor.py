@@ -13,9 +13,9 @@ import pytest
 pytest.importorskip("distributed")
 
 from holoscene.cli import main  # noqa: E402
-from holoscene.pipelines.batch import run_batch_indoor  # noqa: E402
+from holoscene.pipelines.batch import run_batch_indoor, run_one  # noqa: E402
 from holoscene.pipelines.batch_indoor import INDOOR_COLUMNS  # noqa: E402
-from holoscene.pipelines.eval_scenegraph import observed_objects, restrict_graph  # noqa: E402
+from holoscene.pipelines.eval_scenegraph import observed_objects, restrict_graph, run_eval_scenegraph  # noqa: E402
 from holoscene.pipelines.indoor import IndoorConfig  # noqa: E402
 from holoscene.scenegraph.evaluate import evaluate_graph  # noqa: E402
 from holoscene.scenegraph.model import SceneGraph  # noqa: E402
@@ -120,3 +120,15 @@ def test_all_ok_exit_zero_and_bad_arguments(seqs, tmp_path):
     assert main(["batch", "indoor", str(seqs[0]), "--out", str(tmp_path / "o"), "--workers", "0"]) == 2
     with pytest.raises(ValueError, match="seq_dirs"):
         run_batch_indoor([], tmp_path, CFG)
+
+
+def test_odometry_poses_scored_like_eval_scenegraph(seqs, tmp_path):
+    """With RGB-D odometry poses the graph is aligned to the GT trajectory before scoring, as in
+    `holoscene eval scenegraph --no-gt-poses` (its `full` variant is this pipeline's graph)."""
+    cfg = CFG.updated({"scenegraph.poses": "rgbd"})
+    row = run_one(str(seqs[0]), str(tmp_path / "o"), cfg)
+    assert row["status"] == "ok", row["error"]
+    m = run_eval_scenegraph(seqs[0], config=cfg.scenegraph, gt_poses=False, progress=False)
+    assert m["pose_source"] == "rgbd_odometry"
+    assert (row["object_f1"], row["relation_f1"]) == (m["full"]["object"]["f1"], m["full"]["relation"]["f1"])
+    assert row["object_f1_observed"] == m["observed"]["full"]["object"]["f1"]
