@@ -15,6 +15,7 @@ PIP_PACKAGES=(
   scipy motmetrics filterpy rich
   dask distributed  # holoscene batch (extra "batch": dask[distributed])
   matplotlib  # holoscene demo's report figures (networkx, above, lays out its scene graph)
+  rerun-sdk  # --rerun live view (extra "rerun")
 )
 
 SUDO=""

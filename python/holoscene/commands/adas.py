@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from ._options import ConfigOptions
 from ._rgbd_bag import STREET_TOPICS, add_topic_flags, topics
+from ._rerun import add_rerun_flag, with_rerun
 
 
 def register(sub) -> None:
@@ -41,6 +42,7 @@ def register(sub) -> None:
              "or auto (labels when the sequence has them)")
     opts.add("--region-model", "region_model", "region classifier (.npz; learned regions)",
              default_text="the shipped model", metavar="MODEL.npz")
+    add_rerun_flag(p, "the left image, detections, disparity, fused grid, vehicle pose and tracks")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_topic_flags(p, STREET_TOPICS)
     p.add_argument("--max-dt", type=float, default=0.0, help="bag: left/right stamp tolerance in s (default: 0)")
@@ -48,6 +50,10 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    return with_rerun(args, "adas", lambda view: _run(args, view))
+
+
+def _run(args, view) -> int:
     from ..pipelines.adas import run_adas
 
     from ..io.rosbag import is_bag
@@ -59,7 +65,8 @@ def run(args) -> int:
         raise ValueError(f"seq_dir: {args.seq_dir!r} is a folder: the bag options "
                          f"({', '.join(sorted(given) or ['max_dt'])}) apply to bags only")
     s = run_adas(args.seq_dir, args.out, cfg, progress=not args.no_progress,
-                 topics={**topics(args, STREET_TOPICS), "max_dt": args.max_dt} if bag else None)
+                 topics={**topics(args, STREET_TOPICS), "max_dt": args.max_dt} if bag else None,
+                 observer=view)
     print(f"adas: {s['frames']} frames, {s['detections']} detections ({s['suppressed']} suppressed in free space), "
           f"{s['ms_per_frame']:.1f} ms per frame -> {args.out}/summary.json")
     top = sorted(s["timing"].items(), key=lambda kv: -kv[1]["ms_per_frame"])[:4]

@@ -49,7 +49,7 @@ from ..scenegraph.model import SceneGraph
 from ..scenegraph.query import query_graph
 from .indoor_context import context_stage
 from .indoor_detector import IndoorDetectorConfig, detector_stage
-from .scenegraph_indoor import SceneGraphConfig, _read_depth, run_scenegraph
+from .scenegraph_indoor import SceneGraphConfig, SceneGraphRun, _read_depth, run_scenegraph
 
 __all__ = ["IndoorConfig", "IndoorResult", "run_indoor", "example_queries", "room_summaries"]
 
@@ -81,6 +81,7 @@ class IndoorResult:
     queries: list[dict]
     summary: dict
     out_dir: Path | None
+    run: SceneGraphRun | None = None  #: the scene-graph run behind ``graph`` (poses, stamps, pose source)
 
 
 def _progress(it, total: int, desc: str, enabled: bool):
@@ -193,9 +194,10 @@ def _dump(path: Path, obj) -> None:
 
 def run_indoor(sequence: str | os.PathLike, out_dir: str | os.PathLike | None, config: IndoorConfig | None = None,
                *, queries: list[str] | None = None, detections_dir: str | os.PathLike | None = None,
-               priors_path: str | None = None, progress: bool = True) -> IndoorResult:
+               priors_path: str | None = None, progress: bool = True, observer=None) -> IndoorResult:
     """Run the indoor pipeline on the TUM RGB-D folder ``sequence`` (layout of outputs in the module docstring;
-    ``out_dir`` None writes nothing)."""
+    ``out_dir`` None writes nothing). ``observer`` (e.g. :class:`holoscene.viz.rerun_log.RerunLog`) gets every
+    frame (``observer.indoor_frame``) and the final graph, rooms and OctoMap (``observer.scene_graph``)."""
     if config is not None and not isinstance(config, IndoorConfig):
         raise ValueError(f"config must be an IndoorConfig, got {type(config).__name__}")
     cfg = (config or IndoorConfig()).validate()
@@ -229,7 +231,7 @@ def run_indoor(sequence: str | os.PathLike, out_dir: str | os.PathLike | None, c
                                                             cfg.context_raise)
         t0 = time.perf_counter()
         res = run_scenegraph(seq_dir, cfg.scenegraph, detections_dir=det_dir, priors_path=priors_path,
-                             progress=progress)
+                             progress=progress, on_frame=observer.indoor_frame if observer is not None else None)
         timing["scenegraph"] = time.perf_counter() - t0
     (variant, graph), = res.graphs.items()
     t0 = time.perf_counter()
@@ -242,6 +244,8 @@ def run_indoor(sequence: str | os.PathLike, out_dir: str | os.PathLike | None, c
     texts = list(queries) if queries else example_queries(graph)
     answers = [_answer(graph, q) for q in texts]
     timing["queries"] = time.perf_counter() - t0
+    if observer is not None:
+        observer.scene_graph(graph, rooms, octo.occupied_centers())
     total = sum(timing.values())
     summary = {"sequence": str(seq_dir), "variant": variant, **res.summary(), "apriltag_detections": n_tags,
                "detector": onnx, "context": ctx,
@@ -261,4 +265,4 @@ def run_indoor(sequence: str | os.PathLike, out_dir: str | os.PathLike | None, c
             _dump(tmp / "queries.json", answers)
             _dump(tmp / "summary.json", summary)
             cfg.dump(tmp / "indoor_config.yaml")
-    return IndoorResult(graph, octo, rooms, answers, summary, out)
+    return IndoorResult(graph, octo, rooms, answers, summary, out, res)
