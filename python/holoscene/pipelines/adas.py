@@ -392,7 +392,7 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
         save_image(fdir / f"{name}_overlay.png", draw_detections(left, shown))
         lap("output")
         if observer is not None:
-            observer.adas_frame(k, float(stamps[k]), left, disp, _grid_image(p_fused, obs_fused), records,
+            observer.adas_frame(k, float(frame.timestamp), left, disp, _grid_image(p_fused, obs_fused), records,
                                 ft.tracks if tracker is not None else None, T_base)
         per_frame.append({"frame": name, "detections": len(raw), "suppressed": int(sum(r["suppressed"] for r in records)),
                           "ground": ground is not None, "pedestrian_hypotheses": int(len(hyp_ped)),
