@@ -254,3 +254,34 @@ def test_fuse_support_is_neutral_at_one_half_and_monotone():
     assert fuse_support(0.7, 0.17) < 0.7 < fuse_support(0.7, 0.9)
     assert fuse_support(0.7, 0.9, weight=0.0) == pytest.approx(0.7)
     assert 0.0 < fuse_support(0.0, 0.0) < fuse_support(1.0, 1.0) < 1.0
+
+
+def test_lift_drops_the_ground_cue_of_a_bottom_hidden_by_a_nearer_object():
+    """A far car whose lower part is hidden by a nearer one: its box bottom is the occluder's top edge, whose ray
+    meets the road well short of the car; the disparity below the box (the occluder, far nearer than the road
+    there) says so, and the depth comes from the box's pixels behind the occluder."""
+    cam = street_camera()
+    T = np.eye(4)
+    W, H = cam.image_size
+    fb = cam.focal * cam.baseline
+    far_foot, near_foot = np.array([45.0, 0.0]), np.array([12.0, 0.0])
+    fx0, fy0, fx1, fy1 = (int(round(v)) for v in box_of(cam, T, far_foot))
+    nx0, ny0, nx1, ny1 = (int(round(v)) for v in box_of(cam, T, near_foot))
+    disp = np.full((H, W), np.nan, np.float32)
+    disp[fy0:fy1, fx0:fx1] = fb / (far_foot[0] - cam.T_base_cam[0, 3])
+    road = disp.copy()
+    cut = fy0 + (fy1 - fy0) // 2                                 # the near car's roof hides the far one's lower half
+    disp[cut:ny1, nx0:nx1] = fb / (near_foot[0] - cam.T_base_cam[0, 3])
+    visible = Detection("car", 0.9, (float(fx0), float(fy0), float(fx1), float(cut)))
+    depth = far_foot[0] - cam.T_base_cam[0, 3]
+    out = lift_detections([visible], cam, T, disp)
+    assert out.source[0] == "disparity" and out.depth[0] == pytest.approx(depth, rel=0.03)
+    naive = lift_detections([visible], cam, T, disp, LiftConfig(occlusion_strip=0.0))
+    assert naive.source[0] == "fused"                            # without the check the false contact is used
+    # the far car alone on the road keeps its ground cue (the strip below it is road)
+    rows = np.arange(H, dtype=np.float64)[:, None]
+    ground = fb * (rows - cam.K[1, 2]) / (cam.focal * cam.T_base_cam[2, 3])  # level camera: d = b (v - cy) / h
+    below = np.isnan(road) & (ground > 0)
+    road[below] = np.broadcast_to(ground, road.shape)[below]
+    whole = Detection("car", 0.9, (float(fx0), float(fy0), float(fx1), float(fy1)))
+    assert lift_detections([whole], cam, T, road).source[0] == "fused"

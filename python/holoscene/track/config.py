@@ -43,6 +43,10 @@ class LiftConfig(Config):
     min_disparity: float = option(1.0, gt=0, doc="disparities below this (px) are too far to use")
     use_ground: bool = option(True, doc="also use the box bottom on the ground plane")
     edge_margin: float = option(2.0, ge=0, doc="a box bottom this close to the image's lower edge touches no ground")
+    occlusion_strip: float = option(0.15, ge=0, le=1,
+                                    doc="rows just below the box (share of its height, at least 2; 0: no check) "
+                                        "whose disparity, clearly above the road's there, marks its bottom as "
+                                        "hidden by something in front (the ground cue is then not used)")
     agreement_sigma: float = option(3.0, gt=0, doc="depths that differ by more sigmas than this are not fused")
     max_depth: float = option(80.0, gt=0, doc="detections farther than this (m) are not tracked")
     centre_offset: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_CENTRE_OFFSET))

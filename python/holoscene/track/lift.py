@@ -7,7 +7,10 @@ The depth of a box comes from two cues (:class:`~holoscene.track.config.LiftConf
   or, when there are too few of them or no ground cue, a high quantile of them all (the object in front wins
   over the background seen beside it), ``sigma_z = z^2 / (f b) * disparity_std``;
 * ground plane: the ray through the box's bottom centre meets the road (z = 0 in the vehicle frame),
-  ``sigma_z = |dz/dv| * pixel_std``; unusable when the bottom is at the image's lower edge or the ray points up.
+  ``sigma_z = |dz/dv| * pixel_std``; unusable when the bottom is at the image's lower edge, when the ray points
+  up, or when the disparity just below the box is clearly larger than the road's there (something in front
+  hides the bottom, ``occlusion_strip``: the box's bottom is then no contact point, and the object's disparity
+  is the median of the box's pixels behind that occluder).
 
 Agreeing cues are fused by inverse variance; otherwise the disparity one is kept (the bottom of an occluded
 box touches no ground). The point is the bottom centre at that depth, moved by ``T_world_base @ T_base_cam``
@@ -138,6 +141,32 @@ def _box_disparities(disp: np.ndarray, box, cfg: LiftConfig) -> np.ndarray:
     return d[np.isfinite(d) & (d >= cfg.min_disparity)]
 
 
+def _bottom_occluder(disp: np.ndarray, box, u: float, v: float, cam: CameraGeometry, cfg: LiftConfig) -> float:
+    """The disparity of what stands in front of the box's bottom edge, NaN if nothing does: the rows just below
+    it are clearly nearer than the road at those rows would be (a road pixel there has the ground plane's
+    disparity; an upright occluder, nearer than that road point, a larger one). Then the bottom is an occlusion
+    boundary, not the object's contact with the road (a far truck seen over the car in front of the vehicle)."""
+    H, W = disp.shape
+    x0, _, x1, y1 = box
+    rows = max(2, int(round(cfg.occlusion_strip * (box[3] - box[1]))))
+    w = x1 - x0
+    c0, c1 = int(max(math.floor(x0 + 0.25 * w), 0)), int(min(math.ceil(x1 - 0.25 * w), W))
+    r0, r1 = int(math.ceil(y1)), min(int(math.ceil(y1)) + rows, H)
+    if c1 <= c0 or r1 <= r0:
+        return math.nan
+    d = disp[r0:r1, c0:c1]
+    d = d[np.isfinite(d) & (d >= cfg.min_disparity)]
+    z_road, _ = _ground_depth(u, v + 0.5 * (r1 - r0), cam, cfg)
+    z_next, _ = _ground_depth(u, v + 0.5 * (r1 - r0) + cfg.pixel_std, cam, cfg)
+    if d.size < cfg.min_disparity_pixels or not (math.isfinite(z_road) and math.isfinite(z_next)):
+        return math.nan
+    fb = cam.focal * cam.baseline
+    d_road = fb / z_road
+    tol = cfg.agreement_sigma * math.hypot(cfg.disparity_std, fb / z_next - d_road)   # disparity and row noise
+    d_below = float(np.median(d))
+    return d_below if d_below > d_road + tol else math.nan
+
+
 def _ground_depth(u: float, v: float, cam: CameraGeometry, cfg: LiftConfig) -> tuple[float, float]:
     R, t = cam.T_base_cam[:3, :3], cam.T_base_cam[:3, 3]
     g = R[2] @ cam.Kinv                   # base-frame height rate of the ray K^-1 (u, v, 1) per unit depth
@@ -174,11 +203,18 @@ def lift_detections(detections: list[Detection], cam: CameraGeometry, T_world_ba
     for i, det in enumerate(detections):
         x0, y0, x1, y1 = det.box
         u, v = 0.5 * (x0 + x1) - 0.5, y1 - 0.5
-        zd = sd = zg = sg = math.nan
+        zd = sd = zg = sg = d_occ = math.nan
         if cfg.use_ground and y1 < H - cfg.edge_margin:
             zg, sg = _ground_depth(u, v, cam, cfg)
+            if disparity is not None and cfg.occlusion_strip > 0 and math.isfinite(zg):
+                d_occ = _bottom_occluder(disparity, det.box, u, v, cam, cfg)
+                if math.isfinite(d_occ):
+                    zg = sg = math.nan
         if disparity is not None:
             d = _box_disparities(disparity, det.box, cfg)
+            behind = d[d < d_occ - cfg.agreement_sigma * cfg.disparity_std]
+            if behind.size >= cfg.min_disparity_pixels:
+                zd = fb / float(np.median(behind))   # an occluded object lies behind its occluder
             if d.size >= cfg.min_disparity_pixels:
                 if math.isfinite(zg):
                     # the object's own pixels are those near the disparity its contact point predicts; a nearer
@@ -189,9 +225,9 @@ def lift_detections(detections: list[Detection], cam: CameraGeometry, T_world_ba
                     if near.size >= cfg.min_disparity_pixels:
                         d = near
                         zd = fb / float(np.median(d))
-                if not math.isfinite(zd):
-                    zd = fb / float(np.quantile(d, cfg.disparity_quantile))
-                sd = zd * zd / fb * cfg.disparity_std
+            if d.size >= cfg.min_disparity_pixels and not math.isfinite(zd):
+                zd = fb / float(np.quantile(d, cfg.disparity_quantile))
+            sd = zd * zd / fb * cfg.disparity_std
         if math.isfinite(zd) and math.isfinite(zg) and abs(zd - zg) <= cfg.agreement_sigma * math.hypot(sd, sg):
             wd, wg = 1.0 / sd ** 2, 1.0 / sg ** 2
             z, sz, src[i] = (wd * zd + wg * zg) / (wd + wg), math.sqrt(1.0 / (wd + wg)), "fused"
