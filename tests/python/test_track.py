@@ -285,3 +285,16 @@ def test_lift_drops_the_ground_cue_of_a_bottom_hidden_by_a_nearer_object():
     road[below] = np.broadcast_to(ground, road.shape)[below]
     whole = Detection("car", 0.9, (float(fx0), float(fy0), float(fx1), float(fy1)))
     assert lift_detections([whole], cam, T, road).source[0] == "fused"
+
+
+def test_one_gross_depth_error_does_not_set_the_velocity():
+    """A static target measured with 0.3 m noise and, once, 6 m off along one axis (an occluded box's depth):
+    with the Huber-weighted update its velocity stays near zero; the plain update is thrown far off."""
+    rng = np.random.default_rng(3)
+    frames = [frame(rng.normal(0, 0.3, 2) + [20.0, 0.0]) for _ in range(12)]
+    frames[8] = frame(np.array([[26.0, 0.0]]))
+    speeds = {}
+    for c2 in (5.99, 0.0):
+        out = run(frames, TrackerConfig(robust_chi2=c2, gate_chi2=1e6))
+        speeds[c2] = float(np.linalg.norm(out[8].tracks[0].velocity))
+    assert speeds[5.99] < 0.5 * speeds[0.0]

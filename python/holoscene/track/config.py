@@ -59,6 +59,8 @@ class TrackerConfig(Config):
     assignment, birth after ``birth_hits`` of ``birth_window`` frames, death after ``max_misses`` misses."""
 
     gate_chi2: float = option(13.8, gt=0, doc="Mahalanobis gate (chi^2, 2 dof; 13.8 = 99.9 %)")
+    robust_chi2: float = option(5.99, ge=0, doc="innovations beyond this (chi^2, 2 dof) are down-weighted "
+                                              "(Huber: the measurement covariance scaled by d2 / robust_chi2; 5.99 = 95 %; 0: off)")
     birth_hits: int = option(3, ge=1, doc="M: hits a new track needs to be confirmed ...")
     birth_window: int = option(4, ge=1, doc="N: ... within its first N frames")
     max_misses: int = option(6, ge=1, doc="K: a confirmed track is deleted after K frames without a detection")

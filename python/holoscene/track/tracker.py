@@ -272,6 +272,16 @@ class MultiObjectTracker:
         x, P = self.x[ti], self.P[ti]
         S = P[:, 0:2, 0:2] + R
         Sinv = np.linalg.inv(S)
+        c2 = self.config.robust_chi2
+        if c2 > 0:
+            # Huber weight on the innovation: a measurement beyond c2 (chi^2) counts as one with a covariance
+            # scaled by d2 / c2, so one gross depth error (occluded box, stereo outlier) cannot set the velocity
+            yy = z - x[:, 0:2]
+            d2 = np.einsum("ki,kij,kj->k", yy, Sinv, yy)
+            scale = np.maximum(d2 / c2, 1.0)
+            R = R * scale[:, None, None]
+            S = P[:, 0:2, 0:2] + R
+            Sinv = np.linalg.inv(S)
         K = P[:, :, 0:2] @ Sinv                                          # (k, 4, 2)
         y = z - x[:, 0:2]
         self.x[ti] = x + np.einsum("kij,kj->ki", K, y)
