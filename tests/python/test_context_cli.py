@@ -89,6 +89,43 @@ def test_eval_context_metrics(streets, tmp_path, capsys):
     assert m["ms_per_frame"] > 0 and -1 <= m["nbp_vs_exact"] <= 1
     assert (tmp_path / "metrics.config.yaml").exists()
     assert "mean AP gain" in capsys.readouterr().out
+    # the temporal-context ablation: raw, context, track alone, context + track, per class
+    tc = m["temporal_context"]
+    assert set(tc["ap"]) == {"raw", "context", "track", "context_track"}
+    assert tc["ap"]["raw"] == m["ap_raw"] and tc["ap"]["context"] == m["ap_context"]
+    assert all(set(row) == set(m["ap_raw"]) for row in tc["ap"].values())
+    assert tc["tracked_detections"] > 0 and tc["offline"] is False
+    for c in set(m["ap_raw"]) - {"vehicle", "pedestrian"}:        # untracked classes: support 0.5 is neutral
+        assert tc["ap"]["track"][c] == m["ap_raw"][c] and tc["ap"]["context_track"][c] == m["ap_context"][c]
+    for k, v in tc["mean_ap_gain"].items():
+        gain = 100 * np.mean([tc["ap"][k][c] - m["ap_raw"][c] for c in m["ap_raw"]])
+        assert v == pytest.approx(gain, abs=1e-3)
+
+
+def test_track_support_keeps_a_tracked_vehicle_and_drops_a_one_frame_flicker(streets):
+    """Scripted detections on a street sequence: one vehicle detected (its GT box) in every frame, and in the
+    middle frame a one-frame 'pedestrian' on the road far from any object. After the vehicle's track is
+    confirmed its detection keeps (gains) weight; the flicker loses weight; regions are untouched."""
+    from holoscene.detect.detection import Detection
+    from holoscene.pipelines.eval_context_track import ContextTrackConfig, context_track_support, with_support
+
+    labels = [json.loads(f.read_text()) for f in sorted((streets[6] / "labels").glob("*.json"))]
+    seen = [{o["id"]: o["box_visible"] for o in lab["objects"] if o["class"] in ("car", "van", "truck")
+             and o["box_visible"] and o["box_visible"][3] - o["box_visible"][1] >= 15
+             and o["occluded"] < 0.3} for lab in labels]
+    oid = min(set.intersection(*(set(f) for f in seen)))
+    frames = [[Detection("vehicle", 0.6, tuple(float(v) for v in f[oid])), Detection("sky", 0.6, (0.0, 0.0, 320.0, 20.0))]
+              for f in seen]
+    frames[1].append(Detection("pedestrian", 0.6, (30.0, 150.0, 36.0, 170.0)))     # on the road, lower left
+    cfg = ContextTrackConfig(depth="disp_gt", ego="gt")
+    sup = context_track_support(streets[6], frames, cfg)
+    assert sup[-1][0] > 0.5 and sup[1][2] < 0.5 and all(s[1] == 0.5 for s in sup)
+    fused = with_support(frames, sup)
+    assert fused[-1][0].score > frames[-1][0].score                 # the tracked vehicle keeps its weight
+    assert fused[1][2].score < 0.5 * frames[1][2].score             # the flicker loses it
+    assert fused[0][1].score == frames[0][1].score                  # the sky is no track's business
+    with pytest.raises(OSError):
+        context_track_support(streets[6] / "labels", frames, cfg)   # not a street sequence
 
 
 def test_eval_context_on_given_detections(streets, tmp_path):

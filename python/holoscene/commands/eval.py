@@ -43,6 +43,9 @@ def _register_context(what) -> None:
     opts.add("--detector-seed", "detector.seed", "seed of the simulated detector")
     opts.add("--detections", "detections", "per-frame detection JSON files to rescore instead (DIR/NNNNNN.json)",
              metavar="DIR", default_text="the simulated detector")
+    opts.add("--track-depth", "track.depth", "depth of a box for the temporal-context (track support) rows")
+    opts.add("--track-offline", "track.offline", "track support from each track's whole sequence (default: causal)")
+    opts.add("--no-track", "track.enabled", "leave out the temporal-context rows")
     c.add_argument("--no-progress", action="store_true", help="no progress bar")
     c.set_defaults(func=run_context, options=opts)
 
@@ -61,6 +64,14 @@ def run_context(args) -> int:
     print(f"mean AP gain: alg41 {m['mean_ap_gain']:+.2f} points, chow-liu {cl:+.2f}; "
           f"{m['ms_per_frame']:.2f} ms per frame ({m['detections_per_frame']} detections); "
           f"sampled vs exact score correlation {m['nbp_vs_exact']:.4f}; {m['frames']} frames")
+    tc = m["temporal_context"]
+    if tc:
+        print(f"temporal context ({'offline' if tc['offline'] else 'causal'} track support, "
+              f"{tc['tracked_detections']} detections tracked):")
+        print(f"{'class':<12}" + "".join(f"{k:>15}" for k in tc["ap"]))
+        for c in m["ap_raw"]:
+            print(f"{c:<12}" + "".join(f"{tc['ap'][k][c]:>15.3f}" for k in tc["ap"]))
+        print("mean AP gain: " + ", ".join(f"{k} {v:+.2f}" for k, v in tc["mean_ap_gain"].items()) + " points")
     b = m["oracle_mean_ap_gain"]
     if b:
         print(f"oracle bounds: {b['without_context_false_positives']:+.2f} points without the context-inconsistent "

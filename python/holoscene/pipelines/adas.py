@@ -254,7 +254,7 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
     from ..track.project import BoxPredictor
     from ..track.support import fuse_support
     from ..viz import draw_detections, save_image
-    from .track_street import _coasting_boxes
+    from ..track.project import coasting_boxes
 
     if config is not None and not isinstance(config, AdasConfig):
         raise ValueError(f"config must be an AdasConfig, got {type(config).__name__}")
@@ -384,7 +384,7 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
             lifted = lift_detections(raw, cam_geo, T_wb, disp, cfg.lift)
             lap("lift")
             ft = tracker.update(lifted, float(stamps[k]), BoxPredictor(cam_geo, T_wb))
-            ft.tracks = _coasting_boxes(ft.tracks, cam_geo, T_wb)
+            ft.tracks = coasting_boxes(ft.tracks, cam_geo, T_wb)
             support = track_support([ft], cfg.tracker.birth_hits, offline=False)[0]
             for j, (u, rec) in enumerate(zip(ft.assignment.tolist(), records)):
                 rec["track_id"] = ft.uid_to_id.get(u) if u >= 0 else None

@@ -40,6 +40,7 @@ from ..detect.detection import Detection, read_detections
 from ..detect.evaluate import GroundTruthBox, evaluate_detections
 from ..io.atomic import atomic_write_bytes
 from ..sim.detector import DetectorConfig, GTBox, SimulatedDetector, gt_boxes_from_labels
+from .eval_context_track import ContextTrackConfig, context_track_support, with_support
 
 __all__ = ["EvalContextConfig", "run_eval_context", "simulated_frames", "IGNORE_SIDE_PX"]
 
@@ -59,6 +60,7 @@ class EvalContextConfig(Config):
     exact_frames: int = option(10, ge=0, doc="test frames also run with exact products (nbp_vs_exact)")
     detections: str | None = option(None, doc="directory of per-frame detection JSON (NNNNNN.json, e.g. from the "
                                               "real detectors) to rescore instead of the simulated detector's")
+    track: ContextTrackConfig = field(default_factory=ContextTrackConfig)
 
 
 def _frame_gt(labels: dict) -> list[GTBox]:
@@ -175,6 +177,15 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
                            ("without_any_false_positive_or_duplicate", {"fp_context", "fp", "duplicate"})):
             kept = [[d for d, q in zip(f[0], f[3]) if q not in drop] for f in frames]
             bounds[name] = _gain(ap_raw, _aps(kept, gts, classes, cfg.iou))
+    temporal = None
+    if cfg.track.enabled:
+        sup = context_track_support(test_dir, raw, cfg.track)
+        rows = {"raw": ap_raw, "context": trees["alg41"]["ap_context"],
+                "track": _aps(with_support(raw, sup, cfg.track.weight), gts, classes, cfg.iou),
+                "context_track": _aps(with_support(rescored["alg41"], sup, cfg.track.weight), gts, classes, cfg.iou)}
+        temporal = {"ap": rows, "mean_ap_gain": {k: _gain(ap_raw, v) for k, v in rows.items() if k != "raw"},
+                    "offline": cfg.track.offline,
+                    "tracked_detections": int(sum(int((s != 0.5).sum()) for s in sup))}
     metrics = {
         "ap_raw": ap_raw, "ap_context": trees["alg41"]["ap_context"], "mean_ap_gain": trees["alg41"]["mean_ap_gain"],
         "tree": trees, "ms_per_frame": round(1000.0 * float(np.mean(times)), 3) if times else 0.0,
@@ -182,7 +193,7 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
         "nbp_vs_exact_detail": {"frames": min(cfg.exact_frames, len(frames)), "detections": len(a),
                                 "score_correlation": round(corr, 6),
                                 "mean_abs_score_difference": round(float(np.mean(np.abs(a_ - b_))), 6) if a else 0.0},
-        "oracle_mean_ap_gain": bounds, "frames": len(frames), "detections": int(sum(len(d) for d in raw)),
+        "oracle_mean_ap_gain": bounds, "temporal_context": temporal, "frames": len(frames), "detections": int(sum(len(d) for d in raw)),
         "detections_per_frame": round(float(np.mean([len(d) for d in raw])), 2),
         "unknown_categories": sorted(unknown), "train": str(train_dir), "test": str(test_dir),
         "config": cfg.to_dict()}

@@ -38,7 +38,7 @@ from ..track.lift import CameraGeometry
 from ..track.support import track_support
 from ..track.datmo import DatmoConfig, DatmoFrame, MovingCells
 from ..track.overlay import draw_tracks
-from ..track.project import BoxPredictor, predicted_box
+from ..track.project import BoxPredictor, coasting_boxes
 
 __all__ = ["TrackStreetConfig", "StreetSequence", "TrackRun", "run_track_street", "STREET_CLASSES"]
 
@@ -185,19 +185,6 @@ class TrackRun:
     cpu_ms_tracker: list[float] = field(default_factory=list)   # ms_tracker as CPU time of this process
 
 
-def _coasting_boxes(tracks: list, cam: CameraGeometry, T_world_base: np.ndarray) -> list:
-    """Tracks missed in this frame get the box their prediction projects to (dropped when it leaves the image)."""
-    out = []
-    for t in tracks:
-        if t.misses:
-            box = predicted_box(t, cam, T_world_base)
-            if box is None:
-                continue
-            t.box = box
-        out.append(t)
-    return out
-
-
 def run_track_street(seq_dir: str | os.PathLike, out_dir: str | os.PathLike | None = None,
                      config: TrackStreetConfig | None = None, progress: bool = False) -> TrackRun:
     """Track a street sequence (module docstring); writes the outputs when ``out_dir`` is given."""
@@ -234,7 +221,7 @@ def run_track_street(seq_dir: str | os.PathLike, out_dir: str | os.PathLike | No
         ft = tracker.update(lifted, float(seq.timestamps[k]), BoxPredictor(seq.camera, seq.poses[k]))
         ms.append(1000.0 * (time.perf_counter() - t0))
         cpu.append(1000.0 * (time.process_time() - c0))
-        ft.tracks = _coasting_boxes(ft.tracks, seq.camera, seq.poses[k])
+        ft.tracks = coasting_boxes(ft.tracks, seq.camera, seq.poses[k])
         all_dets.append(dets)
         frames.append(ft)
         if cells is not None:

@@ -8,7 +8,7 @@ import numpy as np
 from .lift import CameraGeometry
 from .tracker import Track
 
-__all__ = ["predicted_box", "predicted_boxes", "BoxPredictor"]
+__all__ = ["predicted_box", "predicted_boxes", "coasting_boxes", "BoxPredictor"]
 
 
 def predicted_boxes(position: np.ndarray, anchor: np.ndarray, box: np.ndarray, cam: CameraGeometry,
@@ -46,6 +46,20 @@ def predicted_box(track: Track, cam: CameraGeometry, T_world_base: np.ndarray) -
     b = predicted_boxes(np.array([track.position]), np.array([track.anchor]), np.array([track.box]), cam,
                         T_world_base)[0]
     return None if not np.isfinite(b).all() else tuple(float(v) for v in b)
+
+
+def coasting_boxes(tracks: list[Track], cam: CameraGeometry, T_world_base: np.ndarray) -> list[Track]:
+    """``tracks`` with the ones missed in this frame given the box their prediction projects to (dropped when it
+    leaves the image)."""
+    out = []
+    for t in tracks:
+        if t.misses:
+            box = predicted_box(t, cam, T_world_base)
+            if box is None:
+                continue
+            t.box = box
+        out.append(t)
+    return out
 
 
 class BoxPredictor:
