@@ -56,6 +56,8 @@ def test_eval_track_with_a_perfect_detector_tracks_almost_everything(street, tmp
     assert h["mota"] > 0.7 and h["idf1"] > 0.8 and h["id_switches"] == 0
     assert h["motp"] > 0.95                                       # boxes are the (exact) detections
     assert m["config"]["track"]["ego"] == "gt"
+    v = m["velocity_error"]                                       # the moving / static split adds up
+    assert v["moving"]["count"] + v["static"]["count"] == v["count"]
 
 
 def test_empty_detections_and_time_going_backwards(street, tmp_path, capsys):

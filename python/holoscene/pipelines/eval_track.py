@@ -13,7 +13,8 @@ object, the norm of the difference between its velocity and the object's (centra
 centres), both expressed in the current vehicle frame (so the slow heading drift of wheel odometry, which
 rotates the whole odometry frame, is not counted as an error of the tracker); also split at 30 m from the
 vehicle, as the stereo depth error grows with the square of the range (about 15 % at 60 m for the simulator's
-rig), and so does the bias of the first positions of a far track.
+rig), and so does the bias of the first positions of a far track; and split into moving and static GT objects
+(``moving_speed``), as a parked car's visible surface slides along it while the vehicle passes.
 
 Track support (temporal context): the detection AP (IoU ``iou``, VOC, the same GT with the same ignore
 rules) of the raw detector scores and of the scores fused with each detection's offline track support.
@@ -26,7 +27,8 @@ The metrics JSON::
 
     {"holoscene": {"mota", "motp", "idf1", "hota", "id_switches", ...}, "norfair": {...},
      "norfair_detected": {...} (norfair reporting like holoscene: detected tracks, detection boxes),
-     "velocity_error": {"mean", "median", "p90", "count", "min_age", "within_30m": {...}, "beyond_30m": {...}}, "ms_per_frame": {"holoscene", "holoscene_cpu", "norfair"},
+     "velocity_error": {"mean", "median", "p90", "count", "min_age", "within_30m": {...}, "beyond_30m": {...},
+                        "moving": {...}, "static": {...}}, "ms_per_frame": {"holoscene", "holoscene_cpu", "norfair"},
      "datmo": {"precision", "flagged_cells", "clusters", "clusters_with_track"},
      "track_support": {"vehicle": {"ap_raw", "ap_with_support", "num_gt"}, "pedestrian": {...}},
      "frames", "sequence", "config"}
@@ -62,6 +64,8 @@ class EvalTrackConfig(Config):
     max_occlusion: float = option(0.6, ge=0, le=1, doc="GT boxes more occluded than this are ignored")
     max_truncation: float = option(0.5, ge=0, le=1, doc="GT boxes more truncated than this are ignored")
     velocity_min_age: float = option(1.0, ge=0, doc="velocity error of tracks older than this (s)")
+    moving_speed: float = option(0.5, ge=0, doc="GT objects at least this fast (m/s) count as moving in the "
+                                                "velocity error's moving / static split")
     norfair_distance_threshold: float = option(0.7, gt=0, le=1, doc="norfair: largest 1 - IoU of a match")
     peer: bool = option(True, doc="also run norfair (the peer)")
     norfair_report: Literal["all", "detected"] = option(
@@ -144,7 +148,7 @@ def _velocity_error(run: TrackRun, gt: list[FrameBoxes], cfg: EvalTrackConfig) -
 
     _, T_gt = read_tum(run.sequence.dir / "poses.tum")
     vel = _gt_velocities(run)
-    errs, ranges = [], []
+    errs, ranges, speeds = [], [], []
     for k, (ft, g) in enumerate(zip(run.frames, gt)):
         old = [t for t in ft.tracks if t.age > cfg.velocity_min_age]
         if not old or not len(g.ids):
@@ -160,8 +164,9 @@ def _velocity_error(run: TrackRun, gt: list[FrameBoxes], cfg: EvalTrackConfig) -
             v_est = R_est.T @ np.array(old[c].velocity)
             v_gt = R_gt.T @ vel[k][oid]
             errs.append(float(np.linalg.norm(v_est - v_gt)))
+            speeds.append(float(np.linalg.norm(v_gt)))
             ranges.append(float(np.hypot(*(np.array(old[c].position) - run.sequence.poses[k][:2, 3]))))
-    e, r = np.array(errs), np.array(ranges)
+    e, r, sp = np.array(errs), np.array(ranges), np.array(speeds)
 
     def summary(x: np.ndarray) -> dict:
         if not len(x):
@@ -173,6 +178,8 @@ def _velocity_error(run: TrackRun, gt: list[FrameBoxes], cfg: EvalTrackConfig) -
     out["min_age"] = cfg.velocity_min_age
     out["within_30m"] = summary(e[r < 30.0]) if len(e) else summary(e)
     out["beyond_30m"] = summary(e[r >= 30.0]) if len(e) else summary(e)
+    out["moving"] = summary(e[sp >= cfg.moving_speed]) if len(e) else summary(e)
+    out["static"] = summary(e[sp < cfg.moving_speed]) if len(e) else summary(e)
     return out
 
 
