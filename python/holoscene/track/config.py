@@ -36,7 +36,8 @@ class LiftConfig(Config):
     object's centre: the visible surface's foot point pushed ``centre_offset`` of its class along the viewing
     direction (with half that offset as extra std along it, as the true offset depends on the viewing angle)."""
 
-    disparity_std: float = option(0.5, gt=0, doc="std of the box's disparity (px)")
+    disparity_std: float = option(0.25, gt=0, doc="std of the box's disparity (px; SGM's box medians on the "
+                                                  "simulator's streets: robust std 0.09-0.24 px, see docs/tracking.md)")
     pixel_std: float = option(3.0, gt=0, doc="std of the box's bottom centre (px), for lateral and ground depth")
     disparity_quantile: float = option(0.7, ge=0, le=1, doc="quantile of the box's disparities used as its depth")
     min_disparity_pixels: int = option(6, ge=1, doc="valid disparities a box needs for a disparity depth")
