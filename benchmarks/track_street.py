@@ -111,7 +111,7 @@ def main() -> int:
                       f"MOTP {r['motp']:.3f} IDsw {r['id_switches']}")
             v = m["velocity_error"]
             print(f"seed {seed} velocity error (age > 1 s): mean {v['mean']} median {v['median']} m/s, n={v['count']}; "
-                  f"within 30 m {v['within_30m']}; beyond {v['beyond_30m']}")
+                  f"within 30 m {v['within_30m']}; beyond {v['beyond_30m']}; moving {v['moving']}; static {v['static']}")
             print(f"seed {seed} DATMO {m['datmo']}; track support AP {m['track_support']}")
             sys.stdout.flush()
     keys = ("mota", "idf1", "hota", "motp")
