@@ -186,6 +186,8 @@ def run_track(args) -> int:
     if v["count"]:
         print(f"velocity error (tracks older than {v['min_age']:g} s): mean {v['mean']:.3f} m/s, "
               f"median {v['median']:.3f} m/s ({v['count']} track-frames)")
+        split = [f"{k} {v[k]['mean']:.3f} ({v[k]['count']})" for k in ("moving", "static") if v[k]["count"]]
+        print("  by GT object, mean m/s (track-frames): " + ", ".join(split))
     for cls, a in m.get("track_support", {}).items():
         print(f"{cls} detection AP {a['ap_raw']:.3f} raw, {a['ap_with_support']:.3f} with track support")
     print("ms per frame: " + ", ".join(f"{k} {x:.3f}" for k, x in m["ms_per_frame"].items()) + f"; {m['frames']} frames")
