@@ -36,13 +36,18 @@ class LiftConfig(Config):
     object's centre: the visible surface's foot point pushed ``centre_offset`` of its class along the viewing
     direction (with half that offset as extra std along it, as the true offset depends on the viewing angle)."""
 
-    disparity_std: float = option(0.5, gt=0, doc="std of the box's disparity (px)")
+    disparity_std: float = option(0.25, gt=0, doc="std of the box's disparity (px; SGM's box medians on the "
+                                                  "simulator's streets: robust std 0.09-0.24 px, see docs/tracking.md)")
     pixel_std: float = option(3.0, gt=0, doc="std of the box's bottom centre (px), for lateral and ground depth")
     disparity_quantile: float = option(0.7, ge=0, le=1, doc="quantile of the box's disparities used as its depth")
     min_disparity_pixels: int = option(6, ge=1, doc="valid disparities a box needs for a disparity depth")
     min_disparity: float = option(1.0, gt=0, doc="disparities below this (px) are too far to use")
     use_ground: bool = option(True, doc="also use the box bottom on the ground plane")
     edge_margin: float = option(2.0, ge=0, doc="a box bottom this close to the image's lower edge touches no ground")
+    occlusion_strip: float = option(0.15, ge=0, le=1,
+                                    doc="rows just below the box (share of its height, at least 2; 0: no check) "
+                                        "whose disparity, clearly above the road's there, marks its bottom as "
+                                        "hidden by something in front (the ground cue is then not used)")
     agreement_sigma: float = option(3.0, gt=0, doc="depths that differ by more sigmas than this are not fused")
     max_depth: float = option(80.0, gt=0, doc="detections farther than this (m) are not tracked")
     centre_offset: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_CENTRE_OFFSET))
@@ -55,6 +60,8 @@ class TrackerConfig(Config):
     assignment, birth after ``birth_hits`` of ``birth_window`` frames, death after ``max_misses`` misses."""
 
     gate_chi2: float = option(13.8, gt=0, doc="Mahalanobis gate (chi^2, 2 dof; 13.8 = 99.9 %)")
+    robust_chi2: float = option(5.99, ge=0, doc="innovations beyond this (chi^2, 2 dof) are down-weighted "
+                                              "(Huber: the measurement covariance scaled by d2 / robust_chi2; 5.99 = 95 %; 0: off)")
     birth_hits: int = option(3, ge=1, doc="M: hits a new track needs to be confirmed ...")
     birth_window: int = option(4, ge=1, doc="N: ... within its first N frames")
     max_misses: int = option(6, ge=1, doc="K: a confirmed track is deleted after K frames without a detection")
