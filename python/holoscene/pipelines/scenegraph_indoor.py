@@ -31,7 +31,7 @@ from ..config import Config, option
 from ..detect.detection import read_detections
 from ..rgbd import RgbdOdometry, RgbdOdometryConfig
 from ..io.tum_rgbd import TumRgbdSequence, decode_depth, load_rgb, read_tum_rgbd
-from ..scenegraph.assemble import assemble_graph, parse_objects
+from ..scenegraph.assemble import assemble_graph, parse_objects, rooms_following_support
 from ..scenegraph.extraction import (ExtractedObject, ExtractionConfig, Observation, extract_objects,
                                      suppress_duplicates)
 from ..scenegraph.keyframes import KeyframeGroupFilter, KGFConfig
@@ -186,8 +186,9 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
     def on_group(kept: list[ExtractedObject], group_frames) -> None:
         # MAP per room of the group (a group can straddle a doorway).
         by_room: dict[int, list[ExtractedObject]] = {}
-        for ob in kept:
-            by_room.setdefault(rooms.room_of(ob.frames), []).append(ob)
+        for ob, r in zip(kept, rooms_following_support(kept, [rooms.room_of(ob.frames) for ob in kept],
+                                                       cfg.relations)):
+            by_room.setdefault(r, []).append(ob)
         objs, post = [], []
         for r, members in by_room.items():
             parsed = parse_objects(members, priors, cfg.use_map, cfg.relations, cfg.object_threshold,

@@ -17,7 +17,7 @@ from .extraction import ExtractedObject
 from .model import SCENE_TYPES, ObjectNode, Relation, RoomNode, SceneGraph
 from .relations import GeometricRelation, RelationConfig, compute_relations
 
-__all__ = ["ParsedObjects", "size_word", "parse_objects", "assemble_graph"]
+__all__ = ["ParsedObjects", "size_word", "parse_objects", "assemble_graph", "rooms_following_support"]
 
 
 def size_word(size: Sequence[float]) -> str:
@@ -31,6 +31,23 @@ def attributes_of(ob: ExtractedObject) -> dict[str, Any]:
     if ob.color is not None:
         attrs["color"] = color_name(ob.color)
     return attrs
+
+
+def rooms_following_support(objects: Sequence[ExtractedObject], object_room: Sequence[int],
+                            relation_config: RelationConfig | None = None) -> list[int]:
+    """``object_room`` with every object moved to the room of the object at the bottom of its support chain.
+    Support is physical contact, blind to rooms; the room tracker places an object where the camera saw it most,
+    which can part a cup from its desk when the desk was mostly seen through a doorway."""
+    rels = compute_relations([o.box for o in objects], relation_config)
+    sup = {r.subject: r.object for r in rels if r.type == "support"}
+    out = []
+    for i in range(len(object_room)):
+        k, seen = i, {i}
+        while k in sup and sup[k] not in seen:  # chains are acyclic; the guard only bounds the walk
+            k = sup[k]
+            seen.add(k)
+        out.append(int(object_room[k]))
+    return out
 
 
 @dataclass
@@ -84,10 +101,12 @@ def assemble_graph(objects: Sequence[ExtractedObject], object_room: Sequence[int
                    object_threshold: float = 0.05, relation_threshold: float = 0.05,
                    room_types: Sequence[str] | None = None) -> SceneGraph:
     """The scene graph of ``objects`` with ``object_room[i]`` the room index of object i: per room the
-    relations and (``use_map``) the MAP parse, whose scene type names the room; ``posteriors`` (per object)
+    relations and (``use_map``) the MAP parse, whose scene type names the room (an object supported by one of
+    another room joins that room: :func:`rooms_following_support`); ``posteriors`` (per object)
     become the scores where MAP does not run; ``room_types`` (per room) fix the scene types MAP uses."""
     objs = list(objects)
     n_rooms = max(object_room, default=-1) + 1
+    object_room = rooms_following_support(objs, object_room, relation_config)
     g = SceneGraph(attributes=dict(attributes or {}))
     room_ids = [f"room_{r}" for r in range(n_rooms)]
     kept: list[tuple[int, ExtractedObject, float | None]] = []  # (room, object, score)

@@ -2,9 +2,14 @@
 
 * **support** (eq. 8-9): P_S(o1 on o2) = P_xy * P_h. P_xy is the fraction of points sampled on o1's footprint
   that fall inside o2's footprint; P_h = cos(pi h_e / (2 H_T)) for h_e < H_T (else 0), h_e = |bottom(o1) -
-  top(o2)| the gap between o1's lower surface and o2's top, H_T the supported object's height by default. An
-  object inside a container rests on one of its boards, not on its top: there the support probability is the
-  containment fraction (the board is part of the container; docs/scene_graph_schema.md).
+  top(o2)| the gap between o1's lower surface and o2's top, H_T the supported object's height by default but at
+  least ``contact_tolerance``: boxes fitted to depth are a few centimetres off at a contact (the points of what
+  rests on a desk join the desk's cluster and raise its top), and a 1 cm phone's own height would leave no room
+  for that. A candidate's bottom lies less than max(its height, ``contact_tolerance``) below o2's top. An object inside a container
+  rests on one of its boards, not on its top: there the support probability is the containment fraction (the
+  board is part of the container; docs/scene_graph_schema.md). Inside means mostly within the container's box,
+  its top ``inside_margin`` below the container's and its bottom more than ``contact_tolerance`` below it (a
+  keyboard on a desk whose fitted top is too high is on it, not in it).
 * **parent** (containment): the fraction of points sampled in o1's volume that lie inside o2's box (at least
   ``containment_threshold``, with o1's top below o2's top, so a thin object lying on a desk is not "in" it).
 * **adjacency**: each object to its nearest object of the same level (both standing on the floor, or both
@@ -37,6 +42,8 @@ class RelationConfig(Config):
     containment_threshold: float = option(0.5, gt=0, le=1, doc="volume fraction inside a container for parent")
     inside_margin: float = option(0.03, ge=0, doc="a contained object's top is this far below the container's top")
     h_t: float | None = option(None, gt=0, doc="H_T of eq. 9 in metres (default: the supported object's height)")
+    contact_tolerance: float = option(0.1, ge=0, doc="H_T is at least this; a supported bottom may lie this far "
+                                      "below the supporter's fitted top (m)")
     adjacency_max_gap: float = option(1.5, gt=0, doc="no adjacency beyond this gap between boxes (m)")
     next_to_gap: float = option(0.5, gt=0, doc="adjacency word 'next to' below this gap, 'near' above")
     floor_height: float = option(0.1, ge=0, doc="objects whose bottom is below this z stand on the floor")
@@ -88,12 +95,12 @@ def containment(inner: Box3D, outer: Box3D) -> float:
     return float(np.mean(_inside_xy(outer, p[:, :2]) & inz))
 
 
-def support_probability(upper: Box3D, lower: Box3D, h_t: float | None = None) -> float:
-    """Eq. 8-9: P_S(upper on lower) = P_xy * P_h (see the module docstring)."""
+def support_probability(upper: Box3D, lower: Box3D, h_t: float | None = None, min_h_t: float = 0.0) -> float:
+    """Eq. 8-9: P_S(upper on lower) = P_xy * P_h with H_T = max(``h_t`` or upper's height, ``min_h_t``)."""
     p_xy = float(np.mean(_inside_xy(lower, footprint_samples(upper))))
     if p_xy == 0.0:
         return 0.0
-    H = float(h_t) if h_t is not None else upper.size[2]
+    H = max(float(h_t) if h_t is not None else upper.size[2], min_h_t)
     h_e = abs(upper.bottom - lower.top)
     p_h = math.cos(math.pi * h_e / (2.0 * H)) if h_e < H else 0.0
     return p_xy * p_h
@@ -122,12 +129,15 @@ def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = No
                 continue
             inside = containment(boxes[i], boxes[j])
             # Inside a container: mostly within its box and below its top (a keyboard on a desk pokes out).
+            tol = cfg.contact_tolerance
             if (inside >= cfg.containment_threshold and boxes[j].size[2] > boxes[i].size[2]
-                    and boxes[i].top < boxes[j].top - cfg.inside_margin):
+                    and boxes[i].top < boxes[j].top - cfg.inside_margin and boxes[i].bottom < boxes[j].top - tol):
                 p, kind = inside, "inside"
-            elif boxes[i].center[2] > boxes[j].top - 0.5 * boxes[i].size[2] and boxes[i].bottom >= boxes[j].center[2]:
-                # o1 rests on o2's top: its centre near or above that top, its bottom in o2's upper half.
-                p, kind = support_probability(boxes[i], boxes[j], cfg.h_t), "on"
+            elif (boxes[i].bottom > boxes[j].top - max(boxes[i].size[2], tol)
+                  and boxes[i].bottom >= boxes[j].center[2]):
+                # o1 rests on o2's top: its bottom near or above that top (less than o1's height or the tolerance
+                # below it), in o2's upper half.
+                p, kind = support_probability(boxes[i], boxes[j], cfg.h_t, tol), "on"
             else:
                 continue
             if p > best_p:
