@@ -8,7 +8,8 @@ per detection (:func:`holoscene.cloud.fit_object_boxes`). Then, for the three va
 * ``base``: every observation merged into objects (:func:`.extraction.extract_objects`), relations, graph;
 * ``base_map``: the same objects under the MAP parse graph (S-AOG priors);
 * ``full``: keyframe group filter (groups of N frames, fakes removed, MAP per group -> local scene graphs),
-  local graphs merged into the global graph by eq. 10-12, relations recomputed, MAP per room.
+  local graphs merged into the global graph by eq. 10-12, the filter's fake rule once more over the whole
+  sequence, relations recomputed, MAP per room.
 
 Bad input (unreadable or missing frames, RGB/depth size mismatch, malformed detections, detections files of no
 frame, boxes with no depth) is skipped with a warning and counted in the summary.
@@ -275,10 +276,12 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         graphs["base_map"] = assemble_graph(base_objs, base_rooms, priors, True,
                                             attributes={**attrs, "variant": "base_map"}, room_types=base_types,
                                             **common)
+    n_global_fakes = 0
     if "full" in variants:
         builder = GlobalGraphBuilder(cfg.merge)
         for objs, post in kgf_parsed:
             builder.add_local(objs, post)
+        n_global_fakes = builder.drop_fakes(cfg.kgf.global_min_frames, cfg.kgf.global_min_rate, kgf.views_of)
         post = [n.posterior for n in builder.nodes]
         full_objs = builder.objects()
         full_rooms, full_types = rooms.final_rooms([o.frames for o in full_objs])
@@ -286,4 +289,5 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
                                         attributes={**attrs, "variant": "full"}, posteriors=post,
                                         room_types=full_types, **common)
     return SceneGraphRun(graphs, n_done, skipped, 1000 * t_proc / n_done, 1000 * t_all / n_done, np.array(poses),
-                         stamps, "groundtruth" if use_gt else "rgbd_odometry", kgf.removed if kgf else 0)
+                         stamps, "groundtruth" if use_gt else "rgbd_odometry",
+                         (kgf.removed if kgf else 0) + n_global_fakes)

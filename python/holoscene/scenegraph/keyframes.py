@@ -7,7 +7,10 @@ less than ``min_rate`` of the group's frames in which its centre is in view and 
 frame's pose and a subsampled depth image); the kept objects carry their averaged position and size. The
 filtered group is handed to ``on_group`` (which recomputes relations and attributes, runs MAP and pushes the
 local scene graph); the second half of the group (frames N/2+1 .. N) stays as the start of the next one, so
-consecutive groups overlap by N/2 frames. :meth:`finish` flushes the last, partial group.
+consecutive groups overlap by N/2 frames. :meth:`finish` flushes the last, partial group. The filter
+keeps every frame's pose and a coarse depth (:meth:`views_of`), so the same rule can run again on the global
+graph, where a fake seen twice in the few frames of a group that had it in view shows up as rare over the whole
+sequence (``global_min_frames``, ``global_min_rate``; :meth:`.merge.GlobalGraphBuilder.drop_fakes`).
 """
 from __future__ import annotations
 
@@ -31,6 +34,10 @@ class KGFConfig(Config):
     min_rate: float = option(0.25, ge=0, le=1, doc="... or in less than this share of the frames that see it")
     depth_step: int = option(4, ge=1, doc="subsampling of the depth kept per frame for the visibility check")
     occlusion_margin: float = option(0.15, ge=0, doc="m in front of an object's near side that occludes it")
+    global_min_frames: int = option(3, ge=1, doc="after the global merge, an object seen in fewer frames ...")
+    global_min_rate: float = option(0.25, ge=0, le=1, doc="... and in less than this share of the frames that "
+                                    "had it in view is a fake (the filter's rule over the whole sequence)")
+    global_depth_step: int = option(16, ge=1, doc="subsampling of the depth kept per frame for the global rule")
     extraction: ExtractionConfig = field(default_factory=ExtractionConfig)
 
 
@@ -57,6 +64,9 @@ class KeyframeGroupFilter:
         self.groups: list[list[ExtractedObject]] = []
         self.removed = 0  # fake objects removed over all groups
         self._fresh = 0  # frames in the active group not yet part of a flushed group
+        # Every frame's pose and a coarse depth, for the visibility counts of the global rule (views_of).
+        self._poses: list[np.ndarray] = []
+        self._coarse: list[np.ndarray | None] = []
 
     def add_frame(self, index: int, observations: list[Observation], T_world_cam: np.ndarray,
                   depth: np.ndarray | None = None) -> list[ExtractedObject] | None:
@@ -64,6 +74,9 @@ class KeyframeGroupFilter:
         s = self.cfg.depth_step
         small = None if depth is None else np.ascontiguousarray(np.asarray(depth, dtype=np.float32)[::s, ::s])
         self.active.append(FrameRecord(index, list(observations), np.asarray(T_world_cam, dtype=float), small))
+        g = self.cfg.global_depth_step
+        self._poses.append(np.asarray(T_world_cam, dtype=float))
+        self._coarse.append(None if depth is None else np.asarray(depth, dtype=np.float32)[::g, ::g].copy())
         self._fresh += 1
         if len(self.active) >= self.cfg.group_size:
             out = self._flush()
@@ -95,6 +108,30 @@ class KeyframeGroupFilter:
         s = self.cfg.depth_step
         d = rec.depth_small[min(int(v) // s, rec.depth_small.shape[0] - 1), min(int(u) // s, rec.depth_small.shape[1] - 1)]
         return not (np.isfinite(d) and d > 0 and d < p[2] - near - self.cfg.occlusion_margin)
+
+    def views_of(self, center: np.ndarray, near: float) -> int:
+        """In how many of all frames added so far a point is in view and not hidden (:meth:`in_view` on every
+        frame, vectorised, on a depth subsampled by ``global_depth_step``)."""
+        if not self._poses:
+            return 0
+        T = np.stack(self._poses)
+        p = np.einsum("nji,nj->ni", T[:, :3, :3], np.asarray(center, float)[None] - T[:, :3, 3])  # camera frame
+        z = p[:, 2]
+        ok = z > 0.1
+        zs = np.where(ok, z, 1.0)
+        u = self.K[0, 0] * p[:, 0] / zs + self.K[0, 2]
+        v = self.K[1, 1] * p[:, 1] / zs + self.K[1, 2]
+        w, h = self.size
+        ok &= (u >= 0) & (u < w) & (v >= 0) & (v < h)
+        g = self.cfg.global_depth_step
+        for k in np.flatnonzero(ok):
+            d = self._coarse[k]
+            if d is None:
+                continue
+            dk = d[min(int(v[k]) // g, d.shape[0] - 1), min(int(u[k]) // g, d.shape[1] - 1)]
+            if np.isfinite(dk) and 0 < dk < z[k] - near - self.cfg.occlusion_margin:
+                ok[k] = False
+        return int(ok.sum())
 
     def filter_group(self, frames: list[FrameRecord]) -> list[ExtractedObject]:
         """Merge a group's observations and drop the fake objects (module docstring)."""

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -107,6 +108,19 @@ class GlobalGraphBuilder:
                 node.posterior = float(posteriors[k])
             out.append(best)
         return out
+
+    def drop_fakes(self, min_frames: int, min_rate: float, views: Callable[[np.ndarray, float], int]) -> int:
+        """Remove the nodes detected in fewer than ``min_frames`` frames and in less than ``min_rate`` of the
+        frames that had them in view (the keyframe filter's rule over the whole sequence; ``views(centre, near)``
+        counts those frames, e.g. :meth:`.keyframes.KeyframeGroupFilter.views_of`); returns how many."""
+        keep = []
+        for n in self.nodes:
+            seen = len(set().union(*(m.frames for m in n.members)))
+            if seen >= min_frames or seen >= min_rate * max(views(n.center(), 0.5 * n.diag()), seen, 1):
+                keep.append(n)
+        removed = len(self.nodes) - len(keep)
+        self.nodes = keep
+        return removed
 
     def objects(self) -> list[ExtractedObject]:
         return [n.merged() for n in self.nodes]

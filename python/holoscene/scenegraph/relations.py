@@ -9,7 +9,9 @@
   rests on one of its boards, not on its top: there the support probability is the containment fraction (the
   board is part of the container; docs/scene_graph_schema.md). Inside means mostly within the container's box,
   its top ``inside_margin`` below the container's and its bottom more than ``contact_tolerance`` below it (a
-  keyboard on a desk whose fitted top is too high is on it, not in it).
+  keyboard on a desk whose fitted top is too high is on it, not in it). The floor (z = 0 in the world frame,
+  P_xy = 1) is a candidate supporter as well: an object for which it is at least as probable as every object
+  gets no supporter.
 * **parent** (containment): the fraction of points sampled in o1's volume that lie inside o2's box (at least
   ``containment_threshold``, with o1's top below o2's top, so a thin object lying on a desk is not "in" it).
 * **adjacency**: each object to its nearest object of the same level (both standing on the floor, or both
@@ -28,7 +30,8 @@ import numpy as np
 from ..config import Config, option
 from .model import Box3D
 
-__all__ = ["RelationConfig", "GeometricRelation", "support_probability", "containment", "box_gap",
+__all__ = ["RelationConfig", "GeometricRelation", "support_probability", "floor_support_probability",
+           "containment", "box_gap",
            "compute_relations", "footprint_samples", "volume_samples"]
 
 _GRID = 9  # samples per axis on a footprint / in a volume (deterministic, no seed needed)
@@ -101,9 +104,17 @@ def support_probability(upper: Box3D, lower: Box3D, h_t: float | None = None, mi
     if p_xy == 0.0:
         return 0.0
     H = max(float(h_t) if h_t is not None else upper.size[2], min_h_t)
-    h_e = abs(upper.bottom - lower.top)
-    p_h = math.cos(math.pi * h_e / (2.0 * H)) if h_e < H else 0.0
-    return p_xy * p_h
+    return p_xy * _p_h(abs(upper.bottom - lower.top), H)
+
+
+def _p_h(h_e: float, H: float) -> float:
+    """Eq. 9's height term."""
+    return math.cos(math.pi * h_e / (2.0 * H)) if h_e < H else 0.0
+
+
+def floor_support_probability(box: Box3D, h_t: float | None = None, min_h_t: float = 0.0) -> float:
+    """Eq. 8-9 with the floor (z = 0, unbounded: P_xy = 1) as the supporter."""
+    return _p_h(abs(box.bottom), max(float(h_t) if h_t is not None else box.size[2], min_h_t))
 
 
 def box_gap(a: Box3D, b: Box3D) -> float:
@@ -123,7 +134,9 @@ def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = No
     out: list[GeometricRelation] = []
     best_of: list[tuple[float, int, int, str]] = []  # (probability, object, supporter, kind)
     for i in range(n):
-        best, best_p, best_kind = -1, 0.0, "on"
+        # The floor competes too: what stands on it is carried by nothing (a counter is not in the fridge whose
+        # fitted box swallowed it).
+        best, best_p, best_kind = -1, floor_support_probability(boxes[i], cfg.h_t, cfg.contact_tolerance), "on"
         for j in range(n):
             if i == j:
                 continue
