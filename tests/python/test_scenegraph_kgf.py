@@ -61,3 +61,18 @@ def test_short_sequence_is_flushed():
     out = kgf.finish()
     assert [o.category for o in out] == ["desk"]
     assert kgf.finish() is None  # nothing new
+
+
+def test_views_of_counts_frames_in_view_and_not_hidden():
+    rng = np.random.default_rng(3)
+    kgf = KeyframeGroupFilter(K, (640, 480), KGFConfig(group_size=50))
+    T, T_away = T_looking_x(), T_looking_x()
+    T_away[:3, :3] = T_away[:3, :3] @ np.array([[-1, 0, 0], [0, 1, 0], [0, 0, -1]], float)
+    open_view = np.full((480, 640), 5.0, np.float32)
+    blocked = np.full((480, 640), 1.0, np.float32)  # a wall 1 m in front of the camera hides the point at 3 m
+    for i in range(12):
+        pose, depth = (T, open_view) if i < 5 else (T, blocked) if i < 8 else (T_away, open_view)
+        kgf.add_frame(i, [], pose, depth)
+    p = np.array([3.0, 0.0, 1.2])
+    assert kgf.views_of(p, 0.1) == 5
+    assert kgf.views_of(np.array([-3.0, 0.0, 1.2]), 0.1) == 4  # behind the first 8 frames, before the last 4

@@ -53,3 +53,23 @@ def test_nodes_of_one_local_graph_never_merge():
     b.add_local([node("book", (0, 0, 0.5), (0.03, 0.2, 0.24))])
     idx = b.add_local([node("book", (0.0, 0.0, 0.5), (0.03, 0.2, 0.24)), node("book", (0.01, 0.0, 0.5), (0.03, 0.2, 0.24))])
     assert idx[0] != idx[1]
+
+
+def test_global_fake_rule_over_the_whole_sequence():
+    # Seen in 2 frames although 40 frames had it in view: a fake; seen in 2 of 3: real (glimpsed); 6 frames: real.
+    b = GlobalGraphBuilder()
+    b.add_local([node("chair", (0, 0, 0.4), (0.5, 0.5, 0.9), frames=2), node("cup", (3, 0, 0.8), (0.08, 0.08, 0.1),
+                 frames=2), node("desk", (6, 0, 0.4), (1.4, 0.7, 0.75), frames=6)])
+    views = {"chair": 40, "cup": 3, "desk": 50}
+    at = {0: "chair", 3: "cup", 6: "desk"}
+    removed = b.drop_fakes(3, 0.25, lambda c, near: views[at[int(round(c[0]))]])
+    assert removed == 1 and sorted(n.category for n in b.nodes) == ["cup", "desk"]
+    # The views are those of the node's centre with half its diagonal as the near margin.
+    calls = []
+    GlobalGraphBuilder().drop_fakes(3, 0.25, lambda c, near: calls.append((tuple(c), near)) or 0)
+    assert calls == []
+    b2 = GlobalGraphBuilder()
+    b2.add_local([node("desk", (6, 0, 0.4), (1.4, 0.7, 0.75), frames=1)])
+    b2.drop_fakes(3, 0.25, lambda c, near: calls.append((tuple(c), near)) or 1)
+    assert calls[0][0] == pytest.approx((6, 0, 0.4)) and calls[0][1] == pytest.approx(0.5 * math.hypot(1.4, 0.7, 0.75))
+    assert len(b2.nodes) == 1  # seen in its only view

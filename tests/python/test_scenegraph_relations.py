@@ -5,7 +5,7 @@ import pytest
 
 from holoscene.scenegraph import Box3D
 from holoscene.scenegraph.relations import (RelationConfig, compute_relations, containment,
-                                            support_probability)
+                                            floor_support_probability, nearest_by_gap, support_probability)
 
 DESK = Box3D((1.0, 1.0, 0.375), (1.4, 0.7, 0.75))
 
@@ -69,3 +69,69 @@ def test_one_supporter_per_object():
     cup = cup_at(0.0, 0.0, 1.0)  # on the top box, far above the low one
     rels = [r for r in compute_relations([low, top, cup]) if r.type == "support"]
     assert {(r.subject, r.object) for r in rels} == {(1, 0), (2, 1)}
+
+
+def test_thin_object_on_a_desk_whose_fitted_top_is_too_high():
+    # The desk's box was fitted 5 cm too high (points of what rests on it joined its cluster); a 3 cm keyboard
+    # lying on the true top is still on it (H_T is at least contact_tolerance), and not inside it.
+    desk = Box3D((1.0, 1.0, 0.40), (1.4, 0.7, 0.80))  # true top 0.75
+    keyboard = Box3D((1.0, 1.0, 0.765), (0.45, 0.15, 0.03))
+    rels = {(r.subject, r.object, r.type) for r in compute_relations([desk, keyboard])}
+    assert (1, 0, "support") in rels and (1, 0, "parent") not in rels
+    # With H_T = the keyboard's own 3 cm the 5 cm error leaves nothing.
+    assert support_probability(keyboard, desk) == 0.0
+    assert 0.3 < support_probability(keyboard, desk, min_h_t=0.1) < 0.9
+    # Well below the top (more than the tolerance) it is in the desk (a drawer), no longer on it.
+    in_drawer = Box3D((1.0, 1.0, 0.5), (0.45, 0.15, 0.03))
+    drawer = {(r.subject, r.object, r.type) for r in compute_relations([desk, in_drawer])}
+    assert (1, 0, "parent") in drawer
+
+
+def test_floor_standing_object_is_not_inside_a_box_that_swallowed_it():
+    # A fridge box fitted too wide covers most of the counter beside it; the counter stands on the floor.
+    fridge = Box3D((0.4, 0.8, 0.93), (0.9, 1.6, 1.85))
+    counter = Box3D((0.45, 1.2, 0.45), (0.5, 0.6, 0.9))
+    assert containment(counter, fridge) > 0.5
+    assert not [r for r in compute_relations([fridge, counter]) if r.type in ("support", "parent")]
+    # A bottle in the container's lower compartment (bottom 0.1 m up) is still inside it.
+    cabinet = Box3D((0.0, 0.0, 0.45), (0.8, 0.45, 0.9))
+    bottle = Box3D((0.2, 0.0, 0.23), (0.07, 0.07, 0.26))
+    rels = {(r.subject, r.object, r.type) for r in compute_relations([cabinet, bottle])}
+    assert (1, 0, "support") in rels and (1, 0, "parent") in rels
+    assert floor_support_probability(counter) == pytest.approx(1.0)
+    assert floor_support_probability(cup_at(0, 0, 0.75)) == 0.0
+
+
+def test_adjacency_ties_go_to_the_nearest_centre():
+    # Books in a row touch (gap 0 on both sides): each one's neighbour is the one with the nearer centre.
+    thick, thin = 0.06, 0.02
+    a = Box3D((0.0, 0.0, 0.1), (thick, 0.2, 0.2))
+    b = Box3D((thick / 2 + thin / 2, 0.0, 0.1), (thin, 0.2, 0.2))  # touches a on its right
+    c = Box3D((-thick / 2 - thick / 2, 0.0, 0.1), (thick, 0.2, 0.2))  # touches a on its left
+    k, gap = nearest_by_gap(a, [c, b], tie=0.02)
+    assert (k, gap) == (1, 0.0)
+    assert nearest_by_gap(a, [], 0.02) == (-1, math.inf)
+    # Outside the tie the smaller gap wins whatever the centres.
+    far_big = Box3D((0.6, 0.0, 0.1), (1.0, 0.2, 0.2))  # gap 0.07, centre 0.6 away
+    near_small = Box3D((0.0, 0.25, 0.1), (0.02, 0.02, 0.02))  # gap 0.14, centre 0.25 away
+    assert nearest_by_gap(a, [near_small, far_big], tie=0.02)[0] == 1
+
+
+def test_supported_objects_join_their_supporters_room():
+    from holoscene.scenegraph.assemble import assemble_graph, rooms_following_support
+    from holoscene.scenegraph.extraction import ExtractedObject
+
+    def ob(cat, box):
+        return ExtractedObject(cat, box, 0.9, None, [0])
+
+    # The desk was seen mostly from room 0; the plate on it and the cup on the plate (a support chain) and a
+    # chair standing on the floor from room 1.
+    plate, cup = Box3D((1.2, 1.1, 0.76), (0.25, 0.25, 0.02)), cup_at(1.2, 1.1, 0.77)
+    chair = Box3D((3.0, 1.0, 0.45), (0.5, 0.5, 0.9))
+    objs = [ob("desk", DESK), ob("plate", plate), ob("cup", cup), ob("chair", chair)]
+    assert rooms_following_support(objs, [0, 1, 1, 1]) == [0, 0, 0, 1]
+    g = assemble_graph(objs, [0, 1, 1, 1], None, False)
+    rooms = {o.category: o.room for o in g.objects.values()}
+    assert rooms["cup"] == rooms["desk"] == rooms["plate"] != rooms["chair"]
+    sup = {(g.objects[r.source].category, g.objects[r.target].category) for r in g.relations if r.type == "support"}
+    assert sup == {("plate", "desk"), ("cup", "plate")}

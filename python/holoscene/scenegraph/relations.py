@@ -5,9 +5,9 @@
   top(o2)| the gap between o1's lower surface and o2's top, H_T the supported object's height by default but at
   least ``contact_tolerance``: boxes fitted to depth are a few centimetres off at a contact (the points of what
   rests on a desk join the desk's cluster and raise its top), and a 1 cm phone's own height would leave no room
-  for that. A candidate's bottom lies less than max(its height, ``contact_tolerance``) below o2's top. An object inside a container
-  rests on one of its boards, not on its top: there the support probability is the containment fraction (the
-  board is part of the container; docs/scene_graph_schema.md). Inside means mostly within the container's box,
+  for that. A candidate's bottom lies less than max(its height, ``contact_tolerance``) below o2's top. An
+  object inside a container rests on one of its boards, not on its top: there the support probability is the
+  containment fraction (the board is part of the container; docs/scene_graph_schema.md). Inside means mostly within the container's box,
   its top ``inside_margin`` below the container's and its bottom more than ``contact_tolerance`` below it (a
   keyboard on a desk whose fitted top is too high is on it, not in it). The floor (z = 0 in the world frame,
   P_xy = 1) is a candidate supporter as well: an object for which it is at least as probable as every object
@@ -16,8 +16,9 @@
   ``containment_threshold``, with o1's top below o2's top, so a thin object lying on a desk is not "in" it).
 * **adjacency**: each object to its nearest object of the same level (both standing on the floor, or both
   carried by something: a supporter was found or the bottom is above ``floor_height``), support/parent pairs
-  excepted, within ``adjacency_max_gap``; the seed's "closest" rule. Word: "next to" below ``next_to_gap``,
-  else "near".
+  excepted, within ``adjacency_max_gap``; the seed's "closest" rule. Gaps within ``adjacency_tie`` of the
+  smallest are a tie, broken by the nearest centre (touching objects all have gap 0; the simulator's ground
+  truth uses the same rule). Word: "next to" below ``next_to_gap``, else "near".
 """
 from __future__ import annotations
 
@@ -31,7 +32,7 @@ from ..config import Config, option
 from .model import Box3D
 
 __all__ = ["RelationConfig", "GeometricRelation", "support_probability", "floor_support_probability",
-           "containment", "box_gap",
+           "containment", "box_gap", "nearest_by_gap",
            "compute_relations", "footprint_samples", "volume_samples"]
 
 _GRID = 9  # samples per axis on a footprint / in a volume (deterministic, no seed needed)
@@ -49,6 +50,7 @@ class RelationConfig(Config):
                                       "below the supporter's fitted top (m)")
     adjacency_max_gap: float = option(1.5, gt=0, doc="no adjacency beyond this gap between boxes (m)")
     next_to_gap: float = option(0.5, gt=0, doc="adjacency word 'next to' below this gap, 'near' above")
+    adjacency_tie: float = option(0.02, ge=0, doc="gaps this close to the smallest are a tie: nearest centre wins")
     floor_height: float = option(0.1, ge=0, doc="objects whose bottom is below this z stand on the floor")
 
 
@@ -124,6 +126,19 @@ def box_gap(a: Box3D, b: Box3D) -> float:
     return float(np.linalg.norm(gap))
 
 
+def nearest_by_gap(box: Box3D, others: Sequence[Box3D], tie: float) -> tuple[int, float]:
+    """(index into ``others``, gap) of the box nearest ``box`` by :func:`box_gap`; gaps within ``tie`` of the
+    smallest count as equal and the nearest centre wins among them (a row of touching books has gap 0 on both
+    sides of each). (-1, inf) without others."""
+    if not others:
+        return -1, math.inf
+    gaps = np.array([box_gap(box, o) for o in others])
+    close = np.flatnonzero(gaps <= gaps.min() + tie)
+    c = np.asarray(box.center)
+    k = int(close[np.argmin([np.linalg.norm(np.asarray(others[j].center) - c) for j in close])])
+    return k, float(gaps[k])
+
+
 def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = None,
                       rooms: Sequence[object] | None = None) -> list[GeometricRelation]:
     """Support, parent and adjacency candidates among ``boxes`` (indices into it). Each object gets at most one
@@ -174,19 +189,13 @@ def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = No
     on_floor = [not c for c in carried]
     seen: set[frozenset] = set()
     for i in range(n):
-        best, best_d = -1, math.inf
-        for j in range(n):
-            if i == j or supporter.get(i) == j or supporter.get(j) == i:
-                continue
-            if rooms is not None and rooms[i] != rooms[j]:
-                continue
-            if not ((on_floor[i] and on_floor[j]) or (carried[i] and carried[j])):
-                continue
-            d = box_gap(boxes[i], boxes[j])
-            if d < best_d:
-                best, best_d = j, d
+        cands = [j for j in range(n) if j != i and supporter.get(i) != j and supporter.get(j) != i
+                 and (rooms is None or rooms[i] == rooms[j])
+                 and ((on_floor[i] and on_floor[j]) or (carried[i] and carried[j]))]
+        best, best_d = nearest_by_gap(boxes[i], [boxes[j] for j in cands], cfg.adjacency_tie)
         if best < 0 or best_d > cfg.adjacency_max_gap:
             continue
+        best = cands[best]
         key = frozenset((i, best))
         if key in seen:
             continue

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...scenegraph import Box3D, ObjectNode, Relation, RoomNode, SceneGraph
+from ...scenegraph.relations import nearest_by_gap
 from ..geometry import pose, rot_z
 from .grammar import CATEGORIES, SCENE_GRAMMAR, WOOD, normalise_scene_type
 from .models import Part, Surface, _box, _shade, build_model, tag_pose
@@ -28,6 +29,7 @@ WALL_HEIGHT = 2.8
 WALL_THICKNESS = 0.1
 DOOR_WIDTH = 0.9
 DOOR_HEIGHT = 2.05
+ADJACENCY_TIE = 0.02  # m: box gaps this close count as equal (a row of touching books)
 WOOD_COLORS = {tuple(c) for c in WOOD}
 
 
@@ -166,22 +168,20 @@ class IndoorWorld:
                 rels.append(Relation(o.id, o.supporter, "support", "on"))
                 if o.inside:
                     rels.append(Relation(o.id, o.supporter, "parent", "inside"))
-        # Adjacency: each object -> its nearest object of the same kind in the same room (pairs once).
+        # Adjacency: each object -> its nearest object of the same kind in the same room (pairs once; by the box
+        # gap, ties within ADJACENCY_TIE broken by the nearest centre: scenegraph.relations.nearest_by_gap).
         seen = set()
         boxes = {o.id: o.box() for o in self.objects}
         for o in self.objects:
             kind = CATEGORIES.get(o.category, {}).get("kind", "furniture")
-            best, best_d = None, math.inf
-            for p in self.objects:
-                if p is o or p.room != o.room or CATEGORIES.get(p.category, {}).get("kind", "furniture") != kind:
-                    continue
-                if p.id == o.supporter or o.id == p.supporter:
-                    continue
-                d = _box_gap(boxes[o.id], boxes[p.id])
-                if d < best_d:
-                    best, best_d = p, d
-            if best is None or best_d > 1.5:
+            cands = [p for p in self.objects
+                     if p is not o and p.room == o.room
+                     and CATEGORIES.get(p.category, {}).get("kind", "furniture") == kind
+                     and p.id != o.supporter and o.id != p.supporter]
+            k, best_d = nearest_by_gap(boxes[o.id], [boxes[p.id] for p in cands], ADJACENCY_TIE)
+            if k < 0 or best_d > 1.5:
                 continue
+            best = cands[k]
             key = frozenset((o.id, best.id))
             if key in seen:
                 continue
@@ -211,15 +211,6 @@ class IndoorWorld:
             g.add_relation(rel)
         g.validate()
         return g
-
-
-def _box_gap(a: Box3D, b: Box3D) -> float:
-    """Approximate gap between two boxes (axis-aligned bounds of their corners; 0 if touching)."""
-    ca, cb = a.corners(), b.corners()
-    lo = np.maximum(ca.min(0), cb.min(0))
-    hi = np.minimum(ca.max(0), cb.max(0))
-    gap = np.clip(lo - hi, 0, None)
-    return float(np.linalg.norm(gap))
 
 
 class _Builder:
