@@ -73,3 +73,16 @@ def test_global_fake_rule_over_the_whole_sequence():
     b2.drop_fakes(3, 0.25, lambda c, near: calls.append((tuple(c), near)) or 1)
     assert calls[0][0] == pytest.approx((6, 0, 0.4)) and calls[0][1] == pytest.approx(0.5 * math.hypot(1.4, 0.7, 0.75))
     assert len(b2.nodes) == 1  # seen in its only view
+
+
+def test_overlapping_nodes_of_one_category_are_joined():
+    # A counter seen in two parts: local nodes 0.9 m apart (too far for eq. 12) whose boxes mostly overlap.
+    b = GlobalGraphBuilder()
+    b.add_local([node("counter", (0.0, 0.0, 0.45), (2.0, 0.6, 0.9))])
+    b.add_local([node("counter", (0.9, 0.0, 0.45), (0.4, 0.6, 0.9)),  # inside the first one's box
+                 node("cabinet", (0.9, 0.05, 0.45), (0.4, 0.5, 0.9)),  # another category: kept apart
+                 node("counter", (3.0, 0.0, 0.45), (1.0, 0.6, 0.9))])  # touching end to end: another counter
+    assert len(b.nodes) == 4
+    assert b.join_overlapping() == 1
+    assert sorted(n.category for n in b.nodes) == ["cabinet", "counter", "counter"]
+    assert max(len(n.members) for n in b.nodes) == 2

@@ -281,6 +281,7 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         builder = GlobalGraphBuilder(cfg.merge)
         for objs, post in kgf_parsed:
             builder.add_local(objs, post)
+        builder.join_overlapping()
         n_global_fakes = builder.drop_fakes(cfg.kgf.global_min_frames, cfg.kgf.global_min_rate, kgf.views_of)
         post = [n.posterior for n in builder.nodes]
         full_objs = builder.objects()

@@ -9,7 +9,9 @@ A node of a new local graph is merged into the global node with the highest
 (centres c, box diagonals of the two nodes: alpha grows as objects get smaller, so two cups must be much closer
 than two beds to be one), when that Score reaches the threshold (0.5); otherwise it becomes a new global node.
 beta = 0.2 by default, so a node of another category merges only when it is very close (a relabelled detection
-of one object), one of the same category within about half its diagonal.
+of one object), one of the same category within about half its diagonal. Afterwards nodes of one category whose
+boxes mostly overlap are joined (:meth:`GlobalGraphBuilder.join_overlapping`): two solid objects cannot share
+space, and a large object seen in parts gives local nodes too far apart for eq. 12.
 """
 from __future__ import annotations
 
@@ -32,6 +34,8 @@ class MergeConfig(Config):
     beta: float = option(0.2, ge=0, le=1, doc="weight of the category similarity")
     alpha0: float = option(2.0, gt=0, doc="alpha = alpha0 / mean box diagonal")
     threshold: float = option(0.5, gt=0, le=1, doc="merge when the score reaches this")
+    overlap: float = option(0.65, gt=0, le=1, doc="after merging, nodes of one category whose boxes share more "
+                            "than this part of the smaller one's volume are one object")
 
 
 def merge_score(cat_a: str, center_a, diag_a: float, cat_b: str, center_b, diag_b: float,
@@ -108,6 +112,33 @@ class GlobalGraphBuilder:
                 node.posterior = float(posteriors[k])
             out.append(best)
         return out
+
+    def join_overlapping(self) -> int:
+        """Join nodes of one category whose merged boxes overlap by more than ``overlap`` of the smaller one's
+        volume (two solid objects cannot share space; a large object seen in parts from far-off places gives
+        local nodes too far apart for eq. 10-12); returns how many joins."""
+        from .relations import containment
+
+        joins = 0
+        while True:
+            boxes = [n.merged().box for n in self.nodes]
+            best, pair = self.cfg.overlap, None
+            for a in range(len(self.nodes)):
+                for b in range(a + 1, len(self.nodes)):
+                    if self.nodes[a].category != self.nodes[b].category:
+                        continue
+                    ov = max(containment(boxes[a], boxes[b]), containment(boxes[b], boxes[a]))
+                    if ov > best:
+                        best, pair = ov, (a, b)
+            if pair is None:
+                return joins
+            a, b = self.nodes[pair[0]], self.nodes.pop(pair[1])
+            a.members += b.members
+            for k, v in b.votes.items():
+                a.votes[k] = a.votes.get(k, 0.0) + v
+            if b.posterior is not None:
+                a.posterior = max(b.posterior, a.posterior if a.posterior is not None else 0.0)
+            joins += 1
 
     def drop_fakes(self, min_frames: int, min_rate: float, views: Callable[[np.ndarray, float], int]) -> int:
         """Remove the nodes detected in fewer than ``min_frames`` frames and in less than ``min_rate`` of the
