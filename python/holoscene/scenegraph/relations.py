@@ -2,15 +2,23 @@
 
 * **support** (eq. 8-9): P_S(o1 on o2) = P_xy * P_h. P_xy is the fraction of points sampled on o1's footprint
   that fall inside o2's footprint; P_h = cos(pi h_e / (2 H_T)) for h_e < H_T (else 0), h_e = |bottom(o1) -
-  top(o2)| the gap between o1's lower surface and o2's top, H_T the supported object's height by default. An
+  top(o2)| the gap between o1's lower surface and o2's top, H_T the supported object's height by default but at
+  least ``contact_tolerance``: boxes fitted to depth are a few centimetres off at a contact (the points of what
+  rests on a desk join the desk's cluster and raise its top), and a 1 cm phone's own height would leave no room
+  for that. A candidate's bottom lies less than max(its height, ``contact_tolerance``) below o2's top. An
   object inside a container rests on one of its boards, not on its top: there the support probability is the
-  containment fraction (the board is part of the container; docs/scene_graph_schema.md).
+  containment fraction (the board is part of the container; docs/scene_graph_schema.md). Inside means mostly within the container's box,
+  its top ``inside_margin`` below the container's and its bottom more than ``contact_tolerance`` below it (a
+  keyboard on a desk whose fitted top is too high is on it, not in it). The floor (z = 0 in the world frame,
+  P_xy = 1) is a candidate supporter as well: an object for which it is at least as probable as every object
+  gets no supporter.
 * **parent** (containment): the fraction of points sampled in o1's volume that lie inside o2's box (at least
   ``containment_threshold``, with o1's top below o2's top, so a thin object lying on a desk is not "in" it).
 * **adjacency**: each object to its nearest object of the same level (both standing on the floor, or both
   carried by something: a supporter was found or the bottom is above ``floor_height``), support/parent pairs
-  excepted, within ``adjacency_max_gap``; the seed's "closest" rule. Word: "next to" below ``next_to_gap``,
-  else "near".
+  excepted, within ``adjacency_max_gap``; the seed's "closest" rule. Gaps within ``adjacency_tie`` of the
+  smallest are a tie, broken by the nearest centre (touching objects all have gap 0; the simulator's ground
+  truth uses the same rule). Word: "next to" below ``next_to_gap``, else "near".
 """
 from __future__ import annotations
 
@@ -23,7 +31,8 @@ import numpy as np
 from ..config import Config, option
 from .model import Box3D
 
-__all__ = ["RelationConfig", "GeometricRelation", "support_probability", "containment", "box_gap",
+__all__ = ["RelationConfig", "GeometricRelation", "support_probability", "floor_support_probability",
+           "containment", "box_gap", "nearest_by_gap",
            "compute_relations", "footprint_samples", "volume_samples"]
 
 _GRID = 9  # samples per axis on a footprint / in a volume (deterministic, no seed needed)
@@ -37,8 +46,11 @@ class RelationConfig(Config):
     containment_threshold: float = option(0.5, gt=0, le=1, doc="volume fraction inside a container for parent")
     inside_margin: float = option(0.03, ge=0, doc="a contained object's top is this far below the container's top")
     h_t: float | None = option(None, gt=0, doc="H_T of eq. 9 in metres (default: the supported object's height)")
+    contact_tolerance: float = option(0.1, ge=0, doc="H_T is at least this; a supported bottom may lie this far "
+                                      "below the supporter's fitted top (m)")
     adjacency_max_gap: float = option(1.5, gt=0, doc="no adjacency beyond this gap between boxes (m)")
     next_to_gap: float = option(0.5, gt=0, doc="adjacency word 'next to' below this gap, 'near' above")
+    adjacency_tie: float = option(0.02, ge=0, doc="gaps this close to the smallest are a tie: nearest centre wins")
     floor_height: float = option(0.1, ge=0, doc="objects whose bottom is below this z stand on the floor")
 
 
@@ -88,15 +100,23 @@ def containment(inner: Box3D, outer: Box3D) -> float:
     return float(np.mean(_inside_xy(outer, p[:, :2]) & inz))
 
 
-def support_probability(upper: Box3D, lower: Box3D, h_t: float | None = None) -> float:
-    """Eq. 8-9: P_S(upper on lower) = P_xy * P_h (see the module docstring)."""
+def support_probability(upper: Box3D, lower: Box3D, h_t: float | None = None, min_h_t: float = 0.0) -> float:
+    """Eq. 8-9: P_S(upper on lower) = P_xy * P_h with H_T = max(``h_t`` or upper's height, ``min_h_t``)."""
     p_xy = float(np.mean(_inside_xy(lower, footprint_samples(upper))))
     if p_xy == 0.0:
         return 0.0
-    H = float(h_t) if h_t is not None else upper.size[2]
-    h_e = abs(upper.bottom - lower.top)
-    p_h = math.cos(math.pi * h_e / (2.0 * H)) if h_e < H else 0.0
-    return p_xy * p_h
+    H = max(float(h_t) if h_t is not None else upper.size[2], min_h_t)
+    return p_xy * _p_h(abs(upper.bottom - lower.top), H)
+
+
+def _p_h(h_e: float, H: float) -> float:
+    """Eq. 9's height term."""
+    return math.cos(math.pi * h_e / (2.0 * H)) if h_e < H else 0.0
+
+
+def floor_support_probability(box: Box3D, h_t: float | None = None, min_h_t: float = 0.0) -> float:
+    """Eq. 8-9 with the floor (z = 0, unbounded: P_xy = 1) as the supporter."""
+    return _p_h(abs(box.bottom), max(float(h_t) if h_t is not None else box.size[2], min_h_t))
 
 
 def box_gap(a: Box3D, b: Box3D) -> float:
@@ -104,6 +124,19 @@ def box_gap(a: Box3D, b: Box3D) -> float:
     ca, cb = a.corners(), b.corners()
     gap = np.clip(np.maximum(ca.min(0), cb.min(0)) - np.minimum(ca.max(0), cb.max(0)), 0, None)
     return float(np.linalg.norm(gap))
+
+
+def nearest_by_gap(box: Box3D, others: Sequence[Box3D], tie: float) -> tuple[int, float]:
+    """(index into ``others``, gap) of the box nearest ``box`` by :func:`box_gap`; gaps within ``tie`` of the
+    smallest count as equal and the nearest centre wins among them (a row of touching books has gap 0 on both
+    sides of each). (-1, inf) without others."""
+    if not others:
+        return -1, math.inf
+    gaps = np.array([box_gap(box, o) for o in others])
+    close = np.flatnonzero(gaps <= gaps.min() + tie)
+    c = np.asarray(box.center)
+    k = int(close[np.argmin([np.linalg.norm(np.asarray(others[j].center) - c) for j in close])])
+    return k, float(gaps[k])
 
 
 def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = None,
@@ -116,18 +149,23 @@ def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = No
     out: list[GeometricRelation] = []
     best_of: list[tuple[float, int, int, str]] = []  # (probability, object, supporter, kind)
     for i in range(n):
-        best, best_p, best_kind = -1, 0.0, "on"
+        # The floor competes too: what stands on it is carried by nothing (a counter is not in the fridge whose
+        # fitted box swallowed it).
+        best, best_p, best_kind = -1, floor_support_probability(boxes[i], cfg.h_t, cfg.contact_tolerance), "on"
         for j in range(n):
             if i == j:
                 continue
             inside = containment(boxes[i], boxes[j])
             # Inside a container: mostly within its box and below its top (a keyboard on a desk pokes out).
+            tol = cfg.contact_tolerance
             if (inside >= cfg.containment_threshold and boxes[j].size[2] > boxes[i].size[2]
-                    and boxes[i].top < boxes[j].top - cfg.inside_margin):
+                    and boxes[i].top < boxes[j].top - cfg.inside_margin and boxes[i].bottom < boxes[j].top - tol):
                 p, kind = inside, "inside"
-            elif boxes[i].center[2] > boxes[j].top - 0.5 * boxes[i].size[2] and boxes[i].bottom >= boxes[j].center[2]:
-                # o1 rests on o2's top: its centre near or above that top, its bottom in o2's upper half.
-                p, kind = support_probability(boxes[i], boxes[j], cfg.h_t), "on"
+            elif (boxes[i].bottom > boxes[j].top - max(boxes[i].size[2], tol)
+                  and boxes[i].bottom >= boxes[j].center[2]):
+                # o1 rests on o2's top: its bottom near or above that top (less than o1's height or the tolerance
+                # below it), in o2's upper half.
+                p, kind = support_probability(boxes[i], boxes[j], cfg.h_t, tol), "on"
             else:
                 continue
             if p > best_p:
@@ -151,19 +189,13 @@ def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = No
     on_floor = [not c for c in carried]
     seen: set[frozenset] = set()
     for i in range(n):
-        best, best_d = -1, math.inf
-        for j in range(n):
-            if i == j or supporter.get(i) == j or supporter.get(j) == i:
-                continue
-            if rooms is not None and rooms[i] != rooms[j]:
-                continue
-            if not ((on_floor[i] and on_floor[j]) or (carried[i] and carried[j])):
-                continue
-            d = box_gap(boxes[i], boxes[j])
-            if d < best_d:
-                best, best_d = j, d
+        cands = [j for j in range(n) if j != i and supporter.get(i) != j and supporter.get(j) != i
+                 and (rooms is None or rooms[i] == rooms[j])
+                 and ((on_floor[i] and on_floor[j]) or (carried[i] and carried[j]))]
+        best, best_d = nearest_by_gap(boxes[i], [boxes[j] for j in cands], cfg.adjacency_tie)
         if best < 0 or best_d > cfg.adjacency_max_gap:
             continue
+        best = cands[best]
         key = frozenset((i, best))
         if key in seen:
             continue
