@@ -1,11 +1,13 @@
 """Soak: long runs of the streaming paths with resident memory sampled, to show it stays flat.
 
-    python3 benchmarks/soak.py [--scans 10000] [--frames 2000] [--track-frames 20000] [--out build/soak.json]
+    python3 benchmarks/soak.py [--scans 10000] [--frames 2000] [--track-frames 20000] [--scenegraph-frames 3000]
+        [--only laser|stereo|track|scenegraph] [--out build/soak.json]
 
 * laser: the Malaga CARMEN log (tests/data) replayed forwards and backwards (consecutive scans stay
   neighbours) to ``--scans`` scans through LaserOdometry (ICP scan-to-map) and an OccupancyGrid insertion
   per scan, as a robot's mapping loop runs;
 * track: the multi-object tracker over ``--track-frames`` frames of targets that keep entering and leaving;
+* scenegraph: the scene-graph chain over ``--scenegraph-frames`` frames of a simulated office walk replayed;
 * stereo: SGM + the v-disparity ground fit on the Middlebury Motorcycle pair (0.35 scale, 259 x 175) and a smaller
   street-sized pair in alternation, ``--frames`` frames through one matcher (buffers kept per image size).
 
@@ -141,17 +143,78 @@ def track_soak(n_frames: int, every: int, warmup: int) -> dict:
     return out
 
 
+def replayed_indoor(n_frames: int, work: Path, frames: int = 60) -> Path:
+    """A TUM RGB-D folder of ``n_frames`` frames: a simulated 60-frame office walk (``holoscene sim indoor``)
+    replayed forwards and backwards (the camera turns back, no pose jumps), the images and detections shared
+    by file name, stamps advancing 1/30 s per frame."""
+    src = work / "indoor_src"
+    if not (src / "rgb.txt").is_file():
+        import subprocess
+
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "python"), os.environ.get("PYTHONPATH", "")])}
+        subprocess.run([sys.executable, "-m", "holoscene", "sim", "indoor", "--out", str(src), "--frames", str(frames),
+                        "--seed", "7", "--no-progress"], check=True, env=env)
+    rows = lambda name: [ln.split() for ln in (src / name).read_text().splitlines() if ln and not ln.startswith("#")]
+    rgb, depth, gt = rows("rgb.txt"), rows("depth.txt"), rows("groundtruth.txt")
+    order = list(range(len(rgb))) + list(range(len(rgb) - 2, 0, -1))
+    seq = work / "indoor_replay"
+    seq.mkdir(parents=True, exist_ok=True)
+    for name in ("rgb", "depth", "detections"):
+        if not (seq / name).exists():
+            (seq / name).symlink_to(src / name)
+    (seq / "intrinsics.json").write_text((src / "intrinsics.json").read_text())
+    lines = {"rgb.txt": [], "depth.txt": [], "groundtruth.txt": []}
+    for k in range(n_frames):
+        i = order[k % len(order)]
+        t = f"{2000000 + k / 30:.6f}"
+        lines["rgb.txt"].append(f"{t} {rgb[i][1]}")
+        lines["depth.txt"].append(f"{t} {depth[i][1]}")
+        lines["groundtruth.txt"].append(" ".join([t] + gt[i][1:]))
+    for name, ls in lines.items():
+        (seq / name).write_text("\n".join(ls) + "\n")
+    return seq
+
+
+def scenegraph_soak(n_frames: int, every: int, warmup: int, work: Path) -> dict:
+    """The whole scene-graph chain (3D boxes, MAP, keyframe group filter every 50 frames, global merge, rooms)
+    over ``n_frames`` frames of a replayed office walk: the same objects seen again and again, as a robot that
+    patrols one place for hours sees them. RSS sampled from the per-frame hook."""
+    from holoscene.pipelines.scenegraph_indoor import run_scenegraph
+
+    seq = replayed_indoor(n_frames, work)
+    xs, mb = [], []
+
+    def on_frame(k, *_):
+        if k >= warmup and k % every == 0:
+            xs.append(k)
+            mb.append(rss_mb())
+
+    t0 = time.perf_counter()
+    run = run_scenegraph(seq, progress=False, on_frame=on_frame)
+    out = summary("scene graph (replayed office walk)", xs, mb, time.perf_counter() - t0)
+    out["objects"] = len(run.graphs["full"].objects)
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scans", type=int, default=10000)
     ap.add_argument("--frames", type=int, default=2000)
     ap.add_argument("--track-frames", type=int, default=20000)
+    ap.add_argument("--scenegraph-frames", type=int, default=3000)
+    ap.add_argument("--work", default=str(ROOT / "build" / "soak"), help="folder for the simulated indoor walk")
+    ap.add_argument("--only", choices=("laser", "stereo", "track", "scenegraph"), action="append",
+                    help="run only these soaks (repeatable; default: all)")
     ap.add_argument("--every", type=int, default=100)
     ap.add_argument("--warmup", type=int, default=200)
     ap.add_argument("--out", default=str(ROOT / "build" / "soak.json"))
     args = ap.parse_args()
-    results = [laser_soak(args.scans, args.every, args.warmup), stereo_soak(args.frames, args.every // 2, args.warmup),
-               track_soak(args.track_frames, args.every, args.warmup)]
+    runs = {"laser": lambda: laser_soak(args.scans, args.every, args.warmup),
+            "stereo": lambda: stereo_soak(args.frames, args.every // 2, args.warmup),
+            "track": lambda: track_soak(args.track_frames, args.every, args.warmup),
+            "scenegraph": lambda: scenegraph_soak(args.scenegraph_frames, args.every // 2, args.warmup,
+                                                  Path(args.work))}
+    results = [runs[name]() for name in (args.only or runs)]
     for r in results:
         print(f"{r['run']:32s} {r['iterations']:6d} iterations in {r['seconds']:7.1f} s: RSS {r['rss_first_mb']:.1f} -> "
               f"{r['rss_last_mb']:.1f} MB (max {r['rss_max_mb']:.1f}), second half range {r['second_half_range_mb']:.2f} MB, "
