@@ -10,6 +10,7 @@
 #include "holoscene/grid/grow_region.hpp"
 #include "holoscene/grid/occupancy_grid.hpp"
 #include "holoscene/grid/octomap3d.hpp"
+#include "holoscene/grid/stereo_grid.hpp"
 #include "modules.hpp"
 
 namespace py = pybind11;
@@ -204,6 +205,39 @@ void init_grid(py::module_& m) {
     }
     return out;
   }, py::arg("heights"), py::arg("seeds"), py::arg("max_step"));
+
+  sub.def("stereo_grid_masses", [](py::array_t<float, py::array::c_style | py::array::forcecast> disp,
+                                   py::array_t<uint8_t, py::array::c_style | py::array::forcecast> labels,
+                                   const py::dict& camera, const py::dict& model, const py::dict& geometry) {
+    if (disp.ndim() != 2) throw py::value_error("disparity must have shape (H, W), got " + shape_str(disp));
+    if (labels.ndim() != 2 || labels.shape(0) != disp.shape(0) || labels.shape(1) != disp.shape(1))
+      throw py::value_error("labels must have the shape of disparity " + shape_str(disp) + ", got " + shape_str(labels));
+    auto num = [](const py::dict& d, const char* k) { return d[k].cast<double>(); };
+    holoscene::grid::StereoGridParams p;
+    p.focal = num(camera, "focal"), p.baseline = num(camera, "baseline"), p.cx = num(camera, "cx");
+    p.cy = num(camera, "cy"), p.height = num(camera, "height"), p.pitch = num(camera, "pitch");
+    p.max_range = num(camera, "max_range"), p.x_offset = num(camera, "x_offset");
+    p.sigma_disparity = num(model, "sigma_disparity"), p.min_disparity = num(model, "min_disparity");
+    p.n_sigma = num(model, "n_sigma"), p.max_obstacle_height = num(model, "max_obstacle_height");
+    holoscene::grid::GridGeometry g;
+    g.resolution = num(geometry, "resolution"), g.ox = num(geometry, "ox"), g.oy = num(geometry, "oy");
+    g.width = geometry["width"].cast<int>(), g.height = geometry["height"].cast<int>();
+    if (!(p.focal > 0 && p.baseline > 0 && g.resolution > 0 && g.width > 0 && g.height > 0))
+      throw py::value_error("focal, baseline, resolution and the grid size must be > 0");
+    py::array_t<double> occ({py::ssize_t(g.height), py::ssize_t(g.width)});
+    py::array_t<uint8_t> road({py::ssize_t(g.height), py::ssize_t(g.width)});
+    {
+      const float* dp = disp.data();
+      const uint8_t* lp = labels.data();
+      double* op = occ.mutable_data();
+      uint8_t* rp = road.mutable_data();
+      const int H = int(disp.shape(0)), W = int(disp.shape(1));
+      py::gil_scoped_release nogil;
+      holoscene::grid::stereo_grid_masses(dp, lp, H, W, p, g, op, rp);
+    }
+    return py::make_tuple(occ, road);
+  }, py::arg("disparity"), py::arg("labels"), py::arg("camera"), py::arg("model"), py::arg("geometry"),
+     "(occ_w float64 (Hg, Wg), road uint8 (Hg, Wg)) of one frame's stereo grid (holoscene.grid.stereo_grid).");
 
   py::class_<OctoMapConfig, SensorProbabilities>(sub, "OctoMapConfig")
       .def(py::init<>())

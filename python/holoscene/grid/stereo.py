@@ -16,6 +16,11 @@ from .occupancy import OccupancyGrid, SensorModel, logit
 __all__ = ["StereoCamera", "StereoGridConfig", "points_from_disparity", "stereo_grid",
            "elevation_map", "grow_road", "road_from_points", "LABEL_UNKNOWN", "LABEL_ROAD", "LABEL_OBSTACLE"]
 
+#: The per-pixel pass (C++; :mod:`.stereo_reference` holds its numpy reference, same signature).
+_K = _core.grid
+_CAMERA_KEYS = ("focal", "baseline", "cx", "cy", "height", "pitch", "max_range", "x_offset")
+_MODEL_KEYS = ("sigma_disparity", "min_disparity", "n_sigma", "max_obstacle_height")
+
 # Pixel labels of the ground estimate (owned by holoscene.stereo.ground), under the names grid code uses.
 LABEL_UNKNOWN, LABEL_ROAD, LABEL_OBSTACLE = UNKNOWN, ROAD, OBSTACLE
 
@@ -129,75 +134,11 @@ def stereo_grid(disparity, labels, camera: StereoCamera, *, like: OccupancyGrid 
     H, W = grid.shape
     ox, oy = grid.origin
 
-    pts, Z, v, u = points_from_disparity(d, camera, cfg.min_disparity)
-    lab_p = lab[v, u]
-    keep = Z <= camera.max_range
-    pts, Z, lab_p = pts[keep], Z[keep], lab_p[keep]
-
-    occ_w = np.zeros(H * W, dtype=np.float64)   # largest Gaussian cell mass per cell
-    road = np.zeros(H * W, dtype=bool)
-
-    def flat(x, y):
-        ix = np.floor((x - ox) / res).astype(np.int64)
-        iy = np.floor((y - oy) / res).astype(np.int64)
-        ok = (ix >= 0) & (ix < W) & (iy >= 0) & (iy < H)
-        return iy * W + ix, ok
-
-    # Road: free cells.
-    r = lab_p == LABEL_ROAD
-    idx, ok = flat(pts[r, 0], pts[r, 1])
-    road[idx[ok]] = True
-
-    # Obstacles: one measurement per (cell, depth) group (pixels of one obstacle column share a cell).
-    o = (lab_p == LABEL_OBSTACLE) & (pts[:, 2] <= cfg.max_obstacle_height)
-    if np.any(o):
-        po, zo = pts[o], Z[o]
-        cam = np.array([camera.x_offset, 0.0])
-        ix = np.floor((po[:, 0] - ox) / res).astype(np.int64)
-        iy = np.floor((po[:, 1] - oy) / res).astype(np.int64)
-        key = np.stack([ix, iy], axis=1)
-        uniq, inv = np.unique(key, axis=0, return_inverse=True)
-        inv = inv.reshape(-1)
-        cnt = np.bincount(inv).astype(np.float64)
-        gx = np.bincount(inv, po[:, 0]) / cnt
-        gy = np.bincount(inv, po[:, 1]) / cnt
-        gz = np.bincount(inv, zo) / cnt
-        dx, dy = gx - cam[0], gy - cam[1]
-        rho = np.hypot(dx, dy)
-        good = rho > 1e-6
-        dx, dy, rho, gz = dx[good], dy[good], rho[good], gz[good]
-        ux, uy = dx / rho, dy / rho
-        sigma = np.maximum(camera.depth_sigma(gz, cfg.sigma_disparity) * rho / gz, 1e-6)
-        step = 0.5 * res
-        half = np.ceil(cfg.n_sigma * sigma / step).astype(np.int64)
-        # Chunk so that the sample arrays stay small.
-        order = np.argsort(half)
-        half_sorted = half[order]
-        start = 0
-        budget = 4_000_000
-        while start < order.size:
-            stop = order.size
-            while stop - start > 1 and (stop - start) * (2 * int(half_sorted[stop - 1]) + 1) > budget:
-                stop = start + (stop - start) // 2
-            sel = order[start:stop]
-            kmax = int(half[sel].max())
-            offs = np.arange(-kmax, kmax + 1, dtype=np.float64) * step
-            s = rho[sel, None] + offs[None, :]                       # distance along the ray
-            within = (np.abs(offs)[None, :] <= half[sel, None] * step) & (s > 0)
-            x = cam[0] + ux[sel, None] * s
-            y = cam[1] + uy[sel, None] * s
-            fi, ok = flat(x, y)
-            ok &= within
-            # Gaussian of the measurement at its largest over the cell's extent along the ray (the cell
-            # that contains the measurement gets 1 whatever the depth; the width grows with sigma).
-            ccx = ox + (np.floor((x - ox) / res) + 0.5) * res
-            ccy = oy + (np.floor((y - oy) / res) + 0.5) * res
-            t_c = (ccx - cam[0]) * ux[sel, None] + (ccy - cam[1]) * uy[sel, None]
-            h = 0.5 * res * (np.abs(ux[sel]) + np.abs(uy[sel]))[:, None]
-            gap = np.maximum(np.abs(t_c - rho[sel, None]) - h, 0.0) / sigma[sel, None]
-            mass = np.exp(-0.5 * gap * gap)
-            np.maximum.at(occ_w, fi[ok], mass[ok])
-            start = stop
+    occ_w, road = _K.stereo_grid_masses(
+        d, lab, {k: float(getattr(camera, k)) for k in _CAMERA_KEYS},
+        {k: float(getattr(cfg, k)) for k in _MODEL_KEYS},
+        {"resolution": float(res), "ox": float(ox), "oy": float(oy), "width": int(W), "height": int(H)})
+    occ_w, road = occ_w.reshape(-1), road.reshape(-1).astype(bool)
 
     p_occ = 0.5 + (cfg.prob_occupied - 0.5) * occ_w
     L = np.where(occ_w > 0, np.log(p_occ / (1 - p_occ)), 0.0)

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import _core
 from .._validation import disparity_map
 from ..config import Config, ConfigError, option
 
@@ -44,6 +45,9 @@ __all__ = [
 
 #: Pixel labels returned by :meth:`GroundEstimate.label_pixels`.
 UNKNOWN, ROAD, OBSTACLE = 0, 1, 2
+
+#: The per-pixel kernels (C++; :mod:`.ground_reference` holds their numpy reference, same signatures).
+_K = _core.stereo
 
 
 # ------------------------------------------------------------------------------------------ histograms
@@ -73,13 +77,15 @@ def v_disparity(disparity: np.ndarray, max_disparity: int | None = None) -> np.n
 
 
 def _v_disparity_sums(disp: np.ndarray, max_disparity: int | None) -> tuple[np.ndarray, np.ndarray]:
-    h, w = disp.shape
-    b, inside, n_bins = _bins(disp, max_disparity)
-    rows = np.broadcast_to(np.arange(h, dtype=np.int64)[:, None], disp.shape)
-    idx = rows[inside] * n_bins + b[inside]
-    counts = np.bincount(idx, minlength=h * n_bins).reshape(h, n_bins)
-    sums = np.bincount(idx, weights=disp[inside].astype(np.float64), minlength=h * n_bins).reshape(h, n_bins)
-    return counts.astype(np.int64), sums
+    """(counts int64 (H, D), sums of the binned disparities float64 (H, D)); binning as :func:`_bins`."""
+    if max_disparity is None:
+        top = _K.max_finite(disp)
+        max_disparity = max(int(math.ceil(top)), 0) if top > -math.inf else 0
+    elif not _is_real(max_disparity) or int(max_disparity) != max_disparity or max_disparity < 0:
+        raise ValueError(f"max_disparity must be a non-negative integer, got {max_disparity!r}")
+    if max_disparity >= 1 << 24:
+        raise ValueError(f"max_disparity must be < 2^24 for a v-disparity histogram, got {max_disparity}")
+    return _K.v_disparity_sums(np.ascontiguousarray(disp), int(max_disparity) + 1)
 
 
 def u_disparity(disparity: np.ndarray, max_disparity: int | None = None) -> np.ndarray:
@@ -128,19 +134,8 @@ class GroundEstimate:
         disp = disparity_map(disparity)
         if not (_is_real(tolerance) and tolerance >= 0):
             raise ValueError(f"tolerance must be a finite number >= 0, got {tolerance!r}")
-        h = disp.shape[0]
-        rows = np.arange(h, dtype=np.float64)
-        expected = self.expected_disparity(rows)[:, None]
-        above = (rows < self.horizon_row)[:, None]
-        valid = np.isfinite(disp)
-        with np.errstate(invalid="ignore"):
-            diff = disp.astype(np.float64) - expected
-            road = valid & ~above & (np.abs(diff) <= tolerance)
-            obstacle = valid & (above | (diff > tolerance))
-        labels = np.zeros(disp.shape, np.uint8)
-        labels[road] = ROAD
-        labels[obstacle] = OBSTACLE
-        return labels
+        return _K.label_ground_pixels(np.ascontiguousarray(disp), float(self.slope), float(self.intercept),
+                                      float(self.horizon_row), float(tolerance))
 
     def obstacle_map(
         self, disparity: np.ndarray, tolerance: float = 1.0, max_disparity: int | None = None
@@ -207,19 +202,13 @@ def _tukey(r: np.ndarray, c: float) -> np.ndarray:
     return w
 
 
-def _slope_consistent(disp: np.ndarray, slope: float) -> np.ndarray:
-    """Pixels whose disparity changes along the column like a road of this slope: the difference over 2k rows
-    (k chosen so that the road changes by ~4 px, one-sided at the image borders) is within half of the road's
-    change, so a constant-disparity (obstacle) profile is rejected."""
+def _slope_filtered_sums(disp: np.ndarray, slope: float, n_bins: int) -> tuple[np.ndarray, np.ndarray]:
+    """v-disparity sums of the pixels whose disparity changes along the column like a road of this slope: the
+    difference over 2k rows (k chosen so that the road changes by ~4 px, one-sided at the image borders) is
+    within half of the road's change, so a constant-disparity (obstacle) profile is rejected."""
     h = disp.shape[0]
-    if h < 3:
-        return np.isfinite(disp)
-    k = int(np.clip(round(2.0 / slope), 1, (h - 1) // 2))
-    v = np.arange(h)
-    a = np.clip(v - k, 0, h - 1 - 2 * k)
-    with np.errstate(invalid="ignore"):
-        g = (disp[a + 2 * k] - disp[a]) / np.float32(2 * k)
-        return np.abs(g - np.float32(slope)) < np.float32(0.5 * slope)
+    k = int(np.clip(round(2.0 / slope), 1, (h - 1) // 2)) if h >= 3 else 0
+    return _K.v_disparity_sums(np.ascontiguousarray(disp), n_bins, k, slope, 0.5 * slope)
 
 
 def estimate_ground(
@@ -252,9 +241,7 @@ def estimate_ground(
     if not _is_real(doffs):
         raise ValueError(f"doffs must be a finite number, got {doffs!r}")
 
-    finite = np.isfinite(disp)
-    n_valid = int(finite.sum())
-    if n_valid == 0:
+    if _K.max_finite(np.ascontiguousarray(disp)) == -math.inf:
         raise ValueError("no ground line: disparity has no valid (finite) pixels")
     counts, sums = _v_disparity_sums(disp, cfg.max_disparity)
     n_bins = counts.shape[1]
@@ -291,38 +278,17 @@ def estimate_ground(
             f"no ground line: the Hough transform found no line with positive slope and >= {threshold} votes "
             "in the v-disparity image"
         )
-    lines = np.asarray(lines, dtype=np.float64).reshape(-1, 3)
+    lines = np.asarray(lines, dtype=np.float64).reshape(-1, 3)[: cfg.max_candidates]
     rows = np.arange(h, dtype=np.float64)
     bin_centres = np.arange(n_bins, dtype=np.float64)[None, :]
 
     # Score every candidate with prefix sums over the disparity axis (O(H) per line): support = pixels in the
     # band, violation = pixels clearly below (farther than) the line; strong rows measure the line's span.
-    cum = np.zeros((h, n_bins + 1), np.int64)
-    np.cumsum(counts, axis=1, out=cum[:, 1:])
-    strong_cum = np.zeros((h, n_bins + 1), np.int64)
-    np.cumsum(counts >= min_cell, axis=1, out=strong_cum[:, 1:])
-    row_idx = np.arange(h)
-    best = None
-    for rho, theta, votes in lines[: cfg.max_candidates]:
-        slope = -math.tan(theta)
-        if not (cfg.min_slope <= slope <= cfg.max_slope):
-            continue
-        intercept = rho / math.cos(theta)
-        pred = slope * rows + intercept
-        in_range = (pred >= 0) & (pred <= n_bins - 1)
-        lo = np.clip(np.ceil(pred - cfg.band - 0.5), 0, n_bins).astype(np.int64)
-        hi = np.clip(np.floor(pred + cfg.band + 0.5) + 1, 0, n_bins).astype(np.int64)
-        support = int(np.where(in_range, cum[row_idx, hi] - cum[row_idx, lo], 0).sum())
-        strong_rows = np.flatnonzero(in_range & (strong_cum[row_idx, hi] > strong_cum[row_idx, lo]))
-        if strong_rows.size < cfg.min_support_rows:
-            continue
-        span = slope * float(strong_rows[-1] - strong_rows[0])
-        if span < min_span:
-            continue
-        violation = int(np.where(in_range, cum[row_idx, lo], 0).sum())
-        score = support - cfg.violation_weight * violation
-        if best is None or score > best[0]:
-            best = (score, slope, intercept, int(votes))
+    slopes = [-math.tan(theta) for theta in lines[:, 1].tolist()]
+    intercepts = [rho / math.cos(theta) for rho, theta in lines[:, :2].tolist()]
+    j = _K.best_ground_line(counts, slopes, intercepts, int(min_cell), float(cfg.band), float(cfg.violation_weight),
+                            float(cfg.min_slope), float(cfg.max_slope), int(cfg.min_support_rows), float(min_span))
+    best = None if j < 0 else (None, slopes[j], intercepts[j], int(lines[j, 2]))
     if best is None:
         raise ValueError(
             f"no ground line: none of the {min(len(lines), cfg.max_candidates)} Hough lines has a slope in "
@@ -338,8 +304,7 @@ def estimate_ground(
     fit_counts, fit_sums = counts, sums
     for it in range(max(1, cfg.refine_iterations)):
         if cfg.slope_filter and it < 2:
-            keep = _slope_consistent(disp, slope)
-            c2, s2 = _v_disparity_sums(np.where(keep, disp, np.float32(np.nan)), n_bins - 1)
+            c2, s2 = _slope_filtered_sums(disp, slope, n_bins)
             if np.count_nonzero(c2.any(axis=1)) >= cfg.min_support_rows:
                 fit_counts, fit_sums = c2, s2
         counts_it, sums_it = fit_counts, fit_sums
@@ -349,28 +314,29 @@ def estimate_ground(
         vv = np.broadcast_to(rows[:, None], counts_it.shape)[sel]
         n = counts_it[sel].astype(np.float64)
         m = sums_it[sel] / n
-        if np.unique(vv).size < cfg.min_support_rows:
+        n_rows = int(np.count_nonzero(sel.any(axis=1)))  # distinct rows of vv (row-major selection)
+        if n_rows < cfg.min_support_rows:
             raise ValueError(
-                f"no ground line: the best candidate is supported by {np.unique(vv).size} rows, "
+                f"no ground line: the best candidate is supported by {n_rows} rows, "
                 f"fewer than min_support_rows={cfg.min_support_rows}"
             )
         r = m - (slope * vv + intercept)
         sigma = 1.4826 * float(np.median(np.abs(r))) + 1e-3
         wts = n * _tukey(r, max(4.685 * sigma, cfg.min_band))
-        if wts.sum() <= 0 or np.unique(vv[wts > 0]).size < 2:
+        inlier_rows = vv[wts > 0]  # ascending (row-major selection)
+        if wts.sum() <= 0 or inlier_rows.size == 0 or inlier_rows[0] == inlier_rows[-1]:
             raise ValueError("no ground line: the robust refit has no inliers")
         a = np.stack([vv, np.ones_like(vv)], axis=1)
         sw = np.sqrt(wts)
         (slope, intercept), *_ = np.linalg.lstsq(a * sw[:, None], m * sw, rcond=None)
         slope, intercept = float(slope), float(intercept)
         band = float(np.clip(3.0 * sigma, cfg.min_band, cfg.band))
-        inlier_rows = vv[wts > 0]
     if not (math.isfinite(slope) and math.isfinite(intercept) and cfg.min_slope <= slope <= cfg.max_slope):
         raise ValueError(
             f"no ground line: the refined line has slope {slope:.4g} px per row, outside "
             f"[{cfg.min_slope}, {cfg.max_slope}] (a ground plane has disparity growing toward the bottom rows)"
         )
-    span = slope * float(inlier_rows.max() - inlier_rows.min())
+    span = slope * float(inlier_rows[-1] - inlier_rows[0])
     if span < min_span:
         raise ValueError(
             f"no ground line: the refined line's inliers span {span:.2f} px of disparity, less than {min_span:g} "
@@ -378,11 +344,7 @@ def estimate_ground(
         )
 
     horizon = -(intercept + doffs) / slope
-    below_rows = (rows >= horizon)[:, None]
-    with np.errstate(invalid="ignore"):
-        resid = np.abs(disp.astype(np.float64) - (slope * rows + intercept)[:, None])
-    n_below = int((finite & below_rows).sum())
-    n_in = int((finite & below_rows & (resid <= band)).sum())
+    n_below, n_in = _K.count_ground_inliers(np.ascontiguousarray(disp), slope, intercept, horizon, band)
     inlier_fraction = n_in / n_below if n_below else 0.0
 
     pitch = height = None
