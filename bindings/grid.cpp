@@ -266,6 +266,13 @@ void init_grid(py::module_& m) {
         py::gil_scoped_release nogil;
         o.insert_cloud(p.data(), std::size_t(p.shape(0)), org, max_range);
       }, py::arg("points"), py::arg("sensor_origin"), py::arg("max_range"))
+      .def("insert_cloud_octomap", [](OctoMap3D& o, const py::handle& pts, const py::handle& origin, double max_range) {
+        DArray p = as_points(pts, "points", 3);
+        const Eigen::Vector3d org = vec3(origin, "sensor_origin");
+        py::gil_scoped_release nogil;
+        o.insert_cloud_octomap(p.data(), std::size_t(p.shape(0)), org, max_range);
+      }, py::arg("points"), py::arg("sensor_origin"), py::arg("max_range"),
+         "insert_cloud through OctoMap's own OcTree::insertPointCloud (the reference: same voxels and values).")
       .def("insert_ray", [](OctoMap3D& o, const py::handle& a, const py::handle& b, double max_range) {
         o.insert_ray(vec3(a, "origin"), vec3(b, "end"), max_range);
       }, py::arg("origin"), py::arg("end"), py::arg("max_range"))

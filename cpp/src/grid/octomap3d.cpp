@@ -15,6 +15,7 @@
 #include <stdexcept>
 
 #include "../core/format.hpp"
+#include "octomap_insert.hpp"
 
 namespace holoscene::grid {
 
@@ -114,6 +115,16 @@ std::vector<double> centers_where(const octomap::OcTree& tree, Pred pred) {
 struct OctoMap3D::Impl {
   std::unique_ptr<octomap::OcTree> tree;
   OctoMapConfig config;
+  bool stale = false;  // leaves updated lazily: inner nodes not yet recomputed, tree not pruned
+
+  octomap::OcTree& settled() {
+    if (stale) {
+      tree->updateInnerOccupancy();
+      tree->prune();
+      stale = false;
+    }
+    return *tree;
+  }
 };
 
 OctoMap3D::OctoMap3D(double resolution, const OctoMapConfig& config) : impl_(std::make_unique<Impl>()) {
@@ -155,13 +166,14 @@ void OctoMap3D::read(const std::string& path) {
   // A .bt file stores the tree only (no sensor model): this map's model applies to the loaded tree.
   apply_config(*tree, impl_->config);
   impl_->tree = std::move(tree);
+  impl_->stale = false;
 }
 
 void OctoMap3D::write(const std::string& path) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) throw std::runtime_error("cannot open '" + path + "' for writing");
   StderrCapture octomap_output;
-  if (!impl_->tree->writeBinary(out))
+  if (!impl_->settled().writeBinary(out))
     throw std::runtime_error("failed to write OctoMap to '" + path + "'" + octomap_output.said());
   out.flush();
   if (!out) throw std::runtime_error("failed to write OctoMap to '" + path + "' (I/O error)");
@@ -179,18 +191,39 @@ void OctoMap3D::insert_cloud(const double* xyz, std::size_t n, const Eigen::Vect
     cloud.push_back(float(x), float(y), float(z));
   }
   const double mr = (max_range > 0 && std::isfinite(max_range)) ? max_range : -1.0;
-  impl_->tree->insertPointCloud(cloud, octomap::point3d(sensor_origin.x(), sensor_origin.y(), sensor_origin.z()), mr);
+  const octomap::point3d origin(sensor_origin.x(), sensor_origin.y(), sensor_origin.z());
+  if (insert_cloud_lazily(*impl_->tree, cloud, origin, mr)) {
+    impl_->stale = true;
+  } else {  // the rays span too large a box for the bitmap: OctoMap's own insertion
+    impl_->settled().insertPointCloud(cloud, origin, mr);
+  }
+}
+
+void OctoMap3D::insert_cloud_octomap(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin,
+                                     double max_range) {
+  if (!sensor_origin.allFinite()) throw std::invalid_argument("sensor_origin must be finite");
+  if (std::isnan(max_range)) throw std::invalid_argument("max_range must not be NaN");
+  octomap::Pointcloud cloud;
+  cloud.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = xyz[3 * i], y = xyz[3 * i + 1], z = xyz[3 * i + 2];
+    if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z))
+      throw std::invalid_argument("points must be finite, got a non-finite value in row " + std::to_string(i));
+    cloud.push_back(float(x), float(y), float(z));
+  }
+  const double mr = (max_range > 0 && std::isfinite(max_range)) ? max_range : -1.0;
+  impl_->settled().insertPointCloud(cloud, octomap::point3d(sensor_origin.x(), sensor_origin.y(), sensor_origin.z()), mr);
 }
 
 void OctoMap3D::insert_ray(const Eigen::Vector3d& origin, const Eigen::Vector3d& end, double max_range) {
   if (!origin.allFinite() || !end.allFinite()) throw std::invalid_argument("origin and end must be finite");
   const double mr = (max_range > 0 && std::isfinite(max_range)) ? max_range : -1.0;
-  impl_->tree->insertRay(octomap::point3d(origin.x(), origin.y(), origin.z()), octomap::point3d(end.x(), end.y(), end.z()), mr);
+  impl_->settled().insertRay(octomap::point3d(origin.x(), origin.y(), origin.z()), octomap::point3d(end.x(), end.y(), end.z()), mr);
 }
 
 std::vector<double> OctoMap3D::occupancy(const double* xyz, std::size_t n) const {
   std::vector<double> out(n, std::numeric_limits<double>::quiet_NaN());
-  const auto& tree = *impl_->tree;
+  const auto& tree = impl_->settled();
   for (std::size_t i = 0; i < n; ++i) {
     const double x = xyz[3 * i], y = xyz[3 * i + 1], z = xyz[3 * i + 2];
     if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) continue;
@@ -203,17 +236,17 @@ std::vector<double> OctoMap3D::occupancy(const double* xyz, std::size_t n) const
 }
 
 std::vector<double> OctoMap3D::occupied_centers() const {
-  const auto& tree = *impl_->tree;
+  const auto& tree = impl_->settled();
   return centers_where(tree, [&](const octomap::OcTreeNode& nd) { return tree.isNodeOccupied(nd); });
 }
 
 std::vector<double> OctoMap3D::free_centers() const {
-  const auto& tree = *impl_->tree;
+  const auto& tree = impl_->settled();
   return centers_where(tree, [&](const octomap::OcTreeNode& nd) { return !tree.isNodeOccupied(nd); });
 }
 
 std::pair<Eigen::Vector3d, Eigen::Vector3d> OctoMap3D::bounds() const {
-  const auto& tree = *impl_->tree;
+  const auto& tree = impl_->settled();
   if (tree.size() == 0) return {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
   double x0, y0, z0, x1, y1, z1;
   tree.getMetricMin(x0, y0, z0);
@@ -222,8 +255,8 @@ std::pair<Eigen::Vector3d, Eigen::Vector3d> OctoMap3D::bounds() const {
 }
 
 double OctoMap3D::resolution() const { return impl_->tree->getResolution(); }
-std::size_t OctoMap3D::size() const { return impl_->tree->size(); }
-std::size_t OctoMap3D::num_leaves() const { return impl_->tree->getNumLeafNodes(); }
+std::size_t OctoMap3D::size() const { return impl_->settled().size(); }
+std::size_t OctoMap3D::num_leaves() const { return impl_->settled().getNumLeafNodes(); }
 double OctoMap3D::occupancy_threshold() const { return impl_->tree->getOccupancyThres(); }
 OctoMapConfig OctoMap3D::config() const { return impl_->config; }
 

@@ -11,7 +11,9 @@ Stages (each timed in ``summary.json``):
 2. ``scenegraph``: the full chain of :func:`.scenegraph_indoor.run_scenegraph` (3D boxes from depth,
    extraction, MAP parse graph, keyframe group filter, global merge, rooms) -> the global graph.
 3. ``octomap``: an OctoMap (:class:`holoscene.grid.OctoMap3D`) from the depth frames at the poses the graph
-   used. For speed only every ``pixel_step``-th pixel of every ``pixel_step``-th row is inserted (default 8:
+   used, filled on a worker thread from the frames the scene graph reads while it runs
+   (:class:`holoscene.grid.depth_octomap.DepthOctoMapper`; the stage's time is what is left after the scene
+   graph, ``summary.json``'s ``octomap.insert_s`` the worker's whole insertion time). For speed only every ``pixel_step``-th pixel of every ``pixel_step``-th row is inserted (default 8:
    1/64 of the pixels, 4800 rays per 640x480 frame), and only depths up to ``max_range`` metres; at 5 cm
    voxels and indoor ranges neighbouring rays of a 640-px frame are < 1 voxel apart at 1 m, so the
    subsampled map still closes surfaces within a few voxels.
@@ -37,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import Config, option
+from ..grid.depth_octomap import DepthOctoMapper
 from ..grid.octomap3d import OctoMap3D, OctoMapConfig
 from ..io.atomic import atomic_directory
 from ..io.tum_rgbd import read_tum_rgbd
@@ -103,24 +106,21 @@ def _tag_detections(seq_dir: Path, det_dir: Path, out_dir: Path, category: str) 
     return n
 
 
+def _mapper(seq_dir: Path, cfg: IndoorConfig, background: bool) -> DepthOctoMapper:
+    intr = read_tum_rgbd(seq_dir).intrinsics
+    return DepthOctoMapper(intr.K, intr.width, intr.height, cfg.octomap_resolution, cfg.pixel_step, cfg.max_range,
+                           cfg.octomap, background=background)
+
+
 def build_octomap(seq_dir: Path, stamps: list[str], poses: np.ndarray, cfg: IndoorConfig,
                   progress: bool = True) -> OctoMap3D:
     """OctoMap of the depth frames ``stamps`` (rgb names) seen from ``poses`` (T_world_cam, optical frame)."""
     seq = read_tum_rgbd(seq_dir)
-    intr = seq.intrinsics
     by_name = {f.rgb_path.stem: f for f in seq.frames}
-    s = cfg.pixel_step
-    v, u = np.mgrid[s // 2: intr.height: s, s // 2: intr.width: s]
-    rays = np.stack([(u.ravel() - intr.K[0, 2]) / intr.K[0, 0], (v.ravel() - intr.K[1, 2]) / intr.K[1, 1],
-                     np.ones(u.size)], axis=1)
-    m = OctoMap3D(cfg.octomap_resolution, cfg.octomap)
+    m = _mapper(seq_dir, cfg, background=False)
     for name, T in _progress(zip(stamps, poses), len(stamps), "octomap", progress):
-        depth = _read_depth(by_name[name].depth_path, cfg.scenegraph.depth_unit, intr.depth_factor)
-        z = depth[v.ravel(), u.ravel()]
-        ok = np.isfinite(z) & (z > 0) & (z <= cfg.max_range)
-        pts = rays[ok] * z[ok, None]
-        m.insert_cloud(pts @ T[:3, :3].T + T[:3, 3], T[:3, 3], cfg.max_range)
-    return m
+        m.add(_read_depth(by_name[name].depth_path, cfg.scenegraph.depth_unit, seq.intrinsics.depth_factor), T)
+    return m.finish()
 
 
 def room_summaries(graph: SceneGraph) -> list[dict]:
@@ -205,13 +205,16 @@ def run_indoor(sequence: str | os.PathLike, out_dir: str | os.PathLike | None, c
             det_dir = Path(scratch)
             timing["tags"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        res = run_scenegraph(seq_dir, cfg.scenegraph, detections_dir=det_dir, priors_path=priors_path,
-                             progress=progress)
-        timing["scenegraph"] = time.perf_counter() - t0
+        mapper = _mapper(seq_dir, cfg, background=True)  # fed the scene graph's depth frames, on a worker thread
+        try:
+            res = run_scenegraph(seq_dir, cfg.scenegraph, detections_dir=det_dir, priors_path=priors_path,
+                                 progress=progress, on_frame=mapper.add)
+        finally:
+            timing["scenegraph"] = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            octo = mapper.finish()
+            timing["octomap"] = time.perf_counter() - t0  # what the worker still had to do after the scene graph
     (variant, graph), = res.graphs.items()
-    t0 = time.perf_counter()
-    octo = build_octomap(seq_dir, res.stamps, res.poses, cfg, progress)
-    timing["octomap"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     rooms = room_summaries(graph)
     timing["rooms"] = time.perf_counter() - t0
@@ -223,7 +226,8 @@ def run_indoor(sequence: str | os.PathLike, out_dir: str | os.PathLike | None, c
     summary = {"sequence": str(seq_dir), "variant": variant, **res.summary(), "apriltag_detections": n_tags,
                "rooms": len(graph.rooms), "octomap": {"resolution": cfg.octomap_resolution,
                                                      "occupied_voxels": int(len(octo.occupied_centers())),
-                                                     "pixel_step": cfg.pixel_step},
+                                                     "pixel_step": cfg.pixel_step,
+                                                     "insert_s": round(mapper.insert_s, 4)},
                "queries": len(answers), "queries_found": sum(bool(a.get("found")) for a in answers),
                "timing_s": {k: round(v, 4) for k, v in timing.items()}, "total_s": round(total, 4),
                "ms_per_frame_by_stage": {k: round(1000 * v / res.frames, 2) for k, v in timing.items()}}

@@ -146,9 +146,11 @@ class _Odometry:
 
 def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None, *,
                    detections_dir: str | Path | None = None, priors_path: str | None = None,
-                   variants: tuple[str, ...] | None = None, progress: bool = True, priors=None) -> SceneGraphRun:
+                   variants: tuple[str, ...] | None = None, progress: bool = True, priors=None,
+                   on_frame=None) -> SceneGraphRun:
     """Build the scene graph(s) of a TUM RGB-D sequence; ``variants`` default to the one the config asks for
-    (``full``, ``base_map`` with ``use_kgf`` False, ``base`` with both off)."""
+    (``full``, ``base_map`` with ``use_kgf`` False, ``base`` with both off). ``on_frame(depth, T_world_cam)``, if
+    given, sees each used frame's depth (m) and pose (e.g. to build a map without reading the depth again)."""
     cfg = config or SceneGraphConfig()
     if variants is None:
         variants = ("full" if cfg.use_kgf else "base_map" if cfg.use_map else "base",)
@@ -249,6 +251,8 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
             kgf.add_frame(n_done, obs, T, depth)
         poses.append(np.asarray(T, dtype=float))
         stamps.append(fr.rgb_path.stem)
+        if on_frame is not None:
+            on_frame(depth, poses[-1])
         n_done += 1
         t2 = time.perf_counter()
         t_proc += t2 - t1

@@ -37,8 +37,13 @@ class OctoMap3D {
 
   /// Inserts a point cloud (n points, xyz interleaved) seen from sensor_origin: free along every ray,
   /// occupied at the end points; rays longer than max_range (if > 0) are truncated and only clear space.
-  /// Each voxel is updated once per cloud, hits over misses (OcTree::insertPointCloud).
+  /// Each voxel is updated once per cloud, hits over misses: the voxels of OcTree::insertPointCloud, the
+  /// same leaf values, found by casting the rays into a bitmap on holoscene's threads and updated lazily
+  /// (inner nodes and pruning are settled before the next query, write or single-ray insertion).
   void insert_cloud(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin, double max_range);
+
+  /// The same update through OctoMap's own OcTree::insertPointCloud (the reference of insert_cloud).
+  void insert_cloud_octomap(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin, double max_range);
 
   /// Inserts one ray (free up to the end, occupied at the end).
   void insert_ray(const Eigen::Vector3d& origin, const Eigen::Vector3d& end, double max_range);

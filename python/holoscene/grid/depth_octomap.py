@@ -1,0 +1,76 @@
+"""An OctoMap from depth frames (pinhole camera, poses T_world_cam in the optical frame), optionally filled on a
+worker thread while the caller goes on with the next frame (:meth:`OctoMap3D.insert_cloud` releases the GIL)."""
+from __future__ import annotations
+
+import time
+from concurrent.futures import Future, ThreadPoolExecutor
+
+import numpy as np
+
+from .octomap3d import OctoMap3D, OctoMapConfig
+
+__all__ = ["DepthOctoMapper"]
+
+
+class DepthOctoMapper:
+    """Inserts every ``pixel_step``-th pixel of every ``pixel_step``-th row (starting at ``pixel_step // 2``) of
+    each depth frame with depth in (0, ``max_range``] into an :class:`OctoMap3D` of ``resolution`` voxels.
+
+    ``background=True``: :meth:`add` only samples the frame and queues it; one worker thread inserts the
+    frames in order, so the map equals the one built in the caller's thread. :meth:`finish` waits for it."""
+
+    def __init__(self, K, width: int, height: int, resolution: float, pixel_step: int, max_range: float,
+                 config: OctoMapConfig | None = None, background: bool = False):
+        K = np.asarray(K, dtype=np.float64)
+        if K.shape != (3, 3):
+            raise ValueError(f"K must have shape (3, 3), got {K.shape}")
+        if not (isinstance(pixel_step, int) and pixel_step >= 1):
+            raise ValueError(f"pixel_step must be an integer >= 1, got {pixel_step!r}")
+        if not max_range > 0:
+            raise ValueError(f"max_range must be > 0, got {max_range!r}")
+        self.map = OctoMap3D(resolution, config)
+        self.shape = (int(height), int(width))
+        self.max_range = float(max_range)
+        s = pixel_step
+        v, u = np.mgrid[s // 2: height: s, s // 2: width: s]
+        self._v, self._u = v.ravel(), u.ravel()
+        self._rays = np.stack([(self._u - K[0, 2]) / K[0, 0], (self._v - K[1, 2]) / K[1, 1],
+                               np.ones(self._u.size)], axis=1)
+        self._pool = ThreadPoolExecutor(1, thread_name_prefix="octomap") if background else None
+        self._pending: list[Future] = []
+        self.insert_s = 0.0  #: time spent inserting (on the worker when in the background)
+        self.frames = 0
+
+    def add(self, depth: np.ndarray, T_world_cam: np.ndarray) -> None:
+        """Queue (or insert) one depth frame in metres (NaN / <= 0 = no depth) seen from ``T_world_cam``."""
+        d = np.asarray(depth)
+        if d.shape != self.shape:
+            raise ValueError(f"depth must have shape {self.shape}, got {d.shape}")
+        T = np.array(T_world_cam, dtype=np.float64)  # a copy: the caller may reuse its array
+        if T.shape != (4, 4):
+            raise ValueError(f"T_world_cam must have shape (4, 4), got {T.shape}")
+        z = d[self._v, self._u].astype(np.float64)  # the samples are a copy too
+        self.frames += 1
+        if self._pool is None:
+            self._insert(z, T)
+        else:
+            self._pending = [f for f in self._pending if not f.done() or f.exception() is not None]
+            self._pending.append(self._pool.submit(self._insert, z, T))
+
+    def _insert(self, z: np.ndarray, T: np.ndarray) -> None:
+        t0 = time.perf_counter()
+        ok = np.isfinite(z) & (z > 0) & (z <= self.max_range)
+        pts = self._rays[ok] * z[ok, None]
+        self.map.insert_cloud(pts @ T[:3, :3].T + T[:3, 3], T[:3, 3], self.max_range)
+        self.insert_s += time.perf_counter() - t0
+
+    def finish(self) -> OctoMap3D:
+        """Wait for the queued frames (re-raising a worker's error) and return the map."""
+        if self._pool is not None:
+            try:
+                for f in self._pending:
+                    f.result()
+            finally:
+                self._pool.shutdown(wait=True)
+                self._pool, self._pending = None, []
+        return self.map
