@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -336,4 +338,36 @@ TEST(OctoMap, RoundTripThroughBinaryFile) {
   }
   std::remove(path.c_str());
   EXPECT_THROW(OctoMap3D::load(path), std::runtime_error);
+}
+
+// insert_cloud (bitmap ray casting, lazy updates) against OctoMap's own insertPointCloud.
+TEST(OctoMap, FastInsertionEqualsOctoMapsOwn) {
+  OctoMap3D fast(0.1), ref(0.1);
+  std::mt19937 rng(11);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::uniform_real_distribution<double> r(0.3, 6.0);
+  for (int k = 0; k < 3; ++k) {
+    std::vector<double> pts;
+    for (int i = 0; i < 800; ++i) {
+      Eigen::Vector3d dir(g(rng), g(rng), g(rng));
+      const Eigen::Vector3d p = Eigen::Vector3d(0.1 * k, 0, 0.5) + dir.normalized() * r(rng);
+      pts.insert(pts.end(), {p.x(), p.y(), p.z()});
+    }
+    const Eigen::Vector3d o(0.1 * k, 0, 0.5);
+    fast.insert_cloud(pts.data(), 800, o, 4.0);
+    ref.insert_cloud_octomap(pts.data(), 800, o, 4.0);
+  }
+  auto sorted = [](std::vector<double> v) {
+    std::vector<std::array<double, 3>> p(v.size() / 3);
+    for (size_t i = 0; i < p.size(); ++i) p[i] = {v[3 * i], v[3 * i + 1], v[3 * i + 2]};
+    std::sort(p.begin(), p.end());
+    return p;
+  };
+  const auto occ = sorted(fast.occupied_centers()), fr = sorted(fast.free_centers());
+  EXPECT_GT(occ.size(), 500u);
+  EXPECT_EQ(occ, sorted(ref.occupied_centers()));
+  EXPECT_EQ(fr, sorted(ref.free_centers()));
+  std::vector<double> flat;
+  for (const auto& p : fr) flat.insert(flat.end(), p.begin(), p.end());
+  EXPECT_EQ(fast.occupancy(flat.data(), fr.size()), ref.occupancy(flat.data(), fr.size()));
 }

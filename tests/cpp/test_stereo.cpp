@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "holoscene/core/threads.hpp"
+#include "holoscene/stereo/ground.hpp"
 #include "holoscene/stereo/sgm.hpp"
 #include "stereo/sgm_kernels.hpp"
 
@@ -558,4 +559,52 @@ TEST(StereoSGM, EveryThreadCountMatchesGenericPath) {
     }
   }
   holoscene::set_num_threads(0);
+}
+
+// ---- ground-fit kernels (holoscene/stereo/ground.hpp) against direct counting ---------------------------
+
+TEST(GroundKernels, VDisparityCountsAndSumsMatchDirectBinning) {
+  const int H = 9, W = 7, bins = 6;
+  std::vector<float> d(size_t(H) * W);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-1.0f, 7.0f);
+  for (auto& x : d) x = u(rng);
+  d[0] = NAN, d[1] = INFINITY, d[2] = 2.5f, d[3] = 3.5f;  // invalid pixels; ties round to even
+  std::vector<int64_t> counts(size_t(H) * bins);
+  std::vector<double> sums(size_t(H) * bins);
+  holoscene::stereo::v_disparity_sums(d.data(), H, W, bins, {}, counts.data(), sums.data());
+  for (int v = 0; v < H; ++v)
+    for (int b = 0; b < bins; ++b) {
+      int64_t n = 0;
+      double s = 0;
+      for (int x = 0; x < W; ++x) {
+        const float p = d[size_t(v) * W + x];
+        if (std::isfinite(p) && int(std::lrint(p)) == b && std::lrint(p) >= 0) ++n, s += p;
+      }
+      EXPECT_EQ(counts[size_t(v) * bins + b], n) << v << "," << b;
+      EXPECT_EQ(sums[size_t(v) * bins + b], s) << v << "," << b;
+    }
+  EXPECT_EQ(counts[2], 1);  // 2.5 -> 2
+  EXPECT_EQ(counts[4], 1);  // 3.5 -> 4
+  EXPECT_EQ(holoscene::stereo::max_finite(d.data(), H, W), *std::max_element(d.begin() + 2, d.end()));
+}
+
+TEST(GroundKernels, LabelsAndInliersOfAPlaneWithAnObstacle) {
+  const int H = 40, W = 10;
+  const double slope = 0.5, intercept = -5.0, horizon = 10.0;  // d = 0.5 v - 5
+  std::vector<float> d(size_t(H) * W);
+  for (int v = 0; v < H; ++v)
+    for (int x = 0; x < W; ++x) d[size_t(v) * W + x] = float(slope * v + intercept);
+  for (int v = 20; v < 25; ++v) d[size_t(v) * W + 3] = 20.0f;  // an obstacle column, closer than the road
+  d[size_t(30) * W + 5] = NAN;
+  std::vector<uint8_t> lab(d.size());
+  holoscene::stereo::label_ground_pixels(d.data(), H, W, slope, intercept, horizon, 1.0, lab.data());
+  for (int v = 0; v < H; ++v)
+    for (int x = 0; x < W; ++x) {
+      const uint8_t want = (v == 30 && x == 5) ? 0 : (v < horizon || (x == 3 && v >= 20 && v < 25)) ? 2 : 1;
+      EXPECT_EQ(lab[size_t(v) * W + x], want) << v << "," << x;
+    }
+  const auto c = holoscene::stereo::count_ground_inliers(d.data(), H, W, slope, intercept, horizon, 1.0);
+  EXPECT_EQ(c.below, int64_t(30 * W - 1));
+  EXPECT_EQ(c.inliers, int64_t(30 * W - 1 - 5));
 }
