@@ -83,13 +83,16 @@ def _adas(seq: Path, tmp: Path, repeats: int) -> None:
     for _ in range(repeats):
         for name in runs:
             with (_reference_kernels() if name != "C++ kernels" else contextlib.nullcontext()):
-                s = run_adas(seq, tmp / "adas", AdasConfig(), progress=False)
+                s = run_adas(seq, tmp / name.split()[0], AdasConfig(), progress=False)
             t = s["timing"]
             row = {st: (t[st]["ms_per_frame"], t[st]["cpu_ms_per_frame"]) for st in STAGES}
             row["total"] = (s["ms_per_frame"], s["cpu_ms_per_frame"])
             runs[name].append(row)
     _table(f"ADAS, {s['image_size'][0]}x{s['image_size'][1]}, {s['max_disparity']} disparities, {s['frames']} frames "
            "(ms per frame; 'regions' is the simulated detector)", runs, list(STAGES))
+    a, b = (sorted((tmp / n.split()[0] / "frames").iterdir()) for n in runs)
+    same = [p.name for p in a] == [p.name for p in b] and all(x.read_bytes() == y.read_bytes() for x, y in zip(a, b))
+    print(f"per-frame outputs (detections JSON, grid and overlay PNGs) byte-identical: {'yes' if same else 'NO'}\n")
     for name, rs in runs.items():
         w = statistics.median(r["total"][0] - r["regions"][0] for r in rs)
         print(f"{name}: {w:.1f} ms/frame wall without the simulated detector ({1000.0 / w:.1f} frames/s)")

@@ -175,3 +175,17 @@ def test_depth_mapper_rejects_bad_frames():
     m.finish()
     with pytest.raises(ValueError, match="pixel_step"):
         DepthOctoMapper(np.eye(3), 16, 12, 0.05, 0, 3.0)
+
+
+def test_stixel_blob_median_equals_numpys():
+    from holoscene.detect.stixels import _median
+
+    rng = np.random.default_rng(1)
+    for i in range(3000):
+        a = rng.uniform(0.1, 80.0, int(rng.integers(1, 30))).astype(np.float32 if i % 2 else np.float64)
+        if i % 5 == 0:
+            a[: a.size // 2] = a[0]  # ties
+        if i % 11 == 0:
+            a[0] = np.nan
+        got, want = _median(a), float(np.median(a))
+        assert got == want or (math.isnan(got) and math.isnan(want))

@@ -402,6 +402,16 @@ class Obstacle:
                          source=source, depth=self.depth)
 
 
+def _median(a: np.ndarray) -> float:
+    """float(np.median(a)) for a 1-D array, without np.median's per-call overhead (~20 us; a frame has dozens of
+    blobs): the middle element, or the mean of the middle two in a's dtype, as numpy computes it."""
+    if a.size == 0 or np.isnan(a).any():
+        return float(np.median(a))
+    s = np.sort(a)
+    m = a.size // 2
+    return float(s[m]) if a.size % 2 else float((s[m - 1] + s[m]) / a.dtype.type(2))
+
+
 def _blob(st: Stixels, b: np.ndarray, score: float | None = None) -> Obstacle:
     x0, x1 = int(st.col0[b].min()), int(st.col1[b].max())
     y0, y1 = int(st.top_row[b].min()), int(st.bottom_row[b].max()) + 1
@@ -412,9 +422,9 @@ def _blob(st: Stixels, b: np.ndarray, score: float | None = None) -> Obstacle:
     width_cols = (st.col1[b] - st.col0[b]).astype(np.float64)
     rows = (st.bottom_row[b] - st.top_row[b] + 1).astype(np.float64)
     fill = float(np.sum(st.fill[b] * width_cols * rows) / np.sum(width_cols * rows)) if score is None else score
-    return Obstacle(box=(float(x0), float(y0), float(x1), float(y1)), depth=float(np.median(z)),
+    return Obstacle(box=(float(x0), float(y0), float(x1), float(y1)), depth=_median(z),
                     lateral=0.5 * (xl + xr), width=xr - xl, length=float(z.max() - z.min()),
-                    height=float(st.height[b].max()), disparity=float(np.median(st.disparity[b])),
+                    height=float(st.height[b].max()), disparity=_median(st.disparity[b]),
                     score=min(fill, 1.0), bands=tuple(int(i) for i in b))
 
 

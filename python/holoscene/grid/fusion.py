@@ -46,14 +46,26 @@ def reliability_mask(grid: OccupancyGrid, camera: StereoCamera | None = None,
         right, left = -cfg.max_azimuth + cfg.azimuth_margin, cfg.max_azimuth - cfg.azimuth_margin
         cam_xy = np.zeros(2)
     T = np.eye(3) if cfg.T_grid_vehicle is None else np.asarray(cfg.T_grid_vehicle, dtype=np.float64)
-    ix, iy = np.meshgrid(np.arange(grid.width), np.arange(grid.height))
-    c = grid.cell_to_world(np.stack([ix, iy], axis=-1))
-    # Cell centres in the vehicle frame.
-    R, t = T[:2, :2], T[:2, 2]
-    cv = (c - t) @ R
-    rng = np.hypot(cv[..., 0], cv[..., 1])
-    az = np.arctan2(cv[..., 1] - cam_xy[1], cv[..., 0] - cam_xy[0])
-    return (rng <= cfg.stereo_max_range) & (az >= right) & (az <= left) & (cv[..., 0] > cam_xy[0])
+    key = (float(grid.resolution), tuple(grid.shape), tuple(map(float, grid.origin)), float(right), float(left),
+           float(cam_xy[0]), float(cam_xy[1]), float(cfg.stereo_max_range), T.tobytes())
+    mask = _MASKS.get(key)
+    if mask is None:
+        ix, iy = np.meshgrid(np.arange(grid.width), np.arange(grid.height))
+        c = grid.cell_to_world(np.stack([ix, iy], axis=-1))
+        # Cell centres in the vehicle frame.
+        R, t = T[:2, :2], T[:2, 2]
+        cv = (c - t) @ R
+        rng = np.hypot(cv[..., 0], cv[..., 1])
+        az = np.arctan2(cv[..., 1] - cam_xy[1], cv[..., 0] - cam_xy[0])
+        mask = (rng <= cfg.stereo_max_range) & (az >= right) & (az <= left) & (cv[..., 0] > cam_xy[0])
+        if len(_MASKS) >= 8:
+            _MASKS.clear()
+        _MASKS[key] = mask
+    return mask.copy()  # callers may write into it
+
+
+#: reliability masks by geometry: a pipeline asks for the same one every frame
+_MASKS: dict[tuple, np.ndarray] = {}
 
 
 def fuse(laser: OccupancyGrid, stereo: OccupancyGrid, camera: StereoCamera | None = None,
