@@ -189,3 +189,20 @@ def test_stixel_blob_median_equals_numpys():
             a[0] = np.nan
         got, want = _median(a), float(np.median(a))
         assert got == want or (math.isnan(got) and math.isnan(want))
+
+
+def test_background_writer_writes_in_order_and_reraises(tmp_path):
+    from holoscene.io.background import BackgroundWriter
+
+    order = []
+    with BackgroundWriter() as w:
+        for i in range(20):
+            w.submit(order.append, i)
+            w.submit((tmp_path / f"{i}.txt").write_text, str(i))
+    assert order == list(range(20)) and all((tmp_path / f"{i}.txt").read_text() == str(i) for i in range(20))
+    w = BackgroundWriter()
+    w.submit((tmp_path / "missing" / "x.txt").write_text, "x")
+    with pytest.raises(OSError):
+        w.close()
+    with pytest.raises(ValueError, match="after close"):
+        w.submit(print)

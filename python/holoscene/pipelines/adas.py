@@ -245,6 +245,7 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
     from ..detect.vehicle import VehicleClassifier
     from ..grid import OccupancyGrid, StereoCamera, fuse, stereo_grid
     from ..io.atomic import atomic_write_bytes
+    from ..io.background import BackgroundWriter
     from ..io.carmen import read_carmen
     from ..io.images import read_image
     from ..registration import LaserOdometry
@@ -300,6 +301,7 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
     T_prev_base = None
     per_frame, eval_frames = [], []
     bar = _progress(len(names), progress)
+    writer = BackgroundWriter()  # a frame's files are written while the next frame is computed
     for k, name in enumerate(names):
         clock, cclock = time.perf_counter(), time.process_time()
 
@@ -397,9 +399,10 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
             write_tracks(tdir / f"{name}.json", k, ft.timestamp, ft.tracks, "icp")
         shown = [dataclasses.replace(d, tag_id=r.get("track_id")) for d, r in zip(final, records)
                  if d.category in OBJECT_CLASSES]  # "#id" on the overlay: the detection's track
-        atomic_write_bytes(fdir / f"{name}.json", (json.dumps(records, indent=1) + "\n").encode())
-        save_image(fdir / f"{name}_grid.png", _grid_image(p_fused, obs_fused))
-        save_image(fdir / f"{name}_overlay.png", draw_detections(left, shown))
+        writer.submit(atomic_write_bytes, fdir / f"{name}.json", (json.dumps(records, indent=1) + "\n").encode())
+        writer.submit(save_image, fdir / f"{name}_grid.png", _grid_image(p_fused, obs_fused))
+        writer.submit(lambda path, img, dets: save_image(path, draw_detections(img, dets)),
+                      fdir / f"{name}_overlay.png", left, shown)
         lap("output")
         per_frame.append({"frame": name, "detections": len(raw), "suppressed": int(sum(r["suppressed"] for r in records)),
                           "ground": ground is not None, "pedestrian_hypotheses": int(len(hyp_ped)),
@@ -410,6 +413,10 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
             bar.update(1)
     if bar is not None:
         bar.close()
+    clock, cclock = time.perf_counter(), time.process_time()
+    writer.close()  # the last frame's files; counted as output
+    times["output"] += time.perf_counter() - clock
+    cpu["output"] += time.process_time() - cclock
     n = len(names)
     total = sum(times.values())
     summary = {

@@ -1,0 +1,42 @@
+"""Writing files on a worker thread while the caller computes the next frame (PNG encoding in OpenCV and file
+I/O release the GIL, so on two cores the writes cost the pipeline little wall time)."""
+from __future__ import annotations
+
+from concurrent.futures import Future, ThreadPoolExecutor
+from typing import Callable
+
+__all__ = ["BackgroundWriter"]
+
+
+class BackgroundWriter:
+    """Runs submitted write calls in order on one worker thread. A failed write is re-raised by the next
+    :meth:`submit` or by :meth:`close`, which waits for every write (call it before reporting success)."""
+
+    def __init__(self) -> None:
+        self._pool: ThreadPoolExecutor | None = ThreadPoolExecutor(1, thread_name_prefix="writer")
+        self._pending: list[Future] = []
+
+    def submit(self, fn: Callable, *args, **kwargs) -> None:
+        if self._pool is None:
+            raise ValueError("BackgroundWriter: submit after close")
+        for f in [f for f in self._pending if f.done()]:
+            self._pending.remove(f)
+            f.result()  # re-raises a failed write
+        self._pending.append(self._pool.submit(fn, *args, **kwargs))
+
+    def close(self) -> None:
+        """Wait for the submitted writes; re-raise the first failure."""
+        if self._pool is None:
+            return
+        try:
+            for f in self._pending:
+                f.result()
+        finally:
+            self._pool.shutdown(wait=True)
+            self._pool, self._pending = None, []
+
+    def __enter__(self) -> "BackgroundWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
