@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['OccupancyGrid', 'OctoMap3D', 'OctoMapConfig', 'SensorModel', 'SensorProbabilities', 'grow_region']
+__all__: list[str] = ['OccupancyGrid', 'OctoMap3D', 'OctoMapConfig', 'SensorModel', 'SensorProbabilities', 'grow_region', 'stereo_grid_masses']
 class SensorProbabilities:
     def __init__(self) -> None:
         ...
@@ -118,6 +118,10 @@ class OctoMap3D:
         ...
     def insert_cloud(self, points: typing.Any, sensor_origin: typing.Any, max_range: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
+    def insert_cloud_octomap(self, points: typing.Any, sensor_origin: typing.Any, max_range: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        """
+        insert_cloud through OctoMap's own OcTree::insertPointCloud (the reference: same voxels and values).
+        """
     def insert_ray(self, origin: typing.Any, end: typing.Any, max_range: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     def occupancy(self, points: typing.Any) -> numpy.typing.NDArray[numpy.float64]:
@@ -145,3 +149,7 @@ class OctoMap3D:
         ...
 def grow_region(heights: typing.Annotated[numpy.typing.ArrayLike, numpy.float32], seeds: typing.Annotated[numpy.typing.ArrayLike, numpy.uint8], max_step: typing.SupportsFloat | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.uint8]:
     ...
+def stereo_grid_masses(disparity: typing.Annotated[numpy.typing.ArrayLike, numpy.float32], labels: typing.Annotated[numpy.typing.ArrayLike, numpy.uint8], camera: dict, model: dict, geometry: dict) -> tuple[numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.uint8]]:
+    """
+    (occ_w float64 (Hg, Wg), road uint8 (Hg, Wg)) of one frame's stereo grid (holoscene.grid.stereo_grid).
+    """

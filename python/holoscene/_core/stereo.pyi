@@ -2,10 +2,11 @@
 Level-0 stereo kernels (Semi-Global Matching).
 """
 from __future__ import annotations
+import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['SGM', 'SGMParams', 'sgm_compute']
+__all__: list[str] = ['SGM', 'SGMParams', 'best_ground_line', 'count_ground_inliers', 'label_ground_pixels', 'max_finite', 'sgm_compute', 'v_disparity_sums']
 class SGMParams:
     """
     Parameters of Semi-Global Matching (see holoscene/stereo/sgm.hpp).
@@ -114,7 +115,27 @@ class SGM:
     @property
     def params(self) -> SGMParams:
         ...
+def best_ground_line(counts: typing.Annotated[numpy.typing.ArrayLike, numpy.int64], slopes: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], intercepts: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], min_cell: typing.SupportsInt | typing.SupportsIndex, band: typing.SupportsFloat | typing.SupportsIndex, violation_weight: typing.SupportsFloat | typing.SupportsIndex, min_slope: typing.SupportsFloat | typing.SupportsIndex, max_slope: typing.SupportsFloat | typing.SupportsIndex, min_support_rows: typing.SupportsInt | typing.SupportsIndex, min_span: typing.SupportsFloat | typing.SupportsIndex) -> int:
+    """
+    Index of the best-scoring ground line candidate, -1 if none qualifies.
+    """
+def count_ground_inliers(disparity: typing.Annotated[numpy.typing.ArrayLike, numpy.float32], slope: typing.SupportsFloat | typing.SupportsIndex, intercept: typing.SupportsFloat | typing.SupportsIndex, horizon: typing.SupportsFloat | typing.SupportsIndex, band: typing.SupportsFloat | typing.SupportsIndex) -> tuple[int, int]:
+    """
+    (valid pixels at or below the horizon, those within band of the line).
+    """
+def label_ground_pixels(disparity: typing.Annotated[numpy.typing.ArrayLike, numpy.float32], slope: typing.SupportsFloat | typing.SupportsIndex, intercept: typing.SupportsFloat | typing.SupportsIndex, horizon: typing.SupportsFloat | typing.SupportsIndex, tolerance: typing.SupportsFloat | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.uint8]:
+    """
+    uint8 (H, W) labels: 0 unknown/invalid, 1 road, 2 obstacle.
+    """
+def max_finite(disparity: typing.Annotated[numpy.typing.ArrayLike, numpy.float32]) -> float:
+    """
+    Largest finite value of the map (-inf if none).
+    """
 def sgm_compute(left: numpy.ndarray, right: numpy.ndarray, params: SGMParams) -> numpy.typing.NDArray[numpy.float32]:
     """
     Disparity (float32 (H, W), NaN = invalid) of left against right, (H, W) or (H, W, 3) uint8 images.
+    """
+def v_disparity_sums(disparity: typing.Annotated[numpy.typing.ArrayLike, numpy.float32], bins: typing.SupportsInt | typing.SupportsIndex, k: typing.SupportsInt | typing.SupportsIndex = 0, slope: typing.SupportsFloat | typing.SupportsIndex = 0.0, half_slope: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> tuple[numpy.typing.NDArray[numpy.int64], numpy.typing.NDArray[numpy.float64]]:
+    """
+    (counts int64 (H, bins), sums float64 (H, bins)) of the v-disparity image; k > 0 keeps only the pixels whose disparity changes over 2k rows like slope (|g - slope| < half_slope, float32).
     """
