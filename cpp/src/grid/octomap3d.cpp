@@ -179,7 +179,10 @@ void OctoMap3D::write(const std::string& path) {
   if (!out) throw std::runtime_error("failed to write OctoMap to '" + path + "' (I/O error)");
 }
 
-void OctoMap3D::insert_cloud(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin, double max_range) {
+namespace {
+/// The checked cloud, its origin and OctoMap's max range (-1: none) of an insert_cloud call.
+octomap::Pointcloud checked_cloud(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin,
+                                  double& max_range) {
   if (!sensor_origin.allFinite()) throw std::invalid_argument("sensor_origin must be finite");
   if (std::isnan(max_range)) throw std::invalid_argument("max_range must not be NaN");
   octomap::Pointcloud cloud;
@@ -190,7 +193,14 @@ void OctoMap3D::insert_cloud(const double* xyz, std::size_t n, const Eigen::Vect
       throw std::invalid_argument("points must be finite, got a non-finite value in row " + std::to_string(i));
     cloud.push_back(float(x), float(y), float(z));
   }
-  const double mr = (max_range > 0 && std::isfinite(max_range)) ? max_range : -1.0;
+  max_range = (max_range > 0 && std::isfinite(max_range)) ? max_range : -1.0;
+  return cloud;
+}
+}  // namespace
+
+void OctoMap3D::insert_cloud(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin, double max_range) {
+  double mr = max_range;
+  const octomap::Pointcloud cloud = checked_cloud(xyz, n, sensor_origin, mr);
   const octomap::point3d origin(sensor_origin.x(), sensor_origin.y(), sensor_origin.z());
   if (insert_cloud_lazily(*impl_->tree, cloud, origin, mr)) {
     impl_->stale = true;
@@ -201,17 +211,8 @@ void OctoMap3D::insert_cloud(const double* xyz, std::size_t n, const Eigen::Vect
 
 void OctoMap3D::insert_cloud_octomap(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin,
                                      double max_range) {
-  if (!sensor_origin.allFinite()) throw std::invalid_argument("sensor_origin must be finite");
-  if (std::isnan(max_range)) throw std::invalid_argument("max_range must not be NaN");
-  octomap::Pointcloud cloud;
-  cloud.reserve(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const double x = xyz[3 * i], y = xyz[3 * i + 1], z = xyz[3 * i + 2];
-    if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z))
-      throw std::invalid_argument("points must be finite, got a non-finite value in row " + std::to_string(i));
-    cloud.push_back(float(x), float(y), float(z));
-  }
-  const double mr = (max_range > 0 && std::isfinite(max_range)) ? max_range : -1.0;
+  double mr = max_range;
+  const octomap::Pointcloud cloud = checked_cloud(xyz, n, sensor_origin, mr);
   impl_->settled().insertPointCloud(cloud, octomap::point3d(sensor_origin.x(), sensor_origin.y(), sensor_origin.z()), mr);
 }
 

@@ -3,10 +3,10 @@ worker thread while the caller goes on with the next frame (:meth:`OctoMap3D.ins
 from __future__ import annotations
 
 import time
-from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
 
+from ..io.background import BackgroundWriter
 from .octomap3d import OctoMap3D, OctoMapConfig
 
 __all__ = ["DepthOctoMapper"]
@@ -36,8 +36,7 @@ class DepthOctoMapper:
         self._v, self._u = v.ravel(), u.ravel()
         self._rays = np.stack([(self._u - K[0, 2]) / K[0, 0], (self._v - K[1, 2]) / K[1, 1],
                                np.ones(self._u.size)], axis=1)
-        self._pool = ThreadPoolExecutor(1, thread_name_prefix="octomap") if background else None
-        self._pending: list[Future] = []
+        self._worker = BackgroundWriter() if background else None  # inserts the frames in order
         self.insert_s = 0.0  #: time spent inserting (on the worker when in the background)
         self.frames = 0
 
@@ -51,11 +50,10 @@ class DepthOctoMapper:
             raise ValueError(f"T_world_cam must have shape (4, 4), got {T.shape}")
         z = d[self._v, self._u].astype(np.float64)  # the samples are a copy too
         self.frames += 1
-        if self._pool is None:
+        if self._worker is None:
             self._insert(z, T)
         else:
-            self._pending = [f for f in self._pending if not f.done() or f.exception() is not None]
-            self._pending.append(self._pool.submit(self._insert, z, T))
+            self._worker.submit(self._insert, z, T)
 
     def _insert(self, z: np.ndarray, T: np.ndarray) -> None:
         t0 = time.perf_counter()
@@ -66,11 +64,6 @@ class DepthOctoMapper:
 
     def finish(self) -> OctoMap3D:
         """Wait for the queued frames (re-raising a worker's error) and return the map."""
-        if self._pool is not None:
-            try:
-                for f in self._pending:
-                    f.result()
-            finally:
-                self._pool.shutdown(wait=True)
-                self._pool, self._pending = None, []
+        if self._worker is not None:
+            self._worker.close()
         return self.map
