@@ -175,6 +175,10 @@ def test_depth_mapper_rejects_bad_frames():
     m.finish()
     with pytest.raises(ValueError, match="pixel_step"):
         DepthOctoMapper(np.eye(3), 16, 12, 0.05, 0, 3.0)
+    with pytest.raises(ValueError, match="max_range"):
+        DepthOctoMapper(np.eye(3), 16, 12, 0.05, 4, "far")
+    with pytest.raises(ValueError, match="K must"):
+        DepthOctoMapper(np.eye(2), 16, 12, 0.05, 4, 3.0)
 
 
 def test_stixel_blob_median_equals_numpys():

@@ -2,10 +2,12 @@
 worker thread while the caller goes on with the next frame (:meth:`OctoMap3D.insert_cloud` releases the GIL)."""
 from __future__ import annotations
 
+import numbers
 import time
 
 import numpy as np
 
+from .._validation import number
 from ..io.background import BackgroundWriter
 from .octomap3d import OctoMap3D, OctoMapConfig
 
@@ -24,9 +26,10 @@ class DepthOctoMapper:
         K = np.asarray(K, dtype=np.float64)
         if K.shape != (3, 3):
             raise ValueError(f"K must have shape (3, 3), got {K.shape}")
-        if not (isinstance(pixel_step, int) and pixel_step >= 1):
+        if not (isinstance(pixel_step, numbers.Integral) and not isinstance(pixel_step, bool) and pixel_step >= 1):
             raise ValueError(f"pixel_step must be an integer >= 1, got {pixel_step!r}")
-        if not max_range > 0:
+        pixel_step = int(pixel_step)
+        if not number(max_range, "max_range") > 0:
             raise ValueError(f"max_range must be > 0, got {max_range!r}")
         self.map = OctoMap3D(resolution, config)
         self.shape = (int(height), int(width))
