@@ -15,7 +15,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 BENCHMARKS = ["stereo_middlebury", "stereo_scaling", "stereo_sim_street", "grid_vs_octomap", "icp_vs_small_gicp",
-              "apriltag_indoor", "sim_raycast", "rosbag_read", "context_nbp", "scenegraph_priors"]
+              "apriltag_indoor", "sim_raycast", "rosbag_read", "context_nbp", "scenegraph_priors", "pipeline_speed"]
 
 
 def main() -> int:
