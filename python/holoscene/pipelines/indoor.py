@@ -15,8 +15,9 @@ Stages (each timed in ``summary.json``):
    (:class:`holoscene.grid.depth_octomap.DepthOctoMapper`; the stage's time is what is left after the scene
    graph, ``summary.json``'s ``octomap.insert_s`` the worker's whole insertion time). For speed only every
    ``pixel_step``-th pixel of every ``pixel_step``-th row is inserted (default 8: 1/64 of the pixels, 4800
-   rays per 640x480 frame), and only depths up to ``max_range`` metres; at 5 cm voxels and indoor ranges neighbouring rays of a 640-px frame are < 1 voxel apart at 1 m, so the
-   subsampled map still closes surfaces within a few voxels.
+   rays per 640x480 frame), and only depths up to ``max_range`` metres; at 5 cm voxels and indoor ranges
+   neighbouring rays of a 640-px frame are < 1 voxel apart at 1 m, so the subsampled map still closes
+   surfaces within a few voxels.
 4. ``rooms`` / ``queries``: per-room summaries and the answers to the queries (default: a few example queries
    built from the graph's own relations, categories and rooms, see :func:`example_queries`).
 
