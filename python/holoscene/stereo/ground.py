@@ -76,10 +76,12 @@ def v_disparity(disparity: np.ndarray, max_disparity: int | None = None) -> np.n
     return counts
 
 
-def _v_disparity_sums(disp: np.ndarray, max_disparity: int | None) -> tuple[np.ndarray, np.ndarray]:
-    """(counts int64 (H, D), sums of the binned disparities float64 (H, D)); binning as :func:`_bins`."""
+def _v_disparity_sums(disp: np.ndarray, max_disparity: int | None,
+                      top: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(counts int64 (H, D), sums of the binned disparities float64 (H, D)); binning as :func:`_bins`
+    (``top``: the map's largest finite disparity when the caller has it)."""
     if max_disparity is None:
-        top = _K.max_finite(disp)
+        top = _K.max_finite(disp) if top is None else top
         max_disparity = max(int(math.ceil(top)), 0) if top > -math.inf else 0
     elif not _is_real(max_disparity) or int(max_disparity) != max_disparity or max_disparity < 0:
         raise ValueError(f"max_disparity must be a non-negative integer, got {max_disparity!r}")
@@ -241,9 +243,11 @@ def estimate_ground(
     if not _is_real(doffs):
         raise ValueError(f"doffs must be a finite number, got {doffs!r}")
 
-    if _K.max_finite(np.ascontiguousarray(disp)) == -math.inf:
+    disp = np.ascontiguousarray(disp)
+    top = _K.max_finite(disp)
+    if top == -math.inf:
         raise ValueError("no ground line: disparity has no valid (finite) pixels")
-    counts, sums = _v_disparity_sums(disp, cfg.max_disparity)
+    counts, sums = _v_disparity_sums(disp, cfg.max_disparity, top)
     n_bins = counts.shape[1]
     if n_bins < 2:
         raise ValueError(f"no ground line: the disparity range is empty (max disparity {n_bins - 1})")
@@ -344,7 +348,7 @@ def estimate_ground(
         )
 
     horizon = -(intercept + doffs) / slope
-    n_below, n_in = _K.count_ground_inliers(np.ascontiguousarray(disp), slope, intercept, horizon, band)
+    n_below, n_in = _K.count_ground_inliers(disp, slope, intercept, horizon, band)
     inlier_fraction = n_in / n_below if n_below else 0.0
 
     pitch = height = None
