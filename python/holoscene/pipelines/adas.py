@@ -238,6 +238,7 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
     from ..detect.vehicle import VehicleClassifier
     from ..grid import OccupancyGrid, StereoCamera, fuse, stereo_grid
     from ..io.atomic import atomic_write_bytes
+    from ..io.background import BackgroundWriter
     from ..io.street import open_street
     from ..registration import LaserOdometry
     from ..sim.detector import SimulatedDetector
@@ -288,6 +289,7 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
     n_max = min(len(src), cfg.max_frames) if cfg.max_frames else len(src)
     bar = _progress(n_max, progress)
     n = 0
+    writer = BackgroundWriter()  # a frame's files are written while the next frame is computed
     for k, frame in enumerate(src.frames(cfg.max_frames)):
         name, left, right, lab = frame.name, frame.left, frame.right, frame.labels
         clock, cclock = time.perf_counter(), time.process_time()
@@ -387,9 +389,10 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
             write_tracks(tdir / f"{name}.json", k, ft.timestamp, ft.tracks, "icp")
         shown = [dataclasses.replace(d, tag_id=r.get("track_id")) for d, r in zip(final, records)
                  if d.category in OBJECT_CLASSES]  # "#id" on the overlay: the detection's track
-        atomic_write_bytes(fdir / f"{name}.json", (json.dumps(records, indent=1) + "\n").encode())
-        save_image(fdir / f"{name}_grid.png", _grid_image(p_fused, obs_fused))
-        save_image(fdir / f"{name}_overlay.png", draw_detections(left, shown))
+        writer.submit(atomic_write_bytes, fdir / f"{name}.json", (json.dumps(records, indent=1) + "\n").encode())
+        writer.submit(save_image, fdir / f"{name}_grid.png", _grid_image(p_fused, obs_fused))
+        writer.submit(lambda path, img, dets: save_image(path, draw_detections(img, dets)),
+                      fdir / f"{name}_overlay.png", left, shown)
         lap("output")
         if observer is not None:
             observer.adas_frame(k, float(frame.timestamp), left, disp, _grid_image(p_fused, obs_fused), records,
@@ -404,6 +407,10 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
             bar.update(1)
     if bar is not None:
         bar.close()
+    clock, cclock = time.perf_counter(), time.process_time()
+    writer.close()  # the last frame's files; counted as output
+    times["output"] += time.perf_counter() - clock
+    cpu["output"] += time.process_time() - cclock
     if n == 0:
         raise ValueError(f"seq_dir: {seq} gave no stereo pair")
     total = sum(times.values())
