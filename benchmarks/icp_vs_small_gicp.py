@@ -144,9 +144,10 @@ def main() -> int:
           for a, b in zip(rh, rl)]
 
     # laser-map pipeline on the same log
-    from holoscene.pipelines.laser_map import LaserMapConfig, run_laser_map
+    from _laser_map_timing import timed_laser_map
+    from holoscene.pipelines.laser_map import LaserMapConfig
 
-    lm = [] if args.no_laser_map else [run_laser_map(log, None, LaserMapConfig(), progress=False) for _ in range(3)]
+    lm = [] if args.no_laser_map else [timed_laser_map(log, LaserMapConfig())[0] for _ in range(3)]
     lm_ms = statistics.median(r.ms_per_scan for r in lm) if lm else float("nan")
     lm_odo = statistics.median(r.ms_odometry for r in lm) if lm else float("nan")
     lm_map = statistics.median(r.ms_mapping for r in lm) if lm else float("nan")
