@@ -191,6 +191,9 @@ def report(title: str, log: CarmenLog, rows: dict, one: list, passes: int) -> No
     print(f"{'holoscene laser-map (point_to_line, default)':44s} {h['p2l'][0]:15.3f} {h['p2l'][1]:14.3f} {h['p2l'][2]:8.3f}")
     print(f"{'holoscene laser-map (point_to_point)':44s} {h['p2p'][0]:15.3f} {h['p2p'][1]:14.3f} {h['p2p'][2]:8.3f}")
     print(f"{'MRPT icp-slam (icpClassic, points + grid)':44s} {m_in:15.3f} {m_wall:14.3f} {m_cpu:8.3f}")
+    split = {k: (med(r.ms_odometry for r, _, _ in rows[k]), med(r.ms_mapping for r, _, _ in rows[k])) for k in h}
+    print("holoscene in-process split, odometry + grid insertion: "
+          + ", ".join(f"{k} {o:.3f} + {g:.3f}" for k, (o, g) in split.items()))
     for k, what in (("p2l", "point_to_line"), ("p2p", "point_to_point")):
         print(f"ratio holoscene ({what}) / icp-slam: in-process wall {h[k][0] / m_in:.3f}x, "
               f"whole-run wall {h[k][1] / m_wall:.3f}x, CPU {h[k][2] / m_cpu:.3f}x")

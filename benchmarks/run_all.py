@@ -3,7 +3,9 @@
     python3 benchmarks/run_all.py [--only stereo_middlebury grid_vs_octomap ...]
 
 Each benchmark prints its own table (holoscene beside the peer measured in the same run); the outputs are
-also written to benchmarks/results/<name>.txt. BENCHMARKS.md quotes them with the commands used.
+also written to benchmarks/results/<name>.txt. BENCHMARKS.md quotes them with the commands used. A benchmark
+whose optional peer is missing (laser_map_vs_mrpt without Debian's mrpt-apps) exits with status 3 and is
+reported as skipped, not failed.
 """
 from __future__ import annotations
 
@@ -15,7 +17,9 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 BENCHMARKS = ["stereo_middlebury", "stereo_scaling", "stereo_sim_street", "grid_vs_octomap", "icp_vs_small_gicp",
-              "apriltag_indoor", "sim_raycast", "rosbag_read", "context_nbp", "scenegraph_priors", "indoor_context"]
+              "laser_map_vs_mrpt", "apriltag_indoor", "sim_raycast", "rosbag_read", "context_nbp", "scenegraph_priors",
+              "indoor_context"]
+PEER_MISSING = 3  # exit status of a benchmark whose optional peer is not installed (e.g. mrpt-apps): skipped
 
 
 def main() -> int:
@@ -31,7 +35,9 @@ def main() -> int:
         proc = subprocess.run([sys.executable, str(HERE / f"{name}.py")], capture_output=True, text=True)
         (out_dir / f"{name}.txt").write_text(proc.stdout + proc.stderr)
         print(proc.stdout, end="")
-        if proc.returncode != 0:
+        if proc.returncode == PEER_MISSING:
+            print(f"skipped: {proc.stderr.strip()}", flush=True)
+        elif proc.returncode != 0:
             print(proc.stderr, end="", file=sys.stderr)
             failed.append(name)
         print(f"-- {name}: exit {proc.returncode} in {time.perf_counter() - start:.1f} s", flush=True)
