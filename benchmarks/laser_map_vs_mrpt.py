@@ -1,11 +1,12 @@
 """Laser odometry + mapping per scan: holoscene's laser-map pipeline vs MRPT's icp-slam (Debian mrpt-apps).
 
-    python3 benchmarks/laser_map_vs_mrpt.py [--log LOG] [--passes 10] [--repeats 5] [--keep DIR]
+    python3 benchmarks/laser_map_vs_mrpt.py [--log LOG] [--passes 10] [--repeats 7] [--keep DIR]
 
-Both get the same real CARMEN log (tests/data, Malaga), replayed forwards and backwards ``--passes`` times
-(ping-pong, as benchmarks/soak.py: consecutive scans stay neighbours) so that the per-scan figure is not
-dominated by one-off costs; icp-slam reads it after ``carmen2rawlog -i LOG -o X.rawlog -w -q``. One thread each
-(holoscene.set_num_threads(1), OMP_NUM_THREADS=1 for icp-slam), rounds interleaved, medians reported.
+Both get the same real CARMEN log (tests/data, Malaga) twice: as recorded, and replayed forwards and backwards
+``--passes`` times (ping-pong, as benchmarks/soak.py: consecutive scans stay neighbours) for a per-scan figure
+less dominated by one-off costs. icp-slam reads each after ``carmen2rawlog -i LOG -o X.rawlog -w -q``. One
+thread each (holoscene.set_num_threads(1), OMP_NUM_THREADS=1 for icp-slam), rounds interleaved, medians reported.
+icp-slam's point map keeps every keyframe, so its time per scan grows along the replay (printed per pass).
 
 Timing. holoscene: the pipeline's own wall time of odometry + grid insertion (``ms_per_scan``), and the wall and
 process CPU time of the whole ``run_laser_map`` call (grid sizing included, the log already in memory).
@@ -31,7 +32,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import datetime
-import math
 import os
 import platform
 import re
@@ -50,6 +50,7 @@ import holoscene
 from _laser_map_timing import timed_laser_map
 from holoscene.evaluation.trajectory import Trajectory, evaluate_trajectory
 from holoscene.io.carmen import CarmenLog, read_carmen, write_carmen
+from holoscene.io.tum import poses_to_se3
 from holoscene.pipelines.laser_map import LaserMapConfig
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -163,14 +164,6 @@ def run_icp_slam(ini: Path, out_dir: Path, n_scans: int) -> dict:
             "step_ms": steps, "poses": path[1::2, 1:], "version": version.group(1) if version else "?"}
 
 
-def se2_4x4(xyt: np.ndarray) -> np.ndarray:
-    T = np.tile(np.eye(4), (len(xyt), 1, 1))
-    c, s = np.cos(xyt[:, 2]), np.sin(xyt[:, 2])
-    T[:, 0, 0], T[:, 0, 1], T[:, 1, 0], T[:, 1, 1] = c, -s, s, c
-    T[:, :2, 3] = xyt[:, :2]
-    return T
-
-
 def ate(ref: np.ndarray, est: np.ndarray, align: str = "none") -> tuple[float, float]:
     """ATE rmse / max (m) between two (N, 4, 4) pose lists paired by index."""
     k = np.arange(len(ref), dtype=float)
@@ -204,11 +197,8 @@ def report(title: str, log: CarmenLog, rows: dict, one: list, passes: int) -> No
         print(f"icp-slam in-process ms per scan, first pass {legs[0].mean():.3f}, last pass {legs[-1].mean():.3f} "
               "(its point map keeps every keyframe, revisits included)")
 
-    def xyt(res):
-        return np.array([[T[0, 2], T[1, 2], math.atan2(T[1, 0], T[0, 0])] for T in res.T_world_base])
-
-    T_h, T_p = se2_4x4(xyt(rows["p2l"][-1][0])), se2_4x4(xyt(rows["p2p"][-1][0]))
-    T_m, T_o = se2_4x4(rows["mrpt"][-1]["poses"]), se2_4x4(np.array([s.odom_pose for s in log.scans]))
+    T_h, T_p = poses_to_se3(rows["p2l"][-1][0].T_world_base), poses_to_se3(rows["p2p"][-1][0].T_world_base)
+    T_m, T_o = poses_to_se3(rows["mrpt"][-1]["poses"]), poses_to_se3(np.array([s.odom_pose for s in log.scans]))
     a, b = ate(T_h, T_m), ate(T_h, T_m, "se2")
     print(f"robot-base trajectories: holoscene vs icp-slam ATE rmse {a[0]:.3f} m, max {a[1]:.3f} m "
           f"(se2-aligned {b[0]:.3f} / {b[1]:.3f} m); holoscene point_to_point vs icp-slam {ate(T_p, T_m)[0]:.3f} m; "
