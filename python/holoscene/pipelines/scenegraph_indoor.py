@@ -8,7 +8,8 @@ per detection (:func:`holoscene.cloud.fit_object_boxes`). Then, for the three va
 * ``base``: every observation merged into objects (:func:`.extraction.extract_objects`), relations, graph;
 * ``base_map``: the same objects under the MAP parse graph (S-AOG priors);
 * ``full``: keyframe group filter (groups of N frames, fakes removed, MAP per group -> local scene graphs),
-  local graphs merged into the global graph by eq. 10-12, relations recomputed, MAP per room.
+  local graphs merged into the global graph by eq. 10-12, the filter's fake rule once more over the whole
+  sequence, relations recomputed, MAP per room.
 
 Bad input (unreadable or missing frames, RGB/depth size mismatch, malformed detections, detections files of no
 frame, boxes with no depth) is skipped with a warning and counted in the summary.
@@ -31,7 +32,7 @@ from ..config import Config, option
 from ..detect.detection import read_detections
 from ..rgbd import RgbdOdometry, RgbdOdometryConfig
 from ..io.tum_rgbd import TumRgbdSequence, decode_depth, load_rgb, read_tum_rgbd
-from ..scenegraph.assemble import assemble_graph, parse_objects
+from ..scenegraph.assemble import assemble_graph, parse_objects, rooms_following_support
 from ..scenegraph.extraction import (ExtractedObject, ExtractionConfig, Observation, extract_objects,
                                      suppress_duplicates)
 from ..scenegraph.keyframes import KeyframeGroupFilter, KGFConfig
@@ -189,8 +190,9 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
     def on_group(kept: list[ExtractedObject], group_frames) -> None:
         # MAP per room of the group (a group can straddle a doorway).
         by_room: dict[int, list[ExtractedObject]] = {}
-        for ob in kept:
-            by_room.setdefault(rooms.room_of(ob.frames), []).append(ob)
+        for ob, r in zip(kept, rooms_following_support(kept, [rooms.room_of(ob.frames) for ob in kept],
+                                                       cfg.relations)):
+            by_room.setdefault(r, []).append(ob)
         objs, post = [], []
         for r, members in by_room.items():
             parsed = parse_objects(members, priors, cfg.use_map, cfg.relations, cfg.object_threshold,
@@ -279,10 +281,13 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         graphs["base_map"] = assemble_graph(base_objs, base_rooms, priors, True,
                                             attributes={**attrs, "variant": "base_map"}, room_types=base_types,
                                             **common)
+    n_global_fakes = 0
     if "full" in variants:
         builder = GlobalGraphBuilder(cfg.merge)
         for objs, post in kgf_parsed:
             builder.add_local(objs, post)
+        builder.join_overlapping()
+        n_global_fakes = builder.drop_fakes(cfg.kgf.global_min_frames, cfg.kgf.global_min_rate, kgf.views_of)
         post = [n.posterior for n in builder.nodes]
         full_objs = builder.objects()
         full_rooms, full_types = rooms.final_rooms([o.frames for o in full_objs])
@@ -290,4 +295,5 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
                                         attributes={**attrs, "variant": "full"}, posteriors=post,
                                         room_types=full_types, **common)
     return SceneGraphRun(graphs, n_done, skipped, 1000 * t_proc / n_done, 1000 * t_all / n_done, np.array(poses),
-                         stamps, "groundtruth" if use_gt else "rgbd_odometry", kgf.removed if kgf else 0)
+                         stamps, "groundtruth" if use_gt else "rgbd_odometry",
+                         (kgf.removed if kgf else 0) + n_global_fakes)
