@@ -202,6 +202,17 @@ def test_missing_and_corrupt_model_files_name_the_path(small_model, tmp_path):
         small_model.save(tmp_path / "no_dir" / "m.yml")
 
 
+@pytest.mark.parametrize("text", [b"---L:0\n--x-\n", b"%YAML:1.0\n---L:0\n--x-\n",
+                                  b"%YAML:1.0\n---\nformat: holoscene.bow_classifier\n---L:0\n--x-\n"])
+def test_yaml_that_hangs_opencvs_parser_is_rejected_before_it(tmp_path, text):
+    # OpenCV 4.6's FileStorage never returned on these (found by the fuzz smoke test); the loader must refuse them
+    # with a ValueError naming the file instead of handing them to the parser.
+    p = tmp_path / "hang.yml"
+    p.write_bytes(text)
+    with pytest.raises(ValueError, match="hang.yml"):
+        VehicleClassifier.load(p)
+
+
 # ---- the recipe and the shipped model ---------------------------------------------------------------------
 def test_recipe_on_the_command_line_is_deterministic(train_seq, tmp_path, capsys):
     outs = []

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <numeric>
 #include <stdexcept>
 
@@ -381,6 +382,26 @@ void BowClassifier::save(const std::string& path) const {
   }
 }
 
+namespace {
+
+/// OpenCV 4.6's YAML parser never returns on some malformed documents (found by fuzzing: "---L:0\n--x-\n", a
+/// document marker with content on its line followed by a dash line). A model written by save() is one YAML
+/// document: "%YAML:1.0", "---" on its own line, and no other line starting with "---" or "--", so anything else is
+/// rejected before the parser sees it.
+void check_yaml_layout(const std::string& path, const std::string& bad) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  if (!std::getline(in, line) || line.rfind("%YAML:1.0", 0) != 0)
+    throw std::invalid_argument(bad + "the first line is not '%YAML:1.0'");
+  if (!std::getline(in, line) || line != "---") throw std::invalid_argument(bad + "the second line is not '---'");
+  for (int no = 3; std::getline(in, line); ++no) {
+    if (line.rfind("--", 0) == 0)
+      throw std::invalid_argument(bad + "line " + std::to_string(no) + " starts with '--' (one YAML document only)");
+  }
+}
+
+}  // namespace
+
 BowClassifier BowClassifier::load(const std::string& path) {
   {
     std::FILE* f = std::fopen(path.c_str(), "rb");
@@ -388,6 +409,7 @@ BowClassifier BowClassifier::load(const std::string& path) {
     std::fclose(f);
   }
   const std::string bad = "'" + path + "' is not a holoscene BoW model: ";
+  check_yaml_layout(path, bad);
   BowClassifier clf;
   try {
     cv::FileStorage fs(path, cv::FileStorage::READ);
