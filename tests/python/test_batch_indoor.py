@@ -84,6 +84,7 @@ def _same_as_serial(rows, serial_rows) -> None:
         for d in (sa, sb):
             for k in ("timing_s", "total_s", "ms_per_frame_by_stage", "ms_per_frame", "ms_per_frame_total"):
                 d.pop(k)
+            d["octomap"].pop("insert_s")  # the background mapper's insertion time
         assert sa == sb
 
 

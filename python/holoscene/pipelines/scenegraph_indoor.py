@@ -125,9 +125,15 @@ def _scene_posterior(dets, priors) -> dict[str, float] | None:
     return map_parse_graph([CandidateObject(d.category, float(d.score)) for d in dets], [], priors).scene_posterior
 
 
+WARN_PER_KIND = 10  # a long run logs the first few of each kind of skipped input; the summary counts them all
+
+
 def _warn(skipped: Counter, kind: str, msg: str) -> None:
     skipped[kind] += 1
-    log.warning(msg)
+    if skipped[kind] <= WARN_PER_KIND:
+        log.warning(msg)
+    elif skipped[kind] == WARN_PER_KIND + 1:
+        log.warning(f"more {kind.replace('_', ' ')} warnings are not shown; the summary counts them all")
 
 
 class _Odometry:
@@ -181,9 +187,12 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         if p.stem not in names and p.stem not in {f.rgb_path.stem for f in seq.frames}:
             _warn(skipped, "detections_of_no_frame", f"{p}: detections of no frame of the sequence, ignored")
 
+    # Memory: per frame only its pose and stamp are kept for the result; every observation only when a base
+    # variant needs them; the full variant's local graphs go into the global builder as each group completes.
+    keep_obs = "base" in variants or "base_map" in variants
     all_obs: list[Observation] = []
     poses, stamps = [], []
-    kgf_parsed: list[tuple[list[ExtractedObject], list[float | None]]] = []
+    builder = GlobalGraphBuilder(cfg.merge) if "full" in variants else None
 
     rooms = RoomTracker(cfg.rooms)
 
@@ -200,7 +209,7 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
                                    scene_type=rooms.room_type[r] if rooms.room_type else None)
             objs += parsed.objects
             post += parsed.posteriors
-        kgf_parsed.append((objs, post))
+        builder.add_local(objs, post)
 
     kgf = KeyframeGroupFilter(K, (intr.width, intr.height), cfg.kgf, on_group) if "full" in variants else None
     t_proc = t_all = 0.0
@@ -248,7 +257,8 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
                 continue
             obs.append(Observation(n_done, d.category, d.score, Box3D(tuple(b.center), tuple(b.size), b.yaw),
                                    tuple(b.mean_rgb), d.tag_id, tuple(d.box)))
-        all_obs.extend(obs)
+        if keep_obs:
+            all_obs.extend(obs)
         rooms.add_frame(_scene_posterior(dets, priors))
         if kgf is not None:
             kgf.add_frame(n_done, obs, T, depth)
@@ -283,9 +293,6 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
                                             **common)
     n_global_fakes = 0
     if "full" in variants:
-        builder = GlobalGraphBuilder(cfg.merge)
-        for objs, post in kgf_parsed:
-            builder.add_local(objs, post)
         builder.join_overlapping()
         n_global_fakes = builder.drop_fakes(cfg.kgf.global_min_frames, cfg.kgf.global_min_rate, kgf.views_of)
         post = [n.posterior for n in builder.nodes]

@@ -8,9 +8,13 @@ frame's pose and a subsampled depth image); the kept objects carry their average
 filtered group is handed to ``on_group`` (which recomputes relations and attributes, runs MAP and pushes the
 local scene graph); the second half of the group (frames N/2+1 .. N) stays as the start of the next one, so
 consecutive groups overlap by N/2 frames. :meth:`finish` flushes the last, partial group. The filter
-keeps every frame's pose and a coarse depth (:meth:`views_of`), so the same rule can run again on the global
+keeps a pose and a coarse depth per view (:meth:`views_of`), so the same rule can run again on the global
 graph, where a fake seen twice in the few frames of a group that had it in view shows up as rare over the whole
-sequence (``global_min_frames``, ``global_min_rate``; :meth:`.merge.GlobalGraphBuilder.drop_fakes`).
+sequence (``global_min_frames``, ``global_min_rate``; :meth:`.merge.GlobalGraphBuilder.drop_fakes`). A frame
+taken from (almost) the pose of a kept view with (almost) its depth (``global_view_distance``,
+``global_view_angle``, ``global_view_depth``) counts as one more frame of that view instead of being stored, so a
+camera that stands still or patrols the same path adds no memory: what is kept grows with the distinct views,
+not with time.
 """
 from __future__ import annotations
 
@@ -38,6 +42,11 @@ class KGFConfig(Config):
     global_min_rate: float = option(0.25, ge=0, le=1, doc="... and in less than this share of the frames that "
                                     "had it in view is a fake (the filter's rule over the whole sequence)")
     global_depth_step: int = option(16, ge=1, doc="subsampling of the depth kept per frame for the global rule")
+    global_view_distance: float = option(0.02, ge=0, doc="a frame within this distance (m) ...")
+    global_view_angle: float = option(1.0, ge=0, doc="... and this rotation (deg) of the last kept view, whose ...")
+    global_view_depth: float = option(0.05, ge=0, doc="... coarse depth is within this (m) of the view's on 99 % of "
+                                      "its pixels, counts as that view again for the global rule (0, 0, 0: every "
+                                      "frame is a view)")
     extraction: ExtractionConfig = field(default_factory=ExtractionConfig)
 
 
@@ -64,9 +73,11 @@ class KeyframeGroupFilter:
         self.groups: list[list[ExtractedObject]] = []
         self.removed = 0  # fake objects removed over all groups
         self._fresh = 0  # frames in the active group not yet part of a flushed group
-        # Every frame's pose and a coarse depth, for the visibility counts of the global rule (views_of).
+        # The distinct views' poses, coarse depths and frame counts, for the global rule's visibility (views_of).
         self._poses: list[np.ndarray] = []
         self._coarse: list[np.ndarray | None] = []
+        self._weight: list[int] = []
+        self._cells: dict[tuple[int, int, int], list[int]] = {}  # position hash of the views
 
     def add_frame(self, index: int, observations: list[Observation], T_world_cam: np.ndarray,
                   depth: np.ndarray | None = None) -> list[ExtractedObject] | None:
@@ -74,9 +85,7 @@ class KeyframeGroupFilter:
         s = self.cfg.depth_step
         small = None if depth is None else np.ascontiguousarray(np.asarray(depth, dtype=np.float32)[::s, ::s])
         self.active.append(FrameRecord(index, list(observations), np.asarray(T_world_cam, dtype=float), small))
-        g = self.cfg.global_depth_step
-        self._poses.append(np.asarray(T_world_cam, dtype=float))
-        self._coarse.append(None if depth is None else np.asarray(depth, dtype=np.float32)[::g, ::g].copy())
+        self._add_view(np.asarray(T_world_cam, dtype=float), depth)
         self._fresh += 1
         if len(self.active) >= self.cfg.group_size:
             out = self._flush()
@@ -84,6 +93,38 @@ class KeyframeGroupFilter:
             self._fresh = 0
             return out
         return None
+
+    def _add_view(self, T: np.ndarray, depth: np.ndarray | None) -> None:
+        """Keep a frame as a new view, or count it as one more frame of a kept view taken from (almost) the same
+        pose with the same depth (looked up in a hash of the views' positions: a revisited place is found too)."""
+        g, d = self.cfg.global_depth_step, self.cfg.global_view_distance
+        coarse = None if depth is None else np.asarray(depth, dtype=np.float32)[::g, ::g].copy()
+        cell = tuple(np.floor(T[:3, 3] / d).astype(np.int64)) if d > 0 else None
+        if cell is not None:
+            near = (self._cells.get((cell[0] + i, cell[1] + j, cell[2] + k), ())
+                    for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1))
+            for v in (v for vs in near for v in vs):
+                other = self._poses[v]
+                cos = np.clip((np.trace(other[:3, :3].T @ T[:3, :3]) - 1.0) / 2.0, -1.0, 1.0)
+                if (np.linalg.norm(T[:3, 3] - other[:3, 3]) <= d and np.degrees(np.arccos(cos)) <= self.cfg.global_view_angle
+                        and self._same_depth(coarse, self._coarse[v])):
+                    self._weight[v] += 1  # the same view again (a still camera, a patrol): no new memory
+                    return
+            self._cells.setdefault(cell, []).append(len(self._poses))
+        self._poses.append(T)
+        self._coarse.append(coarse)
+        self._weight.append(1)
+
+    def _same_depth(self, a: np.ndarray | None, b: np.ndarray | None) -> bool:
+        """Coarse depths that would give the same visibility: equal NaN pattern and within global_view_depth on
+        99 % of the pixels (something that moved in front of the camera makes a new view)."""
+        if a is None or b is None:
+            return a is None and b is None
+        if a.shape != b.shape:
+            return False
+        fa, fb = np.isfinite(a), np.isfinite(b)
+        close = np.abs(np.where(fa, a, 0.0) - np.where(fb, b, 0.0)) <= self.cfg.global_view_depth
+        return bool(((fa == fb) & (~fa | close)).mean() >= 0.99)
 
     def finish(self) -> list[ExtractedObject] | None:
         """Flush the last group if it holds frames no earlier group covered."""
@@ -111,7 +152,7 @@ class KeyframeGroupFilter:
 
     def views_of(self, center: np.ndarray, near: float) -> int:
         """In how many of all frames added so far a point is in view and not hidden (:meth:`in_view` on every
-        frame, vectorised, on a depth subsampled by ``global_depth_step``)."""
+        kept view, vectorised, on a depth subsampled by ``global_depth_step``, each view counting its frames)."""
         if not self._poses:
             return 0
         T = np.stack(self._poses)
@@ -131,7 +172,7 @@ class KeyframeGroupFilter:
             dk = d[min(int(v[k]) // g, d.shape[0] - 1), min(int(u[k]) // g, d.shape[1] - 1)]
             if np.isfinite(dk) and 0 < dk < z[k] - near - self.cfg.occlusion_margin:
                 ok[k] = False
-        return int(ok.sum())
+        return int(np.asarray(self._weight)[ok].sum())
 
     def filter_group(self, frames: list[FrameRecord]) -> list[ExtractedObject]:
         """Merge a group's observations and drop the fake objects (module docstring)."""
