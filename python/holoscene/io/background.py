@@ -17,6 +17,7 @@ class BackgroundWriter:
         self._pending: list[Future] = []
 
     def submit(self, fn: Callable, *args, **kwargs) -> None:
+        """Queue ``fn(*args, **kwargs)`` for the writer thread (an error it raised comes out here or at close)."""
         if self._pool is None:
             raise ValueError("BackgroundWriter: submit after close")
         for f in [f for f in self._pending if f.done()]:

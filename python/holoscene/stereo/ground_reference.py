@@ -11,6 +11,7 @@ __all__ = ["max_finite", "v_disparity_sums", "best_ground_line", "count_ground_i
 
 
 def max_finite(disp: np.ndarray) -> float:
+    """Largest finite disparity (-inf when none is finite)."""
     finite = np.isfinite(disp)
     return float(disp[finite].max()) if finite.any() else -math.inf
 
@@ -25,6 +26,7 @@ def _slope_consistent(disp: np.ndarray, k: int, slope: float, half_slope: float)
 
 
 def v_disparity_sums(disp: np.ndarray, bins: int, k: int = 0, slope: float = 0.0, half_slope: float = 0.0):
+    """v-disparity histogram (rows x bins), optionally only over pixels whose k-row slope is road-like."""
     if k > 0:
         disp = np.where(_slope_consistent(disp, k, slope, half_slope), disp, np.float32(np.nan))
     h = disp.shape[0]
@@ -41,6 +43,7 @@ def v_disparity_sums(disp: np.ndarray, bins: int, k: int = 0, slope: float = 0.0
 
 def best_ground_line(counts, slopes, intercepts, min_cell, band, violation_weight, min_slope, max_slope,
                      min_support_rows, min_span) -> int:
+    """Index of the best-scoring Hough candidate line on the v-disparity counts (-1 when none qualifies)."""
     h, n_bins = counts.shape
     rows = np.arange(h, dtype=np.float64)
     cum = np.zeros((h, n_bins + 1), np.int64)
@@ -70,6 +73,7 @@ def best_ground_line(counts, slopes, intercepts, min_cell, band, violation_weigh
 
 
 def count_ground_inliers(disp, slope, intercept, horizon, band) -> tuple[int, int]:
+    """(inliers, valid) pixels within ``band`` of the line below the horizon."""
     rows = np.arange(disp.shape[0], dtype=np.float64)
     finite = np.isfinite(disp)
     below_rows = (rows >= horizon)[:, None]
@@ -79,6 +83,7 @@ def count_ground_inliers(disp, slope, intercept, horizon, band) -> tuple[int, in
 
 
 def label_ground_pixels(disp, slope, intercept, horizon, tolerance) -> np.ndarray:
+    """Per-pixel labels (0 unknown, 1 road, 2 obstacle) from the ground line."""
     rows = np.arange(disp.shape[0], dtype=np.float64)
     expected = (slope * rows + intercept)[:, None]
     above = (rows < horizon)[:, None]
