@@ -1,4 +1,4 @@
-// Bindings of the registration module: 2D kd-tree, ICP target, icp2d.
+// Bindings of the registration module: 2D kd-tree, ICP target, icp2d, voxel downsampling.
 #include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
@@ -7,12 +7,14 @@
 #include <limits>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "../cpp/src/core/format.hpp"
 #include "array_checks.hpp"
 #include "holoscene/core/memory.hpp"
 #include "holoscene/registration/icp2d.hpp"
 #include "holoscene/registration/kdtree2d.hpp"
+#include "holoscene/registration/voxel2d.hpp"
 #include "modules.hpp"
 
 namespace py = pybind11;
@@ -194,6 +196,28 @@ void init_registration(py::module_& m) {
       },
       py::arg("source"), py::arg("target"), py::arg("T_init"), py::arg("config"),
       "2D ICP of source (N, 2) onto a prepared ICPTarget; returns a dict of results.");
+
+  sub.def(
+      "voxel_downsample",
+      [](const py::array& points, double voxel) {
+        require_points(points, "points", 2);
+        const double* p = static_cast<const double*>(points.data());
+        const std::size_t n = static_cast<std::size_t>(points.shape(0));
+        std::vector<std::size_t> keep;
+        {
+          py::gil_scoped_release release;
+          keep = registration::voxel_first_indices(p, n, voxel);
+        }
+        py::array_t<double> out({static_cast<py::ssize_t>(keep.size()), static_cast<py::ssize_t>(2)});
+        double* o = out.mutable_data();
+        for (std::size_t j = 0; j < keep.size(); ++j) {
+          o[2 * j] = p[2 * keep[j]];
+          o[2 * j + 1] = p[2 * keep[j] + 1];
+        }
+        return out;
+      },
+      py::arg("points"), py::arg("voxel"),
+      "The first point of every voxel-sized square cell of points (N, 2), in input order (M, 2).");
 }
 
 }  // namespace holoscene::bindings

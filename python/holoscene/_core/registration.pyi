@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['ICP2DConfig', 'ICPTarget', 'KdTree2D', 'icp2d']
+__all__: list[str] = ['ICP2DConfig', 'ICPTarget', 'KdTree2D', 'icp2d', 'voxel_downsample']
 class KdTree2D:
     """
     Static 2D kd-tree over (N, 2) float64 points.
@@ -106,4 +106,8 @@ class ICP2DConfig:
 def icp2d(source: numpy.ndarray, target: ICPTarget, T_init: numpy.ndarray, config: ICP2DConfig) -> dict:
     """
     2D ICP of source (N, 2) onto a prepared ICPTarget; returns a dict of results.
+    """
+def voxel_downsample(points: numpy.ndarray, voxel: typing.SupportsFloat | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.float64]:
+    """
+    The first point of every voxel-sized square cell of points (N, 2), in input order (M, 2).
     """

@@ -9,6 +9,7 @@ from typing import Literal
 
 import numpy as np
 
+from .. import _core
 from ..config import Config, option
 from .icp import ICPConfig, ICPResult, ICPTarget, icp2d
 from .se2 import as_se2, check_rigid, se2, se2_params
@@ -37,13 +38,11 @@ def scan_to_points(ranges, angles, max_range: float | None = None, min_range: fl
 
 
 def voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:
-    """Keep the first point of every ``voxel``-sized square cell (order preserved)."""
+    """Keep the first point of every ``voxel``-sized square cell (order preserved). ValueError for points that
+    are not finite."""
     if voxel <= 0 or len(points) == 0:
         return points
-    keys = np.floor(points / voxel).astype(np.int64)
-    key = (keys[:, 0] << 32) ^ (keys[:, 1] & 0xFFFFFFFF)
-    _, first = np.unique(key, return_index=True)
-    return np.ascontiguousarray(points[np.sort(first)])
+    return _core.registration.voxel_downsample(np.ascontiguousarray(points, dtype=np.float64), float(voxel))
 
 
 def _transform(T: np.ndarray, pts: np.ndarray) -> np.ndarray:
@@ -152,6 +151,10 @@ class LaserOdometry:
         """Points (world frame) the next scan is matched against."""
         if not self._keyframes:
             return np.zeros((0, 2))
+        if len(self._keyframes) == 1:
+            return self._keyframes[0]
+        # keyframes are stored downsampled: a cell's first point in the history is the first point of that cell
+        # in its earliest keyframe, so this equals downsampling the raw history (each keyframe is done once)
         return voxel_downsample(np.concatenate(list(self._keyframes)), self.config.map_voxel)
 
     def _rebuild_target(self) -> None:
@@ -206,7 +209,7 @@ class LaserOdometry:
             self._keyframes.clear()  # the old map no longer matches: start a new one here
             self._failures = 0
         if keyframe:
-            self._keyframes.append(_transform(T, pts))
+            self._keyframes.append(voxel_downsample(_transform(T, pts), c.map_voxel))
             self._T_kf = T
             self._rebuild_target()
         step = OdometryStep(index=self._count, T_world_laser=T, T_world_laser_predicted=T_pred, icp=result,
