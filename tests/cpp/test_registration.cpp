@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <random>
 #include <stdexcept>
 #include <vector>
@@ -12,6 +13,7 @@
 #include "holoscene/registration/icp2d.hpp"
 #include "holoscene/registration/kdtree2d.hpp"
 #include "holoscene/registration/nearest_grid2d.hpp"
+#include "holoscene/registration/voxel2d.hpp"
 
 using namespace holoscene::registration;
 
@@ -144,6 +146,28 @@ TEST(NearestGrid2D, BoundedNearestMatchesBruteForce) {
   const NearestGrid2D empty;
   double d2;
   EXPECT_EQ(empty.nearest(0, 0, 1.0, &d2), -1);
+}
+
+TEST(Voxel2D, FirstPointOfEveryCellMatchesAMapOfCells) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-10.0, 10.0);
+  for (double voxel : {0.05, 0.7}) {
+    std::vector<double> xy;
+    for (int i = 0; i < 3000; ++i) xy.push_back(u(rng));
+    for (int i = 0; i < 200; ++i) xy.push_back(std::round(u(rng)) * voxel);  // on cell edges
+    const std::size_t n = xy.size() / 2;
+    std::map<std::pair<long long, long long>, std::size_t> first;
+    for (std::size_t i = 0; i < n; ++i)
+      first.emplace(std::make_pair(static_cast<long long>(std::floor(xy[2 * i] / voxel)),
+                                   static_cast<long long>(std::floor(xy[2 * i + 1] / voxel))), i);
+    std::vector<std::size_t> want;
+    for (const auto& kv : first) want.push_back(kv.second);
+    std::sort(want.begin(), want.end());
+    EXPECT_EQ(voxel_first_indices(xy.data(), n, voxel), want);
+  }
+  const double bad[4] = {0.0, 0.0, NAN, 1.0};
+  EXPECT_THROW(voxel_first_indices(bad, 2, 0.05), std::invalid_argument);
+  EXPECT_THROW(voxel_first_indices(bad, 1, 0.0), std::invalid_argument);
 }
 
 TEST(KdTree2D, RejectsNonFinite) {
