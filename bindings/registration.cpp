@@ -136,24 +136,6 @@ void init_registration(py::module_& m) {
              return std::make_shared<ICP2DTarget>(p, n, normal_neighbors);
            }),
            py::arg("points"), py::arg("normal_neighbors") = 8)
-      .def(py::init([](const py::array& points, int normal_neighbors, const ICP2DTarget& previous,
-                       const py::array& previous_rows) {
-             require_points(points, "target", 2);
-             require_nonempty(points, "target");
-             require_dtype<std::int64_t>(previous_rows, "previous_rows");
-             if (previous_rows.ndim() != 1 || previous_rows.shape(0) != points.shape(0) ||
-                 !(previous_rows.flags() & py::array::c_style))
-               throw py::value_error("previous_rows must be a contiguous (N,) int64 array with one row per target "
-                                     "point, got " + shape_str(previous_rows));
-             const double* p = static_cast<const double*>(points.data());
-             const auto* rows = static_cast<const std::int64_t*>(previous_rows.data());
-             const std::size_t n = static_cast<std::size_t>(points.shape(0));
-             py::gil_scoped_release release;
-             return std::make_shared<ICP2DTarget>(p, n, normal_neighbors, previous, rows);
-           }),
-           py::arg("points"), py::arg("normal_neighbors"), py::arg("previous"), py::arg("previous_rows"),
-           "The same target, bit for bit, reusing the normals of `previous` where no point near them changed; "
-           "previous_rows[i]: row of point i in previous, or -1 for a new point.")
       .def("__len__", &ICP2DTarget::size)
       .def_property_readonly("has_normals", &ICP2DTarget::has_normals)
       .def("normals", [](const ICP2DTarget& t) {
@@ -214,22 +196,6 @@ void init_registration(py::module_& m) {
       },
       py::arg("source"), py::arg("target"), py::arg("T_init"), py::arg("config"),
       "2D ICP of source (N, 2) onto a prepared ICPTarget; returns a dict of results.");
-
-  sub.def(
-      "voxel_first_indices",
-      [](const py::array& points, double voxel) {
-        require_points(points, "points", 2);
-        const double* p = static_cast<const double*>(points.data());
-        std::vector<std::size_t> keep;
-        {
-          py::gil_scoped_release release;
-          keep = registration::voxel_first_indices(p, static_cast<std::size_t>(points.shape(0)), voxel);
-        }
-        py::array_t<std::int64_t> out(static_cast<py::ssize_t>(keep.size()));
-        std::copy(keep.begin(), keep.end(), out.mutable_data());
-        return out;
-      },
-      py::arg("points"), py::arg("voxel"), "Rows (ascending int64) of the first point of every voxel-sized cell.");
 
   sub.def(
       "voxel_downsample",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from holoscene.registration import ICPTarget, LaserOdometry, LaserOdometryConfig, scan_to_points, voxel_downsample
+from holoscene.registration import LaserOdometry, LaserOdometryConfig, scan_to_points, voxel_downsample
 from holoscene.registration.odometry import _transform
 
 from test_icp import raycast, se2
@@ -69,42 +69,3 @@ def test_local_map_equals_downsampling_the_raw_keyframe_history(voxel):
         assert np.array_equal(lo.local_map(), numpy_voxel_downsample(np.concatenate(raw[-3:]), voxel))
     assert sum(s.keyframe for s in lo.steps) > 6  # the window has dropped keyframes
     assert not any(s.index > 0 and not s.used_icp for s in lo.steps)
-
-
-def _same_target(a: ICPTarget, b: ICPTarget) -> bool:
-    return (np.array_equal(a.points, b.points) and np.array_equal(a.normals(), b.normals())
-            and np.array_equal(a.normal_valid(), b.normal_valid()))
-
-
-@pytest.mark.parametrize("grid_aligned", [False, True])  # grid-aligned points have exact distance ties
-def test_target_updated_from_a_previous_one_equals_a_fresh_build(grid_aligned):
-    rng = np.random.default_rng(3)
-
-    def chunk():  # a noisy wall segment somewhere in a 10 x 10 m area, like a keyframe's points
-        c = rng.uniform(-5, 5, size=2)
-        p = c + np.stack([np.linspace(0, 2, 80), rng.normal(0, 0.02, 80)], axis=1) @ se2(0, 0, rng.uniform(0, 3))[:2, :2].T
-        return np.round(p / 0.05) * 0.05 if grid_aligned else p
-
-    chunks = [(serial, chunk()) for serial in range(6)]  # (serial, points): a point's id is serial * 1000 + row
-    prev, prev_ids = None, None
-    for step in range(12):
-        pts = np.concatenate([c for _, c in chunks])
-        ids = np.concatenate([serial * 1000 + np.arange(len(c)) for serial, c in chunks])
-        fresh = ICPTarget(pts, 8)
-        if prev is not None:
-            pos = np.minimum(np.searchsorted(prev_ids, ids), len(prev_ids) - 1)
-            rows = np.where(prev_ids[pos] == ids, pos, -1)
-            assert (rows >= 0).sum() > len(pts) // 2
-            assert _same_target(ICPTarget(pts, 8, previous=prev, previous_rows=rows), fresh)
-        chunks = chunks[1:] + [(step + 6, chunk())]  # drop the oldest, add one
-        prev, prev_ids = fresh, ids
-    same = ICPTarget(prev.points, 8, previous=prev, previous_rows=np.arange(len(prev)))
-    assert _same_target(same, prev)
-    with pytest.raises(ValueError, match="previous_rows"):
-        ICPTarget(prev.points, 8, previous=prev, previous_rows=np.zeros(len(prev), dtype=np.int64))  # repeated
-    with pytest.raises(ValueError, match="previous_rows"):
-        ICPTarget(prev.points[::-1].copy(), 8, previous=prev, previous_rows=np.arange(len(prev)))  # other points
-    with pytest.raises(ValueError, match="previous_rows"):
-        ICPTarget(prev.points, 8, previous=prev, previous_rows=np.arange(3))
-    with pytest.raises(ValueError, match="previous"):
-        ICPTarget(prev.points, 8, previous=prev.points, previous_rows=np.arange(len(prev)))

@@ -177,109 +177,49 @@ void ICP2DConfig::validate() const {
     throw std::invalid_argument("min_degeneracy must be in [0, 1], got " + format_number(c.min_degeneracy));
 }
 
-namespace {
-
-void check_normal_neighbors(int k) {
-  if (k < 0 || k == 1 || k == 2 || k > 64)
-    throw std::invalid_argument("normal_neighbors must be 0 (no normals) or in 3..64, got " + std::to_string(k));
-}
-
-}  // namespace
-
-void ICP2DTarget::estimate_normal(std::size_t i, int k) {
-  std::int64_t idx[65];
-  double d2[65];
-  const double* xy = points_.data();
-  const Eigen::Vector2d q(xy[2 * i], xy[2 * i + 1]);
-  int found = tree().knn(q, k + 1, idx, d2);
-  bool tie = found <= k;
-  for (int j = 1; j < found && !tie; ++j) tie = d2[j] == d2[j - 1];
-  // the normal must come from exactly the k-nearest search: with ties its order (or the k-th) may differ
-  if (tie) found = tree().knn(q, k, idx, d2);
-  found = std::min(found, k);
-  kth_d2_[i] = tie ? -1.0 : d2[k - 1];
-  if (found < 3) return;
-  double mx = 0, my = 0;
-  for (int j = 0; j < found; ++j) {
-    mx += xy[2 * idx[j]];
-    my += xy[2 * idx[j] + 1];
-  }
-  mx /= found;
-  my /= found;
-  double a = 0, b = 0, c = 0;
-  for (int j = 0; j < found; ++j) {
-    const double dx = xy[2 * idx[j]] - mx, dy = xy[2 * idx[j] + 1] - my;
-    a += dx * dx;
-    b += dx * dy;
-    c += dy * dy;
-  }
-  Eigen::Vector2d nrm;
-  double lmin, lmax;
-  eig2(a, b, c, &nrm, &lmin, &lmax);
-  normals_[2 * i] = nrm.x();
-  normals_[2 * i + 1] = nrm.y();
-  // Usable when the neighbourhood is elongated (a line), not a blob.
-  normal_ok_[i] = (lmax > 0.0 && lmin <= 0.25 * lmax) ? 1 : 0;
-}
-
 ICP2DTarget::ICP2DTarget(const double* xy, std::size_t n, int normal_neighbors)
-    : points_(checked_target(xy, n), xy + 2 * n), grid_(xy, n), normal_neighbors_(normal_neighbors) {
-  check_normal_neighbors(normal_neighbors);
+    : points_(checked_target(xy, n), xy + 2 * n), grid_(xy, n) {
+  if (normal_neighbors < 0 || normal_neighbors == 1 || normal_neighbors == 2 || normal_neighbors > 64)
+    throw std::invalid_argument("normal_neighbors must be 0 (no normals) or in 3..64, got " +
+                                std::to_string(normal_neighbors));
   if (normal_neighbors == 0) return;
+  const KdTree2D& tree = this->tree();
   normals_.assign(2 * n, 0.0);
   normal_ok_.assign(n, 0);
-  kth_d2_.assign(n, -1.0);
-  tree();
-  auto body = [&](int i) { estimate_normal(static_cast<std::size_t>(i), normal_neighbors); };
+  const int k = normal_neighbors;
+  auto body = [&](int i) {
+    std::int64_t idx[64];
+    double d2[64];
+    const int kk = std::min(k, 64);
+    const Eigen::Vector2d q(xy[2 * i], xy[2 * i + 1]);
+    const int found = tree.knn(q, kk, idx, d2);
+    if (found < 3) return;
+    double mx = 0, my = 0;
+    for (int j = 0; j < found; ++j) {
+      mx += xy[2 * idx[j]];
+      my += xy[2 * idx[j] + 1];
+    }
+    mx /= found;
+    my /= found;
+    double a = 0, b = 0, c = 0;
+    for (int j = 0; j < found; ++j) {
+      const double dx = xy[2 * idx[j]] - mx, dy = xy[2 * idx[j] + 1] - my;
+      a += dx * dx;
+      b += dx * dy;
+      c += dy * dy;
+    }
+    Eigen::Vector2d nrm;
+    double lmin, lmax;
+    eig2(a, b, c, &nrm, &lmin, &lmax);
+    normals_[2 * i] = nrm.x();
+    normals_[2 * i + 1] = nrm.y();
+    // Usable when the neighbourhood is elongated (a line), not a blob.
+    normal_ok_[i] = (lmax > 0.0 && lmin <= 0.25 * lmax) ? 1 : 0;
+  };
   if (n >= 16384) {
     holoscene::detail::parallel_for(0, static_cast<int>(n), body, 1024);
   } else {
     for (int i = 0; i < static_cast<int>(n); ++i) body(i);
-  }
-}
-
-ICP2DTarget::ICP2DTarget(const double* xy, std::size_t n, int normal_neighbors, const ICP2DTarget& previous,
-                         const std::int64_t* previous_row)
-    : points_(checked_target(xy, n), xy + 2 * n), grid_(xy, n), normal_neighbors_(normal_neighbors) {
-  check_normal_neighbors(normal_neighbors);
-  const std::size_t m = previous.size();
-  std::vector<unsigned char> kept(m, 0);
-  std::vector<double> changed;  // added points and dropped ones
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::int64_t j = previous_row[i];
-    if (j < 0) {
-      changed.insert(changed.end(), {xy[2 * i], xy[2 * i + 1]});
-      continue;
-    }
-    if (j >= static_cast<std::int64_t>(m) || kept[j] ||
-        previous.points_[2 * j] != xy[2 * i] || previous.points_[2 * j + 1] != xy[2 * i + 1])
-      throw std::invalid_argument("previous_rows[" + std::to_string(i) + "] = " + std::to_string(j) +
-                                  " is out of range, repeated or a point with other coordinates");
-    kept[j] = 1;
-  }
-  if (normal_neighbors == 0) return;
-  for (std::size_t j = 0; j < m; ++j)
-    if (!kept[j]) changed.insert(changed.end(), {previous.points_[2 * j], previous.points_[2 * j + 1]});
-  normals_.assign(2 * n, 0.0);
-  normal_ok_.assign(n, 0);
-  kth_d2_.assign(n, -1.0);
-  const bool reuse = previous.normal_neighbors_ == normal_neighbors;
-  const KdTree2D near_change(changed.data(), changed.size() / 2);
-  const bool any_change = !changed.empty();
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::int64_t j = previous_row[i];
-    if (reuse && j >= 0 && previous.kth_d2_[j] >= 0) {
-      double d2;
-      const double bound = std::nextafter(previous.kth_d2_[j], std::numeric_limits<double>::infinity());
-      if (!any_change || near_change.nearest(Eigen::Vector2d(xy[2 * i], xy[2 * i + 1]), &d2, bound) < 0) {
-        normals_[2 * i] = previous.normals_[2 * j];
-        normals_[2 * i + 1] = previous.normals_[2 * j + 1];
-        normal_ok_[i] = previous.normal_ok_[j];
-        kth_d2_[i] = previous.kth_d2_[j];
-        continue;
-      }
-    }
-    estimate_normal(i, normal_neighbors);
   }
 }
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['ICP2DConfig', 'ICPTarget', 'KdTree2D', 'icp2d', 'voxel_downsample', 'voxel_first_indices']
+__all__: list[str] = ['ICP2DConfig', 'ICPTarget', 'KdTree2D', 'icp2d', 'voxel_downsample']
 class KdTree2D:
     """
     Static 2D kd-tree over (N, 2) float64 points.
@@ -26,14 +26,8 @@ class ICPTarget:
     """
     A prepared ICP target (kd-tree + optional PCA normals), reusable across sources.
     """
-    @typing.overload
     def __init__(self, points: numpy.ndarray, normal_neighbors: typing.SupportsInt | typing.SupportsIndex = 8) -> None:
         ...
-    @typing.overload
-    def __init__(self, points: numpy.ndarray, normal_neighbors: typing.SupportsInt | typing.SupportsIndex, previous: ICPTarget, previous_rows: numpy.ndarray) -> None:
-        """
-        The same target, bit for bit, reusing the normals of `previous` where no point near them changed; previous_rows[i]: row of point i in previous, or -1 for a new point.
-        """
     def __len__(self) -> int:
         ...
     def normal_valid(self) -> numpy.typing.NDArray[numpy.bool]:
@@ -116,8 +110,4 @@ def icp2d(source: numpy.ndarray, target: ICPTarget, T_init: numpy.ndarray, confi
 def voxel_downsample(points: numpy.ndarray, voxel: typing.SupportsFloat | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.float64]:
     """
     The first point of every voxel-sized square cell of points (N, 2), in input order (M, 2).
-    """
-def voxel_first_indices(points: numpy.ndarray, voxel: typing.SupportsFloat | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.int64]:
-    """
-    Rows (ascending int64) of the first point of every voxel-sized cell.
     """

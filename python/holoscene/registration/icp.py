@@ -60,19 +60,10 @@ class ICPTarget:
     """A prepared ICP target (kd-tree + PCA normals from ``normal_neighbors`` neighbours), reusable across
     many ``icp2d`` calls (scan-to-map)."""
 
-    def __init__(self, points, normal_neighbors: int = 8, previous: ICPTarget | None = None,
-                 previous_rows=None) -> None:
-        """``previous`` + ``previous_rows`` (row of each point in ``previous``, -1 if new): the same target, bit
-        for bit, reusing the normals of the points whose neighbourhood did not change (a local map update)."""
+    def __init__(self, points, normal_neighbors: int = 8) -> None:
         self.points = _as_points(points, "target")
         self.normal_neighbors = int(normal_neighbors)
-        if previous is None:
-            self._target = _reg.ICPTarget(self.points, self.normal_neighbors)
-            return
-        if not isinstance(previous, ICPTarget):
-            raise ValueError(f"previous must be an ICPTarget, got {type(previous).__name__}")
-        rows = np.ascontiguousarray(previous_rows, dtype=np.int64)
-        self._target = _reg.ICPTarget(self.points, self.normal_neighbors, previous._target, rows)
+        self._target = _reg.ICPTarget(self.points, self.normal_neighbors)
 
     def __len__(self) -> int:
         return len(self._target)

@@ -131,12 +131,8 @@ class LaserOdometry:
             raise ValueError(f"config must be a LaserOdometryConfig, got {type(config).__name__}")
         self.config = c = (config or LaserOdometryConfig()).validate()
         self._T_start = None if T_world_start is None else _pose_matrix(T_world_start, "T_world_start")
-        # (serial, points downsampled) of the recent keyframes
-        self._keyframes: deque[tuple[int, np.ndarray]] = deque(
-            maxlen=1 if c.mode == "scan_to_scan" else c.local_map_keyframes)
+        self._keyframes: deque[np.ndarray] = deque(maxlen=1 if c.mode == "scan_to_scan" else c.local_map_keyframes)
         self._target: ICPTarget | None = None
-        self._map_ids: np.ndarray | None = None  # ids of the target's points (see _local_map)
-        self._serial = 0  # keyframes added so far
         self._T_last: np.ndarray | None = None
         self._T_prev_last: np.ndarray | None = None
         self._odom_last: np.ndarray | None = None
@@ -153,38 +149,19 @@ class LaserOdometry:
 
     def local_map(self) -> np.ndarray:
         """Points (world frame) the next scan is matched against."""
-        return self._local_map()[0]
-
-    def _local_map(self) -> tuple[np.ndarray, np.ndarray]:
-        """The local map and an id per point (keyframe serial << 32 | row in it), ascending."""
         if not self._keyframes:
-            return np.zeros((0, 2)), np.zeros(0, dtype=np.int64)
-        ids = [(serial << 32) + np.arange(len(p), dtype=np.int64) for serial, p in self._keyframes]
+            return np.zeros((0, 2))
         if len(self._keyframes) == 1:
-            return self._keyframes[0][1], ids[0]
+            return self._keyframes[0]
         # keyframes are stored downsampled: a cell's first point in the history is the first point of that cell
         # in its earliest keyframe, so this equals downsampling the raw history (each keyframe is done once)
-        pts = np.concatenate([p for _, p in self._keyframes])
-        if self.config.map_voxel <= 0:
-            return pts, np.concatenate(ids)
-        keep = _core.registration.voxel_first_indices(pts, float(self.config.map_voxel))
-        return np.ascontiguousarray(pts[keep]), np.concatenate(ids)[keep]
+        return voxel_downsample(np.concatenate(list(self._keyframes)), self.config.map_voxel)
 
     def _rebuild_target(self) -> None:
-        pts, ids = self._local_map()
+        pts = self.local_map()
         icp = self.config.icp
-        k = icp.normal_neighbors if icp.method == "point_to_line" else 0
-        if len(pts) < 3:
-            self._target, self._map_ids = None, None
-            return
-        prev, rows = self._target, None
-        if prev is not None and k > 0:  # reuse the normals of the points away from the changed keyframes
-            pos = np.minimum(np.searchsorted(self._map_ids, ids), len(self._map_ids) - 1)
-            rows = np.where(self._map_ids[pos] == ids, pos, -1)
-        else:
-            prev = None
-        self._target = ICPTarget(pts, k, previous=prev, previous_rows=rows)
-        self._map_ids = ids
+        self._target = ICPTarget(pts, icp.normal_neighbors if icp.method == "point_to_line" else 0) \
+            if len(pts) >= 3 else None
 
     def _is_keyframe(self, T: np.ndarray) -> bool:
         if self._T_kf is None:
@@ -232,8 +209,7 @@ class LaserOdometry:
             self._keyframes.clear()  # the old map no longer matches: start a new one here
             self._failures = 0
         if keyframe:
-            self._keyframes.append((self._serial, voxel_downsample(_transform(T, pts), c.map_voxel)))
-            self._serial += 1
+            self._keyframes.append(voxel_downsample(_transform(T, pts), c.map_voxel))
             self._T_kf = T
             self._rebuild_target()
         step = OdometryStep(index=self._count, T_world_laser=T, T_world_laser_predicted=T_pred, icp=result,

@@ -6,7 +6,6 @@
 #include <Eigen/Core>
 
 #include <cstddef>
-#include <cstdint>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -62,16 +61,6 @@ class ICP2DTarget {
   /// Throws std::invalid_argument on non-finite points or normal_neighbors not in {0} U [3, 64].
   ICP2DTarget(const double* xy, std::size_t n, int normal_neighbors = 8);
 
-  /// The same target as ICP2DTarget(xy, n, normal_neighbors), bit for bit, built faster from a `previous` one
-  /// that shares most points (a local map that gained and lost keyframes): `previous_row[i]` is the row of
-  /// point i in `previous` (same coordinates) or -1 for a new point. A shared point keeps its normal when no
-  /// added or dropped point lies within its k-th neighbour distance and its neighbour distances have no exact
-  /// ties (then its k nearest neighbours and their order are unchanged); every other normal is recomputed.
-  /// Throws std::invalid_argument as the plain constructor, and for a previous_row out of range, repeated or
-  /// naming a point with other coordinates.
-  ICP2DTarget(const double* xy, std::size_t n, int normal_neighbors, const ICP2DTarget& previous,
-              const std::int64_t* previous_row);
-
   /// Number of target points.
   std::size_t size() const { return points_.size() / 2; }
   /// Target point i.
@@ -95,16 +84,11 @@ class ICP2DTarget {
     std::once_flag once;
     std::unique_ptr<KdTree2D> tree;
   };
-  /// Estimates normal i from its k nearest neighbours (k + 1 are searched to detect ties).
-  void estimate_normal(std::size_t i, int k);
-
   std::vector<double> points_;
   std::shared_ptr<LazyTree> tree_ = std::make_shared<LazyTree>();  // shared by copies (same points)
   NearestGrid2D grid_;
-  int normal_neighbors_ = 0;
   std::vector<double> normals_;
   std::vector<unsigned char> normal_ok_;
-  std::vector<double> kth_d2_;  // k-th neighbour squared distance, -1 when a normal may not be reused
 };
 
 /// Registers `source` (n points, x0 y0 ...) onto a prepared target, starting from T_init (3x3 SE(2)).
