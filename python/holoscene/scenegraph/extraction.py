@@ -72,9 +72,22 @@ def _yaw_mean(yaws: Sequence[float], weights: Sequence[float]) -> float:
     return float(math.atan2(np.sum(w * np.sin(a)), np.sum(w * np.cos(a))) / 4.0)
 
 
-def merge_observations(obs: Sequence[Observation]) -> ExtractedObject:
-    """One object from observations of one category (weighted by score)."""
+def _weighted_median(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Per column, the value where the cumulative weight reaches half of the total."""
+    out = []
+    for col in values.T:
+        order = np.argsort(col, kind="stable")
+        cum = np.cumsum(weights[order])
+        out.append(col[order][int(np.searchsorted(cum, 0.5 * cum[-1]))])
+    return np.array(out)
+
+
+def merge_observations(obs: Sequence[Observation], counts: Sequence[float] | None = None) -> ExtractedObject:
+    """One object from observations of one category (weighted by score); ``counts``: how many observations each
+    one stands for (an evenly thinned reservoir, :mod:`.summary`), None: one each (the exact merge)."""
     w = np.array([max(o.score, 1e-3) for o in obs])
+    if counts is not None:
+        w = w * np.asarray(counts, dtype=float)
     centers = np.array([o.box.center for o in obs])
     center = (w[:, None] * centers).sum(0) / w.sum()
     # Sizes: a rectangle's x/y extents swap with a quarter turn of yaw, so sort them along the mean yaw.
@@ -84,9 +97,16 @@ def merge_observations(obs: Sequence[Observation]) -> ExtractedObject:
         sx, sy, sz = o.box.size
         turn = round((o.box.yaw - yaw) / (math.pi / 2))
         sizes.append((sy, sx, sz) if turn % 2 else (sx, sy, sz))
-    size = np.median(np.array(sizes), axis=0)
-    cols = [o.color for o in obs if o.color is not None]
-    color = tuple(int(round(c)) for c in np.clip(np.mean(cols, axis=0), 0, 255)) if cols else None
+    if counts is None:
+        size = np.median(np.array(sizes), axis=0)
+        cols = [o.color for o in obs if o.color is not None]
+        col = np.mean(cols, axis=0) if cols else None
+    else:
+        n = np.asarray(counts, dtype=float)
+        size = _weighted_median(np.array(sizes, dtype=float), n)
+        has = [k for k, o in enumerate(obs) if o.color is not None]
+        col = np.average([obs[k].color for k in has], axis=0, weights=n[has]) if has else None
+    color = tuple(int(round(c)) for c in np.clip(col, 0, 255)) if col is not None else None
     tags = sorted({o.tag_id for o in obs if o.tag_id is not None})
     return ExtractedObject(obs[0].category, Box3D(tuple(center), tuple(size), yaw), float(max(o.score for o in obs)),
                            color, sorted({o.frame for o in obs}), list(obs), tags)

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..config import Config, option
 from .extraction import ExtractedObject, merge_observations
+from .summary import MemberSummary, expand_ranges
 
 __all__ = ["MergeConfig", "GlobalNode", "merge_score", "GlobalGraphBuilder"]
 
@@ -36,6 +37,9 @@ class MergeConfig(Config):
     threshold: float = option(0.5, gt=0, le=1, doc="merge when the score reaches this")
     overlap: float = option(0.65, gt=0, le=1, doc="after merging, nodes of one category whose boxes share more "
                             "than this part of the smaller one's volume are one object")
+    max_members: int = option(16, ge=2, doc="K: past this many local nodes merged into one global node, the "
+                              "oldest of each category are folded into a summary (bounded memory)")
+    reservoir: int = option(128, ge=1, doc="observations and box diagonals a folded summary keeps (evenly thinned)")
 
 
 def merge_score(cat_a: str, center_a, diag_a: float, cat_b: str, center_b, diag_b: float,
@@ -51,11 +55,13 @@ def merge_score(cat_a: str, center_a, diag_a: float, cat_b: str, center_b, diag_
 
 @dataclass
 class GlobalNode:
-    """A global object: the local nodes merged into it and their category votes."""
+    """A global object: the local nodes merged into it, their category votes and, past ``max_members``
+    members, the oldest ones of each category folded into one :class:`.summary.MemberSummary`."""
 
     members: list[ExtractedObject] = field(default_factory=list)
     votes: dict[str, float] = field(default_factory=dict)
     posterior: float | None = None  # MAP posterior of the last local node merged in (None without MAP)
+    summaries: dict[str, MemberSummary] = field(default_factory=dict)
 
     @property
     def category(self) -> str:
@@ -65,19 +71,53 @@ class GlobalNode:
     def merged(self) -> ExtractedObject:
         """All observations of the members of the winning category merged (position/size averaged)."""
         cat = self.category
+        s = self.summaries.get(cat)
         obs = [o for m in self.members if m.category == cat for o in m.observations]
-        ob = merge_observations(obs)
-        ob.score = max(m.score for m in self.members if m.category == cat)
+        if s is None:
+            ob = merge_observations(obs)
+        else:  # each reservoir observation stands for n_obs / len(reservoir) observations
+            ob = merge_observations(s.observations + obs, [s.n_obs / len(s.observations)] * len(s.observations)
+                                    + [1.0] * len(obs))
+        ob.score = max([m.score for m in self.members if m.category == cat] + ([s.score] if s else []))
+        if s is not None:  # the reservoir is a thinning: frames and tags come from the exact sets
+            mine = [m for m in self.members if m.category == cat]
+            ob.frames = sorted(set(expand_ranges(s.frame_ranges)).union(*(m.frames for m in mine)))
+            ob.tag_ids = sorted(s.tag_ids.union(*(m.tag_ids for m in mine)))
         return ob
 
     def center(self) -> np.ndarray:
         """Box centre of the members, weighted by their frame counts."""
-        w = np.array([max(m.n_frames, 1) for m in self.members], dtype=float)
-        return (w[:, None] * np.array([m.box.center for m in self.members])).sum(0) / w.sum()
+        w = [max(m.n_frames, 1) for m in self.members] + [s.weight for s in self.summaries.values()]
+        c = [m.box.center for m in self.members] + [s.center() for s in self.summaries.values()]
+        w = np.array(w, dtype=float)
+        return (w[:, None] * np.array(c, dtype=float)).sum(0) / w.sum()
 
     def diag(self) -> float:
         """Median box diagonal of the members."""
-        return float(np.median([np.linalg.norm(m.box.size) for m in self.members]))
+        return float(np.median([np.linalg.norm(m.box.size) for m in self.members]
+                               + [d for s in self.summaries.values() for d in s.diags]))
+
+    def frames_seen(self) -> set[int]:
+        """Frames any member was seen in."""
+        return set().union(*(m.frames for m in self.members),
+                           *(expand_ranges(s.frame_ranges) for s in self.summaries.values()))
+
+    def compact(self, max_members: int, cap: int) -> None:
+        """Past ``max_members`` members, fold each category's oldest members into its summary, keeping its
+        newest ``max_members // 2`` as they are (docs/equations.md, "Global merge beyond K members")."""
+        if len(self.members) <= max_members:
+            return
+        keep = max_members // 2
+        by_cat: dict[str, list[int]] = {}
+        for k, m in enumerate(self.members):
+            by_cat.setdefault(m.category, []).append(k)
+        fold: set[int] = set()
+        for cat, idx in by_cat.items():
+            if len(idx) > keep:
+                old = idx[: len(idx) - keep]
+                self.summaries.setdefault(cat, MemberSummary(cat, cap)).add([self.members[k] for k in old])
+                fold.update(old)
+        self.members = [m for k, m in enumerate(self.members) if k not in fold]
 
 
 class GlobalGraphBuilder:
@@ -110,6 +150,7 @@ class GlobalGraphBuilder:
                 self.nodes.append(node)
                 best = len(self.nodes) - 1
             node.members.append(ob)
+            node.compact(self.cfg.max_members, self.cfg.reservoir)
             node.votes[ob.category] = node.votes.get(ob.category, 0.0) + ob.score * max(ob.n_frames, 1)
             if posteriors is not None:
                 node.posterior = float(posteriors[k])
@@ -137,6 +178,12 @@ class GlobalGraphBuilder:
                 return joins
             a, b = self.nodes[pair[0]], self.nodes.pop(pair[1])
             a.members += b.members
+            for cat, summ in b.summaries.items():
+                if cat in a.summaries:
+                    a.summaries[cat].absorb(summ)
+                else:
+                    a.summaries[cat] = summ
+            a.compact(self.cfg.max_members, self.cfg.reservoir)
             for k, v in b.votes.items():
                 a.votes[k] = a.votes.get(k, 0.0) + v
             if b.posterior is not None:
@@ -149,7 +196,7 @@ class GlobalGraphBuilder:
         counts those frames, e.g. :meth:`.keyframes.KeyframeGroupFilter.views_of`); returns how many."""
         keep = []
         for n in self.nodes:
-            seen = len(set().union(*(m.frames for m in n.members)))
+            seen = len(n.frames_seen())
             if seen >= min_frames or seen >= min_rate * max(views(n.center(), 0.5 * n.diag()), seen, 1):
                 keep.append(n)
         removed = len(self.nodes) - len(keep)

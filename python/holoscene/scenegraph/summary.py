@@ -1,0 +1,106 @@
+"""Bounded memory per global object: the oldest members of one category of a :class:`.merge.GlobalNode`,
+folded into one :class:`MemberSummary` once the node holds more than ``MergeConfig.max_members`` members.
+
+A summary keeps exactly what the node's sums need (the frame-count-weighted centre sum and its weight, the
+best score, the tag set, the frames seen as sorted ``[start, end)`` ranges) and, for what needs the individual
+values (the median size and diagonal, the score-weighted mean centre, yaw and colour of the merged box), a
+deterministic, evenly spaced reservoir of at most ``cap`` observations and diagonals. When new values are
+folded in, each side keeps a share of the reservoir proportional to how many values it stands for, so the
+reservoir stays an even thinning of everything folded in (docs/equations.md, "Global merge beyond K members").
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence, TypeVar
+
+import numpy as np
+
+from .extraction import ExtractedObject, Observation
+
+__all__ = ["MemberSummary", "thin_evenly", "to_ranges", "expand_ranges"]
+
+T = TypeVar("T")
+
+
+def thin_evenly(items: Sequence[T], n: int) -> list[T]:
+    """``n`` items at evenly spaced indices (first and last included); all of them when there are no more."""
+    if len(items) <= n:
+        return list(items)
+    if n <= 0:
+        return []
+    if n == 1:
+        return [items[0]]
+    return [items[int(i)] for i in np.linspace(0, len(items) - 1, n).round()]
+
+
+def _fold(kept: list[T], n_kept: int, new: Sequence[T], n_new: int, cap: int) -> list[T]:
+    """Reservoir standing for ``n_kept`` values, plus ``new`` standing for ``n_new``: at most ``cap`` values,
+    each side's share in proportion to the values it stands for."""
+    if len(kept) + len(new) <= cap:
+        return list(kept) + list(new)
+    k_old = int(round(cap * n_kept / (n_kept + n_new)))
+    return thin_evenly(kept, k_old) + thin_evenly(new, cap - k_old)
+
+
+def to_ranges(frames) -> list[tuple[int, int]]:
+    """Sorted ``[start, end)`` runs of a set of frame indices."""
+    out: list[tuple[int, int]] = []
+    for f in sorted(set(frames)):
+        if out and out[-1][1] == f:
+            out[-1] = (out[-1][0], f + 1)
+        else:
+            out.append((f, f + 1))
+    return out
+
+
+def expand_ranges(ranges) -> list[int]:
+    """The frame indices of ``[start, end)`` runs."""
+    return [f for a, b in ranges for f in range(a, b)]
+
+
+@dataclass
+class MemberSummary:
+    """Members of one category of a global node, folded (module docstring)."""
+
+    category: str
+    cap: int
+    score: float = 0.0
+    weight: float = 0.0  # sum of the members' frame counts: their weight in GlobalNode.center
+    center_sum: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    n_members: int = 0
+    diags: list[float] = field(default_factory=list)  # evenly thinned box diagonals of the members
+    n_obs: int = 0
+    observations: list[Observation] = field(default_factory=list)  # evenly thinned, at most cap
+    frame_ranges: list[tuple[int, int]] = field(default_factory=list)
+    tag_ids: set[int] = field(default_factory=set)
+
+    def add(self, members: Sequence[ExtractedObject]) -> None:
+        """Fold ``members`` (oldest first) in."""
+        w = [float(max(m.n_frames, 1)) for m in members]
+        self.weight += sum(w)
+        self.center_sum = self.center_sum + sum(wi * np.asarray(m.box.center, dtype=float) for wi, m in zip(w, members))
+        self.diags = _fold(self.diags, self.n_members, [float(np.linalg.norm(m.box.size)) for m in members],
+                           len(members), self.cap)
+        self.n_members += len(members)
+        obs = [o for m in members for o in m.observations]
+        self.observations = _fold(self.observations, self.n_obs, obs, len(obs), self.cap)
+        self.n_obs += len(obs)
+        frames = set(expand_ranges(self.frame_ranges)).union(*(m.frames for m in members))
+        self.frame_ranges = to_ranges(frames)
+        self.tag_ids.update(t for m in members for t in m.tag_ids)
+        self.score = max([self.score] + [m.score for m in members])
+
+    def absorb(self, other: "MemberSummary") -> None:
+        """Fold another summary of the same category in (two nodes joined)."""
+        self.weight += other.weight
+        self.center_sum = self.center_sum + other.center_sum
+        self.diags = _fold(self.diags, self.n_members, other.diags, other.n_members, self.cap)
+        self.n_members += other.n_members
+        self.observations = _fold(self.observations, self.n_obs, other.observations, other.n_obs, self.cap)
+        self.n_obs += other.n_obs
+        self.frame_ranges = to_ranges(set(expand_ranges(self.frame_ranges)) | set(expand_ranges(other.frame_ranges)))
+        self.tag_ids |= other.tag_ids
+        self.score = max(self.score, other.score)
+
+    def center(self) -> np.ndarray:
+        return self.center_sum / self.weight
