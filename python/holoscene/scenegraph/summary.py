@@ -103,4 +103,5 @@ class MemberSummary:
         self.score = max(self.score, other.score)
 
     def center(self) -> np.ndarray:
+        """Frame-count-weighted mean centre of the folded members (exact)."""
         return self.center_sum / self.weight
