@@ -70,6 +70,8 @@ class KeyframeGroupFilter:
         self.size = image_size
         self.on_group = on_group
         self.active: list[FrameRecord] = []
+        # Without on_group the flushed groups are kept here; with it they are handed over and not kept (a long
+        # run would otherwise hold every group's objects and observations: the scene-graph soak, issue 13).
         self.groups: list[list[ExtractedObject]] = []
         self.removed = 0  # fake objects removed over all groups
         self._fresh = 0  # frames in the active group not yet part of a flushed group
@@ -193,7 +195,8 @@ class KeyframeGroupFilter:
     def _flush(self) -> list[ExtractedObject]:
         frames = list(self.active)
         kept = self.filter_group(frames)
-        self.groups.append(kept)
         if self.on_group is not None:
             self.on_group(kept, frames)
+        else:
+            self.groups.append(kept)
         return kept

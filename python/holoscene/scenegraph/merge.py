@@ -39,7 +39,7 @@ class MergeConfig(Config):
                             "than this part of the smaller one's volume are one object")
     max_members: int = option(16, ge=2, doc="K: past this many local nodes merged into one global node, the "
                               "oldest of each category are folded into a summary (bounded memory)")
-    reservoir: int = option(128, ge=1, doc="observations and box diagonals a folded summary keeps (evenly thinned)")
+    reservoir: int = option(64, ge=1, doc="observations and box diagonals a folded summary keeps (evenly thinned)")
 
 
 def merge_score(cat_a: str, center_a, diag_a: float, cat_b: str, center_b, diag_b: float,
