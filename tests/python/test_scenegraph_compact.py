@@ -19,10 +19,9 @@ def local_node(rng, group, cat="desk", per=5, centre=(1.0, 2.0, 0.37), size=(1.4
         c = tuple(np.add(centre, rng.normal(0, 0.04, 3)))
         s = tuple(np.add(size, rng.normal(0, 0.02, 3)))
         col = tuple(float(v) for v in rng.uniform(80, 160, 3))
-        obs.append(Observation(10 * group + 2 * k, cat, float(rng.uniform(0.5, 1.0)), Box3D(c, s, float(rng.normal(0, 0.05))),
-                               col, tag))
-    ob = merge_observations(obs)
-    return ob
+        box = Box3D(c, s, float(rng.normal(0, 0.05)))
+        obs.append(Observation(10 * group + 2 * k, cat, float(rng.uniform(0.5, 1.0)), box, col, tag))
+    return merge_observations(obs)
 
 
 def build(groups, max_members, reservoir=64, seed=3, extra=None):
