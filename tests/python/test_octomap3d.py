@@ -28,6 +28,19 @@ def test_insert_and_query():
     assert m.resolution == pytest.approx(0.1)
 
 
+def test_coordinates_beyond_the_key_range_are_an_error_not_a_flood_of_warnings(capfd):
+    # At 5 cm voxels OctoMap's keys reach +-1638 m; beyond it liboctomap dropped each ray with a warning line.
+    m = OctoMap3D(0.05)
+    with pytest.raises(ValueError, match="sensor_origin must lie within"):
+        m.insert_cloud(wall_cloud(), [1e12, 0.0, 0.0])
+    with pytest.raises(ValueError, match="points must lie within.*row 0"):
+        m.insert_cloud(np.array([[2000.0, 0.0, 0.0]]), [0.0, 0.0, 0.0])
+    # a far point the ray does not reach (cut at max_range) is fine
+    m.insert_cloud(np.array([[2000.0, 0.05, 0.05], [3.0, 0.05, 0.05]]), [0.05, 0.05, 0.05], max_range=10.0)
+    assert m.is_occupied([[3.0, 0.05, 0.05]])[0] and m.is_free([[5.0, 0.05, 0.05]])[0]
+    assert "out of bounds" not in capfd.readouterr().err
+
+
 def test_max_range_truncates_rays():
     m = OctoMap3D(0.1)
     m.insert_cloud(np.array([[8.05, 0.05, 0.05]]), [0.05, 0.05, 0.05], max_range=4.0)

@@ -180,27 +180,36 @@ void OctoMap3D::write(const std::string& path) {
 }
 
 namespace {
-/// The checked cloud, its origin and OctoMap's max range (-1: none) of an insert_cloud call.
+/// The checked cloud, its origin and OctoMap's max range (-1: none) of an insert_cloud call. OctoMap's keys span
+/// +-32768 voxels around the world origin; a coordinate outside that range was dropped by OctoMap with one warning
+/// line per ray, so an origin, or an end point the ray really reaches (within max_range), outside it is an error.
 octomap::Pointcloud checked_cloud(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin,
-                                  double& max_range) {
+                                  double& max_range, double resolution) {
   if (!sensor_origin.allFinite()) throw std::invalid_argument("sensor_origin must be finite");
   if (std::isnan(max_range)) throw std::invalid_argument("max_range must not be NaN");
+  max_range = (max_range > 0 && std::isfinite(max_range)) ? max_range : -1.0;
+  const double extent = 32767.0 * resolution;
+  const std::string range = " within +-" + format_number(extent) + " m of the world origin (OctoMap's key range at " +
+                            format_number(resolution) + " m voxels)";
+  if (sensor_origin.cwiseAbs().maxCoeff() >= extent) throw std::invalid_argument("sensor_origin must lie" + range);
   octomap::Pointcloud cloud;
   cloud.reserve(n);
   for (std::size_t i = 0; i < n; ++i) {
     const double x = xyz[3 * i], y = xyz[3 * i + 1], z = xyz[3 * i + 2];
     if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z))
       throw std::invalid_argument("points must be finite, got a non-finite value in row " + std::to_string(i));
+    if (std::max({std::abs(x), std::abs(y), std::abs(z)}) >= extent &&
+        (max_range < 0 || (Eigen::Vector3d(x, y, z) - sensor_origin).norm() <= max_range))
+      throw std::invalid_argument("points must lie" + range + ", got row " + std::to_string(i));
     cloud.push_back(float(x), float(y), float(z));
   }
-  max_range = (max_range > 0 && std::isfinite(max_range)) ? max_range : -1.0;
   return cloud;
 }
 }  // namespace
 
 void OctoMap3D::insert_cloud(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin, double max_range) {
   double mr = max_range;
-  const octomap::Pointcloud cloud = checked_cloud(xyz, n, sensor_origin, mr);
+  const octomap::Pointcloud cloud = checked_cloud(xyz, n, sensor_origin, mr, impl_->tree->getResolution());
   const octomap::point3d origin(sensor_origin.x(), sensor_origin.y(), sensor_origin.z());
   if (insert_cloud_lazily(*impl_->tree, cloud, origin, mr)) {
     impl_->stale = true;
@@ -212,7 +221,7 @@ void OctoMap3D::insert_cloud(const double* xyz, std::size_t n, const Eigen::Vect
 void OctoMap3D::insert_cloud_octomap(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin,
                                      double max_range) {
   double mr = max_range;
-  const octomap::Pointcloud cloud = checked_cloud(xyz, n, sensor_origin, mr);
+  const octomap::Pointcloud cloud = checked_cloud(xyz, n, sensor_origin, mr, impl_->tree->getResolution());
   impl_->settled().insertPointCloud(cloud, octomap::point3d(sensor_origin.x(), sensor_origin.y(), sensor_origin.z()), mr);
 }
 
