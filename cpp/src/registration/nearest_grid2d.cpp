@@ -40,7 +40,9 @@ NearestGrid2D::NearestGrid2D(const double* xy, std::size_t n) {
     }
   }
   const double w = hi[0] - lo[0], h = hi[1] - lo[1];
-  const double max_cells = 4.0 * static_cast<double>(n) + 4096.0;
+  // At most 4 n + 4096 cells, and never more than 2^26 (256 MB of cell starts; the counts below stay in int range):
+  // a larger cloud gets more points per cell, the search stays exact.
+  const double max_cells = std::min(4.0 * static_cast<double>(n) + 4096.0, 67108864.0);
   // Smallest cell that keeps the count within budget (cells = (w / c + 1) (h / c + 1) <= max_cells).
   const double a = max_cells - 1.0, b = w + h;
   const double c_budget = (b + std::sqrt(b * b + 4.0 * a * w * h)) / (2.0 * a);

@@ -21,7 +21,7 @@ class NearestGrid2D {
 
   /// Builds the grid over `n` finite points (x0 y0 x1 y1 ...). The cell size is about three times the median
   /// spacing of consecutive input points (the beam spacing of a laser scan), grown so that the grid has at most
-  /// 4 n + 4096 cells.
+  /// min(4 n + 4096, 2^26) cells.
   NearestGrid2D(const double* xy, std::size_t n);
 
   /// Number of points.
