@@ -390,12 +390,13 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
         shown = [dataclasses.replace(d, tag_id=r.get("track_id")) for d, r in zip(final, records)
                  if d.category in OBJECT_CLASSES]  # "#id" on the overlay: the detection's track
         writer.submit(atomic_write_bytes, fdir / f"{name}.json", (json.dumps(records, indent=1) + "\n").encode())
-        writer.submit(save_image, fdir / f"{name}_grid.png", _grid_image(p_fused, obs_fused))
+        grid_img = _grid_image(p_fused, obs_fused)  # the PNG and the live view show the same image
+        writer.submit(save_image, fdir / f"{name}_grid.png", grid_img)
         writer.submit(lambda path, img, dets: save_image(path, draw_detections(img, dets)),
                       fdir / f"{name}_overlay.png", left, shown)
         lap("output")
         if observer is not None:
-            observer.adas_frame(k, float(frame.timestamp), left, disp, _grid_image(p_fused, obs_fused), records,
+            observer.adas_frame(k, float(frame.timestamp), left, disp, grid_img, records,
                                 ft.tracks if tracker is not None else None, T_base)
         per_frame.append({"frame": name, "detections": len(raw), "suppressed": int(sum(r["suppressed"] for r in records)),
                           "ground": ground is not None, "pedestrian_hypotheses": int(len(hyp_ped)),
