@@ -182,9 +182,9 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
     if priors is None:
         priors = load_priors(priors_path)
     skipped: Counter = Counter()
-    names = {f.rgb_path.stem for f in frames}
+    names = {f.rgb_path.stem for f in seq.frames}  # a detections file of a frame beyond max_frames is no orphan
     for p in det_dir.glob("*.json"):
-        if p.stem not in names and p.stem not in {f.rgb_path.stem for f in seq.frames}:
+        if p.stem not in names:
             _warn(skipped, "detections_of_no_frame", f"{p}: detections of no frame of the sequence, ignored")
 
     # Memory: per frame only its pose and stamp are kept for the result; every observation only when a base
