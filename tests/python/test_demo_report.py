@@ -248,3 +248,11 @@ def test_html_report_escapes_text_and_rejects_bad_blocks():
     data = base64.b64decode(page.images[0].split(",", 1)[1])
     back = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)[:, :, ::-1]
     assert np.array_equal(back, img)  # PNG is lossless: the embedded image is the array
+
+
+@pytest.mark.parametrize("flag,value", [("--street-width", "100000"), ("--indoor-height", "100000"),
+                                        ("--street-frames", "10000000"), ("--indoor-frames", "-1")])
+def test_huge_or_negative_sizes_are_a_clear_error_before_any_work(tmp_path, capsys, flag, value):
+    assert main(["demo", "--out", str(tmp_path / "x"), flag, value, "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert flag in err and "Traceback" not in err and not (tmp_path / "x").exists()
