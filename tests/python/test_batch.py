@@ -97,6 +97,8 @@ def test_external_scheduler_and_worker(seqs, serial, tmp_path, dask_processes):
 def test_bad_arguments(seqs, tmp_path):
     with pytest.raises(ValueError, match="workers"):
         run_batch_adas(seqs, tmp_path, CFG, workers=0)
+    with pytest.raises(ValueError, match="workers"):  # would start 100000 worker processes
+        run_batch_adas(seqs, tmp_path / "w", CFG, workers=100000)
     with pytest.raises(ValueError, match="seq_dirs"):
         run_batch_adas([], tmp_path, CFG)
     with pytest.raises(OSError, match="scheduler"):

@@ -119,6 +119,7 @@ def test_all_ok_exit_zero_and_bad_arguments(seqs, tmp_path):
     assert main(["batch", "indoor", str(seqs[0]), "--out", str(tmp_path / "o"), "--serial", "--max-frames", "2",
                  "--no-progress"]) == 0
     assert main(["batch", "indoor", str(seqs[0]), "--out", str(tmp_path / "o"), "--workers", "0"]) == 2
+    assert main(["batch", "indoor", str(seqs[0]), "--out", str(tmp_path / "o"), "--workers", "100000"]) == 2
     with pytest.raises(ValueError, match="seq_dirs"):
         run_batch_indoor([], tmp_path, CFG)
 

@@ -54,12 +54,12 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..pipelines.batch import run_batch
+    from ..pipelines.batch import MAX_WORKERS, run_batch
 
     if args.workers is not None and args.scheduler is not None:
         raise ValueError("--workers: sets the size of a LocalCluster; with --scheduler the cluster's workers are used")
-    if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:
+        raise ValueError(f"--workers must be in [1, {MAX_WORKERS}], got {args.workers}")
     cfg = args.options.config(args)
     res = run_batch(args.pipeline, args.seq_dirs, args.out, cfg, scheduler=args.scheduler, workers=args.workers,
                     serial=args.serial, progress=not args.no_progress)

@@ -38,6 +38,7 @@ __all__ = ["BatchResult", "run_batch", "run_batch_adas", "run_batch_indoor", "ru
 COLUMNS = (["sequence", "status", "frames", "ms_per_frame", "cpu_ms_per_frame"] + [f"ms_{s}" for s in STAGES]
            + ["detections", "suppressed", "grid_agreement", "mean_ap_raw", "mean_ap_final", "out", "error"])
 #: pipeline -> (its config class, its table's columns)
+MAX_WORKERS = 256  #: a LocalCluster larger than this is a typo, not a machine (each worker is a process)
 PIPELINES = {"adas": (AdasConfig, COLUMNS), "indoor": (IndoorConfig, INDOOR_COLUMNS)}
 
 
@@ -187,8 +188,9 @@ def run_batch(pipeline: str, seq_dirs, out_dir: str | os.PathLike, config=None, 
     seqs = [os.fspath(s) for s in seq_dirs]
     if not seqs:
         raise ValueError("seq_dirs: give at least one sequence directory")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or not 1 <= workers <= MAX_WORKERS):
+        raise ValueError(f"workers must be an integer in [1, {MAX_WORKERS}], got {workers!r}")
     if serial and scheduler is not None:
         raise ValueError("scheduler: a serial run uses no scheduler")
     if config is not None and not isinstance(config, config_cls):
