@@ -89,6 +89,9 @@ def test_class_names_from_the_model_metadata(static_seq, tmp_path):
     bare = _model(tmp_path / "bare.onnx", picked)
     with pytest.raises(ValueError, match="--model .*no 'names' metadata"):
         model_class_names(bare)
+    (tmp_path / "empty.onnx").write_bytes(b"")
+    with pytest.raises(ValueError, match="--model .*not a readable ONNX model"):
+        model_class_names(tmp_path / "empty.onnx")
 
 
 def test_missing_or_corrupt_model_exits_2_naming_model(static_seq, tmp_path, capsys):

@@ -74,6 +74,8 @@ def model_class_names(path: str | Path) -> list[str]:
         m = onnx.load(str(path), load_external_data=False)
     except Exception as exc:  # protobuf's DecodeError and friends: the file is no ONNX model
         raise ValueError(f"{where}: not a readable ONNX model ({type(exc).__name__}: {exc})") from None
+    if not m.HasField("graph"):  # an empty (or all-unknown-fields) file parses as an empty ModelProto
+        raise ValueError(f"{where}: not a readable ONNX model (no graph; empty or truncated file?)")
     props = {p.key: p.value for p in m.metadata_props}
     if "names" not in props:
         raise ValueError(f"{where}: the model has no 'names' metadata; give --class-names FILE")
