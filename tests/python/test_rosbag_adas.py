@@ -124,3 +124,15 @@ def test_topic_choice_and_bad_bags(tmp_path, street, capsys):
     assert run_adas(no_tf, tmp_path / "o5", AdasConfig(track=False), progress=False)["frames"] == 1
     assert main(["adas", str(street), "--out", str(tmp_path / "o6"), "--scan-topic", "/scan"]) == 2  # folder: no topics
     assert "apply to bags only" in capsys.readouterr().err
+
+
+def test_corrupt_label_file_is_an_error_naming_it(tmp_path, street):
+    import shutil
+
+    d = tmp_path / "seq"
+    shutil.copytree(street, d)
+    first = next(iter(StreetFolder(d).frames(1)))
+    assert first.labels == json.loads((d / "labels" / "000000.json").read_text())  # good input: unchanged
+    (d / "labels" / "000001.json").write_text("{truncated")
+    with pytest.raises(ValueError, match=r"labels.*000001\.json.*not valid JSON"):
+        list(StreetFolder(d).frames())

@@ -12,7 +12,6 @@ folder with the simulator's ground truth, None for a bag).
 """
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -91,13 +90,14 @@ class StreetFolder:
     def frames(self, max_frames: int | None = None) -> Iterator[StreetFrame]:
         """The frames in order (at most ``max_frames``), images read on demand."""
         from .images import read_image
+        from .jsonfile import read_json
 
         for k, name in enumerate(self.names[:max_frames] if max_frames else self.names):
             lab = self.directory / "labels" / f"{name}.json"
             left = read_image(self.directory / "image_2" / f"{name}.png", "rgb")
             right = read_image(self.directory / "image_3" / f"{name}.png", "rgb")
             yield StreetFrame(name, float(self.stamps[k]), left, right,
-                              json.loads(lab.read_text()) if lab.exists() else None)
+                              read_json(lab, "street labels") if lab.exists() else None)
 
     def has_labels(self) -> bool:
         """Whether the folder has the simulator's ``labels/``."""
