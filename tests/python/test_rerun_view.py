@@ -168,6 +168,7 @@ def test_bad_layout(tmp_path):
 
 def test_bad_rerun_path(street, tmp_path, capsys):
     seq = street[0]
-    for bad in (tmp_path / "missing" / "x.rrd", tmp_path / "x.txt"):
+    (tmp_path / "dir.rrd").mkdir()
+    for bad in (tmp_path / "missing" / "x.rrd", tmp_path / "x.txt", tmp_path / "dir.rrd"):
         assert main(["adas", str(seq), "--out", str(tmp_path / "o"), "--rerun", str(bad), "--no-progress"]) == 2
         assert "--rerun" in capsys.readouterr().err

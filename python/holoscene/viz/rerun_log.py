@@ -88,6 +88,8 @@ class RerunLog:
             raise ValueError(f"--rerun: expected a FILE.rrd path, got {str(self.path)!r}")
         if not self.path.parent.is_dir():
             raise OSError(f"--rerun: folder {str(self.path.parent)!r} of {str(self.path)!r} does not exist")
+        if self.path.is_dir():
+            raise OSError(f"--rerun: {str(self.path)!r} is a directory, not a FILE.rrd")
         self.rec = self.rr.RecordingStream(application_id)
         self.rec.save(str(self.path), default_blueprint=_LAYOUTS[layout]() if layout else None)
         self.rec.log("world", self.rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
