@@ -179,6 +179,14 @@ def test_depth_mapper_rejects_bad_frames():
         DepthOctoMapper(np.eye(3), 16, 12, 0.05, 4, "far")
     with pytest.raises(ValueError, match="K must"):
         DepthOctoMapper(np.eye(2), 16, 12, 0.05, 4, 3.0)
+    with pytest.raises(ValueError, match="K must be finite"):  # fx = 0: every ray at infinity
+        DepthOctoMapper(np.diag([0.0, 1.0, 1.0]), 16, 12, 0.05, 4, 3.0)
+    T = np.eye(4)
+    T[0, 3] = np.nan
+    m = DepthOctoMapper(np.eye(3), 16, 12, 0.05, 4, 3.0, background=True)
+    with pytest.raises(ValueError, match="T_world_cam must be finite"):  # here, not later on the worker
+        m.add(np.ones((12, 16)), T)
+    m.finish()
 
 
 def test_stixel_blob_median_equals_numpys():

@@ -26,6 +26,8 @@ class DepthOctoMapper:
         K = np.asarray(K, dtype=np.float64)
         if K.shape != (3, 3):
             raise ValueError(f"K must have shape (3, 3), got {K.shape}")
+        if not (np.isfinite(K).all() and K[0, 0] > 0 and K[1, 1] > 0):
+            raise ValueError(f"K must be finite with fx, fy > 0, got fx={K[0, 0]!r}, fy={K[1, 1]!r}")
         if not (isinstance(pixel_step, numbers.Integral) and not isinstance(pixel_step, bool) and pixel_step >= 1):
             raise ValueError(f"pixel_step must be an integer >= 1, got {pixel_step!r}")
         pixel_step = int(pixel_step)
@@ -51,6 +53,8 @@ class DepthOctoMapper:
         T = np.array(T_world_cam, dtype=np.float64)  # a copy: the caller may reuse its array
         if T.shape != (4, 4):
             raise ValueError(f"T_world_cam must have shape (4, 4), got {T.shape}")
+        if not np.isfinite(T).all():  # else the worker thread fails later on "points must be finite"
+            raise ValueError("T_world_cam must be finite")
         z = d[self._v, self._u].astype(np.float64)  # the samples are a copy too
         self.frames += 1
         if self._worker is None:
