@@ -103,6 +103,8 @@ def test_bad_arguments(seqs, tmp_path):
         run_batch_adas([], tmp_path, CFG)
     with pytest.raises(OSError, match="scheduler"):
         run_batch_adas(seqs[:1], tmp_path, CFG, scheduler="tcp://127.0.0.1:1")
+    with pytest.raises(ValueError, match="scheduler: 'garbage'"):  # no port
+        run_batch_adas(seqs[:1], tmp_path, CFG, scheduler="garbage")
     with pytest.raises(ValueError, match="pipeline"):
         run_batch("stereo", seqs, tmp_path)
     with pytest.raises(ValueError, match="IndoorConfig"):

@@ -134,6 +134,8 @@ def _client(scheduler: str | None, workers: int | None):
             return Client(scheduler, timeout="10s"), None
         except (OSError, TimeoutError) as exc:
             raise OSError(f"scheduler: cannot connect to the Dask scheduler at {scheduler!r}: {exc}") from None
+        except ValueError as exc:  # a malformed address ("missing port number ...")
+            raise ValueError(f"scheduler: {scheduler!r} is no Dask scheduler address: {exc}") from None
     cluster = LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True, dashboard_address=None,
                            silence_logs=logging.ERROR)
     return Client(cluster), cluster
