@@ -256,3 +256,11 @@ def test_huge_or_negative_sizes_are_a_clear_error_before_any_work(tmp_path, caps
     assert main(["demo", "--out", str(tmp_path / "x"), flag, value, "--quiet"]) == 2
     err = capsys.readouterr().err
     assert flag in err and "Traceback" not in err and not (tmp_path / "x").exists()
+
+
+def test_bad_indoor_room_type_is_an_error_before_the_stereo_part(tmp_path, capsys):
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("indoor_rooms: [nowhere]\n")
+    assert main(["demo", "--out", str(tmp_path / "x"), "--config", str(cfg), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "indoor_rooms" in err and "nowhere" in err and not (tmp_path / "x").exists()

@@ -51,6 +51,10 @@ class DemoConfig(Config):
         bad = [p for p in self.parts if p not in PARTS]
         if bad or not self.parts:
             raise ConfigError("parts", f"must be a non-empty subset of {list(PARTS)}, got {self.parts!r}")
+        try:  # the simulators' own checks (e.g. the room types), before any part runs
+            _indoor_sim_config(self)
+        except ConfigError as exc:
+            raise ConfigError("indoor_rooms" if exc.key == "rooms" else f"indoor ({exc.key})", exc.reason) from None
 
 
 class _Stages:
