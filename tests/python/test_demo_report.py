@@ -264,3 +264,18 @@ def test_bad_indoor_room_type_is_an_error_before_the_stereo_part(tmp_path, capsy
     assert main(["demo", "--out", str(tmp_path / "x"), "--config", str(cfg), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "indoor_rooms" in err and "nowhere" in err and not (tmp_path / "x").exists()
+
+
+def test_error_map_figure_colours_and_bad_arguments():
+    from holoscene.viz.plots import error_map_figure
+    from holoscene.viz.report import figure_png
+
+    gt = np.array([[1.0, 2.0], [np.nan, 4.0]])
+    fig = error_map_figure(np.array([[1.0, np.nan], [3.0, 12.0]]), gt, "t")
+    rgba = fig.axes[0].get_images()[0].get_array()
+    assert tuple(rgba[0, 1]) == (0.6, 0.6, 0.6, 1.0) and tuple(rgba[1, 0]) == (0.0, 0.0, 0.0, 1.0)
+    assert figure_png(fig)[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(ValueError, match="ground_truth"):  # shapes differ
+        error_map_figure(np.zeros((2, 3)), gt, "t")
+    with pytest.raises(ValueError, match="vmax"):
+        error_map_figure(gt, gt, "t", vmax=0.0)

@@ -135,8 +135,14 @@ def error_map_figure(disparity: np.ndarray, ground_truth: np.ndarray, title: str
     from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
 
-    d, gt = np.asarray(disparity, float), np.asarray(ground_truth, float)
-    err = np.abs(d - gt)
+    from .._validation import disparity_map, number
+
+    d, gt = disparity_map(disparity, "disparity"), disparity_map(ground_truth, "ground_truth")
+    if d.shape != gt.shape:
+        raise ValueError(f"disparity has shape {d.shape}, ground_truth {gt.shape}: they must match")
+    if not number(vmax, "vmax") > 0:
+        raise ValueError(f"vmax must be > 0, got {vmax!r}")
+    err = np.abs(d.astype(float) - gt)
     h, w = gt.shape
     fig = _figure(min(9.0, 2.0 + 7.0 * w / max(w, h)), 7.0 * h / max(w, h) * 0.85 + 0.8)
     ax = fig.subplots()
