@@ -97,10 +97,14 @@ def test_external_scheduler_and_worker(seqs, serial, tmp_path, dask_processes):
 def test_bad_arguments(seqs, tmp_path):
     with pytest.raises(ValueError, match="workers"):
         run_batch_adas(seqs, tmp_path, CFG, workers=0)
+    with pytest.raises(ValueError, match="workers"):  # would start 100000 worker processes
+        run_batch_adas(seqs, tmp_path / "w", CFG, workers=100000)
     with pytest.raises(ValueError, match="seq_dirs"):
         run_batch_adas([], tmp_path, CFG)
     with pytest.raises(OSError, match="scheduler"):
         run_batch_adas(seqs[:1], tmp_path, CFG, scheduler="tcp://127.0.0.1:1")
+    with pytest.raises(ValueError, match="scheduler: 'garbage'"):  # no port
+        run_batch_adas(seqs[:1], tmp_path, CFG, scheduler="garbage")
     with pytest.raises(ValueError, match="pipeline"):
         run_batch("stereo", seqs, tmp_path)
     with pytest.raises(ValueError, match="IndoorConfig"):

@@ -248,3 +248,34 @@ def test_html_report_escapes_text_and_rejects_bad_blocks():
     data = base64.b64decode(page.images[0].split(",", 1)[1])
     back = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)[:, :, ::-1]
     assert np.array_equal(back, img)  # PNG is lossless: the embedded image is the array
+
+
+@pytest.mark.parametrize("flag,value", [("--street-width", "100000"), ("--indoor-height", "100000"),
+                                        ("--street-frames", "10000000"), ("--indoor-frames", "-1")])
+def test_huge_or_negative_sizes_are_a_clear_error_before_any_work(tmp_path, capsys, flag, value):
+    assert main(["demo", "--out", str(tmp_path / "x"), flag, value, "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert flag in err and "Traceback" not in err and not (tmp_path / "x").exists()
+
+
+def test_bad_indoor_room_type_is_an_error_before_the_stereo_part(tmp_path, capsys):
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("indoor_rooms: [nowhere]\n")
+    assert main(["demo", "--out", str(tmp_path / "x"), "--config", str(cfg), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "indoor_rooms" in err and "nowhere" in err and not (tmp_path / "x").exists()
+
+
+def test_error_map_figure_colours_and_bad_arguments():
+    from holoscene.viz.plots import error_map_figure
+    from holoscene.viz.report import figure_png
+
+    gt = np.array([[1.0, 2.0], [np.nan, 4.0]])
+    fig = error_map_figure(np.array([[1.0, np.nan], [3.0, 12.0]]), gt, "t")
+    rgba = fig.axes[0].get_images()[0].get_array()
+    assert tuple(rgba[0, 1]) == (0.6, 0.6, 0.6, 1.0) and tuple(rgba[1, 0]) == (0.0, 0.0, 0.0, 1.0)
+    assert figure_png(fig)[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(ValueError, match="ground_truth"):  # shapes differ
+        error_map_figure(np.zeros((2, 3)), gt, "t")
+    with pytest.raises(ValueError, match="vmax"):
+        error_map_figure(gt, gt, "t", vmax=0.0)

@@ -32,17 +32,17 @@ class DemoConfig(Config):
     """Settings of ``holoscene demo`` (defaults: the full demo, a few minutes on 2 cores)."""
 
     parts: list[str] = option(default_factory=lambda: list(PARTS), doc="parts to run: stereo, street, indoor")
-    street_frames: int = option(20, ge=2, doc="frames of the simulated street sequence")
-    street_width: int = option(640, ge=64, doc="street image width (px)")
-    street_height: int = option(360, ge=48, doc="street image height (px)")
+    street_frames: int = option(20, ge=2, le=10000, doc="frames of the simulated street sequence")
+    street_width: int = option(640, ge=64, le=4096, doc="street image width (px)")
+    street_height: int = option(360, ge=48, le=4096, doc="street image height (px)")
     street_seed: int = option(0, doc="seed of the street simulator")
-    indoor_frames: int = option(60, ge=2, doc="frames of the simulated indoor sequence")
-    indoor_width: int = option(640, ge=64, doc="indoor image width (px; intrinsics scale with it)")
-    indoor_height: int = option(480, ge=48, doc="indoor image height (px)")
+    indoor_frames: int = option(60, ge=2, le=10000, doc="frames of the simulated indoor sequence")
+    indoor_width: int = option(640, ge=64, le=4096, doc="indoor image width (px; intrinsics scale with it)")
+    indoor_height: int = option(480, ge=48, le=4096, doc="indoor image height (px)")
     indoor_rooms: list[str] = option(default_factory=lambda: ["office", "conference_room"],
                                      doc="scene types of the simulated indoor rooms")
     indoor_seed: int = option(0, doc="seed of the indoor simulator")
-    shown_frames: int = option(3, ge=1, doc="frames of each sequence shown in the report")
+    shown_frames: int = option(3, ge=1, le=100, doc="frames of each sequence shown in the report")
     stereo: StereoDemoConfig = field(default_factory=StereoDemoConfig)
     adas: AdasConfig = field(default_factory=AdasConfig)
     indoor: IndoorConfig = field(default_factory=IndoorConfig)
@@ -51,6 +51,10 @@ class DemoConfig(Config):
         bad = [p for p in self.parts if p not in PARTS]
         if bad or not self.parts:
             raise ConfigError("parts", f"must be a non-empty subset of {list(PARTS)}, got {self.parts!r}")
+        try:  # the simulators' own checks (e.g. the room types), before any part runs
+            _indoor_sim_config(self)
+        except ConfigError as exc:
+            raise ConfigError("indoor_rooms" if exc.key == "rooms" else f"indoor ({exc.key})", exc.reason) from None
 
 
 class _Stages:
