@@ -149,3 +149,12 @@ def test_eval_reports_context_rows(seq, tmp_path):
     m0 = run_eval_scenegraph(seq, None, progress=False, context_model=str(tmp_path / "neutral.json"))
     assert m0["full_context"] == m0["full"] and m0["map_context"] == m0["base_map"]
     assert "full_context" not in run_eval_scenegraph(seq, None, progress=False, context=False)
+
+
+@pytest.mark.parametrize("bad", [0, -1, 2.5, True])
+def test_rescore_sequence_rejects_a_bad_frame_count(seq, tmp_path, bad):
+    # -1 used to drop the last frame silently (frames[:-1])
+
+    model = ContextModel.load(DEFAULT_INDOOR_CONTEXT_MODEL)
+    with pytest.raises(ValueError, match="max_frames"):
+        rescore_sequence(seq, seq / "detections", tmp_path / "o", model, max_frames=bad)

@@ -52,6 +52,8 @@ def rescore_sequence(sequence: str | Path, det_dir: str | Path, out_dir: str | P
     size = (seq.intrinsics.width, seq.intrinsics.height)
     det_dir, out = Path(det_dir), Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    if max_frames is not None and (isinstance(max_frames, bool) or not isinstance(max_frames, int) or max_frames < 1):
+        raise ValueError(f"max_frames must be None or an integer >= 1, got {max_frames!r}")
     frames = seq.frames[:max_frames] if max_frames else seq.frames
     n_frames = n_dets = n_known = 0
     raw_sum = ctx_sum = 0.0
