@@ -19,7 +19,6 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
 
 from holoscene.io.rosbag.street import write_street_bag  # noqa: E402
 from holoscene.io.street import open_street  # noqa: E402

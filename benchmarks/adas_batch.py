@@ -19,7 +19,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
 
 import holoscene  # noqa: E402
 from holoscene.pipelines.adas import STAGES, AdasConfig, run_adas  # noqa: E402

@@ -26,7 +26,6 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
 
 from holoscene import _core  # noqa: E402
 from holoscene.context import ContextModel, scenes_from_street  # noqa: E402

@@ -16,7 +16,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
 
 from holoscene.pipelines.indoor import IndoorConfig  # noqa: E402
 from holoscene.sim.indoor import generate_indoor  # noqa: E402

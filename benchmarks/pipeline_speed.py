@@ -23,7 +23,6 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "python"))
 
 import numpy as np  # noqa: E402
 
@@ -35,7 +34,7 @@ from holoscene.stereo import ground, ground_reference  # noqa: E402
 
 def _sim(kind: str, out: Path, extra: list[str]) -> None:
     if not out.exists():
-        env = {"PYTHONPATH": str(ROOT / "python"), "PATH": "/usr/bin:/bin"}
+        env = {"PYTHONPATH": str(Path(holoscene.__file__).resolve().parents[1]), "PATH": "/usr/bin:/bin"}
         import os
 
         subprocess.run([sys.executable, "-m", "holoscene", "sim", kind, *extra, "--out", str(out)], check=True,

@@ -12,7 +12,6 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
 
 from holoscene.pipelines.adas import run_adas  # noqa: E402
 from holoscene.pipelines.indoor import run_indoor  # noqa: E402

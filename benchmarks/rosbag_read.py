@@ -25,7 +25,6 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
 
 from holoscene.io.rosbag import BagWriter, read_laser_bag  # noqa: E402
 from holoscene.io.rosbag.reader import Bag  # noqa: E402

@@ -33,7 +33,6 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
 
 from holoscene.pipelines.learn_priors import sim_world_rooms, simulated_scenes  # noqa: E402
 from holoscene.scenegraph.parse import CandidateObject, CandidateRelation, map_parse_graph  # noqa: E402

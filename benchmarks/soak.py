@@ -26,8 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
+import holoscene
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "python"))
 
 PAGE = os.sysconf("SC_PAGE_SIZE")
 
@@ -151,7 +152,8 @@ def replayed_indoor(n_frames: int, work: Path, frames: int = 60) -> Path:
     if not (src / "rgb.txt").is_file():
         import subprocess
 
-        env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "python"), os.environ.get("PYTHONPATH", "")])}
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(holoscene.__file__).resolve().parents[1]),
+                                                         os.environ.get("PYTHONPATH", "")])}
         subprocess.run([sys.executable, "-m", "holoscene", "sim", "indoor", "--out", str(src), "--frames", str(frames),
                         "--seed", "7", "--no-progress"], check=True, env=env)
     rows = lambda name: [ln.split() for ln in (src / name).read_text().splitlines() if ln and not ln.startswith("#")]
