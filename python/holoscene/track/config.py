@@ -48,6 +48,10 @@ class LiftConfig(Config):
                                     doc="rows just below the box (share of its height, at least 2; 0: no check) "
                                         "whose disparity, clearly above the road's there, marks its bottom as "
                                         "hidden by something in front (the ground cue is then not used)")
+    nearer_margin: float = option(2.0, ge=0, doc="another detection overlapping a box, with its bottom edge this "
+                                                 "much lower (px), stands in front of it: its pixels are not the "
+                                                 "box's disparity, and a box bottom inside it touches no ground "
+                                                 "(0: no such check)")
     agreement_sigma: float = option(3.0, gt=0, doc="depths that differ by more sigmas than this are not fused")
     max_depth: float = option(80.0, gt=0, doc="detections farther than this (m) are not tracked")
     centre_offset: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_CENTRE_OFFSET))

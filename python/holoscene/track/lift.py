@@ -129,8 +129,9 @@ class LiftedDetections:
                                 ["given" if v else "none" for v in valid])
 
 
-def _box_disparities(disp: np.ndarray, box, cfg: LiftConfig) -> np.ndarray:
-    """Valid disparities of the box's central half (columns)."""
+def _box_disparities(disp: np.ndarray, box, cfg: LiftConfig, nearer=()) -> np.ndarray:
+    """Valid disparities of the box's central half (columns), without the pixels inside ``nearer`` boxes (other
+    detections standing in front of this one: those pixels are theirs)."""
     H, W = disp.shape
     x0, y0, x1, y1 = box
     w = x1 - x0
@@ -139,7 +140,25 @@ def _box_disparities(disp: np.ndarray, box, cfg: LiftConfig) -> np.ndarray:
     if c1 <= c0 or r1 <= r0:
         return np.zeros(0, np.float32)
     d = disp[r0:r1, c0:c1]
-    return d[np.isfinite(d) & (d >= cfg.min_disparity)]
+    keep = np.isfinite(d) & (d >= cfg.min_disparity)
+    for b in nearer:
+        a0, a1 = int(max(math.floor(b[0]), c0)) - c0, int(min(math.ceil(b[2]), c1)) - c0
+        e0, e1 = int(max(math.floor(b[1]), r0)) - r0, int(min(math.ceil(b[3]), r1)) - r0
+        if a1 > a0 and e1 > e0:
+            keep[e0:e1, a0:a1] = False
+    return d[keep]
+
+
+def _nearer_boxes(boxes: np.ndarray, i: int, cfg: LiftConfig) -> np.ndarray:
+    """The detections that overlap box ``i`` and stand in front of it: on the road, the nearer of two objects
+    has the lower bottom edge (by ``nearer_margin`` px at least)."""
+    if not cfg.nearer_margin or len(boxes) < 2:
+        return boxes[:0]
+    b = boxes[i]
+    over = (boxes[:, 0] < b[2]) & (boxes[:, 2] > b[0]) & (boxes[:, 1] < b[3]) & (boxes[:, 3] > b[1])
+    over &= boxes[:, 3] > b[3] + cfg.nearer_margin
+    over[i] = False
+    return boxes[over]
 
 
 def _bottom_occluder(disp: np.ndarray, box, u: float, v: float, cam: CameraGeometry, cfg: LiftConfig) -> float:
@@ -201,6 +220,7 @@ def lift_detections(detections: list[Detection], cam: CameraGeometry, T_world_ba
     depth = np.full(n, np.nan)
     src = ["none"] * n
     pts = np.full((n, 3), np.nan)
+    boxes = np.array([d.box for d in detections], np.float64).reshape(n, 4)
     for i, det in enumerate(detections):
         x0, y0, x1, y1 = det.box
         u, v = 0.5 * (x0 + x1) - 0.5, y1 - 0.5
@@ -227,7 +247,11 @@ def lift_detections(detections: list[Detection], cam: CameraGeometry, T_world_ba
                         d = near
                         zd = fb / float(np.median(d))
             if d.size >= cfg.min_disparity_pixels and not math.isfinite(zd):
-                zd = fb / float(np.quantile(d, cfg.disparity_quantile))
+                # no contact point to pick the object's pixels: the box's high quantile, after dropping the
+                # pixels of detections in front of it (else a nearer car across the box would be its depth)
+                own = _box_disparities(disparity, det.box, cfg, _nearer_boxes(boxes, i, cfg))
+                zd = fb / float(np.quantile(own if own.size >= cfg.min_disparity_pixels else d,
+                                            cfg.disparity_quantile))
             sd = zd * zd / fb * cfg.disparity_std
         if math.isfinite(zd) and math.isfinite(zg) and abs(zd - zg) <= cfg.agreement_sigma * math.hypot(sd, sg):
             wd, wg = 1.0 / sd ** 2, 1.0 / sg ** 2
