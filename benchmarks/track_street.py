@@ -31,7 +31,7 @@ def _box(cam, T_cw, foot, height=1.5, width=1.8):
     return (pts[:, 0].min(), pts[:, 1].min(), pts[:, 0].max(), pts[:, 1].max())
 
 
-def speed(n_objects: int, frames: int, repeats: int, seed: int = 0) -> dict:
+def speed(n_objects: int, frames: int, repeats: int, seed: int = 0, config=None) -> dict:
     """Tracker time per frame for ``n_objects`` cars in front of the street camera (their boxes projected,
     lifted by the ground plane; 5 % missed, 0.3 px box noise), the image-overlap term included; norfair on
     the same boxes with its IoU distance."""
@@ -58,7 +58,7 @@ def speed(n_objects: int, frames: int, repeats: int, seed: int = 0) -> dict:
         frames_in.append((lift_detections(dets, cam, T), dets))
     ours, peer, cpu = [], [], []
     for _ in range(repeats):
-        tr = MultiObjectTracker()
+        tr = MultiObjectTracker(config)
         pred = BoxPredictor(cam, T)
         t0, c0 = time.perf_counter(), time.process_time()
         for k, (lifted, _) in enumerate(frames_in):

@@ -80,6 +80,14 @@ class TrackerConfig(Config):
                                                   "forbidden (when a box predictor is given)")
     report_misses: int = option(1, ge=0, doc="also report confirmed tracks coasting up to this many frames "
                                             "(with the box their prediction projects to, in the street pipeline)")
+    static_model: bool = option(True, doc="each track is an IMM of two models, constant velocity and stationary "
+                                          "(parked cars, standing people): a track that does not move reports "
+                                          "~0 velocity instead of its depth noise turned into speed")
+    static_prior: float = option(0.5, gt=0, lt=1, doc="probability that a new track is stationary")
+    static_switch_rate: float = option(0.05, gt=0, doc="rate (1/s) at which a track switches between moving and "
+                                                      "stationary (mean 1 / rate s in one mode)")
+    static_drift: float = option(0.3, ge=0, doc="a stationary track's position random walk (m per sqrt(s)): "
+                                               "the visible surface of a parked car slides as the view changes")
     default_accel_noise: float = option(1.5, gt=0, doc="acceleration noise of classes not in accel_noise")
     default_init_speed: float = option(5.0, gt=0, doc="initial speed std of classes not in init_speed")
     accel_noise: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_ACCEL_NOISE))

@@ -36,6 +36,33 @@ _FORBIDDEN = 1e9
 
 
 MAX_GAP = 1e9  #: seconds one update may advance (about 32 years)
+_STATIC_VAR = 1e-6  # velocity variance of the stationary model ((1 mm/s)^2: zero, kept invertible)
+_MU_FLOOR = 1e-4    # no model's probability drops to 0 (it could never come back)
+
+
+def _mixture(w0: np.ndarray, x: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """Moment-matched mixture of two Gaussians per track, weights (w0, 1 - w0), x (k, 2, 4), P (k, 2, 4, 4):
+    (k, 20), the mean then the flattened covariance."""
+    w0, w1 = w0[:, None], 1.0 - w0[:, None]
+    d = x[:, 0] - x[:, 1]
+    m = w0 * x[:, 0] + w1 * x[:, 1]
+    C = w0[:, :, None] * P[:, 0] + w1[:, :, None] * P[:, 1] + (w0 * w1)[:, :, None] * d[:, :, None] * d[:, None, :]
+    return np.concatenate([m, C.reshape(-1, 16)], 1)
+
+
+def _kf_update(x: np.ndarray, P: np.ndarray, z: np.ndarray, R: np.ndarray):
+    """Batched Kalman update of (k, 4) states with (k, 2) position measurements; also the log-likelihood of the
+    innovation (without the constant)."""
+    S = P[:, 0:2, 0:2] + R
+    Sinv = np.linalg.inv(S)
+    y = z - x[:, 0:2]
+    K = P[:, :, 0:2] @ Sinv                                          # (k, 4, 2)
+    x_new = x + np.einsum("kij,kj->ki", K, y)
+    IKH = np.broadcast_to(np.eye(4), P.shape).copy()
+    IKH[:, :, 0:2] -= K
+    P_new = IKH @ P @ np.swapaxes(IKH, 1, 2) + K @ R @ np.swapaxes(K, 1, 2)   # Joseph form: stays PSD
+    loglik = -0.5 * (np.einsum("ki,kij,kj->k", y, Sinv, y) + np.log(np.linalg.det(S)))
+    return x_new, 0.5 * (P_new + np.swapaxes(P_new, 1, 2)), loglik
 
 
 @dataclass
@@ -104,8 +131,11 @@ class MultiObjectTracker:
 
     def reset(self) -> None:
         """Forget every track (a new sequence starts; ids start again at 1)."""
-        self.x = np.zeros((0, 4))
+        self.x = np.zeros((0, 4))                   # the tracks' state: the mixture of their models' states
         self.P = np.zeros((0, 4, 4))
+        self.xm = np.zeros((0, 2, 4))               # per model (0: constant velocity, 1: stationary)
+        self.Pm = np.zeros((0, 2, 4, 4))
+        self.mu = np.zeros((0, 2))                  # model probabilities
         self.uid = np.zeros(0, np.int64)
         self.track_id = np.zeros(0, np.int64)        # public id, -1 until confirmed
         self.group = np.zeros(0, np.int64)
@@ -141,8 +171,10 @@ class MultiObjectTracker:
     def _predict(self, dt: float) -> None:
         if dt <= 0 or not len(self.x):
             return
-        self.x[:, 0:2] += dt * self.x[:, 2:4]
-        P = self.P
+        if self.config.static_model:
+            self._mix(dt)
+        x, P = (self.xm[:, 0], self.Pm[:, 0]) if self.config.static_model else (self.x, self.P)
+        x[:, 0:2] += dt * x[:, 2:4]
         # F P F^T for F = [[I, dt I], [0, I]], written out (cheaper than two batched matmuls)
         Ppp, Ppv, Pvv = P[:, 0:2, 0:2], P[:, 0:2, 2:4], P[:, 2:4, 2:4]
         new_pp = Ppp + dt * (Ppv + np.swapaxes(Ppv, 1, 2)) + dt * dt * Pvv
@@ -152,6 +184,30 @@ class MultiObjectTracker:
         P[:, 0:2, 2:4] = new_pv + q2 * (dt ** 3 / 2)
         P[:, 2:4, 0:2] = np.swapaxes(P[:, 0:2, 2:4], 1, 2)
         P[:, 2:4, 2:4] = Pvv + q2 * dt * dt
+        if self.config.static_model:
+            # stationary model: F = diag(I, 0), the position wanders slowly (the visible surface slides)
+            self.Pm[:, 1, 0:2, 0:2] += np.eye(2) * (self.config.static_drift ** 2 * dt)
+            self._combine()
+
+    def _mix(self, dt: float) -> None:
+        """IMM mixing: each model starts the frame from the mixture of both, weighted by the chance that the
+        track switched (``static_switch_rate``) and by the models' probabilities."""
+        stay = math.exp(-self.config.static_switch_rate * dt)
+        c = self.mu * stay + self.mu[:, ::-1] * (1 - stay)              # predicted model probabilities
+        w_cv = self.mu[:, 0] * stay / np.maximum(c[:, 0], 1e-300)       # P(was moving | is moving)
+        w_st = self.mu[:, 0] * (1 - stay) / np.maximum(c[:, 1], 1e-300) # P(was moving | is stationary)
+        x0 = np.stack([_mixture(w_cv, self.xm, self.Pm), _mixture(w_st, self.xm, self.Pm)], 1)
+        self.xm, self.Pm = x0[:, :, 0:4], x0[:, :, 4:].reshape(-1, 2, 4, 4)
+        self.xm[:, 1, 2:4] = 0.0                                        # stationary: no velocity
+        self.Pm[:, 1, 2:4, :] = 0.0
+        self.Pm[:, 1, :, 2:4] = 0.0
+        self.Pm[:, 1, 2:4, 2:4] = np.eye(2) * _STATIC_VAR
+        self.mu = c
+
+    def _combine(self, idx=slice(None)) -> None:
+        """The tracks' state as the moment-matched mixture of their models'."""
+        out = _mixture(self.mu[idx, 0], self.xm[idx], self.Pm[idx])
+        self.x[idx], self.P[idx] = out[:, 0:4], out[:, 4:].reshape(-1, 4, 4)
 
     # ---- one frame -------------------------------------------------------------------------------------
     def update(self, lifted: LiftedDetections, timestamp: float, box_predictor=None) -> FrameTracks:
@@ -273,25 +329,25 @@ class MultiObjectTracker:
 
     def _kalman_update(self, ti: np.ndarray, z: np.ndarray, R: np.ndarray) -> None:
         x, P = self.x[ti], self.P[ti]
-        S = P[:, 0:2, 0:2] + R
-        Sinv = np.linalg.inv(S)
         c2 = self.config.robust_chi2
         if c2 > 0:
             # Huber weight on the innovation: a measurement beyond c2 (chi^2) counts as one with a covariance
             # scaled by d2 / c2, so one gross depth error (occluded box, stereo outlier) cannot set the velocity
             yy = z - x[:, 0:2]
-            d2 = np.einsum("ki,kij,kj->k", yy, Sinv, yy)
-            scale = np.maximum(d2 / c2, 1.0)
-            R = R * scale[:, None, None]
-            S = P[:, 0:2, 0:2] + R
-            Sinv = np.linalg.inv(S)
-        K = P[:, :, 0:2] @ Sinv                                          # (k, 4, 2)
-        y = z - x[:, 0:2]
-        self.x[ti] = x + np.einsum("kij,kj->ki", K, y)
-        IKH = np.broadcast_to(np.eye(4), P.shape).copy()
-        IKH[:, :, 0:2] -= K
-        P_new = IKH @ P @ np.swapaxes(IKH, 1, 2) + K @ R @ np.swapaxes(K, 1, 2)   # Joseph form: stays PSD
-        self.P[ti] = 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
+            d2 = np.einsum("ki,kij,kj->k", yy, np.linalg.inv(P[:, 0:2, 0:2] + R), yy)
+            R = R * np.maximum(d2 / c2, 1.0)[:, None, None]
+        if not self.config.static_model:
+            self.x[ti], self.P[ti], _ = _kf_update(x, P, z, R)
+            return
+        k = len(ti)   # both models in one batch of 2k filters
+        xm, Pm, like = _kf_update(self.xm[ti].reshape(2 * k, 4), self.Pm[ti].reshape(2 * k, 4, 4),
+                                  np.repeat(z, 2, axis=0), np.repeat(R, 2, axis=0))
+        self.xm[ti], self.Pm[ti], like = xm.reshape(k, 2, 4), Pm.reshape(k, 2, 4, 4), like.reshape(k, 2)
+        # model probabilities: prior times likelihood (in logs, against the best, so nothing underflows)
+        w = self.mu[ti] * np.exp(like - like.max(1, keepdims=True))
+        w /= w.sum(1, keepdims=True)
+        self.mu[ti] = np.clip(w, _MU_FLOOR, 1 - _MU_FLOOR)
+        self._combine(ti)
 
     def _birth(self, jb: np.ndarray, z: np.ndarray, R: np.ndarray, cats: list[str], dscore: np.ndarray,
                dbox: np.ndarray, anc: np.ndarray, t: float) -> None:
@@ -303,6 +359,14 @@ class MultiObjectTracker:
         bc = [cats[j] for j in jb.tolist()]
         s0 = np.array([self._speed0(cat) for cat in bc])
         P[:, 2, 2] = P[:, 3, 3] = s0 ** 2
+        Ps = P.copy()
+        Ps[:, 2, 2] = Ps[:, 3, 3] = _STATIC_VAR
+        p0 = self.config.static_prior
+        self.xm = np.concatenate([self.xm, np.stack([x, x], 1)])
+        self.Pm = np.concatenate([self.Pm, np.stack([P, Ps], 1)])
+        self.mu = np.concatenate([self.mu, np.tile([1 - p0, p0], (k, 1))])
+        if self.config.static_model:
+            P = (1 - p0) * P + p0 * Ps
         self.x = np.concatenate([self.x, x])
         self.P = np.concatenate([self.P, P])
         self.uid = np.concatenate([self.uid, np.arange(self._next_uid, self._next_uid + k)])
@@ -320,7 +384,7 @@ class MultiObjectTracker:
         self.votes.extend({cat: float(dscore[j])} for cat, j in zip(bc, jb.tolist()))
 
     def _drop(self, keep: np.ndarray) -> None:
-        for name in ("x", "P", "uid", "track_id", "group", "q", "hits", "misses", "frames", "first_t", "score",
+        for name in ("x", "P", "xm", "Pm", "mu", "uid", "track_id", "group", "q", "hits", "misses", "frames", "first_t", "score",
                      "box", "anchor"):
             setattr(self, name, getattr(self, name)[keep])
         self.votes = [v for v, k in zip(self.votes, keep) if k]
