@@ -50,18 +50,27 @@ def _mixture(w0: np.ndarray, x: np.ndarray, P: np.ndarray) -> np.ndarray:
     return np.concatenate([m, C.reshape(-1, 16)], 1)
 
 
+def _inv2(S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse and determinant of (k, 2, 2) symmetric matrices (closed form: cheaper than np.linalg for 2x2)."""
+    a, b, d = S[:, 0, 0], S[:, 0, 1], S[:, 1, 1]
+    det = a * d - b * b
+    inv = np.empty_like(S)
+    inv[:, 0, 0], inv[:, 1, 1] = d / det, a / det
+    inv[:, 0, 1] = inv[:, 1, 0] = -b / det
+    return inv, det
+
+
 def _kf_update(x: np.ndarray, P: np.ndarray, z: np.ndarray, R: np.ndarray):
     """Batched Kalman update of (k, 4) states with (k, 2) position measurements; also the log-likelihood of the
     innovation (without the constant)."""
-    S = P[:, 0:2, 0:2] + R
-    Sinv = np.linalg.inv(S)
+    Sinv, det = _inv2(P[:, 0:2, 0:2] + R)
     y = z - x[:, 0:2]
     K = P[:, :, 0:2] @ Sinv                                          # (k, 4, 2)
     x_new = x + np.einsum("kij,kj->ki", K, y)
     IKH = np.broadcast_to(np.eye(4), P.shape).copy()
     IKH[:, :, 0:2] -= K
     P_new = IKH @ P @ np.swapaxes(IKH, 1, 2) + K @ R @ np.swapaxes(K, 1, 2)   # Joseph form: stays PSD
-    loglik = -0.5 * (np.einsum("ki,kij,kj->k", y, Sinv, y) + np.log(np.linalg.det(S)))
+    loglik = -0.5 * (np.einsum("ki,kij,kj->k", y, Sinv, y) + np.log(det))
     return x_new, 0.5 * (P_new + np.swapaxes(P_new, 1, 2)), loglik
 
 
@@ -334,7 +343,7 @@ class MultiObjectTracker:
             # Huber weight on the innovation: a measurement beyond c2 (chi^2) counts as one with a covariance
             # scaled by d2 / c2, so one gross depth error (occluded box, stereo outlier) cannot set the velocity
             yy = z - x[:, 0:2]
-            d2 = np.einsum("ki,kij,kj->k", yy, np.linalg.inv(P[:, 0:2, 0:2] + R), yy)
+            d2 = np.einsum("ki,kij,kj->k", yy, _inv2(P[:, 0:2, 0:2] + R)[0], yy)
             R = R * np.maximum(d2 / c2, 1.0)[:, None, None]
         if not self.config.static_model:
             self.x[ti], self.P[ti], _ = _kf_update(x, P, z, R)
