@@ -1,7 +1,9 @@
 """Multi-object tracker on the world ground plane.
 
 Each track is a Kalman filter with state (x, y, vx, vy) in the world frame (constant velocity; white-noise
-acceleration of the track's class, :class:`~holoscene.track.config.TrackerConfig`). Every frame:
+acceleration of the track's class, :class:`~holoscene.track.config.TrackerConfig`); with ``static_model`` an IMM
+of that filter and a stationary one (velocity 0, slow position drift), whose mixture is the track's state, so a
+parked object reports ~0 velocity instead of its depth noise (docs/tracking.md). Every frame:
 
 1. predict all tracks to the frame's time (``dt`` from the previous frame; time going backwards is a ValueError);
 2. cost of track i and detection j: ``d2 + ln det S`` (the negative log-likelihood of the innovation, ``d2`` its
