@@ -93,12 +93,17 @@ def main() -> int:
     from holoscene.sim.street.config import StreetConfig
 
     holoscene.set_num_threads(1)
-    out = {"speed": speed(50, 100, args.repeats), "seeds": {}}
-    s = out["speed"]
+    from holoscene.track import TrackerConfig
+
+    out = {"speed": speed(50, 100, args.repeats), "speed_cv_only": speed(50, 100, args.repeats,
+                                                                         config=TrackerConfig(static_model=False)),
+           "seeds": {}}
+    s, cv = out["speed"], out["speed_cv_only"]
     print(f"speed, 50 objects: holoscene {s['ms_per_frame']:.3f} ms/frame (CPU {s['cpu_ms_per_frame']:.3f} ms), "
-          f"norfair {s['norfair_ms_per_frame']:.3f} ms/frame ({s['speedup']:.1f}x)")
+          f"norfair {s['norfair_ms_per_frame']:.3f} ms/frame ({s['speedup']:.1f}x); constant-velocity filter "
+          f"only (static_model off) {cv['ms_per_frame']:.3f} ms/frame (CPU {cv['cpu_ms_per_frame']:.3f} ms)")
     with tempfile.TemporaryDirectory() as tmp:
-        for seed in (int(v) for v in args.seeds.split(",")):
+        for seed in (int(v) for v in args.seeds.split(",") if v.strip()):   # --seeds "": speed only
             seq = Path(tmp) / f"street_{seed}"
             generate_street(seq, StreetConfig(frames=args.frames, seed=seed, shadows=False), progress=False)
             cfg = EvalTrackConfig.from_dict({"track": {"depth": args.depth, "ego": args.ego}})
@@ -115,7 +120,7 @@ def main() -> int:
             print(f"seed {seed} DATMO {m['datmo']}; track support AP {m['track_support']}")
             sys.stdout.flush()
     keys = ("mota", "idf1", "hota", "motp")
-    for name in ("holoscene", "norfair", "norfair_detected"):
+    for name in ("holoscene", "norfair", "norfair_detected") if out["seeds"] else ():
         mean = {k: round(float(np.mean([out["seeds"][s][name][k] for s in out["seeds"]])), 4) for k in keys}
         out[f"mean_{name}"] = mean
         print(f"mean {name:<17} " + " ".join(f"{k.upper()} {v:.3f}" for k, v in mean.items()))
