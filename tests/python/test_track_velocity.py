@@ -158,3 +158,26 @@ def test_quantile_depth_ignores_the_pixels_of_a_nearer_detection():
     off = lift_detections([Detection("truck", 0.9, fbx), Detection("pedestrian", 0.9, nbx)], cam, T, disp,
                           LiftConfig(use_ground=False, nearer_margin=0.0))
     assert off.depth[0] == pytest.approx(depth_near, rel=0.05)
+
+
+def test_a_slow_walker_far_away_keeps_its_id_through_an_occlusion():
+    """A pedestrian walking 1.5 m/s across the view at ~28 m, hidden for 5 frames: in its first second the two
+    models cannot tell it from a standing one, yet the constant-velocity filter alone predicts and associates,
+    so it comes back to the same id, with the same assignments as without the stationary model."""
+    walker = [(lambda k: np.array([28.0 + EGO_SPEED * k * DT, -3.0 + 1.5 * k * DT]), "pedestrian", 1.7, 0.6)]
+    seq, vel = sequence(walker, 40, 8)
+    runs = {}
+    for sm in (True, False):
+        tr = MultiObjectTracker(TrackerConfig(static_model=sm))
+        outs = []
+        for k, (T, lifted) in enumerate(seq):
+            if 14 <= k < 19:
+                lifted = lifted.__class__(lifted.detections[:0], lifted.position[:0], lifted.covariance[:0],
+                                          lifted.depth[:0], lifted.valid[:0], [], lifted.point[:0])
+            outs.append(tr.update(lifted, k * DT))
+        runs[sm] = outs
+    ids = {t.id for f in runs[True] for t in f.tracks}
+    assert ids == {1}
+    assert [f.assignment.tolist() for f in runs[True]] == [f.assignment.tolist() for f in runs[False]]
+    last = runs[True][-1].tracks[0]
+    assert np.linalg.norm(np.array(last.velocity) - vel[-1][0]) < 0.6

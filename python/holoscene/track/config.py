@@ -80,9 +80,10 @@ class TrackerConfig(Config):
                                                   "forbidden (when a box predictor is given)")
     report_misses: int = option(1, ge=0, doc="also report confirmed tracks coasting up to this many frames "
                                             "(with the box their prediction projects to, in the street pipeline)")
-    static_model: bool = option(True, doc="each track is an IMM of two models, constant velocity and stationary "
-                                          "(parked cars, standing people): a track that does not move reports "
-                                          "~0 velocity instead of its depth noise turned into speed")
+    static_model: bool = option(True, doc="a stationary filter beside each track's constant-velocity one (IMM, mixed "
+                                          "one way): the reported velocity is their mixture, so a parked car or a "
+                                          "standing person reports ~0 instead of its depth noise turned into speed; "
+                                          "association is unchanged")
     static_prior: float = option(0.5, gt=0, lt=1, doc="probability that a new track is stationary")
     static_switch_rate: float = option(0.05, gt=0, doc="rate (1/s) at which a track switches between moving and "
                                                       "stationary (mean 1 / rate s in one mode)")

@@ -1,9 +1,10 @@
 """Multi-object tracker on the world ground plane.
 
 Each track is a Kalman filter with state (x, y, vx, vy) in the world frame (constant velocity; white-noise
-acceleration of the track's class, :class:`~holoscene.track.config.TrackerConfig`); with ``static_model`` an IMM
-of that filter and a stationary one (velocity 0, slow position drift), whose mixture is the track's state, so a
-parked object reports ~0 velocity instead of its depth noise (docs/tracking.md). Every frame:
+acceleration of the track's class, :class:`~holoscene.track.config.TrackerConfig`). With ``static_model`` a
+stationary filter (velocity 0, slow position drift) runs beside it, mixed one way as in an IMM. The reported
+velocity is the two models' mixture, so a parked object reports ~0 instead of its depth noise. Prediction and
+association stay the constant-velocity filter's (docs/tracking.md). Every frame:
 
 1. predict all tracks to the frame's time (``dt`` from the previous frame; time going backwards is a ValueError);
 2. cost of track i and detection j: ``d2 + ln det S`` (the negative log-likelihood of the innovation, ``d2`` its
@@ -142,11 +143,11 @@ class MultiObjectTracker:
 
     def reset(self) -> None:
         """Forget every track (a new sequence starts; ids start again at 1)."""
-        self.x = np.zeros((0, 4))                   # the tracks' state: the mixture of their models' states
+        self.x = np.zeros((0, 4))                   # constant-velocity filter (association and prediction)
         self.P = np.zeros((0, 4, 4))
-        self.xm = np.zeros((0, 2, 4))               # per model (0: constant velocity, 1: stationary)
-        self.Pm = np.zeros((0, 2, 4, 4))
-        self.mu = np.zeros((0, 2))                  # model probabilities
+        self.xs = np.zeros((0, 2))                  # stationary filter: position only (its velocity is 0)
+        self.Ps = np.zeros((0, 2, 2))
+        self.mu = np.zeros(0)                       # probability that the track is stationary
         self.uid = np.zeros(0, np.int64)
         self.track_id = np.zeros(0, np.int64)        # public id, -1 until confirmed
         self.group = np.zeros(0, np.int64)
@@ -184,8 +185,8 @@ class MultiObjectTracker:
             return
         if self.config.static_model:
             self._mix(dt)
-        x, P = (self.xm[:, 0], self.Pm[:, 0]) if self.config.static_model else (self.x, self.P)
-        x[:, 0:2] += dt * x[:, 2:4]
+        self.x[:, 0:2] += dt * self.x[:, 2:4]
+        P = self.P
         # F P F^T for F = [[I, dt I], [0, I]], written out (cheaper than two batched matmuls)
         Ppp, Ppv, Pvv = P[:, 0:2, 0:2], P[:, 0:2, 2:4], P[:, 2:4, 2:4]
         new_pp = Ppp + dt * (Ppv + np.swapaxes(Ppv, 1, 2)) + dt * dt * Pvv
@@ -195,30 +196,39 @@ class MultiObjectTracker:
         P[:, 0:2, 2:4] = new_pv + q2 * (dt ** 3 / 2)
         P[:, 2:4, 0:2] = np.swapaxes(P[:, 0:2, 2:4], 1, 2)
         P[:, 2:4, 2:4] = Pvv + q2 * dt * dt
-        if self.config.static_model:
-            # stationary model: F = diag(I, 0), the position wanders slowly (the visible surface slides)
-            self.Pm[:, 1, 0:2, 0:2] += np.eye(2) * (self.config.static_drift ** 2 * dt)
-            self._combine()
 
     def _mix(self, dt: float) -> None:
-        """IMM mixing: each model starts the frame from the mixture of both, weighted by the chance that the
-        track switched (``static_switch_rate``) and by the models' probabilities."""
+        """IMM mixing, one way: the stationary filter starts the frame from the mixture of both filters, weighted
+        by the chance that the track switched (``static_switch_rate``) and by the models' probabilities; the
+        constant-velocity filter keeps its own state (it alone predicts and associates, so a slow walker the
+        models cannot yet tell from a standing one keeps its velocity through an occlusion). Then the stationary
+        position drifts by ``static_drift`` (the visible surface slides as the view changes)."""
         stay = math.exp(-self.config.static_switch_rate * dt)
-        c = self.mu * stay + self.mu[:, ::-1] * (1 - stay)              # predicted model probabilities
-        w_cv = self.mu[:, 0] * stay / np.maximum(c[:, 0], 1e-300)       # P(was moving | is moving)
-        w_st = self.mu[:, 0] * (1 - stay) / np.maximum(c[:, 1], 1e-300) # P(was moving | is stationary)
-        x0 = np.stack([_mixture(w_cv, self.xm, self.Pm), _mixture(w_st, self.xm, self.Pm)], 1)
-        self.xm, self.Pm = x0[:, :, 0:4], x0[:, :, 4:].reshape(-1, 2, 4, 4)
-        self.xm[:, 1, 2:4] = 0.0                                        # stationary: no velocity
-        self.Pm[:, 1, 2:4, :] = 0.0
-        self.Pm[:, 1, :, 2:4] = 0.0
-        self.Pm[:, 1, 2:4, 2:4] = np.eye(2) * _STATIC_VAR
+        c = self.mu * stay + (1 - self.mu) * (1 - stay)                 # predicted P(stationary)
+        w = (1 - self.mu) * (1 - stay) / np.maximum(c, 1e-300)          # P(was moving | is stationary)
+        d = self.x[:, 0:2] - self.xs
+        self.xs = self.xs + w[:, None] * d
+        self.Ps = (w[:, None, None] * self.P[:, 0:2, 0:2] + (1 - w)[:, None, None] * self.Ps
+                   + (w * (1 - w))[:, None, None] * d[:, :, None] * d[:, None, :]
+                   + np.eye(2) * (self.config.static_drift ** 2 * dt))
         self.mu = c
 
-    def _combine(self, idx=slice(None)) -> None:
-        """The tracks' state as the moment-matched mixture of their models'."""
-        out = _mixture(self.mu[idx, 0], self.xm[idx], self.Pm[idx])
-        self.x[idx], self.P[idx] = out[:, 0:4], out[:, 4:].reshape(-1, 4, 4)
+    def output_state(self, idx=slice(None)) -> tuple[np.ndarray, np.ndarray]:
+        """The reported state of tracks ``idx``: (k, 4) and (k, 4, 4). With ``static_model``: the velocity and
+        the covariance of the moment-matched mixture of the two models, the position of the constant-velocity
+        filter (the one that predicts and associates: a coasting track's box follows it); else the
+        constant-velocity filter's."""
+        x, P = self.x[idx], self.P[idx]
+        if not self.config.static_model:
+            return x, P
+        k = len(x)
+        xs = np.zeros((k, 4))
+        xs[:, 0:2] = self.xs[idx]
+        Ps = np.zeros((k, 4, 4))
+        Ps[:, 0:2, 0:2] = self.Ps[idx]
+        Ps[:, 2, 2] = Ps[:, 3, 3] = _STATIC_VAR
+        out = _mixture(1.0 - self.mu[idx], np.stack([x, xs], 1), np.stack([P, Ps], 1))
+        return np.c_[x[:, 0:2], out[:, 2:4]], out[:, 4:].reshape(-1, 4, 4)
 
     # ---- one frame -------------------------------------------------------------------------------------
     def update(self, lifted: LiftedDetections, timestamp: float, box_predictor=None) -> FrameTracks:
@@ -347,18 +357,22 @@ class MultiObjectTracker:
             yy = z - x[:, 0:2]
             d2 = np.einsum("ki,kij,kj->k", yy, _inv2(P[:, 0:2, 0:2] + R)[0], yy)
             R = R * np.maximum(d2 / c2, 1.0)[:, None, None]
+        self.x[ti], self.P[ti], like_cv = _kf_update(x, P, z, R)
         if not self.config.static_model:
-            self.x[ti], self.P[ti], _ = _kf_update(x, P, z, R)
             return
-        k = len(ti)   # both models in one batch of 2k filters
-        xm, Pm, like = _kf_update(self.xm[ti].reshape(2 * k, 4), self.Pm[ti].reshape(2 * k, 4, 4),
-                                  np.repeat(z, 2, axis=0), np.repeat(R, 2, axis=0))
-        self.xm[ti], self.Pm[ti], like = xm.reshape(k, 2, 4), Pm.reshape(k, 2, 4, 4), like.reshape(k, 2)
-        # model probabilities: prior times likelihood (in logs, against the best, so nothing underflows)
-        w = self.mu[ti] * np.exp(like - like.max(1, keepdims=True))
-        w /= w.sum(1, keepdims=True)
-        self.mu[ti] = np.clip(w, _MU_FLOOR, 1 - _MU_FLOOR)
-        self._combine(ti)
+        # the stationary filter: H = I on its position
+        Sinv, det = _inv2(self.Ps[ti] + R)
+        y = z - self.xs[ti]
+        K = self.Ps[ti] @ Sinv
+        IK = np.eye(2) - K
+        self.xs[ti] += np.einsum("kij,kj->ki", K, y)
+        Ps = IK @ self.Ps[ti] @ np.swapaxes(IK, 1, 2) + K @ R @ np.swapaxes(K, 1, 2)
+        self.Ps[ti] = 0.5 * (Ps + np.swapaxes(Ps, 1, 2))
+        like_st = -0.5 * (np.einsum("ki,kij,kj->k", y, Sinv, y) + np.log(det))
+        # P(stationary): prior times likelihood, normalised (odds in logs, so nothing underflows)
+        mu = self.mu[ti]
+        logit = np.log(mu) - np.log1p(-mu) + like_st - like_cv
+        self.mu[ti] = np.clip(1.0 / (1.0 + np.exp(-np.clip(logit, -50, 50))), _MU_FLOOR, 1 - _MU_FLOOR)
 
     def _birth(self, jb: np.ndarray, z: np.ndarray, R: np.ndarray, cats: list[str], dscore: np.ndarray,
                dbox: np.ndarray, anc: np.ndarray, t: float) -> None:
@@ -370,14 +384,9 @@ class MultiObjectTracker:
         bc = [cats[j] for j in jb.tolist()]
         s0 = np.array([self._speed0(cat) for cat in bc])
         P[:, 2, 2] = P[:, 3, 3] = s0 ** 2
-        Ps = P.copy()
-        Ps[:, 2, 2] = Ps[:, 3, 3] = _STATIC_VAR
-        p0 = self.config.static_prior
-        self.xm = np.concatenate([self.xm, np.stack([x, x], 1)])
-        self.Pm = np.concatenate([self.Pm, np.stack([P, Ps], 1)])
-        self.mu = np.concatenate([self.mu, np.tile([1 - p0, p0], (k, 1))])
-        if self.config.static_model:
-            P = (1 - p0) * P + p0 * Ps
+        self.xs = np.concatenate([self.xs, z])
+        self.Ps = np.concatenate([self.Ps, R])
+        self.mu = np.concatenate([self.mu, np.full(k, self.config.static_prior)])
         self.x = np.concatenate([self.x, x])
         self.P = np.concatenate([self.P, P])
         self.uid = np.concatenate([self.uid, np.arange(self._next_uid, self._next_uid + k)])
@@ -395,7 +404,7 @@ class MultiObjectTracker:
         self.votes.extend({cat: float(dscore[j])} for cat, j in zip(bc, jb.tolist()))
 
     def _drop(self, keep: np.ndarray) -> None:
-        for name in ("x", "P", "xm", "Pm", "mu", "uid", "track_id", "group", "q", "hits", "misses", "frames", "first_t", "score",
+        for name in ("x", "P", "xs", "Ps", "mu", "uid", "track_id", "group", "q", "hits", "misses", "frames", "first_t", "score",
                      "box", "anchor"):
             setattr(self, name, getattr(self, name)[keep])
         self.votes = [v for v, k in zip(self.votes, keep) if k]
@@ -403,7 +412,8 @@ class MultiObjectTracker:
     def _report(self, idx: np.ndarray, t: float, det: np.ndarray) -> list[Track]:
         if not len(idx):
             return []
-        xs, Ps, boxes = self.x[idx].tolist(), self.P[idx].tolist(), self.box[idx].tolist()
+        x_out, P_out = self.output_state(idx)
+        xs, Ps, boxes = x_out.tolist(), P_out.tolist(), self.box[idx].tolist()
         anch = self.anchor[idx]
         ok = np.isfinite(anch).all(1).tolist()
         anch = anch.tolist()
