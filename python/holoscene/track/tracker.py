@@ -361,12 +361,12 @@ class MultiObjectTracker:
         if not self.config.static_model:
             return
         # the stationary filter: H = I on its position
-        Sinv, det = _inv2(self.Ps[ti] + R)
+        Ps = self.Ps[ti]
+        Sinv, det = _inv2(Ps + R)
         y = z - self.xs[ti]
-        K = self.Ps[ti] @ Sinv
-        IK = np.eye(2) - K
-        self.xs[ti] += np.einsum("kij,kj->ki", K, y)
-        Ps = IK @ self.Ps[ti] @ np.swapaxes(IK, 1, 2) + K @ R @ np.swapaxes(K, 1, 2)
+        K = Ps @ Sinv
+        self.xs[ti] += (K @ y[:, :, None])[:, :, 0]
+        Ps = Ps - K @ Ps                                                 # (I - K) P: 2x2, optimal gain
         self.Ps[ti] = 0.5 * (Ps + np.swapaxes(Ps, 1, 2))
         like_st = -0.5 * (np.einsum("ki,kij,kj->k", y, Sinv, y) + np.log(det))
         # P(stationary): prior times likelihood, normalised (odds in logs, so nothing underflows)
