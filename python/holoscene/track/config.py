@@ -48,6 +48,10 @@ class LiftConfig(Config):
                                     doc="rows just below the box (share of its height, at least 2; 0: no check) "
                                         "whose disparity, clearly above the road's there, marks its bottom as "
                                         "hidden by something in front (the ground cue is then not used)")
+    nearer_margin: float = option(2.0, ge=0, doc="another detection overlapping a box, with its bottom edge this "
+                                                 "much lower (px), stands in front of it: its pixels are not the "
+                                                 "box's disparity, and a box bottom inside it touches no ground "
+                                                 "(0: no such check)")
     agreement_sigma: float = option(3.0, gt=0, doc="depths that differ by more sigmas than this are not fused")
     max_depth: float = option(80.0, gt=0, doc="detections farther than this (m) are not tracked")
     centre_offset: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_CENTRE_OFFSET))
@@ -76,6 +80,15 @@ class TrackerConfig(Config):
                                                   "forbidden (when a box predictor is given)")
     report_misses: int = option(1, ge=0, doc="also report confirmed tracks coasting up to this many frames "
                                             "(with the box their prediction projects to, in the street pipeline)")
+    static_model: bool = option(True, doc="a stationary filter beside each track's constant-velocity one (IMM, mixed "
+                                          "one way): the reported velocity is their mixture, so a parked car or a "
+                                          "standing person reports ~0 instead of its depth noise turned into speed; "
+                                          "association is unchanged")
+    static_prior: float = option(0.5, gt=0, lt=1, doc="probability that a new track is stationary")
+    static_switch_rate: float = option(0.05, gt=0, doc="rate (1/s) at which a track switches between moving and "
+                                                      "stationary (mean 1 / rate s in one mode)")
+    static_drift: float = option(0.3, ge=0, doc="a stationary track's position random walk (m per sqrt(s)): "
+                                               "the visible surface of a parked car slides as the view changes")
     default_accel_noise: float = option(1.5, gt=0, doc="acceleration noise of classes not in accel_noise")
     default_init_speed: float = option(5.0, gt=0, doc="initial speed std of classes not in init_speed")
     accel_noise: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_ACCEL_NOISE))

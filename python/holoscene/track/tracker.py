@@ -1,7 +1,10 @@
 """Multi-object tracker on the world ground plane.
 
 Each track is a Kalman filter with state (x, y, vx, vy) in the world frame (constant velocity; white-noise
-acceleration of the track's class, :class:`~holoscene.track.config.TrackerConfig`). Every frame:
+acceleration of the track's class, :class:`~holoscene.track.config.TrackerConfig`). With ``static_model`` a
+stationary filter (velocity 0, slow position drift) runs beside it, mixed one way as in an IMM. The reported
+velocity is the two models' mixture, so a parked object reports ~0 instead of its depth noise. Prediction and
+association stay the constant-velocity filter's (docs/tracking.md). Every frame:
 
 1. predict all tracks to the frame's time (``dt`` from the previous frame; time going backwards is a ValueError);
 2. cost of track i and detection j: ``d2 + ln det S`` (the negative log-likelihood of the innovation, ``d2`` its
@@ -36,6 +39,42 @@ _FORBIDDEN = 1e9
 
 
 MAX_GAP = 1e9  #: seconds one update may advance (about 32 years)
+_STATIC_VAR = 1e-6  # velocity variance of the stationary model ((1 mm/s)^2: zero, kept invertible)
+_MU_FLOOR = 1e-4    # no model's probability drops to 0 (it could never come back)
+
+
+def _mixture(w0: np.ndarray, x: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """Moment-matched mixture of two Gaussians per track, weights (w0, 1 - w0), x (k, 2, 4), P (k, 2, 4, 4):
+    (k, 20), the mean then the flattened covariance."""
+    w0, w1 = w0[:, None], 1.0 - w0[:, None]
+    d = x[:, 0] - x[:, 1]
+    m = w0 * x[:, 0] + w1 * x[:, 1]
+    C = w0[:, :, None] * P[:, 0] + w1[:, :, None] * P[:, 1] + (w0 * w1)[:, :, None] * d[:, :, None] * d[:, None, :]
+    return np.concatenate([m, C.reshape(-1, 16)], 1)
+
+
+def _inv2(S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse and determinant of (k, 2, 2) symmetric matrices (closed form: cheaper than np.linalg for 2x2)."""
+    a, b, d = S[:, 0, 0], S[:, 0, 1], S[:, 1, 1]
+    det = a * d - b * b
+    inv = np.empty_like(S)
+    inv[:, 0, 0], inv[:, 1, 1] = d / det, a / det
+    inv[:, 0, 1] = inv[:, 1, 0] = -b / det
+    return inv, det
+
+
+def _kf_update(x: np.ndarray, P: np.ndarray, z: np.ndarray, R: np.ndarray):
+    """Batched Kalman update of (k, 4) states with (k, 2) position measurements; also the log-likelihood of the
+    innovation (without the constant)."""
+    Sinv, det = _inv2(P[:, 0:2, 0:2] + R)
+    y = z - x[:, 0:2]
+    K = P[:, :, 0:2] @ Sinv                                          # (k, 4, 2)
+    x_new = x + np.einsum("kij,kj->ki", K, y)
+    IKH = np.broadcast_to(np.eye(4), P.shape).copy()
+    IKH[:, :, 0:2] -= K
+    P_new = IKH @ P @ np.swapaxes(IKH, 1, 2) + K @ R @ np.swapaxes(K, 1, 2)   # Joseph form: stays PSD
+    loglik = -0.5 * (np.einsum("ki,kij,kj->k", y, Sinv, y) + np.log(det))
+    return x_new, 0.5 * (P_new + np.swapaxes(P_new, 1, 2)), loglik
 
 
 @dataclass
@@ -104,8 +143,11 @@ class MultiObjectTracker:
 
     def reset(self) -> None:
         """Forget every track (a new sequence starts; ids start again at 1)."""
-        self.x = np.zeros((0, 4))
+        self.x = np.zeros((0, 4))                   # constant-velocity filter (association and prediction)
         self.P = np.zeros((0, 4, 4))
+        self.xs = np.zeros((0, 2))                  # stationary filter: position only (its velocity is 0)
+        self.Ps = np.zeros((0, 2, 2))
+        self.mu = np.zeros(0)                       # probability that the track is stationary
         self.uid = np.zeros(0, np.int64)
         self.track_id = np.zeros(0, np.int64)        # public id, -1 until confirmed
         self.group = np.zeros(0, np.int64)
@@ -141,6 +183,8 @@ class MultiObjectTracker:
     def _predict(self, dt: float) -> None:
         if dt <= 0 or not len(self.x):
             return
+        if self.config.static_model:
+            self._mix(dt)
         self.x[:, 0:2] += dt * self.x[:, 2:4]
         P = self.P
         # F P F^T for F = [[I, dt I], [0, I]], written out (cheaper than two batched matmuls)
@@ -152,6 +196,39 @@ class MultiObjectTracker:
         P[:, 0:2, 2:4] = new_pv + q2 * (dt ** 3 / 2)
         P[:, 2:4, 0:2] = np.swapaxes(P[:, 0:2, 2:4], 1, 2)
         P[:, 2:4, 2:4] = Pvv + q2 * dt * dt
+
+    def _mix(self, dt: float) -> None:
+        """IMM mixing, one way: the stationary filter starts the frame from the mixture of both filters, weighted
+        by the chance that the track switched (``static_switch_rate``) and by the models' probabilities; the
+        constant-velocity filter keeps its own state (it alone predicts and associates, so a slow walker the
+        models cannot yet tell from a standing one keeps its velocity through an occlusion). Then the stationary
+        position drifts by ``static_drift`` (the visible surface slides as the view changes)."""
+        stay = math.exp(-self.config.static_switch_rate * dt)
+        c = self.mu * stay + (1 - self.mu) * (1 - stay)                 # predicted P(stationary)
+        w = (1 - self.mu) * (1 - stay) / np.maximum(c, 1e-300)          # P(was moving | is stationary)
+        d = self.x[:, 0:2] - self.xs
+        self.xs = self.xs + w[:, None] * d
+        self.Ps = (w[:, None, None] * self.P[:, 0:2, 0:2] + (1 - w)[:, None, None] * self.Ps
+                   + (w * (1 - w))[:, None, None] * d[:, :, None] * d[:, None, :]
+                   + np.eye(2) * (self.config.static_drift ** 2 * dt))
+        self.mu = c
+
+    def output_state(self, idx=slice(None)) -> tuple[np.ndarray, np.ndarray]:
+        """The reported state of tracks ``idx``: (k, 4) and (k, 4, 4). With ``static_model``: the velocity and
+        the covariance of the moment-matched mixture of the two models, the position of the constant-velocity
+        filter (the one that predicts and associates: a coasting track's box follows it); else the
+        constant-velocity filter's."""
+        x, P = self.x[idx], self.P[idx]
+        if not self.config.static_model:
+            return x, P
+        k = len(x)
+        xs = np.zeros((k, 4))
+        xs[:, 0:2] = self.xs[idx]
+        Ps = np.zeros((k, 4, 4))
+        Ps[:, 0:2, 0:2] = self.Ps[idx]
+        Ps[:, 2, 2] = Ps[:, 3, 3] = _STATIC_VAR
+        out = _mixture(1.0 - self.mu[idx], np.stack([x, xs], 1), np.stack([P, Ps], 1))
+        return np.c_[x[:, 0:2], out[:, 2:4]], out[:, 4:].reshape(-1, 4, 4)
 
     # ---- one frame -------------------------------------------------------------------------------------
     def update(self, lifted: LiftedDetections, timestamp: float, box_predictor=None) -> FrameTracks:
@@ -273,25 +350,29 @@ class MultiObjectTracker:
 
     def _kalman_update(self, ti: np.ndarray, z: np.ndarray, R: np.ndarray) -> None:
         x, P = self.x[ti], self.P[ti]
-        S = P[:, 0:2, 0:2] + R
-        Sinv = np.linalg.inv(S)
         c2 = self.config.robust_chi2
         if c2 > 0:
             # Huber weight on the innovation: a measurement beyond c2 (chi^2) counts as one with a covariance
             # scaled by d2 / c2, so one gross depth error (occluded box, stereo outlier) cannot set the velocity
             yy = z - x[:, 0:2]
-            d2 = np.einsum("ki,kij,kj->k", yy, Sinv, yy)
-            scale = np.maximum(d2 / c2, 1.0)
-            R = R * scale[:, None, None]
-            S = P[:, 0:2, 0:2] + R
-            Sinv = np.linalg.inv(S)
-        K = P[:, :, 0:2] @ Sinv                                          # (k, 4, 2)
-        y = z - x[:, 0:2]
-        self.x[ti] = x + np.einsum("kij,kj->ki", K, y)
-        IKH = np.broadcast_to(np.eye(4), P.shape).copy()
-        IKH[:, :, 0:2] -= K
-        P_new = IKH @ P @ np.swapaxes(IKH, 1, 2) + K @ R @ np.swapaxes(K, 1, 2)   # Joseph form: stays PSD
-        self.P[ti] = 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
+            d2 = np.einsum("ki,kij,kj->k", yy, _inv2(P[:, 0:2, 0:2] + R)[0], yy)
+            R = R * np.maximum(d2 / c2, 1.0)[:, None, None]
+        self.x[ti], self.P[ti], like_cv = _kf_update(x, P, z, R)
+        if not self.config.static_model:
+            return
+        # the stationary filter: H = I on its position
+        Ps = self.Ps[ti]
+        Sinv, det = _inv2(Ps + R)
+        y = z - self.xs[ti]
+        K = Ps @ Sinv
+        self.xs[ti] += (K @ y[:, :, None])[:, :, 0]
+        Ps = Ps - K @ Ps                                                 # (I - K) P: 2x2, optimal gain
+        self.Ps[ti] = 0.5 * (Ps + np.swapaxes(Ps, 1, 2))
+        like_st = -0.5 * (np.einsum("ki,kij,kj->k", y, Sinv, y) + np.log(det))
+        # P(stationary): prior times likelihood, normalised (odds in logs, so nothing underflows)
+        mu = self.mu[ti]
+        logit = np.log(mu) - np.log1p(-mu) + like_st - like_cv
+        self.mu[ti] = np.clip(1.0 / (1.0 + np.exp(-np.clip(logit, -50, 50))), _MU_FLOOR, 1 - _MU_FLOOR)
 
     def _birth(self, jb: np.ndarray, z: np.ndarray, R: np.ndarray, cats: list[str], dscore: np.ndarray,
                dbox: np.ndarray, anc: np.ndarray, t: float) -> None:
@@ -303,6 +384,9 @@ class MultiObjectTracker:
         bc = [cats[j] for j in jb.tolist()]
         s0 = np.array([self._speed0(cat) for cat in bc])
         P[:, 2, 2] = P[:, 3, 3] = s0 ** 2
+        self.xs = np.concatenate([self.xs, z])
+        self.Ps = np.concatenate([self.Ps, R])
+        self.mu = np.concatenate([self.mu, np.full(k, self.config.static_prior)])
         self.x = np.concatenate([self.x, x])
         self.P = np.concatenate([self.P, P])
         self.uid = np.concatenate([self.uid, np.arange(self._next_uid, self._next_uid + k)])
@@ -320,7 +404,7 @@ class MultiObjectTracker:
         self.votes.extend({cat: float(dscore[j])} for cat, j in zip(bc, jb.tolist()))
 
     def _drop(self, keep: np.ndarray) -> None:
-        for name in ("x", "P", "uid", "track_id", "group", "q", "hits", "misses", "frames", "first_t", "score",
+        for name in ("x", "P", "xs", "Ps", "mu", "uid", "track_id", "group", "q", "hits", "misses", "frames", "first_t", "score",
                      "box", "anchor"):
             setattr(self, name, getattr(self, name)[keep])
         self.votes = [v for v, k in zip(self.votes, keep) if k]
@@ -328,7 +412,8 @@ class MultiObjectTracker:
     def _report(self, idx: np.ndarray, t: float, det: np.ndarray) -> list[Track]:
         if not len(idx):
             return []
-        xs, Ps, boxes = self.x[idx].tolist(), self.P[idx].tolist(), self.box[idx].tolist()
+        x_out, P_out = self.output_state(idx)
+        xs, Ps, boxes = x_out.tolist(), P_out.tolist(), self.box[idx].tolist()
         anch = self.anchor[idx]
         ok = np.isfinite(anch).all(1).tolist()
         anch = anch.tolist()
