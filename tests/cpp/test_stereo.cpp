@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <climits>
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <utility>
 #include <stdexcept>
@@ -254,6 +255,56 @@ TEST(StereoWta, LeftRightCheckOnConstructedCase) {
   EXPECT_EQ(disp[8], 14.f);
 }
 
+TEST(StereoWta, WeakDisparitiesFailTheLeftRightCheckByOnePixel) {
+  // as LeftRightCheckRejectsInconsistentPixel: x = 8 (k = 4) is inconsistent by 3 with its right pixel
+  const int W = 20, D = 6;
+  std::vector<int16_t> S(size_t(W) * D, 100);
+  for (int x = 0; x < W; ++x) S[size_t(x) * D + 1] = 0;
+  S[8 * D + 1] = 50;
+  S[8 * D + 4] = 0;
+  WtaParams p;
+  p.subpixel = false;
+  std::vector<float> disp(W), weak(W, 7.f);
+  std::vector<int16_t> work(3 * W);
+  p.weak = weak.data();
+  for (int lr : {2, 1}) {  // 3 = lr + 1: weak; 3 = lr + 2: not kept
+    p.lr_max_diff = lr;
+    for (int impl = 0; impl < 2; ++impl) {
+      (impl ? wta_row_scalar : wta_row)(S.data(), W, D, p, disp.data(), work.data());
+      EXPECT_TRUE(std::isnan(disp[8]));
+      for (int x = 0; x < W; ++x)
+        if (x == 8 && lr == 2)
+          EXPECT_EQ(weak[x], 4.f);
+        else
+          EXPECT_TRUE(std::isnan(weak[x])) << x << " lr " << lr << " impl " << impl;
+    }
+  }
+}
+
+TEST(StereoPost, SupportKeepsWeakPixelsWithAgreeingCheckedNeighbours) {
+  const int W = 5, H = 4;
+  const float n = NAN;
+  // checked disparities (NaN at the weak pixels and at the rejected ones)
+  std::vector<float> disp = {10, 10, 10, 30, 30,
+                             10, n,  10, n,  30,
+                             10, 10, n,  30, 30,
+                             n,  n,  n,  n,  n};
+  std::vector<float> weak(disp.size(), n);
+  weak[1 * W + 1] = 10.5f;  // 7 checked neighbours within 1 px (the weak (2, 2) does not count)
+  weak[2 * W + 2] = 10.8f;  // 2 within 1 px (the 10s), one at 30, 2 weak, 3 rejected
+  weak[1 * W + 3] = 28.5f;  // 4 at 30 are 1.5 away: none agree
+  for (int need : {2, 7, 8}) {
+    std::vector<float> d = disp;
+    support_rows(d.data(), weak.data(), W, H, need, 0, 2);  // two bands, any order: same result
+    support_rows(d.data(), weak.data(), W, H, need, 2, H);
+    EXPECT_EQ(d[1 * W + 1] == 10.5f, need <= 7) << need;
+    EXPECT_EQ(d[2 * W + 2] == 10.8f, need <= 2) << need;
+    EXPECT_TRUE(std::isnan(d[1 * W + 3]));
+    for (size_t i = 0; i < d.size(); ++i)
+      if (std::isnan(weak[i])) EXPECT_TRUE(std::isnan(d[i]) ? std::isnan(disp[i]) : d[i] == disp[i]) << i;
+  }
+}
+
 TEST(StereoWta, UniquenessRejectsAmbiguousMinimum) {
   const int W = 1, D = 8;
   std::vector<int16_t> S = {100, 100, 20, 21, 100, 100, 22, 100};
@@ -484,13 +535,15 @@ TEST(StereoSGM, RecoversConstantShiftAndRejectsBadInput) {
 
 // The whole pipeline (fused AVX-512 kernels where the CPU has them, passes split between 2 * stages threads)
 // gives, for every thread count, exactly the disparities of the generic path: census, cost volume, portable
-// aggregation (aggregate with allow_avx512 = false) and the scalar winner-take-all, for wide and narrow
+// aggregation (aggregate with allow_avx512 = false), the scalar winner-take-all and the left-right support
+// (support_rows on its weak disparities), for wide and narrow
 // disparity ranges (min_disparity != 0 too), both path counts and both path-cost widths.
 TEST(StereoSGM, EveryThreadCountMatchesGenericPath) {
   struct RCase { int w, h, dmin, dmax, paths, p2; };
   const RCase cases[] = {{90, 13, 0, 64, 8, 90}, {130, 11, -13, 87, 8, 90}, {150, 9, 5, 133, 4, 90},
                          {280, 7, 0, 256, 8, 90}, {120, 8, -40, 60, 8, 300}, {100, 12, 3, 40, 4, 300}};
   unsigned seed = 701;
+  int supported = 0;  // pixels the left-right support kept, over all cases
   for (const auto& c : cases) {
     const auto tex = random_image(c.w + 64, c.h, seed++);
     cv::Mat left(c.h, c.w, CV_8UC1), right(c.h, c.w, CV_8UC1);
@@ -507,6 +560,8 @@ TEST(StereoSGM, EveryThreadCountMatchesGenericPath) {
     p.p2 = c.p2;
     p.median = 0;
     p.speckle_size = 0;
+    p.lr_max_diff = 0;  // weak = 1 px off, and a low support: these small images have supported pixels
+    p.lr_support = 3;
     const int W = c.w, H = c.h, D = c.dmax - c.dmin;
     // generic path
     std::vector<uint64_t> cl(size_t(W) * H), cr(size_t(W) * H);
@@ -519,9 +574,16 @@ TEST(StereoSGM, EveryThreadCountMatchesGenericPath) {
                              p.census_width * p.census_height - 1, false);
     WtaParams wp;
     wp.dmin = p.min_disparity, wp.uniqueness = p.uniqueness, wp.lr_max_diff = p.lr_max_diff, wp.subpixel = p.subpixel;
-    std::vector<float> want(size_t(W) * H);
+    // the scalar winner-take-all with its weak disparities, then the left-right support (p.lr_support)
+    std::vector<float> want(size_t(W) * H), weak(size_t(W) * H);
     std::vector<int16_t> work(3 * size_t(W));
-    for (int y = 0; y < H; ++y) wta_row_scalar(S.data() + size_t(y) * W * D, W, D, wp, want.data() + y * W, work.data());
+    for (int y = 0; y < H; ++y) {
+      wp.weak = weak.data() + size_t(y) * W;
+      wta_row_scalar(S.data() + size_t(y) * W * D, W, D, wp, want.data() + y * W, work.data());
+    }
+    const auto unsupported = want;
+    support_rows(want.data(), weak.data(), W, H, p.lr_support, 0, H);
+    for (size_t i = 0; i < want.size(); ++i) supported += std::isnan(unsupported[i]) && !std::isnan(want[i]);
     for (int threads : {1, 2, 3, 4, 8}) {
       holoscene::set_num_threads(threads);
       // post 0: the raw winner-take-all against the generic path; 1: median and speckles (bands per worker,
@@ -558,6 +620,7 @@ TEST(StereoSGM, EveryThreadCountMatchesGenericPath) {
       }
     }
   }
+  EXPECT_GT(supported, 0);  // the weak disparities of the fused kernels were compared too
   holoscene::set_num_threads(0);
 }
 

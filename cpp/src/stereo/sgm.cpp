@@ -91,6 +91,7 @@ void SGMParams::validate(int width) const {
     bad("median must be 0, 3 or 5, got " + format_number(median));
   if (speckle_size < 0) bad("speckle_size must be >= 0, got " + format_number(speckle_size));
   if (!(speckle_range >= 0.f)) bad("speckle_range must be >= 0, got " + format_number(speckle_range, 7));
+  if (lr_support < 0 || lr_support > 8) bad("lr_support must be in [0, 8], got " + format_number(lr_support));
 }
 
 /// Buffers of one computation, kept by an SGM object so repeated calls do not fault in fresh pages.
@@ -98,6 +99,7 @@ struct SGM::Workspace {
   std::vector<uint64_t> cl, cr;
   std::vector<int16_t> S;
   std::vector<int32_t> speckle;  // SpeckleLabels storage
+  std::vector<float> weak;       // disparities that failed the left-right check by one pixel (lr_support)
   cv::Mat wta;                   // winner-take-all output when it is not the result (median on)
   std::unique_ptr<detail::PassState> fwd, bwd;
   std::vector<int16_t> row0, row1, work0, work1;
@@ -145,6 +147,13 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   wp.uniqueness = params.uniqueness;
   wp.lr_max_diff = params.lr_max_diff;
   wp.subpixel = params.subpixel;
+  // left-right support: the WTA keeps the disparities that failed the check by one pixel in `weak`
+  float* weak = params.lr_support > 0 && params.lr_max_diff >= 0 ? sized(ws.weak, size_t(W) * H) : nullptr;
+  auto row_params = [&](int y) {
+    detail::WtaParams r = wp;
+    r.weak = weak ? weak + size_t(y) * W : nullptr;
+    return r;
+  };
 
   // the WTA output is an intermediate when the median follows: kept in the workspace (no fresh pages)
   const bool median = params.median >= 3;
@@ -184,9 +193,10 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
     detail::stream_copy(row, S + y * rs, rs);
   };
   auto finish = [&](detail::PassState& st, int y, int16_t* row, int16_t* work) {
-    if (detail::pass_row_wta(st, y, S + y * rs, wp, wta_out.ptr<float>(y), work)) return;
+    const detail::WtaParams rp = row_params(y);
+    if (detail::pass_row_wta(st, y, S + y * rs, rp, wta_out.ptr<float>(y), work)) return;
     detail::pass_row(st, y, S + y * rs, row);
-    detail::wta_row(row, W, D, wp, wta_out.ptr<float>(y), work);
+    detail::wta_row(row, W, D, rp, wta_out.ptr<float>(y), work);
   };
 
   const uint8_t* rimg = right.ptr<uint8_t>();
@@ -256,6 +266,10 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   // two scans run on workers 0 and 1
   auto post_rows = [&](int tid) {
     const int b0 = band(tid), b1 = band(tid + 1);
+    if (weak) {  // reads the neighbour bands' checked pixels, which it never writes; the median reads its output
+      detail::support_rows(wta_out.ptr<float>(), weak, W, H, params.lr_support, b0, b1);
+      barrier.wait();
+    }
     median_rows(b0, b1);
     if (speckles) {
       sl->label_rows(b0, b1);  // reads only the band, which this worker just wrote
@@ -336,9 +350,12 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
           detail::pass_row(st, y, in, slot);
           detail::stream_copy(slot, S + y * rs, rs);
         }
-      } else if (!detail::pass_row_wta(st, y, in, wp, wta_out.ptr<float>(y), work)) {
-        detail::pass_row(st, y, in, row);
-        detail::wta_row(row, W, D, wp, wta_out.ptr<float>(y), work);
+      } else {
+        const detail::WtaParams rp = row_params(y);
+        if (!detail::pass_row_wta(st, y, in, rp, wta_out.ptr<float>(y), work)) {
+          detail::pass_row(st, y, in, row);
+          detail::wta_row(row, W, D, rp, wta_out.ptr<float>(y), work);
+        }
       }
       progress[p]->finish(j, n);
     };

@@ -142,6 +142,7 @@ HOLOSCENE_AVX512 __attribute__((noinline)) void pass_row_u8_avx512_impl(PassStat
   int16_t *mr = nullptr, *ir = nullptr, *best = nullptr, *px = nullptr;
   int wdmin = 0, wuniq = 0, wlr = -1;
   bool wsub = false;
+  float* wweak = nullptr;
   if (kWta) {
     mr = work + kWtaPad;
     ir = mr + W + kWtaPad;
@@ -149,7 +150,7 @@ HOLOSCENE_AVX512 __attribute__((noinline)) void pass_row_u8_avx512_impl(PassStat
     px = best + W + kWtaPad;
     px += ((64 - (reinterpret_cast<uintptr_t>(px) & 63u)) & 63u) / sizeof(int16_t);
     for (int i = 0; i < W; ++i) mr[i] = SHRT_MAX, ir[i] = 0;
-    wdmin = wp->dmin, wuniq = wp->uniqueness, wlr = wp->lr_max_diff, wsub = wp->subpixel;
+    wdmin = wp->dmin, wuniq = wp->uniqueness, wlr = wp->lr_max_diff, wsub = wp->subpixel, wweak = wp->weak;
   }
   const __m512i big8v = _mm512_set1_epi8(char(255 - st.pen.p1));  // PassState's big8
   const __m512i idx_up = _mm512_set_epi64(5, 4, 3, 2, 1, 0, 15, 14);
@@ -366,11 +367,16 @@ HOLOSCENE_AVX512 __attribute__((noinline)) void pass_row_u8_avx512_impl(PassStat
   }
   st.cur ^= 1;
   if (kWta && wlr >= 0)
-    for (int x = 0; x < W; ++x) {
+    for (int x = 0; x < W; ++x) {  // as wta_finish
       const int b = best[x];
+      if (wweak) wweak[x] = wnan;
       if (b < 0) continue;
       const int xr = x - wdmin - b;
-      if (xr >= 0 && xr < W && std::abs(int(ir[W - 1 - xr]) - b) > wlr) disp[x] = wnan;
+      const int e = xr >= 0 && xr < W ? std::abs(int(ir[W - 1 - xr]) - b) : 0;
+      if (e > wlr) {
+        if (wweak && e == wlr + 1) wweak[x] = disp[x];
+        disp[x] = wnan;
+      }
     }
 }
 

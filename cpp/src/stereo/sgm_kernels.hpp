@@ -204,6 +204,9 @@ struct WtaParams {
   int uniqueness = 0;   // percent, 0 = off
   int lr_max_diff = -1; // < 0: off
   bool subpixel = true;
+  // this row of the disparities that failed the left-right check by exactly lr_max_diff + 1 (NaN at every
+  // other pixel), for support_rows; nullptr: not kept
+  float* weak = nullptr;
 };
 
 /// Winner-take-all over one row of aggregated costs S (W * D): writes W disparities (NaN = invalid).
@@ -247,6 +250,10 @@ void filter_speckles(float* disp, int width, int height, int max_size, float max
 /// NaN-aware median (ksize 3 or 5) over the valid pixels of the window; applied only where apply(x, y)
 /// (mask, may be null = everywhere) and the pixel is valid.
 void median_valid(float* disp, int width, int height, int ksize, const uint8_t* mask);
+/// Left-right support, rows [y0, y1): a pixel with a weak disparity (finite in weak) takes it in disp when at
+/// least min_support of its 8 neighbours passed every check (finite in disp, NaN in weak) within 1 px of it.
+/// Reads disp only at pixels it does not write, so row bands may run in parallel.
+void support_rows(float* disp, const float* weak, int width, int height, int min_support, int y0, int y1);
 
 /// median_valid() of the rows [y0, y1), reading disp and writing out (single-threaded, out != disp).
 void median_rows(const float* disp, float* out, int width, int height, int ksize, const uint8_t* mask, int y0,

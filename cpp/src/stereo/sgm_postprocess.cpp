@@ -198,6 +198,23 @@ void median_valid(float* disp, int width, int height, int ksize, const uint8_t* 
   std::copy(out.begin(), out.end(), disp);
 }
 
+void support_rows(float* disp, const float* weak, int width, int height, int min_support, int y0, int y1) {
+  for (int y = y0; y < y1; ++y)
+    for (int x = 0; x < width; ++x) {
+      const size_t p = size_t(y) * width + x;
+      const float w = weak[p];
+      if (w != w) continue;
+      int n = 0;
+      for (int yy = std::max(0, y - 1); yy <= std::min(height - 1, y + 1); ++yy)
+        for (int xx = std::max(0, x - 1); xx <= std::min(width - 1, x + 1); ++xx) {
+          const size_t q = size_t(yy) * width + xx;
+          if (weak[q] == weak[q]) continue;  // weak (p itself included): disp[q] may be being written
+          n += std::fabs(disp[q] - w) <= 1.f;  // false for NaN
+        }
+      if (n >= min_support) disp[p] = w;
+    }
+}
+
 // Hole filling in stages so that two threads can share it (see FillState in the header).
 FillState::FillState(float* disp_, int width_, int height_, float fallback_)
     : disp(disp_), width(width_), height(height_), fallback(fallback_), hole(size_t(width_) * height_),

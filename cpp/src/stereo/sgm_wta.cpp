@@ -22,6 +22,7 @@ HOLOSCENE_INLINE void wta_finish(const int16_t* S, int W, int D, const WtaParams
   const float nan = std::numeric_limits<float>::quiet_NaN();
   for (int x = 0; x < W; ++x) {
     const int b = best[x];
+    if (p.weak) p.weak[x] = nan;
     if (b < 0) {
       disp[x] = nan;
       continue;
@@ -32,7 +33,11 @@ HOLOSCENE_INLINE void wta_finish(const int16_t* S, int W, int D, const WtaParams
     disp[x] = float(p.dmin + b) + off;
     if (p.lr_max_diff >= 0) {
       const int xr = x - p.dmin - b;
-      if (xr >= 0 && xr < W && std::abs(int(ir[W - 1 - xr]) - b) > p.lr_max_diff) disp[x] = nan;
+      const int e = xr >= 0 && xr < W ? std::abs(int(ir[W - 1 - xr]) - b) : 0;
+      if (e > p.lr_max_diff) {
+        if (p.weak && e == p.lr_max_diff + 1) p.weak[x] = disp[x];
+        disp[x] = nan;
+      }
     }
   }
 }

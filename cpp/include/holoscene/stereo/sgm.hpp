@@ -2,7 +2,8 @@
 /// @file sgm.hpp
 /// Semi-Global Matching (Hirschmueller 2008) stereo disparity: census transform, Hamming matching cost,
 /// 4- or 8-path aggregation with intensity-adaptive P2, winner-take-all, parabola subpixel refinement,
-/// left-right consistency and uniqueness checks, speckle removal, median filter and optional hole filling.
+/// left-right consistency (with neighbour support) and uniqueness checks, speckle removal, median filter and
+/// optional hole filling.
 
 #include <memory>
 #include <mutex>
@@ -49,7 +50,11 @@ namespace holoscene::stereo {
   X(float, speckle_range, 1.f)                                                                                    \
   /* Fill invalid pixels so that the output is dense: each hole takes the second-lowest (background) */           \
   /* of the nearest valid disparities found along 8 directions, then a median smooths the filled pixels. */       \
-  X(bool, fill, false)
+  X(bool, fill, false)                                                                                            \
+  /* Left-right support: a pixel that fails the left-right check by one pixel more than lr_max_diff is kept */   \
+  /* when at least this many of its 8 neighbours passed every check with a disparity within 1 px of its own */    \
+  /* (before the median). 0 disables; needs lr_max_diff >= 0; at most 8. */                                       \
+  X(int, lr_support, 7)
 
 /// Parameters of Semi-Global Matching. Disparities searched: min_disparity <= d < max_disparity.
 /// A left pixel (x, y) with disparity d matches the right pixel (x - d, y).
