@@ -32,7 +32,7 @@ const std::map<std::string, std::uint64_t> kGolden = {
     {"hamming_d45", 0x640f4e3beac5d441ull},
     {"aggregate8_narrow", 0x9613d97f8c209df2ull},
     {"aggregate4_wide", 0xe172df7e127e7706ull},
-    {"disparity_sgm", 0xac2228c6abcf75d1ull},
+    {"disparity_sgm", 0xd9d532e616f27cafull},  // neighbour support (lr_support 7); 0xac2228c6abcf75d1 with 0
     {"grid_log_odds", 0x41df92be52db2004ull},
     {"kdtree_nearest", 0xbfdaa2e8841f4f57ull},
 };

@@ -318,6 +318,16 @@ TEST(StereoWta, UniquenessRejectsAmbiguousMinimum) {
   p.uniqueness = 15;  // 22 * 0.85 = 18.7 < 20 -> ambiguous
   wta_row(S.data(), W, D, p, disp.data(), work.data());
   EXPECT_TRUE(std::isnan(disp[0]));
+  std::vector<float> weak(W, 7.f);  // kept as weak (for the neighbour support) with the left-right check on
+  p.weak = weak.data();
+  p.lr_max_diff = 1;
+  wta_row(S.data(), W, D, p, disp.data(), work.data());
+  EXPECT_TRUE(std::isnan(disp[0]));
+  EXPECT_EQ(weak[0], 2.f);
+  p.uniqueness = 5;  // unique and left-right consistent: not weak
+  wta_row(S.data(), W, D, p, disp.data(), work.data());
+  EXPECT_EQ(disp[0], 2.f);
+  EXPECT_TRUE(std::isnan(weak[0]));
 }
 
 TEST(StereoWta, VectorAndScalarVariantsAgree) {
@@ -332,9 +342,11 @@ TEST(StereoWta, VectorAndScalarVariantsAgree) {
       p.dmin = dmin;
       p.uniqueness = 3;
       p.lr_max_diff = 1;
-      std::vector<float> a(W), b(W);
+      std::vector<float> a(W), b(W), wa(W), wb(W);  // disparities and weak disparities
       std::vector<int16_t> work(3 * W);
+      p.weak = wb.data();
       wta_row_scalar(S.data(), W, D, p, b.data(), work.data());
+      p.weak = wa.data();
       std::vector<void (*)(const int16_t*, int, int, const WtaParams&, float*, int16_t*)> variants = {&wta_row};
 #if HOLOSCENE_X86_KERNELS
       if (cpu_has_avx2()) variants.push_back(&wta_row_avx2);
@@ -347,6 +359,10 @@ TEST(StereoWta, VectorAndScalarVariantsAgree) {
             EXPECT_TRUE(std::isnan(a[x])) << "variant " << v << " D " << D << " x " << x;
           else
             EXPECT_EQ(a[x], b[x]) << "variant " << v << " D " << D << " x " << x;
+          if (std::isnan(wb[x]))
+            EXPECT_TRUE(std::isnan(wa[x])) << "weak, variant " << v << " D " << D << " x " << x;
+          else
+            EXPECT_EQ(wa[x], wb[x]) << "weak, variant " << v << " D " << D << " x " << x;
         }
       }
     }

@@ -48,7 +48,7 @@ HOLOSCENE_AVX512 inline void hmin4_epu8(__m512i a, __m512i b, __m512i c, __m512i
 // scan direction s (right to left: the last k seen wins ties, which is the first k of a left-to-right scan).
 HOLOSCENE_AVX512 inline void wta_pixel_any(const int16_t* px, int D, int W, int x, int s, __m512i wmin, int dmin,
                                            int uniq, int lr, bool sub, int16_t* mr, int16_t* ir, float* disp,
-                                           int16_t* best) {
+                                           int16_t* best, bool weak) {
   const __m512i big = _mm512_set1_epi16(SHRT_MAX);
   const __m512i iota = wta_iota();
   const __m512i step = _mm512_set1_epi16(32);
@@ -91,15 +91,14 @@ HOLOSCENE_AVX512 inline void wta_pixel_any(const int16_t* px, int D, int W, int 
       dv = _mm512_add_epi16(dv, step);
     }
   }
-  if (ok) {
+  if (ok || weak) {  // a pixel that is not unique may still be weak (the final loop decides)
     float off = 0.f;
     if (sub && b > 0 && b < D - 1) off = parabola_offset(px[b - 1], px[b], px[b + 1]);
     disp[x] = float(dmin + b) + off;
-    best[x] = int16_t(b);
   } else {
     disp[x] = std::numeric_limits<float>::quiet_NaN();
-    best[x] = -1;
   }
+  best[x] = int16_t(ok ? b : -2 - b);
 }
 
 // One direction on one 64-lane chunk: returns the new path costs (masked-out lanes: 0xFF).
@@ -150,7 +149,8 @@ HOLOSCENE_AVX512 __attribute__((noinline)) void pass_row_u8_avx512_impl(PassStat
     px = best + W + kWtaPad;
     px += ((64 - (reinterpret_cast<uintptr_t>(px) & 63u)) & 63u) / sizeof(int16_t);
     for (int i = 0; i < W; ++i) mr[i] = SHRT_MAX, ir[i] = 0;
-    wdmin = wp->dmin, wuniq = wp->uniqueness, wlr = wp->lr_max_diff, wsub = wp->subpixel, wweak = wp->weak;
+    wdmin = wp->dmin, wuniq = wp->uniqueness, wlr = wp->lr_max_diff, wsub = wp->subpixel;
+    wweak = wlr >= 0 ? wp->weak : nullptr;
   }
   const __m512i big8v = _mm512_set1_epi8(char(255 - st.pen.p1));  // PassState's big8
   const __m512i idx_up = _mm512_set_epi64(5, 4, 3, 2, 1, 0, 15, 14);
@@ -333,7 +333,7 @@ HOLOSCENE_AVX512 __attribute__((noinline)) void pass_row_u8_avx512_impl(PassStat
           }
         }
         const bool ok = !(wuniq > 0 && mn > 0) || wta_unique64(v0, v1, m0, m1, mn, b, wuniq, wiota, wiota32);
-        if (ok) {
+        if (ok || wweak) {  // a pixel that is not unique may still be weak (the final loop decides)
           float off = 0.f;
           if (wsub && b > 0 && b < D - 1) {
             // S[b - 1], S[b], S[b + 1] picked from the two vectors
@@ -343,10 +343,10 @@ HOLOSCENE_AVX512 __attribute__((noinline)) void pass_row_u8_avx512_impl(PassStat
                                   int16_t(_mm_extract_epi16(t, 2)));
           }
           disp[x] = float(wdmin + b) + off;
-          best[x] = int16_t(b);
+          best[x] = int16_t(ok ? b : -2 - b);
         } else {
           disp[x] = wnan;
-          best[x] = -1;
+          best[x] = int16_t(-2 - b);
         }
       } else if (kStream) {
         // D % 32 == 0: each mask is all or nothing
@@ -357,7 +357,7 @@ HOLOSCENE_AVX512 __attribute__((noinline)) void pass_row_u8_avx512_impl(PassStat
         _mm512_mask_storeu_epi16(acc + d + 32, m1, s1);
       }
     }
-    if (kWta && !kRegH) wta_pixel_any(px, D, W, x, s, wmin, wdmin, wuniq, wlr, wsub, mr, ir, disp, best);
+    if (kWta && !kRegH) wta_pixel_any(px, D, W, x, s, wmin, wdmin, wuniq, wlr, wsub, mr, ir, disp, best, wweak != nullptr);
     int mins[4];
     hmin4_epu8(minH, minV, minA, minB, mins);
     if (kH) hmin = mins[0], hb ^= 1;
@@ -367,16 +367,13 @@ HOLOSCENE_AVX512 __attribute__((noinline)) void pass_row_u8_avx512_impl(PassStat
   }
   st.cur ^= 1;
   if (kWta && wlr >= 0)
-    for (int x = 0; x < W; ++x) {  // as wta_finish
-      const int b = best[x];
-      if (wweak) wweak[x] = wnan;
-      if (b < 0) continue;
+    for (int x = 0; x < W; ++x) {  // as wta_finish (a pixel that is not unique has best -2 - b)
+      const int bb = best[x], b = bb >= 0 ? bb : -2 - bb;
+      if (bb < 0 && !wweak) continue;  // disp is NaN already
       const int xr = x - wdmin - b;
       const int e = xr >= 0 && xr < W ? std::abs(int(ir[W - 1 - xr]) - b) : 0;
-      if (e > wlr) {
-        if (wweak && e == wlr + 1) wweak[x] = disp[x];
-        disp[x] = wnan;
-      }
+      if (wweak) wweak[x] = e <= wlr + 1 && (bb < 0 || e > wlr) ? disp[x] : wnan;
+      if (bb < 0 || e > wlr) disp[x] = wnan;
     }
 }
 

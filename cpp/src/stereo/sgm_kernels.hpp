@@ -204,8 +204,9 @@ struct WtaParams {
   int uniqueness = 0;   // percent, 0 = off
   int lr_max_diff = -1; // < 0: off
   bool subpixel = true;
-  // this row of the disparities that failed the left-right check by exactly lr_max_diff + 1 (NaN at every
-  // other pixel), for support_rows; nullptr: not kept
+  // with lr_max_diff >= 0: this row of the weak disparities, for support_rows: those rejected by the
+  // uniqueness check or by the left-right check, but by no more than one pixel over its tolerance (NaN at every
+  // other pixel); nullptr: not kept
   float* weak = nullptr;
 };
 

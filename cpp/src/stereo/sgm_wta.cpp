@@ -20,10 +20,10 @@ namespace {
 HOLOSCENE_INLINE void wta_finish(const int16_t* S, int W, int D, const WtaParams& p, const int16_t* best,
                                  const int16_t* ir, float* disp) {
   const float nan = std::numeric_limits<float>::quiet_NaN();
+  float* weak = p.lr_max_diff >= 0 ? p.weak : nullptr;
   for (int x = 0; x < W; ++x) {
-    const int b = best[x];
-    if (p.weak) p.weak[x] = nan;
-    if (b < 0) {
+    const int bb = best[x], b = bb >= 0 ? bb : -2 - bb;  // -2 - b: not unique
+    if (bb < 0 && !weak) {
       disp[x] = nan;
       continue;
     }
@@ -34,11 +34,11 @@ HOLOSCENE_INLINE void wta_finish(const int16_t* S, int W, int D, const WtaParams
     if (p.lr_max_diff >= 0) {
       const int xr = x - p.dmin - b;
       const int e = xr >= 0 && xr < W ? std::abs(int(ir[W - 1 - xr]) - b) : 0;
-      if (e > p.lr_max_diff) {
-        if (p.weak && e == p.lr_max_diff + 1) p.weak[x] = disp[x];
-        disp[x] = nan;
-      }
+      // weak: rejected, but by no more than the uniqueness check and 1 px over the left-right tolerance
+      if (weak) weak[x] = e <= p.lr_max_diff + 1 && (bb < 0 || e > p.lr_max_diff) ? disp[x] : nan;
+      if (e > p.lr_max_diff) disp[x] = nan;
     }
+    if (bb < 0) disp[x] = nan;
   }
 }
 
@@ -69,7 +69,7 @@ void wta_row_scalar(const int16_t* S, int width, int ndisp, const WtaParams& p, 
         if (std::abs(d - b) > 1) m2 = std::min(m2, s[d]);
       if (int(m2) * (100 - p.uniqueness) < int(mn) * 100) ok = false;
     }
-    best[x] = int16_t(ok ? b : -1);
+    best[x] = int16_t(ok ? b : -2 - b);
   }
   wta_finish(S, W, D, p, best, ir, disp);
 }
@@ -152,7 +152,7 @@ HOLOSCENE_AVX2 void wta_row_avx2(const int16_t* S, int width, int ndisp, const W
         if (std::abs(d - b) > 1) m2 = std::min(m2, s[d]);
       if (int(m2) * (100 - p.uniqueness) < int(mn) * 100) ok = false;
     }
-    best[x] = int16_t(ok ? b : -1);
+    best[x] = int16_t(ok ? b : -2 - b);
   }
   wta_finish(S, W, D, p, best, ir, disp);
 }
@@ -182,7 +182,7 @@ HOLOSCENE_AVX512 void wta_row_avx512(const int16_t* S, int width, int ndisp, con
         wta_lr_update(s, mr, ir, W - 1 - x + dmin, kmin, kmax, iota);
       }
       const bool ok = !(p.uniqueness > 0 && mn > 0) || wta_unique64(v0, v1, L0, L1, mn, b, p.uniqueness, iota, iota32);
-      best[x] = int16_t(ok ? b : -1);
+      best[x] = int16_t(ok ? b : -2 - b);
     }
     wta_finish(S, W, D, p, best, ir, disp);
     return;
@@ -222,7 +222,7 @@ HOLOSCENE_AVX512 void wta_row_avx512(const int16_t* S, int width, int ndisp, con
         dv = _mm512_add_epi16(dv, step);
       }
     }
-    best[x] = int16_t(ok ? b : -1);
+    best[x] = int16_t(ok ? b : -2 - b);
   }
   wta_finish(S, W, D, p, best, ir, disp);
 }

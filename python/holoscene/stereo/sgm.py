@@ -2,7 +2,8 @@
 
 Pipeline: census transform (``census_width`` x ``census_height``) -> Hamming matching cost -> aggregation along
 4 or 8 paths with penalties P1 and a P2 adapted to the intensity gradient -> winner-take-all -> parabola subpixel
-refinement -> uniqueness and left-right consistency checks (with neighbour support) -> median -> speckle removal -> optional hole filling.
+refinement -> uniqueness and left-right consistency checks (with neighbour support) -> median -> speckle removal
+-> optional hole filling.
 
 Disparities searched: ``min_disparity <= d < max_disparity``; a left pixel ``(x, y)`` with disparity ``d``
 matches the right pixel ``(x - d, y)``. The result is float32 (H, W) with NaN where the disparity is invalid.
@@ -44,9 +45,9 @@ class SGMConfig(Config):
         speckle_range: largest disparity step between neighbours of one region.
         fill: fill every invalid pixel (background of the nearest valid disparities along 8 directions,
             then a median), so that the output is dense.
-        lr_support: a pixel that fails the left-right check by one pixel more than ``lr_max_diff`` is kept
-            when at least this many of its 8 neighbours passed every check within 1 px of its disparity
-            (0..8; 0 disables).
+        lr_support: a pixel rejected by the uniqueness check or by the left-right check, but by no more
+            than one pixel over ``lr_max_diff``, is kept when at least this many of its 8 neighbours passed
+            every check within 1 px of its disparity (0..8; 0 disables; needs ``lr_max_diff >= 0``).
     """
 
     max_disparity: int = 128

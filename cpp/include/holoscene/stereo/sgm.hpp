@@ -51,9 +51,9 @@ namespace holoscene::stereo {
   /* Fill invalid pixels so that the output is dense: each hole takes the second-lowest (background) */           \
   /* of the nearest valid disparities found along 8 directions, then a median smooths the filled pixels. */       \
   X(bool, fill, false)                                                                                            \
-  /* Left-right support: a pixel that fails the left-right check by one pixel more than lr_max_diff is kept */   \
-  /* when at least this many of its 8 neighbours passed every check with a disparity within 1 px of its own */    \
-  /* (before the median). 0 disables; needs lr_max_diff >= 0; at most 8. */                                       \
+  /* Neighbour support: a pixel rejected by the uniqueness check or by the left-right check, but by no more */   \
+  /* than one pixel over lr_max_diff, is kept when at least this many of its 8 neighbours passed every check */   \
+  /* with a disparity within 1 px of its own (before the median). 0 disables; needs lr_max_diff >= 0; <= 8. */  \
   X(int, lr_support, 7)
 
 /// Parameters of Semi-Global Matching. Disparities searched: min_disparity <= d < max_disparity.
