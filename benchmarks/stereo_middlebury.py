@@ -88,6 +88,8 @@ def main() -> int:
         for fill in (False, True):
             sgm = SGM(dmax, dmin, paths, fill=fill)
             methods[f"holoscene SGM {paths} paths" + (" + fill" if fill else "")] = sgm.compute
+    # the default before the neighbour support (issue 14): what it adds, in density, accuracy and time
+    methods["holoscene SGM 8 paths, lr_support 0"] = SGM(dmax, dmin, 8, lr_support=0).compute
     # OpenCV: pick the block size per mode by dense bad-2.0 (its docs suggest odd 3..11), then time that one.
     modes = [("SGBM", cv2.STEREO_SGBM_MODE_SGBM), ("HH", cv2.STEREO_SGBM_MODE_HH),
              ("SGBM_3WAY", cv2.STEREO_SGBM_MODE_SGBM_3WAY)]

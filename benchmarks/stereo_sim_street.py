@@ -45,6 +45,7 @@ def main() -> int:
     methods = {
         "holoscene SGM 8 paths": SGM(max_disparity=args.max_disp, paths=8).compute,
         "holoscene SGM 8 paths + fill": SGM(max_disparity=args.max_disp, paths=8, fill=True).compute,
+        "holoscene SGM 8 paths, lr_support 0": SGM(max_disparity=args.max_disp, paths=8, lr_support=0).compute,
         "OpenCV SGBM_3WAY (bs 3)": opencv_matcher(cv2.StereoSGBM_MODE_SGBM_3WAY, 3, 0, args.max_disp),
         "OpenCV HH (bs 3)": opencv_matcher(cv2.StereoSGBM_MODE_HH, 3, 0, args.max_disp),
     }
@@ -56,21 +57,22 @@ def main() -> int:
         gt = read_disparity(out / "disp_gt" / f"{k:06d}.png")
         gt[:, : args.max_disp] = np.nan  # no method can match left of max_disp
         for name, run in methods.items():
-            t0 = time.perf_counter()
+            c0, t0 = time.process_time(), time.perf_counter()
             d = run(left, right)
-            ms = 1e3 * (time.perf_counter() - t0)
-            rows[name].append((*evaluate(d, gt), ms))
+            ms, cpu_ms = 1e3 * (time.perf_counter() - t0), 1e3 * (time.process_time() - c0)
+            rows[name].append((*evaluate(d, gt), ms, cpu_ms))
             if name == "holoscene SGM 8 paths":
                 g = estimate_ground(d, focal=focal, baseline=baseline, cy=cy)
                 heights.append(g.height)
                 pitches.append(np.degrees(g.pitch))
     print(f"street simulator, {args.frames} frames 640x360 (seed {args.seed}), disparities [0, {args.max_disp}), "
           f"{args.threads} thread(s); GT exact; columns left of max_disp excluded")
-    print("| method | density | bad-2.0 (valid) | dense bad-2.0 | ms / frame (median) |")
-    print("|---|---:|---:|---:|---:|")
+    print("| method | density | bad-2.0 (valid) | dense bad-2.0 | ms / frame (median) | CPU ms / frame (median) |")
+    print("|---|---:|---:|---:|---:|---:|")
     for name, r in rows.items():
         a = np.array(r)
-        print(f"| {name} | {a[:, 0].mean():.3f} | {a[:, 1].mean():.4f} | {a[:, 2].mean():.4f} | {np.median(a[:, 3]):.1f} |")
+        print(f"| {name} | {a[:, 0].mean():.3f} | {a[:, 1].mean():.4f} | {a[:, 2].mean():.4f} "
+              f"| {np.median(a[:, 3]):.1f} | {np.median(a[:, 4]):.1f} |")
     h, p = np.array(heights), np.array(pitches)
     print(f"ground fit on holoscene's disparity: camera height {np.median(h):.3f} m (true {cfg.camera.mount_height:.3f} m; "
           f"per-frame range {h.min():.3f}..{h.max():.3f}), pitch {np.median(p):.2f} deg "

@@ -199,20 +199,27 @@ void median_valid(float* disp, int width, int height, int ksize, const uint8_t* 
 }
 
 void support_rows(float* disp, const float* weak, int width, int height, int min_support, int y0, int y1) {
-  for (int y = y0; y < y1; ++y)
+  // q counts when it is not weak (then disp[q] is never written here) and within 1 px (false for NaN)
+  auto agrees = [&](size_t q, float w) { return weak[q] != weak[q] && std::fabs(disp[q] - w) <= 1.f; };
+  for (int y = y0; y < y1; ++y) {
+    const bool inner_row = y > 0 && y + 1 < height;
     for (int x = 0; x < width; ++x) {
       const size_t p = size_t(y) * width + x;
       const float w = weak[p];
       if (w != w) continue;
       int n = 0;
-      for (int yy = std::max(0, y - 1); yy <= std::min(height - 1, y + 1); ++yy)
-        for (int xx = std::max(0, x - 1); xx <= std::min(width - 1, x + 1); ++xx) {
-          const size_t q = size_t(yy) * width + xx;
-          if (weak[q] == weak[q]) continue;  // weak (p itself included): disp[q] may be being written
-          n += std::fabs(disp[q] - w) <= 1.f;  // false for NaN
-        }
+      if (inner_row && x > 0 && x + 1 < width) {
+        const size_t u = p - width, d = p + width;
+        n = agrees(u - 1, w) + agrees(u, w) + agrees(u + 1, w) + agrees(p - 1, w) + agrees(p + 1, w) +
+            agrees(d - 1, w) + agrees(d, w) + agrees(d + 1, w);
+      } else {
+        for (int yy = std::max(0, y - 1); yy <= std::min(height - 1, y + 1); ++yy)
+          for (int xx = std::max(0, x - 1); xx <= std::min(width - 1, x + 1); ++xx)
+            n += agrees(size_t(yy) * width + xx, w);  // p itself is weak: never counts
+      }
       if (n >= min_support) disp[p] = w;
     }
+  }
 }
 
 // Hole filling in stages so that two threads can share it (see FillState in the header).
