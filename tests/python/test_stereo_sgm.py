@@ -95,6 +95,7 @@ def test_defaults_and_config_roundtrip():
         (dict(speckle_size=-1), "speckle_size: must be >= 0, got -1"),
         (dict(p2_gamma=float("nan")), "p2_gamma: must be finite, got nan"),
         (dict(fill=1), "fill: expected true or false, got 1"),
+        (dict(lr_support=9), r"lr_support: must be in \[0, 8\], got 9"),
     ],
 )
 def test_bad_parameters(kwargs, message):
@@ -250,6 +251,47 @@ def test_threads_give_identical_results():
     holoscene.set_num_threads(1)
     d = SGM(48, -3, paths=4, fill=True).compute(left, right)
     np.testing.assert_array_equal(c, d)
+
+
+def _neighbour_counts(checked: np.ndarray, value: np.ndarray) -> np.ndarray:
+    """Per pixel: how many of its 8 neighbours are finite in ``checked`` within 1 px of ``value`` there."""
+    h, w = checked.shape
+    pad = np.pad(checked, 1, constant_values=np.nan)
+    n = np.zeros((h, w), int)
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            if dy or dx:
+                q = pad[1 + dy : 1 + dy + h, 1 + dx : 1 + dx + w]
+                with np.errstate(invalid="ignore"):
+                    n += np.abs(q - value) <= 1.0
+    return n
+
+
+@pytest.mark.parametrize("support", [4, 7])
+def test_neighbour_support_keeps_exactly_the_supported_weak_pixels(support):
+    """lr_support against its rule computed here: a pixel rejected by the uniqueness check or 1 px over the
+    left-right tolerance takes its disparity when >= support of its 8 neighbours passed and agree within 1 px."""
+    h, w = 90, 220
+    xs = np.arange(w)[None, :].repeat(h, 0)
+    gt = 8 + 0.05 * xs + 3 * np.sin(np.arange(h)[:, None] / 9.0)  # slanted, curved: weak pixels occur
+    left, right = pair_from_disparity(gt, seed=21)
+    rng = np.random.default_rng(4)  # strong sensor noise: many pixels fail the checks narrowly
+    left, right = (to_u8(im.astype(float) + rng.normal(0, 20, im.shape)) for im in (left, right))
+    raw = dict(max_disparity=40, median=0, speckle_size=0)
+    checked = SGM(**raw, lr_support=0).compute(left, right)
+    candidates = SGM(**raw, lr_support=0, uniqueness=0, lr_max_diff=2).compute(left, right)
+    weak = np.isnan(checked) & np.isfinite(candidates)
+    keep = weak & (_neighbour_counts(checked, candidates) >= support)
+    want = np.where(keep, candidates, checked)
+    got = SGM(**raw, lr_support=support).compute(left, right)
+    assert keep.sum() > 100, keep.sum()  # a real test: the support keeps pixels here
+    np.testing.assert_array_equal(got, want)
+    # with the default post-processing the kept pixels are as accurate as the checked ones
+    before, after = SGM(40, lr_support=0).compute(left, right), SGM(40, lr_support=support).compute(left, right)
+    mask = np.zeros((h, w), bool)
+    mask[4:-4, 44:-4] = True
+    (d0, bad0), (d1, bad1) = bad_rate(before, gt, mask), bad_rate(after, gt, mask)
+    assert d1 > d0 and bad1 <= bad0 + 0.002, (d0, bad0, d1, bad1)
 
 
 def test_middlebury_motorcycle_quality():
