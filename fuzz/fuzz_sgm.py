@@ -21,7 +21,7 @@ def test_one_input(data: bytes) -> None:
                   lr_max_diff=fdp.ConsumeIntInRange(-2, 3), median=fdp.PickValueInList([0, 1, 3, 5, 7]),
                   speckle_size=fdp.ConsumeIntInRange(-1, 200), fill=fdp.ConsumeBool(),
                   subpixel=fdp.ConsumeBool(), p2_gamma=floats(fdp, 1, -5, 50)[0],
-                  speckle_range=floats(fdp, 1, -1, 5)[0])
+                  speckle_range=floats(fdp, 1, -1, 5)[0], lr_support=fdp.ConsumeIntInRange(-1, 9))
     channels = fdp.PickValueInList([1, 3])
     raw = np.frombuffer(fdp.ConsumeBytes(2 * h * w * channels).ljust(2 * h * w * channels, b"\0"), np.uint8)
     shape = (h, w) if channels == 1 else (h, w, 3)
