@@ -99,7 +99,7 @@ struct SGM::Workspace {
   std::vector<uint64_t> cl, cr;
   std::vector<int16_t> S;
   std::vector<int32_t> speckle;  // SpeckleLabels storage
-  std::vector<float> weak;       // disparities that failed the left-right check by one pixel (lr_support)
+  std::vector<float> weak;       // weak disparities of the neighbour support (lr_support)
   cv::Mat wta;                   // winner-take-all output when it is not the result (median on)
   std::unique_ptr<detail::PassState> fwd, bwd;
   std::vector<int16_t> row0, row1, work0, work1;
@@ -147,7 +147,7 @@ cv::Mat run(const cv::Mat& left_in, const cv::Mat& right_in, const SGMParams& pa
   wp.uniqueness = params.uniqueness;
   wp.lr_max_diff = params.lr_max_diff;
   wp.subpixel = params.subpixel;
-  // left-right support: the WTA keeps the disparities that failed the check by one pixel in `weak`
+  // neighbour support: the WTA keeps the weak disparities (not unique, or 1 px over the LR tolerance) in `weak`
   float* weak = params.lr_support > 0 && params.lr_max_diff >= 0 ? sized(ws.weak, size_t(W) * H) : nullptr;
   auto row_params = [&](int y) {
     detail::WtaParams r = wp;

@@ -357,7 +357,8 @@ HOLOSCENE_AVX512 __attribute__((noinline)) void pass_row_u8_avx512_impl(PassStat
         _mm512_mask_storeu_epi16(acc + d + 32, m1, s1);
       }
     }
-    if (kWta && !kRegH) wta_pixel_any(px, D, W, x, s, wmin, wdmin, wuniq, wlr, wsub, mr, ir, disp, best, wweak != nullptr);
+    if (kWta && !kRegH)
+      wta_pixel_any(px, D, W, x, s, wmin, wdmin, wuniq, wlr, wsub, mr, ir, disp, best, wweak != nullptr);
     int mins[4];
     hmin4_epu8(minH, minV, minA, minB, mins);
     if (kH) hmin = mins[0], hb ^= 1;
