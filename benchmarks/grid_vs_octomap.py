@@ -5,7 +5,8 @@ The same scans, the same poses (odometry composed with the laser offset), 5 cm c
 and sensor model go into
   * holoscene.grid.OccupancyGrid.insert_scan (C++, exact 2D traversal, per-scan dedupe),
   * OctoMap through pyoctomap (PyPI): OcTree.insertPointCloud of the scan as a planar 3D cloud (z = 2.5 cm),
-  * OctoMap through holoscene.grid.OctoMap3D (Debian liboctomap, the same insertPointCloud call).
+  * OctoMap through holoscene.grid.OctoMap3D's binding (Debian liboctomap, the same insertPointCloud call:
+    insert_cloud_octomap, not OctoMap3D.insert_cloud, which is holoscene's own faster insertion).
 Neither OctoMap build has threaded insertion (no OpenMP in either library), and a 361-beam scan is far
 below holoscene's threading threshold, so everything runs on 1 thread (OMP_NUM_THREADS=1,
 holoscene.set_num_threads(1)). The three run interleaved, round by round, so load spikes on a shared
@@ -171,10 +172,12 @@ def main(argv=None) -> int:
             for pts, org in clouds:
                 tree.insertPointCloud(pts, org, max_range)
             t_py.append((clock() - t0) / len(scans) * 1e3)
+        # liboctomap's own OcTree::insertPointCloud: OctoMap3D.insert_cloud is holoscene's faster equivalent
+        # (rays into a bitmap, lazy updates) since 2026-12-23 and would not measure the Debian library.
         om = OctoMap3D(res, OctoMapConfig())
         t0 = clock()
         for pts, org in clouds:
-            om.insert_cloud(pts, org, max_range)
+            om._m.insert_cloud_octomap(pts, org, max_range)
         t_deb.append((clock() - t0) / len(scans) * 1e3)
     med = statistics.median
     hs_ms, hs_min = med(t_hs), min(t_hs)

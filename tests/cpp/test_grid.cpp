@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <map>
 #include <random>
 #include <set>
@@ -246,6 +247,51 @@ TEST(Grid, RollingInsertUpdatesTheSameCellsAsAFullResample) {
         ASSERT_EQ(O[k], g.observed_data()[k]) << "trial " << trial << " scan " << s << " cell " << k;
       }
     }
+  }
+}
+
+TEST(Grid, Avx2AndSse2KernelsGiveIdenticalGrids) {
+  // The same scans into two grids, one allowed the AVX2 kernel of the update and one not (SSE2): the log-odds
+  // bits, observed flags and update counts must be equal after every insertion. Grid widths that are not a
+  // multiple of the 64-cell chunks, rolling moves, hit-only insertions, both sensor models' no-return rules.
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> U(0, 1);
+  for (int trial = 0; trial < 8; ++trial) {
+    SensorModel m;
+    m.clear_no_return = trial % 2 == 1;
+    const double res = 0.05 + 0.04 * trial, w = 3 + 2 * trial, h = 2.5 + 1.5 * trial;
+    OccupancyGrid a(res, w, h, Eigen::Vector2d(-w / 2, -h / 3), m), b(res, w, h, Eigen::Vector2d(-w / 2, -h / 3), m);
+    const std::size_t cells = std::size_t(a.width()) * a.height();
+    for (int s = 0; s < 15; ++s) {
+      const int n = 1 + int(400 * U(rng));
+      std::vector<double> r(n), ang(n);
+      const double a0 = 6.3 * U(rng);
+      for (int i = 0; i < n; ++i) {
+        ang[i] = a0 + M_PI * i / n;
+        const double k = U(rng);
+        r[i] = k < 0.05 ? INFINITY : k < 0.08 ? 0.0 : 1.5 * w * U(rng);
+      }
+      const double th = 6.3 * U(rng);
+      Eigen::Matrix3d T;
+      T << std::cos(th), -std::sin(th), w * (U(rng) - 0.5), std::sin(th), std::cos(th), h * (U(rng) - 0.5), 0, 0, 1;
+      if (trial % 3 == 2 && s == 7) {
+        Eigen::Matrix3d M;
+        M << std::cos(0.3), -std::sin(0.3), 0.4, std::sin(0.3), std::cos(0.3), -0.2, 0, 0, 1;
+        a.move(M);
+        b.move(M);
+      }
+      const double p[4] = {w * (U(rng) - 0.5), h * (U(rng) - 0.5), w * (U(rng) - 0.5), h * (U(rng) - 0.5)};
+      for (OccupancyGrid* g : {&a, &b}) {
+        OccupancyGrid::allow_avx2_for_testing(g == &a);
+        g->insert_scan(r.data(), ang.data(), std::size_t(n), T, 2.0 * w);
+        if (s % 4 == 3) g->insert_points(p, 2);
+      }
+      OccupancyGrid::allow_avx2_for_testing(true);
+      ASSERT_EQ(a.update_count(), b.update_count()) << "trial " << trial << " scan " << s;
+      ASSERT_EQ(0, std::memcmp(a.log_odds_data(), b.log_odds_data(), cells * sizeof(float))) << "trial " << trial << " scan " << s;
+      ASSERT_EQ(0, std::memcmp(a.observed_data(), b.observed_data(), cells)) << "trial " << trial << " scan " << s;
+    }
+    EXPECT_GT(a.update_count(), 0u);
   }
 }
 

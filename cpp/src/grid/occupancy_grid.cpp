@@ -1,6 +1,7 @@
 #include "holoscene/grid/occupancy_grid.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cstring>
 #include <cmath>
 #include <limits>
@@ -12,6 +13,7 @@
 #include "../core/format.hpp"
 #include "../core/parallel.hpp"
 #include "segment_traversal.hpp"
+#include "apply_marks_avx2.hpp"
 #include "apply_marks_neon.hpp"
 
 #if defined(__SSE2__) && !defined(HOLOSCENE_PORTABLE)
@@ -28,6 +30,8 @@ using detail::kHit;
 namespace {
 
 using holoscene::detail::format_number;
+
+std::atomic<bool> g_allow_avx2{true};  // allow_avx2_for_testing
 
 void require_positive_finite(double v, const char* name) {
   if (!std::isfinite(v) || v <= 0) throw std::invalid_argument(std::string(name) + " must be finite and > 0, got " + format_number(v));
@@ -138,6 +142,8 @@ OccupancyGrid::OccupancyGrid(double resolution, double width_m, double height_m,
 
 void OccupancyGrid::set_parallel_min_cells(std::uint64_t cells) { parallel_min_cells_ = cells; }
 
+void OccupancyGrid::allow_avx2_for_testing(bool allow) { g_allow_avx2.store(allow); }
+
 std::uint64_t OccupancyGrid::apply_marks(Buffer& B, std::vector<std::size_t>* changed) {
   // Each marked cell gets its one update of the scan, in memory order; marks and dirty flags go back
   // to zero. SSE2 (the x86-64 baseline) updates 4 cells per instruction with the same float operations
@@ -148,6 +154,11 @@ std::uint64_t OccupancyGrid::apply_marks(Buffer& B, std::vector<std::size_t>* ch
   uint8_t* M = B.mark.data();
   uint8_t* D = B.dirty.data();
   const float lh = l_hit_, lmax = l_max_, lm = l_miss_, lmin = l_min_;
+#ifdef HOLOSCENE_GRID_AVX2
+  // AVX2 (chosen at run time): 32 flags and 32 marks per test, 8 log-odds per step; ~15 % of insert_scan on
+  // the Malaga log.
+  if (g_allow_avx2.load(std::memory_order_relaxed) && detail::cpu_has_avx2()) return detail::apply_marks_avx2(L, O, M, D, n, nchunk, {lh, lmax, lm, lmin}, changed);
+#endif
   std::uint64_t count = 0;
   auto scalar = [&](std::size_t b, std::size_t e) {
     for (std::size_t j = b; j < e; ++j) {

@@ -108,6 +108,10 @@ class OccupancyGrid {
     if (rolling_) refresh_view();
   }
 
+  /// Testing hook: whether inserting may use the AVX2 kernel (on CPUs that have it; default true). The
+  /// SSE2, AVX2 and portable kernels must give bit-identical grids. Process-wide.
+  static void allow_avx2_for_testing(bool allow);
+
  private:
   struct Buffer {
     int width = 0, height = 0;
