@@ -174,15 +174,21 @@ std::vector<AprilTagDetection> AprilTagDetector::detect_impl(const cv::Mat& grey
     r.id = d->id;
     r.hamming = d->hamming;
     r.decision_margin = d->decision_margin;
-    r.center = Eigen::Vector2d(d->c[0], d->c[1]);
+    // libapriltag puts pixel centres at +0.5 (a pixel spans [x, x + 1]); OpenCV, K and the rest of holoscene put
+    // them at integers, so its corners read 0.5 px right and low of the true ones (measured on rendered tags).
+    constexpr double kHalf = 0.5;
+    r.center = Eigen::Vector2d(d->c[0] - kHalf, d->c[1] - kHalf);
     for (int k = 0; k < 4; ++k) {
-      r.corners(k, 0) = d->p[k][0];
-      r.corners(k, 1) = d->p[k][1];
+      r.corners(k, 0) = d->p[k][0] - kHalf;
+      r.corners(k, 1) = d->p[k][1] - kHalf;
     }
     for (int a = 0; a < 3; ++a)
       for (int b = 0; b < 3; ++b) r.homography(a, b) = MATD_EL(d->H, a, b);
+    r.homography.row(0) -= kHalf * r.homography.row(2);  // shift(-0.5) * H, same convention as the corners
+    r.homography.row(1) -= kHalf * r.homography.row(2);
     if (pose) {
-      apriltag_detection_info_t info{d, pose->tag_size, pose->fx, pose->fy, pose->cx, pose->cy};
+      // estimate_tag_pose reads libapriltag's own homography, so it gets the principal point in its convention.
+      apriltag_detection_info_t info{d, pose->tag_size, pose->fx, pose->fy, pose->cx + kHalf, pose->cy + kHalf};
       apriltag_pose_t est{nullptr, nullptr};
       r.pose_error = estimate_tag_pose(&info, &est);
       if (est.R && est.t) {

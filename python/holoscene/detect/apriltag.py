@@ -11,6 +11,7 @@ import numpy as np
 
 from .. import _core
 from ..config import Config, fill_core, option
+from .apriltag_refine import refine_tag
 from .detection import Detection
 
 __all__ = [
@@ -64,7 +65,8 @@ class AprilTagDetection:
     corners: np.ndarray
     homography: np.ndarray = field(repr=False)
     T_cam_tag: np.ndarray | None = None   # tag pose (x right, y down, z into the tag) when a size/K was given
-    pose_error: float | None = None
+    pose_error: float | None = None       # libapriltag's object-space error (without subpixel)
+    reprojection_px: float | None = None  # RMS reprojection error of the grid corners (with subpixel)
 
     def to_detection(self, category: str = "apriltag") -> Detection:
         """As the common :class:`~holoscene.detect.Detection`: the corners' bounding box, ``tag_id``,
@@ -95,6 +97,8 @@ class AprilTagDetectorConfig(Config):
     quad_sigma: float = option(0.0, doc="Gaussian blur in pixels before segmentation")
     refine_edges: bool = True
     decode_sharpening: float = 0.25
+    subpixel: bool = option(True, doc="align the tag's bitmap to the image (OpenCV ECC) for the corners, and "
+                                      "take the pose from IPPE + LM on all grid corners (detect.apriltag_refine)")
 
 
 class AprilTagDetector:
@@ -110,7 +114,8 @@ class AprilTagDetector:
         if not isinstance(config, AprilTagDetectorConfig):
             raise ValueError(f"config must be an AprilTagDetectorConfig, got {type(config).__name__}")
         self.config = config.validate()
-        c = fill_core(_core.detect.AprilTagDetectorConfig(), config.to_dict().items())
+        c = fill_core(_core.detect.AprilTagDetectorConfig(),
+                      ((k, v) for k, v in config.to_dict().items() if k != "subpixel"))
         self._det = _core.detect.AprilTagDetector(c)
 
     def detect(self, image: np.ndarray, tag_size: float | None = None,
@@ -119,8 +124,10 @@ class AprilTagDetector:
 
         With ``tag_size`` (side of the detected quad in metres, see :func:`tag_quad_cells`; tag36h11: the black
         square, 8/10 of the printed bitmap) and ``K``
-        (3x3 intrinsics), each detection also carries ``T_cam_tag`` (libapriltag's estimate_tag_pose; camera
-        frame as OpenCV, tag frame x right, y down, z into the tag) and ``pose_error``."""
+        (3x3 intrinsics), each detection also carries ``T_cam_tag`` (camera frame as OpenCV, tag frame x right,
+        y down, z into the tag): with ``subpixel`` (default) from :func:`~holoscene.detect.apriltag_refine.
+        refine_tag` with ``reprojection_px``, else libapriltag's estimate_tag_pose with ``pose_error``.
+        Pixel coordinates put pixel centres at integers (OpenCV's convention, as ``K``)."""
         if (tag_size is None) != (K is None):
             raise ValueError("pose estimation needs both tag_size and K (or neither)")
         if not isinstance(image, np.ndarray):
@@ -137,10 +144,23 @@ class AprilTagDetector:
             raw = self._det.detect_with_pose(image, float(tag_size), K[0, 0], K[1, 1], K[0, 2], K[1, 2])
         out = []
         for d in raw:
-            out.append(AprilTagDetection(family=d["family"], id=int(d["id"]), hamming=int(d["hamming"]),
-                                         decision_margin=float(d["decision_margin"]),
-                                         center=np.asarray(d["center"]), corners=np.asarray(d["corners"]),
-                                         homography=np.asarray(d["homography"]),
-                                         T_cam_tag=np.asarray(d["T_cam_tag"]) if "T_cam_tag" in d else None,
-                                         pose_error=float(d["pose_error"]) if "pose_error" in d else None))
+            det = AprilTagDetection(family=d["family"], id=int(d["id"]), hamming=int(d["hamming"]),
+                                    decision_margin=float(d["decision_margin"]),
+                                    center=np.asarray(d["center"]), corners=np.asarray(d["corners"]),
+                                    homography=np.asarray(d["homography"]),
+                                    T_cam_tag=np.asarray(d["T_cam_tag"]) if "T_cam_tag" in d else None,
+                                    pose_error=float(d["pose_error"]) if "pose_error" in d else None)
+            if self.config.subpixel:
+                self._refine(image, det, tag_size, K)
+            out.append(det)
         return out
+
+    @staticmethod
+    def _refine(image: np.ndarray, det: AprilTagDetection, tag_size, K) -> None:
+        r = refine_tag(image, apriltag_bitmap(det.family, det.id), tag_quad_cells(det.family), det.homography,
+                       tag_size, K)
+        det.homography, det.corners = r.homography, r.corners
+        c = r.homography @ np.array([0.0, 0.0, 1.0])
+        det.center = c[:2] / c[2]
+        if r.T_cam_tag is not None:
+            det.T_cam_tag, det.reprojection_px, det.pose_error = r.T_cam_tag, r.reprojection_px, None

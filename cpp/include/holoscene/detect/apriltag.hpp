@@ -37,7 +37,7 @@ struct AprilTagDetection {
   int id = -1;               ///< decoded tag id
   int hamming = 0;           ///< number of corrected bit errors
   float decision_margin = 0; ///< mean |intensity - threshold| over the data bits (higher is better)
-  Eigen::Vector2d center;    ///< tag centre in pixels (x right, y down)
+  Eigen::Vector2d center;    ///< tag centre in pixels (x right, y down; pixel centres at integers, as OpenCV)
   /// Corners in pixels, row k = (x, y) of corner k. Order as libapriltag reports it: the images of the ideal
   /// tag corners (-1, 1), (1, 1), (1, -1), (-1, -1); for an upright tag that is bottom-left, bottom-right,
   /// top-right, top-left (counter-clockwise as seen in the image).

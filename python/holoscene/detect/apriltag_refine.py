@@ -1,0 +1,113 @@
+"""Sub-pixel refinement of an AprilTag detection and its pose (OpenCV).
+
+libapriltag fits its quad's four edge lines to the segmented boundary, so its corners carry ~0.2-0.4 px of
+error, and four corners of a 20-50 px square leave the tilt of a near-frontal tag ill-conditioned (0.2 px is
+~4 deg at 52 px). Here the whole tag takes part:
+
+1. the tag's known bitmap is aligned to the image by OpenCV's ECC (``findTransformECC``, a homography that
+   maximises the correlation of every template pixel, started at libapriltag's homography);
+2. the refined homography gives the quad's corners and every cell-grid corner of the quad (81 points for
+   tag36h11) as correspondences;
+3. ``solvePnPGeneric(SOLVEPNP_IPPE_SQUARE)`` on the four corners gives IPPE's two candidate poses (the
+   frontal-plane tilt ambiguity), each polished by ``solvePnPRefineLM`` on all grid points; the one with the
+   lower reprojection error wins.
+
+When ECC fails to converge or wanders off (mean corner shift above half a cell), libapriltag's homography is
+kept and only steps 2-3 run.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+__all__ = ["RefinedTag", "refine_tag"]
+
+_IDEAL = np.array([[-1.0, 1.0], [1.0, 1.0], [1.0, -1.0], [-1.0, -1.0]])  # libapriltag's corner order
+
+
+@dataclass
+class RefinedTag:
+    """Result of :func:`refine_tag`: homography (ideal tag coordinates [-1, 1]^2 -> pixels), the four
+    corners, whether ECC converged, and (with a tag size and K) ``T_cam_tag`` and the RMS reprojection error
+    in pixels of the grid points under that pose."""
+
+    homography: np.ndarray
+    corners: np.ndarray
+    aligned: bool
+    T_cam_tag: np.ndarray | None = None
+    reprojection_px: float | None = None
+
+
+def _project(H: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    p = np.c_[xy, np.ones(len(xy))] @ H.T
+    return p[:, :2] / p[:, 2:3]
+
+
+def _align(grey: np.ndarray, bitmap: np.ndarray, quad: tuple[int, int], H0: np.ndarray) -> np.ndarray | None:
+    """ECC homography of the bitmap template onto ``grey``, as ideal tag coordinates -> pixels; None if it fails."""
+    first, last = quad
+    mid, half = (first + last) / 2.0, (last - first) / 2.0
+    side = np.mean(np.linalg.norm(np.diff(_project(H0, np.vstack([_IDEAL, _IDEAL[:1]])), axis=0), axis=1))
+    # Template sampled about as finely as the image sees the tag (2-16 px per cell), unblurred: ECC's own
+    # smoothing is off, so the template edges stay as sharp as a camera's.
+    ppc = int(np.clip(round(side / (last - first)), 2, 16))
+    n = bitmap.shape[0]
+    # The bitmap's outermost half cell meets an unknown background whose blur would pull the fit: cropped.
+    m = ppc // 2
+    tmpl = cv2.resize(bitmap.astype(np.float32), (n * ppc, n * ppc), interpolation=cv2.INTER_NEAREST)[m:-m, m:-m]
+    # template pixel centre -> cell coordinates -> ideal tag coordinates
+    to_cells = np.array([[1 / ppc, 0, (m + 0.5) / ppc], [0, 1 / ppc, (m + 0.5) / ppc], [0, 0, 1.0]])
+    to_ideal = np.array([[1 / half, 0, -mid / half], [0, 1 / half, -mid / half], [0, 0, 1.0]])
+    A = to_ideal @ to_cells
+    W0 = H0 @ A
+    W0 = (W0 / W0[2, 2]).astype(np.float32)
+    try:
+        _, W = cv2.findTransformECC(tmpl, grey.astype(np.float32), W0, cv2.MOTION_HOMOGRAPHY,
+                                    (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 100, 1e-6), None, 1)
+    except cv2.error:  # did not converge / degenerate correlation
+        return None
+    H = W.astype(np.float64) @ np.linalg.inv(A)
+    return H / H[2, 2] if np.all(np.isfinite(H)) else None
+
+
+def refine_tag(grey: np.ndarray, bitmap: np.ndarray, quad: tuple[int, int], homography: np.ndarray,
+               tag_size: float | None = None, K: np.ndarray | None = None) -> RefinedTag:
+    """Refine one detection on the (H, W) uint8 image ``grey``: ``bitmap`` is the tag's
+    :func:`~holoscene.detect.apriltag_bitmap`, ``quad`` its :func:`~holoscene.detect.tag_quad_cells`,
+    ``homography`` libapriltag's (ideal coordinates -> pixels, OpenCV pixel centres). With ``tag_size`` (m, the
+    quad's side) and ``K`` also the pose (tag frame x right, y down, z into the tag, as libapriltag's)."""
+    first, last = quad
+    H0 = np.asarray(homography, np.float64)
+    corners0 = _project(H0, _IDEAL)
+    H = _align(grey, bitmap, quad, H0)
+    cell_px = np.mean(np.linalg.norm(corners0 - np.roll(corners0, 1, axis=0), axis=1)) / (last - first)
+    if H is not None and np.mean(np.linalg.norm(_project(H, _IDEAL) - corners0, axis=1)) > 0.5 * cell_px:
+        H = None  # locked onto something else: keep libapriltag's fit
+    aligned = H is not None
+    H = H if aligned else H0
+    out = RefinedTag(H, _project(H, _IDEAL), aligned)
+    if tag_size is None or K is None:
+        return out
+    half_cells = (last - first) / 2.0
+    grid = np.stack(np.meshgrid(np.arange(first, last + 1), np.arange(first, last + 1)), -1).reshape(-1, 2)
+    ideal = (grid - (first + last) / 2.0) / half_cells
+    image_pts = _project(H, ideal)
+    obj = np.c_[ideal * tag_size / 2.0, np.zeros(len(ideal))]
+    square = np.c_[_IDEAL * tag_size / 2.0, np.zeros(4)]
+    K = np.asarray(K, np.float64)
+    _, rvecs, tvecs, _ = cv2.solvePnPGeneric(square, out.corners, K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+    best = None
+    for rv, tv in zip(rvecs, tvecs):
+        rv, tv = cv2.solvePnPRefineLM(obj, image_pts, K, None, rv.copy(), tv.copy())
+        proj = cv2.projectPoints(obj, rv, tv, K, None)[0].reshape(-1, 2)
+        err = float(np.sqrt(np.mean(np.sum((proj - image_pts) ** 2, axis=1))))
+        if best is None or err < best[0]:
+            best = (err, rv, tv)
+    if best is not None:
+        T = np.eye(4)
+        T[:3, :3] = cv2.Rodrigues(best[1])[0]
+        T[:3, 3] = best[2].ravel()
+        out.T_cam_tag, out.reprojection_px = T, best[0]
+    return out
