@@ -93,10 +93,8 @@ def test_bitmaps_decode_to_the_same_ids_with_opencv_aruco():
         assert ids is not None and ids.ravel().tolist() == [tag_id]
         d = ours.detect(img)
         assert [x.id for x in d] == [tag_id]
-        a = np.sort(np.round(d[0].corners).astype(int).view("i8,i8").ravel())
-        b = np.sort(np.round(corners[0][0]).astype(int).view("i8,i8").ravel())
-        diff = np.abs(np.array(a.tolist()) - np.array(b.tolist()))
-        assert diff.max() <= 1
+        dist = np.linalg.norm(d[0].corners[:, None, :] - corners[0][0][None, :, :], axis=2)
+        assert np.sort(dist.min(axis=1)).max() <= 1.0 and sorted(dist.argmin(axis=1)) == [0, 1, 2, 3]
 
 
 def test_indoor_tags_pipeline_on_a_tum_sequence_without_ground_truth(tmp_path):
@@ -160,12 +158,11 @@ def _rot(rx: float, ry: float, rz: float) -> np.ndarray:
 
 
 @pytest.mark.parametrize("family", ["tag36h11", "tagStandard41h12"])
-@pytest.mark.parametrize("angles, max_rot_deg", [((0.35, -0.25, 0.6), 2.0), ((-0.5, 0.4, -1.2), 2.0),
-                                                 ((0.0, 0.0, 0.0), 8.0)])
-def test_pose_of_a_rendered_tag_at_2m(family, angles, max_rot_deg):
-    """Issue 9's target: the tag pose within 2 cm / 2 deg at 2 m (tag 0.2 m, 525 px focal length) for a tag
-    seen at an angle. Facing the camera squarely the tilt is ill-conditioned (0.2 px of corner error is ~4 deg
-    of tilt at 52 px): there the translation still holds 2 cm and the rotation a looser bound."""
+@pytest.mark.parametrize("angles", [(0.35, -0.25, 0.6), (-0.5, 0.4, -1.2), (0.0, 0.0, 0.0), (0.08, -0.1, 2.5)])
+def test_pose_of_a_rendered_tag_at_2m(family, angles):
+    """Issue 9's target: the tag pose within 2 cm / 2 deg at 2 m (tag 0.2 m, 525 px focal length), also facing
+    the camera squarely, where four corners leave the tilt ill-conditioned (0.2 px of corner error is ~4 deg at
+    52 px): the sub-pixel refinement fits the whole bitmap and all grid corners."""
     from holoscene.sim.tags import render_tag_image
 
     K = np.array([[525.0, 0, 319.5], [0, 525.0, 239.5], [0, 0, 1]])
@@ -173,12 +170,55 @@ def test_pose_of_a_rendered_tag_at_2m(family, angles, max_rot_deg):
     T[:3, :3] = _rot(*angles)
     T[:3, 3] = [0.15, -0.1, 2.0]
     img = render_tag_image(family, 5, 0.2, T, K)
-    dets = AprilTagDetector(family).detect(img, tag_size=0.2, K=K)
+    img = np.clip(cv2.GaussianBlur(img, (0, 0), 0.7) + np.random.default_rng(1).normal(0, 2, img.shape), 0, 255)
+    dets = AprilTagDetector(family).detect(img.astype(np.uint8), tag_size=0.2, K=K)
     assert [d.id for d in dets] == [5]
     est = dets[0].T_cam_tag
     t_err = np.linalg.norm(est[:3, 3] - T[:3, 3])
     r_err = np.degrees(np.linalg.norm(cv2.Rodrigues(est[:3, :3].T @ T[:3, :3])[0]))
-    assert t_err < 0.02 and r_err < max_rot_deg, (t_err, r_err)
+    assert t_err < 0.02 and r_err < 2.0, (t_err, r_err)
+    assert dets[0].reprojection_px is not None and dets[0].reprojection_px < 0.5
+
+
+@pytest.mark.parametrize("family", ["tag36h11", "tagStandard41h12"])
+def test_corners_sit_on_the_true_projection(family):
+    """Corners in OpenCV's pixel convention (pixel centres at integers, as K): libapriltag's own fit within
+    0.5 px with no systematic offset (it reports +0.5 px, shifted in the core), the sub-pixel alignment within
+    0.1 px."""
+    from holoscene.sim.tags import render_tag_image
+
+    K = np.array([[525.0, 0, 319.5], [0, 525.0, 239.5], [0, 0, 1]])
+    errs = {False: [], True: []}
+    for k, angles in enumerate([(0.3, 0.2, 0.4), (-0.6, 0.1, -2.0), (0.1, -0.5, 1.0), (0.0, 0.0, 0.3)]):
+        T = np.eye(4)
+        T[:3, :3] = _rot(*angles)
+        T[:3, 3] = [0.1 * k - 0.15, 0.05, 1.2 + 0.3 * k]
+        img = render_tag_image(family, 3, 0.2, T, K)
+        s = 0.1
+        obj = np.array([[-s, s, 0], [s, s, 0], [s, -s, 0], [-s, -s, 0]])  # ideal corners (-1, 1), (1, 1), ...
+        uv = (obj @ T[:3, :3].T + T[:3, 3]) @ K.T
+        truth = uv[:, :2] / uv[:, 2:]
+        for sub in (False, True):
+            (d,) = AprilTagDetector(family, subpixel=sub).detect(img)
+            errs[sub].append(d.corners - truth)
+    raw, fine = np.array(errs[False]).reshape(-1, 2), np.array(errs[True]).reshape(-1, 2)
+    assert np.abs(raw).max() < 0.5 and np.linalg.norm(raw.mean(axis=0)) < 0.15, raw
+    assert np.abs(fine).max() < 0.1, fine
+
+
+def test_refinement_keeps_libapriltags_fit_when_the_alignment_fails():
+    """ECC on an image that holds no tag at the given place cannot align: the input homography is kept
+    (aligned False), and a pose still comes from it."""
+    from holoscene.detect.apriltag_refine import refine_tag
+
+    rng = np.random.default_rng(0)
+    img = rng.integers(0, 256, (240, 320), dtype=np.uint8)
+    H = np.array([[30.0, 0, 160], [0, 30.0, 120], [0, 0, 1]])
+    K = np.array([[300.0, 0, 159.5], [0, 300.0, 119.5], [0, 0, 1]])
+    r = refine_tag(img, apriltag_bitmap("tag36h11", 0), tag_quad_cells("tag36h11"), H, 0.2, K)
+    assert not r.aligned
+    np.testing.assert_allclose(r.corners, [[130, 150], [190, 150], [190, 90], [130, 90]])
+    assert r.T_cam_tag is not None and abs(r.T_cam_tag[2, 3] - 1.0) < 1e-6  # 60 px quad of 0.2 m at f 300
 
 
 def test_quad_cells_match_the_families_geometry():
