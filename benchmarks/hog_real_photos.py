@@ -25,17 +25,14 @@ import numpy as np
 
 from holoscene import _core
 from holoscene.detect import HOGPedestrianDetector
+from holoscene.detect.evaluate import iou_matrix
 
 LABELS = Path(__file__).resolve().parents[1] / "tests" / "data" / "vtest_people.json"
 VIDEO = Path("/usr/share/doc/opencv-doc/examples/data/vtest.avi")
 
 
 def iou(a, b) -> float:
-    ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
-    iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
-    inter = ix * iy
-    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
-    return inter / union if union > 0 else 0.0
+    return float(iou_matrix(np.asarray(a, float)[None], np.asarray(b, float)[None])[0, 0])
 
 
 def read_frames(video: Path, indices) -> dict[int, np.ndarray]:
