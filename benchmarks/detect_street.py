@@ -4,11 +4,15 @@ hypotheses) against HOG over the full image, both at the same raw threshold, and
 the shipped bag-of-visual-words model; AP at IoU 0.5 (VOC all-point)
 and ms per frame, in one run (``holoscene eval detect`` on each sequence).
 
-    python3 benchmarks/detect_street.py [--seeds 11 12 13] [--frames 20] [--threads 2]
+    python3 benchmarks/detect_street.py [--seeds 11 12 13] [--frames 20] [--threads 2] [--without-seeds]
+
+``--without-seeds`` adds a row per sequence with the stixel-seeded pedestrian windows turned off
+(holoscene.detect.stixels.STIXEL_SEEDED emptied), on the same frames, for comparison.
 """
 from __future__ import annotations
 
 import argparse
+import importlib
 import tempfile
 from pathlib import Path
 
@@ -16,13 +20,17 @@ import holoscene
 from holoscene.pipelines.eval_detect import run_eval_detect
 from holoscene.sim.street import StreetConfig, generate_street
 
+stixels_module = importlib.import_module("holoscene.detect.stixels")  # the package re-exports stixels()
+
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[11, 12, 13])
     ap.add_argument("--frames", type=int, default=20)
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--without-seeds", action="store_true")
     args = ap.parse_args()
+    seeded = stixels_module.STIXEL_SEEDED
     holoscene.set_num_threads(args.threads)
     print(f"# street sequences with 40 pedestrians and parking fill 0.3, {args.frames} frames each, "
           f"{args.threads} threads")
@@ -33,13 +41,20 @@ def main() -> None:
             out = Path(tmp) / f"s{seed}"
             generate_street(out, StreetConfig(frames=args.frames, seed=seed, n_pedestrians=40, n_parked_fill=0.3),
                             progress=False)
-            m = run_eval_detect(out)
-            h, f, ms = m["classes"]["pedestrian"], m["sliding_window"]["pedestrian"], m["ms_per_frame"]
-            v = m["classes"]["vehicle"]
-            print(f"{seed} | {h['num_gt']} | {h['ap']:.3f} | {f['ap']:.3f} | {h['recall']:.3f} | {f['recall']:.3f} | "
-                  f"{v['num_gt']} | {v['ap']:.3f} | "
-                  f"{ms['hypotheses']:.1f} | {ms['sliding_window']:.1f} | {m['speedup']:.1f}x | {ms['sgm']:.1f} | "
-                  f"{ms['ground']:.1f}")
+            for label, kinds in ((str(seed), seeded),) + (((f"{seed} no seeds", frozenset()),)
+                                                          if args.without_seeds else ()):
+                stixels_module.STIXEL_SEEDED = kinds
+                report(label, run_eval_detect(out))
+    stixels_module.STIXEL_SEEDED = seeded
+
+
+def report(label: str, m: dict) -> None:
+    h, f, ms = m["classes"]["pedestrian"], m["sliding_window"]["pedestrian"], m["ms_per_frame"]
+    v = m["classes"]["vehicle"]
+    print(f"{label} | {h['num_gt']} | {h['ap']:.3f} | {f['ap']:.3f} | {h['recall']:.3f} | {f['recall']:.3f} | "
+          f"{v['num_gt']} | {v['ap']:.3f} | "
+          f"{ms['hypotheses']:.1f} | {ms['sliding_window']:.1f} | {m['speedup']:.1f}x | {ms['sgm']:.1f} | "
+          f"{ms['ground']:.1f}", flush=True)
 
 
 if __name__ == "__main__":

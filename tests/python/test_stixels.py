@@ -1,6 +1,7 @@
 """Stixels and obstacle hypotheses: a synthetic road with a box of known size, the street simulator's GT boxes
 (GT and SGM disparity), and argument checks."""
 import dataclasses
+import importlib
 import json
 import math
 
@@ -54,7 +55,7 @@ def test_flat_road_has_no_stixels():
     assert obstacles(st).hypotheses("pedestrian").shape == (0, 4)
 
 
-def test_box_on_the_road_gives_its_base_top_depth_and_height():
+def test_box_on_the_road_gives_its_base_top_depth_and_height(monkeypatch):
     d = synthetic([(300, 340, 10.0, 1.5), (100, 130, 20.0, 1.8)])
     g = estimate_ground(d, F, B, CY)
     st = stixels(d, g, F, B, CY)
@@ -77,7 +78,14 @@ def test_box_on_the_road_gives_its_base_top_depth_and_height():
     assert right.distance == pytest.approx(math.hypot(right.lateral, right.depth))
     # 1.5 m x 1.1 m: a pedestrian's size, not a vehicle's; the 1.8 m x 1.6 m box at 20 m: a vehicle's, and
     # wider than a pedestrian, so it holds pedestrian windows of the nominal 0.6 m (for the classifier to reject)
-    ped = obs.hypotheses("pedestrian")
+    seeded = obs.hypotheses("pedestrian")
+    monkeypatch.setattr(importlib.import_module("holoscene.detect.stixels"), "STIXEL_SEEDED", frozenset())
+    ped = obs.hypotheses("pedestrian")  # the blob and window rules alone
+    assert {tuple(b) for b in ped} <= {tuple(b) for b in seeded}
+    # the stixel-seeded extras lie on the blobs (a window at a blob's edge, widened to the minimum aspect,
+    # may reach a few px past it)
+    extra = np.array([b for b in seeded if tuple(b) not in {tuple(p) for p in ped}]).reshape(-1, 4)
+    assert (((extra[:, 0] >= 97) & (extra[:, 2] <= 133)) | ((extra[:, 0] >= 297) & (extra[:, 2] <= 343))).all()
     assert [300, 340] in ped[:, [0, 2]].tolist()
     windows = ped[ped[:, 2] <= 130]
     assert len(windows) >= 2 and (windows[:, 0] >= 100).all()
@@ -94,6 +102,30 @@ def test_box_on_the_road_gives_its_base_top_depth_and_height():
     d2 = synthetic([(300, 340, 10.0, 0.3)])
     assert len(stixels(d2, estimate_ground(d2, F, B, CY), F, B, CY)) == 0
     assert len(obstacles(st, ObstacleConfig(merge_gap=20.0, merge_gap_rel=0.0))) == 2  # not adjacent
+
+
+def test_a_thin_person_beside_a_taller_obstacle_gets_a_hypothesis(monkeypatch):
+    """A 0.3 m wide, 1.7 m tall person standing against a 2.8 m high wall 1.5 m wide at the same depth: one blob,
+    too tall for a pedestrian, whose 0.6 m windows all reach into the wall. The stixels on the person have
+    its height, and each seeds a window: one hypothesis stands on the person's ground row at its image height."""
+    stixels_module = importlib.import_module("holoscene.detect.stixels")  # the package re-exports stixels()
+
+    z = 10.0
+    person = (300, 300 + round(0.3 * F / z))
+    d = synthetic([(person[1], person[1] + round(1.5 * F / z), z, 2.8), (person[0], person[1], z, 1.7)])
+    st = stixels(d, estimate_ground(d, F, B, CY), F, B, CY)
+    obs = obstacles(st)
+    assert len(obs) == 1 and obs[0].height > 2.1  # merged with the wall: not a pedestrian-sized blob
+    top, base = CY + F * (CAM_H - 1.7) / z, CY + F * CAM_H / z
+
+    def on_person(boxes):  # covers the person's columns, at most 0.6 m (+ a band) wide, its rows
+        return boxes[(boxes[:, 0] <= person[0] + 1) & (boxes[:, 2] >= person[1] - 1)
+                     & ((boxes[:, 2] - boxes[:, 0]) * z / F <= 0.6 + 5 * z / F)
+                     & (np.abs(boxes[:, 1] - top) <= 2) & (np.abs(boxes[:, 3] - base) <= 2)]
+
+    assert len(on_person(obs.hypotheses("pedestrian"))) >= 1
+    monkeypatch.setattr(stixels_module, "STIXEL_SEEDED", frozenset())
+    assert len(on_person(obs.hypotheses("pedestrian"))) == 0  # without the seeds the person has none
 
 
 def test_stixels_validate_their_arguments():

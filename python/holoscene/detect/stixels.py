@@ -52,6 +52,7 @@ from .._validation import disparity_map, number
 from ..config import Config, option
 from ..stereo.ground import GroundEstimate
 from .detection import Detection
+from .evaluate import iou_matrix
 
 __all__ = ["StixelConfig", "Stixels", "stixels", "ObstacleConfig", "Obstacle", "ObstacleList", "obstacles",
            "HYPOTHESIS_SIZES", "NOMINAL_WIDTH", "MIN_ASPECT"]
@@ -65,6 +66,12 @@ HYPOTHESIS_SIZES: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {
 NOMINAL_WIDTH: dict[str, float] = {"pedestrian": 0.6, "vehicle": 1.8}
 #: Smallest width / height of a hypothesis box (narrower boxes are widened around their centre).
 MIN_ASPECT: dict[str, float] = {"pedestrian": 0.3, "vehicle": 0.0}
+#: Kinds that also get one window per stixel of their height: a thin person is one or two stixels (too narrow
+#: for the width range) or is merged into a taller blob (beside a car, a wall, a tree) whose windows fail the
+#: height range, yet the stixels on the person have the person's height.
+STIXEL_SEEDED: frozenset[str] = frozenset({"pedestrian"})
+#: Stixel-seeded windows overlapping an earlier hypothesis by more than this IoU are dropped (cost bound).
+SEED_MAX_IOU = 0.6
 
 
 @dataclass
@@ -449,7 +456,10 @@ class ObstacleList(list):
           band's metric width, as the bands quantise the width);
         * in blobs wider than the nominal width plus a band (e.g. two pedestrians side by side, or a van),
           from each stixel the window of consecutive stixels that first reaches the kind's nominal width (:data:`NOMINAL_WIDTH`), if it stays in the width range and its tallest
-          stixel is in the height range.
+          stixel is in the height range;
+        * for the kinds in :data:`STIXEL_SEEDED` (pedestrians), a window of the nominal width centred on each
+          blob stixel whose own height is in the range (its top row to its bottom row, clipped to the blob's
+          columns), unless it overlaps an earlier box by more than :data:`SEED_MAX_IOU`.
 
         A box spans the window's columns and rows (top row to silhouette bottom, on the road); its image height
         is the metric height at that depth, ``height (d + d_offs) / (b cos(theta))``. Boxes narrower than
@@ -473,6 +483,8 @@ class ObstacleList(list):
             if o.width > nominal + slack and st is not None and len(o.bands) > 1:
                 boxes.append(_windows(st, np.asarray(o.bands), (hmin, hmax), (wmin, wmax), nominal))
         out = np.concatenate(boxes) if boxes else np.zeros((0, 4), np.float64)
+        if kind in STIXEL_SEEDED and st is not None:
+            out = _add_seeded(out, _seeded(st, self, (hmin, hmax), nominal))
         if out.size == 0:
             return np.zeros((0, 4), np.float64)
         out = np.unique(out, axis=0)
@@ -511,6 +523,36 @@ def _windows(st: Stixels, b: np.ndarray, hr: tuple[float, float], wr: tuple[floa
         if wr[0] <= wdt <= wr[1] and hr[0] <= hm <= hr[1]:
             out.append((st.col0[b[ii]], top[ii:jj + 1].min(), st.col1[b[jj]], bot[ii:jj + 1].max() + 1))
     return np.asarray(out, np.float64).reshape(-1, 4)
+
+
+def _seeded(st: Stixels, blobs, hr: tuple[float, float], nominal: float) -> np.ndarray:
+    """Nominal-width windows centred on every blob stixel whose height is in ``hr``, clipped to the blob's
+    columns, tallest stixel first."""
+    rows = []
+    for o in blobs:
+        b = np.asarray(o.bands, dtype=np.int64)
+        h = st.height[b].astype(np.float64)
+        k = b[(h >= hr[0]) & (h <= hr[1])]
+        if k.size == 0:
+            continue
+        half = 0.5 * nominal * st.focal / st.depth[k].astype(np.float64)  # px
+        cen = 0.5 * (st.col0[k] + st.col1[k])
+        lo, hi = float(st.col0[b].min()), float(st.col1[b].max())
+        rows.append(np.column_stack([np.maximum(cen - half, lo), st.top_row[k], np.minimum(cen + half, hi),
+                                     st.bottom_row[k] + 1.0, st.height[k]]))
+    if not rows:
+        return np.zeros((0, 4), np.float64)
+    out = np.concatenate(rows).astype(np.float64)
+    return out[np.argsort(-out[:, 4], kind="stable"), :4]
+
+
+def _add_seeded(boxes: np.ndarray, seeds: np.ndarray) -> np.ndarray:
+    """``boxes`` plus each seed not overlapping a kept box by more than :data:`SEED_MAX_IOU` (greedy)."""
+    kept = [b for b in boxes]
+    for s_ in seeds:
+        if not kept or iou_matrix(s_[None], np.asarray(kept)).max() <= SEED_MAX_IOU:
+            kept.append(s_)
+    return np.asarray(kept, np.float64).reshape(-1, 4)
 
 
 def obstacles(stixels: Stixels, config: ObstacleConfig | None = None) -> ObstacleList:
