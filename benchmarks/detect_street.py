@@ -7,20 +7,18 @@ and ms per frame, in one run (``holoscene eval detect`` on each sequence).
     python3 benchmarks/detect_street.py [--seeds 11 12 13] [--frames 20] [--threads 2] [--without-seeds]
 
 ``--without-seeds`` adds a row per sequence with the stixel-seeded pedestrian windows turned off
-(holoscene.detect.stixels.STIXEL_SEEDED emptied), on the same frames, for comparison.
+(``ObstacleConfig(seed_pedestrians=False)``), on the same frames, for comparison.
 """
 from __future__ import annotations
 
 import argparse
-import importlib
 import tempfile
 from pathlib import Path
 
 import holoscene
-from holoscene.pipelines.eval_detect import run_eval_detect
+from holoscene.detect.stixels import ObstacleConfig
+from holoscene.pipelines.eval_detect import EvalDetectConfig, run_eval_detect
 from holoscene.sim.street import StreetConfig, generate_street
-
-stixels_module = importlib.import_module("holoscene.detect.stixels")  # the package re-exports stixels()
 
 
 def main() -> None:
@@ -30,7 +28,6 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--without-seeds", action="store_true")
     args = ap.parse_args()
-    seeded = stixels_module.STIXEL_SEEDED
     holoscene.set_num_threads(args.threads)
     print(f"# street sequences with 40 pedestrians and parking fill 0.3, {args.frames} frames each, "
           f"{args.threads} threads")
@@ -41,11 +38,10 @@ def main() -> None:
             out = Path(tmp) / f"s{seed}"
             generate_street(out, StreetConfig(frames=args.frames, seed=seed, n_pedestrians=40, n_parked_fill=0.3),
                             progress=False)
-            for label, kinds in ((str(seed), seeded),) + (((f"{seed} no seeds", frozenset()),)
-                                                          if args.without_seeds else ()):
-                stixels_module.STIXEL_SEEDED = kinds
-                report(label, run_eval_detect(out))
-    stixels_module.STIXEL_SEEDED = seeded
+            report(str(seed), run_eval_detect(out))
+            if args.without_seeds:
+                off = EvalDetectConfig(obstacles=ObstacleConfig(seed_pedestrians=False))
+                report(f"{seed} no seeds", run_eval_detect(out, config=off))
 
 
 def report(label: str, m: dict) -> None:

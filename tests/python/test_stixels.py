@@ -1,7 +1,6 @@
 """Stixels and obstacle hypotheses: a synthetic road with a box of known size, the street simulator's GT boxes
 (GT and SGM disparity), and argument checks."""
 import dataclasses
-import importlib
 import json
 import math
 
@@ -55,7 +54,7 @@ def test_flat_road_has_no_stixels():
     assert obstacles(st).hypotheses("pedestrian").shape == (0, 4)
 
 
-def test_box_on_the_road_gives_its_base_top_depth_and_height(monkeypatch):
+def test_box_on_the_road_gives_its_base_top_depth_and_height():
     d = synthetic([(300, 340, 10.0, 1.5), (100, 130, 20.0, 1.8)])
     g = estimate_ground(d, F, B, CY)
     st = stixels(d, g, F, B, CY)
@@ -79,8 +78,7 @@ def test_box_on_the_road_gives_its_base_top_depth_and_height(monkeypatch):
     # 1.5 m x 1.1 m: a pedestrian's size, not a vehicle's; the 1.8 m x 1.6 m box at 20 m: a vehicle's, and
     # wider than a pedestrian, so it holds pedestrian windows of the nominal 0.6 m (for the classifier to reject)
     seeded = obs.hypotheses("pedestrian")
-    monkeypatch.setattr(importlib.import_module("holoscene.detect.stixels"), "STIXEL_SEEDED", frozenset())
-    ped = obs.hypotheses("pedestrian")  # the blob and window rules alone
+    ped = obstacles(st, ObstacleConfig(seed_pedestrians=False)).hypotheses("pedestrian")  # blob + window rules
     assert {tuple(b) for b in ped} <= {tuple(b) for b in seeded}
     # the stixel-seeded extras lie on the blobs (a window at a blob's edge, widened to the minimum aspect,
     # may reach a few px past it)
@@ -104,11 +102,10 @@ def test_box_on_the_road_gives_its_base_top_depth_and_height(monkeypatch):
     assert len(obstacles(st, ObstacleConfig(merge_gap=20.0, merge_gap_rel=0.0))) == 2  # not adjacent
 
 
-def test_a_thin_person_beside_a_taller_obstacle_gets_a_hypothesis(monkeypatch):
+def test_a_thin_person_beside_a_taller_obstacle_gets_a_hypothesis():
     """A 0.3 m wide, 1.7 m tall person standing against a 2.8 m high wall 1.5 m wide at the same depth: one blob,
     too tall for a pedestrian, whose 0.6 m windows all reach into the wall. The stixels on the person have
     its height, and each seeds a window: one hypothesis stands on the person's ground row at its image height."""
-    stixels_module = importlib.import_module("holoscene.detect.stixels")  # the package re-exports stixels()
 
     z = 10.0
     person = (300, 300 + round(0.3 * F / z))
@@ -124,8 +121,8 @@ def test_a_thin_person_beside_a_taller_obstacle_gets_a_hypothesis(monkeypatch):
                      & (np.abs(boxes[:, 1] - top) <= 2) & (np.abs(boxes[:, 3] - base) <= 2)]
 
     assert len(on_person(obs.hypotheses("pedestrian"))) >= 1
-    monkeypatch.setattr(stixels_module, "STIXEL_SEEDED", frozenset())
-    assert len(on_person(obs.hypotheses("pedestrian"))) == 0  # without the seeds the person has none
+    unseeded = obstacles(st, ObstacleConfig(seed_pedestrians=False)).hypotheses("pedestrian")
+    assert len(on_person(unseeded)) == 0  # without the seeds the person has none
 
 
 def test_stixels_validate_their_arguments():

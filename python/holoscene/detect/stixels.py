@@ -66,12 +66,6 @@ HYPOTHESIS_SIZES: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {
 NOMINAL_WIDTH: dict[str, float] = {"pedestrian": 0.6, "vehicle": 1.8}
 #: Smallest width / height of a hypothesis box (narrower boxes are widened around their centre).
 MIN_ASPECT: dict[str, float] = {"pedestrian": 0.3, "vehicle": 0.0}
-#: Kinds that also get one window per stixel of their height: a thin person is one or two stixels (too narrow
-#: for the width range) or is merged into a taller blob (beside a car, a wall, a tree) whose windows fail the
-#: height range, yet the stixels on the person have the person's height.
-STIXEL_SEEDED: frozenset[str] = frozenset({"pedestrian"})
-#: Stixel-seeded windows overlapping an earlier hypothesis by more than this IoU are dropped (cost bound).
-SEED_MAX_IOU = 0.6
 
 
 @dataclass
@@ -380,6 +374,12 @@ class ObstacleConfig(Config):
     merge_gap: float = option(1.0, ge=0, doc="m")
     merge_gap_rel: float = option(0.1, ge=0, doc="fraction of the nearer depth")
     min_stixels: int = option(1, ge=1, doc="blobs of fewer stixels are dropped")
+    # A thin person is one or two stixels (under the width range) or merges into a taller blob (beside a car, a
+    # wall, a tree) whose windows fail the height range; the stixels on the person still have its height.
+    seed_pedestrians: bool = option(True, doc="pedestrian hypotheses also from every blob stixel of pedestrian "
+                                              "height (a window of the nominal width centred on it)")
+    seed_max_iou: float = option(0.2, ge=0, le=1, doc="a stixel-seeded window overlapping an earlier hypothesis "
+                                                      "by more than this IoU is dropped (bounds the cost)")
 
 
 @dataclass(frozen=True)
@@ -438,11 +438,12 @@ def _blob(st: Stixels, b: np.ndarray, score: float | None = None) -> Obstacle:
 
 
 class ObstacleList(list):
-    """The :class:`Obstacle` blobs of one frame (a ``list``), with the stixels they came from."""
+    """The :class:`Obstacle` blobs of one frame (a ``list``), with the stixels and the config they came from."""
 
-    def __init__(self, items=(), stixels: Stixels | None = None) -> None:
+    def __init__(self, items=(), stixels: Stixels | None = None, config: ObstacleConfig | None = None) -> None:
         super().__init__(items)
         self.stixels = stixels
+        self.config = config if config is not None else ObstacleConfig()
 
     def to_detections(self, category: str = "obstacle", source: str = "stixels") -> list[Detection]:
         """Every blob as a :class:`Detection` (``score`` = its fill fraction, ``depth`` = its depth)."""
@@ -457,9 +458,9 @@ class ObstacleList(list):
         * in blobs wider than the nominal width plus a band (e.g. two pedestrians side by side, or a van),
           from each stixel the window of consecutive stixels that first reaches the kind's nominal width (:data:`NOMINAL_WIDTH`), if it stays in the width range and its tallest
           stixel is in the height range;
-        * for the kinds in :data:`STIXEL_SEEDED` (pedestrians), a window of the nominal width centred on each
+        * pedestrians, with the config's ``seed_pedestrians``: a window of the nominal width centred on each
           blob stixel whose own height is in the range (its top row to its bottom row, clipped to the blob's
-          columns), unless it overlaps an earlier box by more than :data:`SEED_MAX_IOU`.
+          columns), unless it overlaps an earlier box by more than ``seed_max_iou``.
 
         A box spans the window's columns and rows (top row to silhouette bottom, on the road); its image height
         is the metric height at that depth, ``height (d + d_offs) / (b cos(theta))``. Boxes narrower than
@@ -483,8 +484,9 @@ class ObstacleList(list):
             if o.width > nominal + slack and st is not None and len(o.bands) > 1:
                 boxes.append(_windows(st, np.asarray(o.bands), (hmin, hmax), (wmin, wmax), nominal))
         out = np.concatenate(boxes) if boxes else np.zeros((0, 4), np.float64)
-        if kind in STIXEL_SEEDED and st is not None:
-            out = _add_seeded(out, _seeded(st, self, (hmin, hmax), nominal))
+        cfg = self.config
+        if kind == "pedestrian" and cfg.seed_pedestrians and st is not None:
+            out = _add_seeded(out, _seeded(st, self, (hmin, hmax), nominal), cfg.seed_max_iou)
         if out.size == 0:
             return np.zeros((0, 4), np.float64)
         out = np.unique(out, axis=0)
@@ -546,11 +548,11 @@ def _seeded(st: Stixels, blobs, hr: tuple[float, float], nominal: float) -> np.n
     return out[np.argsort(-out[:, 4], kind="stable"), :4]
 
 
-def _add_seeded(boxes: np.ndarray, seeds: np.ndarray) -> np.ndarray:
-    """``boxes`` plus each seed not overlapping a kept box by more than :data:`SEED_MAX_IOU` (greedy)."""
+def _add_seeded(boxes: np.ndarray, seeds: np.ndarray, max_iou: float) -> np.ndarray:
+    """``boxes`` plus each seed not overlapping a kept box by more than ``max_iou`` (greedy)."""
     kept = [b for b in boxes]
     for s_ in seeds:
-        if not kept or iou_matrix(s_[None], np.asarray(kept)).max() <= SEED_MAX_IOU:
+        if not kept or iou_matrix(s_[None], np.asarray(kept)).max() <= max_iou:
             kept.append(s_)
     return np.asarray(kept, np.float64).reshape(-1, 4)
 
@@ -567,7 +569,7 @@ def obstacles(stixels: Stixels, config: ObstacleConfig | None = None) -> Obstacl
         config.validate()
     st = stixels
     idx = np.flatnonzero(st.valid)
-    out = ObstacleList(stixels=st)
+    out = ObstacleList(stixels=st, config=config)
     if idx.size == 0:
         return out
     z = st.depth[idx].astype(np.float64)
