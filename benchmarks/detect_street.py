@@ -4,10 +4,10 @@ hypotheses) against HOG over the full image, both at the same raw threshold, and
 the shipped bag-of-visual-words model; AP at IoU 0.5 (VOC all-point)
 and ms per frame, in one run (``holoscene eval detect`` on each sequence).
 
-    python3 benchmarks/detect_street.py [--seeds 11 12 13] [--frames 20] [--threads 2] [--without-seeds]
+    python3 benchmarks/detect_street.py [--seeds 11 12 13] [--frames 20] [--threads 2] [--with-seeds]
 
-``--without-seeds`` adds a row per sequence with the stixel-seeded pedestrian windows turned off
-(``ObstacleConfig(seed_pedestrians=False)``), on the same frames, for comparison.
+``--with-seeds`` adds a row per sequence with the stixel-seeded pedestrian windows turned on
+(``ObstacleConfig(seed_pedestrians=True)``), on the same frames, for comparison.
 """
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[11, 12, 13])
     ap.add_argument("--frames", type=int, default=20)
     ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--without-seeds", action="store_true")
+    ap.add_argument("--with-seeds", action="store_true")
     args = ap.parse_args()
     holoscene.set_num_threads(args.threads)
     print(f"# street sequences with 40 pedestrians and parking fill 0.3, {args.frames} frames each, "
@@ -39,9 +39,9 @@ def main() -> None:
             generate_street(out, StreetConfig(frames=args.frames, seed=seed, n_pedestrians=40, n_parked_fill=0.3),
                             progress=False)
             report(str(seed), run_eval_detect(out))
-            if args.without_seeds:
-                off = EvalDetectConfig(obstacles=ObstacleConfig(seed_pedestrians=False))
-                report(f"{seed} no seeds", run_eval_detect(out, config=off))
+            if args.with_seeds:
+                on = EvalDetectConfig(obstacles=ObstacleConfig(seed_pedestrians=True))
+                report(f"{seed} seeded", run_eval_detect(out, config=on))
 
 
 def report(label: str, m: dict) -> None:

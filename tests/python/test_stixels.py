@@ -77,8 +77,8 @@ def test_box_on_the_road_gives_its_base_top_depth_and_height():
     assert right.distance == pytest.approx(math.hypot(right.lateral, right.depth))
     # 1.5 m x 1.1 m: a pedestrian's size, not a vehicle's; the 1.8 m x 1.6 m box at 20 m: a vehicle's, and
     # wider than a pedestrian, so it holds pedestrian windows of the nominal 0.6 m (for the classifier to reject)
-    seeded = obs.hypotheses("pedestrian")
-    ped = obstacles(st, ObstacleConfig(seed_pedestrians=False)).hypotheses("pedestrian")  # blob + window rules
+    seeded = obstacles(st, ObstacleConfig(seed_pedestrians=True)).hypotheses("pedestrian")
+    ped = obs.hypotheses("pedestrian")  # the default: blob and window rules alone
     assert {tuple(b) for b in ped} <= {tuple(b) for b in seeded}
     # the stixel-seeded extras lie on the blobs (a window at a blob's edge, widened to the minimum aspect,
     # may reach a few px past it)
@@ -111,7 +111,7 @@ def test_a_thin_person_beside_a_taller_obstacle_gets_a_hypothesis():
     person = (300, 300 + round(0.3 * F / z))
     d = synthetic([(person[1], person[1] + round(1.5 * F / z), z, 2.8), (person[0], person[1], z, 1.7)])
     st = stixels(d, estimate_ground(d, F, B, CY), F, B, CY)
-    obs = obstacles(st)
+    obs = obstacles(st, ObstacleConfig(seed_pedestrians=True))
     assert len(obs) == 1 and obs[0].height > 2.1  # merged with the wall: not a pedestrian-sized blob
     top, base = CY + F * (CAM_H - 1.7) / z, CY + F * CAM_H / z
 
@@ -121,7 +121,7 @@ def test_a_thin_person_beside_a_taller_obstacle_gets_a_hypothesis():
                      & (np.abs(boxes[:, 1] - top) <= 2) & (np.abs(boxes[:, 3] - base) <= 2)]
 
     assert len(on_person(obs.hypotheses("pedestrian"))) >= 1
-    unseeded = obstacles(st, ObstacleConfig(seed_pedestrians=False)).hypotheses("pedestrian")
+    unseeded = obstacles(st).hypotheses("pedestrian")
     assert len(on_person(unseeded)) == 0  # without the seeds the person has none
 
 

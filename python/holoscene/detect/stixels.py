@@ -376,8 +376,10 @@ class ObstacleConfig(Config):
     min_stixels: int = option(1, ge=1, doc="blobs of fewer stixels are dropped")
     # A thin person is one or two stixels (under the width range) or merges into a taller blob (beside a car, a
     # wall, a tree) whose windows fail the height range; the stixels on the person still have its height.
-    seed_pedestrians: bool = option(True, doc="pedestrian hypotheses also from every blob stixel of pedestrian "
-                                              "height (a window of the nominal width centred on it)")
+    # Off by default: on 6 street sequences it raised the hypothesis mode's recall on 3 but its AP on only 1
+    # (lower on 3), for 25-70 % more HOG time (BENCHMARKS.md, detection section).
+    seed_pedestrians: bool = option(False, doc="pedestrian hypotheses also from every blob stixel of pedestrian "
+                                               "height (a window of the nominal width centred on it)")
     seed_max_iou: float = option(0.2, ge=0, le=1, doc="a stixel-seeded window overlapping an earlier hypothesis "
                                                       "by more than this IoU is dropped (bounds the cost)")
 
