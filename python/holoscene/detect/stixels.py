@@ -52,6 +52,7 @@ from .._validation import disparity_map, number
 from ..config import Config, option
 from ..stereo.ground import GroundEstimate
 from .detection import Detection
+from .evaluate import iou_matrix
 
 __all__ = ["StixelConfig", "Stixels", "stixels", "ObstacleConfig", "Obstacle", "ObstacleList", "obstacles",
            "HYPOTHESIS_SIZES", "NOMINAL_WIDTH", "MIN_ASPECT"]
@@ -373,6 +374,14 @@ class ObstacleConfig(Config):
     merge_gap: float = option(1.0, ge=0, doc="m")
     merge_gap_rel: float = option(0.1, ge=0, doc="fraction of the nearer depth")
     min_stixels: int = option(1, ge=1, doc="blobs of fewer stixels are dropped")
+    # A thin person is one or two stixels (under the width range) or merges into a taller blob (beside a car, a
+    # wall, a tree) whose windows fail the height range; the stixels on the person still have its height.
+    # Off by default: on 6 street sequences it raised the hypothesis mode's recall on 3 but its AP on only 1
+    # (lower on 3), for 25-70 % more HOG time (BENCHMARKS.md, detection section).
+    seed_pedestrians: bool = option(False, doc="pedestrian hypotheses also from every blob stixel of pedestrian "
+                                               "height (a window of the nominal width centred on it)")
+    seed_max_iou: float = option(0.2, ge=0, le=1, doc="a stixel-seeded window overlapping an earlier hypothesis "
+                                                      "by more than this IoU is dropped (bounds the cost)")
 
 
 @dataclass(frozen=True)
@@ -431,11 +440,12 @@ def _blob(st: Stixels, b: np.ndarray, score: float | None = None) -> Obstacle:
 
 
 class ObstacleList(list):
-    """The :class:`Obstacle` blobs of one frame (a ``list``), with the stixels they came from."""
+    """The :class:`Obstacle` blobs of one frame (a ``list``), with the stixels and the config they came from."""
 
-    def __init__(self, items=(), stixels: Stixels | None = None) -> None:
+    def __init__(self, items=(), stixels: Stixels | None = None, config: ObstacleConfig | None = None) -> None:
         super().__init__(items)
         self.stixels = stixels
+        self.config = config if config is not None else ObstacleConfig()
 
     def to_detections(self, category: str = "obstacle", source: str = "stixels") -> list[Detection]:
         """Every blob as a :class:`Detection` (``score`` = its fill fraction, ``depth`` = its depth)."""
@@ -449,7 +459,10 @@ class ObstacleList(list):
           band's metric width, as the bands quantise the width);
         * in blobs wider than the nominal width plus a band (e.g. two pedestrians side by side, or a van),
           from each stixel the window of consecutive stixels that first reaches the kind's nominal width (:data:`NOMINAL_WIDTH`), if it stays in the width range and its tallest
-          stixel is in the height range.
+          stixel is in the height range;
+        * pedestrians, with the config's ``seed_pedestrians``: a window of the nominal width centred on each
+          blob stixel whose own height is in the range (its top row to its bottom row, clipped to the blob's
+          columns), unless it overlaps an earlier box by more than ``seed_max_iou``.
 
         A box spans the window's columns and rows (top row to silhouette bottom, on the road); its image height
         is the metric height at that depth, ``height (d + d_offs) / (b cos(theta))``. Boxes narrower than
@@ -473,6 +486,9 @@ class ObstacleList(list):
             if o.width > nominal + slack and st is not None and len(o.bands) > 1:
                 boxes.append(_windows(st, np.asarray(o.bands), (hmin, hmax), (wmin, wmax), nominal))
         out = np.concatenate(boxes) if boxes else np.zeros((0, 4), np.float64)
+        cfg = self.config
+        if kind == "pedestrian" and cfg.seed_pedestrians and st is not None:
+            out = _add_seeded(out, _seeded(st, self, (hmin, hmax), nominal), cfg.seed_max_iou)
         if out.size == 0:
             return np.zeros((0, 4), np.float64)
         out = np.unique(out, axis=0)
@@ -513,6 +529,36 @@ def _windows(st: Stixels, b: np.ndarray, hr: tuple[float, float], wr: tuple[floa
     return np.asarray(out, np.float64).reshape(-1, 4)
 
 
+def _seeded(st: Stixels, blobs, hr: tuple[float, float], nominal: float) -> np.ndarray:
+    """Nominal-width windows centred on every blob stixel whose height is in ``hr``, clipped to the blob's
+    columns, tallest stixel first."""
+    rows = []
+    for o in blobs:
+        b = np.asarray(o.bands, dtype=np.int64)
+        h = st.height[b].astype(np.float64)
+        k = b[(h >= hr[0]) & (h <= hr[1])]
+        if k.size == 0:
+            continue
+        half = 0.5 * nominal * st.focal / st.depth[k].astype(np.float64)  # px
+        cen = 0.5 * (st.col0[k] + st.col1[k])
+        lo, hi = float(st.col0[b].min()), float(st.col1[b].max())
+        rows.append(np.column_stack([np.maximum(cen - half, lo), st.top_row[k], np.minimum(cen + half, hi),
+                                     st.bottom_row[k] + 1.0, st.height[k]]))
+    if not rows:
+        return np.zeros((0, 4), np.float64)
+    out = np.concatenate(rows).astype(np.float64)
+    return out[np.argsort(-out[:, 4], kind="stable"), :4]
+
+
+def _add_seeded(boxes: np.ndarray, seeds: np.ndarray, max_iou: float) -> np.ndarray:
+    """``boxes`` plus each seed not overlapping a kept box by more than ``max_iou`` (greedy)."""
+    kept = [b for b in boxes]
+    for s_ in seeds:
+        if not kept or iou_matrix(s_[None], np.asarray(kept)).max() <= max_iou:
+            kept.append(s_)
+    return np.asarray(kept, np.float64).reshape(-1, 4)
+
+
 def obstacles(stixels: Stixels, config: ObstacleConfig | None = None) -> ObstacleList:
     """Adjacent stixels of similar depth grouped into :class:`Obstacle` blobs, left to right."""
     if not isinstance(stixels, Stixels):
@@ -525,7 +571,7 @@ def obstacles(stixels: Stixels, config: ObstacleConfig | None = None) -> Obstacl
         config.validate()
     st = stixels
     idx = np.flatnonzero(st.valid)
-    out = ObstacleList(stixels=st)
+    out = ObstacleList(stixels=st, config=config)
     if idx.size == 0:
         return out
     z = st.depth[idx].astype(np.float64)
