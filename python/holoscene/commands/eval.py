@@ -32,8 +32,10 @@ def _register_context(what) -> None:
     from ..pipelines.eval_context import EvalContextConfig
 
     c = what.add_parser("context", help="context model: AP of raw vs rescored detections, trees, ms per frame",
-                        description="Train the context model on one street sequence, rescore the simulated "
-                                    "detector's detections of another, compare AP (IoU 0.5) per class.")
+                        description="Train the context model on one street sequence, rescore the detections of "
+                                    "another (the simulated detector's, or with --detector real the ADAS "
+                                    "pipeline's HOG / bag-of-words / region detectors), compare AP (IoU 0.5) "
+                                    "per class.")
     c.add_argument("--train", required=True, metavar="TRAIN_DIR", help="training street sequence")
     c.add_argument("--test", required=True, metavar="TEST_DIR", help="test street sequence")
     c.add_argument("--json", default=None, metavar="FILE", help="write the metrics JSON here")
@@ -41,6 +43,13 @@ def _register_context(what) -> None:
     opts.add("--max-frames", "max_frames", "evaluate at most this many test frames", default_text="all")
     opts.add("--particles", "context.particles", "L: particles per belief")
     opts.add("--detector-seed", "detector.seed", "seed of the simulated detector")
+    opts.add("--detector", "source", "test detector: simulated (the simulator's error model) or real (the ADAS "
+             "pipeline's detectors, run on the test and training sequences)")
+    opts.add("--region-source", "real.region_source", "--detector real: learned region classifier or the "
+             "simulated detector on labels/ for the scene regions")
+    opts.add("--real-cache", "real.cache", "--detector real: keep / reuse the pipeline's output in DIR/<sequence>",
+             metavar="DIR", default_text="a temporary folder")
+    opts.add("--no-calibrate", "calibrate", "no per-class score models fitted on the training sequence")
     opts.add("--detections", "detections", "per-frame detection JSON files to rescore instead (DIR/NNNNNN.json)",
              metavar="DIR", default_text="the simulated detector")
     opts.add("--track-depth", "track.depth", "depth of a box for the temporal-context (track support) rows")
@@ -72,6 +81,9 @@ def run_context(args) -> int:
         for c in m["ap_raw"]:
             print(f"{c:<12}" + "".join(f"{tc['ap'][k][c]:>15.3f}" for k in tc["ap"]))
         print("mean AP gain: " + ", ".join(f"{k} {v:+.2f}" for k, v in tc["mean_ap_gain"].items()) + " points")
+    if m["uncalibrated"]:
+        print(f"without the score calibration: alg41 {m['uncalibrated']['mean_ap_gain']:+.2f} points")
+    print(f"ceiling (every detection matching no GT box dropped): {m['ceiling_mean_ap_gain']:+.2f} points")
     b = m["oracle_mean_ap_gain"]
     if b:
         print(f"oracle bounds: {b['without_context_false_positives']:+.2f} points without the context-inconsistent "

@@ -4,7 +4,8 @@ and re-weight the detections of a frame by the particle NBP (:mod:`holoscene.con
 Model file::
 
     {"format": "holoscene.context_model", "version": 1, "config": {...ContextConfig},
-     "image_size": [W, H] | null, "potentials": {...Potentials.to_dict()}, "tree": {...ContextTree.to_dict()}}
+     "image_size": [W, H] | null, "potentials": {...Potentials.to_dict()}, "tree": {...ContextTree.to_dict()},
+     "calibration": {class: [a, b, c]}}   # optional (ContextModel.calibrate; absent = none)
 """
 from __future__ import annotations
 
@@ -14,14 +15,16 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Literal
+from typing import Iterable, Literal, Sequence
 
 import numpy as np
 
 from ..config import Config, ConfigError, option
 from ..detect.detection import Detection
+from ..detect.evaluate import GroundTruthBox
 from ..io.atomic import atomic_write_bytes
 from ..io.jsonfile import read_json
+from .calibration import fit_score_model, logit, match_detections
 from .nbp import NBPResult, run_nbp
 from .potentials import Potentials, learn_potentials, mutual_information
 from .relations import box_states
@@ -59,7 +62,8 @@ class ContextConfig(Config):
 @dataclass
 class InferenceResult:
     """Rescored detections (input order), the root configuration (class -> box of the most consistent
-    scene), the per-detection context likelihood ratios, and the categories the model does not know."""
+    scene), the per-detection context factors (LR^beta, or LR^c of a calibrated class; 1 for unknown
+    classes), and the categories the model does not know."""
 
     detections: list[Detection]
     configuration: dict[str, tuple[float, float, float, float]]
@@ -74,8 +78,11 @@ class ContextModel:
     """Learned tree-structured context model over object classes."""
 
     def __init__(self, potentials: Potentials, tree: ContextTree, config: ContextConfig | None = None,
-                 image_size: tuple[int, int] | None = None) -> None:
+                 image_size: tuple[int, int] | None = None,
+                 calibration: dict[str, tuple[float, float, float]] | None = None) -> None:
         self.potentials, self.tree = potentials, tree
+        #: per class (a, b, c): logit s' = a + b logit s + c log LR (:mod:`holoscene.context.calibration`)
+        self.calibration = {str(k): tuple(float(x) for x in v) for k, v in (calibration or {}).items()}
         self.config = (config or ContextConfig()).validate()
         self.image_size = None if image_size is None else (int(image_size[0]), int(image_size[1]))
         self._cache: dict = {}
@@ -104,7 +111,8 @@ class ContextModel:
         """The model as the versioned JSON document (module docstring)."""
         return {"format": MODEL_FORMAT, "version": MODEL_VERSION, "config": self.config.to_dict(),
                 "image_size": list(self.image_size) if self.image_size else None,
-                "potentials": self.potentials.to_dict(), "tree": self.tree.to_dict()}
+                "potentials": self.potentials.to_dict(), "tree": self.tree.to_dict(),
+                **({"calibration": {c: list(v) for c, v in self.calibration.items()}} if self.calibration else {})}
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the model JSON to ``path`` (atomically); returns the path."""
@@ -125,46 +133,90 @@ class ContextModel:
             tree = ContextTree.from_dict(d["tree"])
         except (KeyError, TypeError, AttributeError, OverflowError) as exc:  # OverflowError: a count > int64
             raise ValueError(f"context model {p}: missing or malformed field {exc}") from None
+        try:
+            calib = {str(c): tuple(float(x) for x in v) for c, v in d.get("calibration", {}).items()}
+        except (TypeError, ValueError, AttributeError):
+            calib = None
+        if calib is None or any(len(v) != 3 or not all(math.isfinite(x) for x in v) for v in calib.values()):
+            raise ValueError(f"context model {p}: 'calibration' must map classes to three finite numbers [a, b, c]")
         if sorted(tree.classes) != sorted(P.classes):
             raise ValueError(f"context model {p}: tree classes {tree.classes} differ from potentials {P.classes}")
-        return cls(P, tree, ContextConfig.from_dict(d.get("config", {})), d.get("image_size"))
+        return cls(P, tree, ContextConfig.from_dict(d.get("config", {})), d.get("image_size"), calib)
 
     # ---- inference -------------------------------------------------------------------------------------
-    def infer(self, detections: Iterable[Detection], image_size: tuple[int, int] | None = None,
-              seed: int | None = None) -> InferenceResult:
-        """Re-weight one frame's detections (``image_size`` = (W, H); default: the training scenes' size)."""
-        dets = list(detections)
-        size = image_size or self.image_size
-        if size is None:
-            raise ValueError("image_size must be given: the model was trained on scenes of several sizes")
-        if not (size[0] > 0 and size[1] > 0):
-            raise ValueError(f"image_size must be (width, height) > 0, got {tuple(size)}")
-        cfg = self.config
+    def _log_ratios(self, dets: list[Detection], size, seed):
+        """Per known class: the detection indices, their log context likelihood ratios (beta not applied),
+        and the NBP result."""
         known = set(self.potentials.classes)
-        unknown = sorted({d.category for d in dets if d.category not in known})
         rows: dict[str, list[int]] = {}
         for i, d in enumerate(dets):
             if d.category in known:
                 rows.setdefault(d.category, []).append(i)
+        cfg = self.config
         states = {c: box_states([dets[i].box for i in r], size) for c, r in rows.items()}
         scores = {c: np.array([dets[i].score for i in r]) for c, r in rows.items()}
         res: NBPResult = run_nbp(self.tree, self.potentials, states, scores, particles=cfg.particles,
                                  votes=cfg.votes, sigma=cfg.sigma, exact=cfg.exact, proposals=cfg.proposals,
                                  outlier=cfg.outlier, seed=cfg.seed if seed is None else seed,
                                  potential_cache=self._cache)
+        logs = {c: np.log(np.clip(np.nan_to_num(res.ratio[c], nan=1.0, posinf=1e12), 1e-12, 1e12)) for c in rows}
+        return rows, logs, res
+
+    def _size(self, image_size):
+        size = image_size or self.image_size
+        if size is None:
+            raise ValueError("image_size must be given: the model was trained on scenes of several sizes")
+        if not (size[0] > 0 and size[1] > 0):
+            raise ValueError(f"image_size must be (width, height) > 0, got {tuple(size)}")
+        return size
+
+    def infer(self, detections: Iterable[Detection], image_size: tuple[int, int] | None = None,
+              seed: int | None = None) -> InferenceResult:
+        """Re-weight one frame's detections (``image_size`` = (W, H); default: the training scenes' size)."""
+        dets = list(detections)
+        size = self._size(image_size)
+        unknown = sorted({d.category for d in dets if d.category not in set(self.potentials.classes)})
+        rows, logs, res = self._log_ratios(dets, size, seed)
         out = list(dets)
         ratios = [1.0] * len(dets)
-        beta = cfg.context_weight
+        beta = self.config.context_weight
         for c, r in rows.items():
-            lr = np.nan_to_num(res.ratio[c], nan=1.0, posinf=1e12) ** beta
+            a, b, g = self.calibration.get(c, (0.0, 1.0, beta))
             for k, i in enumerate(r):
-                s = min(max(dets[i].score, 1e-6), 1.0 - 1e-6)
-                new = s * lr[k] / (s * lr[k] + 1.0 - s)
-                if not math.isfinite(new):
-                    new = dets[i].score
+                z = a + b * float(logit(dets[i].score)) + g * float(logs[c][k])
+                new = 1.0 / (1.0 + math.exp(-min(max(z, -700.0), 700.0)))
                 d = copy.copy(dets[i])  # a shallow copy: re-validating the box (dataclasses.replace) is not needed
                 d.score = float(min(max(new, 0.0), 1.0))
                 out[i] = d
-                ratios[i] = float(lr[k])
+                ratios[i] = float(math.exp(min(g * float(logs[c][k]), 700.0)))
         config = {c: tuple(float(v) for v in dets[rows[c][k]].box) for c, k in res.configuration.items()}
         return InferenceResult(out, config, ratios, unknown)
+
+    def calibrate(self, frames: Sequence[Sequence[Detection]], ground_truth: Sequence[Sequence[GroundTruthBox]],
+                  image_size: tuple[int, int] | None = None, iou: float = 0.5, seed: int = 0,
+                  l2: float = 1.0) -> "ContextModel":
+        """A copy of the model with per-class score models fitted on labelled frames (their detections and
+        ground truth; frame k runs the NBP with seed + k); a class without enough correct and wrong
+        detections of its own gets the model fitted on all classes pooled, and keeps the uncalibrated rule
+        when even that is short (:mod:`holoscene.context.calibration`)."""
+        frames, ground_truth = list(frames), list(ground_truth)
+        if len(frames) != len(ground_truth):
+            raise ValueError(f"ground_truth: {len(ground_truth)} frames for {len(frames)} detection frames")
+        size = self._size(image_size)
+        data: dict[str, list[list[float]]] = {}
+        for k, (dets, gts) in enumerate(zip(frames, ground_truth)):
+            dets = list(dets)
+            y = match_detections(dets, list(gts), iou)
+            rows, logs, _ = self._log_ratios(dets, size, seed + k)
+            for c, r in rows.items():
+                for j, i in enumerate(r):
+                    if y[i] >= 0:
+                        data.setdefault(c, []).append([dets[i].score, float(logs[c][j]), float(y[i])])
+        calib, beta = {}, self.config.context_weight
+        pooled = fit_score_model(*np.concatenate([np.asarray(v) for v in data.values()]).T, beta, l2) if data else None
+        for c in self.potentials.classes:
+            arr = np.asarray(data.get(c, np.zeros((0, 3))))
+            p = fit_score_model(arr[:, 0], arr[:, 1], arr[:, 2], beta, l2) if len(arr) else None
+            if p is not None or pooled is not None:
+                calib[c] = p if p is not None else pooled  # too few of its own: the model of all classes pooled
+        return ContextModel(self.potentials, self.tree, self.config, self.image_size, calib)

@@ -1,6 +1,7 @@
 """Context-model evaluation (``holoscene eval context --train TRAIN_DIR --test TEST_DIR``).
-With ``detections`` (``--detections DIR``) the test detections are read from per-frame files instead (e.g.
-the real detectors' output), and the oracle bounds are left out.
+With ``detections`` (``--detections DIR``) the test detections are read from per-frame files instead, and the
+oracle bounds are left out. With ``source: real`` (``--detector real``) the detectors are the ADAS pipeline's
+(:mod:`holoscene.pipelines.eval_context_real`), on the test sequence and, for the calibration, the training one.
 
 Train: the labelled scenes of the training street sequence (objects and background regions, mapped to the
 context classes by :data:`~holoscene.context.scenes.STREET_CLASS_MAP`), once with the Algorithm 4.1 tree and
@@ -19,7 +20,10 @@ The metrics JSON::
      "tree": {"alg41": {"levels", "links", "ap_context", "mean_ap_gain"}, "chow_liu": {...}},
      "ms_per_frame": t, "nbp_vs_exact": correlation of sampled vs exact rescored scores,
      "nbp_vs_exact_detail": {...}, "oracle_mean_ap_gain": {"without_context_false_positives",
-     "without_any_false_positive_or_duplicate"}, "frames", "detections", "unknown_categories", "config"}
+     "without_any_false_positive_or_duplicate"}, "ceiling_mean_ap_gain": gain if every detection that matches
+     no GT box were dropped (any detector), "calibration": {class: [a, b, c]} | null,
+     "uncalibrated": {"ap_context", "mean_ap_gain"} | null, "source", "frames", "detections",
+     "unknown_categories", "config"}
 """
 from __future__ import annotations
 
@@ -30,16 +34,19 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
 from ..config import Config, option
 from ..context import ContextConfig, ContextModel, scenes_from_street
+from ..context.calibration import match_detections
 from ..context.scenes import STREET_CLASS_MAP
 from ..detect.detection import Detection, read_detections
 from ..detect.evaluate import GroundTruthBox, evaluate_detections
 from ..io.atomic import atomic_write_bytes
 from ..sim.detector import DetectorConfig, GTBox, SimulatedDetector, gt_boxes_from_labels
+from .eval_context_real import RealDetectorConfig, real_detections, real_ground_truth
 from .eval_context_track import ContextTrackConfig, context_track_support, with_support
 
 __all__ = ["EvalContextConfig", "run_eval_context", "simulated_frames", "IGNORE_SIDE_PX"]
@@ -58,8 +65,12 @@ class EvalContextConfig(Config):
     iou: float = option(0.5, gt=0, le=1, doc="IoU of a correct detection")
     max_frames: int | None = option(None, ge=1, doc="evaluate at most this many test frames")
     exact_frames: int = option(10, ge=0, doc="test frames also run with exact products (nbp_vs_exact)")
-    detections: str | None = option(None, doc="directory of per-frame detection JSON (NNNNNN.json, e.g. from the "
-                                              "real detectors) to rescore instead of the simulated detector's")
+    source: Literal["simulated", "real"] = option(
+        "simulated", doc="test detector: the simulator's simulated detector, or the ADAS pipeline's real detectors")
+    real: RealDetectorConfig = field(default_factory=RealDetectorConfig)
+    detections: str | None = option(None, doc="directory of per-frame detection JSON (NNNNNN.json, or a holoscene "
+                                              "adas output) to rescore instead of running the detector")
+    calibrate: bool = option(True, doc="fit the per-class score models on the training sequence's detections")
     track: ContextTrackConfig = field(default_factory=ContextTrackConfig)
 
 
@@ -93,31 +104,46 @@ def _context_gt(labels: dict, detector: DetectorConfig, min_size: float) -> list
 Frame = tuple[list[Detection], list[GroundTruthBox], tuple[int, int], list[str] | None]
 
 
+def _label_files(seq_dir, max_frames: int | None) -> list[Path]:
+    files = sorted((Path(seq_dir) / "labels").glob("*.json"))
+    if not files:
+        raise OSError(f"sequence {seq_dir} has no labels/*.json (not a labelled street sequence)")
+    return files[:max_frames] if max_frames else files
+
+
 def simulated_frames(seq_dir: str | os.PathLike, detector: DetectorConfig, max_frames: int | None = None,
-                     min_size: float = 2.0, detections_dir: str | os.PathLike | None = None) -> list[Frame]:
+                     min_size: float = 2.0, detections_dir: str | os.PathLike | None = None,
+                     real: RealDetectorConfig | None = None) -> list[Frame]:
     """Per test frame: detections (context classes; unknown categories kept as they are), the context-class
     ground truth, the image size, and the simulated detector's record kind of each detection (tp,
     duplicate, confusion, fp, fp_context: used only for the oracle bounds, never by the model).
     ``detections_dir``: read the detections instead from ``DIR/NNNNNN.json`` (one per-frame detection file
-    per label file, e.g. from the real detectors; kinds are then None)."""
-    files = sorted((Path(seq_dir) / "labels").glob("*.json"))
-    if not files:
-        raise OSError(f"test sequence {seq_dir} has no labels/*.json")
-    files = files[:max_frames] if max_frames else files
-    det = SimulatedDetector(detector)
-    out = []
-    for k, f in enumerate(files):
+    per label file; kinds are then None). ``real``: the real detectors' detections and ground truth
+    (:mod:`holoscene.pipelines.eval_context_real`)."""
+    files = _label_files(seq_dir, max_frames)
+    labs = []
+    for f in files:
         lab = json.loads(f.read_text())
         if "regions" not in lab:
             raise ValueError(f"{f}: no 'regions' (written by an older simulator); regenerate the sequence")
+        labs.append(lab)
+    found = None
+    if real is not None:
+        found = real_detections(seq_dir, [f.stem for f in files], real, max_frames, detections_dir)
+    det = SimulatedDetector(detector)
+    out = []
+    for k, (f, lab) in enumerate(zip(files, labs)):
         size = (int(lab["image_size"][0]), int(lab["image_size"][1]))
-        if detections_dir is not None:
+        gt = _context_gt(lab, detector, min_size)
+        if real is not None:
+            raw, kinds, gt = found[k], None, real_ground_truth(lab, gt, real)
+        elif detections_dir is not None:
             raw, kinds = read_detections(Path(detections_dir) / f.name), None
         else:
             r = det.detect(_frame_gt(lab), size, frame_index=int(lab.get("frame", k)))
             raw, kinds = r.detections, [rec["kind"] for rec in r.records]
         dets = [dataclasses.replace(d, category=STREET_CLASS_MAP.get(d.category, d.category)) for d in raw]
-        out.append((dets, _context_gt(lab, detector, min_size), size, kinds))
+        out.append((dets, gt, size, kinds))
     return out
 
 
@@ -138,7 +164,16 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
     models = {kind: ContextModel.fit(scenes, dataclasses.replace(cfg.context, structure=kind))
               for kind in ("alg41", "chow_liu")}
     classes = models["alg41"].classes
-    frames = simulated_frames(test_dir, cfg.detector, cfg.max_frames, detections_dir=cfg.detections)
+    real = cfg.real if cfg.source == "real" else None
+    frames = simulated_frames(test_dir, cfg.detector, cfg.max_frames, detections_dir=cfg.detections, real=real)
+    uncal = None
+    if cfg.calibrate and (cfg.detections is None or real is not None):
+        # the training sequence's own detections (same detector; its labels gave the potentials)
+        tr = simulated_frames(train_dir, cfg.detector, real=real)
+        fit = {k: m.calibrate([f[0] for f in tr], [f[1] for f in tr], tr[0][2], cfg.iou, cfg.context.seed)
+               for k, m in models.items()}
+        uncal = models["alg41"]
+        models = fit
     raw = [f[0] for f in frames]
     gts = [f[1] for f in frames]
     ap_raw = _aps(raw, gts, classes, cfg.iou)
@@ -162,9 +197,15 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
                        "mean_ap_gain": _gain(ap_raw, ap)}
     if progress and sys.stderr.isatty():
         print(file=sys.stderr)
+    uncalibrated = None
+    if uncal is not None:
+        ap_u = _aps([uncal.infer(d, size, seed=cfg.context.seed + k).detections
+                     for k, (d, _, size, _) in enumerate(frames)], gts, classes, cfg.iou)
+        uncalibrated = {"ap_context": ap_u, "mean_ap_gain": _gain(ap_raw, ap_u)}
     # Sampled vs exact products on the first frames.
     exact = ContextModel(models["alg41"].potentials, models["alg41"].tree,
-                         dataclasses.replace(models["alg41"].config, exact=True), models["alg41"].image_size)
+                         dataclasses.replace(models["alg41"].config, exact=True), models["alg41"].image_size,
+                         models["alg41"].calibration)
     a, b = [], []
     for k, (dets, _, size, _) in enumerate(frames[:cfg.exact_frames]):
         a += [d.score for d in rescored["alg41"][k]]
@@ -179,6 +220,8 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
                            ("without_any_false_positive_or_duplicate", {"fp_context", "fp", "duplicate"})):
             kept = [[d for d, q in zip(f[0], f[3]) if q not in drop] for f in frames]
             bounds[name] = _gain(ap_raw, _aps(kept, gts, classes, cfg.iou))
+    matched = [[d for d, y in zip(f[0], match_detections(f[0], f[1], cfg.iou)) if y != 0] for f in frames]
+    ceiling = _gain(ap_raw, _aps(matched, gts, classes, cfg.iou))
     temporal = None
     if cfg.track.enabled:
         sup = context_track_support(test_dir, raw, cfg.track)
@@ -195,7 +238,9 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
         "nbp_vs_exact_detail": {"frames": min(cfg.exact_frames, len(frames)), "detections": len(a),
                                 "score_correlation": round(corr, 6),
                                 "mean_abs_score_difference": round(float(np.mean(np.abs(a_ - b_))), 6) if a else 0.0},
-        "oracle_mean_ap_gain": bounds, "temporal_context": temporal, "frames": len(frames), "detections": int(sum(len(d) for d in raw)),
+        "oracle_mean_ap_gain": bounds, "ceiling_mean_ap_gain": ceiling, "source": cfg.source,
+        "calibration": {c: [round(x, 4) for x in v] for c, v in models["alg41"].calibration.items()}
+        if uncal is not None else None, "uncalibrated": uncalibrated, "temporal_context": temporal, "frames": len(frames), "detections": int(sum(len(d) for d in raw)),
         "detections_per_frame": round(float(np.mean([len(d) for d in raw])), 2),
         "unknown_categories": sorted(unknown), "train": str(train_dir), "test": str(test_dir),
         "config": cfg.to_dict()}

@@ -1,0 +1,79 @@
+"""Learned score models: how a detector's score and the context likelihood ratio combine, per class.
+
+Without calibration :class:`~holoscene.context.ContextModel` treats a detection's score s as the probability
+that it is correct and adds the context as a likelihood ratio: logit s' = logit s + beta log LR. Real
+detectors' scores are not probabilities (a HOG margin squashed by a fixed Platt curve, a region's mean pixel
+probability), and how much the learned context says about a class depends on its detector; so for every class
+a logistic model is fitted on a labelled calibration sequence (detections matched to its ground truth):
+
+    logit s' = a + b logit s + c log LR,      b > 0, c >= 0,
+
+by penalised maximum likelihood (L2 on b and c, scipy L-BFGS-B). b > 0 keeps the raw ranking when LR = 1;
+c >= 0 lets a class whose context does not help fall back to its calibrated raw score (c = 0) instead of
+learning an inverted context. A class with too few correct or wrong detections gets the model of all
+classes pooled (:meth:`ContextModel.calibrate`).
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from ..detect.detection import Detection
+from ..detect.evaluate import GroundTruthBox, iou_matrix
+
+__all__ = ["match_detections", "logit", "fit_score_model", "MIN_EACH"]
+
+#: a class needs this many correct and this many wrong calibration detections to get its own score model
+MIN_EACH = 5
+
+
+def logit(s) -> np.ndarray:
+    """logit of scores clipped to [1e-6, 1 - 1e-6] (scores 0 and 1 stay finite)."""
+    s = np.clip(np.asarray(s, np.float64), 1e-6, 1.0 - 1e-6)
+    return np.log(s / (1.0 - s))
+
+
+def match_detections(dets: Sequence[Detection], gts: Sequence[GroundTruthBox], iou: float = 0.5) -> np.ndarray:
+    """Per detection of one frame: 1 correct, 0 wrong, -1 don't care (matched an ignored GT box), by the
+    greedy matching of :mod:`holoscene.detect.evaluate` (per class, best score first, the unmatched GT box of
+    highest IoU >= ``iou``; a duplicate of a matched box is wrong)."""
+    y = np.zeros(len(dets), np.int64)
+    for c in {d.category for d in dets}:
+        idx = [i for i, d in enumerate(dets) if d.category == c]
+        g = [b for b in gts if b.category == c]
+        if not g:
+            continue
+        M = iou_matrix(np.array([dets[i].box for i in idx], np.float64), np.array([b.box for b in g], np.float64))
+        used = np.zeros(len(g), bool)
+        for k in np.argsort([-dets[i].score for i in idx], kind="stable"):
+            ok = np.flatnonzero((M[k] >= iou) & ~used)
+            if len(ok):
+                j = ok[np.argmax(M[k, ok])]
+                used[j] = True
+                y[idx[k]] = -1 if g[j].ignore else 1
+    return y
+
+
+def fit_score_model(score: np.ndarray, log_lr: np.ndarray, correct: np.ndarray, beta: float,
+                    l2: float = 1.0) -> tuple[float, float, float] | None:
+    """(a, b, c) of one class from its calibration detections (raw score, log LR, 1/0 correct), or None
+    when there are fewer than :data:`MIN_EACH` correct or wrong ones."""
+    from scipy.optimize import minimize
+
+    y = np.asarray(correct, np.float64)
+    if int(y.sum()) < MIN_EACH or int((1 - y).sum()) < MIN_EACH:
+        return None
+    x1, x2 = logit(score), np.nan_to_num(np.asarray(log_lr, np.float64), nan=0.0, posinf=30.0, neginf=-30.0)
+
+    def loss(p):
+        z = p[0] + p[1] * x1 + p[2] * x2
+        q = 1.0 / (1.0 + np.exp(-z))
+        f = float(np.sum(np.logaddexp(0.0, z) - y * z) + l2 * (p[1] ** 2 + p[2] ** 2))
+        r = q - y
+        return f, np.array([r.sum(), r @ x1 + 2 * l2 * p[1], r @ x2 + 2 * l2 * p[2]])
+
+    res = minimize(loss, np.array([0.0, 1.0, beta]), jac=True, method="L-BFGS-B",
+                   bounds=[(None, None), (1e-3, None), (0.0, None)])
+    a, b, c = (float(v) for v in res.x)
+    return (a, b, c) if all(np.isfinite([a, b, c])) else None
