@@ -151,3 +151,51 @@ def test_eval_context_on_given_detections(streets, tmp_path):
     (det_dir / "000001.json").unlink()
     assert main(["eval", "context", "--train", str(streets[5]), "--test", str(streets[6]), "--detections",
                  str(det_dir), "--no-progress"]) != 0
+
+
+def test_eval_context_real_detector_reads_raw_scores_of_an_adas_folder(streets, tmp_path):
+    """``--detector real --detections DIR`` on a folder laid out as ``holoscene adas`` writes it: the raw
+    score (``score_raw``) is the one evaluated, not the pipeline's final ``score``; pedestrians and vehicles
+    are scored as ``holoscene eval detect`` scores them."""
+    from holoscene.pipelines.eval_detect import street_ground_truth
+
+    frames = tmp_path / "adas" / "frames"
+    frames.mkdir(parents=True)
+    n_vehicles = 0
+    for f in sorted((streets[6] / "labels").glob("*.json")):
+        lab = json.loads(f.read_text())
+        gt = [g for g in street_ground_truth(lab, 50.0, 0.5) if g.category == "vehicle" and not g.ignore]
+        n_vehicles += len(gt)
+        rows = [{"category": "vehicle", "score": 0.1, "box": list(g.box), "score_raw": 0.9, "score_context": 0.2,
+                 "suppressed": False, "track_id": None} for g in gt]
+        rows.append({"category": "vehicle", "score": 0.99, "box": [0, 0, 30, 20], "score_raw": 0.05,
+                     "score_context": 0.99, "suppressed": True})                    # a false alarm in the sky
+        (frames / f.name).write_text(json.dumps(rows))
+    assert n_vehicles > 0
+    dst = tmp_path / "m.json"
+    assert main(["eval", "context", "--train", str(streets[5]), "--test", str(streets[6]), "--detector", "real",
+                 "--detections", str(tmp_path / "adas"), "--no-track", "--json", str(dst), "--no-progress"]) == 0
+    m = json.loads(dst.read_text())
+    assert m["source"] == "real" and m["calibration"] is None        # no training detections given
+    assert m["ap_raw"]["vehicle"] == pytest.approx(1.0)              # ranked by score_raw: the alarm last
+    assert m["ap_raw"]["pedestrian"] == 0.0 and m["ceiling_mean_ap_gain"] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_eval_context_real_detector_runs_the_adas_detectors(streets, tmp_path):
+    """``--detector real`` runs the ADAS pipeline's detectors on the test and the training sequence (the
+    latter for the calibration), keeps their output in the cache and reuses it."""
+    cache = tmp_path / "cache"
+    args = ["eval", "context", "--train", str(streets[5]), "--test", str(streets[6]), "--detector", "real",
+            "--real-cache", str(cache), "--max-frames", "2", "--no-track", "--no-progress"]
+    assert main(args + ["--json", str(tmp_path / "a.json")]) == 0
+    m = json.loads((tmp_path / "a.json").read_text())
+    assert m["source"] == "real" and m["frames"] == 2 and isinstance(m["calibration"], dict)
+    assert m["uncalibrated"] is not None and set(m["ap_raw"]) == set(m["ap_context"])
+    saved = sorted(p.name for p in (cache / streets[6].name / "frames").glob("*.json"))
+    assert saved == ["000000.json", "000001.json"] and (cache / streets[5].name / "frames" / "000002.json").exists()
+    rows = json.loads((cache / streets[6].name / "frames" / "000000.json").read_text())
+    assert {r["category"] for r in rows} <= {"pedestrian", "vehicle", "road", "sidewalk", "sky", "building", "tree"}
+    mtime = (cache / streets[6].name / "frames" / "000000.json").stat().st_mtime_ns
+    assert main(args + ["--json", str(tmp_path / "b.json")]) == 0             # from the cache
+    assert (cache / streets[6].name / "frames" / "000000.json").stat().st_mtime_ns == mtime
+    assert json.loads((tmp_path / "b.json").read_text())["ap_raw"] == m["ap_raw"]

@@ -71,6 +71,9 @@ class EvalContextConfig(Config):
     detections: str | None = option(None, doc="directory of per-frame detection JSON (NNNNNN.json, or a holoscene "
                                               "adas output) to rescore instead of running the detector")
     calibrate: bool = option(True, doc="fit the per-class score models on the training sequence's detections")
+    train_detections: str | None = option(None, doc="the training sequence's detections for the calibration, as "
+                                                    "'detections' (null: run the detector; with 'detections' "
+                                                    "given and this null, no calibration)")
     track: ContextTrackConfig = field(default_factory=ContextTrackConfig)
 
 
@@ -167,9 +170,9 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
     real = cfg.real if cfg.source == "real" else None
     frames = simulated_frames(test_dir, cfg.detector, cfg.max_frames, detections_dir=cfg.detections, real=real)
     uncal = None
-    if cfg.calibrate and (cfg.detections is None or real is not None):
+    if cfg.calibrate and (cfg.detections is None or cfg.train_detections is not None):
         # the training sequence's own detections (same detector; its labels gave the potentials)
-        tr = simulated_frames(train_dir, cfg.detector, real=real)
+        tr = simulated_frames(train_dir, cfg.detector, detections_dir=cfg.train_detections, real=real)
         fit = {k: m.calibrate([f[0] for f in tr], [f[1] for f in tr], tr[0][2], cfg.iou, cfg.context.seed)
                for k, m in models.items()}
         uncal = models["alg41"]

@@ -1,0 +1,85 @@
+"""Score calibration of the context model (holoscene.context.calibration): greedy matching on hand-placed
+boxes, the logistic score model recovered from data drawn from it, a context that carries no information
+kept out (c = 0), and a calibrated model that ranks a toy detector's context-inconsistent false positives
+below its correct detections when the detector's own scores cannot tell them apart."""
+import json
+
+import numpy as np
+import pytest
+
+from holoscene.context import ContextModel
+from holoscene.context.calibration import MIN_EACH, fit_score_model, match_detections
+from holoscene.detect.detection import Detection
+from holoscene.detect.evaluate import GroundTruthBox, evaluate_detections
+
+from test_context_model import SIZE, toy_scenes
+
+
+def test_match_detections_on_hand_placed_boxes():
+    gts = [GroundTruthBox("vehicle", (0, 0, 10, 10)), GroundTruthBox("vehicle", (50, 50, 60, 60), ignore=True),
+           GroundTruthBox("sky", (0, 0, 100, 20))]
+    dets = [Detection("vehicle", 0.5, (0, 0, 10, 10)),      # correct
+            Detection("vehicle", 0.9, (0, 0, 10, 11)),      # higher score: takes the box first
+            Detection("vehicle", 0.7, (50, 50, 60, 60)),    # an ignored box: don't care
+            Detection("vehicle", 0.8, (200, 0, 210, 10)),   # no box: wrong
+            Detection("road", 0.8, (0, 0, 100, 20))]        # no road GT: wrong
+    assert match_detections(dets, gts).tolist() == [0, 1, -1, 0, 0]
+    assert match_detections([], gts).tolist() == []
+
+
+def test_fit_score_model_recovers_the_logistic_model():
+    rng = np.random.default_rng(0)
+    n = 4000
+    s = rng.uniform(0.05, 0.95, n)
+    llr = rng.normal(0, 1.5, n)
+    z = -0.5 + 1.5 * np.log(s / (1 - s)) + 0.8 * llr
+    y = (rng.random(n) < 1 / (1 + np.exp(-z))).astype(float)
+    a, b, c = fit_score_model(s, llr, y, beta=0.5, l2=0.01)
+    assert a == pytest.approx(-0.5, abs=0.15) and b == pytest.approx(1.5, abs=0.15) and c == pytest.approx(0.8, abs=0.1)
+    # A context that points the wrong way is not learned inverted: c = 0, the raw ranking stays.
+    _, b2, c2 = fit_score_model(s, -llr, y, beta=0.5, l2=0.01)
+    assert c2 == 0.0 and b2 > 1.0
+    # Too few correct (or wrong) detections: no model.
+    few = np.zeros(50)
+    few[: MIN_EACH - 1] = 1
+    assert fit_score_model(s[:50], llr[:50], few, beta=0.5) is None
+
+
+def _toy_frames(seed):
+    """Frames of the toy scenes seen by a detector whose scores say nothing: every GT object detected,
+    plus one vehicle in the sky per frame, all with uniform random scores."""
+    rng = np.random.default_rng(seed)
+    frames, gts = [], []
+    for sc in toy_scenes(30, seed=seed):
+        d = [Detection(o.category, float(rng.uniform(0.3, 0.9)), o.box) for o in sc.objects]
+        x = rng.uniform(0, 500)
+        d.append(Detection("vehicle", float(rng.uniform(0.3, 0.9)), (x, 10.0, x + 80.0, 60.0)))
+        frames.append(d)
+        gts.append([GroundTruthBox(o.category, o.box) for o in sc.objects])
+    return frames, gts
+
+
+def test_calibrated_model_ranks_inconsistent_false_positives_last(tmp_path):
+    model = ContextModel.fit(toy_scenes())
+    train, train_gt = _toy_frames(1)
+    cal = model.calibrate(train, train_gt)
+    assert set(cal.calibration) == set(model.classes)
+    a, b, c = cal.calibration["vehicle"]
+    assert b > 0 and c > 0          # the context separates the sky vehicles, the raw score does not
+    test, test_gt = _toy_frames(2)
+    raw = evaluate_detections(test, test_gt, "vehicle").ap
+    out = [cal.infer(d, seed=k).detections for k, d in enumerate(test)]
+    assert evaluate_detections(out, test_gt, "vehicle").ap > raw + 0.05
+    # Save / load keeps the calibration and gives identical inference; a malformed one is refused.
+    back = ContextModel.load(cal.save(tmp_path / "cal.json"))
+    assert back.calibration == cal.calibration
+    assert [d.score for d in back.infer(test[0], seed=4).detections] == \
+        [d.score for d in cal.infer(test[0], seed=4).detections]
+    doc = json.loads((tmp_path / "cal.json").read_text())
+    doc["calibration"]["vehicle"] = [1.0, "x"]
+    (tmp_path / "bad.json").write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match="calibration"):
+        ContextModel.load(tmp_path / "bad.json")
+    with pytest.raises(ValueError, match="ground_truth"):
+        model.calibrate(train, train_gt[:-1])
+    assert "calibration" not in model.to_dict()   # an uncalibrated model's file is unchanged
