@@ -7,7 +7,8 @@ product, inference time per frame, and the AP gain of the re-weighting on held-o
    weight difference. Also the sampled product (400 proposals), the one inference uses.
 2. Inference: a model trained on TRAIN; for every frame of TEST the simulated detector's detections,
    padded to exactly 50 (over the 7 classes) with jittered copies of themselves; median ms of
-   ``ContextModel.infer`` with L = 100.
+   ``ContextModel.infer`` with L = 100, uncalibrated and calibrated (score models fitted on TRAIN's own
+   simulated detections).
 3. Accuracy: ``holoscene eval context`` (train on TRAIN, test on each TEST) metrics.
 
 Usage: PYTHONPATH=python python3 benchmarks/context_nbp.py --train SEQ21 --test SEQ31 SEQ32 SEQ33
@@ -85,8 +86,11 @@ def pad_to(dets, n, rng):
     return out[:n]
 
 
-def inference_benchmark(train, test, n=50, repeat=3):
+def inference_benchmark(train, test, n=50, repeat=3, calibrated=False):
     model = ContextModel.fit(scenes_from_street(train))
+    if calibrated:
+        tr = simulated_frames(train, EvalContextConfig().detector)
+        model = model.calibrate([f[0] for f in tr], [f[1] for f in tr], tr[0][2])
     frames = simulated_frames(test, EvalContextConfig().detector)
     rng = np.random.default_rng(1)
     padded = [(pad_to([d for d in f[0] if d.category in model.classes], n, rng), f[2]) for f in frames]
@@ -116,6 +120,7 @@ def main() -> int:
     ap.add_argument("--train", default=None, help="training street sequence (default: generated, seed 21)")
     ap.add_argument("--test", nargs="*", default=None, help="test sequences (default: generated, seeds 31 32 33)")
     ap.add_argument("--json", default=None, help="write all figures here")
+    ap.add_argument("--no-eval", action="store_true", help="products and inference time only")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         train = _sequence(args.train, 21, tmp)
@@ -126,13 +131,13 @@ def main() -> int:
               f"(cpu {p['cpp_cpu_ms']:.3f}), numpy {p['numpy_ms']:.2f} ms (cpu {p['numpy_cpu_ms']:.2f}): "
               f"{p['ratio_wall']:.1f}x wall, {p['ratio_cpu']:.1f}x cpu; max weight difference "
               f"{p['max_relative_weight_difference']:.1e}; sampled product {p['sampled_ms']:.3f} ms", flush=True)
-        res["inference"] = inference_benchmark(train, tests[0])
-        i = res["inference"]
-        print(f"inference: {i['detections_per_frame']} detections over {len(i['classes'])} classes, "
-              f"L={i['particles']}: median {i['ms_median']:.2f} ms/frame (cpu {i['cpu_ms_median']:.2f}), "
-              f"mean {i['ms_mean']:.2f}, {i['frames']} frames", flush=True)
+        for key, cal in (("inference", False), ("inference_calibrated", True)):
+            res[key] = i = inference_benchmark(train, tests[0], calibrated=cal)
+            print(f"{key}: {i['detections_per_frame']} detections over {len(i['classes'])} classes, "
+                  f"L={i['particles']}: median {i['ms_median']:.2f} ms/frame (cpu {i['cpu_ms_median']:.2f}), "
+                  f"mean {i['ms_mean']:.2f}, {i['frames']} frames", flush=True)
         res["eval"] = {}
-        for t in tests:
+        for t in ([] if args.no_eval else tests):
             m = run_eval_context(train, t, None, EvalContextConfig(), progress=False)
             worst = min(100 * (m["ap_context"][c] - m["ap_raw"][c]) for c in m["ap_raw"])
             res["eval"][Path(t).name] = {k: m[k] for k in ("ap_raw", "ap_context", "mean_ap_gain", "ms_per_frame",

@@ -5,7 +5,8 @@ belief propagation re-weights every detection by how well it fits the scene.
 * :mod:`.relations`, :mod:`.potentials`: box states, spatial relations, learned potentials;
 * :mod:`.tree`: Algorithm 4.1 (:func:`learn_tree`) and the Chow-Liu alternative;
 * :mod:`.nbp`: the particle NBP (message kernels in C++);
-* :mod:`.model`: :class:`ContextModel` (fit / save / load / infer).
+* :mod:`.calibration`: per-class score models (detector score and context likelihood ratio -> probability);
+* :mod:`.model`: :class:`ContextModel` (fit / calibrate / save / load / infer).
 """
 from __future__ import annotations
 
