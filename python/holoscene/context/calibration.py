@@ -8,7 +8,8 @@ a logistic model is fitted on a labelled calibration sequence (detections matche
 
     logit s' = a + b logit s + c log LR,      b > 0, c >= 0,
 
-by penalised maximum likelihood (L2 on b and c, scipy L-BFGS-B). b > 0 keeps the raw ranking when LR = 1;
+by penalised maximum likelihood (scipy L-BFGS-B) with the penalty l2 ((b - 1)^2 + (c - beta)^2): shrunk towards
+the uncalibrated rule (0, 1, beta), so a class with few calibration detections stays near it. b > 0 keeps the raw ranking when LR = 1;
 c >= 0 lets a class whose context does not help fall back to its calibrated raw score (c = 0) instead of
 learning an inverted context. A class with too few correct or wrong detections gets the model of all
 classes pooled (:meth:`ContextModel.calibrate`).
@@ -69,9 +70,9 @@ def fit_score_model(score: np.ndarray, log_lr: np.ndarray, correct: np.ndarray, 
     def loss(p):
         z = p[0] + p[1] * x1 + p[2] * x2
         q = 1.0 / (1.0 + np.exp(-z))
-        f = float(np.sum(np.logaddexp(0.0, z) - y * z) + l2 * (p[1] ** 2 + p[2] ** 2))
+        f = float(np.sum(np.logaddexp(0.0, z) - y * z) + l2 * ((p[1] - 1.0) ** 2 + (p[2] - beta) ** 2))
         r = q - y
-        return f, np.array([r.sum(), r @ x1 + 2 * l2 * p[1], r @ x2 + 2 * l2 * p[2]])
+        return f, np.array([r.sum(), r @ x1 + 2 * l2 * (p[1] - 1.0), r @ x2 + 2 * l2 * (p[2] - beta)])
 
     res = minimize(loss, np.array([0.0, 1.0, beta]), jac=True, method="L-BFGS-B",
                    bounds=[(None, None), (1e-3, None), (0.0, None)])

@@ -71,6 +71,7 @@ class EvalContextConfig(Config):
     detections: str | None = option(None, doc="directory of per-frame detection JSON (NNNNNN.json, or a holoscene "
                                               "adas output) to rescore instead of running the detector")
     calibrate: bool = option(True, doc="fit the per-class score models on the training sequence's detections")
+    calibration_l2: float = option(1.0, ge=0, doc="penalty pulling each score model towards the uncalibrated rule")
     train_detections: str | None = option(None, doc="the training sequence's detections for the calibration, as "
                                                     "'detections' (null: run the detector; with 'detections' "
                                                     "given and this null, no calibration)")
@@ -173,7 +174,8 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
     if cfg.calibrate and (cfg.detections is None or cfg.train_detections is not None):
         # the training sequence's own detections (same detector; its labels gave the potentials)
         tr = simulated_frames(train_dir, cfg.detector, detections_dir=cfg.train_detections, real=real)
-        fit = {k: m.calibrate([f[0] for f in tr], [f[1] for f in tr], tr[0][2], cfg.iou, cfg.context.seed)
+        fit = {k: m.calibrate([f[0] for f in tr], [f[1] for f in tr], tr[0][2], cfg.iou, cfg.context.seed,
+                            cfg.calibration_l2)
                for k, m in models.items()}
         uncal = models["alg41"]
         models = fit
