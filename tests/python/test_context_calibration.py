@@ -66,6 +66,13 @@ def test_calibrated_model_ranks_inconsistent_false_positives_last(tmp_path):
     assert set(cal.calibration) == set(model.classes)
     a, b, c = cal.calibration["vehicle"]
     assert b > 0 and c > 0          # the context separates the sky vehicles, the raw score does not
+    assert cal.calibration["pedestrian"] == (0.0, 1.0, 0.0)   # never wrong in training: its score is kept
+    # Cross-fitted ratios (a model per frame) are used as given; one per frame is required.
+    half = ContextModel.fit(toy_scenes(30, seed=7))
+    crossed = model.calibrate(train, train_gt, ratio_models=[half] * len(train))
+    assert crossed.calibration["vehicle"] != cal.calibration["vehicle"] and crossed.calibration["vehicle"][2] > 0
+    with pytest.raises(ValueError, match="ratio_models"):
+        model.calibrate(train, train_gt, ratio_models=[half])
     test, test_gt = _toy_frames(2)
     raw = evaluate_detections(test, test_gt, "vehicle").ap
     out = [cal.infer(d, seed=k).detections for k, d in enumerate(test)]

@@ -11,8 +11,8 @@ a logistic model is fitted on a labelled calibration sequence (detections matche
 by penalised maximum likelihood (scipy L-BFGS-B) with the penalty l2 ((b - 1)^2 + (c - beta)^2): shrunk towards
 the uncalibrated rule (0, 1, beta), so a class with few calibration detections stays near it. b > 0 keeps the raw ranking when LR = 1;
 c >= 0 lets a class whose context does not help fall back to its calibrated raw score (c = 0) instead of
-learning an inverted context. A class with too few correct or wrong detections gets the model of all
-classes pooled (:meth:`ContextModel.calibrate`).
+learning an inverted context. A class with too few correct or wrong detections keeps its score, (0, 1, 0):
+nothing shows that the context helps its detector (:meth:`ContextModel.calibrate`).
 """
 from __future__ import annotations
 

@@ -194,29 +194,32 @@ class ContextModel:
 
     def calibrate(self, frames: Sequence[Sequence[Detection]], ground_truth: Sequence[Sequence[GroundTruthBox]],
                   image_size: tuple[int, int] | None = None, iou: float = 0.5, seed: int = 0,
-                  l2: float = 1.0) -> "ContextModel":
+                  l2: float = 1.0, ratio_models: Sequence["ContextModel"] | None = None) -> "ContextModel":
         """A copy of the model with per-class score models fitted on labelled frames (their detections and
         ground truth; frame k runs the NBP with seed + k); a class without enough correct and wrong
-        detections of its own gets the model fitted on all classes pooled, and keeps the uncalibrated rule
-        when even that is short (:mod:`holoscene.context.calibration`)."""
+        detections of its own keeps its detector's score (0, 1, 0): no evidence that the context helps it
+        (:mod:`holoscene.context.calibration`). ``ratio_models`` (one per frame, default this model): the
+        models whose NBP gives each frame's likelihood ratios, e.g. models learned without that frame's
+        labels, so that the ratios are as reliable as on new data (cross-fitting)."""
         frames, ground_truth = list(frames), list(ground_truth)
         if len(frames) != len(ground_truth):
             raise ValueError(f"ground_truth: {len(ground_truth)} frames for {len(frames)} detection frames")
+        lr_models = list(ratio_models) if ratio_models is not None else [self] * len(frames)
+        if len(lr_models) != len(frames):
+            raise ValueError(f"ratio_models: {len(lr_models)} models for {len(frames)} frames")
         size = self._size(image_size)
         data: dict[str, list[list[float]]] = {}
         for k, (dets, gts) in enumerate(zip(frames, ground_truth)):
             dets = list(dets)
             y = match_detections(dets, list(gts), iou)
-            rows, logs, _ = self._log_ratios(dets, size, seed + k)
+            rows, logs, _ = lr_models[k]._log_ratios(dets, size, seed + k)
             for c, r in rows.items():
                 for j, i in enumerate(r):
                     if y[i] >= 0:
                         data.setdefault(c, []).append([dets[i].score, float(logs[c][j]), float(y[i])])
         calib, beta = {}, self.config.context_weight
-        pooled = fit_score_model(*np.concatenate([np.asarray(v) for v in data.values()]).T, beta, l2) if data else None
         for c in self.potentials.classes:
             arr = np.asarray(data.get(c, np.zeros((0, 3))))
             p = fit_score_model(arr[:, 0], arr[:, 1], arr[:, 2], beta, l2) if len(arr) else None
-            if p is not None or pooled is not None:
-                calib[c] = p if p is not None else pooled  # too few of its own: the model of all classes pooled
+            calib[c] = p if p is not None else (0.0, 1.0, 0.0)  # too few of its own: its score as it is
         return ContextModel(self.potentials, self.tree, self.config, self.image_size, calib)
