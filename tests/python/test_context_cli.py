@@ -153,32 +153,44 @@ def test_eval_context_on_given_detections(streets, tmp_path):
                  str(det_dir), "--no-progress"]) != 0
 
 
-def test_eval_context_real_detector_reads_raw_scores_of_an_adas_folder(streets, tmp_path):
-    """``--detector real --detections DIR`` on a folder laid out as ``holoscene adas`` writes it: the raw
-    score (``score_raw``) is the one evaluated, not the pipeline's final ``score``; pedestrians and vehicles
-    are scored as ``holoscene eval detect`` scores them."""
+def _adas_folder(seq, out):
+    """A folder laid out as ``holoscene adas`` writes it: each frame's non-ignored GT vehicles with score_raw
+    0.9 (final score 0.1), and one false alarm in the sky with score_raw 0.05 (final score 0.99)."""
     from holoscene.pipelines.eval_detect import street_ground_truth
 
-    frames = tmp_path / "adas" / "frames"
+    frames = out / "frames"
     frames.mkdir(parents=True)
     n_vehicles = 0
-    for f in sorted((streets[6] / "labels").glob("*.json")):
+    for f in sorted((seq / "labels").glob("*.json")):
         lab = json.loads(f.read_text())
         gt = [g for g in street_ground_truth(lab, 50.0, 0.5) if g.category == "vehicle" and not g.ignore]
         n_vehicles += len(gt)
         rows = [{"category": "vehicle", "score": 0.1, "box": list(g.box), "score_raw": 0.9, "score_context": 0.2,
                  "suppressed": False, "track_id": None} for g in gt]
         rows.append({"category": "vehicle", "score": 0.99, "box": [0, 0, 30, 20], "score_raw": 0.05,
-                     "score_context": 0.99, "suppressed": True})                    # a false alarm in the sky
+                     "score_context": 0.99, "suppressed": True})
         (frames / f.name).write_text(json.dumps(rows))
-    assert n_vehicles > 0
+    return n_vehicles
+
+
+def test_eval_context_real_detector_reads_raw_scores_of_an_adas_folder(streets, tmp_path):
+    """``--detector real --detections DIR`` on a ``holoscene adas`` folder: the raw score (``score_raw``) is the
+    one evaluated, not the pipeline's final ``score``; pedestrians and vehicles are scored as ``holoscene eval
+    detect`` scores them; ``--train-detections`` gives the calibration its training detections."""
+    assert _adas_folder(streets[6], tmp_path / "adas") > 0
+    _adas_folder(streets[5], tmp_path / "adas_train")
     dst = tmp_path / "m.json"
-    assert main(["eval", "context", "--train", str(streets[5]), "--test", str(streets[6]), "--detector", "real",
-                 "--detections", str(tmp_path / "adas"), "--no-track", "--json", str(dst), "--no-progress"]) == 0
+    args = ["eval", "context", "--train", str(streets[5]), "--test", str(streets[6]), "--detector", "real",
+            "--detections", str(tmp_path / "adas"), "--no-track", "--no-progress"]
+    assert main(args + ["--json", str(dst)]) == 0
     m = json.loads(dst.read_text())
     assert m["source"] == "real" and m["calibration"] is None        # no training detections given
     assert m["ap_raw"]["vehicle"] == pytest.approx(1.0)              # ranked by score_raw: the alarm last
     assert m["ap_raw"]["pedestrian"] == 0.0 and m["ceiling_mean_ap_gain"] == pytest.approx(0.0, abs=1e-6)
+    assert main(args + ["--train-detections", str(tmp_path / "adas_train"), "--json", str(dst)]) == 0
+    m = json.loads(dst.read_text())
+    assert set(m["calibration"]) == set(m["ap_raw"]) and m["uncalibrated"] is not None
+    assert m["ap_context"]["vehicle"] >= m["ap_raw"]["vehicle"] - 0.05
 
 
 def test_eval_context_real_detector_runs_the_adas_detectors(streets, tmp_path):

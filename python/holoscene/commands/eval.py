@@ -52,6 +52,8 @@ def _register_context(what) -> None:
     opts.add("--no-calibrate", "calibrate", "no per-class score models fitted on the training sequence")
     opts.add("--detections", "detections", "per-frame detection JSON files to rescore instead (DIR/NNNNNN.json)",
              metavar="DIR", default_text="the simulated detector")
+    opts.add("--train-detections", "train_detections", "the training sequence's detection files for the "
+             "calibration (with --detections)", metavar="DIR", default_text="none: no calibration with --detections")
     opts.add("--track-depth", "track.depth", "depth of a box for the temporal-context (track support) rows")
     opts.add("--track-offline", "track.offline", "track support from each track's whole sequence (default: causal)")
     opts.add("--no-track", "track.enabled", "leave out the temporal-context rows")
