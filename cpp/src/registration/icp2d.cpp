@@ -44,13 +44,13 @@ struct Pair {
 
 /// Gated nearest-neighbour correspondences of the transformed source, then trimmed to the best fraction.
 /// `nn` keeps each source point's raw nearest neighbour between calls (-1: none): its distance at the new pose
-/// bounds the search (warm start), so the grid scans one or two cells and still returns the exact nearest neighbour.
+/// bounds the search (warm start); OrderedNearest2D mostly proves the nearest point without a grid search.
 /// (Skipping the search when a point moved less than half the gap to its second-nearest neighbour, exact by the
 /// triangle inequality, skipped ~54 % of the searches on the Malaga log but made icp2d ~35 % slower: the wider
 /// search radius that the gap needs costs more than the skips save.)
 void correspondences(const std::vector<double>& moved, const ICP2DTarget& target, bool need_normals,
                      double max_d2, double trim, std::vector<Pair>* pairs, std::vector<std::int64_t>* nn_rows,
-                     std::vector<double>* nn_d2) {
+                     std::vector<double>* nn_d2, std::vector<double>* clearance) {
   const int n = static_cast<int>(moved.size() / 2);
   if (nn_rows->size() != static_cast<std::size_t>(n)) nn_rows->assign(n, -1);
   nn_d2->resize(n);
@@ -76,7 +76,16 @@ void correspondences(const std::vector<double>& moved, const ICP2DTarget& target
   if (n >= 4096) {
     holoscene::detail::parallel_for(0, n, body, 256);
   } else {
-    for (int i = 0; i < n; ++i) body(i);
+    OrderedNearest2D search(target.data(), target.size(), grid, max_d2, clearance);
+    std::int64_t last = -1;  // match of the previous source point in this pass: the start of a point without one
+    for (int i = 0; i < n; ++i) {
+      const std::int64_t prev = nn[i];
+      double d2;
+      const std::int64_t j = search.nearest(moved[2 * i], moved[2 * i + 1], prev >= 0 ? prev : last, prev, &d2);
+      nn[i] = j >= 0 ? j : prev;
+      (*nn_d2)[i] = j >= 0 ? d2 : std::numeric_limits<double>::infinity();
+      if (j >= 0) last = j;
+    }
   }
   pairs->clear();
   for (int i = 0; i < n; ++i) {
@@ -250,14 +259,14 @@ ICP2DResult icp2d(const double* source_xy, std::size_t n, const ICP2DTarget& tar
   std::vector<double> moved;
   std::vector<Pair> pairs;
   std::vector<std::int64_t> sj;
-  std::vector<double> sd2;
+  std::vector<double> sd2, clearance;  // clearance: OrderedNearest2D cache
   bool small_update = false;
   std::string fail;
   Eigen::Matrix3d T_last = T, T_before_last = T;  // poses before the last two updates (limit-cycle check)
 
   for (int it = 1; it <= config.max_iterations; ++it) {
     transform(source_xy, n, T, &moved);
-    correspondences(moved, target, p2l, max_d2, config.trim_fraction, &pairs, &sj, &sd2);
+    correspondences(moved, target, p2l, max_d2, config.trim_fraction, &pairs, &sj, &sd2, &clearance);
     if (pairs.size() < min_pairs) {
       fail = "too few correspondences within max_correspondence_distance (" + std::to_string(pairs.size()) + ")";
       break;
@@ -374,7 +383,7 @@ ICP2DResult icp2d(const double* source_xy, std::size_t n, const ICP2DTarget& tar
     }
     pairs.resize(w);
   } else {
-    correspondences(moved, target, p2l, max_d2, config.trim_fraction, &pairs, &sj, &sd2);
+    correspondences(moved, target, p2l, max_d2, config.trim_fraction, &pairs, &sj, &sd2, &clearance);
   }
   res.num_inliers = static_cast<int>(pairs.size());
   res.inlier_ratio = static_cast<double>(pairs.size()) / static_cast<double>(n);

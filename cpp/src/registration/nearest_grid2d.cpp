@@ -82,16 +82,24 @@ NearestGrid2D::NearestGrid2D(const double* xy, std::size_t n) {
   }
 }
 
-std::int64_t NearestGrid2D::nearest(double qx, double qy, double bound_d2, double* out_d2) const {
-  *out_d2 = std::numeric_limits<double>::infinity();
-  if (index_.empty() || !(bound_d2 > 0)) return -1;
+bool NearestGrid2D::cell_range(double qx, double qy, double bound_d2, int* ix0, int* ix1, int* iy0, int* iy1) const {
+  if (index_.empty() || !(bound_d2 > 0)) return false;
   // Cells overlapped by the bound's square (padded so that rounding never leaves out a qualifying point).
   const double r = std::sqrt(bound_d2) * (1.0 + 1e-9) + 1e-12;
   const double fx0 = (qx - r - x0_) * inv_cell_, fx1 = (qx + r - x0_) * inv_cell_;
   const double fy0 = (qy - r - y0_) * inv_cell_, fy1 = (qy + r - y0_) * inv_cell_;
-  if (fx1 < 0 || fy1 < 0 || fx0 >= nx_ || fy0 >= ny_) return -1;
-  const int ix0 = fx0 < 0 ? 0 : static_cast<int>(fx0), ix1 = fx1 >= nx_ ? nx_ - 1 : static_cast<int>(fx1);
-  const int iy0 = fy0 < 0 ? 0 : static_cast<int>(fy0), iy1 = fy1 >= ny_ ? ny_ - 1 : static_cast<int>(fy1);
+  if (fx1 < 0 || fy1 < 0 || fx0 >= nx_ || fy0 >= ny_) return false;
+  *ix0 = fx0 < 0 ? 0 : static_cast<int>(fx0);
+  *ix1 = fx1 >= nx_ ? nx_ - 1 : static_cast<int>(fx1);
+  *iy0 = fy0 < 0 ? 0 : static_cast<int>(fy0);
+  *iy1 = fy1 >= ny_ ? ny_ - 1 : static_cast<int>(fy1);
+  return true;
+}
+
+std::int64_t NearestGrid2D::nearest(double qx, double qy, double bound_d2, double* out_d2) const {
+  *out_d2 = std::numeric_limits<double>::infinity();
+  int ix0, ix1, iy0, iy1;
+  if (!cell_range(qx, qy, bound_d2, &ix0, &ix1, &iy0, &iy1)) return -1;
   double best_d2 = bound_d2;
   std::int64_t best = -1;
   for (int iy = iy0; iy <= iy1; ++iy) {
@@ -111,6 +119,85 @@ std::int64_t NearestGrid2D::nearest(double qx, double qy, double bound_d2, doubl
   if (best < 0) return -1;
   *out_d2 = best_d2;
   return index_[static_cast<std::size_t>(best)];
+}
+
+double NearestGrid2D::min_d2_outside(double qx, double qy, double bound_d2, std::uint32_t lo,
+                                     std::uint32_t hi) const {
+  int ix0, ix1, iy0, iy1;
+  if (!cell_range(qx, qy, bound_d2, &ix0, &ix1, &iy0, &iy1)) return bound_d2;
+  double best_d2 = bound_d2;
+  for (int iy = iy0; iy <= iy1; ++iy) {
+    const std::size_t row = static_cast<std::size_t>(iy) * nx_;
+    const std::uint32_t b = start_[row + ix0], e = start_[row + ix1 + 1];
+    const double* p = sorted_.data() + 2 * static_cast<std::size_t>(b);
+    for (std::uint32_t k = b; k < e; ++k, p += 2) {
+      const double dx = p[0] - qx, dy = p[1] - qy;
+      const double d2 = dx * dx + dy * dy;
+      const std::uint32_t row_k = index_[k];
+      if (d2 < best_d2 && (row_k < lo || row_k > hi)) best_d2 = d2;
+    }
+  }
+  return best_d2;
+}
+
+namespace {
+inline double dist2(const double* P, std::int64_t j, double qx, double qy) {
+  const double dx = P[2 * j] - qx, dy = P[2 * j + 1] - qy;  // the grid's formula: equal values, equal ties
+  return dx * dx + dy * dy;
+}
+}  // namespace
+
+OrderedNearest2D::OrderedNearest2D(const double* xy, std::size_t n, const NearestGrid2D& grid, double max_d2,
+                                   std::vector<double>* clearance)
+    : xy_(xy), n_(static_cast<std::int64_t>(n)), grid_(grid), max_d2_(max_d2), clearance_(*clearance) {
+  if (grid.size() != n) throw std::invalid_argument("OrderedNearest2D: grid and points differ in size");
+  if (clearance_.size() != n) clearance_.assign(n, -1.0);
+}
+
+double OrderedNearest2D::clearance2(std::int64_t c) {
+  double& h = clearance_[static_cast<std::size_t>(c)];
+  if (h >= 0) return h;
+  // Capped: the test only asks whether 4 d2 < h for d2 < max_d2. Rows c +- 2, when present, bound it from above.
+  const double px = xy_[2 * c], py = xy_[2 * c + 1];
+  double bound = 4.04 * max_d2_;
+  if (c >= 2) bound = std::min(bound, dist2(xy_, c - 2, px, py));
+  if (c + 2 < n_) bound = std::min(bound, dist2(xy_, c + 2, px, py));
+  const std::uint32_t lo = c > 0 ? static_cast<std::uint32_t>(c - 1) : 0;
+  h = grid_.min_d2_outside(px, py, bound, lo, static_cast<std::uint32_t>(c + 1));
+  return h;
+}
+
+std::int64_t OrderedNearest2D::nearest(double qx, double qy, std::int64_t c, std::int64_t prev, double* out_d2) {
+  const double inf = std::numeric_limits<double>::infinity();
+  double dc = inf;
+  if (c >= n_) c = -1;
+  if (c >= 0) {
+    dc = dist2(xy_, c, qx, qy);
+    double dl = c > 0 ? dist2(xy_, c - 1, qx, qy) : inf, dr = c + 1 < n_ ? dist2(xy_, c + 1, qx, qy) : inf;
+    for (int step = 0; step < 8 && (dl < dc || dr < dc); ++step) {
+      if (dl < dr) {
+        dr = dc, dc = dl, --c;
+        dl = c > 0 ? dist2(xy_, c - 1, qx, qy) : inf;
+      } else {
+        dl = dc, dc = dr, ++c;
+        dr = c + 1 < n_ ? dist2(xy_, c + 1, qx, qy) : inf;
+      }
+    }
+    // Every other row k: |q - p_k| >= |p_k - p_c| - |q - p_c| > |q - p_c| (the margin covers rounding).
+    if (dc < dl && dc < dr && dc < max_d2_ && 4.0 * dc * (1.0 + 1e-9) < clearance2(c)) {
+      *out_d2 = dc;
+      return c;
+    }
+  }
+  const double d2p = prev >= 0 ? dist2(xy_, prev, qx, qy) : inf;
+  double bound = std::min(max_d2_, d2p);
+  if (c != prev && dc < bound) bound = std::nextafter(dc, inf);  // includes c and its ties, nothing farther
+  std::int64_t j = grid_.nearest(qx, qy, bound, out_d2);
+  if (j < 0 && prev >= 0 && d2p < max_d2_) {
+    j = prev;  // nothing strictly closer than the previous match: it is still the nearest
+    *out_d2 = d2p;
+  }
+  return j;
 }
 
 }  // namespace holoscene::registration

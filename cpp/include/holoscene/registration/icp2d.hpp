@@ -65,6 +65,8 @@ class ICP2DTarget {
   std::size_t size() const { return points_.size() / 2; }
   /// Target point i.
   Eigen::Vector2d point(std::size_t i) const { return Eigen::Vector2d(points_[2 * i], points_[2 * i + 1]); }
+  /// The points, x y per row in input order.
+  const double* data() const { return points_.data(); }
   /// True if normals were estimated.
   bool has_normals() const { return !normals_.empty(); }
   /// The kd-tree over the target points. Built on first use (normals need it at construction; point-to-point ICP
