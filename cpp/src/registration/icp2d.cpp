@@ -77,15 +77,7 @@ void correspondences(const std::vector<double>& moved, const ICP2DTarget& target
     holoscene::detail::parallel_for(0, n, body, 256);
   } else {
     OrderedNearest2D search(target.data(), target.size(), grid, max_d2, clearance);
-    std::int64_t last = -1;  // match of the previous source point in this pass: the start of a point without one
-    for (int i = 0; i < n; ++i) {
-      const std::int64_t prev = nn[i];
-      double d2;
-      const std::int64_t j = search.nearest(moved[2 * i], moved[2 * i + 1], prev >= 0 ? prev : last, prev, &d2);
-      nn[i] = j >= 0 ? j : prev;
-      (*nn_d2)[i] = j >= 0 ? d2 : std::numeric_limits<double>::infinity();
-      if (j >= 0) last = j;
-    }
+    search.update(moved.data(), static_cast<std::size_t>(n), nn.data(), nn_d2->data());
   }
   pairs->clear();
   for (int i = 0; i < n; ++i) {

@@ -82,7 +82,7 @@ NearestGrid2D::NearestGrid2D(const double* xy, std::size_t n) {
   }
 }
 
-bool NearestGrid2D::cell_range(double qx, double qy, double bound_d2, int* ix0, int* ix1, int* iy0, int* iy1) const {
+inline bool NearestGrid2D::cell_range(double qx, double qy, double bound_d2, int* ix0, int* ix1, int* iy0, int* iy1) const {
   if (index_.empty() || !(bound_d2 > 0)) return false;
   // Cells overlapped by the bound's square (padded so that rounding never leaves out a qualifying point).
   const double r = std::sqrt(bound_d2) * (1.0 + 1e-9) + 1e-12;
@@ -198,6 +198,18 @@ std::int64_t OrderedNearest2D::nearest(double qx, double qy, std::int64_t c, std
     *out_d2 = d2p;
   }
   return j;
+}
+
+void OrderedNearest2D::update(const double* q, std::size_t n, std::int64_t* nn, double* nn_d2) {
+  std::int64_t last = -1;  // match of the previous query: the start of a query without a previous match
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::int64_t prev = nn[i];
+    double d2;
+    const std::int64_t j = nearest(q[2 * i], q[2 * i + 1], prev >= 0 ? prev : last, prev, &d2);
+    nn[i] = j >= 0 ? j : prev;
+    nn_d2[i] = j >= 0 ? d2 : std::numeric_limits<double>::infinity();
+    if (j >= 0) last = j;
+  }
 }
 
 }  // namespace holoscene::registration

@@ -59,9 +59,8 @@ class NearestGrid2D {
 /// correct, a scan order is only faster. One instance per thread (it caches clearances).
 class OrderedNearest2D {
  public:
-  /// `xy` (n rows, the points `grid` was built on) must outlive the search; so must `clearance`, a cache of n
-  /// squared clearances (-1: not computed) that is (re)sized here and may be kept across searches with the same
-  /// points and `max_d2`.
+  /// `xy` (n rows, the points `grid` was built on) must outlive the search; so must `clearance`, a cache of the n
+  /// squared clearances (-1: not computed), (re)sized here and kept across searches with the same points and max_d2.
   OrderedNearest2D(const double* xy, std::size_t n, const NearestGrid2D& grid, double max_d2,
                    std::vector<double>* clearance);
 
@@ -70,7 +69,14 @@ class OrderedNearest2D {
   /// it is returned, as NearestGrid2D::nearest with the bound min(max_d2, d2(prev)) would decide.
   std::int64_t nearest(double qx, double qy, std::int64_t start, std::int64_t prev, double* out_d2);
 
+  /// ICP's pass over `n` queries (x y rows, in scan order): nearest() of each query started from its previous match
+  /// `nn[i]` (-1: none; then from the match of query i - 1). Writes the match to nn[i] and its squared distance to
+  /// nn_d2[i]; a query without a match keeps its previous match in nn[i] (the next pass's warm start) and gets
+  /// nn_d2[i] = inf.
+  void update(const double* q, std::size_t n, std::int64_t* nn, double* nn_d2);
+
  private:
+  /// Squared distance of row c to every row but c - 1, c, c + 1 (capped; cached).
   double clearance2(std::int64_t c);
 
   const double* xy_;
