@@ -76,6 +76,7 @@ void correspondences(const std::vector<double>& moved, const ICP2DTarget& target
   if (n >= 4096) {
     holoscene::detail::parallel_for(0, n, body, 256);
   } else {
+    if (clearance->empty()) *clearance = target.clearance();  // known with the normals (else computed on demand)
     OrderedNearest2D search(target.data(), target.size(), grid, max_d2, clearance);
     search.update(moved.data(), static_cast<std::size_t>(n), nn.data(), nn_d2->data());
   }
@@ -184,16 +185,25 @@ ICP2DTarget::ICP2DTarget(const double* xy, std::size_t n, int normal_neighbors)
     throw std::invalid_argument("normal_neighbors must be 0 (no normals) or in 3..64, got " +
                                 std::to_string(normal_neighbors));
   if (normal_neighbors == 0) return;
-  const KdTree2D& tree = this->tree();
   normals_.assign(2 * n, 0.0);
   normal_ok_.assign(n, 0);
+  clearance_.assign(n, 0.0);
   const int k = normal_neighbors;
-  auto body = [&](int i) {
-    std::int64_t idx[64];
-    double d2[64];
-    const int kk = std::min(k, 64);
-    const Eigen::Vector2d q(xy[2 * i], xy[2 * i + 1]);
-    const int found = tree.knn(q, kk, idx, d2);
+  // The k-th distance of the previous point starts the next one's search (neighbouring rows, similar density).
+  auto body = [&](int i, double* kth_d2) {
+    std::int64_t idx[65];
+    double d2[65];
+    const int found = knn_for_normal(i, k, *kth_d2, idx, d2);
+    *kth_d2 = found > 0 ? d2[found - 1] : 0.0;
+    // OrderedNearest2D's clearance of row i (distance to all rows but i - 1, i, i + 1) is the first such row in
+    // the sorted list; if the list holds none, the k-th distance bounds it from below.
+    double h = found > 0 ? d2[found - 1] : 0.0;
+    for (int j = 0; j < found; ++j)
+      if (idx[j] < i - 1 || idx[j] > i + 1) {
+        h = d2[j];
+        break;
+      }
+    clearance_[i] = h;
     if (found < 3) return;
     double mx = 0, my = 0;
     for (int j = 0; j < found; ++j) {
@@ -218,10 +228,34 @@ ICP2DTarget::ICP2DTarget(const double* xy, std::size_t n, int normal_neighbors)
     normal_ok_[i] = (lmax > 0.0 && lmin <= 0.25 * lmax) ? 1 : 0;
   };
   if (n >= 16384) {
-    holoscene::detail::parallel_for(0, static_cast<int>(n), body, 1024);
+    holoscene::detail::parallel_for(0, static_cast<int>(n), [&](int i) {
+      double kth = 0.0;
+      body(i, &kth);
+    }, 1024);
   } else {
-    for (int i = 0; i < static_cast<int>(n); ++i) body(i);
+    double kth = 0.0;
+    for (int i = 0; i < static_cast<int>(n); ++i) body(i, &kth);
   }
+}
+
+int ICP2DTarget::knn_for_normal(int i, int k, double start_d2, std::int64_t* idx, double* d2) const {
+  // The kd-tree's answer, usually found on the grid: search within a bound that grows until it holds k points
+  // (then it holds the k nearest). Without equal distances the k nearest points and their order are unique, so
+  // both give the same list and the same normal; with a tie at or inside the k-th place the tree decides (its
+  // traversal order breaks ties). A point beyond the bound is strictly farther than the k-th.
+  const double qx = points_[2 * i], qy = points_[2 * i + 1];
+  if (size() > static_cast<std::size_t>(k)) {
+    double bound = start_d2 > 0 && std::isfinite(start_d2) ? start_d2 : grid_.cell_size() * grid_.cell_size();
+    for (int tries = 0; tries < 128; ++tries, bound *= 2.0) {
+      const int found = grid_.nearest_k(qx, qy, bound, k + 1, idx, d2);
+      if (found < k) continue;
+      bool tie = false;
+      for (int j = 0; j + 1 < found && !tie; ++j) tie = d2[j] == d2[j + 1];
+      if (!tie) return k;
+      break;
+    }
+  }
+  return tree().knn(Eigen::Vector2d(qx, qy), k, idx, d2);
 }
 
 const KdTree2D& ICP2DTarget::tree() const {

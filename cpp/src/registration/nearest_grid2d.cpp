@@ -140,6 +140,32 @@ double NearestGrid2D::min_d2_outside(double qx, double qy, double bound_d2, std:
   return best_d2;
 }
 
+int NearestGrid2D::nearest_k(double qx, double qy, double bound_d2, int k, std::int64_t* out_index,
+                             double* out_d2) const {
+  int ix0, ix1, iy0, iy1;
+  if (k <= 0 || !cell_range(qx, qy, bound_d2, &ix0, &ix1, &iy0, &iy1)) return 0;
+  int count = 0;
+  for (int iy = iy0; iy <= iy1; ++iy) {
+    const std::size_t row = static_cast<std::size_t>(iy) * nx_;
+    const std::uint32_t b = start_[row + ix0], e = start_[row + ix1 + 1];
+    const double* p = sorted_.data() + 2 * static_cast<std::size_t>(b);
+    for (std::uint32_t i = b; i < e; ++i, p += 2) {
+      const double dx = p[0] - qx, dy = p[1] - qy;
+      const double d2 = dx * dx + dy * dy;
+      if (d2 > bound_d2 || (count == k && d2 >= out_d2[k - 1])) continue;
+      int j = count < k ? count++ : k - 1;  // insertion into the sorted list
+      while (j > 0 && out_d2[j - 1] > d2) {
+        out_d2[j] = out_d2[j - 1];
+        out_index[j] = out_index[j - 1];
+        --j;
+      }
+      out_d2[j] = d2;
+      out_index[j] = index_[i];
+    }
+  }
+  return count;
+}
+
 namespace {
 inline double dist2(const double* P, std::int64_t j, double qx, double qy) {
   const double dx = P[2 * j] - qx, dy = P[2 * j + 1] - qy;  // the grid's formula: equal values, equal ties

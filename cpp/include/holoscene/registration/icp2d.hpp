@@ -78,10 +78,17 @@ class ICP2DTarget {
   Eigen::Vector2d normal(std::size_t i) const { return Eigen::Vector2d(normals_[2 * i], normals_[2 * i + 1]); }
   /// Whether point i got a usable normal (its neighbours lie close to a line).
   bool normal_valid(std::size_t i) const { return normal_ok_[i] != 0; }
+  /// Per point, a lower bound of its squared distance to every point but its neighbouring rows (OrderedNearest2D's
+  /// clearance cache), found with the normals' neighbours; empty without normals.
+  const std::vector<double>& clearance() const { return clearance_; }
   /// Normals as (N, 2) row-major (empty if not estimated).
   const std::vector<double>& normals() const { return normals_; }
 
  private:
+  /// The k nearest points of point i (itself included), as KdTree2D::knn returns them; the grid search starts
+  /// at squared radius `start_d2` (<= 0: one cell).
+  int knn_for_normal(int i, int k, double start_d2, std::int64_t* idx, double* d2) const;
+
   struct LazyTree {
     std::once_flag once;
     std::unique_ptr<KdTree2D> tree;
@@ -91,6 +98,7 @@ class ICP2DTarget {
   NearestGrid2D grid_;
   std::vector<double> normals_;
   std::vector<unsigned char> normal_ok_;
+  std::vector<double> clearance_;
 };
 
 /// Registers `source` (n points, x0 y0 ...) onto a prepared target, starting from T_init (3x3 SE(2)).

@@ -38,6 +38,10 @@ class NearestGrid2D {
   /// neighbouring rows.
   double min_d2_outside(double qx, double qy, double bound_d2, std::uint32_t lo, std::uint32_t hi) const;
 
+  /// The (at most) `k` nearest points to (qx, qy) with squared distance <= `bound_d2`, ascending (equal distances
+  /// in cell order): writes their input rows and squared distances, returns how many.
+  int nearest_k(double qx, double qy, double bound_d2, int k, std::int64_t* out_index, double* out_d2) const;
+
  private:
   /// Cell index box overlapped by the square of half-side sqrt(bound_d2) around (qx, qy); false if empty.
   bool cell_range(double qx, double qy, double bound_d2, int* ix0, int* ix1, int* iy0, int* iy1) const;
