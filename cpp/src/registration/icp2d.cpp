@@ -193,7 +193,7 @@ ICP2DTarget::ICP2DTarget(const double* xy, std::size_t n, int normal_neighbors)
   auto body = [&](int i, double* kth_d2) {
     std::int64_t idx[65];
     double d2[65];
-    const int found = knn_for_normal(i, k, *kth_d2, idx, d2);
+    const int found = knn_for_normal(i, k, 2.0 * *kth_d2, idx, d2);
     *kth_d2 = found > 0 ? d2[found - 1] : 0.0;
     // OrderedNearest2D's clearance of row i (distance to all rows but i - 1, i, i + 1) is the first such row in
     // the sorted list; if the list holds none, the k-th distance bounds it from below.

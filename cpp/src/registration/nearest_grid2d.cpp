@@ -145,6 +145,7 @@ int NearestGrid2D::nearest_k(double qx, double qy, double bound_d2, int k, std::
   int ix0, ix1, iy0, iy1;
   if (k <= 0 || !cell_range(qx, qy, bound_d2, &ix0, &ix1, &iy0, &iy1)) return 0;
   int count = 0;
+  double worst = std::numeric_limits<double>::infinity();  // the k-th once the list is full
   for (int iy = iy0; iy <= iy1; ++iy) {
     const std::size_t row = static_cast<std::size_t>(iy) * nx_;
     const std::uint32_t b = start_[row + ix0], e = start_[row + ix1 + 1];
@@ -152,7 +153,7 @@ int NearestGrid2D::nearest_k(double qx, double qy, double bound_d2, int k, std::
     for (std::uint32_t i = b; i < e; ++i, p += 2) {
       const double dx = p[0] - qx, dy = p[1] - qy;
       const double d2 = dx * dx + dy * dy;
-      if (d2 > bound_d2 || (count == k && d2 >= out_d2[k - 1])) continue;
+      if (!(d2 <= bound_d2 && d2 < worst)) continue;
       int j = count < k ? count++ : k - 1;  // insertion into the sorted list
       while (j > 0 && out_d2[j - 1] > d2) {
         out_d2[j] = out_d2[j - 1];
@@ -161,6 +162,7 @@ int NearestGrid2D::nearest_k(double qx, double qy, double bound_d2, int k, std::
       }
       out_d2[j] = d2;
       out_index[j] = index_[i];
+      if (count == k) worst = out_d2[k - 1];
     }
   }
   return count;

@@ -25,7 +25,7 @@ std::vector<std::size_t> voxel_first_indices(const double* xy, std::size_t n, do
   std::size_t cap = 16;
   while (cap < 2 * n) cap <<= 1;
   std::vector<std::uint64_t> keys(cap);
-  std::vector<bool> used(cap, false);
+  std::vector<unsigned char> used(cap, 0);  // bytes, not std::vector<bool>'s bits
   std::vector<std::size_t> keep;
   keep.reserve(n);
   for (std::size_t i = 0; i < n; ++i) {
@@ -35,7 +35,7 @@ std::vector<std::size_t> voxel_first_indices(const double* xy, std::size_t n, do
     std::size_t h = static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> 17) & (cap - 1);
     while (used[h] && keys[h] != key) h = (h + 1) & (cap - 1);
     if (!used[h]) {
-      used[h] = true;
+      used[h] = 1;
       keys[h] = key;
       keep.push_back(i);
     }
