@@ -149,8 +149,8 @@ def run_laser_map(log: str | os.PathLike | CarmenLog, out_dir: str | os.PathLike
         grid.insert_scan(s.ranges, s.angles, T, max_range)
     t3 = time.perf_counter()
 
-    T_laser_base = carmen.T_base_laser()  # base -> laser
-    T_base = np.array([T @ np.linalg.inv(T_laser_base) for T in T_laser])
+    T_laser_base_inv = np.linalg.inv(carmen.T_base_laser())  # laser -> base, the same for every scan
+    T_base = np.array([T @ T_laser_base_inv for T in T_laser])
     ts = np.array([s.timestamp for s in scans])
     paths: dict[str, Path] = {}
     if out_dir is not None:  # all four files or none: written into a temporary folder, moved in at the end

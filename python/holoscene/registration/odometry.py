@@ -137,6 +137,7 @@ class LaserOdometry:
         self._T_prev_last: np.ndarray | None = None
         self._odom_last: np.ndarray | None = None
         self._T_kf: np.ndarray | None = None
+        self._T_kf_inv: np.ndarray | None = None
         self._failures = 0
         self._count = 0
         # every step, or the last ``history`` ones (memory stays flat on an endless stream; benchmarks/soak.py)
@@ -166,7 +167,7 @@ class LaserOdometry:
     def _is_keyframe(self, T: np.ndarray) -> bool:
         if self._T_kf is None:
             return True
-        D = np.linalg.inv(self._T_kf) @ T
+        D = self._T_kf_inv @ T
         x, y, th = se2_params(D)
         return math.hypot(x, y) >= self.config.keyframe_distance or abs(th) >= self.config.keyframe_angle
 
@@ -211,6 +212,7 @@ class LaserOdometry:
         if keyframe:
             self._keyframes.append(voxel_downsample(_transform(T, pts), c.map_voxel))
             self._T_kf = T
+            self._T_kf_inv = np.linalg.inv(T)  # once per keyframe, not per scan
             self._rebuild_target()
         step = OdometryStep(index=self._count, T_world_laser=T, T_world_laser_predicted=T_pred, icp=result,
                             used_icp=used, keyframe=keyframe, num_points=len(pts), timestamp=timestamp)
