@@ -57,7 +57,7 @@ class KdTree2D:
 
 
 class ICPTarget:
-    """A prepared ICP target (kd-tree + PCA normals from ``normal_neighbors`` neighbours), reusable across
+    """A prepared ICP target (search grid + PCA normals from ``normal_neighbors`` neighbours), reusable across
     many ``icp2d`` calls (scan-to-map)."""
 
     def __init__(self, points, normal_neighbors: int = 8) -> None:
