@@ -69,8 +69,8 @@ class ICP2DTarget {
   const double* data() const { return points_.data(); }
   /// True if normals were estimated.
   bool has_normals() const { return !normals_.empty(); }
-  /// The kd-tree over the target points. Built on first use (normals need it at construction; point-to-point ICP
-  /// never does, it searches the grid), thread-safe.
+  /// The kd-tree over the target points. Built on first use (the normals need it only where neighbour distances
+  /// tie; ICP searches the grid), thread-safe.
   const KdTree2D& tree() const;
   /// The grid that answers ICP's bounded nearest-neighbour queries.
   const NearestGrid2D& grid() const { return grid_; }

@@ -63,8 +63,8 @@ class NearestGrid2D {
 /// correct, a scan order is only faster. One instance per thread (it caches clearances).
 class OrderedNearest2D {
  public:
-  /// `xy` (n rows, the points `grid` was built on) must outlive the search; so must `clearance`, a cache of the n
-  /// squared clearances (-1: not computed), (re)sized here and kept across searches with the same points and max_d2.
+  /// `xy` (n rows, the points `grid` was built on) must outlive the search; so must `clearance`, a cache of lower
+  /// bounds of the n squared clearances (-1: not computed), (re)sized here; valid for any search on the same points.
   OrderedNearest2D(const double* xy, std::size_t n, const NearestGrid2D& grid, double max_d2,
                    std::vector<double>* clearance);
 
