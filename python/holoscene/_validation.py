@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["disparity_map", "number"]
+__all__ = ["check_memory", "disparity_map", "number"]
 
 
 def number(value: Any, name: str) -> float:
@@ -32,3 +32,24 @@ def disparity_map(value: Any, name: str = "disparity") -> np.ndarray:
     if arr.size == 0:
         raise ValueError(f"{name} must not be empty, got shape {arr.shape}")
     return arr.astype(np.float32, copy=False)
+
+
+def _human(n: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if n < 1024 or unit == "PiB":
+            return f"{n:.3g} {unit}"
+        n /= 1024
+
+
+def check_memory(what: str, nbytes: float) -> None:
+    """The Python side of the process-wide budget of one input-sized allocation (``holoscene.set_memory_limit``,
+    the C++ ``check_memory``): ValueError "<what> would need <bytes> bytes ..." when ``nbytes`` is over it.
+    Called before allocating; ``what`` names the argument(s) the size comes from. ``nbytes`` may be a float
+    (products of sizes cannot wrap) and NaN counts as over."""
+    from . import get_memory_limit
+
+    limit = get_memory_limit()
+    if not float(nbytes) <= limit:
+        raise ValueError(f"{what} would need {float(nbytes):.0f} bytes ({_human(float(nbytes))}), over the memory "
+                         f"limit of {_human(limit)} (raise it with holoscene.set_memory_limit, --memory-limit or "
+                         "HOLOSCENE_MEMORY_LIMIT)")

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import _core
+from .._validation import check_memory
 from .potentials import Potentials
 from .tree import ContextTree
 
@@ -84,6 +85,23 @@ def _leaf(scores: np.ndarray, L: int, rng: np.random.Generator) -> tuple[np.ndar
     return idx, np.full(L, 1.0 / L)
 
 
+# Bytes the C++ pair product allocates: per pair of the exact product two float messages, the transposed one,
+# two int indices and a double weight; per vote a 4-d double state and a float in the kernel; per proposal
+# two indices and a weight.
+_EXACT_PAIR_BYTES, _VOTE_BYTES, _PROPOSAL_BYTES = 3 * 4 + 2 * 4 + 8, 4 * 8 + 4 * 4, 2 * 4 + 8
+
+
+def _check_pair_budget(na: int, nb: int, particles: int, votes: int, proposals: int, exact: bool, pair) -> None:
+    """The memory budget of one pair product, before the C++ allocates it (particles, votes and proposals
+    are free config numbers: ``particles=10**7`` with ``exact`` would ask for terabytes)."""
+    pairs = float(na) * nb
+    need = (na + nb) * float(votes) * _VOTE_BYTES + (
+        pairs * _EXACT_PAIR_BYTES if exact or pairs <= particles else float(proposals) * _PROPOSAL_BYTES) + (
+        min(pairs, float(particles)) * _PROPOSAL_BYTES)  # the resampled belief
+    check_memory(f"context NBP (particles={particles}, votes={votes}, proposals={proposals}, exact={exact}): "
+                 f"the pair product of {pair[0]!r} x {pair[1]!r} ({na} x {nb} particles)", need)
+
+
 def run_nbp(tree: ContextTree, P: Potentials, states: dict[str, np.ndarray], scores: dict[str, np.ndarray], *,
             particles: int = 100, votes: int = 8, sigma=(0.02, 0.02, 0.1, 0.1), exact: bool = False,
             proposals: int = 400, outlier: float = 0.05, seed: int = 0,
@@ -120,6 +138,7 @@ def run_nbp(tree: ContextTree, P: Potentials, states: dict[str, np.ndarray], sco
         links.append((a, b))
         xa = states[a][ba.index[a]]
         xb = states[b][bb.index[b]]
+        _check_pair_budget(len(xa), len(xb), particles, votes, proposals, exact, (a, b))
         r = _ctx.pair_product(np.ascontiguousarray(xa), ba.weight, np.ascontiguousarray(xb), bb.weight, pot(a, b),
                               particles, votes, sig, exact, proposals, int(seed) * 1000003 + m)
         ia, ib = np.asarray(r["index_a"]), np.asarray(r["index_b"])

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -23,11 +24,13 @@ import numpy as np
 
 from ..config import Config, option
 from .atomic import atomic_write, atomic_write_bytes
+from .images import check_file_decode_budget
 from .tum import format_timestamp, matrix_to_tum, read_tum, tum_to_matrix, write_tum
 
 __all__ = [
     "Intrinsics",
     "TumFrame",
+    "TumFrameIndex",
     "TumRgbdSequence",
     "TumRgbdWriter",
     "read_tum_rgbd",
@@ -129,6 +132,7 @@ def decode_depth(raw: np.ndarray, depth_factor: float = DEPTH_FACTOR) -> np.ndar
 
 def load_depth(path: str | os.PathLike, depth_factor: float = DEPTH_FACTOR) -> np.ndarray:
     """Read a 16-bit depth PNG as float32 metres (NaN = invalid)."""
+    check_file_decode_budget(path, f"depth image {str(path)!r}")
     raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if raw is None:
         raise OSError(f"cannot read depth image {str(path)!r}")
@@ -137,6 +141,7 @@ def load_depth(path: str | os.PathLike, depth_factor: float = DEPTH_FACTOR) -> n
 
 def load_rgb(path: str | os.PathLike) -> np.ndarray:
     """Read a colour PNG as (H, W, 3) uint8 RGB."""
+    check_file_decode_budget(path, f"image {str(path)!r}")
     bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if bgr is None:
         raise OSError(f"cannot read image {str(path)!r}")
@@ -221,13 +226,41 @@ class TumFrame:
     T_world_cam: np.ndarray | None = None
 
 
+class TumFrameIndex(Sequence):
+    """The associated frames of a sequence, each :class:`TumFrame` made when it is asked for (a sequence is
+    streamed: a long one keeps per frame only its stamps, its two file names and two indices, about 200 bytes,
+    never a list of frame objects with their paths and poses; slices are index views of the same kind)."""
+
+    def __init__(self, directory: Path, stamps: np.ndarray, rgb: list[str], depth_stamps: np.ndarray,
+                 depth: list[str], depth_of: np.ndarray, poses: np.ndarray, pose_of: np.ndarray) -> None:
+        self.directory, self._t, self._rgb, self._dt, self._depth = directory, stamps, rgb, depth_stamps, depth
+        self._depth_of, self._poses, self._pose_of = depth_of, poses, pose_of
+
+    def __len__(self) -> int:
+        return len(self._t)
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return TumFrameIndex(self.directory, self._t[i], self._rgb[i], self._dt, self._depth, self._depth_of[i],
+                                 self._poses, self._pose_of[i])
+        i = range(len(self))[i]  # IndexError, negative indices
+        j, k = int(self._depth_of[i]), int(self._pose_of[i])
+        return TumFrame(float(self._t[i]), self.directory / self._rgb[i], self.directory / self._depth[j],
+                        float(self._dt[j]), self._poses[k].copy() if k >= 0 else None)
+
+    @property
+    def has_poses(self) -> bool:
+        """Every frame has a ground-truth pose."""
+        return bool((self._pose_of >= 0).all())
+
+
 @dataclass
 class TumRgbdSequence:
-    """A read TUM RGB-D directory."""
+    """A read TUM RGB-D directory; ``frames`` a :class:`TumFrameIndex` (or any sequence of TumFrame)."""
 
     directory: Path
     intrinsics: Intrinsics
-    frames: list[TumFrame] = field(default_factory=list)
+    frames: Sequence[TumFrame] = field(default_factory=list)
 
     def __len__(self) -> int:
         return len(self.frames)
@@ -266,15 +299,21 @@ def read_tum_rgbd(directory: str | os.PathLike, max_dt: float = 0.02,
     dstamps = np.array([t for t, _ in depth])
     gt_stamps, gt_poses = (read_trajectory(d / "groundtruth.txt") if (d / "groundtruth.txt").is_file()
                            else (np.zeros(0), np.zeros((0, 4, 4))))
-    seq = TumRgbdSequence(d, intr)
+    stamps, names, depth_of, pose_of = [], [], [], []
     for t, name in rgb:
         j = _nearest(dstamps, t)
         if abs(dstamps[j] - t) > max_dt:
             continue
-        pose = None
+        k = -1
         if len(gt_stamps):
             k = _nearest(gt_stamps, t)
-            if abs(gt_stamps[k] - t) <= max_dt:
-                pose = gt_poses[k]
-        seq.frames.append(TumFrame(t, d / name, d / depth[j][1], float(dstamps[j]), pose))
-    return seq
+            if abs(gt_stamps[k] - t) > max_dt:
+                k = -1
+        stamps.append(t)
+        names.append(name)
+        depth_of.append(j)
+        pose_of.append(k)
+    frames = TumFrameIndex(d, np.array(stamps, dtype=np.float64), names, dstamps, [n for _, n in depth],
+                           np.array(depth_of, dtype=np.int64), np.asarray(gt_poses, dtype=np.float64),
+                           np.array(pose_of, dtype=np.int64))
+    return TumRgbdSequence(d, intr, frames)

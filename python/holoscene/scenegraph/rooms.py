@@ -10,7 +10,9 @@ share an object are one room (the camera came back). Two neighbouring rooms of t
 """
 from __future__ import annotations
 
+import bisect
 import math
+from array import array
 from collections import Counter
 from dataclasses import dataclass
 
@@ -36,7 +38,11 @@ class RoomTracker:
     def __init__(self, config: RoomConfig | None = None) -> None:
         self.cfg = config or RoomConfig()
         self.belief = np.full(len(SCENE_TYPES), 1.0 / len(SCENE_TYPES))
-        self.frame_room: list[int] = []
+        # The room of each frame as runs (the frame where a run starts, its room): the camera changes rooms
+        # rarely, so a long run keeps a few bytes per room change instead of one entry per frame.
+        self._run_start = array("q")
+        self._run_room = array("q")
+        self.n_frames = 0
         self.room_type: list[str] = []
         self._current = -1
 
@@ -53,12 +59,24 @@ class RoomTracker:
         if self._current < 0 or (scene_posterior and best != self.room_type[self._current]):
             self.room_type.append(best)
             self._current = len(self.room_type) - 1
-        self.frame_room.append(self._current)
+        if not self._run_room or self._run_room[-1] != self._current:
+            self._run_start.append(self.n_frames)
+            self._run_room.append(self._current)
+        self.n_frames += 1
         return self._current
+
+    def room_at(self, frame: int) -> int:
+        """Room of frame ``frame`` (0 <= frame < n_frames)."""
+        return self._run_room[bisect.bisect_right(self._run_start, frame) - 1]
+
+    @property
+    def frame_room(self) -> list[int]:
+        """The room of every frame so far (expanded from the runs)."""
+        return [self.room_at(f) for f in range(self.n_frames)]
 
     def room_of(self, frames: list[int]) -> int:
         """Room most of ``frames`` (frame indices in arrival order) were in."""
-        rooms = Counter(self.frame_room[f] for f in frames if 0 <= f < len(self.frame_room))
+        rooms = Counter(self.room_at(f) for f in frames if 0 <= f < self.n_frames)
         return rooms.most_common(1)[0][0] if rooms else max(self._current, 0)
 
     def final_rooms(self, object_frames: list[list[int]]) -> tuple[list[int], list[str]]:
@@ -74,7 +92,7 @@ class RoomTracker:
 
         types = self.room_type or [SCENE_TYPES[0]]
         for frames in object_frames:
-            seen = sorted({self.frame_room[f] for f in frames if 0 <= f < len(self.frame_room)})
+            seen = sorted({self.room_at(f) for f in frames if 0 <= f < self.n_frames})
             for a in seen:
                 for b in seen:
                     if a < b and types[a] == types[b]:

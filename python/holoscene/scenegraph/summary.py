@@ -17,7 +17,7 @@ import numpy as np
 
 from .extraction import ExtractedObject, Observation
 
-__all__ = ["MemberSummary", "thin_evenly", "to_ranges", "expand_ranges"]
+__all__ = ["MemberSummary", "thin_evenly", "to_ranges", "expand_ranges", "union_ranges"]
 
 T = TypeVar("T")
 
@@ -53,6 +53,19 @@ def to_ranges(frames) -> list[tuple[int, int]]:
     return out
 
 
+def union_ranges(*parts) -> np.ndarray:
+    """Sorted, disjoint ``[start, end)`` runs (an (n, 2) int64 array, 16 bytes a run) covering every run of
+    ``parts`` (each a sequence of runs): merged run by run, never expanded to frames."""
+    r = np.concatenate([np.asarray(p, dtype=np.int64).reshape(-1, 2) for p in parts] + [np.zeros((0, 2), np.int64)])
+    if len(r) < 2:
+        return r
+    r = r[np.argsort(r[:, 0], kind="stable")]
+    ends = np.maximum.accumulate(r[:, 1])
+    first = np.r_[True, r[1:, 0] > ends[:-1]]  # a run that starts after every earlier one ended opens a group
+    last = np.r_[first[1:], True]
+    return np.stack([r[first, 0], ends[last]], axis=1)
+
+
 def expand_ranges(ranges) -> list[int]:
     """The frame indices of ``[start, end)`` runs."""
     return [f for a, b in ranges for f in range(a, b)]
@@ -71,7 +84,7 @@ class MemberSummary:
     diags: list[float] = field(default_factory=list)  # evenly thinned box diagonals of the members
     n_obs: int = 0
     observations: list[Observation] = field(default_factory=list)  # evenly thinned, at most cap
-    frame_ranges: list[tuple[int, int]] = field(default_factory=list)
+    frame_ranges: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))  # (n, 2) runs
     tag_ids: set[int] = field(default_factory=set)
 
     def add(self, members: Sequence[ExtractedObject]) -> None:
@@ -85,8 +98,7 @@ class MemberSummary:
         obs = [o for m in members for o in m.observations]
         self.observations = _fold(self.observations, self.n_obs, obs, len(obs), self.cap)
         self.n_obs += len(obs)
-        frames = set(expand_ranges(self.frame_ranges)).union(*(m.frames for m in members))
-        self.frame_ranges = to_ranges(frames)
+        self.frame_ranges = union_ranges(self.frame_ranges, *(to_ranges(m.frames) for m in members))
         self.tag_ids.update(t for m in members for t in m.tag_ids)
         self.score = max([self.score] + [m.score for m in members])
 
@@ -98,7 +110,7 @@ class MemberSummary:
         self.n_members += other.n_members
         self.observations = _fold(self.observations, self.n_obs, other.observations, other.n_obs, self.cap)
         self.n_obs += other.n_obs
-        self.frame_ranges = to_ranges(set(expand_ranges(self.frame_ranges)) | set(expand_ranges(other.frame_ranges)))
+        self.frame_ranges = union_ranges(self.frame_ranges, other.frame_ranges)
         self.tag_ids |= other.tag_ids
         self.score = max(self.score, other.score)
 

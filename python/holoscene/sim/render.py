@@ -25,10 +25,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import _core
+from .._validation import check_memory
 
 __all__ = ["Scene", "Hits", "PRIM_BOX", "PRIM_CYLINDER", "PRIM_SPHERE", "PRIM_PLANE", "PRIM_QUAD"]
 
 PRIM_BOX, PRIM_CYLINDER, PRIM_SPHERE, PRIM_PLANE, PRIM_QUAD = 0, 1, 2, 3, 4
+# Hits per pixel: depth, distance, prim_id, material, object_id (4 bytes each), point and local (24), normal (12)
+HIT_BYTES = 5 * 4 + 2 * 24 + 12
 
 
 def _matrix(a, shape: tuple[int, ...], name: str) -> np.ndarray:
@@ -170,6 +173,8 @@ class Scene:
         width, height = _int(width, "width"), _int(height, "height")
         if width <= 0 or height <= 0:
             raise ValueError(f"width and height must be > 0, got {width} and {height}")
+        check_memory(f"cast_camera width x height = {width} x {height} ({HIT_BYTES} bytes of Hits a pixel)",
+                     float(width) * height * HIT_BYTES)
         d = self._scene.cast_camera(K, _matrix(T_world_cam, (4, 4), "T_world_cam"), width, height)
         prim = d["prim_id"]
         lut = self.object_ids

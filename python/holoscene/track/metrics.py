@@ -20,6 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from .._validation import check_memory
+
 __all__ = ["FrameBoxes", "iou_matrix", "remove_ignored", "clear_mot", "identity", "hota", "tracking_metrics"]
 
 _EPS = np.finfo(float).eps
@@ -119,10 +121,17 @@ def _dense_ids(frames: list[FrameBoxes]) -> tuple[list[np.ndarray], int]:
     return out, len(index)
 
 
+def _check_id_budget(what: str, ng: int, nh: int, matrices: int) -> None:
+    """The (ground-truth ids x hypothesis ids) float64 matrices a metric allocates, against the memory budget
+    (a track file with 10^5 distinct ids on both sides would ask for terabytes)."""
+    check_memory(f"{what}: {matrices} matrices of gt ids x hyp ids = {ng} x {nh} (float64)", 8.0 * matrices * ng * nh)
+
+
 def identity(gt: list[FrameBoxes], hyp: list[FrameBoxes], iou: float = 0.5) -> dict:
     """IDF1, IDP, IDR (module docstring)."""
     g_ids, ng = _dense_ids(gt)
     h_ids, nh = _dense_ids(hyp)
+    _check_id_budget("identity", ng, nh, 3)  # counts, its negation and the assignment's working copy
     counts = np.zeros((ng, nh))
     n_g = sum(len(f.ids) for f in gt)
     n_h = sum(len(f.ids) for f in hyp)
@@ -150,6 +159,7 @@ def hota(gt: list[FrameBoxes], hyp: list[FrameBoxes]) -> dict:
     n_h = sum(len(f.ids) for f in hyp)
     if n_g == 0 or n_h == 0:
         return {"hota": 0.0, "deta": 0.0, "assa": 0.0, "loca": 1.0}
+    _check_id_budget("hota", ng, nh, len(ALPHAS) + 4)  # a match count per alpha, pot, gas and temporaries
     sims = [iou_matrix(g.boxes, h.boxes) for g, h in zip(gt, hyp)]
     pot = np.zeros((ng, nh))
     gcount = np.zeros((ng, 1))

@@ -14,6 +14,7 @@ import sys
 
 import numpy as np
 
+from ..images import check_decode_budget
 from .reader import BagError
 
 __all__ = ["IMAGE", "COMPRESSED", "CAMERA_INFO", "COLOUR_ENCODINGS", "DEPTH_ENCODINGS", "image_array",
@@ -59,7 +60,9 @@ def image_array(msg, topic: str) -> tuple[np.ndarray, str]:
 def _compressed(msg, topic: str, flags: int) -> np.ndarray:
     import cv2
 
-    img = cv2.imdecode(np.asarray(msg.data, dtype=np.uint8), flags)
+    data = np.asarray(msg.data, dtype=np.uint8)
+    check_decode_budget(data[:65536].tobytes(), f"topic {topic}: CompressedImage")
+    img = cv2.imdecode(data, flags)
     if img is None:
         raise BagError(f"topic {topic}: CompressedImage ({msg.format!r}, {len(msg.data)} bytes) cannot be decoded")
     return img
@@ -122,6 +125,7 @@ def _compressed_depth(msg, topic: str) -> np.ndarray:
         raise BagError(f"topic {topic}: compressedDepth format {fmt!r}: encoding {enc!r} is not depth "
                        f"(16UC1 or 32FC1)")
     data = np.asarray(msg.data, dtype=np.uint8)
+    check_decode_budget(data[12:65548].tobytes(), f"topic {topic}: compressedDepth")
     q = cv2.imdecode(data[12:], cv2.IMREAD_UNCHANGED) if data.size > 12 else None
     if q is None or q.dtype != np.uint16 or q.ndim != 2:
         raise BagError(f"topic {topic}: compressedDepth ({fmt!r}, {data.size} bytes) is not a 12-byte header and "
