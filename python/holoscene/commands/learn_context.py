@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..io.atomic import atomic_files
 from ._options import ConfigOptions
 
 
@@ -33,8 +34,9 @@ def run(args) -> int:
     scenes = [s for src in args.scenes for s in read_scenes_or_street(src)]
     model = ContextModel.fit(scenes, cfg)
     out = Path(args.out)
-    model.save(out)
-    cfg.dump(out.with_name(out.stem + ".config.yaml"))
+    with atomic_files(out, out.with_name(out.stem + ".config.yaml")) as (model_tmp, cfg_tmp):  # both or neither
+        model.save(model_tmp)
+        cfg.dump(cfg_tmp)
     print(f"learn-context: {len(scenes)} scenes, classes {', '.join(model.classes)} -> {out}")
     for k, level in enumerate(model.tree.levels):
         print(f"  level {k}: " + "  ".join("(" + ", ".join(n) + ")" for n in level))

@@ -5,6 +5,7 @@ import logging
 import sys
 from pathlib import Path
 
+from ..io.atomic import atomic_files
 from ._options import ConfigOptions
 from ._rgbd_bag import add_topic_flags, sequence_folder
 
@@ -46,9 +47,9 @@ def run(args) -> int:
                          progress=not args.no_progress)
     (variant, graph), = res.graphs.items()
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    graph.save(out)
-    cfg.dump(out.with_suffix(".config.yaml"))
+    with atomic_files(out, out.with_suffix(".config.yaml")) as (graph_tmp, cfg_tmp):  # both or neither
+        graph.save(graph_tmp)
+        cfg.dump(cfg_tmp)
     skipped = ", ".join(f"{k} {v}" for k, v in sorted(res.skipped.items())) or "none"
     print(f"{res.frames} frames ({res.pose_source} poses), {variant}: {len(graph.rooms)} rooms, "
           f"{len(graph.objects)} objects, {len(graph.relations)} relations -> {out}")

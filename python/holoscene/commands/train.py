@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ..io.atomic import atomic_files
 from ._options import ConfigOptions, comma_list
 
 
@@ -69,9 +70,10 @@ def run_vehicle(args: argparse.Namespace) -> int:
     if out.parent and not out.parent.is_dir():
         out.parent.mkdir(parents=True, exist_ok=True)
     res = train_vehicle_classifier(args.data, cfg)
-    res.classifier.save(out)
     cfg_path = out.with_name(out.stem + ".config.yaml")
-    cfg.dump(cfg_path)
+    with atomic_files(out, cfg_path) as (model_tmp, cfg_tmp):  # the model and its config, both or neither
+        res.classifier.save(model_tmp)
+        cfg.dump(cfg_tmp)
     n_pos = res.n_train_positives
     print(f"train vehicle-classifier: {res.n_train} training crops ({n_pos} vehicles), "
           f"{res.n_validation} validation crops, trained in {res.train_seconds:.1f} s")
@@ -94,9 +96,10 @@ def run_regions(args: argparse.Namespace) -> int:
         raise ValueError(f"out must be a .npz file, got {str(out)!r}")
     out.parent.mkdir(parents=True, exist_ok=True)
     res = train_region_classifier(cfg)
-    res.classifier.save(out)
     cfg_path = out.with_name(out.stem + ".config.yaml")
-    cfg.dump(cfg_path)
+    with atomic_files(out, cfg_path) as (model_tmp, cfg_tmp):
+        res.classifier.save(model_tmp)
+        cfg.dump(cfg_tmp)
     print(f"train region-classifier: {res.n_frames} frames, {res.n_cells} cells {res.class_cells}, "
           f"trained in {res.train_seconds:.1f} s; train cell accuracy {res.train_cell_accuracy:.3f}")
     print(f"wrote {out} ({out.stat().st_size // 1024} KB) and {cfg_path}")

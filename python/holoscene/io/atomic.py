@@ -175,3 +175,15 @@ def atomic_directory(path: str | os.PathLike) -> Iterator[Path]:
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+@contextlib.contextmanager
+def atomic_files(*targets: str | os.PathLike) -> Iterator[list[Path]]:
+    """All-or-nothing output of several files of one directory (a result and its ``.config.yaml``): yields
+    one path per target, of the same name, in a temporary folder beside; when the block ends without error
+    they are renamed into place together (:func:`atomic_directory`), on error none of the targets changes."""
+    paths = [Path(t).resolve() for t in targets]
+    if len({p.parent for p in paths}) != 1:
+        raise ValueError(f"atomic_files: the targets must share one directory, got {[str(p) for p in paths]}")
+    with atomic_directory(paths[0].parent) as tmp:
+        yield [tmp / p.name for p in paths]

@@ -23,9 +23,11 @@ from __future__ import annotations
 import os
 import time
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 
+from ...io.atomic import atomic_directory
 from ..detector import GTBox, SimulatedDetector
 from ..sequence import frame_range
 from .config import DEFAULT_ROOMS, IndoorConfig
@@ -53,7 +55,8 @@ def generate_indoor_sequence(out_dir: str | os.PathLike, config: IndoorConfig, p
     detector = SimulatedDetector(dataclasses.replace(config.detector, seed=config.detector.seed + 7919 * config.seed))
     frames_gt = []
     n_det = 0
-    with IndoorSequenceWriter(out_dir, config.intrinsics) as writer:
+    # All or nothing: written into a temporary folder beside out_dir, moved into it at the end.
+    with atomic_directory(out_dir) as tmp, IndoorSequenceWriter(tmp, config.intrinsics) as writer:
         writer.write_graph(graph)
         for i in frame_range(config.frames, "indoor frames", progress):
             T = poses[i]
@@ -77,7 +80,7 @@ def generate_indoor_sequence(out_dir: str | os.PathLike, config: IndoorConfig, p
         writer.write_apriltags(apriltags_gt(world))
         writer.write_config(config.to_dict())
     seconds = time.perf_counter() - t_start
-    return {"out_dir": str(writer.dir), "frames": config.frames, "rooms": [r.scene_type for r in world.rooms],
+    return {"out_dir": str(Path(out_dir)), "frames": config.frames, "rooms": [r.scene_type for r in world.rooms],
             "objects": len(world.objects), "relations": len(graph.relations), "apriltags": len(world.tags),
             "detections": n_det, "seed": config.seed, "seconds": round(seconds, 2)}
 
