@@ -144,3 +144,20 @@ def test_tracking_metrics_id_matrices_budget():
         with pytest.raises(ValueError, match=r"hota: 23 matrices of gt ids x hyp ids = 300 x 300 .* would need "
                                              r"16560000 bytes"):
             hota(gt, hyp)
+
+
+def test_street_laser_resolution_and_occupancy_resolution_budgets():
+    from holoscene.sim.street.config import LaserConfig, StreetConfig
+    from holoscene.sim.street.labels import occupancy_gt
+    from holoscene.sim.street.world import build_world
+
+    assert len(LaserConfig(resolution_deg=0.5).angles()) == 361
+    with pytest.raises(ValueError, match=r"laser.resolution_deg = 1e-09: 180000000001 beams over 180.0 deg would "
+                                         r"need 23040000000128 bytes"):
+        LaserConfig(resolution_deg=1e-9).angles()
+    world = build_world(StreetConfig(frames=2))
+    gt = occupancy_gt(world, [0.0, 0.1], 0.5)
+    assert gt["frames"].shape[0] == 2 and gt["static"].shape == gt["frames"].shape[1:]
+    with pytest.raises(ValueError, match=r"occupancy_resolution = 0.0001: ground-truth occupancy of \d+ x \d+ cells "
+                                         r"x 3 grids would need \d+ bytes"):
+        occupancy_gt(world, [0.0, 0.1], 1e-4)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from ..._validation import check_memory
 from ...config import Config, ConfigError, option
 
 import numpy as np
@@ -73,7 +74,9 @@ class LaserConfig(Config):
     def angles(self, fov_deg: float | None = None) -> np.ndarray:
         """Beam angles (rad, right to left) over ``fov_deg`` (default: the scanner's)."""
         fov = self.fov_deg if fov_deg is None else fov_deg
-        n = int(round(fov / self.resolution_deg)) + 1
+        n = round(fov / self.resolution_deg) + 1
+        # per beam: its angle, direction, origin and hit (a dozen float64s)
+        check_memory(f"laser.resolution_deg = {self.resolution_deg}: {n} beams over {fov} deg", 128.0 * n)
         return np.radians(np.linspace(-fov / 2, fov / 2, n))
 
 

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from ..._validation import check_memory
 from . import models as W
 from .world import StreetWorld
 
@@ -193,6 +194,9 @@ def occupancy_gt(world: StreetWorld, stamps, resolution: float) -> dict:
                     for d in (-W.YARD_OUT - 14, W.YARD_OUT + 14)])
     origin = (math.floor(pts[:, 0].min() / res) * res, math.floor(pts[:, 1].min() / res) * res)
     shape = (int(math.ceil((pts[:, 1].max() - origin[1]) / res)), int(math.ceil((pts[:, 0].max() - origin[0]) / res)))
+    # one uint8 grid per stamp, the static one, and the stack's copy of them
+    check_memory(f"occupancy_resolution = {res}: ground-truth occupancy of {shape[0]} x {shape[1]} cells x "
+                 f"{len(stamps) + 1} grids", 2.0 * shape[0] * shape[1] * (len(stamps) + 1))
     static = occupancy_grid(world, 0.0, res, origin, shape, moving=False)
     frames = np.stack([occupancy_grid(world, t, res, origin, shape) for t in stamps])
     return {"static": static, "frames": frames, "resolution": res, "origin": origin}
