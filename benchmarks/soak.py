@@ -41,11 +41,14 @@ def summary(name: str, xs: list[int], mb: list[float], seconds: float) -> dict:
     x, y = np.asarray(xs, float), np.asarray(mb, float)
     slope = float(np.polyfit(x, y, 1)[0] * 1000) if len(x) > 2 else 0.0
     half = len(y) // 2
+    slope2 = float(np.polyfit(x[half:], y[half:], 1)[0] * 1000) if len(x) - half > 2 else 0.0
     return {"run": name, "iterations": int(xs[-1]), "seconds": round(seconds, 1),
+            "cpu_seconds": round(time.process_time(), 1),
             "rss_first_mb": round(float(y[0]), 1), "rss_last_mb": round(float(y[-1]), 1),
             "rss_max_mb": round(float(y.max()), 1),
             "second_half_range_mb": round(float(y[half:].max() - y[half:].min()), 2),
-            "slope_mb_per_1000": round(slope, 3)}
+            "slope_mb_per_1000": round(slope, 3), "second_half_slope_mb_per_1000": round(slope2, 3),
+            "samples": [[int(a), round(float(b), 2)] for a, b in zip(xs, mb)]}
 
 
 def laser_soak(n_scans: int, every: int, warmup: int, history: int | None = 1000) -> dict:
@@ -218,7 +221,8 @@ def main() -> int:
     for r in results:
         print(f"{r['run']:32s} {r['iterations']:6d} iterations in {r['seconds']:7.1f} s: RSS {r['rss_first_mb']:.1f} -> "
               f"{r['rss_last_mb']:.1f} MB (max {r['rss_max_mb']:.1f}), second half range {r['second_half_range_mb']:.2f} MB, "
-              f"slope {r['slope_mb_per_1000']:+.3f} MB per 1000")
+              f"slope {r['slope_mb_per_1000']:+.3f} MB per 1000 ({r['second_half_slope_mb_per_1000']:+.3f} over the second half), "
+              f"{r['cpu_seconds']:.0f} s CPU")
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps({"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
                                           "results": results}, indent=1) + "\n")

@@ -88,3 +88,19 @@ def test_learn_context_failure_on_the_config_leaves_no_model(indoor, tmp_path, m
     assert main(["learn-context", str(indoor), "--out", str(out)]) == 2
     assert "No space" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_detect_failure_on_the_overlay_leaves_no_detections(tmp_path, monkeypatch, capsys):
+    import cv2
+    import numpy as np
+
+    from holoscene import viz
+
+    img = tmp_path / "in" / "street.png"
+    img.parent.mkdir()
+    cv2.imwrite(str(img), np.full((96, 128, 3), 120, np.uint8))
+    out = tmp_path / "out" / "det.json"
+    out.parent.mkdir()
+    monkeypatch.setattr(viz, "save_image", _full_disk)  # detections and config written, then the disk is full
+    assert main(["detect", str(img), "--detector", "hog", "--out", str(out)]) == 2
+    assert "No space" in capsys.readouterr().err and list(out.parent.iterdir()) == []

@@ -147,11 +147,15 @@ def run_detect_image(image_path: str | os.PathLike, out: str | os.PathLike | Non
     dets = detect_image(image, cfg, disparity)
     overlay_path = None
     if out_path is not None:
-        write_detections(out_path, dets)
-        cfg.dump(out_path.with_name(out_path.stem + ".config.yaml"))
-        if overlay:
-            from ..viz import draw_detections, save_image
+        from ..io.atomic import atomic_files
 
-            overlay_path = out_path.with_suffix(".png")
-            save_image(overlay_path, draw_detections(image, dets))
+        overlay_path = out_path.with_suffix(".png") if overlay else None
+        targets = [out_path, out_path.with_name(out_path.stem + ".config.yaml")] + ([overlay_path] if overlay else [])
+        with atomic_files(*targets) as tmp:  # the detections, their config and the overlay: all or none
+            write_detections(tmp[0], dets)
+            cfg.dump(tmp[1])
+            if overlay:
+                from ..viz import draw_detections, save_image
+
+                save_image(tmp[2], draw_detections(image, dets))
     return DetectImageResult(dets, out_path, overlay_path)

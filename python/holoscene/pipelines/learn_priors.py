@@ -11,6 +11,7 @@ from typing import Optional
 import numpy as np
 
 from ..config import Config, ConfigError, option
+from ..io.atomic import atomic_files
 from ..io.jsonfile import read_json
 from ..scenegraph.model import SCENE_TYPES
 from ..scenegraph.priors import PriorsConfig, ScenePriors, learn_priors
@@ -111,9 +112,9 @@ def run_learn_priors(inputs: list[str], out: str | os.PathLike, config: LearnPri
     source["scenes"] = len(scenes)
     priors = learn_priors(scenes, cfg.priors, source)
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    priors.save(out)
-    cfg.dump(out.with_name(out.stem + "_config.yaml"))
+    with atomic_files(out, out.with_name(out.stem + "_config.yaml")) as (priors_tmp, cfg_tmp):  # both or neither
+        priors.save(priors_tmp)
+        cfg.dump(cfg_tmp)
     if scenes_out is not None:
         write_scenes(scenes_out, scenes, source)
     return priors
