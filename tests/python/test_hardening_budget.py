@@ -161,3 +161,14 @@ def test_street_laser_resolution_and_occupancy_resolution_budgets():
     with pytest.raises(ValueError, match=r"occupancy_resolution = 0.0001: ground-truth occupancy of \d+ x \d+ cells "
                                          r"x 3 grids would need \d+ bytes"):
         occupancy_gt(world, [0.0, 0.1], 1e-4)
+
+
+def test_hog_pyramid_budget_names_upscale_and_min_height():
+    from holoscene.detect.hog import HOGConfig, HOGPedestrianDetector
+
+    img = np.zeros((128, 64, 3), np.uint8)
+    assert HOGPedestrianDetector().detect(img) == []
+    det = HOGPedestrianDetector(HOGConfig(upscale=4000.0, min_height=0.01))
+    with pytest.raises(ValueError, match=r"HOG detect \(upscale=4000, min_height=0.01\): the largest pyramid level "
+                                         r"of 256000 x 512000 px would need 2490368000000 bytes"):
+        det.detect(img)

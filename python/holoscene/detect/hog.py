@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import _core
+from .._validation import check_memory
 from ..config import Config, ConfigError, fill_core, option
 from .detection import Detection
 
@@ -168,7 +169,20 @@ class HOGPedestrianDetector:
 
     def detect_arrays(self, image: np.ndarray) -> HOGResult:
         """Full-image search as arrays (after the threshold and NMS, best first)."""
-        return self._result(self._det.detect(_image(image)))
+        image = _image(image)
+        self._check_pyramid_budget(image)
+        return self._result(self._det.detect(image))
+
+    def _check_pyramid_budget(self, image: np.ndarray) -> None:
+        """The largest pyramid level (the image resampled by ``upscale``, or by the scale where a window holds a
+        ``min_height`` person if that is smaller) with HOG's gradient buffers (~16 bytes a pixel), checked
+        before the C++ resamples: ``upscale`` 400 with ``min_height`` 0.1 asked for a 256,000-pixel-wide level."""
+        c = self.config
+        s = min(c.upscale, 128.0 * hog_window_geometry()["height_fraction"] / c.min_height)
+        h, w = image.shape[:2]
+        ch = image.shape[2] if image.ndim == 3 else 1
+        check_memory(f"HOG detect (upscale={c.upscale:g}, min_height={c.min_height:g}): the largest pyramid level "
+                     f"of {round(w * s)} x {round(h * s)} px", float(round(w * s)) * round(h * s) * (ch + 16))
 
     def detect(self, image: np.ndarray) -> list[Detection]:
         """Pedestrians in the whole image (multi-scale search), best first."""
