@@ -104,3 +104,18 @@ def test_detect_failure_on_the_overlay_leaves_no_detections(tmp_path, monkeypatc
     monkeypatch.setattr(viz, "save_image", _full_disk)  # detections and config written, then the disk is full
     assert main(["detect", str(img), "--detector", "hog", "--out", str(out)]) == 2
     assert "No space" in capsys.readouterr().err and list(out.parent.iterdir()) == []
+
+
+def test_tags_failure_on_the_config_keeps_the_previous_tags(indoor, tmp_path, monkeypatch, capsys):
+    from holoscene.detect.apriltag import AprilTagDetectorConfig
+
+    out = tmp_path / "run"
+    assert main(["tags", str(indoor), "--out", str(out)]) == 0
+    assert "recall n/a (0/0 visible tags)" in capsys.readouterr().out  # no tag in view: was a TypeError
+    before = _listing(out)
+    assert "tags/summary.json" in before and "tags/detector_config.yaml" in before and len(before) == 4 + 2
+    (out / "tags" / "summary.json").write_text('{"old": true}')
+    before = _listing(out)
+    monkeypatch.setattr(AprilTagDetectorConfig, "dump", _full_disk)  # every frame and the summary written, then full
+    assert main(["tags", str(indoor), "--out", str(out)]) == 2
+    assert "No space" in capsys.readouterr().err and _listing(out) == before

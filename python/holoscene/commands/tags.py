@@ -30,10 +30,10 @@ def run(args) -> int:
     cfg = args.options.config(args)
     detector = AprilTagDetector(config=cfg)
     sequence = sequence_folder(args)
-    res = run_indoor_tags(sequence, args.out, detector=detector)
-    cfg.dump(res.out_dir / "tags" / "detector_config.yaml")
+    res = run_indoor_tags(sequence, args.out, detector=detector, write_config=cfg.dump)
     print(f"{len(res.timestamps)} frames, {res.n_detections} detections ({res.family}) -> {res.out_dir / 'tags'}")
     if res.evaluation is not None:
         e = res.evaluation
-        print(f"recall {e['recall']:.3f} ({e['found']}/{e['visible']} visible tags), {e['wrong_ids']} wrong ids")
+        recall = "n/a" if e["recall"] is None else f"{e['recall']:.3f}"  # None: no tag was in view
+        print(f"recall {recall} ({e['found']}/{e['visible']} visible tags), {e['wrong_ids']} wrong ids")
     return 0

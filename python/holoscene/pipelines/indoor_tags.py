@@ -33,7 +33,7 @@ import cv2
 import numpy as np
 
 from ..detect.apriltag import AprilTagDetection, AprilTagDetector
-from ..io.atomic import atomic_write_bytes
+from ..io.atomic import atomic_directory, atomic_write_bytes
 from ..io.tum_rgbd import read_tum_rgbd
 
 __all__ = ["IndoorTagsResult", "run_indoor_tags", "visible_tags", "load_tags_gt"]
@@ -110,13 +110,14 @@ def _record(d: AprilTagDetection, object_of: dict) -> dict:
 
 def run_indoor_tags(seq_dir: str | os.PathLike, out_dir: str | os.PathLike | None = None,
                     family: str | None = None, detector: AprilTagDetector | None = None,
-                    min_side_px: float = 12.0) -> IndoorTagsResult:
+                    min_side_px: float = 12.0, write_config=None) -> IndoorTagsResult:
     """Detect AprilTags on every frame of the TUM RGB-D sequence ``seq_dir`` and write the results (layout in
     the module docstring) into ``out_dir`` (default ``seq_dir``). ``family`` defaults to the ground truth's
-    family, else tag36h11; ``detector`` (optional) replaces the default libapriltag detector of that family."""
+    family, else tag36h11; ``detector`` (optional) replaces the default libapriltag detector of that family.
+    ``write_config(path)`` (optional) writes the config beside them. All or nothing: ``tags/`` is written into a
+    temporary folder and moved into place at the end."""
     seq = read_tum_rgbd(seq_dir)
     out = Path(out_dir) if out_dir is not None else Path(seq_dir)
-    (out / "tags").mkdir(parents=True, exist_ok=True)
     tags_gt = load_tags_gt(seq_dir)
     if family is None:
         family = detector.config.family if detector is not None else (
@@ -131,13 +132,13 @@ def run_indoor_tags(seq_dir: str | os.PathLike, out_dir: str | os.PathLike | Non
         instance_of = {o["id"]: o.get("attributes", {}).get("instance") for o in graph.get("objects", [])}
     K, W, H = seq.intrinsics.K, seq.intrinsics.width, seq.intrinsics.height
 
-    names, all_dets, per_frame, errors = [], [], [], []
+    names, all_dets, per_frame, errors, records = [], [], [], [], []
     n_visible = n_found = n_wrong = 0
     for i, frame in enumerate(seq.frames):
         name = frame.rgb_path.stem
         grey = cv2.cvtColor(seq.rgb(i), cv2.COLOR_RGB2GRAY)
         dets = det.detect(grey)
-        _write_json(out / "tags" / f"{name}.json", [_record(d, object_of) for d in dets])
+        records.append((name, [_record(d, object_of) for d in dets]))
         names.append(name)
         all_dets.append(dets)
         if not evaluate:
@@ -163,6 +164,11 @@ def run_indoor_tags(seq_dir: str | os.PathLike, out_dir: str | os.PathLike | Non
                                           if len(err) else None),
                       "frames": per_frame}
     result = IndoorTagsResult(out, family, names, all_dets, evaluation)
-    _write_json(out / "tags" / "summary.json", {"family": family, "frames": len(names),
-                                                "detections": result.n_detections, "evaluation": evaluation})
+    with atomic_directory(out / "tags") as tmp:  # every frame's file, the summary and the config, or none
+        for name, rec in records:
+            _write_json(tmp / f"{name}.json", rec)
+        _write_json(tmp / "summary.json", {"family": family, "frames": len(names),
+                                           "detections": result.n_detections, "evaluation": evaluation})
+        if write_config is not None:
+            write_config(tmp / "detector_config.yaml")
     return result
