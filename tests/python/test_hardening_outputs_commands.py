@@ -119,3 +119,25 @@ def test_tags_failure_on_the_config_keeps_the_previous_tags(indoor, tmp_path, mo
     monkeypatch.setattr(AprilTagDetectorConfig, "dump", _full_disk)  # every frame and the summary written, then full
     assert main(["tags", str(indoor), "--out", str(out)]) == 2
     assert "No space" in capsys.readouterr().err and _listing(out) == before
+
+
+def test_track_failure_half_way_leaves_no_output(tmp_path, monkeypatch, capsys):
+    from holoscene.pipelines import track_street
+
+    seq = tmp_path / "seq"
+    assert main(["sim", "street", "--frames", "4", "--seed", "5", "--width", "160", "--height", "96",
+                 "--no-shadows", "--out", str(seq), "--no-progress"]) == 0
+    calls = []
+    write = track_street.write_tracks
+
+    def fail_third(*a, **k):
+        calls.append(a[0])
+        if len(calls) == 3:
+            _full_disk()
+        return write(*a, **k)
+
+    monkeypatch.setattr(track_street, "write_tracks", fail_third)
+    out = tmp_path / "out"
+    assert main(["track", str(seq), "--out", str(out), "--no-progress"]) == 2
+    assert "No space" in capsys.readouterr().err and len(calls) == 3
+    assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["seq"]

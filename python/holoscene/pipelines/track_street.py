@@ -27,6 +27,7 @@ import numpy as np
 
 from ..config import Config, option
 from ..detect.detection import Detection, read_detections, write_detections
+from ..io.atomic import atomic_directory
 from ..io.disparity import read_kitti_png
 from ..io.tum import read_tum
 from ..sim.sequence import write_json
@@ -192,10 +193,18 @@ class TrackRun:
 
 def run_track_street(seq_dir: str | os.PathLike, out_dir: str | os.PathLike | None = None,
                      config: TrackStreetConfig | None = None, progress: bool = False) -> TrackRun:
-    """Track a street sequence (module docstring); writes the outputs when ``out_dir`` is given."""
+    """Track a street sequence (module docstring); writes the outputs when ``out_dir`` is given, all or
+    nothing: into a temporary folder beside ``out_dir``, moved into it at the end (folders of the same name are
+    replaced, other files kept)."""
     cfg = (config or TrackStreetConfig()).validate()
     seq = StreetSequence(seq_dir, cfg)
-    out = Path(out_dir) if out_dir is not None else None
+    if out_dir is None:
+        return _track(seq, None, cfg, progress)
+    with atomic_directory(out_dir) as tmp:
+        return _track(seq, tmp, cfg, progress)
+
+
+def _track(seq: StreetSequence, out: Path | None, cfg: TrackStreetConfig, progress: bool) -> TrackRun:
     if out is not None:
         for sub in ("tracks", "detections") + (("overlay",) if cfg.overlays else ()) + (("datmo",) if cfg.datmo else ()):
             (out / sub).mkdir(parents=True, exist_ok=True)
