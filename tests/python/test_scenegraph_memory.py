@@ -68,3 +68,20 @@ def test_tum_frame_index_streams_the_same_frames(tmp_path):
     assert seq.frames[-1].timestamp == seq.frames[49].timestamp and not seq.frames.has_poses
     with pytest.raises(IndexError):
         seq.frames[50]
+
+
+def test_reservoir_rows_give_back_the_observations_exactly():
+    from holoscene.scenegraph.extraction import ExtractedObject, Observation
+    from holoscene.scenegraph.model import Box3D
+    from holoscene.scenegraph.summary import MemberSummary, thin_evenly
+
+    rng = np.random.default_rng(2)
+    obs = [Observation(k, "cup", float(rng.random()), Box3D(tuple(rng.normal(size=3)), tuple(rng.random(3) + 0.1),
+                                                            float(rng.normal())),
+                       None if k % 3 == 0 else tuple(rng.random(3) * 255), 7 if k % 4 == 0 else None,
+                       None if k % 5 == 0 else tuple(rng.random(4) * 100)) for k in range(50)]
+    member = ExtractedObject("cup", obs[0].box, 0.9, None, list(range(50)), obs)
+    s = MemberSummary("cup", 16)
+    s.add([member])
+    assert s.observations == thin_evenly(obs, 16) and s.n_obs == 50
+    assert s.rows.nbytes == 16 * 136  # 136 bytes an observation kept, not an object graph

@@ -16,6 +16,7 @@ from typing import Sequence, TypeVar
 import numpy as np
 
 from .extraction import ExtractedObject, Observation
+from .model import Box3D
 
 __all__ = ["MemberSummary", "thin_evenly", "to_ranges", "expand_ranges", "union_ranges"]
 
@@ -40,6 +41,42 @@ def _fold(kept: list[T], n_kept: int, new: Sequence[T], n_new: int, cap: int) ->
         return list(kept) + list(new)
     k_old = int(round(cap * n_kept / (n_kept + n_new)))
     return thin_evenly(kept, k_old) + thin_evenly(new, cap - k_old)
+
+
+# A reservoir observation as one float64 row (frame, score, centre, size, yaw, colour, tag id, image box; NaN =
+# none): 136 bytes instead of a ~0.8 KB Observation object, the memory a long run's global objects fill up with.
+_ROW = 17
+
+
+def _rows(obs: Sequence[Observation]) -> np.ndarray:
+    out = np.full((len(obs), _ROW), np.nan)
+    for r, o in zip(out, obs):
+        r[:9] = (o.frame, o.score, *o.box.center, *o.box.size, o.box.yaw)
+        if o.color is not None:
+            r[9:12] = o.color
+        if o.tag_id is not None:
+            r[12] = o.tag_id
+        if o.box2d is not None:
+            r[13:17] = o.box2d
+    return out
+
+
+def _observations(rows: np.ndarray, category: str) -> list[Observation]:
+    out = []
+    for r in rows.tolist():
+        box = Box3D(tuple(r[2:5]), tuple(r[5:8]), r[8])
+        out.append(Observation(int(r[0]), category, r[1], box, None if r[9] != r[9] else tuple(r[9:12]),
+                               None if r[12] != r[12] else int(r[12]), None if r[13] != r[13] else tuple(r[13:17])))
+    return out
+
+
+def _fold_rows(kept: np.ndarray, n_kept: int, new: np.ndarray, n_new: int, cap: int) -> np.ndarray:
+    """:func:`_fold` of reservoir rows (the same rows :func:`_fold` would pick of the observations)."""
+    pick = lambda rows, n: rows[np.asarray(thin_evenly(range(len(rows)), n), dtype=np.intp).reshape(-1)]
+    if len(kept) + len(new) <= cap:
+        return np.concatenate([kept, new])
+    k_old = int(round(cap * n_kept / (n_kept + n_new)))
+    return np.concatenate([pick(kept, k_old), pick(new, cap - k_old)])
 
 
 def to_ranges(frames) -> list[tuple[int, int]]:
@@ -83,7 +120,7 @@ class MemberSummary:
     n_members: int = 0
     diags: list[float] = field(default_factory=list)  # evenly thinned box diagonals of the members
     n_obs: int = 0
-    observations: list[Observation] = field(default_factory=list)  # evenly thinned, at most cap
+    rows: np.ndarray = field(default_factory=lambda: np.zeros((0, _ROW)))  # the reservoir: evenly thinned, <= cap
     frame_ranges: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))  # (n, 2) runs
     tag_ids: set[int] = field(default_factory=set)
 
@@ -96,7 +133,7 @@ class MemberSummary:
                            len(members), self.cap)
         self.n_members += len(members)
         obs = [o for m in members for o in m.observations]
-        self.observations = _fold(self.observations, self.n_obs, obs, len(obs), self.cap)
+        self.rows = _fold_rows(self.rows, self.n_obs, _rows(obs), len(obs), self.cap)
         self.n_obs += len(obs)
         self.frame_ranges = union_ranges(self.frame_ranges, *(to_ranges(m.frames) for m in members))
         self.tag_ids.update(t for m in members for t in m.tag_ids)
@@ -108,11 +145,16 @@ class MemberSummary:
         self.center_sum = self.center_sum + other.center_sum
         self.diags = _fold(self.diags, self.n_members, other.diags, other.n_members, self.cap)
         self.n_members += other.n_members
-        self.observations = _fold(self.observations, self.n_obs, other.observations, other.n_obs, self.cap)
+        self.rows = _fold_rows(self.rows, self.n_obs, other.rows, other.n_obs, self.cap)
         self.n_obs += other.n_obs
         self.frame_ranges = union_ranges(self.frame_ranges, other.frame_ranges)
         self.tag_ids |= other.tag_ids
         self.score = max(self.score, other.score)
+
+    @property
+    def observations(self) -> list[Observation]:
+        """The reservoir as observations (made from its rows when asked for)."""
+        return _observations(self.rows, self.category)
 
     def center(self) -> np.ndarray:
         """Frame-count-weighted mean centre of the folded members (exact)."""
