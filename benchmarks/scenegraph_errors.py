@@ -4,7 +4,7 @@
 
 Objects (matching of holoscene.scenegraph.evaluate): a missed GT object is *never detected* (no true-positive
 detection in the processed frames), *mislocated* (a predicted object of its category is near but outside the
-gate), *lost* (detected, but no predicted object of its category near it). A false positive is a *duplicate*
+gate), *never in view* (no pixel in any processed frame), *lost* (detected, but no predicted object of its category near it). A false positive is a *duplicate*
 (the GT object of its category near it is matched to another prediction), *mislocated*, *wrong category* (a GT
 object of another category is within the gate) or *fake*. Relations: a missed GT relation has an unmatched end,
 or its ends are matched and the prediction relates the subject to another object (support: another supporter;
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from holoscene.pipelines.eval_scenegraph import observed_objects
+from holoscene.pipelines.eval_scenegraph import observed_objects, visible_objects
 from holoscene.pipelines.scenegraph_indoor import VARIANTS, run_scenegraph
 from holoscene.scenegraph.evaluate import MatchConfig, evaluate_graph, match_objects
 from holoscene.scenegraph.model import SceneGraph
@@ -33,7 +33,8 @@ def _dist(a, b) -> float:
     return float(np.linalg.norm(np.subtract(a.box.center, b.box.center)))
 
 
-def object_errors(pred: SceneGraph, gt: SceneGraph, seen: set[str] | None, cfg: MatchConfig) -> tuple[Counter, list]:
+def object_errors(pred: SceneGraph, gt: SceneGraph, seen: set[str] | None, cfg: MatchConfig,
+                  visible: set[str] | None = None) -> tuple[Counter, list]:
     m = match_objects(pred, gt, cfg)
     matched_gt = set(m.values())
     causes, rows = Counter(), []
@@ -42,7 +43,9 @@ def object_errors(pred: SceneGraph, gt: SceneGraph, seen: set[str] | None, cfg: 
             continue
         same = [p for p in pred.objects.values() if p.category == g.category]
         d = min((_dist(p, g) for p in same), default=np.inf)
-        if seen is not None and g.id not in seen:
+        if visible is not None and g.id not in visible:
+            c = "FN never in view"
+        elif seen is not None and g.id not in seen:
             c = "FN never detected"
         elif d < 3 * _gate(g, cfg):
             c = "FN mislocated"
@@ -142,7 +145,7 @@ def main() -> int:
         print(f"== {seq.name}: object F1 {ev['object']['f1']:.3f} relation F1 {ev['relation']['f1']:.3f} "
               f"{ {t: v['f1'] for t, v in ev['relation']['by_type'].items()} }; rooms GT {len(gt.rooms)} "
               f"pred {len(pred.rooms)}")
-        co, ro = object_errors(pred, gt, observed_objects(seq, res.stamps), cfg)
+        co, ro = object_errors(pred, gt, observed_objects(seq, res.stamps), cfg, visible_objects(seq, res.stamps, gt))
         cr, rr = relation_errors(pred, gt, cfg)
         tot_o += co
         tot_r += cr

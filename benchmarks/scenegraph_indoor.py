@@ -96,7 +96,8 @@ def main() -> int:
     print("|---|---|---|---|---|---|---|---|---|")
     means: dict = {}
     for seed, m in rows:
-        for label, block in (("all GT", m), ("GT seen by the detector", m.get("observed"))):
+        for label, block in (("all GT", m), ("GT in view", m.get("visible")),
+                             ("GT seen by the detector", m.get("observed"))):
             if block is None:
                 continue
             for v in ("base", "base_map", "full"):

@@ -241,9 +241,11 @@ def run_scenegraph_eval(args) -> int:
         o, r = m[v]["object"], m[v]["relation"]
         print(f"{v:<12} object P {o['precision']:.3f} R {o['recall']:.3f} F1 {o['f1']:.3f}   "
               f"relation P {r['precision']:.3f} R {r['recall']:.3f} F1 {r['f1']:.3f}")
-    if "observed" in m:
-        ob = m["observed"]
-        print(f"against the {ob['gt_objects']} of {ob['gt_objects_all']} GT objects the detector ever found:")
+    for key, what in (("visible", "in view in at least one frame"), ("observed", "the detector ever found")):
+        if key not in m:
+            continue
+        ob = m[key]
+        print(f"against the {ob['gt_objects']} of {ob['gt_objects_all']} GT objects {what}:")
         for v in rows:
             o, r = ob[v]["object"], ob[v]["relation"]
             print(f"{v:<12} object P {o['precision']:.3f} R {o['recall']:.3f} F1 {o['f1']:.3f}   "

@@ -7,9 +7,12 @@ poses come from holoscene's RGB-D odometry and the trajectory error (RMSE ATE af
 reported against ``groundtruth.txt``; the graphs are then moved onto the GT world by the rigid alignment of
 the two trajectories before they are scored.
 
-Besides the scores against the whole GT graph, ``observed`` scores against the GT objects that the detector
-found at least once in the processed frames (and the GT relations among them): the objects no stage after the
-detector can know of (doors without their AprilTags, books hidden in a shelf) are left out there.
+Besides the scores against the whole GT graph, ``visible`` scores against the GT objects that appear in at least
+one processed frame (``min_visible_pixels`` pixels of the simulator's instance image, ``gt/instances/<t>.png``)
+and the GT relations among them: the simulator places objects the camera never sees (books at the back of a
+shelf in a room the path does not face, a cup inside a closed cabinet), and no method can report those.
+``observed`` is stricter still: the GT objects that the detector found at least once in the processed frames
+(the objects no stage after the detector can know of are left out there).
 """
 from __future__ import annotations
 
@@ -18,6 +21,7 @@ import json
 import tempfile
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from ..io.atomic import atomic_write_bytes
@@ -46,6 +50,26 @@ def observed_objects(seq_dir: Path, stamps: list[str]) -> set[str] | None:
             for rec in json.loads(p.read_text()).get("detections", []):
                 if rec.get("kind") == "tp" and rec.get("gt_id"):
                     seen.add(rec["gt_id"])
+    return seen
+
+
+def visible_objects(seq_dir: Path, stamps: list[str], gt: SceneGraph, min_pixels: int = 1) -> set[str] | None:
+    """GT ids of the objects with at least ``min_pixels`` pixels in the instance image
+    (``gt/instances/<t>.png``, value = the object's ``instance`` attribute) of one processed frame, or None
+    without those images."""
+    d = seq_dir / "gt" / "instances"
+    if not d.is_dir():
+        return None
+    if min_pixels < 1:
+        raise ValueError(f"min_pixels must be >= 1, got {min_pixels}")
+    by_instance = {int(o.attributes["instance"]): o.id for o in gt.objects.values() if "instance" in o.attributes}
+    seen: set[str] = set()
+    for s in stamps:
+        im = cv2.imread(str(d / f"{s}.png"), cv2.IMREAD_UNCHANGED)
+        if im is None:
+            continue
+        values, counts = np.unique(im, return_counts=True)
+        seen.update(by_instance[int(v)] for v, c in zip(values, counts) if c >= min_pixels and int(v) in by_instance)
     return seen
 
 
@@ -132,6 +156,12 @@ def run_eval_scenegraph(sequence: str | Path, json_path: str | Path | None = Non
             R, t = rigid_alignment(est, ref)
             graphs = {v: align_graph(g, R, t) for v, g in graphs.items()}
     metrics: dict = {v: evaluate_graph(graphs[v], gt) for v in rows}
+    vis = visible_objects(seq_dir, res.stamps, gt)
+    if vis is not None:
+        gt_vis = restrict_graph(gt, vis)
+        metrics["visible"] = {v: evaluate_graph(graphs[v], gt_vis) for v in rows}
+        metrics["visible"]["gt_objects"] = len(gt_vis.objects)
+        metrics["visible"]["gt_objects_all"] = len(gt.objects)
     seen = observed_objects(seq_dir, res.stamps)
     if seen is not None:
         gt_seen = restrict_graph(gt, seen)

@@ -40,6 +40,7 @@ from ..scenegraph.merge import GlobalGraphBuilder, MergeConfig
 from ..scenegraph.model import Box3D, SceneGraph
 from ..scenegraph.relations import RelationConfig
 from ..scenegraph.rooms import RoomConfig, RoomTracker
+from ..scenegraph.tag_objects import TagObjectConfig, TagObjectDetector, load_tag_map
 
 __all__ = ["SceneGraphConfig", "SceneGraphRun", "run_scenegraph", "load_priors", "VARIANTS"]
 
@@ -68,6 +69,7 @@ class SceneGraphConfig(Config):
     gravity: GravityConfig = field(default_factory=GravityConfig)
     rgbd_odometry: RgbdOdometryConfig = field(default_factory=RgbdOdometryConfig)
     rooms: RoomConfig = field(default_factory=RoomConfig)
+    tags: TagObjectConfig = field(default_factory=TagObjectConfig)
     map_attributes: bool = option(False, doc="give MAP the observed colour names (see scenegraph.assemble)")
     object_threshold: float = option(0.05, ge=0, le=1, doc="MAP: objects below this posterior are dropped")
     relation_threshold: float = option(0.05, ge=0, le=1, doc="MAP: relations below this posterior are dropped")
@@ -195,6 +197,11 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
     builder = GlobalGraphBuilder(cfg.merge) if "full" in variants else None
 
     rooms = RoomTracker(cfg.rooms)
+    tag_objects = None
+    tag_map_path = Path(cfg.tags.tag_map) if cfg.tags.tag_map else seq.directory / "tag_map.json"
+    if cfg.tags.enabled and (cfg.tags.tag_map or tag_map_path.is_file()):
+        family, tag_map = load_tag_map(tag_map_path)
+        tag_objects = TagObjectDetector(tag_map, family, K, cfg.tags)
 
     def on_group(kept: list[ExtractedObject], group_frames) -> None:
         # MAP per room of the group (a group can straddle a doorway).
@@ -257,6 +264,8 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
                 continue
             obs.append(Observation(n_done, d.category, d.score, Box3D(tuple(b.center), tuple(b.size), b.yaw),
                                    tuple(b.mean_rgb), d.tag_id, tuple(d.box)))
+        if tag_objects is not None:  # doors from their AprilTags (timed with the rest)
+            obs += tag_objects.observations(n_done, rgb, depth, T)
         if keep_obs:
             all_obs.extend(obs)
         rooms.add_frame(_scene_posterior(dets, priors))

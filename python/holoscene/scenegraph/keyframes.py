@@ -186,7 +186,8 @@ class KeyframeGroupFilter:
             near = 0.5 * float(np.linalg.norm(ob.box.size))
             seen = set(ob.frames)
             visible = sum(1 for f in frames if f.index in seen or self.in_view(c, near, f))
-            if ob.n_frames >= need and ob.n_frames >= self.cfg.min_rate * max(visible, 1):
+            # a decoded AprilTag is a fiducial, not a detector's fake (scenegraph.tag_objects)
+            if ob.tag_ids or (ob.n_frames >= need and ob.n_frames >= self.cfg.min_rate * max(visible, 1)):
                 kept.append(ob)
             else:
                 self.removed += 1

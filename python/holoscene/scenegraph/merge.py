@@ -197,7 +197,9 @@ class GlobalGraphBuilder:
         keep = []
         for n in self.nodes:
             seen = len(n.frames_seen())
-            if seen >= min_frames or seen >= min_rate * max(views(n.center(), 0.5 * n.diag()), seen, 1):
+            if any(m.tag_ids for m in n.members) or any(s.tag_ids for s in n.summaries.values()):
+                keep.append(n)  # tagged: a fiducial, not a fake (scenegraph.tag_objects)
+            elif seen >= min_frames or seen >= min_rate * max(views(n.center(), 0.5 * n.diag()), seen, 1):
                 keep.append(n)
         removed = len(self.nodes) - len(keep)
         self.nodes = keep

@@ -13,6 +13,7 @@ Output directory::
     gt/detections_eval/<t>.json   which detection came from which GT object (evaluation only)
     gt/instances/<t>.png          uint16 instance image: object instance (attributes.instance) or 0
     gt/apriltags.json             tag id -> object, family, size, world corners
+    tag_map.json                  the tag registry a building keeps: tag id -> category of what it is fixed to
     config.json                   the IndoorConfig used
 
 Only ground truth and simulated sensors are written here; the real AprilTag detector runs on the written
@@ -75,6 +76,7 @@ def generate_indoor_sequence(out_dir: str | os.PathLike, config: IndoorConfig, p
             frames_gt.append(frame_record(i, name, world.room_at(T[0, 3], T[1, 3]), gt2d))
         writer.write_frames(frames_gt)
         writer.write_apriltags(apriltags_gt(world))
+        writer.write_tag_map(apriltags_gt(world))
         writer.write_config(config.to_dict())
     seconds = time.perf_counter() - t_start
     return {"out_dir": str(writer.dir), "frames": config.frames, "rooms": [r.scene_type for r in world.rooms],

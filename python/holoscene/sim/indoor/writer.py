@@ -58,6 +58,13 @@ class IndoorSequenceWriter(TumRgbdWriter):
         """``gt/apriltags.json``."""
         _write_json(self.dir / "gt" / "apriltags.json", records)
 
+    def write_tag_map(self, records: list[dict]) -> None:
+        """``tag_map.json``: the building's AprilTag registry, what each tag is fixed to (no poses;
+        holoscene.scenegraph.tag_objects)."""
+        fams = sorted({r["family"] for r in records})
+        _write_json(self.dir / "tag_map.json", {"family": fams[0] if fams else "tag36h11",
+                                                "tags": {str(r["tag_id"]): r["category"] for r in records}})
+
     def write_config(self, config: dict) -> None:
         """``config.json``."""
         _write_json(self.dir / "config.json", config)
