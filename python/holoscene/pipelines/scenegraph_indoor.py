@@ -32,7 +32,7 @@ from ..config import Config, option
 from ..detect.detection import read_detections
 from ..rgbd import RgbdOdometry, RgbdOdometryConfig
 from ..io.tum_rgbd import TumRgbdSequence, decode_depth, load_rgb, read_tum_rgbd
-from ..scenegraph.assemble import assemble_graph, parse_objects, rooms_following_support
+from ..scenegraph.assemble import assemble_graph, ground_standing, parse_objects, rooms_following_support
 from ..scenegraph.extraction import (ExtractedObject, ExtractionConfig, Observation, extract_objects,
                                      suppress_duplicates)
 from ..scenegraph.keyframes import KeyframeGroupFilter, KGFConfig
@@ -70,6 +70,9 @@ class SceneGraphConfig(Config):
     rgbd_odometry: RgbdOdometryConfig = field(default_factory=RgbdOdometryConfig)
     rooms: RoomConfig = field(default_factory=RoomConfig)
     tags: TagObjectConfig = field(default_factory=TagObjectConfig)
+    standing_max_supported: float = option(
+        0.05, ge=0, le=1, doc="categories the priors see resting on another object in less than this share of "
+        "instances stand on the floor: their boxes reach down to it (0: off)")
     map_attributes: bool = option(False, doc="give MAP the observed colour names (see scenegraph.assemble)")
     object_threshold: float = option(0.05, ge=0, le=1, doc="MAP: objects below this posterior are dropped")
     relation_threshold: float = option(0.05, ge=0, le=1, doc="MAP: relations below this posterior are dropped")
@@ -204,6 +207,7 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         tag_objects = TagObjectDetector(tag_map, family, K, cfg.tags)
 
     def on_group(kept: list[ExtractedObject], group_frames) -> None:
+        kept = ground_standing(kept, priors, cfg.standing_max_supported)
         # MAP per room of the group (a group can straddle a doorway).
         by_room: dict[int, list[ExtractedObject]] = {}
         for ob, r in zip(kept, rooms_following_support(kept, [rooms.room_of(ob.frames) for ob in kept],
@@ -288,7 +292,7 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
     graphs: dict[str, SceneGraph] = {}
     base_objs = None
     if "base" in variants or "base_map" in variants:
-        base_objs = extract_objects(all_obs, cfg.extraction)
+        base_objs = ground_standing(extract_objects(all_obs, cfg.extraction), priors, cfg.standing_max_supported)
     common = dict(relation_config=cfg.relations, map_attributes=cfg.map_attributes,
                   object_threshold=cfg.object_threshold, relation_threshold=cfg.relation_threshold)
     if base_objs is not None:
@@ -305,7 +309,7 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         builder.join_overlapping()
         n_global_fakes = builder.drop_fakes(cfg.kgf.global_min_frames, cfg.kgf.global_min_rate, kgf.views_of)
         post = [n.posterior for n in builder.nodes]
-        full_objs = builder.objects()
+        full_objs = ground_standing(builder.objects(), priors, cfg.standing_max_supported)
         full_rooms, full_types = rooms.final_rooms([o.frames for o in full_objs])
         graphs["full"] = assemble_graph(full_objs, full_rooms, priors, cfg.use_map,
                                         attributes={**attrs, "variant": "full"}, posteriors=post,

@@ -7,6 +7,7 @@ keyframe group filter runs on every group and the final graph runs per room. :fu
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
@@ -14,10 +15,11 @@ import numpy as np
 
 from .attributes import color_name
 from .extraction import ExtractedObject
-from .model import SCENE_TYPES, ObjectNode, Relation, RoomNode, SceneGraph
+from .model import SCENE_TYPES, Box3D, ObjectNode, Relation, RoomNode, SceneGraph
 from .relations import GeometricRelation, RelationConfig, compute_relations
 
-__all__ = ["ParsedObjects", "size_word", "parse_objects", "assemble_graph", "rooms_following_support"]
+__all__ = ["ParsedObjects", "size_word", "parse_objects", "assemble_graph", "rooms_following_support",
+           "ground_standing"]
 
 
 def size_word(size: Sequence[float]) -> str:
@@ -31,6 +33,25 @@ def attributes_of(ob: ExtractedObject) -> dict[str, Any]:
     if ob.color is not None:
         attrs["color"] = color_name(ob.color)
     return attrs
+
+
+def ground_standing(objects: Sequence[ExtractedObject], priors, max_supported: float) -> list[ExtractedObject]:
+    """``objects`` with the box of every floor-standing object reaching down to the floor (z = 0). A category is
+    floor-standing when the priors see less than ``max_supported`` of its instances resting on another object
+    (:meth:`.priors.ScenePriors.supported_fraction`; furniture). The depth seen of such an object is often
+    only its upper part (a chair's back above a table, a counter's top behind what stands in front), and a box
+    floating above the floor puts it on the wrong level for adjacency and its centre too high."""
+    if priors is None or max_supported <= 0:
+        return list(objects)
+    out = []
+    for ob in objects:
+        f = priors.supported_fraction(ob.category)
+        b = ob.box
+        if f is not None and f < max_supported and b.bottom > 0.0 and b.top > 0.0:
+            ob = dataclasses.replace(ob, box=Box3D((b.center[0], b.center[1], 0.5 * b.top), (b.size[0], b.size[1],
+                                                                                             b.top), b.yaw))
+        out.append(ob)
+    return out
 
 
 def rooms_following_support(objects: Sequence[ExtractedObject], object_room: Sequence[int],

@@ -255,6 +255,19 @@ class ScenePriors:
             n += sum(k * m for k, m in self.instance_counts[s].get(subject, {}).items())
         return x, n
 
+    def supported_fraction(self, category: str) -> float | None:
+        """Share of the ``category`` instances of all labelled scenes that rest on another object (a support
+        relation; each object has at most one supporter), None for a category the priors never saw. Near 0:
+        the category stands on the floor (furniture)."""
+        if not self.knows(category):
+            return None
+        key = ("supported", category)
+        if key not in self._cache:
+            x = sum(sum(self.relation_counts[s].get(category, {}).get("support", {}).values()) for s in SCENE_TYPES)
+            n = sum(k * m for s in SCENE_TYPES for k, m in self.instance_counts[s].get(category, {}).items())
+            self._cache[key] = min(x / n, 1.0) if n else None
+        return self._cache[key]
+
     def relation_probability(self, scene: str, subject: str, type: str, obj: str) -> float:
         """Prior that a ``subject``-object in a ``scene`` room has a ``type`` relation to an ``obj``-object,
         backed off to all scene types, then to ``unseen_probability`` (also for a category never seen)."""
