@@ -52,6 +52,10 @@ class RelationConfig(Config):
     next_to_gap: float = option(0.5, gt=0, doc="adjacency word 'next to' below this gap, 'near' above")
     adjacency_tie: float = option(0.02, ge=0, doc="gaps this close to the smallest are a tie: nearest centre wins")
     floor_height: float = option(0.1, ge=0, doc="objects whose bottom is below this z stand on the floor")
+    support_reach: float = option(0.3, ge=0, doc="an object with no supporter under it rests on one whose "
+                                  "footprint grown by this (m) reaches it: large furniture's boxes are often "
+                                  "partial (0: off)")
+    reach_weight: float = option(0.5, gt=0, le=1, doc="factor on the probability of such a reached support")
 
 
 @dataclass
@@ -139,6 +143,23 @@ def nearest_by_gap(box: Box3D, others: Sequence[Box3D], tie: float) -> tuple[int
     return k, float(gaps[k])
 
 
+def _reached_supporter(i: int, boxes: Sequence[Box3D], cfg: RelationConfig, floor_p: float) -> tuple[int, float]:
+    """(supporter, probability) for a floating object ``i`` that overlaps no supporter's footprint: eq. 8-9
+    against each candidate's footprint grown by ``support_reach`` (a counter's box seen from the front covers
+    only its front half, so the cups along the wall hang in the air), times ``reach_weight``; (-1, floor_p)
+    when none beats the floor."""
+    r, tol, up = cfg.support_reach, cfg.contact_tolerance, boxes[i]
+    best, best_p = -1, floor_p
+    for j, b in enumerate(boxes):
+        if j == i or not (up.bottom > b.top - max(up.size[2], tol) and up.bottom >= b.center[2]):
+            continue
+        grown = Box3D(b.center, (b.size[0] + 2 * r, b.size[1] + 2 * r, b.size[2]), b.yaw)
+        p = cfg.reach_weight * support_probability(up, grown, cfg.h_t, tol)
+        if p > best_p:
+            best, best_p = j, p
+    return best, best_p
+
+
 def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = None,
                       rooms: Sequence[object] | None = None) -> list[GeometricRelation]:
     """Support, parent and adjacency candidates among ``boxes`` (indices into it). Each object gets at most one
@@ -170,6 +191,8 @@ def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = No
                 continue
             if p > best_p:
                 best, best_p, best_kind = j, p, kind
+        if best < 0 and cfg.support_reach > 0 and boxes[i].bottom >= cfg.floor_height:
+            best, best_p = _reached_supporter(i, boxes, cfg, best_p)
         if best >= 0 and best_p >= cfg.support_threshold:
             best_of.append((best_p, i, best, best_kind))
     # Most probable first; an edge that would close a support cycle is left out (support chains end on the floor).
