@@ -135,3 +135,27 @@ def test_supported_objects_join_their_supporters_room():
     assert rooms["cup"] == rooms["desk"] == rooms["plate"] != rooms["chair"]
     sup = {(g.objects[r.source].category, g.objects[r.target].category) for r in g.relations if r.type == "support"}
     assert sup == {("plate", "desk"), ("cup", "plate")}
+
+
+def test_floating_cup_rests_on_a_partial_counter_within_reach():
+    # A counter seen from the front: its fitted box covers only the front 0.3 m of a 0.6 m deep top; the cup
+    # stands on the back half, at the counter's top height. Within reach (0.3 m): supported; beyond: not.
+    counter = Box3D((0.0, 0.45, 0.45), (2.0, 0.3, 0.9))
+    cup = cup_at(0.0, 0.15, 0.9)
+    rels = compute_relations([counter, cup], RelationConfig())
+    sup = [r for r in rels if r.type == "support"]
+    assert [(r.subject, r.object) for r in sup] == [(1, 0)]
+    assert 0.05 <= sup[0].probability <= RelationConfig().reach_weight
+    assert not any(r.type == "support" for r in compute_relations([counter, cup], RelationConfig(support_reach=0)))
+    far = cup_at(0.0, -0.4, 0.9)  # 0.7 m behind the box: out of reach
+    assert not any(r.type == "support" for r in compute_relations([counter, far], RelationConfig()))
+    low = cup_at(0.0, 0.15, 0.5)  # at another height: no contact, whatever the reach
+    assert not any(r.type == "support" for r in compute_relations([counter, low], RelationConfig()))
+
+
+def test_reach_does_not_override_an_overlapping_supporter():
+    table = Box3D((0.0, 0.0, 0.375), (1.0, 1.0, 0.75))
+    near_desk = Box3D((0.0, 0.75, 0.375), (1.0, 0.4, 0.75))  # 0.05 m beside the cup's edge
+    cup = cup_at(0.0, 0.45, 0.75)  # inside the table's footprint
+    sup = [(r.subject, r.object) for r in compute_relations([table, near_desk, cup]) if r.type == "support"]
+    assert sup == [(2, 0)]

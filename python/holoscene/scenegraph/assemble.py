@@ -8,6 +8,7 @@ keyframe group filter runs on every group and the final graph runs per room. :fu
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
@@ -52,6 +53,38 @@ def ground_standing(objects: Sequence[ExtractedObject], priors, max_supported: f
                                                                                              b.top), b.yaw))
         out.append(ob)
     return out
+
+
+def grow_supporters(objects: Sequence[ExtractedObject], relation_config: RelationConfig | None = None
+                    ) -> list[ExtractedObject]:
+    """``objects`` with each supporter's footprint grown (never shrunk) to hold what rests on its top: a top
+    reaches under everything it carries, and a partial fit (a counter seen from the front) is thereby completed
+    towards the wall. Growth per side is at most ``relation_config.support_reach``; contents (parent) do not
+    grow their container."""
+    cfg = relation_config or RelationConfig()
+    objs = list(objects)
+    rels = compute_relations([o.box for o in objs], cfg)
+    inside = {(r.subject, r.object) for r in rels if r.type == "parent"}
+    lo_hi: dict[int, list[float]] = {}
+    for r in rels:
+        if r.type != "support" or (r.subject, r.object) in inside:
+            continue
+        sup, up = objs[r.object].box, objs[r.subject].box
+        c, s_ = math.cos(sup.yaw), math.sin(sup.yaw)
+        dx, dy = up.center[0] - sup.center[0], up.center[1] - sup.center[1]
+        u, v = c * dx + s_ * dy, -s_ * dx + c * dy  # the carried centre in the supporter's frame
+        hx, hy = 0.5 * sup.size[0], 0.5 * sup.size[1]
+        e = lo_hi.setdefault(r.object, [-hx, hx, -hy, hy])
+        reach = cfg.support_reach
+        e[0], e[1] = min(e[0], max(u, -hx - reach)), max(e[1], min(u, hx + reach))
+        e[2], e[3] = min(e[2], max(v, -hy - reach)), max(e[3], min(v, hy + reach))
+    for j, (x0, x1, y0, y1) in lo_hi.items():
+        b = objs[j].box
+        c, s_ = math.cos(b.yaw), math.sin(b.yaw)
+        mu, mv = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+        centre = (b.center[0] + c * mu - s_ * mv, b.center[1] + s_ * mu + c * mv, b.center[2])
+        objs[j] = dataclasses.replace(objs[j], box=Box3D(centre, (x1 - x0, y1 - y0, b.size[2]), b.yaw))
+    return objs
 
 
 def rooms_following_support(objects: Sequence[ExtractedObject], object_room: Sequence[int],
@@ -125,7 +158,7 @@ def assemble_graph(objects: Sequence[ExtractedObject], object_room: Sequence[int
     relations and (``use_map``) the MAP parse, whose scene type names the room (an object supported by one of
     another room joins that room: :func:`rooms_following_support`); ``posteriors`` (per object)
     become the scores where MAP does not run; ``room_types`` (per room) fix the scene types MAP uses."""
-    objs = list(objects)
+    objs = grow_supporters(objects, relation_config)
     n_rooms = max(object_room, default=-1) + 1
     object_room = rooms_following_support(objs, object_room, relation_config)
     g = SceneGraph(attributes=dict(attributes or {}))
