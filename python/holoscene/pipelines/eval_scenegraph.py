@@ -170,6 +170,7 @@ def run_eval_scenegraph(sequence: str | Path, json_path: str | Path | None = Non
         metrics["observed"]["gt_objects_all"] = len(gt.objects)
     metrics["ms_per_frame"] = round(res.ms_per_frame, 2)
     metrics["ms_per_frame_total"] = round(res.ms_per_frame_total, 2)
+    metrics["ms_per_frame_tags"] = round(res.ms_per_frame_tags, 2)
     metrics["frames"] = res.frames
     metrics["skipped"] = dict(res.skipped)
     metrics["fakes_removed"] = res.fakes_removed

@@ -91,12 +91,13 @@ class SceneGraphRun:
     stamps: list[str]
     pose_source: str
     fakes_removed: int = 0
+    ms_per_frame_tags: float = 0.0  # of ms_per_frame: AprilTag detection for the door objects
 
     def summary(self) -> dict:
         """Frames, timing and graph sizes as JSON-ready data."""
         return {"frames": self.frames, "skipped": dict(self.skipped), "ms_per_frame": round(self.ms_per_frame, 2),
                 "ms_per_frame_total": round(self.ms_per_frame_total, 2), "pose_source": self.pose_source,
-                "fakes_removed": self.fakes_removed,
+                "fakes_removed": self.fakes_removed, "ms_per_frame_tags": round(self.ms_per_frame_tags, 2),
                 **{f"{k}_objects": len(g.objects) for k, g in self.graphs.items()},
                 **{f"{k}_relations": len(g.relations) for k, g in self.graphs.items()}}
 
@@ -223,7 +224,7 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         builder.add_local(objs, post)
 
     kgf = KeyframeGroupFilter(K, (intr.width, intr.height), cfg.kgf, on_group) if "full" in variants else None
-    t_proc = t_all = 0.0
+    t_proc = t_all = t_tags = 0.0
     n_done = 0
     it = range(len(frames))
     if progress:
@@ -268,8 +269,10 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
                 continue
             obs.append(Observation(n_done, d.category, d.score, Box3D(tuple(b.center), tuple(b.size), b.yaw),
                                    tuple(b.mean_rgb), d.tag_id, tuple(d.box)))
-        if tag_objects is not None:  # doors from their AprilTags (timed with the rest)
+        if tag_objects is not None:  # doors from their AprilTags (timed with the rest, and apart)
+            t_tag = time.perf_counter()
             obs += tag_objects.observations(n_done, rgb, depth, T)
+            t_tags += time.perf_counter() - t_tag
         if keep_obs:
             all_obs.extend(obs)
         rooms.add_frame(_scene_posterior(dets, priors))
@@ -316,4 +319,4 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
                                         room_types=full_types, **common)
     return SceneGraphRun(graphs, n_done, skipped, 1000 * t_proc / n_done, 1000 * t_all / n_done, np.array(poses),
                          stamps, "groundtruth" if use_gt else "rgbd_odometry",
-                         (kgf.removed if kgf else 0) + n_global_fakes)
+                         (kgf.removed if kgf else 0) + n_global_fakes, 1000 * t_tags / n_done)
