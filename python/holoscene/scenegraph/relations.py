@@ -11,7 +11,9 @@
   its top ``inside_margin`` below the container's and its bottom more than ``contact_tolerance`` below it (a
   keyboard on a desk whose fitted top is too high is on it, not in it). The floor (z = 0 in the world frame,
   P_xy = 1) is a candidate supporter as well: an object for which it is at least as probable as every object
-  gets no supporter.
+  gets no supporter. An object above the floor under which no candidate's footprint lies rests on a candidate
+  whose footprint grown by ``support_reach`` reaches it, with ``reach_weight`` times eq. 8-9 against the grown
+  footprint: a counter's box fitted to what the camera saw from the front covers only its front half.
 * **parent** (containment): the fraction of points sampled in o1's volume that lie inside o2's box (at least
   ``containment_threshold``, with o1's top below o2's top, so a thin object lying on a desk is not "in" it).
 * **adjacency**: each object to its nearest object of the same level (both standing on the floor, or both
