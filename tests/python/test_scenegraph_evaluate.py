@@ -71,3 +71,33 @@ def test_graph_in_another_frame_scores_after_trajectory_alignment():
     m = evaluate_graph(back, GT)
     assert m["object"]["f1"] == 1.0 and m["relation"]["f1"] == 1.0
     assert back.objects["desk"].box.yaw == pytest.approx(0.0, abs=1e-9)
+
+
+def test_visible_objects_from_instance_images(tmp_path):
+    import cv2
+    import numpy as np
+
+    from holoscene.pipelines.eval_scenegraph import restrict_graph, visible_objects
+
+    gt = SceneGraph(rooms=[RoomNode("room_0", "office")])
+    for k, (oid, cat) in enumerate([("desk", "desk"), ("cup1", "cup"), ("cup2", "cup")]):
+        gt.add_object(ObjectNode(oid, cat, Box3D((k, 0, 0.5), (0.2, 0.2, 0.2)), room="room_0",
+                                 attributes={"instance": k + 1}))
+    gt.add_relation(Relation("cup1", "desk", "support"))
+    gt.add_relation(Relation("cup2", "desk", "support"))
+    d = tmp_path / "gt" / "instances"
+    d.mkdir(parents=True)
+    a = np.zeros((4, 6), np.uint16)
+    a[0, :3] = 1  # desk: 3 pixels
+    b = np.zeros((4, 6), np.uint16)
+    b[1, 1] = 2  # cup1: 1 pixel, in another frame; cup2 never in view
+    cv2.imwrite(str(d / "t0.png"), a)
+    cv2.imwrite(str(d / "t1.png"), b)
+    assert visible_objects(tmp_path, ["t0", "t1"], gt) == {"desk", "cup1"}
+    assert visible_objects(tmp_path, ["t0"], gt) == {"desk"}  # only the processed frames count
+    assert visible_objects(tmp_path, ["t0", "t1"], gt, min_pixels=2) == {"desk"}
+    assert visible_objects(tmp_path / "nothing", ["t0"], gt) is None
+    with pytest.raises(ValueError, match="min_pixels"):
+        visible_objects(tmp_path, ["t0"], gt, min_pixels=0)
+    kept = restrict_graph(gt, visible_objects(tmp_path, ["t0", "t1"], gt))
+    assert set(kept.objects) == {"desk", "cup1"} and [(r.source, r.target) for r in kept.relations] == [("cup1", "desk")]
