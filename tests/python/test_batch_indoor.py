@@ -82,7 +82,8 @@ def _same_as_serial(rows, serial_rows) -> None:
             assert (a / f).read_bytes() == (b / f).read_bytes(), f
         sa, sb = (json.loads((d / "summary.json").read_text()) for d in (a, b))
         for d in (sa, sb):
-            for k in ("timing_s", "total_s", "ms_per_frame_by_stage", "ms_per_frame", "ms_per_frame_total"):
+            for k in ("timing_s", "total_s", "ms_per_frame_by_stage", "ms_per_frame", "ms_per_frame_total",
+                      "ms_per_frame_tags"):
                 d.pop(k)
             d["octomap"].pop("insert_s")  # the background mapper's insertion time
         assert sa == sb

@@ -28,7 +28,7 @@ def test_door_box_from_a_tag_on_a_wall_facing_the_camera():
     corners = np.array([[280.0, 280], [360, 280], [360, 200], [280, 200]])  # 0.48 m at 3 m, centred
     ob = tag_observation(corners, depth, K, T, "door", 0.8, 7, 5, TagObjectConfig())
     cfg = TagObjectConfig()
-    assert ob.category == "door" and ob.tag_id == 5 and ob.frame == 7
+    assert ob.category == "door" and ob.tag_id == 5 and ob.frame == 7 and ob.from_tag
     # The face passes through the tag centre (1.0, 3.0); the leaf lies behind it, standing on the floor.
     assert ob.box.center == pytest.approx((1.0, 3.0 + cfg.door_thickness / 2, cfg.door_height / 2), abs=1e-6)
     assert ob.box.size == (cfg.door_width, cfg.door_thickness, cfg.door_height)

@@ -239,7 +239,9 @@ def run_indoor(sequence: str | os.PathLike, out_dir: str | os.PathLike | None, c
                 observer.indoor_frame(index, timestamp, rgb, depth, K, T, dets)
 
         try:
-            res = run_scenegraph(seq_dir, cfg.scenegraph, detections_dir=det_dir, priors_path=priors_path,
+            # With its own tag stage the tags are already in the detections: no second tag -> door step.
+            sg_cfg = cfg.scenegraph.updated({"tags.enabled": False}) if cfg.tags else cfg.scenegraph
+            res = run_scenegraph(seq_dir, sg_cfg, detections_dir=det_dir, priors_path=priors_path,
                                  progress=progress, on_frame=on_frame)
         finally:
             timing["scenegraph"] = time.perf_counter() - t0

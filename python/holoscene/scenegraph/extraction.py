@@ -31,6 +31,7 @@ class Observation:
     color: tuple[float, float, float] | None = None
     tag_id: int | None = None
     box2d: tuple[float, float, float, float] | None = None  # the detection's image box, if known
+    from_tag: bool = False  # found by a registered AprilTag (scenegraph.tag_objects): a fiducial, never a fake
 
 
 @dataclass

@@ -25,6 +25,7 @@ import numpy as np
 
 from ..config import Config, option
 from .extraction import ExtractedObject, ExtractionConfig, Observation, extract_objects
+from .tag_objects import is_tag_object
 
 __all__ = ["KGFConfig", "FrameRecord", "KeyframeGroupFilter"]
 
@@ -187,7 +188,8 @@ class KeyframeGroupFilter:
             seen = set(ob.frames)
             visible = sum(1 for f in frames if f.index in seen or self.in_view(c, near, f))
             # a decoded AprilTag is a fiducial, not a detector's fake (scenegraph.tag_objects)
-            if ob.tag_ids or (ob.n_frames >= need and ob.n_frames >= self.cfg.min_rate * max(visible, 1)):
+            if is_tag_object(ob.observations) or (ob.n_frames >= need
+                                                  and ob.n_frames >= self.cfg.min_rate * max(visible, 1)):
                 kept.append(ob)
             else:
                 self.removed += 1

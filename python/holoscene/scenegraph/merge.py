@@ -24,6 +24,7 @@ import numpy as np
 from ..config import Config, option
 from .extraction import ExtractedObject, merge_observations
 from .summary import MemberSummary, expand_ranges
+from .tag_objects import is_tag_object
 
 __all__ = ["MergeConfig", "GlobalNode", "merge_score", "GlobalGraphBuilder"]
 
@@ -197,7 +198,8 @@ class GlobalGraphBuilder:
         keep = []
         for n in self.nodes:
             seen = len(n.frames_seen())
-            if any(m.tag_ids for m in n.members) or any(s.tag_ids for s in n.summaries.values()):
+            if any(is_tag_object(m.observations) for m in n.members) or \
+                    any(is_tag_object(s.observations) for s in n.summaries.values()):
                 keep.append(n)  # tagged: a fiducial, not a fake (scenegraph.tag_objects)
             elif seen >= min_frames or seen >= min_rate * max(views(n.center(), 0.5 * n.diag()), seen, 1):
                 keep.append(n)

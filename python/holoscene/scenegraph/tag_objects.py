@@ -9,7 +9,7 @@ depth inside the tag's quad, lifted to the world, gives the tag's centre and its
 points), and the box is the configured leaf (width x thickness x height, standing on the floor, its face through
 the tag centre, width along the plane). The score is libapriltag's decision margin m as m / (m + 25)
 (:meth:`holoscene.detect.apriltag.AprilTagDetection.to_detection`). A decoded tag is a fiducial, not a detector
-hallucination: the keyframe filter's fake rule leaves objects with tags alone (``.keyframes``, ``.merge``).
+hallucination: the keyframe filter's fake rule leaves door objects with tags alone (``.keyframes``, ``.merge``).
 """
 from __future__ import annotations
 
@@ -25,7 +25,17 @@ from ..config import Config, option
 from .extraction import Observation
 from .model import Box3D
 
-__all__ = ["TagObjectConfig", "load_tag_map", "TagObjectDetector", "tag_observation"]
+__all__ = ["TagObjectConfig", "load_tag_map", "TagObjectDetector", "tag_observation", "TAG_OBJECT_CATEGORIES",
+           "is_tag_object"]
+
+#: categories a tag can stand for on its own (the object detector does not report them)
+TAG_OBJECT_CATEGORIES = ("door",)
+
+
+def is_tag_object(observations) -> bool:
+    """Whether any of ``observations`` came from a registered tag (the fake rules spare such an object; a
+    detection that merely holds a tag, e.g. a fake desk box around a desk's tag, is not spared)."""
+    return any(o.from_tag for o in observations)
 
 
 @dataclass
@@ -96,19 +106,16 @@ def tag_observation(corners: np.ndarray, depth: np.ndarray, K: np.ndarray, T_wor
     box = Box3D((float(centre_xy[0]), float(centre_xy[1]), 0.5 * cfg.door_height),
                 (cfg.door_width, cfg.door_thickness, cfg.door_height), yaw)
     return Observation(frame, category, float(score), box, None, int(tag_id),
-                       tuple(float(a) for a in (*corners.min(0), *corners.max(0))))
+                       tuple(float(a) for a in (*corners.min(0), *corners.max(0))), from_tag=True)
 
 
 class TagObjectDetector:
     """Door (and other ``boxes`` category) observations from the AprilTags of a frame (module docstring)."""
 
-    #: categories a tag can stand for on its own (the object detector does not report them)
-    CATEGORIES = ("door",)
-
     def __init__(self, tag_map: dict[int, str], family: str, K: np.ndarray, cfg: TagObjectConfig) -> None:
         from ..detect.apriltag import AprilTagDetector
 
-        self.tag_map = {k: v for k, v in tag_map.items() if v in self.CATEGORIES}
+        self.tag_map = {k: v for k, v in tag_map.items() if v in TAG_OBJECT_CATEGORIES}
         self.K, self.cfg = np.asarray(K, dtype=float), cfg
         self.detector = AprilTagDetector(family, quad_decimate=cfg.quad_decimate)
         self.frames_done = 0
