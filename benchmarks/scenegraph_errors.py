@@ -2,9 +2,10 @@
 
     python3 benchmarks/scenegraph_errors.py SEQ_DIR [SEQ_DIR ...] [--variant full] [--list]
 
-Objects (matching of holoscene.scenegraph.evaluate): a missed GT object is *never detected* (no true-positive
-detection in the processed frames), *mislocated* (a predicted object of its category is near but outside the
-gate), *never in view* (no pixel in any processed frame), *lost* (detected, but no predicted object of its category near it). A false positive is a *duplicate*
+Objects (matching of holoscene.scenegraph.evaluate): a missed GT object is *never in view* (no pixel of it in
+any processed frame's instance image), *never detected* (no true-positive detection in the processed frames),
+*mislocated* (a predicted object of its category is near but outside the gate), *lost* (detected, but no
+predicted object of its category near it). A false positive is a *duplicate*
 (the GT object of its category near it is matched to another prediction), *mislocated*, *wrong category* (a GT
 object of another category is within the gate) or *fake*. Relations: a missed GT relation has an unmatched end,
 or its ends are matched and the prediction relates the subject to another object (support: another supporter;

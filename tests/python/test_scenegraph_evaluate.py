@@ -100,4 +100,5 @@ def test_visible_objects_from_instance_images(tmp_path):
     with pytest.raises(ValueError, match="min_pixels"):
         visible_objects(tmp_path, ["t0"], gt, min_pixels=0)
     kept = restrict_graph(gt, visible_objects(tmp_path, ["t0", "t1"], gt))
-    assert set(kept.objects) == {"desk", "cup1"} and [(r.source, r.target) for r in kept.relations] == [("cup1", "desk")]
+    assert set(kept.objects) == {"desk", "cup1"}
+    assert [(r.source, r.target) for r in kept.relations] == [("cup1", "desk")]
