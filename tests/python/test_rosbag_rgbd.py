@@ -158,7 +158,11 @@ def test_scenegraph_from_a_bag_equals_the_tum_run(tmp_path, tum):
     det = str(tum.directory / "detections")
     a, b = tmp_path / "tum.json", tmp_path / "bag.json"
     assert main(["scenegraph", str(tum.directory), "--out", str(a), "--no-progress"]) == 0
-    assert main(["scenegraph", str(bag), "--detections", det, "--out", str(b), "--no-progress"]) == 0
+    # the TUM folder's tag registry (doors from AprilTags) is not in the bag: give it to the bag run
+    cfg = tmp_path / "tags.yaml"
+    cfg.write_text(f"tags:\n  tag_map: {tum.directory / 'tag_map.json'}\n")
+    assert main(["scenegraph", str(bag), "--detections", det, "--out", str(b), "--no-progress",
+                 "--config", str(cfg)]) == 0
     ga, gb = json.loads(a.read_text()), json.loads(b.read_text())
     assert len(ga["objects"]) > 0  # the comparison is not empty
     for key in ("objects", "relations", "rooms"):
