@@ -34,7 +34,7 @@ from ..detect.detection import read_detections
 from ..rgbd import RgbdOdometry, RgbdOdometryConfig
 from ..io.images import check_file_decode_budget
 from ..io.tum_rgbd import TumRgbdSequence, decode_depth, load_rgb, read_tum_rgbd
-from ..scenegraph.assemble import assemble_graph, parse_objects, rooms_following_support
+from ..scenegraph.assemble import assemble_graph, ground_standing, parse_objects, rooms_following_support
 from ..scenegraph.extraction import (ExtractedObject, ExtractionConfig, Observation, extract_objects,
                                      suppress_duplicates)
 from ..scenegraph.keyframes import KeyframeGroupFilter, KGFConfig
@@ -42,6 +42,7 @@ from ..scenegraph.merge import GlobalGraphBuilder, MergeConfig
 from ..scenegraph.model import Box3D, SceneGraph
 from ..scenegraph.relations import RelationConfig
 from ..scenegraph.rooms import RoomConfig, RoomTracker
+from ..scenegraph.tag_objects import TagObjectConfig, TagObjectDetector, load_tag_map
 
 __all__ = ["SceneGraphConfig", "SceneGraphRun", "run_scenegraph", "load_priors", "VARIANTS"]
 
@@ -70,6 +71,10 @@ class SceneGraphConfig(Config):
     gravity: GravityConfig = field(default_factory=GravityConfig)
     rgbd_odometry: RgbdOdometryConfig = field(default_factory=RgbdOdometryConfig)
     rooms: RoomConfig = field(default_factory=RoomConfig)
+    tags: TagObjectConfig = field(default_factory=TagObjectConfig)
+    standing_max_supported: float = option(
+        0.05, ge=0, le=1, doc="categories the priors see resting on another object in less than this share of "
+        "instances stand on the floor: their boxes reach down to it (0: off)")
     map_attributes: bool = option(False, doc="give MAP the observed colour names (see scenegraph.assemble)")
     object_threshold: float = option(0.05, ge=0, le=1, doc="MAP: objects below this posterior are dropped")
     relation_threshold: float = option(0.05, ge=0, le=1, doc="MAP: relations below this posterior are dropped")
@@ -88,12 +93,13 @@ class SceneGraphRun:
     stamps: list[str]
     pose_source: str
     fakes_removed: int = 0
+    ms_per_frame_tags: float = 0.0  # of ms_per_frame: AprilTag detection for the door objects
 
     def summary(self) -> dict:
         """Frames, timing and graph sizes as JSON-ready data."""
         return {"frames": self.frames, "skipped": dict(self.skipped), "ms_per_frame": round(self.ms_per_frame, 2),
                 "ms_per_frame_total": round(self.ms_per_frame_total, 2), "pose_source": self.pose_source,
-                "fakes_removed": self.fakes_removed,
+                "fakes_removed": self.fakes_removed, "ms_per_frame_tags": round(self.ms_per_frame_tags, 2),
                 **{f"{k}_objects": len(g.objects) for k, g in self.graphs.items()},
                 **{f"{k}_relations": len(g.relations) for k, g in self.graphs.items()}}
 
@@ -221,8 +227,14 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
     builder = GlobalGraphBuilder(cfg.merge) if "full" in variants else None
 
     rooms = RoomTracker(cfg.rooms)
+    tag_objects = None
+    tag_map_path = Path(cfg.tags.tag_map) if cfg.tags.tag_map else seq.directory / "tag_map.json"
+    if cfg.tags.enabled and (cfg.tags.tag_map or tag_map_path.is_file()):
+        family, tag_map = load_tag_map(tag_map_path)
+        tag_objects = TagObjectDetector(tag_map, family, K, cfg.tags)
 
     def on_group(kept: list[ExtractedObject], group_frames) -> None:
+        kept = ground_standing(kept, priors, cfg.standing_max_supported)
         # MAP per room of the group (a group can straddle a doorway).
         by_room: dict[int, list[ExtractedObject]] = {}
         for ob, r in zip(kept, rooms_following_support(kept, [rooms.room_of(ob.frames) for ob in kept],
@@ -238,7 +250,7 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         builder.add_local(objs, post)
 
     kgf = KeyframeGroupFilter(K, (intr.width, intr.height), cfg.kgf, on_group) if "full" in variants else None
-    t_proc = t_all = 0.0
+    t_proc = t_all = t_tags = 0.0
     n_done = 0
     it = range(len(frames))
     if progress:
@@ -283,6 +295,10 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
                 continue
             obs.append(Observation(n_done, d.category, d.score, Box3D(tuple(b.center), tuple(b.size), b.yaw),
                                    tuple(b.mean_rgb), d.tag_id, tuple(d.box)))
+        if tag_objects is not None:  # doors from their AprilTags (timed with the rest, and apart)
+            t_tag = time.perf_counter()
+            obs += tag_objects.observations(n_done, rgb, depth, T)
+            t_tags += time.perf_counter() - t_tag
         if keep_obs:
             all_obs.extend(obs)
         rooms.add_frame(_scene_posterior(dets, priors))
@@ -305,7 +321,7 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
     graphs: dict[str, SceneGraph] = {}
     base_objs = None
     if "base" in variants or "base_map" in variants:
-        base_objs = extract_objects(all_obs, cfg.extraction)
+        base_objs = ground_standing(extract_objects(all_obs, cfg.extraction), priors, cfg.standing_max_supported)
     common = dict(relation_config=cfg.relations, map_attributes=cfg.map_attributes,
                   object_threshold=cfg.object_threshold, relation_threshold=cfg.relation_threshold)
     if base_objs is not None:
@@ -322,7 +338,7 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         builder.join_overlapping()
         n_global_fakes = builder.drop_fakes(cfg.kgf.global_min_frames, cfg.kgf.global_min_rate, kgf.views_of)
         post = [n.posterior for n in builder.nodes]
-        full_objs = builder.objects()
+        full_objs = ground_standing(builder.objects(), priors, cfg.standing_max_supported)
         full_rooms, full_types = rooms.final_rooms([o.frames for o in full_objs])
         graphs["full"] = assemble_graph(full_objs, full_rooms, priors, cfg.use_map,
                                         attributes={**attrs, "variant": "full"}, posteriors=post,
@@ -330,4 +346,4 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
     stamps = [frames[i].rgb_path.stem for i in done]
     return SceneGraphRun(graphs, n_done, skipped, 1000 * t_proc / n_done, 1000 * t_all / n_done, poses.array(),
                          stamps, "groundtruth" if use_gt else "rgbd_odometry",
-                         (kgf.removed if kgf else 0) + n_global_fakes)
+                         (kgf.removed if kgf else 0) + n_global_fakes, 1000 * t_tags / n_done)

@@ -7,6 +7,8 @@ keyframe group filter runs on every group and the final graph runs per room. :fu
 """
 from __future__ import annotations
 
+import dataclasses
+import math
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
@@ -14,10 +16,11 @@ import numpy as np
 
 from .attributes import color_name
 from .extraction import ExtractedObject
-from .model import SCENE_TYPES, ObjectNode, Relation, RoomNode, SceneGraph
+from .model import SCENE_TYPES, Box3D, ObjectNode, Relation, RoomNode, SceneGraph
 from .relations import GeometricRelation, RelationConfig, compute_relations
 
-__all__ = ["ParsedObjects", "size_word", "parse_objects", "assemble_graph", "rooms_following_support"]
+__all__ = ["ParsedObjects", "size_word", "parse_objects", "assemble_graph", "rooms_following_support",
+           "ground_standing"]
 
 
 def size_word(size: Sequence[float]) -> str:
@@ -31,6 +34,57 @@ def attributes_of(ob: ExtractedObject) -> dict[str, Any]:
     if ob.color is not None:
         attrs["color"] = color_name(ob.color)
     return attrs
+
+
+def ground_standing(objects: Sequence[ExtractedObject], priors, max_supported: float) -> list[ExtractedObject]:
+    """``objects`` with the box of every floor-standing object reaching down to the floor (z = 0). A category is
+    floor-standing when the priors see less than ``max_supported`` of its instances resting on another object
+    (:meth:`.priors.ScenePriors.supported_fraction`; furniture). The depth seen of such an object is often
+    only its upper part (a chair's back above a table, a counter's top behind what stands in front), and a box
+    floating above the floor puts it on the wrong level for adjacency and its centre too high."""
+    if priors is None or max_supported <= 0:
+        return list(objects)
+    out = []
+    for ob in objects:
+        f = priors.supported_fraction(ob.category)
+        b = ob.box
+        if f is not None and f < max_supported and b.bottom > 0.0 and b.top > 0.0:
+            ob = dataclasses.replace(ob, box=Box3D((b.center[0], b.center[1], 0.5 * b.top), (b.size[0], b.size[1],
+                                                                                             b.top), b.yaw))
+        out.append(ob)
+    return out
+
+
+def grow_supporters(objects: Sequence[ExtractedObject], relation_config: RelationConfig | None = None
+                    ) -> list[ExtractedObject]:
+    """``objects`` with each supporter's footprint grown (never shrunk) to hold what rests on its top: a top
+    reaches under everything it carries, and a partial fit (a counter seen from the front) is thereby completed
+    towards the wall. Growth per side is at most ``relation_config.support_reach``; contents (parent) do not
+    grow their container."""
+    cfg = relation_config or RelationConfig()
+    objs = list(objects)
+    rels = compute_relations([o.box for o in objs], cfg)
+    inside = {(r.subject, r.object) for r in rels if r.type == "parent"}
+    lo_hi: dict[int, list[float]] = {}
+    for r in rels:
+        if r.type != "support" or (r.subject, r.object) in inside:
+            continue
+        sup, up = objs[r.object].box, objs[r.subject].box
+        c, s_ = math.cos(sup.yaw), math.sin(sup.yaw)
+        dx, dy = up.center[0] - sup.center[0], up.center[1] - sup.center[1]
+        u, v = c * dx + s_ * dy, -s_ * dx + c * dy  # the carried centre in the supporter's frame
+        hx, hy = 0.5 * sup.size[0], 0.5 * sup.size[1]
+        e = lo_hi.setdefault(r.object, [-hx, hx, -hy, hy])
+        reach = cfg.support_reach
+        e[0], e[1] = min(e[0], max(u, -hx - reach)), max(e[1], min(u, hx + reach))
+        e[2], e[3] = min(e[2], max(v, -hy - reach)), max(e[3], min(v, hy + reach))
+    for j, (x0, x1, y0, y1) in lo_hi.items():
+        b = objs[j].box
+        c, s_ = math.cos(b.yaw), math.sin(b.yaw)
+        mu, mv = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+        centre = (b.center[0] + c * mu - s_ * mv, b.center[1] + s_ * mu + c * mv, b.center[2])
+        objs[j] = dataclasses.replace(objs[j], box=Box3D(centre, (x1 - x0, y1 - y0, b.size[2]), b.yaw))
+    return objs
 
 
 def rooms_following_support(objects: Sequence[ExtractedObject], object_room: Sequence[int],
@@ -104,7 +158,7 @@ def assemble_graph(objects: Sequence[ExtractedObject], object_room: Sequence[int
     relations and (``use_map``) the MAP parse, whose scene type names the room (an object supported by one of
     another room joins that room: :func:`rooms_following_support`); ``posteriors`` (per object)
     become the scores where MAP does not run; ``room_types`` (per room) fix the scene types MAP uses."""
-    objs = list(objects)
+    objs = grow_supporters(objects, relation_config)
     n_rooms = max(object_room, default=-1) + 1
     object_room = rooms_following_support(objs, object_room, relation_config)
     g = SceneGraph(attributes=dict(attributes or {}))
