@@ -68,6 +68,10 @@ class TrackerConfig(Config):
                                               "(Huber: the measurement covariance scaled by d2 / robust_chi2; 5.99 = 95 %; 0: off)")
     birth_hits: int = option(3, ge=1, doc="M: hits a new track needs to be confirmed ...")
     birth_window: int = option(4, ge=1, doc="N: ... within its first N frames")
+    birth_score: float = option(1.2, gt=0, doc="... or once the scores of its detections add up to this "
+                                               "(score-weighted birth: two confident detections suffice, so a "
+                                               "real object is not missed for M frames; <= 1: one detection "
+                                               "this confident confirms at once; > M: off)")
     max_misses: int = option(6, ge=1, doc="K: a confirmed track is deleted after K frames without a detection")
     min_score: float = option(0.0, ge=0, le=1, doc="detections scoring less are ignored")
     score_alpha: float = option(0.3, gt=0, le=1, doc="weight of the new frame in the track score (misses count 0)")

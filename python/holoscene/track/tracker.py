@@ -157,6 +157,7 @@ class MultiObjectTracker:
         self.frames = np.zeros(0, np.int64)          # frames since birth (1 in the birth frame)
         self.first_t = np.zeros(0)
         self.score = np.zeros(0)
+        self.score_sum = np.zeros(0)                 # sum of the scores of its detections (score-weighted birth)
         self.box = np.zeros((0, 4))
         self.anchor = np.zeros((0, 6))
         self.votes: list[dict[str, float]] = []
@@ -313,6 +314,7 @@ class MultiObjectTracker:
         self.hits += hit
         self.misses = np.where(hit, 0, self.misses + 1)
         self.score = (1 - c.score_alpha) * self.score + c.score_alpha * scores
+        self.score_sum += scores
 
         # births from unmatched detections that do not duplicate a matched track
         free = np.ones(len(J), bool)
@@ -326,7 +328,7 @@ class MultiObjectTracker:
 
         # confirmation and death
         tentative = self.track_id < 0
-        confirm = np.flatnonzero(tentative & (self.hits >= c.birth_hits))
+        confirm = np.flatnonzero(tentative & ((self.hits >= c.birth_hits) | (self.score_sum >= c.birth_score)))
         self.track_id[confirm] = np.arange(self._next_id, self._next_id + len(confirm))
         self._next_id += len(confirm)
         doomed = (tentative & (self.track_id < 0)
@@ -342,7 +344,7 @@ class MultiObjectTracker:
         det_of[idx] = used
         conf = self.track_id >= 0
         uid_to_id = dict(zip(self.uid[conf].tolist(), self.track_id[conf].tolist()))
-        report = np.flatnonzero(conf & (self.misses <= c.report_misses) & ~doomed)
+        report = np.flatnonzero(conf & (self.misses <= c.report_misses) & ~doomed & ~((self.misses > 0) & (self.hits < c.birth_hits)))
         tracks = self._report(report, t, det_of[report])
         if doomed.any():
             self._drop(~doomed)
@@ -399,13 +401,14 @@ class MultiObjectTracker:
         self.frames = np.concatenate([self.frames, np.ones(k, np.int64)])
         self.first_t = np.concatenate([self.first_t, np.full(k, t)])
         self.score = np.concatenate([self.score, dscore[jb]])
+        self.score_sum = np.concatenate([self.score_sum, dscore[jb]])
         self.box = np.concatenate([self.box, dbox[jb]])
         self.anchor = np.concatenate([self.anchor, anc[jb]])
         self.votes.extend({cat: float(dscore[j])} for cat, j in zip(bc, jb.tolist()))
 
     def _drop(self, keep: np.ndarray) -> None:
         for name in ("x", "P", "xs", "Ps", "mu", "uid", "track_id", "group", "q", "hits", "misses", "frames", "first_t", "score",
-                     "box", "anchor"):
+                     "score_sum", "box", "anchor"):
             setattr(self, name, getattr(self, name)[keep])
         self.votes = [v for v, k in zip(self.votes, keep) if k]
 
