@@ -73,6 +73,13 @@ class TrackerConfig(Config):
                                                "real object is not missed for M frames; <= 1: one detection "
                                                "this confident confirms at once; > M: off)")
     max_misses: int = option(6, ge=1, doc="K: a confirmed track is deleted after K frames without a detection")
+    occluded_max_misses: int = option(15, ge=1, doc="a confirmed track hidden behind a nearer detection (its "
+                                                   "predicted box covered by it) is kept up to this many misses: "
+                                                   "those misses do not count towards max_misses")
+    occlusion_cover: float = option(0.5, gt=0, doc="share of a track's predicted box a nearer detection must "
+                                                 "cover to hide it (> 1: off)")
+    occlusion_margin: float = option(1.0, ge=0, doc="how much nearer (m of depth) than the track's last "
+                                                  "measurement that detection must be")
     min_score: float = option(0.0, ge=0, le=1, doc="detections scoring less are ignored")
     score_alpha: float = option(0.3, gt=0, le=1, doc="weight of the new frame in the track score (misses count 0)")
     tentative_penalty: float = option(2.0, ge=0, doc="cost added to pairs with a tentative track (confirmed first)")

@@ -154,6 +154,7 @@ class MultiObjectTracker:
         self.q = np.zeros(0)                        # acceleration noise of the track's class
         self.hits = np.zeros(0, np.int64)
         self.misses = np.zeros(0, np.int64)
+        self.hidden_misses = np.zeros(0, np.int64)   # of those, frames its predicted box was behind a nearer detection
         self.frames = np.zeros(0, np.int64)          # frames since birth (1 in the birth frame)
         self.first_t = np.zeros(0)
         self.score = np.zeros(0)
@@ -271,6 +272,9 @@ class MultiObjectTracker:
         matched_t = np.zeros(0, np.int64)
         matched_d = np.zeros(0, np.int64)
         d2 = None
+        pb = None
+        if box_predictor is not None and n:
+            pb = np.asarray(box_predictor(self.x[:, 0:2], self.anchor, self.box), np.float64)
         if n and len(J):
             # innovation y = z_j - x_i and its covariance S = P_i + R_j = [[a, b], [b, dd]], for all pairs
             yx = z[None, :, 0] - self.x[:, None, 0]
@@ -283,10 +287,9 @@ class MultiObjectTracker:
             cost = d2 + np.log(det)
             cost += np.where(self.track_id < 0, c.tentative_penalty, 0.0)[:, None]
             bad = (d2 > c.gate_chi2) | (self.group[:, None] != dgroup[None, :])
-            if box_predictor is not None and c.box_weight > 0:
+            if pb is not None and c.box_weight > 0:
                 from .metrics import iou_matrix
 
-                pb = np.asarray(box_predictor(self.x[:, 0:2], self.anchor, self.box), np.float64)
                 known = np.isfinite(pb).all(1)
                 if known.any():
                     iou = iou_matrix(pb[known], dbox[J])
@@ -313,6 +316,8 @@ class MultiObjectTracker:
         hit[matched_t] = True
         self.hits += hit
         self.misses = np.where(hit, 0, self.misses + 1)
+        hidden = self._hidden(pb, dbox, lifted.depth, use) & ~hit
+        self.hidden_misses = np.where(hit, 0, self.hidden_misses + hidden)
         self.score = (1 - c.score_alpha) * self.score + c.score_alpha * scores
         self.score_sum += scores
 
@@ -326,6 +331,7 @@ class MultiObjectTracker:
             self._birth(J[born], z[born], R[born], cats, dscore, dbox, anc, t)
             assignment[J[born]] = self.uid[-len(born):]
 
+        hidden = np.r_[hidden, np.zeros(self.num_tracks - n, bool)]          # the newborn are seen
         # confirmation and death
         tentative = self.track_id < 0
         confirm = np.flatnonzero(tentative & ((self.hits >= c.birth_hits) | (self.score_sum >= c.birth_score)))
@@ -333,7 +339,8 @@ class MultiObjectTracker:
         self._next_id += len(confirm)
         doomed = (tentative & (self.track_id < 0)
                   & (self.hits + np.maximum(c.birth_window - self.frames, 0) < c.birth_hits)) \
-            | (~tentative & (self.misses >= c.max_misses))
+            | (~tentative & ((self.misses - self.hidden_misses >= c.max_misses)
+                             | (self.misses >= max(c.occluded_max_misses, c.max_misses))))
         used = np.flatnonzero(assignment >= 0)
         idx = np.searchsorted(self.uid, assignment[used])       # uids are increasing
         conf_det = np.zeros(m, bool)
@@ -344,11 +351,32 @@ class MultiObjectTracker:
         det_of[idx] = used
         conf = self.track_id >= 0
         uid_to_id = dict(zip(self.uid[conf].tolist(), self.track_id[conf].tolist()))
-        report = np.flatnonzero(conf & (self.misses <= c.report_misses) & ~doomed & ~((self.misses > 0) & (self.hits < c.birth_hits)))
+        # a coasting track is reported (its predicted box) unless its birth is too recent for a reliable
+        # prediction or it is hidden behind a nearer object (its visible part is not where the box says)
+        coast_ok = (self.hits >= c.birth_hits) & ~hidden
+        report = np.flatnonzero(conf & (self.misses <= c.report_misses) & ~doomed & ((self.misses == 0) | coast_ok))
         tracks = self._report(report, t, det_of[report])
         if doomed.any():
             self._drop(~doomed)
         return FrameTracks(t, tracks, assignment, conf_det, hits_det, uid_to_id)
+
+    def _hidden(self, pb: np.ndarray | None, dbox: np.ndarray, depth: np.ndarray, use: np.ndarray) -> np.ndarray:
+        """Per track: its predicted box is covered (``occlusion_cover`` of its area) by a detection of this frame
+        at least ``occlusion_margin`` nearer than the track was last seen: it is hidden behind that object, so
+        the miss is expected and counts towards ``occluded_max_misses`` instead of ``max_misses``."""
+        n = self.num_tracks
+        c = self.config
+        near = np.flatnonzero(use)
+        if pb is None or not len(near) or c.occlusion_cover > 1:
+            return np.zeros(n, bool)
+        db = dbox[near]
+        iw = np.minimum(pb[:, None, 2], db[None, :, 2]) - np.maximum(pb[:, None, 0], db[None, :, 0])
+        ih = np.minimum(pb[:, None, 3], db[None, :, 3]) - np.maximum(pb[:, None, 1], db[None, :, 1])
+        area = (pb[:, 2] - pb[:, 0]) * (pb[:, 3] - pb[:, 1])
+        with np.errstate(invalid="ignore"):
+            cover = np.clip(iw, 0, None) * np.clip(ih, 0, None) / area[:, None]
+            nearer = depth[near][None, :] < self.anchor[:, 3:4] - c.occlusion_margin
+            return ((cover >= c.occlusion_cover) & nearer).any(1)      # NaN (unknown box or depth): not hidden
 
     def _kalman_update(self, ti: np.ndarray, z: np.ndarray, R: np.ndarray) -> None:
         x, P = self.x[ti], self.P[ti]
@@ -398,6 +426,7 @@ class MultiObjectTracker:
         self.q = np.concatenate([self.q, [self._accel(cat) for cat in bc]])
         self.hits = np.concatenate([self.hits, np.ones(k, np.int64)])
         self.misses = np.concatenate([self.misses, np.zeros(k, np.int64)])
+        self.hidden_misses = np.concatenate([self.hidden_misses, np.zeros(k, np.int64)])
         self.frames = np.concatenate([self.frames, np.ones(k, np.int64)])
         self.first_t = np.concatenate([self.first_t, np.full(k, t)])
         self.score = np.concatenate([self.score, dscore[jb]])
@@ -407,7 +436,7 @@ class MultiObjectTracker:
         self.votes.extend({cat: float(dscore[j])} for cat, j in zip(bc, jb.tolist()))
 
     def _drop(self, keep: np.ndarray) -> None:
-        for name in ("x", "P", "xs", "Ps", "mu", "uid", "track_id", "group", "q", "hits", "misses", "frames", "first_t", "score",
+        for name in ("x", "P", "xs", "Ps", "mu", "uid", "track_id", "group", "q", "hits", "misses", "hidden_misses", "frames", "first_t", "score",
                      "score_sum", "box", "anchor"):
             setattr(self, name, getattr(self, name)[keep])
         self.votes = [v for v, k in zip(self.votes, keep) if k]
