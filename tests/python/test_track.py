@@ -40,8 +40,8 @@ def test_constant_velocity_target_one_id_right_velocity():
     assert last.age == pytest.approx(59 * DT)
     cov = np.array(last.covariance)
     assert cov.shape == (4, 4) and np.allclose(cov, cov.T) and (np.linalg.eigvalsh(cov) > 0).all()
-    # confirmed on the birth_hits-th frame, not before
-    assert [len(f.tracks) for f in out[:4]] == [0, 0, 1, 1]
+    # two detections scoring 0.9 add up to birth_score (1.2): confirmed on the second frame, not the first
+    assert [len(f.tracks) for f in out[:4]] == [0, 1, 1, 1]
 
 
 def test_two_crossing_targets_keep_their_ids():
