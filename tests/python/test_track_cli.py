@@ -30,7 +30,7 @@ def test_track_writes_tracks_overlays_and_config(street, tmp_path, capsys):
         frame, ts, tracks = read_tracks(f)
         assert frame == k and ts == pytest.approx(stamps[k])
         for t in tracks:
-            assert t.age >= 0 and t.hits >= 3 and len(t.covariance) == 4
+            assert t.age >= 0 and t.hits >= 2 and len(t.covariance) == 4   # birth_score 1.2: two hits at least
     for f in sorted((out / "detections").glob("*.json")):
         sup = json.loads((out / "support" / f.name).read_text())
         assert len(sup) == len(json.loads(f.read_text())) and all(0.0 <= v <= 1.0 for v in sup)
