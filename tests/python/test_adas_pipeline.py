@@ -183,7 +183,7 @@ def test_tracks_json_matches_frame_records(run):
                 assert t.id == r["track_id"] and t.category == r["category"]
                 assert t.box == pytest.approx(r["box"], abs=0.01)
                 assert np.isfinite(t.position).all() and np.isfinite(t.velocity).all()
-                assert t.hits >= AdasConfig().tracker.birth_hits and t.misses == 0
+                assert t.hits >= 2 and t.misses == 0   # confirmed: birth_score 1.2 needs two hits at least
         for t in tracks:
             assert t.detection < 0 or recs[t.detection]["track_id"] == t.id
 
