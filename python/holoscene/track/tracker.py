@@ -15,9 +15,13 @@ association stay the constant-velocity filter's (docs/tracking.md). Every frame:
    box and the detection's box is gated and added to the cost too;
 3. matched tracks are updated; unmatched detections that are not duplicates of a matched track
    (``d2 < birth_suppression_chi2``) start tentative tracks;
-4. a tentative track is confirmed with ``birth_hits`` hits within its first ``birth_window`` frames and deleted
-   when it can no longer reach them; a confirmed track is deleted after ``max_misses`` consecutive misses, so it
-   keeps its id through shorter occlusions (coasting on its prediction; reported for ``report_misses`` frames).
+4. a tentative track is confirmed with ``birth_hits`` hits within its first ``birth_window`` frames, or as soon
+   as its detections' scores add up to ``birth_score`` (two confident ones), and deleted when it can no longer
+   be; a confirmed track is deleted after ``max_misses`` consecutive misses, so it keeps its id through shorter
+   occlusions (coasting on its prediction; reported for ``report_misses`` frames if it has ``birth_hits`` hits).
+   Misses while its predicted box is hidden behind a nearer detection (``occlusion_cover``) are explained: they
+   do not count towards ``max_misses`` (at most ``occluded_max_misses`` in all), and a hidden track is not
+   reported.
 
 All tracks live in structure-of-arrays form, so one frame is a handful of batched numpy operations whatever the
 number of objects (< 1 ms for 50, ``benchmarks/track_street.py``).
