@@ -336,3 +336,20 @@ def test_trimming_limit_cycle_is_recognised_as_settled():
         steps.append(lo.update(r, a, odom=truth))
     assert all(s.used_icp for s in steps[1:]), [s.icp.status for s in steps]
     assert all(s.icp.iterations < 50 for s in steps[1:])
+
+
+@pytest.mark.parametrize("far", [[0.0, 1e308], [1e308, -1e308]])
+@pytest.mark.parametrize("method", ["point_to_point", "point_to_line"])
+def test_a_target_point_near_dbl_max_changes_nothing(far, method):
+    """A finite but huge target point (a span of ~1e308 or beyond DBL_MAX) made the correspondence grid's cell
+    size infinite and its cell index NaN: a segfault in the normals' search (fuzz/regressions/icp). It is never a
+    neighbour nor a correspondence, so the result equals the one without it."""
+    rng = np.random.default_rng(4)
+    x = np.linspace(-3, 3, 40)
+    tgt = np.c_[x, 0.2 * x ** 2] + rng.normal(0, 0.01, (40, 2))
+    src = tgt[::2] + [0.05, -0.03]
+    cfg = ICPConfig(method=method, normal_neighbors=5, max_correspondence_distance=0.5)
+    extra = np.array([far[:2], [far[1], far[0]]]) if far[0] else np.array([far])
+    with_far = icp2d(src, np.vstack([tgt, extra]), config=cfg)
+    without = icp2d(src, tgt, config=cfg)
+    np.testing.assert_allclose(with_far.T_target_source, without.T_target_source, atol=1e-12)

@@ -25,6 +25,11 @@ double consecutive_spacing(const double* xy, std::size_t n) {
   return d[d.size() / 2];
 }
 
+// Cell index of a scaled coordinate, clamped to [0, n); NaN (inf * 0 on clouds spanning ~1e308) gives the first
+// cell, resp. the last for an upper end, so a range widens to the whole grid and the search stays exact.
+inline int lower_cell(double f, int n) { return f > 0 ? (f < n - 1 ? static_cast<int>(f) : n - 1) : 0; }
+inline int upper_cell(double f, int n) { return f < n - 1 ? (f > 0 ? static_cast<int>(f) : 0) : n - 1; }
+
 }  // namespace
 
 NearestGrid2D::NearestGrid2D(const double* xy, std::size_t n) {
@@ -50,8 +55,14 @@ NearestGrid2D::NearestGrid2D(const double* xy, std::size_t n) {
   inv_cell_ = 1.0 / cell_;
   x0_ = lo[0];
   y0_ = lo[1];
-  nx_ = static_cast<int>(std::min(w * inv_cell_, max_cells)) + 1;
-  ny_ = static_cast<int>(std::min(h * inv_cell_, max_cells)) + 1;
+  if (std::isfinite(w) && std::isfinite(h) && std::isfinite(cell_)) {
+    nx_ = static_cast<int>(std::min(w * inv_cell_, max_cells)) + 1;
+    ny_ = static_cast<int>(std::min(h * inv_cell_, max_cells)) + 1;
+  } else {  // a span near DBL_MAX: one cell, the search stays exact
+    cell_ = std::numeric_limits<double>::infinity();
+    inv_cell_ = 0.0;
+    nx_ = ny_ = 1;
+  }
   while (static_cast<double>(nx_) * ny_ > 2.0 * max_cells) {  // guard against rounding at the budget edge
     cell_ *= 1.5;
     inv_cell_ = 1.0 / cell_;
@@ -59,8 +70,8 @@ NearestGrid2D::NearestGrid2D(const double* xy, std::size_t n) {
     ny_ = static_cast<int>(h * inv_cell_) + 1;
   }
   auto cell_of = [&](double x, double y) {
-    const int ix = std::min(nx_ - 1, static_cast<int>((x - x0_) * inv_cell_));
-    const int iy = std::min(ny_ - 1, static_cast<int>((y - y0_) * inv_cell_));
+    const int ix = lower_cell((x - x0_) * inv_cell_, nx_);
+    const int iy = lower_cell((y - y0_) * inv_cell_, ny_);
     return static_cast<std::size_t>(iy) * nx_ + ix;
   };
   const std::size_t cells = static_cast<std::size_t>(nx_) * ny_;
@@ -89,10 +100,10 @@ inline bool NearestGrid2D::cell_range(double qx, double qy, double bound_d2, int
   const double fx0 = (qx - r - x0_) * inv_cell_, fx1 = (qx + r - x0_) * inv_cell_;
   const double fy0 = (qy - r - y0_) * inv_cell_, fy1 = (qy + r - y0_) * inv_cell_;
   if (fx1 < 0 || fy1 < 0 || fx0 >= nx_ || fy0 >= ny_) return false;
-  *ix0 = fx0 < 0 ? 0 : static_cast<int>(fx0);
-  *ix1 = fx1 >= nx_ ? nx_ - 1 : static_cast<int>(fx1);
-  *iy0 = fy0 < 0 ? 0 : static_cast<int>(fy0);
-  *iy1 = fy1 >= ny_ ? ny_ - 1 : static_cast<int>(fy1);
+  *ix0 = lower_cell(fx0, nx_);
+  *ix1 = upper_cell(fx1, nx_);
+  *iy0 = lower_cell(fy0, ny_);
+  *iy1 = upper_cell(fy1, ny_);
   return true;
 }
 
