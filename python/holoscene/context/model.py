@@ -181,14 +181,23 @@ class ContextModel:
         ratios = [1.0] * len(dets)
         beta = self.config.context_weight
         for c, r in rows.items():
+            calibrated = c in self.calibration
             a, b, g = self.calibration.get(c, (0.0, 1.0, beta))
+            lr = np.nan_to_num(res.ratio[c], nan=1.0, posinf=1e12) ** beta
             for k, i in enumerate(r):
-                z = a + b * float(logit(dets[i].score)) + g * float(logs[c][k])
-                new = 1.0 / (1.0 + math.exp(-min(max(z, -700.0), 700.0)))
+                if calibrated:
+                    z = a + b * float(logit(dets[i].score)) + g * float(logs[c][k])
+                    new = 1.0 / (1.0 + math.exp(-min(max(z, -700.0), 700.0)))
+                    ratios[i] = float(math.exp(min(g * float(logs[c][k]), 700.0)))
+                else:  # Bayes' rule on the odds, as the C++ core (examples/cpp) computes it: equal to the last bit
+                    s = min(max(dets[i].score, 1e-6), 1.0 - 1e-6)
+                    new = s * lr[k] / (s * lr[k] + 1.0 - s)
+                    if not math.isfinite(new):
+                        new = dets[i].score
+                    ratios[i] = float(lr[k])
                 d = copy.copy(dets[i])  # a shallow copy: re-validating the box (dataclasses.replace) is not needed
                 d.score = float(min(max(new, 0.0), 1.0))
                 out[i] = d
-                ratios[i] = float(math.exp(min(g * float(logs[c][k]), 700.0)))
         config = {c: tuple(float(v) for v in dets[rows[c][k]].box) for c, k in res.configuration.items()}
         return InferenceResult(out, config, ratios, unknown)
 
