@@ -59,10 +59,32 @@ def test_adas_from_a_bag_equals_the_folder_run(tmp_path, street, folder_run, fmt
     files = sorted(p.relative_to(out_f) for p in out_f.glob("*/*") if p.suffix in (".json", ".png"))
     assert len(files) == 4 * 4  # frames/ json, grid, overlay + tracks/ json
     for rel in files:
-        assert (out_b / rel).read_bytes() == (out_f / rel).read_bytes(), rel
+        if rel.parts[0] == "tracks":  # world-frame tracks carry the laser ICP ego pose: a bag's float32 ranges
+            _assert_json_close(out_b / rel, out_f / rel)  # move it by ~1e-9 m, enough to flip a 6th decimal
+        else:
+            assert (out_b / rel).read_bytes() == (out_f / rel).read_bytes(), rel
     recs = [r for k in range(4) for r in json.loads((out_b / "frames" / f"{k:06d}.json").read_text())]
     assert {"regions"} <= {r.get("source") for r in recs}  # the learned classifier's regions are in
     assert s_f["metrics"]["grid"]["decided"] > 0 and s_b["metrics"] == {}  # no ground truth in a bag
+
+
+def _assert_json_close(a, b, atol=5e-6):
+    """Same JSON structure, same strings and integers, floats within atol."""
+    def walk(x, y, at):
+        assert type(x) is type(y), at
+        if isinstance(x, dict):
+            assert x.keys() == y.keys(), at
+            for k in x:
+                walk(x[k], y[k], f"{at}.{k}")
+        elif isinstance(x, list):
+            assert len(x) == len(y), at
+            for k, (u, v) in enumerate(zip(x, y)):
+                walk(u, v, f"{at}[{k}]")
+        elif isinstance(x, float):
+            assert abs(x - y) <= atol, (at, x, y)
+        else:
+            assert x == y, at
+    walk(json.loads(a.read_text()), json.loads(b.read_text()), a.name)
 
 
 def test_bag_reader_matches_the_folder(tmp_path, street):
