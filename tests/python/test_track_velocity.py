@@ -181,3 +181,38 @@ def test_a_slow_walker_far_away_keeps_its_id_through_an_occlusion():
     assert [f.assignment.tolist() for f in runs[True]] == [f.assignment.tolist() for f in runs[False]]
     last = runs[True][-1].tracks[0]
     assert np.linalg.norm(np.array(last.velocity) - vel[-1][0]) < 0.6
+
+
+def _arc(x0, y0, speed, omega):
+    """A world foot point driving at ``speed`` along a circle with yaw rate ``omega`` (rad/s), heading +x at k=0."""
+    return lambda k: np.array([x0 + speed / omega * np.sin(omega * k * DT),
+                               y0 + speed / omega * (1 - np.cos(omega * k * DT))])
+
+
+def test_cars_on_a_curve_have_a_small_velocity_lag():
+    """Two cars ahead on a gentle curve (0.1 rad/s at 7-8 m/s, one turning left, one right) with stereo noise:
+    a constant-velocity filter's velocity lags behind the turning truth (the error across the true velocity has
+    the sign opposite to the turn). With the default car acceleration noise the mean lag stays under 0.27 m/s;
+    a smaller acceleration noise (1.5, the earlier default) lags more (about 0.3 m/s), so the bound can fail."""
+    om = 0.1
+    objects = [(_arc(20.0, -1.0, 8.0, om), "car", 1.5, 1.8), (_arc(30.0, 3.0, 7.0, -om), "car", 1.5, 1.8)]
+    turn = (om, -om)
+
+    def mean_lag(config):
+        lags = []
+        for seed in (1, 2, 3, 4):
+            seq, vel = sequence(objects, 40, seed)
+            tr = MultiObjectTracker(config)
+            for k, ((T, lifted), v) in enumerate(zip(seq, vel)):
+                for t in tr.update(lifted, k * DT).tracks:
+                    if t.age > 1.0 and t.detection >= 0:
+                        vt = v[t.detection]
+                        left = np.array([-vt[1], vt[0]]) / np.linalg.norm(vt)
+                        lags.append(np.sign(turn[t.detection]) * float(left @ (np.array(t.velocity) - vt)))
+        assert len(lags) > 150
+        return -float(np.mean(lags))
+
+    default = mean_lag(TrackerConfig())
+    slow = mean_lag(TrackerConfig(accel_noise=dict(TrackerConfig().accel_noise, car=1.5)))
+    assert 0 < default < 0.27, default
+    assert slow > default + 0.03, (slow, default)

@@ -11,8 +11,10 @@ __all__ = ["TrackerConfig", "LiftConfig", "DEFAULT_CENTRE_OFFSET", "DEFAULT_CLAS
 #: Classes a detector confuses are tracked together (a car seen once as a van keeps its track).
 DEFAULT_CLASS_GROUPS: dict[str, str] = {"car": "vehicle", "van": "vehicle", "truck": "vehicle", "bus": "vehicle",
                                         "pedestrian": "person", "cyclist": "person"}
-#: Per-class white-noise acceleration (m/s^2, one axis): how fast a class can change its velocity.
-DEFAULT_ACCEL_NOISE: dict[str, float] = {"pedestrian": 0.8, "cyclist": 1.5, "car": 1.5, "van": 1.5,
+#: Per-class white-noise acceleration (m/s^2, one axis): how fast a class can change its velocity. Cars and vans
+#: also turn with the road: a car at 8 m/s on a gentle curve (0.1 rad/s) accelerates 0.8 m/s^2 sideways, and
+#: with 1.5 the constant-velocity filter lagged the turning velocity by ~0.3 m/s (docs/tracking.md).
+DEFAULT_ACCEL_NOISE: dict[str, float] = {"pedestrian": 0.8, "cyclist": 1.5, "car": 2.0, "van": 2.0,
                                          "truck": 1.0, "bus": 1.0}
 #: Per-class prior std of the speed of a new track (m/s, one axis).
 DEFAULT_INIT_SPEED: dict[str, float] = {"pedestrian": 1.5, "cyclist": 4.0, "car": 8.0, "van": 8.0,
