@@ -82,11 +82,12 @@ def _read_log(path, progress: bool) -> CarmenLog:
 def _check_grid_budget(points: list[np.ndarray], cfg: LaserMapConfig, what: str) -> tuple[np.ndarray, np.ndarray]:
     """Corners (lo, hi) of the grid that holds ``points`` plus the margin; ValueError naming the extent,
     ``resolution`` and the bytes needed when that grid is over the memory limit (checked before allocating)."""
-    allp = np.concatenate(points)
-    if not np.all(np.isfinite(allp)):
+    # x and y rows: numpy's min/max along axis 0 of an (N, 2) array is ~40x slower than along contiguous rows
+    xy = np.ascontiguousarray(np.concatenate(points).T)
+    if not np.all(np.isfinite(xy)):
         raise ValueError(f"log: {what} are not all finite")
-    lo = np.floor((allp.min(axis=0) - cfg.margin) / cfg.resolution) * cfg.resolution
-    hi = np.ceil((allp.max(axis=0) + cfg.margin) / cfg.resolution) * cfg.resolution
+    lo = np.floor((xy.min(axis=1) - cfg.margin) / cfg.resolution) * cfg.resolution
+    hi = np.ceil((xy.max(axis=1) + cfg.margin) / cfg.resolution) * cfg.resolution
     cells = np.maximum(1.0, np.ceil((hi - lo) / cfg.resolution - 1e-9))
     need = float(cells[0] * cells[1] * _GRID_BYTES_PER_CELL)
     if need > get_memory_limit():
