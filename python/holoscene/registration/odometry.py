@@ -34,7 +34,10 @@ def scan_to_points(ranges, angles, max_range: float | None = None, min_range: fl
     if max_range is not None:
         ok &= r < max_range
     r, a = r[ok], a[ok]
-    return np.ascontiguousarray(np.stack([r * np.cos(a), r * np.sin(a)], axis=1))
+    out = np.empty((len(r), 2))  # filled in place: np.stack's copies cost as much as the trigonometry
+    np.multiply(r, np.cos(a), out=out[:, 0])
+    np.multiply(r, np.sin(a), out=out[:, 1])
+    return out
 
 
 def voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:
