@@ -23,7 +23,8 @@ std::vector<std::size_t> voxel_first_indices(const double* xy, std::size_t n, do
   // The same 64-bit key as the numpy reference (x cell in the high word, low 32 bits of the y cell), so two
   // cells that share a key merge there too. Open addressing, power-of-two table at most half full.
   std::size_t cap = 16;
-  while (cap < 2 * n) cap <<= 1;
+  int bits = 4;
+  while (cap < 2 * n) cap <<= 1, ++bits;
   std::vector<std::uint64_t> keys(cap);
   std::vector<unsigned char> used(cap, 0);  // bytes, not std::vector<bool>'s bits
   std::vector<std::size_t> keep;
@@ -32,7 +33,9 @@ std::vector<std::size_t> voxel_first_indices(const double* xy, std::size_t n, do
     const auto kx = static_cast<std::uint64_t>(cell_index(xy[2 * i], voxel));
     const auto ky = static_cast<std::uint64_t>(cell_index(xy[2 * i + 1], voxel));
     const std::uint64_t key = (kx << 32) ^ (ky & 0xFFFFFFFFull);
-    std::size_t h = static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> 17) & (cap - 1);
+    // Fibonacci hashing takes the product's top bits: lower ones do not depend on the key's high word (the x
+    // cell), so every cell of a row would probe one chain.
+    std::size_t h = static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> (64 - bits));
     while (used[h] && keys[h] != key) h = (h + 1) & (cap - 1);
     if (!used[h]) {
       used[h] = 1;
