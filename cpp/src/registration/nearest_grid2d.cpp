@@ -144,6 +144,42 @@ int NearestGrid2D::nearest_k(double qx, double qy, double bound_d2, int k, std::
                              double* out_d2) const {
   int ix0, ix1, iy0, iy1;
   if (k <= 0 || !cell_range(qx, qy, bound_d2, &ix0, &ix1, &iy0, &iy1)) return 0;
+  // Usually a few dozen points fall within the bound: gather them without branches, then place each one at its
+  // rank (smaller distance first, equal distances in cell order: the order of the insertion below). An insertion
+  // sort of unsorted candidates mispredicts at every step; the ranks are O(m^2) compares that vectorise.
+  constexpr int kGather = 48;
+  double cand_d2[kGather];
+  std::uint32_t cand[kGather];
+  int m = 0;
+  bool overflow = false;
+  for (int iy = iy0; iy <= iy1 && !overflow; ++iy) {
+    const std::size_t row = static_cast<std::size_t>(iy) * nx_;
+    const std::uint32_t b = start_[row + ix0], e = start_[row + ix1 + 1];
+    const double* p = sorted_.data() + 2 * static_cast<std::size_t>(b);
+    for (std::uint32_t i = b; i < e; ++i, p += 2) {
+      const double dx = p[0] - qx, dy = p[1] - qy;
+      const double d2 = dx * dx + dy * dy;
+      cand_d2[m] = d2;
+      cand[m] = i;
+      m += d2 <= bound_d2 ? 1 : 0;
+      if (m == kGather) {
+        overflow = true;
+        break;
+      }
+    }
+  }
+  if (!overflow) {
+    for (int a = 0; a < m; ++a) {
+      const double da = cand_d2[a];
+      int rank = 0;
+      for (int b = 0; b < m; ++b) rank += (cand_d2[b] < da) | ((cand_d2[b] == da) & (b < a));
+      if (rank < k) {
+        out_d2[rank] = da;
+        out_index[rank] = index_[cand[a]];
+      }
+    }
+    return std::min(m, k);
+  }
   int count = 0;
   double worst = std::numeric_limits<double>::infinity();  // the k-th once the list is full
   for (int iy = iy0; iy <= iy1; ++iy) {
