@@ -91,9 +91,11 @@ TEST(OrderedNearest2D, EqualsTheWarmStartedGridSearch) {
   }
 }
 
-// The grid's k nearest within a bound and its clearance query against brute force.
+// The grid's k nearest within a bound and its clearance query against brute force; bounds with a few and with
+// many (> 48: the insertion-sort path) points inside.
 TEST(NearestGrid2D, KNearestAndClearanceMatchBruteForce) {
   std::mt19937 rng(8);
+  int few = 0, many = 0;
   std::uniform_real_distribution<double> ub(0.0, 2.0);
   for (const auto& xy : clouds(rng)) {
     const std::size_t n = xy.size() / 2;
@@ -106,6 +108,7 @@ TEST(NearestGrid2D, KNearestAndClearanceMatchBruteForce) {
       for (std::size_t j = 0; j < n; ++j)
         if (d2_of(xy, j, qx, qy) <= bound) all.push_back(d2_of(xy, j, qx, qy));
       std::sort(all.begin(), all.end());
+      (all.size() > 48 ? many : few) += 1;
       const int k = 1 + t % 9;
       std::int64_t idx[9];
       double d2[9];
@@ -122,6 +125,8 @@ TEST(NearestGrid2D, KNearestAndClearanceMatchBruteForce) {
       ASSERT_EQ(grid.min_d2_outside(qx, qy, bound, lo, hi), want);
     }
   }
+  EXPECT_GT(few, 100);
+  EXPECT_GT(many, 100);
 }
 
 // The target's normals come from the grid's k nearest (the kd-tree only on distance ties): they equal, bit for
