@@ -148,6 +148,7 @@ int NearestGrid2D::nearest_k(double qx, double qy, double bound_d2, int k, std::
   // rank (smaller distance first, equal distances in cell order: the order of the insertion below). An insertion
   // sort of unsorted candidates mispredicts at every step; the ranks are O(m^2) compares that vectorise.
   constexpr int kGather = 48;
+  const double inf = std::numeric_limits<double>::infinity();
   double cand_d2[kGather];
   std::uint32_t cand[kGather];
   int m = 0;
@@ -161,7 +162,7 @@ int NearestGrid2D::nearest_k(double qx, double qy, double bound_d2, int k, std::
       const double d2 = dx * dx + dy * dy;
       cand_d2[m] = d2;
       cand[m] = i;
-      m += d2 <= bound_d2 ? 1 : 0;
+      m += (d2 <= bound_d2) & (d2 < inf);  // the insertion's test below (an overflowed d2 is never a neighbour)
       if (m == kGather) {
         overflow = true;
         break;
