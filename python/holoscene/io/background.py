@@ -39,5 +39,11 @@ class BackgroundWriter:
     def __enter__(self) -> "BackgroundWriter":
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def __exit__(self, exc_type, *exc) -> None:
+        if exc_type is None:
+            self.close()
+            return
+        try:  # already failing: wait for the writes (none may outlive the caller's cleanup), keep that error
+            self.close()
+        except Exception:  # noqa: BLE001
+            pass

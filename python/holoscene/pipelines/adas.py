@@ -224,12 +224,15 @@ def _T_world_base(T_base: np.ndarray) -> np.ndarray:
 
 # ---- the pipeline --------------------------------------------------------------------------------------
 def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: AdasConfig | None = None,
-             progress: bool = True, topics: dict | None = None, observer=None) -> dict:
+             progress: bool = True, topics: dict | None = None, observer=None,
+             sequence_label: str | None = None) -> dict:
     """Run the ADAS pipeline on ``seq_dir`` (a street folder or a ROS bag; ``topics``: the bag's topic choice,
     keywords of :class:`~holoscene.io.rosbag.street.StreetBag`), write its outputs into ``out_dir`` (created if
     missing) and return the summary (also written to ``summary.json``). ``observer`` (e.g.
     :class:`holoscene.viz.rerun_log.RerunLog`) gets every frame's results through ``observer.adas_frame``
-    (untimed)."""
+    (untimed). The outputs are all or nothing (built in a temporary folder beside ``out_dir``, moved into it at
+    the end); ``sequence_label``: the sequence's path in ``summary.json`` (default: ``seq_dir``'s), for a caller
+    that builds the input in a temporary folder too."""
     import cv2
 
     from ..context import ContextModel
@@ -237,7 +240,7 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
     from ..detect.stixels import obstacles, stixels
     from ..detect.vehicle import VehicleClassifier
     from ..grid import OccupancyGrid, StereoCamera, fuse, stereo_grid
-    from ..io.atomic import atomic_write_bytes
+    from ..io.atomic import atomic_directory, atomic_write_bytes
     from ..io.background import BackgroundWriter
     from ..io.street import open_street
     from ..registration import LaserOdometry
@@ -272,166 +275,167 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
                           model=cfg.sensor_model)
     fusion_cfg = cfg.fusion.updated({"stereo_max_range": min(cfg.fusion.stereo_max_range, cfg.stereo_max_range)})
 
-    out = Path(out_dir)
-    fdir = out / "frames"
-    fdir.mkdir(parents=True, exist_ok=True)
-    cfg.dump(out / "adas_config.yaml")
-    tracker = MultiObjectTracker(cfg.tracker) if cfg.track else None
-    cam_geo = _camera_geometry(src) if cfg.track else None
-    tdir = out / "tracks"
-    if cfg.track:
-        tdir.mkdir(exist_ok=True)
-    track_ids: set[int] = set()
-    times = {s: 0.0 for s in STAGES}
-    cpu = {s: 0.0 for s in STAGES}  # process CPU time (all threads) per stage
-    T_prev_base = None
-    per_frame, eval_frames = [], []
-    n_max = min(len(src), cfg.max_frames) if cfg.max_frames else len(src)
-    bar = _progress(n_max, progress)
-    n = 0
-    writer = BackgroundWriter()  # a frame's files are written while the next frame is computed
-    for k, frame in enumerate(src.frames(cfg.max_frames)):
-        name, left, right, lab = frame.name, frame.left, frame.right, frame.labels
-        clock, cclock = time.perf_counter(), time.process_time()
+    # all or nothing: every file goes into a temporary folder beside out_dir, moved into it at the end; the
+    # writer writes a frame's files while the next frame is computed
+    with atomic_directory(out_dir) as out, BackgroundWriter() as writer:
+        fdir = out / "frames"
+        fdir.mkdir(parents=True, exist_ok=True)
+        cfg.dump(out / "adas_config.yaml")
+        tracker = MultiObjectTracker(cfg.tracker) if cfg.track else None
+        cam_geo = _camera_geometry(src) if cfg.track else None
+        tdir = out / "tracks"
+        if cfg.track:
+            tdir.mkdir(exist_ok=True)
+        track_ids: set[int] = set()
+        times = {s: 0.0 for s in STAGES}
+        cpu = {s: 0.0 for s in STAGES}  # process CPU time (all threads) per stage
+        T_prev_base = None
+        per_frame, eval_frames = [], []
+        n_max = min(len(src), cfg.max_frames) if cfg.max_frames else len(src)
+        bar = _progress(n_max, progress)
+        n = 0
+        for k, frame in enumerate(src.frames(cfg.max_frames)):
+            name, left, right, lab = frame.name, frame.left, frame.right, frame.labels
+            clock, cclock = time.perf_counter(), time.process_time()
 
-        def lap(stage: str) -> None:
-            nonlocal clock, cclock
-            now, cnow = time.perf_counter(), time.process_time()
-            times[stage] += now - clock
-            cpu[stage] += cnow - cclock
-            clock, cclock = now, cnow
+            def lap(stage: str) -> None:
+                nonlocal clock, cclock
+                now, cnow = time.perf_counter(), time.process_time()
+                times[stage] += now - clock
+                cpu[stage] += cnow - cclock
+                clock, cclock = now, cnow
 
-        if left.shape != right.shape or left.shape[:2] != (H_img, W_img):
-            raise ValueError(f"seq_dir: frame {name}: left {left.shape} and right {right.shape} images must "
-                             f"have the first frame's size {(H_img, W_img)}")
-        clock, cclock = time.perf_counter(), time.process_time()  # reading the images is not a stage
-        disp = sgm.compute(np.ascontiguousarray(cv2.cvtColor(left, cv2.COLOR_RGB2GRAY)),
-                           np.ascontiguousarray(cv2.cvtColor(right, cv2.COLOR_RGB2GRAY)))
-        lap("sgm")
-        try:
-            ground = estimate_ground(disp, cal["focal"], cal["baseline"], cal["cy"])
-        except ValueError:
-            ground = None  # no road visible: this frame's grid is the laser's alone, no stereo hypotheses
-        lap("ground")
-        hyp_ped = hyp_veh = np.zeros((0, 4))
-        if ground is not None:
+            if left.shape != right.shape or left.shape[:2] != (H_img, W_img):
+                raise ValueError(f"seq_dir: frame {name}: left {left.shape} and right {right.shape} images must "
+                                 f"have the first frame's size {(H_img, W_img)}")
+            clock, cclock = time.perf_counter(), time.process_time()  # reading the images is not a stage
+            disp = sgm.compute(np.ascontiguousarray(cv2.cvtColor(left, cv2.COLOR_RGB2GRAY)),
+                               np.ascontiguousarray(cv2.cvtColor(right, cv2.COLOR_RGB2GRAY)))
+            lap("sgm")
             try:
-                blobs = obstacles(stixels(disp, ground, cal["focal"], cal["baseline"], cal["cy"], cfg.stixel,
-                                          cx=cal["cx"]), cfg.obstacle)
-                hyp_ped, hyp_veh = blobs.hypotheses("pedestrian"), blobs.hypotheses("vehicle")
+                ground = estimate_ground(disp, cal["focal"], cal["baseline"], cal["cy"])
             except ValueError:
-                pass  # the ground line does not fit the stixel model here: no hypotheses this frame
-        lap("stixels")
-        camera = StereoCamera(focal=cal["focal"], baseline=cal["baseline"], cx=cal["cx"], cy=cal["cy"],
-                              height=float(ground.height) if ground is not None and ground.height else 1.3,
-                              pitch=float(ground.pitch or 0.0) if ground is not None else 0.0,
-                              max_range=cfg.stereo_max_range, image_width=W_img, x_offset=cal["x_cam"])
-        if ground is not None:
-            sgrid = _decimated_stereo_grid(disp, ground.label_pixels(disp, cfg.label_tolerance), camera, laser,
-                                           cfg.stereo_grid, cfg.stereo_grid_step)
-        else:
-            sgrid = laser.like(SensorModel())
-        lap("stereo_grid")
-        scan = log.scans[int(np.argmin(np.abs(scan_t - frame.timestamp)))]
-        odo.update(scan.ranges, scan.angles, odom=scan.laser_pose if use_odom else None, timestamp=scan.timestamp)
-        T_base = odo.poses[-1] @ np.linalg.inv(T_base_laser)
-        lap("icp")
-        if T_prev_base is not None:
-            laser.move(np.linalg.inv(T_base) @ T_prev_base)
-        laser.insert_scan(scan.ranges, scan.angles, T_base_laser, max_range)
-        T_prev_base = T_base
-        lap("laser_grid")
-        fused = fuse(laser, sgrid, camera, fusion_cfg)
-        p_fused, obs_fused = fused.probabilities(), fused.observed_mask()
-        lap("fusion")
-        peds = hog.detect_around(left, hyp_ped, hit_threshold=cfg.hog_threshold) if len(hyp_ped) else []
-        lap("pedestrians")
-        vehs = clf.verify(left, hyp_veh, cfg.vehicle_threshold) if len(hyp_veh) else []
-        if vehs:
-            keep = non_maximum_suppression(np.array([d.box for d in vehs]), np.array([d.score for d in vehs]), 0.5)
-            vehs = [vehs[i] for i in keep]
-        lap("vehicles")
-        if region_source is None:
-            regions = []
-        elif region_source == "labels":
-            regions = _region_detections(lab, sim_det, (W_img, H_img), int(lab.get("frame", k)) if lab else k)
-        else:
-            regions = region_det.detect(left, disp, ground)  # source "regions"
-        lap("regions")
-        raw = list(peds) + list(vehs) + regions
-        ctx = model.infer(raw, (W_img, H_img), seed=cfg.seed + k).detections if (model and raw) else raw
-        lap("context")
-        free = obs_fused & (p_fused < cfg.free_threshold)
-        records, final = [], []
-        for d_raw, d_ctx in zip(raw, ctx):
-            sup = d_raw.category in OBJECT_CLASSES and _contact_free(d_raw, ground, cal, fused, free, cfg.free_radius)
-            score = d_ctx.score * (cfg.suppression if sup else 1.0)
-            final.append(dataclasses.replace(d_ctx, score=score))
-            rec = d_raw.to_dict()
-            rec.update(score_raw=d_raw.score, score_context=d_ctx.score, score=score, suppressed=bool(sup))
-            records.append(rec)
-        lap("feedback")
-        if tracker is not None:
-            T_wb = _T_world_base(T_base)
-            lifted = lift_detections(raw, cam_geo, T_wb, disp, cfg.lift)
-            lap("lift")
-            ft = tracker.update(lifted, frame.timestamp, BoxPredictor(cam_geo, T_wb))
-            ft.tracks = coasting_boxes(ft.tracks, cam_geo, T_wb)
-            support = track_support([ft], cfg.tracker.birth_hits, offline=False)[0]
-            for j, (u, rec) in enumerate(zip(ft.assignment.tolist(), records)):
-                rec["track_id"] = ft.uid_to_id.get(u) if u >= 0 else None
-                if cfg.track_support:
-                    rec["track_support"] = round(float(support[j]), 4)
-                    rec["score"] = fuse_support(rec["score"], support[j], cfg.track_support_weight)
-                    final[j] = dataclasses.replace(final[j], score=rec["score"])
-            track_ids.update(t.id for t in ft.tracks)
-            lap("track")
-            write_tracks(tdir / f"{name}.json", k, ft.timestamp, ft.tracks, "icp")
-        shown = [dataclasses.replace(d, tag_id=r.get("track_id")) for d, r in zip(final, records)
-                 if d.category in OBJECT_CLASSES]  # "#id" on the overlay: the detection's track
-        writer.submit(atomic_write_bytes, fdir / f"{name}.json", (json.dumps(records, indent=1) + "\n").encode())
-        grid_img = _grid_image(p_fused, obs_fused)  # the PNG and the live view show the same image
-        writer.submit(save_image, fdir / f"{name}_grid.png", grid_img)
-        writer.submit(lambda path, img, dets: save_image(path, draw_detections(img, dets)),
-                      fdir / f"{name}_overlay.png", left, shown)
-        lap("output")
-        if observer is not None:
-            observer.adas_frame(k, float(frame.timestamp), left, disp, grid_img, records,
-                                ft.tracks if tracker is not None else None, T_base)
-        per_frame.append({"frame": name, "detections": len(raw), "suppressed": int(sum(r["suppressed"] for r in records)),
-                          "ground": ground is not None, "pedestrian_hypotheses": int(len(hyp_ped)),
-                          "vehicle_hypotheses": int(len(hyp_veh))})
-        eval_frames.append({"raw": raw, "final": final, "labels": lab, "p": p_fused, "observed": obs_fused,
-                            "res": fused.resolution, "origin": fused.origin})
-        n += 1
+                ground = None  # no road visible: this frame's grid is the laser's alone, no stereo hypotheses
+            lap("ground")
+            hyp_ped = hyp_veh = np.zeros((0, 4))
+            if ground is not None:
+                try:
+                    blobs = obstacles(stixels(disp, ground, cal["focal"], cal["baseline"], cal["cy"], cfg.stixel,
+                                              cx=cal["cx"]), cfg.obstacle)
+                    hyp_ped, hyp_veh = blobs.hypotheses("pedestrian"), blobs.hypotheses("vehicle")
+                except ValueError:
+                    pass  # the ground line does not fit the stixel model here: no hypotheses this frame
+            lap("stixels")
+            camera = StereoCamera(focal=cal["focal"], baseline=cal["baseline"], cx=cal["cx"], cy=cal["cy"],
+                                  height=float(ground.height) if ground is not None and ground.height else 1.3,
+                                  pitch=float(ground.pitch or 0.0) if ground is not None else 0.0,
+                                  max_range=cfg.stereo_max_range, image_width=W_img, x_offset=cal["x_cam"])
+            if ground is not None:
+                sgrid = _decimated_stereo_grid(disp, ground.label_pixels(disp, cfg.label_tolerance), camera, laser,
+                                               cfg.stereo_grid, cfg.stereo_grid_step)
+            else:
+                sgrid = laser.like(SensorModel())
+            lap("stereo_grid")
+            scan = log.scans[int(np.argmin(np.abs(scan_t - frame.timestamp)))]
+            odo.update(scan.ranges, scan.angles, odom=scan.laser_pose if use_odom else None, timestamp=scan.timestamp)
+            T_base = odo.poses[-1] @ np.linalg.inv(T_base_laser)
+            lap("icp")
+            if T_prev_base is not None:
+                laser.move(np.linalg.inv(T_base) @ T_prev_base)
+            laser.insert_scan(scan.ranges, scan.angles, T_base_laser, max_range)
+            T_prev_base = T_base
+            lap("laser_grid")
+            fused = fuse(laser, sgrid, camera, fusion_cfg)
+            p_fused, obs_fused = fused.probabilities(), fused.observed_mask()
+            lap("fusion")
+            peds = hog.detect_around(left, hyp_ped, hit_threshold=cfg.hog_threshold) if len(hyp_ped) else []
+            lap("pedestrians")
+            vehs = clf.verify(left, hyp_veh, cfg.vehicle_threshold) if len(hyp_veh) else []
+            if vehs:
+                keep = non_maximum_suppression(np.array([d.box for d in vehs]), np.array([d.score for d in vehs]), 0.5)
+                vehs = [vehs[i] for i in keep]
+            lap("vehicles")
+            if region_source is None:
+                regions = []
+            elif region_source == "labels":
+                regions = _region_detections(lab, sim_det, (W_img, H_img), int(lab.get("frame", k)) if lab else k)
+            else:
+                regions = region_det.detect(left, disp, ground)  # source "regions"
+            lap("regions")
+            raw = list(peds) + list(vehs) + regions
+            ctx = model.infer(raw, (W_img, H_img), seed=cfg.seed + k).detections if (model and raw) else raw
+            lap("context")
+            free = obs_fused & (p_fused < cfg.free_threshold)
+            records, final = [], []
+            for d_raw, d_ctx in zip(raw, ctx):
+                sup = d_raw.category in OBJECT_CLASSES and _contact_free(d_raw, ground, cal, fused, free, cfg.free_radius)
+                score = d_ctx.score * (cfg.suppression if sup else 1.0)
+                final.append(dataclasses.replace(d_ctx, score=score))
+                rec = d_raw.to_dict()
+                rec.update(score_raw=d_raw.score, score_context=d_ctx.score, score=score, suppressed=bool(sup))
+                records.append(rec)
+            lap("feedback")
+            if tracker is not None:
+                T_wb = _T_world_base(T_base)
+                lifted = lift_detections(raw, cam_geo, T_wb, disp, cfg.lift)
+                lap("lift")
+                ft = tracker.update(lifted, frame.timestamp, BoxPredictor(cam_geo, T_wb))
+                ft.tracks = coasting_boxes(ft.tracks, cam_geo, T_wb)
+                support = track_support([ft], cfg.tracker.birth_hits, offline=False)[0]
+                for j, (u, rec) in enumerate(zip(ft.assignment.tolist(), records)):
+                    rec["track_id"] = ft.uid_to_id.get(u) if u >= 0 else None
+                    if cfg.track_support:
+                        rec["track_support"] = round(float(support[j]), 4)
+                        rec["score"] = fuse_support(rec["score"], support[j], cfg.track_support_weight)
+                        final[j] = dataclasses.replace(final[j], score=rec["score"])
+                track_ids.update(t.id for t in ft.tracks)
+                lap("track")
+                write_tracks(tdir / f"{name}.json", k, ft.timestamp, ft.tracks, "icp")
+            shown = [dataclasses.replace(d, tag_id=r.get("track_id")) for d, r in zip(final, records)
+                     if d.category in OBJECT_CLASSES]  # "#id" on the overlay: the detection's track
+            writer.submit(atomic_write_bytes, fdir / f"{name}.json", (json.dumps(records, indent=1) + "\n").encode())
+            grid_img = _grid_image(p_fused, obs_fused)  # the PNG and the live view show the same image
+            writer.submit(save_image, fdir / f"{name}_grid.png", grid_img)
+            writer.submit(lambda path, img, dets: save_image(path, draw_detections(img, dets)),
+                          fdir / f"{name}_overlay.png", left, shown)
+            lap("output")
+            if observer is not None:
+                observer.adas_frame(k, float(frame.timestamp), left, disp, grid_img, records,
+                                    ft.tracks if tracker is not None else None, T_base)
+            per_frame.append({"frame": name, "detections": len(raw), "suppressed": int(sum(r["suppressed"] for r in records)),
+                              "ground": ground is not None, "pedestrian_hypotheses": int(len(hyp_ped)),
+                              "vehicle_hypotheses": int(len(hyp_veh))})
+            eval_frames.append({"raw": raw, "final": final, "labels": lab, "p": p_fused, "observed": obs_fused,
+                                "res": fused.resolution, "origin": fused.origin})
+            n += 1
+            if bar is not None:
+                bar.update(1)
         if bar is not None:
-            bar.update(1)
-    if bar is not None:
-        bar.close()
-    clock, cclock = time.perf_counter(), time.process_time()
-    writer.close()  # the last frame's files; counted as output
-    times["output"] += time.perf_counter() - clock
-    cpu["output"] += time.process_time() - cclock
-    if n == 0:
-        raise ValueError(f"seq_dir: {seq} gave no stereo pair")
-    total = sum(times.values())
-    summary = {
-        "sequence": str(seq), "frames": n, "image_size": [W_img, H_img], "max_disparity": sgm_cfg.max_disparity,
-        "timing": {s: {"ms_per_frame": round(1000.0 * t / n, 3), "share": round(t / total, 4) if total else 0.0,
-                       "cpu_ms_per_frame": round(1000.0 * cpu[s] / n, 3)} for s, t in times.items()},
-        "ms_per_frame": round(1000.0 * total / n, 3),
-        "cpu_ms_per_frame": round(1000.0 * sum(cpu.values()) / n, 3),
-        "detections": int(sum(f["detections"] for f in per_frame)),
-        "suppressed": int(sum(f["suppressed"] for f in per_frame)),
-        "per_frame": per_frame,
-        "context_model": str(ctx_path) if cfg.context else None,
-        "tracks": len(track_ids) if cfg.track else None,   # confirmed tracks over the sequence
-    }
-    from .adas_eval import evaluate_adas
+            bar.close()
+        clock, cclock = time.perf_counter(), time.process_time()
+        writer.close()  # the last frame's files; counted as output
+        times["output"] += time.perf_counter() - clock
+        cpu["output"] += time.process_time() - cclock
+        if n == 0:
+            raise ValueError(f"seq_dir: {seq} gave no stereo pair")
+        total = sum(times.values())
+        summary = {
+            "sequence": sequence_label or str(seq), "frames": n, "image_size": [W_img, H_img], "max_disparity": sgm_cfg.max_disparity,
+            "timing": {s: {"ms_per_frame": round(1000.0 * t / n, 3), "share": round(t / total, 4) if total else 0.0,
+                           "cpu_ms_per_frame": round(1000.0 * cpu[s] / n, 3)} for s, t in times.items()},
+            "ms_per_frame": round(1000.0 * total / n, 3),
+            "cpu_ms_per_frame": round(1000.0 * sum(cpu.values()) / n, 3),
+            "detections": int(sum(f["detections"] for f in per_frame)),
+            "suppressed": int(sum(f["suppressed"] for f in per_frame)),
+            "per_frame": per_frame,
+            "context_model": str(ctx_path) if cfg.context else None,
+            "tracks": len(track_ids) if cfg.track else None,   # confirmed tracks over the sequence
+        }
+        from .adas_eval import evaluate_adas
 
-    # a bag has no ground truth: no metrics
-    gt = src.ground_truth
-    summary["metrics"] = evaluate_adas(gt, eval_frames, cfg.iou, cfg.free_threshold) if gt is not None else {}
-    summary["region_source"] = region_source
-    atomic_write_bytes(out / "summary.json", (json.dumps(summary, indent=1) + "\n").encode())
-    return summary
+        # a bag has no ground truth: no metrics
+        gt = src.ground_truth
+        summary["metrics"] = evaluate_adas(gt, eval_frames, cfg.iou, cfg.free_threshold) if gt is not None else {}
+        summary["region_source"] = region_source
+        atomic_write_bytes(out / "summary.json", (json.dumps(summary, indent=1) + "\n").encode())
+        return summary

@@ -102,7 +102,7 @@ def run_demo(out_dir: str | os.PathLike, config: DemoConfig | None = None, *, pr
     """Run the demo into ``out_dir`` (created if missing); returns the metrics (also ``metrics.json``) with
     ``report`` = the report's path. ``progress``: the pipelines' own progress bars; ``log``: where the stage
     lines go (None, the default for library use: nowhere; the CLI passes stderr)."""
-    from ..io.atomic import atomic_write_bytes
+    from ..io.atomic import atomic_directory, atomic_write_bytes
     from .demo_eval import dump_json
     from .demo_report import build_report
 
@@ -112,26 +112,26 @@ def run_demo(out_dir: str | os.PathLike, config: DemoConfig | None = None, *, pr
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise OSError(f"--out: {str(out)!r} exists and is not a directory")
-    out.mkdir(parents=True, exist_ok=True)
     st = _Stages(_stages(cfg.parts), log)
     t_start = time.perf_counter()
-    res: dict[str, Any] = {"config": cfg, "out": out}
-    if "stereo" in cfg.parts:
-        from .stereo_demo import run_stereo_demo
+    with atomic_directory(out) as tmp:  # all or nothing: built beside out, moved into it at the end
+        res: dict[str, Any] = {"config": cfg, "out": tmp}
+        if "stereo" in cfg.parts:
+            from .stereo_demo import run_stereo_demo
 
-        res["stereo"] = st.run("stereo", "stereo: SGM and OpenCV SGBM on the Middlebury Motorcycle pair",
-                               run_stereo_demo, out / "stereo", cfg.stereo, progress=progress)
-    if "street" in cfg.parts:
-        res["street"] = _street(cfg, out / "street", st, progress)
-    if "indoor" in cfg.parts:
-        res["indoor"] = _indoor(cfg, out / "indoor", st, progress)
-    metrics = st.run("report", "report: figures, tables and report.html", _report, res, st, build_report)
-    html = metrics.pop("_html")
-    metrics["wall_s"] = {k: round(v, 3) for k, v in st.wall.items()}
-    metrics["wall_s"]["total"] = round(time.perf_counter() - t_start, 3)
-    dump_json(out / "metrics.json", metrics)
-    cfg.dump(out / "demo_config.yaml")
-    atomic_write_bytes(out / "report.html", html.encode("utf-8"))
+            res["stereo"] = st.run("stereo", "stereo: SGM and OpenCV SGBM on the Middlebury Motorcycle pair",
+                                   run_stereo_demo, tmp / "stereo", cfg.stereo, progress=progress)
+        if "street" in cfg.parts:
+            res["street"] = _street(cfg, tmp / "street", out / "street", st, progress)
+        if "indoor" in cfg.parts:
+            res["indoor"] = _indoor(cfg, tmp / "indoor", out / "indoor", st, progress)
+        metrics = st.run("report", "report: figures, tables and report.html", _report, res, st, build_report)
+        html = metrics.pop("_html")
+        metrics["wall_s"] = {k: round(v, 3) for k, v in st.wall.items()}
+        metrics["wall_s"]["total"] = round(time.perf_counter() - t_start, 3)
+        dump_json(tmp / "metrics.json", metrics)
+        cfg.dump(tmp / "demo_config.yaml")
+        atomic_write_bytes(tmp / "report.html", html.encode("utf-8"))
     metrics["report"] = str(out / "report.html")
     return metrics
 
@@ -141,7 +141,8 @@ def _report(res: dict, st: _Stages, build_report) -> dict:
     return {**metrics, "_html": html}
 
 
-def _street(cfg: DemoConfig, base: Path, st: _Stages, progress: bool) -> dict:
+def _street(cfg: DemoConfig, base: Path, final: Path, st: _Stages, progress: bool) -> dict:
+    """The street part into ``base`` (a temporary folder that becomes ``final``: the summary names that)."""
     from ..sim.street import generate_street
     from .adas import run_adas
     from .demo_eval import street_detection_curves, street_disparity, street_tracking
@@ -151,7 +152,8 @@ def _street(cfg: DemoConfig, base: Path, st: _Stages, progress: bool) -> dict:
            f"{cfg.street_height} (seed {cfg.street_seed})", generate_street, seq, _street_config(cfg),
            progress=progress)
     summary = st.run("adas", "ADAS pipeline: SGM, ground, stixels, grids, ICP, fusion, detection, context, "
-                     "tracking", run_adas, seq, adas_dir, cfg.adas, progress=progress)
+                     "tracking", run_adas, seq, adas_dir, cfg.adas, progress=progress,
+                     sequence_label=str(final / "sequence"))
     names = [f["frame"] for f in summary["per_frame"]]
 
     def evaluate():
@@ -167,7 +169,8 @@ def _street(cfg: DemoConfig, base: Path, st: _Stages, progress: bool) -> dict:
     return {"sequence": seq, "dir": adas_dir, "summary": summary, "frames": names, **ev}
 
 
-def _indoor(cfg: DemoConfig, base: Path, st: _Stages, progress: bool) -> dict:
+def _indoor(cfg: DemoConfig, base: Path, final: Path, st: _Stages, progress: bool) -> dict:
+    """The indoor part into ``base`` (a temporary folder that becomes ``final``: the summary names that)."""
     from ..sim.indoor import generate_indoor_sequence
     from .demo_eval import indoor_graph_metrics, query_truth, read_stamps
     from .indoor import run_indoor
@@ -177,7 +180,8 @@ def _indoor(cfg: DemoConfig, base: Path, st: _Stages, progress: bool) -> dict:
            f"{cfg.indoor_height}, rooms {', '.join(cfg.indoor_rooms)} (seed {cfg.indoor_seed})",
            generate_indoor_sequence, seq, _indoor_sim_config(cfg), progress=progress)
     result = st.run("indoor", "indoor pipeline: 3D boxes, scene graph, rooms, OctoMap, example queries",
-                    run_indoor, seq, pipe_dir, cfg.indoor, progress=progress)
+                    run_indoor, seq, pipe_dir, cfg.indoor, progress=progress,
+                    sequence_label=str(final / "sequence"))
 
     def evaluate():
         stamps = read_stamps(seq, cfg.indoor.scenegraph.max_frames)

@@ -195,10 +195,13 @@ def _dump(path: Path, obj) -> None:
 
 def run_indoor(sequence: str | os.PathLike, out_dir: str | os.PathLike | None, config: IndoorConfig | None = None,
                *, queries: list[str] | None = None, detections_dir: str | os.PathLike | None = None,
-               priors_path: str | None = None, progress: bool = True, observer=None) -> IndoorResult:
+               priors_path: str | None = None, progress: bool = True, observer=None,
+               sequence_label: str | None = None) -> IndoorResult:
     """Run the indoor pipeline on the TUM RGB-D folder ``sequence`` (layout of outputs in the module docstring;
     ``out_dir`` None writes nothing). ``observer`` (e.g. :class:`holoscene.viz.rerun_log.RerunLog`) gets every
-    frame (``observer.indoor_frame``) and the final graph, rooms and OctoMap (``observer.scene_graph``)."""
+    frame (``observer.indoor_frame``) and the final graph, rooms and OctoMap (``observer.scene_graph``).
+    ``sequence_label``: the sequence's path in ``summary.json`` (default: ``sequence``), for a caller that builds
+    the input in a temporary folder."""
     if config is not None and not isinstance(config, IndoorConfig):
         raise ValueError(f"config must be an IndoorConfig, got {type(config).__name__}")
     cfg = (config or IndoorConfig()).validate()
@@ -259,7 +262,7 @@ def run_indoor(sequence: str | os.PathLike, out_dir: str | os.PathLike | None, c
     if observer is not None:
         observer.scene_graph(graph, rooms, octo.occupied_centers())
     total = sum(timing.values())
-    summary = {"sequence": str(seq_dir), "variant": variant, **res.summary(), "apriltag_detections": n_tags,
+    summary = {"sequence": sequence_label or str(seq_dir), "variant": variant, **res.summary(), "apriltag_detections": n_tags,
                "detector": onnx, "context": ctx,
                "rooms": len(graph.rooms), "octomap": {"resolution": cfg.octomap_resolution,
                                                      "occupied_voxels": int(len(octo.occupied_centers())),
