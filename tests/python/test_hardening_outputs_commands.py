@@ -141,3 +141,118 @@ def test_track_failure_half_way_leaves_no_output(tmp_path, monkeypatch, capsys):
     assert main(["track", str(seq), "--out", str(out), "--no-progress"]) == 2
     assert "No space" in capsys.readouterr().err and len(calls) == 3
     assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["seq"]
+
+
+def _fail_on(monkeypatch, module, attr: str, name: str) -> list:
+    """Make ``module.attr`` (a writer taking the path first) raise a full disk on the file called ``name``."""
+    real, calls = getattr(module, attr), []
+
+    def write(path, *a, **k):
+        if Path(path).name == name:
+            calls.append(path)
+            _full_disk()
+        return real(path, *a, **k)
+
+    monkeypatch.setattr(module, attr, write)
+    return calls
+
+
+def _no_temporaries(*dirs: Path) -> bool:
+    return all(not p.name.endswith(".tmp") for d in dirs for p in d.rglob("*"))
+
+
+@pytest.fixture(scope="module")
+def street(tmp_path_factory):
+    seq = tmp_path_factory.mktemp("street") / "seq"
+    assert main(["sim", "street", "--frames", "3", "--seed", "5", "--width", "320", "--height", "180",
+                 "--no-shadows", "--out", str(seq), "--no-progress"]) == 0
+    return seq
+
+
+def test_adas_failure_on_the_summary_keeps_the_previous_output(street, tmp_path, monkeypatch, capsys):
+    from holoscene.io import atomic
+
+    out = tmp_path / "adas"
+    assert main(["adas", str(street), "--out", str(out), "--no-progress", "--max-disparity", "64"]) == 0
+    (out / "frames" / "000000.json").write_text("[]")
+    before = _listing(out)
+    assert "summary.json" in before and "adas_config.yaml" in before and "tracks/000002.json" in before
+    calls = _fail_on(monkeypatch, atomic, "atomic_write_bytes", "summary.json")  # every frame written, then full
+    assert main(["adas", str(street), "--out", str(out), "--no-progress", "--max-disparity", "64"]) == 2
+    assert "No space" in capsys.readouterr().err and len(calls) == 1
+    assert _listing(out) == before and _no_temporaries(tmp_path) and sorted(p.name for p in tmp_path.iterdir()) == ["adas"]
+
+
+def test_demo_failure_on_the_report_keeps_the_previous_demo(tmp_path, monkeypatch, capsys):
+    from holoscene.io import atomic
+
+    out = tmp_path / "demo"
+    argv = ["demo", "--out", str(out), "--parts", "street", "--street-frames", "3", "--street-width", "320",
+            "--street-height", "180", "--no-progress", "--quiet"]
+    assert main(argv) == 0
+    (out / "metrics.json").write_text('{"old": true}')
+    before = _listing(out)
+    assert {"report.html", "demo_config.yaml", "street/adas/summary.json", "street/sequence/calib.txt"} <= set(before)
+    calls = _fail_on(monkeypatch, atomic, "atomic_write_bytes", "report.html")  # everything else written
+    assert main(argv) == 2
+    assert "No space" in capsys.readouterr().err and len(calls) == 1
+    assert _listing(out) == before and _no_temporaries(tmp_path) and sorted(p.name for p in tmp_path.iterdir()) == ["demo"]
+    monkeypatch.undo()
+    assert main(argv[:2] + [str(tmp_path / "new")] + argv[3:]) == 0  # a fresh folder: the summary names it
+    assert f'"sequence": "{tmp_path / "new" / "street" / "sequence"}"' in (
+        tmp_path / "new" / "street" / "adas" / "summary.json").read_text()
+
+
+def test_batch_each_sequence_and_the_tables_all_or_nothing(street, tmp_path, monkeypatch, capsys):
+    from holoscene.io import atomic
+
+    out = tmp_path / "batch"
+    argv = ["batch", "adas", str(street), str(street), "--out", str(out), "--serial", "--no-progress",
+            "--max-frames", "2"]
+    real, n = atomic.atomic_write_bytes, []
+
+    def fail_second_summary(path, *a, **k):  # the second sequence dies on its last file
+        if Path(path).name == "summary.json" and len(n) == 1:
+            _full_disk()
+        n.append(path) if Path(path).name == "summary.json" else None
+        return real(path, *a, **k)
+
+    monkeypatch.setattr(atomic, "atomic_write_bytes", fail_second_summary)
+    assert main(argv) == 1
+    assert "FAILED" in capsys.readouterr().out
+    assert sorted(p.name for p in out.iterdir()) == ["batch.csv", "batch.html", "batch.json", "batch_config.yaml",
+                                                      "seq"]  # no seq-2, not even half of it
+    monkeypatch.undo()
+    (out / "batch.csv").write_text("old")
+    before = _listing(out)
+    _fail_on(monkeypatch, Path, "write_bytes", "batch.json")  # the sequences and three tables done, then full
+    assert main(argv) == 2
+    assert "No space" in capsys.readouterr().err
+    after = _listing(out)
+    assert {k: v for k, v in after.items() if not k.startswith("seq")} == {
+        k: v for k, v in before.items() if not k.startswith("seq")}  # the old tables, none of the new
+    assert _no_temporaries(tmp_path)
+
+
+def test_convert_bag_failure_at_the_end_leaves_no_folder(indoor, tmp_path, monkeypatch, capsys):
+    pytest.importorskip("rosbags", reason="ROS bag support needs rosbags (pip install 'holoscene[ros]')")
+    from holoscene.io import tum_rgbd
+    from holoscene.io.rosbag import BagWriter
+
+    seq = tum_rgbd.read_tum_rgbd(indoor)
+    bag = tmp_path / "b"
+    with BagWriter(bag, "ros2") as w:
+        w.camera_info("/camera/color/camera_info", seq.frames[0].timestamp, seq.intrinsics.K, seq.intrinsics.width,
+                      seq.intrinsics.height)
+        for i, f in enumerate(seq.frames):
+            w.image("/camera/color/image_raw", f.timestamp, seq.rgb(i), "rgb8", "camera_color_optical_frame")
+            d = seq.depth(i)
+            w.image("/camera/depth/image_raw", f.depth_timestamp, __import__("numpy").nan_to_num(d).astype("float32"),
+                    "32FC1", "camera_color_optical_frame")
+    calls = _fail_on(monkeypatch, tum_rgbd, "atomic_write", "intrinsics.json")  # every image and list written
+    assert main(["convert", str(bag), "--to", "tum", str(tmp_path / "tum"), "--no-progress"]) == 2
+    assert "No space" in capsys.readouterr().err and len(calls) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b"] and _no_temporaries(tmp_path)
+    monkeypatch.undo()
+    assert main(["convert", str(bag), "--to", "tum", str(tmp_path / "tum"), "--no-progress"]) == 0
+    assert len(tum_rgbd.read_tum_rgbd(tmp_path / "tum")) == len(seq)

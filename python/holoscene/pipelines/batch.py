@@ -155,8 +155,9 @@ def _failed_row(columns: list[str], seq: str, out: str, error: str) -> dict:
     return row
 
 
-def _write_tables(out: Path, rows: list[dict], wall_s: float, workers: str, pipeline: str) -> dict[str, Path]:
-    from ..io.atomic import atomic_write_bytes
+def _write_tables(out: Path, rows: list[dict], wall_s: float, workers: str, pipeline: str, cfg) -> dict[str, Path]:
+    """The tables and the config, all four or none (each sequence's own folder is all or nothing already)."""
+    from ..io.atomic import atomic_files
 
     columns = PIPELINES[pipeline][1]
     buf = io.StringIO()
@@ -164,7 +165,6 @@ def _write_tables(out: Path, rows: list[dict], wall_s: float, workers: str, pipe
     w.writeheader()
     w.writerows(rows)
     paths = {"csv": out / "batch.csv", "html": out / "batch.html", "json": out / "batch.json"}
-    atomic_write_bytes(paths["csv"], buf.getvalue().encode())
     ok = sum(r["status"] == "ok" for r in rows)
     head = "".join(f"<th>{html.escape(c)}</th>" for c in columns)
     body = "".join("<tr class='{}'>".format(html.escape(r["status"]))
@@ -175,9 +175,12 @@ def _write_tables(out: Path, rows: list[dict], wall_s: float, workers: str, pipe
             "tr.failed{background:#fdd}th{background:#eee}</style></head><body>"
             f"<h1>holoscene batch {pipeline}</h1><p>{ok} of {len(rows)} sequences ok, wall time {wall_s:.1f} s, "
             f"{html.escape(workers)}.</p><table><tr>{head}</tr>\n{body}</table></body></html>\n")
-    atomic_write_bytes(paths["html"], page.encode())
-    atomic_write_bytes(paths["json"], (json.dumps({"rows": rows, "wall_s": round(wall_s, 3), "workers": workers},
-                                                  indent=1) + "\n").encode())
+    table = json.dumps({"rows": rows, "wall_s": round(wall_s, 3), "workers": workers}, indent=1) + "\n"
+    with atomic_files(out / "batch_config.yaml", *paths.values()) as (cfg_tmp, csv_tmp, html_tmp, json_tmp):
+        cfg.dump(cfg_tmp)
+        csv_tmp.write_bytes(buf.getvalue().encode())
+        html_tmp.write_bytes(page.encode())
+        json_tmp.write_bytes(table.encode())
     return paths
 
 
@@ -200,7 +203,6 @@ def run_batch(pipeline: str, seq_dirs, out_dir: str | os.PathLike, config=None, 
     cfg = (config or config_cls()).validate()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    cfg.dump(out / "batch_config.yaml")
     outs = [str(out / n) for n in output_names(seqs)]
     bar = _progress(len(seqs), progress, pipeline)
     rows: list[dict | None] = [None] * len(seqs)
@@ -239,7 +241,7 @@ def run_batch(pipeline: str, seq_dirs, out_dir: str | os.PathLike, config=None, 
     if bar is not None:
         bar.close()
     done = [r for r in rows if r is not None]
-    paths = _write_tables(out, done, wall, where, pipeline)
+    paths = _write_tables(out, done, wall, where, pipeline, cfg)
     return BatchResult(done, wall, paths)
 
 

@@ -240,7 +240,9 @@ def bag_to_tum(path: str | os.PathLike, out_dir: str | os.PathLike, progress: bo
                max_dt: float = 0.02, **topics) -> dict:
     """Write an RGB-D bag as a TUM RGB-D folder (streaming): ``rgb/<t>.png``, ``depth/<t>.png`` (uint16 x 5000)
     named by the colour stamp (so ``--detections`` files keyed by the colour stamp match), ``rgb.txt``,
-    ``depth.txt``, ``intrinsics.json``, and ``groundtruth.txt`` when every frame has a pose. Returns a summary."""
+    ``depth.txt``, ``intrinsics.json``, and ``groundtruth.txt`` when every frame has a pose, all or nothing (built
+    in a temporary folder beside ``out_dir``, moved into place at the end). Returns a summary."""
+    from ..atomic import atomic_directory
     from ..tum_rgbd import TumRgbdWriter
 
     out = Path(out_dir)
@@ -252,18 +254,19 @@ def bag_to_tum(path: str | os.PathLike, out_dir: str | os.PathLike, progress: bo
     posed = 0
     writer = None
     poses = []
-    for f in it:
+    with atomic_directory(out) as tmp:  # all or nothing: the folder appears complete at the end, or not at all
+        for f in it:
+            if writer is None:
+                writer = TumRgbdWriter(tmp, info["intrinsics"])
+            writer.add_frame(f.timestamp, f.rgb, f.depth, None)
+            poses.append(f.T_world_cam)
+            frames += 1
+            posed += f.T_world_cam is not None
         if writer is None:
-            writer = TumRgbdWriter(out, info["intrinsics"])
-        writer.add_frame(f.timestamp, f.rgb, f.depth, None)
-        poses.append(f.T_world_cam)
-        frames += 1
-        posed += f.T_world_cam is not None
-    if writer is None:
-        raise BagError(f"{path}: no colour frame has a depth frame within max_dt = {max_dt} s")
-    if posed == frames:
-        writer.poses = [np.asarray(p) for p in poses]
-    writer.close()
+            raise BagError(f"{path}: no colour frame has a depth frame within max_dt = {max_dt} s")
+        if posed == frames:
+            writer.poses = [np.asarray(p) for p in poses]
+        writer.close()
     return {"frames": frames, "with_pose": posed, "topics": info["topics"], "out": out,
             "groundtruth": posed == frames}
 
