@@ -212,9 +212,10 @@ def test_batch_each_sequence_and_the_tables_all_or_nothing(street, tmp_path, mon
     real, n = atomic.atomic_write_bytes, []
 
     def fail_second_summary(path, *a, **k):  # the second sequence dies on its last file
-        if Path(path).name == "summary.json" and len(n) == 1:
-            _full_disk()
-        n.append(path) if Path(path).name == "summary.json" else None
+        if Path(path).name == "summary.json":
+            n.append(path)
+            if len(n) == 2:
+                _full_disk()
         return real(path, *a, **k)
 
     monkeypatch.setattr(atomic, "atomic_write_bytes", fail_second_summary)
@@ -236,10 +237,12 @@ def test_batch_each_sequence_and_the_tables_all_or_nothing(street, tmp_path, mon
 
 def test_convert_bag_failure_at_the_end_leaves_no_folder(indoor, tmp_path, monkeypatch, capsys):
     pytest.importorskip("rosbags", reason="ROS bag support needs rosbags (pip install 'holoscene[ros]')")
+    import numpy as np
+
     from holoscene.io import tum_rgbd
     from holoscene.io.rosbag import BagWriter
 
-    seq = tum_rgbd.read_tum_rgbd(indoor)
+    seq = tum_rgbd.read_tum_rgbd(indoor)  # a bag of the indoor fixture's frames
     bag = tmp_path / "b"
     with BagWriter(bag, "ros2") as w:
         w.camera_info("/camera/color/camera_info", seq.frames[0].timestamp, seq.intrinsics.K, seq.intrinsics.width,
@@ -247,8 +250,8 @@ def test_convert_bag_failure_at_the_end_leaves_no_folder(indoor, tmp_path, monke
         for i, f in enumerate(seq.frames):
             w.image("/camera/color/image_raw", f.timestamp, seq.rgb(i), "rgb8", "camera_color_optical_frame")
             d = seq.depth(i)
-            w.image("/camera/depth/image_raw", f.depth_timestamp, __import__("numpy").nan_to_num(d).astype("float32"),
-                    "32FC1", "camera_color_optical_frame")
+            w.image("/camera/depth/image_raw", f.depth_timestamp, np.nan_to_num(d).astype(np.float32), "32FC1",
+                    "camera_color_optical_frame")
     calls = _fail_on(monkeypatch, tum_rgbd, "atomic_write", "intrinsics.json")  # every image and list written
     assert main(["convert", str(bag), "--to", "tum", str(tmp_path / "tum"), "--no-progress"]) == 2
     assert "No space" in capsys.readouterr().err and len(calls) == 1

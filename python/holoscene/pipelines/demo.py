@@ -7,7 +7,8 @@ evaluation (:mod:`.demo_eval`), then ``report.html`` (:mod:`.demo_report`).
 
 ``OUT`` holds ``report.html`` (self-contained), ``metrics.json`` (every number of the report),
 ``demo_config.yaml`` (the config used), ``stereo/`` (the stereo demo's files), ``street/sequence`` +
-``street/adas`` and ``indoor/sequence`` + ``indoor/pipeline`` (simulated input and the pipelines' outputs).
+``street/adas`` and ``indoor/sequence`` + ``indoor/pipeline`` (simulated input and the pipelines' outputs),
+all or nothing: built in a temporary folder beside ``OUT`` and moved into it at the end.
 """
 from __future__ import annotations
 
