@@ -86,3 +86,45 @@ def test_a_partial_counter_grows_under_what_it_carries():
     assert lo_y == pytest.approx(0.15) and grown.box.center[1] + grown.box.size[1] / 2 == pytest.approx(0.6)
     assert grown.box.size[0] == pytest.approx(2.0) and grown.box.size[2] == pytest.approx(0.9)
     assert cup2.box == cup.box and far2.box == far_cup.box
+
+
+@pytest.fixture(scope="module")
+def tagged_seq(tmp_path_factory):
+    """Three rooms joined by doors that carry registered AprilTags."""
+    from holoscene.sim.indoor import generate_indoor
+
+    out = tmp_path_factory.mktemp("tag_seq")
+    generate_indoor(out, ["kitchen", "office", "living_room"], 40, seed=31, progress=False)
+    return out
+
+
+def _serial_and_worker_observations(seq):
+    from holoscene.io.tum_rgbd import read_tum_rgbd
+    from holoscene.scenegraph.tag_objects import TagObjectDetector
+
+    s = read_tum_rgbd(seq)
+    family, tags = load_tag_map(seq / "tag_map.json")
+    frames = [(s.rgb(i), s.depth(i), s.frames[i].T_world_cam) for i in range(len(s.frames))]
+    serial = TagObjectDetector(tags, family, s.intrinsics.K, TagObjectConfig(every=1, background=False))
+    want = [serial.observations(i, *f) for i, f in enumerate(frames)]
+    worker = TagObjectDetector(tags, family, s.intrinsics.K, TagObjectConfig(every=1, background=True))
+    jobs = [worker.start(rgb) for rgb, _, _ in frames]  # all queued at once: the worker runs far ahead
+    got = [worker.finish(j, i, d, T) for i, (j, (_, d, T)) in enumerate(zip(jobs, frames))]
+    worker.close()
+    return want, got
+
+
+def test_worker_thread_gives_the_serial_observations_in_frame_order(tagged_seq):
+    want, got = _serial_and_worker_observations(tagged_seq)
+    assert sum(len(o) for o in want) > 0, "the sequence shows no tagged door: the test would prove nothing"
+    assert got == want
+
+
+def test_scene_graph_json_is_the_same_with_the_tag_worker_on_and_off(tagged_seq):
+    from holoscene.pipelines.scenegraph_indoor import VARIANTS, SceneGraphConfig, run_scenegraph
+
+    runs = [run_scenegraph(tagged_seq, SceneGraphConfig().updated({"tags.background": bg}), variants=VARIANTS,
+                           progress=False) for bg in (False, True)]
+    assert any(o.category == "door" for o in runs[0].graphs["base"].objects.values())
+    for k in VARIANTS:
+        assert runs[1].graphs[k].to_json() == runs[0].graphs[k].to_json()

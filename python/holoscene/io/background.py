@@ -16,14 +16,17 @@ class BackgroundWriter:
         self._pool: ThreadPoolExecutor | None = ThreadPoolExecutor(1, thread_name_prefix="writer")
         self._pending: list[Future] = []
 
-    def submit(self, fn: Callable, *args, **kwargs) -> None:
-        """Queue ``fn(*args, **kwargs)`` for the writer thread (an error it raised comes out here or at close)."""
+    def submit(self, fn: Callable, *args, **kwargs) -> Future:
+        """Queue ``fn(*args, **kwargs)`` for the writer thread (an error it raised comes out here or at close);
+        the returned future gives its result."""
         if self._pool is None:
             raise ValueError("BackgroundWriter: submit after close")
         for f in [f for f in self._pending if f.done()]:
             self._pending.remove(f)
             f.result()  # re-raises a failed write
-        self._pending.append(self._pool.submit(fn, *args, **kwargs))
+        fut = self._pool.submit(fn, *args, **kwargs)
+        self._pending.append(fut)
+        return fut
 
     def close(self) -> None:
         """Wait for the submitted writes; re-raise the first failure."""

@@ -93,7 +93,7 @@ class SceneGraphRun:
     stamps: list[str]
     pose_source: str
     fakes_removed: int = 0
-    ms_per_frame_tags: float = 0.0  # of ms_per_frame: AprilTag detection for the door objects
+    ms_per_frame_tags: float = 0.0  # of ms_per_frame: AprilTag doors (detection, or the wait for its worker)
 
     def summary(self) -> dict:
         """Frames, timing and graph sizes as JSON-ready data."""
@@ -285,6 +285,9 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         else:
             skipped["frames_without_detections"] += 1
         t1 = time.perf_counter()
+        # the frame's tags are found on the worker while its pose and boxes are computed (same result as serial)
+        tag_job = tag_objects.start(rgb) if tag_objects is not None else None
+        t_tags += time.perf_counter() - t1
         T = fr.T_world_cam if use_gt else odo.pose(rgb, depth)
         boxes = fit_object_boxes(depth, rgb, K, T, np.array([d.box for d in dets]).reshape(-1, 4), cfg.boxes)
         obs = []
@@ -295,9 +298,9 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
                 continue
             obs.append(Observation(n_done, d.category, d.score, Box3D(tuple(b.center), tuple(b.size), b.yaw),
                                    tuple(b.mean_rgb), d.tag_id, tuple(d.box)))
-        if tag_objects is not None:  # doors from their AprilTags (timed with the rest, and apart)
+        if tag_objects is not None:  # doors from their AprilTags (timed apart: the wait for the worker + lifting)
             t_tag = time.perf_counter()
-            obs += tag_objects.observations(n_done, rgb, depth, T)
+            obs += tag_objects.finish(tag_job, n_done, depth, T)
             t_tags += time.perf_counter() - t_tag
         if keep_obs:
             all_obs.extend(obs)
@@ -312,6 +315,8 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         t_all += t2 - t0
         if on_frame is not None:
             on_frame(n_done - 1, fr.timestamp, rgb, depth, K, T, dets)
+    if tag_objects is not None:
+        tag_objects.close()
     if n_done == 0:
         raise ValueError(f"{sequence}: no frame could be read ({dict(skipped)})")
     if kgf is not None:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import math
+from concurrent.futures import Future
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,6 +23,7 @@ import cv2
 import numpy as np
 
 from ..config import Config, option
+from ..io.background import BackgroundWriter
 from .extraction import Observation
 from .model import Box3D
 
@@ -50,6 +52,8 @@ class TagObjectConfig(Config):
     door_thickness: float = option(0.04, gt=0, doc="door leaf thickness (m)")
     door_height: float = option(2.03, gt=0, doc="door leaf height (m), standing on the floor (z = 0)")
     min_points: int = option(20, ge=3, doc="valid depth pixels needed inside a tag's quad")
+    background: bool = option(True, doc="detect on a worker thread while the frame's boxes are fitted (libapriltag "
+                              "releases the GIL; the observations are the serial run's)")
 
 
 def load_tag_map(path: str | Path) -> tuple[str, dict[int, str]]:
@@ -119,16 +123,28 @@ class TagObjectDetector:
         self.K, self.cfg = np.asarray(K, dtype=float), cfg
         self.detector = AprilTagDetector(family, quad_decimate=cfg.quad_decimate)
         self.frames_done = 0
+        self._worker = BackgroundWriter() if cfg.background else None  # one thread: frames detect in order
 
-    def observations(self, frame: int, rgb: np.ndarray, depth: np.ndarray, T_world_cam: np.ndarray) -> list:
-        """Observations of the tagged objects seen in this frame (every ``every``-th call detects)."""
+    def start(self, rgb: np.ndarray) -> Future | None:
+        """Begin this frame's tag detection (on the worker with ``background``); None on a frame that does not
+        detect (every ``every``-th call detects). Pass the handle to :meth:`finish` with the same frame's data."""
         k = self.frames_done
         self.frames_done += 1
         if not self.tag_map or k % self.cfg.every:
-            return []
+            return None
         grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY) if rgb.ndim == 3 else np.ascontiguousarray(rgb)
+        if self._worker is None:
+            done: Future = Future()
+            done.set_result(self.detector.detect(grey))
+            return done
+        return self._worker.submit(self.detector.detect, grey)
+
+    def finish(self, pending: Future | None, frame: int, depth: np.ndarray, T_world_cam: np.ndarray) -> list:
+        """Observations of the tagged objects :meth:`start` found (waits for the worker; re-raises its error)."""
+        if pending is None:
+            return []
         out = []
-        for d in self.detector.detect(grey):
+        for d in pending.result():
             cat = self.tag_map.get(d.id)
             if cat is None:
                 continue
@@ -138,3 +154,12 @@ class TagObjectDetector:
             if ob is not None:
                 out.append(ob)
         return out
+
+    def observations(self, frame: int, rgb: np.ndarray, depth: np.ndarray, T_world_cam: np.ndarray) -> list:
+        """Observations of the tagged objects seen in this frame (:meth:`start` then :meth:`finish`)."""
+        return self.finish(self.start(rgb), frame, depth, T_world_cam)
+
+    def close(self) -> None:
+        """Stop the worker thread (waits for a detection still running)."""
+        if self._worker is not None:
+            self._worker.close()
