@@ -183,6 +183,39 @@ class _Odometry:
         return self.T0 @ T_first_cam
 
 
+def _read_frames(frames, order, cfg: SceneGraphConfig, intr, det_dir: Path, skipped: Counter):
+    """(index, frame, rgb, depth, detections, seconds reading) of each usable frame of ``order``; the others are
+    warned about and counted in ``skipped``."""
+    for i in order:
+        fr = frames[i]
+        t0 = time.perf_counter()
+        try:
+            rgb = load_rgb(fr.rgb_path)
+            depth = _read_depth(fr.depth_path, cfg.depth_unit, intr.depth_factor)
+        except (OSError, ValueError) as e:
+            _warn(skipped, "unreadable_frame", f"frame {fr.rgb_path.stem}: {e}; skipped")
+            continue
+        if rgb.shape[:2] != depth.shape:
+            _warn(skipped, "size_mismatch", f"frame {fr.rgb_path.stem}: rgb {rgb.shape[:2]} and depth {depth.shape} "
+                                            "differ; skipped")
+            continue
+        if depth.shape != (intr.height, intr.width):
+            _warn(skipped, "size_mismatch", f"frame {fr.rgb_path.stem}: image {depth.shape} is not the intrinsics' "
+                                            f"({intr.height}, {intr.width}); skipped")
+            continue
+        det_path = det_dir / f"{fr.rgb_path.stem}.json"
+        dets = []
+        if det_path.is_file():
+            try:
+                dets = [d for d in read_detections(det_path) if d.score >= cfg.min_score]
+                dets = [dets[k] for k in suppress_duplicates(dets, cfg.extraction.duplicate_iou)]
+            except (OSError, ValueError) as e:
+                _warn(skipped, "bad_detections", f"{det_path}: {e}; no detections used")
+        else:
+            skipped["frames_without_detections"] += 1
+        yield i, fr, rgb, depth, dets, time.perf_counter() - t0
+
+
 def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None, *,
                    detections_dir: str | Path | None = None, priors_path: str | None = None,
                    variants: tuple[str, ...] | None = None, progress: bool = True, priors=None,
@@ -257,37 +290,28 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         from tqdm import tqdm
 
         it = tqdm(it, desc="scenegraph", unit="frame")
-    for i in it:
-        fr = frames[i]
-        t0 = time.perf_counter()
-        try:
-            rgb = load_rgb(fr.rgb_path)
-            depth = _read_depth(fr.depth_path, cfg.depth_unit, intr.depth_factor)
-        except (OSError, ValueError) as e:
-            _warn(skipped, "unreadable_frame", f"frame {fr.rgb_path.stem}: {e}; skipped")
-            continue
-        if rgb.shape[:2] != depth.shape:
-            _warn(skipped, "size_mismatch", f"frame {fr.rgb_path.stem}: rgb {rgb.shape[:2]} and depth {depth.shape} "
-                                            "differ; skipped")
-            continue
-        if depth.shape != (intr.height, intr.width):
-            _warn(skipped, "size_mismatch", f"frame {fr.rgb_path.stem}: image {depth.shape} is not the intrinsics' "
-                                            f"({intr.height}, {intr.width}); skipped")
-            continue
-        det_path = det_dir / f"{fr.rgb_path.stem}.json"
-        dets = []
-        if det_path.is_file():
-            try:
-                dets = [d for d in read_detections(det_path) if d.score >= cfg.min_score]
-                dets = [dets[k] for k in suppress_duplicates(dets, cfg.extraction.duplicate_iou)]
-            except (OSError, ValueError) as e:
-                _warn(skipped, "bad_detections", f"{det_path}: {e}; no detections used")
-        else:
-            skipped["frames_without_detections"] += 1
+
+    def start_tags(item) -> tuple:
+        """The frame's tag detection begun (on the worker) and the seconds that took here."""
+        nonlocal t_tags
+        if item is None or tag_objects is None:
+            return None, 0.0
+        t = time.perf_counter()
+        job = tag_objects.start(item[2])
+        dt = time.perf_counter() - t
+        t_tags += dt
+        return job, dt
+
+    reader = _read_frames(frames, it, cfg, intr, det_dir, skipped)
+    ahead = next(reader, None)
+    ahead_job, ahead_start = start_tags(ahead)
+    while ahead is not None:
+        (i, fr, rgb, depth, dets, t_read), tag_job, t_start = ahead, ahead_job, ahead_start
+        # one frame ahead: the next frame is read and its tags started while this frame's tags run on the worker;
+        # each frame waits for its own tags, so the observations are the serial run's
+        ahead = next(reader, None)
+        ahead_job, ahead_start = start_tags(ahead)
         t1 = time.perf_counter()
-        # the frame's tags are found on the worker while its pose and boxes are computed (same result as serial)
-        tag_job = tag_objects.start(rgb) if tag_objects is not None else None
-        t_tags += time.perf_counter() - t1
         T = fr.T_world_cam if use_gt else odo.pose(rgb, depth)
         boxes = fit_object_boxes(depth, rgb, K, T, np.array([d.box for d in dets]).reshape(-1, 4), cfg.boxes)
         obs = []
@@ -311,8 +335,8 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         done.append(i)
         n_done += 1
         t2 = time.perf_counter()
-        t_proc += t2 - t1
-        t_all += t2 - t0
+        t_proc += t2 - t1 + t_start
+        t_all += t2 - t1 + t_start + t_read
         if on_frame is not None:
             on_frame(n_done - 1, fr.timestamp, rgb, depth, K, T, dets)
     if tag_objects is not None:
