@@ -52,8 +52,8 @@ class TagObjectConfig(Config):
     door_thickness: float = option(0.04, gt=0, doc="door leaf thickness (m)")
     door_height: float = option(2.03, gt=0, doc="door leaf height (m), standing on the floor (z = 0)")
     min_points: int = option(20, ge=3, doc="valid depth pixels needed inside a tag's quad")
-    background: bool = option(True, doc="detect on a worker thread while the frame's boxes are fitted (libapriltag "
-                              "releases the GIL; the observations are the serial run's)")
+    background: bool = option(True, doc="detect on a worker thread (libapriltag releases the GIL) while the caller "
+                              "goes on; the observations are the serial run's")
 
 
 def load_tag_map(path: str | Path) -> tuple[str, dict[int, str]]:
