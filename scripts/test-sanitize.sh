@@ -38,6 +38,7 @@ export ASAN_OPTIONS="detect_leaks=0:abort_on_error=1:allow_user_segv_handler=1"
 export PYTHONMALLOC=malloc
 PYTHONPATH="$PKG" $PYTHON -c "import holoscene, os; assert os.path.dirname(holoscene.__file__).startswith('$ROOT/$PKG'), holoscene.__file__"
 # test_consumer, test_example_cpp and test_packaging build uninstrumented C++ projects / a wheel: packaging, not memory.
-DEFAULT_ARGS="tests/python --ignore=tests/python/test_consumer.py --ignore=tests/python/test_example_cpp.py --ignore=tests/python/test_packaging.py"
+# test_spark_dsg: the third-party spark_dsg extension aborts (no sanitizer report) under the preloaded ASan runtime
+DEFAULT_ARGS="tests/python --ignore=tests/python/test_consumer.py --ignore=tests/python/test_example_cpp.py --ignore=tests/python/test_packaging.py --ignore=tests/python/test_spark_dsg.py"
 # shellcheck disable=SC2086
 PYTHONPATH="$PKG" $PYTHON -m pytest -q -p no:cacheprovider ${PYTEST_ARGS:-$DEFAULT_ARGS}

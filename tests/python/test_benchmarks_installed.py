@@ -1,6 +1,7 @@
 """The benchmarks run against whichever holoscene is importable (the installed package after `make demo`), never a
 path into the source tree: issue 14 found them stopping with ImportError when the in-tree build was missing."""
 import ast
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -34,8 +35,8 @@ def test_benchmark_never_puts_the_source_tree_on_sys_path(script):
 @pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: p.name)
 def test_benchmark_imports_the_package_under_test(script, tmp_path):
     """`--help` imports the whole script; PYTHONPATH names only the holoscene under test, cwd is elsewhere."""
-    env = {"PYTHONPATH": str(Path(holoscene.__file__).resolve().parents[1]), "PATH": "/usr/bin:/bin",
-           "HOME": str(tmp_path)}
+    env = {**os.environ, "PYTHONPATH": str(Path(holoscene.__file__).resolve().parents[1]),  # (keeps LD_PRELOAD of
+           "HOME": str(tmp_path)}                                                          # a sanitizer run)
     res = subprocess.run([sys.executable, str(script), "--help"], cwd=tmp_path, env=env, capture_output=True,
                          text=True, timeout=300)
     assert res.returncode == 0, res.stderr[-2000:]
