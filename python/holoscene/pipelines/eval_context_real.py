@@ -19,6 +19,7 @@ from ..context.scenes import STREET_CLASS_MAP
 from ..detect.detection import Detection, detections_from_json
 from ..detect.evaluate import GroundTruthBox
 from ..detect.hog import HOGConfig
+from ..io.jsonfile import read_json
 
 __all__ = ["RealDetectorConfig", "real_detections", "real_ground_truth", "read_frame_detections"]
 
@@ -42,12 +43,7 @@ class RealDetectorConfig(Config):
 def read_frame_detections(path: str | os.PathLike) -> list[Detection]:
     """One frame's detection JSON; a record with ``score_raw`` (``holoscene adas`` output) gets that score."""
     p = Path(path)
-    try:
-        rows = json.loads(p.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise OSError(f"cannot read detections {str(p)!r}: {getattr(exc, 'strerror', None) or exc}") from None
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"detections {str(p)!r}: not JSON ({exc})") from None
+    rows = read_json(p, "detections")
     if isinstance(rows, list):  # the pipeline's own fields (scores after each stage, flags, track) are dropped
         rows = [{**{k: v for k, v in r.items() if k not in _ADAS_KEYS}, "score": r["score_raw"]}
                 if isinstance(r, dict) and "score_raw" in r else r for r in rows]
