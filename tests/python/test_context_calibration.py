@@ -64,9 +64,10 @@ def test_calibrated_model_ranks_inconsistent_false_positives_last(tmp_path):
     train, train_gt = _toy_frames(1)
     cal = model.calibrate(train, train_gt)
     assert set(cal.calibration) == set(model.classes)
-    a, b, c = cal.calibration["vehicle"]
+    a, b, c, d, e = cal.calibration["vehicle"]
     assert b > 0 and c > 0          # the context separates the sky vehicles, the raw score does not
-    assert cal.calibration["pedestrian"] == (0.0, 1.0, 0.0)   # never wrong in training: its score is kept
+    assert d >= 0 and e >= 0        # geometry and containment exponents: never inverted
+    assert cal.calibration["pedestrian"] == (0.0, 1.0, 0.0, 0.0, 0.0)   # never wrong in training: its score is kept
     # Cross-fitted ratios (a model per frame) are used as given; one per frame is required.
     half = ContextModel.fit(toy_scenes(30, seed=7))
     crossed = model.calibrate(train, train_gt, ratio_models=[half] * len(train))

@@ -61,7 +61,7 @@ def test_vehicle_in_the_sky_is_down_weighted(model):
     # The re-weighting is learned, not a rule: with no sky-road-vehicle context learned, nothing changes.
     flat = ContextModel.fit([LabelledScene("x", SIZE, [SceneObject("vehicle", (0, 0, 10, 10))])])
     again = flat.infer(dets)
-    assert [d.score for d in again.detections if d.category == "vehicle"] == [0.6, 0.6]
+    assert [d.score for d in again.detections if d.category == "vehicle"] == pytest.approx([0.6, 0.6], rel=1e-12)
     assert again.unknown == ["pedestrian", "road", "sky"]
 
 
@@ -69,7 +69,8 @@ def test_same_seed_same_result_and_exact_agrees(model):
     a = model.infer(frame(), seed=3)
     b = model.infer(frame(), seed=3)
     assert [d.score for d in a.detections] == [d.score for d in b.detections]
-    exact = ContextModel(model.potentials, model.tree, ContextConfig(exact=True), model.image_size)
+    exact = ContextModel(model.potentials, model.tree, ContextConfig(exact=True), model.image_size,
+                         geometry=model.geometry)
     e = exact.infer(frame(), seed=3)
     assert np.allclose([d.score for d in a.detections], [d.score for d in e.detections], atol=0.05)
 
@@ -77,7 +78,7 @@ def test_same_seed_same_result_and_exact_agrees(model):
 def test_save_load_round_trip_gives_identical_inference(model, tmp_path):
     path = model.save(tmp_path / "model.json")
     doc = json.loads(path.read_text())
-    assert doc["format"] == "holoscene.context_model" and doc["version"] == 1
+    assert doc["format"] == "holoscene.context_model" and doc["version"] == 2
     back = ContextModel.load(path)
     assert back.tree.levels == model.tree.levels and back.classes == model.classes
     r1, r2 = model.infer(frame(), seed=5), back.infer(frame(), seed=5)
@@ -94,15 +95,21 @@ def test_save_load_round_trip_gives_identical_inference(model, tmp_path):
 def test_defined_behaviour_on_odd_input(model):
     assert model.infer([]).detections == [] and model.infer([]).configuration == {}
     one = [Detection("vehicle", 0.7, (300, 230, 380, 280))]
-    assert model.infer(one).detections[0].score == pytest.approx(0.7)  # nothing to compare with
+    no_geometry = ContextModel(model.potentials, model.tree, model.config, model.image_size)
+    assert no_geometry.infer(one).detections[0].score == pytest.approx(0.7)  # no other detection to compare with
+    alone = model.infer(one)  # the learned horizon still judges it: only the geometry factor acts
+    assert 0 < alone.detections[0].score < 1 and alone.horizon is not None
+    assert alone.ratios[0] == pytest.approx(model.infer(one, seed=5).ratios[0])  # no particles involved
     odd = frame() + [Detection("cyclist", 0.5, (10, 10, 30, 40))]
     res = model.infer(odd)
     assert res.unknown == ["cyclist"] and res.detections[-1] == odd[-1]
-    degenerate = ContextModel(model.potentials, model.tree, ContextConfig(sigma=(0, 0, 0, 0)), model.image_size)
+    degenerate = ContextModel(model.potentials, model.tree, ContextConfig(sigma=(0, 0, 0, 0)), model.image_size,
+                              geometry=model.geometry)
     scores = [d.score for d in degenerate.infer(frame()).detections]
     assert np.isfinite(scores).all() and all(0 <= s <= 1 for s in scores)
     many = [Detection("vehicle", 0.5, (300 + i, 230, 380 + i, 280)) for i in range(300)] + frame()
-    small_l = ContextModel(model.potentials, model.tree, ContextConfig(particles=20), model.image_size)
+    small_l = ContextModel(model.potentials, model.tree, ContextConfig(particles=20), model.image_size,
+                           geometry=model.geometry)
     assert np.isfinite([d.score for d in small_l.infer(many).detections]).all()
     with pytest.raises(ValueError, match="image_size"):
         model.infer(frame(), image_size=(0, 10))

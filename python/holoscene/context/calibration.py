@@ -6,9 +6,9 @@ detectors' scores are not probabilities (a HOG margin squashed by a fixed Platt 
 probability), and how much the learned context says about a class depends on its detector; so for every class
 a logistic model is fitted on a labelled calibration sequence (detections matched to its ground truth):
 
-    logit s' = a + b logit s + c log LR,      b > 0, c >= 0,
+    logit s' = a + b logit s + c log LR + d log f_geo + e log f_cont,      b > 0, c, d, e >= 0,
 
-by penalised maximum likelihood (scipy L-BFGS-B) with the penalty l2 ((b - 1)^2 + (c - beta)^2): shrunk towards
+by penalised maximum likelihood (scipy L-BFGS-B) with the penalty l2 ((b - 1)^2 + sum_j (c_j - beta)^2): shrunk towards
 the uncalibrated rule (0, 1, beta), so a class with few calibration detections stays near it. b > 0 keeps the raw ranking when LR = 1;
 c >= 0 lets a class whose context does not help fall back to its calibrated raw score (c = 0) instead of
 learning an inverted context. A class with too few correct or wrong detections keeps its score, (0, 1, 0):
@@ -57,24 +57,28 @@ def match_detections(dets: Sequence[Detection], gts: Sequence[GroundTruthBox], i
 
 
 def fit_score_model(score: np.ndarray, log_lr: np.ndarray, correct: np.ndarray, beta: float,
-                    l2: float = 1.0) -> tuple[float, float, float] | None:
-    """(a, b, c) of one class from its calibration detections (raw score, log LR, 1/0 correct), or None
-    when there are fewer than :data:`MIN_EACH` correct or wrong ones."""
+                    l2: float = 1.0) -> tuple[float, ...] | None:
+    """(a, b, c_1..c_k) of one class from its calibration detections (raw score, the k log context factors
+    (n,) or (n, k), 1/0 correct), or None when there are fewer than :data:`MIN_EACH` correct or wrong ones.
+    Every c_j >= 0 is pulled towards beta by the penalty, b towards 1."""
     from scipy.optimize import minimize
 
     y = np.asarray(correct, np.float64)
     if int(y.sum()) < MIN_EACH or int((1 - y).sum()) < MIN_EACH:
         return None
-    x1, x2 = logit(score), np.nan_to_num(np.asarray(log_lr, np.float64), nan=0.0, posinf=30.0, neginf=-30.0)
+    x1 = logit(score)
+    X = np.nan_to_num(np.asarray(log_lr, np.float64), nan=0.0, posinf=30.0, neginf=-30.0).reshape(len(y), -1)
+    k = X.shape[1]
+    target = np.array([1.0] + [beta] * k)
 
     def loss(p):
-        z = p[0] + p[1] * x1 + p[2] * x2
+        z = p[0] + p[1] * x1 + X @ p[2:]
         q = 1.0 / (1.0 + np.exp(-z))
-        f = float(np.sum(np.logaddexp(0.0, z) - y * z) + l2 * ((p[1] - 1.0) ** 2 + (p[2] - beta) ** 2))
+        f = float(np.sum(np.logaddexp(0.0, z) - y * z) + l2 * np.sum((p[1:] - target) ** 2))
         r = q - y
-        return f, np.array([r.sum(), r @ x1 + 2 * l2 * (p[1] - 1.0), r @ x2 + 2 * l2 * (p[2] - beta)])
+        return f, np.concatenate([[r.sum(), r @ x1], r @ X]) + np.concatenate([[0.0], 2 * l2 * (p[1:] - target)])
 
-    res = minimize(loss, np.array([0.0, 1.0, beta]), jac=True, method="L-BFGS-B",
-                   bounds=[(None, None), (1e-3, None), (0.0, None)])
-    a, b, c = (float(v) for v in res.x)
-    return (a, b, c) if all(np.isfinite([a, b, c])) else None
+    res = minimize(loss, np.concatenate([[0.0], target]), jac=True, method="L-BFGS-B",
+                   bounds=[(None, None), (1e-3, None)] + [(0.0, None)] * k)
+    out = tuple(float(v) for v in res.x)
+    return out if all(np.isfinite(out)) else None

@@ -3,9 +3,12 @@ and re-weight the detections of a frame by the particle NBP (:mod:`holoscene.con
 
 Model file::
 
-    {"format": "holoscene.context_model", "version": 1, "config": {...ContextConfig},
+    {"format": "holoscene.context_model", "version": 2, "config": {...ContextConfig},
      "image_size": [W, H] | null, "potentials": {...Potentials.to_dict()}, "tree": {...ContextTree.to_dict()},
-     "calibration": {class: [a, b, c]}}   # optional (ContextModel.calibrate; absent = none)
+     "geometry": {...GeometryModel.to_dict()},    # optional (version 2; absent: no geometry / containment factors)
+     "calibration": {class: [a, b, c] | [a, b, c, d, e]}}   # optional (ContextModel.calibrate; absent = none)
+
+Version 1 files (no geometry, three calibration numbers) load as they are and infer as before.
 """
 from __future__ import annotations
 
@@ -25,6 +28,7 @@ from ..detect.evaluate import GroundTruthBox
 from ..io.atomic import atomic_write_bytes
 from ..io.jsonfile import read_json
 from .calibration import fit_score_model, logit, match_detections
+from .geometry import GeometryModel, geometry_factors, learn_geometry
 from .nbp import NBPResult, run_nbp
 from .potentials import Potentials, learn_potentials, mutual_information
 from .relations import box_states
@@ -34,7 +38,9 @@ from .tree import ContextTree, chow_liu_tree, learn_tree
 __all__ = ["ContextConfig", "ContextModel", "InferenceResult", "MODEL_FORMAT", "MODEL_VERSION"]
 
 MODEL_FORMAT = "holoscene.context_model"
-MODEL_VERSION = 1
+MODEL_VERSION = 2
+#: model file versions :meth:`ContextModel.load` reads
+READABLE_VERSIONS = (1, 2)
 
 
 @dataclass
@@ -52,6 +58,8 @@ class ContextConfig(Config):
     proposals: int = option(400, ge=1, doc="pairs drawn per sampled product")
     outlier: float = option(0.2, ge=0, le=1, doc="eps: probability that a pair violates its learned relation")
     context_weight: float = option(0.5, ge=0, doc="beta: exponent of the context likelihood ratio")
+    geometry: bool = option(True, doc="the horizon / height factor (holoscene.context.geometry)")
+    containment: bool = option(True, doc="the factor of a detection inside a higher-scoring one of its class")
     seed: int = 0
 
     def check(self) -> None:
@@ -62,13 +70,15 @@ class ContextConfig(Config):
 @dataclass
 class InferenceResult:
     """Rescored detections (input order), the root configuration (class -> box of the most consistent
-    scene), the per-detection context factors (LR^beta, or LR^c of a calibrated class; 1 for unknown
-    classes), and the categories the model does not know."""
+    scene), the per-detection context factors (the product of the NBP, geometry and containment ratios to
+    the power beta, or to the calibrated exponents; 1 for unknown classes), the categories the model does not
+    know, and the inferred horizon row (normalised by the image height; None without a geometry model)."""
 
     detections: list[Detection]
     configuration: dict[str, tuple[float, float, float, float]]
     ratios: list[float]
     unknown: list[str]
+    horizon: float | None = None
 
     def __iter__(self):  # ``rescored, configuration = model.infer(dets)``
         return iter((self.detections, self.configuration))
@@ -79,9 +89,11 @@ class ContextModel:
 
     def __init__(self, potentials: Potentials, tree: ContextTree, config: ContextConfig | None = None,
                  image_size: tuple[int, int] | None = None,
-                 calibration: dict[str, tuple[float, float, float]] | None = None) -> None:
-        self.potentials, self.tree = potentials, tree
-        #: per class (a, b, c): logit s' = a + b logit s + c log LR (:mod:`holoscene.context.calibration`)
+                 calibration: dict[str, tuple[float, ...]] | None = None,
+                 geometry: GeometryModel | None = None) -> None:
+        self.potentials, self.tree, self.geometry = potentials, tree, geometry
+        #: per class (a, b, c[, d, e]): logit s' = a + b logit s + c log LR + d log f_geo + e log f_cont
+        #: (:mod:`holoscene.context.calibration`; d = e = 0 when only three are given)
         self.calibration = {str(k): tuple(float(x) for x in v) for k, v in (calibration or {}).items()}
         self.config = (config or ContextConfig()).validate()
         self.image_size = None if image_size is None else (int(image_size[0]), int(image_size[1]))
@@ -104,7 +116,8 @@ class ContextModel:
         else:
             tree = learn_tree(P.cooccurrence, P.classes, link_tiebreak=P.information())
         sizes = {tuple(s.image_size) for s in scenes}
-        return cls(P, tree, cfg, next(iter(sizes)) if len(sizes) == 1 else None)
+        return cls(P, tree, cfg, next(iter(sizes)) if len(sizes) == 1 else None,
+                   geometry=learn_geometry(scenes, P.classes))
 
     # ---- persistence -------------------------------------------------------------------------------------
     def to_dict(self) -> dict:
@@ -112,6 +125,7 @@ class ContextModel:
         return {"format": MODEL_FORMAT, "version": MODEL_VERSION, "config": self.config.to_dict(),
                 "image_size": list(self.image_size) if self.image_size else None,
                 "potentials": self.potentials.to_dict(), "tree": self.tree.to_dict(),
+                **({"geometry": self.geometry.to_dict()} if self.geometry is not None else {}),
                 **({"calibration": {c: list(v) for c, v in self.calibration.items()}} if self.calibration else {})}
 
     def save(self, path: str | os.PathLike) -> Path:
@@ -126,27 +140,33 @@ class ContextModel:
         d = read_json(p, "context model")
         if not isinstance(d, dict) or d.get("format") != MODEL_FORMAT:
             raise ValueError(f"context model {p}: 'format' must be {MODEL_FORMAT!r}")
-        if d.get("version") != MODEL_VERSION:
-            raise ValueError(f"context model {p}: unsupported version {d.get('version')!r} (reads {MODEL_VERSION})")
+        if d.get("version") not in READABLE_VERSIONS:
+            raise ValueError(f"context model {p}: unsupported version {d.get('version')!r} "
+                             f"(reads {list(READABLE_VERSIONS)})")
         try:
             P = Potentials.from_dict(d["potentials"])
             tree = ContextTree.from_dict(d["tree"])
+            geo = GeometryModel.from_dict(d["geometry"]) if d.get("geometry") is not None else None
         except (KeyError, TypeError, AttributeError, OverflowError) as exc:  # OverflowError: a count > int64
             raise ValueError(f"context model {p}: missing or malformed field {exc}") from None
+        except ValueError as exc:
+            raise ValueError(f"context model {p}: {exc}") from None
         try:
             calib = {str(c): tuple(float(x) for x in v) for c, v in d.get("calibration", {}).items()}
         except (TypeError, ValueError, AttributeError):
             calib = None
-        if calib is None or any(len(v) != 3 or not all(math.isfinite(x) for x in v) for v in calib.values()):
-            raise ValueError(f"context model {p}: 'calibration' must map classes to three finite numbers [a, b, c]")
+        if calib is None or any(len(v) not in (3, 5) or not all(math.isfinite(x) for x in v) for v in calib.values()):
+            raise ValueError(f"context model {p}: 'calibration' must map classes to three or five finite numbers "
+                             "[a, b, c(, d, e)]")
         if sorted(tree.classes) != sorted(P.classes):
             raise ValueError(f"context model {p}: tree classes {tree.classes} differ from potentials {P.classes}")
-        return cls(P, tree, ContextConfig.from_dict(d.get("config", {})), d.get("image_size"), calib)
+        return cls(P, tree, ContextConfig.from_dict(d.get("config", {})), d.get("image_size"), calib, geo)
 
     # ---- inference -------------------------------------------------------------------------------------
     def _log_ratios(self, dets: list[Detection], size, seed):
-        """Per known class: the detection indices, their log context likelihood ratios (beta not applied),
-        and the NBP result."""
+        """Per known class: the detection indices, their log factors (n_c, 3) = (NBP likelihood ratio,
+        geometry, containment; beta not applied; 0 for a factor the model lacks or the config turns off), the
+        NBP result and the horizon row (None without geometry)."""
         known = set(self.potentials.classes)
         rows: dict[str, list[int]] = {}
         for i, d in enumerate(dets):
@@ -159,8 +179,17 @@ class ContextModel:
                                  votes=cfg.votes, sigma=cfg.sigma, exact=cfg.exact, proposals=cfg.proposals,
                                  outlier=cfg.outlier, seed=cfg.seed if seed is None else seed,
                                  potential_cache=self._cache)
-        logs = {c: np.log(np.clip(np.nan_to_num(res.ratio[c], nan=1.0, posinf=1e12), 1e-12, 1e12)) for c in rows}
-        return rows, logs, res
+        n = len(dets)
+        lg, lc, horizon = np.zeros(n), np.zeros(n), None
+        if self.geometry is not None and (cfg.geometry or cfg.containment) and n:
+            fg, fc, horizon = geometry_factors(self.geometry, np.array([d.box for d in dets], np.float64),
+                                               [d.category for d in dets], np.array([d.score for d in dets]),
+                                               float(size[1]), cfg.outlier)
+            lg = np.log(fg) if cfg.geometry else lg
+            lc = np.log(fc) if cfg.containment else lc
+        feats = {c: np.stack([np.log(np.clip(np.nan_to_num(res.ratio[c], nan=1.0, posinf=1e12), 1e-12, 1e12)),
+                              lg[r], lc[r]], axis=1) for c, r in rows.items()}
+        return rows, feats, res, horizon
 
     def _size(self, image_size):
         size = image_size or self.image_size
@@ -176,30 +205,30 @@ class ContextModel:
         dets = list(detections)
         size = self._size(image_size)
         unknown = sorted({d.category for d in dets if d.category not in set(self.potentials.classes)})
-        rows, logs, res = self._log_ratios(dets, size, seed)
+        rows, feats, res, horizon = self._log_ratios(dets, size, seed)
         out = list(dets)
         ratios = [1.0] * len(dets)
         beta = self.config.context_weight
         for c, r in rows.items():
             calibrated = c in self.calibration
-            a, b, g = self.calibration.get(c, (0.0, 1.0, beta))
-            lr = np.nan_to_num(res.ratio[c], nan=1.0, posinf=1e12) ** beta
+            cal = self.calibration.get(c, (0.0, 1.0, beta, beta, beta))
+            a, b, g = cal[0], cal[1], np.array((tuple(cal[2:]) + (0.0, 0.0))[:3])
+            log_f = feats[c] @ g  # log of the combined context factor
             for k, i in enumerate(r):
+                ratios[i] = float(math.exp(min(max(float(log_f[k]), -700.0), 700.0)))
                 if calibrated:
-                    z = a + b * float(logit(dets[i].score)) + g * float(logs[c][k])
+                    z = a + b * float(logit(dets[i].score)) + float(log_f[k])
                     new = 1.0 / (1.0 + math.exp(-min(max(z, -700.0), 700.0)))
-                    ratios[i] = float(math.exp(min(g * float(logs[c][k]), 700.0)))
                 else:  # Bayes' rule on the odds, as the C++ core (examples/cpp) computes it: equal to the last bit
                     s = min(max(dets[i].score, 1e-6), 1.0 - 1e-6)
-                    new = s * lr[k] / (s * lr[k] + 1.0 - s)
+                    new = s * ratios[i] / (s * ratios[i] + 1.0 - s)
                     if not math.isfinite(new):
                         new = dets[i].score
-                    ratios[i] = float(lr[k])
                 d = copy.copy(dets[i])  # a shallow copy: re-validating the box (dataclasses.replace) is not needed
                 d.score = float(min(max(new, 0.0), 1.0))
                 out[i] = d
         config = {c: tuple(float(v) for v in dets[rows[c][k]].box) for c, k in res.configuration.items()}
-        return InferenceResult(out, config, ratios, unknown)
+        return InferenceResult(out, config, ratios, unknown, horizon)
 
     def calibrate(self, frames: Sequence[Sequence[Detection]], ground_truth: Sequence[Sequence[GroundTruthBox]],
                   image_size: tuple[int, int] | None = None, iou: float = 0.5, seed: int = 0,
@@ -221,14 +250,14 @@ class ContextModel:
         for k, (dets, gts) in enumerate(zip(frames, ground_truth)):
             dets = list(dets)
             y = match_detections(dets, list(gts), iou)
-            rows, logs, _ = lr_models[k]._log_ratios(dets, size, seed + k)
+            rows, feats, _, _ = lr_models[k]._log_ratios(dets, size, seed + k)
             for c, r in rows.items():
                 for j, i in enumerate(r):
                     if y[i] >= 0:
-                        data.setdefault(c, []).append([dets[i].score, float(logs[c][j]), float(y[i])])
+                        data.setdefault(c, []).append([dets[i].score, *feats[c][j], float(y[i])])
         calib, beta = {}, self.config.context_weight
         for c in self.potentials.classes:
-            arr = np.asarray(data.get(c, np.zeros((0, 3))))
-            p = fit_score_model(arr[:, 0], arr[:, 1], arr[:, 2], beta, l2) if len(arr) else None
-            calib[c] = p if p is not None else (0.0, 1.0, 0.0)  # too few of its own: its score as it is
-        return ContextModel(self.potentials, self.tree, self.config, self.image_size, calib)
+            arr = np.asarray(data.get(c, np.zeros((0, 5))))
+            p = fit_score_model(arr[:, 0], arr[:, 1:4], arr[:, 4], beta, l2) if len(arr) else None
+            calib[c] = p if p is not None else (0.0, 1.0, 0.0, 0.0, 0.0)  # too few of its own: its score as it is
+        return ContextModel(self.potentials, self.tree, self.config, self.image_size, calib, self.geometry)

@@ -156,6 +156,7 @@ def _cross_fitted(model: ContextModel, scenes: list, n: int) -> list[ContextMode
     training scenes: the calibration then sees likelihood ratios as reliable as on new data, not the
     optimistic in-sample ones. None (in-sample) when the scenes are not the n frames or too few."""
     from ..context import learn_potentials
+    from ..context.geometry import learn_geometry
 
     if len(scenes) != n or n < 4:
         return None
@@ -166,7 +167,8 @@ def _cross_fitted(model: ContextModel, scenes: list, n: int) -> list[ContextMode
             P = learn_potentials(part, model.classes, tuple(model.config.quantiles))
         except ValueError:
             return None
-        out.append(ContextModel(P, model.tree, model.config, model.image_size))
+        out.append(ContextModel(P, model.tree, model.config, model.image_size,
+                                geometry=learn_geometry(part, model.classes) if model.geometry else None))
     return [out[0]] * half + [out[1]] * (n - half)
 
 
@@ -229,7 +231,7 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
     # Sampled vs exact products on the first frames.
     exact = ContextModel(models["alg41"].potentials, models["alg41"].tree,
                          dataclasses.replace(models["alg41"].config, exact=True), models["alg41"].image_size,
-                         models["alg41"].calibration)
+                         models["alg41"].calibration, models["alg41"].geometry)
     a, b = [], []
     for k, (dets, _, size, _) in enumerate(frames[:cfg.exact_frames]):
         a += [d.score for d in rescored["alg41"][k]]
