@@ -8,10 +8,11 @@ a logistic model is fitted on a labelled calibration sequence (detections matche
 
     logit s' = a + b logit s + c log LR + d log f_geo + e log f_cont,      b > 0, c, d, e >= 0,
 
-by penalised maximum likelihood (scipy L-BFGS-B) with the penalty l2 ((b - 1)^2 + sum_j (c_j - beta)^2): shrunk towards
-the uncalibrated rule (0, 1, beta), so a class with few calibration detections stays near it. b > 0 keeps the raw ranking when LR = 1;
-c >= 0 lets a class whose context does not help fall back to its calibrated raw score (c = 0) instead of
-learning an inverted context. A class with too few correct or wrong detections keeps its score, (0, 1, 0):
+by penalised maximum likelihood (scipy L-BFGS-B) with the penalty l2 ((b - 1)^2 + (c - beta)^2 + d^2 + e^2): shrunk
+towards the uncalibrated NBP rule (0, 1, beta) and towards not using the geometry and containment factors (d = e = 0;
+their exponents are only as large as the class's own calibration detections show them to help), so a class with
+few calibration detections stays near it. b > 0 keeps the raw ranking when LR = 1; c, d, e >= 0 let a class whose
+context does not help fall back to its calibrated raw score (c = 0) instead of learning an inverted context. A class with too few correct or wrong detections keeps its score, (0, 1, 0):
 nothing shows that the context helps its detector (:meth:`ContextModel.calibrate`).
 """
 from __future__ import annotations
@@ -60,7 +61,7 @@ def fit_score_model(score: np.ndarray, log_lr: np.ndarray, correct: np.ndarray, 
                     l2: float = 1.0) -> tuple[float, ...] | None:
     """(a, b, c_1..c_k) of one class from its calibration detections (raw score, the k log context factors
     (n,) or (n, k), 1/0 correct), or None when there are fewer than :data:`MIN_EACH` correct or wrong ones.
-    Every c_j >= 0 is pulled towards beta by the penalty, b towards 1."""
+    Every c_j >= 0; the penalty pulls b towards 1, c_1 (the NBP ratio) towards beta and the others towards 0."""
     from scipy.optimize import minimize
 
     y = np.asarray(correct, np.float64)
@@ -69,7 +70,7 @@ def fit_score_model(score: np.ndarray, log_lr: np.ndarray, correct: np.ndarray, 
     x1 = logit(score)
     X = np.nan_to_num(np.asarray(log_lr, np.float64), nan=0.0, posinf=30.0, neginf=-30.0).reshape(len(y), -1)
     k = X.shape[1]
-    target = np.array([1.0] + [beta] * k)
+    target = np.array([1.0, beta] + [0.0] * (k - 1))  # the NBP ratio towards beta, the extra factors towards 0
 
     def loss(p):
         z = p[0] + p[1] * x1 + X @ p[2:]

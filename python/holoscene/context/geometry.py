@@ -6,7 +6,7 @@ beside the NBP's (docs/equations.md, "Scene geometry and containment").
 **Horizon and heights.** For an object standing on a flat ground seen by a camera of height y_c, its image
 height is h = (H_c / y_c) (v_f - v_h): proportional to its foot row v_f below the horizon row v_h (rows
 normalised by the image height). So r = log h - log(v_f - v_h) = log(H_c / y_c) depends only on the object's
-metric height: per class a learned 1-d distribution (histogram), the road's r is 0 (its top edge is the horizon).
+metric height: per class a learned 1-d distribution (a histogram smoothed by a Gaussian kernel), the road's r is 0 (its top edge is the horizon).
 Learning: the horizon of each training scene and the class distributions are estimated jointly (alternating
 a grid search of v_h per scene, robust to outliers, with the per-class median / spread of r; start v_h = 0.5);
 the classes whose r spreads by at most :data:`GROUND_SPREAD` (robust std) are the *ground* classes, which
@@ -35,7 +35,7 @@ __all__ = ["GeometryModel", "learn_geometry", "geometry_factors", "containment",
 
 #: a class locates the horizon when its r = log h - log(v_f - v_h) has a robust std of at most this (+-28 %)
 GROUND_SPREAD = 0.25
-_R_LO, _R_HI, _R_BINS = -4.0, 4.0, 80          # histogram of r (bin 0.1)
+_R_LO, _R_HI, _R_BINS = -4.0, 4.0, 320         # histogram of r (bin 0.025)
 _CONT_BINS = 10
 _GRID = np.linspace(0.0, 1.0, 401)             # horizon rows searched when learning
 _MIN_FOOT = 1e-3                                # v_f - v_h below this counts as "above"
@@ -66,12 +66,20 @@ def containment(boxes: np.ndarray, order: np.ndarray | None = None) -> np.ndarra
     return np.clip(frac.max(axis=1), 0.0, 1.0)
 
 
-def _hist(r: np.ndarray, above: int, smooth: float = 0.5) -> np.ndarray:
-    """Probabilities of the r bins plus the last "above" cell (add-``smooth`` per cell, r clipped to range)."""
-    idx = np.clip(((r - _R_LO) / (_R_HI - _R_LO) * _R_BINS).astype(int), 0, _R_BINS - 1)
+def _hist(r: np.ndarray, above: int, min_bw: float, smooth: float = 0.5) -> np.ndarray:
+    """Probabilities of the r bins plus the last "above" cell: a histogram smoothed by a Gaussian of
+    Silverman's bandwidth (at least ``min_bw`` and one bin), add-``smooth`` per cell, r clipped to the range."""
+    width = (_R_HI - _R_LO) / _R_BINS
+    idx = np.clip(((r - _R_LO) / width).astype(int), 0, _R_BINS - 1)
     c = np.bincount(idx, minlength=_R_BINS).astype(np.float64)
-    c = np.convolve(c, [0.25, 0.5, 0.25], mode="same")  # a bin's neighbours share its evidence
-    c = np.append(c, float(above)) + smooth
+    if len(r) > 1:
+        q75, q25 = np.percentile(r, [75, 25])
+        spread = min(float(np.std(r)), (q75 - q25) / 1.34) or float(np.std(r))
+        bw = max(width, min_bw, 0.9 * spread * len(r) ** -0.2)
+        k = np.arange(-int(4 * bw / width) - 1, int(4 * bw / width) + 2) * width
+        kern = np.exp(-0.5 * (k / bw) ** 2)
+        c = np.convolve(c, kern / kern.sum(), mode="same")
+    c = np.append(c, float(above)) + smooth * width / 0.1  # add-``smooth`` per 0.1 of r
     return c / c.sum()
 
 
@@ -120,8 +128,11 @@ def _scene_horizon(boxes, cats, H, stats, prior: float) -> float:
     return float(_GRID[best[np.argmin(np.abs(_GRID[best] - prior))]])
 
 
-def learn_geometry(scenes: list[LabelledScene], classes: list[str], iterations: int = 4) -> GeometryModel:
-    """Horizon prior, r distributions, ground classes and containment histograms of ``classes``."""
+def learn_geometry(scenes: list[LabelledScene], classes: list[str], bandwidth: float = 0.1,
+                   iterations: int = 4) -> GeometryModel:
+    """Horizon prior, r distributions, ground classes and containment histograms of ``classes``;
+    ``bandwidth``: the least kernel width of the r distributions (a detection's log-height error: the
+    NBP's leaf sigma of log h)."""
     data = []
     for s in scenes:
         keep = [k for k, o in enumerate(s.objects) if o.category in classes]
@@ -161,12 +172,12 @@ def learn_geometry(scenes: list[LabelledScene], classes: list[str], iterations: 
         r_c = np.concatenate(r_c) if r_c else np.zeros(0)
         all_r.append(r_c)
         all_above += above
-        rp[c] = _hist(r_c, above)
+        rp[c] = _hist(r_c, above, bandwidth)
         cb = np.bincount(np.minimum((np.concatenate(cont) * _CONT_BINS).astype(int), _CONT_BINS - 1),
                          minlength=_CONT_BINS) if cont else np.zeros(_CONT_BINS)
         cp[c] = (cb + 1.0) / (cb.sum() + _CONT_BINS)
     sd = float(np.std(vh)) if len(vh) > 1 else 0.0
-    return GeometryModel((float(np.mean(vh)), max(sd, 0.01)), rp, _hist(np.concatenate(all_r), all_above),
+    return GeometryModel((float(np.mean(vh)), max(sd, 0.01)), rp, _hist(np.concatenate(all_r), all_above, bandwidth),
                          sorted(stats), cp)
 
 

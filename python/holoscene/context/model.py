@@ -117,7 +117,7 @@ class ContextModel:
             tree = learn_tree(P.cooccurrence, P.classes, link_tiebreak=P.information())
         sizes = {tuple(s.image_size) for s in scenes}
         return cls(P, tree, cfg, next(iter(sizes)) if len(sizes) == 1 else None,
-                   geometry=learn_geometry(scenes, P.classes))
+                   geometry=learn_geometry(scenes, P.classes, max(cfg.sigma[2], 1e-3)))
 
     # ---- persistence -------------------------------------------------------------------------------------
     def to_dict(self) -> dict:
@@ -212,14 +212,19 @@ class ContextModel:
         for c, r in rows.items():
             calibrated = c in self.calibration
             cal = self.calibration.get(c, (0.0, 1.0, beta, beta, beta))
-            a, b, g = cal[0], cal[1], np.array((tuple(cal[2:]) + (0.0, 0.0))[:3])
-            log_f = feats[c] @ g  # log of the combined context factor
+            a, b, g = cal[0], cal[1], cal[2]
+            d_geo, e_cont = (cal[3], cal[4]) if len(cal) == 5 else (0.0, 0.0)
+            # the NBP's ratio as version 1 computed it (the C++ example's equality test), times the new factors
+            lr = np.nan_to_num(res.ratio[c], nan=1.0, posinf=1e12) ** beta
+            extra = d_geo * feats[c][:, 1] + e_cont * feats[c][:, 2]
             for k, i in enumerate(r):
-                ratios[i] = float(math.exp(min(max(float(log_f[k]), -700.0), 700.0)))
                 if calibrated:
-                    z = a + b * float(logit(dets[i].score)) + float(log_f[k])
+                    log_f = g * float(feats[c][k, 0]) + float(extra[k])
+                    z = a + b * float(logit(dets[i].score)) + log_f
                     new = 1.0 / (1.0 + math.exp(-min(max(z, -700.0), 700.0)))
+                    ratios[i] = float(math.exp(min(log_f, 700.0)))
                 else:  # Bayes' rule on the odds, as the C++ core (examples/cpp) computes it: equal to the last bit
+                    ratios[i] = float(lr[k]) * math.exp(float(extra[k])) if extra[k] else float(lr[k])
                     s = min(max(dets[i].score, 1e-6), 1.0 - 1e-6)
                     new = s * ratios[i] / (s * ratios[i] + 1.0 - s)
                     if not math.isfinite(new):

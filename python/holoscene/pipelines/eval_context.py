@@ -168,7 +168,8 @@ def _cross_fitted(model: ContextModel, scenes: list, n: int) -> list[ContextMode
         except ValueError:
             return None
         out.append(ContextModel(P, model.tree, model.config, model.image_size,
-                                geometry=learn_geometry(part, model.classes) if model.geometry else None))
+                                geometry=learn_geometry(part, model.classes, max(model.config.sigma[2], 1e-3))
+                                if model.geometry else None))
     return [out[0]] * half + [out[1]] * (n - half)
 
 
