@@ -11,7 +11,8 @@ import numpy as np
 
 from .. import _core
 from ..config import Config, fill_core, option
-from .apriltag_refine import refine_tag
+from .apriltag_depth import depth_assisted_pose, fit_tag_plane
+from .apriltag_refine import pose_candidates, refine_tag
 from .detection import Detection
 
 __all__ = [
@@ -67,6 +68,8 @@ class AprilTagDetection:
     T_cam_tag: np.ndarray | None = None   # tag pose (x right, y down, z into the tag) when a size/K was given
     pose_error: float | None = None       # libapriltag's object-space error (without subpixel)
     reprojection_px: float | None = None  # RMS reprojection error of the grid corners (with subpixel)
+    pose_source: str | None = None        # "monocular" or "depth" (depth-assisted, detect(..., depth=))
+    T_cam_tag_mono: np.ndarray | None = None  # the monocular pose, kept beside a depth-assisted T_cam_tag
 
     def to_detection(self, category: str = "apriltag") -> Detection:
         """As the common :class:`~holoscene.detect.Detection`: the corners' bounding box, ``tag_id``,
@@ -80,7 +83,7 @@ class AprilTagDetection:
     def to_dict(self) -> dict:
         """JSON-friendly dict (lists instead of arrays)."""
         d = asdict(self)
-        for k in ("center", "corners", "homography", "T_cam_tag"):
+        for k in ("center", "corners", "homography", "T_cam_tag", "T_cam_tag_mono"):
             if d[k] is not None:
                 d[k] = np.asarray(d[k]).tolist()
         return d
@@ -119,7 +122,7 @@ class AprilTagDetector:
         self._det = _core.detect.AprilTagDetector(c)
 
     def detect(self, image: np.ndarray, tag_size: float | None = None,
-               K: np.ndarray | None = None) -> list[AprilTagDetection]:
+               K: np.ndarray | None = None, depth: np.ndarray | None = None) -> list[AprilTagDetection]:
         """Detect tags; raises ValueError unless ``image`` is uint8 (H, W) (or (H, W, 3) RGB), C-contiguous.
 
         With ``tag_size`` (side of the detected quad in metres, see :func:`tag_quad_cells`; tag36h11: the black
@@ -127,9 +130,17 @@ class AprilTagDetector:
         (3x3 intrinsics), each detection also carries ``T_cam_tag`` (camera frame as OpenCV, tag frame x right,
         y down, z into the tag): with ``subpixel`` (default) from :func:`~holoscene.detect.apriltag_refine.
         refine_tag` with ``reprojection_px``, else libapriltag's estimate_tag_pose with ``pose_error``.
-        Pixel coordinates put pixel centres at integers (OpenCV's convention, as ``K``)."""
+        Pixel coordinates put pixel centres at integers (OpenCV's convention, as ``K``).
+
+        ``depth`` (optional, needs ``tag_size`` and ``K``): an (H, W) float depth image in metres registered to
+        ``image`` (NaN or <= 0 = no measurement). A tag with enough depth pixels inside its quad then gets the
+        depth-assisted pose (:mod:`~holoscene.detect.apriltag_depth`: the plane picks IPPE's solution and fixes
+        the range) as ``T_cam_tag`` with ``pose_source`` "depth", the monocular one in ``T_cam_tag_mono``;
+        the others keep the monocular pose ("monocular")."""
         if (tag_size is None) != (K is None):
             raise ValueError("pose estimation needs both tag_size and K (or neither)")
+        if depth is not None:
+            depth = self._check_depth(depth, image, tag_size)
         if not isinstance(image, np.ndarray):
             raise ValueError(f"image must be a numpy array, got {type(image).__name__}")
         if image.ndim == 3 and image.shape[2] == 3 and image.dtype == np.uint8:
@@ -152,8 +163,35 @@ class AprilTagDetector:
                                     pose_error=float(d["pose_error"]) if "pose_error" in d else None)
             if self.config.subpixel:
                 self._refine(image, det, tag_size, K)
+            if det.T_cam_tag is not None:
+                det.pose_source = "monocular"
+                if depth is not None:
+                    self._depth_pose(det, depth, tag_size, K)
             out.append(det)
         return out
+
+    @staticmethod
+    def _check_depth(depth, image: np.ndarray, tag_size) -> np.ndarray:
+        if tag_size is None:
+            raise ValueError("depth needs tag_size and K (the depth-assisted pose)")
+        if not isinstance(depth, np.ndarray) or depth.ndim != 2 or depth.dtype.kind != "f":
+            raise ValueError("depth must be an (H, W) float array in metres, got "
+                             f"{getattr(depth, 'shape', type(depth).__name__)} {getattr(depth, 'dtype', '')}")
+        if depth.shape != image.shape[:2]:
+            raise ValueError(f"depth must have the image's shape {image.shape[:2]}, got {depth.shape}")
+        return depth
+
+    @staticmethod
+    def _depth_pose(det: AprilTagDetection, depth: np.ndarray, tag_size: float, K: np.ndarray) -> None:
+        plane = fit_tag_plane(depth, K, det.corners)
+        if plane is None:
+            return
+        cands = pose_candidates(det.homography, tag_quad_cells(det.family), tag_size, K)
+        if not cands:
+            return
+        det.T_cam_tag_mono = det.T_cam_tag
+        det.T_cam_tag, _ = depth_assisted_pose(cands, plane, det.homography, K)
+        det.pose_source = "depth"
 
     @staticmethod
     def _refine(image: np.ndarray, det: AprilTagDetection, tag_size, K) -> None:

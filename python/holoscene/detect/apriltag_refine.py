@@ -22,9 +22,11 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-__all__ = ["RefinedTag", "refine_tag"]
+__all__ = ["RefinedTag", "refine_tag", "pose_candidates"]
 
 _IDEAL = np.array([[-1.0, 1.0], [1.0, 1.0], [1.0, -1.0], [-1.0, -1.0]])  # libapriltag's corner order
+_RING_CELLS = 1.5            # background ring of the template, in cells beyond the printed tag
+_MAX_BACKGROUND_SPREAD = 0.1  # ring's median absolute deviation, as a fraction of the white-black contrast
 
 
 @dataclass
@@ -45,6 +47,36 @@ def _project(H: np.ndarray, xy: np.ndarray) -> np.ndarray:
     return p[:, :2] / p[:, 2:3]
 
 
+def _sample(grey: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Bilinear grey values at pixel points (N, 2); NaN outside the image."""
+    x, y = pts[:, 0].astype(np.float32), pts[:, 1].astype(np.float32)
+    v = cv2.remap(grey.astype(np.float32), x[:, None], y[:, None], cv2.INTER_LINEAR).ravel()
+    h, w = grey.shape
+    return np.where((x >= 0) & (y >= 0) & (x <= w - 1) & (y <= h - 1), v, np.nan)
+
+
+def _levels(grey: np.ndarray, bitmap: np.ndarray, to_image: np.ndarray, ring: float):
+    """(black, white, background) grey levels of the tag under ``to_image`` (bitmap cell coordinates ->
+    pixels): medians at the cell centres and on a line ``ring / 2`` cells outside the printed tag; None when
+    that line leaves the image or the background along it is not uniform (an edge, a texture)."""
+    n = bitmap.shape[0]
+    cells = np.stack(np.meshgrid(np.arange(n) + 0.5, np.arange(n) + 0.5), -1).reshape(-1, 2)
+    vals = _sample(grey, _project(to_image, cells))
+    white = bitmap.reshape(-1) >= 128
+    if not np.all(np.isfinite(vals)):
+        return None
+    kb, kw = float(np.median(vals[~white])), float(np.median(vals[white]))
+    t = np.linspace(-0.5 * ring, n + 0.5 * ring, 8 * n + 1)
+    a, b = np.full_like(t, -0.5 * ring), np.full_like(t, n + 0.5 * ring)
+    bg = _sample(grey, _project(to_image, np.r_[np.c_[t, a], np.c_[t, b], np.c_[a, t], np.c_[b, t]]))
+    if kw - kb <= 0 or not np.all(np.isfinite(bg)):
+        return None
+    med = float(np.median(bg))
+    if np.median(np.abs(bg - med)) > _MAX_BACKGROUND_SPREAD * (kw - kb):
+        return None
+    return kb, kw, med
+
+
 def _align(grey: np.ndarray, bitmap: np.ndarray, quad: tuple[int, int], H0: np.ndarray) -> np.ndarray | None:
     """ECC homography of the bitmap template onto ``grey``, as ideal tag coordinates -> pixels; None if it fails."""
     first, last = quad
@@ -54,12 +86,24 @@ def _align(grey: np.ndarray, bitmap: np.ndarray, quad: tuple[int, int], H0: np.n
     # smoothing is off, so the template edges stay as sharp as a camera's.
     ppc = int(np.clip(round(side / (last - first)), 2, 16))
     n = bitmap.shape[0]
-    # The bitmap's outermost half cell meets an unknown background whose blur would pull the fit: cropped.
-    m = ppc // 2
-    tmpl = cv2.resize(bitmap.astype(np.float32), (n * ppc, n * ppc), interpolation=cv2.INTER_NEAREST)[m:-m, m:-m]
+    to_ideal = np.array([[1 / half, 0, -mid / half], [0, 1 / half, -mid / half], [0, 0, 1.0]])
+    levels = _levels(grey, bitmap, H0 @ to_ideal, _RING_CELLS)
+    if levels is not None:
+        # The printed tag's outer edge meets the background; blur and interpolation mix the two over ~1 px,
+        # which on a foreshortened axis is a whole cell. A template that ends inside the white border takes
+        # that mix for a dimmer border and shrinks the tag (too far by 1-2 % at 70-78 deg). So the template
+        # carries a ring of the measured background beyond the border, in the image's own grey levels.
+        kb, kw, bg = levels
+        m = -int(round(_RING_CELLS * ppc))
+        lv = np.where(bitmap >= 128, kw, kb).astype(np.float32)
+        tmpl = cv2.resize(lv, (n * ppc, n * ppc), interpolation=cv2.INTER_NEAREST)
+        tmpl = cv2.copyMakeBorder(tmpl, -m, -m, -m, -m, cv2.BORDER_CONSTANT, value=bg)
+    else:
+        # Background unknown (textured, or off the image): the outermost half cell is cropped instead.
+        m = ppc // 2
+        tmpl = cv2.resize(bitmap.astype(np.float32), (n * ppc, n * ppc), interpolation=cv2.INTER_NEAREST)[m:-m, m:-m]
     # template pixel centre -> cell coordinates -> ideal tag coordinates
     to_cells = np.array([[1 / ppc, 0, (m + 0.5) / ppc], [0, 1 / ppc, (m + 0.5) / ppc], [0, 0, 1.0]])
-    to_ideal = np.array([[1 / half, 0, -mid / half], [0, 1 / half, -mid / half], [0, 0, 1.0]])
     A = to_ideal @ to_cells
     W0 = H0 @ A
     W0 = (W0 / W0[2, 2]).astype(np.float32)
@@ -90,6 +134,18 @@ def refine_tag(grey: np.ndarray, bitmap: np.ndarray, quad: tuple[int, int], homo
     out = RefinedTag(H, _project(H, _IDEAL), aligned)
     if tag_size is None or K is None:
         return out
+    cands = pose_candidates(H, quad, tag_size, K)
+    if cands:
+        out.T_cam_tag, out.reprojection_px = cands[0]
+    return out
+
+
+def pose_candidates(homography: np.ndarray, quad: tuple[int, int], tag_size: float,
+                    K: np.ndarray) -> list[tuple[np.ndarray, float]]:
+    """IPPE_SQUARE's two poses of the quad under ``homography`` (ideal coordinates -> pixels), each polished by
+    LM on every cell-grid corner, as (T_cam_tag, RMS reprojection px), lowest error first."""
+    first, last = quad
+    H = np.asarray(homography, np.float64)
     half_cells = (last - first) / 2.0
     grid = np.stack(np.meshgrid(np.arange(first, last + 1), np.arange(first, last + 1)), -1).reshape(-1, 2)
     ideal = (grid - (first + last) / 2.0) / half_cells
@@ -97,17 +153,13 @@ def refine_tag(grey: np.ndarray, bitmap: np.ndarray, quad: tuple[int, int], homo
     obj = np.c_[ideal * tag_size / 2.0, np.zeros(len(ideal))]
     square = np.c_[_IDEAL * tag_size / 2.0, np.zeros(4)]
     K = np.asarray(K, np.float64)
-    _, rvecs, tvecs, _ = cv2.solvePnPGeneric(square, out.corners, K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
-    best = None
+    _, rvecs, tvecs, _ = cv2.solvePnPGeneric(square, _project(H, _IDEAL), K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+    out = []
     for rv, tv in zip(rvecs, tvecs):
         rv, tv = cv2.solvePnPRefineLM(obj, image_pts, K, None, rv.copy(), tv.copy())
         proj = cv2.projectPoints(obj, rv, tv, K, None)[0].reshape(-1, 2)
-        err = float(np.sqrt(np.mean(np.sum((proj - image_pts) ** 2, axis=1))))
-        if best is None or err < best[0]:
-            best = (err, rv, tv)
-    if best is not None:
         T = np.eye(4)
-        T[:3, :3] = cv2.Rodrigues(best[1])[0]
-        T[:3, 3] = best[2].ravel()
-        out.T_cam_tag, out.reprojection_px = T, best[0]
-    return out
+        T[:3, :3] = cv2.Rodrigues(rv)[0]
+        T[:3, 3] = tv.ravel()
+        out.append((T, float(np.sqrt(np.mean(np.sum((proj - image_pts) ** 2, axis=1))))))
+    return sorted(out, key=lambda c: c[1])

@@ -1,0 +1,95 @@
+"""Depth-assisted AprilTag pose, for RGB-D input with a depth image registered to the colour image.
+
+A monocular tag pose is weakest along the line of sight: at grazing views (70-78 deg) a 0.1 px error of the
+foreshortened quad moves the range by centimetres, and far, small tags leave IPPE's two mirrored solutions
+(the tilt ambiguity) with the same reprojection error. Depth settles both:
+
+1. the tag's plane is fitted to the depth pixels inside the quad (least squares, outliers beyond three robust
+   sigmas dropped, refitted);
+2. of IPPE's two LM-polished poses (:func:`~holoscene.detect.apriltag_refine.pose_candidates`) the one whose
+   face normal agrees with the plane's is kept;
+3. its rotation stays (the image fixes it well); the tag centre is put where the ray through the centre pixel
+   meets the depth plane, so the range comes from depth and the bearing from the image.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+__all__ = ["TagPlane", "fit_tag_plane", "depth_assisted_pose", "MIN_PLANE_POINTS"]
+
+MIN_PLANE_POINTS = 12  # fewer valid depth pixels inside the quad: no plane, the monocular pose stays
+_INSIDE = 0.85          # the quad shrunk about its centre: depth pixels at the tag's edge may see past it
+
+
+@dataclass
+class TagPlane:
+    """Plane n . X = d in the camera frame (unit ``normal`` pointing away from the camera, so d > 0), fitted
+    to ``points`` valid depth pixels, with their RMS distance ``rms_m`` to it."""
+
+    normal: np.ndarray
+    d: float
+    points: int
+    rms_m: float
+
+
+def _plane(P: np.ndarray) -> tuple[np.ndarray, float]:
+    c = P.mean(axis=0)
+    n = np.linalg.svd(P - c, full_matrices=False)[2][2]
+    n = n if n @ c > 0 else -n
+    return n, float(n @ c)
+
+
+def fit_tag_plane(depth: np.ndarray, K: np.ndarray, corners: np.ndarray) -> TagPlane | None:
+    """Plane of the depth pixels (``depth`` (H, W) metres, NaN or <= 0 = none) inside the quad ``corners``
+    (4, 2) pixels, shrunk to 85 % about its centre; None with fewer than :data:`MIN_PLANE_POINTS` valid
+    pixels."""
+    c = np.asarray(corners, np.float64)
+    quad = c.mean(axis=0) + _INSIDE * (c - c.mean(axis=0))
+    h, w = depth.shape
+    lo = np.clip(np.floor(quad.min(axis=0)).astype(int), 0, [w - 1, h - 1])
+    hi = np.clip(np.ceil(quad.max(axis=0)).astype(int) + 1, 1, [w, h])
+    if np.any(hi <= lo):
+        return None
+    mask = np.zeros((hi[1] - lo[1], hi[0] - lo[0]), np.uint8)
+    # fillConvexPoly with 4 fractional bits: the polygon at sub-pixel precision
+    cv2.fillConvexPoly(mask, np.round((quad - lo) * 16).astype(np.int32), 1, cv2.LINE_8, 4)
+    v, u = np.nonzero(mask)
+    z = depth[v + lo[1], u + lo[0]].astype(np.float64)
+    ok = np.isfinite(z) & (z > 0)
+    if ok.sum() < MIN_PLANE_POINTS:
+        return None
+    u, v, z = u[ok] + lo[0], v[ok] + lo[1], z[ok]
+    Kinv = np.linalg.inv(np.asarray(K, np.float64))
+    P = (np.c_[u, v, np.ones(len(u))] @ Kinv.T) * z[:, None]
+    keep = np.ones(len(P), bool)
+    for _ in range(3):
+        n, d = _plane(P[keep])
+        r = P @ n - d
+        sigma = 1.4826 * np.median(np.abs(r[keep])) + 1e-4  # robust sigma (+0.1 mm: exact depth has none)
+        new = np.abs(r) <= 3 * sigma
+        if new.sum() < MIN_PLANE_POINTS or np.array_equal(new, keep):
+            break
+        keep = new
+    n, d = _plane(P[keep])
+    return TagPlane(n, d, int(keep.sum()), float(np.sqrt(np.mean((P[keep] @ n - d) ** 2))))
+
+
+def depth_assisted_pose(candidates: list[tuple[np.ndarray, float]], plane: TagPlane, homography: np.ndarray,
+                        K: np.ndarray) -> tuple[np.ndarray, int]:
+    """(T_cam_tag, index into ``candidates`` of the pose kept) from the monocular candidates (T_cam_tag, error)
+    and the depth ``plane`` (steps 2-3 of the module docstring); ``homography`` maps ideal tag coordinates to
+    pixels (its image of (0, 0) is the tag centre)."""
+    if not candidates:
+        raise ValueError("candidates must hold at least one pose")
+    # tag z points into the face, i.e. away from the camera, as the plane's normal
+    k = int(np.argmax([T[:3, 2] @ plane.normal for T, _ in candidates]))
+    T = candidates[k][0].copy()
+    c = np.asarray(homography, np.float64) @ np.array([0.0, 0.0, 1.0])
+    ray = np.linalg.inv(np.asarray(K, np.float64)) @ (c / c[2])
+    denom = plane.normal @ ray
+    if denom > 1e-6:  # the centre's ray meets the plane in front of the camera
+        T[:3, 3] = ray * (plane.d / denom)
+    return T, k
