@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """AprilTag pose accuracy at 2 m: renderings (holoscene.sim.tags.render_tag_image, area-sampled) of a 0.2 m tag
 at random poses (tilt 0-60 deg, any roll, off-centre), per family, split into near-frontal (tilt < 15 deg) and
-oblique views; libapriltag's own pose (``subpixel=False``) against the sub-pixel refinement (ECC alignment of
+oblique views, plus as many grazing views (60-78 deg between the tag's normal and the line of sight, the
+quad 10-20 px across its foreshortened axis); libapriltag's own pose (``subpixel=False``) against the sub-pixel refinement (ECC alignment of
 the bitmap, IPPE + LM on all grid corners, holoscene.detect.apriltag_refine), on the clean render and on a
 blurred, noisy copy (Gaussian sigma 0.8 px, noise sigma 2 grey levels).
 
@@ -44,11 +45,17 @@ def main() -> None:
         dets = {"libapriltag": AprilTagDetector(family, subpixel=False), "subpixel": AprilTagDetector(family)}
         rows = {(img, name): [] for img in ("clean", "blurred") for name in dets}
         times = {name: [] for name in dets}
-        for _ in range(args.poses):
-            tilt, az, roll = np.radians(rng.uniform(0, 60)), rng.uniform(0, 2 * np.pi), rng.uniform(-np.pi, np.pi)
+        for k in range(2 * args.poses):
+            grazing = k >= args.poses
+            tilt = np.radians(rng.uniform(60, 78) if grazing else rng.uniform(0, 60))
+            az, roll = rng.uniform(0, 2 * np.pi), rng.uniform(-np.pi, np.pi)
             T = np.eye(4)
-            T[:3, :3] = _rot([0, 0, roll]) @ _rot([tilt * np.cos(az), tilt * np.sin(az), 0])
             T[:3, 3] = [rng.uniform(-0.4, 0.4), rng.uniform(-0.3, 0.3), 2.0]
+            # tilt about the line of sight (the grazing views' angle is the one the image foreshortens by)
+            los = T[:3, 3] / np.linalg.norm(T[:3, 3])
+            axis = np.cross([0.0, 0.0, 1.0], los)
+            R0 = _rot(axis / np.linalg.norm(axis) * np.arccos(los[2])) if grazing else np.eye(3)
+            T[:3, :3] = R0 @ _rot([0, 0, roll]) @ _rot([tilt * np.cos(az), tilt * np.sin(az), 0])
             clean = render_tag_image(family, 5, 0.2, T, K)
             blurred = np.clip(cv2.GaussianBlur(clean, (0, 0), 0.8) + rng.normal(0, 2, clean.shape), 0, 255)
             for img_name, img in (("clean", clean), ("blurred", blurred.astype(np.uint8))):
@@ -61,7 +68,8 @@ def main() -> None:
                                                                          else (np.nan, np.nan)))
         for (img_name, name), rr in rows.items():
             r = np.array(rr)
-            for view, m in (("tilt < 15 deg", r[:, 0] < 15), ("tilt 15-60 deg", r[:, 0] >= 15)):
+            for view, m in (("tilt < 15 deg", r[:, 0] < 15), ("tilt 15-60 deg", (r[:, 0] >= 15) & (r[:, 0] < 60)),
+                            ("view 60-78 deg", r[:, 0] >= 60)):
                 ok = m & np.isfinite(r[:, 1])
                 print(f"{family:<17} {img_name:<7} {name:<19} {view:<15} {m.sum():>3} {ok.sum():>6}  "
                       f"{np.median(r[ok, 1]):>8.2f} / {r[ok, 1].max():<8.2f}       {np.median(r[ok, 2]):>8.2f} / "

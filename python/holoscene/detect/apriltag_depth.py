@@ -4,8 +4,8 @@ A monocular tag pose is weakest along the line of sight: at grazing views (70-78
 foreshortened quad moves the range by centimetres, and far, small tags leave IPPE's two mirrored solutions
 (the tilt ambiguity) with the same reprojection error. Depth settles both:
 
-1. the tag's plane is fitted to the depth pixels inside the quad (least squares, outliers beyond three robust
-   sigmas dropped, refitted);
+1. the tag's plane is fitted to the depth pixels inside the quad (least squares, started on the pixels near
+   the median depth, refitted on the points within three robust sigmas);
 2. of IPPE's two LM-polished poses (:func:`~holoscene.detect.apriltag_refine.pose_candidates`) the one whose
    face normal agrees with the plane's is kept;
 3. its rotation stays (the image fixes it well); the tag centre is put where the ray through the centre pixel
@@ -21,6 +21,8 @@ import numpy as np
 __all__ = ["TagPlane", "fit_tag_plane", "depth_assisted_pose", "MIN_PLANE_POINTS"]
 
 MIN_PLANE_POINTS = 12  # fewer valid depth pixels inside the quad: no plane, the monocular pose stays
+_BAND = 0.1             # start: depths within 10 % of the median (the tag spans < 0.2 m; a wall behind is far)
+_MIN_CUT = 0.02         # inlier band at least 2 % of the range
 _INSIDE = 0.85          # the quad shrunk about its centre: depth pixels at the tag's edge may see past it
 
 
@@ -64,12 +66,19 @@ def fit_tag_plane(depth: np.ndarray, K: np.ndarray, corners: np.ndarray) -> TagP
     u, v, z = u[ok] + lo[0], v[ok] + lo[1], z[ok]
     Kinv = np.linalg.inv(np.asarray(K, np.float64))
     P = (np.c_[u, v, np.ones(len(u))] @ Kinv.T) * z[:, None]
-    keep = np.ones(len(P), bool)
+    # Start from the pixels whose depth is near the median (pixels that see past the tag, far off, would drag a
+    # least-squares start), then refit on the points within three robust sigmas of the plane. Both bands have a
+    # floor relative to the range: far off, depth sensors quantise coarsely (a Kinect's steps are ~15 cm at
+    # 6 m), and a robust sigma taken from pixels that share one step would cut the plane to a single step.
+    zm = float(np.median(z))
+    dz = np.abs(z - zm)
+    keep = dz <= max(3 * 1.4826 * np.median(dz), _BAND * zm)
     for _ in range(3):
+        if keep.sum() < MIN_PLANE_POINTS:
+            return None
         n, d = _plane(P[keep])
-        r = P @ n - d
-        sigma = 1.4826 * np.median(np.abs(r[keep])) + 1e-4  # robust sigma (+0.1 mm: exact depth has none)
-        new = np.abs(r) <= 3 * sigma
+        r = np.abs(P @ n - d)
+        new = r <= max(3 * 1.4826 * np.median(r[keep]), _MIN_CUT * zm)
         if new.sum() < MIN_PLANE_POINTS or np.array_equal(new, keep):
             break
         keep = new

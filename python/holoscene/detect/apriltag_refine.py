@@ -5,7 +5,11 @@ error, and four corners of a 20-50 px square leave the tilt of a near-frontal ta
 ~4 deg at 52 px). Here the whole tag takes part:
 
 1. the tag's known bitmap is aligned to the image by OpenCV's ECC (``findTransformECC``, a homography that
-   maximises the correlation of every template pixel, started at libapriltag's homography);
+   maximises the correlation of every template pixel, started at libapriltag's homography). The template is
+   drawn in the image's own black and white levels and carries a ring (1.5 cells) of the background measured
+   just outside the printed tag, so the blur of the tag's outer edge is modelled rather than mistaken for a
+   dim border (which made foreshortened tags too small: 1-2 % too far at 70-78 deg); where that background is
+   not uniform or leaves the image, the outermost half cell is cropped instead;
 2. the refined homography gives the quad's corners and every cell-grid corner of the quad (81 points for
    tag36h11) as correspondences;
 3. ``solvePnPGeneric(SOLVEPNP_IPPE_SQUARE)`` on the four corners gives IPPE's two candidate poses (the
@@ -93,6 +97,7 @@ def _align(grey: np.ndarray, bitmap: np.ndarray, quad: tuple[int, int], H0: np.n
         # which on a foreshortened axis is a whole cell. A template that ends inside the white border takes
         # that mix for a dimmer border and shrinks the tag (too far by 1-2 % at 70-78 deg). So the template
         # carries a ring of the measured background beyond the border, in the image's own grey levels.
+        # (Measured cost: near-frontal tags come out ~0.05 % too near, 0.1 cm at 2 m.)
         kb, kw, bg = levels
         m = -int(round(_RING_CELLS * ppc))
         lv = np.where(bitmap >= 128, kw, kb).astype(np.float32)
