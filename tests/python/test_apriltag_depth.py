@@ -87,7 +87,7 @@ def test_depth_assisted_pose_resolves_mirrored_cases():
 
 def test_depth_plane_picks_the_true_one_of_two_mirrored_candidates():
     """Whichever of IPPE's two poses reprojects better, the one whose face normal agrees with the depth plane
-    is kept, and its centre lies on the plane."""
+    is kept, and its centre lies on the depth plane."""
     from holoscene.detect.apriltag_depth import depth_assisted_pose
     from holoscene.detect.apriltag_refine import pose_candidates
 
@@ -101,7 +101,7 @@ def test_depth_plane_picks_the_true_one_of_two_mirrored_candidates():
         E, k = depth_assisted_pose(order, plane, d.homography, K)
         t_err, r_err = _errors(E, T)
         assert r_err < 1.0 and t_err < 0.02 and order[k] is order[[c[0] is cands[0][0] for c in order].index(True)]
-        assert abs(plane.normal @ E[:3, 3] - plane.d) < 1e-9
+        assert abs(plane.normal @ E[:3, 3] - plane.d) < 0.005  # the centre on the depth plane
 
 
 def test_depth_assisted_pose_at_75_deg_and_its_range_needs_no_tag_size():

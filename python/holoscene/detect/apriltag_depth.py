@@ -6,14 +6,15 @@ foreshortened quad moves the range by centimetres, and far, small tags leave IPP
 
 1. the tag's plane is fitted to the depth pixels inside the quad (least squares, started on the pixels near
    the median depth, refitted on the points within three robust sigmas);
-2. of IPPE's two LM-polished poses (:func:`~holoscene.detect.apriltag_refine.pose_candidates`) the one whose
-   face normal agrees with the plane's is kept;
+2. each of IPPE's two LM-polished poses (:func:`~holoscene.detect.apriltag_refine.pose_candidates`) defines
+   a plane, its face normal through the depth points' centroid; the pose whose plane fits the depth better
+   is kept;
 3. its rotation stays (the image fixes it well); the tag centre is put where the ray through the centre pixel
-   meets the depth plane, so the range comes from depth and the bearing from the image.
+   meets that plane, so the range comes from depth and the bearing from the image.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -35,6 +36,7 @@ class TagPlane:
     d: float
     points: int
     rms_m: float
+    inliers: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 3)))  # (points, 3) camera frame
 
 
 def _plane(P: np.ndarray) -> tuple[np.ndarray, float]:
@@ -83,7 +85,7 @@ def fit_tag_plane(depth: np.ndarray, K: np.ndarray, corners: np.ndarray) -> TagP
             break
         keep = new
     n, d = _plane(P[keep])
-    return TagPlane(n, d, int(keep.sum()), float(np.sqrt(np.mean((P[keep] @ n - d) ** 2))))
+    return TagPlane(n, d, int(keep.sum()), float(np.sqrt(np.mean((P[keep] @ n - d) ** 2))), P[keep])
 
 
 def depth_assisted_pose(candidates: list[tuple[np.ndarray, float]], plane: TagPlane, homography: np.ndarray,
@@ -93,12 +95,22 @@ def depth_assisted_pose(candidates: list[tuple[np.ndarray, float]], plane: TagPl
     pixels (its image of (0, 0) is the tag centre)."""
     if not candidates:
         raise ValueError("candidates must hold at least one pose")
-    # tag z points into the face, i.e. away from the camera, as the plane's normal
-    k = int(np.argmax([T[:3, 2] @ plane.normal for T, _ in candidates]))
+    # Each candidate's face normal, through the depth points' centroid, is a plane: the one the depth fits
+    # better wins. (Not the fitted plane's own normal: at 5-7 m a 13 px tag's depth, noisy by 5-7 cm and
+    # quantised in 15 cm steps, leaves it tens of degrees off, while its centroid stays within ~1 cm.)
+    P = plane.inliers
+    rss, offsets = [], []
+    for T, _ in candidates:
+        n = T[:3, 2]
+        r = P @ n
+        offsets.append(float(r.mean()))
+        rss.append(float(np.sum((r - r.mean()) ** 2)))
+    k = int(np.argmin(rss))
     T = candidates[k][0].copy()
+    n, d = T[:3, 2], offsets[k]
     c = np.asarray(homography, np.float64) @ np.array([0.0, 0.0, 1.0])
     ray = np.linalg.inv(np.asarray(K, np.float64)) @ (c / c[2])
-    denom = plane.normal @ ray
-    if denom > 1e-6:  # the centre's ray meets the plane in front of the camera
-        T[:3, 3] = ray * (plane.d / denom)
+    denom = n @ ray
+    if denom > 1e-6 and d > 0:  # the centre's ray meets the plane in front of the camera
+        T[:3, 3] = ray * (d / denom)
     return T, k
