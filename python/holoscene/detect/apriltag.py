@@ -136,7 +136,9 @@ class AprilTagDetector:
         ``image`` (NaN or <= 0 = no measurement). A tag with enough depth pixels inside its quad then gets the
         depth-assisted pose (:mod:`~holoscene.detect.apriltag_depth`: the plane picks IPPE's solution and fixes
         the range) as ``T_cam_tag`` with ``pose_source`` "depth", the monocular one in ``T_cam_tag_mono``;
-        the others keep the monocular pose ("monocular")."""
+        the others keep the monocular pose ("monocular"). A depth-assisted translation comes from depth, so it
+        does not scale with ``tag_size`` (its rotation never does): a wrong or unknown size (pass any) only
+        affects ``T_cam_tag_mono``."""
         if (tag_size is None) != (K is None):
             raise ValueError("pose estimation needs both tag_size and K (or neither)")
         if depth is not None:
