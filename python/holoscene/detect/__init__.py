@@ -1,5 +1,6 @@
 """Detection (level 1): one :class:`Detection` type and its per-frame JSON for every detector; stixels and
-obstacle hypotheses from disparity + ground; pedestrians with OpenCV's HOG people detector (C++ core);
+obstacle hypotheses from disparity + ground; pedestrians with OpenCV's HOG people detector (C++ core), in the stereo mode
+searched around the hypotheses and re-scored by their geometry (:mod:`.pedestrians`);
 vehicle verification by a bag-of-visual-words classifier (:mod:`.vehicle`); AprilTag fiducials
 (libapriltag); YOLOv5/YOLOv8 ONNX models through OpenCV DNN."""
 from .detection import Detection, detections_from_json, detections_to_json, read_detections, write_detections
@@ -24,6 +25,7 @@ from .apriltag import (
 )
 from .onnx import ONNXDetector, ONNXDetectorConfig, decode_yolo, letterbox, read_class_names
 from .hog import HOGConfig, HOGPedestrianDetector, HOGResult, hog_tight_box, hog_window_for_box, hog_window_geometry
+from .pedestrians import PedestrianGeometryConfig, StereoPedestrianConfig, detect_pedestrians_stereo
 from .vehicle import VehicleClassifier, VehicleClassifierConfig, vehicle_crops
 from .regions import REGION_CLASSES, RegionDetector
 
@@ -59,6 +61,9 @@ __all__ = [
     "hog_window_geometry",
     "hog_tight_box",
     "hog_window_for_box",
+    "StereoPedestrianConfig",
+    "PedestrianGeometryConfig",
+    "detect_pedestrians_stereo",
     "VehicleClassifier",
     "VehicleClassifierConfig",
     "vehicle_crops",

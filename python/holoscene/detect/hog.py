@@ -29,7 +29,7 @@ from ..config import Config, ConfigError, fill_core, option
 from .detection import Detection
 
 __all__ = ["HOGConfig", "HOGPedestrianDetector", "HOGResult", "hog_window_geometry", "hog_tight_box",
-           "hog_window_for_box"]
+           "hog_window_for_box", "merge_search_regions"]
 
 _det = _core.detect
 
@@ -200,57 +200,52 @@ class HOGPedestrianDetector:
 
     def detect_around(self, image: np.ndarray, boxes: np.ndarray, *, margin: float = 0.35,
                       scale_range: tuple[float, float] = (0.85, 1.2),
-                      hit_threshold: float | None = None) -> list[Detection]:
+                      hit_threshold: float | None = None, scale_step: float | None = None,
+                      merge_scale: float = 1.25) -> list[Detection]:
         """Pedestrians near imprecise candidate boxes (N, 4), such as stereo hypotheses: HOG's score falls
         steeply off the exact window (a box at IoU 0.95 with the person can score below threshold), so each
         box's neighbourhood (``margin`` x its height left and right, 0.2 x above and below) is resampled so that
         the box's height becomes the model's person height and searched over ``scale_range`` of it (the
         config's stride, person sizes and calibration; ``hit_threshold`` defaults to the config's: a stereo hypothesis is
-        itself evidence, so a lower one is reasonable here). Detections of all boxes, mapped back, NMS, best
-        first."""
+        itself evidence, so a lower one is reasonable here; ``scale_step`` the ratio between the searched
+        scales, default the config's). Neighbourhoods that overlap, of boxes whose heights differ by at most
+        ``merge_scale`` (1 merges none), are searched once as their bounding region, over the union of their
+        scale ranges (:func:`merge_search_regions`): wide obstacles give many overlapping windows. Detections of
+        all regions, mapped back, NMS, best first."""
         img = _image(image)
         cand = _boxes(boxes)
         lo, hi = (float(v) for v in scale_range)
         if not 0 < lo < 1 < hi or not 0 <= margin <= 2:
             raise ValueError(f"need 0 < scale_range[0] < 1 < scale_range[1] and margin in [0, 2], got "
                              f"{scale_range} and {margin}")
+        if not merge_scale >= 1:
+            raise ValueError(f"merge_scale must be >= 1, got {merge_scale}")
+        c = self.config
+        step = c.scale_step if scale_step is None else float(scale_step)
+        if not step > 1:
+            raise ValueError(f"scale_step must be > 1, got {scale_step}")
+        thr = c.hit_threshold if hit_threshold is None else float(hit_threshold)
+        h = cand[:, 3] - cand[:, 1]
+        # the config's person sizes hold here too (tiny boxes upsampled give false alarms)
+        ok = h * hi >= c.min_height
+        if c.max_height is not None:
+            ok &= h * lo <= c.max_height
+        H, W = img.shape[:2]
+        regions = merge_search_regions(cand[ok], (W, H), margin, (lo, hi), merge_scale)
         # Resample so the box is a little taller than the model's person (93 px of the 128 px window): the
         # full-image mode sees small people upscaled too, and HOG scores a sharper-than-minimal person higher.
         person = 1.15 * 128.0 * hog_window_geometry()["height_fraction"]
-        c = self.config
-        thr = c.hit_threshold if hit_threshold is None else float(hit_threshold)
-        local = self._local.get((lo, hi, thr))
-        if local is None:
-            local = self._local[(lo, hi, thr)] = _det.HOGPedestrianDetector(HOGConfig(
-                upscale=1.0, scale_step=c.scale_step, stride=c.stride, border=8, hit_threshold=thr,
-                nms_iou=c.nms_iou, min_height=person * lo, max_height=person * hi,
-                calibration_slope=c.calibration_slope, calibration_offset=c.calibration_offset)._to_core())
         import cv2
 
-        H, W = img.shape[:2]
         found_boxes, found_scores = [], []
-        searched: list[tuple[float, float, float, float, float]] = []  # region x0, x1, y0, y1 and box height
-        for x0, y0, x1, y1 in cand:
-            h = y1 - y0
-            if h * hi < c.min_height or (c.max_height is not None and h * lo > c.max_height):
-                continue  # the config's person sizes hold here too (tiny boxes upsampled give false alarms)
-            cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
-            # a box whose centre and scale an earlier search already covered adds nothing (wide obstacles give
-            # many overlapping windows)
-            if any(a + 0.5 * (x1 - x0) <= cx <= b - 0.5 * (x1 - x0) and c <= cy <= d and lo * hs <= h <= hi * hs
-                   for a, b, c, d, hs in searched):
-                continue
-            rx0, rx1 = int(max(0, x0 - margin * h)), int(min(W, np.ceil(x1 + margin * h)))
-            ry0, ry1 = int(max(0, y0 - 0.2 * h)), int(min(H, np.ceil(y1 + 0.2 * h)))
-            if rx1 - rx0 < 2 or ry1 - ry0 < 2 or h <= 0:
-                continue
-            searched.append((rx0, rx1, ry0 + 0.5 * h, ry1 - 0.5 * h, h))
-            s = person / h
+        for rx0, ry0, rx1, ry1, href, rlo, rhi in regions:
+            rx0, ry0, rx1, ry1 = int(rx0), int(ry0), int(rx1), int(ry1)
+            s = person / href
             if round((rx1 - rx0) * s) < 1 or round((ry1 - ry0) * s) < 1:
                 continue  # the region shrinks to nothing (cv2.resize raised on the empty size)
             crop = np.ascontiguousarray(cv2.resize(img[ry0:ry1, rx0:rx1], None, fx=s, fy=s,
                                                    interpolation=cv2.INTER_LINEAR))
-            r = self._result(local.detect(crop))
+            r = self._result(self._local_detector(rlo, rhi, thr, step, person).detect(crop))
             if len(r):
                 found_boxes.append(r.boxes / s + [rx0, ry0, rx0, ry0])
                 found_scores.append(r.scores)
@@ -259,3 +254,57 @@ class HOGPedestrianDetector:
         b, sc = np.concatenate(found_boxes), np.concatenate(found_scores)
         keep = non_maximum_suppression(b, sc, self.config.nms_iou)
         return HOGResult(boxes=b[keep], windows=b[keep], svm_scores=sc[keep], scores=sc[keep]).detections()
+
+    def _local_detector(self, lo: float, hi: float, thr: float, step: float, person: float):
+        """detect_around's narrow-scale detector (people of ``lo``..``hi`` x ``person`` px in the resampled
+        region, no upscale), cached by its parameters."""
+        key = (lo, hi, thr, step)
+        local = self._local.get(key)
+        if local is None:
+            c = self.config
+            local = self._local[key] = _det.HOGPedestrianDetector(HOGConfig(
+                upscale=1.0, scale_step=step, stride=c.stride, border=8, hit_threshold=thr,
+                nms_iou=c.nms_iou, min_height=person * lo, max_height=person * hi,
+                calibration_slope=c.calibration_slope, calibration_offset=c.calibration_offset)._to_core())
+        return local
+
+
+def merge_search_regions(boxes: np.ndarray, image_size: tuple[int, int], margin: float,
+                         scale_range: tuple[float, float], merge_scale: float) -> list[tuple]:
+    """The regions :meth:`HOGPedestrianDetector.detect_around` searches for ``boxes`` (N, 4):
+    ``(x0, y0, x1, y1, ref_height, lo, hi)``, people of ``lo * ref_height`` .. ``hi * ref_height`` px in
+    the image region ``[x0, x1) x [y0, y1)``. Each box's own region is its neighbourhood (``margin`` x its
+    height left and right, 0.2 x above and below, clipped to the image) and its scale range ``scale_range`` of
+    its height. Greedily, tallest box first, a box joins a region when its own region overlaps it, its height
+    is within ``merge_scale`` of the region's smallest and largest, and the joined bounding region is no larger
+    than the two apart (merging never searches more pixels). A region's reference height is the geometric
+    mean of its extreme heights; ``lo``/``hi`` cover every member's range, rounded outwards to 1/40 (the
+    local detectors are cached by them)."""
+    W, H = image_size
+    lo, hi = scale_range
+    out: list[list[float]] = []  # x0, y0, x1, y1, hmin, hmax
+    for x0, y0, x1, y1 in boxes[np.argsort(-(boxes[:, 3] - boxes[:, 1]), kind="stable")]:
+        h = y1 - y0
+        r = [max(0.0, np.floor(x0 - margin * h)), max(0.0, np.floor(y0 - 0.2 * h)),
+             min(float(W), np.ceil(x1 + margin * h)), min(float(H), np.ceil(y1 + 0.2 * h)), h, h]
+        if r[2] - r[0] < 2 or r[3] - r[1] < 2 or h <= 0:
+            continue
+        area = (r[2] - r[0]) * (r[3] - r[1])
+        for g in out:
+            if max(g[5], h) > merge_scale * min(g[4], h):
+                continue
+            ix = min(g[2], r[2]) - max(g[0], r[0])
+            iy = min(g[3], r[3]) - max(g[1], r[1])
+            if ix <= 0 or iy <= 0:
+                continue
+            ux0, uy0, ux1, uy1 = min(g[0], r[0]), min(g[1], r[1]), max(g[2], r[2]), max(g[3], r[3])
+            if (ux1 - ux0) * (uy1 - uy0) <= (g[2] - g[0]) * (g[3] - g[1]) + area:
+                g[:] = [ux0, uy0, ux1, uy1, min(g[4], h), max(g[5], h)]
+                break
+        else:
+            out.append(r)
+    res = []
+    for x0, y0, x1, y1, hmin, hmax in out:
+        href = float(np.sqrt(hmin * hmax))
+        res.append((x0, y0, x1, y1, href, np.floor(40 * lo * hmin / href) / 40, np.ceil(40 * hi * hmax / href) / 40))
+    return res

@@ -22,7 +22,9 @@ from ..config import Config, ConfigError, option
 from ..detect.apriltag import AprilTagDetector, AprilTagDetectorConfig
 from ..detect.hog import HOGConfig, HOGPedestrianDetector, non_maximum_suppression
 from ..detect.onnx import ONNXDetector, ONNXDetectorConfig
-from ..detect.stixels import obstacles, stixels
+from ..detect.pedestrians import (StereoPedestrianConfig, detect_pedestrians_stereo, pedestrian_obstacle_config,
+                                  pedestrian_stixel_config)
+from ..detect.stixels import ObstacleConfig, StixelConfig, obstacles, stixels
 from ..detect.vehicle import VehicleClassifier
 from ..stereo import estimate_ground
 from ..detect.detection import Detection, write_detections
@@ -51,6 +53,9 @@ class DetectImageConfig(Config):
     apriltag: AprilTagDetectorConfig = field(default_factory=AprilTagDetectorConfig)
     onnx: ONNXDetectorConfig = field(default_factory=ONNXDetectorConfig)
     hog: HOGConfig = field(default_factory=HOGConfig)
+    stixels: StixelConfig = field(default_factory=pedestrian_stixel_config)
+    obstacles: ObstacleConfig = field(default_factory=pedestrian_obstacle_config)
+    pedestrians: StereoPedestrianConfig = field(default_factory=StereoPedestrianConfig)
 
     def check(self) -> None:
         if self.disparity is not None and self.detector != "regions" and (self.focal is None or self.baseline is None):
@@ -78,13 +83,13 @@ def _intrinsics(cfg: DetectImageConfig, shape: tuple[int, ...]) -> np.ndarray:
     return np.array([[cfg.focal, 0.0, cx], [0.0, cfg.focal, cy], [0.0, 0.0, 1.0]])
 
 
-def _hypotheses(disparity: np.ndarray, cfg: DetectImageConfig, kind: str) -> np.ndarray:
-    """Stereo hypotheses of ``kind``: ground line of the disparity, stixels, obstacle blobs of that size."""
+def _blobs(disparity: np.ndarray, cfg: DetectImageConfig):
+    """Obstacle blobs of the disparity: its ground line, stixels, blobs (the config's settings)."""
     cy = cfg.cy if cfg.cy is not None else (disparity.shape[0] - 1) / 2.0
     cx = cfg.cx if cfg.cx is not None else (disparity.shape[1] - 1) / 2.0
     ground = estimate_ground(disparity, cfg.focal, cfg.baseline, cy)
-    st = stixels(disparity, ground, cfg.focal, cfg.baseline, cy, cx=cx)
-    return obstacles(st).hypotheses(kind)
+    st = stixels(disparity, ground, cfg.focal, cfg.baseline, cy, cfg.stixels, cx=cx)
+    return obstacles(st, cfg.obstacles)
 
 
 def detect_image(image: np.ndarray, config: DetectImageConfig | None = None,
@@ -105,13 +110,12 @@ def detect_image(image: np.ndarray, config: DetectImageConfig | None = None,
         hog = HOGPedestrianDetector(cfg.hog)
         if disparity is None:
             return hog.detect(image)
-        boxes = _hypotheses(disparity, cfg, "pedestrian")
-        return hog.detect_around(image, boxes) if len(boxes) else []
+        return detect_pedestrians_stereo(hog, image, disparity, _blobs(disparity, cfg), cfg.pedestrians, cfg.stixels)
     if cfg.detector == "vehicle":
         if disparity is None:
             raise ValueError("disparity: the vehicle detector verifies stereo hypotheses, give the disparity map")
         clf = VehicleClassifier.default() if cfg.vehicle_model is None else VehicleClassifier.load(cfg.vehicle_model)
-        boxes = _hypotheses(disparity, cfg, "vehicle")
+        boxes = _blobs(disparity, cfg).hypotheses("vehicle")
         dets = clf.verify(image, boxes) if len(boxes) else []
         if not dets:
             return []

@@ -1,8 +1,8 @@
 """Detection evaluation on a simulated street sequence (``holoscene eval detect SEQ_DIR``).
 
 Per frame: SGM disparity of the rectified pair -> v-disparity ground -> stixels -> obstacle blobs ->
-pedestrian hypotheses searched by HOG in their neighbourhood (:meth:`HOGPedestrianDetector.detect_around`)
-and vehicle hypotheses verified by the bag-of-visual-words classifier (:meth:`VehicleClassifier.verify`,
+pedestrian hypotheses searched by HOG in their neighbourhood and re-scored by their stereo geometry
+(:func:`~holoscene.detect.pedestrians.detect_pedestrians_stereo`) and vehicle hypotheses verified by the bag-of-visual-words classifier (:meth:`VehicleClassifier.verify`,
 overlapping ones reduced by NMS); pedestrians also against the same HOG over
 the full image (the sliding-window baseline, :meth:`HOGPedestrianDetector.detect`). Ground truth: the
 simulator's ``labels/NNNNNN.json`` (visible-part boxes). A pedestrian GT box is *ignored* (neither a miss nor a
@@ -11,13 +11,15 @@ person (``HOGConfig.min_height``), more than half occluded, or more than half ou
 VOC all-point. Times are wall-clock per frame: ``hypotheses`` = stixels + blobs + HOG around the pedestrian windows + the vehicle classifier;
 ``sgm`` and ``ground`` (the v-disparity fit) are reported on their own, as the ADAS pipeline computes both for
 every frame anyway (the stereo grid and the road labels use them); ``sliding_window`` is the full-image HOG;
-``speedup`` = sliding_window / hypotheses.
+``speedup`` = sliding_window / hypotheses. ``cpu_ms_per_frame`` holds the process CPU time (all threads) of the
+same two stages, ``cpu_speedup`` their ratio.
 
 The metrics JSON::
 
     {"classes": {"pedestrian": {"ap", "precision", "recall", "num_gt", "num_detections"}, "vehicle": {...}},
      "sliding_window": {"pedestrian": {...}},
-     "ms_per_frame": {"sgm", "ground", "hypotheses", "sliding_window"}, "frames", "speedup", "config"}
+     "ms_per_frame": {"sgm", "ground", "hypotheses", "sliding_window"},
+     "cpu_ms_per_frame": {"hypotheses", "sliding_window"}, "frames", "speedup", "cpu_speedup", "config"}
 
 With ``regions`` (``--regions``) also ``"regions": {"road" | "sidewalk" | "sky": {"ap", ...}}`` (the scene-region
 detector on the SGM disparity and its ground, against the labels' region boxes) and ``ms_per_frame.regions``.
@@ -40,6 +42,8 @@ from ..detect.detection import Detection
 from ..detect.evaluate import GroundTruthBox, evaluate_detections
 from ..detect.hog import HOGConfig, HOGPedestrianDetector
 from ..detect.hog import non_maximum_suppression
+from ..detect.pedestrians import (StereoPedestrianConfig, detect_pedestrians_stereo, pedestrian_obstacle_config,
+                                  pedestrian_stixel_config)
 from ..detect.stixels import ObstacleConfig, StixelConfig, obstacles, stixels
 from ..detect.vehicle import VehicleClassifier
 from ..io.atomic import atomic_write_bytes
@@ -54,9 +58,10 @@ class EvalDetectConfig(Config):
     """Settings of :func:`run_eval_detect`."""
 
     sgm: SGMConfig = field(default_factory=lambda: SGMConfig(max_disparity=128))
-    stixels: StixelConfig = field(default_factory=StixelConfig)
-    obstacles: ObstacleConfig = field(default_factory=ObstacleConfig)
+    stixels: StixelConfig = field(default_factory=pedestrian_stixel_config)
+    obstacles: ObstacleConfig = field(default_factory=pedestrian_obstacle_config)
     hog: HOGConfig = field(default_factory=HOGConfig)
+    pedestrians: StereoPedestrianConfig = field(default_factory=StereoPedestrianConfig)
     threshold: float = option(0.0, doc="raw HOG score a detection needs, in both modes (AP is compared at the "
                                        "same operating range)")
     vehicle_model: str | None = option(None, doc="vehicle classifier model (null: the shipped default)")
@@ -107,6 +112,7 @@ def run_eval_detect(seq_dir: str | os.PathLike, json_path: str | os.PathLike | N
     vehicles = VehicleClassifier.default() if cfg.vehicle_model is None else VehicleClassifier.load(cfg.vehicle_model)
     hyp_dets, sw_dets, gts = [], [], []
     t_sgm = t_ground = t_hyp = t_sw = 0.0
+    c_hyp = c_sw = 0.0  # process CPU time (all threads)
     region_det, reg_dets, t_reg = None, [], 0.0
     if cfg.regions:
         from ..detect.regions import RegionDetector
@@ -137,12 +143,11 @@ def run_eval_detect(seq_dir: str | os.PathLike, json_path: str | os.PathLike | N
         except ValueError:
             ground = None  # no ground line in this frame: no hypotheses (its people count as misses)
         tg = time.perf_counter()
+        cg = time.process_time()
         if ground is not None:
             st = stixels(disp, ground, calib.focal, calib.baseline, calib.cy, cfg.stixels, cx=calib.cx)
             blobs = obstacles(st, cfg.obstacles)
-            boxes = blobs.hypotheses("pedestrian")
-            if len(boxes):
-                dets = hog.detect_around(rgb, boxes)
+            dets = detect_pedestrians_stereo(hog, rgb, disp, blobs, cfg.pedestrians, cfg.stixels)
             vboxes = blobs.hypotheses("vehicle")
             if len(vboxes):
                 v = vehicles.verify(rgb, vboxes, threshold=cfg.vehicle_threshold)
@@ -150,9 +155,11 @@ def run_eval_detect(seq_dir: str | os.PathLike, json_path: str | os.PathLike | N
                     keep = non_maximum_suppression(np.array([d.box for d in v]), np.array([d.score for d in v]),
                                                    0.5)
                     dets = dets + [v[i] for i in keep]
-        t2 = time.perf_counter()
+        t2, c2 = time.perf_counter(), time.process_time()
         full = hog.detect(rgb)
-        t3 = time.perf_counter()
+        t3, c3 = time.perf_counter(), time.process_time()
+        c_hyp += c2 - cg
+        c_sw += c3 - c2
         hyp_dets.append(dets)
         sw_dets.append(full)
         if region_det is not None:
@@ -171,9 +178,11 @@ def run_eval_detect(seq_dir: str | os.PathLike, json_path: str | os.PathLike | N
     ms = {"sgm": round(1000 * t_sgm / n, 2), "ground": round(1000 * t_ground / n, 2),
           "hypotheses": round(1000 * t_hyp / n, 2),
           "sliding_window": round(1000 * t_sw / n, 2)}
+    cpu = {"hypotheses": round(1000 * c_hyp / n, 2), "sliding_window": round(1000 * c_sw / n, 2)}
     metrics = {"sequence": str(seq), "frames": n, "classes": {"pedestrian": hyp.to_dict(), "vehicle": veh.to_dict()},
                "sliding_window": {"pedestrian": sw.to_dict()}, "ms_per_frame": ms,
-               "speedup": round(t_sw / max(t_hyp, 1e-9), 2), "config": cfg.to_dict()}
+               "cpu_ms_per_frame": cpu, "speedup": round(t_sw / max(t_hyp, 1e-9), 2),
+               "cpu_speedup": round(c_sw / max(c_hyp, 1e-9), 2), "config": cfg.to_dict()}
     if region_det is not None:
         metrics["regions"] = _region_metrics(seq, names, reg_dets, cfg.iou)
         ms["regions"] = round(1000 * t_reg / n, 2)

@@ -1,0 +1,172 @@
+r"""Stereo pedestrian detection: HOG searched around the stixel hypotheses, each detection re-scored by its
+consistency with the stereo geometry that the monocular full-image mode does not have.
+
+Per HOG box ``[x0, y0, x1, y1]`` (tight person box, px):
+
+1. **Its disparity** ``d``: the median of the *obstacle* pixels (valid, closer than the road of their row by
+   the stixels' ground tolerance) in the box's central columns (``core_width`` of its width) and rows from its
+   top to ``core_bottom`` of its height (the feet touch the road, whose disparity there is the person's). Fewer
+   than ``min_support`` of those pixels: the geometry is unknown and the score is multiplied by
+   ``unknown_factor``.
+2. **Metric height** ``h = b cos(theta) (y1 - y0) / (d + d_offs)``; outside ``[min_height, max_height]`` by the
+   log-ratio ``e`` the score is multiplied by ``exp(-e^2 / (2 sigma_h^2))`` (``height_sigma``).
+3. **Foot on the ground plane**: the road row of ``d`` is ``v_road(d) = (d - c) / a``; the foot's offset
+   ``o = b cos(theta) (y1 - v_road(d)) / (d + d_offs)`` metres (positive: below the road contact, negative: the
+   box floats above it); beyond ``foot_tolerance`` the score is multiplied by
+   ``exp(-(|o| - tol)^2 / (2 sigma_f^2))`` (``foot_sigma``).
+
+A person standing on the road at the box's depth keeps its HOG score; a window on a facade, a tree trunk
+or a car (impossible height at its depth, or not standing on the road there) falls down the ranking, and below
+``min_factor`` it is dropped. Notation as in :mod:`holoscene.detect.stixels`.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..config import Config, ConfigError, option
+from .detection import Detection
+from .hog import HOGPedestrianDetector
+from .stixels import HYPOTHESIS_SIZES, ObstacleConfig, ObstacleList, StixelConfig, Stixels
+
+__all__ = ["PedestrianGeometryConfig", "StereoPedestrianConfig", "geometry_factors", "rescore_by_geometry",
+           "detect_pedestrians_stereo", "pedestrian_stixel_config", "pedestrian_obstacle_config"]
+
+
+def pedestrian_stixel_config() -> StixelConfig:
+    """The stixel settings of the stereo pedestrian mode: up to 8 candidate disparities per band instead of 4
+    (spurious near disparities used up the 4 tries in front of groups of people, who then had no stixel)."""
+    return StixelConfig(max_candidates=8)
+
+
+def pedestrian_obstacle_config() -> ObstacleConfig:
+    """The obstacle settings of the stereo pedestrian mode: stixel-seeded windows on (thin people, people
+    merged into taller blobs); with merged searches and the geometry they cost little and add recall."""
+    return ObstacleConfig(seed_pedestrians=True)
+
+
+@dataclass
+class PedestrianGeometryConfig(Config):
+    """How a HOG box's stereo geometry weights its score (module docstring)."""
+
+    enabled: bool = option(True, doc="re-score HOG boxes by their stereo geometry (False: HOG scores as they are)")
+    min_height: float = option(HYPOTHESIS_SIZES["pedestrian"][0][0], gt=0, doc="m: shortest plausible person")
+    max_height: float = option(HYPOTHESIS_SIZES["pedestrian"][0][1], gt=0, doc="m: tallest plausible person")
+    height_sigma: float = option(0.1, gt=0, doc="log-ratio width of the fall-off outside the height range")
+    foot_tolerance: float = option(0.25, ge=0, doc="m: foot row offset from the road contact that costs nothing")
+    foot_sigma: float = option(0.25, gt=0, doc="m: width of the fall-off beyond foot_tolerance")
+    core_width: float = option(0.5, gt=0, le=1, doc="central fraction of the box's columns sampled for its disparity")
+    core_bottom: float = option(0.8, gt=0, le=1, doc="rows from the box top to this fraction of its height are sampled")
+    min_support: float = option(0.15, ge=0, le=1, doc="fraction of the sampled pixels that must be obstacle pixels")
+    unknown_factor: float = option(0.5, ge=0, le=1, doc="score factor of a box without enough disparity")
+    min_factor: float = option(0.05, ge=0, le=1, doc="boxes whose factor is below this are dropped")
+
+    def check(self) -> None:
+        if self.max_height <= self.min_height:
+            raise ConfigError("max_height", f"must be > min_height ({self.min_height:g}), got {self.max_height:g}")
+
+
+def geometry_factors(boxes: np.ndarray, disparity: np.ndarray, stixels: Stixels,
+                     config: PedestrianGeometryConfig | None = None,
+                     stixel_config: StixelConfig | None = None) -> dict[str, np.ndarray]:
+    """Per box (N, 4): ``factor`` (the score weight), ``disparity`` (NaN: unknown), ``height`` (m) and
+    ``foot_offset`` (m) as defined in the module docstring; ``stixels`` (made from ``disparity`` with
+    ``stixel_config``, whose ground tolerance defines the obstacle pixels) supply the ground line and the
+    calibration."""
+    cfg = config or PedestrianGeometryConfig()
+    scfg = stixel_config or StixelConfig()
+    b = np.asarray(boxes, np.float64).reshape(-1, 4)
+    g = stixels.ground
+    if g is None:
+        raise ValueError("stixels: carry no ground estimate (make them with holoscene.detect.stixels)")
+    disp = np.asarray(disparity, np.float32)
+    if disp.shape != tuple(stixels.image_shape):
+        raise ValueError(f"disparity: shape {disp.shape} is not the stixels' image {tuple(stixels.image_shape)}")
+    H, W = disp.shape
+    a, c, doffs = float(g.slope), float(g.intercept), float(g.doffs)
+    bcos = stixels.baseline * math.cos(stixels.pitch)
+    n = len(b)
+    d_box = np.full(n, np.nan)
+    for i, (x0, y0, x1, y1) in enumerate(b):
+        cx, hw = 0.5 * (x0 + x1), 0.5 * cfg.core_width * (x1 - x0)
+        u0, u1 = int(np.clip(np.floor(cx - hw), 0, W)), int(np.clip(np.ceil(cx + hw), 0, W))
+        v0, v1 = int(np.clip(np.floor(y0), 0, H)), int(np.clip(np.ceil(y0 + cfg.core_bottom * (y1 - y0)), 0, H))
+        if u1 <= u0 or v1 <= v0:
+            continue
+        sub = disp[v0:v1, u0:u1]
+        road = (a * np.arange(v0, v1) + c)[:, None]
+        tol = np.maximum(scfg.ground_tolerance, scfg.ground_tolerance_rel * road)
+        with np.errstate(invalid="ignore"):
+            obst = sub[sub > road + tol]
+        if obst.size < max(1, cfg.min_support * sub.size):
+            continue
+        d_box[i] = float(np.median(obst))
+    known = np.isfinite(d_box) & (d_box + doffs > 0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        height = np.where(known, bcos * (b[:, 3] - b[:, 1]) / (d_box + doffs), np.nan)
+        foot = np.where(known, bcos * (b[:, 3] - (d_box - c) / a) / (d_box + doffs), np.nan)
+        e = np.maximum(0.0, np.maximum(np.log(cfg.min_height / height), np.log(height / cfg.max_height)))
+        fh = np.exp(-0.5 * (e / cfg.height_sigma) ** 2)
+        ef = np.maximum(0.0, np.abs(foot) - cfg.foot_tolerance)
+        ff = np.exp(-0.5 * (ef / cfg.foot_sigma) ** 2)
+    factor = np.where(known, fh * ff, cfg.unknown_factor)
+    return {"factor": factor, "disparity": d_box, "height": height, "foot_offset": foot}
+
+
+
+
+def rescore_by_geometry(detections: list[Detection], disparity: np.ndarray, stixels: Stixels,
+                        config: PedestrianGeometryConfig | None = None,
+                        stixel_config: StixelConfig | None = None) -> list[Detection]:
+    """``detections`` with ``score`` times their geometry factor and ``depth`` from their disparity, those
+    under ``min_factor`` dropped, best first."""
+    cfg = config or PedestrianGeometryConfig()
+    if not cfg.enabled or not detections:
+        return list(detections)
+    geo = geometry_factors(np.array([d.box for d in detections]), disparity, stixels, cfg, stixel_config)
+    out = []
+    for d, f, dd in zip(detections, geo["factor"], geo["disparity"]):
+        if f < cfg.min_factor:
+            continue
+        depth = (stixels.focal * stixels.baseline / (dd + stixels.doffs)) if np.isfinite(dd) else d.depth
+        out.append(dataclasses.replace(d, score=float(d.score * f), depth=depth))
+    out.sort(key=lambda d: -d.score)
+    return out
+
+
+@dataclass
+class StereoPedestrianConfig(Config):
+    """The hypothesis mode of :func:`detect_pedestrians_stereo`: how HOG searches around each stereo hypothesis
+    (:meth:`~holoscene.detect.HOGPedestrianDetector.detect_around`) and how the geometry re-scores its boxes."""
+
+    margin: float = option(0.35, ge=0, le=2, doc="search this many box heights left and right of a hypothesis")
+    scale_min: float = option(0.85, gt=0, lt=1, doc="smallest person searched, as a fraction of the box height")
+    scale_max: float = option(1.2, gt=1, doc="largest person searched, as a multiple of the box height")
+    # finer than the full image's 1.05: a hypothesis region is small, and HOG's score at the person peaks
+    # sharply in scale and position (more levels sample the peak more closely)
+    scale_step: float = option(1.03, gt=1, doc="ratio between the searched scales")
+    merge_scale: float = option(1.25, ge=1, doc="overlapping searches of boxes whose heights differ by at most "
+                                                "this ratio run as one region (1: each box alone)")
+    hit_threshold: float | None = option(None, doc="raw HOG score a detection needs (None: the HOG config's)")
+    geometry: PedestrianGeometryConfig = field(default_factory=PedestrianGeometryConfig)
+
+
+def detect_pedestrians_stereo(hog: HOGPedestrianDetector, image: np.ndarray, disparity: np.ndarray,
+                              blobs: ObstacleList, config: StereoPedestrianConfig | None = None,
+                              stixel_config: StixelConfig | None = None) -> list[Detection]:
+    """Pedestrians of ``image`` (the left image of ``disparity``) from the obstacle ``blobs`` of its stixels
+    (made with ``stixel_config``): HOG around every pedestrian hypothesis (:meth:`ObstacleList.hypotheses`),
+    then :func:`rescore_by_geometry`; best first."""
+    cfg = (config or StereoPedestrianConfig()).validate()
+    if not isinstance(blobs, ObstacleList) or blobs.stixels is None:
+        raise ValueError("blobs: must be the ObstacleList of obstacles(stixels(...))")
+    boxes = blobs.hypotheses("pedestrian")
+    if not len(boxes):
+        return []
+    dets = hog.detect_around(image, boxes, margin=cfg.margin, scale_range=(cfg.scale_min, cfg.scale_max),
+                             hit_threshold=cfg.hit_threshold, scale_step=cfg.scale_step,
+                             merge_scale=cfg.merge_scale)
+    return rescore_by_geometry(dets, disparity, blobs.stixels, cfg.geometry, stixel_config)
