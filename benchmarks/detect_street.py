@@ -7,7 +7,7 @@ and ms per frame, in one run (``holoscene eval detect`` on each sequence).
     python3 benchmarks/detect_street.py [--seeds 11 12 13] [--frames 20] [--threads 2] [--ablations]
 
 ``--ablations`` adds rows per sequence with one part of the stereo pedestrian mode turned off (geometry
-re-scoring, stixel-seeded windows, the finer scale step, merged searches), on the same frames.
+re-scoring, stixel-seeded windows, the finer scale step, the 8 stixel candidates; merge_scale 1), on the same frames.
 """
 from __future__ import annotations
 
@@ -54,7 +54,7 @@ def ablations() -> dict[str, EvalDetectConfig]:
             "no seeds": EvalDetectConfig(obstacles=ObstacleConfig(seed_pedestrians=False)),
             "4 stixel candidates": EvalDetectConfig(stixels=StixelConfig(max_candidates=4)),
             "scale step 1.05": EvalDetectConfig(pedestrians=dataclasses.replace(ped, scale_step=1.05)),
-            "no merging": EvalDetectConfig(pedestrians=dataclasses.replace(ped, merge_scale=1.0))}
+            "merge_scale 1": EvalDetectConfig(pedestrians=dataclasses.replace(ped, merge_scale=1.0))}
 
 
 def report(label: str, m: dict) -> None:

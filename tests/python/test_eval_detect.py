@@ -30,6 +30,11 @@ def test_eval_detect_writes_consistent_metrics(street, tmp_path, capsys):
     assert v["num_gt"] > 0 and 0.0 <= v["ap"] <= 1.0
     assert set(m["ms_per_frame"]) == {"sgm", "ground", "hypotheses", "sliding_window"}
     assert all(v > 0 for v in m["ms_per_frame"].values())
+    assert set(m["cpu_ms_per_frame"]) == {"hypotheses", "sliding_window"}
+    assert all(v > 0 for v in m["cpu_ms_per_frame"].values())
+    assert m["cpu_speedup"] == pytest.approx(m["cpu_ms_per_frame"]["sliding_window"]
+                                             / m["cpu_ms_per_frame"]["hypotheses"], rel=0.02)
+    assert m["config"]["pedestrians"]["geometry"]["enabled"] and m["config"]["obstacles"]["seed_pedestrians"]
     assert m["config"]["threshold"] == 0.0
     out = capsys.readouterr().out
     assert "stereo hypotheses + HOG" in out and "full-image HOG" in out

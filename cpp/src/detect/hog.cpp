@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <stdexcept>
 #include <string>
@@ -22,6 +23,7 @@ namespace {
 constexpr int kWinW = 64;   // the default people model's window
 constexpr int kWinH = 128;
 constexpr int kContext = 8;  // context margin (pixels at window scale) around a scored window
+constexpr double kSerialWork = 1.0e6;  // pyramid pixels (all levels) below which detect() runs serially
 
 // Where the person sits in the 64x128 window of the default people model. Measured with
 // benchmarks/hog_pedestrians.py --measure-geometry: the median over the best full-image detections of
@@ -180,6 +182,12 @@ std::vector<HOGDetection> HOGPedestrianDetector::detect(const cv::Mat& image) co
     if (k > 10000) break;  // unreachable with scale_step > 1 and a finite image; a guard only
   }
   std::vector<std::vector<HOGDetection>> per_level(scales.size());
+  // A small image (a stereo hypothesis's region: ~10^5 px over all levels) runs its levels serially: waking
+  // the thread team and its spin-wait after the loop cost more than the levels' work (on a loaded machine
+  // twice the CPU time and wall time of one thread, measured on the street sequences).
+  double work = 0.0;
+  for (double s : scales) work += image.cols * s * image.rows * s;
+  const int serial_below = work < kSerialWork ? std::numeric_limits<int>::max() : 2;
   detail::parallel_for(0, static_cast<int>(scales.size()), [&](int k) {
     const double s = scales[k];
     const cv::Size size(static_cast<int>(std::lround(image.cols * s)), static_cast<int>(std::lround(image.rows * s)));
@@ -193,7 +201,7 @@ std::vector<HOGDetection> HOGPedestrianDetector::detect(const cv::Mat& image) co
       Eigen::Vector4d win(hits[i].x * fx, hits[i].y * fy, (hits[i].x + kWinW) * fx, (hits[i].y + kWinH) * fy);
       per_level[k].push_back(impl_->make(win, w[i]));
     }
-  });
+  }, 1, serial_below);
   std::vector<HOGDetection> all;
   for (auto& v : per_level) all.insert(all.end(), v.begin(), v.end());
   return impl_->nms(std::move(all));

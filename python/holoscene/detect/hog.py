@@ -209,7 +209,7 @@ class HOGPedestrianDetector:
         config's stride, person sizes and calibration; ``hit_threshold`` defaults to the config's: a stereo hypothesis is
         itself evidence, so a lower one is reasonable here; ``scale_step`` the ratio between the searched
         scales, default the config's). Neighbourhoods that overlap, of boxes whose heights differ by at most
-        ``merge_scale`` (1 merges none), are searched once as their bounding region, over the union of their
+        ``merge_scale`` (1: only equal heights), are searched once as their bounding region, over the union of their
         scale ranges (:func:`merge_search_regions`): wide obstacles give many overlapping windows. Detections of
         all regions, mapped back, NMS, best first."""
         img = _image(image)

@@ -4,8 +4,9 @@ consistency with the stereo geometry that the monocular full-image mode does not
 Per HOG box ``[x0, y0, x1, y1]`` (tight person box, px):
 
 1. **Its disparity** ``d``: the median of the *obstacle* pixels (valid, closer than the road of their row by
-   the stixels' ground tolerance) in the box's central columns (``core_width`` of its width) and rows from its
-   top to ``core_bottom`` of its height (the feet touch the road, whose disparity there is the person's). Fewer
+   the stixels' ground tolerance) in the box's central columns (``core_width`` of its width) and rows from
+   ``core_top`` to ``core_bottom`` of its height below its top: torso and thighs (above them a box too tall
+   holds the background; at the feet the road has the person's disparity and is no obstacle pixel). Fewer
    than ``min_support`` of those pixels: the geometry is unknown and the score is multiplied by
    ``unknown_factor``.
 2. **Metric height** ``h = b cos(theta) (y1 - y0) / (d + d_offs)``; outside ``[min_height, max_height]`` by the
@@ -59,12 +60,15 @@ class PedestrianGeometryConfig(Config):
     foot_tolerance: float = option(0.25, ge=0, doc="m: foot row offset from the road contact that costs nothing")
     foot_sigma: float = option(0.25, gt=0, doc="m: width of the fall-off beyond foot_tolerance")
     core_width: float = option(0.5, gt=0, le=1, doc="central fraction of the box's columns sampled for its disparity")
-    core_bottom: float = option(0.8, gt=0, le=1, doc="rows from the box top to this fraction of its height are sampled")
+    core_top: float = option(0.3, ge=0, lt=1, doc="rows from this fraction of the box height below its top ...")
+    core_bottom: float = option(0.8, gt=0, le=1, doc="... to this fraction are sampled")
     min_support: float = option(0.15, ge=0, le=1, doc="fraction of the sampled pixels that must be obstacle pixels")
     unknown_factor: float = option(0.5, ge=0, le=1, doc="score factor of a box without enough disparity")
     min_factor: float = option(0.05, ge=0, le=1, doc="boxes whose factor is below this are dropped")
 
     def check(self) -> None:
+        if self.core_bottom <= self.core_top:
+            raise ConfigError("core_bottom", f"must be > core_top ({self.core_top:g}), got {self.core_bottom:g}")
         if self.max_height <= self.min_height:
             raise ConfigError("max_height", f"must be > min_height ({self.min_height:g}), got {self.max_height:g}")
 
@@ -93,7 +97,8 @@ def geometry_factors(boxes: np.ndarray, disparity: np.ndarray, stixels: Stixels,
     for i, (x0, y0, x1, y1) in enumerate(b):
         cx, hw = 0.5 * (x0 + x1), 0.5 * cfg.core_width * (x1 - x0)
         u0, u1 = int(np.clip(np.floor(cx - hw), 0, W)), int(np.clip(np.ceil(cx + hw), 0, W))
-        v0, v1 = int(np.clip(np.floor(y0), 0, H)), int(np.clip(np.ceil(y0 + cfg.core_bottom * (y1 - y0)), 0, H))
+        v0 = int(np.clip(np.floor(y0 + cfg.core_top * (y1 - y0)), 0, H))
+        v1 = int(np.clip(np.ceil(y0 + cfg.core_bottom * (y1 - y0)), 0, H))
         if u1 <= u0 or v1 <= v0:
             continue
         sub = disp[v0:v1, u0:u1]
@@ -149,7 +154,7 @@ class StereoPedestrianConfig(Config):
     # sharply in scale and position (more levels sample the peak more closely)
     scale_step: float = option(1.03, gt=1, doc="ratio between the searched scales")
     merge_scale: float = option(1.25, ge=1, doc="overlapping searches of boxes whose heights differ by at most "
-                                                "this ratio run as one region (1: each box alone)")
+                                                "this ratio run as one region (1: equal heights only)")
     hit_threshold: float | None = option(None, doc="raw HOG score a detection needs (None: the HOG config's)")
     geometry: PedestrianGeometryConfig = field(default_factory=PedestrianGeometryConfig)
 
