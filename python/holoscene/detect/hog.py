@@ -257,13 +257,14 @@ class HOGPedestrianDetector:
 
     def _local_detector(self, lo: float, hi: float, thr: float, step: float, person: float):
         """detect_around's narrow-scale detector (people of ``lo``..``hi`` x ``person`` px in the resampled
-        region, no upscale), cached by its parameters."""
+        region, no upscale; windows reach the config's ``border`` past the region, as in the full-image mode:
+        with 8 px, people at the image's left and right edges were missed), cached by its parameters."""
         key = (lo, hi, thr, step)
         local = self._local.get(key)
         if local is None:
             c = self.config
             local = self._local[key] = _det.HOGPedestrianDetector(HOGConfig(
-                upscale=1.0, scale_step=step, stride=c.stride, border=8, hit_threshold=thr,
+                upscale=1.0, scale_step=step, stride=c.stride, border=c.border, hit_threshold=thr,
                 nms_iou=c.nms_iou, min_height=person * lo, max_height=person * hi,
                 calibration_slope=c.calibration_slope, calibration_offset=c.calibration_offset)._to_core())
         return local
