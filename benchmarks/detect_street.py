@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Pedestrian detection on simulated streets: stereo hypotheses (SGM -> ground -> stixels -> HOG around the
-hypotheses, re-scored by their stereo geometry) against HOG over the full image, both at the same raw threshold, and vehicle hypotheses verified by
-the shipped bag-of-visual-words model; AP at IoU 0.5 (VOC all-point)
-and ms per frame, in one run (``holoscene eval detect`` on each sequence).
+hypotheses, re-scored by their stereo geometry) against HOG over the full image, both at the same raw
+threshold, and vehicle hypotheses verified by the shipped bag-of-visual-words model; AP at IoU 0.5 (VOC
+all-point) and ms per frame (wall and process CPU), in one run (``holoscene eval detect`` on each sequence).
 
     python3 benchmarks/detect_street.py [--seeds 11 12 13] [--frames 20] [--threads 2] [--ablations]
 
@@ -58,7 +58,8 @@ def ablations() -> dict[str, EvalDetectConfig]:
 
 
 def report(label: str, m: dict) -> None:
-    h, f, ms, cpu = m["classes"]["pedestrian"], m["sliding_window"]["pedestrian"], m["ms_per_frame"], m["cpu_ms_per_frame"]
+    h, f = m["classes"]["pedestrian"], m["sliding_window"]["pedestrian"]
+    ms, cpu = m["ms_per_frame"], m["cpu_ms_per_frame"]
     v = m["classes"]["vehicle"]
     print(f"{label} | {h['num_gt']} | {h['ap']:.3f} | {f['ap']:.3f} | {h['recall']:.3f} | {f['recall']:.3f} | "
           f"{v['num_gt']} | {v['ap']:.3f} | "

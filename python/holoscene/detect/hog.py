@@ -206,12 +206,12 @@ class HOGPedestrianDetector:
         steeply off the exact window (a box at IoU 0.95 with the person can score below threshold), so each
         box's neighbourhood (``margin`` x its height left and right, 0.2 x above and below) is resampled so that
         the box's height becomes the model's person height and searched over ``scale_range`` of it (the
-        config's stride, person sizes and calibration; ``hit_threshold`` defaults to the config's: a stereo hypothesis is
-        itself evidence, so a lower one is reasonable here; ``scale_step`` the ratio between the searched
-        scales, default the config's). Neighbourhoods that overlap, of boxes whose heights differ by at most
-        ``merge_scale`` (1: only equal heights), are searched once as their bounding region, over the union of their
-        scale ranges (:func:`merge_search_regions`): wide obstacles give many overlapping windows. Detections of
-        all regions, mapped back, NMS, best first."""
+        config's stride, person sizes and calibration; ``hit_threshold`` defaults to the config's: a stereo
+        hypothesis is itself evidence, so a lower one is reasonable here; ``scale_step`` the ratio between the
+        searched scales, default the config's). Neighbourhoods that overlap, of boxes whose heights differ by at
+        most ``merge_scale`` (1: only equal heights), are searched once as their bounding region, over the union
+        of their scale ranges (:func:`merge_search_regions`): wide obstacles give many overlapping windows.
+        Detections of all regions, mapped back, NMS, best first."""
         img = _image(image)
         cand = _boxes(boxes)
         lo, hi = (float(v) for v in scale_range)

@@ -2,7 +2,8 @@
 
 Per frame: SGM disparity of the rectified pair -> v-disparity ground -> stixels -> obstacle blobs ->
 pedestrian hypotheses searched by HOG in their neighbourhood and re-scored by their stereo geometry
-(:func:`~holoscene.detect.pedestrians.detect_pedestrians_stereo`) and vehicle hypotheses verified by the bag-of-visual-words classifier (:meth:`VehicleClassifier.verify`,
+(:func:`~holoscene.detect.pedestrians.detect_pedestrians_stereo`) and vehicle hypotheses verified by the
+bag-of-visual-words classifier (:meth:`VehicleClassifier.verify`,
 overlapping ones reduced by NMS); pedestrians also against the same HOG over
 the full image (the sliding-window baseline, :meth:`HOGPedestrianDetector.detect`). Ground truth: the
 simulator's ``labels/NNNNNN.json`` (visible-part boxes). A pedestrian GT box is *ignored* (neither a miss nor a
