@@ -378,6 +378,8 @@ class ObstacleConfig(Config):
     # wall, a tree) whose windows fail the height range; the stixels on the person still have its height.
     # Off by default: on 6 street sequences it raised the hypothesis mode's recall on 3 but its AP on only 1
     # (lower on 3), for 25-70 % more HOG time (BENCHMARKS.md, detection section).
+    # The stereo pedestrian mode (detect.pedestrians.pedestrian_obstacle_config) turns it on: with merged
+    # detect_around searches and the geometry weights it adds AP there.
     seed_pedestrians: bool = option(False, doc="pedestrian hypotheses also from every blob stixel of pedestrian "
                                                "height (a window of the nominal width centred on it)")
     seed_max_iou: float = option(0.2, ge=0, le=1, doc="a stixel-seeded window overlapping an earlier hypothesis "
