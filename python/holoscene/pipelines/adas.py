@@ -11,8 +11,9 @@ Per frame, in the vehicle frame (x forward, y left):
 2. the laser scan nearest in time -> ICP ego-motion (:class:`~holoscene.registration.LaserOdometry`) -> a
    rolling, vehicle-centred laser grid (moved by the ICP increment, then the scan inserted);
 3. fused grid (:func:`~holoscene.grid.fuse`, eq. 3.3: stereo trusted only within its range and field of view);
-4. pedestrians: HOG searched around the stereo pedestrian hypotheses; vehicles: the shipped bag-of-words
-   classifier on the stereo vehicle hypotheses; scene regions (sky, road, sidewalk, tree, building), by
+4. pedestrians: the stereo pedestrian mode (:func:`~holoscene.detect.detect_pedestrians_stereo`: HOG
+   around the stereo hypotheses, re-scored by metric height and foot on the ground plane); vehicles: the
+   shipped bag-of-words classifier on the stereo vehicle hypotheses; scene regions (sky, road, sidewalk, tree, building), by
    ``region_source``: ``labels``, the simulated detector (:class:`~holoscene.sim.detector.SimulatedDetector`) on
    the frame's labels, as ``holoscene eval context`` uses it; ``learned``, the region classifier
    (:class:`~holoscene.detect.regions.RegionDetector`, ``region_model``) on the left image, disparity and
@@ -53,6 +54,7 @@ from ..config import Config, option
 from ..context.scenes import STREET_CLASS_MAP
 from ..detect.detection import Detection
 from ..detect.hog import HOGConfig
+from ..detect.pedestrians import StereoPedestrianConfig, pedestrian_obstacle_config
 from ..detect.stixels import ObstacleConfig, StixelConfig
 from ..grid import FusionConfig, SensorModel, StereoGridConfig
 from ..registration import LaserOdometryConfig
@@ -80,7 +82,8 @@ class AdasConfig(Config):
     sgm: SGMConfig = field(default_factory=lambda: SGMConfig(max_disparity=128))
     label_tolerance: float = option(1.0, gt=0, doc="road/obstacle pixel labels: disparity tolerance (px) of the ground line")
     stixel: StixelConfig = field(default_factory=StixelConfig)
-    obstacle: ObstacleConfig = field(default_factory=ObstacleConfig)
+    # stixel-seeded pedestrian windows on, as in the stereo pedestrian mode (they change no vehicle hypothesis)
+    obstacle: ObstacleConfig = field(default_factory=pedestrian_obstacle_config)
     resolution: float = option(0.2, gt=0, doc="grid cell size (m)")
     ahead: float = option(40.0, gt=0, doc="grid extent ahead of the vehicle (m)")
     behind: float = option(10.0, ge=0, doc="grid extent behind the vehicle (m)")
@@ -93,7 +96,9 @@ class AdasConfig(Config):
     odometry: LaserOdometryConfig = field(default_factory=LaserOdometryConfig)
     sensor_model: SensorModel = field(default_factory=SensorModel)
     hog: HOGConfig = field(default_factory=HOGConfig)
-    hog_threshold: float | None = option(None, doc="HOG hit threshold around stereo hypotheses (null: the hog config's)")
+    hog_threshold: float | None = option(None, doc="HOG hit threshold around stereo hypotheses (null: the "
+                                                   "pedestrians config's; set, it overrides that)")
+    pedestrians: StereoPedestrianConfig = field(default_factory=StereoPedestrianConfig)
     vehicle_model: str | None = option(None, doc="vehicle classifier model (null: the shipped default)")
     vehicle_threshold: float = option(0.5, ge=0, le=1, doc="vehicle classifier score threshold")
     regions: bool = option(True, doc="detect scene regions (road, sidewalk, sky, building, tree)")
@@ -237,6 +242,7 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
 
     from ..context import ContextModel
     from ..detect.hog import HOGPedestrianDetector, non_maximum_suppression
+    from ..detect.pedestrians import detect_pedestrians_stereo
     from ..detect.stixels import obstacles, stixels
     from ..detect.vehicle import VehicleClassifier
     from ..grid import OccupancyGrid, StereoCamera, fuse, stereo_grid
@@ -267,6 +273,8 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
     sgm_cfg = cfg.sgm if cfg.sgm.max_disparity <= W_img else cfg.sgm.updated({"max_disparity": W_img // 2})
     sgm = SGM.from_config(sgm_cfg)
     hog = HOGPedestrianDetector(cfg.hog)
+    ped_cfg = (cfg.pedestrians if cfg.hog_threshold is None
+               else dataclasses.replace(cfg.pedestrians, hit_threshold=cfg.hog_threshold))
     clf = VehicleClassifier.default() if cfg.vehicle_model is None else VehicleClassifier.load(cfg.vehicle_model)
     sim_det = SimulatedDetector(cfg.detector.updated({"seed": cfg.detector.seed + cfg.seed}))
     region_source, region_det = _region_detector(cfg, src) if cfg.regions else (None, None)
@@ -318,13 +326,14 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
                 ground = None  # no road visible: this frame's grid is the laser's alone, no stereo hypotheses
             lap("ground")
             hyp_ped = hyp_veh = np.zeros((0, 4))
+            blobs = None
             if ground is not None:
                 try:
                     blobs = obstacles(stixels(disp, ground, cal["focal"], cal["baseline"], cal["cy"], cfg.stixel,
                                               cx=cal["cx"]), cfg.obstacle)
                     hyp_ped, hyp_veh = blobs.hypotheses("pedestrian"), blobs.hypotheses("vehicle")
                 except ValueError:
-                    pass  # the ground line does not fit the stixel model here: no hypotheses this frame
+                    blobs = None  # the ground line does not fit the stixel model here: no hypotheses this frame
             lap("stixels")
             camera = StereoCamera(focal=cal["focal"], baseline=cal["baseline"], cx=cal["cx"], cy=cal["cy"],
                                   height=float(ground.height) if ground is not None and ground.height else 1.3,
@@ -348,7 +357,8 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
             fused = fuse(laser, sgrid, camera, fusion_cfg)
             p_fused, obs_fused = fused.probabilities(), fused.observed_mask()
             lap("fusion")
-            peds = hog.detect_around(left, hyp_ped, hit_threshold=cfg.hog_threshold) if len(hyp_ped) else []
+            peds = (detect_pedestrians_stereo(hog, left, disp, blobs, ped_cfg, cfg.stixel)
+                    if blobs is not None and len(hyp_ped) else [])
             lap("pedestrians")
             vehs = clf.verify(left, hyp_veh, cfg.vehicle_threshold) if len(hyp_veh) else []
             if vehs:
