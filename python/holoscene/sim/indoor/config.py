@@ -4,6 +4,7 @@ is shared with the street simulator."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
 
 from ...config import Config, ConfigError, option
 from ...io.tum_rgbd import Intrinsics
@@ -48,7 +49,10 @@ class IndoorConfig(Config):
     camera_height: float = 1.35
     speed: float = option(0.5, gt=0, doc="m/s along the path (sets the timestamps)")
     start_time: float = option(1_000_000.0, doc="first timestamp (s)")
-    views_per_room: int = option(3, ge=1)
+    views_per_room: int = option(3, ge=1, doc="viewpoints per room (explore: at least this many)")
+    trajectory: Literal["explore", "furniture"] = option(
+        "explore", doc="camera path: explore faces every piece of furniture from its front (a scanning walk); "
+        "furniture = the paths before 2026-12-24 (views_per_room views of the largest furniture, any side)")
     pixel_noise: float = option(2.0, ge=0, doc="RGB sensor noise sigma (grey levels)")
     depth_noise: DepthNoise = field(default_factory=DepthNoise)
     detector: DetectorConfig = field(default_factory=DetectorConfig)

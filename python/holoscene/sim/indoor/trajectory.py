@@ -26,10 +26,34 @@ def _smooth(a: np.ndarray, sigma: float) -> np.ndarray:
     return np.stack([np.convolve(pad[:, j], k, mode="valid") for j in range(a.shape[1])], axis=1)
 
 
+def _front_normal(o) -> np.ndarray:
+    """World xy unit normal of an object's front (its local -y: shelves and cabinets open there, wall-placed
+    furniture turns its back to the wall)."""
+    return np.array([math.sin(o.yaw), -math.cos(o.yaw)])
+
+
+def _blocked(free: np.ndarray, cell, a: np.ndarray, b: np.ndarray, stop: float) -> float:
+    """Share of the sight line a -> b (xy), up to ``stop`` metres before b, that crosses occupied cells."""
+    d = float(np.linalg.norm(b - a))
+    n = int(max(d - stop, 0.0) / 0.1)
+    if n <= 0:
+        return 0.0
+    pts = a + (b - a) * (np.arange(1, n + 1) * 0.1 / d)[:, None]
+    return float(np.mean([not free[cell(p)] for p in pts]))
+
+
 def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generator, height: float = 1.35,
-                      views_per_room: int = 3) -> tuple[np.ndarray, np.ndarray]:
+                      views_per_room: int = 3, mode: str = "furniture") -> tuple[np.ndarray, np.ndarray]:
     """Smooth camera path through all rooms (room by room, through the doorways), looking at furniture.
-    Returns (positions (N, 3), T_world_cam (N, 4, 4)) with N = n_frames, equally spaced along the path."""
+    Returns (positions (N, 3), T_world_cam (N, 4, 4)) with N = n_frames, equally spaced along the path.
+
+    ``mode="furniture"``: ``views_per_room`` viewpoints per room, aimed at the largest pieces of furniture from
+    about 2.3 m, in any direction (the original path: shelves along a wall the path never faces stay unseen).
+    ``mode="explore"``: a scanning walk that faces every piece of furniture in the room once (``views_per_room``
+    is then a minimum), from in front of it (where shelves and cabinets open) with a clear line of sight, at
+    1.6-2.6 m by its size, aimed at its middle height - how a person scans an apartment for a map."""
+    if mode not in ("furniture", "explore"):
+        raise ValueError(f"mode must be 'furniture' or 'explore', got {mode!r}")
     free, origin, res = occupancy_grid(world)
     clear = clearance_map(free)
     ny, nx = free.shape
@@ -42,8 +66,12 @@ def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generato
 
     furniture = [o for o in world.objects if o.supporter is None and o.category != "door"]
     waypoints: list[tuple[np.ndarray, np.ndarray]] = []  # (xy, focus xyz)
+    views: list[bool] = []  # per waypoint: a viewpoint (the explore walk stands there a while), not a doorway
     for i, room in enumerate(world.rooms):
         objs = [o for o in furniture if o.room == room.id] or furniture
+        if mode == "explore":  # chairs stand at the tables and desks it faces; door leaves carry AprilTags
+            objs = [o for o in objs if o.category != "chair"] or objs
+            objs = objs + [o for o in world.objects if o.category == "door" and o.room == room.id]
         cells = [(r, c) for r, c in zip(*np.nonzero(free & (clear >= 3)))
                  if room.contains(*centre((r, c)), margin=-0.5)]
         if not cells:
@@ -52,19 +80,26 @@ def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generato
             cells = [cell(room.center)]
         chosen: list = []
         targets = sorted(objs, key=lambda o: -(o.box().size[0] * o.box().size[1]))
-        for k in range(views_per_room):
+        n_views = views_per_room if mode == "furniture" else max(views_per_room, len(targets))
+        for k in range(n_views):
             tgt = targets[k % len(targets)]
-            tc = tgt.box().center
+            tb = tgt.box()
+            tc = tb.center
+            want = 2.3 if mode == "furniture" else float(np.clip(1.4 + 0.5 * max(tb.size[0], tb.size[1]), 1.6, 2.6))
             best, best_s = None, -math.inf
             for j in rng.choice(len(cells), size=min(len(cells), 60), replace=False):
                 p = centre(cells[j])
                 d = float(np.linalg.norm(p - tc[:2]))
                 spread = min([np.linalg.norm(p - q) for q, _ in chosen] + [3.0])
-                s = -abs(d - 2.3) + 0.5 * spread + 0.05 * clear[cells[j]]
+                s = -abs(d - want) + 0.5 * spread + 0.05 * clear[cells[j]]
+                if mode == "explore":
+                    facing = float(np.dot((p - tc[:2]) / max(d, 1e-6), _front_normal(tgt)))
+                    facing = abs(facing) if tgt.category == "door" else facing  # a leaf has two faces
+                    s += 1.0 * facing - 3.0 * _blocked(free, cell, p, tc[:2], 0.5 * max(tb.size[0], tb.size[1]) + 0.4)
                 if s > best_s:
                     best, best_s = p, s
-            focus = np.array([tc[0], tc[1], min(tgt.box().top, 1.1)])
-            chosen.append((best, focus))
+            focus_z = min(tb.top, 1.1) if mode == "furniture" else float(np.clip(0.5 * tb.top, 0.4, 1.0))
+            chosen.append((best, np.array([tc[0], tc[1], focus_z])))
         # Visit order: the shortest tour from where the camera enters (previous doorway) to the next doorway.
         entry = waypoints[-1][0] if waypoints else None
         exit_ = None
@@ -72,13 +107,15 @@ def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generato
             d_next = next(d for d in world.doors if d["rooms"] == [room.id, world.rooms[i + 1].id])
             exit_ = np.array([d_next["x"] - 0.7, 0.5 * (d_next["y"][0] + d_next["y"][1])])
         best_order, best_len = None, math.inf
-        for order in itertools.permutations(range(len(chosen))):
+        orders = itertools.permutations(range(len(chosen))) if len(chosen) <= 7 else [_greedy_order(chosen, entry)]
+        for order in orders:
             seq = ([entry] if entry is not None else []) + [chosen[j][0] for j in order] + (
                 [exit_] if exit_ is not None else [])
             length = sum(float(np.linalg.norm(a - b)) for a, b in zip(seq[:-1], seq[1:]))
             if length < best_len - 1e-9:
                 best_order, best_len = order, length
         waypoints += [chosen[j] for j in best_order]
+        views += [True] * len(best_order)
         if i + 1 < len(world.rooms):
             door = next(d for d in world.doors if d["rooms"] == [room.id, world.rooms[i + 1].id])
             yc = 0.5 * (door["y"][0] + door["y"][1])
@@ -86,6 +123,7 @@ def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generato
             ahead = np.array([nxt.x0 + 0.6 * (nxt.x1 - nxt.x0), 0.5 * (nxt.y0 + nxt.y1), 0.9])
             waypoints.append((np.array([door["x"] - 0.7, yc]), np.array([door["x"] + 2.0, yc, 1.1])))
             waypoints.append((np.array([door["x"] + 0.7, yc]), ahead))
+            views += [False, False]
     # Connect the waypoints with grid paths.
     pts, focus_at = [waypoints[0][0]], [0]
     for (a, _), (b, _) in zip(waypoints[:-1], waypoints[1:]):
@@ -98,23 +136,56 @@ def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generato
     pts[0], pts[-1] = waypoints[0][0], waypoints[-1][0]
     seg_len = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(seg_len)])
+    s_knots, f_knots = list(s[focus_at]), [f for _, f in waypoints]
+    if mode == "explore" and any(views):
+        # Stand at each viewpoint: the frames' parameter is the walking length plus standing time, half of it
+        # standing (looking at the targets), half walking and turning between them.
+        dwell = s[-1] / sum(views)
+        stand = sorted({focus_at[k] for k, v in enumerate(views) if v})
+        shift = np.array([dwell * np.searchsorted(stand, j, side="left") for j in range(len(pts))])
+        s_arrive = s + shift  # walking parameter plus the standing before reaching point j
+        idx = sorted(list(range(len(pts))) + stand)
+        tau = [s_arrive[j] for j in range(len(pts))] + [s_arrive[j] + dwell for j in stand]
+        order = np.argsort(np.array(tau), kind="stable")
+        pts, s = pts[np.array(idx)], np.array(tau)[order]
+        s_knots, f_knots = [], []
+        for k, (j, (_, f)) in enumerate(zip(focus_at, waypoints)):
+            s_knots.append(s_arrive[j])
+            f_knots.append(f)
+            if views[k]:
+                s_knots.append(s_arrive[j] + dwell)
+                f_knots.append(f)
     total = s[-1] if s[-1] > 0 else 1.0
     s_frames = np.linspace(0.0, total, n_frames)
     xy = np.column_stack([np.interp(s_frames, s, pts[:, 0]), np.interp(s_frames, s, pts[:, 1])])
-    s_way = s[focus_at]
-    foc = np.stack([np.interp(s_frames, s_way, [f[j] for _, f in waypoints]) for j in range(3)], axis=1)
+    foc = np.stack([np.interp(s_frames, s_knots, [f[j] for f in f_knots]) for j in range(3)], axis=1)
     # Yaw/pitch to the focus, smoothed.
     dx, dy = foc[:, 0] - xy[:, 0], foc[:, 1] - xy[:, 1]
     yaw = np.unwrap(np.arctan2(dy, dx))
     z = height + 0.02 * np.sin(np.linspace(0, 6 * math.pi, n_frames))
     pitch = np.arctan2(foc[:, 2] - z, np.hypot(dx, dy) + 1e-6)
     sig = max(1.0, n_frames / 25.0)
+    if mode == "explore" and any(views):  # turn within a standing time, not across the neighbouring views
+        sig = max(1.0, min(sig, 0.25 * n_frames * dwell / total))
     yaw, pitch = _smooth(yaw, sig), np.clip(_smooth(pitch, sig), -0.6, 0.1)
     positions = np.column_stack([xy, z])
     poses = np.stack([look_at(p, p + np.array([math.cos(a) * math.cos(b), math.sin(a) * math.cos(b), math.sin(b)]))
                       for p, a, b in zip(positions, yaw, pitch)])
     return positions, poses
 
+
+
+def _greedy_order(chosen: list, entry) -> tuple[int, ...]:
+    """Nearest-neighbour visiting order of the viewpoints (for rooms with too many for every permutation)."""
+    left = list(range(len(chosen)))
+    at = entry if entry is not None else chosen[0][0]
+    order = []
+    while left:
+        j = min(left, key=lambda k: float(np.linalg.norm(chosen[k][0] - at)))
+        order.append(j)
+        left.remove(j)
+        at = chosen[j][0]
+    return tuple(order)
 
 
 # ---- free space / paths (used by the camera trajectory) --------------------------------------------
