@@ -133,6 +133,7 @@ def main() -> int:
     ap.add_argument("seqs", nargs="+")
     ap.add_argument("--variant", default="full", choices=VARIANTS)
     ap.add_argument("--list", action="store_true", help="print every error, not only the counts")
+    ap.add_argument("--save", metavar="DIR", help="write each predicted graph to DIR/<sequence>.json")
     args = ap.parse_args()
     logging.basicConfig(level=logging.ERROR)
     cfg = MatchConfig()
@@ -142,6 +143,9 @@ def main() -> int:
         gt = SceneGraph.load(seq / "gt_graph.json")
         res = run_scenegraph(seq, variants=(args.variant,), progress=False)
         pred = res.graphs[args.variant]
+        if args.save:
+            Path(args.save).mkdir(parents=True, exist_ok=True)
+            pred.save(Path(args.save) / f"{seq.name}.json")
         ev = evaluate_graph(pred, gt)
         print(f"== {seq.name}: object F1 {ev['object']['f1']:.3f} relation F1 {ev['relation']['f1']:.3f} "
               f"{ {t: v['f1'] for t, v in ev['relation']['by_type'].items()} }; rooms GT {len(gt.rooms)} "

@@ -23,10 +23,11 @@ import numpy as np
 
 from ..config import Config, option
 from .extraction import ExtractedObject, merge_observations
+from .model import Box3D
 from .summary import MemberSummary, expand_ranges
 from .tag_objects import is_tag_object
 
-__all__ = ["MergeConfig", "GlobalNode", "merge_score", "GlobalGraphBuilder"]
+__all__ = ["MergeConfig", "GlobalNode", "merge_score", "GlobalGraphBuilder", "box_iou"]
 
 
 @dataclass
@@ -38,6 +39,9 @@ class MergeConfig(Config):
     threshold: float = option(0.5, gt=0, le=1, doc="merge when the score reaches this")
     overlap: float = option(0.65, gt=0, le=1, doc="after merging, nodes of one category whose boxes share more "
                             "than this part of the smaller one's volume are one object")
+    relabel_iou: float = option(0.4, gt=0, le=1, doc="after merging, nodes of different categories whose boxes "
+                                "overlap this much (3D IoU) are one object under its most voted category (a "
+                                "detector's confusion; 1: off)")
     max_members: int = option(16, ge=2, doc="K: past this many local nodes merged into one global node, the "
                               "oldest of each category are folded into a summary (bounded memory)")
     reservoir: int = option(64, ge=1, doc="observations and box diagonals a folded summary keeps (evenly thinned)")
@@ -121,6 +125,25 @@ class GlobalNode:
         self.members = [m for k, m in enumerate(self.members) if k not in fold]
 
 
+def _overlap_of_smaller(a: Box3D, b: Box3D) -> float:
+    from .relations import containment
+
+    return max(containment(a, b), containment(b, a))
+
+
+def box_iou(a: Box3D, b: Box3D) -> float:
+    """3D intersection over union of two upright boxes (intersection from volume samples of the smaller)."""
+    from .relations import containment
+
+    va, vb = float(np.prod(a.size)), float(np.prod(b.size))
+    if va <= 0 or vb <= 0:
+        return 0.0
+    if np.any(np.abs(np.subtract(a.center, b.center)) > 0.5 * (np.linalg.norm(a.size) + np.linalg.norm(b.size))):
+        return 0.0  # far apart: skip the sampling
+    inter = containment(a, b) * va if va <= vb else containment(b, a) * vb
+    return inter / (va + vb - inter)
+
+
 class GlobalGraphBuilder:
     """Accumulates local graphs' objects into global nodes by eq. 10-12."""
 
@@ -161,20 +184,22 @@ class GlobalGraphBuilder:
     def join_overlapping(self) -> int:
         """Join nodes of one category whose merged boxes overlap by more than ``overlap`` of the smaller one's
         volume (two solid objects cannot share space; a large object seen in parts from far-off places gives
-        local nodes too far apart for eq. 10-12); returns how many joins."""
-        from .relations import containment
-
+        local nodes too far apart for eq. 10-12), and nodes of two categories whose boxes nearly coincide (3D IoU
+        at least ``relabel_iou``: one object the detector labelled two ways; the votes pick its category - a
+        cup in a shelf or a laptop on a desk overlaps its host's box by a small part of their union); returns
+        how many joins."""
         joins = 0
         while True:
             boxes = [n.merged().box for n in self.nodes]
-            best, pair = self.cfg.overlap, None
+            best, pair = 0.0, None
             for a in range(len(self.nodes)):
                 for b in range(a + 1, len(self.nodes)):
-                    if self.nodes[a].category != self.nodes[b].category:
-                        continue
-                    ov = max(containment(boxes[a], boxes[b]), containment(boxes[b], boxes[a]))
-                    if ov > best:
-                        best, pair = ov, (a, b)
+                    if self.nodes[a].category == self.nodes[b].category:
+                        ov, need = _overlap_of_smaller(boxes[a], boxes[b]), self.cfg.overlap
+                    else:
+                        ov, need = box_iou(boxes[a], boxes[b]), self.cfg.relabel_iou
+                    if ov > need and ov - need > best:
+                        best, pair = ov - need, (a, b)
             if pair is None:
                 return joins
             a, b = self.nodes[pair[0]], self.nodes.pop(pair[1])

@@ -13,6 +13,8 @@ from .world import WALL_THICKNESS, IndoorWorld
 
 __all__ = ["camera_trajectory", "occupancy_grid", "grid_path", "clearance_map"]
 
+FRAMES_PER_VIEW = 12  # explore: frames one viewpoint needs (walk there, turn, stand); sets views per room
+
 
 def _smooth(a: np.ndarray, sigma: float) -> np.ndarray:
     if sigma <= 0 or len(a) < 3:
@@ -80,7 +82,11 @@ def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generato
             cells = [cell(room.center)]
         chosen: list = []
         targets = sorted(objs, key=lambda o: -(o.box().size[0] * o.box().size[1]))
-        n_views = views_per_room if mode == "furniture" else max(views_per_room, len(targets))
+        n_views = views_per_room
+        if mode == "explore":  # doors first (their tags name the rooms), then by footprint; as the frames allow
+            targets = sorted(targets, key=lambda o: o.category != "door")
+            budget = n_frames // (FRAMES_PER_VIEW * len(world.rooms))
+            n_views = max(views_per_room, min(len(targets), budget))
         for k in range(n_views):
             tgt = targets[k % len(targets)]
             tb = tgt.box()
@@ -157,6 +163,8 @@ def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generato
                 f_knots.append(f)
     total = s[-1] if s[-1] > 0 else 1.0
     s_frames = np.linspace(0.0, total, n_frames)
+    if mode == "explore" and any(views):
+        s_frames = _turn_paced(s, pts, s_knots, f_knots, n_frames)
     xy = np.column_stack([np.interp(s_frames, s, pts[:, 0]), np.interp(s_frames, s, pts[:, 1])])
     foc = np.stack([np.interp(s_frames, s_knots, [f[j] for f in f_knots]) for j in range(3)], axis=1)
     # Yaw/pitch to the focus, smoothed.
@@ -173,6 +181,18 @@ def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generato
                       for p, a, b in zip(positions, yaw, pitch)])
     return positions, poses
 
+
+
+def _turn_paced(s, pts, s_knots, f_knots, n_frames: int, metres_per_radian: float = 0.5) -> np.ndarray:
+    """Frame parameters along the path with the time of turning counted: a turn of one radian takes as long as
+    ``metres_per_radian`` of walking, so the frames fall evenly in walking, standing and turning time (a camera
+    that turns to the next view takes frames to do it rather than jumping)."""
+    dense = np.linspace(0.0, s[-1], 20 * n_frames)
+    xy = np.column_stack([np.interp(dense, s, pts[:, 0]), np.interp(dense, s, pts[:, 1])])
+    foc = np.stack([np.interp(dense, s_knots, [f[j] for f in f_knots]) for j in range(2)], axis=1)
+    yaw = np.unwrap(np.arctan2(foc[:, 1] - xy[:, 1], foc[:, 0] - xy[:, 0]))
+    t = np.concatenate([[0.0], np.cumsum(np.diff(dense) + metres_per_radian * np.abs(np.diff(yaw)))])
+    return np.interp(np.linspace(0.0, t[-1], n_frames), t, dense)
 
 
 def _greedy_order(chosen: list, entry) -> tuple[int, ...]:
