@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from holoscene.pipelines.eval_scenegraph import observed_objects, visible_objects
-from holoscene.pipelines.scenegraph_indoor import VARIANTS, run_scenegraph
+from holoscene.pipelines.scenegraph_indoor import VARIANTS, SceneGraphConfig, run_scenegraph
 from holoscene.scenegraph.evaluate import MatchConfig, evaluate_graph, match_objects
 from holoscene.scenegraph.model import SceneGraph
 
@@ -133,6 +133,7 @@ def main() -> int:
     ap.add_argument("seqs", nargs="+")
     ap.add_argument("--variant", default="full", choices=VARIANTS)
     ap.add_argument("--list", action="store_true", help="print every error, not only the counts")
+    ap.add_argument("--config", metavar="FILE.yaml", help="SceneGraphConfig overrides")
     ap.add_argument("--save", metavar="DIR", help="write each predicted graph to DIR/<sequence>.json")
     args = ap.parse_args()
     logging.basicConfig(level=logging.ERROR)
@@ -141,7 +142,8 @@ def main() -> int:
     for s in args.seqs:
         seq = Path(s)
         gt = SceneGraph.load(seq / "gt_graph.json")
-        res = run_scenegraph(seq, variants=(args.variant,), progress=False)
+        res = run_scenegraph(seq, SceneGraphConfig.load(args.config) if args.config else None,
+                             variants=(args.variant,), progress=False)
         pred = res.graphs[args.variant]
         if args.save:
             Path(args.save).mkdir(parents=True, exist_ok=True)

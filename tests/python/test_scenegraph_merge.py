@@ -86,3 +86,40 @@ def test_overlapping_nodes_of_one_category_are_joined():
     assert b.join_overlapping() == 1
     assert sorted(n.category for n in b.nodes) == ["cabinet", "counter", "counter"]
     assert max(len(n.members) for n in b.nodes) == 2
+
+
+def test_box_iou_matches_the_analytic_overlap():
+    from holoscene.scenegraph.merge import box_iou
+
+    a, b = Box3D((0, 0, 0.5), (1, 1, 1)), Box3D((0.3, 0.2, 0.5), (1, 1, 1))
+    assert box_iou(a, b) == pytest.approx(0.56 / 1.44, abs=0.03)
+    assert box_iou(a, a) == pytest.approx(1.0, abs=0.01)
+    # A unit square turned 45 degrees over itself: the octagon 2 (sqrt 2 - 1).
+    o = 2 * (math.sqrt(2) - 1)
+    assert box_iou(a, Box3D((0, 0, 0.5), (1, 1, 1), math.pi / 4)) == pytest.approx(o / (2 - o), abs=1e-4)
+    assert box_iou(Box3D((0, 0, 0.5), (2, 1, 1)), Box3D((0, 0, 0.5), (1, 2, 1), math.pi / 2)) == pytest.approx(1.0)
+    assert box_iou(a, Box3D((3, 0, 0.5), (1, 1, 1))) == 0.0
+
+
+def test_a_box_labelled_two_ways_is_one_object_under_the_most_voted_category():
+    # The detector called one tv "monitor" in a few frames (from another side: the box 20 cm off): two global
+    # nodes of two categories on one place.
+    b = GlobalGraphBuilder(MergeConfig())
+    b.add_local([node("tv", (1.0, 1.0, 1.0), (0.6, 0.3, 0.5), frames=20)])
+    b.add_local([node("monitor", (1.2, 1.0, 1.0), (0.6, 0.3, 0.5), frames=4)])
+    assert len(b.nodes) == 2  # eq. 10-12 alone keeps them apart (another category, 20 cm off)
+    assert b.join_overlapping() == 1
+    assert [o.category for o in b.objects()] == ["tv"]
+
+
+def test_objects_on_or_in_another_are_not_joined_across_categories():
+    b = GlobalGraphBuilder(MergeConfig())
+    b.add_local([node("shelf", (0, 0, 0.9), (0.9, 0.35, 1.8), frames=20), node("book", (0.1, 0, 1.0),
+                 (0.2, 0.2, 0.25)), node("desk", (2, 0, 0.37), (1.4, 0.7, 0.74)),
+                 node("laptop", (2, 0, 0.76), (0.35, 0.25, 0.04))])
+    assert b.join_overlapping() == 0
+    assert sorted(o.category for o in b.objects()) == ["book", "desk", "laptop", "shelf"]
+    off = GlobalGraphBuilder(MergeConfig(relabel_iou=1.0))
+    off.add_local([node("tv", (1.0, 1.0, 1.0), (0.6, 0.3, 0.5), frames=20)])
+    off.add_local([node("monitor", (1.2, 1.0, 1.0), (0.6, 0.3, 0.5), frames=4)])
+    assert off.join_overlapping() == 0

@@ -370,3 +370,46 @@ def test_camera_trajectory_is_smooth_and_in_free_space(seed):
             lx = c * (p[0] - fp.cx) + s * (p[1] - fp.cy)
             ly = -s * (p[0] - fp.cx) + c * (p[1] - fp.cy)
             assert not (abs(lx) < fp.sx / 2 and abs(ly) < fp.sy / 2), (o.category, p)
+
+
+def _pixels_seen(rw, poses, scale: int = 4) -> dict[int, int]:
+    """Object index -> the most pixels it covers in one frame (ray cast at 1/scale of 640x480)."""
+    f = 525.0 / scale
+    K = np.array([[f, 0, 320 / scale - 0.5], [0, f, 240 / scale - 0.5], [0, 0, 1]])
+    seen: dict[int, int] = {}
+    for T in poses:
+        ids, n = np.unique(rw.scene.cast_camera(K, T, 640 // scale, 480 // scale).object_id, return_counts=True)
+        for i, c in zip(ids, n):
+            seen[int(i)] = max(seen.get(int(i), 0), int(c))
+    return seen
+
+
+@pytest.mark.parametrize("seed", [7, 11])
+def test_explore_trajectory_sees_every_piece_of_furniture_and_door(seed):
+    from holoscene.sim.indoor import camera_trajectory
+
+    rooms = ["kitchen", "office", "living_room"]
+    w = build_world(rooms, seed)
+    rw = build_render_world(w)
+    seen, paths = {}, {}
+    for mode in ("explore", "furniture"):
+        paths[mode] = camera_trajectory(w, 240, np.random.default_rng([seed, 1]), mode=mode)
+        seen[mode] = _pixels_seen(rw, paths[mode][1])
+    floor = [o for o in w.objects if o.supporter is None]
+    assert all(seen["explore"].get(o.index, 0) >= 100 for o in floor), \
+        [(o.category, seen["explore"].get(o.index, 0)) for o in floor]
+    unseen = {m: [o.category for o in w.objects if s.get(o.index, 0) == 0] for m, s in seen.items()}
+    assert len(unseen["explore"]) <= 0.05 * len(w.objects) and len(unseen["explore"]) <= len(unseen["furniture"])
+    # A walk, not jumps: bounded steps and turns per frame (240 frames for three rooms).
+    pos, poses = paths["explore"]
+    step = np.linalg.norm(np.diff(pos, axis=0), axis=1)
+    assert step.max() < 0.3
+    z = poses[:, :3, 2]
+    assert np.degrees(np.arccos(np.clip(np.sum(z[1:] * z[:-1], axis=1), -1, 1))).max() < 30.0
+
+
+def test_trajectory_mode_is_checked():
+    from holoscene.sim.indoor import camera_trajectory
+
+    with pytest.raises(ValueError, match="mode"):
+        camera_trajectory(build_world(ROOMS, 0), 10, np.random.default_rng(0), mode="spiral")

@@ -364,7 +364,7 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
                                             **common)
     n_global_fakes = 0
     if "full" in variants:
-        builder.join_overlapping()
+        builder.join_overlapping(lambda ob: ground_standing([ob], priors, cfg.standing_max_supported)[0].box)
         n_global_fakes = builder.drop_fakes(cfg.kgf.global_min_frames, cfg.kgf.global_min_rate, kgf.views_of)
         post = [n.posterior for n in builder.nodes]
         full_objs = ground_standing(builder.objects(), priors, cfg.standing_max_supported)

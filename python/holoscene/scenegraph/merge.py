@@ -37,9 +37,9 @@ class MergeConfig(Config):
     beta: float = option(0.2, ge=0, le=1, doc="weight of the category similarity")
     alpha0: float = option(2.0, gt=0, doc="alpha = alpha0 / mean box diagonal")
     threshold: float = option(0.5, gt=0, le=1, doc="merge when the score reaches this")
-    overlap: float = option(0.65, gt=0, le=1, doc="after merging, nodes of one category whose boxes share more "
+    overlap: float = option(0.5, gt=0, le=1, doc="after merging, nodes of one category whose boxes share more "
                             "than this part of the smaller one's volume are one object")
-    relabel_iou: float = option(0.4, gt=0, le=1, doc="after merging, nodes of different categories whose boxes "
+    relabel_iou: float = option(0.3, gt=0, le=1, doc="after merging, nodes of different categories whose boxes "
                                 "overlap this much (3D IoU) are one object under its most voted category (a "
                                 "detector's confusion; 1: off)")
     max_members: int = option(16, ge=2, doc="K: past this many local nodes merged into one global node, the "
@@ -131,16 +131,24 @@ def _overlap_of_smaller(a: Box3D, b: Box3D) -> float:
     return max(containment(a, b), containment(b, a))
 
 
+def _corners_xy(b: Box3D) -> np.ndarray:
+    c, s_ = math.cos(b.yaw), math.sin(b.yaw)
+    hx, hy = 0.5 * b.size[0], 0.5 * b.size[1]
+    loc = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
+    return (loc @ np.array([[c, s_], [-s_, c]]) + np.asarray(b.center[:2])).astype(np.float32)
+
+
 def box_iou(a: Box3D, b: Box3D) -> float:
-    """3D intersection over union of two upright boxes (intersection from volume samples of the smaller)."""
-    from .relations import containment
+    """3D intersection over union of two upright boxes (footprint polygons intersected exactly, times the
+    overlap in z)."""
+    import cv2
 
     va, vb = float(np.prod(a.size)), float(np.prod(b.size))
-    if va <= 0 or vb <= 0:
+    dz = min(a.top, b.top) - max(a.bottom, b.bottom)
+    if va <= 0 or vb <= 0 or dz <= 0:
         return 0.0
-    if np.any(np.abs(np.subtract(a.center, b.center)) > 0.5 * (np.linalg.norm(a.size) + np.linalg.norm(b.size))):
-        return 0.0  # far apart: skip the sampling
-    inter = containment(a, b) * va if va <= vb else containment(b, a) * vb
+    area, _ = cv2.intersectConvexConvex(_corners_xy(a), _corners_xy(b))
+    inter = max(float(area), 0.0) * dz
     return inter / (va + vb - inter)
 
 
@@ -181,26 +189,30 @@ class GlobalGraphBuilder:
             out.append(best)
         return out
 
-    def join_overlapping(self) -> int:
+    def join_overlapping(self, box_of: Callable[[ExtractedObject], Box3D] | None = None) -> int:
         """Join nodes of one category whose merged boxes overlap by more than ``overlap`` of the smaller one's
         volume (two solid objects cannot share space; a large object seen in parts from far-off places gives
         local nodes too far apart for eq. 10-12), and nodes of two categories whose boxes nearly coincide (3D IoU
         at least ``relabel_iou``: one object the detector labelled two ways; the votes pick its category - a
         cup in a shelf or a laptop on a desk overlaps its host's box by a small part of their union); returns
-        how many joins."""
+        how many joins. ``box_of`` maps a merged node to the box compared (e.g. furniture down to the floor, as
+        the graph will have it); default its merged box."""
         joins = 0
+        same = True  # first the parts of one category, then the boxes labelled two ways
         while True:
-            boxes = [n.merged().box for n in self.nodes]
-            best, pair = 0.0, None
+            boxes = [box_of(n.merged()) if box_of is not None else n.merged().box for n in self.nodes]
+            best, pair = self.cfg.overlap if same else self.cfg.relabel_iou, None
             for a in range(len(self.nodes)):
                 for b in range(a + 1, len(self.nodes)):
-                    if self.nodes[a].category == self.nodes[b].category:
-                        ov, need = _overlap_of_smaller(boxes[a], boxes[b]), self.cfg.overlap
-                    else:
-                        ov, need = box_iou(boxes[a], boxes[b]), self.cfg.relabel_iou
-                    if ov > need and ov - need > best:
-                        best, pair = ov - need, (a, b)
+                    if (self.nodes[a].category == self.nodes[b].category) != same:
+                        continue
+                    ov = _overlap_of_smaller(boxes[a], boxes[b]) if same else box_iou(boxes[a], boxes[b])
+                    if ov > best:
+                        best, pair = ov, (a, b)
             if pair is None:
+                if same:
+                    same = False
+                    continue
                 return joins
             a, b = self.nodes[pair[0]], self.nodes.pop(pair[1])
             a.members += b.members
