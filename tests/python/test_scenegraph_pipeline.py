@@ -112,7 +112,8 @@ def test_json_round_trip_and_networkx(seq, tmp_path):
 def test_ablation_against_gt_graph(seq, tmp_path):
     m = run_eval_scenegraph(seq, tmp_path / "m.json", progress=False)
     on_disk = json.loads((tmp_path / "m.json").read_text())
-    assert set(on_disk) >= {"base", "base_map", "full", "ms_per_frame"}
+    assert set(on_disk) >= {"base", "base_map", "full", "ms_per_frame", "rooms"}
+    assert m["rooms"]["gt"] == 1 and all(m["rooms"][v] >= 1 for v in ("base", "base_map", "full"))
     for v in ("base", "base_map", "full"):
         assert set(m[v]["object"]) >= {"precision", "recall", "f1"} and set(m[v]["relation"]) >= {"f1"}
     # The simulated detector's false positives and duplicates survive extraction alone; KGF + MAP remove them.

@@ -46,6 +46,8 @@ def register(sub) -> None:
     opts.add("--rooms", "rooms", "comma-separated room types", parse=comma_list, default_text="office,conference_room")
     opts.add("--frames", "frames", "number of frames")
     opts.add("--seed", "seed", "random seed")
+    opts.add("--trajectory", "trajectory", "camera path: furniture (3 views a room) or explore (a scanning walk "
+             "facing every piece of furniture and door)")
     i.add_argument("--no-progress", action="store_true", help="no progress bar")
     i.set_defaults(func=run_indoor, options=opts)
 

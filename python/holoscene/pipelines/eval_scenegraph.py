@@ -168,6 +168,7 @@ def run_eval_scenegraph(sequence: str | Path, json_path: str | Path | None = Non
         metrics["observed"] = {v: evaluate_graph(graphs[v], gt_seen) for v in rows}
         metrics["observed"]["gt_objects"] = len(gt_seen.objects)
         metrics["observed"]["gt_objects_all"] = len(gt.objects)
+    metrics["rooms"] = {"gt": len(gt.rooms), **{v: len(graphs[v].rooms) for v in rows}}
     metrics["ms_per_frame"] = round(res.ms_per_frame, 2)
     metrics["ms_per_frame_total"] = round(res.ms_per_frame_total, 2)
     metrics["ms_per_frame_tags"] = round(res.ms_per_frame_tags, 2)

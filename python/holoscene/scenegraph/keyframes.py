@@ -39,7 +39,8 @@ class KGFConfig(Config):
     min_rate: float = option(0.25, ge=0, le=1, doc="... or in less than this share of the frames that see it")
     depth_step: int = option(4, ge=1, doc="subsampling of the depth kept per frame for the visibility check")
     occlusion_margin: float = option(0.15, ge=0, doc="m in front of an object's near side that occludes it")
-    global_min_frames: int = option(3, ge=1, doc="after the global merge, an object seen in fewer frames ...")
+    global_min_frames: int = option(50, ge=1, doc="after the global merge, an object seen in fewer frames (50: "
+                                    "a group's worth; was 3, which kept every fake seen thrice) ...")
     global_min_rate: float = option(0.25, ge=0, le=1, doc="... and in less than this share of the frames that "
                                     "had it in view is a fake (the filter's rule over the whole sequence)")
     global_depth_step: int = option(16, ge=1, doc="subsampling of the depth kept per frame for the global rule")

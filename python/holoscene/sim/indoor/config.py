@@ -50,9 +50,10 @@ class IndoorConfig(Config):
     speed: float = option(0.5, gt=0, doc="m/s along the path (sets the timestamps)")
     start_time: float = option(1_000_000.0, doc="first timestamp (s)")
     views_per_room: int = option(3, ge=1, doc="viewpoints per room (explore: at least this many)")
-    trajectory: Literal["explore", "furniture"] = option(
-        "explore", doc="camera path: explore faces every piece of furniture from its front (a scanning walk); "
-        "furniture = the paths before 2026-12-24 (views_per_room views of the largest furniture, any side)")
+    trajectory: Literal["furniture", "explore"] = option(
+        "furniture", doc="camera path: furniture = views_per_room views of the largest furniture, any side; "
+        "explore = a scanning walk facing every piece of furniture and door leaf from its front (the scene-graph "
+        "benchmark's; it walks faster between views for the same frames)")
     pixel_noise: float = option(2.0, ge=0, doc="RGB sensor noise sigma (grey levels)")
     depth_noise: DepthNoise = field(default_factory=DepthNoise)
     detector: DetectorConfig = field(default_factory=DetectorConfig)

@@ -14,6 +14,7 @@ from .world import WALL_THICKNESS, IndoorWorld
 __all__ = ["camera_trajectory", "occupancy_grid", "grid_path", "clearance_map"]
 
 FRAMES_PER_VIEW = 12  # explore: frames one viewpoint needs (walk there, turn, stand); sets views per room
+STAND_SHARE = 0.5  # explore: standing time at the views, as a share of the walking time
 
 
 def _smooth(a: np.ndarray, sigma: float) -> np.ndarray:
@@ -144,9 +145,9 @@ def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generato
     s = np.concatenate([[0.0], np.cumsum(seg_len)])
     s_knots, f_knots = list(s[focus_at]), [f for _, f in waypoints]
     if mode == "explore" and any(views):
-        # Stand at each viewpoint: the frames' parameter is the walking length plus standing time, half of it
-        # standing (looking at the targets), half walking and turning between them.
-        dwell = s[-1] / sum(views)
+        # Stand at each viewpoint: the frames' parameter is the walking length plus standing time (a third of
+        # it without turns), then walking and turning between the views.
+        dwell = STAND_SHARE * s[-1] / sum(views)
         stand = sorted({focus_at[k] for k, v in enumerate(views) if v})
         shift = np.array([dwell * np.searchsorted(stand, j, side="left") for j in range(len(pts))])
         s_arrive = s + shift  # walking parameter plus the standing before reaching point j
