@@ -2,7 +2,7 @@
 
     python3 benchmarks/scenegraph_indoor.py [--seeds 9001,9002,9003] [--frames 240] [--data DIR]
 
-Per seed: ``holoscene sim indoor --rooms kitchen,office,living_room`` (generated into DIR/seq<seed> when
+Per seed: ``holoscene sim indoor --rooms kitchen,office,living_room --trajectory explore`` (generated into DIR/seq<seed> when
 missing), then the base / base_map / full ablation against the sequence's gt_graph.json with GT poses
 (:func:`holoscene.pipelines.eval_scenegraph.run_eval_scenegraph`; matching documented in
 holoscene.scenegraph.evaluate), scored against all GT objects and against the GT objects the detector found at
@@ -26,7 +26,7 @@ import holoscene
 from holoscene.io.tum_rgbd import read_tum_rgbd
 from holoscene.pipelines.eval_scenegraph import ate_rmse, run_eval_scenegraph
 from holoscene.rgbd import RgbdOdometry
-from holoscene.sim.indoor import generate_indoor
+from holoscene.sim.indoor import IndoorConfig, generate_indoor
 
 ROOMS = ["kitchen", "office", "living_room"]
 
@@ -70,6 +70,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="9001,9002,9003")
     ap.add_argument("--frames", type=int, default=240)
+    ap.add_argument("--trajectory", default="explore", choices=("explore", "furniture"),
+                    help="the simulator's camera path (explore since 2026-12-24; furniture = the earlier figures)")
     ap.add_argument("--odometry-frames", type=int, default=60)
     ap.add_argument("--data", default="out/bench_scenegraph", help="where the sequences are (or are generated)")
     ap.add_argument("--json", default=None, help="write all figures here")
@@ -81,7 +83,8 @@ def main() -> int:
     for seed in seeds:
         d = Path(args.data) / f"seq{seed}"
         if not (d / "gt_graph.json").is_file():
-            generate_indoor(d, ROOMS, args.frames, seed, progress=False)
+            generate_indoor(d, ROOMS, args.frames, seed, progress=False,
+                            config=IndoorConfig(trajectory=args.trajectory))
         m = run_eval_scenegraph(d, progress=False)
         rows.append((seed, m))
         seq = read_tum_rgbd(d)
