@@ -123,3 +123,17 @@ def test_objects_on_or_in_another_are_not_joined_across_categories():
     off.add_local([node("tv", (1.0, 1.0, 1.0), (0.6, 0.3, 0.5), frames=20)])
     off.add_local([node("monitor", (1.2, 1.0, 1.0), (0.6, 0.3, 0.5), frames=4)])
     assert off.join_overlapping() == 0
+
+
+def test_default_global_fake_rule_goes_by_the_share_of_views():
+    # Defaults (kgf.global_min_frames 50, global_min_rate 0.25): 3 detections in 30 frames of view is a fake,
+    # 10 in 30 real, and a node seen in a group's worth of frames is real whatever its share.
+    from holoscene.scenegraph.keyframes import KGFConfig
+
+    cfg = KGFConfig()
+    b = GlobalGraphBuilder()
+    b.add_local([node("chair", (0, 0, 0.4), (0.5, 0.5, 0.9), frames=3), node("cup", (3, 0, 0.8), (0.08, 0.08, 0.1),
+                 frames=10), node("desk", (6, 0, 0.4), (1.4, 0.7, 0.75), frames=50)])
+    views = {0: 30, 3: 30, 6: 400}
+    removed = b.drop_fakes(cfg.global_min_frames, cfg.global_min_rate, lambda c, near: views[int(round(c[0]))])
+    assert removed == 1 and sorted(n.category for n in b.nodes) == ["cup", "desk"]

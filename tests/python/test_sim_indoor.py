@@ -413,3 +413,19 @@ def test_trajectory_mode_is_checked():
 
     with pytest.raises(ValueError, match="mode"):
         camera_trajectory(build_world(ROOMS, 0), 10, np.random.default_rng(0), mode="spiral")
+
+
+def test_cli_trajectory_flag_sets_the_path(tmp_path):
+    from holoscene.cli import main
+    from holoscene.sim.indoor import camera_trajectory
+
+    out = tmp_path / "seq"
+    assert main(["sim", "indoor", "--rooms", "office", "--frames", "24", "--seed", "4", "--trajectory", "explore",
+                 "--out", str(out), "--no-progress"]) == 0
+    assert IndoorConfig.load(out / "config.json").trajectory == "explore"
+    _, gt = read_trajectory(out / "groundtruth.txt")
+    _, poses = camera_trajectory(build_world(["office"], 4), 24, np.random.default_rng([4, 1]), mode="explore")
+    _, old = camera_trajectory(build_world(["office"], 4), 24, np.random.default_rng([4, 1]), mode="furniture")
+    written = gt[:, :3, 3]
+    np.testing.assert_allclose(written, poses[:, :3, 3], atol=1e-4)
+    assert np.abs(written - old[:, :3, 3]).max() > 0.1
