@@ -95,12 +95,14 @@ class GeometryModel:
     cont_prob: dict[str, np.ndarray]
 
     def to_dict(self) -> dict:
+        """The ``geometry`` block of a version 2 model file (docs/context_files.md)."""
         return {"horizon": [float(v) for v in self.horizon], "r_bins": [_R_LO, _R_HI, _R_BINS],
                 "r_prob": {c: v.tolist() for c, v in self.r_prob.items()}, "r_any": self.r_any.tolist(),
                 "ground": list(self.ground), "cont_prob": {c: v.tolist() for c, v in self.cont_prob.items()}}
 
     @classmethod
     def from_dict(cls, d: dict) -> "GeometryModel":
+        """The model of a ``geometry`` block (:meth:`to_dict`); ValueError naming the bad field."""
         if list(d.get("r_bins", [])) != [_R_LO, _R_HI, _R_BINS]:
             raise ValueError(f"geometry: r_bins must be {[_R_LO, _R_HI, _R_BINS]}, got {d.get('r_bins')!r}")
         hz = tuple(float(v) for v in d["horizon"])
