@@ -266,6 +266,14 @@ void init_grid(py::module_& m) {
         py::gil_scoped_release nogil;
         o.insert_cloud(p.data(), std::size_t(p.shape(0)), org, max_range);
       }, py::arg("points"), py::arg("sensor_origin"), py::arg("max_range"))
+      .def("check_insert", [](const OctoMap3D& o, const py::handle& pts, const py::handle& origin, double max_range) {
+        DArray p = as_points(pts, "points", 3);
+        const Eigen::Vector3d org = vec3(origin, "sensor_origin");
+        py::gil_scoped_release nogil;
+        o.check_insert(p.data(), std::size_t(p.shape(0)), org, max_range);
+      }, py::arg("points"), py::arg("sensor_origin"), py::arg("max_range"),
+         "Raise what insert_cloud would raise for this cloud (ValueError: bad input, or the voxels and tree nodes "
+         "it can add over the memory budget) without inserting it.")
       .def("insert_cloud_octomap", [](OctoMap3D& o, const py::handle& pts, const py::handle& origin, double max_range) {
         DArray p = as_points(pts, "points", 3);
         const Eigen::Vector3d org = vec3(origin, "sensor_origin");

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <limits>
+#include <random>
+#include <vector>
 #include <stdexcept>
 #include <string>
 
@@ -12,6 +14,7 @@
 #include "holoscene/core/threads.hpp"
 #include "holoscene/detect/hog.hpp"
 #include "holoscene/grid/occupancy_grid.hpp"
+#include "holoscene/grid/octomap3d.hpp"
 #include "holoscene/sim/raycast.hpp"
 #include "holoscene/stereo/sgm.hpp"
 
@@ -61,6 +64,22 @@ TEST(Hardening, GridOverBudgetThrowsBeforeAllocating) {
   EXPECT_THROW(holoscene::grid::OccupancyGrid(0.1, 100, 100, {0, 0}), std::invalid_argument);
   holoscene::set_memory_limit(64 << 20);
   EXPECT_NO_THROW(holoscene::grid::OccupancyGrid(0.1, 100, 100, {0, 0}));
+}
+
+TEST(Hardening, OctoMapInsertOverBudgetThrowsBeforeInserting) {
+  // 20,000 rays up to 3 km long at 0.1 m voxels: std::bad_alloc (an abort) in OctoMap's key sets before
+  std::mt19937 rng(0);
+  std::uniform_real_distribution<double> u(-3000, 3000);
+  std::vector<double> xyz(3 * 20000);
+  for (double& v : xyz) v = u(rng);
+  holoscene::grid::OctoMap3D m(0.1);
+  const std::string msg = message_of([&] { m.insert_cloud(xyz.data(), 20000, Eigen::Vector3d::Zero(), -1); });
+  EXPECT_NE(msg.find("OctoMap3D.insert_cloud of 20000 points"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("bytes"), std::string::npos) << msg;
+  EXPECT_EQ(m.size(), 0u);
+  EXPECT_THROW(m.insert_cloud_octomap(xyz.data(), 20000, Eigen::Vector3d::Zero(), -1), std::invalid_argument);
+  EXPECT_NO_THROW(m.insert_cloud(xyz.data(), 20000, Eigen::Vector3d::Zero(), 2.0));  // truncated at 2 m: small
+  EXPECT_GT(m.size(), 0u);
 }
 
 TEST(Hardening, PoseFarOutsideTheGridIsRejected) {

@@ -172,3 +172,70 @@ def test_hog_pyramid_budget_names_upscale_and_min_height():
     with pytest.raises(ValueError, match=r"HOG detect \(upscale=4000, min_height=0.01\): the largest pyramid level "
                                          r"of 256000 x 512000 px would need 2490368000000 bytes"):
         det.detect(img)
+
+
+def _octomap_bound(m, points, origin, max_range):
+    """(voxels, bytes) of the budget check of this insertion, read from its error at a 1-byte limit."""
+    import re
+
+    with memory_limit(1), pytest.raises(ValueError) as e:
+        m.check_insert_cloud(points, origin, max_range)
+    got = re.search(r"insert_cloud of \d+ points from sensor_origin \(up to (\d+) voxels .* would need (\d+) bytes",
+                    str(e.value))
+    return int(got.group(1)), int(got.group(2))
+
+
+def test_octomap_insert_of_far_points_is_refused_before_inserting():
+    from holoscene.grid import OctoMap3D
+
+    m = OctoMap3D(0.1)  # 20,000 rays up to 3 km long: this aborted the process in std::bad_alloc
+    far = np.random.default_rng(0).uniform(-3000, 3000, (20000, 3))
+    with pytest.raises(ValueError, match=r"OctoMap3D.insert_cloud of 20000 points from sensor_origin .* voxels of "
+                                         r"0.1 m .* would need \d+ bytes .* over the memory limit of 4 GiB"):
+        m.insert_cloud(far, np.zeros(3))
+    assert m.size == 0
+    with pytest.raises(ValueError, match="would need"):
+        m.check_insert_cloud(far, np.zeros(3))
+    m.insert_cloud(far, np.zeros(3), max_range=2.0)  # the same cloud truncated at 2 m is small
+    assert m.size > 0
+
+
+@pytest.mark.parametrize("case", ["frame", "sparse", "truncated"])
+def test_octomap_insert_bound_covers_what_the_tree_gets_and_follows_the_knob(case):
+    from holoscene.grid import OctoMap3D
+
+    rng = np.random.default_rng(len(case))
+    origin = rng.uniform(-1, 1, 3)
+    if case == "frame":  # a depth frame: rays of a 48 x 36 pinhole fan, 0.5 to 4 m deep
+        v, u = np.mgrid[0:36, 0:48]
+        z = rng.uniform(0.5, 4.0, u.size)
+        pts = np.stack([(u.ravel() - 24) / 40 * z, (v.ravel() - 18) / 40 * z, z], 1) + origin
+        max_range = 5.0
+    else:
+        pts, max_range = rng.uniform(-30, 30, (40, 3)), (-1.0 if case == "sparse" else 3.0)
+    m = OctoMap3D(0.1)
+    voxels, nbytes = _octomap_bound(m, pts, origin, max_range)
+    assert m.size == 0  # a check only
+    with memory_limit(nbytes - 1), pytest.raises(ValueError, match=f"would need {nbytes} bytes"):
+        m.insert_cloud(pts, origin, max_range)
+    assert m.size == 0
+    with memory_limit(nbytes):
+        m.insert_cloud(pts, origin, max_range)
+    touched = len(m.free_centers()) + len(m.occupied_centers())  # finest voxels (pruned leaves expanded)
+    ref = OctoMap3D(0.1)
+    ref._m.insert_cloud_octomap(pts, origin, float(max_range))  # OctoMap's own insertion (the core's reference)
+    assert len(ref.free_centers()) + len(ref.occupied_centers()) == touched
+    assert 0 < touched <= voxels and 32 * ref.size <= nbytes  # the bound covers the voxels and the tree's nodes
+
+
+def test_depth_octomapper_budget_is_checked_before_the_first_frame(tmp_path, capsys):
+    from holoscene.grid.depth_octomap import DepthOctoMapper
+
+    K = np.array([[262.0, 0, 160], [0, 262.0, 120], [0, 0, 1]])
+    DepthOctoMapper(K, 320, 240, 0.05, 8, 4.0)  # the indoor pipeline's defaults
+    with pytest.raises(ValueError, match=r"DepthOctoMapper \(width x height = 320 x 240, pixel_step=1, "
+                                         r"max_range=40, resolution=0.002\): one frame's OctoMap3D.insert_cloud "
+                                         r"of 76800 points .* would need \d+ bytes"):
+        DepthOctoMapper(K, 320, 240, 0.002, 1, 40.0)
+    with memory_limit("64G"):
+        DepthOctoMapper(K, 320, 240, 0.01, 1, 4.0)  # the knob

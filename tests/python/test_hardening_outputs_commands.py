@@ -259,3 +259,72 @@ def test_convert_bag_failure_at_the_end_leaves_no_folder(indoor, tmp_path, monke
     monkeypatch.undo()
     assert main(["convert", str(bag), "--to", "tum", str(tmp_path / "tum"), "--no-progress"]) == 0
     assert len(tum_rgbd.read_tum_rgbd(tmp_path / "tum")) == len(seq)
+
+
+@pytest.mark.parametrize("model", ["vehicle-classifier", "region-classifier"])
+def test_train_failure_on_the_config_keeps_the_previous_model(model, street, tmp_path, monkeypatch, capsys):
+    from holoscene.detect.regions_train import RegionTrainConfig
+    from holoscene.detect.vehicle import VehicleTrainConfig
+
+    if model == "vehicle-classifier":
+        out, argv, cfg_cls = tmp_path / "m.yml", [str(street)], VehicleTrainConfig
+    else:
+        out, argv, cfg_cls = tmp_path / "m.npz", ["--seeds", "11", "--frames", "1", "--epochs", "1"], RegionTrainConfig
+    argv = ["train", model, *argv, "--out", str(out)]
+    assert main(argv) == 0
+    before = _listing(tmp_path)
+    assert set(before) == {out.name, "m.config.yaml"}
+    out.write_bytes(b"old model")
+    before = _listing(tmp_path)
+    monkeypatch.setattr(cfg_cls, "dump", _full_disk)  # the model is written, then the disk is full
+    assert main(argv) == 2
+    assert "No space" in capsys.readouterr().err
+    assert _listing(tmp_path) == before  # the old model with its config, not the new model beside the old config
+    assert _no_temporaries(tmp_path.parent) and sorted(p.name for p in tmp_path.iterdir()) == sorted(before)
+
+
+def test_learn_priors_failure_on_the_scenes_keeps_the_previous_priors(tmp_path, monkeypatch, capsys):
+    from holoscene.pipelines import learn_priors
+
+    out = tmp_path / "p.json"
+    argv = ["learn-priors", "--sim-seeds", "5:6", "--sim-rooms", "2", "--out", str(out), "--write-scenes",
+            str(tmp_path / "scenes.json")]
+    assert main(argv) == 0
+    assert set(_listing(tmp_path)) == {"p.json", "p_config.yaml", "scenes.json"}
+    out.write_text('{"old": true}')
+    before = _listing(tmp_path)
+    monkeypatch.setattr(learn_priors, "write_scenes", _full_disk)  # priors and config written, then the scenes fail
+    assert main(argv[:2] + ["7:8"] + argv[3:]) == 2
+    assert "No space" in capsys.readouterr().err
+    assert _listing(tmp_path) == before and _no_temporaries(tmp_path.parent)
+
+
+def test_indoor_failure_on_the_config_keeps_the_previous_output(indoor, tmp_path, monkeypatch, capsys):
+    from holoscene.pipelines.indoor import IndoorConfig
+
+    out = tmp_path / "run"
+    assert main(["indoor", str(indoor), "--out", str(out), "--no-progress"]) == 0
+    before = _listing(out)
+    assert {"graph.json", "scene.bt", "rooms.json", "queries.json", "summary.json", "indoor_config.yaml"} <= set(before)
+    (out / "summary.json").write_text('{"old": true}')
+    before = _listing(out)
+    monkeypatch.setattr(IndoorConfig, "dump", _full_disk)  # graph, OctoMap, rooms, queries, summary, then full
+    assert main(["indoor", str(indoor), "--out", str(out), "--no-progress"]) == 2
+    assert "No space" in capsys.readouterr().err
+    assert _listing(out) == before and _no_temporaries(tmp_path) and sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+def test_indoor_octomap_over_budget_fails_before_any_work(indoor, tmp_path, monkeypatch, capsys):
+    from holoscene.pipelines import indoor as pipeline
+
+    def no_work(*a, **k):
+        raise AssertionError("a stage ran before the OctoMap budget was checked")
+
+    monkeypatch.setattr(pipeline, "run_scenegraph", no_work)
+    monkeypatch.setattr(pipeline, "_tag_detections", no_work)  # the first stage with --tags
+    out = tmp_path / "run"
+    assert main(["indoor", str(indoor), "--out", str(out), "--no-progress", "--tags", "--resolution", "0.001",
+                 "--pixel-step", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "pixel_step=1" in err and "resolution=0.001" in err and "would need" in err and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []

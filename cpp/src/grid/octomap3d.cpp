@@ -15,6 +15,7 @@
 #include <stdexcept>
 
 #include "../core/format.hpp"
+#include "holoscene/core/memory.hpp"
 #include "octomap_insert.hpp"
 
 namespace holoscene::grid {
@@ -205,11 +206,54 @@ octomap::Pointcloud checked_cloud(const double* xyz, std::size_t n, const Eigen:
   }
   return cloud;
 }
+
+/// The memory budget of one insertion (holoscene::check_memory), checked before the tree is touched. The voxels a
+/// cloud can touch are at most the sum over its rays of the keys a ray steps through (|dk_x| + |dk_y| + |dk_z| + 1)
+/// and at most the key box of the origin and the reached ends; each may become a leaf. The inner nodes of a
+/// coarser level are bounded the same way at that level's node size (the rays' steps halve per level, the box's
+/// nodes shrink by 8). Leaves ~32 bytes (node + allocator header), inner nodes ~112 (node + its 8 child
+/// pointers), plus the casting's transient: the bitmap over the box, or, for a box too large for it, OctoMap's
+/// own hash sets of keys (~48 bytes a voxel). Measured: 2 to 4 times what the tree then takes.
+void check_insert_memory(const octomap::Pointcloud& cloud, const Eigen::Vector3d& origin, double max_range,
+                         double resolution) {
+  constexpr int kDepth = 16;  // OctoMap's tree depth: keys of 16 bits per axis
+  auto key = [&](double c) { return std::floor(c / resolution); };
+  const double ko[3] = {key(origin.x()), key(origin.y()), key(origin.z())};
+  double lo[3] = {ko[0], ko[1], ko[2]}, hi[3] = {ko[0], ko[1], ko[2]}, ray_steps = 0.0;
+  for (const octomap::point3d& p : cloud) {
+    Eigen::Vector3d e(p.x(), p.y(), p.z());
+    const double len = (e - origin).norm();
+    if (max_range > 0 && len > max_range) e = origin + (e - origin) * (max_range / len);  // truncated: free only
+    for (int a = 0; a < 3; ++a) {
+      const double k = key(e[a]);
+      ray_steps += std::abs(k - ko[a]);
+      lo[a] = std::min(lo[a], k - 1), hi[a] = std::max(hi[a], k + 1);  // a DDA step may round one key past
+    }
+  }
+  const double n = double(cloud.size());
+  auto nodes_at = [&](int depth) {  // nodes of that depth overlapping the key box
+    const double size = std::ldexp(1.0, kDepth - depth);
+    double n = 1.0;
+    for (int a = 0; a < 3; ++a) n *= std::floor(hi[a] / size) - std::floor(lo[a] / size) + 1;
+    return n;
+  };
+  // a ray stepping s keys crosses at most s / 2^l + 4 nodes of a level 2^l keys wide (+1 its start, +3 rounding)
+  const double box = nodes_at(kDepth), voxels = std::min(ray_steps + 4 * n, box);
+  double inner = 0.0;
+  for (int d = 0; d < kDepth; ++d)
+    inner += std::min(nodes_at(d), ray_steps / std::ldexp(1.0, kDepth - d) + 4 * n);
+  const double transient = box <= double(std::size_t(1) << 27) ? box / 8 : 48.0 * voxels;
+  check_memory("OctoMap3D.insert_cloud of " + std::to_string(cloud.size()) + " points from sensor_origin (up to " +
+                   format_number(voxels) + " voxels of " + format_number(resolution) + " m touched; max_range " +
+                   (max_range > 0 ? format_number(max_range) : std::string("none")) + ")",
+               32.0 * voxels + 112.0 * inner + transient + 32.0 * n);
+}
 }  // namespace
 
 void OctoMap3D::insert_cloud(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin, double max_range) {
   double mr = max_range;
   const octomap::Pointcloud cloud = checked_cloud(xyz, n, sensor_origin, mr, impl_->tree->getResolution());
+  check_insert_memory(cloud, sensor_origin, mr, impl_->tree->getResolution());
   const octomap::point3d origin(sensor_origin.x(), sensor_origin.y(), sensor_origin.z());
   if (insert_cloud_lazily(*impl_->tree, cloud, origin, mr)) {
     impl_->stale = true;
@@ -218,10 +262,18 @@ void OctoMap3D::insert_cloud(const double* xyz, std::size_t n, const Eigen::Vect
   }
 }
 
+void OctoMap3D::check_insert(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin,
+                             double max_range) const {
+  double mr = max_range;
+  const octomap::Pointcloud cloud = checked_cloud(xyz, n, sensor_origin, mr, impl_->tree->getResolution());
+  check_insert_memory(cloud, sensor_origin, mr, impl_->tree->getResolution());
+}
+
 void OctoMap3D::insert_cloud_octomap(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin,
                                      double max_range) {
   double mr = max_range;
   const octomap::Pointcloud cloud = checked_cloud(xyz, n, sensor_origin, mr, impl_->tree->getResolution());
+  check_insert_memory(cloud, sensor_origin, mr, impl_->tree->getResolution());
   impl_->settled().insertPointCloud(cloud, octomap::point3d(sensor_origin.x(), sensor_origin.y(), sensor_origin.z()), mr);
 }
 

@@ -114,6 +114,10 @@ class OctoMap3D:
         ...
     def bounds(self) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]]:
         ...
+    def check_insert(self, points: typing.Any, sensor_origin: typing.Any, max_range: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        """
+        Raise what insert_cloud would raise for this cloud (ValueError: bad input, or the voxels and tree nodes it can add over the memory budget) without inserting it.
+        """
     def free_centers(self) -> numpy.typing.NDArray[numpy.float64]:
         ...
     def insert_cloud(self, points: typing.Any, sensor_origin: typing.Any, max_range: typing.SupportsFloat | typing.SupportsIndex) -> None:

@@ -41,9 +41,20 @@ class DepthOctoMapper:
         self._v, self._u = v.ravel(), u.ravel()
         self._rays = np.stack([(self._u - K[0, 2]) / K[0, 0], (self._v - K[1, 2]) / K[1, 1],
                                np.ones(self._u.size)], axis=1)
+        self._check_budget(resolution, pixel_step)
         self._worker = BackgroundWriter() if background else None  # inserts the frames in order
         self.insert_s = 0.0  #: time spent inserting (on the worker when in the background)
         self.frames = 0
+
+    def _check_budget(self, resolution: float, pixel_step: int) -> None:
+        """The deepest frame (every sample at max_range) bounds what any frame can add to the tree, wherever the
+        camera is: checked here, before the first frame, against the memory budget."""
+        try:
+            self.map.check_insert_cloud(self._rays * self.max_range, np.zeros(3), self.max_range)
+        except ValueError as e:
+            raise ValueError(f"DepthOctoMapper (width x height = {self.shape[1]} x {self.shape[0]}, pixel_step="
+                             f"{pixel_step}, max_range={self.max_range:g}, resolution={resolution:g}): one frame's "
+                             f"{e}") from None
 
     def add(self, depth: np.ndarray, T_world_cam: np.ndarray) -> None:
         """Queue (or insert) one depth frame in metres (NaN / <= 0 = no depth) seen from ``T_world_cam``."""

@@ -69,8 +69,17 @@ class OctoMap3D:
 
     def insert_cloud(self, points, sensor_origin, max_range: float = -1.0) -> None:
         """Insert a point cloud (N, 3) seen from ``sensor_origin``: free along the rays, occupied at the
-        end points; rays longer than ``max_range`` (> 0) only clear space up to it."""
+        end points; rays longer than ``max_range`` (> 0) only clear space up to it. The tree nodes the cloud
+        can add are checked against the memory budget first (:meth:`check_insert_cloud`)."""
         self._m.insert_cloud(_points3(points, "points"), np.asarray(sensor_origin, dtype=np.float64),
+                             float(max_range))
+
+    def check_insert_cloud(self, points, sensor_origin, max_range: float = -1.0) -> None:
+        """Raise what :meth:`insert_cloud` would raise for this cloud, without inserting it: ValueError for
+        bad points, origin or range, or when the voxels it can touch (at most the voxels its rays step
+        through, at most its bounding box of voxels) with their tree nodes would need more than the memory
+        budget (``holoscene.set_memory_limit``), naming the bytes."""
+        self._m.check_insert(_points3(points, "points"), np.asarray(sensor_origin, dtype=np.float64),
                              float(max_range))
 
     def insert_ray(self, origin, end, max_range: float = -1.0) -> None:

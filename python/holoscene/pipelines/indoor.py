@@ -217,6 +217,7 @@ def run_indoor(sequence: str | os.PathLike, out_dir: str | os.PathLike | None, c
     det_dir = Path(detections_dir) if detections_dir is not None else seq_dir / "detections"
     if not det_dir.is_dir() and (detections_dir is not None or not (cfg.tags or cfg.detector.model)):
         raise OSError(f"detections: directory {str(det_dir)!r} does not exist (give --detections DIR or --tags)")
+    _mapper(seq_dir, cfg, background=False)  # K, pixel_step, max_range and the OctoMap budget: before any work
     timing: dict[str, float] = {}
     n_tags = ctx = onnx = None
     with tempfile.TemporaryDirectory(prefix="holoscene-indoor-") as scratch:

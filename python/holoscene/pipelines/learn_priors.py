@@ -112,9 +112,15 @@ def run_learn_priors(inputs: list[str], out: str | os.PathLike, config: LearnPri
     source["scenes"] = len(scenes)
     priors = learn_priors(scenes, cfg.priors, source)
     out = Path(out)
-    with atomic_files(out, out.with_name(out.stem + "_config.yaml")) as (priors_tmp, cfg_tmp):  # both or neither
-        priors.save(priors_tmp)
-        cfg.dump(cfg_tmp)
-    if scenes_out is not None:
+    # the priors and their config both or neither, with the scenes too when they share the folder (else the
+    # scenes file is written, atomically on its own, after them)
+    together = scenes_out is not None and Path(scenes_out).resolve().parent == out.resolve().parent
+    targets = [out, out.with_name(out.stem + "_config.yaml")] + ([Path(scenes_out)] if together else [])
+    with atomic_files(*targets) as tmps:
+        priors.save(tmps[0])
+        cfg.dump(tmps[1])
+        if together:
+            write_scenes(tmps[2], scenes, source)
+    if scenes_out is not None and not together:
         write_scenes(scenes_out, scenes, source)
     return priors

@@ -37,10 +37,17 @@ class OctoMap3D {
 
   /// Inserts a point cloud (n points, xyz interleaved) seen from sensor_origin: free along every ray,
   /// occupied at the end points; rays longer than max_range (if > 0) are truncated and only clear space.
+  /// Before the tree is touched, the nodes the cloud can add (and the casting's buffers) are checked against
+  /// the memory budget (holoscene::check_memory; see check_insert).
   /// Each voxel is updated once per cloud, hits over misses: the voxels of OcTree::insertPointCloud, the
   /// same leaf values, found by casting the rays into a bitmap on holoscene's threads and updated lazily
   /// (inner nodes and pruning are settled before the next query, write or single-ray insertion).
   void insert_cloud(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin, double max_range);
+
+  /// Throws what insert_cloud would throw for this cloud without inserting it: std::invalid_argument for bad
+  /// points, origin or max_range, or when the voxels it can touch (at most the keys its rays step through, at
+  /// most its key box) with their tree nodes would exceed the memory budget.
+  void check_insert(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin, double max_range) const;
 
   /// The same update through OctoMap's own OcTree::insertPointCloud (the reference of insert_cloud).
   void insert_cloud_octomap(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin, double max_range);
