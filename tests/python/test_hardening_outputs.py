@@ -122,6 +122,28 @@ def test_stereo_ground_failure_leaves_no_disparity(tmp_path):
     assert not out.exists() and not (tmp_path / "d.config.yaml").exists()
 
 
+@pytest.mark.parametrize("focal", [["--focal", "0", "--baseline", "0.1"], ["--focal", "nan", "--baseline", "0.1"],
+                                   ["--focal", "100"], ["--baseline", "-1", "--focal", "100"]])
+def test_stereo_ground_calibration_is_checked_before_sgm(tmp_path, monkeypatch, capsys, focal):
+    import cv2
+
+    from holoscene.cli import main
+    from holoscene.stereo import sgm
+
+    def no_work(*a, **k):
+        raise AssertionError("SGM ran before --focal/--baseline were checked")
+
+    monkeypatch.setattr(sgm.SGM, "compute", no_work)  # --focal was checked only after SGM ran
+    img = np.random.default_rng(2).integers(0, 255, (60, 80), dtype=np.uint8)
+    cv2.imwrite(str(tmp_path / "l.png"), img)
+    cv2.imwrite(str(tmp_path / "r.png"), img)
+    rc = main(["stereo", str(tmp_path / "l.png"), str(tmp_path / "r.png"), "--out", str(tmp_path / "d.pfm"),
+               "--ground", "--max-disp", "16", *focal])
+    err = capsys.readouterr().err
+    assert rc == 2 and ("--focal" in err or "--baseline" in err) and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["l.png", "r.png"]
+
+
 @pytest.mark.parametrize("flag,value", [("--fps", "nan"), ("--speed", "nan"), ("--fps", "1e-300"),
                                         ("--speed", "1e308"), ("--fps", "inf")])
 def test_sim_street_bad_rate_or_speed_is_usage_error_before_any_output(tmp_path, flag, value):

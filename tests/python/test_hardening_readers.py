@@ -43,6 +43,19 @@ def test_png_over_opencv_pixel_limit_is_oserror(tmp_path):
         holoscene.set_memory_limit(before)
 
 
+@pytest.mark.parametrize("command", ["laser-map", "stereo"])
+def test_malformed_yaml_given_to_config_is_a_usage_error(tmp_path, capsys, command):
+    from holoscene.cli import main
+
+    p = tmp_path / "bad.yaml"  # a yaml ScannerError traceback before
+    p.write_text("odometry: [1, 2\n  mode: :\n")
+    args = {"laser-map": ["laser-map", "log.carmen"], "stereo": ["stereo", "l.png", "r.png"]}[command]
+    assert main([*args, "--out", str(tmp_path / "out"), "--config", str(p)]) == 2
+    err = capsys.readouterr().err
+    assert "bad.yaml: not valid YAML at line 2, column 7" in err and "Traceback" not in err
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["bad.yaml"]
+
+
 def test_malformed_yaml_config_names_file_and_position(tmp_path):
     from holoscene.pipelines.laser_map import LaserMapConfig
 
@@ -72,6 +85,10 @@ def mapdir(tmp_path):
     ("origin", 5, "origin must be"),
     ("origin", [1, 2], "origin must be"),
     ("origin", [1, "a", 0], "origin must be"),
+    ("resolution", None, "resolution must be a number"),
+    ("origin", None, "origin must be"),
+    ("negate", None, "negate must be a number"),
+    ("free_thresh", None, "free_thresh must be a number"),
     ("negate", 7, "negate must be 0 or 1"),
     ("occupied_thresh", float("nan"), "occupied_thresh must be finite"),
     ("free_thresh", 0.9, "thresholds must satisfy"),
@@ -81,6 +98,15 @@ def test_map_server_yaml_fields(mapdir, key, value, match):
     meta[key] = value
     (mapdir / "map.yaml").write_text(yaml.safe_dump(meta))
     with pytest.raises(ValueError, match=f"map.yaml: {match}"):
+        read_map_server(mapdir / "map.yaml")
+
+
+@pytest.mark.parametrize("key", ["image", "resolution", "origin"])
+def test_map_server_yaml_missing_field(mapdir, key):
+    meta = yaml.safe_load((mapdir / "map.yaml").read_text())
+    del meta[key]
+    (mapdir / "map.yaml").write_text(yaml.safe_dump(meta))
+    with pytest.raises(ValueError, match=f"map.yaml: missing field '{key}'"):
         read_map_server(mapdir / "map.yaml")
 
 
