@@ -19,7 +19,6 @@ from __future__ import annotations
 import json
 import logging
 import time
-from array import array
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,6 +32,7 @@ from ..config import Config, option
 from ..detect.detection import read_detections
 from ..rgbd import RgbdOdometry, RgbdOdometryConfig
 from ..io.images import check_file_decode_budget
+from ..io.spill import SpilledRows
 from ..io.tum_rgbd import TumRgbdSequence, decode_depth, load_rgb, read_tum_rgbd
 from ..scenegraph.assemble import assemble_graph, ground_standing, parse_objects, rooms_following_support
 from ..scenegraph.extraction import (ExtractedObject, ExtractionConfig, Observation, extract_objects,
@@ -145,28 +145,6 @@ def _warn(skipped: Counter, kind: str, msg: str) -> None:
         log.warning(f"more {kind.replace('_', ' ')} warnings are not shown; the summary counts them all")
 
 
-class _PoseRows:
-    """The run's trajectory in blocks of 1024 poses (128 bytes a frame, no per-frame array object)."""
-
-    BLOCK = 1024
-
-    def __init__(self) -> None:
-        self.blocks: list[np.ndarray] = []
-        self.n = 0
-
-    def append(self, T) -> None:
-        if self.n % self.BLOCK == 0:
-            self.blocks.append(np.empty((self.BLOCK, 4, 4)))
-        self.blocks[-1][self.n % self.BLOCK] = T
-        self.n += 1
-
-    def array(self) -> np.ndarray:
-        """(n, 4, 4) float64."""
-        if not self.blocks:
-            return np.zeros((0, 4, 4))
-        return np.concatenate(self.blocks[:-1] + [self.blocks[-1][: self.n - self.BLOCK * (len(self.blocks) - 1)]])
-
-
 class _Odometry:
     """Poses when the sequence has no ground truth: gravity-aligned first frame, then RGB-D odometry."""
 
@@ -252,11 +230,12 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
             _warn(skipped, "detections_of_no_frame", f"{p}: detections of no frame of the sequence, ignored")
 
     # Memory: per frame only its pose (128 bytes) and its index in the sequence (8 bytes; the stamps are named
-    # from the index at the end) are kept for the result; every observation only when a base variant needs
-    # them; the full variant's local graphs go into the global builder as each group completes.
+    # from the index at the end) are kept for the result, on disk past one block (SpilledRows); every
+    # observation only when a base variant needs them; the full variant's local graphs go into the global
+    # builder as each group completes.
     keep_obs = "base" in variants or "base_map" in variants
     all_obs: list[Observation] = []
-    poses, done = _PoseRows(), array("q")
+    poses, done = SpilledRows((4, 4)), SpilledRows((), np.int64)
     builder = GlobalGraphBuilder(cfg.merge) if "full" in variants else None
 
     rooms = RoomTracker(cfg.rooms)
@@ -372,7 +351,10 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         graphs["full"] = assemble_graph(full_objs, full_rooms, priors, cfg.use_map,
                                         attributes={**attrs, "variant": "full"}, posteriors=post,
                                         room_types=full_types, **common)
-    stamps = [frames[i].rgb_path.stem for i in done]
-    return SceneGraphRun(graphs, n_done, skipped, 1000 * t_proc / n_done, 1000 * t_all / n_done, poses.array(),
+    stamps = [frames[i].rgb_path.stem for i in done.array().tolist()]
+    trajectory = poses.array()
+    poses.close()
+    done.close()
+    return SceneGraphRun(graphs, n_done, skipped, 1000 * t_proc / n_done, 1000 * t_all / n_done, trajectory,
                          stamps, "groundtruth" if use_gt else "rgbd_odometry",
                          (kgf.removed if kgf else 0) + n_global_fakes, 1000 * t_tags / n_done)
