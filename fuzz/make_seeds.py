@@ -96,6 +96,9 @@ def main() -> None:
             put(harness, f"random{i}.bin", rng.integers(0, 256, n, dtype=np.uint8).tobytes())
     put("vehicle", "model.bin", b"\x00" * 8 + b"%YAML:1.0\n---\nformat: holoscene.bow_classifier\nversion: 1\n")
     later_formats(tmp, rng)
+    seeded = np.random.default_rng(13)  # its own generator: the seeds above stay as they were
+    for i, n in enumerate((64, 400, 1500)):
+        put("octomap_insert", f"random{i}.bin", seeded.integers(0, 256, n, dtype=np.uint8).tobytes())
     shutil.rmtree(tmp, ignore_errors=True)
 
 

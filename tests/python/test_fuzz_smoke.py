@@ -16,7 +16,7 @@ FUZZ = Path(__file__).resolve().parents[2] / "fuzz"
 HARNESSES = sorted(p.stem[len("fuzz_"):] for p in FUZZ.glob("fuzz_*.py"))
 SECONDS = 1.2  # per harness
 SHORT = {"context_model", "street_scenes", "priors", "indoor_scenes", "visual_genome", "query", "tracks",
-         "context_infer", "cloud_boxes", "tracker"}  # the later harnesses: 0.3 s each keeps the suite's time
+         "context_infer", "cloud_boxes", "tracker", "octomap_insert"}  # the later harnesses: 0.3 s each keeps the suite's time
 
 
 def _mutations(seeds: list[bytes], rng: np.random.Generator):
