@@ -128,9 +128,18 @@ struct OctoMap3D::Impl {
   }
 };
 
+// OctoMap keeps coordinates as float and keys as 16 bits: a voxel of 1e308 m made every centre infinite (found by
+// fuzz_octomap_insert), one of 5e-324 m an infinite key factor. Voxels from a micrometre to 1000 km are accepted.
+namespace {
+constexpr double kMinResolution = 1e-6, kMaxResolution = 1e6;
+
+bool resolution_ok(double r) { return r >= kMinResolution && r <= kMaxResolution; }  // false for NaN
+}  // namespace
+
 OctoMap3D::OctoMap3D(double resolution, const OctoMapConfig& config) : impl_(std::make_unique<Impl>()) {
-  if (!std::isfinite(resolution) || resolution <= 0)
-    throw std::invalid_argument("resolution must be finite and > 0, got " + format_number(resolution));
+  if (!resolution_ok(resolution))
+    throw std::invalid_argument("resolution must be in [" + format_number(kMinResolution) + ", " +
+                                format_number(kMaxResolution) + "] m, got " + format_number(resolution));
   config.validate();
   impl_->config = config;
   impl_->tree = std::make_unique<octomap::OcTree>(resolution);
@@ -164,6 +173,10 @@ void OctoMap3D::read(const std::string& path) {
   if (!tree->readBinary(in) || in.fail())
     throw std::runtime_error("failed to read binary OctoMap file '" + path + "' (truncated or corrupt)" +
                              octomap_output.said());
+  if (!resolution_ok(tree->getResolution()))
+    throw std::runtime_error("'" + path + "': the file's resolution " + format_number(tree->getResolution()) +
+                             " m is outside [" + format_number(kMinResolution) + ", " + format_number(kMaxResolution) +
+                             "] m");
   // A .bt file stores the tree only (no sensor model): this map's model applies to the loaded tree.
   apply_config(*tree, impl_->config);
   impl_->tree = std::move(tree);
@@ -279,7 +292,13 @@ void OctoMap3D::insert_cloud_octomap(const double* xyz, std::size_t n, const Eig
 
 void OctoMap3D::insert_ray(const Eigen::Vector3d& origin, const Eigen::Vector3d& end, double max_range) {
   if (!origin.allFinite() || !end.allFinite()) throw std::invalid_argument("origin and end must be finite");
+  if (std::isnan(max_range)) throw std::invalid_argument("max_range must not be NaN");  // as insert_cloud
   const double mr = (max_range > 0 && std::isfinite(max_range)) ? max_range : -1.0;
+  const double extent = 32767.0 * impl_->tree->getResolution();  // OctoMap dropped such a ray without a word
+  const std::string range = " within +-" + format_number(extent) + " m of the world origin (OctoMap's key range)";
+  if (origin.cwiseAbs().maxCoeff() >= extent) throw std::invalid_argument("origin must lie" + range);
+  if (end.cwiseAbs().maxCoeff() >= extent && (mr < 0 || (end - origin).norm() <= mr))
+    throw std::invalid_argument("end must lie" + range);
   impl_->settled().insertRay(octomap::point3d(origin.x(), origin.y(), origin.z()), octomap::point3d(end.x(), end.y(), end.z()), mr);
 }
 

@@ -34,7 +34,8 @@ def _points3(points, name: str) -> np.ndarray:
 
 
 class OctoMap3D:
-    """A 3D probabilistic occupancy octree (OctoMap OcTree)."""
+    """A 3D probabilistic occupancy octree (OctoMap OcTree); ``resolution`` (the voxel size in metres) in
+    [1e-6, 1e6]."""
 
     def __init__(self, resolution: float, config: OctoMapConfig | None = None):
         resolution = _number(resolution, "resolution")
@@ -84,7 +85,7 @@ class OctoMap3D:
 
     def insert_ray(self, origin, end, max_range: float = -1.0) -> None:
         """Insert one ray: free up to ``end``, occupied at ``end`` (``max_range`` as OctoMap's insertRay;
-        <= 0: no limit)."""
+        <= 0: no limit; NaN, or an origin or reached end outside OctoMap's key range, is a ValueError)."""
         self._m.insert_ray(np.asarray(origin, dtype=np.float64), np.asarray(end, dtype=np.float64), float(max_range))
 
     def occupancy(self, points) -> np.ndarray:

@@ -23,7 +23,8 @@ struct OctoMapConfig : SensorProbabilities {
 /// A 3D occupancy octree (OctoMap). Movable, not copyable.
 class OctoMap3D {
  public:
-  /// Empty map with the given leaf size in metres.
+  /// Empty map with the given leaf size in metres, in [1e-6, 1e6] (std::invalid_argument otherwise: OctoMap's
+  /// float coordinates and 16-bit keys hold nothing sensible beyond).
   explicit OctoMap3D(double resolution, const OctoMapConfig& config = OctoMapConfig());
   ~OctoMap3D();
   OctoMap3D(OctoMap3D&&) noexcept;
@@ -52,7 +53,8 @@ class OctoMap3D {
   /// The same update through OctoMap's own OcTree::insertPointCloud (the reference of insert_cloud).
   void insert_cloud_octomap(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin, double max_range);
 
-  /// Inserts one ray (free up to the end, occupied at the end).
+  /// Inserts one ray (free up to the end, occupied at the end). The origin and a reached end must lie in the
+  /// key range (as for insert_cloud); max_range NaN is an error.
   void insert_ray(const Eigen::Vector3d& origin, const Eigen::Vector3d& end, double max_range);
 
   /// Occupancy probability of the voxel containing each point (n points, xyz); NaN where unknown.
