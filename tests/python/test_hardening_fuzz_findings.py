@@ -89,3 +89,22 @@ def test_octomap_insert_ray_checks_like_insert_cloud():
     m.insert_ray(np.zeros(3), np.array([5000.0, 0, 0]), 2.0)  # cut at 2 m: only the reached part counts
     np.testing.assert_allclose(np.sort(m.free_centers()[:, 0]), 0.05 + 0.1 * np.arange(19))  # up to the 2 m voxel
     assert len(m.occupied_centers()) == 0
+
+
+def test_octomap_ray_longer_than_octomaps_ray_buffer_is_valueerror():
+    from holoscene.grid import OctoMap3D
+
+    # found by fuzz_octomap_insert: OctoMap's KeyRay holds 100000 keys and only asserts; a longer ray wrote past
+    # it (heap corruption, a segfault later), in OctoMap's own insertPointCloud as in ours
+    a, b = np.full(3, -1600.0), np.full(3, 1600.0)
+    m = OctoMap3D(0.05)  # 3 x 64,000 key steps
+    for insert in (lambda: m.insert_cloud(b[None], a), lambda: m._m.insert_cloud_octomap(b[None], a, -1.0),
+                   lambda: m.insert_ray(a, b)):
+        with pytest.raises(ValueError, match=r"crosses 192000 voxels of 0.05 m; OctoMap casts at most 99997 a ray"):
+            insert()
+    assert m.size == 0
+    m.insert_cloud(b[None], a, max_range=2000.0)  # cut: 3 x 23,094 steps
+    coarse = OctoMap3D(0.1)  # the same ray at 0.1 m: 96,000 steps, within the buffer
+    coarse.insert_cloud(b[None], a)
+    coarse.insert_ray(a, b)
+    assert len(coarse.occupied_centers()) == 1 and len(coarse.free_centers()) > 32000

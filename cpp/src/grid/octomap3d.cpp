@@ -227,28 +227,51 @@ octomap::Pointcloud checked_cloud(const double* xyz, std::size_t n, const Eigen:
 /// nodes shrink by 8). Leaves ~32 bytes (node + allocator header), inner nodes ~112 (node + its 8 child
 /// pointers), plus the casting's transient: the bitmap over the box, or, for a box too large for it, OctoMap's
 /// own hash sets of keys (~48 bytes a voxel). Measured: 2 to 4 times what the tree then takes.
+// OctoMap's KeyRay holds 100000 keys (KeyRay::maxSize, private) and addKey checks only with assert: a longer ray
+// wrote past the buffer and corrupted the heap (found by fuzz_octomap_insert, in OctoMap's own insertPointCloud
+// too). The DDA adds one key per step; the key steps of a ray are computed here in double, OctoMap's in float, so
+// each axis may differ by one.
+constexpr double kMaxRaySteps = 100000.0 - 3.0;
+
+/// The end a ray reaches (cut at max_range > 0, as OctoMap cuts it) and the key steps from the origin to it.
+double ray_key_steps(const Eigen::Vector3d& origin, Eigen::Vector3d& end, double max_range, double resolution) {
+  const double len = (end - origin).norm();
+  if (max_range > 0 && len > max_range) end = origin + (end - origin) * (max_range / len);  // free only
+  double steps = 0.0;
+  for (int a = 0; a < 3; ++a) steps += std::abs(std::floor(end[a] / resolution) - std::floor(origin[a] / resolution));
+  return steps;
+}
+
+std::string too_long(const std::string& what, double steps, double resolution) {
+  return what + " crosses " + format_number(steps) + " voxels of " + format_number(resolution) +
+         " m; OctoMap casts at most " + format_number(kMaxRaySteps) + " a ray (give a max_range or a coarser "
+         "resolution)";
+}
+
 void check_insert_memory(const octomap::Pointcloud& cloud, const Eigen::Vector3d& origin, double max_range,
                          double resolution) {
   constexpr int kDepth = 16;  // OctoMap's tree depth: keys of 16 bits per axis
   auto key = [&](double c) { return std::floor(c / resolution); };
   const double ko[3] = {key(origin.x()), key(origin.y()), key(origin.z())};
   double lo[3] = {ko[0], ko[1], ko[2]}, hi[3] = {ko[0], ko[1], ko[2]}, ray_steps = 0.0;
-  for (const octomap::point3d& p : cloud) {
-    Eigen::Vector3d e(p.x(), p.y(), p.z());
-    const double len = (e - origin).norm();
-    if (max_range > 0 && len > max_range) e = origin + (e - origin) * (max_range / len);  // truncated: free only
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    Eigen::Vector3d e(cloud[i].x(), cloud[i].y(), cloud[i].z());
+    const double steps = ray_key_steps(origin, e, max_range, resolution);
+    if (steps > kMaxRaySteps)
+      throw std::invalid_argument(too_long("points row " + std::to_string(i) + ": its ray from sensor_origin", steps,
+                                           resolution));
+    ray_steps += steps;
     for (int a = 0; a < 3; ++a) {
       const double k = key(e[a]);
-      ray_steps += std::abs(k - ko[a]);
       lo[a] = std::min(lo[a], k - 1), hi[a] = std::max(hi[a], k + 1);  // a DDA step may round one key past
     }
   }
   const double n = double(cloud.size());
   auto nodes_at = [&](int depth) {  // nodes of that depth overlapping the key box
     const double size = std::ldexp(1.0, kDepth - depth);
-    double n = 1.0;
-    for (int a = 0; a < 3; ++a) n *= std::floor(hi[a] / size) - std::floor(lo[a] / size) + 1;
-    return n;
+    double count = 1.0;
+    for (int a = 0; a < 3; ++a) count *= std::floor(hi[a] / size) - std::floor(lo[a] / size) + 1;
+    return count;
   };
   // a ray stepping s keys crosses at most s / 2^l + 4 nodes of a level 2^l keys wide (+1 its start, +3 rounding)
   const double box = nodes_at(kDepth), voxels = std::min(ray_steps + 4 * n, box);
@@ -299,6 +322,9 @@ void OctoMap3D::insert_ray(const Eigen::Vector3d& origin, const Eigen::Vector3d&
   if (origin.cwiseAbs().maxCoeff() >= extent) throw std::invalid_argument("origin must lie" + range);
   if (end.cwiseAbs().maxCoeff() >= extent && (mr < 0 || (end - origin).norm() <= mr))
     throw std::invalid_argument("end must lie" + range);
+  Eigen::Vector3d reached = end;
+  const double steps = ray_key_steps(origin, reached, mr, impl_->tree->getResolution());
+  if (steps > kMaxRaySteps) throw std::invalid_argument(too_long("the ray", steps, impl_->tree->getResolution()));
   impl_->settled().insertRay(octomap::point3d(origin.x(), origin.y(), origin.z()), octomap::point3d(end.x(), end.y(), end.z()), mr);
 }
 
