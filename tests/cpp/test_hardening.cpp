@@ -82,6 +82,21 @@ TEST(Hardening, OctoMapInsertOverBudgetThrowsBeforeInserting) {
   EXPECT_GT(m.size(), 0u);
 }
 
+TEST(Hardening, OctoMapRayLongerThanOctoMapsRayBufferThrows) {
+  // OctoMap's KeyRay holds 100000 keys and only asserts: this ray (3 x 64000 key steps) overflowed the heap
+  const Eigen::Vector3d a(-1600, -1600, -1600), b(1600, 1600, 1600);
+  holoscene::grid::OctoMap3D m(0.05);
+  EXPECT_NE(message_of([&] { m.insert_cloud(b.data(), 1, a, -1); }).find("crosses 192000 voxels"), std::string::npos);
+  EXPECT_THROW(m.insert_cloud_octomap(b.data(), 1, a, -1), std::invalid_argument);
+  EXPECT_THROW(m.insert_ray(a, b, -1), std::invalid_argument);
+  EXPECT_EQ(m.size(), 0u);
+  holoscene::grid::OctoMap3D coarse(0.1);  // 96000 steps: inside the buffer (ASan checks it)
+  EXPECT_NO_THROW(coarse.insert_cloud(b.data(), 1, a, -1));
+  EXPECT_NO_THROW(coarse.insert_cloud_octomap(b.data(), 1, a, -1));
+  EXPECT_NO_THROW(coarse.insert_ray(a, b, -1));
+  EXPECT_GT(coarse.num_leaves(), 0u);
+}
+
 TEST(Hardening, PoseFarOutsideTheGridIsRejected) {
   holoscene::grid::OccupancyGrid g(0.1, 10, 10, {0, 0});
   Eigen::Matrix3d T = Eigen::Matrix3d::Identity();
