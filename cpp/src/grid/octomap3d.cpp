@@ -226,7 +226,8 @@ octomap::Pointcloud checked_cloud(const double* xyz, std::size_t n, const Eigen:
 /// coarser level are bounded the same way at that level's node size (the rays' steps halve per level, the box's
 /// nodes shrink by 8). Leaves ~32 bytes (node + allocator header), inner nodes ~112 (node + its 8 child
 /// pointers), plus the casting's transient: the bitmap over the box, or, for a box too large for it, OctoMap's
-/// own hash sets of keys (~48 bytes a voxel). Measured: 2 to 4 times what the tree then takes.
+/// own hash sets of keys (~48 bytes a voxel). Measured: 1.1 (sparse long rays) to 4 (depth frames) times the
+/// resident memory the insertion then took.
 // OctoMap's KeyRay holds 100000 keys (KeyRay::maxSize, private) and addKey checks only with assert: a longer ray
 // wrote past the buffer and corrupted the heap (found by fuzz_octomap_insert, in OctoMap's own insertPointCloud
 // too). The DDA adds one key per step; the key steps of a ray are computed here in double, OctoMap's in float, so
