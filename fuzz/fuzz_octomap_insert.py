@@ -9,7 +9,8 @@ from holoscene.grid import OctoMap3D
 from holoscene.grid.depth_octomap import DepthOctoMapper
 
 # a quarter of the harness budget: an insertion the budget admits stays well inside -timeout on a loaded machine
-holoscene.set_memory_limit("256M")
+# (set per input and restored: the smoke test imports this harness into the test process)
+LIMIT = "256M"
 
 
 def _check(m: OctoMap3D) -> None:
@@ -21,6 +22,15 @@ def _check(m: OctoMap3D) -> None:
 
 
 def test_one_input(data: bytes) -> None:
+    before = holoscene.get_memory_limit()
+    holoscene.set_memory_limit(LIMIT)
+    try:
+        _one_input(data)
+    finally:
+        holoscene.set_memory_limit(before)
+
+
+def _one_input(data: bytes) -> None:
     import atheris
 
     fdp = atheris.FuzzedDataProvider(data)

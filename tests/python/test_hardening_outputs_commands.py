@@ -280,7 +280,8 @@ def test_train_failure_on_the_config_keeps_the_previous_model(model, street, tmp
     assert main(argv) == 2
     assert "No space" in capsys.readouterr().err
     assert _listing(tmp_path) == before  # the old model with its config, not the new model beside the old config
-    assert _no_temporaries(tmp_path.parent) and sorted(p.name for p in tmp_path.iterdir()) == sorted(before)
+    assert _no_temporaries(tmp_path) and sorted(p.name for p in tmp_path.iterdir()) == sorted(before)
+    assert [p.name for p in tmp_path.parent.iterdir() if p.name.startswith(f".{tmp_path.name}.")] == []
 
 
 def test_learn_priors_failure_on_the_scenes_keeps_the_previous_priors(tmp_path, monkeypatch, capsys):
@@ -296,7 +297,8 @@ def test_learn_priors_failure_on_the_scenes_keeps_the_previous_priors(tmp_path, 
     monkeypatch.setattr(learn_priors, "write_scenes", _full_disk)  # priors and config written, then the scenes fail
     assert main(argv[:2] + ["7:8"] + argv[3:]) == 2
     assert "No space" in capsys.readouterr().err
-    assert _listing(tmp_path) == before and _no_temporaries(tmp_path.parent)
+    assert _listing(tmp_path) == before and _no_temporaries(tmp_path)
+    assert [p.name for p in tmp_path.parent.iterdir() if p.name.startswith(f".{tmp_path.name}.")] == []
 
 
 def test_indoor_failure_on_the_config_keeps_the_previous_output(indoor, tmp_path, monkeypatch, capsys):
