@@ -15,6 +15,7 @@
 #include <stdexcept>
 
 #include "../core/format.hpp"
+#include "holoscene/core/memory.hpp"
 #include "octomap_insert.hpp"
 
 namespace holoscene::grid {
@@ -127,9 +128,18 @@ struct OctoMap3D::Impl {
   }
 };
 
+// OctoMap keeps coordinates as float and keys as 16 bits: a voxel of 1e308 m made every centre infinite (found by
+// fuzz_octomap_insert), one of 5e-324 m an infinite key factor. Voxels from a micrometre to 1000 km are accepted.
+namespace {
+constexpr double kMinResolution = 1e-6, kMaxResolution = 1e6;
+
+bool resolution_ok(double r) { return r >= kMinResolution && r <= kMaxResolution; }  // false for NaN
+}  // namespace
+
 OctoMap3D::OctoMap3D(double resolution, const OctoMapConfig& config) : impl_(std::make_unique<Impl>()) {
-  if (!std::isfinite(resolution) || resolution <= 0)
-    throw std::invalid_argument("resolution must be finite and > 0, got " + format_number(resolution));
+  if (!resolution_ok(resolution))
+    throw std::invalid_argument("resolution must be in [" + format_number(kMinResolution) + ", " +
+                                format_number(kMaxResolution) + "] m, got " + format_number(resolution));
   config.validate();
   impl_->config = config;
   impl_->tree = std::make_unique<octomap::OcTree>(resolution);
@@ -163,6 +173,10 @@ void OctoMap3D::read(const std::string& path) {
   if (!tree->readBinary(in) || in.fail())
     throw std::runtime_error("failed to read binary OctoMap file '" + path + "' (truncated or corrupt)" +
                              octomap_output.said());
+  if (!resolution_ok(tree->getResolution()))
+    throw std::runtime_error("'" + path + "': the file's resolution " + format_number(tree->getResolution()) +
+                             " m is outside [" + format_number(kMinResolution) + ", " + format_number(kMaxResolution) +
+                             "] m");
   // A .bt file stores the tree only (no sensor model): this map's model applies to the loaded tree.
   apply_config(*tree, impl_->config);
   impl_->tree = std::move(tree);
@@ -205,11 +219,78 @@ octomap::Pointcloud checked_cloud(const double* xyz, std::size_t n, const Eigen:
   }
   return cloud;
 }
+
+/// The memory budget of one insertion (holoscene::check_memory), checked before the tree is touched. The voxels a
+/// cloud can touch are at most the sum over its rays of the keys a ray steps through (|dk_x| + |dk_y| + |dk_z| + 1)
+/// and at most the key box of the origin and the reached ends; each may become a leaf. The inner nodes of a
+/// coarser level are bounded the same way at that level's node size (the rays' steps halve per level, the box's
+/// nodes shrink by 8). Leaves ~32 bytes (node + allocator header), inner nodes ~112 (node + its 8 child
+/// pointers), plus the casting's transient: the bitmap over the box, or, for a box too large for it, OctoMap's
+/// own hash sets of keys (~48 bytes a voxel). Measured: 1.1 (sparse long rays) to 4 (depth frames) times the
+/// resident memory the insertion then took.
+// OctoMap's KeyRay holds 100000 keys (KeyRay::maxSize, private) and addKey checks only with assert: a longer ray
+// wrote past the buffer and corrupted the heap (found by fuzz_octomap_insert, in OctoMap's own insertPointCloud
+// too). The DDA adds one key per step; the key steps of a ray are computed here in double, OctoMap's in float, so
+// each axis may differ by one.
+constexpr double kMaxRaySteps = 100000.0 - 3.0;
+
+/// The end a ray reaches (cut at max_range > 0, as OctoMap cuts it) and the key steps from the origin to it.
+double ray_key_steps(const Eigen::Vector3d& origin, Eigen::Vector3d& end, double max_range, double resolution) {
+  const double len = (end - origin).norm();
+  if (max_range > 0 && len > max_range) end = origin + (end - origin) * (max_range / len);  // free only
+  double steps = 0.0;
+  for (int a = 0; a < 3; ++a) steps += std::abs(std::floor(end[a] / resolution) - std::floor(origin[a] / resolution));
+  return steps;
+}
+
+std::string too_long(const std::string& what, double steps, double resolution) {
+  return what + " crosses " + format_number(steps) + " voxels of " + format_number(resolution) +
+         " m; OctoMap casts at most " + format_number(kMaxRaySteps) + " a ray (give a max_range or a coarser "
+         "resolution)";
+}
+
+void check_insert_memory(const octomap::Pointcloud& cloud, const Eigen::Vector3d& origin, double max_range,
+                         double resolution) {
+  constexpr int kDepth = 16;  // OctoMap's tree depth: keys of 16 bits per axis
+  auto key = [&](double c) { return std::floor(c / resolution); };
+  const double ko[3] = {key(origin.x()), key(origin.y()), key(origin.z())};
+  double lo[3] = {ko[0], ko[1], ko[2]}, hi[3] = {ko[0], ko[1], ko[2]}, ray_steps = 0.0;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    Eigen::Vector3d e(cloud[i].x(), cloud[i].y(), cloud[i].z());
+    const double steps = ray_key_steps(origin, e, max_range, resolution);
+    if (steps > kMaxRaySteps)
+      throw std::invalid_argument(too_long("points row " + std::to_string(i) + ": its ray from sensor_origin", steps,
+                                           resolution));
+    ray_steps += steps;
+    for (int a = 0; a < 3; ++a) {
+      const double k = key(e[a]);
+      lo[a] = std::min(lo[a], k - 1), hi[a] = std::max(hi[a], k + 1);  // a DDA step may round one key past
+    }
+  }
+  const double n = double(cloud.size());
+  auto nodes_at = [&](int depth) {  // nodes of that depth overlapping the key box
+    const double size = std::ldexp(1.0, kDepth - depth);
+    double count = 1.0;
+    for (int a = 0; a < 3; ++a) count *= std::floor(hi[a] / size) - std::floor(lo[a] / size) + 1;
+    return count;
+  };
+  // a ray stepping s keys crosses at most s / 2^l + 4 nodes of a level 2^l keys wide (+1 its start, +3 rounding)
+  const double box = nodes_at(kDepth), voxels = std::min(ray_steps + 4 * n, box);
+  double inner = 0.0;
+  for (int d = 0; d < kDepth; ++d)
+    inner += std::min(nodes_at(d), ray_steps / std::ldexp(1.0, kDepth - d) + 4 * n);
+  const double transient = box <= double(std::size_t(1) << 27) ? box / 8 : 48.0 * voxels;
+  check_memory("OctoMap3D.insert_cloud of " + std::to_string(cloud.size()) + " points from sensor_origin (up to " +
+                   format_number(voxels) + " voxels of " + format_number(resolution) + " m touched; max_range " +
+                   (max_range > 0 ? format_number(max_range) : std::string("none")) + ")",
+               32.0 * voxels + 112.0 * inner + transient + 32.0 * n);
+}
 }  // namespace
 
 void OctoMap3D::insert_cloud(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin, double max_range) {
   double mr = max_range;
   const octomap::Pointcloud cloud = checked_cloud(xyz, n, sensor_origin, mr, impl_->tree->getResolution());
+  check_insert_memory(cloud, sensor_origin, mr, impl_->tree->getResolution());
   const octomap::point3d origin(sensor_origin.x(), sensor_origin.y(), sensor_origin.z());
   if (insert_cloud_lazily(*impl_->tree, cloud, origin, mr)) {
     impl_->stale = true;
@@ -218,16 +299,33 @@ void OctoMap3D::insert_cloud(const double* xyz, std::size_t n, const Eigen::Vect
   }
 }
 
+void OctoMap3D::check_insert(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin,
+                             double max_range) const {
+  double mr = max_range;
+  const octomap::Pointcloud cloud = checked_cloud(xyz, n, sensor_origin, mr, impl_->tree->getResolution());
+  check_insert_memory(cloud, sensor_origin, mr, impl_->tree->getResolution());
+}
+
 void OctoMap3D::insert_cloud_octomap(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin,
                                      double max_range) {
   double mr = max_range;
   const octomap::Pointcloud cloud = checked_cloud(xyz, n, sensor_origin, mr, impl_->tree->getResolution());
+  check_insert_memory(cloud, sensor_origin, mr, impl_->tree->getResolution());
   impl_->settled().insertPointCloud(cloud, octomap::point3d(sensor_origin.x(), sensor_origin.y(), sensor_origin.z()), mr);
 }
 
 void OctoMap3D::insert_ray(const Eigen::Vector3d& origin, const Eigen::Vector3d& end, double max_range) {
   if (!origin.allFinite() || !end.allFinite()) throw std::invalid_argument("origin and end must be finite");
+  if (std::isnan(max_range)) throw std::invalid_argument("max_range must not be NaN");  // as insert_cloud
   const double mr = (max_range > 0 && std::isfinite(max_range)) ? max_range : -1.0;
+  const double extent = 32767.0 * impl_->tree->getResolution();  // OctoMap dropped such a ray without a word
+  const std::string range = " within +-" + format_number(extent) + " m of the world origin (OctoMap's key range)";
+  if (origin.cwiseAbs().maxCoeff() >= extent) throw std::invalid_argument("origin must lie" + range);
+  if (end.cwiseAbs().maxCoeff() >= extent && (mr < 0 || (end - origin).norm() <= mr))
+    throw std::invalid_argument("end must lie" + range);
+  Eigen::Vector3d reached = end;
+  const double steps = ray_key_steps(origin, reached, mr, impl_->tree->getResolution());
+  if (steps > kMaxRaySteps) throw std::invalid_argument(too_long("the ray", steps, impl_->tree->getResolution()));
   impl_->settled().insertRay(octomap::point3d(origin.x(), origin.y(), origin.z()), octomap::point3d(end.x(), end.y(), end.z()), mr);
 }
 

@@ -34,7 +34,8 @@ def _points3(points, name: str) -> np.ndarray:
 
 
 class OctoMap3D:
-    """A 3D probabilistic occupancy octree (OctoMap OcTree)."""
+    """A 3D probabilistic occupancy octree (OctoMap OcTree); ``resolution`` (the voxel size in metres) in
+    [1e-6, 1e6]."""
 
     def __init__(self, resolution: float, config: OctoMapConfig | None = None):
         resolution = _number(resolution, "resolution")
@@ -69,13 +70,22 @@ class OctoMap3D:
 
     def insert_cloud(self, points, sensor_origin, max_range: float = -1.0) -> None:
         """Insert a point cloud (N, 3) seen from ``sensor_origin``: free along the rays, occupied at the
-        end points; rays longer than ``max_range`` (> 0) only clear space up to it."""
+        end points; rays longer than ``max_range`` (> 0) only clear space up to it. The tree nodes the cloud
+        can add are checked against the memory budget first (:meth:`check_insert_cloud`)."""
         self._m.insert_cloud(_points3(points, "points"), np.asarray(sensor_origin, dtype=np.float64),
+                             float(max_range))
+
+    def check_insert_cloud(self, points, sensor_origin, max_range: float = -1.0) -> None:
+        """Raise what :meth:`insert_cloud` would raise for this cloud, without inserting it: ValueError for
+        bad points, origin or range, or when the voxels it can touch (at most the voxels its rays step
+        through, at most its bounding box of voxels) with their tree nodes would need more than the memory
+        budget (``holoscene.set_memory_limit``), naming the bytes."""
+        self._m.check_insert(_points3(points, "points"), np.asarray(sensor_origin, dtype=np.float64),
                              float(max_range))
 
     def insert_ray(self, origin, end, max_range: float = -1.0) -> None:
         """Insert one ray: free up to ``end``, occupied at ``end`` (``max_range`` as OctoMap's insertRay;
-        <= 0: no limit)."""
+        <= 0: no limit; NaN, or an origin or reached end outside OctoMap's key range, is a ValueError)."""
         self._m.insert_ray(np.asarray(origin, dtype=np.float64), np.asarray(end, dtype=np.float64), float(max_range))
 
     def occupancy(self, points) -> np.ndarray:

@@ -23,7 +23,8 @@ struct OctoMapConfig : SensorProbabilities {
 /// A 3D occupancy octree (OctoMap). Movable, not copyable.
 class OctoMap3D {
  public:
-  /// Empty map with the given leaf size in metres.
+  /// Empty map with the given leaf size in metres, in [1e-6, 1e6] (std::invalid_argument otherwise: OctoMap's
+  /// float coordinates and 16-bit keys hold nothing sensible beyond).
   explicit OctoMap3D(double resolution, const OctoMapConfig& config = OctoMapConfig());
   ~OctoMap3D();
   OctoMap3D(OctoMap3D&&) noexcept;
@@ -37,15 +38,23 @@ class OctoMap3D {
 
   /// Inserts a point cloud (n points, xyz interleaved) seen from sensor_origin: free along every ray,
   /// occupied at the end points; rays longer than max_range (if > 0) are truncated and only clear space.
+  /// Before the tree is touched, the nodes the cloud can add (and the casting's buffers) are checked against
+  /// the memory budget (holoscene::check_memory; see check_insert).
   /// Each voxel is updated once per cloud, hits over misses: the voxels of OcTree::insertPointCloud, the
   /// same leaf values, found by casting the rays into a bitmap on holoscene's threads and updated lazily
   /// (inner nodes and pruning are settled before the next query, write or single-ray insertion).
   void insert_cloud(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin, double max_range);
 
+  /// Throws what insert_cloud would throw for this cloud without inserting it: std::invalid_argument for bad
+  /// points, origin or max_range, or when the voxels it can touch (at most the keys its rays step through, at
+  /// most its key box) with their tree nodes would exceed the memory budget.
+  void check_insert(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin, double max_range) const;
+
   /// The same update through OctoMap's own OcTree::insertPointCloud (the reference of insert_cloud).
   void insert_cloud_octomap(const double* xyz, std::size_t n, const Eigen::Vector3d& sensor_origin, double max_range);
 
-  /// Inserts one ray (free up to the end, occupied at the end).
+  /// Inserts one ray (free up to the end, occupied at the end). The origin and a reached end must lie in the
+  /// key range (as for insert_cloud); max_range NaN is an error.
   void insert_ray(const Eigen::Vector3d& origin, const Eigen::Vector3d& end, double max_range);
 
   /// Occupancy probability of the voxel containing each point (n points, xyz); NaN where unknown.
