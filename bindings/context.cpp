@@ -1,4 +1,5 @@
-// Bindings of the context module: spatial relations and the particle-NBP message kernels.
+// Bindings of the context module: spatial relations and the particle-NBP message kernels (the geometry
+// factors: context_geometry.cpp).
 #include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
@@ -158,6 +159,8 @@ void init_context(py::module_& m) {
       },
       py::arg("targets"), py::arg("sources"), py::arg("ws"), py::arg("potential"), py::arg("votes"), py::arg("sigma"),
       py::arg("seed"), "Top-down context factor of each target state given a linked class's weighted particles.");
+
+  init_context_geometry(sub);
 }
 
 }  // namespace holoscene::bindings

@@ -187,6 +187,7 @@ static void write_results(const std::string& out, const Outputs& o) {
                                   .add("detections", json_array(dets, [](const std::string& d) { return "\n  " + d; }))
                                   .add("configuration", configuration.str())
                                   .add("root", root)
+                                  .add("horizon", json_number(o.context.horizon))
                                   .str();
   std::ofstream f(out + "/result.json");
   f << JsonObject()

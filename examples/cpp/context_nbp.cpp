@@ -40,7 +40,7 @@ Model read_model(const cv::FileNode& node) {
   const auto phi = rows(node, "phi");
   const std::vector<double> volume = numbers(node, "volume");
   const ctx::Vec4 box_lo = vec4(numbers(node, "box_lo")), box_hi = vec4(numbers(node, "box_hi"));
-  const double outlier = number(node, "outlier");
+  const double outlier = m.outlier = number(node, "outlier");
   // As holoscene.context.nbp.pair_potential(P, a, b): offsets of b - a and of a - b, P(relation of a to b).
   m.potential.assign(n, std::vector<ctx::PairPotential>(n));
   for (std::size_t i = 0; i < n; ++i)
@@ -64,6 +64,30 @@ Model read_model(const cv::FileNode& node) {
   m.options.proposals = static_cast<int>(number(node, "proposals"));
   m.context_weight = number(node, "context_weight");
   m.seed = static_cast<std::uint64_t>(number(node, "seed"));
+  m.use_geometry = static_cast<int>(need(node, "use_geometry")) != 0;
+  m.use_containment = static_cast<int>(need(node, "use_containment")) != 0;
+  for (const auto& c : rows(node, "calibration")) {  // [calibrated, a, b, c, d, e] per class
+    if (c.size() != 6) throw std::invalid_argument("frame.json: context: calibration rows need 6 numbers");
+    m.calibration.push_back({c[0] != 0, c[1], c[2], c[3], c[4], c[5]});
+  }
+  if (m.calibration.size() != n) throw std::invalid_argument("frame.json: context: one calibration row per class");
+  const cv::FileNode geo = node["geometry"];
+  if (!geo.empty()) {  // absent in a version 1 model
+    m.has_geometry = true;
+    const std::vector<double> hz = numbers(geo, "horizon");
+    if (hz.size() != 2) throw std::invalid_argument("frame.json: context: geometry horizon needs 2 numbers");
+    ctx::GeometryModel& g = m.geometry;
+    g.horizon_mean = hz[0], g.horizon_std = hz[1];
+    const std::vector<double> any = numbers(geo, "r_any");
+    g.r_any = Eigen::Map<const Eigen::VectorXd>(any.data(), Eigen::Index(any.size()));
+    for (const auto& key : {"r_prob", "cont_prob"})
+      for (const auto& r : rows(geo, key))
+        (key == std::string("r_prob") ? g.r_prob : g.cont_prob)
+            .push_back(Eigen::Map<const Eigen::VectorXd>(r.data(), Eigen::Index(r.size())));
+    for (const double x : numbers(geo, "ground")) g.ground.push_back(x != 0);
+    g.check();
+    if (g.r_prob.size() != n) throw std::invalid_argument("frame.json: context: geometry needs one row per class");
+  }
   return m;
 }
 
@@ -235,21 +259,33 @@ Result infer(const Model& model, const std::vector<Detection>& dets, double widt
       }
     }
   }
-  // Posterior odds = prior odds x LR^beta (ContextModel.infer); numpy's x ** 0.5 is a square root.
-  res.ratio.assign(dets.size(), 1.0);
-  res.score.resize(dets.size());
-  for (std::size_t i = 0; i < dets.size(); ++i) res.score[i] = dets[i].score;
-  const double beta = model.context_weight;
+  // The geometry / containment factors of all detections, then each one's score model (ContextModel.infer).
+  const std::size_t n = dets.size();
+  Eigen::VectorXd f_geo = Eigen::VectorXd::Ones(static_cast<Eigen::Index>(n)), f_cont = f_geo;
+  if (model.has_geometry && (model.use_geometry || model.use_containment) && n) {
+    ctx::Boxes boxes(static_cast<Eigen::Index>(n), 4);
+    std::vector<int> cls(n);
+    Eigen::VectorXd scores(static_cast<Eigen::Index>(n));
+    for (std::size_t i = 0; i < n; ++i) {
+      boxes.row(Eigen::Index(i)) = dets[i].box.transpose();
+      cls[i] = model.index(dets[i].category);
+      scores[Eigen::Index(i)] = dets[i].score;
+    }
+    const ctx::GeometryFactors f =
+        ctx::geometry_factors(model.geometry, boxes, cls, scores, height, model.outlier);
+    if (model.use_geometry) f_geo = f.geometry;
+    if (model.use_containment) f_cont = f.containment;
+    res.horizon = f.horizon;
+  }
+  res.ratio.assign(n, 1.0);
+  res.score.resize(n);
+  for (std::size_t i = 0; i < n; ++i) res.score[i] = dets[i].score;
   for (const auto& [c, r] : rows)
     for (std::size_t k = 0; k < r.size(); ++k) {
-      double x = ratio[c][Eigen::Index(k)];
-      x = std::isnan(x) ? 1.0 : std::isinf(x) ? (x > 0 ? 1e12 : -std::numeric_limits<double>::max()) : x;
-      const double lr = beta == 0.5 ? std::sqrt(x) : beta == 1.0 ? x : std::pow(x, beta);
-      const double s = std::min(std::max(dets[r[k]].score, 1e-6), 1.0 - 1e-6);
-      double v = s * lr / (s * lr + 1.0 - s);
-      if (!std::isfinite(v)) v = dets[r[k]].score;
-      res.score[r[k]] = std::min(std::max(v, 0.0), 1.0);
-      res.ratio[r[k]] = lr;
+      const ctx::Rescored x = ctx::rescore(dets[r[k]].score, ratio[c][Eigen::Index(k)], f_geo[r[k]], f_cont[r[k]],
+                                           model.calibration[std::size_t(model.index(c))], model.context_weight);
+      res.score[r[k]] = x.score;
+      res.ratio[r[k]] = x.ratio;
     }
   for (auto& [c, k] : res.configuration) k = rows.at(c)[k];
   return res;

@@ -12,7 +12,8 @@ its frame ``--frame`` (default 1; the frame before it gives the previous laser s
   :class:`holoscene.registration.LaserOdometry` forms it); the ICP and grid settings; the pedestrian
   hypotheses (the Python stixel stage's, plus the simulator's labelled pedestrians so that HOG has people to
   score); the scene-region detections of the simulated detector; and the context model (the shipped default,
-  flattened into arrays: classes, merges, potentials) with its NBP settings.
+  flattened into arrays: classes, merges, potentials, the geometry model and the calibration) with its NBP
+  settings.
 
 Plain JSON numbers and lists only, so that ``cv::FileStorage`` reads it (no NaN or infinity).
 """
@@ -89,7 +90,22 @@ def _context(model: ContextModel, cfg: AdasConfig, k: int) -> dict:
             "merges": [{"left": list(a), "right": list(b), "link": list(l)} for a, b, l in model.tree.merges],
             "particles": c.particles, "votes": c.votes, "sigma": list(c.sigma), "exact": c.exact,
             "proposals": c.proposals, "outlier": c.outlier, "context_weight": c.context_weight,
-            "seed": cfg.seed + k}  # the pipeline's seed of frame k
+            "seed": cfg.seed + k,  # the pipeline's seed of frame k
+            **({"geometry": _geometry(model)} if model.geometry is not None else {}),  # absent: version 1
+            "use_geometry": int(c.geometry), "use_containment": int(c.containment),
+            # per class [calibrated, a, b, c, d, e] (ContextModel.infer's score model)
+            "calibration": [[1, *(tuple(model.calibration[x]) + (0.0, 0.0))[:5]] if x in model.calibration
+                            else [0, 0.0, 1.0, 0.0, 0.0, 0.0] for x in P.classes]}
+
+
+def _geometry(model: ContextModel) -> dict:
+    """The geometry model per class of the potentials ([] for a class without a distribution)."""
+    g = model.geometry
+    cls = model.potentials.classes
+    return {"horizon": list(g.horizon), "r_any": g.r_any.tolist(),
+            "r_prob": [g.r_prob[x].tolist() if x in g.r_prob else [] for x in cls],
+            "ground": [int(x in g.ground and x in g.r_prob) for x in cls],
+            "cont_prob": [g.cont_prob[x].tolist() if x in g.cont_prob else [] for x in cls]}
 
 
 def write_frame(out_dir: str | Path, seed: int = 0, width: int = 640, height: int = 480, frame: int = 1,

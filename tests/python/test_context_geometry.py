@@ -7,6 +7,7 @@ import pytest
 from holoscene.context import ContextConfig, ContextModel, LabelledScene, SceneObject
 from holoscene.context.calibration import fit_score_model
 from holoscene.context.geometry import GeometryModel, containment, geometry_factors, learn_geometry
+from holoscene.context.geometry_reference import numpy_containment, numpy_geometry_factors
 from holoscene.detect.detection import Detection
 from holoscene.pipelines.adas import DEFAULT_CONTEXT_MODEL
 
@@ -86,8 +87,13 @@ def test_a_fragment_inside_a_better_box_of_its_class_is_down_weighted(scenes):
 
 
 def test_version_1_model_files_load_and_infer_as_before(tmp_path, scenes):
-    shipped = ContextModel.load(DEFAULT_CONTEXT_MODEL)
-    assert json.loads(open(DEFAULT_CONTEXT_MODEL).read())["version"] == 1 and shipped.geometry is None
+    doc = json.loads(open(DEFAULT_CONTEXT_MODEL).read())
+    assert doc["version"] == 2 and "geometry" in doc  # the shipped model uses the geometry factors
+    doc["version"] = 1  # the same model as a version 1 file: no geometry
+    del doc["geometry"]
+    (tmp_path / "v1.json").write_text(json.dumps(doc))
+    shipped = ContextModel.load(tmp_path / "v1.json")
+    assert shipped.geometry is None
     from holoscene.context.nbp import run_nbp
     from holoscene.context.relations import box_states
 
@@ -133,3 +139,34 @@ def test_score_model_weights_each_factor_by_its_evidence():
     a, b, c1, c2, c3 = fit_score_model(np.full(400, 0.5), np.stack([informative, noise, inverted], 1), y, 0.5, 1.0)
     assert c1 > 1.0 and c2 < 0.5 and c3 == 0.0  # an inverted factor is switched off, not used upside down
     assert fit_score_model(np.full(4, 0.5), np.zeros((4, 3)), np.array([1, 0, 1, 0]), 0.5) is None
+
+
+def test_core_factors_equal_the_numpy_reference(scenes):
+    """The C++ factors (what inference uses) against the plain numpy definition, on jittered frames with
+    every class, an unknown class, a NaN score, feet above the horizon and nested boxes."""
+    sc, _ = scenes
+    g = learn_geometry(sc, ["pedestrian", "road", "sky", "vehicle"])
+    rng = np.random.default_rng(5)
+    for k in range(12):
+        objs = sc[k].objects
+        boxes = np.array([o.box for o in objs], np.float64)
+        cats = [o.category for o in objs]
+        boxes = np.vstack([boxes, boxes[2:] * rng.uniform(0.9, 1.1, (len(boxes) - 2, 4)),
+                           [[10, 10, 60, 40], [20, 12, 40, 30], [0, 0, 5, 5]]])
+        boxes[:, 2:] = np.maximum(boxes[:, 2:], boxes[:, :2] + 1)
+        cats = cats + cats[2:] + ["vehicle", "vehicle", "bicycle"]
+        scores = rng.uniform(0, 1, len(cats))
+        scores[k % len(cats)] = np.nan
+        got = geometry_factors(g, boxes, cats, scores, H, 0.2)
+        ref = numpy_geometry_factors(g, boxes, cats, scores, H, 0.2)
+        np.testing.assert_allclose(got[0], ref[0], rtol=1e-9)
+        np.testing.assert_allclose(got[1], ref[1], rtol=1e-12)
+        assert got[2] == pytest.approx(ref[2], rel=1e-12)
+        assert (got[0] != 1).sum() > len(objs) and (got[1] < 1).any()  # real factors, not all ones
+        order = rng.permutation(len(boxes))
+        np.testing.assert_allclose(containment(boxes, order), numpy_containment(boxes, order), rtol=1e-12)
+    assert geometry_factors(g, np.zeros((0, 4)), [], np.zeros(0), H, 0.2)[2] == g.horizon[0]
+    with pytest.raises(ValueError, match="order"):
+        containment(boxes, order[:2])
+    with pytest.raises(ValueError, match="height"):
+        geometry_factors(g, boxes, cats, scores, 0.0, 0.2)

@@ -10,6 +10,7 @@ import pytest
 
 from conftest import ROOT, run_ok
 from holoscene.context import ContextModel
+from holoscene.context.geometry_reference import numpy_geometry_factors
 from holoscene.context.nbp import run_nbp
 from holoscene.context.relations import box_states
 from holoscene.detect import Detection
@@ -77,8 +78,14 @@ def _python_chain(frame_dir):
                   {k: np.array([d.score for d in dets if d.category == k]) for k in classes},
                   particles=c.particles, votes=c.votes, sigma=c.sigma, exact=c.exact, proposals=c.proposals,
                   outlier=c.outlier, seed=f["context"]["seed"])
+    # the same model without its geometry / containment factors, and the factors by the numpy reference
+    plain = ContextModel(ctx.potentials, ctx.tree, c.updated({"geometry": False, "containment": False}),
+                         ctx.image_size, ctx.calibration, ctx.geometry).infer(dets, size, seed=f["context"]["seed"])
+    factors = numpy_geometry_factors(ctx.geometry, np.array([d.box for d in dets]), [d.category for d in dets],
+                                     np.array([d.score for d in dets]), float(size[1]), c.outlier)
     return {"disparity": disp, "grid": grid.log_odds(), "step": step, "scored": scored, "peds": peds,
-            "detections": dets, "inferred": inferred, "root": nbp.root}
+            "detections": dets, "inferred": inferred, "root": nbp.root, "model": ctx, "plain": plain,
+            "factors": factors}
 
 
 @pytest.mark.parametrize("seed,frame", [(3, 2), (11, 1)])
@@ -123,6 +130,23 @@ def test_cpp_example_equals_python(adas_chain, tmp_path, seed, frame):
     for k, c in enumerate(root["classes"]):
         np.testing.assert_array_equal(root["index"][k], py["root"].index[c])
     np.testing.assert_array_equal(root["weight"], py["root"].weight)
+
+    # The shipped model's geometry and containment factors: the same horizon, and each detection's factor
+    # over the NBP's alone is the numpy reference's f_geo^d f_cont^e (d = e = beta unless calibrated).
+    model = py["model"]
+    assert model.geometry is not None and cpp["context"]["horizon"] == py["inferred"].horizon
+    assert py["inferred"].horizon == pytest.approx(py["factors"][2], rel=1e-12)
+    fg, fc, _ = py["factors"]
+    beta = model.config.context_weight
+    changed = 0
+    for i, (d, r, r0) in enumerate(zip(py["detections"], [d["ratio"] for d in got], py["plain"].ratios)):
+        if d.category not in model.classes:
+            continue
+        cal = model.calibration.get(d.category, (0, 1, beta, beta, beta))
+        e_geo, e_cont = (cal[3], cal[4]) if len(cal) == 5 else (0.0, 0.0)
+        assert r == pytest.approx(r0 * fg[i] ** e_geo * fc[i] ** e_cont, rel=1e-9)
+        changed += abs(r / r0 - 1) > 1e-6
+    assert changed > 0  # the geometry factors changed some detection
 
 
 def test_cpp_example_reports_bad_input(adas_chain, tmp_path):

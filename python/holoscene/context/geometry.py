@@ -25,20 +25,21 @@ the labelled scenes' histogram (10 bins, add-one smoothed). Both factors are mix
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import _core
 from .scenes import LabelledScene
 
 __all__ = ["GeometryModel", "learn_geometry", "geometry_factors", "containment", "GROUND_SPREAD"]
 
 #: a class locates the horizon when its r = log h - log(v_f - v_h) has a robust std of at most this (+-28 %)
 GROUND_SPREAD = 0.25
-_R_LO, _R_HI, _R_BINS = -4.0, 4.0, 320         # histogram of r (bin 0.025)
-_CONT_BINS = 10
+# the r histogram (bin 0.025), containment bins and the least foot-to-horizon distance: the C++ core's
+_R_LO, _R_HI, _R_BINS = _core.context.R_LO, _core.context.R_HI, _core.context.R_BINS
+_CONT_BINS, _MIN_FOOT = _core.context.CONT_BINS, _core.context.MIN_FOOT
 _GRID = np.linspace(0.0, 1.0, 401)             # horizon rows searched when learning
-_MIN_FOOT = 1e-3                                # v_f - v_h below this counts as "above"
 
 
 def _r(boxes: np.ndarray, H: float, vh) -> tuple[np.ndarray, np.ndarray]:
@@ -51,19 +52,12 @@ def _r(boxes: np.ndarray, H: float, vh) -> tuple[np.ndarray, np.ndarray]:
 
 def containment(boxes: np.ndarray, order: np.ndarray | None = None) -> np.ndarray:
     """(n,) largest fraction of each box's area inside another box; with ``order`` (a rank per box, lower =
-    better) only inside a better-ranked one."""
-    b = np.asarray(boxes, np.float64).reshape(-1, 4)
-    n = len(b)
-    if n < 2:
-        return np.zeros(n)
-    ix = np.clip(np.minimum(b[:, None, 2], b[None, :, 2]) - np.maximum(b[:, None, 0], b[None, :, 0]), 0, None)
-    iy = np.clip(np.minimum(b[:, None, 3], b[None, :, 3]) - np.maximum(b[:, None, 1], b[None, :, 1]), 0, None)
-    area = np.maximum((b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1]), 1e-9)
-    frac = ix * iy / area[:, None]
-    np.fill_diagonal(frac, 0.0)
-    if order is not None:
-        frac = np.where(np.asarray(order)[None, :] < np.asarray(order)[:, None], frac, 0.0)
-    return np.clip(frac.max(axis=1), 0.0, 1.0)
+    better) only inside a better-ranked one (the C++ core's)."""
+    b = np.ascontiguousarray(np.asarray(boxes, np.float64).reshape(-1, 4))
+    rank = [] if order is None else [int(v) for v in np.asarray(order).reshape(-1)]
+    if order is not None and len(rank) != len(b):
+        raise ValueError(f"order: {len(rank)} ranks for {len(b)} boxes")
+    return _core.context.containment(b, rank)
 
 
 def _hist(r: np.ndarray, above: int, min_bw: float, smooth: float = 0.5) -> np.ndarray:
@@ -93,6 +87,11 @@ class GeometryModel:
     r_any: np.ndarray
     ground: list[str]
     cont_prob: dict[str, np.ndarray]
+    _core: object = field(default=None, init=False, repr=False, compare=False)  # the C++ model, made on use
+
+    def classes(self) -> list[str]:
+        """The classes with an r distribution or a containment histogram (the core model's class order)."""
+        return list(dict.fromkeys([*self.r_prob, *self.cont_prob]))
 
     def to_dict(self) -> dict:
         return {"horizon": [float(v) for v in self.horizon], "r_bins": [_R_LO, _R_HI, _R_BINS],
@@ -181,48 +180,26 @@ def learn_geometry(scenes: list[LabelledScene], classes: list[str], bandwidth: f
                          sorted(stats), cp)
 
 
-def _cells(r: np.ndarray, below: np.ndarray) -> np.ndarray:
-    idx = np.clip(((r - _R_LO) / (_R_HI - _R_LO) * _R_BINS).astype(int), 0, _R_BINS - 1)
-    return np.where(below, idx, _R_BINS)
+def _core_model(g: "GeometryModel"):
+    """The model as the C++ core's GeometryModel over :meth:`GeometryModel.classes` (made once per model)."""
+    if g._core is None:
+        cls = g.classes()
+        g._core = _core.context.GeometryModel(
+            float(g.horizon[0]), float(g.horizon[1]),
+            [np.ascontiguousarray(g.r_prob[c], np.float64) if c in g.r_prob else None for c in cls],
+            np.ascontiguousarray(g.r_any, np.float64), [c in g.ground and c in g.r_prob for c in cls],
+            [np.ascontiguousarray(g.cont_prob[c], np.float64) if c in g.cont_prob else None for c in cls])
+    return g._core
 
 
 def geometry_factors(g: GeometryModel, boxes: np.ndarray, cats: list[str], scores: np.ndarray, H: float,
                      outlier: float, grid: int = 81) -> tuple[np.ndarray, np.ndarray, float]:
     """Per detection (boxes (n, 4), categories, scores, image height): the geometry factor, the containment
-    factor (1 for classes the model lacks) and the posterior mean horizon row (normalised)."""
-    n = len(cats)
-    f_geo, f_cont = np.ones(n), np.ones(n)
-    mu, sd = g.horizon
-    if n == 0:
-        return f_geo, f_cont, mu
-    b = np.asarray(boxes, np.float64).reshape(-1, 4)
-    s = np.clip(np.nan_to_num(np.asarray(scores, np.float64), nan=0.0), 0.0, 1.0)
-    known = np.array([c in g.r_prob for c in cats], bool)
-    vh = mu + sd * np.linspace(-4.0, 4.0, grid)
-    r, below = _r(b, H, vh[:, None])                                   # (grid, n)
-    cells = _cells(r, below)
-    ratio = np.ones_like(r)
-    for c in set(cats) & set(g.r_prob):
-        m = np.array([x == c for x in cats], bool)
-        ratio[:, m] = g.r_prob[c][cells[:, m]] / g.r_any[cells[:, m]]
-    ground = np.array([c in g.ground for c in cats], bool)
-    term = np.where(ground[None, :], s[None, :] * ratio + 1.0 - s[None, :], 1.0)
-    logt = np.log(term)
-    logpost = -0.5 * ((vh - mu) / sd) ** 2 + logt.sum(axis=1)           # (grid,)
-    loo = logpost[:, None] - logt                                       # each detection's own term left out
-    w = np.exp(loo - loo.max(axis=0, keepdims=True))
-    w /= w.sum(axis=0, keepdims=True)
-    f_geo = np.where(known, 1.0 + (1.0 - outlier) * ((w * ratio).sum(axis=0) - 1.0), 1.0)  # = (1-eps) f + eps
-    p = np.exp(logpost - logpost.max())
-    horizon = float((p * vh).sum() / p.sum())
-    for c in set(cats) & set(g.cont_prob):
-        idx = [i for i, x in enumerate(cats) if x == c]
-        if len(idx) < 2:
-            continue
-        order = np.empty(len(idx), np.int64)
-        order[np.lexsort((np.arange(len(idx)), -s[idx]))] = np.arange(len(idx))  # best score first, then input
-        cont = containment(b[idx], order)
-        prob = g.cont_prob[c]
-        f = prob[np.minimum((cont * _CONT_BINS).astype(int), _CONT_BINS - 1)] / prob[0]
-        f_cont[idx] = 1.0 + (1.0 - outlier) * (f - 1.0)
-    return f_geo, f_cont, horizon
+    factor (1 for classes the model lacks) and the posterior mean horizon row (normalised). Runs in the C++
+    core (``holoscene/context/geometry.hpp``, GIL released); :mod:`.geometry_reference` is its numpy peer."""
+    index = {c: k for k, c in enumerate(g.classes())}
+    b = np.ascontiguousarray(np.asarray(boxes, np.float64).reshape(-1, 4))
+    s = np.ascontiguousarray(np.asarray(scores, np.float64).reshape(-1))
+    fg, fc, horizon = _core.context.geometry_factors(_core_model(g), b, [index.get(c, -1) for c in cats], s,
+                                                     float(H), float(outlier), int(grid))
+    return fg, fc, float(horizon)

@@ -22,12 +22,13 @@ from typing import Iterable, Literal, Sequence
 
 import numpy as np
 
+from .. import _core
 from ..config import Config, ConfigError, option
 from ..detect.detection import Detection
 from ..detect.evaluate import GroundTruthBox
 from ..io.atomic import atomic_write_bytes
 from ..io.jsonfile import read_json
-from .calibration import fit_score_model, logit, match_detections
+from .calibration import fit_score_model, match_detections
 from .geometry import GeometryModel, geometry_factors, learn_geometry
 from .nbp import NBPResult, run_nbp
 from .potentials import Potentials, learn_potentials, mutual_information
@@ -166,7 +167,7 @@ class ContextModel:
     def _log_ratios(self, dets: list[Detection], size, seed):
         """Per known class: the detection indices, their log factors (n_c, 3) = (NBP likelihood ratio,
         geometry, containment; beta not applied; 0 for a factor the model lacks or the config turns off), the
-        NBP result and the horizon row (None without geometry)."""
+        NBP result, the horizon row (None without geometry) and the geometry / containment factors (n,)."""
         known = set(self.potentials.classes)
         rows: dict[str, list[int]] = {}
         for i, d in enumerate(dets):
@@ -180,16 +181,17 @@ class ContextModel:
                                  outlier=cfg.outlier, seed=cfg.seed if seed is None else seed,
                                  potential_cache=self._cache)
         n = len(dets)
-        lg, lc, horizon = np.zeros(n), np.zeros(n), None
+        fg, fc, horizon = np.ones(n), np.ones(n), None
         if self.geometry is not None and (cfg.geometry or cfg.containment) and n:
             fg, fc, horizon = geometry_factors(self.geometry, np.array([d.box for d in dets], np.float64),
                                                [d.category for d in dets], np.array([d.score for d in dets]),
                                                float(size[1]), cfg.outlier)
-            lg = np.log(fg) if cfg.geometry else lg
-            lc = np.log(fc) if cfg.containment else lc
+            fg = fg if cfg.geometry else np.ones(n)
+            fc = fc if cfg.containment else np.ones(n)
+        lg, lc = np.log(fg), np.log(fc)
         feats = {c: np.stack([np.log(np.clip(np.nan_to_num(res.ratio[c], nan=1.0, posinf=1e12), 1e-12, 1e12)),
                               lg[r], lc[r]], axis=1) for c, r in rows.items()}
-        return rows, feats, res, horizon
+        return rows, feats, res, horizon, (fg, fc)
 
     def _size(self, image_size):
         size = image_size or self.image_size
@@ -205,33 +207,25 @@ class ContextModel:
         dets = list(detections)
         size = self._size(image_size)
         unknown = sorted({d.category for d in dets if d.category not in set(self.potentials.classes)})
-        rows, feats, res, horizon = self._log_ratios(dets, size, seed)
+        rows, _, res, horizon, (fg, fc) = self._log_ratios(dets, size, seed)
         out = list(dets)
         ratios = [1.0] * len(dets)
-        beta = self.config.context_weight
-        for c, r in rows.items():
-            calibrated = c in self.calibration
-            cal = self.calibration.get(c, (0.0, 1.0, beta, beta, beta))
-            a, b, g = cal[0], cal[1], cal[2]
-            d_geo, e_cont = (cal[3], cal[4]) if len(cal) == 5 else (0.0, 0.0)
-            # the NBP's ratio as version 1 computed it (the C++ example's equality test), times the new factors
-            lr = np.nan_to_num(res.ratio[c], nan=1.0, posinf=1e12) ** beta
-            extra = d_geo * feats[c][:, 1] + e_cont * feats[c][:, 2]
-            for k, i in enumerate(r):
-                if calibrated:
-                    log_f = g * float(feats[c][k, 0]) + float(extra[k])
-                    z = a + b * float(logit(dets[i].score)) + log_f
-                    new = 1.0 / (1.0 + math.exp(-min(max(z, -700.0), 700.0)))
-                    ratios[i] = float(math.exp(min(log_f, 700.0)))
-                else:  # Bayes' rule on the odds, as the C++ core (examples/cpp) computes it: equal to the last bit
-                    ratios[i] = float(lr[k]) * math.exp(float(extra[k])) if extra[k] else float(lr[k])
-                    s = min(max(dets[i].score, 1e-6), 1.0 - 1e-6)
-                    new = s * ratios[i] / (s * ratios[i] + 1.0 - s)
-                    if not math.isfinite(new):
-                        new = dets[i].score
+        idx = [i for r in rows.values() for i in r]
+        if idx:
+            # per detection its class's score model; the rule (calibrated logit, else Bayes' rule on the odds
+            # with every factor to the power beta) is the C++ core's, as in the C++ example (examples/cpp)
+            cal = [self.calibration.get(c) for c, r in rows.items() for _ in r]
+            params = np.array([(tuple(p) + (0.0, 0.0))[:5] if p is not None else (0.0,) * 5 for p in cal],
+                              np.float64).reshape(-1, 5)
+            lr = np.concatenate([res.ratio[c] for c in rows]).astype(np.float64)
+            new, ratio = _core.context.rescore(np.array([dets[i].score for i in idx], np.float64), lr,
+                                               fg[idx], fc[idx], [p is not None for p in cal], params,
+                                               float(self.config.context_weight))
+            for k, i in enumerate(idx):
                 d = copy.copy(dets[i])  # a shallow copy: re-validating the box (dataclasses.replace) is not needed
-                d.score = float(min(max(new, 0.0), 1.0))
+                d.score = float(new[k])
                 out[i] = d
+                ratios[i] = float(ratio[k])
         config = {c: tuple(float(v) for v in dets[rows[c][k]].box) for c, k in res.configuration.items()}
         return InferenceResult(out, config, ratios, unknown, horizon)
 
@@ -255,7 +249,7 @@ class ContextModel:
         for k, (dets, gts) in enumerate(zip(frames, ground_truth)):
             dets = list(dets)
             y = match_detections(dets, list(gts), iou)
-            rows, feats, _, _ = lr_models[k]._log_ratios(dets, size, seed + k)
+            rows, feats, _, _, _ = lr_models[k]._log_ratios(dets, size, seed + k)
             for c, r in rows.items():
                 for j, i in enumerate(r):
                     if y[i] >= 0:

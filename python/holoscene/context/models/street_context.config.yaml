@@ -13,4 +13,6 @@ exact: false
 proposals: 400
 outlier: 0.2
 context_weight: 0.5
+geometry: true
+containment: true
 seed: 0
