@@ -14,12 +14,13 @@ namespace {
 
 bool positive_finite(const Eigen::VectorXd& v) { return v.allFinite() && (v.array() > 0).all(); }
 
-// r of a box for horizon row vh, or NaN when its foot is above the horizon.
-double r_value(const double* box, double height, double vh) {
-  const double h = std::max(box[3] - box[1], 1e-3) / height;
-  const double d = box[3] / height - vh;
-  return d > kMinFoot ? std::log(h) - std::log(d) : std::numeric_limits<double>::quiet_NaN();
+// r of a box of log height log_h and foot row foot (normalised) for horizon row vh; NaN: foot above it.
+double r_value(double log_h, double foot, double vh) {
+  const double d = foot - vh;
+  return d > kMinFoot ? log_h - std::log(d) : std::numeric_limits<double>::quiet_NaN();
 }
+
+double log_height(const double* box, double height) { return std::log(std::max(box[3] - box[1], 1e-3) / height); }
 
 int cell_of(double r) {
   if (std::isnan(r)) return kRBins;
@@ -50,7 +51,9 @@ void GeometryModel::check() const {
                                   " probabilities > 0");
 }
 
-int r_cell(const double* box, double height, double vh) { return cell_of(r_value(box, height, vh)); }
+int r_cell(const double* box, double height, double vh) {
+  return cell_of(r_value(log_height(box, height), box[3] / height, vh));
+}
 
 Eigen::VectorXd containment(const Boxes& b, const std::vector<int>& rank) {
   const Eigen::Index n = b.rows();
@@ -82,8 +85,12 @@ GeometryFactors geometry_factors(const GeometryModel& g, const Boxes& boxes, con
   GeometryFactors out{Eigen::VectorXd::Ones(n), Eigen::VectorXd::Ones(n), g.horizon_mean};
   if (n == 0) return out;
   const double mu = g.horizon_mean, sd = g.horizon_std;
-  Eigen::VectorXd s(n);
-  for (Eigen::Index i = 0; i < n; ++i) s[i] = std::isnan(scores[i]) ? 0.0 : std::clamp(scores[i], 0.0, 1.0);
+  Eigen::VectorXd s(n), log_h(n), foot(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    s[i] = std::isnan(scores[i]) ? 0.0 : std::clamp(scores[i], 0.0, 1.0);
+    log_h[i] = log_height(boxes.row(i).data(), height);
+    foot[i] = boxes(i, 3) / height;
+  }
 
   // ratio(k, i) = p_class / p_any of detection i's cell at horizon row k; logt = log of its posterior term.
   Eigen::VectorXd vh(grid), logpost(grid);
@@ -95,7 +102,7 @@ GeometryFactors geometry_factors(const GeometryModel& g, const Boxes& boxes, con
     for (Eigen::Index i = 0; i < n; ++i) {
       const int c = cls[std::size_t(i)];
       if (!has(g.r_prob, c)) continue;
-      const int cell = r_cell(boxes.row(i).data(), height, vh[k]);
+      const int cell = cell_of(r_value(log_h[i], foot[i], vh[k]));
       ratio(k, i) = g.r_prob[std::size_t(c)][cell] / g.r_any[cell];
       if (g.ground[std::size_t(c)]) {
         logt(k, i) = std::log(s[i] * ratio(k, i) + 1.0 - s[i]);

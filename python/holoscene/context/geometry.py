@@ -25,7 +25,7 @@ the labelled scenes' histogram (10 bins, add-one smoothed). Both factors are mix
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -87,19 +87,20 @@ class GeometryModel:
     r_any: np.ndarray
     ground: list[str]
     cont_prob: dict[str, np.ndarray]
-    _core: object = field(default=None, init=False, repr=False, compare=False)  # the C++ model, made on use
 
     def classes(self) -> list[str]:
         """The classes with an r distribution or a containment histogram (the core model's class order)."""
         return list(dict.fromkeys([*self.r_prob, *self.cont_prob]))
 
     def to_dict(self) -> dict:
+        """The model as the ``geometry`` document of a version 2 model file (docs/context_files.md)."""
         return {"horizon": [float(v) for v in self.horizon], "r_bins": [_R_LO, _R_HI, _R_BINS],
                 "r_prob": {c: v.tolist() for c, v in self.r_prob.items()}, "r_any": self.r_any.tolist(),
                 "ground": list(self.ground), "cont_prob": {c: v.tolist() for c, v in self.cont_prob.items()}}
 
     @classmethod
     def from_dict(cls, d: dict) -> "GeometryModel":
+        """Inverse of :meth:`to_dict`; ValueError for other r bins, a bad horizon or probabilities <= 0."""
         if list(d.get("r_bins", [])) != [_R_LO, _R_HI, _R_BINS]:
             raise ValueError(f"geometry: r_bins must be {[_R_LO, _R_HI, _R_BINS]}, got {d.get('r_bins')!r}")
         hz = tuple(float(v) for v in d["horizon"])
@@ -181,8 +182,9 @@ def learn_geometry(scenes: list[LabelledScene], classes: list[str], bandwidth: f
 
 
 def _core_model(g: "GeometryModel"):
-    """The model as the C++ core's GeometryModel over :meth:`GeometryModel.classes` (made once per model)."""
-    if g._core is None:
+    """The model as the C++ core's GeometryModel over :meth:`GeometryModel.classes`, made on first use and kept
+    on the instance (``_core``; a model is not changed after learning or loading)."""
+    if getattr(g, "_core", None) is None:
         cls = g.classes()
         g._core = _core.context.GeometryModel(
             float(g.horizon[0]), float(g.horizon[1]),
