@@ -107,8 +107,10 @@ def inference_benchmark(train, test, n=50, repeat=3, calibrated=False):
                 np.array([d.score for d in dets]), float(size[1]), model.config.outlier)
         got, ref = geometry_factors(*args), numpy_geometry_factors(*args)
         diff = max(diff, float(np.abs(got[0] / ref[0] - 1).max()), float(np.abs(got[1] / ref[1] - 1).max()))
-        for key, fn in (("on", lambda: model.infer(dets, size, seed=k)), ("off", lambda: off.infer(dets, size, seed=k)),
-                        ("geo_cpp", lambda: geometry_factors(*args)), ("geo_numpy", lambda: numpy_geometry_factors(*args))):
+        for key, fn in (("on", lambda: model.infer(dets, size, seed=k)),
+                        ("off", lambda: off.infer(dets, size, seed=k)),
+                        ("geo_cpp", lambda: geometry_factors(*args)),
+                        ("geo_numpy", lambda: numpy_geometry_factors(*args))):
             w, c = _timed(fn, repeat if key in ("on", "off") else 5 * repeat)
             t[key][0].append(w)
             t[key][1].append(c)

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "array_checks.hpp"
+#include "context_arrays.hpp"
 #include "holoscene/context/mixture_product.hpp"
 #include "holoscene/context/relations.hpp"
 #include "modules.hpp"
@@ -27,17 +28,6 @@ States to_states(const py::array& a, const char* name) {
   States s(a.shape(0), context::kStateDim);
   std::copy_n(static_cast<const double*>(a.data()), a.size(), s.data());
   return s;
-}
-
-Eigen::VectorXd to_vector(const py::array& a, const char* name, py::ssize_t n) {
-  require_dtype<double>(a, name);
-  if (a.ndim() != 1 || (n >= 0 && a.shape(0) != n))
-    throw py::value_error(std::string(name) + " must have shape (" + (n >= 0 ? std::to_string(n) : std::string("N")) +
-                          ",), got " + shape_str(a));
-  auto r = a.unchecked<double, 1>();
-  Eigen::VectorXd v(a.shape(0));
-  for (py::ssize_t i = 0; i < a.shape(0); ++i) v[i] = r(i);
-  return v;
 }
 
 Vec4 to_vec4(const py::array& a, const char* name) { return to_vector(a, name, context::kStateDim); }

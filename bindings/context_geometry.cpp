@@ -6,6 +6,7 @@
 #include <string>
 
 #include "array_checks.hpp"
+#include "context_arrays.hpp"
 #include "holoscene/context/geometry.hpp"
 #include "modules.hpp"
 
@@ -17,17 +18,6 @@ namespace {
 
 using context::GeometryModel;
 
-Eigen::VectorXd vector_of(const py::array& a, const char* name, py::ssize_t n) {
-  require_dtype<double>(a, name);
-  if (a.ndim() != 1 || (n >= 0 && a.shape(0) != n))
-    throw py::value_error(std::string(name) + " must have shape (" + (n >= 0 ? std::to_string(n) : std::string("N")) +
-                          ",), got " + shape_str(a));
-  auto r = a.unchecked<double, 1>();
-  Eigen::VectorXd v(a.shape(0));
-  for (py::ssize_t i = 0; i < a.shape(0); ++i) v[i] = r(i);
-  return v;
-}
-
 context::Boxes boxes_of(const py::array& a) {
   require_points(a, "boxes", 4);
   context::Boxes b(a.shape(0), 4);
@@ -37,17 +27,9 @@ context::Boxes boxes_of(const py::array& a) {
 
 std::vector<Eigen::VectorXd> rows_of(const std::vector<py::object>& rows, const char* name) {
   std::vector<Eigen::VectorXd> out;
-  for (const py::object& r : rows) out.push_back(r.is_none() ? Eigen::VectorXd() : vector_of(r.cast<py::array>(), name, -1));
+  for (const py::object& r : rows)
+    out.push_back(r.is_none() ? Eigen::VectorXd() : to_vector(r.cast<py::array>(), name, -1));
   return out;
-}
-
-template <class F>
-auto checked(F&& f) -> decltype(f()) {
-  try {
-    return f();
-  } catch (const std::invalid_argument& e) {
-    throw py::value_error(e.what());
-  }
 }
 
 py::array_t<double> to_numpy(const Eigen::VectorXd& v) { return py::array_t<double>(v.size(), v.data()); }
@@ -67,10 +49,10 @@ void init_context_geometry(py::module_& sub) {
              GeometryModel g;
              g.horizon_mean = mean, g.horizon_std = std;
              g.r_prob = rows_of(r_prob, "r_prob");
-             g.r_any = vector_of(r_any, "r_any", -1);
+             g.r_any = to_vector(r_any, "r_any", -1);
              g.ground = ground;
              g.cont_prob = rows_of(cont_prob, "cont_prob");
-             checked([&] { g.check(); });
+             g.check();  // std::invalid_argument: ValueError
              return g;
            }),
            py::arg("horizon_mean"), py::arg("horizon_std"), py::arg("r_prob"), py::arg("r_any"), py::arg("ground"),
@@ -84,7 +66,7 @@ void init_context_geometry(py::module_& sub) {
         Eigen::VectorXd c;
         {
           py::gil_scoped_release release;
-          c = checked([&] { return context::containment(b, rank); });
+          c = context::containment(b, rank);
         }
         return to_numpy(c);
       },
@@ -96,11 +78,11 @@ void init_context_geometry(py::module_& sub) {
       [](const GeometryModel& g, const py::array& boxes, const std::vector<int>& cls, const py::array& scores,
          double height, double outlier, int grid) {
         const context::Boxes b = boxes_of(boxes);
-        const Eigen::VectorXd s = vector_of(scores, "scores", b.rows());
+        const Eigen::VectorXd s = to_vector(scores, "scores", b.rows());
         context::GeometryFactors f;
         {
           py::gil_scoped_release release;
-          f = checked([&] { return context::geometry_factors(g, b, cls, s, height, outlier, grid); });
+          f = context::geometry_factors(g, b, cls, s, height, outlier, grid);
         }
         return py::make_tuple(to_numpy(f.geometry), to_numpy(f.containment), f.horizon);
       },
@@ -112,10 +94,10 @@ void init_context_geometry(py::module_& sub) {
       "rescore",
       [](const py::array& scores, const py::array& lr, const py::array& f_geo, const py::array& f_cont,
          const std::vector<bool>& calibrated, const py::array& params, double beta) {
-        const Eigen::VectorXd s = vector_of(scores, "scores", -1);
+        const Eigen::VectorXd s = to_vector(scores, "scores", -1);
         const py::ssize_t n = s.size();
-        const Eigen::VectorXd l = vector_of(lr, "lr", n), g = vector_of(f_geo, "f_geo", n),
-                              c = vector_of(f_cont, "f_cont", n);
+        const Eigen::VectorXd l = to_vector(lr, "lr", n), g = to_vector(f_geo, "f_geo", n),
+                              c = to_vector(f_cont, "f_cont", n);
         require_points(params, "params", 5);
         if (params.shape(0) != n || static_cast<py::ssize_t>(calibrated.size()) != n)
           throw py::value_error("params and calibrated must have one row per score");

@@ -133,7 +133,8 @@ GeometryFactors geometry_factors(const GeometryModel& g, const Boxes& boxes, con
     if (idx.size() < 2) continue;
     std::vector<int> by_score(idx.size());
     std::iota(by_score.begin(), by_score.end(), 0);
-    std::stable_sort(by_score.begin(), by_score.end(), [&](int x, int y) { return s[idx[std::size_t(x)]] > s[idx[std::size_t(y)]]; });
+    std::stable_sort(by_score.begin(), by_score.end(),  // best score first; ties keep the input order
+                     [&](int x, int y) { return s[idx[std::size_t(x)]] > s[idx[std::size_t(y)]]; });
     std::vector<int> rank(idx.size());
     for (std::size_t r = 0; r < by_score.size(); ++r) rank[std::size_t(by_score[r])] = static_cast<int>(r);
     Boxes b(static_cast<Eigen::Index>(idx.size()), 4);
