@@ -51,10 +51,6 @@ void GeometryModel::check() const {
                                   " probabilities > 0");
 }
 
-int r_cell(const double* box, double height, double vh) {
-  return cell_of(r_value(log_height(box, height), box[3] / height, vh));
-}
-
 Eigen::VectorXd containment(const Boxes& b, const std::vector<int>& rank) {
   const Eigen::Index n = b.rows();
   if (!rank.empty() && static_cast<Eigen::Index>(rank.size()) != n)

@@ -40,9 +40,6 @@ struct GeometryFactors {
   double horizon = 0.5;         ///< posterior mean horizon row (the prior's mean without detections)
 };
 
-/// r cell of a box (pixels) for horizon row `vh` (normalised) in an image of height `height` (px).
-int r_cell(const double* box, double height, double vh);
-
 /// Largest fraction of each box's area inside another box, clipped to [0, 1]. With `rank` (one per box,
 /// lower = better; empty: all boxes count) only inside a better-ranked one. Degenerate areas count as 1e-9.
 Eigen::VectorXd containment(const Boxes& boxes, const std::vector<int>& rank = {});
