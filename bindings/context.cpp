@@ -1,4 +1,5 @@
-// Bindings of the context module: spatial relations and the particle-NBP message kernels.
+// Bindings of the context module: spatial relations and the particle-NBP message kernels (the geometry
+// factors: context_geometry.cpp).
 #include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
@@ -6,6 +7,7 @@
 #include <string>
 
 #include "array_checks.hpp"
+#include "context_arrays.hpp"
 #include "holoscene/context/mixture_product.hpp"
 #include "holoscene/context/relations.hpp"
 #include "modules.hpp"
@@ -26,17 +28,6 @@ States to_states(const py::array& a, const char* name) {
   States s(a.shape(0), context::kStateDim);
   std::copy_n(static_cast<const double*>(a.data()), a.size(), s.data());
   return s;
-}
-
-Eigen::VectorXd to_vector(const py::array& a, const char* name, py::ssize_t n) {
-  require_dtype<double>(a, name);
-  if (a.ndim() != 1 || (n >= 0 && a.shape(0) != n))
-    throw py::value_error(std::string(name) + " must have shape (" + (n >= 0 ? std::to_string(n) : std::string("N")) +
-                          ",), got " + shape_str(a));
-  auto r = a.unchecked<double, 1>();
-  Eigen::VectorXd v(a.shape(0));
-  for (py::ssize_t i = 0; i < a.shape(0); ++i) v[i] = r(i);
-  return v;
 }
 
 Vec4 to_vec4(const py::array& a, const char* name) { return to_vector(a, name, context::kStateDim); }
@@ -158,6 +149,8 @@ void init_context(py::module_& m) {
       },
       py::arg("targets"), py::arg("sources"), py::arg("ws"), py::arg("potential"), py::arg("votes"), py::arg("sigma"),
       py::arg("seed"), "Top-down context factor of each target state given a linked class's weighted particles.");
+
+  init_context_geometry(sub);
 }
 
 }  // namespace holoscene::bindings
