@@ -2,6 +2,7 @@
 second or so each. The long coverage-guided runs are ``make fuzz`` (results in docs/robustness.md); this
 keeps the harnesses working and replays the inputs that once crashed (fuzz/regressions/<harness>/)."""
 import importlib
+import os
 import sys
 import time
 import zlib
@@ -9,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+import holoscene
 
 pytest.importorskip("atheris")  # the kernel harnesses decode their input with atheris.FuzzedDataProvider
 
@@ -42,7 +45,20 @@ def _mutations(seeds: list[bytes], rng: np.random.Generator):
 
 
 @pytest.mark.parametrize("name", HARNESSES)
-def test_harness_survives_seeds_and_mutations(name):
+def test_harness_survives_seeds_and_mutations(name, monkeypatch):
+    # fuzz/_common.py sets HOLOSCENE_MEMORY_LIMIT for harness processes; monkeypatch undoes it after this
+    # test, so later tests of this process see the default budget again
+    monkeypatch.setenv("HOLOSCENE_MEMORY_LIMIT", os.environ.get("HOLOSCENE_MEMORY_LIMIT", ""))
+    if not os.environ["HOLOSCENE_MEMORY_LIMIT"]:
+        monkeypatch.delenv("HOLOSCENE_MEMORY_LIMIT")
+    limit_before = holoscene.get_memory_limit()  # the core reads the variable once, at its first use
+    try:
+        _run_harness(name)
+    finally:
+        holoscene.set_memory_limit(limit_before)
+
+
+def _run_harness(name):
     sys.path.insert(0, str(FUZZ))
     try:
         harness = importlib.import_module(f"fuzz_{name}")

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -55,13 +55,46 @@ def _room(rng: np.random.Generator) -> np.ndarray:
 @SETTINGS
 @given(seed=st.integers(0, 2**32 - 1), dx=st.floats(-0.3, 0.3), dy=st.floats(-0.3, 0.3),
        dth=st.floats(-0.1, 0.1), method=st.sampled_from(["point_to_point", "point_to_line"]))
+@example(seed=343, dx=0.25, dy=0.0, dth=0.0, method="point_to_point")  # a point-to-point local minimum
+@example(seed=343, dx=0.25, dy=0.0, dth=0.0, method="point_to_line")
 def test_icp_recovers_a_rigid_motion(seed, dx, dy, dth, method):
+    """Point-to-line recovers the motion. Point-to-point has a smaller basin: from 0.25 m away on walls sampled
+    every ~0.1 m it can stop in a local minimum (seed 343), so it must equal an independent brute-force
+    point-to-point ICP (same gate, trim and stop rule) and recover the motion when that does."""
     target = _room(np.random.default_rng(seed))
     T = se2(dx, dy, dth)  # T_target_source
     source = (target - T[:2, 2]) @ T[:2, :2]  # = T^-1 applied to the target points
     r = icp2d(source, target, method=method, max_correspondence_distance=1.0)
     assert r.converged, r.status
+    if method == "point_to_point":
+        ref = _point_to_point_reference(source, target, max_distance=1.0)
+        np.testing.assert_allclose(r.T_target_source, ref, atol=1e-6)
+        if not np.allclose(ref, T, atol=2e-3):
+            return
     np.testing.assert_allclose(r.T_target_source, T, atol=2e-3)
+
+
+def _point_to_point_reference(source, target, max_distance):
+    """Brute-force trimmed point-to-point ICP (scipy kd-tree, 2D Umeyama), ICPConfig's default trim and stop."""
+    from scipy.spatial import cKDTree
+
+    from holoscene.registration import ICPConfig
+    cfg, tree, T = ICPConfig(), cKDTree(target), np.eye(3)
+    for _ in range(cfg.max_iterations):
+        p = source @ T[:2, :2].T + T[:2, 2]
+        d, j = tree.query(p)
+        gated = np.flatnonzero(d <= max_distance)
+        keep = gated[np.argsort(d[gated], kind="stable")[:int(np.ceil(cfg.trim_fraction * len(gated)))]]
+        P, Q = p[keep], target[j[keep]]
+        U, _, Vt = np.linalg.svd((P - P.mean(0)).T @ (Q - Q.mean(0)))
+        dR = Vt.T @ np.diag([1.0, np.sign(np.linalg.det(Vt.T @ U.T))]) @ U.T
+        step = np.eye(3)
+        step[:2, :2], step[:2, 2] = dR, Q.mean(0) - dR @ P.mean(0)
+        T = step @ T
+        if (np.linalg.norm(step[:2, 2]) < cfg.tolerance_translation
+                and abs(math.atan2(dR[1, 0], dR[0, 0])) < cfg.tolerance_rotation):
+            break
+    return T
 
 
 # ---- round trips --------------------------------------------------------------------------------------
