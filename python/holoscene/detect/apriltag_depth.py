@@ -36,14 +36,29 @@ class TagPlane:
     d: float
     points: int
     rms_m: float
+    normal_cov: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((3, 3)))  # of ``normal``
     inliers: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 3)))  # (points, 3) camera frame
 
 
-def _plane(P: np.ndarray) -> tuple[np.ndarray, float]:
-    c = P.mean(axis=0)
-    n = np.linalg.svd(P - c, full_matrices=False)[2][2]
-    n = n if n @ c > 0 else -n
-    return n, float(n @ c)
+def _plane(P: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+    """Plane n . X = d through camera-frame points P, and the 3x3 covariance of n.
+
+    Fitted in inverse depth: on a plane, 1/z = (n . (x, y, 1)) / d is linear in the normalised image coordinates
+    (x, y), so ordinary least squares of w = 1/z on (x, y, 1) is the fit whose errors lie where a depth
+    sensor's do: along the ray, and homoscedastic in disparity (a Kinect's sigma_z ~ z^2 is a constant sigma of
+    1/z, and it quantises disparity). An orthogonal (SVD) fit treats the axial noise as isotropic and tilts the
+    normal: on simulated Kinect depth its normal erred 2-7x its own predicted sigma at oblique or far views."""
+    xy1 = np.c_[P[:, :2] / P[:, 2:3], np.ones(len(P))]
+    w = 1.0 / P[:, 2]
+    m, *_ = np.linalg.lstsq(xy1, w, rcond=None)
+    dof = max(len(P) - 3, 1)
+    cov_m = (np.sum((xy1 @ m - w) ** 2) / dof) * np.linalg.inv(xy1.T @ xy1)
+    norm = float(np.linalg.norm(m))
+    n = m / norm
+    if n @ P.mean(axis=0) < 0:
+        n, norm = -n, -norm
+    J = (np.eye(3) - np.outer(n, n)) / norm  # d(m / |m|) / dm
+    return n, 1.0 / abs(norm), J @ cov_m @ J.T
 
 
 def fit_tag_plane(depth: np.ndarray, K: np.ndarray, corners: np.ndarray) -> TagPlane | None:
@@ -78,14 +93,14 @@ def fit_tag_plane(depth: np.ndarray, K: np.ndarray, corners: np.ndarray) -> TagP
     for _ in range(3):
         if keep.sum() < MIN_PLANE_POINTS:
             return None
-        n, d = _plane(P[keep])
+        n, d, _ = _plane(P[keep])
         r = np.abs(P @ n - d)
         new = r <= max(3 * 1.4826 * np.median(r[keep]), _MIN_CUT * zm)
         if new.sum() < MIN_PLANE_POINTS or np.array_equal(new, keep):
             break
         keep = new
-    n, d = _plane(P[keep])
-    return TagPlane(n, d, int(keep.sum()), float(np.sqrt(np.mean((P[keep] @ n - d) ** 2))), P[keep])
+    n, d, cov = _plane(P[keep])
+    return TagPlane(n, d, int(keep.sum()), float(np.sqrt(np.mean((P[keep] @ n - d) ** 2))), cov, P[keep])
 
 
 def depth_assisted_pose(candidates: list[tuple[np.ndarray, float]], plane: TagPlane, homography: np.ndarray,
