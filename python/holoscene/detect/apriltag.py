@@ -192,7 +192,7 @@ class AprilTagDetector:
         if not cands:
             return
         det.T_cam_tag_mono = det.T_cam_tag
-        det.T_cam_tag, _ = depth_assisted_pose(cands, plane, det.homography, K)
+        det.T_cam_tag, _ = depth_assisted_pose(cands, plane, det.homography, K, tag_size)
         det.pose_source = "depth"
 
     @staticmethod
