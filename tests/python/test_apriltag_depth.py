@@ -146,3 +146,50 @@ def test_depth_argument_is_checked():
         det.detect(img, tag_size=0.1, K=K, depth=np.ones((60, 80), np.uint16))
     with pytest.raises(ValueError, match="depth must have"):
         det.detect(img, tag_size=0.1, K=K, depth=np.ones((61, 80), np.float32))
+
+
+def test_depth_plane_normal_matches_its_covariance():
+    """The inverse-depth plane fit on Kinect-like depth (2.5 m, tilted 25-60 deg): the normal errs about as its
+    own covariance says (an orthogonal fit erred 2-3x its predicted sigma here), and under 1.5 deg."""
+    errs, sigmas = [], []
+    for seed in range(12):
+        T = _viewed_at(25.0 + 3 * seed, 0.5 * seed, 0.0, [0.1, -0.1, 2.5])
+        corners = (np.c_[np.array([[-1, 1], [1, 1], [1, -1], [-1, -1]]) * 0.096, np.zeros(4), np.ones(4)]
+                   @ T[:3].T) @ K.T
+        plane = fit_tag_plane(_kinect_depth(T, seed), K, corners[:, :2] / corners[:, 2:])
+        errs.append(np.degrees(np.arccos(min(1.0, abs(plane.normal @ T[:3, 2])))))
+        sigmas.append(np.degrees(np.sqrt(np.trace(plane.normal_cov))))
+    ratio = np.sqrt(np.mean(np.square(errs))) / np.sqrt(np.mean(np.square(sigmas)))
+    assert 0.6 < ratio < 1.6 and max(errs) < 1.5, (ratio, errs)
+
+
+def test_fuse_normals_weighs_by_covariance():
+    from holoscene.detect.apriltag_depth import fuse_normals
+
+    a = np.array([0.0, 0.0, 1.0])
+    b = _rot([np.radians(2.0), 0, 0]) @ a
+    small, large = np.diag([1e-6, 1e-6, 0.0]), np.diag([1e-2, 1e-2, 0.0])
+    half = fuse_normals(a, small, b, small)
+    assert abs(np.degrees(np.arccos(half @ a)) - 1.0) < 0.01 and abs(np.degrees(np.arccos(half @ b)) - 1.0) < 0.01
+    assert np.degrees(np.arccos(min(1.0, fuse_normals(a, large, b, small) @ b))) < 0.01  # depth wins
+    assert np.degrees(np.arccos(min(1.0, fuse_normals(a, small, -b, large) @ a))) < 0.01  # image wins; sign free
+
+
+def test_depth_fixes_the_weak_tilt_of_near_frontal_tags():
+    """Near-frontal views (2-10 deg) at 2-2.5 m of a 0.15 m tag, point-sampled as the indoor simulator's
+    ray-caster renders: the image's tilt is weak there (its first-order effect on the quad vanishes at 0 deg)
+    and one monocular pose errs over 2 deg; with depth every pose is within 1.5 deg."""
+    det = AprilTagDetector("tag36h11")
+    mono, fused = [], []
+    for seed in range(8):
+        rng = np.random.default_rng(seed)
+        T = _viewed_at(rng.uniform(2, 10), rng.uniform(0, 6.28), rng.uniform(-3, 3),
+                       [rng.uniform(-0.3, 0.3), rng.uniform(-0.2, 0.2), rng.uniform(2.0, 2.5)])
+        img = render_tag_image("tag36h11", 5, 0.15, T, K, background=100, area_samples=1)
+        img = np.clip(img + rng.normal(0, 2, img.shape), 0, 255).astype(np.uint8)
+        (d,) = det.detect(img, tag_size=0.15, K=K, depth=_kinect_depth(T, seed=seed))
+        assert d.pose_source == "depth"
+        mono.append(_errors(d.T_cam_tag_mono, T)[1])
+        fused.append(_errors(d.T_cam_tag, T))
+    assert max(mono) > 2.0, "these views should leave one monocular tilt over the bound"
+    assert max(r for _, r in fused) < 1.5 and max(t for t, _ in fused) < 0.01, fused
