@@ -134,8 +134,8 @@ class AprilTagDetector:
 
         ``depth`` (optional, needs ``tag_size`` and ``K``): an (H, W) float depth image in metres registered to
         ``image`` (NaN or <= 0 = no measurement). A tag with enough depth pixels inside its quad then gets the
-        depth-assisted pose (:mod:`~holoscene.detect.apriltag_depth`: the plane picks IPPE's solution and fixes
-        the range) as ``T_cam_tag`` with ``pose_source`` "depth", the monocular one in ``T_cam_tag_mono``;
+        depth-assisted pose (:mod:`~holoscene.detect.apriltag_depth`: the plane picks IPPE's solution, fixes
+        the range, and corrects the tilt where its normal is precise) as ``T_cam_tag`` with ``pose_source`` "depth", the monocular one in ``T_cam_tag_mono``;
         the others keep the monocular pose ("monocular"). A depth-assisted translation comes from depth, so it
         does not scale with ``tag_size`` (its rotation never does): a wrong or unknown size (pass any) only
         affects ``T_cam_tag_mono``."""
