@@ -4,8 +4,8 @@ A monocular tag pose is weakest along the line of sight: at grazing views (70-78
 foreshortened quad moves the range by centimetres, and far, small tags leave IPPE's two mirrored solutions
 (the tilt ambiguity) with the same reprojection error. Depth settles both:
 
-1. the tag's plane is fitted to the depth pixels inside the quad (least squares, started on the pixels near
-   the median depth, refitted on the points within three robust sigmas);
+1. the tag's plane is fitted to the depth pixels inside the quad (least squares in inverse depth, started near
+   the median depth, refitted on the points within three robust sigmas), with its normal's covariance;
 2. each of IPPE's two LM-polished poses (:func:`~holoscene.detect.apriltag_refine.pose_candidates`) defines
    a plane, its face normal through the depth points' centroid; the pose whose plane fits the depth better
    is kept;
