@@ -159,3 +159,42 @@ def test_reach_does_not_override_an_overlapping_supporter():
     cup = cup_at(0.0, 0.45, 0.75)  # inside the table's footprint
     sup = [(r.subject, r.object) for r in compute_relations([table, near_desk, cup]) if r.type == "support"]
     assert sup == [(2, 0)]
+
+
+def _typed(boxes, prior=None):
+    return {(r.subject, r.object, r.type) for r in compute_relations(boxes, RelationConfig(), relation_prior=prior)}
+
+
+def test_priors_choose_among_candidate_supporters():
+    from holoscene.scenegraph.priors import default_priors
+    from holoscene.scenegraph.relations import category_prior
+
+    # A fridge's fitted box reaches over the counter beside it; the bottle on the counter is then geometrically
+    # both "inside the fridge" and "on the counter". Geometry alone takes the fridge (containment 1); the
+    # priors (bottles rest on counters, never in fridges in the labelled scenes) take the counter.
+    counter = Box3D((0.0, 0.0, 0.45), (1.6, 0.6, 0.9))
+    fridge = Box3D((0.9, 0.0, 0.9), (0.9, 0.65, 1.8))
+    bottle = Box3D((0.65, 0.0, 1.04), (0.07, 0.07, 0.24))  # 2 cm above the fitted counter top
+    boxes = [counter, fridge, bottle]
+    assert (2, 1, "support") in _typed(boxes)
+    got = _typed(boxes, category_prior(["counter", "refrigerator", "bottle"], default_priors()))
+    assert (2, 0, "support") in got and not any(s == 2 and o == 1 for s, o, _ in got)
+
+
+def test_priors_tell_contents_from_an_object_on_a_top_fitted_too_high():
+    from holoscene.scenegraph.priors import default_priors
+    from holoscene.scenegraph.relations import category_prior
+
+    pri = default_priors()
+    # A shelf whose fitted top (1.79) is 2 cm under the top of a book on its upper board: geometry alone reads
+    # the book as resting on the shelf's top; the priors (books in shelves are inside them) as contents.
+    shelf, book = Box3D((0.0, 0.0, 0.895), (0.9, 0.35, 1.79)), Box3D((0.1, 0.0, 1.68), (0.04, 0.22, 0.26))
+    assert _typed([shelf, book]) == {(1, 0, "support")}
+    assert _typed([shelf, book], category_prior(["shelf", "book"], pri)) == {(1, 0, "support"), (1, 0, "parent")}
+    # A counter whose fitted top (1.04) is 13 cm above the cup's bottom (what rests on it joined its cluster):
+    # no relation from geometry; the priors (cups rest on counters, never in them) read it as on the counter.
+    counter, cup = Box3D((0.0, 0.0, 0.52), (1.4, 0.6, 1.04)), cup_at(0.2, 0.0, 0.91, h=0.11)
+    assert _typed([counter, cup]) == set()
+    assert _typed([counter, cup], category_prior(["counter", "cup"], pri)) == {(1, 0, "support")}
+    # A category the priors never saw falls back to geometry alone.
+    assert _typed([counter, cup], category_prior(["counter", "gizmo"], pri)) == set()

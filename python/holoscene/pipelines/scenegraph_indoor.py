@@ -271,7 +271,7 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         # MAP per room of the group (a group can straddle a doorway).
         by_room: dict[int, list[ExtractedObject]] = {}
         for ob, r in zip(kept, rooms_following_support(kept, [rooms.room_of(ob.frames) for ob in kept],
-                                                       cfg.relations)):
+                                                       cfg.relations, priors)):
             by_room.setdefault(r, []).append(ob)
         objs, post = [], []
         for r, members in by_room.items():

@@ -17,7 +17,7 @@ import numpy as np
 from .attributes import color_name
 from .extraction import ExtractedObject
 from .model import SCENE_TYPES, Box3D, ObjectNode, Relation, RoomNode, SceneGraph
-from .relations import GeometricRelation, RelationConfig, compute_relations
+from .relations import GeometricRelation, RelationConfig, category_prior, compute_relations
 
 __all__ = ["ParsedObjects", "size_word", "parse_objects", "assemble_graph", "rooms_following_support",
            "ground_standing"]
@@ -55,15 +55,15 @@ def ground_standing(objects: Sequence[ExtractedObject], priors, max_supported: f
     return out
 
 
-def grow_supporters(objects: Sequence[ExtractedObject], relation_config: RelationConfig | None = None
-                    ) -> list[ExtractedObject]:
+def grow_supporters(objects: Sequence[ExtractedObject], relation_config: RelationConfig | None = None,
+                    priors=None) -> list[ExtractedObject]:
     """``objects`` with each supporter's footprint grown (never shrunk) to hold what rests on its top: a top
     reaches under everything it carries, and a partial fit (a counter seen from the front) is thereby completed
     towards the wall. Growth per side is at most ``relation_config.support_reach``; contents (parent) do not
     grow their container."""
     cfg = relation_config or RelationConfig()
     objs = list(objects)
-    rels = compute_relations([o.box for o in objs], cfg)
+    rels = compute_relations([o.box for o in objs], cfg, relation_prior=category_prior([o.category for o in objs], priors))
     inside = {(r.subject, r.object) for r in rels if r.type == "parent"}
     lo_hi: dict[int, list[float]] = {}
     for r in rels:
@@ -88,11 +88,12 @@ def grow_supporters(objects: Sequence[ExtractedObject], relation_config: Relatio
 
 
 def rooms_following_support(objects: Sequence[ExtractedObject], object_room: Sequence[int],
-                            relation_config: RelationConfig | None = None) -> list[int]:
+                            relation_config: RelationConfig | None = None, priors=None) -> list[int]:
     """``object_room`` with every object moved to the room of the object at the bottom of its support chain.
     Support is physical contact, blind to rooms; the room tracker places an object where the camera saw it most,
     which can part a cup from its desk when the desk was mostly seen through a doorway."""
-    rels = compute_relations([o.box for o in objects], relation_config)
+    rels = compute_relations([o.box for o in objects], relation_config,
+                             relation_prior=category_prior([o.category for o in objects], priors))
     sup = {r.subject: r.object for r in rels if r.type == "support"}
     out = []
     for i in range(len(object_room)):
@@ -125,7 +126,8 @@ def parse_objects(objects: Sequence[ExtractedObject], priors, use_map: bool = Tr
     colour of a shaded surface is often not its albedo's name - a white shelf seen grey - and the attribute
     likelihood then vetoes a real object). ``scene_type`` fixes the room's scene type (from the room tracker)."""
     objs = list(objects)
-    rels = compute_relations([o.box for o in objs], relation_config, rooms)
+    rels = compute_relations([o.box for o in objs], relation_config, rooms,
+                             category_prior([o.category for o in objs], priors))
     if priors is None or not objs:
         return ParsedObjects(objs, [None] * len(objs), rels)
     from .parse import CandidateObject, CandidateRelation, map_parse_graph
@@ -158,9 +160,9 @@ def assemble_graph(objects: Sequence[ExtractedObject], object_room: Sequence[int
     relations and (``use_map``) the MAP parse, whose scene type names the room (an object supported by one of
     another room joins that room: :func:`rooms_following_support`); ``posteriors`` (per object)
     become the scores where MAP does not run; ``room_types`` (per room) fix the scene types MAP uses."""
-    objs = grow_supporters(objects, relation_config)
+    objs = grow_supporters(objects, relation_config, priors)
     n_rooms = max(object_room, default=-1) + 1
-    object_room = rooms_following_support(objs, object_room, relation_config)
+    object_room = rooms_following_support(objs, object_room, relation_config, priors)
     g = SceneGraph(attributes=dict(attributes or {}))
     room_ids = [f"room_{r}" for r in range(n_rooms)]
     kept: list[tuple[int, ExtractedObject, float | None]] = []  # (room, object, score)

@@ -255,6 +255,13 @@ class ScenePriors:
             n += sum(k * m for k, m in self.instance_counts[s].get(subject, {}).items())
         return x, n
 
+    def relation_counts_of(self, subject: str, type: str, obj: str) -> tuple[int, int]:
+        """(``subject`` instances with a ``type`` relation to an ``obj``-object, all ``subject`` instances) over
+        the labelled scenes of every scene type: the raw counts behind :meth:`relation_probability`."""
+        if type not in RELATION_TYPES:
+            raise ValueError(f"type: expected one of {list(RELATION_TYPES)}, got {type!r}")
+        return self._relations(None, subject, type, obj)
+
     def supported_fraction(self, category: str) -> float | None:
         """Share of the ``category`` instances of all labelled scenes that rest on another object (a support
         relation; each object has at most one supporter), None for a category the priors never saw. Near 0:

@@ -14,6 +14,13 @@
   gets no supporter. An object above the floor under which no candidate's footprint lies rests on a candidate
   whose footprint grown by ``support_reach`` reaches it, with ``reach_weight`` times eq. 8-9 against the grown
   footprint: a counter's box fitted to what the camera saw from the front covers only its front half.
+  With the S-AOG priors (``relation_prior``, :func:`category_prior`) the candidate supporters are ranked by
+  probability x the prior that the object's category rests on theirs (a bottle is on the counter, not in the
+  fridge whose fitted box reaches over it), and a box mostly within another with its bottom more than
+  ``contact_tolerance`` below that one's top is read by the priors' share of containment among the pair's
+  supports: contents when it is at least 1/2 (a book in a shelf whose fitted top is a little low), else resting
+  on a top fitted too high (a cup on a counter whose box took in what stands on it), with the containment
+  fraction as probability either way; pairs the priors never related keep the geometric rule.
 * **parent** (containment): the fraction of points sampled in o1's volume that lie inside o2's box (at least
   ``containment_threshold``, with o1's top below o2's top, so a thin object lying on a desk is not "in" it).
 * **adjacency**: each object to its nearest object of the same level (both standing on the floor, or both
@@ -26,7 +33,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -34,7 +41,7 @@ from ..config import Config, option
 from .model import Box3D
 
 __all__ = ["RelationConfig", "GeometricRelation", "support_probability", "floor_support_probability",
-           "containment", "box_gap", "nearest_by_gap",
+           "containment", "box_gap", "nearest_by_gap", "category_prior", "RelationPrior",
            "compute_relations", "footprint_samples", "volume_samples"]
 
 _GRID = 9  # samples per axis on a footprint / in a volume (deterministic, no seed needed)
@@ -145,6 +152,55 @@ def nearest_by_gap(box: Box3D, others: Sequence[Box3D], tie: float) -> tuple[int
     return k, float(gaps[k])
 
 
+#: relation_prior(i, type, j): prior that object i has a ``type`` relation to object j (``inside_share`` too)
+RelationPrior = Callable[[int, str, int], float]
+
+
+def category_prior(categories: Sequence[str], priors) -> RelationPrior | None:
+    """A :data:`RelationPrior` from the S-AOG priors (:class:`.priors.ScenePriors`, all scene types) of the
+    objects' categories: ``prior(i, "support", j)`` the prior that an i-category object rests on a j-category
+    one, ``prior(i, "inside_share", j)`` the share of those supports that are containment (a book in a shelf
+    1, a cup on a counter 0), -1 when the priors know neither relation of the pair or either category."""
+    if priors is None:
+        return None
+    cache: dict[tuple[str, str, str], float] = {}
+
+    def prior(i: int, kind: str, j: int) -> float:
+        a, b = categories[i], categories[j]
+        key = (a, kind, b)
+        if key not in cache:
+            if kind == "inside_share":
+                known = priors.knows(a) and priors.knows(b)
+                x_in, _ = priors.relation_counts_of(a, "parent", b) if known else (0, 0)
+                x_on, _ = priors.relation_counts_of(a, "support", b) if known else (0, 0)
+                cache[key] = x_in / x_on if known and x_on > 0 else -1.0
+            else:
+                cache[key] = priors.relation_probability(None, a, kind, b)
+        return cache[key]
+    return prior
+
+
+def _support_candidate(i: int, j: int, boxes: Sequence[Box3D], cfg: RelationConfig,
+                       relation_prior: RelationPrior | None) -> tuple[float, str | None]:
+    """(probability, "inside" | "on") of box i resting on / in box j, (0, None) when it cannot."""
+    bi, bj, tol = boxes[i], boxes[j], cfg.contact_tolerance
+    inside = containment(bi, bj)
+    # Deep in j: mostly within its box, its bottom clearly below j's top (a keyboard on a desk pokes out).
+    deep = inside >= cfg.containment_threshold and bj.size[2] > bi.size[2] and bi.bottom < bj.top - tol
+    share = relation_prior(i, "inside_share", j) if deep and relation_prior is not None else -1.0
+    if share >= 0:
+        # The priors tell contents (a book whose shelf's fitted top is a little low) from an object on a top
+        # fitted too high (what rests on a counter joins its cluster); either way it rests on j.
+        return inside, "inside" if share >= 0.5 else "on"
+    if deep and bi.top < bj.top - cfg.inside_margin:
+        return inside, "inside"
+    if bi.bottom > bj.top - max(bi.size[2], tol) and bi.bottom >= bj.center[2]:
+        # o1 rests on o2's top: its bottom near or above that top (less than o1's height or the tolerance below
+        # it), in o2's upper half.
+        return support_probability(bi, bj, cfg.h_t, tol), "on"
+    return 0.0, None
+
+
 def _reached_supporter(i: int, boxes: Sequence[Box3D], cfg: RelationConfig, floor_p: float) -> tuple[int, float]:
     """(supporter, probability) for a floating object ``i`` that overlaps no supporter's footprint: eq. 8-9
     against each candidate's footprint grown by ``support_reach`` (a counter's box seen from the front covers
@@ -163,10 +219,12 @@ def _reached_supporter(i: int, boxes: Sequence[Box3D], cfg: RelationConfig, floo
 
 
 def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = None,
-                      rooms: Sequence[object] | None = None) -> list[GeometricRelation]:
+                      rooms: Sequence[object] | None = None,
+                      relation_prior: RelationPrior | None = None) -> list[GeometricRelation]:
     """Support, parent and adjacency candidates among ``boxes`` (indices into it). Each object gets at most one
     supporter (its most probable one) and at most one container; ``rooms`` (optional, one label per box) keeps
-    adjacency inside a room."""
+    adjacency inside a room. ``relation_prior`` (e.g. :func:`category_prior`) ranks the candidate supporters and
+    reads a box deep inside another as contents or as resting on a top fitted too high (module docstring)."""
     cfg = config or RelationConfig()
     n = len(boxes)
     out: list[GeometricRelation] = []
@@ -174,25 +232,23 @@ def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = No
     for i in range(n):
         # The floor competes too: what stands on it is carried by nothing (a counter is not in the fridge whose
         # fitted box swallowed it).
-        best, best_p, best_kind = -1, floor_support_probability(boxes[i], cfg.h_t, cfg.contact_tolerance), "on"
+        floor_p = floor_support_probability(boxes[i], cfg.h_t, cfg.contact_tolerance)
+        best, best_p, best_kind, best_key = -1, 0.0, "on", 0.0
         for j in range(n):
             if i == j:
                 continue
-            inside = containment(boxes[i], boxes[j])
-            # Inside a container: mostly within its box and below its top (a keyboard on a desk pokes out).
-            tol = cfg.contact_tolerance
-            if (inside >= cfg.containment_threshold and boxes[j].size[2] > boxes[i].size[2]
-                    and boxes[i].top < boxes[j].top - cfg.inside_margin and boxes[i].bottom < boxes[j].top - tol):
-                p, kind = inside, "inside"
-            elif (boxes[i].bottom > boxes[j].top - max(boxes[i].size[2], tol)
-                  and boxes[i].bottom >= boxes[j].center[2]):
-                # o1 rests on o2's top: its bottom near or above that top (less than o1's height or the tolerance
-                # below it), in o2's upper half.
-                p, kind = support_probability(boxes[i], boxes[j], cfg.h_t, tol), "on"
-            else:
+            p, kind = _support_candidate(i, j, boxes, cfg, relation_prior)
+            if kind is None:
                 continue
-            if p > best_p:
-                best, best_p, best_kind = j, p, kind
+            # Among candidate supporters the priors weigh in (a bottle is on the counter, not in the fridge
+            # whose fitted box reaches over it); the geometric probability stays the relation's.
+            key = p * (relation_prior(i, "support", j) if relation_prior is not None else 1.0)
+            if key > best_key:
+                best, best_p, best_kind, best_key = j, p, kind, key
+        if best >= 0 and best_p <= floor_p:
+            best = -1
+        if best < 0:
+            best_p = floor_p
         if best < 0 and cfg.support_reach > 0 and boxes[i].bottom >= cfg.floor_height:
             best, best_p = _reached_supporter(i, boxes, cfg, best_p)
         if best >= 0 and best_p >= cfg.support_threshold:
