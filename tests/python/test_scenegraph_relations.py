@@ -198,3 +198,23 @@ def test_priors_tell_contents_from_an_object_on_a_top_fitted_too_high():
     assert _typed([counter, cup], category_prior(["counter", "cup"], pri)) == {(1, 0, "support")}
     # A category the priors never saw falls back to geometry alone.
     assert _typed([counter, cup], category_prior(["counter", "gizmo"], pri)) == set()
+
+
+def test_a_supporters_top_comes_down_to_what_rests_on_it():
+    # The desk's fitted top (0.84) is 8 cm above its real top (0.76): the monitor's points joined its cluster.
+    # The keyboard and the mouse on it pass as supported, with a low P_h, and a phone lying on it is so far below
+    # the fitted top that geometry reads it as inside the desk. The bottoms of the first two put the top at
+    # 0.76: the second pass gives them P_h = 1 and puts the phone on the desk.
+    desk = Box3D((0.0, 0.0, 0.42), (1.4, 0.7, 0.84))
+    keyboard, mouse = Box3D((0.0, -0.1, 0.775), (0.44, 0.14, 0.03)), Box3D((0.4, -0.1, 0.78), (0.06, 0.11, 0.04))
+    phone = Box3D((-0.45, 0.1, 0.74), (0.07, 0.15, 0.01))  # bottom 0.735
+    boxes = [desk, keyboard, mouse, phone]
+
+    def rels(cfg):
+        return {(r.subject, r.type): r.probability for r in compute_relations(boxes, cfg) if r.type != "adjacency"}
+
+    once = rels(RelationConfig(tops_from_carried=False))
+    assert set(once) == {(1, "support"), (2, "support"), (3, "support"), (3, "parent")}
+    assert once[1, "support"] < 0.5 and once[2, "support"] < 0.5
+    twice = rels(RelationConfig())
+    assert set(twice) == {(1, "support"), (2, "support"), (3, "support")} and min(twice.values()) > 0.9

@@ -21,6 +21,9 @@
   supports: contents when it is at least 1/2 (a book in a shelf whose fitted top is a little low), else resting
   on a top fitted too high (a cup on a counter whose box took in what stands on it), with the containment
   fraction as probability either way; pairs the priors never related keep the geometric rule.
+  A second support pass (``tops_from_carried``) lowers each supporter's top to the median bottom of what the
+  first pass put on it, when that is below the fitted top (what stands on a desk joins the desk's cluster and
+  raises its fitted top; the bottoms of the things on it are where the top is).
 * **parent** (containment): the fraction of points sampled in o1's volume that lie inside o2's box (at least
   ``containment_threshold``, with o1's top below o2's top, so a thin object lying on a desk is not "in" it).
 * **adjacency**: each object to its nearest object of the same level (both standing on the floor, or both
@@ -64,6 +67,8 @@ class RelationConfig(Config):
     support_reach: float = option(0.3, ge=0, doc="an object with no supporter under it rests on one whose "
                                   "footprint grown by this (m) reaches it: large furniture's boxes are often "
                                   "partial (0: off)")
+    tops_from_carried: bool = option(True, doc="a second support pass with each supporter's top at the median "
+                                     "bottom of what the first pass put on it, when that is lower")
     reach_weight: float = option(0.5, gt=0, le=1, doc="factor on the probability of such a reached support")
 
 
@@ -218,17 +223,11 @@ def _reached_supporter(i: int, boxes: Sequence[Box3D], cfg: RelationConfig, floo
     return best, best_p
 
 
-def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = None,
-                      rooms: Sequence[object] | None = None,
-                      relation_prior: RelationPrior | None = None) -> list[GeometricRelation]:
-    """Support, parent and adjacency candidates among ``boxes`` (indices into it). Each object gets at most one
-    supporter (its most probable one) and at most one container; ``rooms`` (optional, one label per box) keeps
-    adjacency inside a room. ``relation_prior`` (e.g. :func:`category_prior`) ranks the candidate supporters and
-    reads a box deep inside another as contents or as resting on a top fitted too high (module docstring)."""
-    cfg = config or RelationConfig()
+def _best_supporters(boxes: Sequence[Box3D], cfg: RelationConfig, relation_prior: RelationPrior | None
+                     ) -> list[tuple[float, int, int, str]]:
+    """(probability, object, supporter, "on" | "inside") of every object's most probable supporter."""
     n = len(boxes)
-    out: list[GeometricRelation] = []
-    best_of: list[tuple[float, int, int, str]] = []  # (probability, object, supporter, kind)
+    best_of: list[tuple[float, int, int, str]] = []
     for i in range(n):
         # The floor competes too: what stands on it is carried by nothing (a counter is not in the fridge whose
         # fitted box swallowed it).
@@ -253,6 +252,40 @@ def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = No
             best, best_p = _reached_supporter(i, boxes, cfg, best_p)
         if best >= 0 and best_p >= cfg.support_threshold:
             best_of.append((best_p, i, best, best_kind))
+    return best_of
+
+
+def _tops_from_carried(boxes: Sequence[Box3D], best_of: list[tuple[float, int, int, str]],
+                       cfg: RelationConfig) -> list[Box3D]:
+    """``boxes`` with each supporter's top lowered to the median bottom of what rests on it, when that lies below
+    its fitted top: the points of what stands on a desk join the desk's cluster and raise its fitted top, but
+    their bottoms are where the top really is."""
+    bottoms: dict[int, list[float]] = {}
+    for _, i, j, kind in best_of:
+        if kind == "on":
+            bottoms.setdefault(j, []).append(boxes[i].bottom)
+    out = list(boxes)
+    for j, zs in bottoms.items():
+        b, top = boxes[j], float(np.median(zs))
+        if b.center[2] < top < b.top:
+            out[j] = Box3D((b.center[0], b.center[1], 0.5 * (b.bottom + top)), (b.size[0], b.size[1], top - b.bottom),
+                           b.yaw)
+    return out
+
+
+def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = None,
+                      rooms: Sequence[object] | None = None,
+                      relation_prior: RelationPrior | None = None) -> list[GeometricRelation]:
+    """Support, parent and adjacency candidates among ``boxes`` (indices into it). Each object gets at most one
+    supporter (its most probable one) and at most one container; ``rooms`` (optional, one label per box) keeps
+    adjacency inside a room. ``relation_prior`` (e.g. :func:`category_prior`) ranks the candidate supporters and
+    reads a box deep inside another as contents or as resting on a top fitted too high (module docstring)."""
+    cfg = config or RelationConfig()
+    n = len(boxes)
+    out: list[GeometricRelation] = []
+    best_of = _best_supporters(boxes, cfg, relation_prior)
+    if cfg.tops_from_carried and best_of:
+        best_of = _best_supporters(_tops_from_carried(boxes, best_of, cfg), cfg, relation_prior)
     # Most probable first; an edge that would close a support cycle is left out (support chains end on the floor).
     supporter: dict[int, int] = {}
     for p, i, j, kind in sorted(best_of, key=lambda t: -t[0]):
