@@ -218,3 +218,20 @@ def test_a_supporters_top_comes_down_to_what_rests_on_it():
     assert once[1, "support"] < 0.5 and once[2, "support"] < 0.5
     twice = rels(RelationConfig())
     assert set(twice) == {(1, "support"), (2, "support"), (3, "support")} and min(twice.values()) > 0.9
+
+
+def test_books_of_a_partially_fitted_shelf_are_its_contents_within_reach():
+    from holoscene.scenegraph.priors import default_priors
+    from holoscene.scenegraph.relations import category_prior
+
+    # The shelf's box covers only its left part (0.5 of 0.9 m); a book on a board of the right part lies 0.15 m
+    # outside it. With the priors (books are in shelves) it is the shelf's content within reach; geometry alone
+    # cannot tell it from a box floating beside a cabinet and relates nothing; out of reach, nothing either.
+    shelf = Box3D((-0.2, 0.0, 0.9), (0.5, 0.35, 1.8))
+    book, far = Box3D((0.2, 0.0, 1.2), (0.04, 0.22, 0.24)), Box3D((0.7, 0.0, 1.2), (0.04, 0.22, 0.24))
+    prior = category_prior(["shelf", "book", "book"], default_priors())
+    assert _typed([shelf, book]) == set()
+    rels = {(r.subject, r.object, r.type): r.probability
+            for r in compute_relations([shelf, book, far], RelationConfig(), relation_prior=prior) if r.type != "adjacency"}
+    assert set(rels) == {(1, 0, "support"), (1, 0, "parent")}
+    assert 0.05 <= rels[1, 0, "support"] <= RelationConfig().reach_weight

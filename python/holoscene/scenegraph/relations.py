@@ -206,21 +206,33 @@ def _support_candidate(i: int, j: int, boxes: Sequence[Box3D], cfg: RelationConf
     return 0.0, None
 
 
-def _reached_supporter(i: int, boxes: Sequence[Box3D], cfg: RelationConfig, floor_p: float) -> tuple[int, float]:
-    """(supporter, probability) for a floating object ``i`` that overlaps no supporter's footprint: eq. 8-9
-    against each candidate's footprint grown by ``support_reach`` (a counter's box seen from the front covers
-    only its front half, so the cups along the wall hang in the air), times ``reach_weight``; (-1, floor_p)
-    when none beats the floor."""
+def _reached_supporter(i: int, boxes: Sequence[Box3D], cfg: RelationConfig, floor_p: float,
+                       relation_prior: RelationPrior | None) -> tuple[int, float, str]:
+    """(supporter, probability, kind) for a floating object ``i`` that overlaps no supporter's footprint: the
+    support tests against each candidate's footprint grown by ``support_reach`` (a counter's box seen from the
+    front covers only its front half, so the cups along the wall hang in the air; a shelf's box fitted to one
+    side of it leaves its books outside), times ``reach_weight``; (-1, floor_p, "on") when none beats the
+    floor."""
     r, tol, up = cfg.support_reach, cfg.contact_tolerance, boxes[i]
-    best, best_p = -1, floor_p
+    best, best_p, best_kind, best_key = -1, floor_p, "on", 0.0
+    grown = list(boxes)
     for j, b in enumerate(boxes):
-        if j == i or not (up.bottom > b.top - max(up.size[2], tol) and up.bottom >= b.center[2]):
+        on_top = up.bottom > b.top - max(up.size[2], tol) and up.bottom >= b.center[2]
+        # Contents within reach only when the priors say the pair is one of contents: geometry alone cannot tell
+        # a box beside a cabinet from one in it.
+        contents = relation_prior is not None and relation_prior(i, "inside_share", j) >= 0.5
+        if j == i or up.bottom < b.bottom or not (on_top or contents):
             continue
-        grown = Box3D(b.center, (b.size[0] + 2 * r, b.size[1] + 2 * r, b.size[2]), b.yaw)
-        p = cfg.reach_weight * support_probability(up, grown, cfg.h_t, tol)
-        if p > best_p:
-            best, best_p = j, p
-    return best, best_p
+        grown[j] = Box3D(b.center, (b.size[0] + 2 * r, b.size[1] + 2 * r, b.size[2]), b.yaw)
+        p, kind = _support_candidate(i, j, grown, cfg, relation_prior)
+        grown[j] = b
+        if kind != ("on" if on_top else "inside"):
+            continue
+        p *= cfg.reach_weight
+        key = p * (relation_prior(i, "support", j) if relation_prior is not None else 1.0)
+        if kind is not None and p > floor_p and key > best_key:
+            best, best_p, best_kind, best_key = j, p, kind, key
+    return best, best_p, best_kind
 
 
 def _best_supporters(boxes: Sequence[Box3D], cfg: RelationConfig, relation_prior: RelationPrior | None
@@ -249,7 +261,7 @@ def _best_supporters(boxes: Sequence[Box3D], cfg: RelationConfig, relation_prior
         if best < 0:
             best_p = floor_p
         if best < 0 and cfg.support_reach > 0 and boxes[i].bottom >= cfg.floor_height:
-            best, best_p = _reached_supporter(i, boxes, cfg, best_p)
+            best, best_p, best_kind = _reached_supporter(i, boxes, cfg, best_p, relation_prior)
         if best >= 0 and best_p >= cfg.support_threshold:
             best_of.append((best_p, i, best, best_kind))
     return best_of
