@@ -207,12 +207,12 @@ def _support_candidate(i: int, j: int, boxes: Sequence[Box3D], cfg: RelationConf
 
 
 def _reached_supporter(i: int, boxes: Sequence[Box3D], cfg: RelationConfig, floor_p: float,
-                       relation_prior: RelationPrior | None) -> tuple[int, float, str]:
+                       relation_prior: RelationPrior | None, apart: np.ndarray) -> tuple[int, float, str]:
     """(supporter, probability, kind) for a floating object ``i`` that overlaps no supporter's footprint: the
     support tests against each candidate's footprint grown by ``support_reach`` (a counter's box seen from the
     front covers only its front half, so the cups along the wall hang in the air; a shelf's box fitted to one
     side of it leaves its books outside), times ``reach_weight``; (-1, floor_p, "on") when none beats the
-    floor."""
+    floor. ``apart[j]``: j's grown footprint cannot reach i's."""
     r, tol, up = cfg.support_reach, cfg.contact_tolerance, boxes[i]
     best, best_p, best_kind, best_key = -1, floor_p, "on", 0.0
     grown = list(boxes)
@@ -221,7 +221,7 @@ def _reached_supporter(i: int, boxes: Sequence[Box3D], cfg: RelationConfig, floo
         # Contents within reach only when the priors say the pair is one of contents: geometry alone cannot tell
         # a box beside a cabinet from one in it.
         contents = relation_prior is not None and relation_prior(i, "inside_share", j) >= 0.5
-        if j == i or up.bottom < b.bottom or not (on_top or contents):
+        if j == i or apart[j] or up.bottom < b.bottom or not (on_top or contents):
             continue
         grown[j] = Box3D(b.center, (b.size[0] + 2 * r, b.size[1] + 2 * r, b.size[2]), b.yaw)
         p, kind = _support_candidate(i, j, grown, cfg, relation_prior)
@@ -235,18 +235,30 @@ def _reached_supporter(i: int, boxes: Sequence[Box3D], cfg: RelationConfig, floo
     return best, best_p, best_kind
 
 
+def _footprints_apart(boxes: Sequence[Box3D], margin: float) -> np.ndarray:
+    """(n, n) bool: the footprints' circumscribed circles, grown by ``margin``, do not meet (no footprint or
+    volume overlap is possible: the pair needs no sampling)."""
+    if not boxes:
+        return np.zeros((0, 0), dtype=bool)
+    c = np.array([b.center[:2] for b in boxes], dtype=float)
+    r = 0.5 * np.hypot([b.size[0] for b in boxes], [b.size[1] for b in boxes])
+    return np.linalg.norm(c[:, None] - c[None], axis=2) > r[:, None] + r[None] + margin
+
+
 def _best_supporters(boxes: Sequence[Box3D], cfg: RelationConfig, relation_prior: RelationPrior | None
                      ) -> list[tuple[float, int, int, str]]:
     """(probability, object, supporter, "on" | "inside") of every object's most probable supporter."""
     n = len(boxes)
     best_of: list[tuple[float, int, int, str]] = []
+    apart = _footprints_apart(boxes, 0.0)
+    reach_apart = _footprints_apart(boxes, math.sqrt(2.0) * cfg.support_reach)
     for i in range(n):
         # The floor competes too: what stands on it is carried by nothing (a counter is not in the fridge whose
         # fitted box swallowed it).
         floor_p = floor_support_probability(boxes[i], cfg.h_t, cfg.contact_tolerance)
         best, best_p, best_kind, best_key = -1, 0.0, "on", 0.0
         for j in range(n):
-            if i == j:
+            if i == j or apart[i, j]:
                 continue
             p, kind = _support_candidate(i, j, boxes, cfg, relation_prior)
             if kind is None:
@@ -261,7 +273,7 @@ def _best_supporters(boxes: Sequence[Box3D], cfg: RelationConfig, relation_prior
         if best < 0:
             best_p = floor_p
         if best < 0 and cfg.support_reach > 0 and boxes[i].bottom >= cfg.floor_height:
-            best, best_p, best_kind = _reached_supporter(i, boxes, cfg, best_p, relation_prior)
+            best, best_p, best_kind = _reached_supporter(i, boxes, cfg, best_p, relation_prior, reach_apart[i])
         if best >= 0 and best_p >= cfg.support_threshold:
             best_of.append((best_p, i, best, best_kind))
     return best_of
