@@ -65,6 +65,12 @@ def test_eq7_on_counted_toy_scenes():
     assert p.relation_probability("office", "cup", "support", "desk") == pytest.approx(1.0)
     assert p.relation_probability("office", "desk", "adjacency", "chair") == pytest.approx(1 / 4)
     assert p.relation_probability("office", "desk", "support", "cup") == pytest.approx(0.0)
+    # the raw counts over all scene types: 3 cups, 2 on a desk (offices), 1 on a counter (kitchen)
+    assert p.relation_counts_of("cup", "support", "desk") == (2, 3)
+    assert p.relation_counts_of("cup", "support", "counter") == (1, 3)
+    assert p.relation_counts_of("cup", "parent", "desk") == (0, 3)
+    with pytest.raises(ValueError, match="type"):
+        p.relation_counts_of("cup", "under", "desk")
     # bare counts give zero probabilities; MAP still decides (a zero-prior scene type is never chosen)
     r = map_parse_graph([CandidateObject("counter", 0.9), CandidateObject("desk", 0.2)], [], p)
     assert r.scene_type == "kitchen" and r.scene_posterior["bedroom"] == 0.0 and r.objects == [0]

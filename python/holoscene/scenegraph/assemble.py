@@ -60,7 +60,7 @@ def grow_supporters(objects: Sequence[ExtractedObject], relation_config: Relatio
     """``objects`` with each supporter's footprint grown (never shrunk) to hold what rests on its top: a top
     reaches under everything it carries, and a partial fit (a counter seen from the front) is thereby completed
     towards the wall. Growth per side is at most ``relation_config.support_reach``; contents (parent) do not
-    grow their container."""
+    grow their container. ``priors``: the S-AOG priors for the support choice (:func:`.relations.category_prior`)."""
     cfg = relation_config or RelationConfig()
     objs = list(objects)
     rels = compute_relations([o.box for o in objs], cfg, relation_prior=category_prior([o.category for o in objs], priors))
@@ -91,7 +91,8 @@ def rooms_following_support(objects: Sequence[ExtractedObject], object_room: Seq
                             relation_config: RelationConfig | None = None, priors=None) -> list[int]:
     """``object_room`` with every object moved to the room of the object at the bottom of its support chain.
     Support is physical contact, blind to rooms; the room tracker places an object where the camera saw it most,
-    which can part a cup from its desk when the desk was mostly seen through a doorway."""
+    which can part a cup from its desk when the desk was mostly seen through a doorway. ``priors`` as in
+    :func:`grow_supporters`."""
     rels = compute_relations([o.box for o in objects], relation_config,
                              relation_prior=category_prior([o.category for o in objects], priors))
     sup = {r.subject: r.object for r in rels if r.type == "support"}

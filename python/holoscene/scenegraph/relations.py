@@ -165,7 +165,8 @@ def category_prior(categories: Sequence[str], priors) -> RelationPrior | None:
     """A :data:`RelationPrior` from the S-AOG priors (:class:`.priors.ScenePriors`, all scene types) of the
     objects' categories: ``prior(i, "support", j)`` the prior that an i-category object rests on a j-category
     one, ``prior(i, "inside_share", j)`` the share of those supports that are containment (a book in a shelf
-    1, a cup on a counter 0), -1 when the priors know neither relation of the pair or either category."""
+    1, a cup on a counter 0), or -1 when either category is unknown to the priors or they never saw the pair in a
+    support relation. None without priors."""
     if priors is None:
         return None
     cache: dict[tuple[str, str, str], float] = {}
