@@ -14,7 +14,8 @@ from holoscene.detect import HOGPedestrianDetector, obstacles, stixels
 from holoscene.detect.evaluate import iou_matrix
 from holoscene.detect.hog import merge_search_regions
 from holoscene.detect.pedestrians import (PedestrianGeometryConfig, StereoPedestrianConfig,
-                                          detect_pedestrians_stereo, geometry_factors, pedestrian_obstacle_config,
+                                          detect_pedestrians_stereo, geometry_factors, ground_person_boxes,
+                                          pedestrian_obstacle_config,
                                           pedestrian_stixel_config, rescore_by_geometry)
 from holoscene.detect.detection import Detection
 from holoscene.io.disparity import read_disparity
@@ -58,6 +59,26 @@ def test_geometry_keeps_a_person_on_the_road_and_downweights_impossible_boxes():
     assert out[2].score < 0.06
     off = rescore_by_geometry(dets, d, st, PedestrianGeometryConfig(enabled=False))
     assert [o.score for o in off] == [0.6] * 4
+
+
+def test_ground_plane_box_of_a_cut_hypothesis_is_the_person_box():
+    """A hypothesis covering only the upper half of a 1.7 m person (a blob cut by a merged neighbour) gets the
+    ground plane's person box at its disparity: the person's rows and height; a hypothesis that already is
+    the person box, or one without disparity, gets none."""
+    z = 10.0
+    d = synthetic([(300, 312, z, 1.7)])
+    st = stixels(d, estimate_ground(d, F, B, CY), F, B, CY)
+    box = np.array(_person_box(300, 312, z, 1.7))
+    h = box[3] - box[1]
+    box[[0, 2]] = 306 - 0.15 * h, 306 + 0.15 * h  # hypotheses() widens boxes to the pedestrian aspect
+    cut = box - [0, 0, 0, 0.5 * h]
+    out = ground_person_boxes(np.array([cut, box, [100, 250, 112, 300]]), d, st, 1.7, 0.7)
+    assert len(out) == 1
+    assert out[0][3] == pytest.approx(box[3], abs=1.5) and out[0][1] == pytest.approx(box[1], abs=1.5)
+    assert 0.5 * (out[0][0] + out[0][2]) == pytest.approx(0.5 * (box[0] + box[2]))
+    # a 1.5 m person box at the same place is 1.5/1.7 of the height, same foot row
+    short = ground_person_boxes(cut[None], d, st, 1.5, 0.7)[0]
+    assert short[3] - short[1] == pytest.approx((out[0][3] - out[0][1]) * 1.5 / 1.7, rel=1e-6)
 
 
 def test_more_stixel_candidates_give_a_person_behind_spurious_near_disparities_a_stixel():
@@ -158,6 +179,32 @@ def test_stereo_mode_finds_simulated_people_at_their_depth(street):
             assert dets[i].depth == pytest.approx(peds[j]["location_cam"][2], rel=0.15)
             found += 1
     assert found >= 1
+
+
+def test_lower_threshold_adds_only_geometry_consistent_boxes(street):
+    """With ``low_threshold`` the stereo mode keeps every box of the plain run (same boxes, same scores) and adds
+    only boxes below the hit threshold whose disparity is known and whose geometry factor reaches
+    ``low_min_factor``."""
+    hog = HOGPedestrianDetector(hit_threshold=0.0)
+    base_cfg = StereoPedestrianConfig(ground_boxes=False)
+    low_cfg = StereoPedestrianConfig(ground_boxes=False, low_threshold=-0.5, low_min_factor=0.5)
+    s_thr = 1 / (1 + np.exp(-hog.config.calibration_offset))  # calibrated score at raw 0
+    added = 0
+    for k in range(2):
+        calib, labels, disp, st, rgb = _frame(street, k)
+        blobs = obstacles(st, pedestrian_obstacle_config())
+        base = detect_pedestrians_stereo(hog, rgb, disp, blobs, base_cfg)
+        low = detect_pedestrians_stereo(hog, rgb, disp, blobs, low_cfg)
+        # the low-scored windows rank after the others in every NMS: the plain run's boxes all survive
+        kept = {d.box: d.score for d in low}
+        assert all(kept.get(b.box) == pytest.approx(b.score) for b in base)
+        extra = [d for d in low if d.box not in {b.box for b in base}]
+        if extra:
+            geo = geometry_factors(np.array([e.box for e in extra]), disp, st)
+            assert np.isfinite(geo["disparity"]).all() and (geo["factor"] >= 0.5 - 1e-9).all()
+            assert all(e.score < s_thr for e in extra)  # HOG score below the hit threshold, times the factor
+            added += len(extra)
+    assert added >= 1
 
 
 def test_bad_input_names_the_argument():

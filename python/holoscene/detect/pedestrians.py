@@ -31,10 +31,10 @@ import numpy as np
 from ..config import Config, ConfigError, option
 from .detection import Detection
 from .hog import HOGPedestrianDetector
-from .stixels import HYPOTHESIS_SIZES, ObstacleConfig, ObstacleList, StixelConfig, Stixels
+from .stixels import HYPOTHESIS_SIZES, MIN_ASPECT, ObstacleConfig, ObstacleList, StixelConfig, Stixels
 
 __all__ = ["PedestrianGeometryConfig", "StereoPedestrianConfig", "geometry_factors", "rescore_by_geometry",
-           "detect_pedestrians_stereo", "pedestrian_stixel_config", "pedestrian_obstacle_config"]
+           "detect_pedestrians_stereo", "ground_person_boxes", "pedestrian_stixel_config", "pedestrian_obstacle_config"]
 
 
 def pedestrian_stixel_config() -> StixelConfig:
@@ -156,6 +156,15 @@ class StereoPedestrianConfig(Config):
     merge_scale: float = option(1.25, ge=1, doc="overlapping searches of boxes whose heights differ by at most "
                                                 "this ratio run as one region (1: equal heights only)")
     hit_threshold: float | None = option(None, doc="raw HOG score a detection needs (None: the HOG config's)")
+    ground_boxes: bool = option(True, doc="also search, per hypothesis, the person box the ground plane implies at "
+                                          "its disparity (hypotheses cut by a merged blob or a partial stixel)")
+    ground_height: float = option(1.7, gt=0, doc="m: height of the ground-plane person boxes")
+    ground_min_iou: float = option(0.5, ge=0, le=1, doc="a ground-plane box is searched only if its IoU with its "
+                                                        "hypothesis is below this (else the two searches coincide)")
+    low_threshold: float | None = option(-0.5, doc="raw HOG score a geometry-consistent detection needs "
+                                                   "(None: hit_threshold for all; below it, only boxes of known "
+                                                   "disparity with geometry factor >= low_min_factor are kept)")
+    low_min_factor: float = option(0.5, ge=0, le=1, doc="geometry factor a box scored below hit_threshold needs")
     geometry: PedestrianGeometryConfig = field(default_factory=PedestrianGeometryConfig)
 
 
@@ -171,7 +180,46 @@ def detect_pedestrians_stereo(hog: HOGPedestrianDetector, image: np.ndarray, dis
     boxes = blobs.hypotheses("pedestrian")
     if not len(boxes):
         return []
+    if cfg.ground_boxes:
+        boxes = np.concatenate([boxes, ground_person_boxes(boxes, disparity, blobs.stixels, cfg.ground_height,
+                                                           cfg.ground_min_iou, stixel_config)])
+    thr = hog.config.hit_threshold if cfg.hit_threshold is None else cfg.hit_threshold
+    low = thr if cfg.low_threshold is None else min(thr, cfg.low_threshold)
     dets = hog.detect_around(image, boxes, margin=cfg.margin, scale_range=(cfg.scale_min, cfg.scale_max),
-                             hit_threshold=cfg.hit_threshold, scale_step=cfg.scale_step,
-                             merge_scale=cfg.merge_scale)
+                             hit_threshold=low, scale_step=cfg.scale_step, merge_scale=cfg.merge_scale)
+    if low < thr and dets and cfg.geometry.enabled:
+        geo = geometry_factors(np.array([d.box for d in dets]), disparity, blobs.stixels, cfg.geometry, stixel_config)
+        c = hog.config
+        s_thr = 1.0 / (1.0 + math.exp(-(c.calibration_slope * thr + c.calibration_offset)))
+        dets = [d for d, f, dd in zip(dets, geo["factor"], geo["disparity"])
+                if d.score >= s_thr or (np.isfinite(dd) and f >= cfg.low_min_factor)]
     return rescore_by_geometry(dets, disparity, blobs.stixels, cfg.geometry, stixel_config)
+
+
+def ground_person_boxes(boxes: np.ndarray, disparity: np.ndarray, stixels: Stixels, height: float,
+                        min_iou: float, stixel_config: StixelConfig | None = None) -> np.ndarray:
+    """Per hypothesis box (N, 4) whose disparity is known (:func:`geometry_factors`), the box of a person of
+    ``height`` m standing on the road at that disparity: foot on the road row ``v_road(d)``, image height
+    ``height (d + d_offs) / (b cos(theta))``, same centre column and width (at least the pedestrian aspect); only those whose IoU
+    with their hypothesis is below ``min_iou`` (M, 4). A blob cut by a merged neighbour or a stixel that
+    covers part of the person gives a box of the wrong height and rows, searched at the wrong scales."""
+    from .evaluate import iou_matrix
+
+    b = np.asarray(boxes, np.float64).reshape(-1, 4)
+    g = stixels.ground
+    geo = geometry_factors(b, disparity, stixels, stixel_config=stixel_config)
+    d = geo["disparity"]
+    ok = np.isfinite(d) & (d + g.doffs > 0)
+    if not ok.any():
+        return np.zeros((0, 4))
+    b, d = b[ok], d[ok]
+    foot = (d - g.intercept) / g.slope
+    h = height * (d + g.doffs) / (stixels.baseline * math.cos(stixels.pitch))
+    cx, half = 0.5 * (b[:, 0] + b[:, 2]), 0.5 * np.maximum(b[:, 2] - b[:, 0], MIN_ASPECT["pedestrian"] * h)
+    H, W = stixels.image_shape
+    out = np.stack([cx - half, foot - h, cx + half, foot], axis=1)
+    out[:, [0, 2]] = np.clip(out[:, [0, 2]], 0, W)
+    out[:, [1, 3]] = np.clip(out[:, [1, 3]], 0, H)
+    keep = (out[:, 2] - out[:, 0] >= 1) & (out[:, 3] - out[:, 1] >= 1)
+    keep &= np.diag(iou_matrix(out, b)) < min_iou
+    return out[keep]
