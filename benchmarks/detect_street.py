@@ -1,13 +1,14 @@
 #!/usr/bin/env python3
 """Pedestrian detection on simulated streets: stereo hypotheses (SGM -> ground -> stixels -> HOG around the
 hypotheses, re-scored by their stereo geometry) against HOG over the full image, both at the same raw
-threshold, and vehicle hypotheses verified by the shipped bag-of-visual-words model; AP at IoU 0.5 (VOC
+hit threshold (the stereo mode also keeps boxes down to its ``low_threshold`` that its geometry supports), and vehicle hypotheses verified by the shipped bag-of-visual-words model; AP at IoU 0.5 (VOC
 all-point) and ms per frame (wall and process CPU), in one run (``holoscene eval detect`` on each sequence).
 
     python3 benchmarks/detect_street.py [--seeds 11 12 13] [--frames 20] [--threads 2] [--ablations]
 
 ``--ablations`` adds rows per sequence with one part of the stereo pedestrian mode turned off (geometry
-re-scoring, stixel-seeded windows, the finer scale step, the 8 stixel candidates; merge_scale 1), on the same frames.
+re-scoring, stixel-seeded windows, the finer scale step, the 8 stixel candidates, the ground-plane person boxes,
+the geometry-gated lower threshold; merge_scale 1), on the same frames.
 """
 from __future__ import annotations
 
@@ -54,7 +55,9 @@ def ablations() -> dict[str, EvalDetectConfig]:
             "no seeds": EvalDetectConfig(obstacles=ObstacleConfig(seed_pedestrians=False)),
             "4 stixel candidates": EvalDetectConfig(stixels=StixelConfig(max_candidates=4)),
             "scale step 1.05": EvalDetectConfig(pedestrians=dataclasses.replace(ped, scale_step=1.05)),
-            "merge_scale 1": EvalDetectConfig(pedestrians=dataclasses.replace(ped, merge_scale=1.0))}
+            "merge_scale 1": EvalDetectConfig(pedestrians=dataclasses.replace(ped, merge_scale=1.0)),
+            "no ground boxes": EvalDetectConfig(pedestrians=dataclasses.replace(ped, ground_boxes=False)),
+            "no low threshold": EvalDetectConfig(pedestrians=dataclasses.replace(ped, low_threshold=None))}
 
 
 def report(label: str, m: dict) -> None:

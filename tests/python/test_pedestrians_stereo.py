@@ -3,6 +3,7 @@ road at its depth and down-weights boxes of impossible metric height or floating
 disparity with exact geometry, and the street simulator's people with their GT disparity and positions); more
 stixel candidates give a person behind spurious near disparities a stixel; merged detect_around searches
 still find the person; bad input names the argument."""
+import dataclasses
 import json
 
 import cv2
@@ -204,6 +205,12 @@ def test_lower_threshold_adds_only_geometry_consistent_boxes(street):
             assert np.isfinite(geo["disparity"]).all() and (geo["factor"] >= 0.5 - 1e-9).all()
             assert all(e.score < s_thr for e in extra)  # HOG score below the hit threshold, times the factor
             added += len(extra)
+        # without the geometry there is no gate: the lower threshold is not applied
+        off = PedestrianGeometryConfig(enabled=False)
+        assert ([d.box for d in detect_pedestrians_stereo(hog, rgb, disp, blobs, dataclasses.replace(
+                    low_cfg, geometry=off))]
+                == [d.box for d in detect_pedestrians_stereo(hog, rgb, disp, blobs, dataclasses.replace(
+                    base_cfg, geometry=off))])
     assert added >= 1
 
 

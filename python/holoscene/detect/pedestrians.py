@@ -16,6 +16,12 @@ Per HOG box ``[x0, y0, x1, y1]`` (tight person box, px):
    box floats above it); beyond ``foot_tolerance`` the score is multiplied by
    ``exp(-(|o| - tol)^2 / (2 sigma_f^2))`` (``foot_sigma``).
 
+HOG searches around each stixel hypothesis and around its ground-plane person box
+(:func:`ground_person_boxes`: the box a person of ``ground_height`` standing on the road would have at the
+hypothesis' disparity; a blob cut by a merged neighbour, or a stixel covering part of a person, gives a
+hypothesis of the wrong rows and scale). HOG runs at ``low_threshold``; a box scoring below the hit threshold
+is kept only if its disparity is known and its geometry factor is at least ``low_min_factor``.
+
 A person standing on the road at the box's depth keeps its HOG score; a window on a facade, a tree trunk
 or a car (impossible height at its depth, or not standing on the road there) falls down the ranking, and below
 ``min_factor`` it is dropped. Notation as in :mod:`holoscene.detect.stixels`.
@@ -172,8 +178,9 @@ def detect_pedestrians_stereo(hog: HOGPedestrianDetector, image: np.ndarray, dis
                               blobs: ObstacleList, config: StereoPedestrianConfig | None = None,
                               stixel_config: StixelConfig | None = None) -> list[Detection]:
     """Pedestrians of ``image`` (the left image of ``disparity``) from the obstacle ``blobs`` of its stixels
-    (made with ``stixel_config``): HOG around every pedestrian hypothesis (:meth:`ObstacleList.hypotheses`),
-    then :func:`rescore_by_geometry`; best first."""
+    (made with ``stixel_config``): HOG around every pedestrian hypothesis (:meth:`ObstacleList.hypotheses`)
+    and its ground-plane person box (``ground_boxes``), boxes below the hit threshold kept only if
+    geometry-consistent (``low_threshold``), then :func:`rescore_by_geometry`; best first."""
     cfg = (config or StereoPedestrianConfig()).validate()
     if not isinstance(blobs, ObstacleList) or blobs.stixels is None:
         raise ValueError("blobs: must be the ObstacleList of obstacles(stixels(...))")
@@ -184,11 +191,13 @@ def detect_pedestrians_stereo(hog: HOGPedestrianDetector, image: np.ndarray, dis
         boxes = np.concatenate([boxes, ground_person_boxes(boxes, disparity, blobs.stixels, cfg.ground_height,
                                                            cfg.ground_min_iou, stixel_config)])
     thr = hog.config.hit_threshold if cfg.hit_threshold is None else cfg.hit_threshold
-    low = thr if cfg.low_threshold is None else min(thr, cfg.low_threshold)
+    # without the geometry there is nothing to gate the lower threshold with
+    low = thr if cfg.low_threshold is None or not cfg.geometry.enabled else min(thr, cfg.low_threshold)
     dets = hog.detect_around(image, boxes, margin=cfg.margin, scale_range=(cfg.scale_min, cfg.scale_max),
                              hit_threshold=low, scale_step=cfg.scale_step, merge_scale=cfg.merge_scale)
-    if low < thr and dets and cfg.geometry.enabled:
-        geo = geometry_factors(np.array([d.box for d in dets]), disparity, blobs.stixels, cfg.geometry, stixel_config)
+    if low < thr and dets:
+        geo = geometry_factors(np.array([d.box for d in dets]), disparity, blobs.stixels, cfg.geometry,
+                               stixel_config)
         c = hog.config
         s_thr = 1.0 / (1.0 + math.exp(-(c.calibration_slope * thr + c.calibration_offset)))
         dets = [d for d, f, dd in zip(dets, geo["factor"], geo["disparity"])
