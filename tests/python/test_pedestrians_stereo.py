@@ -1,6 +1,8 @@
 """Stereo pedestrian mode (holoscene.detect.pedestrians): the geometry weight keeps a person standing on the
 road at its depth and down-weights boxes of impossible metric height or floating above the road (synthetic
-disparity with exact geometry, and the street simulator's people with their GT disparity and positions); more
+disparity with exact geometry, and the street simulator's people with their GT disparity and positions); a
+hypothesis cut to part of a person gets the ground-plane person box, through which HOG finds the person; the
+geometry-gated lower threshold only adds geometry-consistent boxes; more
 stixel candidates give a person behind spurious near disparities a stixel; merged detect_around searches
 still find the person; bad input names the argument."""
 import dataclasses
@@ -80,6 +82,25 @@ def test_ground_plane_box_of_a_cut_hypothesis_is_the_person_box():
     # a 1.5 m person box at the same place is 1.5/1.7 of the height, same foot row
     short = ground_person_boxes(cut[None], d, st, 1.5, 0.7)[0]
     assert short[3] - short[1] == pytest.approx((out[0][3] - out[0][1]) * 1.5 / 1.7, rel=1e-6)
+
+
+def test_a_person_with_a_cut_hypothesis_is_found_through_its_ground_plane_box():
+    """A rendered 1.7 m person 5 m away, with disparity of its geometry: HOG around the upper half of the
+    person (its hypothesis cut) searches the wrong scales and finds nothing; with the ground-plane box added it
+    finds the person."""
+    z = 5.0
+    top, foot = CY + F * (CAM_H - 1.7) / z, CY + F * CAM_H / z
+    img, gt = render_people(H, W, [Person(cx=300.0, top=top, height=foot - top)], seed=21)
+    truth = np.asarray(gt[0], np.float64)
+    d = synthetic([(int(truth[0]), int(np.ceil(truth[2])), z, 1.7)])
+    st = stixels(d, estimate_ground(d, F, B, CY), F, B, CY)
+    h = truth[3] - truth[1]
+    cut = np.array([[300 - 0.075 * h, truth[1], 300 + 0.075 * h, truth[1] + 0.5 * h]])
+    hog = HOGPedestrianDetector(hit_threshold=0.0)
+    assert not any(iou_matrix([f.box], [truth])[0, 0] >= 0.5 for f in hog.detect_around(img, cut))
+    extra = ground_person_boxes(cut, d, st, 1.7, 0.5)
+    found = hog.detect_around(img, np.concatenate([cut, extra]))
+    assert len(found) >= 1 and iou_matrix([found[0].box], [truth])[0, 0] >= 0.7
 
 
 def test_more_stixel_candidates_give_a_person_behind_spurious_near_disparities_a_stixel():
@@ -187,7 +208,7 @@ def test_lower_threshold_adds_only_geometry_consistent_boxes(street):
     only boxes below the hit threshold whose disparity is known and whose geometry factor reaches
     ``low_min_factor``."""
     hog = HOGPedestrianDetector(hit_threshold=0.0)
-    base_cfg = StereoPedestrianConfig(ground_boxes=False)
+    base_cfg = StereoPedestrianConfig(ground_boxes=False, low_threshold=None)
     low_cfg = StereoPedestrianConfig(ground_boxes=False, low_threshold=-0.5, low_min_factor=0.5)
     s_thr = 1 / (1 + np.exp(-hog.config.calibration_offset))  # calibrated score at raw 0
     added = 0
