@@ -50,7 +50,8 @@ def generate_indoor_sequence(out_dir: str | os.PathLike, config: IndoorConfig, p
     K = config.intrinsics.K
     traj_rng = np.random.default_rng([config.seed, 1])
     positions, poses = camera_trajectory(world, config.frames, traj_rng, config.camera_height,
-                                         config.views_per_room, config.trajectory)
+                                         config.views_per_room, config.trajectory,
+                                         config.max_step, config.max_turn_deg)
     step = float(np.linalg.norm(np.diff(positions[:, :2], axis=0), axis=1).mean()) if config.frames > 1 else 0.0
     dt = max(step / config.speed, 1.0 / 30.0)
     detector = SimulatedDetector(dataclasses.replace(config.detector, seed=config.detector.seed + 7919 * config.seed))

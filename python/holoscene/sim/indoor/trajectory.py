@@ -11,10 +11,10 @@ import numpy as np
 from ..geometry import look_at
 from .world import WALL_THICKNESS, IndoorWorld
 
-__all__ = ["camera_trajectory", "occupancy_grid", "grid_path", "clearance_map"]
+__all__ = ["camera_trajectory", "explore_frames_needed", "occupancy_grid", "grid_path", "clearance_map"]
 
-FRAMES_PER_VIEW = 12  # explore: frames one viewpoint needs (walk there, turn, stand); sets views per room
-STAND_SHARE = 0.5  # explore: standing time at the views, as a share of the walking time
+STAND_FRAMES = 5  # explore: frames the camera stands still at each view (the detector's repeated looks)
+DENSE_STEP = 0.005  # explore: sampling of the path parameter (m) when pacing the frames
 
 
 def _smooth(a: np.ndarray, sigma: float) -> np.ndarray:
@@ -46,35 +46,105 @@ def _blocked(free: np.ndarray, cell, a: np.ndarray, b: np.ndarray, stop: float) 
 
 
 def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generator, height: float = 1.35,
-                      views_per_room: int = 3, mode: str = "furniture") -> tuple[np.ndarray, np.ndarray]:
+                      views_per_room: int = 3, mode: str = "explore", max_step: float = 0.05,
+                      max_turn_deg: float = 5.0) -> tuple[np.ndarray, np.ndarray]:
     """Smooth camera path through all rooms (room by room, through the doorways), looking at furniture.
-    Returns (positions (N, 3), T_world_cam (N, 4, 4)) with N = n_frames, equally spaced along the path.
+    Returns (positions (N, 3), T_world_cam (N, 4, 4)) with N = n_frames.
 
-    ``mode="furniture"``: ``views_per_room`` viewpoints per room, aimed at the largest pieces of furniture from
-    about 2.3 m, in any direction (the original path: shelves along a wall the path never faces stay unseen).
-    ``mode="explore"``: a scanning walk that faces every piece of furniture in the room once (``views_per_room``
-    is then a minimum), from in front of it (where shelves and cabinets open) with a clear line of sight, at
-    1.6-2.6 m by its size, aimed at its middle height - how a person scans an apartment for a map."""
+    ``mode="explore"`` (default): a scanning walk that faces the room's door leaves and pieces of furniture from
+    in front (where shelves and cabinets open) with a clear line of sight, at 1.6-2.6 m by size, aimed at the
+    middle height, standing ``STAND_FRAMES`` frames at each - how a person scans an apartment for a map - at the
+    pace of a hand-held capture: at most ``max_step`` metres and ``max_turn_deg`` degrees between frames (the
+    frames spread evenly over the walk when there are more than it needs). When the frames are too few to face
+    everything at that pace, each room gets only its first k views in priority order (doors - their tags name
+    the rooms - then furniture by footprint), the largest k that fits; with even one view a room too many, the
+    walk stops where the frames run out (rooms in order). ``views_per_room`` is not used.
+
+    ``mode="furniture"`` (the path before 2026-12-24, for old seeds): ``views_per_room`` viewpoints per room, aimed
+    at the largest furniture from about 2.3 m, in any direction, frames equally spaced along the path whatever
+    the step (shelves along a wall the path never faces stay unseen)."""
     if mode not in ("furniture", "explore"):
         raise ValueError(f"mode must be 'furniture' or 'explore', got {mode!r}")
-    free, origin, res = occupancy_grid(world)
-    clear = clearance_map(free)
-    ny, nx = free.shape
+    if not (max_step > 0 and max_turn_deg > 0):
+        raise ValueError(f"max_step and max_turn_deg must be > 0, got {max_step}, {max_turn_deg}")
+    grid = _Grid(world)
+    if mode == "furniture":
+        waypoints, views = _waypoints(world, grid, rng, lambda targets: views_per_room, mode)
+        return _furniture_path(grid, waypoints, n_frames, height)
+    positions, poses, _ = _explore(world, grid, rng, n_frames, height, max_step, max_turn_deg)
+    return positions, poses
 
-    def cell(p):
-        return (int(np.clip((p[1] - origin[1]) / res, 0, ny - 1)), int(np.clip((p[0] - origin[0]) / res, 0, nx - 1)))
 
-    def centre(c):
-        return origin + (np.array([c[1], c[0]]) + 0.5) * res
+def explore_frames_needed(world: IndoorWorld, rng: np.random.Generator, max_step: float = 0.05,
+                          max_turn_deg: float = 5.0, height: float = 1.35) -> int:
+    """Frames the explore walk needs to face every door leaf and piece of furniture at the capped pace (with
+    fewer, :func:`camera_trajectory` drops the least informative views)."""
+    return _explore(world, _Grid(world), rng, None, height, max_step, max_turn_deg)[2]
 
+
+def _explore(world, grid, rng, n_frames, height, max_step, max_turn_deg):
+    """The explore walk with the most views a room (k, the same in every room) whose capped pace fits in
+    ``n_frames`` (binary search; k = 1 if none fits): (positions, poses, frames that k needs)."""
+    state = rng.bit_generator.state
+    turn = math.radians(max_turn_deg)
+
+    def walk(k):
+        rng.bit_generator.state = state
+        waypoints, views = _waypoints(world, grid, rng, lambda targets: min(len(targets), k), "explore")
+        return _explore_path(grid, waypoints, views, n_frames, height, max_step, turn)
+
+    lo, hi = 1, max(len(_targets(world, room, "explore")) for room in world.rooms)
+    best = walk(hi)
+    if n_frames is not None and best[2] > n_frames:
+        best_k = 1
+        while lo < hi:
+            mid = (lo + hi + 1) // 2
+            cand = walk(mid)
+            if cand[2] <= n_frames:
+                lo, best, best_k = mid, cand, mid
+            else:
+                hi = mid - 1
+        if best[2] > n_frames or best_k != lo:
+            best = walk(lo)
+    return best
+
+
+class _Grid:
+    """The building's free-space grid with its clearance and cell <-> point conversions."""
+
+    def __init__(self, world: IndoorWorld):
+        self.free, self.origin, self.res = occupancy_grid(world)
+        self.clear = clearance_map(self.free)
+
+    def cell(self, p):
+        ny, nx = self.free.shape
+        return (int(np.clip((p[1] - self.origin[1]) / self.res, 0, ny - 1)),
+                int(np.clip((p[0] - self.origin[0]) / self.res, 0, nx - 1)))
+
+    def centre(self, c):
+        return self.origin + (np.array([c[1], c[0]]) + 0.5) * self.res
+
+
+def _targets(world: IndoorWorld, room, mode: str) -> list:
+    """What the views of a room aim at, in priority order (explore: doors first, then by footprint)."""
     furniture = [o for o in world.objects if o.supporter is None and o.category != "door"]
+    objs = [o for o in furniture if o.room == room.id] or furniture
+    if mode == "explore":  # chairs stand at the tables and desks it faces; door leaves carry AprilTags
+        objs = [o for o in objs if o.category != "chair"] or objs
+        objs = objs + [o for o in world.objects if o.category == "door" and o.room == room.id]
+    targets = sorted(objs, key=lambda o: -(o.box().size[0] * o.box().size[1]))
+    if mode == "explore":
+        targets = sorted(targets, key=lambda o: o.category != "door")
+    return targets
+
+
+def _waypoints(world: IndoorWorld, grid: _Grid, rng: np.random.Generator, n_views_of, mode: str):
+    """Viewpoints per room (``n_views_of(targets)`` of them) in visiting order, and the doorway points between
+    the rooms: ([(xy, focus xyz)], [is a view]). """
+    free, clear, cell, centre = grid.free, grid.clear, grid.cell, grid.centre
     waypoints: list[tuple[np.ndarray, np.ndarray]] = []  # (xy, focus xyz)
     views: list[bool] = []  # per waypoint: a viewpoint (the explore walk stands there a while), not a doorway
     for i, room in enumerate(world.rooms):
-        objs = [o for o in furniture if o.room == room.id] or furniture
-        if mode == "explore":  # chairs stand at the tables and desks it faces; door leaves carry AprilTags
-            objs = [o for o in objs if o.category != "chair"] or objs
-            objs = objs + [o for o in world.objects if o.category == "door" and o.room == room.id]
         cells = [(r, c) for r, c in zip(*np.nonzero(free & (clear >= 3)))
                  if room.contains(*centre((r, c)), margin=-0.5)]
         if not cells:
@@ -82,12 +152,8 @@ def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generato
         if not cells:
             cells = [cell(room.center)]
         chosen: list = []
-        targets = sorted(objs, key=lambda o: -(o.box().size[0] * o.box().size[1]))
-        n_views = views_per_room
-        if mode == "explore":  # doors first (their tags name the rooms), then by footprint; as the frames allow
-            targets = sorted(targets, key=lambda o: o.category != "door")
-            budget = n_frames // (FRAMES_PER_VIEW * len(world.rooms))
-            n_views = max(views_per_room, min(len(targets), budget))
+        targets = _targets(world, room, mode)
+        n_views = n_views_of(targets)
         for k in range(n_views):
             tgt = targets[k % len(targets)]
             tb = tgt.box()
@@ -131,51 +197,32 @@ def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generato
             waypoints.append((np.array([door["x"] - 0.7, yc]), np.array([door["x"] + 2.0, yc, 1.1])))
             waypoints.append((np.array([door["x"] + 0.7, yc]), ahead))
             views += [False, False]
-    # Connect the waypoints with grid paths.
+    return waypoints, views
+
+
+def _connect(grid: _Grid, waypoints: list):
+    """The waypoints joined by grid paths, smoothed: (points (M, 2), arc length at each, waypoint indices)."""
+    free, cell = grid.free, grid.cell
     pts, focus_at = [waypoints[0][0]], [0]
     for (a, _), (b, _) in zip(waypoints[:-1], waypoints[1:]):
-        path = grid_path(free, cell(a), cell(b), clear) if free[cell(a)] and free[cell(b)] else []
-        seg = [centre(c) for c in path[1:-1]] if path else []
+        path = grid_path(free, cell(a), cell(b), grid.clear) if free[cell(a)] and free[cell(b)] else []
+        seg = [grid.centre(c) for c in path[1:-1]] if path else []
         pts += seg + [b]
         focus_at.append(len(pts) - 1)
-    pts = np.asarray(pts)
-    pts = _smooth(pts, 3.0)
+    pts = _smooth(np.asarray(pts), 3.0)
     pts[0], pts[-1] = waypoints[0][0], waypoints[-1][0]
-    seg_len = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg_len)])
-    s_knots, f_knots = list(s[focus_at]), [f for _, f in waypoints]
-    if mode == "explore" and any(views):
-        # Stand at each viewpoint: the frames' parameter is the walking length plus standing time (a third of
-        # it without turns), then walking and turning between the views.
-        dwell = STAND_SHARE * s[-1] / sum(views)
-        stand = sorted({focus_at[k] for k, v in enumerate(views) if v})
-        shift = np.array([dwell * np.searchsorted(stand, j, side="left") for j in range(len(pts))])
-        s_arrive = s + shift  # walking parameter plus the standing before reaching point j
-        idx = sorted(list(range(len(pts))) + stand)
-        tau = [s_arrive[j] for j in range(len(pts))] + [s_arrive[j] + dwell for j in stand]
-        order = np.argsort(np.array(tau), kind="stable")
-        pts, s = pts[np.array(idx)], np.array(tau)[order]
-        s_knots, f_knots = [], []
-        for k, (j, (_, f)) in enumerate(zip(focus_at, waypoints)):
-            s_knots.append(s_arrive[j])
-            f_knots.append(f)
-            if views[k]:
-                s_knots.append(s_arrive[j] + dwell)
-                f_knots.append(f)
-    total = s[-1] if s[-1] > 0 else 1.0
-    s_frames = np.linspace(0.0, total, n_frames)
-    if mode == "explore" and any(views):
-        s_frames = _turn_paced(s, pts, s_knots, f_knots, n_frames)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    return pts, s, focus_at
+
+
+def _poses(s_frames, s, pts, s_knots, f_knots, z, sig: float, z_aim=None):
+    """Camera positions (height ``z``) and poses at the path parameters ``s_frames``, looking at the
+    interpolated focus (yaw/pitch smoothed over ``sig`` frames; the pitch as seen from ``z_aim``, default z)."""
     xy = np.column_stack([np.interp(s_frames, s, pts[:, 0]), np.interp(s_frames, s, pts[:, 1])])
     foc = np.stack([np.interp(s_frames, s_knots, [f[j] for f in f_knots]) for j in range(3)], axis=1)
-    # Yaw/pitch to the focus, smoothed.
     dx, dy = foc[:, 0] - xy[:, 0], foc[:, 1] - xy[:, 1]
     yaw = np.unwrap(np.arctan2(dy, dx))
-    z = height + 0.02 * np.sin(np.linspace(0, 6 * math.pi, n_frames))
-    pitch = np.arctan2(foc[:, 2] - z, np.hypot(dx, dy) + 1e-6)
-    sig = max(1.0, n_frames / 25.0)
-    if mode == "explore" and any(views):  # turn within a standing time, not across the neighbouring views
-        sig = max(1.0, min(sig, 0.25 * n_frames * dwell / total))
+    pitch = np.arctan2(foc[:, 2] - (z if z_aim is None else z_aim), np.hypot(dx, dy) + 1e-6)
     yaw, pitch = _smooth(yaw, sig), np.clip(_smooth(pitch, sig), -0.6, 0.1)
     positions = np.column_stack([xy, z])
     poses = np.stack([look_at(p, p + np.array([math.cos(a) * math.cos(b), math.sin(a) * math.cos(b), math.sin(b)]))
@@ -183,17 +230,54 @@ def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generato
     return positions, poses
 
 
+def _furniture_path(grid: _Grid, waypoints: list, n_frames: int, height: float):
+    """The original path: frames equally spaced along it, whatever the step."""
+    pts, s, focus_at = _connect(grid, waypoints)
+    s_knots, f_knots = list(s[focus_at]), [f for _, f in waypoints]
+    s_frames = np.linspace(0.0, s[-1] if s[-1] > 0 else 1.0, n_frames)
+    z = height + 0.02 * np.sin(np.linspace(0, 6 * math.pi, n_frames))
+    return _poses(s_frames, s, pts, s_knots, f_knots, z, max(1.0, n_frames / 25.0))
 
-def _turn_paced(s, pts, s_knots, f_knots, n_frames: int, metres_per_radian: float = 0.5) -> np.ndarray:
-    """Frame parameters along the path with the time of turning counted: a turn of one radian takes as long as
-    ``metres_per_radian`` of walking, so the frames fall evenly in walking, standing and turning time (a camera
-    that turns to the next view takes frames to do it rather than jumping)."""
-    dense = np.linspace(0.0, s[-1], 20 * n_frames)
+
+def _explore_path(grid: _Grid, waypoints: list, views: list, n_frames: int, height: float, max_step: float,
+                  max_turn: float):
+    """The scanning walk at a capped pace: (positions, poses, frames it needs). Standing at a view counts as
+    ``STAND_FRAMES`` capped steps of the path parameter (the camera still, looking at the view)."""
+    pts, s, focus_at = _connect(grid, waypoints)
+    dwell = STAND_FRAMES * max_step
+    stand = sorted({focus_at[k] for k, v in enumerate(views) if v})
+    shift = np.array([dwell * np.searchsorted(stand, j, side="left") for j in range(len(pts))])
+    s_arrive = s + shift  # walking parameter plus the standing before reaching point j
+    idx = sorted(list(range(len(pts))) + stand)
+    tau = np.sort(np.array([s_arrive[j] for j in range(len(pts))] + [s_arrive[j] + dwell for j in stand]))
+    pts, s = pts[np.array(idx)], tau
+    s_knots, f_knots = [], []
+    for k, (j, (_, f)) in enumerate(zip(focus_at, waypoints)):
+        s_knots.append(s_arrive[j])
+        f_knots.append(f)
+        if views[k]:
+            s_knots.append(s_arrive[j] + dwell)
+            f_knots.append(f)
+    # Pace: each frame advances the parameter by at most max_step and turns the view by at most max_turn.
+    dense = np.linspace(0.0, s[-1], max(int(math.ceil(s[-1] / DENSE_STEP)) + 1, 2))
     xy = np.column_stack([np.interp(dense, s, pts[:, 0]), np.interp(dense, s, pts[:, 1])])
-    foc = np.stack([np.interp(dense, s_knots, [f[j] for f in f_knots]) for j in range(2)], axis=1)
-    yaw = np.unwrap(np.arctan2(foc[:, 1] - xy[:, 1], foc[:, 0] - xy[:, 0]))
-    t = np.concatenate([[0.0], np.cumsum(np.diff(dense) + metres_per_radian * np.abs(np.diff(yaw)))])
-    return np.interp(np.linspace(0.0, t[-1], n_frames), t, dense)
+    foc = np.stack([np.interp(dense, s_knots, [f[j] for f in f_knots]) for j in range(3)], axis=1)
+    yaw = np.arctan2(foc[:, 1] - xy[:, 1], foc[:, 0] - xy[:, 0])
+    pitch = np.clip(np.arctan2(foc[:, 2] - height, np.hypot(*(foc[:, :2] - xy).T) + 1e-6), -0.6, 0.1)
+    view = np.column_stack([np.cos(yaw) * np.cos(pitch), np.sin(yaw) * np.cos(pitch), np.sin(pitch)])
+    turn = np.arccos(np.clip(np.sum(view[1:] * view[:-1], axis=1), -1.0, 1.0))
+    effort = np.concatenate([[0.0], np.cumsum(np.maximum(np.diff(dense) / max_step, turn / max_turn))])
+    need = int(math.ceil(effort[-1] - 1e-9)) + 1
+    if n_frames is None:  # only the frames it needs
+        return None, None, need
+    if need <= n_frames:  # spread evenly: slower than the cap
+        s_frames = np.interp(np.linspace(0.0, effort[-1], n_frames), effort, dense)
+    else:  # at the cap until the frames run out
+        s_frames = np.interp(np.arange(n_frames, dtype=float), effort, dense)
+    # A gentle bob (2 s period at 30 fps) that moves the camera, not its aim (which keeps the turn in the cap).
+    z = height + 0.02 * np.sin(2 * math.pi * np.arange(n_frames) / 60.0)
+    positions, poses = _poses(s_frames, s, pts, s_knots, f_knots, z, 0.0, z_aim=height)  # paced: no smoothing
+    return positions, poses, need
 
 
 def _greedy_order(chosen: list, entry) -> tuple[int, ...]:
