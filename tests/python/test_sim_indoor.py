@@ -352,17 +352,18 @@ def _turns_deg(poses: np.ndarray) -> np.ndarray:
     return np.degrees(np.arccos(np.clip(np.sum(z[1:] * z[:-1], axis=1), -1, 1)))
 
 
-@pytest.mark.parametrize("seed,mode", [(0, "furniture"), (5, "furniture"), (0, "explore"), (5, "explore")])
-def test_camera_trajectory_is_smooth_and_in_free_space(seed, mode):
+@pytest.mark.parametrize("seed,max_step", [(0, None), (5, None), (0, 0.05), (5, 0.05)])
+def test_camera_trajectory_is_smooth_and_in_free_space(seed, max_step):
     from holoscene.sim.indoor import camera_trajectory
 
     w = build_world(ROOMS, seed)
-    pos, poses = camera_trajectory(w, 60, np.random.default_rng([seed, 1]), mode=mode)
+    mode = "furniture" if max_step is None else "explore"
+    pos, poses = camera_trajectory(w, 60, np.random.default_rng([seed, 1]), mode=mode, max_step=max_step)
     step = np.linalg.norm(np.diff(pos, axis=0), axis=1)
-    if mode == "furniture":
+    if max_step is None:
         assert step.max() < 0.5 and step.max() < 1.2 * np.median(step)  # about constant speed
         assert _turns_deg(poses).max() < 30.0
-    else:  # the hand-held pace (defaults 0.05 m, 5 deg; the bob adds < 3 mm)
+    else:  # the hand-held pace (0.05 m, 5 deg; the bob adds < 3 mm), walking most of the time
         assert step.max() < 0.053 and _turns_deg(poses).max() < 5.05 and step.sum() > 0.5 * 0.05 * 59
     for T in poses:  # proper rotations, camera upright (image y points down-ish)
         np.testing.assert_allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-9)
@@ -392,31 +393,53 @@ def _pixels_seen(rw, poses, scale: int = 4) -> dict[int, int]:
 
 @pytest.mark.parametrize("seed", [7, 11])
 def test_explore_trajectory_sees_every_piece_of_furniture_and_door(seed):
-    """With the frames it needs at the capped pace the walk faces everything; with fewer it degrades gracefully
-    (doors and the larger furniture first, so coverage grows with the frames) and never breaks the pace."""
-    from holoscene.sim.indoor import camera_trajectory, explore_frames_needed
+    from holoscene.sim.indoor import camera_trajectory
 
     rooms = ["kitchen", "office", "living_room"]
     w = build_world(rooms, seed)
     rw = build_render_world(w)
-    need = explore_frames_needed(w, np.random.default_rng([seed, 1]))
-    assert 150 < need < 2000  # three rooms: some 5-60 s of a 30 fps hand-held scan
-    paths = {n: camera_trajectory(w, n, np.random.default_rng([seed, 1])) for n in (need, need // 2, need // 4)}
+    seen, paths = {}, {}
+    for mode in ("explore", "furniture"):
+        paths[mode] = camera_trajectory(w, 240, np.random.default_rng([seed, 1]), mode=mode)
+        seen[mode] = _pixels_seen(rw, paths[mode][1])
+    floor = [o for o in w.objects if o.supporter is None]
+    assert all(seen["explore"].get(o.index, 0) >= 100 for o in floor), \
+        [(o.category, seen["explore"].get(o.index, 0)) for o in floor]
+    unseen = {m: [o.category for o in w.objects if s.get(o.index, 0) == 0] for m, s in seen.items()}
+    assert len(unseen["explore"]) <= 0.05 * len(w.objects) and len(unseen["explore"]) <= len(unseen["furniture"])
+    # A walk, not jumps: bounded steps and turns per frame (240 frames for three rooms).
+    pos, poses = paths["explore"]
+    step = np.linalg.norm(np.diff(pos, axis=0), axis=1)
+    assert step.max() < 0.3
+    z = poses[:, :3, 2]
+    assert np.degrees(np.arccos(np.clip(np.sum(z[1:] * z[:-1], axis=1), -1, 1))).max() < 30.0
+
+
+@pytest.mark.parametrize("seed", [7, 11])
+def test_hand_held_explore_pace_degrades_gracefully(seed):
+    """At a hand-held pace (max_step) the walk needs more frames; with them it faces everything, with fewer it
+    drops the least informative views (door leaves stay: all of them at half the frames) so coverage grows with
+    the frames, and the pace holds whatever the budget."""
+    from holoscene.sim.indoor import camera_trajectory, explore_frames_needed
+
+    w = build_world(["kitchen", "office", "living_room"], seed)
+    rw = build_render_world(w)
+    need = explore_frames_needed(w, np.random.default_rng([seed, 1]), 0.05, 5.0)
+    assert 240 < need < 2000  # three rooms: 8-60 s of a 30 fps capture
+    paths = {n: camera_trajectory(w, n, np.random.default_rng([seed, 1]), mode="explore", max_step=0.05)
+             for n in (need, need // 2, need // 4)}
     seen = {n: _pixels_seen(rw, p[1]) for n, p in paths.items()}
-    furniture = camera_trajectory(w, need, np.random.default_rng([seed, 1]), mode="furniture")
-    seen_old = _pixels_seen(rw, furniture[1])
     floor = [o for o in w.objects if o.supporter is None]
     assert all(seen[need].get(o.index, 0) >= 100 for o in floor), \
         [(o.category, seen[need].get(o.index, 0)) for o in floor]
-    unseen = {n: [o.category for o in w.objects if s.get(o.index, 0) == 0] for n, s in seen.items()}
-    n_old = sum(seen_old.get(o.index, 0) == 0 for o in w.objects)
-    assert len(unseen[need]) <= 0.05 * len(w.objects) and len(unseen[need]) <= n_old
-    assert len(unseen[need]) <= len(unseen[need // 2]) <= len(unseen[need // 4]) < len(w.objects)
-    for n, (pos, poses) in paths.items():  # a hand-held pace whatever the budget
+    unseen = {n: sum(s.get(o.index, 0) == 0 for o in w.objects) for n, s in seen.items()}
+    assert unseen[need] <= 0.05 * len(w.objects)
+    assert unseen[need] <= unseen[need // 2] <= unseen[need // 4] < len(w.objects)
+    for pos, poses in paths.values():
         assert np.linalg.norm(np.diff(pos, axis=0), axis=1).max() < 0.053 and _turns_deg(poses).max() < 5.05
-    # The first room's doors come first: with a quarter of the frames its door leaves are faced.
-    first_doors = [o for o in w.objects if o.category == "door" and o.room == w.rooms[0].id]
-    assert first_doors and all(seen[need // 4].get(o.index, 0) >= 100 for o in first_doors)
+    doors = [o for o in w.objects if o.category == "door"]
+    assert doors and all(seen[need // 2].get(o.index, 0) >= 100 for o in doors), \
+        [(o.room, seen[need // 2].get(o.index, 0)) for o in doors]
     # The cap is the user's: a faster capture needs fewer frames for the same walk.
     assert explore_frames_needed(w, np.random.default_rng([seed, 1]), 0.1, 10.0) < 0.7 * need
 
@@ -426,26 +449,27 @@ def test_trajectory_mode_is_checked():
 
     with pytest.raises(ValueError, match="mode"):
         camera_trajectory(build_world(ROOMS, 0), 10, np.random.default_rng(0), mode="spiral")
+    with pytest.raises(ValueError, match="max_step"):
+        camera_trajectory(build_world(ROOMS, 0), 10, np.random.default_rng(0), mode="explore", max_step=-0.1)
 
 
 def test_cli_trajectory_flag_sets_the_path(tmp_path):
-    """explore is the default; ``--trajectory furniture`` writes the old path (old seeds reproduce)."""
     from holoscene.cli import main
     from holoscene.sim.indoor import camera_trajectory
 
-    paths = {}
-    for mode, flags in (("explore", []), ("furniture", ["--trajectory", "furniture"])):
-        out = tmp_path / mode
-        assert main(["sim", "indoor", "--rooms", "office", "--frames", "24", "--seed", "4", *flags,
-                     "--out", str(out), "--no-progress"]) == 0
-        assert IndoorConfig.load(out / "config.json").trajectory == mode
-        _, gt = read_trajectory(out / "groundtruth.txt")
-        _, poses = camera_trajectory(build_world(["office"], 4), 24, np.random.default_rng([4, 1]), mode=mode)
-        np.testing.assert_allclose(gt[:, :3, 3], poses[:, :3, 3], atol=1e-4)
-        paths[mode] = gt[:, :3, 3]
-    assert np.abs(paths["explore"] - paths["furniture"]).max() > 0.1
+    out = tmp_path / "seq"
+    assert main(["sim", "indoor", "--rooms", "office", "--frames", "24", "--seed", "4", "--trajectory", "explore",
+                 "--out", str(out), "--no-progress"]) == 0
+    assert IndoorConfig.load(out / "config.json").trajectory == "explore"
+    _, gt = read_trajectory(out / "groundtruth.txt")
+    _, poses = camera_trajectory(build_world(["office"], 4), 24, np.random.default_rng([4, 1]), mode="explore")
+    _, old = camera_trajectory(build_world(["office"], 4), 24, np.random.default_rng([4, 1]), mode="furniture")
+    written = gt[:, :3, 3]
+    np.testing.assert_allclose(written, poses[:, :3, 3], atol=1e-4)
+    assert np.abs(written - old[:, :3, 3]).max() > 0.1
     out = tmp_path / "slow"
-    assert main(["sim", "indoor", "--rooms", "office", "--frames", "24", "--seed", "4", "--max-step", "0.02",
-                 "--max-turn", "2", "--out", str(out), "--no-progress"]) == 0
+    assert main(["sim", "indoor", "--rooms", "office", "--frames", "24", "--seed", "4", "--trajectory", "explore",
+                 "--max-step", "0.02", "--max-turn", "2", "--out", str(out), "--no-progress"]) == 0
+    assert IndoorConfig.load(out / "config.json").max_step == 0.02
     _, gt = read_trajectory(out / "groundtruth.txt")
     assert np.linalg.norm(np.diff(gt[:, :2, 3], axis=0), axis=1).max() < 0.021 and _turns_deg(gt).max() < 2.05

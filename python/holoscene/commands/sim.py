@@ -46,10 +46,10 @@ def register(sub) -> None:
     opts.add("--rooms", "rooms", "comma-separated room types", parse=comma_list, default_text="office,conference_room")
     opts.add("--frames", "frames", "number of frames")
     opts.add("--seed", "seed", "random seed")
-    opts.add("--trajectory", "trajectory", "camera path: explore (default: a scanning walk facing the doors and "
-             "furniture at a hand-held pace) or furniture (the old default: 3 views a room, any step)")
-    opts.add("--max-step", "max_step", "explore: metres at most between frames")
-    opts.add("--max-turn", "max_turn_deg", "explore: degrees of turn at most between frames")
+    opts.add("--trajectory", "trajectory", "camera path: furniture (3 views a room) or explore (a scanning walk "
+             "facing every piece of furniture and door)")
+    opts.add("--max-step", "max_step", "explore at a hand-held pace: metres at most between frames (e.g. 0.05)")
+    opts.add("--max-turn", "max_turn_deg", "with --max-step: degrees of turn at most between frames")
     i.add_argument("--no-progress", action="store_true", help="no progress bar")
     i.set_defaults(func=run_indoor, options=opts)
 

@@ -16,8 +16,8 @@ from __future__ import annotations
 
 from .config import DEFAULT_ROOMS, DepthNoise, IndoorConfig
 from .generate import generate_indoor, generate_indoor_sequence
-from .trajectory import camera_trajectory
+from .trajectory import camera_trajectory, explore_frames_needed
 from .world import IndoorWorld, build_world
 
-__all__ = ["IndoorConfig", "generate_indoor", "generate_indoor_sequence", "camera_trajectory", "DEFAULT_ROOMS",
+__all__ = ["IndoorConfig", "generate_indoor", "generate_indoor_sequence", "camera_trajectory", "explore_frames_needed", "DEFAULT_ROOMS",
            "DepthNoise", "IndoorWorld", "build_world"]

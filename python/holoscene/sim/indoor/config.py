@@ -49,14 +49,17 @@ class IndoorConfig(Config):
     camera_height: float = 1.35
     speed: float = option(0.5, gt=0, doc="m/s along the path (sets the timestamps)")
     start_time: float = option(1_000_000.0, doc="first timestamp (s)")
-    views_per_room: int = option(3, ge=1, doc="viewpoints per room of the furniture path")
+    views_per_room: int = option(3, ge=1, doc="viewpoints per room (explore at the frame-budget pace: at least "
+                                 "this many)")
     trajectory: Literal["furniture", "explore"] = option(
-        "explore", doc="camera path: explore (default since 2026-12-24) = a scanning walk facing the door leaves "
-        "and furniture from the front at a hand-held pace (max_step, max_turn_deg; the most informative views "
-        "first when the frames are few); furniture = the earlier default (views_per_room views of the largest "
-        "furniture from any side, any step), for reproducing old seeds")
-    max_step: float = option(0.05, gt=0, doc="explore: at most this many metres between frames")
-    max_turn_deg: float = option(5.0, gt=0, doc="explore: at most this many degrees of view turn between frames")
+        "furniture", doc="camera path: furniture = views_per_room views of the largest furniture, any side; "
+        "explore = a scanning walk facing every piece of furniture and door leaf from its front (the scene-graph "
+        "benchmark's; at the frame-budget pace it walks faster between views for the same frames)")
+    max_step: float | None = option(None, gt=0, doc="explore: hand-held pace, at most this many metres between "
+                                    "frames (e.g. 0.05; the most informative views first when the frames are "
+                                    "few); unset = the frame-budget pace")
+    max_turn_deg: float = option(5.0, gt=0, doc="explore with max_step: at most this many degrees of turn "
+                                 "between frames")
     pixel_noise: float = option(2.0, ge=0, doc="RGB sensor noise sigma (grey levels)")
     depth_noise: DepthNoise = field(default_factory=DepthNoise)
     detector: DetectorConfig = field(default_factory=DetectorConfig)

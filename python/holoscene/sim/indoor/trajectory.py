@@ -13,8 +13,10 @@ from .world import WALL_THICKNESS, IndoorWorld
 
 __all__ = ["camera_trajectory", "explore_frames_needed", "occupancy_grid", "grid_path", "clearance_map"]
 
-STAND_FRAMES = 5  # explore: frames the camera stands still at each view (the detector's repeated looks)
-DENSE_STEP = 0.005  # explore: sampling of the path parameter (m) when pacing the frames
+FRAMES_PER_VIEW = 12  # explore, frame-budget pace: frames one view needs (walk there, turn, stand): views per room
+STAND_SHARE = 0.5  # explore, frame-budget pace: standing time at the views, as a share of the walking time
+STAND_FRAMES = 5  # explore, hand-held pace: frames the camera stands still at each view
+DENSE_STEP = 0.001  # explore: sampling of the path parameter (m) when pacing the frames
 
 
 def _smooth(a: np.ndarray, sigma: float) -> np.ndarray:
@@ -46,31 +48,40 @@ def _blocked(free: np.ndarray, cell, a: np.ndarray, b: np.ndarray, stop: float) 
 
 
 def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generator, height: float = 1.35,
-                      views_per_room: int = 3, mode: str = "explore", max_step: float = 0.05,
+                      views_per_room: int = 3, mode: str = "furniture", max_step: float | None = None,
                       max_turn_deg: float = 5.0) -> tuple[np.ndarray, np.ndarray]:
     """Smooth camera path through all rooms (room by room, through the doorways), looking at furniture.
     Returns (positions (N, 3), T_world_cam (N, 4, 4)) with N = n_frames.
 
-    ``mode="explore"`` (default): a scanning walk that faces the room's door leaves and pieces of furniture from
-    in front (where shelves and cabinets open) with a clear line of sight, at 1.6-2.6 m by size, aimed at the
-    middle height, standing ``STAND_FRAMES`` frames at each - how a person scans an apartment for a map - at the
-    pace of a hand-held capture: at most ``max_step`` metres and ``max_turn_deg`` degrees between frames (the
-    frames spread evenly over the walk when there are more than it needs). When the frames are too few to face
-    everything at that pace, each room gets only its first k views in priority order (doors - their tags name
-    the rooms - then furniture by footprint), the largest k that fits; with even one view a room too many, the
-    walk stops where the frames run out (rooms in order). ``views_per_room`` is not used.
+    ``mode="furniture"`` (default): ``views_per_room`` viewpoints per room, aimed at the largest furniture from
+    about 2.3 m, in any direction, frames equally spaced along the path whatever the step (shelves along a wall
+    the path never faces stay unseen).
 
-    ``mode="furniture"`` (the path before 2026-12-24, for old seeds): ``views_per_room`` viewpoints per room, aimed
-    at the largest furniture from about 2.3 m, in any direction, frames equally spaced along the path whatever
-    the step (shelves along a wall the path never faces stay unseen)."""
+    ``mode="explore"``: a scanning walk that faces the room's door leaves and pieces of furniture from in front
+    (where shelves and cabinets open) with a clear line of sight, at 1.6-2.6 m by size, aimed at the middle
+    height, standing a while at each - how a person scans an apartment for a map. Its pace:
+
+    - ``max_step=None`` (frame-budget pace, the scene-graph benchmark's): as many views a room as the frames
+      allow (``FRAMES_PER_VIEW`` a view, at least ``views_per_room``), frames spread over walking, standing and
+      turning time whatever the step (three rooms in 240 frames: up to 0.14-0.21 m and 12-20 deg a frame);
+    - ``max_step`` set (hand-held pace): at most ``max_step`` metres and ``max_turn_deg`` degrees between
+      frames, ``STAND_FRAMES`` frames standing at each view; when the frames are too few to face everything at
+      that pace each room gets only its first k views in priority order (doors - their tags name the rooms -
+      then furniture by footprint), the largest k that fits; with even one view a room too many, the walk stops
+      where the frames run out (rooms in order). :func:`explore_frames_needed` says how many it needs."""
     if mode not in ("furniture", "explore"):
         raise ValueError(f"mode must be 'furniture' or 'explore', got {mode!r}")
-    if not (max_step > 0 and max_turn_deg > 0):
+    if max_step is not None and not (max_step > 0 and max_turn_deg > 0):
         raise ValueError(f"max_step and max_turn_deg must be > 0, got {max_step}, {max_turn_deg}")
     grid = _Grid(world)
     if mode == "furniture":
         waypoints, views = _waypoints(world, grid, rng, lambda targets: views_per_room, mode)
         return _furniture_path(grid, waypoints, n_frames, height)
+    if max_step is None:
+        budget = n_frames // (FRAMES_PER_VIEW * len(world.rooms))
+        waypoints, views = _waypoints(world, grid, rng,
+                                      lambda targets: max(views_per_room, min(len(targets), budget)), mode)
+        return _budget_path(grid, waypoints, views, n_frames, height)
     positions, poses, _ = _explore(world, grid, rng, n_frames, height, max_step, max_turn_deg)
     return positions, poses
 
@@ -239,18 +250,29 @@ def _furniture_path(grid: _Grid, waypoints: list, n_frames: int, height: float):
     return _poses(s_frames, s, pts, s_knots, f_knots, z, max(1.0, n_frames / 25.0))
 
 
-def _explore_path(grid: _Grid, waypoints: list, views: list, n_frames: int, height: float, max_step: float,
-                  max_turn: float):
-    """The scanning walk at a capped pace: (positions, poses, frames it needs). Standing at a view counts as
-    ``STAND_FRAMES`` capped steps of the path parameter (the camera still, looking at the view)."""
+def _budget_path(grid: _Grid, waypoints: list, views: list, n_frames: int, height: float):
+    """The explore walk at the frame-budget pace: standing at each view for a share of the walking time,
+    frames spread over walking, standing and turning time (:func:`_turn_paced`), whatever the step."""
     pts, s, focus_at = _connect(grid, waypoints)
-    dwell = STAND_FRAMES * max_step
+    s_knots, f_knots = list(s[focus_at]), [f for _, f in waypoints]
+    z = height + 0.02 * np.sin(np.linspace(0, 6 * math.pi, n_frames))
+    if not any(views):
+        return _poses(np.linspace(0.0, s[-1] if s[-1] > 0 else 1.0, n_frames), s, pts, s_knots, f_knots, z,
+                      max(1.0, n_frames / 25.0))
+    dwell = STAND_SHARE * s[-1] / sum(views)
+    pts, s, s_knots, f_knots = _with_standing(pts, s, focus_at, waypoints, views, dwell)
+    s_frames = _turn_paced(s, pts, s_knots, f_knots, n_frames)
+    sig = max(1.0, min(max(1.0, n_frames / 25.0), 0.25 * n_frames * dwell / (s[-1] if s[-1] > 0 else 1.0)))
+    return _poses(s_frames, s, pts, s_knots, f_knots, z, sig)
+
+
+def _with_standing(pts, s, focus_at, waypoints, views, dwell: float):
+    """The path with a stop of ``dwell`` (path parameter) at each view: (points, parameter, focus knots, foci)."""
     stand = sorted({focus_at[k] for k, v in enumerate(views) if v})
     shift = np.array([dwell * np.searchsorted(stand, j, side="left") for j in range(len(pts))])
     s_arrive = s + shift  # walking parameter plus the standing before reaching point j
     idx = sorted(list(range(len(pts))) + stand)
     tau = np.sort(np.array([s_arrive[j] for j in range(len(pts))] + [s_arrive[j] + dwell for j in stand]))
-    pts, s = pts[np.array(idx)], tau
     s_knots, f_knots = [], []
     for k, (j, (_, f)) in enumerate(zip(focus_at, waypoints)):
         s_knots.append(s_arrive[j])
@@ -258,6 +280,26 @@ def _explore_path(grid: _Grid, waypoints: list, views: list, n_frames: int, heig
         if views[k]:
             s_knots.append(s_arrive[j] + dwell)
             f_knots.append(f)
+    return pts[np.array(idx)], tau, s_knots, f_knots
+
+
+def _turn_paced(s, pts, s_knots, f_knots, n_frames: int, metres_per_radian: float = 0.5) -> np.ndarray:
+    """Frame parameters along the path with the time of turning counted: a turn of one radian takes as long as
+    ``metres_per_radian`` of walking, so the frames fall evenly in walking, standing and turning time."""
+    dense = np.linspace(0.0, s[-1], 20 * n_frames)
+    xy = np.column_stack([np.interp(dense, s, pts[:, 0]), np.interp(dense, s, pts[:, 1])])
+    foc = np.stack([np.interp(dense, s_knots, [f[j] for f in f_knots]) for j in range(2)], axis=1)
+    yaw = np.unwrap(np.arctan2(foc[:, 1] - xy[:, 1], foc[:, 0] - xy[:, 0]))
+    t = np.concatenate([[0.0], np.cumsum(np.diff(dense) + metres_per_radian * np.abs(np.diff(yaw)))])
+    return np.interp(np.linspace(0.0, t[-1], n_frames), t, dense)
+
+
+def _explore_path(grid: _Grid, waypoints: list, views: list, n_frames: int, height: float, max_step: float,
+                  max_turn: float):
+    """The scanning walk at a capped pace: (positions, poses, frames it needs). Standing at a view counts as
+    ``STAND_FRAMES`` capped steps of the path parameter (the camera still, looking at the view)."""
+    pts, s, focus_at = _connect(grid, waypoints)
+    pts, s, s_knots, f_knots = _with_standing(pts, s, focus_at, waypoints, views, STAND_FRAMES * max_step)
     # Pace: each frame advances the parameter by at most max_step and turns the view by at most max_turn.
     dense = np.linspace(0.0, s[-1], max(int(math.ceil(s[-1] / DENSE_STEP)) + 1, 2))
     xy = np.column_stack([np.interp(dense, s, pts[:, 0]), np.interp(dense, s, pts[:, 1])])
