@@ -347,17 +347,24 @@ def test_config_round_trip_through_written_config_json(clean_seq, tmp_path):
         IndoorConfig.from_dict({"roms": ["office"]})
 
 
-@pytest.mark.parametrize("seed", [0, 5])
-def test_camera_trajectory_is_smooth_and_in_free_space(seed):
+def _turns_deg(poses: np.ndarray) -> np.ndarray:
+    z = poses[:, :3, 2]
+    return np.degrees(np.arccos(np.clip(np.sum(z[1:] * z[:-1], axis=1), -1, 1)))
+
+
+@pytest.mark.parametrize("seed,max_step", [(0, None), (5, None), (0, 0.05), (5, 0.05)])
+def test_camera_trajectory_is_smooth_and_in_free_space(seed, max_step):
     from holoscene.sim.indoor import camera_trajectory
 
     w = build_world(ROOMS, seed)
-    pos, poses = camera_trajectory(w, 60, np.random.default_rng([seed, 1]))
+    mode = "furniture" if max_step is None else "explore"
+    pos, poses = camera_trajectory(w, 60, np.random.default_rng([seed, 1]), mode=mode, max_step=max_step)
     step = np.linalg.norm(np.diff(pos, axis=0), axis=1)
-    assert step.max() < 0.5 and step.max() < 1.2 * np.median(step)  # about constant speed
-    z = poses[:, :3, 2]
-    turn = np.degrees(np.arccos(np.clip(np.sum(z[1:] * z[:-1], axis=1), -1, 1)))
-    assert turn.max() < 30.0
+    if max_step is None:
+        assert step.max() < 0.5 and step.max() < 1.2 * np.median(step)  # about constant speed
+        assert _turns_deg(poses).max() < 30.0
+    else:  # the hand-held pace (0.05 m, 5 deg; the bob adds < 3 mm), walking most of the time
+        assert step.max() < 0.053 and _turns_deg(poses).max() < 5.05 and step.sum() > 0.5 * 0.05 * 59
     for T in poses:  # proper rotations, camera upright (image y points down-ish)
         np.testing.assert_allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-9)
         assert T[2, 1] < 0
@@ -408,11 +415,42 @@ def test_explore_trajectory_sees_every_piece_of_furniture_and_door(seed):
     assert np.degrees(np.arccos(np.clip(np.sum(z[1:] * z[:-1], axis=1), -1, 1))).max() < 30.0
 
 
+@pytest.mark.parametrize("seed", [7, 11])
+def test_hand_held_explore_pace_degrades_gracefully(seed):
+    """At a hand-held pace (max_step) the walk needs more frames; with them it faces everything, with fewer it
+    drops the least informative views (door leaves stay: all of them at half the frames) so coverage grows with
+    the frames, and the pace holds whatever the budget."""
+    from holoscene.sim.indoor import camera_trajectory, explore_frames_needed
+
+    w = build_world(["kitchen", "office", "living_room"], seed)
+    rw = build_render_world(w)
+    need = explore_frames_needed(w, np.random.default_rng([seed, 1]), 0.05, 5.0)
+    assert 240 < need < 2000  # three rooms: 8-60 s of a 30 fps capture
+    paths = {n: camera_trajectory(w, n, np.random.default_rng([seed, 1]), mode="explore", max_step=0.05)
+             for n in (need, need // 2, need // 4)}
+    seen = {n: _pixels_seen(rw, p[1]) for n, p in paths.items()}
+    floor = [o for o in w.objects if o.supporter is None]
+    assert all(seen[need].get(o.index, 0) >= 100 for o in floor), \
+        [(o.category, seen[need].get(o.index, 0)) for o in floor]
+    unseen = {n: sum(s.get(o.index, 0) == 0 for o in w.objects) for n, s in seen.items()}
+    assert unseen[need] <= 0.05 * len(w.objects)
+    assert unseen[need] <= unseen[need // 2] <= unseen[need // 4] < len(w.objects)
+    for pos, poses in paths.values():
+        assert np.linalg.norm(np.diff(pos, axis=0), axis=1).max() < 0.053 and _turns_deg(poses).max() < 5.05
+    doors = [o for o in w.objects if o.category == "door"]
+    assert doors and all(seen[need // 2].get(o.index, 0) >= 100 for o in doors), \
+        [(o.room, seen[need // 2].get(o.index, 0)) for o in doors]
+    # The cap is the user's: a faster capture needs fewer frames for the same walk.
+    assert explore_frames_needed(w, np.random.default_rng([seed, 1]), 0.1, 10.0) < 0.7 * need
+
+
 def test_trajectory_mode_is_checked():
     from holoscene.sim.indoor import camera_trajectory
 
     with pytest.raises(ValueError, match="mode"):
         camera_trajectory(build_world(ROOMS, 0), 10, np.random.default_rng(0), mode="spiral")
+    with pytest.raises(ValueError, match="max_step"):
+        camera_trajectory(build_world(ROOMS, 0), 10, np.random.default_rng(0), mode="explore", max_step=-0.1)
 
 
 def test_cli_trajectory_flag_sets_the_path(tmp_path):
@@ -429,3 +467,9 @@ def test_cli_trajectory_flag_sets_the_path(tmp_path):
     written = gt[:, :3, 3]
     np.testing.assert_allclose(written, poses[:, :3, 3], atol=1e-4)
     assert np.abs(written - old[:, :3, 3]).max() > 0.1
+    out = tmp_path / "slow"
+    assert main(["sim", "indoor", "--rooms", "office", "--frames", "24", "--seed", "4", "--trajectory", "explore",
+                 "--max-step", "0.02", "--max-turn", "2", "--out", str(out), "--no-progress"]) == 0
+    assert IndoorConfig.load(out / "config.json").max_step == 0.02
+    _, gt = read_trajectory(out / "groundtruth.txt")
+    assert np.linalg.norm(np.diff(gt[:, :2, 3], axis=0), axis=1).max() < 0.021 and _turns_deg(gt).max() < 2.05
