@@ -57,6 +57,7 @@ def _room(rng: np.random.Generator) -> np.ndarray:
        dth=st.floats(-0.1, 0.1), method=st.sampled_from(["point_to_point", "point_to_line"]))
 @example(seed=343, dx=0.25, dy=0.0, dth=0.0, method="point_to_point")  # a point-to-point local minimum
 @example(seed=343, dx=0.25, dy=0.0, dth=0.0, method="point_to_line")
+@example(seed=2210358, dx=0.25, dy=-0.1875, dth=-0.083984375, method="point_to_point")  # stops 1 step apart
 def test_icp_recovers_a_rigid_motion(seed, dx, dy, dth, method):
     """Point-to-line recovers the motion. Point-to-point has a smaller basin: from 0.25 m away on walls sampled
     every ~0.1 m it can stop in a local minimum (seed 343), so it must equal an independent brute-force
@@ -68,7 +69,8 @@ def test_icp_recovers_a_rigid_motion(seed, dx, dy, dth, method):
     assert r.converged, r.status
     if method == "point_to_point":
         ref = _point_to_point_reference(source, target, max_distance=1.0)
-        np.testing.assert_allclose(r.T_target_source, ref, atol=1e-6)
+        # the two may stop one iteration apart, where a step is under the 1e-4 tolerance
+        np.testing.assert_allclose(r.T_target_source, ref, atol=2e-4)
         if not np.allclose(ref, T, atol=2e-3):
             return
     np.testing.assert_allclose(r.T_target_source, T, atol=2e-3)
