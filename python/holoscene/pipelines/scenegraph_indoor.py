@@ -307,7 +307,7 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
             t_tags += time.perf_counter() - t_tag
         if keep_obs:
             all_obs.extend(obs)
-        rooms.add_frame(_scene_posterior(dets, priors))
+        rooms.add_frame(_scene_posterior(dets, priors), T, depth, K)
         if kgf is not None:
             kgf.add_frame(n_done, obs, T, depth)
         poses.append(T)
@@ -333,7 +333,7 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
     common = dict(relation_config=cfg.relations, map_attributes=cfg.map_attributes,
                   object_threshold=cfg.object_threshold, relation_threshold=cfg.relation_threshold)
     if base_objs is not None:
-        base_rooms, base_types = rooms.final_rooms([o.frames for o in base_objs])
+        base_rooms, base_types = rooms.final_rooms([o.frames for o in base_objs], [o.box.center for o in base_objs])
     if "base" in variants:
         graphs["base"] = assemble_graph(base_objs, base_rooms, priors, False, attributes={**attrs, "variant": "base"},
                                         room_types=base_types, **common)
@@ -347,7 +347,7 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         n_global_fakes = builder.drop_fakes(cfg.kgf.global_min_frames, cfg.kgf.global_min_rate, kgf.views_of)
         post = [n.posterior for n in builder.nodes]
         full_objs = ground_standing(builder.objects(), priors, cfg.standing_max_supported)
-        full_rooms, full_types = rooms.final_rooms([o.frames for o in full_objs])
+        full_rooms, full_types = rooms.final_rooms([o.frames for o in full_objs], [o.box.center for o in full_objs])
         graphs["full"] = assemble_graph(full_objs, full_rooms, priors, cfg.use_map,
                                         attributes={**attrs, "variant": "full"}, posteriors=post,
                                         room_types=full_types, **common)

@@ -7,6 +7,18 @@ so the keyframe group filter can use it while frames arrive); the camera enters 
 scene type changes. An object belongs to the room it was observed in most often. Rooms of one scene type that
 share an object are one room (the camera came back). Two neighbouring rooms of the same type are not told apart
 (that needs the doors; docs/equations.md).
+
+What the camera looks at is not where it stands: through a doorway it sees the next room, and the scene type
+flips while the camera has not moved (error analysis of dev seeds 100-104, BENCHMARKS.md issue 11 round five).
+So when frames come with depth and pose, :class:`FloorPlan` also maps the walls: depth points in a height band
+above most furniture and below the ceiling (``wall_band``; a band above the doors' lintels is seen too rarely in
+small rooms from a camera at eye height) are wall hits in a 2D floor grid, the cells between camera and hit are
+free. At the end the free space is eroded by
+``door_clearance`` (a doorway is narrower than twice that, a room wider), its connected parts are the rooms and
+every cell joins its nearest part. Then a frame is in the room its camera stands in, an object in the room its
+centre lies in, and a room's scene type is the filter's evidence summed over the frames taken in it. With fewer
+than two such rooms (one-frame sequences, no depth above the band, a real open-plan capture) the scene-type
+segmentation above is used unchanged.
 """
 from __future__ import annotations
 
@@ -17,11 +29,12 @@ from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
 
 from ..config import Config, option
 from .model import SCENE_TYPES
 
-__all__ = ["RoomConfig", "RoomTracker"]
+__all__ = ["RoomConfig", "RoomTracker", "FloorPlan"]
 
 
 @dataclass
@@ -30,6 +43,14 @@ class RoomConfig(Config):
 
     switch_probability: float = option(0.02, gt=0, lt=1, doc="per frame, of moving to a room of another type")
     floor_probability: float = option(0.01, gt=0, lt=1, doc="per-frame scene posteriors are clipped below at this")
+    floor_plan: bool = option(True, doc="rooms from the walls the depth shows (FloorPlan) when it finds >= 2")
+    wall_band: tuple[float, float] = option((1.6, 2.4), ge=0, doc="heights above the floor (m) where mostly walls "
+                                            "are: above most furniture, below the ceiling")
+    cell: float = option(0.1, gt=0, doc="floor-plan grid cell (m)")
+    door_clearance: float = option(0.5, gt=0, doc="free space this close to a wall is eroded (m): more than half "
+                                   "a doorway's width, less than half a room's")
+    min_room_area: float = option(1.5, gt=0, doc="eroded free space smaller than this (m^2) is no room of its own")
+    pixel_stride: int = option(8, ge=1, doc="every n-th depth pixel (rows and columns) goes into the floor plan")
 
 
 class RoomTracker:
@@ -45,15 +66,28 @@ class RoomTracker:
         self.n_frames = 0
         self.room_type: list[str] = []
         self._current = -1
+        self.plan = FloorPlan(self.cfg) if self.cfg.floor_plan else None
+        # per floor cell the camera stood in: (first frame there, summed log scene likelihood); bounded by area
+        self._stood: dict[tuple[int, int], tuple[int, np.ndarray]] = {}
 
-    def add_frame(self, scene_posterior: dict[str, float] | None) -> int:
-        """Add one frame's scene posterior (None: no detections, no evidence); returns the frame's room index."""
+    def add_frame(self, scene_posterior: dict[str, float] | None, T_world_cam: np.ndarray | None = None,
+                  depth: np.ndarray | None = None, K: np.ndarray | None = None) -> int:
+        """Add one frame's scene posterior (None: no detections, no evidence) and, when given, its pose and depth
+        (metres) for the floor plan; returns the frame's room index (of the scene-type segmentation)."""
         n = len(SCENE_TYPES)
         s = self.cfg.switch_probability
         pred = (1 - s) * self.belief + s * (1 - self.belief) / (n - 1)
+        lik = None
         if scene_posterior:
             lik = np.array([max(float(scene_posterior.get(t, 0.0)), self.cfg.floor_probability) for t in SCENE_TYPES])
             pred = pred * lik
+        if self.plan is not None and T_world_cam is not None:
+            T = np.asarray(T_world_cam, np.float64)
+            cell = tuple(int(v) for v in np.floor(T[:2, 3] / self.cfg.cell))
+            first, ev = self._stood.get(cell, (self.n_frames, np.zeros(n)))
+            self._stood[cell] = (first, ev + (np.log(lik) if lik is not None else 0.0))
+            if depth is not None and K is not None:
+                self.plan.add_depth(depth, np.asarray(K, np.float64), T)
         self.belief = pred / pred.sum()
         best = SCENE_TYPES[int(np.argmax(self.belief))]
         if self._current < 0 or (scene_posterior and best != self.room_type[self._current]):
@@ -79,9 +113,16 @@ class RoomTracker:
         rooms = Counter(self.room_at(f) for f in frames if 0 <= f < self.n_frames)
         return rooms.most_common(1)[0][0] if rooms else max(self._current, 0)
 
-    def final_rooms(self, object_frames: list[list[int]]) -> tuple[list[int], list[str]]:
-        """(room of each object, scene type of each room) after merging same-type rooms that share an object;
-        rooms are renumbered in order of first visit, rooms without objects dropped."""
+    def final_rooms(self, object_frames: list[list[int]], object_centers: list | None = None
+                    ) -> tuple[list[int], list[str]]:
+        """(room of each object, scene type of each room): from the floor plan when it finds two rooms or more
+        and ``object_centers`` (x, y, ...) are given, else after merging same-type rooms of the scene-type
+        segmentation that share an object; rooms are renumbered in order of first visit, rooms without objects
+        dropped."""
+        if object_centers is not None and len(object_centers) == len(object_frames):
+            planned = self._plan_rooms(object_centers)
+            if planned is not None:
+                return planned
         n = max(len(self.room_type), 1)
         parent = list(range(n))
 
@@ -102,3 +143,126 @@ class RoomTracker:
         for r in sorted(set(raw)):
             order[r] = len(order)
         return [order[r] for r in raw], [types[r] for r in sorted(order)]
+
+    def _plan_rooms(self, object_centers: list) -> tuple[list[int], list[str]] | None:
+        if self.plan is None or not self._stood:
+            return None
+        labels, n = self.plan.regions()
+        if n < 2:
+            return None
+        cells = list(self._stood)
+        where = self.plan.label_points(labels, (np.array(cells, np.float64) + 0.5) * self.cfg.cell)
+        first = np.full(n, np.iinfo(np.int64).max)
+        evidence = np.zeros((n, len(SCENE_TYPES)))
+        for c, r in zip(cells, where):
+            if r >= 0:
+                f, ev = self._stood[c]
+                first[r] = min(first[r], f)
+                evidence[r] += ev
+        centers = np.array([[float(c[0]), float(c[1])] for c in object_centers]).reshape(-1, 2)
+        raw = self.plan.label_points(labels, centers) if len(centers) else np.zeros(0, np.int64)
+        if (raw < 0).any():
+            return None
+        used = sorted(set(raw.tolist()), key=lambda r: (first[r], r))  # unvisited rooms (seen only) come last
+        order = {r: k for k, r in enumerate(used)}
+        # a room the camera never stood in (seen through its door only) has no evidence: MAP on its objects decides
+        return [order[int(r)] for r in raw], [SCENE_TYPES[int(np.argmax(evidence[r]))] if evidence[r].any() else None
+                                              for r in used]
+
+
+class FloorPlan:
+    """Wall hits and free floor cells of a 2D grid (z up, floor at z = 0), grown as the camera goes; rooms by
+    eroding the free space (module docstring)."""
+
+    def __init__(self, config: RoomConfig | None = None) -> None:
+        self.cfg = config or RoomConfig()
+        self.origin = np.zeros(2, np.int64)  # grid index of cell (0, 0) of the arrays
+        self.hits = np.zeros((0, 0), np.int32)
+        self.free = np.zeros((0, 0), np.int32)
+
+    def _cells(self, xy: np.ndarray) -> np.ndarray:
+        return np.floor(xy / self.cfg.cell).astype(np.int64)
+
+    def _fit(self, ij: np.ndarray) -> np.ndarray:
+        """Grow the arrays to hold cells ``ij`` (N, 2); returns the indices into the arrays."""
+        lo, hi = ij.min(axis=0), ij.max(axis=0) + 1
+        if self.hits.size:
+            lo, hi = np.minimum(lo, self.origin), np.maximum(hi, self.origin + self.hits.shape)
+        if not self.hits.size or (lo < self.origin).any() or (hi > self.origin + self.hits.shape).any():
+            pad = 20  # cells of slack each side, so the arrays grow a few times per room, not every frame
+            lo, hi = lo - pad, hi + pad
+            shape = tuple(int(v) for v in hi - lo)
+            h, f = np.zeros(shape, np.int32), np.zeros(shape, np.int32)
+            if self.hits.size:
+                a = self.origin - lo
+                h[a[0]:a[0] + self.hits.shape[0], a[1]:a[1] + self.hits.shape[1]] = self.hits
+                f[a[0]:a[0] + self.hits.shape[0], a[1]:a[1] + self.hits.shape[1]] = self.free
+            self.hits, self.free, self.origin = h, f, lo
+        return ij - self.origin
+
+    def add_depth(self, depth: np.ndarray, K: np.ndarray, T_world_cam: np.ndarray) -> None:
+        """Wall hits of one depth image (metres, NaN/0 invalid) and the free cells on the way to them."""
+        st = self.cfg.pixel_stride
+        d = np.asarray(depth, np.float64)[::st, ::st]
+        v, u = np.mgrid[0:depth.shape[0]:st, 0:depth.shape[1]:st]
+        ok = np.isfinite(d) & (d > 0)
+        if not ok.any():
+            return
+        z, u, v = d[ok], u[ok], v[ok]
+        pc = np.stack([(u - K[0, 2]) * z / K[0, 0], (v - K[1, 2]) * z / K[1, 1], z], axis=1)
+        pw = pc @ T_world_cam[:3, :3].T + T_world_cam[:3, 3]
+        lo, hi = self.cfg.wall_band
+        wall = pw[(pw[:, 2] >= lo) & (pw[:, 2] <= hi), :2]
+        if not len(wall):
+            return
+        cam = T_world_cam[:2, 3]
+        # per frame a cell is hit or crossed once: many pixels see one wall cell, many rays cross the cells near
+        # the camera; one ray per hit cell (to its centre) is the frame's free space at this grid's resolution
+        hit_ij = np.unique(self._cells(wall), axis=0)
+        ends = (hit_ij + 0.5) * self.cfg.cell
+        length = np.linalg.norm(ends - cam, axis=1)
+        steps = np.arange(0.0, 1.0, self.cfg.cell / max(float(length.max()), self.cfg.cell))
+        ray = cam + steps[None, :, None] * (ends - cam)[:, None, :]  # (hit cells, steps, 2)
+        before_hit = (steps[None, :] * length[:, None] < length[:, None] - self.cfg.cell).reshape(-1)
+        ray_ij = np.unique(self._cells(ray.reshape(-1, 2)[before_hit]), axis=0)
+        idx = self._fit(np.concatenate([hit_ij, ray_ij, self._cells(cam[None])]))
+        a, b = idx[:len(hit_ij)], idx[len(hit_ij):len(hit_ij) + len(ray_ij)]
+        self.hits[a[:, 0], a[:, 1]] += 1
+        self.free[b[:, 0], b[:, 1]] += 1
+
+    def regions(self) -> tuple[np.ndarray, int]:
+        """(room label of every grid cell, -1 where no room reaches; number of rooms)."""
+        if not self.hits.size:
+            return np.zeros((0, 0), np.int64), 0
+        wall = (self.hits >= 2) & (self.hits > self.free)
+        free = (self.free > 0) & ~wall
+        core = ndimage.distance_transform_edt(free) * self.cfg.cell > self.cfg.door_clearance
+        labels, n = ndimage.label(core, structure=np.ones((3, 3)))
+        if n == 0:
+            return np.full(self.hits.shape, -1, np.int64), 0
+        area = ndimage.sum(core, labels, index=np.arange(1, n + 1)) * self.cfg.cell ** 2
+        keep = np.flatnonzero(area >= self.cfg.min_room_area) + 1
+        remap = np.zeros(n + 1, np.int64)
+        remap[keep] = np.arange(1, len(keep) + 1)
+        labels = remap[labels]
+        if not len(keep):
+            return np.full(self.hits.shape, -1, np.int64), 0
+        # every cell joins the room core that reaches it first without crossing a wall (a wall seen with gaps
+        # is thickened by a cell: a core must not leak through it to a shelf standing at the wall's other side),
+        # and cells that none reaches the nearest core
+        passable = ~ndimage.binary_dilation(wall, structure=np.ones((3, 3)))
+        for _ in range(sum(labels.shape)):
+            grown = ndimage.grey_dilation(labels, size=(3, 3))
+            new = (labels == 0) & passable & (grown > 0)
+            if not new.any():
+                break
+            labels[new] = grown[new]
+        _, (ii, jj) = ndimage.distance_transform_edt(labels == 0, return_indices=True)
+        return labels[ii, jj] - 1, len(keep)
+
+    def label_points(self, labels: np.ndarray, xy: np.ndarray) -> np.ndarray:
+        """Room label of each point (N, 2), from :meth:`regions`' labels; points off the grid take the nearest
+        cell's."""
+        ij = self._cells(np.asarray(xy, np.float64).reshape(-1, 2)) - self.origin
+        ij = np.clip(ij, 0, np.array(labels.shape) - 1)
+        return labels[ij[:, 0], ij[:, 1]]

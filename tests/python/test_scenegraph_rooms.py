@@ -1,0 +1,92 @@
+"""Rooms from where the camera stands (scenegraph.rooms.FloorPlan) against the simulator's GT rooms, and the
+scene-type segmentation it falls back to."""
+import cv2
+import numpy as np
+import pytest
+
+from holoscene.io.tum_rgbd import decode_depth, read_tum_rgbd
+from holoscene.scenegraph import SceneGraph
+from holoscene.scenegraph.model import SCENE_TYPES
+from holoscene.scenegraph.rooms import FloorPlan, RoomConfig, RoomTracker
+from holoscene.sim.indoor import generate_indoor
+from holoscene.sim.indoor.config import IndoorConfig
+
+
+def gt_room_of(gt: SceneGraph, xy, margin: float = 0.0) -> str | None:
+    for r in gt.rooms.values():
+        c, s = r.box.center, r.box.size
+        if abs(xy[0] - c[0]) <= s[0] / 2 - margin and abs(xy[1] - c[1]) <= s[1] / 2 - margin:
+            return r.id
+    return None  # in a wall or a doorway
+
+
+def frames_of(seq_dir):
+    seq = read_tum_rgbd(seq_dir)
+    for f in seq.frames:
+        d = decode_depth(cv2.imread(str(f.depth_path), cv2.IMREAD_UNCHANGED), seq.intrinsics.depth_factor)
+        yield seq.intrinsics.K, f.T_world_cam, d
+
+
+@pytest.fixture(scope="module")
+def two_rooms(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rooms2")
+    generate_indoor(out, ["kitchen", "office"], 48, seed=31, progress=False,
+                    config=IndoorConfig(trajectory="explore"))
+    return out
+
+
+def test_floor_plan_finds_the_simulated_rooms_and_where_the_camera_stands(two_rooms):
+    gt = SceneGraph.load(two_rooms / "gt_graph.json")
+    plan = FloorPlan()
+    cams = []
+    for K, T, d in frames_of(two_rooms):
+        plan.add_depth(d, K, T)
+        cams.append(T[:2, 3])
+    labels, n = plan.regions()
+    assert n == len(gt.rooms) == 2
+    # each found room is one GT room: camera positions inside a GT room, away from its walls (a doorway is
+    # shared), get its label, and nearly all positions the GT room's
+    lab = plan.label_points(labels, np.array(cams))
+    truth = [gt_room_of(gt, c) for c in cams]
+    inner = [gt_room_of(gt, c, margin=0.5) for c in cams]
+    to_gt = {}
+    for l, t in zip(lab, inner):
+        if t is not None:
+            to_gt.setdefault(int(l), set()).add(t)
+    assert sorted(len(v) for v in to_gt.values()) == [1, 1] and len(set.union(*to_gt.values())) == 2
+    name = {l: next(iter(v)) for l, v in to_gt.items()}
+    ok = [name[int(l)] == t for l, t in zip(lab, truth) if t is not None]
+    assert np.mean(ok) >= 0.95, np.mean(ok)
+    objs = list(gt.objects.values())
+    got = plan.label_points(labels, np.array([o.box.center[:2] for o in objs]))
+    assert np.mean([name.get(int(l)) == o.room for l, o in zip(got, objs)]) >= 0.9
+
+
+def test_tracker_rooms_follow_the_floor_plan_not_scene_type_flips(two_rooms):
+    """Scene-type evidence that flips for 3 frames of every 10 (a look through the doorway) must not add rooms: with the
+    floor plan the camera's position decides; without depth the flips do split the sequence."""
+    gt = SceneGraph.load(two_rooms / "gt_graph.json")
+    rt, blind = RoomTracker(), RoomTracker(RoomConfig(floor_plan=False))
+    kinds = {r.id: r.scene_type for r in gt.rooms.values()}
+    for k, (K, T, d) in enumerate(frames_of(two_rooms)):
+        here = kinds.get(gt_room_of(gt, T[:2, 3]), "office")
+        other = "living_room"
+        post = {here: 0.9, other: 0.1} if k % 10 < 7 else {here: 0.05, other: 0.95}
+        rt.add_frame(post, T, d, K)
+        blind.add_frame(post)
+    objs = list(gt.objects.values())
+    rooms, types = rt.final_rooms([[0]] * len(objs), [o.box.center for o in objs])
+    assert len(types) == 2 and sorted(types) == sorted(kinds.values())
+    for r in set(rooms):  # each room holds the objects of one GT room, named by its scene type
+        members = [o for o, rr in zip(objs, rooms) if rr == r]
+        assert np.mean([kinds[o.room] == types[r] for o in members]) >= 0.85  # small things at a wall may stray
+    assert len(blind.room_type) > 2  # the flips split the scene-type segmentation
+
+
+def test_one_room_and_no_depth_keep_the_scene_type_segmentation():
+    rt = RoomTracker()
+    T = np.eye(4)
+    T[:3, 3] = (1.0, 1.0, 1.35)
+    rt.add_frame({SCENE_TYPES[2]: 0.9}, T, np.full((48, 64), np.nan), np.array([[50, 0, 32], [0, 50, 24], [0, 0, 1.0]]))
+    assert rt.final_rooms([[0], [0]], [(1, 1, 0.5), (2, 1, 0.5)]) == ([0, 0], [SCENE_TYPES[2]])
+    assert FloorPlan().regions()[1] == 0
