@@ -75,7 +75,13 @@ def test_tracker_rooms_follow_the_floor_plan_not_scene_type_flips(two_rooms):
         rt.add_frame(post, T, d, K)
         blind.add_frame(post)
     objs = list(gt.objects.values())
-    rooms, types = rt.final_rooms([[0]] * len(objs), [o.box.center for o in objs])
+    seen = {o.attributes["instance"]: [] for o in objs}  # the frames each GT object is in (instance images)
+    for k, f in enumerate(read_tum_rgbd(two_rooms).frames):
+        im = cv2.imread(str(two_rooms / "gt" / "instances" / f"{f.rgb_path.stem}.png"), cv2.IMREAD_UNCHANGED)
+        for v in np.unique(im):
+            if int(v) in seen:
+                seen[int(v)].append(k)
+    rooms, types = rt.final_rooms([seen[o.attributes["instance"]] for o in objs], [o.box.center for o in objs])
     assert len(types) == 2 and sorted(types) == sorted(kinds.values())
     for r in set(rooms):  # each room holds the objects of one GT room, named by its scene type
         members = [o for o, rr in zip(objs, rooms) if rr == r]
