@@ -69,7 +69,6 @@ class RoomTracker:
         self.plan = FloorPlan(self.cfg) if self.cfg.floor_plan else None
         # per floor cell the camera stood in: (first frame there, summed log scene likelihood); bounded by area
         self._stood: dict[tuple[int, int], tuple[int, np.ndarray]] = {}
-        self._cam_xy = array("f")  # camera (x, y) of every frame with a pose (NaN without): 8 bytes a frame
 
     def add_frame(self, scene_posterior: dict[str, float] | None, T_world_cam: np.ndarray | None = None,
                   depth: np.ndarray | None = None, K: np.ndarray | None = None) -> int:
@@ -87,9 +86,6 @@ class RoomTracker:
             cell = tuple(int(v) for v in np.floor(T[:2, 3] / self.cfg.cell))
             first, ev = self._stood.get(cell, (self.n_frames, np.zeros(n)))
             self._stood[cell] = (first, ev + (np.log(lik) if lik is not None else 0.0))
-        if self.plan is not None and T_world_cam is not None:  # frames without a pose before this one: NaN
-            self._cam_xy.extend((math.nan,) * (2 * self.n_frames - len(self._cam_xy)))
-            self._cam_xy.extend(np.asarray(T_world_cam, np.float64)[:2, 3].astype(np.float32))
             if depth is not None and K is not None:
                 self.plan.add_depth(depth, np.asarray(K, np.float64), T)
         self.belief = pred / pred.sum()
@@ -124,7 +120,7 @@ class RoomTracker:
         segmentation that share an object; rooms are renumbered in order of first visit, rooms without objects
         dropped."""
         if object_centers is not None and len(object_centers) == len(object_frames):
-            planned = self._plan_rooms(object_centers, object_frames)
+            planned = self._plan_rooms(object_centers)
             if planned is not None:
                 return planned
         n = max(len(self.room_type), 1)
@@ -148,8 +144,7 @@ class RoomTracker:
             order[r] = len(order)
         return [order[r] for r in raw], [types[r] for r in sorted(order)]
 
-    def _plan_rooms(self, object_centers: list, object_frames: list[list[int]]
-                    ) -> tuple[list[int], list[str]] | None:
+    def _plan_rooms(self, object_centers: list) -> tuple[list[int], list[str]] | None:
         if self.plan is None or not self._stood:
             return None
         labels, n = self.plan.regions()
@@ -166,7 +161,6 @@ class RoomTracker:
                 evidence[r] += ev
         centers = np.array([[float(c[0]), float(c[1])] for c in object_centers]).reshape(-1, 2)
         raw = self.plan.label_points(labels, centers) if len(centers) else np.zeros(0, np.int64)
-        raw = self._near_walls(labels, centers, raw, object_frames)
         if (raw < 0).any():
             return None
         used = sorted(set(raw.tolist()), key=lambda r: (first[r], r))  # unvisited rooms (seen only) come last
@@ -174,34 +168,6 @@ class RoomTracker:
         # a room the camera never stood in (seen through its door only) has no evidence: MAP on its objects decides
         return [order[int(r)] for r in raw], [SCENE_TYPES[int(np.argmax(evidence[r]))] if evidence[r].any() else None
                                               for r in used]
-
-    def _near_walls(self, labels: np.ndarray, centers: np.ndarray, raw: np.ndarray, object_frames) -> np.ndarray:
-        """An object whose centre is within ``door_clearance`` of another room (at a wall, where the plan's
-        boundary is least sure: a shelf hides the wall behind it) goes to the room, of those around it, where the
-        camera that saw it from nearest stood: through a doorway an object is seen from farther than from its
-        own room, and through a wall not at all."""
-        if not len(self._cam_xy):
-            return raw
-        cams = np.frombuffer(self._cam_xy, np.float32).reshape(-1, 2).astype(np.float64)
-        r = self.cfg.door_clearance
-        ring = np.array([(r * math.cos(a), r * math.sin(a)) for a in np.linspace(0, 2 * math.pi, 12, endpoint=False)])
-        out = raw.copy()
-        for k, (c, frames) in enumerate(zip(centers, object_frames)):
-            near = set(self.plan.label_points(labels, c + ring).tolist()) | {int(raw[k])}
-            fr = [f for f in frames if 0 <= f < len(cams)]
-            if len(near) < 2 or not fr:
-                continue
-            xy = cams[fr]
-            xy = xy[np.isfinite(xy).all(axis=1)]
-            if not len(xy):
-                continue
-            stood = self.plan.label_points(labels, xy)
-            d = np.linalg.norm(xy - c, axis=1)
-            for j in np.argsort(d):
-                if int(stood[j]) in near:
-                    out[k] = int(stood[j])
-                    break
-        return out
 
 
 class FloorPlan:
