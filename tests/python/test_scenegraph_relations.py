@@ -159,3 +159,79 @@ def test_reach_does_not_override_an_overlapping_supporter():
     cup = cup_at(0.0, 0.45, 0.75)  # inside the table's footprint
     sup = [(r.subject, r.object) for r in compute_relations([table, near_desk, cup]) if r.type == "support"]
     assert sup == [(2, 0)]
+
+
+def _typed(boxes, prior=None):
+    return {(r.subject, r.object, r.type) for r in compute_relations(boxes, RelationConfig(), relation_prior=prior)}
+
+
+def test_priors_choose_among_candidate_supporters():
+    from holoscene.scenegraph.priors import default_priors
+    from holoscene.scenegraph.relations import category_prior
+
+    # A fridge's fitted box reaches over the counter beside it; the bottle on the counter is then geometrically
+    # both "inside the fridge" and "on the counter". Geometry alone takes the fridge (containment 1); the
+    # priors (bottles rest on counters, never in fridges in the labelled scenes) take the counter.
+    counter = Box3D((0.0, 0.0, 0.45), (1.6, 0.6, 0.9))
+    fridge = Box3D((0.9, 0.0, 0.9), (0.9, 0.65, 1.8))
+    bottle = Box3D((0.65, 0.0, 1.04), (0.07, 0.07, 0.24))  # 2 cm above the fitted counter top
+    boxes = [counter, fridge, bottle]
+    assert (2, 1, "support") in _typed(boxes)
+    got = _typed(boxes, category_prior(["counter", "refrigerator", "bottle"], default_priors()))
+    assert (2, 0, "support") in got and not any(s == 2 and o == 1 for s, o, _ in got)
+
+
+def test_priors_tell_contents_from_an_object_on_a_top_fitted_too_high():
+    from holoscene.scenegraph.priors import default_priors
+    from holoscene.scenegraph.relations import category_prior
+
+    pri = default_priors()
+    # A shelf whose fitted top (1.79) is 2 cm under the top of a book on its upper board: geometry alone reads
+    # the book as resting on the shelf's top; the priors (books in shelves are inside them) as contents.
+    shelf, book = Box3D((0.0, 0.0, 0.895), (0.9, 0.35, 1.79)), Box3D((0.1, 0.0, 1.68), (0.04, 0.22, 0.26))
+    assert _typed([shelf, book]) == {(1, 0, "support")}
+    assert _typed([shelf, book], category_prior(["shelf", "book"], pri)) == {(1, 0, "support"), (1, 0, "parent")}
+    # A counter whose fitted top (1.04) is 13 cm above the cup's bottom (what rests on it joined its cluster):
+    # no relation from geometry; the priors (cups rest on counters, never in them) read it as on the counter.
+    counter, cup = Box3D((0.0, 0.0, 0.52), (1.4, 0.6, 1.04)), cup_at(0.2, 0.0, 0.91, h=0.11)
+    assert _typed([counter, cup]) == set()
+    assert _typed([counter, cup], category_prior(["counter", "cup"], pri)) == {(1, 0, "support")}
+    # A category the priors never saw falls back to geometry alone.
+    assert _typed([counter, cup], category_prior(["counter", "gizmo"], pri)) == set()
+
+
+def test_a_supporters_top_comes_down_to_what_rests_on_it():
+    # The desk's fitted top (0.84) is 8 cm above its real top (0.76): the monitor's points joined its cluster.
+    # The keyboard and the mouse on it pass as supported, with a low P_h, and a phone lying on it is so far below
+    # the fitted top that geometry reads it as inside the desk. The bottoms of the first two put the top at
+    # 0.76: the second pass gives them P_h = 1 and puts the phone on the desk.
+    desk = Box3D((0.0, 0.0, 0.42), (1.4, 0.7, 0.84))
+    keyboard, mouse = Box3D((0.0, -0.1, 0.775), (0.44, 0.14, 0.03)), Box3D((0.4, -0.1, 0.78), (0.06, 0.11, 0.04))
+    phone = Box3D((-0.45, 0.1, 0.74), (0.07, 0.15, 0.01))  # bottom 0.735
+    boxes = [desk, keyboard, mouse, phone]
+
+    def rels(cfg):
+        return {(r.subject, r.type): r.probability for r in compute_relations(boxes, cfg) if r.type != "adjacency"}
+
+    once = rels(RelationConfig(tops_from_carried=False))
+    assert set(once) == {(1, "support"), (2, "support"), (3, "support"), (3, "parent")}
+    assert once[1, "support"] < 0.5 and once[2, "support"] < 0.5
+    twice = rels(RelationConfig())
+    assert set(twice) == {(1, "support"), (2, "support"), (3, "support")} and min(twice.values()) > 0.9
+
+
+def test_books_of_a_partially_fitted_shelf_are_its_contents_within_reach():
+    from holoscene.scenegraph.priors import default_priors
+    from holoscene.scenegraph.relations import category_prior
+
+    # The shelf's box covers only its left part (0.5 of 0.9 m); a book on a board of the right part lies 0.15 m
+    # outside it. With the priors (books are in shelves) it is the shelf's content within reach; geometry alone
+    # cannot tell it from a box floating beside a cabinet and relates nothing; out of reach, nothing either.
+    shelf = Box3D((-0.2, 0.0, 0.9), (0.5, 0.35, 1.8))
+    book, far = Box3D((0.2, 0.0, 1.2), (0.04, 0.22, 0.24)), Box3D((0.7, 0.0, 1.2), (0.04, 0.22, 0.24))
+    prior = category_prior(["shelf", "book", "book"], default_priors())
+    assert _typed([shelf, book]) == set()
+    rels = {(r.subject, r.object, r.type): r.probability
+            for r in compute_relations([shelf, book, far], RelationConfig(), relation_prior=prior) if r.type != "adjacency"}
+    assert set(rels) == {(1, 0, "support"), (1, 0, "parent")}
+    assert 0.05 <= rels[1, 0, "support"] <= RelationConfig().reach_weight
