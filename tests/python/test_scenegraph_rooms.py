@@ -66,7 +66,7 @@ def test_tracker_rooms_follow_the_floor_plan_not_scene_type_flips(two_rooms):
     """Scene-type evidence that flips for 3 frames of every 10 (a look through the doorway) must not add rooms: with the
     floor plan the camera's position decides; without depth the flips do split the sequence."""
     gt = SceneGraph.load(two_rooms / "gt_graph.json")
-    rt, blind = RoomTracker(), RoomTracker(RoomConfig(floor_plan=False))
+    rt, blind = RoomTracker(RoomConfig(floor_plan=True)), RoomTracker()
     kinds = {r.id: r.scene_type for r in gt.rooms.values()}
     for k, (K, T, d) in enumerate(frames_of(two_rooms)):
         here = kinds.get(gt_room_of(gt, T[:2, 3]), "office")
@@ -90,7 +90,8 @@ def test_tracker_rooms_follow_the_floor_plan_not_scene_type_flips(two_rooms):
 
 
 def test_one_room_and_no_depth_keep_the_scene_type_segmentation():
-    rt = RoomTracker()
+    assert RoomTracker().plan is None  # opt-in
+    rt = RoomTracker(RoomConfig(floor_plan=True))
     T = np.eye(4)
     T[:3, 3] = (1.0, 1.0, 1.35)
     rt.add_frame({SCENE_TYPES[2]: 0.9}, T, np.full((48, 64), np.nan), np.array([[50, 0, 32], [0, 50, 24], [0, 0, 1.0]]))
