@@ -10,8 +10,8 @@ share an object are one room (the camera came back). Two neighbouring rooms of t
 
 What the camera looks at is not where it stands: through a doorway it sees the next room, and the scene type
 flips while the camera has not moved (error analysis of dev seeds 100-104, BENCHMARKS.md issue 11 round five).
-So when frames come with depth and pose and ``floor_plan`` is on (opt-in: held-out seeds 39162/70752 lost a
-room that way, BENCHMARKS.md), :class:`FloorPlan` also maps the walls: depth points in a height band
+So when frames come with depth and pose and ``floor_plan`` is on (opt-in: it found 2 rooms for 3 on held-out seeds
+39162/70752, BENCHMARKS.md), :class:`FloorPlan` also maps the walls: depth points in a height band
 above most furniture and below the ceiling (``wall_band``; a band above the doors' lintels is seen too rarely in
 small rooms from a camera at eye height) are wall hits in a 2D floor grid, the cells between camera and hit are
 free. At the end the free space is eroded by
@@ -45,7 +45,7 @@ class RoomConfig(Config):
     switch_probability: float = option(0.02, gt=0, lt=1, doc="per frame, of moving to a room of another type")
     floor_probability: float = option(0.01, gt=0, lt=1, doc="per-frame scene posteriors are clipped below at this")
     floor_plan: bool = option(False, doc="rooms from the walls the depth shows (FloorPlan) when it finds >= 2 "
-                              "(off by default: a small room seen little in the band joins its neighbour)")
+                              "(off by default: a small room seen little joins its neighbour)")
     wall_band: tuple[float, float] = option((1.6, 2.4), ge=0, doc="heights above the floor (m) where mostly walls "
                                             "are: above most furniture, below the ceiling")
     cell: float = option(0.1, gt=0, doc="floor-plan grid cell (m)")
