@@ -193,3 +193,17 @@ def test_depth_fixes_the_weak_tilt_of_near_frontal_tags():
         fused.append(_errors(d.T_cam_tag, T))
     assert max(mono) > 2.0, "these views should leave one monocular tilt over the bound"
     assert max(r for _, r in fused) < 1.5 and max(t for t, _ in fused) < 0.01, fused
+
+
+def test_fit_tag_plane_arguments_are_checked():
+    depth, quad = np.ones((60, 80)), np.array([[10, 10], [30, 10], [30, 30], [10, 30.]])
+    assert fit_tag_plane(depth, K, quad) is not None  # a frontal plane at 1 m: the valid call
+    for bad in (np.full((4, 2), np.nan), np.zeros((3, 2)), quad * 1e300):
+        with pytest.raises(ValueError, match="corners must be"):
+            fit_tag_plane(depth, K, bad)
+    for bad in (np.zeros((3, 3)), np.full((3, 3), np.inf), np.eye(2)):
+        with pytest.raises(ValueError, match="K must be"):
+            fit_tag_plane(depth, bad, quad)
+    with pytest.raises(ValueError, match="depth must be"):
+        fit_tag_plane(np.ones((60, 80, 3)), K, quad)
+    assert fit_tag_plane(np.full((60, 80), np.nan), K, quad) is None  # no valid depth: no plane

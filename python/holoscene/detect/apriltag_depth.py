@@ -78,8 +78,16 @@ def _plane(P: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
 def fit_tag_plane(depth: np.ndarray, K: np.ndarray, corners: np.ndarray) -> TagPlane | None:
     """Plane of the depth pixels (``depth`` (H, W) metres, NaN or <= 0 = none) inside the quad ``corners``
     (4, 2) pixels, shrunk to 85 % about its centre; None with fewer than :data:`MIN_PLANE_POINTS` valid
-    pixels."""
+    pixels. ValueError naming ``depth``, ``K`` or ``corners`` when one is malformed."""
+    depth = np.asarray(depth)
+    if depth.ndim != 2 or depth.dtype.kind not in "fiu":
+        raise ValueError(f"depth must be an (H, W) array in metres, got {depth.shape} {depth.dtype}")
+    K = np.asarray(K, np.float64)
+    if K.shape != (3, 3) or not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[1, 1] <= 0:
+        raise ValueError(f"K must be a finite (3, 3) camera matrix with fx, fy > 0, got {K.tolist()}")
     c = np.asarray(corners, np.float64)
+    if c.shape != (4, 2) or not np.all(np.isfinite(c)) or np.abs(c).max() > 1e7:
+        raise ValueError(f"corners must be 4 finite (x, y) pixels, got shape {c.shape}")
     quad = c.mean(axis=0) + _INSIDE * (c - c.mean(axis=0))
     h, w = depth.shape
     lo = np.clip(np.floor(quad.min(axis=0)).astype(int), 0, [w - 1, h - 1])
@@ -95,7 +103,7 @@ def fit_tag_plane(depth: np.ndarray, K: np.ndarray, corners: np.ndarray) -> TagP
     if ok.sum() < MIN_PLANE_POINTS:
         return None
     u, v, z = u[ok] + lo[0], v[ok] + lo[1], z[ok]
-    Kinv = np.linalg.inv(np.asarray(K, np.float64))
+    Kinv = np.linalg.inv(K)
     P = (np.c_[u, v, np.ones(len(u))] @ Kinv.T) * z[:, None]
     # Start from the pixels whose depth is near the median (pixels that see past the tag, far off, would drag a
     # least-squares start), then refit on the points within three robust sigmas of the plane. Both bands have a
