@@ -170,3 +170,18 @@ def test_core_factors_equal_the_numpy_reference(scenes):
         containment(boxes, order[:2])
     with pytest.raises(ValueError, match="height"):
         geometry_factors(g, boxes, cats, scores, 0.0, 0.2)
+
+
+def test_bad_geometry_arguments_are_value_errors_and_nan_boxes_stay_finite():
+    g = ContextModel.load(DEFAULT_CONTEXT_MODEL).geometry
+    box = np.array([[100, 150, 200, 250.]])
+    with pytest.raises(ValueError, match="boxes must be"):
+        containment(np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="boxes must be"):
+        geometry_factors(g, np.zeros((1, 5)), ["vehicle"], np.array([0.9]), 360.0, 0.1)
+    for grid in (10**12, 1, 2.5, True):  # 10**12 used to reach pybind as a TypeError, then a grid x n allocation
+        with pytest.raises(ValueError, match="grid must be"):
+            geometry_factors(g, box, ["vehicle"], np.array([0.9]), 360.0, 0.1, grid=grid)
+    fg, fc, horizon = geometry_factors(g, np.full((2, 4), np.nan), ["vehicle", "pedestrian"],
+                                       np.array([np.nan, 0.5]), 360.0, 0.1)
+    assert np.all(np.isfinite(fg)) and np.all(np.isfinite(fc)) and np.isfinite(horizon)

@@ -1,5 +1,6 @@
 // Scene-geometry and containment factors and the score rule of the context model (geometry.hpp).
 #include "holoscene/context/geometry.hpp"
+#include "holoscene/core/memory.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -70,13 +71,20 @@ Eigen::VectorXd containment(const Boxes& b, const std::vector<int>& rank) {
   return out;
 }
 
+constexpr int kMaxHorizonGrid = 10000;  // far finer than the posterior needs (default 81)
+
 GeometryFactors geometry_factors(const GeometryModel& g, const Boxes& boxes, const std::vector<int>& cls,
                                  const Eigen::VectorXd& scores, double height, double outlier, int grid) {
   const Eigen::Index n = boxes.rows();
   if (static_cast<Eigen::Index>(cls.size()) != n || scores.size() != n)
     throw std::invalid_argument("geometry_factors: boxes, classes and scores must have the same length");
   if (!(height > 0)) throw std::invalid_argument("geometry_factors: height must be > 0");
-  if (grid < 2) throw std::invalid_argument("geometry_factors: grid must be >= 2");
+  if (grid < 2 || grid > kMaxHorizonGrid)
+    throw std::invalid_argument("geometry_factors: grid must be in [2, " + std::to_string(kMaxHorizonGrid) + "]");
+  // ratio and logt: grid x n doubles each
+  check_memory("geometry_factors of " + std::to_string(n) + " detections on a horizon grid of " +
+                   std::to_string(grid),
+               2.0 * 8.0 * double(grid) * double(n));
   if (!(outlier >= 0 && outlier <= 1)) throw std::invalid_argument("geometry_factors: outlier must be in [0, 1]");
   GeometryFactors out{Eigen::VectorXd::Ones(n), Eigen::VectorXd::Ones(n), g.horizon_mean};
   if (n == 0) return out;

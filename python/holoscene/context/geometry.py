@@ -50,10 +50,19 @@ def _r(boxes: np.ndarray, H: float, vh) -> tuple[np.ndarray, np.ndarray]:
     return np.log(h) - np.log(np.where(below, d, 1.0)), below
 
 
+def _boxes(boxes) -> np.ndarray:
+    b = np.asarray(boxes, np.float64)
+    if b.size == 0:
+        return np.zeros((0, 4))
+    if b.ndim != 2 or b.shape[1] != 4:
+        raise ValueError(f"boxes must be (n, 4) [x0, y0, x1, y1], got shape {b.shape}")
+    return np.ascontiguousarray(b)
+
+
 def containment(boxes: np.ndarray, order: np.ndarray | None = None) -> np.ndarray:
     """(n,) largest fraction of each box's area inside another box; with ``order`` (a rank per box, lower =
     better) only inside a better-ranked one (the C++ core's)."""
-    b = np.ascontiguousarray(np.asarray(boxes, np.float64).reshape(-1, 4))
+    b = _boxes(boxes)
     rank = [] if order is None else [int(v) for v in np.asarray(order).reshape(-1)]
     if order is not None and len(rank) != len(b):
         raise ValueError(f"order: {len(rank)} ranks for {len(b)} boxes")
@@ -200,7 +209,9 @@ def geometry_factors(g: GeometryModel, boxes: np.ndarray, cats: list[str], score
     factor (1 for classes the model lacks) and the posterior mean horizon row (normalised). Runs in the C++
     core (``holoscene/context/geometry.hpp``, GIL released); :mod:`.geometry_reference` is its numpy peer."""
     index = {c: k for k, c in enumerate(g.classes())}
-    b = np.ascontiguousarray(np.asarray(boxes, np.float64).reshape(-1, 4))
+    if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or not 2 <= grid <= 10_000:
+        raise ValueError(f"grid must be an int in [2, 10000], got {grid!r}")
+    b = _boxes(boxes)
     s = np.ascontiguousarray(np.asarray(scores, np.float64).reshape(-1))
     fg, fc, horizon = _core.context.geometry_factors(_core_model(g), b, [index.get(c, -1) for c in cats], s,
                                                      float(H), float(outlier), int(grid))
