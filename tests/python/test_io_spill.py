@@ -90,3 +90,14 @@ def test_disk_full_half_way_goes_on_in_memory(monkeypatch):
 def test_block_must_be_positive():
     with pytest.raises(ValueError, match="block"):
         SpilledRows((4, 4), block=0)
+
+
+def test_bad_arguments_are_value_errors_naming_them():
+    for bad in (0, -1, 2.0, True):
+        with pytest.raises(ValueError, match="block must be"):
+            SpilledRows((2,), block=bad)
+    for bad in (5, (-1,), (2.5,), "ab"):
+        with pytest.raises(ValueError, match="shape must be"):
+            SpilledRows(bad)
+    with pytest.raises(ValueError, match=r"SpilledRows block of 1000000000000 rows .* would need"):
+        SpilledRows((4,), block=10**12)  # checked against the memory budget before np.empty

@@ -14,6 +14,8 @@ import tempfile
 
 import numpy as np
 
+from .._validation import check_memory
+
 __all__ = ["SpilledRows"]
 
 
@@ -21,9 +23,14 @@ class SpilledRows:
     """Rows of one ``shape`` and ``dtype`` appended one at a time; :meth:`array` gives them all, in order."""
 
     def __init__(self, shape: tuple[int, ...] = (), dtype=np.float64, block: int = 1024) -> None:
-        if not (isinstance(block, int) and block >= 1):
+        if isinstance(block, bool) or not (isinstance(block, int) and block >= 1):
             raise ValueError(f"block must be an integer >= 1, got {block!r}")
-        self.shape, self.dtype, self.block = tuple(shape), np.dtype(dtype), block
+        shape = tuple(shape) if isinstance(shape, (tuple, list)) else None
+        if shape is None or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in shape):
+            raise ValueError(f"shape must be a tuple of integers >= 0, got {shape!r}")
+        self.shape, self.dtype, self.block = shape, np.dtype(dtype), block
+        check_memory(f"SpilledRows block of {block} rows of shape {shape}",
+                     float(block) * float(np.prod(shape, dtype=np.float64)) * self.dtype.itemsize)
         self._buf = np.empty((block, *self.shape), self.dtype)
         self._row_bytes = self._buf[0].nbytes
         self._file = None
