@@ -127,8 +127,6 @@ def geometry_factors(boxes: np.ndarray, disparity: np.ndarray, stixels: Stixels,
     return {"factor": factor, "disparity": d_box, "height": height, "foot_offset": foot}
 
 
-
-
 def rescore_by_geometry(detections: list[Detection], disparity: np.ndarray, stixels: Stixels,
                         config: PedestrianGeometryConfig | None = None,
                         stixel_config: StixelConfig | None = None) -> list[Detection]:
@@ -138,6 +136,12 @@ def rescore_by_geometry(detections: list[Detection], disparity: np.ndarray, stix
     if not cfg.enabled or not detections:
         return list(detections)
     geo = geometry_factors(np.array([d.box for d in detections]), disparity, stixels, cfg, stixel_config)
+    return _apply_geometry(detections, geo, stixels, cfg)
+
+
+def _apply_geometry(detections: list[Detection], geo: dict, stixels: Stixels,
+                    cfg: PedestrianGeometryConfig) -> list[Detection]:
+    """:func:`rescore_by_geometry` given the :func:`geometry_factors` ``geo`` of ``detections``."""
     out = []
     for d, f, dd in zip(detections, geo["factor"], geo["disparity"]):
         if f < cfg.min_factor:
@@ -195,14 +199,18 @@ def detect_pedestrians_stereo(hog: HOGPedestrianDetector, image: np.ndarray, dis
     low = thr if cfg.low_threshold is None or not cfg.geometry.enabled else min(thr, cfg.low_threshold)
     dets = hog.detect_around(image, boxes, margin=cfg.margin, scale_range=(cfg.scale_min, cfg.scale_max),
                              hit_threshold=low, scale_step=cfg.scale_step, merge_scale=cfg.merge_scale)
-    if low < thr and dets:
-        geo = geometry_factors(np.array([d.box for d in dets]), disparity, blobs.stixels, cfg.geometry,
-                               stixel_config)
+    if not cfg.geometry.enabled or not dets:
+        return dets
+    # one geometry pass: it gates the boxes under the hit threshold and then re-scores those kept
+    geo = geometry_factors(np.array([d.box for d in dets]), disparity, blobs.stixels, cfg.geometry, stixel_config)
+    if low < thr:
         c = hog.config
         s_thr = 1.0 / (1.0 + math.exp(-(c.calibration_slope * thr + c.calibration_offset)))
-        dets = [d for d, f, dd in zip(dets, geo["factor"], geo["disparity"])
-                if d.score >= s_thr or (np.isfinite(dd) and f >= cfg.low_min_factor)]
-    return rescore_by_geometry(dets, disparity, blobs.stixels, cfg.geometry, stixel_config)
+        keep = np.array([d.score >= s_thr or (np.isfinite(dd) and f >= cfg.low_min_factor)
+                         for d, f, dd in zip(dets, geo["factor"], geo["disparity"])])
+        dets = [d for d, k in zip(dets, keep) if k]
+        geo = {k: v[keep] for k, v in geo.items()}
+    return _apply_geometry(dets, geo, blobs.stixels, cfg.geometry)
 
 
 def ground_person_boxes(boxes: np.ndarray, disparity: np.ndarray, stixels: Stixels, height: float,
