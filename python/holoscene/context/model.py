@@ -6,7 +6,8 @@ Model file::
     {"format": "holoscene.context_model", "version": 2, "config": {...ContextConfig},
      "image_size": [W, H] | null, "potentials": {...Potentials.to_dict()}, "tree": {...ContextTree.to_dict()},
      "geometry": {...GeometryModel.to_dict()},    # optional (version 2; absent: no geometry / containment factors)
-     "calibration": {class: [a, b, c] | [a, b, c, d, e]}}   # optional (ContextModel.calibrate; absent = none)
+     "calibration": {class: [a, b, c] | [a, b, c, d, e]},   # optional (ContextModel.calibrate; absent = none)
+     "boxes": {...BoxModel.to_dict()}}   # optional (ContextModel.fit_boxes; used with config refine_boxes)
 
 Version 1 files (no geometry, three calibration numbers) load as they are and infer as before.
 """
@@ -28,6 +29,7 @@ from ..detect.detection import Detection
 from ..detect.evaluate import GroundTruthBox
 from ..io.atomic import atomic_write_bytes
 from ..io.jsonfile import read_json
+from .boxes import BoxModel, fit_box_model, refine_boxes
 from .calibration import fit_score_model, match_detections
 from .geometry import GeometryModel, geometry_factors, learn_geometry
 from .nbp import NBPResult, run_nbp
@@ -61,6 +63,8 @@ class ContextConfig(Config):
     context_weight: float = option(0.5, ge=0, doc="beta: exponent of the context likelihood ratio")
     geometry: bool = option(True, doc="the horizon / height factor (holoscene.context.geometry)")
     containment: bool = option(True, doc="the factor of a detection inside a higher-scoring one of its class")
+    refine_boxes: bool = option(False, doc="move each box by its class's learned correction (ContextModel."
+                                           "fit_boxes; holoscene.context.boxes); scores are unchanged by it")
     seed: int = 0
 
     def check(self) -> None:
@@ -91,8 +95,12 @@ class ContextModel:
     def __init__(self, potentials: Potentials, tree: ContextTree, config: ContextConfig | None = None,
                  image_size: tuple[int, int] | None = None,
                  calibration: dict[str, tuple[float, ...]] | None = None,
-                 geometry: GeometryModel | None = None) -> None:
+                 geometry: GeometryModel | None = None, box_model: BoxModel | None = None) -> None:
         self.potentials, self.tree, self.geometry = potentials, tree, geometry
+        #: per-class box corrections (:mod:`holoscene.context.boxes`), applied when config.refine_boxes
+        self.box_model = box_model
+        #: per class the cross-fitted guard's net count of boxes brought to IoU 0.5 (set by fit_boxes)
+        self.box_guard: dict[str, int] = {}
         #: per class (a, b, c[, d, e]): logit s' = a + b logit s + c log LR + d log f_geo + e log f_cont
         #: (:mod:`holoscene.context.calibration`; d = e = 0 when only three are given)
         self.calibration = {str(k): tuple(float(x) for x in v) for k, v in (calibration or {}).items()}
@@ -127,7 +135,8 @@ class ContextModel:
                 "image_size": list(self.image_size) if self.image_size else None,
                 "potentials": self.potentials.to_dict(), "tree": self.tree.to_dict(),
                 **({"geometry": self.geometry.to_dict()} if self.geometry is not None else {}),
-                **({"calibration": {c: list(v) for c, v in self.calibration.items()}} if self.calibration else {})}
+                **({"calibration": {c: list(v) for c, v in self.calibration.items()}} if self.calibration else {}),
+                **({"boxes": self.box_model.to_dict()} if self.box_model is not None else {})}
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the model JSON to ``path`` (atomically); returns the path."""
@@ -148,6 +157,7 @@ class ContextModel:
             P = Potentials.from_dict(d["potentials"])
             tree = ContextTree.from_dict(d["tree"])
             geo = GeometryModel.from_dict(d["geometry"]) if d.get("geometry") is not None else None
+            boxes = BoxModel.from_dict(d["boxes"]) if d.get("boxes") is not None else None
         except (KeyError, TypeError, AttributeError, OverflowError) as exc:  # OverflowError: a count > int64
             raise ValueError(f"context model {p}: missing or malformed field {exc}") from None
         except ValueError as exc:
@@ -161,7 +171,7 @@ class ContextModel:
                              "[a, b, c(, d, e)]")
         if sorted(tree.classes) != sorted(P.classes):
             raise ValueError(f"context model {p}: tree classes {tree.classes} differ from potentials {P.classes}")
-        return cls(P, tree, ContextConfig.from_dict(d.get("config", {})), d.get("image_size"), calib, geo)
+        return cls(P, tree, ContextConfig.from_dict(d.get("config", {})), d.get("image_size"), calib, geo, boxes)
 
     # ---- inference -------------------------------------------------------------------------------------
     def _log_ratios(self, dets: list[Detection], size, seed):
@@ -226,8 +236,29 @@ class ContextModel:
                 d.score = float(new[k])
                 out[i] = d
                 ratios[i] = float(ratio[k])
+        if self.config.refine_boxes and self.box_model is not None and self.box_model.coef and out:
+            # after the scores: the factors were computed, and the score models fitted, on the detector's boxes
+            new_boxes = refine_boxes(self.box_model, [d.box for d in out], [d.category for d in out], size)
+            for i, d in enumerate(out):
+                if d.category in self.box_model.coef:
+                    d = copy.copy(d) if d is dets[i] else d
+                    d.box = tuple(float(v) for v in new_boxes[i])
+                    out[i] = d
         config = {c: tuple(float(v) for v in dets[rows[c][k]].box) for c, k in res.configuration.items()}
         return InferenceResult(out, config, ratios, unknown, horizon)
+
+    def fit_boxes(self, frames: Sequence[Sequence[Detection]], ground_truth: Sequence[Sequence[GroundTruthBox]],
+                  image_size: tuple[int, int] | None = None) -> "ContextModel":
+        """A copy of the model with per-class box corrections learned from labelled frames (one detector's
+        detections and their ground truth; :func:`holoscene.context.boxes.fit_box_model`, cross-fitted guard:
+        a class whose corrected boxes do not match more labelled boxes on held-back training frames keeps its
+        boxes). Used by :meth:`infer` when ``config.refine_boxes``; the guard's counts are in ``box_guard``."""
+        size = self._size(image_size)
+        boxes, net = fit_box_model(frames, ground_truth, size, self.classes)
+        m = ContextModel(self.potentials, self.tree, self.config, self.image_size, self.calibration, self.geometry,
+                         boxes)
+        m.box_guard = net
+        return m
 
     def calibrate(self, frames: Sequence[Sequence[Detection]], ground_truth: Sequence[Sequence[GroundTruthBox]],
                   image_size: tuple[int, int] | None = None, iou: float = 0.5, seed: int = 0,
@@ -259,4 +290,5 @@ class ContextModel:
             arr = np.asarray(data.get(c, np.zeros((0, 5))))
             p = fit_score_model(arr[:, 0], arr[:, 1:4], arr[:, 4], beta, l2) if len(arr) else None
             calib[c] = p if p is not None else (0.0, 1.0, 0.0, 0.0, 0.0)  # too few of its own: its score as it is
-        return ContextModel(self.potentials, self.tree, self.config, self.image_size, calib, self.geometry)
+        return ContextModel(self.potentials, self.tree, self.config, self.image_size, calib, self.geometry,
+                            self.box_model)

@@ -181,6 +181,28 @@ def _gain(raw: dict, ctx: dict) -> float:
     return round(100.0 * float(np.mean([ctx[c] - raw[c] for c in raw])), 3)
 
 
+def _refinement(model: ContextModel, frames, refined, gts, classes, ap_raw, cfg: EvalContextConfig) -> dict:
+    """What the box refinement did: the refined classes and the guard's counts, AP without refinement (same
+    scores, the detector's boxes), the raw scores on the refined boxes, and per class how many detections
+    the matching turned from wrong to correct and from correct to wrong."""
+    plain = [[dataclasses.replace(r, box=d.box) for r, d in zip(rf, f[0])] for rf, f in zip(refined, frames)]
+    raw_ref = [[dataclasses.replace(d, box=r.box) for r, d in zip(rf, f[0])] for rf, f in zip(refined, frames)]
+    ap_plain = _aps(plain, gts, classes, cfg.iou)
+    ap_rr = _aps(raw_ref, gts, classes, cfg.iou)
+    fp_tp = {c: 0 for c in classes}
+    tp_fp = {c: 0 for c in classes}
+    for p, r, g in zip(plain, refined, gts):
+        y0, y1 = match_detections(p, g, cfg.iou), match_detections(r, g, cfg.iou)
+        for d, a, b in zip(p, y0, y1):
+            if d.category in fp_tp:
+                fp_tp[d.category] += int(a == 0 and b == 1)
+                tp_fp[d.category] += int(a == 1 and b == 0)
+    return {"classes": model.box_model.classes if model.box_model else [], "guard": dict(model.box_guard),
+            "ap_context_without": ap_plain, "mean_ap_gain_without": _gain(ap_raw, ap_plain),
+            "ap_raw_refined": ap_rr, "mean_ap_gain_raw_refined": _gain(ap_raw, ap_rr),
+            "fp_to_tp": fp_tp, "tp_to_fp": tp_fp}
+
+
 def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, json_path: str | os.PathLike | None,
                      config: EvalContextConfig | None = None, progress: bool = True) -> dict:
     """Learn both tree structures on ``train_dir``, rescore ``test_dir``; return the metrics (also written to
@@ -192,10 +214,14 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
     classes = models["alg41"].classes
     real = cfg.real if cfg.source == "real" else None
     frames = simulated_frames(test_dir, cfg.detector, cfg.max_frames, detections_dir=cfg.detections, real=real)
-    uncal = None
-    if cfg.calibrate and (cfg.detections is None or cfg.train_detections is not None):
+    uncal, tr = None, None
+    has_train = cfg.detections is None or cfg.train_detections is not None
+    if has_train and (cfg.calibrate or cfg.context.refine_boxes):
         # the training sequence's own detections (same detector; its labels gave the potentials)
         tr = simulated_frames(train_dir, cfg.detector, detections_dir=cfg.train_detections, real=real)
+    if tr is not None and cfg.context.refine_boxes:
+        models = {k: m.fit_boxes([f[0] for f in tr], [f[1] for f in tr], tr[0][2]) for k, m in models.items()}
+    if tr is not None and cfg.calibrate:
         fit = {k: m.calibrate([f[0] for f in tr], [f[1] for f in tr], tr[0][2], cfg.iou, cfg.context.seed,
                               cfg.calibration_l2, _cross_fitted(m, scenes, len(tr)))
                for k, m in models.items()}
@@ -249,6 +275,8 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
             bounds[name] = _gain(ap_raw, _aps(kept, gts, classes, cfg.iou))
     matched = [[d for d, y in zip(f[0], match_detections(f[0], f[1], cfg.iou)) if y != 0] for f in frames]
     ceiling = _gain(ap_raw, _aps(matched, gts, classes, cfg.iou))
+    refinement = _refinement(models["alg41"], frames, rescored["alg41"], gts, classes, ap_raw, cfg) \
+        if cfg.context.refine_boxes else None
     temporal = None
     if cfg.track.enabled:
         sup = context_track_support(test_dir, raw, cfg.track)
@@ -265,7 +293,8 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
         "nbp_vs_exact_detail": {"frames": min(cfg.exact_frames, len(frames)), "detections": len(a),
                                 "score_correlation": round(corr, 6),
                                 "mean_abs_score_difference": round(float(np.mean(np.abs(a_ - b_))), 6) if a else 0.0},
-        "oracle_mean_ap_gain": bounds, "ceiling_mean_ap_gain": ceiling, "source": cfg.source,
+        "oracle_mean_ap_gain": bounds, "ceiling_mean_ap_gain": ceiling, "refinement": refinement,
+        "source": cfg.source,
         "calibration": {c: [round(x, 4) for x in v] for c, v in models["alg41"].calibration.items()}
         if uncal is not None else None, "uncalibrated": uncalibrated, "temporal_context": temporal, "frames": len(frames), "detections": int(sum(len(d) for d in raw)),
         "detections_per_frame": round(float(np.mean([len(d) for d in raw])), 2),
