@@ -11,10 +11,12 @@ IoU 0.5, so there is nothing to refine and the guard below keeps its boxes as th
 Model. Each box is mirrored so that its *inner* edge is the one towards the image centre column (boxes
 left of the centre are flipped): the perspective of a forward-looking street camera makes the two sides
 symmetric. The four edge offsets (labelled minus detected, over the detected width / height: inner, outer,
-top, bottom) are regressed per class on the box shape, features (1, a, a^2) with a = log(width / height),
-by ridge regression (penalty :data:`L2` on the slopes), on the detections whose best labelled box of the
-class overlaps them by IoU >= :data:`MIN_IOU` (correct ones included, so they learn to stay). The predicted
-offsets are clipped to +-:data:`MAX_SHIFT`.
+top, bottom) are learned per class from the detections whose best labelled box of the class overlaps them
+by IoU >= :data:`MIN_IOU` (correct ones included, so they learn to stay): the inner and outer offsets by
+ridge regression (penalty :data:`L2` on the slopes) on the box shape, features (1, a, a^2) with
+a = log(width / height); the top and bottom offsets as their means (one shift per class: on the development
+sequences neither the shape nor the horizon-relative height r of :mod:`.geometry` predicted them). The
+predicted offsets are clipped to +-:data:`MAX_SHIFT`.
 
 Guard (cross-fitting): a class is refined only when a model fitted on one half of the training frames,
 applied to the other half (and the other way round), makes more boxes reach IoU 0.5 with a labelled box of
@@ -72,7 +74,7 @@ class BoxModel:
 
     def to_dict(self) -> dict:
         return {"features": ["1", "log_aspect", "log_aspect^2"], "offsets": ["inner", "outer", "top", "bottom"],
-                "coef": {c: np.round(v, 10).tolist() for c, v in sorted(self.coef.items())}}
+                "coef": {c: v.tolist() for c, v in sorted(self.coef.items())}}
 
     @classmethod
     def from_dict(cls, d: dict) -> "BoxModel":
@@ -150,7 +152,10 @@ def _ridge(frames, gts, image_size, classes) -> BoxModel:
         if len(x) < MIN_SAMPLES:
             continue
         A = x.T @ x + L2 * np.diag([0.0] + [1.0] * (_N_FEATURES - 1))
-        coef[c] = np.linalg.solve(A + 1e-9 * np.eye(_N_FEATURES), x.T @ t)
+        B = np.linalg.solve(A + 1e-9 * np.eye(_N_FEATURES), x.T @ t)
+        B[:, 2:] = 0.0
+        B[0, 2:] = t[:, 2:].mean(axis=0)  # top / bottom: one shift per class (the shape does not predict them)
+        coef[c] = B
     return BoxModel(coef)
 
 

@@ -290,5 +290,7 @@ class ContextModel:
             arr = np.asarray(data.get(c, np.zeros((0, 5))))
             p = fit_score_model(arr[:, 0], arr[:, 1:4], arr[:, 4], beta, l2) if len(arr) else None
             calib[c] = p if p is not None else (0.0, 1.0, 0.0, 0.0, 0.0)  # too few of its own: its score as it is
-        return ContextModel(self.potentials, self.tree, self.config, self.image_size, calib, self.geometry,
-                            self.box_model)
+        out = ContextModel(self.potentials, self.tree, self.config, self.image_size, calib, self.geometry,
+                           self.box_model)
+        out.box_guard = dict(self.box_guard)
+        return out
