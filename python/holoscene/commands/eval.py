@@ -50,6 +50,8 @@ def _register_context(what) -> None:
     opts.add("--real-cache", "real.cache", "--detector real: keep / reuse the pipeline's output in DIR/<sequence>",
              metavar="DIR", default_text="a temporary folder")
     opts.add("--no-calibrate", "calibrate", "no per-class score models fitted on the training sequence")
+    opts.add("--refine-boxes", "context.refine_boxes", "also move the boxes by per-class corrections learned from "
+             "the training sequence's detections (holoscene.context.boxes)")
     opts.add("--detections", "detections", "per-frame detection JSON files to rescore instead (DIR/NNNNNN.json)",
              metavar="DIR", default_text="the simulated detector")
     opts.add("--train-detections", "train_detections", "the training sequence's detection files for the "
@@ -86,6 +88,11 @@ def run_context(args) -> int:
     if m["uncalibrated"]:
         print(f"without the score calibration: alg41 {m['uncalibrated']['mean_ap_gain']:+.2f} points")
     print(f"ceiling (every detection matching no GT box dropped): {m['ceiling_mean_ap_gain']:+.2f} points")
+    if m.get("refinement") is not None:
+        r = m["refinement"]
+        print(f"box refinement of {', '.join(r['classes']) or 'no class'}: without it {r['mean_ap_gain_without']:+.2f}"
+              f" points; raw scores on the refined boxes {r['mean_ap_gain_raw_refined']:+.2f}; detections turned "
+              f"correct {sum(r['fp_to_tp'].values())}, wrong {sum(r['tp_to_fp'].values())}")
     b = m["oracle_mean_ap_gain"]
     if b:
         print(f"oracle bounds: {b['without_context_false_positives']:+.2f} points without the context-inconsistent "

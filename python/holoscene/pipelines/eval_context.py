@@ -21,7 +21,9 @@ The metrics JSON::
      "ms_per_frame": t, "nbp_vs_exact": correlation of sampled vs exact rescored scores,
      "nbp_vs_exact_detail": {...}, "oracle_mean_ap_gain": {"without_context_false_positives",
      "without_any_false_positive_or_duplicate"}, "ceiling_mean_ap_gain": gain if every detection that matches
-     no GT box were dropped (any detector), "calibration": {class: [a, b, c]} | null,
+     no GT box were dropped (any detector), "refinement": null | (with context.refine_boxes) {"classes",
+     "guard", "ap_context_without", "mean_ap_gain_without", "ap_raw_refined", "mean_ap_gain_raw_refined",
+     "fp_to_tp", "tp_to_fp"}, "calibration": {class: [a, b, c]} | null,
      "uncalibrated": {"ap_context", "mean_ap_gain"} | null, "source", "frames", "detections",
      "unknown_categories", "config"}
 """
