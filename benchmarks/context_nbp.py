@@ -10,7 +10,9 @@ product, inference time per frame, and the AP gain of the re-weighting on held-o
    ``ContextModel.infer`` with L = 100, uncalibrated and calibrated (score models fitted on TRAIN's own
    simulated detections); the same frames with the geometry / containment factors off; and the factors alone,
    C++ (:func:`holoscene.context.geometry.geometry_factors`) against the numpy reference
-   (:func:`holoscene.context.geometry_reference.numpy_geometry_factors`).
+   (:func:`holoscene.context.geometry_reference.numpy_geometry_factors`); and with the box refinement on
+   (``refine_boxes``; a correction for every class, fitted on TRAIN's simulated detections without the guard,
+   so every box is moved: its worst case).
 3. Accuracy: ``holoscene eval context`` (train on TRAIN, test on each TEST) metrics.
 
 Usage: PYTHONPATH=python python3 benchmarks/context_nbp.py --train SEQ21 --test SEQ31 SEQ32 SEQ33
@@ -32,6 +34,7 @@ import numpy as np
 
 from holoscene import _core  # noqa: E402
 from holoscene.context import ContextModel, scenes_from_street  # noqa: E402
+from holoscene.context.boxes import _ridge  # noqa: E402
 from holoscene.context.geometry import geometry_factors  # noqa: E402
 from holoscene.context.geometry_reference import numpy_geometry_factors  # noqa: E402
 from holoscene.context.nbp_reference import numpy_pair_weights  # noqa: E402
@@ -91,16 +94,19 @@ def pad_to(dets, n, rng):
 
 def inference_benchmark(train, test, n=50, repeat=3, calibrated=False):
     model = ContextModel.fit(scenes_from_street(train))
+    tr = simulated_frames(train, EvalContextConfig().detector)
     if calibrated:
-        tr = simulated_frames(train, EvalContextConfig().detector)
         model = model.calibrate([f[0] for f in tr], [f[1] for f in tr], tr[0][2])
+    refine = ContextModel(model.potentials, model.tree, model.config.updated({"refine_boxes": True}),
+                          model.image_size, model.calibration, model.geometry,
+                          _ridge([f[0] for f in tr], [f[1] for f in tr], tr[0][2], model.classes))
     frames = simulated_frames(test, EvalContextConfig().detector)
     rng = np.random.default_rng(1)
     padded = [(pad_to([d for d in f[0] if d.category in model.classes], n, rng), f[2]) for f in frames]
     classes = sorted({d.category for dets, _ in padded for d in dets})
     off = ContextModel(model.potentials, model.tree, model.config.updated({"geometry": False, "containment": False}),
                        model.image_size, model.calibration, model.geometry)
-    t = {k: ([], []) for k in ("on", "off", "geo_cpp", "geo_numpy")}
+    t = {k: ([], []) for k in ("on", "off", "refine", "geo_cpp", "geo_numpy")}
     diff = 0.0
     for k, (dets, size) in enumerate(padded):
         args = (model.geometry, np.array([d.box for d in dets]), [d.category for d in dets],
@@ -109,9 +115,10 @@ def inference_benchmark(train, test, n=50, repeat=3, calibrated=False):
         diff = max(diff, float(np.abs(got[0] / ref[0] - 1).max()), float(np.abs(got[1] / ref[1] - 1).max()))
         for key, fn in (("on", lambda: model.infer(dets, size, seed=k)),
                         ("off", lambda: off.infer(dets, size, seed=k)),
+                        ("refine", lambda: refine.infer(dets, size, seed=k)),
                         ("geo_cpp", lambda: geometry_factors(*args)),
                         ("geo_numpy", lambda: numpy_geometry_factors(*args))):
-            w, c = _timed(fn, repeat if key in ("on", "off") else 5 * repeat)
+            w, c = _timed(fn, repeat if key in ("on", "off", "refine") else 5 * repeat)
             t[key][0].append(w)
             t[key][1].append(c)
     med = {k: (statistics.median(w), statistics.median(c)) for k, (w, c) in t.items()}
@@ -119,6 +126,8 @@ def inference_benchmark(train, test, n=50, repeat=3, calibrated=False):
             "particles": model.config.particles, "ms_median": med["on"][0],
             "ms_mean": float(np.mean(t["on"][0])), "cpu_ms_median": med["on"][1],
             "factors_off_ms_median": med["off"][0], "factors_off_cpu_ms_median": med["off"][1],
+            "refine_ms_median": med["refine"][0], "refine_cpu_ms_median": med["refine"][1],
+            "refined_classes": refine.box_model.classes,
             "geometry_cpp_ms": med["geo_cpp"][0], "geometry_cpp_cpu_ms": med["geo_cpp"][1],
             "geometry_numpy_ms": med["geo_numpy"][0], "geometry_numpy_cpu_ms": med["geo_numpy"][1],
             "geometry_max_relative_difference": diff}
@@ -155,7 +164,8 @@ def main() -> int:
             print(f"{key}: {i['detections_per_frame']} detections over {len(i['classes'])} classes, "
                   f"L={i['particles']}: median {i['ms_median']:.2f} ms/frame (cpu {i['cpu_ms_median']:.2f}), "
                   f"mean {i['ms_mean']:.2f}, {i['frames']} frames; factors off {i['factors_off_ms_median']:.2f} ms "
-                  f"(cpu {i['factors_off_cpu_ms_median']:.2f}); geometry factors C++ {i['geometry_cpp_ms']:.3f} ms "
+                  f"(cpu {i['factors_off_cpu_ms_median']:.2f}); boxes refined {i['refine_ms_median']:.2f} ms "
+                  f"(cpu {i['refine_cpu_ms_median']:.2f}, {len(i['refined_classes'])} classes); geometry factors C++ {i['geometry_cpp_ms']:.3f} ms "
                   f"(cpu {i['geometry_cpp_cpu_ms']:.3f}), numpy {i['geometry_numpy_ms']:.3f} ms "
                   f"(cpu {i['geometry_numpy_cpu_ms']:.3f}), max relative difference "
                   f"{i['geometry_max_relative_difference']:.1e}", flush=True)

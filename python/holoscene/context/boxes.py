@@ -95,25 +95,27 @@ def refine_boxes(model: BoxModel, boxes, categories: Sequence[str], image_size: 
         raise ValueError(f"categories: {len(categories)} for {len(b)} boxes")
     W, H = float(image_size[0]), float(image_size[1])
     out = b.copy()
-    cats = np.asarray(list(categories), dtype=object)
-    for c, B in model.coef.items():
-        idx = np.flatnonzero(cats == c)
-        if not len(idx):
-            continue
-        d = b[idx]
-        flip = _left(d, W)
-        m = _mirror(d, W, flip)
-        t = np.clip(_features(d) @ B, -MAX_SHIFT, MAX_SHIFT)
-        w, h = d[:, 2] - d[:, 0], d[:, 3] - d[:, 1]
-        m = m + np.stack([t[:, 0] * w, t[:, 2] * h, t[:, 1] * w, t[:, 3] * h], axis=1)
-        r = _mirror(m, W, flip)
-        r[:, [0, 2]] = np.clip(r[:, [0, 2]], 0.0, W)
-        r[:, [1, 3]] = np.clip(r[:, [1, 3]], 0.0, H)
-        r[:, 2] = np.maximum(r[:, 2], np.minimum(r[:, 0] + 1.0, W))
-        r[:, 0] = np.minimum(r[:, 0], r[:, 2] - 1.0)
-        r[:, 3] = np.maximum(r[:, 3], np.minimum(r[:, 1] + 1.0, H))
-        r[:, 1] = np.minimum(r[:, 1], r[:, 3] - 1.0)
-        out[idx] = np.where(np.isfinite(r), r, d)  # a NaN box stays as it was
+    names = model.classes
+    lookup = {c: k for k, c in enumerate(names)}
+    which = np.array([lookup.get(c, -1) for c in categories], np.int64)
+    idx = np.flatnonzero(which >= 0)
+    if not len(idx):
+        return out
+    d = b[idx]
+    flip = _left(d, W)
+    m = _mirror(d, W, flip)
+    coef = np.stack([model.coef[c] for c in names])[which[idx]]            # (m, 3, 4): each box its class's
+    t = np.clip(np.einsum("mf,mfo->mo", _features(d), coef), -MAX_SHIFT, MAX_SHIFT)
+    w, h = d[:, 2] - d[:, 0], d[:, 3] - d[:, 1]
+    m = m + np.stack([t[:, 0] * w, t[:, 2] * h, t[:, 1] * w, t[:, 3] * h], axis=1)
+    r = _mirror(m, W, flip)
+    r[:, [0, 2]] = np.clip(r[:, [0, 2]], 0.0, W)
+    r[:, [1, 3]] = np.clip(r[:, [1, 3]], 0.0, H)
+    r[:, 2] = np.maximum(r[:, 2], np.minimum(r[:, 0] + 1.0, W))
+    r[:, 0] = np.minimum(r[:, 0], r[:, 2] - 1.0)
+    r[:, 3] = np.maximum(r[:, 3], np.minimum(r[:, 1] + 1.0, H))
+    r[:, 1] = np.minimum(r[:, 1], r[:, 3] - 1.0)
+    out[idx] = np.where(np.isfinite(r), r, d)  # a NaN box stays as it was
     return out
 
 

@@ -242,7 +242,7 @@ class ContextModel:
             for i, d in enumerate(out):
                 if d.category in self.box_model.coef:
                     d = copy.copy(d) if d is dets[i] else d
-                    d.box = tuple(float(v) for v in new_boxes[i])
+                    d.box = tuple(new_boxes[i].tolist())
                     out[i] = d
         config = {c: tuple(float(v) for v in dets[rows[c][k]].box) for c, k in res.configuration.items()}
         return InferenceResult(out, config, ratios, unknown, horizon)
