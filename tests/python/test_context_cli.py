@@ -231,3 +231,17 @@ def test_eval_context_box_refinement_block(streets, tmp_path):
         if c not in r["classes"]:   # an unrefined class: same boxes, same AP, nothing turned
             assert b["ap_context"][c] == a["ap_context"][c] and r["ap_raw_refined"][c] == a["ap_raw"][c]
             assert r["fp_to_tp"][c] == r["tp_to_fp"][c] == 0
+
+
+def test_real_detector_low_hog_threshold_reaches_the_pipeline(monkeypatch, tmp_path):
+    """``real: {hog_low_threshold: x}`` (permissive pedestrian candidates) is the pipeline's pedestrians
+    low_threshold; null keeps the pipeline's own."""
+    import holoscene.pipelines.adas as adas
+    from holoscene.pipelines.eval_context_real import RealDetectorConfig, _adas_folder
+
+    seen = []
+    monkeypatch.setattr(adas, "run_adas", lambda seq, out, cfg, progress: seen.append(cfg))
+    _adas_folder(tmp_path, RealDetectorConfig(hog_threshold=-0.5, hog_low_threshold=-1.0), tmp_path / "o", 2)
+    _adas_folder(tmp_path, RealDetectorConfig(), tmp_path / "p", 2)
+    assert seen[0].pedestrians.low_threshold == -1.0 and seen[0].hog_threshold == -0.5
+    assert seen[1].pedestrians.low_threshold == adas.AdasConfig().pedestrians.low_threshold == -0.5

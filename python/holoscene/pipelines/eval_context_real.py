@@ -7,6 +7,7 @@ half occluded or truncated are don't-care; vehicles under 20 px high too) plus t
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import tempfile
@@ -34,10 +35,14 @@ class RealDetectorConfig(Config):
     region_source: Literal["learned", "labels"] = option(
         "learned", doc="scene regions: the learned region classifier, or the simulated detector on labels/")
     hog_threshold: float = option(0.0, doc="raw HOG score a pedestrian needs (0: as holoscene eval detect)")
+    hog_low_threshold: float | None = option(
+        None, doc="raw HOG score a geometry-consistent pedestrian needs (null: the pipeline's pedestrians "
+                  "config, -0.5); lower = more permissive candidates for the context to re-rank")
     vehicle_threshold: float = option(0.0, ge=0, le=1, doc="vehicle classifier score a hypothesis needs")
     max_occlusion: float = option(0.5, ge=0, le=1, doc="GT pedestrians/vehicles more occluded are don't-care")
     cache: str | None = option(None, doc="keep the pipeline's output in CACHE/<sequence name> and reuse it when "
-                                         "it is there (null: a temporary folder)")
+                                         "it is there (null: a temporary folder; the cache does not record the "
+                                         "thresholds: one cache folder per detector setting)")
 
 
 def read_frame_detections(path: str | os.PathLike) -> list[Detection]:
@@ -55,6 +60,8 @@ def _adas_folder(seq_dir: Path, cfg: RealDetectorConfig, out: Path, max_frames: 
 
     acfg = AdasConfig(max_frames=max_frames, context=False, track=False, region_source=cfg.region_source,
                       hog_threshold=cfg.hog_threshold, vehicle_threshold=cfg.vehicle_threshold)
+    if cfg.hog_low_threshold is not None:
+        acfg.pedestrians = dataclasses.replace(acfg.pedestrians, low_threshold=cfg.hog_low_threshold)
     run_adas(seq_dir, out, acfg, progress=False)
     return out / "frames"
 
