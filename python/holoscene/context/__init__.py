@@ -7,6 +7,7 @@ belief propagation re-weights every detection by how well it fits the scene.
 * :mod:`.nbp`: the particle NBP (message kernels in C++);
 * :mod:`.geometry`: scene geometry (learned horizon and class heights) and same-class containment factors;
 * :mod:`.calibration`: per-class score models (detector score and context likelihood ratio -> probability);
+* :mod:`.boxes`: per-class box corrections learned from a detector's training detections (``refine_boxes``);
 * :mod:`.model`: :class:`ContextModel` (fit / calibrate / save / load / infer).
 """
 from __future__ import annotations

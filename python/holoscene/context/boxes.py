@@ -66,18 +66,21 @@ def _left(boxes: np.ndarray, width: float) -> np.ndarray:
 class BoxModel:
     """Per class the (3, 4) ridge coefficients: features (1, a, a^2) -> offsets (inner, outer, top, bottom)."""
 
-    coef: dict[str, np.ndarray] = field(default_factory=dict)
+    coef: dict[str, np.ndarray] = field(default_factory=dict)  # class -> (3, 4) coefficients
 
     @property
     def classes(self) -> list[str]:
+        """The corrected classes, sorted."""
         return sorted(self.coef)
 
     def to_dict(self) -> dict:
+        """The model file's ``boxes`` field (docs/context_files.md)."""
         return {"features": ["1", "log_aspect", "log_aspect^2"], "offsets": ["inner", "outer", "top", "bottom"],
                 "coef": {c: v.tolist() for c, v in sorted(self.coef.items())}}
 
     @classmethod
     def from_dict(cls, d: dict) -> "BoxModel":
+        """Inverse of :meth:`to_dict`; ValueError naming the class for a malformed coefficient matrix."""
         coef = {}
         for c, v in dict(d["coef"]).items():
             a = np.asarray(v, np.float64)
