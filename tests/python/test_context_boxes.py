@@ -82,7 +82,9 @@ def test_refinement_raises_matches_on_held_out_frames(fitted):
 
 def test_refinement_off_is_bit_identical(fitted):
     model, m = fitted
-    assert m.config.refine_boxes is False
+    assert m.config.refine_boxes is True  # the default: a fitted box model is used
+    m = ContextModel(m.potentials, m.tree, ContextConfig(refine_boxes=False), m.image_size, m.calibration,
+                     m.geometry, m.box_model)
     frame = [Detection("sky", 0.8, (0, 0, 640, 160)), Detection("vehicle", 0.6, (150, 220, 420, 260)),
              Detection("pedestrian", 0.5, (55, 171, 91, 280)), Detection("cone", 0.5, (5, 5, 9, 9))]
     a, b = model.infer(frame, seed=5), m.infer(frame, seed=5)

@@ -214,16 +214,19 @@ def test_eval_context_real_detector_runs_the_adas_detectors(streets, tmp_path):
 
 
 def test_eval_context_box_refinement_block(streets, tmp_path):
-    """``context: {refine_boxes: true}``: the box model is fitted on the training sequence's detections; the
+    """Box refinement (on by default; ``--no-refine-boxes`` = ``context: {refine_boxes: false}``): the box model is fitted on the training sequence's detections; the
     report's AP without refinement is the plain run's AP exactly (the scores do not depend on it), and the
     counts of detections turned correct / wrong add up to the refined classes' changes."""
-    cfg = tmp_path / "refine.yaml"
-    cfg.write_text("context:\n  refine_boxes: true\n")
+    cfg = tmp_path / "plain.yaml"
+    cfg.write_text("context:\n  refine_boxes: false\n")
     base = ["eval", "context", "--train", str(streets[5]), "--test", str(streets[6]), "--no-track", "--no-progress"]
-    assert main(base + ["--json", str(tmp_path / "a.json")]) == 0
-    assert main(base + ["--json", str(tmp_path / "b.json"), "--config", str(cfg)]) == 0
+    assert main(base + ["--json", str(tmp_path / "a.json"), "--no-refine-boxes"]) == 0
+    assert main(base + ["--json", str(tmp_path / "b.json")]) == 0
+    assert main(base + ["--json", str(tmp_path / "c.json"), "--config", str(cfg)]) == 0
     a, b = json.loads((tmp_path / "a.json").read_text()), json.loads((tmp_path / "b.json").read_text())
+    assert json.loads((tmp_path / "c.json").read_text())["ap_context"] == a["ap_context"]
     assert a["refinement"] is None and a["config"]["context"]["refine_boxes"] is False
+    assert b["config"]["context"]["refine_boxes"] is True
     r = b["refinement"]
     assert r["ap_context_without"] == a["ap_context"] and r["mean_ap_gain_without"] == a["mean_ap_gain"]
     assert set(r["guard"]) == set(a["ap_raw"]) and set(r["classes"]) <= {c for c, v in r["guard"].items() if v > 0}

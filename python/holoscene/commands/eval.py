@@ -50,8 +50,9 @@ def _register_context(what) -> None:
     opts.add("--real-cache", "real.cache", "--detector real: keep / reuse the pipeline's output in DIR/<sequence>",
              metavar="DIR", default_text="a temporary folder")
     opts.add("--no-calibrate", "calibrate", "no per-class score models fitted on the training sequence")
-    opts.add("--refine-boxes", "context.refine_boxes", "also move the boxes by per-class corrections learned from "
-             "the training sequence's detections (holoscene.context.boxes)")
+    opts.add("--no-refine-boxes", "context.refine_boxes", "do not move the boxes by the per-class corrections "
+             "learned from the training sequence's detections (holoscene.context.boxes; classes the cross-fitted "
+             "guard rejects are never moved)")
     opts.add("--detections", "detections", "per-frame detection JSON files to rescore instead (DIR/NNNNNN.json)",
              metavar="DIR", default_text="the simulated detector")
     opts.add("--train-detections", "train_detections", "the training sequence's detection files for the "

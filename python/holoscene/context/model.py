@@ -63,8 +63,9 @@ class ContextConfig(Config):
     context_weight: float = option(0.5, ge=0, doc="beta: exponent of the context likelihood ratio")
     geometry: bool = option(True, doc="the horizon / height factor (holoscene.context.geometry)")
     containment: bool = option(True, doc="the factor of a detection inside a higher-scoring one of its class")
-    refine_boxes: bool = option(False, doc="move each box by its class's learned correction (ContextModel."
-                                           "fit_boxes; holoscene.context.boxes); scores are unchanged by it")
+    refine_boxes: bool = option(True, doc="move each box by its class's learned correction when the model has "
+                                          "one (ContextModel.fit_boxes; holoscene.context.boxes); scores are "
+                                          "unchanged by it")
     seed: int = 0
 
     def check(self) -> None:
