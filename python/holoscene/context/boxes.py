@@ -1,6 +1,6 @@
 """Box refinement: a per-class correction of where a detector puts its boxes, learned like the score
 calibration from the training sequence's own detections matched to their labelled boxes
-(docs/equations.md, "Box refinement"; ``context: {refine_boxes: true}``).
+(docs/equations.md, "Box refinement"; on by default; ``context: {refine_boxes: false}`` turns it off).
 
 Why: re-weighting cannot turn a badly placed box into a correct one. The real region detector's boxes are
 connected components: where two buildings or trees touch, one box covers both (too wide for its height,
