@@ -34,6 +34,7 @@ def register(sub) -> None:
              metavar="MODEL.json")
     opts.add("--vehicle-model", "vehicle_model", "vehicle classifier model", default_text="the shipped model",
              metavar="MODEL.yml")
+    opts.add("--no-context", "context", "no context re-weighting (score_context = score_raw)")
     opts.add("--suppression", "suppression", "factor on the score of a detection standing in free space")
     opts.add("--no-track", "track", "do not track the pedestrians and vehicles (no track_id, no OUT/tracks/)")
     opts.add("--track-support", "track_support", "fold the causal track support into the final score")
@@ -78,5 +79,6 @@ def _run(args, view) -> int:
         print(f"  fused grid vs GT: agreement {m['grid']['agreement']}")
     if m.get("detection", {}).get("mean_ap_raw") is not None:
         d = m["detection"]
-        print(f"  mean AP raw {d['mean_ap_raw']:.3f} -> final {d['mean_ap_final']:.3f}")
+        print(f"  mean AP raw {d['mean_ap_raw']:.3f} -> context {d['mean_ap_context']:.3f} -> final "
+              f"{d['mean_ap_final']:.3f}")
     return 0

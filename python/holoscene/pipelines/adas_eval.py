@@ -6,8 +6,9 @@
   defaults of the pipeline's thresholds, 0.3 / 0.7) inside the GT grid: ``agreement`` (fraction labelled as
   the GT), ``free_accuracy`` (decided-free cells that are GT free), ``occupied_precision`` (decided-occupied
   cells with a GT occupied cell within one cell: footprints vs laser hits on their surface), ``decided``.
-* ``detection``: AP at IoU ``iou`` (VOC all-point) of the raw detections and of the final (context
-  re-weighted, free-space suppressed) ones per object class and over all context classes; GT boxes as
+* ``detection``: AP at IoU ``iou`` (VOC all-point) of the raw detections, of the context stage's output
+  (``ap_context``: re-weighted, boxes refined when the model has a box model) and of the final (context,
+  then free-space suppressed) ones per context class and their means; GT boxes as
   ``holoscene eval context`` builds them (tiny or heavily occluded ones are don't-care).
 """
 from __future__ import annotations
@@ -49,7 +50,7 @@ def _grid_counts(p, observed, T_world_base, res, origin, gt, free_threshold) -> 
 
 
 def evaluate_adas(seq: Path, frames: list[dict], iou: float, free_threshold: float = 0.3) -> dict:
-    """``frames``: per frame a dict of ``raw``/``final`` detections, ``labels`` (or None), the fused grid's
+    """``frames``: per frame a dict of ``raw``/``context``/``final`` detections, ``labels`` (or None), the fused grid's
     ``p`` (probabilities), ``observed`` mask, ``res`` and ``origin`` (vehicle frame)."""
     from ..context.scenes import STREET_CLASS_MAP
     from ..detect.evaluate import evaluate_detections
@@ -77,14 +78,15 @@ def evaluate_adas(seq: Path, frames: list[dict], iou: float, free_threshold: flo
     if labelled and len(labelled) == len(frames):
         gts = [_context_gt(f["labels"], DetectorConfig(), 2.0) for f in frames]
         classes = sorted(set(STREET_CLASS_MAP.values()))
-        det: dict = {"ap_raw": {}, "ap_final": {}}
+        stages = ("raw", "context", "final")
+        det: dict = {f"ap_{s}": {} for s in stages}
         for c in classes:
             if not any(g.category == c and not g.ignore for gg in gts for g in gg):
                 continue
-            det["ap_raw"][c] = round(evaluate_detections([f["raw"] for f in frames], gts, c, iou).ap, 4)
-            det["ap_final"][c] = round(evaluate_detections([f["final"] for f in frames], gts, c, iou).ap, 4)
+            for s in stages:
+                det[f"ap_{s}"][c] = round(evaluate_detections([f[s] for f in frames], gts, c, iou).ap, 4)
         if det["ap_raw"]:
-            det["mean_ap_raw"] = round(float(np.mean(list(det["ap_raw"].values()))), 4)
-            det["mean_ap_final"] = round(float(np.mean(list(det["ap_final"].values()))), 4)
+            for s in stages:
+                det[f"mean_ap_{s}"] = round(float(np.mean(list(det[f"ap_{s}"].values()))), 4)
         out["detection"] = det
     return out

@@ -48,6 +48,7 @@ from ..detect.detection import Detection, read_detections
 from ..detect.evaluate import GroundTruthBox, evaluate_detections
 from ..io.atomic import atomic_write_bytes
 from ..sim.detector import DetectorConfig, GTBox, SimulatedDetector, gt_boxes_from_labels
+from .context_fit import cross_fitted_models
 from .eval_context_real import RealDetectorConfig, real_detections, real_ground_truth
 from .eval_context_track import ContextTrackConfig, context_track_support, with_support
 
@@ -153,28 +154,6 @@ def simulated_frames(seq_dir: str | os.PathLike, detector: DetectorConfig, max_f
     return out
 
 
-def _cross_fitted(model: ContextModel, scenes: list, n: int) -> list[ContextModel] | None:
-    """Per training frame, the model (same tree) with potentials learned from the other half of the
-    training scenes: the calibration then sees likelihood ratios as reliable as on new data, not the
-    optimistic in-sample ones. None (in-sample) when the scenes are not the n frames or too few."""
-    from ..context import learn_potentials
-    from ..context.geometry import learn_geometry
-
-    if len(scenes) != n or n < 4:
-        return None
-    half = n // 2
-    out = []
-    for part in (scenes[half:], scenes[:half]):  # frames of the first half get the model of the second
-        try:
-            P = learn_potentials(part, model.classes, tuple(model.config.quantiles))
-        except ValueError:
-            return None
-        out.append(ContextModel(P, model.tree, model.config, model.image_size,
-                                geometry=learn_geometry(part, model.classes, max(model.config.sigma[2], 1e-3))
-                                if model.geometry else None))
-    return [out[0]] * half + [out[1]] * (n - half)
-
-
 def _aps(frames_dets, frames_gt, classes, iou) -> dict[str, float]:
     return {c: round(evaluate_detections(frames_dets, frames_gt, c, iou).ap, 6) for c in classes}
 
@@ -225,7 +204,7 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
         models = {k: m.fit_boxes([f[0] for f in tr], [f[1] for f in tr], tr[0][2]) for k, m in models.items()}
     if tr is not None and cfg.calibrate:
         fit = {k: m.calibrate([f[0] for f in tr], [f[1] for f in tr], tr[0][2], cfg.iou, cfg.context.seed,
-                              cfg.calibration_l2, _cross_fitted(m, scenes, len(tr)))
+                              cfg.calibration_l2, cross_fitted_models(m, scenes, len(tr)))
                for k, m in models.items()}
         uncal = models["alg41"]
         models = fit

@@ -1,0 +1,110 @@
+"""The shipped street context model (docs/adas.md, "The shipped context model") and the command that re-makes it:
+``holoscene adas SEQ --no-context`` then ``holoscene learn-context SEQ --calibrate-with ADAS_OUT``."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from holoscene.cli import main
+from holoscene.context import ContextModel
+from holoscene.context.calibration import MIN_EACH, match_detections
+from holoscene.pipelines.adas import DEFAULT_CONTEXT_MODEL, AdasConfig, run_adas
+from holoscene.pipelines.context_fit import adas_training_frames
+from holoscene.sim.street import StreetConfig, generate_street
+
+SEED, OTHER = 213, 214  # not development seeds (those are 21/22/121/122)
+IDENTITY = (0.0, 1.0, 0.0, 0.0, 0.0)
+
+
+def _street(root, seed, frames):
+    d = root / f"street{seed}"
+    generate_street(d, StreetConfig(frames=frames, seed=seed).updated({"camera.width": 320, "camera.height": 180}),
+                    progress=False)
+    return d
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A tiny street, the pipeline's detectors on it (context off) and the model fitted to them."""
+    root = tmp_path_factory.mktemp("ship")
+    seq = _street(root, SEED, 8)
+    adas = root / "adas"
+    assert main(["adas", str(seq), "--out", str(adas), "--no-context", "--no-track", "--no-progress"]) == 0
+    model = root / "model.json"
+    assert main(["learn-context", str(seq), "--out", str(model), "--seed", "0", "--calibrate-with", str(adas)]) == 0
+    return root, seq, adas, model
+
+
+def test_shipped_model_loads_calibrated_with_a_box_model():
+    doc = json.loads(DEFAULT_CONTEXT_MODEL.read_text())
+    m = ContextModel.load(DEFAULT_CONTEXT_MODEL)
+    assert doc["version"] == 2 and m.image_size == (640, 360)
+    assert set(m.calibration) == set(m.classes)                      # every class has its score model
+    for c, (a, b, cc, d, e) in m.calibration.items():
+        assert b > 0 and min(cc, d, e) >= 0 and np.isfinite(a), c
+    assert m.box_model is not None and "boxes" in doc
+    assert set(m.box_model.classes) <= set(m.classes)
+    cfg = yaml.safe_load(DEFAULT_CONTEXT_MODEL.with_name("street_context.config.yaml").read_text())
+    assert cfg == doc["config"]                                     # the config written beside is the model's
+
+
+def test_remade_model_has_the_shipped_structure(trained, capsys):
+    _, seq, adas, model = trained
+    doc, shipped = json.loads(model.read_text()), json.loads(DEFAULT_CONTEXT_MODEL.read_text())
+    assert set(doc) == set(shipped)                                  # calibration and boxes fields included
+    assert doc["config"] == shipped["config"]                        # the documented command's settings
+    m = ContextModel.load(model)
+    assert m.classes == ContextModel.load(DEFAULT_CONTEXT_MODEL).classes and set(m.calibration) == set(m.classes)
+    # A class without MIN_EACH correct and MIN_EACH wrong detections of its own keeps its score (counted here
+    # from the run's raw detections and the pipeline's ground truth); the others get a fitted score model.
+    frames, gts, size, summary = adas_training_frames(adas, seq)
+    assert size == (320, 180) and summary["context_model"] is None
+    counts = {c: [0, 0] for c in m.classes}
+    for dets, g in zip(frames, gts):
+        for d, y in zip(dets, match_detections(dets, g)):
+            if d.category in counts and y >= 0:
+                counts[d.category][int(y)] += 1
+    for c, (wrong, right) in counts.items():
+        if min(wrong, right) < MIN_EACH:
+            assert m.calibration[c] == IDENTITY, c
+    assert any(min(v) >= MIN_EACH for v in counts.values())         # the street is big enough to fit one
+    assert any(m.calibration[c] != IDENTITY for c, v in counts.items() if min(v) >= MIN_EACH)
+
+
+def test_context_stage_leaves_a_class_without_evidence_as_the_detector_ranked_it(trained, tmp_path):
+    """The pipeline with the re-made model: a class whose score model is the identity and which has no box
+    correction keeps its detector's scores and boxes, so its AP is the raw AP exactly."""
+    _, seq, _, model = trained
+    m = ContextModel.load(model)
+    s = run_adas(seq, tmp_path / "out", AdasConfig(context_model=str(model), track=False), progress=False)
+    kept = {c for c, p in m.calibration.items() if p == IDENTITY and c not in (m.box_model.classes if m.box_model else [])}
+    assert kept
+    recs = [r for f in sorted((tmp_path / "out" / "frames").glob("[0-9]*.json")) for r in json.loads(f.read_text())]
+    assert any(r["category"] in kept for r in recs)
+    for r in recs:
+        if r["category"] in kept:
+            assert r["score_context"] == r["score_raw"] and "box_context" not in r
+    det = s["metrics"]["detection"]
+    for c in kept & set(det["ap_raw"]):
+        assert det["ap_context"][c] == det["ap_raw"][c], c
+
+
+def test_calibrate_with_a_mismatched_folder_is_a_clear_error(trained, tmp_path, capsys):
+    root, seq, adas, _ = trained
+    out = str(tmp_path / "m.json")
+    other = _street(tmp_path, OTHER, 3)
+    assert main(["learn-context", str(other), "--out", out, "--calibrate-with", str(adas)]) == 2
+    assert "--calibrate-with" in capsys.readouterr().err                      # a run on another sequence
+    short = tmp_path / "short"
+    assert main(["adas", str(seq), "--out", str(short), "--no-context", "--no-track", "--no-progress",
+                 "--max-frames", "3"]) == 0
+    assert main(["learn-context", str(seq), "--out", out, "--calibrate-with", str(short)]) == 2
+    assert "without --max-frames" in capsys.readouterr().err
+    assert main(["learn-context", str(seq), "--out", out, "--calibrate-with", str(tmp_path)]) == 2
+    assert "not a holoscene adas output folder" in capsys.readouterr().err
+    assert main(["learn-context", str(seq), str(other), "--out", out, "--calibrate-with", str(adas)]) == 2
+    assert "one adas output folder per SCENES" in capsys.readouterr().err
+    assert not (tmp_path / "m.json").exists()
