@@ -80,16 +80,32 @@ def test_context_stage_leaves_a_class_without_evidence_as_the_detector_ranked_it
     _, seq, _, model = trained
     m = ContextModel.load(model)
     s = run_adas(seq, tmp_path / "out", AdasConfig(context_model=str(model), track=False), progress=False)
-    kept = {c for c, p in m.calibration.items() if p == IDENTITY and c not in (m.box_model.classes if m.box_model else [])}
+    refined = m.box_model.classes if m.box_model else []
+    kept = {c for c, p in m.calibration.items() if p == IDENTITY and c not in refined}
     assert kept
     recs = [r for f in sorted((tmp_path / "out" / "frames").glob("[0-9]*.json")) for r in json.loads(f.read_text())]
     assert any(r["category"] in kept for r in recs)
     for r in recs:
         if r["category"] in kept:
-            assert r["score_context"] == r["score_raw"] and "box_context" not in r
+            # logit then sigmoid: the score back to rounding, its rank kept
+            assert r["score_context"] == pytest.approx(r["score_raw"], rel=1e-12, abs=1e-15) and "box_context" not in r
     det = s["metrics"]["detection"]
     for c in kept & set(det["ap_raw"]):
         assert det["ap_context"][c] == det["ap_raw"][c], c
+
+
+def test_calibration_reads_the_detectors_output_of_a_run_with_context(trained, tmp_path):
+    """A run with the context on (the shipped model: scores re-weighted, vehicle boxes refined, ``box_context``
+    written) has the same detector output (``score_raw``, ``box``) as the --no-context run: the model fitted to
+    it is the same file, byte for byte."""
+    _, seq, _, model = trained
+    out = tmp_path / "adas"
+    run_adas(seq, out, AdasConfig(track=False), progress=False)
+    recs = [r for f in sorted((out / "frames").glob("[0-9]*.json")) for r in json.loads(f.read_text())]
+    assert any("box_context" in r for r in recs) and any(r["score_context"] != r["score_raw"] for r in recs)
+    again = tmp_path / "model.json"
+    assert main(["learn-context", str(seq), "--out", str(again), "--seed", "0", "--calibrate-with", str(out)]) == 0
+    assert again.read_bytes() == model.read_bytes()
 
 
 def test_calibrate_with_a_mismatched_folder_is_a_clear_error(trained, tmp_path, capsys):
@@ -108,3 +124,15 @@ def test_calibrate_with_a_mismatched_folder_is_a_clear_error(trained, tmp_path, 
     assert main(["learn-context", str(seq), str(other), "--out", out, "--calibrate-with", str(adas)]) == 2
     assert "one adas output folder per SCENES" in capsys.readouterr().err
     assert not (tmp_path / "m.json").exists()
+
+
+def test_shipped_model_does_not_lower_a_class_in_the_pipeline(tmp_path):
+    """The issue's criterion (no class loses more than 1 AP point to the context) on a small default street
+    at the model's image size, not used in making or evaluating the model."""
+    seq = tmp_path / "street"
+    generate_street(seq, StreetConfig(frames=10, seed=OTHER), progress=False)
+    det = run_adas(seq, tmp_path / "out", AdasConfig(track=False), progress=False)["metrics"]["detection"]
+    assert len(det["ap_raw"]) >= 5
+    for c, ap in det["ap_raw"].items():
+        assert det["ap_context"][c] >= ap - 0.01, c
+    assert det["mean_ap_context"] > det["mean_ap_raw"]

@@ -25,7 +25,7 @@ from ..io.jsonfile import read_json
 __all__ = ["RealDetectorConfig", "real_detections", "real_ground_truth", "read_frame_detections"]
 
 OBJECTS = ("pedestrian", "vehicle")
-_ADAS_KEYS = ("score_raw", "score_context", "suppressed", "track_id", "track_support")
+_ADAS_KEYS = ("score_raw", "score_context", "suppressed", "track_id", "track_support", "box_context")
 
 
 @dataclass

@@ -15,4 +15,5 @@ outlier: 0.2
 context_weight: 0.5
 geometry: true
 containment: true
+refine_boxes: true
 seed: 0
