@@ -92,7 +92,7 @@ def test_adas_recording_matches_outputs(street):
         assert len(boxes["Boxes2D:centers"]) == len(records) == summary["per_frame"][k]["detections"]
         for rec, c, h, lab in zip(records, boxes["Boxes2D:centers"], boxes["Boxes2D:half_sizes"],
                                   boxes["Boxes2D:labels"]):
-            x0, y0, x1, y1 = rec["box"]
+            x0, y0, x1, y1 = rec.get("box_context", rec["box"])  # the final box, as on the overlay
             assert np.allclose(c, [(x0 + x1) / 2, (y0 + y1) / 2], atol=1e-2)
             assert np.allclose(h, [(x1 - x0) / 2, (y1 - y0) / 2], atol=1e-2)
             assert lab.startswith(f"{rec['category']} {rec['score']:.2f}")

@@ -35,7 +35,8 @@ def street_disparity(seq: Path, name: str, sgm_config) -> tuple[np.ndarray, np.n
 
 def street_detection_curves(seq: Path, adas_dir: Path, names: list[str], iou: float) -> dict:
     """Per class with GT: ``{"raw": ClassMetrics, "final": ClassMetrics}`` of the ADAS detections written to
-    ``adas_dir/frames/NAME.json`` (raw = ``score_raw``, final = ``score``) on the frames ``names``."""
+    ``adas_dir/frames/NAME.json`` (raw = ``score_raw`` on ``box``, final = ``score`` on ``box_context`` where the
+    context model's box refinement moved the box) on the frames ``names``."""
     from ..context.scenes import STREET_CLASS_MAP
     from ..detect.detection import Detection
     from ..detect.evaluate import evaluate_detections
@@ -49,7 +50,8 @@ def street_detection_curves(seq: Path, adas_dir: Path, names: list[str], iou: fl
         records = read_json(adas_dir / "frames" / f"{n}.json", "ADAS detections")
         base = [{k: r[k] for k in keys if k in r} for r in records]
         raw.append([Detection.from_dict({**b, "score": r["score_raw"]}) for b, r in zip(base, records)])
-        final.append([Detection.from_dict({**b, "score": r["score"]}) for b, r in zip(base, records)])
+        final.append([Detection.from_dict({**b, "box": r.get("box_context", b["box"]), "score": r["score"]})
+                      for b, r in zip(base, records)])  # box_context: the box the context model refined
         labels = read_json(seq / "labels" / f"{n}.json", "street labels")
         gts.append(_context_gt(labels, DetectorConfig(), 2.0))
     out: dict = {}

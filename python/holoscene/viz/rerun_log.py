@@ -121,7 +121,9 @@ class RerunLog:
         self._image("camera/image", image)
         labels = [f"{r['category']} {r['score']:.2f}" + (f" #{r['track_id']}" if r.get("track_id") is not None
                                                         else "") for r in records]
-        self._boxes2d("camera/image/detections", [r["box"] for r in records], [r["category"] for r in records],
+        # the final box (box_context where the context model refined it), as the overlay PNG draws it
+        self._boxes2d("camera/image/detections", [r.get("box_context", r["box"]) for r in records],
+                      [r["category"] for r in records],
                       labels)
         self._image("camera/disparity", colorize_disparity(np.where(disparity > 0, disparity, np.nan)))
         self.rec.log("grid/fused", rr.Image(np.ascontiguousarray(grid)))
