@@ -32,8 +32,8 @@ Per frame, in the vehicle frame (x forward, y left):
 Outputs in ``OUT``: ``frames/NNNNNN_grid.png`` (fused grid: white free, black occupied, grey unknown,
 vehicle at the left edge's centre, x to the right), ``frames/NNNNNN.json`` (detections with ``score_raw``,
 ``score_context``, ``score`` (final), ``suppressed``, ``box_context`` (only when the context model's box
-refinement moved the box: the box of ``score_context`` and ``score``) and ``track_id``: the confirmed track it updated, null when
-none), ``tracks/NNNNNN.json`` (:mod:`holoscene.track.io`), ``frames/NNNNNN_overlay.png`` (``#id``: the track), ``summary.json``
+refinement moved the box: the box of ``score_context`` and ``score``) and ``track_id``: the confirmed track it
+updated, null when none), ``tracks/NNNNNN.json`` (:mod:`holoscene.track.io`), ``frames/NNNNNN_overlay.png`` (``#id``: the track), ``summary.json``
 (per-stage timing in ms per frame and share of the total, the evaluation against the simulator's ground
 truth when present) and ``adas_config.yaml`` (the config used).
 """
@@ -418,8 +418,8 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
             per_frame.append({"frame": name, "detections": len(raw), "suppressed": int(sum(r["suppressed"] for r in records)),
                               "ground": ground is not None, "pedestrian_hypotheses": int(len(hyp_ped)),
                               "vehicle_hypotheses": int(len(hyp_veh))})
-            eval_frames.append({"raw": raw, "context": ctx, "final": final, "labels": lab, "p": p_fused, "observed": obs_fused,
-                                "res": fused.resolution, "origin": fused.origin})
+            eval_frames.append({"raw": raw, "context": ctx, "final": final, "labels": lab, "p": p_fused,
+                                "observed": obs_fused, "res": fused.resolution, "origin": fused.origin})
             n += 1
             if bar is not None:
                 bar.update(1)
