@@ -52,7 +52,7 @@ void init_cloud(py::module_& m) {
       .def_readwrite("outlier_neighbours", &cloud::ObjectBoxConfig::outlier_neighbours)
       .def_readwrite("outlier_stddev", &cloud::ObjectBoxConfig::outlier_stddev)
       .def_readwrite("cluster_tolerance", &cloud::ObjectBoxConfig::cluster_tolerance)
-      .def_readwrite("cluster_relative", &cloud::ObjectBoxConfig::cluster_relative)
+      .def_readwrite("cluster_spacing", &cloud::ObjectBoxConfig::cluster_spacing)
       .def_readwrite("min_cluster_points", &cloud::ObjectBoxConfig::min_cluster_points)
       .def_readwrite("plane_band", &cloud::ObjectBoxConfig::plane_band)
       .def_readwrite("min_plane_fraction", &cloud::ObjectBoxConfig::min_plane_fraction)

@@ -142,9 +142,10 @@ ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3
   if (static_cast<int>(kept.size()) < cfg.min_cluster_points) return out;
 
   // Euclidean clustering over the strided pixel grid (organized neighbourhood, 8-connected): two neighbouring
-  // kept points join when they are closer than max(tolerance, relative x depth). The relative term grows with
-  // the stride, so a surface seen at a grazing angle (a desk top from standing height) stays one cluster while
-  // a depth jump to the background splits it.
+  // kept points join when they are closer than max(tolerance, spacing x the sampled pixel spacing stride x z /
+  // fx). A surface seen at a grazing angle (a desk top from standing height, up to ~80 deg) puts its samples
+  // several pixel spacings apart, so it stays one cluster; a small object sampled densely is cut from a
+  // neighbour or a board 5 cm away (a depth-relative tolerance joined them: 16 cm at 2 m).
   const int gw = (x1 - x0 + stride - 1) / stride, gh = (y1 - y0 + stride - 1) / stride;
   std::vector<int> grid(static_cast<std::size_t>(gw) * gh, -1);
   for (int i : kept) grid[static_cast<std::size_t>((pts[i].v - y0) / stride) * gw + (pts[i].u - x0) / stride] = i;
@@ -154,7 +155,7 @@ ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3
     while (parent[a] != a) a = parent[a] = parent[parent[a]];
     return a;
   };
-  const double rel = cfg.cluster_relative * std::max(1.0, stride / 4.0);
+  const double rel = cfg.cluster_spacing * stride / fx;
   for (int gy = 0; gy < gh; ++gy)
     for (int gx = 0; gx < gw; ++gx) {
       const int a = grid[static_cast<std::size_t>(gy) * gw + gx];
@@ -237,9 +238,9 @@ std::vector<ObjectBox> fit_object_boxes(const cv::Mat& depth, const cv::Mat& rgb
     throw std::invalid_argument("rgb must be an (H, W, 3) uint8 image of the depth image's size");
   if (!T_world_cam.allFinite()) throw std::invalid_argument("T_world_cam must be finite");
   if (config.max_points < 1 || config.min_cluster_points < 1 || !(config.cluster_tolerance > 0) ||
-      config.outlier_neighbours < 1 || !(config.plane_band > 0))
+      config.outlier_neighbours < 1 || !(config.plane_band > 0) || !(config.cluster_spacing >= 0))
     throw std::invalid_argument("ObjectBoxConfig: max_points, min_cluster_points, outlier_neighbours, "
-                                "cluster_tolerance and plane_band must be positive");
+                                "cluster_tolerance and plane_band must be positive, cluster_spacing >= 0");
   for (std::size_t j = 0; j < boxes.size(); ++j)
     if (!boxes[j].allFinite() || boxes[j][2] < boxes[j][0] || boxes[j][3] < boxes[j][1])
       throw std::invalid_argument("boxes[" + std::to_string(j) + "] must be finite [x0, y0, x1, y1] with x1 >= x0, y1 >= y0");

@@ -19,10 +19,10 @@ class ObjectBoxConfig:
     def centre_fraction(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
-    def cluster_relative(self) -> float:
+    def cluster_spacing(self) -> float:
         ...
-    @cluster_relative.setter
-    def cluster_relative(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    @cluster_spacing.setter
+    def cluster_spacing(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
     def cluster_tolerance(self) -> float:

@@ -27,7 +27,8 @@ class ObjectBoxConfig(Config):
     outlier_stddev: float = option(8.0, gt=0, doc="statistical outlier removal: std-dev multiplier (loose: "
                                   "a surface seen at a grazing angle is sparse, not noise)")
     cluster_tolerance: float = option(0.05, gt=0, doc="Euclidean clustering: neighbours closer than max(this, ...")
-    cluster_relative: float = option(0.08, gt=0, doc="... this x depth x max(1, stride / 4)) join")
+    cluster_spacing: float = option(8.0, ge=0, doc="... this x the sampled pixel spacing (stride x depth / fx)) "
+                                    "join")
     min_cluster_points: int = option(8, ge=1)
     plane_band: float = option(0.015, gt=0, doc="half thickness of a removed supporting plane")
     min_plane_fraction: float = option(0.15, gt=0, le=1, doc="share of the points that makes a z band a plane")

@@ -16,7 +16,7 @@ struct ObjectBoxConfig {
   int outlier_neighbours = 12;       ///< statistical outlier removal: k neighbours ...
   double outlier_stddev = 8.0;       ///< ... and the std-dev multiplier (loose: a grazing surface is sparse, not noise)
   double cluster_tolerance = 0.05;   ///< Euclidean clustering: neighbours closer than max(this, ...
-  double cluster_relative = 0.08;    ///< ... this x depth x max(1, stride / 4)) join one cluster
+  double cluster_spacing = 8.0;      ///< ... this x the sampled pixel spacing, stride x depth / fx) join one cluster
   int min_cluster_points = 8;        ///< smaller clusters are noise
   double plane_band = 0.015;         ///< half thickness of the supporting horizontal plane that is removed
   double min_plane_fraction = 0.15;  ///< a z-histogram peak holding this fraction of the points is a plane

@@ -1,0 +1,124 @@
+"""Per-frame 3D box errors against the simulator's GT boxes, by category (issue 11, box accuracy).
+
+For every detection the simulator marks as a true positive (``gt/detections_eval``), the box fitted from the
+depth (:func:`holoscene.cloud.fit_object_boxes`, the pipeline's settings) is compared with its GT object's box:
+centre distance, footprint size error (the fitted rectangle's sides put on the GT's axes by the yaw), height
+error, yaw error (modulo a quarter turn) and the error of the world axis-aligned footprint extents. The same
+detection is fitted a second time with the depth outside its GT instance mask removed ("oracle cut-out"): what
+that box still gets wrong comes from the geometry (partial view, depth noise, the rectangle fit), the
+difference from the cut-out (background, neighbours, clustering).
+
+    PYTHONPATH=python python3 benchmarks/scenegraph_box_errors.py SEQ_DIR [SEQ_DIR ...] [--every 4] [--config C.yaml]
+
+With ``--graphs DIR`` (graphs saved by ``scenegraph_errors.py --save DIR``: DIR/<sequence>.json) the objects of the
+final graphs are scored instead, matched to the GT as ``eval scenegraph`` matches them (the "fitted" column; the
+second column is then the largest error of the GT-world extents, footprint overlap not needed).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from collections import defaultdict
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from holoscene.cloud import ObjectBoxConfig, fit_object_boxes
+from holoscene.detect.detection import read_detections
+from holoscene.io.tum_rgbd import load_rgb, read_tum_rgbd
+from holoscene.pipelines.scenegraph_indoor import SceneGraphConfig, _read_depth
+
+
+def _extent(size, yaw):
+    """World x/y extents of a footprint rectangle."""
+    c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
+    return np.array([size[0] * c + size[1] * s, size[0] * s + size[1] * c])
+
+
+def box_errors(pred, gt) -> dict:
+    """Errors of one fitted box (center, size, yaw) against a GT box dict."""
+    gc, gs, gy = np.array(gt["center"]), np.array(gt["size"]), float(gt["yaw"])
+    pc, ps, py = np.array(pred[0]), np.array(pred[1]), float(pred[2])
+    d = (py - gy) / (math.pi / 2)
+    turn = round(d)
+    yaw_err = abs(d - turn) * 90.0
+    fp = ps[:2][::-1] if turn % 2 else ps[:2]
+    return {"centre": float(np.linalg.norm(pc - gc)), "centre_xy": float(np.linalg.norm(pc[:2] - gc[:2])),
+            "dz": float(pc[2] - gc[2]), "size_long": float(max(fp) - max(gs[:2])),
+            "size_short": float(min(fp) - min(gs[:2])), "height": float(ps[2] - gs[2]), "yaw_deg": yaw_err,
+            "extent": float(np.max(_extent(ps, py) - _extent(gs, gy))),
+            "bottom": float((pc[2] - ps[2] / 2) - (gc[2] - gs[2] / 2)), "top": float((pc[2] + ps[2] / 2) - (gc[2] + gs[2] / 2))}
+
+
+def analyse(seq_dir: Path, cfg: ObjectBoxConfig, every: int, rows: dict) -> None:
+    seq = read_tum_rgbd(seq_dir)
+    K = seq.intrinsics.K
+    gt = {o["id"]: o for o in json.loads((seq_dir / "gt_graph.json").read_text())["objects"]}
+    for i, fr in enumerate(seq.frames):
+        if i % every:
+            continue
+        stem = fr.rgb_path.stem
+        dets = read_detections(seq_dir / "detections" / f"{stem}.json")
+        ev = json.loads((seq_dir / "gt" / "detections_eval" / f"{stem}.json").read_text())["detections"]
+        inst = cv2.imread(str(seq_dir / "gt" / "instances" / f"{stem}.png"), cv2.IMREAD_UNCHANGED)
+        depth = _read_depth(fr.depth_path, "factor", seq.intrinsics.depth_factor)
+        rgb = load_rgb(fr.rgb_path)
+        T = fr.T_world_cam
+        boxes = np.array([d.box for d in dets]).reshape(-1, 4)
+        fits = fit_object_boxes(depth, rgb, K, T, boxes, cfg)
+        for k, (d, e, b) in enumerate(zip(dets, ev, fits)):
+            if e.get("kind") != "tp" or not b.valid or d.category != e["gt_category"]:
+                continue
+            g = gt[e["gt_id"]]
+            err = box_errors((b.center, b.size, b.yaw), g["box"])
+            masked = depth.copy()
+            masked[inst != int(g["attributes"]["instance"])] = np.nan
+            ob = fit_object_boxes(masked, rgb, K, T, boxes[k:k + 1], cfg)[0]
+            if ob.valid:
+                oerr = box_errors((ob.center, ob.size, ob.yaw), g["box"])
+                err.update({f"o_{k2}": v for k2, v in oerr.items()})
+            rows[d.category].append(err)
+
+
+def analyse_graph(seq_dir: Path, graph: Path, rows: dict) -> None:
+    from holoscene.scenegraph.evaluate import match_objects
+    from holoscene.scenegraph.model import SceneGraph
+
+    gt, pred = SceneGraph.load(seq_dir / "gt_graph.json"), SceneGraph.load(graph)
+    for pid, gid in match_objects(pred, gt).items():
+        p, g = pred.objects[pid].box, gt.objects[gid].box
+        err = box_errors((p.center, p.size, p.yaw), {"center": g.center, "size": g.size, "yaw": g.yaw})
+        rows[gt.objects[gid].category].append(err)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("sequences", nargs="+", type=Path)
+    ap.add_argument("--every", type=int, default=4, help="use every k-th frame")
+    ap.add_argument("--config", help="holoscene scenegraph YAML (its boxes: section is used)")
+    ap.add_argument("--graphs", type=Path, help="score the final graphs DIR/<sequence>.json instead")
+    a = ap.parse_args()
+    cfg = SceneGraphConfig.load(a.config).boxes if a.config else ObjectBoxConfig()
+    rows: dict[str, list[dict]] = defaultdict(list)
+    for s in a.sequences:
+        if a.graphs:
+            analyse_graph(s, a.graphs / f"{s.name}.json", rows)
+        else:
+            analyse(s, cfg, a.every, rows)
+    keys = ["centre", "dz", "size_long", "size_short", "height", "yaw_deg", "extent", "bottom", "top"]
+    print("median per-frame errors (m, deg); fitted | oracle cut-out")
+    print(f"{'category':14s} {'n':>5s} " + " ".join(f"{k:>13s}" for k in keys))
+    for cat in sorted(rows, key=lambda c: -len(rows[c])):
+        r = rows[cat]
+        cells = []
+        for k in keys:
+            a1 = np.median([x[k] for x in r])
+            o = [x[f"o_{k}"] for x in r if f"o_{k}" in x]
+            cells.append(f"{a1:+6.2f}|{np.median(o) if o else float('nan'):+6.2f}")
+        print(f"{cat:14s} {len(r):5d} " + " ".join(f"{c:>13s}" for c in cells))
+
+
+if __name__ == "__main__":
+    main()
