@@ -106,3 +106,34 @@ def test_box_inputs_are_checked():
         fit_object_boxes(d, None, K, np.eye(3), [[0, 0, 5, 5]])
     empty = fit_object_boxes(np.full((48, 64), np.nan, np.float32), None, K, np.eye(4), [[0, 0, 20, 20]])
     assert not empty[0].valid
+
+
+def test_small_objects_on_a_desk_keep_their_size():
+    """Keyboards, mice, cups and books on rendered office desks, each in a detector-like 2D box 4 % larger than
+    its GT box a side: the fitted footprint sides are the GT's within a few cm (a depth-relative clustering
+    tolerance joined the desk top and the neighbours around them: median error ~0.2 m; a thin object was then the
+    densest z band of its box, so the desk under it was never removed)."""
+    errs = []
+    for seed in range(5, 13):
+        world = build_world(["office"], seed)
+        rw = build_render_world(world)
+        g = world.to_scene_graph()
+        _, mid, yaw = desk_view(world)
+        T = camera(mid, yaw, 30)
+        hits, rgb, depth = render(rw, T)
+        small = [(d, g.objects[d["gt_id"]]) for d in rw.ground_truth_2d(hits, T, K)
+                 if d["occlusion"] < 0.3 and d["truncation"] < 0.05]
+        small = [(d, o) for d, o in small if max(o.box.size[:2]) <= 0.5 and 0.02 <= o.box.size[2] <= 0.3]
+        boxes = []
+        for d, _ in small:
+            x0, y0, x1, y1 = d["box"]
+            w, h = x1 - x0, y1 - y0
+            boxes.append([max(0, x0 - 0.04 * w), max(0, y0 - 0.04 * h), min(640, x1 + 0.04 * w), min(480, y1 + 0.04 * h)])
+        for (d, o), fb in zip(small, fit_object_boxes(depth, rgb, K, T, np.array(boxes).reshape(-1, 4))):
+            assert fb.valid, o.category
+            gs, fs = sorted(o.box.size[:2]), sorted(fb.size[:2])
+            errs.append(max(abs(fs[0] - gs[0]), abs(fs[1] - gs[1])))
+    errs = np.array(errs)
+    assert len(errs) >= 15  # the eight desks hold this many small objects in view
+    assert np.median(errs) < 0.05
+    assert np.mean(errs < 0.1) >= 0.75

@@ -97,29 +97,30 @@ ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3
   if (static_cast<int>(pts.size()) < cfg.min_cluster_points) return out;
   auto central = [&](const BoxPoint& q) { return std::abs(q.u - cu) <= hw && std::abs(q.v - cv_) <= hh; };
 
-  // A supporting horizontal plane (desk top under a cup, the floor under a chair): the densest z band holding
-  // a good share of the points, with the box centre standing clearly above it. Removed with everything below.
+  // A supporting horizontal plane (desk top under a cup, the floor under a chair): the densest z band below the
+  // box centre's median height holding a good share of the points. Removed with everything below. Searched
+  // only below the centre: a thin object (a keyboard, a mouse) is itself the densest band of its box, and the
+  // desk top around it then stayed and joined it.
   double plane_z = std::numeric_limits<double>::quiet_NaN();
   {
-    std::vector<double> z(pts.size());
-    for (std::size_t i = 0; i < pts.size(); ++i) z[i] = pts[i].p.z();
-    std::vector<double> zs = z;
+    for (const auto& q : pts)
+      if (central(q)) zc.push_back(q.p.z());
+    const double z_centre = zc.empty() ? std::numeric_limits<double>::quiet_NaN() : percentile(zc, 0.5);
+    std::vector<double> zs;
+    for (const auto& q : pts)
+      if (q.p.z() < z_centre - cfg.plane_band) zs.push_back(q.p.z());
     std::sort(zs.begin(), zs.end());
     std::size_t best = 0, best_lo = 0;
     for (std::size_t lo = 0, hi = 0; lo < zs.size(); ++lo) {
       while (hi < zs.size() && zs[hi] - zs[lo] <= 2 * cfg.plane_band) ++hi;
       if (hi - lo > best) best = hi - lo, best_lo = lo;
     }
-    if (best >= cfg.min_plane_fraction * zs.size()) {
+    if (best > 0 && best >= cfg.min_plane_fraction * pts.size()) {
       const double zp = zs[best_lo + best / 2];
+      std::vector<BoxPoint> above;
       for (const auto& q : pts)
-        if (central(q)) zc.push_back(q.p.z());
-      if (!zc.empty() && percentile(zc, 0.5) > zp + 2 * cfg.plane_band) {
-        std::vector<BoxPoint> above;
-        for (const auto& q : pts)
-          if (q.p.z() > zp + cfg.plane_band) above.push_back(q);
-        if (static_cast<int>(above.size()) >= cfg.min_cluster_points) pts.swap(above), plane_z = zp;
-      }
+        if (q.p.z() > zp + cfg.plane_band) above.push_back(q);
+      if (static_cast<int>(above.size()) >= cfg.min_cluster_points) pts.swap(above), plane_z = zp;
     }
   }
 

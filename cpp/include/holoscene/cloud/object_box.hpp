@@ -34,7 +34,7 @@ struct ObjectBox {
 };
 
 /// Fits one box per 2D box [x0, y0, x1, y1] (pixels, x1/y1 exclusive): back-projects the depth inside it,
-/// removes a supporting horizontal plane under an object that stands on it, removes outliers (PCL statistical
+/// removes a supporting horizontal plane (the densest z band below the box centre's height) with what is below, removes outliers (PCL statistical
 /// outlier removal), clusters the rest (Euclidean distance between neighbours on the pixel grid), keeps the
 /// cluster that best covers the box centre and fits an upright box
 /// (yaw from the minimum-area rectangle of the cluster's footprint). `depth` is CV_32F metres (NaN/0 = none),
