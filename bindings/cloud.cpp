@@ -56,7 +56,8 @@ void init_cloud(py::module_& m) {
       .def_readwrite("min_cluster_points", &cloud::ObjectBoxConfig::min_cluster_points)
       .def_readwrite("plane_band", &cloud::ObjectBoxConfig::plane_band)
       .def_readwrite("min_plane_fraction", &cloud::ObjectBoxConfig::min_plane_fraction)
-      .def_readwrite("centre_fraction", &cloud::ObjectBoxConfig::centre_fraction);
+      .def_readwrite("centre_fraction", &cloud::ObjectBoxConfig::centre_fraction)
+      .def_readwrite("one_owner", &cloud::ObjectBoxConfig::one_owner);
 
   py::class_<cloud::GravityConfig>(sub, "GravityConfig", "Settings of estimate_gravity (holoscene/cloud/gravity.hpp).")
       .def(py::init<>())

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from holoscene.cloud import GravityConfig, estimate_gravity, fit_object_boxes, gravity_pose
+from holoscene.cloud import GravityConfig, ObjectBoxConfig, estimate_gravity, fit_object_boxes, gravity_pose
 from holoscene.sim.indoor.config import DepthNoise
 from holoscene.sim.indoor.render import build_render_world
 from holoscene.sim.indoor.world import build_world
@@ -137,3 +137,25 @@ def test_small_objects_on_a_desk_keep_their_size():
     assert len(errs) >= 15  # the eight desks hold this many small objects in view
     assert np.median(errs) < 0.05
     assert np.mean(errs < 0.1) >= 0.75
+
+
+def test_a_desk_behind_a_chair_is_not_fitted_to_the_chair():
+    """One pixel, one object: on ten rendered office desks (GT 2D boxes of everything in view), the desk's box
+    lands on the desk, also where the chair in front of it is the nearest, most central cluster of the desk's
+    2D box (seeds 8 and 10: 0.7-0.8 m off, on the chair, with the rule off)."""
+    errs = {True: [], False: []}
+    for seed in range(5, 15):
+        world = build_world(["office"], seed)
+        rw = build_render_world(world)
+        desk, mid, yaw = desk_view(world)
+        T = camera(mid, yaw, 25)
+        hits, rgb, depth = render(rw, T)
+        gt2d = [d for d in rw.ground_truth_2d(hits, T, K) if d["truncation"] < 0.05]
+        ids = [d["gt_id"] for d in gt2d]
+        assert desk.id in ids
+        boxes = np.array([d["box"] for d in gt2d])
+        for on in (True, False):
+            fb = fit_object_boxes(depth, rgb, K, T, boxes, ObjectBoxConfig(one_owner=on))[ids.index(desk.id)]
+            errs[on].append(float(np.linalg.norm(np.subtract(fb.center[:2], desk.box.center[:2]))))
+    assert max(errs[True]) < 0.4 and np.median(errs[True]) < 0.1
+    assert max(errs[False]) > 0.5  # the scenes hold the case the rule is for

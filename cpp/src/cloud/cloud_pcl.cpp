@@ -63,10 +63,15 @@ bool covered_by_nested(const std::vector<Eigen::Vector4d>& boxes, std::size_t j,
   return false;
 }
 
+double box_area(const Eigen::Vector4d& b) { return (b[2] - b[0]) * (b[3] - b[1]); }
+
+// `owner` (CV_32S, or empty): per pixel, the detection whose cut-out took it (-1: none); pixels a smaller
+// detection took are left out of box j. `cells` receives the kept cluster's pixels (u, v, stride).
 ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3d& K, const Eigen::Matrix3f& R,
                   const Eigen::Vector3f& t, const std::vector<Eigen::Vector4d>& boxes, std::size_t j,
-                  const ObjectBoxConfig& cfg) {
+                  const ObjectBoxConfig& cfg, const cv::Mat& owner, std::vector<cv::Vec3i>* cells) {
   ObjectBox out;
+  const double own_area = box_area(boxes[j]);
   const Eigen::Vector4d& bx = boxes[j];
   const int x0 = std::max(0, static_cast<int>(std::floor(bx[0]))), y0 = std::max(0, static_cast<int>(std::floor(bx[1])));
   const int x1 = std::min(depth.cols, static_cast<int>(std::ceil(bx[2]))), y1 = std::min(depth.rows, static_cast<int>(std::ceil(bx[3])));
@@ -85,6 +90,10 @@ ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3
       const float z = drow[u];
       if (!(z >= cfg.min_depth && z <= cfg.max_depth)) continue;
       if (covered_by_nested(boxes, j, u, v)) continue;
+      if (!owner.empty()) {
+        const int k = owner.at<int>(v, u);
+        if (k >= 0 && k != static_cast<int>(j) && box_area(boxes[static_cast<std::size_t>(k)]) < own_area) continue;
+      }
       const Eigen::Vector3f pc(static_cast<float>((u - cx) * z / fx), static_cast<float>((v - cy) * z / fy), z);
       BoxPoint bp{R * pc + t, u, v, 0.f, 0.f, 0.f};
       if (!rgb.empty()) {
@@ -225,7 +234,38 @@ ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3
   out.yaw = rect.angle * M_PI / 180.0;
   out.mean_rgb = rgb.empty() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(rgb_sum / static_cast<double>(idx.size()));
   out.points = static_cast<int>(idx.size());
+  if (cells != nullptr)
+    for (int i : idx) cells->emplace_back(pts[i].u, pts[i].v, stride);
   return out;
+}
+
+// One pixel, one object: a box whose kept cluster lies mostly on pixels that a smaller detection's cut-out took
+// (a desk box whose nearest, most central cluster is the chair in front of it) is fitted again without them.
+void refit_claimed(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3d& K, const Eigen::Matrix3f& R,
+                   const Eigen::Vector3f& t, const std::vector<Eigen::Vector4d>& boxes, const ObjectBoxConfig& cfg,
+                   const std::vector<std::vector<cv::Vec3i>>& cells, std::vector<ObjectBox>& out) {
+  const std::size_t n = boxes.size();
+  std::vector<std::size_t> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return box_area(boxes[a]) < box_area(boxes[b]); });
+  cv::Mat owner(depth.size(), CV_32S, cv::Scalar(-1));
+  for (std::size_t k : order)  // smaller boxes claim first
+    for (const auto& c : cells[k]) {
+      const cv::Rect r = cv::Rect(c[0], c[1], c[2], c[2]) & cv::Rect(0, 0, depth.cols, depth.rows);
+      cv::Mat roi = owner(r);
+      roi.setTo(static_cast<int>(k), roi == -1);
+    }
+  for (std::size_t j = 0; j < n; ++j) {
+    if (!out[j].valid || cells[j].empty()) continue;
+    std::size_t claimed = 0;
+    for (const auto& c : cells[j]) {
+      const int k = owner.at<int>(c[1], c[0]);
+      claimed += k >= 0 && static_cast<std::size_t>(k) != j && box_area(boxes[static_cast<std::size_t>(k)]) < box_area(boxes[j]);
+    }
+    if (2 * claimed < cells[j].size()) continue;
+    const ObjectBox again = fit_one(depth, rgb, K, R, t, boxes, j, cfg, owner, nullptr);
+    if (again.valid) out[j] = again;
+  }
 }
 
 }  // namespace
@@ -249,8 +289,13 @@ std::vector<ObjectBox> fit_object_boxes(const cv::Mat& depth, const cv::Mat& rgb
   const Eigen::Vector3f t = T_world_cam.topRightCorner<3, 1>().cast<float>();
   std::vector<ObjectBox> out(boxes.size());
   const int n = static_cast<int>(boxes.size());
+  std::vector<std::vector<cv::Vec3i>> cells(boxes.size());
+  const cv::Mat none;
 #pragma omp parallel for schedule(dynamic)
-  for (int j = 0; j < n; ++j) out[j] = fit_one(depth, rgb, K, R, t, boxes, static_cast<std::size_t>(j), config);
+  for (int j = 0; j < n; ++j)
+    out[j] = fit_one(depth, rgb, K, R, t, boxes, static_cast<std::size_t>(j), config, none,
+                     config.one_owner ? &cells[static_cast<std::size_t>(j)] : nullptr);
+  if (config.one_owner && n > 1) refit_claimed(depth, rgb, K, R, t, boxes, config, cells, out);
   return out;
 }
 

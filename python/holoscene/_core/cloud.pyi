@@ -10,6 +10,7 @@ class ObjectBoxConfig:
     """
     Settings of fit_object_boxes (holoscene/cloud/object_box.hpp).
     """
+    one_owner: bool
     def __init__(self) -> None:
         ...
     @property

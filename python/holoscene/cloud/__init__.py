@@ -33,6 +33,8 @@ class ObjectBoxConfig(Config):
     plane_band: float = option(0.015, gt=0, doc="half thickness of a removed supporting plane")
     min_plane_fraction: float = option(0.15, gt=0, le=1, doc="share of the points that makes a z band a plane")
     centre_fraction: float = option(0.4, gt=0, le=1, doc="central window of the 2D box (relative side)")
+    one_owner: bool = option(True, doc="one pixel, one object: a box whose kept cluster lies mostly on pixels a "
+                             "smaller detection's cluster took (the chair in front of a desk) is fitted without them")
 
     def native(self):
         """The C++ config struct of these values."""

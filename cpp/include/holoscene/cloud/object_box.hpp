@@ -21,6 +21,7 @@ struct ObjectBoxConfig {
   double plane_band = 0.015;         ///< half thickness of the supporting horizontal plane that is removed
   double min_plane_fraction = 0.15;  ///< a z-histogram peak holding this fraction of the points is a plane
   double centre_fraction = 0.4;      ///< side of the central window of the 2D box, relative to the box
+  bool one_owner = true;             ///< a box whose cluster is mostly a smaller detection's is fitted without it
 };
 
 /// A gravity-aligned box fitted to one 2D detection (world frame, z up).
@@ -37,7 +38,9 @@ struct ObjectBox {
 /// removes a supporting horizontal plane (the densest z band below the box centre's height) with what is below, removes outliers (PCL statistical
 /// outlier removal), clusters the rest (Euclidean distance between neighbours on the pixel grid), keeps the
 /// cluster that best covers the box centre and fits an upright box
-/// (yaw from the minimum-area rectangle of the cluster's footprint). `depth` is CV_32F metres (NaN/0 = none),
+/// (yaw from the minimum-area rectangle of the cluster's footprint). One pixel, one object: a box whose cluster
+/// lies mostly on pixels the cut-out of a smaller detection took (the chair in front of a desk) is fitted again
+/// without those pixels (`one_owner`). `depth` is CV_32F metres (NaN/0 = none),
 /// `rgb` CV_8UC3 of the same size (or empty: no colour), `K` the pinhole matrix, `T_world_cam` the camera
 /// pose in a world frame whose z is up. Boxes are fitted in parallel; throws std::invalid_argument on bad input.
 std::vector<ObjectBox> fit_object_boxes(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3d& K,
