@@ -250,11 +250,12 @@ void refit_claimed(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return box_area(boxes[a]) < box_area(boxes[b]); });
   cv::Mat owner(depth.size(), CV_32S, cv::Scalar(-1));
   for (std::size_t k : order)  // smaller boxes claim first
-    for (const auto& c : cells[k]) {
-      const cv::Rect r = cv::Rect(c[0], c[1], c[2], c[2]) & cv::Rect(0, 0, depth.cols, depth.rows);
-      cv::Mat roi = owner(r);
-      roi.setTo(static_cast<int>(k), roi == -1);
-    }
+    for (const auto& c : cells[k])
+      for (int v = c[1]; v < std::min(depth.rows, c[1] + c[2]); ++v) {
+        int* row = owner.ptr<int>(v);
+        for (int u = c[0]; u < std::min(depth.cols, c[0] + c[2]); ++u)
+          if (row[u] < 0) row[u] = static_cast<int>(k);
+      }
   for (std::size_t j = 0; j < n; ++j) {
     if (!out[j].valid || cells[j].empty()) continue;
     std::size_t claimed = 0;
