@@ -10,6 +10,9 @@ difference from the cut-out (background, neighbours, clustering).
 
     PYTHONPATH=python python3 benchmarks/scenegraph_box_errors.py SEQ_DIR [SEQ_DIR ...] [--every 4] [--config C.yaml]
 
+With ``--time`` only the box fit is timed (wall and CPU ms per frame over the frames used, three passes; the
+pipeline's ``ms_per_frame`` also holds extraction and the keyframe filter).
+
 With ``--graphs DIR`` (graphs saved by ``scenegraph_errors.py --save DIR``: DIR/<sequence>.json) the objects of the
 final graphs are scored instead, matched to the GT as ``eval scenegraph`` matches them (the "fitted" column; the
 second column is then the largest error of the GT-world extents, footprint overlap not needed).
@@ -93,14 +96,38 @@ def analyse_graph(seq_dir: Path, graph: Path, rows: dict) -> None:
         rows[gt.objects[gid].category].append(err)
 
 
+def time_fits(seq_dir: Path, cfg: ObjectBoxConfig, every: int) -> None:
+    import time
+
+    seq = read_tum_rgbd(seq_dir)
+    K = seq.intrinsics.K
+    frames = []
+    for i, fr in enumerate(seq.frames):
+        if i % every == 0:
+            dets = read_detections(seq_dir / "detections" / f"{fr.rgb_path.stem}.json")
+            frames.append((_read_depth(fr.depth_path, "factor", seq.intrinsics.depth_factor), load_rgb(fr.rgb_path),
+                           fr.T_world_cam, np.array([d.box for d in dets]).reshape(-1, 4)))
+    for _ in range(3):
+        w, c = time.perf_counter(), time.process_time()
+        for depth, rgb, T, boxes in frames:
+            fit_object_boxes(depth, rgb, K, T, boxes, cfg)
+        print(f"{seq_dir.name}: fit_object_boxes {1000 * (time.perf_counter() - w) / len(frames):.2f} ms wall, "
+              f"{1000 * (time.process_time() - c) / len(frames):.2f} ms CPU per frame ({len(frames)} frames)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("sequences", nargs="+", type=Path)
     ap.add_argument("--every", type=int, default=4, help="use every k-th frame")
     ap.add_argument("--config", help="holoscene scenegraph YAML (its boxes: section is used)")
     ap.add_argument("--graphs", type=Path, help="score the final graphs DIR/<sequence>.json instead")
+    ap.add_argument("--time", action="store_true", help="only time the box fit")
     a = ap.parse_args()
     cfg = SceneGraphConfig.load(a.config).boxes if a.config else ObjectBoxConfig()
+    if a.time:
+        for s in a.sequences:
+            time_fits(s, cfg, a.every)
+        return
     rows: dict[str, list[dict]] = defaultdict(list)
     for s in a.sequences:
         if a.graphs:
