@@ -1,6 +1,8 @@
 """Eq. 10-12 merge of local scene graph nodes into the global graph, on hand-made nodes."""
 import math
 
+import numpy as np
+
 import pytest
 
 from holoscene.scenegraph import Box3D
@@ -137,3 +139,27 @@ def test_default_global_fake_rule_goes_by_the_share_of_views():
     views = {0: 30, 3: 30, 6: 400}
     removed = b.drop_fakes(cfg.global_min_frames, cfg.global_min_rate, lambda c, near: views[int(round(c[0]))])
     assert removed == 1 and sorted(n.category for n in b.nodes) == ["cup", "desk"]
+
+
+def test_a_top_cut_by_the_image_edge_is_a_lower_bound():
+    """A 1.8 m shelf seen in 8 frames: 6 whose 2D box starts at the image's top row (its top cut off, so the
+    fitted top is 1.2-1.75 m) and 2 full views (1.79-1.80 m). Mean centre + median height put the merged top at
+    1.58 m; the cut frames' tops are lower bounds, so the top rises to their upper quartile (1.65 m), and the
+    bottom stays. Without cut frames the merge is the mean-centre, median-height one."""
+    from holoscene.scenegraph.extraction import merge_observations
+
+    def ob(frame, top, row):
+        return Observation(frame, "shelf", 0.9, Box3D((1.0, 2.0, top / 2), (1.0, 0.35, top), 0.0),
+                           box2d=(100.0, row, 300.0, 470.0))
+
+    cut_tops, full_tops = [1.2, 1.3, 1.4, 1.5, 1.7, 1.75], [1.79, 1.8]
+    tops = cut_tops + full_tops
+    median_rule_top = float(np.mean(tops)) / 2 + float(np.median(tops)) / 2
+    median_rule_bottom = float(np.mean(tops)) / 2 - float(np.median(tops)) / 2
+    merged = merge_observations([ob(k, t, 0.0) for k, t in enumerate(cut_tops)] +
+                                [ob(6 + k, t, 40.0) for k, t in enumerate(full_tops)])
+    assert median_rule_top == pytest.approx(1.5775)
+    assert merged.box.top == pytest.approx(float(np.quantile(cut_tops, 0.75)))  # 1.65, nearer the GT 1.8
+    assert merged.box.bottom == pytest.approx(median_rule_bottom)
+    uncut = merge_observations([ob(k, t, 20.0) for k, t in enumerate(tops)])
+    assert uncut.box.top == pytest.approx(median_rule_top)

@@ -83,6 +83,9 @@ def _weighted_median(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
+CUT_ROW = 1.0  # a 2D box starting at or above this image row was cut by the image's top edge
+
+
 def merge_observations(obs: Sequence[Observation], counts: Sequence[float] | None = None) -> ExtractedObject:
     """One object from observations of one category (weighted by score); ``counts``: how many observations each
     one stands for (an evenly thinned reservoir, :mod:`.summary`), None: one each (the exact merge)."""
@@ -98,13 +101,20 @@ def merge_observations(obs: Sequence[Observation], counts: Sequence[float] | Non
         sx, sy, sz = o.box.size
         turn = round((o.box.yaw - yaw) / (math.pi / 2))
         sizes.append((sy, sx, sz) if turn % 2 else (sx, sy, sz))
+    size = np.array(sizes, dtype=float)
+    size = np.median(size, axis=0) if counts is None else _weighted_median(size, np.asarray(counts, dtype=float))
+    # A frame whose 2D box starts at the image's top row saw the object cut there: its top is a lower bound
+    # (tall furniture from close by, the camera pitched down). The top rises to the upper quartile of their tops.
+    cut = [o.box.center[2] + 0.5 * o.box.size[2] for o in obs if o.box2d is not None and o.box2d[1] <= CUT_ROW]
+    if cut:
+        top = max(center[2] + 0.5 * size[2], float(np.quantile(cut, 0.75)))
+        bottom = center[2] - 0.5 * size[2]
+        center[2], size[2] = 0.5 * (top + bottom), top - bottom
     if counts is None:
-        size = np.median(np.array(sizes), axis=0)
         cols = [o.color for o in obs if o.color is not None]
         col = np.mean(cols, axis=0) if cols else None
     else:
         n = np.asarray(counts, dtype=float)
-        size = _weighted_median(np.array(sizes, dtype=float), n)
         has = [k for k, o in enumerate(obs) if o.color is not None]
         col = np.average([obs[k].color for k in has], axis=0, weights=n[has]) if has else None
     color = tuple(int(round(c)) for c in np.clip(col, 0, 255)) if col is not None else None
