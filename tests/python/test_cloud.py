@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from holoscene.cloud import GravityConfig, estimate_gravity, fit_object_boxes, gravity_pose
+from holoscene.cloud import GravityConfig, ObjectBoxConfig, estimate_gravity, fit_object_boxes, gravity_pose
 from holoscene.sim.indoor.config import DepthNoise
 from holoscene.sim.indoor.render import build_render_world
 from holoscene.sim.indoor.world import build_world
@@ -106,3 +106,56 @@ def test_box_inputs_are_checked():
         fit_object_boxes(d, None, K, np.eye(3), [[0, 0, 5, 5]])
     empty = fit_object_boxes(np.full((48, 64), np.nan, np.float32), None, K, np.eye(4), [[0, 0, 20, 20]])
     assert not empty[0].valid
+
+
+def test_small_objects_on_a_desk_keep_their_size():
+    """Keyboards, mice, cups and books on rendered office desks, each in a detector-like 2D box 4 % larger than
+    its GT box a side: the fitted footprint sides are the GT's within a few cm (a depth-relative clustering
+    tolerance joined the desk top and the neighbours around them: median error ~0.2 m; a thin object was then the
+    densest z band of its box, so the desk under it was never removed)."""
+    errs = []
+    for seed in range(5, 13):
+        world = build_world(["office"], seed)
+        rw = build_render_world(world)
+        g = world.to_scene_graph()
+        _, mid, yaw = desk_view(world)
+        T = camera(mid, yaw, 30)
+        hits, rgb, depth = render(rw, T)
+        small = [(d, g.objects[d["gt_id"]]) for d in rw.ground_truth_2d(hits, T, K)
+                 if d["occlusion"] < 0.3 and d["truncation"] < 0.05]
+        small = [(d, o) for d, o in small if max(o.box.size[:2]) <= 0.5 and 0.02 <= o.box.size[2] <= 0.3]
+        boxes = []
+        for d, _ in small:
+            x0, y0, x1, y1 = d["box"]
+            w, h = x1 - x0, y1 - y0
+            boxes.append([max(0, x0 - 0.04 * w), max(0, y0 - 0.04 * h), min(640, x1 + 0.04 * w), min(480, y1 + 0.04 * h)])
+        for (d, o), fb in zip(small, fit_object_boxes(depth, rgb, K, T, np.array(boxes).reshape(-1, 4))):
+            assert fb.valid, o.category
+            gs, fs = sorted(o.box.size[:2]), sorted(fb.size[:2])
+            errs.append(max(abs(fs[0] - gs[0]), abs(fs[1] - gs[1])))
+    errs = np.array(errs)
+    assert len(errs) >= 15  # the eight desks hold this many small objects in view
+    assert np.median(errs) < 0.05
+    assert np.mean(errs < 0.1) >= 0.75
+
+
+def test_a_desk_behind_a_chair_is_not_fitted_to_the_chair():
+    """One pixel, one object: on ten rendered office desks (GT 2D boxes of everything in view), the desk's box
+    lands on the desk, also where the chair in front of it is the nearest, most central cluster of the desk's
+    2D box (seeds 8 and 10: 0.7-0.8 m off, on the chair, with the rule off)."""
+    errs = {True: [], False: []}
+    for seed in range(5, 15):
+        world = build_world(["office"], seed)
+        rw = build_render_world(world)
+        desk, mid, yaw = desk_view(world)
+        T = camera(mid, yaw, 25)
+        hits, rgb, depth = render(rw, T)
+        gt2d = [d for d in rw.ground_truth_2d(hits, T, K) if d["truncation"] < 0.05]
+        ids = [d["gt_id"] for d in gt2d]
+        assert desk.id in ids
+        boxes = np.array([d["box"] for d in gt2d])
+        for on in (True, False):
+            fb = fit_object_boxes(depth, rgb, K, T, boxes, ObjectBoxConfig(one_owner=on))[ids.index(desk.id)]
+            errs[on].append(float(np.linalg.norm(np.subtract(fb.center[:2], desk.box.center[:2]))))
+    assert max(errs[True]) < 0.4 and np.median(errs[True]) < 0.1
+    assert max(errs[False]) > 0.5  # the scenes hold the case the rule is for

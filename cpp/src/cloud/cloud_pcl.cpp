@@ -63,10 +63,15 @@ bool covered_by_nested(const std::vector<Eigen::Vector4d>& boxes, std::size_t j,
   return false;
 }
 
+double box_area(const Eigen::Vector4d& b) { return (b[2] - b[0]) * (b[3] - b[1]); }
+
+// `owner` (CV_32S, or empty): per pixel, the detection whose cut-out took it (-1: none); pixels a smaller
+// detection took are left out of box j. `cells` receives the kept cluster's pixels (u, v, stride).
 ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3d& K, const Eigen::Matrix3f& R,
                   const Eigen::Vector3f& t, const std::vector<Eigen::Vector4d>& boxes, std::size_t j,
-                  const ObjectBoxConfig& cfg) {
+                  const ObjectBoxConfig& cfg, const cv::Mat& owner, std::vector<cv::Vec3i>* cells) {
   ObjectBox out;
+  const double own_area = box_area(boxes[j]);
   const Eigen::Vector4d& bx = boxes[j];
   const int x0 = std::max(0, static_cast<int>(std::floor(bx[0]))), y0 = std::max(0, static_cast<int>(std::floor(bx[1])));
   const int x1 = std::min(depth.cols, static_cast<int>(std::ceil(bx[2]))), y1 = std::min(depth.rows, static_cast<int>(std::ceil(bx[3])));
@@ -85,6 +90,10 @@ ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3
       const float z = drow[u];
       if (!(z >= cfg.min_depth && z <= cfg.max_depth)) continue;
       if (covered_by_nested(boxes, j, u, v)) continue;
+      if (!owner.empty()) {
+        const int k = owner.at<int>(v, u);
+        if (k >= 0 && k != static_cast<int>(j) && box_area(boxes[static_cast<std::size_t>(k)]) < own_area) continue;
+      }
       const Eigen::Vector3f pc(static_cast<float>((u - cx) * z / fx), static_cast<float>((v - cy) * z / fy), z);
       BoxPoint bp{R * pc + t, u, v, 0.f, 0.f, 0.f};
       if (!rgb.empty()) {
@@ -97,29 +106,30 @@ ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3
   if (static_cast<int>(pts.size()) < cfg.min_cluster_points) return out;
   auto central = [&](const BoxPoint& q) { return std::abs(q.u - cu) <= hw && std::abs(q.v - cv_) <= hh; };
 
-  // A supporting horizontal plane (desk top under a cup, the floor under a chair): the densest z band holding
-  // a good share of the points, with the box centre standing clearly above it. Removed with everything below.
+  // A supporting horizontal plane (desk top under a cup, the floor under a chair): the densest z band below the
+  // box centre's median height holding a good share of the points. Removed with everything below. Searched
+  // only below the centre: a thin object (a keyboard, a mouse) is itself the densest band of its box, and the
+  // desk top around it then stayed and joined it.
   double plane_z = std::numeric_limits<double>::quiet_NaN();
   {
-    std::vector<double> z(pts.size());
-    for (std::size_t i = 0; i < pts.size(); ++i) z[i] = pts[i].p.z();
-    std::vector<double> zs = z;
+    for (const auto& q : pts)
+      if (central(q)) zc.push_back(q.p.z());
+    const double z_centre = zc.empty() ? std::numeric_limits<double>::quiet_NaN() : percentile(zc, 0.5);
+    std::vector<double> zs;
+    for (const auto& q : pts)
+      if (q.p.z() < z_centre - cfg.plane_band) zs.push_back(q.p.z());
     std::sort(zs.begin(), zs.end());
     std::size_t best = 0, best_lo = 0;
     for (std::size_t lo = 0, hi = 0; lo < zs.size(); ++lo) {
       while (hi < zs.size() && zs[hi] - zs[lo] <= 2 * cfg.plane_band) ++hi;
       if (hi - lo > best) best = hi - lo, best_lo = lo;
     }
-    if (best >= cfg.min_plane_fraction * zs.size()) {
+    if (best > 0 && best >= cfg.min_plane_fraction * pts.size()) {
       const double zp = zs[best_lo + best / 2];
+      std::vector<BoxPoint> above;
       for (const auto& q : pts)
-        if (central(q)) zc.push_back(q.p.z());
-      if (!zc.empty() && percentile(zc, 0.5) > zp + 2 * cfg.plane_band) {
-        std::vector<BoxPoint> above;
-        for (const auto& q : pts)
-          if (q.p.z() > zp + cfg.plane_band) above.push_back(q);
-        if (static_cast<int>(above.size()) >= cfg.min_cluster_points) pts.swap(above), plane_z = zp;
-      }
+        if (q.p.z() > zp + cfg.plane_band) above.push_back(q);
+      if (static_cast<int>(above.size()) >= cfg.min_cluster_points) pts.swap(above), plane_z = zp;
     }
   }
 
@@ -142,9 +152,10 @@ ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3
   if (static_cast<int>(kept.size()) < cfg.min_cluster_points) return out;
 
   // Euclidean clustering over the strided pixel grid (organized neighbourhood, 8-connected): two neighbouring
-  // kept points join when they are closer than max(tolerance, relative x depth). The relative term grows with
-  // the stride, so a surface seen at a grazing angle (a desk top from standing height) stays one cluster while
-  // a depth jump to the background splits it.
+  // kept points join when they are closer than max(tolerance, spacing x the sampled pixel spacing stride x z /
+  // fx). A surface seen at a grazing angle (a desk top from standing height, up to ~80 deg) puts its samples
+  // several pixel spacings apart, so it stays one cluster; a small object sampled densely is cut from a
+  // neighbour or a board 5 cm away (a depth-relative tolerance joined them: 16 cm at 2 m).
   const int gw = (x1 - x0 + stride - 1) / stride, gh = (y1 - y0 + stride - 1) / stride;
   std::vector<int> grid(static_cast<std::size_t>(gw) * gh, -1);
   for (int i : kept) grid[static_cast<std::size_t>((pts[i].v - y0) / stride) * gw + (pts[i].u - x0) / stride] = i;
@@ -154,7 +165,7 @@ ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3
     while (parent[a] != a) a = parent[a] = parent[parent[a]];
     return a;
   };
-  const double rel = cfg.cluster_relative * std::max(1.0, stride / 4.0);
+  const double rel = cfg.cluster_spacing * stride / fx;
   for (int gy = 0; gy < gh; ++gy)
     for (int gx = 0; gx < gw; ++gx) {
       const int a = grid[static_cast<std::size_t>(gy) * gw + gx];
@@ -223,7 +234,39 @@ ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3
   out.yaw = rect.angle * M_PI / 180.0;
   out.mean_rgb = rgb.empty() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(rgb_sum / static_cast<double>(idx.size()));
   out.points = static_cast<int>(idx.size());
+  if (cells != nullptr)
+    for (int i : idx) cells->emplace_back(pts[i].u, pts[i].v, stride);
   return out;
+}
+
+// One pixel, one object: a box whose kept cluster lies mostly on pixels that a smaller detection's cut-out took
+// (a desk box whose nearest, most central cluster is the chair in front of it) is fitted again without them.
+void refit_claimed(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3d& K, const Eigen::Matrix3f& R,
+                   const Eigen::Vector3f& t, const std::vector<Eigen::Vector4d>& boxes, const ObjectBoxConfig& cfg,
+                   const std::vector<std::vector<cv::Vec3i>>& cells, std::vector<ObjectBox>& out) {
+  const std::size_t n = boxes.size();
+  std::vector<std::size_t> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return box_area(boxes[a]) < box_area(boxes[b]); });
+  cv::Mat owner(depth.size(), CV_32S, cv::Scalar(-1));
+  for (std::size_t k : order)  // smaller boxes claim first
+    for (const auto& c : cells[k])
+      for (int v = c[1]; v < std::min(depth.rows, c[1] + c[2]); ++v) {
+        int* row = owner.ptr<int>(v);
+        for (int u = c[0]; u < std::min(depth.cols, c[0] + c[2]); ++u)
+          if (row[u] < 0) row[u] = static_cast<int>(k);
+      }
+  for (std::size_t j = 0; j < n; ++j) {
+    if (!out[j].valid || cells[j].empty()) continue;
+    std::size_t claimed = 0;
+    for (const auto& c : cells[j]) {
+      const int k = owner.at<int>(c[1], c[0]);
+      claimed += k >= 0 && static_cast<std::size_t>(k) != j && box_area(boxes[static_cast<std::size_t>(k)]) < box_area(boxes[j]);
+    }
+    if (2 * claimed < cells[j].size()) continue;
+    const ObjectBox again = fit_one(depth, rgb, K, R, t, boxes, j, cfg, owner, nullptr);
+    if (again.valid) out[j] = again;
+  }
 }
 
 }  // namespace
@@ -237,9 +280,9 @@ std::vector<ObjectBox> fit_object_boxes(const cv::Mat& depth, const cv::Mat& rgb
     throw std::invalid_argument("rgb must be an (H, W, 3) uint8 image of the depth image's size");
   if (!T_world_cam.allFinite()) throw std::invalid_argument("T_world_cam must be finite");
   if (config.max_points < 1 || config.min_cluster_points < 1 || !(config.cluster_tolerance > 0) ||
-      config.outlier_neighbours < 1 || !(config.plane_band > 0))
+      config.outlier_neighbours < 1 || !(config.plane_band > 0) || !(config.cluster_spacing >= 0))
     throw std::invalid_argument("ObjectBoxConfig: max_points, min_cluster_points, outlier_neighbours, "
-                                "cluster_tolerance and plane_band must be positive");
+                                "cluster_tolerance and plane_band must be positive, cluster_spacing >= 0");
   for (std::size_t j = 0; j < boxes.size(); ++j)
     if (!boxes[j].allFinite() || boxes[j][2] < boxes[j][0] || boxes[j][3] < boxes[j][1])
       throw std::invalid_argument("boxes[" + std::to_string(j) + "] must be finite [x0, y0, x1, y1] with x1 >= x0, y1 >= y0");
@@ -247,8 +290,13 @@ std::vector<ObjectBox> fit_object_boxes(const cv::Mat& depth, const cv::Mat& rgb
   const Eigen::Vector3f t = T_world_cam.topRightCorner<3, 1>().cast<float>();
   std::vector<ObjectBox> out(boxes.size());
   const int n = static_cast<int>(boxes.size());
+  std::vector<std::vector<cv::Vec3i>> cells(boxes.size());
+  const cv::Mat none;
 #pragma omp parallel for schedule(dynamic)
-  for (int j = 0; j < n; ++j) out[j] = fit_one(depth, rgb, K, R, t, boxes, static_cast<std::size_t>(j), config);
+  for (int j = 0; j < n; ++j)
+    out[j] = fit_one(depth, rgb, K, R, t, boxes, static_cast<std::size_t>(j), config, none,
+                     config.one_owner ? &cells[static_cast<std::size_t>(j)] : nullptr);
+  if (config.one_owner && n > 1) refit_claimed(depth, rgb, K, R, t, boxes, config, cells, out);
   return out;
 }
 
