@@ -266,6 +266,9 @@ def run_scenegraph_eval(args) -> int:
                   f"relation P {r['precision']:.3f} R {r['recall']:.3f} F1 {r['f1']:.3f}")
     if "rooms" in m:
         print(f"rooms: {m['rooms']['gt']} in the GT, " + ", ".join(f"{v} {m['rooms'][v]}" for v in rows))
+        if "membership" in m["rooms"]:
+            print("objects in their GT room: " + ", ".join(
+                f"{v} {m['rooms']['membership'][v]:.3f} ({m['rooms']['wrong_room'][v]} wrong)" for v in rows))
     line = f"{m['frames']} frames, {m['ms_per_frame']:.1f} ms per frame (excluding the detector)"
     if "odometry_ate_rmse_m" in m:
         line += f", odometry ATE RMSE {m['odometry_ate_rmse_m']:.3f} m"

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..io.atomic import atomic_write_bytes
 from ..io.tum_rgbd import read_tum_rgbd
-from ..scenegraph.evaluate import evaluate_graph
+from ..scenegraph.evaluate import evaluate_graph, evaluate_rooms
 from ..scenegraph.model import Box3D, SceneGraph
 from .indoor_context import context_stage
 from .scenegraph_indoor import VARIANTS, SceneGraphConfig, run_scenegraph
@@ -169,6 +169,9 @@ def run_eval_scenegraph(sequence: str | Path, json_path: str | Path | None = Non
         metrics["observed"]["gt_objects"] = len(gt_seen.objects)
         metrics["observed"]["gt_objects_all"] = len(gt.objects)
     metrics["rooms"] = {"gt": len(gt.rooms), **{v: len(graphs[v].rooms) for v in rows}}
+    room_scores = {v: evaluate_rooms(graphs[v], gt) for v in rows}
+    metrics["rooms"]["membership"] = {v: s["membership"] for v, s in room_scores.items()}
+    metrics["rooms"]["wrong_room"] = {v: s["wrong_room"] for v, s in room_scores.items()}
     metrics["ms_per_frame"] = round(res.ms_per_frame, 2)
     metrics["ms_per_frame_total"] = round(res.ms_per_frame_total, 2)
     metrics["ms_per_frame_tags"] = round(res.ms_per_frame_tags, 2)

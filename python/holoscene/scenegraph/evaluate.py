@@ -6,7 +6,10 @@ the GT box diagonal)`` (0.3 m or half the diagonal by default). A predicted obje
 paired; precision = TP / predicted objects, recall = TP / GT objects. A predicted object-object relation is a true
 positive when both its ends are paired and the GT graph holds a relation of the same type between the paired GT
 objects (in the same direction for support and parent; either direction for adjacency). Relations that touch
-rooms (doorways) are left out on both sides, as is object-to-room membership.
+rooms (doorways) are left out on both sides. Room membership is scored apart (:func:`evaluate_rooms`): predicted
+rooms are paired one to one with GT rooms (Hungarian on the number of matched objects they share), and a matched
+object is in the right room when its predicted room is paired with its GT object's room (an object in a predicted
+room left without a GT partner, e.g. one half of an over-split room, is in a wrong room).
 """
 from __future__ import annotations
 
@@ -16,7 +19,7 @@ import numpy as np
 
 from .model import SceneGraph
 
-__all__ = ["MatchConfig", "match_objects", "evaluate_graph", "prf"]
+__all__ = ["MatchConfig", "match_objects", "evaluate_graph", "evaluate_rooms", "prf"]
 
 
 @dataclass
@@ -89,3 +92,26 @@ def evaluate_graph(pred: SceneGraph, gt: SceneGraph, config: MatchConfig | None 
         per_type[t] = prf(len(pk & gk), len(pk), len(gk))
     rel["by_type"] = per_type
     return {"object": obj, "relation": rel}
+
+
+def evaluate_rooms(pred: SceneGraph, gt: SceneGraph, config: MatchConfig | None = None,
+                   mapping: dict[str, str] | None = None) -> dict:
+    """``{"predicted", "gt", "matched", "wrong_room", "membership"}``: room counts, matched objects (module
+    docstring), those in a wrong room, and the share in the right one (1.0 without matched objects)."""
+    from scipy.optimize import linear_sum_assignment
+
+    m = match_objects(pred, gt, config) if mapping is None else mapping
+    pairs = [(pred.objects[p].room, gt.objects[g].room) for p, g in m.items()
+             if p in pred.objects and g in gt.objects]
+    prooms = sorted({a for a, _ in pairs}, key=str)
+    grooms = sorted({b for _, b in pairs}, key=str)
+    shared = np.zeros((len(prooms), len(grooms)))
+    for a, b in pairs:
+        shared[prooms.index(a), grooms.index(b)] += 1
+    partner = {}
+    if len(pairs):
+        rows, cols = linear_sum_assignment(-shared)
+        partner = {prooms[r]: grooms[k] for r, k in zip(rows, cols) if shared[r, k] > 0}
+    right = sum(1 for a, b in pairs if partner.get(a) == b)
+    return {"predicted": len(pred.rooms), "gt": len(gt.rooms), "matched": len(pairs),
+            "wrong_room": len(pairs) - right, "membership": round(right / len(pairs), 4) if pairs else 1.0}

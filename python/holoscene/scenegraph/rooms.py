@@ -53,6 +53,9 @@ class RoomConfig(Config):
                                    "a doorway's width, less than half a room's")
     min_room_area: float = option(1.5, gt=0, doc="eroded free space smaller than this (m^2) is no room of its own")
     pixel_stride: int = option(8, ge=1, doc="every n-th depth pixel (rows and columns) goes into the floor plan")
+    door_gap: float = option(1.3, ge=0, doc="gaps in a straight wall narrower than this (m) are closed (doorways "
+                             "cut rooms; 0: off)")
+    wall_run: float = option(0.4, gt=0, doc="only straight runs of wall at least this long (m) close such a gap")
 
 
 class RoomTracker:
@@ -181,6 +184,7 @@ class FloorPlan:
         self.origin = np.zeros(2, np.int64)  # grid index of cell (0, 0) of the arrays
         self.hits = np.zeros((0, 0), np.int32)
         self.free = np.zeros((0, 0), np.int32)
+        self.stood = np.zeros((0, 0), np.int32)  # frames the camera stood over a cell: free floor too
 
     def _cells(self, xy: np.ndarray) -> np.ndarray:
         return np.floor(xy / self.cfg.cell).astype(np.int64)
@@ -194,12 +198,12 @@ class FloorPlan:
             pad = 20  # cells of slack each side, so the arrays grow a few times per room, not every frame
             lo, hi = lo - pad, hi + pad
             shape = tuple(int(v) for v in hi - lo)
-            h, f = np.zeros(shape, np.int32), np.zeros(shape, np.int32)
+            h, f, c = (np.zeros(shape, np.int32) for _ in range(3))
             if self.hits.size:
                 a = self.origin - lo
-                h[a[0]:a[0] + self.hits.shape[0], a[1]:a[1] + self.hits.shape[1]] = self.hits
-                f[a[0]:a[0] + self.hits.shape[0], a[1]:a[1] + self.hits.shape[1]] = self.free
-            self.hits, self.free, self.origin = h, f, lo
+                sl = (slice(a[0], a[0] + self.hits.shape[0]), slice(a[1], a[1] + self.hits.shape[1]))
+                h[sl], f[sl], c[sl] = self.hits, self.free, self.stood
+            self.hits, self.free, self.stood, self.origin = h, f, c, lo
         return ij - self.origin
 
     def add_depth(self, depth: np.ndarray, K: np.ndarray, T_world_cam: np.ndarray) -> None:
@@ -231,13 +235,52 @@ class FloorPlan:
         a, b = idx[:len(hit_ij)], idx[len(hit_ij):len(hit_ij) + len(ray_ij)]
         self.hits[a[:, 0], a[:, 1]] += 1
         self.free[b[:, 0], b[:, 1]] += 1
+        self.stood[idx[-1, 0], idx[-1, 1]] += 1
+
+    def wall_direction(self, wall: np.ndarray) -> float:
+        """The walls' dominant direction (radians in [0, pi/2)): the angle whose two perpendicular projections of
+        the wall cells are sharpest (most cells in fewest lines; rooms are mostly rectangles)."""
+        ij = np.argwhere(wall).astype(np.float64)
+        if len(ij) < 2:
+            return 0.0
+        best, best_score = 0.0, -1.0
+        for a in np.radians(np.arange(0.0, 90.0, 1.0)):
+            score = 0.0
+            for u in ((math.cos(a), math.sin(a)), (-math.sin(a), math.cos(a))):
+                counts = np.bincount(np.floor(ij @ np.array(u) - (ij @ np.array(u)).min()).astype(np.int64))
+                score += float((counts.astype(np.float64) ** 2).sum())
+            if score > best_score:
+                best, best_score = float(a), score
+        return best
+
+    def closed_walls(self, wall: np.ndarray, unknown: np.ndarray) -> np.ndarray:
+        """``wall`` with its straight runs (at least ``wall_run`` long, along the walls' two directions) carried
+        on through cells never seen, and gaps narrower than ``door_gap`` between runs filled: a doorway, and the
+        stretch of a dividing wall the camera never faced, become wall, so that rooms are cut where the camera
+        passes a doorway. Each direction is first thickened by a cell across it (the two faces of a wall fall in
+        neighbouring cells)."""
+        a = self.wall_direction(wall)
+        n = max(int(round(self.cfg.door_gap / self.cfg.cell)), 1)
+        m = max(int(round(self.cfg.wall_run / self.cfg.cell)), 1)
+        out = wall.copy()
+        for ang in (a, a + math.pi / 2):
+            thick = ndimage.binary_dilation(wall, structure=_line_footprint(ang + math.pi / 2, 2))
+            # only runs of wall along this direction: not a door leaf or a shelf's side across it
+            runs = ndimage.binary_opening(thick, structure=_line_footprint(ang, m))
+            runs = ndimage.binary_dilation(runs, structure=_line_footprint(ang, 2), iterations=0,
+                                           mask=runs | unknown)
+            out |= ndimage.binary_closing(runs, structure=_line_footprint(ang, n)) | runs
+        return out
 
     def regions(self) -> tuple[np.ndarray, int]:
         """(room label of every grid cell, -1 where no room reaches; number of rooms)."""
         if not self.hits.size:
             return np.zeros((0, 0), np.int64), 0
         wall = (self.hits >= 2) & (self.hits > self.free)
-        free = (self.free > 0) & ~wall
+        if self.cfg.door_gap > 0:
+            wall = self.closed_walls(wall, (self.free == 0) & (self.stood == 0) & (self.hits == 0))
+        self.last_wall = wall
+        free = ((self.free > 0) | (self.stood > 0)) & ~wall
         core = ndimage.distance_transform_edt(free) * self.cfg.cell > self.cfg.door_clearance
         labels, n = ndimage.label(core, structure=np.ones((3, 3)))
         if n == 0:
@@ -247,12 +290,23 @@ class FloorPlan:
         remap = np.zeros(n + 1, np.int64)
         remap[keep] = np.arange(1, len(keep) + 1)
         labels = remap[labels]
-        if not len(keep):
-            return np.full(self.hits.shape, -1, np.int64), 0
-        # every cell joins the room core that reaches it first without crossing a wall (a wall seen with gaps
-        # is thickened by a cell: a core must not leak through it to a shelf standing at the wall's other side),
-        # and cells that none reaches the nearest core
+        # a wall seen with gaps is thickened by a cell: free space must not leak through it
         passable = ~ndimage.binary_dilation(wall, structure=np.ones((3, 3)))
+        if self.cfg.door_gap > 0:
+            # free space the closed walls enclose without a core in it is a room too: a small room, or one
+            # furnished along its walls, whose free space erodes away
+            parts, k = ndimage.label(free & passable)
+            if k:
+                size = ndimage.sum(np.ones_like(parts), parts, index=np.arange(1, k + 1)) * self.cfg.cell ** 2
+                has_core = np.zeros(k + 1, bool)
+                has_core[np.unique(parts[labels > 0])] = True
+                for q in np.flatnonzero((size >= self.cfg.min_room_area) & ~has_core[1:]) + 1:
+                    labels[parts == q] = labels.max() + 1
+        n_rooms = int(labels.max())
+        if not n_rooms:
+            return np.full(self.hits.shape, -1, np.int64), 0
+        # every cell joins the room that reaches it first without crossing a wall, and cells that none reaches
+        # the nearest room
         for _ in range(sum(labels.shape)):
             grown = ndimage.grey_dilation(labels, size=(3, 3))
             new = (labels == 0) & passable & (grown > 0)
@@ -260,7 +314,7 @@ class FloorPlan:
                 break
             labels[new] = grown[new]
         _, (ii, jj) = ndimage.distance_transform_edt(labels == 0, return_indices=True)
-        return labels[ii, jj] - 1, len(keep)
+        return labels[ii, jj] - 1, n_rooms
 
     def label_points(self, labels: np.ndarray, xy: np.ndarray) -> np.ndarray:
         """Room label of each point (N, 2), from :meth:`regions`' labels; points off the grid take the nearest
@@ -268,3 +322,12 @@ class FloorPlan:
         ij = self._cells(np.asarray(xy, np.float64).reshape(-1, 2)) - self.origin
         ij = np.clip(ij, 0, np.array(labels.shape) - 1)
         return labels[ij[:, 0], ij[:, 1]]
+
+
+def _line_footprint(angle: float, cells: int) -> np.ndarray:
+    """A boolean footprint holding a raster line of ``cells`` cells (+1) through its centre at ``angle``."""
+    h = max(cells // 2, 1)
+    fp = np.zeros((2 * h + 1, 2 * h + 1), bool)
+    t = np.linspace(-h, h, 4 * h + 1)
+    fp[np.round(h + t * math.cos(angle)).astype(int), np.round(h + t * math.sin(angle)).astype(int)] = True
+    return fp
