@@ -44,8 +44,8 @@ class RoomConfig(Config):
 
     switch_probability: float = option(0.02, gt=0, lt=1, doc="per frame, of moving to a room of another type")
     floor_probability: float = option(0.01, gt=0, lt=1, doc="per-frame scene posteriors are clipped below at this")
-    floor_plan: bool = option(False, doc="rooms from the walls the depth shows (FloorPlan) when it finds >= 2 "
-                              "(off by default: a small room seen little joins its neighbour)")
+    floor_plan: bool = option(True, doc="rooms from the walls the depth shows (FloorPlan) when it finds >= 2, else "
+                              "the scene-type segmentation")
     wall_band: tuple[float, float] = option((1.6, 2.4), ge=0, doc="heights above the floor (m) where mostly walls "
                                             "are: above most furniture, below the ceiling")
     cell: float = option(0.1, gt=0, doc="floor-plan grid cell (m)")
@@ -253,23 +253,37 @@ class FloorPlan:
                 best, best_score = float(a), score
         return best
 
-    def closed_walls(self, wall: np.ndarray, unknown: np.ndarray) -> np.ndarray:
-        """``wall`` with its straight runs (at least ``wall_run`` long, along the walls' two directions) carried
-        on through cells never seen, and gaps narrower than ``door_gap`` between runs filled: a doorway, and the
-        stretch of a dividing wall the camera never faced, become wall, so that rooms are cut where the camera
-        passes a doorway. Each direction is first thickened by a cell across it (the two faces of a wall fall in
-        neighbouring cells)."""
+    def closed_walls(self, wall: np.ndarray, known_free: np.ndarray) -> np.ndarray:
+        """``wall`` with its lines closed: along the walls' two directions, a line of cells that holds a
+        straight run of wall at least ``wall_run`` long is wall everywhere but where it crosses a stretch of free
+        floor at least ``door_gap`` long. A doorway, and the stretch of a dividing wall the camera never faced
+        (no hit, no free ray), become wall, so that rooms are cut where the camera passes a doorway; a door
+        leaf or a shelf face inside a room closes nothing (free floor on both sides of it is wider)."""
         a = self.wall_direction(wall)
         n = max(int(round(self.cfg.door_gap / self.cfg.cell)), 1)
         m = max(int(round(self.cfg.wall_run / self.cfg.cell)), 1)
+        ij = np.indices(wall.shape).reshape(2, -1).T.astype(np.float64)
         out = wall.copy()
         for ang in (a, a + math.pi / 2):
-            thick = ndimage.binary_dilation(wall, structure=_line_footprint(ang + math.pi / 2, 2))
-            # only runs of wall along this direction: not a door leaf or a shelf's side across it
-            runs = ndimage.binary_opening(thick, structure=_line_footprint(ang, m))
-            runs = ndimage.binary_dilation(runs, structure=_line_footprint(ang, 2), iterations=0,
-                                           mask=runs | unknown)
-            out |= ndimage.binary_closing(runs, structure=_line_footprint(ang, n)) | runs
+            # the grid resampled so that lines along ``ang`` are rows (nearest cell; identity at 0 and 90 deg)
+            pos = np.rint(ij @ np.array([math.cos(ang), math.sin(ang)])).astype(np.int64)
+            line = np.rint(ij @ np.array([-math.sin(ang), math.cos(ang)])).astype(np.int64)
+            pos -= pos.min()
+            line -= line.min()
+            shape = (int(line.max()) + 1, int(pos.max()) + 1)
+            W, F, hit = np.zeros(shape, bool), np.zeros(shape, bool), np.zeros(shape, bool)
+            np.logical_or.at(W, (line, pos), wall.reshape(-1))
+            np.logical_or.at(F, (line, pos), known_free.reshape(-1))
+            hit[line, pos] = True
+            # resampled cells no grid cell fell in (at oblique angles) take their row neighbours' value
+            gap = np.ones((1, 3), bool)
+            W |= ndimage.binary_closing(W, structure=gap) & ~hit
+            F |= ndimage.binary_closing(F, structure=gap) & ~hit
+            F &= ~W
+            W |= np.roll(W, 1, axis=0)  # a wall's two faces fall in neighbouring lines
+            has_run = ndimage.binary_opening(W, structure=np.ones((1, m), bool)).any(axis=1)
+            closed = has_run[:, None] & ~ndimage.binary_opening(F, structure=np.ones((1, n), bool))
+            out |= closed[line, pos].reshape(wall.shape)
         return out
 
     def regions(self) -> tuple[np.ndarray, int]:
@@ -278,7 +292,7 @@ class FloorPlan:
             return np.zeros((0, 0), np.int64), 0
         wall = (self.hits >= 2) & (self.hits > self.free)
         if self.cfg.door_gap > 0:
-            wall = self.closed_walls(wall, (self.free == 0) & (self.stood == 0) & (self.hits == 0))
+            wall = self.closed_walls(wall, ((self.free > 0) | (self.stood > 0)) & ~wall)
         self.last_wall = wall
         free = ((self.free > 0) | (self.stood > 0)) & ~wall
         core = ndimage.distance_transform_edt(free) * self.cfg.cell > self.cfg.door_clearance
