@@ -2,7 +2,7 @@
 import pytest
 
 from holoscene.scenegraph import Box3D, ObjectNode, Relation, RoomNode, SceneGraph
-from holoscene.scenegraph.evaluate import evaluate_graph, match_objects
+from holoscene.scenegraph.evaluate import evaluate_graph, evaluate_rooms, match_objects
 
 
 def graph(objs, rels=()):
@@ -41,6 +41,35 @@ def test_scores():
     assert m["relation"]["tp"] == 1 and m["relation"]["predicted"] == 3 and m["relation"]["gt"] == 3
     assert m["relation"]["by_type"]["support"]["tp"] == 1
     assert evaluate_graph(GT, GT)["relation"]["f1"] == 1.0 and evaluate_graph(GT, GT)["object"]["f1"] == 1.0
+
+
+def rooms_graph(rooms, objs):
+    g = SceneGraph(rooms=[RoomNode(r, "office") for r in rooms])
+    for oid, x, room in objs:
+        g.add_object(ObjectNode(oid, "chair", Box3D((x, 1.0, 0.45), (0.5, 0.5, 0.9)), room=room))
+    return g
+
+
+def test_room_membership_pairs_rooms_one_to_one():
+    gt = rooms_graph(["A", "B"], [("g1", 1, "A"), ("g2", 2, "A"), ("g3", 3, "A"), ("g4", 6, "B"), ("g5", 7, "B")])
+    same = rooms_graph(["r0", "r1"], [("p1", 1, "r1"), ("p2", 2, "r1"), ("p3", 3, "r1"), ("p4", 6, "r0"),
+                                      ("p5", 7, "r0")])
+    assert evaluate_rooms(same, gt) == {"predicted": 2, "gt": 2, "matched": 5, "wrong_room": 0, "membership": 1.0}
+    # one object in the neighbour's room
+    stray = rooms_graph(["r0", "r1"], [("p1", 1, "r0"), ("p2", 2, "r0"), ("p3", 3, "r1"), ("p4", 6, "r1"),
+                                       ("p5", 7, "r1")])
+    m = evaluate_rooms(stray, gt)
+    assert m["wrong_room"] == 1 and m["membership"] == pytest.approx(0.8)
+    # an over-split room: its smaller half has no GT partner left, so its objects are in a wrong room
+    split = rooms_graph(["r0", "r1", "r2"], [("p1", 1, "r0"), ("p2", 2, "r0"), ("p3", 3, "r2"), ("p4", 6, "r1"),
+                                             ("p5", 7, "r1")])
+    m = evaluate_rooms(split, gt)
+    assert m["predicted"] == 3 and m["wrong_room"] == 1
+    # all in one room: the smaller GT room is wrong
+    merged = rooms_graph(["r0"], [(f"p{k}", x, "r0") for k, x in enumerate((1, 2, 3, 6, 7))])
+    assert evaluate_rooms(merged, gt)["wrong_room"] == 2
+    # unmatched predictions do not count
+    assert evaluate_rooms(rooms_graph(["r0"], [("far", 20, "r0")]), gt)["matched"] == 0
 
 
 def test_adjacency_direction_does_not_matter_support_direction_does():

@@ -1,15 +1,20 @@
 """Rooms from where the camera stands (scenegraph.rooms.FloorPlan) against the simulator's GT rooms, and the
-scene-type segmentation it falls back to."""
+scene-type segmentation it falls back to; room membership of the pipeline's graph (scenegraph.evaluate)."""
 import cv2
 import numpy as np
 import pytest
 
 from holoscene.io.tum_rgbd import decode_depth, read_tum_rgbd
+from holoscene.pipelines.scenegraph_indoor import run_scenegraph
 from holoscene.scenegraph import SceneGraph
+from holoscene.scenegraph.evaluate import evaluate_rooms
 from holoscene.scenegraph.model import SCENE_TYPES
 from holoscene.scenegraph.rooms import FloorPlan, RoomConfig, RoomTracker
+from holoscene.sim.geometry import look_at
 from holoscene.sim.indoor import generate_indoor
 from holoscene.sim.indoor.config import IndoorConfig
+from holoscene.sim.indoor.render import build_render_world
+from holoscene.sim.indoor.world import build_world
 
 
 def gt_room_of(gt: SceneGraph, xy, margin: float = 0.0) -> str | None:
@@ -66,7 +71,7 @@ def test_tracker_rooms_follow_the_floor_plan_not_scene_type_flips(two_rooms):
     """Scene-type evidence that flips for 3 frames of every 10 (a look through the doorway) must not add rooms: with the
     floor plan the camera's position decides; without depth the flips do split the sequence."""
     gt = SceneGraph.load(two_rooms / "gt_graph.json")
-    rt, blind = RoomTracker(RoomConfig(floor_plan=True)), RoomTracker()
+    rt, blind = RoomTracker(), RoomTracker(RoomConfig(floor_plan=False))
     kinds = {r.id: r.scene_type for r in gt.rooms.values()}
     for k, (K, T, d) in enumerate(frames_of(two_rooms)):
         here = kinds.get(gt_room_of(gt, T[:2, 3]), "office")
@@ -90,10 +95,48 @@ def test_tracker_rooms_follow_the_floor_plan_not_scene_type_flips(two_rooms):
 
 
 def test_one_room_and_no_depth_keep_the_scene_type_segmentation():
-    assert RoomTracker().plan is None  # opt-in
-    rt = RoomTracker(RoomConfig(floor_plan=True))
+    assert RoomTracker(RoomConfig(floor_plan=False)).plan is None
+    rt = RoomTracker()
     T = np.eye(4)
     T[:3, 3] = (1.0, 1.0, 1.35)
     rt.add_frame({SCENE_TYPES[2]: 0.9}, T, np.full((48, 64), np.nan), np.array([[50, 0, 32], [0, 50, 24], [0, 0, 1.0]]))
     assert rt.final_rooms([[0], [0]], [(1, 1, 0.5), (2, 1, 0.5)]) == ([0, 0], [SCENE_TYPES[2]])
     assert FloorPlan().regions()[1] == 0
+
+
+def test_pipeline_puts_every_object_in_its_gt_room(two_rooms):
+    gt = SceneGraph.load(two_rooms / "gt_graph.json")
+    g = run_scenegraph(two_rooms, variants=("full",), progress=False).graphs["full"]
+    m = evaluate_rooms(g, gt)
+    assert m["predicted"] == m["gt"] == 2
+    assert m["matched"] >= 10 and m["wrong_room"] == 0, m
+
+
+def test_looking_through_a_doorway_without_crossing_it_adds_no_room():
+    """A camera that walks a small loop in the kitchen and looks through the doorway into the office every third
+    frame (scripted scene evidence says office then): it stands in one room all along, and the kitchen's objects
+    make one kitchen; the scene-type segmentation alone splits at the first look through the doorway."""
+    world = build_world(["kitchen", "office"], 5)
+    rw = build_render_world(world)
+    a, b = world.rooms
+    y_door = sum(world.doors[0]["y"]) / 2
+    K = np.array([[131.25, 0, 80], [0, 131.25, 60], [0, 0, 1.0]])  # 160 x 120, the simulator's field of view
+    rt, blind = RoomTracker(), RoomTracker(RoomConfig(floor_plan=False))
+    cams = []
+    for k in range(36):
+        ang = 2 * np.pi * k / 36
+        p = np.array([(a.x0 + a.x1) / 2 + 0.6 * np.cos(ang), (a.y0 + a.y1) / 2 + 0.6 * np.sin(ang), 1.35])
+        through = k % 3 == 0
+        T = look_at(p, (b.x1 - 0.5, y_door, 1.2) if through else (p[0] + np.cos(2 * ang), p[1] + np.sin(2 * ang), 1.2))
+        depth = rw.scene.cast_camera(K, T, 160, 120).depth.astype(np.float64)
+        post = {b.scene_type: 0.9, a.scene_type: 0.1} if through else {a.scene_type: 0.9, b.scene_type: 0.1}
+        rt.add_frame(post, T, depth, K)
+        blind.add_frame(post)
+        cams.append(p[:2])
+    labels, n = rt.plan.regions()
+    assert n >= 2  # the office's floor seen through the doorway is a room of its own, not the kitchen's
+    assert len(set(rt.plan.label_points(labels, np.array(cams)).tolist())) == 1
+    kitchen = [o for o in world.objects if o.room == a.id]
+    rooms, types = rt.final_rooms([list(range(36))] * len(kitchen), [tuple(o.box().center) for o in kitchen])
+    assert set(rooms) == {0} and types == ["kitchen"]
+    assert len(blind.room_type) > 1
