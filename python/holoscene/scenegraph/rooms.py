@@ -10,16 +10,18 @@ share an object are one room (the camera came back). Two neighbouring rooms of t
 
 What the camera looks at is not where it stands: through a doorway it sees the next room, and the scene type
 flips while the camera has not moved (error analysis of dev seeds 100-104, BENCHMARKS.md issue 11 round five).
-So when frames come with depth and pose and ``floor_plan`` is on (opt-in: it found 2 rooms for 3 on held-out seeds
-39162/70752, BENCHMARKS.md), :class:`FloorPlan` also maps the walls: depth points in a height band
-above most furniture and below the ceiling (``wall_band``; a band above the doors' lintels is seen too rarely in
-small rooms from a camera at eye height) are wall hits in a 2D floor grid, the cells between camera and hit are
-free. At the end the free space is eroded by
-``door_clearance`` (a doorway is narrower than twice that, a room wider), its connected parts are the rooms and
-every cell joins its nearest part. Then a frame is in the room its camera stands in, an object in the room its
-centre lies in, and a room's scene type is the filter's evidence summed over the frames taken in it. With fewer
-than two such rooms (one-frame sequences, no depth above the band, a real open-plan capture) the scene-type
-segmentation above is used unchanged.
+So when frames come with depth and pose (``floor_plan``, on by default), :class:`FloorPlan` also maps the walls:
+depth points in a height band above most furniture and below the ceiling (``wall_band``) are wall hits in a 2D
+floor grid, the cells between camera and hit are free, and so are the cells the camera stood over. At the end
+the walls are closed (:meth:`FloorPlan.closed_walls`): along the walls' two dominant directions, a line of cells
+holding a straight run of wall is wall wherever it does not cross free floor wider than a doorway
+(``door_gap``), so a doorway and the stretch of a dividing wall never faced become wall. The free space inside
+the closed walls, eroded by ``door_clearance``, falls into room cores; free space the closed walls enclose
+without a core (a small room, or one furnished along its walls) is a room too, and every cell joins the room
+that reaches it first without crossing a wall. Then a frame is in the room its camera stands in, an object in
+the room its centre lies in, and a room's scene type is the filter's evidence summed over the frames taken in
+it: a look through a doorway adds no room. With fewer than two such rooms (one-frame sequences, no depth in the
+band, a single room, a real open-plan capture) the scene-type segmentation above is used unchanged.
 """
 from __future__ import annotations
 
@@ -219,9 +221,11 @@ class FloorPlan:
         pw = pc @ T_world_cam[:3, :3].T + T_world_cam[:3, 3]
         lo, hi = self.cfg.wall_band
         wall = pw[(pw[:, 2] >= lo) & (pw[:, 2] <= hi), :2]
-        if not len(wall):
-            return
         cam = T_world_cam[:2, 3]
+        if not len(wall):
+            c = self._fit(self._cells(cam[None]))[0]
+            self.stood[c[0], c[1]] += 1
+            return
         # per frame a cell is hit or crossed once: many pixels see one wall cell, many rays cross the cells near
         # the camera; one ray per hit cell (to its centre) is the frame's free space at this grid's resolution
         hit_ij = np.unique(self._cells(wall), axis=0)
