@@ -40,18 +40,25 @@ def two_rooms(tmp_path_factory):
     return out
 
 
-def test_floor_plan_finds_the_simulated_rooms_and_where_the_camera_stands(two_rooms):
+@pytest.mark.parametrize("yaw_deg", [0.0, 30.0])
+def test_floor_plan_finds_the_simulated_rooms_and_where_the_camera_stands(two_rooms, yaw_deg):
+    """Also with the world frame turned by 30 deg about z (walls oblique to the grid: the same depth images,
+    every pose turned)."""
     gt = SceneGraph.load(two_rooms / "gt_graph.json")
+    a = np.radians(yaw_deg)
+    R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    turn = np.eye(4)
+    turn[:2, :2] = R
     plan = FloorPlan()
     cams = []
     for K, T, d in frames_of(two_rooms):
-        plan.add_depth(d, K, T)
+        plan.add_depth(d, K, turn @ T)
         cams.append(T[:2, 3])
     labels, n = plan.regions()
     assert n == len(gt.rooms) == 2
     # each found room is one GT room: camera positions inside a GT room, away from its walls (a doorway is
     # shared), get its label, and nearly all positions the GT room's
-    lab = plan.label_points(labels, np.array(cams))
+    lab = plan.label_points(labels, np.array(cams) @ R.T)
     truth = [gt_room_of(gt, c) for c in cams]
     inner = [gt_room_of(gt, c, margin=0.5) for c in cams]
     to_gt = {}
@@ -63,7 +70,7 @@ def test_floor_plan_finds_the_simulated_rooms_and_where_the_camera_stands(two_ro
     ok = [name[int(l)] == t for l, t in zip(lab, truth) if t is not None]
     assert np.mean(ok) >= 0.95, np.mean(ok)
     objs = list(gt.objects.values())
-    got = plan.label_points(labels, np.array([o.box.center[:2] for o in objs]))
+    got = plan.label_points(labels, np.array([o.box.center[:2] for o in objs]) @ R.T)
     assert np.mean([name.get(int(l)) == o.room for l, o in zip(got, objs)]) >= 0.9
 
 

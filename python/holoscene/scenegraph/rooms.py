@@ -283,8 +283,11 @@ class FloorPlan:
             gap = np.ones((1, 3), bool)
             W |= ndimage.binary_closing(W, structure=gap) & ~hit
             F |= ndimage.binary_closing(F, structure=gap) & ~hit
+            W |= np.roll(W, 1, axis=0)  # a wall's two faces fall in neighbouring lines (an oblique wall's cells too)
+            # an opening is free across the line's width too: a doorway is, while beside an oblique wall seen in
+            # part the line's cells alternate between a room's floor and the wall
             F &= ~W
-            W |= np.roll(W, 1, axis=0)  # a wall's two faces fall in neighbouring lines
+            F &= np.roll(F, 1, axis=0) & np.roll(F, -1, axis=0)
             has_run = ndimage.binary_opening(W, structure=np.ones((1, m), bool)).any(axis=1)
             closed = has_run[:, None] & ~ndimage.binary_opening(F, structure=np.ones((1, n), bool))
             out |= closed[line, pos].reshape(wall.shape)
