@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from holoscene.io.tum_rgbd import decode_depth, read_tum_rgbd
-from holoscene.pipelines.scenegraph_indoor import run_scenegraph
+from holoscene.pipelines.scenegraph_indoor import SceneGraphConfig, run_scenegraph
 from holoscene.scenegraph import SceneGraph
 from holoscene.scenegraph.evaluate import evaluate_rooms
 from holoscene.scenegraph.model import SCENE_TYPES
@@ -78,7 +78,7 @@ def test_tracker_rooms_follow_the_floor_plan_not_scene_type_flips(two_rooms):
     """Scene-type evidence that flips for 3 frames of every 10 (a look through the doorway) must not add rooms: with the
     floor plan the camera's position decides; without depth the flips do split the sequence."""
     gt = SceneGraph.load(two_rooms / "gt_graph.json")
-    rt, blind = RoomTracker(), RoomTracker(RoomConfig(floor_plan=False))
+    rt, blind = RoomTracker(RoomConfig(floor_plan=True)), RoomTracker(RoomConfig(floor_plan=False))
     kinds = {r.id: r.scene_type for r in gt.rooms.values()}
     for k, (K, T, d) in enumerate(frames_of(two_rooms)):
         here = kinds.get(gt_room_of(gt, T[:2, 3]), "office")
@@ -102,8 +102,8 @@ def test_tracker_rooms_follow_the_floor_plan_not_scene_type_flips(two_rooms):
 
 
 def test_one_room_and_no_depth_keep_the_scene_type_segmentation():
-    assert RoomTracker(RoomConfig(floor_plan=False)).plan is None
-    rt = RoomTracker()
+    assert RoomTracker().plan is None  # opt-in
+    rt = RoomTracker(RoomConfig(floor_plan=True))
     T = np.eye(4)
     T[:3, 3] = (1.0, 1.0, 1.35)
     rt.add_frame({SCENE_TYPES[2]: 0.9}, T, np.full((48, 64), np.nan), np.array([[50, 0, 32], [0, 50, 24], [0, 0, 1.0]]))
@@ -113,7 +113,8 @@ def test_one_room_and_no_depth_keep_the_scene_type_segmentation():
 
 def test_pipeline_puts_every_object_in_its_gt_room(two_rooms):
     gt = SceneGraph.load(two_rooms / "gt_graph.json")
-    g = run_scenegraph(two_rooms, variants=("full",), progress=False).graphs["full"]
+    cfg = SceneGraphConfig().updated({"rooms.floor_plan": True})
+    g = run_scenegraph(two_rooms, cfg, variants=("full",), progress=False).graphs["full"]
     m = evaluate_rooms(g, gt)
     assert m["predicted"] == m["gt"] == 2
     assert m["matched"] >= 10 and m["wrong_room"] == 0, m
@@ -128,7 +129,7 @@ def test_looking_through_a_doorway_without_crossing_it_adds_no_room():
     a, b = world.rooms
     y_door = sum(world.doors[0]["y"]) / 2
     K = np.array([[131.25, 0, 80], [0, 131.25, 60], [0, 0, 1.0]])  # 160 x 120, the simulator's field of view
-    rt, blind = RoomTracker(), RoomTracker(RoomConfig(floor_plan=False))
+    rt, blind = RoomTracker(RoomConfig(floor_plan=True)), RoomTracker(RoomConfig(floor_plan=False))
     cams = []
     for k in range(36):
         ang = 2 * np.pi * k / 36
