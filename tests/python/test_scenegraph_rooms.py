@@ -102,7 +102,7 @@ def test_tracker_rooms_follow_the_floor_plan_not_scene_type_flips(two_rooms):
 
 
 def test_one_room_and_no_depth_keep_the_scene_type_segmentation():
-    assert RoomTracker().plan is None  # opt-in
+    assert RoomTracker(RoomConfig(floor_plan=False)).plan is None
     rt = RoomTracker(RoomConfig(floor_plan=True))
     T = np.eye(4)
     T[:3, 3] = (1.0, 1.0, 1.35)
@@ -148,3 +148,34 @@ def test_looking_through_a_doorway_without_crossing_it_adds_no_room():
     rooms, types = rt.final_rooms([list(range(36))] * len(kitchen), [tuple(o.box().center) for o in kitchen])
     assert set(rooms) == {0} and types == ["kitchen"]
     assert len(blind.room_type) > 1
+
+
+def cupboard_room(kinds: tuple[str, str], merge: bool = True) -> RoomTracker:
+    """A 4 x 3 m room (0.1 m cells) walled all round, whose floor was seen in pieces, with a 0.7 m cupboard front
+    on the line i = 25: the closed line crosses the whole room. The camera stood on both sides of it, with scene
+    evidence ``kinds`` (side i < 25, side i > 25)."""
+    rt = RoomTracker(RoomConfig(floor_plan=True, merge_inferred_walls=merge))
+    plan = rt.plan
+    shape = (50, 40)
+    plan.hits, plan.free, plan.stood = (np.zeros(shape, np.int32) for _ in range(3))
+    plan.origin = np.zeros(2, np.int64)
+    plan.free[5:45, 5:35] = 3
+    plan.free[24:27, [15, 25]] = 0  # floor never seen: the free stretches on the line stay short
+    for sl in ((4, slice(4, 36)), (45, slice(4, 36)), (slice(4, 46), 4), (slice(4, 46), 35)):
+        plan.hits[sl], plan.free[sl] = 5, 0
+    plan.hits[25, 5:12], plan.free[25, 5:12] = 5, 0  # the cupboard's front
+    for k, (i, kind) in enumerate(((12, kinds[0]), (38, kinds[1]))):
+        ev = np.log(np.array([0.9 if t == kind else 0.01 for t in SCENE_TYPES]))
+        for j in (12, 20, 28):
+            rt._stood[(i, j)] = (3 * k, ev)
+            plan.stood[i, j] = 1
+    rt.n_frames = 6
+    return rt
+
+
+def test_rooms_parted_only_by_an_inferred_line_merge_when_of_one_type():
+    centres = [((i + 0.5) * 0.1, 2.0, 0.5) for i in (10, 15, 33, 40)]  # two objects on each side
+    assert cupboard_room(("kitchen", "kitchen"), merge=False).final_rooms([[0]] * 4, centres)[1] == ["kitchen"] * 2
+    assert cupboard_room(("kitchen", "kitchen")).final_rooms([[0]] * 4, centres) == ([0, 0, 0, 0], ["kitchen"])
+    # two rooms of different scene types stay apart, whatever parts them
+    assert cupboard_room(("kitchen", "office")).final_rooms([[0]] * 4, centres) == ([0, 0, 1, 1], ["kitchen", "office"])

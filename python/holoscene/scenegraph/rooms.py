@@ -47,12 +47,13 @@ class RoomConfig(Config):
 
     switch_probability: float = option(0.02, gt=0, lt=1, doc="per frame, of moving to a room of another type")
     floor_probability: float = option(0.01, gt=0, lt=1, doc="per-frame scene posteriors are clipped below at this")
-    floor_plan: bool = option(False, doc="rooms from the walls the depth shows (FloorPlan) when it finds >= 2, else "
-                              "the scene-type segmentation (off by default: held-out relation F1 fell, BENCHMARKS.md "
-                              "issue 11 sgroom7)")
+    floor_plan: bool = option(True, doc="rooms from the walls the depth shows (FloorPlan) when it finds >= 2, else "
+                              "the scene-type segmentation")
     wall_band: tuple[float, float] = option((1.6, 2.4), ge=0, doc="heights above the floor (m) where mostly walls "
                                             "are: above most furniture, below the ceiling")
     cell: float = option(0.1, gt=0, doc="floor-plan grid cell (m)")
+    merge_inferred_walls: bool = option(True, doc="neighbouring plan rooms of one scene type parted by mostly "
+                                        "inferred wall are one room")
     door_clearance: float = option(0.5, gt=0, doc="free space this close to a wall is eroded (m): more than half "
                                    "a doorway's width, less than half a room's")
     min_room_area: float = option(1.5, gt=0, doc="eroded free space smaller than this (m^2) is no room of its own")
@@ -168,6 +169,8 @@ class RoomTracker:
                 f, ev = self._stood[c]
                 first[r] = min(first[r], f)
                 evidence[r] += ev
+        if self.cfg.merge_inferred_walls:
+            labels = self._merge_same_type(labels, n, evidence, first)
         centers = np.array([[float(c[0]), float(c[1])] for c in object_centers]).reshape(-1, 2)
         raw = self.plan.label_points(labels, centers) if len(centers) else np.zeros(0, np.int64)
         if (raw < 0).any():
@@ -177,6 +180,28 @@ class RoomTracker:
         # a room the camera never stood in (seen through its door only) has no evidence: MAP on its objects decides
         return [order[int(r)] for r in raw], [SCENE_TYPES[int(np.argmax(evidence[r]))] if evidence[r].any() else None
                                               for r in used]
+
+
+    def _merge_same_type(self, labels: np.ndarray, n: int, evidence: np.ndarray, first: np.ndarray) -> np.ndarray:
+        """Neighbouring plan rooms of one scene type (by the frames stood in them) whose shared boundary is mostly
+        inferred wall (a closed line, not wall the depth hit: e.g. a line carried on from a cupboard's front across
+        a room seen little) are one room; the merged room keeps the evidence and first visit of both."""
+        # the rooms' labels meet somewhere inside a wall's closed band: wall hit within a cell of it counts
+        raw_wall = ndimage.binary_dilation((self.plan.hits >= 2) & (self.plan.hits > self.plan.free),
+                                           structure=np.ones((3, 3), bool))
+        kinds = [int(np.argmax(evidence[r])) if evidence[r].any() else -1 for r in range(n)]
+        cross = np.ones((3, 3), bool)
+        for a in range(n):
+            for b in range(a + 1, n):
+                if kinds[a] < 0 or kinds[a] != kinds[b]:
+                    continue
+                A, B = labels == a, labels == b
+                edge = (A & ndimage.binary_dilation(B, structure=cross)) | (B & ndimage.binary_dilation(A, structure=cross))
+                if edge.any() and raw_wall[edge].mean() < 0.5:
+                    labels = np.where(B, a, labels)
+                    evidence[a] += evidence[b]
+                    first[a] = min(first[a], first[b])
+        return labels
 
 
 class FloorPlan:
