@@ -10,8 +10,9 @@ share an object are one room (the camera came back). Two neighbouring rooms of t
 
 What the camera looks at is not where it stands: through a doorway it sees the next room, and the scene type
 flips while the camera has not moved (error analysis of dev seeds 100-104, BENCHMARKS.md issue 11 round five).
-So when frames come with depth and pose and ``floor_plan`` is on (opt-in: on held-out seeds it put more objects in
-their GT room but lowered relation F1, BENCHMARKS.md issue 11 sgroom7), :class:`FloorPlan` also maps the walls:
+So when frames come with depth and pose and ``floor_plan`` is on (opt-in: on ten held-out apartments it put the
+rooms and nearly every object right, but relation F1 stayed level, BENCHMARKS.md issue 11 sgroom7), :class:`FloorPlan`
+also maps the walls:
 depth points in a height band above most furniture and below the ceiling (``wall_band``) are wall hits in a 2D
 floor grid, the cells between camera and hit are free, and so are the cells the camera stood over. At the end
 the walls are closed (:meth:`FloorPlan.closed_walls`): along the walls' two dominant directions, a line of cells
@@ -47,13 +48,14 @@ class RoomConfig(Config):
 
     switch_probability: float = option(0.02, gt=0, lt=1, doc="per frame, of moving to a room of another type")
     floor_probability: float = option(0.01, gt=0, lt=1, doc="per-frame scene posteriors are clipped below at this")
-    floor_plan: bool = option(True, doc="rooms from the walls the depth shows (FloorPlan) when it finds >= 2, else "
-                              "the scene-type segmentation")
+    floor_plan: bool = option(False, doc="rooms from the walls the depth shows (FloorPlan) when it finds >= 2, else "
+                              "the scene-type segmentation (off by default: on 10 held-out apartments room membership "
+                              "rose, relation F1 did not, BENCHMARKS.md issue 11 sgroom7)")
     wall_band: tuple[float, float] = option((1.6, 2.4), ge=0, doc="heights above the floor (m) where mostly walls "
                                             "are: above most furniture, below the ceiling")
     cell: float = option(0.1, gt=0, doc="floor-plan grid cell (m)")
     merge_inferred_walls: bool = option(True, doc="neighbouring plan rooms of one scene type parted by mostly "
-                                        "inferred wall are one room")
+                                        "inferred wall are one room (floor_plan)")
     door_clearance: float = option(0.5, gt=0, doc="free space this close to a wall is eroded (m): more than half "
                                    "a doorway's width, less than half a room's")
     min_room_area: float = option(1.5, gt=0, doc="eroded free space smaller than this (m^2) is no room of its own")
@@ -181,7 +183,6 @@ class RoomTracker:
         return [order[int(r)] for r in raw], [SCENE_TYPES[int(np.argmax(evidence[r]))] if evidence[r].any() else None
                                               for r in used]
 
-
     def _merge_same_type(self, labels: np.ndarray, n: int, evidence: np.ndarray, first: np.ndarray) -> np.ndarray:
         """Neighbouring plan rooms of one scene type (by the frames stood in them) whose shared boundary is mostly
         inferred wall (a closed line, not wall the depth hit: e.g. a line carried on from a cupboard's front across
@@ -196,7 +197,8 @@ class RoomTracker:
                 if kinds[a] < 0 or kinds[a] != kinds[b]:
                     continue
                 A, B = labels == a, labels == b
-                edge = (A & ndimage.binary_dilation(B, structure=cross)) | (B & ndimage.binary_dilation(A, structure=cross))
+                edge = ((A & ndimage.binary_dilation(B, structure=cross))
+                        | (B & ndimage.binary_dilation(A, structure=cross)))
                 if edge.any() and raw_wall[edge].mean() < 0.5:
                     labels = np.where(B, a, labels)
                     evidence[a] += evidence[b]
@@ -327,7 +329,6 @@ class FloorPlan:
         wall = (self.hits >= 2) & (self.hits > self.free)
         if self.cfg.door_gap > 0:
             wall = self.closed_walls(wall, ((self.free > 0) | (self.stood > 0)) & ~wall)
-        self.last_wall = wall
         free = ((self.free > 0) | (self.stood > 0)) & ~wall
         core = ndimage.distance_transform_edt(free) * self.cfg.cell > self.cfg.door_clearance
         labels, n = ndimage.label(core, structure=np.ones((3, 3)))
@@ -371,11 +372,3 @@ class FloorPlan:
         ij = np.clip(ij, 0, np.array(labels.shape) - 1)
         return labels[ij[:, 0], ij[:, 1]]
 
-
-def _line_footprint(angle: float, cells: int) -> np.ndarray:
-    """A boolean footprint holding a raster line of ``cells`` cells (+1) through its centre at ``angle``."""
-    h = max(cells // 2, 1)
-    fp = np.zeros((2 * h + 1, 2 * h + 1), bool)
-    t = np.linspace(-h, h, 4 * h + 1)
-    fp[np.round(h + t * math.cos(angle)).astype(int), np.round(h + t * math.sin(angle)).astype(int)] = True
-    return fp
