@@ -10,16 +10,20 @@ share an object are one room (the camera came back). Two neighbouring rooms of t
 
 What the camera looks at is not where it stands: through a doorway it sees the next room, and the scene type
 flips while the camera has not moved (error analysis of dev seeds 100-104, BENCHMARKS.md issue 11 round five).
-So when frames come with depth and pose and ``floor_plan`` is on (opt-in: it found 2 rooms for 3 on held-out seeds
-39162/70752, BENCHMARKS.md), :class:`FloorPlan` also maps the walls: depth points in a height band
-above most furniture and below the ceiling (``wall_band``; a band above the doors' lintels is seen too rarely in
-small rooms from a camera at eye height) are wall hits in a 2D floor grid, the cells between camera and hit are
-free. At the end the free space is eroded by
-``door_clearance`` (a doorway is narrower than twice that, a room wider), its connected parts are the rooms and
-every cell joins its nearest part. Then a frame is in the room its camera stands in, an object in the room its
-centre lies in, and a room's scene type is the filter's evidence summed over the frames taken in it. With fewer
-than two such rooms (one-frame sequences, no depth above the band, a real open-plan capture) the scene-type
-segmentation above is used unchanged.
+So when frames come with depth and pose and ``floor_plan`` is on (opt-in: on ten held-out apartments it put the
+rooms and nearly every object right, but relation F1 stayed level, BENCHMARKS.md issue 11 sgroom7), :class:`FloorPlan`
+also maps the walls:
+depth points in a height band above most furniture and below the ceiling (``wall_band``) are wall hits in a 2D
+floor grid, the cells between camera and hit are free, and so are the cells the camera stood over. At the end
+the walls are closed (:meth:`FloorPlan.closed_walls`): along the walls' two dominant directions, a line of cells
+holding a straight run of wall is wall wherever it does not cross free floor wider than a doorway
+(``door_gap``), so a doorway and the stretch of a dividing wall never faced become wall. The free space inside
+the closed walls, eroded by ``door_clearance``, falls into room cores; free space the closed walls enclose
+without a core (a small room, or one furnished along its walls) is a room too, and every cell joins the room
+that reaches it first without crossing a wall. Then a frame is in the room its camera stands in, an object in
+the room its centre lies in, and a room's scene type is the filter's evidence summed over the frames taken in
+it: a look through a doorway adds no room. With fewer than two such rooms (one-frame sequences, no depth in the
+band, a single room, a real open-plan capture) the scene-type segmentation above is used unchanged.
 """
 from __future__ import annotations
 
@@ -44,15 +48,21 @@ class RoomConfig(Config):
 
     switch_probability: float = option(0.02, gt=0, lt=1, doc="per frame, of moving to a room of another type")
     floor_probability: float = option(0.01, gt=0, lt=1, doc="per-frame scene posteriors are clipped below at this")
-    floor_plan: bool = option(False, doc="rooms from the walls the depth shows (FloorPlan) when it finds >= 2 "
-                              "(off by default: a small room seen little joins its neighbour)")
+    floor_plan: bool = option(False, doc="rooms from the walls the depth shows (FloorPlan) when it finds >= 2, else "
+                              "the scene-type segmentation (off by default: on 10 held-out apartments room membership "
+                              "rose, relation F1 did not, BENCHMARKS.md issue 11 sgroom7)")
     wall_band: tuple[float, float] = option((1.6, 2.4), ge=0, doc="heights above the floor (m) where mostly walls "
                                             "are: above most furniture, below the ceiling")
     cell: float = option(0.1, gt=0, doc="floor-plan grid cell (m)")
+    merge_inferred_walls: bool = option(True, doc="neighbouring plan rooms of one scene type parted by mostly "
+                                        "inferred wall are one room (floor_plan)")
     door_clearance: float = option(0.5, gt=0, doc="free space this close to a wall is eroded (m): more than half "
                                    "a doorway's width, less than half a room's")
     min_room_area: float = option(1.5, gt=0, doc="eroded free space smaller than this (m^2) is no room of its own")
     pixel_stride: int = option(8, ge=1, doc="every n-th depth pixel (rows and columns) goes into the floor plan")
+    door_gap: float = option(1.3, ge=0, doc="gaps in a straight wall narrower than this (m) are closed (doorways "
+                             "cut rooms; 0: off)")
+    wall_run: float = option(0.4, gt=0, doc="only straight runs of wall at least this long (m) close such a gap")
 
 
 class RoomTracker:
@@ -161,6 +171,8 @@ class RoomTracker:
                 f, ev = self._stood[c]
                 first[r] = min(first[r], f)
                 evidence[r] += ev
+        if self.cfg.merge_inferred_walls:
+            labels = self._merge_same_type(labels, n, evidence, first)
         centers = np.array([[float(c[0]), float(c[1])] for c in object_centers]).reshape(-1, 2)
         raw = self.plan.label_points(labels, centers) if len(centers) else np.zeros(0, np.int64)
         if (raw < 0).any():
@@ -170,6 +182,28 @@ class RoomTracker:
         # a room the camera never stood in (seen through its door only) has no evidence: MAP on its objects decides
         return [order[int(r)] for r in raw], [SCENE_TYPES[int(np.argmax(evidence[r]))] if evidence[r].any() else None
                                               for r in used]
+
+    def _merge_same_type(self, labels: np.ndarray, n: int, evidence: np.ndarray, first: np.ndarray) -> np.ndarray:
+        """Neighbouring plan rooms of one scene type (by the frames stood in them) whose shared boundary is mostly
+        inferred wall (a closed line, not wall the depth hit: e.g. a line carried on from a cupboard's front across
+        a room seen little) are one room; the merged room keeps the evidence and first visit of both."""
+        # the rooms' labels meet somewhere inside a wall's closed band: wall hit within a cell of it counts
+        raw_wall = ndimage.binary_dilation((self.plan.hits >= 2) & (self.plan.hits > self.plan.free),
+                                           structure=np.ones((3, 3), bool))
+        kinds = [int(np.argmax(evidence[r])) if evidence[r].any() else -1 for r in range(n)]
+        cross = np.ones((3, 3), bool)
+        for a in range(n):
+            for b in range(a + 1, n):
+                if kinds[a] < 0 or kinds[a] != kinds[b]:
+                    continue
+                A, B = labels == a, labels == b
+                edge = ((A & ndimage.binary_dilation(B, structure=cross))
+                        | (B & ndimage.binary_dilation(A, structure=cross)))
+                if edge.any() and raw_wall[edge].mean() < 0.5:
+                    labels = np.where(B, a, labels)
+                    evidence[a] += evidence[b]
+                    first[a] = min(first[a], first[b])
+        return labels
 
 
 class FloorPlan:
@@ -181,6 +215,7 @@ class FloorPlan:
         self.origin = np.zeros(2, np.int64)  # grid index of cell (0, 0) of the arrays
         self.hits = np.zeros((0, 0), np.int32)
         self.free = np.zeros((0, 0), np.int32)
+        self.stood = np.zeros((0, 0), np.int32)  # frames the camera stood over a cell: free floor too
 
     def _cells(self, xy: np.ndarray) -> np.ndarray:
         return np.floor(xy / self.cfg.cell).astype(np.int64)
@@ -194,12 +229,12 @@ class FloorPlan:
             pad = 20  # cells of slack each side, so the arrays grow a few times per room, not every frame
             lo, hi = lo - pad, hi + pad
             shape = tuple(int(v) for v in hi - lo)
-            h, f = np.zeros(shape, np.int32), np.zeros(shape, np.int32)
+            h, f, c = (np.zeros(shape, np.int32) for _ in range(3))
             if self.hits.size:
                 a = self.origin - lo
-                h[a[0]:a[0] + self.hits.shape[0], a[1]:a[1] + self.hits.shape[1]] = self.hits
-                f[a[0]:a[0] + self.hits.shape[0], a[1]:a[1] + self.hits.shape[1]] = self.free
-            self.hits, self.free, self.origin = h, f, lo
+                sl = (slice(a[0], a[0] + self.hits.shape[0]), slice(a[1], a[1] + self.hits.shape[1]))
+                h[sl], f[sl], c[sl] = self.hits, self.free, self.stood
+            self.hits, self.free, self.stood, self.origin = h, f, c, lo
         return ij - self.origin
 
     def add_depth(self, depth: np.ndarray, K: np.ndarray, T_world_cam: np.ndarray) -> None:
@@ -215,9 +250,11 @@ class FloorPlan:
         pw = pc @ T_world_cam[:3, :3].T + T_world_cam[:3, 3]
         lo, hi = self.cfg.wall_band
         wall = pw[(pw[:, 2] >= lo) & (pw[:, 2] <= hi), :2]
-        if not len(wall):
-            return
         cam = T_world_cam[:2, 3]
+        if not len(wall):
+            c = self._fit(self._cells(cam[None]))[0]
+            self.stood[c[0], c[1]] += 1
+            return
         # per frame a cell is hit or crossed once: many pixels see one wall cell, many rays cross the cells near
         # the camera; one ray per hit cell (to its centre) is the frame's free space at this grid's resolution
         hit_ij = np.unique(self._cells(wall), axis=0)
@@ -231,13 +268,68 @@ class FloorPlan:
         a, b = idx[:len(hit_ij)], idx[len(hit_ij):len(hit_ij) + len(ray_ij)]
         self.hits[a[:, 0], a[:, 1]] += 1
         self.free[b[:, 0], b[:, 1]] += 1
+        self.stood[idx[-1, 0], idx[-1, 1]] += 1
+
+    def wall_direction(self, wall: np.ndarray) -> float:
+        """The walls' dominant direction (radians in [0, pi/2)): the angle whose two perpendicular projections of
+        the wall cells are sharpest (most cells in fewest lines; rooms are mostly rectangles)."""
+        ij = np.argwhere(wall).astype(np.float64)
+        if len(ij) < 2:
+            return 0.0
+        best, best_score = 0.0, -1.0
+        for a in np.radians(np.arange(0.0, 90.0, 1.0)):
+            score = 0.0
+            for u in ((math.cos(a), math.sin(a)), (-math.sin(a), math.cos(a))):
+                counts = np.bincount(np.floor(ij @ np.array(u) - (ij @ np.array(u)).min()).astype(np.int64))
+                score += float((counts.astype(np.float64) ** 2).sum())
+            if score > best_score:
+                best, best_score = float(a), score
+        return best
+
+    def closed_walls(self, wall: np.ndarray, known_free: np.ndarray) -> np.ndarray:
+        """``wall`` with its lines closed: along the walls' two directions, a line of cells that holds a
+        straight run of wall at least ``wall_run`` long is wall everywhere but where it crosses a stretch of free
+        floor at least ``door_gap`` long. A doorway, and the stretch of a dividing wall the camera never faced
+        (no hit, no free ray), become wall, so that rooms are cut where the camera passes a doorway; a door
+        leaf or a shelf face inside a room closes nothing (free floor on both sides of it is wider)."""
+        a = self.wall_direction(wall)
+        n = max(int(round(self.cfg.door_gap / self.cfg.cell)), 1)
+        m = max(int(round(self.cfg.wall_run / self.cfg.cell)), 1)
+        ij = np.indices(wall.shape).reshape(2, -1).T.astype(np.float64)
+        out = wall.copy()
+        for ang in (a, a + math.pi / 2):
+            # the grid resampled so that lines along ``ang`` are rows (nearest cell; identity at 0 and 90 deg)
+            pos = np.rint(ij @ np.array([math.cos(ang), math.sin(ang)])).astype(np.int64)
+            line = np.rint(ij @ np.array([-math.sin(ang), math.cos(ang)])).astype(np.int64)
+            pos -= pos.min()
+            line -= line.min()
+            shape = (int(line.max()) + 1, int(pos.max()) + 1)
+            W, F, hit = np.zeros(shape, bool), np.zeros(shape, bool), np.zeros(shape, bool)
+            np.logical_or.at(W, (line, pos), wall.reshape(-1))
+            np.logical_or.at(F, (line, pos), known_free.reshape(-1))
+            hit[line, pos] = True
+            # resampled cells no grid cell fell in (at oblique angles) take their row neighbours' value
+            gap = np.ones((1, 3), bool)
+            W |= ndimage.binary_closing(W, structure=gap) & ~hit
+            F |= ndimage.binary_closing(F, structure=gap) & ~hit
+            W |= np.roll(W, 1, axis=0)  # a wall's two faces fall in neighbouring lines (an oblique wall's cells too)
+            # an opening is free across the line's width too: a doorway is, while beside an oblique wall seen in
+            # part the line's cells alternate between a room's floor and the wall
+            F &= ~W
+            F &= np.roll(F, 1, axis=0) & np.roll(F, -1, axis=0)
+            has_run = ndimage.binary_opening(W, structure=np.ones((1, m), bool)).any(axis=1)
+            closed = has_run[:, None] & ~ndimage.binary_opening(F, structure=np.ones((1, n), bool))
+            out |= closed[line, pos].reshape(wall.shape)
+        return out
 
     def regions(self) -> tuple[np.ndarray, int]:
         """(room label of every grid cell, -1 where no room reaches; number of rooms)."""
         if not self.hits.size:
             return np.zeros((0, 0), np.int64), 0
         wall = (self.hits >= 2) & (self.hits > self.free)
-        free = (self.free > 0) & ~wall
+        if self.cfg.door_gap > 0:
+            wall = self.closed_walls(wall, ((self.free > 0) | (self.stood > 0)) & ~wall)
+        free = ((self.free > 0) | (self.stood > 0)) & ~wall
         core = ndimage.distance_transform_edt(free) * self.cfg.cell > self.cfg.door_clearance
         labels, n = ndimage.label(core, structure=np.ones((3, 3)))
         if n == 0:
@@ -247,12 +339,23 @@ class FloorPlan:
         remap = np.zeros(n + 1, np.int64)
         remap[keep] = np.arange(1, len(keep) + 1)
         labels = remap[labels]
-        if not len(keep):
-            return np.full(self.hits.shape, -1, np.int64), 0
-        # every cell joins the room core that reaches it first without crossing a wall (a wall seen with gaps
-        # is thickened by a cell: a core must not leak through it to a shelf standing at the wall's other side),
-        # and cells that none reaches the nearest core
+        # a wall seen with gaps is thickened by a cell: free space must not leak through it
         passable = ~ndimage.binary_dilation(wall, structure=np.ones((3, 3)))
+        if self.cfg.door_gap > 0:
+            # free space the closed walls enclose without a core in it is a room too: a small room, or one
+            # furnished along its walls, whose free space erodes away
+            parts, k = ndimage.label(free & passable)
+            if k:
+                size = ndimage.sum(np.ones_like(parts), parts, index=np.arange(1, k + 1)) * self.cfg.cell ** 2
+                has_core = np.zeros(k + 1, bool)
+                has_core[np.unique(parts[labels > 0])] = True
+                for q in np.flatnonzero((size >= self.cfg.min_room_area) & ~has_core[1:]) + 1:
+                    labels[parts == q] = labels.max() + 1
+        n_rooms = int(labels.max())
+        if not n_rooms:
+            return np.full(self.hits.shape, -1, np.int64), 0
+        # every cell joins the room that reaches it first without crossing a wall, and cells that none reaches
+        # the nearest room
         for _ in range(sum(labels.shape)):
             grown = ndimage.grey_dilation(labels, size=(3, 3))
             new = (labels == 0) & passable & (grown > 0)
@@ -260,7 +363,7 @@ class FloorPlan:
                 break
             labels[new] = grown[new]
         _, (ii, jj) = ndimage.distance_transform_edt(labels == 0, return_indices=True)
-        return labels[ii, jj] - 1, len(keep)
+        return labels[ii, jj] - 1, n_rooms
 
     def label_points(self, labels: np.ndarray, xy: np.ndarray) -> np.ndarray:
         """Room label of each point (N, 2), from :meth:`regions`' labels; points off the grid take the nearest
@@ -268,3 +371,4 @@ class FloorPlan:
         ij = self._cells(np.asarray(xy, np.float64).reshape(-1, 2)) - self.origin
         ij = np.clip(ij, 0, np.array(labels.shape) - 1)
         return labels[ij[:, 0], ij[:, 1]]
+
