@@ -51,10 +51,11 @@ class IndoorConfig(Config):
     start_time: float = option(1_000_000.0, doc="first timestamp (s)")
     views_per_room: int = option(3, ge=1, doc="viewpoints per room (explore at the frame-budget pace: at least "
                                  "this many)")
-    trajectory: Literal["furniture", "explore"] = option(
+    trajectory: Literal["furniture", "explore", "scan"] = option(
         "furniture", doc="camera path: furniture = views_per_room views of the largest furniture, any side; "
         "explore = a scanning walk facing every piece of furniture and door leaf from its front (the scene-graph "
-        "benchmark's; at the frame-budget pace it walks faster between views for the same frames)")
+        "benchmark's; at the frame-budget pace it walks faster between views for the same frames); scan = the "
+        "explore walk's views in one pass without standing, frames spread evenly over walking and turning")
     max_step: float | None = option(None, gt=0, doc="explore: hand-held pace, at most this many metres between "
                                     "frames (e.g. 0.05; the most informative views first when the frames are "
                                     "few); unset = the frame-budget pace")

@@ -16,7 +16,12 @@ __all__ = ["camera_trajectory", "explore_frames_needed", "occupancy_grid", "grid
 FRAMES_PER_VIEW = 12  # explore, frame-budget pace: frames one view needs (walk there, turn, stand): views per room
 STAND_SHARE = 0.5  # explore, frame-budget pace: standing time at the views, as a share of the walking time
 STAND_FRAMES = 5  # explore, hand-held pace: frames the camera stands still at each view
-DENSE_STEP = 0.001  # explore: sampling of the path parameter (m) when pacing the frames
+DENSE_STEP = 0.001
+ORBIT_SCALE = 0.45  # scan: the ellipse's half-axes as a share of the room's free half-widths
+ORBIT_SCALES = (0.3, 0.375, 0.45, 0.525, 0.6, 0.675)  # scan: the shares tried where furniture blocks the ellipse
+ORBIT_SNAP = 0.3  # scan: an ellipse point further than this (m) from free space is left out
+ORBIT_STEP = math.radians(40.0)  # scan: angle between the ellipse's waypoints
+ORBIT_FOCUS_Z = 0.8  # scan: height of the aim point across the room  # explore: sampling of the path parameter (m) when pacing the frames
 
 
 def _smooth(a: np.ndarray, sigma: float) -> np.ndarray:
@@ -69,11 +74,13 @@ def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generato
       that pace each room gets only its first k views in priority order (doors - their tags name the rooms -
       then furniture by footprint), the largest k that fits; with even one view a room too many, the walk stops
       where the frames run out (rooms in order). :func:`explore_frames_needed` says how many it needs."""
-    if mode not in ("furniture", "explore"):
-        raise ValueError(f"mode must be 'furniture' or 'explore', got {mode!r}")
+    if mode not in ("furniture", "explore", "scan"):
+        raise ValueError(f"mode must be 'furniture', 'explore' or 'scan', got {mode!r}")
     if max_step is not None and not (max_step > 0 and max_turn_deg > 0):
         raise ValueError(f"max_step and max_turn_deg must be > 0, got {max_step}, {max_turn_deg}")
     grid = _Grid(world)
+    if mode == "scan":
+        return _furniture_path(grid, _orbit_waypoints(world, grid), n_frames, height)
     if mode == "furniture":
         waypoints, views = _waypoints(world, grid, rng, lambda targets: views_per_room, mode)
         return _furniture_path(grid, waypoints, n_frames, height)
@@ -156,12 +163,7 @@ def _waypoints(world: IndoorWorld, grid: _Grid, rng: np.random.Generator, n_view
     waypoints: list[tuple[np.ndarray, np.ndarray]] = []  # (xy, focus xyz)
     views: list[bool] = []  # per waypoint: a viewpoint (the explore walk stands there a while), not a doorway
     for i, room in enumerate(world.rooms):
-        cells = [(r, c) for r, c in zip(*np.nonzero(free & (clear >= 3)))
-                 if room.contains(*centre((r, c)), margin=-0.5)]
-        if not cells:
-            cells = [(r, c) for r, c in zip(*np.nonzero(free)) if room.contains(*centre((r, c)))]
-        if not cells:
-            cells = [cell(room.center)]
+        cells = _room_cells(grid, room)
         chosen: list = []
         targets = _targets(world, room, mode)
         n_views = n_views_of(targets)
@@ -209,6 +211,53 @@ def _waypoints(world: IndoorWorld, grid: _Grid, rng: np.random.Generator, n_view
             waypoints.append((np.array([door["x"] + 0.7, yc]), ahead))
             views += [False, False]
     return waypoints, views
+
+
+def _room_cells(grid: _Grid, room) -> list:
+    """Free cells of a room with 0.3 m clearance at least 0.5 m inside its walls (fewer constraints if none)."""
+    free, clear, centre = grid.free, grid.clear, grid.centre
+    cells = [(r, c) for r, c in zip(*np.nonzero(free & (clear >= 3))) if room.contains(*centre((r, c)), margin=-0.5)]
+    if not cells:
+        cells = [(r, c) for r, c in zip(*np.nonzero(free)) if room.contains(*centre((r, c)))]
+    return cells or [grid.cell(room.center)]
+
+
+def _orbit_waypoints(world: IndoorWorld, grid: _Grid) -> list:
+    """The scan path's waypoints [(xy, focus xyz)]: in each room an ellipse around the middle
+    (``ORBIT_SCALE`` of the free half-widths), walked sideways while the camera looks inwards across the room,
+    so every wall - and what stands against it, front on - and the furniture in the middle are faced. The walk
+    enters at the side of the door it came through, goes three quarters round (all four walls) towards the
+    side of the next door (a full turn in the last room), then through that door looking ahead."""
+    waypoints: list[tuple[np.ndarray, np.ndarray]] = []
+    for i, room in enumerate(world.rooms):
+        cells = np.array([grid.centre(c) for c in _room_cells(grid, room)])
+        c = room.center[:2]
+        half = np.array([max((room.x1 - room.x0) / 2 - 0.35, 0.3), max((room.y1 - room.y0) / 2 - 0.35, 0.3)])
+        nxt = next((d for d in world.doors if i + 1 < len(world.rooms)
+                    and d["rooms"] == [room.id, world.rooms[i + 1].id]), None)
+        sense = 1.0 if nxt is None or 0.5 * (nxt["y"][0] + nxt["y"][1]) >= c[1] else -1.0  # end at the door's side
+        sweep = 1.75 * math.pi if nxt is None else 1.5 * math.pi
+        ang = math.pi + sense * np.linspace(0.0, sweep, int(math.ceil(sweep / ORBIT_STEP)) + 1)
+        unit = np.column_stack([np.cos(ang), np.sin(ang)])
+
+        def snapped(scale):  # the ellipse's points moved to the nearest free cells, and how far they moved
+            ideal = c + scale * half * unit
+            d = np.linalg.norm(cells[None, :, :] - ideal[:, None, :], axis=2)
+            j = np.argmin(d, axis=1)
+            return cells[j], d[np.arange(len(j)), j]
+
+        # The ellipse that free space allows with the least snapping (central furniture), nearest ORBIT_SCALE;
+        # points far from free space are left out (the grid path would detour round the furniture).
+        scale = min(ORBIT_SCALES, key=lambda sc: (round(snapped(sc)[1].mean() / 0.1), abs(sc - ORBIT_SCALE)))
+        pts, moved = snapped(scale)
+        keep = moved <= ORBIT_SNAP if np.count_nonzero(moved <= ORBIT_SNAP) >= 2 else np.ones(len(pts), bool)
+        for p, u in zip(pts[keep], unit[keep]):
+            waypoints.append((p, np.array([*(c - 1.5 * scale * half * u), ORBIT_FOCUS_Z])))
+        if nxt is not None:
+            yc = 0.5 * (nxt["y"][0] + nxt["y"][1])
+            waypoints.append((np.array([nxt["x"] - 0.7, yc]), np.array([nxt["x"] + 2.0, yc, 1.1])))
+            waypoints.append((np.array([nxt["x"] + 0.7, yc]), np.array([nxt["x"] + 2.5, yc, ORBIT_FOCUS_Z])))
+    return waypoints
 
 
 def _connect(grid: _Grid, waypoints: list):
