@@ -16,12 +16,12 @@ __all__ = ["camera_trajectory", "explore_frames_needed", "occupancy_grid", "grid
 FRAMES_PER_VIEW = 12  # explore, frame-budget pace: frames one view needs (walk there, turn, stand): views per room
 STAND_SHARE = 0.5  # explore, frame-budget pace: standing time at the views, as a share of the walking time
 STAND_FRAMES = 5  # explore, hand-held pace: frames the camera stands still at each view
-DENSE_STEP = 0.001
+DENSE_STEP = 0.001  # explore: sampling of the path parameter (m) when pacing the frames
 ORBIT_SCALE = 0.45  # scan: the ellipse's half-axes as a share of the room's free half-widths
 ORBIT_SCALES = (0.3, 0.375, 0.45, 0.525, 0.6, 0.675)  # scan: the shares tried where furniture blocks the ellipse
 ORBIT_SNAP = 0.3  # scan: an ellipse point further than this (m) from free space is left out
 ORBIT_STEP = math.radians(40.0)  # scan: angle between the ellipse's waypoints
-ORBIT_FOCUS_Z = 0.8  # scan: height of the aim point across the room  # explore: sampling of the path parameter (m) when pacing the frames
+ORBIT_FOCUS_Z = 0.8  # scan: height of the aim point across the room
 
 
 def _smooth(a: np.ndarray, sigma: float) -> np.ndarray:
