@@ -352,12 +352,12 @@ def _turns_deg(poses: np.ndarray) -> np.ndarray:
     return np.degrees(np.arccos(np.clip(np.sum(z[1:] * z[:-1], axis=1), -1, 1)))
 
 
-@pytest.mark.parametrize("seed,max_step", [(0, None), (5, None), (0, 0.05), (5, 0.05)])
-def test_camera_trajectory_is_smooth_and_in_free_space(seed, max_step):
+@pytest.mark.parametrize("seed,max_step,mode", [(0, None, "furniture"), (5, None, "furniture"), (0, 0.05, "explore"),
+                                               (5, 0.05, "explore"), (0, None, "scan"), (5, None, "scan")])
+def test_camera_trajectory_is_smooth_and_in_free_space(seed, max_step, mode):
     from holoscene.sim.indoor import camera_trajectory
 
     w = build_world(ROOMS, seed)
-    mode = "furniture" if max_step is None else "explore"
     pos, poses = camera_trajectory(w, 60, np.random.default_rng([seed, 1]), mode=mode, max_step=max_step)
     step = np.linalg.norm(np.diff(pos, axis=0), axis=1)
     if max_step is None:
@@ -413,6 +413,52 @@ def test_explore_trajectory_sees_every_piece_of_furniture_and_door(seed):
     assert step.max() < 0.3
     z = poses[:, :3, 2]
     assert np.degrees(np.arccos(np.clip(np.sum(z[1:] * z[:-1], axis=1), -1, 1))).max() < 30.0
+
+
+@pytest.mark.parametrize("seed", [7, 11])
+def test_scan_trajectory_faces_all_furniture_at_the_furniture_paths_pace(seed):
+    """The scan path (an inward-looking orbit a room) has every piece of furniture, door leaf and chair in view in
+    many frames (>= 100 pixels at 1/4 scale in >= 5 frames), at most 5 % of all GT objects out of every frame and
+    fewer than the furniture path leaves out, within the same 240 frames and at about that path's pace."""
+    from holoscene.sim.indoor import camera_trajectory
+
+    w = build_world(["kitchen", "office", "living_room"], seed)
+    rw = build_render_world(w)
+    f = 525.0 / 4
+    K = np.array([[f, 0, 80 - 0.5], [0, f, 60 - 0.5], [0, 0, 1]])
+    frames, unseen = {}, {}
+    for mode in ("scan", "furniture"):
+        pos, poses = camera_trajectory(w, 240, np.random.default_rng([seed, 1]), mode=mode)
+        count: dict[int, int] = {}  # object index -> frames with >= 100 pixels of it
+        in_view: set[int] = set()  # >= 1 pixel in some frame
+        for T in poses:
+            ids, n = np.unique(rw.scene.cast_camera(K, T, 160, 120).object_id, return_counts=True)
+            in_view.update(int(i) for i in ids)
+            for i in ids[n >= 100]:
+                count[int(i)] = count.get(int(i), 0) + 1
+        frames[mode] = count
+        unseen[mode] = [o.category for o in w.objects if o.index not in in_view]
+        if mode == "scan":
+            step = np.linalg.norm(np.diff(pos, axis=0), axis=1)
+            assert step.max() < 0.1 and step.max() < 1.2 * np.median(step)  # about constant, <= 3 m/s at 30 fps
+            assert _turns_deg(poses).max() < 8.0
+    floor = [o for o in w.objects if o.supporter is None]
+    assert all(frames["scan"].get(o.index, 0) >= 5 for o in floor), \
+        [(o.category, frames["scan"].get(o.index, 0)) for o in floor]
+    assert len(unseen["scan"]) <= 0.05 * len(w.objects) and len(unseen["scan"]) < len(unseen["furniture"]), unseen
+
+
+def test_scan_trajectory_is_deterministic_per_seed():
+    from holoscene.sim.indoor import camera_trajectory
+
+    w = build_world(["kitchen", "office", "living_room"], 3)
+    a = camera_trajectory(w, 80, np.random.default_rng([3, 1]), mode="scan")[1]
+    b = camera_trajectory(build_world(["kitchen", "office", "living_room"], 3), 80, np.random.default_rng([3, 1]),
+                          mode="scan")[1]
+    np.testing.assert_array_equal(a, b)
+    c = camera_trajectory(build_world(["kitchen", "office", "living_room"], 4), 80, np.random.default_rng([4, 1]),
+                          mode="scan")[1]
+    assert np.abs(a[:, :3, 3] - c[:, :3, 3]).max() > 0.1
 
 
 @pytest.mark.parametrize("seed", [7, 11])
@@ -473,3 +519,11 @@ def test_cli_trajectory_flag_sets_the_path(tmp_path):
     assert IndoorConfig.load(out / "config.json").max_step == 0.02
     _, gt = read_trajectory(out / "groundtruth.txt")
     assert np.linalg.norm(np.diff(gt[:, :2, 3], axis=0), axis=1).max() < 0.021 and _turns_deg(gt).max() < 2.05
+    out = tmp_path / "scan"
+    assert main(["sim", "indoor", "--rooms", "office", "--frames", "24", "--seed", "4", "--trajectory", "scan",
+                 "--out", str(out), "--no-progress"]) == 0
+    assert IndoorConfig.load(out / "config.json").trajectory == "scan"
+    _, gt = read_trajectory(out / "groundtruth.txt")
+    _, poses = camera_trajectory(build_world(["office"], 4), 24, np.random.default_rng([4, 1]), mode="scan")
+    np.testing.assert_allclose(gt[:, :3, 3], poses[:, :3, 3], atol=1e-4)
+    assert np.abs(gt[:, :3, 3] - old[:, :3, 3]).max() > 0.1

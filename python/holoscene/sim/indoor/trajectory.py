@@ -22,6 +22,9 @@ ORBIT_SCALES = (0.3, 0.375, 0.45, 0.525, 0.6, 0.675)  # scan: the shares tried w
 ORBIT_SNAP = 0.3  # scan: an ellipse point further than this (m) from free space is left out
 ORBIT_STEP = math.radians(40.0)  # scan: angle between the ellipse's waypoints
 ORBIT_FOCUS_Z = 0.8  # scan: height of the aim point across the room
+SHARP_BEND = 2.5  # scan: curvature (1/m) above which the walk slows down (radius under 0.4 m)
+BEND_SLOWDOWN = 1.0  # scan: extra walking time per metre, per 1/m of curvature above SHARP_BEND
+ORBIT_CONE = math.radians(40.0)  # scan: furniture this far off the inward direction draws the aim
 
 
 def _smooth(a: np.ndarray, sigma: float) -> np.ndarray:
@@ -80,7 +83,7 @@ def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generato
         raise ValueError(f"max_step and max_turn_deg must be > 0, got {max_step}, {max_turn_deg}")
     grid = _Grid(world)
     if mode == "scan":
-        return _furniture_path(grid, _orbit_waypoints(world, grid), n_frames, height)
+        return _scan_path(grid, _orbit_waypoints(world, grid), n_frames, height)
     if mode == "furniture":
         waypoints, views = _waypoints(world, grid, rng, lambda targets: views_per_room, mode)
         return _furniture_path(grid, waypoints, n_frames, height)
@@ -223,11 +226,12 @@ def _room_cells(grid: _Grid, room) -> list:
 
 
 def _orbit_waypoints(world: IndoorWorld, grid: _Grid) -> list:
-    """The scan path's waypoints [(xy, focus xyz)]: in each room an ellipse around the middle
-    (``ORBIT_SCALE`` of the free half-widths), walked sideways while the camera looks inwards across the room,
-    so every wall - and what stands against it, front on - and the furniture in the middle are faced. The walk
-    enters at the side of the door it came through, goes three quarters round (all four walls) towards the
-    side of the next door (a full turn in the last room), then through that door looking ahead."""
+    """The scan path's waypoints [(xy, focus xyz)]: in each room an ellipse around the middle (``ORBIT_SCALE``
+    of the free half-widths, smaller where furniture stands on it), walked sideways while the camera looks
+    inwards across the room (:func:`_orbit_aim`), so every wall - and what stands against it, front on - and
+    the furniture in the middle are faced. The walk enters at the side of the door it came through, goes
+    three quarters round (all four walls; seven eighths in the last room) to end at the side of the next door,
+    then through that door looking ahead."""
     waypoints: list[tuple[np.ndarray, np.ndarray]] = []
     for i, room in enumerate(world.rooms):
         cells = np.array([grid.centre(c) for c in _room_cells(grid, room)])
@@ -235,6 +239,7 @@ def _orbit_waypoints(world: IndoorWorld, grid: _Grid) -> list:
         half = np.array([max((room.x1 - room.x0) / 2 - 0.35, 0.3), max((room.y1 - room.y0) / 2 - 0.35, 0.3)])
         nxt = next((d for d in world.doors if i + 1 < len(world.rooms)
                     and d["rooms"] == [room.id, world.rooms[i + 1].id]), None)
+        # From the long side at the entry door's side, round so that the first step heads away from the door.
         sense = 1.0 if nxt is None or 0.5 * (nxt["y"][0] + nxt["y"][1]) >= c[1] else -1.0  # end at the door's side
         sweep = 1.75 * math.pi if nxt is None else 1.5 * math.pi
         ang = math.pi + sense * np.linspace(0.0, sweep, int(math.ceil(sweep / ORBIT_STEP)) + 1)
@@ -252,12 +257,34 @@ def _orbit_waypoints(world: IndoorWorld, grid: _Grid) -> list:
         pts, moved = snapped(scale)
         keep = moved <= ORBIT_SNAP if np.count_nonzero(moved <= ORBIT_SNAP) >= 2 else np.ones(len(pts), bool)
         for p, u in zip(pts[keep], unit[keep]):
-            waypoints.append((p, np.array([*(c - 1.5 * scale * half * u), ORBIT_FOCUS_Z])))
+            waypoints.append((p, _orbit_aim(world, room, p, -u, c - 1.5 * scale * half * u)))
         if nxt is not None:
             yc = 0.5 * (nxt["y"][0] + nxt["y"][1])
             waypoints.append((np.array([nxt["x"] - 0.7, yc]), np.array([nxt["x"] + 2.0, yc, 1.1])))
             waypoints.append((np.array([nxt["x"] + 0.7, yc]), np.array([nxt["x"] + 2.5, yc, ORBIT_FOCUS_Z])))
     return waypoints
+
+
+def _orbit_aim(world: IndoorWorld, room, p: np.ndarray, inward: np.ndarray, across: np.ndarray) -> np.ndarray:
+    """Where the orbit looks from ``p``: towards the furniture within ``ORBIT_CONE`` of the inward direction
+    (directions weighted by footprint and closeness to inward), so the camera faces pieces rather than bare
+    wall between them; straight across (``across``, at ``ORBIT_FOCUS_Z``) where nothing stands."""
+    acc, dist, z, wsum = 0.1 * inward, 0.0, 0.0, 0.0
+    for o in world.objects:
+        if o.supporter is not None or o.room != room.id:
+            continue
+        b = o.box()
+        v = b.center[:2] - p
+        d = float(np.linalg.norm(v))
+        cos = float(np.dot(v, inward)) / max(d, 1e-6)
+        if d < 0.8 or cos < math.cos(ORBIT_CONE):
+            continue
+        w = b.size[0] * b.size[1] * cos ** 2
+        acc, dist, z, wsum = acc + w * v / d, dist + w * d, z + w * float(np.clip(0.5 * b.top, 0.4, 1.0)), wsum + w
+    if wsum == 0.0:
+        return np.array([*across, ORBIT_FOCUS_Z])
+    u = acc / np.linalg.norm(acc)
+    return np.array([*(p + u * dist / wsum), z / wsum])
 
 
 def _connect(grid: _Grid, waypoints: list):
@@ -295,6 +322,25 @@ def _furniture_path(grid: _Grid, waypoints: list, n_frames: int, height: float):
     pts, s, focus_at = _connect(grid, waypoints)
     s_knots, f_knots = list(s[focus_at]), [f for _, f in waypoints]
     s_frames = np.linspace(0.0, s[-1] if s[-1] > 0 else 1.0, n_frames)
+    z = height + 0.02 * np.sin(np.linspace(0, 6 * math.pi, n_frames))
+    return _poses(s_frames, s, pts, s_knots, f_knots, z, max(1.0, n_frames / 25.0))
+
+
+def _scan_path(grid: _Grid, waypoints: list, n_frames: int, height: float):
+    """The scan walk: like the furniture path (frames along it, aim smoothed over frames), but slower where the
+    walk bends (a person slows down to turn back): frame spacing ~ 1 / (1 + ``BEND_SLOWDOWN`` x curvature), so
+    the velocity changes gradually, as the odometry's constant-velocity guess expects."""
+    pts, s, focus_at = _connect(grid, waypoints)
+    s_knots, f_knots = list(s[focus_at]), [f for _, f in waypoints]
+    total = s[-1] if s[-1] > 0 else 1.0
+    dense = np.linspace(0.0, total, max(int(math.ceil(total / 0.01)) + 1, 2))
+    xy = np.column_stack([np.interp(dense, s, pts[:, 0]), np.interp(dense, s, pts[:, 1])])
+    d = np.diff(xy, axis=0)
+    heading = np.unwrap(np.arctan2(d[:, 1], d[:, 0])) if len(d) else np.zeros(0)
+    bend = np.abs(np.diff(heading)) / 0.01 if len(heading) > 1 else np.zeros(0)  # curvature (1/m)
+    bend = _smooth(np.concatenate([[0.0], bend, [0.0]]), 20.0)  # over about 0.2 m
+    effort = np.concatenate([[0.0], np.cumsum(0.01 * (1.0 + BEND_SLOWDOWN * np.clip(bend - SHARP_BEND, 0.0, 20.0)))])[:len(dense)]
+    s_frames = np.interp(np.linspace(0.0, effort[-1], n_frames), effort, dense)
     z = height + 0.02 * np.sin(np.linspace(0, 6 * math.pi, n_frames))
     return _poses(s_frames, s, pts, s_knots, f_knots, z, max(1.0, n_frames / 25.0))
 
