@@ -25,6 +25,7 @@ ORBIT_FOCUS_Z = 0.8  # scan: height of the aim point across the room
 SHARP_BEND = 2.5  # scan: curvature (1/m) above which the walk slows down (radius under 0.4 m)
 BEND_SLOWDOWN = 1.0  # scan: extra walking time per metre, per 1/m of curvature above SHARP_BEND
 ORBIT_CONE = math.radians(40.0)  # scan: furniture this far off the inward direction draws the aim
+FACED_WITHIN = math.radians(30.0)  # scan: a piece this far off an orbit point's aim counts as faced
 
 
 def _smooth(a: np.ndarray, sigma: float) -> np.ndarray:
@@ -256,13 +257,53 @@ def _orbit_waypoints(world: IndoorWorld, grid: _Grid) -> list:
         scale = min(ORBIT_SCALES, key=lambda sc: (round(snapped(sc)[1].mean() / 0.1), abs(sc - ORBIT_SCALE)))
         pts, moved = snapped(scale)
         keep = moved <= ORBIT_SNAP if np.count_nonzero(moved <= ORBIT_SNAP) >= 2 else np.ones(len(pts), bool)
-        for p, u in zip(pts[keep], unit[keep]):
-            waypoints.append((p, _orbit_aim(world, room, p, -u, c - 1.5 * scale * half * u)))
+        orbit = [(p, _orbit_aim(world, room, p, -u, c - 1.5 * scale * half * u)) for p, u in zip(pts[keep], unit[keep])]
+        waypoints += _with_missed_views(world, grid, room, orbit, cells)
         if nxt is not None:
             yc = 0.5 * (nxt["y"][0] + nxt["y"][1])
             waypoints.append((np.array([nxt["x"] - 0.7, yc]), np.array([nxt["x"] + 2.0, yc, 1.1])))
             waypoints.append((np.array([nxt["x"] + 0.7, yc]), np.array([nxt["x"] + 2.5, yc, ORBIT_FOCUS_Z])))
     return waypoints
+
+
+def _faces(p: np.ndarray, focus: np.ndarray, o, room) -> bool:
+    """Whether a camera at ``p`` aiming at ``focus`` has the object ``o`` near the middle of its view, at least
+    1 m away, and - if it stands at a wall (its back to it: shelves, cabinets) - from its front (a door leaf
+    from either face)."""
+    b = o.box()
+    v = b.center[:2] - p
+    d = float(np.linalg.norm(v))
+    aim = focus[:2] - p
+    if d < 1.0 or float(np.dot(v, aim)) < math.cos(FACED_WITHIN) * d * float(np.linalg.norm(aim)):
+        return False
+    x, y = b.center[:2]
+    at_wall = min(x - room.x0, room.x1 - x, y - room.y0, room.y1 - y) < 0.5 * max(b.size[0], b.size[1]) + 0.3
+    front = float(np.dot(-v / d, _front_normal(o)))
+    return abs(front) > 0.2 if o.category == "door" else (front > 0.2 or not at_wall)
+
+
+def _with_missed_views(world: IndoorWorld, grid: _Grid, room, orbit: list, cells: np.ndarray) -> list:
+    """The orbit with a view added for each piece of furniture (chairs excepted) and door leaf of the room that
+    no orbit point faces (furniture in the middle can push the ellipse against a wall, which it then never
+    faces): a free cell in front of it at 1.6-2.6 m by size, aiming at it, put where it lengthens the walk
+    least."""
+    out = list(orbit)
+    for o in _targets(world, room, "explore"):
+        if o.room != room.id or any(_faces(p, f, o, room) for p, f in out):
+            continue
+        b = o.box()
+        want = float(np.clip(1.4 + 0.5 * max(b.size[0], b.size[1]), 1.6, 2.6))
+        v = cells - b.center[:2]
+        d = np.linalg.norm(v, axis=1)
+        facing = (v @ _front_normal(o)) / np.maximum(d, 1e-6)
+        facing = np.abs(facing) if o.category == "door" else facing
+        p = cells[int(np.argmax(-np.abs(d - want) + facing))]
+        view = (p, np.array([b.center[0], b.center[1], float(np.clip(0.5 * b.top, 0.4, 1.0))]))
+        cost = [float(np.linalg.norm(out[k - 1][0] - p) + np.linalg.norm(p - out[k][0])
+                      - np.linalg.norm(out[k - 1][0] - out[k][0])) for k in range(1, len(out))]
+        k = int(np.argmin(cost)) + 1 if cost else len(out)
+        out.insert(k, view)
+    return out
 
 
 def _orbit_aim(world: IndoorWorld, room, p: np.ndarray, inward: np.ndarray, across: np.ndarray) -> np.ndarray:
