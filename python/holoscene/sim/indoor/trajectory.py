@@ -66,6 +66,11 @@ def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generato
     about 2.3 m, in any direction, frames equally spaced along the path whatever the step (shelves along a wall
     the path never faces stay unseen).
 
+    ``mode="scan"``: in each room an inward-looking walk round an ellipse about the middle (three quarters of
+    it), aimed at the furniture across the room, plus a view of each piece it would not face, frames along the
+    path as on the furniture path but slower in sharp bends (:func:`_orbit_waypoints`, :func:`_scan_path`):
+    every wall and what stands against it faced from the front at about the furniture path's pace.
+
     ``mode="explore"``: a scanning walk that faces the room's door leaves and pieces of furniture from in front
     (where shelves and cabinets open) with a clear line of sight, at 1.6-2.6 m by size, aimed at the middle
     height, standing a while at each - how a person scans an apartment for a map. Its pace:
