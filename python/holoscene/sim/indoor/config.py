@@ -54,8 +54,9 @@ class IndoorConfig(Config):
     trajectory: Literal["furniture", "explore", "scan"] = option(
         "furniture", doc="camera path: furniture = views_per_room views of the largest furniture, any side; "
         "explore = a scanning walk facing every piece of furniture and door leaf from its front (the scene-graph "
-        "benchmark's; at the frame-budget pace it walks faster between views for the same frames); scan = the "
-        "explore walk's views in one pass without standing, frames spread evenly over walking and turning")
+        "benchmark's; at the frame-budget pace it walks faster between views for the same frames); scan = an "
+        "inward-looking walk round each room's middle, facing every wall and what stands against it, at about "
+        "the furniture path's pace")
     max_step: float | None = option(None, gt=0, doc="explore: hand-held pace, at most this many metres between "
                                     "frames (e.g. 0.05; the most informative views first when the frames are "
                                     "few); unset = the frame-budget pace")
