@@ -70,7 +70,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="9001,9002,9003")
     ap.add_argument("--frames", type=int, default=240)
-    ap.add_argument("--trajectory", default="explore", choices=("explore", "furniture"),
+    ap.add_argument("--trajectory", default="explore", choices=("explore", "furniture", "scan"),
                     help="the simulator's camera path (explore since 2026-12-24; furniture = the earlier figures)")
     ap.add_argument("--odometry-frames", type=int, default=60)
     ap.add_argument("--data", default="out/bench_scenegraph", help="where the sequences are (or are generated)")
