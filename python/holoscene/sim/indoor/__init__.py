@@ -6,7 +6,7 @@ simulated detections.
 * :mod:`.grammar`: the scene grammar (room types, categories, co-occurrence statistics);
 * :mod:`.models`: object models (analytic parts, support surfaces, tag slots);
 * :mod:`.world`: :class:`IndoorWorld` (rooms, objects, AprilTags, relations) and :func:`build_world`;
-* :mod:`.trajectory`: free space and :func:`camera_trajectory`;
+* :mod:`.trajectory`: free space and :func:`camera_trajectory`; :mod:`.scan_path` its ``scan`` walk;
 * :mod:`.render`: shading, RGB-D depth noise, per-object 2D ground truth;
 * :mod:`.labels`: ground-truth records (frames, instances, AprilTags);
 * :mod:`.writer`: the sequence's files (TUM RGB-D + ground truth);
