@@ -47,7 +47,8 @@ def register(sub) -> None:
     opts.add("--frames", "frames", "number of frames")
     opts.add("--seed", "seed", "random seed")
     opts.add("--trajectory", "trajectory", "camera path: furniture (3 views a room), explore (a scanning walk "
-             "facing every piece of furniture and door) or scan (an inward-looking walk round each room's middle at the furniture path's pace)")
+             "facing every piece of furniture and door) or scan (an inward-looking walk round each room's middle, "
+             "facing every wall)")
     opts.add("--max-step", "max_step", "explore at a hand-held pace: metres at most between frames (e.g. 0.05)")
     opts.add("--max-turn", "max_turn_deg", "with --max-step: degrees of turn at most between frames")
     i.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -55,8 +55,8 @@ class IndoorConfig(Config):
         "furniture", doc="camera path: furniture = views_per_room views of the largest furniture, any side; "
         "explore = a scanning walk facing every piece of furniture and door leaf from its front (the scene-graph "
         "benchmark's; at the frame-budget pace it walks faster between views for the same frames); scan = an "
-        "inward-looking walk round each room's middle, facing every wall and what stands against it, at about "
-        "the furniture path's pace")
+        "inward-looking walk round each room's middle, facing every wall and what stands against it (steps up "
+        "to 1.8x the furniture path's for the same frames)")
     max_step: float | None = option(None, gt=0, doc="explore: hand-held pace, at most this many metres between "
                                     "frames (e.g. 0.05; the most informative views first when the frames are "
                                     "few); unset = the frame-budget pace")

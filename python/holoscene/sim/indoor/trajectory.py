@@ -60,7 +60,8 @@ def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generato
     ``mode="scan"``: in each room an inward-looking walk round an ellipse about the middle (three quarters of
     it), aimed at the furniture across the room, plus a view of each piece it would not face, frames along the
     path as on the furniture path but slower in sharp bends (:mod:`.scan_path`):
-    every wall and what stands against it faced from the front at about the furniture path's pace.
+    every wall and what stands against it faced from the front, stepping up to 1.8x as far as the furniture
+    path for the same frames.
 
     ``mode="explore"``: a scanning walk that faces the room's door leaves and pieces of furniture from in front
     (where shelves and cabinets open) with a clear line of sight, at 1.6-2.6 m by size, aimed at the middle
