@@ -143,7 +143,8 @@ def _scan_path(grid: _Grid, waypoints: list, n_frames: int, height: float):
     heading = np.unwrap(np.arctan2(d[:, 1], d[:, 0])) if len(d) else np.zeros(0)
     bend = np.abs(np.diff(heading)) / 0.01 if len(heading) > 1 else np.zeros(0)  # curvature (1/m)
     bend = _smooth(np.concatenate([[0.0], bend, [0.0]]), 20.0)  # over about 0.2 m
-    effort = np.concatenate([[0.0], np.cumsum(0.01 * (1.0 + BEND_SLOWDOWN * np.clip(bend - SHARP_BEND, 0.0, 20.0)))])[:len(dense)]
+    slow = 1.0 + BEND_SLOWDOWN * np.clip(bend - SHARP_BEND, 0.0, 20.0)
+    effort = np.concatenate([[0.0], np.cumsum(0.01 * slow)])[:len(dense)]
     s_frames = np.interp(np.linspace(0.0, effort[-1], n_frames), effort, dense)
     z = height + 0.02 * np.sin(np.linspace(0, 6 * math.pi, n_frames))
     return _poses(s_frames, s, pts, s_knots, f_knots, z, max(1.0, n_frames / 25.0))
