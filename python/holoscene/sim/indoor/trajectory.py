@@ -57,6 +57,12 @@ def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generato
     about 2.3 m, in any direction, frames equally spaced along the path whatever the step (shelves along a wall
     the path never faces stay unseen).
 
+    ``mode="scan"``: in each room an inward-looking walk round an ellipse about the middle (three quarters of
+    it), aimed at the furniture across the room, plus a view of each piece it would not face, frames along the
+    path as on the furniture path but slower in sharp bends (:mod:`.scan_path`):
+    every wall and what stands against it faced from the front, stepping up to 1.8x as far as the furniture
+    path for the same frames.
+
     ``mode="explore"``: a scanning walk that faces the room's door leaves and pieces of furniture from in front
     (where shelves and cabinets open) with a clear line of sight, at 1.6-2.6 m by size, aimed at the middle
     height, standing a while at each - how a person scans an apartment for a map. Its pace:
@@ -69,11 +75,15 @@ def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generato
       that pace each room gets only its first k views in priority order (doors - their tags name the rooms -
       then furniture by footprint), the largest k that fits; with even one view a room too many, the walk stops
       where the frames run out (rooms in order). :func:`explore_frames_needed` says how many it needs."""
-    if mode not in ("furniture", "explore"):
-        raise ValueError(f"mode must be 'furniture' or 'explore', got {mode!r}")
+    if mode not in ("furniture", "explore", "scan"):
+        raise ValueError(f"mode must be 'furniture', 'explore' or 'scan', got {mode!r}")
     if max_step is not None and not (max_step > 0 and max_turn_deg > 0):
         raise ValueError(f"max_step and max_turn_deg must be > 0, got {max_step}, {max_turn_deg}")
     grid = _Grid(world)
+    if mode == "scan":
+        from .scan_path import scan_path
+
+        return scan_path(world, grid, n_frames, height)
     if mode == "furniture":
         waypoints, views = _waypoints(world, grid, rng, lambda targets: views_per_room, mode)
         return _furniture_path(grid, waypoints, n_frames, height)
@@ -156,12 +166,7 @@ def _waypoints(world: IndoorWorld, grid: _Grid, rng: np.random.Generator, n_view
     waypoints: list[tuple[np.ndarray, np.ndarray]] = []  # (xy, focus xyz)
     views: list[bool] = []  # per waypoint: a viewpoint (the explore walk stands there a while), not a doorway
     for i, room in enumerate(world.rooms):
-        cells = [(r, c) for r, c in zip(*np.nonzero(free & (clear >= 3)))
-                 if room.contains(*centre((r, c)), margin=-0.5)]
-        if not cells:
-            cells = [(r, c) for r, c in zip(*np.nonzero(free)) if room.contains(*centre((r, c)))]
-        if not cells:
-            cells = [cell(room.center)]
+        cells = _room_cells(grid, room)
         chosen: list = []
         targets = _targets(world, room, mode)
         n_views = n_views_of(targets)
@@ -209,6 +214,15 @@ def _waypoints(world: IndoorWorld, grid: _Grid, rng: np.random.Generator, n_view
             waypoints.append((np.array([door["x"] + 0.7, yc]), ahead))
             views += [False, False]
     return waypoints, views
+
+
+def _room_cells(grid: _Grid, room) -> list:
+    """Free cells of a room with 0.3 m clearance at least 0.5 m inside its walls (fewer constraints if none)."""
+    free, clear, centre = grid.free, grid.clear, grid.centre
+    cells = [(r, c) for r, c in zip(*np.nonzero(free & (clear >= 3))) if room.contains(*centre((r, c)), margin=-0.5)]
+    if not cells:
+        cells = [(r, c) for r, c in zip(*np.nonzero(free)) if room.contains(*centre((r, c)))]
+    return cells or [grid.cell(room.center)]
 
 
 def _connect(grid: _Grid, waypoints: list):
