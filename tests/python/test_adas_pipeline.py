@@ -87,9 +87,10 @@ def test_free_space_feedback_geometry():
 
 
 def test_feedback_suppresses_in_run(seq, tmp_path):
-    """With a permissive free threshold some object detections stand in 'free' cells and lose score."""
-    s = run_adas(seq, tmp_path, AdasConfig(max_frames=2, free_threshold=0.49, free_radius=0, context=False),
-                 progress=False)
+    """With a permissive free threshold some object detections stand in 'free' cells and lose score (the
+    contact rule: the footprint rule finds none on this short street)."""
+    s = run_adas(seq, tmp_path, AdasConfig(max_frames=2, free_threshold=0.49, free_radius=0, context=False,
+                                           feedback="contact"), progress=False)
     recs = [r for k in range(2) for r in json.loads((tmp_path / "frames" / f"{k:06d}.json").read_text())]
     sup = [r for r in recs if r["suppressed"]]
     assert s["suppressed"] == len(sup)

@@ -36,6 +36,8 @@ def register(sub) -> None:
              metavar="MODEL.yml")
     opts.add("--no-context", "context", "no context re-weighting (score_context = score_raw)")
     opts.add("--suppression", "suppression", "factor on the score of a detection standing in free space")
+    opts.add("--feedback", "feedback", "free-space test: footprint (the box at its stereo depth) or contact (the box "
+             "bottom on the ground line)")
     opts.add("--no-track", "track", "do not track the pedestrians and vehicles (no track_id, no OUT/tracks/)")
     opts.add("--track-support", "track_support", "fold the causal track support into the final score")
     opts.add("--seed", "seed", "seed of the context NBP and the simulated region detector")

@@ -20,10 +20,12 @@ Per frame, in the vehicle frame (x forward, y left):
    ground line; ``auto`` (default): labels when the sequence has ``labels/``, else learned (a bag);
 5. context re-weighting by the learned tree model (:class:`~holoscene.context.ContextModel`; default: the
    model shipped in ``holoscene/context/models/street_context.json``);
-6. feedback of the fused grid: an object detection (pedestrian, vehicle) whose ground contact point (bottom
-   centre of its box, put on the road by the ground line) falls in a *free* fused cell (observed, occupancy
-   probability below ``free_threshold``, also for every neighbour within ``free_radius`` cells) has its
-   re-weighted score multiplied by ``suppression`` (kept, flagged ``suppressed``: it stands in free space).
+6. feedback of the fused grid (:mod:`.adas_feedback`): an object detection (pedestrian, vehicle) whose
+   footprint (``feedback``: the grid cells under the box at its median stereo depth, widened by the depth
+   error; or ``contact``: the box bottom put on the road by the ground line) the sensors saw as *free* in
+   every cell (observed, occupancy probability below ``free_threshold``, grown by ``free_radius`` cells) has
+   its re-weighted score multiplied by ``suppression`` (kept, flagged ``suppressed``: it stands in free
+   space). An occupied or unobserved footprint cell leaves it alone.
 7. tracking (``track``): the pedestrian and vehicle detections (raw scores: the track evidence stays
    independent of the context model) lifted to the world ground plane with this frame's SGM disparity and the
    ICP vehicle pose (:func:`~holoscene.track.lift_detections`), then :class:`~holoscene.track.MultiObjectTracker`;
@@ -41,7 +43,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import os
 import sys
 import time
@@ -62,6 +63,7 @@ from ..registration import LaserOdometryConfig
 from ..sim.detector import DetectorConfig
 from ..stereo import SGMConfig
 from ..track import LiftConfig, TrackerConfig
+from .adas_feedback import contact_free as _contact_free, footprint_free
 from ..track.config import DEFAULT_ACCEL_NOISE, DEFAULT_CENTRE_OFFSET, DEFAULT_CLASS_GROUPS, DEFAULT_INIT_SPEED
 
 __all__ = ["AdasConfig", "run_adas", "DEFAULT_CONTEXT_MODEL", "STAGES", "OBJECT_CLASSES", "REGION_CLASSES"]
@@ -109,8 +111,13 @@ class AdasConfig(Config):
     detector: DetectorConfig = field(default_factory=DetectorConfig)
     context_model: str | None = option(None, doc="context model JSON (null: the shipped default)")
     context: bool = option(True, doc="re-weight the detections by the context model")
+    feedback: Literal["footprint", "contact"] = option(
+        "footprint", doc="free-space test: the object's footprint at its stereo depth, or the box bottom's contact "
+                         "point on the ground line (pipelines/adas_feedback.py)")
     free_threshold: float = option(0.3, gt=0, lt=0.5, doc="a fused cell below this occupancy probability is free")
-    free_radius: int = option(1, ge=0, doc="the contact cell and its neighbours within this many cells must be free")
+    free_radius: int = option(1, ge=0, doc="the footprint (contact cell) grown by this many cells must be free")
+    footprint_extent: float = option(0.5, ge=0, doc="footprint: half the object's extent along the ray (m)")
+    footprint_sigmas: float = option(2.0, ge=0, doc="footprint: stereo depth standard deviations added to it")
     suppression: float = option(0.2, ge=0, le=1, doc="factor on the score of a detection standing in free space")
     seed: int = option(0, doc="seed of the context NBP (frame k uses seed + k) and the simulated detector")
     iou: float = option(0.5, gt=0, le=1, doc="evaluation: IoU of a correct detection")
@@ -132,24 +139,6 @@ def _adas_tracker_config() -> TrackerConfig:
 
 
 # ---- per-frame helpers ---------------------------------------------------------------------------------
-def _contact_free(det: Detection, ground, cal: dict, grid, free: np.ndarray, radius: int) -> bool:
-    """Is the ground contact point of ``det`` (bottom centre, on the ground line) in free fused cells?"""
-    if ground is None:
-        return False
-    u, v = 0.5 * (det.box[0] + det.box[2]), det.box[3] - 0.5
-    d = float(ground.expected_disparity(v)) + ground.doffs
-    if not d > 0:
-        return False
-    z = cal["focal"] * cal["baseline"] / d
-    x, y = cal["x_cam"] + z, -(u - cal["cx"]) * z / cal["focal"]  # a flat road (the grid is 2D): pitch ignored
-    ix, iy = (int(math.floor(c)) for c in grid.world_to_cell(np.array([[x, y]]))[0])
-    H, W = free.shape
-    y0, y1, x0, x1 = iy - radius, iy + radius + 1, ix - radius, ix + radius + 1
-    if y0 < 0 or x0 < 0 or y1 > H or x1 > W:
-        return False
-    return bool(free[y0:y1, x0:x1].all())
-
-
 def _decimated_stereo_grid(disp, labels, camera, like, config, step: int):
     """:func:`~holoscene.grid.stereo_grid` on every ``step``-th pixel: pixel (v, u) of the decimated map is
     (step v, step u) of the full one; with focal, cx, cy and the disparities divided by ``step`` every pixel keeps
@@ -377,9 +366,16 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
             ctx = model.infer(raw, (W_img, H_img), seed=cfg.seed + k).detections if (model and raw) else raw
             lap("context")
             free = obs_fused & (p_fused < cfg.free_threshold)
+            if cfg.feedback == "contact":
+                def in_free(d):
+                    return _contact_free(d, ground, cal, fused, free, cfg.free_radius)
+            else:
+                def in_free(d):
+                    return footprint_free(d, disp, ground, cal, fused, free, cfg.free_radius, cfg.footprint_extent,
+                                          cfg.stereo_grid.sigma_disparity, cfg.footprint_sigmas)
             records, final = [], []
             for d_raw, d_ctx in zip(raw, ctx):
-                sup = d_raw.category in OBJECT_CLASSES and _contact_free(d_raw, ground, cal, fused, free, cfg.free_radius)
+                sup = d_raw.category in OBJECT_CLASSES and in_free(d_raw)
                 score = d_ctx.score * (cfg.suppression if sup else 1.0)
                 final.append(dataclasses.replace(d_ctx, score=score))
                 rec = d_raw.to_dict()
