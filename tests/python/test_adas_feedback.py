@@ -6,7 +6,7 @@ import pytest
 
 from holoscene.detect.detection import Detection
 from holoscene.grid import OccupancyGrid
-from holoscene.pipelines.adas_feedback import box_depth, contact_free, footprint_free
+from holoscene.pipelines.adas_feedback import box_depth, contact_free, current_hits, footprint_free
 from holoscene.stereo.ground import GroundEstimate
 
 CAL = {"focal": 200.0, "baseline": 0.5, "cx": 160.0, "cy": 90.0, "x_cam": 1.6}
@@ -68,3 +68,30 @@ def test_footprint_outside_the_grid_is_not_suppressed():
     det, disp, _, _ = _scene(60.0, 110.0)  # beyond the grid's 40 m ahead
     assert not footprint_free(det, disp, GROUND, CAL, GRID, np.ones(GRID.shape, bool), **KW)
     assert not footprint_free(det, None, None, CAL, GRID, np.ones(GRID.shape, bool), **KW)
+
+
+def test_current_hits_mark_this_frames_returns():
+    """A return of this scan (laser 2 m ahead of the vehicle origin, turned 90 deg) marks its cell; a beam
+    at max range marks nothing; an occupied stereo cell marks its cell."""
+    c, s = np.cos(np.pi / 2), np.sin(np.pi / 2)
+    T = np.array([[c, -s, 2.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    hits = current_hits(GRID, [3.0, 30.0], [0.0, 0.0], T, 30.0)
+    ix, iy = (int(np.floor(v)) for v in GRID.world_to_cell(np.array([[2.0, 3.0]]))[0])
+    assert hits[iy, ix] and hits.sum() == 1
+    assert not current_hits(GRID, [30.0], [0.0], T, 30.0).any()
+    occ = np.zeros(GRID.shape)
+    occ[10, 20] = 2.0  # log-odds: p = 0.88
+    obs = occ != 0
+    stereo = OccupancyGrid.from_log_odds(GRID, occ, obs)
+    assert np.array_equal(np.argwhere(current_hits(GRID, [], [], T, 30.0, stereo)), [[10, 20]])
+
+
+def test_a_return_now_keeps_a_free_looking_pedestrian():
+    """Free evidence accumulated before a moving pedestrian arrived: one laser return of this frame in its
+    footprint keeps its score."""
+    det, disp, ix, iy = _scene(8.0, 110.0)
+    free = np.ones(GRID.shape, bool)
+    assert footprint_free(det, disp, GROUND, CAL, GRID, free, **KW)
+    x, y = GRID.cell_to_world(np.array([[ix, iy]]))[0]
+    free &= ~current_hits(GRID, [np.hypot(x, y)], [np.arctan2(y, x)], np.eye(3), 30.0)
+    assert not footprint_free(det, disp, GROUND, CAL, GRID, free, **KW)

@@ -63,7 +63,7 @@ from ..registration import LaserOdometryConfig
 from ..sim.detector import DetectorConfig
 from ..stereo import SGMConfig
 from ..track import LiftConfig, TrackerConfig
-from .adas_feedback import contact_free as _contact_free, footprint_free
+from .adas_feedback import contact_free as _contact_free, current_hits, footprint_free
 from ..track.config import DEFAULT_ACCEL_NOISE, DEFAULT_CENTRE_OFFSET, DEFAULT_CLASS_GROUPS, DEFAULT_INIT_SPEED
 
 __all__ = ["AdasConfig", "run_adas", "DEFAULT_CONTEXT_MODEL", "STAGES", "OBJECT_CLASSES", "REGION_CLASSES"]
@@ -370,6 +370,8 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
                 def in_free(d):
                     return _contact_free(d, ground, cal, fused, free, cfg.free_radius)
             else:
+                free &= ~current_hits(fused, scan.ranges, scan.angles, T_base_laser, max_range, sgrid)
+
                 def in_free(d):
                     return footprint_free(d, disp, ground, cal, fused, free, cfg.free_radius, cfg.footprint_extent,
                                           cfg.stereo_grid.sigma_disparity, cfg.footprint_sigmas)

@@ -7,7 +7,9 @@ space?
   ``depth - extent - n_sigma sigma_z`` to ``depth + extent + n_sigma sigma_z`` (sigma_z = z^2 / (f b)
   sigma_disparity, the stereo depth error), grown by ``radius`` cells. The detection is in free space only when
   *every* footprint cell is observed and free: one occupied or unobserved cell (the sensors saw the object,
-  or did not see the place) leaves it alone.
+  or did not see the place) leaves it alone. A cell hit in *this* frame (:func:`current_hits`: a laser return
+  of the current scan, or occupied in the current stereo grid) is never free for this test: the rolling laser
+  grid keeps the free evidence of earlier scans where a moving object now stands.
 * ``contact`` (the earlier rule): the bottom centre of the box put on the road by the ground line, its cell and
   the neighbours within ``radius`` cells free. Measured on the simulated streets (BENCHMARKS.md, ADAS
   section), this point lies 1-3 m beyond the true foot (pedestrians stand on the raised sidewalk, above the road
@@ -20,7 +22,7 @@ import math
 
 import numpy as np
 
-__all__ = ["contact_free", "footprint_free", "box_depth"]
+__all__ = ["contact_free", "footprint_free", "box_depth", "current_hits"]
 
 
 def _cell(grid, x: float, y: float) -> tuple[int, int]:
@@ -86,3 +88,22 @@ def footprint_free(det, disp, ground, cal: dict, grid, free: np.ndarray, radius:
     if y0 < 0 or x0 < 0 or y1 > H or x1 > W:
         return False  # partly outside the grid: not seen
     return bool(free[y0:y1, x0:x1].all())
+
+
+def current_hits(grid, ranges, angles, T_base_laser: np.ndarray, max_range: float, stereo=None) -> np.ndarray:
+    """(H, W) bool: the cells of ``grid`` holding a return of this scan (``range < max_range``; the laser at
+    ``T_base_laser``, 3x3 SE(2) or 4x4) or occupied (probability > 0.5, observed) in this frame's ``stereo``
+    grid (same geometry)."""
+    T = np.asarray(T_base_laser, dtype=np.float64)
+    r, a = np.asarray(ranges, dtype=np.float64), np.asarray(angles, dtype=np.float64)
+    ok = np.isfinite(r) & (r < max_range)
+    pts = np.stack([r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok])], axis=1) @ T[:2, :2].T + T[:2, -1]
+    hits = np.zeros(grid.shape, bool)
+    if len(pts):
+        c = np.floor(grid.world_to_cell(pts)).astype(np.int64)
+        H, W = hits.shape
+        inside = (c[:, 0] >= 0) & (c[:, 0] < W) & (c[:, 1] >= 0) & (c[:, 1] < H)
+        hits[c[inside, 1], c[inside, 0]] = True
+    if stereo is not None:
+        hits |= stereo.observed_mask() & (stereo.probabilities() > 0.5)
+    return hits
