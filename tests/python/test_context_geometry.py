@@ -91,6 +91,9 @@ def test_version_1_model_files_load_and_infer_as_before(tmp_path, scenes):
     assert doc["version"] == 2 and "geometry" in doc  # the shipped model uses the geometry factors
     doc["version"] = 1  # the same model as a version 1 file: no geometry
     del doc["geometry"]
+    # uncalibrated and without box corrections, so the scores below follow the plain Bayes rule
+    doc.pop("calibration", None)
+    doc.pop("boxes", None)
     (tmp_path / "v1.json").write_text(json.dumps(doc))
     shipped = ContextModel.load(tmp_path / "v1.json")
     assert shipped.geometry is None
