@@ -57,7 +57,13 @@ void init_cloud(py::module_& m) {
       .def_readwrite("plane_band", &cloud::ObjectBoxConfig::plane_band)
       .def_readwrite("min_plane_fraction", &cloud::ObjectBoxConfig::min_plane_fraction)
       .def_readwrite("centre_fraction", &cloud::ObjectBoxConfig::centre_fraction)
-      .def_readwrite("one_owner", &cloud::ObjectBoxConfig::one_owner);
+      .def_readwrite("one_owner", &cloud::ObjectBoxConfig::one_owner)
+      .def_readwrite("max_walls", &cloud::ObjectBoxConfig::max_walls)
+      .def_readwrite("wall_min_fraction", &cloud::ObjectBoxConfig::wall_min_fraction)
+      .def_readwrite("wall_band", &cloud::ObjectBoxConfig::wall_band)
+      .def_readwrite("wall_band_quadratic", &cloud::ObjectBoxConfig::wall_band_quadratic)
+      .def_readwrite("wall_outside", &cloud::ObjectBoxConfig::wall_outside)
+      .def_readwrite("wall_front", &cloud::ObjectBoxConfig::wall_front);
 
   py::class_<cloud::GravityConfig>(sub, "GravityConfig", "Settings of estimate_gravity (holoscene/cloud/gravity.hpp).")
       .def(py::init<>())

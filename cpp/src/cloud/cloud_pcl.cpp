@@ -65,6 +65,88 @@ bool covered_by_nested(const std::vector<Eigen::Vector4d>& boxes, std::size_t j,
 
 double box_area(const Eigen::Vector4d& b) { return (b[2] - b[0]) * (b[3] - b[1]); }
 
+// Room walls in the 2D box's margins are contiguous with furniture standing against them (a shelf, a sofa:
+// +0.3 m per frame). A wall is a vertical plane (PCL SAC, plane parallel to z) holding a share of the box's
+// points that (a) goes on outside the 2D box - most depth pixels of a margin band above, left or right of it
+// lie on it - and (b) has the rest of the points on the camera's side. The object's own face fails (a) (it ends
+// at the box's edge) or (b) (a counter's front face: its top lies behind it); a plane that fails is set aside
+// and the next one is tried. Returns per point: 1 on a wall or behind one. The wall points stay for the
+// clustering (a shelf's back panel, within the depth noise of the wall, holds its boards together) and are
+// left out of the box itself.
+std::vector<char> find_walls(const std::vector<BoxPoint>& pts, const cv::Mat& depth, const Eigen::Matrix3d& K,
+                             const Eigen::Matrix3f& R, const Eigen::Vector3f& t, int x0, int y0, int x1, int y1,
+                             int stride, const ObjectBoxConfig& cfg) {
+  std::vector<char> wall(pts.size(), 0);
+  const double fx = K(0, 0), fy = K(1, 1), cx = K(0, 2), cy = K(1, 2);
+  auto band = [&](double z) { return std::max(cfg.wall_band, cfg.wall_band_quadratic * z * z); };
+  std::vector<int> cand(pts.size());  // points no tried plane has taken yet
+  std::iota(cand.begin(), cand.end(), 0);
+  int walls = 0;
+  for (int tries = 0; walls < cfg.max_walls && tries < cfg.max_walls + 2 &&
+                      static_cast<int>(cand.size()) >= 3 * cfg.min_cluster_points; ++tries) {
+    std::vector<double> zs;
+    zs.reserve(cand.size());
+    for (int i : cand) zs.push_back(depth.at<float>(pts[i].v, pts[i].u));
+    const double thr = band(percentile(zs, 0.5));
+    pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+    cloud->points.resize(cand.size());
+    for (std::size_t i = 0; i < cand.size(); ++i) cloud->points[i].getVector3fMap() = pts[cand[i]].p;
+    cloud->width = static_cast<std::uint32_t>(cand.size()), cloud->height = 1;
+    pcl::SACSegmentation<pcl::PointXYZ> seg;
+    seg.setOptimizeCoefficients(true);
+    seg.setModelType(pcl::SACMODEL_PARALLEL_PLANE);
+    seg.setMethodType(pcl::SAC_RANSAC);
+    seg.setAxis(Eigen::Vector3f::UnitZ());
+    seg.setEpsAngle(5.0 * M_PI / 180.0);
+    seg.setDistanceThreshold(thr);
+    seg.setMaxIterations(100);
+    seg.setInputCloud(cloud);
+    pcl::PointIndices inl;
+    pcl::ModelCoefficients coef;
+    seg.segment(inl, coef);
+    if (coef.values.size() != 4 || inl.indices.size() < cfg.wall_min_fraction * pts.size()) break;
+    Eigen::Vector3f n(coef.values[0], coef.values[1], coef.values[2]);
+    float d = coef.values[3];
+    const float nn = n.norm();
+    n /= nn, d /= nn;
+    if (n.dot(t) + d < 0) n = -n, d = -d;  // the camera's side is positive
+    std::size_t front = 0, behind = 0;
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      if (wall[i]) continue;
+      const double s = n.dot(pts[i].p) + d;
+      front += s > thr, behind += s < -thr;
+    }
+    bool is_wall = static_cast<int>(front) >= cfg.min_cluster_points && front >= cfg.wall_front * (front + behind);
+    // (a): margin bands of a quarter of the box's size beyond its top, left and right edges.
+    const int bw = std::max(4 * stride, (x1 - x0) / 4), bh = std::max(4 * stride, (y1 - y0) / 4);
+    const int rects[3][4] = {{x0, y0 - bh, x1, y0}, {x0 - bw, y0, x0, y1}, {x1, y0, x1 + bw, y1}};
+    bool outside = false;
+    for (const auto& r : rects) {
+      if (!is_wall || outside) break;
+      int valid = 0, on = 0;
+      for (int v = std::max(0, r[1]); v < std::min(depth.rows, r[3]); v += stride)
+        for (int u = std::max(0, r[0]); u < std::min(depth.cols, r[2]); u += stride) {
+          const float z = depth.at<float>(v, u);
+          if (!(z >= cfg.min_depth && z <= cfg.max_depth)) continue;
+          const Eigen::Vector3f pc(static_cast<float>((u - cx) * z / fx), static_cast<float>((v - cy) * z / fy), z);
+          ++valid;
+          on += std::abs(n.dot(R * pc + t) + d) <= band(z);
+        }
+      outside = valid >= cfg.min_cluster_points && on >= cfg.wall_outside * valid;
+    }
+    std::vector<char> taken(pts.size(), 0);
+    for (int i : inl.indices) taken[static_cast<std::size_t>(cand[static_cast<std::size_t>(i)])] = 1;
+    if (is_wall && outside) {
+      ++walls;
+      for (std::size_t i = 0; i < pts.size(); ++i)
+        if (taken[i] || n.dot(pts[i].p) + d <= thr) wall[i] = taken[i] = 1;
+    }
+    cand.erase(std::remove_if(cand.begin(), cand.end(), [&](int i) { return taken[static_cast<std::size_t>(i)] != 0; }),
+               cand.end());
+  }
+  return wall;
+}
+
 // `owner` (CV_32S, or empty): per pixel, the detection whose cut-out took it (-1: none); pixels a smaller
 // detection took are left out of box j. `cells` receives the kept cluster's pixels (u, v, stride).
 ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3d& K, const Eigen::Matrix3f& R,
@@ -132,6 +214,9 @@ ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3
       if (static_cast<int>(above.size()) >= cfg.min_cluster_points) pts.swap(above), plane_z = zp;
     }
   }
+
+  const std::vector<char> wall = cfg.max_walls > 0 ? find_walls(pts, depth, K, R, t, x0, y0, x1, y1, stride, cfg)
+                                                    : std::vector<char>(pts.size(), 0);
 
   pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
   cloud->points.resize(pts.size());
@@ -205,15 +290,22 @@ ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3
     int n_central = 0;
     std::vector<double> zc_;
     zc_.reserve(c.indices.size());
+    int n_own = 0;
     for (int i : c.indices) {
+      if (wall[static_cast<std::size_t>(i)]) continue;
+      ++n_own;
       n_central += central(pts[i]) ? 1 : 0;
       zc_.push_back(depth.at<float>(pts[i].v, pts[i].u));
     }
+    if (n_own < cfg.min_cluster_points) continue;
     const double zm = std::max(0.1, percentile(zc_, 0.5));
-    const double score = (static_cast<double>(c.indices.size()) + 4.0 * n_central) / (zm * zm);
+    const double score = (static_cast<double>(n_own) + 4.0 * n_central) / (zm * zm);
     if (score > best_score) best_score = score, chosen = &c;
   }
-  const auto& idx = chosen->indices;
+  if (chosen == nullptr) return out;
+  std::vector<int> idx;  // the chosen cluster without the walls' points
+  for (int i : chosen->indices)
+    if (!wall[static_cast<std::size_t>(i)]) idx.push_back(i);
   std::vector<cv::Point2f> xy;
   std::vector<double> zz;
   xy.reserve(idx.size()), zz.reserve(idx.size());
@@ -275,14 +367,17 @@ std::vector<ObjectBox> fit_object_boxes(const cv::Mat& depth, const cv::Mat& rgb
                                         const Eigen::Matrix4d& T_world_cam,
                                         const std::vector<Eigen::Vector4d>& boxes, const ObjectBoxConfig& config) {
   check_depth(depth, K);
-  pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
+  pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);  // RANSAC notes on tiny walls are not errors
   if (!rgb.empty() && (rgb.type() != CV_8UC3 || rgb.size() != depth.size()))
     throw std::invalid_argument("rgb must be an (H, W, 3) uint8 image of the depth image's size");
   if (!T_world_cam.allFinite()) throw std::invalid_argument("T_world_cam must be finite");
   if (config.max_points < 1 || config.min_cluster_points < 1 || !(config.cluster_tolerance > 0) ||
-      config.outlier_neighbours < 1 || !(config.plane_band > 0) || !(config.cluster_spacing >= 0))
+      config.outlier_neighbours < 1 || !(config.plane_band > 0) || !(config.cluster_spacing >= 0) ||
+      config.max_walls < 0 || !(config.wall_band > 0) || !(config.wall_band_quadratic >= 0) ||
+      !(config.wall_min_fraction >= 0) || !(config.wall_outside >= 0) || !(config.wall_front >= 0))
     throw std::invalid_argument("ObjectBoxConfig: max_points, min_cluster_points, outlier_neighbours, "
-                                "cluster_tolerance and plane_band must be positive, cluster_spacing >= 0");
+                                "cluster_tolerance, plane_band and wall_band must be positive; cluster_spacing, "
+                                "max_walls, wall_band_quadratic, wall_min_fraction, wall_outside, wall_front >= 0");
   for (std::size_t j = 0; j < boxes.size(); ++j)
     if (!boxes[j].allFinite() || boxes[j][2] < boxes[j][0] || boxes[j][3] < boxes[j][1])
       throw std::invalid_argument("boxes[" + std::to_string(j) + "] must be finite [x0, y0, x1, y1] with x1 >= x0, y1 >= y0");

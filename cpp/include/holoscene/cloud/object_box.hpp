@@ -22,6 +22,12 @@ struct ObjectBoxConfig {
   double min_plane_fraction = 0.15;  ///< a z-histogram peak holding this fraction of the points is a plane
   double centre_fraction = 0.4;      ///< side of the central window of the 2D box, relative to the box
   bool one_owner = true;             ///< a box whose cluster is mostly a smaller detection's is fitted without it
+  int max_walls = 2;                 ///< room walls removed per box (0: off); a wall is a vertical plane that ...
+  double wall_min_fraction = 0.1;    ///< ... holds this share of the box's points, ...
+  double wall_band = 0.02;           ///< ... within max(this, wall_band_quadratic x z^2) of it (the depth noise), ...
+  double wall_band_quadratic = 0.006;
+  double wall_outside = 0.3;         ///< ... goes on outside the 2D box (this share of a margin band's pixels on it) ...
+  double wall_front = 0.8;           ///< ... and has at least this share of the other points on the camera's side
 };
 
 /// A gravity-aligned box fitted to one 2D detection (world frame, z up).
@@ -35,7 +41,9 @@ struct ObjectBox {
 };
 
 /// Fits one box per 2D box [x0, y0, x1, y1] (pixels, x1/y1 exclusive): back-projects the depth inside it,
-/// removes a supporting horizontal plane (the densest z band below the box centre's height) with what is below, removes outliers (PCL statistical
+/// removes a supporting horizontal plane (the densest z band below the box centre's height) with what is below,
+/// removes room walls (a vertical plane that continues outside the 2D box, with the object in front of it: its
+/// points and what lies behind it), removes outliers (PCL statistical
 /// outlier removal), clusters the rest (Euclidean distance between neighbours on the pixel grid), keeps the
 /// cluster that best covers the box centre and fits an upright box
 /// (yaw from the minimum-area rectangle of the cluster's footprint). One pixel, one object: a box whose cluster
