@@ -159,3 +159,45 @@ def test_a_desk_behind_a_chair_is_not_fitted_to_the_chair():
             errs[on].append(float(np.linalg.norm(np.subtract(fb.center[:2], desk.box.center[:2]))))
     assert max(errs[True]) < 0.4 and np.median(errs[True]) < 0.1
     assert max(errs[False]) > 0.5  # the scenes hold the case the rule is for
+
+
+def _world_extent(size, yaw):
+    c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
+    return np.array([size[0] * c + size[1] * s, size[0] * s + size[1] * c])
+
+
+def test_furniture_against_a_wall_keeps_its_extent():
+    """Room walls: desks and cabinets of six rendered offices, seen from the room's centre with GT 2D boxes of
+    everything in view; the wall in a box's margins is contiguous with the furniture standing against it. With
+    the walls left out the world extents are the GT's within a few cm (median); without (``max_walls=0``, the
+    earlier fit) the wall joined the box: median 0.4-0.5 m too large."""
+    errs = {2: [], 0: []}
+    for seed in range(5, 11):
+        world = build_world(["office"], seed)
+        rw = build_render_world(world)
+        for o in world.to_scene_graph().objects.values():
+            if o.category not in ("desk", "cabinet"):
+                continue
+            c = np.asarray(o.box.center)
+            room = world.room_at(c[0], c[1])
+            mid = np.array([(room.x0 + room.x1) / 2, (room.y0 + room.y1) / 2, 1.35])
+            T = camera(mid, math.atan2(c[1] - mid[1], c[0] - mid[0]), 25)
+            hits, rgb, depth = render(rw, T)
+            gt2d = rw.ground_truth_2d(hits, T, K)
+            ids = [d["gt_id"] for d in gt2d]
+            if o.id not in ids or gt2d[ids.index(o.id)]["truncation"] > 0.05 or gt2d[ids.index(o.id)]["occlusion"] > 0.3:
+                continue
+            boxes = np.array([d["box"] for d in gt2d])
+            for walls in errs:
+                fb = fit_object_boxes(depth, rgb, K, T, boxes, ObjectBoxConfig(max_walls=walls))[ids.index(o.id)]
+                assert fb.valid
+                errs[walls].append(np.abs(_world_extent(fb.size, fb.yaw) - _world_extent(o.box.size, o.box.yaw)).max())
+    assert len(errs[2]) >= 8  # the six offices hold this many desks and cabinets in full view
+    assert np.median(errs[2]) < 0.08
+    assert np.median(errs[0]) > 0.2  # the scenes hold the case the rule is for
+
+
+def test_wall_settings_are_checked():
+    depth = np.full((48, 64), 2.0, np.float32)
+    with pytest.raises(ValueError, match="wall"):
+        fit_object_boxes(depth, None, K, np.eye(4), np.array([[0, 0, 10, 10]]), ObjectBoxConfig(max_walls=-1))
