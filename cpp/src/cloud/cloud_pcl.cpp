@@ -65,6 +65,20 @@ bool covered_by_nested(const std::vector<Eigen::Vector4d>& boxes, std::size_t j,
 
 double box_area(const Eigen::Vector4d& b) { return (b[2] - b[0]) * (b[3] - b[1]); }
 
+// Box j lies mostly inside a larger detection (a book in a shelf, a monitor on a desk): the wall behind it is
+// the container's back or the room's wall beyond the container, which the container's own fit handles.
+bool nested_in_larger(const std::vector<Eigen::Vector4d>& boxes, std::size_t j) {
+  const Eigen::Vector4d& a = boxes[j];
+  for (std::size_t k = 0; k < boxes.size(); ++k) {
+    const Eigen::Vector4d& b = boxes[k];
+    if (k == j || box_area(b) <= box_area(a)) continue;
+    const double ix = std::max(0.0, std::min(a[2], b[2]) - std::max(a[0], b[0]));
+    const double iy = std::max(0.0, std::min(a[3], b[3]) - std::max(a[1], b[1]));
+    if (ix * iy >= 0.8 * box_area(a)) return true;
+  }
+  return false;
+}
+
 // Room walls in the 2D box's margins are contiguous with furniture standing against them (a shelf, a sofa:
 // +0.3 m per frame). A wall is a vertical plane (PCL SAC, plane parallel to z) holding a share of the box's
 // points that (a) goes on outside the 2D box - most depth pixels of a margin band above, left or right of it
@@ -215,7 +229,7 @@ ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3
     }
   }
 
-  const std::vector<char> wall = cfg.max_walls > 0 ? find_walls(pts, depth, K, R, t, x0, y0, x1, y1, stride, cfg)
+  const std::vector<char> wall = cfg.max_walls > 0 && !nested_in_larger(boxes, j) ? find_walls(pts, depth, K, R, t, x0, y0, x1, y1, stride, cfg)
                                                     : std::vector<char>(pts.size(), 0);
 
   pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);

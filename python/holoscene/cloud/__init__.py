@@ -40,7 +40,7 @@ class ObjectBoxConfig(Config):
     wall_min_fraction: float = option(0.1, ge=0, le=1, doc="share of the box's points a wall holds")
     wall_band: float = option(0.02, gt=0, doc="a point is on the wall within max(this, ...")
     wall_band_quadratic: float = option(0.006, ge=0, doc="... this x depth^2) (the depth noise)")
-    wall_outside: float = option(0.3, ge=0, le=1, doc="share of a margin band's pixels (above, left or right of "
+    wall_outside: float = option(0.5, ge=0, le=1, doc="share of a margin band's pixels (above, left or right of "
                                  "the 2D box) on the plane that makes it go on outside the box")
     wall_front: float = option(0.8, ge=0, le=1, doc="share of the other points on the camera's side of a wall")
 
