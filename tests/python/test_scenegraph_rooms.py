@@ -102,7 +102,7 @@ def test_tracker_rooms_follow_the_floor_plan_not_scene_type_flips(two_rooms):
 
 
 def test_one_room_and_no_depth_keep_the_scene_type_segmentation():
-    assert RoomTracker().plan is None  # opt-in
+    assert RoomTracker().plan is not None and RoomTracker(RoomConfig(floor_plan=False)).plan is None  # the default
     rt = RoomTracker(RoomConfig(floor_plan=True))
     T = np.eye(4)
     T[:3, 3] = (1.0, 1.0, 1.35)

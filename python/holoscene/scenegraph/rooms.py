@@ -10,9 +10,9 @@ share an object are one room (the camera came back). Two neighbouring rooms of t
 
 What the camera looks at is not where it stands: through a doorway it sees the next room, and the scene type
 flips while the camera has not moved (error analysis of dev seeds 100-104, BENCHMARKS.md issue 11 round five).
-So when frames come with depth and pose and ``floor_plan`` is on (opt-in: on ten held-out apartments it put the
-rooms and nearly every object right, but relation F1 stayed level, BENCHMARKS.md issue 11 sgroom7), :class:`FloorPlan`
-also maps the walls:
+So when frames come with depth and pose and ``floor_plan`` is on (the default: on 15 held-out apartments it got the
+rooms right on 13 against 9 for the scene-type segmentation and put fewer objects in a wrong room, with relation F1
+level, BENCHMARKS.md issue 11), :class:`FloorPlan` also maps the walls:
 depth points in a height band above most furniture and below the ceiling (``wall_band``) are wall hits in a 2D
 floor grid, the cells between camera and hit are free, and so are the cells the camera stood over. At the end
 the walls are closed (:meth:`FloorPlan.closed_walls`): along the walls' two dominant directions, a line of cells
@@ -48,9 +48,9 @@ class RoomConfig(Config):
 
     switch_probability: float = option(0.02, gt=0, lt=1, doc="per frame, of moving to a room of another type")
     floor_probability: float = option(0.01, gt=0, lt=1, doc="per-frame scene posteriors are clipped below at this")
-    floor_plan: bool = option(False, doc="rooms from the walls the depth shows (FloorPlan) when it finds >= 2, else "
-                              "the scene-type segmentation (off by default: on 10 held-out apartments room membership "
-                              "rose, relation F1 did not, BENCHMARKS.md issue 11 sgroom7)")
+    floor_plan: bool = option(True, doc="rooms from the walls the depth shows (FloorPlan) when it finds >= 2, else "
+                              "the scene-type segmentation (on 15 held-out apartments: rooms right 13 vs 9, relation "
+                              "F1 level; BENCHMARKS.md issue 11)")
     wall_band: tuple[float, float] = option((1.6, 2.4), ge=0, doc="heights above the floor (m) where mostly walls "
                                             "are: above most furniture, below the ceiling")
     cell: float = option(0.1, gt=0, doc="floor-plan grid cell (m)")
