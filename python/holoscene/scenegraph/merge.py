@@ -23,6 +23,7 @@ import numpy as np
 
 from ..config import Config, option
 from .extraction import ExtractedObject, merge_observations
+from .extraction import _apart as apart_in_image  # the extraction's own per-frame rule
 from .model import Box3D
 from .summary import MemberSummary, expand_ranges
 from .tag_objects import is_tag_object
@@ -42,6 +43,15 @@ class MergeConfig(Config):
     relabel_iou: float = option(0.3, gt=0, le=1, doc="after merging, nodes of different categories whose boxes "
                                 "overlap this much (3D IoU) are one object under its most voted category (a "
                                 "detector's confusion; 1: off)")
+    apart: bool = option(True, doc="two nodes detected in one frame with image boxes apart are two objects: no "
+                         "merge or join between them (the extraction's rule across groups; books in a row)")
+    duplicate_overlap: float = option(0.15, gt=0, le=1, doc="nodes of one category never detected apart whose "
+                                      "boxes share more than this part of the smaller one's volume are one object "
+                                      "(a duplicate; 1: off)")
+    fragment_ratio: float = option(0.5, ge=0, lt=1, doc="a node of one category never detected apart from a "
+                                   "larger one, touching it (``fragment_gap``) and at most this fraction of its "
+                                   "long side, is a fragment of it and removed (0: off)")
+    fragment_gap: float = option(0.15, ge=0, doc="m between the footprints of a fragment and its host")
     max_members: int = option(16, ge=2, doc="K: past this many local nodes merged into one global node, the "
                               "oldest of each category are folded into a summary (bounded memory)")
     reservoir: int = option(64, ge=1, doc="observations and box diagonals a folded summary keeps (evenly thinned)")
@@ -107,6 +117,16 @@ class GlobalNode:
         return set().union(*(m.frames for m in self.members),
                            *(expand_ranges(s.frame_ranges) for s in self.summaries.values()))
 
+    def image_boxes(self) -> dict[int, list]:
+        """Frame -> the image boxes of the node's observations in it (members and summaries' reservoirs)."""
+        out: dict[int, list] = {}
+        obs = [o for m in self.members for o in m.observations] + \
+            [o for s in self.summaries.values() for o in s.observations]
+        for o in obs:
+            if o.box2d is not None:
+                out.setdefault(o.frame, []).append(o.box2d)
+        return out
+
     def compact(self, max_members: int, cap: int) -> None:
         """Past ``max_members`` members, fold each category's oldest members into its summary, keeping its
         newest ``max_members // 2`` as they are (docs/equations.md, "Global merge beyond K members")."""
@@ -138,6 +158,28 @@ def _corners_xy(b: Box3D) -> np.ndarray:
     return (loc @ np.array([[c, s_], [-s_, c]]) + np.asarray(b.center[:2])).astype(np.float32)
 
 
+def seen_apart(a: dict[int, list], b: dict[int, list]) -> bool:
+    """Did two objects (frame -> image boxes, :meth:`GlobalNode.image_boxes`) have detections in one frame
+    whose image boxes do not overlap? Then they are two objects, however close their 3D boxes."""
+    for f in a.keys() & b.keys():
+        if any(apart_in_image(p, q) for p in a[f] for q in b[f]):
+            return True
+    return False
+
+
+def footprint_gap(a: Box3D, b: Box3D) -> float:
+    """Distance (m) between two upright boxes' footprint polygons (0 when they touch or overlap)."""
+    import cv2
+
+    pa, pb = _corners_xy(a), _corners_xy(b)
+    area, _ = cv2.intersectConvexConvex(pa, pb)
+    if area > 0:
+        return 0.0
+    d = [abs(cv2.pointPolygonTest(pb.reshape(-1, 1, 2), (float(x), float(y)), True)) for x, y in pa] + \
+        [abs(cv2.pointPolygonTest(pa.reshape(-1, 1, 2), (float(x), float(y)), True)) for x, y in pb]
+    return float(min(d))
+
+
 def box_iou(a: Box3D, b: Box3D) -> float:
     """3D intersection over union of two upright boxes (footprint polygons intersected exactly, times the
     overlap in z)."""
@@ -164,12 +206,14 @@ class GlobalGraphBuilder:
         out = []
         # Snapshot the global centres: nodes of one local graph are distinct objects, never merged together.
         snapshot = [(n.category, n.center(), n.diag()) for n in self.nodes]
+        images = [n.image_boxes() for n in self.nodes] if self.cfg.apart else None
         taken: set[int] = set()
         for k, ob in enumerate(objects):
             diag = float(np.linalg.norm(ob.box.size))
+            mine = GlobalNode([ob]).image_boxes() if images is not None else None
             best, best_s = -1, -1.0
             for g, (cat, c, dg) in enumerate(snapshot):
-                if g in taken:
+                if g in taken or (images is not None and seen_apart(images[g], mine)):
                     continue
                 s = merge_score(ob.category, ob.box.center, diag, cat, c, dg, self.cfg)
                 if s > best_s:
@@ -192,41 +236,82 @@ class GlobalGraphBuilder:
     def join_overlapping(self, box_of: Callable[[ExtractedObject], Box3D] | None = None) -> int:
         """Join nodes of one category whose merged boxes overlap by more than ``overlap`` of the smaller one's
         volume (two solid objects cannot share space; a large object seen in parts from far-off places gives
-        local nodes too far apart for eq. 10-12), and nodes of two categories whose boxes nearly coincide (3D IoU
+        local nodes too far apart for eq. 10-12) - by more than ``duplicate_overlap`` when the two were never
+        detected apart in one frame -, and nodes of two categories whose boxes nearly coincide (3D IoU
         at least ``relabel_iou``: one object the detector labelled two ways; the votes pick its category - a
-        cup in a shelf or a laptop on a desk overlaps its host's box by a small part of their union); returns
-        how many joins. ``box_of`` maps a merged node to the box compared (e.g. furniture down to the floor, as
-        the graph will have it); default its merged box."""
+        cup in a shelf or a laptop on a desk overlaps its host's box by a small part of their union); then remove
+        the fragments (:meth:`drop_fragments`). With ``apart``, two nodes detected apart in one frame are never
+        joined. Returns how many joins. ``box_of`` maps a merged node to the box compared (e.g. furniture down to
+        the floor, as the graph will have it); default its merged box."""
         joins = 0
         same = True  # first the parts of one category, then the boxes labelled two ways
         while True:
             boxes = [box_of(n.merged()) if box_of is not None else n.merged().box for n in self.nodes]
-            best, pair = self.cfg.overlap if same else self.cfg.relabel_iou, None
+            images = [n.image_boxes() for n in self.nodes] if self.cfg.apart else None
+            low = min(self.cfg.overlap, self.cfg.duplicate_overlap) if images is not None else self.cfg.overlap
+            best, pair = -1.0, None
             for a in range(len(self.nodes)):
                 for b in range(a + 1, len(self.nodes)):
                     if (self.nodes[a].category == self.nodes[b].category) != same:
                         continue
                     ov = _overlap_of_smaller(boxes[a], boxes[b]) if same else box_iou(boxes[a], boxes[b])
-                    if ov > best:
-                        best, pair = ov, (a, b)
+                    if ov <= (low if same else self.cfg.relabel_iou) or ov <= best:
+                        continue
+                    if images is not None and seen_apart(images[a], images[b]):
+                        continue  # detected side by side: two objects, however their boxes overlap
+                    best, pair = ov, (a, b)
             if pair is None:
                 if same:
                     same = False
                     continue
-                return joins
-            a, b = self.nodes[pair[0]], self.nodes.pop(pair[1])
-            a.members += b.members
-            for cat, summ in b.summaries.items():
-                if cat in a.summaries:
-                    a.summaries[cat].absorb(summ)
-                else:
-                    a.summaries[cat] = summ
-            a.compact(self.cfg.max_members, self.cfg.reservoir)
-            for k, v in b.votes.items():
-                a.votes[k] = a.votes.get(k, 0.0) + v
-            if b.posterior is not None:
-                a.posterior = max(b.posterior, a.posterior if a.posterior is not None else 0.0)
+                return joins + self.drop_fragments(boxes)
+            self._join(*pair)
             joins += 1
+
+    def _join(self, ia: int, ib: int) -> None:
+        a, b = self.nodes[ia], self.nodes.pop(ib)
+        a.members += b.members
+        for cat, summ in b.summaries.items():
+            if cat in a.summaries:
+                a.summaries[cat].absorb(summ)
+            else:
+                a.summaries[cat] = summ
+        a.compact(self.cfg.max_members, self.cfg.reservoir)
+        for k, v in b.votes.items():
+            a.votes[k] = a.votes.get(k, 0.0) + v
+        if b.posterior is not None:
+            a.posterior = max(b.posterior, a.posterior if a.posterior is not None else 0.0)
+
+    def drop_fragments(self, boxes: list[Box3D]) -> int:
+        """Remove each node that is a fragment of a larger one of its category (``boxes``: the nodes' boxes as
+        compared by :meth:`join_overlapping`): never detected apart from it, footprints within ``fragment_gap``,
+        heights overlapping by half the smaller one's, and a long side at most ``fragment_ratio`` of the larger
+        one's (a desk end seen alone, a counter's corner past what stands in front of it: a partial view whose
+        box stays a piece; two real neighbours of one kind are of similar size). The host keeps its box, which
+        the views of the whole object made. Returns how many."""
+        if self.cfg.fragment_ratio <= 0 or not self.cfg.apart:
+            return 0
+        images = [n.image_boxes() for n in self.nodes]
+        long_side = [max(b.size[0], b.size[1]) for b in boxes]
+        drop: set[int] = set()
+        for f in sorted(range(len(self.nodes)), key=lambda k: long_side[k]):
+            if any(is_tag_object(m.observations) for m in self.nodes[f].members):
+                continue  # a fiducial's object is where its tag is
+            for h in range(len(self.nodes)):
+                if h == f or h in drop or self.nodes[h].category != self.nodes[f].category:
+                    continue
+                if long_side[f] > self.cfg.fragment_ratio * long_side[h]:
+                    continue
+                bf, bh = boxes[f], boxes[h]
+                dz = min(bf.top, bh.top) - max(bf.bottom, bh.bottom)
+                if dz < 0.5 * min(bf.size[2], bh.size[2]) or footprint_gap(bf, bh) > self.cfg.fragment_gap:
+                    continue
+                if seen_apart(images[f], images[h]):
+                    continue
+                drop.add(f)
+                break
+        self.nodes = [n for k, n in enumerate(self.nodes) if k not in drop]
+        return len(drop)
 
     def drop_fakes(self, min_frames: int, min_rate: float, views: Callable[[np.ndarray, float], int]) -> int:
         """Remove the nodes detected in fewer than ``min_frames`` frames and in less than ``min_rate`` of the
