@@ -289,9 +289,9 @@ class GlobalGraphBuilder:
         one's (a desk end seen alone, a counter's corner past what stands in front of it: a partial view whose
         box stays a piece; two real neighbours of one kind are of similar size). The host keeps its box, which
         the views of the whole object made. Returns how many."""
-        if self.cfg.fragment_ratio <= 0 or not self.cfg.apart:
+        if self.cfg.fragment_ratio <= 0:
             return 0
-        images = [n.image_boxes() for n in self.nodes]
+        images = [n.image_boxes() for n in self.nodes] if self.cfg.apart else None
         long_side = [max(b.size[0], b.size[1]) for b in boxes]
         drop: set[int] = set()
         for f in sorted(range(len(self.nodes)), key=lambda k: long_side[k]):
@@ -306,7 +306,7 @@ class GlobalGraphBuilder:
                 dz = min(bf.top, bh.top) - max(bf.bottom, bh.bottom)
                 if dz < 0.5 * min(bf.size[2], bh.size[2]) or footprint_gap(bf, bh) > self.cfg.fragment_gap:
                     continue
-                if seen_apart(images[f], images[h]):
+                if images is not None and seen_apart(images[f], images[h]):
                     continue
                 drop.add(f)
                 break
