@@ -43,8 +43,10 @@ class MergeConfig(Config):
     relabel_iou: float = option(0.3, gt=0, le=1, doc="after merging, nodes of different categories whose boxes "
                                 "overlap this much (3D IoU) are one object under its most voted category (a "
                                 "detector's confusion; 1: off)")
-    apart: bool = option(True, doc="two nodes detected in one frame with image boxes apart are two objects: no "
-                         "merge or join between them (the extraction's rule across groups; books in a row)")
+    apart: bool = option(True, doc="two nodes detected with image boxes apart in one frame are two objects: no "
+                         "merge or join between them (the extraction's rule across groups; books in a row) ...")
+    apart_frames: int = option(2, ge=1, doc="... in this many frames (one stray box, e.g. a sliver at the "
+                               "image edge beside the object's own, is not enough)")
     duplicate_overlap: float = option(0.15, gt=0, le=1, doc="nodes of one category never detected apart whose "
                                       "boxes share more than this part of the smaller one's volume are one object "
                                       "(a duplicate; 1: off)")
@@ -77,6 +79,7 @@ class GlobalNode:
     votes: dict[str, float] = field(default_factory=dict)
     posterior: float | None = None  # MAP posterior of the last local node merged in (None without MAP)
     summaries: dict[str, MemberSummary] = field(default_factory=dict)
+    fragment_frames: set[int] = field(default_factory=set)  # frames of fragments removed into this node
 
     @property
     def category(self) -> str:
@@ -114,7 +117,7 @@ class GlobalNode:
 
     def frames_seen(self) -> set[int]:
         """Frames any member was seen in."""
-        return set().union(*(m.frames for m in self.members),
+        return set().union(self.fragment_frames, *(m.frames for m in self.members),
                            *(expand_ranges(s.frame_ranges) for s in self.summaries.values()))
 
     def image_boxes(self) -> dict[int, list]:
@@ -158,12 +161,15 @@ def _corners_xy(b: Box3D) -> np.ndarray:
     return (loc @ np.array([[c, s_], [-s_, c]]) + np.asarray(b.center[:2])).astype(np.float32)
 
 
-def seen_apart(a: dict[int, list], b: dict[int, list]) -> bool:
-    """Did two objects (frame -> image boxes, :meth:`GlobalNode.image_boxes`) have detections in one frame
-    whose image boxes do not overlap? Then they are two objects, however close their 3D boxes."""
+def seen_apart(a: dict[int, list], b: dict[int, list], min_frames: int = 1) -> bool:
+    """Did two objects (frame -> image boxes, :meth:`GlobalNode.image_boxes`) have detections whose image boxes
+    do not overlap in at least ``min_frames`` frames? Then they are two objects, however close their 3D boxes."""
+    n = 0
     for f in a.keys() & b.keys():
         if any(apart_in_image(p, q) for p in a[f] for q in b[f]):
-            return True
+            n += 1
+            if n >= min_frames:
+                return True
     return False
 
 
@@ -213,7 +219,7 @@ class GlobalGraphBuilder:
             mine = GlobalNode([ob]).image_boxes() if images is not None else None
             best, best_s = -1, -1.0
             for g, (cat, c, dg) in enumerate(snapshot):
-                if g in taken or (images is not None and seen_apart(images[g], mine)):
+                if g in taken or (images is not None and seen_apart(images[g], mine, self.cfg.apart_frames)):
                     continue
                 s = merge_score(ob.category, ob.box.center, diag, cat, c, dg, self.cfg)
                 if s > best_s:
@@ -257,7 +263,7 @@ class GlobalGraphBuilder:
                     ov = _overlap_of_smaller(boxes[a], boxes[b]) if same else box_iou(boxes[a], boxes[b])
                     if ov <= (low if same else self.cfg.relabel_iou) or ov <= best:
                         continue
-                    if images is not None and seen_apart(images[a], images[b]):
+                    if images is not None and seen_apart(images[a], images[b], self.cfg.apart_frames):
                         continue  # detected side by side: two objects, however their boxes overlap
                     best, pair = ov, (a, b)
             if pair is None:
@@ -288,7 +294,8 @@ class GlobalGraphBuilder:
         heights overlapping by half the smaller one's, and a long side at most ``fragment_ratio`` of the larger
         one's (a desk end seen alone, a counter's corner past what stands in front of it: a partial view whose
         box stays a piece; two real neighbours of one kind are of similar size). The host keeps its box, which
-        the views of the whole object made. Returns how many."""
+        the views of the whole object made, and counts the fragment's frames as frames it was seen in (for
+        :meth:`drop_fakes`). Returns how many."""
         if self.cfg.fragment_ratio <= 0:
             return 0
         images = [n.image_boxes() for n in self.nodes] if self.cfg.apart else None
@@ -306,9 +313,10 @@ class GlobalGraphBuilder:
                 dz = min(bf.top, bh.top) - max(bf.bottom, bh.bottom)
                 if dz < 0.5 * min(bf.size[2], bh.size[2]) or footprint_gap(bf, bh) > self.cfg.fragment_gap:
                     continue
-                if images is not None and seen_apart(images[f], images[h]):
+                if images is not None and seen_apart(images[f], images[h], self.cfg.apart_frames):
                     continue
                 drop.add(f)
+                self.nodes[h].fragment_frames |= self.nodes[f].frames_seen()  # seen: the host was, in part
                 break
         self.nodes = [n for k, n in enumerate(self.nodes) if k not in drop]
         return len(drop)
