@@ -102,3 +102,21 @@ def test_a_duplicate_never_seen_beside_its_twin_is_joined():
     b.add_local([shelf(1.2, range(40, 60), (300.0, 100.0, 400.0, 200.0))])
     b.join_overlapping()
     assert len(b.nodes) == 2
+
+
+def test_one_stray_box_beside_the_object_does_not_split_it():
+    # a fridge whose later node overlaps the first by 60 %; in one frame the later node's box is a sliver at the
+    # image's top right of the fridge's own box: one frame apart is not evidence of two fridges, two frames are
+    def fridge(cx, frames, sliver_frames=()):
+        b = Box3D((cx, 0.0, 0.9), (0.6, 0.6, 1.8))
+        obs = [Observation(f, "refrigerator", 0.9, b, None, None,
+                           (610.0, 0.0, 640.0, 60.0) if f in sliver_frames else (300.0, 0.0, 600.0, 370.0))
+               for f in frames]
+        return ExtractedObject("refrigerator", b, 0.9, None, list(frames), obs)
+
+    for sliver, n in (((45,), 1), ((45, 46), 2)):
+        b = GlobalGraphBuilder()
+        b.add_local([fridge(0.0, range(0, 50))])
+        b.add_local([fridge(0.24, list(range(45, 47)) + list(range(100, 150)), sliver)])
+        b.join_overlapping()
+        assert len(b.nodes) == n
