@@ -46,7 +46,8 @@ class MergeConfig(Config):
     apart: bool = option(True, doc="two nodes detected with image boxes apart in one frame are two objects: no "
                          "merge or join between them (the extraction's rule across groups; books in a row) ...")
     apart_frames: int = option(2, ge=1, doc="... in this many frames (one stray box, e.g. a sliver at the "
-                               "image edge beside the object's own, is not enough)")
+                               "image edge beside the object's own, is not enough; the duplicate and fragment "
+                               "joins need the nodes never seen apart)")
     duplicate_overlap: float = option(0.15, gt=0, le=1, doc="nodes of one category never detected apart whose "
                                       "boxes share more than this part of the smaller one's volume are one object "
                                       "(a duplicate; 1: off)")
@@ -263,8 +264,11 @@ class GlobalGraphBuilder:
                     ov = _overlap_of_smaller(boxes[a], boxes[b]) if same else box_iou(boxes[a], boxes[b])
                     if ov <= (low if same else self.cfg.relabel_iou) or ov <= best:
                         continue
-                    if images is not None and seen_apart(images[a], images[b], self.cfg.apart_frames):
-                        continue  # detected side by side: two objects, however their boxes overlap
+                    # detected side by side: two objects, however their boxes overlap; below ``overlap`` (a
+                    # duplicate) only when never seen apart at all
+                    if images is not None and seen_apart(images[a], images[b], self.cfg.apart_frames
+                                                         if not same or ov > self.cfg.overlap else 1):
+                        continue
                     best, pair = ov, (a, b)
             if pair is None:
                 if same:
@@ -313,7 +317,7 @@ class GlobalGraphBuilder:
                 dz = min(bf.top, bh.top) - max(bf.bottom, bh.bottom)
                 if dz < 0.5 * min(bf.size[2], bh.size[2]) or footprint_gap(bf, bh) > self.cfg.fragment_gap:
                     continue
-                if images is not None and seen_apart(images[f], images[h], self.cfg.apart_frames):
+                if images is not None and seen_apart(images[f], images[h], 1):  # never apart
                     continue
                 drop.add(f)
                 self.nodes[h].fragment_frames |= self.nodes[f].frames_seen()  # seen: the host was, in part
