@@ -120,3 +120,20 @@ def test_one_stray_box_beside_the_object_does_not_split_it():
         b.add_local([fridge(0.24, list(range(45, 47)) + list(range(100, 150)), sliver)])
         b.join_overlapping()
         assert len(b.nodes) == n
+
+
+def test_a_duplicate_join_needs_the_two_never_seen_apart():
+    # two books of a row whose boxes share 30 % (too little for the 50 % join): detected side by side in one
+    # common frame, so not duplicates of one book
+    def book(cy, frames, box):
+        b = Box3D((3.0, cy, 1.1), (0.2, 0.06, 0.24))
+        obs = [Observation(f, "book", 0.9, b, None, None, box) for f in frames]
+        return ExtractedObject("book", b, 0.9, None, list(frames), obs)
+
+    for common, n in ((False, 1), (True, 2)):
+        b = GlobalGraphBuilder(MergeConfig(alpha0=20.0))  # eq. 12 strict: the two stay apart until the joins
+        b.add_local([book(0.0, range(0, 50), (300.0, 200.0, 310.0, 260.0))])
+        b.add_local([book(0.042, ([49] if common else []) + list(range(100, 150)), (312.0, 200.0, 322.0, 260.0))])
+        assert len(b.nodes) == 2
+        b.join_overlapping()
+        assert len(b.nodes) == n
