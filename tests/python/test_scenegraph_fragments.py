@@ -1,11 +1,18 @@
 """Global merge on scripted sequences: a piece of furniture seen in parts is one object, real neighbours stay
-apart (the image boxes of one frame tell two objects from one), a duplicate never seen beside its twin joins."""
+apart (the image boxes of one frame tell two objects from one), a duplicate never seen beside its twin joins
+(``merge.apart``, ``duplicate_overlap``, ``fragment_ratio``: off by default, BENCHMARKS.md sgobj8)."""
 import numpy as np
 
 from holoscene.scenegraph import Box3D
 from holoscene.scenegraph.extraction import ExtractedObject, Observation
 from holoscene.scenegraph.keyframes import KeyframeGroupFilter, KGFConfig
 from holoscene.scenegraph.merge import GlobalGraphBuilder, MergeConfig
+
+ON = dict(apart=True, duplicate_overlap=0.15, fragment_ratio=0.5)  # the rules under test (off by default)
+
+
+def on(**kw) -> MergeConfig:
+    return MergeConfig(**{**ON, **kw})
 
 K = np.array([[525.0, 0, 319.5], [0, 525.0, 239.5], [0, 0, 1]])
 T = np.eye(4)
@@ -30,7 +37,7 @@ def seen(frame, cat, y0, y1, x=3.0, depth_x=0.6, h=0.74, z0=0.0, rng=None):
 
 def run(frames: dict[int, list], config: MergeConfig | None = None, n: int = 200) -> GlobalGraphBuilder:
     """The full variant's path: the keyframe group filter, eq. 10-12 per group, the joins at the end."""
-    builder = GlobalGraphBuilder(config)
+    builder = GlobalGraphBuilder(config or on())
     depth = np.full((480, 640), 6.0, np.float32)
     kgf = KeyframeGroupFilter(K, (640, 480), KGFConfig(group_size=50), lambda kept, fr: builder.add_local(kept))
     for i in range(n):
@@ -50,7 +57,8 @@ def test_a_desk_seen_in_two_parts_in_different_frames_is_one_desk():
     assert [n.category for n in b.nodes] == ["desk"]
     assert abs(b.objects()[0].box.center[1] - 0.0) < 0.5  # within the evaluation's gate of the GT desk
     # the rule off: two desks
-    assert len(run(frames, MergeConfig(fragment_ratio=0)).nodes) == 2
+    assert len(run(frames, on(fragment_ratio=0)).nodes) == 2
+    assert len(run(frames, MergeConfig()).nodes) == 2  # the rules are off by default
 
 
 def test_two_real_adjacent_desks_stay_two():
@@ -63,7 +71,7 @@ def test_two_real_adjacent_desks_stay_two():
     for i in range(60, 200):
         frames.setdefault(i, []).append(seen(i, "desk", 0.02, 0.6))
     assert len(run(frames).nodes) == 2
-    assert len(run(frames, MergeConfig(apart=False)).nodes) == 1  # without the image-box rule it is a fragment
+    assert len(run(frames, on(apart=False)).nodes) == 1  # without the image-box rule it is a fragment
 
 
 def test_books_side_by_side_stay_two_whatever_their_boxes_overlap():
@@ -79,7 +87,7 @@ def test_books_side_by_side_stay_two_whatever_their_boxes_overlap():
         for o, (y0, y1) in zip(f, [(-0.045, -0.005), (0.005, 0.045)][-len(f):]):
             o.box2d = box2d(Box3D((3.1, 0.5 * (y0 + y1), 1.125), (0.2, y1 - y0, 0.25)))
     assert len(run(frames).nodes) == 2
-    assert len(run(frames, MergeConfig(apart=False)).nodes) == 1
+    assert len(run(frames, on(apart=False)).nodes) == 1
 
 
 def test_a_duplicate_never_seen_beside_its_twin_is_joined():
@@ -89,7 +97,7 @@ def test_a_duplicate_never_seen_beside_its_twin_is_joined():
         obs = [Observation(f, "shelf", 0.9, b, None, None, apart_box or (100.0, 100.0, 200.0, 200.0)) for f in frames]
         return ExtractedObject("shelf", b, 0.9, None, list(frames), obs)
 
-    for cfg, n in ((MergeConfig(), 1), (MergeConfig(duplicate_overlap=1.0), 2)):
+    for cfg, n in ((on(), 1), (on(duplicate_overlap=1.0), 2)):
         b = GlobalGraphBuilder(cfg)
         b.add_local([shelf(0.0, range(0, 50))])
         b.add_local([shelf(1.2, range(100, 150))])
@@ -97,7 +105,7 @@ def test_a_duplicate_never_seen_beside_its_twin_is_joined():
         b.join_overlapping()
         assert len(b.nodes) == n
     # the same two boxes detected side by side in frames 40-49 (image boxes apart): two shelves
-    b = GlobalGraphBuilder()
+    b = GlobalGraphBuilder(on())
     b.add_local([shelf(0.0, range(0, 50))])
     b.add_local([shelf(1.2, range(40, 60), (300.0, 100.0, 400.0, 200.0))])
     b.join_overlapping()
@@ -115,7 +123,7 @@ def test_one_stray_box_beside_the_object_does_not_split_it():
         return ExtractedObject("refrigerator", b, 0.9, None, list(frames), obs)
 
     for sliver, n in (((45,), 1), ((45, 46), 2)):
-        b = GlobalGraphBuilder()
+        b = GlobalGraphBuilder(on())
         b.add_local([fridge(0.0, range(0, 50))])
         b.add_local([fridge(0.24, list(range(45, 47)) + list(range(100, 150)), sliver)])
         b.join_overlapping()
@@ -131,7 +139,7 @@ def test_a_duplicate_join_needs_the_two_never_seen_apart():
         return ExtractedObject("book", b, 0.9, None, list(frames), obs)
 
     for common, n in ((False, 1), (True, 2)):
-        b = GlobalGraphBuilder(MergeConfig(alpha0=20.0))  # eq. 12 strict: the two stay apart until the joins
+        b = GlobalGraphBuilder(on(alpha0=20.0))  # eq. 12 strict: the two stay apart until the joins
         b.add_local([book(0.0, range(0, 50), (300.0, 200.0, 310.0, 260.0))])
         b.add_local([book(0.042, ([49] if common else []) + list(range(100, 150)), (312.0, 200.0, 322.0, 260.0))])
         assert len(b.nodes) == 2

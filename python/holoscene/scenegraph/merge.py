@@ -43,17 +43,18 @@ class MergeConfig(Config):
     relabel_iou: float = option(0.3, gt=0, le=1, doc="after merging, nodes of different categories whose boxes "
                                 "overlap this much (3D IoU) are one object under its most voted category (a "
                                 "detector's confusion; 1: off)")
-    apart: bool = option(True, doc="two nodes detected with image boxes apart in one frame are two objects: no "
-                         "merge or join between them (the extraction's rule across groups; books in a row) ...")
+    apart: bool = option(False, doc="two nodes detected with image boxes apart in one frame are two objects: no "
+                         "merge or join between them (the extraction's rule across groups; books in a row) ... "
+                         "(off: held-out figures fell, BENCHMARKS.md, sgobj8)")
     apart_frames: int = option(2, ge=1, doc="... in this many frames (one stray box, e.g. a sliver at the "
                                "image edge beside the object's own, is not enough; the duplicate and fragment "
                                "joins need the nodes never seen apart)")
-    duplicate_overlap: float = option(0.15, gt=0, le=1, doc="nodes of one category never detected apart whose "
-                                      "boxes share more than this part of the smaller one's volume are one object "
-                                      "(a duplicate; 1: off)")
-    fragment_ratio: float = option(0.5, ge=0, lt=1, doc="a node of one category never detected apart from a "
+    duplicate_overlap: float = option(1.0, gt=0, le=1, doc="with ``apart``: nodes of one category never detected "
+                                      "apart whose boxes share more than this part of the smaller one's volume are "
+                                      "one object (a duplicate; 1: off, the tried value 0.15)")
+    fragment_ratio: float = option(0.0, ge=0, lt=1, doc="a node of one category never detected apart from a "
                                    "larger one, touching it (``fragment_gap``) and at most this fraction of its "
-                                   "long side, is a fragment of it and removed (0: off)")
+                                   "long side, is a fragment of it and removed (0: off, the tried value 0.5)")
     fragment_gap: float = option(0.15, ge=0, doc="m between the footprints of a fragment and its host")
     max_members: int = option(16, ge=2, doc="K: past this many local nodes merged into one global node, the "
                               "oldest of each category are folded into a summary (bounded memory)")
