@@ -265,10 +265,11 @@ class GlobalGraphBuilder:
                     ov = _overlap_of_smaller(boxes[a], boxes[b]) if same else box_iou(boxes[a], boxes[b])
                     if ov <= (low if same else self.cfg.relabel_iou) or ov <= best:
                         continue
-                    # detected side by side: two objects, however their boxes overlap; below ``overlap`` (a
-                    # duplicate) only when never seen apart at all
-                    if images is not None and seen_apart(images[a], images[b], self.cfg.apart_frames
-                                                         if not same or ov > self.cfg.overlap else 1):
+                    # detected side by side: two objects of one category, however their boxes overlap; below
+                    # ``overlap`` (a duplicate) only when never seen apart at all. Not across categories: a
+                    # confusion (a "laptop" among books) stands beside the objects it overlaps in the image.
+                    if same and images is not None and seen_apart(images[a], images[b], self.cfg.apart_frames
+                                                                  if ov > self.cfg.overlap else 1):
                         continue
                     best, pair = ov, (a, b)
             if pair is None:
