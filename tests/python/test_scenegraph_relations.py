@@ -235,3 +235,53 @@ def test_books_of_a_partially_fitted_shelf_are_its_contents_within_reach():
             for r in compute_relations([shelf, book, far], RelationConfig(), relation_prior=prior) if r.type != "adjacency"}
     assert set(rels) == {(1, 0, "support"), (1, 0, "parent")}
     assert 0.05 <= rels[1, 0, "support"] <= RelationConfig().reach_weight
+
+
+def test_a_bottle_beside_a_partly_fitted_desk_is_on_the_desk_not_on_the_phone_it_touches():
+    from holoscene.scenegraph.priors import default_priors
+    from holoscene.scenegraph.relations import category_prior
+
+    # The desk's box covers only the part of its top the camera saw; a bottle stands 0.1 m beyond the box's
+    # edge, its footprint over a phone lying there. Geometry puts the bottle on the phone (the only box under
+    # it); the priors (bottles rest on desks, never on phones) take the desk within reach.
+    desk = Box3D((0.0, 0.0, 0.38), (0.8, 0.7, 0.76))
+    phone = Box3D((0.55, 0.0, 0.765), (0.08, 0.15, 0.01))
+    bottle = Box3D((0.55, 0.0, 0.89), (0.07, 0.07, 0.24))  # bottom 0.77: on the phone's top
+    boxes = [desk, phone, bottle]
+    pri = category_prior(["desk", "phone", "bottle"], default_priors())
+    assert (2, 1, "support") in _typed(boxes)
+    got = {(r.subject, r.object, r.type): r.probability
+           for r in compute_relations(boxes, RelationConfig(), relation_prior=pri) if r.type == "support"}
+    assert (2, 0, "support") in got and (1, 0, "support") in got and not (2, 1, "support") in got
+    assert 0.05 <= got[2, 0, "support"] <= RelationConfig().reach_weight
+    off = compute_relations(boxes, RelationConfig(reach_over_unlikely=False), relation_prior=pri)
+    assert (2, 1) in {(r.subject, r.object) for r in off if r.type == "support"}
+
+
+def test_reach_does_not_replace_a_supporter_the_priors_favour():
+    from holoscene.scenegraph.priors import default_priors
+    from holoscene.scenegraph.relations import category_prior
+
+    # A mouse on a desk, a counter of the same height 0.1 m away: the desk under it stays its supporter.
+    desk = Box3D((0.0, 0.0, 0.38), (1.2, 0.7, 0.76))
+    counter = Box3D((1.2, 0.0, 0.38), (1.0, 0.6, 0.76))
+    mouse = Box3D((0.55, 0.0, 0.78), (0.06, 0.11, 0.04))
+    got = _typed([desk, counter, mouse], category_prior(["desk", "counter", "mouse"], default_priors()))
+    assert (2, 0, "support") in got and (2, 1, "support") not in got
+
+
+def test_contents_poking_out_do_not_lower_their_containers_top():
+    from holoscene.scenegraph.priors import default_priors
+    from holoscene.scenegraph.relations import category_prior
+
+    # A shelf fitted 0.2 m too low (top 1.77); books on its upper board (bottom 1.55) reach 3 cm above that top.
+    # Two lie within the shelf's footprint (contents); one straddles its side, less than half of it inside,
+    # and reads as resting on the shelf's top. Its bottom is a board, not the shelf's top: the second support
+    # pass must not bring the top down to it, which would put the upper books "on" the shelf instead of in it.
+    shelf = Box3D((0.0, 0.0, 0.885), (0.9, 0.35, 1.77))
+    upper = [Box3D((x, 0.0, 1.675), (0.04, 0.22, 0.25)) for x in (-0.2, 0.0)]
+    poking = Box3D((0.46, 0.0, 1.685), (0.14, 0.22, 0.25))
+    boxes = [shelf, *upper, poking]
+    pri = category_prior(["shelf", "book", "book", "book"], default_priors())
+    got = _typed(boxes, pri)
+    assert {(1, 0, "parent"), (2, 0, "parent"), (1, 0, "support"), (2, 0, "support"), (3, 0, "support")} <= got

@@ -14,6 +14,9 @@
   gets no supporter. An object above the floor under which no candidate's footprint lies rests on a candidate
   whose footprint grown by ``support_reach`` reaches it, with ``reach_weight`` times eq. 8-9 against the grown
   footprint: a counter's box fitted to what the camera saw from the front covers only its front half.
+  With the priors such a supporter within reach also replaces the one found under the object when its
+  probability x prior is larger (``reach_over_unlikely``): a bottle beside a desk fitted to part of its top
+  stands on the desk, not on the phone its box touches.
   With the S-AOG priors (``relation_prior``, :func:`category_prior`) the candidate supporters are ranked by
   probability x the prior that the object's category rests on theirs (a bottle is on the counter, not in the
   fridge whose fitted box reaches over it), and a box mostly within another with its bottom more than
@@ -23,7 +26,8 @@
   fraction as probability either way; pairs the priors never related keep the geometric rule.
   A second support pass (``tops_from_carried``) lowers each supporter's top to the median bottom of what the
   first pass put on it, when that is below the fitted top (what stands on a desk joins the desk's cluster and
-  raises its fitted top; the bottoms of the things on it are where the top is).
+  raises its fitted top; the bottoms of the things on it are where the top is), leaving out what the priors call
+  contents of it (those stand on its boards).
 * **parent** (containment): the fraction of points sampled in o1's volume that lie inside o2's box (at least
   ``containment_threshold``, with o1's top below o2's top, so a thin object lying on a desk is not "in" it).
 * **adjacency**: each object to its nearest object of the same level (both standing on the floor, or both
@@ -70,6 +74,9 @@ class RelationConfig(Config):
     tops_from_carried: bool = option(True, doc="a second support pass with each supporter's top at the median "
                                      "bottom of what the first pass put on it, when that is lower")
     reach_weight: float = option(0.5, gt=0, le=1, doc="factor on the probability of such a reached support")
+    reach_over_unlikely: bool = option(True, doc="with the priors: a supporter within reach replaces the one "
+                                       "under an object when probability x prior is larger (a bottle beside a "
+                                       "partly fitted desk is on the desk, not on the phone under it)")
 
 
 @dataclass
@@ -208,12 +215,13 @@ def _support_candidate(i: int, j: int, boxes: Sequence[Box3D], cfg: RelationConf
 
 
 def _reached_supporter(i: int, boxes: Sequence[Box3D], cfg: RelationConfig, floor_p: float,
-                       relation_prior: RelationPrior | None, apart: np.ndarray) -> tuple[int, float, str]:
+                       relation_prior: RelationPrior | None, apart: np.ndarray) -> tuple[int, float, str, float]:
     """(supporter, probability, kind) for a floating object ``i`` that overlaps no supporter's footprint: the
     support tests against each candidate's footprint grown by ``support_reach`` (a counter's box seen from the
     front covers only its front half, so the cups along the wall hang in the air; a shelf's box fitted to one
     side of it leaves its books outside), times ``reach_weight``; (-1, floor_p, "on") when none beats the
-    floor. ``apart[j]``: j's grown footprint cannot reach i's."""
+    floor (the last item: the ranking key, probability x prior). ``apart[j]``: j's grown footprint cannot reach
+    i's."""
     r, tol, up = cfg.support_reach, cfg.contact_tolerance, boxes[i]
     best, best_p, best_kind, best_key = -1, floor_p, "on", 0.0
     grown = list(boxes)
@@ -233,7 +241,7 @@ def _reached_supporter(i: int, boxes: Sequence[Box3D], cfg: RelationConfig, floo
         key = p * (relation_prior(i, "support", j) if relation_prior is not None else 1.0)
         if kind is not None and p > floor_p and key > best_key:
             best, best_p, best_kind, best_key = j, p, kind, key
-    return best, best_p, best_kind
+    return best, best_p, best_kind, best_key
 
 
 def _footprints_apart(boxes: Sequence[Box3D], margin: float) -> np.ndarray:
@@ -274,20 +282,30 @@ def _best_supporters(boxes: Sequence[Box3D], cfg: RelationConfig, relation_prior
         if best < 0:
             best_p = floor_p
         if best < 0 and cfg.support_reach > 0 and boxes[i].bottom >= cfg.floor_height:
-            best, best_p, best_kind = _reached_supporter(i, boxes, cfg, best_p, relation_prior, reach_apart[i])
+            best, best_p, best_kind = _reached_supporter(i, boxes, cfg, best_p, relation_prior, reach_apart[i])[:3]
+        elif best >= 0 and cfg.reach_over_unlikely and relation_prior is not None and cfg.support_reach > 0:
+            # The only supporter under it is one the priors hardly ever see carry its category (a bottle "on" a
+            # phone beside it, a cup on a chair's seat box, while the desk fitted to part of its top ends a few
+            # cm away): a supporter within reach that the priors favour by more than the reach weight costs.
+            r = _reached_supporter(i, boxes, cfg, floor_p, relation_prior, reach_apart[i])
+            if r[0] >= 0 and r[0] != best and r[3] > best_key:
+                best, best_p, best_kind = r[:3]
         if best >= 0 and best_p >= cfg.support_threshold:
             best_of.append((best_p, i, best, best_kind))
     return best_of
 
 
 def _tops_from_carried(boxes: Sequence[Box3D], best_of: list[tuple[float, int, int, str]],
-                       cfg: RelationConfig) -> list[Box3D]:
+                       cfg: RelationConfig, relation_prior: RelationPrior | None = None) -> list[Box3D]:
     """``boxes`` with each supporter's top lowered to the median bottom of what rests on it, when that lies below
     its fitted top: the points of what stands on a desk join the desk's cluster and raise its fitted top, but
-    their bottoms are where the top really is."""
+    their bottoms are where the top really is. A pair the priors call one of contents (a book and a shelf,
+    ``inside_share`` >= 1/2) does not count even where the first pass read it as "on": such an object stands on
+    a board, whose height says nothing of the container's top (a book poking out of a shelf fitted too low
+    would otherwise lower the shelf's top to the upper board, and the books there came out on it, not in it)."""
     bottoms: dict[int, list[float]] = {}
     for _, i, j, kind in best_of:
-        if kind == "on":
+        if kind == "on" and (relation_prior is None or relation_prior(i, "inside_share", j) < 0.5):
             bottoms.setdefault(j, []).append(boxes[i].bottom)
     out = list(boxes)
     for j, zs in bottoms.items():
@@ -310,7 +328,8 @@ def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = No
     out: list[GeometricRelation] = []
     best_of = _best_supporters(boxes, cfg, relation_prior)
     if cfg.tops_from_carried and best_of:
-        best_of = _best_supporters(_tops_from_carried(boxes, best_of, cfg), cfg, relation_prior)
+        best_of = _best_supporters(_tops_from_carried(boxes, best_of, cfg, relation_prior), cfg,
+                                   relation_prior)
     # Most probable first; an edge that would close a support cycle is left out (support chains end on the floor).
     supporter: dict[int, int] = {}
     for p, i, j, kind in sorted(best_of, key=lambda t: -t[0]):
