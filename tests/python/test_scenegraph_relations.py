@@ -250,11 +250,12 @@ def test_a_bottle_beside_a_partly_fitted_desk_is_on_the_desk_not_on_the_phone_it
     boxes = [desk, phone, bottle]
     pri = category_prior(["desk", "phone", "bottle"], default_priors())
     assert (2, 1, "support") in _typed(boxes)
+    on = RelationConfig(reach_over_unlikely=True)
     got = {(r.subject, r.object, r.type): r.probability
-           for r in compute_relations(boxes, RelationConfig(), relation_prior=pri) if r.type == "support"}
+           for r in compute_relations(boxes, on, relation_prior=pri) if r.type == "support"}
     assert (2, 0, "support") in got and (1, 0, "support") in got and not (2, 1, "support") in got
-    assert 0.05 <= got[2, 0, "support"] <= RelationConfig().reach_weight
-    off = compute_relations(boxes, RelationConfig(reach_over_unlikely=False), relation_prior=pri)
+    assert 0.05 <= got[2, 0, "support"] <= on.reach_weight
+    off = compute_relations(boxes, RelationConfig(), relation_prior=pri)  # the default: off
     assert (2, 1) in {(r.subject, r.object) for r in off if r.type == "support"}
 
 
@@ -266,7 +267,9 @@ def test_reach_does_not_replace_a_supporter_the_priors_favour():
     desk = Box3D((0.0, 0.0, 0.38), (1.2, 0.7, 0.76))
     counter = Box3D((1.2, 0.0, 0.38), (1.0, 0.6, 0.76))
     mouse = Box3D((0.55, 0.0, 0.78), (0.06, 0.11, 0.04))
-    got = _typed([desk, counter, mouse], category_prior(["desk", "counter", "mouse"], default_priors()))
+    rels = compute_relations([desk, counter, mouse], RelationConfig(reach_over_unlikely=True),
+                             relation_prior=category_prior(["desk", "counter", "mouse"], default_priors()))
+    got = {(r.subject, r.object, r.type) for r in rels}
     assert (2, 0, "support") in got and (2, 1, "support") not in got
 
 
@@ -283,5 +286,9 @@ def test_contents_poking_out_do_not_lower_their_containers_top():
     poking = Box3D((0.46, 0.0, 1.685), (0.14, 0.22, 0.25))
     boxes = [shelf, *upper, poking]
     pri = category_prior(["shelf", "book", "book", "book"], default_priors())
+    want = {(1, 0, "parent"), (2, 0, "parent"), (1, 0, "support"), (2, 0, "support"), (3, 0, "support")}
+    rels = compute_relations(boxes, RelationConfig(tops_skip_contents=True), relation_prior=pri)
+    assert want <= {(r.subject, r.object, r.type) for r in rels}
+    # The default (off): the shelf's top comes down to the poking book and the upper books are only on it.
     got = _typed(boxes, pri)
-    assert {(1, 0, "parent"), (2, 0, "parent"), (1, 0, "support"), (2, 0, "support"), (3, 0, "support")} <= got
+    assert (1, 0, "support") in got and (1, 0, "parent") not in got and (2, 0, "parent") not in got

@@ -14,8 +14,8 @@
   gets no supporter. An object above the floor under which no candidate's footprint lies rests on a candidate
   whose footprint grown by ``support_reach`` reaches it, with ``reach_weight`` times eq. 8-9 against the grown
   footprint: a counter's box fitted to what the camera saw from the front covers only its front half.
-  With the priors such a supporter within reach also replaces the one found under the object when its
-  probability x prior is larger (``reach_over_unlikely``): a bottle beside a desk fitted to part of its top
+  With the priors and ``reach_over_unlikely`` (off) such a supporter within reach also replaces the one found
+  under the object when its probability x prior is larger: a bottle beside a desk fitted to part of its top
   stands on the desk, not on the phone its box touches.
   With the S-AOG priors (``relation_prior``, :func:`category_prior`) the candidate supporters are ranked by
   probability x the prior that the object's category rests on theirs (a bottle is on the counter, not in the
@@ -26,8 +26,8 @@
   fraction as probability either way; pairs the priors never related keep the geometric rule.
   A second support pass (``tops_from_carried``) lowers each supporter's top to the median bottom of what the
   first pass put on it, when that is below the fitted top (what stands on a desk joins the desk's cluster and
-  raises its fitted top; the bottoms of the things on it are where the top is), leaving out what the priors call
-  contents of it (those stand on its boards).
+  raises its fitted top; the bottoms of the things on it are where the top is); ``tops_skip_contents`` (off)
+  leaves out what the priors call contents of it (those stand on its boards).
 * **parent** (containment): the fraction of points sampled in o1's volume that lie inside o2's box (at least
   ``containment_threshold``, with o1's top below o2's top, so a thin object lying on a desk is not "in" it).
 * **adjacency**: each object to its nearest object of the same level (both standing on the floor, or both
@@ -74,7 +74,9 @@ class RelationConfig(Config):
     tops_from_carried: bool = option(True, doc="a second support pass with each supporter's top at the median "
                                      "bottom of what the first pass put on it, when that is lower")
     reach_weight: float = option(0.5, gt=0, le=1, doc="factor on the probability of such a reached support")
-    reach_over_unlikely: bool = option(True, doc="with the priors: a supporter within reach replaces the one "
+    tops_skip_contents: bool = option(False, doc="with the priors: the second support pass leaves out what the "
+                                      "priors call contents of a supporter (they stand on its boards)")
+    reach_over_unlikely: bool = option(False, doc="with the priors: a supporter within reach replaces the one "
                                        "under an object when probability x prior is larger (a bottle beside a "
                                        "partly fitted desk is on the desk, not on the phone under it)")
 
@@ -299,13 +301,15 @@ def _tops_from_carried(boxes: Sequence[Box3D], best_of: list[tuple[float, int, i
                        cfg: RelationConfig, relation_prior: RelationPrior | None = None) -> list[Box3D]:
     """``boxes`` with each supporter's top lowered to the median bottom of what rests on it, when that lies below
     its fitted top: the points of what stands on a desk join the desk's cluster and raise its fitted top, but
-    their bottoms are where the top really is. A pair the priors call one of contents (a book and a shelf,
-    ``inside_share`` >= 1/2) does not count even where the first pass read it as "on": such an object stands on
-    a board, whose height says nothing of the container's top (a book poking out of a shelf fitted too low
-    would otherwise lower the shelf's top to the upper board, and the books there came out on it, not in it)."""
+    their bottoms are where the top really is. With ``tops_skip_contents``, a pair the priors call one of
+    contents (a book and a shelf, ``inside_share`` >= 1/2) does not count even where the first pass read it as
+    "on": such an object stands on a board, whose height says nothing of the container's top (a book poking out
+    of a shelf fitted too low would otherwise lower the shelf's top to the upper board, and the books there came
+    out on it, not in it)."""
     bottoms: dict[int, list[float]] = {}
     for _, i, j, kind in best_of:
-        if kind == "on" and (relation_prior is None or relation_prior(i, "inside_share", j) < 0.5):
+        if kind == "on" and not (cfg.tops_skip_contents and relation_prior is not None
+                                 and relation_prior(i, "inside_share", j) >= 0.5):
             bottoms.setdefault(j, []).append(boxes[i].bottom)
     out = list(boxes)
     for j, zs in bottoms.items():
