@@ -497,33 +497,35 @@ def test_trajectory_mode_is_checked():
         camera_trajectory(build_world(ROOMS, 0), 10, np.random.default_rng(0), mode="spiral")
     with pytest.raises(ValueError, match="max_step"):
         camera_trajectory(build_world(ROOMS, 0), 10, np.random.default_rng(0), mode="explore", max_step=-0.1)
+    with pytest.raises(ValueError, match="max_turn_deg"):
+        IndoorConfig(max_turn_deg=400.0)
+    for bad in (0, -1, 2.5, 10**12):
+        with pytest.raises(ValueError, match="n_frames"):
+            camera_trajectory(build_world(ROOMS, 0), bad, np.random.default_rng(0), mode="scan")
+    with pytest.raises(ValueError, match="max_step"):
+        camera_trajectory(build_world(ROOMS, 0), 10, np.random.default_rng(0), mode="explore", max_step=math.inf)
+
+
+def _sim_office(tmp_path, name, *flags):
+    """``holoscene sim indoor`` of a 24-frame office (seed 4) with ``flags``: its config and GT poses."""
+    from holoscene.cli import main
+
+    out = tmp_path / name
+    assert main(["sim", "indoor", "--rooms", "office", "--frames", "24", "--seed", "4", *flags,
+                 "--out", str(out), "--no-progress"]) == 0
+    return IndoorConfig.load(out / "config.json"), read_trajectory(out / "groundtruth.txt")[1]
 
 
 def test_cli_trajectory_flag_sets_the_path(tmp_path):
-    from holoscene.cli import main
     from holoscene.sim.indoor import camera_trajectory
 
-    out = tmp_path / "seq"
-    assert main(["sim", "indoor", "--rooms", "office", "--frames", "24", "--seed", "4", "--trajectory", "explore",
-                 "--out", str(out), "--no-progress"]) == 0
-    assert IndoorConfig.load(out / "config.json").trajectory == "explore"
-    _, gt = read_trajectory(out / "groundtruth.txt")
-    _, poses = camera_trajectory(build_world(["office"], 4), 24, np.random.default_rng([4, 1]), mode="explore")
     _, old = camera_trajectory(build_world(["office"], 4), 24, np.random.default_rng([4, 1]), mode="furniture")
-    written = gt[:, :3, 3]
-    np.testing.assert_allclose(written, poses[:, :3, 3], atol=1e-4)
-    assert np.abs(written - old[:, :3, 3]).max() > 0.1
-    out = tmp_path / "slow"
-    assert main(["sim", "indoor", "--rooms", "office", "--frames", "24", "--seed", "4", "--trajectory", "explore",
-                 "--max-step", "0.02", "--max-turn", "2", "--out", str(out), "--no-progress"]) == 0
-    assert IndoorConfig.load(out / "config.json").max_step == 0.02
-    _, gt = read_trajectory(out / "groundtruth.txt")
+    for mode in ("explore", "scan"):
+        cfg, gt = _sim_office(tmp_path, mode, "--trajectory", mode)
+        assert cfg.trajectory == mode
+        _, poses = camera_trajectory(build_world(["office"], 4), 24, np.random.default_rng([4, 1]), mode=mode)
+        np.testing.assert_allclose(gt[:, :3, 3], poses[:, :3, 3], atol=1e-4)
+        assert np.abs(gt[:, :3, 3] - old[:, :3, 3]).max() > 0.1
+    cfg, gt = _sim_office(tmp_path, "slow", "--trajectory", "explore", "--max-step", "0.02", "--max-turn", "2")
+    assert cfg.max_step == 0.02
     assert np.linalg.norm(np.diff(gt[:, :2, 3], axis=0), axis=1).max() < 0.021 and _turns_deg(gt).max() < 2.05
-    out = tmp_path / "scan"
-    assert main(["sim", "indoor", "--rooms", "office", "--frames", "24", "--seed", "4", "--trajectory", "scan",
-                 "--out", str(out), "--no-progress"]) == 0
-    assert IndoorConfig.load(out / "config.json").trajectory == "scan"
-    _, gt = read_trajectory(out / "groundtruth.txt")
-    _, poses = camera_trajectory(build_world(["office"], 4), 24, np.random.default_rng([4, 1]), mode="scan")
-    np.testing.assert_allclose(gt[:, :3, 3], poses[:, :3, 3], atol=1e-4)
-    assert np.abs(gt[:, :3, 3] - old[:, :3, 3]).max() > 0.1

@@ -60,7 +60,7 @@ class IndoorConfig(Config):
     max_step: float | None = option(None, gt=0, doc="explore: hand-held pace, at most this many metres between "
                                     "frames (e.g. 0.05; the most informative views first when the frames are "
                                     "few); unset = the frame-budget pace")
-    max_turn_deg: float = option(5.0, gt=0, doc="explore with max_step: at most this many degrees of turn "
+    max_turn_deg: float = option(5.0, gt=0, le=180, doc="explore with max_step: at most this many degrees of turn "
                                  "between frames")
     pixel_noise: float = option(2.0, ge=0, doc="RGB sensor noise sigma (grey levels)")
     depth_noise: DepthNoise = field(default_factory=DepthNoise)

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 
+from ..._validation import check_memory
 from ..geometry import look_at
 from .world import WALL_THICKNESS, IndoorWorld
 
@@ -77,8 +78,11 @@ def camera_trajectory(world: IndoorWorld, n_frames: int, rng: np.random.Generato
       where the frames run out (rooms in order). :func:`explore_frames_needed` says how many it needs."""
     if mode not in ("furniture", "explore", "scan"):
         raise ValueError(f"mode must be 'furniture', 'explore' or 'scan', got {mode!r}")
-    if max_step is not None and not (max_step > 0 and max_turn_deg > 0):
-        raise ValueError(f"max_step and max_turn_deg must be > 0, got {max_step}, {max_turn_deg}")
+    if isinstance(n_frames, bool) or not isinstance(n_frames, (int, np.integer)) or n_frames < 1:
+        raise ValueError(f"n_frames must be an integer >= 1, got {n_frames!r}")
+    check_memory("n_frames", n_frames * 19 * 8.0)  # the (N, 3) positions and (N, 4, 4) poses
+    if max_step is not None and not (0 < max_step < math.inf and 0 < max_turn_deg <= 180):
+        raise ValueError(f"max_step must be finite > 0 and max_turn_deg in (0, 180], got {max_step}, {max_turn_deg}")
     grid = _Grid(world)
     if mode == "scan":
         from .scan_path import scan_path
