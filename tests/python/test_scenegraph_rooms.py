@@ -179,3 +179,10 @@ def test_rooms_parted_only_by_an_inferred_line_merge_when_of_one_type():
     assert cupboard_room(("kitchen", "kitchen")).final_rooms([[0]] * 4, centres) == ([0, 0, 0, 0], ["kitchen"])
     # two rooms of different scene types stay apart, whatever parts them
     assert cupboard_room(("kitchen", "office")).final_rooms([[0]] * 4, centres) == ([0, 0, 1, 1], ["kitchen", "office"])
+
+
+@pytest.mark.parametrize("band", [(2.4, 1.6), (float("nan"), 2.0), (-1.0, 2.0), (1.0, float("inf"))])
+def test_wall_band_must_be_a_finite_low_high_pair(band):
+    with pytest.raises(ValueError, match="wall_band"):
+        RoomConfig.from_dict({"wall_band": list(band)})
+    assert RoomConfig(wall_band=(2.0, 2.0)).wall_band == (2.0, 2.0)

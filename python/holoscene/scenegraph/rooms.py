@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from ..config import Config, option
+from ..config import Config, ConfigError, option
 from .model import SCENE_TYPES
 
 __all__ = ["RoomConfig", "RoomTracker", "FloorPlan"]
@@ -63,6 +63,10 @@ class RoomConfig(Config):
     door_gap: float = option(1.3, ge=0, doc="gaps in a straight wall narrower than this (m) are closed (doorways "
                              "cut rooms; 0: off)")
     wall_run: float = option(0.4, gt=0, doc="only straight runs of wall at least this long (m) close such a gap")
+
+    def check(self) -> None:
+        if self.wall_band[0] > self.wall_band[1]:
+            raise ConfigError("wall_band", f"must be (low, high) with low <= high, got {self.wall_band}")
 
 
 class RoomTracker:
