@@ -186,3 +186,28 @@ def test_wall_band_must_be_a_finite_low_high_pair(band):
     with pytest.raises(ValueError, match="wall_band"):
         RoomConfig.from_dict({"wall_band": list(band)})
     assert RoomConfig(wall_band=(2.0, 2.0)).wall_band == (2.0, 2.0)
+
+
+def _level_camera(height: float = 1.5) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = [[1, 0, 0], [0, 0, 1], [0, -1, 0]]  # camera looking along +y, image down = world -z
+    T[2, 3] = height
+    return T
+
+
+@pytest.mark.parametrize("what,bad", [("T_world_cam", np.full((4, 4), np.nan)), ("T_world_cam", np.eye(3)),
+                                      ("K", np.zeros((3, 3))), ("K", np.full((3, 3), np.inf)),
+                                      ("depth", np.ones(10))])
+def test_room_tracker_rejects_bad_pose_intrinsics_and_depth(what, bad):
+    args = {"T_world_cam": _level_camera(), "K": np.array([[500.0, 0, 80], [0, 500, 60], [0, 0, 1]]),
+            "depth": np.full((120, 160), 3.0, np.float32)}
+    args[what] = bad
+    with pytest.raises(ValueError, match=what):
+        RoomTracker().add_frame({"office": 1.0}, **args)
+
+
+def test_floor_plan_refuses_rays_to_absurdly_far_wall_hits():
+    # the row through the principal point sees the wall band (camera at 2 m) 1e7 m away: 1e8 cells per ray
+    K = np.array([[500.0, 0, 80], [0, 500, 56], [0, 0, 1]])
+    with pytest.raises(ValueError, match="FloorPlan.add_depth"):
+        FloorPlan().add_depth(np.full((120, 160), 1e7, np.float32), K, _level_camera(2.0))

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
+from .._validation import check_memory
 from ..config import Config, ConfigError, option
 from .model import SCENE_TYPES
 
@@ -98,7 +99,7 @@ class RoomTracker:
             lik = np.array([max(float(scene_posterior.get(t, 0.0)), self.cfg.floor_probability) for t in SCENE_TYPES])
             pred = pred * lik
         if self.plan is not None and T_world_cam is not None:
-            T = np.asarray(T_world_cam, np.float64)
+            T = _pose(T_world_cam)
             cell = tuple(int(v) for v in np.floor(T[:2, 3] / self.cfg.cell))
             first, ev = self._stood.get(cell, (self.n_frames, np.zeros(n)))
             self._stood[cell] = (first, ev + (np.log(lik) if lik is not None else 0.0))
@@ -210,6 +211,14 @@ class RoomTracker:
         return labels
 
 
+def _pose(T_world_cam) -> np.ndarray:
+    T = np.asarray(T_world_cam, np.float64)
+    if T.shape != (4, 4) or not np.isfinite(T).all():
+        raise ValueError(f"T_world_cam must be a finite 4x4 pose, got shape {T.shape}"
+                         + ("" if T.shape != (4, 4) else " with NaN/inf"))
+    return T
+
+
 class FloorPlan:
     """Wall hits and free floor cells of a 2D grid (z up, floor at z = 0), grown as the camera goes; rooms by
     eroding the free space (module docstring)."""
@@ -233,6 +242,7 @@ class FloorPlan:
             pad = 20  # cells of slack each side, so the arrays grow a few times per room, not every frame
             lo, hi = lo - pad, hi + pad
             shape = tuple(int(v) for v in hi - lo)
+            check_memory("FloorPlan: the poses' and depth's extent", 3 * 4 * float(shape[0]) * float(shape[1]))
             h, f, c = (np.zeros(shape, np.int32) for _ in range(3))
             if self.hits.size:
                 a = self.origin - lo
@@ -243,6 +253,11 @@ class FloorPlan:
 
     def add_depth(self, depth: np.ndarray, K: np.ndarray, T_world_cam: np.ndarray) -> None:
         """Wall hits of one depth image (metres, NaN/0 invalid) and the free cells on the way to them."""
+        depth, K, T_world_cam = np.asarray(depth), np.asarray(K, np.float64), _pose(T_world_cam)
+        if depth.ndim != 2:
+            raise ValueError(f"depth must have shape (H, W), got {depth.shape}")
+        if K.shape != (3, 3) or not np.isfinite(K).all() or not (K[0, 0] > 0 and K[1, 1] > 0):
+            raise ValueError(f"K must be a finite 3x3 pinhole matrix with fx, fy > 0, got {K.tolist()}")
         st = self.cfg.pixel_stride
         d = np.asarray(depth, np.float64)[::st, ::st]
         v, u = np.mgrid[0:depth.shape[0]:st, 0:depth.shape[1]:st]
@@ -264,6 +279,8 @@ class FloorPlan:
         hit_ij = np.unique(self._cells(wall), axis=0)
         ends = (hit_ij + 0.5) * self.cfg.cell
         length = np.linalg.norm(ends - cam, axis=1)
+        n_steps = math.ceil(max(float(length.max()), self.cfg.cell) / self.cfg.cell)
+        check_memory("FloorPlan.add_depth: the rays to the depth's wall hits", 3 * 8 * 2 * float(len(hit_ij)) * n_steps)
         steps = np.arange(0.0, 1.0, self.cfg.cell / max(float(length.max()), self.cfg.cell))
         ray = cam + steps[None, :, None] * (ends - cam)[:, None, :]  # (hit cells, steps, 2)
         before_hit = (steps[None, :] * length[:, None] < length[:, None] - self.cfg.cell).reshape(-1)
