@@ -157,10 +157,7 @@ def _overlap_of_smaller(a: Box3D, b: Box3D) -> float:
 
 
 def _corners_xy(b: Box3D) -> np.ndarray:
-    c, s_ = math.cos(b.yaw), math.sin(b.yaw)
-    hx, hy = 0.5 * b.size[0], 0.5 * b.size[1]
-    loc = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
-    return (loc @ np.array([[c, s_], [-s_, c]]) + np.asarray(b.center[:2])).astype(np.float32)
+    return b.footprint().astype(np.float32)  # float32: what cv2's polygon functions take
 
 
 def seen_apart(a: dict[int, list], b: dict[int, list], min_frames: int = 1) -> bool:
