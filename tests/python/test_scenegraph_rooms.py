@@ -211,3 +211,10 @@ def test_floor_plan_refuses_rays_to_absurdly_far_wall_hits():
     K = np.array([[500.0, 0, 80], [0, 500, 56], [0, 0, 1]])
     with pytest.raises(ValueError, match="FloorPlan.add_depth"):
         FloorPlan().add_depth(np.full((120, 160), 1e7, np.float32), K, _level_camera(2.0))
+
+
+@pytest.mark.parametrize("centres", [[(1.0, 1.0, 0.5)], [(np.nan, 1.0, 0.5), (2.0, 1.0, 0.5)],
+                                     [(1.0,), (2.0, 1.0)], [(np.inf, 1.0), (2.0, 1.0)]])
+def test_final_rooms_rejects_missing_or_non_finite_object_centres(centres):
+    with pytest.raises(ValueError, match="object_centers"):
+        RoomTracker().final_rooms([[0], [0]], centres)

@@ -136,7 +136,16 @@ class RoomTracker:
         and ``object_centers`` (x, y, ...) are given, else after merging same-type rooms of the scene-type
         segmentation that share an object; rooms are renumbered in order of first visit, rooms without objects
         dropped."""
-        if object_centers is not None and len(object_centers) == len(object_frames):
+        if object_centers is not None:
+            if len(object_centers) != len(object_frames):
+                raise ValueError(f"object_centers must hold one centre per object ({len(object_frames)}), got "
+                                 f"{len(object_centers)}")
+            try:
+                xy = np.array([c[:2] for c in object_centers], np.float64).reshape(len(object_centers), 2)
+            except (TypeError, ValueError, IndexError):
+                xy = None
+            if xy is None or not np.isfinite(xy).all():
+                raise ValueError("object_centers must be finite (x, y, ...) points")
             planned = self._plan_rooms(object_centers)
             if planned is not None:
                 return planned
