@@ -66,6 +66,7 @@ class RoomConfig(Config):
     wall_run: float = option(0.4, gt=0, doc="only straight runs of wall at least this long (m) close such a gap")
 
     def check(self) -> None:
+        """``wall_band`` is (low, high) with low <= high."""
         if self.wall_band[0] > self.wall_band[1]:
             raise ConfigError("wall_band", f"must be (low, high) with low <= high, got {self.wall_band}")
 
