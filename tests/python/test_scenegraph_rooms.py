@@ -179,3 +179,42 @@ def test_rooms_parted_only_by_an_inferred_line_merge_when_of_one_type():
     assert cupboard_room(("kitchen", "kitchen")).final_rooms([[0]] * 4, centres) == ([0, 0, 0, 0], ["kitchen"])
     # two rooms of different scene types stay apart, whatever parts them
     assert cupboard_room(("kitchen", "office")).final_rooms([[0]] * 4, centres) == ([0, 0, 1, 1], ["kitchen", "office"])
+
+
+@pytest.mark.parametrize("band", [(2.4, 1.6), (float("nan"), 2.0), (-1.0, 2.0), (1.0, float("inf"))])
+def test_wall_band_must_be_a_finite_low_high_pair(band):
+    with pytest.raises(ValueError, match="wall_band"):
+        RoomConfig.from_dict({"wall_band": list(band)})
+    assert RoomConfig(wall_band=(2.0, 2.0)).wall_band == (2.0, 2.0)
+
+
+def _level_camera(height: float = 1.5) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = [[1, 0, 0], [0, 0, 1], [0, -1, 0]]  # camera looking along +y, image down = world -z
+    T[2, 3] = height
+    return T
+
+
+@pytest.mark.parametrize("what,bad", [("T_world_cam", np.full((4, 4), np.nan)), ("T_world_cam", np.eye(3)),
+                                      ("K", np.zeros((3, 3))), ("K", np.full((3, 3), np.inf)),
+                                      ("depth", np.ones(10))])
+def test_room_tracker_rejects_bad_pose_intrinsics_and_depth(what, bad):
+    args = {"T_world_cam": _level_camera(), "K": np.array([[500.0, 0, 80], [0, 500, 60], [0, 0, 1]]),
+            "depth": np.full((120, 160), 3.0, np.float32)}
+    args[what] = bad
+    with pytest.raises(ValueError, match=what):
+        RoomTracker().add_frame({"office": 1.0}, **args)
+
+
+def test_floor_plan_refuses_rays_to_absurdly_far_wall_hits():
+    # the row through the principal point sees the wall band (camera at 2 m) 1e7 m away: 1e8 cells per ray
+    K = np.array([[500.0, 0, 80], [0, 500, 56], [0, 0, 1]])
+    with pytest.raises(ValueError, match="FloorPlan.add_depth"):
+        FloorPlan().add_depth(np.full((120, 160), 1e7, np.float32), K, _level_camera(2.0))
+
+
+@pytest.mark.parametrize("centres", [[(1.0, 1.0, 0.5)], [(np.nan, 1.0, 0.5), (2.0, 1.0, 0.5)],
+                                     [(1.0,), (2.0, 1.0)], [(np.inf, 1.0), (2.0, 1.0)]])
+def test_final_rooms_rejects_missing_or_non_finite_object_centres(centres):
+    with pytest.raises(ValueError, match="object_centers"):
+        RoomTracker().final_rooms([[0], [0]], centres)
