@@ -201,3 +201,5 @@ def test_wall_settings_are_checked():
     depth = np.full((48, 64), 2.0, np.float32)
     with pytest.raises(ValueError, match="wall"):
         fit_object_boxes(depth, None, K, np.eye(4), np.array([[0, 0, 10, 10]]), ObjectBoxConfig(max_walls=-1))
+    with pytest.raises(ValueError, match="max_walls"):  # bounded: each wall costs plane searches
+        ObjectBoxConfig(max_walls=2**31 - 1)

@@ -35,7 +35,7 @@ class ObjectBoxConfig(Config):
     centre_fraction: float = option(0.4, gt=0, le=1, doc="central window of the 2D box (relative side)")
     one_owner: bool = option(True, doc="one pixel, one object: a box whose kept cluster lies mostly on pixels a "
                              "smaller detection's cluster took (the chair in front of a desk) is fitted without them")
-    max_walls: int = option(2, ge=0, doc="room walls removed per box (0: off): a vertical plane holding a share "
+    max_walls: int = option(2, ge=0, le=16, doc="room walls removed per box (0: off): a vertical plane holding a share "
                             "of the box's points that goes on outside the 2D box, with the rest in front of it")
     wall_min_fraction: float = option(0.1, ge=0, le=1, doc="share of the box's points a wall holds")
     wall_band: float = option(0.02, gt=0, doc="a point is on the wall within max(this, ...")
