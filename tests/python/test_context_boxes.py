@@ -110,6 +110,14 @@ def test_bad_input_and_edge_cases(fitted, tmp_path):
         fit_box_model([[]], [[]], (0, 10), ["vehicle"])
     with pytest.raises(ValueError, match="categories"):
         refine_boxes(m.box_model, np.zeros((2, 4)), ["vehicle"], SIZE)
+    # a bad image size or box array: ValueError naming it (not boxes moved off the image, nor an IndexError)
+    for bad in [(0, 0), (-640, 480), (np.nan, 480), (np.inf, 480), (640,), None, ("a", "b")]:
+        with pytest.raises(ValueError, match="image_size"):
+            refine_boxes(m.box_model, np.zeros((1, 4)) + [1, 1, 5, 5], ["vehicle"], bad)
+        with pytest.raises(ValueError, match="image_size"):
+            fit_box_model([[]], [[]], bad, ["vehicle"])
+    with pytest.raises(ValueError, match="boxes"):
+        refine_boxes(m.box_model, np.zeros((2, 3)), ["vehicle"] * 2, SIZE)
     with pytest.raises(ValueError, match="vehicle"):
         BoxModel.from_dict({"coef": {"vehicle": [[0.0] * 4] * 2}})
     # no frames / no detections: an empty model, nothing refined

@@ -24,6 +24,7 @@ their class than it makes lose it. Classes without :data:`MIN_SAMPLES` matched d
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Sequence
 
@@ -90,13 +91,27 @@ class BoxModel:
         return cls(coef)
 
 
+def _image_size(image_size) -> tuple[float, float]:
+    """(W, H) as floats; ValueError naming ``image_size`` unless two finite numbers > 0."""
+    try:
+        W, H = (float(v) for v in image_size)
+    except (TypeError, ValueError):
+        raise ValueError(f"image_size must be (width, height), got {image_size!r}") from None
+    if not (math.isfinite(W) and math.isfinite(H) and W > 0 and H > 0):
+        raise ValueError(f"image_size must be (width, height) > 0, got {(W, H)}")
+    return W, H
+
+
 def refine_boxes(model: BoxModel, boxes, categories: Sequence[str], image_size: tuple[int, int]) -> np.ndarray:
     """(n, 4) boxes of one frame with each class's correction applied (classes without one unchanged),
     clipped to the image and at least 1 px wide and high."""
-    b = np.asarray(boxes, np.float64).reshape(-1, 4)
+    W, H = _image_size(image_size)
+    b = np.asarray(boxes, np.float64)
+    if b.size and (b.ndim != 2 or b.shape[1] != 4):
+        raise ValueError(f"boxes must be (n, 4) [x0, y0, x1, y1], got shape {b.shape}")
+    b = b.reshape(-1, 4)
     if len(categories) != len(b):
         raise ValueError(f"categories: {len(categories)} for {len(b)} boxes")
-    W, H = float(image_size[0]), float(image_size[1])
     out = b.copy()
     names = model.classes
     lookup = {c: k for k, c in enumerate(names)}
@@ -192,8 +207,7 @@ def fit_box_model(frames: Sequence[Sequence], ground_truth: Sequence[Sequence[Gr
     frames, gts = [list(f) for f in frames], [list(g) for g in ground_truth]
     if len(frames) != len(gts):
         raise ValueError(f"ground_truth: {len(gts)} frames for {len(frames)} detection frames")
-    if not (image_size[0] > 0 and image_size[1] > 0):
-        raise ValueError(f"image_size must be (width, height) > 0, got {tuple(image_size)}")
+    _image_size(image_size)
     classes = list(classes)
     half = len(frames) // 2
     net: dict[str, int] = {c: 0 for c in classes}
