@@ -138,3 +138,21 @@ def test_shipped_model_does_not_lower_a_class_in_the_pipeline(tmp_path):
     for c, ap in det["ap_raw"].items():
         assert det["ap_context"][c] >= ap - 0.04, c
     assert det["mean_ap_context"] > det["mean_ap_raw"] + 0.005
+
+
+@pytest.mark.parametrize("summary_size, label, match", [
+    ([320], {"image_size": [320, 180]}, "summary"), ([320, 180, 3], {"image_size": [320, 180]}, "summary"),
+    ([0, 180], {"image_size": [320, 180]}, "summary"), ([1e400, 180], {"image_size": [320, 180]}, "summary"),
+    ([320, 180], {"objects": []}, "image_size"), ([320, 180], [1, 2], "image_size")])
+def test_adas_training_frames_bad_summary_or_labels_raise_value_error(tmp_path, summary_size, label, match):
+    """A malformed image size in the run's summary or a labels file without one: ValueError naming the file
+    (was: IndexError, a message comparing equal sizes, KeyError)."""
+    seq, adas = tmp_path / "seq", tmp_path / "adas"
+    (seq / "labels").mkdir(parents=True)
+    (adas / "frames").mkdir(parents=True)
+    (seq / "labels" / "000000.json").write_text(json.dumps(label))
+    (adas / "frames" / "000000.json").write_text("[]")
+    (adas / "summary.json").write_text(json.dumps({"sequence": str(seq.resolve()), "image_size": summary_size})
+                                       .replace("Infinity", "1e400"))
+    with pytest.raises(ValueError, match=match):
+        adas_training_frames(adas, seq)

@@ -15,6 +15,7 @@ from ..context import ContextModel
 from ..context.scenes import STREET_CLASS_MAP, LabelledScene
 from ..detect.detection import Detection
 from ..detect.evaluate import GroundTruthBox
+from ..io.jsonfile import read_json
 
 __all__ = ["cross_fitted_models", "fit_to_detector", "adas_training_frames"]
 
@@ -79,7 +80,9 @@ def adas_training_frames(adas_dir: str | os.PathLike, seq_dir: str | os.PathLike
     try:
         summary = json.loads(summary_path.read_text())
         ran_on, size = Path(summary["sequence"]), tuple(int(v) for v in summary["image_size"])
-    except (ValueError, KeyError, TypeError) as exc:
+        if len(size) != 2 or min(size) <= 0:
+            raise ValueError(f"image_size must be [width, height] > 0, got {summary['image_size']!r}")
+    except (ValueError, KeyError, TypeError, OverflowError) as exc:
         raise ValueError(f"adas_dir: {summary_path} is not a holoscene adas summary ({exc})") from None
     # a relative path in the summary is the run's working directory's: then the folder names must agree
     same = ran_on.resolve() == seq.resolve() or (not ran_on.is_absolute() and ran_on.name == seq.resolve().name)
@@ -97,8 +100,12 @@ def adas_training_frames(adas_dir: str | os.PathLike, seq_dir: str | os.PathLike
                          f"not a run on this sequence")
     frames, gts = [], []
     for f in files:
-        lab = json.loads(f.read_text())
-        if tuple(int(v) for v in lab["image_size"]) != size:
+        lab = read_json(f, "labels")
+        try:
+            lab_size = tuple(int(v) for v in lab["image_size"])
+        except (KeyError, TypeError, ValueError, OverflowError):
+            raise ValueError(f"labels {f}: needs 'image_size': [width, height]") from None
+        if lab_size != size:
             raise ValueError(f"adas_dir: {a} ran on {size[0]}x{size[1]} images, {f} is "
                              f"{lab['image_size'][0]}x{lab['image_size'][1]}")
         dets = read_frame_detections(a / "frames" / f"{f.stem}.json")
