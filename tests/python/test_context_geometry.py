@@ -180,6 +180,10 @@ def test_bad_geometry_arguments_are_value_errors_and_nan_boxes_stay_finite():
     box = np.array([[100, 150, 200, 250.]])
     with pytest.raises(ValueError, match="boxes must be"):
         containment(np.zeros((2, 3)))
+    two = np.array([[0, 0, 10, 10], [2, 2, 5, 5.]])
+    for order in ([np.nan, 1], [np.inf, 1], ["a", 1], [None, 1], [10**30, 1]):  # were: bare int() errors, TypeError
+        with pytest.raises(ValueError, match="order must be"):
+            containment(two, order)
     with pytest.raises(ValueError, match="boxes must be"):
         geometry_factors(g, np.zeros((1, 5)), ["vehicle"], np.array([0.9]), 360.0, 0.1)
     for grid in (10**12, 1, 2.5, True):  # 10**12 used to reach pybind as a TypeError, then a grid x n allocation

@@ -63,7 +63,12 @@ def containment(boxes: np.ndarray, order: np.ndarray | None = None) -> np.ndarra
     """(n,) largest fraction of each box's area inside another box; with ``order`` (a rank per box, lower =
     better) only inside a better-ranked one (the C++ core's)."""
     b = _boxes(boxes)
-    rank = [] if order is None else [int(v) for v in np.asarray(order).reshape(-1)]
+    try:
+        rank = [] if order is None else [int(v) for v in np.asarray(order).reshape(-1)]
+    except (TypeError, ValueError, OverflowError):
+        rank = None
+    if rank is None or any(not -2**31 <= v < 2**31 for v in rank):
+        raise ValueError("order must be a finite integer rank per box (int32)")
     if order is not None and len(rank) != len(b):
         raise ValueError(f"order: {len(rank)} ranks for {len(b)} boxes")
     return _core.context.containment(b, rank)
