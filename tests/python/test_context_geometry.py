@@ -131,6 +131,14 @@ def test_version_1_model_files_load_and_infer_as_before(tmp_path, scenes):
     with pytest.raises(ValueError, match="bad2.json"):
         ContextModel.load(tmp_path / "bad2.json")
     assert GeometryModel.from_dict(model.geometry.to_dict()).to_dict() == model.geometry.to_dict()
+    # a histogram of the wrong length: the error names the field (was: numpy's "cannot reshape array of size")
+    c = next(iter(model.geometry.cont_prob))
+    for field, bad in (("r_any", [0.5]), ("cont_prob", {c: [[0.1] * 10]})):
+        doc = model.to_dict()
+        doc["geometry"][field] = bad if field == "r_any" else {**doc["geometry"][field], **bad}
+        (tmp_path / "bad3.json").write_text(json.dumps(doc))
+        with pytest.raises(ValueError, match=f"bad3.json.*{field}"):
+            ContextModel.load(tmp_path / "bad3.json")
 
 
 def test_score_model_weights_each_factor_by_its_evidence():

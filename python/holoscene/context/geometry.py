@@ -117,10 +117,16 @@ class GeometryModel:
         """Inverse of :meth:`to_dict`; ValueError for other r bins, a bad horizon or probabilities <= 0."""
         if list(d.get("r_bins", [])) != [_R_LO, _R_HI, _R_BINS]:
             raise ValueError(f"geometry: r_bins must be {[_R_LO, _R_HI, _R_BINS]}, got {d.get('r_bins')!r}")
+        def vec(v, n: int, name: str) -> np.ndarray:
+            a = np.asarray(v, np.float64)
+            if a.shape != (n,):
+                raise ValueError(f"geometry: {name} must hold {n} probabilities, got shape {a.shape}")
+            return a
+
         hz = tuple(float(v) for v in d["horizon"])
-        rp = {str(c): np.asarray(v, np.float64).reshape(_R_BINS + 1) for c, v in d["r_prob"].items()}
-        cp = {str(c): np.asarray(v, np.float64).reshape(_CONT_BINS) for c, v in d["cont_prob"].items()}
-        ra = np.asarray(d["r_any"], np.float64).reshape(_R_BINS + 1)
+        rp = {str(c): vec(v, _R_BINS + 1, f"r_prob[{c!r}]") for c, v in d["r_prob"].items()}
+        cp = {str(c): vec(v, _CONT_BINS, f"cont_prob[{c!r}]") for c, v in d["cont_prob"].items()}
+        ra = vec(d["r_any"], _R_BINS + 1, "r_any")
         if len(hz) != 2 or not (np.isfinite(hz).all() and hz[1] > 0) or any(
                 not (np.isfinite(v).all() and (v > 0).all()) for v in [ra, *rp.values(), *cp.values()]):
             raise ValueError("geometry: horizon must be [mean, std > 0] and the probabilities finite and > 0")
