@@ -248,3 +248,16 @@ def test_real_detector_low_hog_threshold_reaches_the_pipeline(monkeypatch, tmp_p
     _adas_folder(tmp_path, RealDetectorConfig(), tmp_path / "p", 2)
     assert seen[0].pedestrians.low_threshold == -1.0 and seen[0].hog_threshold == -0.5
     assert seen[1].pedestrians.low_threshold == adas.AdasConfig().pedestrians.low_threshold == -0.5
+
+
+@pytest.mark.parametrize("l2", ["-1", "nan", "inf"])
+def test_learn_context_bad_calibration_l2_is_refused_before_any_work(monkeypatch, tmp_path, capsys, l2):
+    """--calibration-l2 must be finite and >= 0, checked before the scenes are read and the model is fitted."""
+    import holoscene.context as ctx
+
+    seq = tmp_path / "seq"
+    (seq / "labels").mkdir(parents=True)  # no labels: reading the scenes would fail with another error
+    monkeypatch.setattr(ctx, "read_scenes_or_street", lambda src: pytest.fail("scenes read before the check"))
+    assert main(["learn-context", str(seq), "--out", str(tmp_path / "m.json"), "--calibrate-with",
+                 str(tmp_path / "adas"), "--calibration-l2", l2]) == 2
+    assert "--calibration-l2" in capsys.readouterr().err

@@ -39,6 +39,8 @@ def run(args) -> int:
     from ..context.model import ContextModel
 
     cfg = args.options.config(args)
+    if args.calibrate_with is not None:
+        _check_calibrate_with(args)  # before reading and fitting the scenes
     scenes = [s for src in args.scenes for s in read_scenes_or_street(src)]
     model = ContextModel.fit(scenes, cfg)
     if args.calibrate_with is not None:
@@ -63,11 +65,6 @@ def _fit_to_adas(model, scenes, args):
     from ..pipelines.context_fit import adas_training_frames, fit_to_detector
 
     runs = args.calibrate_with
-    if len(runs) != len(args.scenes) or not all(Path(s, "labels").is_dir() for s in args.scenes):
-        raise ValueError("--calibrate-with: needs one adas output folder per SCENES, each SCENES a labelled street "
-                         f"sequence (got {len(runs)} folders for SCENES {', '.join(args.scenes)})")
-    if not args.calibration_l2 >= 0:
-        raise ValueError(f"--calibration-l2: must be >= 0, got {args.calibration_l2}")
     frames, gts, sizes = [], [], set()
     for run, seq in zip(runs, args.scenes):
         try:
@@ -81,3 +78,14 @@ def _fit_to_adas(model, scenes, args):
         raise ValueError(f"--calibrate-with: the runs have different image sizes {sorted(sizes)}")
     return fit_to_detector(model, scenes, frames, gts, sizes.pop(), boxes=model.config.refine_boxes,
                            seed=model.config.seed, l2=args.calibration_l2)
+
+
+def _check_calibrate_with(args) -> None:
+    """ValueError unless --calibrate-with names one folder per SCENES, each a labelled street sequence, and
+    --calibration-l2 is finite and >= 0."""
+    runs = args.calibrate_with
+    if len(runs) != len(args.scenes) or not all(Path(s, "labels").is_dir() for s in args.scenes):
+        raise ValueError("--calibrate-with: needs one adas output folder per SCENES, each SCENES a labelled street "
+                         f"sequence (got {len(runs)} folders for SCENES {', '.join(args.scenes)})")
+    if not 0 <= args.calibration_l2 < float("inf"):
+        raise ValueError(f"--calibration-l2: must be finite and >= 0, got {args.calibration_l2}")
