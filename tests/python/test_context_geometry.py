@@ -131,6 +131,14 @@ def test_version_1_model_files_load_and_infer_as_before(tmp_path, scenes):
     with pytest.raises(ValueError, match="bad2.json"):
         ContextModel.load(tmp_path / "bad2.json")
     assert GeometryModel.from_dict(model.geometry.to_dict()).to_dict() == model.geometry.to_dict()
+    # a histogram of the wrong length: the error names the field (was: numpy's "cannot reshape array of size")
+    c = next(iter(model.geometry.cont_prob))
+    for field, bad in (("r_any", [0.5]), ("cont_prob", {c: [[0.1] * 10]})):
+        doc = model.to_dict()
+        doc["geometry"][field] = bad if field == "r_any" else {**doc["geometry"][field], **bad}
+        (tmp_path / "bad3.json").write_text(json.dumps(doc))
+        with pytest.raises(ValueError, match=f"bad3.json.*{field}"):
+            ContextModel.load(tmp_path / "bad3.json")
 
 
 def test_score_model_weights_each_factor_by_its_evidence():
@@ -180,6 +188,10 @@ def test_bad_geometry_arguments_are_value_errors_and_nan_boxes_stay_finite():
     box = np.array([[100, 150, 200, 250.]])
     with pytest.raises(ValueError, match="boxes must be"):
         containment(np.zeros((2, 3)))
+    two = np.array([[0, 0, 10, 10], [2, 2, 5, 5.]])
+    for order in ([np.nan, 1], [np.inf, 1], ["a", 1], [None, 1], [10**30, 1]):  # were: bare int() errors, TypeError
+        with pytest.raises(ValueError, match="order must be"):
+            containment(two, order)
     with pytest.raises(ValueError, match="boxes must be"):
         geometry_factors(g, np.zeros((1, 5)), ["vehicle"], np.array([0.9]), 360.0, 0.1)
     for grid in (10**12, 1, 2.5, True):  # 10**12 used to reach pybind as a TypeError, then a grid x n allocation
