@@ -188,7 +188,14 @@ def detect_pedestrians_stereo(hog: HOGPedestrianDetector, image: np.ndarray, dis
     cfg = (config or StereoPedestrianConfig()).validate()
     if not isinstance(blobs, ObstacleList) or blobs.stixels is None:
         raise ValueError("blobs: must be the ObstacleList of obstacles(stixels(...))")
-    boxes = blobs.hypotheses("pedestrian")
+    return _detect_around_hypotheses(hog, image, disparity, blobs, blobs.hypotheses("pedestrian"), cfg, stixel_config)
+
+
+def _detect_around_hypotheses(hog: HOGPedestrianDetector, image: np.ndarray, disparity: np.ndarray,
+                              blobs: ObstacleList, boxes: np.ndarray, cfg: StereoPedestrianConfig,
+                              stixel_config: StixelConfig | None) -> list[Detection]:
+    """:func:`detect_pedestrians_stereo` given the pedestrian hypotheses ``boxes`` of ``blobs`` (already
+    computed by a caller that also counts them) and a validated ``cfg``."""
     if not len(boxes):
         return []
     if cfg.ground_boxes:

@@ -232,7 +232,7 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
 
     from ..context import ContextModel
     from ..detect.hog import HOGPedestrianDetector, non_maximum_suppression
-    from ..detect.pedestrians import detect_pedestrians_stereo
+    from ..detect.pedestrians import _detect_around_hypotheses as detect_around_hypotheses
     from ..detect.stixels import obstacles, stixels
     from ..detect.vehicle import VehicleClassifier
     from ..grid import OccupancyGrid, StereoCamera, fuse, stereo_grid
@@ -264,7 +264,7 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
     sgm = SGM.from_config(sgm_cfg)
     hog = HOGPedestrianDetector(cfg.hog)
     ped_cfg = (cfg.pedestrians if cfg.hog_threshold is None
-               else dataclasses.replace(cfg.pedestrians, hit_threshold=cfg.hog_threshold))
+               else dataclasses.replace(cfg.pedestrians, hit_threshold=cfg.hog_threshold)).validate()
     clf = VehicleClassifier.default() if cfg.vehicle_model is None else VehicleClassifier.load(cfg.vehicle_model)
     sim_det = SimulatedDetector(cfg.detector.updated({"seed": cfg.detector.seed + cfg.seed}))
     region_source, region_det = _region_detector(cfg, src) if cfg.regions else (None, None)
@@ -347,7 +347,7 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
             fused = fuse(laser, sgrid, camera, fusion_cfg)
             p_fused, obs_fused = fused.probabilities(), fused.observed_mask()
             lap("fusion")
-            peds = (detect_pedestrians_stereo(hog, left, disp, blobs, ped_cfg, cfg.stixel)
+            peds = (detect_around_hypotheses(hog, left, disp, blobs, hyp_ped, ped_cfg, cfg.stixel)
                     if blobs is not None and len(hyp_ped) else [])
             lap("pedestrians")
             vehs = clf.verify(left, hyp_veh, cfg.vehicle_threshold) if len(hyp_veh) else []
