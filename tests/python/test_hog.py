@@ -241,3 +241,13 @@ def test_detect_around_finds_a_person_from_an_offset_hypothesis():
     assert all(iou_matrix([d.box], [truth])[0, 0] < 0.1 for d in det.detect_around(img, far[None]))
     with pytest.raises(ValueError, match="scale_range"):
         det.detect_around(img, off[None], scale_range=(1.1, 1.2))
+
+
+@pytest.mark.parametrize("kw, key", [({"merge_scale": "2"}, "merge_scale"), ({"merge_scale": None}, "merge_scale"),
+                                     ({"merge_scale": float("nan")}, "merge_scale"), ({"merge_scale": 0.5}, "merge_scale"),
+                                     ({"scale_step": "1.1"}, "scale_step"), ({"scale_step": float("inf")}, "scale_step"),
+                                     ({"scale_step": 1.0}, "scale_step")])
+def test_detect_around_bad_search_options_raise_value_error_naming_them(det, kw, key):
+    img = np.zeros((240, 320), np.uint8)
+    with pytest.raises(ValueError, match=key):
+        det.detect_around(img, np.array([[100.0, 50.0, 140.0, 150.0]]), **kw)

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import _core
-from .._validation import check_memory
+from .._validation import check_memory, number
 from ..config import Config, ConfigError, fill_core, option
 from .detection import Detection
 
@@ -218,10 +218,12 @@ class HOGPedestrianDetector:
         if not 0 < lo < 1 < hi or not 0 <= margin <= 2:
             raise ValueError(f"need 0 < scale_range[0] < 1 < scale_range[1] and margin in [0, 2], got "
                              f"{scale_range} and {margin}")
+        if isinstance(merge_scale, bool) or not isinstance(merge_scale, (int, float, np.integer, np.floating)):
+            raise ValueError(f"merge_scale must be a number, got {type(merge_scale).__name__}")
         if not merge_scale >= 1:
             raise ValueError(f"merge_scale must be >= 1, got {merge_scale}")
         c = self.config
-        step = c.scale_step if scale_step is None else float(scale_step)
+        step = c.scale_step if scale_step is None else number(scale_step, "scale_step")
         if not step > 1:
             raise ValueError(f"scale_step must be > 1, got {scale_step}")
         thr = c.hit_threshold if hit_threshold is None else float(hit_threshold)
