@@ -207,3 +207,18 @@ def test_fit_tag_plane_arguments_are_checked():
     with pytest.raises(ValueError, match="depth must be"):
         fit_tag_plane(np.ones((60, 80, 3)), K, quad)
     assert fit_tag_plane(np.full((60, 80), np.nan), K, quad) is None  # no valid depth: no plane
+
+
+@pytest.mark.parametrize("tag_size", [float("nan"), float("inf"), 0.0, -0.16, "0.16"])
+def test_depth_assisted_pose_bad_tag_size_raises_value_error_naming_it(tag_size):
+    """A NaN/inf/non-positive/non-number tag_size raised LinAlgError (SVD did not converge) or a numpy
+    ufunc error, or (negative) gave a pose."""
+    from holoscene.detect.apriltag_depth import depth_assisted_pose
+    from holoscene.detect.apriltag_refine import pose_candidates
+
+    T = _viewed_at(20.0, 2.0, 0.4, [0.3, 0.1, 3.0])
+    (d,) = AprilTagDetector("tag36h11").detect(render_tag_image("tag36h11", 4, 0.16, T, K))
+    cands = pose_candidates(d.homography, (1, 9), 0.16, K)
+    plane = fit_tag_plane(_kinect_depth(T, seed=5), K, d.corners)
+    with pytest.raises(ValueError, match="tag_size"):
+        depth_assisted_pose(cands, plane, d.homography, K, tag_size)

@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from .._validation import number
+
 __all__ = ["TagPlane", "fit_tag_plane", "depth_assisted_pose", "fuse_normals", "image_normal_cov",
            "MIN_PLANE_POINTS", "CORNER_PX_SIDE", "MAX_DEPTH_NORMAL_SIGMA_DEG"]
 
@@ -187,6 +189,8 @@ def depth_assisted_pose(candidates: list[tuple[np.ndarray, float]], plane: TagPl
     (no step 3)."""
     if not candidates:
         raise ValueError("candidates must hold at least one pose")
+    if tag_size is not None and not number(tag_size, "tag_size") > 0:
+        raise ValueError(f"tag_size must be > 0 (m), got {tag_size}")
     # Each candidate's face normal, through the depth points' centroid, is a plane: the one the depth fits
     # better wins. (Not the fitted plane's own normal: at 5-7 m a 13 px tag's depth, noisy by 5-7 cm and
     # quantised in 15 cm steps, leaves it tens of degrees off, while its centroid stays within ~1 cm.)
