@@ -222,3 +222,21 @@ def test_depth_assisted_pose_bad_tag_size_raises_value_error_naming_it(tag_size)
     plane = fit_tag_plane(_kinect_depth(T, seed=5), K, d.corners)
     with pytest.raises(ValueError, match="tag_size"):
         depth_assisted_pose(cands, plane, d.homography, K, tag_size)
+
+
+@pytest.mark.parametrize("arg, value", [
+    ("homography", np.full((3, 3), np.nan)), ("homography", np.eye(2)),
+    ("quad", (9, 1)), ("quad", (1, 1)), ("quad", (0, 10**5)), ("quad", (1.5, 9)), ("quad", "ab"),
+    ("tag_size", float("nan")), ("tag_size", 0.0), ("tag_size", -0.16), ("tag_size", "0.16"),
+    ("K", np.eye(2)), ("K", np.full((3, 3), np.nan))])
+def test_pose_candidates_arguments_are_checked(arg, value):
+    """Were: OpenCV assertion errors, a 75 GiB allocation (a huge quad), NaN poses (NaN homography, K or size)
+    or poses from a negative size."""
+    from holoscene.detect.apriltag_refine import pose_candidates
+
+    args = {"homography": np.array([[20.0, 0, 300], [0, 20.0, 200], [0, 0, 1]]), "quad": (1, 9), "tag_size": 0.16,
+            "K": K}
+    assert len(pose_candidates(**args)) == 2
+    args[arg] = value
+    with pytest.raises(ValueError, match=arg):
+        pose_candidates(**args)

@@ -23,14 +23,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import operator
+
 import cv2
 import numpy as np
+
+from .._validation import number
 
 __all__ = ["RefinedTag", "refine_tag", "pose_candidates"]
 
 _IDEAL = np.array([[-1.0, 1.0], [1.0, 1.0], [1.0, -1.0], [-1.0, -1.0]])  # libapriltag's corner order
 _RING_CELLS = 1.5            # background ring of the template, in cells beyond the printed tag
 _MAX_BACKGROUND_SPREAD = 0.1  # ring's median absolute deviation, as a fraction of the white-black contrast
+_MAX_QUAD_CELLS = 256        # pose_candidates: bound of a quad's cell index (families have ~10)
 
 
 @dataclass
@@ -148,16 +153,28 @@ def refine_tag(grey: np.ndarray, bitmap: np.ndarray, quad: tuple[int, int], homo
 def pose_candidates(homography: np.ndarray, quad: tuple[int, int], tag_size: float,
                     K: np.ndarray) -> list[tuple[np.ndarray, float]]:
     """IPPE_SQUARE's two poses of the quad under ``homography`` (ideal coordinates -> pixels), each polished by
-    LM on every cell-grid corner, as (T_cam_tag, RMS reprojection px), lowest error first."""
-    first, last = quad
+    LM on every cell-grid corner, as (T_cam_tag, RMS reprojection px), lowest error first. ValueError naming
+    ``homography``, ``quad``, ``tag_size`` or ``K`` when one is malformed."""
     H = np.asarray(homography, np.float64)
+    if H.shape != (3, 3) or not np.all(np.isfinite(H)):
+        raise ValueError(f"homography must be a finite (3, 3) array, got shape {H.shape}")
+    try:
+        first, last = (operator.index(v) for v in quad)
+    except (TypeError, ValueError):
+        raise ValueError(f"quad must be two integers (first, last) cell, got {quad!r}") from None
+    if not 0 <= first < last <= _MAX_QUAD_CELLS:
+        raise ValueError(f"quad must be cells 0 <= first < last <= {_MAX_QUAD_CELLS}, got {(first, last)}")
+    if not number(tag_size, "tag_size") > 0:
+        raise ValueError(f"tag_size must be > 0 (m), got {tag_size}")
+    K = np.asarray(K, np.float64)
+    if K.shape != (3, 3) or not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[1, 1] <= 0:
+        raise ValueError(f"K must be a finite (3, 3) camera matrix with fx, fy > 0, got {K.tolist()}")
     half_cells = (last - first) / 2.0
     grid = np.stack(np.meshgrid(np.arange(first, last + 1), np.arange(first, last + 1)), -1).reshape(-1, 2)
     ideal = (grid - (first + last) / 2.0) / half_cells
     image_pts = _project(H, ideal)
     obj = np.c_[ideal * tag_size / 2.0, np.zeros(len(ideal))]
     square = np.c_[_IDEAL * tag_size / 2.0, np.zeros(4)]
-    K = np.asarray(K, np.float64)
     _, rvecs, tvecs, _ = cv2.solvePnPGeneric(square, _project(H, _IDEAL), K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
     out = []
     for rv, tv in zip(rvecs, tvecs):
