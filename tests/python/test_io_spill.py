@@ -101,3 +101,26 @@ def test_bad_arguments_are_value_errors_naming_them():
             SpilledRows(bad)
     with pytest.raises(ValueError, match=r"SpilledRows block of 1000000000000 rows .* would need"):
         SpilledRows((4,), block=10**12)  # checked against the memory budget before np.empty
+
+
+def test_bad_dtype_and_rows_are_value_errors_naming_them():
+    """Were: TypeError for an unknown dtype; object rows spilled as pointers and mapped back; numpy's message
+    without the argument for a row of the wrong shape."""
+    for bad in ("foo", object, [("a", "O")]):
+        with pytest.raises(ValueError, match="dtype must"):
+            SpilledRows((2,), bad)
+    rows = SpilledRows((3,), block=2)
+    for bad in ([1.0, 2.0], "abc", [1.0, 2.0, 3.0, 4.0]):
+        with pytest.raises(ValueError, match="row must"):
+            rows.append(bad)
+    assert len(rows) == 0
+    rows.append([1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(rows.array(), [[1.0, 2.0, 3.0]])
+
+
+def test_empty_rows_past_one_block():
+    """Rows of zero elements: past a block the zero-byte file could not be mapped (ValueError from mmap)."""
+    rows = SpilledRows((0,), block=2)
+    for _ in range(5):
+        rows.append([])
+    assert rows.array().shape == (5, 0)

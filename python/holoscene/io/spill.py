@@ -28,7 +28,13 @@ class SpilledRows:
         shape = tuple(shape) if isinstance(shape, (tuple, list)) else None
         if shape is None or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in shape):
             raise ValueError(f"shape must be a tuple of integers >= 0, got {shape!r}")
-        self.shape, self.dtype, self.block = shape, np.dtype(dtype), block
+        try:
+            dt = np.dtype(dtype)
+        except TypeError:
+            raise ValueError(f"dtype must be a numpy dtype, got {dtype!r}") from None
+        if dt.hasobject:  # its bytes are pointers: written to the file they would not map back
+            raise ValueError(f"dtype must hold no Python objects, got {dt}")
+        self.shape, self.dtype, self.block = shape, dt, block
         check_memory(f"SpilledRows block of {block} rows of shape {shape}",
                      float(block) * float(np.prod(shape, dtype=np.float64)) * self.dtype.itemsize)
         self._buf = np.empty((block, *self.shape), self.dtype)
@@ -43,14 +49,17 @@ class SpilledRows:
 
     def append(self, row) -> None:
         """Add one row (anything numpy converts to ``shape``); a full block goes to the temporary file."""
-        self._buf[self.n - self._flushed] = row
+        try:
+            self._buf[self.n - self._flushed] = row
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"row must convert to shape {self.shape} {self.dtype}: {e}") from None
         self.n += 1
         if self.n - self._flushed == self.block:
             self._spill(self._buf)
             self._flushed = self.n
 
     def _spill(self, rows: np.ndarray) -> None:
-        if self._file is None and not self._kept:
+        if self._file is None and not self._kept and self._row_bytes:  # empty rows: no file (nothing to map)
             with contextlib.suppress(OSError):
                 self._file = tempfile.TemporaryFile(prefix="holoscene-rows-")
         if self._file is not None:
