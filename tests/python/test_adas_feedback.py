@@ -95,3 +95,14 @@ def test_a_return_now_keeps_a_free_looking_pedestrian():
     x, y = GRID.cell_to_world(np.array([[ix, iy]]))[0]
     free &= ~current_hits(GRID, [np.hypot(x, y)], [np.arctan2(y, x)], np.eye(3), 30.0)
     assert not footprint_free(det, disp, GROUND, CAL, GRID, free, **KW)
+
+
+def test_current_hits_bad_scan_or_transform_raise_value_error_naming_them():
+    """Were: IndexError for ranges and angles of different lengths; a 2x2 transform taken silently."""
+    for r, a in (([1.0, 2.0, 3.0], [0.0, 1.0]), ([[1.0]], [[0.0]])):
+        with pytest.raises(ValueError, match="ranges and angles"):
+            current_hits(GRID, r, a, np.eye(3), 30.0)
+    for T in (np.eye(2), np.full((3, 3), np.nan), np.eye(5)):
+        with pytest.raises(ValueError, match="T_base_laser"):
+            current_hits(GRID, [1.0], [0.0], T, 30.0)
+    assert current_hits(GRID, [1.0], [0.0], np.eye(4), 30.0).sum() == 1

@@ -95,7 +95,11 @@ def current_hits(grid, ranges, angles, T_base_laser: np.ndarray, max_range: floa
     ``T_base_laser``, 3x3 SE(2) or 4x4) or occupied (probability > 0.5, observed) in this frame's ``stereo``
     grid (same geometry)."""
     T = np.asarray(T_base_laser, dtype=np.float64)
+    if T.shape not in ((3, 3), (4, 4)) or not np.all(np.isfinite(T)):
+        raise ValueError(f"T_base_laser must be a finite 3x3 SE(2) or 4x4 transform, got shape {T.shape}")
     r, a = np.asarray(ranges, dtype=np.float64), np.asarray(angles, dtype=np.float64)
+    if r.ndim != 1 or r.shape != a.shape:
+        raise ValueError(f"ranges and angles must be 1-D of one length, got shapes {r.shape} and {a.shape}")
     ok = np.isfinite(r) & (r < max_range)
     pts = np.stack([r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok])], axis=1) @ T[:2, :2].T + T[:2, -1]
     hits = np.zeros(grid.shape, bool)
