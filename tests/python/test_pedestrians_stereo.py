@@ -251,3 +251,24 @@ def test_bad_input_names_the_argument():
     with pytest.raises(ValueError, match="merge_scale"):
         HOGPedestrianDetector().detect_around(np.zeros((H, W), np.uint8), np.array([[0.0, 0, 30, 60]]),
                                               merge_scale=0.5)
+
+
+def test_bad_boxes_height_and_iou_name_the_argument():
+    """Were: 'cannot convert float NaN to integer', numpy's reshape/convert messages; a NaN height gave no box
+    and an infinite one a full-image box, silently."""
+    d = synthetic([(300, 312, 10.0, 1.7)])
+    st = stixels(d, estimate_ground(d, F, B, CY), F, B, CY)
+    box = _person_box(300, 312, 10.0, 1.7)
+    assert geometry_factors(box, d, st)["factor"] == pytest.approx(geometry_factors([box], d, st)["factor"])
+    assert len(geometry_factors(np.zeros((0, 4)), d, st)["factor"]) == 0
+    for bad in ([[np.nan, 0, 10, 10]], [[0, 0, np.inf, 10]], [[1, 2, 3]], "ab", [[None, 0, 1, 1]]):
+        with pytest.raises(ValueError, match="boxes"):
+            geometry_factors(bad, d, st)
+        with pytest.raises(ValueError, match="boxes"):
+            ground_person_boxes(bad, d, st, 1.7, 0.5)
+    for h in (np.nan, np.inf, 0.0, -1.0, "1.7"):
+        with pytest.raises(ValueError, match="height"):
+            ground_person_boxes([box], d, st, h, 0.5)
+    for iou in (np.nan, -0.1, 1.5, None):
+        with pytest.raises(ValueError, match="min_iou"):
+            ground_person_boxes([box], d, st, 1.7, iou)

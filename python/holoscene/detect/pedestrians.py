@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._validation import number
 from ..config import Config, ConfigError, option
 from .detection import Detection
 from .hog import HOGPedestrianDetector
@@ -88,7 +89,7 @@ def geometry_factors(boxes: np.ndarray, disparity: np.ndarray, stixels: Stixels,
     calibration."""
     cfg = config or PedestrianGeometryConfig()
     scfg = stixel_config or StixelConfig()
-    b = np.asarray(boxes, np.float64).reshape(-1, 4)
+    b = _box_array(boxes)
     g = stixels.ground
     if g is None:
         raise ValueError("stixels: carry no ground estimate (make them with holoscene.detect.stixels)")
@@ -125,6 +126,21 @@ def geometry_factors(boxes: np.ndarray, disparity: np.ndarray, stixels: Stixels,
         ff = np.exp(-0.5 * (ef / cfg.foot_sigma) ** 2)
     factor = np.where(known, fh * ff, cfg.unknown_factor)
     return {"factor": factor, "disparity": d_box, "height": height, "foot_offset": foot}
+
+
+def _box_array(boxes) -> np.ndarray:
+    """``boxes`` as finite (N, 4) float64 (one box of 4 numbers too); ValueError naming ``boxes`` otherwise."""
+    try:
+        b = np.asarray(boxes, np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"boxes must be an (N, 4) array of numbers [x0, y0, x1, y1], got {boxes!r}") from None
+    if b.ndim > 2 or b.size % 4 or (b.ndim == 2 and b.shape[1] != 4 and b.size):
+        raise ValueError(f"boxes must have shape (N, 4) [x0, y0, x1, y1], got {b.shape}")
+    b = b.reshape(-1, 4)
+    if not np.isfinite(b).all():
+        raise ValueError(f"boxes must be finite, got non-finite values in rows "
+                         f"{np.nonzero(~np.isfinite(b).all(axis=1))[0].tolist()}")
+    return b
 
 
 def rescore_by_geometry(detections: list[Detection], disparity: np.ndarray, stixels: Stixels,
@@ -229,7 +245,11 @@ def ground_person_boxes(boxes: np.ndarray, disparity: np.ndarray, stixels: Stixe
     covers part of the person gives a box of the wrong height and rows, searched at the wrong scales."""
     from .evaluate import iou_matrix
 
-    b = np.asarray(boxes, np.float64).reshape(-1, 4)
+    b = _box_array(boxes)
+    if not number(height, "height") > 0:
+        raise ValueError(f"height must be > 0 (m), got {height}")
+    if not 0 <= number(min_iou, "min_iou") <= 1:
+        raise ValueError(f"min_iou must be in [0, 1], got {min_iou}")
     g = stixels.ground
     geo = geometry_factors(b, disparity, stixels, stixel_config=stixel_config)
     d = geo["disparity"]
