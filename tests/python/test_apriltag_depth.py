@@ -207,3 +207,36 @@ def test_fit_tag_plane_arguments_are_checked():
     with pytest.raises(ValueError, match="depth must be"):
         fit_tag_plane(np.ones((60, 80, 3)), K, quad)
     assert fit_tag_plane(np.full((60, 80), np.nan), K, quad) is None  # no valid depth: no plane
+
+
+@pytest.mark.parametrize("tag_size", [float("nan"), float("inf"), 0.0, -0.16, "0.16"])
+def test_depth_assisted_pose_bad_tag_size_raises_value_error_naming_it(tag_size):
+    """A NaN/inf/non-positive/non-number tag_size raised LinAlgError (SVD did not converge) or a numpy
+    ufunc error, or (negative) gave a pose."""
+    from holoscene.detect.apriltag_depth import depth_assisted_pose
+    from holoscene.detect.apriltag_refine import pose_candidates
+
+    T = _viewed_at(20.0, 2.0, 0.4, [0.3, 0.1, 3.0])
+    (d,) = AprilTagDetector("tag36h11").detect(render_tag_image("tag36h11", 4, 0.16, T, K))
+    cands = pose_candidates(d.homography, (1, 9), 0.16, K)
+    plane = fit_tag_plane(_kinect_depth(T, seed=5), K, d.corners)
+    with pytest.raises(ValueError, match="tag_size"):
+        depth_assisted_pose(cands, plane, d.homography, K, tag_size)
+
+
+@pytest.mark.parametrize("arg, value", [
+    ("homography", np.full((3, 3), np.nan)), ("homography", np.eye(2)),
+    ("quad", (9, 1)), ("quad", (1, 1)), ("quad", (0, 10**5)), ("quad", (1.5, 9)), ("quad", "ab"),
+    ("tag_size", float("nan")), ("tag_size", 0.0), ("tag_size", -0.16), ("tag_size", "0.16"),
+    ("K", np.eye(2)), ("K", np.full((3, 3), np.nan))])
+def test_pose_candidates_arguments_are_checked(arg, value):
+    """Were: OpenCV assertion errors, a 75 GiB allocation (a huge quad), NaN poses (NaN homography, K or size)
+    or poses from a negative size."""
+    from holoscene.detect.apriltag_refine import pose_candidates
+
+    args = {"homography": np.array([[20.0, 0, 300], [0, 20.0, 200], [0, 0, 1]]), "quad": (1, 9), "tag_size": 0.16,
+            "K": K}
+    assert len(pose_candidates(**args)) == 2
+    args[arg] = value
+    with pytest.raises(ValueError, match=arg):
+        pose_candidates(**args)
