@@ -72,6 +72,14 @@ TEST(ContextGeometry, HorizonAndHeightFactors) {
   EXPECT_DOUBLE_EQ(geometry_factors(g, b.topRows(1), {7}, s.head(1), 100.0, 0.2).geometry[0], 1.0);
   EXPECT_THROW(geometry_factors(g, b, {0}, s, 100.0, 0.2), std::invalid_argument);
   EXPECT_THROW(geometry_factors(g, b.topRows(1), {0}, s.head(1), 0.0, 0.2), std::invalid_argument);
+  EXPECT_THROW(geometry_factors(g, b.topRows(1), {0}, s.head(1), INFINITY, 0.2), std::invalid_argument);
+  // A NaN or inverted box is an error, not a factor of 1.
+  Boxes bad = b.topRows(2);
+  bad(1, 2) = NAN;
+  EXPECT_THROW(geometry_factors(g, bad, {0, 0}, s.head(2), 100.0, 0.2), std::invalid_argument);
+  EXPECT_THROW(containment(bad, {}), std::invalid_argument);
+  bad(1, 2) = bad(1, 0) - 1;
+  EXPECT_THROW(geometry_factors(g, bad, {0, 0}, s.head(2), 100.0, 0.2), std::invalid_argument);
 }
 
 TEST(ContextGeometry, AFragmentInsideABetterCarIsDownWeighted) {

@@ -183,7 +183,7 @@ def test_core_factors_equal_the_numpy_reference(scenes):
         geometry_factors(g, boxes, cats, scores, 0.0, 0.2)
 
 
-def test_bad_geometry_arguments_are_value_errors_and_nan_boxes_stay_finite():
+def test_bad_geometry_arguments_are_value_errors_naming_them():
     g = ContextModel.load(DEFAULT_CONTEXT_MODEL).geometry
     box = np.array([[100, 150, 200, 250.]])
     with pytest.raises(ValueError, match="boxes must be"):
@@ -197,6 +197,16 @@ def test_bad_geometry_arguments_are_value_errors_and_nan_boxes_stay_finite():
     for grid in (10**12, 1, 2.5, True):  # 10**12 used to reach pybind as a TypeError, then a grid x n allocation
         with pytest.raises(ValueError, match="grid must be"):
             geometry_factors(g, box, ["vehicle"], np.array([0.9]), 360.0, 0.1, grid=grid)
-    fg, fc, horizon = geometry_factors(g, np.full((2, 4), np.nan), ["vehicle", "pedestrian"],
+    # A NaN score counts as 0 (defined); a NaN or inverted box, or a non-finite image height, is an error
+    # naming it (it used to get a made-up factor).
+    fg, fc, horizon = geometry_factors(g, np.vstack([box, box + 5]), ["vehicle", "pedestrian"],
                                        np.array([np.nan, 0.5]), 360.0, 0.1)
     assert np.all(np.isfinite(fg)) and np.all(np.isfinite(fc)) and np.isfinite(horizon)
+    for bad in (np.full((1, 4), np.nan), np.array([[100, 150, 90, 250.]]), np.array([[100, 150, np.inf, 250.]])):
+        with pytest.raises(ValueError, match="boxes row 0"):
+            geometry_factors(g, bad, ["vehicle"], np.array([0.9]), 360.0, 0.1)
+        with pytest.raises(ValueError, match="boxes row 0"):
+            containment(bad)
+    for H in (np.inf, np.nan, -1.0):
+        with pytest.raises(ValueError, match="height"):
+            geometry_factors(g, box, ["vehicle"], np.array([0.9]), H, 0.1)

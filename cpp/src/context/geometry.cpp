@@ -52,8 +52,17 @@ void GeometryModel::check() const {
                                   " probabilities > 0");
 }
 
+// Boxes are [x0, y0, x1, y1] in pixels; a NaN or inverted box would silently give factors of 1.
+static void check_boxes(const Boxes& b, const char* where) {
+  for (Eigen::Index i = 0; i < b.rows(); ++i)
+    if (!(b.row(i).allFinite() && b(i, 2) >= b(i, 0) && b(i, 3) >= b(i, 1)))
+      throw std::invalid_argument(std::string(where) + ": boxes row " + std::to_string(i) +
+                                  " must be finite [x0, y0, x1, y1] with x1 >= x0 and y1 >= y0");
+}
+
 Eigen::VectorXd containment(const Boxes& b, const std::vector<int>& rank) {
   const Eigen::Index n = b.rows();
+  check_boxes(b, "containment");
   if (!rank.empty() && static_cast<Eigen::Index>(rank.size()) != n)
     throw std::invalid_argument("containment: rank must have one entry per box");
   Eigen::VectorXd out = Eigen::VectorXd::Zero(n);
@@ -78,7 +87,9 @@ GeometryFactors geometry_factors(const GeometryModel& g, const Boxes& boxes, con
   const Eigen::Index n = boxes.rows();
   if (static_cast<Eigen::Index>(cls.size()) != n || scores.size() != n)
     throw std::invalid_argument("geometry_factors: boxes, classes and scores must have the same length");
-  if (!(height > 0)) throw std::invalid_argument("geometry_factors: height must be > 0");
+  if (!(std::isfinite(height) && height > 0))
+    throw std::invalid_argument("geometry_factors: height must be finite and > 0");
+  check_boxes(boxes, "geometry_factors");
   if (grid < 2 || grid > kMaxHorizonGrid)
     throw std::invalid_argument("geometry_factors: grid must be in [2, " + std::to_string(kMaxHorizonGrid) + "]");
   // ratio and logt: grid x n doubles each
