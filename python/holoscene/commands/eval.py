@@ -53,6 +53,9 @@ def _register_context(what) -> None:
     opts.add("--no-refine-boxes", "context.refine_boxes", "do not move the boxes by the per-class corrections "
              "learned from the training sequence's detections (holoscene.context.boxes; classes the cross-fitted "
              "guard rejects are never moved)")
+    opts.add("--split-boxes", "context.split_boxes", "add split hypotheses of boxes that cover several objects, "
+             "learned from the training sequence's detections (holoscene.context.splits; classes the cross-fitted "
+             "guard rejects get none)")
     opts.add("--detections", "detections", "per-frame detection JSON files to rescore instead (DIR/NNNNNN.json)",
              metavar="DIR", default_text="the simulated detector")
     opts.add("--train-detections", "train_detections", "the training sequence's detection files for the "
@@ -94,6 +97,11 @@ def run_context(args) -> int:
         print(f"box refinement of {', '.join(r['classes']) or 'no class'}: without it {r['mean_ap_gain_without']:+.2f}"
               f" points; raw scores on the refined boxes {r['mean_ap_gain_raw_refined']:+.2f}; detections turned "
               f"correct {sum(r['fp_to_tp'].values())}, wrong {sum(r['tp_to_fp'].values())}")
+    if m.get("splits") is not None:
+        sp = m["splits"]
+        print(f"split hypotheses of {', '.join(sp['classes']) or 'no class'}: without them "
+              f"{sp['mean_ap_gain_without']:+.2f} points; added {sum(sp['added'].values())}, correct "
+              f"{sum(sp['hits'].values())}")
     b = m["oracle_mean_ap_gain"]
     if b:
         print(f"oracle bounds: {b['without_context_false_positives']:+.2f} points without the context-inconsistent "

@@ -7,13 +7,15 @@ Model file::
      "image_size": [W, H] | null, "potentials": {...Potentials.to_dict()}, "tree": {...ContextTree.to_dict()},
      "geometry": {...GeometryModel.to_dict()},    # optional (version 2; absent: no geometry / containment factors)
      "calibration": {class: [a, b, c] | [a, b, c, d, e]},   # optional (ContextModel.calibrate; absent = none)
-     "boxes": {...BoxModel.to_dict()}}   # optional (ContextModel.fit_boxes; used with config refine_boxes)
+     "boxes": {...BoxModel.to_dict()},   # optional (ContextModel.fit_boxes; used with config refine_boxes)
+     "splits": {"version": 1, ...SplitModel.to_dict()}}   # optional (ContextModel.fit_splits; config split_boxes)
 
 Version 1 files (no geometry, three calibration numbers) load as they are and infer as before.
 """
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import math
 import os
@@ -36,6 +38,7 @@ from .nbp import NBPResult, run_nbp
 from .potentials import Potentials, learn_potentials, mutual_information
 from .relations import box_states
 from .scenes import LabelledScene
+from .splits import SplitModel, fit_split_model, with_splits
 from .tree import ContextTree, chow_liu_tree, learn_tree
 
 __all__ = ["ContextConfig", "ContextModel", "InferenceResult", "MODEL_FORMAT", "MODEL_VERSION"]
@@ -66,6 +69,9 @@ class ContextConfig(Config):
     refine_boxes: bool = option(True, doc="move each box by its class's learned correction when the model has "
                                           "one (ContextModel.fit_boxes; holoscene.context.boxes); scores are "
                                           "unchanged by it")
+    split_boxes: bool = option(False, doc="add the learned split hypotheses of boxes that cover several objects "
+                                          "when the model has them (ContextModel.fit_splits; "
+                                          "holoscene.context.splits), after the detections")
     seed: int = 0
 
     def check(self) -> None:
@@ -108,6 +114,10 @@ class ContextModel:
         self.config = (config or ContextConfig()).validate()
         self.image_size = None if image_size is None else (int(image_size[0]), int(image_size[1]))
         self._cache: dict = {}
+        #: per-class split hypotheses (:mod:`holoscene.context.splits`), added when config.split_boxes
+        self.split_model: SplitModel | None = None
+        #: per class the split guard's held-back AP gains and placement (set by fit_splits)
+        self.split_guard: dict[str, dict] = {}
 
     @property
     def classes(self) -> list[str]:
@@ -137,7 +147,8 @@ class ContextModel:
                 "potentials": self.potentials.to_dict(), "tree": self.tree.to_dict(),
                 **({"geometry": self.geometry.to_dict()} if self.geometry is not None else {}),
                 **({"calibration": {c: list(v) for c, v in self.calibration.items()}} if self.calibration else {}),
-                **({"boxes": self.box_model.to_dict()} if self.box_model is not None else {})}
+                **({"boxes": self.box_model.to_dict()} if self.box_model is not None else {}),
+                **({"splits": self.split_model.to_dict()} if self.split_model is not None else {})}
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the model JSON to ``path`` (atomically); returns the path."""
@@ -159,6 +170,7 @@ class ContextModel:
             tree = ContextTree.from_dict(d["tree"])
             geo = GeometryModel.from_dict(d["geometry"]) if d.get("geometry") is not None else None
             boxes = BoxModel.from_dict(d["boxes"]) if d.get("boxes") is not None else None
+            splits = SplitModel.from_dict(d["splits"]) if d.get("splits") is not None else None
         except (KeyError, TypeError, AttributeError, OverflowError) as exc:  # OverflowError: a count > int64
             raise ValueError(f"context model {p}: missing or malformed field {exc}") from None
         except ValueError as exc:
@@ -172,7 +184,9 @@ class ContextModel:
                              "[a, b, c(, d, e)]")
         if sorted(tree.classes) != sorted(P.classes):
             raise ValueError(f"context model {p}: tree classes {tree.classes} differ from potentials {P.classes}")
-        return cls(P, tree, ContextConfig.from_dict(d.get("config", {})), d.get("image_size"), calib, geo, boxes)
+        model = cls(P, tree, ContextConfig.from_dict(d.get("config", {})), d.get("image_size"), calib, geo, boxes)
+        model.split_model = splits
+        return model
 
     # ---- inference -------------------------------------------------------------------------------------
     def _log_ratios(self, dets: list[Detection], size, seed):
@@ -245,6 +259,10 @@ class ContextModel:
                     d = copy.copy(d) if d is dets[i] else d
                     d.box = tuple(new_boxes[i].tolist())
                     out[i] = d
+        if self.config.split_boxes and self.split_model is not None and self.split_model.classes and out:
+            # extra hypotheses after the detections, from the detector's boxes (holoscene.context.splits)
+            out = with_splits(self.split_model, out, [d.box for d in dets], size)
+            ratios += [1.0] * (len(out) - len(dets))
         config = {c: tuple(float(v) for v in dets[rows[c][k]].box) for c, k in res.configuration.items()}
         return InferenceResult(out, config, ratios, unknown, horizon)
 
@@ -259,6 +277,24 @@ class ContextModel:
         m = ContextModel(self.potentials, self.tree, self.config, self.image_size, self.calibration, self.geometry,
                          boxes)
         m.box_guard = net
+        m.split_model, m.split_guard = self.split_model, dict(self.split_guard)
+        return m
+
+    def fit_splits(self, frames: Sequence[Sequence[Detection]], ground_truth: Sequence[Sequence[GroundTruthBox]],
+                   image_size: tuple[int, int] | None = None, seed: int = 0) -> "ContextModel":
+        """A copy of the model with split hypotheses learned from labelled frames (one detector's detections
+        and their ground truth; frame k inferred with seed + k by this model, calibration and refinement
+        included: fit them first), kept for the classes that pass the cross-fitted guard
+        (:func:`holoscene.context.splits.fit_split_model`; figures in ``split_guard``). Added by :meth:`infer`
+        when ``config.split_boxes``."""
+        frames, ground_truth = [list(f) for f in frames], list(ground_truth)
+        size = self._size(image_size)
+        plain = copy.copy(self)
+        plain.config = dataclasses.replace(self.config, split_boxes=False)
+        outs = [plain.infer(f, size, seed=seed + k).detections for k, f in enumerate(frames)]
+        splits, guard = fit_split_model([[d.box for d in f] for f in frames], outs, ground_truth, size, self.classes)
+        m = copy.copy(self)
+        m.split_model, m.split_guard = splits, guard
         return m
 
     def calibrate(self, frames: Sequence[Sequence[Detection]], ground_truth: Sequence[Sequence[GroundTruthBox]],
@@ -294,4 +330,5 @@ class ContextModel:
         out = ContextModel(self.potentials, self.tree, self.config, self.image_size, calib, self.geometry,
                            self.box_model)
         out.box_guard = dict(self.box_guard)
+        out.split_model, out.split_guard = self.split_model, dict(self.split_guard)
         return out

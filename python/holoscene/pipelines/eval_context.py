@@ -23,7 +23,8 @@ The metrics JSON::
      "without_any_false_positive_or_duplicate"}, "ceiling_mean_ap_gain": gain if every detection that matches
      no GT box were dropped (any detector), "refinement": null | (with context.refine_boxes) {"classes",
      "guard", "ap_context_without", "mean_ap_gain_without", "ap_raw_refined", "mean_ap_gain_raw_refined",
-     "fp_to_tp", "tp_to_fp"}, "calibration": {class: [a, b, c]} | null,
+     "fp_to_tp", "tp_to_fp"}, "splits": null | (with context.split_boxes) {"classes", "guard", "added",
+     "hits", "ap_context_without", "mean_ap_gain_without"}, "calibration": {class: [a, b, c]} | null,
      "uncalibrated": {"ap_context", "mean_ap_gain"} | null, "source", "frames", "detections",
      "unknown_categories", "config"}
 """
@@ -184,6 +185,24 @@ def _refinement(model: ContextModel, frames, refined, gts, classes, ap_raw, cfg:
             "fp_to_tp": fp_tp, "tp_to_fp": tp_fp}
 
 
+def _splits(model: ContextModel, out, kept, gts, classes, ap_raw, cfg: EvalContextConfig) -> dict:
+    """What the split hypotheses did: the split classes, the guard's figures, per class the hypotheses added
+    and how many matched a labelled box, and the AP without them (the rest of the output the same)."""
+    ap_kept = _aps(kept, gts, classes, cfg.iou)
+    added, hits = {c: 0 for c in classes}, {c: 0 for c in classes}
+    for o, k, g in zip(out, kept, gts):
+        y = match_detections(o, g, cfg.iou)
+        for d, v in zip(o[len(k):], y[len(k):]):
+            if d.category in added:
+                added[d.category] += 1
+                hits[d.category] += int(v == 1)
+    sm = model.split_model
+    return {"classes": sorted(sm.classes) if sm else [], "guard": dict(model.split_guard),
+            "placement": {c: v.placement for c, v in sorted(sm.classes.items())} if sm else {},
+            "added": added, "hits": hits, "ap_context_without": ap_kept,
+            "mean_ap_gain_without": _gain(ap_raw, ap_kept)}
+
+
 def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, json_path: str | os.PathLike | None,
                      config: EvalContextConfig | None = None, progress: bool = True) -> dict:
     """Learn both tree structures on ``train_dir``, rescore ``test_dir``; return the metrics (also written to
@@ -197,7 +216,7 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
     frames = simulated_frames(test_dir, cfg.detector, cfg.max_frames, detections_dir=cfg.detections, real=real)
     uncal, tr = None, None
     has_train = cfg.detections is None or cfg.train_detections is not None
-    if has_train and (cfg.calibrate or cfg.context.refine_boxes):
+    if has_train and (cfg.calibrate or cfg.context.refine_boxes or cfg.context.split_boxes):
         # the training sequence's own detections (same detector; its labels gave the potentials)
         tr = simulated_frames(train_dir, cfg.detector, detections_dir=cfg.train_detections, real=real)
     if tr is not None and cfg.context.refine_boxes:
@@ -208,6 +227,9 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
                for k, m in models.items()}
         uncal = models["alg41"]
         models = fit
+    if tr is not None and cfg.context.split_boxes:  # last: learned on the calibrated, refined output
+        models = {k: m.fit_splits([f[0] for f in tr], [f[1] for f in tr], tr[0][2], cfg.context.seed)
+                  for k, m in models.items()}
     raw = [f[0] for f in frames]
     gts = [f[1] for f in frames]
     ap_raw = _aps(raw, gts, classes, cfg.iou)
@@ -242,7 +264,7 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
                          models["alg41"].calibration, models["alg41"].geometry)
     a, b = [], []
     for k, (dets, _, size, _) in enumerate(frames[:cfg.exact_frames]):
-        a += [d.score for d in rescored["alg41"][k]]
+        a += [d.score for d in rescored["alg41"][k][:len(dets)]]
         b += [d.score for d in exact.infer(dets, size, seed=cfg.context.seed + k).detections]
     a_, b_ = np.asarray(a), np.asarray(b)
     corr = float(np.corrcoef(a_, b_)[0, 1]) if len(a_) > 1 and a_.std() > 0 and b_.std() > 0 else 1.0
@@ -256,7 +278,10 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
             bounds[name] = _gain(ap_raw, _aps(kept, gts, classes, cfg.iou))
     matched = [[d for d, y in zip(f[0], match_detections(f[0], f[1], cfg.iou)) if y != 0] for f in frames]
     ceiling = _gain(ap_raw, _aps(matched, gts, classes, cfg.iou))
-    refinement = _refinement(models["alg41"], frames, rescored["alg41"], gts, classes, ap_raw, cfg) \
+    kept = [o[:len(f[0])] for o, f in zip(rescored["alg41"], frames)]  # without the split hypotheses
+    splits = _splits(models["alg41"], rescored["alg41"], kept, gts, classes, ap_raw, cfg) \
+        if cfg.context.split_boxes else None
+    refinement = _refinement(models["alg41"], frames, kept, gts, classes, ap_raw, cfg) \
         if cfg.context.refine_boxes else None
     temporal = None
     if cfg.track.enabled:
@@ -275,6 +300,7 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
                                 "score_correlation": round(corr, 6),
                                 "mean_abs_score_difference": round(float(np.mean(np.abs(a_ - b_))), 6) if a else 0.0},
         "oracle_mean_ap_gain": bounds, "ceiling_mean_ap_gain": ceiling, "refinement": refinement,
+        "splits": splits,
         "source": cfg.source,
         "calibration": {c: [round(x, 4) for x in v] for c, v in models["alg41"].calibration.items()}
         if uncal is not None else None, "uncalibrated": uncalibrated, "temporal_context": temporal, "frames": len(frames), "detections": int(sum(len(d) for d in raw)),
