@@ -44,7 +44,7 @@ from ..detect.detection import Detection
 from ..detect.evaluate import GroundTruthBox, evaluate_detections, iou_matrix
 from .boxes import _image_size
 
-__all__ = ["SplitClass", "SplitModel", "split_hypotheses", "fit_split_model", "template_pool",
+__all__ = ["SplitClass", "SplitModel", "split_hypotheses", "with_splits", "fit_split_model", "template_pool",
            "GRID", "TOPS", "MAX_TEMPLATES", "MIN_NEW", "MIN_P", "L2", "PLACEMENTS", "SOURCE"]
 
 #: template edges u0 < u1 on multiples of 1 / GRID of the box width
@@ -87,12 +87,16 @@ class SplitClass:
 
     @classmethod
     def from_dict(cls, d: dict, name: str) -> "SplitClass":
-        t = np.asarray(d["templates"], np.float64).reshape(-1, 4) if len(d["templates"]) else np.zeros((0, 4))
-        c = np.asarray(d["coef"], np.float64).reshape(-1, 2) if len(d["coef"]) else np.zeros((0, 2))
-        floor = float(d.get("floor", 0.0))
-        ok = (len(t) == len(c) and np.isfinite(t).all() and np.isfinite(c).all() and math.isfinite(floor)
-              and 0.0 <= floor <= 1.0 and ((t[:, 0] < t[:, 2]) & (t[:, 1] < t[:, 3])).all()
-              and (t >= 0).all() and (t <= 1).all())
+        """Inverse of :meth:`to_dict`; ValueError naming the class for a malformed field."""
+        try:
+            t = np.asarray(d["templates"], np.float64)
+            c = np.asarray(d["coef"], np.float64)
+            floor = float(d.get("floor", 0.0))
+            ok = (t.ndim == 2 and t.shape[1] == 4 and c.shape == (len(t), 2) and np.isfinite(t).all()
+                  and np.isfinite(c).all() and math.isfinite(floor) and 0.0 <= floor <= 1.0
+                  and ((t[:, 0] < t[:, 2]) & (t[:, 1] < t[:, 3])).all() and (t >= 0).all() and (t <= 1).all())
+        except (KeyError, TypeError, ValueError):
+            ok = False
         if not ok or d.get("placement") not in PLACEMENTS:
             raise ValueError(f"splits: class {name!r} needs finite templates (k, 4) inside [0, 1] with u0 < u1, "
                              f"v0 < v1, coefficients (k, 2), a placement in {PLACEMENTS} and a floor in [0, 1]")
@@ -111,9 +115,14 @@ class SplitModel:
 
     @classmethod
     def from_dict(cls, d: dict) -> "SplitModel":
-        if d.get("version") != 1:
-            raise ValueError(f"splits: unsupported version {d.get('version')!r} (reads 1)")
-        return cls({str(c): SplitClass.from_dict(v, str(c)) for c, v in dict(d["classes"]).items()})
+        if not isinstance(d, dict) or d.get("version") != 1:
+            raise ValueError(f"splits: unsupported version {d.get('version') if isinstance(d, dict) else d!r} "
+                             "(reads 1)")
+        try:
+            classes = dict(d["classes"])
+        except (KeyError, TypeError, ValueError):
+            raise ValueError("splits: needs 'classes': {class: {...}}") from None
+        return cls({str(c): SplitClass.from_dict(v if isinstance(v, dict) else {}, str(c)) for c, v in classes.items()})
 
 
 def _sigmoid(z):
