@@ -1,7 +1,7 @@
 """``holoscene learn-context SCENES... --out model.json``: learn the context model (potentials + tree) from
 labelled scenes (labelled-scenes JSON files, simulated street or indoor directories: their scenes are pooled);
 the config used is written beside. ``--calibrate-with ADAS_OUT`` also fits the per-class score calibration and
-(with ``refine_boxes``) the box model to the detectors of a ``holoscene adas`` run on the training sequence
+(with ``refine_boxes`` / ``split_boxes``) the box model / split hypotheses to the detectors of a ``holoscene adas`` run on the training sequence
 (:mod:`holoscene.pipelines.context_fit`)."""
 from __future__ import annotations
 
@@ -56,6 +56,8 @@ def run(args) -> int:
         print(f"  calibration {c}: " + ", ".join(f"{x:.3f}" for x in v))
     if model.box_model is not None:
         print(f"  box model: {', '.join(model.box_model.classes) or 'no class'} (guard {model.box_guard})")
+    if model.split_model is not None:
+        print(f"  split hypotheses: {', '.join(sorted(model.split_model.classes)) or 'no class'}")
     return 0
 
 
@@ -77,7 +79,7 @@ def _fit_to_adas(model, scenes, args):
     if len(sizes) != 1:
         raise ValueError(f"--calibrate-with: the runs have different image sizes {sorted(sizes)}")
     return fit_to_detector(model, scenes, frames, gts, sizes.pop(), boxes=model.config.refine_boxes,
-                           seed=model.config.seed, l2=args.calibration_l2)
+                           seed=model.config.seed, l2=args.calibration_l2, splits=model.config.split_boxes)
 
 
 def _check_calibrate_with(args) -> None:

@@ -45,18 +45,21 @@ def cross_fitted_models(model: ContextModel, scenes: list[LabelledScene], n: int
 def fit_to_detector(model: ContextModel, scenes: list[LabelledScene], frames: Sequence[Sequence[Detection]],
                     ground_truth: Sequence[Sequence[GroundTruthBox]], image_size: tuple[int, int], *,
                     calibrate: bool = True, boxes: bool = True, iou: float = 0.5, seed: int = 0,
-                    l2: float = 1.0) -> ContextModel:
+                    l2: float = 1.0, splits: bool = False) -> ContextModel:
     """``model`` with the box model (:meth:`ContextModel.fit_boxes`, when ``boxes``) and then the score
     calibration (:meth:`ContextModel.calibrate`, cross-fitted likelihood ratios, when ``calibrate``) learned
     from one detector's detections on the training frames and their ground truth (frame k of ``frames`` is
     scene k of ``scenes``). The calibration is fitted on the detector's boxes, as inference computes the
-    factors on them before moving the boxes."""
+    factors on them before moving the boxes. ``splits``: then the split hypotheses
+    (:meth:`ContextModel.fit_splits`), learned on that calibrated, refined output."""
     frames, ground_truth = [list(f) for f in frames], [list(g) for g in ground_truth]
     if boxes:
         model = model.fit_boxes(frames, ground_truth, image_size)
     if calibrate:
         model = model.calibrate(frames, ground_truth, image_size, iou, seed, l2,
                                 cross_fitted_models(model, scenes, len(frames)))
+    if splits:
+        model = model.fit_splits(frames, ground_truth, image_size, seed)
     return model
 
 
