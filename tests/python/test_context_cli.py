@@ -261,3 +261,25 @@ def test_learn_context_bad_calibration_l2_is_refused_before_any_work(monkeypatch
     assert main(["learn-context", str(seq), "--out", str(tmp_path / "m.json"), "--calibrate-with",
                  str(tmp_path / "adas"), "--calibration-l2", l2]) == 2
     assert "--calibration-l2" in capsys.readouterr().err
+
+
+def test_eval_context_split_block(streets, tmp_path):
+    """``--split-boxes`` (``context: {split_boxes: true}``): the split hypotheses are fitted on the training
+    sequence's detections; the report's AP without them is the plain run's AP exactly (they come after the
+    detections and change nothing else), a class without splits keeps its AP, and the hypotheses' counts are
+    those of the split classes."""
+    base = ["eval", "context", "--train", str(streets[5]), "--test", str(streets[6]), "--no-track", "--no-progress"]
+    assert main(base + ["--json", str(tmp_path / "a.json")]) == 0
+    assert main(base + ["--json", str(tmp_path / "b.json"), "--split-boxes"]) == 0
+    a, b = json.loads((tmp_path / "a.json").read_text()), json.loads((tmp_path / "b.json").read_text())
+    assert a["splits"] is None and a["config"]["context"]["split_boxes"] is False
+    s = b["splits"]
+    assert b["config"]["context"]["split_boxes"] is True and set(s["guard"]) == set(a["ap_raw"])
+    assert s["ap_context_without"] == a["ap_context"] and s["mean_ap_gain_without"] == a["mean_ap_gain"]
+    assert set(s["classes"]) == {c for c, g in s["guard"].items() if g["placement"] is not None}
+    for c in a["ap_raw"]:
+        assert s["hits"][c] <= s["added"][c]
+        if c not in s["classes"]:
+            assert b["ap_context"][c] == a["ap_context"][c] and s["added"][c] == 0
+        elif s["placement"][c] == "below":  # ranked after every other detection of the class: cannot lower AP
+            assert b["ap_context"][c] >= a["ap_context"][c]
