@@ -69,10 +69,11 @@ def main() -> int:
         added.append(len(with_splits(model.split_model, out, boxes, size)) - len(out))
         src = [d for d in out if d.category in split_classes]
         if src:
-            many = [Detection(d.category, d.score, tuple(np.clip(np.array(d.box) + rng.normal(0, 2, 4), 0,
-                                                               [size[0], size[1]] * 2).tolist()))
-                    for d in (src * 50)[:50]]
-            many = [d for d in many if d.box[2] > d.box[0] + 1 and d.box[3] > d.box[1] + 1]
+            many = []
+            for d in (src * 50)[:50]:
+                b = np.clip(np.array(d.box) + rng.normal(0, 2, 4), 0, [size[0], size[1]] * 2)
+                b = (min(b[0], b[2]), min(b[1], b[3]), max(b[0], b[2], min(b[0], b[2]) + 1), max(b[1], b[3], min(b[1], b[3]) + 1))
+                many.append(Detection(d.category, d.score, b))
             mb = [d.box for d in many]
             w, c = _timed(lambda: with_splits(model.split_model, many, mb, size), 20)
             t["step50"][0].append(w)

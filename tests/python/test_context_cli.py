@@ -264,13 +264,13 @@ def test_learn_context_bad_calibration_l2_is_refused_before_any_work(monkeypatch
 
 
 def test_eval_context_split_block(streets, tmp_path):
-    """``--split-boxes`` (``context: {split_boxes: true}``): the split hypotheses are fitted on the training
+    """Split hypotheses (on by default; ``--no-split-boxes`` = ``context: {split_boxes: false}``): fitted on the training
     sequence's detections; the report's AP without them is the plain run's AP exactly (they come after the
     detections and change nothing else), a class without splits keeps its AP, and the hypotheses' counts are
     those of the split classes."""
     base = ["eval", "context", "--train", str(streets[5]), "--test", str(streets[6]), "--no-track", "--no-progress"]
-    assert main(base + ["--json", str(tmp_path / "a.json")]) == 0
-    assert main(base + ["--json", str(tmp_path / "b.json"), "--split-boxes"]) == 0
+    assert main(base + ["--json", str(tmp_path / "a.json"), "--no-split-boxes"]) == 0
+    assert main(base + ["--json", str(tmp_path / "b.json")]) == 0
     a, b = json.loads((tmp_path / "a.json").read_text()), json.loads((tmp_path / "b.json").read_text())
     assert a["splits"] is None and a["config"]["context"]["split_boxes"] is False
     s = b["splits"]

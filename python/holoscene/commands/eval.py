@@ -53,9 +53,9 @@ def _register_context(what) -> None:
     opts.add("--no-refine-boxes", "context.refine_boxes", "do not move the boxes by the per-class corrections "
              "learned from the training sequence's detections (holoscene.context.boxes; classes the cross-fitted "
              "guard rejects are never moved)")
-    opts.add("--split-boxes", "context.split_boxes", "add split hypotheses of boxes that cover several objects, "
-             "learned from the training sequence's detections (holoscene.context.splits; classes the cross-fitted "
-             "guard rejects get none)")
+    opts.add("--no-split-boxes", "context.split_boxes", "do not add the split hypotheses of boxes that cover "
+             "several objects, learned from the training sequence's detections (holoscene.context.splits; classes "
+             "the cross-fitted guard rejects never get any)")
     opts.add("--detections", "detections", "per-frame detection JSON files to rescore instead (DIR/NNNNNN.json)",
              metavar="DIR", default_text="the simulated detector")
     opts.add("--train-detections", "train_detections", "the training sequence's detection files for the "

@@ -69,9 +69,9 @@ class ContextConfig(Config):
     refine_boxes: bool = option(True, doc="move each box by its class's learned correction when the model has "
                                           "one (ContextModel.fit_boxes; holoscene.context.boxes); scores are "
                                           "unchanged by it")
-    split_boxes: bool = option(False, doc="add the learned split hypotheses of boxes that cover several objects "
-                                          "when the model has them (ContextModel.fit_splits; "
-                                          "holoscene.context.splits), after the detections")
+    split_boxes: bool = option(True, doc="add the learned split hypotheses of boxes that cover several objects "
+                                         "when the model has them (ContextModel.fit_splits; "
+                                         "holoscene.context.splits), after the detections")
     seed: int = 0
 
     def check(self) -> None:

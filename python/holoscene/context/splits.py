@@ -1,6 +1,6 @@
 """Box splits: extra hypotheses for detections that cover several objects, learned like the box refinement
 from the training sequence's own detections matched to their labelled boxes (docs/equations.md, "Box
-splits"; ``context: {split_boxes: true}``).
+splits"; on by default, ``context: {split_boxes: false}`` turns it off).
 
 Why: the real region detector's boxes are connected components, and touching buildings merge into one box
 that holds two to five of them (the outer one, away from the image centre, at its outer edge; farther,
