@@ -16,4 +16,5 @@ context_weight: 0.5
 geometry: true
 containment: true
 refine_boxes: true
+split_boxes: true
 seed: 0
