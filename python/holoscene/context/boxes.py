@@ -102,16 +102,22 @@ def _image_size(image_size) -> tuple[float, float]:
     return W, H
 
 
-def refine_boxes(model: BoxModel, boxes, categories: Sequence[str], image_size: tuple[int, int]) -> np.ndarray:
-    """(n, 4) boxes of one frame with each class's correction applied (classes without one unchanged),
-    clipped to the image and at least 1 px wide and high."""
-    W, H = _image_size(image_size)
+def _frame_boxes(boxes, categories: Sequence[str]) -> np.ndarray:
+    """One frame's boxes as (n, 4) float64; ValueError naming ``boxes`` / ``categories`` if they do not fit."""
     b = np.asarray(boxes, np.float64)
     if b.size and (b.ndim != 2 or b.shape[1] != 4):
         raise ValueError(f"boxes must be (n, 4) [x0, y0, x1, y1], got shape {b.shape}")
     b = b.reshape(-1, 4)
     if len(categories) != len(b):
         raise ValueError(f"categories: {len(categories)} for {len(b)} boxes")
+    return b
+
+
+def refine_boxes(model: BoxModel, boxes, categories: Sequence[str], image_size: tuple[int, int]) -> np.ndarray:
+    """(n, 4) boxes of one frame with each class's correction applied (classes without one unchanged),
+    clipped to the image and at least 1 px wide and high."""
+    W, H = _image_size(image_size)
+    b = _frame_boxes(boxes, categories)
     out = b.copy()
     names = model.classes
     lookup = {c: k for k, c in enumerate(names)}

@@ -42,7 +42,7 @@ import numpy as np
 
 from ..detect.detection import Detection
 from ..detect.evaluate import GroundTruthBox, evaluate_detections, iou_matrix
-from .boxes import _image_size
+from .boxes import _frame_boxes, _image_size
 
 __all__ = ["SplitClass", "SplitModel", "split_hypotheses", "with_splits", "fit_split_model", "template_pool",
            "GRID", "TOPS", "MAX_TEMPLATES", "MIN_NEW", "MIN_P", "L2", "PLACEMENTS", "SOURCE"]
@@ -148,12 +148,7 @@ def split_hypotheses(model: SplitModel, boxes, categories: Sequence[str], image_
     """The hypotheses of one frame's detector boxes (n, 4): their boxes (m, 4), categories, scores (m,) and
     the index of the detection each came from (m,). Boxes that are not finite with positive size add none."""
     W, _ = _image_size(image_size)
-    b = np.asarray(boxes, np.float64)
-    if b.size and (b.ndim != 2 or b.shape[1] != 4):
-        raise ValueError(f"boxes must be (n, 4) [x0, y0, x1, y1], got shape {b.shape}")
-    b = b.reshape(-1, 4)
-    if len(categories) != len(b):
-        raise ValueError(f"categories: {len(categories)} for {len(b)} boxes")
+    b = _frame_boxes(boxes, categories)
     ok = np.isfinite(b).all(axis=1) & (b[:, 2] > b[:, 0]) & (b[:, 3] > b[:, 1])
     out_b, out_c, out_s, out_i = [], [], [], []
     for c, sc in model.classes.items():
