@@ -82,6 +82,7 @@ class SplitClass:
     floor: float = 0.0
 
     def to_dict(self) -> dict:
+        """The class's entry of the model file's ``splits.classes``."""
         return {"templates": self.templates.tolist(), "coef": self.coef.tolist(), "placement": self.placement,
                 "floor": self.floor}
 
@@ -110,11 +111,13 @@ class SplitModel:
     classes: dict[str, SplitClass] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
+        """The model file's ``splits`` field."""
         return {"version": 1, "template": ["u0", "v0", "u1", "v1"], "features": ["1", "log_aspect"],
                 "classes": {c: v.to_dict() for c, v in sorted(self.classes.items())}}
 
     @classmethod
     def from_dict(cls, d: dict) -> "SplitModel":
+        """Inverse of :meth:`to_dict`; ValueError naming the version or class that is malformed."""
         if not isinstance(d, dict) or d.get("version") != 1:
             raise ValueError(f"splits: unsupported version {d.get('version') if isinstance(d, dict) else d!r} "
                              "(reads 1)")
