@@ -83,7 +83,7 @@ def context_track_support(seq_dir: str | os.PathLike, frames: list[list[Detectio
 
 def with_support(frames: list[list[Detection]], support: list[np.ndarray], weight: float = 1.0) -> list[list[Detection]]:
     """Copies of the detections with their scores fused with their support (kept as they are at the neutral
-    0.5, bit for bit)."""
+    0.5, bit for bit; detections beyond the support, the context model's split hypotheses, kept as they are)."""
     out = []
     for dets, sup in zip(frames, support):
         row = []
@@ -92,5 +92,5 @@ def with_support(frames: list[list[Detection]], support: list[np.ndarray], weigh
                 d = copy.copy(d)
                 d.score = fuse_support(d.score, s, weight)
             row.append(d)
-        out.append(row)
+        out.append(row + list(dets[len(row):]))
     return out
