@@ -81,7 +81,7 @@ class ContextConfig(Config):
 
 @dataclass
 class InferenceResult:
-    """Rescored detections (input order), the root configuration (class -> box of the most consistent
+    """Rescored detections (input order, then any split hypotheses, source "split"), the root configuration (class -> box of the most consistent
     scene), the per-detection context factors (the product of the NBP, geometry and containment ratios to
     the power beta, or to the calibrated exponents; 1 for unknown classes), the categories the model does not
     know, and the inferred horizon row (normalised by the image height; None without a geometry model)."""
