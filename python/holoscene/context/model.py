@@ -7,17 +7,19 @@ Model file::
      "image_size": [W, H] | null, "potentials": {...Potentials.to_dict()}, "tree": {...ContextTree.to_dict()},
      "geometry": {...GeometryModel.to_dict()},    # optional (version 2; absent: no geometry / containment factors)
      "calibration": {class: [a, b, c] | [a, b, c, d, e]},   # optional (ContextModel.calibrate; absent = none)
-     "boxes": {...BoxModel.to_dict()}}   # optional (ContextModel.fit_boxes; used with config refine_boxes)
+     "boxes": {...BoxModel.to_dict()},   # optional (ContextModel.fit_boxes; used with config refine_boxes)
+     "proposals": {...ProposalModel.to_dict()}}   # optional, own version (ContextModel.fit_proposals; config propose)
 
 Version 1 files (no geometry, three calibration numbers) load as they are and infer as before.
 """
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Literal, Sequence
 
@@ -34,6 +36,7 @@ from .calibration import fit_score_model, match_detections
 from .geometry import GeometryModel, geometry_factors, learn_geometry
 from .nbp import NBPResult, run_nbp
 from .potentials import Potentials, learn_potentials, mutual_information
+from .proposals import ProposalModel, fit_proposal_model, propose
 from .relations import box_states
 from .scenes import LabelledScene
 from .tree import ContextTree, chow_liu_tree, learn_tree
@@ -66,6 +69,10 @@ class ContextConfig(Config):
     refine_boxes: bool = option(True, doc="move each box by its class's learned correction when the model has "
                                           "one (ContextModel.fit_boxes; holoscene.context.boxes); scores are "
                                           "unchanged by it")
+    propose: bool = option(False, doc="add context proposals where the learned layout expects an object of a "
+                                      "class and no detection explains it, when the model has a proposal model "
+                                      "(ContextModel.fit_proposals; holoscene.context.proposals; source 'context')")
+    propose_per_class: int = option(1, ge=1, le=5, doc="most proposals per class and frame")
     seed: int = 0
 
     def check(self) -> None:
@@ -85,6 +92,8 @@ class InferenceResult:
     ratios: list[float]
     unknown: list[str]
     horizon: float | None = None
+    #: per proposal (the detections with source "context", appended after the input's) its model reason
+    proposals: list[dict] = field(default_factory=list)
 
     def __iter__(self):  # ``rescored, configuration = model.infer(dets)``
         return iter((self.detections, self.configuration))
@@ -102,6 +111,8 @@ class ContextModel:
         self.box_model = box_model
         #: per class the cross-fitted guard's net count of boxes brought to IoU 0.5 (set by fit_boxes)
         self.box_guard: dict[str, int] = {}
+        #: missed-object proposals (:mod:`holoscene.context.proposals`), added when config.propose
+        self.proposal_model: ProposalModel | None = None
         #: per class (a, b, c[, d, e]): logit s' = a + b logit s + c log LR + d log f_geo + e log f_cont
         #: (:mod:`holoscene.context.calibration`; d = e = 0 when only three are given)
         self.calibration = {str(k): tuple(float(x) for x in v) for k, v in (calibration or {}).items()}
@@ -137,7 +148,8 @@ class ContextModel:
                 "potentials": self.potentials.to_dict(), "tree": self.tree.to_dict(),
                 **({"geometry": self.geometry.to_dict()} if self.geometry is not None else {}),
                 **({"calibration": {c: list(v) for c, v in self.calibration.items()}} if self.calibration else {}),
-                **({"boxes": self.box_model.to_dict()} if self.box_model is not None else {})}
+                **({"boxes": self.box_model.to_dict()} if self.box_model is not None else {}),
+                **({"proposals": self.proposal_model.to_dict()} if self.proposal_model is not None else {})}
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the model JSON to ``path`` (atomically); returns the path."""
@@ -159,6 +171,7 @@ class ContextModel:
             tree = ContextTree.from_dict(d["tree"])
             geo = GeometryModel.from_dict(d["geometry"]) if d.get("geometry") is not None else None
             boxes = BoxModel.from_dict(d["boxes"]) if d.get("boxes") is not None else None
+            props = ProposalModel.from_dict(d["proposals"]) if d.get("proposals") is not None else None
         except (KeyError, TypeError, AttributeError, OverflowError) as exc:  # OverflowError: a count > int64
             raise ValueError(f"context model {p}: missing or malformed field {exc}") from None
         except ValueError as exc:
@@ -172,7 +185,9 @@ class ContextModel:
                              "[a, b, c(, d, e)]")
         if sorted(tree.classes) != sorted(P.classes):
             raise ValueError(f"context model {p}: tree classes {tree.classes} differ from potentials {P.classes}")
-        return cls(P, tree, ContextConfig.from_dict(d.get("config", {})), d.get("image_size"), calib, geo, boxes)
+        m = cls(P, tree, ContextConfig.from_dict(d.get("config", {})), d.get("image_size"), calib, geo, boxes)
+        m.proposal_model = props
+        return m
 
     # ---- inference -------------------------------------------------------------------------------------
     def _log_ratios(self, dets: list[Detection], size, seed):
@@ -246,7 +261,49 @@ class ContextModel:
                     d.box = tuple(new_boxes[i].tolist())
                     out[i] = d
         config = {c: tuple(float(v) for v in dets[rows[c][k]].box) for c, k in res.configuration.items()}
-        return InferenceResult(out, config, ratios, unknown, horizon)
+        why: list[dict] = []
+        if self.config.propose and self.proposal_model is not None and self.proposal_model.classes:
+            pm = self.proposal_model
+            if pm.per_class != self.config.propose_per_class:
+                pm = copy.copy(pm)
+                pm.per_class = self.config.propose_per_class
+            extra, why = propose(pm, out, size, horizon, self._candidate_geometry(size))
+            out += extra
+        return InferenceResult(out, config, ratios, unknown, horizon, why)
+
+    def _candidate_geometry(self, size):
+        """Geometry factors of a class's candidate boxes given a frame's detections (the candidates enter at
+        score 0, so they move neither the horizon nor the detections' factors); None without geometry."""
+        if self.geometry is None or not self.config.geometry:
+            return None
+
+        def fn(boxes, c, dets):
+            b = np.concatenate([np.array([d.box for d in dets], np.float64).reshape(-1, 4), boxes])
+            cats = [d.category for d in dets] + [c] * len(boxes)
+            s = np.concatenate([np.array([d.score for d in dets], np.float64), np.zeros(len(boxes))])
+            return geometry_factors(self.geometry, b, cats, s, float(size[1]), self.config.outlier)[0][len(dets):]
+        return fn
+
+    def fit_proposals(self, frames: Sequence[Sequence[Detection]],
+                      ground_truth: Sequence[Sequence[GroundTruthBox]], image_size: tuple[int, int] | None = None,
+                      seed: int = 0) -> "ContextModel":
+        """A copy of the model with a proposal model learned from labelled frames (one detector's detections
+        and their ground truth; frame k is rescored by this model with seed + k, as at inference;
+        :func:`holoscene.context.proposals.fit_proposal_model`, cross-fitted guard per class). Used by
+        :meth:`infer` when ``config.propose``; fit it after :meth:`calibrate` / :meth:`fit_boxes`."""
+        frames, ground_truth = list(frames), list(ground_truth)
+        if len(frames) != len(ground_truth):
+            raise ValueError(f"ground_truth: {len(ground_truth)} frames for {len(frames)} detection frames")
+        size = self._size(image_size)
+        plain = copy.copy(self)
+        plain.config = dataclasses.replace(self.config, propose=False)
+        res = [plain.infer(d, size, seed=seed + k) for k, d in enumerate(frames)]
+        out = copy.copy(self)
+        out._cache = {}
+        out.proposal_model = fit_proposal_model([r.detections for r in res], ground_truth,
+                                                [r.horizon for r in res], size, self.classes,
+                                                self._candidate_geometry(size), self.config.propose_per_class)
+        return out
 
     def fit_boxes(self, frames: Sequence[Sequence[Detection]], ground_truth: Sequence[Sequence[GroundTruthBox]],
                   image_size: tuple[int, int] | None = None) -> "ContextModel":
@@ -259,6 +316,7 @@ class ContextModel:
         m = ContextModel(self.potentials, self.tree, self.config, self.image_size, self.calibration, self.geometry,
                          boxes)
         m.box_guard = net
+        m.proposal_model = self.proposal_model
         return m
 
     def calibrate(self, frames: Sequence[Sequence[Detection]], ground_truth: Sequence[Sequence[GroundTruthBox]],
@@ -294,4 +352,5 @@ class ContextModel:
         out = ContextModel(self.potentials, self.tree, self.config, self.image_size, calib, self.geometry,
                            self.box_model)
         out.box_guard = dict(self.box_guard)
+        out.proposal_model = self.proposal_model
         return out

@@ -184,6 +184,26 @@ def _refinement(model: ContextModel, frames, refined, gts, classes, ap_raw, cfg:
             "fp_to_tp": fp_tp, "tp_to_fp": tp_fp}
 
 
+def _proposal_metrics(model: ContextModel, rescored, plain, gts, classes, ap_raw, cfg: EvalContextConfig) -> dict:
+    """What the proposal step did: the proposing classes and the guard's AP changes, AP without the
+    proposals (the step's own gain is mean_ap_gain minus mean_ap_gain_without), and per class the number of
+    proposals, proposals per frame and their precision (matched at IoU ``cfg.iou`` to a GT box no detection of
+    the frame matched)."""
+    ap_plain = _aps(plain, gts, classes, cfg.iou)
+    n = {c: 0 for c in classes}
+    ok = {c: 0 for c in classes}
+    for r, p, g in zip(rescored, plain, gts):
+        y = match_detections(r, g, cfg.iou)
+        for d, v in zip(r[len(p):], y[len(p):]):
+            n[d.category] = n.get(d.category, 0) + 1
+            ok[d.category] = ok.get(d.category, 0) + int(v == 1)
+    pm = model.proposal_model
+    return {"classes": pm.classes if pm else [], "guard": dict(pm.guard) if pm else {},
+            "ap_context_without": ap_plain, "mean_ap_gain_without": _gain(ap_raw, ap_plain),
+            "count": n, "correct": ok, "per_frame": round(sum(n.values()) / max(len(rescored), 1), 3),
+            "precision": {c: round(ok[c] / n[c], 4) for c in n if n[c]}}
+
+
 def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, json_path: str | os.PathLike | None,
                      config: EvalContextConfig | None = None, progress: bool = True) -> dict:
     """Learn both tree structures on ``train_dir``, rescore ``test_dir``; return the metrics (also written to
@@ -208,6 +228,9 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
                for k, m in models.items()}
         uncal = models["alg41"]
         models = fit
+    if tr is not None and cfg.context.propose:  # last: the proposals are learned on the rescored detections
+        models = {k: m.fit_proposals([f[0] for f in tr], [f[1] for f in tr], tr[0][2], cfg.context.seed)
+                  for k, m in models.items()}
     raw = [f[0] for f in frames]
     gts = [f[1] for f in frames]
     ap_raw = _aps(raw, gts, classes, cfg.iou)
@@ -236,13 +259,17 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
         ap_u = _aps([uncal.infer(d, size, seed=cfg.context.seed + k).detections
                      for k, (d, _, size, _) in enumerate(frames)], gts, classes, cfg.iou)
         uncalibrated = {"ap_context": ap_u, "mean_ap_gain": _gain(ap_raw, ap_u)}
+    # the detections without the appended proposals (source "context")
+    plain = [r[:len(f[0])] for r, f in zip(rescored["alg41"], frames)]
+    proposals = _proposal_metrics(models["alg41"], rescored["alg41"], plain, gts, classes, ap_raw, cfg) \
+        if cfg.context.propose else None
     # Sampled vs exact products on the first frames.
     exact = ContextModel(models["alg41"].potentials, models["alg41"].tree,
                          dataclasses.replace(models["alg41"].config, exact=True), models["alg41"].image_size,
                          models["alg41"].calibration, models["alg41"].geometry)
     a, b = [], []
     for k, (dets, _, size, _) in enumerate(frames[:cfg.exact_frames]):
-        a += [d.score for d in rescored["alg41"][k]]
+        a += [d.score for d in plain[k]]
         b += [d.score for d in exact.infer(dets, size, seed=cfg.context.seed + k).detections]
     a_, b_ = np.asarray(a), np.asarray(b)
     corr = float(np.corrcoef(a_, b_)[0, 1]) if len(a_) > 1 and a_.std() > 0 and b_.std() > 0 else 1.0
@@ -256,14 +283,14 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
             bounds[name] = _gain(ap_raw, _aps(kept, gts, classes, cfg.iou))
     matched = [[d for d, y in zip(f[0], match_detections(f[0], f[1], cfg.iou)) if y != 0] for f in frames]
     ceiling = _gain(ap_raw, _aps(matched, gts, classes, cfg.iou))
-    refinement = _refinement(models["alg41"], frames, rescored["alg41"], gts, classes, ap_raw, cfg) \
+    refinement = _refinement(models["alg41"], frames, plain, gts, classes, ap_raw, cfg) \
         if cfg.context.refine_boxes else None
     temporal = None
     if cfg.track.enabled:
         sup = context_track_support(test_dir, raw, cfg.track)
         rows = {"raw": ap_raw, "context": trees["alg41"]["ap_context"],
                 "track": _aps(with_support(raw, sup, cfg.track.weight), gts, classes, cfg.iou),
-                "context_track": _aps(with_support(rescored["alg41"], sup, cfg.track.weight), gts, classes, cfg.iou)}
+                "context_track": _aps(with_support(plain, sup, cfg.track.weight), gts, classes, cfg.iou)}
         temporal = {"ap": rows, "mean_ap_gain": {k: _gain(ap_raw, v) for k, v in rows.items() if k != "raw"},
                     "offline": cfg.track.offline,
                     "tracked_detections": int(sum(int((s != 0.5).sum()) for s in sup))}
@@ -275,6 +302,7 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
                                 "score_correlation": round(corr, 6),
                                 "mean_abs_score_difference": round(float(np.mean(np.abs(a_ - b_))), 6) if a else 0.0},
         "oracle_mean_ap_gain": bounds, "ceiling_mean_ap_gain": ceiling, "refinement": refinement,
+        "proposals": proposals,
         "source": cfg.source,
         "calibration": {c: [round(x, 4) for x in v] for c, v in models["alg41"].calibration.items()}
         if uncal is not None else None, "uncalibrated": uncalibrated, "temporal_context": temporal, "frames": len(frames), "detections": int(sum(len(d) for d in raw)),
