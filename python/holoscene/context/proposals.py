@@ -11,14 +11,21 @@ context model, and their ground truth):
   posterior from the frame's own detections; absolute rows for a model without geometry). Chosen greedily
   (set cover): each one the labelled box of the class that matches (IoU >= 0.5) the most still uncovered
   labelled boxes. Its **prior** is the fraction of training frames with a labelled box that it matches.
-* **Candidates** of a frame: the templates at the frame's horizon that no detection of the class overlaps by
-  IoU >= :data:`EXPLAINED_IOU` (a proposal there would be a duplicate).
+* **Relations**: up to :data:`MAX_RELATIONS` offsets from one labelled box of the class to a neighbouring one
+  (the next building of a row, the next parked vehicle), in units of the first box's width / height and
+  mirrored so that the inner edge faces the image centre, chosen by the same greedy cover; a relation's prior
+  is the fraction of labelled boxes it maps onto another labelled box of the class.
+* **Candidates** of a frame: the templates at the frame's horizon, and every relation applied to every
+  detection of the class, that no detection of the class overlaps by IoU >= :data:`EXPLAINED_IOU` (a proposal
+  there would be a duplicate).
 * **Score**: P(the candidate matches a labelled box that no detection found | features), a logistic model
   fitted by penalised maximum likelihood (like :mod:`.calibration`) on the training frames' candidates, with
   features (1, logit prior, the largest IoU with a detection of the class, the largest fraction of the
   candidate inside such a detection, the largest fraction covered by a detection of another class times its
   score, the candidate's log geometry factor (horizon / height consistency, :mod:`.geometry`), and whether
-  the class was detected at all in the frame).
+  the class was detected at all in the frame, whether the candidate comes from a relation and its anchor
+  detection's score). The score model is fitted on each of :data:`BLOCKS` contiguous blocks of training frames
+  under the templates / relations learned from the other blocks.
 * **Guard** (cross-fitting): a model fitted on one half of the training frames proposes on the other half
   (and the other way round); a class gets proposals only if its AP summed over the two halves rises. A class
   without :data:`MIN_EACH` correct and wrong training candidates gets none.
@@ -39,13 +46,16 @@ from ..detect.evaluate import GroundTruthBox, evaluate_detections, iou_matrix
 from .calibration import logit
 
 __all__ = ["ProposalModel", "fit_proposal_model", "propose", "PROPOSAL_SOURCE", "PROPOSALS_VERSION",
-           "MAX_TEMPLATES", "EXPLAINED_IOU", "MIN_EACH", "FEATURES"]
+           "MAX_TEMPLATES", "MAX_RELATIONS", "EXPLAINED_IOU", "MIN_EACH", "FEATURES"]
 
 PROPOSAL_SOURCE = "context"
 #: version of the model file's ``proposals`` field
 PROPOSALS_VERSION = 1
-#: templates learned per class
+#: templates and relations learned per class
 MAX_TEMPLATES = 12
+MAX_RELATIONS = 8
+#: labelled pairs a relation is chosen from (a deterministic subsample)
+_RELATION_POOL = 300
 #: a template a detection of its class overlaps by this IoU is explained by it (no proposal)
 EXPLAINED_IOU = 0.5
 #: a class needs this many correct and this many wrong training candidates to get a score model
@@ -54,7 +64,8 @@ MIN_EACH = 5
 BLOCKS = 4
 #: ridge penalty of the logistic score model (not on the intercept)
 L2 = 1.0
-FEATURES = ("1", "logit_prior", "iou_same", "inside_same", "covered_other", "log_geometry", "class_detected")
+FEATURES = ("1", "logit_prior", "iou_same", "inside_same", "covered_other", "log_geometry", "class_detected",
+            "relational", "anchor_score")
 
 #: geometry factors of candidate boxes: (candidate boxes (m, 4), their class, the frame's detections) -> (m,)
 GeometryFn = Callable[[np.ndarray, str, Sequence[Detection]], np.ndarray]
@@ -63,11 +74,15 @@ GeometryFn = Callable[[np.ndarray, str, Sequence[Detection]], np.ndarray]
 @dataclass
 class ProposalModel:
     """Per class: templates (k, 4) [x0/W, y0/H - horizon, x1/W, y1/H - horizon] (rows relative to the
-    horizon when ``relative_to_horizon``), their priors (k,), the score model's coefficients (len FEATURES), and
-    the guard's AP change in points (the class proposes only when it is > 0 and it has coefficients)."""
+    horizon when ``relative_to_horizon``) and their priors (k,), relations (r, 4) (inner, top, outer, bottom
+    edge offsets over the anchor's width / height) and their priors (r,), the score model's coefficients (len
+    FEATURES), and the guard's AP change in points (the class proposes only when it is > 0 and it has
+    coefficients)."""
 
     templates: dict[str, np.ndarray] = field(default_factory=dict)
     prior: dict[str, np.ndarray] = field(default_factory=dict)
+    relations: dict[str, np.ndarray] = field(default_factory=dict)   # class -> (k, 4) mirrored edge offsets
+    relation_prior: dict[str, np.ndarray] = field(default_factory=dict)
     coef: dict[str, np.ndarray] = field(default_factory=dict)
     guard: dict[str, float] = field(default_factory=dict)
     relative_to_horizon: bool = True
@@ -77,7 +92,13 @@ class ProposalModel:
     @property
     def classes(self) -> list[str]:
         """The classes that get proposals, sorted."""
-        return sorted(c for c in self.coef if self.guard.get(c, 0.0) > 0.0 and c in self.templates)
+        return sorted(c for c in self.coef if self.guard.get(c, 0.0) > 0.0)
+
+    def parts(self, c: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(templates, priors, relations, relation priors) of class ``c`` (empty arrays where it has none)."""
+        z4, z = np.zeros((0, 4)), np.zeros(0)
+        return (self.templates.get(c, z4), self.prior.get(c, z), self.relations.get(c, z4),
+                self.relation_prior.get(c, z))
 
     def to_dict(self) -> dict:
         """The model file's ``proposals`` field (versioned; docs/context_files.md)."""
@@ -86,6 +107,8 @@ class ProposalModel:
                 "min_probability": self.min_probability,
                 "templates": {c: v.tolist() for c, v in sorted(self.templates.items())},
                 "prior": {c: v.tolist() for c, v in sorted(self.prior.items())},
+                "relations": {c: v.tolist() for c, v in sorted(self.relations.items())},
+                "relation_prior": {c: v.tolist() for c, v in sorted(self.relation_prior.items())},
                 "coef": {c: v.tolist() for c, v in sorted(self.coef.items())},
                 "guard": {c: float(v) for c, v in sorted(self.guard.items())}}
 
@@ -99,17 +122,20 @@ class ProposalModel:
         t = {str(c): np.asarray(v, np.float64).reshape(-1, 4) for c, v in dict(d["templates"]).items()}
         p = {str(c): np.asarray(v, np.float64).reshape(-1) for c, v in dict(d["prior"]).items()}
         k = {str(c): np.asarray(v, np.float64).reshape(-1) for c, v in dict(d["coef"]).items()}
+        r = {str(c): np.asarray(v, np.float64).reshape(-1, 4) for c, v in dict(d.get("relations", {})).items()}
+        rp = {str(c): np.asarray(v, np.float64).reshape(-1) for c, v in dict(d.get("relation_prior", {})).items()}
         g = {str(c): float(v) for c, v in dict(d.get("guard", {})).items()}
-        for c in t:
-            if c not in p or len(p[c]) != len(t[c]) or not (np.isfinite(t[c]).all() and np.isfinite(p[c]).all()):
-                raise ValueError(f"proposals: class {c!r} needs finite templates (k, 4) and k priors")
+        for name, a, b in (("templates", t, p), ("relations", r, rp)):
+            for c in a:
+                if c not in b or len(b[c]) != len(a[c]) or not (np.isfinite(a[c]).all() and np.isfinite(b[c]).all()):
+                    raise ValueError(f"proposals: class {c!r} needs finite {name} (k, 4) and k priors")
         for c, v in k.items():
             if len(v) != len(FEATURES) or not np.isfinite(v).all():
                 raise ValueError(f"proposals: class {c!r} needs {len(FEATURES)} finite coefficients")
         per, mp = int(d.get("per_class", 1)), float(d.get("min_probability", 0.05))
         if per < 1 or not 0.0 <= mp <= 1.0:
             raise ValueError("proposals: per_class must be >= 1 and min_probability in [0, 1]")
-        return cls(t, p, k, g, bool(d.get("relative_to_horizon", True)), per, mp)
+        return cls(t, p, r, rp, k, g, bool(d.get("relative_to_horizon", True)), per, mp)
 
 
 def _size(image_size) -> tuple[float, float]:
@@ -137,10 +163,48 @@ def _inside(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return ix * iy / area[:, None]
 
 
-def _candidates(c: str, tmpl: np.ndarray, prior: np.ndarray, dets: Sequence[Detection], W: float, H: float,
-                horizon: float, geo: GeometryFn | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(template indices, pixel boxes, features) of the frame's unexplained templates of class ``c``."""
-    boxes = _to_pixels(tmpl, W, H, horizon)
+def _mirror(b: np.ndarray, W: float, flip: np.ndarray) -> np.ndarray:
+    """Boxes (..., 4) with x mirrored (x -> W - x, edges swapped) where ``flip`` (broadcast over the leading
+    axes); its own inverse."""
+    m = b.copy()
+    m[..., 0] = np.where(flip, W - b[..., 2], b[..., 0])
+    m[..., 2] = np.where(flip, W - b[..., 0], b[..., 2])
+    return m
+
+
+def _apply(rel: np.ndarray, anchors: np.ndarray, W: float) -> np.ndarray:
+    """(r, n, 4) boxes that relations (r, 4) put beside anchor boxes (n, 4)."""
+    flip = (anchors[:, 0] + anchors[:, 2]) < W
+    a = _mirror(anchors, W, flip)
+    wh = np.stack([a[:, 2] - a[:, 0], a[:, 3] - a[:, 1]] * 2, axis=1)
+    return _mirror(a[None] + rel[:, None, :] * wh[None], W, flip[None, :])
+
+
+def _generate(c, parts, dets, W, H, horizon):
+    """All candidate boxes of class ``c`` in a frame: (boxes (m, 4), prior, relational 0/1, anchor score,
+    origin (kind, template / relation index, anchor detection index or -1))."""
+    t, p, r, rp = parts
+    rows = [i for i, d in enumerate(dets) if d.category == c]
+    boxes, prior = [_to_pixels(t, W, H, horizon)], [p]
+    rel, ascore = [np.zeros(len(t))], [np.zeros(len(t))]
+    origin = [("template", k, -1) for k in range(len(t))]
+    if len(r) and rows:
+        anchors = np.array([dets[i].box for i in rows], np.float64)
+        b = _apply(r, anchors, W).reshape(-1, 4)
+        b[:, [0, 2]] = np.clip(b[:, [0, 2]], 0.0, W)
+        b[:, [1, 3]] = np.clip(b[:, [1, 3]], 0.0, H)
+        boxes.append(b)
+        prior.append(np.repeat(rp, len(rows)))
+        rel.append(np.ones(len(b)))
+        ascore.append(np.tile([dets[i].score for i in rows], len(r)))
+        origin += [("relation", k, i) for k in range(len(r)) for i in rows]
+    return np.concatenate(boxes), np.concatenate(prior), np.concatenate(rel), np.concatenate(ascore), origin
+
+
+def _candidates(c: str, parts, dets: Sequence[Detection], W: float, H: float, horizon: float,
+                geo: GeometryFn | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, list]:
+    """(kept candidate indices, pixel boxes, features, origins) of the frame's unexplained candidates of ``c``."""
+    boxes, prior, rel, ascore, origin = _generate(c, parts, dets, W, H, horizon)
     ok = ((boxes[:, 2] - boxes[:, 0]) >= 1.0) & ((boxes[:, 3] - boxes[:, 1]) >= 1.0)
     same = np.array([d.box for d in dets if d.category == c], np.float64).reshape(-1, 4)
     other = [d for d in dets if d.category != c]
@@ -149,7 +213,7 @@ def _candidates(c: str, tmpl: np.ndarray, prior: np.ndarray, dets: Sequence[Dete
     idx = np.flatnonzero(ok)
     boxes, iou = boxes[idx], iou[idx]
     if not len(idx):
-        return idx, boxes, np.zeros((0, len(FEATURES)))
+        return idx, boxes, np.zeros((0, len(FEATURES))), []
     inside = _inside(boxes, same).max(axis=1) if len(same) else np.zeros(len(idx))
     if other:
         ob = np.array([d.box for d in other], np.float64)
@@ -158,8 +222,8 @@ def _candidates(c: str, tmpl: np.ndarray, prior: np.ndarray, dets: Sequence[Dete
         covered = np.zeros(len(idx))
     lg = np.log(np.clip(geo(boxes, c, dets), 1e-6, 1e6)) if geo is not None else np.zeros(len(idx))
     X = np.stack([np.ones(len(idx)), logit(np.clip(prior[idx], 0.01, 0.99)), iou, inside, covered, lg,
-                  np.full(len(idx), float(len(same) > 0))], axis=1)
-    return idx, boxes, X
+                  np.full(len(idx), float(len(same) > 0)), rel[idx], ascore[idx]], axis=1)
+    return idx, boxes, X, [origin[i] for i in idx]
 
 
 def _prob(coef: np.ndarray, X: np.ndarray) -> np.ndarray:
@@ -174,7 +238,7 @@ def propose(model: ProposalModel, dets: Sequence[Detection], image_size, horizon
     hz = float(horizon) if (model.relative_to_horizon and horizon is not None and math.isfinite(horizon)) else 0.0
     out, why = [], []
     for c in model.classes:
-        idx, boxes, X = _candidates(c, model.templates[c], model.prior[c], dets, W, H, hz, geo)
+        idx, boxes, X, origin = _candidates(c, model.parts(c), dets, W, H, hz, geo)
         if not len(idx):
             continue
         p = _prob(model.coef[c], X)
@@ -186,11 +250,15 @@ def propose(model: ProposalModel, dets: Sequence[Detection], image_size, horizon
                 continue
             taken.append(boxes[j])
             out.append(Detection(c, float(p[j]), tuple(float(v) for v in boxes[j]), source=PROPOSAL_SOURCE))
-            why.append({"category": c, "template": int(idx[j]), "prior": round(float(model.prior[c][idx[j]]), 4),
-                        "explained_iou": round(float(X[j, 2]), 4), "horizon": round(hz, 4),
-                        "probability": round(float(p[j]), 4),
-                        "reason": f"{c} template {int(idx[j])} (in {100 * model.prior[c][idx[j]]:.0f} % of the "
-                                  f"training frames) unexplained: best {c} detection IoU {X[j, 2]:.2f}"})
+            kind, k, anchor = origin[j]
+            prior = 1.0 / (1.0 + math.exp(-X[j, 1]))
+            where = (f"{c} template {k} (in {100 * prior:.0f} % of the training frames)" if kind == "template" else
+                     f"{c} relation {k} beside {c} detection {anchor} (holds for {100 * prior:.0f} % of the "
+                     f"training {c} boxes)")
+            why.append({"category": c, "kind": kind, "index": int(k), "anchor": int(anchor),
+                        "prior": round(prior, 4), "explained_iou": round(float(X[j, 2]), 4),
+                        "horizon": round(hz, 4), "probability": round(float(p[j]), 4),
+                        "reason": f"{where}; no {c} detection explains it (best IoU {X[j, 2]:.2f})"})
     return out, why
 
 
@@ -221,6 +289,46 @@ def _templates(gts, horizons, W, H, c) -> tuple[np.ndarray, np.ndarray]:
     return N[chosen], np.array(prior)
 
 
+def _relations(gts, W, c) -> tuple[np.ndarray, np.ndarray]:
+    """Greedy cover of the class's labelled neighbour pairs (module doc): relations (r, 4) and priors (r,)."""
+    frames, pool = [], []
+    for g in gts:
+        B = np.array([x.box for x in g if x.category == c and not x.ignore], np.float64).reshape(-1, 4)
+        if len(B) < 2:
+            continue
+        frames.append(B)
+        flip = (B[:, 0] + B[:, 2]) < W
+        for i in range(len(B)):
+            a = _mirror(B[i], W, flip[i])
+            w, h = a[2] - a[0], a[3] - a[1]
+            for j in range(len(B)):
+                gap = max(B[j, 0] - B[i, 2], B[i, 0] - B[j, 2])
+                if j != i and gap <= max(w, B[j, 2] - B[j, 0]) and w > 0 and h > 0:  # side by side
+                    pool.append((_mirror(B[j], W, flip[i]) - a) / np.array([w, h, w, h]))
+    if len(pool) < 2:
+        return np.zeros((0, 4)), np.zeros(0)
+    pool = np.array(pool)
+    if len(pool) > _RELATION_POOL:
+        pool = pool[np.random.default_rng(0).choice(len(pool), _RELATION_POOL, replace=False)]
+    hit_t, hit_a = [], []  # per pool relation: which labelled boxes it reaches / which anchors reach one
+    for B in frames:
+        M = iou_matrix(_apply(pool, B, W).reshape(-1, 4), B).reshape(len(pool), len(B), len(B)) >= 0.5
+        M &= ~np.eye(len(B), dtype=bool)[None]
+        hit_t.append(M.any(axis=1))
+        hit_a.append(M.any(axis=2))
+    T, A = np.concatenate(hit_t, axis=1), np.concatenate(hit_a, axis=1)
+    left = np.ones(T.shape[1], bool)
+    chosen = []
+    while len(chosen) < MAX_RELATIONS:
+        gain = (T & left[None, :]).sum(axis=1)
+        j = int(np.argmax(gain))
+        if gain[j] < 3:
+            break
+        chosen.append(j)
+        left &= ~T[j]
+    return pool[chosen], A[chosen].mean(axis=1) if chosen else np.zeros(0)
+
+
 def _fit_logistic(X: np.ndarray, y: np.ndarray) -> np.ndarray | None:
     from scipy.optimize import minimize
 
@@ -237,12 +345,12 @@ def _fit_logistic(X: np.ndarray, y: np.ndarray) -> np.ndarray | None:
     return res.x if np.isfinite(res.x).all() else None
 
 
-def _samples(c, t, p, frames, gts, hz, W, H, geo) -> tuple[np.ndarray, np.ndarray]:
+def _samples(c, parts, frames, gts, hz, W, H, geo) -> tuple[np.ndarray, np.ndarray]:
     """Features and labels (1: matches a labelled box no detection of the frame found) of the candidates of
-    templates ``t`` (priors ``p``) on labelled frames; candidates on a don't-care box are left out."""
+    ``parts`` (ProposalModel.parts) on labelled frames; candidates on a don't-care box are left out."""
     Xs, ys = [np.zeros((0, len(FEATURES)))], [np.zeros(0)]
     for dets, g, h in zip(frames, gts, hz):
-        idx, boxes, X = _candidates(c, t, p, dets, W, H, h, geo)
+        idx, boxes, X, _ = _candidates(c, parts, dets, W, H, h, geo)
         if not len(idx):
             continue
         same = np.array([d.box for d in dets if d.category == c], np.float64).reshape(-1, 4)
@@ -266,17 +374,22 @@ def _fit(frames, gts, hz, W, H, classes, geo, relative) -> ProposalModel:
     blocks = [list(range(n))[i * n // BLOCKS:(i + 1) * n // BLOCKS] for i in range(BLOCKS)]
     for c in classes:
         t, p = _templates(gts, hz, W, H, c)
-        if not len(t):
+        r, rp = _relations(gts, W, c)
+        if len(t):
+            m.templates[c], m.prior[c] = t, p
+        if len(r):
+            m.relations[c], m.relation_prior[c] = r, rp
+        if not (len(t) or len(r)):
             continue
-        m.templates[c], m.prior[c] = t, p
         Xs, ys = [], []
         for b in blocks:
             if not b:
                 continue
             rest = [k for k in range(n) if k not in set(b)]
-            tb, pb = _templates([gts[k] for k in rest], [hz[k] for k in rest], W, H, c)
-            if len(tb):
-                X, y = _samples(c, tb, pb, [frames[k] for k in b], [gts[k] for k in b], [hz[k] for k in b], W, H,
+            g_rest = [gts[k] for k in rest]
+            parts = (*_templates(g_rest, [hz[k] for k in rest], W, H, c), *_relations(g_rest, W, c))
+            if len(parts[0]) or len(parts[2]):
+                X, y = _samples(c, parts, [frames[k] for k in b], [gts[k] for k in b], [hz[k] for k in b], W, H,
                                 geo)
                 Xs.append(X)
                 ys.append(y)
