@@ -27,8 +27,10 @@ context model, and their ground truth):
   detection's score). The score model is fitted on each of :data:`BLOCKS` contiguous blocks of training frames
   under the templates / relations learned from the other blocks.
 * **Guard** (cross-fitting): a model fitted on one half of the training frames proposes on the other half
-  (and the other way round); a class gets proposals only if its AP summed over the two halves rises. A class
-  without :data:`MIN_EACH` correct and wrong training candidates gets none.
+  (and the other way round); a class gets proposals only if its AP summed over the two halves rises and at
+  least :data:`MIN_PRECISION` of those proposals were missed objects (a proposal appended below every score
+  cannot lower the AP, so the AP alone would pass near-random boxes). A class without :data:`MIN_EACH`
+  correct and wrong training candidates gets none.
 
 At most ``per_class`` proposals per class and frame (the most probable ones, each at least
 ``min_probability``), marked ``source: "context"``; each has its reason in ``InferenceResult.proposals``.
@@ -43,7 +45,7 @@ import numpy as np
 
 from ..detect.detection import Detection
 from ..detect.evaluate import GroundTruthBox, evaluate_detections, iou_matrix
-from .calibration import logit
+from .calibration import logit, match_detections
 
 __all__ = ["ProposalModel", "fit_proposal_model", "propose", "PROPOSAL_SOURCE", "PROPOSALS_VERSION",
            "MAX_TEMPLATES", "MAX_RELATIONS", "EXPLAINED_IOU", "MIN_EACH", "FEATURES"]
@@ -62,6 +64,10 @@ EXPLAINED_IOU = 0.5
 MIN_EACH = 5
 #: contiguous blocks of training frames the score model is cross-fitted over (module doc)
 BLOCKS = 4
+#: a proposal needs at least this probability (the score model's) of being a missed object
+MIN_PROBABILITY = 0.05
+#: a class gets proposals only if at least this fraction of its cross-fitted proposals were missed objects
+MIN_PRECISION = 0.1
 #: ridge penalty of the logistic score model (not on the intercept)
 L2 = 1.0
 FEATURES = ("1", "logit_prior", "iou_same", "inside_same", "covered_other", "log_geometry", "class_detected",
@@ -87,7 +93,7 @@ class ProposalModel:
     guard: dict[str, float] = field(default_factory=dict)
     relative_to_horizon: bool = True
     per_class: int = 1
-    min_probability: float = 0.05
+    min_probability: float = MIN_PROBABILITY
 
     @property
     def classes(self) -> list[str]:
@@ -132,7 +138,7 @@ class ProposalModel:
         for c, v in k.items():
             if len(v) != len(FEATURES) or not np.isfinite(v).all():
                 raise ValueError(f"proposals: class {c!r} needs {len(FEATURES)} finite coefficients")
-        per, mp = int(d.get("per_class", 1)), float(d.get("min_probability", 0.05))
+        per, mp = int(d.get("per_class", 1)), float(d.get("min_probability", MIN_PROBABILITY))
         if per < 1 or not 0.0 <= mp <= 1.0:
             raise ValueError("proposals: per_class must be >= 1 and min_probability in [0, 1]")
         return cls(t, p, r, rp, k, g, bool(d.get("relative_to_horizon", True)), per, mp)
@@ -407,7 +413,7 @@ def _ap(frames, gts, c) -> float:
 def fit_proposal_model(frames: Sequence[Sequence[Detection]], ground_truth: Sequence[Sequence[GroundTruthBox]],
                        horizons: Sequence[float | None], image_size, classes: Sequence[str],
                        geo: GeometryFn | None = None, per_class: int = 1,
-                       min_probability: float = 0.05) -> ProposalModel:
+                       min_probability: float = MIN_PROBABILITY) -> ProposalModel:
     """The proposal model of ``classes`` learned from labelled frames (their rescored detections, ground truth
     and horizon rows, None without a geometry model), with the cross-fitted guard's AP change per class
     (module doc)."""
@@ -424,6 +430,7 @@ def fit_proposal_model(frames: Sequence[Sequence[Detection]], ground_truth: Sequ
     hz = [float(h) if relative else 0.0 for h in horizons]
     classes = list(classes)
     guard = {c: 0.0 for c in classes}
+    count, hits = {c: 0 for c in classes}, {c: 0 for c in classes}
     half = len(frames) // 2
     if half >= 1:
         for a, b in ((slice(0, half), slice(half, None)), (slice(half, None), slice(0, half))):
@@ -433,7 +440,13 @@ def fit_proposal_model(frames: Sequence[Sequence[Detection]], ground_truth: Sequ
             plus = [list(d) + propose(m, d, (W, H), h, geo)[0] for d, h in zip(test, hz[b])]
             for c in m.classes:
                 guard[c] += 100.0 * (_ap(plus, gts[b], c) - _ap(test, gts[b], c))
+            for p, d, g in zip(plus, test, gts[b]):
+                for x, y in zip(p[len(d):], match_detections(p, g)[len(d):]):
+                    count[x.category] += 1
+                    hits[x.category] += int(y == 1)
     full = _fit(frames, gts, hz, W, H, classes, geo, relative)
     full.per_class, full.min_probability = per_class, min_probability
-    full.guard = {c: round(v, 4) for c, v in guard.items()}
+    # a class whose held-back proposals were mostly wrong makes no real prediction, whatever the AP says
+    full.guard = {c: round(v, 4) if hits[c] >= MIN_PRECISION * count[c] else min(round(v, 4), 0.0)
+                  for c, v in guard.items()}
     return full
