@@ -32,6 +32,9 @@ def run(args) -> int:
     res = model.infer(dets, _size(args.image_size) if args.image_size else None, seed=args.seed)
     write_detections(Path(args.out), res.detections)
     print(f"rescore: {len(dets)} detections -> {args.out}")
+    if res.proposals:
+        print(f"  {len(res.proposals)} context proposal(s) (source 'context'): "
+              + "; ".join(w["reason"] for w in res.proposals))
     if res.unknown:
         print(f"  passed through unchanged (unknown to the model): {', '.join(res.unknown)}")
     for c, box in sorted(res.configuration.items()):

@@ -36,7 +36,7 @@ from .calibration import fit_score_model, match_detections
 from .geometry import GeometryModel, geometry_factors, learn_geometry
 from .nbp import NBPResult, run_nbp
 from .potentials import Potentials, learn_potentials, mutual_information
-from .proposals import ProposalModel, fit_proposal_model, propose
+from .proposals import ProposalModel, context_features, fit_proposal_model, propose
 from .relations import box_states
 from .scenes import LabelledScene
 from .tree import ContextTree, chow_liu_tree, learn_tree
@@ -273,16 +273,22 @@ class ContextModel:
         return InferenceResult(out, config, ratios, unknown, horizon, why)
 
     def _candidate_geometry(self, size):
-        """Geometry factors of a class's candidate boxes given a frame's detections (the candidates enter at
-        score 0, so they move neither the horizon nor the detections' factors); None without geometry."""
-        if self.geometry is None or not self.config.geometry:
-            return None
+        """The context features of candidate boxes given a frame's detections (proposals.ContextFn): their
+        geometry factors (the candidates enter at score 0, so they move neither the horizon nor the
+        detections' factors; 1 without geometry) and the potentials' relation / offset support."""
+        use_geo = self.geometry is not None and self.config.geometry
 
-        def fn(boxes, c, dets):
-            b = np.concatenate([np.array([d.box for d in dets], np.float64).reshape(-1, 4), boxes])
-            cats = [d.category for d in dets] + [c] * len(boxes)
-            s = np.concatenate([np.array([d.score for d in dets], np.float64), np.zeros(len(boxes))])
-            return geometry_factors(self.geometry, b, cats, s, float(size[1]), self.config.outlier)[0][len(dets):]
+        def fn(boxes, classes, dets):
+            out = np.ones((len(boxes), 4))
+            if use_geo:
+                b = np.concatenate([np.array([d.box for d in dets], np.float64).reshape(-1, 4), boxes])
+                cats = [d.category for d in dets] + list(classes)
+                s = np.concatenate([np.array([d.score for d in dets], np.float64), np.zeros(len(boxes))])
+                out[:, 0] = geometry_factors(self.geometry, b, cats, s, float(size[1]),
+                                             self.config.outlier)[0][len(dets):]
+            out[:, 0] = np.log(np.clip(out[:, 0], 1e-6, 1e6))
+            out[:, 1:] = context_features(self.potentials, boxes, classes, dets, size)
+            return out
         return fn
 
     def fit_proposals(self, frames: Sequence[Sequence[Detection]],

@@ -15,15 +15,16 @@ context model, and their ground truth):
   (the next building of a row, the next parked vehicle), in units of the first box's width / height and
   mirrored so that the inner edge faces the image centre, chosen by the same greedy cover; a relation's prior
   is the fraction of labelled boxes it maps onto another labelled box of the class.
-* **Candidates** of a frame: the templates at the frame's horizon, and every relation applied to every
-  detection of the class, that no detection of the class overlaps by IoU >= :data:`EXPLAINED_IOU` (a proposal
+* **Candidates** of a frame: the templates at the frame's horizon, and every relation applied to each of the
+  :data:`MAX_ANCHORS` best-scored detections of the class, that no detection of the class overlaps by IoU >= :data:`EXPLAINED_IOU` (a proposal
   there would be a duplicate).
 * **Score**: P(the candidate matches a labelled box that no detection found | features), a logistic model
   fitted by penalised maximum likelihood (like :mod:`.calibration`) on the training frames' candidates, with
   features (1, logit prior, the largest IoU with a detection of the class, the largest fraction of the
   candidate inside such a detection, the largest fraction covered by a detection of another class times its
-  score, the candidate's log geometry factor (horizon / height consistency, :mod:`.geometry`), and whether
-  the class was detected at all in the frame, whether the candidate comes from a relation and its anchor
+  score, the candidate's log geometry factor (horizon / height consistency, :mod:`.geometry`), whether the
+  class was detected at all in the frame, the learned spatial relations of the other classes' detections to
+  it (relation potential, vertical offset interval, co-occurrence: :func:`context_features`), whether the candidate comes from a relation and its anchor
   detection's score). The score model is fitted on each of :data:`BLOCKS` contiguous blocks of training frames
   under the templates / relations learned from the other blocks.
 * **Guard** (cross-fitting): a model fitted on one half of the training frames proposes on the other half
@@ -56,6 +57,8 @@ PROPOSALS_VERSION = 1
 #: templates and relations learned per class
 MAX_TEMPLATES = 12
 MAX_RELATIONS = 8
+#: detections of a class (the best-scored) that relations are applied to
+MAX_ANCHORS = 6
 #: labelled pairs a relation is chosen from (a deterministic subsample)
 _RELATION_POOL = 300
 #: a template a detection of its class overlaps by this IoU is explained by it (no proposal)
@@ -71,10 +74,51 @@ MIN_PRECISION = 0.1
 #: ridge penalty of the logistic score model (not on the intercept)
 L2 = 1.0
 FEATURES = ("1", "logit_prior", "iou_same", "inside_same", "covered_other", "log_geometry", "class_detected",
-            "relational", "anchor_score")
+            "relational", "anchor_score", "relation_support", "offset_support", "cooccurrence_support")
+_CTX_COLS = [FEATURES.index(f) for f in ("log_geometry", "relation_support", "offset_support",
+                                         "cooccurrence_support")]
 
-#: geometry factors of candidate boxes: (candidate boxes (m, 4), their class, the frame's detections) -> (m,)
-GeometryFn = Callable[[np.ndarray, str, Sequence[Detection]], np.ndarray]
+#: context features of candidate boxes: (candidate boxes (m, 4), their classes, the frame's detections) ->
+#: (m, 4) = (log geometry factor, relation, offset and co-occurrence support) (:func:`context_features`)
+ContextFn = Callable[[np.ndarray, Sequence[str], Sequence[Detection]], np.ndarray]
+
+
+def context_features(potentials, boxes: np.ndarray, cats: Sequence[str], dets: Sequence[Detection],
+                     image_size) -> np.ndarray:
+    """(m, 3) what the learned pairwise potentials say of candidate boxes given the frame's detections a of the
+    other classes, each a sum over those detections weighted by their scores s_a (evidence adds up, as in a
+    naive-Bayes log odds): the relation support s_a log(5 relation[a, c, r(a, candidate)]) (the learned
+    probability of that spatial relation against uniform); the offset support s_a (+1 if the vertical
+    offsets (cv, log h) from a to the candidate lie in the learned interval [offset_lo, offset_hi], else -1);
+    the co-occurrence support s_a log(P(c | a) / P(c)) from the scene counts (add-one smoothed). 0 without
+    other detections of classes the potentials know."""
+    P = potentials
+    out = np.zeros((len(boxes), 3))
+    known = {c: k for k, c in enumerate(P.classes)}
+    a_idx = [i for i, d in enumerate(dets) if d.category in known]
+    rows = [k for k, c in enumerate(cats) if c in known]
+    if not a_idx or not rows:
+        return out
+    from .relations import box_states, relations
+    A = np.array([dets[i].box for i in a_idx], np.float64)
+    ca = np.array([known[dets[i].category] for i in a_idx])
+    sa = np.array([dets[i].score for i in a_idx])
+    B = np.asarray(boxes, np.float64)[rows]
+    cb = np.array([known[cats[k]] for k in rows])
+    w = sa[None, :] * (ca[None, :] != cb[:, None])                     # (m, n): other classes only
+    rel = relations(A, B)                                              # (n, m) relation of a to the candidate
+    lr = np.log(5.0 * P.relation[ca[:, None], cb[None, :], rel]).T     # (m, n)
+    d = box_states(B, image_size)[:, None, :] - box_states(A, image_size)[None, :, :]   # (m, n, 4)
+    lo, hi = P.offset_lo[ca[None, :], cb[:, None]], P.offset_hi[ca[None, :], cb[:, None]]
+    inside = ((d[..., 1:3] >= lo[..., 1:3]) & (d[..., 1:3] <= hi[..., 1:3])).all(axis=2)
+    M = np.asarray(P.cooccurrence, np.float64)
+    n = max(float(P.num_scenes), 1.0)
+    lift = np.log((M + 1.0) / (np.diag(M)[:, None] + 2.0)) - np.log((np.diag(M)[None, :] + 1.0) / (n + 2.0))
+    r = np.array(rows)
+    out[r, 0] = (w * lr).sum(axis=1)
+    out[r, 1] = (w * (2.0 * inside - 1.0)).sum(axis=1)
+    out[r, 2] = (w * lift[ca[None, :], cb[:, None]]).sum(axis=1)
+    return out
 
 
 @dataclass
@@ -188,12 +232,13 @@ def _apply(rel: np.ndarray, anchors: np.ndarray, W: float) -> np.ndarray:
 
 def _generate(c, parts, dets, W, H, horizon):
     """All candidate boxes of class ``c`` in a frame: (boxes (m, 4), prior, relational 0/1, anchor score,
-    origin (kind, template / relation index, anchor detection index or -1))."""
+    origin (m, 3): (0 template / 1 relation, its index, the anchor detection's index or -1))."""
     t, p, r, rp = parts
     rows = [i for i, d in enumerate(dets) if d.category == c]
+    rows = sorted(sorted(rows, key=lambda i: -dets[i].score)[:MAX_ANCHORS])  # the best-scored ones anchor
     boxes, prior = [_to_pixels(t, W, H, horizon)], [p]
     rel, ascore = [np.zeros(len(t))], [np.zeros(len(t))]
-    origin = [("template", k, -1) for k in range(len(t))]
+    origin = [np.stack([np.zeros(len(t), np.int64), np.arange(len(t)), np.full(len(t), -1)], axis=1)]
     if len(r) and rows:
         anchors = np.array([dets[i].box for i in rows], np.float64)
         b = _apply(r, anchors, W).reshape(-1, 4)
@@ -203,13 +248,16 @@ def _generate(c, parts, dets, W, H, horizon):
         prior.append(np.repeat(rp, len(rows)))
         rel.append(np.ones(len(b)))
         ascore.append(np.tile([dets[i].score for i in rows], len(r)))
-        origin += [("relation", k, i) for k in range(len(r)) for i in rows]
-    return np.concatenate(boxes), np.concatenate(prior), np.concatenate(rel), np.concatenate(ascore), origin
+        k, i = np.meshgrid(np.arange(len(r)), rows, indexing="ij")
+        origin.append(np.stack([np.ones(k.size, np.int64), k.ravel(), i.ravel()], axis=1))
+    return (np.concatenate(boxes), np.concatenate(prior), np.concatenate(rel), np.concatenate(ascore),
+            np.concatenate(origin))
 
 
 def _candidates(c: str, parts, dets: Sequence[Detection], W: float, H: float, horizon: float,
-                geo: GeometryFn | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, list]:
-    """(kept candidate indices, pixel boxes, features, origins) of the frame's unexplained candidates of ``c``."""
+                geo: ContextFn | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, list]:
+    """(kept candidate indices, pixel boxes, features, origins) of the frame's unexplained candidates of ``c``
+    (``geo`` None: the context features are left 0, for the caller to fill)."""
     boxes, prior, rel, ascore, origin = _generate(c, parts, dets, W, H, horizon)
     ok = ((boxes[:, 2] - boxes[:, 0]) >= 1.0) & ((boxes[:, 3] - boxes[:, 1]) >= 1.0)
     same = np.array([d.box for d in dets if d.category == c], np.float64).reshape(-1, 4)
@@ -219,17 +267,24 @@ def _candidates(c: str, parts, dets: Sequence[Detection], W: float, H: float, ho
     idx = np.flatnonzero(ok)
     boxes, iou = boxes[idx], iou[idx]
     if not len(idx):
-        return idx, boxes, np.zeros((0, len(FEATURES))), []
+        return idx, boxes, np.zeros((0, len(FEATURES))), origin[idx]
     inside = _inside(boxes, same).max(axis=1) if len(same) else np.zeros(len(idx))
     if other:
         ob = np.array([d.box for d in other], np.float64)
         covered = (_inside(boxes, ob) * np.array([d.score for d in other])[None, :]).max(axis=1)
     else:
         covered = np.zeros(len(idx))
-    lg = np.log(np.clip(geo(boxes, c, dets), 1e-6, 1e6)) if geo is not None else np.zeros(len(idx))
-    X = np.stack([np.ones(len(idx)), logit(np.clip(prior[idx], 0.01, 0.99)), iou, inside, covered, lg,
-                  np.full(len(idx), float(len(same) > 0)), rel[idx], ascore[idx]], axis=1)
-    return idx, boxes, X, [origin[i] for i in idx]
+    X = np.stack([np.ones(len(idx)), logit(np.clip(prior[idx], 0.01, 0.99)), iou, inside, covered,
+                  np.zeros(len(idx)), np.full(len(idx), float(len(same) > 0)), rel[idx], ascore[idx],
+                  np.zeros(len(idx)), np.zeros(len(idx)), np.zeros(len(idx))], axis=1)
+    if geo is not None:
+        X[:, _CTX_COLS] = _context(geo, boxes, [c] * len(idx), dets)
+    return idx, boxes, X, origin[idx]
+
+
+def _context(geo: ContextFn, boxes, cats, dets) -> np.ndarray:
+    f = np.asarray(geo(boxes, cats, dets), np.float64).reshape(len(boxes), len(_CTX_COLS))
+    return np.nan_to_num(f, nan=0.0, posinf=10.0, neginf=-10.0)
 
 
 def _prob(coef: np.ndarray, X: np.ndarray) -> np.ndarray:
@@ -237,16 +292,20 @@ def _prob(coef: np.ndarray, X: np.ndarray) -> np.ndarray:
 
 
 def propose(model: ProposalModel, dets: Sequence[Detection], image_size, horizon: float | None,
-            geo: GeometryFn | None = None) -> tuple[list[Detection], list[dict]]:
+            geo: ContextFn | None = None) -> tuple[list[Detection], list[dict]]:
     """One frame's proposals (``source`` :data:`PROPOSAL_SOURCE`, score = the model's probability that it is
     a missed object) and their reasons, for the frame's (rescored) detections ``dets``."""
     W, H = _size(image_size)
     hz = float(horizon) if (model.relative_to_horizon and horizon is not None and math.isfinite(horizon)) else 0.0
     out, why = [], []
-    for c in model.classes:
-        idx, boxes, X, origin = _candidates(c, model.parts(c), dets, W, H, hz, geo)
-        if not len(idx):
-            continue
+    cand = [(c, *_candidates(c, model.parts(c), dets, W, H, hz, None)) for c in model.classes]
+    cand = [x for x in cand if len(x[1])]
+    if geo is not None and cand:  # one call for every class's candidates
+        f = _context(geo, np.concatenate([x[2] for x in cand]), [x[0] for x in cand for _ in x[1]], dets)
+        at = np.cumsum([0] + [len(x[1]) for x in cand])
+        for k, x in enumerate(cand):
+            x[3][:, _CTX_COLS] = f[at[k]:at[k + 1]]
+    for c, idx, boxes, X, origin in cand:
         p = _prob(model.coef[c], X)
         taken: list[np.ndarray] = []
         for j in np.argsort(-p, kind="stable"):
@@ -256,7 +315,7 @@ def propose(model: ProposalModel, dets: Sequence[Detection], image_size, horizon
                 continue
             taken.append(boxes[j])
             out.append(Detection(c, float(p[j]), tuple(float(v) for v in boxes[j]), source=PROPOSAL_SOURCE))
-            kind, k, anchor = origin[j]
+            kind, k, anchor = ("template", "relation")[int(origin[j, 0])], int(origin[j, 1]), int(origin[j, 2])
             prior = 1.0 / (1.0 + math.exp(-X[j, 1]))
             where = (f"{c} template {k} (in {100 * prior:.0f} % of the training frames)" if kind == "template" else
                      f"{c} relation {k} beside {c} detection {anchor} (holds for {100 * prior:.0f} % of the "
@@ -412,7 +471,7 @@ def _ap(frames, gts, c) -> float:
 
 def fit_proposal_model(frames: Sequence[Sequence[Detection]], ground_truth: Sequence[Sequence[GroundTruthBox]],
                        horizons: Sequence[float | None], image_size, classes: Sequence[str],
-                       geo: GeometryFn | None = None, per_class: int = 1,
+                       geo: ContextFn | None = None, per_class: int = 1,
                        min_probability: float = MIN_PROBABILITY) -> ProposalModel:
     """The proposal model of ``classes`` learned from labelled frames (their rescored detections, ground truth
     and horizon rows, None without a geometry model), with the cross-fitted guard's AP change per class
