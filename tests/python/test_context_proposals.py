@@ -12,8 +12,8 @@ import pytest
 from holoscene.cli import main
 from holoscene.config import ConfigError
 from holoscene.context import ContextConfig, ContextModel, LabelledScene
-from holoscene.context.proposals import (PROPOSAL_SOURCE, ProposalModel, context_features, fit_proposal_model,
-                                         propose)
+from holoscene.context.proposals import PROPOSAL_SOURCE, ProposalModel, context_features, propose
+from holoscene.context.proposals_fit import fit_proposal_model
 from holoscene.detect.detection import Detection, detections_to_json, read_detections, write_detections
 from holoscene.detect.evaluate import GroundTruthBox, evaluate_detections, iou_matrix
 

@@ -36,7 +36,8 @@ from .calibration import fit_score_model, match_detections
 from .geometry import GeometryModel, geometry_factors, learn_geometry
 from .nbp import NBPResult, run_nbp
 from .potentials import Potentials, learn_potentials, mutual_information
-from .proposals import ProposalModel, context_features, fit_proposal_model, propose
+from .proposals import ProposalModel, context_features, propose
+from .proposals_fit import fit_proposal_model
 from .relations import box_states
 from .scenes import LabelledScene
 from .tree import ContextTree, chow_liu_tree, learn_tree
@@ -296,7 +297,7 @@ class ContextModel:
                       seed: int = 0) -> "ContextModel":
         """A copy of the model with a proposal model learned from labelled frames (one detector's detections
         and their ground truth; frame k is rescored by this model with seed + k, as at inference;
-        :func:`holoscene.context.proposals.fit_proposal_model`, cross-fitted guard per class). Used by
+        :func:`holoscene.context.proposals_fit.fit_proposal_model`, cross-fitted guard per class). Used by
         :meth:`infer` when ``config.propose``; fit it after :meth:`calibrate` / :meth:`fit_boxes`."""
         frames, ground_truth = list(frames), list(ground_truth)
         if len(frames) != len(ground_truth):

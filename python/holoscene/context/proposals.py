@@ -3,8 +3,8 @@ and no detection of that class explains it (``context: {propose: true}``; docs/e
 proposals"). Re-ranking cannot recover a miss: on the street sequences most of the AP the detectors lose is
 ground-truth boxes that no detection covers.
 
-Model, learned per class from labelled training frames (one detector's detections, already rescored by the
-context model, and their ground truth):
+Model, learned per class (:func:`holoscene.context.proposals_fit.fit_proposal_model`) from labelled training
+frames (one detector's detections, already rescored by the context model, and their ground truth):
 
 * **Templates**: up to :data:`MAX_TEMPLATES` boxes that the class's labelled boxes keep recurring at, in image
   coordinates normalised by (W, H) with the rows taken relative to the frame's horizon (the geometry model's
@@ -16,17 +16,18 @@ context model, and their ground truth):
   mirrored so that the inner edge faces the image centre, chosen by the same greedy cover; a relation's prior
   is the fraction of labelled boxes it maps onto another labelled box of the class.
 * **Candidates** of a frame: the templates at the frame's horizon, and every relation applied to each of the
-  :data:`MAX_ANCHORS` best-scored detections of the class, that no detection of the class overlaps by IoU >= :data:`EXPLAINED_IOU` (a proposal
-  there would be a duplicate).
+  :data:`MAX_ANCHORS` best-scored detections of the class, that no detection of the class overlaps by
+  IoU >= :data:`EXPLAINED_IOU` (a proposal there would be a duplicate).
 * **Score**: P(the candidate matches a labelled box that no detection found | features), a logistic model
   fitted by penalised maximum likelihood (like :mod:`.calibration`) on the training frames' candidates, with
   features (1, logit prior, the largest IoU with a detection of the class, the largest fraction of the
   candidate inside such a detection, the largest fraction covered by a detection of another class times its
   score, the candidate's log geometry factor (horizon / height consistency, :mod:`.geometry`), whether the
   class was detected at all in the frame, the learned spatial relations of the other classes' detections to
-  it (relation potential, vertical offset interval, co-occurrence: :func:`context_features`), whether the candidate comes from a relation and its anchor
-  detection's score). The score model is fitted on each of :data:`BLOCKS` contiguous blocks of training frames
-  under the templates / relations learned from the other blocks.
+  it (relation potential, vertical offset interval, co-occurrence: :func:`context_features`), whether the
+  candidate comes from a relation, and its anchor detection's score). The score model is fitted on each of
+  :data:`BLOCKS` contiguous blocks of training frames under the templates / relations learned from the
+  other blocks.
 * **Guard** (cross-fitting): a model fitted on one half of the training frames proposes on the other half
   (and the other way round); a class gets proposals only if its AP summed over the two halves rises and at
   least :data:`MIN_PRECISION` of those proposals were missed objects (a proposal appended below every score
@@ -45,11 +46,12 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ..detect.detection import Detection
-from ..detect.evaluate import GroundTruthBox, evaluate_detections, iou_matrix
-from .calibration import logit, match_detections
+from ..detect.evaluate import iou_matrix
+from .calibration import logit
 
-__all__ = ["ProposalModel", "fit_proposal_model", "propose", "PROPOSAL_SOURCE", "PROPOSALS_VERSION",
-           "MAX_TEMPLATES", "MAX_RELATIONS", "EXPLAINED_IOU", "MIN_EACH", "FEATURES"]
+__all__ = ["ProposalModel", "propose", "context_features", "PROPOSAL_SOURCE",
+           "PROPOSALS_VERSION", "MAX_TEMPLATES", "MAX_RELATIONS", "MAX_ANCHORS", "EXPLAINED_IOU", "MIN_EACH",
+           "MIN_PRECISION", "FEATURES"]
 
 PROPOSAL_SOURCE = "context"
 #: version of the model file's ``proposals`` field
@@ -59,8 +61,6 @@ MAX_TEMPLATES = 12
 MAX_RELATIONS = 8
 #: detections of a class (the best-scored) that relations are applied to
 MAX_ANCHORS = 6
-#: labelled pairs a relation is chosen from (a deterministic subsample)
-_RELATION_POOL = 300
 #: a template a detection of its class overlaps by this IoU is explained by it (no proposal)
 EXPLAINED_IOU = 0.5
 #: a class needs this many correct and this many wrong training candidates to get a score model
@@ -325,187 +325,3 @@ def propose(model: ProposalModel, dets: Sequence[Detection], image_size, horizon
                         "horizon": round(hz, 4), "probability": round(float(p[j]), 4),
                         "reason": f"{where}; no {c} detection explains it (best IoU {X[j, 2]:.2f})"})
     return out, why
-
-
-# ---- learning ------------------------------------------------------------------------------------------------
-def _templates(gts, horizons, W, H, c) -> tuple[np.ndarray, np.ndarray]:
-    """Greedy set cover of the class's labelled boxes (module doc): templates (k, 4) and priors (k,)."""
-    norm, frame = [], []
-    for k, (g, hz) in enumerate(zip(gts, horizons)):
-        for x in g:
-            if x.category == c and not x.ignore:
-                b = np.array(x.box, np.float64)
-                norm.append([b[0] / W, b[1] / H - hz, b[2] / W, b[3] / H - hz])
-                frame.append(k)
-    if not norm:
-        return np.zeros((0, 4)), np.zeros(0)
-    N, frame = np.array(norm), np.array(frame)
-    hit = iou_matrix(N, N) >= 0.5  # in normalised coordinates: the same IoU up to the W / H scaling
-    left = np.ones(len(N), bool)
-    chosen, prior = [], []
-    while len(chosen) < MAX_TEMPLATES and left.any():
-        gain = (hit & left[None, :]).sum(axis=1)
-        j = int(np.argmax(gain))
-        if gain[j] < 2:  # a box seen once is no recurring place
-            break
-        chosen.append(j)
-        prior.append(len(set(frame[hit[j]].tolist())) / max(len(gts), 1))
-        left &= ~hit[j]
-    return N[chosen], np.array(prior)
-
-
-def _relations(gts, W, c) -> tuple[np.ndarray, np.ndarray]:
-    """Greedy cover of the class's labelled neighbour pairs (module doc): relations (r, 4) and priors (r,)."""
-    frames, pool = [], []
-    for g in gts:
-        B = np.array([x.box for x in g if x.category == c and not x.ignore], np.float64).reshape(-1, 4)
-        if len(B) < 2:
-            continue
-        frames.append(B)
-        flip = (B[:, 0] + B[:, 2]) < W
-        for i in range(len(B)):
-            a = _mirror(B[i], W, flip[i])
-            w, h = a[2] - a[0], a[3] - a[1]
-            for j in range(len(B)):
-                gap = max(B[j, 0] - B[i, 2], B[i, 0] - B[j, 2])
-                if j != i and gap <= max(w, B[j, 2] - B[j, 0]) and w > 0 and h > 0:  # side by side
-                    pool.append((_mirror(B[j], W, flip[i]) - a) / np.array([w, h, w, h]))
-    if len(pool) < 2:
-        return np.zeros((0, 4)), np.zeros(0)
-    pool = np.array(pool)
-    if len(pool) > _RELATION_POOL:
-        pool = pool[np.random.default_rng(0).choice(len(pool), _RELATION_POOL, replace=False)]
-    hit_t, hit_a = [], []  # per pool relation: which labelled boxes it reaches / which anchors reach one
-    for B in frames:
-        M = iou_matrix(_apply(pool, B, W).reshape(-1, 4), B).reshape(len(pool), len(B), len(B)) >= 0.5
-        M &= ~np.eye(len(B), dtype=bool)[None]
-        hit_t.append(M.any(axis=1))
-        hit_a.append(M.any(axis=2))
-    T, A = np.concatenate(hit_t, axis=1), np.concatenate(hit_a, axis=1)
-    left = np.ones(T.shape[1], bool)
-    chosen = []
-    while len(chosen) < MAX_RELATIONS:
-        gain = (T & left[None, :]).sum(axis=1)
-        j = int(np.argmax(gain))
-        if gain[j] < 3:
-            break
-        chosen.append(j)
-        left &= ~T[j]
-    return pool[chosen], A[chosen].mean(axis=1) if chosen else np.zeros(0)
-
-
-def _fit_logistic(X: np.ndarray, y: np.ndarray) -> np.ndarray | None:
-    from scipy.optimize import minimize
-
-    if int(y.sum()) < MIN_EACH or int((1 - y).sum()) < MIN_EACH:
-        return None
-    pen = np.r_[0.0, np.ones(X.shape[1] - 1)] * L2
-
-    def loss(w):
-        z = X @ w
-        r = 1.0 / (1.0 + np.exp(-np.clip(z, -30, 30))) - y
-        return float(np.sum(np.logaddexp(0.0, z) - y * z) + np.sum(pen * w * w)), X.T @ r + 2 * pen * w
-
-    res = minimize(loss, np.zeros(X.shape[1]), jac=True, method="L-BFGS-B")
-    return res.x if np.isfinite(res.x).all() else None
-
-
-def _samples(c, parts, frames, gts, hz, W, H, geo) -> tuple[np.ndarray, np.ndarray]:
-    """Features and labels (1: matches a labelled box no detection of the frame found) of the candidates of
-    ``parts`` (ProposalModel.parts) on labelled frames; candidates on a don't-care box are left out."""
-    Xs, ys = [np.zeros((0, len(FEATURES)))], [np.zeros(0)]
-    for dets, g, h in zip(frames, gts, hz):
-        idx, boxes, X, _ = _candidates(c, parts, dets, W, H, h, geo)
-        if not len(idx):
-            continue
-        same = np.array([d.box for d in dets if d.category == c], np.float64).reshape(-1, 4)
-        gb = np.array([x.box for x in g if x.category == c], np.float64).reshape(-1, 4)
-        ign = np.array([x.ignore for x in g if x.category == c], bool)
-        missed = iou_matrix(gb, same).max(axis=1) < 0.5 if len(same) else np.ones(len(gb), bool)
-        M = iou_matrix(boxes, gb) >= 0.5
-        y = (M & (missed & ~ign)[None, :]).any(axis=1)
-        care = y | ~(M & ign[None, :]).any(axis=1)
-        Xs.append(X[care])
-        ys.append(y[care].astype(float))
-    return np.concatenate(Xs), np.concatenate(ys)
-
-
-def _fit(frames, gts, hz, W, H, classes, geo, relative) -> ProposalModel:
-    """Templates from all ``frames``; the score model from candidates of each of :data:`BLOCKS` contiguous
-    blocks of frames under the templates of the other blocks (consecutive frames show the same street, so
-    templates from a frame's own block would match it as if by knowledge of its labels)."""
-    m = ProposalModel(relative_to_horizon=relative)
-    n = len(frames)
-    blocks = [list(range(n))[i * n // BLOCKS:(i + 1) * n // BLOCKS] for i in range(BLOCKS)]
-    for c in classes:
-        t, p = _templates(gts, hz, W, H, c)
-        r, rp = _relations(gts, W, c)
-        if len(t):
-            m.templates[c], m.prior[c] = t, p
-        if len(r):
-            m.relations[c], m.relation_prior[c] = r, rp
-        if not (len(t) or len(r)):
-            continue
-        Xs, ys = [], []
-        for b in blocks:
-            if not b:
-                continue
-            rest = [k for k in range(n) if k not in set(b)]
-            g_rest = [gts[k] for k in rest]
-            parts = (*_templates(g_rest, [hz[k] for k in rest], W, H, c), *_relations(g_rest, W, c))
-            if len(parts[0]) or len(parts[2]):
-                X, y = _samples(c, parts, [frames[k] for k in b], [gts[k] for k in b], [hz[k] for k in b], W, H,
-                                geo)
-                Xs.append(X)
-                ys.append(y)
-        if Xs:
-            w = _fit_logistic(np.concatenate(Xs), np.concatenate(ys))
-            if w is not None:
-                m.coef[c] = w
-    return m
-
-
-def _ap(frames, gts, c) -> float:
-    return evaluate_detections(frames, gts, c, 0.5).ap
-
-
-def fit_proposal_model(frames: Sequence[Sequence[Detection]], ground_truth: Sequence[Sequence[GroundTruthBox]],
-                       horizons: Sequence[float | None], image_size, classes: Sequence[str],
-                       geo: ContextFn | None = None, per_class: int = 1,
-                       min_probability: float = MIN_PROBABILITY) -> ProposalModel:
-    """The proposal model of ``classes`` learned from labelled frames (their rescored detections, ground truth
-    and horizon rows, None without a geometry model), with the cross-fitted guard's AP change per class
-    (module doc)."""
-    frames, gts = [list(f) for f in frames], [list(g) for g in ground_truth]
-    horizons = list(horizons)
-    if len(frames) != len(gts) or len(horizons) != len(frames):
-        raise ValueError(f"ground_truth / horizons: {len(gts)} / {len(horizons)} for {len(frames)} frames")
-    if per_class < 1:
-        raise ValueError(f"per_class must be >= 1, got {per_class}")
-    if not 0.0 <= min_probability <= 1.0:
-        raise ValueError(f"min_probability must be in [0, 1], got {min_probability}")
-    W, H = _size(image_size)
-    relative = all(h is not None and math.isfinite(h) for h in horizons) and bool(horizons)
-    hz = [float(h) if relative else 0.0 for h in horizons]
-    classes = list(classes)
-    guard = {c: 0.0 for c in classes}
-    count, hits = {c: 0 for c in classes}, {c: 0 for c in classes}
-    half = len(frames) // 2
-    if half >= 1:
-        for a, b in ((slice(0, half), slice(half, None)), (slice(half, None), slice(0, half))):
-            m = _fit(frames[a], gts[a], hz[a], W, H, classes, geo, relative)
-            m.per_class, m.min_probability, m.guard = per_class, min_probability, {c: 1.0 for c in classes}
-            test = frames[b]
-            plus = [list(d) + propose(m, d, (W, H), h, geo)[0] for d, h in zip(test, hz[b])]
-            for c in m.classes:
-                guard[c] += 100.0 * (_ap(plus, gts[b], c) - _ap(test, gts[b], c))
-            for p, d, g in zip(plus, test, gts[b]):
-                for x, y in zip(p[len(d):], match_detections(p, g)[len(d):]):
-                    count[x.category] += 1
-                    hits[x.category] += int(y == 1)
-    full = _fit(frames, gts, hz, W, H, classes, geo, relative)
-    full.per_class, full.min_probability = per_class, min_probability
-    # a class whose held-back proposals were mostly wrong makes no real prediction, whatever the AP says
-    full.guard = {c: round(v, 4) if hits[c] >= MIN_PRECISION * count[c] else min(round(v, 4), 0.0)
-                  for c, v in guard.items()}
-    return full
