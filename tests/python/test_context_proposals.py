@@ -185,3 +185,26 @@ def test_bad_input_is_refused(fitted, tmp_path):
     assert m.infer([], seed=1).detections == [] or all(d.source == "context" for d in m.infer([], seed=1).detections)
     res = m.infer([Detection("cat", 0.5, (1, 1, 20, 20))], seed=1)
     assert res.unknown == ["cat"] and all(np.isfinite(d.score) for d in res.detections)
+
+
+def test_eval_context_proposals_block(tmp_path):
+    """``eval context --propose``: the report's AP without the proposals is the plain run's exactly, the
+    counts add up, and no class has more proposals than per_class per frame."""
+    (tmp_path / "small.yaml").write_text("frames: 6\ncamera:\n  width: 320\n  height: 180\n")
+    for seed in (5, 6):
+        assert main(["sim", "street", "--config", str(tmp_path / "small.yaml"), "--seed", str(seed), "--out",
+                     str(tmp_path / f"s{seed}"), "--no-progress"]) == 0
+    base = ["eval", "context", "--train", str(tmp_path / "s5"), "--test", str(tmp_path / "s6"), "--no-track",
+            "--no-progress"]
+    assert main(base + ["--json", str(tmp_path / "a.json")]) == 0
+    assert main(base + ["--json", str(tmp_path / "b.json"), "--propose"]) == 0
+    a, b = json.loads((tmp_path / "a.json").read_text()), json.loads((tmp_path / "b.json").read_text())
+    assert a["proposals"] is None and b["config"]["context"]["propose"] is True
+    p = b["proposals"]
+    assert p["ap_context_without"] == a["ap_context"] and p["mean_ap_gain_without"] == a["mean_ap_gain"]
+    assert set(p["guard"]) == set(a["ap_raw"]) and set(p["classes"]) <= {c for c, v in p["guard"].items() if v > 0}
+    assert all(0 <= p["correct"][c] <= p["count"][c] <= 2 * b["frames"] for c in p["count"])
+    assert p["per_frame"] == pytest.approx(sum(p["count"].values()) / b["frames"], abs=1e-3)
+    for c in a["ap_raw"]:
+        if not p["count"][c]:
+            assert b["ap_context"][c] == a["ap_context"][c]
