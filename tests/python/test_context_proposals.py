@@ -188,7 +188,7 @@ def test_bad_input_is_refused(fitted, tmp_path):
 
 
 def test_eval_context_proposals_block(tmp_path):
-    """``eval context --propose``: the report's AP without the proposals is the plain run's exactly, the
+    """``eval context`` (proposals on by default; ``--no-propose``): the report's AP without the proposals is the plain run's exactly, the
     counts add up, and no class has more proposals than per_class per frame."""
     (tmp_path / "small.yaml").write_text("frames: 6\ncamera:\n  width: 320\n  height: 180\n")
     for seed in (5, 6):
@@ -196,8 +196,8 @@ def test_eval_context_proposals_block(tmp_path):
                      str(tmp_path / f"s{seed}"), "--no-progress"]) == 0
     base = ["eval", "context", "--train", str(tmp_path / "s5"), "--test", str(tmp_path / "s6"), "--no-track",
             "--no-progress"]
-    assert main(base + ["--json", str(tmp_path / "a.json")]) == 0
-    assert main(base + ["--json", str(tmp_path / "b.json"), "--propose"]) == 0
+    assert main(base + ["--json", str(tmp_path / "a.json"), "--no-propose"]) == 0
+    assert main(base + ["--json", str(tmp_path / "b.json")]) == 0
     a, b = json.loads((tmp_path / "a.json").read_text()), json.loads((tmp_path / "b.json").read_text())
     assert a["proposals"] is None and b["config"]["context"]["propose"] is True
     p = b["proposals"]

@@ -53,9 +53,9 @@ def _register_context(what) -> None:
     opts.add("--no-refine-boxes", "context.refine_boxes", "do not move the boxes by the per-class corrections "
              "learned from the training sequence's detections (holoscene.context.boxes; classes the cross-fitted "
              "guard rejects are never moved)")
-    opts.add("--propose", "context.propose", "add context proposals for objects the detector missed, learned on "
-             "the training sequence's detections (holoscene.context.proposals; source 'context'; classes the "
-             "cross-fitted guard rejects get none)")
+    opts.add("--no-propose", "context.propose", "add no context proposals for objects the detector missed "
+             "(learned on the training sequence's detections: holoscene.context.proposals, source 'context'; "
+             "classes the cross-fitted guard rejects never get any)")
     opts.add("--detections", "detections", "per-frame detection JSON files to rescore instead (DIR/NNNNNN.json)",
              metavar="DIR", default_text="the simulated detector")
     opts.add("--train-detections", "train_detections", "the training sequence's detection files for the "

@@ -70,7 +70,7 @@ class ContextConfig(Config):
     refine_boxes: bool = option(True, doc="move each box by its class's learned correction when the model has "
                                           "one (ContextModel.fit_boxes; holoscene.context.boxes); scores are "
                                           "unchanged by it")
-    propose: bool = option(False, doc="add context proposals where the learned layout expects an object of a "
+    propose: bool = option(True, doc="add context proposals where the learned layout expects an object of a "
                                       "class and no detection explains it, when the model has a proposal model "
                                       "(ContextModel.fit_proposals; holoscene.context.proposals; source 'context')")
     propose_per_class: int = option(2, ge=1, le=2, doc="most proposals per class and frame (at most 2: a "

@@ -1,6 +1,6 @@
 """Context proposals: objects the detector missed, put where the learned scene layout expects one of a class
-and no detection of that class explains it (``context: {propose: true}``; docs/equations.md, "Context
-proposals"). Re-ranking cannot recover a miss: on the street sequences most of the AP the detectors lose is
+and no detection of that class explains it (``context: {propose: true}``, the default, when the model has a
+proposal model; docs/equations.md, "Context proposals"). Re-ranking cannot recover a miss: on the street sequences most of the AP the detectors lose is
 ground-truth boxes that no detection covers.
 
 Model, learned per class (:func:`holoscene.context.proposals_fit.fit_proposal_model`) from labelled training

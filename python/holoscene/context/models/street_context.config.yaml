@@ -16,6 +16,6 @@ context_weight: 0.5
 geometry: true
 containment: true
 refine_boxes: true
-propose: false
+propose: true
 propose_per_class: 2
 seed: 0
