@@ -48,6 +48,7 @@ import numpy as np
 from ..detect.detection import Detection
 from ..detect.evaluate import iou_matrix
 from .calibration import logit
+from .relations import box_states, relations
 
 __all__ = ["ProposalModel", "propose", "context_features", "PROPOSAL_SOURCE",
            "PROPOSALS_VERSION", "MAX_TEMPLATES", "MAX_RELATIONS", "MAX_ANCHORS", "EXPLAINED_IOU", "MIN_EACH",
@@ -99,7 +100,6 @@ def context_features(potentials, boxes: np.ndarray, cats: Sequence[str], dets: S
     rows = [k for k, c in enumerate(cats) if c in known]
     if not a_idx or not rows:
         return out
-    from .relations import box_states, relations
     A = np.array([dets[i].box for i in a_idx], np.float64)
     ca = np.array([known[dets[i].category] for i in a_idx])
     sa = np.array([dets[i].score for i in a_idx])
@@ -107,18 +107,31 @@ def context_features(potentials, boxes: np.ndarray, cats: Sequence[str], dets: S
     cb = np.array([known[cats[k]] for k in rows])
     w = sa[None, :] * (ca[None, :] != cb[:, None])                     # (m, n): other classes only
     rel = relations(A, B)                                              # (n, m) relation of a to the candidate
-    lr = np.log(5.0 * P.relation[ca[:, None], cb[None, :], rel]).T     # (m, n)
-    d = box_states(B, image_size)[:, None, :] - box_states(A, image_size)[None, :, :]   # (m, n, 4)
-    lo, hi = P.offset_lo[ca[None, :], cb[:, None]], P.offset_hi[ca[None, :], cb[:, None]]
-    inside = ((d[..., 1:3] >= lo[..., 1:3]) & (d[..., 1:3] <= hi[..., 1:3])).all(axis=2)
-    M = np.asarray(P.cooccurrence, np.float64)
-    n = max(float(P.num_scenes), 1.0)
-    lift = np.log((M + 1.0) / (np.diag(M)[:, None] + 2.0)) - np.log((np.diag(M)[None, :] + 1.0) / (n + 2.0))
+    d = box_states(B, image_size)[:, None, 1:3] - box_states(A, image_size)[None, :, 1:3]   # (m, n, 2)
+    relation, lo, hi, lift = _tables(P)
+    lr = np.log(5.0 * relation[ca[:, None], cb[None, :], rel]).T      # (m, n)
+    pair = ca[None, :] * len(P.classes) + cb[:, None]                  # (m, n) index of the pair (a, c)
+    inside = ((d >= lo[pair]) & (d <= hi[pair])).all(axis=2)
     r = np.array(rows)
     out[r, 0] = (w * lr).sum(axis=1)
     out[r, 1] = (w * (2.0 * inside - 1.0)).sum(axis=1)
     out[r, 2] = (w * lift[ca[None, :], cb[:, None]]).sum(axis=1)
     return out
+
+
+def _tables(P):
+    """(relation potentials, vertical offset intervals lo / hi (C * C, 2) per pair a * C + c, co-occurrence
+    lift log P(c | a) / P(c)) of potentials ``P``, computed once and kept on the object."""
+    t = getattr(P, "_proposal_tables", None)
+    if t is None:
+        C = len(P.classes)
+        M = np.asarray(P.cooccurrence, np.float64)
+        n = max(float(P.num_scenes), 1.0)
+        lift = np.log((M + 1.0) / (np.diag(M)[:, None] + 2.0)) - np.log((np.diag(M)[None, :] + 1.0) / (n + 2.0))
+        t = (np.asarray(P.relation), np.asarray(P.offset_lo)[:, :, 1:3].reshape(C * C, 2),
+             np.asarray(P.offset_hi)[:, :, 1:3].reshape(C * C, 2), lift)
+        P._proposal_tables = t
+    return t
 
 
 @dataclass
