@@ -261,8 +261,8 @@ def _generate(c, parts, dets, W, H, horizon):
         prior.append(np.repeat(rp, len(rows)))
         rel.append(np.ones(len(b)))
         ascore.append(np.tile([dets[i].score for i in rows], len(r)))
-        k, i = np.meshgrid(np.arange(len(r)), rows, indexing="ij")
-        origin.append(np.stack([np.ones(k.size, np.int64), k.ravel(), i.ravel()], axis=1))
+        k, i = np.repeat(np.arange(len(r)), len(rows)), np.tile(np.asarray(rows, np.int64), len(r))
+        origin.append(np.stack([np.ones(len(k), np.int64), k, i], axis=1))
     return (np.concatenate(boxes), np.concatenate(prior), np.concatenate(rel), np.concatenate(ascore),
             np.concatenate(origin))
 
