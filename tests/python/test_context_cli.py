@@ -278,8 +278,8 @@ def test_eval_context_split_block(streets, tmp_path):
     assert s["ap_context_without"] == a["ap_context"] and s["mean_ap_gain_without"] == a["mean_ap_gain"]
     assert set(s["classes"]) == {c for c, g in s["guard"].items() if g["placement"] is not None}
     for c in a["ap_raw"]:
-        assert s["hits"][c] <= s["added"][c]
+        assert s["correct"][c] <= s["count"][c]
         if c not in s["classes"]:
-            assert b["ap_context"][c] == a["ap_context"][c] and s["added"][c] == 0
+            assert b["ap_context"][c] == a["ap_context"][c] and s["count"][c] == 0
         elif s["placement"][c] == "below":  # ranked after every other detection of the class: cannot lower AP
             assert b["ap_context"][c] >= a["ap_context"][c]

@@ -56,6 +56,9 @@ def _register_context(what) -> None:
     opts.add("--no-split-boxes", "context.split_boxes", "do not add the split hypotheses of boxes that cover "
              "several objects, learned from the training sequence's detections (holoscene.context.splits; classes "
              "the cross-fitted guard rejects never get any)")
+    opts.add("--no-propose", "context.propose", "add no context proposals for objects the detector missed "
+             "(learned on the training sequence's detections: holoscene.context.proposals, source 'context'; "
+             "classes the cross-fitted guard rejects never get any)")
     opts.add("--detections", "detections", "per-frame detection JSON files to rescore instead (DIR/NNNNNN.json)",
              metavar="DIR", default_text="the simulated detector")
     opts.add("--train-detections", "train_detections", "the training sequence's detection files for the "
@@ -97,11 +100,13 @@ def run_context(args) -> int:
         print(f"box refinement of {', '.join(r['classes']) or 'no class'}: without it {r['mean_ap_gain_without']:+.2f}"
               f" points; raw scores on the refined boxes {r['mean_ap_gain_raw_refined']:+.2f}; detections turned "
               f"correct {sum(r['fp_to_tp'].values())}, wrong {sum(r['tp_to_fp'].values())}")
-    if m.get("splits") is not None:
-        sp = m["splits"]
-        print(f"split hypotheses of {', '.join(sp['classes']) or 'no class'}: without them "
-              f"{sp['mean_ap_gain_without']:+.2f} points; added {sum(sp['added'].values())}, correct "
-              f"{sum(sp['hits'].values())}")
+    for key, name in (("splits", "split hypotheses"), ("proposals", "context proposals")):
+        if m.get(key) is not None:
+            sp = m[key]
+            n, ok = sum(sp["count"].values()), sum(sp["correct"].values())
+            print(f"{name} of {', '.join(sp['classes']) or 'no class'}: without them {sp['mean_ap_gain_without']:+.2f}"
+                  f" points; added {n} ({sp['per_frame']:.1f} per frame), correct {ok}"
+                  f"{f' ({100 * ok / n:.0f} %)' if n else ''}")
     b = m["oracle_mean_ap_gain"]
     if b:
         print(f"oracle bounds: {b['without_context_false_positives']:+.2f} points without the context-inconsistent "

@@ -8,7 +8,8 @@ Model file::
      "geometry": {...GeometryModel.to_dict()},    # optional (version 2; absent: no geometry / containment factors)
      "calibration": {class: [a, b, c] | [a, b, c, d, e]},   # optional (ContextModel.calibrate; absent = none)
      "boxes": {...BoxModel.to_dict()},   # optional (ContextModel.fit_boxes; used with config refine_boxes)
-     "splits": {"version": 1, ...SplitModel.to_dict()}}   # optional (ContextModel.fit_splits; config split_boxes)
+     "splits": {"version": 1, ...SplitModel.to_dict()},   # optional (ContextModel.fit_splits; config split_boxes)
+     "proposals": {...ProposalModel.to_dict()}}   # optional, own version (ContextModel.fit_proposals; config propose)
 
 Version 1 files (no geometry, three calibration numbers) load as they are and infer as before.
 """
@@ -19,7 +20,7 @@ import dataclasses
 import json
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Literal, Sequence
 
@@ -36,6 +37,8 @@ from .calibration import fit_score_model, match_detections
 from .geometry import GeometryModel, geometry_factors, learn_geometry
 from .nbp import NBPResult, run_nbp
 from .potentials import Potentials, learn_potentials, mutual_information
+from .proposals import ProposalModel, context_features, propose
+from .proposals_fit import fit_proposal_model
 from .relations import box_states
 from .scenes import LabelledScene
 from .splits import SplitModel, fit_split_model, with_splits
@@ -72,6 +75,11 @@ class ContextConfig(Config):
     split_boxes: bool = option(True, doc="add the learned split hypotheses of boxes that cover several objects "
                                          "when the model has them (ContextModel.fit_splits; "
                                          "holoscene.context.splits), after the detections")
+    propose: bool = option(True, doc="add context proposals where the learned layout expects an object of a "
+                                      "class and no detection explains it, when the model has a proposal model "
+                                      "(ContextModel.fit_proposals; holoscene.context.proposals; source 'context')")
+    propose_per_class: int = option(2, ge=1, le=2, doc="most proposals per class and frame (at most 2: a "
+                                                       "proposal is a prediction, not a flood of boxes)")
     seed: int = 0
 
     def check(self) -> None:
@@ -81,16 +89,19 @@ class ContextConfig(Config):
 
 @dataclass
 class InferenceResult:
-    """Rescored detections (input order, then any split hypotheses, source "split"), the root configuration (class -> box of the most consistent
-    scene), the per-detection context factors (the product of the NBP, geometry and containment ratios to
-    the power beta, or to the calibrated exponents; 1 for unknown classes), the categories the model does not
-    know, and the inferred horizon row (normalised by the image height; None without a geometry model)."""
+    """Rescored detections (input order, then any split hypotheses, source "split", then any proposals,
+    source "context"), the root configuration (class -> box of the most consistent scene), the per-detection
+    context factors (the product of the NBP, geometry and containment ratios to the power beta, or to the
+    calibrated exponents; 1 for unknown classes and added boxes), the categories the model does not know, and
+    the inferred horizon row (normalised by the image height; None without a geometry model)."""
 
     detections: list[Detection]
     configuration: dict[str, tuple[float, float, float, float]]
     ratios: list[float]
     unknown: list[str]
     horizon: float | None = None
+    #: per proposal (the detections with source "context", appended last) its model reason
+    proposals: list[dict] = field(default_factory=list)
 
     def __iter__(self):  # ``rescored, configuration = model.infer(dets)``
         return iter((self.detections, self.configuration))
@@ -108,6 +119,8 @@ class ContextModel:
         self.box_model = box_model
         #: per class the cross-fitted guard's net count of boxes brought to IoU 0.5 (set by fit_boxes)
         self.box_guard: dict[str, int] = {}
+        #: missed-object proposals (:mod:`holoscene.context.proposals`), added when config.propose
+        self.proposal_model: ProposalModel | None = None
         #: per class (a, b, c[, d, e]): logit s' = a + b logit s + c log LR + d log f_geo + e log f_cont
         #: (:mod:`holoscene.context.calibration`; d = e = 0 when only three are given)
         self.calibration = {str(k): tuple(float(x) for x in v) for k, v in (calibration or {}).items()}
@@ -148,7 +161,8 @@ class ContextModel:
                 **({"geometry": self.geometry.to_dict()} if self.geometry is not None else {}),
                 **({"calibration": {c: list(v) for c, v in self.calibration.items()}} if self.calibration else {}),
                 **({"boxes": self.box_model.to_dict()} if self.box_model is not None else {}),
-                **({"splits": self.split_model.to_dict()} if self.split_model is not None else {})}
+                **({"splits": self.split_model.to_dict()} if self.split_model is not None else {}),
+                **({"proposals": self.proposal_model.to_dict()} if self.proposal_model is not None else {})}
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the model JSON to ``path`` (atomically); returns the path."""
@@ -171,6 +185,7 @@ class ContextModel:
             geo = GeometryModel.from_dict(d["geometry"]) if d.get("geometry") is not None else None
             boxes = BoxModel.from_dict(d["boxes"]) if d.get("boxes") is not None else None
             splits = SplitModel.from_dict(d["splits"]) if d.get("splits") is not None else None
+            props = ProposalModel.from_dict(d["proposals"]) if d.get("proposals") is not None else None
         except (KeyError, TypeError, AttributeError, OverflowError) as exc:  # OverflowError: a count > int64
             raise ValueError(f"context model {p}: missing or malformed field {exc}") from None
         except ValueError as exc:
@@ -186,6 +201,7 @@ class ContextModel:
             raise ValueError(f"context model {p}: tree classes {tree.classes} differ from potentials {P.classes}")
         model = cls(P, tree, ContextConfig.from_dict(d.get("config", {})), d.get("image_size"), calib, geo, boxes)
         model.split_model = splits
+        model.proposal_model = props
         return model
 
     # ---- inference -------------------------------------------------------------------------------------
@@ -259,12 +275,62 @@ class ContextModel:
                     d = copy.copy(d) if d is dets[i] else d
                     d.box = tuple(new_boxes[i].tolist())
                     out[i] = d
+        rescored = list(out)
         if self.config.split_boxes and self.split_model is not None and self.split_model.classes and out:
             # extra hypotheses after the detections, from the detector's boxes (holoscene.context.splits)
             out = with_splits(self.split_model, out, [d.box for d in dets], size)
-            ratios += [1.0] * (len(out) - len(dets))
         config = {c: tuple(float(v) for v in dets[rows[c][k]].box) for c, k in res.configuration.items()}
-        return InferenceResult(out, config, ratios, unknown, horizon)
+        why: list[dict] = []
+        if self.config.propose and self.proposal_model is not None and self.proposal_model.classes:
+            pm = self.proposal_model
+            if pm.per_class != self.config.propose_per_class:
+                pm = copy.copy(pm)
+                pm.per_class = self.config.propose_per_class
+            # from the rescored detections alone: learned that way, independent of the split hypotheses
+            extra, why = propose(pm, rescored, size, horizon, self._candidate_geometry(size))
+            out = out + extra
+        ratios += [1.0] * (len(out) - len(dets))  # the added boxes carry no context factor
+        return InferenceResult(out, config, ratios, unknown, horizon, why)
+
+    def _candidate_geometry(self, size):
+        """The context features of candidate boxes given a frame's detections (proposals.ContextFn): their
+        geometry factors (the candidates enter at score 0, so they move neither the horizon nor the
+        detections' factors; 1 without geometry) and the potentials' relation / offset support."""
+        use_geo = self.geometry is not None and self.config.geometry
+
+        def fn(boxes, classes, dets):
+            out = np.ones((len(boxes), 4))
+            if use_geo:
+                b = np.concatenate([np.array([d.box for d in dets], np.float64).reshape(-1, 4), boxes])
+                cats = [d.category for d in dets] + list(classes)
+                s = np.concatenate([np.array([d.score for d in dets], np.float64), np.zeros(len(boxes))])
+                out[:, 0] = geometry_factors(self.geometry, b, cats, s, float(size[1]),
+                                             self.config.outlier)[0][len(dets):]
+            out[:, 0] = np.log(np.clip(out[:, 0], 1e-6, 1e6))
+            out[:, 1:] = context_features(self.potentials, boxes, classes, dets, size)
+            return out
+        return fn
+
+    def fit_proposals(self, frames: Sequence[Sequence[Detection]],
+                      ground_truth: Sequence[Sequence[GroundTruthBox]], image_size: tuple[int, int] | None = None,
+                      seed: int = 0) -> "ContextModel":
+        """A copy of the model with a proposal model learned from labelled frames (one detector's detections
+        and their ground truth; frame k is rescored by this model with seed + k, as at inference;
+        :func:`holoscene.context.proposals_fit.fit_proposal_model`, cross-fitted guard per class). Used by
+        :meth:`infer` when ``config.propose``; fit it after :meth:`calibrate` / :meth:`fit_boxes`."""
+        frames, ground_truth = list(frames), list(ground_truth)
+        if len(frames) != len(ground_truth):
+            raise ValueError(f"ground_truth: {len(ground_truth)} frames for {len(frames)} detection frames")
+        size = self._size(image_size)
+        plain = copy.copy(self)
+        plain.config = dataclasses.replace(self.config, propose=False, split_boxes=False)  # independent steps
+        res = [plain.infer(d, size, seed=seed + k) for k, d in enumerate(frames)]
+        out = copy.copy(self)
+        out._cache = {}
+        out.proposal_model = fit_proposal_model([r.detections for r in res], ground_truth,
+                                                [r.horizon for r in res], size, self.classes,
+                                                self._candidate_geometry(size), self.config.propose_per_class)
+        return out
 
     def fit_boxes(self, frames: Sequence[Sequence[Detection]], ground_truth: Sequence[Sequence[GroundTruthBox]],
                   image_size: tuple[int, int] | None = None) -> "ContextModel":
@@ -278,6 +344,7 @@ class ContextModel:
                          boxes)
         m.box_guard = net
         m.split_model, m.split_guard = self.split_model, dict(self.split_guard)
+        m.proposal_model = self.proposal_model
         return m
 
     def fit_splits(self, frames: Sequence[Sequence[Detection]], ground_truth: Sequence[Sequence[GroundTruthBox]],
@@ -290,7 +357,7 @@ class ContextModel:
         frames, ground_truth = [list(f) for f in frames], list(ground_truth)
         size = self._size(image_size)
         plain = copy.copy(self)
-        plain.config = dataclasses.replace(self.config, split_boxes=False)
+        plain.config = dataclasses.replace(self.config, split_boxes=False, propose=False)  # independent steps
         outs = [plain.infer(f, size, seed=seed + k).detections for k, f in enumerate(frames)]
         splits, guard = fit_split_model([[d.box for d in f] for f in frames], outs, ground_truth, size, self.classes)
         m = copy.copy(self)
@@ -331,4 +398,5 @@ class ContextModel:
                            self.box_model)
         out.box_guard = dict(self.box_guard)
         out.split_model, out.split_guard = self.split_model, dict(self.split_guard)
+        out.proposal_model = self.proposal_model
         return out

@@ -23,8 +23,9 @@ The metrics JSON::
      "without_any_false_positive_or_duplicate"}, "ceiling_mean_ap_gain": gain if every detection that matches
      no GT box were dropped (any detector), "refinement": null | (with context.refine_boxes) {"classes",
      "guard", "ap_context_without", "mean_ap_gain_without", "ap_raw_refined", "mean_ap_gain_raw_refined",
-     "fp_to_tp", "tp_to_fp"}, "splits": null | (with context.split_boxes) {"classes", "guard", "added",
-     "hits", "ap_context_without", "mean_ap_gain_without"}, "calibration": {class: [a, b, c]} | null,
+     "fp_to_tp", "tp_to_fp"}, "splits": null | (with context.split_boxes) {"classes", "guard", "placement",
+     "ap_context_without", "mean_ap_gain_without", "count", "correct", "precision", "per_frame"}, "proposals":
+     null | (with context.propose) {"classes", "guard", the same figures}, "calibration": {class: [a, b, c]} | null,
      "uncalibrated": {"ap_context", "mean_ap_gain"} | null, "source", "frames", "detections",
      "unknown_categories", "config"}
 """
@@ -44,7 +45,9 @@ import numpy as np
 from ..config import Config, option
 from ..context import ContextConfig, ContextModel, scenes_from_street
 from ..context.calibration import match_detections
+from ..context.proposals import PROPOSAL_SOURCE
 from ..context.scenes import STREET_CLASS_MAP
+from ..context.splits import SOURCE as SPLIT_SOURCE
 from ..detect.detection import Detection, read_detections
 from ..detect.evaluate import GroundTruthBox, evaluate_detections
 from ..io.atomic import atomic_write_bytes
@@ -185,22 +188,39 @@ def _refinement(model: ContextModel, frames, refined, gts, classes, ap_raw, cfg:
             "fp_to_tp": fp_tp, "tp_to_fp": tp_fp}
 
 
-def _splits(model: ContextModel, out, kept, gts, classes, ap_raw, cfg: EvalContextConfig) -> dict:
-    """What the split hypotheses did: the split classes, the guard's figures, per class the hypotheses added
-    and how many matched a labelled box, and the AP without them (the rest of the output the same)."""
-    ap_kept = _aps(kept, gts, classes, cfg.iou)
-    added, hits = {c: 0 for c in classes}, {c: 0 for c in classes}
-    for o, k, g in zip(out, kept, gts):
-        y = match_detections(o, g, cfg.iou)
-        for d, v in zip(o[len(k):], y[len(k):]):
-            if d.category in added:
-                added[d.category] += 1
-                hits[d.category] += int(v == 1)
+def _added(out, source: str, gts, classes, ap_raw, cfg: EvalContextConfig) -> dict:
+    """What one step that appends boxes (``source`` "split" or "context") did: the AP without its boxes (the
+    rest of the output the same; the step's own gain is mean_ap_gain minus mean_ap_gain_without), and per
+    class the boxes added, how many matched a labelled box at IoU ``cfg.iou`` (one no better-scored output box
+    matched), their precision, and boxes per frame."""
+    without = [[d for d in o if d.source != source] for o in out]
+    ap_without = _aps(without, gts, classes, cfg.iou)
+    n, ok = {c: 0 for c in classes}, {c: 0 for c in classes}
+    for o, g in zip(out, gts):
+        for d, v in zip(o, match_detections(o, g, cfg.iou)):
+            if d.source == source and d.category in n:
+                n[d.category] += 1
+                ok[d.category] += int(v == 1)
+    return {"ap_context_without": ap_without, "mean_ap_gain_without": _gain(ap_raw, ap_without),
+            "count": n, "correct": ok, "per_frame": round(sum(n.values()) / max(len(out), 1), 3),
+            "precision": {c: round(ok[c] / n[c], 4) for c in n if n[c]}}
+
+
+def _splits(model: ContextModel, out, gts, classes, ap_raw, cfg: EvalContextConfig) -> dict:
+    """The split step (holoscene.context.splits): its classes, the guard's figures and placements, and
+    :func:`_added`'s figures."""
     sm = model.split_model
     return {"classes": sorted(sm.classes) if sm else [], "guard": dict(model.split_guard),
             "placement": {c: v.placement for c, v in sorted(sm.classes.items())} if sm else {},
-            "added": added, "hits": hits, "ap_context_without": ap_kept,
-            "mean_ap_gain_without": _gain(ap_raw, ap_kept)}
+            **_added(out, SPLIT_SOURCE, gts, classes, ap_raw, cfg)}
+
+
+def _proposal_metrics(model: ContextModel, out, gts, classes, ap_raw, cfg: EvalContextConfig) -> dict:
+    """The proposal step (holoscene.context.proposals): the proposing classes, the guard's AP changes, and
+    :func:`_added`'s figures."""
+    pm = model.proposal_model
+    return {"classes": pm.classes if pm else [], "guard": dict(pm.guard) if pm else {},
+            **_added(out, PROPOSAL_SOURCE, gts, classes, ap_raw, cfg)}
 
 
 def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, json_path: str | os.PathLike | None,
@@ -216,7 +236,8 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
     frames = simulated_frames(test_dir, cfg.detector, cfg.max_frames, detections_dir=cfg.detections, real=real)
     uncal, tr = None, None
     has_train = cfg.detections is None or cfg.train_detections is not None
-    if has_train and (cfg.calibrate or cfg.context.refine_boxes or cfg.context.split_boxes):
+    c = cfg.context
+    if has_train and (cfg.calibrate or c.refine_boxes or c.split_boxes or c.propose):
         # the training sequence's own detections (same detector; its labels gave the potentials)
         tr = simulated_frames(train_dir, cfg.detector, detections_dir=cfg.train_detections, real=real)
     if tr is not None and cfg.context.refine_boxes:
@@ -227,8 +248,11 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
                for k, m in models.items()}
         uncal = models["alg41"]
         models = fit
-    if tr is not None and cfg.context.split_boxes:  # last: learned on the calibrated, refined output
+    if tr is not None and cfg.context.split_boxes:  # learned on the calibrated, refined output
         models = {k: m.fit_splits([f[0] for f in tr], [f[1] for f in tr], tr[0][2], cfg.context.seed)
+                  for k, m in models.items()}
+    if tr is not None and cfg.context.propose:  # learned on the rescored detections (not on the splits)
+        models = {k: m.fit_proposals([f[0] for f in tr], [f[1] for f in tr], tr[0][2], cfg.context.seed)
                   for k, m in models.items()}
     raw = [f[0] for f in frames]
     gts = [f[1] for f in frames]
@@ -258,13 +282,19 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
         ap_u = _aps([uncal.infer(d, size, seed=cfg.context.seed + k).detections
                      for k, (d, _, size, _) in enumerate(frames)], gts, classes, cfg.iou)
         uncalibrated = {"ap_context": ap_u, "mean_ap_gain": _gain(ap_raw, ap_u)}
+    # the rescored detections alone, without the appended split hypotheses and proposals
+    plain = [r[:len(f[0])] for r, f in zip(rescored["alg41"], frames)]
+    splits = _splits(models["alg41"], rescored["alg41"], gts, classes, ap_raw, cfg) \
+        if cfg.context.split_boxes else None
+    proposals = _proposal_metrics(models["alg41"], rescored["alg41"], gts, classes, ap_raw, cfg) \
+        if cfg.context.propose else None
     # Sampled vs exact products on the first frames.
     exact = ContextModel(models["alg41"].potentials, models["alg41"].tree,
                          dataclasses.replace(models["alg41"].config, exact=True), models["alg41"].image_size,
                          models["alg41"].calibration, models["alg41"].geometry)
     a, b = [], []
     for k, (dets, _, size, _) in enumerate(frames[:cfg.exact_frames]):
-        a += [d.score for d in rescored["alg41"][k][:len(dets)]]
+        a += [d.score for d in plain[k]]
         b += [d.score for d in exact.infer(dets, size, seed=cfg.context.seed + k).detections]
     a_, b_ = np.asarray(a), np.asarray(b)
     corr = float(np.corrcoef(a_, b_)[0, 1]) if len(a_) > 1 and a_.std() > 0 and b_.std() > 0 else 1.0
@@ -278,17 +308,14 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
             bounds[name] = _gain(ap_raw, _aps(kept, gts, classes, cfg.iou))
     matched = [[d for d, y in zip(f[0], match_detections(f[0], f[1], cfg.iou)) if y != 0] for f in frames]
     ceiling = _gain(ap_raw, _aps(matched, gts, classes, cfg.iou))
-    kept = [o[:len(f[0])] for o, f in zip(rescored["alg41"], frames)]  # without the split hypotheses
-    splits = _splits(models["alg41"], rescored["alg41"], kept, gts, classes, ap_raw, cfg) \
-        if cfg.context.split_boxes else None
-    refinement = _refinement(models["alg41"], frames, kept, gts, classes, ap_raw, cfg) \
+    refinement = _refinement(models["alg41"], frames, plain, gts, classes, ap_raw, cfg) \
         if cfg.context.refine_boxes else None
     temporal = None
     if cfg.track.enabled:
         sup = context_track_support(test_dir, raw, cfg.track)
         rows = {"raw": ap_raw, "context": trees["alg41"]["ap_context"],
                 "track": _aps(with_support(raw, sup, cfg.track.weight), gts, classes, cfg.iou),
-                "context_track": _aps(with_support(rescored["alg41"], sup, cfg.track.weight), gts, classes, cfg.iou)}
+                "context_track": _aps(with_support(plain, sup, cfg.track.weight), gts, classes, cfg.iou)}
         temporal = {"ap": rows, "mean_ap_gain": {k: _gain(ap_raw, v) for k, v in rows.items() if k != "raw"},
                     "offline": cfg.track.offline,
                     "tracked_detections": int(sum(int((s != 0.5).sum()) for s in sup))}
@@ -301,6 +328,7 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
                                 "mean_abs_score_difference": round(float(np.mean(np.abs(a_ - b_))), 6) if a else 0.0},
         "oracle_mean_ap_gain": bounds, "ceiling_mean_ap_gain": ceiling, "refinement": refinement,
         "splits": splits,
+        "proposals": proposals,
         "source": cfg.source,
         "calibration": {c: [round(x, 4) for x in v] for c, v in models["alg41"].calibration.items()}
         if uncal is not None else None, "uncalibrated": uncalibrated, "temporal_context": temporal, "frames": len(frames), "detections": int(sum(len(d) for d in raw)),

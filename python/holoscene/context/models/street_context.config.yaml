@@ -17,4 +17,6 @@ geometry: true
 containment: true
 refine_boxes: true
 split_boxes: true
+propose: true
+propose_per_class: 2
 seed: 0
