@@ -55,10 +55,49 @@ def box_errors(pred, gt) -> dict:
             "bottom": float((pc[2] - ps[2] / 2) - (gc[2] - gs[2] / 2)), "top": float((pc[2] + ps[2] / 2) - (gc[2] + gs[2] / 2))}
 
 
-def analyse(seq_dir: Path, cfg: ObjectBoxConfig, every: int, rows: dict) -> None:
+def _aabb(center, size, yaw) -> np.ndarray:
+    """World axis-aligned footprint [x0, y0, x1, y1] of an upright box."""
+    e = _extent(size, yaw) / 2
+    return np.array([center[0] - e[0], center[1] - e[1], center[0] + e[0], center[1] + e[1]])
+
+
+NEAR = 0.1  # a GT side this close to a room wall / another object's box is "against" it
+
+
+def side_growth(pred, g: dict, rooms: dict, others: list[np.ndarray], cam: np.ndarray) -> list[tuple[str, float]]:
+    """Growth (m) of each world side (-x, -y, +x, +y) of the fitted footprint over the GT's, labelled by what the GT
+    side stands against: ``wall`` (its room's wall within NEAR), ``touch`` (another GT object within NEAR,
+    overlapping along the side), else ``free``; ``/seen`` when the side faces the camera."""
+    b = g["box"]
+    ga, pa = _aabb(b["center"], b["size"], b["yaw"]), _aabb(pred[0], pred[1], pred[2])
+    room = rooms.get(g.get("room"))
+    ra = _aabb(room["center"], room["size"], room["yaw"]) if room else None
+    out = []
+    for k in range(4):
+        axis, sign = k % 2, (-1 if k < 2 else 1)
+        grow = sign * (pa[k] - ga[k])
+        label = "free"
+        if ra is not None and abs(ra[k] - ga[k]) <= NEAR:
+            label = "wall"
+        else:
+            for o in others:
+                gap = sign * (o[(k + 2) % 4] - ga[k])  # the other box's near side beyond this side
+                lo, hi = max(o[1 - axis], ga[1 - axis]), min(o[3 - axis], ga[3 - axis])
+                if -NEAR <= gap <= NEAR and hi - lo > 0.05:
+                    label = "touch"
+                    break
+        seen = sign * (cam[axis] - ga[k]) > 0
+        out.append((label + ("/seen" if seen else ""), float(grow)))
+    return out
+
+
+def analyse(seq_dir: Path, cfg: ObjectBoxConfig, every: int, rows: dict, sides: dict | None = None) -> None:
     seq = read_tum_rgbd(seq_dir)
     K = seq.intrinsics.K
-    gt = {o["id"]: o for o in json.loads((seq_dir / "gt_graph.json").read_text())["objects"]}
+    graph = json.loads((seq_dir / "gt_graph.json").read_text())
+    gt = {o["id"]: o for o in graph["objects"]}
+    rooms = {r["id"]: r["box"] for r in graph["rooms"]}
+    aabbs = {k: _aabb(o["box"]["center"], o["box"]["size"], o["box"]["yaw"]) for k, o in gt.items()}
     for i, fr in enumerate(seq.frames):
         if i % every:
             continue
@@ -76,6 +115,10 @@ def analyse(seq_dir: Path, cfg: ObjectBoxConfig, every: int, rows: dict) -> None
                 continue
             g = gt[e["gt_id"]]
             err = box_errors((b.center, b.size, b.yaw), g["box"])
+            if sides is not None and max(g["box"]["size"][:2]) >= LARGE:
+                others = [a for k2, a in aabbs.items() if k2 != e["gt_id"] and gt[k2]["category"] != "door"]
+                for label, grow in side_growth((b.center, b.size, b.yaw), g, rooms, others, T[:3, 3]):
+                    sides[(d.category, label)].append(grow)
             masked = depth.copy()
             masked[inst != int(g["attributes"]["instance"])] = np.nan
             ob = fit_object_boxes(masked, rgb, K, T, boxes[k:k + 1], cfg)[0]
@@ -83,6 +126,17 @@ def analyse(seq_dir: Path, cfg: ObjectBoxConfig, every: int, rows: dict) -> None
                 oerr = box_errors((ob.center, ob.size, ob.yaw), g["box"])
                 err.update({f"o_{k2}": v for k2, v in oerr.items()})
             rows[d.category].append(err)
+
+
+LARGE = 0.5  # --sides: objects whose GT footprint's long side is at least this (m)
+
+
+def print_sides(sides: dict) -> None:
+    """Median growth per category and side label (--sides)."""
+    print(f"per-side growth of the world footprint over the GT (objects >= {LARGE} m), median m (n)")
+    for cat in sorted({c for c, _ in sides}):
+        cells = [f"{lab} {np.median(v):+.2f} ({len(v)})" for (c, lab), v in sorted(sides.items()) if c == cat]
+        print(f"{cat:14s} " + "  ".join(cells))
 
 
 def analyse_graph(seq_dir: Path, graph: Path, rows: dict) -> None:
@@ -122,6 +176,8 @@ def main() -> None:
     ap.add_argument("--config", help="holoscene scenegraph YAML (its boxes: section is used)")
     ap.add_argument("--graphs", type=Path, help="score the final graphs DIR/<sequence>.json instead")
     ap.add_argument("--time", action="store_true", help="only time the box fit")
+    ap.add_argument("--sides", action="store_true", help="also the growth of each footprint side of large objects, "
+                    "by what the GT side stands against (a room wall, another object, nothing)")
     a = ap.parse_args()
     cfg = SceneGraphConfig.load(a.config).boxes if a.config else ObjectBoxConfig()
     if a.time:
@@ -129,11 +185,12 @@ def main() -> None:
             time_fits(s, cfg, a.every)
         return
     rows: dict[str, list[dict]] = defaultdict(list)
+    sides: dict | None = defaultdict(list) if a.sides else None
     for s in a.sequences:
         if a.graphs:
             analyse_graph(s, a.graphs / f"{s.name}.json", rows)
         else:
-            analyse(s, cfg, a.every, rows)
+            analyse(s, cfg, a.every, rows, sides)
     keys = ["centre", "dz", "size_long", "size_short", "height", "yaw_deg", "extent", "bottom", "top"]
     print("median per-frame errors (m, deg); fitted | oracle cut-out")
     print(f"{'category':14s} {'n':>5s} " + " ".join(f"{k:>13s}" for k in keys))
@@ -145,6 +202,8 @@ def main() -> None:
             o = [x[f"o_{k}"] for x in r if f"o_{k}" in x]
             cells.append(f"{a1:+6.2f}|{np.median(o) if o else float('nan'):+6.2f}")
         print(f"{cat:14s} {len(r):5d} " + " ".join(f"{c:>13s}" for c in cells))
+    if sides:
+        print_sides(sides)
 
 
 if __name__ == "__main__":

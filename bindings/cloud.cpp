@@ -58,6 +58,8 @@ void init_cloud(py::module_& m) {
       .def_readwrite("min_plane_fraction", &cloud::ObjectBoxConfig::min_plane_fraction)
       .def_readwrite("centre_fraction", &cloud::ObjectBoxConfig::centre_fraction)
       .def_readwrite("one_owner", &cloud::ObjectBoxConfig::one_owner)
+      .def_readwrite("refit_bridge", &cloud::ObjectBoxConfig::refit_bridge)
+      .def_readwrite("floor_fraction", &cloud::ObjectBoxConfig::floor_fraction)
       .def_readwrite("max_walls", &cloud::ObjectBoxConfig::max_walls)
       .def_readwrite("wall_min_fraction", &cloud::ObjectBoxConfig::wall_min_fraction)
       .def_readwrite("wall_band", &cloud::ObjectBoxConfig::wall_band)

@@ -203,3 +203,45 @@ def test_wall_settings_are_checked():
         fit_object_boxes(depth, None, K, np.eye(4), np.array([[0, 0, 10, 10]]), ObjectBoxConfig(max_walls=-1))
     with pytest.raises(ValueError, match="max_walls"):  # bounded: each wall costs plane searches
         ObjectBoxConfig(max_walls=2**31 - 1)
+
+
+def test_a_refit_keeps_the_supporter_of_the_things_on_it():
+    """The demo's first view (office + conference room, seed 0): a chair stands in front of a desk with a
+    pedestal; keyboard, mouse, book, bottle and monitor stand on it. The desk's first fit is the chair, so the
+    one-owner refit runs without the chair's pixels; those pixels and the nested boxes' split the desk's own
+    into the top above the chair and the pedestal beside it, and the refit used to keep only the pedestal
+    (0.33 x 0.6 m, 0.5 m off: the desk then vanished from the demo's graph and its contents lost their supporter).
+    Linking across the held cells (``refit_bridge``) keeps the desk: its footprint holds the contents."""
+    from scipy.spatial.transform import Rotation
+
+    world = build_world(["office", "conference_room"], 0)
+    rw = build_render_world(world)
+    g = world.to_scene_graph()
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_quat([-0.647405820, 0.452960615, -0.351380229, 0.502219394]).as_matrix()
+    T[:3, 3] = [1.15, 1.15, 1.35]  # frame 0 of `holoscene sim indoor` with the demo's settings
+    hits, rgb, depth = render(rw, T)
+    gt2d = rw.ground_truth_2d(hits, T, K)
+    ids = [d["gt_id"] for d in gt2d]
+    desk = g.objects["obj_1"]
+    assert desk.category == "desk" and {"chair", "keyboard", "bottle"} <= {g.objects[i].category for i in ids}
+    on_desk = [g.objects[i] for i in ids if g.objects[i].category in ("keyboard", "mouse", "book", "bottle")]
+    boxes = np.array([d["box"] for d in gt2d])
+
+    def holds(fb) -> int:  # contents whose GT centre lies on the fitted desk's footprint
+        c, s = math.cos(fb.yaw), math.sin(fb.yaw)
+        n = 0
+        for o in on_desk:
+            d = np.subtract(o.box.center[:2], fb.center[:2])
+            n += abs(c * d[0] + s * d[1]) <= fb.size[0] / 2 and abs(-s * d[0] + c * d[1]) <= fb.size[1] / 2
+        return n
+
+    new = fit_object_boxes(depth, rgb, K, T, boxes)[ids.index(desk.id)]
+    old = fit_object_boxes(depth, rgb, K, T, boxes, ObjectBoxConfig(refit_bridge=0))[ids.index(desk.id)]
+    assert len(on_desk) >= 3
+    assert holds(new) == len(on_desk) and holds(old) <= 1
+    assert np.linalg.norm(np.subtract(new.center[:2], desk.box.center[:2])) < 0.2
+    assert max(new.size[:2]) == pytest.approx(max(desk.box.size[:2]), abs=0.1)
+    assert new.center[2] + new.size[2] / 2 == pytest.approx(desk.box.top, abs=0.03)
+    with pytest.raises(ValueError, match="refit_bridge"):
+        ObjectBoxConfig(refit_bridge=-1)

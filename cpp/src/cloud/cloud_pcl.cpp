@@ -161,11 +161,37 @@ std::vector<char> find_walls(const std::vector<BoxPoint>& pts, const cv::Mat& de
   return wall;
 }
 
+// The floor of the frame: the densest 2 x plane_band world-z band around the lowest one holding floor_fraction
+// of a strided sample of the whole depth image (NaN when none does: no floor in view).
+double find_floor(const cv::Mat& depth, const Eigen::Matrix3d& K, const Eigen::Matrix3f& R, const Eigen::Vector3f& t,
+                  const ObjectBoxConfig& cfg) {
+  const double fx = K(0, 0), fy = K(1, 1), cx = K(0, 2), cy = K(1, 2);
+  const int stride = std::max(1, static_cast<int>(std::sqrt(static_cast<double>(depth.total()) / 4000.0)));
+  std::vector<double> zs;
+  for (int v = stride / 2; v < depth.rows; v += stride)
+    for (int u = stride / 2; u < depth.cols; u += stride) {
+      const float z = depth.at<float>(v, u);
+      if (!(z >= cfg.min_depth && z <= cfg.max_depth)) continue;
+      const Eigen::Vector3f pc(static_cast<float>((u - cx) * z / fx), static_cast<float>((v - cy) * z / fy), z);
+      zs.push_back((R * pc + t).z());
+    }
+  std::sort(zs.begin(), zs.end());
+  const std::size_t need = std::max<std::size_t>(static_cast<std::size_t>(cfg.min_cluster_points),
+                                                 static_cast<std::size_t>(std::ceil(cfg.floor_fraction * zs.size())));
+  std::size_t best = 0, best_lo = 0;
+  for (std::size_t lo = 0, hi = 0; lo < zs.size(); ++lo) {
+    while (hi < zs.size() && zs[hi] - zs[lo] <= 2 * cfg.plane_band) ++hi;
+    if (best >= need && zs[lo] > zs[best_lo] + 2 * cfg.plane_band) break;  // past the floor's peak
+    if (hi - lo >= need && hi - lo > best) best = hi - lo, best_lo = lo;
+  }
+  return best >= need ? zs[best_lo + best / 2] : std::numeric_limits<double>::quiet_NaN();
+}
+
 // `owner` (CV_32S, or empty): per pixel, the detection whose cut-out took it (-1: none); pixels a smaller
 // detection took are left out of box j. `cells` receives the kept cluster's pixels (u, v, stride).
 ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3d& K, const Eigen::Matrix3f& R,
                   const Eigen::Vector3f& t, const std::vector<Eigen::Vector4d>& boxes, std::size_t j,
-                  const ObjectBoxConfig& cfg, const cv::Mat& owner, std::vector<cv::Vec3i>* cells) {
+                  const ObjectBoxConfig& cfg, const cv::Mat& owner, double floor_z, std::vector<cv::Vec3i>* cells) {
   ObjectBox out;
   const double own_area = box_area(boxes[j]);
   const Eigen::Vector4d& bx = boxes[j];
@@ -180,15 +206,27 @@ ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3
   std::vector<BoxPoint> pts;
   pts.reserve(static_cast<std::size_t>(area / (stride * stride)) + 4);
   std::vector<double> zc;
+  const int gw = (x1 - x0 + stride - 1) / stride, gh = (y1 - y0 + stride - 1) / stride;
+  // Grid cells left out because another detection holds them (nested boxes, pixels a smaller box claimed): in
+  // the refit, clusters may link across them (the desk top above a chair and the desk's pedestal beside it).
+  const bool bridge = !owner.empty() && cfg.refit_bridge > 0;
+  std::vector<char> hole(bridge ? static_cast<std::size_t>(gw) * gh : 0, 0);
   for (int v = y0; v < y1; v += stride) {
     const float* drow = depth.ptr<float>(v);
     for (int u = x0; u < x1; u += stride) {
       const float z = drow[u];
       if (!(z >= cfg.min_depth && z <= cfg.max_depth)) continue;
-      if (covered_by_nested(boxes, j, u, v)) continue;
+      const std::size_t cell = static_cast<std::size_t>((v - y0) / stride) * gw + (u - x0) / stride;
+      if (covered_by_nested(boxes, j, u, v)) {
+        if (bridge) hole[cell] = 1;
+        continue;
+      }
       if (!owner.empty()) {
         const int k = owner.at<int>(v, u);
-        if (k >= 0 && k != static_cast<int>(j) && box_area(boxes[static_cast<std::size_t>(k)]) < own_area) continue;
+        if (k >= 0 && k != static_cast<int>(j) && box_area(boxes[static_cast<std::size_t>(k)]) < own_area) {
+          if (bridge) hole[cell] = 1;
+          continue;
+        }
       }
       const Eigen::Vector3f pc(static_cast<float>((u - cx) * z / fx), static_cast<float>((v - cy) * z / fy), z);
       BoxPoint bp{R * pc + t, u, v, 0.f, 0.f, 0.f};
@@ -227,6 +265,17 @@ ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3
         if (q.p.z() > zp + cfg.plane_band) above.push_back(q);
       if (static_cast<int>(above.size()) >= cfg.min_cluster_points) pts.swap(above), plane_z = zp;
     }
+    // The frame's floor, below the box's centre, goes too: around large furniture it is too small a share of the
+    // box to be found above, and it joined the object's base (+0.1-0.4 m on the sides it is seen from).
+    if (std::isfinite(floor_z) && floor_z < z_centre - cfg.plane_band && !(plane_z > floor_z + cfg.plane_band)) {
+      std::vector<BoxPoint> above;
+      for (const auto& q : pts)
+        if (q.p.z() > floor_z + cfg.plane_band) above.push_back(q);
+      if (static_cast<int>(above.size()) >= cfg.min_cluster_points) {
+        if (!std::isfinite(plane_z)) plane_z = floor_z;
+        pts.swap(above);
+      }
+    }
   }
 
   const std::vector<char> wall = cfg.max_walls > 0 && !nested_in_larger(boxes, j) ? find_walls(pts, depth, K, R, t, x0, y0, x1, y1, stride, cfg)
@@ -255,7 +304,6 @@ ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3
   // fx). A surface seen at a grazing angle (a desk top from standing height, up to ~80 deg) puts its samples
   // several pixel spacings apart, so it stays one cluster; a small object sampled densely is cut from a
   // neighbour or a board 5 cm away (a depth-relative tolerance joined them: 16 cm at 2 m).
-  const int gw = (x1 - x0 + stride - 1) / stride, gh = (y1 - y0 + stride - 1) / stride;
   std::vector<int> grid(static_cast<std::size_t>(gw) * gh, -1);
   for (int i : kept) grid[static_cast<std::size_t>((pts[i].v - y0) / stride) * gw + (pts[i].u - x0) / stride] = i;
   std::vector<int> parent(pts.size());
@@ -272,12 +320,21 @@ ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3
       const double za = depth.at<float>(pts[a].v, pts[a].u);
       static const int nb[4][2] = {{1, 0}, {0, 1}, {1, 1}, {-1, 1}};
       for (const auto& o : nb) {
-        const int nx = gx + o[0], ny = gy + o[1];
-        if (nx < 0 || nx >= gw || ny >= gh) continue;
-        const int b = grid[static_cast<std::size_t>(ny) * gw + nx];
-        if (b < 0) continue;
-        const double thr = std::max(cfg.cluster_tolerance, rel * za);
-        if ((pts[a].p - pts[b].p).squaredNorm() < thr * thr) parent[find(a)] = find(b);
+        // Across k - 1 held cells the tolerance grows by two sampled spacings a cell (a surface up to 60 deg
+        // from facing the camera); a cell without depth, or one removed with the plane or as an outlier, ends it.
+        for (int k = 1; k <= (bridge ? cfg.refit_bridge + 1 : 1); ++k) {
+          const int nx = gx + k * o[0], ny = gy + k * o[1];
+          if (nx < 0 || nx >= gw || ny >= gh) break;
+          const std::size_t cell = static_cast<std::size_t>(ny) * gw + nx;
+          const int b = grid[cell];
+          if (b < 0) {
+            if (bridge && hole[cell]) continue;
+            break;
+          }
+          const double thr = std::max(cfg.cluster_tolerance, rel * za) + 2.0 * (k - 1) * stride * za / fx;
+          if ((pts[a].p - pts[b].p).squaredNorm() < thr * thr) parent[find(a)] = find(b);
+          break;
+        }
       }
     }
   std::vector<pcl::PointIndices> clusters;
@@ -349,7 +406,7 @@ ObjectBox fit_one(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3
 // (a desk box whose nearest, most central cluster is the chair in front of it) is fitted again without them.
 void refit_claimed(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix3d& K, const Eigen::Matrix3f& R,
                    const Eigen::Vector3f& t, const std::vector<Eigen::Vector4d>& boxes, const ObjectBoxConfig& cfg,
-                   const std::vector<std::vector<cv::Vec3i>>& cells, std::vector<ObjectBox>& out) {
+                   const std::vector<std::vector<cv::Vec3i>>& cells, double floor_z, std::vector<ObjectBox>& out) {
   const std::size_t n = boxes.size();
   std::vector<std::size_t> order(n);
   std::iota(order.begin(), order.end(), 0);
@@ -370,7 +427,7 @@ void refit_claimed(const cv::Mat& depth, const cv::Mat& rgb, const Eigen::Matrix
       claimed += k >= 0 && static_cast<std::size_t>(k) != j && box_area(boxes[static_cast<std::size_t>(k)]) < box_area(boxes[j]);
     }
     if (2 * claimed < cells[j].size()) continue;
-    const ObjectBox again = fit_one(depth, rgb, K, R, t, boxes, j, cfg, owner, nullptr);
+    const ObjectBox again = fit_one(depth, rgb, K, R, t, boxes, j, cfg, owner, floor_z, nullptr);
     if (again.valid) out[j] = again;
   }
 }
@@ -388,10 +445,12 @@ std::vector<ObjectBox> fit_object_boxes(const cv::Mat& depth, const cv::Mat& rgb
   if (config.max_points < 1 || config.min_cluster_points < 1 || !(config.cluster_tolerance > 0) ||
       config.outlier_neighbours < 1 || !(config.plane_band > 0) || !(config.cluster_spacing >= 0) ||
       config.max_walls < 0 || !(config.wall_band > 0) || !(config.wall_band_quadratic >= 0) ||
-      !(config.wall_min_fraction >= 0) || !(config.wall_outside >= 0) || !(config.wall_front >= 0))
+      !(config.wall_min_fraction >= 0) || !(config.wall_outside >= 0) || !(config.wall_front >= 0) ||
+      config.refit_bridge < 0 || config.refit_bridge > 1000 || !(config.floor_fraction >= 0 && config.floor_fraction <= 1))
     throw std::invalid_argument("ObjectBoxConfig: max_points, min_cluster_points, outlier_neighbours, "
                                 "cluster_tolerance, plane_band and wall_band must be positive; cluster_spacing, "
-                                "max_walls, wall_band_quadratic, wall_min_fraction, wall_outside, wall_front >= 0");
+                                "max_walls, wall_band_quadratic, wall_min_fraction, wall_outside, wall_front >= 0; "
+                                "refit_bridge in [0, 1000]; floor_fraction in [0, 1]");
   for (std::size_t j = 0; j < boxes.size(); ++j)
     if (!boxes[j].allFinite() || boxes[j][2] < boxes[j][0] || boxes[j][3] < boxes[j][1])
       throw std::invalid_argument("boxes[" + std::to_string(j) + "] must be finite [x0, y0, x1, y1] with x1 >= x0, y1 >= y0");
@@ -399,13 +458,15 @@ std::vector<ObjectBox> fit_object_boxes(const cv::Mat& depth, const cv::Mat& rgb
   const Eigen::Vector3f t = T_world_cam.topRightCorner<3, 1>().cast<float>();
   std::vector<ObjectBox> out(boxes.size());
   const int n = static_cast<int>(boxes.size());
+  const double floor_z = n > 0 && config.floor_fraction > 0 ? find_floor(depth, K, R, t, config)
+                                                            : std::numeric_limits<double>::quiet_NaN();
   std::vector<std::vector<cv::Vec3i>> cells(boxes.size());
   const cv::Mat none;
 #pragma omp parallel for schedule(dynamic)
   for (int j = 0; j < n; ++j)
-    out[j] = fit_one(depth, rgb, K, R, t, boxes, static_cast<std::size_t>(j), config, none,
+    out[j] = fit_one(depth, rgb, K, R, t, boxes, static_cast<std::size_t>(j), config, none, floor_z,
                      config.one_owner ? &cells[static_cast<std::size_t>(j)] : nullptr);
-  if (config.one_owner && n > 1) refit_claimed(depth, rgb, K, R, t, boxes, config, cells, out);
+  if (config.one_owner && n > 1) refit_claimed(depth, rgb, K, R, t, boxes, config, cells, floor_z, out);
   return out;
 }
 

@@ -32,9 +32,16 @@ class ObjectBoxConfig(Config):
     min_cluster_points: int = option(8, ge=1)
     plane_band: float = option(0.015, gt=0, doc="half thickness of a removed supporting plane")
     min_plane_fraction: float = option(0.15, gt=0, le=1, doc="share of the points that makes a z band a plane")
+    floor_fraction: float = option(0.05, ge=0, le=1, doc="the frame's floor, removed from every box whose centre is "
+                                   "above it: the lowest world-z band (2 x plane_band) holding this share of a sample "
+                                   "of the whole depth image (0: off; around large furniture the floor is too small a "
+                                   "share of its box to be found as its plane)")
     centre_fraction: float = option(0.4, gt=0, le=1, doc="central window of the 2D box (relative side)")
     one_owner: bool = option(True, doc="one pixel, one object: a box whose kept cluster lies mostly on pixels a "
                              "smaller detection's cluster took (the chair in front of a desk) is fitted without them")
+    refit_bridge: int = option(4, ge=0, le=1000, doc="in that refit, neighbouring samples link across up to this "
+                               "many grid cells other detections hold (their pixels split the object: the desk top "
+                               "above a chair and the desk's pedestal beside it); 0: off")
     max_walls: int = option(2, ge=0, le=16, doc="room walls removed per box (0: off): a vertical plane holding a share "
                             "of the box's points that goes on outside the 2D box, with the rest in front of it")
     wall_min_fraction: float = option(0.1, ge=0, le=1, doc="share of the box's points a wall holds")

@@ -20,8 +20,10 @@ struct ObjectBoxConfig {
   int min_cluster_points = 8;        ///< smaller clusters are noise
   double plane_band = 0.015;         ///< half thickness of the supporting horizontal plane that is removed
   double min_plane_fraction = 0.15;  ///< a z-histogram peak holding this fraction of the points is a plane
+  double floor_fraction = 0.05;      ///< the frame's lowest z band holding this share of its depth is the floor (0: off)
   double centre_fraction = 0.4;      ///< side of the central window of the 2D box, relative to the box
   bool one_owner = true;             ///< a box whose cluster is mostly a smaller detection's is fitted without it
+  int refit_bridge = 4;              ///< in that refit, neighbours link across up to this many cells other boxes hold
   int max_walls = 2;                 ///< room walls removed per box (0: off); a wall is a vertical plane that ...
   double wall_min_fraction = 0.1;    ///< ... holds this share of the box's points, ...
   double wall_band = 0.02;           ///< ... within max(this, wall_band_quadratic x z^2) of it (the depth noise), ...
