@@ -245,3 +245,38 @@ def test_a_refit_keeps_the_supporter_of_the_things_on_it():
     assert new.center[2] + new.size[2] / 2 == pytest.approx(desk.box.top, abs=0.03)
     with pytest.raises(ValueError, match="refit_bridge"):
         ObjectBoxConfig(refit_bridge=-1)
+
+
+def test_the_floor_is_left_out_of_large_furniture():
+    """Sofas, cabinets and counters of six rendered living rooms + kitchens, seen from the room's centre with GT
+    2D boxes of everything in view. Around large furniture the floor is too small a share of the 2D box to be
+    found as its supporting plane, and it joined the object's base; the frame's floor (``floor_fraction``) is
+    now left out of every box above it. Measured: median world-extent error 0.49 -> 0.35 m, better on 14 of 24."""
+    errs = {0.05: [], 0.0: []}
+    for seed in range(5, 11):
+        world = build_world(["living_room", "kitchen"], seed)
+        rw = build_render_world(world)
+        for o in world.to_scene_graph().objects.values():
+            if o.category not in ("sofa", "cabinet", "counter"):
+                continue
+            c = np.asarray(o.box.center)
+            room = world.room_at(c[0], c[1])
+            mid = np.array([(room.x0 + room.x1) / 2, (room.y0 + room.y1) / 2, 1.35])
+            T = camera(mid, math.atan2(c[1] - mid[1], c[0] - mid[0]), 25)
+            hits, rgb, depth = render(rw, T)
+            gt2d = rw.ground_truth_2d(hits, T, K)
+            ids = [d["gt_id"] for d in gt2d]
+            if o.id not in ids or gt2d[ids.index(o.id)]["truncation"] > 0.05 or gt2d[ids.index(o.id)]["occlusion"] > 0.3:
+                continue
+            boxes = np.array([d["box"] for d in gt2d])
+            for ff in errs:
+                fb = fit_object_boxes(depth, rgb, K, T, boxes, ObjectBoxConfig(floor_fraction=ff))[ids.index(o.id)]
+                assert fb.valid
+                errs[ff].append(np.abs(_world_extent(fb.size, fb.yaw) - _world_extent(o.box.size, o.box.yaw)).max())
+    on, off = np.array(errs[0.05]), np.array(errs[0.0])
+    assert len(on) >= 15  # the six flats hold this many such objects in full view
+    assert np.median(on) <= np.median(off) - 0.1
+    assert np.sum(on < off - 0.02) >= 3 * np.sum(on > off + 0.02)
+    assert np.sum((off > 0.3) & (on < 0.15)) >= 2  # boxes the floor inflated now match the GT
+    with pytest.raises(ValueError, match="floor_fraction"):
+        ObjectBoxConfig(floor_fraction=1.5)
