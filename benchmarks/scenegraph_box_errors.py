@@ -13,6 +13,10 @@ difference from the cut-out (background, neighbours, clustering).
 With ``--time`` only the box fit is timed (wall and CPU ms per frame over the frames used, three passes; the
 pipeline's ``ms_per_frame`` also holds extraction and the keyframe filter).
 
+With ``--sides`` each world footprint side of large objects (GT long side >= 0.5 m) is scored too: its growth over
+the GT's side, by what that GT side stands against (``wall``: its room's wall; ``touch``: another object within
+0.1 m; ``free``), per frame also whether it faces the camera (``/seen``).
+
 With ``--graphs DIR`` (graphs saved by ``scenegraph_errors.py --save DIR``: DIR/<sequence>.json) the objects of the
 final graphs are scored instead, matched to the GT as ``eval scenegraph`` matches them (the "fitted" column; the
 second column is then the largest error of the GT-world extents, footprint overlap not needed).
@@ -64,10 +68,10 @@ def _aabb(center, size, yaw) -> np.ndarray:
 NEAR = 0.1  # a GT side this close to a room wall / another object's box is "against" it
 
 
-def side_growth(pred, g: dict, rooms: dict, others: list[np.ndarray], cam: np.ndarray) -> list[tuple[str, float]]:
+def side_growth(pred, g: dict, rooms: dict, others: list[np.ndarray], cam: np.ndarray | None) -> list[tuple[str, float]]:
     """Growth (m) of each world side (-x, -y, +x, +y) of the fitted footprint over the GT's, labelled by what the GT
     side stands against: ``wall`` (its room's wall within NEAR), ``touch`` (another GT object within NEAR,
-    overlapping along the side), else ``free``; ``/seen`` when the side faces the camera."""
+    overlapping along the side), else ``free``; ``/seen`` when the side faces the camera ``cam`` (if given)."""
     b = g["box"]
     ga, pa = _aabb(b["center"], b["size"], b["yaw"]), _aabb(pred[0], pred[1], pred[2])
     room = rooms.get(g.get("room"))
@@ -86,7 +90,7 @@ def side_growth(pred, g: dict, rooms: dict, others: list[np.ndarray], cam: np.nd
                 if -NEAR <= gap <= NEAR and hi - lo > 0.05:
                     label = "touch"
                     break
-        seen = sign * (cam[axis] - ga[k]) > 0
+        seen = cam is not None and sign * (cam[axis] - ga[k]) > 0
         out.append((label + ("/seen" if seen else ""), float(grow)))
     return out
 
@@ -139,15 +143,23 @@ def print_sides(sides: dict) -> None:
         print(f"{cat:14s} " + "  ".join(cells))
 
 
-def analyse_graph(seq_dir: Path, graph: Path, rows: dict) -> None:
+def analyse_graph(seq_dir: Path, graph: Path, rows: dict, sides: dict | None = None) -> None:
     from holoscene.scenegraph.evaluate import match_objects
     from holoscene.scenegraph.model import SceneGraph
 
     gt, pred = SceneGraph.load(seq_dir / "gt_graph.json"), SceneGraph.load(graph)
+    raw = json.loads((seq_dir / "gt_graph.json").read_text())
+    gtd = {o["id"]: o for o in raw["objects"]}
+    rooms = {r["id"]: r["box"] for r in raw["rooms"]}
+    aabbs = {k: _aabb(o["box"]["center"], o["box"]["size"], o["box"]["yaw"]) for k, o in gtd.items()}
     for pid, gid in match_objects(pred, gt).items():
         p, g = pred.objects[pid].box, gt.objects[gid].box
         err = box_errors((p.center, p.size, p.yaw), {"center": g.center, "size": g.size, "yaw": g.yaw})
         rows[gt.objects[gid].category].append(err)
+        if sides is not None and max(g.size[:2]) >= LARGE:
+            others = [a for k, a in aabbs.items() if k != gid and gtd[k]["category"] != "door"]
+            for label, grow in side_growth((p.center, p.size, p.yaw), gtd[gid], rooms, others, None):
+                sides[(gt.objects[gid].category, label)].append(grow)
 
 
 def time_fits(seq_dir: Path, cfg: ObjectBoxConfig, every: int) -> None:
@@ -188,7 +200,7 @@ def main() -> None:
     sides: dict | None = defaultdict(list) if a.sides else None
     for s in a.sequences:
         if a.graphs:
-            analyse_graph(s, a.graphs / f"{s.name}.json", rows)
+            analyse_graph(s, a.graphs / f"{s.name}.json", rows, sides)
         else:
             analyse(s, cfg, a.every, rows, sides)
     keys = ["centre", "dz", "size_long", "size_short", "height", "yaw_deg", "extent", "bottom", "top"]
