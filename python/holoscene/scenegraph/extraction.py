@@ -59,6 +59,10 @@ class ExtractionConfig(Config):
     merge_distance: float = option(0.1, gt=0, doc="merge centres closer than this (m) ...")
     merge_size_fraction: float = option(0.4, gt=0, doc="... or closer than this fraction of the object's diagonal")
     duplicate_iou: float = option(0.5, gt=0, le=1, doc="per frame, boxes of one class overlapping this much are one")
+    side_by_side: float = option(0.0, ge=0, le=1, doc="two image boxes of one frame are two objects when they "
+                                 "overlap by less than this share of the smaller one (touching books' boxes "
+                                 "overlap; a duplicate the NMS kept mostly nests; 0: only boxes that do not "
+                                 "overlap; BENCHMARKS.md sgroom9)")
 
 
 def same_object_distance(box: Box3D, cfg: ExtractionConfig) -> float:
@@ -123,16 +127,22 @@ def merge_observations(obs: Sequence[Observation], counts: Sequence[float] | Non
                            color, sorted({o.frame for o in obs}), list(obs), tags)
 
 
-def _apart(a, b) -> bool:
+def _apart(a, b, share: float = 0.0) -> bool:
+    """Are two image boxes (x0, y0, x1, y1) of one frame two objects: not overlapping, or overlapping by less than
+    ``share`` of the smaller box's area (ExtractionConfig.side_by_side)?"""
     if a is None or b is None:
         return False
-    return min(a[2], b[2]) <= max(a[0], b[0]) or min(a[3], b[3]) <= max(a[1], b[1])
+    ix, iy = min(a[2], b[2]) - max(a[0], b[0]), min(a[3], b[3]) - max(a[1], b[1])
+    if ix <= 0 or iy <= 0:
+        return True
+    smaller = min((a[2] - a[0]) * (a[3] - a[1]), (b[2] - b[0]) * (b[3] - b[1]))
+    return ix * iy < share * smaller
 
 
 def extract_objects(observations: Iterable[Observation], config: ExtractionConfig | None = None) -> list[ExtractedObject]:
     """Merge observations of one category at a similar 3D position (greedy, in order; each observation joins the
     nearest current object of its category within :func:`same_object_distance`, unless that object already
-    holds an observation of the same frame whose image box does not overlap this one's)."""
+    holds an observation of the same frame whose image box is apart from this one's: :func:`_apart`)."""
     cfg = config or ExtractionConfig()
     groups: list[list[Observation]] = []
     means: list[np.ndarray] = []
@@ -144,7 +154,8 @@ def extract_objects(observations: Iterable[Observation], config: ExtractionConfi
             if g[0].category != o.category:
                 continue
             # Two detections of one frame whose image boxes are apart are two objects.
-            if o.frame in frames_of[k] and any(p.frame == o.frame and _apart(p.box2d, o.box2d) for p in g):
+            if o.frame in frames_of[k] and any(p.frame == o.frame and _apart(p.box2d, o.box2d, cfg.side_by_side)
+                                               for p in g):
                 continue
             d = float(np.linalg.norm(means[k] - c))
             if d < best_d and d <= max(same_object_distance(o.box, cfg), same_object_distance(g[0].box, cfg)):
@@ -174,7 +185,8 @@ def _merge_pass(objs: list[ExtractedObject], cfg: ExtractionConfig) -> list[Extr
                 d = float(np.linalg.norm(np.subtract(A.box.center, B.box.center)))
                 if d > max(same_object_distance(A.box, cfg), same_object_distance(B.box, cfg)) or d >= best:
                     continue
-                if any(p.frame == q.frame and _apart(p.box2d, q.box2d) for p in A.observations for q in B.observations):
+                if any(p.frame == q.frame and _apart(p.box2d, q.box2d, cfg.side_by_side)
+                       for p in A.observations for q in B.observations):
                     continue
                 best, pair = d, (a, b)
         if pair is None:

@@ -49,6 +49,9 @@ class MergeConfig(Config):
     apart_frames: int = option(2, ge=1, doc="... in this many frames (one stray box, e.g. a sliver at the "
                                "image edge beside the object's own, is not enough; the duplicate and fragment "
                                "joins need the nodes never seen apart)")
+    apart_share: float = option(0.0, ge=0, le=1, doc="with ``apart``: image boxes overlapping by less than this share "
+                                "of the smaller are apart too (the extraction's ``side_by_side``; 0: only boxes "
+                                "that do not overlap)")
     duplicate_overlap: float = option(1.0, gt=0, le=1, doc="with ``apart``: nodes of one category never detected "
                                       "apart whose boxes share more than this part of the smaller one's volume are "
                                       "one object (a duplicate; 1: off, the tried value 0.15)")
@@ -160,12 +163,13 @@ def _corners_xy(b: Box3D) -> np.ndarray:
     return b.footprint().astype(np.float32)  # float32: what cv2's polygon functions take
 
 
-def seen_apart(a: dict[int, list], b: dict[int, list], min_frames: int = 1) -> bool:
+def seen_apart(a: dict[int, list], b: dict[int, list], min_frames: int = 1, share: float = 0.0) -> bool:
     """Did two objects (frame -> image boxes, :meth:`GlobalNode.image_boxes`) have detections whose image boxes
-    do not overlap in at least ``min_frames`` frames? Then they are two objects, however close their 3D boxes."""
+    are apart (not overlapping, or by less than ``share`` of the smaller) in at least ``min_frames`` frames? Then
+    they are two objects, however close their 3D boxes."""
     n = 0
     for f in a.keys() & b.keys():
-        if any(apart_in_image(p, q) for p in a[f] for q in b[f]):
+        if any(apart_in_image(p, q, share) for p in a[f] for q in b[f]):
             n += 1
             if n >= min_frames:
                 return True
@@ -218,7 +222,8 @@ class GlobalGraphBuilder:
             mine = GlobalNode([ob]).image_boxes() if images is not None else None
             best, best_s = -1, -1.0
             for g, (cat, c, dg) in enumerate(snapshot):
-                if g in taken or (images is not None and seen_apart(images[g], mine, self.cfg.apart_frames)):
+                if g in taken or (images is not None and seen_apart(images[g], mine, self.cfg.apart_frames,
+                                                                             self.cfg.apart_share)):
                     continue
                 s = merge_score(ob.category, ob.box.center, diag, cat, c, dg, self.cfg)
                 if s > best_s:
@@ -266,7 +271,8 @@ class GlobalGraphBuilder:
                     # ``overlap`` (a duplicate) only when never seen apart at all. Not across categories: a
                     # confusion (a "laptop" among books) stands beside the objects it overlaps in the image.
                     if same and images is not None and seen_apart(images[a], images[b], self.cfg.apart_frames
-                                                                  if ov > self.cfg.overlap else 1):
+                                                                  if ov > self.cfg.overlap else 1,
+                                                                  self.cfg.apart_share):
                         continue
                     best, pair = ov, (a, b)
             if pair is None:
@@ -316,7 +322,7 @@ class GlobalGraphBuilder:
                 dz = min(bf.top, bh.top) - max(bf.bottom, bh.bottom)
                 if dz < 0.5 * min(bf.size[2], bh.size[2]) or footprint_gap(bf, bh) > self.cfg.fragment_gap:
                     continue
-                if images is not None and seen_apart(images[f], images[h], 1):  # never apart
+                if images is not None and seen_apart(images[f], images[h], 1, self.cfg.apart_share):  # never apart
                     continue
                 drop.add(f)
                 self.nodes[h].fragment_frames |= self.nodes[f].frames_seen()  # seen: the host was, in part
