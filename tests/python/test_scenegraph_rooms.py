@@ -7,7 +7,7 @@ import pytest
 from holoscene.io.tum_rgbd import decode_depth, read_tum_rgbd
 from holoscene.pipelines.scenegraph_indoor import SceneGraphConfig, run_scenegraph
 from holoscene.scenegraph import SceneGraph
-from holoscene.scenegraph.evaluate import evaluate_rooms
+from holoscene.scenegraph.evaluate import evaluate_rooms, match_objects
 from holoscene.scenegraph.model import SCENE_TYPES
 from holoscene.scenegraph.rooms import FloorPlan, RoomConfig, RoomTracker
 from holoscene.sim.geometry import look_at
@@ -118,6 +118,12 @@ def test_pipeline_puts_every_object_in_its_gt_room(two_rooms):
     m = evaluate_rooms(g, gt)
     assert m["predicted"] == m["gt"] == 2
     assert m["matched"] >= 10 and m["wrong_room"] == 0, m
+    # the door (from its tags) is among them: a door belongs to the room its open leaf stands in, the one it opens
+    # into (docs/scene_graph_schema.md), on both sides; the tracker alone puts it where the camera saw it most
+    door = next(o for o in gt.objects.values() if o.category == "door")
+    assert door.room == door.attributes["connects"][1] == gt_room_of(gt, door.box.center)
+    pred = match_objects(g, gt)
+    assert door.id in pred.values()
 
 
 def test_looking_through_a_doorway_without_crossing_it_adds_no_room():
