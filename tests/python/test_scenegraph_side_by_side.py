@@ -1,6 +1,6 @@
 """Two objects of one category seen side by side in one frame whose image boxes overlap (touching books seen at
 an angle) stay two through the keyframe group filter and the global merge with ``side_by_side`` /
-``apart_share``; a duplicate box the NMS kept (nested in the object's own) does not split an object
+``merge.side_by_side_joins``; a duplicate box the NMS kept (nested in the object's own) does not split an object
 (BENCHMARKS.md sgroom9)."""
 import numpy as np
 
@@ -58,7 +58,7 @@ def run(extraction: ExtractionConfig, merge: MergeConfig, duplicate_frames=()) -
     return sorted(o.box.center[1] for o in builder.objects())
 
 
-ON = (ExtractionConfig(side_by_side=0.5), MergeConfig(apart=True, apart_share=0.5))
+ON = (ExtractionConfig(side_by_side=0.5), MergeConfig(side_by_side_joins=0.5))
 
 
 def test_touching_books_with_overlapping_image_boxes_stay_two():

@@ -49,9 +49,10 @@ class MergeConfig(Config):
     apart_frames: int = option(2, ge=1, doc="... in this many frames (one stray box, e.g. a sliver at the "
                                "image edge beside the object's own, is not enough; the duplicate and fragment "
                                "joins need the nodes never seen apart)")
-    apart_share: float = option(0.0, ge=0, le=1, doc="with ``apart``: image boxes overlapping by less than this share "
-                                "of the smaller are apart too (the extraction's ``side_by_side``; 0: only boxes "
-                                "that do not overlap)")
+    side_by_side_joins: float = option(0.0, ge=0, le=1, doc="the joins leave two nodes of one category apart that "
+                                       "were detected side by side in ``apart_frames`` frames: image boxes "
+                                       "overlapping by less than this share of the smaller (the extraction's "
+                                       "``side_by_side``: touching books; 0: off; BENCHMARKS.md sgroom9)")
     duplicate_overlap: float = option(1.0, gt=0, le=1, doc="with ``apart``: nodes of one category never detected "
                                       "apart whose boxes share more than this part of the smaller one's volume are "
                                       "one object (a duplicate; 1: off, the tried value 0.15)")
@@ -165,8 +166,8 @@ def _corners_xy(b: Box3D) -> np.ndarray:
 
 def seen_apart(a: dict[int, list], b: dict[int, list], min_frames: int = 1, share: float = 0.0) -> bool:
     """Did two objects (frame -> image boxes, :meth:`GlobalNode.image_boxes`) have detections whose image boxes
-    are apart (not overlapping, or by less than ``share`` of the smaller) in at least ``min_frames`` frames? Then
-    they are two objects, however close their 3D boxes."""
+    do not overlap (or by less than ``share`` of the smaller) in at least ``min_frames`` frames? Then they are two
+    objects, however close their 3D boxes."""
     n = 0
     for f in a.keys() & b.keys():
         if any(apart_in_image(p, q, share) for p in a[f] for q in b[f]):
@@ -222,8 +223,7 @@ class GlobalGraphBuilder:
             mine = GlobalNode([ob]).image_boxes() if images is not None else None
             best, best_s = -1, -1.0
             for g, (cat, c, dg) in enumerate(snapshot):
-                if g in taken or (images is not None and seen_apart(images[g], mine, self.cfg.apart_frames,
-                                                                             self.cfg.apart_share)):
+                if g in taken or (images is not None and seen_apart(images[g], mine, self.cfg.apart_frames)):
                     continue
                 s = merge_score(ob.category, ob.box.center, diag, cat, c, dg, self.cfg)
                 if s > best_s:
@@ -271,8 +271,9 @@ class GlobalGraphBuilder:
                     # ``overlap`` (a duplicate) only when never seen apart at all. Not across categories: a
                     # confusion (a "laptop" among books) stands beside the objects it overlaps in the image.
                     if same and images is not None and seen_apart(images[a], images[b], self.cfg.apart_frames
-                                                                  if ov > self.cfg.overlap else 1,
-                                                                  self.cfg.apart_share):
+                                                                  if ov > self.cfg.overlap else 1):
+                        continue
+                    if same and self._side_by_side(a, b):
                         continue
                     best, pair = ov, (a, b)
             if pair is None:
@@ -282,6 +283,13 @@ class GlobalGraphBuilder:
                 return joins + self.drop_fragments(boxes)
             self._join(*pair)
             joins += 1
+
+    def _side_by_side(self, ia: int, ib: int) -> bool:
+        """``side_by_side_joins``: nodes ia and ib were detected side by side in ``apart_frames`` frames (eq. 10-12
+        may have merged a local node of the one into the other's global node; only the joins are held back)."""
+        share = self.cfg.side_by_side_joins
+        return share > 0 and seen_apart(self.nodes[ia].image_boxes(), self.nodes[ib].image_boxes(),
+                                        self.cfg.apart_frames, share)
 
     def _join(self, ia: int, ib: int) -> None:
         a, b = self.nodes[ia], self.nodes.pop(ib)
@@ -322,7 +330,7 @@ class GlobalGraphBuilder:
                 dz = min(bf.top, bh.top) - max(bf.bottom, bh.bottom)
                 if dz < 0.5 * min(bf.size[2], bh.size[2]) or footprint_gap(bf, bh) > self.cfg.fragment_gap:
                     continue
-                if images is not None and seen_apart(images[f], images[h], 1, self.cfg.apart_share):  # never apart
+                if images is not None and seen_apart(images[f], images[h], 1):  # never apart
                     continue
                 drop.add(f)
                 self.nodes[h].fragment_frames |= self.nodes[f].frames_seen()  # seen: the host was, in part
