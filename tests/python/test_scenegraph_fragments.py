@@ -87,8 +87,8 @@ def test_books_side_by_side_stay_two_whatever_their_boxes_overlap():
         for o, (y0, y1) in zip(f, [(-0.045, -0.005), (0.005, 0.045)][-len(f):]):
             o.box2d = box2d(Box3D((3.1, 0.5 * (y0 + y1), 1.125), (0.2, y1 - y0, 0.25)))
     assert len(run(frames).nodes) == 2
-    assert len(run(frames, on(apart=False)).nodes) == 2  # the joins' side-by-side rule (default) alone suffices
-    assert len(run(frames, on(apart=False, side_by_side_joins=0.0)).nodes) == 1
+    assert len(run(frames, on(apart=False)).nodes) == 1
+    assert len(run(frames, on(apart=False, side_by_side_joins=0.5)).nodes) == 2  # the joins' side-by-side rule
 
 
 def test_a_duplicate_never_seen_beside_its_twin_is_joined():

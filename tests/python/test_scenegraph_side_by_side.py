@@ -1,7 +1,7 @@
 """Two objects of one category seen side by side in one frame whose image boxes overlap (touching books seen at
 an angle) stay two through the keyframe group filter and the global merge with ``side_by_side`` /
-``merge.side_by_side_joins`` (0.5 by default; 0 restores the old rule); a duplicate box the NMS kept (nested in
-the object's own) does not split an object (BENCHMARKS.md sgroom9)."""
+``merge.side_by_side_joins`` (0.5 each; off by default: conference chairs, BENCHMARKS.md sgroom9); a duplicate box
+the NMS kept (nested in the object's own) does not split an object."""
 import numpy as np
 
 from holoscene.scenegraph import Box3D
@@ -58,17 +58,16 @@ def run(extraction: ExtractionConfig, merge: MergeConfig, duplicate_frames=()) -
     return sorted(o.box.center[1] for o in builder.objects())
 
 
-ON = (ExtractionConfig(side_by_side=0.5), MergeConfig(side_by_side_joins=0.5))  # the defaults
-OFF = (ExtractionConfig(side_by_side=0.0), MergeConfig(side_by_side_joins=0.0))  # before: boxes must not overlap
+ON = (ExtractionConfig(side_by_side=0.5), MergeConfig(side_by_side_joins=0.5))  # the rules under test
+OFF = (ExtractionConfig(side_by_side=0.0), MergeConfig(side_by_side_joins=0.0))  # the defaults: boxes must not overlap
 
 
 def test_touching_books_with_overlapping_image_boxes_stay_two():
     ys = run(*ON)
     assert len(ys) == 2
     assert all(abs(y - g) < 0.01 for y, g in zip(ys, GT_Y))  # each where its book is
-    assert run(ExtractionConfig(), MergeConfig()) == ys
-    # with the rules off (image boxes must not overlap) the two are one book between them
-    assert len(run(*OFF)) == 1
+    # with the rules off (image boxes must not overlap; the default) the two are one book between them
+    assert len(run(*OFF)) == 1 and len(run(ExtractionConfig(), MergeConfig())) == 1
     # the group filter alone keeps them apart, the global merge joins their overlapping boxes
     assert len(run(ON[0], OFF[1])) == 1
 
@@ -81,5 +80,5 @@ def test_a_nested_duplicate_box_does_not_split_a_book():
 def test_extraction_keeps_two_detections_of_one_frame_apart():
     rng = np.random.default_rng(0)
     obs = [book_obs(f, k, rng) for f in range(5) for k in (0, 1)]
-    assert len(extract_objects(obs, OFF[0])) == 1
-    assert len(extract_objects(obs)) == 2
+    assert len(extract_objects(obs)) == 1
+    assert len(extract_objects(obs, ON[0])) == 2

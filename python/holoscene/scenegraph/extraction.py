@@ -59,10 +59,10 @@ class ExtractionConfig(Config):
     merge_distance: float = option(0.1, gt=0, doc="merge centres closer than this (m) ...")
     merge_size_fraction: float = option(0.4, gt=0, doc="... or closer than this fraction of the object's diagonal")
     duplicate_iou: float = option(0.5, gt=0, le=1, doc="per frame, boxes of one class overlapping this much are one")
-    side_by_side: float = option(0.5, ge=0, le=1, doc="two image boxes of one frame are two objects when they "
+    side_by_side: float = option(0.0, ge=0, le=1, doc="two image boxes of one frame are two objects when they "
                                  "overlap by less than this share of the smaller one (touching books' boxes "
                                  "overlap; a duplicate the NMS kept mostly nests; 0: only boxes that do not "
-                                 "overlap, as before; BENCHMARKS.md sgroom9)")
+                                 "overlap; the tried 0.5 is off: conference chairs, BENCHMARKS.md sgroom9)")
 
 
 def same_object_distance(box: Box3D, cfg: ExtractionConfig) -> float:

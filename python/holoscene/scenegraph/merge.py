@@ -49,10 +49,11 @@ class MergeConfig(Config):
     apart_frames: int = option(2, ge=1, doc="... in this many frames (one stray box, e.g. a sliver at the "
                                "image edge beside the object's own, is not enough; the duplicate and fragment "
                                "joins need the nodes never seen apart)")
-    side_by_side_joins: float = option(0.5, ge=0, le=1, doc="the joins leave two nodes of one category apart that "
+    side_by_side_joins: float = option(0.0, ge=0, le=1, doc="the joins leave two nodes of one category apart that "
                                        "were detected side by side in ``apart_frames`` frames: image boxes "
                                        "overlapping by less than this share of the smaller (the extraction's "
-                                       "``side_by_side``: touching books; 0: off, as before; BENCHMARKS.md sgroom9)")
+                                       "``side_by_side``: touching books; 0: off, the tried 0.5 with "
+                                       "``side_by_side`` 0.5; BENCHMARKS.md sgroom9)")
     duplicate_overlap: float = option(1.0, gt=0, le=1, doc="with ``apart``: nodes of one category never detected "
                                       "apart whose boxes share more than this part of the smaller one's volume are "
                                       "one object (a duplicate; 1: off, the tried value 0.15)")
