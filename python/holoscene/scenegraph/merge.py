@@ -49,6 +49,11 @@ class MergeConfig(Config):
     apart_frames: int = option(2, ge=1, doc="... in this many frames (one stray box, e.g. a sliver at the "
                                "image edge beside the object's own, is not enough; the duplicate and fragment "
                                "joins need the nodes never seen apart)")
+    side_by_side_joins: float = option(0.0, ge=0, le=1, doc="the joins leave two nodes of one category apart that "
+                                       "were detected side by side in ``apart_frames`` frames: image boxes "
+                                       "overlapping by less than this share of the smaller (the extraction's "
+                                       "``side_by_side``: touching books; 0: off, the tried 0.5 with "
+                                       "``side_by_side`` 0.5; BENCHMARKS.md sgroom9)")
     duplicate_overlap: float = option(1.0, gt=0, le=1, doc="with ``apart``: nodes of one category never detected "
                                       "apart whose boxes share more than this part of the smaller one's volume are "
                                       "one object (a duplicate; 1: off, the tried value 0.15)")
@@ -160,12 +165,13 @@ def _corners_xy(b: Box3D) -> np.ndarray:
     return b.footprint().astype(np.float32)  # float32: what cv2's polygon functions take
 
 
-def seen_apart(a: dict[int, list], b: dict[int, list], min_frames: int = 1) -> bool:
+def seen_apart(a: dict[int, list], b: dict[int, list], min_frames: int = 1, share: float = 0.0) -> bool:
     """Did two objects (frame -> image boxes, :meth:`GlobalNode.image_boxes`) have detections whose image boxes
-    do not overlap in at least ``min_frames`` frames? Then they are two objects, however close their 3D boxes."""
+    do not overlap (or by less than ``share`` of the smaller) in at least ``min_frames`` frames? Then they are two
+    objects, however close their 3D boxes."""
     n = 0
     for f in a.keys() & b.keys():
-        if any(apart_in_image(p, q) for p in a[f] for q in b[f]):
+        if any(apart_in_image(p, q, share) for p in a[f] for q in b[f]):
             n += 1
             if n >= min_frames:
                 return True
@@ -268,6 +274,8 @@ class GlobalGraphBuilder:
                     if same and images is not None and seen_apart(images[a], images[b], self.cfg.apart_frames
                                                                   if ov > self.cfg.overlap else 1):
                         continue
+                    if same and self._side_by_side(a, b):
+                        continue
                     best, pair = ov, (a, b)
             if pair is None:
                 if same:
@@ -276,6 +284,13 @@ class GlobalGraphBuilder:
                 return joins + self.drop_fragments(boxes)
             self._join(*pair)
             joins += 1
+
+    def _side_by_side(self, ia: int, ib: int) -> bool:
+        """``side_by_side_joins``: nodes ia and ib were detected side by side in ``apart_frames`` frames (eq. 10-12
+        may have merged a local node of the one into the other's global node; only the joins are held back)."""
+        share = self.cfg.side_by_side_joins
+        return share > 0 and seen_apart(self.nodes[ia].image_boxes(), self.nodes[ib].image_boxes(),
+                                        self.cfg.apart_frames, share)
 
     def _join(self, ia: int, ib: int) -> None:
         a, b = self.nodes[ia], self.nodes.pop(ib)
