@@ -344,7 +344,8 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
     n_global_fakes = 0
     if "full" in variants:
         builder.join_overlapping(lambda ob: ground_standing([ob], priors, cfg.standing_max_supported)[0].box)
-        n_global_fakes = builder.drop_fakes(cfg.kgf.global_min_frames, cfg.kgf.global_min_rate, kgf.views_of)
+        n_global_fakes = builder.drop_fakes(cfg.kgf.global_min_frames, cfg.kgf.global_min_rate, kgf.views_of,
+                                             cfg.kgf.occlusion_by_box)
         post = [n.posterior for n in builder.nodes]
         full_objs = ground_standing(builder.objects(), priors, cfg.standing_max_supported)
         full_rooms, full_types = rooms.final_rooms([o.frames for o in full_objs], [o.box.center for o in full_objs])

@@ -18,6 +18,7 @@ not with time.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -25,9 +26,26 @@ import numpy as np
 
 from ..config import Config, option
 from .extraction import ExtractedObject, ExtractionConfig, Observation, extract_objects
+from .model import Box3D
 from .tag_objects import is_tag_object
 
-__all__ = ["KGFConfig", "FrameRecord", "KeyframeGroupFilter"]
+__all__ = ["KGFConfig", "FrameRecord", "KeyframeGroupFilter", "entry_fraction"]
+
+
+def entry_fraction(origins: np.ndarray, box: Box3D) -> np.ndarray:
+    """Per camera origin (N, 3), where the segment origin -> box centre enters the upright ``box``, as a
+    fraction of its length (0 when the origin is inside; slab method in the box's frame). The entry point's
+    camera depth is this fraction times the centre's, since depth grows linearly along a ray."""
+    o = np.atleast_2d(np.asarray(origins, dtype=float)) - np.asarray(box.center, dtype=float)
+    c, s = math.cos(box.yaw), math.sin(box.yaw)
+    local = np.stack([c * o[:, 0] + s * o[:, 1], -s * o[:, 0] + c * o[:, 1], o[:, 2]], axis=1)
+    d = -local  # towards the centre, which lies at t = 1
+    h = 0.5 * np.asarray(box.size, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1, t2 = (-h - local) / d, (h - local) / d
+    # an axis the segment runs parallel to bounds nothing (the centre, and so the segment, is inside that slab)
+    near = np.where(np.abs(d) > 1e-12, np.minimum(t1, t2), -np.inf)
+    return np.clip(near.max(axis=1), 0.0, 1.0)
 
 
 @dataclass
@@ -39,6 +57,10 @@ class KGFConfig(Config):
     min_rate: float = option(0.25, ge=0, le=1, doc="... or in less than this share of the frames that see it")
     depth_step: int = option(4, ge=1, doc="subsampling of the depth kept per frame for the visibility check")
     occlusion_margin: float = option(0.15, ge=0, doc="m in front of an object's near side that occludes it")
+    occlusion_by_box: bool = option(True, doc="the near side is where the sight line to the centre enters the "
+                                    "object's box (off: half the box diagonal before the centre, which let a wall "
+                                    "hide nothing behind it within 0.3-1 m: a shelf backed against a wall counted "
+                                    "as in view from the next room)")
     global_min_frames: int = option(50, ge=1, doc="after the global merge, an object seen in fewer frames (50: "
                                     "a group's worth; was 3, which kept every fake seen thrice) ...")
     global_min_rate: float = option(0.25, ge=0, le=1, doc="... and in less than this share of the frames that "
@@ -138,8 +160,10 @@ class KeyframeGroupFilter:
         return self._flush()
 
     # ---- the optimal group ----------------------------------------------------------------------
-    def in_view(self, center: np.ndarray, near: float, rec: FrameRecord) -> bool:
-        """Is a point in the frame's view and not hidden behind nearer depth?"""
+    def in_view(self, center: np.ndarray, near: float, rec: FrameRecord, box: Box3D | None = None) -> bool:
+        """Is a point in the frame's view and not hidden behind depth more than ``occlusion_margin`` nearer than
+        ``near`` before it - or, with ``box`` (the point its centre), nearer than where the sight line enters
+        the box?"""
         T_cam_world = np.linalg.inv(rec.T_world_cam)
         p = T_cam_world[:3, :3] @ center + T_cam_world[:3, 3]
         if p[2] <= 0.1:
@@ -152,11 +176,13 @@ class KeyframeGroupFilter:
             return True
         s = self.cfg.depth_step
         d = rec.depth_small[min(int(v) // s, rec.depth_small.shape[0] - 1), min(int(u) // s, rec.depth_small.shape[1] - 1)]
-        return not (np.isfinite(d) and d > 0 and d < p[2] - near - self.cfg.occlusion_margin)
+        front = p[2] - near if box is None else p[2] * float(entry_fraction(rec.T_world_cam[:3, 3], box)[0])
+        return not (np.isfinite(d) and d > 0 and d < front - self.cfg.occlusion_margin)
 
-    def views_of(self, center: np.ndarray, near: float) -> int:
+    def views_of(self, center: np.ndarray, near: float, box: Box3D | None = None) -> int:
         """In how many of all frames added so far a point is in view and not hidden (:meth:`in_view` on every
-        kept view, vectorised, on a depth subsampled by ``global_depth_step``, each view counting its frames)."""
+        kept view, vectorised, on a depth subsampled by ``global_depth_step``, each view counting its frames;
+        ``box``: the near side by its box, as there)."""
         if not self._poses:
             return 0
         T = np.stack(self._poses)
@@ -169,12 +195,13 @@ class KeyframeGroupFilter:
         w, h = self.size
         ok &= (u >= 0) & (u < w) & (v >= 0) & (v < h)
         g = self.cfg.global_depth_step
+        front = z - near if box is None else z * entry_fraction(T[:, :3, 3], box)
         for k in np.flatnonzero(ok):
             d = self._coarse[k]
             if d is None:
                 continue
             dk = d[min(int(v[k]) // g, d.shape[0] - 1), min(int(u[k]) // g, d.shape[1] - 1)]
-            if np.isfinite(dk) and 0 < dk < z[k] - near - self.cfg.occlusion_margin:
+            if np.isfinite(dk) and 0 < dk < front[k] - self.cfg.occlusion_margin:
                 ok[k] = False
         return int(np.asarray(self._weight)[ok].sum())
 
@@ -187,7 +214,8 @@ class KeyframeGroupFilter:
             c = np.asarray(ob.box.center)
             near = 0.5 * float(np.linalg.norm(ob.box.size))
             seen = set(ob.frames)
-            visible = sum(1 for f in frames if f.index in seen or self.in_view(c, near, f))
+            box = ob.box if self.cfg.occlusion_by_box else None
+            visible = sum(1 for f in frames if f.index in seen or self.in_view(c, near, f, box))
             # a decoded AprilTag is a fiducial, not a detector's fake (scenegraph.tag_objects)
             if is_tag_object(ob.observations) or (ob.n_frames >= need
                                                   and ob.n_frames >= self.cfg.min_rate * max(visible, 1)):

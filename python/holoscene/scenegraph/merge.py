@@ -324,17 +324,28 @@ class GlobalGraphBuilder:
         self.nodes = [n for k, n in enumerate(self.nodes) if k not in drop]
         return len(drop)
 
-    def drop_fakes(self, min_frames: int, min_rate: float, views: Callable[[np.ndarray, float], int]) -> int:
+    def drop_fakes(self, min_frames: int, min_rate: float, views: Callable[..., int], by_box: bool = False) -> int:
         """Remove the nodes detected in fewer than ``min_frames`` frames and in less than ``min_rate`` of the
         frames that had them in view (the keyframe filter's rule over the whole sequence; ``views(centre, near)``
-        counts those frames, e.g. :meth:`.keyframes.KeyframeGroupFilter.views_of`); returns how many."""
+        counts those frames, e.g. :meth:`.keyframes.KeyframeGroupFilter.views_of`; ``by_box``: called as
+        ``views(centre, near, box)`` with the node's box about that centre); returns how many."""
         keep = []
         for n in self.nodes:
             seen = len(n.frames_seen())
             if any(is_tag_object(m.observations) for m in n.members) or \
                     any(is_tag_object(s.observations) for s in n.summaries.values()):
                 keep.append(n)  # tagged: a fiducial, not a fake (scenegraph.tag_objects)
-            elif seen >= min_frames or seen >= min_rate * max(views(n.center(), 0.5 * n.diag()), seen, 1):
+                continue
+            if seen >= min_frames:
+                keep.append(n)
+                continue
+            c, near = n.center(), 0.5 * n.diag()
+            if by_box:
+                b = n.merged().box
+                n_views = views(c, near, Box3D(tuple(c), b.size, b.yaw))
+            else:
+                n_views = views(c, near)
+            if seen >= min_rate * max(n_views, seen, 1):
                 keep.append(n)
         removed = len(self.nodes) - len(keep)
         self.nodes = keep
