@@ -1,5 +1,6 @@
 """Keyframe group filter on a scripted sequence: a fake detection in 2 of 50 frames goes, a real one stays."""
 import numpy as np
+import pytest
 
 from holoscene.scenegraph import Box3D
 from holoscene.scenegraph.extraction import Observation
@@ -76,3 +77,83 @@ def test_views_of_counts_frames_in_view_and_not_hidden():
     p = np.array([3.0, 0.0, 1.2])
     assert kgf.views_of(p, 0.1) == 5
     assert kgf.views_of(np.array([-3.0, 0.0, 1.2]), 0.1) == 4  # behind the first 8 frames, before the last 4
+
+
+def _shelf_behind_a_wall(kgf, rng, n_front=12, n_behind=40):
+    """A 1.8 m shelf with its back to a 0.1 m wall: detected in ``n_front`` frames from its front (a camera at
+    x = 6.5 looking at -x), then ``n_behind`` frames from the next room (x = 0, looking at +x) whose depth shows
+    the wall's far face at x = 4.0, the shelf's back at x = 4.1 behind it."""
+    shelf_c, shelf_s = (4.275, 0.0, 0.9), (0.35, 0.9, 1.8)
+    T_front = T_looking_x()
+    T_front[:3, :3] = T_front[:3, :3] @ np.array([[-1, 0, 0], [0, 1, 0], [0, 0, -1]], float)
+    T_front[0, 3] = 6.5
+    front_depth = np.full((480, 640), 6.5 - 4.45, np.float32)  # the shelf's front face fills the view
+    wall_depth = np.full((480, 640), 4.0, np.float32)
+    for i in range(n_front):
+        kgf.add_frame(i, [obs(i, "shelf", shelf_c, shelf_s, rng)], T_front, front_depth)
+    for i in range(n_front, n_front + n_behind):
+        kgf.add_frame(i, [], T_looking_x(), wall_depth)
+    return np.asarray(shelf_c), Box3D(shelf_c, shelf_s)
+
+
+def test_a_wall_just_before_an_object_hides_it():
+    """The sight line from the next room meets the wall 0.1 m before it enters the shelf's box: those frames do
+    not have the shelf in view (half the box diagonal as the near side, 1.0 m here, counted them: 12 of 52 views,
+    under the global rule's 25 %, and a real shelf seen from its front in 12 frames was removed as a fake)."""
+    from holoscene.scenegraph.merge import GlobalGraphBuilder
+
+    rng = np.random.default_rng(4)
+    cfg = KGFConfig(group_size=50, global_view_distance=0.0)
+    b = GlobalGraphBuilder()
+    kgf = KeyframeGroupFilter(K, (640, 480), cfg, on_group=lambda kept, frames: b.add_local(kept))
+    c, box = _shelf_behind_a_wall(kgf, rng)
+    kgf.finish()
+    assert kgf.views_of(c, 0.5 * float(np.linalg.norm(box.size)), box) == 12
+    assert kgf.views_of(c, 0.5 * float(np.linalg.norm(box.size))) == 52  # the old near side
+    assert [n.category for n in b.nodes] == ["shelf"]  # kept by the group rule (12 of 12 frames in view there)
+    assert b.drop_fakes(cfg.global_min_frames, cfg.global_min_rate, kgf.views_of, by_box=True) == 0
+    assert [n.category for n in b.nodes] == ["shelf"]
+    assert b.drop_fakes(cfg.global_min_frames, cfg.global_min_rate, kgf.views_of) == 1  # main's rule removed it
+    # A cup 0.5 m before the wall is in view of the 40 frames of its room, hidden behind the shelf from the other.
+    assert kgf.views_of(np.array([3.5, 0.0, 1.2]), 0.05, Box3D((3.5, 0.0, 1.2), (0.08, 0.08, 0.1))) == 40
+
+
+def test_box_visibility_keeps_open_views_and_removes_fakes():
+    """In open view (nothing before the object) every frame counts by the box rule too, so a fake seen in 3 of
+    40 frames still goes, by the group rule and by the global rule."""
+    from holoscene.scenegraph.merge import GlobalGraphBuilder
+
+    rng = np.random.default_rng(5)
+    cfg = KGFConfig(group_size=50, global_view_distance=0.0)
+    kgf = KeyframeGroupFilter(K, (640, 480), cfg)
+    depth = np.full((480, 640), 6.0, np.float32)
+    for i in range(40):
+        o = [obs(i, "vase", (3.0, 0.5, 1.0), (0.12, 0.12, 0.25), rng)] if i in (5, 17, 30) else []
+        o.append(obs(i, "chair", (3.0, -0.5, 0.45), (0.5, 0.5, 0.9), rng))
+        kgf.add_frame(i, o, T_looking_x(), depth)
+    c = np.array([3.0, 0.5, 1.0])
+    assert kgf.views_of(c, 0.1, Box3D(tuple(c), (0.12, 0.12, 0.25))) == 40
+    assert [o.category for o in kgf.finish()] == ["chair"]  # the group rule: 3 of 40 < 25 %
+    from holoscene.scenegraph.extraction import extract_objects
+
+    b2 = GlobalGraphBuilder()  # the global rule on the unfiltered objects
+    b2.add_local(extract_objects([o for f in kgf.active for o in f.observations]))
+    assert b2.drop_fakes(cfg.global_min_frames, cfg.global_min_rate, kgf.views_of, by_box=True) == 1
+    assert [n.category for n in b2.nodes] == ["chair"]
+
+
+def test_entry_fraction_against_a_ray_march():
+    """Where the segment camera -> box centre enters the box: the slab method against a fine march."""
+    from holoscene.scenegraph.keyframes import entry_fraction
+
+    rng = np.random.default_rng(6)
+    for _ in range(50):
+        box = Box3D(tuple(rng.uniform(-1, 1, 3)), tuple(rng.uniform(0.1, 1.5, 3)), float(rng.uniform(-3, 3)))
+        o = rng.uniform(-4, 4, 3)
+        t = np.linspace(0, 1, 20001)
+        pts = o[None] + t[:, None] * (np.asarray(box.center) - o)[None]
+        c, s = np.cos(box.yaw), np.sin(box.yaw)
+        d = pts - np.asarray(box.center)
+        local = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], d[:, 2]], 1)
+        inside = np.all(np.abs(local) <= 0.5 * np.asarray(box.size), axis=1)
+        assert entry_fraction(o, box)[0] == pytest.approx(t[np.argmax(inside)], abs=1e-3)

@@ -61,6 +61,9 @@ class KGFConfig(Config):
                                     "object's box (off: half the box diagonal before the centre, which let a wall "
                                     "hide nothing behind it within 0.3-1 m: a shelf backed against a wall counted "
                                     "as in view from the next room)")
+    box_margin: float = option(0.08, ge=0, doc="with occlusion_by_box: m of depth before the entry point that "
+                               "occludes (below a wall's thickness, 0.1 m, so the wall before an object backed "
+                               "against it hides it; above the depth noise of a Kinect-class sensor within ~4 m)")
     global_min_frames: int = option(50, ge=1, doc="after the global merge, an object seen in fewer frames (50: "
                                     "a group's worth; was 3, which kept every fake seen thrice) ...")
     global_min_rate: float = option(0.25, ge=0, le=1, doc="... and in less than this share of the frames that "
@@ -162,8 +165,8 @@ class KeyframeGroupFilter:
     # ---- the optimal group ----------------------------------------------------------------------
     def in_view(self, center: np.ndarray, near: float, rec: FrameRecord, box: Box3D | None = None) -> bool:
         """Is a point in the frame's view and not hidden behind depth more than ``occlusion_margin`` nearer than
-        ``near`` before it - or, with ``box`` (the point its centre), nearer than where the sight line enters
-        the box?"""
+        ``near`` before it - or, with ``box`` (the point its centre), more than ``box_margin`` nearer than where
+        the sight line enters the box?"""
         T_cam_world = np.linalg.inv(rec.T_world_cam)
         p = T_cam_world[:3, :3] @ center + T_cam_world[:3, 3]
         if p[2] <= 0.1:
@@ -176,8 +179,11 @@ class KeyframeGroupFilter:
             return True
         s = self.cfg.depth_step
         d = rec.depth_small[min(int(v) // s, rec.depth_small.shape[0] - 1), min(int(u) // s, rec.depth_small.shape[1] - 1)]
-        front = p[2] - near if box is None else p[2] * float(entry_fraction(rec.T_world_cam[:3, 3], box)[0])
-        return not (np.isfinite(d) and d > 0 and d < front - self.cfg.occlusion_margin)
+        if box is None:
+            front = p[2] - near - self.cfg.occlusion_margin
+        else:
+            front = p[2] * float(entry_fraction(rec.T_world_cam[:3, 3], box)[0]) - self.cfg.box_margin
+        return not (np.isfinite(d) and d > 0 and d < front)
 
     def views_of(self, center: np.ndarray, near: float, box: Box3D | None = None) -> int:
         """In how many of all frames added so far a point is in view and not hidden (:meth:`in_view` on every
@@ -195,13 +201,16 @@ class KeyframeGroupFilter:
         w, h = self.size
         ok &= (u >= 0) & (u < w) & (v >= 0) & (v < h)
         g = self.cfg.global_depth_step
-        front = z - near if box is None else z * entry_fraction(T[:, :3, 3], box)
+        if box is None:
+            front = z - near - self.cfg.occlusion_margin
+        else:
+            front = z * entry_fraction(T[:, :3, 3], box) - self.cfg.box_margin
         for k in np.flatnonzero(ok):
             d = self._coarse[k]
             if d is None:
                 continue
             dk = d[min(int(v[k]) // g, d.shape[0] - 1), min(int(u[k]) // g, d.shape[1] - 1)]
-            if np.isfinite(dk) and 0 < dk < front[k] - self.cfg.occlusion_margin:
+            if np.isfinite(dk) and 0 < dk < front[k]:
                 ok[k] = False
         return int(np.asarray(self._weight)[ok].sum())
 
