@@ -81,13 +81,13 @@ def test_views_of_counts_frames_in_view_and_not_hidden():
 
 def _shelf_behind_a_wall(kgf, rng, n_front=12, n_behind=40):
     """A 1.8 m shelf with its back to a 0.1 m wall: detected in ``n_front`` frames from its front (a camera at
-    x = 6.5 looking at -x), then ``n_behind`` frames from the next room (x = 0, looking at +x) whose depth shows
+    x = 7.5 looking at -x), then ``n_behind`` frames from the next room (x = 0, looking at +x) whose depth shows
     the wall's far face at x = 4.0, the shelf's back at x = 4.1 behind it."""
     shelf_c, shelf_s = (4.275, 0.0, 0.9), (0.35, 0.9, 1.8)
     T_front = T_looking_x()
     T_front[:3, :3] = T_front[:3, :3] @ np.array([[-1, 0, 0], [0, 1, 0], [0, 0, -1]], float)
-    T_front[0, 3] = 6.5
-    front_depth = np.full((480, 640), 6.5 - 4.45, np.float32)  # the shelf's front face fills the view
+    T_front[0, 3] = 7.5
+    front_depth = np.full((480, 640), 7.5 - 4.45, np.float32)  # the shelf's front face fills the view
     wall_depth = np.full((480, 640), 4.0, np.float32)
     for i in range(n_front):
         kgf.add_frame(i, [obs(i, "shelf", shelf_c, shelf_s, rng)], T_front, front_depth)
@@ -157,3 +157,26 @@ def test_entry_fraction_against_a_ray_march():
         local = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], d[:, 2]], 1)
         inside = np.all(np.abs(local) <= 0.5 * np.asarray(box.size), axis=1)
         assert entry_fraction(o, box)[0] == pytest.approx(t[np.argmax(inside)], abs=1e-3)
+
+
+def test_a_view_cut_by_the_image_edge_counts_by_the_share_inside():
+    """The global rule counts a frame by the share of the object's projected box inside the image: a fridge whose
+    box the image edge halves counts half a view (a detector misses what it cannot see), one fully inside one."""
+    cfg = KGFConfig(group_size=50, global_view_distance=0.0)
+    kgf = KeyframeGroupFilter(K, (640, 480), cfg)
+    fridge = Box3D((3.0, 0.0, 1.2), (0.6, 0.6, 1.0))
+    # frame 0: the fridge straight ahead; frame 1: the camera moved sideways until the fridge's centre is 5 px
+    # inside the image's left edge, so about half of its box projects outside.
+    kgf.add_frame(0, [], T_looking_x(), np.full((480, 640), 6.0, np.float32))
+    T_side = T_looking_x()
+    T_side[1, 3] = -(319.5 - 5.0) / 525.0 * 3.0
+    kgf.add_frame(1, [], T_side, np.full((480, 640), 6.0, np.float32))
+    assert kgf.views_of(np.asarray(fridge.center), 0.5, fridge) == pytest.approx(1.0 + kgf._inside_share(
+        np.stack([T_side]), fridge)[0])
+    share = kgf._inside_share(np.stack([T_side]), fridge)[0]
+    assert 0.4 < share < 0.6  # about half of the box projects left of the image
+    cfg_off = KGFConfig(group_size=50, global_view_distance=0.0, truncation_weight=False)
+    off = KeyframeGroupFilter(K, (640, 480), cfg_off)
+    off.add_frame(0, [], T_looking_x(), np.full((480, 640), 6.0, np.float32))
+    off.add_frame(1, [], T_side, np.full((480, 640), 6.0, np.float32))
+    assert off.views_of(np.asarray(fridge.center), 0.5, fridge) == 2

@@ -61,6 +61,9 @@ class KGFConfig(Config):
                                     "object's box (off: half the box diagonal before the centre, which let a wall "
                                     "hide nothing behind it within 0.3-1 m: a shelf backed against a wall counted "
                                     "as in view from the next room)")
+    truncation_weight: bool = option(True, doc="with occlusion_by_box, the global rule counts a view by the share "
+                                     "of the object's projected box inside the image (a detector misses what the "
+                                     "image edge cuts: a fridge seen a third inside was 'in view')")
     box_margin: float = option(0.08, ge=0, doc="with occlusion_by_box: m of depth before the entry point that "
                                "occludes (below a wall's thickness, 0.1 m, so the wall before an object backed "
                                "against it hides it; above the depth noise of a Kinect-class sensor within ~4 m)")
@@ -185,10 +188,11 @@ class KeyframeGroupFilter:
             front = p[2] * float(entry_fraction(rec.T_world_cam[:3, 3], box)[0]) - self.cfg.box_margin
         return not (np.isfinite(d) and d > 0 and d < front)
 
-    def views_of(self, center: np.ndarray, near: float, box: Box3D | None = None) -> int:
+    def views_of(self, center: np.ndarray, near: float, box: Box3D | None = None) -> float:
         """In how many of all frames added so far a point is in view and not hidden (:meth:`in_view` on every
         kept view, vectorised, on a depth subsampled by ``global_depth_step``, each view counting its frames;
-        ``box``: the near side by its box, as there)."""
+        ``box``: the near side by its box, as there, and with ``truncation_weight`` each frame counted by the
+        share of the box's projection inside the image)."""
         if not self._poses:
             return 0
         T = np.stack(self._poses)
@@ -212,7 +216,29 @@ class KeyframeGroupFilter:
             dk = d[min(int(v[k]) // g, d.shape[0] - 1), min(int(u[k]) // g, d.shape[1] - 1)]
             if np.isfinite(dk) and 0 < dk < front[k]:
                 ok[k] = False
-        return int(np.asarray(self._weight)[ok].sum())
+        weight = np.asarray(self._weight, dtype=float)
+        if box is not None and self.cfg.truncation_weight:
+            weight = weight * self._inside_share(T, box)
+        return float(weight[ok].sum()) if box is not None and self.cfg.truncation_weight else int(weight[ok].sum())
+
+    def _inside_share(self, T: np.ndarray, box: Box3D) -> np.ndarray:
+        """Per view (poses ``T``), the share of the box's projected bounding rectangle (its 8 corners, depth
+        clipped at 0.1 m) that lies inside the image."""
+        h = 0.5 * np.asarray(box.size, dtype=float)
+        c, s = math.cos(box.yaw), math.sin(box.yaw)
+        signs = np.array([[x, y, zz] for x in (-1, 1) for y in (-1, 1) for zz in (-1, 1)], dtype=float)
+        loc = signs * h
+        corners = np.asarray(box.center, dtype=float) + np.stack(
+            [c * loc[:, 0] - s * loc[:, 1], s * loc[:, 0] + c * loc[:, 1], loc[:, 2]], axis=1)
+        p = np.einsum("nji,nkj->nki", T[:, :3, :3], corners[None] - T[:, None, :3, 3])  # (N, 8, 3) camera frame
+        z = np.maximum(p[..., 2], 0.1)
+        u = self.K[0, 0] * p[..., 0] / z + self.K[0, 2]
+        v = self.K[1, 1] * p[..., 1] / z + self.K[1, 2]
+        w, hh = self.size
+        u0, u1, v0, v1 = u.min(1), u.max(1), v.min(1), v.max(1)
+        area = np.maximum(u1 - u0, 1e-9) * np.maximum(v1 - v0, 1e-9)
+        inside = np.clip(np.minimum(u1, w) - np.maximum(u0, 0), 0, None) * np.clip(np.minimum(v1, hh) - np.maximum(v0, 0), 0, None)
+        return np.clip(inside / area, 0.0, 1.0)
 
     def filter_group(self, frames: list[FrameRecord]) -> list[ExtractedObject]:
         """Merge a group's observations and drop the fake objects (module docstring)."""
