@@ -162,7 +162,7 @@ def test_entry_fraction_against_a_ray_march():
 def test_a_view_cut_by_the_image_edge_counts_by_the_share_inside():
     """The global rule counts a frame by the share of the object's projected box inside the image: a fridge whose
     box the image edge halves counts half a view (a detector misses what it cannot see), one fully inside one."""
-    cfg = KGFConfig(group_size=50, global_view_distance=0.0)
+    cfg = KGFConfig(group_size=50, global_view_distance=0.0, truncation_weight=True)
     kgf = KeyframeGroupFilter(K, (640, 480), cfg)
     fridge = Box3D((3.0, 0.0, 1.2), (0.6, 0.6, 1.0))
     # frame 0: the fridge straight ahead; frame 1: the camera moved sideways until the fridge's centre is 5 px

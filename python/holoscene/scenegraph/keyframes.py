@@ -61,9 +61,10 @@ class KGFConfig(Config):
                                     "object's box (off: half the box diagonal before the centre, which let a wall "
                                     "hide nothing behind it within 0.3-1 m: a shelf backed against a wall counted "
                                     "as in view from the next room)")
-    truncation_weight: bool = option(True, doc="with occlusion_by_box, the global rule counts a view by the share "
+    truncation_weight: bool = option(False, doc="with occlusion_by_box, the global rule counts a view by the share "
                                      "of the object's projected box inside the image (a detector misses what the "
-                                     "image edge cuts: a fridge seen a third inside was 'in view')")
+                                     "image edge cuts: a fridge seen a third inside was 'in view'; off: on dev it also kept duplicate fragments "
+                                     "of furniture, BENCHMARKS.md sgworst9)")
     box_margin: float = option(0.08, ge=0, doc="with occlusion_by_box: m of depth before the entry point that "
                                "occludes (below a wall's thickness, 0.1 m, so the wall before an object backed "
                                "against it hides it; above the depth noise of a Kinect-class sensor within ~4 m)")
