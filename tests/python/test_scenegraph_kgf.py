@@ -103,7 +103,7 @@ def test_a_wall_just_before_an_object_hides_it():
     from holoscene.scenegraph.merge import GlobalGraphBuilder
 
     rng = np.random.default_rng(4)
-    cfg = KGFConfig(group_size=50, global_view_distance=0.0)
+    cfg = KGFConfig(group_size=50, global_view_distance=0.0, occlusion_by_box=True)
     b = GlobalGraphBuilder()
     kgf = KeyframeGroupFilter(K, (640, 480), cfg, on_group=lambda kept, frames: b.add_local(kept))
     c, box = _shelf_behind_a_wall(kgf, rng)
@@ -124,7 +124,7 @@ def test_box_visibility_keeps_open_views_and_removes_fakes():
     from holoscene.scenegraph.merge import GlobalGraphBuilder
 
     rng = np.random.default_rng(5)
-    cfg = KGFConfig(group_size=50, global_view_distance=0.0)
+    cfg = KGFConfig(group_size=50, global_view_distance=0.0, occlusion_by_box=True)
     kgf = KeyframeGroupFilter(K, (640, 480), cfg)
     depth = np.full((480, 640), 6.0, np.float32)
     for i in range(40):
@@ -162,7 +162,7 @@ def test_entry_fraction_against_a_ray_march():
 def test_a_view_cut_by_the_image_edge_counts_by_the_share_inside():
     """The global rule counts a frame by the share of the object's projected box inside the image: a fridge whose
     box the image edge halves counts half a view (a detector misses what it cannot see), one fully inside one."""
-    cfg = KGFConfig(group_size=50, global_view_distance=0.0, truncation_weight=True)
+    cfg = KGFConfig(group_size=50, global_view_distance=0.0, occlusion_by_box=True, truncation_weight=True)
     kgf = KeyframeGroupFilter(K, (640, 480), cfg)
     fridge = Box3D((3.0, 0.0, 1.2), (0.6, 0.6, 1.0))
     # frame 0: the fridge straight ahead; frame 1: the camera moved sideways until the fridge's centre is 5 px
@@ -175,7 +175,7 @@ def test_a_view_cut_by_the_image_edge_counts_by_the_share_inside():
         np.stack([T_side]), fridge)[0])
     share = kgf._inside_share(np.stack([T_side]), fridge)[0]
     assert 0.4 < share < 0.6  # about half of the box projects left of the image
-    cfg_off = KGFConfig(group_size=50, global_view_distance=0.0, truncation_weight=False)
+    cfg_off = KGFConfig(group_size=50, global_view_distance=0.0, occlusion_by_box=True, truncation_weight=False)
     off = KeyframeGroupFilter(K, (640, 480), cfg_off)
     off.add_frame(0, [], T_looking_x(), np.full((480, 640), 6.0, np.float32))
     off.add_frame(1, [], T_side, np.full((480, 640), 6.0, np.float32))
