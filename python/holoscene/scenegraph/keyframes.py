@@ -18,6 +18,7 @@ not with time.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -25,9 +26,26 @@ import numpy as np
 
 from ..config import Config, option
 from .extraction import ExtractedObject, ExtractionConfig, Observation, extract_objects
+from .model import Box3D
 from .tag_objects import is_tag_object
 
-__all__ = ["KGFConfig", "FrameRecord", "KeyframeGroupFilter"]
+__all__ = ["KGFConfig", "FrameRecord", "KeyframeGroupFilter", "entry_fraction"]
+
+
+def entry_fraction(origins: np.ndarray, box: Box3D) -> np.ndarray:
+    """Per camera origin (N, 3), where the segment origin -> box centre enters the upright ``box``, as a
+    fraction of its length (0 when the origin is inside; slab method in the box's frame). The entry point's
+    camera depth is this fraction times the centre's, since depth grows linearly along a ray."""
+    o = np.atleast_2d(np.asarray(origins, dtype=float)) - np.asarray(box.center, dtype=float)
+    c, s = math.cos(box.yaw), math.sin(box.yaw)
+    local = np.stack([c * o[:, 0] + s * o[:, 1], -s * o[:, 0] + c * o[:, 1], o[:, 2]], axis=1)
+    d = -local  # towards the centre, which lies at t = 1
+    h = 0.5 * np.asarray(box.size, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1, t2 = (-h - local) / d, (h - local) / d
+    # an axis the segment runs parallel to bounds nothing (the centre, and so the segment, is inside that slab)
+    near = np.where(np.abs(d) > 1e-12, np.minimum(t1, t2), -np.inf)
+    return np.clip(near.max(axis=1), 0.0, 1.0)
 
 
 @dataclass
@@ -39,6 +57,18 @@ class KGFConfig(Config):
     min_rate: float = option(0.25, ge=0, le=1, doc="... or in less than this share of the frames that see it")
     depth_step: int = option(4, ge=1, doc="subsampling of the depth kept per frame for the visibility check")
     occlusion_margin: float = option(0.15, ge=0, doc="m in front of an object's near side that occludes it")
+    occlusion_by_box: bool = option(False, doc="the near side is where the sight line to the centre enters the "
+                                    "object's box (off: half the box diagonal before the centre, which lets a wall "
+                                    "hide nothing behind it within 0.3-1 m: a shelf backed against a wall counts "
+                                    "as in view from the next room and can be removed as a fake; off by default: on "
+                                    "held-out sequences it also kept duplicates, BENCHMARKS.md sgworst9)")
+    truncation_weight: bool = option(False, doc="with occlusion_by_box, the global rule counts a view by the share "
+                                     "of the object's projected box inside the image (a detector misses what the "
+                                     "image edge cuts: a fridge seen a third inside was 'in view'; off: on dev it also kept duplicate fragments "
+                                     "of furniture, BENCHMARKS.md sgworst9)")
+    box_margin: float = option(0.08, ge=0, doc="with occlusion_by_box: m of depth before the entry point that "
+                               "occludes (below a wall's thickness, 0.1 m, so the wall before an object backed "
+                               "against it hides it; above the depth noise of a Kinect-class sensor within ~4 m)")
     global_min_frames: int = option(50, ge=1, doc="after the global merge, an object seen in fewer frames (50: "
                                     "a group's worth; was 3, which kept every fake seen thrice) ...")
     global_min_rate: float = option(0.25, ge=0, le=1, doc="... and in less than this share of the frames that "
@@ -138,8 +168,10 @@ class KeyframeGroupFilter:
         return self._flush()
 
     # ---- the optimal group ----------------------------------------------------------------------
-    def in_view(self, center: np.ndarray, near: float, rec: FrameRecord) -> bool:
-        """Is a point in the frame's view and not hidden behind nearer depth?"""
+    def in_view(self, center: np.ndarray, near: float, rec: FrameRecord, box: Box3D | None = None) -> bool:
+        """Is a point in the frame's view and not hidden behind depth more than ``occlusion_margin`` nearer than
+        ``near`` before it - or, with ``box`` (the point its centre), more than ``box_margin`` nearer than where
+        the sight line enters the box?"""
         T_cam_world = np.linalg.inv(rec.T_world_cam)
         p = T_cam_world[:3, :3] @ center + T_cam_world[:3, 3]
         if p[2] <= 0.1:
@@ -152,11 +184,17 @@ class KeyframeGroupFilter:
             return True
         s = self.cfg.depth_step
         d = rec.depth_small[min(int(v) // s, rec.depth_small.shape[0] - 1), min(int(u) // s, rec.depth_small.shape[1] - 1)]
-        return not (np.isfinite(d) and d > 0 and d < p[2] - near - self.cfg.occlusion_margin)
+        if box is None:
+            front = p[2] - near - self.cfg.occlusion_margin
+        else:
+            front = p[2] * float(entry_fraction(rec.T_world_cam[:3, 3], box)[0]) - self.cfg.box_margin
+        return not (np.isfinite(d) and d > 0 and d < front)
 
-    def views_of(self, center: np.ndarray, near: float) -> int:
+    def views_of(self, center: np.ndarray, near: float, box: Box3D | None = None) -> float:
         """In how many of all frames added so far a point is in view and not hidden (:meth:`in_view` on every
-        kept view, vectorised, on a depth subsampled by ``global_depth_step``, each view counting its frames)."""
+        kept view, vectorised, on a depth subsampled by ``global_depth_step``, each view counting its frames;
+        ``box``: the near side by its box, as there, and with ``truncation_weight`` each frame counted by the
+        share of the box's projection inside the image)."""
         if not self._poses:
             return 0
         T = np.stack(self._poses)
@@ -169,14 +207,40 @@ class KeyframeGroupFilter:
         w, h = self.size
         ok &= (u >= 0) & (u < w) & (v >= 0) & (v < h)
         g = self.cfg.global_depth_step
+        if box is None:
+            front = z - near - self.cfg.occlusion_margin
+        else:
+            front = z * entry_fraction(T[:, :3, 3], box) - self.cfg.box_margin
         for k in np.flatnonzero(ok):
             d = self._coarse[k]
             if d is None:
                 continue
             dk = d[min(int(v[k]) // g, d.shape[0] - 1), min(int(u[k]) // g, d.shape[1] - 1)]
-            if np.isfinite(dk) and 0 < dk < z[k] - near - self.cfg.occlusion_margin:
+            if np.isfinite(dk) and 0 < dk < front[k]:
                 ok[k] = False
-        return int(np.asarray(self._weight)[ok].sum())
+        weight = np.asarray(self._weight, dtype=float)
+        if box is not None and self.cfg.truncation_weight:
+            weight = weight * self._inside_share(T, box)
+        return float(weight[ok].sum()) if box is not None and self.cfg.truncation_weight else int(weight[ok].sum())
+
+    def _inside_share(self, T: np.ndarray, box: Box3D) -> np.ndarray:
+        """Per view (poses ``T``), the share of the box's projected bounding rectangle (its 8 corners, depth
+        clipped at 0.1 m) that lies inside the image."""
+        h = 0.5 * np.asarray(box.size, dtype=float)
+        c, s = math.cos(box.yaw), math.sin(box.yaw)
+        signs = np.array([[x, y, zz] for x in (-1, 1) for y in (-1, 1) for zz in (-1, 1)], dtype=float)
+        loc = signs * h
+        corners = np.asarray(box.center, dtype=float) + np.stack(
+            [c * loc[:, 0] - s * loc[:, 1], s * loc[:, 0] + c * loc[:, 1], loc[:, 2]], axis=1)
+        p = np.einsum("nji,nkj->nki", T[:, :3, :3], corners[None] - T[:, None, :3, 3])  # (N, 8, 3) camera frame
+        z = np.maximum(p[..., 2], 0.1)
+        u = self.K[0, 0] * p[..., 0] / z + self.K[0, 2]
+        v = self.K[1, 1] * p[..., 1] / z + self.K[1, 2]
+        w, hh = self.size
+        u0, u1, v0, v1 = u.min(1), u.max(1), v.min(1), v.max(1)
+        area = np.maximum(u1 - u0, 1e-9) * np.maximum(v1 - v0, 1e-9)
+        inside = np.clip(np.minimum(u1, w) - np.maximum(u0, 0), 0, None) * np.clip(np.minimum(v1, hh) - np.maximum(v0, 0), 0, None)
+        return np.clip(inside / area, 0.0, 1.0)
 
     def filter_group(self, frames: list[FrameRecord]) -> list[ExtractedObject]:
         """Merge a group's observations and drop the fake objects (module docstring)."""
@@ -187,7 +251,8 @@ class KeyframeGroupFilter:
             c = np.asarray(ob.box.center)
             near = 0.5 * float(np.linalg.norm(ob.box.size))
             seen = set(ob.frames)
-            visible = sum(1 for f in frames if f.index in seen or self.in_view(c, near, f))
+            box = ob.box if self.cfg.occlusion_by_box else None
+            visible = sum(1 for f in frames if f.index in seen or self.in_view(c, near, f, box))
             # a decoded AprilTag is a fiducial, not a detector's fake (scenegraph.tag_objects)
             if is_tag_object(ob.observations) or (ob.n_frames >= need
                                                   and ob.n_frames >= self.cfg.min_rate * max(visible, 1)):
