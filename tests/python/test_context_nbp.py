@@ -93,3 +93,19 @@ def test_context_factor():
     f_far = ctx.context_factor(far, sources, np.ones(20), pot, 8, SIGMA, 0)
     assert np.all(f_near > 1) and np.all(f_far < 1) and np.all(f_far > 0)
     assert np.all(ctx.context_factor(near, np.zeros((0, 4)), np.zeros(0), pot, 8, SIGMA, 0) == 1.0)
+
+
+def test_unique_rows_equals_numpy_row_unique():
+    """The duplicate merge's fast row unique (one mixed-radix key per row) gives numpy's row sort exactly:
+    the same distinct rows in the same order and the same inverse, also when the keys would overflow."""
+    from holoscene.context.nbp import _unique_rows
+
+    rng = np.random.default_rng(7)
+    cases = [rng.integers(0, rng.integers(1, 60), size=(rng.integers(1, 300), rng.integers(1, 8)))
+             for _ in range(100)]
+    cases += [np.zeros((0, 3), np.int64), rng.integers(0, 10**6, size=(50, 5)), np.full((20, 2), 3)]
+    for rows in cases:
+        u, inv = np.unique(rows, axis=0, return_inverse=True)
+        u2, inv2 = _unique_rows(rows)
+        assert np.array_equal(u, u2) and np.array_equal(inv.ravel(), inv2)
+    assert len(_unique_rows(np.array([[1, 2], [1, 2], [0, 5]]))[0]) == 2  # not all rows distinct: a real merge

@@ -63,12 +63,28 @@ def pair_potential(P: Potentials, a: str, b: str, outlier: float = 0.0):
                               P.box_hi.copy())
 
 
+def _unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(rows, axis=0, return_inverse=True)`` for small non-negative integer rows, through one
+    mixed-radix int64 key per row (first column most significant: the same lexicographic order), which is
+    several times faster than the row sort; the row sort when the keys would not fit."""
+    lo = rows.min(axis=0) if len(rows) else np.zeros(rows.shape[1], rows.dtype)
+    radix = (rows.max(axis=0) - lo + 1) if len(rows) else np.ones(rows.shape[1], rows.dtype)
+    if len(rows) == 0 or np.prod(radix.astype(np.float64)) >= 2.0 ** 62:
+        uniq, inv = np.unique(rows, axis=0, return_inverse=True)
+        return uniq, inv.ravel()
+    key = np.zeros(len(rows), np.int64)
+    for k in range(rows.shape[1]):
+        key = key * int(radix[k]) + (rows[:, k] - lo[k]).astype(np.int64)
+    _, first, inv = np.unique(key, return_index=True, return_inverse=True)
+    return rows[first], inv.ravel()
+
+
 def _merge_duplicates(b: Belief) -> Belief:
     """The same mixture with identical particles (resampling repeats them) merged, their weights summed:
     later products and factors then evaluate each distinct configuration once."""
     keys = list(b.index)
     rows = np.stack([b.index[c] for c in keys], axis=1)
-    uniq, inv = np.unique(rows, axis=0, return_inverse=True)
+    uniq, inv = _unique_rows(rows)
     if len(uniq) == len(rows):
         return b
     w = np.bincount(inv.ravel(), weights=b.weight, minlength=len(uniq))
