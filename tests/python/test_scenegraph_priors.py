@@ -356,3 +356,30 @@ def test_shipped_default_priors():
         r = subprocess.run(["git", "check-ignore", "-q", str(repo_copy)], cwd=ROOT)
         assert r.returncode == 1
     assert math.isclose(sum(p.scene_prior().values()), 1.0)
+
+
+def test_map_frame_evidence_keeps_a_well_seen_counter_in_an_office_and_drops_weak_fakes():
+    """A kitchen and an office merged into one room typed "office" (dev seed 106's floor plan): the counter, seen in
+    11 frames with score 0.88, is vetoed by the office prior on the score alone but kept when its frames count as
+    evidence; a weak one-frame sink and a fake toilet seen in 3 frames at 0.5 are still dropped either way."""
+    from holoscene.scenegraph.parse import detection_probability
+
+    p = default_priors()
+    for c in ("counter", "sink", "toilet"):  # offices in the priors have none of these
+        assert p.instance_probability("office", c, 1) < 0.01
+    office = [CandidateObject(c, 0.9, frames=20) for c in ("desk", "chair", "monitor", "keyboard")]
+    cands = [*office, CandidateObject("counter", 0.88, frames=11), CandidateObject("sink", 0.4, frames=1),
+             CandidateObject("toilet", 0.5, frames=3)]
+    score_only = map_parse_graph(cands, [], p, scene_type="office")
+    assert score_only.objects == [0, 1, 2, 3]  # main's rule: the well-seen counter is lost too
+    seen = map_parse_graph(cands, [], p, scene_type="office", frame_evidence=True)
+    assert seen.objects == [0, 1, 2, 3, 4]
+    assert seen.object_posterior[5] < 0.05 and seen.object_posterior[6] < 0.05
+    # the noisy-OR against a direct count: the object is fake only if every one of its n looks is
+    assert detection_probability(0.5, 3) == pytest.approx(1 - 0.5 ** 3)
+    assert detection_probability(0.88, 1) == pytest.approx(0.88)
+    one_frame = [CandidateObject(o.category, o.score) for o in cands]  # frames = 1: identical to the score alone
+    assert map_parse_graph(one_frame, [], p, scene_type="office", frame_evidence=True).object_posterior == \
+        pytest.approx(score_only.object_posterior)
+    with pytest.raises(ValueError, match=r"objects\[0\].frames"):
+        map_parse_graph([CandidateObject("desk", 0.9, frames=0)], [], p)

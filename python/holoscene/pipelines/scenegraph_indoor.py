@@ -76,6 +76,8 @@ class SceneGraphConfig(Config):
         0.05, ge=0, le=1, doc="categories the priors see resting on another object in less than this share of "
         "instances stand on the floor: their boxes reach down to it (0: off)")
     map_attributes: bool = option(False, doc="give MAP the observed colour names (see scenegraph.assemble)")
+    map_frame_evidence: bool = option(False, doc="MAP reads an object's frame count as evidence: detection "
+                                      "probability 1 - (1 - score)^frames (scenegraph.parse.detection_probability)")
     object_threshold: float = option(0.05, ge=0, le=1, doc="MAP: objects below this posterior are dropped")
     relation_threshold: float = option(0.05, ge=0, le=1, doc="MAP: relations below this posterior are dropped")
 
@@ -256,6 +258,7 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         for r, members in by_room.items():
             parsed = parse_objects(members, priors, cfg.use_map, cfg.relations, cfg.object_threshold,
                                    cfg.relation_threshold, map_attributes=cfg.map_attributes,
+                                   frame_evidence=cfg.map_frame_evidence,
                                    scene_type=rooms.room_type[r] if rooms.room_type else None)
             objs += parsed.objects
             post += parsed.posteriors
@@ -331,6 +334,7 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
     if "base" in variants or "base_map" in variants:
         base_objs = ground_standing(extract_objects(all_obs, cfg.extraction), priors, cfg.standing_max_supported)
     common = dict(relation_config=cfg.relations, map_attributes=cfg.map_attributes,
+                  frame_evidence=cfg.map_frame_evidence,
                   object_threshold=cfg.object_threshold, relation_threshold=cfg.relation_threshold)
     if base_objs is not None:
         base_rooms, base_types = rooms.final_rooms([o.frames for o in base_objs], [o.box.center for o in base_objs])

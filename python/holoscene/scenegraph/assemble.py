@@ -120,7 +120,8 @@ class ParsedObjects:
 def parse_objects(objects: Sequence[ExtractedObject], priors, use_map: bool = True,
                   relation_config: RelationConfig | None = None, object_threshold: float = 0.05,
                   relation_threshold: float = 0.05, rooms: Sequence[object] | None = None,
-                  map_attributes: bool = False, scene_type: str | None = None) -> ParsedObjects:
+                  map_attributes: bool = False, scene_type: str | None = None,
+                  frame_evidence: bool = False) -> ParsedObjects:
     """Relations of ``objects``, then (``use_map`` and priors given) the MAP parse graph's objects and
     relations. Without MAP every object and relation is kept; the scene type is still the priors' posterior
     mode when priors are given. ``map_attributes``: pass the observed colour to MAP (off by default: the mean
@@ -134,10 +135,12 @@ def parse_objects(objects: Sequence[ExtractedObject], priors, use_map: bool = Tr
     from .parse import CandidateObject, CandidateRelation, map_parse_graph
 
     cands = [CandidateObject(o.category, float(o.score),
-                             {k: v for k, v in attributes_of(o).items() if k == "color"} if map_attributes else {})
+                             {k: v for k, v in attributes_of(o).items() if k == "color"} if map_attributes else {},
+                             max(o.n_frames, 1))
              for o in objs]
     crels = [CandidateRelation(r.subject, r.object, r.type, float(r.probability)) for r in rels]
-    res = map_parse_graph(cands, crels, priors, object_threshold, relation_threshold, scene_type=scene_type)
+    res = map_parse_graph(cands, crels, priors, object_threshold, relation_threshold, scene_type=scene_type,
+                          frame_evidence=frame_evidence)
     if not use_map:
         return ParsedObjects(objs, [None] * len(objs), rels, res.scene_type, dict(res.scene_posterior))
     keep = sorted(res.objects)
@@ -156,11 +159,12 @@ def assemble_graph(objects: Sequence[ExtractedObject], object_room: Sequence[int
                    relation_config: RelationConfig | None = None, attributes: dict | None = None,
                    posteriors: Sequence[float | None] | None = None, map_attributes: bool = False,
                    object_threshold: float = 0.05, relation_threshold: float = 0.05,
-                   room_types: Sequence[str] | None = None) -> SceneGraph:
+                   room_types: Sequence[str] | None = None, frame_evidence: bool = False) -> SceneGraph:
     """The scene graph of ``objects`` with ``object_room[i]`` the room index of object i: per room the
     relations and (``use_map``) the MAP parse, whose scene type names the room (an object supported by one of
     another room joins that room: :func:`rooms_following_support`); ``posteriors`` (per object)
-    become the scores where MAP does not run; ``room_types`` (per room) fix the scene types MAP uses."""
+    become the scores where MAP does not run; ``room_types`` (per room) fix the scene types MAP uses;
+    ``frame_evidence``: see :func:`parse_objects`."""
     objs = grow_supporters(objects, relation_config, priors)
     n_rooms = max(object_room, default=-1) + 1
     object_room = rooms_following_support(objs, object_room, relation_config, priors)
@@ -173,7 +177,8 @@ def assemble_graph(objects: Sequence[ExtractedObject], object_room: Sequence[int
         members = [i for i in range(len(objs)) if object_room[i] == r]
         parsed = parse_objects([objs[i] for i in members], priors, use_map, relation_config, object_threshold,
                                relation_threshold, map_attributes=map_attributes,
-                               scene_type=room_types[r] if room_types is not None else None)
+                               scene_type=room_types[r] if room_types is not None else None,
+                               frame_evidence=frame_evidence)
         offsets.append(len(kept))
         member_of = {id(objs[i]): i for i in members}
         for ob, p in zip(parsed.objects, parsed.posteriors):

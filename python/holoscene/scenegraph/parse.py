@@ -18,7 +18,7 @@ from .model import RELATION_TYPES, SCENE_TYPES
 if TYPE_CHECKING:
     from .priors import ScenePriors
 
-__all__ = ["CandidateObject", "CandidateRelation", "ParseResult", "map_parse_graph"]
+__all__ = ["CandidateObject", "CandidateRelation", "ParseResult", "map_parse_graph", "detection_probability"]
 
 
 @dataclass
@@ -28,6 +28,7 @@ class CandidateObject:
     category: str
     score: float  # detection probability in [0, 1]
     attributes: dict[str, Any] = field(default_factory=dict)  # e.g. {"color": "red", "size": "small"}
+    frames: int = 1  # frames it was detected in (read by map_parse_graph's frame_evidence)
 
 
 @dataclass
@@ -67,6 +68,8 @@ def _check(objects: Sequence[CandidateObject], relations: Sequence[CandidateRela
         _prob(o.score, f"objects[{i}].score")
         if not isinstance(o.attributes, dict):
             raise ValueError(f"objects[{i}].attributes: expected a dict, got {type(o.attributes).__name__}")
+        if isinstance(o.frames, bool) or not isinstance(o.frames, numbers.Integral) or o.frames < 1:
+            raise ValueError(f"objects[{i}].frames: expected an integer >= 1, got {o.frames!r}")
     n = len(objects)
     for i, r in enumerate(relations):
         for end in ("subject", "object"):
@@ -92,12 +95,19 @@ def _ranks(objects: Sequence[CandidateObject]) -> list[int]:
     return rank
 
 
-def _branches(objects, relations, rank, priors: "ScenePriors", s: str, base_rate: float):
+def detection_probability(score: float, frames: int = 1) -> float:
+    """d of an object detected in ``frames`` frames with best score ``score``: the noisy-OR 1 - (1 - score)^n,
+    i.e. it is fake only if every one of its n detections is a false one (frames read as independent looks)."""
+    return 1.0 - (1.0 - float(score)) ** int(frames)
+
+
+def _branches(objects, relations, rank, priors: "ScenePriors", s: str, base_rate: float,
+              frame_evidence: bool = False):
     """(real, fake) weights of every object and relation under scene type ``s``. The fake branch does
     not depend on s: false detections and spurious geometric relations happen in any room."""
     obj = []
     for o, k in zip(objects, rank):
-        d = _prob(o.score, "score")
+        d = _prob(detection_probability(o.score, o.frames) if frame_evidence else o.score, "score")
         pi = priors.instance_probability(s, o.category, k)
         obj.append((d * pi * priors.attribute_ratio(s, o.category, o.attributes), (1 - d) * base_rate))
     rel = []
@@ -111,7 +121,7 @@ def _branches(objects, relations, rank, priors: "ScenePriors", s: str, base_rate
 def map_parse_graph(objects: Sequence[CandidateObject], relations: Sequence[CandidateRelation],
                     priors: "ScenePriors", object_threshold: float = 0.05,
                     relation_threshold: float = 0.05, *, scene_type: str | None = None,
-                    base_rate: float = 0.5) -> ParseResult:
+                    base_rate: float = 0.5, frame_evidence: bool = False) -> ParseResult:
     """The MAP parse graph of one room's candidates under ``priors`` (eq. 1-6, docs/equations.md).
 
     Every scene type s is scored by P(s) x prod over objects and relations of (real + fake) branch weights
@@ -120,7 +130,9 @@ def map_parse_graph(objects: Sequence[CandidateObject], relations: Sequence[Cand
     read as calibrated for a prior of ``base_rate`` (0.5): a node whose grammar prior equals it keeps its
     score as posterior. Objects with a posterior >= ``object_threshold`` are kept, relations with a posterior
     >= ``relation_threshold`` whose two objects are kept. ``scene_type`` fixes the scene type (e.g. known from
-    a room's AprilTag); the posterior is then still reported. ValueError names the bad candidate field.
+    a room's AprilTag); the posterior is then still reported. ``frame_evidence``: an object's detection
+    probability is :func:`detection_probability` of its score and ``frames`` (repeated looks are evidence the
+    grammar prior alone cannot veto; off: the score alone). ValueError names the bad candidate field.
     """
     _check(objects, relations)
     for name, t in (("object_threshold", object_threshold), ("relation_threshold", relation_threshold)):
@@ -134,7 +146,7 @@ def map_parse_graph(objects: Sequence[CandidateObject], relations: Sequence[Cand
     prior = priors.scene_prior()
     log_post, weights = {}, {}
     for s in SCENE_TYPES:
-        obj, rel = _branches(objects, relations, rank, priors, s, float(base_rate))
+        obj, rel = _branches(objects, relations, rank, priors, s, float(base_rate), bool(frame_evidence))
         weights[s] = (obj, rel)
         lp = math.log(prior[s]) if prior[s] > 0 else -math.inf
         log_post[s] = lp + sum(math.log(a + b) for a, b in obj + rel)
