@@ -383,3 +383,29 @@ def test_map_frame_evidence_keeps_a_well_seen_counter_in_an_office_and_drops_wea
         pytest.approx(score_only.object_posterior)
     with pytest.raises(ValueError, match=r"objects\[0\].frames"):
         map_parse_graph([CandidateObject("desk", 0.9, frames=0)], [], p)
+
+
+def test_assembled_office_room_keeps_the_well_seen_counter_with_frame_evidence():
+    """The same through assemble_graph, the pipeline's last step: one room fixed to "office", objects with the
+    frames they were extracted from; the counter on the floor (11 frames) and its cup on top (8 frames)."""
+    from holoscene.scenegraph.assemble import assemble_graph
+    from holoscene.scenegraph.extraction import ExtractedObject
+    from holoscene.scenegraph.model import Box3D
+
+    def ob(cat, score, center, size, frames):
+        return ExtractedObject(cat, Box3D(center, size, 0.0), score, None, list(range(frames)))
+
+    objs = [ob("desk", 0.9, (0.0, 0.0, 0.375), (1.4, 0.7, 0.75), 30),
+            ob("chair", 0.9, (0.0, 0.8, 0.45), (0.5, 0.5, 0.9), 30),
+            ob("monitor", 0.9, (0.0, 0.1, 0.95), (0.5, 0.1, 0.4), 30),
+            ob("counter", 0.88, (4.0, 0.0, 0.45), (2.0, 0.6, 0.9), 11),
+            ob("cup", 0.85, (4.0, 0.0, 0.95), (0.08, 0.08, 0.1), 8),
+            ob("toilet", 0.45, (2.5, 2.0, 0.4), (0.4, 0.6, 0.8), 2)]
+    graphs = {fe: assemble_graph(objs, [0] * len(objs), default_priors(), True, room_types=["office"],
+                                 frame_evidence=fe) for fe in (False, True)}
+    cats = {fe: sorted(o.category for o in g.objects.values()) for fe, g in graphs.items()}
+    assert "counter" not in cats[False] and "counter" in cats[True]
+    assert "toilet" not in cats[True]
+    g = graphs[True]
+    rel = {(g.objects[r.source].category, r.type, g.objects[r.target].category) for r in g.relations}
+    assert ("cup", "support", "counter") in rel  # the counter's relation comes back with it
