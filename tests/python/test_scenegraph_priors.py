@@ -375,8 +375,8 @@ def test_map_frame_evidence_keeps_a_well_seen_counter_in_an_office_and_drops_wea
     seen = map_parse_graph(cands, [], p, scene_type="office", frame_evidence=True)
     assert seen.objects == [0, 1, 2, 3, 4]
     assert seen.object_posterior[5] < 0.05 and seen.object_posterior[6] < 0.05
-    # the noisy-OR against a direct count: the object is fake only if every one of its n looks is
-    assert detection_probability(0.5, 3) == pytest.approx(1 - 0.5 ** 3)
+    # n correlated looks count as sqrt(n) independent ones: 4 looks at 0.5 are as good as 2 independent ones
+    assert detection_probability(0.5, 4) == pytest.approx(1 - 0.5 * 0.5)
     assert detection_probability(0.88, 1) == pytest.approx(0.88)
     one_frame = [CandidateObject(o.category, o.score) for o in cands]  # frames = 1: identical to the score alone
     assert map_parse_graph(one_frame, [], p, scene_type="office", frame_evidence=True).object_posterior == \

@@ -106,6 +106,22 @@ def rooms_following_support(objects: Sequence[ExtractedObject], object_room: Seq
     return out
 
 
+def evidence_frames(objects: Sequence[ExtractedObject], overlap: float = 0.3) -> list[int]:
+    """Frames each object's detections count for in MAP (``frame_evidence``): its frame count, but 1 when its box
+    overlaps (3D IoU >= ``overlap``) an object of another category seen in more frames - then it is most likely
+    that object under a confused label (a TV read as a monitor in 9 of 79 looks), and its repeats are no evidence."""
+    from .merge import box_iou
+
+    n = [max(o.n_frames, 1) for o in objects]
+    out = list(n)
+    for i, a in enumerate(objects):
+        for j, b in enumerate(objects):
+            if b.category != a.category and n[j] > n[i] and box_iou(a.box, b.box) >= overlap:
+                out[i] = 1
+                break
+    return out
+
+
 @dataclass
 class ParsedObjects:
     """Kept objects (their posteriors), the relations among them (indices into ``objects``), the scene type."""
@@ -134,10 +150,11 @@ def parse_objects(objects: Sequence[ExtractedObject], priors, use_map: bool = Tr
         return ParsedObjects(objs, [None] * len(objs), rels)
     from .parse import CandidateObject, CandidateRelation, map_parse_graph
 
+    looks = evidence_frames(objs) if frame_evidence else [1] * len(objs)
     cands = [CandidateObject(o.category, float(o.score),
                              {k: v for k, v in attributes_of(o).items() if k == "color"} if map_attributes else {},
-                             max(o.n_frames, 1))
-             for o in objs]
+                             n)
+             for o, n in zip(objs, looks)]
     crels = [CandidateRelation(r.subject, r.object, r.type, float(r.probability)) for r in rels]
     res = map_parse_graph(cands, crels, priors, object_threshold, relation_threshold, scene_type=scene_type,
                           frame_evidence=frame_evidence)

@@ -96,9 +96,10 @@ def _ranks(objects: Sequence[CandidateObject]) -> list[int]:
 
 
 def detection_probability(score: float, frames: int = 1) -> float:
-    """d of an object detected in ``frames`` frames with best score ``score``: the noisy-OR 1 - (1 - score)^n,
-    i.e. it is fake only if every one of its n detections is a false one (frames read as independent looks)."""
-    return 1.0 - (1.0 - float(score)) ** int(frames)
+    """d of an object detected in ``frames`` frames with best score ``score``: 1 - (1 - score)^sqrt(n). Read as
+    independent looks it would be the noisy-OR with exponent n; consecutive frames repeat a false detection (a
+    confusion persists while the view lasts), so n correlated looks count as sqrt(n) independent ones."""
+    return 1.0 - (1.0 - float(score)) ** math.sqrt(int(frames))
 
 
 def _branches(objects, relations, rank, priors: "ScenePriors", s: str, base_rate: float,
