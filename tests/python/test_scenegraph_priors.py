@@ -409,3 +409,29 @@ def test_assembled_office_room_keeps_the_well_seen_counter_with_frame_evidence()
     g = graphs[True]
     rel = {(g.objects[r.source].category, r.type, g.objects[r.target].category) for r in g.relations}
     assert ("cup", "support", "counter") in rel  # the counter's relation comes back with it
+
+
+def test_frame_evidence_ignores_the_repeats_of_a_confused_label():
+    """A TV seen in 70 frames, read as a "monitor" in 9 of them at the same place (dev seed 106's living room): the
+    monitor's repeats are the TV's, so it counts one frame and the living-room prior still removes it; the same
+    monitor 2 m away has no such competitor, and its 9 frames keep it."""
+    from holoscene.scenegraph.assemble import evidence_frames, parse_objects
+    from holoscene.scenegraph.extraction import ExtractedObject
+    from holoscene.scenegraph.model import Box3D
+
+    def ob(cat, score, center, size, frames):
+        return ExtractedObject(cat, Box3D(center, size, 0.0), score, None, list(range(frames)))
+
+    room = [ob("sofa", 0.95, (0.0, 0.0, 0.4), (2.0, 0.9, 0.8), 60),
+            ob("coffee_table", 0.9, (0.0, 1.2, 0.2), (1.0, 0.6, 0.4), 50),
+            ob("tv", 0.95, (0.0, 3.0, 1.2), (1.1, 0.1, 0.65), 70)]
+    on_tv, apart = ob("monitor", 0.9, (0.02, 3.0, 1.2), (1.0, 0.1, 0.6), 9), ob("monitor", 0.9, (2.0, 3.0, 1.0),
+                                                                                 (0.5, 0.1, 0.4), 9)
+    assert evidence_frames(room + [on_tv]) == [60, 50, 70, 1]
+    assert evidence_frames(room + [apart]) == [60, 50, 70, 9]
+    p = default_priors()
+    for extra, kept_with_frames in ((on_tv, False), (apart, True)):
+        plain = parse_objects(room + [extra], p, scene_type="living_room").objects
+        seen = parse_objects(room + [extra], p, scene_type="living_room", frame_evidence=True).objects
+        assert [o.category for o in plain] == ["sofa", "coffee_table", "tv"]  # score 0.9 alone: vetoed
+        assert (extra in seen) == kept_with_frames and room == [o for o in seen if o is not extra]
