@@ -76,8 +76,10 @@ class SceneGraphConfig(Config):
         0.05, ge=0, le=1, doc="categories the priors see resting on another object in less than this share of "
         "instances stand on the floor: their boxes reach down to it (0: off)")
     map_attributes: bool = option(False, doc="give MAP the observed colour names (see scenegraph.assemble)")
-    map_frame_evidence: bool = option(False, doc="MAP reads an object's frame count as evidence: detection "
-                                      "probability 1 - (1 - score)^frames (scenegraph.parse.detection_probability)")
+    map_frame_evidence: bool = option(False, doc="full variant: MAP reads an object's frame count as evidence, "
+                                      "detection probability 1 - (1 - score)^sqrt(frames) "
+                                      "(scenegraph.parse.detection_probability); never in base_map, whose frame "
+                                      "counts include the repeated fakes the keyframe group filter removes")
     object_threshold: float = option(0.05, ge=0, le=1, doc="MAP: objects below this posterior are dropped")
     relation_threshold: float = option(0.05, ge=0, le=1, doc="MAP: relations below this posterior are dropped")
 
@@ -334,7 +336,6 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
     if "base" in variants or "base_map" in variants:
         base_objs = ground_standing(extract_objects(all_obs, cfg.extraction), priors, cfg.standing_max_supported)
     common = dict(relation_config=cfg.relations, map_attributes=cfg.map_attributes,
-                  frame_evidence=cfg.map_frame_evidence,
                   object_threshold=cfg.object_threshold, relation_threshold=cfg.relation_threshold)
     if base_objs is not None:
         base_rooms, base_types = rooms.final_rooms([o.frames for o in base_objs], [o.box.center for o in base_objs])
@@ -355,7 +356,7 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         full_rooms, full_types = rooms.final_rooms([o.frames for o in full_objs], [o.box.center for o in full_objs])
         graphs["full"] = assemble_graph(full_objs, full_rooms, priors, cfg.use_map,
                                         attributes={**attrs, "variant": "full"}, posteriors=post,
-                                        room_types=full_types, **common)
+                                        room_types=full_types, frame_evidence=cfg.map_frame_evidence, **common)
     stamps = [frames[i].rgb_path.stem for i in done.array().tolist()]
     trajectory = poses.array()
     poses.close()
