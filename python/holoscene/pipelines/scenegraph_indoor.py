@@ -76,7 +76,7 @@ class SceneGraphConfig(Config):
         0.05, ge=0, le=1, doc="categories the priors see resting on another object in less than this share of "
         "instances stand on the floor: their boxes reach down to it (0: off)")
     map_attributes: bool = option(False, doc="give MAP the observed colour names (see scenegraph.assemble)")
-    map_frame_evidence: bool = option(False, doc="full variant: MAP reads an object's frame count as evidence, "
+    map_frame_evidence: bool = option(True, doc="full variant: MAP reads an object's frame count as evidence, "
                                       "detection probability 1 - (1 - score)^sqrt(frames) "
                                       "(scenegraph.parse.detection_probability); never in base_map, whose frame "
                                       "counts include the repeated fakes the keyframe group filter removes")
