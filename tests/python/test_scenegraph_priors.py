@@ -356,3 +356,82 @@ def test_shipped_default_priors():
         r = subprocess.run(["git", "check-ignore", "-q", str(repo_copy)], cwd=ROOT)
         assert r.returncode == 1
     assert math.isclose(sum(p.scene_prior().values()), 1.0)
+
+
+def test_map_frame_evidence_keeps_a_well_seen_counter_in_an_office_and_drops_weak_fakes():
+    """A kitchen and an office merged into one room typed "office" (dev seed 106's floor plan): the counter, seen in
+    11 frames with score 0.88, is vetoed by the office prior on the score alone but kept when its frames count as
+    evidence; a weak one-frame sink and a fake toilet seen in 3 frames at 0.5 are still dropped either way."""
+    from holoscene.scenegraph.parse import detection_probability
+
+    p = default_priors()
+    for c in ("counter", "sink", "toilet"):  # offices in the priors have none of these
+        assert p.instance_probability("office", c, 1) < 0.01
+    office = [CandidateObject(c, 0.9, frames=20) for c in ("desk", "chair", "monitor", "keyboard")]
+    cands = [*office, CandidateObject("counter", 0.88, frames=11), CandidateObject("sink", 0.4, frames=1),
+             CandidateObject("toilet", 0.5, frames=3)]
+    score_only = map_parse_graph(cands, [], p, scene_type="office")
+    assert score_only.objects == [0, 1, 2, 3]  # main's rule: the well-seen counter is lost too
+    seen = map_parse_graph(cands, [], p, scene_type="office", frame_evidence=True)
+    assert seen.objects == [0, 1, 2, 3, 4]
+    assert seen.object_posterior[5] < 0.05 and seen.object_posterior[6] < 0.05
+    # n correlated looks count as sqrt(n) independent ones: 4 looks at 0.5 are as good as 2 independent ones
+    assert detection_probability(0.5, 4) == pytest.approx(1 - 0.5 * 0.5)
+    assert detection_probability(0.88, 1) == pytest.approx(0.88)
+    one_frame = [CandidateObject(o.category, o.score) for o in cands]  # frames = 1: identical to the score alone
+    assert map_parse_graph(one_frame, [], p, scene_type="office", frame_evidence=True).object_posterior == \
+        pytest.approx(score_only.object_posterior)
+    with pytest.raises(ValueError, match=r"objects\[0\].frames"):
+        map_parse_graph([CandidateObject("desk", 0.9, frames=0)], [], p)
+
+
+def test_assembled_office_room_keeps_the_well_seen_counter_with_frame_evidence():
+    """The same through assemble_graph, the pipeline's last step: one room fixed to "office", objects with the
+    frames they were extracted from; the counter on the floor (11 frames) and its cup on top (8 frames)."""
+    from holoscene.scenegraph.assemble import assemble_graph
+    from holoscene.scenegraph.extraction import ExtractedObject
+    from holoscene.scenegraph.model import Box3D
+
+    def ob(cat, score, center, size, frames):
+        return ExtractedObject(cat, Box3D(center, size, 0.0), score, None, list(range(frames)))
+
+    objs = [ob("desk", 0.9, (0.0, 0.0, 0.375), (1.4, 0.7, 0.75), 30),
+            ob("chair", 0.9, (0.0, 0.8, 0.45), (0.5, 0.5, 0.9), 30),
+            ob("monitor", 0.9, (0.0, 0.1, 0.95), (0.5, 0.1, 0.4), 30),
+            ob("counter", 0.88, (4.0, 0.0, 0.45), (2.0, 0.6, 0.9), 11),
+            ob("cup", 0.85, (4.0, 0.0, 0.95), (0.08, 0.08, 0.1), 8),
+            ob("toilet", 0.45, (2.5, 2.0, 0.4), (0.4, 0.6, 0.8), 2)]
+    graphs = {fe: assemble_graph(objs, [0] * len(objs), default_priors(), True, room_types=["office"],
+                                 frame_evidence=fe) for fe in (False, True)}
+    cats = {fe: sorted(o.category for o in g.objects.values()) for fe, g in graphs.items()}
+    assert "counter" not in cats[False] and "counter" in cats[True]
+    assert "toilet" not in cats[True]
+    g = graphs[True]
+    rel = {(g.objects[r.source].category, r.type, g.objects[r.target].category) for r in g.relations}
+    assert ("cup", "support", "counter") in rel  # the counter's relation comes back with it
+
+
+def test_frame_evidence_ignores_the_repeats_of_a_confused_label():
+    """A TV seen in 70 frames, read as a "monitor" in 9 of them at the same place (dev seed 106's living room): the
+    monitor's repeats are the TV's, so it counts one frame and the living-room prior still removes it; the same
+    monitor 2 m away has no such competitor, and its 9 frames keep it."""
+    from holoscene.scenegraph.assemble import evidence_frames, parse_objects
+    from holoscene.scenegraph.extraction import ExtractedObject
+    from holoscene.scenegraph.model import Box3D
+
+    def ob(cat, score, center, size, frames):
+        return ExtractedObject(cat, Box3D(center, size, 0.0), score, None, list(range(frames)))
+
+    room = [ob("sofa", 0.95, (0.0, 0.0, 0.4), (2.0, 0.9, 0.8), 60),
+            ob("coffee_table", 0.9, (0.0, 1.2, 0.2), (1.0, 0.6, 0.4), 50),
+            ob("tv", 0.95, (0.0, 3.0, 1.2), (1.1, 0.1, 0.65), 70)]
+    on_tv, apart = ob("monitor", 0.9, (0.02, 3.0, 1.2), (1.0, 0.1, 0.6), 9), ob("monitor", 0.9, (2.0, 3.0, 1.0),
+                                                                                 (0.5, 0.1, 0.4), 9)
+    assert evidence_frames(room + [on_tv]) == [60, 50, 70, 1]
+    assert evidence_frames(room + [apart]) == [60, 50, 70, 9]
+    p = default_priors()
+    for extra, kept_with_frames in ((on_tv, False), (apart, True)):
+        plain = parse_objects(room + [extra], p, scene_type="living_room").objects
+        seen = parse_objects(room + [extra], p, scene_type="living_room", frame_evidence=True).objects
+        assert [o.category for o in plain] == ["sofa", "coffee_table", "tv"]  # score 0.9 alone: vetoed
+        assert (extra in seen) == kept_with_frames and room == [o for o in seen if o is not extra]
