@@ -23,17 +23,9 @@ from holoscene.context import ContextModel, scenes_from_street
 from holoscene.pipelines.context_fit import fit_to_detector
 from holoscene.pipelines.eval_context import EvalContextConfig, simulated_frames
 
+from context_nbp import _timed  # median wall / CPU ms of repeated calls (benchmarks/ is on the path)
+
 VARIANTS = {"neither": (False, False), "splits": (True, False), "proposals": (False, True), "both": (True, True)}
-
-
-def _timed(fn, repeat):
-    w, c = [], []
-    for _ in range(repeat):
-        t0, c0 = time.perf_counter(), time.process_time()
-        fn()
-        w.append(time.perf_counter() - t0)
-        c.append(time.process_time() - c0)
-    return 1000 * float(np.median(w)), 1000 * float(np.median(c))
 
 
 def _padded(frames, n):

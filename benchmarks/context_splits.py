@@ -14,7 +14,6 @@ import argparse
 import copy
 import dataclasses
 import json
-import time
 
 import numpy as np
 
@@ -24,15 +23,7 @@ from holoscene.detect.detection import Detection
 from holoscene.pipelines.context_fit import fit_to_detector
 from holoscene.pipelines.eval_context import EvalContextConfig, simulated_frames
 
-
-def _timed(fn, repeat):
-    w, c = [], []
-    for _ in range(repeat):
-        t0, c0 = time.perf_counter(), time.process_time()
-        fn()
-        w.append(time.perf_counter() - t0)
-        c.append(time.process_time() - c0)
-    return 1000 * float(np.median(w)), 1000 * float(np.median(c))
+from context_nbp import _timed  # median wall / CPU ms of repeated calls (benchmarks/ is on the path)
 
 
 def main() -> int:

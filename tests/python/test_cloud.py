@@ -166,17 +166,15 @@ def _world_extent(size, yaw):
     return np.array([size[0] * c + size[1] * s, size[0] * s + size[1] * c])
 
 
-def test_furniture_against_a_wall_keeps_its_extent():
-    """Room walls: desks and cabinets of six rendered offices, seen from the room's centre with GT 2D boxes of
-    everything in view; the wall in a box's margins is contiguous with the furniture standing against it. With
-    the walls left out the world extents are the GT's within a few cm (median); without (``max_walls=0``, the
-    earlier fit) the wall joined the box: median 0.4-0.5 m too large."""
-    errs = {2: [], 0: []}
-    for seed in range(5, 11):
-        world = build_world(["office"], seed)
+def _furniture_in_full_view(rooms, categories, seeds=range(5, 11)):
+    """(GT object, (rgb, depth, T, GT 2D boxes of the frame, the object's row)) for every object of
+    ``categories`` in rendered flats of ``rooms``, seen from its room's middle at 1.35 m, pitched 25 deg down,
+    when it is in the frame with at most 5 % truncated and 30 % occluded."""
+    for seed in seeds:
+        world = build_world(list(rooms), seed)
         rw = build_render_world(world)
         for o in world.to_scene_graph().objects.values():
-            if o.category not in ("desk", "cabinet"):
+            if o.category not in categories:
                 continue
             c = np.asarray(o.box.center)
             room = world.room_at(c[0], c[1])
@@ -187,11 +185,20 @@ def test_furniture_against_a_wall_keeps_its_extent():
             ids = [d["gt_id"] for d in gt2d]
             if o.id not in ids or gt2d[ids.index(o.id)]["truncation"] > 0.05 or gt2d[ids.index(o.id)]["occlusion"] > 0.3:
                 continue
-            boxes = np.array([d["box"] for d in gt2d])
-            for walls in errs:
-                fb = fit_object_boxes(depth, rgb, K, T, boxes, ObjectBoxConfig(max_walls=walls))[ids.index(o.id)]
-                assert fb.valid
-                errs[walls].append(np.abs(_world_extent(fb.size, fb.yaw) - _world_extent(o.box.size, o.box.yaw)).max())
+            yield o, (rgb, depth, T, np.array([d["box"] for d in gt2d]), ids.index(o.id))
+
+
+def test_furniture_against_a_wall_keeps_its_extent():
+    """Room walls: desks and cabinets of six rendered offices, seen from the room's centre with GT 2D boxes of
+    everything in view; the wall in a box's margins is contiguous with the furniture standing against it. With
+    the walls left out the world extents are the GT's within a few cm (median); without (``max_walls=0``, the
+    earlier fit) the wall joined the box: median 0.4-0.5 m too large."""
+    errs = {2: [], 0: []}
+    for o, (rgb, depth, T, boxes, i) in _furniture_in_full_view(["office"], ("desk", "cabinet")):
+        for walls in errs:
+            fb = fit_object_boxes(depth, rgb, K, T, boxes, ObjectBoxConfig(max_walls=walls))[i]
+            assert fb.valid
+            errs[walls].append(np.abs(_world_extent(fb.size, fb.yaw) - _world_extent(o.box.size, o.box.yaw)).max())
     assert len(errs[2]) >= 8  # the six offices hold this many desks and cabinets in full view
     assert np.median(errs[2]) < 0.08
     assert np.median(errs[0]) > 0.2  # the scenes hold the case the rule is for
@@ -253,26 +260,12 @@ def test_the_floor_is_left_out_of_large_furniture():
     found as its supporting plane, and it joined the object's base; the frame's floor (``floor_fraction``) is
     now left out of every box above it. Measured: median world-extent error 0.49 -> 0.35 m, better on 14 of 24."""
     errs = {0.05: [], 0.0: []}
-    for seed in range(5, 11):
-        world = build_world(["living_room", "kitchen"], seed)
-        rw = build_render_world(world)
-        for o in world.to_scene_graph().objects.values():
-            if o.category not in ("sofa", "cabinet", "counter"):
-                continue
-            c = np.asarray(o.box.center)
-            room = world.room_at(c[0], c[1])
-            mid = np.array([(room.x0 + room.x1) / 2, (room.y0 + room.y1) / 2, 1.35])
-            T = camera(mid, math.atan2(c[1] - mid[1], c[0] - mid[0]), 25)
-            hits, rgb, depth = render(rw, T)
-            gt2d = rw.ground_truth_2d(hits, T, K)
-            ids = [d["gt_id"] for d in gt2d]
-            if o.id not in ids or gt2d[ids.index(o.id)]["truncation"] > 0.05 or gt2d[ids.index(o.id)]["occlusion"] > 0.3:
-                continue
-            boxes = np.array([d["box"] for d in gt2d])
-            for ff in errs:
-                fb = fit_object_boxes(depth, rgb, K, T, boxes, ObjectBoxConfig(floor_fraction=ff))[ids.index(o.id)]
-                assert fb.valid
-                errs[ff].append(np.abs(_world_extent(fb.size, fb.yaw) - _world_extent(o.box.size, o.box.yaw)).max())
+    for o, (rgb, depth, T, boxes, i) in _furniture_in_full_view(["living_room", "kitchen"],
+                                                                ("sofa", "cabinet", "counter")):
+        for ff in errs:
+            fb = fit_object_boxes(depth, rgb, K, T, boxes, ObjectBoxConfig(floor_fraction=ff))[i]
+            assert fb.valid
+            errs[ff].append(np.abs(_world_extent(fb.size, fb.yaw) - _world_extent(o.box.size, o.box.yaw)).max())
     on, off = np.array(errs[0.05]), np.array(errs[0.0])
     assert len(on) >= 15  # the six flats hold this many such objects in full view
     assert np.median(on) <= np.median(off) - 0.1

@@ -208,3 +208,16 @@ def test_eval_context_proposals_block(tmp_path):
     for c in a["ap_raw"]:
         if not p["count"][c]:
             assert b["ap_context"][c] == a["ap_context"][c]
+
+
+def test_proposal_model_from_dict_rejects_malformed_files():
+    """Not an object, missing fields or non-numeric arrays: ValueError naming the proposals field (they used
+    to raise AttributeError / KeyError)."""
+    from holoscene.context.proposals import PROPOSALS_VERSION, ProposalModel
+
+    for bad, what in ((None, "expected an object"), ("x", "expected an object"),
+                      ({"version": PROPOSALS_VERSION}, "missing"),
+                      ({"version": PROPOSALS_VERSION, "templates": {"building": [["a", 0, 1, 1]]}, "prior": {},
+                        "coef": {}}, "malformed")):
+        with pytest.raises(ValueError, match=f"proposals: {what}"):
+            ProposalModel.from_dict(bad)

@@ -435,3 +435,16 @@ def test_frame_evidence_ignores_the_repeats_of_a_confused_label():
         seen = parse_objects(room + [extra], p, scene_type="living_room", frame_evidence=True).objects
         assert [o.category for o in plain] == ["sofa", "coffee_table", "tv"]  # score 0.9 alone: vetoed
         assert (extra in seen) == kept_with_frames and room == [o for o in seen if o is not extra]
+
+
+def test_detection_probability_rejects_bad_input():
+    """A score outside [0, 1] or NaN, and a frame count that is not an integer >= 1, are ValueErrors naming
+    them (they used to give NaN, a complex number, or an OverflowError)."""
+    from holoscene.scenegraph.parse import detection_probability
+
+    for score in (float("nan"), 1.5, -0.1):
+        with pytest.raises(ValueError, match="score"):
+            detection_probability(score, 3)
+    for frames in (0, 2.5, float("inf"), True, "3"):
+        with pytest.raises(ValueError, match="frames"):
+            detection_probability(0.5, frames)

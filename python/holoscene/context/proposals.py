@@ -47,6 +47,7 @@ import numpy as np
 
 from ..detect.detection import Detection
 from ..detect.evaluate import iou_matrix
+from .boxes import _image_size
 from .calibration import logit
 from .relations import box_states, relations
 
@@ -178,16 +179,24 @@ class ProposalModel:
     @classmethod
     def from_dict(cls, d: dict) -> "ProposalModel":
         """Inverse of :meth:`to_dict`; ValueError naming the field for another version or malformed arrays."""
+        if not isinstance(d, dict):
+            raise ValueError(f"proposals: expected an object, got {type(d).__name__}")
         if d.get("version") != PROPOSALS_VERSION:
             raise ValueError(f"proposals: unsupported version {d.get('version')!r} (reads {PROPOSALS_VERSION})")
         if list(d.get("features", FEATURES)) != list(FEATURES):
             raise ValueError(f"proposals: features must be {list(FEATURES)}")
-        t = {str(c): np.asarray(v, np.float64).reshape(-1, 4) for c, v in dict(d["templates"]).items()}
-        p = {str(c): np.asarray(v, np.float64).reshape(-1) for c, v in dict(d["prior"]).items()}
-        k = {str(c): np.asarray(v, np.float64).reshape(-1) for c, v in dict(d["coef"]).items()}
-        r = {str(c): np.asarray(v, np.float64).reshape(-1, 4) for c, v in dict(d.get("relations", {})).items()}
-        rp = {str(c): np.asarray(v, np.float64).reshape(-1) for c, v in dict(d.get("relation_prior", {})).items()}
-        g = {str(c): float(v) for c, v in dict(d.get("guard", {})).items()}
+        missing = [f for f in ("templates", "prior", "coef") if f not in d]
+        if missing:
+            raise ValueError(f"proposals: missing field(s) {missing}")
+        try:
+            t = {str(c): np.asarray(v, np.float64).reshape(-1, 4) for c, v in dict(d["templates"]).items()}
+            p = {str(c): np.asarray(v, np.float64).reshape(-1) for c, v in dict(d["prior"]).items()}
+            k = {str(c): np.asarray(v, np.float64).reshape(-1) for c, v in dict(d["coef"]).items()}
+            r = {str(c): np.asarray(v, np.float64).reshape(-1, 4) for c, v in dict(d.get("relations", {})).items()}
+            rp = {str(c): np.asarray(v, np.float64).reshape(-1) for c, v in dict(d.get("relation_prior", {})).items()}
+            g = {str(c): float(v) for c, v in dict(d.get("guard", {})).items()}
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"proposals: malformed arrays ({exc})") from None
         for name, a, b in (("templates", t, p), ("relations", r, rp)):
             for c in a:
                 if c not in b or len(b[c]) != len(a[c]) or not (np.isfinite(a[c]).all() and np.isfinite(b[c]).all()):
@@ -199,16 +208,6 @@ class ProposalModel:
         if per < 1 or not 0.0 <= mp <= 1.0:
             raise ValueError("proposals: per_class must be >= 1 and min_probability in [0, 1]")
         return cls(t, p, r, rp, k, g, bool(d.get("relative_to_horizon", True)), per, mp)
-
-
-def _size(image_size) -> tuple[float, float]:
-    try:
-        W, H = (float(v) for v in image_size)
-    except (TypeError, ValueError):
-        raise ValueError(f"image_size must be (width, height), got {image_size!r}") from None
-    if not (math.isfinite(W) and math.isfinite(H) and W > 0 and H > 0):
-        raise ValueError(f"image_size must be (width, height) > 0, got {(W, H)}")
-    return W, H
 
 
 def _to_pixels(t: np.ndarray, W: float, H: float, horizon: float) -> np.ndarray:
@@ -308,7 +307,7 @@ def propose(model: ProposalModel, dets: Sequence[Detection], image_size, horizon
             geo: ContextFn | None = None) -> tuple[list[Detection], list[dict]]:
     """One frame's proposals (``source`` :data:`PROPOSAL_SOURCE`, score = the model's probability that it is
     a missed object) and their reasons, for the frame's (rescored) detections ``dets``."""
-    W, H = _size(image_size)
+    W, H = _image_size(image_size)
     hz = float(horizon) if (model.relative_to_horizon and horizon is not None and math.isfinite(horizon)) else 0.0
     out, why = [], []
     cand = [(c, *_candidates(c, model.parts(c), dets, W, H, hz, None)) for c in model.classes]

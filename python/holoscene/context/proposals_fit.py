@@ -10,9 +10,10 @@ import numpy as np
 
 from ..detect.detection import Detection
 from ..detect.evaluate import GroundTruthBox, evaluate_detections, iou_matrix
+from .boxes import _image_size
 from .calibration import match_detections
 from .proposals import (BLOCKS, FEATURES, L2, MAX_RELATIONS, MAX_TEMPLATES, MIN_EACH, MIN_PRECISION, MIN_PROBABILITY,
-                        ContextFn, ProposalModel, _apply, _candidates, _mirror, _size, propose)
+                        ContextFn, ProposalModel, _apply, _candidates, _mirror, propose)
 
 __all__ = ["fit_proposal_model"]
 
@@ -176,7 +177,7 @@ def fit_proposal_model(frames: Sequence[Sequence[Detection]], ground_truth: Sequ
         raise ValueError(f"per_class must be >= 1, got {per_class}")
     if not 0.0 <= min_probability <= 1.0:
         raise ValueError(f"min_probability must be in [0, 1], got {min_probability}")
-    W, H = _size(image_size)
+    W, H = _image_size(image_size)
     relative = all(h is not None and math.isfinite(h) for h in horizons) and bool(horizons)
     hz = [float(h) if relative else 0.0 for h in horizons]
     classes = list(classes)

@@ -99,7 +99,12 @@ def detection_probability(score: float, frames: int = 1) -> float:
     """d of an object detected in ``frames`` frames with best score ``score``: 1 - (1 - score)^sqrt(n). Read as
     independent looks it would be the noisy-OR with exponent n; consecutive frames repeat a false detection (a
     confusion persists while the view lasts), so n correlated looks count as sqrt(n) independent ones."""
-    return 1.0 - (1.0 - float(score)) ** math.sqrt(int(frames))
+    s = float(score)
+    if not 0.0 <= s <= 1.0:  # also NaN
+        raise ValueError(f"score must be in [0, 1], got {score!r}")
+    if isinstance(frames, bool) or not isinstance(frames, numbers.Integral) or frames < 1:
+        raise ValueError(f"frames must be an int >= 1, got {frames!r}")
+    return 1.0 - (1.0 - s) ** math.sqrt(int(frames))
 
 
 def _branches(objects, relations, rank, priors: "ScenePriors", s: str, base_rate: float,
