@@ -21,6 +21,7 @@ namespace {
 
 constexpr double kMinBandwidth = 1e-3;
 constexpr double kCutoffZ2 = 36.0;  // kernel terms beyond 6 sigma are below 1e-7 of the peak: skipped
+constexpr int kTile = 16;  // targets per register tile of the vote kernel (one AVX-512 vector of floats)
 
 /// splitmix64: small, portable, seedable (same stream on every platform and standard library).
 struct Rng {
@@ -80,15 +81,61 @@ inline float fast_exp_neg(float x) {
   return p * scale;
 }
 
-/// Standard normal CDF to 1.5e-7 (Abramowitz & Stegun 7.1.26 for erf): std::erfc made up most of the
-/// cost of a sampled product (it runs for every vote and dimension).
+// std::max, std::min, std::fabs and std::isfinite are not inlined into this file's functions (their
+// optimisation options differ: no-trapping-math), which stops the loops from vectorising; these are.
+inline double max_of(double a, double b) { return a < b ? b : a; }  // std::max(a, b)
+inline double min_of(double a, double b) { return b < a ? b : a; }  // std::min(a, b)
+inline double abs_of(double x) { return x < 0 ? -x : x; }
+inline bool finite(double x) { return abs_of(x) <= std::numeric_limits<double>::max(); }  // false for NaN
+
+/// exp(x) for x <= 0 in double to ~1e-15 relative (2^n by the exponent bits, Cody-Waite reduction, a
+/// degree-12 Taylor series of e^g, |g| <= ln2 / 2), branch-free so the normal CDF below vectorises.
+inline double exp_neg(double x) {
+  x = x < -700.0 ? -700.0 : x;
+  constexpr double kRound = 6755399441055744.0;  // 1.5 * 2^52: the mantissa rounds to an integer
+  const double r = x * 1.4426950408889634 + kRound;
+  std::int64_t ri;
+  std::memcpy(&ri, &r, sizeof ri);
+  const std::int64_t n = ri - 0x4338000000000000ll;
+  const double nd = r - kRound;
+  const double g = (x - nd * 6.93147180369123816490e-01) - nd * 1.90821492927058770002e-10;  // ln2 hi + lo
+  double p = 1.0 / 479001600;  // 1 / 12!, then Horner down to 1 / 0! (written out: a loop would not vectorise)
+  p = p * g + 1.0 / 39916800;
+  p = p * g + 1.0 / 3628800;
+  p = p * g + 1.0 / 362880;
+  p = p * g + 1.0 / 40320;
+  p = p * g + 1.0 / 5040;
+  p = p * g + 1.0 / 720;
+  p = p * g + 1.0 / 120;
+  p = p * g + 1.0 / 24;
+  p = p * g + 1.0 / 6;
+  p = p * g + 0.5;
+  p = p * g + 1.0;
+  p = p * g + 1.0;
+  const std::int64_t bits = (n + 1023) << 52;
+  double scale;
+  std::memcpy(&scale, &bits, sizeof scale);
+  return p * scale;
+}
+
+/// Standard normal CDF to 1.5e-7 (Abramowitz & Stegun 7.1.26 for erf): std::erfc, then std::exp, made up
+/// most of the cost of a product (it runs for every vote and dimension); branch-free so it vectorises.
 inline double normal_cdf(double z) {
-  const double x = std::fabs(z) * M_SQRT1_2;
+  const double x = abs_of(z) * M_SQRT1_2;
   const double t = 1.0 / (1.0 + 0.3275911 * x);
   const double poly = t * (0.254829592 + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429))));
-  const double half_erfc = 0.5 * poly * std::exp(-x * x);  // 0.5 erfc(|z| / sqrt 2)
+  const double half_erfc = 0.5 * poly * exp_neg(-x * x);  // 0.5 erfc(|z| / sqrt 2)
   return z >= 0 ? 1.0 - half_erfc : half_erfc;
 }
+
+// The kernels' hot loops, compiled for AVX-512, AVX2 and the baseline on x86-64 GCC and picked at load time,
+// so the portable build still uses wide vectors where the CPU has them. Every clone does the same IEEE
+// operations in the same order (no FMA: -ffp-contract=off, no reassociation), so all give identical results.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__ELF__) && !defined(HOLOSCENE_PORTABLE)
+#define HOLOSCENE_CLONES __attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
+#else
+#define HOLOSCENE_CLONES
+#endif
 
 /// Mass inside [lo, hi] of the kernel density of votes rows [first, first + count) (floored at 1e-6).
 double box_mass(const States& v, Eigen::Index first, int count, const Vec4& bw, const Vec4& lo, const Vec4& hi) {
@@ -105,38 +152,123 @@ double box_mass(const States& v, Eigen::Index first, int count, const Vec4& bw, 
   return std::max(count > 0 ? mass / count : 0.0, 1e-6);
 }
 
-// The kernels' hot loop, compiled twice on x86-64 GCC (AVX2 and the baseline) and picked at load time, so
-// the portable build still uses 8-wide vectors where the CPU has them.
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__ELF__)
-#define HOLOSCENE_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define HOLOSCENE_CLONES
-#endif
-
-/// acc[t] += exp(-|target_t - vote|^2 / 2) for the targets within the cutoff (coordinates pre-scaled).
-HOLOSCENE_CLONES void accumulate_votes(float* __restrict acc, const float* __restrict p0, const float* __restrict p1,
-                                       const float* __restrict p2, const float* __restrict p3, int n, float a0,
-                                       float a1, float a2, float a3) {
-  for (int t = 0; t < n; ++t) {  // a map over the targets: vectorises
-    const float a = p0[t] - a0, b = p1[t] - a1, c = p2[t] - a2, e = p3[t] - a3;
-    const float z2 = a * a + b * b + c * c + e * e;
-    acc[t] += z2 < static_cast<float>(kCutoffZ2) ? fast_exp_neg(-0.5f * z2) : 0.0f;
+/// p[m] *= the mass inside [lo, hi] of the 1-D kernel around each of n votes v (one dimension of box_mass,
+/// over all votes at once so it vectorises; an infinite bound contributes 0 or 1 as there).
+HOLOSCENE_CLONES void multiply_box_probability(double* __restrict p, const double* __restrict v, int n, double lo,
+                                               double hi, double bw) {
+  // An infinite bound contributes through 0 / 1 factors (a loop-invariant bool select does not vectorise).
+  const double on_lo = finite(lo) ? 1.0 : 0.0, on_hi = finite(hi) ? 1.0 : 0.0;
+  const double l = finite(lo) ? lo : 0.0, h = finite(hi) ? hi : 0.0;
+  for (int m = 0; m < n; ++m) {  // both bounds evaluated, then weighted: no control flow in the loop
+    const double a = normal_cdf((l - v[m]) / bw) * on_lo;
+    const double b = normal_cdf((h - v[m]) / bw) * on_hi + (1.0 - on_hi);
+    p[m] *= max_of(b - a, 0.0);
   }
 }
 
-/// Boxes [x0, y0, x1, y1] of states, computed once per product instead of once per pair.
-std::vector<double> state_boxes(const States& x) {
-  std::vector<double> b(static_cast<std::size_t>(x.rows()) * 4);
-  for (Eigen::Index i = 0; i < x.rows(); ++i) {
-    const double h = std::exp(x(i, 2)), w = std::exp(x(i, 3));
-    double* o = b.data() + 4 * i;
-    o[0] = x(i, 0) - 0.5 * w;
-    o[1] = x(i, 1) - 0.5 * h;
-    o[2] = x(i, 0) + 0.5 * w;
-    o[3] = x(i, 1) + 0.5 * h;
+/// out[t] = scale * sum over the k votes of exp(-|target_t - vote|^2 / 2), terms beyond the cutoff 0
+/// (coordinates pre-scaled; n a multiple of kTile). A register tile of kTile targets takes all k votes before
+/// it is stored, each vote's term added in vote order.
+HOLOSCENE_CLONES void kernel_row(float* __restrict out, const float* __restrict p0, const float* __restrict p1,
+                                 const float* __restrict p2, const float* __restrict p3, int n,
+                                 const float* __restrict v0, const float* __restrict v1, const float* __restrict v2,
+                                 const float* __restrict v3, int k, float scale) {
+  for (int t0 = 0; t0 < n; t0 += kTile) {
+    float acc[kTile] = {};
+    for (int m = 0; m < k; ++m) {
+      const float a0 = v0[m], a1 = v1[m], a2 = v2[m], a3 = v3[m];
+      for (int l = 0; l < kTile; ++l) {  // a map over the tile: vectorises
+        const float a = p0[t0 + l] - a0, b = p1[t0 + l] - a1, c = p2[t0 + l] - a2, e = p3[t0 + l] - a3;
+        const float z2 = a * a + b * b + c * c + e * e;
+        acc[l] += z2 < static_cast<float>(kCutoffZ2) ? fast_exp_neg(-0.5f * z2) : 0.0f;
+      }
+    }
+    for (int l = 0; l < kTile; ++l) out[t0 + l] = acc[l] * scale;
   }
-  return b;
 }
+
+/// The transposed map: out[j] = scale[j] * sum over source j's k votes for one target x (pre-scaled);
+/// votes laid out [dim][vote][source] with `stride` sources per row (a multiple of kTile, n rounded up).
+HOLOSCENE_CLONES void kernel_column(float* __restrict out, const float* __restrict votes, int stride, int n, int k,
+                                    const float* __restrict scale, float x0, float x1, float x2, float x3) {
+  const float *v0 = votes, *v1 = v0 + k * stride, *v2 = v1 + k * stride, *v3 = v2 + k * stride;
+  for (int j0 = 0; j0 < n; j0 += kTile) {
+    float acc[kTile] = {};
+    for (int m = 0; m < k; ++m) {
+      const int o = m * stride + j0;
+      for (int l = 0; l < kTile; ++l) {
+        const float a = x0 - v0[o + l], b = x1 - v1[o + l], c = x2 - v2[o + l], e = x3 - v3[o + l];
+        const float z2 = a * a + b * b + c * c + e * e;
+        acc[l] += z2 < static_cast<float>(kCutoffZ2) ? fast_exp_neg(-0.5f * z2) : 0.0f;
+      }
+    }
+    for (int l = 0; l < kTile; ++l) out[j0 + l] = acc[l] * scale[j0 + l];
+  }
+}
+
+/// Boxes of states, computed once per product instead of once per pair, per corner (structure of arrays,
+/// so the pair loop vectorises over the other side's boxes), with their areas.
+struct Boxes {
+  std::vector<double> x0, y0, x1, y1, area;
+  explicit Boxes(const States& x) {
+    const auto n = static_cast<std::size_t>(x.rows());
+    x0.resize(n), y0.resize(n), x1.resize(n), y1.resize(n), area.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto r = static_cast<Eigen::Index>(i);
+      const double h = std::exp(x(r, 2)), w = std::exp(x(r, 3));
+      x0[i] = x(r, 0) - 0.5 * w;
+      y0[i] = x(r, 1) - 0.5 * h;
+      x1[i] = x(r, 0) + 0.5 * w;
+      y1[i] = x(r, 1) + 0.5 * h;
+      area[i] = std::max(x1[i] - x0[i], 0.0) * std::max(y1[i] - y0[i], 0.0);  // as relation_of_boxes has it
+    }
+  }
+  void corners(std::size_t i, double* o) const { o[0] = x0[i], o[1] = y0[i], o[2] = x1[i], o[3] = y1[i]; }
+};
+
+/// table[relation_of_boxes(a, b_j)] for every box j of `b`: relation_of_boxes's tests as selects, so the
+/// loop vectorises (the branches of the per-pair call were mispredicted on most pairs).
+HOLOSCENE_CLONES void relation_row(double* __restrict out, const double* a, double area_a, const double* __restrict bx0,
+                                   const double* __restrict by0, const double* __restrict bx1,
+                                   const double* __restrict by1, const double* __restrict area_b, int n,
+                                   const double* table) {
+  constexpr double kContain = 0.8;  // relation_of_boxes's default
+  const double a0 = a[0], a1 = a[1], a2 = a[2], a3 = a[3], cv_a = 0.5 * (a[1] + a[3]);
+  const double t_in = table[0], t_around = table[1], t_above = table[2], t_below = table[3], t_beside = table[4];
+  for (int j = 0; j < n; ++j) {  // every value loaded, every test made (&, not &&): no control flow
+    const double b0 = bx0[j], b1 = by0[j], b2 = bx1[j], b3 = by1[j], area = area_b[j];
+    const double ix = max_of(min_of(a2, b2) - max_of(a0, b0), 0.0);
+    const double iy = max_of(min_of(a3, b3) - max_of(a1, b1), 0.0);
+    const double inter = ix * iy;
+    const bool inside = (area_a > 0) & (inter >= kContain * area_a) & (area_a <= area);
+    const bool around = (area > 0) & (inter >= kContain * area) & (area < area_a);
+    const double other = cv_a < b1 ? t_above : cv_a > b3 ? t_below : t_beside;
+    out[j] = inside ? t_in : around ? t_around : other;
+  }
+}
+
+/// One row of the exact product: w[j] = wa wb_j [phi ((1 - eps) la_j lb_j rel_j + eps) + (1 - phi)].
+HOLOSCENE_CLONES void weight_row(double* __restrict w, const float* __restrict la, const float* __restrict lb,
+                                 const double* __restrict rel, const double* __restrict wb, int n, double wa,
+                                 double phi, double eps) {
+  for (int j = 0; j < n; ++j) {
+    const double p = static_cast<double>(la[j]) * lb[j] * rel[j];
+    w[j] = wa * wb[j] * (phi * ((1.0 - eps) * p + eps) + (1.0 - phi));
+  }
+}
+
+/// Sum of w in a fixed order of 8 interleaved partial sums (vectorises; the same result on every build).
+double sum8(const std::vector<double>& w) {
+  double s[8] = {};
+  const std::size_t n8 = w.size() / 8 * 8;
+  for (std::size_t m = 0; m < n8; m += 8)
+    for (int l = 0; l < 8; ++l) s[l] += w[m + l];
+  double total = ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]));
+  for (std::size_t m = n8; m < w.size(); ++m) total += w[m];
+  return total;
+}
+
+std::size_t padded(std::size_t n) { return (n + kTile - 1) / kTile * kTile; }
 
 /// Kernel density of each particle's votes, ready for fast evaluation: votes stored per dimension
 /// (structure of arrays, float, padded to a multiple of 8) and pre-scaled by 1 / bandwidth.
@@ -162,32 +294,56 @@ struct VoteKernel {
           scaled[static_cast<std::size_t>((i * kStateDim + d) * kp + m)] = static_cast<float>(v(i * k + m, d) * inv_bw[d]);
         }
       }
+    // box_mass of every particle: the per-vote products over the dimensions, vectorised over all votes.
+    const auto nv = static_cast<std::size_t>(v.rows());
+    std::vector<double> column(nv), prob(nv, 1.0);
+    for (int d = 0; d < kStateDim; ++d) {
+      for (std::size_t m = 0; m < nv; ++m) column[m] = v(static_cast<Eigen::Index>(m), d);
+      multiply_box_probability(prob.data(), column.data(), static_cast<int>(nv), box_lo[d], box_hi[d], bw[d]);
+    }
     inv_mass.resize(static_cast<std::size_t>(n));
-    for (Eigen::Index i = 0; i < n; ++i) inv_mass[static_cast<std::size_t>(i)] = 1.0 / box_mass(v, i * k, k, bw, box_lo, box_hi);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      double mass = 0.0;
+      for (int m = 0; m < k; ++m) mass += prob[static_cast<std::size_t>(i * k + m)];
+      inv_mass[static_cast<std::size_t>(i)] = 1.0 / std::max(mass / k, 1e-6);
+    }
   }
 
-  /// LR of every target under every particle's votes: out[i * n_targets + t], vectorised over the targets
-  /// (the exact product and the top-down factors evaluate all pairs, so batching them pays).
+  /// LR of every target under every particle's votes: out[i * stride + t], stride = the target count
+  /// rounded up to kTile (the exact product and the top-down factors evaluate all pairs, so batching pays).
   void matrix(const States& targets, std::vector<float>& out) const {
     const Eigen::Index nt = targets.rows(), n = static_cast<Eigen::Index>(inv_mass.size());
-    std::vector<float> t0(nt), t1(nt), t2(nt), t3(nt), acc(nt);
-    for (Eigen::Index t = 0; t < nt; ++t) {
-      t0[t] = static_cast<float>(targets(t, 0) * inv_bw[0]);
-      t1[t] = static_cast<float>(targets(t, 1) * inv_bw[1]);
-      t2[t] = static_cast<float>(targets(t, 2) * inv_bw[2]);
-      t3[t] = static_cast<float>(targets(t, 3) * inv_bw[3]);
-    }
-    out.resize(static_cast<std::size_t>(n * nt));
+    const std::size_t stride = padded(static_cast<std::size_t>(nt));
+    std::vector<float> t(4 * stride, 1e18f);  // padding far from every vote
+    for (Eigen::Index j = 0; j < nt; ++j)
+      for (int d = 0; d < kStateDim; ++d) t[d * stride + j] = static_cast<float>(targets(j, d) * inv_bw[d]);
+    out.resize(static_cast<std::size_t>(n) * stride);
     for (Eigen::Index i = 0; i < n; ++i) {
-      std::fill(acc.begin(), acc.end(), 0.0f);
       const float* v0 = scaled.data() + static_cast<std::size_t>(i * kStateDim) * kp;
-      for (int m = 0; m < k; ++m) {
-        const float a0 = v0[m], a1 = v0[kp + m], a2 = v0[2 * kp + m], a3 = v0[3 * kp + m];
-        accumulate_votes(acc.data(), t0.data(), t1.data(), t2.data(), t3.data(), static_cast<int>(nt), a0, a1, a2, a3);
-      }
-      const float scale = static_cast<float>(norm * inv_mass[static_cast<std::size_t>(i)]);
-      for (Eigen::Index t = 0; t < nt; ++t) out[static_cast<std::size_t>(i * nt + t)] = acc[t] * scale;
+      kernel_row(out.data() + i * stride, t.data(), t.data() + stride, t.data() + 2 * stride, t.data() + 3 * stride,
+                 static_cast<int>(stride), v0, v0 + kp, v0 + 2 * kp, v0 + 3 * kp, k,
+                 static_cast<float>(norm * inv_mass[static_cast<std::size_t>(i)]));
     }
+  }
+
+  /// The same values as `matrix`, transposed: out[t * stride + i], stride = the particle count rounded up to
+  /// kTile (vectorised over the particles, so the pair loop reads both messages row by row).
+  void matrix_by_target(const States& targets, std::vector<float>& out) const {
+    const Eigen::Index nt = targets.rows();
+    const std::size_t n = inv_mass.size(), stride = padded(n);
+    std::vector<float> votes(static_cast<std::size_t>(kStateDim * k) * stride, 1e18f), scale(stride, 0.0f);
+    for (std::size_t i = 0; i < n; ++i) {
+      scale[i] = static_cast<float>(norm * inv_mass[i]);
+      for (int d = 0; d < kStateDim; ++d)
+        for (int m = 0; m < k; ++m)
+          votes[static_cast<std::size_t>(d * k + m) * stride + i] = scaled[(i * kStateDim + d) * kp + m];
+    }
+    out.resize(static_cast<std::size_t>(nt) * stride);
+    for (Eigen::Index t = 0; t < nt; ++t)
+      kernel_column(out.data() + t * stride, votes.data(), static_cast<int>(stride), static_cast<int>(stride), k,
+                    scale.data(), static_cast<float>(targets(t, 0) * inv_bw[0]),
+                    static_cast<float>(targets(t, 1) * inv_bw[1]), static_cast<float>(targets(t, 2) * inv_bw[2]),
+                    static_cast<float>(targets(t, 3) * inv_bw[3]));
   }
 
   /// Likelihood ratio of `x` under particle i's votes.
@@ -305,15 +461,18 @@ ProductResult pair_product(const States& xa, const Eigen::VectorXd& wa, const St
                       pot.box_hi);
   const VoteKernel kb(vb, k, vote_bandwidth(opt.sigma, pot.lo_ba, pot.hi_ba, k), pot.volume_a, pot.box_lo,
                       pot.box_hi);
-  const std::vector<double> boxes_a = state_boxes(xa), boxes_b = state_boxes(xb);
+  const Boxes boxes_a(xa), boxes_b(xb);
   auto psi = [&](int i, int j) {
     const double* a = xa.data() + static_cast<Eigen::Index>(i) * kStateDim;
     const double* b = xb.data() + static_cast<Eigen::Index>(j) * kStateDim;
     double p = ka(i, b);
     if (p > 0) p *= kb(j, a);
-    if (p > 0)
-      p *= kNumRelations *
-           pot.relation_ab[static_cast<int>(relation_of_boxes(boxes_a.data() + 4 * i, boxes_b.data() + 4 * j))];
+    if (p > 0) {
+      double ca[4], cb[4];
+      boxes_a.corners(static_cast<std::size_t>(i), ca);
+      boxes_b.corners(static_cast<std::size_t>(j), cb);
+      p *= kNumRelations * pot.relation_ab[static_cast<int>(relation_of_boxes(ca, cb))];
+    }
     return phi * ((1.0 - eps) * p + eps) + (1.0 - phi);
   };
   Rng rng(opt.seed, 3);
@@ -321,31 +480,39 @@ ProductResult pair_product(const States& xa, const Eigen::VectorXd& wa, const St
   std::vector<double> w;
   const long long n_pairs = static_cast<long long>(xa.rows()) * xb.rows();
   if (opt.exact || n_pairs <= opt.particles) {
-    // All pairs: both messages as matrices first (vectorised), then the consistency term per pair.
-    std::vector<float> la, lb;  // la[i * nb + j] = LR_{a->b}(xb_j | xa_i), lb[j * na + i] = LR_{b->a}(xa_i | xb_j)
+    // All pairs: both messages as matrices first (vectorised), then the weights row by row (vectorised too).
+    std::vector<float> la, lbt;  // la[i * sa + j] = LR_{a->b}(xb_j | xa_i), lbt[i * sb + j] = LR_{b->a}(xa_i | xb_j)
     ka.matrix(xb, la);
-    kb.matrix(xa, lb);
+    kb.matrix_by_target(xa, lbt);
     const Eigen::Index na = xa.rows(), nb = xb.rows();
-    std::vector<float> lbt(lb.size());  // lb transposed to [i][j]: the pair loop then reads both rows in order
-    for (Eigen::Index j = 0; j < nb; ++j)
-      for (Eigen::Index i = 0; i < na; ++i) lbt[static_cast<std::size_t>(i * nb + j)] = lb[static_cast<std::size_t>(j * na + i)];
+    const std::size_t sa = la.size() / static_cast<std::size_t>(na), sb = lbt.size() / static_cast<std::size_t>(na);
     ia.resize(static_cast<std::size_t>(n_pairs));
     ib.resize(static_cast<std::size_t>(n_pairs));
     w.resize(static_cast<std::size_t>(n_pairs));
+    double table[kNumRelations];
+    for (int r = 0; r < kNumRelations; ++r) table[r] = kNumRelations * pot.relation_ab[static_cast<std::size_t>(r)];
+    const bool all_b = (wb.array() > 0).all();  // else pairs with a zero weight are dropped after each row
+    std::vector<double> rel(static_cast<std::size_t>(nb));
     std::size_t n = 0;
-    double rel[kNumRelations];
-    for (int r = 0; r < kNumRelations; ++r) rel[r] = kNumRelations * pot.relation_ab[static_cast<std::size_t>(r)];
     for (int i = 0; i < na; ++i) {
       if (wa[i] <= 0) continue;
-      const double* ba = boxes_a.data() + 4 * i;
+      double ca[4];
+      boxes_a.corners(static_cast<std::size_t>(i), ca);
+      relation_row(rel.data(), ca, boxes_a.area[static_cast<std::size_t>(i)], boxes_b.x0.data(), boxes_b.y0.data(),
+                   boxes_b.x1.data(), boxes_b.y1.data(), boxes_b.area.data(), static_cast<int>(nb), table);
+      weight_row(w.data() + n, la.data() + i * sa, lbt.data() + i * sb, rel.data(), wb.data(), static_cast<int>(nb),
+                 wa[i], phi, eps);
+      std::fill_n(ia.begin() + static_cast<std::ptrdiff_t>(n), nb, i);
+      std::size_t kept = n;
       for (int j = 0; j < nb; ++j) {
-        if (wb[j] <= 0) continue;
-        double p = static_cast<double>(la[static_cast<std::size_t>(i * nb + j)]) * lbt[static_cast<std::size_t>(i * nb + j)];
-        p *= rel[static_cast<int>(relation_of_boxes(ba, boxes_b.data() + 4 * j))];
-        ia[n] = i;
-        ib[n] = j;
-        w[n++] = wa[i] * wb[j] * (phi * ((1.0 - eps) * p + eps) + (1.0 - phi));
+        if (all_b) {
+          ib[kept++] = j;
+        } else if (wb[j] > 0) {
+          w[kept] = w[n + static_cast<std::size_t>(j)];
+          ib[kept++] = j;
+        }
       }
+      n = kept;
     }
     ia.resize(n);
     ib.resize(n);
@@ -385,8 +552,8 @@ ProductResult pair_product(const States& xa, const Eigen::VectorXd& wa, const St
   r.best_b = ib[static_cast<std::size_t>(best)];
   r.best_weight = w[static_cast<std::size_t>(best)] / total;
   if (static_cast<int>(w.size()) <= opt.particles && (opt.exact || n_pairs <= opt.particles)) {
-    r.index_a = ia;
-    r.index_b = ib;
+    r.index_a = std::move(ia);
+    r.index_b = std::move(ib);
     r.weight.resize(w.size());
     for (std::size_t m = 0; m < w.size(); ++m) r.weight[m] = w[m] / total;
     return r;
@@ -414,20 +581,24 @@ Eigen::VectorXd context_factor(const States& targets, const States& sources, con
   const States vs = sample_votes(sources, pot.lo_ba, pot.hi_ba, k, opt.seed * 4 + 3);  // sources vote for targets
   const VoteKernel kern(vs, k, vote_bandwidth(opt.sigma, pot.lo_ba, pot.hi_ba, k), pot.volume_a, pot.box_lo,
                         pot.box_hi);
-  const std::vector<double> boxes_t = state_boxes(targets), boxes_s = state_boxes(sources);
-  std::vector<float> lr;  // lr[j * n_targets + t]
-  kern.matrix(targets, lr);
-  const Eigen::Index nt = targets.rows();
+  const Boxes boxes_t(targets), boxes_s(sources);
+  std::vector<float> lr;  // lr[t * stride + j] = LR_{b->a}(target t | votes of source j)
+  kern.matrix_by_target(targets, lr);
+  double table[kNumRelations];
+  for (int r = 0; r < kNumRelations; ++r) table[r] = kNumRelations * pot.relation_ab[static_cast<std::size_t>(r)];
+  const Eigen::Index nt = targets.rows(), ns = sources.rows();
+  const std::size_t stride = lr.size() / static_cast<std::size_t>(nt);
+  std::vector<double> rel(static_cast<std::size_t>(ns)), term(static_cast<std::size_t>(ns));
   for (Eigen::Index t = 0; t < nt; ++t) {
-    double s = 0.0;
-    for (Eigen::Index j = 0; j < sources.rows(); ++j) {
-      if (ws[j] <= 0) continue;
-      double p = lr[static_cast<std::size_t>(j * nt + t)];
-      if (p > 0)
-        p *= kNumRelations *
-             pot.relation_ab[static_cast<int>(relation_of_boxes(boxes_t.data() + 4 * t, boxes_s.data() + 4 * j))];
-      s += ws[j] * p;
-    }
+    double ct[4];
+    boxes_t.corners(static_cast<std::size_t>(t), ct);
+    relation_row(rel.data(), ct, boxes_t.area[static_cast<std::size_t>(t)], boxes_s.x0.data(), boxes_s.y0.data(),
+                 boxes_s.x1.data(), boxes_s.y1.data(), boxes_s.area.data(), static_cast<int>(ns), table);
+    const float* row = lr.data() + static_cast<std::size_t>(t) * stride;
+    for (Eigen::Index j = 0; j < ns; ++j) term[j] = ws[j] * (static_cast<double>(row[j]) * rel[j]);
+    double s = 0.0;  // summed in source order, as the terms' weights are
+    for (Eigen::Index j = 0; j < ns; ++j)
+      if (ws[j] > 0) s += term[j];
     f[t] = phi * ((1.0 - pot.outlier) * s / total + pot.outlier) + (1.0 - phi);
   }
   return f;
