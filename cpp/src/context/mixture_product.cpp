@@ -34,7 +34,20 @@ struct Rng {
     return z ^ (z >> 31);
   }
   double uniform() { return static_cast<double>(next() >> 11) * (1.0 / 9007199254740992.0); }
-  int below(int n) { return static_cast<int>(next() % static_cast<std::uint64_t>(n)); }
+  int below(int n) {
+    const std::uint64_t z = next();
+    switch (n) {  // the shuffles of k votes ask for n <= k: constant divisors become multiplications
+#define HOLOSCENE_BELOW(c) \
+  case c:                  \
+    return static_cast<int>(z % c##u);
+      HOLOSCENE_BELOW(1) HOLOSCENE_BELOW(2) HOLOSCENE_BELOW(3) HOLOSCENE_BELOW(4) HOLOSCENE_BELOW(5) HOLOSCENE_BELOW(6)
+      HOLOSCENE_BELOW(7) HOLOSCENE_BELOW(8) HOLOSCENE_BELOW(9) HOLOSCENE_BELOW(10) HOLOSCENE_BELOW(11)
+      HOLOSCENE_BELOW(12) HOLOSCENE_BELOW(13) HOLOSCENE_BELOW(14) HOLOSCENE_BELOW(15) HOLOSCENE_BELOW(16)
+#undef HOLOSCENE_BELOW
+      default:
+        return static_cast<int>(z % static_cast<std::uint64_t>(n));
+    }
+  }
 };
 
 void check_weights(const Eigen::VectorXd& w, Eigen::Index n, const char* name, const char* states) {
@@ -257,15 +270,25 @@ HOLOSCENE_CLONES void weight_row(double* __restrict w, const float* __restrict l
   }
 }
 
-/// Sum of w in a fixed order of 8 interleaved partial sums (vectorises; the same result on every build).
-double sum8(const std::vector<double>& w) {
-  double s[8] = {};
-  const std::size_t n8 = w.size() / 8 * 8;
+/// Index of the first largest of n > 0 values, as std::max_element (the maximum taken in 8 lanes, so it
+/// vectorises; values are finite, so the first equal one is the one std::max_element finds).
+HOLOSCENE_CLONES std::size_t first_max(const double* __restrict w, std::size_t n) {
+  double lane[8];
+  for (int l = 0; l < 8; ++l) lane[l] = w[0];
+  const std::size_t n8 = n / 8 * 8;
   for (std::size_t m = 0; m < n8; m += 8)
-    for (int l = 0; l < 8; ++l) s[l] += w[m + l];
-  double total = ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]));
-  for (std::size_t m = n8; m < w.size(); ++m) total += w[m];
-  return total;
+    for (int l = 0; l < 8; ++l) lane[l] = max_of(lane[l], w[m + l]);
+  double best = lane[0];
+  for (int l = 1; l < 8; ++l) best = max_of(best, lane[l]);
+  for (std::size_t m = n8; m < n; ++m) best = max_of(best, w[m]);
+  std::size_t m = 0;
+  while (w[m] != best) ++m;
+  return m;
+}
+
+/// w[m] /= total for all n values.
+HOLOSCENE_CLONES void divide_all(double* __restrict w, std::size_t n, double total) {
+  for (std::size_t m = 0; m < n; ++m) w[m] = w[m] / total;
 }
 
 std::size_t padded(std::size_t n) { return (n + kTile - 1) / kTile * kTile; }
@@ -309,41 +332,47 @@ struct VoteKernel {
     }
   }
 
-  /// LR of every target under every particle's votes: out[i * stride + t], stride = the target count
-  /// rounded up to kTile (the exact product and the top-down factors evaluate all pairs, so batching pays).
-  void matrix(const States& targets, std::vector<float>& out) const {
-    const Eigen::Index nt = targets.rows(), n = static_cast<Eigen::Index>(inv_mass.size());
-    const std::size_t stride = padded(static_cast<std::size_t>(nt));
-    std::vector<float> t(4 * stride, 1e18f);  // padding far from every vote
-    for (Eigen::Index j = 0; j < nt; ++j)
-      for (int d = 0; d < kStateDim; ++d) t[d * stride + j] = static_cast<float>(targets(j, d) * inv_bw[d]);
-    out.resize(static_cast<std::size_t>(n) * stride);
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const float* v0 = scaled.data() + static_cast<std::size_t>(i * kStateDim) * kp;
-      kernel_row(out.data() + i * stride, t.data(), t.data() + stride, t.data() + 2 * stride, t.data() + 3 * stride,
-                 static_cast<int>(stride), v0, v0 + kp, v0 + 2 * kp, v0 + 3 * kp, k,
-                 static_cast<float>(norm * inv_mass[static_cast<std::size_t>(i)]));
-    }
+  /// Targets pre-scaled for `row`: [dim][target], `stride` = the count rounded up to kTile, the padding far
+  /// from every vote.
+  std::vector<float> prepare_targets(const States& targets, std::size_t& stride) const {
+    stride = padded(static_cast<std::size_t>(targets.rows()));
+    std::vector<float> t(kStateDim * stride, 1e18f);
+    for (Eigen::Index j = 0; j < targets.rows(); ++j)
+      for (int d = 0; d < kStateDim; ++d) t[d * stride + static_cast<std::size_t>(j)] = static_cast<float>(targets(j, d) * inv_bw[d]);
+    return t;
   }
 
-  /// The same values as `matrix`, transposed: out[t * stride + i], stride = the particle count rounded up to
-  /// kTile (vectorised over the particles, so the pair loop reads both messages row by row).
-  void matrix_by_target(const States& targets, std::vector<float>& out) const {
-    const Eigen::Index nt = targets.rows();
-    const std::size_t n = inv_mass.size(), stride = padded(n);
-    std::vector<float> votes(static_cast<std::size_t>(kStateDim * k) * stride, 1e18f), scale(stride, 0.0f);
+  /// LR of every prepared target under particle i's votes: out[t] (`stride` floats).
+  void row(Eigen::Index i, const std::vector<float>& t, std::size_t stride, float* out) const {
+    const float* v0 = scaled.data() + static_cast<std::size_t>(i * kStateDim) * kp;
+    kernel_row(out, t.data(), t.data() + stride, t.data() + 2 * stride, t.data() + 3 * stride,
+               static_cast<int>(stride), v0, v0 + kp, v0 + 2 * kp, v0 + 3 * kp, k,
+               static_cast<float>(norm * inv_mass[static_cast<std::size_t>(i)]));
+  }
+
+  /// The votes again, laid out for `column`: [dim][vote][particle], `stride` particles per row.
+  struct Columns {
+    std::vector<float> votes, scale;
+    std::size_t stride;
+  };
+  Columns columns() const {
+    const std::size_t n = inv_mass.size();
+    Columns c{{}, std::vector<float>(padded(n), 0.0f), padded(n)};
+    c.votes.assign(static_cast<std::size_t>(kStateDim * k) * c.stride, 1e18f);
     for (std::size_t i = 0; i < n; ++i) {
-      scale[i] = static_cast<float>(norm * inv_mass[i]);
+      c.scale[i] = static_cast<float>(norm * inv_mass[i]);
       for (int d = 0; d < kStateDim; ++d)
         for (int m = 0; m < k; ++m)
-          votes[static_cast<std::size_t>(d * k + m) * stride + i] = scaled[(i * kStateDim + d) * kp + m];
+          c.votes[static_cast<std::size_t>(d * k + m) * c.stride + i] = scaled[(i * kStateDim + d) * kp + m];
     }
-    out.resize(static_cast<std::size_t>(nt) * stride);
-    for (Eigen::Index t = 0; t < nt; ++t)
-      kernel_column(out.data() + t * stride, votes.data(), static_cast<int>(stride), static_cast<int>(stride), k,
-                    scale.data(), static_cast<float>(targets(t, 0) * inv_bw[0]),
-                    static_cast<float>(targets(t, 1) * inv_bw[1]), static_cast<float>(targets(t, 2) * inv_bw[2]),
-                    static_cast<float>(targets(t, 3) * inv_bw[3]));
+    return c;
+  }
+
+  /// LR of the state x under every particle's votes: out[i] (c.stride floats), the same values as `row`.
+  void column(const Columns& c, const double* x, float* out) const {
+    kernel_column(out, c.votes.data(), static_cast<int>(c.stride), static_cast<int>(c.stride), k, c.scale.data(),
+                  static_cast<float>(x[0] * inv_bw[0]), static_cast<float>(x[1] * inv_bw[1]),
+                  static_cast<float>(x[2] * inv_bw[2]), static_cast<float>(x[3] * inv_bw[3]));
   }
 
   /// Likelihood ratio of `x` under particle i's votes.
@@ -480,12 +509,13 @@ ProductResult pair_product(const States& xa, const Eigen::VectorXd& wa, const St
   std::vector<double> w;
   const long long n_pairs = static_cast<long long>(xa.rows()) * xb.rows();
   if (opt.exact || n_pairs <= opt.particles) {
-    // All pairs: both messages as matrices first (vectorised), then the weights row by row (vectorised too).
-    std::vector<float> la, lbt;  // la[i * sa + j] = LR_{a->b}(xb_j | xa_i), lbt[i * sb + j] = LR_{b->a}(xa_i | xb_j)
-    ka.matrix(xb, la);
-    kb.matrix_by_target(xa, lbt);
+    // All pairs, row by row of a's particles, each step vectorised over b's: the message a -> b at every
+    // b, the message b -> a at a_i from every b, the relations, the weights.
     const Eigen::Index na = xa.rows(), nb = xb.rows();
-    const std::size_t sa = la.size() / static_cast<std::size_t>(na), sb = lbt.size() / static_cast<std::size_t>(na);
+    std::size_t stride;
+    const std::vector<float> targets_b = ka.prepare_targets(xb, stride);
+    const VoteKernel::Columns columns_b = kb.columns();
+    std::vector<float> la(stride), lb(columns_b.stride);  // LR_{a->b}(xb_j | xa_i), LR_{b->a}(xa_i | xb_j)
     ia.resize(static_cast<std::size_t>(n_pairs));
     ib.resize(static_cast<std::size_t>(n_pairs));
     w.resize(static_cast<std::size_t>(n_pairs));
@@ -500,8 +530,9 @@ ProductResult pair_product(const States& xa, const Eigen::VectorXd& wa, const St
       boxes_a.corners(static_cast<std::size_t>(i), ca);
       relation_row(rel.data(), ca, boxes_a.area[static_cast<std::size_t>(i)], boxes_b.x0.data(), boxes_b.y0.data(),
                    boxes_b.x1.data(), boxes_b.y1.data(), boxes_b.area.data(), static_cast<int>(nb), table);
-      weight_row(w.data() + n, la.data() + i * sa, lbt.data() + i * sb, rel.data(), wb.data(), static_cast<int>(nb),
-                 wa[i], phi, eps);
+      ka.row(i, targets_b, stride, la.data());
+      kb.column(columns_b, xa.data() + static_cast<Eigen::Index>(i) * kStateDim, lb.data());
+      weight_row(w.data() + n, la.data(), lb.data(), rel.data(), wb.data(), static_cast<int>(nb), wa[i], phi, eps);
       std::fill_n(ia.begin() + static_cast<std::ptrdiff_t>(n), nb, i);
       std::size_t kept = n;
       for (int j = 0; j < nb; ++j) {
@@ -547,15 +578,15 @@ ProductResult pair_product(const States& xa, const Eigen::VectorXd& wa, const St
     r.best_b = r.index_b.front();
     return r;
   }
-  const auto best = std::max_element(w.begin(), w.end()) - w.begin();
+  const auto best = static_cast<std::ptrdiff_t>(first_max(w.data(), w.size()));
   r.best_a = ia[static_cast<std::size_t>(best)];
   r.best_b = ib[static_cast<std::size_t>(best)];
   r.best_weight = w[static_cast<std::size_t>(best)] / total;
   if (static_cast<int>(w.size()) <= opt.particles && (opt.exact || n_pairs <= opt.particles)) {
     r.index_a = std::move(ia);
     r.index_b = std::move(ib);
-    r.weight.resize(w.size());
-    for (std::size_t m = 0; m < w.size(); ++m) r.weight[m] = w[m] / total;
+    divide_all(w.data(), w.size(), total);
+    r.weight = std::move(w);
     return r;
   }
   const std::vector<int> pick = systematic(w, opt.particles, rng);
@@ -582,20 +613,19 @@ Eigen::VectorXd context_factor(const States& targets, const States& sources, con
   const VoteKernel kern(vs, k, vote_bandwidth(opt.sigma, pot.lo_ba, pot.hi_ba, k), pot.volume_a, pot.box_lo,
                         pot.box_hi);
   const Boxes boxes_t(targets), boxes_s(sources);
-  std::vector<float> lr;  // lr[t * stride + j] = LR_{b->a}(target t | votes of source j)
-  kern.matrix_by_target(targets, lr);
+  const VoteKernel::Columns columns = kern.columns();
+  std::vector<float> lr(columns.stride);  // LR_{b->a}(target t | votes of source j)
   double table[kNumRelations];
   for (int r = 0; r < kNumRelations; ++r) table[r] = kNumRelations * pot.relation_ab[static_cast<std::size_t>(r)];
   const Eigen::Index nt = targets.rows(), ns = sources.rows();
-  const std::size_t stride = lr.size() / static_cast<std::size_t>(nt);
   std::vector<double> rel(static_cast<std::size_t>(ns)), term(static_cast<std::size_t>(ns));
   for (Eigen::Index t = 0; t < nt; ++t) {
     double ct[4];
     boxes_t.corners(static_cast<std::size_t>(t), ct);
     relation_row(rel.data(), ct, boxes_t.area[static_cast<std::size_t>(t)], boxes_s.x0.data(), boxes_s.y0.data(),
                  boxes_s.x1.data(), boxes_s.y1.data(), boxes_s.area.data(), static_cast<int>(ns), table);
-    const float* row = lr.data() + static_cast<std::size_t>(t) * stride;
-    for (Eigen::Index j = 0; j < ns; ++j) term[j] = ws[j] * (static_cast<double>(row[j]) * rel[j]);
+    kern.column(columns, targets.data() + t * kStateDim, lr.data());
+    for (Eigen::Index j = 0; j < ns; ++j) term[j] = ws[j] * (static_cast<double>(lr[j]) * rel[j]);
     double s = 0.0;  // summed in source order, as the terms' weights are
     for (Eigen::Index j = 0; j < ns; ++j)
       if (ws[j] > 0) s += term[j];
