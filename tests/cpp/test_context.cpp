@@ -62,6 +62,34 @@ TEST(ContextRelations, HandPlacedBoxes) {
   EXPECT_EQ(relation_of_states(s_car, s_road), Relation::Inside);
 }
 
+namespace {
+
+/// Weights of the exact product by its definition (the scalar reference kernels), pair (i, j) at i * nb + j,
+/// normalised over all pairs.
+std::vector<double> naive_weights(const States& xa, const Eigen::VectorXd& wa, const States& xb, const Eigen::VectorXd& wb,
+                                  const PairPotential& pot, const ProductOptions& opt) {
+  const States va = sample_votes(xa, pot.lo_ab, pot.hi_ab, opt.votes, opt.seed * 4 + 1);
+  const States vb = sample_votes(xb, pot.lo_ba, pot.hi_ba, opt.votes, opt.seed * 4 + 2);
+  const Vec4 bwa = vote_bandwidth(opt.sigma, pot.lo_ab, pot.hi_ab, opt.votes);
+  const Vec4 bwb = vote_bandwidth(opt.sigma, pot.lo_ba, pot.hi_ba, opt.votes);
+  std::vector<double> ref;
+  double total = 0;
+  for (int i = 0; i < xa.rows(); ++i)
+    for (int j = 0; j < xb.rows(); ++j) {
+      const double la = vote_likelihood_ratio(va, i * opt.votes, opt.votes, xb.row(j).data(), bwa, pot.volume_b, pot.box_lo, pot.box_hi);
+      const double lb = vote_likelihood_ratio(vb, j * opt.votes, opt.votes, xa.row(i).data(), bwb, pot.volume_a, pot.box_lo, pot.box_hi);
+      const double rel = pot.relation_ab[static_cast<int>(relation_of_states(xa.row(i).data(), xb.row(j).data()))];
+      const double psi = (1 - pot.outlier) * la * lb * kNumRelations * rel + pot.outlier;
+      const double w = wa[i] * wb[j] * (pot.cooccurrence * psi + 1 - pot.cooccurrence);
+      ref.push_back(w);
+      total += w;
+    }
+  for (double& w : ref) w /= total;
+  return ref;
+}
+
+}  // namespace
+
 TEST(ContextProduct, ExactMatchesNaiveDefinition) {
   std::mt19937 rng(3);
   const States xa = random_states(4, rng, 0.3), xb = random_states(5, rng, 0.5);
@@ -75,30 +103,57 @@ TEST(ContextProduct, ExactMatchesNaiveDefinition) {
   opt.seed = 5;
   const ProductResult r = pair_product(xa, wa, xb, wb, pot, opt);
   ASSERT_EQ(r.weight.size(), 20u);
-  const States va = sample_votes(xa, pot.lo_ab, pot.hi_ab, opt.votes, opt.seed * 4 + 1);
-  const States vb = sample_votes(xb, pot.lo_ba, pot.hi_ba, opt.votes, opt.seed * 4 + 2);
-  const Vec4 bwa = vote_bandwidth(opt.sigma, pot.lo_ab, pot.hi_ab, opt.votes);
-  const Vec4 bwb = vote_bandwidth(opt.sigma, pot.lo_ba, pot.hi_ba, opt.votes);
-  std::vector<double> ref;
-  double total = 0;
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 5; ++j) {
-      const double la = vote_likelihood_ratio(va, i * opt.votes, opt.votes, xb.row(j).data(), bwa, pot.volume_b, pot.box_lo, pot.box_hi);
-      const double lb = vote_likelihood_ratio(vb, j * opt.votes, opt.votes, xa.row(i).data(), bwb, pot.volume_a, pot.box_lo, pot.box_hi);
-      const double rel = pot.relation_ab[static_cast<int>(relation_of_states(xa.row(i).data(), xb.row(j).data()))];
-      const double psi = (1 - pot.outlier) * la * lb * kNumRelations * rel + pot.outlier;
-      const double w = wa[i] * wb[j] * (pot.cooccurrence * psi + 1 - pot.cooccurrence);
-      ref.push_back(w);
-      total += w;
-    }
+  const std::vector<double> ref = naive_weights(xa, wa, xb, wb, pot, opt);
   for (std::size_t m = 0; m < ref.size(); ++m) {
     EXPECT_EQ(r.index_a[m], static_cast<int>(m / 5));
     EXPECT_EQ(r.index_b[m], static_cast<int>(m % 5));
-    EXPECT_NEAR(r.weight[m], ref[m] / total, 1e-9 + 1e-4 * ref[m] / total);
+    EXPECT_NEAR(r.weight[m], ref[m], 1e-9 + 1e-4 * ref[m]);
   }
   const auto best = std::max_element(ref.begin(), ref.end()) - ref.begin();
   EXPECT_EQ(r.best_a, static_cast<int>(best / 5));
   EXPECT_EQ(r.best_b, static_cast<int>(best % 5));
+}
+
+// The vectorised kernels on sizes off their 16-lane tiles, more votes than 8, zero weights (pairs dropped),
+// boxes inside / around each other and an unbounded state box: on every build (SIMD clones, portable, aarch64).
+TEST(ContextProduct, ExactMatchesNaiveOnRaggedSizesAndZeroWeights) {
+  std::mt19937 rng(17);
+  const int sizes[][3] = {{1, 17, 1}, {33, 7, 5}, {20, 45, 13}};
+  for (const auto& size : sizes) {
+    const int na = size[0], nb = size[1];
+    const States xa = random_states(na, rng, 0.3);
+    States xb = random_states(nb, rng, 0.5);
+    for (int j = 0; j < nb / 3; ++j) {  // copies of a's boxes, alternately larger and smaller
+      xb.row(j) = xa.row(j % na);
+      xb(j, 2) += j % 2 ? -0.1 : 0.1;
+      xb(j, 3) += j % 2 ? -0.05 : 0.05;
+    }
+    Eigen::VectorXd wa(na), wb(nb);
+    for (int i = 0; i < na; ++i) wa[i] = i % 4 == 3 ? 0.0 : 0.1 + 0.1 * (i % 5);
+    for (int j = 0; j < nb; ++j) wb[j] = j % 5 == 2 ? 0.0 : 0.2 + 0.1 * (j % 3);
+    PairPotential pot = potential();
+    pot.relation_ab = {{0.3, 0.1, 0.3, 0.05, 0.25}};
+    if (na == 33) {  // unbounded state box
+      pot.box_lo = PairPotential().box_lo;
+      pot.box_hi = PairPotential().box_hi;
+    }
+    ProductOptions opt;
+    opt.particles = na * nb;
+    opt.votes = size[2];
+    opt.exact = true;
+    opt.seed = 2;
+    const ProductResult r = pair_product(xa, wa, xb, wb, pot, opt);
+    const std::vector<double> ref = naive_weights(xa, wa, xb, wb, pot, opt);
+    std::size_t kept = 0;
+    for (double w : ref) kept += w > 0;
+    ASSERT_EQ(r.weight.size(), kept) << na << " x " << nb;
+    for (std::size_t m = 0; m < r.weight.size(); ++m) {
+      const double want = ref[static_cast<std::size_t>(r.index_a[m] * nb + r.index_b[m])];
+      EXPECT_NEAR(r.weight[m], want, 1e-9 + 1e-4 * want) << na << " x " << nb << " pair " << m;
+    }
+    const auto best = std::max_element(ref.begin(), ref.end()) - ref.begin();
+    EXPECT_EQ(r.best_a * nb + r.best_b, static_cast<int>(best)) << na << " x " << nb;
+  }
 }
 
 TEST(ContextProduct, SampledMomentsAgreeWithExact) {

@@ -33,6 +33,31 @@ def test_exact_product_equals_numpy_reference():
     assert np.sum(ref * (xb[None, :, 1] - xa[:, None, 1])) == pytest.approx(0.2, abs=0.05)
 
 
+@pytest.mark.parametrize("na, nb, k, bounded", [(1, 17, 1, True), (33, 7, 5, False), (100, 100, 8, True),
+                                                 (16, 50, 13, False)])
+def test_exact_product_equals_numpy_on_ragged_sizes_and_zero_weights(na, nb, k, bounded):
+    # Sizes off the 16-lane tiles, more votes than 8, zero weights on both sides (those pairs are dropped),
+    # copies of a's boxes inside b (inside / around relations) and an unbounded state box.
+    rng = np.random.default_rng(na * 1000 + nb)
+    xa, xb = states(rng, na, 0.3), states(rng, nb, 0.5)
+    grow = np.where(np.arange(nb // 3) % 2 == 0, 0.1, -0.1)[:, None] * [0.0, 0.0, 1.0, 0.5]
+    xb[: nb // 3] = xa[rng.integers(na, size=nb // 3)] + grow
+    wa, wb = rng.random(na), rng.random(nb)
+    wa[rng.random(na) < 0.2] = 0.0
+    wb[rng.random(nb) < 0.2] = 0.0
+    wa[0] = wb[0] = 1.0  # something carries weight
+    pot = dict(POT, relation_ab=np.array([0.3, 0.1, 0.3, 0.05, 0.25]))
+    if not bounded:
+        del pot["box_lo"], pot["box_hi"]
+    r = ctx.pair_product(xa, wa, xb, wb, ctx.PairPotential(**pot), na * nb, k, SIGMA, True, 1, 3)
+    assert len(r["weight"]) == np.count_nonzero(wa) * np.count_nonzero(wb)
+    W = np.zeros((na, nb))
+    W[r["index_a"], r["index_b"]] = r["weight"]
+    ref = numpy_pair_weights(xa, wa, xb, wb, pot, k, SIGMA, 3)
+    assert np.abs(W - ref).max() <= 1e-5 * ref.max()
+    assert r["best"] == np.unravel_index(np.argmax(ref), ref.shape)
+
+
 def test_sampled_product_moments_agree_with_exact():
     rng = np.random.default_rng(5)
     xa, xb = states(rng, 80, 0.3), states(rng, 80, 0.5)
