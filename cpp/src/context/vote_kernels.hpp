@@ -3,6 +3,7 @@
 // compiles them with no-trapping-math). Branch-free math (exp, the normal CDF, min / max) and the loops
 // over votes, targets and pairs, each compiled in SIMD variants where GCC can dispatch at load time.
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
