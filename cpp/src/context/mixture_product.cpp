@@ -33,21 +33,11 @@ struct Rng {
     z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
     return z ^ (z >> 31);
   }
-  double uniform() { return static_cast<double>(next() >> 11) * (1.0 / 9007199254740992.0); }
-  int below(int n) {
-    const std::uint64_t z = next();
-    switch (n) {  // the shuffles of k votes ask for n <= k: constant divisors become multiplications
-#define HOLOSCENE_BELOW(c) \
-  case c:                  \
-    return static_cast<int>(z % c##u);
-      HOLOSCENE_BELOW(1) HOLOSCENE_BELOW(2) HOLOSCENE_BELOW(3) HOLOSCENE_BELOW(4) HOLOSCENE_BELOW(5) HOLOSCENE_BELOW(6)
-      HOLOSCENE_BELOW(7) HOLOSCENE_BELOW(8) HOLOSCENE_BELOW(9) HOLOSCENE_BELOW(10) HOLOSCENE_BELOW(11)
-      HOLOSCENE_BELOW(12) HOLOSCENE_BELOW(13) HOLOSCENE_BELOW(14) HOLOSCENE_BELOW(15) HOLOSCENE_BELOW(16)
-#undef HOLOSCENE_BELOW
-      default:
-        return static_cast<int>(z % static_cast<std::uint64_t>(n));
-    }
-  }
+  double uniform() { return unit(next()); }
+  /// A draw as a double in [0, 1).
+  static double unit(std::uint64_t z) { return static_cast<double>(z >> 11) * (1.0 / 9007199254740992.0); }
+  /// A draw as an int in [0, n).
+  static int reduce(std::uint64_t z, int n) { return static_cast<int>(z % static_cast<std::uint64_t>(n)); }
 };
 
 void check_weights(const Eigen::VectorXd& w, Eigen::Index n, const char* name, const char* states) {
@@ -250,14 +240,20 @@ States sample_votes(const States& particles, const Vec4& lo, const Vec4& hi, int
   Rng rng(seed, 11);
   const Eigen::Index n = particles.rows();
   States out(n * votes, kStateDim);
+  // The stream's draws, all at once (votes - 1 shuffle steps, then votes offsets, per particle and dimension):
+  // the values rng.next() would return in that order.
+  const int per = 2 * votes - 1;
+  std::vector<std::uint64_t> z(static_cast<std::size_t>(n * kStateDim * per));
+  splitmix_stream(rng.s, z.data(), z.size());
   std::vector<int> perm(static_cast<std::size_t>(votes));
+  const std::uint64_t* next_draw = z.data();
   for (Eigen::Index i = 0; i < n; ++i)
     for (int d = 0; d < kStateDim; ++d) {
       std::iota(perm.begin(), perm.end(), 0);
-      for (int m = votes - 1; m > 0; --m) std::swap(perm[m], perm[rng.below(m + 1)]);
+      for (int m = votes - 1; m > 0; --m) std::swap(perm[m], perm[Rng::reduce(*next_draw++, m + 1)]);
       const double width = (hi[d] - lo[d]) / votes;
       for (int m = 0; m < votes; ++m)
-        out(i * votes + m, d) = particles(i, d) + lo[d] + (perm[m] + rng.uniform()) * width;
+        out(i * votes + m, d) = particles(i, d) + lo[d] + (perm[m] + Rng::unit(*next_draw++)) * width;
     }
   return out;
 }

@@ -190,6 +190,17 @@ HOLOSCENE_VOTE_CLONES std::size_t first_max(const double* __restrict w, std::siz
   return m;
 }
 
+/// The next n outputs of the splitmix64 stream at state s (Rng::next), at once: output m hashes
+/// s + (m + 1) golden, so the outputs are independent and the loop vectorises.
+HOLOSCENE_VOTE_CLONES void splitmix_stream(std::uint64_t s, std::uint64_t* __restrict out, std::size_t n) {
+  for (std::size_t m = 0; m < n; ++m) {
+    std::uint64_t z = s + (m + 1) * 0x9E3779B97F4A7C15ull;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    out[m] = z ^ (z >> 31);
+  }
+}
+
 /// w[m] /= total for all n values.
 HOLOSCENE_VOTE_CLONES void divide_all(double* __restrict w, std::size_t n, double total) {
   for (std::size_t m = 0; m < n; ++m) w[m] = w[m] / total;
