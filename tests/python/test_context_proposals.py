@@ -221,3 +221,25 @@ def test_proposal_model_from_dict_rejects_malformed_files():
                         "coef": {}}, "malformed")):
         with pytest.raises(ValueError, match=f"proposals: {what}"):
             ProposalModel.from_dict(bad)
+
+
+def test_fit_to_detector_fits_the_proposals_as_eval_context_does():
+    """``fit_to_detector`` (learn-context --calibrate-with) with ``proposals`` ends with the proposal model that
+    ``eval context``'s chain of steps (boxes, calibration, splits, proposals) gives, so a calibrated model
+    file carries what the evaluation measured; without it the model has none."""
+    from holoscene.pipelines.context_fit import cross_fitted_models, fit_to_detector
+
+    scenes = _scenes()
+    model = ContextModel.fit(scenes, ContextConfig(propose=True))
+    frames, gts = _frames(1, n=80)
+    got = fit_to_detector(model, scenes, frames, gts, SIZE, splits=True, proposals=True)
+    peer = model.fit_boxes(frames, gts, SIZE)
+    peer = peer.calibrate(frames, gts, SIZE, 0.5, 0, 1.0, cross_fitted_models(peer, scenes, len(frames)))
+    peer = peer.fit_splits(frames, gts, SIZE, 0).fit_proposals(frames, gts, SIZE, 0)
+    assert "road" in got.proposal_model.classes
+    assert got.proposal_model.to_dict() == peer.proposal_model.to_dict()
+    assert got.to_dict() == peer.to_dict()
+    frame = _road_frame()
+    assert [d.box for d in got.infer(frame, SIZE, seed=0).detections] == \
+        [d.box for d in peer.infer(frame, SIZE, seed=0).detections]
+    assert fit_to_detector(model, scenes, frames, gts, SIZE, splits=True).proposal_model is None

@@ -8,8 +8,8 @@ import pytest
 
 from holoscene.context import ContextConfig, ContextModel
 from holoscene.context.scenes import LabelledScene, SceneObject
-from holoscene.context.splits import (SplitClass, SplitModel, fit_split_model, split_hypotheses, template_pool,
-                                      with_splits)
+from holoscene.context.splits import (MIN_PRECISION, SplitClass, SplitModel, fit_split_model, split_hypotheses,
+                                      template_pool, with_splits)
 from holoscene.detect.detection import Detection
 from holoscene.detect.evaluate import GroundTruthBox, evaluate_detections, iou_matrix
 
@@ -110,6 +110,25 @@ def test_guard_leaves_a_class_alone_where_splits_do_not_help():
     c, gc = _frames(5, n=20)
     model, guard = fit_split_model(_boxes(a + c), a + c, ga + gc, SIZE, ["building"])
     assert sorted(model.classes) == ["building"] and guard["building"]["gain_" + guard["building"]["placement"]] > 0
+
+
+def test_guard_needs_held_back_hypotheses_as_precise_as_they_claim():
+    """Held-back hypotheses ranked below every detection cannot lower the AP, so one lucky hit among many
+    wrong boxes raises it: the first half has merges, the second only wide single buildings but for one merged
+    box. The AP guard alone would pass the class; under MIN_PRECISION (each hypothesis claims P >= MIN_P)
+    correct ones it gets none. With merges in both halves the precision is high and the class is split."""
+    a, ga = _frames(3, n=40)
+    b, gb = _frames(4, n=39, merge=0.9, with_inner=False)
+    s = next(s for s in range(100) if sum(d.category == "building" for d in _frames(s, n=1)[0][0]) == 3)
+    c, gc = _frames(s, n=1)  # one pair merged, the other detected exactly
+    model, guard = fit_split_model(_boxes(a + b + c), a + b + c, ga + gb + gc, SIZE, ["building"])
+    g = guard["building"]
+    assert g["gain_below"] > 0 and 0 < g["correct"] < MIN_PRECISION * g["hypotheses"]
+    assert g["placement"] is None and model.classes == {}
+    d, gd = _frames(5, n=40)
+    _, guard = fit_split_model(_boxes(a + d), a + d, ga + gd, SIZE, ["building"])
+    assert guard["building"]["precision"] >= MIN_PRECISION and guard["building"]["placement"] is not None
+    assert guard["building"]["precision"] == round(guard["building"]["correct"] / guard["building"]["hypotheses"], 4)
 
 
 def test_bad_input_and_edge_cases(fitted):

@@ -58,6 +58,8 @@ def run(args) -> int:
         print(f"  box model: {', '.join(model.box_model.classes) or 'no class'} (guard {model.box_guard})")
     if model.split_model is not None:
         print(f"  split hypotheses: {', '.join(sorted(model.split_model.classes)) or 'no class'}")
+    if model.proposal_model is not None:
+        print(f"  proposals: {', '.join(model.proposal_model.classes) or 'no class'}")
     return 0
 
 
@@ -79,7 +81,7 @@ def _fit_to_adas(model, scenes, args):
     if len(sizes) != 1:
         raise ValueError(f"--calibrate-with: the runs have different image sizes {sorted(sizes)}")
     return fit_to_detector(model, scenes, frames, gts, sizes.pop(), boxes=model.config.refine_boxes,
-                           seed=model.config.seed, l2=args.calibration_l2, splits=model.config.split_boxes)
+                           seed=model.config.seed, l2=args.calibration_l2, splits=model.config.split_boxes, proposals=model.config.propose)
 
 
 def _check_calibrate_with(args) -> None:

@@ -29,8 +29,9 @@ below the class's other detections, so that they cannot lower its AP). The origi
 
 Guard (cross-fitting): a model fitted on one half of the training frames is applied to the other half (and
 the other way round); a class gets splits only when its AP there (IoU 0.5, its detections as the model
-outputs them plus the hypotheses) rises on the sum of both halves and falls on neither; of the two
-placements the one with the larger gain is kept.
+outputs them plus the hypotheses) rises on the sum of both halves and falls on neither, **and** at least
+:data:`MIN_PRECISION` of its held-back hypotheses (placed ``below``, so each is matched on its own) were
+correct; of the two placements the one with the larger gain is kept.
 """
 from __future__ import annotations
 
@@ -43,9 +44,11 @@ import numpy as np
 from ..detect.detection import Detection
 from ..detect.evaluate import GroundTruthBox, evaluate_detections, iou_matrix
 from .boxes import _frame_boxes, _image_size
+from .calibration import match_detections
 
 __all__ = ["SplitClass", "SplitModel", "split_hypotheses", "with_splits", "fit_split_model", "template_pool",
-           "GRID", "TOPS", "MAX_TEMPLATES", "MIN_NEW", "MIN_P", "L2", "PLACEMENTS", "SOURCE"]
+           "GRID", "TOPS", "MAX_TEMPLATES", "MIN_NEW", "MIN_P", "MIN_PRECISION", "L2", "PLACEMENTS",
+           "SOURCE"]
 
 #: template edges u0 < u1 on multiples of 1 / GRID of the box width
 GRID = 8
@@ -57,6 +60,11 @@ MAX_TEMPLATES = 8
 MIN_NEW = 3
 #: a hypothesis whose P(correct) is below this is not added
 MIN_P = 0.02
+#: a class keeps its hypotheses only if at least this fraction of its held-back ones were correct: every
+#: hypothesis claims P(correct) >= MIN_P, so held-back hypotheses right less often than that are not the
+#: predictions they claim to be (a box ranked below every detection cannot lower the AP, so the AP alone would
+#: pass near-random boxes)
+MIN_PRECISION = MIN_P
 #: ridge penalty on the logistic slope
 L2 = 1.0
 #: where the hypotheses are ranked among the class's detections
@@ -267,6 +275,7 @@ def fit_split_model(detector_boxes: Sequence[Sequence], outputs: Sequence[Sequen
             raise ValueError(f"detector_boxes: frame {k} has {len(b)} boxes for {len(o)} outputs")
     half = len(out_frames) // 2
     gain = {c: {p: [] for p in PLACEMENTS} for c in classes}
+    count, correct = {c: 0 for c in classes}, {c: 0 for c in classes}
     if half >= 1:
         for fit, test in ((slice(0, half), slice(half, None)), (slice(half, None), slice(0, half))):
             for c in classes:
@@ -279,11 +288,18 @@ def fit_split_model(detector_boxes: Sequence[Sequence], outputs: Sequence[Sequen
                     m = SplitModel({c: SplitClass(sc.templates, sc.coef, p, sc.floor)})
                     ext = [with_splits(m, o, b, image_size) for o, b in zip(out_frames[test], det_frames[test])]
                     gain[c][p].append(100.0 * (_ap(c, ext, gts[test]) - base))
+                    if p == "below":  # ranked after the class's detections: each one's own correctness
+                        for e, o, g in zip(ext, out_frames[test], gts[test]):
+                            y = match_detections(e, g)[len(o):]
+                            count[c] += len(y)
+                            correct[c] += int((y == 1).sum())
     model, guard = SplitModel(), {}
     for c in classes:
         ok = {p: g for p, g in gain[c].items() if g and min(g) >= 0.0 and sum(g) > 0.0}
-        best = max(ok, key=lambda p: sum(ok[p])) if ok else None
+        precision = correct[c] / count[c] if count[c] else 0.0
+        best = max(ok, key=lambda p: sum(ok[p])) if ok and precision >= MIN_PRECISION else None
         guard[c] = {"gain_within": round(sum(gain[c]["within"]), 3), "gain_below": round(sum(gain[c]["below"]), 3),
+                    "hypotheses": count[c], "correct": correct[c], "precision": round(precision, 4),
                     "placement": best}
         if best is not None:
             sc = _fit_class(c, det_frames, out_frames, gts, W)

@@ -45,13 +45,15 @@ def cross_fitted_models(model: ContextModel, scenes: list[LabelledScene], n: int
 def fit_to_detector(model: ContextModel, scenes: list[LabelledScene], frames: Sequence[Sequence[Detection]],
                     ground_truth: Sequence[Sequence[GroundTruthBox]], image_size: tuple[int, int], *,
                     calibrate: bool = True, boxes: bool = True, iou: float = 0.5, seed: int = 0,
-                    l2: float = 1.0, splits: bool = False) -> ContextModel:
+                    l2: float = 1.0, splits: bool = False, proposals: bool = False) -> ContextModel:
     """``model`` with the box model (:meth:`ContextModel.fit_boxes`, when ``boxes``) and then the score
     calibration (:meth:`ContextModel.calibrate`, cross-fitted likelihood ratios, when ``calibrate``) learned
     from one detector's detections on the training frames and their ground truth (frame k of ``frames`` is
     scene k of ``scenes``). The calibration is fitted on the detector's boxes, as inference computes the
     factors on them before moving the boxes. ``splits``: then the split hypotheses
-    (:meth:`ContextModel.fit_splits`), learned on that calibrated, refined output."""
+    (:meth:`ContextModel.fit_splits`), learned on that calibrated, refined output; ``proposals``: then the
+    context proposals (:meth:`ContextModel.fit_proposals`, learned on the rescored detections without the
+    splits). The same steps, in the same order, as ``holoscene eval context`` fits its models."""
     frames, ground_truth = [list(f) for f in frames], [list(g) for g in ground_truth]
     if boxes:
         model = model.fit_boxes(frames, ground_truth, image_size)
@@ -60,6 +62,8 @@ def fit_to_detector(model: ContextModel, scenes: list[LabelledScene], frames: Se
                                 cross_fitted_models(model, scenes, len(frames)))
     if splits:
         model = model.fit_splits(frames, ground_truth, image_size, seed)
+    if proposals:
+        model = model.fit_proposals(frames, ground_truth, image_size, seed)
     return model
 
 

@@ -27,7 +27,9 @@ The metrics JSON::
      "ap_context_without", "mean_ap_gain_without", "count", "correct", "precision", "per_frame"}, "proposals":
      null | (with context.propose) {"classes", "guard", the same figures}, "calibration": {class: [a, b, c]} | null,
      "uncalibrated": {"ap_context", "mean_ap_gain"} | null, "source", "frames", "detections",
-     "unknown_categories", "config"}
+     "unknown_categories", "config", "errors": {"raw" | "context_detections" | "context": per class
+     {"ap", "ap_ranked", "recall_ceiling", "localisation_misses", "misses", "labelled"}} (eval_context_errors:
+     of the raw detections, the rescored ones without appended boxes, and the whole output)}
 """
 from __future__ import annotations
 
@@ -54,6 +56,7 @@ from ..io.atomic import atomic_write_bytes
 from ..sim.detector import DetectorConfig, GTBox, SimulatedDetector, gt_boxes_from_labels
 from .context_fit import cross_fitted_models
 from .eval_context_real import RealDetectorConfig, real_detections, real_ground_truth
+from .eval_context_errors import error_analysis
 from .eval_context_track import ContextTrackConfig, context_track_support, with_support
 
 __all__ = ["EvalContextConfig", "run_eval_context", "simulated_frames", "IGNORE_SIDE_PX"]
@@ -329,6 +332,9 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
         "oracle_mean_ap_gain": bounds, "ceiling_mean_ap_gain": ceiling, "refinement": refinement,
         "splits": splits,
         "proposals": proposals,
+        "errors": {"raw": error_analysis(raw, gts, classes, cfg.iou),
+                   "context_detections": error_analysis(plain, gts, classes, cfg.iou),
+                   "context": error_analysis(rescored["alg41"], gts, classes, cfg.iou)},
         "source": cfg.source,
         "calibration": {c: [round(x, 4) for x in v] for c, v in models["alg41"].calibration.items()}
         if uncal is not None else None, "uncalibrated": uncalibrated, "temporal_context": temporal, "frames": len(frames), "detections": int(sum(len(d) for d in raw)),
