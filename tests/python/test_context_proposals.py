@@ -12,7 +12,8 @@ import pytest
 from holoscene.cli import main
 from holoscene.config import ConfigError
 from holoscene.context import ContextConfig, ContextModel, LabelledScene
-from holoscene.context.proposals import PROPOSAL_SOURCE, ProposalModel, context_features, propose
+from holoscene.context.proposals import (PLACEMENTS, PROPOSAL_SOURCE, PROPOSALS_VERSION, ProposalModel,
+                                        context_features, propose)
 from holoscene.context.proposals_fit import fit_proposal_model
 from holoscene.detect.detection import Detection, detections_to_json, read_detections, write_detections
 from holoscene.detect.evaluate import GroundTruthBox, evaluate_detections, iou_matrix
@@ -123,6 +124,41 @@ def test_guard_rejects_a_class_whose_proposals_do_not_transfer():
     assert m.infer(_road_frame(), seed=3).proposals == []
 
 
+def test_guard_keeps_the_ranks_that_are_predictions_and_a_placement(fitted):
+    """With up to 4 proposals per class and frame allowed, the guard keeps only the ranks whose held-back
+    proposals were predictions: a frame has one road, so a second road proposal is wrong and the road keeps
+    one. ``below`` scores a proposal by its probability times the class's floor (half the lowest training
+    score); a version-1 file (no placement, no limit) proposes as before, scored by the probability."""
+    model, m = fitted
+    frames, gts = _frames(1, n=80)
+    m4 = dataclasses.replace(model.config, propose_per_class=4)
+    m4 = ContextModel(model.potentials, model.tree, m4, model.image_size, model.calibration, model.geometry)
+    pm = m4.fit_proposals(frames, gts, SIZE).proposal_model
+    assert pm.per_class == 4 and pm.limit["road"] == 1 and "road" in pm.classes
+    assert pm.placement["road"] in PLACEMENTS
+    res = propose(pm, _road_frame(), SIZE, m4.infer(_road_frame(), seed=3).horizon)[0]
+    assert len(res) == 1 and res[0].category == "road"
+    # the placements' scores
+    rescored = [m.infer(d, seed=k).detections for k, d in enumerate(frames)]
+    floor = 0.5 * min(d.score for f in rescored for d in f if d.category == "road" and d.source != PROPOSAL_SOURCE)
+    assert pm.floor["road"] == pytest.approx(floor, abs=1e-6)
+    hz = m.infer(_road_frame(), seed=3).horizon
+    within = dataclasses.replace(pm, placement={"road": "within"})
+    below = dataclasses.replace(pm, placement={"road": "below"})
+    (a, why), (b, _) = propose(within, _road_frame(), SIZE, hz), propose(below, _road_frame(), SIZE, hz)
+    assert a[0].score == pytest.approx(why[0]["probability"], abs=1e-4)
+    assert b[0].score == pytest.approx(a[0].score * pm.floor["road"]) and b[0].box == a[0].box
+    # a version-1 file
+    d = {k: v for k, v in m.proposal_model.to_dict().items() if k not in ("placement", "floor", "limit")}
+    old = ProposalModel.from_dict({**d, "version": 1})
+    assert old.placement == {} and old.limit == {}
+    got, why = propose(old, _road_frame(), SIZE, hz)
+    assert 1 <= len(got) <= old.per_class and all(x.score == pytest.approx(w["probability"], abs=1e-4)
+                                                   for x, w in zip(got, why))
+    with pytest.raises(ValueError, match="placement"):
+        ProposalModel.from_dict({**m.proposal_model.to_dict(), "placement": {"road": "above"}})
+
+
 def test_propose_off_is_bit_identical_and_save_load_keeps_inference(fitted, tmp_path):
     base, m = fitted
     off = dataclasses.replace(m.config, propose=False)
@@ -132,7 +168,7 @@ def test_propose_off_is_bit_identical_and_save_load_keeps_inference(fitted, tmp_
     assert a.infer(_road_frame(), seed=5).detections == b.infer(_road_frame(), seed=5).detections
     path = m.save(tmp_path / "m.json")
     d = json.loads(path.read_text())
-    assert d["proposals"]["version"] == 1 and "road" in d["proposals"]["templates"]
+    assert d["proposals"]["version"] == PROPOSALS_VERSION and "road" in d["proposals"]["templates"]
     back = ContextModel.load(path)
     r1, r2 = m.infer(_road_frame(), seed=4), back.infer(_road_frame(), seed=4)
     assert r1.detections == r2.detections and r1.proposals == r2.proposals and r1.proposals
@@ -170,7 +206,7 @@ def test_bad_input_is_refused(fitted, tmp_path):
     with pytest.raises(ValueError, match="per_class"):
         fit_proposal_model(frames, gts, [0.5] * 6, SIZE, model.classes, per_class=0)
     with pytest.raises(ConfigError):
-        ContextConfig(propose_per_class=3).validate()
+        ContextConfig(propose_per_class=5).validate()
     d = m.proposal_model.to_dict()
     with pytest.raises(ValueError, match="version"):
         ProposalModel.from_dict({**d, "version": 99})

@@ -78,8 +78,10 @@ class ContextConfig(Config):
     propose: bool = option(True, doc="add context proposals where the learned layout expects an object of a "
                                       "class and no detection explains it, when the model has a proposal model "
                                       "(ContextModel.fit_proposals; holoscene.context.proposals; source 'context')")
-    propose_per_class: int = option(2, ge=1, le=2, doc="most proposals per class and frame (at most 2: a "
-                                                       "proposal is a prediction, not a flood of boxes)")
+    propose_per_class: int = option(2, ge=1, le=4, doc="most proposals per class and frame (at most 4: a "
+                                                       "proposal is a prediction, not a flood of boxes); the "
+                                                       "guard keeps per class those ranks whose held-back "
+                                                       "proposals were predictions (holoscene.context.proposals)")
     seed: int = 0
 
     def check(self) -> None:

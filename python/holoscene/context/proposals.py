@@ -31,8 +31,11 @@ frames (one detector's detections, already rescored by the context model, and th
 * **Guard** (cross-fitting): a model fitted on one half of the training frames proposes on the other half
   (and the other way round); a class gets proposals only if its AP summed over the two halves rises and at
   least :data:`MIN_PRECISION` of those proposals were missed objects (a proposal appended below every score
-  cannot lower the AP, so the AP alone would pass near-random boxes). A class without :data:`MIN_EACH`
-  correct and wrong training candidates gets none.
+  cannot lower the AP, so the AP alone would pass near-random boxes). The AP is measured with the proposals
+  placed ``within`` and ``below`` (:data:`PLACEMENTS`), and the class keeps the placement with the larger
+  gain: where the proposals are less reliable than their probability says (the real region detector's
+  buildings), ``within`` lowers the AP and ``below`` still adds their recall. A class without
+  :data:`MIN_EACH` correct and wrong training candidates gets none.
 
 At most ``per_class`` proposals per class and frame (the most probable ones, each at least
 ``min_probability``), marked ``source: "context"``; each has its reason in ``InferenceResult.proposals``.
@@ -53,11 +56,15 @@ from .relations import box_states, relations
 
 __all__ = ["ProposalModel", "propose", "context_features", "PROPOSAL_SOURCE",
            "PROPOSALS_VERSION", "MAX_TEMPLATES", "MAX_RELATIONS", "MAX_ANCHORS", "EXPLAINED_IOU", "MIN_EACH",
-           "MIN_PRECISION", "FEATURES"]
+           "MIN_PRECISION", "FEATURES", "PLACEMENTS"]
 
 PROPOSAL_SOURCE = "context"
 #: version of the model file's ``proposals`` field
-PROPOSALS_VERSION = 1
+PROPOSALS_VERSION = 2
+#: where a class's proposals are ranked among its detections (as the split hypotheses', :mod:`.splits`):
+#: ``within`` (score = the probability) or ``below`` (the probability times the class's floor, half the lowest
+#: score its training detections got: after them, so that they cannot lower its AP)
+PLACEMENTS = ("within", "below")
 #: templates and relations learned per class
 MAX_TEMPLATES = 12
 MAX_RELATIONS = 8
@@ -140,8 +147,9 @@ class ProposalModel:
     """Per class: templates (k, 4) [x0/W, y0/H - horizon, x1/W, y1/H - horizon] (rows relative to the
     horizon when ``relative_to_horizon``) and their priors (k,), relations (r, 4) (inner, top, outer, bottom
     edge offsets over the anchor's width / height) and their priors (r,), the score model's coefficients (len
-    FEATURES), and the guard's AP change in points (the class proposes only when it is > 0 and it has
-    coefficients)."""
+    FEATURES), the guard's AP change in points (the class proposes only when it is > 0 and it has
+    coefficients), and per class the placement (:data:`PLACEMENTS`; default ``within``) and the floor of
+    ``below``."""
 
     templates: dict[str, np.ndarray] = field(default_factory=dict)
     prior: dict[str, np.ndarray] = field(default_factory=dict)
@@ -152,6 +160,14 @@ class ProposalModel:
     relative_to_horizon: bool = True
     per_class: int = 1
     min_probability: float = MIN_PROBABILITY
+    placement: dict[str, str] = field(default_factory=dict)
+    floor: dict[str, float] = field(default_factory=dict)
+    #: per class the most proposals per frame the guard kept (at most ``per_class``; absent: ``per_class``)
+    limit: dict[str, int] = field(default_factory=dict)
+
+    def score_scale(self, c: str) -> float:
+        """What class ``c``'s proposal probabilities are multiplied by to give their scores (its placement)."""
+        return self.floor.get(c, 0.0) if self.placement.get(c, "within") == "below" else 1.0
 
     @property
     def classes(self) -> list[str]:
@@ -174,15 +190,18 @@ class ProposalModel:
                 "relations": {c: v.tolist() for c, v in sorted(self.relations.items())},
                 "relation_prior": {c: v.tolist() for c, v in sorted(self.relation_prior.items())},
                 "coef": {c: v.tolist() for c, v in sorted(self.coef.items())},
-                "guard": {c: float(v) for c, v in sorted(self.guard.items())}}
+                "guard": {c: float(v) for c, v in sorted(self.guard.items())},
+                "placement": dict(sorted(self.placement.items())),
+                "floor": {c: float(v) for c, v in sorted(self.floor.items())},
+                "limit": {c: int(v) for c, v in sorted(self.limit.items())}}
 
     @classmethod
     def from_dict(cls, d: dict) -> "ProposalModel":
         """Inverse of :meth:`to_dict`; ValueError naming the field for another version or malformed arrays."""
         if not isinstance(d, dict):
             raise ValueError(f"proposals: expected an object, got {type(d).__name__}")
-        if d.get("version") != PROPOSALS_VERSION:
-            raise ValueError(f"proposals: unsupported version {d.get('version')!r} (reads {PROPOSALS_VERSION})")
+        if d.get("version") not in (1, PROPOSALS_VERSION):  # version 1: no placement (every class within)
+            raise ValueError(f"proposals: unsupported version {d.get('version')!r} (reads 1 and {PROPOSALS_VERSION})")
         if list(d.get("features", FEATURES)) != list(FEATURES):
             raise ValueError(f"proposals: features must be {list(FEATURES)}")
         missing = [f for f in ("templates", "prior", "coef") if f not in d]
@@ -195,6 +214,9 @@ class ProposalModel:
             r = {str(c): np.asarray(v, np.float64).reshape(-1, 4) for c, v in dict(d.get("relations", {})).items()}
             rp = {str(c): np.asarray(v, np.float64).reshape(-1) for c, v in dict(d.get("relation_prior", {})).items()}
             g = {str(c): float(v) for c, v in dict(d.get("guard", {})).items()}
+            pl = {str(c): str(v) for c, v in dict(d.get("placement", {})).items()}
+            fl = {str(c): float(v) for c, v in dict(d.get("floor", {})).items()}
+            lim = {str(c): int(v) for c, v in dict(d.get("limit", {})).items()}
         except (TypeError, ValueError) as exc:
             raise ValueError(f"proposals: malformed arrays ({exc})") from None
         for name, a, b in (("templates", t, p), ("relations", r, rp)):
@@ -207,7 +229,10 @@ class ProposalModel:
         per, mp = int(d.get("per_class", 1)), float(d.get("min_probability", MIN_PROBABILITY))
         if per < 1 or not 0.0 <= mp <= 1.0:
             raise ValueError("proposals: per_class must be >= 1 and min_probability in [0, 1]")
-        return cls(t, p, r, rp, k, g, bool(d.get("relative_to_horizon", True)), per, mp)
+        if (not set(pl.values()) <= set(PLACEMENTS) or not all(0.0 <= v <= 1.0 for v in fl.values())
+                or not all(v >= 1 for v in lim.values())):
+            raise ValueError(f"proposals: placement must be one of {PLACEMENTS}, floor in [0, 1] and limit >= 1")
+        return cls(t, p, r, rp, k, g, bool(d.get("relative_to_horizon", True)), per, mp, pl, fl, lim)
 
 
 def _to_pixels(t: np.ndarray, W: float, H: float, horizon: float) -> np.ndarray:
@@ -306,7 +331,7 @@ def _prob(coef: np.ndarray, X: np.ndarray) -> np.ndarray:
 def propose(model: ProposalModel, dets: Sequence[Detection], image_size, horizon: float | None,
             geo: ContextFn | None = None) -> tuple[list[Detection], list[dict]]:
     """One frame's proposals (``source`` :data:`PROPOSAL_SOURCE`, score = the model's probability that it is
-    a missed object) and their reasons, for the frame's (rescored) detections ``dets``."""
+    a missed object, times the class's floor when it is placed ``below``) and their reasons, for the frame's (rescored) detections ``dets``."""
     W, H = _image_size(image_size)
     hz = float(horizon) if (model.relative_to_horizon and horizon is not None and math.isfinite(horizon)) else 0.0
     out, why = [], []
@@ -320,13 +345,15 @@ def propose(model: ProposalModel, dets: Sequence[Detection], image_size, horizon
     for c, idx, boxes, X, origin in cand:
         p = _prob(model.coef[c], X)
         taken: list[np.ndarray] = []
+        most = min(model.per_class, model.limit.get(c, model.per_class))
         for j in np.argsort(-p, kind="stable"):
-            if len(taken) >= model.per_class or p[j] < model.min_probability:
+            if len(taken) >= most or p[j] < model.min_probability:
                 break
             if taken and iou_matrix(boxes[j:j + 1], np.array(taken)).max() >= EXPLAINED_IOU:
                 continue
             taken.append(boxes[j])
-            out.append(Detection(c, float(p[j]), tuple(float(v) for v in boxes[j]), source=PROPOSAL_SOURCE))
+            out.append(Detection(c, float(p[j]) * model.score_scale(c), tuple(float(v) for v in boxes[j]),
+                                 source=PROPOSAL_SOURCE))
             kind, k, anchor = ("template", "relation")[int(origin[j, 0])], int(origin[j, 1]), int(origin[j, 2])
             prior = 1.0 / (1.0 + math.exp(-X[j, 1]))
             where = (f"{c} template {k} (in {100 * prior:.0f} % of the training frames)" if kind == "template" else

@@ -3,6 +3,7 @@ templates and relations by greedy set cover of the training frames' labelled box
 cross-fitted over contiguous blocks of frames, and the cross-fitted guard per class."""
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Sequence
 
@@ -13,7 +14,7 @@ from ..detect.evaluate import GroundTruthBox, evaluate_detections, iou_matrix
 from .boxes import _image_size
 from .calibration import match_detections
 from .proposals import (BLOCKS, FEATURES, L2, MAX_RELATIONS, MAX_TEMPLATES, MIN_EACH, MIN_PRECISION, MIN_PROBABILITY,
-                        ContextFn, ProposalModel, _apply, _candidates, _mirror, propose)
+                        PLACEMENTS, ContextFn, ProposalModel, _apply, _candidates, _mirror, propose)
 
 __all__ = ["fit_proposal_model"]
 
@@ -158,6 +159,16 @@ def _fit(frames, gts, hz, W, H, classes, geo, relative) -> ProposalModel:
     return m
 
 
+def _ranks(added: Sequence[Detection]) -> list[int]:
+    """Each proposal's rank among its class's proposals of the frame (1 = the first, most probable)."""
+    seen: dict[str, int] = {}
+    out = []
+    for x in added:
+        seen[x.category] = seen.get(x.category, 0) + 1
+        out.append(seen[x.category])
+    return out
+
+
 def _ap(frames, gts, c) -> float:
     return evaluate_detections(frames, gts, c, 0.5).ap
 
@@ -181,24 +192,45 @@ def fit_proposal_model(frames: Sequence[Sequence[Detection]], ground_truth: Sequ
     relative = all(h is not None and math.isfinite(h) for h in horizons) and bool(horizons)
     hz = [float(h) if relative else 0.0 for h in horizons]
     classes = list(classes)
-    guard = {c: 0.0 for c in classes}
-    count, hits = {c: 0 for c in classes}, {c: 0 for c in classes}
+    ranks = range(1, per_class + 1)
+    gain = {c: {(k, p): 0.0 for k in ranks for p in PLACEMENTS} for c in classes}
+    count, hits = {c: [0] * per_class for c in classes}, {c: [0] * per_class for c in classes}
+    floor = {c: 0.5 * min((d.score for f in frames for d in f if d.category == c), default=0.0) for c in classes}
     half = len(frames) // 2
     if half >= 1:
         for a, b in ((slice(0, half), slice(half, None)), (slice(half, None), slice(0, half))):
             m = _fit(frames[a], gts[a], hz[a], W, H, classes, geo, relative)
             m.per_class, m.min_probability, m.guard = per_class, min_probability, {c: 1.0 for c in classes}
             test = frames[b]
-            plus = [list(d) + propose(m, d, (W, H), h, geo)[0] for d, h in zip(test, hz[b])]
+            added = [propose(m, d, (W, H), h, geo)[0] for d, h in zip(test, hz[b])]
+            rank = [_ranks(x) for x in added]  # per frame, each proposal's rank in its class (1 = most probable)
             for c in m.classes:
-                guard[c] += 100.0 * (_ap(plus, gts[b], c) - _ap(test, gts[b], c))
-            for p, d, g in zip(plus, test, gts[b]):
-                for x, y in zip(p[len(d):], match_detections(p, g)[len(d):]):
-                    count[x.category] += 1
-                    hits[x.category] += int(y == 1)
+                base = _ap(test, gts[b], c)
+                for k in ranks:
+                    for p in PLACEMENTS:
+                        f = floor[c] if p == "below" else 1.0
+                        ext = [list(d) + [dataclasses.replace(x, score=x.score * f) for x, r in zip(e, rk)
+                                          if x.category == c and r <= k] for d, e, rk in zip(test, added, rank)]
+                        gain[c][(k, p)] += 100.0 * (_ap(ext, gts[b], c) - base)
+            for d, e, rk, g in zip(test, added, rank, gts[b]):
+                for x, r, y in zip(e, rk, match_detections(list(d) + e, g)[len(d):]):
+                    count[x.category][r - 1] += 1
+                    hits[x.category][r - 1] += int(y == 1)
     full = _fit(frames, gts, hz, W, H, classes, geo, relative)
     full.per_class, full.min_probability = per_class, min_probability
-    # a class whose held-back proposals were mostly wrong makes no real prediction, whatever the AP says
-    full.guard = {c: round(v, 4) if hits[c] >= MIN_PRECISION * count[c] else min(round(v, 4), 0.0)
-                  for c, v in guard.items()}
+    full.floor = {c: round(floor[c], 6) for c in classes}
+    full.guard = {}
+    for c in classes:
+        # the k-th proposal of a frame is kept only if the held-back k-th proposals were themselves
+        # predictions (MIN_PRECISION of them missed objects), as are all before it
+        ok = 0
+        while ok < per_class and count[c][ok] and hits[c][ok] >= MIN_PRECISION * count[c][ok]:
+            ok += 1
+        if ok == 0:
+            full.limit[c], full.placement[c] = 1, max(PLACEMENTS, key=lambda p: (gain[c][(1, p)], p == "within"))
+            full.guard[c] = min(round(gain[c][(1, full.placement[c])], 4), 0.0)
+            continue
+        k, p = max(((k, p) for k in range(1, ok + 1) for p in PLACEMENTS),
+                   key=lambda kp: (round(gain[c][kp], 9), -kp[0], kp[1] == "within"))
+        full.limit[c], full.placement[c], full.guard[c] = k, p, round(gain[c][(k, p)], 4)
     return full
