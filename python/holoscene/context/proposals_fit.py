@@ -221,16 +221,13 @@ def fit_proposal_model(frames: Sequence[Sequence[Detection]], ground_truth: Sequ
     full.floor = {c: round(floor[c], 6) for c in classes}
     full.guard = {}
     for c in classes:
-        # the k-th proposal of a frame is kept only if the held-back k-th proposals were themselves
-        # predictions (MIN_PRECISION of them missed objects), as are all before it
-        ok = 0
-        while ok < per_class and count[c][ok] and hits[c][ok] >= MIN_PRECISION * count[c][ok]:
-            ok += 1
-        if ok == 0:
-            full.limit[c], full.placement[c] = 1, max(PLACEMENTS, key=lambda p: (gain[c][(1, p)], p == "within"))
-            full.guard[c] = min(round(gain[c][(1, full.placement[c])], 4), 0.0)
-            continue
-        k, p = max(((k, p) for k in range(1, ok + 1) for p in PLACEMENTS),
+        # up to k proposals per frame are kept only if at least MIN_PRECISION of the held-back proposals of
+        # ranks 1..k were missed objects (predictions, not a flood); of those k and the placements the one
+        # with the larger held-back AP gain
+        n, h = np.cumsum(count[c]), np.cumsum(hits[c])
+        ok = [k for k in ranks if n[k - 1] and h[k - 1] >= MIN_PRECISION * n[k - 1]]
+        k, p = max(((k, p) for k in (ok or [1]) for p in PLACEMENTS),
                    key=lambda kp: (round(gain[c][kp], 9), -kp[0], kp[1] == "within"))
-        full.limit[c], full.placement[c], full.guard[c] = k, p, round(gain[c][(k, p)], 4)
+        full.limit[c], full.placement[c] = k, p
+        full.guard[c] = round(gain[c][(k, p)], 4) if ok else min(round(gain[c][(k, p)], 4), 0.0)
     return full

@@ -318,7 +318,9 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
         sup = context_track_support(test_dir, raw, cfg.track)
         rows = {"raw": ap_raw, "context": trees["alg41"]["ap_context"],
                 "track": _aps(with_support(raw, sup, cfg.track.weight), gts, classes, cfg.iou),
-                "context_track": _aps(with_support(plain, sup, cfg.track.weight), gts, classes, cfg.iou)}
+                # the whole output, as the context row: the added boxes kept as they are (no track support)
+                "context_track": _aps(with_support(rescored["alg41"], sup, cfg.track.weight), gts, classes,
+                                      cfg.iou)}
         temporal = {"ap": rows, "mean_ap_gain": {k: _gain(ap_raw, v) for k, v in rows.items() if k != "raw"},
                     "offline": cfg.track.offline,
                     "tracked_detections": int(sum(int((s != 0.5).sum()) for s in sup))}
