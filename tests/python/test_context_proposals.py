@@ -239,7 +239,8 @@ def test_eval_context_proposals_block(tmp_path):
     p = b["proposals"]
     assert p["ap_context_without"] == a["ap_context"] and p["mean_ap_gain_without"] == a["mean_ap_gain"]
     assert set(p["guard"]) == set(a["ap_raw"]) and set(p["classes"]) <= {c for c, v in p["guard"].items() if v > 0}
-    assert all(0 <= p["correct"][c] <= p["count"][c] <= 2 * b["frames"] for c in p["count"])
+    assert all(0 <= p["correct"][c] <= p["count"][c] <= b["config"]["context"]["propose_per_class"] * b["frames"]
+               for c in p["count"])
     assert p["per_frame"] == pytest.approx(sum(p["count"].values()) / b["frames"], abs=1e-3)
     for c in a["ap_raw"]:
         if not p["count"][c]:

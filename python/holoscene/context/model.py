@@ -78,7 +78,7 @@ class ContextConfig(Config):
     propose: bool = option(True, doc="add context proposals where the learned layout expects an object of a "
                                       "class and no detection explains it, when the model has a proposal model "
                                       "(ContextModel.fit_proposals; holoscene.context.proposals; source 'context')")
-    propose_per_class: int = option(2, ge=1, le=4, doc="most proposals per class and frame (at most 4: a "
+    propose_per_class: int = option(4, ge=1, le=4, doc="most proposals per class and frame (at most 4: a "
                                                        "proposal is a prediction, not a flood of boxes); the "
                                                        "guard keeps per class those ranks whose held-back "
                                                        "proposals were predictions (holoscene.context.proposals)")
