@@ -62,8 +62,7 @@ def main() -> int:
     te = simulated_frames(args.test, cfg.detector, real=real)
     t0 = time.perf_counter()
     model = fit_to_detector(ContextModel.fit(scenes, cfg.context), scenes, [f[0] for f in tr], [f[1] for f in tr],
-                            tr[0][2], seed=cfg.context.seed, splits=True)
-    model = model.fit_proposals([f[0] for f in tr], [f[1] for f in tr], tr[0][2], cfg.context.seed)
+                            tr[0][2], seed=cfg.context.seed, splits=True, proposals=True)
     fit_s = time.perf_counter() - t0
     frames = _padded([f[0] for f in te], args.pad) if args.pad > 0 else [list(f[0]) for f in te]
     size = te[0][2]

@@ -148,8 +148,8 @@ class ProposalModel:
     horizon when ``relative_to_horizon``) and their priors (k,), relations (r, 4) (inner, top, outer, bottom
     edge offsets over the anchor's width / height) and their priors (r,), the score model's coefficients (len
     FEATURES), the guard's AP change in points (the class proposes only when it is > 0 and it has
-    coefficients), and per class the placement (:data:`PLACEMENTS`; default ``within``) and the floor of
-    ``below``."""
+    coefficients), and per class the placement (:data:`PLACEMENTS`; default ``within``), the floor of
+    ``below`` and the limit (most proposals per frame the guard kept)."""
 
     templates: dict[str, np.ndarray] = field(default_factory=dict)
     prior: dict[str, np.ndarray] = field(default_factory=dict)
