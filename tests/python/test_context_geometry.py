@@ -111,7 +111,7 @@ def test_version_1_model_files_load_and_infer_as_before(tmp_path, scenes):
                   sigma=cfg.sigma, proposals=cfg.proposals, outlier=cfg.outlier, seed=2)
     lr = nbp.ratio["vehicle"] ** cfg.context_weight
     s = np.array([0.6, 0.6])
-    assert [d.score for d in res.detections[2:]] == pytest.approx(s * lr / (s * lr + 1 - s), rel=1e-12)
+    assert [d.score for d in res.detections[2:len(dets)]] == pytest.approx(s * lr / (s * lr + 1 - s), rel=1e-12)
     assert res.horizon is None
     # Written again it is version 2; a version 2 file round-trips its geometry and inference exactly.
     model = ContextModel.fit(sc := scenes[0])

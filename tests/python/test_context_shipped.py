@@ -76,12 +76,15 @@ def test_remade_model_has_the_shipped_structure(trained, capsys):
 
 def test_context_stage_leaves_a_class_without_evidence_as_the_detector_ranked_it(trained, tmp_path):
     """The pipeline with the re-made model: a class whose score model is the identity and which has no box
-    correction keeps its detector's scores and boxes, so its AP is the raw AP exactly."""
+    correction and no appended boxes (split hypotheses, proposals) keeps its detector's scores and boxes, so
+    its AP is the raw AP exactly."""
     _, seq, _, model = trained
     m = ContextModel.load(model)
     s = run_adas(seq, tmp_path / "out", AdasConfig(context_model=str(model), track=False), progress=False)
     refined = m.box_model.classes if m.box_model else []
-    kept = {c for c, p in m.calibration.items() if p == IDENTITY and c not in refined}
+    added = set(m.split_model.classes if m.split_model else []) | set(m.proposal_model.classes if m.proposal_model
+                                                                         else [])  # boxes appended to the class
+    kept = {c for c, p in m.calibration.items() if p == IDENTITY and c not in refined and c not in added}
     assert kept
     recs = [r for f in sorted((tmp_path / "out" / "frames").glob("[0-9]*.json")) for r in json.loads(f.read_text())]
     assert any(r["category"] in kept for r in recs)

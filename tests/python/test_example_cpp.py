@@ -120,12 +120,12 @@ def test_cpp_example_equals_python(adas_chain, tmp_path, seed, frame):
     got = cpp["context"]["detections"]
     assert [(d["category"], tuple(d["box"]), d["score_raw"]) for d in got] == \
         [(d.category, d.box, d.score) for d in py["detections"]]
-    # the shipped model's split hypotheses (holoscene.context.splits) come after the detections; the C++
-    # example re-weights the detections only
+    # the shipped model's split hypotheses (holoscene.context.splits) and proposals (holoscene.context.proposals)
+    # come after the detections; the C++ example re-weights the detections only
     n = len(py["detections"])
     assert [d["score"] for d in got] == [d.score for d in py["inferred"].detections[:n]]
     assert [d["ratio"] for d in got] == py["inferred"].ratios[:n]
-    assert all(d.source == "split" for d in py["inferred"].detections[n:])
+    assert all(d.source in ("split", "context") for d in py["inferred"].detections[n:])
     assert any(r != 1.0 for r in py["inferred"].ratios)  # the context changed something
     cfg = {k: tuple(py["detections"][i].box) for k, i in cpp["context"]["configuration"].items()}
     assert cfg == py["inferred"].configuration

@@ -18,5 +18,5 @@ containment: true
 refine_boxes: true
 split_boxes: true
 propose: true
-propose_per_class: 2
+propose_per_class: 4
 seed: 0
