@@ -27,9 +27,11 @@ def test_one_input(data: bytes) -> None:
     size = tuple(fdp.PickValueInList([640, 1242, 1, 0, -5, 10**7]) for _ in range(2))
     r = rejected(lambda: MODEL.infer(dets, image_size=size, seed=fdp.ConsumeIntInRange(0, 2**31)))
     if r is not None:
-        # the input detections in order, then the model's split hypotheses (source "split")
+        # the input detections in order, then the model's split hypotheses (source "split"), then its
+        # context proposals (source "context")
         assert len(r.detections) >= len(dets) and len(r.ratios) == len(r.detections)
-        assert all(d.source == "split" for d in r.detections[len(dets):])
+        added = [d.source for d in r.detections[len(dets):]]
+        assert added == sorted(added, key=lambda s: ("split", "context").index(s)), added
         assert all(0.0 <= d.score <= 1.0 for d in r.detections), [d.score for d in r.detections]
         assert np.all(np.isfinite(r.ratios) | np.isinf(r.ratios))
 
