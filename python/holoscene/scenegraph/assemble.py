@@ -17,7 +17,7 @@ import numpy as np
 from .attributes import color_name
 from .extraction import ExtractedObject
 from .model import SCENE_TYPES, Box3D, ObjectNode, Relation, RoomNode, SceneGraph
-from .relations import GeometricRelation, RelationConfig, category_prior, compute_relations
+from .relations import GeometricRelation, RelationConfig, adjacency_relations, category_prior, compute_relations
 
 __all__ = ["ParsedObjects", "size_word", "parse_objects", "assemble_graph", "rooms_following_support",
            "ground_standing"]
@@ -144,8 +144,9 @@ def parse_objects(objects: Sequence[ExtractedObject], priors, use_map: bool = Tr
     colour of a shaded surface is often not its albedo's name - a white shelf seen grey - and the attribute
     likelihood then vetoes a real object). ``scene_type`` fixes the room's scene type (from the room tracker)."""
     objs = list(objects)
-    rels = compute_relations([o.box for o in objs], relation_config, rooms,
-                             category_prior([o.category for o in objs], priors))
+    cfg = relation_config or RelationConfig()
+    cats = [o.category for o in objs]
+    rels = compute_relations([o.box for o in objs], cfg, rooms, category_prior(cats, priors), cats)
     if priors is None or not objs:
         return ParsedObjects(objs, [None] * len(objs), rels)
     from .parse import CandidateObject, CandidateRelation, map_parse_graph
@@ -168,8 +169,30 @@ def parse_objects(objects: Sequence[ExtractedObject], priors, use_map: bool = Tr
         if r.subject in new_index and r.object in new_index:
             kept_rels.append(GeometricRelation(new_index[r.subject], new_index[r.object], r.type,
                                                float(res.relation_posterior[ri]), r.specific))
+    if cfg.adjacency_after_map:
+        kept_cands = [cands[i] for i in keep]
+        kept_rels = [r for r in kept_rels if r.type != "adjacency"] + _adjacency_after_map(
+            [objs[i] for i in keep], kept_cands, kept_rels, cfg, priors, res.scene_type, relation_threshold,
+            frame_evidence, [rooms[i] for i in keep] if rooms is not None else None)
     return ParsedObjects([objs[i] for i in keep], [float(res.object_posterior[i]) for i in keep], kept_rels,
                          res.scene_type, dict(res.scene_posterior))
+
+
+def _adjacency_after_map(objs, cands, kept_rels, cfg: RelationConfig, priors, scene_type: str,
+                         relation_threshold: float, frame_evidence: bool, rooms) -> list[GeometricRelation]:
+    """Adjacency among the objects MAP kept (levels and support pairs from its kept support relations), kept
+    where MAP under the chosen scene type keeps them (object posteriors do not change with the scene type
+    fixed, so every kept object stays)."""
+    from .parse import CandidateRelation, map_parse_graph
+
+    supporter = {r.subject: r.object for r in kept_rels if r.type == "support"}
+    adj = adjacency_relations([o.box for o in objs], supporter, cfg, rooms, [o.category for o in objs])
+    if not adj:
+        return []
+    res = map_parse_graph(cands, [CandidateRelation(r.subject, r.object, r.type, float(r.probability)) for r in adj],
+                          priors, 0.0, relation_threshold, scene_type=scene_type, frame_evidence=frame_evidence)
+    return [GeometricRelation(adj[k].subject, adj[k].object, "adjacency", float(res.relation_posterior[k]),
+                              adj[k].specific) for k in res.relations]
 
 
 def assemble_graph(objects: Sequence[ExtractedObject], object_room: Sequence[int], priors, use_map: bool,

@@ -49,7 +49,7 @@ from .model import Box3D
 
 __all__ = ["RelationConfig", "GeometricRelation", "support_probability", "floor_support_probability",
            "containment", "box_gap", "nearest_by_gap", "category_prior", "RelationPrior",
-           "compute_relations", "footprint_samples", "volume_samples"]
+           "compute_relations", "adjacency_relations", "footprint_samples", "volume_samples"]
 
 _GRID = 9  # samples per axis on a footprint / in a volume (deterministic, no seed needed)
 
@@ -67,6 +67,11 @@ class RelationConfig(Config):
     adjacency_max_gap: float = option(1.5, gt=0, doc="no adjacency beyond this gap between boxes (m)")
     next_to_gap: float = option(0.5, gt=0, doc="adjacency word 'next to' below this gap, 'near' above")
     adjacency_tie: float = option(0.02, ge=0, doc="gaps this close to the smallest are a tie: nearest centre wins")
+    adjacency_after_map: bool = option(False, doc="with MAP: adjacency recomputed among the objects MAP kept "
+                                       "(a dropped fake is nobody's nearest), then filtered by MAP again")
+    adjacency_overlap: float = option(0.0, ge=0, le=1, doc="with categories: an object of the same category "
+                                      "whose box holds more than this fraction of the smaller box is that object "
+                                      "seen twice, not its neighbour (0: off)")
     floor_height: float = option(0.1, ge=0, doc="objects whose bottom is below this z stand on the floor")
     support_reach: float = option(0.3, ge=0, doc="an object with no supporter under it rests on one whose "
                                   "footprint grown by this (m) reaches it: large furniture's boxes are often "
@@ -164,6 +169,16 @@ def nearest_by_gap(box: Box3D, others: Sequence[Box3D], tie: float) -> tuple[int
     c = np.asarray(box.center)
     k = int(close[np.argmin([np.linalg.norm(np.asarray(others[j].center) - c) for j in close])])
     return k, float(gaps[k])
+
+
+def _one_object(i: int, j: int, boxes: Sequence[Box3D], categories: Sequence[str], overlap: float) -> bool:
+    """Objects i and j are of one category and more than ``overlap`` of the smaller box lies in the other: two
+    solid objects cannot interpenetrate, so they are one seen twice (a chair under a table may: other
+    categories are not tested)."""
+    if categories[i] != categories[j]:
+        return False
+    a, b = (boxes[i], boxes[j]) if np.prod(boxes[i].size) <= np.prod(boxes[j].size) else (boxes[j], boxes[i])
+    return containment(a, b) > overlap
 
 
 #: relation_prior(i, type, j): prior that object i has a ``type`` relation to object j (``inside_share`` too)
@@ -322,7 +337,8 @@ def _tops_from_carried(boxes: Sequence[Box3D], best_of: list[tuple[float, int, i
 
 def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = None,
                       rooms: Sequence[object] | None = None,
-                      relation_prior: RelationPrior | None = None) -> list[GeometricRelation]:
+                      relation_prior: RelationPrior | None = None,
+                      categories: Sequence[str] | None = None) -> list[GeometricRelation]:
     """Support, parent and adjacency candidates among ``boxes`` (indices into it). Each object gets at most one
     supporter (its most probable one) and at most one container; ``rooms`` (optional, one label per box) keeps
     adjacency inside a room. ``relation_prior`` (e.g. :func:`category_prior`) ranks the candidate supporters and
@@ -346,7 +362,18 @@ def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = No
         out.append(GeometricRelation(i, j, "support", p, "on"))
         if kind == "inside":
             out.append(GeometricRelation(i, j, "parent", p, "inside"))
-    # Adjacency: nearest object of the same level; a pair once.
+    return out + adjacency_relations(boxes, supporter, cfg, rooms, categories)
+
+
+def adjacency_relations(boxes: Sequence[Box3D], supporter: dict[int, int], config: RelationConfig | None = None,
+                        rooms: Sequence[object] | None = None,
+                        categories: Sequence[str] | None = None) -> list[GeometricRelation]:
+    """The adjacency relations among ``boxes`` (module docstring) given each carried object's supporter
+    (``supporter[i] = j``: i rests on j): each object to its nearest of the same level, a pair once.
+    ``categories`` (one per box) enable ``adjacency_overlap``."""
+    cfg = config or RelationConfig()
+    n = len(boxes)
+    out: list[GeometricRelation] = []
     carried = [i in supporter or boxes[i].bottom >= cfg.floor_height for i in range(n)]
     on_floor = [not c for c in carried]
     seen: set[frozenset] = set()
@@ -354,6 +381,8 @@ def compute_relations(boxes: Sequence[Box3D], config: RelationConfig | None = No
         cands = [j for j in range(n) if j != i and supporter.get(i) != j and supporter.get(j) != i
                  and (rooms is None or rooms[i] == rooms[j])
                  and ((on_floor[i] and on_floor[j]) or (carried[i] and carried[j]))]
+        if cfg.adjacency_overlap > 0 and categories is not None:
+            cands = [j for j in cands if not _one_object(i, j, boxes, categories, cfg.adjacency_overlap)]
         best, best_d = nearest_by_gap(boxes[i], [boxes[j] for j in cands], cfg.adjacency_tie)
         if best < 0 or best_d > cfg.adjacency_max_gap:
             continue
