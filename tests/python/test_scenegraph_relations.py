@@ -292,3 +292,56 @@ def test_contents_poking_out_do_not_lower_their_containers_top():
     # The default (off): the shelf's top comes down to the poking book and the upper books are only on it.
     got = _typed(boxes, pri)
     assert (1, 0, "support") in got and (1, 0, "parent") not in got and (2, 0, "parent") not in got
+
+
+def _adjacent(rels, names):
+    return {frozenset((names[r.subject], names[r.object])) for r in rels if r.type == "adjacency"}
+
+
+def test_a_same_category_box_mostly_inside_another_is_not_its_neighbour():
+    # One chair fitted twice (a second box 5 cm off inside the first) beside a table 0.3 m away, and a third
+    # chair pushed under the table (other categories may interpenetrate: a chair under a table does).
+    chair = Box3D((0.0, 0.0, 0.45), (0.5, 0.5, 0.9))
+    twin = Box3D((0.05, 0.0, 0.45), (0.45, 0.45, 0.85))
+    table = Box3D((1.35, 0.0, 0.37), (1.6, 0.9, 0.74))
+    tucked = Box3D((1.35, 0.3, 0.45), (0.45, 0.45, 0.9))
+    boxes, cats = [chair, twin, table, tucked], ["chair", "chair", "table", "chair"]
+    names = ["chair", "twin", "table", "tucked"]
+    off = _adjacent(compute_relations(boxes, RelationConfig(), categories=cats), names)
+    assert frozenset(("chair", "twin")) in off  # the default: the twin is the nearest
+    on = _adjacent(compute_relations(boxes, RelationConfig(adjacency_overlap=0.3), categories=cats), names)
+    assert frozenset(("chair", "twin")) not in on
+    assert frozenset(("chair", "table")) in on and frozenset(("twin", "table")) in on
+    assert frozenset(("tucked", "table")) in on
+    # Without categories the option cannot tell a twin and stays off.
+    assert _adjacent(compute_relations(boxes, RelationConfig(adjacency_overlap=0.3)), names) == off
+
+
+def test_adjacency_after_map_is_among_the_objects_map_kept():
+    from holoscene.scenegraph.assemble import parse_objects
+    from holoscene.scenegraph.extraction import ExtractedObject
+    from holoscene.scenegraph.priors import default_priors
+
+    # An office: a chair, a desk 0.3 m from it, a cabinet against the desk's far end, and a one-frame
+    # "toilet" (score 0.1) touching the chair that MAP drops as a fake. Computed before MAP the chair's nearest
+    # is the toilet, and that pair goes with it: the chair is left without a neighbour.
+    def ob(cat, box, score=0.9):
+        return ExtractedObject(cat, box, score, None, [0])
+
+    objs = [ob("chair", Box3D((0.0, 0.0, 0.45), (0.5, 0.5, 0.9))),
+            ob("desk", Box3D((-1.25, 0.0, 0.375), (1.4, 0.7, 0.75))),
+            ob("cabinet", Box3D((-2.4, 0.0, 0.45), (0.9, 0.45, 0.9))),
+            ob("toilet", Box3D((0.45, 0.0, 0.4), (0.4, 0.65, 0.8)), score=0.1)]
+    pri = default_priors()
+
+    def pairs(cfg):
+        p = parse_objects(objs, pri, True, cfg, scene_type="office")
+        assert [o.category for o in p.objects] == ["chair", "desk", "cabinet"]  # the toilet is dropped
+        return _adjacent(p.relations, [o.category for o in p.objects])
+
+    assert pairs(RelationConfig()) == {frozenset(("desk", "cabinet"))}
+    assert pairs(RelationConfig(adjacency_after_map=True)) == {frozenset(("desk", "cabinet")),
+                                                              frozenset(("chair", "desk"))}
+    # Without MAP every object stays and the option changes nothing.
+    nomap = parse_objects(objs, pri, False, RelationConfig(adjacency_after_map=True), scene_type="office")
+    assert frozenset(("chair", "toilet")) in _adjacent(nomap.relations, [o.category for o in nomap.objects])

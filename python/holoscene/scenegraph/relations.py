@@ -34,7 +34,13 @@
   carried by something: a supporter was found or the bottom is above ``floor_height``), support/parent pairs
   excepted, within ``adjacency_max_gap``; the seed's "closest" rule. Gaps within ``adjacency_tie`` of the
   smallest are a tie, broken by the nearest centre (touching objects all have gap 0; the simulator's ground
-  truth uses the same rule). Word: "next to" below ``next_to_gap``, else "near".
+  truth uses the same rule). Word: "next to" below ``next_to_gap``, else "near". With the objects' categories
+  and ``adjacency_overlap`` (off) an object of the same category whose box holds more than that fraction of the
+  smaller box is not a candidate: solid objects do not interpenetrate, so that is one object fitted twice (a
+  chair under a table may overlap it: other categories are not tested). :func:`adjacency_relations` is the
+  adjacency step alone, given the supporters; with ``adjacency_after_map`` (off) the MAP parse
+  (:func:`.assemble.parse_objects`) runs it again among the objects MAP kept, so a fake MAP drops is nobody's
+  nearest (before, its neighbour's only pair went with it).
 """
 from __future__ import annotations
 
