@@ -323,8 +323,9 @@ def test_adjacency_after_map_is_among_the_objects_map_kept():
     from holoscene.scenegraph.priors import default_priors
 
     # An office: a chair, a desk 0.3 m from it, a cabinet against the desk's far end, and a one-frame
-    # "toilet" (score 0.1) touching the chair that MAP drops as a fake. Computed before MAP the chair's nearest
-    # is the toilet, and that pair goes with it: the chair is left without a neighbour.
+    # "toilet" (score 0.1) touching the chair that MAP drops as a fake. Computed before MAP (main before
+    # adjacency_after_map) the chair's nearest is the toilet, and that pair goes with it: the chair is left
+    # without a neighbour.
     def ob(cat, box, score=0.9):
         return ExtractedObject(cat, box, score, None, [0])
 
@@ -339,9 +340,8 @@ def test_adjacency_after_map_is_among_the_objects_map_kept():
         assert [o.category for o in p.objects] == ["chair", "desk", "cabinet"]  # the toilet is dropped
         return _adjacent(p.relations, [o.category for o in p.objects])
 
-    assert pairs(RelationConfig()) == {frozenset(("desk", "cabinet"))}
-    assert pairs(RelationConfig(adjacency_after_map=True)) == {frozenset(("desk", "cabinet")),
-                                                              frozenset(("chair", "desk"))}
+    assert pairs(RelationConfig(adjacency_after_map=False)) == {frozenset(("desk", "cabinet"))}
+    assert pairs(RelationConfig()) == {frozenset(("desk", "cabinet")), frozenset(("chair", "desk"))}  # default on
     # Without MAP every object stays and the option changes nothing.
     nomap = parse_objects(objs, pri, False, RelationConfig(adjacency_after_map=True), scene_type="office")
     assert frozenset(("chair", "toilet")) in _adjacent(nomap.relations, [o.category for o in nomap.objects])

@@ -38,7 +38,7 @@
   and ``adjacency_overlap`` (off) an object of the same category whose box holds more than that fraction of the
   smaller box is not a candidate: solid objects do not interpenetrate, so that is one object fitted twice (a
   chair under a table may overlap it: other categories are not tested). :func:`adjacency_relations` is the
-  adjacency step alone, given the supporters; with ``adjacency_after_map`` (off) the MAP parse
+  adjacency step alone, given the supporters; with ``adjacency_after_map`` (on) the MAP parse
   (:func:`.assemble.parse_objects`) runs it again among the objects MAP kept, so a fake MAP drops is nobody's
   nearest (before, its neighbour's only pair went with it).
 """
@@ -73,7 +73,7 @@ class RelationConfig(Config):
     adjacency_max_gap: float = option(1.5, gt=0, doc="no adjacency beyond this gap between boxes (m)")
     next_to_gap: float = option(0.5, gt=0, doc="adjacency word 'next to' below this gap, 'near' above")
     adjacency_tie: float = option(0.02, ge=0, doc="gaps this close to the smallest are a tie: nearest centre wins")
-    adjacency_after_map: bool = option(False, doc="with MAP: adjacency recomputed among the objects MAP kept "
+    adjacency_after_map: bool = option(True, doc="with MAP: adjacency recomputed among the objects MAP kept "
                                        "(a dropped fake is nobody's nearest), then filtered by MAP again")
     adjacency_overlap: float = option(0.0, ge=0, le=1, doc="with categories: an object of the same category "
                                       "whose box holds more than this fraction of the smaller box is that object "
