@@ -348,7 +348,8 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
                                             **common)
     n_global_fakes = 0
     if "full" in variants:
-        builder.join_overlapping(lambda ob: ground_standing([ob], priors, cfg.standing_max_supported)[0].box)
+        builder.join_overlapping(lambda ob: ground_standing([ob], priors, cfg.standing_max_supported)[0].box,
+                                 kgf.frames_in_view)
         n_global_fakes = builder.drop_fakes(cfg.kgf.global_min_frames, cfg.kgf.global_min_rate, kgf.views_of,
                                              cfg.kgf.occlusion_by_box)
         post = [n.posterior for n in builder.nodes]

@@ -19,6 +19,7 @@ not with time.
 from __future__ import annotations
 
 import math
+from array import array
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -32,18 +33,24 @@ from .tag_objects import is_tag_object
 __all__ = ["KGFConfig", "FrameRecord", "KeyframeGroupFilter", "entry_fraction"]
 
 
-def entry_fraction(origins: np.ndarray, box: Box3D) -> np.ndarray:
-    """Per camera origin (N, 3), where the segment origin -> box centre enters the upright ``box``, as a
-    fraction of its length (0 when the origin is inside; slab method in the box's frame). The entry point's
-    camera depth is this fraction times the centre's, since depth grows linearly along a ray."""
-    o = np.atleast_2d(np.asarray(origins, dtype=float)) - np.asarray(box.center, dtype=float)
+def entry_fraction(origins: np.ndarray, box: Box3D, targets: np.ndarray | None = None) -> np.ndarray:
+    """Per camera origin (N, 3), where the segment origin -> box centre (or -> ``targets`` (N, 3), points inside
+    the box) enters the upright ``box``, as a fraction of its length (0 when the origin is inside; slab method in
+    the box's frame). The entry point's camera depth is this fraction times the target's, since depth grows
+    linearly along a ray."""
+    ctr = np.asarray(box.center, dtype=float)
+    o = np.atleast_2d(np.asarray(origins, dtype=float)) - ctr
     c, s = math.cos(box.yaw), math.sin(box.yaw)
-    local = np.stack([c * o[:, 0] + s * o[:, 1], -s * o[:, 0] + c * o[:, 1], o[:, 2]], axis=1)
-    d = -local  # towards the centre, which lies at t = 1
+
+    def to_box(x: np.ndarray) -> np.ndarray:
+        return np.stack([c * x[:, 0] + s * x[:, 1], -s * x[:, 0] + c * x[:, 1], x[:, 2]], axis=1)
+
+    local = to_box(o)
+    d = -local if targets is None else to_box(np.atleast_2d(np.asarray(targets, dtype=float)) - ctr) - local
     h = 0.5 * np.asarray(box.size, dtype=float)
     with np.errstate(divide="ignore", invalid="ignore"):
         t1, t2 = (-h - local) / d, (h - local) / d
-    # an axis the segment runs parallel to bounds nothing (the centre, and so the segment, is inside that slab)
+    # an axis the segment runs parallel to bounds nothing (the target, and so the segment, is inside that slab)
     near = np.where(np.abs(d) > 1e-12, np.minimum(t1, t2), -np.inf)
     return np.clip(near.max(axis=1), 0.0, 1.0)
 
@@ -112,6 +119,8 @@ class KeyframeGroupFilter:
         self._coarse: list[np.ndarray | None] = []
         self._weight: list[int] = []
         self._cells: dict[tuple[int, int, int], list[int]] = {}  # position hash of the views
+        # frame index -> its view (12 bytes a frame, beside the pipeline's 136): which frames saw an object
+        self._frame_index, self._frame_view = array("q"), array("i")
 
     def add_frame(self, index: int, observations: list[Observation], T_world_cam: np.ndarray,
                   depth: np.ndarray | None = None) -> list[ExtractedObject] | None:
@@ -119,7 +128,8 @@ class KeyframeGroupFilter:
         s = self.cfg.depth_step
         small = None if depth is None else np.ascontiguousarray(np.asarray(depth, dtype=np.float32)[::s, ::s])
         self.active.append(FrameRecord(index, list(observations), np.asarray(T_world_cam, dtype=float), small))
-        self._add_view(np.asarray(T_world_cam, dtype=float), depth)
+        self._frame_index.append(int(index))
+        self._frame_view.append(self._add_view(np.asarray(T_world_cam, dtype=float), depth))
         self._fresh += 1
         if len(self.active) >= self.cfg.group_size:
             out = self._flush()
@@ -128,9 +138,10 @@ class KeyframeGroupFilter:
             return out
         return None
 
-    def _add_view(self, T: np.ndarray, depth: np.ndarray | None) -> None:
+    def _add_view(self, T: np.ndarray, depth: np.ndarray | None) -> int:
         """Keep a frame as a new view, or count it as one more frame of a kept view taken from (almost) the same
-        pose with the same depth (looked up in a hash of the views' positions: a revisited place is found too)."""
+        pose with the same depth (looked up in a hash of the views' positions: a revisited place is found too);
+        returns the view's index."""
         g, d = self.cfg.global_depth_step, self.cfg.global_view_distance
         coarse = None if depth is None else np.asarray(depth, dtype=np.float32)[::g, ::g].copy()
         cell = tuple(np.floor(T[:3, 3] / d).astype(np.int64)) if d > 0 else None
@@ -143,11 +154,12 @@ class KeyframeGroupFilter:
                 if (np.linalg.norm(T[:3, 3] - other[:3, 3]) <= d and np.degrees(np.arccos(cos)) <= self.cfg.global_view_angle
                         and self._same_depth(coarse, self._coarse[v])):
                     self._weight[v] += 1  # the same view again (a still camera, a patrol): no new memory
-                    return
+                    return v
             self._cells.setdefault(cell, []).append(len(self._poses))
         self._poses.append(T)
         self._coarse.append(coarse)
         self._weight.append(1)
+        return len(self._poses) - 1
 
     def _same_depth(self, a: np.ndarray | None, b: np.ndarray | None) -> bool:
         """Coarse depths that would give the same visibility: equal NaN pattern and within global_view_depth on
@@ -197,6 +209,55 @@ class KeyframeGroupFilter:
         share of the box's projection inside the image)."""
         if not self._poses:
             return 0
+        ok = self._visible_views(center, near, box)
+        weight = np.asarray(self._weight, dtype=float)
+        if box is not None and self.cfg.truncation_weight:
+            weight = weight * self._inside_share(np.stack(self._poses), box)
+        return float(weight[ok].sum()) if box is not None and self.cfg.truncation_weight else int(weight[ok].sum())
+
+    def frames_in_view(self, frames, box: Box3D, share: float = 0.5) -> set[int]:
+        """Which of ``frames`` (indices given to :meth:`add_frame`) had the object of ``box`` in view: at least
+        ``share`` of nine points of it (its centre and the points halfway to its corners) in the image of the
+        frame's kept view and not hidden - no depth more than ``box_margin`` before where the sight line to the
+        point enters the box (the rule of ``occlusion_by_box`` on each point: a chair's seat hidden behind a
+        table while its back is in sight is in view). Frames never added are not in view."""
+        q = np.fromiter(frames, np.int64)
+        if not self._poses or not len(q):
+            return set()
+        idx, view = np.frombuffer(self._frame_index, np.int64), np.frombuffer(self._frame_view, np.int32)
+        order = np.argsort(idx, kind="stable")
+        pos = np.clip(np.searchsorted(idx[order], q), 0, len(idx) - 1)
+        known = idx[order][pos] == q
+        views = np.unique(view[order][pos][known])
+        signs = np.array([[0, 0, 0]] + [[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+        cy, sy = math.cos(box.yaw), math.sin(box.yaw)
+        loc = 0.25 * signs * np.asarray(box.size, dtype=float)
+        pts = np.asarray(box.center, float) + np.stack([cy * loc[:, 0] - sy * loc[:, 1],
+                                                        sy * loc[:, 0] + cy * loc[:, 1], loc[:, 2]], axis=1)
+        T = np.stack([self._poses[v] for v in views])
+        p = np.einsum("nji,nkj->nki", T[:, :3, :3], pts[None] - T[:, None, :3, 3])  # (V, 9, 3) camera frame
+        z = p[..., 2]
+        ok = z > 0.1
+        zs = np.where(ok, z, 1.0)
+        u = self.K[0, 0] * p[..., 0] / zs + self.K[0, 2]
+        v = self.K[1, 1] * p[..., 1] / zs + self.K[1, 2]
+        w, h = self.size
+        ok &= (u >= 0) & (u < w) & (v >= 0) & (v < h)
+        g = self.cfg.global_depth_step
+        for a, vi in enumerate(views):
+            d = self._coarse[vi]
+            if d is None or not ok[a].any():
+                continue
+            front = z[a] * entry_fraction(np.repeat(T[a, None, :3, 3], len(pts), 0), box, pts) - self.cfg.box_margin
+            uu = np.minimum(np.where(ok[a], u[a], 0).astype(int) // g, d.shape[1] - 1)
+            vv = np.minimum(np.where(ok[a], v[a], 0).astype(int) // g, d.shape[0] - 1)
+            dk = d[vv, uu]
+            ok[a] &= ~(np.isfinite(dk) & (dk > 0) & (dk < front))
+        seen = set(views[ok.mean(axis=1) >= share].tolist())
+        return {int(f) for f, k, vi in zip(q, known, view[order][pos]) if k and int(vi) in seen}
+
+    def _visible_views(self, center: np.ndarray, near: float, box: Box3D | None) -> np.ndarray:
+        """Per kept view, is the point in view and not hidden (see :meth:`views_of`)?"""
         T = np.stack(self._poses)
         p = np.einsum("nji,nj->ni", T[:, :3, :3], np.asarray(center, float)[None] - T[:, :3, 3])  # camera frame
         z = p[:, 2]
@@ -218,10 +279,7 @@ class KeyframeGroupFilter:
             dk = d[min(int(v[k]) // g, d.shape[0] - 1), min(int(u[k]) // g, d.shape[1] - 1)]
             if np.isfinite(dk) and 0 < dk < front[k]:
                 ok[k] = False
-        weight = np.asarray(self._weight, dtype=float)
-        if box is not None and self.cfg.truncation_weight:
-            weight = weight * self._inside_share(T, box)
-        return float(weight[ok].sum()) if box is not None and self.cfg.truncation_weight else int(weight[ok].sum())
+        return ok
 
     def _inside_share(self, T: np.ndarray, box: Box3D) -> np.ndarray:
         """Per view (poses ``T``), the share of the box's projected bounding rectangle (its 8 corners, depth

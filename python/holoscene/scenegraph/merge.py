@@ -61,6 +61,19 @@ class MergeConfig(Config):
                                    "larger one, touching it (``fragment_gap``) and at most this fraction of its "
                                    "long side, is a fragment of it and removed (0: off, the tried value 0.5)")
     fragment_gap: float = option(0.15, ge=0, doc="m between the footprints of a fragment and its host")
+    covisible: bool = option(False, doc="co-visibility duplicates: of two nodes of one category whose boxes touch "
+                             "(``covisible_gap``), the one seen in fewer frames is a duplicate of the other, and "
+                             "removed, when in the frames that had both in view and either detected the two were "
+                             "almost never detected together (:meth:`GlobalGraphBuilder.drop_duplicates`)")
+    covisible_gap: float = option(0.5, ge=0, doc="boxes (footprints, heights) within this fraction of the larger "
+                                  "one's diagonal ... (a chair's duplicate fitted 0.3-0.4 m off its twin)")
+    covisible_gap_min: float = option(0.25, ge=0, doc="... or within this many m touch (the error of a small "
+                                      "object's box from partial views: a plate's duplicate 0.2 m off)")
+    covisible_together: float = option(0.15, ge=0, lt=1, doc="... detected as two separate detections in at most "
+                                       "this share of those frames (a stray second box of one object) ...")
+    covisible_min_views: int = option(5, ge=1, doc="... and at least this many such frames (fewer are no evidence: "
+                                      "a real neighbour detected with probability r is missed in all of n views "
+                                      "with probability (1 - r)^n)")
     max_members: int = option(16, ge=2, doc="K: past this many local nodes merged into one global node, the "
                               "oldest of each category are folded into a summary (bounded memory)")
     reservoir: int = option(64, ge=1, doc="observations and box diagonals a folded summary keeps (evenly thinned)")
@@ -244,7 +257,8 @@ class GlobalGraphBuilder:
             out.append(best)
         return out
 
-    def join_overlapping(self, box_of: Callable[[ExtractedObject], Box3D] | None = None) -> int:
+    def join_overlapping(self, box_of: Callable[[ExtractedObject], Box3D] | None = None,
+                         visible: Callable[..., set[int]] | None = None) -> int:
         """Join nodes of one category whose merged boxes overlap by more than ``overlap`` of the smaller one's
         volume (two solid objects cannot share space; a large object seen in parts from far-off places gives
         local nodes too far apart for eq. 10-12) - by more than ``duplicate_overlap`` when the two were never
@@ -253,7 +267,9 @@ class GlobalGraphBuilder:
         cup in a shelf or a laptop on a desk overlaps its host's box by a small part of their union); then remove
         the fragments (:meth:`drop_fragments`). With ``apart``, two nodes detected apart in one frame are never
         joined. Returns how many joins. ``box_of`` maps a merged node to the box compared (e.g. furniture down to
-        the floor, as the graph will have it); default its merged box."""
+        the floor, as the graph will have it); default its merged box. ``visible(frames, box)``
+        (e.g. :meth:`.keyframes.KeyframeGroupFilter.frames_in_view`): which frames had a box in view, for
+        ``covisible`` (:meth:`drop_duplicates`; without it that rule is off)."""
         joins = 0
         same = True  # first the parts of one category, then the boxes labelled two ways
         while True:
@@ -281,7 +297,10 @@ class GlobalGraphBuilder:
                 if same:
                     same = False
                     continue
-                return joins + self.drop_fragments(boxes)
+                dup = self.drop_duplicates(boxes, visible) if visible is not None and self.cfg.covisible else 0
+                if dup:
+                    boxes = [box_of(n.merged()) if box_of is not None else n.merged().box for n in self.nodes]
+                return joins + dup + self.drop_fragments(boxes)
             self._join(*pair)
             joins += 1
 
@@ -305,6 +324,54 @@ class GlobalGraphBuilder:
             a.votes[k] = a.votes.get(k, 0.0) + v
         if b.posterior is not None:
             a.posterior = max(b.posterior, a.posterior if a.posterior is not None else 0.0)
+
+    def drop_duplicates(self, boxes: list[Box3D], visible: Callable[..., set[int]]) -> int:
+        """Remove each node that duplicates a touching one of its category, by co-visibility: two real objects of
+        one kind that close are detected together in the frames that see both (two chairs at a table, books in a
+        row), whereas one object whose detections the merge split between two nodes gives, frame by frame, one
+        detection to either node. So among the frames in which one was detected and the other was in view
+        (``visible``: in the image, not hidden by depth; one behind the other is not in view), if at least
+        ``covisible_min_views`` and the two were separately detected in at most ``covisible_together`` of them,
+        the node seen in fewer frames is removed and its frames count as the other's (for :meth:`drop_fakes`).
+        Only nodes whose boxes (``boxes``, as :meth:`join_overlapping` compares them) are within ``covisible_gap``
+        of the larger one's diagonal or ``covisible_gap_min``; a tagged object stays. Returns how many."""
+        detected = [set().union(*(m.frames for m in n.members),
+                                *(expand_ranges(s.frame_ranges) for s in n.summaries.values())) for n in self.nodes]
+        images = [n.image_boxes() for n in self.nodes]
+        tagged = [any(is_tag_object(m.observations) for m in n.members) for n in self.nodes]
+        in_view: dict[tuple[int, int], set[int]] = {}
+
+        def seen_by(k: int, frames: set[int]) -> set[int]:  # which of ``frames`` had node k in view
+            key = (k, id(frames))
+            if key not in in_view:
+                in_view[key] = visible(frames, boxes[k])
+            return in_view[key]
+
+        diag = [float(np.linalg.norm(b.size)) for b in boxes]
+        drop: set[int] = set()
+        for f in sorted(range(len(self.nodes)), key=lambda k: (len(detected[k]), k)):
+            if tagged[f]:
+                continue
+            for h in range(len(self.nodes)):
+                if h == f or h in drop or tagged[h] or self.nodes[h].category != self.nodes[f].category \
+                        or len(detected[h]) < len(detected[f]):
+                    continue
+                bf, bh = boxes[f], boxes[h]
+                gap = max(self.cfg.covisible_gap * max(diag[f], diag[h]), self.cfg.covisible_gap_min)
+                if min(bf.top, bh.top) - max(bf.bottom, bh.bottom) < -gap or footprint_gap(bf, bh) > gap:
+                    continue
+                views = seen_by(h, detected[f]) | seen_by(f, detected[h])
+                if len(views) < self.cfg.covisible_min_views:
+                    continue
+                together = sum(1 for t in views & detected[f] & detected[h]
+                               if set(map(tuple, images[f].get(t, ()))) - set(map(tuple, images[h].get(t, ()))))
+                if together > self.cfg.covisible_together * len(views):
+                    continue
+                drop.add(f)
+                self.nodes[h].fragment_frames |= self.nodes[f].frames_seen()
+                break
+        self.nodes = [n for k, n in enumerate(self.nodes) if k not in drop]
+        return len(drop)
 
     def drop_fragments(self, boxes: list[Box3D]) -> int:
         """Remove each node that is a fragment of a larger one of its category (``boxes``: the nodes' boxes as
