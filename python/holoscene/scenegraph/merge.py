@@ -11,7 +11,9 @@ than two beds to be one), when that Score reaches the threshold (0.5); otherwise
 beta = 0.2 by default, so a node of another category merges only when it is very close (a relabelled detection
 of one object), one of the same category within about half its diagonal. Afterwards nodes of one category whose
 boxes mostly overlap are joined (:meth:`GlobalGraphBuilder.join_overlapping`): two solid objects cannot share
-space, and a large object seen in parts gives local nodes too far apart for eq. 12.
+space, and a large object seen in parts gives local nodes too far apart for eq. 12. Then a node that touches one
+of its category but was almost never detected beside it in the frames that saw both is a duplicate of it
+(:meth:`GlobalGraphBuilder.drop_duplicates`, co-visibility).
 """
 from __future__ import annotations
 
@@ -61,16 +63,20 @@ class MergeConfig(Config):
                                    "larger one, touching it (``fragment_gap``) and at most this fraction of its "
                                    "long side, is a fragment of it and removed (0: off, the tried value 0.5)")
     fragment_gap: float = option(0.15, ge=0, doc="m between the footprints of a fragment and its host")
-    covisible: bool = option(False, doc="co-visibility duplicates: of two nodes of one category whose boxes touch "
+    covisible: bool = option(True, doc="co-visibility duplicates: of two nodes of one category whose boxes touch "
                              "(``covisible_gap``), the one seen in fewer frames is a duplicate of the other, and "
                              "removed, when in the frames that had both in view and either detected the two were "
-                             "almost never detected together (:meth:`GlobalGraphBuilder.drop_duplicates`)")
+                             "almost never detected together (:meth:`GlobalGraphBuilder.drop_duplicates`; "
+                             "BENCHMARKS.md sgdup10)")
     covisible_gap: float = option(0.5, ge=0, doc="boxes (footprints, heights) within this fraction of the larger "
                                   "one's diagonal ... (a chair's duplicate fitted 0.3-0.4 m off its twin)")
     covisible_gap_min: float = option(0.25, ge=0, doc="... or within this many m touch (the error of a small "
                                       "object's box from partial views: a plate's duplicate 0.2 m off)")
     covisible_together: float = option(0.15, ge=0, lt=1, doc="... detected as two separate detections in at most "
                                        "this share of those frames (a stray second box of one object) ...")
+    covisible_view_share: float = option(0.5, gt=0, le=1, doc="a node is in view of a frame when this share of "
+                                         "nine points of its box are in the image and not hidden "
+                                         "(:meth:`.keyframes.KeyframeGroupFilter.frames_in_view`)")
     covisible_min_views: int = option(5, ge=1, doc="... and at least this many such frames (fewer are no evidence: "
                                       "a real neighbour detected with probability r is missed in all of n views "
                                       "with probability (1 - r)^n)")
@@ -267,7 +273,7 @@ class GlobalGraphBuilder:
         cup in a shelf or a laptop on a desk overlaps its host's box by a small part of their union); then remove
         the fragments (:meth:`drop_fragments`). With ``apart``, two nodes detected apart in one frame are never
         joined. Returns how many joins. ``box_of`` maps a merged node to the box compared (e.g. furniture down to
-        the floor, as the graph will have it); default its merged box. ``visible(frames, box)``
+        the floor, as the graph will have it); default its merged box. ``visible(frames, box, share)``
         (e.g. :meth:`.keyframes.KeyframeGroupFilter.frames_in_view`): which frames had a box in view, for
         ``covisible`` (:meth:`drop_duplicates`; without it that rule is off)."""
         joins = 0
@@ -344,7 +350,7 @@ class GlobalGraphBuilder:
         def seen_by(k: int, frames: set[int]) -> set[int]:  # which of ``frames`` had node k in view
             key = (k, id(frames))
             if key not in in_view:
-                in_view[key] = visible(frames, boxes[k])
+                in_view[key] = visible(frames, boxes[k], self.cfg.covisible_view_share)
             return in_view[key]
 
         diag = [float(np.linalg.norm(b.size)) for b in boxes]
