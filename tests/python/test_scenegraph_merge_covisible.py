@@ -27,20 +27,21 @@ def box2d(box: Box3D, T: np.ndarray) -> tuple:
     return (float(uv[0].min()), float(uv[1].min()), float(uv[0].max()), float(uv[1].max()))
 
 
-def chair(frame: int, center, T: np.ndarray) -> Observation:
-    n = np.random.default_rng(frame * 7 + int(10 * center[1])).normal(0, 0.005, 3)
-    b = Box3D(tuple(np.asarray(center) + n), SIZE)
-    return Observation(frame, "chair", 0.9, b, None, None, box2d(b, T))
+def chair(frame: int, T: np.ndarray, center, size=SIZE, category: str = "chair") -> Observation:
+    n = np.random.default_rng([frame, int(100 * (center[1] + 10))]).normal(0, 0.005, 3)
+    b = Box3D(tuple(np.asarray(center) + n), size)
+    return Observation(frame, category, 0.9, b, None, None, box2d(b, T))
 
 
-def run(frames: list[tuple[np.ndarray, np.ndarray, list]], covisible: bool = True) -> GlobalGraphBuilder:
+def run(frames: list[tuple[np.ndarray, np.ndarray, list]], covisible: bool = True, **merge) -> GlobalGraphBuilder:
     """The full variant's path: the keyframe group filter, eq. 10-12 per group, the joins with the frames each
-    box was in view of (``KeyframeGroupFilter.frames_in_view``)."""
-    builder = GlobalGraphBuilder(MergeConfig(covisible=covisible))
+    box was in view of (``KeyframeGroupFilter.frames_in_view``). A frame's objects: chair centres, or
+    (centre, size, category)."""
+    builder = GlobalGraphBuilder(MergeConfig(covisible=covisible, **merge))
     kgf = KeyframeGroupFilter(K, (640, 480), KGFConfig(group_size=50, occlusion_by_box=True),
                               lambda kept, fr: builder.add_local(kept))
-    for i, (T, depth, centers) in enumerate(frames):
-        kgf.add_frame(i, [chair(i, c, T) for c in centers], T, depth)
+    for i, (T, depth, objs) in enumerate(frames):
+        kgf.add_frame(i, [chair(i, T, *o) if isinstance(o[0], tuple) else chair(i, T, o) for o in objs], T, depth)
     kgf.finish()
     builder.join_overlapping(visible=kgf.frames_in_view)
     return builder
@@ -84,6 +85,23 @@ def test_chairs_that_hide_each_other_are_no_evidence():
     # the same frames with open views: each was in view while only the other was detected -> one
     frames_open = [(T, OPEN, c) for T, _, c in frames]
     assert len(run(frames_open).nodes) == 1
+
+
+def test_a_sofa_seen_in_halves_from_two_sides_is_one_sofa():
+    """Each half of a sofa seen from where the other half is out of view (no co-visibility evidence either
+    way), the two boxes sharing 29 % of the smaller one's volume (under the 50 % join, eq. 12 too far) and never
+    detected as two in one frame: one sofa. Two sofas end to end, boxes apart, stay two."""
+    def halves(y_left: float, y_right: float, width: float):
+        left, right = pose(1.5), pose(1.5)
+        left[1, 3], right[1, 3] = -1.0, 1.0
+        size = (0.9, width, 0.8)
+        return [(left, OPEN, [((3.5, y_left, 0.4), size, "sofa")]) for _ in range(60)] + \
+            [(right, OPEN, [((3.5, y_right, 0.4), size, "sofa")]) for _ in range(60)]
+
+    frames = halves(-0.5, 0.5, 1.4)
+    assert len(run(frames, covisible_overlap=1.0).nodes) == 2  # the overlap rule off: two
+    assert [n.category for n in run(frames).nodes] == ["sofa"]
+    assert len(run(halves(-0.75, 0.75, 1.4)).nodes) == 2  # end to end, 0.1 m apart
 
 
 def test_frames_in_view():

@@ -74,6 +74,9 @@ class MergeConfig(Config):
                                       "object's box from partial views: a plate's duplicate 0.2 m off)")
     covisible_together: float = option(0.15, ge=0, lt=1, doc="... detected as two separate detections in at most "
                                        "this share of those frames (a stray second box of one object) ...")
+    covisible_overlap: float = option(0.25, gt=0, le=1, doc="with fewer views than that, boxes sharing more than "
+                                      "this part of the smaller one's volume (two solid objects cannot) and never "
+                                      "detected as two in one frame are duplicates too (1: off)")
     covisible_view_share: float = option(0.5, gt=0, le=1, doc="a node is in view of a frame when this share of "
                                          "nine points of its box are in the image and not hidden "
                                          "(:meth:`.keyframes.KeyframeGroupFilter.frames_in_view`)")
@@ -339,6 +342,9 @@ class GlobalGraphBuilder:
         (``visible``: in the image, not hidden by depth; one behind the other is not in view), if at least
         ``covisible_min_views`` and the two were separately detected in at most ``covisible_together`` of them,
         the node seen in fewer frames is removed and its frames count as the other's (for :meth:`drop_fakes`).
+        With fewer such frames (a sofa seen in halves from two sides), boxes that share more than
+        ``covisible_overlap`` of the smaller one's volume and were never detected as two in one frame are
+        duplicates too (two solid objects cannot share that much space).
         Only nodes whose boxes (``boxes``, as :meth:`join_overlapping` compares them) are within ``covisible_gap``
         of the larger one's diagonal or ``covisible_gap_min``; a tagged object stays. Returns how many."""
         detected = [set().union(*(m.frames for m in n.members),
@@ -367,11 +373,12 @@ class GlobalGraphBuilder:
                 if min(bf.top, bh.top) - max(bf.bottom, bh.bottom) < -gap or footprint_gap(bf, bh) > gap:
                     continue
                 views = seen_by(h, detected[f]) | seen_by(f, detected[h])
-                if len(views) < self.cfg.covisible_min_views:
-                    continue
-                together = sum(1 for t in views & detected[f] & detected[h]
-                               if set(map(tuple, images[f].get(t, ()))) - set(map(tuple, images[h].get(t, ()))))
-                if together > self.cfg.covisible_together * len(views):
+                together = {t for t in detected[f] & detected[h]
+                            if set(map(tuple, images[f].get(t, ()))) - set(map(tuple, images[h].get(t, ())))}
+                if len(views) < self.cfg.covisible_min_views:  # no evidence from the views: space decides
+                    if together or _overlap_of_smaller(bf, bh) <= self.cfg.covisible_overlap:
+                        continue
+                elif len(together & views) > self.cfg.covisible_together * len(views):
                     continue
                 drop.add(f)
                 self.nodes[h].fragment_frames |= self.nodes[f].frames_seen()
