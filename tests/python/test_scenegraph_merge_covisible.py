@@ -69,6 +69,10 @@ def test_two_real_chairs_detected_together_stay_two():
     b = run(frames)
     assert len(b.nodes) == 2
     assert sorted(round(o.box.center[1], 1) for o in b.objects()) == [0.0, 0.6]
+    # old members folded into summaries whose reservoirs keep a few image boxes: the frames without them are
+    # no evidence of a duplicate, and the rest still show the two together
+    folded = run(frames, max_members=2, reservoir=4)
+    assert any(n.summaries for n in folded.nodes) and len(folded.nodes) == 2
 
 
 def test_chairs_that_hide_each_other_are_no_evidence():

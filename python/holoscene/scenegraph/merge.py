@@ -349,7 +349,10 @@ class GlobalGraphBuilder:
         of the larger one's diagonal or ``covisible_gap_min``; a tagged object stays. Returns how many."""
         detected = [set().union(*(m.frames for m in n.members),
                                 *(expand_ranges(s.frame_ranges) for s in n.summaries.values())) for n in self.nodes]
-        images = [n.image_boxes() for n in self.nodes]
+        images = [{t: set(map(tuple, bs)) for t, bs in n.image_boxes().items()} for n in self.nodes]
+        # the views count only frames whose image boxes are kept (a summary's reservoir thins them); a shared
+        # frame without them counts as one with two detections (no evidence of a duplicate)
+        known = [d & im.keys() for d, im in zip(detected, images)]
         tagged = [any(is_tag_object(m.observations) for m in n.members) for n in self.nodes]
         in_view: dict[tuple[int, int], set[int]] = {}
 
@@ -372,9 +375,9 @@ class GlobalGraphBuilder:
                 gap = max(self.cfg.covisible_gap * max(diag[f], diag[h]), self.cfg.covisible_gap_min)
                 if min(bf.top, bh.top) - max(bf.bottom, bh.bottom) < -gap or footprint_gap(bf, bh) > gap:
                     continue
-                views = seen_by(h, detected[f]) | seen_by(f, detected[h])
+                views = seen_by(h, known[f]) | seen_by(f, known[h])
                 together = {t for t in detected[f] & detected[h]
-                            if set(map(tuple, images[f].get(t, ()))) - set(map(tuple, images[h].get(t, ())))}
+                            if t not in images[f] or t not in images[h] or images[f][t] - images[h][t]}
                 if len(views) < self.cfg.covisible_min_views:  # no evidence from the views: space decides
                     if together or _overlap_of_smaller(bf, bh) <= self.cfg.covisible_overlap:
                         continue
