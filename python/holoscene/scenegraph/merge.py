@@ -72,17 +72,17 @@ class MergeConfig(Config):
                                   "one's diagonal ... (a chair's duplicate fitted 0.3-0.4 m off its twin)")
     covisible_gap_min: float = option(0.25, ge=0, doc="... or within this many m touch (the error of a small "
                                       "object's box from partial views: a plate's duplicate 0.2 m off)")
-    covisible_together: float = option(0.15, ge=0, lt=1, doc="... detected as two separate detections in at most "
-                                       "this share of those frames (a stray second box of one object) ...")
-    covisible_overlap: float = option(0.25, gt=0, le=1, doc="with fewer views than that, boxes sharing more than "
-                                      "this part of the smaller one's volume (two solid objects cannot) and never "
-                                      "detected as two in one frame are duplicates too (1: off)")
     covisible_view_share: float = option(0.5, gt=0, le=1, doc="a node is in view of a frame when this share of "
                                          "nine points of its box are in the image and not hidden "
                                          "(:meth:`.keyframes.KeyframeGroupFilter.frames_in_view`)")
+    covisible_together: float = option(0.15, ge=0, lt=1, doc="... detected as two separate detections in at most "
+                                       "this share of those frames (a stray second box of one object) ...")
     covisible_min_views: int = option(5, ge=1, doc="... and at least this many such frames (fewer are no evidence: "
                                       "a real neighbour detected with probability r is missed in all of n views "
                                       "with probability (1 - r)^n)")
+    covisible_overlap: float = option(0.25, gt=0, le=1, doc="with fewer views than that, boxes sharing more than "
+                                      "this part of the smaller one's volume (two solid objects cannot) and never "
+                                      "detected as two in one frame are duplicates too (1: off)")
     max_members: int = option(16, ge=2, doc="K: past this many local nodes merged into one global node, the "
                               "oldest of each category are folded into a summary (bounded memory)")
     reservoir: int = option(64, ge=1, doc="observations and box diagonals a folded summary keeps (evenly thinned)")
