@@ -64,12 +64,12 @@ class KGFConfig(Config):
     min_rate: float = option(0.25, ge=0, le=1, doc="... or in less than this share of the frames that see it")
     depth_step: int = option(4, ge=1, doc="subsampling of the depth kept per frame for the visibility check")
     occlusion_margin: float = option(0.15, ge=0, doc="m in front of an object's near side that occludes it")
-    occlusion_by_box: bool = option(True, doc="the near side is where the sight line to the centre enters the "
+    occlusion_by_box: bool = option(False, doc="the near side is where the sight line to the centre enters the "
                                     "object's box (off: half the box diagonal before the centre, which lets a wall "
                                     "hide nothing behind it within 0.3-1 m: a shelf backed against a wall counts "
-                                    "as in view from the next room and can be removed as a fake; on by default "
-                                    "with ``merge.covisible``, which removes the duplicates the inflated counts "
-                                    "used to remove, BENCHMARKS.md sgworst9, sgdup10)")
+                                    "as in view from the next room and can be removed as a fake; off by default: on "
+                                    "held-out sequences it also kept duplicates, BENCHMARKS.md sgworst9; with "
+                                    "``merge.covisible`` no better on held-out ones either, sgdup10)")
     truncation_weight: bool = option(False, doc="with occlusion_by_box, the global rule counts a view by the share "
                                      "of the object's projected box inside the image (a detector misses what the "
                                      "image edge cuts: a fridge seen a third inside was 'in view'; off: on dev it also kept duplicate fragments "

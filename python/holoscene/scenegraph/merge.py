@@ -63,11 +63,11 @@ class MergeConfig(Config):
                                    "larger one, touching it (``fragment_gap``) and at most this fraction of its "
                                    "long side, is a fragment of it and removed (0: off, the tried value 0.5)")
     fragment_gap: float = option(0.15, ge=0, doc="m between the footprints of a fragment and its host")
-    covisible: bool = option(True, doc="co-visibility duplicates: of two nodes of one category whose boxes touch "
+    covisible: bool = option(False, doc="co-visibility duplicates: of two nodes of one category whose boxes touch "
                              "(``covisible_gap``), the one seen in fewer frames is a duplicate of the other, and "
                              "removed, when in the frames that had both in view and either detected the two were "
-                             "almost never detected together (:meth:`GlobalGraphBuilder.drop_duplicates`; "
-                             "BENCHMARKS.md sgdup10)")
+                             "almost never detected together (:meth:`GlobalGraphBuilder.drop_duplicates`; off: "
+                             "held-out figures unchanged on the mean, BENCHMARKS.md sgdup10)")
     covisible_gap: float = option(0.5, ge=0, doc="boxes (footprints, heights) within this fraction of the larger "
                                   "one's diagonal ... (a chair's duplicate fitted 0.3-0.4 m off its twin)")
     covisible_gap_min: float = option(0.25, ge=0, doc="... or within this many m touch (the error of a small "
