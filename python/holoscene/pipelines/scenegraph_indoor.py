@@ -20,7 +20,7 @@ import json
 import logging
 import time
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Literal
 
@@ -249,6 +249,9 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         family, tag_map = load_tag_map(tag_map_path)
         tag_objects = TagObjectDetector(tag_map, family, K, cfg.tags)
 
+    # A group's relations are never used (only its objects go on), so the second adjacency pass is skipped.
+    group_relations = replace(cfg.relations, adjacency_after_map=False)
+
     def on_group(kept: list[ExtractedObject], group_frames) -> None:
         kept = ground_standing(kept, priors, cfg.standing_max_supported)
         # MAP per room of the group (a group can straddle a doorway).
@@ -258,7 +261,7 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
             by_room.setdefault(r, []).append(ob)
         objs, post = [], []
         for r, members in by_room.items():
-            parsed = parse_objects(members, priors, cfg.use_map, cfg.relations, cfg.object_threshold,
+            parsed = parse_objects(members, priors, cfg.use_map, group_relations, cfg.object_threshold,
                                    cfg.relation_threshold, map_attributes=cfg.map_attributes,
                                    frame_evidence=cfg.map_frame_evidence,
                                    scene_type=rooms.room_type[r] if rooms.room_type else None)
