@@ -19,7 +19,8 @@ Per frame, in the vehicle frame (x forward, y left):
    (:class:`~holoscene.detect.regions.RegionDetector`, ``region_model``) on the left image, disparity and
    ground line; ``auto`` (default): labels when the sequence has ``labels/``, else learned (a bag);
 5. context re-weighting by the learned tree model (:class:`~holoscene.context.ContextModel`; default: the
-   model shipped in ``holoscene/context/models/street_context.json``);
+   model shipped in ``holoscene/context/models/street_context.json``), without the boxes the model can add
+   (split hypotheses, proposals: ``holoscene eval context`` scores those), so each record is one detection;
 6. feedback of the fused grid (:mod:`.adas_feedback`): an object detection (pedestrian, vehicle) whose
    footprint (``feedback``: the grid cells under the box at its median stereo depth, widened by the depth
    error; or ``contact``: the box bottom put on the road by the ground line) the sensors saw as *free* in
@@ -259,6 +260,8 @@ def run_adas(seq_dir: str | os.PathLike, out_dir: str | os.PathLike, config: Ada
     T_base_laser = log.T_base_laser()
     ctx_path = Path(cfg.context_model) if cfg.context_model else DEFAULT_CONTEXT_MODEL
     model = ContextModel.load(ctx_path) if cfg.context else None
+    if model is not None:  # one record per detection: the model's added boxes (splits, proposals) are not kept
+        model.config = dataclasses.replace(model.config, split_boxes=False, propose=False)
     W_img, H_img = src.image_size
     sgm_cfg = cfg.sgm if cfg.sgm.max_disparity <= W_img else cfg.sgm.updated({"max_disparity": W_img // 2})
     sgm = SGM.from_config(sgm_cfg)
