@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from holoscene.context import ContextModel
-from holoscene.context.calibration import MIN_EACH, fit_score_model, match_detections
+from holoscene.context.calibration import MIN_EACH, context_guard, fit_score_model, match_detections, raw_score_model
 from holoscene.detect.detection import Detection
 from holoscene.detect.evaluate import GroundTruthBox, evaluate_detections
 
@@ -91,3 +91,58 @@ def test_calibrated_model_ranks_inconsistent_false_positives_last(tmp_path):
     with pytest.raises(ValueError, match="ground_truth"):
         model.calibrate(train, train_gt[:-1])
     assert "calibration" not in model.to_dict()   # an uncalibrated model's file is unchanged
+
+
+def _guard_frames(seed, informative_score):
+    """40 frames of 6 vehicles each (3 labelled, 3 far from any label) with per detection a context feature
+    log LR = +-2 (+ noise) that tells correct from wrong, and a raw score that does (``informative_score``:
+    correct 0.8-0.9, wrong 0.1-0.2) or does not (uniform 0.3-0.9)."""
+    rng = np.random.default_rng(seed)
+    frames, gts, feats = [], [], []
+    for _ in range(40):
+        dets, g, f = [], [], []
+        for j in range(6):
+            ok = j < 3
+            box = (100.0 * j, 50.0, 100.0 * j + 60.0, 110.0)
+            s = rng.uniform(0.8, 0.9) if (ok and informative_score) else rng.uniform(0.1, 0.2) \
+                if informative_score else rng.uniform(0.3, 0.9)
+            dets.append(Detection("vehicle", float(s), box))
+            if ok:
+                g.append(GroundTruthBox("vehicle", box))
+            f.append([(2.0 if ok else -2.0) * (0 if informative_score else 1) + rng.normal(0, 3.0), 0.0, 0.0])
+        frames.append(dets)
+        gts.append(g)
+        feats.append({"vehicle": (list(range(6)), np.array(f))})
+    return frames, gts, feats
+
+
+def test_context_guard_keeps_a_context_that_helps_both_halves_and_drops_noise():
+    # Raw score says nothing, the context feature does: held-back AP rises on both halves.
+    frames, gts, feats = _guard_frames(0, informative_score=False)
+    g = context_guard(frames, gts, feats, ["vehicle"], beta=0.5)
+    assert len(g["vehicle"]) == 2 and min(g["vehicle"]) > 5.0
+    # The raw score ranks perfectly (AP 1), the feature is noise: its terms can only lower the held-back AP.
+    frames, gts, feats = _guard_frames(1, informative_score=True)
+    g = context_guard(frames, gts, feats, ["vehicle"], beta=0.5)
+    assert max(g["vehicle"]) <= 0.0
+    # Its fallback ranks like the raw score: logit s' = a + b logit s with b > 0, context terms zero.
+    s = np.array([d.score for f in frames for d in f])
+    y = np.array([1.0 if j < 3 else 0.0 for f in frames for j in range(6)])
+    a, b, *rest = raw_score_model(s, y, beta=0.5)
+    assert b > 0 and rest == [0.0, 0.0, 0.0]
+    # Too few frames to split, or a class too small to fit on a half: no entry (no evidence either way).
+    assert context_guard(frames[:1], gts[:1], feats[:1], ["vehicle"], beta=0.5) == {}
+    assert context_guard(frames[:2], gts[:2], feats[:2], ["vehicle"], beta=0.5) == {}  # 3 correct a half
+
+
+def test_calibrate_guard_reports_per_class_gains_and_can_be_turned_off():
+    model = ContextModel.fit(toy_scenes())
+    train, train_gt = _toy_frames(1)
+    cal = model.calibrate(train, train_gt)
+    # The sky vehicles: the context separates them on both halves, so vehicle keeps its context term.
+    assert min(cal.context_guard["vehicle"]) > 0 and cal.calibration["vehicle"][2] > 0
+    for c, p in cal.calibration.items():   # every class the guard did not pass ranks by its raw score
+        if not (c in cal.context_guard and min(cal.context_guard[c]) > 0):
+            assert p[2:] == (0.0, 0.0, 0.0)
+    off = model.calibrate(train, train_gt, guard_context=False)
+    assert off.context_guard == {} and off.calibration["vehicle"] == cal.calibration["vehicle"]

@@ -14,6 +14,13 @@ their exponents are only as large as the class's own calibration detections show
 few calibration detections stays near it. b > 0 keeps the raw ranking when LR = 1; c, d, e >= 0 let a class whose
 context does not help fall back to its calibrated raw score (c = 0) instead of learning an inverted context. A class with too few correct or wrong detections keeps its score, (0, 1, 0):
 nothing shows that the context helps its detector (:meth:`ContextModel.calibrate`).
+
+Guard (cross-fitting, :func:`context_guard`): a score model fitted on one half of the calibration frames is
+applied to the other half (and the other way round), and the held-back AP of the class with the context terms
+is compared with its AP by the raw score alone. A class keeps its context terms only when they raise the
+held-back AP on BOTH halves; otherwise it keeps a calibration of its raw score alone (c = d = e = 0: the raw
+ranking). One training sequence's in-sample fit can pass a context that does not transfer; a gain that holds
+on two disjoint halves of the street is less likely to be such an accident.
 """
 from __future__ import annotations
 
@@ -24,7 +31,7 @@ import numpy as np
 from ..detect.detection import Detection
 from ..detect.evaluate import GroundTruthBox, iou_matrix
 
-__all__ = ["match_detections", "logit", "fit_score_model", "MIN_EACH"]
+__all__ = ["match_detections", "logit", "fit_score_model", "context_guard", "raw_score_model", "MIN_EACH"]
 
 #: a class needs this many correct and this many wrong calibration detections to get its own score model
 MIN_EACH = 5
@@ -83,3 +90,49 @@ def fit_score_model(score: np.ndarray, log_lr: np.ndarray, correct: np.ndarray, 
                    bounds=[(None, None), (1e-3, None)] + [(0.0, None)] * k)
     out = tuple(float(v) for v in res.x)
     return out if all(np.isfinite(out)) else None
+
+
+def _rescored(p, score, X) -> np.ndarray:
+    z = p[0] + p[1] * logit(score) + np.nan_to_num(X, nan=0.0, posinf=30.0, neginf=-30.0) @ np.asarray(p[2:])
+    return 1.0 / (1.0 + np.exp(-z))
+
+
+def raw_score_model(score, correct, beta: float, l2: float = 1.0, k: int = 3) -> tuple[float, ...] | None:
+    """(a, b, 0, ..., 0): the class's score model without its k context terms (its raw ranking), or None."""
+    p = fit_score_model(score, np.zeros((len(score), k)), correct, beta, l2)
+    return None if p is None else (p[0], p[1]) + (0.0,) * k
+
+
+def context_guard(frames: Sequence[Sequence[Detection]], ground_truth: Sequence[Sequence[GroundTruthBox]],
+                  features: Sequence[dict[str, tuple[list[int], np.ndarray]]], classes: Sequence[str],
+                  beta: float, l2: float = 1.0, iou: float = 0.5) -> dict[str, list[float]]:
+    """Per class the held-back AP gain (points) of its score model's context terms on each half of the frames
+    (module doc): fitted on one half, ranked on the other, against the raw score's ranking. ``features[k]``:
+    frame k's per class (detection indices, (n, 3) log context factors). Classes a half cannot fit get no entry."""
+    from ..detect.evaluate import evaluate_detections
+
+    n = len(frames)
+    half = n // 2
+    gains: dict[str, list[float]] = {}
+    if half < 1:
+        return gains
+    parts = (range(0, half), range(half, n))
+    for fit_part, test_part in ((parts[0], parts[1]), (parts[1], parts[0])):
+        for c in classes:
+            rows = [(frames[k][i].score, *features[k][c][1][j], float(y[i]))
+                    for k in fit_part if c in features[k]
+                    for y in [match_detections(list(frames[k]), list(ground_truth[k]), iou)]
+                    for j, i in enumerate(features[k][c][0]) if y[i] >= 0]
+            arr = np.asarray(rows, np.float64).reshape(-1, 5)
+            p = fit_score_model(arr[:, 0], arr[:, 1:4], arr[:, 4], beta, l2) if len(arr) else None
+            if p is None:
+                continue
+            ranked, gts = [], [list(ground_truth[k]) for k in test_part]
+            for k in test_part:
+                idx, X = features[k].get(c, ([], np.zeros((0, 3))))
+                s = _rescored(p, np.array([frames[k][i].score for i in idx], np.float64), np.asarray(X).reshape(-1, 3))
+                ranked.append([Detection(c, float(v), frames[k][i].box) for v, i in zip(s, idx)])
+            raw = [[frames[k][i] for i in features[k].get(c, ([], None))[0]] for k in test_part]
+            gain = evaluate_detections(ranked, gts, c, iou).ap - evaluate_detections(raw, gts, c, iou).ap
+            gains.setdefault(c, []).append(round(100.0 * gain, 3))
+    return {c: g for c, g in gains.items() if len(g) == 2}

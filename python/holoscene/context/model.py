@@ -33,7 +33,7 @@ from ..detect.evaluate import GroundTruthBox
 from ..io.atomic import atomic_write_bytes
 from ..io.jsonfile import read_json
 from .boxes import BoxModel, fit_box_model, refine_boxes
-from .calibration import fit_score_model, match_detections
+from .calibration import context_guard, fit_score_model, match_detections, raw_score_model
 from .geometry import GeometryModel, geometry_factors, learn_geometry
 from .nbp import NBPResult, run_nbp
 from .potentials import Potentials, learn_potentials, mutual_information
@@ -133,6 +133,8 @@ class ContextModel:
         self.split_model: SplitModel | None = None
         #: per class the split guard's held-back AP gains and placement (set by fit_splits)
         self.split_guard: dict[str, dict] = {}
+        #: per class the calibration guard's held-back AP gains of the context terms, two halves (calibrate)
+        self.context_guard: dict[str, list[float]] = {}
 
     @property
     def classes(self) -> list[str]:
@@ -368,13 +370,16 @@ class ContextModel:
 
     def calibrate(self, frames: Sequence[Sequence[Detection]], ground_truth: Sequence[Sequence[GroundTruthBox]],
                   image_size: tuple[int, int] | None = None, iou: float = 0.5, seed: int = 0,
-                  l2: float = 1.0, ratio_models: Sequence["ContextModel"] | None = None) -> "ContextModel":
+                  l2: float = 1.0, ratio_models: Sequence["ContextModel"] | None = None,
+                  guard_context: bool = True) -> "ContextModel":
         """A copy of the model with per-class score models fitted on labelled frames (their detections and
         ground truth; frame k runs the NBP with seed + k); a class without enough correct and wrong
         detections of its own keeps its detector's score (0, 1, 0): no evidence that the context helps it
         (:mod:`holoscene.context.calibration`). ``ratio_models`` (one per frame, default this model): the
         models whose NBP gives each frame's likelihood ratios, e.g. models learned without that frame's
-        labels, so that the ratios are as reliable as on new data (cross-fitting)."""
+        labels, so that the ratios are as reliable as on new data (cross-fitting). ``guard_context``: a class
+        keeps its context terms only if they raised its held-back AP on both halves of the frames
+        (:func:`holoscene.context.calibration.context_guard`; gains in ``context_guard``)."""
         frames, ground_truth = list(frames), list(ground_truth)
         if len(frames) != len(ground_truth):
             raise ValueError(f"ground_truth: {len(ground_truth)} frames for {len(frames)} detection frames")
@@ -383,22 +388,28 @@ class ContextModel:
             raise ValueError(f"ratio_models: {len(lr_models)} models for {len(frames)} frames")
         size = self._size(image_size)
         data: dict[str, list[list[float]]] = {}
+        per_frame: list[dict] = []
         for k, (dets, gts) in enumerate(zip(frames, ground_truth)):
             dets = list(dets)
             y = match_detections(dets, list(gts), iou)
             rows, feats, _, _, _ = lr_models[k]._log_ratios(dets, size, seed + k)
+            per_frame.append({c: (list(r), np.asarray(feats[c], np.float64).reshape(-1, 3)) for c, r in rows.items()})
             for c, r in rows.items():
                 for j, i in enumerate(r):
                     if y[i] >= 0:
                         data.setdefault(c, []).append([dets[i].score, *feats[c][j], float(y[i])])
         calib, beta = {}, self.config.context_weight
+        guard = context_guard(frames, ground_truth, per_frame, self.classes, beta, l2, iou) if guard_context else {}
         for c in self.potentials.classes:
             arr = np.asarray(data.get(c, np.zeros((0, 5))))
             p = fit_score_model(arr[:, 0], arr[:, 1:4], arr[:, 4], beta, l2) if len(arr) else None
+            if p is not None and guard_context and not (c in guard and min(guard[c]) > 0):
+                p = raw_score_model(arr[:, 0], arr[:, 4], beta, l2)  # the context did not help both halves
             calib[c] = p if p is not None else (0.0, 1.0, 0.0, 0.0, 0.0)  # too few of its own: its score as it is
         out = ContextModel(self.potentials, self.tree, self.config, self.image_size, calib, self.geometry,
                            self.box_model)
         out.box_guard = dict(self.box_guard)
         out.split_model, out.split_guard = self.split_model, dict(self.split_guard)
         out.proposal_model = self.proposal_model
+        out.context_guard = guard
         return out

@@ -26,6 +26,7 @@ The metrics JSON::
      "fp_to_tp", "tp_to_fp"}, "splits": null | (with context.split_boxes) {"classes", "guard", "placement",
      "ap_context_without", "mean_ap_gain_without", "count", "correct", "precision", "per_frame"}, "proposals":
      null | (with context.propose) {"classes", "guard", the same figures}, "calibration": {class: [a, b, c]} | null,
+     "context_guard": {class: [held-back AP gain of the context terms on each half, points]} | null,
      "uncalibrated": {"ap_context", "mean_ap_gain"} | null, "source", "frames", "detections",
      "unknown_categories", "config", "errors": {"raw" | "context_detections" | "context": per class
      {"ap", "ap_ranked", "recall_ceiling", "localisation_misses", "misses", "labelled"}} (eval_context_errors:
@@ -82,6 +83,8 @@ class EvalContextConfig(Config):
                                               "adas output) to rescore instead of running the detector")
     calibrate: bool = option(True, doc="fit the per-class score models on the training sequence's detections")
     calibration_l2: float = option(1.0, ge=0, doc="penalty pulling each score model towards the uncalibrated rule")
+    calibration_guard: bool = option(True, doc="a class keeps its score model's context terms only if they raise "
+                                               "its held-back AP on both halves of the training frames")
     train_detections: str | None = option(None, doc="the training sequence's detections for the calibration, as "
                                                     "'detections' (null: run the detector; with 'detections' "
                                                     "given and this null, no calibration)")
@@ -247,7 +250,8 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
         models = {k: m.fit_boxes([f[0] for f in tr], [f[1] for f in tr], tr[0][2]) for k, m in models.items()}
     if tr is not None and cfg.calibrate:
         fit = {k: m.calibrate([f[0] for f in tr], [f[1] for f in tr], tr[0][2], cfg.iou, cfg.context.seed,
-                              cfg.calibration_l2, cross_fitted_models(m, scenes, len(tr)))
+                              cfg.calibration_l2, cross_fitted_models(m, scenes, len(tr)),
+                              guard_context=cfg.calibration_guard)
                for k, m in models.items()}
         uncal = models["alg41"]
         models = fit
@@ -339,7 +343,8 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
                    "context": error_analysis(rescored["alg41"], gts, classes, cfg.iou)},
         "source": cfg.source,
         "calibration": {c: [round(x, 4) for x in v] for c, v in models["alg41"].calibration.items()}
-        if uncal is not None else None, "uncalibrated": uncalibrated, "temporal_context": temporal, "frames": len(frames), "detections": int(sum(len(d) for d in raw)),
+        if uncal is not None else None,
+        "context_guard": dict(models["alg41"].context_guard) if uncal is not None else None, "uncalibrated": uncalibrated, "temporal_context": temporal, "frames": len(frames), "detections": int(sum(len(d) for d in raw)),
         "detections_per_frame": round(float(np.mean([len(d) for d in raw])), 2),
         "unknown_categories": sorted(unknown), "train": str(train_dir), "test": str(test_dir),
         "config": cfg.to_dict()}
