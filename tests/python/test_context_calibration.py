@@ -135,14 +135,22 @@ def test_context_guard_keeps_a_context_that_helps_both_halves_and_drops_noise():
     assert context_guard(frames[:2], gts[:2], feats[:2], ["vehicle"], beta=0.5) == {}  # 3 correct a half
 
 
-def test_calibrate_guard_reports_per_class_gains_and_can_be_turned_off():
+def test_calibrate_guard_reports_per_class_gains_and_is_off_by_default():
     model = ContextModel.fit(toy_scenes())
     train, train_gt = _toy_frames(1)
-    cal = model.calibrate(train, train_gt)
+    cal = model.calibrate(train, train_gt, guard_context=True)
     # The sky vehicles: the context separates them on both halves, so vehicle keeps its context term.
     assert min(cal.context_guard["vehicle"]) > 0 and cal.calibration["vehicle"][2] > 0
     for c, p in cal.calibration.items():   # every class the guard did not pass ranks by its raw score
         if not (c in cal.context_guard and min(cal.context_guard[c]) > 0):
             assert p[2:] == (0.0, 0.0, 0.0)
-    off = model.calibrate(train, train_gt, guard_context=False)
+    off = model.calibrate(train, train_gt)
     assert off.context_guard == {} and off.calibration["vehicle"] == cal.calibration["vehicle"]
+    # A detector that already ranks the sky vehicles last (AP 1): the context cannot raise a held-back AP,
+    # so the guarded calibration keeps vehicle's raw ranking; unguarded it uses the context.
+    ranked = [[Detection(d.category, 0.05 if k == len(f) - 1 else 0.95, d.box) for k, d in enumerate(f)]
+              for f in train]
+    guarded, plain = model.calibrate(ranked, train_gt, guard_context=True), model.calibrate(ranked, train_gt)
+    assert max(guarded.context_guard["vehicle"]) <= 0
+    assert guarded.calibration["vehicle"][2:] == (0.0, 0.0, 0.0) != plain.calibration["vehicle"][2:]
+    assert guarded.calibration["vehicle"][1] > 0

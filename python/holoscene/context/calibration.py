@@ -20,7 +20,10 @@ applied to the other half (and the other way round), and the held-back AP of the
 is compared with its AP by the raw score alone. A class keeps its context terms only when they raise the
 held-back AP on BOTH halves; otherwise it keeps a calibration of its raw score alone (c = d = e = 0: the raw
 ranking). One training sequence's in-sample fit can pass a context that does not transfer; a gain that holds
-on two disjoint halves of the street is less likely to be such an accident.
+on two disjoint halves of the street is less likely to be such an accident. Off by default
+(``ContextModel.calibrate(guard_context=True)``, ``eval context`` config ``calibration_guard: true``): on
+held-out streets its 20-frame halves were too noisy and dropped context that transferred (BENCHMARKS.md,
+"The no-loss condition").
 """
 from __future__ import annotations
 

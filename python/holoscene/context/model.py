@@ -371,14 +371,15 @@ class ContextModel:
     def calibrate(self, frames: Sequence[Sequence[Detection]], ground_truth: Sequence[Sequence[GroundTruthBox]],
                   image_size: tuple[int, int] | None = None, iou: float = 0.5, seed: int = 0,
                   l2: float = 1.0, ratio_models: Sequence["ContextModel"] | None = None,
-                  guard_context: bool = True) -> "ContextModel":
+                  guard_context: bool = False) -> "ContextModel":
         """A copy of the model with per-class score models fitted on labelled frames (their detections and
         ground truth; frame k runs the NBP with seed + k); a class without enough correct and wrong
         detections of its own keeps its detector's score (0, 1, 0): no evidence that the context helps it
         (:mod:`holoscene.context.calibration`). ``ratio_models`` (one per frame, default this model): the
         models whose NBP gives each frame's likelihood ratios, e.g. models learned without that frame's
-        labels, so that the ratios are as reliable as on new data (cross-fitting). ``guard_context``: a class
-        keeps its context terms only if they raised its held-back AP on both halves of the frames
+        labels, so that the ratios are as reliable as on new data (cross-fitting). ``guard_context`` (off by default: on held-out
+        streets its 20-frame halves dropped context that transferred): a class keeps its context terms only if
+        they raised its held-back AP on both halves of the frames
         (:func:`holoscene.context.calibration.context_guard`; gains in ``context_guard``)."""
         frames, ground_truth = list(frames), list(ground_truth)
         if len(frames) != len(ground_truth):

@@ -83,8 +83,9 @@ class EvalContextConfig(Config):
                                               "adas output) to rescore instead of running the detector")
     calibrate: bool = option(True, doc="fit the per-class score models on the training sequence's detections")
     calibration_l2: float = option(1.0, ge=0, doc="penalty pulling each score model towards the uncalibrated rule")
-    calibration_guard: bool = option(True, doc="a class keeps its score model's context terms only if they raise "
-                                               "its held-back AP on both halves of the training frames")
+    calibration_guard: bool = option(False, doc="a class keeps its score model's context terms only if they "
+                                                "raise its held-back AP on both halves of the training frames (off: "
+                                                "on held-out streets it dropped context that transferred)")
     train_detections: str | None = option(None, doc="the training sequence's detections for the calibration, as "
                                                     "'detections' (null: run the detector; with 'detections' "
                                                     "given and this null, no calibration)")
