@@ -31,7 +31,10 @@ Guard (cross-fitting): a model fitted on one half of the training frames is appl
 the other way round); a class gets splits only when its AP there (IoU 0.5, its detections as the model
 outputs them plus the hypotheses) rises on the sum of both halves and falls on neither, **and** at least
 :data:`MIN_PRECISION` of its held-back hypotheses (placed ``below``, so each is matched on its own) were
-correct; of the two placements the one with the larger gain is kept.
+correct; of the two placements ``below`` is kept unless ``within`` beat it by at least
+:data:`WITHIN_MARGIN` AP points on each held-back half. ``below`` cannot lower the class's AP, ``within``
+can: on held-out streets a ``within`` that had won by 0.6-0.7 points a half lost tree up to 9 points, so
+the risky placement must win by more than the loss the issue tolerates (1 point), on both halves.
 """
 from __future__ import annotations
 
@@ -47,7 +50,7 @@ from .boxes import _frame_boxes, _image_size
 from .calibration import match_detections
 
 __all__ = ["SplitClass", "SplitModel", "split_hypotheses", "with_splits", "fit_split_model", "template_pool",
-           "GRID", "TOPS", "MAX_TEMPLATES", "MIN_NEW", "MIN_P", "MIN_PRECISION", "L2", "PLACEMENTS",
+           "GRID", "TOPS", "MAX_TEMPLATES", "MIN_NEW", "MIN_P", "MIN_PRECISION", "WITHIN_MARGIN", "L2", "PLACEMENTS",
            "SOURCE"]
 
 #: template edges u0 < u1 on multiples of 1 / GRID of the box width
@@ -65,6 +68,8 @@ MIN_P = 0.02
 #: predictions they claim to be (a box ranked below every detection cannot lower the AP, so the AP alone would
 #: pass near-random boxes)
 MIN_PRECISION = MIN_P
+#: ``within`` is chosen only when its held-back AP beats ``below``'s by at least this (points) on each half
+WITHIN_MARGIN = 1.0
 #: ridge penalty on the logistic slope
 L2 = 1.0
 #: where the hypotheses are ranked among the class's detections
@@ -258,12 +263,13 @@ def _ap(c, out_frames, gts) -> float:
 
 
 def fit_split_model(detector_boxes: Sequence[Sequence], outputs: Sequence[Sequence[Detection]],
-                    ground_truth: Sequence[Sequence[GroundTruthBox]], image_size, classes: Sequence[str]
-                    ) -> tuple[SplitModel, dict[str, dict]]:
+                    ground_truth: Sequence[Sequence[GroundTruthBox]], image_size, classes: Sequence[str],
+                    within_margin: float = WITHIN_MARGIN) -> tuple[SplitModel, dict[str, dict]]:
     """The split hypotheses of ``classes`` learned from labelled training frames: per frame the detector's
     boxes (n, 4), the model's output for them (same order: scores and boxes as inference gives them) and the
     ground truth; kept for the classes that pass the cross-fitted guard (module doc). Also per class the
-    guard's figures: AP gain in points on the held-back halves per placement, and the placement chosen."""
+    guard's figures: AP gain in points on the held-back halves per placement, and the placement chosen.
+    ``within_margin``: :data:`WITHIN_MARGIN` (0: the placement with the larger summed gain, as before)."""
     W, _ = _image_size(image_size)
     det_frames = [np.asarray(b, np.float64).reshape(-1, 4) for b in detector_boxes]
     out_frames, gts = [list(o) for o in outputs], [list(g) for g in ground_truth]
@@ -297,8 +303,13 @@ def fit_split_model(detector_boxes: Sequence[Sequence], outputs: Sequence[Sequen
     for c in classes:
         ok = {p: g for p, g in gain[c].items() if g and min(g) >= 0.0 and sum(g) > 0.0}
         precision = correct[c] / count[c] if count[c] else 0.0
+        if "within" in ok and "below" in ok and \
+                min(w - b for w, b in zip(ok["within"], ok["below"])) < within_margin:
+            del ok["within"]  # the safe placement unless the risky one clearly won on both halves
         best = max(ok, key=lambda p: sum(ok[p])) if ok and precision >= MIN_PRECISION else None
         guard[c] = {"gain_within": round(sum(gain[c]["within"]), 3), "gain_below": round(sum(gain[c]["below"]), 3),
+                    "halves_within": [round(g, 3) for g in gain[c]["within"]],
+                    "halves_below": [round(g, 3) for g in gain[c]["below"]],
                     "hypotheses": count[c], "correct": correct[c], "precision": round(precision, 4),
                     "placement": best}
         if best is not None:
