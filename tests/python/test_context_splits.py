@@ -8,7 +8,7 @@ import pytest
 
 from holoscene.context import ContextConfig, ContextModel
 from holoscene.context.scenes import LabelledScene, SceneObject
-from holoscene.context.splits import (MIN_PRECISION, SplitClass, SplitModel, fit_split_model, split_hypotheses,
+from holoscene.context.splits import (MIN_PRECISION, WITHIN_MARGIN, SplitClass, SplitModel, fit_split_model, split_hypotheses,
                                       template_pool, with_splits)
 from holoscene.detect.detection import Detection
 from holoscene.detect.evaluate import GroundTruthBox, evaluate_detections, iou_matrix
@@ -202,3 +202,26 @@ def test_context_model_fit_splits_round_trip(tmp_path):
     d = base.to_dict()
     assert "splits" not in d and ContextModel.load(base.save(tmp_path / "o.json")).split_model is None
     assert m.infer([], seed=0).detections == []
+
+
+def test_below_cannot_lower_the_ap_and_within_needs_a_clear_win_on_both_halves(fitted):
+    frames, gts = _frames(1)
+    _, guard = fitted
+    g = guard["building"]
+    diff = [w - b for w, b in zip(g["halves_within"], g["halves_below"])]
+    assert len(diff) == 2 and (g["placement"] == "within") == (min(diff) >= WITHIN_MARGIN)
+    # Without the margin the larger summed gain wins (the earlier rule); with a huge one always ``below``.
+    _, old = fit_split_model(_boxes(frames), frames, gts, SIZE, ["building"], within_margin=0.0)
+    ok = [p for p in ("within", "below") if min(old["building"]["halves_" + p]) >= 0]
+    assert old["building"]["placement"] == max(ok, key=lambda p: old["building"]["gain_" + p])
+    model, safe = fit_split_model(_boxes(frames), frames, gts, SIZE, ["building"], within_margin=100.0)
+    assert safe["building"]["placement"] == "below" and model.classes["building"].placement == "below"
+    # Why ``below`` is the safe one: on new frames whose detector ranks the buildings any way at all (scores
+    # above the class's floor, half its lowest training score), the hypotheses below every detection never
+    # lower the AP (they only add recall at the tail).
+    rng = np.random.default_rng(5)
+    for seed in (7, 8, 9):
+        test, tgts = _frames(seed, n=20)
+        test = [[Detection(d.category, float(rng.uniform(0.3, 1.0)), d.box) for d in f] for f in test]
+        ext = [with_splits(model, f, b, SIZE) for f, b in zip(test, _boxes(test))]
+        assert evaluate_detections(ext, tgts, "building").ap >= evaluate_detections(test, tgts, "building").ap
