@@ -90,16 +90,30 @@ def _weighted_median(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
 CUT_ROW = 1.0  # a 2D box starting at or above this image row was cut by the image's top edge
 
 
-def merge_observations(obs: Sequence[Observation], counts: Sequence[float] | None = None) -> ExtractedObject:
+YAW_FLOOR = 0.05  # the yaw weight of a square footprint, relative to a line's
+
+
+def _yaw_weights(obs: Sequence[Observation], w: np.ndarray) -> np.ndarray:
+    """Yaw weights: the score weights times the footprint's elongation (long - short) / (long + short), floored at
+    YAW_FLOOR. A square footprint's fitted rectangle may take any yaw (a small object's few points, a partial view
+    of a phone); an elongated one's yaw follows its long side."""
+    fp = np.array([o.box.size[:2] for o in obs], dtype=float)
+    elong = np.abs(fp[:, 0] - fp[:, 1]) / np.maximum(fp.sum(axis=1), 1e-9)
+    return w * np.maximum(elong, YAW_FLOOR)
+
+
+def merge_observations(obs: Sequence[Observation], counts: Sequence[float] | None = None,
+                       elongation_yaw: bool = True) -> ExtractedObject:
     """One object from observations of one category (weighted by score); ``counts``: how many observations each
-    one stands for (an evenly thinned reservoir, :mod:`.summary`), None: one each (the exact merge)."""
+    one stands for (an evenly thinned reservoir, :mod:`.summary`), None: one each (the exact merge);
+    ``elongation_yaw``: the mean yaw weights each footprint by its elongation too (:func:`_yaw_weights`)."""
     w = np.array([max(o.score, 1e-3) for o in obs])
     if counts is not None:
         w = w * np.asarray(counts, dtype=float)
     centers = np.array([o.box.center for o in obs])
     center = (w[:, None] * centers).sum(0) / w.sum()
     # Sizes: a rectangle's x/y extents swap with a quarter turn of yaw, so sort them along the mean yaw.
-    yaw = _yaw_mean([o.box.yaw for o in obs], w)
+    yaw = _yaw_mean([o.box.yaw for o in obs], _yaw_weights(obs, w) if elongation_yaw else w)
     sizes = []
     for o in obs:
         sx, sy, sz = o.box.size
