@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from holoscene.scenegraph import Box3D
-from holoscene.scenegraph.extraction import Observation, _yaw_weights, merge_observations
+from holoscene.scenegraph.extraction import (ExtractionConfig, Observation, _yaw_weights, extract_objects,
+                                             merge_observations)
 
 GT_YAW, GT_SIZE = 0.3, (0.15, 0.07)
 
@@ -48,7 +49,7 @@ def test_equally_elongated_views_keep_the_score_weighted_mean():
     obs = [fitted_view(rng, k, partial=False) for k in range(6)]
     for o in obs:
         o.box = Box3D(o.box.center, (0.1, 0.05, 0.01), o.box.yaw)
-    assert merge_observations(obs).box.yaw == pytest.approx(merge_observations(obs, elongation_yaw=False).box.yaw)
+    assert merge_observations(obs, elongation_yaw=True).box.yaw == pytest.approx(merge_observations(obs, elongation_yaw=False).box.yaw)
 
 
 def test_yaw_weights_of_a_square_and_a_line():
@@ -62,5 +63,19 @@ def test_size_follows_the_weighted_yaw():
     """The sizes are put on the merged yaw's axes: the long side stays the long side."""
     rng = np.random.default_rng(7)
     obs = [fitted_view(rng, k, partial=k % 3 == 1) for k in range(10)]
-    m = merge_observations(obs)
+    m = merge_observations(obs, elongation_yaw=True)
     assert max(m.box.size[:2]) == pytest.approx(GT_SIZE[0], abs=0.03)
+
+
+def test_extract_objects_option_against_the_ground_truth():
+    """ExtractionConfig.elongation_yaw reaches extract_objects: one phone, its merged yaw nearer the GT's on
+    average than the default (off) extraction's."""
+    err = {True: [], False: []}
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        obs = [fitted_view(rng, k, partial=k % 2 == 1) for k in range(10)]
+        for on in err:
+            objs = extract_objects(obs, ExtractionConfig(elongation_yaw=on))
+            assert len(objs) == 1
+            err[on].append(yaw_error_deg(objs[0].box.yaw))
+    assert np.mean(err[True]) < 0.9 * np.mean(err[False])

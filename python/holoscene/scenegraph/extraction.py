@@ -63,6 +63,9 @@ class ExtractionConfig(Config):
                                  "overlap by less than this share of the smaller one (touching books' boxes "
                                  "overlap; a duplicate the NMS kept mostly nests; 0: only boxes that do not "
                                  "overlap; the tried 0.5 is off: conference chairs, BENCHMARKS.md sgroom9)")
+    elongation_yaw: bool = option(False, doc="the merged yaw weights each footprint by its elongation (a square "
+                                  "partial view's rectangle takes any yaw); only in this extraction, the global merge "
+                                  "keeps the score-weighted mean (off: mixed on dev, BENCHMARKS.md sgbox10)")
 
 
 def same_object_distance(box: Box3D, cfg: ExtractionConfig) -> float:
@@ -103,7 +106,7 @@ def _yaw_weights(obs: Sequence[Observation], w: np.ndarray) -> np.ndarray:
 
 
 def merge_observations(obs: Sequence[Observation], counts: Sequence[float] | None = None,
-                       elongation_yaw: bool = True) -> ExtractedObject:
+                       elongation_yaw: bool = False) -> ExtractedObject:
     """One object from observations of one category (weighted by score); ``counts``: how many observations each
     one stands for (an evenly thinned reservoir, :mod:`.summary`), None: one each (the exact merge);
     ``elongation_yaw``: the mean yaw weights each footprint by its elongation too (:func:`_yaw_weights`)."""
@@ -182,7 +185,7 @@ def extract_objects(observations: Iterable[Observation], config: ExtractionConfi
             groups[best].append(o)
             means[best] += (c - means[best]) / len(groups[best])
             frames_of[best].add(o.frame)
-    return _merge_pass([merge_observations(g) for g in groups], cfg)
+    return _merge_pass([merge_observations(g, elongation_yaw=cfg.elongation_yaw) for g in groups], cfg)
 
 
 def _merge_pass(objs: list[ExtractedObject], cfg: ExtractionConfig) -> list[ExtractedObject]:
@@ -206,7 +209,7 @@ def _merge_pass(objs: list[ExtractedObject], cfg: ExtractionConfig) -> list[Extr
         if pair is None:
             return objs
         a, b = pair
-        merged = merge_observations(objs[a].observations + objs[b].observations)
+        merged = merge_observations(objs[a].observations + objs[b].observations, elongation_yaw=cfg.elongation_yaw)
         objs = [o for k, o in enumerate(objs) if k not in pair] + [merged]
 
 
