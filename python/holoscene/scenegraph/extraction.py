@@ -63,6 +63,9 @@ class ExtractionConfig(Config):
                                  "overlap by less than this share of the smaller one (touching books' boxes "
                                  "overlap; a duplicate the NMS kept mostly nests; 0: only boxes that do not "
                                  "overlap; the tried 0.5 is off: conference chairs, BENCHMARKS.md sgroom9)")
+    elongation_yaw: bool = option(False, doc="the merged yaw weights each footprint by its elongation (a square "
+                                  "partial view's rectangle takes any yaw); only in this extraction, the global merge "
+                                  "keeps the score-weighted mean (off: mixed on dev, BENCHMARKS.md sgbox10)")
 
 
 def same_object_distance(box: Box3D, cfg: ExtractionConfig) -> float:
@@ -90,16 +93,30 @@ def _weighted_median(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
 CUT_ROW = 1.0  # a 2D box starting at or above this image row was cut by the image's top edge
 
 
-def merge_observations(obs: Sequence[Observation], counts: Sequence[float] | None = None) -> ExtractedObject:
+YAW_FLOOR = 0.05  # the yaw weight of a square footprint, relative to a line's
+
+
+def _yaw_weights(obs: Sequence[Observation], w: np.ndarray) -> np.ndarray:
+    """Yaw weights: the score weights times the footprint's elongation (long - short) / (long + short), floored at
+    YAW_FLOOR. A square footprint's fitted rectangle may take any yaw (a small object's few points, a partial view
+    of a phone); an elongated one's yaw follows its long side."""
+    fp = np.array([o.box.size[:2] for o in obs], dtype=float)
+    elong = np.abs(fp[:, 0] - fp[:, 1]) / np.maximum(fp.sum(axis=1), 1e-9)
+    return w * np.maximum(elong, YAW_FLOOR)
+
+
+def merge_observations(obs: Sequence[Observation], counts: Sequence[float] | None = None,
+                       elongation_yaw: bool = False) -> ExtractedObject:
     """One object from observations of one category (weighted by score); ``counts``: how many observations each
-    one stands for (an evenly thinned reservoir, :mod:`.summary`), None: one each (the exact merge)."""
+    one stands for (an evenly thinned reservoir, :mod:`.summary`), None: one each (the exact merge);
+    ``elongation_yaw``: the mean yaw weights each footprint by its elongation too (:func:`_yaw_weights`)."""
     w = np.array([max(o.score, 1e-3) for o in obs])
     if counts is not None:
         w = w * np.asarray(counts, dtype=float)
     centers = np.array([o.box.center for o in obs])
     center = (w[:, None] * centers).sum(0) / w.sum()
     # Sizes: a rectangle's x/y extents swap with a quarter turn of yaw, so sort them along the mean yaw.
-    yaw = _yaw_mean([o.box.yaw for o in obs], w)
+    yaw = _yaw_mean([o.box.yaw for o in obs], _yaw_weights(obs, w) if elongation_yaw else w)
     sizes = []
     for o in obs:
         sx, sy, sz = o.box.size
@@ -168,7 +185,7 @@ def extract_objects(observations: Iterable[Observation], config: ExtractionConfi
             groups[best].append(o)
             means[best] += (c - means[best]) / len(groups[best])
             frames_of[best].add(o.frame)
-    return _merge_pass([merge_observations(g) for g in groups], cfg)
+    return _merge_pass([merge_observations(g, elongation_yaw=cfg.elongation_yaw) for g in groups], cfg)
 
 
 def _merge_pass(objs: list[ExtractedObject], cfg: ExtractionConfig) -> list[ExtractedObject]:
@@ -192,7 +209,7 @@ def _merge_pass(objs: list[ExtractedObject], cfg: ExtractionConfig) -> list[Extr
         if pair is None:
             return objs
         a, b = pair
-        merged = merge_observations(objs[a].observations + objs[b].observations)
+        merged = merge_observations(objs[a].observations + objs[b].observations, elongation_yaw=cfg.elongation_yaw)
         objs = [o for k, o in enumerate(objs) if k not in pair] + [merged]
 
 
