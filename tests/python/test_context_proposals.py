@@ -280,3 +280,80 @@ def test_fit_to_detector_fits_the_proposals_as_eval_context_does():
     assert [d.box for d in got.infer(frame, SIZE, seed=0).detections] == \
         [d.box for d in peer.infer(frame, SIZE, seed=0).detections]
     assert fit_to_detector(model, scenes, frames, gts, SIZE, splits=True).proposal_model is None
+
+
+def test_visible_part_is_the_widest_run_no_occluder_covers():
+    """Against boxes worked out by hand: a tree over the right 60 % of a candidate leaves its left 40 %; two
+    occluders leave the wider gap; a sky box holding the candidate (a region behind it), a vehicle over only
+    its lowest rows and an occluder leaving a sliver give no visible part."""
+    from holoscene.context.proposals import _visible
+
+    cand = np.array([[100.0, 100.0, 300.0, 250.0]] * 5)
+    for dets, want in (([Detection("tree", 0.8, (180, 80, 320, 260))], (100, 100, 180, 250)),
+                       ([Detection("tree", 0.8, (90, 90, 130, 260)), Detection("tree", 0.7, (190, 90, 240, 260))],
+                        (130, 100, 190, 250)),
+                       ([Detection("sky", 0.9, (0, 0, 640, 300))], None),
+                       ([Detection("vehicle", 0.9, (120, 200, 290, 250))], None),
+                       ([Detection("tree", 0.8, (120, 80, 320, 260))], None)):
+        idx, boxes = _visible(cand[:1], dets)
+        if want is None:
+            assert len(idx) == 0 and boxes.shape == (0, 4)
+        else:
+            assert idx.tolist() == [0] and boxes[0] == pytest.approx(want)
+    assert len(_visible(cand, [])[0]) == 0
+
+
+def _occluded_frames(seed, n=100):
+    """A row of two buildings of the same size at a random place, the left one detected; the right one is
+    detected, absent (a tree may stand there), or missed behind a detected tree that covers it from a random
+    column on (its labelled box then the visible left 28-65 %, IoU < 0.5 with its full box)."""
+    rng = np.random.default_rng(seed)
+    frames, gts = [], []
+    for _ in range(n):
+        x0, y0, w, h = (float(v) for v in rng.uniform((20, 60, 60, 100), (380, 120, 120, 160)))
+        a, b = (x0, y0, x0 + w, y0 + h), (x0 + w + 20, y0, x0 + 2 * w + 20, y0 + h)
+        dets = [Detection("sky", 0.9, (0, 0, 640, 40)), Detection("building", float(rng.uniform(0.5, 0.9)), a)]
+        gt = [GroundTruthBox("building", a)]
+        state = rng.choice(["detected", "absent", "occluded", "tree"])
+        cut = b[0] + float(rng.uniform(0.28, 0.65)) * w
+        tree = Detection("tree", float(rng.uniform(0.6, 0.9)), (cut, y0 - 20, cut + w, y0 + h + 10))
+        if state == "detected":
+            dets.append(Detection("building", float(rng.uniform(0.5, 0.9)), b))
+            gt.append(GroundTruthBox("building", b))
+        elif state in ("occluded", "tree"):
+            dets.append(tree)
+            gt.append(GroundTruthBox("tree", tree.box))
+            if state == "occluded":
+                gt.append(GroundTruthBox("building", (b[0], y0, cut, y0 + h)))
+        frames.append(dets)
+        gts.append(gt)
+    return frames, gts
+
+
+def test_guard_takes_the_visible_parts_where_missed_objects_are_occluded():
+    """The missed buildings are the visible parts of places a tree covers, beside a detected building: the
+    relation's full box never matches them, so without visible parts the building gets no proposals; with
+    them the guard keeps them, and on new frames they raise its AP; each is marked as a visible part."""
+    frames, gts = _occluded_frames(1)
+    classes = ["building", "sky", "tree"]
+    off = fit_proposal_model(frames, gts, [None] * len(frames), SIZE, classes, per_class=2, visible=False)
+    on = fit_proposal_model(frames, gts, [None] * len(frames), SIZE, classes, per_class=2)
+    assert "building" not in off.classes and not any(off.visible.values())
+    assert "building" in on.classes and on.visible["building"] and on.guard["building"] > 0
+    test, tgt = _occluded_frames(2)
+    out = [propose(on, d, SIZE, None) for d in test]
+    hit = [(w["visible_part"], "visible part" in w["reason"]) for (extra, why), g in zip(out, tgt)
+           for x, w in zip(extra, why) if x.category == "building"
+           and iou_matrix([x.box], [y.box for y in g if y.category == "building"]).max() >= 0.5]
+    assert sum(v and r for v, r in hit) >= 5  # correct proposals that are visible parts (their reason says so)
+    ext = [list(d) + extra for d, (extra, _) in zip(test, out)]
+    ap = [evaluate_detections(f, tgt, "building", 0.5).ap for f in (test, ext)]
+    assert ap[1] > ap[0] + 0.03, ap
+    back = ProposalModel.from_dict(json.loads(json.dumps(on.to_dict())))
+    assert back.visible == on.visible
+    assert [propose(back, d, SIZE, None)[0] for d in test[:5]] == [x for x, _ in out[:5]]
+    old = on.to_dict()
+    del old["visible"]  # a file from before: no visible parts
+    assert ProposalModel.from_dict(old).visible == {}
+    with pytest.raises(ValueError, match="proposals: visible"):
+        ProposalModel.from_dict({**on.to_dict(), "visible": {"building": 1}})
