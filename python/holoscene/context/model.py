@@ -82,9 +82,6 @@ class ContextConfig(Config):
                                                        "proposal is a prediction, not a flood of boxes); the "
                                                        "guard keeps per class those ranks whose held-back "
                                                        "proposals were predictions (holoscene.context.proposals)")
-    propose_visible: bool = option(True, doc="proposal candidates include their visible parts: the widest run of "
-                                             "columns no occluding detection covers (fit_proposals; "
-                                             "holoscene.context.proposals)")
     seed: int = 0
 
     def check(self) -> None:
@@ -336,8 +333,7 @@ class ContextModel:
         out._cache = {}
         out.proposal_model = fit_proposal_model([r.detections for r in res], ground_truth,
                                                 [r.horizon for r in res], size, self.classes,
-                                                self._candidate_geometry(size), self.config.propose_per_class,
-                                                visible=self.config.propose_visible)
+                                                self._candidate_geometry(size), self.config.propose_per_class)
         return out
 
     def fit_boxes(self, frames: Sequence[Sequence[Detection]], ground_truth: Sequence[Sequence[GroundTruthBox]],

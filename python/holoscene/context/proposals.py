@@ -17,10 +17,7 @@ frames (one detector's detections, already rescored by the context model, and th
   is the fraction of labelled boxes it maps onto another labelled box of the class.
 * **Candidates** of a frame: the templates at the frame's horizon, and every relation applied to each of the
   :data:`MAX_ANCHORS` best-scored detections of the class, that no detection of the class overlaps by
-  IoU >= :data:`EXPLAINED_IOU` (a proposal there would be a duplicate); for a class whose guard chose them,
-  also each candidate's **visible part** (:func:`_visible`: the widest run of its columns no occluding
-  detection covers), since a labelled box is the visible extent and a missed object is often a hidden one.
-  A candidate and its visible part give at most one proposal.
+  IoU >= :data:`EXPLAINED_IOU` (a proposal there would be a duplicate).
 * **Score**: P(the candidate matches a labelled box that no detection found | features), a logistic model
   fitted by penalised maximum likelihood (like :mod:`.calibration`) on the training frames' candidates, with
   features (1, logit prior, the largest IoU with a detection of the class, the largest fraction of the
@@ -28,15 +25,15 @@ frames (one detector's detections, already rescored by the context model, and th
   score, the candidate's log geometry factor (horizon / height consistency, :mod:`.geometry`), whether the
   class was detected at all in the frame, the learned spatial relations of the other classes' detections to
   it (relation potential, vertical offset interval, co-occurrence: :func:`context_features`), whether the
-  candidate comes from a relation, its anchor detection's score, and whether it is a visible part). The score model is fitted on each of
+  candidate comes from a relation, and its anchor detection's score). The score model is fitted on each of
   :data:`BLOCKS` contiguous blocks of training frames under the templates / relations learned from the
   other blocks.
 * **Guard** (cross-fitting): a model fitted on one half of the training frames proposes on the other half
   (and the other way round); a class gets proposals only if its AP summed over the two halves rises and at
   least :data:`MIN_PRECISION` of those proposals were missed objects (a proposal appended below every score
   cannot lower the AP, so the AP alone would pass near-random boxes). The AP is measured with the proposals
-  placed ``within`` and ``below`` (:data:`PLACEMENTS`), with and without the visible parts, and the class
-  keeps the choice with the largest gain: where the proposals are less reliable than their probability says (the real region detector's
+  placed ``within`` and ``below`` (:data:`PLACEMENTS`), and the class keeps the placement with the larger
+  gain: where the proposals are less reliable than their probability says (the real region detector's
   buildings), ``within`` lowers the AP and ``below`` still adds their recall. A class without
   :data:`MIN_EACH` correct and wrong training candidates gets none.
 
@@ -75,9 +72,6 @@ MAX_RELATIONS = 8
 MAX_ANCHORS = 6
 #: a template a detection of its class overlaps by this IoU is explained by it (no proposal)
 EXPLAINED_IOU = 0.5
-#: a candidate's visible part (:func:`_visible`) is a candidate too when it keeps this fraction of the width
-#: (at least: narrower is a sliver; at most: wider is the same box)
-VISIBLE_MIN, VISIBLE_MAX = 0.25, 0.8
 #: a class needs this many correct and this many wrong training candidates to get a score model
 MIN_EACH = 5
 #: contiguous blocks of training frames the score model is cross-fitted over (module doc)
@@ -89,10 +83,7 @@ MIN_PRECISION = 0.1
 #: ridge penalty of the logistic score model (not on the intercept)
 L2 = 1.0
 FEATURES = ("1", "logit_prior", "iou_same", "inside_same", "covered_other", "log_geometry", "class_detected",
-            "relational", "anchor_score", "relation_support", "offset_support", "cooccurrence_support",
-            "visible_part")
-#: a file from before ``visible_part``: its coefficients are extended by 0 (it had no visible parts)
-_FEATURES_1 = FEATURES[:-1]
+            "relational", "anchor_score", "relation_support", "offset_support", "cooccurrence_support")
 _CTX_COLS = [FEATURES.index(f) for f in ("log_geometry", "relation_support", "offset_support",
                                          "cooccurrence_support")]
 
@@ -173,9 +164,6 @@ class ProposalModel:
     floor: dict[str, float] = field(default_factory=dict)
     #: per class the most proposals per frame the guard kept (at most ``per_class``; absent: ``per_class``)
     limit: dict[str, int] = field(default_factory=dict)
-    #: per class whether its candidates include their visible parts (:func:`_visible`; the guard's choice;
-    #: absent: no)
-    visible: dict[str, bool] = field(default_factory=dict)
 
     def score_scale(self, c: str) -> float:
         """What class ``c``'s proposal probabilities are multiplied by to give their scores (its placement)."""
@@ -205,8 +193,7 @@ class ProposalModel:
                 "guard": {c: float(v) for c, v in sorted(self.guard.items())},
                 "placement": dict(sorted(self.placement.items())),
                 "floor": {c: float(v) for c, v in sorted(self.floor.items())},
-                "limit": {c: int(v) for c, v in sorted(self.limit.items())}, 
-                "visible": {c: bool(v) for c, v in sorted(self.visible.items())}}
+                "limit": {c: int(v) for c, v in sorted(self.limit.items())}}
 
     @classmethod
     def from_dict(cls, d: dict) -> "ProposalModel":
@@ -215,8 +202,7 @@ class ProposalModel:
             raise ValueError(f"proposals: expected an object, got {type(d).__name__}")
         if d.get("version") not in (1, PROPOSALS_VERSION):  # version 1: no placement (every class within)
             raise ValueError(f"proposals: unsupported version {d.get('version')!r} (reads 1 and {PROPOSALS_VERSION})")
-        feats = list(d.get("features", FEATURES))
-        if feats not in (list(FEATURES), list(_FEATURES_1)):
+        if list(d.get("features", FEATURES)) != list(FEATURES):
             raise ValueError(f"proposals: features must be {list(FEATURES)}")
         missing = [f for f in ("templates", "prior", "coef") if f not in d]
         if missing:
@@ -225,8 +211,6 @@ class ProposalModel:
             t = {str(c): np.asarray(v, np.float64).reshape(-1, 4) for c, v in dict(d["templates"]).items()}
             p = {str(c): np.asarray(v, np.float64).reshape(-1) for c, v in dict(d["prior"]).items()}
             k = {str(c): np.asarray(v, np.float64).reshape(-1) for c, v in dict(d["coef"]).items()}
-            if len(feats) < len(FEATURES):
-                k = {c: np.r_[v, np.zeros(len(FEATURES) - len(feats))] for c, v in k.items()}
             r = {str(c): np.asarray(v, np.float64).reshape(-1, 4) for c, v in dict(d.get("relations", {})).items()}
             rp = {str(c): np.asarray(v, np.float64).reshape(-1) for c, v in dict(d.get("relation_prior", {})).items()}
             g = {str(c): float(v) for c, v in dict(d.get("guard", {})).items()}
@@ -248,11 +232,7 @@ class ProposalModel:
         if (not set(pl.values()) <= set(PLACEMENTS) or not all(0.0 <= v <= 1.0 for v in fl.values())
                 or not all(v >= 1 for v in lim.values())):
             raise ValueError(f"proposals: placement must be one of {PLACEMENTS}, floor in [0, 1] and limit >= 1")
-        vis = d.get("visible", {})
-        if not isinstance(vis, dict) or not all(isinstance(v, bool) for v in vis.values()):
-            raise ValueError(f"proposals: visible must map classes to true / false, got {vis!r}")
-        vis = {str(c): v for c, v in vis.items()}
-        return cls(t, p, r, rp, k, g, bool(d.get("relative_to_horizon", True)), per, mp, pl, fl, lim, vis)
+        return cls(t, p, r, rp, k, g, bool(d.get("relative_to_horizon", True)), per, mp, pl, fl, lim)
 
 
 def _to_pixels(t: np.ndarray, W: float, H: float, horizon: float) -> np.ndarray:
@@ -287,37 +267,9 @@ def _apply(rel: np.ndarray, anchors: np.ndarray, W: float) -> np.ndarray:
     return _mirror(a[None] + rel[:, None, :] * wh[None], W, flip[None, :])
 
 
-def _visible(boxes: np.ndarray, dets: Sequence[Detection]) -> tuple[np.ndarray, np.ndarray]:
-    """(indices, boxes) of the visible parts of candidate ``boxes``: the widest run of columns of each that no
-    occluding detection covers, where it is :data:`VISIBLE_MIN` to :data:`VISIBLE_MAX` of the width. An
-    occluder is a detection of any class over at least half the candidate's rows that does not hold most of
-    it (a region box behind it). Labelled boxes are visible extents, and an object the detector missed is
-    often one partly hidden by another, so its box is narrower than the template or relation that places it."""
-    if not len(dets) or not len(boxes):
-        return np.zeros(0, np.int64), np.zeros((0, 4))
-    D = np.array([d.box for d in dets], np.float64)
-    rows = (np.clip(np.minimum(boxes[:, None, 3], D[None, :, 3]) - np.maximum(boxes[:, None, 1], D[None, :, 1]),
-                    0.0, None) / np.maximum(boxes[:, 3:4] - boxes[:, 1:2], 1e-9))
-    occ = (rows >= 0.5) & (_inside(boxes, D) < 0.9)
-    keep, out = [], []
-    for i in np.flatnonzero(occ.any(axis=1)):
-        x0, x1 = boxes[i, 0], boxes[i, 2]
-        iv = sorted((max(a, x0), min(b, x1)) for a, b in D[occ[i]][:, [0, 2]] if b > x0 and a < x1)
-        best, at, lo = 0.0, (x0, x1), x0
-        for a, b in iv + [(x1, x1)]:
-            if a - lo > best:
-                best, at = a - lo, (lo, a)
-            lo = max(lo, b)
-        if VISIBLE_MIN * (x1 - x0) <= best <= VISIBLE_MAX * (x1 - x0):
-            keep.append(i)
-            out.append([at[0], boxes[i, 1], at[1], boxes[i, 3]])
-    return np.asarray(keep, np.int64), np.array(out, np.float64).reshape(-1, 4)
-
-
-def _generate(c, parts, dets, W, H, horizon, visible=False):
+def _generate(c, parts, dets, W, H, horizon):
     """All candidate boxes of class ``c`` in a frame: (boxes (m, 4), prior, relational 0/1, anchor score,
-    origin (m, 3): (0 template / 1 relation, its index, the anchor detection's index or -1)); with
-    ``visible`` also each one's visible part (:func:`_visible`, the same prior and origin)."""
+    origin (m, 3): (0 template / 1 relation, its index, the anchor detection's index or -1))."""
     t, p, r, rp = parts
     rows = [i for i, d in enumerate(dets) if d.category == c]
     rows = sorted(sorted(rows, key=lambda i: -dets[i].score)[:MAX_ANCHORS])  # the best-scored ones anchor
@@ -335,22 +287,15 @@ def _generate(c, parts, dets, W, H, horizon, visible=False):
         ascore.append(np.tile([dets[i].score for i in rows], len(r)))
         k, i = np.repeat(np.arange(len(r)), len(rows)), np.tile(np.asarray(rows, np.int64), len(r))
         origin.append(np.stack([np.ones(len(k), np.int64), k, i], axis=1))
-    out = [np.concatenate(x) for x in (boxes, prior, rel, ascore, origin)]
-    if visible:
-        j, vb = _visible(out[0], dets)
-        o = out[4][j].copy()
-        o[:, 0] += 2  # origin kind 2 / 3: a template's / a relation's visible part
-        out = [np.concatenate([out[0], vb])] + [np.concatenate([x, x[j]]) for x in out[1:4]] + [
-            np.concatenate([out[4], o])]
-    return tuple(out)
+    return (np.concatenate(boxes), np.concatenate(prior), np.concatenate(rel), np.concatenate(ascore),
+            np.concatenate(origin))
 
 
 def _candidates(c: str, parts, dets: Sequence[Detection], W: float, H: float, horizon: float,
-                geo: ContextFn | None, visible: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray, list]:
+                geo: ContextFn | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, list]:
     """(kept candidate indices, pixel boxes, features, origins) of the frame's unexplained candidates of ``c``
-    (``geo`` None: the context features are left 0, for the caller to fill; ``visible``: with their visible
-    parts)."""
-    boxes, prior, rel, ascore, origin = _generate(c, parts, dets, W, H, horizon, visible)
+    (``geo`` None: the context features are left 0, for the caller to fill)."""
+    boxes, prior, rel, ascore, origin = _generate(c, parts, dets, W, H, horizon)
     ok = ((boxes[:, 2] - boxes[:, 0]) >= 1.0) & ((boxes[:, 3] - boxes[:, 1]) >= 1.0)
     same = np.array([d.box for d in dets if d.category == c], np.float64).reshape(-1, 4)
     other = [d for d in dets if d.category != c]
@@ -368,8 +313,7 @@ def _candidates(c: str, parts, dets: Sequence[Detection], W: float, H: float, ho
         covered = np.zeros(len(idx))
     X = np.stack([np.ones(len(idx)), logit(np.clip(prior[idx], 0.01, 0.99)), iou, inside, covered,
                   np.zeros(len(idx)), np.full(len(idx), float(len(same) > 0)), rel[idx], ascore[idx],
-                  np.zeros(len(idx)), np.zeros(len(idx)), np.zeros(len(idx)),
-                  (origin[idx, 0] >= 2).astype(float)], axis=1)
+                  np.zeros(len(idx)), np.zeros(len(idx)), np.zeros(len(idx))], axis=1)
     if geo is not None:
         X[:, _CTX_COLS] = _context(geo, boxes, [c] * len(idx), dets)
     return idx, boxes, X, origin[idx]
@@ -391,7 +335,7 @@ def propose(model: ProposalModel, dets: Sequence[Detection], image_size, horizon
     W, H = _image_size(image_size)
     hz = float(horizon) if (model.relative_to_horizon and horizon is not None and math.isfinite(horizon)) else 0.0
     out, why = [], []
-    cand = [(c, *_candidates(c, model.parts(c), dets, W, H, hz, None, model.visible.get(c, False))) for c in model.classes]
+    cand = [(c, *_candidates(c, model.parts(c), dets, W, H, hz, None)) for c in model.classes]
     cand = [x for x in cand if len(x[1])]
     if geo is not None and cand:  # one call for every class's candidates
         f = _context(geo, np.concatenate([x[2] for x in cand]), [x[0] for x in cand for _ in x[1]], dets)
@@ -401,25 +345,21 @@ def propose(model: ProposalModel, dets: Sequence[Detection], image_size, horizon
     for c, idx, boxes, X, origin in cand:
         p = _prob(model.coef[c], X)
         taken: list[np.ndarray] = []
-        sources: set[tuple[int, int, int]] = set()
         most = min(model.per_class, model.limit.get(c, model.per_class))
         for j in np.argsort(-p, kind="stable"):
             if len(taken) >= most or p[j] < model.min_probability:
                 break
-            src = (int(origin[j, 0]) % 2, int(origin[j, 1]), int(origin[j, 2]))  # a box and its visible part: one
-            if src in sources or (taken and iou_matrix(boxes[j:j + 1], np.array(taken)).max() >= EXPLAINED_IOU):
+            if taken and iou_matrix(boxes[j:j + 1], np.array(taken)).max() >= EXPLAINED_IOU:
                 continue
             taken.append(boxes[j])
-            sources.add(src)
             out.append(Detection(c, float(p[j]) * model.score_scale(c), tuple(float(v) for v in boxes[j]),
                                  source=PROPOSAL_SOURCE))
-            kind, k, anchor = ("template", "relation")[int(origin[j, 0]) % 2], int(origin[j, 1]), int(origin[j, 2])
-            part = " (its visible part)" if origin[j, 0] >= 2 else ""
+            kind, k, anchor = ("template", "relation")[int(origin[j, 0])], int(origin[j, 1]), int(origin[j, 2])
             prior = 1.0 / (1.0 + math.exp(-X[j, 1]))
-            where = (f"{c} template {k} (in {100 * prior:.0f} % of the training frames){part}" if kind == "template" else
+            where = (f"{c} template {k} (in {100 * prior:.0f} % of the training frames)" if kind == "template" else
                      f"{c} relation {k} beside {c} detection {anchor} (holds for {100 * prior:.0f} % of the "
-                     f"training {c} boxes){part}")
-            why.append({"category": c, "kind": kind, "index": int(k), "anchor": int(anchor), "visible_part": bool(part),
+                     f"training {c} boxes)")
+            why.append({"category": c, "kind": kind, "index": int(k), "anchor": int(anchor),
                         "prior": round(prior, 4), "explained_iou": round(float(X[j, 2]), 4),
                         "horizon": round(hz, 4), "probability": round(float(p[j]), 4),
                         "reason": f"{where}; no {c} detection explains it (best IoU {X[j, 2]:.2f})"})

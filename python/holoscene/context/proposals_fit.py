@@ -104,12 +104,12 @@ def _fit_logistic(X: np.ndarray, y: np.ndarray) -> np.ndarray | None:
     return res.x if np.isfinite(res.x).all() else None
 
 
-def _samples(c, parts, frames, gts, hz, W, H, geo, visible) -> tuple[np.ndarray, np.ndarray]:
+def _samples(c, parts, frames, gts, hz, W, H, geo) -> tuple[np.ndarray, np.ndarray]:
     """Features and labels (1: matches a labelled box no detection of the frame found) of the candidates of
     ``parts`` (ProposalModel.parts) on labelled frames; candidates on a don't-care box are left out."""
     Xs, ys = [np.zeros((0, len(FEATURES)))], [np.zeros(0)]
     for dets, g, h in zip(frames, gts, hz):
-        idx, boxes, X, _ = _candidates(c, parts, dets, W, H, h, geo, visible)
+        idx, boxes, X, _ = _candidates(c, parts, dets, W, H, h, geo)
         if not len(idx):
             continue
         same = np.array([d.box for d in dets if d.category == c], np.float64).reshape(-1, 4)
@@ -124,11 +124,11 @@ def _samples(c, parts, frames, gts, hz, W, H, geo, visible) -> tuple[np.ndarray,
     return np.concatenate(Xs), np.concatenate(ys)
 
 
-def _fit(frames, gts, hz, W, H, classes, geo, relative, visible) -> ProposalModel:
+def _fit(frames, gts, hz, W, H, classes, geo, relative) -> ProposalModel:
     """Templates from all ``frames``; the score model from candidates of each of :data:`BLOCKS` contiguous
     blocks of frames under the templates of the other blocks (consecutive frames show the same street, so
     templates from a frame's own block would match it as if by knowledge of its labels)."""
-    m = ProposalModel(relative_to_horizon=relative, visible={c: visible for c in classes})
+    m = ProposalModel(relative_to_horizon=relative)
     n = len(frames)
     blocks = [list(range(n))[i * n // BLOCKS:(i + 1) * n // BLOCKS] for i in range(BLOCKS)]
     for c in classes:
@@ -149,7 +149,7 @@ def _fit(frames, gts, hz, W, H, classes, geo, relative, visible) -> ProposalMode
             parts = (*_templates(g_rest, [hz[k] for k in rest], W, H, c), *_relations(g_rest, W, c))
             if len(parts[0]) or len(parts[2]):
                 X, y = _samples(c, parts, [frames[k] for k in b], [gts[k] for k in b], [hz[k] for k in b], W, H,
-                                geo, visible)
+                                geo)
                 Xs.append(X)
                 ys.append(y)
         if Xs:
@@ -176,10 +176,10 @@ def _ap(frames, gts, c) -> float:
 def fit_proposal_model(frames: Sequence[Sequence[Detection]], ground_truth: Sequence[Sequence[GroundTruthBox]],
                        horizons: Sequence[float | None], image_size, classes: Sequence[str],
                        geo: ContextFn | None = None, per_class: int = 1,
-                       min_probability: float = MIN_PROBABILITY, visible: bool = True) -> ProposalModel:
+                       min_probability: float = MIN_PROBABILITY) -> ProposalModel:
     """The proposal model of ``classes`` learned from labelled frames (their rescored detections, ground truth
     and horizon rows, None without a geometry model), with the cross-fitted guard's AP change per class
-    (module doc); ``visible``: the candidates include their visible parts (:func:`.proposals._visible`)."""
+    (module doc)."""
     frames, gts = [list(f) for f in frames], [list(g) for g in ground_truth]
     horizons = list(horizons)
     if len(frames) != len(gts) or len(horizons) != len(frames):
@@ -193,15 +193,13 @@ def fit_proposal_model(frames: Sequence[Sequence[Detection]], ground_truth: Sequ
     hz = [float(h) if relative else 0.0 for h in horizons]
     classes = list(classes)
     ranks = range(1, per_class + 1)
-    parts = (False, True) if visible else (False,)  # candidates without / with their visible parts
-    gain = {c: {(k, p, v): 0.0 for k in ranks for p in PLACEMENTS for v in parts} for c in classes}
-    count = {c: {v: [0] * per_class for v in parts} for c in classes}
-    hits = {c: {v: [0] * per_class for v in parts} for c in classes}
+    gain = {c: {(k, p): 0.0 for k in ranks for p in PLACEMENTS} for c in classes}
+    count, hits = {c: [0] * per_class for c in classes}, {c: [0] * per_class for c in classes}
     floor = {c: 0.5 * min((d.score for f in frames for d in f if d.category == c), default=0.0) for c in classes}
     half = len(frames) // 2
-    for v in parts if half >= 1 else ():
+    if half >= 1:
         for a, b in ((slice(0, half), slice(half, None)), (slice(half, None), slice(0, half))):
-            m = _fit(frames[a], gts[a], hz[a], W, H, classes, geo, relative, v)
+            m = _fit(frames[a], gts[a], hz[a], W, H, classes, geo, relative)
             m.per_class, m.min_probability, m.guard = per_class, min_probability, {c: 1.0 for c in classes}
             test = frames[b]
             added = [propose(m, d, (W, H), h, geo)[0] for d, h in zip(test, hz[b])]
@@ -213,28 +211,23 @@ def fit_proposal_model(frames: Sequence[Sequence[Detection]], ground_truth: Sequ
                         f = floor[c] if p == "below" else 1.0
                         ext = [list(d) + [dataclasses.replace(x, score=x.score * f) for x, r in zip(e, rk)
                                           if x.category == c and r <= k] for d, e, rk in zip(test, added, rank)]
-                        gain[c][(k, p, v)] += 100.0 * (_ap(ext, gts[b], c) - base)
+                        gain[c][(k, p)] += 100.0 * (_ap(ext, gts[b], c) - base)
             for d, e, rk, g in zip(test, added, rank, gts[b]):
                 for x, r, y in zip(e, rk, match_detections(list(d) + e, g)[len(d):]):
-                    count[x.category][v][r - 1] += 1
-                    hits[x.category][v][r - 1] += int(y == 1)
-    fits = {v: _fit(frames, gts, hz, W, H, classes, geo, relative, v) for v in parts}
-    full = fits[False]
+                    count[x.category][r - 1] += 1
+                    hits[x.category][r - 1] += int(y == 1)
+    full = _fit(frames, gts, hz, W, H, classes, geo, relative)
     full.per_class, full.min_probability = per_class, min_probability
     full.floor = {c: round(floor[c], 6) for c in classes}
     full.guard = {}
     for c in classes:
         # up to k proposals per frame are kept only if at least MIN_PRECISION of the held-back proposals of
-        # ranks 1..k were missed objects (predictions, not a flood); of those k, the placements and the
-        # candidates with or without their visible parts, the one with the largest held-back AP gain
-        ok = []
-        for v in parts:
-            n, h = np.cumsum(count[c][v]), np.cumsum(hits[c][v])
-            ok += [(k, v) for k in ranks if n[k - 1] and h[k - 1] >= MIN_PRECISION * n[k - 1]]
-        k, p, v = max(((k, p, v) for k, v in (ok or [(1, False)]) for p in PLACEMENTS),
-                      key=lambda x: (round(gain[c][x], 9), -x[0], x[1] == "within", not x[2]))
-        full.limit[c], full.placement[c], full.visible[c] = k, p, v
-        if c in fits[v].coef:
-            full.coef[c] = fits[v].coef[c]
-        full.guard[c] = round(gain[c][(k, p, v)], 4) if ok else min(round(gain[c][(k, p, v)], 4), 0.0)
+        # ranks 1..k were missed objects (predictions, not a flood); of those k and the placements the one
+        # with the larger held-back AP gain
+        n, h = np.cumsum(count[c]), np.cumsum(hits[c])
+        ok = [k for k in ranks if n[k - 1] and h[k - 1] >= MIN_PRECISION * n[k - 1]]
+        k, p = max(((k, p) for k in (ok or [1]) for p in PLACEMENTS),
+                   key=lambda kp: (round(gain[c][kp], 9), -kp[0], kp[1] == "within"))
+        full.limit[c], full.placement[c] = k, p
+        full.guard[c] = round(gain[c][(k, p)], 4) if ok else min(round(gain[c][(k, p)], 4), 0.0)
     return full

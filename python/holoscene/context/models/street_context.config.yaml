@@ -19,5 +19,4 @@ refine_boxes: true
 split_boxes: true
 propose: true
 propose_per_class: 4
-propose_visible: true
 seed: 0
