@@ -121,6 +121,22 @@ def test_nan_position_is_skipped_not_tracked():
     assert len(out.tracks) == 1 and out.tracks[0].detection == 1
 
 
+
+def test_overflowing_distance_is_gated_out_without_warnings():
+    """A detection so far from a track that its Mahalanobis distance overflows is not matched to it (and no
+    NaN reaches the assignment); the real target keeps its id and a finite state."""
+    import warnings
+
+    tr = MultiObjectTracker()
+    for k in range(4):
+        tr.update(frame([[5.0 + k * DT, 1.0]]), k * DT)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # an overflow or invalid-value RuntimeWarning fails the test
+        out = tr.update(frame([[5.4, 1.0], [1e200, -1e200]]), 4 * DT)
+    assert out.assignment[0] >= 0 and out.assignment[1] != out.assignment[0]
+    near = [t for t in out.tracks if t.detection == 0]
+    assert len(near) == 1 and np.all(np.isfinite(near[0].position)) and abs(near[0].position[0] - 5.4) < 0.2
+
 # ---- lifting with ego motion -------------------------------------------------------------------------------
 def street_camera():
     from holoscene.sim.street.config import StereoRig

@@ -286,11 +286,12 @@ class MultiObjectTracker:
             a = self.P[:, 0, 0][:, None] + R[None, :, 0, 0]
             b = self.P[:, 0, 1][:, None] + R[None, :, 0, 1]
             dd = self.P[:, 1, 1][:, None] + R[None, :, 1, 1]
-            det = a * dd - b * b
-            d2 = (dd * yx * yx - 2 * b * yx * yy + a * yy * yy) / det
-            cost = d2 + np.log(det)
+            with np.errstate(over="ignore", invalid="ignore"):  # far-apart pairs may overflow: gated out below
+                det = a * dd - b * b
+                d2 = (dd * yx * yx - 2 * b * yx * yy + a * yy * yy) / det
+                cost = d2 + np.log(det)
             cost += np.where(self.track_id < 0, c.tentative_penalty, 0.0)[:, None]
-            bad = (d2 > c.gate_chi2) | (self.group[:, None] != dgroup[None, :])
+            bad = ~np.isfinite(cost) | (d2 > c.gate_chi2) | (self.group[:, None] != dgroup[None, :])
             if pb is not None and c.box_weight > 0:
                 from .metrics import iou_matrix
 
@@ -402,11 +403,13 @@ class MultiObjectTracker:
         self.xs[ti] += (K @ y[:, :, None])[:, :, 0]
         Ps = Ps - K @ Ps                                                 # (I - K) P: 2x2, optimal gain
         self.Ps[ti] = 0.5 * (Ps + np.swapaxes(Ps, 1, 2))
-        like_st = -0.5 * (np.einsum("ki,kij,kj->k", y, Sinv, y) + np.log(det))
-        # P(stationary): prior times likelihood, normalised (odds in logs, so nothing underflows)
-        mu = self.mu[ti]
-        logit = np.log(mu) - np.log1p(-mu) + like_st - like_cv
-        self.mu[ti] = np.clip(1.0 / (1.0 + np.exp(-np.clip(logit, -50, 50))), _MU_FLOOR, 1 - _MU_FLOOR)
+        with np.errstate(over="ignore", invalid="ignore"):  # overflowing innovations: no evidence, below
+            like_st = -0.5 * (np.einsum("ki,kij,kj->k", y, Sinv, y) + np.log(det))
+            # P(stationary): prior times likelihood, normalised (odds in logs, so nothing underflows)
+            mu = self.mu[ti]
+            logit = np.log(mu) - np.log1p(-mu) + like_st - like_cv
+        new_mu = np.clip(1.0 / (1.0 + np.exp(-np.clip(logit, -50, 50))), _MU_FLOOR, 1 - _MU_FLOOR)
+        self.mu[ti] = np.where(np.isfinite(logit), new_mu, mu)  # a likelihood that cannot be computed moves nothing
 
     def _birth(self, jb: np.ndarray, z: np.ndarray, R: np.ndarray, cats: list[str], dscore: np.ndarray,
                dbox: np.ndarray, anc: np.ndarray, t: float) -> None:
