@@ -225,3 +225,9 @@ def test_below_cannot_lower_the_ap_and_within_needs_a_clear_win_on_both_halves(f
         test = [[Detection(d.category, float(rng.uniform(0.3, 1.0)), d.box) for d in f] for f in test]
         ext = [with_splits(model, f, b, SIZE) for f, b in zip(test, _boxes(test))]
         assert evaluate_detections(ext, tgts, "building").ap >= evaluate_detections(test, tgts, "building").ap
+
+
+def test_fit_split_model_rejects_a_bad_within_margin():
+    for bad in (-1.0, float("nan"), float("inf"), "1"):
+        with pytest.raises(ValueError, match="within_margin"):
+            fit_split_model([], [], [], SIZE, ["building"], within_margin=bad)

@@ -2,6 +2,7 @@
 between two nodes goes, two real chairs detected together stay, and so do two never seen together because each
 hides the other (BENCHMARKS.md sgdup10)."""
 import numpy as np
+import pytest
 
 from holoscene.scenegraph import Box3D
 from holoscene.scenegraph.extraction import Observation
@@ -120,3 +121,7 @@ def test_frames_in_view():
     edge = Box3D((3.0, -1.6, 0.45), (0.5, 1.6, 0.9))  # 4 of its 9 points in the image (its centre out)
     assert kgf.frames_in_view(range(10), edge) == set()
     assert kgf.frames_in_view(range(10), edge, share=0.3) == set(range(10))
+    assert kgf.frames_in_view(range(100, 110), box) == set()  # only frames never added
+    for bad in (0.0, 1.5, float("nan")):
+        with pytest.raises(ValueError, match="share"):
+            kgf.frames_in_view(range(10), box, share=bad)

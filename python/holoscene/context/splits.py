@@ -270,6 +270,8 @@ def fit_split_model(detector_boxes: Sequence[Sequence], outputs: Sequence[Sequen
     ground truth; kept for the classes that pass the cross-fitted guard (module doc). Also per class the
     guard's figures: AP gain in points on the held-back halves per placement, and the placement chosen.
     ``within_margin``: :data:`WITHIN_MARGIN` (0: the placement with the larger summed gain, as before)."""
+    if not (isinstance(within_margin, (int, float)) and np.isfinite(within_margin) and within_margin >= 0):
+        raise ValueError(f"within_margin must be a finite number >= 0 (AP points), got {within_margin!r}")
     W, _ = _image_size(image_size)
     det_frames = [np.asarray(b, np.float64).reshape(-1, 4) for b in detector_boxes]
     out_frames, gts = [list(o) for o in outputs], [list(g) for g in ground_truth]

@@ -222,6 +222,8 @@ class KeyframeGroupFilter:
         frame's kept view and not hidden - no depth more than ``box_margin`` before where the sight line to the
         point enters the box (the rule of ``occlusion_by_box`` on each point: a chair's seat hidden behind a
         table while its back is in sight is in view). Frames never added are not in view."""
+        if not (isinstance(share, (int, float)) and 0.0 < share <= 1.0):
+            raise ValueError(f"share must be in (0, 1], got {share!r}")
         q = np.fromiter(frames, np.int64)
         if not self._poses or not len(q):
             return set()
@@ -230,6 +232,8 @@ class KeyframeGroupFilter:
         pos = np.clip(np.searchsorted(idx[order], q), 0, len(idx) - 1)
         known = idx[order][pos] == q
         views = np.unique(view[order][pos][known])
+        if not len(views):  # none of the frames was added
+            return set()
         signs = np.array([[0, 0, 0]] + [[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
         cy, sy = math.cos(box.yaw), math.sin(box.yaw)
         loc = 0.25 * signs * np.asarray(box.size, dtype=float)
