@@ -37,7 +37,7 @@ from .calibration import context_guard, fit_score_model, match_detections, raw_s
 from .geometry import GeometryModel, geometry_factors, learn_geometry
 from .nbp import NBPResult, run_nbp
 from .potentials import Potentials, learn_potentials, mutual_information
-from .proposals import ProposalModel, context_features, propose
+from .proposals import PLACES, ProposalModel, context_features, propose
 from .proposals_fit import fit_proposal_model
 from .relations import box_states
 from .scenes import LabelledScene
@@ -82,6 +82,9 @@ class ContextConfig(Config):
                                                        "proposal is a prediction, not a flood of boxes); the "
                                                        "guard keeps per class those ranks whose held-back "
                                                        "proposals were predictions (holoscene.context.proposals)")
+    propose_more_places: bool = option(True, doc="the proposals' guard chooses per class between the templates / "
+                                                 "relations of holoscene.context.proposals.PLACES (off: the "
+                                                 "first set only)")
     seed: int = 0
 
     def check(self) -> None:
@@ -333,7 +336,8 @@ class ContextModel:
         out._cache = {}
         out.proposal_model = fit_proposal_model([r.detections for r in res], ground_truth,
                                                 [r.horizon for r in res], size, self.classes,
-                                                self._candidate_geometry(size), self.config.propose_per_class)
+                                                self._candidate_geometry(size), self.config.propose_per_class,
+                                                places=PLACES if self.config.propose_more_places else PLACES[:1])
         return out
 
     def fit_boxes(self, frames: Sequence[Sequence[Detection]], ground_truth: Sequence[Sequence[GroundTruthBox]],

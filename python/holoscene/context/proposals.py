@@ -55,7 +55,7 @@ from .calibration import logit
 from .relations import box_states, relations
 
 __all__ = ["ProposalModel", "propose", "context_features", "PROPOSAL_SOURCE",
-           "PROPOSALS_VERSION", "MAX_TEMPLATES", "MAX_RELATIONS", "MAX_ANCHORS", "EXPLAINED_IOU", "MIN_EACH",
+           "PROPOSALS_VERSION", "MAX_TEMPLATES", "MAX_RELATIONS", "PLACES", "MAX_ANCHORS", "EXPLAINED_IOU", "MIN_EACH",
            "MIN_PRECISION", "FEATURES", "PLACEMENTS"]
 
 PROPOSAL_SOURCE = "context"
@@ -68,6 +68,10 @@ PLACEMENTS = ("within", "below")
 #: templates and relations learned per class
 MAX_TEMPLATES = 12
 MAX_RELATIONS = 8
+#: the (most templates, most relations) per class the guard chooses from (``context.propose_more_places``): the
+#: first set, or one with more places (more of the missed objects have a candidate, e.g. the vehicles of a
+#: parked row, but more candidates compete for the class's few proposals of a frame)
+PLACES = ((MAX_TEMPLATES, MAX_RELATIONS), (2 * MAX_TEMPLATES, 2 * MAX_RELATIONS))
 #: detections of a class (the best-scored) that relations are applied to
 MAX_ANCHORS = 6
 #: a template a detection of its class overlaps by this IoU is explained by it (no proposal)
@@ -344,14 +348,17 @@ def propose(model: ProposalModel, dets: Sequence[Detection], image_size, horizon
             x[3][:, _CTX_COLS] = f[at[k]:at[k + 1]]
     for c, idx, boxes, X, origin in cand:
         p = _prob(model.coef[c], X)
-        taken: list[np.ndarray] = []
         most = min(model.per_class, model.limit.get(c, model.per_class))
-        for j in np.argsort(-p, kind="stable"):
-            if len(taken) >= most or p[j] < model.min_probability:
+        order = np.argsort(-p, kind="stable")
+        order = order[p[order] >= model.min_probability]
+        dup = iou_matrix(boxes[order], boxes[order]) >= EXPLAINED_IOU if len(order) > 1 else np.zeros((1, 1), bool)
+        taken: list[int] = []  # positions in ``order``: the most probable, none a duplicate of one taken before
+        for a in range(len(order)):
+            if len(taken) >= most:
                 break
-            if taken and iou_matrix(boxes[j:j + 1], np.array(taken)).max() >= EXPLAINED_IOU:
-                continue
-            taken.append(boxes[j])
+            if not dup[a, taken].any():
+                taken.append(a)
+        for j in order[taken]:
             out.append(Detection(c, float(p[j]) * model.score_scale(c), tuple(float(v) for v in boxes[j]),
                                  source=PROPOSAL_SOURCE))
             kind, k, anchor = ("template", "relation")[int(origin[j, 0])], int(origin[j, 1]), int(origin[j, 2])

@@ -14,7 +14,7 @@ from ..detect.evaluate import GroundTruthBox, evaluate_detections, iou_matrix
 from .boxes import _image_size
 from .calibration import match_detections
 from .proposals import (BLOCKS, FEATURES, L2, MAX_RELATIONS, MAX_TEMPLATES, MIN_EACH, MIN_PRECISION, MIN_PROBABILITY,
-                        PLACEMENTS, ContextFn, ProposalModel, _apply, _candidates, _mirror, propose)
+                        PLACES, PLACEMENTS, ContextFn, ProposalModel, _apply, _candidates, _mirror, propose)
 
 __all__ = ["fit_proposal_model"]
 
@@ -22,8 +22,9 @@ __all__ = ["fit_proposal_model"]
 _RELATION_POOL = 300
 
 
-def _templates(gts, horizons, W, H, c) -> tuple[np.ndarray, np.ndarray]:
-    """Greedy set cover of the class's labelled boxes (module doc): templates (k, 4) and priors (k,)."""
+def _templates(gts, horizons, W, H, c, most: int = MAX_TEMPLATES) -> tuple[np.ndarray, np.ndarray]:
+    """Greedy set cover of the class's labelled boxes (module doc): up to ``most`` templates (k, 4) and priors
+    (k,); the first ones do not depend on ``most``."""
     norm, frame = [], []
     for k, (g, hz) in enumerate(zip(gts, horizons)):
         for x in g:
@@ -37,7 +38,7 @@ def _templates(gts, horizons, W, H, c) -> tuple[np.ndarray, np.ndarray]:
     hit = iou_matrix(N, N) >= 0.5  # in normalised coordinates: the same IoU up to the W / H scaling
     left = np.ones(len(N), bool)
     chosen, prior = [], []
-    while len(chosen) < MAX_TEMPLATES and left.any():
+    while len(chosen) < most and left.any():
         gain = (hit & left[None, :]).sum(axis=1)
         j = int(np.argmax(gain))
         if gain[j] < 2:  # a box seen once is no recurring place
@@ -48,8 +49,9 @@ def _templates(gts, horizons, W, H, c) -> tuple[np.ndarray, np.ndarray]:
     return N[chosen], np.array(prior)
 
 
-def _relations(gts, W, c) -> tuple[np.ndarray, np.ndarray]:
-    """Greedy cover of the class's labelled neighbour pairs (module doc): relations (r, 4) and priors (r,)."""
+def _relations(gts, W, c, most: int = MAX_RELATIONS) -> tuple[np.ndarray, np.ndarray]:
+    """Greedy cover of the class's labelled neighbour pairs (module doc): up to ``most`` relations (r, 4) and
+    priors (r,)."""
     frames, pool = [], []
     for g in gts:
         B = np.array([x.box for x in g if x.category == c and not x.ignore], np.float64).reshape(-1, 4)
@@ -78,7 +80,7 @@ def _relations(gts, W, c) -> tuple[np.ndarray, np.ndarray]:
     T, A = np.concatenate(hit_t, axis=1), np.concatenate(hit_a, axis=1)
     left = np.ones(T.shape[1], bool)
     chosen = []
-    while len(chosen) < MAX_RELATIONS:
+    while len(chosen) < most:
         gain = (T & left[None, :]).sum(axis=1)
         j = int(np.argmax(gain))
         if gain[j] < 3:
@@ -124,16 +126,16 @@ def _samples(c, parts, frames, gts, hz, W, H, geo) -> tuple[np.ndarray, np.ndarr
     return np.concatenate(Xs), np.concatenate(ys)
 
 
-def _fit(frames, gts, hz, W, H, classes, geo, relative) -> ProposalModel:
-    """Templates from all ``frames``; the score model from candidates of each of :data:`BLOCKS` contiguous
+def _fit(frames, gts, hz, W, H, classes, geo, relative, places=(MAX_TEMPLATES, MAX_RELATIONS)) -> ProposalModel:
+    """Up to ``places`` = (templates, relations) per class from all ``frames``; the score model from candidates of each of :data:`BLOCKS` contiguous
     blocks of frames under the templates of the other blocks (consecutive frames show the same street, so
     templates from a frame's own block would match it as if by knowledge of its labels)."""
     m = ProposalModel(relative_to_horizon=relative)
     n = len(frames)
     blocks = [list(range(n))[i * n // BLOCKS:(i + 1) * n // BLOCKS] for i in range(BLOCKS)]
     for c in classes:
-        t, p = _templates(gts, hz, W, H, c)
-        r, rp = _relations(gts, W, c)
+        t, p = _templates(gts, hz, W, H, c, places[0])
+        r, rp = _relations(gts, W, c, places[1])
         if len(t):
             m.templates[c], m.prior[c] = t, p
         if len(r):
@@ -146,7 +148,8 @@ def _fit(frames, gts, hz, W, H, classes, geo, relative) -> ProposalModel:
                 continue
             rest = [k for k in range(n) if k not in set(b)]
             g_rest = [gts[k] for k in rest]
-            parts = (*_templates(g_rest, [hz[k] for k in rest], W, H, c), *_relations(g_rest, W, c))
+            parts = (*_templates(g_rest, [hz[k] for k in rest], W, H, c, places[0]),
+                     *_relations(g_rest, W, c, places[1]))
             if len(parts[0]) or len(parts[2]):
                 X, y = _samples(c, parts, [frames[k] for k in b], [gts[k] for k in b], [hz[k] for k in b], W, H,
                                 geo)
@@ -176,10 +179,12 @@ def _ap(frames, gts, c) -> float:
 def fit_proposal_model(frames: Sequence[Sequence[Detection]], ground_truth: Sequence[Sequence[GroundTruthBox]],
                        horizons: Sequence[float | None], image_size, classes: Sequence[str],
                        geo: ContextFn | None = None, per_class: int = 1,
-                       min_probability: float = MIN_PROBABILITY) -> ProposalModel:
+                       min_probability: float = MIN_PROBABILITY,
+                       places: Sequence[tuple[int, int]] = (PLACES[0],)) -> ProposalModel:
     """The proposal model of ``classes`` learned from labelled frames (their rescored detections, ground truth
     and horizon rows, None without a geometry model), with the cross-fitted guard's AP change per class
-    (module doc)."""
+    (module doc). ``places``: the (most templates, most relations) per class the guard chooses from, per class
+    (the first on a tie; :data:`PLACES`)."""
     frames, gts = [list(f) for f in frames], [list(g) for g in ground_truth]
     horizons = list(horizons)
     if len(frames) != len(gts) or len(horizons) != len(frames):
@@ -188,46 +193,63 @@ def fit_proposal_model(frames: Sequence[Sequence[Detection]], ground_truth: Sequ
         raise ValueError(f"per_class must be >= 1, got {per_class}")
     if not 0.0 <= min_probability <= 1.0:
         raise ValueError(f"min_probability must be in [0, 1], got {min_probability}")
+    places = [tuple(int(v) for v in q) for q in places]
+    if not places or any(len(q) != 2 or min(q) < 0 for q in places):
+        raise ValueError(f"places must be (templates, relations) pairs >= 0, got {places}")
     W, H = _image_size(image_size)
     relative = all(h is not None and math.isfinite(h) for h in horizons) and bool(horizons)
     hz = [float(h) if relative else 0.0 for h in horizons]
     classes = list(classes)
     ranks = range(1, per_class + 1)
-    gain = {c: {(k, p): 0.0 for k in ranks for p in PLACEMENTS} for c in classes}
-    count, hits = {c: [0] * per_class for c in classes}, {c: [0] * per_class for c in classes}
+    gain = {c: {(q, k, p): 0.0 for q in range(len(places)) for k in ranks for p in PLACEMENTS} for c in classes}
+    count = {c: np.zeros((len(places), per_class), np.int64) for c in classes}
+    hits = {c: np.zeros((len(places), per_class), np.int64) for c in classes}
     floor = {c: 0.5 * min((d.score for f in frames for d in f if d.category == c), default=0.0) for c in classes}
     half = len(frames) // 2
     if half >= 1:
         for a, b in ((slice(0, half), slice(half, None)), (slice(half, None), slice(0, half))):
-            m = _fit(frames[a], gts[a], hz[a], W, H, classes, geo, relative)
-            m.per_class, m.min_probability, m.guard = per_class, min_probability, {c: 1.0 for c in classes}
-            test = frames[b]
-            added = [propose(m, d, (W, H), h, geo)[0] for d, h in zip(test, hz[b])]
-            rank = [_ranks(x) for x in added]  # per frame, each proposal's rank in its class (1 = most probable)
-            for c in m.classes:
-                base = _ap(test, gts[b], c)
-                for k in ranks:
-                    for p in PLACEMENTS:
-                        f = floor[c] if p == "below" else 1.0
-                        ext = [list(d) + [dataclasses.replace(x, score=x.score * f) for x, r in zip(e, rk)
-                                          if x.category == c and r <= k] for d, e, rk in zip(test, added, rank)]
-                        gain[c][(k, p)] += 100.0 * (_ap(ext, gts[b], c) - base)
-            for d, e, rk, g in zip(test, added, rank, gts[b]):
-                for x, r, y in zip(e, rk, match_detections(list(d) + e, g)[len(d):]):
-                    count[x.category][r - 1] += 1
-                    hits[x.category][r - 1] += int(y == 1)
-    full = _fit(frames, gts, hz, W, H, classes, geo, relative)
-    full.per_class, full.min_probability = per_class, min_probability
-    full.floor = {c: round(floor[c], 6) for c in classes}
-    full.guard = {}
+            for q, where in enumerate(places):
+                _held_back(_fit(frames[a], gts[a], hz[a], W, H, classes, geo, relative, where), frames[b], gts[b],
+                           hz[b], (W, H), geo, per_class, min_probability, floor, q, gain, count, hits)
+    full = [_fit(frames, gts, hz, W, H, classes, geo, relative, where) for where in places]
+    out = full[0]
+    out.per_class, out.min_probability = per_class, min_probability
+    out.floor = {c: round(floor[c], 6) for c in classes}
+    out.guard = {}
     for c in classes:
         # up to k proposals per frame are kept only if at least MIN_PRECISION of the held-back proposals of
-        # ranks 1..k were missed objects (predictions, not a flood); of those k and the placements the one
-        # with the larger held-back AP gain
-        n, h = np.cumsum(count[c]), np.cumsum(hits[c])
-        ok = [k for k in ranks if n[k - 1] and h[k - 1] >= MIN_PRECISION * n[k - 1]]
-        k, p = max(((k, p) for k in (ok or [1]) for p in PLACEMENTS),
-                   key=lambda kp: (round(gain[c][kp], 9), -kp[0], kp[1] == "within"))
-        full.limit[c], full.placement[c] = k, p
-        full.guard[c] = round(gain[c][(k, p)], 4) if ok else min(round(gain[c][(k, p)], 4), 0.0)
-    return full
+        # ranks 1..k were missed objects (predictions, not a flood); of those k, the placements and the place
+        # sets the one with the larger held-back AP gain
+        n, h = np.cumsum(count[c], axis=1), np.cumsum(hits[c], axis=1)
+        ok = [(q, k) for q in range(len(places)) for k in ranks if n[q, k - 1] and h[q, k - 1] >= MIN_PRECISION * n[q, k - 1]]
+        q, k, p = max(((q, k, p) for q, k in (ok or [(0, 1)]) for p in PLACEMENTS),
+                      key=lambda x: (round(gain[c][x], 9), -x[0], -x[1], x[2] == "within"))
+        out.limit[c], out.placement[c] = k, p
+        out.guard[c] = round(gain[c][(q, k, p)], 4) if ok else min(round(gain[c][(q, k, p)], 4), 0.0)
+        if q:  # this class's templates, relations and score model from the chosen place set
+            for name in ("templates", "prior", "relations", "relation_prior", "coef"):
+                src, dst = getattr(full[q], name), getattr(out, name)
+                dst.pop(c, None)
+                if c in src:
+                    dst[c] = src[c]
+    return out
+
+
+def _held_back(m: ProposalModel, test, gts, hz, size, geo, per_class, min_probability, floor, q, gain, count, hits):
+    """Add the held-back AP gains (per place set ``q``, rank k, placement) and the per-rank counts / correct
+    counts of model ``m``'s proposals on the frames ``test`` (the guard, module doc)."""
+    m.per_class, m.min_probability, m.guard = per_class, min_probability, {c: 1.0 for c in gain}
+    added = [propose(m, d, size, h, geo)[0] for d, h in zip(test, hz)]
+    rank = [_ranks(x) for x in added]  # per frame, each proposal's rank in its class (1 = most probable)
+    for c in m.classes:
+        base = _ap(test, gts, c)
+        for k in range(1, per_class + 1):
+            for p in PLACEMENTS:
+                f = floor[c] if p == "below" else 1.0
+                ext = [list(d) + [dataclasses.replace(x, score=x.score * f) for x, r in zip(e, rk)
+                                  if x.category == c and r <= k] for d, e, rk in zip(test, added, rank)]
+                gain[c][(q, k, p)] += 100.0 * (_ap(ext, gts, c) - base)
+    for d, e, rk, g in zip(test, added, rank, gts):
+        for x, r, y in zip(e, rk, match_detections(list(d) + e, g)[len(d):]):
+            count[x.category][q, r - 1] += 1
+            hits[x.category][q, r - 1] += int(y == 1)
