@@ -82,9 +82,10 @@ class ContextConfig(Config):
                                                        "proposal is a prediction, not a flood of boxes); the "
                                                        "guard keeps per class those ranks whose held-back "
                                                        "proposals were predictions (holoscene.context.proposals)")
-    propose_more_places: bool = option(True, doc="the proposals' guard chooses per class between the templates / "
-                                                 "relations of holoscene.context.proposals.PLACES (off: the "
-                                                 "first set only)")
+    propose_more_places: bool = option(False, doc="the proposals' guard chooses per class between the place sets "
+                                                  "(most templates / relations) of holoscene.context.proposals."
+                                                  "PLACES; off: the first only (on doubles the proposals' fit "
+                                                  "time; no gain on the dev or held-out streets, BENCHMARKS.md)")
     seed: int = 0
 
     def check(self) -> None:

@@ -35,7 +35,9 @@ frames (one detector's detections, already rescored by the context model, and th
   placed ``within`` and ``below`` (:data:`PLACEMENTS`), and the class keeps the placement with the larger
   gain: where the proposals are less reliable than their probability says (the real region detector's
   buildings), ``within`` lowers the AP and ``below`` still adds their recall. A class without
-  :data:`MIN_EACH` correct and wrong training candidates gets none.
+  :data:`MIN_EACH` correct and wrong training candidates gets none. With ``context.propose_more_places`` (off
+  by default) the guard also measures a second place set (:data:`PLACES`: twice the templates and relations)
+  and takes it for a class only if its choice gains more on each half.
 
 At most ``per_class`` proposals per class and frame (the most probable ones, each at least
 ``min_probability``), marked ``source: "context"``; each has its reason in ``InferenceResult.proposals``.
@@ -68,8 +70,8 @@ PLACEMENTS = ("within", "below")
 #: templates and relations learned per class
 MAX_TEMPLATES = 12
 MAX_RELATIONS = 8
-#: the (most templates, most relations) per class the guard chooses from (``context.propose_more_places``): the
-#: first set, or one with more places (more of the missed objects have a candidate, e.g. the vehicles of a
+#: the (most templates, most relations) per class the guard chooses from with ``context.propose_more_places``:
+#: the first set, or one with more places (more of the missed objects have a candidate, e.g. the vehicles of a
 #: parked row, but more candidates compete for the class's few proposals of a frame)
 PLACES = ((MAX_TEMPLATES, MAX_RELATIONS), (2 * MAX_TEMPLATES, 2 * MAX_RELATIONS))
 #: detections of a class (the best-scored) that relations are applied to

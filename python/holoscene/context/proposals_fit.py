@@ -201,16 +201,17 @@ def fit_proposal_model(frames: Sequence[Sequence[Detection]], ground_truth: Sequ
     hz = [float(h) if relative else 0.0 for h in horizons]
     classes = list(classes)
     ranks = range(1, per_class + 1)
-    gain = {c: {(q, k, p): 0.0 for q in range(len(places)) for k in ranks for p in PLACEMENTS} for c in classes}
+    # per class and (place set, rank k, placement) the held-back AP gain on each half
+    gain = {c: {(q, k, p): np.zeros(2) for q in range(len(places)) for k in ranks for p in PLACEMENTS} for c in classes}
     count = {c: np.zeros((len(places), per_class), np.int64) for c in classes}
     hits = {c: np.zeros((len(places), per_class), np.int64) for c in classes}
     floor = {c: 0.5 * min((d.score for f in frames for d in f if d.category == c), default=0.0) for c in classes}
     half = len(frames) // 2
     if half >= 1:
-        for a, b in ((slice(0, half), slice(half, None)), (slice(half, None), slice(0, half))):
+        for side, (a, b) in enumerate(((slice(0, half), slice(half, None)), (slice(half, None), slice(0, half)))):
             for q, where in enumerate(places):
                 _held_back(_fit(frames[a], gts[a], hz[a], W, H, classes, geo, relative, where), frames[b], gts[b],
-                           hz[b], (W, H), geo, per_class, min_probability, floor, q, gain, count, hits)
+                           hz[b], (W, H), geo, per_class, min_probability, floor, (q, side), gain, count, hits)
     full = [_fit(frames, gts, hz, W, H, classes, geo, relative, where) for where in places]
     out = full[0]
     out.per_class, out.min_probability = per_class, min_probability
@@ -218,14 +219,25 @@ def fit_proposal_model(frames: Sequence[Sequence[Detection]], ground_truth: Sequ
     out.guard = {}
     for c in classes:
         # up to k proposals per frame are kept only if at least MIN_PRECISION of the held-back proposals of
-        # ranks 1..k were missed objects (predictions, not a flood); of those k, the placements and the place
-        # sets the one with the larger held-back AP gain
+        # ranks 1..k were missed objects (predictions, not a flood); of those k and the placements, the one
+        # with the larger held-back AP gain; a later place set replaces the first only if its choice gains
+        # more on each half (more candidates also compete for the few proposals: a summed gain within noise
+        # is no evidence for them)
         n, h = np.cumsum(count[c], axis=1), np.cumsum(hits[c], axis=1)
-        ok = [(q, k) for q in range(len(places)) for k in ranks if n[q, k - 1] and h[q, k - 1] >= MIN_PRECISION * n[q, k - 1]]
-        q, k, p = max(((q, k, p) for q, k in (ok or [(0, 1)]) for p in PLACEMENTS),
-                      key=lambda x: (round(gain[c][x], 9), -x[0], -x[1], x[2] == "within"))
+        g = gain[c]
+        best, ok = None, False
+        for q in range(len(places)):
+            allowed = [k for k in ranks if n[q, k - 1] and h[q, k - 1] >= MIN_PRECISION * n[q, k - 1]]
+            if q and not allowed:
+                continue
+            x = max(((q, k, p) for k in (allowed or [1]) for p in PLACEMENTS),
+                    key=lambda x: (round(float(g[x].sum()), 9), -x[1], x[2] == "within"))
+            if best is None or (np.round(g[x], 9) > np.round(g[best], 9)).all():
+                best, ok = x, bool(allowed)
+        q, k, p = best
         out.limit[c], out.placement[c] = k, p
-        out.guard[c] = round(gain[c][(q, k, p)], 4) if ok else min(round(gain[c][(q, k, p)], 4), 0.0)
+        total = round(float(g[best].sum()), 4)
+        out.guard[c] = total if ok else min(total, 0.0)
         if q:  # this class's templates, relations and score model from the chosen place set
             for name in ("templates", "prior", "relations", "relation_prior", "coef"):
                 src, dst = getattr(full[q], name), getattr(out, name)
@@ -235,10 +247,12 @@ def fit_proposal_model(frames: Sequence[Sequence[Detection]], ground_truth: Sequ
     return out
 
 
-def _held_back(m: ProposalModel, test, gts, hz, size, geo, per_class, min_probability, floor, q, gain, count, hits):
+def _held_back(m: ProposalModel, test, gts, hz, size, geo, per_class, min_probability, floor, at, gain, count, hits):
     """Add the held-back AP gains (per place set ``q``, rank k, placement) and the per-rank counts / correct
-    counts of model ``m``'s proposals on the frames ``test`` (the guard, module doc)."""
+    counts of model ``m``'s proposals on the frames ``test`` (the guard, module doc); ``at`` = (place set,
+    half)."""
     m.per_class, m.min_probability, m.guard = per_class, min_probability, {c: 1.0 for c in gain}
+    q, side = at
     added = [propose(m, d, size, h, geo)[0] for d, h in zip(test, hz)]
     rank = [_ranks(x) for x in added]  # per frame, each proposal's rank in its class (1 = most probable)
     for c in m.classes:
@@ -248,7 +262,7 @@ def _held_back(m: ProposalModel, test, gts, hz, size, geo, per_class, min_probab
                 f = floor[c] if p == "below" else 1.0
                 ext = [list(d) + [dataclasses.replace(x, score=x.score * f) for x, r in zip(e, rk)
                                   if x.category == c and r <= k] for d, e, rk in zip(test, added, rank)]
-                gain[c][(q, k, p)] += 100.0 * (_ap(ext, gts, c) - base)
+                gain[c][(q, k, p)][side] += 100.0 * (_ap(ext, gts, c) - base)
     for d, e, rk, g in zip(test, added, rank, gts):
         for x, r, y in zip(e, rk, match_detections(list(d) + e, g)[len(d):]):
             count[x.category][q, r - 1] += 1
