@@ -19,4 +19,5 @@ refine_boxes: true
 split_boxes: true
 propose: true
 propose_per_class: 4
+propose_more_places: false
 seed: 0
