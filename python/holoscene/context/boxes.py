@@ -32,7 +32,7 @@ import numpy as np
 
 from ..detect.evaluate import GroundTruthBox, iou_matrix
 
-__all__ = ["BoxModel", "fit_box_model", "refine_boxes", "MIN_IOU", "MIN_SAMPLES", "MAX_SHIFT", "L2"]
+__all__ = ["BoxModel", "fit_box_model", "box_evidence", "refine_boxes", "MIN_IOU", "MIN_SAMPLES", "MAX_SHIFT", "L2"]
 
 #: a training detection teaches the correction when its best labelled box overlaps it by at least this
 MIN_IOU = 0.3
@@ -206,21 +206,51 @@ def _net_hits(model: BoxModel, frames, gts, image_size) -> dict[str, int]:
     return net
 
 
-def fit_box_model(frames: Sequence[Sequence], ground_truth: Sequence[Sequence[GroundTruthBox]],
-                  image_size: tuple[int, int], classes: Sequence[str]) -> tuple[BoxModel, dict[str, int]]:
-    """The correction of ``classes`` learned from labelled frames (their detections and ground truth), kept
-    for the classes that pass the cross-fitted guard (module doc); also the guard's net hit count per class."""
+def _halves(frames, gts, image_size, classes):
+    """The two cross-fits of the guard: (held-back slice, model fitted on the other half)."""
+    half = len(frames) // 2
+    if half < 1:
+        return []
+    return [(test, _ridge(frames[fit], gts[fit], image_size, classes))
+            for fit, test in ((slice(0, half), slice(half, None)), (slice(half, None), slice(0, half)))]
+
+
+def _checked(frames, ground_truth, image_size, classes):
     frames, gts = [list(f) for f in frames], [list(g) for g in ground_truth]
     if len(frames) != len(gts):
         raise ValueError(f"ground_truth: {len(gts)} frames for {len(frames)} detection frames")
     _image_size(image_size)
-    classes = list(classes)
-    half = len(frames) // 2
+    return frames, gts, list(classes)
+
+
+def fit_box_model(frames: Sequence[Sequence], ground_truth: Sequence[Sequence[GroundTruthBox]],
+                  image_size: tuple[int, int], classes: Sequence[str]) -> tuple[BoxModel, dict[str, int]]:
+    """The correction of ``classes`` learned from labelled frames (their detections and ground truth), kept
+    for the classes that pass the cross-fitted guard (module doc); also the guard's net hit count per class."""
+    frames, gts, classes = _checked(frames, ground_truth, image_size, classes)
     net: dict[str, int] = {c: 0 for c in classes}
-    if half >= 1:
-        for fit_part, test_part in ((slice(0, half), slice(half, None)), (slice(half, None), slice(0, half))):
-            m = _ridge(frames[fit_part], gts[fit_part], image_size, classes)
-            for c, v in _net_hits(m, frames[test_part], gts[test_part], image_size).items():
-                net[c] += v
+    for test, m in _halves(frames, gts, image_size, classes):
+        for c, v in _net_hits(m, frames[test], gts[test], image_size).items():
+            net[c] += v
     full = _ridge(frames, gts, image_size, classes)
     return BoxModel({c: v for c, v in full.coef.items() if net.get(c, 0) > 0}), net
+
+
+def box_evidence(frames: Sequence[Sequence], ground_truth: Sequence[Sequence[GroundTruthBox]],
+                 image_size: tuple[int, int], classes: Sequence[str], iou: float = 0.5) -> dict:
+    """Per class the :class:`~holoscene.context.evidence.Evidence` of the refinement: every frame's boxes
+    refined by the model fitted on the other half (the guard's cross-fits), ranked by the detector's scores,
+    against its boxes as detected, with the paired-frame jackknife bound (:mod:`holoscene.context.evidence`)."""
+    from ..detect.detection import Detection
+    from .evidence import ap_gain_evidence
+
+    frames, gts, classes = _checked(frames, ground_truth, image_size, classes)
+    refined: list = [None] * len(frames)
+    for test, m in _halves(frames, gts, image_size, classes):
+        for k in range(len(frames))[test]:
+            dets = frames[k]  # classes without a correction stay as they are
+            r = refine_boxes(m, [d.box for d in dets], [d.category for d in dets], image_size)
+            refined[k] = [Detection(d.category, d.score, tuple(b)) for d, b in zip(dets, r.tolist())]
+    if not frames or refined[0] is None:
+        return {}
+    return {c: ap_gain_evidence(refined, frames, gts, c, iou) for c in classes}

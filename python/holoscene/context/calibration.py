@@ -34,10 +34,13 @@ import numpy as np
 from ..detect.detection import Detection
 from ..detect.evaluate import GroundTruthBox, iou_matrix
 
-__all__ = ["match_detections", "logit", "fit_score_model", "context_guard", "raw_score_model", "MIN_EACH"]
+__all__ = ["match_detections", "logit", "fit_score_model", "context_guard", "raw_score_model", "context_evidence",
+           "MIN_EACH", "FOLDS"]
 
 #: a class needs this many correct and this many wrong calibration detections to get its own score model
 MIN_EACH = 5
+#: contiguous blocks of the training frames the evidence guard cross-fits over (each fit sees 3/4 of them)
+FOLDS = 4
 
 
 def logit(s) -> np.ndarray:
@@ -106,6 +109,25 @@ def raw_score_model(score, correct, beta: float, l2: float = 1.0, k: int = 3) ->
     return None if p is None else (p[0], p[1]) + (0.0,) * k
 
 
+def _class_rows(frames, ground_truth, features, c: str, part, iou: float) -> np.ndarray:
+    """(n, 5) calibration rows (raw score, 3 log context factors, correct) of class ``c`` on frames ``part``."""
+    rows = [(frames[k][i].score, *features[k][c][1][j], float(y[i]))
+            for k in part if c in features[k]
+            for y in [match_detections(list(frames[k]), list(ground_truth[k]), iou)]
+            for j, i in enumerate(features[k][c][0]) if y[i] >= 0]
+    return np.asarray(rows, np.float64).reshape(-1, 5)
+
+
+def _held_back(p, frames, features, c: str, part) -> list[list[Detection]]:
+    """Class ``c``'s detections of frames ``part`` rescored by the score model ``p``."""
+    out = []
+    for k in part:
+        idx, X = features[k].get(c, ([], np.zeros((0, 3))))
+        s = _rescored(p, np.array([frames[k][i].score for i in idx], np.float64), np.asarray(X).reshape(-1, 3))
+        out.append([Detection(c, float(v), frames[k][i].box) for v, i in zip(s, idx)])
+    return out
+
+
 def context_guard(frames: Sequence[Sequence[Detection]], ground_truth: Sequence[Sequence[GroundTruthBox]],
                   features: Sequence[dict[str, tuple[list[int], np.ndarray]]], classes: Sequence[str],
                   beta: float, l2: float = 1.0, iou: float = 0.5) -> dict[str, list[float]]:
@@ -122,20 +144,43 @@ def context_guard(frames: Sequence[Sequence[Detection]], ground_truth: Sequence[
     parts = (range(0, half), range(half, n))
     for fit_part, test_part in ((parts[0], parts[1]), (parts[1], parts[0])):
         for c in classes:
-            rows = [(frames[k][i].score, *features[k][c][1][j], float(y[i]))
-                    for k in fit_part if c in features[k]
-                    for y in [match_detections(list(frames[k]), list(ground_truth[k]), iou)]
-                    for j, i in enumerate(features[k][c][0]) if y[i] >= 0]
-            arr = np.asarray(rows, np.float64).reshape(-1, 5)
+            arr = _class_rows(frames, ground_truth, features, c, fit_part, iou)
             p = fit_score_model(arr[:, 0], arr[:, 1:4], arr[:, 4], beta, l2) if len(arr) else None
             if p is None:
                 continue
-            ranked, gts = [], [list(ground_truth[k]) for k in test_part]
-            for k in test_part:
-                idx, X = features[k].get(c, ([], np.zeros((0, 3))))
-                s = _rescored(p, np.array([frames[k][i].score for i in idx], np.float64), np.asarray(X).reshape(-1, 3))
-                ranked.append([Detection(c, float(v), frames[k][i].box) for v, i in zip(s, idx)])
+            gts = [list(ground_truth[k]) for k in test_part]
+            ranked = _held_back(p, frames, features, c, test_part)
             raw = [[frames[k][i] for i in features[k].get(c, ([], None))[0]] for k in test_part]
             gain = evaluate_detections(ranked, gts, c, iou).ap - evaluate_detections(raw, gts, c, iou).ap
             gains.setdefault(c, []).append(round(100.0 * gain, 3))
     return {c: g for c, g in gains.items() if len(g) == 2}
+
+
+def context_evidence(frames: Sequence[Sequence[Detection]], ground_truth: Sequence[Sequence[GroundTruthBox]],
+                     features: Sequence[dict[str, tuple[list[int], np.ndarray]]], classes: Sequence[str],
+                     beta: float, l2: float = 1.0, iou: float = 0.5, folds: int = FOLDS) -> dict:
+    """Per class the :class:`~holoscene.context.evidence.Evidence` of its score model's context terms: each of
+    ``folds`` contiguous blocks of frames rescored by the model fitted on the others, the pooled held-back
+    ranking against the raw score's, with the paired-frame jackknife bound. A class that some block's
+    complement cannot fit (too few correct or wrong detections) gets no entry: its evidence is too thin."""
+    from .evidence import ap_gain_evidence
+
+    n = len(frames)
+    if n < folds:
+        return {}
+    bounds = np.linspace(0, n, folds + 1).round().astype(int)
+    blocks = [range(bounds[j], bounds[j + 1]) for j in range(folds)]
+    out = {}
+    for c in classes:
+        ranked: list[list[Detection]] = []
+        for j, test_part in enumerate(blocks):
+            fit_part = [k for b in blocks[:j] + blocks[j + 1:] for k in b]
+            arr = _class_rows(frames, ground_truth, features, c, fit_part, iou)
+            p = fit_score_model(arr[:, 0], arr[:, 1:4], arr[:, 4], beta, l2) if len(arr) else None
+            if p is None:
+                break
+            ranked += _held_back(p, frames, features, c, test_part)
+        else:
+            raw = [[frames[k][i] for i in features[k].get(c, ([], None))[0]] for k in range(n)]
+            out[c] = ap_gain_evidence(ranked, raw, ground_truth, c, iou)
+    return out

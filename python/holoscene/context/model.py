@@ -32,8 +32,8 @@ from ..detect.detection import Detection
 from ..detect.evaluate import GroundTruthBox
 from ..io.atomic import atomic_write_bytes
 from ..io.jsonfile import read_json
-from .boxes import BoxModel, fit_box_model, refine_boxes
-from .calibration import context_guard, fit_score_model, match_detections, raw_score_model
+from .boxes import BoxModel, box_evidence, fit_box_model, refine_boxes
+from .calibration import context_evidence, context_guard, fit_score_model, match_detections, raw_score_model
 from .geometry import GeometryModel, geometry_factors, learn_geometry
 from .nbp import NBPResult, run_nbp
 from .potentials import Potentials, learn_potentials, mutual_information
@@ -82,6 +82,11 @@ class ContextConfig(Config):
                                                        "proposal is a prediction, not a flood of boxes); the "
                                                        "guard keeps per class those ranks whose held-back "
                                                        "proposals were predictions (holoscene.context.proposals)")
+    evidence_guard: bool = option(False, doc="keep a class's calibrated context terms and its box refinement "
+                                             "only when the held-back frames of the training street bound their "
+                                             "AP loss within 1 point (paired-frame jackknife; "
+                                             "holoscene.context.evidence): thin evidence leaves the class as the "
+                                             "detector gave it")
     seed: int = 0
 
     def check(self) -> None:
@@ -135,6 +140,8 @@ class ContextModel:
         self.split_guard: dict[str, dict] = {}
         #: per class the calibration guard's held-back AP gains of the context terms, two halves (calibrate)
         self.context_guard: dict[str, list[float]] = {}
+        #: per step ("context", "boxes") and class the held-back Evidence of config.evidence_guard
+        self.evidence: dict[str, dict] = {}
 
     @property
     def classes(self) -> list[str]:
@@ -344,9 +351,14 @@ class ContextModel:
         boxes). Used by :meth:`infer` when ``config.refine_boxes``; the guard's counts are in ``box_guard``."""
         size = self._size(image_size)
         boxes, net = fit_box_model(frames, ground_truth, size, self.classes)
+        evidence = dict(self.evidence)
+        if self.config.evidence_guard:  # and the held-back AP must bound the refinement's loss
+            ev = box_evidence(frames, ground_truth, size, boxes.classes)
+            boxes = BoxModel({c: v for c, v in boxes.coef.items() if ev[c].keep})
+            evidence["boxes"] = ev
         m = ContextModel(self.potentials, self.tree, self.config, self.image_size, self.calibration, self.geometry,
                          boxes)
-        m.box_guard = net
+        m.box_guard, m.evidence = net, evidence
         m.split_model, m.split_guard = self.split_model, dict(self.split_guard)
         m.proposal_model = self.proposal_model
         return m
@@ -401,11 +413,15 @@ class ContextModel:
                         data.setdefault(c, []).append([dets[i].score, *feats[c][j], float(y[i])])
         calib, beta = {}, self.config.context_weight
         guard = context_guard(frames, ground_truth, per_frame, self.classes, beta, l2, iou) if guard_context else {}
+        ev = context_evidence(frames, ground_truth, per_frame, self.classes, beta, l2, iou) \
+            if self.config.evidence_guard else None
         for c in self.potentials.classes:
             arr = np.asarray(data.get(c, np.zeros((0, 5))))
             p = fit_score_model(arr[:, 0], arr[:, 1:4], arr[:, 4], beta, l2) if len(arr) else None
             if p is not None and guard_context and not (c in guard and min(guard[c]) > 0):
                 p = raw_score_model(arr[:, 0], arr[:, 4], beta, l2)  # the context did not help both halves
+            if p is not None and ev is not None and not (c in ev and ev[c].keep):
+                p = raw_score_model(arr[:, 0], arr[:, 4], beta, l2)  # its held-back loss is not bounded
             calib[c] = p if p is not None else (0.0, 1.0, 0.0, 0.0, 0.0)  # too few of its own: its score as it is
         out = ContextModel(self.potentials, self.tree, self.config, self.image_size, calib, self.geometry,
                            self.box_model)
@@ -413,4 +429,5 @@ class ContextModel:
         out.split_model, out.split_guard = self.split_model, dict(self.split_guard)
         out.proposal_model = self.proposal_model
         out.context_guard = guard
+        out.evidence = {**self.evidence, **({"context": ev} if ev is not None else {})}
         return out

@@ -27,6 +27,7 @@ The metrics JSON::
      "ap_context_without", "mean_ap_gain_without", "count", "correct", "precision", "per_frame"}, "proposals":
      null | (with context.propose) {"classes", "guard", the same figures}, "calibration": {class: [a, b, c]} | null,
      "context_guard": {class: [held-back AP gain of the context terms on each half, points]} | null,
+     "evidence": {"context" | "boxes": {class: {"gain", "lcb", "labelled", "keep"}}} (context.evidence_guard),
      "uncalibrated": {"ap_context", "mean_ap_gain"} | null, "source", "frames", "detections",
      "unknown_categories", "config", "errors": {"raw" | "context_detections" | "context": per class
      {"ap", "ap_ranked", "recall_ceiling", "localisation_misses", "misses", "labelled"}} (eval_context_errors:
@@ -345,7 +346,10 @@ def run_eval_context(train_dir: str | os.PathLike, test_dir: str | os.PathLike, 
         "source": cfg.source,
         "calibration": {c: [round(x, 4) for x in v] for c, v in models["alg41"].calibration.items()}
         if uncal is not None else None,
-        "context_guard": dict(models["alg41"].context_guard) if uncal is not None else None, "uncalibrated": uncalibrated, "temporal_context": temporal, "frames": len(frames), "detections": int(sum(len(d) for d in raw)),
+        "context_guard": dict(models["alg41"].context_guard) if uncal is not None else None,
+        "evidence": {step: {c: e.to_dict() for c, e in sorted(ev.items())}
+                     for step, ev in models["alg41"].evidence.items()},
+        "uncalibrated": uncalibrated, "temporal_context": temporal, "frames": len(frames), "detections": int(sum(len(d) for d in raw)),
         "detections_per_frame": round(float(np.mean([len(d) for d in raw])), 2),
         "unknown_categories": sorted(unknown), "train": str(train_dir), "test": str(test_dir),
         "config": cfg.to_dict()}
