@@ -1,8 +1,8 @@
-"""The evidence guard (holoscene.context.evidence, ContextConfig.evidence_guard): the weighted AP of resampled
-frames against the evaluation of the frames actually repeated; a step whose held-back gain rests on one box is
-not kept while a gain seen on many boxes is; at the model level a thin class's box refinement, which the net-hit
-guard passes, is left as the detector gave it, while a well-evidenced class keeps its refinement and its
-calibrated context terms, and with the option off the model is the same as before."""
+"""The evidence guards (holoscene.context.evidence; ContextConfig.evidence_context / evidence_boxes): the
+weighted AP of reweighted frames against the evaluation of the frames actually repeated; a step whose held-back
+gain rests on one box is not kept while a gain seen on many boxes is; at the model level a thin class's box
+refinement, which the net-hit guard passes, is left as the detector gave it, while a well-evidenced class keeps
+its refinement and its calibrated context terms, and with the options off the model is as before."""
 import numpy as np
 import pytest
 
@@ -108,7 +108,7 @@ def test_thin_class_refinement_is_left_alone_and_a_well_evidenced_one_kept():
     _, net = fit_box_model(frames, gts, SIZE, ["vehicle", "pedestrian"])
     model = ContextModel.fit(toy_scenes())
     plain = model.fit_boxes(frames, gts, SIZE)
-    guarded = ContextModel(model.potentials, model.tree, ContextConfig(evidence_guard=True), model.image_size,
+    guarded = ContextModel(model.potentials, model.tree, ContextConfig(evidence_boxes=True), model.image_size,
                            geometry=model.geometry).fit_boxes(frames, gts, SIZE)
     ev = guarded.evidence["boxes"]
     assert net["pedestrian"] >= 1 and "pedestrian" in plain.box_model.classes  # the hit count passes it
@@ -131,7 +131,7 @@ def test_thin_class_refinement_is_left_alone_and_a_well_evidenced_one_kept():
 def test_calibration_keeps_well_evidenced_context_and_is_unchanged_when_off():
     model = ContextModel.fit(toy_scenes())
     train, train_gt = _toy_frames(1)
-    on = ContextModel(model.potentials, model.tree, ContextConfig(evidence_guard=True), model.image_size,
+    on = ContextModel(model.potentials, model.tree, ContextConfig(evidence_context=True), model.image_size,
                       geometry=model.geometry).calibrate(train, train_gt)
     off = model.calibrate(train, train_gt)
     ev = on.evidence["context"]
@@ -145,6 +145,6 @@ def test_calibration_keeps_well_evidenced_context_and_is_unchanged_when_off():
     # A detector that already ranks the sky vehicles last: the context cannot raise the held-back AP.
     ranked = [[Detection(d.category, 0.05 if k == len(f) - 1 else 0.95, d.box) for k, d in enumerate(f)]
               for f in train]
-    guarded = ContextModel(model.potentials, model.tree, ContextConfig(evidence_guard=True), model.image_size,
+    guarded = ContextModel(model.potentials, model.tree, ContextConfig(evidence_context=True), model.image_size,
                            geometry=model.geometry).calibrate(ranked, train_gt)
     assert not guarded.evidence["context"]["vehicle"].keep and guarded.calibration["vehicle"][2:] == (0.0, 0.0, 0.0)

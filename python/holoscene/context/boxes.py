@@ -21,6 +21,9 @@ predicted offsets are clipped to +-:data:`MAX_SHIFT`.
 Guard (cross-fitting): a class is refined only when a model fitted on one half of the training frames,
 applied to the other half (and the other way round), makes more boxes reach IoU 0.5 with a labelled box of
 their class than it makes lose it. Classes without :data:`MIN_SAMPLES` matched detections are not refined.
+With ``ContextConfig.evidence_boxes`` (off by default) a class must also show, on the same held-back halves,
+a positive AP gain whose paired-frame jackknife lower bound is above -1 point (:func:`box_evidence`,
+:mod:`holoscene.context.evidence`); off because those gains did not predict the test street's.
 """
 from __future__ import annotations
 

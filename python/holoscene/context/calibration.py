@@ -24,6 +24,13 @@ on two disjoint halves of the street is less likely to be such an accident. Off 
 (``ContextModel.calibrate(guard_context=True)``, ``eval context`` config ``calibration_guard: true``): on
 held-out streets its 20-frame halves were too noisy and dropped context that transferred (BENCHMARKS.md,
 "The no-loss condition").
+
+Evidence guard (:func:`context_evidence`, ``ContextConfig.evidence_context``, off by default): the same question
+asked with the sampling noise in view. Each of :data:`FOLDS` contiguous blocks of frames is ranked by the score
+model fitted on the others, and a class keeps its context terms only when the pooled held-back AP gain is
+positive and its paired-frame jackknife lower bound stays above -1 point (:mod:`holoscene.context.evidence`);
+a class too thin to fit on every complement keeps its raw ranking. Off because on the development streets the
+held-back gains did not predict the test street's (BENCHMARKS.md, "Evidence guards").
 """
 from __future__ import annotations
 

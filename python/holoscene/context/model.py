@@ -82,11 +82,13 @@ class ContextConfig(Config):
                                                        "proposal is a prediction, not a flood of boxes); the "
                                                        "guard keeps per class those ranks whose held-back "
                                                        "proposals were predictions (holoscene.context.proposals)")
-    evidence_guard: bool = option(False, doc="keep a class's calibrated context terms and its box refinement "
-                                             "only when the held-back frames of the training street bound their "
-                                             "AP loss within 1 point (paired-frame jackknife; "
-                                             "holoscene.context.evidence): thin evidence leaves the class as the "
-                                             "detector gave it")
+    evidence_context: bool = option(False, doc="keep a class's calibrated context terms only when the held-back "
+                                               "frames of the training street bound their AP loss within 1 point "
+                                               "(paired-frame jackknife, holoscene.context.evidence); otherwise its "
+                                               "raw ranking (off: held-back gains did not predict the test street's)")
+    evidence_boxes: bool = option(False, doc="refine a class's boxes only when, besides the net-hit guard, the "
+                                             "held-back frames bound the refinement's AP loss within 1 point "
+                                             "(holoscene.context.evidence)")
     seed: int = 0
 
     def check(self) -> None:
@@ -140,7 +142,7 @@ class ContextModel:
         self.split_guard: dict[str, dict] = {}
         #: per class the calibration guard's held-back AP gains of the context terms, two halves (calibrate)
         self.context_guard: dict[str, list[float]] = {}
-        #: per step ("context", "boxes") and class the held-back Evidence of config.evidence_guard
+        #: per step ("context", "boxes") and class the held-back Evidence (config evidence_context / evidence_boxes)
         self.evidence: dict[str, dict] = {}
 
     @property
@@ -352,7 +354,7 @@ class ContextModel:
         size = self._size(image_size)
         boxes, net = fit_box_model(frames, ground_truth, size, self.classes)
         evidence = dict(self.evidence)
-        if self.config.evidence_guard:  # and the held-back AP must bound the refinement's loss
+        if self.config.evidence_boxes:  # and the held-back AP must bound the refinement's loss
             ev = box_evidence(frames, ground_truth, size, boxes.classes)
             boxes = BoxModel({c: v for c, v in boxes.coef.items() if ev[c].keep})
             evidence["boxes"] = ev
@@ -414,7 +416,7 @@ class ContextModel:
         calib, beta = {}, self.config.context_weight
         guard = context_guard(frames, ground_truth, per_frame, self.classes, beta, l2, iou) if guard_context else {}
         ev = context_evidence(frames, ground_truth, per_frame, self.classes, beta, l2, iou) \
-            if self.config.evidence_guard else None
+            if self.config.evidence_context else None
         for c in self.potentials.classes:
             arr = np.asarray(data.get(c, np.zeros((0, 5))))
             p = fit_score_model(arr[:, 0], arr[:, 1:4], arr[:, 4], beta, l2) if len(arr) else None

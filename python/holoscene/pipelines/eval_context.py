@@ -27,7 +27,8 @@ The metrics JSON::
      "ap_context_without", "mean_ap_gain_without", "count", "correct", "precision", "per_frame"}, "proposals":
      null | (with context.propose) {"classes", "guard", the same figures}, "calibration": {class: [a, b, c]} | null,
      "context_guard": {class: [held-back AP gain of the context terms on each half, points]} | null,
-     "evidence": {"context" | "boxes": {class: {"gain", "lcb", "labelled", "keep"}}} (context.evidence_guard),
+     "evidence": {"context" | "boxes": {class: {"gain", "lcb", "labelled", "keep"}}} (context.evidence_context /
+     evidence_boxes; empty without),
      "uncalibrated": {"ap_context", "mean_ap_gain"} | null, "source", "frames", "detections",
      "unknown_categories", "config", "errors": {"raw" | "context_detections" | "context": per class
      {"ap", "ap_ranked", "recall_ceiling", "localisation_misses", "misses", "labelled"}} (eval_context_errors:

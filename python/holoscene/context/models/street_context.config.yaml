@@ -19,4 +19,6 @@ refine_boxes: true
 split_boxes: true
 propose: true
 propose_per_class: 4
+evidence_context: false
+evidence_boxes: false
 seed: 0
