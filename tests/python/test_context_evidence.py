@@ -81,6 +81,8 @@ def test_one_box_is_not_evidence_but_many_boxes_are():
     assert 0 < few.gain < many.gain and few.gain - few.lcb > 0
     # No frames or no labelled box: no evidence; frames that do not line up: ValueError.
     assert ap_gain_evidence([], [], [], "vehicle") == Evidence(0.0, 0.0, 0)
+    one_block = ap_gain_evidence(step[:2], raw[:2], gts[:2], "vehicle")   # nothing to leave out: no bound
+    assert one_block.gain > 0 and one_block.lcb == -100.0 and not one_block.keep
     with pytest.raises(ValueError, match="with_step"):
         ap_gain_evidence(step[:3], raw, gts, "vehicle")
     with pytest.raises(ValueError, match="block"):

@@ -37,7 +37,7 @@ ALPHA = 0.05
 Z = float(NormalDist().inv_cdf(1.0 - ALPHA))
 #: the largest AP loss (points) a class may take from the context (the issue's no-loss condition)
 TOLERANCE = 1.0
-#: consecutive frames drawn together (an object stays in view for several frames)
+#: consecutive frames left out together (an object stays in view for several frames)
 BLOCK = 2
 
 
@@ -126,7 +126,7 @@ def ap_gain_evidence(with_step: Sequence[Sequence[Detection]], without_step: Seq
     gain = float(weighted_ap(*a, one)[0] - weighted_ap(*b, one)[0])
     w = _jackknife_weights(n, block)
     if len(w) < 2:
-        return Evidence(100.0 * gain, -math.inf, labelled)  # one block: no spread to measure, no evidence
+        return Evidence(100.0 * gain, -100.0, labelled)  # one block: no spread to measure; the worst loss
     loo = weighted_ap(*a, w) - weighted_ap(*b, w)
     se = math.sqrt((len(w) - 1) / len(w) * float(np.sum((loo - loo.mean()) ** 2)))
     return Evidence(100.0 * gain, 100.0 * (gain - Z * se), labelled)
