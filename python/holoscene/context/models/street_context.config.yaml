@@ -20,4 +20,6 @@ split_boxes: true
 propose: true
 propose_per_class: 4
 propose_more_places: false
+evidence_context: false
+evidence_boxes: false
 seed: 0
