@@ -163,3 +163,39 @@ def test_a_top_cut_by_the_image_edge_is_a_lower_bound():
     assert merged.box.bottom == pytest.approx(median_rule_bottom)
     uncut = merge_observations([ob(k, t, 20.0) for k, t in enumerate(tops)])
     assert uncut.box.top == pytest.approx(median_rule_top)
+
+
+def test_fake_rule_rescue_keeps_the_carrier_of_what_would_float():
+    """``drop_fakes(..., rescue=carriers_of_floating)``: a shelf counted "in view" through a wall (seen in 8 of 40
+    counted frames) carries two books seen in 30 frames each, which nothing else carries; the rule alone removes
+    the shelf and leaves the books in the air, the rescue keeps it. A duplicate desk under a cup that the kept
+    desk carries, and a one-look vase on the floor, carry nothing of what stays: both go either way."""
+    from holoscene.scenegraph.assemble import carriers_of_floating
+    from holoscene.scenegraph.priors import default_priors
+
+    pri = default_priors()
+
+    def build():
+        b = GlobalGraphBuilder()
+        b.add_local([node("shelf", (0.0, 0.0, 0.9), (0.9, 0.35, 1.8), frames=8),
+                     node("book", (-0.2, 0.0, 1.17), (0.04, 0.22, 0.24), frames=30),
+                     node("book", (0.2, 0.0, 0.57), (0.04, 0.22, 0.24), frames=30),
+                     node("desk", (4.0, 0.0, 0.37), (1.4, 0.7, 0.74), frames=60),
+                     node("cup", (4.2, 0.1, 0.79), (0.08, 0.08, 0.1), frames=30),
+                     node("desk", (4.3, 0.1, 0.37), (1.4, 0.7, 0.74), frames=5),
+                     node("vase", (2.0, 2.0, 0.15), (0.15, 0.15, 0.3), frames=1)])
+        return b
+
+    views = lambda c, near: 40  # noqa: E731 - every node counted in view of 40 frames
+    plain = build()
+    assert plain.drop_fakes(50, 0.25, views) == 3
+    assert sorted(n.category for n in plain.nodes) == ["book", "book", "cup", "desk"]
+    rescued = build()
+    assert rescued.drop_fakes(50, 0.25, views, rescue=lambda k, r: carriers_of_floating(k, r, None, pri)) == 2
+    assert [n.category for n in rescued.nodes] == ["shelf", "book", "book", "desk", "cup"]  # order kept
+    # Geometry alone (no priors) reads the books as inside the shelf too: the same rescue.
+    assert carriers_of_floating(plain.objects(), [o for o in build().objects() if o.category in ("shelf", "vase")]) \
+        == [0]
+    # Nothing floats, nothing is rescued; no candidates, nothing either.
+    assert carriers_of_floating([o for o in plain.objects() if o.category != "book"], build().objects()[:1]) == []
+    assert carriers_of_floating(plain.objects(), []) == []

@@ -34,7 +34,8 @@ from ..rgbd import RgbdOdometry, RgbdOdometryConfig
 from ..io.images import check_file_decode_budget
 from ..io.spill import SpilledRows
 from ..io.tum_rgbd import TumRgbdSequence, decode_depth, load_rgb, read_tum_rgbd
-from ..scenegraph.assemble import assemble_graph, ground_standing, parse_objects, rooms_following_support
+from ..scenegraph.assemble import (assemble_graph, carriers_of_floating, ground_standing, parse_objects,
+                                   rooms_following_support)
 from ..scenegraph.extraction import (ExtractedObject, ExtractionConfig, Observation, extract_objects,
                                      suppress_duplicates)
 from ..scenegraph.keyframes import KeyframeGroupFilter, KGFConfig
@@ -80,6 +81,9 @@ class SceneGraphConfig(Config):
                                       "detection probability 1 - (1 - score)^sqrt(frames) "
                                       "(scenegraph.parse.detection_probability); never in base_map, whose frame "
                                       "counts include the repeated fakes the keyframe group filter removes")
+    keep_fake_carriers: bool = option(False, doc="full variant: a node the global fake rule removes stays when it "
+                                      "carries a kept object that nothing kept carries "
+                                      "(scenegraph.assemble.carriers_of_floating)")
     object_threshold: float = option(0.05, ge=0, le=1, doc="MAP: objects below this posterior are dropped")
     relation_threshold: float = option(0.05, ge=0, le=1, doc="MAP: relations below this posterior are dropped")
 
@@ -353,8 +357,14 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
     if "full" in variants:
         builder.join_overlapping(lambda ob: ground_standing([ob], priors, cfg.standing_max_supported)[0].box,
                                  kgf.frames_in_view)
+        rescue = None
+        if cfg.keep_fake_carriers:
+            def rescue(kept, removed):
+                return carriers_of_floating(ground_standing(kept, priors, cfg.standing_max_supported),
+                                            ground_standing(removed, priors, cfg.standing_max_supported),
+                                            cfg.relations, priors)
         n_global_fakes = builder.drop_fakes(cfg.kgf.global_min_frames, cfg.kgf.global_min_rate, kgf.views_of,
-                                             cfg.kgf.occlusion_by_box)
+                                             cfg.kgf.occlusion_by_box, rescue)
         post = [n.posterior for n in builder.nodes]
         full_objs = ground_standing(builder.objects(), priors, cfg.standing_max_supported)
         full_rooms, full_types = rooms.final_rooms([o.frames for o in full_objs], [o.box.center for o in full_objs])

@@ -20,7 +20,7 @@ from .model import SCENE_TYPES, Box3D, ObjectNode, Relation, RoomNode, SceneGrap
 from .relations import GeometricRelation, RelationConfig, adjacency_relations, category_prior, compute_relations
 
 __all__ = ["ParsedObjects", "size_word", "parse_objects", "assemble_graph", "rooms_following_support",
-           "ground_standing"]
+           "ground_standing", "carriers_of_floating"]
 
 
 def size_word(size: Sequence[float]) -> str:
@@ -85,6 +85,33 @@ def grow_supporters(objects: Sequence[ExtractedObject], relation_config: Relatio
         centre = (b.center[0] + c * mu - s_ * mv, b.center[1] + s_ * mu + c * mv, b.center[2])
         objs[j] = dataclasses.replace(objs[j], box=Box3D(centre, (x1 - x0, y1 - y0, b.size[2]), b.yaw))
     return objs
+
+
+def carriers_of_floating(kept: Sequence[ExtractedObject], candidates: Sequence[ExtractedObject],
+                         relation_config: RelationConfig | None = None, priors=None) -> list[int]:
+    """Indices into ``candidates`` of those that carry an object of ``kept`` which nothing in ``kept`` carries:
+    an object above the floor (bottom >= ``floor_height``) with no supporter among ``kept`` rests on something,
+    and when the support rules (with the priors, :func:`.relations.category_prior`) choose one of the
+    candidates for it, that candidate is real. Meant for the nodes a frame-count fake rule would remove: a
+    shelf against a wall is counted "in view" from the next room through the wall and removed, while the books
+    on its boards, seen often enough, stay in the air. A duplicate of a kept supporter rescues nothing (what
+    rests on it is carried already)."""
+    cfg = relation_config or RelationConfig()
+    kept, candidates = list(kept), list(candidates)
+    if not kept or not candidates:
+        return []
+
+    def supporters(objs: list[ExtractedObject]) -> dict[int, int]:
+        rels = compute_relations([o.box for o in objs], cfg,
+                                 relation_prior=category_prior([o.category for o in objs], priors))
+        return {r.subject: r.object for r in rels if r.type == "support"}
+
+    carried = supporters(kept)
+    floating = [i for i, o in enumerate(kept) if i not in carried and o.box.bottom >= cfg.floor_height]
+    if not floating:
+        return []
+    sup = supporters(kept + candidates)
+    return sorted({sup[i] - len(kept) for i in floating if sup.get(i, -1) >= len(kept)})
 
 
 def rooms_following_support(objects: Sequence[ExtractedObject], object_room: Sequence[int],

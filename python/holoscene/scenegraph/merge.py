@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, Iterable
 
 import numpy as np
 
@@ -422,11 +422,15 @@ class GlobalGraphBuilder:
         self.nodes = [n for k, n in enumerate(self.nodes) if k not in drop]
         return len(drop)
 
-    def drop_fakes(self, min_frames: int, min_rate: float, views: Callable[..., int], by_box: bool = False) -> int:
+    def drop_fakes(self, min_frames: int, min_rate: float, views: Callable[..., int], by_box: bool = False,
+                   rescue: Callable[[list[ExtractedObject], list[ExtractedObject]], Iterable[int]] | None = None
+                   ) -> int:
         """Remove the nodes detected in fewer than ``min_frames`` frames and in less than ``min_rate`` of the
         frames that had them in view (the keyframe filter's rule over the whole sequence; ``views(centre, near)``
         counts those frames, e.g. :meth:`.keyframes.KeyframeGroupFilter.views_of`; ``by_box``: called as
-        ``views(centre, near, box)`` with the node's box about that centre); returns how many."""
+        ``views(centre, near, box)`` with the node's box about that centre); returns how many. ``rescue(kept,
+        removed)`` (merged objects of both sets) names the indices into ``removed`` that stay after all (e.g.
+        :func:`.assemble.carriers_of_floating`)."""
         keep = []
         for n in self.nodes:
             seen = len(n.frames_seen())
@@ -445,6 +449,11 @@ class GlobalGraphBuilder:
                 n_views = views(c, near)
             if seen >= min_rate * max(n_views, seen, 1):
                 keep.append(n)
+        if rescue is not None and len(keep) < len(self.nodes):
+            kept_ids = {id(n) for n in keep}
+            fakes = [n for n in self.nodes if id(n) not in kept_ids]
+            kept_ids |= {id(fakes[i]) for i in rescue([n.merged() for n in keep], [n.merged() for n in fakes])}
+            keep = [n for n in self.nodes if id(n) in kept_ids]  # the nodes' order unchanged
         removed = len(self.nodes) - len(keep)
         self.nodes = keep
         return removed
