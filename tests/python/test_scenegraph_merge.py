@@ -169,7 +169,8 @@ def test_fake_rule_rescue_keeps_the_carrier_of_what_would_float():
     """``drop_fakes(..., rescue=carriers_of_floating)``: a shelf counted "in view" through a wall (seen in 8 of 40
     counted frames) carries two books seen in 30 frames each, which nothing else carries; the rule alone removes
     the shelf and leaves the books in the air, the rescue keeps it. A duplicate desk under a cup that the kept
-    desk carries, and a one-look vase on the floor, carry nothing of what stays: both go either way."""
+    desk carries, and a one-look vase on the floor, carry nothing of what stays: both go either way; nor does a
+    lamp's second box under it (a pair the priors never saw; without priors geometry alone rescues it)."""
     from holoscene.scenegraph.assemble import carriers_of_floating
     from holoscene.scenegraph.priors import default_priors
 
@@ -183,19 +184,24 @@ def test_fake_rule_rescue_keeps_the_carrier_of_what_would_float():
                      node("desk", (4.0, 0.0, 0.37), (1.4, 0.7, 0.74), frames=60),
                      node("cup", (4.2, 0.1, 0.79), (0.08, 0.08, 0.1), frames=30),
                      node("desk", (4.3, 0.1, 0.37), (1.4, 0.7, 0.74), frames=5),
-                     node("vase", (2.0, 2.0, 0.15), (0.15, 0.15, 0.3), frames=1)])
+                     node("vase", (2.0, 2.0, 0.15), (0.15, 0.15, 0.3), frames=1),
+                     # a lamp fitted twice: the 3-frame lower box "carries" the upper one, whose cabinet was
+                     # never detected; the priors never saw a lamp on a lamp
+                     node("lamp", (8.0, 0.0, 1.06), (0.2, 0.2, 0.12), frames=60),
+                     node("lamp", (8.05, 0.05, 0.91), (0.16, 0.16, 0.18), frames=3)])
         return b
 
     views = lambda c, near: 40  # noqa: E731 - every node counted in view of 40 frames
     plain = build()
-    assert plain.drop_fakes(50, 0.25, views) == 3
-    assert sorted(n.category for n in plain.nodes) == ["book", "book", "cup", "desk"]
+    assert plain.drop_fakes(50, 0.25, views) == 4
+    assert sorted(n.category for n in plain.nodes) == ["book", "book", "cup", "desk", "lamp"]
     rescued = build()
-    assert rescued.drop_fakes(50, 0.25, views, rescue=lambda k, r: carriers_of_floating(k, r, None, pri)) == 2
-    assert [n.category for n in rescued.nodes] == ["shelf", "book", "book", "desk", "cup"]  # order kept
+    assert rescued.drop_fakes(50, 0.25, views, rescue=lambda k, r: carriers_of_floating(k, r, None, pri)) == 3
+    assert [n.category for n in rescued.nodes] == ["shelf", "book", "book", "desk", "cup", "lamp"]  # order kept
     # Geometry alone (no priors) reads the books as inside the shelf too: the same rescue.
     assert carriers_of_floating(plain.objects(), [o for o in build().objects() if o.category in ("shelf", "vase")]) \
         == [0]
+    assert carriers_of_floating(plain.objects(), build().objects()[-1:]) == [0]
     # Nothing floats, nothing is rescued; no candidates, nothing either.
     assert carriers_of_floating([o for o in plain.objects() if o.category != "book"], build().objects()[:1]) == []
     assert carriers_of_floating(plain.objects(), []) == []

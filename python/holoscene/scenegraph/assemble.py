@@ -92,10 +92,11 @@ def carriers_of_floating(kept: Sequence[ExtractedObject], candidates: Sequence[E
     """Indices into ``candidates`` of those that carry an object of ``kept`` which nothing in ``kept`` carries:
     an object above the floor (bottom >= ``floor_height``) with no supporter among ``kept`` rests on something,
     and when the support rules (with the priors, :func:`.relations.category_prior`) choose one of the
-    candidates for it, that candidate is real. Meant for the nodes a frame-count fake rule would remove: a
-    shelf against a wall is counted "in view" from the next room through the wall and removed, while the books
-    on its boards, seen often enough, stay in the air. A duplicate of a kept supporter rescues nothing (what
-    rests on it is carried already)."""
+    candidates for it, that candidate is real - unless the priors know both categories and never saw the one
+    rest on the other (a lamp's box fitted twice, the lower one under the upper). Meant for the nodes a
+    frame-count fake rule would remove: a shelf against a wall is counted "in view" from the next room through
+    the wall and removed, while the books on its boards, seen often enough, stay in the air. A duplicate of a
+    kept supporter rescues nothing (what rests on it is carried already)."""
     cfg = relation_config or RelationConfig()
     kept, candidates = list(kept), list(candidates)
     if not kept or not candidates:
@@ -110,8 +111,14 @@ def carriers_of_floating(kept: Sequence[ExtractedObject], candidates: Sequence[E
     floating = [i for i, o in enumerate(kept) if i not in carried and o.box.bottom >= cfg.floor_height]
     if not floating:
         return []
-    sup = supporters(kept + candidates)
-    return sorted({sup[i] - len(kept) for i in floating if sup.get(i, -1) >= len(kept)})
+    def seen_resting(a: str, b: str) -> bool:
+        known = priors is not None and priors.knows(a) and priors.knows(b)
+        return not known or priors.relation_counts_of(a, "support", b)[0] > 0
+
+    objs = kept + candidates
+    sup = supporters(objs)
+    return sorted({sup[i] - len(kept) for i in floating if sup.get(i, -1) >= len(kept)
+                   and seen_resting(objs[i].category, objs[sup[i]].category)})
 
 
 def rooms_following_support(objects: Sequence[ExtractedObject], object_room: Sequence[int],
