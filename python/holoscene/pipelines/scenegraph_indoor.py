@@ -81,9 +81,9 @@ class SceneGraphConfig(Config):
                                       "detection probability 1 - (1 - score)^sqrt(frames) "
                                       "(scenegraph.parse.detection_probability); never in base_map, whose frame "
                                       "counts include the repeated fakes the keyframe group filter removes")
-    keep_fake_carriers: bool = option(False, doc="full variant: a node the global fake rule removes stays when it "
+    keep_fake_carriers: bool = option(True, doc="full variant: a node the global fake rule removes stays when it "
                                       "carries a kept object that nothing kept carries "
-                                      "(scenegraph.assemble.carriers_of_floating)")
+                                      "(scenegraph.assemble.carriers_of_floating; false: removed as before)")
     object_threshold: float = option(0.05, ge=0, le=1, doc="MAP: objects below this posterior are dropped")
     relation_threshold: float = option(0.05, ge=0, le=1, doc="MAP: relations below this posterior are dropped")
 
