@@ -42,6 +42,7 @@ from ..scenegraph.merge import GlobalGraphBuilder, MergeConfig
 from ..scenegraph.model import Box3D, SceneGraph
 from ..scenegraph.relations import RelationConfig
 from ..scenegraph.rooms import RoomConfig, RoomTracker
+from ..scenegraph.size_prior import SizePriorConfig, complete_sizes, mean_camera
 from ..scenegraph.tag_objects import TagObjectConfig, TagObjectDetector, load_tag_map
 
 __all__ = ["SceneGraphConfig", "SceneGraphRun", "run_scenegraph", "load_priors", "VARIANTS"]
@@ -72,6 +73,7 @@ class SceneGraphConfig(Config):
     rgbd_odometry: RgbdOdometryConfig = field(default_factory=RgbdOdometryConfig)
     rooms: RoomConfig = field(default_factory=RoomConfig)
     tags: TagObjectConfig = field(default_factory=TagObjectConfig)
+    size_prior: SizePriorConfig = field(default_factory=SizePriorConfig)
     standing_max_supported: float = option(
         0.05, ge=0, le=1, doc="categories the priors see resting on another object in less than this share of "
         "instances stand on the floor: their boxes reach down to it (0: off)")
@@ -335,9 +337,17 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
     attrs = {"source": "holoscene.scenegraph", "frame": "world, z up", "frames": n_done,
              "poses": "groundtruth" if use_gt else "rgbd_odometry"}
     graphs: dict[str, SceneGraph] = {}
+    trajectory = poses.array()
+    cams = trajectory[:, :3, 3]
+
+    def final_boxes(objs: list[ExtractedObject]) -> list[ExtractedObject]:
+        """Floor-standing objects down to the floor, then partial boxes completed by the learned sizes."""
+        objs = ground_standing(objs, priors, cfg.standing_max_supported)
+        return complete_sizes(objs, priors, lambda ob: mean_camera(ob.frames, cams), cfg.size_prior)
+
     base_objs = None
     if "base" in variants or "base_map" in variants:
-        base_objs = ground_standing(extract_objects(all_obs, cfg.extraction), priors, cfg.standing_max_supported)
+        base_objs = final_boxes(extract_objects(all_obs, cfg.extraction))
     common = dict(relation_config=cfg.relations, map_attributes=cfg.map_attributes,
                   object_threshold=cfg.object_threshold, relation_threshold=cfg.relation_threshold)
     if base_objs is not None:
@@ -356,13 +366,12 @@ def run_scenegraph(sequence: str | Path, config: SceneGraphConfig | None = None,
         n_global_fakes = builder.drop_fakes(cfg.kgf.global_min_frames, cfg.kgf.global_min_rate, kgf.views_of,
                                              cfg.kgf.occlusion_by_box)
         post = [n.posterior for n in builder.nodes]
-        full_objs = ground_standing(builder.objects(), priors, cfg.standing_max_supported)
+        full_objs = final_boxes(builder.objects())
         full_rooms, full_types = rooms.final_rooms([o.frames for o in full_objs], [o.box.center for o in full_objs])
         graphs["full"] = assemble_graph(full_objs, full_rooms, priors, cfg.use_map,
                                         attributes={**attrs, "variant": "full"}, posteriors=post,
                                         room_types=full_types, frame_evidence=cfg.map_frame_evidence, **common)
     stamps = [frames[i].rgb_path.stem for i in done.array().tolist()]
-    trajectory = poses.array()
     poses.close()
     done.close()
     return SceneGraphRun(graphs, n_done, skipped, 1000 * t_proc / n_done, 1000 * t_all / n_done, trajectory,

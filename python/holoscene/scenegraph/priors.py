@@ -9,6 +9,10 @@ Or-nodes and their branches (n = counts over the training scenes):
   continuation ratio ``instance_probability(s, c, k)`` = P(N_c >= k | N_c >= k-1, s), the prior probability
   that the k-th object of category c exists in a room of type s;
 * per scene type, category and attribute key, the value: P(v | c, s) = n_{s,c,v} / n_{s,c};
+* per category (all scene types together), the box extents of the labelled objects that carry a size:
+  ``size_counts[c][e][k]`` = objects whose extent e (``long`` / ``short``: the sorted horizontal sides,
+  ``height``) rounds to k cm; :meth:`ScenePriors.size_quantile` reads quantiles from them. A priors file without
+  sizes knows no size (no completion: :mod:`.size_prior`);
 * per scene type, subject category, relation type and object category:
   ``relation_probability(s, a, t, b)`` = the fraction of a-objects in s-rooms with a t-relation to a b-object
   (adjacency counted in both directions).
@@ -31,6 +35,7 @@ from functools import lru_cache
 from importlib import resources
 from typing import Any, Iterable
 
+import numpy as np
 from ..config import Config, option
 from ..io.atomic import atomic_write
 from ..io.jsonfile import read_json
@@ -38,12 +43,14 @@ from .model import RELATION_TYPES, SCENE_TYPES
 from .scenes import LabelledScene
 
 __all__ = ["PRIORS_FORMAT", "PRIORS_VERSION", "ScenePriors", "PriorsConfig", "branching_probabilities",
-           "learn_priors", "default_priors", "DEFAULT_PRIORS_FILE"]
+           "learn_priors", "default_priors", "DEFAULT_PRIORS_FILE", "SIZE_EXTENTS"]
 
 PRIORS_FORMAT = "holoscene.scene_priors"
 PRIORS_VERSION = 1
 #: Package data file of :func:`default_priors` (in ``holoscene/scenegraph/``).
 DEFAULT_PRIORS_FILE = "default_priors.json"
+#: The extents of a labelled size: the sorted horizontal sides and the height.
+SIZE_EXTENTS = ("long", "short", "height")
 
 
 def branching_probabilities(counts: dict[Any, float], smoothing: float = 0.0) -> dict[Any, float]:
@@ -89,6 +96,8 @@ class ScenePriors:
         self.attribute_counts: dict[str, dict[str, dict[str, dict[str, int]]]] = {s: {} for s in SCENE_TYPES}
         # scene -> subject category -> type -> object category -> subjects with such a relation
         self.relation_counts: dict[str, dict[str, dict[str, dict[str, int]]]] = {s: {} for s in SCENE_TYPES}
+        # category -> extent (long / short / height) -> {centimetres: objects}
+        self.size_counts: dict[str, dict[str, dict[int, int]]] = {}
         self._cache: dict = {}
 
     # ---- learning -------------------------------------------------------------------------------
@@ -99,6 +108,8 @@ class ScenePriors:
         per_cat: dict[str, int] = defaultdict(int)
         for o in scene.objects:
             per_cat[o.category] += 1
+            if o.size is not None:
+                self._count_size(o.category, o.size)
             for key, value in o.attributes.items():
                 v = _attr_value(value)
                 if v is not None:
@@ -117,6 +128,14 @@ class ScenePriors:
                     d = self.relation_counts[s].setdefault(scene.objects[a].category, {}).setdefault(r.type, {})
                     d[key[2]] = d.get(key[2], 0) + 1
         self._cache.clear()
+
+    def _count_size(self, category: str, size) -> None:
+        long, short = sorted((float(size[0]), float(size[1])), reverse=True)
+        per = self.size_counts.setdefault(category, {})
+        for name, v in zip(SIZE_EXTENTS, (long, short, float(size[2]))):
+            h = per.setdefault(name, {})
+            k = max(1, int(round(100.0 * v)))
+            h[k] = h.get(k, 0) + 1
 
     # ---- vocabulary -----------------------------------------------------------------------------
     @property
@@ -289,6 +308,25 @@ class ScenePriors:
             self._cache[key] = self._backoff(*self._relations(scene, subject, type, obj), g)
         return self._cache[key]
 
+    def has_sizes(self, category: str) -> bool:
+        """Whether labelled sizes of ``category`` were counted."""
+        return bool(self.size_counts.get(category))
+
+    def size_quantile(self, category: str, extent: str, q: float) -> float | None:
+        """The ``q`` quantile (0..1) of a category's labelled ``extent`` (``long``, ``short``: sorted horizontal
+        sides; ``height``) in metres, None when no size of it was counted (lower value of the 1 cm bins)."""
+        if extent not in SIZE_EXTENTS:
+            raise ValueError(f"extent: expected one of {list(SIZE_EXTENTS)}, got {extent!r}")
+        if not 0.0 <= q <= 1.0:
+            raise ValueError(f"q: expected a quantile in [0, 1], got {q!r}")
+        h = self.size_counts.get(category, {}).get(extent)
+        if not h:
+            return None
+        keys = sorted(h)
+        cum = np.cumsum([h[k] for k in keys])
+        i = int(np.searchsorted(cum, q * cum[-1], side="left"))
+        return keys[min(i, len(keys) - 1)] / 100.0
+
     # ---- JSON -----------------------------------------------------------------------------------
     def to_dict(self) -> dict:
         """The priors as the versioned JSON document."""
@@ -296,7 +334,9 @@ class ScenePriors:
                 "source": self.source, "scene_counts": dict(self.scene_counts),
                 "instance_counts": {s: {c: {str(k): n for k, n in sorted(h.items())} for c, h in sorted(d.items())}
                                     for s, d in self.instance_counts.items()},
-                "attribute_counts": self.attribute_counts, "relation_counts": self.relation_counts}
+                "attribute_counts": self.attribute_counts, "relation_counts": self.relation_counts,
+                "size_counts": {c: {e: {str(k): n for k, n in sorted(h.items())} for e, h in per.items()}
+                                for c, per in sorted(self.size_counts.items())}}
 
     @classmethod
     def from_dict(cls, doc: Any) -> "ScenePriors":
@@ -336,6 +376,15 @@ class ScenePriors:
                         if x > n:
                             raise ValueError(f"relation_counts.{s}.{c}.{t}.{o}: {x} subjects, more than the {n} "
                                              f"instances of {c!r} in instance_counts.{s}")
+        sizes = doc.get("size_counts", {})  # optional: files written before sizes were learned have none
+        if not isinstance(sizes, dict):
+            raise ValueError(f"size_counts: expected an object keyed by category, got {type(sizes).__name__}")
+        for c, per in sizes.items():
+            w = f"size_counts.{c}"
+            if not isinstance(per, dict) or set(per) - set(SIZE_EXTENTS):
+                raise ValueError(f"{w}: expected an object keyed by {list(SIZE_EXTENTS)}, got {per!r}")
+            p.size_counts[c] = {e: {_instances(k, f"{w}.{e}", "centimetres"): _count(n, f"{w}.{e}.{k}") for k, n in h.items()}
+                                for e, h in per.items()}
         return p
 
     def save(self, path: str | os.PathLike) -> None:
@@ -360,9 +409,9 @@ def _count(n: Any, where: str) -> int:
     return n
 
 
-def _instances(key: Any, where: str) -> int:
+def _instances(key: Any, where: str, what: str = "instance counts") -> int:
     if not str(key).isdigit() or int(key) < 1:
-        raise ValueError(f"{where}: expected instance counts (integers >= 1) as keys, got {key!r}")
+        raise ValueError(f"{where}: expected {what} (integers >= 1) as keys, got {key!r}")
     return int(key)
 
 

@@ -8,6 +8,7 @@ read and written here; :func:`scenes_from_graph` turns a scene graph (e.g. the i
 from __future__ import annotations
 
 import json
+import math
 import os
 from dataclasses import dataclass, field
 from typing import Any, Iterable
@@ -26,9 +27,11 @@ SCENES_VERSION = 1
 
 @dataclass
 class LabelledObject:
-    """One object of a labelled scene: category and attributes."""
+    """One object of a labelled scene: category, attributes and, when labelled, its box extents ``size`` (x, y, z
+    in metres, z up; the order of the two horizontal ones does not matter)."""
     category: str
     attributes: dict[str, Any] = field(default_factory=dict)
+    size: tuple[float, float, float] | None = None
 
 
 @dataclass
@@ -59,6 +62,13 @@ class LabelledScene:
                 raise ValueError(f"{where}.objects[{i}].category: expected a non-empty string, got {o.category!r}")
             if not isinstance(o.attributes, dict):
                 raise ValueError(f"{where}.objects[{i}].attributes: expected an object, got {o.attributes!r}")
+            if o.size is not None:
+                sz = o.size
+                if (not isinstance(sz, (list, tuple)) or len(sz) != 3
+                        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                                   and v > 0 for v in sz)):
+                    raise ValueError(f"{where}.objects[{i}].size: expected 3 extents > 0 (m), got {sz!r}")
+                o.size = tuple(float(v) for v in sz)
         n = len(self.objects)
         for i, r in enumerate(self.relations):
             for end in ("subject", "object"):
@@ -84,10 +94,17 @@ def scenes_to_dict(scenes: Iterable[LabelledScene], attributes: dict | None = No
                 d["specific"] = r.specific
             rels.append(d)
         out.append({"id": s.id, "scene_type": s.scene_type,
-                    "objects": [{"category": o.category, "attributes": dict(o.attributes)} for o in s.objects],
+                    "objects": [_object_dict(o) for o in s.objects],
                     "relations": rels})
     return {"format": SCENES_FORMAT, "version": SCENES_VERSION, "attributes": dict(attributes or {}),
             "scenes": out}
+
+
+def _object_dict(o: LabelledObject) -> dict:
+    d: dict[str, Any] = {"category": o.category, "attributes": dict(o.attributes)}
+    if o.size is not None:
+        d["size"] = [round(v, 4) for v in o.size]
+    return d
 
 
 def _get(d: Any, key: str, where: str, default: Any = ...) -> Any:
@@ -117,7 +134,8 @@ def scenes_from_dict(doc: Any) -> list[LabelledScene]:
         rels = _get(s, "relations", w, [])
         if not isinstance(objs, list) or not isinstance(rels, list):
             raise ValueError(f"{w}: objects and relations must be lists")
-        objects = [LabelledObject(_get(o, "category", f"{w}.objects[{j}]"), _get(o, "attributes", "", {}) or {})
+        objects = [LabelledObject(_get(o, "category", f"{w}.objects[{j}]"), _get(o, "attributes", "", {}) or {},
+                                  _get(o, "size", "", None))
                    for j, o in enumerate(objs)]
         relations = [LabelledRelation(_get(r, "subject", f"{w}.relations[{j}]"),
                                       _get(r, "object", f"{w}.relations[{j}]"),
@@ -149,7 +167,7 @@ def write_scenes(path: str | os.PathLike, scenes: Iterable[LabelledScene], attri
 
 def scenes_from_graph(graph: SceneGraph, prefix: str = "") -> list[LabelledScene]:
     """One labelled scene per room of ``graph``: the room's objects (category, ``color`` attribute named from
-    the object's RGB, and the object's string attributes) and the object-object relations inside the room.
+    the object's RGB, the object's string attributes and its box extents as ``size``) and the object-object relations inside the room.
     Objects without a room and relations that leave the room are not used."""
     scenes = []
     for room in graph.rooms.values():
@@ -160,7 +178,8 @@ def scenes_from_graph(graph: SceneGraph, prefix: str = "") -> list[LabelledScene
             attrs = {k: v for k, v in o.attributes.items() if isinstance(v, str)}  # not ids, tag lists, heights
             if o.color is not None:
                 attrs["color"] = color_name(o.color)
-            objects.append(LabelledObject(canonical_category(o.category), attrs))
+            objects.append(LabelledObject(canonical_category(o.category), attrs,
+                                          tuple(float(v) for v in o.box.size) if o.box is not None else None))
         relations = [LabelledRelation(index[r.source], index[r.target], r.type, r.specific)
                      for r in graph.relations if r.source in index and r.target in index]
         scenes.append(LabelledScene(f"{prefix}{room.id}", room.scene_type, objects, relations))
