@@ -130,3 +130,18 @@ def test_mean_camera_and_shipped_priors_know_monitor_depths():
     # the simulator's monitors are 0.18-0.22 m deep with their base (GT boxes of 300 worlds)
     assert 0.15 < d.size_quantile("monitor", "short", 0.5) < 0.25 < d.size_quantile("monitor", "long", 0.5)
     assert d.size_quantile("chair", "short", 0.05) > 0.3
+
+
+def test_thin_side_seen_edge_on_grows_about_its_centre_and_the_view_axis_option_leaves_it():
+    p = learn_priors(monitor_scenes())
+    want = p.size_quantile("monitor", "short", 0.5)
+    # the camera looked along the monitor's width (+y): its thin side was seen edge-on
+    edge = _ob("monitor", (2.0, 3.0, 0.97), (0.06, 0.56, 0.45))
+    cam = lambda ob: np.array([2.0, 0.0, 1.4])  # noqa: E731
+    (out,) = complete_sizes([edge], p, cam, ON)
+    assert out.box.size == pytest.approx((want, 0.56, 0.45)) and out.box.center == pytest.approx(edge.box.center)
+    view_only = SizePriorConfig(enabled=True, thin_axis=False)  # the side along the view is 0.56 m: plausible
+    assert complete_sizes([edge], p, cam, view_only)[0].box == edge.box
+    # seen obliquely from the front-left, the thin side grows away from the camera
+    (obl,) = complete_sizes([edge], p, lambda ob: np.array([0.5, 2.0, 1.4]), ON)
+    assert obl.box.center[0] - 0.5 * obl.box.size[0] == pytest.approx(1.97) and obl.box.size[0] == pytest.approx(want)

@@ -5,8 +5,9 @@ lid (the base behind it is not in the depth its detection box covers), a chair s
 counter seen from its end to that end. Such a box is implausibly thin along the direction the camera looked. The
 S-AOG priors learn each category's box extents from labelled scenes (:meth:`.priors.ScenePriors.size_quantile`);
 :func:`complete_sizes` grows a merged box whose extent along the viewing direction is below a low quantile of the
-category's short side, keeping the face the camera saw and moving the far face away from the camera, and stops at
-the first other object's box behind it (known occupied space). Categories without a learned size are unchanged.
+category's short side (``thin_axis``: its thinner horizontal side; else the side nearest the viewing direction),
+keeping the face the camera saw and moving the far face away from the camera (about the centre when the camera
+saw that side edge-on), and stops at the first other object's box behind it (known occupied space). Categories without a learned size are unchanged.
 """
 from __future__ import annotations
 
@@ -23,6 +24,7 @@ from .model import Box3D
 
 __all__ = ["SizePriorConfig", "complete_sizes", "mean_camera"]
 
+SIDEWAYS = 0.25  # |cos| of the angle between the viewing direction and the side below which it was seen sideways
 VERTICAL_TOLERANCE = 0.02  # boxes overlapping in height by less than this (m) are stacked (a supporter), not a stop
 
 
@@ -35,6 +37,10 @@ class SizePriorConfig(Config):
     below: float = option(0.05, ge=0, le=1, doc="an extent along the viewing direction below this quantile of the "
                           "category's learned short side is a partial view")
     target: float = option(0.5, ge=0, le=1, doc="such an extent grows to this quantile (the strength)")
+    stop_at_objects: bool = option(True, doc="the growth stops at another object's box behind the seen face")
+    thin_axis: bool = option(True, doc="complete the box's thinner horizontal side (a mean camera position over "
+                             "many frames says little about which side was hidden); off: the side nearest the "
+                             "viewing direction only")
 
 
 def mean_camera(frames: Sequence[int], camera_positions: np.ndarray) -> np.ndarray | None:
@@ -80,18 +86,25 @@ def _complete(ob: ExtractedObject, i: int, objs: Sequence[ExtractedObject], prio
         return ob
     c, s = math.cos(b.yaw), math.sin(b.yaw)
     axes = [np.array([c, s]), np.array([-s, c])]
-    k = int(abs(axes[1] @ view) > abs(axes[0] @ view))  # the box axis closest to the viewing direction
+    if cfg.thin_axis:
+        k = int(b.size[1] < b.size[0])
+    else:  # the box axis closest to the viewing direction
+        k = int(abs(axes[1] @ view) > abs(axes[0] @ view))
     d = float(b.size[k])
     if d >= low or want <= d:
         return ob
-    axis = axes[k] * (1.0 if axes[k] @ view >= 0 else -1.0)  # pointing away from the camera
+    along = float(axes[k] @ view) / float(np.linalg.norm(view))
+    axis = axes[k] * (1.0 if along >= 0 else -1.0)  # pointing away from the camera
     side = axes[1 - k]
-    near = -0.5 * d  # the seen face, in the axis coordinate from the centre
+    if abs(along) < SIDEWAYS:  # seen from the side: no hidden side to tell, grow about the centre
+        near = -0.5 * want
+    else:
+        near = -0.5 * d  # the seen face, in the axis coordinate from the centre
     far = near + want
     lo_h, hi_h = b.bottom, b.top
     hs = 0.5 * float(b.size[1 - k])
     for j, other in enumerate(objs):  # stop at known occupied space behind the seen face
-        if j == i:
+        if j == i or not cfg.stop_at_objects:
             continue
         ob_ = other.box
         if min(hi_h, ob_.top) - max(lo_h, ob_.bottom) <= VERTICAL_TOLERANCE:
@@ -99,7 +112,7 @@ def _complete(ob: ExtractedObject, i: int, objs: Sequence[ExtractedObject], prio
         a0, a1, s0, s1 = _interval(ob_, centre, axis, side)
         if s1 <= -hs or s0 >= hs or a1 <= near:
             continue
-        if a0 <= 0.5 * d:  # already overlapping the fitted box: no evidence of free space from it
+        if a0 < 0.5 * d:  # overlapping the fitted box already: no evidence of free space from it
             continue
         far = min(far, a0)
     if far <= 0.5 * d:
