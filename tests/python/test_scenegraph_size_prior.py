@@ -145,3 +145,14 @@ def test_thin_side_seen_edge_on_grows_about_its_centre_and_the_view_axis_option_
     # seen obliquely from the front-left, the thin side grows away from the camera
     (obl,) = complete_sizes([edge], p, lambda ob: np.array([0.5, 2.0, 1.4]), ON)
     assert obl.box.center[0] - 0.5 * obl.box.size[0] == pytest.approx(1.97) and obl.box.size[0] == pytest.approx(want)
+
+
+def test_a_box_small_both_ways_is_left_alone_with_whole_other_side():
+    p = learn_priors(monitor_scenes())
+    cam = lambda ob: np.array([0.0, 0.0, 1.4])  # noqa: E731
+    bit = _ob("monitor", (2.0, 0.0, 0.97), (0.06, 0.1, 0.3))  # a fragment: neither side is a monitor's
+    strict = SizePriorConfig(enabled=True, whole_other_side=True)
+    assert complete_sizes([bit], p, cam, strict)[0].box == bit.box
+    assert complete_sizes([bit], p, cam, ON)[0].box.size[0] == pytest.approx(p.size_quantile("monitor", "short", 0.5))
+    screen = _ob("monitor", (2.0, 0.0, 0.97), (0.06, 0.56, 0.45))
+    assert complete_sizes([screen], p, cam, strict)[0].box.size[0] == pytest.approx(0.2)

@@ -38,6 +38,9 @@ class SizePriorConfig(Config):
                           "category's learned short side is a partial view")
     target: float = option(0.5, ge=0, le=1, doc="such an extent grows to this quantile (the strength)")
     stop_at_objects: bool = option(True, doc="the growth stops at another object's box behind the seen face")
+    whole_other_side: bool = option(False, doc="complete only a box whose other horizontal side is at least that "
+                                    "low quantile too (a partial view shows the whole width; a box small both ways "
+                                    "is a fragment or a misfit, not a hidden depth)")
     thin_axis: bool = option(True, doc="complete the box's thinner horizontal side (a mean camera position over "
                              "many frames says little about which side was hidden); off: the side nearest the "
                              "viewing direction only")
@@ -91,7 +94,7 @@ def _complete(ob: ExtractedObject, i: int, objs: Sequence[ExtractedObject], prio
     else:  # the box axis closest to the viewing direction
         k = int(abs(axes[1] @ view) > abs(axes[0] @ view))
     d = float(b.size[k])
-    if d >= low or want <= d:
+    if d >= low or want <= d or (cfg.whole_other_side and float(b.size[1 - k]) < low):
         return ob
     along = float(axes[k] @ view) / float(np.linalg.norm(view))
     axis = axes[k] * (1.0 if along >= 0 else -1.0)  # pointing away from the camera
