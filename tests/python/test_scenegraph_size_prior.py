@@ -151,8 +151,9 @@ def test_a_box_small_both_ways_is_left_alone_with_whole_other_side():
     p = learn_priors(monitor_scenes())
     cam = lambda ob: np.array([0.0, 0.0, 1.4])  # noqa: E731
     bit = _ob("monitor", (2.0, 0.0, 0.97), (0.06, 0.1, 0.3))  # a fragment: neither side is a monitor's
-    strict = SizePriorConfig(enabled=True, whole_other_side=True)
+    strict = SizePriorConfig(enabled=True)  # whole_other_side is the default
+    loose = SizePriorConfig(enabled=True, whole_other_side=False)
     assert complete_sizes([bit], p, cam, strict)[0].box == bit.box
-    assert complete_sizes([bit], p, cam, ON)[0].box.size[0] == pytest.approx(p.size_quantile("monitor", "short", 0.5))
+    assert complete_sizes([bit], p, cam, loose)[0].box.size[0] == pytest.approx(p.size_quantile("monitor", "short", 0.5))
     screen = _ob("monitor", (2.0, 0.0, 0.97), (0.06, 0.56, 0.45))
     assert complete_sizes([screen], p, cam, strict)[0].box.size[0] == pytest.approx(0.2)

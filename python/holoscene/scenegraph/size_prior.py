@@ -38,7 +38,7 @@ class SizePriorConfig(Config):
                           "category's learned short side is a partial view")
     target: float = option(0.5, ge=0, le=1, doc="such an extent grows to this quantile (the strength)")
     stop_at_objects: bool = option(True, doc="the growth stops at another object's box behind the seen face")
-    whole_other_side: bool = option(False, doc="complete only a box whose other horizontal side is at least that "
+    whole_other_side: bool = option(True, doc="complete only a box whose other horizontal side is at least that "
                                     "low quantile too (a partial view shows the whole width; a box small both ways "
                                     "is a fragment or a misfit, not a hidden depth)")
     thin_axis: bool = option(True, doc="complete the box's thinner horizontal side (a mean camera position over "
