@@ -5,7 +5,8 @@ lid (the base behind it is not in the depth its detection box covers), a chair s
 counter seen from its end to that end. Such a box is implausibly thin along the direction the camera looked. The
 S-AOG priors learn each category's box extents from labelled scenes (:meth:`.priors.ScenePriors.size_quantile`);
 :func:`complete_sizes` grows a merged box whose extent along the viewing direction is below a low quantile of the
-category's short side (``thin_axis``: its thinner horizontal side; else the side nearest the viewing direction),
+category's short side (``thin_axis``: its thinner horizontal side; else the side nearest the viewing direction;
+``whole_other_side``: only when the other side is a whole one, so fragments stay as they are),
 keeping the face the camera saw and moving the far face away from the camera (about the centre when the camera
 saw that side edge-on), and stops at the first other object's box behind it (known occupied space). Categories without a learned size are unchanged.
 """
