@@ -26,8 +26,9 @@ from typing import Callable
 import numpy as np
 
 from ..config import Config, option
-from .extraction import ExtractedObject, ExtractionConfig, Observation, extract_objects
+from .extraction import ExtractedObject, ExtractionConfig, Observation, extract_objects, merge_observations
 from .model import Box3D
+from .rows import RowConfig, split_rows
 from .tag_objects import is_tag_object
 
 __all__ = ["KGFConfig", "FrameRecord", "KeyframeGroupFilter", "entry_fraction"]
@@ -87,6 +88,11 @@ class KGFConfig(Config):
     global_view_depth: float = option(0.05, ge=0, doc="... coarse depth is within this (m) of the view's on 99 % of "
                                       "its pixels, counts as that view again for the global rule (0, 0, 0: every "
                                       "frame is a view)")
+    split_rows: bool = option(False, doc="an extracted object whose observations hold two detections of one frame "
+                              "side by side in 3D (each a whole object's size, centres apart) is split into the "
+                              "objects of the row (:func:`.rows.split_rows`: books in a row, plates) before the "
+                              "fake test")
+    rows: RowConfig = field(default_factory=RowConfig)
     extraction: ExtractionConfig = field(default_factory=ExtractionConfig)
 
 
@@ -308,6 +314,8 @@ class KeyframeGroupFilter:
     def filter_group(self, frames: list[FrameRecord]) -> list[ExtractedObject]:
         """Merge a group's observations and drop the fake objects (module docstring)."""
         objs = extract_objects((o for f in frames for o in f.observations), self.cfg.extraction)
+        if self.cfg.split_rows:
+            objs = [part for ob in objs for part in self._split(ob)]
         kept = []
         need = min(self.cfg.min_frames, len(frames))
         for ob in objs:
@@ -323,6 +331,13 @@ class KeyframeGroupFilter:
             else:
                 self.removed += 1
         return kept
+
+    def _split(self, ob: ExtractedObject) -> list[ExtractedObject]:
+        """``split_rows``: the objects side by side that ``ob`` holds (``[ob]`` when none)."""
+        parts = split_rows(ob.observations, self.cfg.rows)
+        if len(parts) == 1:
+            return [ob]
+        return [merge_observations(p, elongation_yaw=self.cfg.extraction.elongation_yaw) for p in parts]
 
     def _flush(self) -> list[ExtractedObject]:
         frames = list(self.active)

@@ -27,6 +27,7 @@ from ..config import Config, option
 from .extraction import ExtractedObject, merge_observations
 from .extraction import _apart as apart_in_image  # the extraction's own per-frame rule
 from .model import Box3D
+from .rows import RowConfig, row_evidence_frames
 from .summary import MemberSummary, expand_ranges
 from .tag_objects import is_tag_object
 
@@ -83,6 +84,11 @@ class MergeConfig(Config):
     covisible_overlap: float = option(0.25, gt=0, le=1, doc="with fewer views than that, boxes sharing more than "
                                       "this part of the smaller one's volume (two solid objects cannot) and never "
                                       "detected as two in one frame are duplicates too (1: off)")
+    rows_apart: bool = option(False, doc="two nodes of one category with detections of one frame side by side in "
+                              "3D (:func:`.rows.side_by_side`: each a whole object's size, centres apart) in "
+                              "``rows.min_frames`` frames are two objects: eq. 10-12 and the joins keep them apart "
+                              "(books in a row)")
+    rows: RowConfig = field(default_factory=RowConfig)
     max_members: int = option(16, ge=2, doc="K: past this many local nodes merged into one global node, the "
                               "oldest of each category are folded into a summary (bounded memory)")
     reservoir: int = option(64, ge=1, doc="observations and box diagonals a folded summary keeps (evenly thinned)")
@@ -148,6 +154,11 @@ class GlobalNode:
         """Frames any member was seen in."""
         return set().union(self.fragment_frames, *(m.frames for m in self.members),
                            *(expand_ranges(s.frame_ranges) for s in self.summaries.values()))
+
+    def observations(self) -> list:
+        """The observations of the members and of the summaries' reservoirs."""
+        return [o for m in self.members for o in m.observations] + \
+            [o for s in self.summaries.values() for o in s.observations]
 
     def image_boxes(self) -> dict[int, list]:
         """Frame -> the image boxes of the node's observations in it (members and summaries' reservoirs)."""
@@ -244,13 +255,17 @@ class GlobalGraphBuilder:
         for k, ob in enumerate(objects):
             diag = float(np.linalg.norm(ob.box.size))
             mine = GlobalNode([ob]).image_boxes() if images is not None else None
-            best, best_s = -1, -1.0
+            scored = []
             for g, (cat, c, dg) in enumerate(snapshot):
                 if g in taken or (images is not None and seen_apart(images[g], mine, self.cfg.apart_frames)):
                     continue
-                s = merge_score(ob.category, ob.box.center, diag, cat, c, dg, self.cfg)
-                if s > best_s:
-                    best, best_s = g, s
+                scored.append((merge_score(ob.category, ob.box.center, diag, cat, c, dg, self.cfg), -g))
+            best, best_s = -1, -1.0
+            for s, g in sorted(scored, reverse=True):  # the best scoring node not held apart by ``rows_apart``
+                if s >= self.cfg.threshold and snapshot[-g][0] == ob.category and self._in_row(ob.observations, -g):
+                    continue
+                best, best_s = -g, s
+                break
             if best >= 0 and best_s >= self.cfg.threshold:
                 node = self.nodes[best]
                 taken.add(best)
@@ -299,7 +314,7 @@ class GlobalGraphBuilder:
                     if same and images is not None and seen_apart(images[a], images[b], self.cfg.apart_frames
                                                                   if ov > self.cfg.overlap else 1):
                         continue
-                    if same and self._side_by_side(a, b):
+                    if same and (self._side_by_side(a, b) or self._in_row(self.nodes[a].observations(), b)):
                         continue
                     best, pair = ov, (a, b)
             if pair is None:
@@ -319,6 +334,11 @@ class GlobalGraphBuilder:
         share = self.cfg.side_by_side_joins
         return share > 0 and seen_apart(self.nodes[ia].image_boxes(), self.nodes[ib].image_boxes(),
                                         self.cfg.apart_frames, share)
+
+    def _in_row(self, obs, ib: int) -> bool:
+        """``rows_apart``: are ``obs`` and node ib's observations side by side in ``rows.min_frames`` frames?"""
+        return self.cfg.rows_apart and row_evidence_frames(obs, self.nodes[ib].observations(),
+                                                           self.cfg.rows) >= self.cfg.rows.min_frames
 
     def _join(self, ia: int, ib: int) -> None:
         a, b = self.nodes[ia], self.nodes.pop(ib)
