@@ -10,7 +10,7 @@ from holoscene.scenegraph import Box3D
 from holoscene.scenegraph.extraction import Observation
 from holoscene.scenegraph.keyframes import KeyframeGroupFilter, KGFConfig
 from holoscene.scenegraph.merge import GlobalGraphBuilder, MergeConfig
-from holoscene.scenegraph.rows import RowConfig, row_evidence_frames, side_by_side, split_rows
+from holoscene.scenegraph.rows import RowConfig, held_apart, row_evidence_frames, side_by_side, split_rows
 
 BOOK = (0.2, 0.032, 0.24)  # a 3.2 cm book standing on a shelf board, spine facing -x
 ROW_Y = (0.0, 0.0325, 0.065)  # three of them touching (5 mm gaps), in a row along world y
@@ -122,3 +122,27 @@ def test_rows_config_rejects_bad_values():
         RowConfig(volume_share=0.0)
     with pytest.raises(ValueError):
         RowConfig(max_objects=1)
+
+
+def test_a_long_table_detected_in_halves_stays_one():
+    # a 2.4 m conference table: in 12 frames two detections, each a half (1.2 m, its centre 0.6 m off), in the
+    # other 36 one detection of the whole table: the boxes that cover both halves' centres say it is one object
+    rng = np.random.default_rng(5)
+    obs = []
+    for f in range(48):
+        n = rng.normal(0, 0.02, 3)
+        if f % 4 == 0:
+            for s in (-1, 1):
+                obs.append(Observation(f, "table", 0.8, Box3D((3.0 + s * 0.6 + n[0], 2.0 + n[1], 0.37),
+                                                              (1.2, 1.0, 0.75)), box2d=(300.0 + 150 * s, 200.0, 460.0 + 150 * s, 300.0)))
+        else:
+            obs.append(Observation(f, "table", 0.9, Box3D((3.0 + n[0], 2.0 + n[1], 0.37), (2.4, 1.0, 0.75)),
+                                   box2d=(150.0, 200.0, 610.0, 300.0)))
+    assert len(split_rows(obs)) == 1
+    # the same halves as two global nodes: side by side in 12 frames, but not held apart
+    left = [o for o in obs if o.box.center[0] < 2.7]
+    rest = [o for o in obs if o.box.center[0] >= 2.7]
+    assert row_evidence_frames(left, rest, RowConfig()) == 12 and not held_apart(left, rest, RowConfig())
+    # without the whole-table views the halves would be two objects side by side
+    halves = [o for o in obs if o.frame % 4 == 0]
+    assert len(split_rows(halves)) == 2

@@ -27,7 +27,7 @@ from ..config import Config, option
 from .extraction import ExtractedObject, merge_observations
 from .extraction import _apart as apart_in_image  # the extraction's own per-frame rule
 from .model import Box3D
-from .rows import RowConfig, row_evidence_frames
+from .rows import RowConfig, held_apart
 from .summary import MemberSummary, expand_ranges
 from .tag_objects import is_tag_object
 
@@ -336,9 +336,8 @@ class GlobalGraphBuilder:
                                         self.cfg.apart_frames, share)
 
     def _in_row(self, obs, ib: int) -> bool:
-        """``rows_apart``: are ``obs`` and node ib's observations side by side in ``rows.min_frames`` frames?"""
-        return self.cfg.rows_apart and row_evidence_frames(obs, self.nodes[ib].observations(),
-                                                           self.cfg.rows) >= self.cfg.rows.min_frames
+        """``rows_apart``: are ``obs`` and node ib's observations two objects side by side (:func:`.rows.held_apart`)?"""
+        return self.cfg.rows_apart and held_apart(obs, self.nodes[ib].observations(), self.cfg.rows)
 
     def _join(self, ia: int, ib: int) -> None:
         a, b = self.nodes[ia], self.nodes.pop(ib)

@@ -22,7 +22,7 @@ import numpy as np
 from ..config import Config, option
 from .extraction import Observation, _yaw_mean
 
-__all__ = ["RowConfig", "side_by_side", "split_rows", "row_evidence_frames"]
+__all__ = ["RowConfig", "side_by_side", "split_rows", "row_evidence_frames", "held_apart"]
 
 
 @dataclass
@@ -37,6 +37,10 @@ class RowConfig(Config):
                                  "volume (median box), else one may be a part of it (a chair's back, 0.05 of the "
                                  "chair's volume; two books of a row 0.4-1)")
     min_frames: int = option(2, ge=1, doc="frames with two such boxes needed, and frames each part is seen in")
+    span_share: float = option(0.3, ge=0, le=1, doc="... and at most this share of the boxes covers the centres "
+                               "of two parts along the row (a long table seen in halves by two detections is seen "
+                               "whole by one in other frames; books' boxes fitted more than twice their spacing "
+                               "thick are then not split either)")
     max_objects: int = option(4, ge=2, doc="at most this many objects split from one")
     spacing_share: float = option(0.5, gt=0, doc="the parts' centres along the row at least this share of the "
                                   "median distance of the side-by-side pairs apart (an object split in two by "
@@ -105,6 +109,31 @@ def row_evidence_frames(a: Sequence[Observation], b: Sequence[Observation], cfg:
                 if (q.frame, q.box2d) not in keys and side_by_side(o, q, whole, cfg)})
 
 
+def _half_extent(o: Observation, angle: float) -> float:
+    """Half the footprint's extent of ``o``'s box along the horizontal direction ``angle``."""
+    r = o.box.yaw - angle
+    return 0.5 * (abs(o.box.size[0] * math.cos(r)) + abs(o.box.size[1] * math.sin(r)))
+
+
+def held_apart(a: Sequence[Observation], b: Sequence[Observation], cfg: RowConfig) -> bool:
+    """Are two objects' observations two objects side by side: side by side (:func:`row_evidence_frames`) in
+    ``min_frames`` frames, and at most ``span_share`` of the boxes of both covering both objects' centres along
+    the line between them (halves of a long table detected apart in some frames are seen whole in others)?"""
+    if row_evidence_frames(a, b, cfg) < cfg.min_frames:
+        return False
+    both = _distinct(list(a) + list(b))
+    ca, cb = (np.mean([o.box.center[:2] for o in s], axis=0) for s in (a, b))
+    d = cb - ca
+    if float(np.hypot(*d)) < 1e-9:
+        return False
+    ang = math.atan2(d[1], d[0])
+    u = d / np.hypot(*d)
+    lo, hi = sorted((float(ca @ u), float(cb @ u)))
+    spans = sum(1 for o in both if float(np.asarray(o.box.center[:2]) @ u) - _half_extent(o, ang) <= lo
+                and hi <= float(np.asarray(o.box.center[:2]) @ u) + _half_extent(o, ang))
+    return spans <= cfg.span_share * len(both)
+
+
 def _kmeans_1d(x: np.ndarray, w: np.ndarray, k: int) -> np.ndarray:
     """Labels 0..k-1 (in order along x) of a weighted 1-D k-means started at the k weighted quantiles."""
     order = np.argsort(x, kind="stable")
@@ -146,7 +175,10 @@ def split_rows(obs: Sequence[Observation], cfg: RowConfig | None = None) -> list
     links = [p for pp in pairs.values() for p in pp]
     xy = np.array([o.box.center[:2] for o in uniq], dtype=float)
     w = np.array([max(o.score, 1e-3) for o in uniq])
-    x = xy @ _row_axis(np.array([xy[j] - xy[i] for i, j in links]), [o.box.yaw for o in uniq])
+    axis = _row_axis(np.array([xy[j] - xy[i] for i, j in links]), [o.box.yaw for o in uniq])
+    x = xy @ axis
+    # each box's footprint extent along the row: a box that covers two parts' centres saw them as one object
+    half = np.array([_half_extent(o, math.atan2(axis[1], axis[0])) for o in uniq])
     spacing = float(np.median([abs(x[j] - x[i]) for i, j in links]))
     best = None
     for k in range(2, cfg.max_objects + 1):  # the fewest parts that keep the pairs apart
@@ -158,8 +190,9 @@ def split_rows(obs: Sequence[Observation], cfg: RowConfig | None = None) -> list
             continue
         c = np.array([float((w[lab == s] * x[lab == s]).sum() / w[lab == s].sum()) for s in range(k)])
         together = sum(lab[i] == lab[j] for i, j in links)
+        spans = sum(bool(np.any((x[i] - half[i] <= c[:-1]) & (c[1:] <= x[i] + half[i]))) for i in range(len(x)))
         if float(np.diff(c).min()) >= max(cfg.min_gap, cfg.spacing_share * spacing) \
-                and together <= cfg.together_share * len(links):
+                and together <= cfg.together_share * len(links) and spans <= cfg.span_share * len(x):
             best = lab
     if best is None:
         return [obs]
