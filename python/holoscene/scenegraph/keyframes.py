@@ -88,10 +88,10 @@ class KGFConfig(Config):
     global_view_depth: float = option(0.05, ge=0, doc="... coarse depth is within this (m) of the view's on 99 % of "
                                       "its pixels, counts as that view again for the global rule (0, 0, 0: every "
                                       "frame is a view)")
-    split_rows: bool = option(False, doc="an extracted object whose observations hold two detections of one frame "
+    split_rows: bool = option(True, doc="an extracted object whose observations hold two detections of one frame "
                               "side by side in 3D (each a whole object's size, centres apart) is split into the "
                               "objects of the row (:func:`.rows.split_rows`: books in a row, plates) before the "
-                              "fake test")
+                              "fake test (off: the extraction's objects as they are; BENCHMARKS.md sgbook11)")
     rows: RowConfig = field(default_factory=RowConfig)
     extraction: ExtractionConfig = field(default_factory=ExtractionConfig)
 

@@ -84,10 +84,10 @@ class MergeConfig(Config):
     covisible_overlap: float = option(0.25, gt=0, le=1, doc="with fewer views than that, boxes sharing more than "
                                       "this part of the smaller one's volume (two solid objects cannot) and never "
                                       "detected as two in one frame are duplicates too (1: off)")
-    rows_apart: bool = option(False, doc="two nodes of one category with detections of one frame side by side in "
-                              "3D (:func:`.rows.side_by_side`: each a whole object's size, centres apart) in "
-                              "``rows.min_frames`` frames are two objects: eq. 10-12 and the joins keep them apart "
-                              "(books in a row)")
+    rows_apart: bool = option(True, doc="two nodes of one category with detections of one frame side by side in "
+                              "3D (:func:`.rows.held_apart`: each a whole object's size, centres apart, in "
+                              "``rows.min_frames`` frames; few boxes covering both) are two objects: eq. 10-12 and "
+                              "the joins keep them apart (books in a row; BENCHMARKS.md sgbook11)")
     rows: RowConfig = field(default_factory=RowConfig)
     max_members: int = option(16, ge=2, doc="K: past this many local nodes merged into one global node, the "
                               "oldest of each category are folded into a summary (bounded memory)")
