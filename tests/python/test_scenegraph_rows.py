@@ -1,8 +1,8 @@
 """Objects of one category side by side, told apart by their per-frame 3D boxes (scenegraph.rows): a row of books
 whose image boxes overlap (so the extraction's per-frame rule lets them into one object) is split into its books
 by the keyframe group filter (``kgf.split_rows``) and kept apart by eq. 10-12 and the joins (``merge.rows_apart``);
-one book seen with noise, with a duplicate box the NMS kept, and a chair detected with its back as a second box
-stay one object."""
+one book seen with noise, with a duplicate box the NMS kept, a chair detected with its back as a second box and a
+long table detected in halves stay one object."""
 import numpy as np
 import pytest
 

@@ -8,7 +8,10 @@ duplicate box the NMS kept, which lifts to the same depth cluster) are two objec
 :func:`split_rows` splits a merged object's observations at that evidence: a 1-D k-means of the observations'
 centres along the row (the direction the side-by-side pairs' offsets run) into k = 2, 3, ... parts, taking the
 smallest k whose parts are at least half the pairs' spacing apart and keep the pairs' two detections apart (a
-row of three seen two at a time needs k = 3). A part seen in fewer than ``min_frames`` frames is not split off.
+row of three seen two at a time needs k = 3). A part seen in fewer than ``min_frames`` frames is not split off,
+and no split is made when many boxes cover two parts' centres (``span_share``: a long table detected in halves in
+some frames is seen whole by one detection in others). :func:`held_apart` is the same test between two objects
+(the global merge's ``rows_apart``).
 """
 from __future__ import annotations
 
@@ -37,8 +40,8 @@ class RowConfig(Config):
                                  "volume (median box), else one may be a part of it (a chair's back, 0.05 of the "
                                  "chair's volume; two books of a row 0.4-1)")
     min_frames: int = option(2, ge=1, doc="frames with two such boxes needed, and frames each part is seen in")
-    span_share: float = option(0.3, ge=0, le=1, doc="... and at most this share of the boxes covers the centres "
-                               "of two parts along the row (a long table seen in halves by two detections is seen "
+    span_share: float = option(0.3, ge=0, le=1, doc="a split, or two objects held apart, needs at most this share "
+                               "of the boxes to cover the centres of two parts along the row (a long table seen in halves by two detections is seen "
                                "whole by one in other frames; books' boxes fitted more than twice their spacing "
                                "thick are then not split either)")
     max_objects: int = option(4, ge=2, doc="at most this many objects split from one")
