@@ -68,6 +68,11 @@ def test_size_counts_round_trip_and_files_without_sizes(tmp_path):
     (tmp_path / "bad.json").write_text(json.dumps(doc))
     with pytest.raises(ValueError, match=r"size_counts.monitor"):
         ScenePriors.load(tmp_path / "bad.json")
+    for h in ([], None, 3):  # a histogram that is not an object: an error naming it, not an AttributeError
+        doc["size_counts"] = {"monitor": {"long": h}}
+        (tmp_path / "bad.json").write_text(json.dumps(doc))
+        with pytest.raises(ValueError, match=r"size_counts.monitor.long"):
+            ScenePriors.load(tmp_path / "bad.json")
 
 
 def _ob(category, center, size, yaw=0.0, frames=(0,)):

@@ -383,8 +383,11 @@ class ScenePriors:
             w = f"size_counts.{c}"
             if not isinstance(per, dict) or set(per) - set(SIZE_EXTENTS):
                 raise ValueError(f"{w}: expected an object keyed by {list(SIZE_EXTENTS)}, got {per!r}")
-            p.size_counts[c] = {e: {_instances(k, f"{w}.{e}", "centimetres"): _count(n, f"{w}.{e}.{k}") for k, n in h.items()}
-                                for e, h in per.items()}
+            for e, h in per.items():
+                if not isinstance(h, dict):
+                    raise ValueError(f"{w}.{e}: expected an object {{centimetres: count}}, got {h!r}")
+            p.size_counts[c] = {e: {_instances(k, f"{w}.{e}", "centimetres"): _count(n, f"{w}.{e}.{k}")
+                                    for k, n in h.items()} for e, h in per.items()}
         return p
 
     def save(self, path: str | os.PathLike) -> None:
