@@ -259,12 +259,13 @@ class GlobalGraphBuilder:
             for g, (cat, c, dg) in enumerate(snapshot):
                 if g in taken or (images is not None and seen_apart(images[g], mine, self.cfg.apart_frames)):
                     continue
-                scored.append((merge_score(ob.category, ob.box.center, diag, cat, c, dg, self.cfg), -g))
+                scored.append((merge_score(ob.category, ob.box.center, diag, cat, c, dg, self.cfg), g))
             best, best_s = -1, -1.0
-            for s, g in sorted(scored, reverse=True):  # the best scoring node not held apart by ``rows_apart``
-                if s >= self.cfg.threshold and snapshot[-g][0] == ob.category and self._in_row(ob.observations, -g):
+            # the best scoring node (the first on a tie) not held apart by ``rows_apart``
+            for s, g in sorted(scored, key=lambda t: (-t[0], t[1])):
+                if s >= self.cfg.threshold and snapshot[g][0] == ob.category and self._in_row(ob.observations, g):
                     continue
-                best, best_s = -g, s
+                best, best_s = g, s
                 break
             if best >= 0 and best_s >= self.cfg.threshold:
                 node = self.nodes[best]

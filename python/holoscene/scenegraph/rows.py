@@ -67,11 +67,16 @@ def side_by_side(a: Observation, b: Observation, whole_volume: float, cfg: RowCo
     return d >= max(cfg.min_gap, cfg.thin_share * thin)
 
 
+def _detection(o: Observation) -> tuple:
+    """The detection an observation comes from: its frame and image box (its 3D centre when none is known)."""
+    return o.frame, o.box2d if o.box2d is not None else tuple(o.box.center)
+
+
 def _distinct(obs: Sequence[Observation]) -> list[Observation]:
     """One observation per detection (frame, image box): overlapping groups give a frame's detection twice."""
     seen, out = set(), []
     for o in obs:
-        key = (o.frame, o.box2d if o.box2d is not None else tuple(o.box.center))
+        key = _detection(o)
         if key not in seen:
             seen.add(key)
             out.append(o)
@@ -107,9 +112,9 @@ def row_evidence_frames(a: Sequence[Observation], b: Sequence[Observation], cfg:
     if not both:
         return 0
     whole = _median_volume(list(a) + list(b))
-    keys = {(o.frame, o.box2d) for o in a}
+    keys = {_detection(o) for o in a}
     return len({o.frame for o in both for q in fb[o.frame]
-                if (q.frame, q.box2d) not in keys and side_by_side(o, q, whole, cfg)})
+                if _detection(q) not in keys and side_by_side(o, q, whole, cfg)})
 
 
 def _half_extent(o: Observation, angle: float) -> float:
@@ -185,8 +190,6 @@ def split_rows(obs: Sequence[Observation], cfg: RowConfig | None = None) -> list
     spacing = float(np.median([abs(x[j] - x[i]) for i, j in links]))
     best = None
     for k in range(2, cfg.max_objects + 1):  # the fewest parts that keep the pairs apart
-        if best is not None:
-            break
         lab = _kmeans_1d(x, w, k)
         if len(set(lab.tolist())) < k or min(len({uniq[i].frame for i in np.flatnonzero(lab == s)})
                                              for s in range(k)) < cfg.min_frames:
@@ -197,9 +200,9 @@ def split_rows(obs: Sequence[Observation], cfg: RowConfig | None = None) -> list
         if float(np.diff(c).min()) >= max(cfg.min_gap, cfg.spacing_share * spacing) \
                 and together <= cfg.together_share * len(links) and spans <= cfg.span_share * len(x):
             best = lab
+            break
     if best is None:
         return [obs]
-    key = lambda o: (o.frame, o.box2d if o.box2d is not None else tuple(o.box.center))
-    side = {key(o): int(s) for o, s in zip(uniq, best)}
+    side = {_detection(o): int(s) for o, s in zip(uniq, best)}
     # the copies of a detection that overlapping groups gave go with the detection's part
-    return [p for p in ([o for o in obs if side[key(o)] == s] for s in range(int(best.max()) + 1)) if p]
+    return [p for p in ([o for o in obs if side[_detection(o)] == s] for s in range(int(best.max()) + 1)) if p]

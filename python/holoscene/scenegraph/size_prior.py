@@ -107,8 +107,8 @@ def _complete(ob: ExtractedObject, i: int, objs: Sequence[ExtractedObject], prio
     far = near + want
     lo_h, hi_h = b.bottom, b.top
     hs = 0.5 * float(b.size[1 - k])
-    for j, other in enumerate(objs):  # stop at known occupied space behind the seen face
-        if j == i or not cfg.stop_at_objects:
+    for j, other in enumerate(objs if cfg.stop_at_objects else ()):  # stop at known occupied space behind the seen face
+        if j == i:
             continue
         ob_ = other.box
         if min(hi_h, ob_.top) - max(lo_h, ob_.bottom) <= VERTICAL_TOLERANCE:
