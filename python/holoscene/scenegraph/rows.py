@@ -112,9 +112,11 @@ def row_evidence_frames(a: Sequence[Observation], b: Sequence[Observation], cfg:
     if not both:
         return 0
     whole = _median_volume(list(a) + list(b))
-    keys = {_detection(o) for o in a}
+    # a detection of ``b`` that is also one of ``a`` is no evidence; without image boxes, none of a frame is
+    # known to be another detection (hand-made observations: a node's parts then join as before)
+    keys = {(o.frame, o.box2d) for o in a}
     return len({o.frame for o in both for q in fb[o.frame]
-                if _detection(q) not in keys and side_by_side(o, q, whole, cfg)})
+                if (q.frame, q.box2d) not in keys and side_by_side(o, q, whole, cfg)})
 
 
 def _half_extent(o: Observation, angle: float) -> float:
